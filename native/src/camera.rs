@@ -1,0 +1,193 @@
+//! Cameras in Blender's convention: the camera looks down its local -Z with +Y up.
+//!
+//! Pixel (row r, column c) samples the centre of its cell of the frame rectangle, row 0 at
+//! the top. Rays are generated in camera space with a unit direction and mapped into mesh
+//! space by `cam_to_world`, so the ray parameter measures camera-space length: a caller
+//! that passes the camera in an object's local space keeps world units under the object's
+//! scale.
+
+use crate::error::{InputError, Result};
+use crate::geometry::{add, dot, Vec3};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Projection {
+    Perspective,
+    Orthographic,
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct Camera {
+    /// Rows of the 3x3 linear part and the translation of cam_to_world.
+    linear: [[f64; 3]; 3],
+    translation: Vec3,
+    /// Inverse of `linear`, to project mesh points for binning.
+    inverse: [[f64; 3]; 3],
+    pub projection: Projection,
+    pub width: u32,
+    pub height: u32,
+    /// (left, right, bottom, top) of the view rectangle.
+    pub frame: [f64; 4],
+    /// Pixel sub-window (x0, y0, x1, y1), half-open, y counted from the top row.
+    pub region: [u32; 4],
+}
+
+/// One ray in mesh space. `param` is the vector the per-edge face parameters are
+/// evaluated against (see `ray::EdgeParams`): the direction for a perspective camera,
+/// the origin's offset from the camera for an orthographic one.
+#[derive(Clone, Copy, Debug)]
+pub struct Ray {
+    pub origin: Vec3,
+    pub dir: Vec3,
+    pub param: Vec3,
+    /// `dir . dir`, to turn projections on `dir` into ray parameters.
+    pub dir_len2: f64,
+    /// Camera-space depth per unit of ray parameter (cosine to the view axis).
+    pub depth_per_t: f64,
+}
+
+/// What per-edge face parameters depend on: two renders with equal frames can share them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ViewFrame {
+    pub projection: Projection,
+    /// Camera position in mesh space.
+    pub eye: Vec3,
+    /// View direction in mesh space (used by orthographic cameras).
+    pub axis: Vec3,
+}
+
+fn invert3(m: [[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
+    let det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+        + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+    if !(det.abs() > 1e-300) || !det.is_finite() {
+        return None;
+    }
+    let inv = 1.0 / det;
+    Some([
+        [
+            (m[1][1] * m[2][2] - m[1][2] * m[2][1]) * inv,
+            (m[0][2] * m[2][1] - m[0][1] * m[2][2]) * inv,
+            (m[0][1] * m[1][2] - m[0][2] * m[1][1]) * inv,
+        ],
+        [
+            (m[1][2] * m[2][0] - m[1][0] * m[2][2]) * inv,
+            (m[0][0] * m[2][2] - m[0][2] * m[2][0]) * inv,
+            (m[0][2] * m[1][0] - m[0][0] * m[1][2]) * inv,
+        ],
+        [
+            (m[1][0] * m[2][1] - m[1][1] * m[2][0]) * inv,
+            (m[0][1] * m[2][0] - m[0][0] * m[2][1]) * inv,
+            (m[0][0] * m[1][1] - m[0][1] * m[1][0]) * inv,
+        ],
+    ])
+}
+
+fn mul(m: &[[f64; 3]; 3], v: Vec3) -> Vec3 {
+    [dot(m[0], v), dot(m[1], v), dot(m[2], v)]
+}
+
+impl Camera {
+    pub fn new(
+        cam_to_world: [[f64; 4]; 4],
+        projection: Projection,
+        width: u32,
+        height: u32,
+        frame: [f64; 4],
+        region: Option<[u32; 4]>,
+    ) -> Result<Camera> {
+        if cam_to_world.iter().flatten().any(|x| !x.is_finite()) {
+            return Err(InputError::new("cam_to_world has a value that is not finite"));
+        }
+        if cam_to_world[3] != [0.0, 0.0, 0.0, 1.0] {
+            return Err(InputError::new("cam_to_world must be an affine 4x4 matrix (last row 0 0 0 1)"));
+        }
+        let linear = [
+            [cam_to_world[0][0], cam_to_world[0][1], cam_to_world[0][2]],
+            [cam_to_world[1][0], cam_to_world[1][1], cam_to_world[1][2]],
+            [cam_to_world[2][0], cam_to_world[2][1], cam_to_world[2][2]],
+        ];
+        let inverse = invert3(linear).ok_or_else(|| InputError::new("cam_to_world is singular (a camera axis has zero length)"))?;
+        if width == 0 || height == 0 {
+            return Err(InputError::new(format!("the image must have at least one pixel, got {width}x{height}")));
+        }
+        if width > 65536 || height > 65536 {
+            return Err(InputError::new(format!("image size {width}x{height} exceeds 65536 pixels on a side")));
+        }
+        let [l, r, b, t] = frame;
+        if !frame.iter().all(|x| x.is_finite()) || !(r > l) || !(t > b) {
+            return Err(InputError::new(format!("frame must be finite with left < right and bottom < top, got {frame:?}")));
+        }
+        let region = region.unwrap_or([0, 0, width, height]);
+        let [x0, y0, x1, y1] = region;
+        if !(x0 < x1 && y0 < y1 && x1 <= width && y1 <= height) {
+            return Err(InputError::new(format!(
+                "region {region:?} must be a non-empty window inside the {width}x{height} image"
+            )));
+        }
+        Ok(Camera {
+            linear,
+            translation: [cam_to_world[0][3], cam_to_world[1][3], cam_to_world[2][3]],
+            inverse,
+            projection,
+            width,
+            height,
+            frame,
+            region,
+        })
+    }
+
+    pub fn region_size(&self) -> (usize, usize) {
+        ((self.region[2] - self.region[0]) as usize, (self.region[3] - self.region[1]) as usize)
+    }
+
+    fn to_mesh_dir(&self, v: Vec3) -> Vec3 {
+        mul(&self.linear, v)
+    }
+
+    pub fn view_frame(&self) -> ViewFrame {
+        ViewFrame { projection: self.projection, eye: self.translation, axis: self.to_mesh_dir([0.0, 0.0, -1.0]) }
+    }
+
+    /// Camera-space position of a pixel centre on the view rectangle.
+    fn frame_point(&self, row: u32, col: u32) -> (f64, f64) {
+        let [l, r, b, t] = self.frame;
+        let x = l + (col as f64 + 0.5) * (r - l) / self.width as f64;
+        let y = t - (row as f64 + 0.5) * (t - b) / self.height as f64;
+        (x, y)
+    }
+
+    /// The ray through the centre of pixel (row, col) of the full image.
+    pub fn ray(&self, row: u32, col: u32) -> Ray {
+        let (x, y) = self.frame_point(row, col);
+        match self.projection {
+            Projection::Perspective => {
+                let len = (x * x + y * y + 1.0).sqrt();
+                let dir = self.to_mesh_dir([x / len, y / len, -1.0 / len]);
+                Ray { origin: self.translation, dir, param: dir, dir_len2: dot(dir, dir), depth_per_t: 1.0 / len }
+            }
+            Projection::Orthographic => {
+                let offset = self.to_mesh_dir([x, y, 0.0]);
+                let dir = self.to_mesh_dir([0.0, 0.0, -1.0]);
+                Ray { origin: add(self.translation, offset), dir, param: offset, dir_len2: dot(dir, dir), depth_per_t: 1.0 }
+            }
+        }
+    }
+
+    /// Continuous pixel coordinates (column, row; pixel centres at integers) of a mesh
+    /// point, or None when it is not in front of a perspective camera.
+    pub fn project(&self, p: Vec3) -> Option<(f64, f64)> {
+        let q = mul(&self.inverse, crate::geometry::sub(p, self.translation));
+        let (x, y) = match self.projection {
+            Projection::Perspective => {
+                if !(q[2] < 0.0) {
+                    return None;
+                }
+                (q[0] / -q[2], q[1] / -q[2])
+            }
+            Projection::Orthographic => (q[0], q[1]),
+        };
+        let [l, r, b, t] = self.frame;
+        let col = (x - l) / (r - l) * self.width as f64 - 0.5;
+        let row = (t - y) / (t - b) * self.height as f64 - 0.5;
+        Some((col, row))
+    }
+}

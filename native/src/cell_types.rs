@@ -1,0 +1,204 @@
+//! The cell types of the core and their faces, in VTK vertex order.
+//!
+//! Faces are listed with their vertices counter-clockwise seen from outside a cell of
+//! positive orientation, so a face's right-hand normal points out of the cell. Quads are
+//! split into two triangles along the diagonal through the quad's smallest *global* vertex
+//! index: both cells that share a quad then split it the same way, and a non-planar quad
+//! leaves no crack between them.
+
+/// A supported cell type; the discriminant is its VTK cell type id.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum CellType {
+    Tetra = 10,
+    Hexahedron = 12,
+    Wedge = 13,
+    Pyramid = 14,
+}
+
+pub const ALL_CELL_TYPES: [CellType; 4] =
+    [CellType::Tetra, CellType::Hexahedron, CellType::Wedge, CellType::Pyramid];
+
+/// The most triangles one cell has (a hexahedron: six quads, two triangles each).
+pub const MAX_TRIANGLES: usize = 12;
+/// The most faces one cell has.
+pub const MAX_FACES: usize = 6;
+
+const TETRA_FACES: [&[usize]; 4] = [&[0, 2, 1], &[0, 1, 3], &[1, 2, 3], &[2, 0, 3]];
+const HEXAHEDRON_FACES: [&[usize]; 6] = [
+    &[0, 3, 2, 1],
+    &[4, 5, 6, 7],
+    &[0, 1, 5, 4],
+    &[1, 2, 6, 5],
+    &[2, 3, 7, 6],
+    &[3, 0, 4, 7],
+];
+const WEDGE_FACES: [&[usize]; 5] =
+    [&[0, 1, 2], &[3, 5, 4], &[0, 3, 4, 1], &[1, 4, 5, 2], &[2, 5, 3, 0]];
+const PYRAMID_FACES: [&[usize]; 5] = [&[0, 3, 2, 1], &[0, 1, 4], &[1, 2, 4], &[2, 3, 4], &[3, 0, 4]];
+
+impl CellType {
+    pub fn from_vtk(id: i64) -> Option<CellType> {
+        match id {
+            10 => Some(CellType::Tetra),
+            12 => Some(CellType::Hexahedron),
+            13 => Some(CellType::Wedge),
+            14 => Some(CellType::Pyramid),
+            _ => None,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            CellType::Tetra => "tetra",
+            CellType::Hexahedron => "hexahedron",
+            CellType::Wedge => "wedge",
+            CellType::Pyramid => "pyramid",
+        }
+    }
+
+    pub fn vertex_count(self) -> usize {
+        match self {
+            CellType::Tetra => 4,
+            CellType::Hexahedron => 8,
+            CellType::Wedge => 6,
+            CellType::Pyramid => 5,
+        }
+    }
+
+    /// Local vertex indices of every face, outward for a positively oriented cell.
+    pub fn faces(self) -> &'static [&'static [usize]] {
+        match self {
+            CellType::Tetra => &TETRA_FACES,
+            CellType::Hexahedron => &HEXAHEDRON_FACES,
+            CellType::Wedge => &WEDGE_FACES,
+            CellType::Pyramid => &PYRAMID_FACES,
+        }
+    }
+
+    pub fn face_count(self) -> usize {
+        self.faces().len()
+    }
+
+    /// Number of triangles once the quads are split (the cell's `Triangular_Faces`).
+    pub fn triangle_count(self) -> usize {
+        self.faces().iter().map(|f| f.len() - 2).sum()
+    }
+
+    /// The permutation of local vertices that mirrors the cell: an inverted cell
+    /// becomes a positive one with the same vertices.
+    pub fn mirror(self) -> &'static [usize] {
+        match self {
+            CellType::Tetra => &[0, 2, 1, 3],
+            CellType::Hexahedron => &[0, 3, 2, 1, 4, 7, 6, 5],
+            CellType::Wedge => &[0, 2, 1, 3, 5, 4],
+            CellType::Pyramid => &[0, 3, 2, 1, 4],
+        }
+    }
+}
+
+/// One triangle of a cell's boundary, in the cell's outward orientation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct CellTriangle {
+    /// Index among the cell's triangles (its slot in `Triangular_Faces`).
+    pub local: u8,
+    /// Index of the face (triangle or quad) the triangle belongs to.
+    pub face: u8,
+    /// Global vertex indices, counter-clockwise seen from outside.
+    pub verts: [u32; 3],
+}
+
+/// The triangles of one cell, split from its faces (section 3.3: quads become two
+/// triangles, so the ray/face test is always a ray/plane test of three points).
+#[derive(Clone, Copy, Debug)]
+pub struct CellTriangles {
+    pub len: usize,
+    pub tris: [CellTriangle; MAX_TRIANGLES],
+}
+
+impl CellTriangles {
+    pub fn of(kind: CellType, verts: &[u32]) -> CellTriangles {
+        let empty = CellTriangle { local: 0, face: 0, verts: [0; 3] };
+        let mut out = CellTriangles { len: 0, tris: [empty; MAX_TRIANGLES] };
+        for (f, face) in kind.faces().iter().enumerate() {
+            let g = |i: usize| verts[face[i % face.len()]];
+            if face.len() == 3 {
+                out.push(f, [g(0), g(1), g(2)]);
+            } else {
+                // Split along the diagonal through the smallest global index: the same
+                // diagonal in both cells sharing the quad, whatever their local order.
+                let k = (0..4).min_by_key(|&i| g(i)).unwrap_or(0);
+                out.push(f, [g(k), g(k + 1), g(k + 2)]);
+                out.push(f, [g(k), g(k + 2), g(k + 3)]);
+            }
+        }
+        out
+    }
+
+    fn push(&mut self, face: usize, verts: [u32; 3]) {
+        self.tris[self.len] = CellTriangle { local: self.len as u8, face: face as u8, verts };
+        self.len += 1;
+    }
+
+    pub fn as_slice(&self) -> &[CellTriangle] {
+        &self.tris[..self.len]
+    }
+}
+
+/// The vertices of a triangle in increasing index order, and whether that order has the
+/// opposite orientation to the given one. Every ray/triangle computation of the core works
+/// on the sorted order, so a triangle shared by two cells is computed bit for bit the same.
+#[inline]
+pub fn sorted_triangle(v: [u32; 3]) -> ([u32; 3], bool) {
+    let [a, b, c] = v;
+    // Count transpositions of a three-element sort network.
+    let (mut x, mut y, mut z) = (a, b, c);
+    let mut flips = 0;
+    if x > y {
+        std::mem::swap(&mut x, &mut y);
+        flips += 1;
+    }
+    if y > z {
+        std::mem::swap(&mut y, &mut z);
+        flips += 1;
+    }
+    if x > y {
+        std::mem::swap(&mut x, &mut y);
+        flips += 1;
+    }
+    ([x, y, z], flips % 2 == 1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn triangle_counts_match_faces() {
+        assert_eq!(CellType::Tetra.triangle_count(), 4);
+        assert_eq!(CellType::Hexahedron.triangle_count(), 12);
+        assert_eq!(CellType::Wedge.triangle_count(), 8);
+        assert_eq!(CellType::Pyramid.triangle_count(), 6);
+    }
+
+    #[test]
+    fn quad_split_is_the_same_from_both_sides() {
+        // The same quad seen from two cells: opposite orientation, different start.
+        let a = CellTriangles::of(CellType::Pyramid, &[7, 3, 9, 5, 1]);
+        let b = CellTriangles::of(CellType::Pyramid, &[7, 5, 9, 3, 0]);
+        let quad_tris = |t: &CellTriangles| {
+            let mut v: Vec<[u32; 3]> = t.as_slice().iter().filter(|t| t.face == 0).map(|t| sorted_triangle(t.verts).0).collect();
+            v.sort();
+            v
+        };
+        assert_eq!(quad_tris(&a), quad_tris(&b));
+    }
+
+    #[test]
+    fn sorted_triangle_reports_parity() {
+        assert_eq!(sorted_triangle([1, 2, 3]), ([1, 2, 3], false));
+        assert_eq!(sorted_triangle([2, 3, 1]), ([1, 2, 3], false));
+        assert_eq!(sorted_triangle([2, 1, 3]), ([1, 2, 3], true));
+        assert_eq!(sorted_triangle([3, 2, 1]), ([1, 2, 3], true));
+    }
+}

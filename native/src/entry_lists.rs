@@ -1,0 +1,210 @@
+//! Per-pixel lists of entry points (section 3.1, after Bunyk et al.): the front-facing
+//! external faces are projected on the screen, and every pixel they cover gets the point
+//! where its ray enters the volume through them, sorted along the ray.
+//!
+//! Faces are binned into screen tiles once per view; a tile's lists are built just before
+//! its rays are marched and dropped after, so the lists never exist for the whole image
+//! at once (the memory of EME stays flat as the image grows).
+
+use crate::camera::{Camera, Projection};
+use crate::cell_types::{sorted_triangle, CellTriangles};
+use crate::faces::FaceSource;
+use crate::geometry::{cross, dot, sub};
+use crate::mesh::Mesh;
+use crate::ray::intersect;
+use crate::traversal::Entry;
+use rayon::prelude::*;
+
+pub const TILE: usize = 16;
+
+/// A front-facing external triangle and the pixels (region coordinates, inclusive) its
+/// projection may cover.
+#[derive(Clone, Copy, Debug)]
+struct ProjectedTriangle {
+    cell: u32,
+    local: u8,
+    cols: (u32, u32),
+    rows: (u32, u32),
+}
+
+/// The projected front faces of one view, binned into tiles.
+pub struct BoundaryProjection {
+    tris: Vec<ProjectedTriangle>,
+    /// `bins[bin_offsets[t]..bin_offsets[t + 1]]` are the triangles overlapping tile `t`.
+    bin_offsets: Vec<u32>,
+    bins: Vec<u32>,
+    pub tiles_x: usize,
+    pub tiles_y: usize,
+}
+
+/// One tile of the region: pixel ranges in region coordinates.
+#[derive(Clone, Copy, Debug)]
+pub struct Tile {
+    pub index: usize,
+    pub cols: (usize, usize),
+    pub rows: (usize, usize),
+}
+
+impl BoundaryProjection {
+    pub fn build(mesh: &Mesh, camera: &Camera) -> BoundaryProjection {
+        let (w, h) = camera.region_size();
+        let tiles_x = w.div_ceil(TILE);
+        let tiles_y = h.div_ceil(TILE);
+        let tris: Vec<ProjectedTriangle> = mesh
+            .boundary_faces
+            .par_iter()
+            .flat_map_iter(|b| {
+                let cells = &mesh.cells;
+                let tris = CellTriangles::of(cells.kind(b.cell as usize), cells.vertices(b.cell as usize));
+                tris.as_slice()
+                    .iter()
+                    .filter(|t| t.face == b.face)
+                    .filter_map(|t| project(mesh, camera, b.cell, t.local, t.verts))
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+        let tile_range = |lo: u32, hi: u32| (lo as usize / TILE, hi as usize / TILE);
+        let mut bin_offsets = vec![0u32; tiles_x * tiles_y + 1];
+        for t in &tris {
+            let (tx0, tx1) = tile_range(t.cols.0, t.cols.1);
+            let (ty0, ty1) = tile_range(t.rows.0, t.rows.1);
+            for ty in ty0..=ty1 {
+                for tx in tx0..=tx1 {
+                    bin_offsets[ty * tiles_x + tx + 1] += 1;
+                }
+            }
+        }
+        for i in 0..tiles_x * tiles_y {
+            bin_offsets[i + 1] += bin_offsets[i];
+        }
+        let mut fill = bin_offsets.clone();
+        let mut bins = vec![0u32; *bin_offsets.last().unwrap_or(&0) as usize];
+        for (i, t) in tris.iter().enumerate() {
+            let (tx0, tx1) = tile_range(t.cols.0, t.cols.1);
+            let (ty0, ty1) = tile_range(t.rows.0, t.rows.1);
+            for ty in ty0..=ty1 {
+                for tx in tx0..=tx1 {
+                    let slot = &mut fill[ty * tiles_x + tx];
+                    bins[*slot as usize] = i as u32;
+                    *slot += 1;
+                }
+            }
+        }
+        BoundaryProjection { tris, bin_offsets, bins, tiles_x, tiles_y }
+    }
+
+    pub fn tiles(&self, camera: &Camera) -> Vec<Tile> {
+        let (w, h) = camera.region_size();
+        (0..self.tiles_x * self.tiles_y)
+            .map(|index| {
+                let (tx, ty) = (index % self.tiles_x, index / self.tiles_x);
+                Tile {
+                    index,
+                    cols: (tx * TILE, ((tx + 1) * TILE).min(w)),
+                    rows: (ty * TILE, ((ty + 1) * TILE).min(h)),
+                }
+            })
+            .collect()
+    }
+
+    pub fn bytes(&self) -> usize {
+        self.tris.len() * std::mem::size_of::<ProjectedTriangle>() + (self.bin_offsets.len() + self.bins.len()) * 4
+    }
+
+    /// Builds the sorted entry lists of every pixel of `tile` into `lists`.
+    pub fn tile_entries<S: FaceSource>(&self, mesh: &Mesh, camera: &Camera, faces: &S, tile: &Tile, lists: &mut TileEntries) {
+        lists.clear();
+        let candidates = &self.bins[self.bin_offsets[tile.index] as usize..self.bin_offsets[tile.index + 1] as usize];
+        let [x0, y0, _, _] = camera.region;
+        for row in tile.rows.0..tile.rows.1 {
+            for col in tile.cols.0..tile.cols.1 {
+                let ray = camera.ray(y0 + row as u32, x0 + col as u32);
+                let start = lists.entries.len();
+                for &i in candidates {
+                    let p = self.tris[i as usize];
+                    let (c, r) = (col as u32, row as u32);
+                    if c < p.cols.0 || c > p.cols.1 || r < p.rows.0 || r > p.rows.1 {
+                        continue;
+                    }
+                    let cells = &mesh.cells;
+                    let tri = CellTriangles::of(cells.kind(p.cell as usize), cells.vertices(p.cell as usize)).tris[p.local as usize];
+                    let (sorted, flipped) = sorted_triangle(tri.verts);
+                    let params = faces.params(p.cell, &tri, sorted);
+                    let Some(hit) = intersect(&ray, &params, &mesh.points, sorted) else { continue };
+                    // Entering: crossing against the outward normal, in front of the camera.
+                    if hit.positive != flipped || !(hit.t > 0.0) {
+                        continue;
+                    }
+                    let s = mesh.scalar_at(p.cell, sorted, hit.lambda);
+                    lists.entries.push(Entry { t: hit.t, s, cell: p.cell, local: p.local });
+                }
+                lists.entries[start..].sort_by(|a, b| a.t.total_cmp(&b.t).then(a.cell.cmp(&b.cell)).then(a.local.cmp(&b.local)));
+                lists.offsets.push(lists.entries.len() as u32);
+            }
+        }
+    }
+}
+
+/// The entry lists of one tile's pixels, in row-major order within the tile.
+#[derive(Default)]
+pub struct TileEntries {
+    offsets: Vec<u32>,
+    entries: Vec<Entry>,
+}
+
+impl TileEntries {
+    fn clear(&mut self) {
+        self.offsets.clear();
+        self.offsets.push(0);
+        self.entries.clear();
+    }
+
+    pub fn pixel(&self, i: usize) -> &[Entry] {
+        &self.entries[self.offsets[i] as usize..self.offsets[i + 1] as usize]
+    }
+
+    pub fn bytes(&self) -> usize {
+        self.offsets.capacity() * 4 + self.entries.capacity() * std::mem::size_of::<Entry>()
+    }
+}
+
+/// Projects one external triangle if it faces the camera; None when it faces away, lies
+/// behind the camera or outside the region.
+fn project(mesh: &Mesh, camera: &Camera, cell: u32, local: u8, verts: [u32; 3]) -> Option<ProjectedTriangle> {
+    let view = camera.view_frame();
+    let [a, b, c] = verts.map(|v| sub(mesh.points[v as usize], view.eye));
+    let outward = cross(sub(b, a), sub(c, a));
+    let front = match view.projection {
+        Projection::Perspective => dot(a, outward) < 0.0,
+        Projection::Orthographic => dot(view.axis, outward) < 0.0,
+    };
+    if !front {
+        return None;
+    }
+    let (w, h) = camera.region_size();
+    let [x0, y0, _, _] = camera.region;
+    let projected = verts.map(|v| camera.project(mesh.points[v as usize]));
+    let (cols, rows) = if projected.iter().all(Option::is_none) {
+        return None;
+    } else if projected.iter().any(Option::is_none) {
+        // Straddles the camera plane: test every pixel, the exact test decides.
+        ((0.0, w as f64 - 1.0), (0.0, h as f64 - 1.0))
+    } else {
+        let (mut cols, mut rows) = ((f64::INFINITY, f64::NEG_INFINITY), (f64::INFINITY, f64::NEG_INFINITY));
+        for (col, row) in projected.into_iter().flatten() {
+            let (col, row) = (col - x0 as f64, row - y0 as f64);
+            cols = (cols.0.min(col), cols.1.max(col));
+            rows = (rows.0.min(row), rows.1.max(row));
+        }
+        (cols, rows)
+    };
+    // A small margin in pixels: projection and ray generation round differently, and the
+    // exact ray/triangle test makes the final decision for every pixel in the box.
+    const MARGIN: f64 = 0.01;
+    let clamp = |lo: f64, hi: f64, n: usize| -> Option<(u32, u32)> {
+        let lo = (lo - MARGIN).ceil().max(0.0);
+        let hi = (hi + MARGIN).floor().min(n as f64 - 1.0);
+        (lo <= hi).then_some((lo as u32, hi as u32))
+    };
+    Some(ProjectedTriangle { cell, local, cols: clamp(cols.0, cols.1, w)?, rows: clamp(rows.0, rows.1, h)? })
+}

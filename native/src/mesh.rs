@@ -1,0 +1,331 @@
+//! The grid the ray casters render: `Points_VEC`, `Cells_VEC`, the rendered field, the
+//! `Use_Set` of every vertex, the face-neighbour array and the external faces, built and
+//! validated once (the preprocessing phase of section 3.1).
+
+use crate::cell_types::{CellType, ALL_CELL_TYPES};
+use crate::cells::Cells;
+use crate::error::{InputError, Result};
+use crate::face_neighbors::{BoundaryFace, FaceNeighbors};
+use crate::geometry::{orient3d, sub, Vec3};
+use crate::use_set::UseSet;
+use std::time::Instant;
+
+/// Cells as the caller gives them, indices not yet checked.
+pub enum CellInput<'a> {
+    /// Every cell of one type: `conn.len()` is a multiple of its vertex count.
+    Uniform { kind: CellType, conn: &'a [i64] },
+    /// VTK-style mixed list: `offsets` (M+1) into the flat `conn`, and VTK type ids.
+    Mixed { conn: &'a [i64], types: &'a [i64], offsets: &'a [i64] },
+}
+
+/// The field rendered: one value per point (interpolated) or per cell (constant).
+pub enum ScalarInput<'a> {
+    None,
+    Point(&'a [f64]),
+    Cell(&'a [f64]),
+}
+
+/// The rendered field, stored in single precision: it is the data, not a ray parameter.
+pub enum Scalars {
+    Constant,
+    Point(Vec<f32>),
+    Cell(Vec<f32>),
+}
+
+impl Scalars {
+    pub fn bytes(&self) -> usize {
+        match self {
+            Scalars::Constant => 0,
+            Scalars::Point(v) | Scalars::Cell(v) => v.len() * 4,
+        }
+    }
+}
+
+pub struct Mesh {
+    pub points: Vec<Vec3>,
+    pub cells: Cells,
+    pub scalars: Scalars,
+    pub use_set: UseSet,
+    pub face_neighbors: FaceNeighbors,
+    pub boundary_faces: Vec<BoundaryFace>,
+    /// Cells given with negative orientation, mirrored on input.
+    pub inverted_cells: usize,
+    /// Scalars that were NaN or infinite; they render as transparent.
+    pub nonfinite_scalars: usize,
+    /// Length of the bounding-box diagonal: the scale of the tolerances.
+    pub diagonal: f64,
+    pub build_s: f64,
+}
+
+impl Mesh {
+    pub fn new(points: &[f64], cells: CellInput<'_>, scalars: ScalarInput<'_>) -> Result<Mesh> {
+        let start = Instant::now();
+        let points = read_points(points)?;
+        let mut cells = read_cells(cells, points.len())?;
+        let inverted_cells = orient_cells(&points, &mut cells)?;
+        let (scalars, nonfinite_scalars) = read_scalars(scalars, points.len(), cells.len())?;
+        let use_set = UseSet::build(points.len(), &cells);
+        let face_neighbors = FaceNeighbors::build(&cells, &use_set);
+        let boundary_faces = face_neighbors.boundary_faces(&cells);
+        let diagonal = bounding_diagonal(&points);
+        Ok(Mesh {
+            points,
+            cells,
+            scalars,
+            use_set,
+            face_neighbors,
+            boundary_faces,
+            inverted_cells,
+            nonfinite_scalars,
+            diagonal,
+            build_s: start.elapsed().as_secs_f64(),
+        })
+    }
+
+    /// Number of distinct faces, a face shared by two cells counted once (Table 1).
+    pub fn face_count(&self) -> usize {
+        (self.cells.face_slots() + self.boundary_faces.len()) / 2
+    }
+
+    /// Number of distinct triangles once every quad is split.
+    pub fn triangle_count(&self) -> usize {
+        let slots: usize = (0..self.cells.len()).map(|c| self.cells.kind(c).triangle_count()).sum();
+        let boundary: usize = self
+            .boundary_faces
+            .iter()
+            .map(|b| self.cells.kind(b.cell as usize).faces()[b.face as usize].len() - 2)
+            .sum();
+        (slots + boundary) / 2
+    }
+
+    pub fn cells_by_type(&self) -> Vec<(CellType, usize)> {
+        let mut counts = [0usize; 4];
+        for c in 0..self.cells.len() {
+            let k = self.cells.kind(c);
+            counts[ALL_CELL_TYPES.iter().position(|&t| t == k).unwrap_or(0)] += 1;
+        }
+        ALL_CELL_TYPES.iter().copied().zip(counts).filter(|&(_, n)| n > 0).collect()
+    }
+
+    /// Exact bytes of every structure the mesh keeps, with the paper's names.
+    pub fn bytes(&self) -> Vec<(&'static str, usize)> {
+        vec![
+            ("points_vec", self.points.len() * std::mem::size_of::<Vec3>()),
+            ("cells_vec", self.cells.bytes()),
+            ("scalars", self.scalars.bytes()),
+            ("use_set", self.use_set.bytes()),
+            ("face_neighbors", self.face_neighbors.bytes()),
+            ("boundary_faces", self.boundary_faces.len() * std::mem::size_of::<BoundaryFace>()),
+        ]
+    }
+
+    /// The field at a point of cell `c` given by barycentric weights on three vertices.
+    #[inline]
+    pub fn scalar_at(&self, c: u32, verts: [u32; 3], lambda: [f64; 3]) -> f64 {
+        match &self.scalars {
+            Scalars::Constant => 0.0,
+            Scalars::Cell(v) => v[c as usize] as f64,
+            Scalars::Point(v) => {
+                lambda[0] * v[verts[0] as usize] as f64
+                    + lambda[1] * v[verts[1] as usize] as f64
+                    + lambda[2] * v[verts[2] as usize] as f64
+            }
+        }
+    }
+}
+
+fn read_points(flat: &[f64]) -> Result<Vec<Vec3>> {
+    if flat.len() % 3 != 0 {
+        return Err(InputError::new("points must have shape (N, 3)"));
+    }
+    let n = flat.len() / 3;
+    if n < 4 {
+        return Err(InputError::new(format!("points: a volume needs at least 4 points, got {n}")));
+    }
+    if n > u32::MAX as usize - 1 {
+        return Err(InputError::new(format!("points: {n} points is more than the core indexes (2^32 - 1)")));
+    }
+    let mut points = Vec::with_capacity(n);
+    for (i, p) in flat.chunks_exact(3).enumerate() {
+        if !p.iter().all(|x| x.is_finite()) {
+            return Err(InputError::new(format!("points[{i}] is not finite: ({}, {}, {})", p[0], p[1], p[2])));
+        }
+        points.push([p[0], p[1], p[2]]);
+    }
+    Ok(points)
+}
+
+fn vertex_index(value: i64, cell: usize, n_points: usize) -> Result<u32> {
+    if value < 0 || value as u64 >= n_points as u64 {
+        return Err(InputError::new(format!(
+            "cell {cell} refers to vertex {value}, but vertex indices run from 0 to {}",
+            n_points - 1
+        )));
+    }
+    Ok(value as u32)
+}
+
+fn check_distinct(verts: &[u32], cell: usize) -> Result<()> {
+    for (i, v) in verts.iter().enumerate() {
+        if verts[..i].contains(v) {
+            return Err(InputError::new(format!("cell {cell} uses vertex {v} twice (a collapsed cell has no volume)")));
+        }
+    }
+    Ok(())
+}
+
+fn read_cells(input: CellInput<'_>, n_points: usize) -> Result<Cells> {
+    match input {
+        CellInput::Uniform { kind, conn } => {
+            let n = kind.vertex_count();
+            if conn.len() % n != 0 {
+                return Err(InputError::new(format!("cells of type {} need {n} vertices each", kind.name())));
+            }
+            if conn.is_empty() {
+                return Err(InputError::new("cells: the mesh has no cells"));
+            }
+            let mut out = Vec::with_capacity(conn.len());
+            for (c, cell) in conn.chunks_exact(n).enumerate() {
+                let start = out.len();
+                for &v in cell {
+                    out.push(vertex_index(v, c, n_points)?);
+                }
+                check_distinct(&out[start..], c)?;
+            }
+            Ok(Cells::uniform(kind, out))
+        }
+        CellInput::Mixed { conn, types, offsets } => {
+            let m = types.len();
+            if m == 0 {
+                return Err(InputError::new("cells: the mesh has no cells"));
+            }
+            if offsets.len() != m + 1 {
+                return Err(InputError::new(format!(
+                    "offsets must have one entry more than cell_types ({}), got {}",
+                    m + 1,
+                    offsets.len()
+                )));
+            }
+            if offsets[0] != 0 || offsets[m] != conn.len() as i64 {
+                return Err(InputError::new(format!(
+                    "offsets must start at 0 and end at the connectivity length {}, got {} and {}",
+                    conn.len(),
+                    offsets[0],
+                    offsets[m]
+                )));
+            }
+            let mut kinds = Vec::with_capacity(m);
+            let mut out = Vec::with_capacity(conn.len());
+            for c in 0..m {
+                let kind = CellType::from_vtk(types[c]).ok_or_else(|| {
+                    InputError::new(format!(
+                        "cell {c} has unsupported VTK cell type {} (supported: 10 tetra, 12 hexahedron, 13 wedge, 14 pyramid)",
+                        types[c]
+                    ))
+                })?;
+                let (a, b) = (offsets[c], offsets[c + 1]);
+                if b < a || b - a != kind.vertex_count() as i64 {
+                    return Err(InputError::new(format!(
+                        "cell {c} is a {} with {} vertices in offsets (expected {})",
+                        kind.name(),
+                        b - a,
+                        kind.vertex_count()
+                    )));
+                }
+                let start = out.len();
+                for &v in &conn[a as usize..b as usize] {
+                    out.push(vertex_index(v, c, n_points)?);
+                }
+                check_distinct(&out[start..], c)?;
+                kinds.push(kind);
+            }
+            Ok(Cells::mixed(kinds, out))
+        }
+    }
+}
+
+/// Signed volume of a cell (times six), from its outward faces fanned around the centroid.
+fn signed_volume(points: &[Vec3], kind: CellType, verts: &[u32]) -> f64 {
+    let n = verts.len() as f64;
+    let mut centroid = [0.0; 3];
+    for &v in verts {
+        for k in 0..3 {
+            centroid[k] += points[v as usize][k] / n;
+        }
+    }
+    let mut vol = 0.0;
+    for face in kind.faces() {
+        let p = |i: usize| points[verts[face[i]] as usize];
+        for i in 1..face.len() - 1 {
+            vol += orient3d(centroid, p(0), p(i), p(i + 1));
+        }
+    }
+    vol
+}
+
+/// Rejects cells without volume; mirrors inverted ones so every cell's faces point out.
+fn orient_cells(points: &[Vec3], cells: &mut Cells) -> Result<usize> {
+    let mut inverted = 0;
+    for c in 0..cells.len() {
+        let kind = cells.kind(c);
+        let verts = cells.vertices(c);
+        let vol = signed_volume(points, kind, verts);
+        let extent = cell_extent(points, verts);
+        // Relative to the cell's own size, so the test means the same at any scale.
+        if !(vol.abs() > 1e-12 * extent * extent * extent) {
+            return Err(InputError::new(format!(
+                "cell {c} ({}, vertices {:?}) has zero volume",
+                kind.name(),
+                verts
+            )));
+        }
+        if vol < 0.0 {
+            let mirrored: Vec<u32> = kind.mirror().iter().map(|&i| verts[i]).collect();
+            cells.vertices_mut(c).copy_from_slice(&mirrored);
+            inverted += 1;
+        }
+    }
+    Ok(inverted)
+}
+
+fn cell_extent(points: &[Vec3], verts: &[u32]) -> f64 {
+    let mut extent: f64 = 0.0;
+    for &a in verts {
+        for &b in verts {
+            let d = sub(points[a as usize], points[b as usize]);
+            extent = extent.max(d[0].abs()).max(d[1].abs()).max(d[2].abs());
+        }
+    }
+    extent
+}
+
+fn read_scalars(input: ScalarInput<'_>, n_points: usize, n_cells: usize) -> Result<(Scalars, usize)> {
+    let (values, expected, name) = match input {
+        ScalarInput::None => return Ok((Scalars::Constant, 0)),
+        ScalarInput::Point(v) => (v, n_points, "point_scalars"),
+        ScalarInput::Cell(v) => (v, n_cells, "cell_scalars"),
+    };
+    if values.len() != expected {
+        let what = if name == "point_scalars" { "points" } else { "cells" };
+        return Err(InputError::new(format!(
+            "{name} has {} values but the mesh has {expected} {what}",
+            values.len()
+        )));
+    }
+    let nonfinite = values.iter().filter(|v| !v.is_finite()).count();
+    let stored: Vec<f32> = values.iter().map(|&v| v as f32).collect();
+    let scalars = if name == "point_scalars" { Scalars::Point(stored) } else { Scalars::Cell(stored) };
+    Ok((scalars, nonfinite))
+}
+
+fn bounding_diagonal(points: &[Vec3]) -> f64 {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for p in points {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    crate::geometry::norm(sub(hi, lo))
+}

@@ -1,0 +1,356 @@
+//! The Python module `cellcast_core`: the only bridge between the core and its callers
+//! (the Blender add-on, the benchmarks, users' scripts). Input arrays are checked here
+//! for shape and kind; everything else is checked by the core, and every error reaches
+//! Python as a `ValueError` naming the problem. Rendering releases the GIL.
+
+use crate::camera::{Camera, Projection};
+use crate::cell_types::CellType;
+use crate::error::InputError;
+use crate::mesh::{CellInput, Mesh, ScalarInput};
+use crate::render::{render as render_core, Image, MeState, Method, Progress, RenderOptions, RenderStats};
+use crate::transfer::TransferFunction;
+use numpy::prelude::*;
+use numpy::{PyArray1, PyReadonlyArrayDyn};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::sync::atomic::Ordering;
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+fn value_error(e: InputError) -> PyErr {
+    PyValueError::new_err(e.0)
+}
+
+/// A contiguous copy of `obj` as `dtype` ("float64" or "int64"), refusing arrays whose
+/// kind is not one of `kinds` (numpy dtype kinds) instead of silently casting them.
+fn numeric<'py>(obj: &Bound<'py, PyAny>, name: &str, dtype: &str, kinds: &str, what: &str) -> PyResult<Bound<'py, PyAny>> {
+    let np = obj.py().import("numpy")?;
+    let arr = np
+        .call_method1("asarray", (obj,))
+        .map_err(|e| PyValueError::new_err(format!("{name} must be {what}: {e}")))?;
+    let kind: String = arr.getattr("dtype")?.getattr("kind")?.extract()?;
+    if !kinds.contains(kind.as_str()) {
+        let dt = arr.getattr("dtype")?.str()?.to_string();
+        return Err(PyValueError::new_err(format!("{name} must be {what}, got dtype {dt}")));
+    }
+    np.call_method1("ascontiguousarray", (arr, dtype))
+}
+
+fn floats<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<PyReadonlyArrayDyn<'py, f64>> {
+    Ok(numeric(obj, name, "float64", "fiub", "an array of numbers")?.extract()?)
+}
+
+fn ints<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<PyReadonlyArrayDyn<'py, i64>> {
+    Ok(numeric(obj, name, "int64", "iub", "an array of integers")?.extract()?)
+}
+
+fn slice<'a, T: numpy::Element>(a: &'a PyReadonlyArrayDyn<'_, T>) -> PyResult<&'a [T]> {
+    a.as_slice().map_err(|e| PyRuntimeError::new_err(e.to_string()))
+}
+
+/// An unstructured volume grid ready to render: `Points_VEC`, `Cells_VEC`, `Use_Set`,
+/// face neighbours and external faces, plus ME's `Faces_VEC` once an ME render needs it.
+#[pyclass(name = "Mesh", module = "cellcast_core", frozen)]
+struct PyMesh {
+    mesh: Mesh,
+    me: MeState,
+}
+
+#[pymethods]
+impl PyMesh {
+    #[new]
+    #[pyo3(signature = (points, cells, cell_types=None, offsets=None, point_scalars=None, cell_scalars=None))]
+    fn new(
+        py: Python<'_>,
+        points: &Bound<'_, PyAny>,
+        cells: &Bound<'_, PyAny>,
+        cell_types: Option<&Bound<'_, PyAny>>,
+        offsets: Option<&Bound<'_, PyAny>>,
+        point_scalars: Option<&Bound<'_, PyAny>>,
+        cell_scalars: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<PyMesh> {
+        let pts = floats(points, "points")?;
+        if pts.ndim() != 2 || pts.shape()[1] != 3 {
+            return Err(PyValueError::new_err(format!("points must have shape (N, 3), got {:?}", pts.shape())));
+        }
+        let conn = ints(cells, "cells")?;
+        let types = cell_types.map(|t| ints(t, "cell_types")).transpose()?;
+        let offs = offsets.map(|o| ints(o, "offsets")).transpose()?;
+        let derived_offsets: Vec<i64>;
+        let cell_input = match &types {
+            None => {
+                let kind = match conn.shape() {
+                    [_, 4] => CellType::Tetra,
+                    [_, 8] => CellType::Hexahedron,
+                    shape => {
+                        return Err(PyValueError::new_err(format!(
+                            "cells must have shape (M, 4) for tetrahedra or (M, 8) for hexahedra, or come with cell_types and offsets; got {shape:?}"
+                        )))
+                    }
+                };
+                CellInput::Uniform { kind, conn: slice(&conn)? }
+            }
+            Some(types) => {
+                if types.ndim() != 1 {
+                    return Err(PyValueError::new_err("cell_types must be one-dimensional"));
+                }
+                let offsets = match (&offs, conn.shape()) {
+                    (Some(o), _) => slice(o)?,
+                    (None, [m, k]) if *m == types.len() => {
+                        derived_offsets = (0..=*m as i64).map(|i| i * *k as i64).collect();
+                        &derived_offsets
+                    }
+                    _ => return Err(PyValueError::new_err("cells given as a flat list need offsets (M + 1 entries)")),
+                };
+                CellInput::Mixed { conn: slice(&conn)?, types: slice(types)?, offsets }
+            }
+        };
+        let ps = point_scalars.map(|s| floats(s, "point_scalars")).transpose()?;
+        let cs = cell_scalars.map(|s| floats(s, "cell_scalars")).transpose()?;
+        let scalars = match (&ps, &cs) {
+            (Some(_), Some(_)) => return Err(PyValueError::new_err("give point_scalars or cell_scalars, not both")),
+            (Some(p), None) => ScalarInput::Point(slice(p)?),
+            (None, Some(c)) => ScalarInput::Cell(slice(c)?),
+            (None, None) => ScalarInput::None,
+        };
+        let points = slice(&pts)?;
+        let mesh = py.detach(|| Mesh::new(points, cell_input, scalars)).map_err(value_error)?;
+        Ok(PyMesh { mesh, me: MeState::default() })
+    }
+
+    /// Counts and the exact bytes of every structure built so far.
+    fn info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let m = &self.mesh;
+        let d = PyDict::new(py);
+        d.set_item("vertices", m.points.len())?;
+        d.set_item("cells", m.cells.len())?;
+        d.set_item("faces", m.face_count())?;
+        d.set_item("triangles", m.triangle_count())?;
+        d.set_item("boundary_faces", m.boundary_faces.len())?;
+        let by_type = PyDict::new(py);
+        for (kind, n) in m.cells_by_type() {
+            by_type.set_item(kind.name(), n)?;
+        }
+        d.set_item("cells_by_type", by_type)?;
+        d.set_item("inverted_cells", m.inverted_cells)?;
+        d.set_item("nonfinite_scalars", m.nonfinite_scalars)?;
+        d.set_item("non_manifold_faces", m.face_neighbors.non_manifold)?;
+        d.set_item("build_s", m.build_s)?;
+        let bytes = PyDict::new(py);
+        for (name, n) in m.bytes().into_iter().chain(self.me.bytes()) {
+            bytes.set_item(name, n)?;
+        }
+        d.set_item("bytes", bytes)?;
+        Ok(d)
+    }
+
+    fn __repr__(&self) -> String {
+        format!("<cellcast_core.Mesh: {} vertices, {} cells>", self.mesh.points.len(), self.mesh.cells.len())
+    }
+}
+
+/// A perspective or orthographic camera in Blender's convention (looking down local -Z).
+#[pyclass(name = "Camera", module = "cellcast_core", frozen)]
+struct PyCamera {
+    camera: Camera,
+}
+
+#[pymethods]
+impl PyCamera {
+    #[new]
+    #[pyo3(signature = (cam_to_world, projection, width, height, frame, region=None))]
+    fn new(
+        cam_to_world: &Bound<'_, PyAny>,
+        projection: &str,
+        width: i64,
+        height: i64,
+        frame: (f64, f64, f64, f64),
+        region: Option<(i64, i64, i64, i64)>,
+    ) -> PyResult<PyCamera> {
+        let m = floats(cam_to_world, "cam_to_world")?;
+        if m.shape() != [4, 4] {
+            return Err(PyValueError::new_err(format!("cam_to_world must be a 4x4 matrix, got shape {:?}", m.shape())));
+        }
+        let v = slice(&m)?;
+        let matrix = [0, 1, 2, 3].map(|r| [0, 1, 2, 3].map(|c| v[4 * r + c]));
+        let projection = match projection {
+            "perspective" => Projection::Perspective,
+            "orthographic" => Projection::Orthographic,
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "projection must be \"perspective\" or \"orthographic\", got {other:?}"
+                )))
+            }
+        };
+        let dim = |x: i64, name: &str| -> PyResult<u32> {
+            u32::try_from(x).map_err(|_| PyValueError::new_err(format!("{name} must be a pixel count from 0 to 2^32, got {x}")))
+        };
+        let region = match region {
+            Some((x0, y0, x1, y1)) => Some([dim(x0, "region")?, dim(y0, "region")?, dim(x1, "region")?, dim(y1, "region")?]),
+            None => None,
+        };
+        let camera = Camera::new(matrix, projection, dim(width, "width")?, dim(height, "height")?, [frame.0, frame.1, frame.2, frame.3], region)
+            .map_err(value_error)?;
+        Ok(PyCamera { camera })
+    }
+
+    /// (width, height) of the rendered region.
+    #[getter]
+    fn size(&self) -> (usize, usize) {
+        self.camera.region_size()
+    }
+}
+
+/// An RGBA table over a scalar range; alpha times density is extinction per unit length.
+#[pyclass(name = "TransferFunction", module = "cellcast_core", frozen)]
+struct PyTransferFunction {
+    tf: TransferFunction,
+}
+
+#[pymethods]
+impl PyTransferFunction {
+    #[new]
+    #[pyo3(signature = (table, scalar_range, density=1.0))]
+    fn new(table: &Bound<'_, PyAny>, scalar_range: (f64, f64), density: f64) -> PyResult<PyTransferFunction> {
+        let t = floats(table, "table")?;
+        if t.ndim() != 2 || t.shape()[1] != 4 {
+            return Err(PyValueError::new_err(format!("table must have shape (K, 4) of RGBA rows, got {:?}", t.shape())));
+        }
+        let rows: Vec<[f64; 4]> = slice(&t)?.chunks_exact(4).map(|r| [r[0], r[1], r[2], r[3]]).collect();
+        let tf = TransferFunction::new(&rows, scalar_range, density).map_err(value_error)?;
+        Ok(PyTransferFunction { tf })
+    }
+}
+
+/// The image of a render (rows top to bottom) and its statistics.
+#[pyclass(name = "RenderResult", module = "cellcast_core", frozen)]
+struct RenderResult {
+    #[pyo3(get)]
+    rgba: Py<PyAny>,
+    #[pyo3(get)]
+    depth: Py<PyAny>,
+    #[pyo3(get)]
+    cells: Py<PyAny>,
+    #[pyo3(get)]
+    failed: Py<PyAny>,
+    #[pyo3(get)]
+    stats: Py<PyDict>,
+}
+
+fn stats_dict<'py>(py: Python<'py>, s: &RenderStats) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("method", s.method.name())?;
+    d.set_item("threads", s.threads)?;
+    d.set_item("build_s", s.build_s)?;
+    d.set_item("render_s", s.render_s)?;
+    d.set_item("rays", s.rays)?;
+    d.set_item("cell_steps", s.cell_steps)?;
+    d.set_item("degenerate_events", s.degenerate_events)?;
+    d.set_item("failed_pixels", s.failed_pixels)?;
+    d.set_item("cancelled", s.cancelled)?;
+    if let Some(n) = s.faces_created {
+        d.set_item("faces_created", n)?;
+    }
+    let bytes = PyDict::new(py);
+    for (name, n) in &s.bytes {
+        bytes.set_item(name, n)?;
+    }
+    d.set_item("bytes", bytes)?;
+    d.set_item("bytes_total", s.bytes_total())?;
+    Ok(d)
+}
+
+fn result_object(py: Python<'_>, image: Image, stats: &RenderStats) -> PyResult<RenderResult> {
+    let (w, h) = (image.width, image.height);
+    Ok(RenderResult {
+        rgba: PyArray1::from_vec(py, image.rgba).reshape([h, w, 4])?.into_any().unbind(),
+        depth: PyArray1::from_vec(py, image.depth).reshape([h, w])?.into_any().unbind(),
+        cells: PyArray1::from_vec(py, image.cells).reshape([h, w])?.into_any().unbind(),
+        failed: PyArray1::from_vec(py, image.failed).reshape([h, w])?.into_any().unbind(),
+        stats: stats_dict(py, stats)?.unbind(),
+    })
+}
+
+/// How often a progress callable is offered the fraction done.
+const PROGRESS_INTERVAL: Duration = Duration::from_millis(50);
+
+/// Renders `mesh` seen by `camera` through `tf`.
+///
+/// `progress(fraction)` is called from this thread while the render runs on others;
+/// returning False (or raising) cancels it: the result then has `stats["cancelled"]`
+/// and transparent unfinished tiles (an exception raised by `progress` is re-raised).
+#[pyfunction]
+#[pyo3(signature = (mesh, camera, tf, method="eme", threads=0, progress=None, opacity_threshold=0.99))]
+#[allow(clippy::too_many_arguments)]
+fn render(
+    py: Python<'_>,
+    mesh: &PyMesh,
+    camera: &PyCamera,
+    tf: &PyTransferFunction,
+    method: &str,
+    threads: usize,
+    progress: Option<Py<PyAny>>,
+    opacity_threshold: f64,
+) -> PyResult<RenderResult> {
+    let opts = RenderOptions { method: Method::parse(method).map_err(value_error)?, threads, opacity_threshold };
+    let state = Progress::default();
+    let mut callback_error: Option<PyErr> = None;
+    let outcome = py.detach(|| {
+        std::thread::scope(|scope| {
+            let (tx, rx) = mpsc::channel();
+            let (opts, state) = (&opts, &state);
+            let worker = scope.spawn(move || {
+                let out = render_core(&mesh.mesh, &mesh.me, &camera.camera, &tf.tf, opts, state);
+                let _ = tx.send(());
+                out
+            });
+            let mut last_report = Instant::now();
+            loop {
+                match rx.recv_timeout(PROGRESS_INTERVAL) {
+                    Ok(()) | Err(mpsc::RecvTimeoutError::Disconnected) => break,
+                    Err(mpsc::RecvTimeoutError::Timeout) => {}
+                }
+                if let Some(cb) = &progress {
+                    if last_report.elapsed() >= PROGRESS_INTERVAL && callback_error.is_none() {
+                        last_report = Instant::now();
+                        let keep_going = Python::attach(|py| cb.call1(py, (state.fraction(),)).map(|r| !r.bind(py).is(&*pyo3::types::PyBool::new(py, false))));
+                        match keep_going {
+                            Ok(true) => {}
+                            Ok(false) => state.cancel.store(true, Ordering::Relaxed),
+                            Err(e) => {
+                                state.cancel.store(true, Ordering::Relaxed);
+                                callback_error = Some(e);
+                            }
+                        }
+                    }
+                }
+            }
+            worker.join()
+        })
+    });
+    if let Some(e) = callback_error {
+        return Err(e);
+    }
+    let (image, stats) = outcome
+        .map_err(|_| PyRuntimeError::new_err("cellcast_core: the render stopped on an internal error (please report it)"))?
+        .map_err(value_error)?;
+    if let Some(cb) = &progress {
+        if !stats.cancelled {
+            cb.call1(py, (1.0,))?;
+        }
+    }
+    result_object(py, image, &stats)
+}
+
+#[pymodule]
+fn cellcast_core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("METHODS", ["eme", "me"])?;
+    m.add_class::<PyMesh>()?;
+    m.add_class::<PyCamera>()?;
+    m.add_class::<PyTransferFunction>()?;
+    m.add_class::<RenderResult>()?;
+    m.add_function(wrap_pyfunction!(render, m)?)?;
+    Ok(())
+}

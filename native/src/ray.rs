@@ -1,0 +1,102 @@
+//! The ray/triangle test shared by every method, built so that a ray can never slip
+//! between two cells (section 3.3).
+//!
+//! Each triangle is tested through the signed "edge values" of its three edges
+//! (Plücker-style: the ray passes on one side of an edge or the other). An edge's value
+//! is computed from its two end points in increasing index order, whichever triangle asks,
+//! and a value computed the other way round is its exact negation. Two triangles sharing
+//! an edge therefore agree bit for bit on which side of it a ray passes, and a ray through
+//! the edge itself gives exactly zero in both: the mesh is watertight for every ray.
+//!
+//! ME keeps the per-edge parameters of a triangle in `Faces_VEC`; EME recomputes them each
+//! time with the same function, so both methods make the same decisions and give the same
+//! image.
+
+use crate::camera::{Projection, Ray, ViewFrame};
+use crate::geometry::{cross, dot, sub, Vec3};
+
+/// Per-edge parameters: the edge value for a ray is `alpha + gamma . ray.param`.
+///
+/// Perspective (all rays start at the eye `e`): the value `dir . ((p-e) x (q-e))` is
+/// linear in the direction, so `alpha = 0`, `gamma = (p-e) x (q-e)`.
+/// Orthographic (all rays share the axis `d`, origins `e + o`): the value
+/// `d . ((p-e-o) x (q-e-o))` expands to `d . ((p-e) x (q-e)) + o . (d x (q-p))`.
+/// Coordinates are taken relative to the eye before any product, which keeps the
+/// precision of meshes far from the origin.
+pub type EdgeParams = [f64; 4];
+
+/// The parameters of a triangle with vertices `a < b < c` (global indices): its edges
+/// `bc`, `ac` and `ab`, each oriented from the smaller index.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TriangleParams {
+    pub edges: [EdgeParams; 3],
+}
+
+#[inline]
+fn edge_params(view: &ViewFrame, p: Vec3, q: Vec3) -> EdgeParams {
+    let pe = sub(p, view.eye);
+    let qe = sub(q, view.eye);
+    match view.projection {
+        Projection::Perspective => {
+            let g = cross(pe, qe);
+            [0.0, g[0], g[1], g[2]]
+        }
+        Projection::Orthographic => {
+            let g = cross(view.axis, sub(qe, pe));
+            [dot(view.axis, cross(pe, qe)), g[0], g[1], g[2]]
+        }
+    }
+}
+
+/// Face parameters of the triangle with sorted vertices `tri`.
+#[inline]
+pub fn triangle_params(view: &ViewFrame, points: &[Vec3], tri: [u32; 3]) -> TriangleParams {
+    let [a, b, c] = tri.map(|v| points[v as usize]);
+    TriangleParams { edges: [edge_params(view, b, c), edge_params(view, a, c), edge_params(view, a, b)] }
+}
+
+/// Where a ray meets a triangle.
+#[derive(Clone, Copy, Debug)]
+pub struct Hit {
+    /// Ray parameter of the hit.
+    pub t: f64,
+    /// Barycentric weights of the sorted vertices.
+    pub lambda: [f64; 3],
+    /// The ray passes exactly through an edge or a vertex of the triangle.
+    pub on_edge: bool,
+    /// The ray crosses along the sorted triangle's right-hand normal.
+    pub positive: bool,
+}
+
+#[inline]
+fn edge_value(e: &EdgeParams, ray: &Ray) -> f64 {
+    e[0] + e[1] * ray.param[0] + e[2] * ray.param[1] + e[3] * ray.param[2]
+}
+
+/// The ray against the triangle with sorted vertices `tri`: a hit when all three edge
+/// values have one sign (zeros count as inside, so edges and vertices belong to every
+/// triangle that has them), none when the ray misses or lies in the triangle's plane.
+#[inline]
+pub fn intersect(ray: &Ray, params: &TriangleParams, points: &[Vec3], tri: [u32; 3]) -> Option<Hit> {
+    // Weight of a vertex = value of the opposite edge, oriented a -> b -> c.
+    let wa = edge_value(&params.edges[0], ray);
+    let wb = -edge_value(&params.edges[1], ray);
+    let wc = edge_value(&params.edges[2], ray);
+    let nonneg = wa >= 0.0 && wb >= 0.0 && wc >= 0.0;
+    let nonpos = wa <= 0.0 && wb <= 0.0 && wc <= 0.0;
+    if !(nonneg || nonpos) {
+        return None;
+    }
+    let sum = wa + wb + wc;
+    if sum == 0.0 || !sum.is_finite() {
+        return None;
+    }
+    let ts = tri.map(|v| dot(sub(points[v as usize], ray.origin), ray.dir));
+    let t = (wa * ts[0] + wb * ts[1] + wc * ts[2]) / (sum * ray.dir_len2);
+    Some(Hit {
+        t,
+        lambda: [wa / sum, wb / sum, wc / sum],
+        on_edge: wa == 0.0 || wb == 0.0 || wc == 0.0,
+        positive: sum > 0.0,
+    })
+}

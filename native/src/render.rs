@@ -1,0 +1,258 @@
+//! A render: tiles marched in parallel with rayon, progress and cancel, the output
+//! image and the statistics, including the exact bytes of every structure.
+
+use crate::camera::Camera;
+use crate::entry_lists::{BoundaryProjection, Tile, TileEntries};
+use crate::error::{InputError, Result};
+use crate::faces::{FaceSource, RecomputedFaces};
+use crate::faces_vec::{FacesVec, StoredFaces};
+use crate::mesh::Mesh;
+use crate::traversal::Tracer;
+use crate::transfer::TransferFunction;
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// ME-Raycast: faces created on demand in `Faces_VEC` (section 3.1).
+    Me,
+    /// EME-Raycast: no face array, parameters recomputed (section 3.2).
+    Eme,
+}
+
+impl Method {
+    pub const NAMES: &'static str = "\"eme\", \"me\"";
+
+    pub fn parse(name: &str) -> Result<Method> {
+        match name {
+            "me" => Ok(Method::Me),
+            "eme" => Ok(Method::Eme),
+            _ => Err(InputError::new(format!("unknown method {name:?}: choose one of {}", Method::NAMES))),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Me => "me",
+            Method::Eme => "eme",
+        }
+    }
+}
+
+pub struct RenderOptions {
+    pub method: Method,
+    /// Worker threads; 0 uses every core.
+    pub threads: usize,
+    pub opacity_threshold: f64,
+}
+
+/// Shared between the render and whoever watches it.
+#[derive(Default)]
+pub struct Progress {
+    pub tiles_done: AtomicUsize,
+    pub tiles_total: AtomicUsize,
+    pub cancel: AtomicBool,
+}
+
+impl Progress {
+    pub fn fraction(&self) -> f64 {
+        let total = self.tiles_total.load(Ordering::Relaxed);
+        if total == 0 {
+            0.0
+        } else {
+            self.tiles_done.load(Ordering::Relaxed) as f64 / total as f64
+        }
+    }
+}
+
+/// The output of a render over the camera's region, rows top to bottom.
+pub struct Image {
+    pub width: usize,
+    pub height: usize,
+    pub rgba: Vec<f32>,
+    pub depth: Vec<f32>,
+    pub cells: Vec<u32>,
+    pub failed: Vec<bool>,
+}
+
+impl Image {
+    fn new(width: usize, height: usize) -> Image {
+        let n = width * height;
+        Image { width, height, rgba: vec![0.0; 4 * n], depth: vec![f32::INFINITY; n], cells: vec![0; n], failed: vec![false; n] }
+    }
+
+    fn bytes(&self) -> usize {
+        self.rgba.len() * 4 + self.depth.len() * 4 + self.cells.len() * 4 + self.failed.len()
+    }
+}
+
+pub struct RenderStats {
+    pub method: Method,
+    pub threads: usize,
+    pub build_s: f64,
+    pub render_s: f64,
+    pub rays: u64,
+    pub cell_steps: u64,
+    pub degenerate_events: u64,
+    pub failed_pixels: u64,
+    pub cancelled: bool,
+    /// ME only: faces in `Faces_VEC` after the render.
+    pub faces_created: Option<usize>,
+    /// Exact bytes per structure; `image` is the output, kept apart from the total.
+    pub bytes: Vec<(&'static str, usize)>,
+}
+
+impl RenderStats {
+    pub fn bytes_total(&self) -> usize {
+        self.bytes.iter().filter(|(name, _)| *name != "image").map(|(_, n)| n).sum()
+    }
+}
+
+/// ME's `Faces_VEC` lives with the mesh, so it is reused when the view changes.
+#[derive(Default)]
+pub struct MeState {
+    faces: Mutex<Option<FacesVec>>,
+}
+
+impl MeState {
+    /// Bytes of the ME structures built so far (none before the first ME render).
+    pub fn bytes(&self) -> Vec<(&'static str, usize)> {
+        match self.faces.lock() {
+            Ok(guard) => guard
+                .as_ref()
+                .map(|f| vec![("triangular_faces", f.triangular_faces_bytes()), ("faces_vec", f.faces_vec_bytes())])
+                .unwrap_or_default(),
+            Err(_) => Vec::new(),
+        }
+    }
+}
+
+struct TileOutput {
+    tile: Tile,
+    rgba: Vec<[f32; 4]>,
+    depth: Vec<f32>,
+    cells: Vec<u32>,
+    failed: Vec<bool>,
+    degenerate_events: u64,
+    entry_bytes: usize,
+}
+
+struct Marched {
+    tiles: Vec<TileOutput>,
+    projection_bytes: usize,
+}
+
+fn march<S: FaceSource>(mesh: &Mesh, camera: &Camera, tf: &TransferFunction, faces: &S, opts: &RenderOptions, progress: &Progress) -> Marched {
+    let projection = BoundaryProjection::build(mesh, camera);
+    let tiles = projection.tiles(camera);
+    progress.tiles_total.store(tiles.len(), Ordering::Relaxed);
+    let tracer = Tracer { mesh, tf, faces, opacity_threshold: opts.opacity_threshold };
+    let [x0, y0, _, _] = camera.region;
+    let outputs = tiles
+        .par_iter()
+        .map_init(TileEntries::default, |lists, tile| {
+            let n = (tile.cols.1 - tile.cols.0) * (tile.rows.1 - tile.rows.0);
+            let mut out = TileOutput {
+                tile: *tile,
+                rgba: vec![[0.0; 4]; n],
+                depth: vec![f32::INFINITY; n],
+                cells: vec![0; n],
+                failed: vec![false; n],
+                degenerate_events: 0,
+                entry_bytes: 0,
+            };
+            if progress.cancel.load(Ordering::Relaxed) {
+                return out;
+            }
+            projection.tile_entries(mesh, camera, faces, tile, lists);
+            out.entry_bytes = lists.bytes();
+            let mut i = 0;
+            for row in tile.rows.0..tile.rows.1 {
+                for col in tile.cols.0..tile.cols.1 {
+                    let ray = camera.ray(y0 + row as u32, x0 + col as u32);
+                    let trace = tracer.trace(&ray, lists.pixel(i));
+                    out.rgba[i] = trace.color.rgba();
+                    out.depth[i] = trace.first_t.map_or(f32::INFINITY, |t| (t * ray.depth_per_t) as f32);
+                    out.cells[i] = trace.cell_steps;
+                    out.failed[i] = trace.failed;
+                    out.degenerate_events += trace.degenerate_events as u64;
+                    i += 1;
+                }
+            }
+            progress.tiles_done.fetch_add(1, Ordering::Relaxed);
+            out
+        })
+        .collect();
+    Marched { tiles: outputs, projection_bytes: projection.bytes() }
+}
+
+/// Renders `mesh` seen by `camera` with the chosen method.
+pub fn render(mesh: &Mesh, me: &MeState, camera: &Camera, tf: &TransferFunction, opts: &RenderOptions, progress: &Progress) -> Result<(Image, RenderStats)> {
+    if !(opts.opacity_threshold > 0.0 && opts.opacity_threshold <= 1.0) {
+        return Err(InputError::new(format!("opacity_threshold must be in (0, 1], got {}", opts.opacity_threshold)));
+    }
+    let threads = if opts.threads == 0 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { opts.threads };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| InputError::new(format!("could not start {threads} render threads: {e}")))?;
+    let start = Instant::now();
+    let view = camera.view_frame();
+    let (marched, faces_created) = match opts.method {
+        Method::Eme => {
+            let faces = RecomputedFaces { points: &mesh.points, view };
+            (pool.install(|| march(mesh, camera, tf, &faces, opts, progress)), None)
+        }
+        Method::Me => {
+            let mut guard = me.faces.lock().map_err(|_| InputError::new("a previous ME render of this mesh failed"))?;
+            let stored = guard.get_or_insert_with(|| FacesVec::new(&mesh.cells));
+            pool.install(|| stored.prepare(view, mesh));
+            let faces = StoredFaces { faces: stored, mesh, view };
+            let marched = pool.install(|| march(mesh, camera, tf, &faces, opts, progress));
+            (marched, Some(stored.created()))
+        }
+    };
+    let render_s = start.elapsed().as_secs_f64();
+
+    let (w, h) = camera.region_size();
+    let mut image = Image::new(w, h);
+    let (mut degenerate_events, mut max_entry_bytes) = (0, 0);
+    for t in &marched.tiles {
+        let mut i = 0;
+        for row in t.tile.rows.0..t.tile.rows.1 {
+            for col in t.tile.cols.0..t.tile.cols.1 {
+                let p = row * w + col;
+                image.rgba[4 * p..4 * p + 4].copy_from_slice(&t.rgba[i]);
+                image.depth[p] = t.depth[i];
+                image.cells[p] = t.cells[i];
+                image.failed[p] = t.failed[i];
+                i += 1;
+            }
+        }
+        degenerate_events += t.degenerate_events;
+        max_entry_bytes = max_entry_bytes.max(t.entry_bytes);
+    }
+    let mut bytes = mesh.bytes();
+    bytes.extend(me.bytes().into_iter().filter(|_| opts.method == Method::Me));
+    // One tile's lists are alive per worker at a time.
+    let concurrent = threads.min(marched.tiles.len()).max(1);
+    bytes.push(("entry_lists", marched.projection_bytes + concurrent * max_entry_bytes));
+    bytes.push(("transfer_function", tf.bytes()));
+    bytes.push(("image", image.bytes()));
+    let stats = RenderStats {
+        method: opts.method,
+        threads,
+        build_s: mesh.build_s,
+        render_s,
+        rays: (w * h) as u64,
+        cell_steps: image.cells.iter().map(|&c| c as u64).sum(),
+        degenerate_events,
+        failed_pixels: image.failed.iter().filter(|&&f| f).count() as u64,
+        cancelled: progress.cancel.load(Ordering::Relaxed),
+        faces_created,
+        bytes,
+    };
+    Ok((image, stats))
+}

@@ -1,0 +1,125 @@
+//! Transfer function and front-to-back compositing: the emission–absorption model.
+//!
+//! A transfer function is an RGBA table over a scalar range. RGB is the emitted colour;
+//! alpha times density is the extinction coefficient per unit length of the ray parameter
+//! (what Blender's Principled Volume calls density). Each segment between two face
+//! intersections takes the average colour and extinction of its end points (the paper's
+//! per-pair rule), has opacity `1 - exp(-tau * length)`, and is composited front to back
+//! with premultiplied colour.
+
+use crate::error::{InputError, Result};
+
+pub struct TransferFunction {
+    /// RGBA entries, evenly spaced over `range`.
+    table: Vec<[f64; 4]>,
+    range: (f64, f64),
+    density: f64,
+}
+
+impl TransferFunction {
+    pub fn new(table: &[[f64; 4]], range: (f64, f64), density: f64) -> Result<TransferFunction> {
+        if table.is_empty() {
+            return Err(InputError::new("table must have at least one RGBA entry"));
+        }
+        if let Some(i) = table.iter().position(|e| e.iter().any(|x| !x.is_finite())) {
+            return Err(InputError::new(format!("table entry {i} is not finite")));
+        }
+        if let Some(i) = table.iter().position(|e| e[3] < 0.0) {
+            return Err(InputError::new(format!("table entry {i} has negative alpha {}", table[i][3])));
+        }
+        if !(range.0.is_finite() && range.1.is_finite() && range.1 > range.0) {
+            return Err(InputError::new(format!(
+                "scalar_range must be finite with low < high, got ({}, {})",
+                range.0, range.1
+            )));
+        }
+        if !(density.is_finite() && density >= 0.0) {
+            return Err(InputError::new(format!("density must be finite and not negative, got {density}")));
+        }
+        Ok(TransferFunction { table: table.to_vec(), range, density })
+    }
+
+    /// Emitted colour and extinction at scalar `s`, linear between table entries and
+    /// clamped at the ends. A non-finite scalar is transparent.
+    #[inline]
+    pub fn sample(&self, s: f64) -> [f64; 4] {
+        if !s.is_finite() {
+            return [0.0; 4];
+        }
+        let n = self.table.len();
+        let u = ((s - self.range.0) / (self.range.1 - self.range.0)).clamp(0.0, 1.0) * (n - 1) as f64;
+        let i = (u.floor() as usize).min(n.saturating_sub(2));
+        let f = if n == 1 { 0.0 } else { u - i as f64 };
+        let a = self.table[i];
+        let b = self.table[(i + 1).min(n - 1)];
+        let mix = |k: usize| a[k] + (b[k] - a[k]) * f;
+        [mix(0), mix(1), mix(2), mix(3) * self.density]
+    }
+
+    pub fn bytes(&self) -> usize {
+        self.table.len() * std::mem::size_of::<[f64; 4]>()
+    }
+}
+
+/// Front-to-back accumulation of premultiplied colour along one ray, in double precision.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Accumulator {
+    pub rgb: [f64; 3],
+    pub alpha: f64,
+}
+
+impl Accumulator {
+    /// Adds the segment between scalars `s0` and `s1`, `length` long.
+    #[inline]
+    pub fn segment(&mut self, tf: &TransferFunction, s0: f64, s1: f64, length: f64) {
+        if !(length > 0.0) {
+            return;
+        }
+        let a = tf.sample(s0);
+        let b = tf.sample(s1);
+        let tau = 0.5 * (a[3] + b[3]);
+        let opacity = -(-tau * length).exp_m1();
+        let weight = (1.0 - self.alpha) * opacity;
+        for k in 0..3 {
+            self.rgb[k] += weight * 0.5 * (a[k] + b[k]);
+        }
+        self.alpha += weight;
+    }
+
+    pub fn rgba(&self) -> [f32; 4] {
+        [self.rgb[0] as f32, self.rgb[1] as f32, self.rgb[2] as f32, self.alpha as f32]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn constant_medium_composites_to_beer_lambert() {
+        let tf = TransferFunction::new(&[[1.0, 0.5, 0.25, 2.0]], (0.0, 1.0), 0.5).unwrap();
+        let mut acc = Accumulator::default();
+        for _ in 0..10 {
+            acc.segment(&tf, 0.3, 0.7, 0.1);
+        }
+        let expected = 1.0 - (-1.0f64 * 1.0).exp();
+        assert!((acc.alpha - expected).abs() < 1e-12);
+        assert!((acc.rgb[1] - 0.5 * expected).abs() < 1e-12);
+    }
+
+    #[test]
+    fn table_interpolates_and_clamps() {
+        let tf = TransferFunction::new(&[[0.0, 0.0, 0.0, 0.0], [1.0, 1.0, 1.0, 1.0]], (10.0, 20.0), 1.0).unwrap();
+        assert!((tf.sample(15.0)[0] - 0.5).abs() < 1e-12);
+        assert_eq!(tf.sample(-5.0)[3], 0.0);
+        assert_eq!(tf.sample(99.0)[3], 1.0);
+        assert_eq!(tf.sample(f64::NAN), [0.0; 4]);
+    }
+
+    #[test]
+    fn bad_tables_are_refused() {
+        assert!(TransferFunction::new(&[], (0.0, 1.0), 1.0).is_err());
+        assert!(TransferFunction::new(&[[0.0; 4]], (1.0, 1.0), 1.0).is_err());
+        assert!(TransferFunction::new(&[[0.0; 4]], (0.0, 1.0), -1.0).is_err());
+    }
+}

@@ -1,0 +1,208 @@
+//! The ray march shared by ME-Raycast and EME-Raycast (sections 3.1–3.3): from each entry
+//! point of a pixel, step from cell to cell through the face-neighbour array, composite
+//! every pair of intersections, and continue at the pixel's next entry point when the ray
+//! leaves the volume.
+//!
+//! Degenerate cases (section 3.3): when a ray leaves a cell through a vertex or an edge,
+//! or no exit face is found, the next cell is searched in the `Use_Set` of the current
+//! cell's vertices. Every step moves the ray parameter strictly forward, so a ray never
+//! visits a cell twice on one segment and the march always ends.
+
+use crate::cell_types::{sorted_triangle, CellTriangle, CellTriangles};
+use crate::camera::Ray;
+use crate::faces::FaceSource;
+use crate::mesh::Mesh;
+use crate::ray::{intersect, Hit};
+use crate::transfer::{Accumulator, TransferFunction};
+
+/// A point where a ray enters the volume through an external face.
+#[derive(Clone, Copy, Debug)]
+pub struct Entry {
+    pub t: f64,
+    /// The field at the entry point.
+    pub s: f64,
+    pub cell: u32,
+    /// The entry triangle among the cell's triangles.
+    pub local: u8,
+}
+
+/// What one ray produced.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PixelTrace {
+    pub color: Accumulator,
+    /// Ray parameter of the first entry, if the ray met the volume.
+    pub first_t: Option<f64>,
+    pub cell_steps: u32,
+    pub degenerate_events: u32,
+    /// The traversal was lost before the ray left the volume.
+    pub failed: bool,
+}
+
+/// A hit of a ray on one triangle of a cell.
+#[derive(Clone, Copy)]
+struct CellHit {
+    hit: Hit,
+    tri: CellTriangle,
+    sorted: [u32; 3],
+}
+
+pub struct Tracer<'a, S: FaceSource> {
+    pub mesh: &'a Mesh,
+    pub tf: &'a TransferFunction,
+    pub faces: &'a S,
+    /// Stop once opacity reaches this (1.0 disables early termination).
+    pub opacity_threshold: f64,
+}
+
+impl<S: FaceSource> Tracer<'_, S> {
+    fn triangles(&self, cell: u32) -> CellTriangles {
+        let cells = &self.mesh.cells;
+        CellTriangles::of(cells.kind(cell as usize), cells.vertices(cell as usize))
+    }
+
+    fn scalar(&self, cell: u32, h: &CellHit) -> f64 {
+        self.mesh.scalar_at(cell, h.sorted, h.hit.lambda)
+    }
+
+    /// The first and last hits of the ray on the cell's triangles (its chord), skipping the
+    /// triangle with sorted vertices `skip` (the one the ray came in through).
+    fn chord(&self, ray: &Ray, cell: u32, skip: Option<[u32; 3]>) -> Option<(CellHit, CellHit)> {
+        let mut first: Option<CellHit> = None;
+        let mut last: Option<CellHit> = None;
+        for tri in self.triangles(cell).as_slice() {
+            let (sorted, _) = sorted_triangle(tri.verts);
+            if Some(sorted) == skip {
+                continue;
+            }
+            let params = self.faces.params(cell, tri, sorted);
+            if let Some(hit) = intersect(ray, &params, &self.mesh.points, sorted) {
+                let h = CellHit { hit, tri: *tri, sorted };
+                if first.is_none_or(|f| hit.t < f.hit.t) {
+                    first = Some(h);
+                }
+                if last.is_none_or(|l| hit.t > l.hit.t) {
+                    last = Some(h);
+                }
+            }
+        }
+        Some((first?, last?))
+    }
+
+    /// Tolerance on ray parameters when matching the exit of one cell with the entry of
+    /// another computed through a different triangle: far above rounding, far below cells.
+    fn tolerance(&self, t: f64) -> f64 {
+        1e-10 * (t.abs() + self.mesh.diagonal)
+    }
+
+    /// Section 3.3: the cell that carries the ray on from parameter `t`, searched in the
+    /// `Use_Set` of every vertex of `cell`. Returns it with the field at `t`, choosing the
+    /// candidate reaching farthest (lowest index on ties), or None when the ray leaves the
+    /// volume here.
+    fn scan_use_sets(&self, ray: &Ray, cell: u32, t: f64) -> Option<(u32, f64)> {
+        let tol = self.tolerance(t);
+        let mut seen: Vec<u32> = Vec::with_capacity(64);
+        let mut best: Option<(u32, f64, f64)> = None;
+        for &v in self.mesh.cells.vertices(cell as usize) {
+            for &d in self.mesh.use_set.of(v) {
+                if d == cell || seen.contains(&d) {
+                    continue;
+                }
+                seen.push(d);
+                let Some((a, b)) = self.chord(ray, d, None) else { continue };
+                if a.hit.t > t + tol || !(b.hit.t > t) {
+                    continue;
+                }
+                let better = match best {
+                    None => true,
+                    Some((id, reach, _)) => b.hit.t > reach || (b.hit.t == reach && d < id),
+                };
+                if better {
+                    let (sa, sb) = (self.scalar(d, &a), self.scalar(d, &b));
+                    let f = ((t - a.hit.t) / (b.hit.t - a.hit.t)).clamp(0.0, 1.0);
+                    best = Some((d, b.hit.t, sa + (sb - sa) * f));
+                }
+            }
+        }
+        best.map(|(d, _, s)| (d, s))
+    }
+
+    fn opaque(&self, acc: &Accumulator) -> bool {
+        self.opacity_threshold < 1.0 && acc.alpha >= self.opacity_threshold
+    }
+
+    /// Marches one ray from its sorted entry points.
+    pub fn trace(&self, ray: &Ray, entries: &[Entry]) -> PixelTrace {
+        let mut out = PixelTrace::default();
+        // Each cell is visited at most once per segment and segments start at distinct
+        // entries, so this bound is never reached by a correct march: it only guards
+        // against a mesh whose cells overlap in ways no valid grid does.
+        let step_limit = 4 * self.mesh.cells.len() as u64 + 1024;
+        let mut steps: u64 = 0;
+        let mut t_cur = f64::NEG_INFINITY;
+        'entries: for entry in entries {
+            if entry.t < t_cur - self.tolerance(t_cur) {
+                continue;
+            }
+            out.first_t.get_or_insert(entry.t);
+            let mut cell = entry.cell;
+            let mut t_in = entry.t.max(t_cur);
+            let mut s_in = entry.s;
+            let mut skip = Some(sorted_triangle(self.triangles(cell).tris[entry.local as usize].verts).0);
+            loop {
+                steps += 1;
+                out.cell_steps += 1;
+                if steps > step_limit {
+                    out.failed = true;
+                    break 'entries;
+                }
+                let exit = self.chord(ray, cell, skip).map(|(_, last)| last);
+                match exit {
+                    Some(h) if h.hit.t > t_in && !h.hit.on_edge => {
+                        let s_out = self.scalar(cell, &h);
+                        out.color.segment(self.tf, s_in, s_out, h.hit.t - t_in);
+                        if self.opaque(&out.color) {
+                            break 'entries;
+                        }
+                        let next = self.mesh.face_neighbors.across(&self.mesh.cells, cell as usize, h.tri.face as usize);
+                        if next == cell {
+                            // Left through an external face: on to the next entry point.
+                            t_cur = h.hit.t;
+                            continue 'entries;
+                        }
+                        cell = next;
+                        t_in = h.hit.t;
+                        s_in = s_out;
+                        skip = Some(h.sorted);
+                    }
+                    _ => {
+                        out.degenerate_events += 1;
+                        let mut t_here = t_in;
+                        if let Some(h) = exit.filter(|h| h.hit.t > t_in) {
+                            out.color.segment(self.tf, s_in, self.scalar(cell, &h), h.hit.t - t_in);
+                            if self.opaque(&out.color) {
+                                break 'entries;
+                            }
+                            t_here = h.hit.t;
+                        }
+                        match self.scan_use_sets(ray, cell, t_here) {
+                            Some((next, s)) => {
+                                cell = next;
+                                t_in = t_here;
+                                s_in = s;
+                                skip = None;
+                            }
+                            None => {
+                                // No cell goes on from here: the ray leaves the volume,
+                                // unless it never found a way out of the cell at all.
+                                out.failed |= exit.is_none();
+                                t_cur = t_here;
+                                continue 'entries;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        out
+    }
+}
