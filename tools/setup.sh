@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# Sets up everything the core needs, from a fresh machine: the Python 3.11 virtual
+# environment `.venv` with the build and test tools, and the core's abi3 wheel, built
+# with maturin (zig for a real manylinux_2_28 tag) into wheels/ and installed into .venv.
+# Idempotent; rebuilds the wheel only when native/ changed.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+PY311=${PY311:-}
+if [ -z "$PY311" ]; then
+    for candidate in /root/.pyenv/versions/3.11*/bin/python3 "$(command -v python3.11 || true)"; do
+        [ -x "$candidate" ] && PY311=$candidate && break
+    done
+fi
+[ -n "$PY311" ] || { echo "setup: Python 3.11 not found (set PY311=/path/to/python3.11)" >&2; exit 1; }
+command -v cargo >/dev/null || { echo "setup: cargo not found; install Rust (rustup) first" >&2; exit 1; }
+
+if [ ! -x .venv/bin/python ]; then
+    echo "setup: creating .venv with $PY311"
+    "$PY311" -m venv .venv
+fi
+if ! cmp -s tools/requirements-dev.txt .venv/.requirements-installed 2>/dev/null; then
+    .venv/bin/python -m pip install --quiet --upgrade pip
+    .venv/bin/python -m pip install --quiet -r tools/requirements-dev.txt
+    cp tools/requirements-dev.txt .venv/.requirements-installed
+fi
+
+# Rebuild the wheel when any source of the crate is newer than it.
+wheel=$(ls wheels/cellcast_core-*-cp311-abi3-manylinux_2_28_x86_64.whl 2>/dev/null | head -n 1 || true)
+if [ -z "$wheel" ] || [ -n "$(find native -path native/target -prune -o -newer "$wheel" -type f -print | head -n 1)" ]; then
+    echo "setup: building the cellcast_core wheel"
+    rm -f wheels/cellcast_core-*.whl
+    # maturin --zig finds the zig compiler of the ziglang package on PATH.
+    PATH="$PWD/.venv/bin:$PATH" .venv/bin/maturin build --release --quiet \
+        --manifest-path native/Cargo.toml --compatibility manylinux_2_28 --zig --out wheels
+    wheel=$(ls wheels/cellcast_core-*-cp311-abi3-manylinux_2_28_x86_64.whl | head -n 1)
+fi
+if ! .venv/bin/python -c "import cellcast_core" 2>/dev/null || [ "$wheel" -nt .venv/.core-installed ]; then
+    .venv/bin/python -m pip install --quiet --force-reinstall --no-deps "$wheel"
+    touch .venv/.core-installed
+fi
+echo "setup: core ready ($wheel)"
