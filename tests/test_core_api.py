@@ -149,6 +149,26 @@ def test_bad_meshes_get_a_value_error_naming_the_problem(kwargs, message):
         cc.Mesh(**kwargs)
 
 
+def test_flat_cells_are_refused_or_kept_on_request():
+    """Structured CFD grids collapse rows of points (the paper's Blunt Fin has 77 flat
+    tetrahedra once split): with flat_cells="keep" they are counted and rays cross them."""
+    points, tets, boxes = meshgen.tetrahedra(2, "six")
+    # A flat tetrahedron lying in the top face z = 2, glued onto two top triangles' vertices.
+    top = np.flatnonzero(points[:, 2] == 2.0)[:4]
+    flat = np.vstack([tets, top])
+    with pytest.raises(ValueError, match=r"cell 48 .* has zero volume; pass flat_cells=\"keep\""):
+        cc.Mesh(points, flat)
+    kept = cc.Mesh(points, flat, point_scalars=np.full(len(points), 0.5), flat_cells="keep")
+    assert kept.info()["flat_cells"] == 1
+    plain = cc.Mesh(points, tets, point_scalars=np.full(len(points), 0.5))
+    camera = oblique_camera(2, 24)
+    a, b = cc.render(plain, camera, ramp()), cc.render(kept, camera, ramp())
+    assert not b.failed.any()
+    np.testing.assert_allclose(a.rgba, b.rgba, atol=1e-6)
+    with pytest.raises(ValueError, match="flat_cells must be"):
+        cc.Mesh(points, tets, flat_cells="drop")
+
+
 def test_nonfinite_scalars_render_transparent_and_are_counted():
     points, tets, _ = meshgen.tetrahedra(2, "six")
     field = np.full(len(points), 0.5)

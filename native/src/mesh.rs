@@ -18,6 +18,17 @@ pub enum CellInput<'a> {
     Mixed { conn: &'a [i64], types: &'a [i64], offsets: &'a [i64] },
 }
 
+/// What to do with cells of zero volume (all vertices on a plane, a line or a point).
+/// Real grids have them: structured CFD grids often collapse a row of points onto an axis
+/// or a sharp edge, and splitting those hexahedra gives flat tetrahedra.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FlatCells {
+    /// Refuse the mesh, naming the first flat cell.
+    Error,
+    /// Keep them, counted: rays cross them in zero length and go on (section 3.3).
+    Keep,
+}
+
 /// The field rendered: one value per point (interpolated) or per cell (constant).
 pub enum ScalarInput<'a> {
     None,
@@ -50,6 +61,8 @@ pub struct Mesh {
     pub boundary_faces: Vec<BoundaryFace>,
     /// Cells given with negative orientation, mirrored on input.
     pub inverted_cells: usize,
+    /// Cells of zero volume kept (see `FlatCells`).
+    pub flat_cells: usize,
     /// Scalars that were NaN or infinite; they render as transparent.
     pub nonfinite_scalars: usize,
     /// Length of the bounding-box diagonal: the scale of the tolerances.
@@ -58,11 +71,11 @@ pub struct Mesh {
 }
 
 impl Mesh {
-    pub fn new(points: &[f64], cells: CellInput<'_>, scalars: ScalarInput<'_>) -> Result<Mesh> {
+    pub fn new(points: &[f64], cells: CellInput<'_>, scalars: ScalarInput<'_>, flat: FlatCells) -> Result<Mesh> {
         let start = Instant::now();
         let points = read_points(points)?;
         let mut cells = read_cells(cells, points.len())?;
-        let inverted_cells = orient_cells(&points, &mut cells)?;
+        let (inverted_cells, flat_cells) = orient_cells(&points, &mut cells, flat)?;
         let (scalars, nonfinite_scalars) = read_scalars(scalars, points.len(), cells.len())?;
         let use_set = UseSet::build(points.len(), &cells);
         let face_neighbors = FaceNeighbors::build(&cells, &use_set);
@@ -76,6 +89,7 @@ impl Mesh {
             face_neighbors,
             boundary_faces,
             inverted_cells,
+            flat_cells,
             nonfinite_scalars,
             diagonal,
             build_s: start.elapsed().as_secs_f64(),
@@ -263,9 +277,9 @@ fn signed_volume(points: &[Vec3], kind: CellType, verts: &[u32]) -> f64 {
     vol
 }
 
-/// Rejects cells without volume; mirrors inverted ones so every cell's faces point out.
-fn orient_cells(points: &[Vec3], cells: &mut Cells) -> Result<usize> {
-    let mut inverted = 0;
+/// Mirrors inverted cells so every cell's faces point out; counts (or refuses) flat ones.
+fn orient_cells(points: &[Vec3], cells: &mut Cells, flat: FlatCells) -> Result<(usize, usize)> {
+    let (mut inverted, mut flat_count) = (0, 0);
     for c in 0..cells.len() {
         let kind = cells.kind(c);
         let verts = cells.vertices(c);
@@ -273,19 +287,21 @@ fn orient_cells(points: &[Vec3], cells: &mut Cells) -> Result<usize> {
         let extent = cell_extent(points, verts);
         // Relative to the cell's own size, so the test means the same at any scale.
         if !(vol.abs() > 1e-12 * extent * extent * extent) {
-            return Err(InputError::new(format!(
-                "cell {c} ({}, vertices {:?}) has zero volume",
-                kind.name(),
-                verts
-            )));
-        }
-        if vol < 0.0 {
+            if flat == FlatCells::Error {
+                return Err(InputError::new(format!(
+                    "cell {c} ({}, vertices {:?}) has zero volume; pass flat_cells=\"keep\" to render such cells as empty",
+                    kind.name(),
+                    verts
+                )));
+            }
+            flat_count += 1;
+        } else if vol < 0.0 {
             let mirrored: Vec<u32> = kind.mirror().iter().map(|&i| verts[i]).collect();
             cells.vertices_mut(c).copy_from_slice(&mirrored);
             inverted += 1;
         }
     }
-    Ok(inverted)
+    Ok((inverted, flat_count))
 }
 
 fn cell_extent(points: &[Vec3], verts: &[u32]) -> f64 {
@@ -312,8 +328,9 @@ fn read_scalars(input: ScalarInput<'_>, n_points: usize, n_cells: usize) -> Resu
             values.len()
         )));
     }
-    let nonfinite = values.iter().filter(|v| !v.is_finite()).count();
+    // Counted after rounding to f32: a finite double beyond f32's range becomes infinite.
     let stored: Vec<f32> = values.iter().map(|&v| v as f32).collect();
+    let nonfinite = stored.iter().filter(|v| !v.is_finite()).count();
     let scalars = if name == "point_scalars" { Scalars::Point(stored) } else { Scalars::Cell(stored) };
     Ok((scalars, nonfinite))
 }

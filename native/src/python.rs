@@ -6,7 +6,7 @@
 use crate::camera::{Camera, Projection};
 use crate::cell_types::CellType;
 use crate::error::InputError;
-use crate::mesh::{CellInput, Mesh, ScalarInput};
+use crate::mesh::{CellInput, FlatCells, Mesh, ScalarInput};
 use crate::render::{render as render_core, Image, MeState, Method, Progress, RenderOptions, RenderStats};
 use crate::transfer::TransferFunction;
 use numpy::prelude::*;
@@ -60,7 +60,8 @@ struct PyMesh {
 #[pymethods]
 impl PyMesh {
     #[new]
-    #[pyo3(signature = (points, cells, cell_types=None, offsets=None, point_scalars=None, cell_scalars=None))]
+    #[pyo3(signature = (points, cells, cell_types=None, offsets=None, point_scalars=None, cell_scalars=None, flat_cells="error"))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         points: &Bound<'_, PyAny>,
@@ -69,7 +70,13 @@ impl PyMesh {
         offsets: Option<&Bound<'_, PyAny>>,
         point_scalars: Option<&Bound<'_, PyAny>>,
         cell_scalars: Option<&Bound<'_, PyAny>>,
+        flat_cells: &str,
     ) -> PyResult<PyMesh> {
+        let flat = match flat_cells {
+            "error" => FlatCells::Error,
+            "keep" => FlatCells::Keep,
+            other => return Err(PyValueError::new_err(format!("flat_cells must be \"error\" or \"keep\", got {other:?}"))),
+        };
         let pts = floats(points, "points")?;
         if pts.ndim() != 2 || pts.shape()[1] != 3 {
             return Err(PyValueError::new_err(format!("points must have shape (N, 3), got {:?}", pts.shape())));
@@ -115,7 +122,7 @@ impl PyMesh {
             (None, None) => ScalarInput::None,
         };
         let points = slice(&pts)?;
-        let mesh = py.detach(|| Mesh::new(points, cell_input, scalars)).map_err(value_error)?;
+        let mesh = py.detach(|| Mesh::new(points, cell_input, scalars, flat)).map_err(value_error)?;
         Ok(PyMesh { mesh, me: MeState::default() })
     }
 
@@ -134,6 +141,7 @@ impl PyMesh {
         }
         d.set_item("cells_by_type", by_type)?;
         d.set_item("inverted_cells", m.inverted_cells)?;
+        d.set_item("flat_cells", m.flat_cells)?;
         d.set_item("nonfinite_scalars", m.nonfinite_scalars)?;
         d.set_item("non_manifold_faces", m.face_neighbors.non_manifold)?;
         d.set_item("build_s", m.build_s)?;
