@@ -102,13 +102,14 @@ def mixed():
     return np.array(points, dtype=np.float64), np.array(conn), np.array(types), offsets, boxes
 
 
-def box_chord(origins, directions, boxes):
-    """Total length of the rays origin + t*direction (t >= 0) inside the union of the unit
-    cubes `boxes` (lowest corners), in units of t. Boxes must not overlap. `origins` and
-    `directions` are (..., 3) arrays; the result has their leading shape."""
-    origins = np.asarray(origins, dtype=np.float64)
-    directions = np.asarray(directions, dtype=np.float64)
-    total = np.zeros(origins.shape[:-1])
+def box_chord(origins, directions, boxes, scale=1.0):
+    """Length of the rays origin + t*direction (t >= 0) inside the union of the cubes
+    `boxes` (lowest corners on the lattice, edge `scale`), in units of t. Intervals of
+    boxes sharing a face are merged, so a ray lying in a shared face counts once.
+    `origins` and `directions` are (..., 3) arrays; the result has their leading shape."""
+    origins = np.asarray(origins, dtype=np.float64) / scale
+    directions = np.asarray(directions, dtype=np.float64) / scale
+    starts, ends = [], []
     with np.errstate(divide="ignore", invalid="ignore"):
         for b in boxes:
             lo = np.asarray(b, dtype=np.float64)
@@ -121,5 +122,16 @@ def box_chord(origins, directions, boxes):
             far = np.where(parallel, np.where(inside, np.inf, -np.inf), np.maximum(t0, t1))
             a = np.maximum(near.max(axis=-1), 0.0)
             z = far.min(axis=-1)
-            total += np.where(z > a, z - a, 0.0)
-    return total * np.linalg.norm(directions, axis=-1)
+            hit = z > a
+            # A missed box is the empty interval (0, 0).
+            starts.append(np.where(hit, a, 0.0))
+            ends.append(np.where(hit, z, 0.0))
+    starts, ends = np.stack(starts, -1), np.stack(ends, -1)
+    # Union of intervals: sorted by start, each adds what reaches past all before it.
+    order = np.argsort(starts, axis=-1)
+    starts = np.take_along_axis(starts, order, -1)
+    ends = np.take_along_axis(ends, order, -1)
+    reach = np.maximum.accumulate(ends, axis=-1)
+    before = np.concatenate([np.full(reach.shape[:-1] + (1,), -np.inf), reach[..., :-1]], -1)
+    total = np.clip(ends - np.maximum(starts, before), 0.0, None).sum(-1)
+    return total * np.linalg.norm(directions, axis=-1) * scale

@@ -16,7 +16,8 @@ from cameras import axis_view, look_at, pixel_rays
 
 TAU = 0.7
 TOLERANCE = 1e-5
-METHODS = ["eme", "me"]
+# The robust methods: the paper's two and the projective baseline, ZSweep.
+METHODS = ["eme", "me", "zsweep"]
 
 
 def constant_tf():
@@ -92,7 +93,8 @@ def test_snapped_orthographic_views_match_chord_lengths(kind, method):
         expected, ambiguous = ambiguous_pixels(origins, dirs, boxes, "orthographic")
         assert (expected > 0.1).sum() > 10, name
         check_alpha(result, expected, ambiguous)
-        assert result.stats["degenerate_events"] > 0, "the snapped views must exercise section 3.3"
+        if method != "zsweep":
+            assert result.stats["degenerate_events"] > 0, "the snapped views must exercise section 3.3"
 
 
 PERSPECTIVE_EYES = [(1.0, 1.0, 8.0), (5.3, -4.1, 6.2), (-3.0, 1.5, 1.5), (1.5, 1.5, -6.0)]
@@ -138,6 +140,7 @@ def test_non_convex_mesh_sums_chords_and_methods_agree(kind):
         expected, ambiguous = ambiguous_pixels(origins, dirs, boxes, projection)
         for result in images:
             check_alpha(result, expected, ambiguous)
+        # ME and EME make the same decisions with the same arithmetic: the same bits.
         assert np.array_equal(images[0].rgba, images[1].rgba)
         assert np.array_equal(images[0].cells, images[1].cells)
         # Rays through the tunnel cross four walls of cells: they re-enter the mesh.

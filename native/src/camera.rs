@@ -172,6 +172,11 @@ impl Camera {
         }
     }
 
+    /// Camera-space depth of a mesh point along the view axis (positive in front).
+    pub fn depth(&self, p: Vec3) -> f64 {
+        -mul(&self.inverse, crate::geometry::sub(p, self.translation))[2]
+    }
+
     /// Continuous pixel coordinates (column, row; pixel centres at integers) of a mesh
     /// point, or None when it is not in front of a perspective camera.
     pub fn project(&self, p: Vec3) -> Option<(f64, f64)> {
@@ -189,5 +194,36 @@ impl Camera {
         let col = (x - l) / (r - l) * self.width as f64 - 0.5;
         let row = (t - y) / (t - b) * self.height as f64 - 0.5;
         Some((col, row))
+    }
+
+    /// The pixels (region coordinates, inclusive column and row ranges) whose centres the
+    /// projection of a triangle may cover; None when it is behind the camera or outside
+    /// the region. Conservative: the exact ray/triangle test decides for each pixel.
+    pub fn pixel_bounds(&self, corners: [Vec3; 3]) -> Option<((u32, u32), (u32, u32))> {
+        let (w, h) = self.region_size();
+        let [x0, y0, _, _] = self.region;
+        let projected = corners.map(|p| self.project(p));
+        let (cols, rows) = if projected.iter().all(Option::is_none) {
+            return None;
+        } else if projected.iter().any(Option::is_none) {
+            // Straddles the camera plane: every pixel is a candidate.
+            ((0.0, w as f64 - 1.0), (0.0, h as f64 - 1.0))
+        } else {
+            let (mut cols, mut rows) = ((f64::INFINITY, f64::NEG_INFINITY), (f64::INFINITY, f64::NEG_INFINITY));
+            for (col, row) in projected.into_iter().flatten() {
+                let (col, row) = (col - x0 as f64, row - y0 as f64);
+                cols = (cols.0.min(col), cols.1.max(col));
+                rows = (rows.0.min(row), rows.1.max(row));
+            }
+            (cols, rows)
+        };
+        // A small margin in pixels: projection and ray generation round differently.
+        const MARGIN: f64 = 0.01;
+        let clamp = |lo: f64, hi: f64, n: usize| -> Option<(u32, u32)> {
+            let lo = (lo - MARGIN).ceil().max(0.0);
+            let hi = (hi + MARGIN).floor().min(n as f64 - 1.0);
+            (lo <= hi).then_some((lo as u32, hi as u32))
+        };
+        Some((clamp(cols.0, cols.1, w)?, clamp(rows.0, rows.1, h)?))
     }
 }

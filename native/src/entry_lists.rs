@@ -11,7 +11,6 @@ use crate::cell_types::{sorted_triangle, CellTriangles};
 use crate::faces::FaceSource;
 use crate::geometry::{cross, dot, sub};
 use crate::mesh::Mesh;
-use crate::ray::intersect;
 use crate::traversal::Entry;
 use rayon::prelude::*;
 
@@ -129,8 +128,7 @@ impl BoundaryProjection {
                     let cells = &mesh.cells;
                     let tri = CellTriangles::of(cells.kind(p.cell as usize), cells.vertices(p.cell as usize)).tris[p.local as usize];
                     let (sorted, flipped) = sorted_triangle(tri.verts);
-                    let params = faces.params(p.cell, &tri, sorted);
-                    let Some(hit) = intersect(&ray, &params, &mesh.points, sorted) else { continue };
+                    let Some(hit) = faces.hit(&ray, p.cell, &tri, sorted) else { continue };
                     // Entering: crossing against the outward normal, in front of the camera.
                     if hit.positive != flipped || !(hit.t > 0.0) {
                         continue;
@@ -181,30 +179,6 @@ fn project(mesh: &Mesh, camera: &Camera, cell: u32, local: u8, verts: [u32; 3]) 
     if !front {
         return None;
     }
-    let (w, h) = camera.region_size();
-    let [x0, y0, _, _] = camera.region;
-    let projected = verts.map(|v| camera.project(mesh.points[v as usize]));
-    let (cols, rows) = if projected.iter().all(Option::is_none) {
-        return None;
-    } else if projected.iter().any(Option::is_none) {
-        // Straddles the camera plane: test every pixel, the exact test decides.
-        ((0.0, w as f64 - 1.0), (0.0, h as f64 - 1.0))
-    } else {
-        let (mut cols, mut rows) = ((f64::INFINITY, f64::NEG_INFINITY), (f64::INFINITY, f64::NEG_INFINITY));
-        for (col, row) in projected.into_iter().flatten() {
-            let (col, row) = (col - x0 as f64, row - y0 as f64);
-            cols = (cols.0.min(col), cols.1.max(col));
-            rows = (rows.0.min(row), rows.1.max(row));
-        }
-        (cols, rows)
-    };
-    // A small margin in pixels: projection and ray generation round differently, and the
-    // exact ray/triangle test makes the final decision for every pixel in the box.
-    const MARGIN: f64 = 0.01;
-    let clamp = |lo: f64, hi: f64, n: usize| -> Option<(u32, u32)> {
-        let lo = (lo - MARGIN).ceil().max(0.0);
-        let hi = (hi + MARGIN).floor().min(n as f64 - 1.0);
-        (lo <= hi).then_some((lo as u32, hi as u32))
-    };
-    Some(ProjectedTriangle { cell, local, cols: clamp(cols.0, cols.1, w)?, rows: clamp(rows.0, rows.1, h)? })
+    let (cols, rows) = camera.pixel_bounds(verts.map(|v| mesh.points[v as usize]))?;
+    Some(ProjectedTriangle { cell, local, cols, rows })
 }

@@ -1,26 +1,46 @@
-//! Where the ray casters get a triangle's face parameters from: the one difference
-//! between ME-Raycast and EME-Raycast (sections 3.1 and 3.2).
+//! Where the ray casters get their ray/face tests from: the difference between
+//! ME-Raycast, EME-Raycast (sections 3.1 and 3.2) and the Bunyk et al. baseline.
 
-use crate::camera::ViewFrame;
+use crate::camera::{Ray, ViewFrame};
 use crate::cell_types::CellTriangle;
-use crate::geometry::Vec3;
-use crate::ray::{triangle_params, TriangleParams};
+use crate::mesh::Mesh;
+use crate::ray::{intersect, triangle_params, Hit};
 
 pub trait FaceSource: Sync {
-    /// Parameters of `tri`, a triangle of `cell` whose sorted vertices are `sorted`.
-    fn params(&self, cell: u32, tri: &CellTriangle, sorted: [u32; 3]) -> TriangleParams;
+    /// The ray against `tri`, a triangle of `cell` whose sorted vertices are `sorted`.
+    fn hit(&self, ray: &Ray, cell: u32, tri: &CellTriangle, sorted: [u32; 3]) -> Option<Hit>;
+
+    /// The cell across the face of `tri`, or `cell` itself when the face is external.
+    fn across(&self, cell: u32, tri: &CellTriangle) -> u32;
+
+    /// Whether rays through vertices and edges are continued by the Use_Set scan of
+    /// section 3.3 (the paper's methods) or not (Bunyk et al.).
+    fn handles_degeneracies(&self) -> bool {
+        true
+    }
+}
+
+/// The face-neighbour array of section 3.1, shared by ME and EME.
+#[inline]
+pub fn neighbor_across(mesh: &Mesh, cell: u32, tri: &CellTriangle) -> u32 {
+    mesh.face_neighbors.across(&mesh.cells, cell as usize, tri.face as usize)
 }
 
 /// EME-Raycast keeps no face array: every face's parameters are recomputed each time a
 /// ray tests it (section 3.2).
 pub struct RecomputedFaces<'a> {
-    pub points: &'a [Vec3],
+    pub mesh: &'a Mesh,
     pub view: ViewFrame,
 }
 
 impl FaceSource for RecomputedFaces<'_> {
     #[inline]
-    fn params(&self, _cell: u32, _tri: &CellTriangle, sorted: [u32; 3]) -> TriangleParams {
-        triangle_params(&self.view, self.points, sorted)
+    fn hit(&self, ray: &Ray, _cell: u32, _tri: &CellTriangle, sorted: [u32; 3]) -> Option<Hit> {
+        intersect(ray, &triangle_params(&self.view, &self.mesh.points, sorted), &self.mesh.points, sorted)
+    }
+
+    #[inline]
+    fn across(&self, cell: u32, tri: &CellTriangle) -> u32 {
+        neighbor_across(self.mesh, cell, tri)
     }
 }

@@ -8,12 +8,12 @@
 //! both append; the loser's record is never used and is counted). Records persist across
 //! renders; when the view changes only their parameters are recomputed.
 
-use crate::camera::ViewFrame;
+use crate::camera::{Ray, ViewFrame};
 use crate::cell_types::{sorted_triangle, CellTriangle, CellTriangles};
 use crate::cells::Cells;
-use crate::faces::FaceSource;
+use crate::faces::{neighbor_across, FaceSource};
 use crate::mesh::Mesh;
-use crate::ray::{triangle_params, TriangleParams};
+use crate::ray::{intersect, triangle_params, Hit, TriangleParams};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU32, AtomicUsize, Ordering};
 use std::sync::OnceLock;
@@ -127,6 +127,18 @@ pub struct StoredFaces<'a> {
 }
 
 impl FaceSource for StoredFaces<'_> {
+    fn hit(&self, ray: &Ray, cell: u32, tri: &CellTriangle, sorted: [u32; 3]) -> Option<Hit> {
+        intersect(ray, &self.params(cell, tri, sorted), &self.mesh.points, sorted)
+    }
+
+    #[inline]
+    fn across(&self, cell: u32, tri: &CellTriangle) -> u32 {
+        neighbor_across(self.mesh, cell, tri)
+    }
+}
+
+impl StoredFaces<'_> {
+    /// The stored parameters of a face, created on the first test of it.
     fn params(&self, cell: u32, tri: &CellTriangle, sorted: [u32; 3]) -> TriangleParams {
         let faces = self.faces;
         let slot = &faces.triangular_faces[faces.slot(cell, tri.local)];
@@ -143,9 +155,7 @@ impl FaceSource for StoredFaces<'_> {
         }
         params
     }
-}
 
-impl StoredFaces<'_> {
     /// Publishes a new face in the slot of the cell across it, so it is created once.
     fn share_with_neighbor(&self, cell: u32, tri: &CellTriangle, sorted: [u32; 3], index: u32) {
         let cells = &self.mesh.cells;

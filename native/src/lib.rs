@@ -4,6 +4,7 @@
 //! Implementation of the Raycast Algorithm" (improving Bunyk et al.). The core knows
 //! nothing of Blender: its only front end is the Python module in `python.rs`.
 
+pub mod bunyk;
 pub mod camera;
 pub mod cell_types;
 pub mod cells;
@@ -19,6 +20,7 @@ pub mod render;
 pub mod transfer;
 pub mod traversal;
 pub mod use_set;
+pub mod zsweep;
 
 #[cfg(feature = "python")]
 mod python;

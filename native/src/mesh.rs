@@ -133,6 +133,12 @@ impl Mesh {
         ]
     }
 
+    /// The bytes of the named structures, in the order asked.
+    pub fn bytes_of(&self, names: &[&str]) -> Vec<(&'static str, usize)> {
+        let all = self.bytes();
+        names.iter().filter_map(|n| all.iter().find(|(m, _)| m == n).copied()).collect()
+    }
+
     /// The field at a point of cell `c` given by barycentric weights on three vertices.
     #[inline]
     pub fn scalar_at(&self, c: u32, verts: [u32; 3], lambda: [f64; 3]) -> f64 {

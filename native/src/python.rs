@@ -7,7 +7,7 @@ use crate::camera::{Camera, Projection};
 use crate::cell_types::CellType;
 use crate::error::InputError;
 use crate::mesh::{CellInput, FlatCells, Mesh, ScalarInput};
-use crate::render::{render as render_core, Image, MeState, Method, Progress, RenderOptions, RenderStats};
+use crate::render::{render as render_core, Image, MethodCache, Method, Progress, RenderOptions, RenderStats};
 use crate::transfer::TransferFunction;
 use numpy::prelude::*;
 use numpy::{PyArray1, PyReadonlyArrayDyn};
@@ -54,7 +54,7 @@ fn slice<'a, T: numpy::Element>(a: &'a PyReadonlyArrayDyn<'_, T>) -> PyResult<&'
 #[pyclass(name = "Mesh", module = "cellcast_core", frozen)]
 struct PyMesh {
     mesh: Mesh,
-    me: MeState,
+    cache: MethodCache,
 }
 
 #[pymethods]
@@ -123,7 +123,7 @@ impl PyMesh {
         };
         let points = slice(&pts)?;
         let mesh = py.detach(|| Mesh::new(points, cell_input, scalars, flat)).map_err(value_error)?;
-        Ok(PyMesh { mesh, me: MeState::default() })
+        Ok(PyMesh { mesh, cache: MethodCache::default() })
     }
 
     /// Counts and the exact bytes of every structure built so far.
@@ -146,7 +146,7 @@ impl PyMesh {
         d.set_item("non_manifold_faces", m.face_neighbors.non_manifold)?;
         d.set_item("build_s", m.build_s)?;
         let bytes = PyDict::new(py);
-        for (name, n) in m.bytes().into_iter().chain(self.me.bytes()) {
+        for (name, n) in m.bytes().into_iter().chain(self.cache.bytes()) {
             bytes.set_item(name, n)?;
         }
         d.set_item("bytes", bytes)?;
@@ -309,7 +309,7 @@ fn render(
             let (tx, rx) = mpsc::channel();
             let (opts, state) = (&opts, &state);
             let worker = scope.spawn(move || {
-                let out = render_core(&mesh.mesh, &mesh.me, &camera.camera, &tf.tf, opts, state);
+                let out = render_core(&mesh.mesh, &mesh.cache, &camera.camera, &tf.tf, opts, state);
                 let _ = tx.send(());
                 out
             });
@@ -354,7 +354,7 @@ fn render(
 #[pymodule]
 fn cellcast_core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
-    m.add("METHODS", ["eme", "me"])?;
+    m.add("METHODS", ["eme", "me", "bunyk", "zsweep"])?;
     m.add_class::<PyMesh>()?;
     m.add_class::<PyCamera>()?;
     m.add_class::<PyTransferFunction>()?;

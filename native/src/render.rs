@@ -1,14 +1,17 @@
 //! A render: tiles marched in parallel with rayon, progress and cancel, the output
 //! image and the statistics, including the exact bytes of every structure.
 
+use crate::bunyk::{BunykFaces, BunykGrid};
 use crate::camera::Camera;
-use crate::entry_lists::{BoundaryProjection, Tile, TileEntries};
+pub use crate::entry_lists::Tile;
+use crate::entry_lists::{BoundaryProjection, TileEntries};
 use crate::error::{InputError, Result};
 use crate::faces::{FaceSource, RecomputedFaces};
 use crate::faces_vec::{FacesVec, StoredFaces};
 use crate::mesh::Mesh;
 use crate::traversal::Tracer;
 use crate::transfer::TransferFunction;
+use crate::zsweep::zsweep;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -20,15 +23,21 @@ pub enum Method {
     Me,
     /// EME-Raycast: no face array, parameters recomputed (section 3.2).
     Eme,
+    /// Bunyk et al., the baseline: all faces, single precision, no degenerate handling.
+    Bunyk,
+    /// ZSweep, the projective baseline: a depth sweep filling per-pixel lists.
+    Zsweep,
 }
 
 impl Method {
-    pub const NAMES: &'static str = "\"eme\", \"me\"";
+    pub const NAMES: &'static str = "\"eme\", \"me\", \"bunyk\", \"zsweep\"";
 
     pub fn parse(name: &str) -> Result<Method> {
         match name {
             "me" => Ok(Method::Me),
             "eme" => Ok(Method::Eme),
+            "bunyk" => Ok(Method::Bunyk),
+            "zsweep" => Ok(Method::Zsweep),
             _ => Err(InputError::new(format!("unknown method {name:?}: choose one of {}", Method::NAMES))),
         }
     }
@@ -37,6 +46,8 @@ impl Method {
         match self {
             Method::Me => "me",
             Method::Eme => "eme",
+            Method::Bunyk => "bunyk",
+            Method::Zsweep => "zsweep",
         }
     }
 }
@@ -110,33 +121,53 @@ impl RenderStats {
     }
 }
 
-/// ME's `Faces_VEC` lives with the mesh, so it is reused when the view changes.
+/// What a method keeps with the mesh between renders: ME's `Faces_VEC` (reused when the
+/// view changes) and Bunyk's face array. Each is built by the first render that needs it.
 #[derive(Default)]
-pub struct MeState {
-    faces: Mutex<Option<FacesVec>>,
+pub struct MethodCache {
+    faces_vec: Mutex<Option<FacesVec>>,
+    bunyk: Mutex<Option<BunykGrid>>,
 }
 
-impl MeState {
-    /// Bytes of the ME structures built so far (none before the first ME render).
+impl MethodCache {
+    /// Bytes of the per-method structures built so far.
     pub fn bytes(&self) -> Vec<(&'static str, usize)> {
-        match self.faces.lock() {
-            Ok(guard) => guard
-                .as_ref()
-                .map(|f| vec![("triangular_faces", f.triangular_faces_bytes()), ("faces_vec", f.faces_vec_bytes())])
-                .unwrap_or_default(),
-            Err(_) => Vec::new(),
+        let mut out = Vec::new();
+        if let Ok(Some(f)) = self.faces_vec.lock().as_deref() {
+            out.push(("triangular_faces", f.triangular_faces_bytes()));
+            out.push(("faces_vec", f.faces_vec_bytes()));
         }
+        if let Ok(Some(g)) = self.bunyk.lock().as_deref() {
+            out.extend(g.bytes());
+        }
+        out
     }
 }
 
-struct TileOutput {
-    tile: Tile,
-    rgba: Vec<[f32; 4]>,
-    depth: Vec<f32>,
-    cells: Vec<u32>,
-    failed: Vec<bool>,
-    degenerate_events: u64,
-    entry_bytes: usize,
+/// The pixels of one tile (or one ZSweep band), in row-major order.
+pub struct TileOutput {
+    pub tile: Tile,
+    pub rgba: Vec<[f32; 4]>,
+    pub depth: Vec<f32>,
+    pub cells: Vec<u32>,
+    pub failed: Vec<bool>,
+    pub degenerate_events: u64,
+    pub entry_bytes: usize,
+}
+
+impl TileOutput {
+    pub fn empty(tile: Tile) -> TileOutput {
+        let n = (tile.cols.1 - tile.cols.0) * (tile.rows.1 - tile.rows.0);
+        TileOutput {
+            tile,
+            rgba: vec![[0.0; 4]; n],
+            depth: vec![f32::INFINITY; n],
+            cells: vec![0; n],
+            failed: vec![false; n],
+            degenerate_events: 0,
+            entry_bytes: 0,
+        }
+    }
 }
 
 struct Marched {
@@ -153,16 +184,7 @@ fn march<S: FaceSource>(mesh: &Mesh, camera: &Camera, tf: &TransferFunction, fac
     let outputs = tiles
         .par_iter()
         .map_init(TileEntries::default, |lists, tile| {
-            let n = (tile.cols.1 - tile.cols.0) * (tile.rows.1 - tile.rows.0);
-            let mut out = TileOutput {
-                tile: *tile,
-                rgba: vec![[0.0; 4]; n],
-                depth: vec![f32::INFINITY; n],
-                cells: vec![0; n],
-                failed: vec![false; n],
-                degenerate_events: 0,
-                entry_bytes: 0,
-            };
+            let mut out = TileOutput::empty(*tile);
             if progress.cancel.load(Ordering::Relaxed) {
                 return out;
             }
@@ -189,7 +211,7 @@ fn march<S: FaceSource>(mesh: &Mesh, camera: &Camera, tf: &TransferFunction, fac
 }
 
 /// Renders `mesh` seen by `camera` with the chosen method.
-pub fn render(mesh: &Mesh, me: &MeState, camera: &Camera, tf: &TransferFunction, opts: &RenderOptions, progress: &Progress) -> Result<(Image, RenderStats)> {
+pub fn render(mesh: &Mesh, cache: &MethodCache, camera: &Camera, tf: &TransferFunction, opts: &RenderOptions, progress: &Progress) -> Result<(Image, RenderStats)> {
     if !(opts.opacity_threshold > 0.0 && opts.opacity_threshold <= 1.0) {
         return Err(InputError::new(format!("opacity_threshold must be in (0, 1], got {}", opts.opacity_threshold)));
     }
@@ -200,18 +222,45 @@ pub fn render(mesh: &Mesh, me: &MeState, camera: &Camera, tf: &TransferFunction,
         .map_err(|e| InputError::new(format!("could not start {threads} render threads: {e}")))?;
     let start = Instant::now();
     let view = camera.view_frame();
+    let poisoned = || InputError::new("a previous render of this mesh failed; build the Mesh again");
+    // Structures each method reads, with their bytes: the paper's memory tables count these.
+    let mut bytes = mesh.bytes_of(&["points_vec", "cells_vec", "scalars", "boundary_faces"]);
     let (marched, faces_created) = match opts.method {
         Method::Eme => {
-            let faces = RecomputedFaces { points: &mesh.points, view };
+            bytes.extend(mesh.bytes_of(&["use_set", "face_neighbors"]));
+            let faces = RecomputedFaces { mesh, view };
             (pool.install(|| march(mesh, camera, tf, &faces, opts, progress)), None)
         }
         Method::Me => {
-            let mut guard = me.faces.lock().map_err(|_| InputError::new("a previous ME render of this mesh failed"))?;
+            bytes.extend(mesh.bytes_of(&["use_set", "face_neighbors"]));
+            let mut guard = cache.faces_vec.lock().map_err(|_| poisoned())?;
             let stored = guard.get_or_insert_with(|| FacesVec::new(&mesh.cells));
             pool.install(|| stored.prepare(view, mesh));
             let faces = StoredFaces { faces: stored, mesh, view };
             let marched = pool.install(|| march(mesh, camera, tf, &faces, opts, progress));
+            bytes.push(("triangular_faces", stored.triangular_faces_bytes()));
+            bytes.push(("faces_vec", stored.faces_vec_bytes()));
             (marched, Some(stored.created()))
+        }
+        Method::Bunyk => {
+            let mut guard = cache.bunyk.lock().map_err(|_| poisoned())?;
+            if guard.is_none() {
+                *guard = Some(BunykGrid::build(mesh)?);
+            }
+            let grid = guard.as_ref().ok_or_else(poisoned)?;
+            let params = pool.install(|| grid.params(mesh, &view));
+            let faces = BunykFaces { grid, params: &params, projection: view.projection };
+            let marched = pool.install(|| march(mesh, camera, tf, &faces, opts, progress));
+            bytes.extend(grid.bytes());
+            bytes.push(("face_params", grid.params_bytes()));
+            (marched, None)
+        }
+        Method::Zsweep => {
+            bytes.extend(mesh.bytes_of(&["use_set", "face_neighbors"]));
+            let (sweep, out) = pool.install(|| zsweep(mesh, camera, tf, opts.opacity_threshold, progress));
+            bytes.push(("sweep", sweep.bytes()));
+            bytes.push(("pixel_lists", out.pixel_list_bytes));
+            (Marched { tiles: out.tiles, projection_bytes: 0 }, None)
         }
     };
     let render_s = start.elapsed().as_secs_f64();
@@ -234,11 +283,11 @@ pub fn render(mesh: &Mesh, me: &MeState, camera: &Camera, tf: &TransferFunction,
         degenerate_events += t.degenerate_events;
         max_entry_bytes = max_entry_bytes.max(t.entry_bytes);
     }
-    let mut bytes = mesh.bytes();
-    bytes.extend(me.bytes().into_iter().filter(|_| opts.method == Method::Me));
-    // One tile's lists are alive per worker at a time.
-    let concurrent = threads.min(marched.tiles.len()).max(1);
-    bytes.push(("entry_lists", marched.projection_bytes + concurrent * max_entry_bytes));
+    if opts.method != Method::Zsweep {
+        // One tile's lists are alive per worker at a time.
+        let concurrent = threads.min(marched.tiles.len()).max(1);
+        bytes.push(("entry_lists", marched.projection_bytes + concurrent * max_entry_bytes));
+    }
     bytes.push(("transfer_function", tf.bytes()));
     bytes.push(("image", image.bytes()));
     let stats = RenderStats {

@@ -12,7 +12,7 @@ use crate::cell_types::{sorted_triangle, CellTriangle, CellTriangles};
 use crate::camera::Ray;
 use crate::faces::FaceSource;
 use crate::mesh::Mesh;
-use crate::ray::{intersect, Hit};
+use crate::ray::Hit;
 use crate::transfer::{Accumulator, TransferFunction};
 
 /// A point where a ray enters the volume through an external face.
@@ -74,8 +74,7 @@ impl<S: FaceSource> Tracer<'_, S> {
             if Some(sorted) == skip {
                 continue;
             }
-            let params = self.faces.params(cell, tri, sorted);
-            if let Some(hit) = intersect(ray, &params, &self.mesh.points, sorted) {
+            if let Some(hit) = self.faces.hit(ray, cell, tri, sorted) {
                 let h = CellHit { hit, tri: *tri, sorted };
                 if first.is_none_or(|f| hit.t < f.hit.t) {
                     first = Some(h);
@@ -139,6 +138,7 @@ impl<S: FaceSource> Tracer<'_, S> {
         let step_limit = 4 * self.mesh.cells.len() as u64 + 1024;
         let mut steps: u64 = 0;
         let mut t_cur = f64::NEG_INFINITY;
+        let robust = self.faces.handles_degeneracies();
         'entries: for entry in entries {
             if entry.t < t_cur - self.tolerance(t_cur) {
                 continue;
@@ -156,14 +156,24 @@ impl<S: FaceSource> Tracer<'_, S> {
                     break 'entries;
                 }
                 let exit = self.chord(ray, cell, skip).map(|(_, last)| last);
+                let plain_step = match exit {
+                    Some(h) if robust => h.hit.t > t_in && !h.hit.on_edge,
+                    Some(h) => h.hit.t >= t_in,
+                    None => false,
+                };
+                if !plain_step && !robust {
+                    // Bunyk et al.: no next face, the pixel's traversal ends here (Table 2).
+                    out.failed = true;
+                    break 'entries;
+                }
                 match exit {
-                    Some(h) if h.hit.t > t_in && !h.hit.on_edge => {
+                    Some(h) if plain_step => {
                         let s_out = self.scalar(cell, &h);
                         out.color.segment(self.tf, s_in, s_out, h.hit.t - t_in);
                         if self.opaque(&out.color) {
                             break 'entries;
                         }
-                        let next = self.mesh.face_neighbors.across(&self.mesh.cells, cell as usize, h.tri.face as usize);
+                        let next = self.faces.across(cell, &h.tri);
                         if next == cell {
                             // Left through an external face: on to the next entry point.
                             t_cur = h.hit.t;

@@ -4,7 +4,7 @@
 use cellcast_core::camera::{Camera, Projection};
 use cellcast_core::cell_types::CellType;
 use cellcast_core::mesh::{CellInput, FlatCells, Mesh, ScalarInput};
-use cellcast_core::render::{render, MeState, Method, Progress, RenderOptions};
+use cellcast_core::render::{render, MethodCache, Method, Progress, RenderOptions};
 use cellcast_core::transfer::TransferFunction;
 
 const N: usize = 3;
@@ -68,7 +68,7 @@ fn check(kind: CellInput<'_>) {
     let (cam, count) = camera(Projection::Orthographic);
     for method in [Method::Eme, Method::Me] {
         let opts = RenderOptions { method, threads: 2, opacity_threshold: 1.0 };
-        let (image, stats) = render(&mesh, &MeState::default(), &cam, &tf, &opts, &Progress::default()).unwrap();
+        let (image, stats) = render(&mesh, &MethodCache::default(), &cam, &tf, &opts, &Progress::default()).unwrap();
         assert_eq!(stats.failed_pixels, 0);
         assert!(stats.degenerate_events > 0);
         for r in 0..count {

@@ -1,0 +1,207 @@
+//! The Bunyk et al. ray caster, the paper's first baseline (section 4.1 and its [1]),
+//! reproduced with its weaknesses because the comparison is the point:
+//! - every face is created in preprocessing, found through the `referredBy` list of faces
+//!   incident on each vertex, and carries the two cells it separates;
+//! - the intersection parameters of every face are computed at the start of each render,
+//!   in single precision, each face on its own (so two faces sharing an edge may disagree
+//!   about a ray through it);
+//! - no degenerate-case handling: when no next face passes the Point-Within-Triangle test
+//!   the pixel's traversal stops and the pixel counts as failed (the paper's Table 2);
+//! - tetrahedra only.
+
+use crate::camera::{Projection, Ray, ViewFrame};
+use crate::cell_types::{sorted_triangle, CellTriangle, CellType};
+use crate::error::{InputError, Result};
+use crate::faces::FaceSource;
+use crate::mesh::Mesh;
+use crate::ray::Hit;
+use rayon::prelude::*;
+
+/// A face of the grid: its vertices, in the order of the first cell that has it, and the
+/// cells on either side (the same cell twice for an external face).
+#[derive(Clone, Copy)]
+struct Face {
+    verts: [u32; 3],
+    cells: [u32; 2],
+}
+
+/// Single-precision face parameters for one view: three edge values `alpha + gamma .
+/// ray.param` (as in `ray::EdgeParams`), the plane normal and its offset.
+type FaceParams = [f32; 16];
+
+pub struct BunykGrid {
+    faces: Vec<Face>,
+    /// The four faces of every tetrahedron, in its local face order.
+    cell_faces: Vec<[u32; 4]>,
+    /// `referred_by[referred_offsets[v]..referred_offsets[v + 1]]`: faces incident on `v`.
+    referred_offsets: Vec<u32>,
+    referred_by: Vec<u32>,
+}
+
+impl BunykGrid {
+    pub fn build(mesh: &Mesh) -> Result<BunykGrid> {
+        let cells = &mesh.cells;
+        let others: Vec<String> = mesh
+            .cells_by_type()
+            .into_iter()
+            .filter(|&(kind, _)| kind != CellType::Tetra)
+            .map(|(kind, n)| format!("{n} {}", kind.name()))
+            .collect();
+        if !others.is_empty() {
+            return Err(InputError::new(format!(
+                "method \"bunyk\" handles tetrahedral grids only (as the original), but this mesh has {}; use \"eme\", \"me\" or \"zsweep\"",
+                others.join(", ")
+            )));
+        }
+        let mut referred: Vec<Vec<u32>> = vec![Vec::new(); mesh.points.len()];
+        let mut faces: Vec<Face> = Vec::new();
+        let mut cell_faces = Vec::with_capacity(cells.len());
+        for c in 0..cells.len() {
+            let verts = cells.vertices(c);
+            let mut own = [0u32; 4];
+            for (f, local) in CellType::Tetra.faces().iter().enumerate() {
+                let tri = [verts[local[0]], verts[local[1]], verts[local[2]]];
+                let key = sorted_triangle(tri).0;
+                let existing = referred[key[0] as usize].iter().copied().find(|&i| sorted_triangle(faces[i as usize].verts).0 == key);
+                own[f] = match existing {
+                    Some(i) => {
+                        faces[i as usize].cells[1] = c as u32;
+                        i
+                    }
+                    None => {
+                        let i = faces.len() as u32;
+                        faces.push(Face { verts: tri, cells: [c as u32; 2] });
+                        for v in tri {
+                            referred[v as usize].push(i);
+                        }
+                        i
+                    }
+                };
+            }
+            cell_faces.push(own);
+        }
+        let mut referred_offsets = Vec::with_capacity(referred.len() + 1);
+        let mut referred_by = Vec::with_capacity(3 * faces.len());
+        for list in &referred {
+            referred_offsets.push(referred_by.len() as u32);
+            referred_by.extend_from_slice(list);
+        }
+        referred_offsets.push(referred_by.len() as u32);
+        Ok(BunykGrid { faces, cell_faces, referred_offsets, referred_by })
+    }
+
+    /// Parameters of every face for `view`, computed at the start of a render.
+    pub fn params(&self, mesh: &Mesh, view: &ViewFrame) -> Vec<FaceParams> {
+        self.faces.par_iter().map(|f| face_params(mesh, view, f.verts)).collect()
+    }
+
+    pub fn bytes(&self) -> Vec<(&'static str, usize)> {
+        vec![
+            ("faces", self.faces.len() * std::mem::size_of::<Face>()),
+            ("cell_faces", self.cell_faces.len() * std::mem::size_of::<[u32; 4]>()),
+            ("referred_by", (self.referred_offsets.len() + self.referred_by.len()) * 4),
+        ]
+    }
+
+    pub fn params_bytes(&self) -> usize {
+        self.faces.len() * std::mem::size_of::<FaceParams>()
+    }
+}
+
+fn face_params(mesh: &Mesh, view: &ViewFrame, verts: [u32; 3]) -> FaceParams {
+    // Everything in single precision, from single-precision coordinates relative to the eye.
+    let p = verts.map(|v| {
+        let q = mesh.points[v as usize];
+        [(q[0] - view.eye[0]) as f32, (q[1] - view.eye[1]) as f32, (q[2] - view.eye[2]) as f32]
+    });
+    let axis = view.axis.map(|x| x as f32);
+    let mut out = [0.0f32; 16];
+    for i in 0..3 {
+        let (a, b) = (p[i], p[(i + 1) % 3]);
+        let e = match view.projection {
+            Projection::Perspective => {
+                let g = cross32(a, b);
+                [0.0, g[0], g[1], g[2]]
+            }
+            Projection::Orthographic => {
+                let g = cross32(axis, sub32(b, a));
+                [dot32(axis, cross32(a, b)), g[0], g[1], g[2]]
+            }
+        };
+        out[4 * i..4 * i + 4].copy_from_slice(&e);
+    }
+    let normal = cross32(sub32(p[1], p[0]), sub32(p[2], p[0]));
+    out[12..15].copy_from_slice(&normal);
+    out[15] = dot32(normal, p[0]);
+    out
+}
+
+fn sub32(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn dot32(a: [f32; 3], b: [f32; 3]) -> f32 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+fn cross32(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+/// The faces of one render: the grid and this view's parameters.
+pub struct BunykFaces<'a> {
+    pub grid: &'a BunykGrid,
+    pub params: &'a [FaceParams],
+    pub projection: Projection,
+}
+
+impl BunykFaces<'_> {
+    fn face(&self, cell: u32, tri: &CellTriangle) -> u32 {
+        self.grid.cell_faces[cell as usize][tri.face as usize]
+    }
+}
+
+impl FaceSource for BunykFaces<'_> {
+    /// Point-Within-Triangle in single precision, then the line/plane intersection.
+    fn hit(&self, ray: &Ray, cell: u32, tri: &CellTriangle, _sorted: [u32; 3]) -> Option<Hit> {
+        let f = self.face(cell, tri) as usize;
+        let k = &self.params[f];
+        let v = ray.param.map(|x| x as f32);
+        let w: [f32; 3] = [0, 1, 2].map(|i| k[4 * i] + k[4 * i + 1] * v[0] + k[4 * i + 2] * v[1] + k[4 * i + 3] * v[2]);
+        let inside = w.iter().all(|&x| x >= 0.0) || w.iter().all(|&x| x <= 0.0);
+        let sum = w[0] + w[1] + w[2];
+        if !inside || sum == 0.0 || !sum.is_finite() {
+            return None;
+        }
+        let normal = [k[12], k[13], k[14]];
+        let dir = ray.dir.map(|x| x as f32);
+        let offset = match self.projection {
+            Projection::Perspective => k[15],
+            Projection::Orthographic => k[15] - dot32(normal, v),
+        };
+        let t = offset / dot32(normal, dir);
+        // Edge i runs from vertex i to i+1; its value weighs the opposite vertex i+2.
+        let verts = self.grid.faces[f].verts;
+        let (sorted, flipped) = sorted_triangle(verts);
+        let mut lambda = [0.0; 3];
+        for i in 0..3 {
+            let opposite = verts[(i + 2) % 3];
+            let slot = sorted.iter().position(|&s| s == opposite).unwrap_or(0);
+            lambda[slot] = (w[i] / sum) as f64;
+        }
+        Some(Hit { t: t as f64, lambda, on_edge: false, positive: (sum > 0.0) != flipped })
+    }
+
+    fn across(&self, cell: u32, tri: &CellTriangle) -> u32 {
+        let [a, b] = self.grid.faces[self.face(cell, tri) as usize].cells;
+        if a == cell {
+            b
+        } else {
+            a
+        }
+    }
+
+    fn handles_degeneracies(&self) -> bool {
+        false
+    }
+}

@@ -1,0 +1,316 @@
+//! ZSweep (Farias, Mitchell and Silva 2000), the paper's projective baseline (section 4.1
+//! and its [2]).
+//!
+//! A plane parallel to the image sweeps the vertices in increasing depth, taken from a
+//! heap. When it reaches a vertex, the faces whose nearest vertex it is are projected:
+//! every pixel they cover gets the intersection, inserted into its depth-sorted pixel
+//! list. Early composition: when the sweep passes the target-Z (the largest depth among
+//! the vertices adjacent to the vertex that set it), every pixel list is composited up to
+//! it, and the target moves on. The lists are what makes ZSweep's memory grow with the
+//! image: their peak size is counted exactly.
+//!
+//! The image is swept in horizontal bands, one sweep per band, so bands run in parallel;
+//! each pixel sees the same intersections in the same order whatever the banding.
+
+use crate::camera::Camera;
+use crate::cell_types::{sorted_triangle, CellTriangles};
+use crate::faces::RecomputedFaces;
+use crate::faces::FaceSource;
+use crate::mesh::Mesh;
+use crate::render::{Progress, Tile, TileOutput};
+use crate::transfer::{Accumulator, TransferFunction};
+use rayon::prelude::*;
+use std::cmp::Reverse;
+use std::collections::{BinaryHeap, VecDeque};
+use std::sync::atomic::Ordering;
+
+/// Rows per band.
+const BAND: usize = 16;
+
+/// A triangle of the grid, projected when the sweep reaches its nearest vertex.
+#[derive(Clone, Copy)]
+struct SweepFace {
+    /// Sweep rank of the nearest vertex.
+    first: u32,
+    cell: u32,
+    local: u8,
+    cols: (u32, u32),
+    rows: (u32, u32),
+}
+
+/// One intersection in a pixel list.
+#[derive(Clone, Copy)]
+struct Record {
+    t: f64,
+    /// The field at the intersection, or the entered cell's value for cell data.
+    s: f64,
+    /// +1 where the ray enters the volume through an external face, -1 where it leaves
+    /// through one, 0 at an internal face.
+    boundary: i8,
+}
+
+/// What one sweep of the image needs, built once per render.
+pub struct Sweep {
+    /// Vertices in sweep order, and their depths.
+    order: Vec<u32>,
+    depth: Vec<f64>,
+    /// Triangles in sweep order (each distinct triangle once).
+    faces: Vec<SweepFace>,
+    band_offsets: Vec<u32>,
+    band_faces: Vec<u32>,
+    pub bands: usize,
+}
+
+impl Sweep {
+    pub fn build(mesh: &Mesh, camera: &Camera) -> Sweep {
+        let depth: Vec<f64> = mesh.points.par_iter().map(|&p| camera.depth(p)).collect();
+        // The sweep order: vertices popped from a heap keyed on depth (ties by index).
+        let mut heap: BinaryHeap<Reverse<(OrderedDepth, u32)>> =
+            (0..mesh.points.len() as u32).map(|v| Reverse((OrderedDepth(depth[v as usize]), v))).collect();
+        let mut order = Vec::with_capacity(mesh.points.len());
+        while let Some(Reverse((_, v))) = heap.pop() {
+            order.push(v);
+        }
+        let mut rank = vec![0u32; order.len()];
+        for (r, &v) in order.iter().enumerate() {
+            rank[v as usize] = r as u32;
+        }
+        let cells = &mesh.cells;
+        let mut faces: Vec<SweepFace> = (0..cells.len())
+            .into_par_iter()
+            .flat_map_iter(|c| {
+                let tris = CellTriangles::of(cells.kind(c), cells.vertices(c));
+                let mut out = Vec::new();
+                for t in tris.as_slice() {
+                    let other = mesh.face_neighbors.across(cells, c, t.face as usize) as usize;
+                    // Each shared triangle once: from the lower-numbered of its two cells.
+                    if other < c {
+                        continue;
+                    }
+                    let first = t.verts.iter().map(|&v| rank[v as usize]).min().unwrap_or(0);
+                    if let Some((cols, rows)) = camera.pixel_bounds(t.verts.map(|v| mesh.points[v as usize])) {
+                        out.push(SweepFace { first, cell: c as u32, local: t.local, cols, rows });
+                    }
+                }
+                out
+            })
+            .collect();
+        faces.sort_by_key(|f| f.first);
+        let (_, h) = camera.region_size();
+        let bands = h.div_ceil(BAND);
+        let mut band_offsets = vec![0u32; bands + 1];
+        for f in &faces {
+            for b in f.rows.0 as usize / BAND..=f.rows.1 as usize / BAND {
+                band_offsets[b + 1] += 1;
+            }
+        }
+        for b in 0..bands {
+            band_offsets[b + 1] += band_offsets[b];
+        }
+        let mut fill = band_offsets.clone();
+        let mut band_faces = vec![0u32; band_offsets[bands] as usize];
+        for (i, f) in faces.iter().enumerate() {
+            for b in f.rows.0 as usize / BAND..=f.rows.1 as usize / BAND {
+                band_faces[fill[b] as usize] = i as u32;
+                fill[b] += 1;
+            }
+        }
+        Sweep { order, depth, faces, band_offsets, band_faces, bands }
+    }
+
+    pub fn bytes(&self) -> usize {
+        self.order.len() * 4
+            + self.depth.len() * 8
+            + self.faces.len() * std::mem::size_of::<SweepFace>()
+            + (self.band_offsets.len() + self.band_faces.len()) * 4
+    }
+
+    /// Largest depth among the vertices sharing a cell with the vertex of sweep rank `r`.
+    fn target_after(&self, mesh: &Mesh, r: u32) -> f64 {
+        let v = self.order[r as usize];
+        let mut target = self.depth[v as usize];
+        for &c in mesh.use_set.of(v) {
+            for &u in mesh.cells.vertices(c as usize) {
+                target = target.max(self.depth[u as usize]);
+            }
+        }
+        target
+    }
+}
+
+/// f64 depths ordered totally, for the heap.
+#[derive(Clone, Copy, PartialEq)]
+struct OrderedDepth(f64);
+impl Eq for OrderedDepth {}
+impl PartialOrd for OrderedDepth {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for OrderedDepth {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.0.total_cmp(&other.0)
+    }
+}
+
+/// The pixel lists of one band and the colour composited so far.
+struct BandState {
+    lists: Vec<VecDeque<Record>>,
+    /// Per pixel: external faces entered minus left so far (inside the volume when > 0).
+    depth_in: Vec<i32>,
+    color: Vec<Accumulator>,
+    first_t: Vec<Option<f64>>,
+    steps: Vec<u32>,
+    live: usize,
+    peak: usize,
+}
+
+/// The end of the group of records starting at `start`: a ray through an edge or vertex
+/// crosses several triangles there, whose parameters agree only up to rounding.
+fn group_end(list: &VecDeque<Record>, start: usize, tolerance: f64) -> usize {
+    let t0 = list[start].t;
+    start + list.range(start..).take_while(|r| r.t - t0 <= tolerance).count()
+}
+
+impl BandState {
+    /// Composites pixel `i`'s list up to camera depth `limit`, keeping the last group of
+    /// records as the start of the next segment. Whether a segment is inside the volume
+    /// depends only on the external faces crossed before it; a group that enters or
+    /// leaves through several external triangles at once (a ray through an edge or vertex
+    /// of the boundary) counts once.
+    #[allow(clippy::too_many_arguments)]
+    fn compose(&mut self, i: usize, limit: f64, depth_per_t: f64, tolerance: f64, tf: &TransferFunction, threshold: f64) {
+        let list = &mut self.lists[i];
+        while !list.is_empty() {
+            let a = group_end(list, 0, tolerance);
+            if a == list.len() {
+                break;
+            }
+            let b = group_end(list, a, tolerance);
+            // A group is final once nothing later in the sweep can still join it.
+            if (list[b - 1].t + tolerance) * depth_per_t > limit {
+                break;
+            }
+            let enters = list.range(..a).any(|r| r.boundary > 0) as i32;
+            let leaves = list.range(..a).any(|r| r.boundary < 0) as i32;
+            self.depth_in[i] += enters - leaves;
+            let (ra, rb) = (list[0], list[a]);
+            if self.depth_in[i] > 0 && rb.t > ra.t {
+                self.first_t[i].get_or_insert(ra.t);
+                self.color[i].segment(tf, ra.s, rb.s, rb.t - ra.t);
+                self.steps[i] += 1;
+            }
+            list.drain(..a);
+            self.live -= a;
+            if threshold < 1.0 && self.color[i].alpha >= threshold {
+                self.live -= list.len();
+                list.clear();
+                list.shrink_to_fit();
+                break;
+            }
+        }
+    }
+}
+
+pub struct SweepOutput {
+    pub tiles: Vec<TileOutput>,
+    /// Peak records alive per band, summed: the lists of a whole-image sweep.
+    pub pixel_list_bytes: usize,
+}
+
+pub fn zsweep(mesh: &Mesh, camera: &Camera, tf: &TransferFunction, threshold: f64, progress: &Progress) -> (Sweep, SweepOutput) {
+    let sweep = Sweep::build(mesh, camera);
+    let (w, h) = camera.region_size();
+    let [x0, y0, _, _] = camera.region;
+    let faces = RecomputedFaces { mesh, view: camera.view_frame() };
+    // The same scale of tolerance as the ray casters use to match an exit with an entry.
+    let tolerance = 1e-10 * mesh.diagonal;
+    progress.tiles_total.store(sweep.bands, Ordering::Relaxed);
+    let results: Vec<(TileOutput, usize)> = (0..sweep.bands)
+        .into_par_iter()
+        .map(|band| {
+            let rows = (band * BAND, ((band + 1) * BAND).min(h));
+            let n = w * (rows.1 - rows.0);
+            let tile = Tile { index: band, cols: (0, w), rows };
+            let mut out = TileOutput::empty(tile);
+            if progress.cancel.load(Ordering::Relaxed) {
+                return (out, 0);
+            }
+            let mut st = BandState {
+                lists: vec![VecDeque::new(); n],
+                depth_in: vec![0; n],
+                color: vec![Accumulator::default(); n],
+                first_t: vec![None; n],
+                steps: vec![0; n],
+                live: 0,
+                peak: 0,
+            };
+            let rays: Vec<_> = (rows.0..rows.1)
+                .flat_map(|r| (0..w).map(move |c| (r, c)))
+                .map(|(r, c)| camera.ray(y0 + r as u32, x0 + c as u32))
+                .collect();
+            let depth_per_t: Vec<f64> = rays.iter().map(|r| r.depth_per_t).collect();
+            let mut target: Option<f64> = None;
+            let list = &sweep.band_faces[sweep.band_offsets[band] as usize..sweep.band_offsets[band + 1] as usize];
+            for &fi in list {
+                let f = sweep.faces[fi as usize];
+                let z = sweep.depth[sweep.order[f.first as usize] as usize];
+                match target {
+                    None => target = Some(sweep.target_after(mesh, f.first)),
+                    Some(limit) if z > limit => {
+                        for i in 0..n {
+                            st.compose(i, limit, depth_per_t[i], tolerance, tf, threshold);
+                        }
+                        target = Some(sweep.target_after(mesh, f.first));
+                    }
+                    Some(_) => {}
+                }
+                let cells = &mesh.cells;
+                let tri = CellTriangles::of(cells.kind(f.cell as usize), cells.vertices(f.cell as usize)).tris[f.local as usize];
+                let (sorted, flipped) = sorted_triangle(tri.verts);
+                let other = faces.across(f.cell, &tri);
+                for r in f.rows.0.max(rows.0 as u32)..=f.rows.1.min(rows.1 as u32 - 1) {
+                    for c in f.cols.0..=f.cols.1 {
+                        let i = (r as usize - rows.0) * w + c as usize;
+                        if threshold < 1.0 && st.color[i].alpha >= threshold {
+                            continue;
+                        }
+                        let Some(hit) = faces.hit(&rays[i], f.cell, &tri, sorted) else { continue };
+                        if !(hit.t > 0.0) {
+                            continue;
+                        }
+                        // The ray enters `cell` when it crosses against the cell's outward
+                        // normal, otherwise the cell across.
+                        let into_cell = hit.positive == flipped;
+                        let boundary = match (other == f.cell, into_cell) {
+                            (false, _) => 0,
+                            (true, true) => 1,
+                            (true, false) => -1,
+                        };
+                        // For cell data a segment takes the value of the cell it starts in.
+                        let entered = if into_cell { f.cell } else { other };
+                        let s = mesh.scalar_at(entered, sorted, hit.lambda);
+                        let lst = &mut st.lists[i];
+                        let at = lst.partition_point(|q| q.t <= hit.t);
+                        lst.insert(at, Record { t: hit.t, s, boundary });
+                        st.live += 1;
+                        st.peak = st.peak.max(st.live);
+                    }
+                }
+            }
+            for i in 0..n {
+                st.compose(i, f64::INFINITY, depth_per_t[i], tolerance, tf, threshold);
+            }
+            for i in 0..n {
+                out.rgba[i] = st.color[i].rgba();
+                out.depth[i] = st.first_t[i].map_or(f32::INFINITY, |t| (t * depth_per_t[i]) as f32);
+                out.cells[i] = st.steps[i];
+            }
+            progress.tiles_done.fetch_add(1, Ordering::Relaxed);
+            (out, st.peak * std::mem::size_of::<Record>() + n * std::mem::size_of::<VecDeque<Record>>())
+        })
+        .collect();
+    let pixel_list_bytes = results.iter().map(|(_, b)| b).sum();
+    let tiles = results.into_iter().map(|(t, _)| t).collect();
+    (sweep, SweepOutput { tiles, pixel_list_bytes })
+}
