@@ -1,0 +1,23 @@
+"""Cellcast: render unstructured volume meshes (tetrahedra, hexahedra, wedges, pyramids) in
+Blender with the ME-Raycast and EME-Raycast ray casters."""
+
+# The modules are imported when Blender registers the add-on, not when this package is
+# imported: pytest imports this file (the repository root is a package) while collecting
+# any test of the repository, where there is no bpy.
+
+
+def _modules():
+    from . import engine, ops, ui
+
+    # Settings first: the operators and the engine use them.
+    return (ui, ops, engine)
+
+
+def register():
+    for module in _modules():
+        module.register()
+
+
+def unregister():
+    for module in reversed(_modules()):
+        module.unregister()

@@ -1,0 +1,130 @@
+"""Blender's views (the scene camera, the 3D viewport) as the core's `Camera`."""
+
+import dataclasses
+
+import cellcast_core
+from mathutils import Matrix
+
+from .errors import SceneError
+
+
+@dataclasses.dataclass
+class View:
+    """A view of the scene in the core's terms, before it meets an object."""
+
+    pose: Matrix  # camera to world, without scale
+    projection: str  # "perspective" | "orthographic"
+    width: int
+    height: int
+    frame: tuple  # (left, right, bottom, top), see view_frame
+    region: tuple = None  # (x0, y0, x1, y1), rows from the top; None for the whole image
+
+    def core_camera(self, object_name, object_matrix):
+        """The core camera in the object's local space, where its points are.
+
+        Ray lengths stay in camera units, i.e. world units: a scaled object keeps its
+        density per world unit.
+        """
+        try:
+            world_to_object = object_matrix.inverted()
+        except ValueError:
+            raise SceneError(f"Object {object_name!r} has a zero scale; its volume cannot be rendered") from None
+        return cellcast_core.Camera(world_to_object @ self.pose, self.projection, self.width, self.height,
+                                    self.frame, region=self.region)
+
+    @property
+    def region_size(self):
+        x0, y0, x1, y1 = self.region or (0, 0, self.width, self.height)
+        return x1 - x0, y1 - y0
+
+
+def view_frame(camera, render, width, height):
+    """(left, right, bottom, top) of the camera's view rectangle for a width x height image.
+
+    At distance 1 for a perspective camera, in camera units for an orthographic one. This
+    follows Blender's own view plane (BKE_camera_params_compute_viewplane): the sensor fit
+    picks the dimension the sensor (or ortho scale) spans, pixel aspect stretches the other,
+    and shift is a fraction of the fitted dimension.
+    """
+    aspect_x = width * render.pixel_aspect_x
+    aspect_y = height * render.pixel_aspect_y
+    ycor = render.pixel_aspect_y / render.pixel_aspect_x
+    fit = camera.sensor_fit
+    if fit == 'AUTO':
+        fit = 'HORIZONTAL' if aspect_x >= aspect_y else 'VERTICAL'
+    if camera.type == 'ORTHO':
+        extent = camera.ortho_scale
+    else:
+        # AUTO uses the sensor width for whichever dimension is larger.
+        sensor = camera.sensor_height if camera.sensor_fit == 'VERTICAL' else camera.sensor_width
+        extent = sensor / camera.lens
+    viewfac = width if fit == 'HORIZONTAL' else ycor * height
+    pixel_size = extent / viewfac
+    dx = camera.shift_x * viewfac
+    dy = camera.shift_y * viewfac
+    return (
+        (-0.5 * width + dx) * pixel_size,
+        (0.5 * width + dx) * pixel_size,
+        (-0.5 * ycor * height + dy) * pixel_size,
+        (0.5 * ycor * height + dy) * pixel_size,
+    )
+
+
+def projection(camera):
+    if camera.type == 'PANO':
+        raise SceneError("Cellcast cannot render a panoramic camera; use a perspective or orthographic one")
+    return "orthographic" if camera.type == 'ORTHO' else "perspective"
+
+
+def camera_pose(matrix_world):
+    """A camera's world matrix without scale: Blender ignores a camera's scale when rendering,
+    and keeping camera units equal to world units makes ray lengths (density) and depth world units."""
+    location, rotation, _scale = matrix_world.decompose()
+    return Matrix.LocRotScale(location, rotation, None)
+
+
+def border_region(render, width, height):
+    """The render border as the core's region (x0, y0, x1, y1), rows from the top, or None.
+
+    Truncated to whole pixels as Blender does for the border it clamps the result to.
+    """
+    if not render.use_border:
+        return None
+    x0 = int(render.border_min_x * width)
+    x1 = int(render.border_max_x * width)
+    y0 = int(render.border_min_y * height)  # from the bottom, as Blender counts
+    y1 = int(render.border_max_y * height)
+    if x1 <= x0 or y1 <= y0:
+        raise SceneError("The render border is empty")
+    return (x0, height - y1, x1, height - y0)
+
+
+def scene_camera_view(camera_object, render, width, height):
+    """The View of a render through the scene's camera (with its border, if any)."""
+    camera = camera_object.data
+    return View(
+        camera_pose(camera_object.matrix_world), projection(camera), width, height,
+        view_frame(camera, render, width, height), border_region(render, width, height),
+    )
+
+
+def frame_from_projection(matrix, perspective):
+    """(left, right, bottom, top) of an OpenGL-style projection matrix (the viewport's window
+    matrix, or a camera's calc_matrix_camera): where clip space x, y = +-1 lands at distance 1
+    (perspective) or in view units (orthographic)."""
+    if perspective:
+        # x_ndc = (m00 x + m02 z) / -z at z = -1.
+        return ((-1 + matrix[0][2]) / matrix[0][0], (1 + matrix[0][2]) / matrix[0][0],
+                (-1 + matrix[1][2]) / matrix[1][1], (1 + matrix[1][2]) / matrix[1][1])
+    return ((-1 - matrix[0][3]) / matrix[0][0], (1 - matrix[0][3]) / matrix[0][0],
+            (-1 - matrix[1][3]) / matrix[1][1], (1 - matrix[1][3]) / matrix[1][1])
+
+
+def viewport_view(region_3d, width, height):
+    """The View of a 3D viewport (its own view, or the camera's in camera view) at width x height."""
+    perspective = region_3d.is_perspective
+    return View(
+        camera_pose(region_3d.view_matrix.inverted()),
+        "perspective" if perspective else "orthographic",
+        width, height, frame_from_projection(region_3d.window_matrix, perspective),
+    )

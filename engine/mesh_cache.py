@@ -1,0 +1,59 @@
+"""The core meshes built for rendering, kept between renders and frames.
+
+Building a core Mesh (reading the file, building the adjacency) is the expensive part of a
+render; the camera, the transfer function and the object's transform do not enter it. An
+entry is keyed on what does: the resolved file (the frame's file of a sequence, so the frame
+is in the key exactly when it changes the data), its modification time, the field and its
+association, and the reader's options. After each render only the entries it used are kept,
+so an animation of a sequence holds one frame's mesh, not all of them. (The viewport preview
+and a final render may interleave; the worst that does is rebuild a mesh one of them dropped.)
+"""
+
+import dataclasses
+
+import numpy as np
+
+
+@dataclasses.dataclass
+class CachedMesh:
+    mesh: object  # cellcast_core.Mesh
+    scalar_range: tuple  # finite (min, max) of the field, for the automatic range
+
+
+class MeshCache:
+    def __init__(self):
+        self._entries = {}
+        self._used = set()
+        self.builds = 0  # meshes built since creation; tests check that re-renders reuse them
+
+    def get(self, key, build):
+        """The entry for `key`, made by `build()` -> (mesh, scalars) when missing."""
+        self._used.add(key)
+        entry = self._entries.get(key)
+        if entry is None:
+            mesh, scalars = build()
+            entry = CachedMesh(mesh, finite_range(scalars))
+            self._entries[key] = entry
+            self.builds += 1
+        return entry
+
+    def begin_render(self):
+        self._used = set()
+
+    def end_render(self):
+        for key in set(self._entries) - self._used:
+            self._entries.pop(key, None)
+
+    def clear(self):
+        self._entries.clear()
+        self._used = set()
+
+
+def finite_range(values):
+    finite = values[np.isfinite(values)]
+    if finite.size == 0:
+        return (0.0, 1.0)
+    return (float(finite.min()), float(finite.max()))
+
+
+mesh_cache = MeshCache()

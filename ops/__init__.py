@@ -1,0 +1,40 @@
+"""Cellcast's operators: importing volumes, the demo volume, transfer function edits.
+
+readers/ is the pure-Python file reading that the operators and the engine share, and it is
+used outside Blender too (tests, benchmarks). Importing it runs this file first, so this file
+must not need bpy: the operator modules are imported when the add-on registers.
+"""
+
+
+def _operators():
+    from . import demo_volume, import_volume, transfer_function
+
+    classes = (
+        import_volume.CELLCAST_OT_import_volume,
+        import_volume.CELLCAST_OT_reload_fields,
+        demo_volume.CELLCAST_OT_add_demo_volume,
+        transfer_function.CELLCAST_OT_transfer_function_preset,
+        transfer_function.CELLCAST_OT_transfer_function_invert,
+    )
+    menus = (("TOPBAR_MT_file_import", import_volume.menu_import), ("VIEW3D_MT_add", demo_volume.menu_add))
+    return classes, menus
+
+
+def register():
+    import bpy
+
+    classes, menus = _operators()
+    for cls in classes:
+        bpy.utils.register_class(cls)
+    for menu, draw in menus:
+        getattr(bpy.types, menu).append(draw)
+
+
+def unregister():
+    import bpy
+
+    classes, menus = _operators()
+    for menu, draw in menus:
+        getattr(bpy.types, menu).remove(draw)
+    for cls in reversed(classes):
+        bpy.utils.unregister_class(cls)

@@ -1,0 +1,133 @@
+"""File > Import > Unstructured Volume, and re-reading a volume object's fields."""
+
+import os
+import re
+
+import bpy
+from bpy.props import BoolProperty, StringProperty
+from bpy_extras.io_utils import ImportHelper
+
+from ..engine import volumes
+from ..engine.errors import SceneError
+from .readers import ReaderError, read_volume
+from .volume_object import new_volume_object, set_fields
+
+# meshio's volume formats, Silva's .off and PLOT3D grids (and their Q files).
+FILE_PATTERNS = (
+    "*.vtu;*.vtk;*.msh;*.inp;*.med;*.xdmf;*.xmf;*.mesh;*.meshb;*.bdf;*.fem;*.nas;*.cgns;*.h5m;"
+    "*.e;*.exo;*.ex2;*.f3grid;*.dat;*.tec;*.ugrid;*.su2;*.off;*.xyz;*.x;*.g;*.grd;*.bin;*.q"
+)
+
+# name_0012.vtu -> ("name_", "0012", ".vtu")
+_NUMBERED_NAME = re.compile(r"^(.*?)(\d+)(\.[^.]+)$")
+
+
+def frame_sequence(path):
+    """(pattern path with '#' for the number, first file number) when `path` is one file of a
+    numbered series (another file differs only by its number, of the same width), else None."""
+    directory, name = os.path.split(path)
+    match = _NUMBERED_NAME.match(name)
+    if not match:
+        return None
+    prefix, digits, suffix = match.groups()
+    sibling = re.compile(re.escape(prefix) + r"(\d{%d})" % len(digits) + re.escape(suffix) + "$")
+    numbers = sorted(int(m.group(1)) for m in map(sibling.match, os.listdir(directory or ".")) if m)
+    if len(numbers) < 2:
+        return None
+    return os.path.join(directory, prefix + "#" * len(digits) + suffix), numbers[0]
+
+
+def _stored_path(path, relative):
+    # Like images and VDB volumes: relative to the .blend ('//') once there is a .blend.
+    return bpy.path.relpath(path) if relative and bpy.data.is_saved else path
+
+
+class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
+    """Import a volume mesh as an object showing its boundary, rendered by Cellcast"""
+
+    bl_idname = "cellcast.import_volume"
+    bl_label = "Import Unstructured Volume"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    filename_ext = ""
+    filter_glob: StringProperty(default=FILE_PATTERNS, options={'HIDDEN'})
+    q_filepath: StringProperty(
+        name="Q File",
+        description="PLOT3D solution file; empty finds the grid's usual neighbour (wingxyz.bin -> wingq.bin)",
+        subtype='FILE_PATH',
+    )
+    split_tets: BoolProperty(
+        name="Split into Tetrahedra",
+        description="Split the hexahedra of a structured (PLOT3D) grid into 5 tetrahedra each",
+        default=False,
+    )
+    use_sequence: BoolProperty(
+        name="Frame Sequence",
+        description="A numbered file (name_0001.vtu) with numbered siblings is read one file per frame, "
+                    "its first file at the scene's start frame",
+        default=True,
+    )
+    relative_path: BoolProperty(
+        name="Relative Path",
+        description="Store the file's path relative to the .blend file",
+        default=True,
+    )
+
+    def execute(self, context):
+        path = os.path.abspath(bpy.path.abspath(self.filepath))
+        q_path = os.path.abspath(bpy.path.abspath(self.q_filepath)) if self.q_filepath else None
+        # Read everything before creating anything, so that a failure leaves the scene unchanged.
+        try:
+            volume = read_volume(path, tets=self.split_tets, q_path=q_path)
+        except ReaderError as error:
+            self.report({'ERROR'}, str(error))
+            return {'CANCELLED'}
+        for warning in volume.warnings:
+            self.report({'WARNING'}, warning)
+        sequence = frame_sequence(path) if self.use_sequence else None
+
+        def configure(settings):
+            settings.source = 'FILE'
+            if sequence:
+                pattern, first_number = sequence
+                settings.filepath = _stored_path(pattern, self.relative_path)
+                settings.frame_offset = first_number - context.scene.frame_start
+            else:
+                settings.filepath = _stored_path(path, self.relative_path)
+            settings.q_filepath = _stored_path(q_path, self.relative_path) if q_path else ""
+            settings.split_tets = self.split_tets
+
+        name = os.path.splitext(os.path.basename(path))[0]
+        new_volume_object(context, name, volume, configure)
+        self.report({'INFO'}, f"Imported {volume.n_cells:,} cells, fields: {', '.join(volume.field_names) or 'none'}")
+        return {'FINISHED'}
+
+
+class CELLCAST_OT_reload_fields(bpy.types.Operator):
+    """Re-read the volume's file (the current frame's) and list the fields it has"""
+
+    bl_idname = "cellcast.reload_fields"
+    bl_label = "Reload Fields"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.object
+        return obj is not None and obj.cellcast.is_volume and obj.cellcast.source == 'FILE'
+
+    def execute(self, context):
+        obj = context.object
+        settings = obj.cellcast
+        try:
+            path = volumes.source_file(obj, context.scene.frame_current)
+            q_path = bpy.path.abspath(settings.q_filepath) if settings.q_filepath else None
+            volume = read_volume(path, tets=settings.split_tets, q_path=q_path)
+        except (SceneError, ReaderError) as error:
+            self.report({'ERROR'}, str(error))
+            return {'CANCELLED'}
+        set_fields(settings, volume)
+        return {'FINISHED'}
+
+
+def menu_import(self, _context):
+    self.layout.operator(CELLCAST_OT_import_volume.bl_idname, text="Unstructured Volume")

@@ -1,0 +1,48 @@
+"""Operators that edit a volume object's transfer function: colour map presets and inversion."""
+
+import bpy
+from bpy.props import EnumProperty
+
+from ..ui import colormaps, transfer_function
+
+
+def _volume_ramp(context):
+    obj = context.object
+    return obj.cellcast.color_ramp if obj is not None and obj.cellcast.is_volume else None
+
+
+class CELLCAST_OT_transfer_function_preset(bpy.types.Operator):
+    """Give the transfer function a preset colour map, keeping its opacity"""
+
+    bl_idname = "cellcast.transfer_function_preset"
+    bl_label = "Colour Map Preset"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    preset: EnumProperty(
+        name="Preset",
+        items=[(key, label, f"Matplotlib's {label.lower()} colour map") for key, (label, _) in colormaps.COLORMAPS.items()],
+    )
+
+    @classmethod
+    def poll(cls, context):
+        return _volume_ramp(context) is not None
+
+    def execute(self, context):
+        transfer_function.apply_preset(_volume_ramp(context), self.preset)
+        return {'FINISHED'}
+
+
+class CELLCAST_OT_transfer_function_invert(bpy.types.Operator):
+    """Reverse the transfer function's colours, keeping its opacity"""
+
+    bl_idname = "cellcast.transfer_function_invert"
+    bl_label = "Invert Colours"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    @classmethod
+    def poll(cls, context):
+        return _volume_ramp(context) is not None
+
+    def execute(self, context):
+        transfer_function.invert_colors(_volume_ramp(context))
+        return {'FINISHED'}

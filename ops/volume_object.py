@@ -1,0 +1,60 @@
+"""Blender objects that carry a volume: boundary mesh, volume settings, transfer function."""
+
+import bpy
+import numpy as np
+
+from ..ui import transfer_function
+from .boundary import boundary_surface
+
+
+def boundary_mesh(name, volume):
+    """A Blender mesh of the volume's boundary surface."""
+    vertices, sizes, loops = boundary_surface(volume)
+    mesh = bpy.data.meshes.new(name)
+    mesh.vertices.add(len(vertices))
+    mesh.vertices.foreach_set("co", vertices.ravel())
+    mesh.loops.add(len(loops))
+    mesh.loops.foreach_set("vertex_index", loops.astype(np.int32))
+    mesh.polygons.add(len(sizes))
+    # Polygon sizes follow from consecutive loop starts.
+    mesh.polygons.foreach_set("loop_start", (np.cumsum(sizes) - sizes).astype(np.int32))
+    mesh.update()
+    return mesh
+
+
+def set_fields(settings, volume):
+    """List the volume's fields in `settings`, keeping the chosen one if it is still there."""
+    chosen = settings.field
+    settings.fields.clear()
+    for association, fields in (('POINT', volume.point_fields), ('CELL', volume.cell_fields)):
+        for name in fields:
+            item = settings.fields.add()
+            item.name = name
+            item.association = association
+    names = [f.name for f in settings.fields]
+    # Assigning the field sets its association (the property's update callback).
+    settings.field = chosen if chosen in names else (names[0] if names else "")
+    if settings.field:
+        values, _ = volume.field(settings.field)
+        finite = values[np.isfinite(values)]
+        if finite.size:
+            settings.range_min, settings.range_max = float(finite.min()), float(finite.max())
+
+
+def new_volume_object(context, name, volume, configure):
+    """Link a new object showing `volume`'s boundary to the active collection and select it.
+
+    `configure(settings)` fills in where the volume comes from before the fields are listed.
+    """
+    obj = bpy.data.objects.new(name, boundary_mesh(name, volume))
+    settings = obj.cellcast
+    settings.is_volume = True
+    configure(settings)
+    set_fields(settings, volume)
+    settings.transfer_function = transfer_function.new_transfer_function(f"{name} Transfer Function")
+    context.collection.objects.link(obj)
+    for selected in context.selected_objects:
+        selected.select_set(False)
+    obj.select_set(True)
+    context.view_layer.objects.active = obj
+    return obj

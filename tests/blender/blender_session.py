@@ -1,0 +1,485 @@
+"""One Blender session of a test, run as `<venv python> blender_session.py SCENARIO JSON_ARGS`.
+
+bpy renders one scene setup per process reliably, so each test scenario runs in a fresh
+process; conftest.py starts it with BLENDER_USER_RESOURCES pointing at a sandbox where the
+extension zip was installed. The scenario's result is printed as one JSON line after
+RESULT_MARKER. This file only uses bpy and the extension's public surface (operators,
+properties), as a user's script would, except where a test checks the mesh cache.
+"""
+
+import json
+import os
+import sys
+import traceback
+import types
+
+import bpy  # first: it puts Blender's own modules (addon_utils...) on the path
+
+import addon_utils
+from bpy_extras.object_utils import world_to_camera_view
+from mathutils import Euler, Vector
+
+RESULT_MARKER = "CELLCAST_RESULT "
+ADDON = "bl_ext.user_default.cellcast"
+ENGINE = "CELLCAST"
+
+
+# --- scene building ---------------------------------------------------------------------------
+
+def empty_scene(width, height, percentage=100):
+    bpy.ops.wm.read_homefile(use_empty=True)
+    scene = bpy.context.scene
+    scene.render.engine = ENGINE
+    scene.render.resolution_x, scene.render.resolution_y = width, height
+    scene.render.resolution_percentage = percentage
+    scene.render.film_transparent = True
+    return scene
+
+
+def add_camera(scene, location, rotation=(0.0, 0.0, 0.0), ortho_scale=None, lens=50.0,
+               shift=(0.0, 0.0), sensor_fit='AUTO', kind=None):
+    data = bpy.data.cameras.new("Camera")
+    data.type = kind or ('ORTHO' if ortho_scale else 'PERSP')
+    if ortho_scale:
+        data.ortho_scale = ortho_scale
+    data.lens = lens
+    data.shift_x, data.shift_y = shift
+    data.sensor_fit = sensor_fit
+    camera = bpy.data.objects.new("Camera", data)
+    camera.location = location
+    camera.rotation_euler = Euler(rotation)
+    scene.collection.objects.link(camera)
+    scene.camera = camera
+    return camera
+
+
+def import_volume(path, **options):
+    bpy.ops.cellcast.import_volume(filepath=path, **options)
+    return bpy.context.object
+
+
+def constant_transfer_function(obj, opacity, density, color=(1.0, 1.0, 1.0)):
+    """Every scalar maps to `color` with `opacity`: extinction = opacity * density per world unit."""
+    settings = obj.cellcast
+    ramp = settings.color_ramp
+    for element in ramp.elements:
+        element.color = (*color, opacity)
+    settings.use_auto_range = False
+    settings.range_min, settings.range_max = 0.0, 1.0
+    settings.density = density
+
+
+def write_multilayer_exr(scene, path):
+    settings = scene.render.image_settings
+    if bpy.app.version >= (5, 0, 0):
+        settings.media_type = 'MULTI_LAYER_IMAGE'  # 5.0+: chosen before the file format
+    settings.file_format = 'OPEN_EXR_MULTILAYER'
+    settings.color_depth = '32'
+    scene.render.filepath = path
+    bpy.ops.render.render(write_still=True)
+    return path + ".exr"  # a still's file is the path and the format's extension
+
+
+def enable_passes(scene):
+    view_layer = scene.view_layers[0]
+    view_layer.use_pass_z = True
+    view_layer.cellcast.use_pass_cells = True
+    view_layer.cellcast.use_pass_failed = True
+
+
+def render_layers_node(scene):
+    """A Render Layers node in the scene's compositor (a node group from 5.0 on)."""
+    if bpy.app.version >= (5, 0, 0):
+        tree = bpy.data.node_groups.new("Compositor", "CompositorNodeTree")
+        scene.compositing_node_group = tree
+    else:
+        scene.use_nodes = True
+        tree = scene.node_tree
+    return tree.nodes.new("CompositorNodeRLayers")
+
+
+def render_error(scene):
+    """The error message of a render expected to fail, or None when it succeeds."""
+    try:
+        bpy.ops.render.render()
+    except RuntimeError as error:
+        return str(error)
+    return None
+
+
+def render_engines():
+    """The bl_idname of each Python render engine registered."""
+    return [getattr(engine, "bl_idname", engine.__name__) for engine in bpy.types.RenderEngine.__subclasses__()]
+
+
+def engine_selectable():
+    """Whether the scene's Render Engine list offers Cellcast."""
+    render = bpy.context.scene.render
+    try:
+        render.engine = ENGINE
+    except TypeError:
+        return False
+    return render.engine == ENGINE
+
+
+def mesh_builds():
+    return sys.modules[ADDON + ".engine.mesh_cache"].mesh_cache.builds
+
+
+# --- scenarios --------------------------------------------------------------------------------
+
+def install(zip_path):
+    bpy.ops.extensions.package_install_files(filepath=zip_path, repo="user_default", enable_on_install=True)
+    bpy.ops.wm.save_userpref()
+    return {
+        "enabled": ADDON in bpy.context.preferences.addons,
+        "selectable": engine_selectable(),
+        "engines": render_engines(),
+        "module": sys.modules[ADDON].__file__,
+    }
+
+
+def registration():
+    """What registering put into Blender, and that unregistering takes it all out again."""
+    lens_panel = bpy.types.DATA_PT_lens
+    state = {
+        "engines": render_engines(),
+        "lens_panel": ENGINE in lens_panel.COMPAT_ENGINES,
+        "freestyle_panel": ENGINE in bpy.types.RENDER_PT_freestyle.COMPAT_ENGINES,
+        "import_operator": hasattr(bpy.ops.cellcast, "import_volume"),
+        "object_settings": hasattr(bpy.types.Object, "cellcast"),
+    }
+    addon_utils.disable(ADDON, default_set=True)
+    state["after_unregister"] = {
+        "selectable": engine_selectable(),
+        "lens_panel": ENGINE in lens_panel.COMPAT_ENGINES,
+        "object_settings": hasattr(bpy.types.Object, "cellcast"),
+    }
+    return state
+
+
+def compositor_sockets(cube_path):
+    """The Render Layers node's sockets with Cellcast's passes off, then on."""
+    scene = empty_scene(8, 8)
+    import_volume(cube_path)
+    node = render_layers_node(scene)
+    found = {"off": [s.name for s in node.outputs if s.enabled]}
+    enable_passes(scene)
+    found["on"] = [s.name for s in node.outputs if s.enabled]
+    return found
+
+
+def render_cube(cube_path, out_path, scale, location, opacity, density, width=64, height=48):
+    """A constant-field cube under an orthographic camera looking down -Z, all passes on."""
+    scene = empty_scene(width, height)
+    add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
+    obj = import_volume(cube_path)
+    obj.scale = scale
+    obj.location = location
+    constant_transfer_function(obj, opacity, density)
+    enable_passes(scene)
+    return {"exr": write_multilayer_exr(scene, out_path), "view_layer": scene.view_layers[0].name}
+
+
+def two_cubes(cube_path, out_path, opacity, density):
+    """Two cubes one behind the other along the view axis (composited front to back)."""
+    scene = empty_scene(32, 32)
+    add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=6.0)
+    for z, color in ((2.0, (1.0, 0.0, 0.0)), (-2.0, (0.0, 0.0, 1.0))):
+        obj = import_volume(cube_path)
+        obj.location = (0.0, 0.0, z)
+        constant_transfer_function(obj, opacity, density, color)
+    return {"exr": write_multilayer_exr(scene, out_path)}
+
+
+def world_point(cube_path, out_path, point, camera, width, height, percentage=100):
+    """A small cube centred on a world point; where world_to_camera_view says it must land."""
+    scene = empty_scene(width, height, percentage)
+    camera_object = add_camera(scene, **camera)
+    obj = import_volume(cube_path)
+    obj.location = point
+    obj.scale = (0.04, 0.04, 0.04)
+    obj.rotation_euler = (0.3, 0.2, 0.1)
+    constant_transfer_function(obj, 1.0, 200.0)
+    ndc = world_to_camera_view(scene, camera_object, Vector(point))
+    exr = write_multilayer_exr(scene, out_path)
+    size = (scene.render.resolution_x * percentage // 100, scene.render.resolution_y * percentage // 100)
+    return {"exr": exr, "ndc": list(ndc), "size": size}
+
+
+def border(cube_path, out_dir, crop):
+    """The same scene rendered whole and with a border (cropped to it or not)."""
+    scene = empty_scene(100, 80, percentage=50)
+    add_camera(scene, location=(0.3, -0.2, 6.0), lens=35.0)
+    obj = import_volume(cube_path)
+    obj.rotation_euler = (0.5, 0.4, 0.0)
+    constant_transfer_function(obj, 1.0, 0.7)
+    full = write_multilayer_exr(scene, os.path.join(out_dir, "full"))
+    scene.render.use_border = True
+    scene.render.use_crop_to_border = crop
+    scene.render.border_min_x, scene.render.border_max_x = 0.25, 0.75
+    scene.render.border_min_y, scene.render.border_max_y = 0.2, 0.6
+    bordered = write_multilayer_exr(scene, os.path.join(out_dir, "border"))
+    return {"full": full, "border": bordered}
+
+
+def errors(cube_path, missing_path, bad_field_path, bad_cells_path):
+    """Renders that must fail with a clear error."""
+    found = {}
+    scene = empty_scene(16, 16)
+    found["no_camera"] = render_error(scene)
+    add_camera(scene, location=(0.0, 0.0, 10.0), kind='PANO')
+    import_volume(cube_path)
+    found["panoramic"] = render_error(scene)
+    scene.camera.data.type = 'PERSP'
+    found["ok"] = render_error(scene)
+    obj = bpy.context.object
+    obj.cellcast.filepath = missing_path
+    found["missing_file"] = render_error(scene)
+    obj.cellcast.filepath = bad_field_path
+    obj.cellcast.field = "no_such_field"
+    found["unknown_field"] = render_error(scene)
+    obj.cellcast.filepath = bad_cells_path
+    obj.cellcast.field = "density"
+    found["bad_cells"] = render_error(scene)
+    return found
+
+
+def mesh_cache(cube_path, hidden_missing_path):
+    """What is rebuilt between renders: only a changed file, field or frame rebuilds the mesh."""
+    scene = empty_scene(16, 16)
+    camera = add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
+    obj = import_volume(cube_path)
+    hidden = import_volume(cube_path)
+    hidden.cellcast.filepath = hidden_missing_path
+    hidden.hide_render = True  # a hidden object's (missing) file must never be read
+    builds = {}
+    errors = [render_error(scene)]
+    builds["first"] = mesh_builds()
+    camera.location.x = 0.5
+    obj.cellcast.color_ramp.elements[0].color = (1.0, 0.0, 0.0, 0.5)
+    obj.location.y = 0.3
+    errors.append(render_error(scene))
+    builds["camera_ramp_transform"] = mesh_builds()
+    obj.cellcast.field = "radius"
+    errors.append(render_error(scene))
+    builds["other_field"] = mesh_builds()
+    return {"builds": builds, "errors": errors}
+
+
+def projection_frames(cameras, width, height):
+    """The engine's view rectangle of each camera, from the camera's settings and from the
+    projection matrix Blender computes for it (what the viewport preview converts)."""
+    scene = empty_scene(width, height)
+    conversion = sys.modules[ADDON + ".engine.camera"]
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    found = []
+    for settings in cameras:
+        camera = add_camera(scene, location=(0.0, 0.0, 0.0), **settings)
+        matrix = camera.calc_matrix_camera(depsgraph, x=width, y=height)
+        found.append({
+            "from_settings": conversion.view_frame(camera.data, scene.render, width, height),
+            "from_projection": conversion.frame_from_projection(matrix, camera.data.type != 'ORTHO'),
+        })
+    return found
+
+
+def viewport_preview(cube_path, out_path, camera):
+    """The viewport preview's rendering, for a viewport in camera view, next to the F12 render.
+
+    Drawing needs a GPU context (none in background mode), so this stops at the pixels:
+    region_3d stands in for a viewport looking through the scene camera.
+    """
+    width, height = 40, 30
+    scene = empty_scene(width, height)
+    camera_object = add_camera(scene, **camera)
+    obj = import_volume(cube_path)
+    obj.rotation_euler = (0.4, 0.2, 0.0)
+    constant_transfer_function(obj, 1.0, 0.6)
+    exr = write_multilayer_exr(scene, out_path)
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    region_3d = types.SimpleNamespace(
+        view_matrix=camera_object.matrix_world.inverted(),
+        window_matrix=camera_object.calc_matrix_camera(depsgraph, x=width, y=height),
+        is_perspective=camera_object.data.type != 'ORTHO',
+    )
+    engine = sys.modules[ADDON + ".engine.render_engine"]
+    view = sys.modules[ADDON + ".engine.camera"].viewport_view(region_3d, width, height)
+    passes = engine.render_view(depsgraph, view)
+    return {"exr": exr, "alpha": passes["Combined"][..., 3].tolist()}
+
+
+class CheckingLayout:
+    """Stands in for a panel's UILayout (none exists in background mode): every property a
+    panel draws must exist, every operator and menu it names must be registered."""
+
+    def __init__(self, drawn):
+        self.drawn = drawn
+
+    def _sub_layout(self, *args, **kwargs):
+        return self
+
+    row = column = box = split = _sub_layout
+
+    def prop(self, data, name, **kwargs):
+        assert name in data.bl_rna.properties, f"{data} has no property {name!r}"
+        self.drawn.append(name)
+
+    def prop_search(self, data, name, search_data, search_name, **kwargs):
+        self.prop(data, name)
+        self.prop(search_data, search_name)
+
+    def template_color_ramp(self, data, name, **kwargs):
+        assert getattr(data, name) is not None
+        self.drawn.append(name)
+
+    def operator(self, idname, **kwargs):
+        module, name = idname.split(".")
+        assert hasattr(getattr(bpy.ops, module), name), idname
+        self.drawn.append(idname)
+
+    def operator_enum(self, idname, property_name):
+        self.operator(idname)
+        module, name = idname.split(".")
+        assert property_name in getattr(getattr(bpy.ops, module), name).get_rna_type().properties
+
+    def menu(self, idname, **kwargs):
+        assert hasattr(bpy.types, idname), idname
+        self.drawn.append(idname)
+
+    def label(self, **kwargs):
+        self.drawn.append(kwargs.get("text", ""))
+
+
+def panels_draw(cube_path):
+    """Every Cellcast panel draws (as far as can be checked without a UI) for a volume object."""
+    scene = empty_scene(8, 8)
+    obj = import_volume(cube_path)
+    context = types.SimpleNamespace(object=obj, scene=scene, view_layer=scene.view_layers[0], engine=ENGINE)
+    found = {}
+    for panel in (bpy.types.CELLCAST_PT_render, bpy.types.CELLCAST_PT_passes, bpy.types.CELLCAST_PT_volume,
+                  bpy.types.CELLCAST_PT_transfer_function, bpy.types.CELLCAST_MT_transfer_function_presets):
+        drawn = []
+        assert not hasattr(panel, "poll") or panel.poll(context), panel.__name__
+        panel.draw(types.SimpleNamespace(layout=CheckingLayout(drawn)), context)
+        found[panel.__name__] = drawn
+    return found
+
+
+def import_files(paths):
+    """Import each file into an empty scene; failures leave the scene unchanged."""
+    found = {}
+    for path in paths:
+        empty_scene(8, 8)
+        before = (len(bpy.data.objects), len(bpy.data.meshes), len(bpy.data.node_groups))
+        try:
+            bpy.ops.cellcast.import_volume(filepath=path)
+        except RuntimeError as error:
+            after = (len(bpy.data.objects), len(bpy.data.meshes), len(bpy.data.node_groups))
+            found[path] = {"error": str(error), "unchanged": before == after}
+            continue
+        obj = bpy.context.object
+        settings = obj.cellcast
+        found[path] = {
+            "name": obj.name,
+            "faces": len(obj.data.polygons),
+            "vertices": len(obj.data.vertices),
+            "fields": {f.name: f.association for f in settings.fields},
+            "field": settings.field,
+            "association": settings.field_association,
+            "filepath": settings.filepath,
+            "frame_offset": settings.frame_offset,
+            "range": [settings.range_min, settings.range_max],
+        }
+    return found
+
+
+def reload_fields(first_path, second_path):
+    """Pointing a volume object at another file and reloading lists that file's fields."""
+    empty_scene(8, 8)
+    obj = import_volume(first_path)
+    before = [f.name for f in obj.cellcast.fields]
+    obj.cellcast.filepath = second_path
+    bpy.ops.cellcast.reload_fields()
+    return {"before": before, "after": [f.name for f in obj.cellcast.fields], "field": obj.cellcast.field}
+
+
+def demo_and_presets():
+    """Add > Volume Mesh renders out of the box; presets and inversion edit the ramp."""
+    scene = empty_scene(24, 24)
+    add_camera(scene, location=(4.0, -4.0, 3.0), rotation=(1.1, 0.0, 0.78))
+    bpy.ops.cellcast.add_demo_volume(resolution=6)
+    obj = bpy.context.object
+    ramp = obj.cellcast.color_ramp
+    alpha_before = [ramp.evaluate(t / 4)[3] for t in range(5)]
+    bpy.ops.cellcast.transfer_function_preset(preset='MAGMA')
+    magma = [list(ramp.evaluate(t / 4)) for t in range(5)]
+    bpy.ops.cellcast.transfer_function_invert()
+    inverted = [list(ramp.evaluate(t / 4)) for t in range(5)]
+    error = render_error(scene)
+    return {
+        "error": error,
+        "fields": {f.name: f.association for f in obj.cellcast.fields},
+        "alpha_before": alpha_before,
+        "magma": magma,
+        "inverted": inverted,
+        "faces": len(obj.data.polygons),
+    }
+
+
+def save_animation(sequence_pattern, blend_path, frames):
+    """A .blend rendering a two-frame file sequence to //out/frame_####.png, saved before the
+    import so that the volume's path is stored relative to it."""
+    scene = empty_scene(16, 16)
+    bpy.ops.wm.save_as_mainfile(filepath=blend_path)
+    add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
+    obj = import_volume(sequence_pattern.replace("####", "0001"))
+    constant_transfer_function(obj, 1.0, 0.5)
+    scene.frame_start, scene.frame_end = frames
+    scene.render.image_settings.file_format = 'PNG'
+    scene.render.filepath = "//out/frame_####"
+    bpy.ops.wm.save_as_mainfile(filepath=blend_path)
+    return {"filepath": obj.cellcast.filepath, "frame_offset": obj.cellcast.frame_offset}
+
+
+def render_animation(blend_path):
+    """What `blender -b scene.blend -a` does, with the extension enabled explicitly as on
+    --factory-startup workers."""
+    bpy.ops.wm.open_mainfile(filepath=blend_path)
+    try:
+        bpy.ops.render.render(animation=True)
+    except RuntimeError as error:
+        return {"error": str(error), "builds": mesh_builds()}
+    return {"error": None, "builds": mesh_builds()}
+
+
+SCENARIOS = {f.__name__: f for f in (
+    install, registration, panels_draw, compositor_sockets, projection_frames, viewport_preview, render_cube, two_cubes, world_point, border, errors, mesh_cache,
+    import_files, reload_fields, demo_and_presets, save_animation, render_animation,
+)}
+
+
+def main():
+    name, args = sys.argv[1], json.loads(sys.argv[2])
+    if name != "install":
+        addon_utils.enable(ADDON, default_set=True)
+    try:
+        result = SCENARIOS[name](**args)
+    except Exception:
+        traceback.print_exc()
+        sys.exit(1)
+    finally:
+        # Leave Blender as a quit would: everything the add-on registered taken out again.
+        if ADDON in bpy.context.preferences.addons:
+            addon_utils.disable(ADDON, default_set=True)
+    print(RESULT_MARKER + json.dumps(result), flush=True)
+    if bpy.app.version < (4, 3, 0):
+        # The bpy 4.2 module segfaults in interpreter finalization once a PropertyGroup class
+        # with Python functions (methods, update callbacks) was registered, even after
+        # unregistering it; the session's work is done and reported, so skip finalization.
+        sys.stderr.flush()
+        os._exit(0)
+
+
+if __name__ == "__main__":
+    main()

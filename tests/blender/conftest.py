@@ -1,0 +1,84 @@
+"""Fixtures of the Blender tests: the extension zip, sandboxed installs, Blender sessions.
+
+Each Blender line runs in its own virtual environment with the `bpy` wheel (made by
+tools/setup_blender.sh); a line whose environment is missing is skipped with a message
+saying how to make it. Every Blender session is a subprocess running blender_session.py.
+"""
+
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+SESSION_SCRIPT = Path(__file__).with_name("blender_session.py")
+RESULT_MARKER = "CELLCAST_RESULT "
+SESSION_TIMEOUT_S = 600
+
+# Blender line -> its test environment. 4.2 LTS, the minimum the manifest claims, gets the
+# smoke test only (install and one render).
+ENVIRONMENTS = {"5.0": ".venv-bpy50", "5.1": ".venv-bpy51", "4.2": ".venv-bpy42"}
+FULL_LINES = ["5.0", "5.1"]
+
+
+def blender_python(line):
+    python = REPO / ENVIRONMENTS[line] / "bin" / "python"
+    if not python.exists():
+        pytest.skip(f"no Blender {line} environment ({ENVIRONMENTS[line]}); run tools/setup_blender.sh")
+    return python
+
+
+@pytest.fixture(scope="session")
+def extension_zip():
+    if not list((REPO / "wheels").glob("cellcast_core-*.whl")):
+        pytest.skip("no core wheel in wheels/; build it with tools/setup.sh")
+    built = subprocess.run(["bash", str(REPO / "tools" / "build_extension.sh")], cwd=REPO,
+                           capture_output=True, text=True)
+    assert built.returncode == 0, f"build_extension.sh failed:\n{built.stdout}\n{built.stderr}"
+    return Path(built.stdout.strip().splitlines()[-1]).resolve()
+
+
+class BlenderLine:
+    """One Blender version with the extension installed in a sandboxed user directory."""
+
+    def __init__(self, line, python, user_resources):
+        self.line = line
+        self.python = python
+        self.user_resources = user_resources
+
+    def run(self, scenario, **args):
+        """Run a scenario of blender_session.py in a new Blender session; its JSON result."""
+        env = dict(os.environ, BLENDER_USER_RESOURCES=str(self.user_resources), PYTHONNOUSERSITE="1")
+        done = subprocess.run(
+            [str(self.python), str(SESSION_SCRIPT), scenario, json.dumps(args)],
+            env=env, capture_output=True, text=True, timeout=SESSION_TIMEOUT_S,
+        )
+        log = f"Blender {self.line} {scenario} (exit {done.returncode}):\n{done.stdout[-6000:]}\n{done.stderr[-6000:]}"
+        results = [l for l in done.stdout.splitlines() if l.startswith(RESULT_MARKER)]
+        assert done.returncode == 0 and results, log
+        return json.loads(results[-1][len(RESULT_MARKER):])
+
+
+_installed = {}
+
+
+def installed_line(line, extension_zip, tmp_path_factory):
+    if line not in _installed:
+        python = blender_python(line)
+        sandbox = tmp_path_factory.mktemp(f"blender-{line}-user")
+        blender = BlenderLine(line, python, sandbox)
+        blender.install_result = blender.run("install", zip_path=str(extension_zip))
+        _installed[line] = blender
+    return _installed[line]
+
+
+@pytest.fixture(params=FULL_LINES, ids=lambda line: f"blender{line}")
+def blender(request, extension_zip, tmp_path_factory):
+    return installed_line(request.param, extension_zip, tmp_path_factory)
+
+
+@pytest.fixture
+def blender42(extension_zip, tmp_path_factory):
+    return installed_line("4.2", extension_zip, tmp_path_factory)

@@ -1,0 +1,190 @@
+"""Cellcast's settings: per volume object, per scene (render settings) and per view layer (passes).
+
+The .blend stores a reference to the volume file and these settings, never a copy of the cells.
+"""
+
+import bpy
+import numpy as np
+from bpy.props import (
+    BoolProperty,
+    CollectionProperty,
+    EnumProperty,
+    FloatProperty,
+    IntProperty,
+    PointerProperty,
+    StringProperty,
+)
+
+from . import transfer_function
+
+ASSOCIATIONS = [
+    ('POINT', "Point", "One value per vertex, interpolated inside the cells"),
+    ('CELL', "Cell", "One value per cell, constant inside it"),
+]
+
+
+class CellcastFieldItem(bpy.types.PropertyGroup):
+    """One scalar field found in the volume's file (name is the field's name)."""
+
+    association: EnumProperty(name="Association", items=ASSOCIATIONS)
+
+
+def _field_changed(settings, _context):
+    # A field name found in the file tells where it lives; point data wins a name clash,
+    # as the readers decide too.
+    matches = [f.association for f in settings.fields if f.name == settings.field]
+    if matches:
+        settings.field_association = 'POINT' if 'POINT' in matches else matches[0]
+
+
+class CellcastVolumeSettings(bpy.types.PropertyGroup):
+    """The volume attached to an object: where its cells come from and how they look."""
+
+    is_volume: BoolProperty(
+        name="Volume",
+        description="The object carries a Cellcast volume; its mesh is only the volume's boundary",
+        default=False,
+    )
+    source: EnumProperty(
+        name="Source",
+        items=[
+            ('FILE', "File", "Cells read from a volume mesh file"),
+            ('DEMO', "Demo", "The generated demonstration dataset"),
+        ],
+        default='FILE',
+    )
+    filepath: StringProperty(
+        name="File",
+        description="Volume mesh file; '//' is relative to the .blend, a run of '#' is the frame number",
+        subtype='FILE_PATH',
+    )
+    q_filepath: StringProperty(
+        name="Q File",
+        description="PLOT3D solution file holding the scalars of a PLOT3D grid",
+        subtype='FILE_PATH',
+    )
+    split_tets: BoolProperty(
+        name="Split into Tetrahedra",
+        description="Split the hexahedra of a structured grid into 5 tetrahedra each",
+        default=False,
+    )
+    frame_offset: IntProperty(
+        name="Frame Offset",
+        description="Number added to the scene frame to get the file number of a '#' sequence",
+        default=0,
+    )
+    demo_resolution: IntProperty(
+        name="Resolution",
+        description="Hexahedra along each side of the demo dataset's grid",
+        default=16, min=2, max=128,
+    )
+    fields: CollectionProperty(type=CellcastFieldItem)
+    field: StringProperty(
+        name="Field",
+        description="Scalar field the transfer function maps to colour and opacity",
+        update=_field_changed,
+    )
+    field_association: EnumProperty(name="Association", items=ASSOCIATIONS, default='POINT')
+    use_auto_range: BoolProperty(
+        name="Automatic Range",
+        description="Map the field's minimum and maximum (of the frame rendered) to the ends of the ramp",
+        default=True,
+    )
+    range_min: FloatProperty(name="Minimum", description="Scalar mapped to the ramp's left end", default=0.0)
+    range_max: FloatProperty(name="Maximum", description="Scalar mapped to the ramp's right end", default=1.0)
+    density: FloatProperty(
+        name="Density",
+        description="Extinction per world unit at full ramp opacity; it stays per world unit when the object is scaled",
+        default=1.0, min=0.0, soft_max=100.0,
+    )
+    transfer_function: PointerProperty(
+        name="Transfer Function",
+        description="Node group hosting the colour ramp",
+        type=bpy.types.NodeTree,
+    )
+
+    @property
+    def color_ramp(self):
+        return transfer_function.color_ramp_of(self.transfer_function)
+
+    def transfer_function_table(self, samples=256):
+        """(samples, 4) float32 RGBA of the colour ramp, evenly spaced over the scalar range."""
+        ramp = self.color_ramp
+        if ramp is None:
+            return None
+        return np.array([ramp.evaluate(i / (samples - 1)) for i in range(samples)], dtype=np.float32)
+
+
+def _passes_changed(settings, _context):
+    # Adding or removing a pass re-registers the passes, so the compositor's sockets follow.
+    for view_layer in settings.id_data.view_layers:
+        view_layer.update_render_passes()
+
+
+class CellcastViewLayerSettings(bpy.types.PropertyGroup):
+    """Cellcast's diagnostic passes of a view layer (Combined and Z are Blender's own)."""
+
+    use_pass_cells: BoolProperty(
+        name="Cells",
+        description="Cells traversed per pixel: a heat map of the render's cost",
+        default=False,
+        update=_passes_changed,
+    )
+    use_pass_failed: BoolProperty(
+        name="Failed",
+        description="1 where a ray lost its way before leaving the volume",
+        default=False,
+        update=_passes_changed,
+    )
+
+
+class CellcastRenderSettings(bpy.types.PropertyGroup):
+    """The ray caster's settings of a scene."""
+
+    method: EnumProperty(
+        name="Method",
+        items=[
+            ('EME', "EME-Raycast", "Enhanced Memory Efficient Ray-casting: the smaller data structures"),
+            ('ME', "ME-Raycast", "Memory Efficient Ray-casting: keeps the face array EME drops"),
+            ('BUNYK', "Bunyk et al. (baseline)",
+             "The ray caster the paper improves: all faces in single precision, tetrahedra only, "
+             "loses rays through vertices and edges"),
+            ('ZSWEEP', "ZSweep (baseline)",
+             "The projective baseline: a depth sweep with per-pixel lists, memory grows with the image"),
+        ],
+        default='EME',
+    )
+    opacity_threshold: FloatProperty(
+        name="Opacity Threshold",
+        description="Stop a ray once its accumulated opacity reaches this (early ray termination; 1 disables it)",
+        default=0.99, min=0.01, max=1.0,
+    )
+    threads: IntProperty(
+        name="Threads",
+        description="Render threads; 0 uses every core",
+        default=0, min=0, max=1024,
+    )
+
+
+classes = (
+    CellcastFieldItem,
+    CellcastVolumeSettings,
+    CellcastViewLayerSettings,
+    CellcastRenderSettings,
+)
+
+
+def register():
+    for cls in classes:
+        bpy.utils.register_class(cls)
+    bpy.types.Object.cellcast = PointerProperty(type=CellcastVolumeSettings)
+    bpy.types.ViewLayer.cellcast = PointerProperty(type=CellcastViewLayerSettings)
+    bpy.types.Scene.cellcast = PointerProperty(type=CellcastRenderSettings)
+
+
+def unregister():
+    del bpy.types.Scene.cellcast
+    del bpy.types.ViewLayer.cellcast
+    del bpy.types.Object.cellcast
+    for cls in reversed(classes):
+        bpy.utils.unregister_class(cls)
