@@ -1,19 +1,13 @@
 #!/usr/bin/env bash
-# Runs every test from a fresh machine: sets up the core, then the crate's own tests,
-# the core and reader tests (pytest), then the Blender extension's tests on each Blender
-# line (real bpy wheels, the real extension zip).
+# Runs every test from a fresh machine: sets up the core and the Blender environments,
+# runs the crate's own tests, then one pytest run over the core, the readers and the
+# Blender extension (each Blender line in its own subprocess, from the real zip).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 tools/setup.sh
+tools/setup_blender.sh
 echo "== cargo test (native/)"
 cargo test --release --quiet --manifest-path native/Cargo.toml
-echo "== pytest: core and readers"
-.venv/bin/python -m pytest -q tests --ignore=tests/blender
-echo "== Blender extension"
-tools/setup_blender.sh
-tools/build_extension.sh
-for venv in .venv-bpy50 .venv-bpy51 .venv-bpy42; do
-    echo "== pytest: tests/blender with $venv"
-    "$venv/bin/python" -m pytest -q tests/blender
-done
+echo "== pytest: core, readers, Blender extension"
+.venv/bin/python -m pytest -q tests
