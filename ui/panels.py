@@ -18,19 +18,24 @@ _UNUSED_PANEL_PREFIXES = (
 _panels_made_compatible = []
 
 
-def _engine_is_cellcast(context):
-    return context.engine == render_engine.ENGINE_ID
+class PropertiesPanel:
+    """What every Cellcast panel of the Properties editor shares (as Cycles' base panel)."""
 
-
-class CELLCAST_PT_render(bpy.types.Panel):
-    bl_label = "Cellcast"
     bl_space_type = 'PROPERTIES'
     bl_region_type = 'WINDOW'
-    bl_context = "render"
+
+
+class EnginePanel(PropertiesPanel):
+    """A panel shown only while Cellcast is the render engine."""
 
     @classmethod
     def poll(cls, context):
-        return _engine_is_cellcast(context)
+        return context.engine == render_engine.ENGINE_ID
+
+
+class CELLCAST_PT_render(EnginePanel, bpy.types.Panel):
+    bl_label = "Cellcast"
+    bl_context = "render"
 
     def draw(self, context):
         layout = self.layout
@@ -43,15 +48,9 @@ class CELLCAST_PT_render(bpy.types.Panel):
         layout.prop(context.scene.render, "film_transparent", text="Transparent Film")
 
 
-class CELLCAST_PT_passes(bpy.types.Panel):
+class CELLCAST_PT_passes(EnginePanel, bpy.types.Panel):
     bl_label = "Passes"
-    bl_space_type = 'PROPERTIES'
-    bl_region_type = 'WINDOW'
     bl_context = "view_layer"
-
-    @classmethod
-    def poll(cls, context):
-        return _engine_is_cellcast(context)
 
     def draw(self, context):
         layout = self.layout
@@ -64,10 +63,8 @@ class CELLCAST_PT_passes(bpy.types.Panel):
         column.prop(view_layer.cellcast, "use_pass_failed", text="Failed Traversal")
 
 
-class CELLCAST_PT_volume(bpy.types.Panel):
+class CELLCAST_PT_volume(PropertiesPanel, bpy.types.Panel):
     bl_label = "Cellcast Volume"
-    bl_space_type = 'PROPERTIES'
-    bl_region_type = 'WINDOW'
     bl_context = "object"
 
     # Shown whatever the engine, so a volume can be set up before switching to Cellcast.
@@ -109,10 +106,8 @@ class CELLCAST_MT_transfer_function_presets(bpy.types.Menu):
         self.layout.operator_enum("cellcast.transfer_function_preset", "preset")
 
 
-class CELLCAST_PT_transfer_function(bpy.types.Panel):
+class CELLCAST_PT_transfer_function(PropertiesPanel, bpy.types.Panel):
     bl_label = "Transfer Function"
-    bl_space_type = 'PROPERTIES'
-    bl_region_type = 'WINDOW'
     bl_context = "object"
     bl_parent_id = "CELLCAST_PT_volume"
 
