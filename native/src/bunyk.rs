@@ -109,35 +109,35 @@ impl BunykGrid {
 }
 
 fn face_params(mesh: &Mesh, view: &ViewFrame, verts: [u32; 3]) -> FaceParams {
-    // Everything in single precision, from single-precision coordinates relative to the eye.
-    let p = verts.map(|v| {
-        let q = mesh.points[v as usize];
-        [(q[0] - view.eye[0]) as f32, (q[1] - view.eye[1]) as f32, (q[2] - view.eye[2]) as f32]
-    });
-    let axis = view.axis.map(|x| x as f32);
+    // Single precision, as the original: each vertex relative to the eye and each edge
+    // vector rounded to f32 once, then every product in f32. Each face computes its own
+    // edges, so two faces sharing an edge round it differently.
+    let f32x3 = |v: [f64; 3]| [v[0] as f32, v[1] as f32, v[2] as f32];
+    let q = verts.map(|v| mesh.points[v as usize]);
+    let rel = q.map(|p| f32x3(crate::geometry::sub(p, view.eye)));
+    let edge = [0, 1, 2].map(|i| f32x3(crate::geometry::sub(q[(i + 1) % 3], q[i])));
+    let axis = f32x3(view.axis);
     let mut out = [0.0f32; 16];
     for i in 0..3 {
-        let (a, b) = (p[i], p[(i + 1) % 3]);
-        let e = match view.projection {
+        let (a, e) = (rel[i], edge[i]);
+        // The edge value d . (a x b) with b = a + e, written d . (a x e) to avoid the
+        // cancellation of two long, nearly parallel vectors.
+        let k = match view.projection {
             Projection::Perspective => {
-                let g = cross32(a, b);
+                let g = cross32(a, e);
                 [0.0, g[0], g[1], g[2]]
             }
             Projection::Orthographic => {
-                let g = cross32(axis, sub32(b, a));
-                [dot32(axis, cross32(a, b)), g[0], g[1], g[2]]
+                let g = cross32(axis, e);
+                [dot32(axis, cross32(a, e)), g[0], g[1], g[2]]
             }
         };
-        out[4 * i..4 * i + 4].copy_from_slice(&e);
+        out[4 * i..4 * i + 4].copy_from_slice(&k);
     }
-    let normal = cross32(sub32(p[1], p[0]), sub32(p[2], p[0]));
+    let normal = cross32(edge[0], [-edge[2][0], -edge[2][1], -edge[2][2]]);
     out[12..15].copy_from_slice(&normal);
-    out[15] = dot32(normal, p[0]);
+    out[15] = dot32(normal, rel[0]);
     out
-}
-
-fn sub32(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
 
 fn dot32(a: [f32; 3], b: [f32; 3]) -> f32 {
