@@ -18,6 +18,7 @@ class View:
     height: int
     frame: tuple  # (left, right, bottom, top), see view_frame
     region: tuple = None  # (x0, y0, x1, y1), rows from the top; None for the whole image
+    clip: tuple = None  # (start, end) camera-space depths seen; None for everything in front
 
     def core_camera(self, object_name, object_matrix):
         """The core camera in the object's local space, where its points are.
@@ -30,7 +31,7 @@ class View:
         except ValueError:
             raise SceneError(f"Object {object_name!r} has a zero scale; its volume cannot be rendered") from None
         return cellcast_core.Camera(world_to_object @ self.pose, self.projection, self.width, self.height,
-                                    self.frame, region=self.region)
+                                    self.frame, region=self.region, clip=self.clip)
 
     @property
     def region_size(self):
@@ -105,6 +106,7 @@ def scene_camera_view(camera_object, render, width, height):
     return View(
         camera_pose(camera_object.matrix_world), projection(camera), width, height,
         view_frame(camera, render, width, height), border_region(render, width, height),
+        (camera.clip_start, camera.clip_end),
     )
 
 

@@ -219,6 +219,27 @@ def test_object_scale_keeps_density_per_camera_unit():
     np.testing.assert_allclose(b, 1 - np.exp(-TAU * 4.0), atol=1e-6)
 
 
+@pytest.mark.parametrize("method", METHODS + ["bunyk"])
+@pytest.mark.parametrize("projection", ["orthographic", "perspective"])
+def test_clip_range_cuts_the_volume(method, projection):
+    """Only what lies between clip start and clip end (camera-space depth) is seen, as
+    Blender's camera clipping does: looking down at the block's top (depth 7), a clip range
+    of [7.5, 9] sees 1.5 units of its 3."""
+    mesh, _ = constant_mesh("five")
+    cam = axis_view(2, 1.0, 10.0, np.zeros(3))
+    frame = (0.3, 2.7, 0.3, 2.7) if projection == "orthographic" else (-0.03, 0.03, -0.03, 0.03)
+    if projection == "perspective":
+        cam[:3, 3] = (1.5, 1.5, 10.0)
+    camera = cc.Camera(cam, projection, 6, 6, frame, clip=(7.5, 9.0))
+    result = cc.render(mesh, camera, constant_tf(), method=method, opacity_threshold=1.0)
+    origins, dirs = pixel_rays(cam, projection, 6, 6, frame)
+    cosine = -dirs[..., 2]  # camera-space depth per unit of ray parameter
+    np.testing.assert_allclose(result.rgba[..., 3], 1 - np.exp(-TAU * 1.5 / cosine), atol=1e-5)
+    np.testing.assert_allclose(result.depth, 7.5, atol=1e-5)
+    with pytest.raises(ValueError, match="clip"):
+        cc.Camera(cam, projection, 6, 6, frame, clip=(5.0, 5.0))
+
+
 def test_cell_scalars_colour_each_cell():
     points, cells, boxes = meshgen.hexahedra(2)
     values = np.array([0.0 if i == 0 else 1.0 for i, j, k in boxes])

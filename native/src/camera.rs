@@ -29,6 +29,8 @@ pub struct Camera {
     pub frame: [f64; 4],
     /// Pixel sub-window (x0, y0, x1, y1), half-open, y counted from the top row.
     pub region: [u32; 4],
+    /// Camera-space depth range rendered (Blender's clip start and end).
+    pub clip: (f64, f64),
 }
 
 /// One ray in mesh space. `param` is the vector the per-edge face parameters are
@@ -43,6 +45,9 @@ pub struct Ray {
     pub dir_len2: f64,
     /// Camera-space depth per unit of ray parameter (cosine to the view axis).
     pub depth_per_t: f64,
+    /// The ray parameters between which the volume is seen (the clip range).
+    pub t_min: f64,
+    pub t_max: f64,
 }
 
 /// What per-edge face parameters depend on: two renders with equal frames can share them.
@@ -93,6 +98,7 @@ impl Camera {
         height: u32,
         frame: [f64; 4],
         region: Option<[u32; 4]>,
+        clip: Option<(f64, f64)>,
     ) -> Result<Camera> {
         if cam_to_world.iter().flatten().any(|x| !x.is_finite()) {
             return Err(InputError::new("cam_to_world has a value that is not finite"));
@@ -123,6 +129,10 @@ impl Camera {
                 "region {region:?} must be a non-empty window inside the {width}x{height} image"
             )));
         }
+        let clip = clip.unwrap_or((0.0, f64::INFINITY));
+        if !(clip.0 >= 0.0 && clip.1 > clip.0) || clip.0.is_infinite() {
+            return Err(InputError::new(format!("clip must be (start, end) with 0 <= start < end, got {clip:?}")));
+        }
         Ok(Camera {
             linear,
             translation: [cam_to_world[0][3], cam_to_world[1][3], cam_to_world[2][3]],
@@ -132,6 +142,7 @@ impl Camera {
             height,
             frame,
             region,
+            clip,
         })
     }
 
@@ -162,12 +173,12 @@ impl Camera {
             Projection::Perspective => {
                 let len = (x * x + y * y + 1.0).sqrt();
                 let dir = self.to_mesh_dir([x / len, y / len, -1.0 / len]);
-                Ray { origin: self.translation, dir, param: dir, dir_len2: dot(dir, dir), depth_per_t: 1.0 / len }
+                self.clipped(Ray { origin: self.translation, dir, param: dir, dir_len2: dot(dir, dir), depth_per_t: 1.0 / len, t_min: 0.0, t_max: 0.0 })
             }
             Projection::Orthographic => {
                 let offset = self.to_mesh_dir([x, y, 0.0]);
                 let dir = self.to_mesh_dir([0.0, 0.0, -1.0]);
-                Ray { origin: add(self.translation, offset), dir, param: offset, dir_len2: dot(dir, dir), depth_per_t: 1.0 }
+                self.clipped(Ray { origin: add(self.translation, offset), dir, param: offset, dir_len2: dot(dir, dir), depth_per_t: 1.0, t_min: 0.0, t_max: 0.0 })
             }
         }
     }
@@ -175,6 +186,10 @@ impl Camera {
     /// Camera-space depth of a mesh point along the view axis (positive in front).
     pub fn depth(&self, p: Vec3) -> f64 {
         -mul(&self.inverse, crate::geometry::sub(p, self.translation))[2]
+    }
+
+    fn clipped(&self, ray: Ray) -> Ray {
+        Ray { t_min: self.clip.0 / ray.depth_per_t, t_max: self.clip.1 / ray.depth_per_t, ..ray }
     }
 
     /// Continuous pixel coordinates (column, row; pixel centres at integers) of a mesh

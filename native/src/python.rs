@@ -167,7 +167,8 @@ struct PyCamera {
 #[pymethods]
 impl PyCamera {
     #[new]
-    #[pyo3(signature = (cam_to_world, projection, width, height, frame, region=None))]
+    #[pyo3(signature = (cam_to_world, projection, width, height, frame, region=None, clip=None))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         cam_to_world: &Bound<'_, PyAny>,
         projection: &str,
@@ -175,6 +176,7 @@ impl PyCamera {
         height: i64,
         frame: (f64, f64, f64, f64),
         region: Option<(i64, i64, i64, i64)>,
+        clip: Option<(f64, f64)>,
     ) -> PyResult<PyCamera> {
         let m = floats(cam_to_world, "cam_to_world")?;
         if m.shape() != [4, 4] {
@@ -198,7 +200,7 @@ impl PyCamera {
             Some((x0, y0, x1, y1)) => Some([dim(x0, "region")?, dim(y0, "region")?, dim(x1, "region")?, dim(y1, "region")?]),
             None => None,
         };
-        let camera = Camera::new(matrix, projection, dim(width, "width")?, dim(height, "height")?, [frame.0, frame.1, frame.2, frame.3], region)
+        let camera = Camera::new(matrix, projection, dim(width, "width")?, dim(height, "height")?, [frame.0, frame.1, frame.2, frame.3], region, clip)
             .map_err(value_error)?;
         Ok(PyCamera { camera })
     }

@@ -196,7 +196,7 @@ fn march<S: FaceSource>(mesh: &Mesh, camera: &Camera, tf: &TransferFunction, fac
                     let ray = camera.ray(y0 + row as u32, x0 + col as u32);
                     let trace = tracer.trace(&ray, lists.pixel(i));
                     out.rgba[i] = trace.color.rgba();
-                    out.depth[i] = trace.first_t.map_or(f32::INFINITY, |t| (t * ray.depth_per_t) as f32);
+                    out.depth[i] = trace.color.first_t.map_or(f32::INFINITY, |t| (t * ray.depth_per_t) as f32);
                     out.cells[i] = trace.cell_steps;
                     out.failed[i] = trace.failed;
                     out.degenerate_events += trace.degenerate_events as u64;

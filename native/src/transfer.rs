@@ -7,6 +7,7 @@
 //! per-pair rule), has opacity `1 - exp(-tau * length)`, and is composited front to back
 //! with premultiplied colour.
 
+use crate::camera::Ray;
 use crate::error::{InputError, Result};
 
 pub struct TransferFunction {
@@ -66,12 +67,29 @@ impl TransferFunction {
 pub struct Accumulator {
     pub rgb: [f64; 3],
     pub alpha: f64,
+    /// Ray parameter of the first point composited (the Depth pass).
+    pub first_t: Option<f64>,
 }
 
 impl Accumulator {
+    /// Adds the part of the segment from (t0, s0) to (t1, s1) that lies inside the ray's
+    /// clip range, the field linear in between. Returns whether the ray has reached the
+    /// end of its range (nothing beyond `t1` can be seen).
+    #[inline]
+    pub fn span(&mut self, tf: &TransferFunction, ray: &Ray, (t0, s0): (f64, f64), (t1, s1): (f64, f64)) -> bool {
+        let (a, b) = (t0.max(ray.t_min), t1.min(ray.t_max));
+        if b > a {
+            let at = |t: f64| if t1 > t0 { s0 + (s1 - s0) * ((t - t0) / (t1 - t0)) } else { s0 };
+            let (sa, sb) = if (a, b) == (t0, t1) { (s0, s1) } else { (at(a), at(b)) };
+            self.first_t.get_or_insert(a);
+            self.segment(tf, sa, sb, b - a);
+        }
+        t1 >= ray.t_max
+    }
+
     /// Adds the segment between scalars `s0` and `s1`, `length` long.
     #[inline]
-    pub fn segment(&mut self, tf: &TransferFunction, s0: f64, s1: f64, length: f64) {
+    fn segment(&mut self, tf: &TransferFunction, s0: f64, s1: f64, length: f64) {
         if !(length > 0.0) {
             return;
         }

@@ -30,8 +30,6 @@ pub struct Entry {
 #[derive(Clone, Copy, Debug, Default)]
 pub struct PixelTrace {
     pub color: Accumulator,
-    /// Ray parameter of the first entry, if the ray met the volume.
-    pub first_t: Option<f64>,
     pub cell_steps: u32,
     pub degenerate_events: u32,
     /// The traversal was lost before the ray left the volume.
@@ -125,8 +123,10 @@ impl<S: FaceSource> Tracer<'_, S> {
         best.map(|(d, _, s)| (d, s))
     }
 
-    fn opaque(&self, acc: &Accumulator) -> bool {
-        self.opacity_threshold < 1.0 && acc.alpha >= self.opacity_threshold
+    /// Composites a segment; true once the ray can stop (opaque, or past its clip range).
+    fn composite(&self, out: &mut PixelTrace, ray: &Ray, from: (f64, f64), to: (f64, f64)) -> bool {
+        let past_end = out.color.span(self.tf, ray, from, to);
+        past_end || (self.opacity_threshold < 1.0 && out.color.alpha >= self.opacity_threshold)
     }
 
     /// Marches one ray from its sorted entry points.
@@ -143,7 +143,6 @@ impl<S: FaceSource> Tracer<'_, S> {
             if entry.t < t_cur - self.tolerance(t_cur) {
                 continue;
             }
-            out.first_t.get_or_insert(entry.t);
             let mut cell = entry.cell;
             let mut t_in = entry.t.max(t_cur);
             let mut s_in = entry.s;
@@ -169,8 +168,7 @@ impl<S: FaceSource> Tracer<'_, S> {
                 match exit {
                     Some(h) if plain_step => {
                         let s_out = self.scalar(cell, &h);
-                        out.color.segment(self.tf, s_in, s_out, h.hit.t - t_in);
-                        if self.opaque(&out.color) {
+                        if self.composite(&mut out, ray, (t_in, s_in), (h.hit.t, s_out)) {
                             break 'entries;
                         }
                         let next = self.faces.across(cell, &h.tri);
@@ -188,8 +186,7 @@ impl<S: FaceSource> Tracer<'_, S> {
                         out.degenerate_events += 1;
                         let mut t_here = t_in;
                         if let Some(h) = exit.filter(|h| h.hit.t > t_in) {
-                            out.color.segment(self.tf, s_in, self.scalar(cell, &h), h.hit.t - t_in);
-                            if self.opaque(&out.color) {
+                            if self.composite(&mut out, ray, (t_in, s_in), (h.hit.t, self.scalar(cell, &h))) {
                                 break 'entries;
                             }
                             t_here = h.hit.t;

@@ -12,7 +12,7 @@
 //! The image is swept in horizontal bands, one sweep per band, so bands run in parallel;
 //! each pixel sees the same intersections in the same order whatever the banding.
 
-use crate::camera::Camera;
+use crate::camera::{Camera, Ray};
 use crate::cell_types::{sorted_triangle, CellTriangles};
 use crate::faces::RecomputedFaces;
 use crate::faces::FaceSource;
@@ -159,7 +159,8 @@ struct BandState {
     /// Per pixel: external faces entered minus left so far (inside the volume when > 0).
     depth_in: Vec<i32>,
     color: Vec<Accumulator>,
-    first_t: Vec<Option<f64>>,
+    /// The pixel is opaque or past its clip range: later intersections are dropped.
+    finished: Vec<bool>,
     steps: Vec<u32>,
     live: usize,
     peak: usize,
@@ -179,7 +180,8 @@ impl BandState {
     /// leaves through several external triangles at once (a ray through an edge or vertex
     /// of the boundary) counts once.
     #[allow(clippy::too_many_arguments)]
-    fn compose(&mut self, i: usize, limit: f64, depth_per_t: f64, tolerance: f64, tf: &TransferFunction, threshold: f64) {
+    fn compose(&mut self, i: usize, limit: f64, ray: &Ray, tolerance: f64, tf: &TransferFunction, threshold: f64) {
+        let depth_per_t = ray.depth_per_t;
         let list = &mut self.lists[i];
         while !list.is_empty() {
             let a = group_end(list, 0, tolerance);
@@ -195,14 +197,15 @@ impl BandState {
             let leaves = list.range(..a).any(|r| r.boundary < 0) as i32;
             self.depth_in[i] += enters - leaves;
             let (ra, rb) = (list[0], list[a]);
+            let mut done = false;
             if self.depth_in[i] > 0 && rb.t > ra.t {
-                self.first_t[i].get_or_insert(ra.t);
-                self.color[i].segment(tf, ra.s, rb.s, rb.t - ra.t);
+                done = self.color[i].span(tf, ray, (ra.t, ra.s), (rb.t, rb.s));
                 self.steps[i] += 1;
             }
             list.drain(..a);
             self.live -= a;
-            if threshold < 1.0 && self.color[i].alpha >= threshold {
+            if done || (threshold < 1.0 && self.color[i].alpha >= threshold) {
+                self.finished[i] = true;
                 self.live -= list.len();
                 list.clear();
                 list.shrink_to_fit();
@@ -240,7 +243,7 @@ pub fn zsweep(mesh: &Mesh, camera: &Camera, tf: &TransferFunction, threshold: f6
                 lists: vec![VecDeque::new(); n],
                 depth_in: vec![0; n],
                 color: vec![Accumulator::default(); n],
-                first_t: vec![None; n],
+                finished: vec![false; n],
                 steps: vec![0; n],
                 live: 0,
                 peak: 0,
@@ -259,7 +262,7 @@ pub fn zsweep(mesh: &Mesh, camera: &Camera, tf: &TransferFunction, threshold: f6
                     None => target = Some(sweep.target_after(mesh, f.first)),
                     Some(limit) if z > limit => {
                         for i in 0..n {
-                            st.compose(i, limit, depth_per_t[i], tolerance, tf, threshold);
+                            st.compose(i, limit, &rays[i], tolerance, tf, threshold);
                         }
                         target = Some(sweep.target_after(mesh, f.first));
                     }
@@ -272,7 +275,7 @@ pub fn zsweep(mesh: &Mesh, camera: &Camera, tf: &TransferFunction, threshold: f6
                 for r in f.rows.0.max(rows.0 as u32)..=f.rows.1.min(rows.1 as u32 - 1) {
                     for c in f.cols.0..=f.cols.1 {
                         let i = (r as usize - rows.0) * w + c as usize;
-                        if threshold < 1.0 && st.color[i].alpha >= threshold {
+                        if st.finished[i] {
                             continue;
                         }
                         let Some(hit) = faces.hit(&rays[i], f.cell, &tri, sorted) else { continue };
@@ -299,11 +302,11 @@ pub fn zsweep(mesh: &Mesh, camera: &Camera, tf: &TransferFunction, threshold: f6
                 }
             }
             for i in 0..n {
-                st.compose(i, f64::INFINITY, depth_per_t[i], tolerance, tf, threshold);
+                st.compose(i, f64::INFINITY, &rays[i], tolerance, tf, threshold);
             }
             for i in 0..n {
                 out.rgba[i] = st.color[i].rgba();
-                out.depth[i] = st.first_t[i].map_or(f32::INFINITY, |t| (t * depth_per_t[i]) as f32);
+                out.depth[i] = st.color[i].first_t.map_or(f32::INFINITY, |t| (t * depth_per_t[i]) as f32);
                 out.cells[i] = st.steps[i];
             }
             progress.tiles_done.fetch_add(1, Ordering::Relaxed);

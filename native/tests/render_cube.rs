@@ -57,7 +57,7 @@ fn camera(projection: Projection) -> (Camera, usize) {
     let lo = -1.25;
     let hi = lo + 0.5 * count as f64;
     let m = [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, N as f64 + 5.0], [0.0, 0.0, 0.0, 1.0]];
-    (Camera::new(m, projection, count as u32, count as u32, [lo, hi, lo, hi], None).unwrap(), count)
+    (Camera::new(m, projection, count as u32, count as u32, [lo, hi, lo, hi], None, None).unwrap(), count)
 }
 
 fn check(kind: CellInput<'_>) {
