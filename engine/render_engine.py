@@ -51,6 +51,7 @@ def render_view(depsgraph, view, progress=lambda index, count, fraction: True, o
             threads=settings.threads,
             progress=lambda fraction, index=index: progress(index, len(volumes), fraction),
             opacity_threshold=settings.opacity_threshold,
+            integration=settings.integration.lower(),
         )
         if on_result:
             on_result(volume, result)

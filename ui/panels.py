@@ -43,6 +43,7 @@ class CELLCAST_PT_render(EnginePanel, bpy.types.Panel):
         layout.use_property_decorate = False
         settings = context.scene.cellcast
         layout.prop(settings, "method")
+        layout.prop(settings, "integration")
         layout.prop(settings, "opacity_threshold")
         layout.prop(settings, "threads")
         layout.prop(context.scene.render, "film_transparent", text="Transparent Film")

@@ -154,6 +154,17 @@ class CellcastRenderSettings(bpy.types.PropertyGroup):
         ],
         default='EME',
     )
+    integration: EnumProperty(
+        name="Integration",
+        description="How each segment between two cell faces is integrated",
+        items=[
+            ('AVERAGE', "Average", "The paper's rule: fastest; colour errs where the colour map changes within a cell"),
+            ('PREINTEGRATED', "Pre-integrated",
+             "A table of exact segment integrals, built once per colour map: about as fast, close to exact"),
+            ('EXACT', "Exact", "Integrates the colour map exactly along each segment: slowest, the reference"),
+        ],
+        default='AVERAGE',
+    )
     opacity_threshold: FloatProperty(
         name="Opacity Threshold",
         description="Stop a ray once its accumulated opacity reaches this (early ray termination; 1 disables it)",

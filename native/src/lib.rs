@@ -14,6 +14,7 @@ pub mod face_neighbors;
 pub mod faces;
 pub mod faces_vec;
 pub mod geometry;
+pub mod integration;
 pub mod mesh;
 pub mod ray;
 pub mod render;

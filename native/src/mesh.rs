@@ -133,6 +133,12 @@ impl Mesh {
         ]
     }
 
+    /// The edge of a cube of the mesh's mean cell volume within its bounding box: the
+    /// length of a typical segment.
+    pub fn typical_cell_size(&self) -> f64 {
+        self.diagonal / 3f64.sqrt() / (self.cells.len().max(1) as f64).cbrt()
+    }
+
     /// The bytes of the named structures, in the order asked.
     pub fn bytes_of(&self, names: &[&str]) -> Vec<(&'static str, usize)> {
         let all = self.bytes();

@@ -6,6 +6,7 @@
 use crate::camera::{Camera, Projection};
 use crate::cell_types::CellType;
 use crate::error::InputError;
+use crate::integration::Integration;
 use crate::mesh::{CellInput, FlatCells, Mesh, ScalarInput};
 use crate::render::{render as render_core, Image, MethodCache, Method, Progress, RenderOptions, RenderStats};
 use crate::transfer::TransferFunction;
@@ -251,6 +252,7 @@ struct RenderResult {
 fn stats_dict<'py>(py: Python<'py>, s: &RenderStats) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("method", s.method.name())?;
+    d.set_item("integration", s.integration.name())?;
     d.set_item("threads", s.threads)?;
     d.set_item("build_s", s.build_s)?;
     d.set_item("render_s", s.render_s)?;
@@ -291,7 +293,7 @@ const PROGRESS_INTERVAL: Duration = Duration::from_millis(50);
 /// returning False (or raising) cancels it: the result then has `stats["cancelled"]`
 /// and transparent unfinished tiles (an exception raised by `progress` is re-raised).
 #[pyfunction]
-#[pyo3(signature = (mesh, camera, tf, method="eme", threads=0, progress=None, opacity_threshold=0.99))]
+#[pyo3(signature = (mesh, camera, tf, method="eme", threads=0, progress=None, opacity_threshold=0.99, integration="average"))]
 #[allow(clippy::too_many_arguments)]
 fn render(
     py: Python<'_>,
@@ -302,8 +304,14 @@ fn render(
     threads: usize,
     progress: Option<Py<PyAny>>,
     opacity_threshold: f64,
+    integration: &str,
 ) -> PyResult<RenderResult> {
-    let opts = RenderOptions { method: Method::parse(method).map_err(value_error)?, threads, opacity_threshold };
+    let opts = RenderOptions {
+        method: Method::parse(method).map_err(value_error)?,
+        integration: Integration::parse(integration).map_err(value_error)?,
+        threads,
+        opacity_threshold,
+    };
     let state = Progress::default();
     let mut callback_error: Option<PyErr> = None;
     let outcome = py.detach(|| {
@@ -357,6 +365,7 @@ fn render(
 fn cellcast_core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("METHODS", ["eme", "me", "bunyk", "zsweep"])?;
+    m.add("INTEGRATIONS", ["average", "preintegrated", "exact"])?;
     m.add_class::<PyMesh>()?;
     m.add_class::<PyCamera>()?;
     m.add_class::<PyTransferFunction>()?;

@@ -10,6 +10,7 @@ use crate::faces::{FaceSource, RecomputedFaces};
 use crate::faces_vec::{FacesVec, StoredFaces};
 use crate::mesh::Mesh;
 use crate::traversal::Tracer;
+use crate::integration::{Integration, Integrator};
 use crate::transfer::TransferFunction;
 use crate::zsweep::zsweep;
 use rayon::prelude::*;
@@ -54,6 +55,7 @@ impl Method {
 
 pub struct RenderOptions {
     pub method: Method,
+    pub integration: Integration,
     /// Worker threads; 0 uses every core.
     pub threads: usize,
     pub opacity_threshold: f64,
@@ -101,6 +103,7 @@ impl Image {
 
 pub struct RenderStats {
     pub method: Method,
+    pub integration: Integration,
     pub threads: usize,
     pub build_s: f64,
     pub render_s: f64,
@@ -175,11 +178,11 @@ struct Marched {
     projection_bytes: usize,
 }
 
-fn march<S: FaceSource>(mesh: &Mesh, camera: &Camera, tf: &TransferFunction, faces: &S, opts: &RenderOptions, progress: &Progress) -> Marched {
+fn march<S: FaceSource>(mesh: &Mesh, camera: &Camera, integrator: &Integrator<'_>, faces: &S, opts: &RenderOptions, progress: &Progress) -> Marched {
     let projection = BoundaryProjection::build(mesh, camera);
     let tiles = projection.tiles(camera);
     progress.tiles_total.store(tiles.len(), Ordering::Relaxed);
-    let tracer = Tracer { mesh, tf, faces, opacity_threshold: opts.opacity_threshold };
+    let tracer = Tracer { mesh, integrator, faces, opacity_threshold: opts.opacity_threshold };
     let [x0, y0, _, _] = camera.region;
     let outputs = tiles
         .par_iter()
@@ -221,6 +224,12 @@ pub fn render(mesh: &Mesh, cache: &MethodCache, camera: &Camera, tf: &TransferFu
         .build()
         .map_err(|e| InputError::new(format!("could not start {threads} render threads: {e}")))?;
     let start = Instant::now();
+    let integrator = match opts.integration {
+        Integration::Average => Integrator::Average(tf),
+        Integration::Exact => Integrator::Exact(tf),
+        // Tabulated around the mesh's typical cell size, the length of most segments.
+        Integration::Preintegrated => Integrator::Preintegrated(pool.install(|| tf.preintegrated(mesh.typical_cell_size()))),
+    };
     let view = camera.view_frame();
     let poisoned = || InputError::new("a previous render of this mesh failed; build the Mesh again");
     // Structures each method reads, with their bytes: the paper's memory tables count these.
@@ -229,7 +238,7 @@ pub fn render(mesh: &Mesh, cache: &MethodCache, camera: &Camera, tf: &TransferFu
         Method::Eme => {
             bytes.extend(mesh.bytes_of(&["use_set", "face_neighbors"]));
             let faces = RecomputedFaces { mesh, view };
-            (pool.install(|| march(mesh, camera, tf, &faces, opts, progress)), None)
+            (pool.install(|| march(mesh, camera, &integrator, &faces, opts, progress)), None)
         }
         Method::Me => {
             bytes.extend(mesh.bytes_of(&["use_set", "face_neighbors"]));
@@ -237,7 +246,7 @@ pub fn render(mesh: &Mesh, cache: &MethodCache, camera: &Camera, tf: &TransferFu
             let stored = guard.get_or_insert_with(|| FacesVec::new(&mesh.cells));
             pool.install(|| stored.prepare(view, mesh));
             let faces = StoredFaces { faces: stored, mesh, view };
-            let marched = pool.install(|| march(mesh, camera, tf, &faces, opts, progress));
+            let marched = pool.install(|| march(mesh, camera, &integrator, &faces, opts, progress));
             bytes.push(("triangular_faces", stored.triangular_faces_bytes()));
             bytes.push(("faces_vec", stored.faces_vec_bytes()));
             (marched, Some(stored.created()))
@@ -250,14 +259,14 @@ pub fn render(mesh: &Mesh, cache: &MethodCache, camera: &Camera, tf: &TransferFu
             let grid = guard.as_ref().ok_or_else(poisoned)?;
             let params = pool.install(|| grid.params(mesh, &view));
             let faces = BunykFaces { grid, params: &params, projection: view.projection };
-            let marched = pool.install(|| march(mesh, camera, tf, &faces, opts, progress));
+            let marched = pool.install(|| march(mesh, camera, &integrator, &faces, opts, progress));
             bytes.extend(grid.bytes());
             bytes.push(("face_params", grid.params_bytes()));
             (marched, None)
         }
         Method::Zsweep => {
             bytes.extend(mesh.bytes_of(&["use_set", "face_neighbors"]));
-            let (sweep, out) = pool.install(|| zsweep(mesh, camera, tf, opts.opacity_threshold, progress));
+            let (sweep, out) = pool.install(|| zsweep(mesh, camera, &integrator, opts.opacity_threshold, progress));
             bytes.push(("sweep", sweep.bytes()));
             bytes.push(("pixel_lists", out.pixel_list_bytes));
             (Marched { tiles: out.tiles, projection_bytes: 0 }, None)
@@ -288,10 +297,11 @@ pub fn render(mesh: &Mesh, cache: &MethodCache, camera: &Camera, tf: &TransferFu
         let concurrent = threads.min(marched.tiles.len()).max(1);
         bytes.push(("entry_lists", marched.projection_bytes + concurrent * max_entry_bytes));
     }
-    bytes.push(("transfer_function", tf.bytes()));
+    bytes.push(("transfer_function", tf.bytes() + integrator.bytes()));
     bytes.push(("image", image.bytes()));
     let stats = RenderStats {
         method: opts.method,
+        integration: opts.integration,
         threads,
         build_s: mesh.build_s,
         render_s,

@@ -9,12 +9,17 @@
 
 use crate::camera::Ray;
 use crate::error::{InputError, Result};
+use crate::integration::{Integrator, PreintegrationTable};
+use std::sync::{Arc, Mutex};
 
 pub struct TransferFunction {
     /// RGBA entries, evenly spaced over `range`.
     table: Vec<[f64; 4]>,
     range: (f64, f64),
     density: f64,
+    /// The pre-integration table, built by the first render that asks for it: it changes
+    /// only with the transfer function (and the cell size it is tabulated around).
+    preintegrated: Mutex<Option<Arc<PreintegrationTable>>>,
 }
 
 impl TransferFunction {
@@ -37,7 +42,38 @@ impl TransferFunction {
         if !(density.is_finite() && density >= 0.0) {
             return Err(InputError::new(format!("density must be finite and not negative, got {density}")));
         }
-        Ok(TransferFunction { table: table.to_vec(), range, density })
+        Ok(TransferFunction { table: table.to_vec(), range, density, preintegrated: Mutex::new(None) })
+    }
+
+    pub fn len(&self) -> usize {
+        self.table.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.table.is_empty()
+    }
+
+    pub fn range(&self) -> (f64, f64) {
+        self.range
+    }
+
+    /// Position of scalar `s` in table entries (0 at the first, len-1 at the last), unclamped.
+    pub fn position(&self, s: f64) -> f64 {
+        (s - self.range.0) / (self.range.1 - self.range.0) * (self.table.len() - 1) as f64
+    }
+
+    /// The pre-integration table around segments of about `typical_length`.
+    pub fn preintegrated(&self, typical_length: f64) -> Arc<PreintegrationTable> {
+        let mut cached = self.preintegrated.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        let wanted = 2f64.powf(typical_length.max(1e-300).log2().round());
+        match cached.as_ref() {
+            Some(table) if table.typical_length() == wanted => table.clone(),
+            _ => {
+                let table = Arc::new(PreintegrationTable::build(self, typical_length));
+                *cached = Some(table.clone());
+                table
+            }
+        }
     }
 
     /// Emitted colour and extinction at scalar `s`, linear between table entries and
@@ -76,32 +112,20 @@ impl Accumulator {
     /// clip range, the field linear in between. Returns whether the ray has reached the
     /// end of its range (nothing beyond `t1` can be seen).
     #[inline]
-    pub fn span(&mut self, tf: &TransferFunction, ray: &Ray, (t0, s0): (f64, f64), (t1, s1): (f64, f64)) -> bool {
+    pub fn span(&mut self, integrator: &Integrator<'_>, ray: &Ray, (t0, s0): (f64, f64), (t1, s1): (f64, f64)) -> bool {
         let (a, b) = (t0.max(ray.t_min), t1.min(ray.t_max));
         if b > a {
             let at = |t: f64| if t1 > t0 { s0 + (s1 - s0) * ((t - t0) / (t1 - t0)) } else { s0 };
             let (sa, sb) = if (a, b) == (t0, t1) { (s0, s1) } else { (at(a), at(b)) };
             self.first_t.get_or_insert(a);
-            self.segment(tf, sa, sb, b - a);
+            let (color, opacity) = integrator.segment(sa, sb, b - a);
+            let t = 1.0 - self.alpha;
+            for k in 0..3 {
+                self.rgb[k] += t * color[k];
+            }
+            self.alpha += t * opacity;
         }
         t1 >= ray.t_max
-    }
-
-    /// Adds the segment between scalars `s0` and `s1`, `length` long.
-    #[inline]
-    fn segment(&mut self, tf: &TransferFunction, s0: f64, s1: f64, length: f64) {
-        if !(length > 0.0) {
-            return;
-        }
-        let a = tf.sample(s0);
-        let b = tf.sample(s1);
-        let tau = 0.5 * (a[3] + b[3]);
-        let opacity = -(-tau * length).exp_m1();
-        let weight = (1.0 - self.alpha) * opacity;
-        for k in 0..3 {
-            self.rgb[k] += weight * 0.5 * (a[k] + b[k]);
-        }
-        self.alpha += weight;
     }
 
     pub fn rgba(&self) -> [f32; 4] {
@@ -116,9 +140,11 @@ mod tests {
     #[test]
     fn constant_medium_composites_to_beer_lambert() {
         let tf = TransferFunction::new(&[[1.0, 0.5, 0.25, 2.0]], (0.0, 1.0), 0.5).unwrap();
+        let integrator = Integrator::Average(&tf);
+        let ray = Ray { origin: [0.0; 3], dir: [0.0, 0.0, -1.0], param: [0.0; 3], dir_len2: 1.0, depth_per_t: 1.0, t_min: 0.0, t_max: f64::INFINITY };
         let mut acc = Accumulator::default();
-        for _ in 0..10 {
-            acc.segment(&tf, 0.3, 0.7, 0.1);
+        for i in 0..10 {
+            acc.span(&integrator, &ray, (0.1 * i as f64, 0.3), (0.1 * (i + 1) as f64, 0.7));
         }
         let expected = 1.0 - (-1.0f64 * 1.0).exp();
         assert!((acc.alpha - expected).abs() < 1e-12);

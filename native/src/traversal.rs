@@ -13,7 +13,8 @@ use crate::camera::Ray;
 use crate::faces::FaceSource;
 use crate::mesh::Mesh;
 use crate::ray::Hit;
-use crate::transfer::{Accumulator, TransferFunction};
+use crate::integration::Integrator;
+use crate::transfer::Accumulator;
 
 /// A point where a ray enters the volume through an external face.
 #[derive(Clone, Copy, Debug)]
@@ -46,7 +47,7 @@ struct CellHit {
 
 pub struct Tracer<'a, S: FaceSource> {
     pub mesh: &'a Mesh,
-    pub tf: &'a TransferFunction,
+    pub integrator: &'a Integrator<'a>,
     pub faces: &'a S,
     /// Stop once opacity reaches this (1.0 disables early termination).
     pub opacity_threshold: f64,
@@ -125,7 +126,7 @@ impl<S: FaceSource> Tracer<'_, S> {
 
     /// Composites a segment; true once the ray can stop (opaque, or past its clip range).
     fn composite(&self, out: &mut PixelTrace, ray: &Ray, from: (f64, f64), to: (f64, f64)) -> bool {
-        let past_end = out.color.span(self.tf, ray, from, to);
+        let past_end = out.color.span(self.integrator, ray, from, to);
         past_end || (self.opacity_threshold < 1.0 && out.color.alpha >= self.opacity_threshold)
     }
 

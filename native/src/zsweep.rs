@@ -18,7 +18,8 @@ use crate::faces::RecomputedFaces;
 use crate::faces::FaceSource;
 use crate::mesh::Mesh;
 use crate::render::{Progress, Tile, TileOutput};
-use crate::transfer::{Accumulator, TransferFunction};
+use crate::integration::Integrator;
+use crate::transfer::Accumulator;
 use rayon::prelude::*;
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, VecDeque};
@@ -180,7 +181,7 @@ impl BandState {
     /// leaves through several external triangles at once (a ray through an edge or vertex
     /// of the boundary) counts once.
     #[allow(clippy::too_many_arguments)]
-    fn compose(&mut self, i: usize, limit: f64, ray: &Ray, tolerance: f64, tf: &TransferFunction, threshold: f64) {
+    fn compose(&mut self, i: usize, limit: f64, ray: &Ray, tolerance: f64, integrator: &Integrator<'_>, threshold: f64) {
         let depth_per_t = ray.depth_per_t;
         let list = &mut self.lists[i];
         while !list.is_empty() {
@@ -199,7 +200,7 @@ impl BandState {
             let (ra, rb) = (list[0], list[a]);
             let mut done = false;
             if self.depth_in[i] > 0 && rb.t > ra.t {
-                done = self.color[i].span(tf, ray, (ra.t, ra.s), (rb.t, rb.s));
+                done = self.color[i].span(integrator, ray, (ra.t, ra.s), (rb.t, rb.s));
                 self.steps[i] += 1;
             }
             list.drain(..a);
@@ -221,7 +222,7 @@ pub struct SweepOutput {
     pub pixel_list_bytes: usize,
 }
 
-pub fn zsweep(mesh: &Mesh, camera: &Camera, tf: &TransferFunction, threshold: f64, progress: &Progress) -> (Sweep, SweepOutput) {
+pub fn zsweep(mesh: &Mesh, camera: &Camera, integrator: &Integrator<'_>, threshold: f64, progress: &Progress) -> (Sweep, SweepOutput) {
     let sweep = Sweep::build(mesh, camera);
     let (w, h) = camera.region_size();
     let [x0, y0, _, _] = camera.region;
@@ -262,7 +263,7 @@ pub fn zsweep(mesh: &Mesh, camera: &Camera, tf: &TransferFunction, threshold: f6
                     None => target = Some(sweep.target_after(mesh, f.first)),
                     Some(limit) if z > limit => {
                         for i in 0..n {
-                            st.compose(i, limit, &rays[i], tolerance, tf, threshold);
+                            st.compose(i, limit, &rays[i], tolerance, integrator, threshold);
                         }
                         target = Some(sweep.target_after(mesh, f.first));
                     }
@@ -302,7 +303,7 @@ pub fn zsweep(mesh: &Mesh, camera: &Camera, tf: &TransferFunction, threshold: f6
                 }
             }
             for i in 0..n {
-                st.compose(i, f64::INFINITY, &rays[i], tolerance, tf, threshold);
+                st.compose(i, f64::INFINITY, &rays[i], tolerance, integrator, threshold);
             }
             for i in 0..n {
                 out.rgba[i] = st.color[i].rgba();

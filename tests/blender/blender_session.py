@@ -169,10 +169,12 @@ def compositor_sockets(cube_path):
     return found
 
 
-def render_cube(cube_path, out_path, scale, location, opacity, density, width=64, height=48, clip=None):
+def render_cube(cube_path, out_path, scale, location, opacity, density, width=64, height=48, clip=None,
+                integration='AVERAGE'):
     """A constant-field cube under an orthographic camera looking down -Z, all passes on;
     `clip` is the camera's (clip_start, clip_end)."""
     scene = empty_scene(width, height)
+    scene.cellcast.integration = integration
     camera = add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
     if clip:
         camera.data.clip_start, camera.data.clip_end = clip

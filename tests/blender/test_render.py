@@ -44,11 +44,13 @@ def test_constant_cube_matches_beer_lambert(blender, cube, tmp_path):
     assert np.all(channels[f"{layer}.Failed.X"] == 0.0)
 
 
-def test_camera_clip_range_cuts_the_volume(blender, cube, tmp_path):
-    # The cube's top is 8 units below the camera and its chord 3: clipping at depth 9 leaves 1.
+@pytest.mark.parametrize("integration", ['AVERAGE', 'EXACT'])
+def test_camera_clip_range_cuts_the_volume(blender, cube, tmp_path, integration):
+    # The cube's top is 8 units below the camera and its chord 3: clipping at depth 9 leaves 1
+    # (a constant medium: every integration rule gives the same answer).
     done = blender.run("render_cube", cube_path=cube, out_path=str(tmp_path / "clipped"),
                        scale=[1.0, 1.0, 1.5], location=[0.0, 0.0, 0.5], opacity=OPACITY, density=DENSITY,
-                       clip=[0.1, 9.0])
+                       clip=[0.1, 9.0], integration=integration)
     alpha = read_channels(done["exr"])[f"{done['view_layer']}.Combined.A"]
     assert np.allclose(alpha[14:34, 18:46], 1.0 - math.exp(-OPACITY * DENSITY * 1.0), atol=2e-3)
 

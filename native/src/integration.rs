@@ -1,0 +1,249 @@
+//! Integrating the emission–absorption model over one segment between two face
+//! intersections, where the field varies linearly (section 3.1 composites "every pair of
+//! intersections"; how is the choice here).
+//!
+//! - `Average`: the paper's rule: the mean colour and extinction of the two end points.
+//!   Exact for opacity when the transfer function is linear over the segment, not for
+//!   colour, and wrong where the segment crosses the transfer function's control points.
+//! - `Exact`: the piecewise-linear transfer function integrated along the linearly varying
+//!   field (Williams and Max 1992; Moreland and Angel 2004): the segment is split at every
+//!   control point the field crosses; on each piece colour and extinction are linear, and
+//!   the integral is evaluated in double precision to rounding (sub-intervals of optical
+//!   depth at most 1/4, five-point Gauss–Legendre on each).
+//! - `Preintegrated`: the exact integral tabulated over (front scalar, back scalar, length)
+//!   (Röttger, Kraus and Ertl 2000; Engel et al. 2001), built once per transfer function
+//!   and cell size and looked up with interpolation: as fast as `Average`, as accurate as
+//!   its table.
+
+use crate::error::{InputError, Result};
+use crate::transfer::TransferFunction;
+use rayon::prelude::*;
+use std::sync::Arc;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Integration {
+    Average,
+    Preintegrated,
+    Exact,
+}
+
+impl Integration {
+    pub const NAMES: &'static str = "\"average\", \"preintegrated\", \"exact\"";
+
+    pub fn parse(name: &str) -> Result<Integration> {
+        match name {
+            "average" => Ok(Integration::Average),
+            "preintegrated" => Ok(Integration::Preintegrated),
+            "exact" => Ok(Integration::Exact),
+            _ => Err(InputError::new(format!("unknown integration {name:?}: choose one of {}", Integration::NAMES))),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Integration::Average => "average",
+            Integration::Preintegrated => "preintegrated",
+            Integration::Exact => "exact",
+        }
+    }
+}
+
+/// Premultiplied colour and opacity of one segment on its own.
+pub type SegmentColor = ([f64; 3], f64);
+
+/// The integration rule of a render, with what it needs.
+pub enum Integrator<'a> {
+    Average(&'a TransferFunction),
+    Exact(&'a TransferFunction),
+    Preintegrated(Arc<PreintegrationTable>),
+}
+
+impl Integrator<'_> {
+    #[inline]
+    pub fn segment(&self, s0: f64, s1: f64, length: f64) -> SegmentColor {
+        match self {
+            Integrator::Average(tf) => average(tf, s0, s1, length),
+            Integrator::Exact(tf) => exact(tf, s0, s1, length),
+            Integrator::Preintegrated(table) => table.lookup(s0, s1, length),
+        }
+    }
+
+    pub fn bytes(&self) -> usize {
+        match self {
+            Integrator::Preintegrated(table) => table.bytes(),
+            _ => 0,
+        }
+    }
+}
+
+fn average(tf: &TransferFunction, s0: f64, s1: f64, length: f64) -> SegmentColor {
+    let a = tf.sample(s0);
+    let b = tf.sample(s1);
+    let tau = 0.5 * (a[3] + b[3]);
+    let opacity = -(-tau * length).exp_m1();
+    ([0, 1, 2].map(|k| opacity * 0.5 * (a[k] + b[k])), opacity)
+}
+
+/// Front-to-back composition of `back` behind `front`.
+#[inline]
+fn over(front: SegmentColor, back: SegmentColor) -> SegmentColor {
+    let t = 1.0 - front.1;
+    ([0, 1, 2].map(|k| front.0[k] + t * back.0[k]), front.1 + t * back.1)
+}
+
+/// Gauss–Legendre nodes and weights on [0, 1], five points.
+const GL_NODES: [f64; 5] = [0.046910077030668, 0.230765344947158, 0.5, 0.769234655052842, 0.953089922969332];
+const GL_WEIGHTS: [f64; 5] = [0.118463442528095, 0.239314335249683, 0.284444444444444, 0.239314335249683, 0.118463442528095];
+
+/// The pieces of the segment (as fractions of it) between the control points of the
+/// table that the field crosses: on each, colour and extinction are linear.
+fn pieces(tf: &TransferFunction, s0: f64, s1: f64) -> Vec<(f64, f64)> {
+    let (u0, u1) = (tf.position(s0), tf.position(s1));
+    let mut cuts: Vec<f64> = vec![0.0, 1.0];
+    let (lo, hi) = (u0.min(u1), u0.max(u1));
+    let mut k = lo.ceil().max(0.0);
+    while k < hi && k <= (tf.len() - 1) as f64 {
+        if k > lo {
+            cuts.push((k - u0) / (u1 - u0));
+        }
+        k += 1.0;
+    }
+    cuts.sort_by(f64::total_cmp);
+    cuts.windows(2).filter(|w| w[1] > w[0]).map(|w| (w[0], w[1])).collect()
+}
+
+fn exact(tf: &TransferFunction, s0: f64, s1: f64, length: f64) -> SegmentColor {
+    if !(s0.is_finite() && s1.is_finite() && length > 0.0) {
+        return ([0.0; 3], 0.0);
+    }
+    let mut total: SegmentColor = ([0.0; 3], 0.0);
+    for (fa, fb) in pieces(tf, s0, s1) {
+        let a = tf.sample(s0 + (s1 - s0) * fa);
+        let b = tf.sample(s0 + (s1 - s0) * fb);
+        total = over(total, linear_piece(a, b, (fb - fa) * length));
+    }
+    total
+}
+
+/// Mean extinction along the segment: its optical depth is this times its length,
+/// whatever the length.
+fn mean_extinction(tf: &TransferFunction, s0: f64, s1: f64) -> f64 {
+    pieces(tf, s0, s1)
+        .into_iter()
+        .map(|(fa, fb)| (fb - fa) * 0.5 * (tf.sample(s0 + (s1 - s0) * fa)[3] + tf.sample(s0 + (s1 - s0) * fb)[3]))
+        .sum()
+}
+
+/// A piece of length `l` over which colour and extinction go linearly from `a` to `b`.
+fn linear_piece(a: [f64; 4], b: [f64; 4], l: f64) -> SegmentColor {
+    let steps = ((a[3].max(b[3]) * l) / 0.25).ceil().clamp(1.0, 65536.0) as usize;
+    let h = l / steps as f64;
+    let slope = (b[3] - a[3]) / l;
+    let mut out: SegmentColor = ([0.0; 3], 0.0);
+    for i in 0..steps {
+        let x0 = i as f64 * h;
+        let tau0 = a[3] + slope * x0;
+        // Optical depth from x0 to x0 + d: tau0 d + slope d^2 / 2 (extinction is linear).
+        let depth = |d: f64| tau0 * d + 0.5 * slope * d * d;
+        let mut color = [0.0; 3];
+        for (node, weight) in GL_NODES.iter().zip(GL_WEIGHTS) {
+            let d = node * h;
+            let f = (x0 + d) / l;
+            let emission = (tau0 + slope * d) * (-depth(d)).exp() * weight * h;
+            for k in 0..3 {
+                color[k] += emission * (a[k] + (b[k] - a[k]) * f);
+            }
+        }
+        out = over(out, (color, -(-depth(h)).exp_m1()));
+    }
+    out
+}
+
+/// The exact segment integral tabulated over front scalar, back scalar and length.
+///
+/// Opacity needs no length axis: the optical depth is the length times the segment's
+/// mean extinction, tabulated over the two scalars. Colour is stored as colour per unit
+/// opacity, which varies slowly with length, at lengths two to an octave.
+pub struct PreintegrationTable {
+    range: (f64, f64),
+    /// Lengths are `base * 2^(j / 2)` for j in 0..LENGTHS.
+    base: f64,
+    mean_extinction: Vec<f32>,
+    color_per_opacity: Vec<[f32; 3]>,
+}
+
+/// Scalar samples per axis, and length nodes (two per octave around the cell size).
+const SAMPLES: usize = 96;
+const LENGTHS: usize = 24;
+
+impl PreintegrationTable {
+    /// The table for `tf` around segments of about `typical_length`: lengths from 1/64 to
+    /// 64 times the nearest power of two to it.
+    pub fn build(tf: &TransferFunction, typical_length: f64) -> PreintegrationTable {
+        let base = 2f64.powf(typical_length.max(1e-300).log2().round() - 6.0);
+        let range = tf.range();
+        let step = (range.1 - range.0) / (SAMPLES - 1) as f64;
+        let scalar = |i: usize| range.0 + i as f64 * step;
+        let mean_extinction = (0..SAMPLES * SAMPLES)
+            .into_par_iter()
+            .map(|i| mean_extinction(tf, scalar(i / SAMPLES), scalar(i % SAMPLES)) as f32)
+            .collect();
+        let color_per_opacity = (0..LENGTHS * SAMPLES * SAMPLES)
+            .into_par_iter()
+            .map(|i| {
+                let (j, rest) = (i / (SAMPLES * SAMPLES), i % (SAMPLES * SAMPLES));
+                let length = base * 2f64.powf(j as f64 / 2.0);
+                let (s0, s1) = (scalar(rest / SAMPLES), scalar(rest % SAMPLES));
+                let (c, a) = exact(tf, s0, s1, length);
+                if a > 1e-12 {
+                    c.map(|x| (x / a) as f32)
+                } else {
+                    // A transparent segment: its colour per opacity is the mean colour.
+                    let (m0, m1) = (tf.sample(s0), tf.sample(s1));
+                    [0, 1, 2].map(|k| (0.5 * (m0[k] + m1[k])) as f32)
+                }
+            })
+            .collect();
+        PreintegrationTable { range, base, mean_extinction, color_per_opacity }
+    }
+
+    pub fn typical_length(&self) -> f64 {
+        self.base * 64.0
+    }
+
+    pub fn bytes(&self) -> usize {
+        self.mean_extinction.len() * 4 + self.color_per_opacity.len() * 12
+    }
+
+    /// Bilinear interpolation over the two scalars of a table of `n`-vectors.
+    fn bilinear<const N: usize>(u0: f64, u1: f64, at: impl Fn(usize, usize) -> [f32; N]) -> [f64; N] {
+        let last = (SAMPLES - 1) as f64;
+        let (u0, u1) = (u0.clamp(0.0, last), u1.clamp(0.0, last));
+        let (i0, i1) = ((u0 as usize).min(SAMPLES - 2), (u1 as usize).min(SAMPLES - 2));
+        let (f0, f1) = (u0 - i0 as f64, u1 - i1 as f64);
+        let mut out = [0.0; N];
+        for (k, o) in out.iter_mut().enumerate() {
+            let top = at(i0, i1)[k] as f64 * (1.0 - f1) + at(i0, i1 + 1)[k] as f64 * f1;
+            let bottom = at(i0 + 1, i1)[k] as f64 * (1.0 - f1) + at(i0 + 1, i1 + 1)[k] as f64 * f1;
+            *o = top * (1.0 - f0) + bottom * f0;
+        }
+        out
+    }
+
+    pub fn lookup(&self, s0: f64, s1: f64, length: f64) -> SegmentColor {
+        if !(s0.is_finite() && s1.is_finite() && length > 0.0) {
+            return ([0.0; 3], 0.0);
+        }
+        let scale = (SAMPLES - 1) as f64 / (self.range.1 - self.range.0);
+        let (u0, u1) = ((s0 - self.range.0) * scale, (s1 - self.range.0) * scale);
+        let [tau] = Self::bilinear(u0, u1, |a, b| [self.mean_extinction[a * SAMPLES + b]]);
+        let opacity = -(-tau * length).exp_m1();
+        // Between the two nearest length nodes (the end nodes beyond the table's lengths).
+        let x = (2.0 * (length / self.base).log2()).clamp(0.0, (LENGTHS - 1) as f64);
+        let j = (x as usize).min(LENGTHS - 2);
+        let f = x - j as f64;
+        let node = |j: usize| Self::bilinear(u0, u1, |a, b| self.color_per_opacity[(j * SAMPLES + a) * SAMPLES + b]);
+        let (lo, hi) = (node(j), node(j + 1));
+        ([0, 1, 2].map(|k| opacity * (lo[k] * (1.0 - f) + hi[k] * f)), opacity)
+    }
+}
