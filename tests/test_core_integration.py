@@ -7,6 +7,8 @@ import numpy as np
 import pytest
 
 import cellcast_core as cc
+import meshgen
+from cameras import look_at
 
 # Colour and opacity at the two ends of the transfer function's range [0, 1].
 LOW = (0.9, 0.2, 0.1, 0.5)
@@ -124,3 +126,38 @@ def test_exact_integration_splits_at_the_control_points_crossed():
 def test_unknown_integration_is_refused():
     with pytest.raises(ValueError, match='unknown integration "simpson"'):
         cc.render(cc.Mesh(TET, [[0, 1, 2, 3]]), looking_up(0.2, 0.2), linear_tf(), integration="simpson")
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_reference_matches_the_closed_form(case):
+    """The independent reference (point location, the cell's own interpolation, adaptive
+    Runge-Kutta) is checked against the closed form before anything is checked against it."""
+    make, (x, y), (s_front, s_back, length) = CASES[case]
+    result = cc.render(make(), looking_up(x, y), linear_tf(), method="reference")
+    np.testing.assert_allclose(result.rgba[0, 0], closed_form(s_front, s_back, length), atol=1e-6)
+
+
+def test_error_against_the_reference_ranks_the_integration_rules():
+    """On a smooth field through many tetrahedra: exact integration agrees with the
+    reference to float precision, pre-integration within one 8-bit level, and the average
+    rule is the least accurate; the error measures are reported in the stats."""
+    points, tets, _ = meshgen.tetrahedra(8, "five")
+    c = points / 8
+    field = np.sin(3.0 * c[:, 0]) * np.cos(2.0 * c[:, 1]) + c[:, 2]
+    mesh = cc.Mesh(points, tets, point_scalars=field)
+    table = np.column_stack([np.linspace(0, 1, 16), np.linspace(1, 0, 16), np.full(16, 0.3), np.linspace(0.05, 0.6, 16)])
+    tf = cc.TransferFunction(table, (-1.0, 2.0), density=1.0)
+    camera = cc.Camera(look_at((17.6, -12.8, 15.2), (4, 4, 4)), "perspective", 40, 40, (-0.32, 0.32, -0.32, 0.32))
+    reference = cc.render(mesh, camera, tf, method="reference")
+    errors = {}
+    for rule in ("average", "preintegrated", "exact"):
+        result = cc.render(mesh, camera, tf, integration=rule, opacity_threshold=1.0, reference=reference)
+        errors[rule] = result.stats["error"]
+        assert set(errors[rule]) == {"max_abs", "rms", "over_1_255"}
+    assert errors["exact"]["max_abs"] < 1e-6
+    assert errors["preintegrated"]["max_abs"] < 1 / 255
+    assert errors["average"]["max_abs"] > errors["preintegrated"]["max_abs"] > errors["exact"]["max_abs"]
+    assert errors["average"]["rms"] > errors["preintegrated"]["rms"]
+    with pytest.raises(ValueError, match="reference image has shape"):
+        small = cc.Camera(look_at((17.6, -12.8, 15.2), (4, 4, 4)), "perspective", 8, 8, (-0.3, 0.3, -0.3, 0.3))
+        cc.render(mesh, small, tf, reference=reference)

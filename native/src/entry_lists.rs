@@ -26,6 +26,18 @@ struct ProjectedTriangle {
     rows: (u32, u32),
 }
 
+/// The tiles of the camera's region, row by row (index = ty * tiles across + tx).
+pub fn region_tiles(camera: &Camera) -> Vec<Tile> {
+    let (w, h) = camera.region_size();
+    let across = w.div_ceil(TILE);
+    (0..across * h.div_ceil(TILE))
+        .map(|index| {
+            let (tx, ty) = (index % across, index / across);
+            Tile { index, cols: (tx * TILE, ((tx + 1) * TILE).min(w)), rows: (ty * TILE, ((ty + 1) * TILE).min(h)) }
+        })
+        .collect()
+}
+
 /// The projected front faces of one view, binned into tiles.
 pub struct BoundaryProjection {
     tris: Vec<ProjectedTriangle>,
@@ -93,17 +105,7 @@ impl BoundaryProjection {
     }
 
     pub fn tiles(&self, camera: &Camera) -> Vec<Tile> {
-        let (w, h) = camera.region_size();
-        (0..self.tiles_x * self.tiles_y)
-            .map(|index| {
-                let (tx, ty) = (index % self.tiles_x, index / self.tiles_x);
-                Tile {
-                    index,
-                    cols: (tx * TILE, ((tx + 1) * TILE).min(w)),
-                    rows: (ty * TILE, ((ty + 1) * TILE).min(h)),
-                }
-            })
-            .collect()
+        region_tiles(camera)
     }
 
     pub fn bytes(&self) -> usize {

@@ -17,6 +17,7 @@ pub mod geometry;
 pub mod integration;
 pub mod mesh;
 pub mod ray;
+pub mod reference;
 pub mod render;
 pub mod transfer;
 pub mod traversal;

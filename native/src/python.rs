@@ -292,8 +292,10 @@ const PROGRESS_INTERVAL: Duration = Duration::from_millis(50);
 /// `progress(fraction)` is called from this thread while the render runs on others;
 /// returning False (or raising) cancels it: the result then has `stats["cancelled"]`
 /// and transparent unfinished tiles (an exception raised by `progress` is re-raised).
+/// With `reference` (an earlier result of the same camera, typically method="reference"),
+/// `stats["error"]` holds this image's max_abs, rms and over_1_255 error against it.
 #[pyfunction]
-#[pyo3(signature = (mesh, camera, tf, method="eme", threads=0, progress=None, opacity_threshold=0.99, integration="average"))]
+#[pyo3(signature = (mesh, camera, tf, method="eme", threads=0, progress=None, opacity_threshold=0.99, integration="average", reference=None))]
 #[allow(clippy::too_many_arguments)]
 fn render(
     py: Python<'_>,
@@ -305,6 +307,7 @@ fn render(
     progress: Option<Py<PyAny>>,
     opacity_threshold: f64,
     integration: &str,
+    reference: Option<&Bound<'_, RenderResult>>,
 ) -> PyResult<RenderResult> {
     let opts = RenderOptions {
         method: Method::parse(method).map_err(value_error)?,
@@ -358,13 +361,59 @@ fn render(
             cb.call1(py, (1.0,))?;
         }
     }
-    result_object(py, image, &stats)
+    let expected = match reference {
+        Some(r) => {
+            let rgba: PyReadonlyArrayDyn<'_, f32> = r.get().rgba.bind(py).extract()?;
+            if rgba.shape() != [image.height, image.width, 4] {
+                return Err(PyValueError::new_err(format!(
+                    "reference image has shape {:?}, this render ({}, {}, 4)",
+                    rgba.shape(),
+                    image.height,
+                    image.width
+                )));
+            }
+            Some(slice(&rgba)?.to_vec())
+        }
+        None => None,
+    };
+    let error = expected.map(|e| ImageError::between(&image.rgba, &e));
+    let result = result_object(py, image, &stats)?;
+    if let Some(err) = error {
+        let d = PyDict::new(py);
+        d.set_item("max_abs", err.max_abs)?;
+        d.set_item("rms", err.rms)?;
+        d.set_item("over_1_255", err.over_1_255)?;
+        result.stats.bind(py).set_item("error", d)?;
+    }
+    Ok(result)
+}
+
+/// Error of an image against a reference: premultiplied RGBA, per channel.
+struct ImageError {
+    max_abs: f64,
+    rms: f64,
+    /// Fraction of pixels with some channel off by more than one 8-bit level.
+    over_1_255: f64,
+}
+
+impl ImageError {
+    fn between(rgba: &[f32], reference: &[f32]) -> ImageError {
+        let (mut max_abs, mut sum2, mut over) = (0.0f64, 0.0f64, 0usize);
+        for (p, q) in rgba.chunks_exact(4).zip(reference.chunks_exact(4)) {
+            let worst = p.iter().zip(q).map(|(a, b)| (*a as f64 - *b as f64).abs()).fold(0.0, f64::max);
+            sum2 += p.iter().zip(q).map(|(a, b)| (*a as f64 - *b as f64).powi(2)).sum::<f64>();
+            max_abs = max_abs.max(worst);
+            over += (worst > 1.0 / 255.0) as usize;
+        }
+        let n = (rgba.len() / 4).max(1);
+        ImageError { max_abs, rms: (sum2 / (4 * n) as f64).sqrt(), over_1_255: over as f64 / n as f64 }
+    }
 }
 
 #[pymodule]
 fn cellcast_core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
-    m.add("METHODS", ["eme", "me", "bunyk", "zsweep"])?;
+    m.add("METHODS", ["eme", "me", "bunyk", "zsweep", "reference"])?;
     m.add("INTEGRATIONS", ["average", "preintegrated", "exact"])?;
     m.add_class::<PyMesh>()?;
     m.add_class::<PyCamera>()?;

@@ -4,11 +4,12 @@
 use crate::bunyk::{BunykFaces, BunykGrid};
 use crate::camera::Camera;
 pub use crate::entry_lists::Tile;
-use crate::entry_lists::{BoundaryProjection, TileEntries};
+use crate::entry_lists::{region_tiles, BoundaryProjection, TileEntries};
 use crate::error::{InputError, Result};
 use crate::faces::{FaceSource, RecomputedFaces};
 use crate::faces_vec::{FacesVec, StoredFaces};
 use crate::mesh::Mesh;
+use crate::reference::{CellGrid, Reference};
 use crate::traversal::Tracer;
 use crate::integration::{Integration, Integrator};
 use crate::transfer::TransferFunction;
@@ -28,10 +29,12 @@ pub enum Method {
     Bunyk,
     /// ZSweep, the projective baseline: a depth sweep filling per-pixel lists.
     Zsweep,
+    /// The independent reference: point location and adaptive quadrature, slow.
+    Reference,
 }
 
 impl Method {
-    pub const NAMES: &'static str = "\"eme\", \"me\", \"bunyk\", \"zsweep\"";
+    pub const NAMES: &'static str = "\"eme\", \"me\", \"bunyk\", \"zsweep\", \"reference\"";
 
     pub fn parse(name: &str) -> Result<Method> {
         match name {
@@ -39,6 +42,7 @@ impl Method {
             "eme" => Ok(Method::Eme),
             "bunyk" => Ok(Method::Bunyk),
             "zsweep" => Ok(Method::Zsweep),
+            "reference" => Ok(Method::Reference),
             _ => Err(InputError::new(format!("unknown method {name:?}: choose one of {}", Method::NAMES))),
         }
     }
@@ -49,6 +53,7 @@ impl Method {
             Method::Eme => "eme",
             Method::Bunyk => "bunyk",
             Method::Zsweep => "zsweep",
+            Method::Reference => "reference",
         }
     }
 }
@@ -213,6 +218,37 @@ fn march<S: FaceSource>(mesh: &Mesh, camera: &Camera, integrator: &Integrator<'_
     Marched { tiles: outputs, projection_bytes: projection.bytes() }
 }
 
+/// The reference renderer over the camera's region, tile by tile.
+fn reference_tiles(reference: &Reference<'_>, camera: &Camera, progress: &Progress) -> Vec<TileOutput> {
+    let [x0, y0, _, _] = camera.region;
+    let tiles = region_tiles(camera);
+    progress.tiles_total.store(tiles.len(), Ordering::Relaxed);
+    // Tolerance per step on optical depth and colour; steps at most a quarter of a cell.
+    let max_step = reference.mesh.typical_cell_size() / 4.0;
+    tiles
+        .par_iter()
+        .map(|tile| {
+            let mut out = TileOutput::empty(*tile);
+            if progress.cancel.load(Ordering::Relaxed) {
+                return out;
+            }
+            let mut i = 0;
+            for row in tile.rows.0..tile.rows.1 {
+                for col in tile.cols.0..tile.cols.1 {
+                    let ray = camera.ray(y0 + row as u32, x0 + col as u32);
+                    if let Some((t0, t1)) = reference.extent(&ray) {
+                        let c = reference.trace(&ray, t0, t1, 1e-10, max_step / ray.dir_len2.sqrt());
+                        out.rgba[i] = c.map(|x| x as f32);
+                    }
+                    i += 1;
+                }
+            }
+            progress.tiles_done.fetch_add(1, Ordering::Relaxed);
+            out
+        })
+        .collect()
+}
+
 /// Renders `mesh` seen by `camera` with the chosen method.
 pub fn render(mesh: &Mesh, cache: &MethodCache, camera: &Camera, tf: &TransferFunction, opts: &RenderOptions, progress: &Progress) -> Result<(Image, RenderStats)> {
     if !(opts.opacity_threshold > 0.0 && opts.opacity_threshold <= 1.0) {
@@ -271,6 +307,12 @@ pub fn render(mesh: &Mesh, cache: &MethodCache, camera: &Camera, tf: &TransferFu
             bytes.push(("pixel_lists", out.pixel_list_bytes));
             (Marched { tiles: out.tiles, projection_bytes: 0 }, None)
         }
+        Method::Reference => {
+            let grid = pool.install(|| CellGrid::build(mesh));
+            bytes.push(("cell_grid", grid.bytes()));
+            let reference = Reference { mesh, grid: &grid, tf };
+            (Marched { tiles: pool.install(|| reference_tiles(&reference, camera, progress)), projection_bytes: 0 }, None)
+        }
     };
     let render_s = start.elapsed().as_secs_f64();
 
@@ -292,7 +334,7 @@ pub fn render(mesh: &Mesh, cache: &MethodCache, camera: &Camera, tf: &TransferFu
         degenerate_events += t.degenerate_events;
         max_entry_bytes = max_entry_bytes.max(t.entry_bytes);
     }
-    if opts.method != Method::Zsweep {
+    if matches!(opts.method, Method::Eme | Method::Me | Method::Bunyk) {
         // One tile's lists are alive per worker at a time.
         let concurrent = threads.min(marched.tiles.len()).max(1);
         bytes.push(("entry_lists", marched.projection_bytes + concurrent * max_entry_bytes));

@@ -1,0 +1,305 @@
+//! An independent reference renderer: slow, shares neither the fast path's traversal nor
+//! its integration, and is checked against closed-form answers before anything is checked
+//! against it.
+//!
+//! Along each ray the emission–absorption equations
+//!     d(tau_acc)/dt = tau(s(t)),   dC/dt = c(s(t)) tau(s(t)) exp(-tau_acc)
+//! are integrated by an adaptive Runge–Kutta method (Dormand–Prince 5(4)) in double
+//! precision. The field s(t) at any point is found by point location: the cells whose
+//! bounding boxes overlap the point (a uniform grid of them) are tested by inverting their
+//! own interpolation (barycentric for tetrahedra, trilinear for hexahedra, the wedge's and
+//! the pyramid's own shape functions) with Newton's method, and the field is interpolated
+//! the cell's own way. Outside every cell the medium is empty.
+
+use crate::camera::Ray;
+use crate::cell_types::CellType;
+use crate::geometry::{add, scale, sub, Vec3};
+use crate::mesh::{Mesh, Scalars};
+use crate::transfer::TransferFunction;
+
+/// A uniform grid over the mesh's bounding box; each voxel lists the cells whose bounding
+/// boxes overlap it.
+pub struct CellGrid {
+    lo: Vec3,
+    size: Vec3,
+    dims: [usize; 3],
+    offsets: Vec<u32>,
+    cells: Vec<u32>,
+}
+
+impl CellGrid {
+    pub fn build(mesh: &Mesh) -> CellGrid {
+        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+        for p in &mesh.points {
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        let per_axis = ((mesh.cells.len() as f64).cbrt().ceil() as usize).clamp(1, 256);
+        let dims = [per_axis; 3];
+        let size = [0, 1, 2].map(|k| ((hi[k] - lo[k]) / per_axis as f64).max(1e-300));
+        let voxel_range = |c: usize| {
+            let (mut a, mut b) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+            for &v in mesh.cells.vertices(c) {
+                let p = mesh.points[v as usize];
+                for k in 0..3 {
+                    a[k] = a[k].min(p[k]);
+                    b[k] = b[k].max(p[k]);
+                }
+            }
+            let index = |x: f64, k: usize| (((x - lo[k]) / size[k]).floor().max(0.0) as usize).min(dims[k] - 1);
+            ([0, 1, 2].map(|k| index(a[k], k)), [0, 1, 2].map(|k| index(b[k], k)))
+        };
+        let mut counts = vec![0u32; dims[0] * dims[1] * dims[2] + 1];
+        let visit = |c: usize, f: &mut dyn FnMut(usize)| {
+            let (a, b) = voxel_range(c);
+            for z in a[2]..=b[2] {
+                for y in a[1]..=b[1] {
+                    for x in a[0]..=b[0] {
+                        f(x + dims[0] * (y + dims[1] * z));
+                    }
+                }
+            }
+        };
+        for c in 0..mesh.cells.len() {
+            visit(c, &mut |v| counts[v + 1] += 1);
+        }
+        for i in 0..counts.len() - 1 {
+            counts[i + 1] += counts[i];
+        }
+        let mut fill = counts.clone();
+        let mut cells = vec![0u32; *counts.last().unwrap_or(&0) as usize];
+        for c in 0..mesh.cells.len() {
+            visit(c, &mut |v| {
+                cells[fill[v] as usize] = c as u32;
+                fill[v] += 1;
+            });
+        }
+        CellGrid { lo, size, dims, offsets: counts, cells }
+    }
+
+    fn candidates(&self, p: Vec3) -> &[u32] {
+        let mut index = [0usize; 3];
+        for k in 0..3 {
+            let x = ((p[k] - self.lo[k]) / self.size[k]).floor();
+            if !(x >= 0.0 && x < self.dims[k] as f64) {
+                return &[];
+            }
+            index[k] = x as usize;
+        }
+        let v = index[0] + self.dims[0] * (index[1] + self.dims[1] * index[2]);
+        &self.cells[self.offsets[v] as usize..self.offsets[v + 1] as usize]
+    }
+
+    pub fn bytes(&self) -> usize {
+        (self.offsets.len() + self.cells.len()) * 4
+    }
+}
+
+/// Shape functions of a cell at local coordinates `u`, and their derivatives.
+fn shape(kind: CellType, u: Vec3) -> (Vec<f64>, Vec<Vec3>) {
+    let [a, b, c] = u;
+    match kind {
+        CellType::Tetra => (vec![1.0 - a - b - c, a, b, c], vec![[-1.0, -1.0, -1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]),
+        CellType::Hexahedron => {
+            let corners = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [1.0, 1.0, 1.0], [0.0, 1.0, 1.0]];
+            let f = |x: f64, corner: f64| if corner == 1.0 { x } else { 1.0 - x };
+            let df = |corner: f64| if corner == 1.0 { 1.0 } else { -1.0 };
+            let n = corners.iter().map(|k| f(a, k[0]) * f(b, k[1]) * f(c, k[2])).collect();
+            let d = corners
+                .iter()
+                .map(|k| [df(k[0]) * f(b, k[1]) * f(c, k[2]), f(a, k[0]) * df(k[1]) * f(c, k[2]), f(a, k[0]) * f(b, k[1]) * df(k[2])])
+                .collect();
+            (n, d)
+        }
+        CellType::Wedge => {
+            let t = 1.0 - a - b;
+            (
+                vec![t * (1.0 - c), a * (1.0 - c), b * (1.0 - c), t * c, a * c, b * c],
+                vec![
+                    [-(1.0 - c), -(1.0 - c), -t],
+                    [1.0 - c, 0.0, -a],
+                    [0.0, 1.0 - c, -b],
+                    [-c, -c, t],
+                    [c, 0.0, a],
+                    [0.0, c, b],
+                ],
+            )
+        }
+        CellType::Pyramid => (
+            vec![(1.0 - a) * (1.0 - b) * (1.0 - c), a * (1.0 - b) * (1.0 - c), a * b * (1.0 - c), (1.0 - a) * b * (1.0 - c), c],
+            vec![
+                [-(1.0 - b) * (1.0 - c), -(1.0 - a) * (1.0 - c), -(1.0 - a) * (1.0 - b)],
+                [(1.0 - b) * (1.0 - c), -a * (1.0 - c), -a * (1.0 - b)],
+                [b * (1.0 - c), a * (1.0 - c), -a * b],
+                [-b * (1.0 - c), (1.0 - a) * (1.0 - c), -(1.0 - a) * b],
+                [0.0, 0.0, 1.0],
+            ],
+        ),
+    }
+}
+
+fn inside(kind: CellType, u: Vec3) -> bool {
+    const EPS: f64 = 1e-9;
+    let unit = |x: f64| (-EPS..=1.0 + EPS).contains(&x);
+    match kind {
+        CellType::Tetra => u.iter().all(|&x| x >= -EPS) && u[0] + u[1] + u[2] <= 1.0 + EPS,
+        CellType::Wedge => u[0] >= -EPS && u[1] >= -EPS && u[0] + u[1] <= 1.0 + EPS && unit(u[2]),
+        CellType::Hexahedron | CellType::Pyramid => u.iter().all(|&x| unit(x)),
+    }
+}
+
+fn solve3(m: [Vec3; 3], r: Vec3) -> Option<Vec3> {
+    // Columns m[0], m[1], m[2]; Cramer's rule.
+    let det = crate::geometry::dot(m[0], crate::geometry::cross(m[1], m[2]));
+    if !(det.abs() > 1e-300) {
+        return None;
+    }
+    Some([
+        crate::geometry::dot(r, crate::geometry::cross(m[1], m[2])) / det,
+        crate::geometry::dot(m[0], crate::geometry::cross(r, m[2])) / det,
+        crate::geometry::dot(m[0], crate::geometry::cross(m[1], r)) / det,
+    ])
+}
+
+/// Local coordinates of `p` in cell `c` by Newton's method on the cell's own map.
+fn locate(mesh: &Mesh, c: usize, p: Vec3) -> Option<(CellType, Vec<f64>)> {
+    let kind = mesh.cells.kind(c);
+    let verts = mesh.cells.vertices(c);
+    let mut u = match kind {
+        CellType::Tetra => [0.25; 3],
+        CellType::Wedge => [1.0 / 3.0, 1.0 / 3.0, 0.5],
+        _ => [0.5, 0.5, 0.4],
+    };
+    for _ in 0..30 {
+        let (n, d) = shape(kind, u);
+        let mut x = [0.0; 3];
+        let mut jac = [[0.0; 3]; 3];
+        for (i, &v) in verts.iter().enumerate() {
+            let q = mesh.points[v as usize];
+            x = add(x, scale(q, n[i]));
+            for k in 0..3 {
+                jac[k] = add(jac[k], scale(q, d[i][k]));
+            }
+        }
+        let step = solve3(jac, sub(p, x))?;
+        u = add(u, step);
+        if step.iter().map(|s| s.abs()).fold(0.0, f64::max) < 1e-13 {
+            break;
+        }
+    }
+    inside(kind, u).then(|| (kind, shape(kind, u).0))
+}
+
+/// The reference renderer's view of a mesh.
+pub struct Reference<'a> {
+    pub mesh: &'a Mesh,
+    pub grid: &'a CellGrid,
+    pub tf: &'a TransferFunction,
+}
+
+impl Reference<'_> {
+    /// Colour and extinction at ray parameter `t` (zero outside the volume).
+    fn medium(&self, ray: &Ray, t: f64, last: &mut Option<usize>) -> [f64; 4] {
+        let p = add(ray.origin, scale(ray.dir, t));
+        let try_cell = |c: usize| {
+            locate(self.mesh, c, p).map(|(_, n)| match &self.mesh.scalars {
+                Scalars::Constant => 0.0,
+                Scalars::Cell(v) => v[c] as f64,
+                Scalars::Point(v) => self.mesh.cells.vertices(c).iter().zip(&n).map(|(&i, w)| v[i as usize] as f64 * w).sum(),
+            })
+        };
+        let found = last.and_then(|c| try_cell(c).map(|s| (c, s))).or_else(|| {
+            self.grid.candidates(p).iter().find_map(|&c| try_cell(c as usize).map(|s| (c as usize, s)))
+        });
+        match found {
+            Some((c, s)) => {
+                *last = Some(c);
+                self.tf.sample(s)
+            }
+            None => [0.0; 4],
+        }
+    }
+
+    /// The ray's parameter range inside the mesh's bounding box and its clip range.
+    pub fn extent(&self, ray: &Ray) -> Option<(f64, f64)> {
+        let (mut t0, mut t1) = (ray.t_min.max(0.0), ray.t_max);
+        for k in 0..3 {
+            let hi = self.grid.lo[k] + self.grid.size[k] * self.grid.dims[k] as f64;
+            if ray.dir[k] == 0.0 {
+                if ray.origin[k] < self.grid.lo[k] || ray.origin[k] > hi {
+                    return None;
+                }
+                continue;
+            }
+            let (a, b) = ((self.grid.lo[k] - ray.origin[k]) / ray.dir[k], (hi - ray.origin[k]) / ray.dir[k]);
+            t0 = t0.max(a.min(b));
+            t1 = t1.min(a.max(b));
+        }
+        (t1 > t0).then_some((t0, t1))
+    }
+
+    /// Premultiplied RGBA of one ray over the parameter range [t0, t1], steps no longer
+    /// than `max_step` (so no cell much thinner than the others is stepped over).
+    pub fn trace(&self, ray: &Ray, t0: f64, t1: f64, tolerance: f64, max_step: f64) -> [f64; 4] {
+        // Dormand–Prince 5(4) on y = (optical depth, r, g, b).
+        const C: [f64; 7] = [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];
+        const A: [[f64; 6]; 7] = [
+            [0.0; 6],
+            [0.2, 0.0, 0.0, 0.0, 0.0, 0.0],
+            [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
+            [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
+            [19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0, 0.0, 0.0],
+            [9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0, 0.0],
+            [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0],
+        ];
+        const B5: [f64; 7] = [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0, 0.0];
+        const B4: [f64; 7] = [5179.0 / 57600.0, 0.0, 7571.0 / 16695.0, 393.0 / 640.0, -92097.0 / 339200.0, 187.0 / 2100.0, 1.0 / 40.0];
+        let mut last = None;
+        let mut f = |t: f64, y: &[f64; 4]| -> [f64; 4] {
+            let m = self.medium(ray, t, &mut last);
+            let w = m[3] * (-y[0]).exp();
+            [m[3], m[0] * w, m[1] * w, m[2] * w]
+        };
+        let (mut t, mut y) = (t0, [0.0; 4]);
+        let span = t1 - t0;
+        let mut h = (span / 64.0).min(max_step);
+        let min_step = span * 1e-12;
+        while t < t1 {
+            h = h.min(t1 - t);
+            let mut k = [[0.0; 4]; 7];
+            for i in 0..7 {
+                let mut yi = y;
+                for (j, kj) in k.iter().enumerate().take(i) {
+                    for (q, yq) in yi.iter_mut().enumerate() {
+                        *yq += h * A[i][j] * kj[q];
+                    }
+                }
+                k[i] = f(t + C[i] * h, &yi);
+            }
+            let mut y5 = y;
+            let mut err: f64 = 0.0;
+            for q in 0..4 {
+                let (mut s5, mut s4) = (0.0, 0.0);
+                for i in 0..7 {
+                    s5 += B5[i] * k[i][q];
+                    s4 += B4[i] * k[i][q];
+                }
+                y5[q] += h * s5;
+                err = err.max((h * (s5 - s4)).abs());
+            }
+            if err <= tolerance || h <= min_step {
+                t += h;
+                y = y5;
+                if (-y[0]).exp() < 1e-12 {
+                    break;
+                }
+            }
+            // The usual step-size controller, kept within a factor of 5 either way.
+            let factor = if err > 0.0 { 0.9 * (tolerance / err).powf(0.2) } else { 5.0 };
+            h = (h * factor.clamp(0.2, 5.0)).clamp(min_step, max_step.max(min_step));
+        }
+        [y[1], y[2], y[3], -(-y[0]).exp_m1()]
+    }
+}
