@@ -52,6 +52,8 @@ def render_view(depsgraph, view, progress=lambda index, count, fraction: True, o
             progress=lambda fraction, index=index: progress(index, len(volumes), fraction),
             opacity_threshold=settings.opacity_threshold,
             integration=settings.integration.lower(),
+            # The baselines interpolate between faces only.
+            interpolation=settings.interpolation.lower() if settings.method in {'EME', 'ME'} else "faces",
         )
         if on_result:
             on_result(volume, result)

@@ -161,3 +161,27 @@ def test_error_against_the_reference_ranks_the_integration_rules():
     with pytest.raises(ValueError, match="reference image has shape"):
         small = cc.Camera(look_at((17.6, -12.8, 15.2), (4, 4, 4)), "perspective", 8, 8, (-0.3, 0.3, -0.3, 0.3))
         cc.render(mesh, small, tf, reference=reference)
+
+
+def test_cell_interpolation_follows_the_hexahedras_own_field():
+    """A trilinear field (x y z) on hexahedra is reproduced exactly by each cell's own
+    interpolation, not by the paper's triangle split at the faces: with interpolation="cell"
+    the ray casters come closer to the reference, which interpolates the cell's own way."""
+    points, cells, _ = meshgen.hexahedra(3)
+    field = points[:, 0] * points[:, 1] * points[:, 2] / 27.0
+    mesh = cc.Mesh(points, cells, point_scalars=field)
+    table = np.column_stack([np.linspace(0, 1, 8), np.linspace(0.2, 0.9, 8), np.linspace(1, 0, 8), np.linspace(0.1, 2.0, 8)])
+    tf = cc.TransferFunction(table, (0.0, 1.0), density=1.0)
+    camera = cc.Camera(look_at((7.0, -5.0, 6.0), (1.5, 1.5, 1.5)), "perspective", 32, 32, (-0.3, 0.3, -0.3, 0.3))
+    reference = cc.render(mesh, camera, tf, method="reference")
+    error = {}
+    for interpolation in ("faces", "cell"):
+        for method in ("eme", "me"):
+            result = cc.render(mesh, camera, tf, method=method, integration="exact", interpolation=interpolation,
+                               opacity_threshold=1.0, reference=reference)
+            error[interpolation, method] = result.stats["error"]["max_abs"]
+    assert error["cell", "eme"] == error["cell", "me"] and error["faces", "eme"] == error["faces", "me"]
+    assert error["cell", "eme"] < 0.25 * error["faces", "eme"], error
+    assert error["faces", "eme"] > 1 / 255, "the case must show the triangle split's error"
+    with pytest.raises(ValueError, match='interpolation="cell" is for the ray casters'):
+        cc.render(mesh, camera, tf, method="zsweep", interpolation="cell")

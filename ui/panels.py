@@ -44,6 +44,7 @@ class CELLCAST_PT_render(EnginePanel, bpy.types.Panel):
         settings = context.scene.cellcast
         layout.prop(settings, "method")
         layout.prop(settings, "integration")
+        layout.prop(settings, "interpolation")
         layout.prop(settings, "opacity_threshold")
         layout.prop(settings, "threads")
         layout.prop(context.scene.render, "film_transparent", text="Transparent Film")

@@ -165,6 +165,15 @@ class CellcastRenderSettings(bpy.types.PropertyGroup):
         ],
         default='AVERAGE',
     )
+    interpolation: EnumProperty(
+        name="Interpolation",
+        description="How the field varies inside hexahedra, wedges and pyramids (tetrahedra are linear either way)",
+        items=[
+            ('FACES', "Faces", "The paper's: linear between the faces' triangle-split values; fastest"),
+            ('CELL', "Cell", "Each cell's own interpolation (trilinear in hexahedra), sampled along the ray; slower, truer"),
+        ],
+        default='FACES',
+    )
     opacity_threshold: FloatProperty(
         name="Opacity Threshold",
         description="Stop a ray once its accumulated opacity reaches this (early ray termination; 1 disables it)",

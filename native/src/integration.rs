@@ -48,6 +48,33 @@ impl Integration {
     }
 }
 
+/// How the field varies along a segment inside a cell.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Interpolation {
+    /// The paper's: linear between the values at the two faces, each interpolated on the
+    /// face's triangles (section 3.3).
+    Faces,
+    /// The cell's own (trilinear in a hexahedron), sampled along the segment.
+    Cell,
+}
+
+impl Interpolation {
+    pub fn parse(name: &str) -> Result<Interpolation> {
+        match name {
+            "faces" => Ok(Interpolation::Faces),
+            "cell" => Ok(Interpolation::Cell),
+            _ => Err(InputError::new(format!("unknown interpolation {name:?}: choose \"faces\" or \"cell\""))),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Interpolation::Faces => "faces",
+            Interpolation::Cell => "cell",
+        }
+    }
+}
+
 /// Premultiplied colour and opacity of one segment on its own.
 pub type SegmentColor = ([f64; 3], f64);
 

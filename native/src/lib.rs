@@ -6,6 +6,7 @@
 
 pub mod bunyk;
 pub mod camera;
+pub mod cell_interpolation;
 pub mod cell_types;
 pub mod cells;
 pub mod entry_lists;

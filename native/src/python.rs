@@ -6,7 +6,7 @@
 use crate::camera::{Camera, Projection};
 use crate::cell_types::CellType;
 use crate::error::InputError;
-use crate::integration::Integration;
+use crate::integration::{Integration, Interpolation};
 use crate::mesh::{CellInput, FlatCells, Mesh, ScalarInput};
 use crate::render::{render as render_core, Image, MethodCache, Method, Progress, RenderOptions, RenderStats};
 use crate::transfer::TransferFunction;
@@ -253,6 +253,7 @@ fn stats_dict<'py>(py: Python<'py>, s: &RenderStats) -> PyResult<Bound<'py, PyDi
     let d = PyDict::new(py);
     d.set_item("method", s.method.name())?;
     d.set_item("integration", s.integration.name())?;
+    d.set_item("interpolation", s.interpolation.name())?;
     d.set_item("threads", s.threads)?;
     d.set_item("build_s", s.build_s)?;
     d.set_item("render_s", s.render_s)?;
@@ -295,7 +296,7 @@ const PROGRESS_INTERVAL: Duration = Duration::from_millis(50);
 /// With `reference` (an earlier result of the same camera, typically method="reference"),
 /// `stats["error"]` holds this image's max_abs, rms and over_1_255 error against it.
 #[pyfunction]
-#[pyo3(signature = (mesh, camera, tf, method="eme", threads=0, progress=None, opacity_threshold=0.99, integration="average", reference=None))]
+#[pyo3(signature = (mesh, camera, tf, method="eme", threads=0, progress=None, opacity_threshold=0.99, integration="average", interpolation="faces", reference=None))]
 #[allow(clippy::too_many_arguments)]
 fn render(
     py: Python<'_>,
@@ -307,11 +308,13 @@ fn render(
     progress: Option<Py<PyAny>>,
     opacity_threshold: f64,
     integration: &str,
+    interpolation: &str,
     reference: Option<&Bound<'_, RenderResult>>,
 ) -> PyResult<RenderResult> {
     let opts = RenderOptions {
         method: Method::parse(method).map_err(value_error)?,
         integration: Integration::parse(integration).map_err(value_error)?,
+        interpolation: Interpolation::parse(interpolation).map_err(value_error)?,
         threads,
         opacity_threshold,
     };
@@ -333,7 +336,9 @@ fn render(
                     Err(mpsc::RecvTimeoutError::Timeout) => {}
                 }
                 if let Some(cb) = &progress {
-                    if last_report.elapsed() >= PROGRESS_INTERVAL && callback_error.is_none() {
+                    // Once cancelled, the caller has had its say: no more calls.
+                    let cancelled = state.cancel.load(Ordering::Relaxed);
+                    if last_report.elapsed() >= PROGRESS_INTERVAL && !cancelled {
                         last_report = Instant::now();
                         let keep_going = Python::attach(|py| cb.call1(py, (state.fraction(),)).map(|r| !r.bind(py).is(&*pyo3::types::PyBool::new(py, false))));
                         match keep_going {

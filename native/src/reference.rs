@@ -12,9 +12,9 @@
 //! the cell's own way. Outside every cell the medium is empty.
 
 use crate::camera::Ray;
-use crate::cell_types::CellType;
-use crate::geometry::{add, scale, sub, Vec3};
-use crate::mesh::{Mesh, Scalars};
+use crate::cell_interpolation::{field_at, inside, local_coordinates};
+use crate::geometry::{add, scale, Vec3};
+use crate::mesh::Mesh;
 use crate::transfer::TransferFunction;
 
 /// A uniform grid over the mesh's bounding box; each voxel lists the cells whose bounding
@@ -97,101 +97,6 @@ impl CellGrid {
     }
 }
 
-/// Shape functions of a cell at local coordinates `u`, and their derivatives.
-fn shape(kind: CellType, u: Vec3) -> (Vec<f64>, Vec<Vec3>) {
-    let [a, b, c] = u;
-    match kind {
-        CellType::Tetra => (vec![1.0 - a - b - c, a, b, c], vec![[-1.0, -1.0, -1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]),
-        CellType::Hexahedron => {
-            let corners = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [1.0, 1.0, 1.0], [0.0, 1.0, 1.0]];
-            let f = |x: f64, corner: f64| if corner == 1.0 { x } else { 1.0 - x };
-            let df = |corner: f64| if corner == 1.0 { 1.0 } else { -1.0 };
-            let n = corners.iter().map(|k| f(a, k[0]) * f(b, k[1]) * f(c, k[2])).collect();
-            let d = corners
-                .iter()
-                .map(|k| [df(k[0]) * f(b, k[1]) * f(c, k[2]), f(a, k[0]) * df(k[1]) * f(c, k[2]), f(a, k[0]) * f(b, k[1]) * df(k[2])])
-                .collect();
-            (n, d)
-        }
-        CellType::Wedge => {
-            let t = 1.0 - a - b;
-            (
-                vec![t * (1.0 - c), a * (1.0 - c), b * (1.0 - c), t * c, a * c, b * c],
-                vec![
-                    [-(1.0 - c), -(1.0 - c), -t],
-                    [1.0 - c, 0.0, -a],
-                    [0.0, 1.0 - c, -b],
-                    [-c, -c, t],
-                    [c, 0.0, a],
-                    [0.0, c, b],
-                ],
-            )
-        }
-        CellType::Pyramid => (
-            vec![(1.0 - a) * (1.0 - b) * (1.0 - c), a * (1.0 - b) * (1.0 - c), a * b * (1.0 - c), (1.0 - a) * b * (1.0 - c), c],
-            vec![
-                [-(1.0 - b) * (1.0 - c), -(1.0 - a) * (1.0 - c), -(1.0 - a) * (1.0 - b)],
-                [(1.0 - b) * (1.0 - c), -a * (1.0 - c), -a * (1.0 - b)],
-                [b * (1.0 - c), a * (1.0 - c), -a * b],
-                [-b * (1.0 - c), (1.0 - a) * (1.0 - c), -(1.0 - a) * b],
-                [0.0, 0.0, 1.0],
-            ],
-        ),
-    }
-}
-
-fn inside(kind: CellType, u: Vec3) -> bool {
-    const EPS: f64 = 1e-9;
-    let unit = |x: f64| (-EPS..=1.0 + EPS).contains(&x);
-    match kind {
-        CellType::Tetra => u.iter().all(|&x| x >= -EPS) && u[0] + u[1] + u[2] <= 1.0 + EPS,
-        CellType::Wedge => u[0] >= -EPS && u[1] >= -EPS && u[0] + u[1] <= 1.0 + EPS && unit(u[2]),
-        CellType::Hexahedron | CellType::Pyramid => u.iter().all(|&x| unit(x)),
-    }
-}
-
-fn solve3(m: [Vec3; 3], r: Vec3) -> Option<Vec3> {
-    // Columns m[0], m[1], m[2]; Cramer's rule.
-    let det = crate::geometry::dot(m[0], crate::geometry::cross(m[1], m[2]));
-    if !(det.abs() > 1e-300) {
-        return None;
-    }
-    Some([
-        crate::geometry::dot(r, crate::geometry::cross(m[1], m[2])) / det,
-        crate::geometry::dot(m[0], crate::geometry::cross(r, m[2])) / det,
-        crate::geometry::dot(m[0], crate::geometry::cross(m[1], r)) / det,
-    ])
-}
-
-/// Local coordinates of `p` in cell `c` by Newton's method on the cell's own map.
-fn locate(mesh: &Mesh, c: usize, p: Vec3) -> Option<(CellType, Vec<f64>)> {
-    let kind = mesh.cells.kind(c);
-    let verts = mesh.cells.vertices(c);
-    let mut u = match kind {
-        CellType::Tetra => [0.25; 3],
-        CellType::Wedge => [1.0 / 3.0, 1.0 / 3.0, 0.5],
-        _ => [0.5, 0.5, 0.4],
-    };
-    for _ in 0..30 {
-        let (n, d) = shape(kind, u);
-        let mut x = [0.0; 3];
-        let mut jac = [[0.0; 3]; 3];
-        for (i, &v) in verts.iter().enumerate() {
-            let q = mesh.points[v as usize];
-            x = add(x, scale(q, n[i]));
-            for k in 0..3 {
-                jac[k] = add(jac[k], scale(q, d[i][k]));
-            }
-        }
-        let step = solve3(jac, sub(p, x))?;
-        u = add(u, step);
-        if step.iter().map(|s| s.abs()).fold(0.0, f64::max) < 1e-13 {
-            break;
-        }
-    }
-    inside(kind, u).then(|| (kind, shape(kind, u).0))
-}
-
 /// The reference renderer's view of a mesh.
 pub struct Reference<'a> {
     pub mesh: &'a Mesh,
@@ -204,11 +109,8 @@ impl Reference<'_> {
     fn medium(&self, ray: &Ray, t: f64, last: &mut Option<usize>) -> [f64; 4] {
         let p = add(ray.origin, scale(ray.dir, t));
         let try_cell = |c: usize| {
-            locate(self.mesh, c, p).map(|(_, n)| match &self.mesh.scalars {
-                Scalars::Constant => 0.0,
-                Scalars::Cell(v) => v[c] as f64,
-                Scalars::Point(v) => self.mesh.cells.vertices(c).iter().zip(&n).map(|(&i, w)| v[i as usize] as f64 * w).sum(),
-            })
+            let u = local_coordinates(self.mesh, c, p)?;
+            inside(self.mesh.cells.kind(c), u).then(|| field_at(self.mesh, c, u))
         };
         let found = last.and_then(|c| try_cell(c).map(|s| (c, s))).or_else(|| {
             self.grid.candidates(p).iter().find_map(|&c| try_cell(c as usize).map(|s| (c as usize, s)))

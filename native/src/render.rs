@@ -11,7 +11,7 @@ use crate::faces_vec::{FacesVec, StoredFaces};
 use crate::mesh::Mesh;
 use crate::reference::{CellGrid, Reference};
 use crate::traversal::Tracer;
-use crate::integration::{Integration, Integrator};
+use crate::integration::{Integration, Integrator, Interpolation};
 use crate::transfer::TransferFunction;
 use crate::zsweep::zsweep;
 use rayon::prelude::*;
@@ -61,6 +61,7 @@ impl Method {
 pub struct RenderOptions {
     pub method: Method,
     pub integration: Integration,
+    pub interpolation: Interpolation,
     /// Worker threads; 0 uses every core.
     pub threads: usize,
     pub opacity_threshold: f64,
@@ -109,6 +110,7 @@ impl Image {
 pub struct RenderStats {
     pub method: Method,
     pub integration: Integration,
+    pub interpolation: Interpolation,
     pub threads: usize,
     pub build_s: f64,
     pub render_s: f64,
@@ -187,7 +189,7 @@ fn march<S: FaceSource>(mesh: &Mesh, camera: &Camera, integrator: &Integrator<'_
     let projection = BoundaryProjection::build(mesh, camera);
     let tiles = projection.tiles(camera);
     progress.tiles_total.store(tiles.len(), Ordering::Relaxed);
-    let tracer = Tracer { mesh, integrator, faces, opacity_threshold: opts.opacity_threshold };
+    let tracer = Tracer { mesh, integrator, faces, opacity_threshold: opts.opacity_threshold, interpolation: opts.interpolation };
     let [x0, y0, _, _] = camera.region;
     let outputs = tiles
         .par_iter()
@@ -253,6 +255,12 @@ fn reference_tiles(reference: &Reference<'_>, camera: &Camera, progress: &Progre
 pub fn render(mesh: &Mesh, cache: &MethodCache, camera: &Camera, tf: &TransferFunction, opts: &RenderOptions, progress: &Progress) -> Result<(Image, RenderStats)> {
     if !(opts.opacity_threshold > 0.0 && opts.opacity_threshold <= 1.0) {
         return Err(InputError::new(format!("opacity_threshold must be in (0, 1], got {}", opts.opacity_threshold)));
+    }
+    if opts.interpolation == Interpolation::Cell && matches!(opts.method, Method::Zsweep | Method::Bunyk) {
+        return Err(InputError::new(format!(
+            "interpolation=\"cell\" is for the ray casters \"eme\" and \"me\" (\"{}\" interpolates between faces)",
+            opts.method.name()
+        )));
     }
     let threads = if opts.threads == 0 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { opts.threads };
     let pool = rayon::ThreadPoolBuilder::new()
@@ -344,6 +352,7 @@ pub fn render(mesh: &Mesh, cache: &MethodCache, camera: &Camera, tf: &TransferFu
     let stats = RenderStats {
         method: opts.method,
         integration: opts.integration,
+        interpolation: opts.interpolation,
         threads,
         build_s: mesh.build_s,
         render_s,

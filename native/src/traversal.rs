@@ -13,7 +13,10 @@ use crate::camera::Ray;
 use crate::faces::FaceSource;
 use crate::mesh::Mesh;
 use crate::ray::Hit;
-use crate::integration::Integrator;
+use crate::cell_interpolation::{field_at, local_coordinates};
+use crate::cell_types::CellType;
+use crate::geometry::{add, scale};
+use crate::integration::{Integrator, Interpolation};
 use crate::transfer::Accumulator;
 
 /// A point where a ray enters the volume through an external face.
@@ -51,7 +54,11 @@ pub struct Tracer<'a, S: FaceSource> {
     pub faces: &'a S,
     /// Stop once opacity reaches this (1.0 disables early termination).
     pub opacity_threshold: f64,
+    pub interpolation: Interpolation,
 }
+
+/// Samples per segment when the field follows a cell's own (non-linear) interpolation.
+const CELL_SAMPLES: usize = 8;
 
 impl<S: FaceSource> Tracer<'_, S> {
     fn triangles(&self, cell: u32) -> CellTriangles {
@@ -124,9 +131,32 @@ impl<S: FaceSource> Tracer<'_, S> {
         best.map(|(d, _, s)| (d, s))
     }
 
-    /// Composites a segment; true once the ray can stop (opaque, or past its clip range).
-    fn composite(&self, out: &mut PixelTrace, ray: &Ray, from: (f64, f64), to: (f64, f64)) -> bool {
-        let past_end = out.color.span(self.integrator, ray, from, to);
+    /// Composites the segment of `cell` between two (parameter, field) points; true once
+    /// the ray can stop (opaque, or past its clip range).
+    fn composite(&self, out: &mut PixelTrace, ray: &Ray, cell: u32, from: (f64, f64), to: (f64, f64)) -> bool {
+        let own = self.interpolation == Interpolation::Cell && self.mesh.cells.kind(cell as usize) != CellType::Tetra;
+        let past_end = if own {
+            // The field along the segment follows the cell's own map: sample it and take
+            // each sample-to-sample piece as linear.
+            let field = |t: f64| {
+                let p = add(ray.origin, scale(ray.dir, t));
+                local_coordinates(self.mesh, cell as usize, p).map_or(from.1 + (to.1 - from.1) * (t - from.0) / (to.0 - from.0), |u| field_at(self.mesh, cell as usize, u))
+            };
+            let mut a = (from.0, field(from.0));
+            let mut done = false;
+            for k in 1..=CELL_SAMPLES {
+                let t = from.0 + (to.0 - from.0) * k as f64 / CELL_SAMPLES as f64;
+                let b = (t, field(t));
+                done = out.color.span(self.integrator, ray, a, b);
+                if done {
+                    break;
+                }
+                a = b;
+            }
+            done
+        } else {
+            out.color.span(self.integrator, ray, from, to)
+        };
         past_end || (self.opacity_threshold < 1.0 && out.color.alpha >= self.opacity_threshold)
     }
 
@@ -169,7 +199,7 @@ impl<S: FaceSource> Tracer<'_, S> {
                 match exit {
                     Some(h) if plain_step => {
                         let s_out = self.scalar(cell, &h);
-                        if self.composite(&mut out, ray, (t_in, s_in), (h.hit.t, s_out)) {
+                        if self.composite(&mut out, ray, cell, (t_in, s_in), (h.hit.t, s_out)) {
                             break 'entries;
                         }
                         let next = self.faces.across(cell, &h.tri);
@@ -187,7 +217,7 @@ impl<S: FaceSource> Tracer<'_, S> {
                         out.degenerate_events += 1;
                         let mut t_here = t_in;
                         if let Some(h) = exit.filter(|h| h.hit.t > t_in) {
-                            if self.composite(&mut out, ray, (t_in, s_in), (h.hit.t, self.scalar(cell, &h))) {
+                            if self.composite(&mut out, ray, cell, (t_in, s_in), (h.hit.t, self.scalar(cell, &h))) {
                                 break 'entries;
                             }
                             t_here = h.hit.t;

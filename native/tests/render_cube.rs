@@ -3,7 +3,7 @@
 
 use cellcast_core::camera::{Camera, Projection};
 use cellcast_core::cell_types::CellType;
-use cellcast_core::integration::Integration;
+use cellcast_core::integration::{Integration, Interpolation};
 use cellcast_core::mesh::{CellInput, FlatCells, Mesh, ScalarInput};
 use cellcast_core::render::{render, MethodCache, Method, Progress, RenderOptions};
 use cellcast_core::transfer::TransferFunction;
@@ -68,7 +68,7 @@ fn check(kind: CellInput<'_>) {
     let tf = TransferFunction::new(&[[1.0, 1.0, 1.0, 1.0]], (0.0, 1.0), TAU).unwrap();
     let (cam, count) = camera(Projection::Orthographic);
     for method in [Method::Eme, Method::Me] {
-        let opts = RenderOptions { method, integration: Integration::Average, threads: 2, opacity_threshold: 1.0 };
+        let opts = RenderOptions { method, integration: Integration::Average, interpolation: Interpolation::Faces, threads: 2, opacity_threshold: 1.0 };
         let (image, stats) = render(&mesh, &MethodCache::default(), &cam, &tf, &opts, &Progress::default()).unwrap();
         assert_eq!(stats.failed_pixels, 0);
         assert!(stats.degenerate_events > 0);
