@@ -1,6 +1,10 @@
 """The paper's baselines in the same core: Bunyk et al. and ZSweep, like for like with
 ME and EME (same inputs, outputs, optical model and cameras)."""
 
+import os
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -11,6 +15,9 @@ from test_core_analytic import ambiguous_pixels, constant_mesh, constant_tf, sna
 from test_core_api import ramp, smooth_mesh
 
 ALL_METHODS = ["eme", "me", "bunyk", "zsweep"]
+
+REPO = Path(__file__).resolve().parents[1]
+DATA = Path(os.environ.get("CELLCAST_DATA", REPO.parent / "shared" / "data"))
 
 
 def random_oblique_cameras(n, count, size, seed):
@@ -28,17 +35,53 @@ def test_all_methods_agree_on_oblique_views():
     """Away from vertices and edges the four methods composite the same segments; Bunyk
     may still lose a ray in single precision (counted as failed), nowhere else differs."""
     mesh, n = smooth_mesh(10)
-    for camera in random_oblique_cameras(n, 4, 80, seed=3):
-        images = {m: cc.render(mesh, camera, ramp(), method=m) for m in ALL_METHODS}
+    failed, compared = agree_on_oblique_views(mesh, random_oblique_cameras(n, 4, 80, seed=3), ramp())
+    assert failed <= 0.002 * compared
+
+
+def agree_on_oblique_views(mesh, cameras, tf):
+    """The four methods on each camera: Bunyk's failed pixels counted, every other pixel
+    within 1e-4 of EME's; returns Bunyk's failed pixels and the pixels compared."""
+    failed = compared = 0
+    for camera in cameras:
+        images = {m: cc.render(mesh, camera, tf, method=m) for m in ALL_METHODS}
         reference = images["eme"].rgba
-        assert reference[..., 3].max() > 0.3
+        assert reference[..., 3].max() > 0.1
         for method, result in images.items():
             ok = ~result.failed
-            assert result.failed.sum() <= 0.002 * ok.size, method
-            assert np.abs(result.rgba - reference)[ok].max() < 1e-4, method
             if method != "bunyk":
-                assert not result.failed.any()
-                np.testing.assert_allclose(result.depth[ok], images["eme"].depth[ok], rtol=1e-6)
+                assert not result.failed.any(), method
+                np.testing.assert_allclose(result.depth, images["eme"].depth, rtol=1e-6)
+            assert np.abs(result.rgba - reference)[ok].max() < 1e-4, method
+        failed += int(images["bunyk"].failed.sum())
+        compared += reference[..., 3].size
+    return failed, compared
+
+
+@pytest.mark.parametrize("grid", ["bluntfin", "comb"])
+def test_all_methods_agree_on_the_paper_datasets(grid):
+    path = DATA / "paper" / f"{grid}xyz.bin"
+    if not path.is_file():
+        pytest.skip(f"the paper's datasets are not at {path.parent} (set CELLCAST_DATA)")
+    sys.path.insert(0, str(REPO))
+    from ops.readers import read_volume
+
+    volume = read_volume(path, tets=True)
+    density, _ = volume.field("density")
+    mesh = cc.Mesh(volume.points, volume.cells, point_scalars=density, flat_cells="keep")
+    lo, hi = volume.points.min(0), volume.points.max(0)
+    centre, radius = (lo + hi) / 2, np.linalg.norm(hi - lo) / 2
+    rng = np.random.default_rng(11)
+    cameras = []
+    for _ in range(2):
+        d = rng.normal(size=3)
+        d /= np.linalg.norm(d)
+        cameras.append(cc.Camera(look_at(centre + 4 * radius * d, centre), "perspective", 96, 96, (-0.27, 0.27, -0.27, 0.27)))
+    table = np.column_stack([np.linspace(0, 1, 32), np.linspace(0.3, 0.8, 32), np.linspace(1, 0, 32), np.linspace(0, 1, 32)])
+    tf = cc.TransferFunction(table, (float(density.min()), float(density.max())), density=1.5 / radius)
+    failed, compared = agree_on_oblique_views(mesh, cameras, tf)
+    # Bunyk loses some rays in single precision (the paper's Table 2), few of them.
+    assert failed < 0.01 * compared
 
 
 def test_bunyk_fails_on_degenerate_rays_where_the_others_do_not():
