@@ -458,9 +458,28 @@ def render_animation(blend_path):
     return {"error": None, "builds": mesh_builds()}
 
 
+def readme_walkthrough(path, out_path):
+    """The README's steps on a real result: import, pick the field, apply a preset, turn
+    on the passes, render (F12's operator) to a multilayer EXR."""
+    scene = empty_scene(96, 72)
+    obj = import_volume(path)
+    # Frame the volume: look at its bounding box's centre from a corner direction.
+    corners = [Vector(c) for c in obj.bound_box]
+    centre = sum(corners, Vector()) / 8
+    size = max((c - centre).length for c in corners)
+    location = centre + Vector((1.0, -1.2, 0.8)).normalized() * 3.0 * size
+    camera = add_camera(scene, location=location, lens=35.0)
+    camera.rotation_euler = (centre - location).to_track_quat('-Z', 'Y').to_euler()
+    obj.cellcast.field = "t"
+    bpy.ops.cellcast.transfer_function_preset(preset='INFERNO')
+    enable_passes(scene)
+    return {"exr": write_multilayer_exr(scene, out_path), "association": obj.cellcast.field_association,
+            "range": [obj.cellcast.range_min, obj.cellcast.range_max]}
+
+
 SCENARIOS = {f.__name__: f for f in (
     install, registration, panels_draw, compositor_sockets, projection_frames, viewport_preview, render_cube, two_cubes, world_point, border, errors, mesh_cache,
-    import_files, reload_fields, demo_and_presets, save_animation, render_animation,
+    import_files, reload_fields, demo_and_presets, save_animation, render_animation, readme_walkthrough,
 )}
 
 

@@ -2,8 +2,10 @@
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from exr_files import read_channels
 from volume_files import write_cube, write_surface_only, write_tets, write_wedges_and_pyramids
 
 SHARED_DATA = Path(__file__).resolve().parents[3] / "shared" / "data"
@@ -82,3 +84,19 @@ def test_imports_the_shared_datasets(blender):
     for path in paths:
         assert "error" not in found[path], found[path]
         assert found[path]["faces"] > 0 and found[path]["fields"], path
+
+
+FIRE = SHARED_DATA / "real" / "fire_ug.vtu"
+
+
+@pytest.mark.skipif(not FIRE.is_file(), reason=f"{FIRE} is absent")
+def test_readme_walkthrough_on_the_fire_simulation(blender, tmp_path):
+    """Import fire_ug.vtu, pick the temperature `t`, apply a preset, render with passes."""
+    done = blender.run("readme_walkthrough", path=str(FIRE), out_path=str(tmp_path / "fire"))
+    assert done["association"] == 'POINT' and done["range"][1] > done["range"][0]
+    channels = read_channels(done["exr"])
+    alpha = channels["ViewLayer.Combined.A"]
+    assert (alpha > 0.05).mean() > 0.1, "the fire's volume covers part of the frame"
+    assert np.all(channels["ViewLayer.Failed.X"] == 0.0)
+    assert channels["ViewLayer.Cells.X"].max() > 5
+    assert np.isfinite(channels["ViewLayer.Depth.Z"][alpha > 0]).all()
