@@ -1,0 +1,79 @@
+"""Volume mesh readers for cellcast: files in, `VolumeData` (the core's Mesh inputs) out.
+
+Pure Python + numpy + meshio, no bpy, so that tests and benchmarks can use the readers
+outside Blender (add the repository root to sys.path and ``from ops.readers import ...``).
+
+`read_volume` picks the reader from the file name:
+
+* PLOT3D (.xyz, .x, .g, .grd, .q, .bin): plot3d.py. Given the grid file, the solution is
+  `q_path` or, when that is None, the usual neighbour (``bluntfinxyz.bin`` ->
+  ``bluntfinq.bin``, ``wing.xyz`` -> ``wing.q``); given the solution file, the grid is
+  found the same way in reverse.
+* Silva's tetrahedral .off: off.py.
+* everything else: meshio (meshio_reader.py).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .meshio_reader import read_meshio
+from .off import read_off
+from .plot3d import PLOT3D_EXTENSIONS, grid_candidates, is_solution_name, read_plot3d, solution_candidates
+from .refine import refine_tets
+from .structured import delta_wing_standin
+from .volume import ReaderError, VolumeData
+
+__all__ = [
+    "ReaderError",
+    "VolumeData",
+    "delta_wing_standin",
+    "read_meshio",
+    "read_off",
+    "read_plot3d",
+    "read_volume",
+    "refine_tets",
+]
+
+
+def _first_existing(candidates: list[Path]) -> Path | None:
+    return next((c for c in candidates if c.is_file()), None)
+
+
+def _read_plot3d_pair(path: Path, tets: bool, q_path) -> VolumeData:
+    """Resolve which file is the grid and which the solution, then read them."""
+    if q_path is None and is_solution_name(path):
+        grid = _first_existing(grid_candidates(path))
+        if grid is None:
+            looked = ", ".join(c.name for c in grid_candidates(path))
+            raise ReaderError(f"{path}: looks like a PLOT3D solution (Q) file, but no grid file found (looked for {looked})")
+        return read_plot3d(grid, path, tets=tets)
+    if q_path is not None:
+        return read_plot3d(path, q_path, tets=tets)
+    found = _first_existing(solution_candidates(path))
+    volume = read_plot3d(path, found, tets=tets)
+    if found is None:
+        looked = ", ".join(c.name for c in solution_candidates(path)) or "none by name"
+        volume.warnings.append(f"{path.name}: no PLOT3D solution file found (looked for {looked}); geometry only")
+    return volume
+
+
+def read_volume(path, tets: bool = False, q_path=None) -> VolumeData:
+    """Read any supported volume file into a `VolumeData`.
+
+    `tets=True` splits structured (PLOT3D) grids into 5 tetrahedra per hexahedron, as the
+    paper does for its Table 1 datasets. Unstructured files keep their own cells (the core
+    renders hexahedra, wedges and pyramids natively), and the request is noted in
+    `warnings`. `q_path` names a PLOT3D solution file explicitly. Every failure (missing,
+    truncated or corrupt file, no volume cells) raises `ReaderError` naming the file.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ReaderError(f"{path}: no such file")
+    suffix = path.suffix.lower()
+    if suffix in PLOT3D_EXTENSIONS or q_path is not None:
+        return _read_plot3d_pair(path, tets, q_path)
+    volume = read_off(path) if suffix == ".off" else read_meshio(path)
+    if tets and (volume.cell_types is not None or volume.cells.shape[1] != 4):
+        volume.warnings.append(f"{path.name}: tets=True applies to structured grids only; cells kept as they are")
+    return volume
