@@ -169,6 +169,15 @@ def test_flat_cells_are_refused_or_kept_on_request():
         cc.Mesh(points, tets, flat_cells="drop")
 
 
+def test_a_mesh_over_the_memory_budget_is_refused_before_it_is_built():
+    points, tets, _ = meshgen.tetrahedra(6, "five")
+    info = cc.Mesh(points, tets).info()
+    needed = sum(info["bytes"][k] for k in ("points_vec", "cells_vec", "use_set", "face_neighbors"))
+    with pytest.raises(ValueError, match=r"needs about 0\.\d+ GiB .* more than the memory budget of 0\.00 GiB"):
+        cc.Mesh(points, tets, memory_budget=needed // 2)
+    cc.Mesh(points, tets, memory_budget=2 * needed)  # enough
+
+
 def test_nonfinite_scalars_render_transparent_and_are_counted():
     points, tets, _ = meshgen.tetrahedra(2, "six")
     field = np.full(len(points), 0.5)

@@ -90,6 +90,17 @@ impl Cells {
         }
     }
 
+    /// The (cell, local face) of a slot of the per-face arrays.
+    pub fn slot_owner(&self, slot: usize) -> (usize, usize) {
+        match &self.layout {
+            Layout::Uniform(kind) => (slot / kind.face_count(), slot % kind.face_count()),
+            Layout::Mixed { face_offsets, .. } => {
+                let c = face_offsets.partition_point(|&start| start as usize <= slot) - 1;
+                (c, slot - face_offsets[c] as usize)
+            }
+        }
+    }
+
     /// Total number of (cell, local face) slots.
     pub fn face_slots(&self) -> usize {
         match &self.layout {

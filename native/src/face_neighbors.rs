@@ -7,6 +7,7 @@
 use crate::cells::Cells;
 use crate::use_set::UseSet;
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// An external face: the cell it bounds and the face's index within that cell.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -42,42 +43,31 @@ fn has_face(cells: &Cells, c: usize, key: &[u32; 4]) -> bool {
 
 impl FaceNeighbors {
     pub fn build(cells: &Cells, use_set: &UseSet) -> FaceNeighbors {
-        let per_cell: Vec<(Vec<u32>, usize)> = (0..cells.len())
+        let non_manifold = AtomicUsize::new(0);
+        // One parallel pass over the (cell, face) slots, collected straight into the array.
+        let neighbors = (0..cells.face_slots())
             .into_par_iter()
-            .map(|c| {
+            .map(|slot| {
+                let (c, f) = cells.slot_owner(slot);
                 let verts = cells.vertices(c);
-                let mut non_manifold = 0;
-                let neighbors = cells
-                    .kind(c)
-                    .faces()
-                    .iter()
-                    .map(|face| {
-                        let key = face_key(verts, face);
-                        // Scan the smallest Use_Set among the face's vertices.
-                        let pivot = face.iter().map(|&i| verts[i]).min_by_key(|&v| use_set.of(v).len()).unwrap_or(verts[0]);
-                        let mut found = c as u32;
-                        for &d in use_set.of(pivot) {
-                            if d as usize != c && has_face(cells, d as usize, &key) {
-                                if found == c as u32 {
-                                    found = d;
-                                } else {
-                                    non_manifold += 1;
-                                }
-                            }
+                let face = cells.kind(c).faces()[f];
+                let key = face_key(verts, face);
+                // Scan the smallest Use_Set among the face's vertices.
+                let pivot = face.iter().map(|&i| verts[i]).min_by_key(|&v| use_set.of(v).len()).unwrap_or(verts[0]);
+                let mut found = c as u32;
+                for &d in use_set.of(pivot) {
+                    if d as usize != c && has_face(cells, d as usize, &key) {
+                        if found == c as u32 {
+                            found = d;
+                        } else {
+                            non_manifold.fetch_add(1, Ordering::Relaxed);
                         }
-                        found
-                    })
-                    .collect();
-                (neighbors, non_manifold)
+                    }
+                }
+                found
             })
             .collect();
-        let mut neighbors = Vec::with_capacity(cells.face_slots());
-        let mut non_manifold = 0;
-        for (n, bad) in per_cell {
-            neighbors.extend_from_slice(&n);
-            non_manifold += bad;
-        }
-        FaceNeighbors { neighbors, non_manifold }
+        FaceNeighbors { neighbors, non_manifold: non_manifold.into_inner() }
     }
 
     #[inline]

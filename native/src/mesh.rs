@@ -29,6 +29,31 @@ pub enum FlatCells {
     Keep,
 }
 
+/// How a mesh is built.
+#[derive(Clone, Copy, Debug)]
+pub struct MeshOptions {
+    pub flat_cells: FlatCells,
+    /// Bytes the mesh's structures may take; a larger mesh is refused before anything is
+    /// allocated, with what it would need.
+    pub memory_budget: u64,
+}
+
+impl MeshOptions {
+    /// Half the machine's physical memory: room for the caller's own arrays and Blender.
+    pub fn default_budget() -> u64 {
+        let total = std::fs::read_to_string("/proc/meminfo").ok().and_then(|m| {
+            m.lines().find(|l| l.starts_with("MemTotal:"))?.split_whitespace().nth(1)?.parse::<u64>().ok()
+        });
+        total.map_or(8 << 30, |kib| kib * 1024 / 2)
+    }
+}
+
+impl Default for MeshOptions {
+    fn default() -> MeshOptions {
+        MeshOptions { flat_cells: FlatCells::Error, memory_budget: MeshOptions::default_budget() }
+    }
+}
+
 /// The field rendered: one value per point (interpolated) or per cell (constant).
 pub enum ScalarInput<'a> {
     None,
@@ -71,11 +96,12 @@ pub struct Mesh {
 }
 
 impl Mesh {
-    pub fn new(points: &[f64], cells: CellInput<'_>, scalars: ScalarInput<'_>, flat: FlatCells) -> Result<Mesh> {
+    pub fn new(points: &[f64], cells: CellInput<'_>, scalars: ScalarInput<'_>, options: &MeshOptions) -> Result<Mesh> {
         let start = Instant::now();
+        check_budget(points.len() / 3, &cells, options.memory_budget)?;
         let points = read_points(points)?;
         let mut cells = read_cells(cells, points.len())?;
-        let (inverted_cells, flat_cells) = orient_cells(&points, &mut cells, flat)?;
+        let (inverted_cells, flat_cells) = orient_cells(&points, &mut cells, options.flat_cells)?;
         let (scalars, nonfinite_scalars) = read_scalars(scalars, points.len(), cells.len())?;
         let use_set = UseSet::build(points.len(), &cells);
         let face_neighbors = FaceNeighbors::build(&cells, &use_set);
@@ -158,6 +184,32 @@ impl Mesh {
             }
         }
     }
+}
+
+/// Refuses a mesh whose structures would exceed `budget`, from its counts alone.
+fn check_budget(n_points: usize, cells: &CellInput<'_>, budget: u64) -> Result<()> {
+    let (conn, n_cells, face_slots, mixed) = match cells {
+        CellInput::Uniform { kind, conn } => {
+            let m = conn.len() / kind.vertex_count();
+            (conn.len(), m, m * kind.face_count(), 0)
+        }
+        // At most six faces a cell; per cell a type byte and two offsets.
+        CellInput::Mixed { conn, types, .. } => (conn.len(), types.len(), 6 * types.len(), 9 * types.len()),
+    };
+    let needed = 24 * n_points as u64      // Points_VEC
+        + 4 * conn as u64 + mixed as u64   // Cells_VEC
+        + 4 * n_points as u64              // the field
+        + 4 * (n_points + 1 + conn) as u64 // Use_Set
+        + 4 * face_slots as u64;           // face neighbours
+    if needed > budget {
+        const GIB: f64 = (1u64 << 30) as f64;
+        return Err(InputError::new(format!(
+            "the mesh ({n_points} points, {n_cells} cells) needs about {:.2} GiB for its structures, more than the memory budget of {:.2} GiB; raise memory_budget if the machine has the memory",
+            needed as f64 / GIB,
+            budget as f64 / GIB
+        )));
+    }
+    Ok(())
 }
 
 fn read_points(flat: &[f64]) -> Result<Vec<Vec3>> {

@@ -7,7 +7,7 @@ use crate::camera::{Camera, Projection};
 use crate::cell_types::CellType;
 use crate::error::InputError;
 use crate::integration::{Integration, Interpolation};
-use crate::mesh::{CellInput, FlatCells, Mesh, ScalarInput};
+use crate::mesh::{CellInput, FlatCells, Mesh, MeshOptions, ScalarInput};
 use crate::render::{render as render_core, Image, MethodCache, Method, Progress, RenderOptions, RenderStats};
 use crate::transfer::TransferFunction;
 use numpy::prelude::*;
@@ -61,7 +61,7 @@ struct PyMesh {
 #[pymethods]
 impl PyMesh {
     #[new]
-    #[pyo3(signature = (points, cells, cell_types=None, offsets=None, point_scalars=None, cell_scalars=None, flat_cells="error"))]
+    #[pyo3(signature = (points, cells, cell_types=None, offsets=None, point_scalars=None, cell_scalars=None, flat_cells="error", memory_budget=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -72,6 +72,7 @@ impl PyMesh {
         point_scalars: Option<&Bound<'_, PyAny>>,
         cell_scalars: Option<&Bound<'_, PyAny>>,
         flat_cells: &str,
+        memory_budget: Option<u64>,
     ) -> PyResult<PyMesh> {
         let flat = match flat_cells {
             "error" => FlatCells::Error,
@@ -123,7 +124,8 @@ impl PyMesh {
             (None, None) => ScalarInput::None,
         };
         let points = slice(&pts)?;
-        let mesh = py.detach(|| Mesh::new(points, cell_input, scalars, flat)).map_err(value_error)?;
+        let options = MeshOptions { flat_cells: flat, memory_budget: memory_budget.unwrap_or_else(MeshOptions::default_budget) };
+        let mesh = py.detach(|| Mesh::new(points, cell_input, scalars, &options)).map_err(value_error)?;
         Ok(PyMesh { mesh, cache: MethodCache::default() })
     }
 

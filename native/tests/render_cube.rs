@@ -4,7 +4,7 @@
 use cellcast_core::camera::{Camera, Projection};
 use cellcast_core::cell_types::CellType;
 use cellcast_core::integration::{Integration, Interpolation};
-use cellcast_core::mesh::{CellInput, FlatCells, Mesh, ScalarInput};
+use cellcast_core::mesh::{CellInput, Mesh, MeshOptions, ScalarInput};
 use cellcast_core::render::{render, MethodCache, Method, Progress, RenderOptions};
 use cellcast_core::transfer::TransferFunction;
 
@@ -64,7 +64,7 @@ fn camera(projection: Projection) -> (Camera, usize) {
 fn check(kind: CellInput<'_>) {
     let points = lattice();
     let scalars = vec![0.5; points.len() / 3];
-    let mesh = Mesh::new(&points, kind, ScalarInput::Point(&scalars), FlatCells::Error).unwrap();
+    let mesh = Mesh::new(&points, kind, ScalarInput::Point(&scalars), &MeshOptions::default()).unwrap();
     let tf = TransferFunction::new(&[[1.0, 1.0, 1.0, 1.0]], (0.0, 1.0), TAU).unwrap();
     let (cam, count) = camera(Projection::Orthographic);
     for method in [Method::Eme, Method::Me] {
@@ -103,6 +103,6 @@ fn bad_indices_are_reported_with_the_cell() {
     let points = lattice();
     let mut conn = hexahedra();
     conn[8 * 5 + 3] = 999;
-    let err = Mesh::new(&points, CellInput::Uniform { kind: CellType::Hexahedron, conn: &conn }, ScalarInput::None, FlatCells::Error).err().unwrap();
+    let err = Mesh::new(&points, CellInput::Uniform { kind: CellType::Hexahedron, conn: &conn }, ScalarInput::None, &MeshOptions::default()).err().unwrap();
     assert!(err.0.contains("cell 5 refers to vertex 999"), "{}", err.0);
 }
