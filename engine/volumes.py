@@ -94,7 +94,7 @@ def _core_mesh(obj, volume):
             flat_cells="keep",
         )
     except ValueError as error:
-        raise SceneError(f"Object {obj.name!r}: bad cells in {volume.source}: {error}") from None
+        raise SceneError(f"Object {obj.name!r}: cannot build the volume of {volume.source}: {error}") from None
     return mesh, scalars
 
 

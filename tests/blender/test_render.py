@@ -151,7 +151,7 @@ def test_failures_are_render_errors(blender, cube, tmp_path):
     assert "panoramic" in found["panoramic"]
     assert "missing.vtu" in found["missing_file"] and "not found" in found["missing_file"]
     assert "no_such_field" in found["unknown_field"] and "density" in found["unknown_field"]
-    assert "bad_cells.vtu" in found["bad_cells"], found["bad_cells"]
+    assert "bad_cells.vtu" in found["bad_cells"] and "cell 1 refers to vertex 9" in found["bad_cells"], found["bad_cells"]
 
 
 def test_mesh_cache_rebuilds_only_for_new_data(blender, cube, tmp_path):
