@@ -6,18 +6,13 @@ import bpy
 import cellcast_core
 import numpy as np
 
-from . import camera, compositing
+from . import camera, compositing, preview, viewport_draw
 from .errors import SceneError
 from .mesh_cache import mesh_cache
+from .render_options import render_options
 from .volumes import scene_volumes
 
 ENGINE_ID = "CELLCAST"
-
-CORE_METHODS = {'EME': "eme", 'ME': "me", 'BUNYK': "bunyk", 'ZSWEEP': "zsweep"}
-
-# The viewport preview renders one pixel per VIEWPORT_PIXEL_SIZE^2 screen pixels: fast enough
-# to redraw while orbiting a mesh of a few hundred thousand cells.
-VIEWPORT_PIXEL_SIZE = 3
 
 
 def render_passes(view_layer):
@@ -42,18 +37,13 @@ def render_view(depsgraph, view, progress=lambda index, count, fraction: True, o
     mesh_cache.begin_render()
     volumes = scene_volumes(depsgraph)
     mesh_cache.end_render()
-    settings = scene.cellcast
+    options = render_options(scene.cellcast)
     results = []
     for index, volume in enumerate(volumes):
         result = cellcast_core.render(
             volume.mesh, view.core_camera(volume.name, volume.matrix_world), volume.transfer_function,
-            method=CORE_METHODS[settings.method],
-            threads=settings.threads,
             progress=lambda fraction, index=index: progress(index, len(volumes), fraction),
-            opacity_threshold=settings.opacity_threshold,
-            integration=settings.integration.lower(),
-            # The baselines interpolate between faces only.
-            interpolation=settings.interpolation.lower() if settings.method in {'EME', 'ME'} else "faces",
+            **options,
         )
         if on_result:
             on_result(volume, result)
@@ -131,30 +121,76 @@ class CellcastRenderEngine(bpy.types.RenderEngine):
                 render_pass.rect.foreach_set(_bottom_row_first(pixels))
         self.end_result(result)
 
-    # Viewport (Rendered shading). Not reachable in background mode, where drawing raises.
+    # Viewport (Rendered shading). The decisions (what to render, at which resolution, when
+    # to stop) are preview.py's; drawing is viewport_draw.py's, the only user of gpu.
 
     def view_update(self, context, depsgraph):
-        self.tag_redraw()
+        """The scene changed (Blender calls this for every depsgraph update): gather it; a
+        new request starts only if something that shows changed."""
+        viewport = self._viewport_preview()
+        if viewport.update_scene(depsgraph):
+            self._redraw_timer.ensure()
+        if viewport.error:
+            self.tag_redraw()  # take down the image of a scene that no longer renders
+        self._show_preview_status(viewport)
 
     def view_draw(self, context, depsgraph):
-        import gpu  # here: in background mode gpu imports but every drawing call raises
-        from gpu_extras.presets import draw_texture_2d
-
+        """Draw the newest finished image; a changed view (orbit, zoom, resize) starts a new
+        request, whose steps the redraw timer asks to draw as they finish."""
+        viewport = self._viewport_preview()
+        if not viewport.has_scene:
+            viewport.update_scene(depsgraph)
         region = context.region
-        width = max(1, region.width // VIEWPORT_PIXEL_SIZE)
-        height = max(1, region.height // VIEWPORT_PIXEL_SIZE)
-        try:
-            passes = render_view(depsgraph, camera.viewport_view(context.region_data, width, height))
-        except Exception as error:  # nowhere to report from a draw call but the status bar
-            self.update_stats("", f"Cellcast: {error}")
-            return
-        pixels = gpu.types.Buffer('FLOAT', width * height * 4, _bottom_row_first(passes["Combined"]))
-        texture = gpu.types.GPUTexture((width, height), format='RGBA16F', data=pixels)
-        gpu.state.blend_set('ALPHA_PREMULT')
-        self.bind_display_space_shader(depsgraph.scene)
-        draw_texture_2d(texture, (0, 0), region.width, region.height)
-        self.unbind_display_space_shader()
-        gpu.state.blend_set('NONE')
+        viewport.update_view(context.region_data, region.width, region.height)
+        if viewport.busy:
+            self._redraw_timer.ensure()
+        self._show_preview_status(viewport)
+        image = viewport.image()
+        if image is not None:
+            self._draw_preview(depsgraph.scene, region.width, region.height, image)
+
+    def _viewport_preview(self):
+        viewport = getattr(self, "_viewport", None)
+        if viewport is None:
+            viewport = self._viewport = preview.ViewportPreview()
+            self._redraw_timer = preview.RedrawTimer(viewport, self)
+            self._draw_cache = viewport_draw.DrawCache()
+            self._preview_status = None
+        return viewport
+
+    def _draw_preview(self, scene, width, height, image):
+        viewport_draw.draw_image(self, self._draw_cache, scene, width, height, image)
+
+    def _show_preview_status(self, viewport):
+        """The viewport's status text: the error, or the step shown; set only when it changes."""
+        image = viewport.image()
+        if viewport.error:
+            text = f"Cellcast: {viewport.error}"
+        elif image is None:
+            text = "Cellcast: rendering" if viewport.busy else ""
+        else:
+            step = "" if image.final else f" (step {image.step + 1}/{image.steps})"
+            text = f"Cellcast | {image.width} x {image.height}{step}"
+        if text != getattr(self, "_preview_status", None):
+            self._preview_status = text
+            self.update_stats("", text)
+
+    def free_viewport_preview(self):
+        """Stop the worker (joined), the redraw timer and the texture: the viewport closed or
+        left Rendered shading, or the engine was switched. True if the worker ended."""
+        viewport = getattr(self, "_viewport", None)
+        if viewport is None:
+            return True
+        self._viewport = None
+        self._redraw_timer.stop()
+        self._draw_cache.free()
+        return viewport.close()
+
+    def __del__(self):
+        # Blender drops its engine when the viewport closes, its shading leaves Rendered or
+        # the scene's engine changes; nothing of ours (the timer holds it weakly, the worker
+        # not at all) keeps the engine alive, so this runs then.
+        self.free_viewport_preview()
 
 
 def _bottom_row_first(pixels):
@@ -167,5 +203,6 @@ def register():
 
 
 def unregister():
+    preview.close_all()  # no preview worker outlives the add-on
     bpy.utils.unregister_class(CellcastRenderEngine)
     mesh_cache.clear()

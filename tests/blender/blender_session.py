@@ -505,5 +505,297 @@ def main():
         os._exit(0)
 
 
+# --- viewport preview (engine/preview.py) -----------------------------------------------------
+# A viewport needs a window (none in background mode): a camera's matrices stand in for the
+# RegionView3D, as in viewport_preview above. The preview's worker, the core and the bpy data
+# are the real ones.
+
+def _preview_module():
+    return sys.modules[ADDON + ".engine.preview"]
+
+
+def _camera_region_3d(camera_object, width, height):
+    """What a 3D viewport looking through `camera_object` at width x height gives view_draw."""
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    return types.SimpleNamespace(
+        view_matrix=camera_object.matrix_world.inverted(),
+        window_matrix=camera_object.calc_matrix_camera(depsgraph, x=width, y=height),
+        is_perspective=camera_object.data.type != 'ORTHO',
+    )
+
+
+def _preview_scene(cube_path, width, height, camera):
+    scene = empty_scene(width, height)
+    camera_object = add_camera(scene, **camera)
+    obj = import_volume(cube_path)
+    obj.rotation_euler = (0.4, 0.2, 0.0)
+    constant_transfer_function(obj, 1.0, 0.6)
+    return scene, camera_object, obj
+
+
+def _events(preview, request=None):
+    return [list(e[:5]) + [e[5] if not isinstance(e[5], dict) else {"cancelled": e[5]["cancelled"]}]
+            for e in preview.event_log() if request is None or e[1] == request]
+
+
+def preview_progressive(cube_path, out_path, camera):
+    """One preview request: its steps, coarse first, the last one equal to F12's image; then
+    redraws and re-renders when nothing (or only something unseen) changed."""
+    width, height = 96, 72
+    scene, camera_object, obj = _preview_scene(cube_path, width, height, camera)
+    exr = write_multilayer_exr(scene, out_path)
+    found = {"exr": exr}
+    preview = _preview_module().ViewportPreview()
+    shown_at_final_step = []
+
+    def hook(request, step, fraction):
+        if fraction is None and step == 3:
+            image = preview.image()
+            shown_at_final_step.append(image and [image.width, image.height, image.step])
+
+    preview.progress_hook = hook
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    region_3d = _camera_region_3d(camera_object, width, height)
+    found["scene_alone_submits"] = preview.update_scene(depsgraph)
+    found["view_submits"] = preview.update_view(region_3d, width, height)
+    found["idle"] = preview.wait_idle(60)
+    found["events"] = _events(preview)
+    found["shown_at_final_step"] = shown_at_final_step
+    image = preview.image()
+    found["final"] = {"size": [image.width, image.height], "step": image.step, "steps": image.steps,
+                      "alpha": image.rgba[..., 3].tolist()}
+    found["redraw_polls"] = [preview.poll_redraw(), preview.poll_redraw()]
+    found["builds_first"] = mesh_builds()
+    counts = (preview.requests, preview.renders)
+    # Nothing changed: Blender calls view_update and view_draw again (another editor redrew).
+    again = [preview.update_scene(bpy.context.evaluated_depsgraph_get()),
+             preview.update_view(_camera_region_3d(camera_object, width, height), width, height)]
+    # Only what the preview does not see changed: another object added, moved and selected.
+    empty = bpy.data.objects.new("Empty", None)
+    scene.collection.objects.link(empty)
+    empty.location = (3.0, 0.0, 0.0)
+    empty.select_set(True)
+    again.append(preview.update_scene(bpy.context.evaluated_depsgraph_get()))
+    found["unchanged_submits"] = again
+    found["unchanged_counts"] = [[preview.requests, preview.renders], list(counts)]
+    found["unchanged_redraw"] = preview.poll_redraw()
+    found["unchanged_image"] = preview.image().serial == image.serial
+    # Moving the camera and editing the ramp re-render with the same mesh.
+    camera_object.location.x += 0.3
+    obj.cellcast.color_ramp.elements[0].color = (1.0, 0.2, 0.2, 0.9)
+    found["moved_submits"] = [preview.update_scene(bpy.context.evaluated_depsgraph_get()),
+                              preview.update_view(_camera_region_3d(camera_object, width, height), width, height)]
+    preview.wait_idle(60)
+    found["builds_after_view_and_ramp"] = mesh_builds()
+    found["after_move_image"] = [preview.image().request, preview.image().final]
+    found["closed"] = preview.close()
+    found["threads_left"] = len(_preview_module().preview_threads())
+    return found
+
+
+def _apply_change(change, preview, scene, camera_object, obj, width, height):
+    """Make one kind of change and tell the preview what view_update / view_draw would."""
+    if change == "camera":
+        camera_object.location.x += 0.2
+    elif change == "ramp":
+        obj.cellcast.color_ramp.elements[0].color = (0.2, 0.4, 1.0, 0.7)
+    elif change == "density":
+        obj.cellcast.density *= 1.5
+    elif change == "field":
+        obj.cellcast.field = "radius"
+    else:
+        raise ValueError(change)
+    return [preview.update_scene(bpy.context.evaluated_depsgraph_get()),
+            preview.update_view(_camera_region_3d(camera_object, width, height), width, height)]
+
+
+def preview_cancel(cube_path, changes):
+    """For each change: a request held in its full-resolution core render (inside the
+    progress callback) while the change is made; the core must return cancelled and the new
+    request run to its end. The mesh is rebuilt for a new field only."""
+    width, height = 640, 480
+    scene, camera_object, obj = _preview_scene(
+        cube_path, width, height, dict(location=[0.3, -4.5, 1.2], rotation=[1.35, 0.0, 0.05], lens=35.0))
+    scene.cellcast.threads = 1  # the full step's render then lasts as long on any machine
+    import threading
+    found = {}
+    for change in changes:
+        preview = _preview_module().ViewportPreview()
+        in_flight, proceed = threading.Event(), threading.Event()
+
+        def hook(request, step, fraction, in_flight=in_flight, proceed=proceed):
+            if request == 1 and step == 3 and fraction is not None and not in_flight.is_set():
+                in_flight.set()
+                proceed.wait(30)
+
+        preview.progress_hook = hook
+        preview.update_scene(bpy.context.evaluated_depsgraph_get())
+        preview.update_view(_camera_region_3d(camera_object, width, height), width, height)
+        held = in_flight.wait(60)
+        builds_before = mesh_builds()
+        submitted = _apply_change(change, preview, scene, camera_object, obj, width, height)
+        proceed.set()
+        idle = preview.wait_idle(120)
+        found[change] = {
+            "held": held, "idle": idle, "submitted": submitted,
+            "builds": [builds_before, mesh_builds()],
+            "first": _events(preview, 1), "second": _events(preview, 2),
+            "requests": preview.requests, "error": preview.error,
+            "image": [preview.image().request, preview.image().final],
+            "closed": preview.close(),
+        }
+    found["threads_left"] = len(_preview_module().preview_threads())
+    return found
+
+
+def preview_engine_lifecycle(cube_path):
+    """The engine's own view_update / view_draw / __del__ on a stand-in for the RenderEngine
+    Blender makes (Python cannot make one; drawing needs a GPU, so it is recorded): the
+    redraw timer, no redraw or upload when nothing changed, and freeing the engine (the
+    viewport closed, the engine switched) or disabling the add-on with a render in flight
+    stops the worker."""
+    import gc
+    import threading
+    import weakref
+
+    width, height = 640, 480
+    scene, camera_object, obj = _preview_scene(
+        cube_path, width, height, dict(location=[0.3, -4.5, 1.2], rotation=[1.35, 0.0, 0.05], lens=35.0))
+    scene.cellcast.threads = 1  # the full step's render then lasts as long on any machine
+    module = _preview_module()
+    engine_class = sys.modules[ADDON + ".engine.render_engine"].CellcastRenderEngine
+    viewport_draw = sys.modules[ADDON + ".engine.viewport_draw"]
+
+    class StandInEngine:
+        view_update = engine_class.view_update
+        view_draw = engine_class.view_draw
+        _viewport_preview = engine_class._viewport_preview
+        _show_preview_status = engine_class._show_preview_status
+        free_viewport_preview = engine_class.free_viewport_preview
+        __del__ = engine_class.__del__
+
+        def __init__(self):
+            self.redraws, self.stats, self.drawn = 0, [], []
+
+        def tag_redraw(self):
+            self.redraws += 1
+
+        def update_stats(self, stats, info):
+            self.stats.append(info)
+
+        def _draw_preview(self, scene, width, height, image):
+            self.drawn.append([image.serial, image.width, image.height])
+
+    def context():
+        return types.SimpleNamespace(region=types.SimpleNamespace(width=width, height=height),
+                                     region_data=_camera_region_3d(camera_object, width, height))
+
+    found = {}
+    engine = StandInEngine()
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    engine.view_update(context(), depsgraph)
+    engine.view_draw(context(), depsgraph)
+    tick = engine._redraw_timer.tick
+    found["timer_registered"] = bpy.app.timers.is_registered(tick)
+    found["idle"] = engine._viewport.wait_idle(60)
+    # Timers do not run in background mode: tick as Blender's event loop would.
+    found["ticks"] = [tick(), engine.redraws, tick(), engine.redraws]
+    engine.view_draw(context(), depsgraph)
+    engine.view_draw(context(), depsgraph)  # nothing changed
+    engine.view_update(context(), bpy.context.evaluated_depsgraph_get())
+    found["drawn"] = list(engine.drawn)
+    found["requests"] = engine._viewport.requests
+    found["stats"] = list(engine.stats)
+    # The texture of an image already uploaded is reused without touching gpu.
+    cache = viewport_draw.DrawCache()
+    cache.texture, cache.serial = "texture", engine._viewport.image().serial
+    found["texture_reused"] = [cache.texture_for(engine._viewport.image()) == "texture", cache.uploads]
+    # An error (the field is gone) takes the image down and says why.
+    obj.cellcast.field = "no_such_field"
+    engine.view_update(context(), bpy.context.evaluated_depsgraph_get())
+    found["error"] = [engine._viewport.error, engine._viewport.image() is None, engine.stats[-1]]
+    obj.cellcast.field = "density"
+    engine.view_update(context(), bpy.context.evaluated_depsgraph_get())
+    engine._viewport.wait_idle(60)
+    found["recovered"] = [engine._viewport.error, engine._viewport.image() is not None]
+
+    # Free the engine while a full-resolution render runs.
+    in_flight = threading.Event()
+    viewport = engine._viewport
+    viewport.progress_hook = lambda request, step, fraction: fraction is not None and step == 3 and in_flight.set()
+    camera_object.location.x += 0.2
+    viewport.seconds_per_pixel = None  # all four steps again
+    engine.view_draw(context(), depsgraph)
+    found["in_flight"] = in_flight.wait(60)
+    thread = viewport.thread
+    request = viewport.requests
+    engine_ref = weakref.ref(engine)
+    del engine, viewport
+    gc.collect()
+    found["engine_gone"] = engine_ref() is None
+    found["worker_alive"] = thread.is_alive()
+    found["timer_after_free"] = bpy.app.timers.is_registered(tick)
+    found["tick_after_free"] = tick()
+    found["threads_left"] = len(module.preview_threads())
+
+    # Disabling the add-on closes a preview whose engine is still alive.
+    in_flight.clear()
+    orphan = module.ViewportPreview()
+    orphan.progress_hook = lambda request, step, fraction: fraction is not None and in_flight.set()
+    orphan.seconds_per_pixel = 1.0  # estimate: so slow that the first step is already 1/32
+    orphan.first_step_budget_s = 1e9  # ... then so fast that it is full resolution at once
+    orphan.update_scene(bpy.context.evaluated_depsgraph_get())
+    orphan.update_view(_camera_region_3d(camera_object, width, height), width, height)
+    found["orphan_in_flight"] = in_flight.wait(60)
+    orphan_thread = orphan.thread
+    addon_utils.disable(ADDON, default_set=True)
+    found["orphan_closed"] = [orphan.closed, orphan_thread.is_alive()]
+    found["threads_after_disable"] = len([t for t in threading.enumerate() if t.name == "cellcast-preview"])
+    found["freed_request"] = request
+    return found
+
+
+def preview_steps(sizes, seconds_per_pixel, budget_s):
+    """resolution_steps for each region size, without and with a measured speed."""
+    steps = _preview_module().resolution_steps
+    return [[steps(w, h), steps(w, h, seconds_per_pixel, budget_s)] for w, h in sizes]
+
+
+def preview_orthographic_viewport(cube_path):
+    """An orthographic viewport (not a camera) sees on both sides of its view point: its
+    window matrix puts the near plane behind it. A cube centred 3 units behind the view
+    point, inside the clip range [-10, 10], must show; one outside it must not."""
+    import numpy as np
+    from mathutils import Matrix
+
+    scene = empty_scene(8, 8)
+    obj = import_volume(cube_path)
+    constant_transfer_function(obj, 1.0, 0.6)
+    left, right, bottom, top, near, far = -2.0, 2.0, -1.5, 1.5, -10.0, 10.0
+    window = Matrix((
+        (2 / (right - left), 0, 0, -(right + left) / (right - left)),
+        (0, 2 / (top - bottom), 0, -(top + bottom) / (top - bottom)),
+        (0, 0, -2 / (far - near), -(far + near) / (far - near)),
+        (0, 0, 0, 1),
+    ))
+    found = {}
+    for name, z in (("behind", 3.0), ("beyond_near", 12.0)):
+        obj.location = (0.0, 0.0, z)  # the view looks down -Z from the origin
+        preview = _preview_module().ViewportPreview()
+        region_3d = types.SimpleNamespace(view_matrix=Matrix.Identity(4), window_matrix=window, is_perspective=False)
+        preview.update_scene(bpy.context.evaluated_depsgraph_get())
+        preview.update_view(region_3d, 40, 30)
+        preview.wait_idle(60)
+        alpha = preview.image().rgba[..., 3]
+        found[name] = {"max_alpha": float(alpha.max()), "centre": float(alpha[15, 20]), "error": preview.error}
+        preview.close()
+    return found
+
+
+SCENARIOS.update({f.__name__: f for f in (
+    preview_progressive, preview_cancel, preview_engine_lifecycle, preview_steps, preview_orthographic_viewport,
+)})
+
+
 if __name__ == "__main__":
     main()
