@@ -31,6 +31,9 @@ pub struct Camera {
     pub region: [u32; 4],
     /// Camera-space depth range rendered (Blender's clip start and end).
     pub clip: (f64, f64),
+    /// Largest distance from the camera to a mesh point (set by `for_mesh`): the scale of
+    /// the rounding error of edge values.
+    scene_radius: f64,
 }
 
 /// One ray in mesh space. `param` is the vector the per-edge face parameters are
@@ -48,6 +51,12 @@ pub struct Ray {
     /// The ray parameters between which the volume is seen (the clip range).
     pub t_min: f64,
     pub t_max: f64,
+    /// A second point of the ray, `origin + dir` rounded: the ray is the exact line
+    /// through `origin` and `through` for the exact edge tests of `ray::intersect`.
+    pub through: Vec3,
+    /// Edge values smaller than this may have the wrong sign in floating point; their
+    /// sign is then decided exactly (see `ray::intersect`).
+    pub sign_bound: f64,
 }
 
 /// What per-edge face parameters depend on: two renders with equal frames can share them.
@@ -84,6 +93,10 @@ fn invert3(m: [[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
             (m[0][0] * m[1][1] - m[0][1] * m[1][0]) * inv,
         ],
     ])
+}
+
+fn l1(v: Vec3) -> f64 {
+    v[0].abs() + v[1].abs() + v[2].abs()
 }
 
 fn mul(m: &[[f64; 3]; 3], v: Vec3) -> Vec3 {
@@ -143,6 +156,7 @@ impl Camera {
             frame,
             region,
             clip,
+            scene_radius: f64::INFINITY,
         })
     }
 
@@ -173,12 +187,12 @@ impl Camera {
             Projection::Perspective => {
                 let len = (x * x + y * y + 1.0).sqrt();
                 let dir = self.to_mesh_dir([x / len, y / len, -1.0 / len]);
-                self.clipped(Ray { origin: self.translation, dir, param: dir, dir_len2: dot(dir, dir), depth_per_t: 1.0 / len, t_min: 0.0, t_max: 0.0 })
+                self.clipped(Ray { origin: self.translation, dir, param: dir, dir_len2: dot(dir, dir), depth_per_t: 1.0 / len, t_min: 0.0, t_max: 0.0, through: [0.0; 3], sign_bound: 0.0 })
             }
             Projection::Orthographic => {
                 let offset = self.to_mesh_dir([x, y, 0.0]);
                 let dir = self.to_mesh_dir([0.0, 0.0, -1.0]);
-                self.clipped(Ray { origin: add(self.translation, offset), dir, param: offset, dir_len2: dot(dir, dir), depth_per_t: 1.0, t_min: 0.0, t_max: 0.0 })
+                self.clipped(Ray { origin: add(self.translation, offset), dir, param: offset, dir_len2: dot(dir, dir), depth_per_t: 1.0, t_min: 0.0, t_max: 0.0, through: [0.0; 3], sign_bound: 0.0 })
             }
         }
     }
@@ -188,8 +202,25 @@ impl Camera {
         -mul(&self.inverse, crate::geometry::sub(p, self.translation))[2]
     }
 
+    /// This camera for rendering `points`: it knows how far they are, to bound rounding.
+    pub fn for_points(&self, points: &[Vec3]) -> Camera {
+        let radius = points.iter().map(|&p| l1(crate::geometry::sub(p, self.translation))).fold(0.0, f64::max);
+        Camera { scene_radius: radius, ..*self }
+    }
+
     fn clipped(&self, ray: Ray) -> Ray {
-        Ray { t_min: self.clip.0 / ray.depth_per_t, t_max: self.clip.1 / ray.depth_per_t, ..ray }
+        // Edge values are products of a direction and two vertex offsets from the camera
+        // (plus, for an orthographic ray, its origin's offset): a few ulps of that product
+        // bound their rounding error; 1e-13 (about 900 ulps) leaves a wide margin.
+        let offset = l1(crate::geometry::sub(ray.origin, self.translation));
+        let reach = self.scene_radius + offset;
+        Ray {
+            t_min: self.clip.0 / ray.depth_per_t,
+            t_max: self.clip.1 / ray.depth_per_t,
+            through: add(ray.origin, ray.dir),
+            sign_bound: 1e-13 * l1(ray.dir) * reach * reach,
+            ..ray
+        }
     }
 
     /// Continuous pixel coordinates (column, row; pixel centres at integers) of a mesh

@@ -8,6 +8,14 @@
 //! an edge therefore agree bit for bit on which side of it a ray passes, and a ray through
 //! the edge itself gives exactly zero in both: the mesh is watertight for every ray.
 //!
+//! Consistent signs are not enough when a ray runs within a hair of many edges at once (a
+//! ray lying in a plane of faces, through vertices): rounding may put it on one side of one
+//! edge and on the other side of the next, and the ray slips between cells. So an edge
+//! value too small for its floating-point sign to be sure is decided exactly, by Shewchuk's
+//! adaptive orient3d (the `robust` crate) on the edge's end points and two points of the
+//! ray: every decision is then that of one exact line, and exact zeros are true
+//! degeneracies, handled by the inclusive test and the Use_Set scan of section 3.3.
+//!
 //! ME keeps the per-edge parameters of a triangle in `Faces_VEC`; EME recomputes them each
 //! time with the same function, so both methods make the same decisions and give the same
 //! image.
@@ -73,15 +81,35 @@ fn edge_value(e: &EdgeParams, ray: &Ray) -> f64 {
     e[0] + e[1] * ray.param[0] + e[2] * ray.param[1] + e[3] * ray.param[2]
 }
 
+/// The edge value `w` of the edge from `p` to `q`, its sign made exact where rounding
+/// could have flipped it.
+#[inline]
+fn exact_sign(w: f64, ray: &Ray, p: Vec3, q: Vec3) -> f64 {
+    if w.abs() > ray.sign_bound {
+        return w;
+    }
+    let c = |v: Vec3| robust::Coord3D { x: v[0], y: v[1], z: v[2] };
+    // det[p - o, q - o, through - o]: the edge value of the exact line (o, through).
+    let exact = robust::orient3d(c(p), c(q), c(ray.through), c(ray.origin));
+    if exact == 0.0 {
+        0.0
+    } else if exact.signum() == w.signum() {
+        w
+    } else {
+        exact
+    }
+}
+
 /// The ray against the triangle with sorted vertices `tri`: a hit when all three edge
 /// values have one sign (zeros count as inside, so edges and vertices belong to every
 /// triangle that has them), none when the ray misses or lies in the triangle's plane.
 #[inline]
 pub fn intersect(ray: &Ray, params: &TriangleParams, points: &[Vec3], tri: [u32; 3]) -> Option<Hit> {
     // Weight of a vertex = value of the opposite edge, oriented a -> b -> c.
-    let wa = edge_value(&params.edges[0], ray);
-    let wb = -edge_value(&params.edges[1], ray);
-    let wc = edge_value(&params.edges[2], ray);
+    let p = |v: u32| points[v as usize];
+    let wa = exact_sign(edge_value(&params.edges[0], ray), ray, p(tri[1]), p(tri[2]));
+    let wb = -exact_sign(edge_value(&params.edges[1], ray), ray, p(tri[0]), p(tri[2]));
+    let wc = exact_sign(edge_value(&params.edges[2], ray), ray, p(tri[0]), p(tri[1]));
     let nonneg = wa >= 0.0 && wb >= 0.0 && wc >= 0.0;
     let nonpos = wa <= 0.0 && wb <= 0.0 && wc <= 0.0;
     if !(nonneg || nonpos) {

@@ -268,6 +268,7 @@ pub fn render(mesh: &Mesh, cache: &MethodCache, camera: &Camera, tf: &TransferFu
         .build()
         .map_err(|e| InputError::new(format!("could not start {threads} render threads: {e}")))?;
     let start = Instant::now();
+    let camera = &camera.for_points(&mesh.points);
     let integrator = match opts.integration {
         Integration::Average => Integrator::Average(tf),
         Integration::Exact => Integrator::Exact(tf),

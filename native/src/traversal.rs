@@ -103,30 +103,48 @@ impl<S: FaceSource> Tracer<'_, S> {
     /// `Use_Set` of every vertex of `cell`. Returns it with the field at `t`, choosing the
     /// candidate reaching farthest (lowest index on ties), or None when the ray leaves the
     /// volume here.
+    ///
+    /// Where the ray passes exactly through a vertex or along an edge that `cell` only
+    /// touches at a point, the cell that goes on may share no vertex with it; the scan then
+    /// widens once, to the Use_Sets of the vertices of the cells that touch the point.
     fn scan_use_sets(&self, ray: &Ray, cell: u32, t: f64) -> Option<(u32, f64)> {
         let tol = self.tolerance(t);
-        let mut seen: Vec<u32> = Vec::with_capacity(64);
+        let mut seen: Vec<u32> = vec![cell];
+        let mut touching: Vec<u32> = Vec::new();
         let mut best: Option<(u32, f64, f64)> = None;
-        for &v in self.mesh.cells.vertices(cell as usize) {
-            for &d in self.mesh.use_set.of(v) {
-                if d == cell || seen.contains(&d) {
-                    continue;
-                }
-                seen.push(d);
-                let Some((a, b)) = self.chord(ray, d, None) else { continue };
-                if a.hit.t > t + tol || !(b.hit.t > t) {
-                    continue;
-                }
-                let better = match best {
-                    None => true,
-                    Some((id, reach, _)) => b.hit.t > reach || (b.hit.t == reach && d < id),
-                };
-                if better {
-                    let (sa, sb) = (self.scalar(d, &a), self.scalar(d, &b));
-                    let f = ((t - a.hit.t) / (b.hit.t - a.hit.t)).clamp(0.0, 1.0);
-                    best = Some((d, b.hit.t, sa + (sb - sa) * f));
+        let mut sources: Vec<u32> = vec![cell];
+        for _widening in 0..2 {
+            for &source in &sources {
+                for &v in self.mesh.cells.vertices(source as usize) {
+                    for &d in self.mesh.use_set.of(v) {
+                        if seen.contains(&d) {
+                            continue;
+                        }
+                        seen.push(d);
+                        let Some((a, b)) = self.chord(ray, d, None) else { continue };
+                        if a.hit.t > t + tol || b.hit.t < t - tol {
+                            continue;
+                        }
+                        touching.push(d);
+                        if !(b.hit.t > t) {
+                            continue;
+                        }
+                        let better = match best {
+                            None => true,
+                            Some((id, reach, _)) => b.hit.t > reach || (b.hit.t == reach && d < id),
+                        };
+                        if better {
+                            let (sa, sb) = (self.scalar(d, &a), self.scalar(d, &b));
+                            let f = ((t - a.hit.t) / (b.hit.t - a.hit.t)).clamp(0.0, 1.0);
+                            best = Some((d, b.hit.t, sa + (sb - sa) * f));
+                        }
+                    }
                 }
             }
+            if best.is_some() {
+                break;
+            }
+            sources = std::mem::take(&mut touching);
         }
         best.map(|(d, _, s)| (d, s))
     }
