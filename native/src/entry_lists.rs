@@ -136,7 +136,7 @@ impl BoundaryProjection {
                         continue;
                     }
                     let s = mesh.scalar_at(p.cell, sorted, hit.lambda);
-                    lists.entries.push(Entry { t: hit.t, s, cell: p.cell, local: p.local });
+                    lists.entries.push(Entry { t: hit.t, s, cell: p.cell, local: p.local, through_face: !hit.on_edge });
                 }
                 lists.entries[start..].sort_by(|a, b| a.t.total_cmp(&b.t).then(a.cell.cmp(&b.cell)).then(a.local.cmp(&b.local)));
                 lists.offsets.push(lists.entries.len() as u32);

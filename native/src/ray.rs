@@ -116,7 +116,11 @@ pub fn intersect(ray: &Ray, params: &TriangleParams, points: &[Vec3], tri: [u32;
         return None;
     }
     let sum = wa + wb + wc;
-    if sum == 0.0 || !sum.is_finite() {
+    // The sum is the ray's crossing rate through the triangle's plane: within rounding of
+    // zero the ray lies in the plane, where the weights (and so the parameter of a hit)
+    // mean nothing. Such a triangle is not hit; the faces around it take the ray, and the
+    // same triangle seen from its other cell decides the same, bit for bit.
+    if !(sum.abs() > ray.sign_bound) || !sum.is_finite() {
         return None;
     }
     let ts = tri.map(|v| dot(sub(points[v as usize], ray.origin), ray.dir));

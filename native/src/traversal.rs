@@ -28,6 +28,9 @@ pub struct Entry {
     pub cell: u32,
     /// The entry triangle among the cell's triangles.
     pub local: u8,
+    /// The ray enters through the inside of the face, not at one of its edges or vertices
+    /// (where it may only touch the volume).
+    pub through_face: bool,
 }
 
 /// What one ray produced.
@@ -196,6 +199,9 @@ impl<S: FaceSource> Tracer<'_, S> {
             let mut t_in = entry.t.max(t_cur);
             let mut s_in = entry.s;
             let mut skip = Some(sorted_triangle(self.triangles(cell).tris[entry.local as usize].verts).0);
+            // Whether the ray came into `cell` through the inside of a face: it must then
+            // find a way out, and not finding one is a lost traversal.
+            let mut through_face = entry.through_face;
             loop {
                 steps += 1;
                 out.cell_steps += 1;
@@ -230,6 +236,7 @@ impl<S: FaceSource> Tracer<'_, S> {
                         t_in = h.hit.t;
                         s_in = s_out;
                         skip = Some(h.sorted);
+                        through_face = true;
                     }
                     _ => {
                         out.degenerate_events += 1;
@@ -246,11 +253,12 @@ impl<S: FaceSource> Tracer<'_, S> {
                                 t_in = t_here;
                                 s_in = s;
                                 skip = None;
+                                through_face = false;
                             }
                             None => {
                                 // No cell goes on from here: the ray leaves the volume,
-                                // unless it never found a way out of the cell at all.
-                                out.failed |= exit.is_none();
+                                // unless it came in through a face and found no way out.
+                                out.failed |= exit.is_none() && through_face;
                                 t_cur = t_here;
                                 continue 'entries;
                             }
