@@ -8,6 +8,7 @@
 
 use crate::error::{InputError, Result};
 use crate::geometry::{add, dot, Vec3};
+use crate::ray::l1;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Projection {
@@ -54,6 +55,9 @@ pub struct Ray {
     /// A second point of the ray, `origin + dir` rounded: the ray is the exact line
     /// through `origin` and `through` for the exact edge tests of `ray::intersect`.
     pub through: Vec3,
+    /// Largest distance (L1) from the camera to a mesh point, plus the ray origin's offset
+    /// from the camera: the scale of the vectors edge values are made of.
+    pub reach: f64,
     /// Edge values smaller than this may have the wrong sign in floating point; their
     /// sign is then decided exactly (see `ray::intersect`).
     pub sign_bound: f64,
@@ -93,10 +97,6 @@ fn invert3(m: [[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
             (m[0][0] * m[1][1] - m[0][1] * m[1][0]) * inv,
         ],
     ])
-}
-
-fn l1(v: Vec3) -> f64 {
-    v[0].abs() + v[1].abs() + v[2].abs()
 }
 
 fn mul(m: &[[f64; 3]; 3], v: Vec3) -> Vec3 {
@@ -187,12 +187,12 @@ impl Camera {
             Projection::Perspective => {
                 let len = (x * x + y * y + 1.0).sqrt();
                 let dir = self.to_mesh_dir([x / len, y / len, -1.0 / len]);
-                self.clipped(Ray { origin: self.translation, dir, param: dir, dir_len2: dot(dir, dir), depth_per_t: 1.0 / len, t_min: 0.0, t_max: 0.0, through: [0.0; 3], sign_bound: 0.0 })
+                self.clipped(Ray { origin: self.translation, dir, param: dir, dir_len2: dot(dir, dir), depth_per_t: 1.0 / len, t_min: 0.0, t_max: 0.0, through: [0.0; 3], reach: 0.0, sign_bound: 0.0 })
             }
             Projection::Orthographic => {
                 let offset = self.to_mesh_dir([x, y, 0.0]);
                 let dir = self.to_mesh_dir([0.0, 0.0, -1.0]);
-                self.clipped(Ray { origin: add(self.translation, offset), dir, param: offset, dir_len2: dot(dir, dir), depth_per_t: 1.0, t_min: 0.0, t_max: 0.0, through: [0.0; 3], sign_bound: 0.0 })
+                self.clipped(Ray { origin: add(self.translation, offset), dir, param: offset, dir_len2: dot(dir, dir), depth_per_t: 1.0, t_min: 0.0, t_max: 0.0, through: [0.0; 3], reach: 0.0, sign_bound: 0.0 })
             }
         }
     }
@@ -209,16 +209,17 @@ impl Camera {
     }
 
     fn clipped(&self, ray: Ray) -> Ray {
-        // Edge values are products of a direction and two vertex offsets from the camera
-        // (plus, for an orthographic ray, its origin's offset): a few ulps of that product
-        // bound their rounding error; 1e-13 (about 900 ulps) leaves a wide margin.
+        // Edge values are products of a direction, a vertex offset from the camera and an
+        // edge (plus, for an orthographic ray, its origin's offset): a few ulps of
+        // |dir| reach^2 bound their rounding error, whatever the edge.
         let offset = l1(crate::geometry::sub(ray.origin, self.translation));
         let reach = self.scene_radius + offset;
         Ray {
             t_min: self.clip.0 / ray.depth_per_t,
             t_max: self.clip.1 / ray.depth_per_t,
             through: add(ray.origin, ray.dir),
-            sign_bound: 1e-13 * l1(ray.dir) * reach * reach,
+            reach,
+            sign_bound: crate::ray::PLANE_TOLERANCE * l1(ray.dir) * reach * reach,
             ..ray
         }
     }

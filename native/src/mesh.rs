@@ -323,7 +323,9 @@ fn read_cells(input: CellInput<'_>, n_points: usize) -> Result<Cells> {
 }
 
 /// Signed volume of a cell (times six), from its outward faces fanned around the centroid.
-fn signed_volume(points: &[Vec3], kind: CellType, verts: &[u32]) -> f64 {
+/// Returns the volume (times six) and its permanent: the same sum with every product taken
+/// in absolute value, the scale of its rounding error whatever the cell's shape.
+fn signed_volume(points: &[Vec3], kind: CellType, verts: &[u32]) -> (f64, f64) {
     let n = verts.len() as f64;
     let mut centroid = [0.0; 3];
     for &v in verts {
@@ -331,14 +333,16 @@ fn signed_volume(points: &[Vec3], kind: CellType, verts: &[u32]) -> f64 {
             centroid[k] += points[v as usize][k] / n;
         }
     }
-    let mut vol = 0.0;
+    let (mut vol, mut permanent) = (0.0, 0.0);
     for face in kind.faces() {
         let p = |i: usize| points[verts[face[i]] as usize];
         for i in 1..face.len() - 1 {
             vol += orient3d(centroid, p(0), p(i), p(i + 1));
+            let [a, b, c] = [p(0), p(i), p(i + 1)].map(|q| sub(q, centroid).map(f64::abs));
+            permanent += a[0] * (b[1] * c[2] + b[2] * c[1]) + a[1] * (b[2] * c[0] + b[0] * c[2]) + a[2] * (b[0] * c[1] + b[1] * c[0]);
         }
     }
-    vol
+    (vol, permanent)
 }
 
 /// Mirrors inverted cells so every cell's faces point out; counts (or refuses) flat ones.
@@ -347,10 +351,10 @@ fn orient_cells(points: &[Vec3], cells: &mut Cells, flat: FlatCells) -> Result<(
     for c in 0..cells.len() {
         let kind = cells.kind(c);
         let verts = cells.vertices(c);
-        let vol = signed_volume(points, kind, verts);
-        let extent = cell_extent(points, verts);
-        // Relative to the cell's own size, so the test means the same at any scale.
-        if !(vol.abs() > 1e-12 * extent * extent * extent) {
+        let (vol, permanent) = signed_volume(points, kind, verts);
+        // Flat when the volume is lost in its own rounding: relative to the permanent, so
+        // the test means the same at any scale and for needles and plates alike.
+        if !(vol.abs() > 1e-12 * permanent) {
             if flat == FlatCells::Error {
                 return Err(InputError::new(format!(
                     "cell {c} ({}, vertices {:?}) has zero volume; pass flat_cells=\"keep\" to render such cells as empty",
@@ -366,17 +370,6 @@ fn orient_cells(points: &[Vec3], cells: &mut Cells, flat: FlatCells) -> Result<(
         }
     }
     Ok((inverted, flat_count))
-}
-
-fn cell_extent(points: &[Vec3], verts: &[u32]) -> f64 {
-    let mut extent: f64 = 0.0;
-    for &a in verts {
-        for &b in verts {
-            let d = sub(points[a as usize], points[b as usize]);
-            extent = extent.max(d[0].abs()).max(d[1].abs()).max(d[2].abs());
-        }
-    }
-    extent
 }
 
 fn read_scalars(input: ScalarInput<'_>, n_points: usize, n_cells: usize) -> Result<(Scalars, usize)> {

@@ -42,16 +42,19 @@ pub struct TriangleParams {
 
 #[inline]
 fn edge_params(view: &ViewFrame, p: Vec3, q: Vec3) -> EdgeParams {
+    // (p-e) x (q-e) written (p-e) x (q-p): the same vector, but its rounding error scales
+    // with the edge's length times its distance, not with the distance squared, so the
+    // edge values of small cells far from the camera keep their precision.
     let pe = sub(p, view.eye);
-    let qe = sub(q, view.eye);
+    let edge = sub(q, p);
     match view.projection {
         Projection::Perspective => {
-            let g = cross(pe, qe);
+            let g = cross(pe, edge);
             [0.0, g[0], g[1], g[2]]
         }
         Projection::Orthographic => {
-            let g = cross(view.axis, sub(qe, pe));
-            [dot(view.axis, cross(pe, qe)), g[0], g[1], g[2]]
+            let g = cross(view.axis, edge);
+            [dot(view.axis, cross(pe, edge)), g[0], g[1], g[2]]
         }
     }
 }
@@ -61,6 +64,14 @@ fn edge_params(view: &ViewFrame, p: Vec3, q: Vec3) -> EdgeParams {
 pub fn triangle_params(view: &ViewFrame, points: &[Vec3], tri: [u32; 3]) -> TriangleParams {
     let [a, b, c] = tri.map(|v| points[v as usize]);
     TriangleParams { edges: [edge_params(view, b, c), edge_params(view, a, c), edge_params(view, a, b)] }
+}
+
+/// Relative rounding of an edge value (a few ulps, with a wide margin): see `Ray::sign_bound`.
+pub const PLANE_TOLERANCE: f64 = 1e-14;
+
+#[inline]
+pub fn l1(v: Vec3) -> f64 {
+    v[0].abs() + v[1].abs() + v[2].abs()
 }
 
 /// Where a ray meets a triangle.
@@ -116,11 +127,13 @@ pub fn intersect(ray: &Ray, params: &TriangleParams, points: &[Vec3], tri: [u32;
         return None;
     }
     let sum = wa + wb + wc;
-    // The sum is the ray's crossing rate through the triangle's plane: within rounding of
-    // zero the ray lies in the plane, where the weights (and so the parameter of a hit)
-    // mean nothing. Such a triangle is not hit; the faces around it take the ray, and the
-    // same triangle seen from its other cell decides the same, bit for bit.
-    if !(sum.abs() > ray.sign_bound) || !sum.is_finite() {
+    // The sum is the ray's crossing rate through the triangle's plane: within its rounding
+    // (the triangle's size times its distance) of zero the ray lies in the plane, where the
+    // weights (and so the parameter of a hit) mean nothing. Such a triangle is not hit;
+    // the faces around take the ray, and the same triangle seen from its other cell
+    // decides the same, bit for bit.
+    let size = l1(sub(p(tri[1]), p(tri[0]))) + l1(sub(p(tri[2]), p(tri[0])));
+    if !(sum.abs() > PLANE_TOLERANCE * ray.reach * size * l1(ray.dir)) || !sum.is_finite() {
         return None;
     }
     let ts = tri.map(|v| dot(sub(points[v as usize], ray.origin), ray.dir));
