@@ -11,14 +11,13 @@ from scipy.spatial import ConvexHull, Delaunay
 import meshgen
 
 
-def hull_chord(origins, directions, equations, grow=0.0):
+def hull_chord(origins, directions, equations):
     """Length of the rays origin + t*direction (t >= 0) inside the convex polytope
-    {x : n.x + d <= grow for every row (n, d) of `equations`} (scipy's ConvexHull
-    equations, unit outward normals), in units of the direction's length times t.
-    `grow` moves every facet outwards (negative: inwards), to find grazing rays."""
+    {x : n.x + d <= 0 for every row (n, d) of `equations`} (scipy's ConvexHull
+    equations, unit outward normals), in units of the direction's length times t."""
     origins = np.asarray(origins, dtype=np.float64)
     directions = np.asarray(directions, dtype=np.float64)
-    normals, offsets = equations[:, :3], equations[:, 3] - grow
+    normals, offsets = equations[:, :3], equations[:, 3]
     # Per facet: n.(o + t*d) + off <= 0  <=>  t*(n.d) <= -(n.o + off).
     slope = directions @ normals.T
     height = -(origins @ normals.T + offsets)
@@ -74,21 +73,21 @@ def graded_axis():
     return [0.0, 1e3, 1e3 + 1e-6, 1e3 + 2e-6, 1e3 + 3e-6, 2e3 + 3e-6]
 
 
-def warped_hexahedra(n, amplitude, seed):
-    """The n^3 hexahedra with every interior vertex moved at random: non-planar quads
-    inside, the outside still the cube [0, n]^3."""
-    points, cells, boxes = meshgen.hexahedra(n)
+def jitter_interior(points, n, amplitude, seed):
+    """meshgen's n-lattice points with every point off the block's outside moved by up to
+    `amplitude`: non-planar quads and uneven tetrahedra, the outside still [0, n]^3."""
+    points = points.copy()
     interior = np.all((points > 0) & (points < n), axis=1)
     points[interior] += np.random.default_rng(seed).uniform(-amplitude, amplitude, size=(interior.sum(), 3))
-    return points, cells, boxes
+    return points
 
 
-def split_at_coincident_plane(cells, boxes, index):
-    """Cells of a rectilinear grid whose axis coordinates repeat `index` and `index`+1:
-    drops the zero-width layer of cells between them (lattice x index == index), leaving
-    two blocks that touch only through distinct vertices at the same positions."""
-    keep = [b[0] != index for b in boxes]
-    return cells[keep], [b for b, k in zip(boxes, keep) if k]
+def drop_layer(cells, n, index):
+    """The cells of meshgen's n-lattice without the layer of cubes at x index `index`.
+    On a rectilinear grid whose xs[index] == xs[index+1] that layer has zero width: what
+    is left is two blocks touching only through distinct vertices at the same positions."""
+    lowest_x = meshgen.lattice(n)[cells][:, :, 0].min(axis=1)
+    return cells[lowest_x != index]
 
 
 def invert_some(cells, fraction, seed):
