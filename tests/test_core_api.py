@@ -178,6 +178,12 @@ def test_a_mesh_over_the_memory_budget_is_refused_before_it_is_built():
     cc.Mesh(points, tets, memory_budget=2 * needed)  # enough
 
 
+def test_an_image_too_large_for_memory_is_refused_before_rendering():
+    camera = cc.Camera(look_at((2, 2, 2), (0, 0, 0)), "perspective", 65536, 65536, (-1, 1, -1, 1))
+    with pytest.raises(ValueError, match=r"a 65536x65536 image needs 100\.0 GiB"):
+        cc.render(cc.Mesh(TET, [[0, 1, 2, 3]]), camera, ramp())
+
+
 def test_nonfinite_scalars_render_transparent_and_are_counted():
     points, tets, _ = meshgen.tetrahedra(2, "six")
     field = np.full(len(points), 0.5)

@@ -262,6 +262,16 @@ pub fn render(mesh: &Mesh, cache: &MethodCache, camera: &Camera, tf: &TransferFu
             opts.method.name()
         )));
     }
+    let (w, h) = camera.region_size();
+    let image_bytes = (w * h * (16 + 4 + 4 + 1)) as u64;
+    let budget = crate::mesh::MeshOptions::default_budget();
+    if image_bytes > budget {
+        return Err(InputError::new(format!(
+            "a {w}x{h} image needs {:.1} GiB for its passes, more than half this machine's memory ({:.1} GiB); render a smaller image or a region",
+            image_bytes as f64 / (1u64 << 30) as f64,
+            budget as f64 / (1u64 << 30) as f64
+        )));
+    }
     let threads = if opts.threads == 0 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { opts.threads };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -325,7 +335,6 @@ pub fn render(mesh: &Mesh, cache: &MethodCache, camera: &Camera, tf: &TransferFu
     };
     let render_s = start.elapsed().as_secs_f64();
 
-    let (w, h) = camera.region_size();
     let mut image = Image::new(w, h);
     let (mut degenerate_events, mut max_entry_bytes) = (0, 0);
     for t in &marched.tiles {
