@@ -269,13 +269,11 @@ CASES = {
 }
 
 # Open core bugs, by case and method (see the notes on issue 7).
-GRADED_EME = "core bug: ME/EME lose length on graded grids where cells 1e-6 across meet cells 1e3 across"
-ZSWEEP_BOUNDARY = "core bug: ZSweep's inside/outside count goes wrong where a ray meets the boundary at a vertex or edge"
-OVERLAP = "overlapping cells have no analytic answer: recorded by test_overlapping_cells_*"
+GRADED = "core bug: length is lost on graded grids where cells 1e-6 across meet cells 1e3 across"
+OVERLAP = "overlapping cells have no analytic answer: ME and EME composite the cell entered first (test_overlapping_cells_*)"
 KNOWN = {
-    **{(name, m): GRADED_EME for name in ("graded plates", "graded cubes") for m in ("eme", "me")},
-    **{(name, "zsweep"): ZSWEEP_BOUNDARY for name in ("wedges+pyramids", "coincident vertices", "holes", "edge join")},
-    **{("overlap (vs union)", m): OVERLAP for m in METHODS},
+    **{(name, m): GRADED for name in ("graded plates", "graded cubes") for m in METHODS},
+    **{("overlap (vs union)", m): OVERLAP for m in ("eme", "me")},
 }
 
 

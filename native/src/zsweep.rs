@@ -13,10 +13,12 @@
 //! each pixel sees the same intersections in the same order whatever the banding.
 
 use crate::camera::{Camera, Ray};
-use crate::cell_types::{sorted_triangle, CellTriangles};
+use crate::cell_interpolation::{inside, local_coordinates};
+use crate::cell_types::{sorted_triangle, CellTriangles, CellType};
 use crate::faces::RecomputedFaces;
 use crate::faces::FaceSource;
-use crate::mesh::Mesh;
+use crate::geometry::{add, cross, dot, norm, scale, sub, Vec3};
+use crate::mesh::{Mesh, Scalars};
 use crate::render::{Progress, Tile, TileOutput};
 use crate::integration::Integrator;
 use crate::transfer::Accumulator;
@@ -39,15 +41,15 @@ struct SweepFace {
     rows: (u32, u32),
 }
 
-/// One intersection in a pixel list.
+/// One intersection in a pixel list: where the ray crosses a triangle of `cell` (and of
+/// `other`, the cell across, or `cell` again for an external face).
 #[derive(Clone, Copy)]
 struct Record {
     t: f64,
-    /// The field at the intersection, or the entered cell's value for cell data.
+    /// The field at the intersection (point data).
     s: f64,
-    /// +1 where the ray enters the volume through an external face, -1 where it leaves
-    /// through one, 0 at an internal face.
-    boundary: i8,
+    cell: u32,
+    other: u32,
 }
 
 /// What one sweep of the image needs, built once per render.
@@ -157,8 +159,6 @@ impl Ord for OrderedDepth {
 /// The pixel lists of one band and the colour composited so far.
 struct BandState {
     lists: Vec<VecDeque<Record>>,
-    /// Per pixel: external faces entered minus left so far (inside the volume when > 0).
-    depth_in: Vec<i32>,
     color: Vec<Accumulator>,
     /// The pixel is opaque or past its clip range: later intersections are dropped.
     finished: Vec<bool>,
@@ -176,12 +176,13 @@ fn group_end(list: &VecDeque<Record>, start: usize, tolerance: f64) -> usize {
 
 impl BandState {
     /// Composites pixel `i`'s list up to camera depth `limit`, keeping the last group of
-    /// records as the start of the next segment. Whether a segment is inside the volume
-    /// depends only on the external faces crossed before it; a group that enters or
-    /// leaves through several external triangles at once (a ray through an edge or vertex
-    /// of the boundary) counts once.
+    /// records as the start of the next segment. A segment between two groups lies in a
+    /// cell whose faces the ray crosses at one end or the other; it is inside the volume
+    /// when its midpoint is inside one of those cells. (Counting external faces instead
+    /// goes wrong where a ray meets the boundary exactly at a vertex or an edge, which
+    /// every triangle around it reports.)
     #[allow(clippy::too_many_arguments)]
-    fn compose(&mut self, i: usize, limit: f64, ray: &Ray, tolerance: f64, integrator: &Integrator<'_>, threshold: f64) {
+    fn compose(&mut self, mesh: &Mesh, i: usize, limit: f64, ray: &Ray, tolerance: f64, integrator: &Integrator<'_>, threshold: f64) {
         let depth_per_t = ray.depth_per_t;
         let list = &mut self.lists[i];
         while !list.is_empty() {
@@ -194,13 +195,16 @@ impl BandState {
             if (list[b - 1].t + tolerance) * depth_per_t > limit {
                 break;
             }
-            let enters = list.range(..a).any(|r| r.boundary > 0) as i32;
-            let leaves = list.range(..a).any(|r| r.boundary < 0) as i32;
-            self.depth_in[i] += enters - leaves;
+            let middle = add(ray.origin, scale(ray.dir, 0.5 * (list[0].t + list[a].t)));
+            let container = list.range(..b).flat_map(|r| [r.cell, r.other]).find(|&c| contains(mesh, c, middle));
             let (ra, rb) = (list[0], list[a]);
             let mut done = false;
-            if self.depth_in[i] > 0 && rb.t > ra.t {
-                done = self.color[i].span(integrator, ray, (ra.t, ra.s), (rb.t, rb.s));
+            if let Some(c) = container.filter(|_| rb.t > ra.t) {
+                let (sa, sb) = match &mesh.scalars {
+                    Scalars::Cell(v) => (v[c as usize] as f64, v[c as usize] as f64),
+                    _ => (ra.s, rb.s),
+                };
+                done = self.color[i].span(integrator, ray, (ra.t, sa), (rb.t, sb));
                 self.steps[i] += 1;
             }
             list.drain(..a);
@@ -214,6 +218,23 @@ impl BandState {
             }
         }
     }
+}
+
+/// Whether point `p` lies in cell `c` (on its boundary included): on the inner side of
+/// every one of its outward triangles, within rounding. A hexahedron, wedge or pyramid
+/// with non-planar faces is not convex, so for those a point the planes reject is also
+/// tried against the cell's own map.
+fn contains(mesh: &Mesh, c: u32, p: Vec3) -> bool {
+    let cells = &mesh.cells;
+    let kind = cells.kind(c as usize);
+    let convex_inside = CellTriangles::of(kind, cells.vertices(c as usize)).as_slice().iter().all(|t| {
+        let [a, b, q] = t.verts.map(|v| mesh.points[v as usize]);
+        let (ab, aq, ap) = (sub(b, a), sub(q, a), sub(p, a));
+        let side = dot(cross(ab, aq), ap);
+        side <= 1e-12 * norm(ab) * norm(aq) * norm(ap)
+    });
+    convex_inside
+        || (kind != CellType::Tetra && local_coordinates(mesh, c as usize, p).is_some_and(|u| inside(kind, u)))
 }
 
 pub struct SweepOutput {
@@ -242,7 +263,6 @@ pub fn zsweep(mesh: &Mesh, camera: &Camera, integrator: &Integrator<'_>, thresho
             }
             let mut st = BandState {
                 lists: vec![VecDeque::new(); n],
-                depth_in: vec![0; n],
                 color: vec![Accumulator::default(); n],
                 finished: vec![false; n],
                 steps: vec![0; n],
@@ -263,7 +283,7 @@ pub fn zsweep(mesh: &Mesh, camera: &Camera, integrator: &Integrator<'_>, thresho
                     None => target = Some(sweep.target_after(mesh, f.first)),
                     Some(limit) if z > limit => {
                         for i in 0..n {
-                            st.compose(i, limit, &rays[i], tolerance, integrator, threshold);
+                            st.compose(mesh, i, limit, &rays[i], tolerance, integrator, threshold);
                         }
                         target = Some(sweep.target_after(mesh, f.first));
                     }
@@ -271,7 +291,7 @@ pub fn zsweep(mesh: &Mesh, camera: &Camera, integrator: &Integrator<'_>, thresho
                 }
                 let cells = &mesh.cells;
                 let tri = CellTriangles::of(cells.kind(f.cell as usize), cells.vertices(f.cell as usize)).tris[f.local as usize];
-                let (sorted, flipped) = sorted_triangle(tri.verts);
+                let (sorted, _) = sorted_triangle(tri.verts);
                 let other = faces.across(f.cell, &tri);
                 for r in f.rows.0.max(rows.0 as u32)..=f.rows.1.min(rows.1 as u32 - 1) {
                     for c in f.cols.0..=f.cols.1 {
@@ -283,27 +303,17 @@ pub fn zsweep(mesh: &Mesh, camera: &Camera, integrator: &Integrator<'_>, thresho
                         if !(hit.t > 0.0) {
                             continue;
                         }
-                        // The ray enters `cell` when it crosses against the cell's outward
-                        // normal, otherwise the cell across.
-                        let into_cell = hit.positive == flipped;
-                        let boundary = match (other == f.cell, into_cell) {
-                            (false, _) => 0,
-                            (true, true) => 1,
-                            (true, false) => -1,
-                        };
-                        // For cell data a segment takes the value of the cell it starts in.
-                        let entered = if into_cell { f.cell } else { other };
-                        let s = mesh.scalar_at(entered, sorted, hit.lambda);
+                        let s = mesh.scalar_at(f.cell, sorted, hit.lambda);
                         let lst = &mut st.lists[i];
                         let at = lst.partition_point(|q| q.t <= hit.t);
-                        lst.insert(at, Record { t: hit.t, s, boundary });
+                        lst.insert(at, Record { t: hit.t, s, cell: f.cell, other });
                         st.live += 1;
                         st.peak = st.peak.max(st.live);
                     }
                 }
             }
             for i in 0..n {
-                st.compose(i, f64::INFINITY, &rays[i], tolerance, integrator, threshold);
+                st.compose(mesh, i, f64::INFINITY, &rays[i], tolerance, integrator, threshold);
             }
             for i in 0..n {
                 out.rgba[i] = st.color[i].rgba();
