@@ -230,9 +230,9 @@ def test_bad_render_settings_get_a_value_error():
 
 
 def test_camera_inside_the_mesh_does_not_fail():
-    """A camera inside the volume sees only what lies beyond its first boundary face
-    (rays start at the entry points), but no traversal is lost."""
+    """A camera inside the volume sees from its eye on (the start cell is located), and
+    no traversal is lost (tests/test_stress.py checks the values)."""
     mesh, n = smooth_mesh(6)
     camera = cc.Camera(look_at((3.1, 2.9, 3.05), (0.0, 0.0, 0.0)), "perspective", 32, 32, (-1, 1, -1, 1))
     result = cc.render(mesh, camera, ramp())
-    assert not result.failed.any()
+    assert not result.failed.any() and (result.rgba[..., 3] > 0).all()

@@ -344,7 +344,6 @@ def test_overlapping_cells_zsweep_takes_the_union_me_eme_the_cube_entered_first(
 
 @pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("projection", ["perspective", "orthographic"])
-@pytest.mark.xfail(strict=True, reason="core bug: a camera inside the mesh renders nothing (alpha 0, no failed pixel)")
 def test_camera_inside_the_mesh_sees_from_the_eye_to_the_exit(method, projection):
     points, cells, boxes = meshgen.hexahedra(3)
     cam = axis_view(2, 1.0, 0.0, (1.5, 1.5, 1.5))  # at the centre, looking down

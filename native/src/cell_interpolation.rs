@@ -4,9 +4,10 @@
 //! ray casters do when asked (`Interpolation::Cell`), instead of the paper's linear
 //! interpolation along each segment between the triangle-split faces.
 
-use crate::cell_types::CellType;
-use crate::geometry::{add, scale, sub, Vec3};
+use crate::cell_types::{CellTriangles, CellType};
+use crate::geometry::{add, cross, dot, norm, scale, sub, Vec3};
 use crate::mesh::{Mesh, Scalars};
+use crate::reference::CellGrid;
 
 /// Shape functions of a cell at local coordinates `u`, and their derivatives.
 fn shape(kind: CellType, u: Vec3) -> (Vec<f64>, Vec<Vec3>) {
@@ -117,3 +118,50 @@ pub fn field_at(mesh: &Mesh, c: usize, u: Vec3) -> f64 {
     }
 }
 
+/// Whether point `p` lies in cell `c` (on its boundary included): on the inner side of
+/// every one of its outward triangles, within rounding. A hexahedron, wedge or pyramid
+/// with non-planar faces is not convex, so for those a point the planes reject is also
+/// tried against the cell's own map.
+pub fn contains(mesh: &Mesh, c: u32, p: Vec3) -> bool {
+    let cells = &mesh.cells;
+    let kind = cells.kind(c as usize);
+    let convex_inside = CellTriangles::of(kind, cells.vertices(c as usize)).as_slice().iter().all(|t| {
+        let [a, b, q] = t.verts.map(|v| mesh.points[v as usize]);
+        let (ab, aq, ap) = (sub(b, a), sub(q, a), sub(p, a));
+        let side = dot(cross(ab, aq), ap);
+        side <= 1e-12 * norm(ab) * norm(aq) * norm(ap)
+    });
+    convex_inside
+        || (kind != CellType::Tetra && local_coordinates(mesh, c as usize, p).is_some_and(|u| inside(kind, u)))
+}
+
+/// Finds the cell holding the start of rays that begin inside the volume (a camera inside
+/// the mesh, or a clip start inside it): the entry lists only know where rays come in
+/// through the outside.
+pub struct StartLocator<'a> {
+    mesh: &'a Mesh,
+    grid: CellGrid,
+}
+
+impl<'a> StartLocator<'a> {
+    /// A locator when the camera (`eye`) is within the mesh's bounding box, else None:
+    /// rays from outside it start outside the volume.
+    pub fn near(mesh: &'a Mesh, eye: Vec3) -> Option<StartLocator<'a>> {
+        let inside_box = (0..3).all(|k| {
+            let (lo, hi) = mesh.points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p[k]), hi.max(p[k])));
+            eye[k] >= lo && eye[k] <= hi
+        });
+        inside_box.then(|| StartLocator { mesh, grid: CellGrid::build(mesh) })
+    }
+
+    /// The cell holding `p` and the field there.
+    pub fn locate(&self, p: Vec3) -> Option<(u32, f64)> {
+        let c = self.grid.candidates(p).iter().copied().find(|&c| contains(self.mesh, c, p))?;
+        let u = local_coordinates(self.mesh, c as usize, p)?;
+        Some((c, field_at(self.mesh, c as usize, u)))
+    }
+
+    pub fn bytes(&self) -> usize {
+        self.grid.bytes()
+    }
+}

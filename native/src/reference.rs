@@ -79,7 +79,8 @@ impl CellGrid {
         CellGrid { lo, size, dims, offsets: counts, cells }
     }
 
-    fn candidates(&self, p: Vec3) -> &[u32] {
+    /// The cells whose bounding boxes overlap the voxel of `p`.
+    pub fn candidates(&self, p: Vec3) -> &[u32] {
         let mut index = [0usize; 3];
         for k in 0..3 {
             let x = ((p[k] - self.lo[k]) / self.size[k]).floor();

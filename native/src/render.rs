@@ -10,7 +10,10 @@ use crate::faces::{FaceSource, RecomputedFaces};
 use crate::faces_vec::{FacesVec, StoredFaces};
 use crate::mesh::Mesh;
 use crate::reference::{CellGrid, Reference};
-use crate::traversal::Tracer;
+use crate::camera::Ray;
+use crate::cell_interpolation::StartLocator;
+use crate::geometry::{add, scale};
+use crate::traversal::{Entry, Tracer, NO_TRIANGLE};
 use crate::integration::{Integration, Integrator, Interpolation};
 use crate::transfer::TransferFunction;
 use crate::zsweep::zsweep;
@@ -189,6 +192,8 @@ fn march<S: FaceSource>(mesh: &Mesh, camera: &Camera, integrator: &Integrator<'_
     let projection = BoundaryProjection::build(mesh, camera);
     let tiles = projection.tiles(camera);
     progress.tiles_total.store(tiles.len(), Ordering::Relaxed);
+    // Rays from a camera inside the mesh's box may start inside the volume.
+    let locator = StartLocator::near(mesh, camera.view_frame().eye);
     let tracer = Tracer { mesh, integrator, faces, opacity_threshold: opts.opacity_threshold, interpolation: opts.interpolation };
     let [x0, y0, _, _] = camera.region;
     let outputs = tiles
@@ -204,7 +209,8 @@ fn march<S: FaceSource>(mesh: &Mesh, camera: &Camera, integrator: &Integrator<'_
             for row in tile.rows.0..tile.rows.1 {
                 for col in tile.cols.0..tile.cols.1 {
                     let ray = camera.ray(y0 + row as u32, x0 + col as u32);
-                    let trace = tracer.trace(&ray, lists.pixel(i));
+                    let start = locator.as_ref().and_then(|l| start_entry(l, &ray));
+                    let trace = tracer.trace(&ray, start, lists.pixel(i));
                     out.rgba[i] = trace.color.rgba();
                     out.depth[i] = trace.color.first_t.map_or(f32::INFINITY, |t| (t * ray.depth_per_t) as f32);
                     out.cells[i] = trace.cell_steps;
@@ -218,6 +224,14 @@ fn march<S: FaceSource>(mesh: &Mesh, camera: &Camera, integrator: &Integrator<'_
         })
         .collect();
     Marched { tiles: outputs, projection_bytes: projection.bytes() }
+}
+
+/// Where a ray starting inside the volume starts: its clip start (or origin), in the cell
+/// that holds it.
+pub fn start_entry(locator: &StartLocator<'_>, ray: &Ray) -> Option<Entry> {
+    let t = ray.t_min.max(0.0);
+    let (cell, s) = locator.locate(add(ray.origin, scale(ray.dir, t)))?;
+    Some(Entry { t, s, cell, local: NO_TRIANGLE, through_face: true })
 }
 
 /// The reference renderer over the camera's region, tile by tile.

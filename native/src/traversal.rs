@@ -19,19 +19,22 @@ use crate::geometry::{add, scale};
 use crate::integration::{Integrator, Interpolation};
 use crate::transfer::Accumulator;
 
-/// A point where a ray enters the volume through an external face.
+/// A point where a ray enters the volume through an external face (or, for a ray that
+/// starts inside the volume, its start, with no entry triangle).
 #[derive(Clone, Copy, Debug)]
 pub struct Entry {
     pub t: f64,
     /// The field at the entry point.
     pub s: f64,
     pub cell: u32,
-    /// The entry triangle among the cell's triangles.
+    /// The entry triangle among the cell's triangles, or `NO_TRIANGLE`.
     pub local: u8,
     /// The ray enters through the inside of the face, not at one of its edges or vertices
     /// (where it may only touch the volume).
     pub through_face: bool,
 }
+
+pub const NO_TRIANGLE: u8 = u8::MAX;
 
 /// What one ray produced.
 #[derive(Clone, Copy, Debug, Default)]
@@ -181,8 +184,9 @@ impl<S: FaceSource> Tracer<'_, S> {
         past_end || (self.opacity_threshold < 1.0 && out.color.alpha >= self.opacity_threshold)
     }
 
-    /// Marches one ray from its sorted entry points.
-    pub fn trace(&self, ray: &Ray, entries: &[Entry]) -> PixelTrace {
+    /// Marches one ray from where it starts inside the volume, if it does, then from its
+    /// sorted entry points.
+    pub fn trace(&self, ray: &Ray, start: Option<Entry>, entries: &[Entry]) -> PixelTrace {
         let mut out = PixelTrace::default();
         // Each cell is visited at most once per segment and segments start at distinct
         // entries, so this bound is never reached by a correct march: it only guards
@@ -191,14 +195,14 @@ impl<S: FaceSource> Tracer<'_, S> {
         let mut steps: u64 = 0;
         let mut t_cur = f64::NEG_INFINITY;
         let robust = self.faces.handles_degeneracies();
-        'entries: for entry in entries {
+        'entries: for entry in start.iter().chain(entries) {
             if entry.t < t_cur - self.tolerance(t_cur) {
                 continue;
             }
             let mut cell = entry.cell;
             let mut t_in = entry.t.max(t_cur);
             let mut s_in = entry.s;
-            let mut skip = Some(sorted_triangle(self.triangles(cell).tris[entry.local as usize].verts).0);
+            let mut skip = (entry.local != NO_TRIANGLE).then(|| sorted_triangle(self.triangles(cell).tris[entry.local as usize].verts).0);
             // Whether the ray came into `cell` through the inside of a face: it must then
             // find a way out, and not finding one is a lost traversal.
             let mut through_face = entry.through_face;

@@ -13,13 +13,13 @@
 //! each pixel sees the same intersections in the same order whatever the banding.
 
 use crate::camera::{Camera, Ray};
-use crate::cell_interpolation::{inside, local_coordinates};
-use crate::cell_types::{sorted_triangle, CellTriangles, CellType};
+use crate::cell_interpolation::{contains, StartLocator};
+use crate::cell_types::{sorted_triangle, CellTriangles};
 use crate::faces::RecomputedFaces;
 use crate::faces::FaceSource;
-use crate::geometry::{add, cross, dot, norm, scale, sub, Vec3};
+use crate::geometry::{add, scale};
 use crate::mesh::{Mesh, Scalars};
-use crate::render::{Progress, Tile, TileOutput};
+use crate::render::{start_entry, Progress, Tile, TileOutput};
 use crate::integration::Integrator;
 use crate::transfer::Accumulator;
 use rayon::prelude::*;
@@ -220,23 +220,6 @@ impl BandState {
     }
 }
 
-/// Whether point `p` lies in cell `c` (on its boundary included): on the inner side of
-/// every one of its outward triangles, within rounding. A hexahedron, wedge or pyramid
-/// with non-planar faces is not convex, so for those a point the planes reject is also
-/// tried against the cell's own map.
-fn contains(mesh: &Mesh, c: u32, p: Vec3) -> bool {
-    let cells = &mesh.cells;
-    let kind = cells.kind(c as usize);
-    let convex_inside = CellTriangles::of(kind, cells.vertices(c as usize)).as_slice().iter().all(|t| {
-        let [a, b, q] = t.verts.map(|v| mesh.points[v as usize]);
-        let (ab, aq, ap) = (sub(b, a), sub(q, a), sub(p, a));
-        let side = dot(cross(ab, aq), ap);
-        side <= 1e-12 * norm(ab) * norm(aq) * norm(ap)
-    });
-    convex_inside
-        || (kind != CellType::Tetra && local_coordinates(mesh, c as usize, p).is_some_and(|u| inside(kind, u)))
-}
-
 pub struct SweepOutput {
     pub tiles: Vec<TileOutput>,
     /// Peak records alive per band, summed: the lists of a whole-image sweep.
@@ -251,6 +234,7 @@ pub fn zsweep(mesh: &Mesh, camera: &Camera, integrator: &Integrator<'_>, thresho
     // The same scale of tolerance as the ray casters use to match an exit with an entry.
     let tolerance = 1e-10 * mesh.diagonal;
     progress.tiles_total.store(sweep.bands, Ordering::Relaxed);
+    let locator = StartLocator::near(mesh, camera.view_frame().eye);
     let results: Vec<(TileOutput, usize)> = (0..sweep.bands)
         .into_par_iter()
         .map(|band| {
@@ -274,6 +258,16 @@ pub fn zsweep(mesh: &Mesh, camera: &Camera, integrator: &Integrator<'_>, thresho
                 .map(|(r, c)| camera.ray(y0 + r as u32, x0 + c as u32))
                 .collect();
             let depth_per_t: Vec<f64> = rays.iter().map(|r| r.depth_per_t).collect();
+            // A ray that starts inside the volume gets its start as the first intersection.
+            if let Some(l) = &locator {
+                for (i, ray) in rays.iter().enumerate() {
+                    if let Some(e) = start_entry(l, ray) {
+                        st.lists[i].push_back(Record { t: e.t, s: e.s, cell: e.cell, other: e.cell });
+                        st.live += 1;
+                    }
+                }
+                st.peak = st.peak.max(st.live);
+            }
             let mut target: Option<f64> = None;
             let list = &sweep.band_faces[sweep.band_offsets[band] as usize..sweep.band_offsets[band + 1] as usize];
             for &fi in list {
