@@ -239,8 +239,10 @@ fn reference_tiles(reference: &Reference<'_>, camera: &Camera, progress: &Progre
     let [x0, y0, _, _] = camera.region;
     let tiles = region_tiles(camera);
     progress.tiles_total.store(tiles.len(), Ordering::Relaxed);
-    // Tolerance per step on optical depth and colour; steps at most a quarter of a cell.
-    let max_step = reference.mesh.typical_cell_size() / 4.0;
+    // Tolerance per step on optical depth and colour; steps at most 1/32 of the typical
+    // cell, so that the thin cells of graded grids (boundary layers) are not stepped over:
+    // at 1/4 the reference missed colour in some pixels of the Combustion Chamber.
+    let max_step = reference.mesh.typical_cell_size() / 32.0;
     tiles
         .par_iter()
         .map(|tile| {
