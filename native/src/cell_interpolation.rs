@@ -147,10 +147,8 @@ impl<'a> StartLocator<'a> {
     /// A locator when the camera (`eye`) is within the mesh's bounding box, else None:
     /// rays from outside it start outside the volume.
     pub fn near(mesh: &'a Mesh, eye: Vec3) -> Option<StartLocator<'a>> {
-        let inside_box = (0..3).all(|k| {
-            let (lo, hi) = mesh.points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p[k]), hi.max(p[k])));
-            eye[k] >= lo && eye[k] <= hi
-        });
+        let [lo, hi] = mesh.bounds;
+        let inside_box = (0..3).all(|k| eye[k] >= lo[k] && eye[k] <= hi[k]);
         inside_box.then(|| StartLocator { mesh, grid: CellGrid::build(mesh) })
     }
 

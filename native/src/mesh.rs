@@ -90,6 +90,8 @@ pub struct Mesh {
     pub flat_cells: usize,
     /// Scalars that were NaN or infinite; they render as transparent.
     pub nonfinite_scalars: usize,
+    /// Lowest and highest corners of the points' bounding box.
+    pub bounds: [Vec3; 2],
     /// Length of the bounding-box diagonal: the scale of the tolerances.
     pub diagonal: f64,
     pub build_s: f64,
@@ -106,7 +108,8 @@ impl Mesh {
         let use_set = UseSet::build(points.len(), &cells);
         let face_neighbors = FaceNeighbors::build(&cells, &use_set);
         let boundary_faces = face_neighbors.boundary_faces(&cells);
-        let diagonal = bounding_diagonal(&points);
+        let bounds = bounding_box(&points);
+        let diagonal = crate::geometry::norm(sub(bounds[1], bounds[0]));
         Ok(Mesh {
             points,
             cells,
@@ -117,6 +120,7 @@ impl Mesh {
             inverted_cells,
             flat_cells,
             nonfinite_scalars,
+            bounds,
             diagonal,
             build_s: start.elapsed().as_secs_f64(),
         })
@@ -392,7 +396,7 @@ fn read_scalars(input: ScalarInput<'_>, n_points: usize, n_cells: usize) -> Resu
     Ok((scalars, nonfinite))
 }
 
-fn bounding_diagonal(points: &[Vec3]) -> f64 {
+fn bounding_box(points: &[Vec3]) -> [Vec3; 2] {
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
     for p in points {
@@ -401,5 +405,5 @@ fn bounding_diagonal(points: &[Vec3]) -> f64 {
             hi[k] = hi[k].max(p[k]);
         }
     }
-    crate::geometry::norm(sub(hi, lo))
+    [lo, hi]
 }

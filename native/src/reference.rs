@@ -29,13 +29,7 @@ pub struct CellGrid {
 
 impl CellGrid {
     pub fn build(mesh: &Mesh) -> CellGrid {
-        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-        for p in &mesh.points {
-            for k in 0..3 {
-                lo[k] = lo[k].min(p[k]);
-                hi[k] = hi[k].max(p[k]);
-            }
-        }
+        let [lo, hi] = mesh.bounds;
         let per_axis = ((mesh.cells.len() as f64).cbrt().ceil() as usize).clamp(1, 256);
         let dims = [per_axis; 3];
         let size = [0, 1, 2].map(|k| ((hi[k] - lo[k]) / per_axis as f64).max(1e-300));
