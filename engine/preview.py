@@ -32,7 +32,7 @@ from . import camera, compositing
 from .errors import SceneError
 from .mesh_cache import mesh_cache
 from .render_options import render_options
-from .volumes import TABLE_SAMPLES, cached_mesh, transfer_function, visible_volume_objects
+from .volumes import cached_mesh, transfer_function, visible_volume_objects
 
 # Resolution steps: the region's resolution divided by each, coarse first. Without a
 # measured speed the first step is 1/8; once one is known, the first step is the finest
@@ -103,15 +103,11 @@ def gather_scene(depsgraph):
                 world_to_object = matrix_world.inverted()
             except ValueError:
                 raise SceneError(f"Object {obj.name!r} has a zero scale; its volume cannot be rendered") from None
-            settings = obj.cellcast
-            table = settings.transfer_function_table(TABLE_SAMPLES)
+            # Equal ramps, ranges and densities give the same (cached) transfer function
+            # object, so the object itself tells whether the colour map changed.
             tf = transfer_function(obj, entry.scalar_range)
             volumes.append(VolumeInput(obj.name, np.array(world_to_object, dtype=np.float64), entry.mesh, tf))
-            key.append((
-                obj.name, entry.mesh, _matrix_key(world_to_object),
-                table.tobytes(), entry.scalar_range, settings.use_auto_range,
-                settings.range_min, settings.range_max, settings.density,
-            ))
+            key.append((obj.name, entry.mesh, _matrix_key(world_to_object), tf))
     finally:
         mesh_cache.end_render()
     options = render_options(scene.cellcast)

@@ -3,6 +3,7 @@
 The add-on talks to the core through its Python API only (docs/CORE_API.md).
 """
 
+import collections
 import dataclasses
 import os
 import re
@@ -19,6 +20,14 @@ from .mesh_cache import mesh_cache
 _FRAME_PLACEHOLDER = re.compile(r"#+(?=[^#]*$)")
 
 TABLE_SAMPLES = 256
+
+# Transfer functions kept between renders and preview updates, keyed on what they are
+# made of: the core builds a pre-integration table inside a TransferFunction on its first
+# render (a fraction of a second to seconds), so handing it a new object each time would
+# rebuild the table each time. Each holds about 3 MB of table; a few cover the objects of
+# a scene and the last edits of a colour ramp.
+_TRANSFER_FUNCTIONS_KEPT = 8
+_transfer_functions = collections.OrderedDict()
 
 
 @dataclasses.dataclass
@@ -131,7 +140,14 @@ def transfer_function(obj, auto_range):
     if not high > low:
         # A constant field (or an empty manual range) maps every value to the ramp's left end.
         high = low + max(abs(low), 1.0) * 1e-6
-    return cellcast_core.TransferFunction(table, (low, high), density=settings.density)
+    key = (table.tobytes(), low, high, settings.density)
+    tf = _transfer_functions.pop(key, None)
+    if tf is None:
+        tf = cellcast_core.TransferFunction(table, (low, high), density=settings.density)
+    _transfer_functions[key] = tf  # most recently used last
+    while len(_transfer_functions) > _TRANSFER_FUNCTIONS_KEPT:
+        _transfer_functions.popitem(last=False)
+    return tf
 
 
 def scene_volumes(depsgraph):

@@ -163,7 +163,7 @@ class CellcastRenderSettings(bpy.types.PropertyGroup):
              "A table of exact segment integrals, built once per colour map: about as fast, close to exact"),
             ('EXACT', "Exact", "Integrates the colour map exactly along each segment: slowest, the reference"),
         ],
-        default='AVERAGE',
+        default='PREINTEGRATED',
     )
     interpolation: EnumProperty(
         name="Interpolation",

@@ -28,6 +28,11 @@ pub enum Integration {
 }
 
 impl Integration {
+    /// Pre-integration: the fastest rule whose error stays under 1/255 on the paper's
+    /// datasets (docs/BENCHMARKS.md, "Speed against accuracy"); the paper's average
+    /// errs up to 8.5e-3 on the Combustion Chamber.
+    pub const DEFAULT: Integration = Integration::Preintegrated;
+
     pub const NAMES: &'static str = "\"average\", \"preintegrated\", \"exact\"";
 
     pub fn parse(name: &str) -> Result<Integration> {
@@ -122,19 +127,12 @@ fn over(front: SegmentColor, back: SegmentColor) -> SegmentColor {
 const GL_NODES: [f64; 5] = [0.046910077030668, 0.230765344947158, 0.5, 0.769234655052842, 0.953089922969332];
 const GL_WEIGHTS: [f64; 5] = [0.118463442528095, 0.239314335249683, 0.284444444444444, 0.239314335249683, 0.118463442528095];
 
-/// The pieces of the segment (as fractions of it) between the control points of the
-/// table that the field crosses: on each, colour and extinction are linear.
+/// The pieces of the segment (as fractions of it) between the control points where the
+/// transfer function bends that the field crosses: on each, colour and extinction are linear.
 fn pieces(tf: &TransferFunction, s0: f64, s1: f64) -> Vec<(f64, f64)> {
     let (u0, u1) = (tf.position(s0), tf.position(s1));
     let mut cuts: Vec<f64> = vec![0.0, 1.0];
-    let (lo, hi) = (u0.min(u1), u0.max(u1));
-    let mut k = lo.ceil().max(0.0);
-    while k < hi && k <= (tf.len() - 1) as f64 {
-        if k > lo {
-            cuts.push((k - u0) / (u1 - u0));
-        }
-        k += 1.0;
-    }
+    cuts.extend(tf.kinks_between(u0.min(u1), u0.max(u1)).iter().map(|&k| (k as f64 - u0) / (u1 - u0)));
     cuts.sort_by(f64::total_cmp);
     cuts.windows(2).filter(|w| w[1] > w[0]).map(|w| (w[0], w[1])).collect()
 }

@@ -298,7 +298,7 @@ const PROGRESS_INTERVAL: Duration = Duration::from_millis(50);
 /// With `reference` (an earlier result of the same camera, typically method="reference"),
 /// `stats["error"]` holds this image's max_abs, rms and over_1_255 error against it.
 #[pyfunction]
-#[pyo3(signature = (mesh, camera, tf, method="eme", threads=0, progress=None, opacity_threshold=0.99, integration="average", interpolation="faces", reference=None))]
+#[pyo3(signature = (mesh, camera, tf, method="eme", threads=0, progress=None, opacity_threshold=0.99, integration=Integration::DEFAULT.name(), interpolation="faces", reference=None))]
 #[allow(clippy::too_many_arguments)]
 fn render(
     py: Python<'_>,
@@ -422,6 +422,7 @@ fn cellcast_core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("METHODS", ["eme", "me", "bunyk", "zsweep", "reference"])?;
     m.add("INTEGRATIONS", ["average", "preintegrated", "exact"])?;
+    m.add("DEFAULT_INTEGRATION", Integration::DEFAULT.name())?;
     m.add_class::<PyMesh>()?;
     m.add_class::<PyCamera>()?;
     m.add_class::<PyTransferFunction>()?;

@@ -17,6 +17,9 @@ pub struct TransferFunction {
     table: Vec<[f64; 4]>,
     range: (f64, f64),
     density: f64,
+    /// Entries where the piecewise-linear function bends (see `kinks`): the only
+    /// control points an exact integral must split a segment at.
+    kinks: Vec<usize>,
     /// The pre-integration table, built by the first render that asks for it: it changes
     /// only with the transfer function (and the cell size it is tabulated around).
     preintegrated: Mutex<Option<Arc<PreintegrationTable>>>,
@@ -42,7 +45,15 @@ impl TransferFunction {
         if !(density.is_finite() && density >= 0.0) {
             return Err(InputError::new(format!("density must be finite and not negative, got {density}")));
         }
-        Ok(TransferFunction { table: table.to_vec(), range, density, preintegrated: Mutex::new(None) })
+        Ok(TransferFunction { table: table.to_vec(), range, density, kinks: kinks(table), preintegrated: Mutex::new(None) })
+    }
+
+    /// The control points strictly between table positions `lo` and `hi` where the
+    /// function bends, in increasing order.
+    pub fn kinks_between(&self, lo: f64, hi: f64) -> &[usize] {
+        let first = self.kinks.partition_point(|&k| (k as f64) <= lo);
+        let end = self.kinks.partition_point(|&k| (k as f64) < hi);
+        &self.kinks[first..end.max(first)]
     }
 
     pub fn len(&self) -> usize {
@@ -96,6 +107,28 @@ impl TransferFunction {
     pub fn bytes(&self) -> usize {
         self.table.len() * std::mem::size_of::<[f64; 4]>()
     }
+}
+
+/// Largest bend, relative to a channel's largest value, still taken as a straight line.
+/// Tables sampled from a colour ramp in single precision (Blender's) are straight between
+/// the ramp's stops only to float32 rounding (~6e-8 relative); ignoring bends below 1e-6
+/// changes an integral by less than that, and lets a 256-entry table of a three-stop ramp
+/// cost an exact integral three pieces instead of up to 255.
+const KINK_TOLERANCE: f64 = 1e-6;
+
+/// The entries where the function bends: both ends (beyond them it is clamped, flat) and
+/// the interior entries whose value is off the line through their two neighbours.
+fn kinks(table: &[[f64; 4]]) -> Vec<usize> {
+    let last = table.len() - 1;
+    let scale: [f64; 4] = [0, 1, 2, 3].map(|c| table.iter().map(|e| e[c].abs()).fold(0.0, f64::max));
+    let bends = |k: usize| {
+        (0..4).any(|c| (table[k - 1][c] + table[k + 1][c] - 2.0 * table[k][c]).abs() > KINK_TOLERANCE * scale[c])
+    };
+    let mut kinks: Vec<usize> = std::iter::once(0).chain((1..last).filter(|&k| bends(k))).collect();
+    if last > 0 {
+        kinks.push(last);
+    }
+    kinks
 }
 
 /// Front-to-back accumulation of premultiplied colour along one ray, in double precision.
@@ -158,6 +191,17 @@ mod tests {
         assert_eq!(tf.sample(-5.0)[3], 0.0);
         assert_eq!(tf.sample(99.0)[3], 1.0);
         assert_eq!(tf.sample(f64::NAN), [0.0; 4]);
+    }
+
+    #[test]
+    fn kinks_are_where_the_function_bends() {
+        // Up 0..4, flat 4..6, down 6..8.
+        let t: Vec<[f64; 4]> = [0.0, 1.0, 2.0, 3.0, 4.0, 4.0, 4.0, 2.0, 0.0].iter().map(|&v| [v, 0.0, 0.0, 1.0]).collect();
+        let tf = TransferFunction::new(&t, (0.0, 8.0), 1.0).unwrap();
+        assert_eq!(tf.kinks, vec![0, 4, 6, 8]);
+        assert_eq!(tf.kinks_between(0.5, 7.5), &[4, 6]);
+        assert_eq!(tf.kinks_between(4.0, 6.0), &[] as &[usize]);
+        assert_eq!(tf.kinks_between(6.5, 2.0), &[] as &[usize]);
     }
 
     #[test]

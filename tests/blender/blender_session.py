@@ -272,6 +272,27 @@ def mesh_cache(cube_path, hidden_missing_path):
     return {"builds": builds, "errors": errors}
 
 
+def transfer_function_reuse(cube_path):
+    """Whether renders reuse the core TransferFunction (and so its pre-integration table)."""
+    empty_scene(16, 16)
+    obj = import_volume(cube_path)
+    volumes = sys.modules[ADDON + ".engine.volumes"]
+
+    def current():
+        return volumes.scene_volumes(bpy.context.evaluated_depsgraph_get())[0].transfer_function
+
+    first = current()
+    obj.location.x = 0.5  # moving the object changes neither mesh nor transfer function
+    moved = current()
+    obj.cellcast.color_ramp.elements[0].color = (1.0, 0.0, 0.0, 0.5)
+    recoloured = current()
+    obj.cellcast.color_ramp.elements[0].color = (0.0, 0.0, 0.0, 0.0)
+    obj.cellcast.color_ramp.elements[0].color = (1.0, 0.0, 0.0, 0.5)
+    back = current()
+    return {"moved_reuses": moved is first, "recoloured_is_new": recoloured is not first,
+            "same_ramp_again_reuses": back is recoloured}
+
+
 def projection_frames(cameras, width, height):
     """The engine's view rectangle of each camera, from the camera's settings and from the
     projection matrix Blender computes for it (what the viewport preview converts)."""
@@ -479,6 +500,7 @@ def readme_walkthrough(path, out_path):
 
 SCENARIOS = {f.__name__: f for f in (
     install, registration, panels_draw, compositor_sockets, projection_frames, viewport_preview, render_cube, two_cubes, world_point, border, errors, mesh_cache,
+    transfer_function_reuse,
     import_files, reload_fields, demo_and_presets, save_animation, render_animation, readme_walkthrough,
 )}
 

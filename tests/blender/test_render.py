@@ -160,6 +160,14 @@ def test_mesh_cache_rebuilds_only_for_new_data(blender, cube, tmp_path):
     assert found["builds"] == {"first": 1, "camera_ramp_transform": 1, "other_field": 2}
 
 
+def test_renders_reuse_the_transfer_function(blender, cube):
+    # Pre-integration (the default) tabulates the transfer function inside the core's
+    # object on first use; a new object per render would rebuild the table every time.
+    assert blender.run("transfer_function_reuse", cube_path=cube) == {
+        "moved_reuses": True, "recoloured_is_new": True, "same_ramp_again_reuses": True,
+    }
+
+
 def test_smoke_blender_4_2(blender42, cube, tmp_path):
     done = blender42.run("render_cube", cube_path=cube, out_path=str(tmp_path / "cube"),
                          scale=[1.0, 1.0, 1.0], location=[0.0, 0.0, 0.0], opacity=OPACITY, density=DENSITY)
