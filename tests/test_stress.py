@@ -269,10 +269,13 @@ CASES = {
 }
 
 # Open core bugs, by case and method (see the notes on issue 7).
-GRADED = "core bug: length is lost on graded grids where cells 1e-6 across meet cells 1e3 across"
+THIN_LAYER = (
+    "ZSweep (baseline) loses segments of a ray that runs inside a layer of cells 1e-6 thick: "
+    "its records at the layer's faces are grouped within its tolerance and no listed cell holds the midpoint"
+)
 OVERLAP = "overlapping cells have no analytic answer: ME and EME composite the cell entered first (test_overlapping_cells_*)"
 KNOWN = {
-    **{(name, m): GRADED for name in ("graded plates", "graded cubes") for m in METHODS},
+    ("graded plates", "zsweep"): THIN_LAYER,
     **{("overlap (vs union)", m): OVERLAP for m in ("eme", "me")},
 }
 

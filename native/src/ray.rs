@@ -92,22 +92,38 @@ fn edge_value(e: &EdgeParams, ray: &Ray) -> f64 {
     e[0] + e[1] * ray.param[0] + e[2] * ray.param[1] + e[3] * ray.param[2]
 }
 
-/// The edge value `w` of the edge from `p` to `q`, its sign made exact where rounding
-/// could have flipped it.
+/// The edge value `w` of the edge from `p` to `q`, made exact where rounding could have
+/// flipped its sign, with a bound on its remaining rounding error (0 once exact).
 #[inline]
-fn exact_sign(w: f64, ray: &Ray, p: Vec3, q: Vec3) -> f64 {
+fn exact_sign(w: f64, ray: &Ray, p: Vec3, q: Vec3) -> (f64, f64) {
     if w.abs() > ray.sign_bound {
-        return w;
+        // A product of the direction, a vertex offset from the camera and this edge.
+        return (w, PLANE_TOLERANCE * l1(ray.dir) * ray.reach * l1(sub(q, p)));
     }
     let c = |v: Vec3| robust::Coord3D { x: v[0], y: v[1], z: v[2] };
     // det[p - o, q - o, through - o]: the edge value of the exact line (o, through).
-    let exact = robust::orient3d(c(p), c(q), c(ray.through), c(ray.origin));
-    if exact == 0.0 {
-        0.0
-    } else if exact.signum() == w.signum() {
-        w
+    (robust::orient3d(c(p), c(q), c(ray.through), c(ray.origin)), 0.0)
+}
+
+/// The ray parameter where the ray crosses the plane of triangle `[a, b, c]`, which it hits
+/// with edge weights `w`.
+///
+/// From the plane (normal `(b-a) x (c-a)`) rather than from the weights: a needle triangle
+/// (a cell 1e-6 thick next to cells 1e3 across) has weights whose rounding is a large part
+/// of their sum, and the weighted mean of the vertices' parameters then misses the
+/// crossing by many cell widths, while the plane's normal comes from exact differences of
+/// nearby coordinates. Clamped to the vertices' parameters, which the crossing of a hit
+/// lies between, so that a ray nearly in the plane still gets a point of the triangle.
+#[inline]
+fn hit_parameter(ray: &Ray, [a, b, c]: [Vec3; 3], w: [f64; 3]) -> f64 {
+    let ts = [a, b, c].map(|v| dot(sub(v, ray.origin), ray.dir) / ray.dir_len2);
+    let (lo, hi) = (ts[0].min(ts[1]).min(ts[2]), ts[0].max(ts[1]).max(ts[2]));
+    let n = cross(sub(b, a), sub(c, a));
+    let t = dot(n, sub(a, ray.origin)) / dot(n, ray.dir);
+    if t.is_finite() {
+        t.clamp(lo, hi)
     } else {
-        exact
+        (w[0] * ts[0] + w[1] * ts[1] + w[2] * ts[2]) / (w[0] + w[1] + w[2])
     }
 }
 
@@ -118,28 +134,27 @@ fn exact_sign(w: f64, ray: &Ray, p: Vec3, q: Vec3) -> f64 {
 pub fn intersect(ray: &Ray, params: &TriangleParams, points: &[Vec3], tri: [u32; 3]) -> Option<Hit> {
     // Weight of a vertex = value of the opposite edge, oriented a -> b -> c.
     let p = |v: u32| points[v as usize];
-    let wa = exact_sign(edge_value(&params.edges[0], ray), ray, p(tri[1]), p(tri[2]));
-    let wb = -exact_sign(edge_value(&params.edges[1], ray), ray, p(tri[0]), p(tri[2]));
-    let wc = exact_sign(edge_value(&params.edges[2], ray), ray, p(tri[0]), p(tri[1]));
+    let (wa, ea) = exact_sign(edge_value(&params.edges[0], ray), ray, p(tri[1]), p(tri[2]));
+    let (wb, eb) = exact_sign(edge_value(&params.edges[1], ray), ray, p(tri[0]), p(tri[2]));
+    let wb = -wb;
+    let (wc, ec) = exact_sign(edge_value(&params.edges[2], ray), ray, p(tri[0]), p(tri[1]));
     let nonneg = wa >= 0.0 && wb >= 0.0 && wc >= 0.0;
     let nonpos = wa <= 0.0 && wb <= 0.0 && wc <= 0.0;
     if !(nonneg || nonpos) {
         return None;
     }
     let sum = wa + wb + wc;
-    // The sum is the ray's crossing rate through the triangle's plane: within its rounding
-    // (the triangle's size times its distance) of zero the ray lies in the plane, where the
-    // weights (and so the parameter of a hit) mean nothing. Such a triangle is not hit;
-    // the faces around take the ray, and the same triangle seen from its other cell
-    // decides the same, bit for bit.
-    let size = l1(sub(p(tri[1]), p(tri[0]))) + l1(sub(p(tri[2]), p(tri[0])));
-    if !(sum.abs() > PLANE_TOLERANCE * ray.reach * size * l1(ray.dir)) || !sum.is_finite() {
+    // The sum is the ray's crossing rate through the triangle's plane: within the rounding
+    // of the weights of zero, the ray lies in the plane, where the weights mean nothing.
+    // Such a triangle is not hit; the faces around take the ray, and the same triangle
+    // seen from its other cell decides the same, bit for bit. Weights made exact carry no
+    // rounding, so a ray that only grazes a needle triangle (a slope of 1e-9 along a cell
+    // 1e-6 thick and 1e3 long) still crosses it, as the cells on either side need.
+    if !(sum.abs() > ea + eb + ec) || !sum.is_finite() {
         return None;
     }
-    let ts = tri.map(|v| dot(sub(points[v as usize], ray.origin), ray.dir));
-    let t = (wa * ts[0] + wb * ts[1] + wc * ts[2]) / (sum * ray.dir_len2);
     Some(Hit {
-        t,
+        t: hit_parameter(ray, [p(tri[0]), p(tri[1]), p(tri[2])], [wa, wb, wc]),
         lambda: [wa / sum, wb / sum, wc / sum],
         on_edge: wa == 0.0 || wb == 0.0 || wc == 0.0,
         positive: sum > 0.0,
