@@ -273,10 +273,8 @@ THIN_LAYER = (
     "ZSweep (baseline) loses segments of a ray that runs inside a layer of cells 1e-6 thick: "
     "its records at the layer's faces are grouped within its tolerance and no listed cell holds the midpoint"
 )
-OVERLAP = "overlapping cells have no analytic answer: ME and EME composite the cell entered first (test_overlapping_cells_*)"
 KNOWN = {
     ("graded plates", "zsweep"): THIN_LAYER,
-    **{("overlap (vs union)", m): OVERLAP for m in ("eme", "me")},
 }
 
 
@@ -328,21 +326,20 @@ def test_bunyk_is_measured_and_loses_pixels_somewhere():
     assert sum(r["failed"] for r in results.values()) > 0, results
 
 
-def test_overlapping_cells_zsweep_takes_the_union_me_eme_the_cube_entered_first():
+def test_overlapping_cells_composite_their_union():
     """Two cubes overlapping by half along x, seen along x from the side of the moved one:
-    ZSweep composites the union (1.5), ME and EME only the cube they enter first (1.0):
-    the other's entry lies behind the ray when it leaves, and is skipped. Neither sums
-    the chords (2.0). This records what the core does; it is not an analytic answer."""
+    every method composites the union (1.5), none the sum of the chords (2.0): ME and EME
+    march the second cube from its entry, behind where the ray left the first, and
+    composite only what lies beyond."""
     points, cells, boxes = sm.overlapping_cubes(np.array([0.5, 0.0, 0.0]))
     mesh = constant_field_mesh(points, cells)
     cam = axis_view(0, 1.0, 8.0, np.zeros(3))
     frame = (0.0, 1.0, 0.0, 1.0)
     seen = {m: cc.render(mesh, cc.Camera(cam, "orthographic", 4, 4, frame), constant_tf(TAU), method=m, opacity_threshold=1.0) for m in METHODS}
     chord = {m: -np.log1p(-seen[m].rgba[..., 3].astype(np.float64)) / TAU for m in METHODS}
-    np.testing.assert_allclose(chord["zsweep"], 1.5, atol=1e-5)
-    for m in ("eme", "me"):
+    for m in METHODS:
         assert not seen[m].failed.any()
-        np.testing.assert_allclose(chord[m], 1.0, atol=1e-5)
+        np.testing.assert_allclose(chord[m], 1.5, atol=1e-5)
 
 
 @pytest.mark.parametrize("method", METHODS)

@@ -195,12 +195,25 @@ impl<S: FaceSource> Tracer<'_, S> {
         let mut steps: u64 = 0;
         let mut t_cur = f64::NEG_INFINITY;
         let robust = self.faces.handles_degeneracies();
+        // Where the last march started: a ray entering at an edge or vertex meets every
+        // boundary triangle there, and once a march from that point has gone on, the
+        // other entries at the point's edges would only walk the same way again. (Two
+        // entries through the insides of faces at one point are coincident faces of
+        // pieces that overlap: both are marched.)
+        let mut last_start = f64::NAN;
         'entries: for entry in start.iter().chain(entries) {
-            if entry.t < t_cur - self.tolerance(t_cur) {
+            let tol = self.tolerance(entry.t);
+            if !entry.through_face && entry.t < t_cur - tol && (entry.t - last_start).abs() <= tol {
                 continue;
             }
+            last_start = entry.t;
+            // In a valid grid every entry lies beyond where the ray left the volume last.
+            // Cells that overlap (pieces of a mesh pushed into each other) put entries
+            // behind it: march from them anyway, compositing only what lies beyond, so the
+            // ray sees the union of the pieces, as ZSweep does.
+            let seen = Ray { t_min: ray.t_min.max(t_cur), ..*ray };
             let mut cell = entry.cell;
-            let mut t_in = entry.t.max(t_cur);
+            let mut t_in = entry.t;
             let mut s_in = entry.s;
             let mut skip = (entry.local != NO_TRIANGLE).then(|| sorted_triangle(self.triangles(cell).tris[entry.local as usize].verts).0);
             // Whether the ray came into `cell` through the inside of a face: it must then
@@ -227,13 +240,13 @@ impl<S: FaceSource> Tracer<'_, S> {
                 match exit {
                     Some(h) if plain_step => {
                         let s_out = self.scalar(cell, &h);
-                        if self.composite(&mut out, ray, cell, (t_in, s_in), (h.hit.t, s_out)) {
+                        if self.composite(&mut out, &seen, cell, (t_in, s_in), (h.hit.t, s_out)) {
                             break 'entries;
                         }
                         let next = self.faces.across(cell, &h.tri);
                         if next == cell {
                             // Left through an external face: on to the next entry point.
-                            t_cur = h.hit.t;
+                            t_cur = t_cur.max(h.hit.t);
                             continue 'entries;
                         }
                         cell = next;
@@ -246,7 +259,7 @@ impl<S: FaceSource> Tracer<'_, S> {
                         out.degenerate_events += 1;
                         let mut t_here = t_in;
                         if let Some(h) = exit.filter(|h| h.hit.t > t_in) {
-                            if self.composite(&mut out, ray, cell, (t_in, s_in), (h.hit.t, self.scalar(cell, &h))) {
+                            if self.composite(&mut out, &seen, cell, (t_in, s_in), (h.hit.t, self.scalar(cell, &h))) {
                                 break 'entries;
                             }
                             t_here = h.hit.t;
@@ -263,7 +276,7 @@ impl<S: FaceSource> Tracer<'_, S> {
                                 // No cell goes on from here: the ray leaves the volume,
                                 // unless it came in through a face and found no way out.
                                 out.failed |= exit.is_none() && through_face;
-                                t_cur = t_here;
+                                t_cur = t_cur.max(t_here);
                                 continue 'entries;
                             }
                         }
