@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Runs every test from a fresh machine: sets up the core and the Blender environments,
-# runs the crate's own tests, then one pytest run over the core, the readers and the
-# Blender extension (each Blender line in its own subprocess, from the real zip).
+# runs the crate's own tests and a minute of fuzzing (tools/fuzz.sh), then one pytest run
+# over the core, the readers and the Blender extension (each Blender line in its own
+# subprocess, from the real zip).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -9,5 +10,6 @@ tools/setup.sh
 tools/setup_blender.sh
 echo "== cargo test (native/)"
 cargo test --release --quiet --manifest-path native/Cargo.toml
+tools/fuzz.sh 60
 echo "== pytest: core, readers, Blender extension"
 .venv/bin/python -m pytest -q tests

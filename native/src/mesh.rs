@@ -306,7 +306,13 @@ fn read_cells(input: CellInput<'_>, n_points: usize) -> Result<Cells> {
                     ))
                 })?;
                 let (a, b) = (offsets[c], offsets[c + 1]);
-                if b < a || b - a != kind.vertex_count() as i64 {
+                if !(0 <= a && a <= b && b <= conn.len() as i64) {
+                    return Err(InputError::new(format!(
+                        "offsets of cell {c} ({a}, {b}) are not an increasing range within the connectivity (length {})",
+                        conn.len()
+                    )));
+                }
+                if b - a != kind.vertex_count() as i64 {
                     return Err(InputError::new(format!(
                         "cell {c} is a {} with {} vertices in offsets (expected {})",
                         kind.name(),

@@ -106,3 +106,13 @@ fn bad_indices_are_reported_with_the_cell() {
     let err = Mesh::new(&points, CellInput::Uniform { kind: CellType::Hexahedron, conn: &conn }, ScalarInput::None, &MeshOptions::default()).err().unwrap();
     assert!(err.0.contains("cell 5 refers to vertex 999"), "{}", err.0);
 }
+
+#[test]
+fn offsets_outside_the_connectivity_are_reported_with_the_cell() {
+    // Found by the fuzz target: a middle offset beyond the connectivity was sliced.
+    let points = lattice();
+    let conn = [0i64, 1, 4, 5, 1, 2, 5, 6];
+    let offsets = [0i64, -4, 8];
+    let err = Mesh::new(&points, CellInput::Mixed { conn: &conn, types: &[10, 10], offsets: &offsets }, ScalarInput::None, &MeshOptions::default()).err().unwrap();
+    assert!(err.0.contains("offsets of cell 0 (0, -4)"), "{}", err.0);
+}
