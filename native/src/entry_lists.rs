@@ -7,7 +7,7 @@
 //! at once (the memory of EME stays flat as the image grows).
 
 use crate::camera::{Camera, Projection};
-use crate::cell_types::{sorted_triangle, CellTriangles};
+use crate::cell_types::{sorted_triangle, CellTriangle, CellTriangles};
 use crate::faces::FaceSource;
 use crate::geometry::{cross, dot, sub};
 use crate::mesh::Mesh;
@@ -17,11 +17,12 @@ use rayon::prelude::*;
 pub const TILE: usize = 16;
 
 /// A front-facing external triangle and the pixels (region coordinates, inclusive) its
-/// projection may cover.
+/// projection may cover. It keeps the triangle itself: every pixel of its tiles tests it,
+/// and splitting the cell's faces again for each test would cost more than the test.
 #[derive(Clone, Copy, Debug)]
 struct ProjectedTriangle {
     cell: u32,
-    local: u8,
+    tri: CellTriangle,
     cols: (u32, u32),
     rows: (u32, u32),
 }
@@ -70,7 +71,7 @@ impl BoundaryProjection {
                 tris.as_slice()
                     .iter()
                     .filter(|t| t.face == b.face)
-                    .filter_map(|t| project(mesh, camera, b.cell, t.local, t.verts))
+                    .filter_map(|t| project(mesh, camera, b.cell, *t))
                     .collect::<Vec<_>>()
             })
             .collect();
@@ -127,16 +128,14 @@ impl BoundaryProjection {
                     if c < p.cols.0 || c > p.cols.1 || r < p.rows.0 || r > p.rows.1 {
                         continue;
                     }
-                    let cells = &mesh.cells;
-                    let tri = CellTriangles::of(cells.kind(p.cell as usize), cells.vertices(p.cell as usize)).tris[p.local as usize];
-                    let (sorted, flipped) = sorted_triangle(tri.verts);
-                    let Some(hit) = faces.hit(&ray, p.cell, &tri, sorted) else { continue };
+                    let (sorted, flipped) = sorted_triangle(p.tri.verts);
+                    let Some(hit) = faces.hit(&ray, p.cell, &p.tri, sorted) else { continue };
                     // Entering: crossing against the outward normal, in front of the camera.
                     if hit.positive != flipped || !(hit.t > 0.0) {
                         continue;
                     }
                     let s = mesh.scalar_at(p.cell, sorted, hit.lambda);
-                    lists.entries.push(Entry { t: hit.t, s, cell: p.cell, local: p.local, through_face: !hit.on_edge });
+                    lists.entries.push(Entry { t: hit.t, s, cell: p.cell, local: p.tri.local, through_face: !hit.on_edge });
                 }
                 lists.entries[start..].sort_by(|a, b| a.t.total_cmp(&b.t).then(a.cell.cmp(&b.cell)).then(a.local.cmp(&b.local)));
                 lists.offsets.push(lists.entries.len() as u32);
@@ -170,8 +169,9 @@ impl TileEntries {
 
 /// Projects one external triangle if it faces the camera; None when it faces away, lies
 /// behind the camera or outside the region.
-fn project(mesh: &Mesh, camera: &Camera, cell: u32, local: u8, verts: [u32; 3]) -> Option<ProjectedTriangle> {
+fn project(mesh: &Mesh, camera: &Camera, cell: u32, tri: CellTriangle) -> Option<ProjectedTriangle> {
     let view = camera.view_frame();
+    let verts = tri.verts;
     let [a, b, c] = verts.map(|v| sub(mesh.points[v as usize], view.eye));
     let outward = cross(sub(b, a), sub(c, a));
     let front = match view.projection {
@@ -182,5 +182,5 @@ fn project(mesh: &Mesh, camera: &Camera, cell: u32, local: u8, verts: [u32; 3]) 
         return None;
     }
     let (cols, rows) = camera.pixel_bounds(verts.map(|v| mesh.points[v as usize]))?;
-    Some(ProjectedTriangle { cell, local, cols, rows })
+    Some(ProjectedTriangle { cell, tri, cols, rows })
 }
