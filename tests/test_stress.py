@@ -3,8 +3,7 @@
 Every case is a constant medium, so a pixel's alpha is 1 - exp(-tau * L) with L the exact
 chord: a sum of unit-box chords (meshgen.box_chord) on lattice meshes, the chord of the
 convex outside (stress_meshes.hull_chord) elsewhere. EME, ME and ZSweep must lose no pixel
-and stay within 1e-5 of it; Bunyk is measured. Core bugs found here are strict xfails, so
-the suite stays green while they are open and turns red once they are fixed.
+and stay within 1e-5 of it; Bunyk is measured.
 
 Run as a script for the table of failed pixels and max error per case and method:
     .venv/bin/python tests/test_stress.py
@@ -268,16 +267,6 @@ CASES = {
     ]
 }
 
-# Open core bugs, by case and method (see the notes on issue 7).
-THIN_LAYER = (
-    "ZSweep (baseline) loses segments of a ray that runs inside a layer of cells 1e-6 thick: "
-    "its records at the layer's faces are grouped within its tolerance and no listed cell holds the midpoint"
-)
-KNOWN = {
-    ("graded plates", "zsweep"): THIN_LAYER,
-}
-
-
 def renders(case, method):
     """(result, expected alpha, ambiguous pixels) of every view of the case."""
     mesh, tf = case.make_mesh(), constant_tf(case.tau)
@@ -286,15 +275,8 @@ def renders(case, method):
         yield cc.render(mesh, camera, tf, method=method, opacity_threshold=1.0), expected, ambiguous
 
 
-def robust_params():
-    return [
-        pytest.param(name, method, marks=[pytest.mark.xfail(strict=True, reason=KNOWN[name, method])] if (name, method) in KNOWN else [])
-        for name in CASES
-        for method in METHODS
-    ]
-
-
-@pytest.mark.parametrize("name, method", robust_params())
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("name", CASES)
 def test_robust_methods_match_the_chord_on_every_case(name, method):
     for result, expected, ambiguous in renders(CASES[name], method):
         assert np.isfinite(result.rgba).all()

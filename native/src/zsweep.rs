@@ -196,7 +196,15 @@ impl BandState {
                 break;
             }
             let middle = add(ray.origin, scale(ray.dir, 0.5 * (list[0].t + list[a].t)));
-            let container = list.range(..b).flat_map(|r| [r.cell, r.other]).find(|&c| contains(mesh, c, middle));
+            let listed = || list.range(..b).flat_map(|r| [r.cell, r.other]);
+            // A face the ray only grazes (a cell 1e-6 thick, the ray along it) is not hit,
+            // so the cell between two groups may have no record; it then touches a listed
+            // cell, and is found among the cells around the listed cells' vertices.
+            let container = listed().find(|&c| contains(mesh, c, middle)).or_else(|| {
+                listed()
+                    .flat_map(|c| mesh.cells.vertices(c as usize).iter().flat_map(|&v| mesh.use_set.of(v).iter().copied()))
+                    .find(|&c| contains(mesh, c, middle))
+            });
             let (ra, rb) = (list[0], list[a]);
             let mut done = false;
             if let Some(c) = container.filter(|_| rb.t > ra.t) {
