@@ -96,7 +96,7 @@ class CellcastRenderEngine(bpy.types.RenderEngine):
         view = camera.scene_camera_view(camera_object.evaluated_get(depsgraph), scene.render,
                                         self.resolution_x, self.resolution_y)
         self.update_stats("", "Cellcast: loading volumes")
-        passes = render_view(depsgraph, view, self._progress, self._show_stats)
+        passes = render_view(depsgraph, view, self._progress, self._volume_rendered)
         self._write_result(depsgraph.view_layer, *view.region_size, passes)
 
     def _progress(self, index, count, fraction):
@@ -104,10 +104,17 @@ class CellcastRenderEngine(bpy.types.RenderEngine):
         # Returning False cancels the core's render (Esc in the UI).
         return not self.test_break()
 
-    def _show_stats(self, volume, result):
+    def _volume_rendered(self, volume, result):
+        info = volume.mesh.info()
+        self._show_stats(volume, result, info["cells"])
+        if info["nonfinite_scalars"]:
+            # Not an error: the core renders them transparent, but the image may not be
+            # what the user expects (a solver's NaN, a blanked region).
+            self.report({'WARNING'}, nonfinite_warning(volume.name, info["nonfinite_scalars"]))
+
+    def _show_stats(self, volume, result, cells):
         stats = result.stats
         used_mb = stats["bytes_total"] / 2**20
-        cells = volume.mesh.info()["cells"]
         self.update_stats("", f"Cellcast | {volume.name} | {stats['method'].upper()} | "
                               f"{cells:,} cells | {used_mb:.1f} MiB | {stats['render_s']:.2f} s")
         self.update_memory_stats(memory_used=used_mb, memory_peak=used_mb)
@@ -191,6 +198,13 @@ class CellcastRenderEngine(bpy.types.RenderEngine):
         # the scene's engine changes; nothing of ours (the timer holds it weakly, the worker
         # not at all) keeps the engine alive, so this runs then.
         self.free_viewport_preview()
+
+
+def nonfinite_warning(object_name, count):
+    """What a render says about a volume whose field has `count` NaN or infinite values."""
+    obj = bpy.data.objects.get(object_name)
+    field = f"field {obj.cellcast.field!r}" if obj is not None else "its field"
+    return f"Object {object_name!r}: {field} has {count:,} NaN or infinite values; they render transparent"
 
 
 def _bottom_row_first(pixels):

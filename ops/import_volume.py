@@ -125,6 +125,8 @@ class CELLCAST_OT_reload_fields(bpy.types.Operator):
         except (SceneError, ReaderError) as error:
             self.report({'ERROR'}, str(error))
             return {'CANCELLED'}
+        for warning in volume.warnings:
+            self.report({'WARNING'}, warning)
         set_fields(settings, volume)
         return {'FINISHED'}
 

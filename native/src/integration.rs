@@ -109,6 +109,10 @@ impl Integrator<'_> {
 }
 
 fn average(tf: &TransferFunction, s0: f64, s1: f64, length: f64) -> SegmentColor {
+    // A segment with a NaN or infinite end is transparent, as under the other rules.
+    if !(s0.is_finite() && s1.is_finite()) {
+        return ([0.0; 3], 0.0);
+    }
     let a = tf.sample(s0);
     let b = tf.sample(s1);
     let tau = 0.5 * (a[3] + b[3]);

@@ -65,15 +65,24 @@ def read_volume(path, tets: bool = False, q_path=None) -> VolumeData:
     paper does for its Table 1 datasets. Unstructured files keep their own cells (the core
     renders hexahedra, wedges and pyramids natively), and the request is noted in
     `warnings`. `q_path` names a PLOT3D solution file explicitly. Every failure (missing,
-    truncated or corrupt file, no volume cells) raises `ReaderError` naming the file.
+    truncated or corrupt file, no volume cells, bad cells or fields) raises `ReaderError`
+    naming the file. Fields with NaN or infinite values are read (they render transparent)
+    and counted in `warnings`.
     """
     path = Path(path)
     if not path.is_file():
         raise ReaderError(f"{path}: no such file")
     suffix = path.suffix.lower()
     if suffix in PLOT3D_EXTENSIONS or q_path is not None:
-        return _read_plot3d_pair(path, tets, q_path)
-    volume = read_off(path) if suffix == ".off" else read_meshio(path)
-    if tets and (volume.cell_types is not None or volume.cells.shape[1] != 4):
-        volume.warnings.append(f"{path.name}: tets=True applies to structured grids only; cells kept as they are")
+        volume = _read_plot3d_pair(path, tets, q_path)
+    else:
+        volume = read_off(path) if suffix == ".off" else read_meshio(path)
+        if tets and (volume.cell_types is not None or volume.cells.shape[1] != 4):
+            volume.warnings.append(f"{path.name}: tets=True applies to structured grids only; cells kept as they are")
+    for kind, name, count in volume.nonfinite_values():
+        total = volume.n_points if kind == "point" else volume.n_cells
+        volume.warnings.append(
+            f"{path.name}: {kind} field {name!r} has {count:,} NaN or infinite values of {total:,}; "
+            f"they render transparent"
+        )
     return volume

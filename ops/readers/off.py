@@ -62,6 +62,8 @@ def read_off(path) -> VolumeData:
         n_vertices, n_tets = (int(tok) for tok in header)
     except ValueError:
         raise ReaderError(f"{path}: first line must be 'n_vertices n_tets', got {' '.join(header)!r}") from None
+    if n_vertices < 0 or n_tets < 0:
+        raise ReaderError(f"{path}: first line 'n_vertices n_tets' has a negative count: {' '.join(header)!r}")
     vertices = _section(lines[1:], n_vertices, (3, 4), "vertex", path)
     tet_rows = _section(lines[1 + n_vertices :], n_tets, (4, 5), "tetrahedron", path)
     if tet_rows.shape[1] == 5:

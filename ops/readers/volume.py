@@ -44,6 +44,11 @@ class VolumeData:
     file (or generator) the mesh came from and is used in error messages. ``warnings``
     collects what a reader had to approximate (higher-order cells reduced to their corners,
     renumbered indices...) so that the UI can show it.
+
+    Construction refuses, with a `ReaderError` naming ``source``, what no reader may pass
+    on: inconsistent shapes, no cells, vertex indices out of range, non-finite
+    coordinates, fields of the wrong length. NaN and infinite field values are allowed
+    (the core renders them transparent); `nonfinite_values` counts them.
     """
 
     points: np.ndarray
@@ -68,6 +73,12 @@ class VolumeData:
                 raise ReaderError(f"{self.source}: flat cells need offsets of length M+1")
         elif self.cells.ndim != 2 or self.cells.shape[1] not in (4, 8):
             raise ReaderError(f"{self.source}: cells must be (M, 4) or (M, 8), got {self.cells.shape}")
+        if self.n_cells == 0:
+            raise ReaderError(f"{self.source}: no volume cells (the file's cell lists are empty)")
+        if flat:
+            self._check_flat_layout()
+        self._check_vertex_indices()
+        self._check_points_finite()
         for kind, fields, count in (
             ("point", self.point_fields, len(self.points)),
             ("cell", self.cell_fields, self.n_cells),
@@ -76,7 +87,49 @@ class VolumeData:
                 if values.shape != (count,):
                     raise ReaderError(
                         f"{self.source}: {kind} field {name!r} has shape {values.shape}, expected ({count},)"
+                        f" (one value per {kind}; truncated or inconsistent file?)"
                     )
+
+    # The checks below repeat ones the core makes, so that a bad file is refused with its
+    # name while it is still known (the core's ValueError names only the cell), and before
+    # anything else indexes with the cells (the boundary surface numpy-indexes points by
+    # them, and a negative index would silently wrap around).
+
+    def _check_flat_layout(self) -> None:
+        known = np.isin(self.cell_types, list(VTK_CELL_SIZES))
+        if not known.all():
+            cell = int(np.argmin(known))
+            raise ReaderError(f"{self.source}: cell {cell} has VTK type {int(self.cell_types[cell])}, not a volume cell")
+        size_of_type = np.zeros(256, dtype=np.int64)
+        size_of_type[list(VTK_CELL_SIZES)] = list(VTK_CELL_SIZES.values())
+        wrong = np.diff(self.offsets) != size_of_type[self.cell_types]
+        if self.offsets[0] != 0 or self.offsets[-1] != len(self.cells) or wrong.any():
+            cell = int(np.argmax(wrong)) if wrong.any() else 0
+            raise ReaderError(f"{self.source}: cell offsets do not match the cell types (first at cell {cell})")
+
+    def _check_vertex_indices(self) -> None:
+        if not np.issubdtype(self.cells.dtype, np.integer):
+            raise ReaderError(f"{self.source}: cell vertex indices must be integers, got {self.cells.dtype}")
+        n = len(self.points)
+        bad = (self.cells < 0) | (self.cells >= n)
+        if bad.any():
+            position = np.unravel_index(int(np.argmax(bad)), bad.shape)
+            value = int(self.cells[position])
+            cell = position[0] if self.cells.ndim == 2 else int(np.searchsorted(self.offsets, position[0], "right")) - 1
+            raise ReaderError(
+                f"{self.source}: cell {cell} refers to vertex {value}, but the file has {n} points "
+                f"(indices 0 to {n - 1})"
+            )
+
+    def _check_points_finite(self) -> None:
+        finite = np.isfinite(self.points).all(axis=1)
+        if not finite.all():
+            point = int(np.argmin(finite))
+            x, y, z = self.points[point]
+            raise ReaderError(
+                f"{self.source}: point {point} has a coordinate that is not finite ({x}, {y}, {z}); "
+                f"{int(np.sum(~finite))} such points"
+            )
 
     @property
     def n_points(self) -> int:
@@ -90,6 +143,21 @@ class VolumeData:
     def field_names(self) -> list[str]:
         """Point fields first, then cell fields, each in the order the file stored them."""
         return list(self.point_fields) + [n for n in self.cell_fields if n not in self.point_fields]
+
+    def nonfinite_values(self) -> list[tuple[str, str, int]]:
+        """(``"point"`` or ``"cell"``, field name, count) of each field with NaN or infinite values.
+
+        Counted as the core stores scalars, in float32, so a finite value beyond float32's
+        range counts too: the core renders all of them transparent.
+        """
+        found = []
+        for kind, fields in (("point", self.point_fields), ("cell", self.cell_fields)):
+            for name, values in fields.items():
+                with np.errstate(over="ignore"):
+                    count = int(np.count_nonzero(~np.isfinite(values.astype(np.float32))))
+                if count:
+                    found.append((kind, name, count))
+        return found
 
     def field(self, name: str) -> tuple[np.ndarray, str]:
         """The field called `name` and where it lives, ``"point"`` or ``"cell"``.

@@ -819,5 +819,128 @@ SCENARIOS.update({f.__name__: f for f in (
 )})
 
 
+# --- bad input (test_bad_input_in_blender.py) -------------------------------------------------
+
+def _data_blocks():
+    """{collection: sorted names} of every data-block collection in bpy.data, minus Blender's
+    own Render Result image (a render makes it whether or not it succeeds)."""
+    found = {}
+    for name in dir(bpy.data):
+        collection = getattr(bpy.data, name, None)
+        if isinstance(collection, bpy.types.bpy_prop_collection):
+            found[name] = sorted(item.name for item in collection
+                                 if not (isinstance(item, bpy.types.Image) and item.type == 'RENDER_RESULT'))
+    return found
+
+
+def _printed_by(action):
+    """(the RuntimeError's message or None, what Blender printed to stdout meanwhile) of
+    action(): in background mode the reports of operators and render engines (warnings,
+    info) are printed there, the errors raised as RuntimeError."""
+    import ctypes
+    import tempfile
+
+    libc = ctypes.CDLL(None)
+    sys.stdout.flush()
+    libc.fflush(None)
+    saved = os.dup(1)
+    error = None
+    with tempfile.TemporaryFile() as capture:
+        os.dup2(capture.fileno(), 1)
+        try:
+            action()
+        except RuntimeError as raised:
+            error = str(raised)
+        finally:
+            sys.stdout.flush()
+            libc.fflush(None)
+            os.dup2(saved, 1)
+            os.close(saved)
+        capture.seek(0)
+        printed = capture.read().decode(errors="replace")
+    sys.stdout.write(printed)  # still in the session's log
+    return error, printed
+
+
+def _file_digest(path):
+    import hashlib
+
+    with open(path, "rb") as f:
+        return hashlib.sha256(f.read()).hexdigest()
+
+
+def _replace_file(path, content_path, mtime_ns):
+    """`path` now holds `content_path`'s bytes (or is gone, for None), with a new mtime so
+    that no cached mesh of the old content is taken for it."""
+    if content_path is None:
+        os.remove(path)
+        return
+    with open(content_path, "rb") as source, open(path, "wb") as target:
+        target.write(source.read())
+    os.utime(path, ns=(mtime_ns, mtime_ns))
+
+
+def bad_input(volume_path, imports, renders, nan_path, blend_path, exr_path):
+    """Bad files in a saved scene that renders `volume_path` (a good file):
+    - `imports` {case: path}: each import must fail with an ERROR report and no new data;
+    - `renders` {case: path or None}: each is copied over `volume_path` (None deletes it)
+      and the scene rendered: each render must fail with the message, changing nothing;
+    - afterwards the .blend on disk is unchanged and reopens with the same data;
+    - `nan_path` (a field with NaN values) imports and renders with warnings."""
+    scene = empty_scene(32, 32)
+    add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
+    obj = import_volume(volume_path)
+    constant_transfer_function(obj, 1.0, 0.5)
+    bpy.ops.wm.save_as_mainfile(filepath=blend_path)
+    saved = {"digest": _file_digest(blend_path), "data": _data_blocks(),
+             "settings": [obj.name, obj.cellcast.filepath, obj.cellcast.field]}
+    found = {"good_render": render_error(scene), "imports": {}, "renders": {}}
+
+    for case, path in imports.items():
+        before = _data_blocks()
+        error, printed = _printed_by(lambda: bpy.ops.cellcast.import_volume(filepath=path))
+        found["imports"][case] = {"error": error, "unchanged": _data_blocks() == before}
+
+    good_content = volume_path + ".good"
+    os.rename(volume_path, good_content)
+    mtime_ns = os.stat(good_content).st_mtime_ns
+    for case, path in renders.items():
+        mtime_ns += 10**9
+        _replace_file(volume_path, path, mtime_ns)
+        before = _data_blocks()
+        error, printed = _printed_by(bpy.ops.render.render)
+        found["renders"][case] = {"error": error, "unchanged": _data_blocks() == before}
+    _replace_file(volume_path, good_content, mtime_ns + 10**9)
+
+    found["blend_unchanged"] = _file_digest(blend_path) == saved["digest"]
+    bpy.ops.wm.open_mainfile(filepath=blend_path)
+    reopened = bpy.data.objects[saved["settings"][0]]
+    found["reopened_same"] = (_data_blocks() == saved["data"]
+                              and [reopened.name, reopened.cellcast.filepath, reopened.cellcast.field] == saved["settings"])
+
+    scene = empty_scene(32, 32)
+    add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
+    error, printed = _printed_by(lambda: bpy.ops.cellcast.import_volume(filepath=nan_path))
+    found["nan_import"] = {"error": error, "printed": printed}
+    obj = bpy.context.object
+    constant_transfer_function(obj, 1.0, 0.5)
+    error, printed = _printed_by(lambda: write_multilayer_exr(scene, exr_path))
+    found["nan_render"] = {"error": error, "printed": printed, "exr": exr_path + ".exr", "object": obj.name}
+    return found
+
+
+def batch_render_sequence(sequence_pattern, blend_path):
+    """A render farm's job: the .blend of save_animation, opened and rendered as
+    `blender -b scene.blend -a` would, nothing caught: a failing frame ends the process
+    with a non-zero exit (main() exits 1 on the uncaught error)."""
+    save_animation(sequence_pattern, blend_path, frames=[1, 2])
+    bpy.ops.wm.open_mainfile(filepath=blend_path)
+    bpy.ops.render.render(animation=True)
+    return {"finished": True}
+
+
+SCENARIOS.update({f.__name__: f for f in (bad_input, batch_render_sequence)})
+
+
 if __name__ == "__main__":
     main()
