@@ -1,16 +1,22 @@
-"""Speed against accuracy: every integration rule and interpolation against the
-independent reference renderer, on the paper's datasets (issue: accuracy).
+"""Speed against accuracy: methods, integration rules and interpolations against the
+independent reference renderer, on the paper's datasets and a real hexahedral result.
 
-Each dataset is rendered at 512² (the benchmark's oblique view and transfer function,
-bench/scene.py) by EME with each integration rule (average, preintegrated, exact) and, on
-grids with other cells than tetrahedra, each interpolation; the reference
-(method="reference": point location, each cell's own interpolation, adaptive quadrature)
-renders a central window of the same image, since it is slow, and the errors are
-measured on that window. Writes bench/accuracy_results.json and, with matplotlib,
-docs/speed_vs_accuracy.png.
+Each dataset is rendered at `size`² (the benchmark's oblique view and transfer function,
+bench/scene.py) by EME with each integration rule and, on grids with other cells than
+tetrahedra, each interpolation, and by the other core methods with the default rule. The
+reference (method="reference": point location, each cell's own interpolation, adaptive
+quadrature) renders a central window of the same image, since it is slow, and errors are
+measured on that window; render times are of the whole image (median of `repeat`).
 
-    .venv/bin/python bench/accuracy_bench.py                # all datasets, 512², a 96² window
-    .venv/bin/python bench/accuracy_bench.py --datasets bluntfin --size 256 --window 64
+VTK's ray-cast mapper is compared with what it should display in that window: EME with
+exact integration rendered where VTK's rays go, resampled as VTK shows it
+(vtk_peer.as_displayed), the window's outermost pixels left out. Its ZSweep mapper takes
+over ten seconds per image at 512² and is left out.
+
+The criterion for the default integration: the fastest rule (EME's render time summed
+over the paper's datasets) whose max error stays under 1/255 on every paper dataset.
+
+    .venv/bin/python bench/accuracy_bench.py --datasets bluntfin fire --size 256 --window 64
 """
 
 from __future__ import annotations
@@ -22,99 +28,175 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-import cellcast_core  # noqa: E402
-from paper_bench import default_data_dir, machine_info  # noqa: E402
-from paper_datasets import DATASETS, missing_files  # noqa: E402
+from bench_datasets import DATASETS, PAPER_DATASETS, available  # noqa: E402
+from measure import default_data_dir, run_isolated  # noqa: E402
 from scene import oblique_camera, semi_transparent_tf  # noqa: E402
 
-RULES = [("average", "faces"), ("preintegrated", "faces"), ("exact", "faces"), ("exact", "cell")]
+CORE_METHODS = ("eme", "me", "bunyk", "zsweep")
+PEER = "vtk-raycast"
+CRITERION = 1.0 / 255.0
 
 
-def measure(dataset: str, size: int, window: int, repeat: int, data_dir: Path) -> list[dict]:
-    spec = DATASETS[dataset]
-    volume = spec.load(data_dir)
-    mesh = cellcast_core.Mesh(**volume.core_mesh_args(spec.field), flat_cells="keep")
-    scalars = volume.field(spec.field)[0]
-    tf = cellcast_core.TransferFunction(**semi_transparent_tf(volume.points, scalars))
-    view = oblique_camera(volume.points, size)
+def core_default_integration() -> str:
+    """The integration the core uses when none is asked for: its DEFAULT_INTEGRATION, or
+    what a render without the argument reports."""
+    import cellcast_core
+
+    default = getattr(cellcast_core, "DEFAULT_INTEGRATION", None)
+    if default:
+        return default
+    mesh = cellcast_core.Mesh(np.eye(4, 3), [[0, 1, 2, 3]], point_scalars=np.zeros(4))
+    camera = cellcast_core.Camera(np.eye(4), "perspective", 1, 1, (-1.0, 1.0, -1.0, 1.0))
+    tf = cellcast_core.TransferFunction([[1.0, 1.0, 1.0, 1.0]], (0.0, 1.0))
+    return cellcast_core.render(mesh, camera, tf).stats["integration"]
+
+
+def window_region(size: int, window: int) -> tuple[int, int, int, int]:
     lo = (size - window) // 2
-    region = (lo, lo, lo + window, lo + window)
-    start = time.perf_counter()
-    reference = cellcast_core.render(mesh, cellcast_core.Camera(**view, region=region), tf, method="reference")
-    reference_s = time.perf_counter() - start
-    only_tets = set(mesh.info()["cells_by_type"]) == {"tetra"}
-    rows = []
-    for integration, interpolation in RULES:
-        if interpolation == "cell" and only_tets:
-            continue  # tetrahedra interpolate linearly either way
-        windowed = cellcast_core.render(mesh, cellcast_core.Camera(**view, region=region), tf, integration=integration,
-                                        interpolation=interpolation, opacity_threshold=1.0, reference=reference)
-        times = []
-        for _ in range(repeat):
-            full = cellcast_core.render(mesh, cellcast_core.Camera(**view), tf, integration=integration,
-                                        interpolation=interpolation, opacity_threshold=1.0)
-            times.append(full.stats["render_s"])
-        rows.append(dict(dataset=dataset, title=spec.title, size=size, window=window, integration=integration,
-                         interpolation=interpolation, render_s=statistics.median(times), error=windowed.stats["error"],
-                         reference_s=reference_s))
-        print(f"{dataset:10s} {integration:13s} {interpolation:5s} {rows[-1]['render_s']:.3f} s  "
-              f"max {rows[-1]['error']['max_abs']:.2e}  rms {rows[-1]['error']['rms']:.2e}", flush=True)
+    return lo, lo, lo + window, lo + window
+
+
+def settings(mesh) -> list[tuple[str, str, str]]:
+    """(method, integration, interpolation) to measure on `mesh`: EME with every rule, the
+    other methods with the core's default (they share its integration code, so their
+    errors differ only where their traversal does)."""
+    import cellcast_core
+
+    default = core_default_integration()
+    rows = [("eme", i, "faces") for i in cellcast_core.INTEGRATIONS] + [(m, default, "faces") for m in CORE_METHODS[1:]]
+    if set(mesh.info()["cells_by_type"]) != {"tetra"}:
+        # Tetrahedra interpolate linearly either way; Bunyk takes only tetrahedra.
+        rows = [r for r in rows if r[0] != "bunyk"] + [("eme", i, "cell") for i in cellcast_core.INTEGRATIONS]
     return rows
 
 
-def chart(rows: list[dict], path: Path, caption: str) -> None:
-    import matplotlib
+def vtk_window(dataset: str, size: int, window: int, data_dir: str) -> dict:
+    """VTK's ray-cast image of the dataset's view, cropped to the window, and its warm
+    render time; runs in a child process."""
+    import vtk_peer
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    spec = DATASETS[dataset]
+    volume = spec.load(Path(data_dir))
+    view = oblique_camera(volume.points, size)
+    vtk = vtk_peer.import_vtk()
+    peer = vtk_peer.Peer(PEER)
+    peer.set_data(vtk_peer.unstructured_grid(vtk, **volume.core_mesh_args(spec.field)),
+                  vtk_peer.volume_property(vtk, **semi_transparent_tf(volume.points, volume.field(spec.field)[0])))  # fmt: skip
+    args = (view["cam_to_world"], view["projection"], size, size, view["frame"])
+    peer.render(*args)  # cold: builds VTK's structures
+    times, image = [], None
+    for _ in range(2):
+        image, seconds = peer.render(*args)
+        times.append(seconds)
+    x0, y0, x1, y1 = window_region(size, window)
+    return dict(rgba=image[y0:y1, x0:x1].tolist(), render_s=statistics.median(times))
 
-    fig, ax = plt.subplots(figsize=(8, 5))
-    markers = {"average": "o", "preintegrated": "s", "exact": "^"}
-    for title in dict.fromkeys(r["title"] for r in rows):
-        mine = [r for r in rows if r["title"] == title]
-        line = ax.plot([r["render_s"] for r in mine], [r["error"]["max_abs"] for r in mine], "-", alpha=0.4)[0]
-        for r in mine:
-            ax.scatter(r["render_s"], r["error"]["max_abs"], marker=markers[r["integration"]], color=line.get_color(),
-                       facecolors="none" if r["interpolation"] == "cell" else line.get_color())
-        line.set_label(title)
-    ax.axhline(1 / 255, color="grey", linestyle=":", label="1/255")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("EME render time at 512² (s, median)")
-    ax.set_ylabel("max error against the reference (premultiplied RGBA)")
-    ax.set_title("Speed against accuracy: ○ average, □ pre-integrated, △ exact (hollow: cell interpolation)", fontsize=9)
-    ax.legend(fontsize=8)
-    fig.text(0.01, 0.01, caption, fontsize=7)
-    fig.tight_layout(rect=(0, 0.04, 1, 1))
-    fig.savefig(path, dpi=110)
+
+def vtk_reference(mesh, tf, view: dict, size: int, window: int):
+    """What VTK should display in the window: EME with exact integration (whose own error
+    against the reference is in the rows, 1e-7 to 1e-3) at VTK's ray positions, over a
+    window one pixel larger each side for the display's blend, resampled as VTK shows it.
+    A second run of the slow reference would double this benchmark's time."""
+    import cellcast_core
+    import vtk_peer
+
+    left, right, bottom, top = view["frame"]
+    half = (right - left) / size / 2, (top - bottom) / size / 2
+    shifted = dict(view, frame=(left - half[0], right - half[0], bottom - half[1], top - half[1]))
+    x0, y0, x1, y1 = window_region(size, window)
+    region = (x0 - 1, y0 - 1, x1 + 1, y1 + 1)
+    samples = cellcast_core.render(mesh, cellcast_core.Camera(**shifted, region=region), tf, integration="exact",
+                                   opacity_threshold=1.0).rgba  # fmt: skip
+    full = np.zeros((size, size, 4))
+    full[region[1] : region[3], region[0] : region[2]] = samples
+    displayed = np.stack([vtk_peer.as_displayed(full[..., c]) for c in range(4)], axis=-1)
+    return displayed[y0:y1, x0:x1]
+
+
+def measure(dataset: str, size: int, window: int, repeat: int, data_dir: Path, with_peer: bool) -> list[dict]:
+    import cellcast_core
+
+    spec = DATASETS[dataset]
+    volume = spec.load(data_dir)
+    mesh = cellcast_core.Mesh(**volume.core_mesh_args(spec.field), flat_cells="keep")
+    tf = cellcast_core.TransferFunction(**semi_transparent_tf(volume.points, volume.field(spec.field)[0]))
+    view = oblique_camera(volume.points, size)
+    region = window_region(size, window)
+    start = time.perf_counter()
+    reference = cellcast_core.render(mesh, cellcast_core.Camera(**view, region=region), tf, method="reference")
+    reference_s = time.perf_counter() - start
+    rows = []
+
+    def add(method, integration, interpolation, render_s, error):
+        rows.append(dict(dataset=dataset, title=spec.title, size=size, window=window, method=method,
+                         integration=integration, interpolation=interpolation, render_s=render_s, error=error,
+                         reference_s=reference_s))  # fmt: skip
+        print(f"{dataset:10s} {method:11s} {integration:13s} {interpolation:5s} {render_s:7.3f} s  "
+              f"max {error['max_abs']:.2e}  rms {error['rms']:.2e}", flush=True)
+
+    only_tets = set(mesh.info()["cells_by_type"]) == {"tetra"}
+    for method, integration, interpolation in settings(mesh):
+        options = dict(method=method, integration=integration, interpolation=interpolation, opacity_threshold=1.0)
+        windowed = cellcast_core.render(mesh, cellcast_core.Camera(**view, region=region), tf, reference=reference, **options)
+        times = [cellcast_core.render(mesh, cellcast_core.Camera(**view), tf, **options).stats["render_s"] for _ in range(repeat)]
+        add(method, integration, interpolation, statistics.median(times), windowed.stats["error"])
+    if with_peer:
+        peer = run_isolated("accuracy_bench", "vtk_window", dataset=dataset, size=size, window=window, data_dir=str(data_dir))
+        if "error" in peer:
+            print(f"{dataset:10s} {PEER}: {peer['error']}", file=sys.stderr)
+        else:
+            # The window's outermost pixels blend samples outside the reference's window.
+            difference = np.abs(np.asarray(peer["rgba"]) - vtk_reference(mesh, tf, view, size, window))[1:-1, 1:-1]
+            error = dict(max_abs=float(difference.max()), rms=float(np.sqrt(np.mean(difference**2))),
+                         over_1_255=float(np.mean(difference.max(axis=-1) > CRITERION)))  # fmt: skip
+            add(PEER, "VTK default", "faces" if only_tets else "split to tets", peer["render_s"], error)
+    return rows
+
+
+def pick_rule(rows: list[dict]) -> dict:
+    """The criterion's integration from EME's rows on the paper's datasets."""
+    paper = {spec.title for spec in PAPER_DATASETS.values()}
+    mine = [r for r in rows if r["method"] == "eme" and r["interpolation"] == "faces" and r["title"] in paper]
+    rules = {}
+    for r in mine:
+        rule = rules.setdefault(r["integration"], dict(integration=r["integration"], render_s=0.0, max_error=0.0, datasets=0))
+        rule["render_s"] += r["render_s"]
+        rule["max_error"] = max(rule["max_error"], r["error"]["max_abs"])
+        rule["datasets"] += 1
+    ranked = sorted(rules.values(), key=lambda rule: rule["render_s"])
+    passing = [rule for rule in ranked if rule["max_error"] < CRITERION]
+    return dict(criterion="the fastest integration whose max error stays under 1/255 on the paper datasets",
+                datasets=sorted({r["title"] for r in mine}), rules=ranked,
+                picked=passing[0]["integration"] if passing else None)  # fmt: skip
+
+
+def run(datasets, size: int, window: int, repeat: int, data_dir: Path, with_peer: bool = True) -> dict:
+    names, skipped = available(datasets, data_dir)
+    for name, why in skipped.items():
+        print(f"accuracy: skipping {name}: {why}", file=sys.stderr)
+    rows = [row for name in names for row in measure(name, size, window, repeat, data_dir, with_peer)]
+    return dict(size=size, window=window, repeat=repeat, rows=rows, skipped=skipped, rule=pick_rule(rows),
+                core_default=core_default_integration())  # fmt: skip
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--datasets", nargs="+", choices=list(DATASETS), default=list(DATASETS))
+    parser.add_argument("--datasets", nargs="+", choices=list(DATASETS), default=[*PAPER_DATASETS, "fire"])
     parser.add_argument("--size", type=int, default=512)
     parser.add_argument("--window", type=int, default=96, help="side of the central window the reference renders")
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--no-peer", action="store_true", help="leave VTK out")
     parser.add_argument("--data", type=Path, default=default_data_dir())
-    parser.add_argument("--out", type=Path, default=REPO / "bench" / "accuracy_results.json")
-    parser.add_argument("--chart", type=Path, default=REPO / "docs" / "speed_vs_accuracy.png")
+    parser.add_argument("--out", type=Path, default=Path("/tmp/accuracy_bench.json"))
     args = parser.parse_args(argv)
-    rows, skipped = [], {}
-    for dataset in args.datasets:
-        missing = missing_files(dataset, args.data)
-        if missing:
-            skipped[dataset] = f"missing {', '.join(map(str, missing))}"
-            print(f"skip {dataset}: {skipped[dataset]}")
-            continue
-        rows += measure(dataset, args.size, args.window, args.repeat, args.data)
-    command = "bench/accuracy_bench.py " + " ".join(argv if argv is not None else sys.argv[1:])
-    machine = machine_info(0)
-    args.out.write_text(json.dumps(dict(machine=machine, command=command, rows=rows, skipped=skipped), indent=1))
-    if rows:
-        chart(rows, args.chart, f"{machine['cpu']}, {machine['cores']} cores, all threads; command: {command.strip()}")
+    result = run(args.datasets, args.size, args.window, args.repeat, args.data, not args.no_peer)
+    args.out.write_text(json.dumps(result, indent=1))
+    print(f"accuracy: criterion picks {result['rule']['picked']}; the core's default is {result['core_default']}")
     return 0
 
 

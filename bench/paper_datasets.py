@@ -40,7 +40,3 @@ DATASETS = {
     "delta": Dataset("Delta Wing (stand-in)", (), "vorticity", lambda data_dir: delta_wing_standin()),
 }  # fmt: skip
 
-
-def missing_files(name: str, data_dir: Path) -> list[Path]:
-    """The files dataset `name` needs that are not under `data_dir`."""
-    return [data_dir / f for f in DATASETS[name].files if not (data_dir / f).is_file()]

@@ -7,6 +7,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 tools/setup.sh
+# VTK and an off-screen OpenGL, for the benchmark's smoke test (tests/test_bench_quick.py).
+VTK_DEFAULT_OPENGL_WINDOW=$(tools/setup_bench.sh)
+export VTK_DEFAULT_OPENGL_WINDOW
 tools/setup_blender.sh
 echo "== cargo test (native/)"
 cargo test --release --quiet --manifest-path native/Cargo.toml

@@ -1,0 +1,54 @@
+"""Every dataset the benchmark renders, by name.
+
+* the paper's five (paper_datasets.py), from ../shared/data/paper;
+* a real hexahedral simulation result from ../shared/data/real (the room fire, 10,462
+  hexahedra), where interpolation="cell" differs from the paper's face interpolation;
+* generated grids of growing size for time against cell count, which need no files: the
+  Delta Wing stand-in's curvilinear grid and field (ops.readers.delta_wing_standin) at
+  n x n x n points, split 5 tetrahedra per hexahedron, so the cost is measured on the same
+  kind of mesh from 10^4 to 10^7 cells.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ops.readers import delta_wing_standin, read_volume
+from paper_datasets import DATASETS as PAPER_DATASETS
+from paper_datasets import Dataset
+
+
+def _generated_grid(side: int) -> Dataset:
+    return Dataset(f"generated grid {side}³ ({5 * (side - 1) ** 3:,} tets)", (), "vorticity",
+                   lambda data_dir: delta_wing_standin((side, side, side)))  # fmt: skip
+
+
+REAL_DATASETS = {
+    "fire": Dataset("Room fire (hexahedra)", ("real/fire_ug.vtu",), "t",
+                    lambda data_dir: read_volume(data_dir / "real/fire_ug.vtu")),
+}  # fmt: skip
+# Points per side for about 10^k cells: 5 (side - 1)^3 tetrahedra.
+_SIDES = {f"grid-{label}": round((float(label) / 5) ** (1 / 3)) + 1 for label in ("1e4", "1e5", "1e6", "1e7")}
+GENERATED_CELLS = {name: 5 * (side - 1) ** 3 for name, side in _SIDES.items()}
+GENERATED_DATASETS = {name: _generated_grid(side) for name, side in _SIDES.items()}
+DATASETS = {**PAPER_DATASETS, **REAL_DATASETS, **GENERATED_DATASETS}
+# Cells of each dataset as loaded (Table 1 for the paper's, which the readers reproduce),
+# to plan which methods run on it before loading it.
+CELLS = {"bluntfin": 187_395, "combustion": 215_040, "oxygen": 513_375, "spx": 827_904, "delta": 1_005_675,
+         "fire": 10_462, **GENERATED_CELLS}  # fmt: skip
+TETRAHEDRAL = set(DATASETS) - set(REAL_DATASETS)  # the others need methods that take any cell
+
+
+def missing_files(name: str, data_dir: Path) -> list[Path]:
+    """The files dataset `name` needs that are not under `data_dir`."""
+    return [data_dir / f for f in DATASETS[name].files if not (data_dir / f).is_file()]
+
+
+def available(names, data_dir: Path) -> tuple[list[str], dict[str, str]]:
+    """(the names whose files are there, {skipped name: why})."""
+    skipped = {}
+    for name in names:
+        missing = missing_files(name, data_dir)
+        if missing:
+            skipped[name] = f"missing {', '.join(str(m) for m in missing)} (use --data or CELLCAST_DATA)"
+    return [name for name in names if name not in skipped], skipped

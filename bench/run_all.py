@@ -1,0 +1,183 @@
+"""The whole benchmark, one command: time and memory, scaling, degenerate views, the
+VTK mapping check, speed against accuracy and the stress table; then the report.
+
+Writes the machine-readable results (one JSON) and regenerates docs/BENCHMARKS.md and its
+charts from them. tools/bench.sh sets up the environment (the core, VTK, matplotlib) and
+calls this; `--out-dir DIR` puts all three into DIR (the smoke test does that).
+
+    tools/bench.sh            # full: about half an hour on 2 cores
+    tools/bench.sh --quick    # a few minutes: two datasets, small images, fewer cases
+    .venv/bin/python bench/run_all.py --quick --out-dir /tmp/bench
+    .venv/bin/python bench/run_all.py --report-only     # the report again from the JSON
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+import accuracy_bench  # noqa: E402  (bench/ is the script's folder)
+import beer_lambert  # noqa: E402
+import charts  # noqa: E402
+import degenerate_bench  # noqa: E402
+import report  # noqa: E402
+import stress_bench  # noqa: E402
+import vtk_peer  # noqa: E402
+from bench_datasets import CELLS, GENERATED_DATASETS, PAPER_DATASETS, TETRAHEDRAL, available  # noqa: E402
+from measure import default_data_dir, machine_info  # noqa: E402
+from paper_bench import CORE_METHODS, run_cases  # noqa: E402
+
+
+@dataclasses.dataclass
+class Plan:
+    """What a mode measures. Caps keep the slow methods within the time: a method runs
+    in the timing run only up to its image size cap, in both runs only on meshes up to
+    its cell cap, and renders at most its repeat cap per case."""
+
+    datasets: tuple[str, ...]
+    fallback_datasets: tuple[str, ...]  # generated stand-ins where the data folder is absent
+    sizes: tuple[int, ...]
+    repeat: int
+    scaling: tuple[str, ...]
+    scaling_size: int
+    scaling_repeat: int
+    size_caps: dict  # method -> largest image side, in the timing run
+    cell_caps: dict  # method -> most cells
+    repeat_caps: dict  # method -> most renders per case (VTK: warm ones)
+    degenerate_n: int
+    accuracy_datasets: tuple[str, ...]
+    accuracy_size: int
+    accuracy_window: int
+    accuracy_repeat: int
+    stress_cases: tuple[str, ...] | None  # None: all of them
+    beer_lambert_depths: tuple[float, ...]
+
+    def methods(self, dataset: str, size: int | None = None) -> list[str]:
+        """The methods that run on `dataset` at `size` (None: the scaling run's size)."""
+        inf = float("inf")
+        return [m for m in (*CORE_METHODS, *vtk_peer.MAPPERS)
+                if CELLS[dataset] <= self.cell_caps.get(m, inf) and (size is None or size <= self.size_caps.get(m, inf))
+                and (m != "bunyk" or dataset in TETRAHEDRAL)]  # fmt: skip
+
+
+FULL = Plan(
+    datasets=(*PAPER_DATASETS, "fire"), fallback_datasets=("grid-1e5", "grid-1e6"),
+    sizes=(128, 256, 512, 1024), repeat=3,
+    scaling=tuple(GENERATED_DATASETS), scaling_size=256, scaling_repeat=1,
+    # VTK's ZSweep takes 13 s an image at 128² on Blunt Fin, 30 s on the Delta Wing and
+    # 140 s on the Oxygen Post; at 10^7 cells the baselines' structures take gigabytes.
+    size_caps={"vtk-zsweep": 128}, repeat_caps={"vtk-zsweep": 1, "vtk-raycast": 2},
+    cell_caps={"bunyk": 1_100_000, "zsweep": 1_100_000, "vtk-raycast": 1_100_000, "vtk-zsweep": 250_000},
+    degenerate_n=8,
+    # The reference renders a 96² window of the Oxygen Post in minutes.
+    accuracy_datasets=(*PAPER_DATASETS, "fire"), accuracy_size=512, accuracy_window=48, accuracy_repeat=1,
+    stress_cases=None, beer_lambert_depths=beer_lambert.OPTICAL_DEPTHS,
+)  # fmt: skip
+QUICK = Plan(
+    datasets=("bluntfin", "combustion"), fallback_datasets=("grid-1e4", "grid-1e5"),
+    sizes=(128, 256), repeat=1,
+    scaling=("grid-1e4", "grid-1e5"), scaling_size=128, scaling_repeat=1,
+    size_caps={"vtk-zsweep": 0}, repeat_caps={},  # ZSweep: in the scaling run only
+    cell_caps={"vtk-zsweep": 20_000},
+    degenerate_n=4,
+    accuracy_datasets=("bluntfin", "fire"), accuracy_size=128, accuracy_window=32, accuracy_repeat=1,
+    stress_cases=stress_bench.QUICK_CASES, beer_lambert_depths=(1.0,),
+)  # fmt: skip
+
+
+def with_fallback(names, fallback, data_dir: Path) -> tuple[list[str], dict]:
+    """The names whose files are here; if none are, the generated stand-ins."""
+    found, skipped = available(names, data_dir)
+    return (found or list(fallback)), skipped
+
+
+def scaling_plan(plan: Plan) -> list[tuple[str, str, int]]:
+    return [(name, m, plan.scaling_size) for name in plan.scaling for m in plan.methods(name)]
+
+
+def timed(durations: dict, name: str, work):
+    start = time.perf_counter()
+    print(f"== {name}", flush=True)
+    result = work()
+    durations[name] = round(time.perf_counter() - start, 1)
+    return result
+
+
+def run(plan: Plan, args, results_path: Path) -> dict:
+    window = vtk_peer.offscreen_window()
+    if window is None:
+        raise SystemExit("run_all: VTK cannot open an off-screen window (EGL or OSMesa); tools/bench.sh installs "
+                         "libosmesa6 where it can (apt-get, as root), or set VTK_DEFAULT_OPENGL_WINDOW")
+    datasets, skipped = with_fallback(plan.datasets, plan.fallback_datasets, args.data)
+    accuracy_sets, accuracy_skipped = with_fallback(plan.accuracy_datasets, plan.fallback_datasets[:1], args.data)
+    results = dict(machine=machine_info(args.threads), command=args.command, mode="quick" if args.quick else "full",
+                   vtk_window=window, plan=dataclasses.asdict(plan), skipped={**skipped, **accuracy_skipped},
+                   data_dir=str(args.data), durations_s={})  # fmt: skip
+    durations = results["durations_s"]
+
+    def save(key):
+        def saver(cases):
+            results[key] = cases
+            results_path.write_text(json.dumps(results, indent=1))  # partial results survive an interrupt
+
+        return saver
+
+    timing = [(d, m, s) for d in datasets for s in plan.sizes for m in plan.methods(d, s)]
+    timed(durations, "timing", lambda: run_cases(timing, plan.repeat, args.threads, args.data, save("cases"), plan.repeat_caps))
+    timed(durations, "scaling", lambda: run_cases(scaling_plan(plan), plan.scaling_repeat, args.threads, args.data,
+                                                  save("scaling"), plan.repeat_caps))
+    results["degenerate"] = timed(durations, "degenerate", lambda: degenerate_bench.run(n=plan.degenerate_n))
+    results["beer_lambert"] = timed(durations, "beer_lambert", lambda: beer_lambert.run(depths=plan.beer_lambert_depths))
+    results["accuracy"] = timed(durations, "accuracy", lambda: accuracy_bench.run(
+        accuracy_sets, plan.accuracy_size, plan.accuracy_window, plan.accuracy_repeat, args.data))
+    results["stress"] = timed(durations, "stress", lambda: stress_bench.run(names=plan.stress_cases))
+    results["machine"]["load_average_end"] = os.getloadavg()
+    ran = results["cases"] + results["scaling"]
+    by_method = {m: sorted({c["threads"] for c in ran if c["method"] == m and "threads" in c})
+                 for m in dict.fromkeys(c["method"] for c in ran)}  # fmt: skip
+    results["threads"] = dict(requested=args.threads, by_method=by_method)
+    results_path.write_text(json.dumps(results, indent=1))
+    return results
+
+
+def write_report(results: dict, docs_dir: Path) -> None:
+    docs_dir.mkdir(parents=True, exist_ok=True)
+    figures = charts.draw_all(results, docs_dir)
+    (docs_dir / "BENCHMARKS.md").write_text(report.report(results, figures))
+    print(f"run_all: wrote {docs_dir / 'BENCHMARKS.md'} and {len(figures)} charts")
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--quick", action="store_true", help="two datasets, 128² and 256², fewer cases")
+    parser.add_argument("--out-dir", type=Path, help="put the results JSON, the report and its charts here")
+    parser.add_argument("--results", type=Path, default=REPO / "bench" / "results.json")
+    parser.add_argument("--docs-dir", type=Path, default=REPO / "docs", help="where BENCHMARKS.md and the charts go")
+    parser.add_argument("--threads", type=int, default=0, help="render threads, 0 = all cores")
+    parser.add_argument("--data", type=Path, default=default_data_dir(), help="the shared data folder")
+    parser.add_argument("--report-only", action="store_true", help="regenerate the report from --results")
+    parser.add_argument("--command", help="the command to quote in the report (tools/bench.sh passes its own)")
+    args = parser.parse_args(argv)
+    if args.out_dir:
+        args.out_dir.mkdir(parents=True, exist_ok=True)
+        args.results, args.docs_dir = args.out_dir / "results.json", args.out_dir
+    args.command = args.command or "bench/run_all.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    if args.report_only:
+        results = json.loads(args.results.read_text())
+    else:
+        results = run(QUICK if args.quick else FULL, args, args.results)
+        print(f"run_all: wrote {args.results}")
+    write_report(results, args.docs_dir)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,110 @@
+"""Smoke test of the benchmark: quick mode (bench/run_all.py --quick, what
+`tools/bench.sh --quick` runs after its set-up) runs end to end into a temporary folder and
+writes a well-formed report, readable charts and complete results. It checks that they
+are produced and well formed, not how fast anything is. About two minutes on 2 cores.
+"""
+
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+NEEDS = "tools/test.sh installs it (pip install -r tools/requirements-bench.txt into .venv)"
+
+pytest.importorskip("vtk", reason=f"the benchmark's VTK peers need the vtk package: {NEEDS}")
+pytest.importorskip("matplotlib", reason="the benchmark's charts need matplotlib (tools/requirements-dev.txt)")
+sys.path.insert(0, str(REPO / "bench"))
+import vtk_peer  # noqa: E402
+
+SECTIONS = [
+    "# Benchmarks",
+    "## How to run it",
+    "## What is measured",
+    "## Targets, and where we stand",
+    "## Where our numbers differ from the paper's, and why",
+    "## The run reported here",
+    "## Charts",
+    "## The paper's Tables 3–7: ME and EME against the baselines",
+    "## The paper's Table 2: pixels Bunyk failed to render",
+    "## EME against VTK's mappers",
+    "## Time and memory per case",
+    "## Bytes per structure",
+    "## Time against cell count",
+    "## Speed against accuracy",
+    "## Degenerate views",
+    "## Stress cases: wrong pixels and max error",
+]
+CASE_FIELDS = {"dataset", "method", "size", "threads", "build_s", "render_s", "cell_steps_per_s", "bytes",
+               "bytes_total", "peak_rss_mb", "render_rss_mb", "failed_pixels"}  # fmt: skip
+METHODS = {"eme", "me", "bunyk", "zsweep", "vtk-raycast", "vtk-zsweep"}
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    if vtk_peer.offscreen_window() is None:
+        pytest.skip("VTK cannot render off-screen here (EGL or OSMesa): tools/bench.sh installs libosmesa6 as root")
+    out = tmp_path_factory.mktemp("bench")
+    done = subprocess.run([sys.executable, str(REPO / "bench" / "run_all.py"), "--quick", "--out-dir", str(out)],
+                          capture_output=True, text=True, timeout=1200)  # fmt: skip
+    assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-4000:]
+    return out
+
+
+def test_results_hold_machine_command_and_every_part(quick_run):
+    results = json.loads((quick_run / "results.json").read_text())
+    assert {"cpu", "cores", "git_commit", "threads_requested", "vtk"} <= set(results["machine"])
+    assert results["command"] and results["mode"] == "quick"
+    cases = [c for c in results["cases"] if "error" not in c]
+    assert {c["method"] for c in cases} >= METHODS - {"vtk-zsweep"}
+    for case in cases + results["scaling"]:
+        assert CASE_FIELDS <= set(case), case["method"]
+        assert set(case["render_s"]) == {"median", "min", "max"}
+        assert case["render_s"]["min"] <= case["render_s"]["median"] <= case["render_s"]["max"]
+    assert {c["method"] for c in results["scaling"]} == METHODS
+    assert all(row["error"]["max_abs"] >= 0 for row in results["accuracy"]["rows"])
+    assert results["accuracy"]["core_default"] and "picked" in results["accuracy"]["rule"]
+    assert {s["method"] for s in results["degenerate"]["summary"]} == METHODS
+    assert set(results["stress"]["methods"]) == METHODS and results["stress"]["table"]
+    assert results["beer_lambert"]["rows"]
+
+
+def _tables(markdown: str):
+    """Each Markdown table as its list of rows (lists of cells)."""
+    table = []
+    for line in markdown.splitlines() + [""]:
+        if line.startswith("|"):
+            table.append([cell.strip() for cell in line.strip("|").split("|")])
+        elif table:
+            yield table
+            table = []
+
+
+def test_report_has_every_section_and_well_formed_tables(quick_run):
+    report = (quick_run / "BENCHMARKS.md").read_text()
+    headings = [line for line in report.splitlines() if line.startswith("#")]
+    for section in SECTIONS:
+        assert section in headings, section
+    assert "quick run" in report
+    tables = list(_tables(report))
+    assert len(tables) >= 10
+    for table in tables:
+        assert len(table) >= 3, table  # header, rule, at least one row
+        assert all(set(cell) <= set("-:") for cell in table[1]), table[1]
+        assert {len(row) for row in table} == {len(table[0])}, table[0]
+    assert "{" not in re.sub(r"`[^`]*`", "", report), "an unfilled template"
+
+
+def test_charts_are_linked_and_readable(quick_run):
+    from matplotlib import image
+
+    report = (quick_run / "BENCHMARKS.md").read_text()
+    linked = re.findall(r"!\[[^\]]*\]\(([^)]+\.png)\)", report)
+    assert len(linked) == 5
+    for name in linked:
+        pixels = image.imread(quick_run / name)
+        assert pixels.ndim == 3 and pixels.shape[0] > 200 and pixels.shape[1] > 400, name
+        assert pixels.std() > 0.01, f"{name} is blank"
