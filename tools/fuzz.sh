@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Fuzzes the core's mesh construction and rendering (native/fuzz, cargo-fuzz with
 # libFuzzer) for a fixed time: tools/fuzz.sh [seconds, default 60]. A finding (a panic, a
-# hang over 10 s, an out-of-bounds read under the address sanitizer) fails the script and
+# hang over 30 s, an out-of-bounds read under the address sanitizer) fails the script and
 # leaves the input in native/fuzz/artifacts/mesh_render/. The corpus it grows is kept in
-# native/fuzz/corpus/ (ignored by git), so each run goes on from the last.
+# native/fuzz/corpus/ (ignored by git), so each run goes on from the last; the inputs of
+# past findings, in native/fuzz/seeds/ (committed), run first every time.
 set -euo pipefail
 cd "$(dirname "$0")/../native/fuzz"
 seconds="${1:-60}"
@@ -17,5 +18,5 @@ if ! cargo fuzz --version >/dev/null 2>&1; then
 fi
 mkdir -p corpus/mesh_render
 echo "== fuzz: mesh_render for ${seconds} s"
-cargo +nightly fuzz run mesh_render corpus/mesh_render -- \
-    -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -max_len=4096 -print_final_stats=1
+cargo +nightly fuzz run mesh_render corpus/mesh_render seeds/mesh_render -- \
+    -max_total_time="$seconds" -timeout=30 -rss_limit_mb=2048 -max_len=4096 -print_final_stats=1

@@ -92,6 +92,10 @@ impl CellGrid {
     }
 }
 
+/// Steps one reference ray may take at the most: a million steps of 1/32 cell cover rays
+/// through some thirty thousand cells.
+const MAX_STEPS: f64 = 1e6;
+
 /// The reference renderer's view of a mesh.
 pub struct Reference<'a> {
     pub mesh: &'a Mesh,
@@ -138,8 +142,9 @@ impl Reference<'_> {
     }
 
     /// Premultiplied RGBA of one ray over the parameter range [t0, t1], steps no longer
-    /// than `max_step` (so no cell much thinner than the others is stepped over).
-    pub fn trace(&self, ray: &Ray, t0: f64, t1: f64, tolerance: f64, max_step: f64) -> [f64; 4] {
+    /// than `max_step` (so no cell much thinner than the others is stepped over); None
+    /// when the step control gave up (see `attempts`).
+    pub fn trace(&self, ray: &Ray, t0: f64, t1: f64, tolerance: f64, max_step: f64) -> Option<[f64; 4]> {
         // Dormand–Prince 5(4) on y = (optical depth, r, g, b).
         const C: [f64; 7] = [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];
         const A: [[f64; 6]; 7] = [
@@ -161,9 +166,22 @@ impl Reference<'_> {
         };
         let (mut t, mut y) = (t0, [0.0; 4]);
         let span = t1 - t0;
+        // Bounds that keep every ray finite whatever the mesh: at most MAX_STEPS steps of
+        // `max_step` (a hostile mesh's typical cell may be many orders below its extent),
+        // and no step below what moves `t` at all (far from the origin, span * 1e-12 may).
+        let max_step = max_step.max(span / MAX_STEPS);
+        let min_step = (span * 1e-12).max(4.0 * f64::EPSILON * t0.abs().max(t1.abs()));
         let mut h = (span / 64.0).min(max_step);
-        let min_step = span * 1e-12;
-        while t < t1 {
+        // A smooth medium takes about span / max_step steps, and a few rejected ones at
+        // each cell face. A medium the step control cannot follow (the fuzz target found
+        // one: point location flickering along a ray through a damaged cell) would shrink
+        // the steps to min_step and crawl for hours; such a ray is given up, and counted
+        // as failed, after 16 times the steps it should take.
+        let attempts = (16.0 * ((span / max_step).ceil() + 64.0)).min(1e9) as usize;
+        for _ in 0..attempts {
+            if t >= t1 {
+                break;
+            }
             h = h.min(t1 - t);
             let mut k = [[0.0; 4]; 7];
             for i in 0..7 {
@@ -197,6 +215,6 @@ impl Reference<'_> {
             let factor = if err > 0.0 { 0.9 * (tolerance / err).powf(0.2) } else { 5.0 };
             h = (h * factor.clamp(0.2, 5.0)).clamp(min_step, max_step.max(min_step));
         }
-        [y[1], y[2], y[3], -(-y[0]).exp_m1()]
+        (t >= t1 || (-y[0]).exp() < 1e-12).then_some([y[1], y[2], y[3], -(-y[0]).exp_m1()])
     }
 }

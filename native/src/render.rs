@@ -255,8 +255,10 @@ fn reference_tiles(reference: &Reference<'_>, camera: &Camera, progress: &Progre
                 for col in tile.cols.0..tile.cols.1 {
                     let ray = camera.ray(y0 + row as u32, x0 + col as u32);
                     if let Some((t0, t1)) = reference.extent(&ray) {
-                        let c = reference.trace(&ray, t0, t1, 1e-10, max_step / ray.dir_len2.sqrt());
-                        out.rgba[i] = c.map(|x| x as f32);
+                        match reference.trace(&ray, t0, t1, 1e-10, max_step / ray.dir_len2.sqrt()) {
+                            Some(c) => out.rgba[i] = c.map(|x| x as f32),
+                            None => out.failed[i] = true,
+                        }
                     }
                     i += 1;
                 }
