@@ -93,16 +93,26 @@ fn edge_value(e: &EdgeParams, ray: &Ray) -> f64 {
 }
 
 /// The edge value `w` of the edge from `p` to `q`, made exact where rounding could have
-/// flipped its sign, with a bound on its remaining rounding error (0 once exact).
+/// flipped its sign, and whether it now is exact.
 #[inline]
-fn exact_sign(w: f64, ray: &Ray, p: Vec3, q: Vec3) -> (f64, f64) {
+fn exact_sign(w: f64, ray: &Ray, p: Vec3, q: Vec3) -> (f64, bool) {
     if w.abs() > ray.sign_bound {
-        // A product of the direction, a vertex offset from the camera and this edge.
-        return (w, PLANE_TOLERANCE * l1(ray.dir) * ray.reach * l1(sub(q, p)));
+        return (w, false);
     }
     let c = |v: Vec3| robust::Coord3D { x: v[0], y: v[1], z: v[2] };
     // det[p - o, q - o, through - o]: the edge value of the exact line (o, through).
-    (robust::orient3d(c(p), c(q), c(ray.through), c(ray.origin)), 0.0)
+    (robust::orient3d(c(p), c(q), c(ray.through), c(ray.origin)), true)
+}
+
+/// A bound on the rounding of the edge value from `p` to `q` (0 when it was made exact):
+/// the value is a product of the direction, a vertex offset from the camera and the edge.
+#[inline]
+fn rounding(ray: &Ray, exact: bool, p: Vec3, q: Vec3) -> f64 {
+    if exact {
+        0.0
+    } else {
+        PLANE_TOLERANCE * l1(ray.dir) * ray.reach * l1(sub(q, p))
+    }
 }
 
 /// The ray parameter where the ray crosses the plane of triangle `[a, b, c]`, which it hits
@@ -134,10 +144,10 @@ fn hit_parameter(ray: &Ray, [a, b, c]: [Vec3; 3], w: [f64; 3]) -> f64 {
 pub fn intersect(ray: &Ray, params: &TriangleParams, points: &[Vec3], tri: [u32; 3]) -> Option<Hit> {
     // Weight of a vertex = value of the opposite edge, oriented a -> b -> c.
     let p = |v: u32| points[v as usize];
-    let (wa, ea) = exact_sign(edge_value(&params.edges[0], ray), ray, p(tri[1]), p(tri[2]));
-    let (wb, eb) = exact_sign(edge_value(&params.edges[1], ray), ray, p(tri[0]), p(tri[2]));
+    let (wa, exact_a) = exact_sign(edge_value(&params.edges[0], ray), ray, p(tri[1]), p(tri[2]));
+    let (wb, exact_b) = exact_sign(edge_value(&params.edges[1], ray), ray, p(tri[0]), p(tri[2]));
     let wb = -wb;
-    let (wc, ec) = exact_sign(edge_value(&params.edges[2], ray), ray, p(tri[0]), p(tri[1]));
+    let (wc, exact_c) = exact_sign(edge_value(&params.edges[2], ray), ray, p(tri[0]), p(tri[1]));
     let nonneg = wa >= 0.0 && wb >= 0.0 && wc >= 0.0;
     let nonpos = wa <= 0.0 && wb <= 0.0 && wc <= 0.0;
     if !(nonneg || nonpos) {
@@ -150,7 +160,11 @@ pub fn intersect(ray: &Ray, params: &TriangleParams, points: &[Vec3], tri: [u32;
     // seen from its other cell decides the same, bit for bit. Weights made exact carry no
     // rounding, so a ray that only grazes a needle triangle (a slope of 1e-9 along a cell
     // 1e-6 thick and 1e3 long) still crosses it, as the cells on either side need.
-    if !(sum.abs() > ea + eb + ec) || !sum.is_finite() {
+    // (Bounded only here, for the few triangles the ray passes the sign test of.)
+    let bound = rounding(ray, exact_a, p(tri[1]), p(tri[2]))
+        + rounding(ray, exact_b, p(tri[0]), p(tri[2]))
+        + rounding(ray, exact_c, p(tri[0]), p(tri[1]));
+    if !(sum.abs() > bound) || !sum.is_finite() {
         return None;
     }
     Some(Hit {
