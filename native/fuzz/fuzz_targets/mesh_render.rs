@@ -17,6 +17,7 @@
 
 use arbitrary::{Result, Unstructured};
 use cellcast_core::camera::{Camera, Projection};
+use cellcast_core::cell_types::CellType;
 use cellcast_core::integration::{Integration, Interpolation};
 use cellcast_core::mesh::{CellInput, FlatCells, Mesh, MeshOptions, ScalarInput};
 use cellcast_core::render::{render, Method, MethodCache, Progress, RenderOptions};
@@ -111,7 +112,7 @@ fn mesh(u: &mut Unstructured<'_>) -> Result<Option<Mesh>> {
     };
     let all_tets = types.iter().all(|&t| t == 10) && conn.len() % 4 == 0;
     let input = if all_tets && mixed_style == 4 {
-        CellInput::Uniform { kind: cellcast_core::cell_types::CellType::Tetra, conn: &conn }
+        CellInput::Uniform { kind: CellType::Tetra, conn: &conn }
     } else {
         CellInput::Mixed { conn: &conn, types: &types, offsets: &offsets }
     };
