@@ -4,7 +4,7 @@
 * a real hexahedral simulation result from ../shared/data/real (the room fire, 10,462
   hexahedra), where interpolation="cell" differs from the paper's face interpolation;
 * generated grids of growing size for time against cell count, which need no files: the
-  Delta Wing stand-in's curvilinear grid and field (ops.readers.delta_wing_standin) at
+  Delta Wing stand-in's curvilinear grid and field (fixtures.grids.delta_wing_standin) at
   n x n x n points, split 5 tetrahedra per hexahedron, so the cost is measured on the same
   kind of mesh from 10^4 to 10^7 cells.
 """
@@ -13,7 +13,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ops.readers import delta_wing_standin, read_volume
+from fixtures.grids import delta_wing_standin
+from volume_data import read_volume
 from paper_datasets import DATASETS as PAPER_DATASETS
 from paper_datasets import Dataset
 

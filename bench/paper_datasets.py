@@ -13,7 +13,8 @@ import dataclasses
 from pathlib import Path
 from typing import Callable
 
-from ops.readers import VolumeData, delta_wing_standin, read_volume, refine_tets
+from fixtures.grids import delta_wing_standin
+from volume_data import VolumeData, read_volume, refine_tets
 
 
 @dataclasses.dataclass(frozen=True)

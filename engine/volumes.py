@@ -11,8 +11,7 @@ import re
 import bpy
 import cellcast_core
 
-from ..ops.readers import ReaderError, read_volume
-from . import demo_dataset
+from ..volume_data import ReaderError, demo_volume, read_volume
 from .errors import SceneError
 from .mesh_cache import mesh_cache
 
@@ -120,7 +119,7 @@ def cached_mesh(obj, frame):
     association = (settings.field, settings.field_association)
     if settings.source == 'DEMO':
         key = ('DEMO', settings.demo_resolution, *association)
-        return mesh_cache.get(key, lambda: _core_mesh(obj, demo_dataset.demo_volume(settings.demo_resolution)))
+        return mesh_cache.get(key, lambda: _core_mesh(obj, demo_volume(settings.demo_resolution)))
     path = source_file(obj, frame)
     q_path = bpy.path.abspath(settings.q_filepath, library=obj.library) if settings.q_filepath else None
     key = (

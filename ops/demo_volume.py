@@ -3,7 +3,7 @@
 import bpy
 from bpy.props import IntProperty
 
-from ..engine import demo_dataset
+from ..volume_data import demo_volume
 from .volume_object import new_volume_object
 
 
@@ -21,7 +21,7 @@ class CELLCAST_OT_add_demo_volume(bpy.types.Operator):
     )
 
     def execute(self, context):
-        volume = demo_dataset.demo_volume(self.resolution)
+        volume = demo_volume(self.resolution)
 
         def configure(settings):
             settings.source = 'DEMO'

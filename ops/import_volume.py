@@ -9,7 +9,7 @@ from bpy_extras.io_utils import ImportHelper
 
 from ..engine import volumes
 from ..engine.errors import SceneError
-from .readers import ReaderError, read_volume
+from ..volume_data import ReaderError, read_volume
 from .volume_object import new_volume_object, set_fields
 
 # meshio's volume formats, Silva's .off and PLOT3D grids (and their Q files).

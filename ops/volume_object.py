@@ -4,7 +4,7 @@ import bpy
 import numpy as np
 
 from ..ui import transfer_function
-from .boundary import boundary_surface
+from ..volume_data import boundary_surface
 
 
 def boundary_mesh(name, volume):

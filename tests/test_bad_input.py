@@ -20,7 +20,6 @@ import contextlib
 import dataclasses
 import re
 import signal
-import sys
 from pathlib import Path
 from typing import Callable
 
@@ -29,16 +28,14 @@ import numpy as np
 import pytest
 
 import cellcast_core as cc
-import meshgen
-from cameras import axis_view
+from fixtures import meshgen
+from fixtures.cameras import axis_view
+
+from fixtures.volume_files import shorten_ascii_vtu_field, write_garbage, write_png
+from volume_data import ReaderError, VolumeData, read_volume
+from volume_data.readers.plot3d import PLOT3D_EXTENSIONS
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
-sys.path.insert(0, str(Path(__file__).with_name("blender")))
-
-from ops.readers import ReaderError, VolumeData, read_volume  # noqa: E402  (needs the sys.path entries above)
-from ops.readers.plot3d import PLOT3D_EXTENSIONS  # noqa: E402
-from volume_files import shorten_ascii_vtu_field, write_garbage, write_png  # noqa: E402
 
 # Bad files make meshio warn (overflow, empty input): expected here.
 pytestmark = pytest.mark.filterwarnings("ignore:::meshio")

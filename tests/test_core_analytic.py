@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 import cellcast_core as cc
-import meshgen
-from cameras import axis_view, look_at, pixel_rays
+from fixtures import meshgen
+from fixtures.cameras import axis_view, look_at, pixel_rays
 
 TAU = 0.7
 TOLERANCE = 1e-5

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 import cellcast_core as cc
-import meshgen
-from cameras import look_at
+from fixtures import meshgen
+from fixtures.cameras import look_at
 
 
 def smooth_mesh(n=12, split="five"):

@@ -1,23 +1,20 @@
 """The paper's baselines in the same core: Bunyk et al. and ZSweep, like for like with
 ME and EME (same inputs, outputs, optical model and cameras)."""
 
-import os
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 import cellcast_core as cc
-import meshgen
-from cameras import look_at, pixel_rays
-from test_core_analytic import ambiguous_pixels, constant_mesh, constant_tf, snapped_views
+from fixtures import meshgen
+from fixtures.data import data_file
+from volume_data import read_volume
+from fixtures.cameras import look_at, pixel_rays
+from test_core_analytic import snapped_views
 from test_core_api import ramp, smooth_mesh
 
 ALL_METHODS = ["eme", "me", "bunyk", "zsweep"]
 
-REPO = Path(__file__).resolve().parents[1]
-DATA = Path(os.environ.get("CELLCAST_DATA", REPO.parent / "shared" / "data"))
 
 
 def random_oblique_cameras(n, count, size, seed):
@@ -60,11 +57,7 @@ def agree_on_oblique_views(mesh, cameras, tf):
 
 @pytest.mark.parametrize("grid", ["bluntfin", "comb"])
 def test_all_methods_agree_on_the_paper_datasets(grid):
-    path = DATA / "paper" / f"{grid}xyz.bin"
-    if not path.is_file():
-        pytest.skip(f"the paper's datasets are not at {path.parent} (set CELLCAST_DATA)")
-    sys.path.insert(0, str(REPO))
-    from ops.readers import read_volume
+    path = data_file(f"paper/{grid}xyz.bin")
 
     volume = read_volume(path, tets=True)
     density, _ = volume.field("density")

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import cellcast_core as cc
-import meshgen
-from cameras import look_at
+from fixtures import meshgen
+from fixtures.cameras import look_at
 
 # Colour and opacity at the two ends of the transfer function's range [0, 1].
 LOW = (0.9, 0.2, 0.1, 0.5)

@@ -7,43 +7,22 @@ a message saying where they looked.
 
 from __future__ import annotations
 
-import os
-import sys
-from pathlib import Path
 
 import meshio
 import numpy as np
 import pytest
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
-
-from ops.readers import (  # noqa: E402  (needs the sys.path entry above)
-    ReaderError,
-    VolumeData,
-    delta_wing_standin,
-    read_meshio,
-    read_off,
-    read_plot3d,
-    read_volume,
-    refine_tets,
-)
-from ops.readers.structured import (  # noqa: E402
+from fixtures.data import data_file
+from fixtures.grids import delta_wing_standin
+from volume_data import ReaderError, VolumeData, read_volume, refine_tets
+from volume_data.readers import read_meshio, read_off, read_plot3d
+from volume_data.structured import (
     hex_parity,
     split_hexes_into_five_tets,
     structured_hexes,
     structured_volume,
     tet_signed_volumes,
 )
-
-DATA = Path(os.environ.get("CELLCAST_DATA", REPO.parent / "shared" / "data"))
-
-
-def data_file(relative: str) -> Path:
-    path = DATA / relative
-    if not path.is_file():
-        pytest.skip(f"real dataset {relative} not found under {DATA} (set CELLCAST_DATA to the data folder)")
-    return path
 
 
 def tet_faces(tets: np.ndarray) -> tuple[int, int, int]:

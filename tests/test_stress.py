@@ -24,9 +24,9 @@ from hypothesis.extra import numpy as hnp
 sys.path.insert(0, str(Path(__file__).parent))  # run as a script, or imported by bench/
 
 import cellcast_core as cc
-import meshgen
-import stress_meshes as sm
-from cameras import axis_view, look_at, pixel_rays
+from fixtures import meshgen
+from fixtures import stress_meshes as sm
+from fixtures.cameras import axis_view, look_at, pixel_rays
 from test_core_analytic import TAU, METHODS, ambiguous_pixels, check_alpha, hole_and_notch, snapped_views
 
 ALL_METHODS = METHODS + ["bunyk"]

@@ -20,7 +20,7 @@ import numpy as np
 
 from conftest import SESSION_SCRIPT, SESSION_TIMEOUT_S
 from exr_files import read_channels
-from volume_files import (
+from fixtures.volume_files import (
     write_bad_cells,
     write_cube,
     write_garbage,

@@ -1,6 +1,6 @@
 """Batch rendering an animation from a saved .blend, as a render farm worker would."""
 
-from volume_files import write_cube
+from fixtures.volume_files import write_cube
 
 
 def test_animation_renders_each_frame_of_a_sequence(blender, tmp_path):

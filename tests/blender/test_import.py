@@ -1,14 +1,14 @@
 """File > Import > Unstructured Volume: objects, fields, sequences, and clean failures."""
 
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from exr_files import read_channels
-from volume_files import write_cube, write_surface_only, write_tets, write_wedges_and_pyramids
+from fixtures.data import data_dir
+from fixtures.volume_files import write_cube, write_surface_only, write_tets, write_wedges_and_pyramids
 
-SHARED_DATA = Path(__file__).resolve().parents[3] / "shared" / "data"
+SHARED_DATA = data_dir()
 
 
 def test_imports_each_format_with_its_fields(blender, tmp_path):

@@ -32,7 +32,7 @@ def test_unregister_restores_blender(blender):
 
 
 def test_panels_draw_existing_settings(blender, tmp_path):
-    from volume_files import write_cube
+    from fixtures.volume_files import write_cube
 
     drawn = blender.run("panels_draw", cube_path=write_cube(tmp_path / "cube.vtu"))
     assert {"method", "opacity_threshold", "threads", "film_transparent"} <= set(drawn["CELLCAST_PT_render"])

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from exr_files import read_channels
-from volume_files import write_cube
+from fixtures.volume_files import write_cube
 
 CAMERAS = {
     "perspective": dict(location=[0.5, -5.0, 1.0], rotation=[1.4, 0.0, 0.1], lens=30.0, shift=[0.1, 0.0]),

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from exr_files import read_channels
-from volume_files import write_bad_cells, write_cube
+from fixtures.volume_files import write_bad_cells, write_cube
 
 OPACITY, DENSITY = 0.8, 0.5
 

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .volume import ReaderError, VolumeData
+from ..volume import ReaderError, VolumeData
 
 
 def _data_lines(text: str) -> list[str]:

@@ -22,8 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .structured import structured_volume
-from .volume import ReaderError, VolumeData
+from ..structured import structured_volume
+from ..volume import ReaderError, VolumeData
 
 Q_FIELD_NAMES = ("density", "momentum_x", "momentum_y", "momentum_z", "energy")
 

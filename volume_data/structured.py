@@ -116,29 +116,3 @@ def structured_volume(
         warnings=list(warnings or []),
     )
 
-
-def delta_wing_standin(dims=(56, 54, 70), tets: bool = True) -> VolumeData:
-    """A curvilinear grid with the Delta Wing's dimensions and a smooth scalar field ``vorticity``.
-
-    The paper's Delta Wing grid (Table 1: 56x54x70 points, 1,005,675 tetrahedra) is not
-    available. Table 1's counts depend only on the grid dimensions, so a stand-in of the
-    same dimensions, split the same way, has the same vertices, faces, boundary faces and
-    cells, and a comparable amount of work per ray. The geometry is a sheared, bent box
-    (Jacobian positive everywhere) with points clustered towards a "wing" plane k=0, and
-    the field is a pair of leading-edge-vortex-like Gaussian tubes that widen downstream.
-    """
-    ni, nj, nk = _check_dims(dims, "delta wing stand-in")
-    u = np.linspace(0.0, 1.0, ni)  # chordwise
-    v = np.linspace(-1.0, 1.0, nj)  # spanwise
-    w = np.linspace(0.0, 1.0, nk) ** 1.5  # normal to the wing, clustered near it
-    W, V, U = np.meshgrid(w, v, u, indexing="ij")  # i fastest after ravel
-    x = 2.0 * U + 0.3 * W * np.abs(V)
-    y = V * (0.4 + 0.6 * U) + 0.1 * np.sin(np.pi * U) * W
-    z = 0.8 * W + 0.15 * (1.0 - V**2) * U
-    points = np.column_stack([x.ravel(), y.ravel(), z.ravel()])
-    core_y = 0.5 * (0.4 + 0.6 * U)  # vortex cores sit at half span
-    core_z = 0.1 + 0.15 * U
-    radius2 = 0.004 + 0.02 * U
-    vorticity = sum(np.exp(-((y - side * core_y) ** 2 + (z - core_z) ** 2) / radius2) for side in (-1.0, 1.0))
-    field = (vorticity * (0.5 + U) + 0.1 * z).ravel()
-    return structured_volume(points, (ni, nj, nk), {"vorticity": field}, "delta wing stand-in", tets=tets)

@@ -6,7 +6,7 @@ object. Pure numpy (no bpy).
 
 import numpy as np
 
-from .readers.volume import VTK_CELL_SIZES, VTK_HEXAHEDRON, VTK_PYRAMID, VTK_TETRA, VTK_WEDGE
+from .volume import VTK_CELL_SIZES, VTK_HEXAHEDRON, VTK_PYRAMID, VTK_TETRA, VTK_WEDGE
 
 # VTK's face tables (vtkTetra::Faces, ...): outward for positively oriented cells.
 CELL_FACES = {

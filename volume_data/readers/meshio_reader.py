@@ -30,7 +30,7 @@ from pathlib import Path
 import meshio
 import numpy as np
 
-from .volume import VTK_CELL_SIZES, VTK_HEXAHEDRON, VTK_PYRAMID, VTK_TETRA, VTK_WEDGE, ReaderError, VolumeData
+from ..volume import VTK_CELL_SIZES, VTK_HEXAHEDRON, VTK_PYRAMID, VTK_TETRA, VTK_WEDGE, ReaderError, VolumeData
 
 _VTK_TYPE_OF_MESHIO = {"tetra": VTK_TETRA, "hexahedron": VTK_HEXAHEDRON, "wedge": VTK_WEDGE, "pyramid": VTK_PYRAMID}
 _VOLUME_CELL_NAME = re.compile(r"(tetra|hexahedron|wedge|pyramid)(\d*)$")

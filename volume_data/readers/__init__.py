@@ -1,7 +1,6 @@
-"""Volume mesh readers for cellcast: files in, `VolumeData` (the core's Mesh inputs) out.
+"""Volume mesh readers: files in, `VolumeData` (the core's Mesh inputs) out.
 
-Pure Python + numpy + meshio, no bpy, so that tests and benchmarks can use the readers
-outside Blender (add the repository root to sys.path and ``from ops.readers import ...``).
+Pure Python + numpy + meshio, no bpy (see the package's docstring).
 
 `read_volume` picks the reader from the file name:
 
@@ -20,20 +19,9 @@ from pathlib import Path
 from .meshio_reader import read_meshio
 from .off import read_off
 from .plot3d import PLOT3D_EXTENSIONS, grid_candidates, is_solution_name, read_plot3d, solution_candidates
-from .refine import refine_tets
-from .structured import delta_wing_standin
-from .volume import ReaderError, VolumeData
+from ..volume import ReaderError, VolumeData
 
-__all__ = [
-    "ReaderError",
-    "VolumeData",
-    "delta_wing_standin",
-    "read_meshio",
-    "read_off",
-    "read_plot3d",
-    "read_volume",
-    "refine_tets",
-]
+__all__ = ["read_meshio", "read_off", "read_plot3d", "read_volume"]
 
 
 def _first_existing(candidates: list[Path]) -> Path | None:

@@ -7,7 +7,7 @@ so a .blend holding a demo object needs no file.
 
 import numpy as np
 
-from ..ops.readers.structured import structured_volume
+from .structured import structured_volume
 
 SOURCE_NAME = "Cellcast demo volume"
 

@@ -1,0 +1,30 @@
+"""Volume meshes as data, without Blender: `VolumeData`, the one type every reader returns,
+and what is derived from it.
+
+Pure Python + numpy (+ meshio for the formats it reads), no bpy: the add-on imports it
+relatively, and tests, benchmarks and users' scripts import it as the package
+`volume_data` with the repository root on the path (pytest.ini puts it there for tests).
+
+* readers/: files in, VolumeData out (`read_volume` picks the reader from the name);
+* structured.py: curvilinear grids as hexahedra or 5-tetrahedra splits;
+* refine.py: regular 1:8 refinement of tetrahedral meshes (the paper's SPX);
+* boundary.py: the boundary surface, which becomes a volume object's Blender mesh;
+* demo.py: the generated demonstration volume.
+"""
+
+from .boundary import boundary_surface
+from .demo import demo_volume
+from .readers import read_volume
+from .refine import refine_tets
+from .structured import structured_volume
+from .volume import ReaderError, VolumeData
+
+__all__ = [
+    "ReaderError",
+    "VolumeData",
+    "boundary_surface",
+    "demo_volume",
+    "read_volume",
+    "refine_tets",
+    "structured_volume",
+]
