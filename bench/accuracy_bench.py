@@ -34,6 +34,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from bench_datasets import DATASETS, PAPER_DATASETS, available  # noqa: E402
+from fixtures.image_error import image_error  # noqa: E402
 from measure import default_data_dir, run_isolated  # noqa: E402
 from scene import oblique_camera, semi_transparent_tf  # noqa: E402
 
@@ -142,18 +143,16 @@ def measure(dataset: str, size: int, window: int, repeat: int, data_dir: Path, w
     only_tets = set(mesh.info()["cells_by_type"]) == {"tetra"}
     for method, integration, interpolation in settings(mesh):
         options = dict(method=method, integration=integration, interpolation=interpolation, opacity_threshold=1.0)
-        windowed = cellcast_core.render(mesh, cellcast_core.Camera(**view, region=region), tf, reference=reference, **options)
+        windowed = cellcast_core.render(mesh, cellcast_core.Camera(**view, region=region), tf, **options)
         times = [cellcast_core.render(mesh, cellcast_core.Camera(**view), tf, **options).stats["render_s"] for _ in range(repeat)]
-        add(method, integration, interpolation, statistics.median(times), windowed.stats["error"])
+        add(method, integration, interpolation, statistics.median(times), image_error(windowed.rgba, reference.rgba))
     if with_peer:
         peer = run_isolated("accuracy_bench", "vtk_window", dataset=dataset, size=size, window=window, data_dir=str(data_dir))
         if "error" in peer:
             print(f"{dataset:10s} {PEER}: {peer['error']}", file=sys.stderr)
         else:
             # The window's outermost pixels blend samples outside the reference's window.
-            difference = np.abs(np.asarray(peer["rgba"]) - vtk_reference(mesh, tf, view, size, window))[1:-1, 1:-1]
-            error = dict(max_abs=float(difference.max()), rms=float(np.sqrt(np.mean(difference**2))),
-                         over_1_255=float(np.mean(difference.max(axis=-1) > CRITERION)))  # fmt: skip
+            error = image_error(np.asarray(peer["rgba"])[1:-1, 1:-1], vtk_reference(mesh, tf, view, size, window)[1:-1, 1:-1])
             add(PEER, "VTK default", "faces" if only_tets else "split to tets", peer["render_s"], error)
     return rows
 

@@ -9,6 +9,7 @@ import pytest
 import cellcast_core as cc
 from fixtures import meshgen
 from fixtures.cameras import look_at
+from fixtures.image_error import image_error
 
 # Colour and opacity at the two ends of the transfer function's range [0, 1].
 LOW = (0.9, 0.2, 0.1, 0.5)
@@ -140,7 +141,7 @@ def test_reference_matches_the_closed_form(case):
 def test_error_against_the_reference_ranks_the_integration_rules():
     """On a smooth field through many tetrahedra: exact integration agrees with the
     reference to float precision, pre-integration within one 8-bit level, and the average
-    rule is the least accurate; the error measures are reported in the stats."""
+    rule is the least accurate (fixtures.image_error measures them)."""
     points, tets, _ = meshgen.tetrahedra(8, "five")
     c = points / 8
     field = np.sin(3.0 * c[:, 0]) * np.cos(2.0 * c[:, 1]) + c[:, 2]
@@ -151,8 +152,8 @@ def test_error_against_the_reference_ranks_the_integration_rules():
     reference = cc.render(mesh, camera, tf, method="reference")
     errors = {}
     for rule in ("average", "preintegrated", "exact"):
-        result = cc.render(mesh, camera, tf, integration=rule, opacity_threshold=1.0, reference=reference)
-        errors[rule] = result.stats["error"]
+        result = cc.render(mesh, camera, tf, integration=rule, opacity_threshold=1.0)
+        errors[rule] = image_error(result.rgba, reference.rgba)
         assert set(errors[rule]) == {"max_abs", "rms", "over_1_255"}
     assert errors["exact"]["max_abs"] < 1e-6
     assert errors["preintegrated"]["max_abs"] < 1 / 255
@@ -160,7 +161,7 @@ def test_error_against_the_reference_ranks_the_integration_rules():
     assert errors["average"]["rms"] > errors["preintegrated"]["rms"]
     with pytest.raises(ValueError, match="reference image has shape"):
         small = cc.Camera(look_at((17.6, -12.8, 15.2), (4, 4, 4)), "perspective", 8, 8, (-0.3, 0.3, -0.3, 0.3))
-        cc.render(mesh, small, tf, reference=reference)
+        image_error(cc.render(mesh, small, tf).rgba, reference.rgba)
 
 
 def test_cell_interpolation_follows_the_hexahedras_own_field():
@@ -178,8 +179,8 @@ def test_cell_interpolation_follows_the_hexahedras_own_field():
     for interpolation in ("faces", "cell"):
         for method in ("eme", "me"):
             result = cc.render(mesh, camera, tf, method=method, integration="exact", interpolation=interpolation,
-                               opacity_threshold=1.0, reference=reference)
-            error[interpolation, method] = result.stats["error"]["max_abs"]
+                               opacity_threshold=1.0)
+            error[interpolation, method] = image_error(result.rgba, reference.rgba)["max_abs"]
     assert error["cell", "eme"] == error["cell", "me"] and error["faces", "eme"] == error["faces", "me"]
     assert error["cell", "eme"] < 0.25 * error["faces", "eme"], error
     assert error["faces", "eme"] > 1 / 255, "the case must show the triangle split's error"
