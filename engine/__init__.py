@@ -1,4 +1,7 @@
-"""Cellcast's render engine and the translation of Blender scenes into the core's inputs."""
+"""Cellcast's render engine: render_engine.py is Blender's entry points; final_render.py
+(F12, batch) and the viewport preview (viewport.py in Blender, preview_worker.py on its
+thread, viewport_draw.py drawing) both render an export.snapshot through pipeline.py,
+which composites the core's results (compositing.py)."""
 
 from . import render_engine
 

@@ -1,19 +1,11 @@
-"""The viewport preview's logic: what to render, at which resolutions, and when to stop.
+"""The viewport preview's worker: what to render, at which resolutions, and when to stop.
 
-Blender's Python API is not thread-safe, so the work is split:
-
-* on the main thread (view_update, view_draw, a timer), `gather_scene` and `viewport_view`
-  read everything from bpy into plain data: the core meshes from the mesh cache, the core
-  transfer functions, numpy matrices, the view's frame and clip range, and a key of each
-  that says whether anything that shows changed;
-* a worker thread (`ViewportPreview`) renders the newest request with `cellcast_core.render`,
-  coarse first (1/8 of the region's resolution, then 1/4, 1/2 and full), and publishes each
-  finished step as a `PreviewImage`. Its progress callback returns False as soon as a newer
-  request exists, which makes the core stop (stats["cancelled"]) and the worker start over;
-* the main thread only reads the newest finished image (`ViewportPreview.image`); a timer
-  (`RedrawTimer`) asks the viewport for a redraw when a new one is ready, and never otherwise.
-
-Nothing here draws: `gpu` is only imported by viewport_draw.py.
+No bpy here. The main thread (engine/viewport.py) hands over plain data, a
+`SceneSnapshot` and a `View` (export/); a worker thread renders the newest pair with
+engine/pipeline.py, coarse first (1/8 of the region's resolution, then 1/4, 1/2 and full),
+and publishes each finished step as a `PreviewImage`. Its progress callback returns False
+as soon as a newer request exists, which makes the core stop (stats["cancelled"]) and the
+worker start over. The main thread only reads the newest finished image.
 """
 
 import collections
@@ -23,16 +15,10 @@ import time
 import traceback
 import weakref
 
-import bpy
 import cellcast_core
 import numpy as np
-from mathutils import Matrix
 
-from . import camera, compositing
-from .errors import SceneError
-from .mesh_cache import mesh_cache
-from .render_options import render_options
-from .volumes import cached_mesh, transfer_function, visible_volume_objects
+from .pipeline import render_snapshot
 
 # Resolution steps: the region's resolution divided by each, coarse first. Without a
 # measured speed the first step is 1/8; once one is known, the first step is the finest
@@ -40,107 +26,9 @@ from .volumes import cached_mesh, transfer_function, visible_volume_objects
 DEFAULT_DIVISORS = (8, 4, 2, 1)
 MAX_DIVISOR = 32
 FIRST_STEP_BUDGET_S = 0.1
-# How often the redraw timer looks for a finished step while the worker runs.
-REDRAW_POLL_S = 0.03
 # How long closing waits for the worker (a cancelled core render stops within ~50 ms).
 CLOSE_TIMEOUT_S = 5.0
 WORKER_NAME = "cellcast-preview"
-
-
-# --- what the main thread hands over ----------------------------------------------------------
-
-@dataclasses.dataclass(frozen=True, eq=False)
-class VolumeInput:
-    """One visible volume object, as plain data."""
-
-    name: str
-    world_to_object: np.ndarray  # (4, 4)
-    mesh: object  # cellcast_core.Mesh (from the mesh cache)
-    transfer_function: object  # cellcast_core.TransferFunction
-
-
-@dataclasses.dataclass(frozen=True, eq=False)
-class SceneInput:
-    """What the preview renders, apart from the view. `key` compares equal exactly when
-    nothing that shows changed (meshes are compared by identity: a rebuilt mesh is new)."""
-
-    volumes: tuple  # (VolumeInput, ...)
-    options: dict  # keyword arguments of cellcast_core.render besides mesh, camera, tf, progress
-    key: tuple
-
-
-@dataclasses.dataclass(frozen=True, eq=False)
-class ViewInput:
-    """The viewport's view: the region's size in pixels and the camera (camera to world)."""
-
-    pose: np.ndarray  # (4, 4) camera to world, no scale
-    projection: str
-    frame: tuple  # (left, right, bottom, top), as camera.View.frame
-    clip: tuple  # (start, end) camera-space depths seen
-    width: int
-    height: int
-    key: tuple
-
-
-def _matrix_key(matrix):
-    return tuple(float(x) for row in matrix for x in row)
-
-
-def gather_scene(depsgraph):
-    """SceneInput of every visible volume of `depsgraph` (main thread: reads bpy).
-
-    Meshes come from the mesh cache: only a changed file, field or frame builds one. Raises
-    SceneError for what the user must fix (a missing file, an unknown field...).
-    """
-    scene = depsgraph.scene
-    frame = scene.frame_current
-    volumes, key = [], []
-    mesh_cache.begin_render()
-    try:
-        for obj, matrix_world in visible_volume_objects(depsgraph):
-            entry = cached_mesh(obj, frame)
-            try:
-                world_to_object = matrix_world.inverted()
-            except ValueError:
-                raise SceneError(f"Object {obj.name!r} has a zero scale; its volume cannot be rendered") from None
-            # Equal ramps, ranges and densities give the same (cached) transfer function
-            # object, so the object itself tells whether the colour map changed.
-            tf = transfer_function(obj, entry.scalar_range)
-            volumes.append(VolumeInput(obj.name, np.array(world_to_object, dtype=np.float64), entry.mesh, tf))
-            key.append((obj.name, entry.mesh, _matrix_key(world_to_object), tf))
-    finally:
-        mesh_cache.end_render()
-    options = render_options(scene.cellcast)
-    return SceneInput(tuple(volumes), options, (tuple(key), tuple(sorted(options.items()))))
-
-
-def clip_from_projection(matrix, perspective):
-    """(near, far) camera-space depths of an OpenGL-style projection matrix (the viewport's
-    window matrix): where clip-space z = -1 and +1 land. An orthographic viewport's near
-    depth is negative (it sees behind its view point)."""
-    m22, m23 = matrix[2][2], matrix[2][3]
-    if perspective:
-        return m23 / (m22 - 1.0), m23 / (m22 + 1.0)
-    return (m23 + 1.0) / m22, (m23 - 1.0) / m22
-
-
-def viewport_view(region_3d, width, height):
-    """ViewInput of a 3D viewport (its own view, or the camera's in camera view) at
-    width x height pixels (main thread: reads bpy)."""
-    view = camera.viewport_view(region_3d, width, height)
-    near, far = clip_from_projection(region_3d.window_matrix, region_3d.is_perspective)
-    pose = view.pose
-    if view.projection == "orthographic":
-        # The core sees depths >= 0 only: move the view point back to the near plane.
-        pose = pose @ Matrix.Translation((0.0, 0.0, -near))
-        near, far = 0.0, far - near
-    near = max(near, 0.0)
-    if not far > near:
-        far = float("inf")
-    key = (_matrix_key(region_3d.view_matrix), _matrix_key(region_3d.window_matrix),
-           bool(region_3d.is_perspective), int(width), int(height))
-    return ViewInput(np.array(pose, dtype=np.float64), view.projection, tuple(view.frame), (near, far),
-                     int(width), int(height), key)
 
 
 # --- what the worker renders ------------------------------------------------------------------
@@ -173,10 +61,13 @@ def _size(pixels, divisor):
 @dataclasses.dataclass(frozen=True, eq=False)
 class Request:
     serial: int
-    scene: SceneInput
-    view: ViewInput
+    snapshot: object  # export.snapshot.SceneSnapshot
+    view: object  # export.views.View at the region's full resolution
     steps: tuple  # ((w, h), ...)
-    cam_to_object: tuple  # (4, 4) per volume: the view in each object's local space
+
+    @property
+    def key(self):
+        return (self.snapshot.key, self.view.key)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -185,7 +76,7 @@ class PreviewImage:
 
     serial: int
     request: int
-    key: tuple  # the request's (scene key, view key)
+    key: tuple  # the request's (snapshot key, view key)
     step: int
     steps: int
     width: int
@@ -203,27 +94,43 @@ class PreviewImage:
         return self.step == self.steps - 1
 
 
-class ViewportPreview:
-    """The preview of one viewport: the newest scene and view, the worker that renders them,
-    and the newest finished image.
+@dataclasses.dataclass(frozen=True)
+class PreviewEvent:
+    """What became of one step of a request, for the event log."""
 
-    update_scene / update_view (main thread) gather from bpy and start a new request when
-    what shows changed; image() is what to draw; poll_redraw() says once per new image that
-    a redraw is due; close() cancels and joins the worker.
+    kind: str  # "finished", "cancelled" (the core stopped), "superseded" (a newer request
+    #            came between two renders) or "error"
+    request: int = None
+    step: int = None
+    width: int = None
+    height: int = None
+    seconds: float = None  # "finished": the step's render time
+    stats: dict = None  # "cancelled": the core's stats
+    message: str = None  # "error"
+
+
+class PreviewWorker:
+    """The preview of one viewport: the newest snapshot and view, the thread that renders
+    them, and the newest finished image.
+
+    set_snapshot / set_view / fail (main thread) start a new request when what shows
+    changed; image() is what to draw; poll_redraw() says once per new image that a redraw
+    is due; close() cancels and joins the thread. `render` is the core's render function,
+    handed to engine/pipeline.py (a caller may wrap it to watch or slow the renders).
     """
 
     def __init__(self, render=cellcast_core.render):
         self._render = render
         self._condition = threading.Condition()
-        self._lock = threading.Lock()  # the published image, error and counters
+        self._lock = threading.Lock()  # the published image, error, events and counters
         self._thread = None
         self._closing = False
-        self._pending = None  # the Request the worker has not picked up yet
-        self._busy = False  # the worker is rendering a request
+        self._pending = None  # the Request the thread has not picked up yet
+        self._busy = False  # the thread is rendering a request
         self._latest = 0  # serial of the newest request; older ones stop at their next progress call
         self._serials = 0
         self._image_serials = 0
-        self._scene = None
+        self._snapshot = None
         self._view = None
         self._requested_key = None
         self._image = None
@@ -231,48 +138,48 @@ class ViewportPreview:
         self.error = None
         self.seconds_per_pixel = None
         self.first_step_budget_s = FIRST_STEP_BUDGET_S
-        # Tests: hook(request, step, fraction) in the worker, fraction None as a step starts.
-        self.progress_hook = None
         self.requests = 0  # requests started
         self.renders = 0  # core renders called
-        self._events = collections.deque(maxlen=256)  # see event_log
+        self._events = collections.deque(maxlen=256)
         _live.add(self)
 
     # main thread -------------------------------------------------------------------------
 
-    def update_scene(self, depsgraph):
-        """Gather the scene; start a new request if it changed. True when one started."""
-        try:
-            scene = gather_scene(depsgraph)
-        except SceneError as error:
-            self._fail(str(error))
-            return False
-        except Exception as error:  # the core's errors and anything unforeseen
-            traceback.print_exc()
-            self._fail(str(error))
-            return False
-        self._scene = scene
+    def set_snapshot(self, snapshot):
+        """The scene to show; starts a new request if it changed. True when one started."""
+        self._snapshot = snapshot
         return self._maybe_submit()
 
-    def update_view(self, region_3d, width, height):
-        """Gather the viewport's view; start a new request if it changed. True when one started."""
-        self._view = viewport_view(region_3d, width, height)
+    def set_view(self, view):
+        """The view to show; starts a new request if it changed. True when one started."""
+        self._view = view
         return self._maybe_submit()
 
-    def event_log(self):
-        """[(what, request, step, width, height, detail)] of the latest requests' steps:
-        what is "finished" (detail: seconds), "cancelled" (the core's stats), "superseded"
-        (a newer request came between two renders) or "error" (the message)."""
+    def fail(self, message):
+        """The scene cannot be rendered: cancel what runs, take the image down, keep `message`."""
+        with self._condition:
+            self._snapshot = None
+            self._requested_key = None
+            self._pending = None
+            self._latest += 1  # cancels what runs: its image would be of a scene that errs
+            self._condition.notify_all()
+        with self._lock:
+            self.error = message
+            self._image = None
+        self._log(PreviewEvent("error", message=message))
+
+    def events(self):
+        """[PreviewEvent] of the latest requests' steps, oldest first."""
         with self._lock:
             return list(self._events)
 
-    def _log(self, *event):
+    def _log(self, event):
         with self._lock:
             self._events.append(event)
 
     @property
-    def has_scene(self):
-        return self._scene is not None or self.error is not None
+    def has_snapshot(self):
+        return self._snapshot is not None or self.error is not None
 
     def image(self):
         """The newest finished image (possibly of an earlier request), or None."""
@@ -296,7 +203,7 @@ class ViewportPreview:
             return True
 
     def wait_idle(self, timeout):
-        """Wait (tests) until the worker has nothing to do; True if it got there."""
+        """Wait until the thread has nothing to do; True if it got there."""
         deadline = time.monotonic() + timeout
         with self._condition:
             while self._pending is not None or self._busy:
@@ -307,7 +214,7 @@ class ViewportPreview:
         return True
 
     def close(self, timeout=CLOSE_TIMEOUT_S):
-        """Cancel what runs, stop the worker and drop the images. True if the worker ended."""
+        """Cancel what runs, stop the thread and drop the images. True if the thread ended."""
         with self._condition:
             self._closing = True
             self._pending = None
@@ -318,7 +225,7 @@ class ViewportPreview:
             thread.join(timeout)
         with self._lock:
             self._image = None
-        self._scene = self._view = None
+        self._snapshot = self._view = None
         _live.discard(self)
         return thread is None or not thread.is_alive()
 
@@ -330,23 +237,11 @@ class ViewportPreview:
     def thread(self):
         return self._thread
 
-    def _fail(self, message):
-        with self._condition:
-            self._scene = None
-            self._requested_key = None
-            self._pending = None
-            self._latest += 1  # cancels what runs: its image would be of a scene that errs
-            self._condition.notify_all()
-        with self._lock:
-            self.error = message
-            self._image = None
-        self._log("error", None, None, None, None, message)
-
     def _maybe_submit(self):
-        scene, view = self._scene, self._view
-        if scene is None or view is None or self._closing:
+        snapshot, view = self._snapshot, self._view
+        if snapshot is None or view is None or self._closing:
             return False
-        key = (scene.key, view.key)
+        key = (snapshot.key, view.key)
         if key == self._requested_key:
             return False  # nothing that shows changed: the image in flight or shown stays
         self._requested_key = key
@@ -360,14 +255,13 @@ class ViewportPreview:
             return False
         with self._lock:
             self.error = None
-        if scene.volumes:
+        if snapshot.volumes:
             steps = resolution_steps(view.width, view.height, self.seconds_per_pixel, self.first_step_budget_s)
         else:
             steps = [(view.width, view.height)]  # nothing to render: one empty image
-        cam_to_object = tuple(volume.world_to_object @ view.pose for volume in scene.volumes)
         with self._condition:
             self._serials += 1
-            request = Request(self._serials, scene, view, tuple(steps), cam_to_object)
+            request = Request(self._serials, snapshot, view, tuple(steps))
             self._latest = request.serial
             self._pending = request
             self.requests += 1
@@ -396,7 +290,7 @@ class ViewportPreview:
                 traceback.print_exc()
                 with self._lock:
                     self.error = str(error)
-                self._log("error", request.serial, None, None, None, str(error))
+                self._log(PreviewEvent("error", request.serial, message=str(error)))
             finally:
                 with self._condition:
                     self._busy = False
@@ -405,51 +299,36 @@ class ViewportPreview:
     def _superseded(self, request):
         return self._latest != request.serial or self._closing
 
+    def _counted_render(self, *args, **kwargs):
+        with self._lock:
+            self.renders += 1
+        return self._render(*args, **kwargs)
+
     def _run(self, request):
-        view, scene = request.view, request.scene
         for step, (width, height) in enumerate(request.steps):
-            if self.progress_hook is not None:
-                self.progress_hook(request.serial, step, None)  # a step starts
             if self._superseded(request):
-                self._log("superseded", request.serial, step, width, height, None)
+                self._log(PreviewEvent("superseded", request.serial, step, width, height))
                 return
-            started = time.perf_counter()
-            results = []
-            for volume, cam_to_object in zip(scene.volumes, request.cam_to_object):
-                core_camera = cellcast_core.Camera(cam_to_object, view.projection, width, height, view.frame,
-                                                   clip=view.clip)
-
-                def keep_going(fraction, step=step):
-                    if self.progress_hook is not None:
-                        self.progress_hook(request.serial, step, fraction)
-                    return not self._superseded(request)
-
-                with self._lock:
-                    self.renders += 1
-                result = self._render(volume.mesh, core_camera, volume.transfer_function,
-                                      progress=keep_going, **scene.options)
-                if result.stats["cancelled"]:
-                    self._log("cancelled", request.serial, step, width, height, dict(result.stats))
-                    return
-                results.append(result)
-            elapsed = time.perf_counter() - started
-            if results:
-                rgba = compositing.composite(results, None, width, height)["Combined"]
-                self.seconds_per_pixel = elapsed / (width * height)
-            else:
-                rgba = np.zeros((height, width, 4), dtype=np.float32)
-            pixels = np.ascontiguousarray(rgba[::-1], dtype=np.float32).ravel()
+            rendered = render_snapshot(request.snapshot, request.view.resized(width, height),
+                                       lambda *_: not self._superseded(request), render=self._counted_render)
+            if rendered.cancelled:
+                stats = dict(rendered.results[-1].stats)
+                self._log(PreviewEvent("cancelled", request.serial, step, width, height, stats=stats))
+                return
+            if rendered.results:
+                self.seconds_per_pixel = rendered.seconds / (width * height)
+            pixels = np.ascontiguousarray(rendered.passes["Combined"][::-1], dtype=np.float32).ravel()
             with self._lock:
-                # Checked under the lock: an error clearing the image (_fail) is never undone.
+                # Checked under the lock: an error clearing the image (fail) is never undone.
                 superseded = self._superseded(request)
                 if not superseded:
                     self._image_serials += 1
-                    self._image = PreviewImage(self._image_serials, request.serial, (scene.key, view.key), step,
-                                               len(request.steps), width, height, pixels, elapsed)
+                    self._image = PreviewImage(self._image_serials, request.serial, request.key, step,
+                                               len(request.steps), width, height, pixels, rendered.seconds)
             if superseded:
-                self._log("superseded", request.serial, step, width, height, None)
+                self._log(PreviewEvent("superseded", request.serial, step, width, height))
                 return
-            self._log("finished", request.serial, step, width, height, elapsed)
+            self._log(PreviewEvent("finished", request.serial, step, width, height, seconds=rendered.seconds))
 
 
 # Every preview not closed yet: unregistering the add-on closes them all.
@@ -465,37 +344,3 @@ def close_all():
 def preview_threads():
     """The preview workers still running in this process."""
     return [t for t in threading.enumerate() if t.name == WORKER_NAME and t.is_alive()]
-
-
-class RedrawTimer:
-    """Asks an engine's viewport for a redraw when its preview has a new image (a bpy.app
-    timer: on the main thread, where tag_redraw may be called). It holds the engine weakly,
-    so that it never keeps a freed engine (and its worker) alive, and stops itself once the
-    worker is idle and every image was asked for."""
-
-    def __init__(self, preview, engine):
-        engine_ref = weakref.ref(engine)
-        self.redraws = 0
-
-        def tick():
-            engine = engine_ref()
-            if engine is None or preview.closed:
-                return None
-            busy = preview.busy  # before polling: an image published after it is polled next tick
-            if preview.poll_redraw():
-                try:
-                    engine.tag_redraw()
-                except ReferenceError:  # the engine was freed under us
-                    return None
-                self.redraws += 1
-            return REDRAW_POLL_S if busy else None
-
-        self.tick = tick
-
-    def ensure(self):
-        if not bpy.app.timers.is_registered(self.tick):
-            bpy.app.timers.register(self.tick, first_interval=REDRAW_POLL_S)
-
-    def stop(self):
-        if bpy.app.timers.is_registered(self.tick):
-            bpy.app.timers.unregister(self.tick)

@@ -1,18 +1,24 @@
-"""Blender's views (the scene camera, the 3D viewport) as the core's `Camera`."""
+"""Blender's views (the scene camera, a 3D viewport) as plain data: `View`.
+
+The conversion reads bpy and mathutils on the main thread; a View holds only numbers
+(numpy), so the viewport's worker thread can turn it into the core's `Camera` for each
+object without touching Blender.
+"""
 
 import dataclasses
 
 import cellcast_core
+import numpy as np
 from mathutils import Matrix
 
 from .errors import SceneError
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(frozen=True, eq=False)
 class View:
     """A view of the scene in the core's terms, before it meets an object."""
 
-    pose: Matrix  # camera to world, without scale
+    pose: np.ndarray  # (4, 4) camera to world, without scale
     projection: str  # "perspective" | "orthographic"
     width: int
     height: int
@@ -20,23 +26,29 @@ class View:
     region: tuple = None  # (x0, y0, x1, y1), rows from the top; None for the whole image
     clip: tuple = None  # (start, end) camera-space depths seen; None for everything in front
 
-    def core_camera(self, object_name, object_matrix):
-        """The core camera in the object's local space, where its points are.
+    def core_camera(self, world_to_object):
+        """The core camera in an object's local space, where its points are.
 
         Ray lengths stay in camera units, i.e. world units: a scaled object keeps its
         density per world unit.
         """
-        try:
-            world_to_object = object_matrix.inverted()
-        except ValueError:
-            raise SceneError(f"Object {object_name!r} has a zero scale; its volume cannot be rendered") from None
         return cellcast_core.Camera(world_to_object @ self.pose, self.projection, self.width, self.height,
                                     self.frame, region=self.region, clip=self.clip)
+
+    def resized(self, width, height):
+        """The same view at another resolution (the viewport preview's coarse steps)."""
+        return dataclasses.replace(self, width=int(width), height=int(height))
 
     @property
     def region_size(self):
         x0, y0, x1, y1 = self.region or (0, 0, self.width, self.height)
         return x1 - x0, y1 - y0
+
+    @property
+    def key(self):
+        """Equal exactly when two views show the same pixels."""
+        return (tuple(self.pose.ravel()), self.projection, self.width, self.height, tuple(self.frame),
+                self.region, self.clip)
 
 
 def view_frame(camera, render, width, height):
@@ -104,8 +116,8 @@ def scene_camera_view(camera_object, render, width, height):
     """The View of a render through the scene's camera (with its border, if any)."""
     camera = camera_object.data
     return View(
-        camera_pose(camera_object.matrix_world), projection(camera), width, height,
-        view_frame(camera, render, width, height), border_region(render, width, height),
+        np.array(camera_pose(camera_object.matrix_world), dtype=np.float64), projection(camera),
+        int(width), int(height), view_frame(camera, render, width, height), border_region(render, width, height),
         (camera.clip_start, camera.clip_end),
     )
 
@@ -122,11 +134,31 @@ def frame_from_projection(matrix, perspective):
             (-1 - matrix[1][3]) / matrix[1][1], (1 - matrix[1][3]) / matrix[1][1])
 
 
+def clip_from_projection(matrix, perspective):
+    """(near, far) camera-space depths of an OpenGL-style projection matrix: where clip-space
+    z = -1 and +1 land. An orthographic viewport's near depth is negative (it sees behind
+    its view point)."""
+    m22, m23 = matrix[2][2], matrix[2][3]
+    if perspective:
+        return m23 / (m22 - 1.0), m23 / (m22 + 1.0)
+    return (m23 + 1.0) / m22, (m23 - 1.0) / m22
+
+
 def viewport_view(region_3d, width, height):
-    """The View of a 3D viewport (its own view, or the camera's in camera view) at width x height."""
+    """The View of a 3D viewport (its own view, or the camera's in camera view) at
+    width x height pixels, with the viewport's clipping."""
     perspective = region_3d.is_perspective
+    window = region_3d.window_matrix
+    pose = camera_pose(region_3d.view_matrix.inverted())
+    near, far = clip_from_projection(window, perspective)
+    if not perspective:
+        # The core sees depths >= 0 only: move the view point back to the near plane.
+        pose = pose @ Matrix.Translation((0.0, 0.0, -near))
+        near, far = 0.0, far - near
+    near = max(near, 0.0)
+    if not far > near:
+        far = float("inf")
     return View(
-        camera_pose(region_3d.view_matrix.inverted()),
-        "perspective" if perspective else "orthographic",
-        width, height, frame_from_projection(region_3d.window_matrix, perspective),
+        np.array(pose, dtype=np.float64), "perspective" if perspective else "orthographic",
+        int(width), int(height), frame_from_projection(window, perspective), clip=(near, far),
     )

@@ -1,10 +1,9 @@
-"""Scene to core: each visible volume object of a render as a core mesh and transfer function.
+"""A volume object's cells as the core's `Mesh`: its file (a sequence's frame file), read and
+built once and kept in the mesh cache while renders use it.
 
 The add-on talks to the core through its Python API only (docs/CORE_API.md).
 """
 
-import collections
-import dataclasses
 import os
 import re
 
@@ -17,40 +16,6 @@ from .mesh_cache import mesh_cache
 
 # The last run of '#' in a file name is the frame number, zero-padded to the run's length.
 _FRAME_PLACEHOLDER = re.compile(r"#+(?=[^#]*$)")
-
-TABLE_SAMPLES = 256
-
-# Transfer functions kept between renders and preview updates, keyed on what they are
-# made of: the core builds a pre-integration table inside a TransferFunction on its first
-# render (a fraction of a second to seconds), so handing it a new object each time would
-# rebuild the table each time. Each holds about 3 MB of table; a few cover the objects of
-# a scene and the last edits of a colour ramp.
-_TRANSFER_FUNCTIONS_KEPT = 8
-_transfer_functions = collections.OrderedDict()
-
-
-@dataclasses.dataclass
-class Volume:
-    """One volume object ready to render."""
-
-    name: str
-    matrix_world: object  # mathutils.Matrix of the object (or instance) in the world
-    mesh: object  # cellcast_core.Mesh
-    transfer_function: object  # cellcast_core.TransferFunction
-
-
-def visible_volume_objects(depsgraph):
-    """[(object, matrix_world)] of the volume objects this render shows; instances included.
-
-    The render depsgraph holds only what is visible for rendering, so hidden objects
-    (hide_render, excluded collections) never get here and their files are never read.
-    """
-    found = []
-    for instance in depsgraph.object_instances:
-        obj = instance.object.original
-        if instance.show_self and obj.type == 'MESH' and obj.cellcast.is_volume:
-            found.append((obj, instance.matrix_world.copy()))
-    return found
 
 
 def source_file(obj, frame):
@@ -106,7 +71,16 @@ def _core_mesh(obj, volume):
     return mesh, scalars
 
 
-def _read(obj, path, q_path):
+def volume_files(obj, frame):
+    """(path, PLOT3D solution path or None) of the object's volume at `frame`, absolute."""
+    settings = obj.cellcast
+    q_path = bpy.path.abspath(settings.q_filepath, library=obj.library) if settings.q_filepath else None
+    return source_file(obj, frame), q_path and os.path.normpath(q_path)
+
+
+def read_object_volume(obj, frame):
+    """The VolumeData of the object's file at `frame`; a reader's error names the object."""
+    path, q_path = volume_files(obj, frame)
     try:
         return read_volume(path, tets=obj.cellcast.split_tets, q_path=q_path)
     except ReaderError as error:
@@ -120,40 +94,10 @@ def cached_mesh(obj, frame):
     if settings.source == 'DEMO':
         key = ('DEMO', settings.demo_resolution, *association)
         return mesh_cache.get(key, lambda: _core_mesh(obj, demo_volume(settings.demo_resolution)))
-    path = source_file(obj, frame)
-    q_path = bpy.path.abspath(settings.q_filepath, library=obj.library) if settings.q_filepath else None
+    path, q_path = volume_files(obj, frame)
     key = (
         'FILE', path, _modification_time(path, obj),
         q_path, q_path and _modification_time(q_path, obj),
         settings.split_tets, *association,
     )
-    return mesh_cache.get(key, lambda: _core_mesh(obj, _read(obj, path, q_path)))
-
-
-def transfer_function(obj, auto_range):
-    settings = obj.cellcast
-    table = settings.transfer_function_table(TABLE_SAMPLES)
-    if table is None:
-        raise SceneError(f"Object {obj.name!r} has lost its transfer function's colour ramp")
-    low, high = auto_range if settings.use_auto_range else (settings.range_min, settings.range_max)
-    if not high > low:
-        # A constant field (or an empty manual range) maps every value to the ramp's left end.
-        high = low + max(abs(low), 1.0) * 1e-6
-    key = (table.tobytes(), low, high, settings.density)
-    tf = _transfer_functions.pop(key, None)
-    if tf is None:
-        tf = cellcast_core.TransferFunction(table, (low, high), density=settings.density)
-    _transfer_functions[key] = tf  # most recently used last
-    while len(_transfer_functions) > _TRANSFER_FUNCTIONS_KEPT:
-        _transfer_functions.popitem(last=False)
-    return tf
-
-
-def scene_volumes(depsgraph):
-    """[Volume] for every visible volume object of the render, meshes from the cache."""
-    frame = depsgraph.scene.frame_current
-    volumes = []
-    for obj, matrix_world in visible_volume_objects(depsgraph):
-        entry = cached_mesh(obj, frame)
-        volumes.append(Volume(obj.name, matrix_world, entry.mesh, transfer_function(obj, entry.scalar_range)))
-    return volumes
+    return mesh_cache.get(key, lambda: _core_mesh(obj, read_object_volume(obj, frame)))

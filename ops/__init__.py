@@ -1,8 +1,7 @@
 """Cellcast's operators: importing volumes, the demo volume, transfer function edits.
 
-readers/ is the pure-Python file reading that the operators and the engine share, and it is
-used outside Blender too (tests, benchmarks). Importing it runs this file first, so this file
-must not need bpy: the operator modules are imported when the add-on registers.
+The operator modules are imported when the add-on registers (they need bpy), not with
+this package.
 """
 
 

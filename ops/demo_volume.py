@@ -4,7 +4,7 @@ import bpy
 from bpy.props import IntProperty
 
 from ..volume_data import demo_volume
-from .volume_object import new_volume_object
+from ..volume_object.blender_objects import new_volume_object
 
 
 class CELLCAST_OT_add_demo_volume(bpy.types.Operator):

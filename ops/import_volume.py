@@ -7,10 +7,10 @@ import bpy
 from bpy.props import BoolProperty, StringProperty
 from bpy_extras.io_utils import ImportHelper
 
-from ..engine import volumes
-from ..engine.errors import SceneError
+from ..export.errors import SceneError
+from ..export.volume_meshes import read_object_volume
 from ..volume_data import ReaderError, read_volume
-from .volume_object import new_volume_object, set_fields
+from ..volume_object.blender_objects import new_volume_object, set_fields
 
 # meshio's volume formats, Silva's .off and PLOT3D grids (and their Q files).
 FILE_PATTERNS = (
@@ -117,17 +117,14 @@ class CELLCAST_OT_reload_fields(bpy.types.Operator):
 
     def execute(self, context):
         obj = context.object
-        settings = obj.cellcast
         try:
-            path = volumes.source_file(obj, context.scene.frame_current)
-            q_path = bpy.path.abspath(settings.q_filepath) if settings.q_filepath else None
-            volume = read_volume(path, tets=settings.split_tets, q_path=q_path)
-        except (SceneError, ReaderError) as error:
+            volume = read_object_volume(obj, context.scene.frame_current)
+        except SceneError as error:
             self.report({'ERROR'}, str(error))
             return {'CANCELLED'}
         for warning in volume.warnings:
             self.report({'WARNING'}, warning)
-        set_fields(settings, volume)
+        set_fields(obj.cellcast, volume)
         return {'FINISHED'}
 
 

@@ -3,7 +3,7 @@
 import bpy
 from bpy.props import EnumProperty
 
-from ..ui import colormaps, transfer_function
+from ..volume_object import colormaps, transfer_function
 
 
 def _volume_ramp(context):

@@ -1,4 +1,4 @@
-"""Cellcast's settings (properties), panels and transfer function presets."""
+"""Cellcast's settings (properties.py) and panels (panels.py)."""
 
 from . import panels, properties
 

@@ -3,8 +3,8 @@ Blender panels that Cellcast reuses."""
 
 import bpy
 
-from ..engine import render_engine
-from . import transfer_function
+from ..ids import ENGINE_ID
+from ..volume_object import transfer_function
 
 # Blender's generic panels list 'BLENDER_RENDER' in COMPAT_ENGINES (the EEVEE id changed
 # between 4.x and 5.x, that one did not). Of those, these make no sense for Cellcast:
@@ -30,7 +30,7 @@ class EnginePanel(PropertiesPanel):
 
     @classmethod
     def poll(cls, context):
-        return context.engine == render_engine.ENGINE_ID
+        return context.engine == ENGINE_ID
 
 
 class CELLCAST_PT_render(EnginePanel, bpy.types.Panel):
@@ -138,13 +138,13 @@ def make_generic_panels_compatible():
     for panel in bpy.types.Panel.__subclasses__():
         engines = getattr(panel, "COMPAT_ENGINES", None)
         if engines and 'BLENDER_RENDER' in engines and not panel.__name__.startswith(_UNUSED_PANEL_PREFIXES):
-            engines.add(render_engine.ENGINE_ID)
+            engines.add(ENGINE_ID)
             _panels_made_compatible.append(panel)
 
 
 def restore_generic_panels():
     for panel in _panels_made_compatible:
-        panel.COMPAT_ENGINES.discard(render_engine.ENGINE_ID)
+        panel.COMPAT_ENGINES.discard(ENGINE_ID)
     _panels_made_compatible.clear()
 
 

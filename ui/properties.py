@@ -15,7 +15,7 @@ from bpy.props import (
     StringProperty,
 )
 
-from . import transfer_function
+from ..volume_object import transfer_function
 
 ASSOCIATIONS = [
     ('POINT', "Point", "One value per vertex, interpolated inside the cells"),

@@ -3,7 +3,7 @@
 import bpy
 import numpy as np
 
-from ..ui import transfer_function
+from . import transfer_function
 from ..volume_data import boundary_surface
 
 

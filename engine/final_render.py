@@ -1,0 +1,80 @@
+"""Final renders (F12, Render Animation, `blender -b ... -f/-a`): the scene camera's view of
+the snapshot, written into Blender's render result as passes."""
+
+import numpy as np
+
+from ..export import views
+from ..export.errors import SceneError
+from ..export.snapshot import snapshot_scene
+from . import compositing
+from .pipeline import render_snapshot
+
+
+def render_passes(view_layer):
+    """[(name, channels, channel ids, type)] of the passes `view_layer` asks for."""
+    passes = [("Combined", 4, "RGBA", 'COLOR')]
+    if view_layer.use_pass_z:
+        passes.append(("Depth", 1, "Z", 'VALUE'))
+    if view_layer.cellcast.use_pass_cells:
+        passes.append(("Cells", 1, "X", 'VALUE'))
+    if view_layer.cellcast.use_pass_failed:
+        passes.append(("Failed", 1, "X", 'VALUE'))
+    return passes
+
+
+def render(engine, depsgraph):
+    """Render `depsgraph` into `engine`'s result. Raises SceneError for what the user must fix."""
+    scene = depsgraph.scene
+    camera_object = engine.camera_override or scene.camera
+    if camera_object is None:
+        raise SceneError("The scene has no camera")
+    # resolution_x/y already include the resolution percentage.
+    view = views.scene_camera_view(camera_object.evaluated_get(depsgraph), scene.render,
+                                   engine.resolution_x, engine.resolution_y)
+    engine.update_stats("", "Cellcast: loading volumes")
+    snapshot = snapshot_scene(depsgraph)
+
+    def progress(index, count, fraction):
+        engine.update_progress((index + fraction) / count)
+        # Returning False cancels the core's render (Esc in the UI).
+        return not engine.test_break()
+
+    rendered = render_snapshot(snapshot, view, progress)
+    for volume, result in zip(snapshot.volumes, rendered.results):
+        _report_volume(engine, volume, result)
+    if snapshot.background is not None:
+        compositing.over_background(rendered.passes["Combined"], snapshot.background)
+    _write_result(engine, depsgraph.view_layer, *view.region_size, rendered.passes)
+
+
+def _report_volume(engine, volume, result):
+    info = volume.mesh.info()
+    stats = result.stats
+    used_mb = stats["bytes_total"] / 2**20
+    engine.update_stats("", f"Cellcast | {volume.name} | {stats['method'].upper()} | "
+                            f"{info['cells']:,} cells | {used_mb:.1f} MiB | {stats['render_s']:.2f} s")
+    engine.update_memory_stats(memory_used=used_mb, memory_peak=used_mb)
+    if info["nonfinite_scalars"]:
+        # Not an error: the core renders them transparent, but the image may not be what
+        # the user expects (a solver's NaN, a blanked region).
+        engine.report({'WARNING'}, nonfinite_warning(volume, info["nonfinite_scalars"]))
+
+
+def nonfinite_warning(volume, count):
+    """What a render says about a volume whose field has `count` NaN or infinite values."""
+    return f"Object {volume.name!r}: field {volume.field!r} has {count:,} NaN or infinite values; they render transparent"
+
+
+def _write_result(engine, view_layer, width, height, passes):
+    # With a render border the result is clamped to it: (0, 0) is its bottom-left pixel.
+    result = engine.begin_result(0, 0, width, height, layer=view_layer.name)
+    for render_pass in result.layers[0].passes:
+        pixels = passes.get(render_pass.name)
+        if pixels is not None:
+            render_pass.rect.foreach_set(bottom_row_first(pixels))
+    engine.end_result(result)
+
+
+def bottom_row_first(pixels):
+    """Flat float32 pixels, rows bottom to top as Blender stores them (the core's run top down)."""
+    return np.ascontiguousarray(pixels[::-1], dtype=np.float32).ravel()

@@ -1,0 +1,8 @@
+"""Scene to core: what a render shows, read from Blender into plain data once, for final
+renders and the viewport preview alike (as BlendLuxCore's exporter).
+
+snapshot.py gathers it; volume_meshes.py and mesh_cache.py turn volume objects into core
+meshes, kept between renders; transfer_functions.py their colour ramps into core transfer
+functions; views.py the scene camera and 3D viewports into views; render_options.py the
+scene's settings into the core's options; errors.py is the error shown to the user.
+"""

@@ -1,0 +1,110 @@
+"""One snapshot of what a render shows, read from Blender once: the export that final
+renders (F12, animation, batch) and the viewport preview share.
+
+Blender's Python API is not thread-safe, so `snapshot_scene` reads everything on the main
+thread into plain data: the core meshes (from the mesh cache), the core transfer functions,
+numpy matrices, the render options and the background. Rendering a snapshot
+(engine/pipeline.py) needs no bpy, so the viewport renders it on a worker thread.
+"""
+
+import dataclasses
+
+import numpy as np
+
+from .errors import SceneError
+from .mesh_cache import mesh_cache
+from .render_options import render_options
+from .transfer_functions import transfer_function
+from .volume_meshes import cached_mesh
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class VolumeSnapshot:
+    """One visible volume object (or instance of one)."""
+
+    name: str
+    field: str
+    world_to_object: np.ndarray  # (4, 4)
+    mesh: object  # cellcast_core.Mesh, from the mesh cache
+    transfer_function: object  # cellcast_core.TransferFunction, kept between renders
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class SceneSnapshot:
+    """What a render shows, apart from the view. `key` compares equal exactly when nothing
+    that shows changed (meshes and transfer functions compare by identity: both are kept
+    between renders, so an equal one is the same object)."""
+
+    volumes: tuple  # (VolumeSnapshot, ...)
+    options: dict  # keyword arguments of cellcast_core.render besides mesh, camera, tf, progress
+    background: tuple  # scene-linear RGB behind the volumes, or None with transparent film
+    key: tuple
+
+
+def visible_volume_objects(depsgraph):
+    """[(object, matrix_world)] of the volume objects this render shows; instances included.
+
+    The render depsgraph holds only what is visible for rendering, so hidden objects
+    (hide_render, excluded collections) never get here and their files are never read.
+    """
+    found = []
+    for instance in depsgraph.object_instances:
+        obj = instance.object.original
+        if instance.show_self and obj.type == 'MESH' and obj.cellcast.is_volume:
+            found.append((obj, instance.matrix_world.copy()))
+    return found
+
+
+def world_background(world):
+    """The World's surface colour as Cycles and EEVEE show it: the Background node feeding
+    the World Output (colour times strength, unless its inputs are linked to something this
+    cannot evaluate, then its default values), else the world's viewport colour."""
+    output = None
+    # use_nodes is gone in Blender 5 (worlds always use nodes there).
+    if world.node_tree is not None and getattr(world, "use_nodes", True):
+        output = next((n for n in world.node_tree.nodes if n.type == 'OUTPUT_WORLD' and n.is_active_output), None)
+    surface = output.inputs["Surface"] if output is not None else None
+    if surface is not None and surface.is_linked and surface.links[0].from_node.type == 'BACKGROUND':
+        background = surface.links[0].from_node
+        color, strength = background.inputs["Color"].default_value, background.inputs["Strength"].default_value
+        return tuple(float(c) * float(strength) for c in color[:3])
+    if surface is not None and surface.is_linked:
+        return (0.0, 0.0, 0.0)  # a shader this cannot evaluate (an HDRI): composite over Cycles or EEVEE
+    return tuple(float(c) for c in world.color[:3])
+
+
+def _background(scene):
+    if scene.render.film_transparent:
+        return None
+    return world_background(scene.world) if scene.world is not None else (0.0, 0.0, 0.0)
+
+
+def snapshot_scene(depsgraph):
+    """SceneSnapshot of every visible volume of `depsgraph` (main thread: reads bpy).
+
+    Meshes come from the mesh cache: only a changed file, field or frame builds one, and
+    only the meshes of this render stay in it. Raises SceneError for what the user must fix
+    (a missing file, an unknown field, a zero scale...).
+    """
+    scene = depsgraph.scene
+    volumes = []
+    mesh_cache.begin_render()
+    try:
+        for obj, matrix_world in visible_volume_objects(depsgraph):
+            entry = cached_mesh(obj, scene.frame_current)
+            try:
+                world_to_object = np.array(matrix_world.inverted(), dtype=np.float64)
+            except ValueError:
+                raise SceneError(f"Object {obj.name!r} has a zero scale; its volume cannot be rendered") from None
+            volumes.append(VolumeSnapshot(obj.name, obj.cellcast.field, world_to_object, entry.mesh,
+                                          transfer_function(obj, entry.scalar_range)))
+    finally:
+        mesh_cache.end_render()
+    options = render_options(scene.cellcast)
+    background = _background(scene)
+    key = (
+        tuple((v.name, v.mesh, tuple(v.world_to_object.ravel()), v.transfer_function) for v in volumes),
+        tuple(sorted(options.items())),
+        background,
+    )
+    return SceneSnapshot(tuple(volumes), options, background, key)

@@ -1,0 +1,6 @@
+"""The Blender data a Cellcast volume object is made of: the object and its boundary mesh
+with the list of the file's fields (blender_objects.py), and its transfer function, a colour
+ramp hosted in a node group (transfer_function.py), with preset colour maps (colormaps.py).
+
+Operators create and edit these; the properties read the ramp; the export reads them all.
+"""
