@@ -9,12 +9,13 @@
 //!   the pixel's traversal stops and the pixel counts as failed (the paper's Table 2);
 //! - tetrahedra only.
 
-use crate::camera::{Projection, Ray, ViewFrame};
+use crate::camera::{Projection, ViewFrame};
+use crate::ray::Ray;
 use crate::cell_types::{sorted_triangle, CellTriangle, CellType};
 use crate::error::{InputError, Result};
 use crate::faces::FaceSource;
 use crate::mesh::Mesh;
-use crate::ray::Hit;
+use crate::ray_triangle::Hit;
 use rayon::prelude::*;
 
 /// A face of the grid: its vertices, in the order of the first cell that has it, and the
@@ -26,7 +27,7 @@ struct Face {
 }
 
 /// Single-precision face parameters for one view: three edge values `alpha + gamma .
-/// ray.param` (as in `ray::EdgeParams`), the plane normal and its offset.
+/// ray.param` (as in `ray_triangle::EdgeParams`), the plane normal and its offset.
 type FaceParams = [f32; 16];
 
 pub struct BunykGrid {

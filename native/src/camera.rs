@@ -7,8 +7,8 @@
 //! scale.
 
 use crate::error::{InputError, Result};
-use crate::geometry::{add, dot, Vec3};
-use crate::ray::l1;
+use crate::geometry::{add, dot, l1, sub, Vec3};
+use crate::ray::{Ray, PLANE_TOLERANCE};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Projection {
@@ -35,32 +35,6 @@ pub struct Camera {
     /// Largest distance from the camera to a mesh point (set by `for_mesh`): the scale of
     /// the rounding error of edge values.
     scene_radius: f64,
-}
-
-/// One ray in mesh space. `param` is the vector the per-edge face parameters are
-/// evaluated against (see `ray::EdgeParams`): the direction for a perspective camera,
-/// the origin's offset from the camera for an orthographic one.
-#[derive(Clone, Copy, Debug)]
-pub struct Ray {
-    pub origin: Vec3,
-    pub dir: Vec3,
-    pub param: Vec3,
-    /// `dir . dir`, to turn projections on `dir` into ray parameters.
-    pub dir_len2: f64,
-    /// Camera-space depth per unit of ray parameter (cosine to the view axis).
-    pub depth_per_t: f64,
-    /// The ray parameters between which the volume is seen (the clip range).
-    pub t_min: f64,
-    pub t_max: f64,
-    /// A second point of the ray, `origin + dir` rounded: the ray is the exact line
-    /// through `origin` and `through` for the exact edge tests of `ray::intersect`.
-    pub through: Vec3,
-    /// Largest distance (L1) from the camera to a mesh point, plus the ray origin's offset
-    /// from the camera: the scale of the vectors edge values are made of.
-    pub reach: f64,
-    /// Edge values smaller than this may have the wrong sign in floating point; their
-    /// sign is then decided exactly (see `ray::intersect`).
-    pub sign_bound: f64,
 }
 
 /// What per-edge face parameters depend on: two renders with equal frames can share them.
@@ -199,12 +173,12 @@ impl Camera {
 
     /// Camera-space depth of a mesh point along the view axis (positive in front).
     pub fn depth(&self, p: Vec3) -> f64 {
-        -mul(&self.inverse, crate::geometry::sub(p, self.translation))[2]
+        -mul(&self.inverse, sub(p, self.translation))[2]
     }
 
     /// This camera for rendering `points`: it knows how far they are, to bound rounding.
     pub fn for_points(&self, points: &[Vec3]) -> Camera {
-        let radius = points.iter().map(|&p| l1(crate::geometry::sub(p, self.translation))).fold(0.0, f64::max);
+        let radius = points.iter().map(|&p| l1(sub(p, self.translation))).fold(0.0, f64::max);
         Camera { scene_radius: radius, ..*self }
     }
 
@@ -212,14 +186,14 @@ impl Camera {
         // Edge values are products of a direction, a vertex offset from the camera and an
         // edge (plus, for an orthographic ray, its origin's offset): a few ulps of
         // |dir| reach^2 bound their rounding error, whatever the edge.
-        let offset = l1(crate::geometry::sub(ray.origin, self.translation));
+        let offset = l1(sub(ray.origin, self.translation));
         let reach = self.scene_radius + offset;
         Ray {
             t_min: self.clip.0 / ray.depth_per_t,
             t_max: self.clip.1 / ray.depth_per_t,
             through: add(ray.origin, ray.dir),
             reach,
-            sign_bound: crate::ray::PLANE_TOLERANCE * l1(ray.dir) * reach * reach,
+            sign_bound: PLANE_TOLERANCE * l1(ray.dir) * reach * reach,
             ..ray
         }
     }
@@ -227,7 +201,7 @@ impl Camera {
     /// Continuous pixel coordinates (column, row; pixel centres at integers) of a mesh
     /// point, or None when it is not in front of a perspective camera.
     pub fn project(&self, p: Vec3) -> Option<(f64, f64)> {
-        let q = mul(&self.inverse, crate::geometry::sub(p, self.translation));
+        let q = mul(&self.inverse, sub(p, self.translation));
         let (x, y) = match self.projection {
             Projection::Perspective => {
                 if !(q[2] < 0.0) {

@@ -4,10 +4,9 @@
 //! ray casters do when asked (`Interpolation::Cell`), instead of the paper's linear
 //! interpolation along each segment between the triangle-split faces.
 
-use crate::cell_types::{CellTriangles, CellType};
-use crate::geometry::{add, cross, dot, norm, scale, sub, Vec3};
+use crate::cell_types::CellType;
+use crate::geometry::{add, cross, dot, scale, sub, Vec3};
 use crate::mesh::{Mesh, Scalars};
-use crate::reference::CellGrid;
 
 /// Shape functions of a cell at local coordinates `u`, and their derivatives.
 fn shape(kind: CellType, u: Vec3) -> (Vec<f64>, Vec<Vec3>) {
@@ -65,14 +64,14 @@ pub fn inside(kind: CellType, u: Vec3) -> bool {
 
 fn solve3(m: [Vec3; 3], r: Vec3) -> Option<Vec3> {
     // Columns m[0], m[1], m[2]; Cramer's rule.
-    let det = crate::geometry::dot(m[0], crate::geometry::cross(m[1], m[2]));
+    let det = dot(m[0], cross(m[1], m[2]));
     if !(det.abs() > 1e-300) {
         return None;
     }
     Some([
-        crate::geometry::dot(r, crate::geometry::cross(m[1], m[2])) / det,
-        crate::geometry::dot(m[0], crate::geometry::cross(r, m[2])) / det,
-        crate::geometry::dot(m[0], crate::geometry::cross(m[1], r)) / det,
+        dot(r, cross(m[1], m[2])) / det,
+        dot(m[0], cross(r, m[2])) / det,
+        dot(m[0], cross(m[1], r)) / det,
     ])
 }
 
@@ -115,51 +114,5 @@ pub fn field_at(mesh: &Mesh, c: usize, u: Vec3) -> f64 {
             let (n, _) = shape(mesh.cells.kind(c), u);
             mesh.cells.vertices(c).iter().zip(&n).map(|(&i, w)| v[i as usize] as f64 * w).sum()
         }
-    }
-}
-
-/// Whether point `p` lies in cell `c` (on its boundary included): on the inner side of
-/// every one of its outward triangles, within rounding. A hexahedron, wedge or pyramid
-/// with non-planar faces is not convex, so for those a point the planes reject is also
-/// tried against the cell's own map.
-pub fn contains(mesh: &Mesh, c: u32, p: Vec3) -> bool {
-    let cells = &mesh.cells;
-    let kind = cells.kind(c as usize);
-    let convex_inside = CellTriangles::of(kind, cells.vertices(c as usize)).as_slice().iter().all(|t| {
-        let [a, b, q] = t.verts.map(|v| mesh.points[v as usize]);
-        let (ab, aq, ap) = (sub(b, a), sub(q, a), sub(p, a));
-        let side = dot(cross(ab, aq), ap);
-        side <= 1e-12 * norm(ab) * norm(aq) * norm(ap)
-    });
-    convex_inside
-        || (kind != CellType::Tetra && local_coordinates(mesh, c as usize, p).is_some_and(|u| inside(kind, u)))
-}
-
-/// Finds the cell holding the start of rays that begin inside the volume (a camera inside
-/// the mesh, or a clip start inside it): the entry lists only know where rays come in
-/// through the outside.
-pub struct StartLocator<'a> {
-    mesh: &'a Mesh,
-    grid: CellGrid,
-}
-
-impl<'a> StartLocator<'a> {
-    /// A locator when the camera (`eye`) is within the mesh's bounding box, else None:
-    /// rays from outside it start outside the volume.
-    pub fn near(mesh: &'a Mesh, eye: Vec3) -> Option<StartLocator<'a>> {
-        let [lo, hi] = mesh.bounds;
-        let inside_box = (0..3).all(|k| eye[k] >= lo[k] && eye[k] <= hi[k]);
-        inside_box.then(|| StartLocator { mesh, grid: CellGrid::build(mesh) })
-    }
-
-    /// The cell holding `p` and the field there.
-    pub fn locate(&self, p: Vec3) -> Option<(u32, f64)> {
-        let c = self.grid.candidates(p).iter().copied().find(|&c| contains(self.mesh, c, p))?;
-        let u = local_coordinates(self.mesh, c as usize, p)?;
-        Some((c, field_at(self.mesh, c as usize, u)))
-    }
-
-    pub fn bytes(&self) -> usize {
-        self.grid.bytes()
     }
 }

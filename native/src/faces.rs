@@ -1,10 +1,11 @@
 //! Where the ray casters get their ray/face tests from: the difference between
 //! ME-Raycast, EME-Raycast (sections 3.1 and 3.2) and the Bunyk et al. baseline.
 
-use crate::camera::{Ray, ViewFrame};
+use crate::camera::ViewFrame;
+use crate::ray::Ray;
 use crate::cell_types::CellTriangle;
 use crate::mesh::Mesh;
-use crate::ray::{intersect, triangle_params, Hit};
+use crate::ray_triangle::{intersect, triangle_params, Hit};
 
 pub trait FaceSource: Sync {
     /// The ray against `tri`, a triangle of `cell` whose sorted vertices are `sorted`.

@@ -8,12 +8,13 @@
 //! both append; the loser's record is never used and is counted). Records persist across
 //! renders; when the view changes only their parameters are recomputed.
 
-use crate::camera::{Ray, ViewFrame};
+use crate::camera::ViewFrame;
+use crate::ray::Ray;
 use crate::cell_types::{sorted_triangle, CellTriangle, CellTriangles};
 use crate::cells::Cells;
 use crate::faces::{neighbor_across, FaceSource};
 use crate::mesh::Mesh;
-use crate::ray::{intersect, triangle_params, Hit, TriangleParams};
+use crate::ray_triangle::{intersect, triangle_params, Hit, TriangleParams};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU32, AtomicUsize, Ordering};
 use std::sync::OnceLock;

@@ -34,6 +34,12 @@ pub fn cross(a: Vec3, b: Vec3) -> Vec3 {
     ]
 }
 
+/// The L1 norm: a cheap bound on the size of a vector's coordinates.
+#[inline]
+pub fn l1(v: Vec3) -> f64 {
+    v[0].abs() + v[1].abs() + v[2].abs()
+}
+
 #[inline]
 pub fn norm(a: Vec3) -> f64 {
     dot(a, a).sqrt()

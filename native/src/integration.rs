@@ -16,8 +16,8 @@
 //!   its table.
 
 use crate::error::{InputError, Result};
+use crate::preintegration::PreintegrationTable;
 use crate::transfer::TransferFunction;
-use rayon::prelude::*;
 use std::sync::Arc;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -90,7 +90,17 @@ pub enum Integrator<'a> {
     Preintegrated(Arc<PreintegrationTable>),
 }
 
-impl Integrator<'_> {
+impl<'a> Integrator<'a> {
+    /// The integrator of `rule` for `tf`; a pre-integration table is tabulated around
+    /// `typical_length`, the length of most segments (the mesh's typical cell size).
+    pub fn new(rule: Integration, tf: &'a TransferFunction, typical_length: f64) -> Integrator<'a> {
+        match rule {
+            Integration::Average => Integrator::Average(tf),
+            Integration::Exact => Integrator::Exact(tf),
+            Integration::Preintegrated => Integrator::Preintegrated(preintegrated(tf, typical_length)),
+        }
+    }
+
     #[inline]
     pub fn segment(&self, s0: f64, s1: f64, length: f64) -> SegmentColor {
         match self {
@@ -188,91 +198,21 @@ fn linear_piece(a: [f64; 4], b: [f64; 4], l: f64) -> SegmentColor {
     out
 }
 
-/// The exact segment integral tabulated over front scalar, back scalar and length.
-///
-/// Opacity needs no length axis: the optical depth is the length times the segment's
-/// mean extinction, tabulated over the two scalars. Colour is stored as colour per unit
-/// opacity, which varies slowly with length, at lengths two to an octave.
-pub struct PreintegrationTable {
-    range: (f64, f64),
-    /// Lengths are `base * 2^(j / 2)` for j in 0..LENGTHS.
-    base: f64,
-    mean_extinction: Vec<f32>,
-    color_per_opacity: Vec<[f32; 3]>,
-}
-
-/// Scalar samples per axis, and length nodes (two per octave around the cell size).
-const SAMPLES: usize = 96;
-const LENGTHS: usize = 24;
-
-impl PreintegrationTable {
-    /// The table for `tf` around segments of about `typical_length`: lengths from 1/64 to
-    /// 64 times the nearest power of two to it.
-    pub fn build(tf: &TransferFunction, typical_length: f64) -> PreintegrationTable {
-        let base = 2f64.powf(typical_length.max(1e-300).log2().round() - 6.0);
-        let range = tf.range();
-        let step = (range.1 - range.0) / (SAMPLES - 1) as f64;
-        let scalar = |i: usize| range.0 + i as f64 * step;
-        let mean_extinction = (0..SAMPLES * SAMPLES)
-            .into_par_iter()
-            .map(|i| mean_extinction(tf, scalar(i / SAMPLES), scalar(i % SAMPLES)) as f32)
-            .collect();
-        let color_per_opacity = (0..LENGTHS * SAMPLES * SAMPLES)
-            .into_par_iter()
-            .map(|i| {
-                let (j, rest) = (i / (SAMPLES * SAMPLES), i % (SAMPLES * SAMPLES));
-                let length = base * 2f64.powf(j as f64 / 2.0);
-                let (s0, s1) = (scalar(rest / SAMPLES), scalar(rest % SAMPLES));
-                let (c, a) = exact(tf, s0, s1, length);
-                if a > 1e-12 {
-                    c.map(|x| (x / a) as f32)
-                } else {
-                    // A transparent segment: its colour per opacity is the mean colour.
-                    let (m0, m1) = (tf.sample(s0), tf.sample(s1));
-                    [0, 1, 2].map(|k| (0.5 * (m0[k] + m1[k])) as f32)
-                }
-            })
-            .collect();
-        PreintegrationTable { range, base, mean_extinction, color_per_opacity }
-    }
-
-    pub fn typical_length(&self) -> f64 {
-        self.base * 64.0
-    }
-
-    pub fn bytes(&self) -> usize {
-        self.mean_extinction.len() * 4 + self.color_per_opacity.len() * 12
-    }
-
-    /// Bilinear interpolation over the two scalars of a table of `n`-vectors.
-    fn bilinear<const N: usize>(u0: f64, u1: f64, at: impl Fn(usize, usize) -> [f32; N]) -> [f64; N] {
-        let last = (SAMPLES - 1) as f64;
-        let (u0, u1) = (u0.clamp(0.0, last), u1.clamp(0.0, last));
-        let (i0, i1) = ((u0 as usize).min(SAMPLES - 2), (u1 as usize).min(SAMPLES - 2));
-        let (f0, f1) = (u0 - i0 as f64, u1 - i1 as f64);
-        let mut out = [0.0; N];
-        for (k, o) in out.iter_mut().enumerate() {
-            let top = at(i0, i1)[k] as f64 * (1.0 - f1) + at(i0, i1 + 1)[k] as f64 * f1;
-            let bottom = at(i0 + 1, i1)[k] as f64 * (1.0 - f1) + at(i0 + 1, i1 + 1)[k] as f64 * f1;
-            *o = top * (1.0 - f0) + bottom * f0;
+/// The pre-integration table of `tf` around segments of about `typical_length`, kept
+/// with `tf` between renders: the exact integral of every segment, stored as its mean
+/// extinction and its colour per unit opacity.
+pub fn preintegrated(tf: &TransferFunction, typical_length: f64) -> Arc<PreintegrationTable> {
+    let color_per_opacity = |s0: f64, s1: f64, length: f64| {
+        let (c, a) = exact(tf, s0, s1, length);
+        if a > 1e-12 {
+            c.map(|x| (x / a) as f32)
+        } else {
+            // A transparent segment: its colour per opacity is the mean colour.
+            let (m0, m1) = (tf.sample(s0), tf.sample(s1));
+            [0, 1, 2].map(|k| (0.5 * (m0[k] + m1[k])) as f32)
         }
-        out
-    }
-
-    pub fn lookup(&self, s0: f64, s1: f64, length: f64) -> SegmentColor {
-        if !(s0.is_finite() && s1.is_finite() && length > 0.0) {
-            return ([0.0; 3], 0.0);
-        }
-        let scale = (SAMPLES - 1) as f64 / (self.range.1 - self.range.0);
-        let (u0, u1) = ((s0 - self.range.0) * scale, (s1 - self.range.0) * scale);
-        let [tau] = Self::bilinear(u0, u1, |a, b| [self.mean_extinction[a * SAMPLES + b]]);
-        let opacity = -(-tau * length).exp_m1();
-        // Between the two nearest length nodes (the end nodes beyond the table's lengths).
-        let x = (2.0 * (length / self.base).log2()).clamp(0.0, (LENGTHS - 1) as f64);
-        let j = (x as usize).min(LENGTHS - 2);
-        let f = x - j as f64;
-        let node = |j: usize| Self::bilinear(u0, u1, |a, b| self.color_per_opacity[(j * SAMPLES + a) * SAMPLES + b]);
-        let (lo, hi) = (node(j), node(j + 1));
-        ([0, 1, 2].map(|k| opacity * (lo[k] * (1.0 - f) + hi[k] * f)), opacity)
-    }
+    };
+    tf.preintegration().get_or_build(typical_length, || {
+        PreintegrationTable::tabulate(tf.range(), typical_length, |s0, s1| mean_extinction(tf, s0, s1), color_per_opacity)
+    })
 }

@@ -6,6 +6,7 @@
 
 pub mod bunyk;
 pub mod camera;
+pub mod compositing;
 pub mod cell_interpolation;
 pub mod cell_types;
 pub mod cells;
@@ -17,7 +18,10 @@ pub mod faces_vec;
 pub mod geometry;
 pub mod integration;
 pub mod mesh;
+pub mod point_location;
+pub mod preintegration;
 pub mod ray;
+pub mod ray_triangle;
 pub mod reference;
 pub mod render;
 pub mod transfer;

@@ -1,176 +1,33 @@
-//! The ray/triangle test shared by every method, built so that a ray can never slip
-//! between two cells (section 3.3).
-//!
-//! Each triangle is tested through the signed "edge values" of its three edges
-//! (Plücker-style: the ray passes on one side of an edge or the other). An edge's value
-//! is computed from its two end points in increasing index order, whichever triangle asks,
-//! and a value computed the other way round is its exact negation. Two triangles sharing
-//! an edge therefore agree bit for bit on which side of it a ray passes, and a ray through
-//! the edge itself gives exactly zero in both: the mesh is watertight for every ray.
-//!
-//! Consistent signs are not enough when a ray runs within a hair of many edges at once (a
-//! ray lying in a plane of faces, through vertices): rounding may put it on one side of one
-//! edge and on the other side of the next, and the ray slips between cells. So an edge
-//! value too small for its floating-point sign to be sure is decided exactly, by Shewchuk's
-//! adaptive orient3d (the `robust` crate) on the edge's end points and two points of the
-//! ray: every decision is then that of one exact line, and exact zeros are true
-//! degeneracies, handled by the inclusive test and the Use_Set scan of section 3.3.
-//!
-//! ME keeps the per-edge parameters of a triangle in `Faces_VEC`; EME recomputes them each
-//! time with the same function, so both methods make the same decisions and give the same
-//! image.
+//! A ray in mesh space, with the bounds on rounding that the exact ray/triangle test
+//! (`ray_triangle`) needs: every method casts these, the camera makes them.
 
-use crate::camera::{Projection, Ray, ViewFrame};
-use crate::geometry::{cross, dot, sub, Vec3};
+use crate::geometry::Vec3;
 
-/// Per-edge parameters: the edge value for a ray is `alpha + gamma . ray.param`.
-///
-/// Perspective (all rays start at the eye `e`): the value `dir . ((p-e) x (q-e))` is
-/// linear in the direction, so `alpha = 0`, `gamma = (p-e) x (q-e)`.
-/// Orthographic (all rays share the axis `d`, origins `e + o`): the value
-/// `d . ((p-e-o) x (q-e-o))` expands to `d . ((p-e) x (q-e)) + o . (d x (q-p))`.
-/// Coordinates are taken relative to the eye before any product, which keeps the
-/// precision of meshes far from the origin.
-pub type EdgeParams = [f64; 4];
-
-/// The parameters of a triangle with vertices `a < b < c` (global indices): its edges
-/// `bc`, `ac` and `ab`, each oriented from the smaller index.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TriangleParams {
-    pub edges: [EdgeParams; 3],
-}
-
-#[inline]
-fn edge_params(view: &ViewFrame, p: Vec3, q: Vec3) -> EdgeParams {
-    // (p-e) x (q-e) written (p-e) x (q-p): the same vector, but its rounding error scales
-    // with the edge's length times its distance, not with the distance squared, so the
-    // edge values of small cells far from the camera keep their precision.
-    let pe = sub(p, view.eye);
-    let edge = sub(q, p);
-    match view.projection {
-        Projection::Perspective => {
-            let g = cross(pe, edge);
-            [0.0, g[0], g[1], g[2]]
-        }
-        Projection::Orthographic => {
-            let g = cross(view.axis, edge);
-            [dot(view.axis, cross(pe, edge)), g[0], g[1], g[2]]
-        }
-    }
-}
-
-/// Face parameters of the triangle with sorted vertices `tri`.
-#[inline]
-pub fn triangle_params(view: &ViewFrame, points: &[Vec3], tri: [u32; 3]) -> TriangleParams {
-    let [a, b, c] = tri.map(|v| points[v as usize]);
-    TriangleParams { edges: [edge_params(view, b, c), edge_params(view, a, c), edge_params(view, a, b)] }
+/// One ray in mesh space. `param` is the vector the per-edge face parameters are
+/// evaluated against (see `ray_triangle::EdgeParams`): the direction for a perspective camera,
+/// the origin's offset from the camera for an orthographic one.
+#[derive(Clone, Copy, Debug)]
+pub struct Ray {
+    pub origin: Vec3,
+    pub dir: Vec3,
+    pub param: Vec3,
+    /// `dir . dir`, to turn projections on `dir` into ray parameters.
+    pub dir_len2: f64,
+    /// Camera-space depth per unit of ray parameter (cosine to the view axis).
+    pub depth_per_t: f64,
+    /// The ray parameters between which the volume is seen (the clip range).
+    pub t_min: f64,
+    pub t_max: f64,
+    /// A second point of the ray, `origin + dir` rounded: the ray is the exact line
+    /// through `origin` and `through` for the exact edge tests of `ray_triangle::intersect`.
+    pub through: Vec3,
+    /// Largest distance (L1) from the camera to a mesh point, plus the ray origin's offset
+    /// from the camera: the scale of the vectors edge values are made of.
+    pub reach: f64,
+    /// Edge values smaller than this may have the wrong sign in floating point; their
+    /// sign is then decided exactly (see `ray_triangle::intersect`).
+    pub sign_bound: f64,
 }
 
 /// Relative rounding of an edge value (a few ulps, with a wide margin): see `Ray::sign_bound`.
 pub const PLANE_TOLERANCE: f64 = 1e-14;
-
-#[inline]
-pub fn l1(v: Vec3) -> f64 {
-    v[0].abs() + v[1].abs() + v[2].abs()
-}
-
-/// Where a ray meets a triangle.
-#[derive(Clone, Copy, Debug)]
-pub struct Hit {
-    /// Ray parameter of the hit.
-    pub t: f64,
-    /// Barycentric weights of the sorted vertices.
-    pub lambda: [f64; 3],
-    /// The ray passes exactly through an edge or a vertex of the triangle.
-    pub on_edge: bool,
-    /// The ray crosses along the sorted triangle's right-hand normal.
-    pub positive: bool,
-}
-
-#[inline]
-fn edge_value(e: &EdgeParams, ray: &Ray) -> f64 {
-    e[0] + e[1] * ray.param[0] + e[2] * ray.param[1] + e[3] * ray.param[2]
-}
-
-/// The edge value `w` of the edge from `p` to `q`, made exact where rounding could have
-/// flipped its sign, and whether it now is exact.
-#[inline]
-fn exact_sign(w: f64, ray: &Ray, p: Vec3, q: Vec3) -> (f64, bool) {
-    if w.abs() > ray.sign_bound {
-        return (w, false);
-    }
-    let c = |v: Vec3| robust::Coord3D { x: v[0], y: v[1], z: v[2] };
-    // det[p - o, q - o, through - o]: the edge value of the exact line (o, through).
-    (robust::orient3d(c(p), c(q), c(ray.through), c(ray.origin)), true)
-}
-
-/// A bound on the rounding of the edge value from `p` to `q` (0 when it was made exact):
-/// the value is a product of the direction, a vertex offset from the camera and the edge.
-#[inline]
-fn rounding(ray: &Ray, exact: bool, p: Vec3, q: Vec3) -> f64 {
-    if exact {
-        0.0
-    } else {
-        PLANE_TOLERANCE * l1(ray.dir) * ray.reach * l1(sub(q, p))
-    }
-}
-
-/// The ray parameter where the ray crosses the plane of triangle `[a, b, c]`, which it hits
-/// with edge weights `w`.
-///
-/// From the plane (normal `(b-a) x (c-a)`) rather than from the weights: a needle triangle
-/// (a cell 1e-6 thick next to cells 1e3 across) has weights whose rounding is a large part
-/// of their sum, and the weighted mean of the vertices' parameters then misses the
-/// crossing by many cell widths, while the plane's normal comes from exact differences of
-/// nearby coordinates. Clamped to the vertices' parameters, which the crossing of a hit
-/// lies between, so that a ray nearly in the plane still gets a point of the triangle.
-#[inline]
-fn hit_parameter(ray: &Ray, [a, b, c]: [Vec3; 3], w: [f64; 3]) -> f64 {
-    let ts = [a, b, c].map(|v| dot(sub(v, ray.origin), ray.dir) / ray.dir_len2);
-    let (lo, hi) = (ts[0].min(ts[1]).min(ts[2]), ts[0].max(ts[1]).max(ts[2]));
-    let n = cross(sub(b, a), sub(c, a));
-    let t = dot(n, sub(a, ray.origin)) / dot(n, ray.dir);
-    if t.is_finite() {
-        t.clamp(lo, hi)
-    } else {
-        (w[0] * ts[0] + w[1] * ts[1] + w[2] * ts[2]) / (w[0] + w[1] + w[2])
-    }
-}
-
-/// The ray against the triangle with sorted vertices `tri`: a hit when all three edge
-/// values have one sign (zeros count as inside, so edges and vertices belong to every
-/// triangle that has them), none when the ray misses or lies in the triangle's plane.
-#[inline]
-pub fn intersect(ray: &Ray, params: &TriangleParams, points: &[Vec3], tri: [u32; 3]) -> Option<Hit> {
-    // Weight of a vertex = value of the opposite edge, oriented a -> b -> c.
-    let p = |v: u32| points[v as usize];
-    let (wa, exact_a) = exact_sign(edge_value(&params.edges[0], ray), ray, p(tri[1]), p(tri[2]));
-    let (wb, exact_b) = exact_sign(edge_value(&params.edges[1], ray), ray, p(tri[0]), p(tri[2]));
-    let wb = -wb;
-    let (wc, exact_c) = exact_sign(edge_value(&params.edges[2], ray), ray, p(tri[0]), p(tri[1]));
-    let nonneg = wa >= 0.0 && wb >= 0.0 && wc >= 0.0;
-    let nonpos = wa <= 0.0 && wb <= 0.0 && wc <= 0.0;
-    if !(nonneg || nonpos) {
-        return None;
-    }
-    let sum = wa + wb + wc;
-    // The sum is the ray's crossing rate through the triangle's plane: within the rounding
-    // of the weights of zero, the ray lies in the plane, where the weights mean nothing.
-    // Such a triangle is not hit; the faces around take the ray, and the same triangle
-    // seen from its other cell decides the same, bit for bit. Weights made exact carry no
-    // rounding, so a ray that only grazes a needle triangle (a slope of 1e-9 along a cell
-    // 1e-6 thick and 1e3 long) still crosses it, as the cells on either side need.
-    // (Bounded only here, for the few triangles the ray passes the sign test of.)
-    let bound = rounding(ray, exact_a, p(tri[1]), p(tri[2]))
-        + rounding(ray, exact_b, p(tri[0]), p(tri[2]))
-        + rounding(ray, exact_c, p(tri[0]), p(tri[1]));
-    if !(sum.abs() > bound) || !sum.is_finite() {
-        return None;
-    }
-    Some(Hit {
-        t: hit_parameter(ray, [p(tri[0]), p(tri[1]), p(tri[2])], [wa, wb, wc]),
-        lambda: [wa / sum, wb / sum, wc / sum],
-        on_edge: wa == 0.0 || wb == 0.0 || wc == 0.0,
-        positive: sum > 0.0,
-    })
-}

@@ -11,86 +11,12 @@
 //! the pyramid's own shape functions) with Newton's method, and the field is interpolated
 //! the cell's own way. Outside every cell the medium is empty.
 
-use crate::camera::Ray;
+use crate::ray::Ray;
 use crate::cell_interpolation::{field_at, inside, local_coordinates};
-use crate::geometry::{add, scale, Vec3};
+use crate::geometry::{add, scale};
 use crate::mesh::Mesh;
+use crate::point_location::CellGrid;
 use crate::transfer::TransferFunction;
-
-/// A uniform grid over the mesh's bounding box; each voxel lists the cells whose bounding
-/// boxes overlap it.
-pub struct CellGrid {
-    lo: Vec3,
-    size: Vec3,
-    dims: [usize; 3],
-    offsets: Vec<u32>,
-    cells: Vec<u32>,
-}
-
-impl CellGrid {
-    pub fn build(mesh: &Mesh) -> CellGrid {
-        let [lo, hi] = mesh.bounds;
-        let per_axis = ((mesh.cells.len() as f64).cbrt().ceil() as usize).clamp(1, 256);
-        let dims = [per_axis; 3];
-        let size = [0, 1, 2].map(|k| ((hi[k] - lo[k]) / per_axis as f64).max(1e-300));
-        let voxel_range = |c: usize| {
-            let (mut a, mut b) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-            for &v in mesh.cells.vertices(c) {
-                let p = mesh.points[v as usize];
-                for k in 0..3 {
-                    a[k] = a[k].min(p[k]);
-                    b[k] = b[k].max(p[k]);
-                }
-            }
-            let index = |x: f64, k: usize| (((x - lo[k]) / size[k]).floor().max(0.0) as usize).min(dims[k] - 1);
-            ([0, 1, 2].map(|k| index(a[k], k)), [0, 1, 2].map(|k| index(b[k], k)))
-        };
-        let mut counts = vec![0u32; dims[0] * dims[1] * dims[2] + 1];
-        let visit = |c: usize, f: &mut dyn FnMut(usize)| {
-            let (a, b) = voxel_range(c);
-            for z in a[2]..=b[2] {
-                for y in a[1]..=b[1] {
-                    for x in a[0]..=b[0] {
-                        f(x + dims[0] * (y + dims[1] * z));
-                    }
-                }
-            }
-        };
-        for c in 0..mesh.cells.len() {
-            visit(c, &mut |v| counts[v + 1] += 1);
-        }
-        for i in 0..counts.len() - 1 {
-            counts[i + 1] += counts[i];
-        }
-        let mut fill = counts.clone();
-        let mut cells = vec![0u32; *counts.last().unwrap_or(&0) as usize];
-        for c in 0..mesh.cells.len() {
-            visit(c, &mut |v| {
-                cells[fill[v] as usize] = c as u32;
-                fill[v] += 1;
-            });
-        }
-        CellGrid { lo, size, dims, offsets: counts, cells }
-    }
-
-    /// The cells whose bounding boxes overlap the voxel of `p`.
-    pub fn candidates(&self, p: Vec3) -> &[u32] {
-        let mut index = [0usize; 3];
-        for k in 0..3 {
-            let x = ((p[k] - self.lo[k]) / self.size[k]).floor();
-            if !(x >= 0.0 && x < self.dims[k] as f64) {
-                return &[];
-            }
-            index[k] = x as usize;
-        }
-        let v = index[0] + self.dims[0] * (index[1] + self.dims[1] * index[2]);
-        &self.cells[self.offsets[v] as usize..self.offsets[v + 1] as usize]
-    }
-
-    pub fn bytes(&self) -> usize {
-        (self.offsets.len() + self.cells.len()) * 4
-    }
-}
 
 /// Steps one reference ray may take at the most: a million steps of 1/32 cell cover rays
 /// through some thirty thousand cells.
@@ -126,15 +52,15 @@ impl Reference<'_> {
     /// The ray's parameter range inside the mesh's bounding box and its clip range.
     pub fn extent(&self, ray: &Ray) -> Option<(f64, f64)> {
         let (mut t0, mut t1) = (ray.t_min.max(0.0), ray.t_max);
+        let [lo, hi] = self.grid.bounds();
         for k in 0..3 {
-            let hi = self.grid.lo[k] + self.grid.size[k] * self.grid.dims[k] as f64;
             if ray.dir[k] == 0.0 {
-                if ray.origin[k] < self.grid.lo[k] || ray.origin[k] > hi {
+                if ray.origin[k] < lo[k] || ray.origin[k] > hi[k] {
                     return None;
                 }
                 continue;
             }
-            let (a, b) = ((self.grid.lo[k] - ray.origin[k]) / ray.dir[k], (hi - ray.origin[k]) / ray.dir[k]);
+            let (a, b) = ((lo[k] - ray.origin[k]) / ray.dir[k], (hi[k] - ray.origin[k]) / ray.dir[k]);
             t0 = t0.max(a.min(b));
             t1 = t1.min(a.max(b));
         }

@@ -9,9 +9,9 @@ use crate::error::{InputError, Result};
 use crate::faces::{FaceSource, RecomputedFaces};
 use crate::faces_vec::{FacesVec, StoredFaces};
 use crate::mesh::Mesh;
-use crate::reference::{CellGrid, Reference};
-use crate::camera::Ray;
-use crate::cell_interpolation::StartLocator;
+use crate::point_location::{CellGrid, StartLocator};
+use crate::reference::Reference;
+use crate::ray::Ray;
 use crate::geometry::{add, scale};
 use crate::traversal::{Entry, Tracer, NO_TRIANGLE};
 use crate::integration::{Integration, Integrator, Interpolation};
@@ -297,12 +297,7 @@ pub fn render(mesh: &Mesh, cache: &MethodCache, camera: &Camera, tf: &TransferFu
         .map_err(|e| InputError::new(format!("could not start {threads} render threads: {e}")))?;
     let start = Instant::now();
     let camera = &camera.for_points(&mesh.points);
-    let integrator = match opts.integration {
-        Integration::Average => Integrator::Average(tf),
-        Integration::Exact => Integrator::Exact(tf),
-        // Tabulated around the mesh's typical cell size, the length of most segments.
-        Integration::Preintegrated => Integrator::Preintegrated(pool.install(|| tf.preintegrated(mesh.typical_cell_size()))),
-    };
+    let integrator = pool.install(|| Integrator::new(opts.integration, tf, mesh.typical_cell_size()));
     let view = camera.view_frame();
     let poisoned = || InputError::new("a previous render of this mesh failed; build the Mesh again");
     // Structures each method reads, with their bytes: the paper's memory tables count these.

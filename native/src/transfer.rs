@@ -1,16 +1,15 @@
-//! Transfer function and front-to-back compositing: the emission–absorption model.
+//! The transfer function: colour and extinction over the scalar, the emission–absorption
+//! model's medium.
 //!
 //! A transfer function is an RGBA table over a scalar range. RGB is the emitted colour;
 //! alpha times density is the extinction coefficient per unit length of the ray parameter
 //! (what Blender's Principled Volume calls density). Each segment between two face
 //! intersections takes the average colour and extinction of its end points (the paper's
-//! per-pair rule), has opacity `1 - exp(-tau * length)`, and is composited front to back
-//! with premultiplied colour.
+//! per-pair rule; see `integration` for the others), has opacity `1 - exp(-tau * length)`,
+//! and is composited front to back with premultiplied colour (`compositing`).
 
-use crate::camera::Ray;
 use crate::error::{InputError, Result};
-use crate::integration::{Integrator, PreintegrationTable};
-use std::sync::{Arc, Mutex};
+use crate::preintegration::PreintegrationCache;
 
 pub struct TransferFunction {
     /// RGBA entries, evenly spaced over `range`.
@@ -20,9 +19,8 @@ pub struct TransferFunction {
     /// Entries where the piecewise-linear function bends (see `kinks`): the only
     /// control points an exact integral must split a segment at.
     kinks: Vec<usize>,
-    /// The pre-integration table, built by the first render that asks for it: it changes
-    /// only with the transfer function (and the cell size it is tabulated around).
-    preintegrated: Mutex<Option<Arc<PreintegrationTable>>>,
+    /// The pre-integration table, built by the first render that asks for it.
+    preintegrated: PreintegrationCache,
 }
 
 impl TransferFunction {
@@ -45,7 +43,7 @@ impl TransferFunction {
         if !(density.is_finite() && density >= 0.0) {
             return Err(InputError::new(format!("density must be finite and not negative, got {density}")));
         }
-        Ok(TransferFunction { table: table.to_vec(), range, density, kinks: kinks(table), preintegrated: Mutex::new(None) })
+        Ok(TransferFunction { table: table.to_vec(), range, density, kinks: kinks(table), preintegrated: PreintegrationCache::default() })
     }
 
     /// The control points strictly between table positions `lo` and `hi` where the
@@ -73,18 +71,10 @@ impl TransferFunction {
         (s - self.range.0) / (self.range.1 - self.range.0) * (self.table.len() - 1) as f64
     }
 
-    /// The pre-integration table around segments of about `typical_length`.
-    pub fn preintegrated(&self, typical_length: f64) -> Arc<PreintegrationTable> {
-        let mut cached = self.preintegrated.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
-        let wanted = 2f64.powf(typical_length.max(1e-300).log2().round());
-        match cached.as_ref() {
-            Some(table) if table.typical_length() == wanted => table.clone(),
-            _ => {
-                let table = Arc::new(PreintegrationTable::build(self, typical_length));
-                *cached = Some(table.clone());
-                table
-            }
-        }
+    /// Where the pre-integration table of this transfer function is kept between renders
+    /// (see `integration::preintegrated`).
+    pub fn preintegration(&self) -> &PreintegrationCache {
+        &self.preintegrated
     }
 
     /// Emitted colour and extinction at scalar `s`, linear between table entries and
@@ -131,58 +121,9 @@ fn kinks(table: &[[f64; 4]]) -> Vec<usize> {
     kinks
 }
 
-/// Front-to-back accumulation of premultiplied colour along one ray, in double precision.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct Accumulator {
-    pub rgb: [f64; 3],
-    pub alpha: f64,
-    /// Ray parameter of the first point composited (the Depth pass).
-    pub first_t: Option<f64>,
-}
-
-impl Accumulator {
-    /// Adds the part of the segment from (t0, s0) to (t1, s1) that lies inside the ray's
-    /// clip range, the field linear in between. Returns whether the ray has reached the
-    /// end of its range (nothing beyond `t1` can be seen).
-    #[inline]
-    pub fn span(&mut self, integrator: &Integrator<'_>, ray: &Ray, (t0, s0): (f64, f64), (t1, s1): (f64, f64)) -> bool {
-        let (a, b) = (t0.max(ray.t_min), t1.min(ray.t_max));
-        if b > a {
-            let at = |t: f64| if t1 > t0 { s0 + (s1 - s0) * ((t - t0) / (t1 - t0)) } else { s0 };
-            let (sa, sb) = if (a, b) == (t0, t1) { (s0, s1) } else { (at(a), at(b)) };
-            self.first_t.get_or_insert(a);
-            let (color, opacity) = integrator.segment(sa, sb, b - a);
-            let t = 1.0 - self.alpha;
-            for k in 0..3 {
-                self.rgb[k] += t * color[k];
-            }
-            self.alpha += t * opacity;
-        }
-        t1 >= ray.t_max
-    }
-
-    pub fn rgba(&self) -> [f32; 4] {
-        [self.rgb[0] as f32, self.rgb[1] as f32, self.rgb[2] as f32, self.alpha as f32]
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn constant_medium_composites_to_beer_lambert() {
-        let tf = TransferFunction::new(&[[1.0, 0.5, 0.25, 2.0]], (0.0, 1.0), 0.5).unwrap();
-        let integrator = Integrator::Average(&tf);
-        let ray = Ray { origin: [0.0; 3], dir: [0.0, 0.0, -1.0], param: [0.0; 3], dir_len2: 1.0, depth_per_t: 1.0, t_min: 0.0, t_max: f64::INFINITY, through: [0.0, 0.0, -1.0], reach: 1.0, sign_bound: 0.0 };
-        let mut acc = Accumulator::default();
-        for i in 0..10 {
-            acc.span(&integrator, &ray, (0.1 * i as f64, 0.3), (0.1 * (i + 1) as f64, 0.7));
-        }
-        let expected = 1.0 - (-1.0f64 * 1.0).exp();
-        assert!((acc.alpha - expected).abs() < 1e-12);
-        assert!((acc.rgb[1] - 0.5 * expected).abs() < 1e-12);
-    }
 
     #[test]
     fn table_interpolates_and_clamps() {

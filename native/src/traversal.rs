@@ -9,15 +9,15 @@
 //! visits a cell twice on one segment and the march always ends.
 
 use crate::cell_types::{sorted_triangle, CellTriangle, CellTriangles};
-use crate::camera::Ray;
+use crate::ray::Ray;
 use crate::faces::FaceSource;
 use crate::mesh::Mesh;
-use crate::ray::Hit;
+use crate::ray_triangle::Hit;
 use crate::cell_interpolation::{field_at, local_coordinates};
 use crate::cell_types::CellType;
 use crate::geometry::{add, scale};
 use crate::integration::{Integrator, Interpolation};
-use crate::transfer::Accumulator;
+use crate::compositing::Accumulator;
 
 /// A point where a ray enters the volume through an external face (or, for a ray that
 /// starts inside the volume, its start, with no entry triangle).

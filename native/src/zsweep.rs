@@ -12,8 +12,9 @@
 //! The image is swept in horizontal bands, one sweep per band, so bands run in parallel;
 //! each pixel sees the same intersections in the same order whatever the banding.
 
-use crate::camera::{Camera, Ray};
-use crate::cell_interpolation::{contains, StartLocator};
+use crate::camera::Camera;
+use crate::ray::Ray;
+use crate::point_location::{contains, StartLocator};
 use crate::cell_types::{sorted_triangle, CellTriangles};
 use crate::faces::RecomputedFaces;
 use crate::faces::FaceSource;
@@ -21,7 +22,7 @@ use crate::geometry::{add, scale};
 use crate::mesh::{Mesh, Scalars};
 use crate::render::{start_entry, Progress, Tile, TileOutput};
 use crate::integration::Integrator;
-use crate::transfer::Accumulator;
+use crate::compositing::Accumulator;
 use rayon::prelude::*;
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, VecDeque};

@@ -1,0 +1,61 @@
+//! Front-to-back compositing of the emission–absorption model along a ray: each
+//! segment's colour and opacity (from `integration`) composited behind what is already
+//! there, with premultiplied colour.
+
+use crate::integration::Integrator;
+use crate::ray::Ray;
+
+/// Front-to-back accumulation of premultiplied colour along one ray, in double precision.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Accumulator {
+    pub rgb: [f64; 3],
+    pub alpha: f64,
+    /// Ray parameter of the first point composited (the Depth pass).
+    pub first_t: Option<f64>,
+}
+
+impl Accumulator {
+    /// Adds the part of the segment from (t0, s0) to (t1, s1) that lies inside the ray's
+    /// clip range, the field linear in between. Returns whether the ray has reached the
+    /// end of its range (nothing beyond `t1` can be seen).
+    #[inline]
+    pub fn span(&mut self, integrator: &Integrator<'_>, ray: &Ray, (t0, s0): (f64, f64), (t1, s1): (f64, f64)) -> bool {
+        let (a, b) = (t0.max(ray.t_min), t1.min(ray.t_max));
+        if b > a {
+            let at = |t: f64| if t1 > t0 { s0 + (s1 - s0) * ((t - t0) / (t1 - t0)) } else { s0 };
+            let (sa, sb) = if (a, b) == (t0, t1) { (s0, s1) } else { (at(a), at(b)) };
+            self.first_t.get_or_insert(a);
+            let (color, opacity) = integrator.segment(sa, sb, b - a);
+            let t = 1.0 - self.alpha;
+            for k in 0..3 {
+                self.rgb[k] += t * color[k];
+            }
+            self.alpha += t * opacity;
+        }
+        t1 >= ray.t_max
+    }
+
+    pub fn rgba(&self) -> [f32; 4] {
+        [self.rgb[0] as f32, self.rgb[1] as f32, self.rgb[2] as f32, self.alpha as f32]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::transfer::TransferFunction;
+
+    #[test]
+    fn constant_medium_composites_to_beer_lambert() {
+        let tf = TransferFunction::new(&[[1.0, 0.5, 0.25, 2.0]], (0.0, 1.0), 0.5).unwrap();
+        let integrator = Integrator::Average(&tf);
+        let ray = Ray { origin: [0.0; 3], dir: [0.0, 0.0, -1.0], param: [0.0; 3], dir_len2: 1.0, depth_per_t: 1.0, t_min: 0.0, t_max: f64::INFINITY, through: [0.0, 0.0, -1.0], reach: 1.0, sign_bound: 0.0 };
+        let mut acc = Accumulator::default();
+        for i in 0..10 {
+            acc.span(&integrator, &ray, (0.1 * i as f64, 0.3), (0.1 * (i + 1) as f64, 0.7));
+        }
+        let expected = 1.0 - (-1.0f64 * 1.0).exp();
+        assert!((acc.alpha - expected).abs() < 1e-12);
+        assert!((acc.rgb[1] - 0.5 * expected).abs() < 1e-12);
+    }
+}
