@@ -1,10 +1,7 @@
-"""The ray casters against closed-form answers.
-
-A constant medium of extinction tau gives every pixel alpha = 1 - exp(-tau * L), with L
-the exact length of the pixel's ray inside the mesh. The meshes are unions of unit cubes
-(split into tetrahedra, kept as hexahedra, or mixing all four cell types), so L is a sum
-of ray/box chords. Orthographic views along the grid axes put pixel centres exactly on
-vertices, edges and faces: the degenerate rays of section 3.3 of the paper.
+"""The ray casters against closed-form answers: constant media over unions of unit cubes
+(fixtures.constant_medium), whose every pixel has alpha = 1 - exp(-tau * L) with L the
+exact chord. Orthographic views along the grid axes put pixel centres exactly on vertices,
+edges and faces: the degenerate rays of section 3.3 of the paper.
 """
 
 import numpy as np
@@ -13,76 +10,21 @@ import pytest
 import cellcast_core as cc
 from fixtures import meshgen
 from fixtures.cameras import axis_view, look_at, pixel_rays
-
-TAU = 0.7
-TOLERANCE = 1e-5
-# The robust methods: the paper's two and the projective baseline, ZSweep.
-METHODS = ["eme", "me", "zsweep"]
-
-
-def constant_tf():
-    return cc.TransferFunction([[1.0, 0.5, 0.25, 1.0]], (0.0, 1.0), density=TAU)
-
-
-def constant_mesh(kind, n=3, keep=lambda i, j, k: True):
-    """(mesh, boxes) of a constant field over n^3 unit cubes, or the mixed-type mesh."""
-    if kind == "mixed":
-        points, conn, types, offsets, boxes = meshgen.mixed()
-        return cc.Mesh(points, conn, types, offsets, point_scalars=np.full(len(points), 0.5)), boxes
-    if kind == "hexahedra":
-        points, cells, boxes = meshgen.hexahedra(n, keep)
-    else:
-        points, cells, boxes = meshgen.tetrahedra(n, kind, keep)
-    return cc.Mesh(points, cells, point_scalars=np.full(len(points), 0.5)), boxes
-
-
-def expected_alpha(origins, dirs, boxes):
-    return 1.0 - np.exp(-TAU * meshgen.box_chord(origins, dirs, boxes))
-
-
-def ambiguous_pixels(origins, dirs, boxes, projection):
-    """Pixels whose ray grazes the outside of the mesh (its silhouette): moving the ray
-    by a hair changes its chord, so either answer is right there."""
-    base = expected_alpha(origins, dirs, boxes)
-    flags = np.zeros(base.shape, bool)
-    for shift in np.eye(3) * 1e-7:
-        for s in (shift, -shift):
-            if projection == "orthographic":
-                moved = expected_alpha(origins + s, dirs, boxes)
-            else:
-                d = dirs + s
-                moved = expected_alpha(origins, d / np.linalg.norm(d, axis=-1, keepdims=True), boxes)
-            flags |= np.abs(moved - base) > 1e-6
-    return base, flags
-
-
-def snapped_views(extent):
-    """Axis views whose pixel centres fall on every half-unit of the lattice, from -1 to
-    extent+1 (outside, silhouette, vertices, edges and face centres)."""
-    half = 0.5
-    count = int(round((extent + 2) / half)) + 1
-    lo, hi = -1.0 - half / 2, -1.0 - half / 2 + count * half
-    for axis in range(3):
-        for sign in (1.0, -1.0):
-            # The camera's X and Y are world axes through the origin (X negated when
-            # looking the other way), so frame coordinates are world coordinates.
-            frame = (lo, hi, lo, hi) if sign > 0 else (-hi, -lo, lo, hi)
-            yield f"axis{axis}{'+' if sign > 0 else '-'}", axis_view(axis, sign, extent + 5.0, np.zeros(3)), count, frame
-
-
-def check_alpha(result, expected, ambiguous):
-    alpha = result.rgba[..., 3].astype(np.float64)
-    assert not result.failed.any(), f"{result.failed.sum()} failed pixels"
-    clear = ~ambiguous
-    err = np.abs(alpha - expected)[clear]
-    assert err.max() < TOLERANCE, f"max error {err.max():.3g} at {np.argwhere(np.abs(alpha - expected) * clear >= TOLERANCE)[:5]}"
-    # On the silhouette a ray may count the grazed cells or not, nothing in between.
-    for r, c in np.argwhere(ambiguous):
-        assert alpha[r, c] < TOLERANCE or abs(alpha[r, c] - expected[r, c]) < TOLERANCE or alpha[r, c] > 0
+from fixtures.constant_medium import (
+    ROBUST_METHODS,
+    TAU,
+    ambiguous_pixels,
+    check_alpha,
+    constant_field_mesh,
+    constant_mesh,
+    constant_tf,
+    hole_and_notch,
+    snapped_views,
+)
 
 
 @pytest.mark.parametrize("kind", ["five", "six", "hexahedra", "mixed"])
-@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("method", ROBUST_METHODS)
 def test_snapped_orthographic_views_match_chord_lengths(kind, method):
     mesh, boxes = constant_mesh(kind)
     extent = 3.0
@@ -101,7 +43,7 @@ PERSPECTIVE_EYES = [(1.0, 1.0, 8.0), (5.3, -4.1, 6.2), (-3.0, 1.5, 1.5), (1.5, 1
 
 
 @pytest.mark.parametrize("kind", ["five", "six", "hexahedra", "mixed"])
-@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("method", ROBUST_METHODS)
 def test_perspective_views_match_chord_lengths(kind, method):
     mesh, boxes = constant_mesh(kind)
     size, frame = 33, (-0.45, 0.45, -0.45, 0.45)
@@ -118,12 +60,6 @@ def test_perspective_views_match_chord_lengths(kind, method):
         check_alpha(result, expected, ambiguous)
 
 
-def hole_and_notch(i, j, k):
-    """A 3^3 block with a tunnel through its middle column and a corner notch: rays leave
-    and re-enter the mesh."""
-    return not (i == 1 and j == 1) and not (i == 2 and j == 2 and k == 2)
-
-
 @pytest.mark.parametrize("kind", ["five", "hexahedra"])
 def test_non_convex_mesh_sums_chords_and_methods_agree(kind):
     mesh, boxes = constant_mesh(kind, keep=hole_and_notch)
@@ -135,7 +71,7 @@ def test_non_convex_mesh_sums_chords_and_methods_agree(kind):
     reentries = 0
     for cam, projection, frame in views:
         camera = cc.Camera(cam, projection, 40, 40, frame)
-        images = [cc.render(mesh, camera, constant_tf(), method=m, opacity_threshold=1.0) for m in METHODS]
+        images = [cc.render(mesh, camera, constant_tf(), method=m, opacity_threshold=1.0) for m in ROBUST_METHODS]
         origins, dirs = pixel_rays(cam, projection, 40, 40, frame)
         expected, ambiguous = ambiguous_pixels(origins, dirs, boxes, projection)
         for result in images:
@@ -155,22 +91,22 @@ def test_warped_hexahedra_leave_no_crack():
     rng = np.random.default_rng(7)
     interior = np.all((points > 0) & (points < 4), axis=1)
     points[interior] += rng.uniform(-0.2, 0.2, size=(interior.sum(), 3))
-    mesh = cc.Mesh(points, cells, point_scalars=np.full(len(points), 0.5))
+    mesh = constant_field_mesh(points, cells)
     cam = look_at((9.0, -7.0, 8.0), (2.0, 2.0, 2.0))
     frame = (-0.35, 0.35, -0.35, 0.35)
     camera = cc.Camera(cam, "perspective", 48, 48, frame)
     origins, dirs = pixel_rays(cam, "perspective", 48, 48, frame)
     boxes = [(i, j, k) for i in range(4) for j in range(4) for k in range(4)]
     expected, ambiguous = ambiguous_pixels(origins, dirs, boxes, "perspective")
-    for method in METHODS:
+    for method in ROBUST_METHODS:
         check_alpha(cc.render(mesh, camera, constant_tf(), method=method, opacity_threshold=1.0), expected, ambiguous)
 
 
 def test_inverted_cells_are_reoriented_and_counted():
     points, tets, boxes = meshgen.tetrahedra(2, "six")
     mirrored = tets[:, [0, 2, 1, 3]]
-    upright = cc.Mesh(points, tets, point_scalars=np.full(len(points), 0.5))
-    flipped = cc.Mesh(points, mirrored, point_scalars=np.full(len(points), 0.5))
+    upright = constant_field_mesh(points, tets)
+    flipped = constant_field_mesh(points, mirrored)
     assert upright.info()["inverted_cells"] + flipped.info()["inverted_cells"] == len(tets)
     cam = look_at((4.0, -3.0, 5.0), (1.0, 1.0, 1.0))
     camera = cc.Camera(cam, "perspective", 24, 24, (-0.4, 0.4, -0.4, 0.4))
@@ -219,7 +155,7 @@ def test_object_scale_keeps_density_per_camera_unit():
     np.testing.assert_allclose(b, 1 - np.exp(-TAU * 4.0), atol=1e-6)
 
 
-@pytest.mark.parametrize("method", METHODS + ["bunyk"])
+@pytest.mark.parametrize("method", ROBUST_METHODS + ["bunyk"])
 @pytest.mark.parametrize("projection", ["orthographic", "perspective"])
 def test_clip_range_cuts_the_volume(method, projection):
     """Only what lies between clip start and clip end (camera-space depth) is seen, as

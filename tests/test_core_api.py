@@ -7,19 +7,7 @@ import pytest
 import cellcast_core as cc
 from fixtures import meshgen
 from fixtures.cameras import look_at
-
-
-def smooth_mesh(n=12, split="five"):
-    """An n^3 block of tetrahedra with a smooth field, so colours vary along every ray."""
-    points, tets, _ = meshgen.tetrahedra(n, split)
-    c = points / n
-    field = np.sin(3.0 * c[:, 0]) * np.cos(2.0 * c[:, 1]) + c[:, 2]
-    return cc.Mesh(points, tets, point_scalars=field), n
-
-
-def ramp(density=1.0):
-    table = np.column_stack([np.linspace(0, 1, 16), np.linspace(1, 0, 16), np.full(16, 0.3), np.linspace(0.05, 0.6, 16)])
-    return cc.TransferFunction(table, (-1.0, 2.0), density=density)
+from fixtures.smooth_field import ramp, smooth_mesh
 
 
 def oblique_camera(n, size):

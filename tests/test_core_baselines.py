@@ -1,20 +1,18 @@
 """The paper's baselines in the same core: Bunyk et al. and ZSweep, like for like with
 ME and EME (same inputs, outputs, optical model and cameras)."""
 
-
 import numpy as np
 import pytest
 
 import cellcast_core as cc
 from fixtures import meshgen
-from fixtures.data import data_file
-from volume_data import read_volume
 from fixtures.cameras import look_at, pixel_rays
-from test_core_analytic import snapped_views
-from test_core_api import ramp, smooth_mesh
+from fixtures.constant_medium import ROBUST_METHODS, snapped_views
+from fixtures.data import data_file
+from fixtures.smooth_field import ramp, smooth_mesh
+from volume_data import read_volume
 
-ALL_METHODS = ["eme", "me", "bunyk", "zsweep"]
-
+RAY_CASTERS = [m for m in cc.METHODS if m != "reference"]
 
 
 def random_oblique_cameras(n, count, size, seed):
@@ -41,7 +39,7 @@ def agree_on_oblique_views(mesh, cameras, tf):
     within 1e-4 of EME's; returns Bunyk's failed pixels and the pixels compared."""
     failed = compared = 0
     for camera in cameras:
-        images = {m: cc.render(mesh, camera, tf, method=m) for m in ALL_METHODS}
+        images = {m: cc.render(mesh, camera, tf, method=m) for m in RAY_CASTERS}
         reference = images["eme"].rgba
         assert reference[..., 3].max() > 0.1
         for method, result in images.items():
@@ -96,7 +94,7 @@ def test_bunyk_fails_on_degenerate_rays_where_the_others_do_not():
         chord = meshgen.box_chord(origins, dirs, boxes, scale)
         expected = 1.0 - np.exp(-7.0 * chord)
         interior = chord > 0.05  # away from the silhouette, where either answer is right
-        for method in ("eme", "me", "zsweep"):
+        for method in ROBUST_METHODS:
             robust = cc.render(mesh, camera, tf, method=method, opacity_threshold=1.0)
             assert not robust.failed.any()
             assert np.abs(robust.rgba[..., 3] - expected)[interior].max() < 1e-5, (method, name)
@@ -129,7 +127,7 @@ def test_memory_is_counted_for_what_each_method_keeps():
     bytes_at = {}
     for size in (64, 256):
         camera = next(random_oblique_cameras(n, 1, size, seed=9))
-        bytes_at[size] = {m: cc.render(mesh, camera, ramp(), method=m).stats["bytes"] for m in ALL_METHODS}
+        bytes_at[size] = {m: cc.render(mesh, camera, ramp(), method=m).stats["bytes"] for m in RAY_CASTERS}
     bunyk = bytes_at[64]["bunyk"]
     # Bunyk keeps every face, its parameters and referredBy, and no Use_Set.
     assert {"faces", "face_params", "referred_by", "cell_faces"} <= set(bunyk) and "use_set" not in bunyk

@@ -10,6 +10,7 @@ import cellcast_core as cc
 from fixtures import meshgen
 from fixtures.cameras import look_at
 from fixtures.image_error import image_error
+from fixtures.smooth_field import ramp, smooth_mesh
 
 # Colour and opacity at the two ends of the transfer function's range [0, 1].
 LOW = (0.9, 0.2, 0.1, 0.5)
@@ -142,12 +143,8 @@ def test_error_against_the_reference_ranks_the_integration_rules():
     """On a smooth field through many tetrahedra: exact integration agrees with the
     reference to float precision, pre-integration within one 8-bit level, and the average
     rule is the least accurate (fixtures.image_error measures them)."""
-    points, tets, _ = meshgen.tetrahedra(8, "five")
-    c = points / 8
-    field = np.sin(3.0 * c[:, 0]) * np.cos(2.0 * c[:, 1]) + c[:, 2]
-    mesh = cc.Mesh(points, tets, point_scalars=field)
-    table = np.column_stack([np.linspace(0, 1, 16), np.linspace(1, 0, 16), np.full(16, 0.3), np.linspace(0.05, 0.6, 16)])
-    tf = cc.TransferFunction(table, (-1.0, 2.0), density=1.0)
+    mesh, _ = smooth_mesh(8)
+    tf = ramp()
     camera = cc.Camera(look_at((17.6, -12.8, 15.2), (4, 4, 4)), "perspective", 40, 40, (-0.32, 0.32, -0.32, 0.32))
     reference = cc.render(mesh, camera, tf, method="reference")
     errors = {}

@@ -1,19 +1,10 @@
 """Stress suite of issue 7: adversarial rays, hostile meshes, bad input.
 
-Every case is a constant medium, so a pixel's alpha is 1 - exp(-tau * L) with L the exact
-chord: a sum of unit-box chords (meshgen.box_chord) on lattice meshes, the chord of the
-convex outside (stress_meshes.hull_chord) elsewhere. EME, ME and ZSweep must lose no pixel
-and stay within 1e-5 of it; Bunyk is measured.
-
-Run as a script for the table of failed pixels and max error per case and method:
-    .venv/bin/python tests/test_stress.py
+The cases, their views and analytic answers are in fixtures/stress_cases.py (the benchmark
+renders them too: bench/stress_bench.py makes the table of wrong pixels and max error per
+case and method). EME, ME and ZSweep must lose no pixel and stay within 1e-5 of the
+answer; Bunyk is measured.
 """
-
-import sys
-from dataclasses import dataclass
-from functools import cached_property
-from pathlib import Path
-from typing import Callable
 
 import numpy as np
 import pytest
@@ -21,251 +12,13 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-sys.path.insert(0, str(Path(__file__).parent))  # run as a script, or imported by bench/
-
 import cellcast_core as cc
 from fixtures import meshgen
 from fixtures import stress_meshes as sm
 from fixtures.cameras import axis_view, look_at, pixel_rays
-from test_core_analytic import TAU, METHODS, ambiguous_pixels, check_alpha, hole_and_notch, snapped_views
+from fixtures.constant_medium import ROBUST_METHODS, TAU, ambiguous_pixels, check_alpha, constant_field_mesh, constant_tf
+from fixtures.stress_cases import CASES, COLLAPSED, FOUR
 
-ALL_METHODS = METHODS + ["bunyk"]
-# Half a pixel of the aimed views: a power of two, so the centre pixel of three lands on
-# the aimed point exactly and its neighbours miss it by a hair.
-AIM = 2.0**-27
-
-
-def constant_tf(tau):
-    return cc.TransferFunction([[1.0, 0.5, 0.25, 1.0]], (0.0, 1.0), density=tau)
-
-
-def constant_field_mesh(points, cells, *types_and_offsets, **options):
-    return cc.Mesh(points, cells, *types_and_offsets, point_scalars=np.full(len(points), 0.5), **options)
-
-
-# --- the analytic answers: (origins, dirs, projection) -> (alpha, ambiguous) ---
-
-# Every small move of a ray, towards the 26 neighbours of a lattice cell.
-NUDGES = np.array([d for d in np.ndindex(3, 3, 3) if d != (1, 1, 1)], dtype=np.float64) - 1.0
-
-
-def grazing_rays(chord, origins, dirs, projection, size):
-    """Rays whose chord jumps when they move by a ten-millionth of the mesh size (their
-    origin, or for perspective their direction): they graze the outside of the mesh, an
-    edge of a hole included, and either answer is right there. test_core_analytic's
-    ambiguous_pixels moves rays along the axes only, which misses a ray lying on a
-    reflex edge (three cubes on one side, a hole on the other): aimed rays do that."""
-    base = chord(origins, dirs)
-    flags = np.zeros(base.shape, bool)
-    for nudge in NUDGES * 1e-7:
-        if projection == "orthographic":
-            moved = chord(origins + nudge * size, dirs)
-        else:
-            d = dirs + nudge
-            moved = chord(origins, d / np.linalg.norm(d, axis=-1, keepdims=True))
-        flags |= np.abs(moved - base) > 1e-5 * size
-    return base, flags
-
-
-def chord_answer(chord, tau, size):
-    """The answer of a mesh whose chord function is known."""
-
-    def answer(origins, dirs, projection):
-        length, grazing = grazing_rays(chord, origins, dirs, projection, size)
-        return 1.0 - np.exp(-tau * length), grazing
-
-    return answer
-
-
-def box_answer(boxes, size, shift=0.0):
-    """Unit boxes of a lattice mesh moved by `shift` (the 1e6 offset case)."""
-    return chord_answer(lambda o, d: meshgen.box_chord(o - shift, d, boxes), TAU, size)
-
-
-def hull_answer(equations, tau, size):
-    """A convex mesh: the chord of its outside."""
-    return chord_answer(lambda o, d: sm.hull_chord(o, d, equations), tau, size)
-
-
-# --- the views: (cam_to_world, projection, width, height, frame) ---
-
-
-def snapped_orthographic_views(extent, shift=0.0):
-    """test_core_analytic's axis views with pixel centres on every half-unit, moved."""
-    views = []
-    for _, cam, count, frame in snapped_views(extent):
-        cam[:3, 3] += shift
-        views.append((cam, "orthographic", count, count, frame))
-    return views
-
-
-def lattice_perspective_views(extent, shift=0.0):
-    """Perspective views from lattice points, pixel directions on sixteenths: the centre
-    column and row of pixels lie in face planes, the centre pixel runs along a line of
-    edges, and many rays enter through vertices and edges."""
-    count, step = 33, 1.0 / 16.0
-    half = count / 2 * step
-    views = []
-    for axis, sign, centre in [(2, 1.0, (1, 1, 0)), (0, -1.0, (0, 1, 1)), (1, 1.0, (2, 0, 1))]:
-        cam = axis_view(axis, sign, extent + 4.0, np.asarray(centre, dtype=np.float64))
-        cam[:3, 3] += shift
-        views.append((cam, "perspective", count, count, (-half, half, -half, half)))
-    return views
-
-
-def aimed_views(points, cells, count, seed):
-    """3x3-pixel views whose centre ray goes exactly through a cell's vertex, through a
-    point of the segment between two of its vertices (an edge, or a face or body diagonal
-    of a hexahedron), along the line of such a segment, or inside the plane of three of
-    its vertices; the eye is far outside, the projection either."""
-    rng = np.random.default_rng(seed)
-    size = np.ptp(points, axis=0).max()
-    centre = points.mean(axis=0)
-    views = []
-    for _ in range(count):
-        a, b, c = points[rng.choice(cells[rng.integers(len(cells))], 3, replace=False)]
-        away = rng.normal(size=3)
-        kind = rng.integers(4)
-        if kind == 0:
-            target = a
-        elif kind == 1:
-            target = a + (b - a) * rng.choice([0.5, 1.0 / 3.0])
-        elif kind == 2:
-            target, away = a, a - b
-        else:
-            target, away = (a + b + c) / 3.0, b - a
-        eye = target + 3.0 * size * away / np.linalg.norm(away)
-        assert np.linalg.norm(eye - centre) > size, "the eye must be outside the mesh"
-        projection = "perspective" if rng.integers(2) else "orthographic"
-        views.append((look_at(eye, target), projection, 3, 3, (-3 * AIM, 3 * AIM, -3 * AIM, 3 * AIM)))
-    return views
-
-
-def oblique_views(points, count, seed):
-    """Perspective views of the whole mesh from random directions."""
-    rng = np.random.default_rng(seed)
-    size = np.ptp(points, axis=0).max()
-    centre = points.min(axis=0) + np.ptp(points, axis=0) / 2
-    views = []
-    for _ in range(count):
-        d = rng.normal(size=3)
-        views.append((look_at(centre + 2.5 * size * d / np.linalg.norm(d), centre), "perspective", 32, 32, (-0.3, 0.3, -0.3, 0.3)))
-    return views
-
-
-# --- the cases ---
-
-
-@dataclass
-class Case:
-    name: str
-    make_mesh: Callable[[], cc.Mesh]  # called in the test, so a ValueError shows there
-    views: list
-    answer: Callable
-    tau: float
-    tetrahedral: bool
-
-    @cached_property
-    def answers(self):
-        """(expected alpha, ambiguous) per view: computed once for all the methods."""
-        return [self.answer(*pixel_rays(cam, p, w, h, frame), p) for cam, p, w, h, frame in self.views]
-
-
-def lattice_case(name, kind, n, keep=lambda i, j, k: True, shift=0.0, seed=0):
-    """A constant block of unit cubes (some kept), split as meshgen splits them."""
-    if kind == "hexahedra":
-        points, cells, boxes = meshgen.hexahedra(n, keep)
-    else:
-        points, cells, boxes = meshgen.tetrahedra(n, kind, keep)
-    points = points + shift
-    views = snapped_orthographic_views(n, shift) + lattice_perspective_views(n, shift) + aimed_views(points, cells, 40, seed)
-    return Case(name, lambda: constant_field_mesh(points, cells), views, box_answer(boxes, n, shift), TAU, kind != "hexahedra")
-
-
-def mixed_case():
-    points, conn, types, offsets, boxes = meshgen.mixed()
-    cells = [conn[offsets[i] : offsets[i + 1]] for i in range(len(types))]
-    views = snapped_orthographic_views(3.0) + lattice_perspective_views(3.0) + aimed_views(points, cells, 40, 1)
-    return Case("wedges+pyramids", lambda: constant_field_mesh(points, conn, types, offsets), views, box_answer(boxes, 3.0), TAU, False)
-
-
-def hull_case(name, points, cells, equations, tau, flat_cells="error", seed=0):
-    """A mesh known only by its convex outside (Delaunay, rectilinear grids)."""
-    size = np.ptp(points, axis=0).max()
-    views = aimed_views(points, cells, 60, seed) + oblique_views(points, 3, seed)
-    return Case(name, lambda: constant_field_mesh(points, cells, flat_cells=flat_cells), views, hull_answer(equations, tau, size), tau, cells.shape[1] == 4)
-
-
-def rectilinear_case(name, kind, xs, ys, zs, flat_cells="error", drop_x_layer=None):
-    """meshgen's cells on a rectilinear grid: its outside is the box of its corners."""
-    n = len(xs) - 1
-    cells = meshgen.hexahedra(n)[1] if kind == "hexahedra" else meshgen.tetrahedra(n, kind)[1]
-    if drop_x_layer is not None:
-        cells = sm.drop_layer(cells, n, drop_x_layer)
-    points = sm.rectilinear_points(xs, ys, zs)
-    size = np.ptp(points, axis=0).max()
-    return hull_case(name, points, cells, sm.box_equations(points.min(0), points.max(0)), TAU / size * 3, flat_cells)
-
-
-def delaunay_case(name, cloud):
-    points, tets, equations = sm.delaunay(cloud)
-    # Qhull leaves a few exactly flat tetrahedra among near-cospherical points.
-    return hull_case(name, points, tets, equations, TAU, flat_cells="keep", seed=3)
-
-
-def inverted_case():
-    points, tets, boxes = meshgen.tetrahedra(3, "six")
-    tets, _ = sm.invert_some(tets, 0.5, seed=4)
-    views = snapped_orthographic_views(3.0) + lattice_perspective_views(3.0) + aimed_views(points, tets, 40, 4)
-    return Case("inverted half", lambda: constant_field_mesh(points, tets), views, box_answer(boxes, 3.0), TAU, True)
-
-
-def warped_case():
-    points, cells, boxes = meshgen.hexahedra(4)
-    points = sm.jitter_interior(points, 4, 0.2, seed=7)
-    views = snapped_orthographic_views(4.0) + aimed_views(points, cells, 60, 7)
-    return Case("hex non-planar", lambda: constant_field_mesh(points, cells), views, box_answer(boxes, 4.0), TAU, False)
-
-
-def overlap_case():
-    points, cells, boxes = sm.overlapping_cubes(np.array([0.5, 0.25, 0.0]))
-    views = snapped_orthographic_views(2.0) + oblique_views(points, 3, 5)
-    return Case("overlap (vs union)", lambda: constant_field_mesh(points, cells), views, box_answer(boxes, 1.5), TAU, False)
-
-
-GRADED = sm.graded_axis()
-UNIFORM_5 = np.linspace(0.0, GRADED[-1], 6)
-LAYERED = [0.0, 1.0, 1.0 + 1e-9, 2.0, 3.0]  # a layer of cells a billionth thick
-COLLAPSED = [0.0, 1.0, 1.0, 2.0, 3.0]  # a layer of zero thickness
-FOUR = [0.0, 1.0, 2.0, 3.0, 4.0]
-
-CASES = {
-    c.name: c
-    for c in [
-        # 1. rays at vertices, along edges and in face planes
-        lattice_case("tets 5/hex", "five", 3),
-        lattice_case("tets 6/hex", "six", 3),
-        warped_case(),
-        mixed_case(),
-        delaunay_case("delaunay cloud", sm.random_cloud(150, seed=1)),
-        delaunay_case("delaunay slivers", sm.jittered_lattice(3, 1e-6, seed=2)),
-        # 2. precision
-        lattice_case("offset 1e6", "five", 3, shift=np.array([1e6, -1e6, 1e6])),
-        rectilinear_case("graded plates", "five", GRADED, UNIFORM_5, UNIFORM_5),
-        rectilinear_case("graded cubes", "five", GRADED, GRADED, GRADED),
-        rectilinear_case("nearly flat layer", "five", LAYERED, FOUR, FOUR),
-        rectilinear_case("flat layer kept", "hexahedra", COLLAPSED, FOUR, FOUR, flat_cells="keep"),
-        rectilinear_case("coincident vertices", "six", COLLAPSED, FOUR, FOUR, drop_x_layer=1),
-        # 3. topology
-        lattice_case("holes", "five", 3, hole_and_notch),
-        lattice_case("components", "five", 5, sm.separated),
-        lattice_case("comb", "six", 5, sm.comb),
-        lattice_case("edge join", "five", 2, sm.sharing_only_an_edge),
-        lattice_case("vertex join", "six", 2, sm.sharing_only_a_vertex),
-        inverted_case(),
-        overlap_case(),
-    ]
-}
 
 def renders(case, method):
     """(result, expected alpha, ambiguous pixels) of every view of the case."""
@@ -275,7 +28,7 @@ def renders(case, method):
         yield cc.render(mesh, camera, tf, method=method, opacity_threshold=1.0), expected, ambiguous
 
 
-@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("method", ROBUST_METHODS)
 @pytest.mark.parametrize("name", CASES)
 def test_robust_methods_match_the_chord_on_every_case(name, method):
     for result, expected, ambiguous in renders(CASES[name], method):
@@ -317,14 +70,14 @@ def test_overlapping_cells_composite_their_union():
     mesh = constant_field_mesh(points, cells)
     cam = axis_view(0, 1.0, 8.0, np.zeros(3))
     frame = (0.0, 1.0, 0.0, 1.0)
-    seen = {m: cc.render(mesh, cc.Camera(cam, "orthographic", 4, 4, frame), constant_tf(TAU), method=m, opacity_threshold=1.0) for m in METHODS}
-    chord = {m: -np.log1p(-seen[m].rgba[..., 3].astype(np.float64)) / TAU for m in METHODS}
-    for m in METHODS:
+    seen = {m: cc.render(mesh, cc.Camera(cam, "orthographic", 4, 4, frame), constant_tf(TAU), method=m, opacity_threshold=1.0) for m in ROBUST_METHODS}
+    chord = {m: -np.log1p(-seen[m].rgba[..., 3].astype(np.float64)) / TAU for m in ROBUST_METHODS}
+    for m in ROBUST_METHODS:
         assert not seen[m].failed.any()
         np.testing.assert_allclose(chord[m], 1.5, atol=1e-5)
 
 
-@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("method", ROBUST_METHODS)
 @pytest.mark.parametrize("projection", ["perspective", "orthographic"])
 def test_camera_inside_the_mesh_sees_from_the_eye_to_the_exit(method, projection):
     points, cells, boxes = meshgen.hexahedra(3)
@@ -362,7 +115,7 @@ def random_camera_on(n, rng):
 
 
 def render_all_robust(mesh, view, tf):
-    return [cc.render(mesh, cc.Camera(*view), tf, method=m, opacity_threshold=1.0) for m in METHODS]
+    return [cc.render(mesh, cc.Camera(*view), tf, method=m, opacity_threshold=1.0) for m in ROBUST_METHODS]
 
 
 @PROPERTY
@@ -410,7 +163,7 @@ def call_or_value_error(make):
 
 def assert_renders_cleanly(mesh, camera):
     """A render is refused with ValueError, or gives a finite image without failed pixels."""
-    for method in METHODS:
+    for method in ROBUST_METHODS:
         result = call_or_value_error(lambda: cc.render(mesh, camera, constant_tf(TAU), method=method))
         if result is not None:
             assert np.isfinite(result.rgba).all() and not result.failed.any(), method
@@ -525,29 +278,3 @@ def test_hostile_cameras_give_value_error_or_a_clean_render(args):
     camera = call_or_value_error(lambda: cc.Camera(*args))
     if camera is not None:
         assert_renders_cleanly(constant_field_mesh(points, cells), camera)
-
-
-# --- 5. the table ---
-
-
-def results_table(methods=ALL_METHODS, cases=CASES):
-    """{case: {method: measure(...)}} over tetrahedral cases for Bunyk."""
-    return {name: {m: measure(case, m) for m in methods if m != "bunyk" or case.tetrahedral} for name, case in cases.items()}
-
-
-def markdown(table, methods=ALL_METHODS):
-    """Failed pixels / max error per case and method; n/a: the method takes no such
-    cells; refused: the core raised ValueError building the mesh."""
-    lines = ["| case | " + " | ".join(methods) + " |", "|---" * (len(methods) + 1) + "|"]
-    for name, row in table.items():
-        cells = []
-        for m in methods:
-            r = row.get(m)
-            cells.append("n/a" if r is None else "refused" if "error" in r else f"{r['failed']} / {r['max_error']:.1e}")
-        lines.append(f"| {name} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
-
-
-if __name__ == "__main__":
-    print("failed pixels / max alpha error off the silhouette, per case and method")
-    print(markdown(results_table()))
