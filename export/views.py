@@ -1,15 +1,15 @@
 """Blender's views (the scene camera, a 3D viewport) as plain data: `View`.
 
-The conversion reads bpy and mathutils on the main thread; a View holds only numbers
-(numpy), so the viewport's worker thread can turn it into the core's `Camera` for each
-object without touching Blender.
+The conversion reads bpy on the main thread; a View holds only numbers (numpy), so the
+viewport's worker thread can turn it into the core's `Camera` for each object without
+touching Blender. Nothing here imports bpy or mathutils: it reads the attributes of the
+objects it is given, and the tests use View outside Blender.
 """
 
 import dataclasses
 
 import cellcast_core
 import numpy as np
-from mathutils import Matrix
 
 from .errors import SceneError
 
@@ -90,10 +90,17 @@ def projection(camera):
 
 
 def camera_pose(matrix_world):
-    """A camera's world matrix without scale: Blender ignores a camera's scale when rendering,
-    and keeping camera units equal to world units makes ray lengths (density) and depth world units."""
-    location, rotation, _scale = matrix_world.decompose()
-    return Matrix.LocRotScale(location, rotation, None)
+    """(4, 4) a camera's world matrix without scale: Blender ignores a camera's scale when
+    rendering, and keeping camera units equal to world units makes ray lengths (density)
+    and depth world units. As Matrix.decompose, a mirroring scale is taken as negative on
+    every axis, so what remains is a rotation."""
+    pose = np.array(matrix_world, dtype=np.float64)
+    rotation = pose[:3, :3] / np.linalg.norm(pose[:3, :3], axis=0)
+    if np.linalg.det(rotation) < 0:
+        rotation = -rotation
+    pose[:3, :3] = rotation
+    pose[3] = (0.0, 0.0, 0.0, 1.0)
+    return pose
 
 
 def border_region(render, width, height):
@@ -116,7 +123,7 @@ def scene_camera_view(camera_object, render, width, height):
     """The View of a render through the scene's camera (with its border, if any)."""
     camera = camera_object.data
     return View(
-        np.array(camera_pose(camera_object.matrix_world), dtype=np.float64), projection(camera),
+        camera_pose(camera_object.matrix_world), projection(camera),
         int(width), int(height), view_frame(camera, render, width, height), border_region(render, width, height),
         (camera.clip_start, camera.clip_end),
     )
@@ -149,16 +156,17 @@ def viewport_view(region_3d, width, height):
     width x height pixels, with the viewport's clipping."""
     perspective = region_3d.is_perspective
     window = region_3d.window_matrix
-    pose = camera_pose(region_3d.view_matrix.inverted())
+    pose = camera_pose(np.linalg.inv(np.array(region_3d.view_matrix, dtype=np.float64)))
     near, far = clip_from_projection(window, perspective)
     if not perspective:
-        # The core sees depths >= 0 only: move the view point back to the near plane.
-        pose = pose @ Matrix.Translation((0.0, 0.0, -near))
+        # The core sees depths >= 0 only: move the view point back to the near plane
+        # (along the view's +Z, its third column).
+        pose[:3, 3] -= near * pose[:3, 2]
         near, far = 0.0, far - near
     near = max(near, 0.0)
     if not far > near:
         far = float("inf")
     return View(
-        np.array(pose, dtype=np.float64), "perspective" if perspective else "orthographic",
+        pose, "perspective" if perspective else "orthographic",
         int(width), int(height), frame_from_projection(window, perspective), clip=(near, far),
     )
