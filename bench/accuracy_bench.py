@@ -16,7 +16,7 @@ over ten seconds per image at 512² and is left out.
 The criterion for the default integration: the fastest rule (EME's render time summed
 over the paper's datasets) whose max error stays under 1/255 on every paper dataset.
 
-    .venv/bin/python bench/accuracy_bench.py --datasets bluntfin fire --size 256 --window 64
+    .venv/bin/python -m bench.accuracy_bench --datasets bluntfin fire --size 256 --window 64
 """
 
 from __future__ import annotations
@@ -28,26 +28,24 @@ import sys
 import time
 from pathlib import Path
 
+import cellcast_core
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
+from bench import vtk_peer
+from bench.datasets import DATASETS, PAPER_DATASETS, available
+from bench.measure import run_isolated
+from bench.renderers import RAY_CASTERS
+from bench.scene import oblique_camera, semi_transparent_tf
+from fixtures.data import data_dir
+from fixtures.image_error import LEVEL, image_error
 
-from bench_datasets import DATASETS, PAPER_DATASETS, available  # noqa: E402
-from fixtures.image_error import image_error  # noqa: E402
-from measure import default_data_dir, run_isolated  # noqa: E402
-from scene import oblique_camera, semi_transparent_tf  # noqa: E402
-
-CORE_METHODS = ("eme", "me", "bunyk", "zsweep")
 PEER = "vtk-raycast"
-CRITERION = 1.0 / 255.0
+CRITERION = LEVEL  # 1/255
 
 
 def core_default_integration() -> str:
     """The integration the core uses when none is asked for: its DEFAULT_INTEGRATION, or
     what a render without the argument reports."""
-    import cellcast_core
-
     default = getattr(cellcast_core, "DEFAULT_INTEGRATION", None)
     if default:
         return default
@@ -66,10 +64,8 @@ def settings(mesh) -> list[tuple[str, str, str]]:
     """(method, integration, interpolation) to measure on `mesh`: EME with every rule, the
     other methods with the core's default (they share its integration code, so their
     errors differ only where their traversal does)."""
-    import cellcast_core
-
     default = core_default_integration()
-    rows = [("eme", i, "faces") for i in cellcast_core.INTEGRATIONS] + [(m, default, "faces") for m in CORE_METHODS[1:]]
+    rows = [("eme", i, "faces") for i in cellcast_core.INTEGRATIONS] + [(m, default, "faces") for m in RAY_CASTERS if m != "eme"]
     if set(mesh.info()["cells_by_type"]) != {"tetra"}:
         # Tetrahedra interpolate linearly either way; Bunyk takes only tetrahedra.
         rows = [r for r in rows if r[0] != "bunyk"] + [("eme", i, "cell") for i in cellcast_core.INTEGRATIONS]
@@ -79,8 +75,6 @@ def settings(mesh) -> list[tuple[str, str, str]]:
 def vtk_window(dataset: str, size: int, window: int, data_dir: str) -> dict:
     """VTK's ray-cast image of the dataset's view, cropped to the window, and its warm
     render time; runs in a child process."""
-    import vtk_peer
-
     spec = DATASETS[dataset]
     volume = spec.load(Path(data_dir))
     view = oblique_camera(volume.points, size)
@@ -103,9 +97,6 @@ def vtk_reference(mesh, tf, view: dict, size: int, window: int):
     against the reference is in the rows, 1e-7 to 1e-3) at VTK's ray positions, over a
     window one pixel larger each side for the display's blend, resampled as VTK shows it.
     A second run of the slow reference would double this benchmark's time."""
-    import cellcast_core
-    import vtk_peer
-
     left, right, bottom, top = view["frame"]
     half = (right - left) / size / 2, (top - bottom) / size / 2
     shifted = dict(view, frame=(left - half[0], right - half[0], bottom - half[1], top - half[1]))
@@ -119,11 +110,9 @@ def vtk_reference(mesh, tf, view: dict, size: int, window: int):
     return displayed[y0:y1, x0:x1]
 
 
-def measure(dataset: str, size: int, window: int, repeat: int, data_dir: Path, with_peer: bool) -> list[dict]:
-    import cellcast_core
-
+def measure(dataset: str, size: int, window: int, repeat: int, data: Path, with_peer: bool) -> list[dict]:
     spec = DATASETS[dataset]
-    volume = spec.load(data_dir)
+    volume = spec.load(data)
     mesh = cellcast_core.Mesh(**volume.core_mesh_args(spec.field), flat_cells="keep")
     tf = cellcast_core.TransferFunction(**semi_transparent_tf(volume.points, volume.field(spec.field)[0]))
     view = oblique_camera(volume.points, size)
@@ -147,7 +136,7 @@ def measure(dataset: str, size: int, window: int, repeat: int, data_dir: Path, w
         times = [cellcast_core.render(mesh, cellcast_core.Camera(**view), tf, **options).stats["render_s"] for _ in range(repeat)]
         add(method, integration, interpolation, statistics.median(times), image_error(windowed.rgba, reference.rgba))
     if with_peer:
-        peer = run_isolated("accuracy_bench", "vtk_window", dataset=dataset, size=size, window=window, data_dir=str(data_dir))
+        peer = run_isolated(vtk_window, dataset=dataset, size=size, window=window, data_dir=str(data))
         if "error" in peer:
             print(f"{dataset:10s} {PEER}: {peer['error']}", file=sys.stderr)
         else:
@@ -174,11 +163,11 @@ def pick_rule(rows: list[dict]) -> dict:
                 picked=passing[0]["integration"] if passing else None)  # fmt: skip
 
 
-def run(datasets, size: int, window: int, repeat: int, data_dir: Path, with_peer: bool = True) -> dict:
-    names, skipped = available(datasets, data_dir)
+def run(datasets, size: int, window: int, repeat: int, data: Path, with_peer: bool = True) -> dict:
+    names, skipped = available(datasets, data)
     for name, why in skipped.items():
         print(f"accuracy: skipping {name}: {why}", file=sys.stderr)
-    rows = [row for name in names for row in measure(name, size, window, repeat, data_dir, with_peer)]
+    rows = [row for name in names for row in measure(name, size, window, repeat, data, with_peer)]
     return dict(size=size, window=window, repeat=repeat, rows=rows, skipped=skipped, rule=pick_rule(rows),
                 core_default=core_default_integration())  # fmt: skip
 
@@ -190,7 +179,7 @@ def main(argv=None) -> int:
     parser.add_argument("--window", type=int, default=96, help="side of the central window the reference renders")
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--no-peer", action="store_true", help="leave VTK out")
-    parser.add_argument("--data", type=Path, default=default_data_dir())
+    parser.add_argument("--data", type=Path, default=data_dir())
     parser.add_argument("--out", type=Path, default=Path("/tmp/accuracy_bench.json"))
     args = parser.parse_args(argv)
     result = run(args.datasets, args.size, args.window, args.repeat, args.data, not args.no_peer)

@@ -9,7 +9,7 @@ display shows them (vtk_peer.expected_as_displayed); pixels within two of the si
 are left out (ZSweep snaps projected vertices to whole pixels, which moves the rim by up
 to half a pixel). EME is measured the same way as a control.
 
-    .venv/bin/python bench/beer_lambert.py
+    .venv/bin/python -m bench.beer_lambert
 """
 
 from __future__ import annotations
@@ -21,19 +21,17 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-
-import meshgen  # noqa: E402
-from cameras import look_at, pixel_rays  # noqa: E402
-from measure import run_isolated  # noqa: E402
-from renderers import Renderer  # noqa: E402
-from test_stress import chord_answer  # noqa: E402
-from vtk_peer import MAPPERS, expected_as_displayed  # noqa: E402
+from bench.measure import run_isolated
+from bench.renderers import Renderer
+from bench.vtk_peer import MAPPERS, expected_as_displayed
+from fixtures import constant_medium, meshgen
+from fixtures.cameras import look_at, pixel_rays
+from fixtures.stress_cases import chord_answer
 
 SIDE = 4
 OPTICAL_DEPTHS = (0.25, 1.0, 4.0)  # tau * SIDE
-EMISSION = (1.0, 0.5, 0.25)
-METHODS = ("eme",) + tuple(MAPPERS)
+EMISSION = tuple(constant_medium.EMISSION[:3])  # the constant transfer function's RGB
+METHODS = ("eme",) + tuple(MAPPERS)  # EME as the control
 SIZE = 96
 
 
@@ -62,8 +60,7 @@ def measure(method: str, depths: list[float]) -> dict:
     rows = []
     for depth in depths:
         tau = depth / SIDE
-        renderer = Renderer(method, points, cells, np.full(len(points), 0.5),
-                            dict(table=[[*EMISSION, 1.0]], scalar_range=(0.0, 1.0), density=tau))  # fmt: skip
+        renderer = Renderer(method, points, cells, np.full(len(points), 0.5), constant_medium.constant_tf_args(tau))
         answer = chord_answer(lambda o, d: meshgen.box_chord(o, d, [(0, 0, 0)], scale=float(SIDE)), tau, SIDE)
         for name, view in views():
             if method in MAPPERS:
@@ -84,7 +81,7 @@ def measure(method: str, depths: list[float]) -> dict:
 def run(methods=METHODS, depths=OPTICAL_DEPTHS) -> dict:
     rows = []
     for method in methods:
-        done = run_isolated("beer_lambert", "measure", method=method, depths=list(depths))
+        done = run_isolated(measure, method=method, depths=list(depths))
         rows += [dict(method=method, error=done["error"])] if "error" in done else done["rows"]
     for r in rows:
         if "error" in r:

@@ -7,12 +7,12 @@ chord, so the image must be one flat value; in perspective views from a lattice 
 centre row and column of rays lie in face planes. Each axis view is rendered twice, with
 pixel centres on the lattice (where our rays go) and with pixel corners on it (where
 VTK's go, see vtk_peer.py). A pixel is judged where the answer is not ambiguous (a ray
-grazing the outside, test_stress.grazing_rays) and the answer around it is
+grazing the outside, fixtures.stress_cases.grazing_rays) and the answer around it is
 flat (off the footprint's rim, where a half-pixel shift changes everything); it is wrong
 when it misses the answer by more than 1/255 (VTK: 2/255, its images are 8-bit and
 truncated) or, for ours, when the traversal failed.
 
-    .venv/bin/python bench/degenerate_bench.py [--quick]
+    .venv/bin/python -m bench.degenerate_bench [--quick]
 """
 
 from __future__ import annotations
@@ -24,18 +24,15 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from bench import vtk_peer
+from bench.measure import run_isolated
+from bench.renderers import ALL_METHODS, Renderer
+from bench.vtk_peer import MAPPERS
+from fixtures import meshgen
+from fixtures.cameras import axis_view, pixel_rays
+from fixtures.constant_medium import TAU, constant_tf_args
+from fixtures.stress_cases import chord_answer
 
-import meshgen  # noqa: E402  (tests/: the meshes and answers of the core's tests)
-from cameras import axis_view, pixel_rays  # noqa: E402
-from measure import run_isolated  # noqa: E402
-from renderers import Renderer  # noqa: E402
-from test_core_analytic import TAU  # noqa: E402
-from test_stress import chord_answer  # noqa: E402
-from vtk_peer import MAPPERS  # noqa: E402
-
-CORE_METHODS = ("eme", "me", "zsweep", "bunyk")
-METHODS = CORE_METHODS + tuple(MAPPERS)
 SPLITS = ("five", "six")
 PIXELS_PER_CELL = 8
 TOLERANCE = 1.0 / 255.0
@@ -91,16 +88,13 @@ def judge(alpha, expected, ambiguous, failed, quantum) -> dict:
 def measure(methods: list[str], n: int) -> list[dict]:
     """Every view of both splits with each of `methods`, all ours or all VTK's (they share
     where their rays go, so the answers are computed once); runs in a child process."""
-    import vtk_peer
-
     rows = {method: [] for method in methods}
     for split in SPLITS:
         points, cells, _ = meshgen.tetrahedra(n, split)
         # The block is one box of side n: its chord is one slab test, not n^3 of them.
         answer = chord_answer(lambda o, d: meshgen.box_chord(o, d, [(0, 0, 0)], scale=float(n)), TAU, n)
         scalars = np.full(len(points), 0.5)
-        tf = dict(table=[[1.0, 0.5, 0.25, 1.0]], scalar_range=(0.0, 1.0), density=TAU)
-        renderers = [Renderer(method, points, cells, scalars, tf) for method in methods]
+        renderers = [Renderer(method, points, cells, scalars, constant_tf_args(TAU)) for method in methods]
         for name, view in views(n):
             if methods[0] in MAPPERS:
                 expected, ambiguous = vtk_peer.expected_as_displayed(answer, view)
@@ -123,12 +117,12 @@ def summary(result: dict) -> dict:
                 levels=max((r["levels"] for r in rows if r["projection"] == "orthographic"), default=None))  # fmt: skip
 
 
-def run(methods=METHODS, n: int = 8) -> dict:
+def run(methods=ALL_METHODS, n: int = 8) -> dict:
     """Ours in one child process, each VTK mapper in its own (a crash loses one column)."""
     groups = [[m for m in methods if m not in MAPPERS]] + [[m] for m in methods if m in MAPPERS]
     results = []
     for group in filter(None, groups):
-        done = run_isolated("degenerate_bench", "measure", methods=group, n=n)
+        done = run_isolated(measure, methods=group, n=n)
         results += [dict(method=m, error=done["error"]) for m in group] if "error" in done else done["results"]
     for s in map(summary, results):
         print(f"degenerate {s['method']:11s} " + (f"ERROR {s['error']}" if s["error"] else
@@ -141,7 +135,7 @@ def run(methods=METHODS, n: int = 8) -> dict:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="a 4^3 block instead of 8^3")
-    parser.add_argument("--methods", nargs="+", choices=METHODS, default=list(METHODS))
+    parser.add_argument("--methods", nargs="+", choices=ALL_METHODS, default=list(ALL_METHODS))
     parser.add_argument("--out", type=Path, default=Path("/tmp/degenerate_bench.json"))
     args = parser.parse_args(argv)
     args.out.write_text(json.dumps(run(args.methods, 4 if args.quick else 8), indent=1))

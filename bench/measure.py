@@ -1,9 +1,10 @@
 """What every benchmark records about where and how it ran, and how it measures.
 
 * `machine_info`: the machine, the software, the commit and the core build behind a run.
-* `run_isolated`: one measurement in a fresh Python process, so that its peak resident
-  memory is its own (not that of the largest case before it) and a renderer that crashes
-  (VTK's mappers can) ends that case, not the run.
+* `run_isolated`: one measurement in a fresh Python process (`python -m bench.measure`
+  from the repository root), so that its peak resident memory is its own (not that of the
+  largest case before it) and a renderer that crashes (VTK's mappers can) ends that case,
+  not the run.
 * `reset_peak_rss` / `peak_rss_mb`: the peak resident memory from a chosen moment on.
   Linux keeps the peak (VmHWM) since the process started; loading a dataset makes
   temporaries bigger than the structures a renderer keeps, so the peak is reset after
@@ -28,12 +29,6 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-BENCH = Path(__file__).resolve().parent
-
-
-def default_data_dir() -> Path:
-    return Path(os.environ.get("CELLCAST_DATA", REPO.parent / "shared" / "data"))
-
 
 def _status_mb(field: str) -> float:
     with open("/proc/self/status") as status:
@@ -117,24 +112,25 @@ def machine_info(threads: int) -> dict:
     )
 
 
-def run_isolated(module: str, function: str, **kwargs) -> dict:
-    """`module.function(**kwargs)` (a module of bench/) in a fresh process: its JSON-able
+def run_isolated(function, **kwargs) -> dict:
+    """`function(**kwargs)` (a function of a bench module) in a fresh process: its JSON-able
     dict result, or {"error": ...} saying how the child died. Keyword arguments and the
     result travel as JSON, so paths are passed as strings."""
+    module = function.__module__
+    if module == "__main__":  # a bench module run with -m: the child imports it by its name
+        module = sys.modules["__main__"].__spec__.name
     with tempfile.NamedTemporaryFile("r", suffix=".json") as out:
-        child = [sys.executable, __file__, module, function, json.dumps(kwargs), out.name]
-        done = subprocess.run(child, capture_output=True, text=True)
+        child = [sys.executable, "-m", "bench.measure", module, function.__name__, json.dumps(kwargs), out.name]
+        done = subprocess.run(child, capture_output=True, text=True, cwd=REPO)
         text = Path(out.name).read_text()
     if done.returncode != 0 or not text:
         tail = done.stderr.strip().splitlines()[-3:]
         how = f"killed by signal {-done.returncode}" if done.returncode < 0 else f"exit status {done.returncode}"
-        return dict(error=f"{module}.{function} crashed ({how}): {' / '.join(tail)}")
+        return dict(error=f"{module}.{function.__name__} crashed ({how}): {' / '.join(tail)}")
     return json.loads(text)
 
 
 def _child_main(module: str, function: str, kwargs: str, out: str) -> None:
-    sys.path.insert(0, str(BENCH))
-    sys.path.insert(0, str(REPO))
     result = getattr(importlib.import_module(module), function)(**json.loads(kwargs))
     Path(out).write_text(json.dumps(result))
 

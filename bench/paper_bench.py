@@ -14,8 +14,8 @@ before would start with the faces of the earlier image and make its time and byt
 smaller. VTK builds its structures inside its first render, so its mapper renders once
 cold and then `repeat` times warm.
 
-    .venv/bin/python bench/paper_bench.py --quick
-    .venv/bin/python bench/paper_bench.py --methods me eme bunyk zsweep vtk-raycast --repeat 3
+    .venv/bin/python -m bench.paper_bench --quick
+    .venv/bin/python -m bench.paper_bench --methods me eme bunyk zsweep vtk-raycast --repeat 3
 """
 
 from __future__ import annotations
@@ -27,17 +27,16 @@ import sys
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
+import cellcast_core
 
-from bench_datasets import DATASETS, PAPER_DATASETS, available  # noqa: E402  (bench/ is the script's folder)
-from measure import core_build_id, default_data_dir, machine_info, peak_rss_mb, reset_peak_rss, run_isolated, spread  # noqa: E402
-from scene import oblique_camera, semi_transparent_tf  # noqa: E402
-from vtk_peer import MAPPERS  # noqa: E402
+from bench import vtk_peer
+from bench.datasets import DATASETS, PAPER_DATASETS, available
+from bench.measure import core_build_id, machine_info, peak_rss_mb, reset_peak_rss, run_isolated, spread
+from bench.renderers import ALL_METHODS
+from bench.scene import oblique_camera, semi_transparent_tf
+from fixtures.data import data_dir
 
-METHODS = ("me", "eme")  # the default; the core's baselines and VTK's mappers can be asked for by name
-CORE_METHODS = METHODS + ("bunyk", "zsweep")
-ALL_METHODS = CORE_METHODS + tuple(MAPPERS)
+DEFAULT_METHODS = ("me", "eme")  # the paper's two; the baselines and VTK's mappers can be asked for by name
 SIZES = (128, 256, 512, 1024)
 QUICK_DATASETS = ("bluntfin", "combustion")
 QUICK_SIZES = (128, 256)
@@ -46,8 +45,6 @@ QUICK_SIZES = (128, 256)
 def run_case(dataset: str, method: str, size: int, repeat: int, threads: int, data_dir: str) -> dict:
     """One dataset x core method x size, `repeat` times, each with a fresh Mesh; runs in
     a child process."""
-    import cellcast_core
-
     build = core_build_id()  # of the module just imported, before anything can replace it
     spec = DATASETS[dataset]
     volume = spec.load(Path(data_dir))
@@ -93,8 +90,8 @@ def run_case(dataset: str, method: str, size: int, repeat: int, threads: int, da
 
 def measure_case(dataset: str, method: str, size: int, repeat: int, threads: int, data_dir: Path) -> dict:
     """One case in its own process: ours through run_case, VTK's through vtk_peer.run_case."""
-    module = "vtk_peer" if method in MAPPERS else "paper_bench"
-    case = run_isolated(module, "run_case", dataset=dataset, method=method, size=size, repeat=repeat,
+    run = vtk_peer.run_case if method in vtk_peer.MAPPERS else run_case
+    case = run_isolated(run, dataset=dataset, method=method, size=size, repeat=repeat,
                         threads=threads, data_dir=str(data_dir))  # fmt: skip
     case.setdefault("dataset", dataset)
     case.setdefault("title", DATASETS[dataset].title)
@@ -132,12 +129,12 @@ def run_cases(plan, repeat: int, threads: int, data_dir: Path, on_case=None, rep
 def parse_args(argv=None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--datasets", nargs="+", choices=list(DATASETS), default=list(PAPER_DATASETS))
-    parser.add_argument("--methods", nargs="+", choices=ALL_METHODS, default=list(METHODS))
+    parser.add_argument("--methods", nargs="+", choices=ALL_METHODS, default=list(DEFAULT_METHODS))
     parser.add_argument("--sizes", nargs="+", type=int, default=list(SIZES))
     parser.add_argument("--repeat", type=int, default=1, help="renders per case; times are the median")
     parser.add_argument("--quick", action="store_true", help=f"sizes {QUICK_SIZES} on {', '.join(QUICK_DATASETS)}")
     parser.add_argument("--threads", type=int, default=0, help="render threads, 0 = all cores")
-    parser.add_argument("--data", type=Path, default=default_data_dir(), help="the shared data folder")
+    parser.add_argument("--data", type=Path, default=data_dir(), help="the shared data folder")
     parser.add_argument("--out", type=Path, default=Path("/tmp/paper_bench.json"))
     args = parser.parse_args(argv)
     if args.quick:
@@ -150,7 +147,7 @@ def main(argv=None) -> int:
     datasets, skipped = available(args.datasets, args.data)
     for name, why in skipped.items():
         print(f"paper_bench: skipping {name}: {why}", file=sys.stderr)
-    command = "bench/paper_bench.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    command = "python -m bench.paper_bench " + " ".join(argv if argv is not None else sys.argv[1:])
     results = dict(machine=machine_info(args.threads), command=command.strip(), skipped=skipped)
     plan = [(d, m, s) for d in datasets for s in args.sizes for m in args.methods]
 

@@ -10,11 +10,11 @@ from __future__ import annotations
 import functools
 import textwrap
 
-import report_tables as tables
-from charts import caption, threads_text
-from paper_reference import PAPER_BAD_PIXELS, PAPER_RATIOS
-from report_tables import LABELS, by_dataset, keyed
-from targets import paper_cases, verdicts
+from bench import report_tables as tables
+from bench.charts import caption, threads_text
+from bench.paper_reference import PAPER_BAD_PIXELS, PAPER_RATIOS
+from bench.report_tables import LABELS, by_dataset, keyed
+from bench.targets import paper_cases, verdicts
 
 MIB = 2**20
 

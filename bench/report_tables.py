@@ -10,7 +10,7 @@ scaling, accuracy, degenerate-view, stress and Beer-Lambert tables.
 
 from __future__ import annotations
 
-from paper_reference import PAPER_BAD_PIXELS, PAPER_RATIOS
+from bench.paper_reference import PAPER_BAD_PIXELS, PAPER_RATIOS
 
 MIB = 2**20
 METHOD_ORDER = ["me", "eme", "bunyk", "zsweep", "vtk-raycast", "vtk-zsweep"]

@@ -7,8 +7,10 @@ calls this; `--out-dir DIR` puts all three into DIR (the smoke test does that).
 
     tools/bench.sh            # full: about half an hour on 2 cores
     tools/bench.sh --quick    # a few minutes: two datasets, small images, fewer cases
-    .venv/bin/python bench/run_all.py --quick --out-dir /tmp/bench
-    .venv/bin/python bench/run_all.py --report-only     # the report again from the JSON
+    .venv/bin/python -m bench.run_all --quick --out-dir /tmp/bench
+    .venv/bin/python -m bench.run_all --report-only     # the report again from the JSON
+
+(run from the repository root: bench/ is a package beside fixtures/ and volume_data/)
 """
 
 from __future__ import annotations
@@ -21,19 +23,12 @@ import sys
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
-
-import accuracy_bench  # noqa: E402  (bench/ is the script's folder)
-import beer_lambert  # noqa: E402
-import charts  # noqa: E402
-import degenerate_bench  # noqa: E402
-import report  # noqa: E402
-import stress_bench  # noqa: E402
-import vtk_peer  # noqa: E402
-from bench_datasets import CELLS, GENERATED_DATASETS, PAPER_DATASETS, TETRAHEDRAL, available  # noqa: E402
-from measure import default_data_dir, machine_info  # noqa: E402
-from paper_bench import CORE_METHODS, run_cases  # noqa: E402
+from bench import accuracy_bench, beer_lambert, charts, degenerate_bench, report, stress_bench, vtk_peer
+from bench.datasets import CELLS, GENERATED_DATASETS, PAPER_DATASETS, TETRAHEDRAL, available
+from bench.measure import REPO, machine_info
+from bench.paper_bench import run_cases
+from bench.renderers import ALL_METHODS
+from fixtures.data import data_dir
 
 
 @dataclasses.dataclass
@@ -63,7 +58,7 @@ class Plan:
     def methods(self, dataset: str, size: int | None = None) -> list[str]:
         """The methods that run on `dataset` at `size` (None: the scaling run's size)."""
         inf = float("inf")
-        return [m for m in (*CORE_METHODS, *vtk_peer.MAPPERS)
+        return [m for m in ALL_METHODS
                 if CELLS[dataset] <= self.cell_caps.get(m, inf) and (size is None or size <= self.size_caps.get(m, inf))
                 and (m != "bunyk" or dataset in TETRAHEDRAL)]  # fmt: skip
 
@@ -162,14 +157,14 @@ def main(argv=None) -> int:
     parser.add_argument("--results", type=Path, default=REPO / "bench" / "results.json")
     parser.add_argument("--docs-dir", type=Path, default=REPO / "docs", help="where BENCHMARKS.md and the charts go")
     parser.add_argument("--threads", type=int, default=0, help="render threads, 0 = all cores")
-    parser.add_argument("--data", type=Path, default=default_data_dir(), help="the shared data folder")
+    parser.add_argument("--data", type=Path, default=data_dir(), help="the shared data folder")
     parser.add_argument("--report-only", action="store_true", help="regenerate the report from --results")
     parser.add_argument("--command", help="the command to quote in the report (tools/bench.sh passes its own)")
     args = parser.parse_args(argv)
     if args.out_dir:
         args.out_dir.mkdir(parents=True, exist_ok=True)
         args.results, args.docs_dir = args.out_dir / "results.json", args.out_dir
-    args.command = args.command or "bench/run_all.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    args.command = args.command or "python -m bench.run_all " + " ".join(argv if argv is not None else sys.argv[1:])
     if args.report_only:
         results = json.loads(args.results.read_text())
     else:

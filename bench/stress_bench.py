@@ -1,7 +1,8 @@
 """The failure table of the stability issue: wrong pixels and max alpha error per stress
-case (tests/test_stress.py's cases and views) for our four methods and VTK's two mappers.
+case (fixtures/stress_cases.py's cases and views, which tests/test_stress.py checks) for
+the core's ray casters and VTK's two mappers.
 
-Every case is a constant medium with an analytic answer (test_stress). A pixel is judged
+Every case is a constant medium with an analytic answer (fixtures.stress_cases). A pixel is judged
 where that answer is not ambiguous and is flat around it (degenerate_bench.judge: off the
 silhouette's rim, where VTK's half-pixel shift and resampling change the answer); it is
 wrong when it misses by more than 1/255 (VTK, 8-bit: 2/255) or its traversal failed.
@@ -9,7 +10,7 @@ VTK's answer is taken where its rays go, as its display shows them
 (vtk_peer.expected_as_displayed). Bunyk (ours and VTK's ray caster) takes tetrahedra
 only: ours is not run on other cells, VTK's gets them split by vtkDataSetTriangleFilter.
 
-    .venv/bin/python bench/stress_bench.py [--quick]
+    .venv/bin/python -m bench.stress_bench [--quick]
 """
 
 from __future__ import annotations
@@ -21,31 +22,15 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from bench.degenerate_bench import judge
+from bench.measure import run_isolated
+from bench.renderers import ALL_METHODS, Renderer
+from bench.report_tables import stress_table
+from bench.vtk_peer import MAPPERS, expected_as_displayed
+from fixtures.constant_medium import constant_tf_args
+from fixtures.stress_cases import CASES, KNOWN
 
-import test_stress  # noqa: E402  (tests/: the cases, views and answers)
-from degenerate_bench import judge  # noqa: E402
-from measure import run_isolated  # noqa: E402
-from renderers import Renderer  # noqa: E402
-from report_tables import stress_table  # noqa: E402
-from vtk_peer import MAPPERS, expected_as_displayed  # noqa: E402
-
-CORE_METHODS = ("eme", "me", "zsweep", "bunyk")
-METHODS = CORE_METHODS + tuple(MAPPERS)
 QUICK_CASES = ("tets 5/hex", "delaunay slivers", "wedges+pyramids")
-
-
-def mesh_arrays(case) -> tuple:
-    """(points, cells, (cell_types, offsets) or (), Mesh options) that case.make_mesh()
-    gives the core: test_stress builds every mesh through constant_field_mesh, which is
-    swapped for one that hands back its arguments."""
-    original = test_stress.constant_field_mesh
-    test_stress.constant_field_mesh = lambda points, cells, *types_and_offsets, **options: (
-        points, cells, types_and_offsets, options)  # fmt: skip
-    try:
-        return case.make_mesh()
-    finally:
-        test_stress.constant_field_mesh = original
 
 
 def takes(method: str, case) -> bool:
@@ -72,14 +57,13 @@ def measure(methods: list[str], names: list[str]) -> dict:
     share where their rays go); runs in a child process."""
     table = {}
     for name in names:
-        case = test_stress.CASES[name]
-        points, cells, types_and_offsets, options = mesh_arrays(case)
-        tf = dict(table=[[1.0, 0.5, 0.25, 1.0]], scalar_range=(0.0, 1.0), density=case.tau)
+        case = CASES[name]
+        points, cells, *types_and_offsets = case.mesh_arrays
         row = {}
         for method in (m for m in methods if takes(m, case)):
             try:
-                renderer = Renderer(method, points, cells, np.full(len(points), 0.5), tf, *types_and_offsets,
-                                    **({} if method in MAPPERS else options))  # fmt: skip
+                renderer = Renderer(method, points, cells, np.full(len(points), 0.5), constant_tf_args(case.tau),
+                                    *types_and_offsets, **({} if method in MAPPERS else case.mesh_options))  # fmt: skip
             except ValueError as exc:
                 row[method] = dict(error=str(exc))
                 continue
@@ -104,18 +88,18 @@ def measure(methods: list[str], names: list[str]) -> dict:
     return dict(table=table)
 
 
-def run(methods=METHODS, names=None) -> dict:
+def run(methods=ALL_METHODS, names=None) -> dict:
     """Ours in one child process, each VTK mapper in its own; a mapper that crashes is
     rerun case by case, so that the crash is pinned on its case."""
-    names = list(names or test_stress.CASES)
+    names = list(names or CASES)
     table = {name: {} for name in names}
     groups = [[m for m in methods if m not in MAPPERS]] + [[m] for m in methods if m in MAPPERS]
     for group in filter(None, groups):
-        done = run_isolated("stress_bench", "measure", methods=group, names=names)
+        done = run_isolated(measure, methods=group, names=names)
         if "error" in done:
             print(f"stress: {group} crashed ({done['error']}); rerunning case by case", file=sys.stderr)
             for name in names:
-                one = run_isolated("stress_bench", "measure", methods=group, names=[name])
+                one = run_isolated(measure, methods=group, names=[name])
                 table[name].update({m: dict(error=one["error"]) for m in group} if "error" in one else one["table"][name])
         else:
             for name, row in done["table"].items():
@@ -125,9 +109,9 @@ def run(methods=METHODS, names=None) -> dict:
 
 
 def known_bugs(names) -> dict:
-    """test_stress's open core bugs (its strict xfails), by case: {case: {method: reason}}."""
+    """The stress suite's open core bugs (fixtures.stress_cases.KNOWN), by case: {case: {method: reason}}."""
     known = {}
-    for (name, method), reason in getattr(test_stress, "KNOWN", {}).items():
+    for (name, method), reason in KNOWN.items():
         if name in names:
             known.setdefault(name, {})[method] = reason
     return known
@@ -136,7 +120,7 @@ def known_bugs(names) -> dict:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help=f"only {', '.join(QUICK_CASES)}")
-    parser.add_argument("--methods", nargs="+", choices=METHODS, default=list(METHODS))
+    parser.add_argument("--methods", nargs="+", choices=ALL_METHODS, default=list(ALL_METHODS))
     parser.add_argument("--out", type=Path, default=Path("/tmp/stress_bench.json"))
     args = parser.parse_args(argv)
     stress = run(args.methods, QUICK_CASES if args.quick else None)

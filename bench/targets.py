@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import dataclasses
 
-from paper_reference import PAPER_RATIOS
-from report_tables import by_dataset, keyed, ratios
+from bench.paper_reference import PAPER_RATIOS
+from bench.report_tables import by_dataset, keyed, ratios
 
 
 @dataclasses.dataclass

@@ -33,7 +33,7 @@ How our inputs map onto VTK's (checked on a constant-density cube by beer_lamber
   vtkDataSetTriangleFilter first (outside the timing), as a VTK user would. ZSweep takes
   every linear cell.
 
-    .venv/bin/python bench/vtk_peer.py --probe    # which off-screen window works here
+    .venv/bin/python -m bench.vtk_peer --probe    # which off-screen window works here
 """
 
 from __future__ import annotations
@@ -47,8 +47,10 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from cameras import pixel_rays  # noqa: E402  (tests/ holds the independent ray generator)
+from bench.datasets import DATASETS
+from bench.measure import peak_rss_mb, reset_peak_rss, spread
+from bench.scene import oblique_camera, semi_transparent_tf
+from fixtures.cameras import pixel_rays
 
 MAPPERS = {
     "vtk-raycast": "vtkUnstructuredGridVolumeRayCastMapper",
@@ -266,10 +268,6 @@ def expected_as_displayed(answer, view):
 def run_case(dataset: str, method: str, size: int, repeat: int, threads: int, data_dir: str) -> dict:
     """Load, convert, render once cold (VTK builds its structures inside the first render)
     and `repeat` times warm; runs in a child process (measure.run_isolated)."""
-    from bench_datasets import DATASETS
-    from measure import peak_rss_mb, reset_peak_rss, spread
-    from scene import oblique_camera, semi_transparent_tf
-
     spec = DATASETS[dataset]
     volume = spec.load(Path(data_dir))
     scalars, where = volume.field(spec.field)

@@ -1,4 +1,4 @@
-"""Smoke test of the benchmark: quick mode (bench/run_all.py --quick, what
+"""Smoke test of the benchmark: quick mode (python -m bench.run_all --quick, what
 `tools/bench.sh --quick` runs after its set-up) runs end to end into a temporary folder and
 writes a well-formed report, readable charts and complete results. It checks that they
 are produced and well formed, not how fast anything is. About two minutes on 2 cores.
@@ -17,8 +17,8 @@ NEEDS = "tools/test.sh installs it (pip install -r tools/requirements-bench.txt 
 
 pytest.importorskip("vtk", reason=f"the benchmark's VTK peers need the vtk package: {NEEDS}")
 pytest.importorskip("matplotlib", reason="the benchmark's charts need matplotlib (tools/requirements-dev.txt)")
-sys.path.insert(0, str(REPO / "bench"))
-import vtk_peer  # noqa: E402
+from bench import vtk_peer  # noqa: E402  (after the skips: it needs the benchmark's packages)
+from bench.renderers import ALL_METHODS  # noqa: E402
 
 SECTIONS = [
     "# Benchmarks",
@@ -40,7 +40,7 @@ SECTIONS = [
 ]
 CASE_FIELDS = {"dataset", "method", "size", "threads", "build_s", "render_s", "cell_steps_per_s", "bytes",
                "bytes_total", "peak_rss_mb", "render_rss_mb", "failed_pixels"}  # fmt: skip
-METHODS = {"eme", "me", "bunyk", "zsweep", "vtk-raycast", "vtk-zsweep"}
+METHODS = set(ALL_METHODS)
 
 
 @pytest.fixture(scope="module")
@@ -48,8 +48,8 @@ def quick_run(tmp_path_factory):
     if vtk_peer.offscreen_window() is None:
         pytest.skip("VTK cannot render off-screen here (EGL or OSMesa): tools/bench.sh installs libosmesa6 as root")
     out = tmp_path_factory.mktemp("bench")
-    done = subprocess.run([sys.executable, str(REPO / "bench" / "run_all.py"), "--quick", "--out-dir", str(out)],
-                          capture_output=True, text=True, timeout=1200)  # fmt: skip
+    done = subprocess.run([sys.executable, "-m", "bench.run_all", "--quick", "--out-dir", str(out)],
+                          cwd=REPO, capture_output=True, text=True, timeout=1200)  # fmt: skip
     assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-4000:]
     return out
 

@@ -4,7 +4,7 @@
 #   tools/bench.sh                      # full: about half an hour on 2 cores
 #   tools/bench.sh --quick              # a few minutes
 #   tools/bench.sh --quick --out-dir D  # results, report and charts into D instead
-# Other options go to bench/run_all.py (see its --help).
+# Other options go to python -m bench.run_all (see its --help).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -12,4 +12,4 @@ tools/setup.sh
 VTK_DEFAULT_OPENGL_WINDOW=$(tools/setup_bench.sh)
 export VTK_DEFAULT_OPENGL_WINDOW
 echo "bench: VTK renders off-screen through $VTK_DEFAULT_OPENGL_WINDOW"
-exec .venv/bin/python bench/run_all.py --command "tools/bench.sh $*" "$@"
+exec .venv/bin/python -m bench.run_all --command "tools/bench.sh $*" "$@"

@@ -14,12 +14,12 @@ fi
 
 # A bare machine may have neither EGL nor OSMesa; OSMesa is one package away where we may
 # install packages.
-window=$(.venv/bin/python bench/vtk_peer.py --probe || true)
+window=$(.venv/bin/python -m bench.vtk_peer --probe || true)
 if [ "$window" = none ] || [ -z "$window" ]; then
     if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
         echo "bench setup: no off-screen OpenGL for VTK; installing libosmesa6" >&2
         apt-get update -qq >&2 && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libosmesa6 >&2
-        window=$(.venv/bin/python bench/vtk_peer.py --probe || true)
+        window=$(.venv/bin/python -m bench.vtk_peer --probe || true)
     fi
 fi
 if [ "$window" = none ] || [ -z "$window" ]; then
