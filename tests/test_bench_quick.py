@@ -89,6 +89,7 @@ def test_report_has_every_section_and_well_formed_tables(quick_run):
     for section in SECTIONS:
         assert section in headings, section
     assert "quick run" in report
+    assert "docs/BENCHMARKS.template.md" in report.split("## How to run it")[0], "say near the top what to edit"
     tables = list(_tables(report))
     assert len(tables) >= 10
     for table in tables:
