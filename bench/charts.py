@@ -14,6 +14,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.ticker import FuncFormatter, NullLocator  # noqa: E402
 
+from bench.report_tables import by_dataset  # noqa: E402
+
 STYLE = {  # method -> (label, colour, line style)
     "eme": ("EME (ours)", "C0", "-"),
     "me": ("ME (ours)", "C1", "-"),
@@ -61,14 +63,6 @@ def _grid(count: int, width: float = 4.2, height: float = 3.4):
     return fig, axes.ravel()[:count]
 
 
-def _by_dataset(cases: list[dict]) -> dict[str, list[dict]]:
-    grouped: dict[str, list[dict]] = {}
-    for case in cases:
-        if "error" not in case:
-            grouped.setdefault(case["title"], []).append(case)
-    return grouped
-
-
 PLAIN = FuncFormatter(lambda value, _: f"{value:g}")
 
 
@@ -103,7 +97,7 @@ def _lines(ax, cases: list[dict], x_key: str, y, error_bars: bool = False) -> No
 
 
 def time_vs_size(results: dict, path: Path) -> None:
-    grouped = _by_dataset(results["cases"])
+    grouped = by_dataset(results["cases"])
     fig, axes = _grid(len(grouped))
     for ax, (title, cases) in zip(axes, grouped.items()):
         _lines(ax, cases, "size", lambda c: c["render_s"]["median"], error_bars=True)
@@ -116,7 +110,7 @@ def time_vs_size(results: dict, path: Path) -> None:
 
 
 def memory_vs_size(results: dict, path: Path) -> None:
-    grouped = _by_dataset(results["cases"])
+    grouped = by_dataset(results["cases"])
     fig, axes = plt.subplots(2, len(grouped), figsize=(3.6 * len(grouped), 7.0), squeeze=False)
     for column, (title, cases) in enumerate(grouped.items()):
         top, bottom = axes[0, column], axes[1, column]

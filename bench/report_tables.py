@@ -13,9 +13,10 @@ from __future__ import annotations
 from bench.paper_reference import PAPER_BAD_PIXELS, PAPER_RATIOS
 
 MIB = 2**20
-METHOD_ORDER = ["me", "eme", "bunyk", "zsweep", "vtk-raycast", "vtk-zsweep"]
+# Every method's label, in the order of the tables' rows: the paper's (ME first), then VTK's.
 LABELS = {"me": "ME", "eme": "EME", "bunyk": "BUNYK", "zsweep": "ZSWEEP",
           "vtk-raycast": "VTK ray cast", "vtk-zsweep": "VTK ZSweep"}  # fmt: skip
+METHOD_ORDER = list(LABELS)
 
 
 def table(header: list[str], rows: list[list]) -> str:

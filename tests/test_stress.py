@@ -90,7 +90,7 @@ def test_camera_inside_the_mesh_sees_from_the_eye_to_the_exit(method, projection
 
 @pytest.mark.parametrize("kind", ["hexahedra", "five"])
 def test_zero_volume_cells_are_refused_unless_kept(kind):
-    cells = meshgen.hexahedra(4)[1] if kind == "hexahedra" else meshgen.tetrahedra(4, kind)[1]
+    cells = meshgen.block(4, kind)[1]
     points = sm.rectilinear_points(COLLAPSED, FOUR, FOUR)
     with pytest.raises(ValueError, match="zero volume"):
         constant_field_mesh(points, cells)
@@ -125,10 +125,7 @@ def test_random_cell_subsets_match_the_box_chords(n, kind, bits, seed):
         return (bits >> (i + n * (j + n * k))) & 1
 
     assume(any(keep(i, j, k) for i in range(n) for j in range(n) for k in range(n)))
-    if kind == "hexahedra":
-        points, cells, boxes = meshgen.hexahedra(n, keep)
-    else:
-        points, cells, boxes = meshgen.tetrahedra(n, kind, keep)
+    points, cells, boxes = meshgen.block(n, kind, keep)
     view = random_camera_on(n, np.random.default_rng(seed))
     expected, ambiguous = ambiguous_pixels(*pixel_rays(*view), boxes, view[1])
     for result in render_all_robust(constant_field_mesh(points, cells), view, constant_tf(TAU)):
@@ -138,10 +135,7 @@ def test_random_cell_subsets_match_the_box_chords(n, kind, bits, seed):
 @PROPERTY
 @given(n=st.integers(2, 4), kind=st.sampled_from(["five", "six", "hexahedra"]), amplitude=st.floats(0.0, 0.2), seed=st.integers(0, 2**32 - 1))
 def test_jittered_grids_keep_their_outside_chord(n, kind, amplitude, seed):
-    if kind == "hexahedra":
-        points, cells, boxes = meshgen.hexahedra(n)
-    else:
-        points, cells, boxes = meshgen.tetrahedra(n, kind)
+    points, cells, boxes = meshgen.block(n, kind)
     mesh = constant_field_mesh(sm.jitter_interior(points, n, amplitude, seed), cells)
     # A tetrahedron turned inside out would overlap its neighbours: not a valid grid.
     assume(mesh.info()["inverted_cells"] == constant_field_mesh(points, cells).info()["inverted_cells"])
