@@ -19,10 +19,13 @@ class CellcastRenderEngine(bpy.types.RenderEngine):
     # Solid and Material Preview shading keep working with Cellcast as the scene's engine.
     bl_use_eevee_viewport = True
 
+    # The ViewportSession, made on the first view_update/view_draw. A class attribute, not
+    # set in __init__: Blender 4.2 does not call __init__ for every engine it makes.
+    viewport = None
+
     def __init__(self, *args, **kwargs):
         # A bare __init__(self) raises TypeError from Blender 4.5 on.
         super().__init__(*args, **kwargs)
-        self.viewport = None  # the ViewportSession, made on the first view_update/view_draw
 
     def update_render_passes(self, scene=None, renderlayer=None):
         for name, channels, channel_ids, kind in final_render.render_passes(renderlayer):

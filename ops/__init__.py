@@ -6,7 +6,7 @@ this package.
 
 
 def _operators():
-    from . import demo_volume, import_volume, transfer_function
+    from . import demo_volume, import_volume, surface_composite, transfer_function
 
     classes = (
         import_volume.CELLCAST_OT_import_volume,
@@ -14,6 +14,8 @@ def _operators():
         demo_volume.CELLCAST_OT_add_demo_volume,
         transfer_function.CELLCAST_OT_transfer_function_preset,
         transfer_function.CELLCAST_OT_transfer_function_invert,
+        surface_composite.CELLCAST_OT_composite_surfaces,
+        surface_composite.CELLCAST_OT_composite_surfaces_remove,
     )
     menus = (("TOPBAR_MT_file_import", import_volume.menu_import), ("VIEW3D_MT_add", demo_volume.menu_add))
     return classes, menus

@@ -48,6 +48,12 @@ class CELLCAST_PT_render(EnginePanel, bpy.types.Panel):
         layout.prop(settings, "opacity_threshold")
         layout.prop(settings, "threads")
         layout.prop(context.scene.render, "film_transparent", text="Transparent Film")
+        surfaces = settings.surface_scene
+        if surfaces is None:
+            layout.operator_menu_enum("cellcast.composite_surfaces", "engine", text="Composite over Surfaces")
+        else:
+            layout.label(text=f"Surfaces: {surfaces.name} ({surfaces.render.engine.title()})", icon='SCENE_DATA')
+            layout.operator("cellcast.composite_surfaces_remove")
 
 
 class CELLCAST_PT_passes(EnginePanel, bpy.types.Panel):

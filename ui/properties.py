@@ -184,6 +184,18 @@ class CellcastRenderSettings(bpy.types.PropertyGroup):
         description="Render threads; 0 uses every core",
         default=0, min=0, max=1024,
     )
+    # Set by the "Composite over Surfaces" operator (ops/surface_composite.py), and what it
+    # changed, so that its undo operator restores the scene as it was.
+    surface_scene: PointerProperty(
+        name="Surface Scene",
+        description="The scene whose engine renders this scene's surfaces, composited under the volumes",
+        type=bpy.types.Scene,
+    )
+    composite_saved_film_transparent: BoolProperty(options={'HIDDEN'})
+    composite_saved_compositor: PointerProperty(type=bpy.types.NodeTree, options={'HIDDEN'})
+    composite_saved_use_nodes: BoolProperty(options={'HIDDEN'})
+    composite_saved_link: StringProperty(options={'HIDDEN'})
+    composite_nodes: StringProperty(options={'HIDDEN'})
 
 
 classes = (

@@ -41,6 +41,21 @@ def set_fields(settings, volume):
             settings.range_min, settings.range_max = float(finite.min()), float(finite.max())
 
 
+# Ray visibility of the boundary mesh in Cycles and EEVEE: none. The mesh only stands for the
+# volume (to select, transform and frame it); rendered as a surface it would be an opaque
+# box hiding what is inside. Cellcast reads the volume, not these flags.
+_RAY_VISIBILITY = ("visible_camera", "visible_diffuse", "visible_glossy", "visible_transmission",
+                   "visible_volume_scatter", "visible_shadow")
+
+
+def hide_from_surface_engines(obj):
+    """Make a volume object invisible to Cycles and EEVEE and draw it as a wireframe in Solid
+    shading: only Cellcast renders it."""
+    for flag in _RAY_VISIBILITY:
+        setattr(obj, flag, False)
+    obj.display_type = 'WIRE'
+
+
 def new_volume_object(context, name, volume, configure):
     """Link a new object showing `volume`'s boundary to the active collection and select it.
 
@@ -52,6 +67,7 @@ def new_volume_object(context, name, volume, configure):
     configure(settings)
     set_fields(settings, volume)
     settings.transfer_function = transfer_function.new_transfer_function(f"{name} Transfer Function")
+    hide_from_surface_engines(obj)
     context.collection.objects.link(obj)
     for selected in context.selected_objects:
         selected.select_set(False)
