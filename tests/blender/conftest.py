@@ -2,9 +2,13 @@
 
 Each Blender line runs in its own virtual environment with the `bpy` wheel (made by
 tools/setup_blender.sh); a line whose environment is missing is skipped with a message
-saying how to make it. Every Blender session is a subprocess running blender_session.py.
+saying how to make it. A test hands `blender.run` one of its module's scenario functions
+(code that runs inside Blender, beside the test that asserts on its result): it runs in a
+new subprocess through session_runner.py, with the extension installed from its zip as a
+user installs it.
 """
 
+import inspect
 import json
 import os
 import subprocess
@@ -13,7 +17,7 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
-SESSION_SCRIPT = Path(__file__).with_name("blender_session.py")
+RUNNER = Path(__file__).with_name("session_runner.py")
 RESULT_MARKER = "CELLCAST_RESULT "
 SESSION_TIMEOUT_S = 600
 
@@ -48,17 +52,41 @@ class BlenderLine:
         self.python = python
         self.user_resources = user_resources
 
-    def run(self, scenario, **args):
-        """Run a scenario of blender_session.py in a new Blender session; its JSON result."""
-        env = dict(os.environ, BLENDER_USER_RESOURCES=str(self.user_resources), PYTHONNOUSERSITE="1")
-        done = subprocess.run(
-            [str(self.python), str(SESSION_SCRIPT), scenario, json.dumps(args)],
-            env=env, capture_output=True, text=True, timeout=SESSION_TIMEOUT_S,
-        )
-        log = f"Blender {self.line} {scenario} (exit {done.returncode}):\n{done.stdout[-6000:]}\n{done.stderr[-6000:]}"
-        results = [l for l in done.stdout.splitlines() if l.startswith(RESULT_MARKER)]
+    def session(self, scenario, *, install=False, **args):
+        """The finished process of a new Blender session running scenario(**args), whatever
+        its exit (as a render farm sees it)."""
+        folder = Path(inspect.getfile(scenario)).parent
+        env = dict(os.environ, BLENDER_USER_RESOURCES=str(self.user_resources), PYTHONNOUSERSITE="1",
+                   PYTHONPATH=os.pathsep.join([str(folder), str(REPO)]))
+        command = [str(self.python), str(RUNNER), *(["--install"] if install else []),
+                   scenario.__module__, scenario.__name__, json.dumps(args)]
+        return subprocess.run(command, env=env, capture_output=True, text=True, timeout=SESSION_TIMEOUT_S)
+
+    def run(self, scenario, *, install=False, **args):
+        """The JSON result of scenario(**args) run in a new Blender session; it must succeed."""
+        done = self.session(scenario, install=install, **args)
+        log = (f"Blender {self.line} {scenario.__name__} (exit {done.returncode}):\n"
+               f"{done.stdout[-6000:]}\n{done.stderr[-6000:]}")
+        results = [line for line in done.stdout.splitlines() if line.startswith(RESULT_MARKER)]
         assert done.returncode == 0 and results, log
         return json.loads(results[-1][len(RESULT_MARKER):])
+
+
+def install_extension(zip_path):
+    """(In Blender, the extension not enabled yet) Install the zip as a user does; what it registered."""
+    import sys
+
+    import bpy
+    from scene_helpers import ADDON, engine_selectable, render_engines
+
+    bpy.ops.extensions.package_install_files(filepath=zip_path, repo="user_default", enable_on_install=True)
+    bpy.ops.wm.save_userpref()
+    return {
+        "enabled": ADDON in bpy.context.preferences.addons,
+        "selectable": engine_selectable(),
+        "engines": render_engines(),
+        "module": sys.modules[ADDON].__file__,
+    }
 
 
 _installed = {}
@@ -69,7 +97,7 @@ def installed_line(line, extension_zip, tmp_path_factory):
         python = blender_python(line)
         sandbox = tmp_path_factory.mktemp(f"blender-{line}-user")
         blender = BlenderLine(line, python, sandbox)
-        blender.install_result = blender.run("install", zip_path=str(extension_zip))
+        blender.install_result = blender.run(install_extension, install=True, zip_path=str(extension_zip))
         _installed[line] = blender
     return _installed[line]
 

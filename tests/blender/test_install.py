@@ -1,6 +1,9 @@
 """Packaging: the zip Blender's own CLI builds validates, installs offline and registers."""
 
+import types
 import zipfile
+
+from fixtures.volume_files import write_cube
 
 
 def test_zip_holds_the_addon_and_its_wheels_only(extension_zip):
@@ -21,8 +24,31 @@ def test_installs_and_registers_the_engine(blender):
     assert "extensions" in blender.install_result["module"]
 
 
+def registration():
+    """(In Blender) What registering put into Blender, and that unregistering takes it all out again."""
+    import addon_utils
+    import bpy
+    from scene_helpers import ADDON, ENGINE, engine_selectable, render_engines
+
+    lens_panel = bpy.types.DATA_PT_lens
+    state = {
+        "engines": render_engines(),
+        "lens_panel": ENGINE in lens_panel.COMPAT_ENGINES,
+        "freestyle_panel": ENGINE in bpy.types.RENDER_PT_freestyle.COMPAT_ENGINES,
+        "import_operator": hasattr(bpy.ops.cellcast, "import_volume"),
+        "object_settings": hasattr(bpy.types.Object, "cellcast"),
+    }
+    addon_utils.disable(ADDON, default_set=True)
+    state["after_unregister"] = {
+        "selectable": engine_selectable(),
+        "lens_panel": ENGINE in lens_panel.COMPAT_ENGINES,
+        "object_settings": hasattr(bpy.types.Object, "cellcast"),
+    }
+    return state
+
+
 def test_unregister_restores_blender(blender):
-    state = blender.run("registration")
+    state = blender.run(registration)
     assert "CELLCAST" in state["engines"] and state["import_operator"] and state["object_settings"]
     assert state["lens_panel"], "Blender's camera lens panel shows with Cellcast"
     assert not state["freestyle_panel"], "Cellcast renders no Freestyle lines"
@@ -31,10 +57,69 @@ def test_unregister_restores_blender(blender):
     assert not after["lens_panel"] and not after["object_settings"]
 
 
-def test_panels_draw_existing_settings(blender, tmp_path):
-    from fixtures.volume_files import write_cube
+class CheckingLayout:
+    """(In Blender) Stands in for a panel's UILayout (none exists in background mode): every
+    property a panel draws must exist, every operator and menu it names must be registered."""
 
-    drawn = blender.run("panels_draw", cube_path=write_cube(tmp_path / "cube.vtu"))
+    def __init__(self, bpy, drawn):
+        self.bpy = bpy
+        self.drawn = drawn
+
+    def _sub_layout(self, *args, **kwargs):
+        return self
+
+    row = column = box = split = _sub_layout
+
+    def prop(self, data, name, **kwargs):
+        assert name in data.bl_rna.properties, f"{data} has no property {name!r}"
+        self.drawn.append(name)
+
+    def prop_search(self, data, name, search_data, search_name, **kwargs):
+        self.prop(data, name)
+        self.prop(search_data, search_name)
+
+    def template_color_ramp(self, data, name, **kwargs):
+        assert getattr(data, name) is not None
+        self.drawn.append(name)
+
+    def operator(self, idname, **kwargs):
+        module, name = idname.split(".")
+        assert hasattr(getattr(self.bpy.ops, module), name), idname
+        self.drawn.append(idname)
+
+    def operator_enum(self, idname, property_name):
+        self.operator(idname)
+        module, name = idname.split(".")
+        assert property_name in getattr(getattr(self.bpy.ops, module), name).get_rna_type().properties
+
+    def menu(self, idname, **kwargs):
+        assert hasattr(self.bpy.types, idname), idname
+        self.drawn.append(idname)
+
+    def label(self, **kwargs):
+        self.drawn.append(kwargs.get("text", ""))
+
+
+def panels_draw(cube_path):
+    """(In Blender) Every Cellcast panel draws (as far as can be checked without a UI) for a volume object."""
+    import bpy
+    from scene_helpers import ENGINE, empty_scene, import_volume
+
+    scene = empty_scene(8, 8)
+    obj = import_volume(cube_path)
+    context = types.SimpleNamespace(object=obj, scene=scene, view_layer=scene.view_layers[0], engine=ENGINE)
+    found = {}
+    for panel in (bpy.types.CELLCAST_PT_render, bpy.types.CELLCAST_PT_passes, bpy.types.CELLCAST_PT_volume,
+                  bpy.types.CELLCAST_PT_transfer_function, bpy.types.CELLCAST_MT_transfer_function_presets):
+        drawn = []
+        assert not hasattr(panel, "poll") or panel.poll(context), panel.__name__
+        panel.draw(types.SimpleNamespace(layout=CheckingLayout(bpy, drawn)), context)
+        found[panel.__name__] = drawn
+    return found
+
+
+def test_panels_draw_existing_settings(blender, tmp_path):
+    drawn = blender.run(panels_draw, cube_path=write_cube(tmp_path / "cube.vtu"))
     assert {"method", "opacity_threshold", "threads", "film_transparent"} <= set(drawn["CELLCAST_PT_render"])
     assert {"use_pass_z", "use_pass_cells", "use_pass_failed"} <= set(drawn["CELLCAST_PT_passes"])
     assert {"filepath", "field", "fields", "density", "range_min"} <= set(drawn["CELLCAST_PT_volume"])

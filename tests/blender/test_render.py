@@ -1,6 +1,7 @@
 """Rendering: passes in a multilayer EXR, analytic values, placement, borders, errors."""
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -16,10 +17,30 @@ def cube(tmp_path):
     return write_cube(tmp_path / "cube.vtu")
 
 
+def render_cube(cube_path, out_path, scale, location, opacity, density, width=64, height=48, clip=None,
+                integration='AVERAGE'):
+    """(In Blender) A constant-field cube under an orthographic camera looking down -Z, all
+    passes on; `clip` is the camera's (clip_start, clip_end)."""
+    from scene_helpers import add_camera, constant_transfer_function, empty_scene, enable_passes, import_volume, \
+        write_multilayer_exr
+
+    scene = empty_scene(width, height)
+    scene.cellcast.integration = integration
+    camera = add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
+    if clip:
+        camera.data.clip_start, camera.data.clip_end = clip
+    obj = import_volume(cube_path)
+    obj.scale = scale
+    obj.location = location
+    constant_transfer_function(obj, opacity, density)
+    enable_passes(scene)
+    return {"exr": write_multilayer_exr(scene, out_path), "view_layer": scene.view_layers[0].name}
+
+
 def test_constant_cube_matches_beer_lambert(blender, cube, tmp_path):
     # Cube [-1, 1]^3 scaled 1.5 along the view axis: a 3 world unit chord; density is per
     # world unit, so alpha = 1 - exp(-opacity * density * 3).
-    done = blender.run("render_cube", cube_path=cube, out_path=str(tmp_path / "cube"),
+    done = blender.run(render_cube, cube_path=cube, out_path=str(tmp_path / "cube"),
                        scale=[1.0, 1.0, 1.5], location=[0.0, 0.0, 0.5], opacity=OPACITY, density=DENSITY)
     channels = read_channels(done["exr"])
     layer = done["view_layer"]
@@ -48,22 +69,99 @@ def test_constant_cube_matches_beer_lambert(blender, cube, tmp_path):
 def test_camera_clip_range_cuts_the_volume(blender, cube, tmp_path, integration):
     # The cube's top is 8 units below the camera and its chord 3: clipping at depth 9 leaves 1
     # (a constant medium: every integration rule gives the same answer).
-    done = blender.run("render_cube", cube_path=cube, out_path=str(tmp_path / "clipped"),
+    done = blender.run(render_cube, cube_path=cube, out_path=str(tmp_path / "clipped"),
                        scale=[1.0, 1.0, 1.5], location=[0.0, 0.0, 0.5], opacity=OPACITY, density=DENSITY,
                        clip=[0.1, 9.0], integration=integration)
     alpha = read_channels(done["exr"])[f"{done['view_layer']}.Combined.A"]
     assert np.allclose(alpha[14:34, 18:46], 1.0 - math.exp(-OPACITY * DENSITY * 1.0), atol=2e-3)
 
 
+def test_smoke_blender_4_2(blender42, cube, tmp_path):
+    done = blender42.run(render_cube, cube_path=cube, out_path=str(tmp_path / "cube"),
+                         scale=[1.0, 1.0, 1.0], location=[0.0, 0.0, 0.0], opacity=OPACITY, density=DENSITY)
+    alpha = read_channels(done["exr"])["ViewLayer.Combined.A"]
+    assert np.allclose(alpha[14:34, 18:46], 1.0 - math.exp(-OPACITY * DENSITY * 2.0), atol=2e-3)
+
+
+def world_background(cube_path, out_path, color, strength):
+    """(In Blender) The cube of render_cube with the film not transparent, in a World whose
+    Background node is `color` x `strength` and whose viewport colour is something else."""
+    import bpy
+    from scene_helpers import add_camera, constant_transfer_function, empty_scene, import_volume, \
+        write_multilayer_exr
+
+    scene = empty_scene(64, 48)
+    scene.render.film_transparent = False
+    add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
+    constant_transfer_function(import_volume(cube_path), OPACITY, DENSITY)
+    world = scene.world = bpy.data.worlds.new("World")
+    if bpy.app.version < (5, 0, 0):
+        world.use_nodes = True  # 5.0+: a world always uses its nodes
+    background = next(node for node in world.node_tree.nodes if node.type == 'BACKGROUND')
+    background.inputs["Color"].default_value = (*color, 1.0)
+    background.inputs["Strength"].default_value = strength
+    world.color = (0.9, 0.0, 0.9)  # the viewport display colour: not what a render shows
+    return {"exr": write_multilayer_exr(scene, out_path)}
+
+
+def test_opaque_film_shows_the_worlds_background_node(blender, cube, tmp_path):
+    color, strength = [0.2, 0.1, 0.05], 2.0
+    done = blender.run(world_background, cube_path=cube, out_path=str(tmp_path / "world"),
+                       color=color, strength=strength)
+    channels = read_channels(done["exr"])
+    rgba = np.stack([channels[f"ViewLayer.Combined.{c}"] for c in "RGBA"], axis=-1)
+    assert np.all(rgba[..., 3] == 1.0)
+    behind = np.array(color) * strength
+    assert np.allclose(rgba[:, :12, :3], behind, atol=1e-5), "outside the cube: the background alone"
+    # Premultiplied white over the background.
+    alpha = 1.0 - math.exp(-OPACITY * DENSITY * 2.0)
+    assert np.allclose(rgba[14:34, 18:46, :3], alpha + (1 - alpha) * behind, atol=2e-3)
+
+
+def compositor_sockets(cube_path):
+    """(In Blender) The Render Layers node's sockets with Cellcast's passes off, then on."""
+    import bpy
+    from scene_helpers import empty_scene, enable_passes, import_volume
+
+    scene = empty_scene(8, 8)
+    import_volume(cube_path)
+    # A Render Layers node in the scene's compositor (a node group from 5.0 on).
+    if bpy.app.version >= (5, 0, 0):
+        tree = bpy.data.node_groups.new("Compositor", "CompositorNodeTree")
+        scene.compositing_node_group = tree
+    else:
+        scene.use_nodes = True
+        tree = scene.node_tree
+    node = tree.nodes.new("CompositorNodeRLayers")
+    found = {"off": [s.name for s in node.outputs if s.enabled]}
+    enable_passes(scene)
+    found["on"] = [s.name for s in node.outputs if s.enabled]
+    return found
+
+
 def test_passes_are_compositor_sockets(blender, cube):
-    found = blender.run("compositor_sockets", cube_path=cube)
+    found = blender.run(compositor_sockets, cube_path=cube)
     assert "Image" in found["off"] and "Alpha" in found["off"]
     assert not {"Depth", "Cells", "Failed"} & set(found["off"])
     assert {"Image", "Alpha", "Depth", "Cells", "Failed"} <= set(found["on"])
 
 
+def two_cubes(cube_path, out_path, opacity, density):
+    """(In Blender) Two cubes one behind the other along the view axis (composited front to back)."""
+    from scene_helpers import add_camera, constant_transfer_function, empty_scene, import_volume, \
+        write_multilayer_exr
+
+    scene = empty_scene(32, 32)
+    add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=6.0)
+    for z, color in ((2.0, (1.0, 0.0, 0.0)), (-2.0, (0.0, 0.0, 1.0))):
+        obj = import_volume(cube_path)
+        obj.location = (0.0, 0.0, z)
+        constant_transfer_function(obj, opacity, density, color)
+    return {"exr": write_multilayer_exr(scene, out_path)}
+
+
 def test_volumes_composite_front_to_back(blender, cube, tmp_path):
-    done = blender.run("two_cubes", cube_path=cube, out_path=str(tmp_path / "two"), opacity=1.0, density=0.4)
+    done = blender.run(two_cubes, cube_path=cube, out_path=str(tmp_path / "two"), opacity=1.0, density=0.4)
     channels = read_channels(done["exr"])
     a = 1.0 - math.exp(-0.4 * 2.0)  # each cube: a 2-unit chord
     middle = (slice(14, 18), slice(14, 18))
@@ -82,29 +180,91 @@ CAMERAS = {
 }
 
 
+def projection_frames(cameras, width, height):
+    """(In Blender) The engine's view rectangle of each camera, from the camera's settings and
+    from the projection matrix Blender computes for it (what the viewport preview converts)."""
+    import bpy
+    from scene_helpers import add_camera, addon_module, empty_scene
+
+    scene = empty_scene(width, height)
+    views = addon_module("export.views")
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    found = []
+    for settings in cameras:
+        camera = add_camera(scene, location=(0.0, 0.0, 0.0), **settings)
+        matrix = camera.calc_matrix_camera(depsgraph, x=width, y=height)
+        found.append({
+            "from_settings": views.view_frame(camera.data, scene.render, width, height),
+            "from_projection": views.frame_from_projection(matrix, camera.data.type != 'ORTHO'),
+        })
+    return found
+
+
 def test_view_frame_matches_blenders_projection(blender):
     cameras = [dict(ortho_scale=None, lens=35.0, shift=[0.2, -0.1]),
                dict(lens=80.0, sensor_fit='VERTICAL'),
                dict(lens=20.0, sensor_fit='HORIZONTAL', shift=[0.0, 0.3]),
                dict(ortho_scale=3.0, shift=[-0.1, 0.05])]
     for width, height in ((160, 90), (90, 160)):
-        for found in blender.run("projection_frames", cameras=cameras, width=width, height=height):
+        for found in blender.run(projection_frames, cameras=cameras, width=width, height=height):
             assert found["from_settings"] == pytest.approx(found["from_projection"], rel=1e-5), (width, height)
+
+
+def viewport_preview(cube_path, out_path, camera):
+    """(In Blender) The viewport preview's rendering, for a viewport in camera view, next to
+    the F12 render.
+
+    Drawing needs a GPU context (none in background mode), so this stops at the pixels:
+    region_3d stands in for a viewport looking through the scene camera.
+    """
+    from scene_helpers import add_camera, addon_module, camera_viewport_view, constant_transfer_function, \
+        empty_scene, import_volume, scene_snapshot, write_multilayer_exr
+
+    width, height = 40, 30
+    scene = empty_scene(width, height)
+    camera_object = add_camera(scene, **camera)
+    obj = import_volume(cube_path)
+    obj.rotation_euler = (0.4, 0.2, 0.0)
+    constant_transfer_function(obj, 1.0, 0.6)
+    exr = write_multilayer_exr(scene, out_path)
+    view = camera_viewport_view(camera_object, width, height)
+    passes = addon_module("engine.pipeline").render_snapshot(scene_snapshot(), view).passes
+    return {"exr": exr, "alpha": passes["Combined"][..., 3].tolist()}
 
 
 @pytest.mark.parametrize("camera", ["perspective", "orthographic"])
 def test_viewport_preview_sees_what_the_camera_renders(blender, cube, tmp_path, camera):
     settings = {"perspective": dict(location=[0.5, -5.0, 1.0], rotation=[1.4, 0.0, 0.1], lens=30.0, shift=[0.1, 0.0]),
                 "orthographic": dict(location=[0.5, -5.0, 1.0], rotation=[1.4, 0.0, 0.1], ortho_scale=4.0)}[camera]
-    done = blender.run("viewport_preview", cube_path=cube, out_path=str(tmp_path / "f12"), camera=settings)
+    done = blender.run(viewport_preview, cube_path=cube, out_path=str(tmp_path / "f12"), camera=settings)
     rendered = read_channels(done["exr"])["ViewLayer.Combined.A"]
     assert rendered.max() > 0.3
     assert np.allclose(np.array(done["alpha"]), rendered, atol=1e-4)
 
 
+def world_point(cube_path, out_path, point, camera, width, height, percentage=100):
+    """(In Blender) A small cube centred on a world point; where world_to_camera_view says it must land."""
+    from bpy_extras.object_utils import world_to_camera_view
+    from mathutils import Vector
+    from scene_helpers import add_camera, constant_transfer_function, empty_scene, import_volume, \
+        write_multilayer_exr
+
+    scene = empty_scene(width, height, percentage)
+    camera_object = add_camera(scene, **camera)
+    obj = import_volume(cube_path)
+    obj.location = point
+    obj.scale = (0.04, 0.04, 0.04)
+    obj.rotation_euler = (0.3, 0.2, 0.1)
+    constant_transfer_function(obj, 1.0, 200.0)
+    ndc = world_to_camera_view(scene, camera_object, Vector(point))
+    exr = write_multilayer_exr(scene, out_path)
+    size = (scene.render.resolution_x * percentage // 100, scene.render.resolution_y * percentage // 100)
+    return {"exr": exr, "ndc": list(ndc), "size": size}
+
+
 @pytest.mark.parametrize("camera", sorted(CAMERAS))
 def test_world_point_lands_where_blender_projects_it(blender, cube, tmp_path, camera):
-    done = blender.run("world_point", cube_path=cube, out_path=str(tmp_path / camera),
+    done = blender.run(world_point, cube_path=cube, out_path=str(tmp_path / camera),
                        point=[0.4, 0.3, -0.2], camera=CAMERAS[camera], width=120, height=90, percentage=50)
     alpha = read_channels(done["exr"])["ViewLayer.Combined.A"]
     width, height = done["size"]
@@ -119,9 +279,28 @@ def test_world_point_lands_where_blender_projects_it(blender, cube, tmp_path, ca
     assert np.hypot(found[0] - expected[0], found[1] - expected[1]) < 1.0, (found, expected)
 
 
+def border(cube_path, out_dir, crop):
+    """(In Blender) The same scene rendered whole and with a border (cropped to it or not)."""
+    from scene_helpers import add_camera, constant_transfer_function, empty_scene, import_volume, \
+        write_multilayer_exr
+
+    scene = empty_scene(100, 80, percentage=50)
+    add_camera(scene, location=(0.3, -0.2, 6.0), lens=35.0)
+    obj = import_volume(cube_path)
+    obj.rotation_euler = (0.5, 0.4, 0.0)
+    constant_transfer_function(obj, 1.0, 0.7)
+    full = write_multilayer_exr(scene, os.path.join(out_dir, "full"))
+    scene.render.use_border = True
+    scene.render.use_crop_to_border = crop
+    scene.render.border_min_x, scene.render.border_max_x = 0.25, 0.75
+    scene.render.border_min_y, scene.render.border_max_y = 0.2, 0.6
+    bordered = write_multilayer_exr(scene, os.path.join(out_dir, "border"))
+    return {"full": full, "border": bordered}
+
+
 @pytest.mark.parametrize("crop", [True, False], ids=["cropped", "not_cropped"])
 def test_border_renders_its_window(blender, cube, tmp_path, crop):
-    done = blender.run("border", cube_path=cube, out_dir=str(tmp_path), crop=crop)
+    done = blender.run(border, cube_path=cube, out_dir=str(tmp_path), crop=crop)
     full = read_channels(done["full"])
     bordered = read_channels(done["border"])
     full_alpha = full["ViewLayer.Combined.A"]
@@ -142,9 +321,34 @@ def test_border_renders_its_window(blender, cube, tmp_path, crop):
     assert full_alpha[window].max() > 0.1, "the border sees part of the volume"
 
 
+def errors(cube_path, missing_path, bad_field_path, bad_cells_path):
+    """(In Blender) Renders that must fail with a clear error."""
+    import bpy
+    from scene_helpers import add_camera, empty_scene, import_volume, render_error
+
+    found = {}
+    scene = empty_scene(16, 16)
+    found["no_camera"] = render_error(scene)
+    add_camera(scene, location=(0.0, 0.0, 10.0), kind='PANO')
+    import_volume(cube_path)
+    found["panoramic"] = render_error(scene)
+    scene.camera.data.type = 'PERSP'
+    found["ok"] = render_error(scene)
+    obj = bpy.context.object
+    obj.cellcast.filepath = missing_path
+    found["missing_file"] = render_error(scene)
+    obj.cellcast.filepath = bad_field_path
+    obj.cellcast.field = "no_such_field"
+    found["unknown_field"] = render_error(scene)
+    obj.cellcast.filepath = bad_cells_path
+    obj.cellcast.field = "density"
+    found["bad_cells"] = render_error(scene)
+    return found
+
+
 def test_failures_are_render_errors(blender, cube, tmp_path):
     bad_cells = write_bad_cells(tmp_path / "bad_cells.vtu")
-    found = blender.run("errors", cube_path=cube, missing_path=str(tmp_path / "missing.vtu"), bad_field_path=cube,
+    found = blender.run(errors, cube_path=cube, missing_path=str(tmp_path / "missing.vtu"), bad_field_path=cube,
                         bad_cells_path=bad_cells)
     assert found["ok"] is None
     assert "no camera" in found["no_camera"]
@@ -154,22 +358,61 @@ def test_failures_are_render_errors(blender, cube, tmp_path):
     assert "bad_cells.vtu" in found["bad_cells"] and "cell 1 refers to vertex 9" in found["bad_cells"], found["bad_cells"]
 
 
+def mesh_cache(cube_path, hidden_missing_path):
+    """(In Blender) What is rebuilt between renders: only a changed file, field or frame rebuilds the mesh."""
+    from scene_helpers import add_camera, empty_scene, import_volume, mesh_builds, render_error
+
+    scene = empty_scene(16, 16)
+    camera = add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
+    obj = import_volume(cube_path)
+    hidden = import_volume(cube_path)
+    hidden.cellcast.filepath = hidden_missing_path
+    hidden.hide_render = True  # a hidden object's (missing) file must never be read
+    builds = {}
+    errors = [render_error(scene)]
+    builds["first"] = mesh_builds()
+    camera.location.x = 0.5
+    obj.cellcast.color_ramp.elements[0].color = (1.0, 0.0, 0.0, 0.5)
+    obj.location.y = 0.3
+    errors.append(render_error(scene))
+    builds["camera_ramp_transform"] = mesh_builds()
+    obj.cellcast.field = "radius"
+    errors.append(render_error(scene))
+    builds["other_field"] = mesh_builds()
+    return {"builds": builds, "errors": errors}
+
+
 def test_mesh_cache_rebuilds_only_for_new_data(blender, cube, tmp_path):
-    found = blender.run("mesh_cache", cube_path=cube, hidden_missing_path=str(tmp_path / "never_read.vtu"))
+    found = blender.run(mesh_cache, cube_path=cube, hidden_missing_path=str(tmp_path / "never_read.vtu"))
     assert found["errors"] == [None, None, None], "the hidden object's missing file is never read"
     assert found["builds"] == {"first": 1, "camera_ramp_transform": 1, "other_field": 2}
+
+
+def transfer_function_reuse(cube_path):
+    """(In Blender) Whether renders reuse the core TransferFunction (and so its pre-integration table)."""
+    from scene_helpers import empty_scene, import_volume, scene_snapshot
+
+    empty_scene(16, 16)
+    obj = import_volume(cube_path)
+
+    def current():
+        return scene_snapshot().volumes[0].transfer_function
+
+    first = current()
+    obj.location.x = 0.5  # moving the object changes neither mesh nor transfer function
+    moved = current()
+    obj.cellcast.color_ramp.elements[0].color = (1.0, 0.0, 0.0, 0.5)
+    recoloured = current()
+    obj.cellcast.color_ramp.elements[0].color = (0.0, 0.0, 0.0, 0.0)
+    obj.cellcast.color_ramp.elements[0].color = (1.0, 0.0, 0.0, 0.5)
+    back = current()
+    return {"moved_reuses": moved is first, "recoloured_is_new": recoloured is not first,
+            "same_ramp_again_reuses": back is recoloured}
 
 
 def test_renders_reuse_the_transfer_function(blender, cube):
     # Pre-integration (the default) tabulates the transfer function inside the core's
     # object on first use; a new object per render would rebuild the table every time.
-    assert blender.run("transfer_function_reuse", cube_path=cube) == {
+    assert blender.run(transfer_function_reuse, cube_path=cube) == {
         "moved_reuses": True, "recoloured_is_new": True, "same_ramp_again_reuses": True,
     }
-
-
-def test_smoke_blender_4_2(blender42, cube, tmp_path):
-    done = blender42.run("render_cube", cube_path=cube, out_path=str(tmp_path / "cube"),
-                         scale=[1.0, 1.0, 1.0], location=[0.0, 0.0, 0.0], opacity=OPACITY, density=DENSITY)
-    alpha = read_channels(done["exr"])["ViewLayer.Combined.A"]
-    assert np.allclose(alpha[14:34, 18:46], 1.0 - math.exp(-OPACITY * DENSITY * 2.0), atol=2e-3)
