@@ -10,15 +10,13 @@ crashes. NaN scalars import and render, with warnings, transparent where they ar
 test modules of the same name from folders without __init__.py.)
 """
 
-import json
 import math
 import os
 import re
-import subprocess
+import sys
 
 import numpy as np
 
-from conftest import SESSION_SCRIPT, SESSION_TIMEOUT_S
 from exr_files import read_channels
 from fixtures.volume_files import (
     write_bad_cells,
@@ -72,13 +70,129 @@ def assert_reads_well(message, path, problem):
     assert re.search(problem, message), f"{problem!r} not in {message!r}"
 
 
+# --- in Blender ---------------------------------------------------------------------------------
+
+def _data_blocks():
+    """{collection: sorted names} of every data-block collection in bpy.data, minus Blender's
+    own Render Result image (a render makes it whether or not it succeeds)."""
+    import bpy
+
+    found = {}
+    for name in dir(bpy.data):
+        collection = getattr(bpy.data, name, None)
+        if isinstance(collection, bpy.types.bpy_prop_collection):
+            found[name] = sorted(item.name for item in collection
+                                 if not (isinstance(item, bpy.types.Image) and item.type == 'RENDER_RESULT'))
+    return found
+
+
+def _printed_by(action):
+    """(the RuntimeError's message or None, what Blender printed to stdout meanwhile) of
+    action(): in background mode the reports of operators and render engines (warnings,
+    info) are printed there, the errors raised as RuntimeError."""
+    import ctypes
+    import tempfile
+
+    libc = ctypes.CDLL(None)
+    sys.stdout.flush()
+    libc.fflush(None)
+    saved = os.dup(1)
+    error = None
+    with tempfile.TemporaryFile() as capture:
+        os.dup2(capture.fileno(), 1)
+        try:
+            action()
+        except RuntimeError as raised:
+            error = str(raised)
+        finally:
+            sys.stdout.flush()
+            libc.fflush(None)
+            os.dup2(saved, 1)
+            os.close(saved)
+        capture.seek(0)
+        printed = capture.read().decode(errors="replace")
+    sys.stdout.write(printed)  # still in the session's log
+    return error, printed
+
+
+def _file_digest(path):
+    import hashlib
+
+    with open(path, "rb") as f:
+        return hashlib.sha256(f.read()).hexdigest()
+
+
+def _replace_file(path, content_path, mtime_ns):
+    """`path` now holds `content_path`'s bytes (or is gone, for None), with a new mtime so
+    that no cached mesh of the old content is taken for it."""
+    if content_path is None:
+        os.remove(path)
+        return
+    with open(content_path, "rb") as source, open(path, "wb") as target:
+        target.write(source.read())
+    os.utime(path, ns=(mtime_ns, mtime_ns))
+
+
+def bad_input(volume_path, imports, renders, nan_path, blend_path, exr_path):
+    """(In Blender) Bad files in a saved scene that renders `volume_path` (a good file):
+    - `imports` {case: path}: each import must fail with an ERROR report and no new data;
+    - `renders` {case: path or None}: each is copied over `volume_path` (None deletes it)
+      and the scene rendered: each render must fail with the message, changing nothing;
+    - afterwards the .blend on disk is unchanged and reopens with the same data;
+    - `nan_path` (a field with NaN values) imports and renders with warnings."""
+    import bpy
+    from scene_helpers import add_camera, constant_transfer_function, empty_scene, import_volume, render_error, \
+        write_multilayer_exr
+
+    scene = empty_scene(32, 32)
+    add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
+    obj = import_volume(volume_path)
+    constant_transfer_function(obj, 1.0, 0.5)
+    bpy.ops.wm.save_as_mainfile(filepath=blend_path)
+    saved = {"digest": _file_digest(blend_path), "data": _data_blocks(),
+             "settings": [obj.name, obj.cellcast.filepath, obj.cellcast.field]}
+    found = {"good_render": render_error(scene), "imports": {}, "renders": {}}
+
+    for case, path in imports.items():
+        before = _data_blocks()
+        error, printed = _printed_by(lambda: bpy.ops.cellcast.import_volume(filepath=path))
+        found["imports"][case] = {"error": error, "unchanged": _data_blocks() == before}
+
+    good_content = volume_path + ".good"
+    os.rename(volume_path, good_content)
+    mtime_ns = os.stat(good_content).st_mtime_ns
+    for case, path in renders.items():
+        mtime_ns += 10**9
+        _replace_file(volume_path, path, mtime_ns)
+        before = _data_blocks()
+        error, printed = _printed_by(bpy.ops.render.render)
+        found["renders"][case] = {"error": error, "unchanged": _data_blocks() == before}
+    _replace_file(volume_path, good_content, mtime_ns + 10**9)
+
+    found["blend_unchanged"] = _file_digest(blend_path) == saved["digest"]
+    bpy.ops.wm.open_mainfile(filepath=blend_path)
+    reopened = bpy.data.objects[saved["settings"][0]]
+    found["reopened_same"] = (_data_blocks() == saved["data"]
+                              and [reopened.name, reopened.cellcast.filepath, reopened.cellcast.field] == saved["settings"])
+
+    scene = empty_scene(32, 32)
+    add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
+    error, printed = _printed_by(lambda: bpy.ops.cellcast.import_volume(filepath=nan_path))
+    found["nan_import"] = {"error": error, "printed": printed}
+    obj = bpy.context.object
+    constant_transfer_function(obj, 1.0, 0.5)
+    error, printed = _printed_by(lambda: write_multilayer_exr(scene, exr_path))
+    found["nan_render"] = {"error": error, "printed": printed, "exr": exr_path + ".exr", "object": obj.name}
+    return found
+
+
 def test_bad_files_fail_cleanly_and_nan_renders_with_a_warning(blender, tmp_path):
     volume = write_cube(tmp_path / "volume.vtu", n=4)
     files = bad_files(tmp_path)
     renders = {case: path for case, path in files.items() if case != "missing"}
     renders["missing"] = None  # the volume's file deleted
     renders["no_field"] = write_tets(tmp_path / "other_fields.vtu")  # has no "density"
-    found = blender.run("bad_input", volume_path=volume, imports=files, renders=renders,
+    found = blender.run(bad_input, volume_path=volume, imports=files, renders=renders,
                         nan_path=write_half_nan_cube(tmp_path / "half_nan.vtu"),
                         blend_path=str(tmp_path / "scene.blend"), exr_path=str(tmp_path / "nan"))
     assert found["good_render"] is None
@@ -107,12 +221,17 @@ def test_bad_files_fail_cleanly_and_nan_renders_with_a_warning(blender, tmp_path
     assert np.all(alpha[:, 16:] == 0.0)
 
 
-def run_uncaught(blender, scenario, **args):
-    """A session whose errors are not caught by the scenario: the finished process, as a
-    render farm sees it (BlenderLine.run insists on success)."""
-    env = dict(os.environ, BLENDER_USER_RESOURCES=str(blender.user_resources), PYTHONNOUSERSITE="1")
-    return subprocess.run([str(blender.python), str(SESSION_SCRIPT), scenario, json.dumps(args)],
-                          env=env, capture_output=True, text=True, timeout=SESSION_TIMEOUT_S)
+def batch_render_sequence(sequence_pattern, blend_path):
+    """(In Blender) A render farm's job: the .blend of scene_helpers.save_animation, opened
+    and rendered as `blender -b scene.blend -a` would, nothing caught: a failing frame ends
+    the process with a non-zero exit (the runner exits 1 on the uncaught error)."""
+    import bpy
+    from scene_helpers import save_animation
+
+    save_animation(sequence_pattern, blend_path, frames=[1, 2])
+    bpy.ops.wm.open_mainfile(filepath=blend_path)
+    bpy.ops.render.render(animation=True)
+    return {"finished": True}
 
 
 def test_batch_render_warns_on_nan_and_exits_non_zero_on_a_bad_frame(blender, tmp_path):
@@ -120,8 +239,9 @@ def test_batch_render_warns_on_nan_and_exits_non_zero_on_a_bad_frame(blender, tm
     batch stops there with exit status 1 and the message; frame 2 is not written."""
     write_half_nan_cube(tmp_path / "flow_0001.vtu")
     write_truncated(tmp_path / "flow_0002.vtu", write_cube(tmp_path / "complete.vtu", n=4), 0.6)
-    done = run_uncaught(blender, "batch_render_sequence", sequence_pattern=str(tmp_path / "flow_####.vtu"),
-                        blend_path=str(tmp_path / "scene.blend"))
+    # The finished process, as a render farm sees it (blender.run insists on success).
+    done = blender.session(batch_render_sequence, sequence_pattern=str(tmp_path / "flow_####.vtu"),
+                            blend_path=str(tmp_path / "scene.blend"))
     log = f"exit {done.returncode}\n{done.stdout[-4000:]}\n{done.stderr[-4000:]}"
     assert done.returncode == 1, log  # an error, not a crash (a signal would be negative)
     assert "RuntimeError: Error: Object 'flow_0001'" in done.stderr, log

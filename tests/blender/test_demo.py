@@ -3,8 +3,34 @@
 import pytest
 
 
+def demo_and_presets():
+    """(In Blender) Add > Volume Mesh renders out of the box; presets and inversion edit the ramp."""
+    import bpy
+    from scene_helpers import add_camera, empty_scene, render_error
+
+    scene = empty_scene(24, 24)
+    add_camera(scene, location=(4.0, -4.0, 3.0), rotation=(1.1, 0.0, 0.78))
+    bpy.ops.cellcast.add_demo_volume(resolution=6)
+    obj = bpy.context.object
+    ramp = obj.cellcast.color_ramp
+    alpha_before = [ramp.evaluate(t / 4)[3] for t in range(5)]
+    bpy.ops.cellcast.transfer_function_preset(preset='MAGMA')
+    magma = [list(ramp.evaluate(t / 4)) for t in range(5)]
+    bpy.ops.cellcast.transfer_function_invert()
+    inverted = [list(ramp.evaluate(t / 4)) for t in range(5)]
+    error = render_error(scene)
+    return {
+        "error": error,
+        "fields": {f.name: f.association for f in obj.cellcast.fields},
+        "alpha_before": alpha_before,
+        "magma": magma,
+        "inverted": inverted,
+        "faces": len(obj.data.polygons),
+    }
+
+
 def test_demo_volume_renders_and_presets_keep_opacity(blender):
-    found = blender.run("demo_and_presets")
+    found = blender.run(demo_and_presets)
     assert found["error"] is None
     assert found["fields"] == {"blobs": "POINT", "radius": "CELL"}
     assert found["faces"] == 6 * 6 * 6 * 2, "a 6^3 grid split into tets: 2 triangles per boundary quad"
