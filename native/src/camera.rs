@@ -171,6 +171,11 @@ impl Camera {
         }
     }
 
+    /// The ray through the centre of pixel (row, col) of the region.
+    pub fn region_ray(&self, row: usize, col: usize) -> Ray {
+        self.ray(self.region[1] + row as u32, self.region[0] + col as u32)
+    }
+
     /// Camera-space depth of a mesh point along the view axis (positive in front).
     pub fn depth(&self, p: Vec3) -> f64 {
         -mul(&self.inverse, sub(p, self.translation))[2]

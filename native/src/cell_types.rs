@@ -21,8 +21,6 @@ pub const ALL_CELL_TYPES: [CellType; 4] =
 
 /// The most triangles one cell has (a hexahedron: six quads, two triangles each).
 pub const MAX_TRIANGLES: usize = 12;
-/// The most faces one cell has.
-pub const MAX_FACES: usize = 6;
 
 const TETRA_FACES: [&[usize]; 4] = [&[0, 2, 1], &[0, 1, 3], &[1, 2, 3], &[2, 0, 3]];
 const HEXAHEDRON_FACES: [&[usize]; 6] = [

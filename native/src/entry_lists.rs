@@ -8,13 +8,38 @@
 
 use crate::camera::{Camera, Projection};
 use crate::cell_types::{sorted_triangle, CellTriangle, CellTriangles};
-use crate::faces::FaceSource;
-use crate::geometry::{cross, dot, sub};
+use crate::face_source::FaceSource;
+use crate::geometry::{add, cross, dot, scale, sub};
 use crate::mesh::Mesh;
-use crate::traversal::Entry;
+use crate::output::{Tile, TILE};
+use crate::point_location::StartLocator;
+use crate::ray::Ray;
 use rayon::prelude::*;
 
-pub const TILE: usize = 16;
+/// A point where a ray enters the volume through an external face (or, for a ray that
+/// starts inside the volume, its start, with no entry triangle).
+#[derive(Clone, Copy, Debug)]
+pub struct Entry {
+    pub t: f64,
+    /// The field at the entry point.
+    pub s: f64,
+    pub cell: u32,
+    /// The entry triangle among the cell's triangles, or `NO_TRIANGLE`.
+    pub local: u8,
+    /// The ray enters through the inside of the face, not at one of its edges or vertices
+    /// (where it may only touch the volume).
+    pub through_face: bool,
+}
+
+pub const NO_TRIANGLE: u8 = u8::MAX;
+
+/// Where a ray starting inside the volume starts: its clip start (or origin), in the cell
+/// that holds it.
+pub fn start_entry(locator: &StartLocator<'_>, ray: &Ray) -> Option<Entry> {
+    let t = ray.t_min.max(0.0);
+    let (cell, s) = locator.locate(add(ray.origin, scale(ray.dir, t)))?;
+    Some(Entry { t, s, cell, local: NO_TRIANGLE, through_face: true })
+}
 
 /// A front-facing external triangle and the pixels (region coordinates, inclusive) its
 /// projection may cover. It keeps the triangle itself: every pixel of its tiles tests it,
@@ -27,34 +52,12 @@ struct ProjectedTriangle {
     rows: (u32, u32),
 }
 
-/// The tiles of the camera's region, row by row (index = ty * tiles across + tx).
-pub fn region_tiles(camera: &Camera) -> Vec<Tile> {
-    let (w, h) = camera.region_size();
-    let across = w.div_ceil(TILE);
-    (0..across * h.div_ceil(TILE))
-        .map(|index| {
-            let (tx, ty) = (index % across, index / across);
-            Tile { index, cols: (tx * TILE, ((tx + 1) * TILE).min(w)), rows: (ty * TILE, ((ty + 1) * TILE).min(h)) }
-        })
-        .collect()
-}
-
 /// The projected front faces of one view, binned into tiles.
 pub struct BoundaryProjection {
     tris: Vec<ProjectedTriangle>,
     /// `bins[bin_offsets[t]..bin_offsets[t + 1]]` are the triangles overlapping tile `t`.
     bin_offsets: Vec<u32>,
     bins: Vec<u32>,
-    pub tiles_x: usize,
-    pub tiles_y: usize,
-}
-
-/// One tile of the region: pixel ranges in region coordinates.
-#[derive(Clone, Copy, Debug)]
-pub struct Tile {
-    pub index: usize,
-    pub cols: (usize, usize),
-    pub rows: (usize, usize),
 }
 
 impl BoundaryProjection {
@@ -102,11 +105,7 @@ impl BoundaryProjection {
                 }
             }
         }
-        BoundaryProjection { tris, bin_offsets, bins, tiles_x, tiles_y }
-    }
-
-    pub fn tiles(&self, camera: &Camera) -> Vec<Tile> {
-        region_tiles(camera)
+        BoundaryProjection { tris, bin_offsets, bins }
     }
 
     pub fn bytes(&self) -> usize {
@@ -117,29 +116,26 @@ impl BoundaryProjection {
     pub fn tile_entries<S: FaceSource>(&self, mesh: &Mesh, camera: &Camera, faces: &S, tile: &Tile, lists: &mut TileEntries) {
         lists.clear();
         let candidates = &self.bins[self.bin_offsets[tile.index] as usize..self.bin_offsets[tile.index + 1] as usize];
-        let [x0, y0, _, _] = camera.region;
-        for row in tile.rows.0..tile.rows.1 {
-            for col in tile.cols.0..tile.cols.1 {
-                let ray = camera.ray(y0 + row as u32, x0 + col as u32);
-                let start = lists.entries.len();
-                for &i in candidates {
-                    let p = self.tris[i as usize];
-                    let (c, r) = (col as u32, row as u32);
-                    if c < p.cols.0 || c > p.cols.1 || r < p.rows.0 || r > p.rows.1 {
-                        continue;
-                    }
-                    let (sorted, flipped) = sorted_triangle(p.tri.verts);
-                    let Some(hit) = faces.hit(&ray, p.cell, &p.tri, sorted) else { continue };
-                    // Entering: crossing against the outward normal, in front of the camera.
-                    if hit.positive != flipped || !(hit.t > 0.0) {
-                        continue;
-                    }
-                    let s = mesh.scalar_at(p.cell, sorted, hit.lambda);
-                    lists.entries.push(Entry { t: hit.t, s, cell: p.cell, local: p.tri.local, through_face: !hit.on_edge });
+        for (row, col) in tile.pixels() {
+            let ray = camera.region_ray(row, col);
+            let start = lists.entries.len();
+            for &i in candidates {
+                let p = self.tris[i as usize];
+                let (c, r) = (col as u32, row as u32);
+                if c < p.cols.0 || c > p.cols.1 || r < p.rows.0 || r > p.rows.1 {
+                    continue;
                 }
-                lists.entries[start..].sort_by(|a, b| a.t.total_cmp(&b.t).then(a.cell.cmp(&b.cell)).then(a.local.cmp(&b.local)));
-                lists.offsets.push(lists.entries.len() as u32);
+                let (sorted, flipped) = sorted_triangle(p.tri.verts);
+                let Some(hit) = faces.hit(&ray, p.cell, &p.tri, sorted) else { continue };
+                // Entering: crossing against the outward normal, in front of the camera.
+                if hit.positive != flipped || !(hit.t > 0.0) {
+                    continue;
+                }
+                let s = mesh.scalar_at(p.cell, sorted, hit.lambda);
+                lists.entries.push(Entry { t: hit.t, s, cell: p.cell, local: p.tri.local, through_face: !hit.on_edge });
             }
+            lists.entries[start..].sort_by(|a, b| a.t.total_cmp(&b.t).then(a.cell.cmp(&b.cell)).then(a.local.cmp(&b.local)));
+            lists.offsets.push(lists.entries.len() as u32);
         }
     }
 }

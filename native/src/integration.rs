@@ -15,7 +15,7 @@
 //!   and cell size and looked up with interpolation: as fast as `Average`, as accurate as
 //!   its table.
 
-use crate::error::{InputError, Result};
+use crate::error::{parse_name, InputError, Result};
 use crate::preintegration::PreintegrationTable;
 use crate::transfer::TransferFunction;
 use std::sync::Arc;
@@ -33,16 +33,8 @@ impl Integration {
     /// errs up to 8.5e-3 on the Combustion Chamber.
     pub const DEFAULT: Integration = Integration::Preintegrated;
 
-    pub const NAMES: &'static str = "\"average\", \"preintegrated\", \"exact\"";
-
-    pub fn parse(name: &str) -> Result<Integration> {
-        match name {
-            "average" => Ok(Integration::Average),
-            "preintegrated" => Ok(Integration::Preintegrated),
-            "exact" => Ok(Integration::Exact),
-            _ => Err(InputError::new(format!("unknown integration {name:?}: choose one of {}", Integration::NAMES))),
-        }
-    }
+    /// Every rule, in the order callers list them (Python's `cellcast_core.INTEGRATIONS`).
+    pub const ALL: [Integration; 3] = [Integration::Average, Integration::Preintegrated, Integration::Exact];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -50,6 +42,10 @@ impl Integration {
             Integration::Preintegrated => "preintegrated",
             Integration::Exact => "exact",
         }
+    }
+
+    pub fn parse(name: &str) -> Result<Integration> {
+        parse_name("integration", name, &Integration::ALL, Integration::name)
     }
 }
 

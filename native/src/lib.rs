@@ -3,31 +3,52 @@
 //! After A. A. de Pina, C. Bentes and R. Farias, "Memory Efficient and Robust Software
 //! Implementation of the Raycast Algorithm" (improving Bunyk et al.). The core knows
 //! nothing of Blender: its only front end is the Python module in `python.rs`.
+//!
+//! The modules are private; what callers use is re-exported below. Where to look:
+//! - the grid: `mesh` (built from `cell_types`, `cells`, `use_set`, `face_neighbors`);
+//! - the view: `camera` makes each `ray`; `ray_triangle` is the exact test every method uses;
+//! - the medium: `transfer` (the transfer function), `integration` and `preintegration`
+//!   (a segment's colour), `compositing` (front to back along a ray);
+//! - the methods: `methods` (one module each); the ray casters share `face_source`,
+//!   `entry_lists` and `traversal`; `point_location` finds the cell holding a point;
+//! - a render: `render` (options, dispatch, statistics) over a `scene`, through the tile
+//!   loop of `output`, watched through `progress`.
 
-pub mod bunyk;
-pub mod camera;
-pub mod compositing;
-pub mod cell_interpolation;
-pub mod cell_types;
-pub mod cells;
-pub mod entry_lists;
-pub mod error;
-pub mod face_neighbors;
-pub mod faces;
-pub mod faces_vec;
-pub mod geometry;
-pub mod integration;
-pub mod mesh;
-pub mod point_location;
-pub mod preintegration;
-pub mod ray;
-pub mod ray_triangle;
-pub mod reference;
-pub mod render;
-pub mod transfer;
-pub mod traversal;
-pub mod use_set;
-pub mod zsweep;
+mod camera;
+mod cell_interpolation;
+mod cell_types;
+mod cells;
+mod compositing;
+mod entry_lists;
+mod error;
+mod face_neighbors;
+mod face_source;
+mod geometry;
+mod integration;
+mod mesh;
+mod methods;
+mod output;
+mod point_location;
+mod preintegration;
+mod progress;
+mod ray;
+mod ray_triangle;
+mod render;
+mod scene;
+mod transfer;
+mod traversal;
+mod use_set;
 
 #[cfg(feature = "python")]
 mod python;
+
+pub use camera::{Camera, Projection};
+pub use cell_types::CellType;
+pub use error::{InputError, Result};
+pub use integration::{Integration, Interpolation};
+pub use mesh::{CellInput, FlatCells, Mesh, MeshOptions, ScalarInput};
+pub use methods::Method;
+pub use output::{Image, RenderStats};
+pub use progress::{watch, Progress};
+pub use render::{render, MethodCache, RenderOptions};
+pub use transfer::TransferFunction;

@@ -6,7 +6,7 @@ use crate::cell_types::{CellType, ALL_CELL_TYPES};
 use crate::cells::Cells;
 use crate::error::{InputError, Result};
 use crate::face_neighbors::{BoundaryFace, FaceNeighbors};
-use crate::geometry::{orient3d, sub, Vec3};
+use crate::geometry::{norm, orient3d, sub, Vec3};
 use crate::use_set::UseSet;
 use std::time::Instant;
 
@@ -109,7 +109,7 @@ impl Mesh {
         let face_neighbors = FaceNeighbors::build(&cells, &use_set);
         let boundary_faces = face_neighbors.boundary_faces(&cells);
         let bounds = bounding_box(&points);
-        let diagonal = crate::geometry::norm(sub(bounds[1], bounds[0]));
+        let diagonal = norm(sub(bounds[1], bounds[0]));
         Ok(Mesh {
             points,
             cells,
@@ -153,26 +153,32 @@ impl Mesh {
 
     /// Exact bytes of every structure the mesh keeps, with the paper's names.
     pub fn bytes(&self) -> Vec<(&'static str, usize)> {
-        vec![
+        let [points_vec, cells_vec, scalars, boundary_faces] = self.common_bytes();
+        let [use_set, face_neighbors] = self.adjacency_bytes();
+        vec![points_vec, cells_vec, scalars, use_set, face_neighbors, boundary_faces]
+    }
+
+    /// Bytes of what every method reads: `Points_VEC`, `Cells_VEC`, the field and the
+    /// external faces.
+    pub fn common_bytes(&self) -> [(&'static str, usize); 4] {
+        [
             ("points_vec", self.points.len() * std::mem::size_of::<Vec3>()),
             ("cells_vec", self.cells.bytes()),
             ("scalars", self.scalars.bytes()),
-            ("use_set", self.use_set.bytes()),
-            ("face_neighbors", self.face_neighbors.bytes()),
             ("boundary_faces", self.boundary_faces.len() * std::mem::size_of::<BoundaryFace>()),
         ]
+    }
+
+    /// Bytes of the `Use_Set` and the face-neighbour array: what ME, EME and ZSweep read
+    /// besides (Bunyk et al. keep faces of their own).
+    pub fn adjacency_bytes(&self) -> [(&'static str, usize); 2] {
+        [("use_set", self.use_set.bytes()), ("face_neighbors", self.face_neighbors.bytes())]
     }
 
     /// The edge of a cube of the mesh's mean cell volume within its bounding box: the
     /// length of a typical segment.
     pub fn typical_cell_size(&self) -> f64 {
         self.diagonal / 3f64.sqrt() / (self.cells.len().max(1) as f64).cbrt()
-    }
-
-    /// The bytes of the named structures, in the order asked.
-    pub fn bytes_of(&self, names: &[&str]) -> Vec<(&'static str, usize)> {
-        let all = self.bytes();
-        names.iter().filter_map(|n| all.iter().find(|(m, _)| m == n).copied()).collect()
     }
 
     /// The field at a point of cell `c` given by barycentric weights on three vertices.

@@ -128,8 +128,4 @@ impl<'a> StartLocator<'a> {
         let u = local_coordinates(self.mesh, c as usize, p)?;
         Some((c, field_at(self.mesh, c as usize, u)))
     }
-
-    pub fn bytes(&self) -> usize {
-        self.grid.bytes()
-    }
 }

@@ -3,21 +3,15 @@
 //! for shape and kind; everything else is checked by the core, and every error reaches
 //! Python as a `ValueError` naming the problem. Rendering releases the GIL.
 
-use crate::camera::{Camera, Projection};
-use crate::cell_types::CellType;
-use crate::error::InputError;
-use crate::integration::{Integration, Interpolation};
-use crate::mesh::{CellInput, FlatCells, Mesh, MeshOptions, ScalarInput};
-use crate::render::{render as render_core, Image, MethodCache, Method, Progress, RenderOptions, RenderStats};
-use crate::transfer::TransferFunction;
+use crate::{
+    render as render_core, watch, CellInput, CellType, Camera, FlatCells, Image, InputError, Integration, Interpolation, Mesh, MeshOptions, Method,
+    MethodCache, Progress, Projection, RenderOptions, RenderStats, ScalarInput, TransferFunction,
+};
 use numpy::prelude::*;
 use numpy::{PyArray1, PyReadonlyArrayDyn};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
-use std::sync::atomic::Ordering;
-use std::sync::mpsc;
-use std::time::{Duration, Instant};
+use pyo3::types::{PyBool, PyDict};
 
 fn value_error(e: InputError) -> PyErr {
     PyValueError::new_err(e.0)
@@ -287,18 +281,13 @@ fn result_object(py: Python<'_>, image: Image, stats: &RenderStats) -> PyResult<
     })
 }
 
-/// How often a progress callable is offered the fraction done.
-const PROGRESS_INTERVAL: Duration = Duration::from_millis(50);
-
 /// Renders `mesh` seen by `camera` through `tf`.
 ///
 /// `progress(fraction)` is called from this thread while the render runs on others;
 /// returning False (or raising) cancels it: the result then has `stats["cancelled"]`
 /// and transparent unfinished tiles (an exception raised by `progress` is re-raised).
-/// With `reference` (an earlier result of the same camera, typically method="reference"),
-/// `stats["error"]` holds this image's max_abs, rms and over_1_255 error against it.
 #[pyfunction]
-#[pyo3(signature = (mesh, camera, tf, method="eme", threads=0, progress=None, opacity_threshold=0.99, integration=Integration::DEFAULT.name(), interpolation="faces", reference=None))]
+#[pyo3(signature = (mesh, camera, tf, method="eme", threads=0, progress=None, opacity_threshold=0.99, integration=Integration::DEFAULT.name(), interpolation="faces"))]
 #[allow(clippy::too_many_arguments)]
 fn render(
     py: Python<'_>,
@@ -311,7 +300,6 @@ fn render(
     opacity_threshold: f64,
     integration: &str,
     interpolation: &str,
-    reference: Option<&Bound<'_, RenderResult>>,
 ) -> PyResult<RenderResult> {
     let opts = RenderOptions {
         method: Method::parse(method).map_err(value_error)?,
@@ -322,41 +310,18 @@ fn render(
     };
     let state = Progress::default();
     let mut callback_error: Option<PyErr> = None;
-    let outcome = py.detach(|| {
-        std::thread::scope(|scope| {
-            let (tx, rx) = mpsc::channel();
-            let (opts, state) = (&opts, &state);
-            let worker = scope.spawn(move || {
-                let out = render_core(&mesh.mesh, &mesh.cache, &camera.camera, &tf.tf, opts, state);
-                let _ = tx.send(());
-                out
-            });
-            let mut last_report = Instant::now();
-            loop {
-                match rx.recv_timeout(PROGRESS_INTERVAL) {
-                    Ok(()) | Err(mpsc::RecvTimeoutError::Disconnected) => break,
-                    Err(mpsc::RecvTimeoutError::Timeout) => {}
-                }
-                if let Some(cb) = &progress {
-                    // Once cancelled, the caller has had its say: no more calls.
-                    let cancelled = state.cancel.load(Ordering::Relaxed);
-                    if last_report.elapsed() >= PROGRESS_INTERVAL && !cancelled {
-                        last_report = Instant::now();
-                        let keep_going = Python::attach(|py| cb.call1(py, (state.fraction(),)).map(|r| !r.bind(py).is(&*pyo3::types::PyBool::new(py, false))));
-                        match keep_going {
-                            Ok(true) => {}
-                            Ok(false) => state.cancel.store(true, Ordering::Relaxed),
-                            Err(e) => {
-                                state.cancel.store(true, Ordering::Relaxed);
-                                callback_error = Some(e);
-                            }
-                        }
-                    }
-                }
+    // The callable's answer: keep going unless it returns False or raises.
+    let report = |fraction: f64| {
+        let Some(cb) = &progress else { return true };
+        match Python::attach(|py| cb.call1(py, (fraction,)).map(|r| !r.bind(py).is(&*PyBool::new(py, false)))) {
+            Ok(keep_going) => keep_going,
+            Err(e) => {
+                callback_error = Some(e);
+                false
             }
-            worker.join()
-        })
-    });
+        }
+    };
+    let outcome = py.detach(|| watch(&state, || render_core(&mesh.mesh, &mesh.cache, &camera.camera, &tf.tf, &opts, &state), report));
     if let Some(e) = callback_error {
         return Err(e);
     }
@@ -368,60 +333,14 @@ fn render(
             cb.call1(py, (1.0,))?;
         }
     }
-    let expected = match reference {
-        Some(r) => {
-            let rgba: PyReadonlyArrayDyn<'_, f32> = r.get().rgba.bind(py).extract()?;
-            if rgba.shape() != [image.height, image.width, 4] {
-                return Err(PyValueError::new_err(format!(
-                    "reference image has shape {:?}, this render ({}, {}, 4)",
-                    rgba.shape(),
-                    image.height,
-                    image.width
-                )));
-            }
-            Some(slice(&rgba)?.to_vec())
-        }
-        None => None,
-    };
-    let error = expected.map(|e| ImageError::between(&image.rgba, &e));
-    let result = result_object(py, image, &stats)?;
-    if let Some(err) = error {
-        let d = PyDict::new(py);
-        d.set_item("max_abs", err.max_abs)?;
-        d.set_item("rms", err.rms)?;
-        d.set_item("over_1_255", err.over_1_255)?;
-        result.stats.bind(py).set_item("error", d)?;
-    }
-    Ok(result)
-}
-
-/// Error of an image against a reference: premultiplied RGBA, per channel.
-struct ImageError {
-    max_abs: f64,
-    rms: f64,
-    /// Fraction of pixels with some channel off by more than one 8-bit level.
-    over_1_255: f64,
-}
-
-impl ImageError {
-    fn between(rgba: &[f32], reference: &[f32]) -> ImageError {
-        let (mut max_abs, mut sum2, mut over) = (0.0f64, 0.0f64, 0usize);
-        for (p, q) in rgba.chunks_exact(4).zip(reference.chunks_exact(4)) {
-            let worst = p.iter().zip(q).map(|(a, b)| (*a as f64 - *b as f64).abs()).fold(0.0, f64::max);
-            sum2 += p.iter().zip(q).map(|(a, b)| (*a as f64 - *b as f64).powi(2)).sum::<f64>();
-            max_abs = max_abs.max(worst);
-            over += (worst > 1.0 / 255.0) as usize;
-        }
-        let n = (rgba.len() / 4).max(1);
-        ImageError { max_abs, rms: (sum2 / (4 * n) as f64).sqrt(), over_1_255: over as f64 / n as f64 }
-    }
+    result_object(py, image, &stats)
 }
 
 #[pymodule]
 fn cellcast_core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
-    m.add("METHODS", ["eme", "me", "bunyk", "zsweep", "reference"])?;
-    m.add("INTEGRATIONS", ["average", "preintegrated", "exact"])?;
+    m.add("METHODS", Method::ALL.map(Method::name))?;
+    m.add("INTEGRATIONS", Integration::ALL.map(Integration::name))?;
     m.add("DEFAULT_INTEGRATION", Integration::DEFAULT.name())?;
     m.add_class::<PyMesh>()?;
     m.add_class::<PyCamera>()?;

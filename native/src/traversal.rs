@@ -8,33 +8,49 @@
 //! cell's vertices. Every step moves the ray parameter strictly forward, so a ray never
 //! visits a cell twice on one segment and the march always ends.
 
-use crate::cell_types::{sorted_triangle, CellTriangle, CellTriangles};
-use crate::ray::Ray;
-use crate::faces::FaceSource;
-use crate::mesh::Mesh;
-use crate::ray_triangle::Hit;
 use crate::cell_interpolation::{field_at, local_coordinates};
-use crate::cell_types::CellType;
+use crate::cell_types::{sorted_triangle, CellTriangle, CellTriangles, CellType};
+use crate::compositing::Accumulator;
+use crate::entry_lists::{start_entry, BoundaryProjection, Entry, TileEntries, NO_TRIANGLE};
+use crate::face_source::FaceSource;
 use crate::geometry::{add, scale};
 use crate::integration::{Integrator, Interpolation};
-use crate::compositing::Accumulator;
+use crate::mesh::Mesh;
+use crate::output::{region_tiles, render_tiles, TileOutput};
+use crate::point_location::StartLocator;
+use crate::ray::Ray;
+use crate::ray_triangle::Hit;
+use crate::scene::Scene;
 
-/// A point where a ray enters the volume through an external face (or, for a ray that
-/// starts inside the volume, its start, with no entry triangle).
-#[derive(Clone, Copy, Debug)]
-pub struct Entry {
-    pub t: f64,
-    /// The field at the entry point.
-    pub s: f64,
-    pub cell: u32,
-    /// The entry triangle among the cell's triangles, or `NO_TRIANGLE`.
-    pub local: u8,
-    /// The ray enters through the inside of the face, not at one of its edges or vertices
-    /// (where it may only touch the volume).
-    pub through_face: bool,
+/// The render of a ray caster (EME, ME or Bunyk, by their `faces`): the front faces
+/// projected and binned once, then, tile by tile, the tile's entry lists built and every
+/// pixel traced from them. Returns the tiles and the bytes of the entry lists: the
+/// projection, and the largest tile's lists once per worker (each worker keeps one tile's
+/// lists alive at a time; this runs inside the render's thread pool).
+pub fn cast_rays<S: FaceSource>(scene: &Scene<'_>, faces: &S) -> (Vec<TileOutput>, (&'static str, usize)) {
+    let (mesh, camera) = (scene.mesh, scene.camera);
+    let projection = BoundaryProjection::build(mesh, camera);
+    let tiles = region_tiles(camera);
+    // Rays from a camera inside the mesh's box may start inside the volume.
+    let locator = StartLocator::near(mesh, camera.view_frame().eye);
+    let tracer = Tracer { mesh, integrator: scene.integrator, faces, opacity_threshold: scene.opacity_threshold, interpolation: scene.interpolation };
+    let outputs = render_tiles(&tiles, scene.progress, TileEntries::default, |lists, tile, out| {
+        projection.tile_entries(mesh, camera, faces, tile, lists);
+        out.list_bytes = lists.bytes();
+        for (i, ray) in tile.rays(camera).enumerate() {
+            let start = locator.as_ref().and_then(|l| start_entry(l, &ray));
+            let trace = tracer.trace(&ray, start, lists.pixel(i));
+            out.rgba[i] = trace.color.rgba();
+            out.depth[i] = trace.color.first_t.map_or(f32::INFINITY, |t| (t * ray.depth_per_t) as f32);
+            out.cells[i] = trace.cell_steps;
+            out.failed[i] = trace.failed;
+            out.degenerate_events += trace.degenerate_events as u64;
+        }
+    });
+    let workers = rayon::current_num_threads().min(outputs.len()).max(1);
+    let largest = outputs.iter().map(|t| t.list_bytes).max().unwrap_or(0);
+    (outputs, ("entry_lists", projection.bytes() + workers * largest))
 }
-
-pub const NO_TRIANGLE: u8 = u8::MAX;
 
 /// What one ray produced.
 #[derive(Clone, Copy, Debug, Default)]

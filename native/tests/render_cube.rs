@@ -1,12 +1,10 @@
 //! The core without Python: a constant-density cube of hexahedra and of tetrahedra seen
 //! along a grid axis, pixel centres on vertices, edges and face centres.
 
-use cellcast_core::camera::{Camera, Projection};
-use cellcast_core::cell_types::CellType;
-use cellcast_core::integration::{Integration, Interpolation};
-use cellcast_core::mesh::{CellInput, Mesh, MeshOptions, ScalarInput};
-use cellcast_core::render::{render, MethodCache, Method, Progress, RenderOptions};
-use cellcast_core::transfer::TransferFunction;
+use cellcast_core::{
+    render, Camera, CellInput, CellType, Integration, Interpolation, Mesh, MeshOptions, Method, MethodCache, Progress, Projection, RenderOptions,
+    ScalarInput, TransferFunction,
+};
 
 const N: usize = 3;
 const TAU: f64 = 0.8;

@@ -16,12 +16,10 @@
 #![no_main]
 
 use arbitrary::{Result, Unstructured};
-use cellcast_core::camera::{Camera, Projection};
-use cellcast_core::cell_types::CellType;
-use cellcast_core::integration::{Integration, Interpolation};
-use cellcast_core::mesh::{CellInput, FlatCells, Mesh, MeshOptions, ScalarInput};
-use cellcast_core::render::{render, Method, MethodCache, Progress, RenderOptions};
-use cellcast_core::transfer::TransferFunction;
+use cellcast_core::{
+    render, Camera, CellInput, CellType, FlatCells, Integration, Interpolation, Mesh, MeshOptions, Method, MethodCache, Progress, Projection,
+    RenderOptions, ScalarInput, TransferFunction,
+};
 use libfuzzer_sys::fuzz_target;
 
 /// Corners of a unit hexahedron in VTK order, and its split into five tetrahedra.
@@ -184,7 +182,7 @@ fn run(data: &[u8]) -> Result<()> {
         8..=14 => Integration::Exact,
         _ => Integration::Preintegrated,
     };
-    for method in [Method::Eme, Method::Me, Method::Bunyk, Method::Zsweep, Method::Reference] {
+    for method in Method::ALL {
         let opts = RenderOptions {
             method,
             integration,

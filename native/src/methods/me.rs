@@ -1,5 +1,5 @@
-//! ME-Raycast's `Faces_VEC` (section 3.1): triangular faces created on demand, only when a
-//! ray meets them, with their parameters computed once per view.
+//! ME-Raycast (section 3.1) and its `Faces_VEC`: triangular faces created on demand, only
+//! when a ray meets them, with their parameters computed once per view.
 //!
 //! Each cell's `Triangular_Faces` slot holds the index of its triangle in `Faces_VEC`, or
 //! `UNSET` until a ray first tests it. The creating thread appends the record and publishes
@@ -9,12 +9,15 @@
 //! renders; when the view changes only their parameters are recomputed.
 
 use crate::camera::ViewFrame;
-use crate::ray::Ray;
 use crate::cell_types::{sorted_triangle, CellTriangle, CellTriangles};
 use crate::cells::Cells;
-use crate::faces::{neighbor_across, FaceSource};
+use crate::face_source::{neighbor_across, FaceSource};
 use crate::mesh::Mesh;
+use crate::output::Rendered;
+use crate::ray::Ray;
 use crate::ray_triangle::{intersect, triangle_params, Hit, TriangleParams};
+use crate::scene::Scene;
+use crate::traversal::cast_rays;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU32, AtomicUsize, Ordering};
 use std::sync::OnceLock;
@@ -90,13 +93,12 @@ impl FacesVec {
         self.len.load(Ordering::Relaxed).min(self.chunks.len() * CHUNK)
     }
 
-    pub fn triangular_faces_bytes(&self) -> usize {
-        self.triangular_faces.len() * 4 + self.tri_offsets.as_ref().map_or(0, |o| o.len() * 4)
-    }
-
-    pub fn faces_vec_bytes(&self) -> usize {
+    /// Bytes of the cells' `Triangular_Faces` slots and of the records allocated so far.
+    pub fn bytes(&self) -> [(&'static str, usize); 2] {
+        let triangular_faces = self.triangular_faces.len() * 4 + self.tri_offsets.as_ref().map_or(0, |o| o.len() * 4);
         let allocated = self.chunks.iter().filter(|c| c.get().is_some()).count();
-        allocated * CHUNK * std::mem::size_of::<OnceLock<FaceRecord>>() + self.chunks.len() * std::mem::size_of::<OnceLock<Chunk>>()
+        let faces_vec = allocated * CHUNK * std::mem::size_of::<OnceLock<FaceRecord>>() + self.chunks.len() * std::mem::size_of::<OnceLock<Chunk>>();
+        [("triangular_faces", triangular_faces), ("faces_vec", faces_vec)]
     }
 
     fn slot(&self, cell: u32, local: u8) -> usize {
@@ -170,4 +172,19 @@ impl StoredFaces<'_> {
             let _ = slot.compare_exchange(UNSET, index, Ordering::Release, Ordering::Relaxed);
         }
     }
+}
+
+/// An ME render: `Faces_VEC` kept in `cached` between renders of the mesh (made by the
+/// first, its parameters recomputed when the view changed), then the shared march.
+pub fn render(scene: &Scene<'_>, cached: &mut Option<FacesVec>) -> Rendered {
+    let (mesh, view) = (scene.mesh, scene.camera.view_frame());
+    let stored = cached.get_or_insert_with(|| FacesVec::new(&mesh.cells));
+    stored.prepare(view, mesh);
+    let faces = StoredFaces { faces: stored, mesh, view };
+    let (tiles, entry_lists) = cast_rays(scene, &faces);
+    let mut bytes = mesh.adjacency_bytes().to_vec();
+    // After the march: the records are those the rays created.
+    bytes.extend(stored.bytes());
+    bytes.push(entry_lists);
+    Rendered { tiles, bytes, faces_created: Some(stored.created()) }
 }

@@ -11,11 +11,13 @@
 //! the pyramid's own shape functions) with Newton's method, and the field is interpolated
 //! the cell's own way. Outside every cell the medium is empty.
 
-use crate::ray::Ray;
 use crate::cell_interpolation::{field_at, inside, local_coordinates};
 use crate::geometry::{add, scale};
 use crate::mesh::Mesh;
+use crate::output::{region_tiles, render_tiles, Rendered};
 use crate::point_location::CellGrid;
+use crate::ray::Ray;
+use crate::scene::Scene;
 use crate::transfer::TransferFunction;
 
 /// Steps one reference ray may take at the most: a million steps of 1/32 cell cover rays
@@ -143,4 +145,26 @@ impl Reference<'_> {
         }
         (t >= t1 || (-y[0]).exp() < 1e-12).then_some([y[1], y[2], y[3], -(-y[0]).exp_m1()])
     }
+}
+
+/// A reference render over the camera's region, tile by tile: the point-location grid
+/// built, then every ray integrated on its own. Colour only: no depth or cell counts.
+pub fn render(scene: &Scene<'_>) -> Rendered {
+    let grid = CellGrid::build(scene.mesh);
+    let reference = Reference { mesh: scene.mesh, grid: &grid, tf: scene.tf };
+    // Tolerance per step on optical depth and colour; steps at most 1/32 of the typical
+    // cell, so that the thin cells of graded grids (boundary layers) are not stepped over:
+    // at 1/4 the reference missed colour in some pixels of the Combustion Chamber.
+    let max_step = reference.mesh.typical_cell_size() / 32.0;
+    let tiles = render_tiles(&region_tiles(scene.camera), scene.progress, || (), |_, tile, out| {
+        for (i, ray) in tile.rays(scene.camera).enumerate() {
+            if let Some((t0, t1)) = reference.extent(&ray) {
+                match reference.trace(&ray, t0, t1, 1e-10, max_step / ray.dir_len2.sqrt()) {
+                    Some(c) => out.rgba[i] = c.map(|x| x as f32),
+                    None => out.failed[i] = true,
+                }
+            }
+        }
+    });
+    Rendered { tiles, bytes: vec![("cell_grid", grid.bytes())], faces_created: None }
 }

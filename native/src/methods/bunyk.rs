@@ -10,12 +10,16 @@
 //! - tetrahedra only.
 
 use crate::camera::{Projection, ViewFrame};
-use crate::ray::Ray;
 use crate::cell_types::{sorted_triangle, CellTriangle, CellType};
 use crate::error::{InputError, Result};
-use crate::faces::FaceSource;
+use crate::face_source::FaceSource;
+use crate::geometry::sub;
 use crate::mesh::Mesh;
+use crate::output::Rendered;
+use crate::ray::Ray;
 use crate::ray_triangle::Hit;
+use crate::scene::Scene;
+use crate::traversal::cast_rays;
 use rayon::prelude::*;
 
 /// A face of the grid: its vertices, in the order of the first cell that has it, and the
@@ -96,16 +100,12 @@ impl BunykGrid {
         self.faces.par_iter().map(|f| face_params(mesh, view, f.verts)).collect()
     }
 
-    pub fn bytes(&self) -> Vec<(&'static str, usize)> {
-        vec![
+    pub fn bytes(&self) -> [(&'static str, usize); 3] {
+        [
             ("faces", self.faces.len() * std::mem::size_of::<Face>()),
             ("cell_faces", self.cell_faces.len() * std::mem::size_of::<[u32; 4]>()),
             ("referred_by", (self.referred_offsets.len() + self.referred_by.len()) * 4),
         ]
-    }
-
-    pub fn params_bytes(&self) -> usize {
-        self.faces.len() * std::mem::size_of::<FaceParams>()
     }
 }
 
@@ -115,8 +115,8 @@ fn face_params(mesh: &Mesh, view: &ViewFrame, verts: [u32; 3]) -> FaceParams {
     // edges, so two faces sharing an edge round it differently.
     let f32x3 = |v: [f64; 3]| [v[0] as f32, v[1] as f32, v[2] as f32];
     let q = verts.map(|v| mesh.points[v as usize]);
-    let rel = q.map(|p| f32x3(crate::geometry::sub(p, view.eye)));
-    let edge = [0, 1, 2].map(|i| f32x3(crate::geometry::sub(q[(i + 1) % 3], q[i])));
+    let rel = q.map(|p| f32x3(sub(p, view.eye)));
+    let edge = [0, 1, 2].map(|i| f32x3(sub(q[(i + 1) % 3], q[i])));
     let axis = f32x3(view.axis);
     let mut out = [0.0f32; 16];
     for i in 0..3 {
@@ -205,4 +205,24 @@ impl FaceSource for BunykFaces<'_> {
     fn handles_degeneracies(&self) -> bool {
         false
     }
+}
+
+/// A Bunyk render: the face array kept in `cached` between renders of the mesh (built by
+/// the first; an error for a mesh of other cells than tetrahedra), every face's
+/// parameters computed for this view, then the shared march without the degenerate-case
+/// handling.
+pub fn render(scene: &Scene<'_>, cached: &mut Option<BunykGrid>) -> Result<Rendered> {
+    let mesh = scene.mesh;
+    let grid = match cached {
+        Some(grid) => grid,
+        None => cached.insert(BunykGrid::build(mesh)?),
+    };
+    let view = scene.camera.view_frame();
+    let params = grid.params(mesh, &view);
+    let faces = BunykFaces { grid, params: &params, projection: view.projection };
+    let (tiles, entry_lists) = cast_rays(scene, &faces);
+    let mut bytes = grid.bytes().to_vec();
+    bytes.push(("face_params", std::mem::size_of_val(params.as_slice())));
+    bytes.push(entry_lists);
+    Ok(Rendered { tiles, bytes, faces_created: None })
 }

@@ -13,20 +13,21 @@
 //! each pixel sees the same intersections in the same order whatever the banding.
 
 use crate::camera::Camera;
-use crate::ray::Ray;
-use crate::point_location::{contains, StartLocator};
 use crate::cell_types::{sorted_triangle, CellTriangles};
-use crate::faces::RecomputedFaces;
-use crate::faces::FaceSource;
-use crate::geometry::{add, scale};
-use crate::mesh::{Mesh, Scalars};
-use crate::render::{start_entry, Progress, Tile, TileOutput};
-use crate::integration::Integrator;
 use crate::compositing::Accumulator;
+use crate::entry_lists::start_entry;
+use crate::face_source::FaceSource;
+use crate::geometry::{add, scale};
+use crate::integration::Integrator;
+use crate::methods::eme::RecomputedFaces;
+use crate::mesh::{Mesh, Scalars};
+use crate::output::{render_tiles, Rendered, Tile, TileOutput};
+use crate::point_location::{contains, StartLocator};
+use crate::ray::Ray;
+use crate::scene::Scene;
 use rayon::prelude::*;
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, VecDeque};
-use std::sync::atomic::Ordering;
 
 /// Rows per band.
 const BAND: usize = 16;
@@ -62,7 +63,7 @@ pub struct Sweep {
     faces: Vec<SweepFace>,
     band_offsets: Vec<u32>,
     band_faces: Vec<u32>,
-    pub bands: usize,
+    bands: usize,
 }
 
 impl Sweep {
@@ -229,105 +230,96 @@ impl BandState {
     }
 }
 
-pub struct SweepOutput {
-    pub tiles: Vec<TileOutput>,
-    /// Peak records alive per band, summed: the lists of a whole-image sweep.
-    pub pixel_list_bytes: usize,
-}
-
-pub fn zsweep(mesh: &Mesh, camera: &Camera, integrator: &Integrator<'_>, threshold: f64, progress: &Progress) -> (Sweep, SweepOutput) {
+/// A ZSweep render: the sweep built for this view, then each band swept on its own.
+/// Reads the mesh's `Use_Set` and face neighbours; the pixel lists are counted at their
+/// peak per band, summed: the lists of a whole-image sweep.
+pub fn render(scene: &Scene<'_>) -> Rendered {
+    let (mesh, camera) = (scene.mesh, scene.camera);
     let sweep = Sweep::build(mesh, camera);
     let (w, h) = camera.region_size();
-    let [x0, y0, _, _] = camera.region;
+    let bands: Vec<Tile> = (0..sweep.bands).map(|band| Tile { index: band, cols: (0, w), rows: (band * BAND, ((band + 1) * BAND).min(h)) }).collect();
     let faces = RecomputedFaces { mesh, view: camera.view_frame() };
-    // The same scale of tolerance as the ray casters use to match an exit with an entry.
-    let tolerance = 1e-10 * mesh.diagonal;
-    progress.tiles_total.store(sweep.bands, Ordering::Relaxed);
     let locator = StartLocator::near(mesh, camera.view_frame().eye);
-    let results: Vec<(TileOutput, usize)> = (0..sweep.bands)
-        .into_par_iter()
-        .map(|band| {
-            let rows = (band * BAND, ((band + 1) * BAND).min(h));
-            let n = w * (rows.1 - rows.0);
-            let tile = Tile { index: band, cols: (0, w), rows };
-            let mut out = TileOutput::empty(tile);
-            if progress.cancel.load(Ordering::Relaxed) {
-                return (out, 0);
-            }
-            let mut st = BandState {
-                lists: vec![VecDeque::new(); n],
-                color: vec![Accumulator::default(); n],
-                finished: vec![false; n],
-                steps: vec![0; n],
-                live: 0,
-                peak: 0,
-            };
-            let rays: Vec<_> = (rows.0..rows.1)
-                .flat_map(|r| (0..w).map(move |c| (r, c)))
-                .map(|(r, c)| camera.ray(y0 + r as u32, x0 + c as u32))
-                .collect();
-            let depth_per_t: Vec<f64> = rays.iter().map(|r| r.depth_per_t).collect();
-            // A ray that starts inside the volume gets its start as the first intersection.
-            if let Some(l) = &locator {
-                for (i, ray) in rays.iter().enumerate() {
-                    if let Some(e) = start_entry(l, ray) {
-                        st.lists[i].push_back(Record { t: e.t, s: e.s, cell: e.cell, other: e.cell });
-                        st.live += 1;
-                    }
-                }
-                st.peak = st.peak.max(st.live);
-            }
-            let mut target: Option<f64> = None;
-            let list = &sweep.band_faces[sweep.band_offsets[band] as usize..sweep.band_offsets[band + 1] as usize];
-            for &fi in list {
-                let f = sweep.faces[fi as usize];
-                let z = sweep.depth[sweep.order[f.first as usize] as usize];
-                match target {
-                    None => target = Some(sweep.target_after(mesh, f.first)),
-                    Some(limit) if z > limit => {
-                        for i in 0..n {
-                            st.compose(mesh, i, limit, &rays[i], tolerance, integrator, threshold);
-                        }
-                        target = Some(sweep.target_after(mesh, f.first));
-                    }
-                    Some(_) => {}
-                }
-                let cells = &mesh.cells;
-                let tri = CellTriangles::of(cells.kind(f.cell as usize), cells.vertices(f.cell as usize)).tris[f.local as usize];
-                let (sorted, _) = sorted_triangle(tri.verts);
-                let other = faces.across(f.cell, &tri);
-                for r in f.rows.0.max(rows.0 as u32)..=f.rows.1.min(rows.1 as u32 - 1) {
-                    for c in f.cols.0..=f.cols.1 {
-                        let i = (r as usize - rows.0) * w + c as usize;
-                        if st.finished[i] {
-                            continue;
-                        }
-                        let Some(hit) = faces.hit(&rays[i], f.cell, &tri, sorted) else { continue };
-                        if !(hit.t > 0.0) {
-                            continue;
-                        }
-                        let s = mesh.scalar_at(f.cell, sorted, hit.lambda);
-                        let lst = &mut st.lists[i];
-                        let at = lst.partition_point(|q| q.t <= hit.t);
-                        lst.insert(at, Record { t: hit.t, s, cell: f.cell, other });
-                        st.live += 1;
-                        st.peak = st.peak.max(st.live);
-                    }
+    let tiles = render_tiles(&bands, scene.progress, || (), |_, band, out| sweep.band(scene, &faces, locator.as_ref(), band, out));
+    let [use_set, face_neighbors] = mesh.adjacency_bytes();
+    let pixel_lists = tiles.iter().map(|t| t.list_bytes).sum();
+    Rendered { tiles, bytes: vec![use_set, face_neighbors, ("sweep", sweep.bytes()), ("pixel_lists", pixel_lists)], faces_created: None }
+}
+
+impl Sweep {
+    /// Sweeps the rows of `band`, every pixel's list composited as the sweep passes each
+    /// target-Z, into `out`.
+    fn band(&self, scene: &Scene<'_>, faces: &RecomputedFaces<'_>, locator: Option<&StartLocator<'_>>, band: &Tile, out: &mut TileOutput) {
+        let (mesh, integrator, threshold) = (scene.mesh, scene.integrator, scene.opacity_threshold);
+        // The same scale of tolerance as the ray casters use to match an exit with an entry.
+        let tolerance = 1e-10 * mesh.diagonal;
+        let (w, rows) = (band.cols.1, band.rows);
+        let n = band.pixel_count();
+        let mut st = BandState {
+            lists: vec![VecDeque::new(); n],
+            color: vec![Accumulator::default(); n],
+            finished: vec![false; n],
+            steps: vec![0; n],
+            live: 0,
+            peak: 0,
+        };
+        let rays: Vec<Ray> = band.rays(scene.camera).collect();
+        // A ray that starts inside the volume gets its start as the first intersection.
+        if let Some(l) = locator {
+            for (i, ray) in rays.iter().enumerate() {
+                if let Some(e) = start_entry(l, ray) {
+                    st.lists[i].push_back(Record { t: e.t, s: e.s, cell: e.cell, other: e.cell });
+                    st.live += 1;
                 }
             }
-            for i in 0..n {
-                st.compose(mesh, i, f64::INFINITY, &rays[i], tolerance, integrator, threshold);
+            st.peak = st.peak.max(st.live);
+        }
+        let mut target: Option<f64> = None;
+        let list = &self.band_faces[self.band_offsets[band.index] as usize..self.band_offsets[band.index + 1] as usize];
+        for &fi in list {
+            let f = self.faces[fi as usize];
+            let z = self.depth[self.order[f.first as usize] as usize];
+            match target {
+                None => target = Some(self.target_after(mesh, f.first)),
+                Some(limit) if z > limit => {
+                    for i in 0..n {
+                        st.compose(mesh, i, limit, &rays[i], tolerance, integrator, threshold);
+                    }
+                    target = Some(self.target_after(mesh, f.first));
+                }
+                Some(_) => {}
             }
-            for i in 0..n {
-                out.rgba[i] = st.color[i].rgba();
-                out.depth[i] = st.color[i].first_t.map_or(f32::INFINITY, |t| (t * depth_per_t[i]) as f32);
-                out.cells[i] = st.steps[i];
+            let cells = &mesh.cells;
+            let tri = CellTriangles::of(cells.kind(f.cell as usize), cells.vertices(f.cell as usize)).tris[f.local as usize];
+            let (sorted, _) = sorted_triangle(tri.verts);
+            let other = faces.across(f.cell, &tri);
+            for r in f.rows.0.max(rows.0 as u32)..=f.rows.1.min(rows.1 as u32 - 1) {
+                for c in f.cols.0..=f.cols.1 {
+                    let i = (r as usize - rows.0) * w + c as usize;
+                    if st.finished[i] {
+                        continue;
+                    }
+                    let Some(hit) = faces.hit(&rays[i], f.cell, &tri, sorted) else { continue };
+                    if !(hit.t > 0.0) {
+                        continue;
+                    }
+                    let s = mesh.scalar_at(f.cell, sorted, hit.lambda);
+                    let lst = &mut st.lists[i];
+                    let at = lst.partition_point(|q| q.t <= hit.t);
+                    lst.insert(at, Record { t: hit.t, s, cell: f.cell, other });
+                    st.live += 1;
+                    st.peak = st.peak.max(st.live);
+                }
             }
-            progress.tiles_done.fetch_add(1, Ordering::Relaxed);
-            (out, st.peak * std::mem::size_of::<Record>() + n * std::mem::size_of::<VecDeque<Record>>())
-        })
-        .collect();
-    let pixel_list_bytes = results.iter().map(|(_, b)| b).sum();
-    let tiles = results.into_iter().map(|(t, _)| t).collect();
-    (sweep, SweepOutput { tiles, pixel_list_bytes })
+        }
+        for i in 0..n {
+            st.compose(mesh, i, f64::INFINITY, &rays[i], tolerance, integrator, threshold);
+        }
+        for i in 0..n {
+            out.rgba[i] = st.color[i].rgba();
+            out.depth[i] = st.color[i].first_t.map_or(f32::INFINITY, |t| (t * rays[i].depth_per_t) as f32);
+            out.cells[i] = st.steps[i];
+        }
+        out.list_bytes = st.peak * std::mem::size_of::<Record>() + n * std::mem::size_of::<VecDeque<Record>>();
+    }
 }

@@ -1,0 +1,42 @@
+//! EME-Raycast (section 3.2): ME-Raycast without `Faces_VEC`. Every face's parameters are
+//! recomputed each time a ray tests it, with the same function ME stores them with, so
+//! the two methods make the same decisions and give the same image, and EME's memory is
+//! that of the mesh and one tile's entry lists per worker.
+
+use crate::camera::ViewFrame;
+use crate::cell_types::CellTriangle;
+use crate::face_source::{neighbor_across, FaceSource};
+use crate::mesh::Mesh;
+use crate::output::Rendered;
+use crate::ray::Ray;
+use crate::ray_triangle::{intersect, triangle_params, Hit};
+use crate::scene::Scene;
+use crate::traversal::cast_rays;
+
+/// EME-Raycast keeps no face array: every face's parameters are recomputed each time a
+/// ray tests it (section 3.2).
+pub struct RecomputedFaces<'a> {
+    pub mesh: &'a Mesh,
+    pub view: ViewFrame,
+}
+
+impl FaceSource for RecomputedFaces<'_> {
+    #[inline]
+    fn hit(&self, ray: &Ray, _cell: u32, _tri: &CellTriangle, sorted: [u32; 3]) -> Option<Hit> {
+        intersect(ray, &triangle_params(&self.view, &self.mesh.points, sorted), &self.mesh.points, sorted)
+    }
+
+    #[inline]
+    fn across(&self, cell: u32, tri: &CellTriangle) -> u32 {
+        neighbor_across(self.mesh, cell, tri)
+    }
+}
+
+/// An EME render: the shared march with faces recomputed; reads the mesh's `Use_Set` and
+/// face neighbours.
+pub fn render(scene: &Scene<'_>) -> Rendered {
+    let faces = RecomputedFaces { mesh: scene.mesh, view: scene.camera.view_frame() };
+    let (tiles, entry_lists) = cast_rays(scene, &faces);
+    let [use_set, face_neighbors] = scene.mesh.adjacency_bytes();
+    Rendered { tiles, bytes: vec![use_set, face_neighbors, entry_lists], faces_created: None }
+}

@@ -1,0 +1,176 @@
+//! What a render produces, and the one loop that produces it: the camera's region cut
+//! into tiles, the tiles rendered in parallel with rayon (each skipped once the render is
+//! cancelled, counted when done), and the image and statistics assembled from them.
+//! Every method renders through `render_tiles`; ZSweep's tiles are bands of whole rows.
+
+use crate::camera::Camera;
+use crate::integration::{Integration, Interpolation};
+use crate::methods::Method;
+use crate::progress::Progress;
+use crate::ray::Ray;
+use rayon::prelude::*;
+use std::sync::atomic::Ordering;
+
+/// Pixels per side of a tile.
+pub const TILE: usize = 16;
+
+/// One tile of the region: pixel ranges in region coordinates.
+#[derive(Clone, Copy, Debug)]
+pub struct Tile {
+    pub index: usize,
+    pub cols: (usize, usize),
+    pub rows: (usize, usize),
+}
+
+impl Tile {
+    pub fn pixel_count(&self) -> usize {
+        (self.cols.1 - self.cols.0) * (self.rows.1 - self.rows.0)
+    }
+
+    /// The tile's pixels (row, column in region coordinates), in row-major order: the
+    /// order of a `TileOutput`'s arrays.
+    pub fn pixels(&self) -> impl Iterator<Item = (usize, usize)> {
+        let (rows, cols) = (self.rows, self.cols);
+        (rows.0..rows.1).flat_map(move |row| (cols.0..cols.1).map(move |col| (row, col)))
+    }
+
+    /// The rays of the tile's pixels, in the order of `pixels`.
+    pub fn rays<'a>(&self, camera: &'a Camera) -> impl Iterator<Item = Ray> + 'a {
+        self.pixels().map(|(row, col)| camera.region_ray(row, col))
+    }
+}
+
+/// The tiles of the camera's region, row by row (index = ty * tiles across + tx).
+pub fn region_tiles(camera: &Camera) -> Vec<Tile> {
+    let (w, h) = camera.region_size();
+    let across = w.div_ceil(TILE);
+    (0..across * h.div_ceil(TILE))
+        .map(|index| {
+            let (tx, ty) = (index % across, index / across);
+            Tile { index, cols: (tx * TILE, ((tx + 1) * TILE).min(w)), rows: (ty * TILE, ((ty + 1) * TILE).min(h)) }
+        })
+        .collect()
+}
+
+/// The pixels of one tile (or one ZSweep band), in row-major order.
+pub struct TileOutput {
+    pub tile: Tile,
+    pub rgba: Vec<[f32; 4]>,
+    pub depth: Vec<f32>,
+    pub cells: Vec<u32>,
+    pub failed: Vec<bool>,
+    pub degenerate_events: u64,
+    /// Bytes of the tile's own lists at their peak: the entry lists of a ray caster,
+    /// ZSweep's pixel lists.
+    pub list_bytes: usize,
+}
+
+impl TileOutput {
+    pub fn empty(tile: Tile) -> TileOutput {
+        let n = tile.pixel_count();
+        TileOutput {
+            tile,
+            rgba: vec![[0.0; 4]; n],
+            depth: vec![f32::INFINITY; n],
+            cells: vec![0; n],
+            failed: vec![false; n],
+            degenerate_events: 0,
+            list_bytes: 0,
+        }
+    }
+}
+
+/// Renders `tiles` in parallel: `render_tile` fills a tile's output, with a per-worker
+/// state made by `init` (a ray caster's entry lists, reused from tile to tile). A tile
+/// not started when the render is cancelled stays transparent.
+pub fn render_tiles<S>(
+    tiles: &[Tile],
+    progress: &Progress,
+    init: impl Fn() -> S + Sync + Send,
+    render_tile: impl Fn(&mut S, &Tile, &mut TileOutput) + Sync + Send,
+) -> Vec<TileOutput> {
+    progress.tiles_total.store(tiles.len(), Ordering::Relaxed);
+    tiles
+        .par_iter()
+        .map_init(init, |state, tile| {
+            let mut out = TileOutput::empty(*tile);
+            if progress.cancelled() {
+                return out;
+            }
+            render_tile(state, tile, &mut out);
+            progress.tiles_done.fetch_add(1, Ordering::Relaxed);
+            out
+        })
+        .collect()
+}
+
+/// What a method hands back: its tiles, and the exact bytes of the structures it built
+/// or read beyond those of every method (see `Mesh::common_bytes`), in its own order.
+pub struct Rendered {
+    pub tiles: Vec<TileOutput>,
+    pub bytes: Vec<(&'static str, usize)>,
+    /// ME only: faces in `Faces_VEC` after the render.
+    pub faces_created: Option<usize>,
+}
+
+/// The output of a render over the camera's region, rows top to bottom.
+pub struct Image {
+    pub width: usize,
+    pub height: usize,
+    pub rgba: Vec<f32>,
+    pub depth: Vec<f32>,
+    pub cells: Vec<u32>,
+    pub failed: Vec<bool>,
+}
+
+impl Image {
+    /// Bytes of a `width` x `height` image: RGBA, depth and cells of four bytes each, a
+    /// byte for `failed`.
+    pub fn bytes_for(width: usize, height: usize) -> usize {
+        width * height * (16 + 4 + 4 + 1)
+    }
+
+    /// The image the tiles of a `width` x `height` region make together.
+    pub fn from_tiles(width: usize, height: usize, tiles: &[TileOutput]) -> Image {
+        let n = width * height;
+        let mut image = Image { width, height, rgba: vec![0.0; 4 * n], depth: vec![f32::INFINITY; n], cells: vec![0; n], failed: vec![false; n] };
+        for t in tiles {
+            for (i, (row, col)) in t.tile.pixels().enumerate() {
+                let p = row * width + col;
+                image.rgba[4 * p..4 * p + 4].copy_from_slice(&t.rgba[i]);
+                image.depth[p] = t.depth[i];
+                image.cells[p] = t.cells[i];
+                image.failed[p] = t.failed[i];
+            }
+        }
+        image
+    }
+
+    pub fn bytes(&self) -> usize {
+        Image::bytes_for(self.width, self.height)
+    }
+}
+
+pub struct RenderStats {
+    pub method: Method,
+    pub integration: Integration,
+    pub interpolation: Interpolation,
+    pub threads: usize,
+    pub build_s: f64,
+    pub render_s: f64,
+    pub rays: u64,
+    pub cell_steps: u64,
+    pub degenerate_events: u64,
+    pub failed_pixels: u64,
+    pub cancelled: bool,
+    /// ME only: faces in `Faces_VEC` after the render.
+    pub faces_created: Option<usize>,
+    /// Exact bytes per structure; `image` is the output, kept apart from the total.
+    pub bytes: Vec<(&'static str, usize)>,
+}
+
+impl RenderStats {
+    pub fn bytes_total(&self) -> usize {
+        self.bytes.iter().filter(|(name, _)| *name != "image").map(|(_, n)| n).sum()
+    }
+}
