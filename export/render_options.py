@@ -1,13 +1,14 @@
 """The scene's Cellcast render settings as keyword arguments of `cellcast_core.render`:
 one translation, shared by final renders and the viewport preview so the two match."""
 
-CORE_METHODS = {'EME': "eme", 'ME': "me", 'BUNYK': "bunyk", 'ZSWEEP': "zsweep"}
 
 
 def render_options(settings):
-    """Keyword arguments of cellcast_core.render (besides mesh, camera, tf and progress)."""
+    """Keyword arguments of cellcast_core.render (besides mesh, camera, tf and progress).
+
+    The settings' enum items are the core's names in capitals (ui/properties.py)."""
     return {
-        "method": CORE_METHODS[settings.method],
+        "method": settings.method.lower(),
         "threads": settings.threads,
         "opacity_threshold": settings.opacity_threshold,
         "integration": settings.integration.lower(),

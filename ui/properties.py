@@ -4,6 +4,7 @@ The .blend stores a reference to the volume file and these settings, never a cop
 """
 
 import bpy
+import cellcast_core
 import numpy as np
 from bpy.props import (
     BoolProperty,
@@ -138,32 +139,43 @@ class CellcastViewLayerSettings(bpy.types.PropertyGroup):
     )
 
 
+# What the menus say of the core's methods and integration rules. Their items are the core's
+# names (cellcast_core.METHODS, INTEGRATIONS) in capitals, which is how a .blend stores the
+# choice; a method without text here (the slow "reference") is not offered.
+METHOD_TEXT = {
+    "eme": ("EME-Raycast", "Enhanced Memory Efficient Ray-casting: the smaller data structures"),
+    "me": ("ME-Raycast", "Memory Efficient Ray-casting: keeps the face array EME drops"),
+    "bunyk": ("Bunyk et al. (baseline)",
+              "The ray caster the paper improves: all faces in single precision, tetrahedra only, "
+              "loses rays through vertices and edges"),
+    "zsweep": ("ZSweep (baseline)",
+               "The projective baseline: a depth sweep with per-pixel lists, memory grows with the image"),
+}
+INTEGRATION_TEXT = {
+    "average": ("Average", "The paper's rule: fastest; colour errs where the colour map changes within a cell"),
+    "preintegrated": ("Pre-integrated",
+                      "A table of exact segment integrals, built once per colour map: about as fast, close to exact"),
+    "exact": ("Exact", "Integrates the colour map exactly along each segment: slowest, the reference"),
+}
+
+
+def _core_items(names, text):
+    return [(name.upper(), *text[name]) for name in names if name in text]
+
+
 class CellcastRenderSettings(bpy.types.PropertyGroup):
     """The ray caster's settings of a scene."""
 
     method: EnumProperty(
         name="Method",
-        items=[
-            ('EME', "EME-Raycast", "Enhanced Memory Efficient Ray-casting: the smaller data structures"),
-            ('ME', "ME-Raycast", "Memory Efficient Ray-casting: keeps the face array EME drops"),
-            ('BUNYK', "Bunyk et al. (baseline)",
-             "The ray caster the paper improves: all faces in single precision, tetrahedra only, "
-             "loses rays through vertices and edges"),
-            ('ZSWEEP', "ZSweep (baseline)",
-             "The projective baseline: a depth sweep with per-pixel lists, memory grows with the image"),
-        ],
+        items=_core_items(cellcast_core.METHODS, METHOD_TEXT),
         default='EME',
     )
     integration: EnumProperty(
         name="Integration",
         description="How each segment between two cell faces is integrated",
-        items=[
-            ('AVERAGE', "Average", "The paper's rule: fastest; colour errs where the colour map changes within a cell"),
-            ('PREINTEGRATED', "Pre-integrated",
-             "A table of exact segment integrals, built once per colour map: about as fast, close to exact"),
-            ('EXACT', "Exact", "Integrates the colour map exactly along each segment: slowest, the reference"),
-        ],
-        default='PREINTEGRATED',
+        items=_core_items(cellcast_core.INTEGRATIONS, INTEGRATION_TEXT),
+        default=cellcast_core.DEFAULT_INTEGRATION.upper(),
     )
     interpolation: EnumProperty(
         name="Interpolation",
