@@ -7,6 +7,9 @@
 //! or no exit face is found, the next cell is searched in the `Use_Set` of the current
 //! cell's vertices. Every step moves the ray parameter strictly forward, so a ray never
 //! visits a cell twice on one segment and the march always ends.
+//!
+//! `cast_rays` runs the march over the camera's region for the three ray casters; Bunyk
+//! et al. share it through a `FaceSource` that turns the degenerate-case handling off.
 
 use crate::cell_interpolation::{field_at, local_coordinates};
 use crate::cell_types::{sorted_triangle, CellTriangle, CellTriangles, CellType};
