@@ -42,15 +42,18 @@ class SceneSnapshot:
 
 
 def visible_volume_objects(depsgraph):
-    """[(object, matrix_world)] of the volume objects this render shows; instances included.
+    """[(evaluated object, matrix_world)] of the volume objects this render shows; instances
+    included.
 
     The render depsgraph holds only what is visible for rendering, so hidden objects
     (hide_render, excluded collections) never get here and their files are never read.
+    The evaluated object's settings are the frame's: keyframes and drivers on the density,
+    the range or the field show there, not on the original.
     """
     found = []
     for instance in depsgraph.object_instances:
-        obj = instance.object.original
-        if instance.show_self and obj.type == 'MESH' and obj.cellcast.is_volume:
+        obj = instance.object
+        if instance.show_self and obj.type == 'MESH' and obj.original.cellcast.is_volume:
             found.append((obj, instance.matrix_world.copy()))
     return found
 
