@@ -1,9 +1,14 @@
-"""The viewport preview (engine/preview.py), headless with real bpy objects and the real core.
+"""The viewport preview in Blender, headless with real bpy objects and the real core: the
+scene and the view as view_update / view_draw read them (export.snapshot, export.views),
+the worker they feed, the status text, the redraw timer, and the engine being freed.
 
 Drawing needs a GPU, which background mode lacks: these tests stop at the images the
 viewport would draw and at the engine's decisions (what to render, when to ask for a
-redraw, when to stop). README's "Viewport preview" check list covers the rest.
+redraw, when to stop). README's "Viewport preview" check list covers the rest. The worker's
+own logic, which needs no Blender, is tested in tests/test_preview_worker.py.
 """
+
+import types
 
 import numpy as np
 import pytest
@@ -15,6 +20,9 @@ CAMERAS = {
     "perspective": dict(location=[0.5, -5.0, 1.0], rotation=[1.4, 0.0, 0.1], lens=30.0, shift=[0.1, 0.0]),
     "orthographic": dict(location=[0.5, -5.0, 1.0], rotation=[1.4, 0.0, 0.1], ortho_scale=4.0),
 }
+# 640 x 480 of a 16^3 cube on one thread: the full step's render lasts long enough (most of
+# a second) to be caught in flight.
+FINE_CAMERA = dict(location=[0.3, -4.5, 1.2], rotation=[1.35, 0.0, 0.05], lens=35.0)
 
 
 @pytest.fixture
@@ -24,22 +32,90 @@ def cube(tmp_path):
 
 @pytest.fixture
 def fine_cube(tmp_path):
-    # 16^3 hexahedra: its full-resolution 640 x 480 render on one thread lasts long enough
-    # (most of a second) to be caught in flight.
     return write_cube(tmp_path / "fine_cube.vtu", n=16)
 
 
 def finished(events):
-    return [(e[3], e[4]) for e in events if e[0] == "finished"]
+    return [(e["width"], e["height"]) for e in events if e["kind"] == "finished"]
+
+
+def watched_render(watch):
+    """(In Blender) The core's render for PreviewWorker(render=...), calling watch((w, h))
+    at each of the core's progress calls (on the worker's thread, the core mid-render)."""
+    import cellcast_core
+
+    def render(mesh, camera, tf, progress, **options):
+        def watched(fraction):
+            watch(camera.size)
+            return progress(fraction)
+
+        return cellcast_core.render(mesh, camera, tf, progress=watched, **options)
+
+    return render
+
+
+def preview_progressive(cube_path, out_path, camera):
+    """(In Blender) One preview request: its steps, coarse first, the last one equal to F12's
+    image; then redraws and re-renders when nothing (or only something unseen) changed."""
+    import bpy
+    from scene_helpers import addon_module, camera_viewport_view, mesh_builds, preview_events, preview_scene, \
+        scene_snapshot, write_multilayer_exr
+
+    width, height = 96, 72
+    scene, camera_object, obj = preview_scene(cube_path, width, height, camera)
+    found = {"exr": write_multilayer_exr(scene, out_path)}
+    shown_at_final_step = []
+
+    def watch(size):
+        if size == (width, height) and not shown_at_final_step:
+            image = worker.image()
+            shown_at_final_step.append(image and [image.width, image.height, image.step])
+
+    module = addon_module("engine.preview_worker")
+    worker = module.PreviewWorker(render=watched_render(watch))
+    found["scene_alone_submits"] = worker.set_snapshot(scene_snapshot())
+    found["view_submits"] = worker.set_view(camera_viewport_view(camera_object, width, height))
+    found["idle"] = worker.wait_idle(60)
+    found["events"] = preview_events(worker)
+    found["shown_at_final_step"] = list(shown_at_final_step)
+    image = worker.image()
+    found["final"] = {"size": [image.width, image.height], "step": image.step, "steps": image.steps,
+                      "alpha": image.rgba[..., 3].tolist()}
+    found["redraw_polls"] = [worker.poll_redraw(), worker.poll_redraw()]
+    found["builds_first"] = mesh_builds()
+    counts = (worker.requests, worker.renders)
+    # Nothing changed: Blender calls view_update and view_draw again (another editor redrew).
+    again = [worker.set_snapshot(scene_snapshot()), worker.set_view(camera_viewport_view(camera_object, width, height))]
+    # Only what the preview does not see changed: another object added, moved and selected.
+    empty = bpy.data.objects.new("Empty", None)
+    scene.collection.objects.link(empty)
+    empty.location = (3.0, 0.0, 0.0)
+    empty.select_set(True)
+    again.append(worker.set_snapshot(scene_snapshot()))
+    found["unchanged_submits"] = again
+    found["unchanged_counts"] = [[worker.requests, worker.renders], list(counts)]
+    found["unchanged_redraw"] = worker.poll_redraw()
+    found["unchanged_image"] = worker.image().serial == image.serial
+    # Moving the camera and editing the ramp re-render with the same mesh.
+    camera_object.location.x += 0.3
+    obj.cellcast.color_ramp.elements[0].color = (1.0, 0.2, 0.2, 0.9)
+    found["moved_submits"] = [worker.set_snapshot(scene_snapshot()),
+                              worker.set_view(camera_viewport_view(camera_object, width, height))]
+    worker.wait_idle(60)
+    found["builds_after_view_and_ramp"] = mesh_builds()
+    found["after_move_image"] = [worker.image().request, worker.image().final]
+    found["closed"] = worker.close()
+    found["threads_left"] = len(module.preview_threads())
+    return found
 
 
 @pytest.mark.parametrize("camera", sorted(CAMERAS))
 def test_coarse_image_first_then_full_resolution(blender, cube, tmp_path, camera):
-    found = blender.run("preview_progressive", cube_path=cube, out_path=str(tmp_path / "f12"), camera=CAMERAS[camera])
+    found = blender.run(preview_progressive, cube_path=cube, out_path=str(tmp_path / "f12"), camera=CAMERAS[camera])
     assert found["scene_alone_submits"] is False, "no view yet: nothing to render"
     assert found["view_submits"] is True and found["idle"]
     assert finished(found["events"]) == [(12, 9), (24, 18), (48, 36), (96, 72)]
-    assert all(e[0] == "finished" for e in found["events"])
+    assert all(e["kind"] == "finished" for e in found["events"])
     # While the full step renders, the viewport already has the 1/2 step to draw.
     assert found["shown_at_final_step"] == [[48, 36, 2]]
     final = found["final"]
@@ -50,7 +126,7 @@ def test_coarse_image_first_then_full_resolution(blender, cube, tmp_path, camera
 
 
 def test_nothing_changed_renders_and_redraws_nothing(blender, cube, tmp_path):
-    found = blender.run("preview_progressive", cube_path=cube, out_path=str(tmp_path / "f12"),
+    found = blender.run(preview_progressive, cube_path=cube, out_path=str(tmp_path / "f12"),
                         camera=CAMERAS["perspective"])
     assert found["redraw_polls"] == [True, False], "one redraw per new image"
     assert found["unchanged_submits"] == [False, False, False]
@@ -65,11 +141,65 @@ def test_nothing_changed_renders_and_redraws_nothing(blender, cube, tmp_path):
     assert found["closed"] is True and found["threads_left"] == 0
 
 
+def preview_cancel(cube_path, changes):
+    """(In Blender) For each change: a request held in its full-resolution core render (inside
+    the core's progress callback) while the change is made; the core must return cancelled
+    and the new request run to its end. The mesh is rebuilt for a new field only."""
+    import threading
+
+    from scene_helpers import addon_module, camera_viewport_view, mesh_builds, preview_events, preview_scene, \
+        scene_snapshot
+
+    width, height = 640, 480
+    scene, camera_object, obj = preview_scene(cube_path, width, height, FINE_CAMERA)
+    scene.cellcast.threads = 1  # the full step's render then lasts as long on any machine
+    module = addon_module("engine.preview_worker")
+    found = {}
+    for change in changes:
+        in_flight, proceed = threading.Event(), threading.Event()
+
+        def hold(size, in_flight=in_flight, proceed=proceed):
+            if size == (width, height) and not in_flight.is_set():
+                in_flight.set()
+                proceed.wait(30)
+
+        worker = module.PreviewWorker(render=watched_render(hold))
+        worker.set_snapshot(scene_snapshot())
+        worker.set_view(camera_viewport_view(camera_object, width, height))
+        held = in_flight.wait(60)
+        builds_before = mesh_builds()
+        # Make the change and tell the worker what view_update / view_draw would.
+        if change == "camera":
+            camera_object.location.x += 0.2
+        elif change == "ramp":
+            obj.cellcast.color_ramp.elements[0].color = (0.2, 0.4, 1.0, 0.7)
+        elif change == "density":
+            obj.cellcast.density *= 1.5
+        elif change == "field":
+            obj.cellcast.field = "radius"
+        else:
+            raise ValueError(change)
+        submitted = [worker.set_snapshot(scene_snapshot()),
+                     worker.set_view(camera_viewport_view(camera_object, width, height))]
+        proceed.set()
+        idle = worker.wait_idle(120)
+        found[change] = {
+            "held": held, "idle": idle, "submitted": submitted,
+            "builds": [builds_before, mesh_builds()],
+            "first": preview_events(worker, 1), "second": preview_events(worker, 2),
+            "requests": worker.requests, "error": worker.error,
+            "image": [worker.image().request, worker.image().final],
+            "closed": worker.close(),
+        }
+    found["threads_left"] = len(module.preview_threads())
+    return found
+
+
 CHANGES = ["camera", "ramp", "density", "field"]
 
 
 def test_a_change_cancels_the_render_in_flight_and_restarts(blender, fine_cube):
-    found = blender.run("preview_cancel", cube_path=fine_cube, changes=CHANGES)
+    found = blender.run(preview_cancel, cube_path=fine_cube, changes=CHANGES)
     for change in CHANGES:
         done = found[change]
         assert done["held"] and done["idle"], change
@@ -79,10 +209,11 @@ def test_a_change_cancels_the_render_in_flight_and_restarts(blender, fine_cube):
         assert done["requests"] == 2, change
         first, second = done["first"], done["second"]
         assert finished(first) == [(80, 60), (160, 120), (320, 240)], (change, first)
-        cancelled = [e for e in first if e[0] == "cancelled"]
-        assert len(cancelled) == 1 and cancelled[0][2:5] == [3, 640, 480], (change, first)
-        assert cancelled[0][5] == {"cancelled": True}, "the core itself stopped (stats['cancelled'])"
-        assert finished(second)[-1] == (640, 480) and all(e[0] == "finished" for e in second), (change, second)
+        cancelled = [e for e in first if e["kind"] == "cancelled"]
+        assert len(cancelled) == 1 and [cancelled[0][k] for k in ("step", "width", "height")] == [3, 640, 480], \
+            (change, first)
+        assert cancelled[0]["stats"] == {"cancelled": True}, "the core itself stopped (stats['cancelled'])"
+        assert finished(second)[-1] == (640, 480) and all(e["kind"] == "finished" for e in second), (change, second)
         assert done["image"] == [2, True], change
         assert done["closed"], change
         before, after = done["builds"]
@@ -90,8 +221,126 @@ def test_a_change_cancels_the_render_in_flight_and_restarts(blender, fine_cube):
     assert found["threads_left"] == 0
 
 
+class RecordingEngine:
+    """(In Blender) Stands in for the RenderEngine Blender makes for a viewport (Python cannot
+    make one): Blender's side of it, recorded (tag_redraw, update_stats, drawing, which
+    needs a GPU), with the add-on engine's public free_viewport_preview and __del__, so that
+    dropping it frees its ViewportSession as dropping the real one does."""
+
+    def __init__(self, engine_class):
+        self.viewport = None
+        self.redraws, self.stats, self.drawn = 0, [], []
+        type(self).free_viewport_preview = engine_class.free_viewport_preview
+        type(self).__del__ = engine_class.__del__
+
+    def tag_redraw(self):
+        self.redraws += 1
+
+    def update_stats(self, stats, info):
+        self.stats.append(info)
+
+    def draw_preview_image(self, cache, scene, width, height, image):
+        self.drawn.append([image.serial, image.width, image.height])
+
+
+def preview_engine_lifecycle(cube_path):
+    """(In Blender) A ViewportSession driven as the engine's view_update / view_draw drive it:
+    the redraw timer, no redraw or upload when nothing changed, the status text, an error and
+    the recovery; freeing the engine (the viewport closed, the engine switched) or disabling
+    the add-on with a render in flight stops the worker."""
+    import gc
+    import threading
+    import weakref
+
+    import addon_utils
+    import bpy
+    from scene_helpers import ADDON, addon_module, camera_region_3d, camera_viewport_view, preview_scene, \
+        scene_snapshot
+
+    width, height = 640, 480
+    scene, camera_object, obj = preview_scene(cube_path, width, height, FINE_CAMERA)
+    scene.cellcast.threads = 1  # the full step's render then lasts as long on any machine
+    module = addon_module("engine.preview_worker")
+    viewport_draw = addon_module("engine.viewport_draw")
+    in_flight, watching = threading.Event(), []
+
+    def watch(size):
+        if watching and size == (width, height):
+            in_flight.set()
+
+    def context():
+        return types.SimpleNamespace(region=types.SimpleNamespace(width=width, height=height),
+                                     region_data=camera_region_3d(camera_object, width, height))
+
+    def depsgraph():
+        return bpy.context.evaluated_depsgraph_get()
+
+    found = {}
+    engine = RecordingEngine(addon_module("engine.render_engine").CellcastRenderEngine)
+    engine.viewport = session = addon_module("engine.viewport").ViewportSession(
+        engine, module.PreviewWorker(render=watched_render(watch)))
+    worker = session.worker
+    session.update_scene(engine, depsgraph())  # view_update
+    session.draw(engine, context(), depsgraph())  # view_draw
+    tick = session.redraw_timer.tick
+    found["timer_registered"] = bpy.app.timers.is_registered(tick)
+    found["idle"] = worker.wait_idle(60)
+    # Timers do not run in background mode: tick as Blender's event loop would.
+    found["ticks"] = [tick(), engine.redraws, tick(), engine.redraws]
+    session.draw(engine, context(), depsgraph())
+    session.draw(engine, context(), depsgraph())  # nothing changed
+    session.update_scene(engine, depsgraph())
+    found["drawn"] = list(engine.drawn)
+    found["requests"] = worker.requests
+    found["stats"] = list(engine.stats)
+    # The texture of an image already uploaded is reused without touching gpu.
+    cache = viewport_draw.DrawCache()
+    cache.texture, cache.serial = "texture", worker.image().serial
+    found["texture_reused"] = [cache.texture_for(worker.image()) == "texture", cache.uploads]
+    # An error (the field is gone) takes the image down and says why.
+    obj.cellcast.field = "no_such_field"
+    session.update_scene(engine, depsgraph())
+    found["error"] = [worker.error, worker.image() is None, engine.stats[-1]]
+    obj.cellcast.field = "density"
+    session.update_scene(engine, depsgraph())
+    worker.wait_idle(60)
+    found["recovered"] = [worker.error, worker.image() is not None]
+
+    # Free the engine while a full-resolution render runs.
+    watching.append(True)
+    camera_object.location.x += 0.2
+    worker.seconds_per_pixel = None  # all four steps again
+    session.draw(engine, context(), depsgraph())
+    found["in_flight"] = in_flight.wait(60)
+    thread = worker.thread
+    request = worker.requests
+    engine_ref = weakref.ref(engine)
+    del engine, session, worker
+    gc.collect()
+    found["engine_gone"] = engine_ref() is None
+    found["worker_alive"] = thread.is_alive()
+    found["timer_after_free"] = bpy.app.timers.is_registered(tick)
+    found["tick_after_free"] = tick()
+    found["threads_left"] = len(module.preview_threads())
+
+    # Disabling the add-on closes a preview whose engine is still alive.
+    in_flight.clear()
+    orphan = module.PreviewWorker(render=watched_render(lambda size: in_flight.set()))
+    orphan.seconds_per_pixel = 1.0  # estimate: so slow that the first step is already 1/32
+    orphan.first_step_budget_s = 1e9  # ... then so fast that it is full resolution at once
+    orphan.set_snapshot(scene_snapshot())
+    orphan.set_view(camera_viewport_view(camera_object, width, height))
+    found["orphan_in_flight"] = in_flight.wait(60)
+    orphan_thread = orphan.thread
+    addon_utils.disable(ADDON, default_set=True)
+    found["orphan_closed"] = [orphan.closed, orphan_thread.is_alive()]
+    found["threads_after_disable"] = len([t for t in threading.enumerate() if t.name == "cellcast-preview"])
+    found["freed_request"] = request
+    return found
+
+
 def test_freeing_the_engine_stops_the_worker(blender, fine_cube):
-    found = blender.run("preview_engine_lifecycle", cube_path=fine_cube)
+    found = blender.run(preview_engine_lifecycle, cube_path=fine_cube)
     assert found["timer_registered"] and found["idle"]
     # The timer asks for one redraw for the finished image, then unregisters (returns None).
     assert found["ticks"] == [None, 1, None, 1]
@@ -112,21 +361,39 @@ def test_freeing_the_engine_stops_the_worker(blender, fine_cube):
     assert found["threads_after_disable"] == 0
 
 
-def test_resolution_steps(blender):
-    sizes = [[1920, 1080], [100, 60], [5, 3], [1, 1]]
-    # 1e-7 s per pixel and a 0.1 s budget: 1920 x 1080 fits at 1/2 (518400 px), not in full.
-    found = blender.run("preview_steps", sizes=sizes, seconds_per_pixel=1e-7, budget_s=0.1)
-    default, measured = found[0]
-    assert default == [[240, 135], [480, 270], [960, 540], [1920, 1080]]
-    assert measured == [[960, 540], [1920, 1080]]
-    assert found[1][0] == [[13, 8], [25, 15], [50, 30], [100, 60]]
-    assert found[1][1] == [[100, 60]]
-    assert found[2][0] == [[1, 1], [2, 1], [3, 2], [5, 3]]
-    assert found[3] == [[[1, 1]], [[1, 1]]]
+def preview_orthographic_viewport(cube_path):
+    """(In Blender) An orthographic viewport (not a camera) sees on both sides of its view
+    point: its window matrix puts the near plane behind it. A cube centred 3 units behind the
+    view point, inside the clip range [-10, 10], must show; one outside it must not."""
+    from mathutils import Matrix
+    from scene_helpers import addon_module, constant_transfer_function, empty_scene, import_volume, scene_snapshot
+
+    empty_scene(8, 8)
+    obj = import_volume(cube_path)
+    constant_transfer_function(obj, 1.0, 0.6)
+    left, right, bottom, top, near, far = -2.0, 2.0, -1.5, 1.5, -10.0, 10.0
+    window = Matrix((
+        (2 / (right - left), 0, 0, -(right + left) / (right - left)),
+        (0, 2 / (top - bottom), 0, -(top + bottom) / (top - bottom)),
+        (0, 0, -2 / (far - near), -(far + near) / (far - near)),
+        (0, 0, 0, 1),
+    ))
+    region_3d = types.SimpleNamespace(view_matrix=Matrix.Identity(4), window_matrix=window, is_perspective=False)
+    found = {}
+    for name, z in (("behind", 3.0), ("beyond_near", 12.0)):
+        obj.location = (0.0, 0.0, z)  # the view looks down -Z from the origin
+        worker = addon_module("engine.preview_worker").PreviewWorker()
+        worker.set_snapshot(scene_snapshot())
+        worker.set_view(addon_module("export.views").viewport_view(region_3d, 40, 30))
+        worker.wait_idle(60)
+        alpha = worker.image().rgba[..., 3]
+        found[name] = {"max_alpha": float(alpha.max()), "centre": float(alpha[15, 20]), "error": worker.error}
+        worker.close()
+    return found
 
 
 def test_orthographic_viewport_sees_behind_its_view_point(blender, cube):
-    found = blender.run("preview_orthographic_viewport", cube_path=cube)
+    found = blender.run(preview_orthographic_viewport, cube_path=cube)
     # The 2-unit chord of the cube at density 0.6.
     assert found["behind"]["error"] is None
     assert found["behind"]["centre"] == pytest.approx(1 - np.exp(-0.6 * 2.0), abs=2e-3)
