@@ -199,15 +199,22 @@ def test_a_newer_request_cancels_the_render_in_flight_and_restarts(volume, worke
     assert worker.requests == 2 and (worker.image().request, worker.image().final) == (2, True)
 
 
-def test_back_to_the_finished_image_keeps_it(volume, workers):
+def finished_then_held(volume, workers):
+    """(worker, held): the worker has finished the LARGE view; its next request is one step
+    at full resolution, which `held` holds in flight."""
     held = HeldRender(LARGE, armed=False)
     worker = workers(render=held)
     worker.set_snapshot(snapshot(volume))
     worker.set_view(view(*LARGE))
-    assert worker.wait_idle(WAIT_S)
-    shown = worker.image()
+    assert worker.wait_idle(WAIT_S) and worker.image().final
     held.armed = True
     worker.seconds_per_pixel, worker.first_step_budget_s = 1.0, 1e9  # one step, at full resolution
+    return worker, held
+
+
+def test_back_to_the_finished_image_keeps_it(volume, workers):
+    worker, held = finished_then_held(volume, workers)
+    shown = worker.image()
     assert worker.set_view(view(*LARGE, eye_x=2.5)) is True  # an orbit ...
     assert held.in_flight.wait(WAIT_S)
     assert worker.set_view(view(*LARGE)) is False  # ... and back (an undo) before its step finished
@@ -219,14 +226,8 @@ def test_back_to_the_finished_image_keeps_it(volume, workers):
 
 
 def test_fail_takes_the_image_down_until_the_scene_renders_again(volume, workers):
-    held = HeldRender(LARGE, armed=False)
-    worker = workers(render=held)
-    worker.set_snapshot(snapshot(volume))
-    worker.set_view(view(*LARGE))
-    assert worker.wait_idle(WAIT_S)
+    worker, held = finished_then_held(volume, workers)
     worker.poll_redraw()
-    held.armed = True
-    worker.seconds_per_pixel, worker.first_step_budget_s = 1.0, 1e9  # one step, at full resolution
     worker.set_view(view(*LARGE, eye_x=2.2))
     assert held.in_flight.wait(WAIT_S)
     worker.fail("Object 'volume': volume file volume.vtu not found")  # while a render runs
