@@ -23,7 +23,7 @@ def source_file(obj, frame):
     settings = obj.cellcast
     if not settings.filepath:
         raise SceneError(f"Object {obj.name!r} has no volume file; set one in its Cellcast Volume panel")
-    path = bpy.path.abspath(settings.filepath, library=obj.library)
+    path = bpy.path.abspath(settings.filepath, library=obj.original.library)
     name = os.path.basename(path)
     match = _FRAME_PLACEHOLDER.search(name)
     if match:
@@ -74,7 +74,7 @@ def _core_mesh(obj, volume):
 def volume_files(obj, frame):
     """(path, PLOT3D solution path or None) of the object's volume at `frame`, absolute."""
     settings = obj.cellcast
-    q_path = bpy.path.abspath(settings.q_filepath, library=obj.library) if settings.q_filepath else None
+    q_path = bpy.path.abspath(settings.q_filepath, library=obj.original.library) if settings.q_filepath else None
     return source_file(obj, frame), q_path and os.path.normpath(q_path)
 
 
