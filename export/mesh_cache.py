@@ -11,7 +11,7 @@ and a final render may interleave; the worst that does is rebuild a mesh one of 
 
 import dataclasses
 
-import numpy as np
+from ..volume_data import finite_range
 
 
 @dataclasses.dataclass
@@ -48,12 +48,6 @@ class MeshCache:
         self._entries.clear()
         self._used = set()
 
-
-def finite_range(values):
-    finite = values[np.isfinite(values)]
-    if finite.size == 0:
-        return (0.0, 1.0)
-    return (float(finite.min()), float(finite.max()))
 
 
 mesh_cache = MeshCache()

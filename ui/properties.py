@@ -11,6 +11,7 @@ from bpy.props import (
     CollectionProperty,
     EnumProperty,
     FloatProperty,
+    FloatVectorProperty,
     IntProperty,
     PointerProperty,
     StringProperty,
@@ -28,14 +29,21 @@ class CellcastFieldItem(bpy.types.PropertyGroup):
     """One scalar field found in the volume's file (name is the field's name)."""
 
     association: EnumProperty(name="Association", items=ASSOCIATIONS)
+    value_range: FloatVectorProperty(
+        name="Range", size=2, options={'HIDDEN'},
+        description="The field's finite minimum and maximum in the file, as last read",
+    )
 
 
 def _field_changed(settings, _context):
     # A field name found in the file tells where it lives; point data wins a name clash,
-    # as the readers decide too.
-    matches = [f.association for f in settings.fields if f.name == settings.field]
+    # as the readers decide too. The range follows the field: the previous field's
+    # minimum and maximum would mean nothing for this one.
+    matches = [f for f in settings.fields if f.name == settings.field]
     if matches:
-        settings.field_association = 'POINT' if 'POINT' in matches else matches[0]
+        item = next((f for f in matches if f.association == 'POINT'), matches[0])
+        settings.field_association = item.association
+        settings.range_min, settings.range_max = item.value_range
 
 
 class CellcastVolumeSettings(bpy.types.PropertyGroup):

@@ -17,13 +17,14 @@ from .demo import demo_volume
 from .readers import read_volume
 from .refine import refine_tets
 from .structured import structured_volume
-from .volume import ReaderError, VolumeData
+from .volume import ReaderError, VolumeData, finite_range
 
 __all__ = [
     "ReaderError",
     "VolumeData",
     "boundary_surface",
     "demo_volume",
+    "finite_range",
     "read_volume",
     "refine_tets",
     "structured_volume",

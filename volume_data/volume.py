@@ -31,6 +31,15 @@ VTK_PYRAMID = 14
 VTK_CELL_SIZES = {VTK_TETRA: 4, VTK_HEXAHEDRON: 8, VTK_WEDGE: 6, VTK_PYRAMID: 5}
 
 
+def finite_range(values) -> tuple[float, float]:
+    """(min, max) of the finite values, what an automatic colour-map range spans; (0, 1)
+    when none is finite."""
+    finite = values[np.isfinite(values)]
+    if finite.size == 0:
+        return (0.0, 1.0)
+    return (float(finite.min()), float(finite.max()))
+
+
 class ReaderError(ValueError):
     """A volume file could not be turned into a `VolumeData`; the message names the file."""
 

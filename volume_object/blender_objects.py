@@ -4,7 +4,7 @@ import bpy
 import numpy as np
 
 from . import transfer_function
-from ..volume_data import boundary_surface
+from ..volume_data import boundary_surface, finite_range
 
 
 def boundary_mesh(name, volume):
@@ -27,18 +27,14 @@ def set_fields(settings, volume):
     chosen = settings.field
     settings.fields.clear()
     for association, fields in (('POINT', volume.point_fields), ('CELL', volume.cell_fields)):
-        for name in fields:
+        for name, values in fields.items():
             item = settings.fields.add()
             item.name = name
             item.association = association
+            item.value_range = finite_range(values)
     names = [f.name for f in settings.fields]
-    # Assigning the field sets its association (the property's update callback).
+    # Assigning the field sets its association and range (the property's update callback).
     settings.field = chosen if chosen in names else (names[0] if names else "")
-    if settings.field:
-        values, _ = volume.field(settings.field)
-        finite = values[np.isfinite(values)]
-        if finite.size:
-            settings.range_min, settings.range_max = float(finite.min()), float(finite.max())
 
 
 # Ray visibility of the boundary mesh in Cycles and EEVEE: none. The mesh only stands for the
