@@ -87,10 +87,12 @@ class CheckingLayout:
         assert hasattr(getattr(self.bpy.ops, module), name), idname
         self.drawn.append(idname)
 
-    def operator_enum(self, idname, property_name):
+    def operator_enum(self, idname, property_name, **kwargs):
         self.operator(idname)
         module, name = idname.split(".")
         assert property_name in getattr(getattr(self.bpy.ops, module), name).get_rna_type().properties
+
+    operator_menu_enum = operator_enum
 
     def menu(self, idname, **kwargs):
         assert hasattr(self.bpy.types, idname), idname

@@ -221,26 +221,30 @@ def test_a_change_cancels_the_render_in_flight_and_restarts(blender, fine_cube):
     assert found["threads_left"] == 0
 
 
-class RecordingEngine:
-    """(In Blender) Stands in for the RenderEngine Blender makes for a viewport (Python cannot
-    make one): Blender's side of it, recorded (tag_redraw, update_stats, drawing, which
-    needs a GPU), with the add-on engine's public free_viewport_preview and __del__, so that
+def recording_engine(engine_class):
+    """(In Blender) A stand-in for the RenderEngine Blender makes for a viewport (Python cannot
+    make one): Blender's side of it recorded (tag_redraw, update_stats, and drawing, which
+    needs a GPU), with `engine_class`'s public free_viewport_preview and __del__, so that
     dropping it frees its ViewportSession as dropping the real one does."""
 
-    def __init__(self, engine_class):
-        self.viewport = None
-        self.redraws, self.stats, self.drawn = 0, [], []
-        type(self).free_viewport_preview = engine_class.free_viewport_preview
-        type(self).__del__ = engine_class.__del__
+    class RecordingEngine:
+        free_viewport_preview = engine_class.free_viewport_preview
+        __del__ = engine_class.__del__
 
-    def tag_redraw(self):
-        self.redraws += 1
+        def __init__(self):
+            self.viewport = None
+            self.redraws, self.stats, self.drawn = 0, [], []
 
-    def update_stats(self, stats, info):
-        self.stats.append(info)
+        def tag_redraw(self):
+            self.redraws += 1
 
-    def draw_preview_image(self, cache, scene, width, height, image):
-        self.drawn.append([image.serial, image.width, image.height])
+        def update_stats(self, stats, info):
+            self.stats.append(info)
+
+        def draw_preview_image(self, cache, scene, width, height, image):
+            self.drawn.append([image.serial, image.width, image.height])
+
+    return RecordingEngine()
 
 
 def preview_engine_lifecycle(cube_path):
@@ -276,7 +280,7 @@ def preview_engine_lifecycle(cube_path):
         return bpy.context.evaluated_depsgraph_get()
 
     found = {}
-    engine = RecordingEngine(addon_module("engine.render_engine").CellcastRenderEngine)
+    engine = recording_engine(addon_module("engine.render_engine").CellcastRenderEngine)
     engine.viewport = session = addon_module("engine.viewport").ViewportSession(
         engine, module.PreviewWorker(render=watched_render(watch)))
     worker = session.worker
