@@ -35,7 +35,14 @@ class CellcastFieldItem(bpy.types.PropertyGroup):
     )
 
 
-def _field_changed(settings, _context):
+def _tag_object(settings, _context):
+    # Renders and the viewport read these settings from the evaluated object (where
+    # keyframes and drivers show); a change made from Python or the panel reaches the
+    # evaluated copy only once the object is tagged for the depsgraph.
+    settings.id_data.update_tag()
+
+
+def _field_changed(settings, context):
     # A field name found in the file tells where it lives; point data wins a name clash,
     # as the readers decide too. The range follows the field: the previous field's
     # minimum and maximum would mean nothing for this one.
@@ -44,6 +51,7 @@ def _field_changed(settings, _context):
         item = next((f for f in matches if f.association == 'POINT'), matches[0])
         settings.field_association = item.association
         settings.range_min, settings.range_max = item.value_range
+    _tag_object(settings, context)
 
 
 class CellcastVolumeSettings(bpy.types.PropertyGroup):
@@ -61,31 +69,37 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
             ('DEMO', "Demo", "The generated demonstration dataset"),
         ],
         default='FILE',
+        update=_tag_object,
     )
     filepath: StringProperty(
         name="File",
         description="Volume mesh file; '//' is relative to the .blend, a run of '#' is the frame number",
         subtype='FILE_PATH',
+        update=_tag_object,
     )
     q_filepath: StringProperty(
         name="Q File",
         description="PLOT3D solution file holding the scalars of a PLOT3D grid",
         subtype='FILE_PATH',
+        update=_tag_object,
     )
     split_tets: BoolProperty(
         name="Split into Tetrahedra",
         description="Split the hexahedra of a structured grid into 5 tetrahedra each",
         default=False,
+        update=_tag_object,
     )
     frame_offset: IntProperty(
         name="Frame Offset",
         description="Number added to the scene frame to get the file number of a '#' sequence",
         default=0,
+        update=_tag_object,
     )
     demo_resolution: IntProperty(
         name="Resolution",
         description="Hexahedra along each side of the demo dataset's grid",
         default=16, min=2, max=128,
+        update=_tag_object,
     )
     fields: CollectionProperty(type=CellcastFieldItem)
     field: StringProperty(
@@ -93,23 +107,28 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
         description="Scalar field the transfer function maps to colour and opacity",
         update=_field_changed,
     )
-    field_association: EnumProperty(name="Association", items=ASSOCIATIONS, default='POINT')
+    field_association: EnumProperty(name="Association", items=ASSOCIATIONS, default='POINT', update=_tag_object)
     use_auto_range: BoolProperty(
         name="Automatic Range",
         description="Map the field's minimum and maximum (of the frame rendered) to the ends of the ramp",
         default=True,
+        update=_tag_object,
     )
-    range_min: FloatProperty(name="Minimum", description="Scalar mapped to the ramp's left end", default=0.0)
-    range_max: FloatProperty(name="Maximum", description="Scalar mapped to the ramp's right end", default=1.0)
+    range_min: FloatProperty(name="Minimum", description="Scalar mapped to the ramp's left end", default=0.0,
+                             update=_tag_object)
+    range_max: FloatProperty(name="Maximum", description="Scalar mapped to the ramp's right end", default=1.0,
+                             update=_tag_object)
     density: FloatProperty(
         name="Density",
         description="Extinction per world unit at full ramp opacity; it stays per world unit when the object is scaled",
         default=1.0, min=0.0, soft_max=100.0,
+        update=_tag_object,
     )
     transfer_function: PointerProperty(
         name="Transfer Function",
         description="Node group hosting the colour ramp",
         type=bpy.types.NodeTree,
+        update=_tag_object,
     )
 
     @property
