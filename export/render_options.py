@@ -2,14 +2,22 @@
 one translation, shared by final renders and the viewport preview so the two match."""
 
 
+def render_threads(render):
+    """The core's thread count from Blender's own setting (Render > Performance > Threads).
 
-def render_options(settings):
+    `blender -t N` shows here too: while it is given, Blender reports threads_mode 'FIXED'
+    and threads N whatever the scene says. 'AUTO' is 0, the core's every core."""
+    return render.threads if render.threads_mode == 'FIXED' else 0
+
+
+def render_options(scene):
     """Keyword arguments of cellcast_core.render (besides mesh, camera, tf and progress).
 
     The settings' enum items are the core's names in capitals (ui/properties.py)."""
+    settings = scene.cellcast
     return {
         "method": settings.method.lower(),
-        "threads": settings.threads,
+        "threads": render_threads(scene.render),
         "opacity_threshold": settings.opacity_threshold,
         "integration": settings.integration.lower(),
         # The baselines interpolate between faces only.

@@ -103,7 +103,7 @@ def snapshot_scene(depsgraph):
                                           transfer_function(obj, entry.scalar_range)))
     finally:
         mesh_cache.end_render()
-    options = render_options(scene.cellcast)
+    options = render_options(scene)
     background = _background(scene)
     key = (
         tuple((v.name, v.mesh, tuple(v.world_to_object.ravel()), v.transfer_function) for v in volumes),

@@ -46,7 +46,6 @@ class CELLCAST_PT_render(EnginePanel, bpy.types.Panel):
         layout.prop(settings, "integration")
         layout.prop(settings, "interpolation")
         layout.prop(settings, "opacity_threshold")
-        layout.prop(settings, "threads")
         layout.prop(context.scene.render, "film_transparent", text="Transparent Film")
         surfaces = settings.surface_scene
         if surfaces is None:

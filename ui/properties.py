@@ -218,11 +218,6 @@ class CellcastRenderSettings(bpy.types.PropertyGroup):
         description="Stop a ray once its accumulated opacity reaches this (early ray termination; 1 disables it)",
         default=0.99, min=0.01, max=1.0,
     )
-    threads: IntProperty(
-        name="Threads",
-        description="Render threads; 0 uses every core",
-        default=0, min=0, max=1024,
-    )
     # Set by the "Composite over Surfaces" operator (ops/surface_composite.py), and what it
     # changed, so that its undo operator restores the scene as it was.
     surface_scene: PointerProperty(

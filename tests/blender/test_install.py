@@ -122,7 +122,7 @@ def panels_draw(cube_path):
 
 def test_panels_draw_existing_settings(blender, tmp_path):
     drawn = blender.run(panels_draw, cube_path=write_cube(tmp_path / "cube.vtu"))
-    assert {"method", "opacity_threshold", "threads", "film_transparent"} <= set(drawn["CELLCAST_PT_render"])
+    assert {"method", "opacity_threshold", "film_transparent"} <= set(drawn["CELLCAST_PT_render"])
     assert {"use_pass_z", "use_pass_cells", "use_pass_failed"} <= set(drawn["CELLCAST_PT_passes"])
     assert {"filepath", "field", "fields", "density", "range_min"} <= set(drawn["CELLCAST_PT_volume"])
     assert "color_ramp" in drawn["CELLCAST_PT_transfer_function"]

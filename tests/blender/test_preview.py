@@ -152,7 +152,7 @@ def preview_cancel(cube_path, changes):
 
     width, height = 640, 480
     scene, camera_object, obj = preview_scene(cube_path, width, height, FINE_CAMERA)
-    scene.cellcast.threads = 1  # the full step's render then lasts as long on any machine
+    scene.render.threads_mode, scene.render.threads = 'FIXED', 1  # the full step lasts as long on any machine
     module = addon_module("engine.preview_worker")
     found = {}
     for change in changes:
@@ -263,7 +263,7 @@ def preview_engine_lifecycle(cube_path):
 
     width, height = 640, 480
     scene, camera_object, obj = preview_scene(cube_path, width, height, FINE_CAMERA)
-    scene.cellcast.threads = 1  # the full step's render then lasts as long on any machine
+    scene.render.threads_mode, scene.render.threads = 'FIXED', 1  # the full step lasts as long on any machine
     module = addon_module("engine.preview_worker")
     viewport_draw = addon_module("engine.viewport_draw")
     in_flight, watching = threading.Event(), []
