@@ -7,13 +7,58 @@ from ..ids import ENGINE_ID
 from ..volume_object import transfer_function
 
 # Blender's generic panels list 'BLENDER_RENDER' in COMPAT_ENGINES (the EEVEE id changed
-# between 4.x and 5.x, that one did not). Of those, these make no sense for Cellcast:
-# it renders no lights, materials, Freestyle lines, Grease Pencil or stereo views.
-_UNUSED_PANEL_PREFIXES = (
-    "DATA_PT_light", "DATA_PT_spot", "DATA_PT_cone", "NODE_DATA_PT_light", "DATA_PT_lightprobe",
-    "MATERIAL_PT_freestyle", "EEVEE_MATERIAL_PT", "RENDER_PT_freestyle", "VIEWLAYER_PT_freestyle",
-    "RENDER_PT_gpencil", "RENDER_PT_grease_pencil", "RENDER_PT_stereoscopy", "DATA_PT_camera_stereoscopy",
+# between 4.x and 5.x, that one did not); Cellcast shows those that do something for it,
+# named here group by group (a name missing from a Blender version is skipped). Left out,
+# because Cellcast ignores them: stereoscopy and multi-view output (it renders one view),
+# Simplify, Freestyle and Grease Pencil, lights and light probes, materials and the shader
+# nodes' texture mapping, the Shading / light linking panel, OpenVDB volume data, curves
+# (hair) and point cloud data, particles' render settings, a mesh's texture space, and the
+# light/material preview. (Listed in bpy 4.2, 5.0 and 5.1: of the 290 (4.2) or 300 (5.x)
+# such panels, 68 (4.2) or 74 (5.x) stay hidden.)
+_GENERIC_PANELS = (
+    # Output: Blender writes, encodes, stamps and post-processes what Cellcast renders, at
+    # the format's size, for the frame range (time stretching remaps the frames it renders).
+    "RENDER_PT_format", "RENDER_PT_frame_range", "RENDER_PT_time_stretching",
+    "RENDER_PT_output", "RENDER_PT_output_color_management", "RENDER_PT_output_pixel_density",
+    "RENDER_PT_encoding", "RENDER_PT_encoding_video", "RENDER_PT_encoding_audio",
+    "RENDER_PT_post_processing", "RENDER_PT_stamp", "RENDER_PT_stamp_note", "RENDER_PT_stamp_burn",
+    # Colour management: the view transform, look, exposure and curves apply to Cellcast's
+    # image as to any engine's (the Cellcast panel warns when they change the colour map).
+    "RENDER_PT_color_management", "RENDER_PT_color_management_display_settings",
+    "RENDER_PT_color_management_curves", "RENDER_PT_color_management_white_balance",
+    "RENDER_PT_color_management_working_space", "RENDER_PT_color_management_advanced",
+    # View layers: Use for Rendering and Render Single Layer decide which layers render.
+    "VIEWLAYER_PT_context_layer", "VIEWLAYER_PT_layer",
+    # World: the background behind the volumes is the World's colour.
+    "WORLD_PT_context_world", "WORLD_PT_custom_props", "WORLD_PT_animation",
+    # Objects: visibility (Show in Renders, holdouts of collections) is honoured.
+    "OBJECT_PT_visibility", "OBJECT_PT_custom_props",
+    # Cameras: lens, sensor, clipping, shift and the viewport's guides are what Cellcast's
+    # camera is made of (not stereoscopy, not depth of field, which has no such panel).
+    "DATA_PT_context_camera", "DATA_PT_lens", "DATA_PT_camera", "CAMERA_PT_presets",
+    "DATA_PT_camera_display", "DATA_PT_camera_display_composition_guides",
+    "DATA_PT_camera_safe_areas", "DATA_PT_camera_safe_areas_center_cut", "CAMERA_PT_safe_areas_presets",
+    "DATA_PT_camera_background_image", "DATA_PT_custom_props_camera", "DATA_PT_camera_animation",
+    # Meshes: a volume object is a mesh (its boundary), and the scene's other meshes are the
+    # surfaces composited under the volumes; editing geometry is no engine's business.
+    "DATA_PT_context_mesh", "DATA_PT_vertex_groups", "DATA_PT_shape_keys", "DATA_PT_uv_texture",
+    "DATA_PT_vertex_colors", "DATA_PT_mesh_attributes", "DATA_PT_customdata", "DATA_PT_remesh",
+    "DATA_PT_custom_props_mesh", "DATA_PT_mesh_animation",
+    # Speakers: their sound goes into an encoded animation whatever renders the pictures.
+    "DATA_PT_context_speaker", "DATA_PT_speaker", "DATA_PT_distance", "DATA_PT_cone",
+    "DATA_PT_custom_props_speaker", "DATA_PT_speaker_animation",
+    # The sequencer's strips (Post Processing > Sequencer).
+    "SEQUENCER_PT_custom_props", "STRIP_PT_custom_props",
+    # Custom properties of armatures, bones, curves, lattices and metaballs: scripts and
+    # drivers read them whatever renders (4.2 lists these for its engines; 5.0 for all).
+    "BONE_PT_custom_props", "DATA_PT_custom_props_arm", "DATA_PT_custom_props_bcoll",
+    "DATA_PT_custom_props_curve", "DATA_PT_custom_props_lattice", "DATA_PT_custom_props_metaball",
 )
+# Whole families that are simulation or editing tools rather than rendering: physics (a
+# rigid body moves a volume object; the rest simulates the surfaces), particle systems'
+# simulation, and the textures that modifiers, brushes and force fields read.
+_GENERIC_PANEL_FAMILIES = ("PHYSICS_PT_", "PARTICLE_PT_", "TEXTURE_PT_")
+_UNUSED_IN_FAMILIES = ("PARTICLE_PT_render",)  # how particles render: Cellcast does not
 
 _panels_made_compatible = []
 
@@ -46,13 +91,26 @@ class CELLCAST_PT_render(EnginePanel, bpy.types.Panel):
         layout.prop(settings, "integration")
         layout.prop(settings, "interpolation")
         layout.prop(settings, "opacity_threshold")
-        layout.prop(context.scene.render, "film_transparent", text="Transparent Film")
         surfaces = settings.surface_scene
         if surfaces is None:
             layout.operator_menu_enum("cellcast.composite_surfaces", "engine", text="Composite over Surfaces")
         else:
             layout.label(text=f"Surfaces: {surfaces.name} ({surfaces.render.engine.title()})", icon='SCENE_DATA')
             layout.operator("cellcast.composite_surfaces_remove")
+
+
+class CELLCAST_PT_film(EnginePanel, bpy.types.Panel):
+    # Where Cycles and EEVEE keep Transparent; Blender has no generic Film panel to reuse
+    # (none lists 'BLENDER_RENDER' in 4.2, 5.0 or 5.1).
+    bl_label = "Film"
+    bl_context = "render"
+    bl_options = {'DEFAULT_CLOSED'}
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        layout.prop(context.scene.render, "film_transparent", text="Transparent")
 
 
 class CELLCAST_PT_passes(EnginePanel, bpy.types.Panel):
@@ -132,6 +190,7 @@ class CELLCAST_PT_transfer_function(PropertiesPanel, bpy.types.Panel):
 
 classes = (
     CELLCAST_PT_render,
+    CELLCAST_PT_film,
     CELLCAST_PT_passes,
     CELLCAST_PT_volume,
     CELLCAST_MT_transfer_function_presets,
@@ -139,10 +198,23 @@ classes = (
 )
 
 
+def _panel_classes(cls=bpy.types.Panel):
+    for sub in cls.__subclasses__():
+        yield sub
+        yield from _panel_classes(sub)
+
+
+def shows_for_cellcast(name):
+    """Whether Blender's generic panel `name` (one listing 'BLENDER_RENDER') shows for Cellcast."""
+    if name in _GENERIC_PANELS:
+        return True
+    return name.startswith(_GENERIC_PANEL_FAMILIES) and not name.startswith(_UNUSED_IN_FAMILIES)
+
+
 def make_generic_panels_compatible():
-    for panel in bpy.types.Panel.__subclasses__():
+    for panel in set(_panel_classes()):
         engines = getattr(panel, "COMPAT_ENGINES", None)
-        if engines and 'BLENDER_RENDER' in engines and not panel.__name__.startswith(_UNUSED_PANEL_PREFIXES):
+        if engines and 'BLENDER_RENDER' in engines and shows_for_cellcast(panel.__name__):
             engines.add(ENGINE_ID)
             _panels_made_compatible.append(panel)
 

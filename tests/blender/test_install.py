@@ -111,7 +111,7 @@ def panels_draw(cube_path):
     obj = import_volume(cube_path)
     context = types.SimpleNamespace(object=obj, scene=scene, view_layer=scene.view_layers[0], engine=ENGINE)
     found = {}
-    for panel in (bpy.types.CELLCAST_PT_render, bpy.types.CELLCAST_PT_passes, bpy.types.CELLCAST_PT_volume,
+    for panel in (bpy.types.CELLCAST_PT_render, bpy.types.CELLCAST_PT_film, bpy.types.CELLCAST_PT_passes, bpy.types.CELLCAST_PT_volume,
                   bpy.types.CELLCAST_PT_transfer_function, bpy.types.CELLCAST_MT_transfer_function_presets):
         drawn = []
         assert not hasattr(panel, "poll") or panel.poll(context), panel.__name__
@@ -122,7 +122,52 @@ def panels_draw(cube_path):
 
 def test_panels_draw_existing_settings(blender, tmp_path):
     drawn = blender.run(panels_draw, cube_path=write_cube(tmp_path / "cube.vtu"))
-    assert {"method", "opacity_threshold", "film_transparent"} <= set(drawn["CELLCAST_PT_render"])
+    assert {"method", "opacity_threshold"} <= set(drawn["CELLCAST_PT_render"])
+    assert "film_transparent" not in drawn["CELLCAST_PT_render"], "Transparent is in the Film panel"
+    assert drawn["CELLCAST_PT_film"] == ["film_transparent"]
     assert {"use_pass_z", "use_pass_cells", "use_pass_failed"} <= set(drawn["CELLCAST_PT_passes"])
     assert {"filepath", "field", "fields", "density", "range_min"} <= set(drawn["CELLCAST_PT_volume"])
     assert "color_ramp" in drawn["CELLCAST_PT_transfer_function"]
+
+
+def generic_panels():
+    """(In Blender) Blender's own panels that show for Cellcast, and those that show for
+    Blender's built-in engines but not for Cellcast."""
+    import bpy
+    from scene_helpers import ENGINE
+
+    def subclasses(cls):
+        for sub in cls.__subclasses__():
+            yield sub
+            yield from subclasses(sub)
+
+    panels = {p for p in subclasses(bpy.types.Panel) if not p.__name__.startswith("CELLCAST_")}
+    engines = {p.__name__: getattr(p, "COMPAT_ENGINES", ()) for p in panels}
+    return {
+        "shown": sorted(name for name, compat in engines.items() if ENGINE in compat),
+        "not_shown": sorted(name for name, compat in engines.items()
+                            if 'BLENDER_RENDER' in compat and ENGINE not in compat),
+    }
+
+
+def check_generic_panels(found):
+    shown = set(found["shown"])
+    for wanted in ("RENDER_PT_format", "RENDER_PT_frame_range", "RENDER_PT_output", "RENDER_PT_stamp",
+                   "RENDER_PT_post_processing", "RENDER_PT_color_management", "DATA_PT_lens", "DATA_PT_camera",
+                   "OBJECT_PT_visibility", "DATA_PT_context_mesh", "WORLD_PT_context_world"):
+        assert wanted in shown, wanted
+    for prefix in ("DATA_PT_volume_", "DATA_PT_context_volume", "DATA_PT_light", "DATA_PT_context_light",
+                   "DATA_PT_spot", "MATERIAL_PT_", "EEVEE_", "RENDER_PT_freestyle", "VIEWLAYER_PT_freestyle",
+                   "RENDER_PT_simplify", "RENDER_PT_stereoscopy", "RENDER_PT_output_views",
+                   "DATA_PT_camera_stereoscopy", "RENDER_PT_gpencil", "DATA_PT_texture_space",
+                   "PARTICLE_PT_render", "DATA_PT_preview", "OBJECT_PT_shading"):
+        assert not any(name.startswith(prefix) for name in shown), (prefix, sorted(shown))
+    assert len(found["not_shown"]) >= 40, "the panels that do nothing for Cellcast stay hidden"
+
+
+def test_only_panels_that_do_something_show_for_cellcast(blender):
+    check_generic_panels(blender.run(generic_panels))
+
+
+def test_generic_panels_blender_4_2(blender42):
+    check_generic_panels(blender42.run(generic_panels))
