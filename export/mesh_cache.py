@@ -11,6 +11,8 @@ and a final render may interleave; the worst that does is rebuild a mesh one of 
 
 import dataclasses
 
+import numpy as np
+
 from ..volume_data import finite_range
 
 
@@ -18,6 +20,16 @@ from ..volume_data import finite_range
 class CachedMesh:
     mesh: object  # cellcast_core.Mesh
     scalar_range: tuple  # finite (min, max) of the field, for the automatic range
+    bounds: tuple  # object-space (min xyz, max xyz) of the points, for the relative density
+
+
+def point_bounds(points):
+    """(min xyz, max xyz) of the finite points, as float tuples; zeros when there are none."""
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    points = points[np.isfinite(points).all(axis=1)]
+    if len(points) == 0:
+        return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+    return tuple(map(float, points.min(axis=0))), tuple(map(float, points.max(axis=0)))
 
 
 class MeshCache:
@@ -27,12 +39,12 @@ class MeshCache:
         self.builds = 0  # meshes built since creation; tests check that re-renders reuse them
 
     def get(self, key, build):
-        """The entry for `key`, made by `build()` -> (mesh, scalars) when missing."""
+        """The entry for `key`, made by `build()` -> (mesh, scalars, points) when missing."""
         self._used.add(key)
         entry = self._entries.get(key)
         if entry is None:
-            mesh, scalars = build()
-            entry = CachedMesh(mesh, finite_range(scalars))
+            mesh, scalars, points = build()
+            entry = CachedMesh(mesh, finite_range(scalars), point_bounds(points))
             self._entries[key] = entry
             self.builds += 1
         return entry

@@ -100,7 +100,7 @@ def snapshot_scene(depsgraph):
             except ValueError:
                 raise SceneError(f"Object {obj.name!r} has a zero scale; its volume cannot be rendered") from None
             volumes.append(VolumeSnapshot(obj.name, obj.cellcast.field, world_to_object, entry.mesh,
-                                          transfer_function(obj, entry.scalar_range)))
+                                          transfer_function(obj, entry, matrix_world)))
     finally:
         mesh_cache.end_render()
     options = render_options(scene)

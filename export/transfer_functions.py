@@ -2,6 +2,7 @@
 between renders."""
 
 import collections
+import math
 
 import cellcast_core
 
@@ -18,12 +19,36 @@ _TRANSFER_FUNCTIONS_KEPT = 8
 _transfer_functions = collections.OrderedDict()
 
 
-def transfer_function(obj, auto_range):
-    """The core TransferFunction of `obj`'s settings; `auto_range` is its field's (min, max).
+def world_diagonal(bounds, matrix_world):
+    """Length in world units of the object-space bounding box's diagonal under `matrix_world`
+    (its linear part: a rotation leaves it alone, any scale, non-uniform too, enters it)."""
+    low, high = bounds
+    diagonal = [h - l for l, h in zip(low, high)]
+    return math.sqrt(sum(sum(matrix_world[row][col] * diagonal[col] for col in range(3)) ** 2
+                         for row in range(3)))
+
+
+def extinction_per_world_unit(settings, bounds, matrix_world):
+    """The core's density (extinction per world unit at full ramp opacity) of the settings.
+
+    'RELATIVE': the density is the optical depth across the volume's bounding-box diagonal,
+    in world units under the object's current transform, so the picture is the same at any
+    object scale. 'ABSOLUTE': it is the extinction per world unit already."""
+    if settings.density_mode == 'ABSOLUTE':
+        return settings.density
+    diagonal = world_diagonal(bounds, matrix_world)
+    return settings.density / diagonal if diagonal > 0.0 else 0.0
+
+
+def transfer_function(obj, entry, matrix_world):
+    """The core TransferFunction of `obj`'s settings, for its mesh cache entry `entry` (the
+    field's range for the automatic range, the bounding box for the relative density) seen
+    through `matrix_world` (the object's, or its instance's).
 
     Equal ramps, ranges and densities give the same object, so identity tells whether the
     colour map changed."""
     settings = obj.cellcast
+    auto_range = entry.scalar_range
     table = settings.transfer_function_table(TABLE_SAMPLES)
     if table is None:
         raise SceneError(f"Object {obj.name!r} has lost its transfer function's colour ramp")
@@ -31,10 +56,11 @@ def transfer_function(obj, auto_range):
     if not high > low:
         # A constant field (or an empty manual range) maps every value to the ramp's left end.
         high = low + max(abs(low), 1.0) * 1e-6
-    key = (table.tobytes(), low, high, settings.density)
+    density = extinction_per_world_unit(settings, entry.bounds, matrix_world)
+    key = (table.tobytes(), low, high, density)
     tf = _transfer_functions.pop(key, None)
     if tf is None:
-        tf = cellcast_core.TransferFunction(table, (low, high), density=settings.density)
+        tf = cellcast_core.TransferFunction(table, (low, high), density=density)
     _transfer_functions[key] = tf  # most recently used last
     while len(_transfer_functions) > _TRANSFER_FUNCTIONS_KEPT:
         _transfer_functions.popitem(last=False)

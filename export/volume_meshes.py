@@ -57,7 +57,7 @@ def _field_values(obj, volume):
 
 
 def _core_mesh(obj, volume):
-    """(cellcast_core.Mesh, scalars) of the object's chosen field in `volume`."""
+    """(cellcast_core.Mesh, scalars, points) of the object's chosen field in `volume`."""
     scalars = _field_values(obj, volume)
     where = "point" if obj.cellcast.field_association == 'POINT' else "cell"
     try:
@@ -68,7 +68,7 @@ def _core_mesh(obj, volume):
         )
     except ValueError as error:
         raise SceneError(f"Object {obj.name!r}: cannot build the volume of {volume.source}: {error}") from None
-    return mesh, scalars
+    return mesh, scalars, volume.points
 
 
 def volume_files(obj, frame):

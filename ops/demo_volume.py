@@ -26,7 +26,9 @@ class CELLCAST_OT_add_demo_volume(bpy.types.Operator):
         def configure(settings):
             settings.source = 'DEMO'
             settings.demo_resolution = self.resolution
-            settings.density = 4.0
+            # The density is the default relative one, as for an imported file: seen from a
+            # side, alpha reaches about 0.82 (the old absolute 4 per unit, 13.9 relative,
+            # was nearly opaque).
 
         obj = new_volume_object(context, "Volume Mesh", volume, configure)
         obj.location = context.scene.cursor.location

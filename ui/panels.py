@@ -161,6 +161,7 @@ class CELLCAST_PT_volume(PropertiesPanel, bpy.types.Panel):
         column.active = not settings.use_auto_range
         column.prop(settings, "range_min")
         column.prop(settings, "range_max")
+        layout.prop(settings, "density_mode")
         layout.prop(settings, "density")
 
 

@@ -19,6 +19,9 @@ from bpy.props import (
 
 from ..volume_object import transfer_function
 
+# A fresh import's density (relative): neither blank nor opaque on real data (README, issue 15).
+DEFAULT_RELATIVE_DENSITY = 6.0
+
 ASSOCIATIONS = [
     ('POINT', "Point", "One value per vertex, interpolated inside the cells"),
     ('CELL', "Cell", "One value per cell, constant inside it"),
@@ -118,10 +121,22 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
                              update=_tag_object)
     range_max: FloatProperty(name="Maximum", description="Scalar mapped to the ramp's right end", default=1.0,
                              update=_tag_object)
+    density_mode: EnumProperty(
+        name="Density Mode",
+        items=[
+            ('RELATIVE', "Relative", "Density is the optical depth across the volume's bounding-box diagonal at "
+                                     "full ramp opacity: the same picture at any size of the data and object scale"),
+            ('ABSOLUTE', "Absolute", "Density is the extinction per world unit at full ramp opacity: a larger "
+                                     "object is more opaque"),
+        ],
+        default='RELATIVE',
+        update=_tag_object,
+    )
     density: FloatProperty(
         name="Density",
-        description="Extinction per world unit at full ramp opacity; it stays per world unit when the object is scaled",
-        default=1.0, min=0.0, soft_max=100.0,
+        description="Relative: optical depth across the volume's bounding-box diagonal (in world units, under the "
+                    "object's scale) at full ramp opacity. Absolute: extinction per world unit at full ramp opacity",
+        default=DEFAULT_RELATIVE_DENSITY, min=0.0, soft_max=100.0,
         update=_tag_object,
     )
     transfer_function: PointerProperty(

@@ -60,13 +60,15 @@ def import_volume(path, **options):
 
 
 def constant_transfer_function(obj, opacity, density, color=(1.0, 1.0, 1.0)):
-    """Every scalar maps to `color` with `opacity`: extinction = opacity * density per world unit."""
+    """Every scalar maps to `color` with `opacity`: extinction = opacity * density per world
+    unit (absolute density, as analytic answers take it)."""
     settings = obj.cellcast
     ramp = settings.color_ramp
     for element in ramp.elements:
         element.color = (*color, opacity)
     settings.use_auto_range = False
     settings.range_min, settings.range_max = 0.0, 1.0
+    settings.density_mode = 'ABSOLUTE'
     settings.density = density
 
 
