@@ -134,6 +134,32 @@ impl Camera {
         })
     }
 
+    /// This camera seen from the space of a volume placed in the world by the affine
+    /// `mesh_to_world`: the same pixels, their rays mapped into the mesh's space. The ray
+    /// parameter still measures camera-space (world) length, so a volume scaled by its
+    /// transform keeps its density per world unit and the rays of every volume agree on
+    /// where a parameter is.
+    pub fn in_mesh_space(&self, mesh_to_world: [[f64; 4]; 4]) -> Result<Camera> {
+        if mesh_to_world.iter().flatten().any(|x| !x.is_finite()) {
+            return Err(InputError::new("mesh_to_world has a value that is not finite"));
+        }
+        if mesh_to_world[3] != [0.0, 0.0, 0.0, 1.0] {
+            return Err(InputError::new("mesh_to_world must be an affine 4x4 matrix (last row 0 0 0 1)"));
+        }
+        let linear = [0, 1, 2].map(|r| [mesh_to_world[r][0], mesh_to_world[r][1], mesh_to_world[r][2]]);
+        let to_mesh = invert3(linear).ok_or_else(|| InputError::new("mesh_to_world is singular (it flattens the volume)"))?;
+        let offset = [mesh_to_world[0][3], mesh_to_world[1][3], mesh_to_world[2][3]];
+        // cam_to_mesh = mesh_to_world^-1 cam_to_world, column by column.
+        let columns = [0, 1, 2].map(|c| mul(&to_mesh, [self.linear[0][c], self.linear[1][c], self.linear[2][c]]));
+        let translation = mul(&to_mesh, sub(self.translation, offset));
+        let mut cam_to_mesh = [[0.0, 0.0, 0.0, 1.0]; 4];
+        for r in 0..3 {
+            cam_to_mesh[r] = [columns[0][r], columns[1][r], columns[2][r], translation[r]];
+        }
+        Camera::new(cam_to_mesh, self.projection, self.width, self.height, self.frame, Some(self.region), Some(self.clip))
+            .map_err(|e| InputError::new(format!("the camera in the volume's space: {}", e.0)))
+    }
+
     pub fn region_size(&self) -> (usize, usize) {
         ((self.region[2] - self.region[0]) as usize, (self.region[3] - self.region[1]) as usize)
     }
@@ -206,7 +232,16 @@ impl Camera {
     /// Continuous pixel coordinates (column, row; pixel centres at integers) of a mesh
     /// point, or None when it is not in front of a perspective camera.
     pub fn project(&self, p: Vec3) -> Option<(f64, f64)> {
-        let q = mul(&self.inverse, sub(p, self.translation));
+        self.project_camera_point(self.to_camera(p))
+    }
+
+    /// A mesh point in camera space (the camera looks down -Z).
+    pub fn to_camera(&self, p: Vec3) -> Vec3 {
+        mul(&self.inverse, sub(p, self.translation))
+    }
+
+    /// Continuous pixel coordinates of a camera-space point, as `project`.
+    pub fn project_camera_point(&self, q: Vec3) -> Option<(f64, f64)> {
         let (x, y) = match self.projection {
             Projection::Perspective => {
                 if !(q[2] < 0.0) {
@@ -229,20 +264,26 @@ impl Camera {
         let (w, h) = self.region_size();
         let [x0, y0, _, _] = self.region;
         let projected = corners.map(|p| self.project(p));
-        let (cols, rows) = if projected.iter().all(Option::is_none) {
+        if projected.iter().all(Option::is_none) {
             return None;
         } else if projected.iter().any(Option::is_none) {
             // Straddles the camera plane: every pixel is a candidate.
-            ((0.0, w as f64 - 1.0), (0.0, h as f64 - 1.0))
-        } else {
-            let (mut cols, mut rows) = ((f64::INFINITY, f64::NEG_INFINITY), (f64::INFINITY, f64::NEG_INFINITY));
-            for (col, row) in projected.into_iter().flatten() {
-                let (col, row) = (col - x0 as f64, row - y0 as f64);
-                cols = (cols.0.min(col), cols.1.max(col));
-                rows = (rows.0.min(row), rows.1.max(row));
-            }
-            (cols, rows)
-        };
+            return self.region_pixels((x0 as f64, x0 as f64 + w as f64 - 1.0), (y0 as f64, y0 as f64 + h as f64 - 1.0));
+        }
+        let (mut cols, mut rows) = ((f64::INFINITY, f64::NEG_INFINITY), (f64::INFINITY, f64::NEG_INFINITY));
+        for (col, row) in projected.into_iter().flatten() {
+            cols = (cols.0.min(col), cols.1.max(col));
+            rows = (rows.0.min(row), rows.1.max(row));
+        }
+        self.region_pixels(cols, rows)
+    }
+
+    /// The region's pixels (region coordinates, inclusive ranges) whose centres lie in the
+    /// rectangle of continuous image pixel coordinates `cols` x `rows`, with a small
+    /// margin; None when there is none.
+    pub fn region_pixels(&self, cols: (f64, f64), rows: (f64, f64)) -> Option<((u32, u32), (u32, u32))> {
+        let (w, h) = self.region_size();
+        let [x0, y0, _, _] = self.region;
         // A small margin in pixels: projection and ray generation round differently.
         const MARGIN: f64 = 0.01;
         let clamp = |lo: f64, hi: f64, n: usize| -> Option<(u32, u32)> {
@@ -250,6 +291,6 @@ impl Camera {
             let hi = (hi + MARGIN).floor().min(n as f64 - 1.0);
             (lo <= hi).then_some((lo as u32, hi as u32))
         };
-        Some((clamp(cols.0, cols.1, w)?, clamp(rows.0, rows.1, h)?))
+        Some((clamp(cols.0 - x0 as f64, cols.1 - x0 as f64, w)?, clamp(rows.0 - y0 as f64, rows.1 - y0 as f64, h)?))
     }
 }

@@ -2,7 +2,7 @@
 //! segment's colour and opacity (from `integration`) composited behind what is already
 //! there, with premultiplied colour.
 
-use crate::integration::Integrator;
+use crate::integration::{Integrator, SegmentColor};
 use crate::ray::Ray;
 
 /// Front-to-back accumulation of premultiplied colour along one ray, in double precision.
@@ -14,25 +14,65 @@ pub struct Accumulator {
     pub first_t: Option<f64>,
 }
 
+/// The part of the segment from (t0, s0) to (t1, s1) that lies inside the ray's clip
+/// range, as ((a, sa), (b, sb)) with the field linear in between; None when empty.
+#[inline]
+pub fn clipped_segment(ray: &Ray, (t0, s0): (f64, f64), (t1, s1): (f64, f64)) -> Option<((f64, f64), (f64, f64))> {
+    let (a, b) = (t0.max(ray.t_min), t1.min(ray.t_max));
+    if b > a {
+        let at = |t: f64| if t1 > t0 { s0 + (s1 - s0) * ((t - t0) / (t1 - t0)) } else { s0 };
+        let (sa, sb) = if (a, b) == (t0, t1) { (s0, s1) } else { (at(a), at(b)) };
+        Some(((a, sa), (b, sb)))
+    } else {
+        None
+    }
+}
+
+/// Where a ray's march puts the segments it composites: an `Accumulator` composites them
+/// at once (one volume); `mixing::VolumeSegments` keeps them to be merged with those of
+/// the other volumes the ray crosses.
+pub trait SegmentSink: Default {
+    /// Takes the segment from `from` to `to` (see `Accumulator::span`); true once nothing
+    /// beyond `to` can be seen.
+    fn span(&mut self, integrator: &Integrator<'_>, ray: &Ray, from: (f64, f64), to: (f64, f64)) -> bool;
+
+    /// The opacity of what the sink took so far, for early ray termination.
+    fn alpha(&self) -> f64;
+}
+
+impl SegmentSink for Accumulator {
+    #[inline]
+    fn span(&mut self, integrator: &Integrator<'_>, ray: &Ray, from: (f64, f64), to: (f64, f64)) -> bool {
+        Accumulator::span(self, integrator, ray, from, to)
+    }
+
+    #[inline]
+    fn alpha(&self) -> f64 {
+        self.alpha
+    }
+}
+
 impl Accumulator {
     /// Adds the part of the segment from (t0, s0) to (t1, s1) that lies inside the ray's
     /// clip range, the field linear in between. Returns whether the ray has reached the
     /// end of its range (nothing beyond `t1` can be seen).
     #[inline]
-    pub fn span(&mut self, integrator: &Integrator<'_>, ray: &Ray, (t0, s0): (f64, f64), (t1, s1): (f64, f64)) -> bool {
-        let (a, b) = (t0.max(ray.t_min), t1.min(ray.t_max));
-        if b > a {
-            let at = |t: f64| if t1 > t0 { s0 + (s1 - s0) * ((t - t0) / (t1 - t0)) } else { s0 };
-            let (sa, sb) = if (a, b) == (t0, t1) { (s0, s1) } else { (at(a), at(b)) };
+    pub fn span(&mut self, integrator: &Integrator<'_>, ray: &Ray, from: (f64, f64), to: (f64, f64)) -> bool {
+        if let Some(((a, sa), (b, sb))) = clipped_segment(ray, from, to) {
             self.first_t.get_or_insert(a);
-            let (color, opacity) = integrator.segment(sa, sb, b - a);
-            let t = 1.0 - self.alpha;
-            for k in 0..3 {
-                self.rgb[k] += t * color[k];
-            }
-            self.alpha += t * opacity;
+            self.add(integrator.segment(sa, sb, b - a));
         }
-        t1 >= ray.t_max
+        to.0 >= ray.t_max
+    }
+
+    /// Composites a segment's own colour and opacity behind what is already there.
+    #[inline]
+    pub fn add(&mut self, (color, opacity): SegmentColor) {
+        let t = 1.0 - self.alpha;
+        for k in 0..3 {
+            self.rgb[k] += t * color[k];
+        }
+        self.alpha += t * opacity;
     }
 
     pub fn rgba(&self) -> [f32; 4] {

@@ -11,8 +11,11 @@
 //!   (a segment's colour), `compositing` (front to back along a ray);
 //! - the methods: `methods` (one module each); the ray casters share `face_source`,
 //!   `entry_lists` and `traversal`; `point_location` finds the cell holding a point;
-//! - a render: `render` (options, dispatch, statistics) over a `scene`, through the tile
-//!   loop of `output`, watched through `progress`.
+//! - a render: `render` (options, dispatch, statistics) over a `scene` per volume, through
+//!   the tile loop of `output`, watched through `progress`; several volumes along a ray
+//!   are integrated together by `mixing`;
+//! - opaque surfaces: `surface_depth` finds where pixel rays meet triangles, and
+//!   `stop_depth` ends the rays there.
 
 mod camera;
 mod cell_interpolation;
@@ -27,6 +30,7 @@ mod geometry;
 mod integration;
 mod mesh;
 mod methods;
+mod mixing;
 mod output;
 mod point_location;
 mod preintegration;
@@ -35,6 +39,8 @@ mod ray;
 mod ray_triangle;
 mod render;
 mod scene;
+mod stop_depth;
+mod surface_depth;
 mod transfer;
 mod traversal;
 mod use_set;
@@ -48,7 +54,9 @@ pub use error::{InputError, Result};
 pub use integration::{Integration, Interpolation};
 pub use mesh::{CellInput, FlatCells, Mesh, MeshOptions, ScalarInput};
 pub use methods::Method;
-pub use output::{Image, RenderStats};
+pub use output::{Image, RenderStats, VolumeStats};
 pub use progress::{watch, Progress};
-pub use render::{render, MethodCache, RenderOptions};
+pub use render::{render, render_scene, MethodCache, RenderOptions, SceneVolume};
+pub use stop_depth::StopDepth;
+pub use surface_depth::surface_depth;
 pub use transfer::TransferFunction;

@@ -8,6 +8,7 @@ use crate::integration::{Integration, Interpolation};
 use crate::methods::Method;
 use crate::progress::Progress;
 use crate::ray::Ray;
+use crate::scene::Scene;
 use rayon::prelude::*;
 use std::sync::atomic::Ordering;
 
@@ -34,9 +35,10 @@ impl Tile {
         (rows.0..rows.1).flat_map(move |row| (cols.0..cols.1).map(move |col| (row, col)))
     }
 
-    /// The rays of the tile's pixels, in the order of `pixels`.
-    pub fn rays<'a>(&self, camera: &'a Camera) -> impl Iterator<Item = Ray> + 'a {
-        self.pixels().map(|(row, col)| camera.region_ray(row, col))
+    /// The rays of the tile's pixels, in the order of `pixels`, each ended at the
+    /// pixel's opaque surface.
+    pub fn rays<'a>(&self, scene: &'a Scene<'_>) -> impl Iterator<Item = Ray> + 'a {
+        self.pixels().map(|(row, col)| scene.region_ray(row, col))
     }
 }
 
@@ -63,6 +65,18 @@ pub struct TileOutput {
     /// Bytes of the tile's own lists at their peak: the entry lists of a ray caster,
     /// ZSweep's pixel lists.
     pub list_bytes: usize,
+    /// What each volume of the render counted in this tile, in the scene's order (empty
+    /// where the method does not count per volume).
+    pub volumes: Vec<VolumeCounts>,
+}
+
+/// One volume's share of a tile: the ray casters trace every volume on its own, then mix.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct VolumeCounts {
+    pub cell_steps: u64,
+    pub degenerate_events: u64,
+    pub failed_pixels: u64,
+    pub list_bytes: usize,
 }
 
 impl TileOutput {
@@ -76,6 +90,7 @@ impl TileOutput {
             failed: vec![false; n],
             degenerate_events: 0,
             list_bytes: 0,
+            volumes: Vec::new(),
         }
     }
 }
@@ -104,13 +119,27 @@ pub fn render_tiles<S>(
         .collect()
 }
 
-/// What a method hands back: its tiles, and the exact bytes of the structures it built
-/// or read beyond those of every method (see `Mesh::common_bytes`), in its own order.
+/// What a method hands back: its tiles and, for each volume, what it built for it.
 pub struct Rendered {
     pub tiles: Vec<TileOutput>,
+    /// Per volume, in the scene's order.
+    pub volumes: Vec<VolumeRendered>,
+}
+
+/// What a method built or read for one volume of the render.
+pub struct VolumeRendered {
+    /// The exact bytes of the structures beyond those of every method (see
+    /// `Mesh::common_bytes`), in the method's own order.
     pub bytes: Vec<(&'static str, usize)>,
     /// ME only: faces in `Faces_VEC` after the render.
     pub faces_created: Option<usize>,
+}
+
+impl Rendered {
+    /// The tiles of a method that rendered one volume, with that volume's structures.
+    pub fn single(tiles: Vec<TileOutput>, bytes: Vec<(&'static str, usize)>, faces_created: Option<usize>) -> Rendered {
+        Rendered { tiles, volumes: vec![VolumeRendered { bytes, faces_created }] }
+    }
 }
 
 /// The output of a render over the camera's region, rows top to bottom.
@@ -151,6 +180,25 @@ impl Image {
     }
 }
 
+/// One volume's share of a render of several (`RenderStats::volumes`).
+pub struct VolumeStats {
+    pub build_s: f64,
+    pub cell_steps: u64,
+    pub degenerate_events: u64,
+    /// Pixels whose traversal of this volume was lost.
+    pub failed_pixels: u64,
+    pub faces_created: Option<usize>,
+    /// Exact bytes of this volume's structures (its mesh's, its method's, its transfer
+    /// function's; the image is the render's).
+    pub bytes: Vec<(&'static str, usize)>,
+}
+
+impl VolumeStats {
+    pub fn bytes_total(&self) -> usize {
+        self.bytes.iter().map(|(_, n)| n).sum()
+    }
+}
+
 pub struct RenderStats {
     pub method: Method,
     pub integration: Integration,
@@ -165,8 +213,11 @@ pub struct RenderStats {
     pub cancelled: bool,
     /// ME only: faces in `Faces_VEC` after the render.
     pub faces_created: Option<usize>,
-    /// Exact bytes per structure; `image` is the output, kept apart from the total.
+    /// Exact bytes per structure, summed over the volumes; `image` is the output, kept
+    /// apart from the total.
     pub bytes: Vec<(&'static str, usize)>,
+    /// Each volume's share, in the scene's order.
+    pub volumes: Vec<VolumeStats>,
 }
 
 impl RenderStats {

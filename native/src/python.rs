@@ -4,14 +4,15 @@
 //! Python as a `ValueError` naming the problem. Rendering releases the GIL.
 
 use crate::{
-    render as render_core, watch, CellInput, CellType, Camera, FlatCells, Image, InputError, Integration, Interpolation, Mesh, MeshOptions, Method,
-    MethodCache, Progress, Projection, RenderOptions, RenderStats, ScalarInput, TransferFunction,
+    render_scene as render_scene_core, surface_depth as surface_depth_core, watch, CellInput, CellType, Camera, FlatCells, Image, InputError, Integration,
+    Interpolation, Mesh, MeshOptions, Method, MethodCache, Progress, Projection, RenderOptions, RenderStats, ScalarInput, SceneVolume, StopDepth,
+    TransferFunction,
 };
 use numpy::prelude::*;
 use numpy::{PyArray1, PyReadonlyArrayDyn};
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict};
+use pyo3::types::{PyBool, PyDict, PyList};
 
 fn value_error(e: InputError) -> PyErr {
     PyValueError::new_err(e.0)
@@ -254,20 +255,33 @@ fn stats_dict<'py>(py: Python<'py>, s: &RenderStats) -> PyResult<Bound<'py, PyDi
     d.set_item("build_s", s.build_s)?;
     d.set_item("render_s", s.render_s)?;
     d.set_item("rays", s.rays)?;
-    d.set_item("cell_steps", s.cell_steps)?;
-    d.set_item("degenerate_events", s.degenerate_events)?;
-    d.set_item("failed_pixels", s.failed_pixels)?;
     d.set_item("cancelled", s.cancelled)?;
-    if let Some(n) = s.faces_created {
+    counts(&d, s.cell_steps, s.degenerate_events, s.failed_pixels, s.faces_created, &s.bytes, s.bytes_total())?;
+    let volumes = PyList::empty(py);
+    for v in &s.volumes {
+        let vd = PyDict::new(py);
+        vd.set_item("build_s", v.build_s)?;
+        counts(&vd, v.cell_steps, v.degenerate_events, v.failed_pixels, v.faces_created, &v.bytes, v.bytes_total())?;
+        volumes.append(vd)?;
+    }
+    d.set_item("volumes", volumes)?;
+    Ok(d)
+}
+
+/// The counts and bytes a render's statistics and each volume's share have alike.
+fn counts(d: &Bound<'_, PyDict>, cell_steps: u64, degenerate_events: u64, failed_pixels: u64, faces_created: Option<usize>, bytes: &[(&str, usize)], bytes_total: usize) -> PyResult<()> {
+    d.set_item("cell_steps", cell_steps)?;
+    d.set_item("degenerate_events", degenerate_events)?;
+    d.set_item("failed_pixels", failed_pixels)?;
+    if let Some(n) = faces_created {
         d.set_item("faces_created", n)?;
     }
-    let bytes = PyDict::new(py);
-    for (name, n) in &s.bytes {
-        bytes.set_item(name, n)?;
+    let by_name = PyDict::new(d.py());
+    for (name, n) in bytes {
+        by_name.set_item(name, n)?;
     }
-    d.set_item("bytes", bytes)?;
-    d.set_item("bytes_total", s.bytes_total())?;
-    Ok(d)
+    d.set_item("bytes", by_name)?;
+    d.set_item("bytes_total", bytes_total)
 }
 
 fn result_object(py: Python<'_>, image: Image, stats: &RenderStats) -> PyResult<RenderResult> {
@@ -281,33 +295,38 @@ fn result_object(py: Python<'_>, image: Image, stats: &RenderStats) -> PyResult<
     })
 }
 
-/// Renders `mesh` seen by `camera` through `tf`.
-///
-/// `progress(fraction)` is called from this thread while the render runs on others;
-/// returning False (or raising) cancels it: the result then has `stats["cancelled"]`
-/// and transparent unfinished tiles (an exception raised by `progress` is re-raised).
-#[pyfunction]
-#[pyo3(signature = (mesh, camera, tf, method="eme", threads=0, progress=None, opacity_threshold=0.99, integration=Integration::DEFAULT.name(), interpolation="faces"))]
-#[allow(clippy::too_many_arguments)]
-fn render(
-    py: Python<'_>,
-    mesh: &PyMesh,
-    camera: &PyCamera,
-    tf: &PyTransferFunction,
-    method: &str,
-    threads: usize,
-    progress: Option<Py<PyAny>>,
-    opacity_threshold: f64,
-    integration: &str,
-    interpolation: &str,
-) -> PyResult<RenderResult> {
-    let opts = RenderOptions {
+/// The options every render takes, checked.
+fn render_options(method: &str, threads: usize, opacity_threshold: f64, integration: &str, interpolation: &str) -> PyResult<RenderOptions> {
+    Ok(RenderOptions {
         method: Method::parse(method).map_err(value_error)?,
         integration: Integration::parse(integration).map_err(value_error)?,
         interpolation: Interpolation::parse(interpolation).map_err(value_error)?,
         threads,
         opacity_threshold,
-    };
+    })
+}
+
+/// `stop_depth` as the core takes it: None, or an (H, W) float32 array of the camera's
+/// region (checked again by the core: no NaN, nothing negative).
+fn stop_depth(obj: Option<&Bound<'_, PyAny>>, camera: &Camera) -> PyResult<Option<StopDepth>> {
+    let Some(obj) = obj.filter(|o| !o.is_none()) else { return Ok(None) };
+    let (w, h) = camera.region_size();
+    let np = obj.py().import("numpy")?;
+    let arr = np.call_method1("asarray", (obj,)).map_err(|e| PyValueError::new_err(format!("stop_depth must be an array: {e}")))?;
+    let dtype = arr.getattr("dtype")?.str()?.to_string();
+    if dtype != "float32" {
+        return Err(PyValueError::new_err(format!("stop_depth must be a float32 array, got dtype {dtype}")));
+    }
+    let shape: Vec<usize> = arr.getattr("shape")?.extract()?;
+    if shape != [h, w] {
+        return Err(PyValueError::new_err(format!("stop_depth must have the shape ({h}, {w}) of the camera's region, got {shape:?}")));
+    }
+    let arr: PyReadonlyArrayDyn<'_, f32> = np.call_method1("ascontiguousarray", (arr,))?.extract()?;
+    StopDepth::new(w, h, slice(&arr)?.to_vec()).map(Some).map_err(value_error)
+}
+
+/// Runs a render of `volumes` off the GIL, reporting to `progress` (see `render`).
+fn run_render(py: Python<'_>, volumes: &[SceneVolume<'_>], camera: &Camera, opts: &RenderOptions, stop: Option<&StopDepth>, progress: Option<Py<PyAny>>) -> PyResult<RenderResult> {
     let state = Progress::default();
     let mut callback_error: Option<PyErr> = None;
     // The callable's answer: keep going unless it returns False or raises.
@@ -321,7 +340,7 @@ fn render(
             }
         }
     };
-    let outcome = py.detach(|| watch(&state, || render_core(&mesh.mesh, &mesh.cache, &camera.camera, &tf.tf, &opts, &state), report));
+    let outcome = py.detach(|| watch(&state, || render_scene_core(volumes, camera, opts, stop, &state), report));
     if let Some(e) = callback_error {
         return Err(e);
     }
@@ -336,6 +355,122 @@ fn render(
     result_object(py, image, &stats)
 }
 
+/// Renders `mesh` seen by `camera` through `tf`.
+///
+/// `progress(fraction)` is called from this thread while the render runs on others;
+/// returning False (or raising) cancels it: the result then has `stats["cancelled"]`
+/// and transparent unfinished tiles (an exception raised by `progress` is re-raised).
+/// `stop_depth`: None or an (H, W) float32 array, per pixel the camera-space depth of an
+/// opaque surface (+inf where none): the volume is integrated up to it.
+#[pyfunction]
+#[pyo3(signature = (mesh, camera, tf, method="eme", threads=0, progress=None, opacity_threshold=0.99, integration=Integration::DEFAULT.name(), interpolation="faces", stop_depth=None))]
+#[allow(clippy::too_many_arguments)]
+fn render(
+    py: Python<'_>,
+    mesh: &PyMesh,
+    camera: &PyCamera,
+    tf: &PyTransferFunction,
+    method: &str,
+    threads: usize,
+    progress: Option<Py<PyAny>>,
+    opacity_threshold: f64,
+    integration: &str,
+    interpolation: &str,
+    stop_depth: Option<&Bound<'_, PyAny>>,
+) -> PyResult<RenderResult> {
+    let opts = render_options(method, threads, opacity_threshold, integration, interpolation)?;
+    let stop = self::stop_depth(stop_depth, &camera.camera)?;
+    let volume = SceneVolume { mesh: &mesh.mesh, cache: &mesh.cache, tf: &tf.tf, mesh_to_world: None };
+    run_render(py, &[volume], &camera.camera, &opts, stop.as_ref(), progress)
+}
+
+/// One entry of `volumes`: (mesh, transfer function, mesh_to_world as rows).
+type VolumeEntry<'py> = (PyRef<'py, PyMesh>, PyRef<'py, PyTransferFunction>, [[f64; 4]; 4]);
+
+fn volume_entry<'py>(i: usize, item: &Bound<'py, PyAny>) -> PyResult<VolumeEntry<'py>> {
+    let triple = || PyValueError::new_err(format!("volumes[{i}] must be a (mesh, transfer_function, mesh_to_world) triple, got {}", describe(item)));
+    let is_sequence = item.is_instance_of::<pyo3::types::PyTuple>() || item.is_instance_of::<PyList>();
+    if !is_sequence || item.len()? != 3 {
+        return Err(triple());
+    }
+    let mesh = item.get_item(0)?;
+    let mesh = mesh
+        .extract::<PyRef<'py, PyMesh>>()
+        .map_err(|_| PyTypeError::new_err(format!("volumes[{i}][0] must be a cellcast_core.Mesh, got {}", describe(&mesh))))?;
+    let tf = item.get_item(1)?;
+    let tf = tf
+        .extract::<PyRef<'py, PyTransferFunction>>()
+        .map_err(|_| PyTypeError::new_err(format!("volumes[{i}][1] must be a cellcast_core.TransferFunction, got {}", describe(&tf))))?;
+    let m = floats(&item.get_item(2)?, &format!("volumes[{i}][2] (mesh_to_world)"))?;
+    if m.shape() != [4, 4] {
+        return Err(PyValueError::new_err(format!("volumes[{i}][2] (mesh_to_world) must be a 4x4 matrix, got shape {:?}", m.shape())));
+    }
+    let v = slice(&m)?;
+    Ok((mesh, tf, [0, 1, 2, 3].map(|r| [0, 1, 2, 3].map(|c| v[4 * r + c]))))
+}
+
+/// A short description of a Python object for an error message: its type.
+fn describe(obj: &Bound<'_, PyAny>) -> String {
+    obj.get_type().name().map_or_else(|_| "an object".to_string(), |n| n.to_string())
+}
+
+/// Renders several volumes in one image: `volumes` is a list of (mesh, transfer_function,
+/// mesh_to_world), the camera in world space. Each ray crosses every volume it meets;
+/// where volumes overlap their extinctions add and their emissions mix. Same options and
+/// result as `render`; `stats["volumes"]` has each volume's statistics.
+#[pyfunction]
+#[pyo3(signature = (volumes, camera, method="eme", stop_depth=None, threads=0, progress=None, opacity_threshold=0.99, integration=Integration::DEFAULT.name(), interpolation="faces"))]
+#[allow(clippy::too_many_arguments)]
+fn render_scene(
+    py: Python<'_>,
+    volumes: &Bound<'_, PyAny>,
+    camera: &PyCamera,
+    method: &str,
+    stop_depth: Option<&Bound<'_, PyAny>>,
+    threads: usize,
+    progress: Option<Py<PyAny>>,
+    opacity_threshold: f64,
+    integration: &str,
+    interpolation: &str,
+) -> PyResult<RenderResult> {
+    let opts = render_options(method, threads, opacity_threshold, integration, interpolation)?;
+    let stop = self::stop_depth(stop_depth, &camera.camera)?;
+    let items: Vec<Bound<'_, PyAny>> = volumes
+        .try_iter()
+        .map_err(|_| PyTypeError::new_err(format!("volumes must be a list of (mesh, transfer_function, mesh_to_world), got {}", describe(volumes))))?
+        .collect::<PyResult<_>>()?;
+    let entries: Vec<VolumeEntry<'_>> = items.iter().enumerate().map(|(i, item)| volume_entry(i, item)).collect::<PyResult<_>>()?;
+    let scene: Vec<SceneVolume<'_>> =
+        entries.iter().map(|(mesh, tf, m)| SceneVolume { mesh: &mesh.mesh, cache: &mesh.cache, tf: &tf.tf, mesh_to_world: Some(*m) }).collect();
+    run_render(py, &scene, &camera.camera, &opts, stop.as_ref(), progress)
+}
+
+/// The camera-space depth (Blender's Z pass: along the camera's -Z) of the nearest of
+/// `triangles` over `points` that each pixel-centre ray of `camera` meets within its clip
+/// range, +inf where none: an (H, W) float32 array of the camera's region, for
+/// `stop_depth`. `points` (N, 3) in the camera's space, `triangles` (T, 3) integers.
+#[pyfunction]
+#[pyo3(signature = (points, triangles, camera, threads=0))]
+fn surface_depth<'py>(py: Python<'py>, points: &Bound<'py, PyAny>, triangles: &Bound<'py, PyAny>, camera: &PyCamera, threads: usize) -> PyResult<Bound<'py, PyAny>> {
+    let pts = floats(points, "points")?;
+    if pts.ndim() != 2 || pts.shape()[1] != 3 {
+        return Err(PyValueError::new_err(format!("points must have shape (N, 3), got {:?}", pts.shape())));
+    }
+    let np = py.import("numpy")?;
+    let tri_array = np.call_method1("asarray", (triangles,)).map_err(|e| PyValueError::new_err(format!("triangles must be an array of integers: {e}")))?;
+    let empty = tri_array.getattr("size")?.extract::<usize>()? == 0;
+    let tris = if empty { None } else { Some(ints(&tri_array, "triangles")?) };
+    if let Some(t) = &tris {
+        if t.ndim() != 2 || t.shape()[1] != 3 {
+            return Err(PyValueError::new_err(format!("triangles must have shape (T, 3), got {:?}", t.shape())));
+        }
+    }
+    let (p, t) = (slice(&pts)?, match &tris { Some(t) => slice(t)?, None => &[] });
+    let depth = py.detach(|| surface_depth_core(p, t, &camera.camera, threads)).map_err(value_error)?;
+    let (w, h) = camera.camera.region_size();
+    Ok(PyArray1::from_vec(py, depth).reshape([h, w])?.into_any())
+}
+
 #[pymodule]
 fn cellcast_core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
@@ -347,5 +482,7 @@ fn cellcast_core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyTransferFunction>()?;
     m.add_class::<RenderResult>()?;
     m.add_function(wrap_pyfunction!(render, m)?)?;
+    m.add_function(wrap_pyfunction!(render_scene, m)?)?;
+    m.add_function(wrap_pyfunction!(surface_depth, m)?)?;
     Ok(())
 }

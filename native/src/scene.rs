@@ -1,20 +1,40 @@
-//! What every method renders from: one render's mesh, camera, transfer function and
-//! integration rule, the options of the traversal, and the progress to report to.
+//! What every method renders from: one volume's mesh, camera, transfer function and
+//! integration rule, the options of the traversal, the opaque surfaces that end the rays,
+//! and the progress to report to. A render of several volumes has one `Scene` per volume,
+//! each with the camera in that volume's mesh space; they share everything else.
 
 use crate::camera::Camera;
 use crate::integration::{Integrator, Interpolation};
 use crate::mesh::Mesh;
 use crate::progress::Progress;
+use crate::ray::Ray;
+use crate::stop_depth::StopDepth;
 use crate::transfer::TransferFunction;
 
 pub struct Scene<'a> {
     pub mesh: &'a Mesh,
-    /// The camera, knowing how far the mesh's points are (`Camera::for_points`).
+    /// The camera in the mesh's space, knowing how far the mesh's points are
+    /// (`Camera::for_points`). Ray parameters measure camera-space length, so the same
+    /// parameter is the same point of a pixel's ray in every volume.
     pub camera: &'a Camera,
     pub tf: &'a TransferFunction,
     pub integrator: &'a Integrator<'a>,
     /// Stop a ray once its opacity reaches this (1.0 disables early termination).
     pub opacity_threshold: f64,
     pub interpolation: Interpolation,
+    /// Where opaque surfaces end each pixel's ray, if anywhere.
+    pub stop: Option<&'a StopDepth>,
     pub progress: &'a Progress,
+}
+
+impl Scene<'_> {
+    /// The ray of region pixel (row, col), ended at the pixel's opaque surface.
+    #[inline]
+    pub fn region_ray(&self, row: usize, col: usize) -> Ray {
+        let ray = self.camera.region_ray(row, col);
+        match self.stop {
+            Some(stop) => stop.limit(ray, row, col),
+            None => ray,
+        }
+    }
 }

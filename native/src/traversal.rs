@@ -13,56 +13,136 @@
 
 use crate::cell_interpolation::{field_at, local_coordinates};
 use crate::cell_types::{sorted_triangle, CellTriangle, CellTriangles, CellType};
-use crate::compositing::Accumulator;
+use crate::compositing::{Accumulator, SegmentSink};
 use crate::entry_lists::{start_entry, BoundaryProjection, Entry, TileEntries, NO_TRIANGLE};
 use crate::face_source::FaceSource;
 use crate::geometry::{add, scale};
 use crate::integration::{Integrator, Interpolation};
 use crate::mesh::Mesh;
-use crate::output::{region_tiles, render_tiles, TileOutput};
+use crate::mixing::{mix, Medium, VolumeSegments};
+use crate::output::{region_tiles, render_tiles, TileOutput, VolumeCounts};
 use crate::point_location::StartLocator;
 use crate::ray::Ray;
 use crate::ray_triangle::Hit;
 use crate::scene::Scene;
 
-/// The render of a ray caster (EME, ME or Bunyk, by their `faces`): the front faces
+/// What the march keeps for one volume of the render: its boundary projected and binned,
+/// the locator of rays that start inside it, and its tracer.
+struct CastVolume<'a, S: FaceSource> {
+    scene: &'a Scene<'a>,
+    projection: BoundaryProjection,
+    locator: Option<StartLocator<'a>>,
+    tracer: Tracer<'a, S>,
+}
+
+/// What each worker keeps from tile to tile: every volume's entry lists, and, when there
+/// are several volumes, every volume's segments along the current ray.
+#[derive(Default)]
+struct WorkerLists {
+    entries: Vec<TileEntries>,
+    segments: Vec<VolumeSegments>,
+}
+
+/// The render of a ray caster (EME, ME or Bunyk, by their `faces`), over one volume or
+/// several (`scenes[v]` seen through `faces[v]`): the front faces of every volume
 /// projected and binned once, then, tile by tile, the tile's entry lists built and every
-/// pixel traced from them. Returns the tiles and the bytes of the entry lists: the
-/// projection, and the largest tile's lists once per worker (each worker keeps one tile's
-/// lists alive at a time; this runs inside the render's thread pool).
-pub fn cast_rays<S: FaceSource>(scene: &Scene<'_>, faces: &S) -> (Vec<TileOutput>, (&'static str, usize)) {
-    let (mesh, camera) = (scene.mesh, scene.camera);
-    let projection = BoundaryProjection::build(mesh, camera);
-    let tiles = region_tiles(camera);
-    // Rays from a camera inside the mesh's box may start inside the volume.
-    let locator = StartLocator::near(mesh, camera.view_frame().eye);
-    let tracer = Tracer { mesh, integrator: scene.integrator, faces, opacity_threshold: scene.opacity_threshold, interpolation: scene.interpolation };
-    let outputs = render_tiles(&tiles, scene.progress, TileEntries::default, |lists, tile, out| {
-        projection.tile_entries(mesh, camera, faces, tile, lists);
-        out.list_bytes = lists.bytes();
-        for (i, ray) in tile.rays(camera).enumerate() {
-            let start = locator.as_ref().and_then(|l| start_entry(l, &ray));
-            let trace = tracer.trace(&ray, start, lists.pixel(i));
-            out.rgba[i] = trace.color.rgba();
-            out.depth[i] = trace.color.first_t.map_or(f32::INFINITY, |t| (t * ray.depth_per_t) as f32);
-            out.cells[i] = trace.cell_steps;
-            out.failed[i] = trace.failed;
-            out.degenerate_events += trace.degenerate_events as u64;
+/// pixel traced from them. One volume composites as it marches; several each keep their
+/// segments along the ray, merged by `mixing::mix`. Returns the tiles and, per volume,
+/// the bytes of its entry lists: the projection, and the largest tile's lists once per
+/// worker (each worker keeps one tile's lists alive at a time; this runs inside the
+/// render's thread pool).
+pub fn cast_rays<S: FaceSource>(scenes: &[Scene<'_>], faces: &[S]) -> (Vec<TileOutput>, Vec<(&'static str, usize)>) {
+    let volumes: Vec<CastVolume<'_, S>> = scenes
+        .iter()
+        .zip(faces)
+        .map(|(scene, faces)| CastVolume {
+            scene,
+            projection: BoundaryProjection::build(scene.mesh, scene.camera),
+            // Rays from a camera inside the mesh's box may start inside the volume.
+            locator: StartLocator::near(scene.mesh, scene.camera.view_frame().eye),
+            tracer: Tracer { mesh: scene.mesh, integrator: scene.integrator, faces, opacity_threshold: scene.opacity_threshold, interpolation: scene.interpolation },
+        })
+        .collect();
+    let first = &scenes[0];
+    let media: Vec<Medium<'_>> = scenes.iter().map(|s| (s.tf, s.integrator)).collect();
+    let tiles = region_tiles(first.camera);
+    let outputs = render_tiles(&tiles, first.progress, WorkerLists::default, |worker, tile, out| {
+        worker.entries.resize_with(volumes.len(), TileEntries::default);
+        worker.segments.resize_with(volumes.len(), VolumeSegments::default);
+        out.volumes = vec![VolumeCounts::default(); volumes.len()];
+        for ((v, lists), counts) in volumes.iter().zip(&mut worker.entries).zip(&mut out.volumes) {
+            v.projection.tile_entries(v.scene.mesh, v.scene.camera, v.tracer.faces, tile, lists);
+            counts.list_bytes = lists.bytes();
+        }
+        out.list_bytes = out.volumes.iter().map(|c| c.list_bytes).sum();
+        if let [v] = volumes.as_slice() {
+            let lists = &worker.entries[0];
+            for (i, ray) in tile.rays(v.scene).enumerate() {
+                let start = v.locator.as_ref().and_then(|l| start_entry(l, &ray));
+                let mut color = Accumulator::default();
+                let trace = v.tracer.trace(&ray, start, lists.pixel(i), &mut color);
+                out.rgba[i] = color.rgba();
+                out.depth[i] = color.first_t.map_or(f32::INFINITY, |t| (t * ray.depth_per_t) as f32);
+                out.cells[i] = trace.cell_steps;
+                out.failed[i] = trace.failed;
+                out.degenerate_events += trace.degenerate_events as u64;
+                out.volumes[0].add(&trace);
+            }
+            return;
+        }
+        for (i, (row, col)) in tile.pixels().enumerate() {
+            // Once one volume alone is opaque, the volumes together are too: the others
+            // need not be traced beyond where it became so.
+            let mut opaque_at = f64::INFINITY;
+            let mut depth_per_t = 1.0;
+            for ((v, (lists, segments)), counts) in volumes.iter().zip(worker.entries.iter().zip(&mut worker.segments)).zip(&mut out.volumes) {
+                let mut ray = v.scene.region_ray(row, col);
+                ray.t_max = ray.t_max.min(opaque_at);
+                depth_per_t = ray.depth_per_t;
+                let start = v.locator.as_ref().and_then(|l| start_entry(l, &ray));
+                segments.clear();
+                let trace = v.tracer.trace(&ray, start, lists.pixel(i), segments);
+                if v.scene.opacity_threshold < 1.0 && segments.alpha() >= v.scene.opacity_threshold {
+                    opaque_at = opaque_at.min(segments.end());
+                }
+                out.cells[i] += trace.cell_steps;
+                out.failed[i] |= trace.failed;
+                out.degenerate_events += trace.degenerate_events as u64;
+                counts.add(&trace);
+            }
+            let color = mix(&mut worker.segments, &media, first.opacity_threshold);
+            out.rgba[i] = color.rgba();
+            out.depth[i] = color.first_t.map_or(f32::INFINITY, |t| (t * depth_per_t) as f32);
         }
     });
     let workers = rayon::current_num_threads().min(outputs.len()).max(1);
-    let largest = outputs.iter().map(|t| t.list_bytes).max().unwrap_or(0);
-    (outputs, ("entry_lists", projection.bytes() + workers * largest))
+    let bytes = volumes
+        .iter()
+        .enumerate()
+        .map(|(v, vol)| {
+            let largest = outputs.iter().filter_map(|t| t.volumes.get(v)).map(|c| c.list_bytes).max().unwrap_or(0);
+            ("entry_lists", vol.projection.bytes() + workers * largest)
+        })
+        .collect();
+    (outputs, bytes)
 }
 
-/// What one ray produced.
+/// What one ray produced in one volume (its colour went to the ray's `SegmentSink`).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct PixelTrace {
-    pub color: Accumulator,
     pub cell_steps: u32,
     pub degenerate_events: u32,
     /// The traversal was lost before the ray left the volume.
     pub failed: bool,
+}
+
+impl VolumeCounts {
+    /// Counts one ray's trace in this volume.
+    fn add(&mut self, trace: &PixelTrace) {
+        self.cell_steps += u64::from(trace.cell_steps);
+        self.degenerate_events += u64::from(trace.degenerate_events);
+        self.failed_pixels += u64::from(trace.failed);
+    }
 }
 
 /// A hit of a ray on one triangle of a cell.
@@ -176,7 +256,7 @@ impl<S: FaceSource> Tracer<'_, S> {
 
     /// Composites the segment of `cell` between two (parameter, field) points; true once
     /// the ray can stop (opaque, or past its clip range).
-    fn composite(&self, out: &mut PixelTrace, ray: &Ray, cell: u32, from: (f64, f64), to: (f64, f64)) -> bool {
+    fn composite<K: SegmentSink>(&self, out: &mut K, ray: &Ray, cell: u32, from: (f64, f64), to: (f64, f64)) -> bool {
         let own = self.interpolation == Interpolation::Cell && self.mesh.cells.kind(cell as usize) != CellType::Tetra;
         let past_end = if own {
             // The field along the segment follows the cell's own map: sample it and take
@@ -190,7 +270,7 @@ impl<S: FaceSource> Tracer<'_, S> {
             for k in 1..=CELL_SAMPLES {
                 let t = from.0 + (to.0 - from.0) * k as f64 / CELL_SAMPLES as f64;
                 let b = (t, field(t));
-                done = out.color.span(self.integrator, ray, a, b);
+                done = out.span(self.integrator, ray, a, b);
                 if done {
                     break;
                 }
@@ -198,14 +278,14 @@ impl<S: FaceSource> Tracer<'_, S> {
             }
             done
         } else {
-            out.color.span(self.integrator, ray, from, to)
+            out.span(self.integrator, ray, from, to)
         };
-        past_end || (self.opacity_threshold < 1.0 && out.color.alpha >= self.opacity_threshold)
+        past_end || (self.opacity_threshold < 1.0 && out.alpha() >= self.opacity_threshold)
     }
 
     /// Marches one ray from where it starts inside the volume, if it does, then from its
-    /// sorted entry points.
-    pub fn trace(&self, ray: &Ray, start: Option<Entry>, entries: &[Entry]) -> PixelTrace {
+    /// sorted entry points, handing every segment to `color`.
+    pub fn trace<K: SegmentSink>(&self, ray: &Ray, start: Option<Entry>, entries: &[Entry], color: &mut K) -> PixelTrace {
         let mut out = PixelTrace::default();
         // Each cell is visited at most once per segment and segments start at distinct
         // entries, so this bound is never reached by a correct march: it only guards
@@ -259,7 +339,7 @@ impl<S: FaceSource> Tracer<'_, S> {
                 match exit {
                     Some(h) if plain_step => {
                         let s_out = self.scalar(cell, &h);
-                        if self.composite(&mut out, &seen, cell, (t_in, s_in), (h.hit.t, s_out)) {
+                        if self.composite(color, &seen, cell, (t_in, s_in), (h.hit.t, s_out)) {
                             break 'entries;
                         }
                         let next = self.faces.across(cell, &h.tri);
@@ -278,7 +358,7 @@ impl<S: FaceSource> Tracer<'_, S> {
                         out.degenerate_events += 1;
                         let mut t_here = t_in;
                         if let Some(h) = exit.filter(|h| h.hit.t > t_in) {
-                            if self.composite(&mut out, &seen, cell, (t_in, s_in), (h.hit.t, self.scalar(cell, &h))) {
+                            if self.composite(color, &seen, cell, (t_in, s_in), (h.hit.t, self.scalar(cell, &h))) {
                                 break 'entries;
                             }
                             t_here = h.hit.t;

@@ -8,7 +8,9 @@
 //! coordinates, indices, types and offsets they may overwrite (with NaN, infinities,
 //! coincident points, out-of-range indices), a camera on an integer lattice (so rays run
 //! exactly through vertices, edges and faces) or any matrix at all, and a transfer
-//! function that may be garbage. Every method and integration renders what is accepted.
+//! function that may be garbage. Every method and integration renders what is accepted,
+//! and then the scene of the mesh and a second copy of it under a (possibly hostile)
+//! transform, behind the stop depth of a (possibly hostile) triangle's `surface_depth`.
 //! Sizes stay small so that each input runs in milliseconds.
 //!
 //!     tools/fuzz.sh [seconds]   (cargo +nightly fuzz run mesh_render)
@@ -17,8 +19,8 @@
 
 use arbitrary::{Result, Unstructured};
 use cellcast_core::{
-    render, Camera, CellInput, CellType, FlatCells, Integration, Interpolation, Mesh, MeshOptions, Method, MethodCache, Progress, Projection,
-    RenderOptions, ScalarInput, TransferFunction,
+    render, render_scene, surface_depth, Camera, CellInput, CellType, FlatCells, Integration, Interpolation, Mesh, MeshOptions, Method, MethodCache,
+    Progress, Projection, RenderOptions, ScalarInput, SceneVolume, StopDepth, TransferFunction,
 };
 use libfuzzer_sys::fuzz_target;
 
@@ -192,6 +194,28 @@ fn run(data: &[u8]) -> Result<()> {
         };
         // An error is a fine answer; a panic aborts the fuzzer with the input.
         let _ = render(&mesh, &cache, &camera, &tf, &opts, &Progress::default());
+    }
+    scene(&mut u, &mesh, &cache, &camera, &tf, integration)
+}
+
+/// Two volumes (the mesh, and the mesh again moved by a transform that may be anything)
+/// behind an opaque triangle, through every method.
+fn scene(u: &mut Unstructured<'_>, mesh: &Mesh, cache: &MethodCache, camera: &Camera, tf: &TransferFunction, integration: Integration) -> Result<()> {
+    let mut m = [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]];
+    for _ in 0..u.int_in_range(0..=3u8)? {
+        let (i, j) = (u.int_in_range(0..=3usize)?, u.int_in_range(0..=3usize)?);
+        m[i][j] = hostile(u)?;
+    }
+    let triangle: Vec<f64> = (0..9).map(|_| hostile(u)).collect::<Result<_>>()?;
+    let (w, h) = camera.region_size();
+    let stop = match surface_depth(&triangle, &[0, 1, 2], camera, 1) {
+        Ok(depth) => StopDepth::new(w, h, depth).ok(),
+        Err(_) => None,
+    };
+    let volumes = [SceneVolume { mesh, cache, tf, mesh_to_world: None }, SceneVolume { mesh, cache, tf, mesh_to_world: Some(m) }];
+    for method in Method::ALL {
+        let opts = RenderOptions { method, integration, interpolation: Interpolation::Faces, threads: 1, opacity_threshold: if u.arbitrary()? { 1.0 } else { 0.99 } };
+        let _ = render_scene(&volumes, camera, &opts, stop.as_ref(), &Progress::default());
     }
     Ok(())
 }

@@ -15,7 +15,7 @@ use crate::error::{InputError, Result};
 use crate::face_source::FaceSource;
 use crate::geometry::sub;
 use crate::mesh::Mesh;
-use crate::output::Rendered;
+use crate::output::{Rendered, VolumeRendered};
 use crate::ray::Ray;
 use crate::ray_triangle::Hit;
 use crate::scene::Scene;
@@ -211,18 +211,31 @@ impl FaceSource for BunykFaces<'_> {
 /// the first; an error for a mesh of other cells than tetrahedra), every face's
 /// parameters computed for this view, then the shared march without the degenerate-case
 /// handling.
-pub fn render(scene: &Scene<'_>, cached: &mut Option<BunykGrid>) -> Result<Rendered> {
-    let mesh = scene.mesh;
-    let grid = match cached {
-        Some(grid) => grid,
-        None => cached.insert(BunykGrid::build(mesh)?),
-    };
-    let view = scene.camera.view_frame();
-    let params = grid.params(mesh, &view);
-    let faces = BunykFaces { grid, params: &params, projection: view.projection };
-    let (tiles, entry_lists) = cast_rays(scene, &faces);
-    let mut bytes = grid.bytes().to_vec();
-    bytes.push(("face_params", std::mem::size_of_val(params.as_slice())));
-    bytes.push(entry_lists);
-    Ok(Rendered { tiles, bytes, faces_created: None })
+/// Several volumes (`scenes[v]` with the grid kept in `cached[v]`) are marched together.
+pub fn render(scenes: &[Scene<'_>], cached: Vec<&mut Option<BunykGrid>>) -> Result<Rendered> {
+    let mut grids: Vec<&BunykGrid> = Vec::with_capacity(scenes.len());
+    for (scene, slot) in scenes.iter().zip(cached) {
+        let grid = match slot {
+            Some(grid) => grid,
+            None => slot.insert(BunykGrid::build(scene.mesh)?),
+        };
+        grids.push(grid);
+    }
+    let views: Vec<ViewFrame> = scenes.iter().map(|s| s.camera.view_frame()).collect();
+    let params: Vec<Vec<FaceParams>> = scenes.iter().zip(&grids).zip(&views).map(|((s, g), view)| g.params(s.mesh, view)).collect();
+    let faces: Vec<BunykFaces<'_>> =
+        grids.iter().zip(&params).zip(&views).map(|((grid, params), view)| BunykFaces { grid, params, projection: view.projection }).collect();
+    let (tiles, entry_lists) = cast_rays(scenes, &faces);
+    let volumes = grids
+        .iter()
+        .zip(&params)
+        .zip(entry_lists)
+        .map(|((grid, params), lists)| {
+            let mut bytes = grid.bytes().to_vec();
+            bytes.push(("face_params", std::mem::size_of_val(params.as_slice())));
+            bytes.push(lists);
+            VolumeRendered { bytes, faces_created: None }
+        })
+        .collect();
+    Ok(Rendered { tiles, volumes })
 }

@@ -7,7 +7,7 @@ use crate::camera::ViewFrame;
 use crate::cell_types::CellTriangle;
 use crate::face_source::{neighbor_across, FaceSource};
 use crate::mesh::Mesh;
-use crate::output::Rendered;
+use crate::output::{Rendered, VolumeRendered};
 use crate::ray::Ray;
 use crate::ray_triangle::{intersect, triangle_params, Hit};
 use crate::scene::Scene;
@@ -34,9 +34,17 @@ impl FaceSource for RecomputedFaces<'_> {
 
 /// An EME render: the shared march with faces recomputed; reads the mesh's `Use_Set` and
 /// face neighbours.
-pub fn render(scene: &Scene<'_>) -> Rendered {
-    let faces = RecomputedFaces { mesh: scene.mesh, view: scene.camera.view_frame() };
-    let (tiles, entry_lists) = cast_rays(scene, &faces);
-    let [use_set, face_neighbors] = scene.mesh.adjacency_bytes();
-    Rendered { tiles, bytes: vec![use_set, face_neighbors, entry_lists], faces_created: None }
+/// Several volumes (`scenes`) are marched together.
+pub fn render(scenes: &[Scene<'_>]) -> Rendered {
+    let faces: Vec<RecomputedFaces<'_>> = scenes.iter().map(|s| RecomputedFaces { mesh: s.mesh, view: s.camera.view_frame() }).collect();
+    let (tiles, entry_lists) = cast_rays(scenes, &faces);
+    let volumes = scenes
+        .iter()
+        .zip(entry_lists)
+        .map(|(scene, lists)| {
+            let [use_set, face_neighbors] = scene.mesh.adjacency_bytes();
+            VolumeRendered { bytes: vec![use_set, face_neighbors, lists], faces_created: None }
+        })
+        .collect();
+    Rendered { tiles, volumes }
 }

@@ -13,7 +13,7 @@ use crate::cell_types::{sorted_triangle, CellTriangle, CellTriangles};
 use crate::cells::Cells;
 use crate::face_source::{neighbor_across, FaceSource};
 use crate::mesh::Mesh;
-use crate::output::Rendered;
+use crate::output::{Rendered, VolumeRendered};
 use crate::ray::Ray;
 use crate::ray_triangle::{intersect, triangle_params, Hit, TriangleParams};
 use crate::scene::Scene;
@@ -176,15 +176,26 @@ impl StoredFaces<'_> {
 
 /// An ME render: `Faces_VEC` kept in `cached` between renders of the mesh (made by the
 /// first, its parameters recomputed when the view changed), then the shared march.
-pub fn render(scene: &Scene<'_>, cached: &mut Option<FacesVec>) -> Rendered {
-    let (mesh, view) = (scene.mesh, scene.camera.view_frame());
-    let stored = cached.get_or_insert_with(|| FacesVec::new(&mesh.cells));
-    stored.prepare(view, mesh);
-    let faces = StoredFaces { faces: stored, mesh, view };
-    let (tiles, entry_lists) = cast_rays(scene, &faces);
-    let mut bytes = mesh.adjacency_bytes().to_vec();
-    // After the march: the records are those the rays created.
-    bytes.extend(stored.bytes());
-    bytes.push(entry_lists);
-    Rendered { tiles, bytes, faces_created: Some(stored.created()) }
+/// Several volumes (`scenes[v]`, its `Faces_VEC` kept in `cached[v]`) are marched together.
+pub fn render(scenes: &[Scene<'_>], cached: Vec<&mut Option<FacesVec>>) -> Rendered {
+    let mut faces: Vec<StoredFaces<'_>> = Vec::with_capacity(scenes.len());
+    for (scene, slot) in scenes.iter().zip(cached) {
+        let (mesh, view) = (scene.mesh, scene.camera.view_frame());
+        let stored = slot.get_or_insert_with(|| FacesVec::new(&mesh.cells));
+        stored.prepare(view, mesh);
+        faces.push(StoredFaces { faces: stored, mesh, view });
+    }
+    let (tiles, entry_lists) = cast_rays(scenes, &faces);
+    let volumes = faces
+        .iter()
+        .zip(entry_lists)
+        .map(|(f, lists)| {
+            let mut bytes = f.mesh.adjacency_bytes().to_vec();
+            // After the march: the records are those the rays created.
+            bytes.extend(f.faces.bytes());
+            bytes.push(lists);
+            VolumeRendered { bytes, faces_created: Some(f.faces.created()) }
+        })
+        .collect();
+    Rendered { tiles, volumes }
 }

@@ -14,7 +14,7 @@
 use crate::cell_interpolation::{field_at, inside, local_coordinates};
 use crate::geometry::{add, scale};
 use crate::mesh::Mesh;
-use crate::output::{region_tiles, render_tiles, Rendered};
+use crate::output::{region_tiles, render_tiles, Rendered, VolumeRendered};
 use crate::point_location::CellGrid;
 use crate::ray::Ray;
 use crate::scene::Scene;
@@ -68,103 +68,153 @@ impl Reference<'_> {
         }
         (t1 > t0).then_some((t0, t1))
     }
-
-    /// Premultiplied RGBA of one ray over the parameter range [t0, t1], steps no longer
-    /// than `max_step` (so no cell much thinner than the others is stepped over); None
-    /// when the step control gave up (see `attempts`).
-    pub fn trace(&self, ray: &Ray, t0: f64, t1: f64, tolerance: f64, max_step: f64) -> Option<[f64; 4]> {
-        // Dormand–Prince 5(4) on y = (optical depth, r, g, b).
-        const C: [f64; 7] = [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];
-        const A: [[f64; 6]; 7] = [
-            [0.0; 6],
-            [0.2, 0.0, 0.0, 0.0, 0.0, 0.0],
-            [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
-            [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
-            [19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0, 0.0, 0.0],
-            [9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0, 0.0],
-            [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0],
-        ];
-        const B5: [f64; 7] = [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0, 0.0];
-        const B4: [f64; 7] = [5179.0 / 57600.0, 0.0, 7571.0 / 16695.0, 393.0 / 640.0, -92097.0 / 339200.0, 187.0 / 2100.0, 1.0 / 40.0];
-        let mut last = None;
-        let mut f = |t: f64, y: &[f64; 4]| -> [f64; 4] {
-            let m = self.medium(ray, t, &mut last);
-            let w = m[3] * (-y[0]).exp();
-            [m[3], m[0] * w, m[1] * w, m[2] * w]
-        };
-        let (mut t, mut y) = (t0, [0.0; 4]);
-        let span = t1 - t0;
-        // Bounds that keep every ray finite whatever the mesh: at most MAX_STEPS steps of
-        // `max_step` (a hostile mesh's typical cell may be many orders below its extent),
-        // and no step below what moves `t` at all (far from the origin, span * 1e-12 may).
-        let max_step = max_step.max(span / MAX_STEPS);
-        let min_step = (span * 1e-12).max(4.0 * f64::EPSILON * t0.abs().max(t1.abs()));
-        let mut h = (span / 64.0).min(max_step);
-        // A smooth medium takes about span / max_step steps, and a few rejected ones at
-        // each cell face. A medium the step control cannot follow (the fuzz target found
-        // one: point location flickering along a ray through a damaged cell) would shrink
-        // the steps to min_step and crawl for hours; such a ray is given up, and counted
-        // as failed, after 16 times the steps it should take.
-        let attempts = (16.0 * ((span / max_step).ceil() + 64.0)).min(1e9) as usize;
-        for _ in 0..attempts {
-            if t >= t1 {
-                break;
-            }
-            h = h.min(t1 - t);
-            let mut k = [[0.0; 4]; 7];
-            for i in 0..7 {
-                let mut yi = y;
-                for (j, kj) in k.iter().enumerate().take(i) {
-                    for (q, yq) in yi.iter_mut().enumerate() {
-                        *yq += h * A[i][j] * kj[q];
-                    }
-                }
-                k[i] = f(t + C[i] * h, &yi);
-            }
-            let mut y5 = y;
-            let mut err: f64 = 0.0;
-            for q in 0..4 {
-                let (mut s5, mut s4) = (0.0, 0.0);
-                for i in 0..7 {
-                    s5 += B5[i] * k[i][q];
-                    s4 += B4[i] * k[i][q];
-                }
-                y5[q] += h * s5;
-                err = err.max((h * (s5 - s4)).abs());
-            }
-            if err <= tolerance || h <= min_step {
-                t += h;
-                y = y5;
-                if (-y[0]).exp() < 1e-12 {
-                    break;
-                }
-            }
-            // The usual step-size controller, kept within a factor of 5 either way.
-            let factor = if err > 0.0 { 0.9 * (tolerance / err).powf(0.2) } else { 5.0 };
-            h = (h * factor.clamp(0.2, 5.0)).clamp(min_step, max_step.max(min_step));
-        }
-        (t >= t1 || (-y[0]).exp() < 1e-12).then_some([y[1], y[2], y[3], -(-y[0]).exp_m1()])
-    }
 }
 
-/// A reference render over the camera's region, tile by tile: the point-location grid
-/// built, then every ray integrated on its own. Colour only: no depth or cell counts.
-pub fn render(scene: &Scene<'_>) -> Rendered {
-    let grid = CellGrid::build(scene.mesh);
-    let reference = Reference { mesh: scene.mesh, grid: &grid, tf: scene.tf };
+/// Premultiplied RGBA of one ray over the parameter range [t0, t1] through the volumes
+/// `seen` (each with the ray in its mesh space: the same parameter is the same point in
+/// all), steps no longer than `max_step` (so no cell much thinner than the others is
+/// stepped over); None when the step control gave up (see `attempts`). Where volumes
+/// overlap their extinctions and emissions (colour times extinction) add.
+fn trace(seen: &[(&Reference<'_>, Ray)], t0: f64, t1: f64, tolerance: f64, max_step: f64) -> Option<[f64; 4]> {
+    // Dormand–Prince 5(4) on y = (optical depth, r, g, b).
+    const C: [f64; 7] = [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];
+    const A: [[f64; 6]; 7] = [
+        [0.0; 6],
+        [0.2, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
+        [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
+        [19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0, 0.0, 0.0],
+        [9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0, 0.0],
+        [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0],
+    ];
+    const B5: [f64; 7] = [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0, 0.0];
+    const B4: [f64; 7] = [5179.0 / 57600.0, 0.0, 7571.0 / 16695.0, 393.0 / 640.0, -92097.0 / 339200.0, 187.0 / 2100.0, 1.0 / 40.0];
+    let mut last = vec![None; seen.len()];
+    let mut f = |t: f64, y: &[f64; 4]| -> [f64; 4] {
+        let (first, others) = seen.split_first().expect("a reference ray sees a volume");
+        let mut m = first.0.medium(&first.1, t, &mut last[0]);
+        if !others.is_empty() {
+            // Emission adds as colour times extinction; the sum is turned back into a
+            // colour (the extinction-weighted mean) for the equations below.
+            let mut kc = [m[0] * m[3], m[1] * m[3], m[2] * m[3]];
+            for ((volume, ray), last) in others.iter().zip(&mut last[1..]) {
+                let n = volume.medium(ray, t, last);
+                m[3] += n[3];
+                for k in 0..3 {
+                    kc[k] += n[k] * n[3];
+                }
+            }
+            for k in 0..3 {
+                m[k] = if m[3] > 0.0 { kc[k] / m[3] } else { 0.0 };
+            }
+        }
+        let w = m[3] * (-y[0]).exp();
+        [m[3], m[0] * w, m[1] * w, m[2] * w]
+    };
+    let (mut t, mut y) = (t0, [0.0; 4]);
+    let span = t1 - t0;
+    // Bounds that keep every ray finite whatever the mesh: at most MAX_STEPS steps of
+    // `max_step` (a hostile mesh's typical cell may be many orders below its extent),
+    // and no step below what moves `t` at all (far from the origin, span * 1e-12 may).
+    let max_step = max_step.max(span / MAX_STEPS);
+    let min_step = (span * 1e-12).max(4.0 * f64::EPSILON * t0.abs().max(t1.abs()));
+    let mut h = (span / 64.0).min(max_step);
+    // A smooth medium takes about span / max_step steps, and a few rejected ones at
+    // each cell face. A medium the step control cannot follow (the fuzz target found
+    // one: point location flickering along a ray through a damaged cell) would shrink
+    // the steps to min_step and crawl for hours; such a ray is given up, and counted
+    // as failed, after 16 times the steps it should take.
+    let attempts = (16.0 * ((span / max_step).ceil() + 64.0)).min(1e9) as usize;
+    for _ in 0..attempts {
+        if t >= t1 {
+            break;
+        }
+        h = h.min(t1 - t);
+        let mut k = [[0.0; 4]; 7];
+        for i in 0..7 {
+            let mut yi = y;
+            for (j, kj) in k.iter().enumerate().take(i) {
+                for (q, yq) in yi.iter_mut().enumerate() {
+                    *yq += h * A[i][j] * kj[q];
+                }
+            }
+            k[i] = f(t + C[i] * h, &yi);
+        }
+        let mut y5 = y;
+        let mut err: f64 = 0.0;
+        for q in 0..4 {
+            let (mut s5, mut s4) = (0.0, 0.0);
+            for i in 0..7 {
+                s5 += B5[i] * k[i][q];
+                s4 += B4[i] * k[i][q];
+            }
+            y5[q] += h * s5;
+            err = err.max((h * (s5 - s4)).abs());
+        }
+        if err <= tolerance || h <= min_step {
+            t += h;
+            y = y5;
+            if (-y[0]).exp() < 1e-12 {
+                break;
+            }
+        }
+        // The usual step-size controller, kept within a factor of 5 either way.
+        let factor = if err > 0.0 { 0.9 * (tolerance / err).powf(0.2) } else { 5.0 };
+        h = (h * factor.clamp(0.2, 5.0)).clamp(min_step, max_step.max(min_step));
+    }
+    (t >= t1 || (-y[0]).exp() < 1e-12).then_some([y[1], y[2], y[3], -(-y[0]).exp_m1()])
+}
+
+/// A reference render over the camera's region, tile by tile: each volume's
+/// point-location grid built, then every ray integrated on its own through every volume
+/// its bounding boxes meet (the ray's stretches inside boxes that overlap integrated
+/// together, the disjoint stretches composited front to back). Colour only: no depth or
+/// cell counts.
+pub fn render(scenes: &[Scene<'_>]) -> Rendered {
+    let grids: Vec<CellGrid> = scenes.iter().map(|s| CellGrid::build(s.mesh)).collect();
+    let references: Vec<Reference<'_>> = scenes.iter().zip(&grids).map(|(s, grid)| Reference { mesh: s.mesh, grid, tf: s.tf }).collect();
     // Tolerance per step on optical depth and colour; steps at most 1/32 of the typical
     // cell, so that the thin cells of graded grids (boundary layers) are not stepped over:
     // at 1/4 the reference missed colour in some pixels of the Combustion Chamber.
-    let max_step = reference.mesh.typical_cell_size() / 32.0;
-    let tiles = render_tiles(&region_tiles(scene.camera), scene.progress, || (), |_, tile, out| {
-        for (i, ray) in tile.rays(scene.camera).enumerate() {
-            if let Some((t0, t1)) = reference.extent(&ray) {
-                match reference.trace(&ray, t0, t1, 1e-10, max_step / ray.dir_len2.sqrt()) {
-                    Some(c) => out.rgba[i] = c.map(|x| x as f32),
-                    None => out.failed[i] = true,
+    let max_steps: Vec<f64> = references.iter().map(|r| r.mesh.typical_cell_size() / 32.0).collect();
+    let first = &scenes[0];
+    let tiles = render_tiles(&region_tiles(first.camera), first.progress, || (), |_, tile, out| {
+        for (i, (row, col)) in tile.pixels().enumerate() {
+            let rays: Vec<Ray> = scenes.iter().map(|s| s.region_ray(row, col)).collect();
+            // The volumes whose boxes the ray meets, by where it enters them.
+            let mut extents: Vec<(f64, f64, usize)> =
+                references.iter().zip(&rays).enumerate().filter_map(|(v, (r, ray))| r.extent(ray).map(|(t0, t1)| (t0, t1, v))).collect();
+            extents.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let mut color: Option<[f64; 4]> = None;
+            let mut k = 0;
+            while k < extents.len() {
+                // A stretch where boxes overlap: integrated through all of them together.
+                let (t0, mut t1) = (extents[k].0, extents[k].1);
+                let mut group = k + 1;
+                while group < extents.len() && extents[group].0 < t1 {
+                    t1 = t1.max(extents[group].1);
+                    group += 1;
                 }
+                let seen: Vec<(&Reference<'_>, Ray)> = extents[k..group].iter().map(|&(_, _, v)| (&references[v], rays[v])).collect();
+                let max_step = extents[k..group].iter().map(|&(_, _, v)| max_steps[v] / rays[v].dir_len2.sqrt()).fold(f64::INFINITY, f64::min);
+                k = group;
+                let Some(c) = trace(&seen, t0, t1, 1e-10, max_step) else {
+                    out.failed[i] = true;
+                    break;
+                };
+                color = Some(match color {
+                    None => c,
+                    Some(front) => {
+                        let t = 1.0 - front[3];
+                        [front[0] + t * c[0], front[1] + t * c[1], front[2] + t * c[2], front[3] + t * c[3]]
+                    }
+                });
+            }
+            if let Some(c) = color {
+                out.rgba[i] = c.map(|x| x as f32);
             }
         }
     });
-    Rendered { tiles, bytes: vec![("cell_grid", grid.bytes())], faces_created: None }
+    let volumes = grids.iter().map(|g| VolumeRendered { bytes: vec![("cell_grid", g.bytes())], faces_created: None }).collect();
+    Rendered { tiles, volumes }
 }

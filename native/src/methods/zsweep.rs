@@ -243,7 +243,7 @@ pub fn render(scene: &Scene<'_>) -> Rendered {
     let tiles = render_tiles(&bands, scene.progress, || (), |_, band, out| sweep.band(scene, &faces, locator.as_ref(), band, out));
     let [use_set, face_neighbors] = mesh.adjacency_bytes();
     let pixel_lists = tiles.iter().map(|t| t.list_bytes).sum();
-    Rendered { tiles, bytes: vec![use_set, face_neighbors, ("sweep", sweep.bytes()), ("pixel_lists", pixel_lists)], faces_created: None }
+    Rendered::single(tiles, vec![use_set, face_neighbors, ("sweep", sweep.bytes()), ("pixel_lists", pixel_lists)], None)
 }
 
 impl Sweep {
@@ -263,7 +263,7 @@ impl Sweep {
             live: 0,
             peak: 0,
         };
-        let rays: Vec<Ray> = band.rays(scene.camera).collect();
+        let rays: Vec<Ray> = band.rays(scene).collect();
         // A ray that starts inside the volume gets its start as the first intersection.
         if let Some(l) = locator {
             for (i, ray) in rays.iter().enumerate() {
