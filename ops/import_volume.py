@@ -10,6 +10,7 @@ from bpy_extras.io_utils import ImportHelper
 from ..export.errors import SceneError
 from ..export.volume_meshes import read_object_volume
 from ..volume_data import ReaderError, read_volume
+from ..volume_object import colour_management
 from ..volume_object.blender_objects import new_volume_object, set_fields
 
 # meshio's volume formats, Silva's .off and PLOT3D grids (and their Q files).
@@ -72,6 +73,12 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
         description="Store the file's path relative to the .blend file",
         default=True,
     )
+    faithful_colours: BoolProperty(
+        name="Faithful Colours",
+        description="Set the scene's view transform to Standard (no look, exposure, gamma or curves), so that "
+                    "the picture shows the colour map's colours exactly; Blender's default AgX shifts them",
+        default=True,
+    )
 
     def execute(self, context):
         path = os.path.abspath(bpy.path.abspath(self.filepath))
@@ -99,6 +106,8 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
 
         name = os.path.splitext(os.path.basename(path))[0]
         new_volume_object(context, name, volume, configure)
+        if self.faithful_colours:
+            colour_management.set_faithful_colours(context.scene)
         self.report({'INFO'}, f"Imported {volume.n_cells:,} cells, fields: {', '.join(volume.field_names) or 'none'}")
         return {'FINISHED'}
 

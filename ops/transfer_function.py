@@ -1,9 +1,10 @@
-"""Operators that edit a volume object's transfer function: colour map presets and inversion."""
+"""Operators that edit a volume object's transfer function (colour map presets and
+inversion) and make the scene show its colours faithfully."""
 
 import bpy
 from bpy.props import EnumProperty
 
-from ..volume_object import colormaps, transfer_function
+from ..volume_object import colormaps, colour_management, transfer_function
 
 
 def _volume_ramp(context):
@@ -45,4 +46,16 @@ class CELLCAST_OT_transfer_function_invert(bpy.types.Operator):
 
     def execute(self, context):
         transfer_function.invert_colors(_volume_ramp(context))
+        return {'FINISHED'}
+
+
+class CELLCAST_OT_faithful_colours(bpy.types.Operator):
+    """Show the colour maps' colours exactly: the Standard view transform, no look, no exposure, gamma or curves"""
+
+    bl_idname = "cellcast.faithful_colours"
+    bl_label = "Faithful Colours"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    def execute(self, context):
+        colour_management.set_faithful_colours(context.scene)
         return {'FINISHED'}

@@ -4,7 +4,7 @@ Blender panels that Cellcast reuses."""
 import bpy
 
 from ..ids import ENGINE_ID
-from ..volume_object import transfer_function
+from ..volume_object import colour_management, transfer_function
 
 # Blender's generic panels list 'BLENDER_RENDER' in COMPAT_ENGINES (the EEVEE id changed
 # between 4.x and 5.x, that one did not); Cellcast shows those that do something for it,
@@ -91,6 +91,11 @@ class CELLCAST_PT_render(EnginePanel, bpy.types.Panel):
         layout.prop(settings, "integration")
         layout.prop(settings, "interpolation")
         layout.prop(settings, "opacity_threshold")
+        alterations = colour_management.colour_map_alterations(context.scene)
+        if alterations:
+            column = layout.column(align=True)
+            column.label(text=f"Colours are not the colour map's: {', '.join(alterations)}", icon='ERROR')
+            column.operator("cellcast.faithful_colours", icon='COLOR')
         surfaces = settings.surface_scene
         if surfaces is None:
             layout.operator_menu_enum("cellcast.composite_surfaces", "engine", text="Composite over Surfaces")
