@@ -8,7 +8,8 @@
 //! cell's vertices. Every step moves the ray parameter strictly forward, so a ray never
 //! visits a cell twice on one segment and the march always ends.
 //!
-//! `cast_rays` runs the march over the camera's region for the three ray casters; Bunyk
+//! `cast_rays` runs the march over the camera's region for the three ray casters, over one
+//! volume or several (each marched on its own, their segments mixed by `mixing`); Bunyk
 //! et al. share it through a `FaceSource` that turns the degenerate-case handling off.
 
 use crate::cell_interpolation::{field_at, local_coordinates};
