@@ -34,30 +34,35 @@ def render(engine, depsgraph):
     engine.update_stats("", "Cellcast: loading volumes")
     snapshot = snapshot_scene(depsgraph)
 
-    def progress(index, count, fraction):
-        engine.update_progress((index + fraction) / count)
+    def progress(fraction):
+        engine.update_progress(fraction)
         # Returning False cancels the core's render (Esc in the UI).
         return not engine.test_break()
 
     rendered = render_snapshot(snapshot, view, progress)
-    for volume, result in zip(snapshot.volumes, rendered.results):
-        _report_volume(engine, volume, result)
+    if rendered.result is not None:
+        _report(engine, snapshot, rendered.result.stats)
     if snapshot.background is not None:
         compositing.over_background(rendered.passes["Combined"], snapshot.background)
     _write_result(engine, depsgraph.view_layer, *view.region_size, rendered.passes)
 
 
-def _report_volume(engine, volume, result):
-    info = volume.mesh.info()
-    stats = result.stats
+def _report(engine, snapshot, stats):
+    """The render's statistics in Blender's status line, and a warning per volume whose
+    field has NaN or infinite values."""
+    cells = 0
+    for volume in snapshot.volumes:
+        info = volume.mesh.info()
+        cells += info["cells"]
+        if info["nonfinite_scalars"]:
+            # Not an error: the core renders them transparent, but the image may not be what
+            # the user expects (a solver's NaN, a blanked region).
+            engine.report({'WARNING'}, nonfinite_warning(volume, info["nonfinite_scalars"]))
     used_mb = stats["bytes_total"] / 2**20
-    engine.update_stats("", f"Cellcast | {volume.name} | {stats['method'].upper()} | "
-                            f"{info['cells']:,} cells | {used_mb:.1f} MiB | {stats['render_s']:.2f} s")
+    names = ", ".join(v.name for v in snapshot.volumes)
+    engine.update_stats("", f"Cellcast | {names} | {stats['method'].upper()} | "
+                            f"{cells:,} cells | {used_mb:.1f} MiB | {stats['render_s']:.2f} s")
     engine.update_memory_stats(memory_used=used_mb, memory_peak=used_mb)
-    if info["nonfinite_scalars"]:
-        # Not an error: the core renders them transparent, but the image may not be what
-        # the user expects (a solver's NaN, a blanked region).
-        engine.report({'WARNING'}, nonfinite_warning(volume, info["nonfinite_scalars"]))
 
 
 def nonfinite_warning(volume, count):

@@ -1,6 +1,11 @@
 """Rendering a scene snapshot through a view: the one function final renders and the
 viewport preview both call. Plain data in, passes out; no bpy, so it runs on the
 preview's worker thread too.
+
+Every volume goes into one core render (cellcast_core.render_scene): a ray crosses all the
+volumes it meets, integrated together in depth order, so overlapping volumes mix exactly
+(extinction adds, emission mixes). The scene's surfaces end the rays: their depth at each
+pixel centre (cellcast_core.surface_depth, the same rays) is the render's stop depth.
 """
 
 import dataclasses
@@ -13,35 +18,28 @@ from . import compositing
 
 @dataclasses.dataclass
 class RenderedView:
-    passes: dict  # {pass name: (h, w[, 4]) float32}, see compositing.composite
-    results: list  # the core's result of each volume rendered, in the snapshot's order
+    passes: dict  # {pass name: (h, w[, 4]) float32}, see compositing.passes
+    result: object  # the core's result (stats["volumes"]: each volume's), None without volumes
     cancelled: bool  # progress returned False: `passes` are unfinished
     seconds: float
 
 
-def render_snapshot(snapshot, view, progress=None, render=cellcast_core.render):
-    """RenderedView of the snapshot's volumes seen through `view`, composited (premultiplied,
-    before any background).
+def render_snapshot(snapshot, view, progress=None, render_scene=cellcast_core.render_scene):
+    """RenderedView of the snapshot's volumes seen through `view`, cut at its surfaces
+    (premultiplied, before any background).
 
-    progress(index, count, fraction) returning False cancels; `render` is the core's render
-    (a caller may wrap it, to watch or slow it).
+    progress(fraction) returning False cancels; `render_scene` is the core's (a caller may
+    wrap it, to watch or slow it).
     """
     started = time.perf_counter()
-    count = len(snapshot.volumes)
-    results, cancelled = [], False
-    for index, volume in enumerate(snapshot.volumes):
-        def volume_progress(fraction, index=index):
-            return progress is None or progress(index, count, fraction)
-
-        result = render(volume.mesh, view.core_camera(volume.world_to_object), volume.transfer_function,
-                        progress=volume_progress, **snapshot.options)
-        results.append(result)
-        if result.stats["cancelled"]:
-            cancelled = True
-            break
-    width, height = view.region_size
-    if results:
-        passes = compositing.composite(results, view.region, view.width, view.height)
-    else:
-        passes = compositing.empty_passes(height, width)
-    return RenderedView(passes, results, cancelled, time.perf_counter() - started)
+    if not snapshot.volumes:
+        width, height = view.region_size
+        return RenderedView(compositing.empty_passes(height, width), None, False, time.perf_counter() - started)
+    camera = view.core_camera()
+    stop_depth = None
+    if not snapshot.surfaces.empty:
+        stop_depth = cellcast_core.surface_depth(snapshot.surfaces.points, snapshot.surfaces.triangles, camera)
+    volumes = [(v.mesh, v.transfer_function, v.object_to_world) for v in snapshot.volumes]
+    result = render_scene(volumes, camera, stop_depth=stop_depth, progress=progress, **snapshot.options)
+    return RenderedView(compositing.passes(result, view), result, result.stats["cancelled"],
+                        time.perf_counter() - started)

@@ -115,12 +115,12 @@ class PreviewWorker:
 
     set_snapshot / set_view / fail (main thread) start a new request when what shows
     changed; image() is what to draw; poll_redraw() says once per new image that a redraw
-    is due; close() cancels and joins the thread. `render` is the core's render function,
-    handed to engine/pipeline.py (a caller may wrap it to watch or slow the renders).
+    is due; close() cancels and joins the thread. `render_scene` is the core's, handed to
+    engine/pipeline.py (a caller may wrap it to watch or slow the renders).
     """
 
-    def __init__(self, render=cellcast_core.render):
-        self._render = render
+    def __init__(self, render_scene=cellcast_core.render_scene):
+        self._render_scene = render_scene
         self._condition = threading.Condition()
         self._lock = threading.Lock()  # the published image, error, events and counters
         self._thread = None
@@ -302,7 +302,7 @@ class PreviewWorker:
     def _counted_render(self, *args, **kwargs):
         with self._lock:
             self.renders += 1
-        return self._render(*args, **kwargs)
+        return self._render_scene(*args, **kwargs)
 
     def _run(self, request):
         for step, (width, height) in enumerate(request.steps):
@@ -310,12 +310,13 @@ class PreviewWorker:
                 self._log(PreviewEvent("superseded", request.serial, step, width, height))
                 return
             rendered = render_snapshot(request.snapshot, request.view.resized(width, height),
-                                       lambda *_: not self._superseded(request), render=self._counted_render)
+                                       lambda _fraction: not self._superseded(request),
+                                       render_scene=self._counted_render)
             if rendered.cancelled:
-                stats = dict(rendered.results[-1].stats)
+                stats = dict(rendered.result.stats)
                 self._log(PreviewEvent("cancelled", request.serial, step, width, height, stats=stats))
                 return
-            if rendered.results:
+            if rendered.result is not None:
                 self.seconds_per_pixel = rendered.seconds / (width * height)
             pixels = np.ascontiguousarray(rendered.passes["Combined"][::-1], dtype=np.float32).ravel()
             with self._lock:

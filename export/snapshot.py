@@ -3,7 +3,7 @@ renders (F12, animation, batch) and the viewport preview share.
 
 Blender's Python API is not thread-safe, so `snapshot_scene` reads everything on the main
 thread into plain data: the core meshes (from the mesh cache), the core transfer functions,
-numpy matrices, the render options and the background. Rendering a snapshot
+numpy matrices, the surfaces that end the rays, the render options and the background. Rendering a snapshot
 (engine/pipeline.py) needs no bpy, so the viewport renders it on a worker thread.
 """
 
@@ -14,6 +14,7 @@ import numpy as np
 from .errors import SceneError
 from .mesh_cache import mesh_cache
 from .render_options import render_options
+from .surfaces import NO_SURFACES, Surfaces, scene_surfaces
 from .transfer_functions import transfer_function
 from .volume_meshes import cached_mesh
 
@@ -24,7 +25,7 @@ class VolumeSnapshot:
 
     name: str
     field: str
-    world_to_object: np.ndarray  # (4, 4)
+    object_to_world: np.ndarray  # (4, 4), the object's (or instance's) world matrix
     mesh: object  # cellcast_core.Mesh, from the mesh cache
     transfer_function: object  # cellcast_core.TransferFunction, kept between renders
 
@@ -36,6 +37,7 @@ class SceneSnapshot:
     between renders, so an equal one is the same object)."""
 
     volumes: tuple  # (VolumeSnapshot, ...)
+    surfaces: Surfaces  # what ends the rays (none when there is no volume to end)
     options: dict  # keyword arguments of cellcast_core.render besides mesh, camera, tf, progress
     background: tuple  # scene-linear RGB behind the volumes, or None with transparent film
     key: tuple
@@ -95,19 +97,21 @@ def snapshot_scene(depsgraph):
     try:
         for obj, matrix_world in visible_volume_objects(depsgraph):
             entry = cached_mesh(obj, scene.frame_current)
-            try:
-                world_to_object = np.array(matrix_world.inverted(), dtype=np.float64)
-            except ValueError:
-                raise SceneError(f"Object {obj.name!r} has a zero scale; its volume cannot be rendered") from None
-            volumes.append(VolumeSnapshot(obj.name, obj.cellcast.field, world_to_object, entry.mesh,
+            object_to_world = np.array(matrix_world, dtype=np.float64)
+            if np.linalg.det(object_to_world[:3, :3]) == 0.0:
+                raise SceneError(f"Object {obj.name!r} has a zero scale; its volume cannot be rendered")
+            volumes.append(VolumeSnapshot(obj.name, obj.cellcast.field, object_to_world, entry.mesh,
                                           transfer_function(obj, entry, matrix_world)))
     finally:
         mesh_cache.end_render()
+    # Surfaces matter only where a volume is: without one there is nothing for them to end.
+    surfaces = scene_surfaces(depsgraph) if volumes else NO_SURFACES
     options = render_options(scene)
     background = _background(scene)
     key = (
-        tuple((v.name, v.mesh, tuple(v.world_to_object.ravel()), v.transfer_function) for v in volumes),
+        tuple((v.name, v.mesh, tuple(v.object_to_world.ravel()), v.transfer_function) for v in volumes),
+        surfaces.key,
         tuple(sorted(options.items())),
         background,
     )
-    return SceneSnapshot(tuple(volumes), options, background, key)
+    return SceneSnapshot(tuple(volumes), surfaces, options, background, key)

@@ -26,13 +26,10 @@ class View:
     region: tuple = None  # (x0, y0, x1, y1), rows from the top; None for the whole image
     clip: tuple = None  # (start, end) camera-space depths seen; None for everything in front
 
-    def core_camera(self, world_to_object):
-        """The core camera in an object's local space, where its points are.
-
-        Ray lengths stay in camera units, i.e. world units: a scaled object keeps its
-        density per world unit.
-        """
-        return cellcast_core.Camera(world_to_object @ self.pose, self.projection, self.width, self.height,
+    def core_camera(self):
+        """The core camera in world space (each volume is placed by its own matrix). Ray
+        lengths are camera units, i.e. world units, as the pose has no scale."""
+        return cellcast_core.Camera(self.pose, self.projection, self.width, self.height,
                                     self.frame, region=self.region, clip=self.clip)
 
     def resized(self, width, height):

@@ -2,7 +2,7 @@
 at which resolutions, and when it stops, with the real core.
 
 The worker is handed plain data (a scene snapshot and a View); the tests wrap the core's
-render function (PreviewWorker(render=...)) to hold a render in flight while the main
+render function (PreviewWorker(render_scene=...)) to hold a render in flight while the main
 thread does something. What needs Blender (depsgraph updates, the view of a region_3d, the
 status text, the redraw timer, the engine being freed) is in tests/blender/test_preview.py.
 """
@@ -16,6 +16,7 @@ import pytest
 
 from engine.pipeline import render_snapshot
 from engine.preview_worker import PreviewWorker, preview_threads, resolution_steps
+from export.surfaces import NO_SURFACES
 from export.views import View
 from fixtures.cameras import look_at
 from fixtures.constant_medium import constant_mesh, constant_tf
@@ -33,7 +34,7 @@ class Volume:
     """What the worker reads of export.snapshot.VolumeSnapshot (that module reads bpy)."""
 
     mesh: object
-    world_to_object: np.ndarray
+    object_to_world: np.ndarray
     transfer_function: object
 
 
@@ -44,11 +45,12 @@ class Snapshot:
     volumes: tuple
     options: dict
     background: tuple = None
+    surfaces: object = NO_SURFACES
 
     @property
     def key(self):
-        volumes = tuple((v.mesh, tuple(v.world_to_object.ravel()), v.transfer_function) for v in self.volumes)
-        return volumes, tuple(sorted(self.options.items())), self.background
+        volumes = tuple((v.mesh, tuple(v.object_to_world.ravel()), v.transfer_function) for v in self.volumes)
+        return volumes, self.surfaces.key, tuple(sorted(self.options.items())), self.background
 
 
 @pytest.fixture(scope="module")
@@ -60,9 +62,9 @@ def volume():
 
 def snapshot(volume, shift=0.0):
     """A scene of `volume` moved `shift` along x (a new object each call, of an equal key)."""
-    world_to_object = np.eye(4)
-    world_to_object[0, 3] = -shift
-    return Snapshot((dataclasses.replace(volume, world_to_object=world_to_object),), dict(OPTIONS))
+    object_to_world = np.eye(4)
+    object_to_world[0, 3] = shift
+    return Snapshot((dataclasses.replace(volume, object_to_world=object_to_world),), dict(OPTIONS))
 
 
 def view(width=96, height=72, eye_x=2.0):
@@ -72,7 +74,7 @@ def view(width=96, height=72, eye_x=2.0):
 
 
 class HeldRender:
-    """The core's render for PreviewWorker(render=...): once `armed`, the first render of
+    """The core's render for PreviewWorker(render_scene=...): once `armed`, the first render of
     `size` (w, h) sets `in_flight` at its first progress call and waits there for `release`;
     what the worker's own progress callback then answers decides whether the core goes on."""
 
@@ -82,9 +84,9 @@ class HeldRender:
         self.in_flight = threading.Event()
         self.release = threading.Event()
 
-    def __call__(self, mesh, camera, tf, progress=None, **options):
+    def __call__(self, volumes, camera, progress=None, **options):
         if not self.armed or camera.size != self.size or self.in_flight.is_set():
-            return cellcast_core.render(mesh, camera, tf, progress=progress, **options)
+            return cellcast_core.render_scene(volumes, camera, progress=progress, **options)
 
         def held(fraction):
             if not self.in_flight.is_set():
@@ -92,7 +94,7 @@ class HeldRender:
                 assert self.release.wait(WAIT_S), "never released"
             return progress(fraction)
 
-        return cellcast_core.render(mesh, camera, tf, progress=held, **options)
+        return cellcast_core.render_scene(volumes, camera, progress=held, **options)
 
 
 def finished(worker, request=None):
@@ -118,13 +120,13 @@ def workers():
 def test_steps_run_coarse_to_fine_and_the_last_is_the_pipelines_image(volume, workers):
     shown_at_full_step = []
 
-    def render(mesh, camera, tf, **kwargs):
+    def render_scene(volumes, camera, **kwargs):
         if camera.size == (96, 72):
             image = worker.image()
             shown_at_full_step.append(image and (image.width, image.height, image.step))
-        return cellcast_core.render(mesh, camera, tf, **kwargs)
+        return cellcast_core.render_scene(volumes, camera, **kwargs)
 
-    worker = workers(render=render)
+    worker = workers(render_scene=render_scene)
     assert worker.set_snapshot(snapshot(volume)) is False, "no view yet: nothing to render"
     assert worker.image() is None and not worker.busy
     assert worker.set_view(view()) is True
@@ -181,7 +183,7 @@ def test_nothing_changed_starts_nothing_and_redraws_once(volume, workers):
 
 def test_a_newer_request_cancels_the_render_in_flight_and_restarts(volume, workers):
     held = HeldRender(LARGE)
-    worker = workers(render=held)
+    worker = workers(render_scene=held)
     worker.set_snapshot(snapshot(volume))
     worker.set_view(view(*LARGE))
     assert held.in_flight.wait(WAIT_S), "the full step's render started"
@@ -203,7 +205,7 @@ def finished_then_held(volume, workers):
     """(worker, held): the worker has finished the LARGE view; its next request is one step
     at full resolution, which `held` holds in flight."""
     held = HeldRender(LARGE, armed=False)
-    worker = workers(render=held)
+    worker = workers(render_scene=held)
     worker.set_snapshot(snapshot(volume))
     worker.set_view(view(*LARGE))
     assert worker.wait_idle(WAIT_S) and worker.image().final
@@ -246,7 +248,7 @@ def test_fail_takes_the_image_down_until_the_scene_renders_again(volume, workers
 
 def test_close_cancels_and_joins_the_thread(volume, workers):
     held = HeldRender(LARGE)
-    worker = workers(render=held)
+    worker = workers(render_scene=held)
     worker.set_snapshot(snapshot(volume))
     worker.set_view(view(*LARGE))
     assert held.in_flight.wait(WAIT_S)

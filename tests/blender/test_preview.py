@@ -40,18 +40,19 @@ def finished(events):
 
 
 def watched_render(watch):
-    """(In Blender) The core's render for PreviewWorker(render=...), calling watch((w, h))
-    at each of the core's progress calls (on the worker's thread, the core mid-render)."""
+    """(In Blender) The core's render_scene for PreviewWorker(render_scene=...), calling
+    watch((w, h)) at each of the core's progress calls (on the worker's thread, the core
+    mid-render)."""
     import cellcast_core
 
-    def render(mesh, camera, tf, progress, **options):
+    def render_scene(volumes, camera, progress, **options):
         def watched(fraction):
             watch(camera.size)
             return progress(fraction)
 
-        return cellcast_core.render(mesh, camera, tf, progress=watched, **options)
+        return cellcast_core.render_scene(volumes, camera, progress=watched, **options)
 
-    return render
+    return render_scene
 
 
 def preview_progressive(cube_path, out_path, camera):
@@ -72,7 +73,7 @@ def preview_progressive(cube_path, out_path, camera):
             shown_at_final_step.append(image and [image.width, image.height, image.step])
 
     module = addon_module("engine.preview_worker")
-    worker = module.PreviewWorker(render=watched_render(watch))
+    worker = module.PreviewWorker(render_scene=watched_render(watch))
     found["scene_alone_submits"] = worker.set_snapshot(scene_snapshot())
     found["view_submits"] = worker.set_view(camera_viewport_view(camera_object, width, height))
     found["idle"] = worker.wait_idle(60)
@@ -163,7 +164,7 @@ def preview_cancel(cube_path, changes):
                 in_flight.set()
                 proceed.wait(30)
 
-        worker = module.PreviewWorker(render=watched_render(hold))
+        worker = module.PreviewWorker(render_scene=watched_render(hold))
         worker.set_snapshot(scene_snapshot())
         worker.set_view(camera_viewport_view(camera_object, width, height))
         held = in_flight.wait(60)
@@ -282,7 +283,7 @@ def preview_engine_lifecycle(cube_path):
     found = {}
     engine = recording_engine(addon_module("engine.render_engine").CellcastRenderEngine)
     engine.viewport = session = addon_module("engine.viewport").ViewportSession(
-        engine, module.PreviewWorker(render=watched_render(watch)))
+        engine, module.PreviewWorker(render_scene=watched_render(watch)))
     worker = session.worker
     session.update_scene(engine, depsgraph())  # view_update
     session.draw(engine, context(), depsgraph())  # view_draw
@@ -329,7 +330,7 @@ def preview_engine_lifecycle(cube_path):
 
     # Disabling the add-on closes a preview whose engine is still alive.
     in_flight.clear()
-    orphan = module.PreviewWorker(render=watched_render(lambda size: in_flight.set()))
+    orphan = module.PreviewWorker(render_scene=watched_render(lambda size: in_flight.set()))
     orphan.seconds_per_pixel = 1.0  # estimate: so slow that the first step is already 1/32
     orphan.first_step_budget_s = 1e9  # ... then so fast that it is full resolution at once
     orphan.set_snapshot(scene_snapshot())
