@@ -275,3 +275,56 @@ def volume_alone(cube_path, out_path):
         add_emissive_box(name, low, high, color)
     enable_passes(scene)
     return {"exr": write_multilayer_exr(scene, out_path), "view_layer": bpy.context.view_layer.name}
+
+
+# --- overlapping volumes ---------------------------------------------------------------------------
+
+# (location, scale, rotation about z, colour) of each cube volume; the two overlap.
+OVERLAPPING = [((-0.4, 0.0, 0.0), (0.8, 0.8, 1.2), 0.0, (1.0, 0.2, 0.1)),
+               ((0.4, 0.1, 0.3), (0.9, 0.7, 0.9), 0.5, (0.1, 0.3, 1.0))]
+
+
+def overlapping_volumes(cube_path, out_path):
+    """(In Blender) Two overlapping cube volumes of different colours and transforms, F12."""
+    import bpy
+    from scene_helpers import add_camera, constant_transfer_function, empty_scene, enable_passes, import_volume, \
+        write_multilayer_exr
+
+    scene = empty_scene(WIDTH, HEIGHT)
+    add_camera(scene, location=(0.0, -3.0, 9.5), rotation=(0.3, 0.0, 0.0), ortho_scale=ORTHO_SCALE)  # tilted
+    for location, scale, angle, color in OVERLAPPING:
+        volume = import_volume(cube_path)
+        volume.location, volume.scale, volume.rotation_euler = location, scale, (0.0, 0.0, angle)
+        constant_transfer_function(volume, OPACITY, DENSITY, color=color)
+    enable_passes(scene)
+    camera = scene.camera
+    return {"exr": write_multilayer_exr(scene, out_path), "view_layer": bpy.context.view_layer.name,
+            "options": {"method": scene.cellcast.method.lower(), "integration": scene.cellcast.integration.lower()},
+            "camera": [list(row) for row in camera.matrix_world], "clip": [camera.data.clip_start, camera.data.clip_end],
+            "matrices": [[list(row) for row in o.matrix_world] for o in scene.objects if o.cellcast.is_volume]}
+
+
+def test_overlapping_volumes_in_f12_match_the_cores_render_scene(blender, cube, tmp_path):
+    import cellcast_core
+
+    from volume_data import read_volume
+
+    done = blender.run(overlapping_volumes, cube_path=cube, out_path=str(tmp_path / "overlap"))
+    channels = read_channels(done["exr"])
+    layer = done["view_layer"]
+    rgba = np.stack([channels[f"{layer}.Combined.{c}"] for c in "RGBA"], axis=-1)
+    volume = read_volume(cube)
+    mesh = cellcast_core.Mesh(volume.points, volume.cells, point_scalars=volume.point_fields["density"])
+    half_w, half_h = ORTHO_SCALE / 2, ORTHO_SCALE / 2 * HEIGHT / WIDTH
+    camera = cellcast_core.Camera(np.array(done["camera"]), "orthographic", WIDTH, HEIGHT,
+                                  (-half_w, half_w, -half_h, half_h), clip=tuple(done["clip"]))
+    volumes = []
+    for (_, _, _, color), matrix in zip(OVERLAPPING, done["matrices"]):
+        table = np.tile(np.array([*color, OPACITY], dtype=np.float32), (256, 1))
+        volumes.append((mesh, cellcast_core.TransferFunction(table, (0.0, 1.0), density=DENSITY), np.array(matrix)))
+    expected = cellcast_core.render_scene(volumes, camera, **done["options"])
+    assert np.abs(rgba - expected.rgba).max() < 1e-5
+    # They overlap: the picture is neither volume's alone, and both colours show.
+    alone = cellcast_core.render_scene(volumes[:1], camera, **done["options"])
+    assert np.abs(rgba - alone.rgba).max() > 0.05
+    assert rgba[..., 0].max() > 0.2 and rgba[..., 2].max() > 0.2
