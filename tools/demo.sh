@@ -2,7 +2,8 @@
 # Renders the demo from a fresh machine: builds the core and the extension zip, sets up
 # Blender 5.0 (the bpy module from PyPI), installs the extension into a sandboxed user
 # directory and renders the generated demo volume to demo-out/cellcast_demo.exr (multilayer,
-# with Depth and Cells passes) and demo-out/cellcast_demo.png.
+# with Depth and Cells passes) and demo-out/cellcast_demo.png; and, where ../shared/data has
+# the room fire, demo-out/cellcast_scene.png (the fire in its room, composited over Cycles).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
