@@ -217,6 +217,7 @@ def viewport_preview(cube_path, out_path, camera):
     Drawing needs a GPU context (none in background mode), so this stops at the pixels:
     region_3d stands in for a viewport looking through the scene camera.
     """
+    import bpy
     from scene_helpers import add_camera, addon_module, camera_viewport_view, constant_transfer_function, \
         empty_scene, import_volume, scene_snapshot, write_multilayer_exr
 
@@ -226,10 +227,15 @@ def viewport_preview(cube_path, out_path, camera):
     obj = import_volume(cube_path)
     obj.rotation_euler = (0.4, 0.2, 0.0)
     constant_transfer_function(obj, 1.0, 0.6)
+    # A surface cutting into the volume: the viewport stops its rays there as F12 does.
+    bpy.ops.mesh.primitive_cube_add(size=0.8, location=(0.6, -0.6, 0.0))
     exr = write_multilayer_exr(scene, out_path)
     view = camera_viewport_view(camera_object, width, height)
     passes = addon_module("engine.pipeline").render_snapshot(scene_snapshot(), view).passes
-    return {"exr": exr, "alpha": passes["Combined"][..., 3].tolist()}
+    bpy.data.objects.remove(bpy.context.object)
+    alone = addon_module("engine.pipeline").render_snapshot(scene_snapshot(), view).passes
+    return {"exr": exr, "alpha": passes["Combined"][..., 3].tolist(),
+            "alpha_without_surface": alone["Combined"][..., 3].tolist()}
 
 
 @pytest.mark.parametrize("camera", ["perspective", "orthographic"])
@@ -240,6 +246,8 @@ def test_viewport_preview_sees_what_the_camera_renders(blender, cube, tmp_path, 
     rendered = read_channels(done["exr"])["ViewLayer.Combined.A"]
     assert rendered.max() > 0.3
     assert np.allclose(np.array(done["alpha"]), rendered, atol=1e-4)
+    cut = np.array(done["alpha_without_surface"]) - rendered
+    assert cut.max() > 0.05 and cut.min() > -1e-6, "the surface takes away what lies behind it, nothing more"
 
 
 def world_point(cube_path, out_path, point, camera, width, height, percentage=100):

@@ -58,6 +58,13 @@ def add_emissive_box(name, low, high, color):
     return obj
 
 
+def compositor_nodes(scene):
+    import bpy
+
+    tree = scene.compositing_node_group if bpy.app.version >= (5, 0, 0) else scene.node_tree
+    return tree.nodes
+
+
 def exact_cycles(scene):
     """One sample per pixel at its centre, nothing random: emission renders exactly."""
     scene.cycles.samples = 1
@@ -85,7 +92,7 @@ def composite_scene(cube_path, out_path, blend_path=None, boxes=BOXES):
     """(In Blender) The scene set up by Composite over Surfaces and rendered; saved to
     `blend_path` with an animation of two frames when given. What the set-up made."""
     import bpy
-    from scene_helpers import add_camera, constant_transfer_function, empty_scene, import_volume
+    from scene_helpers import add_camera, constant_transfer_function, empty_scene, enable_passes, import_volume
 
     scene = empty_scene(WIDTH, HEIGHT)
     scene.render.film_transparent = False
@@ -94,12 +101,17 @@ def composite_scene(cube_path, out_path, blend_path=None, boxes=BOXES):
     add_camera(scene, location=(0.0, 0.0, CAMERA_Z), ortho_scale=ORTHO_SCALE)
     volume = import_volume(cube_path)
     constant_transfer_function(volume, OPACITY, DENSITY, color=VOLUME_COLOR)
-    for name, (low, high, color) in boxes.items():
-        add_emissive_box(name, low, high, color)
+    enable_passes(scene)
+    (first, *later) = boxes.items()
+    add_emissive_box(first[0], *first[1])
     assert bpy.ops.cellcast.composite_surfaces(engine='CYCLES') == {'FINISHED'}
+    for name, (low, high, color) in later:  # objects added after the set-up are included
+        add_emissive_box(name, low, high, color)
     surfaces = scene.cellcast.surface_scene
     exact_cycles(surfaces)
+    volumes_layer = next(n for n in compositor_nodes(scene) if n.bl_idname == "CompositorNodeRLayers" and n.scene == scene)
     found = {
+        "cellcast_sockets": [o.name for o in volumes_layer.outputs if o.enabled],
         "scenes": sorted(s.name for s in bpy.data.scenes),
         "surface_engine": surfaces.render.engine,
         "volume_visible_to_cycles": volume.visible_camera,
@@ -217,6 +229,7 @@ def test_composite_over_cycles_matches_the_closed_form(blender, cube, tmp_path):
     assert done["scenes"] == ["Scene", "Scene Surfaces"]
     assert done["surface_engine"] == "CYCLES"
     assert done["volume_visible_to_cycles"] is False and done["volume_display"] == "WIRE"
+    assert {"Image", "Alpha", "Depth", "Cells", "Failed"} <= set(done["cellcast_sockets"])
     assert_matches_closed_form(done["exr"])
 
 
@@ -273,6 +286,16 @@ def volume_alone(cube_path, out_path):
     constant_transfer_function(volume, OPACITY, DENSITY, color=VOLUME_COLOR)
     for name, (low, high, color) in BOXES.items():
         add_emissive_box(name, low, high, color)
+    # What must not stop the rays: a box hidden from renders, one invisible to the camera,
+    # objects without triangles (an empty, a light, an edge-only mesh).
+    over_open_volume = ((-0.8, -0.8, 1.2), (-0.2, -0.2, 1.4), (1.0, 1.0, 1.0))
+    add_emissive_box("Hidden", *over_open_volume).hide_render = True
+    add_emissive_box("Unseen", *over_open_volume).visible_camera = False
+    scene.collection.objects.link(bpy.data.objects.new("Empty", None))
+    scene.collection.objects.link(bpy.data.objects.new("Light", bpy.data.lights.new("Light", 'POINT')))
+    edges = bpy.data.meshes.new("Edges")
+    edges.from_pydata([(-1, -1, 1.5), (1, 1, 1.5)], [(0, 1)], [])
+    scene.collection.objects.link(bpy.data.objects.new("Edges", edges))
     enable_passes(scene)
     return {"exr": write_multilayer_exr(scene, out_path), "view_layer": bpy.context.view_layer.name}
 
@@ -328,3 +351,53 @@ def test_overlapping_volumes_in_f12_match_the_cores_render_scene(blender, cube, 
     alone = cellcast_core.render_scene(volumes[:1], camera, **done["options"])
     assert np.abs(rgba - alone.rgba).max() > 0.05
     assert rgba[..., 0].max() > 0.2 and rgba[..., 2].max() > 0.2
+
+
+# --- linked library objects ------------------------------------------------------------------------
+
+def save_library(cube_path, library_path):
+    """(In Blender) A library .blend holding a volume (its file stored relative to the
+    library, '//') and the emissive box inside it."""
+    import bpy
+    from scene_helpers import constant_transfer_function, empty_scene, import_volume
+
+    empty_scene(WIDTH, HEIGHT)
+    bpy.ops.wm.save_as_mainfile(filepath=library_path)
+    volume = import_volume(cube_path)
+    constant_transfer_function(volume, OPACITY, DENSITY, color=VOLUME_COLOR)
+    add_emissive_box("Inside", *BOXES["Inside"])
+    bpy.ops.wm.save_as_mainfile(filepath=library_path)
+    return {"filepath": volume.cellcast.filepath}
+
+
+def render_linked(library_path, out_path):
+    """(In Blender) A new scene that links the library's objects and renders them."""
+    import bpy
+    from scene_helpers import add_camera, empty_scene, enable_passes, write_multilayer_exr
+
+    scene = empty_scene(WIDTH, HEIGHT)
+    add_camera(scene, location=(0.0, 0.0, CAMERA_Z), ortho_scale=ORTHO_SCALE)
+    with bpy.data.libraries.load(library_path, link=True) as (source, target):
+        target.objects = [name for name in source.objects if name != "Camera"]
+    for obj in target.objects:
+        scene.collection.objects.link(obj)
+    enable_passes(scene)
+    return {"linked": sorted(o.name for o in scene.objects if o.library is not None),
+            "exr": write_multilayer_exr(scene, out_path), "view_layer": bpy.context.view_layer.name}
+
+
+def test_linked_library_objects_render(blender, tmp_path):
+    library = tmp_path / "library"
+    library.mkdir()
+    cube = write_cube(library / "cube.vtu")
+    saved = blender.run(save_library, cube_path=cube, library_path=str(library / "assets.blend"))
+    assert saved["filepath"] == "//cube.vtu"
+    done = blender.run(render_linked, library_path=str(library / "assets.blend"), out_path=str(tmp_path / "linked"))
+    assert done["linked"] == ["Inside", "cube"]
+    alpha = read_channels(done["exr"])[f"{done['view_layer']}.Combined.A"]
+    x, y = pixel_centres()
+    margin = ORTHO_SCALE / WIDTH
+    over_inner = (x > 0.25 + margin) & (x < 0.75 - margin) & (np.abs(y) < 0.25 - margin)
+    open_volume = (np.abs(x + 0.5) < 0.15) & (np.abs(y + 0.5) < 0.15)
+    assert np.allclose(alpha[over_inner], 1 - math.exp(-OPACITY * DENSITY * 0.75), atol=1e-4)
+    assert np.allclose(alpha[open_volume], 1 - math.exp(-OPACITY * DENSITY * 2.0), atol=1e-4)
