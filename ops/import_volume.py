@@ -10,7 +10,7 @@ from bpy_extras.io_utils import ImportHelper
 from ..export.errors import SceneError
 from ..export.volume_meshes import read_object_volume
 from ..volume_data import ReaderError, read_volume
-from ..volume_object import colour_management
+from ..volume_object import colour_management, framing
 from ..volume_object.blender_objects import new_volume_object, set_fields
 
 # meshio's volume formats, Silva's .off and PLOT3D grids (and their Q files).
@@ -80,6 +80,13 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
         default=True,
     )
 
+    frame_camera: BoolProperty(
+        name="Frame Camera",
+        description="Aim the scene's camera at the volume when it does not see it whole, "
+                    "and add a camera when the scene has none",
+        default=True,
+    )
+
     def execute(self, context):
         path = os.path.abspath(bpy.path.abspath(self.filepath))
         q_path = os.path.abspath(bpy.path.abspath(self.q_filepath)) if self.q_filepath else None
@@ -105,7 +112,10 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
             settings.split_tets = self.split_tets
 
         name = os.path.splitext(os.path.basename(path))[0]
-        new_volume_object(context, name, volume, configure)
+        obj = new_volume_object(context, name, volume, configure)
+        framed = framing.frame_volume(context, obj) if self.frame_camera else None
+        if framed:
+            self.report({'INFO'}, framed)
         if self.faithful_colours:
             colour_management.set_faithful_colours(context.scene)
         self.report({'INFO'}, f"Imported {volume.n_cells:,} cells, fields: {', '.join(volume.field_names) or 'none'}")

@@ -103,7 +103,7 @@ def render_fire_scene(out_dir):
     scene.render.film_transparent = False
     scene.world = bpy.data.worlds.new("World")
     scene.world.color = (0.05, 0.05, 0.06)
-    bpy.ops.cellcast.import_volume(filepath=FIRE)
+    bpy.ops.cellcast.import_volume(filepath=FIRE, frame_camera=False)  # placed below
     fire = bpy.context.object
     fire.cellcast.field = "t"
     bpy.ops.cellcast.transfer_function_preset(preset='INFERNO')

@@ -54,8 +54,10 @@ def add_camera(scene, location, rotation=(0.0, 0.0, 0.0), ortho_scale=None, lens
     return camera
 
 
-def import_volume(path, **options):
-    bpy.ops.cellcast.import_volume(filepath=path, **options)
+def import_volume(path, frame_camera=False, **options):
+    """Import as File > Import does; the tests' cameras are placed on purpose (some inside or
+    beside the volume), so the camera is not framed unless asked."""
+    bpy.ops.cellcast.import_volume(filepath=path, frame_camera=frame_camera, **options)
     return bpy.context.object
 
 
