@@ -16,7 +16,7 @@ from .mesh_cache import mesh_cache
 from .render_options import render_options
 from .surfaces import NO_SURFACES, Surfaces, scene_surfaces
 from .transfer_functions import transfer_function
-from .volume_meshes import cached_mesh
+from .volume_meshes import automatic_range, cached_mesh
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -100,8 +100,8 @@ def snapshot_scene(depsgraph):
             object_to_world = np.array(matrix_world, dtype=np.float64)
             if np.linalg.det(object_to_world[:3, :3]) == 0.0:
                 raise SceneError(f"Object {obj.name!r} has a zero scale; its volume cannot be rendered")
-            volumes.append(VolumeSnapshot(obj.name, obj.cellcast.field, object_to_world, entry.mesh,
-                                          transfer_function(obj, entry, matrix_world)))
+            tf = transfer_function(obj, entry, matrix_world, automatic_range(obj, entry))
+            volumes.append(VolumeSnapshot(obj.name, obj.cellcast.field, object_to_world, entry.mesh, tf))
     finally:
         mesh_cache.end_render()
     # Surfaces matter only where a volume is: without one there is nothing for them to end.

@@ -40,15 +40,14 @@ def extinction_per_world_unit(settings, bounds, matrix_world):
     return settings.density / diagonal if diagonal > 0.0 else 0.0
 
 
-def transfer_function(obj, entry, matrix_world):
+def transfer_function(obj, entry, matrix_world, auto_range):
     """The core TransferFunction of `obj`'s settings, for its mesh cache entry `entry` (the
-    field's range for the automatic range, the bounding box for the relative density) seen
-    through `matrix_world` (the object's, or its instance's).
+    bounding box for the relative density) seen through `matrix_world` (the object's, or its
+    instance's); `auto_range` is what the automatic range spans.
 
     Equal ramps, ranges and densities give the same object, so identity tells whether the
     colour map changed."""
     settings = obj.cellcast
-    auto_range = entry.scalar_range
     table = settings.transfer_function_table(TABLE_SAMPLES)
     if table is None:
         raise SceneError(f"Object {obj.name!r} has lost its transfer function's colour ramp")

@@ -10,7 +10,7 @@ import re
 import bpy
 import cellcast_core
 
-from ..volume_data import ReaderError, demo_volume, read_volume
+from ..volume_data import ReaderError, demo_volume, finite_range, read_volume
 from .errors import SceneError
 from .mesh_cache import mesh_cache
 
@@ -71,20 +71,29 @@ def _core_mesh(obj, volume):
     return mesh, scalars, volume.points
 
 
+def solution_file(obj):
+    """The absolute path of the object's PLOT3D solution file, or None."""
+    settings = obj.cellcast
+    if not settings.q_filepath:
+        return None
+    return os.path.normpath(bpy.path.abspath(settings.q_filepath, library=obj.original.library))
+
+
 def volume_files(obj, frame):
     """(path, PLOT3D solution path or None) of the object's volume at `frame`, absolute."""
-    settings = obj.cellcast
-    q_path = bpy.path.abspath(settings.q_filepath, library=obj.original.library) if settings.q_filepath else None
-    return source_file(obj, frame), q_path and os.path.normpath(q_path)
+    return source_file(obj, frame), solution_file(obj)
 
 
-def read_object_volume(obj, frame):
-    """The VolumeData of the object's file at `frame`; a reader's error names the object."""
-    path, q_path = volume_files(obj, frame)
+def _read(obj, path, q_path):
     try:
         return read_volume(path, tets=obj.cellcast.split_tets, q_path=q_path)
     except ReaderError as error:
         raise SceneError(f"Object {obj.name!r}: {error}") from None
+
+
+def read_object_volume(obj, frame):
+    """The VolumeData of the object's file at `frame`; a reader's error names the object."""
+    return _read(obj, *volume_files(obj, frame))
 
 
 def cached_mesh(obj, frame):
@@ -101,3 +110,49 @@ def cached_mesh(obj, frame):
         settings.split_tets, *association,
     )
     return mesh_cache.get(key, lambda: _core_mesh(obj, read_object_volume(obj, frame)))
+
+
+def _sequence_files(obj):
+    """The files of the object's frame sequence that are on disk, in number order (one file
+    for a volume that is no sequence)."""
+    pattern = bpy.path.abspath(obj.cellcast.filepath, library=obj.original.library)
+    directory, name = os.path.split(pattern)
+    match = _FRAME_PLACEHOLDER.search(name)
+    if not match:
+        return [os.path.normpath(pattern)]
+    numbered = re.compile(re.escape(name[:match.start()]) + r"(\d{%d,})" % len(match.group())
+                          + re.escape(name[match.end():]) + "$")
+    found = sorted((int(m.group(1)), m.group(0)) for m in map(numbered.match, os.listdir(directory or ".")) if m)
+    return [os.path.normpath(os.path.join(directory, file)) for _, file in found]
+
+
+# The field's range over a whole frame sequence, keyed on the files (and their modification
+# times), the field and the reader's options: reading every frame is slow, and the range
+# stays the same while none of them changes.
+_sequence_ranges = {}
+
+
+def sequence_range(obj):
+    """(min, max) of the object's field over every frame file of its sequence."""
+    settings = obj.cellcast
+    files = tuple((path, _modification_time(path, obj)) for path in _sequence_files(obj))
+    q_path = solution_file(obj)
+    key = (files, settings.field, settings.field_association, settings.split_tets, q_path)
+    if key not in _sequence_ranges:
+        lows, highs = [], []
+        for path, _ in files:
+            low, high = finite_range(_field_values(obj, _read(obj, path, q_path)))
+            lows.append(low)
+            highs.append(high)
+        _sequence_ranges[key] = (min(lows), max(highs))
+    return _sequence_ranges[key]
+
+
+def automatic_range(obj, entry):
+    """The range the automatic setting maps to the ramp's ends: the whole sequence's (the
+    default: a field twice as strong in one frame shows brighter there) or this frame's."""
+    settings = obj.cellcast
+    if settings.source == 'FILE' and settings.range_scope == 'SEQUENCE' and _FRAME_PLACEHOLDER.search(
+            os.path.basename(settings.filepath)):
+        return sequence_range(obj)
+    return entry.scalar_range

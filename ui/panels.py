@@ -162,6 +162,8 @@ class CELLCAST_PT_volume(PropertiesPanel, bpy.types.Panel):
         row.prop_search(settings, "field", settings, "fields")
         row.label(text=settings.field_association.title())
         layout.prop(settings, "use_auto_range")
+        if settings.use_auto_range and settings.source == 'FILE' and "#" in settings.filepath:
+            layout.prop(settings, "range_scope")
         column = layout.column(align=True)
         column.active = not settings.use_auto_range
         column.prop(settings, "range_min")

@@ -117,6 +117,15 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
         default=True,
         update=_tag_object,
     )
+    range_scope: EnumProperty(
+        name="Range Over",
+        description="What the automatic range spans for a frame sequence",
+        items=[('SEQUENCE', "Whole Sequence",
+                "The field's minimum and maximum over every frame file: frames compare (read once and kept)"),
+               ('FRAME', "Each Frame", "Each frame's own minimum and maximum: every frame uses the whole ramp")],
+        default='SEQUENCE',
+        update=_tag_object,
+    )
     range_min: FloatProperty(name="Minimum", description="Scalar mapped to the ramp's left end", default=0.0,
                              update=_tag_object)
     range_max: FloatProperty(name="Maximum", description="Scalar mapped to the ramp's right end", default=1.0,

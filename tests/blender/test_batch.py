@@ -1,6 +1,10 @@
 """Batch rendering an animation from a saved .blend, as a render farm worker would."""
 
-from fixtures.volume_files import write_cube
+import numpy as np
+import pytest
+
+from exr_files import read_channels
+from fixtures.volume_files import write_cube, write_gradient_cube
 
 
 def save_animation(sequence_pattern, blend_path, frames):
@@ -48,3 +52,36 @@ def test_failing_animation_raises_and_writes_nothing(blender, tmp_path):
     done = blender.run(render_animation, blend_path=str(blend))
     assert "flow_0001.vtu" in done["error"] and "not found" in done["error"]
     assert not (tmp_path / "out").exists() or not list((tmp_path / "out").iterdir())
+
+
+def render_sequence_frames(sequence_pattern, out_path, range_scope):
+    """(In Blender) Each frame of a sequence whose field grows from frame to frame, with the
+    automatic range over `range_scope`; the alpha of every frame."""
+    import bpy
+    from scene_helpers import add_camera, empty_scene, import_volume, write_multilayer_exr
+
+    scene = empty_scene(16, 16)
+    add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
+    obj = import_volume(sequence_pattern.replace("####", "0001"))
+    obj.cellcast.range_scope = range_scope
+    frames = []
+    for frame in (1, 2, 3):
+        scene.frame_set(frame)
+        frames.append(write_multilayer_exr(scene, f"{out_path}_{range_scope}_{frame}"))
+    return {"frames": frames, "view_layer": bpy.context.view_layer.name}
+
+
+@pytest.mark.parametrize("range_scope", ["SEQUENCE", "FRAME"])
+def test_the_automatic_range_spans_the_whole_sequence_by_default(blender, tmp_path, range_scope):
+    # The field of frame k is k times the first's (a gradient along x): over the whole
+    # sequence the frames differ; per frame each maps to the whole ramp and they look alike.
+    for scale, frame in zip((0.5, 1.0, 2.0), (1, 2, 3)):
+        write_gradient_cube(tmp_path / f"flow_{frame:04d}.vtu", scale)
+    done = blender.run(render_sequence_frames, sequence_pattern=str(tmp_path / "flow_####.vtu"),
+                       out_path=str(tmp_path / "frame"), range_scope=range_scope)
+    alpha = dict(zip((1, 2, 3), (read_channels(path)[f"{done['view_layer']}.Combined.A"] for path in done["frames"])))
+    assert alpha[2].max() > 0.05
+    if range_scope == "SEQUENCE":
+        assert alpha[1].max() < alpha[2].max() - 0.02 < alpha[3].max() - 0.04
+    else:
+        assert np.allclose(alpha[1], alpha[3], atol=1e-4)
