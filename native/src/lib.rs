@@ -32,6 +32,7 @@ mod mesh;
 mod methods;
 mod mixing;
 mod output;
+mod pixel_coverage;
 mod point_location;
 mod preintegration;
 mod progress;

@@ -10,13 +10,24 @@
 //! bounded in pixels (in perspective a triangle crossing the camera plane is first clipped
 //! to the part in front of the camera, which is what rays can meet) and binned into tiles;
 //! then the tiles are done in parallel, each pixel tested exactly against the triangles
-//! of its tile whose bounds hold it.
+//! of its tile whose bounds hold it. Within the bounds, only the pixels the projected
+//! triangle may cover (`pixel_coverage`: its edges widened by a margin far beyond rounding)
+//! are tested, row by row; a triangle clipped at the camera plane, or whose projection the
+//! 2D test cannot trust, has every pixel of its bounds tested. The exact test still decides
+//! every hit, so the depths are those of testing every pixel of the bounds.
+//!
+//! Scenes are deep (many triangles behind one another), and most hits are hidden: a tile
+//! takes its triangles nearest first, and a pixel skips a triangle when even the nearest
+//! ray parameter a hit on it may be given (the least of its vertices' parameters, with a
+//! margin for rounding) is deeper than the pixel's depth so far. The nearest hit is the
+//! same in any order, so this too changes no depth.
 
 use crate::camera::{Camera, Projection};
 use crate::cell_types::sorted_triangle;
 use crate::error::{InputError, Result};
-use crate::geometry::{cross, sub, Vec3};
+use crate::geometry::{cross, dot, sub, Vec3};
 use crate::output::{region_tiles, Tile, TILE};
+use crate::pixel_coverage::Coverage;
 use crate::ray::Ray;
 use crate::ray_triangle::{intersect, triangle_params};
 use crate::render::thread_pool;
@@ -24,6 +35,11 @@ use rayon::prelude::*;
 
 /// Inclusive pixel ranges (region coordinates): columns, rows.
 type PixelBounds = ((u32, u32), (u32, u32));
+
+/// The pixels a triangle's rays may meet: its bounds and, where the 2D test is trusted,
+/// the coverage (region coordinates) that narrows each row of them; and its nearest
+/// vertex depth, the order a tile takes its triangles in.
+type Footprint = (PixelBounds, Option<Coverage>, f64);
 
 /// The depth map of the camera's region, rows top to bottom: per pixel, the camera-space
 /// depth of the nearest triangle its ray meets within the clip range, +inf where none.
@@ -55,9 +71,9 @@ pub fn surface_depth(points: &[f64], triangles: &[i64], camera: &Camera, threads
 }
 
 fn depth_map(points: &[Vec3], triangles: &[[u32; 3]], camera: &Camera, w: usize, h: usize) -> Vec<f32> {
-    let bounds: Vec<Option<PixelBounds>> = triangles.par_iter().map(|&t| triangle_pixels(camera, points, t)).collect();
+    let footprints: Vec<Option<Footprint>> = triangles.par_iter().map(|&t| triangle_pixels(camera, points, t)).collect();
     let tiles = region_tiles(camera);
-    let bins = bin(&bounds, &tiles, w);
+    let bins = bin(&footprints, &tiles, w);
     let view = camera.view_frame();
     let depths: Vec<Vec<f32>> = tiles
         .par_iter()
@@ -67,17 +83,26 @@ fn depth_map(points: &[Vec3], triangles: &[[u32; 3]], camera: &Camera, w: usize,
             if listed.is_empty() {
                 return depth;
             }
+            let mut listed: Vec<(Footprint, u32)> = listed.iter().filter_map(|&ti| Some((footprints[ti as usize]?, ti))).collect();
+            listed.sort_unstable_by(|a, b| a.0 .2.total_cmp(&b.0 .2));
             let rays: Vec<Ray> = tile.pixels().map(|(row, col)| camera.region_ray(row, col)).collect();
             let tile_w = tile.cols.1 - tile.cols.0;
-            for &ti in listed {
-                let Some(((c0, c1), (r0, r1))) = bounds[ti as usize] else { continue };
+            for ((((c0, c1), (r0, r1)), coverage, _), ti) in listed {
                 let (sorted, _) = sorted_triangle(triangles[ti as usize]);
-                let params = triangle_params(&view, points, sorted);
+                let corners = sorted.map(|v| points[v as usize]);
+                // Made at the first pixel that needs them: most triangles are hidden.
+                let mut params = None;
+                let cols = ((c0 as usize).max(tile.cols.0), (c1 as usize).min(tile.cols.1 - 1));
                 for row in (r0 as usize).max(tile.rows.0)..=(r1 as usize).min(tile.rows.1 - 1) {
-                    for col in (c0 as usize).max(tile.cols.0)..=(c1 as usize).min(tile.cols.1 - 1) {
+                    let Some((col0, col1)) = coverage.map_or(Some(cols), |c| c.row_span(row as f64, cols)) else { continue };
+                    for col in col0..=col1 {
                         let i = (row - tile.rows.0) * tile_w + (col - tile.cols.0);
                         let ray = &rays[i];
-                        let Some(hit) = intersect(ray, &params, points, sorted) else { continue };
+                        if depth[i] < f32::INFINITY && nearest_depth(ray, corners) > depth[i] as f64 {
+                            continue;
+                        }
+                        let params = params.get_or_insert_with(|| triangle_params(&view, points, sorted));
+                        let Some(hit) = intersect(ray, params, points, sorted) else { continue };
                         if hit.t >= ray.t_min && hit.t <= ray.t_max {
                             // (+ 0.0: a surface through the eye is at depth 0, not -0.)
                             depth[i] = depth[i].min((hit.t * ray.depth_per_t) as f32 + 0.0);
@@ -97,9 +122,22 @@ fn depth_map(points: &[Vec3], triangles: &[[u32; 3]], camera: &Camera, w: usize,
     out
 }
 
+/// A lower bound on the depth `ray` may be given by a hit on the triangle `corners`:
+/// `intersect` puts a hit's parameter between the least and the greatest of the vertices'
+/// parameters (their projections on the ray), to within the rounding of a weighted mean of
+/// them; the margins (1e-9, relative) are far beyond that rounding.
+#[inline]
+fn nearest_depth(ray: &Ray, corners: [Vec3; 3]) -> f64 {
+    let along = corners.map(|v| dot(sub(v, ray.origin), ray.dir));
+    let (lo, hi) = (along[0].min(along[1]).min(along[2]), along[0].max(along[1]).max(along[2]));
+    let lo = (lo - 1e-9 * lo.abs().max(hi.abs())) / ray.dir_len2;
+    let depth = lo * ray.depth_per_t;
+    depth - 1e-9 * depth.abs()
+}
+
 /// The pixels whose rays may meet triangle `t`: None for a zero-area triangle, one wholly
 /// behind the camera or out of the clip range, or one outside the region.
-fn triangle_pixels(camera: &Camera, points: &[Vec3], t: [u32; 3]) -> Option<PixelBounds> {
+fn triangle_pixels(camera: &Camera, points: &[Vec3], t: [u32; 3]) -> Option<Footprint> {
     let [a, b, c] = t.map(|v| points[v as usize]);
     if cross(sub(b, a), sub(c, a)) == [0.0; 3] {
         return None;
@@ -113,9 +151,14 @@ fn triangle_pixels(camera: &Camera, points: &[Vec3], t: [u32; 3]) -> Option<Pixe
     // The part of the triangle a ray can meet: in perspective, what lies in front of the
     // camera, the triangle clipped at a depth just above zero (or the clip start). Rays meet
     // the rest nearer than that, within rounding of the eye.
-    let mut polygon: Vec<Vec3> = Vec::with_capacity(4);
+    let mut polygon = [[0.0; 3]; 4];
+    let mut corners = 0;
+    let mut push = |p: Vec3| {
+        polygon[corners] = p;
+        corners += 1;
+    };
     match camera.projection {
-        Projection::Orthographic => polygon.extend(q),
+        Projection::Orthographic => q.into_iter().for_each(&mut push),
         Projection::Perspective => {
             let size = q.iter().flat_map(|p| p.iter()).fold(0.0f64, |m, x| m.max(x.abs()));
             let cut = near.max(1e-9 * size).max(f64::MIN_POSITIVE);
@@ -123,28 +166,41 @@ fn triangle_pixels(camera: &Camera, points: &[Vec3], t: [u32; 3]) -> Option<Pixe
                 let (p, r) = (q[k], q[(k + 1) % 3]);
                 let (dp, dr) = (depth[k], depth[(k + 1) % 3]);
                 if dp >= cut {
-                    polygon.push(p);
+                    push(p);
                 }
                 if (dp >= cut) != (dr >= cut) {
                     let f = (cut - dp) / (dr - dp);
                     // On the cut plane exactly, so that it projects in front of the camera.
-                    polygon.push([p[0] + (r[0] - p[0]) * f, p[1] + (r[1] - p[1]) * f, -cut]);
+                    push([p[0] + (r[0] - p[0]) * f, p[1] + (r[1] - p[1]) * f, -cut]);
                 }
             }
         }
     }
+    let polygon = &polygon[..corners];
     let (mut cols, mut rows) = ((f64::INFINITY, f64::NEG_INFINITY), (f64::INFINITY, f64::NEG_INFINITY));
-    for p in polygon {
+    let mut projected = [(0.0, 0.0); 4];
+    for (k, &p) in polygon.iter().enumerate() {
         let (col, row) = camera.project_camera_point(p)?;
+        projected[k] = (col, row);
         cols = (cols.0.min(col), cols.1.max(col));
         rows = (rows.0.min(row), rows.1.max(row));
     }
     if !(cols.0.is_finite() && cols.1.is_finite() && rows.0.is_finite() && rows.1.is_finite()) {
         // Projected beyond what f64 holds (a point within rounding of the eye): every pixel.
         let (w, h) = camera.region_size();
-        return Some(((0, w as u32 - 1), (0, h as u32 - 1)));
+        return Some((((0, w as u32 - 1), (0, h as u32 - 1)), None, depth[0].min(depth[1]).min(depth[2])));
     }
-    camera.region_pixels(cols, rows)
+    // Only the whole triangle projects to its corners: a clipped one also has rays meeting
+    // it behind the cut, within rounding of the eye, wherever they point.
+    let coverage = match polygon {
+        [a, b, c] if [a, b, c] == [&q[0], &q[1], &q[2]] => {
+            let [x0, y0, _, _] = camera.region;
+            let shift = |(col, row): (f64, f64)| (col - x0 as f64, row - y0 as f64);
+            Coverage::new([shift(projected[0]), shift(projected[1]), shift(projected[2])])
+        }
+        _ => None,
+    };
+    Some((camera.region_pixels(cols, rows)?, coverage, depth[0].min(depth[1]).min(depth[2])))
 }
 
 /// Triangles per tile: `list[offsets[i]..offsets[i + 1]]` are those whose pixel bounds
@@ -154,13 +210,13 @@ struct Bins {
     list: Vec<u32>,
 }
 
-fn bin(bounds: &[Option<PixelBounds>], tiles: &[Tile], w: usize) -> Bins {
+fn bin(footprints: &[Option<Footprint>], tiles: &[Tile], w: usize) -> Bins {
     let across = w.div_ceil(TILE);
     let tiles_of = |((c0, c1), (r0, r1)): PixelBounds| {
         (r0 as usize / TILE..=r1 as usize / TILE).flat_map(move |ty| (c0 as usize / TILE..=c1 as usize / TILE).map(move |tx| ty * across + tx))
     };
     let mut offsets = vec![0u32; tiles.len() + 1];
-    for b in bounds.iter().flatten() {
+    for (b, _, _) in footprints.iter().flatten() {
         for i in tiles_of(*b) {
             offsets[i + 1] += 1;
         }
@@ -170,8 +226,8 @@ fn bin(bounds: &[Option<PixelBounds>], tiles: &[Tile], w: usize) -> Bins {
     }
     let mut fill = offsets.clone();
     let mut list = vec![0u32; offsets[tiles.len()] as usize];
-    for (t, b) in bounds.iter().enumerate() {
-        if let Some(b) = b {
+    for (t, b) in footprints.iter().enumerate() {
+        if let Some((b, _, _)) = b {
             for i in tiles_of(*b) {
                 list[fill[i] as usize] = t as u32;
                 fill[i] += 1;
