@@ -399,3 +399,76 @@ def test_bad_surface_depth_input_is_refused_naming_it():
     assert np.isinf(cc.surface_depth(points, np.array([[0, 1, 1], [2, 2, 2]]), camera)).all()
     collinear = np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 1.0], [2.0, 2.0, 2.0]])
     assert np.isinf(cc.surface_depth(collinear, np.array([[0, 1, 2]]), camera)).all()
+
+
+# --- overlapping volumes with varying fields, against the reference ---------------------
+
+
+def linear_field_block(n, gradient, offset):
+    """An n^3 block of tetrahedra whose field is linear (so every method interpolates it
+    exactly): `gradient` . (point / n) + offset."""
+    from fixtures import meshgen
+
+    points, tets, _ = meshgen.tetrahedra(n, "five")
+    return cc.Mesh(points, tets, point_scalars=(points / n) @ np.asarray(gradient) + offset)
+
+
+def linear_ramp(colour_from, colour_to, density):
+    """A 16-entry ramp over [0, 1]: colour from one end to the other, alpha 0.1 to 0.9."""
+    s = np.linspace(0.0, 1.0, 16)
+    table = np.column_stack([np.outer(1 - s, colour_from) + np.outer(s, colour_to), 0.1 + 0.8 * s])
+    return cc.TransferFunction(table, (0.0, 1.0), density=density)
+
+
+def smooth_overlap(n):
+    """Two blocks 2 units across of n^3 cells, overlapping, with linear fields and ramps."""
+    s = 2.0 / n
+    return [
+        (linear_field_block(n, (0.6, 0.3, 0.1), 0.0), linear_ramp((1.0, 0.2, 0.0), (0.8, 0.9, 0.1), 1.2), affine(scale=s)),
+        (
+            linear_field_block(n, (-0.2, 0.5, 0.4), 0.1),
+            linear_ramp((0.0, 0.3, 1.0), (0.6, 0.1, 0.9), 1.5),
+            affine((1.0, 0.5, 0.2), 0.7, (1.3 * s, 0.9 * s, 1.1 * s), (0.8, 0.6, 0.4)),
+        ),
+    ]
+
+
+SMOOTH_VIEWS = [
+    (look_at((5.0, -4.0, 4.0), (1.2, 1.0, 1.0)), "perspective", (-0.3, 0.3, -0.3, 0.3)),
+    (look_at((-3.5, 5.0, 2.5), (1.2, 1.0, 1.0)), "orthographic", (-1.9, 1.9, -1.9, 1.9)),
+]
+
+# Pre-integration of a 16-entry ramp agrees with the reference to about 2e-3 for one of
+# these volumes alone with cells 0.5 across, 1e-3 with cells 0.25 across (measured, 20x20:
+# 1.4e-3 and 2.2e-3 in the two views, then 2.2e-4 and 1.2e-3). Where the volumes overlap,
+# the sub-pieces taken constant are second order for linear media: the scene must stay at
+# the level of one volume alone (measured: 2.0e-3 then 7.5e-4 in the overlap, never above
+# the single-volume error), and fall with the cell size (measured 0.38 of it at half size).
+SMOOTH_TOLERANCE = 3e-3
+
+
+@pytest.mark.parametrize("method", ["eme", "me"])
+def test_overlapping_volumes_with_linear_fields_agree_with_the_reference(method):
+    size = 20
+    overlap_error = {}
+    for n in (4, 8):
+        volumes = smooth_overlap(n)
+        for cam, projection, frame in SMOOTH_VIEWS:
+            camera = cc.Camera(cam, projection, size, size, frame)
+
+            def run(entries, m, camera=camera):
+                return cc.render_scene(entries, camera, method=m, opacity_threshold=1.0)
+
+            reference = run(volumes, "reference")
+            alone = [run([v], "reference") for v in volumes]
+            assert not reference.failed.any() and not any(a.failed.any() for a in alone)
+            both = (alone[0].rgba[..., 3] > 0.05) & (alone[1].rgba[..., 3] > 0.05)
+            assert both.sum() > size, "the volumes must overlap on screen"
+            single = max(np.abs(run([v], method).rgba.astype(np.float64) - a.rgba).max() for v, a in zip(volumes, alone))
+            result = run(volumes, method)
+            assert not result.failed.any(), f"{method}: {result.failed.sum()} failed pixels"
+            err = np.abs(result.rgba.astype(np.float64) - reference.rgba).max(axis=-1)
+            assert err.max() < SMOOTH_TOLERANCE, f"{method} n={n} {projection}: {err.max():.3g} (one volume alone: {single:.3g})"
+            assert err.max() <= 1.5 * single + 1e-4, f"{method} n={n} {projection}: {err.max():.3g}, one alone {single:.3g}"
+            overlap_error[n] = max(overlap_error.get(n, 0.0), err[both].max())
+    assert overlap_error[8] < 0.6 * overlap_error[4], overlap_error
