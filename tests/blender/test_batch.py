@@ -85,3 +85,38 @@ def test_the_automatic_range_spans_the_whole_sequence_by_default(blender, tmp_pa
         assert alpha[1].max() < alpha[2].max() - 0.02 < alpha[3].max() - 0.04
     else:
         assert np.allclose(alpha[1], alpha[3], atol=1e-4)
+
+
+def save_keyed_density(cube_path, blend_path):
+    """(In Blender) A .blend whose volume's density is keyed 0.2 at frame 1 and 2.0 at frame 2,
+    rendering both frames to //out/frame_####.exr."""
+    import bpy
+    from scene_helpers import add_camera, constant_transfer_function, empty_scene, import_volume
+
+    scene = empty_scene(16, 16)
+    add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
+    obj = import_volume(cube_path)
+    constant_transfer_function(obj, 1.0, 0.2)
+    obj.cellcast.keyframe_insert("density", frame=1)
+    obj.cellcast.density = 2.0
+    obj.cellcast.keyframe_insert("density", frame=2)
+    scene.frame_set(1)
+    scene.frame_start, scene.frame_end = 1, 2
+    if bpy.app.version >= (5, 0, 0):
+        scene.render.image_settings.media_type = 'IMAGE'
+    scene.render.image_settings.file_format = 'OPEN_EXR'
+    scene.render.filepath = "//out/frame_####"
+    bpy.ops.wm.save_as_mainfile(filepath=blend_path)
+    return {}
+
+
+def test_keyed_density_renders_in_each_frame_of_an_animation(blender, tmp_path):
+    # The cube's chord is 2: alpha = 1 - exp(-density * 2) in each frame.
+    cube = write_cube(tmp_path / "cube.vtu")
+    blend = tmp_path / "keyed.blend"
+    blender.run(save_keyed_density, cube_path=cube, blend_path=str(blend))
+    assert blender.run(render_animation, blend_path=str(blend))["error"] is None
+    for frame, density in ((1, 0.2), (2, 2.0)):
+        alpha = read_channels(str(tmp_path / "out" / f"frame_{frame:04d}.exr"))
+        alpha = next(v for k, v in alpha.items() if k.endswith("A"))
+        assert np.isclose(alpha[8, 8], 1 - np.exp(-2.0 * density), atol=1e-3), (frame, alpha[8, 8])
