@@ -1,16 +1,17 @@
 #!/usr/bin/env bash
-# Builds the Blender extension zip, dist/cellcast-<version>-linux_x64.zip, and validates it.
+# Builds the Blender extension: one zip per platform blender_manifest.toml lists
+# (dist/cellcast-<version>-<platform>.zip, Blender's --split-platforms build, each zip holding its
+# platform's core wheel only and a manifest naming its platform), each validated by Blender's own
+# validator. Prints the Linux x64 zip's path last (the one the Blender tests install).
 #
-# wheels/ must end up holding every wheel blender_manifest.toml lists: the core wheel that
-# tools/setup.sh builds, plus the pure-Python readers' wheels (meshio and its dependencies, minus
-# numpy, which Blender bundles), downloaded here once. Blender's extension CLI comes from the
-# `bpy` wheel of a Blender test environment (tools/setup_blender.sh), so no Blender binary is needed.
+# wheels/ must hold every wheel blender_manifest.toml lists: tools/build_wheels.sh (run here; a
+# no-op when nothing changed) builds the core for each platform and fetches the readers' wheels.
+# Blender's extension CLI comes from the `bpy` wheel of a Blender test environment
+# (tools/setup_blender.sh), so no Blender binary is needed.
 #
 # Usage: tools/build_extension.sh            (BLENDER_EXT_PYTHON picks the environment's python)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-
-READER_WHEELS=(meshio==5.3.5 rich==15.0.0 markdown-it-py==4.3.0 mdurl==0.1.2 pygments==2.21.0)
 
 python=${BLENDER_EXT_PYTHON:-}
 if [ -z "$python" ]; then
@@ -28,17 +29,8 @@ cli=$("$python" -c 'import glob, importlib.util, os; bpy_dir = importlib.util.fi
     exit 1
 }
 
-mkdir -p wheels dist
-if ! ls wheels/cellcast_core-*.whl >/dev/null 2>&1; then
-    echo "error: no core wheel in wheels/ (wheels/cellcast_core-*.whl); build it with tools/setup.sh" >&2
-    exit 1
-fi
-for spec in "${READER_WHEELS[@]}"; do
-    name=${spec%%==*}; version=${spec##*==}
-    if ! ls "wheels/${name//-/_}-${version}-"*.whl >/dev/null 2>&1; then
-        "$python" -m pip download --quiet --no-deps --only-binary=:all: --dest wheels "$spec"
-    fi
-done
+mkdir -p dist
+tools/build_wheels.sh >&2
 
 # The manifest names each wheel: a rebuilt core with another version or tag must be listed there too.
 missing=$("$python" - <<'PY'
@@ -53,9 +45,13 @@ if [ -n "$missing" ]; then
     exit 1
 fi
 
-"$python" "$cli" validate .
-"$python" "$cli" build --source-dir . --output-dir dist --split-platforms
-version=$("$python" -c 'import tomllib; print(tomllib.load(open("blender_manifest.toml", "rb"))["version"])')
+"$python" "$cli" validate . >&2
+"$python" "$cli" build --source-dir . --output-dir dist --split-platforms >&2
+read -r version platforms < <("$python" -c 'import tomllib; m = tomllib.load(open("blender_manifest.toml", "rb")); print(m["version"], " ".join(m["platforms"]))')
+for platform in $platforms; do
+    [ "$platform" = linux-x64 ] && continue
+    "$python" "$cli" validate "dist/cellcast-$version-${platform//-/_}.zip" >&2
+done
 zip=dist/cellcast-$version-linux_x64.zip
-"$python" "$cli" validate "$zip"
+"$python" "$cli" validate "$zip" >&2
 echo "$zip"

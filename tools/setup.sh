@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Sets up everything the core needs, from a fresh machine: the Python 3.11 virtual
-# environment `.venv` with the build and test tools, and the core's abi3 wheel, built
-# with maturin (zig for a real manylinux_2_28 tag) into wheels/ and installed into .venv.
-# Idempotent; rebuilds the wheel only when native/ changed.
+# environment `.venv` with the build and test tools, and the core's abi3 wheels, built with
+# maturin and zig (tools/build_wheels.sh: a real manylinux_2_28 tag on Linux, cross-built for
+# Windows and macOS) into wheels/; the Linux x64 one is installed into .venv.
+# Idempotent; rebuilds a wheel only when native/ changed.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -25,16 +26,12 @@ if ! cmp -s tools/requirements-dev.txt .venv/.requirements-installed 2>/dev/null
     cp tools/requirements-dev.txt .venv/.requirements-installed
 fi
 
-# Rebuild the wheel when any source of the crate is newer than it.
-wheel=$(ls wheels/cellcast_core-*-cp311-abi3-manylinux_2_28_x86_64.whl 2>/dev/null | head -n 1 || true)
-if [ -z "$wheel" ] || [ -n "$(find native -path native/target -prune -o -newer "$wheel" -type f -print | head -n 1)" ]; then
-    echo "setup: building the cellcast_core wheel"
-    rm -f wheels/cellcast_core-*.whl
-    # maturin --zig finds the zig compiler of the ziglang package on PATH.
-    PATH="$PWD/.venv/bin:$PATH" .venv/bin/maturin build --release --quiet \
-        --manifest-path native/Cargo.toml --compatibility manylinux_2_28 --zig --out wheels
-    wheel=$(ls wheels/cellcast_core-*-cp311-abi3-manylinux_2_28_x86_64.whl | head -n 1)
-fi
+# The core's wheel for every platform (cross-built; only linux-x64 is installed and run here)
+# and the readers' wheels, rebuilt only when native/ changed. CELLCAST_PLATFORMS="linux-x64"
+# limits it to the one this machine runs (the Blender tests' zip needs no other).
+# shellcheck disable=SC2086
+tools/build_wheels.sh ${CELLCAST_PLATFORMS:-}
+wheel=$(ls wheels/cellcast_core-*-cp311-abi3-manylinux_2_28_x86_64.whl | head -n 1)
 if ! .venv/bin/python -c "import cellcast_core" 2>/dev/null || [ "$wheel" -nt .venv/.core-installed ]; then
     .venv/bin/python -m pip install --quiet --force-reinstall --no-deps "$wheel"
     touch .venv/.core-installed

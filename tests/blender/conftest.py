@@ -36,8 +36,10 @@ def blender_python(line):
 
 @pytest.fixture(scope="session")
 def extension_zip():
-    if not list((REPO / "wheels").glob("cellcast_core-*.whl")):
-        pytest.skip("no core wheel in wheels/; build it with tools/setup.sh")
+    """The Linux x64 zip (the last line build_extension.sh prints); the other platforms' zips,
+    built by the same run, lie beside it in dist/."""
+    if not (REPO / ".venv" / "bin" / "maturin").exists():
+        pytest.skip("no .venv to build the core wheels with; run tools/setup.sh")
     built = subprocess.run(["bash", str(REPO / "tools" / "build_extension.sh")], cwd=REPO,
                            capture_output=True, text=True)
     assert built.returncode == 0, f"build_extension.sh failed:\n{built.stdout}\n{built.stderr}"

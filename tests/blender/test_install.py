@@ -1,8 +1,15 @@
-"""Packaging: the zip Blender's own CLI builds validates, installs offline and registers."""
+"""Packaging: the zips Blender's own CLI builds (one per platform) validate; the Linux one
+installs offline and registers. The other platforms' zips are checked as files only."""
 
+import subprocess
+import tomllib
 import types
 import zipfile
+from pathlib import Path
 
+import pytest
+
+from conftest import ENVIRONMENTS, REPO, blender_python
 from fixtures.volume_files import write_cube
 
 
@@ -15,6 +22,48 @@ def test_zip_holds_the_addon_and_its_wheels_only(extension_zip):
     assert not any(n.startswith("wheels/numpy") for n in names), "Blender bundles numpy"
     assert not any(n.split("/")[0] in ("native", "tests", "bench", "docs", "tools", "dist") for n in names)
     assert not any("__pycache__" in n for n in names)
+
+
+MANIFEST = tomllib.loads((REPO / "blender_manifest.toml").read_text())
+CORE_TAGS = {"linux-x64": "manylinux_2_28_x86_64", "linux-arm64": "manylinux_2_28_aarch64",
+             "windows-x64": "win_amd64", "macos-arm64": "macosx_11_0_arm64", "macos-x64": "macosx_10_12_x86_64"}
+# The readers' wheels: pure Python, in every zip. rich's pygments, markdown-it-py and mdurl are
+# never loaded by the readers (tests/test_platform_wheels.py) and are left out.
+THIRD_PARTY = ["wheels/meshio-5.3.5-py3-none-any.whl", "wheels/rich-15.0.0-py3-none-any.whl"]
+
+
+def test_one_zip_per_platform_with_its_own_core_only(extension_zip):
+    assert set(MANIFEST["platforms"]) == set(CORE_TAGS)
+    for platform, tag in CORE_TAGS.items():
+        path = extension_zip.with_name(f"cellcast-0.1.0-{platform.replace('-', '_')}.zip")
+        assert path.is_file(), path
+        assert abs(path.stat().st_mtime - extension_zip.stat().st_mtime) < 120, f"{path.name} is not from this build"
+        with zipfile.ZipFile(path) as z:
+            names = z.namelist()
+            manifest = tomllib.loads(z.read("blender_manifest.toml").decode())
+            wheels = sorted(n for n in names if n.startswith("wheels/"))
+            core = f"wheels/cellcast_core-0.1.0-cp311-abi3-{tag}.whl"
+            assert wheels == sorted([core, *THIRD_PARTY]), (platform, wheels)
+            # The very file whose binary tests/test_platform_wheels.py checks.
+            assert z.read(core) == (REPO / core).read_bytes(), f"{platform}: {core} differs from wheels/"
+        assert manifest["build"]["generated"]["platforms"] == [platform]
+        assert sorted(w.removeprefix("./") for w in manifest["build"]["generated"]["wheels"]) == wheels
+        assert {"__init__.py", "ids.py"} <= set(names)
+        assert not any(n.split("/")[0] in ("native", "tests", "bench", "docs", "tools", "dist", "fixtures")
+                       for n in names), platform
+        assert not any("__pycache__" in n or n.endswith(".so") or n.endswith(".pyd") for n in names), platform
+
+
+@pytest.mark.parametrize("line", ENVIRONMENTS)
+def test_every_zip_passes_the_validator_of_each_blender_line(extension_zip, line):
+    """Blender's own validator (its extension CLI, from the line's bpy wheel) accepts every
+    platform's zip, the split manifests naming linux-arm64 and macOS included."""
+    python = blender_python(line)
+    cli = next(python.parent.parent.glob("lib/python3.*/site-packages/bpy/*/scripts/addons_core/bl_pkg/cli/blender_ext.py"))
+    for platform in CORE_TAGS:
+        path = extension_zip.with_name(f"cellcast-0.1.0-{platform.replace('-', '_')}.zip")
+        done = subprocess.run([str(python), str(cli), "validate", str(path)], capture_output=True, text=True, timeout=120)
+        assert done.returncode == 0 and "Success" in done.stdout, (line, platform, done.stdout, done.stderr)
 
 
 def test_installs_and_registers_the_engine(blender):

@@ -1,0 +1,98 @@
+#!/usr/bin/env bash
+# Fills wheels/ with every wheel the extension bundles, for every platform it claims:
+#   - the core's abi3 wheel (one per platform, Python 3.11 and 3.13 alike), built with maturin
+#     and zig: natively for linux-x64, cross-compiled from this Linux machine for the others
+#     (the Rust targets are added with rustup when missing). Rebuilt only when native/ changed.
+#   - the readers' third-party wheels (meshio, and rich, which meshio imports), resolved with pip
+#     for each platform and both Python lines Blender uses; wheels/.resolved/ records the file
+#     each (platform, Python) pair resolved to, for tests/test_platform_wheels.py.
+# Needs .venv (maturin, zig): tools/setup.sh makes it and runs this script.
+#
+# Usage: tools/build_wheels.sh [PLATFORM...]    (default: all of them)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+# Blender platform -> Rust target, wheel platform tag.
+declare -A TARGET=(
+    [linux-x64]=x86_64-unknown-linux-gnu
+    [linux-arm64]=aarch64-unknown-linux-gnu
+    [windows-x64]=x86_64-pc-windows-gnu
+    [macos-arm64]=aarch64-apple-darwin
+    [macos-x64]=x86_64-apple-darwin
+)
+declare -A TAG=(
+    [linux-x64]=manylinux_2_28_x86_64
+    [linux-arm64]=manylinux_2_28_aarch64
+    [windows-x64]=win_amd64
+    [macos-arm64]=macosx_11_0_arm64
+    [macos-x64]=macosx_10_12_x86_64
+)
+ALL_PLATFORMS=(linux-x64 linux-arm64 windows-x64 macos-arm64 macos-x64)
+PYTHON_LINES=(3.11 3.13)
+# Not bundled, though rich's metadata asks for them: pygments, markdown-it-py, mdurl (rich loads
+# them only for syntax highlighting and Markdown, which meshio never uses). numpy: Blender ships it.
+THIRD_PARTY=(meshio==5.3.5 rich==15.0.0)
+
+platforms=("$@")
+[ ${#platforms[@]} -gt 0 ] || platforms=("${ALL_PLATFORMS[@]}")
+for platform in "${platforms[@]}"; do
+    [ -n "${TARGET[$platform]:-}" ] || { echo "build_wheels: unknown platform $platform (${ALL_PLATFORMS[*]})" >&2; exit 1; }
+done
+[ -x .venv/bin/maturin ] || { echo "build_wheels: no .venv with maturin; run tools/setup.sh" >&2; exit 1; }
+# maturin --zig finds the zig compiler of the ziglang package on PATH; -i python3.11 comes from .venv.
+export PATH="$PWD/.venv/bin:$PATH"
+
+mkdir -p wheels/.resolved
+# One build at a time in this checkout (several people share it; cargo would wait anyway).
+exec 9>wheels/.build.lock
+flock 9
+
+installed_targets=$(rustup target list --installed)
+for platform in "${platforms[@]}"; do
+    target=${TARGET[$platform]} tag=${TAG[$platform]}
+    wheel=$(ls wheels/cellcast_core-*-cp311-abi3-"$tag".whl 2>/dev/null | head -n 1 || true)
+    if [ -n "$wheel" ] && [ -z "$(find native -path native/target -prune -o -path native/fuzz -prune -o -newer "$wheel" -type f -print | head -n 1)" ]; then
+        continue
+    fi
+    if ! grep -qx "$target" <<<"$installed_targets"; then
+        echo "build_wheels: rustup target add $target"
+        rustup target add "$target"
+    fi
+    args=(--release --quiet --manifest-path native/Cargo.toml --zig --out wheels)
+    case $platform in
+        linux-x64) args+=(--compatibility manylinux_2_28) ;;  # the host: no -i needed
+        linux-*) args+=(--compatibility manylinux_2_28 --target "$target" -i python3.11) ;;
+        *) args+=(--target "$target" -i python3.11) ;;  # without -i maturin looks for python.exe
+    esac
+    echo "build_wheels: building the cellcast_core wheel for $platform ($target)"
+    start=$SECONDS
+    rm -f wheels/cellcast_core-*-"$tag".whl
+    maturin build "${args[@]}"
+    ls wheels/cellcast_core-*-cp311-abi3-"$tag".whl >/dev/null
+    echo "build_wheels: $platform built in $((SECONDS - start)) s"
+done
+
+# Third-party wheels: what pip picks for each platform and Python line. All are pure Python
+# today, so every pair resolves to the same files; a platform-specific one would show up here
+# as another file (and be packed only into its platform's zip by Blender's split build).
+specs="${THIRD_PARTY[*]}"
+if [ "$(cat wheels/.resolved/specs 2>/dev/null)" != "$specs" ]; then
+    rm -f wheels/.resolved/*.txt
+    echo "$specs" > wheels/.resolved/specs
+fi
+for platform in "${platforms[@]}"; do
+    for python in "${PYTHON_LINES[@]}"; do
+        stamp=wheels/.resolved/$platform-py$python.txt
+        [ -s "$stamp" ] && continue
+        tmp=$(mktemp -d)
+        .venv/bin/python -m pip download --quiet --no-deps --only-binary=:all: --platform "${TAG[$platform]}" \
+            --python-version "$python" --implementation cp --dest "$tmp" "${THIRD_PARTY[@]}"
+        (cd "$tmp" && ls *.whl) > "$stamp.tmp"
+        for file in "$tmp"/*.whl; do
+            [ -f "wheels/$(basename "$file")" ] || cp "$file" wheels/
+        done
+        rm -rf "$tmp"
+        mv "$stamp.tmp" "$stamp"
+    done
+done
+echo "build_wheels: wheels ready for ${platforms[*]}"
