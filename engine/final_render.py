@@ -6,7 +6,7 @@ import numpy as np
 from ..export import views
 from ..export.errors import SceneError
 from ..export.snapshot import snapshot_scene
-from . import compositing
+from . import compositing, legend
 from .pipeline import render_snapshot
 
 
@@ -19,6 +19,8 @@ def render_passes(view_layer):
         passes.append(("Cells", 1, "X", 'VALUE'))
     if view_layer.cellcast.use_pass_failed:
         passes.append(("Failed", 1, "X", 'VALUE'))
+    if view_layer.cellcast.use_pass_legend:
+        passes.append(("Legend", 4, "RGBA", 'COLOR'))
     return passes
 
 
@@ -44,6 +46,11 @@ def render(engine, depsgraph):
         _report(engine, snapshot, rendered.result.stats)
     if snapshot.background is not None:
         compositing.over_background(rendered.passes["Combined"], snapshot.background)
+    # The legends lie over the background too (in the PNG as in the EXR), and alone in their pass.
+    legends = [v.legend for v in snapshot.volumes if v.legend is not None]
+    rendered.passes["Legend"] = legend.legend_layer(legends, view.width, view.height, view.region)
+    if legends:
+        legend.over(rendered.passes["Combined"], rendered.passes["Legend"])
     _write_result(engine, depsgraph.view_layer, *view.region_size, rendered.passes)
 
 

@@ -15,8 +15,19 @@ from .errors import SceneError
 from .mesh_cache import mesh_cache
 from .render_options import render_options
 from .surfaces import NO_SURFACES, Surfaces, scene_surfaces
-from .transfer_functions import transfer_function
+from .transfer_functions import colour_mapping, transfer_function
 from .volume_meshes import automatic_range, cached_mesh
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Legend:
+    """A volume's colour legend in final renders (engine/legend.py draws it)."""
+
+    title: str  # the field's name
+    table: np.ndarray  # (n, 4) straight RGBA the render mapped value_range with
+    value_range: tuple  # (low, high) the render used
+    corner: str  # 'BOTTOM_RIGHT', 'BOTTOM_LEFT', 'TOP_RIGHT' or 'TOP_LEFT'
+    size: float  # its height, a fraction of the image height
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -28,6 +39,7 @@ class VolumeSnapshot:
     object_to_world: np.ndarray  # (4, 4), the object's (or instance's) world matrix
     mesh: object  # cellcast_core.Mesh, from the mesh cache
     transfer_function: object  # cellcast_core.TransferFunction, kept between renders
+    legend: Legend = None  # None when its legend is off (final renders only: not in `key`)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -78,6 +90,13 @@ def world_background(world):
     return tuple(float(c) for c in world.color[:3])
 
 
+def _legend(settings, mapping):
+    if not settings.show_legend:
+        return None
+    table, value_range = mapping
+    return Legend(settings.field, table, value_range, settings.legend_corner, settings.legend_size)
+
+
 def _background(scene):
     if scene.render.film_transparent:
         return None
@@ -100,8 +119,10 @@ def snapshot_scene(depsgraph):
             object_to_world = np.array(matrix_world, dtype=np.float64)
             if np.linalg.det(object_to_world[:3, :3]) == 0.0:
                 raise SceneError(f"Object {obj.name!r} has a zero scale; its volume cannot be rendered")
-            tf = transfer_function(obj, entry, matrix_world, automatic_range(obj, entry))
-            volumes.append(VolumeSnapshot(obj.name, obj.cellcast.field, object_to_world, entry.mesh, tf))
+            mapping = colour_mapping(obj, automatic_range(obj, entry))
+            tf = transfer_function(obj, entry, matrix_world, mapping)
+            volumes.append(VolumeSnapshot(obj.name, obj.cellcast.field, object_to_world, entry.mesh, tf,
+                                          _legend(obj.cellcast, mapping)))
     finally:
         mesh_cache.end_render()
     # Surfaces matter only where a volume is: without one there is nothing for them to end.

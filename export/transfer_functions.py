@@ -40,13 +40,10 @@ def extinction_per_world_unit(settings, bounds, matrix_world):
     return settings.density / diagonal if diagonal > 0.0 else 0.0
 
 
-def transfer_function(obj, entry, matrix_world, auto_range):
-    """The core TransferFunction of `obj`'s settings, for its mesh cache entry `entry` (the
-    bounding box for the relative density) seen through `matrix_world` (the object's, or its
-    instance's); `auto_range` is what the automatic range spans.
-
-    Equal ramps, ranges and densities give the same object, so identity tells whether the
-    colour map changed."""
+def colour_mapping(obj, auto_range):
+    """(table, (low, high)) of `obj`'s settings: its colour ramp as (TABLE_SAMPLES, 4) RGBA
+    evenly spaced over the scalar range it maps; `auto_range` is what the automatic range
+    spans. What the render maps with, and what its legend shows."""
     settings = obj.cellcast
     table = settings.transfer_function_table(TABLE_SAMPLES)
     if table is None:
@@ -55,6 +52,18 @@ def transfer_function(obj, entry, matrix_world, auto_range):
     if not high > low:
         # A constant field (or an empty manual range) maps every value to the ramp's left end.
         high = low + max(abs(low), 1.0) * 1e-6
+    return table, (low, high)
+
+
+def transfer_function(obj, entry, matrix_world, mapping):
+    """The core TransferFunction of `obj`'s settings, for its mesh cache entry `entry` (the
+    bounding box for the relative density) seen through `matrix_world` (the object's, or its
+    instance's); `mapping` is its colour_mapping.
+
+    Equal ramps, ranges and densities give the same object, so identity tells whether the
+    colour map changed."""
+    settings = obj.cellcast
+    table, (low, high) = mapping
     density = extinction_per_world_unit(settings, entry.bounds, matrix_world)
     key = (table.tobytes(), low, high, density)
     tf = _transfer_functions.pop(key, None)

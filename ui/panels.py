@@ -131,6 +131,7 @@ class CELLCAST_PT_passes(EnginePanel, bpy.types.Panel):
         column.prop(view_layer, "use_pass_z", text="Depth")
         column.prop(view_layer.cellcast, "use_pass_cells", text="Cells Traversed")
         column.prop(view_layer.cellcast, "use_pass_failed", text="Failed Traversal")
+        column.prop(view_layer.cellcast, "use_pass_legend", text="Legend")
 
 
 class CELLCAST_PT_volume(PropertiesPanel, bpy.types.Panel):
@@ -196,6 +197,25 @@ class CELLCAST_PT_transfer_function(PropertiesPanel, bpy.types.Panel):
         layout.template_color_ramp(transfer_function.ramp_node(settings.transfer_function), "color_ramp", expand=True)
 
 
+class CELLCAST_PT_legend(PropertiesPanel, bpy.types.Panel):
+    bl_label = "Legend"
+    bl_context = "object"
+    bl_parent_id = "CELLCAST_PT_volume"
+    bl_options = {'DEFAULT_CLOSED'}
+
+    def draw_header(self, context):
+        self.layout.prop(context.object.cellcast, "show_legend", text="")
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        settings = context.object.cellcast
+        layout.active = settings.show_legend
+        layout.prop(settings, "legend_corner")
+        layout.prop(settings, "legend_size")
+
+
 classes = (
     CELLCAST_PT_render,
     CELLCAST_PT_film,
@@ -203,6 +223,7 @@ classes = (
     CELLCAST_PT_volume,
     CELLCAST_MT_transfer_function_presets,
     CELLCAST_PT_transfer_function,
+    CELLCAST_PT_legend,
 )
 
 

@@ -148,6 +148,29 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
         default=DEFAULT_RELATIVE_DENSITY, min=0.0, soft_max=100.0,
         update=_tag_object,
     )
+    # On for every volume: a picture of a field whose colours nobody can read is not a
+    # result, and a scientist publishing it needs the legend far more often than not.
+    show_legend: BoolProperty(
+        name="Legend",
+        description="Draw a colour legend (the colour map with its opacity, the field's name, its range and "
+                    "ticks) into final renders, and into the view layer's Legend pass",
+        default=True,
+        update=_tag_object,
+    )
+    legend_corner: EnumProperty(
+        name="Corner",
+        description="Where in the image the legend lies",
+        items=[('BOTTOM_RIGHT', "Bottom Right", ""), ('BOTTOM_LEFT', "Bottom Left", ""),
+               ('TOP_RIGHT', "Top Right", ""), ('TOP_LEFT', "Top Left", "")],
+        default='BOTTOM_RIGHT',
+        update=_tag_object,
+    )
+    legend_size: FloatProperty(
+        name="Size",
+        description="The legend's height as a fraction of the image height (its text scales in whole pixels)",
+        default=0.15, min=0.02, max=1.0, subtype='FACTOR',
+        update=_tag_object,
+    )
     transfer_function: PointerProperty(
         name="Transfer Function",
         description="Node group hosting the colour ramp",
@@ -185,6 +208,12 @@ class CellcastViewLayerSettings(bpy.types.PropertyGroup):
     use_pass_failed: BoolProperty(
         name="Failed",
         description="1 where a ray lost its way before leaving the volume",
+        default=False,
+        update=_passes_changed,
+    )
+    use_pass_legend: BoolProperty(
+        name="Legend",
+        description="The volumes' colour legends alone over transparency (RGBA, premultiplied), to place by hand",
         default=False,
         update=_passes_changed,
     )

@@ -54,11 +54,14 @@ def add_camera(scene, location, rotation=(0.0, 0.0, 0.0), ortho_scale=None, lens
     return camera
 
 
-def import_volume(path, frame_camera=False, **options):
+def import_volume(path, frame_camera=False, legend=False, **options):
     """Import as File > Import does; the tests' cameras are placed on purpose (some inside or
-    beside the volume), so the camera is not framed unless asked."""
+    beside the volume), so the camera is not framed unless asked, and their pixels are the
+    volume's alone, so its colour legend is off unless asked."""
     bpy.ops.cellcast.import_volume(filepath=path, frame_camera=frame_camera, **options)
-    return bpy.context.object
+    obj = bpy.context.object
+    obj.cellcast.show_legend = legend
+    return obj
 
 
 def constant_transfer_function(obj, opacity, density, color=(1.0, 1.0, 1.0)):

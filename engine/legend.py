@@ -1,0 +1,248 @@
+"""The colour legend of final renders: pure numpy, no bpy (and no `blf`, which needs a GPU
+context that background renders do not have), so it is drawn with its own bitmap font.
+
+A legend is a small opaque-ish panel: the field's name, the colour bar (the colour map
+opaque above, the same with its opacity over a checker below, so opacity shows), tick marks
+and their values (linear, `%.3g`). Everything is measured in font pixels ("units") and
+scaled by one integer factor, so the text stays crisp at any size. Layers are premultiplied
+RGBA, rows top to bottom (as the core's passes).
+"""
+
+import math
+
+import numpy as np
+
+# A 5x7 bitmap font: each glyph is 7 rows of 5 pixels, "#" on. Lowercase letters draw as
+# capitals (so %g's exponent shows as "E"); a character not here draws as "?".
+_GLYPH_ROWS = {
+    " ": "..... ..... ..... ..... ..... ..... .....",
+    "0": ".###. #...# #..## #.#.# ##..# #...# .###.",
+    "1": "..#.. .##.. ..#.. ..#.. ..#.. ..#.. .###.",
+    "2": ".###. #...# ....# ...#. ..#.. .#... #####",
+    "3": "##### ...#. ..#.. ...#. ....# #...# .###.",
+    "4": "...#. ..##. .#.#. #..#. ##### ...#. ...#.",
+    "5": "##### #.... ####. ....# ....# #...# .###.",
+    "6": "..##. .#... #.... ####. #...# #...# .###.",
+    "7": "##### ....# ...#. ..#.. .#... .#... .#...",
+    "8": ".###. #...# #...# .###. #...# #...# .###.",
+    "9": ".###. #...# #...# .#### ....# ...#. .##..",
+    "A": ".###. #...# #...# ##### #...# #...# #...#",
+    "B": "####. #...# #...# ####. #...# #...# ####.",
+    "C": ".###. #...# #.... #.... #.... #...# .###.",
+    "D": "###.. #..#. #...# #...# #...# #..#. ###..",
+    "E": "##### #.... #.... ####. #.... #.... #####",
+    "F": "##### #.... #.... ####. #.... #.... #....",
+    "G": ".###. #...# #.... #.### #...# #...# .####",
+    "H": "#...# #...# #...# ##### #...# #...# #...#",
+    "I": ".###. ..#.. ..#.. ..#.. ..#.. ..#.. .###.",
+    "J": "..### ...#. ...#. ...#. ...#. #..#. .##..",
+    "K": "#...# #..#. #.#.. ##... #.#.. #..#. #...#",
+    "L": "#.... #.... #.... #.... #.... #.... #####",
+    "M": "#...# ##.## #.#.# #.#.# #...# #...# #...#",
+    "N": "#...# #...# ##..# #.#.# #..## #...# #...#",
+    "O": ".###. #...# #...# #...# #...# #...# .###.",
+    "P": "####. #...# #...# ####. #.... #.... #....",
+    "Q": ".###. #...# #...# #...# #.#.# #..#. .##.#",
+    "R": "####. #...# #...# ####. #.#.. #..#. #...#",
+    "S": ".#### #.... #.... .###. ....# ....# ####.",
+    "T": "##### ..#.. ..#.. ..#.. ..#.. ..#.. ..#..",
+    "U": "#...# #...# #...# #...# #...# #...# .###.",
+    "V": "#...# #...# #...# #...# #...# .#.#. ..#..",
+    "W": "#...# #...# #...# #.#.# #.#.# #.#.# .#.#.",
+    "X": "#...# #...# .#.#. ..#.. .#.#. #...# #...#",
+    "Y": "#...# #...# .#.#. ..#.. ..#.. ..#.. ..#..",
+    "Z": "##### ....# ...#. ..#.. .#... #.... #####",
+    ".": "..... ..... ..... ..... ..... .##.. .##..",
+    "-": "..... ..... ..... ##### ..... ..... .....",
+    "+": "..... ..#.. ..#.. ##### ..#.. ..#.. .....",
+    "_": "..... ..... ..... ..... ..... ..... #####",
+    "(": "...#. ..#.. .#... .#... .#... ..#.. ...#.",
+    ")": ".#... ..#.. ...#. ...#. ...#. ..#.. .#...",
+    "/": "..... ....# ...#. ..#.. .#... #.... .....",
+    ":": "..... .##.. .##.. ..... .##.. .##.. .....",
+    "?": ".###. #...# ....# ...#. ..#.. ..... ..#..",
+}
+GLYPHS = {char: np.array([[c == "#" for c in row] for row in rows.split()], dtype=bool)
+          for char, rows in _GLYPH_ROWS.items()}
+GLYPH_WIDTH, GLYPH_HEIGHT = 5, 7
+ADVANCE = GLYPH_WIDTH + 1  # one blank column between characters
+
+# The panel's layout, in units (font pixels).
+PAD = 3
+TITLE_GAP = 3
+STRIP = 6  # the colour strip, then the opacity strip under it
+TICK = 3
+LABEL_GAP = 2
+BAR_LENGTH = 100
+HEIGHT_UNITS = PAD + GLYPH_HEIGHT + TITLE_GAP + 2 * STRIP + TICK + LABEL_GAP + GLYPH_HEIGHT + PAD
+CHECKER = 3  # checker squares under the opacity strip
+CHECKER_SHADES = (0.35, 0.1)  # scene-linear greys
+BACKING = (0.02, 0.02, 0.02, 0.75)  # the panel behind the text (straight RGBA)
+INK = (1.0, 1.0, 1.0)
+MAX_TICKS = 6
+CORNERS = ('BOTTOM_RIGHT', 'BOTTOM_LEFT', 'TOP_RIGHT', 'TOP_LEFT')
+
+
+def text_width(text):
+    """Width of `text` in units."""
+    return max(0, len(text) * ADVANCE - 1)
+
+
+def text_mask(text, scale=1):
+    """(7 * scale, text_width * scale) bool: the pixels of `text` in the bitmap font."""
+    mask = np.zeros((GLYPH_HEIGHT, max(text_width(text), 0)), dtype=bool)
+    for i, char in enumerate(text):
+        glyph = GLYPHS.get(char.upper(), GLYPHS["?"])
+        mask[:, i * ADVANCE:i * ADVANCE + GLYPH_WIDTH] = glyph
+    return np.kron(mask, np.ones((scale, scale), dtype=bool)).astype(bool)
+
+
+def format_tick(value):
+    return "%.3g" % (value + 0.0)  # + 0.0: no "-0"
+
+
+def _nice_step(rough):
+    power = 10.0 ** math.floor(math.log10(rough))
+    return next(power * m for m in (1.0, 2.0, 2.5, 5.0, 10.0) if power * m >= rough * (1 - 1e-9))
+
+
+def _multiples(low, high, step):
+    eps = (high - low) * 1e-9
+    first, last = math.ceil((low - eps) / step), math.floor((high + eps) / step)
+    return [0.0 if abs(k * step) < step * 1e-9 else k * step for k in range(first, last + 1)]
+
+
+def _fits(values, low, high, length):
+    labels = [format_tick(v) for v in values]
+    if len(set(labels)) < len(labels):
+        return False
+    if len(values) < 2:
+        return True
+    spacing = (values[1] - values[0]) / (high - low) * length
+    return spacing >= max(text_width(t) for t in labels) + 2 * ADVANCE
+
+
+def ticks(low, high, length=BAR_LENGTH):
+    """Tick values for a bar of `length` units over [low, high]: multiples of a round step
+    (1, 2, 2.5 or 5 times a power of ten), as many as their labels leave room for; the
+    range's ends when no round step fits."""
+    if not (high > low and math.isfinite(low) and math.isfinite(high)):
+        return [low]
+    for count in range(MAX_TICKS, 1, -1):
+        values = _multiples(low, high, _nice_step((high - low) / count))
+        if len(values) >= 2 and _fits(values, low, high, length):
+            return values
+    return [low, high] if _fits([low, high], low, high, length) else [low]
+
+
+def legend_scale(size, image_height):
+    """The integer pixels per unit of a legend `size` times the image height tall."""
+    return max(1, int(size * image_height / HEIGHT_UNITS))
+
+
+def _checker(height, width, scale):
+    rows = (np.arange(height) // (CHECKER * scale))[:, None]
+    cols = (np.arange(width) // (CHECKER * scale))[None, :]
+    return np.where((rows + cols) % 2 == 0, *CHECKER_SHADES).astype(np.float32)
+
+
+def _fill(tile, mask, rgb, y, x):
+    """Paint `mask` opaque `rgb` into tile (premultiplied) at (y, x)."""
+    region = tile[y:y + mask.shape[0], x:x + mask.shape[1]]
+    region[mask[:region.shape[0], :region.shape[1]]] = (*rgb, 1.0)
+
+
+def draw_legend(title, table, value_range, scale):
+    """(h, w, 4) float32 premultiplied RGBA of one legend, rows top to bottom.
+
+    `table` is the transfer function's (n, 4) straight RGBA over `value_range` (low, high),
+    evenly spaced, as the render used it.
+    """
+    table = np.asarray(table, dtype=np.float32)
+    low, high = (float(v) for v in value_range)
+    values = ticks(low, high)
+    labels = [format_tick(v) for v in values]
+    margin = math.ceil(max(text_width(t) for t in labels) / 2)
+    width = max(2 * (PAD + margin) + BAR_LENGTH, 2 * PAD + text_width(title))
+    s = scale
+    tile = np.empty((HEIGHT_UNITS * s, width * s, 4), dtype=np.float32)
+    tile[...] = (*(c * BACKING[3] for c in BACKING[:3]), BACKING[3])
+    _fill(tile, text_mask(title, s), INK, PAD * s, PAD * s)
+
+    # The bar: the table sampled at each pixel column's centre (linear in the value).
+    bar_x = (width - BAR_LENGTH) // 2 * s
+    bar_y = (PAD + GLYPH_HEIGHT + TITLE_GAP) * s
+    length = BAR_LENGTH * s
+    # The first and last columns are the range's ends exactly.
+    positions = np.arange(length) / max(length - 1, 1) * (len(table) - 1)
+    lower = np.minimum(positions.astype(int), len(table) - 2) if len(table) > 1 else np.zeros(length, int)
+    t = (positions - lower)[:, None] if len(table) > 1 else np.zeros((length, 1))
+    upper = np.minimum(lower + 1, len(table) - 1)
+    rgba = table[lower] * (1 - t) + table[upper] * t
+    strip = STRIP * s
+    tile[bar_y:bar_y + strip, bar_x:bar_x + length] = np.concatenate(
+        [rgba[:, :3], np.ones((length, 1))], axis=1)[None]
+    alpha = np.clip(rgba[:, 3], 0.0, 1.0)[None, :, None]
+    checker = _checker(strip, length, s)[..., None]
+    tile[bar_y + strip:bar_y + 2 * strip, bar_x:bar_x + length, :3] = rgba[None, :, :3] * alpha + checker * (1 - alpha)
+    tile[bar_y + strip:bar_y + 2 * strip, bar_x:bar_x + length, 3] = 1.0
+
+    # Ticks under the bar, each value's label centred under its tick (kept inside the panel).
+    tick_y = bar_y + 2 * strip
+    label_y = tick_y + (TICK + LABEL_GAP) * s
+    for value, label in zip(values, labels):
+        fraction = (value - low) / (high - low) if high > low else 0.0
+        x = bar_x + min(max(round(fraction * (length - 1)) - s // 2, 0), length - s)
+        tile[tick_y:tick_y + TICK * s, x:x + s] = (*INK, 1.0)
+        mask = text_mask(label, s)
+        left = min(max(x - mask.shape[1] // 2, PAD * s), tile.shape[1] - PAD * s - mask.shape[1])
+        _fill(tile, mask, INK, label_y, left)
+    return tile
+
+
+def _paste(layer, tile, y, x):
+    """Lay `tile` (premultiplied) over `layer` with its top-left at (y, x), clipped."""
+    y0, x0 = max(y, 0), max(x, 0)
+    y1, x1 = min(y + tile.shape[0], layer.shape[0]), min(x + tile.shape[1], layer.shape[1])
+    if y1 <= y0 or x1 <= x0:
+        return
+    src = tile[y0 - y:y1 - y, x0 - x:x1 - x]
+    dst = layer[y0:y1, x0:x1]
+    dst[...] = src + (1.0 - src[..., 3:4]) * dst
+
+
+def legend_layer(legends, width, height, region=None):
+    """(h, w, 4) float32 premultiplied RGBA of the legends alone over transparency, for the
+    region (x0, y0, x1, y1; rows from the top) of a width x height image (None: all of it).
+
+    Each legend has title, table, value_range, corner (one of CORNERS) and size (its height
+    as a fraction of the image height); legends sharing a corner stack away from it, a legend
+    equal to one already drawn is not drawn again, and one that does not fit inside the
+    image's margins (a thumbnail) is left out.
+    """
+    x0, y0, x1, y1 = region or (0, 0, width, height)
+    layer = np.zeros((y1 - y0, x1 - x0, 4), dtype=np.float32)
+    margin = max(1, round(0.02 * min(width, height)))
+    taken = {corner: 0 for corner in CORNERS}
+    drawn = set()
+    for legend in legends:
+        table = np.asarray(legend.table, dtype=np.float32)
+        key = (legend.title, table.tobytes(), tuple(legend.value_range), legend.corner, legend.size)
+        if key in drawn:
+            continue
+        drawn.add(key)
+        tile = draw_legend(legend.title, table, legend.value_range, legend_scale(legend.size, height))
+        h, w = tile.shape[:2]
+        if h > height - 2 * margin or w > width - 2 * margin:
+            continue
+        x = margin if legend.corner.endswith('LEFT') else width - margin - w
+        offset = taken[legend.corner]
+        y = margin + offset if legend.corner.startswith('TOP') else height - margin - offset - h
+        taken[legend.corner] += h + margin
+        _paste(layer, tile, y - y0, x - x0)
+    return layer
+
+
+def over(combined, layer):
+    """Lay the premultiplied `layer` over the premultiplied `combined`, in place."""
+    combined[...] = layer + (1.0 - layer[..., 3:4]) * combined

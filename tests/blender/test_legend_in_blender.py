@@ -1,0 +1,118 @@
+"""The colour legend in final renders: in the Combined pass of the EXR and the PNG with the
+colour map's end colours at the bar's ends, alone in its own Legend pass, gone when turned
+off, and following the range the render used."""
+
+import numpy as np
+from exr_files import read_channels
+
+from engine import legend
+from fixtures.volume_files import write_gradient_cube
+
+WIDTH, HEIGHT = 320, 240
+VIRIDIS_ENDS = ((0x44, 0x01, 0x54), (0xFD, 0xE7, 0x25))  # #440154, #fde725
+
+
+def legend_renders(cube_path, out_dir):
+    """(In Blender) A viridis volume (the import's preset, Standard view transform) rendered
+    with its legend to PNG, then to multilayer EXR with the Legend pass: with the range
+    0..1, with 0..1000, and with the legend off."""
+    import bpy
+    from scene_helpers import (
+        add_camera,
+        empty_scene,
+        import_volume,
+        write_multilayer_exr,
+    )
+
+    scene = empty_scene(WIDTH, HEIGHT)
+    scene.render.dither_intensity = 0.0
+    add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
+    obj = import_volume(cube_path, legend=True)
+    settings = obj.cellcast
+    settings.use_auto_range = False
+    settings.range_min, settings.range_max = 0.0, 1.0
+    scene.view_layers[0].cellcast.use_pass_legend = True
+    found = {"view": scene.view_settings.view_transform, "corner": settings.legend_corner,
+             "size": settings.legend_size, "title": settings.field,
+             "ramp_ends": [list(settings.color_ramp.evaluate(t)) for t in (0.0, 1.0)]}
+    scene.render.image_settings.file_format = 'PNG'
+    scene.render.image_settings.color_mode = 'RGBA'
+    scene.render.filepath = f"{out_dir}/legend"
+    bpy.ops.render.render(write_still=True)
+    found["png"] = scene.render.filepath + ".png"
+    found["on"] = write_multilayer_exr(scene, f"{out_dir}/on")
+    settings.range_max = 1000.0
+    found["wide_range"] = write_multilayer_exr(scene, f"{out_dir}/wide")
+    settings.range_max = 1.0
+    settings.show_legend = False
+    found["off"] = write_multilayer_exr(scene, f"{out_dir}/off")
+    return found
+
+
+def rgba(channels, name):
+    return np.stack([channels[f"ViewLayer.{name}.{c}"] for c in "RGBA"], axis=-1)
+
+
+def box(layer):
+    """(top, left, height, width) of what the Legend pass covers."""
+    rows, cols = np.nonzero(layer[..., 3] > 0)
+    return rows.min(), cols.min(), rows.max() - rows.min() + 1, cols.max() - cols.min() + 1
+
+
+def bar_ends(image, legend_box, scale):
+    """The pixels at the colour strip's two ends (middle row)."""
+    top, left, _, width = legend_box
+    y = top + (legend.PAD + legend.GLYPH_HEIGHT + legend.TITLE_GAP + legend.STRIP // 2) * scale
+    x = left + (width // scale - legend.BAR_LENGTH) // 2 * scale
+    return image[y, x], image[y, x + legend.BAR_LENGTH * scale - 1]
+
+
+def ink(layer, legend_box, row_units, scale):
+    """The ink mask of the legend's text row starting `row_units` below its top."""
+    top, left, _, width = legend_box
+    y = top + row_units * scale
+    return np.all(layer[y:y + legend.GLYPH_HEIGHT * scale, left:left + width] == 1.0, axis=-1)
+
+
+def test_the_legend_renders_into_combined_png_and_its_own_pass(blender, tmp_path):
+    from PIL import Image  # the test's side only: Blender's Python has no Pillow
+
+    cube = write_gradient_cube(tmp_path / "gradient.vtu", scale=1.0)
+    found = blender.run(legend_renders, cube_path=cube, out_dir=str(tmp_path))
+    assert found["view"] == "Standard" and found["corner"] == 'BOTTOM_RIGHT'
+    scale = legend.legend_scale(found["size"], HEIGHT)
+    on, off, wide = (read_channels(found[k]) for k in ("on", "off", "wide_range"))
+    layer, combined_on, combined_off = rgba(on, "Legend"), rgba(on, "Combined"), rgba(off, "Combined")
+
+    # In its corner, sized by the image height.
+    top, left, height, width = legend_box = box(layer)
+    margin = round(0.02 * min(WIDTH, HEIGHT))
+    assert height == legend.HEIGHT_UNITS * scale
+    assert (top + height, left + width) == (HEIGHT - margin, WIDTH - margin)
+    # The Legend pass is the legend alone: Combined is it laid over the render without it.
+    assert combined_on[..., 3].max() > 0 and np.abs(combined_on - combined_off).max() > 0.5
+    assert np.allclose(combined_on, layer + (1.0 - layer[..., 3:4]) * combined_off, atol=1e-5)
+    outside = np.ones(layer.shape[:2], dtype=bool)
+    outside[top:top + height, left:left + width] = False
+    assert not layer[outside].any()
+    # Turned off, nothing of it is left.
+    assert not rgba(off, "Legend").any()
+
+    # The bar's ends are the ramp's end colours: in the EXR (scene-linear) and in the PNG.
+    for pixel, expected in zip(bar_ends(combined_on, legend_box, scale), found["ramp_ends"]):
+        assert np.allclose(pixel[:3], expected[:3], atol=1e-4) and pixel[3] == 1.0, (pixel, expected)
+    png = np.asarray(Image.open(found["png"]).convert("RGBA")).astype(int)
+    for pixel, expected in zip(bar_ends(png, legend_box, scale), VIRIDIS_ENDS):
+        assert np.abs(pixel - (*expected, 255)).max() <= 3, (pixel, expected)
+
+    # A changed range changes the tick labels, not the title.
+    wide_layer = rgba(wide, "Legend")
+    wide_box = box(wide_layer)
+    label_row = legend.HEIGHT_UNITS - legend.PAD - legend.GLYPH_HEIGHT
+    labels, wide_labels = ink(layer, legend_box, label_row, scale), ink(wide_layer, wide_box, label_row, scale)
+    assert labels.any() and wide_labels.any()
+    assert labels.shape != wide_labels.shape or not np.array_equal(labels, wide_labels)
+    title_width = legend.text_width(found["title"]) * scale
+    title = ink(layer, legend_box, legend.PAD, scale)[:, legend.PAD * scale:legend.PAD * scale + title_width]
+    wide_title = ink(wide_layer, wide_box, legend.PAD, scale)[:, legend.PAD * scale:legend.PAD * scale + title_width]
+    assert np.array_equal(title, legend.text_mask(found["title"], scale)) and np.array_equal(title, wide_title)
