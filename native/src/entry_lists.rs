@@ -8,6 +8,7 @@
 
 use crate::camera::{Camera, Projection};
 use crate::cell_types::{sorted_triangle, CellTriangle, CellTriangles};
+use crate::face_neighbors::Facing;
 use crate::face_source::FaceSource;
 use crate::geometry::{add, cross, dot, scale, sub};
 use crate::mesh::Mesh;
@@ -48,6 +49,7 @@ pub fn start_entry(locator: &StartLocator<'_>, ray: &Ray) -> Option<Entry> {
 struct ProjectedTriangle {
     cell: u32,
     tri: CellTriangle,
+    facing: Facing,
     cols: (u32, u32),
     rows: (u32, u32),
 }
@@ -74,7 +76,7 @@ impl BoundaryProjection {
                 tris.as_slice()
                     .iter()
                     .filter(|t| t.face == b.face)
-                    .filter_map(|t| project(mesh, camera, b.cell, *t))
+                    .filter_map(|t| project(mesh, camera, b.cell, *t, b.facing))
                     .collect::<Vec<_>>()
             })
             .collect();
@@ -128,7 +130,13 @@ impl BoundaryProjection {
                 let (sorted, flipped) = sorted_triangle(p.tri.verts);
                 let Some(hit) = faces.hit(&ray, p.cell, &p.tri, sorted) else { continue };
                 // Entering: crossing against the outward normal, in front of the camera.
-                if hit.positive != flipped || !(hit.t > 0.0) {
+                let against = hit.positive == flipped;
+                let entering = match p.facing {
+                    Facing::Outward => against,
+                    Facing::Inward => !against,
+                    Facing::Both => true,
+                };
+                if !entering || !(hit.t > 0.0) {
                     continue;
                 }
                 let s = mesh.scalar_at(p.cell, sorted, hit.lambda);
@@ -163,20 +171,25 @@ impl TileEntries {
     }
 }
 
-/// Projects one external triangle if it faces the camera; None when it faces away, lies
-/// behind the camera or outside the region.
-fn project(mesh: &Mesh, camera: &Camera, cell: u32, tri: CellTriangle) -> Option<ProjectedTriangle> {
+/// Projects one external triangle if its outside (`facing`) faces the camera; None when it
+/// faces away, lies behind the camera or outside the region.
+fn project(mesh: &Mesh, camera: &Camera, cell: u32, tri: CellTriangle, facing: Facing) -> Option<ProjectedTriangle> {
     let view = camera.view_frame();
     let verts = tri.verts;
     let [a, b, c] = verts.map(|v| sub(mesh.points[v as usize], view.eye));
     let outward = cross(sub(b, a), sub(c, a));
-    let front = match view.projection {
-        Projection::Perspective => dot(a, outward) < 0.0,
-        Projection::Orthographic => dot(view.axis, outward) < 0.0,
+    let toward = match view.projection {
+        Projection::Perspective => dot(a, outward),
+        Projection::Orthographic => dot(view.axis, outward),
+    };
+    let front = match facing {
+        Facing::Outward => toward < 0.0,
+        Facing::Inward => toward > 0.0,
+        Facing::Both => toward != 0.0,
     };
     if !front {
         return None;
     }
     let (cols, rows) = camera.pixel_bounds(verts.map(|v| mesh.points[v as usize]))?;
-    Some(ProjectedTriangle { cell, tri, cols, rows })
+    Some(ProjectedTriangle { cell, tri, facing, cols, rows })
 }

@@ -9,12 +9,27 @@ use crate::use_set::UseSet;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-/// An external face: the cell it bounds and the face's index within that cell.
+/// An external face: the cell it bounds, the face's index within that cell, and which of
+/// its sides faces out of the volume.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[repr(C)]
 pub struct BoundaryFace {
     pub cell: u32,
     pub face: u8,
+    pub facing: Facing,
+}
+
+/// Which side of an external face looks out of the volume. A cell of positive volume is
+/// oriented so that its faces point out (`Outward`); a flat cell has no orientation, and
+/// its external face points out the side away from the real cells it lies on (`Inward`
+/// when that is against the face's vertex order), or, where no real cell tells, either
+/// way (`Both`: a ray crossing it either way may be entering).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
+pub enum Facing {
+    Outward,
+    Inward,
+    Both,
 }
 
 pub struct FaceNeighbors {
@@ -81,7 +96,7 @@ impl FaceNeighbors {
         for c in 0..cells.len() {
             for f in 0..cells.kind(c).face_count() {
                 if self.across(cells, c, f) == c as u32 {
-                    out.push(BoundaryFace { cell: c as u32, face: f as u8 });
+                    out.push(BoundaryFace { cell: c as u32, face: f as u8, facing: Facing::Outward });
                 }
             }
         }

@@ -2,11 +2,11 @@
 //! `Use_Set` of every vertex, the face-neighbour array and the external faces, built and
 //! validated once (the preprocessing phase of section 3.1).
 
-use crate::cell_types::{CellType, ALL_CELL_TYPES};
+use crate::cell_types::{CellTriangles, CellType, ALL_CELL_TYPES};
 use crate::cells::Cells;
 use crate::error::{InputError, Result};
-use crate::face_neighbors::{BoundaryFace, FaceNeighbors};
-use crate::geometry::{norm, orient3d, sub, Vec3};
+use crate::face_neighbors::{BoundaryFace, FaceNeighbors, Facing};
+use crate::geometry::{cross, dot, norm, orient3d, sub, Vec3};
 use crate::use_set::UseSet;
 use std::time::Instant;
 
@@ -88,6 +88,8 @@ pub struct Mesh {
     pub inverted_cells: usize,
     /// Cells of zero volume kept (see `FlatCells`).
     pub flat_cells: usize,
+    /// Their indices, increasing.
+    pub flat_ids: Vec<u32>,
     /// Scalars that were NaN or infinite; they render as transparent.
     pub nonfinite_scalars: usize,
     /// Lowest and highest corners of the points' bounding box.
@@ -103,11 +105,13 @@ impl Mesh {
         check_budget(points.len() / 3, &cells, options.memory_budget)?;
         let points = read_points(points)?;
         let mut cells = read_cells(cells, points.len())?;
-        let (inverted_cells, flat_cells) = orient_cells(&points, &mut cells, options.flat_cells)?;
+        let (inverted_cells, flat_ids) = orient_cells(&points, &mut cells, options.flat_cells)?;
+        let flat_cells = flat_ids.len();
         let (scalars, nonfinite_scalars) = read_scalars(scalars, points.len(), cells.len())?;
         let use_set = UseSet::build(points.len(), &cells);
         let face_neighbors = FaceNeighbors::build(&cells, &use_set);
-        let boundary_faces = face_neighbors.boundary_faces(&cells);
+        let mut boundary_faces = face_neighbors.boundary_faces(&cells);
+        orient_flat_boundary(&points, &cells, &face_neighbors, &flat_ids, &mut boundary_faces);
         let bounds = bounding_box(&points);
         let diagonal = norm(sub(bounds[1], bounds[0]));
         Ok(Mesh {
@@ -119,11 +123,17 @@ impl Mesh {
             boundary_faces,
             inverted_cells,
             flat_cells,
+            flat_ids,
             nonfinite_scalars,
             bounds,
             diagonal,
             build_s: start.elapsed().as_secs_f64(),
         })
+    }
+
+    /// Whether cell `c` has zero volume (kept with `FlatCells::Keep`).
+    pub fn is_flat(&self, c: u32) -> bool {
+        !self.flat_ids.is_empty() && self.flat_ids.binary_search(&c).is_ok()
     }
 
     /// Number of distinct faces, a face shared by two cells counted once (Table 1).
@@ -361,9 +371,10 @@ fn signed_volume(points: &[Vec3], kind: CellType, verts: &[u32]) -> (f64, f64) {
     (vol, permanent)
 }
 
-/// Mirrors inverted cells so every cell's faces point out; counts (or refuses) flat ones.
-fn orient_cells(points: &[Vec3], cells: &mut Cells, flat: FlatCells) -> Result<(usize, usize)> {
-    let (mut inverted, mut flat_count) = (0, 0);
+/// Mirrors inverted cells so every cell's faces point out; lists (or refuses) flat ones.
+fn orient_cells(points: &[Vec3], cells: &mut Cells, flat: FlatCells) -> Result<(usize, Vec<u32>)> {
+    let mut inverted = 0;
+    let mut flat_ids = Vec::new();
     for c in 0..cells.len() {
         let kind = cells.kind(c);
         let verts = cells.vertices(c);
@@ -378,14 +389,63 @@ fn orient_cells(points: &[Vec3], cells: &mut Cells, flat: FlatCells) -> Result<(
                     verts
                 )));
             }
-            flat_count += 1;
+            flat_ids.push(c as u32);
         } else if vol < 0.0 {
             let mirrored: Vec<u32> = kind.mirror().iter().map(|&i| verts[i]).collect();
             cells.vertices_mut(c).copy_from_slice(&mirrored);
             inverted += 1;
         }
     }
-    Ok((inverted, flat_count))
+    Ok((inverted, flat_ids))
+}
+
+/// Gives each external face of a flat cell the side that looks out of the volume: a flat
+/// cell's vertex order says nothing of it, so the face would let rays in from the side of
+/// the real cells behind it (and none from outside). The real cells across the flat
+/// cell's other faces lie behind its outside; where they lie on both sides, or there are
+/// none, either side may be the way in.
+fn orient_flat_boundary(points: &[Vec3], cells: &Cells, neighbors: &FaceNeighbors, flat_ids: &[u32], boundary: &mut [BoundaryFace]) {
+    if flat_ids.is_empty() {
+        return;
+    }
+    let is_flat = |c: u32| flat_ids.binary_search(&c).is_ok();
+    for b in boundary.iter_mut().filter(|b| is_flat(b.cell)) {
+        let c = b.cell as usize;
+        let tris = CellTriangles::of(cells.kind(c), cells.vertices(c));
+        let p = |v: u32| points[v as usize];
+        // The face's plane, from its triangle of largest area.
+        let Some((a, normal)) = tris
+            .as_slice()
+            .iter()
+            .filter(|t| t.face == b.face)
+            .map(|t| (p(t.verts[0]), cross(sub(p(t.verts[1]), p(t.verts[0])), sub(p(t.verts[2]), p(t.verts[0])))))
+            .max_by(|x, y| dot(x.1, x.1).total_cmp(&dot(y.1, y.1)))
+        else {
+            continue;
+        };
+        let (mut behind, mut ahead) = (false, false);
+        for f in 0..cells.kind(c).face_count() {
+            let d = neighbors.across(cells, c, f);
+            if d as usize == c || is_flat(d) {
+                continue;
+            }
+            let verts = cells.vertices(d as usize);
+            let mut centroid = [0.0; 3];
+            for &v in verts {
+                for k in 0..3 {
+                    centroid[k] += p(v)[k] / verts.len() as f64;
+                }
+            }
+            let side = dot(normal, sub(centroid, a));
+            behind |= side < 0.0;
+            ahead |= side > 0.0;
+        }
+        b.facing = match (behind, ahead) {
+            (true, false) => Facing::Outward,
+            (false, true) => Facing::Inward,
+            _ => Facing::Both,
+        };
+    }
 }
 
 fn read_scalars(input: ScalarInput<'_>, n_points: usize, n_cells: usize) -> Result<(Scalars, usize)> {

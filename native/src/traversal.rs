@@ -349,11 +349,14 @@ impl<S: FaceSource> Tracer<'_, S> {
                             t_cur = t_cur.max(h.hit.t);
                             continue 'entries;
                         }
+                        // Out of a flat cell the step may lead back into the cell the
+                        // ray just left (its faces lie in one plane): no way on from there
+                        // is then a way out, not a lost ray.
+                        through_face = !self.mesh.is_flat(cell);
                         cell = next;
                         t_in = h.hit.t;
                         s_in = s_out;
                         skip = Some(h.sorted);
-                        through_face = true;
                     }
                     _ => {
                         out.degenerate_events += 1;
