@@ -55,10 +55,12 @@ def render(engine, depsgraph):
 
 
 def _report(engine, snapshot, stats):
-    """The render's statistics in Blender's status line, and a warning per volume whose
-    field has NaN or infinite values."""
+    """The render's statistics in Blender's status line, the volumes' warnings, and a warning
+    per volume whose field has NaN or infinite values."""
     cells = 0
     for volume in snapshot.volumes:
+        for warning in volume.warnings:
+            engine.report({'WARNING'}, warning)
         info = volume.mesh.info()
         cells += info["cells"]
         if info["nonfinite_scalars"]:

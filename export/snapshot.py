@@ -40,6 +40,7 @@ class VolumeSnapshot:
     mesh: object  # cellcast_core.Mesh, from the mesh cache
     transfer_function: object  # cellcast_core.TransferFunction, kept between renders
     legend: Legend = None  # None when its legend is off (final renders only: not in `key`)
+    warnings: tuple = ()  # what a final render reports about it (frames left out of its range)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -119,10 +120,11 @@ def snapshot_scene(depsgraph):
             object_to_world = np.array(matrix_world, dtype=np.float64)
             if np.linalg.det(object_to_world[:3, :3]) == 0.0:
                 raise SceneError(f"Object {obj.name!r} has a zero scale; its volume cannot be rendered")
-            mapping = colour_mapping(obj, automatic_range(obj, entry))
+            auto_range, warnings = automatic_range(obj, entry)
+            mapping = colour_mapping(obj, auto_range)
             tf = transfer_function(obj, entry, matrix_world, mapping)
             volumes.append(VolumeSnapshot(obj.name, obj.cellcast.field, object_to_world, entry.mesh, tf,
-                                          _legend(obj.cellcast, mapping)))
+                                          _legend(obj.cellcast, mapping), warnings))
     finally:
         mesh_cache.end_render()
     # Surfaces matter only where a volume is: without one there is nothing for them to end.

@@ -132,27 +132,35 @@ def _sequence_files(obj):
 _sequence_ranges = {}
 
 
-def sequence_range(obj):
-    """(min, max) of the object's field over every frame file of its sequence."""
+def sequence_range(obj, frame_range):
+    """((min, max), warnings) of the object's field over every frame file of its sequence.
+
+    A frame file that cannot be read (or lacks the field) is left out of the range and named
+    in a warning: it fails when its own frame renders, and the other frames still render
+    (`frame_range` is this frame's own, in case no file can be read)."""
     settings = obj.cellcast
     files = tuple((path, _modification_time(path, obj)) for path in _sequence_files(obj))
     q_path = solution_file(obj)
     key = (files, settings.field, settings.field_association, settings.split_tets, q_path)
     if key not in _sequence_ranges:
-        lows, highs = [], []
+        ranges, warnings = [], []
         for path, _ in files:
-            low, high = finite_range(_field_values(obj, _read(obj, path, q_path)))
-            lows.append(low)
-            highs.append(high)
-        _sequence_ranges[key] = (min(lows), max(highs))
-    return _sequence_ranges[key]
+            try:
+                ranges.append(finite_range(_field_values(obj, _read(obj, path, q_path))))
+            except SceneError as error:
+                warnings.append(f"{error}; the sequence's automatic range leaves this frame out")
+        _sequence_ranges[key] = (ranges, tuple(warnings))
+    ranges, warnings = _sequence_ranges[key]
+    ranges = ranges or [frame_range]
+    return (min(low for low, _ in ranges), max(high for _, high in ranges)), warnings
 
 
 def automatic_range(obj, entry):
-    """The range the automatic setting maps to the ramp's ends: the whole sequence's (the
-    default: a field twice as strong in one frame shows brighter there) or this frame's."""
+    """((min, max), warnings): the range the automatic setting maps to the ramp's ends, the
+    whole sequence's (the default: a field twice as strong in one frame shows brighter there)
+    or this frame's."""
     settings = obj.cellcast
     if settings.source == 'FILE' and settings.range_scope == 'SEQUENCE' and _FRAME_PLACEHOLDER.search(
             os.path.basename(settings.filepath)):
-        return sequence_range(obj)
-    return entry.scalar_range
+        return sequence_range(obj, entry.scalar_range)
+    return entry.scalar_range, ()

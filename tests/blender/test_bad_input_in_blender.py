@@ -247,4 +247,6 @@ def test_batch_render_warns_on_nan_and_exits_non_zero_on_a_bad_frame(blender, tm
     assert "RuntimeError: Error: Object 'flow_0001'" in done.stderr, log
     assert "flow_0002.vtu" in done.stderr and "truncated or corrupt" in done.stderr, log
     assert "field 'density' has 32 NaN or infinite values" in done.stdout, log
+    # Frame 1 renders over the range of the frames that can be read, and says which it left out.
+    assert "flow_0002.vtu" in done.stdout and "leaves this frame out" in done.stdout, log
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["frame_0001.png"]
