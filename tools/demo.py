@@ -28,6 +28,17 @@ def install(zip_path):
         sys.exit(f"demo: the extension did not enable ({ADDON})")
 
 
+def dark_world():
+    """A World whose surface (what Cellcast puts behind the volume, as Cycles would) is a
+    dark grey: its Background node where it has one (Blender 5 worlds always do), else its
+    colour."""
+    world = bpy.data.worlds.new("World")
+    world.color = (0.02, 0.02, 0.025)
+    if world.node_tree is not None:
+        world.node_tree.nodes["Background"].inputs["Color"].default_value = (0.02, 0.02, 0.025, 1.0)
+    return world
+
+
 def build_scene():
     bpy.ops.wm.read_homefile(use_empty=True)
     scene = bpy.context.scene
@@ -36,13 +47,13 @@ def build_scene():
     scene.render.resolution_percentage = 100
     # Over a dark world colour, so the PNG reads the same in every viewer.
     scene.render.film_transparent = False
-    scene.world = bpy.data.worlds.new("World")
-    scene.world.color = (0.02, 0.02, 0.025)
+    scene.world = dark_world()
     view_layer = scene.view_layers[0]
     view_layer.use_pass_z = True
     view_layer.cellcast.use_pass_cells = True
     bpy.ops.cellcast.add_demo_volume(resolution=32)
     bpy.ops.cellcast.transfer_function_preset(preset='VIRIDIS')
+    bpy.ops.cellcast.faithful_colours()  # the colour map's colours, not AgX's
     camera_data = bpy.data.cameras.new("Camera")
     camera_data.lens = 40.0
     camera = bpy.data.objects.new("Camera", camera_data)
@@ -101,8 +112,7 @@ def render_fire_scene(out_dir):
     scene.render.engine = "CELLCAST"
     scene.render.resolution_x, scene.render.resolution_y = WIDTH, 360
     scene.render.film_transparent = False
-    scene.world = bpy.data.worlds.new("World")
-    scene.world.color = (0.05, 0.05, 0.06)
+    scene.world = dark_world()
     bpy.ops.cellcast.import_volume(filepath=FIRE, frame_camera=False)  # placed below
     fire = bpy.context.object
     fire.cellcast.field = "t"
