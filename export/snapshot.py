@@ -3,8 +3,9 @@ renders (F12, animation, batch) and the viewport preview share.
 
 Blender's Python API is not thread-safe, so `snapshot_scene` reads everything on the main
 thread into plain data: the core meshes (from the mesh cache), the core transfer functions,
-numpy matrices, the surfaces that end the rays, the render options and the background. Rendering a snapshot
-(engine/pipeline.py) needs no bpy, so the viewport renders it on a worker thread.
+numpy matrices, the surfaces that end the rays, the render options and the background.
+Rendering a snapshot (engine/pipeline.py) needs no bpy, so the viewport renders it on a
+worker thread.
 """
 
 import dataclasses

@@ -5,32 +5,22 @@ The add-on talks to the core through its Python API only (docs/CORE_API.md).
 """
 
 import os
-import re
 
 import bpy
 import cellcast_core
 
 from ..volume_data import ReaderError, demo_volume, finite_range, read_volume
+from ..volume_data.frame_sequences import frame_file, frame_files, is_sequence
 from .errors import SceneError
 from .mesh_cache import mesh_cache
-
-# The last run of '#' in a file name is the frame number, zero-padded to the run's length.
-_FRAME_PLACEHOLDER = re.compile(r"#+(?=[^#]*$)")
-
 
 def source_file(obj, frame):
     """The absolute path of the object's volume file at `frame` (a sequence's frame file)."""
     settings = obj.cellcast
     if not settings.filepath:
         raise SceneError(f"Object {obj.name!r} has no volume file; set one in its Cellcast Volume panel")
-    path = bpy.path.abspath(settings.filepath, library=obj.original.library)
-    name = os.path.basename(path)
-    match = _FRAME_PLACEHOLDER.search(name)
-    if match:
-        number = str(frame + settings.frame_offset).zfill(len(match.group()))
-        name = name[:match.start()] + number + name[match.end():]
-        path = os.path.join(os.path.dirname(path), name)
-    return os.path.normpath(path)
+    pattern = bpy.path.abspath(settings.filepath, library=obj.original.library)
+    return os.path.normpath(frame_file(pattern, frame + settings.frame_offset))
 
 
 def _modification_time(path, obj):
@@ -112,20 +102,6 @@ def cached_mesh(obj, frame):
     return mesh_cache.get(key, lambda: _core_mesh(obj, read_object_volume(obj, frame)))
 
 
-def _sequence_files(obj):
-    """The files of the object's frame sequence that are on disk, in number order (one file
-    for a volume that is no sequence)."""
-    pattern = bpy.path.abspath(obj.cellcast.filepath, library=obj.original.library)
-    directory, name = os.path.split(pattern)
-    match = _FRAME_PLACEHOLDER.search(name)
-    if not match:
-        return [os.path.normpath(pattern)]
-    numbered = re.compile(re.escape(name[:match.start()]) + r"(\d{%d,})" % len(match.group())
-                          + re.escape(name[match.end():]) + "$")
-    found = sorted((int(m.group(1)), m.group(0)) for m in map(numbered.match, os.listdir(directory or ".")) if m)
-    return [os.path.normpath(os.path.join(directory, file)) for _, file in found]
-
-
 # The field's range over a whole frame sequence, keyed on the files (and their modification
 # times), the field and the reader's options: reading every frame is slow, and the range
 # stays the same while none of them changes.
@@ -139,7 +115,8 @@ def sequence_range(obj, frame_range):
     in a warning: it fails when its own frame renders, and the other frames still render
     (`frame_range` is this frame's own, in case no file can be read)."""
     settings = obj.cellcast
-    files = tuple((path, _modification_time(path, obj)) for path in _sequence_files(obj))
+    pattern = bpy.path.abspath(settings.filepath, library=obj.original.library)
+    files = tuple((path, _modification_time(path, obj)) for _, path in frame_files(os.path.normpath(pattern)))
     q_path = solution_file(obj)
     key = (files, settings.field, settings.field_association, settings.split_tets, q_path)
     if key not in _sequence_ranges:
@@ -160,7 +137,6 @@ def automatic_range(obj, entry):
     whole sequence's (the default: a field twice as strong in one frame shows brighter there)
     or this frame's."""
     settings = obj.cellcast
-    if settings.source == 'FILE' and settings.range_scope == 'SEQUENCE' and _FRAME_PLACEHOLDER.search(
-            os.path.basename(settings.filepath)):
+    if settings.source == 'FILE' and settings.range_scope == 'SEQUENCE' and is_sequence(settings.filepath):
         return sequence_range(obj, entry.scalar_range)
     return entry.scalar_range, ()

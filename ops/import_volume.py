@@ -1,7 +1,6 @@
 """File > Import > Unstructured Volume, and re-reading a volume object's fields."""
 
 import os
-import re
 
 import bpy
 from bpy.props import BoolProperty, StringProperty
@@ -10,6 +9,7 @@ from bpy_extras.io_utils import ImportHelper
 from ..export.errors import SceneError
 from ..export.volume_meshes import read_object_volume
 from ..volume_data import ReaderError, read_volume
+from ..volume_data.frame_sequences import frame_sequence
 from ..volume_object import colour_management, framing
 from ..volume_object.blender_objects import new_volume_object, set_fields
 
@@ -18,25 +18,6 @@ FILE_PATTERNS = (
     "*.vtu;*.vtk;*.msh;*.inp;*.med;*.xdmf;*.xmf;*.mesh;*.meshb;*.bdf;*.fem;*.nas;*.cgns;*.h5m;"
     "*.e;*.exo;*.ex2;*.f3grid;*.dat;*.tec;*.ugrid;*.su2;*.off;*.xyz;*.x;*.g;*.grd;*.bin;*.q"
 )
-
-# name_0012.vtu -> ("name_", "0012", ".vtu")
-_NUMBERED_NAME = re.compile(r"^(.*?)(\d+)(\.[^.]+)$")
-
-
-def frame_sequence(path):
-    """(pattern path with '#' for the number, first file number) when `path` is one file of a
-    numbered series (another file differs only by its number, of the same width), else None."""
-    directory, name = os.path.split(path)
-    match = _NUMBERED_NAME.match(name)
-    if not match:
-        return None
-    prefix, digits, suffix = match.groups()
-    sibling = re.compile(re.escape(prefix) + r"(\d{%d})" % len(digits) + re.escape(suffix) + "$")
-    numbers = sorted(int(m.group(1)) for m in map(sibling.match, os.listdir(directory or ".")) if m)
-    if len(numbers) < 2:
-        return None
-    return os.path.join(directory, prefix + "#" * len(digits) + suffix), numbers[0]
-
 
 def _stored_path(path, relative):
     # Like images and VDB volumes: relative to the .blend ('//') once there is a .blend.

@@ -10,6 +10,7 @@ relatively, and tests, benchmarks and users' scripts import it as the package
 * refine.py: regular 1:8 refinement of tetrahedral meshes (the paper's SPX);
 * boundary.py: the boundary surface, which becomes a volume object's Blender mesh;
 * demo.py: the generated demonstration volume.
+* frame_sequences.py: one file per frame, named by a '#' pattern.
 """
 
 from .boundary import boundary_surface
