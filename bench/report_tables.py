@@ -58,7 +58,7 @@ def _builds(cases: list[dict]) -> str:
 
 def machine_table(results: dict, threads: str) -> str:
     m = results["machine"]
-    commit = (m["git_commit"] or "no commit yet") + (" (uncommitted changes)" if m["git_dirty"] else "")
+    commit = _commit(m)
     durations = ", ".join(f"{name} {seconds:.0f} s" for name, seconds in results.get("durations_s", {}).items())
     rows = [
         ["CPU", f"{m['cpu']}, {m['cores']} cores ({m['cores_available']} available), {m['memory_gb']} GiB RAM"],
@@ -73,8 +73,17 @@ def machine_table(results: dict, threads: str) -> str:
         ["time per part", durations or "not recorded"],
         ["command", f"`{results['command']}`"],
     ]  # fmt: skip
+    for rerun in results.get("reruns", []):
+        r = rerun["machine"]
+        rows.append([f"re-measured: {', '.join(rerun['sections'])}",
+                     f"commit {_commit(r)}, {r['date']}, load average {_loads(r.get('load_average_start'))} / "
+                     f"{_loads(r.get('load_average_end'))}, `{rerun['command']}`"])  # fmt: skip
     skipped = "".join(f"\n\nSkipped: {name}: {why}" for name, why in results.get("skipped", {}).items())
     return table(["", ""], rows) + skipped
+
+
+def _commit(machine: dict) -> str:
+    return (machine["git_commit"] or "no commit yet") + (" (uncommitted changes)" if machine["git_dirty"] else "")
 
 
 def _dash(value, fmt: str) -> str:

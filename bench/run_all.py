@@ -9,6 +9,7 @@ calls this; `--out-dir DIR` puts all three into DIR (the smoke test does that).
     tools/bench.sh --quick    # a few minutes: two datasets, small images, fewer cases
     .venv/bin/python -m bench.run_all --quick --out-dir /tmp/bench
     .venv/bin/python -m bench.run_all --report-only     # the report again from the JSON
+    .venv/bin/python -m bench.run_all --only accuracy stress   # re-measure two parts, keep the rest
 
 (run from the repository root: bench/ is a package beside fixtures/ and volume_data/)
 """
@@ -106,16 +107,30 @@ def timed(durations: dict, name: str, work):
     return result
 
 
-def run(plan: Plan, args, results_path: Path) -> dict:
+# The parts of the benchmark, in the order they run, and the key of each in the results.
+SECTIONS = {"timing": "cases", "scaling": "scaling", "degenerate": "degenerate", "beer_lambert": "beer_lambert",
+            "accuracy": "accuracy", "stress": "stress"}  # fmt: skip
+
+
+def run(plan: Plan, args, results_path: Path, only: list[str] | None = None) -> dict:
+    """Runs every section of `plan`, or, with `only`, those sections again over the results
+    already in `results_path`: the others keep what they measured, and the machine table
+    names the commit, date and command of each re-measured part."""
     window = vtk_peer.offscreen_window()
     if window is None:
         raise SystemExit("run_all: VTK cannot open an off-screen window (EGL or OSMesa); tools/bench.sh installs "
                          "libosmesa6 where it can (apt-get, as root), or set VTK_DEFAULT_OPENGL_WINDOW")
     datasets, skipped = with_fallback(plan.datasets, plan.fallback_datasets, args.data)
     accuracy_sets, accuracy_skipped = with_fallback(plan.accuracy_datasets, plan.fallback_datasets[:1], args.data)
-    results = dict(machine=machine_info(args.threads), command=args.command, mode="quick" if args.quick else "full",
-                   vtk_window=window, plan=dataclasses.asdict(plan), skipped={**skipped, **accuracy_skipped},
-                   data_dir=str(args.data), durations_s={})  # fmt: skip
+    if only:
+        results = json.loads(results_path.read_text())
+        if results["mode"] != ("quick" if args.quick else "full"):
+            raise SystemExit(f"run_all: {results_path} holds a {results['mode']} run: re-measure its parts in that mode")
+        results.setdefault("reruns", []).append(dict(sections=only, machine=machine_info(args.threads), command=args.command))
+    else:
+        results = dict(machine=machine_info(args.threads), command=args.command, mode="quick" if args.quick else "full",
+                       vtk_window=window, plan=dataclasses.asdict(plan), skipped={**skipped, **accuracy_skipped},
+                       data_dir=str(args.data), durations_s={})  # fmt: skip
     durations = results["durations_s"]
 
     def save(key):
@@ -126,15 +141,21 @@ def run(plan: Plan, args, results_path: Path) -> dict:
         return saver
 
     timing = [(d, m, s) for d in datasets for s in plan.sizes for m in plan.methods(d, s)]
-    timed(durations, "timing", lambda: run_cases(timing, plan.repeat, args.threads, args.data, save("cases"), plan.repeat_caps))
-    timed(durations, "scaling", lambda: run_cases(scaling_plan(plan), plan.scaling_repeat, args.threads, args.data,
-                                                  save("scaling"), plan.repeat_caps))
-    results["degenerate"] = timed(durations, "degenerate", lambda: degenerate_bench.run(n=plan.degenerate_n))
-    results["beer_lambert"] = timed(durations, "beer_lambert", lambda: beer_lambert.run(depths=plan.beer_lambert_depths))
-    results["accuracy"] = timed(durations, "accuracy", lambda: accuracy_bench.run(
-        accuracy_sets, plan.accuracy_size, plan.accuracy_window, plan.accuracy_repeat, args.data))
-    results["stress"] = timed(durations, "stress", lambda: stress_bench.run(names=plan.stress_cases))
-    results["machine"]["load_average_end"] = os.getloadavg()
+    work = {
+        "timing": lambda: run_cases(timing, plan.repeat, args.threads, args.data, save("cases"), plan.repeat_caps),
+        "scaling": lambda: run_cases(scaling_plan(plan), plan.scaling_repeat, args.threads, args.data,
+                                     save("scaling"), plan.repeat_caps),
+        "degenerate": lambda: degenerate_bench.run(n=plan.degenerate_n),
+        "beer_lambert": lambda: beer_lambert.run(depths=plan.beer_lambert_depths),
+        "accuracy": lambda: accuracy_bench.run(accuracy_sets, plan.accuracy_size, plan.accuracy_window,
+                                               plan.accuracy_repeat, args.data),
+        "stress": lambda: stress_bench.run(names=plan.stress_cases),
+    }  # fmt: skip
+    for name, key in SECTIONS.items():
+        if not only or name in only:
+            results[key] = timed(durations, name, work[name])
+    end = (results["reruns"][-1]["machine"] if only else results["machine"])
+    end["load_average_end"] = os.getloadavg()
     ran = results["cases"] + results["scaling"]
     by_method = {m: sorted({c["threads"] for c in ran if c["method"] == m and "threads" in c})
                  for m in dict.fromkeys(c["method"] for c in ran)}  # fmt: skip
@@ -159,6 +180,8 @@ def main(argv=None) -> int:
     parser.add_argument("--threads", type=int, default=0, help="render threads, 0 = all cores")
     parser.add_argument("--data", type=Path, default=data_dir(), help="the shared data folder")
     parser.add_argument("--report-only", action="store_true", help="regenerate the report from --results")
+    parser.add_argument("--only", nargs="+", choices=list(SECTIONS), metavar="PART",
+                        help=f"re-measure only these parts ({', '.join(SECTIONS)}) into --results, keeping the others")
     parser.add_argument("--command", help="the command to quote in the report (tools/bench.sh passes its own)")
     args = parser.parse_args(argv)
     if args.out_dir:
@@ -168,7 +191,7 @@ def main(argv=None) -> int:
     if args.report_only:
         results = json.loads(args.results.read_text())
     else:
-        results = run(QUICK if args.quick else FULL, args, args.results)
+        results = run(QUICK if args.quick else FULL, args, args.results, args.only)
         print(f"run_all: wrote {args.results}")
     write_report(results, args.docs_dir)
     return 0

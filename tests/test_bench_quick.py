@@ -109,3 +109,21 @@ def test_charts_are_linked_and_readable(quick_run):
         pixels = image.imread(quick_run / name)
         assert pixels.ndim == 3 and pixels.shape[0] > 200 and pixels.shape[1] > 400, name
         assert pixels.std() > 0.01, f"{name} is blank"
+
+
+def test_one_part_is_measured_again_and_the_report_says_so(quick_run, tmp_path):
+    """`--only PART` re-measures that part into the results and keeps every other part as it
+    was; the report's machine table names the part with the commit and command that
+    re-measured it."""
+    (tmp_path / "results.json").write_bytes((quick_run / "results.json").read_bytes())
+    before = json.loads((tmp_path / "results.json").read_text())
+    done = subprocess.run([sys.executable, "-m", "bench.run_all", "--quick", "--out-dir", str(tmp_path), "--only", "beer_lambert"],
+                          cwd=REPO, capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-4000:]
+    after = json.loads((tmp_path / "results.json").read_text())
+    assert [r["sections"] for r in after["reruns"]] == [["beer_lambert"]]
+    assert after["reruns"][0]["machine"]["date"] and after["beer_lambert"]["rows"]
+    for key in ("cases", "scaling", "degenerate", "accuracy", "stress", "machine", "command"):
+        assert after[key] == before[key], key
+    machine_rows = (tmp_path / "BENCHMARKS.md").read_text().split("## The run reported here")[1].split("## Charts")[0]
+    assert "re-measured: beer_lambert" in machine_rows and "--only beer_lambert" in machine_rows
