@@ -49,6 +49,11 @@ class MeshCache:
             self.builds += 1
         return entry
 
+    def peek(self, key):
+        """The entry for `key` if one is built, else None; builds nothing and keeps no entry
+        alive (for what shows a loaded mesh, not for renders)."""
+        return self._entries.get(key)
+
     def begin_render(self):
         self._used = set()
 

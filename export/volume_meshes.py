@@ -86,20 +86,37 @@ def read_object_volume(obj, frame):
     return _read(obj, *volume_files(obj, frame))
 
 
-def cached_mesh(obj, frame):
-    """The object's core mesh for `frame` from the mesh cache, built on a miss."""
+def _mesh_key(obj, frame):
+    """What the object's core mesh at `frame` is made of: its mesh cache key."""
     settings = obj.cellcast
     association = (settings.field, settings.field_association)
     if settings.source == 'DEMO':
-        key = ('DEMO', settings.demo_resolution, *association)
-        return mesh_cache.get(key, lambda: _core_mesh(obj, demo_volume(settings.demo_resolution)))
+        return ('DEMO', settings.demo_resolution, *association)
     path, q_path = volume_files(obj, frame)
-    key = (
+    return (
         'FILE', path, _modification_time(path, obj),
         q_path, q_path and _modification_time(q_path, obj),
         settings.split_tets, *association,
     )
-    return mesh_cache.get(key, lambda: _core_mesh(obj, read_object_volume(obj, frame)))
+
+
+def _volume(obj, frame):
+    settings = obj.cellcast
+    return demo_volume(settings.demo_resolution) if settings.source == 'DEMO' else read_object_volume(obj, frame)
+
+
+def cached_mesh(obj, frame):
+    """The object's core mesh for `frame` from the mesh cache, built on a miss."""
+    return mesh_cache.get(_mesh_key(obj, frame), lambda: _core_mesh(obj, _volume(obj, frame)))
+
+
+def loaded_mesh(obj, frame):
+    """The object's core mesh for `frame` if the mesh cache holds it, else None (also when its
+    file is missing): nothing is read or built."""
+    try:
+        return mesh_cache.peek(_mesh_key(obj, frame))
+    except SceneError:
+        return None
 
 
 # The field's range over a whole frame sequence, keyed on the files (and their modification

@@ -11,6 +11,7 @@ def _operators():
     classes = (
         import_volume.CELLCAST_OT_import_volume,
         import_volume.CELLCAST_OT_reload_fields,
+        import_volume.CELLCAST_OT_load_volume,
         demo_volume.CELLCAST_OT_add_demo_volume,
         transfer_function.CELLCAST_OT_transfer_function_preset,
         transfer_function.CELLCAST_OT_transfer_function_invert,

@@ -1,4 +1,5 @@
-"""File > Import > Unstructured Volume, and re-reading a volume object's fields."""
+"""File > Import > Unstructured Volume, re-reading a volume object's fields, and loading its
+core mesh ahead of a render."""
 
 import os
 
@@ -7,11 +8,12 @@ from bpy.props import BoolProperty, StringProperty
 from bpy_extras.io_utils import ImportHelper
 
 from ..export.errors import SceneError
-from ..export.volume_meshes import read_object_volume
+from ..export.volume_meshes import cached_mesh, read_object_volume
+from ..export.volume_summary import byte_size
 from ..volume_data import ReaderError, read_volume
 from ..volume_data.frame_sequences import frame_sequence
 from ..volume_object import colour_management, framing
-from ..volume_object.blender_objects import new_volume_object, set_fields
+from ..volume_object.blender_objects import describe_volume, new_volume_object
 
 # meshio's volume formats, Silva's .off and PLOT3D grids (and their Q files).
 FILE_PATTERNS = (
@@ -104,7 +106,7 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
 
 
 class CELLCAST_OT_reload_fields(bpy.types.Operator):
-    """Re-read the volume's file (the current frame's) and list the fields it has"""
+    """Re-read the volume's file (the current frame's) and list the fields and cells it has"""
 
     bl_idname = "cellcast.reload_fields"
     bl_label = "Reload Fields"
@@ -124,7 +126,28 @@ class CELLCAST_OT_reload_fields(bpy.types.Operator):
             return {'CANCELLED'}
         for warning in volume.warnings:
             self.report({'WARNING'}, warning)
-        set_fields(obj.cellcast, volume)
+        describe_volume(obj.cellcast, volume)
+        return {'FINISHED'}
+
+
+class CELLCAST_OT_load_volume(bpy.types.Operator):
+    """Build the volume's core mesh for the current frame, as a render would, to see its memory"""
+
+    bl_idname = "cellcast.load_volume"
+    bl_label = "Load"
+
+    @classmethod
+    def poll(cls, context):
+        return context.object is not None and context.object.cellcast.is_volume
+
+    def execute(self, context):
+        try:
+            entry = cached_mesh(context.object, context.scene.frame_current)
+        except SceneError as error:
+            self.report({'ERROR'}, str(error))
+            return {'CANCELLED'}
+        size = byte_size(sum(entry.mesh.info()["bytes"].values()))
+        self.report({'INFO'}, f"Loaded {context.object.name!r}: {size} in the core")
         return {'FINISHED'}
 
 

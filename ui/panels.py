@@ -3,6 +3,7 @@ Blender panels that Cellcast reuses."""
 
 import bpy
 
+from ..export.volume_summary import volume_summary
 from ..ids import ENGINE_ID
 from ..volume_object import colour_management, transfer_function
 
@@ -173,6 +174,29 @@ class CELLCAST_PT_volume(PropertiesPanel, bpy.types.Panel):
         layout.prop(settings, "density")
 
 
+class CELLCAST_PT_volume_data(PropertiesPanel, bpy.types.Panel):
+    # The Object Data tab of a volume object: what its file holds. (Its mesh is only the
+    # volume's boundary, so Blender's mesh panels below it say little about the volume.)
+    bl_label = "Cellcast Volume Data"
+    bl_context = "data"
+
+    @classmethod
+    def poll(cls, context):
+        return context.object is not None and context.object.cellcast.is_volume
+
+    def draw(self, context):
+        layout = self.layout
+        for label, text, icon in volume_summary(context.object, context.scene.frame_current):
+            split = layout.split(factor=0.3)
+            labels = split.column()
+            labels.alignment = 'RIGHT'
+            labels.label(text=label)
+            split.label(text=text, icon=icon)
+        row = layout.row()
+        row.operator("cellcast.reload_fields", icon='FILE_REFRESH')
+        row.operator("cellcast.load_volume", icon='IMPORT')
+
+
 class CELLCAST_MT_transfer_function_presets(bpy.types.Menu):
     bl_label = "Colour Map Presets"
 
@@ -221,6 +245,7 @@ classes = (
     CELLCAST_PT_film,
     CELLCAST_PT_passes,
     CELLCAST_PT_volume,
+    CELLCAST_PT_volume_data,
     CELLCAST_MT_transfer_function_presets,
     CELLCAST_PT_transfer_function,
     CELLCAST_PT_legend,

@@ -38,6 +38,12 @@ class CellcastFieldItem(bpy.types.PropertyGroup):
     )
 
 
+class CellcastCellCount(bpy.types.PropertyGroup):
+    """How many cells of one kind the volume's file has (name is the kind: "hexahedra"...)."""
+
+    count: IntProperty(name="Cells", min=0)
+
+
 def _tag_object(settings, _context):
     # Renders and the viewport read these settings from the evaluated object (where
     # keyframes and drivers show); a change made from Python or the panel reaches the
@@ -105,6 +111,10 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
         update=_tag_object,
     )
     fields: CollectionProperty(type=CellcastFieldItem)
+    # What the file held when it was last read (import, Reload Fields), for the Object Data
+    # tab: shown without reading the file again.
+    point_count: IntProperty(name="Points", min=0)
+    cell_counts: CollectionProperty(type=CellcastCellCount)
     field: StringProperty(
         name="Field",
         description="Scalar field the transfer function maps to colour and opacity",
@@ -287,6 +297,7 @@ class CellcastRenderSettings(bpy.types.PropertyGroup):
 
 classes = (
     CellcastFieldItem,
+    CellcastCellCount,
     CellcastVolumeSettings,
     CellcastViewLayerSettings,
     CellcastRenderSettings,

@@ -29,6 +29,7 @@ VTK_PYRAMID = 14
 
 #: Number of vertices of each volume cell type the core accepts.
 VTK_CELL_SIZES = {VTK_TETRA: 4, VTK_HEXAHEDRON: 8, VTK_WEDGE: 6, VTK_PYRAMID: 5}
+VTK_CELL_NAMES = {VTK_TETRA: "tetrahedra", VTK_HEXAHEDRON: "hexahedra", VTK_WEDGE: "wedges", VTK_PYRAMID: "pyramids"}
 
 
 def finite_range(values) -> tuple[float, float]:
@@ -147,6 +148,13 @@ class VolumeData:
     @property
     def n_cells(self) -> int:
         return len(self.cell_types) if self.cell_types is not None else len(self.cells)
+
+    def cell_counts(self) -> dict[str, int]:
+        """{kind name (VTK_CELL_NAMES): count} of the kinds of cell the volume has, in VTK's order."""
+        if self.cell_types is None:
+            return {VTK_CELL_NAMES[VTK_TETRA if self.cells.shape[1] == 4 else VTK_HEXAHEDRON]: self.n_cells}
+        counts = np.bincount(self.cell_types, minlength=max(VTK_CELL_NAMES) + 1)
+        return {name: int(counts[t]) for t, name in VTK_CELL_NAMES.items() if counts[t]}
 
     @property
     def field_names(self) -> list[str]:

@@ -22,8 +22,15 @@ def boundary_mesh(name, volume):
     return mesh
 
 
-def set_fields(settings, volume):
-    """List the volume's fields in `settings`, keeping the chosen one if it is still there."""
+def describe_volume(settings, volume):
+    """Record in `settings` what `volume` holds: its points and cells by kind, and its fields,
+    keeping the chosen field if it is still there."""
+    settings.point_count = volume.n_points
+    settings.cell_counts.clear()
+    for kind, count in volume.cell_counts().items():
+        item = settings.cell_counts.add()
+        item.name = kind
+        item.count = count
     chosen = settings.field
     settings.fields.clear()
     for association, fields in (('POINT', volume.point_fields), ('CELL', volume.cell_fields)):
@@ -61,7 +68,7 @@ def new_volume_object(context, name, volume, configure):
     settings = obj.cellcast
     settings.is_volume = True
     configure(settings)
-    set_fields(settings, volume)
+    describe_volume(settings, volume)
     settings.transfer_function = transfer_function.new_transfer_function(f"{name} Transfer Function")
     hide_from_surface_engines(obj)
     context.collection.objects.link(obj)

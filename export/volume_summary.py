@@ -1,0 +1,68 @@
+"""What a volume object's Object Data tab shows: its file, its cells by kind, its fields, and
+the memory of its core mesh once a render (or the Load button) has built it. Rows of text:
+the panel only lays them out, and the tests read the same rows."""
+
+import os
+
+from ..volume_data.frame_sequences import is_sequence
+from .errors import SceneError
+from .volume_meshes import loaded_mesh, source_file
+
+
+def byte_size(count):
+    """`count` bytes as Blender's status bar writes memory: B, KiB, MiB or GiB."""
+    for unit in ("B", "KiB", "MiB"):
+        if count < 1024:
+            return f"{count:.0f} {unit}" if unit == "B" else f"{count:.1f} {unit}"
+        count /= 1024
+    return f"{count:.1f} GiB"
+
+
+def _file_rows(obj, frame):
+    settings = obj.cellcast
+    if settings.source == 'DEMO':
+        return [("Source", f"Demo dataset, resolution {settings.demo_resolution}", 'NONE')]
+    try:
+        path = source_file(obj, frame)
+    except SceneError as error:
+        return [("File", str(error), 'ERROR')]
+    try:
+        rows = [("File", f"{os.path.basename(path)}, {byte_size(os.path.getsize(path))}", 'FILE')]
+    except OSError:
+        return [("File", f"{path} not found", 'ERROR')]
+    if is_sequence(settings.filepath):
+        rows.append(("Frame", f"file number {frame + settings.frame_offset} of a '#' sequence", 'NONE'))
+    return rows
+
+
+def _memory_rows(obj, frame):
+    entry = loaded_mesh(obj, frame)
+    if entry is None:
+        return [("Memory", "not loaded: a render or Load builds it", 'INFO')]
+    info = entry.mesh.info()
+    rows = [("Memory", f"{byte_size(sum(info['bytes'].values()))} in the core", 'NONE')]
+    rows += [(f"  {name}", byte_size(size), 'NONE') for name, size in info["bytes"].items()]
+    # What the core changed or kept of the cells: the numbers say whether the file is sound.
+    for key, text in (("flat_cells", "zero-volume cells kept"), ("inverted_cells", "inverted cells mirrored"),
+                      ("non_manifold_faces", "faces shared by more than two cells")):  # fmt: skip
+        if info[key]:
+            rows.append(("", f"{info[key]:,} {text}", 'INFO'))
+    return rows
+
+
+def volume_summary(obj, frame):
+    """[(label, text, icon)] of `obj`'s volume at scene frame `frame`, from what the import or
+    Reload Fields recorded and what the mesh cache holds: nothing is read or built here, as
+    the panel redraws often."""
+    settings = obj.cellcast
+    rows = _file_rows(obj, frame)
+    rows.append(("Points", f"{settings.point_count:,}", 'NONE'))
+    rows.append(("Cells", f"{sum(kind.count for kind in settings.cell_counts):,}", 'NONE'))
+    rows += [(f"  {kind.name.capitalize()}", f"{kind.count:,}", 'NONE') for kind in settings.cell_counts]
+    for i, field in enumerate(settings.fields):
+        low, high = field.value_range
+        chosen = " (rendered)" if field.name == settings.field and field.association == settings.field_association else ""
+        rows.append(("Fields" if i == 0 else "", f"{field.name}: {field.association.lower()}, {low:.4g} to {high:.4g}{chosen}", 'NONE'))
+    if not settings.fields:
+        rows.append(("Fields", "none", 'ERROR'))
+    return rows + _memory_rows(obj, frame)

@@ -1,0 +1,72 @@
+"""A volume object's Object Data tab: its file, cells by kind, fields and core memory."""
+
+import os
+
+import meshio
+
+from fixtures.volume_files import write_tets, write_wedges_and_pyramids
+
+
+def data_tab(paths):
+    """(In Blender) For each file: what the Cellcast Volume Data panel shows after import, after
+    Load, and with its file gone; and whether the panel polls for a plain mesh."""
+    import bpy
+    from scene_helpers import addon_module, empty_scene, import_volume
+
+    summary = addon_module("export.volume_summary").volume_summary
+    panel = bpy.types.CELLCAST_PT_volume_data
+    found = {"context": panel.bl_context}
+    for path in paths:
+        scene = empty_scene(8, 8)
+        obj = import_volume(path)
+        rows = lambda: [list(row) for row in summary(obj, scene.frame_current)]  # noqa: E731
+        entry = {"imported": rows(), "polls": panel.poll(bpy.context)}
+        bpy.ops.cellcast.load_volume()
+        info = addon_module("export.volume_meshes").loaded_mesh(obj, scene.frame_current).mesh.info()
+        entry["loaded"] = rows()
+        entry["core_bytes"] = sum(info["bytes"].values())
+        entry["core_cells"] = info["cells_by_type"]
+        found[path] = entry
+    plain = bpy.data.objects.new("plain", bpy.data.meshes.new("plain"))
+    bpy.context.collection.objects.link(plain)
+    bpy.context.view_layer.objects.active = plain
+    found["plain_polls"] = panel.poll(bpy.context)
+    os.rename(paths[-1], paths[-1] + ".moved")
+    found["gone"] = rows()
+    return found
+
+
+def row(rows, label):
+    return next(text for name, text, _icon in rows if name == label)
+
+
+def test_data_tab_shows_file_cells_fields_and_memory(blender, tmp_path):
+    mixed = write_wedges_and_pyramids(tmp_path / "mixed.vtu")
+    tets = write_tets(tmp_path / "tets.vtu", n=2)
+    written_files = {path: meshio.read(path) for path in (mixed, tets)}
+    found = blender.run(data_tab, paths=[mixed, tets])
+    assert found["context"] == "data" and not found["plain_polls"]
+    for path, written in written_files.items():
+        by_kind = {block.type: len(block.data) for block in written.cells}
+        shown = found[path]
+        assert shown["polls"]
+        rows = shown["imported"]
+        assert row(rows, "File").startswith(os.path.basename(path) + ", ")
+        assert row(rows, "Points") == f"{len(written.points):,}"
+        assert row(rows, "Cells") == f"{sum(by_kind.values()):,}"
+        names = {"tetra": "Tetrahedra", "wedge": "Wedges", "pyramid": "Pyramids"}
+        for kind, count in by_kind.items():
+            assert row(rows, f"  {names[kind]}") == f"{count:,}"
+        fields = [text for name, text, _ in rows if name in ("Fields", "")]
+        assert len(fields) == len(written.point_data) + len(written.cell_data)
+        assert sum("(rendered)" in text for text in fields) == 1
+        assert row(rows, "Memory").startswith("not loaded")
+        loaded = shown["loaded"]
+        value, unit, *rest = row(loaded, "Memory").split()
+        assert rest == ["in", "the", "core"]
+        scale = {"B": 1, "KiB": 2**10, "MiB": 2**20, "GiB": 2**30}[unit]
+        assert abs(float(value) * scale - shown["core_bytes"]) <= 0.05 * scale, (value, unit, shown["core_bytes"])
+        assert any(name.strip() == "points_vec" for name, _, _ in loaded)
+        assert sum(shown["core_cells"].values()) == sum(by_kind.values())
+    gone = found["gone"]
+    assert gone[0] == ["File", f"{tets} not found", 'ERROR']
