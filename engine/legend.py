@@ -81,6 +81,11 @@ BACKING = (0.02, 0.02, 0.02, 0.75)  # the panel behind the text (straight RGBA)
 INK = (1.0, 1.0, 1.0)
 MAX_TICKS = 6
 CORNERS = ('BOTTOM_RIGHT', 'BOTTOM_LEFT', 'TOP_RIGHT', 'TOP_LEFT')
+# Where a legend may lie: in a corner (legends sharing one stack away from it), or anywhere,
+# at a position given as fractions of the room the image leaves around the legend, so that
+# every position keeps the whole legend inside the image's margins.
+ANYWHERE = 'ANYWHERE'
+PLACEMENTS = (*CORNERS, ANYWHERE)
 
 
 def text_width(text):
@@ -215,10 +220,11 @@ def legend_layer(legends, width, height, region=None):
     """(h, w, 4) float32 premultiplied RGBA of the legends alone over transparency, for the
     region (x0, y0, x1, y1; rows from the top) of a width x height image (None: all of it).
 
-    Each legend has title, table, value_range, corner (one of CORNERS) and size (its height
-    as a fraction of the image height); legends sharing a corner stack away from it, a legend
-    equal to one already drawn is not drawn again, and one that does not fit inside the
-    image's margins (a thumbnail) is left out.
+    Each legend has title, table, value_range, corner (one of PLACEMENTS), position ((x, y)
+    from 0 to 1, left to right and bottom to top, where an ANYWHERE legend lies) and size (its
+    height as a fraction of the image height); legends sharing a corner stack away from it, a
+    legend equal to one already drawn is not drawn again, and one that does not fit inside
+    the image's margins (a thumbnail) is left out.
     """
     x0, y0, x1, y1 = region or (0, 0, width, height)
     layer = np.zeros((y1 - y0, x1 - x0, 4), dtype=np.float32)
@@ -227,7 +233,7 @@ def legend_layer(legends, width, height, region=None):
     drawn = set()
     for legend in legends:
         table = np.asarray(legend.table, dtype=np.float32)
-        key = (legend.title, table.tobytes(), tuple(legend.value_range), legend.corner, legend.size)
+        key = (legend.title, table.tobytes(), tuple(legend.value_range), legend.corner, tuple(legend.position), legend.size)
         if key in drawn:
             continue
         drawn.add(key)
@@ -235,10 +241,15 @@ def legend_layer(legends, width, height, region=None):
         h, w = tile.shape[:2]
         if h > height - 2 * margin or w > width - 2 * margin:
             continue
-        x = margin if legend.corner.endswith('LEFT') else width - margin - w
-        offset = taken[legend.corner]
-        y = margin + offset if legend.corner.startswith('TOP') else height - margin - offset - h
-        taken[legend.corner] += h + margin
+        if legend.corner == ANYWHERE:
+            across, up = (min(max(float(f), 0.0), 1.0) for f in legend.position)
+            x = margin + round(across * (width - 2 * margin - w))
+            y = margin + round((1.0 - up) * (height - 2 * margin - h))
+        else:
+            x = margin if legend.corner.endswith('LEFT') else width - margin - w
+            offset = taken[legend.corner]
+            y = margin + offset if legend.corner.startswith('TOP') else height - margin - offset - h
+            taken[legend.corner] += h + margin
         _paste(layer, tile, y - y0, x - x0)
     return layer
 

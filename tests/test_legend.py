@@ -15,9 +15,9 @@ def ramp(samples=256):
     return np.stack([t, np.zeros_like(t), 1.0 - t, t], axis=1)
 
 
-def spec(title="temperature", value_range=(300.0, 1200.0), corner='BOTTOM_RIGHT', size=0.2, table=None):
+def spec(title="temperature", value_range=(300.0, 1200.0), corner='BOTTOM_RIGHT', size=0.2, table=None, position=(0.5, 0.0)):
     return types.SimpleNamespace(title=title, table=ramp() if table is None else table, value_range=value_range,
-                                 corner=corner, size=size)
+                                 corner=corner, position=position, size=size)
 
 
 def bar(tile, scale):
@@ -107,6 +107,21 @@ def test_placement_in_its_corner_sized_by_the_image_height(corner):
     margin = round(0.02 * height)
     assert (rows.min() == margin) if corner.startswith('TOP') else (rows.max() == height - 1 - margin)
     assert (cols.min() == margin) if corner.endswith('LEFT') else (cols.max() == width - 1 - margin)
+
+
+@pytest.mark.parametrize("position", [(0.0, 0.0), (1.0, 1.0), (0.5, 0.5), (0.25, 0.8)])
+def test_placement_anywhere_keeps_the_legend_inside_the_margins(position):
+    """(0, 0) puts the legend in the bottom-left corner, (1, 1) in the top-right, and every
+    position in between moves it linearly over the room the image leaves around it."""
+    width, height = 640, 400
+    layer = legend.legend_layer([spec(corner=legend.ANYWHERE, position=position)], width, height)
+    rows, cols = np.nonzero(layer[..., 3] > 0)
+    h, w = rows.max() - rows.min() + 1, cols.max() - cols.min() + 1
+    margin = round(0.02 * height)
+    assert cols.min() == margin + round(position[0] * (width - 2 * margin - w))
+    assert rows.max() == height - 1 - margin - round(position[1] * (height - 2 * margin - h))
+    assert np.array_equal(layer, legend.legend_layer([spec(corner=legend.ANYWHERE, position=position),
+                                                      spec(corner=legend.ANYWHERE, position=position)], width, height))
 
 
 def test_legends_in_one_corner_stack_and_equal_ones_are_drawn_once():

@@ -3,6 +3,7 @@ Blender panels that Cellcast reuses."""
 
 import bpy
 
+from ..engine import legend
 from ..export.volume_summary import volume_summary
 from ..ids import ENGINE_ID
 from ..volume_object import colour_management, transfer_function
@@ -237,6 +238,8 @@ class CELLCAST_PT_legend(PropertiesPanel, bpy.types.Panel):
         settings = context.object.cellcast
         layout.active = settings.show_legend
         layout.prop(settings, "legend_corner")
+        if settings.legend_corner == legend.ANYWHERE:
+            layout.prop(settings, "legend_position")
         layout.prop(settings, "legend_size")
 
 

@@ -17,6 +17,7 @@ from bpy.props import (
     StringProperty,
 )
 
+from ..engine import legend
 from ..volume_object import transfer_function
 
 # A fresh import's density (relative): neither blank nor opaque on real data (README, issue 15).
@@ -168,11 +169,18 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
         update=_tag_object,
     )
     legend_corner: EnumProperty(
-        name="Corner",
-        description="Where in the image the legend lies",
-        items=[('BOTTOM_RIGHT', "Bottom Right", ""), ('BOTTOM_LEFT', "Bottom Left", ""),
-               ('TOP_RIGHT', "Top Right", ""), ('TOP_LEFT', "Top Left", "")],
+        name="Placement",
+        description="Where in the image the legend lies: in a corner (legends sharing one stack), or anywhere, "
+                    "at its Position",
+        items=[(name, name.replace("_", " ").title(), "") for name in legend.PLACEMENTS],
         default='BOTTOM_RIGHT',
+        update=_tag_object,
+    )
+    legend_position: FloatVectorProperty(
+        name="Position",
+        description="Where the legend lies when placed Anywhere: from 0 to 1, left to right and bottom to top "
+                    "(the whole legend stays inside the image)",
+        size=2, default=(0.5, 0.0), min=0.0, max=1.0, subtype='XYZ',
         update=_tag_object,
     )
     legend_size: FloatProperty(

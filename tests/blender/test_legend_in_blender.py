@@ -15,7 +15,7 @@ VIRIDIS_ENDS = ((0x44, 0x01, 0x54), (0xFD, 0xE7, 0x25))  # #440154, #fde725
 def legend_renders(cube_path, out_dir):
     """(In Blender) A viridis volume (the import's preset, Standard view transform) rendered
     with its legend to PNG, then to multilayer EXR with the Legend pass: with the range
-    0..1, with 0..1000, and with the legend off."""
+    0..1, with 0..1000, with the legend off, and placed anywhere at (0, 1): the top left."""
     import bpy
     from scene_helpers import (
         add_camera,
@@ -46,6 +46,10 @@ def legend_renders(cube_path, out_dir):
     settings.range_max = 1.0
     settings.show_legend = False
     found["off"] = write_multilayer_exr(scene, f"{out_dir}/off")
+    settings.show_legend = True
+    settings.legend_corner = 'ANYWHERE'
+    settings.legend_position = (0.0, 1.0)
+    found["top_left"] = write_multilayer_exr(scene, f"{out_dir}/top_left")
     return found
 
 
@@ -97,6 +101,10 @@ def test_the_legend_renders_into_combined_png_and_its_own_pass(blender, tmp_path
     assert not layer[outside].any()
     # Turned off, nothing of it is left.
     assert not rgba(off, "Legend").any()
+    # Placed anywhere: at (0, 1), the top left inside the margins, the same legend.
+    moved = rgba(read_channels(found["top_left"]), "Legend")
+    assert box(moved) == (margin, margin, height, width)
+    assert np.array_equal(moved[margin:margin + height, margin:margin + width], layer[top:top + height, left:left + width])
 
     # The bar's ends are the ramp's end colours: in the EXR (scene-linear) and in the PNG.
     for pixel, expected in zip(bar_ends(combined_on, legend_box, scale), found["ramp_ends"]):
