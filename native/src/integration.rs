@@ -17,6 +17,7 @@
 
 use crate::error::{parse_name, InputError, Result};
 use crate::preintegration::PreintegrationTable;
+use crate::scalar_scale::ScalarScale;
 use crate::transfer::TransferFunction;
 use std::sync::Arc;
 
@@ -138,13 +139,50 @@ const GL_NODES: [f64; 5] = [0.046910077030668, 0.230765344947158, 0.5, 0.7692346
 const GL_WEIGHTS: [f64; 5] = [0.118463442528095, 0.239314335249683, 0.284444444444444, 0.239314335249683, 0.118463442528095];
 
 /// The pieces of the segment (as fractions of it) between the control points where the
-/// transfer function bends that the field crosses: on each, colour and extinction are linear.
+/// transfer function bends that the field crosses: on each, colour and extinction are linear
+/// (on a logarithmic scale, linear to within `LOG_PIECE_TOLERANCE`).
 fn pieces(tf: &TransferFunction, s0: f64, s1: f64) -> Vec<(f64, f64)> {
     let (u0, u1) = (tf.position(s0), tf.position(s1));
     let mut cuts: Vec<f64> = vec![0.0, 1.0];
-    cuts.extend(tf.kinks_between(u0.min(u1), u0.max(u1)).iter().map(|&k| (k as f64 - u0) / (u1 - u0)));
+    let kinks = tf.kinks_between(u0.min(u1), u0.max(u1));
+    match tf.scale() {
+        ScalarScale::Linear => cuts.extend(kinks.iter().map(|&k| (k as f64 - u0) / (u1 - u0))),
+        ScalarScale::Log => {
+            cuts.extend(kinks.iter().map(|&k| (tf.scalar_at(k as f64) - s0) / (s1 - s0)));
+            cuts.sort_by(f64::total_cmp);
+            let bends: Vec<f64> = cuts.windows(2).flat_map(|w| log_cuts(tf, s0, s1, w[0], w[1])).collect();
+            cuts.extend(bends);
+        }
+    }
     cuts.sort_by(f64::total_cmp);
     cuts.windows(2).filter(|w| w[1] > w[0]).map(|w| (w[0], w[1])).collect()
+}
+
+/// How far (in colour and table opacity) the transfer function may stray, on a logarithmic
+/// scale, from the straight line each piece is integrated as: a quarter of 1/255 at the
+/// worst, on a segment across the whole range of a straight ramp (the cuts cost a new
+/// table about 0.5 s on 2 cores, several times a linear one's: fewer would show).
+const LOG_PIECE_TOLERANCE: f64 = 1e-3;
+
+/// On a logarithmic scale the table goes linearly in ln(s), not along a segment where the
+/// field goes linearly: cuts (fractions of the segment) splitting the piece from fractions
+/// `fa` to `fb` (between two bends of the table) at geometric steps of the field, so few
+/// that the chord of each step errs by at most `LOG_PIECE_TOLERANCE`. On [a, a r] the chord
+/// of ln errs at most (ln r)^2 / 8, times the table's slope dc / d(ln s) on the piece.
+fn log_cuts(tf: &TransferFunction, s0: f64, s1: f64, fa: f64, fb: f64) -> Vec<f64> {
+    let (lo, hi) = tf.range();
+    let at = |f: f64| (s0 + (s1 - s0) * f).clamp(lo, hi);
+    let (a, b) = (at(fa), at(fb));
+    let (ca, cb) = (tf.sample(a), tf.sample(b));
+    let density = tf.density().max(f64::MIN_POSITIVE);
+    let change = (0..3).map(|k| (cb[k] - ca[k]).abs()).fold((cb[3] - ca[3]).abs() / density, f64::max);
+    // Steps so that (ln r / n)^2 / 8 * change / ln r <= tolerance.
+    let n = ((b / a).ln().abs() * change / (8.0 * LOG_PIECE_TOLERANCE)).sqrt().ceil();
+    if !(n > 1.0) {
+        return Vec::new();
+    }
+    let n = n.min(4096.0) as usize;
+    (1..n).map(|j| (a * (b / a).powf(j as f64 / n as f64) - s0) / (s1 - s0)).collect()
 }
 
 fn exact(tf: &TransferFunction, s0: f64, s1: f64, length: f64) -> SegmentColor {
@@ -209,6 +247,6 @@ pub fn preintegrated(tf: &TransferFunction, typical_length: f64) -> Arc<Preinteg
         }
     };
     tf.preintegration().get_or_build(typical_length, || {
-        PreintegrationTable::tabulate(tf.range(), typical_length, |s0, s1| mean_extinction(tf, s0, s1), color_per_opacity)
+        PreintegrationTable::tabulate(tf.range(), tf.scale(), typical_length, |s0, s1| mean_extinction(tf, s0, s1), color_per_opacity)
     })
 }

@@ -7,7 +7,7 @@
 //! The modules are private; what callers use is re-exported below. Where to look:
 //! - the grid: `mesh` (built from `cell_types`, `cells`, `use_set`, `face_neighbors`);
 //! - the view: `camera` makes each `ray`; `ray_triangle` is the exact test every method uses;
-//! - the medium: `transfer` (the transfer function), `integration` and `preintegration`
+//! - the medium: `transfer` (the transfer function, on a `scalar_scale`), `integration` and `preintegration`
 //!   (a segment's colour), `compositing` (front to back along a ray);
 //! - the methods: `methods` (one module each); the ray casters share `face_source`,
 //!   `entry_lists` and `traversal`; `point_location` finds the cell holding a point;
@@ -42,6 +42,7 @@ mod render;
 mod scene;
 mod stop_depth;
 mod surface_depth;
+mod scalar_scale;
 mod transfer;
 mod traversal;
 mod use_set;
@@ -60,4 +61,5 @@ pub use progress::{watch, Progress};
 pub use render::{render, render_scene, MethodCache, RenderOptions, SceneVolume};
 pub use stop_depth::StopDepth;
 pub use surface_depth::surface_depth;
+pub use scalar_scale::ScalarScale;
 pub use transfer::TransferFunction;

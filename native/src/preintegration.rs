@@ -3,6 +3,7 @@
 //! once per transfer function and cell size and looked up with interpolation, and the
 //! slot a transfer function keeps its table in between renders.
 
+use crate::scalar_scale::ScalarScale;
 use rayon::prelude::*;
 use std::sync::{Arc, Mutex};
 
@@ -12,7 +13,10 @@ use std::sync::{Arc, Mutex};
 /// mean extinction, tabulated over the two scalars. Colour is stored as colour per unit
 /// opacity, which varies slowly with length, at lengths two to an octave.
 pub struct PreintegrationTable {
-    range: (f64, f64),
+    /// The scalar range mapped by `scale`: the table is evenly spaced in the coordinate the
+    /// transfer function's own table is (on a logarithmic scale, every decade alike).
+    mapped: (f64, f64),
+    scale: ScalarScale,
     /// Lengths are `base * 2^(j / 2)` for j in 0..LENGTHS.
     base: f64,
     mean_extinction: Vec<f32>,
@@ -25,17 +29,20 @@ const LENGTHS: usize = 24;
 
 impl PreintegrationTable {
     /// The table around segments of about `typical_length` (lengths from 1/64 to 64 times
-    /// the nearest power of two to it) over the scalar `range`, from the segment's mean
-    /// extinction and its colour per unit opacity (see `integration::preintegrated`).
+    /// the nearest power of two to it) over the scalar `range` on `scale`, from the
+    /// segment's mean extinction and its colour per unit opacity (see
+    /// `integration::preintegrated`).
     pub fn tabulate(
         range: (f64, f64),
+        scale: ScalarScale,
         typical_length: f64,
         mean_extinction: impl Fn(f64, f64) -> f64 + Sync,
         color_per_opacity: impl Fn(f64, f64, f64) -> [f32; 3] + Sync,
     ) -> PreintegrationTable {
         let base = 2f64.powf(typical_length.max(1e-300).log2().round() - 6.0);
-        let step = (range.1 - range.0) / (SAMPLES - 1) as f64;
-        let scalar = |i: usize| range.0 + i as f64 * step;
+        let mapped = (scale.map(range.0), scale.map(range.1));
+        let step = (mapped.1 - mapped.0) / (SAMPLES - 1) as f64;
+        let scalar = |i: usize| scale.unmap(mapped.0 + i as f64 * step);
         let mean_extinction = (0..SAMPLES * SAMPLES)
             .into_par_iter()
             .map(|i| mean_extinction(scalar(i / SAMPLES), scalar(i % SAMPLES)) as f32)
@@ -48,7 +55,7 @@ impl PreintegrationTable {
                 color_per_opacity(scalar(rest / SAMPLES), scalar(rest % SAMPLES), length)
             })
             .collect();
-        PreintegrationTable { range, base, mean_extinction, color_per_opacity }
+        PreintegrationTable { mapped, scale, base, mean_extinction, color_per_opacity }
     }
 
     pub fn typical_length(&self) -> f64 {
@@ -79,8 +86,9 @@ impl PreintegrationTable {
         if !(s0.is_finite() && s1.is_finite() && length > 0.0) {
             return ([0.0; 3], 0.0);
         }
-        let scale = (SAMPLES - 1) as f64 / (self.range.1 - self.range.0);
-        let (u0, u1) = ((s0 - self.range.0) * scale, (s1 - self.range.0) * scale);
+        let per_sample = (SAMPLES - 1) as f64 / (self.mapped.1 - self.mapped.0);
+        let at = |s: f64| (self.scale.map(s) - self.mapped.0) * per_sample;
+        let (u0, u1) = (at(s0), at(s1));
         let [tau] = Self::bilinear(u0, u1, |a, b| [self.mean_extinction[a * SAMPLES + b]]);
         let opacity = -(-tau * length).exp_m1();
         // Between the two nearest length nodes (the end nodes beyond the table's lengths).

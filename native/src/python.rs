@@ -6,7 +6,7 @@
 use crate::{
     render_scene as render_scene_core, surface_depth as surface_depth_core, watch, CellInput, CellType, Camera, FlatCells, Image, InputError, Integration,
     Interpolation, Mesh, MeshOptions, Method, MethodCache, Progress, Projection, RenderOptions, RenderStats, ScalarInput, SceneVolume, StopDepth,
-    TransferFunction,
+    ScalarScale, TransferFunction,
 };
 use numpy::prelude::*;
 use numpy::{PyArray1, PyReadonlyArrayDyn};
@@ -219,14 +219,15 @@ struct PyTransferFunction {
 #[pymethods]
 impl PyTransferFunction {
     #[new]
-    #[pyo3(signature = (table, scalar_range, density=1.0))]
-    fn new(table: &Bound<'_, PyAny>, scalar_range: (f64, f64), density: f64) -> PyResult<PyTransferFunction> {
+    #[pyo3(signature = (table, scalar_range, density=1.0, scale="linear"))]
+    fn new(table: &Bound<'_, PyAny>, scalar_range: (f64, f64), density: f64, scale: &str) -> PyResult<PyTransferFunction> {
+        let scale = ScalarScale::parse(scale).map_err(value_error)?;
         let t = floats(table, "table")?;
         if t.ndim() != 2 || t.shape()[1] != 4 {
             return Err(PyValueError::new_err(format!("table must have shape (K, 4) of RGBA rows, got {:?}", t.shape())));
         }
         let rows: Vec<[f64; 4]> = slice(&t)?.chunks_exact(4).map(|r| [r[0], r[1], r[2], r[3]]).collect();
-        let tf = TransferFunction::new(&rows, scalar_range, density).map_err(value_error)?;
+        let tf = TransferFunction::with_scale(&rows, scalar_range, density, scale).map_err(value_error)?;
         Ok(PyTransferFunction { tf })
     }
 }
@@ -477,6 +478,7 @@ fn cellcast_core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("METHODS", Method::ALL.map(Method::name))?;
     m.add("INTEGRATIONS", Integration::ALL.map(Integration::name))?;
     m.add("DEFAULT_INTEGRATION", Integration::DEFAULT.name())?;
+    m.add("SCALES", ScalarScale::ALL.map(ScalarScale::name))?;
     m.add_class::<PyMesh>()?;
     m.add_class::<PyCamera>()?;
     m.add_class::<PyTransferFunction>()?;

@@ -7,14 +7,20 @@
 //! intersections takes the average colour and extinction of its end points (the paper's
 //! per-pair rule; see `integration` for the others), has opacity `1 - exp(-tau * length)`,
 //! and is composited front to back with premultiplied colour (`compositing`).
+//!
+//! The table's entries are evenly spaced in the scalar or in its logarithm (`scalar_scale`).
 
 use crate::error::{InputError, Result};
 use crate::preintegration::PreintegrationCache;
+use crate::scalar_scale::ScalarScale;
 
 pub struct TransferFunction {
-    /// RGBA entries, evenly spaced over `range`.
+    /// RGBA entries, evenly spaced over `range` mapped by `scale`.
     table: Vec<[f64; 4]>,
     range: (f64, f64),
+    scale: ScalarScale,
+    /// `range` mapped by `scale`.
+    mapped: (f64, f64),
     density: f64,
     /// Entries where the piecewise-linear function bends (see `kinks`): the only
     /// control points an exact integral must split a segment at.
@@ -24,7 +30,12 @@ pub struct TransferFunction {
 }
 
 impl TransferFunction {
+    /// A transfer function on a linear scale.
     pub fn new(table: &[[f64; 4]], range: (f64, f64), density: f64) -> Result<TransferFunction> {
+        TransferFunction::with_scale(table, range, density, ScalarScale::Linear)
+    }
+
+    pub fn with_scale(table: &[[f64; 4]], range: (f64, f64), density: f64, scale: ScalarScale) -> Result<TransferFunction> {
         if table.is_empty() {
             return Err(InputError::new("table must have at least one RGBA entry"));
         }
@@ -40,10 +51,24 @@ impl TransferFunction {
                 range.0, range.1
             )));
         }
+        if scale == ScalarScale::Log && !(range.0 > 0.0) {
+            return Err(InputError::new(format!(
+                "a logarithmic scale needs a positive scalar_range, got ({}, {})",
+                range.0, range.1
+            )));
+        }
         if !(density.is_finite() && density >= 0.0) {
             return Err(InputError::new(format!("density must be finite and not negative, got {density}")));
         }
-        Ok(TransferFunction { table: table.to_vec(), range, density, kinks: kinks(table), preintegrated: PreintegrationCache::default() })
+        Ok(TransferFunction {
+            table: table.to_vec(),
+            range,
+            scale,
+            mapped: (scale.map(range.0), scale.map(range.1)),
+            density,
+            kinks: kinks(table),
+            preintegrated: PreintegrationCache::default(),
+        })
     }
 
     /// The control points strictly between table positions `lo` and `hi` where the
@@ -66,9 +91,23 @@ impl TransferFunction {
         self.range
     }
 
+    pub fn scale(&self) -> ScalarScale {
+        self.scale
+    }
+
+    pub fn density(&self) -> f64 {
+        self.density
+    }
+
     /// Position of scalar `s` in table entries (0 at the first, len-1 at the last), unclamped.
     pub fn position(&self, s: f64) -> f64 {
-        (s - self.range.0) / (self.range.1 - self.range.0) * (self.table.len() - 1) as f64
+        (self.scale.map(s) - self.mapped.0) / (self.mapped.1 - self.mapped.0) * (self.table.len() - 1) as f64
+    }
+
+    /// The scalar at table position `u` (the inverse of `position`).
+    pub fn scalar_at(&self, u: f64) -> f64 {
+        let n = (self.table.len() - 1).max(1) as f64;
+        self.scale.unmap(self.mapped.0 + (self.mapped.1 - self.mapped.0) * u / n)
     }
 
     /// Where the pre-integration table of this transfer function is kept between renders
@@ -85,7 +124,7 @@ impl TransferFunction {
             return [0.0; 4];
         }
         let n = self.table.len();
-        let u = ((s - self.range.0) / (self.range.1 - self.range.0)).clamp(0.0, 1.0) * (n - 1) as f64;
+        let u = ((self.scale.map(s) - self.mapped.0) / (self.mapped.1 - self.mapped.0)).clamp(0.0, 1.0) * (n - 1) as f64;
         let i = (u.floor() as usize).min(n.saturating_sub(2));
         let f = if n == 1 { 0.0 } else { u - i as f64 };
         let a = self.table[i];
@@ -143,6 +182,21 @@ mod tests {
         assert_eq!(tf.kinks_between(0.5, 7.5), &[4, 6]);
         assert_eq!(tf.kinks_between(4.0, 6.0), &[] as &[usize]);
         assert_eq!(tf.kinks_between(6.5, 2.0), &[] as &[usize]);
+    }
+
+    #[test]
+    fn a_logarithmic_table_is_even_in_the_decades() {
+        let t: Vec<[f64; 4]> = (0..3).map(|v| [v as f64, 0.0, 0.0, 1.0]).collect();
+        let tf = TransferFunction::with_scale(&t, (1.0, 100.0), 1.0, ScalarScale::Log).unwrap();
+        assert!((tf.sample(10.0)[0] - 1.0).abs() < 1e-12);
+        assert!((tf.sample(10f64.powf(1.5))[0] - 1.5).abs() < 1e-12);
+        assert!((tf.position(10.0) - 1.0).abs() < 1e-12 && (tf.scalar_at(1.0) - 10.0).abs() < 1e-12);
+        // Not positive: below the range, the first entry.
+        assert_eq!(tf.sample(0.0)[0], 0.0);
+        assert_eq!(tf.sample(-5.0)[0], 0.0);
+        assert!(TransferFunction::with_scale(&t, (0.0, 100.0), 1.0, ScalarScale::Log).is_err());
+        assert_eq!(ScalarScale::parse("log").unwrap(), ScalarScale::Log);
+        assert!(ScalarScale::parse("ln").is_err());
     }
 
     #[test]

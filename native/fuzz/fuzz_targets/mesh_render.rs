@@ -1,5 +1,5 @@
 //! Mesh construction and rendering on arbitrary input (issue 7): whatever the bytes say,
-//! `Mesh::new`, `Camera::new`, `TransferFunction::new` and `render` return an error or an
+//! `Mesh::new`, `Camera::new`, `TransferFunction::with_scale` and `render` return an error or an
 //! image; they never panic, hang or read out of bounds.
 //!
 //! Wholly random bytes almost never make a valid mesh, camera and transfer function at
@@ -20,7 +20,7 @@
 use arbitrary::{Result, Unstructured};
 use cellcast_core::{
     render, render_scene, surface_depth, Camera, CellInput, CellType, FlatCells, Integration, Interpolation, Mesh, MeshOptions, Method, MethodCache,
-    Progress, Projection, RenderOptions, ScalarInput, SceneVolume, StopDepth, TransferFunction,
+    Progress, Projection, RenderOptions, ScalarInput, ScalarScale, SceneVolume, StopDepth, TransferFunction,
 };
 use libfuzzer_sys::fuzz_target;
 
@@ -164,9 +164,10 @@ fn transfer_function(u: &mut Unstructured<'_>) -> Result<Option<TransferFunction
         let (i, k) = (u.choose_index(entries)?, u.int_in_range(0..=3usize)?);
         table[i][k] = hostile(u)?;
     }
-    let range = if u.ratio(1, 8)? { (hostile(u)?, hostile(u)?) } else { (0.0, 30.0) };
+    let scale = *u.choose(&ScalarScale::ALL)?;
+    let range = if u.ratio(1, 8)? { (hostile(u)?, hostile(u)?) } else { (0.5, 30.0) };
     let density = if u.ratio(1, 8)? { hostile(u)? } else { 1.0 };
-    Ok(TransferFunction::new(&table, range, density).ok())
+    Ok(TransferFunction::with_scale(&table, range, density, scale).ok())
 }
 
 fn run(data: &[u8]) -> Result<()> {
