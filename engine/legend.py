@@ -3,7 +3,7 @@ context that background renders do not have), so it is drawn with its own bitmap
 
 A legend is a small opaque-ish panel: the field's name, the colour bar (the colour map
 opaque above, the same with its opacity over a checker below, so opacity shows), tick marks
-and their values (linear, `%.3g`). Everything is measured in font pixels ("units") and
+and their values (`%.3g`; round values per decade on a logarithmic scale). Everything is measured in font pixels ("units") and
 scaled by one integer factor, so the text stays crisp at any size. Layers are premultiplied
 RGBA, rows top to bottom (as the core's passes).
 """
@@ -117,27 +117,55 @@ def _multiples(low, high, step):
     return [0.0 if abs(k * step) < step * 1e-9 else k * step for k in range(first, last + 1)]
 
 
-def _fits(values, low, high, length):
+def fraction(value, low, high, value_scale='LINEAR'):
+    """Where `value` lies along the bar over [low, high], from 0 to 1: in the value, or in
+    its logarithm on a 'LOG' scale (as the render's table is spaced)."""
+    if value_scale == 'LOG':
+        return (math.log(value) - math.log(low)) / (math.log(high) - math.log(low))
+    return (value - low) / (high - low)
+
+
+def _fits(values, low, high, length, value_scale='LINEAR'):
     labels = [format_tick(v) for v in values]
     if len(set(labels)) < len(labels):
         return False
     if len(values) < 2:
         return True
-    spacing = (values[1] - values[0]) / (high - low) * length
+    if value_scale == 'LOG':
+        places = [fraction(v, low, high, value_scale) * length for v in values]
+        spacing = min(b - a for a, b in zip(places, places[1:]))
+    else:
+        spacing = (values[1] - values[0]) / (high - low) * length
     return spacing >= max(text_width(t) for t in labels) + 2 * ADVANCE
 
 
-def ticks(low, high, length=BAR_LENGTH):
+def _decade_ticks(low, high, mantissas, stride):
+    """m * 10^k in [low, high] for each mantissa m and every `stride`-th power k."""
+    found = []
+    for k in range(math.floor(math.log10(low)), math.ceil(math.log10(high)) + 1):
+        if k % stride == 0:
+            found += [m * 10.0**k for m in mantissas if low * (1 - 1e-9) <= m * 10.0**k <= high * (1 + 1e-9)]
+    return found
+
+
+def ticks(low, high, length=BAR_LENGTH, value_scale='LINEAR'):
     """Tick values for a bar of `length` units over [low, high]: multiples of a round step
     (1, 2, 2.5 or 5 times a power of ten), as many as their labels leave room for; the
-    range's ends when no round step fits."""
+    range's ends when no round step fits. On a 'LOG' scale first 1, 2 and 5 times each power
+    of ten, then the powers of ten (every one, or every 2nd, 5th, 10th...), then (within a
+    decade or so, where the logarithm is nearly straight) the round steps, each where its
+    logarithm lies."""
     if not (high > low and math.isfinite(low) and math.isfinite(high)):
         return [low]
-    for count in range(MAX_TICKS, 1, -1):
-        values = _multiples(low, high, _nice_step((high - low) / count))
-        if len(values) >= 2 and _fits(values, low, high, length):
+    log = value_scale == 'LOG' and low > 0.0
+    decades = [((1.0, 2.0, 5.0), 1)] + [((1.0,), stride) for stride in (1, 2, 5, 10, 20, 50, 100)]
+    candidates = [_decade_ticks(low, high, m, stride) for m, stride in decades] if log else []
+    candidates += [_multiples(low, high, _nice_step((high - low) / count)) for count in range(MAX_TICKS, 1, -1)]
+    scale = 'LOG' if log else 'LINEAR'
+    for values in candidates:
+        if 2 <= len(values) <= (MAX_TICKS if log else len(values)) and _fits(values, low, high, length, scale):
             return values
-    return [low, high] if _fits([low, high], low, high, length) else [low]
+    return [low, high] if _fits([low, high], low, high, length, scale) else [low]
 
 
 def legend_scale(size, image_height):
@@ -157,15 +185,17 @@ def _fill(tile, mask, rgb, y, x):
     region[mask[:region.shape[0], :region.shape[1]]] = (*rgb, 1.0)
 
 
-def draw_legend(title, table, value_range, scale):
-    """(h, w, 4) float32 premultiplied RGBA of one legend, rows top to bottom.
+def draw_legend(title, table, value_range, scale, value_scale='LINEAR'):
+    """(h, w, 4) float32 premultiplied RGBA of one legend, rows top to bottom, `scale` pixels
+    a unit.
 
     `table` is the transfer function's (n, 4) straight RGBA over `value_range` (low, high),
-    evenly spaced, as the render used it.
+    evenly spaced in the value or, on a 'LOG' `value_scale`, in its logarithm, as the render
+    used it.
     """
     table = np.asarray(table, dtype=np.float32)
     low, high = (float(v) for v in value_range)
-    values = ticks(low, high)
+    values = ticks(low, high, value_scale=value_scale)
     labels = [format_tick(v) for v in values]
     margin = math.ceil(max(text_width(t) for t in labels) / 2)
     width = max(2 * (PAD + margin) + BAR_LENGTH, 2 * PAD + text_width(title))
@@ -174,7 +204,7 @@ def draw_legend(title, table, value_range, scale):
     tile[...] = (*(c * BACKING[3] for c in BACKING[:3]), BACKING[3])
     _fill(tile, text_mask(title, s), INK, PAD * s, PAD * s)
 
-    # The bar: the table sampled at each pixel column's centre (linear in the value).
+    # The bar: the table sampled at each pixel column's centre (evenly, as it is spaced).
     bar_x = (width - BAR_LENGTH) // 2 * s
     bar_y = (PAD + GLYPH_HEIGHT + TITLE_GAP) * s
     length = BAR_LENGTH * s
@@ -196,8 +226,8 @@ def draw_legend(title, table, value_range, scale):
     tick_y = bar_y + 2 * strip
     label_y = tick_y + (TICK + LABEL_GAP) * s
     for value, label in zip(values, labels):
-        fraction = (value - low) / (high - low) if high > low else 0.0
-        x = bar_x + min(max(round(fraction * (length - 1)) - s // 2, 0), length - s)
+        along = fraction(value, low, high, value_scale) if high > low else 0.0
+        x = bar_x + min(max(round(along * (length - 1)) - s // 2, 0), length - s)
         tile[tick_y:tick_y + TICK * s, x:x + s] = (*INK, 1.0)
         mask = text_mask(label, s)
         left = min(max(x - mask.shape[1] // 2, PAD * s), tile.shape[1] - PAD * s - mask.shape[1])
@@ -220,7 +250,8 @@ def legend_layer(legends, width, height, region=None):
     """(h, w, 4) float32 premultiplied RGBA of the legends alone over transparency, for the
     region (x0, y0, x1, y1; rows from the top) of a width x height image (None: all of it).
 
-    Each legend has title, table, value_range, corner (one of PLACEMENTS), position ((x, y)
+    Each legend has title, table, value_range, scale ('LINEAR' or 'LOG'), corner (one of
+    PLACEMENTS), position ((x, y)
     from 0 to 1, left to right and bottom to top, where an ANYWHERE legend lies) and size (its
     height as a fraction of the image height); legends sharing a corner stack away from it, a
     legend equal to one already drawn is not drawn again, and one that does not fit inside
@@ -233,11 +264,12 @@ def legend_layer(legends, width, height, region=None):
     drawn = set()
     for legend in legends:
         table = np.asarray(legend.table, dtype=np.float32)
-        key = (legend.title, table.tobytes(), tuple(legend.value_range), legend.corner, tuple(legend.position), legend.size)
+        key = (legend.title, table.tobytes(), tuple(legend.value_range), legend.scale, legend.corner,
+               tuple(legend.position), legend.size)
         if key in drawn:
             continue
         drawn.add(key)
-        tile = draw_legend(legend.title, table, legend.value_range, legend_scale(legend.size, height))
+        tile = draw_legend(legend.title, table, legend.value_range, legend_scale(legend.size, height), legend.scale)
         h, w = tile.shape[:2]
         if h > height - 2 * margin or w > width - 2 * margin:
             continue

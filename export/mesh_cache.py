@@ -13,13 +13,14 @@ import dataclasses
 
 import numpy as np
 
-from ..volume_data import finite_range
+from ..volume_data import finite_range, positive_range
 
 
 @dataclasses.dataclass
 class CachedMesh:
     mesh: object  # cellcast_core.Mesh
     scalar_range: tuple  # finite (min, max) of the field, for the automatic range
+    positive_range: tuple  # the same of its positive values (None: none), on a logarithmic scale
     bounds: tuple  # object-space (min xyz, max xyz) of the points, for the relative density
 
 
@@ -44,7 +45,7 @@ class MeshCache:
         entry = self._entries.get(key)
         if entry is None:
             mesh, scalars, points = build()
-            entry = CachedMesh(mesh, finite_range(scalars), point_bounds(points))
+            entry = CachedMesh(mesh, finite_range(scalars), positive_range(scalars), point_bounds(points))
             self._entries[key] = entry
             self.builds += 1
         return entry

@@ -27,6 +27,7 @@ class Legend:
     title: str  # the field's name
     table: np.ndarray  # (n, 4) straight RGBA the render mapped value_range with
     value_range: tuple  # (low, high) the render used
+    scale: str  # 'LINEAR' or 'LOG': how the table is spaced over value_range
     corner: str  # one of engine/legend.py's PLACEMENTS
     position: tuple  # (x, y) from 0 to 1 where an 'ANYWHERE' legend lies
     size: float  # its height, a fraction of the image height
@@ -97,8 +98,8 @@ def _legend(settings, mapping):
     if not settings.show_legend:
         return None
     table, value_range = mapping
-    return Legend(settings.field, table, value_range, settings.legend_corner, tuple(settings.legend_position),
-                  settings.legend_size)
+    return Legend(settings.field, table, value_range, settings.scale, settings.legend_corner,
+                  tuple(settings.legend_position), settings.legend_size)
 
 
 def _background(scene):

@@ -42,13 +42,17 @@ def extinction_per_world_unit(settings, bounds, matrix_world):
 
 def colour_mapping(obj, auto_range):
     """(table, (low, high)) of `obj`'s settings: its colour ramp as (TABLE_SAMPLES, 4) RGBA
-    evenly spaced over the scalar range it maps; `auto_range` is what the automatic range
-    spans. What the render maps with, and what its legend shows."""
+    evenly spaced over the scalar range it maps (on its scale: in the logarithm of the value
+    on a logarithmic one); `auto_range` is what the automatic range spans. What the render
+    maps with, and what its legend shows."""
     settings = obj.cellcast
     table = settings.transfer_function_table(TABLE_SAMPLES)
     if table is None:
         raise SceneError(f"Object {obj.name!r} has lost its transfer function's colour ramp")
     low, high = auto_range if settings.use_auto_range else (settings.range_min, settings.range_max)
+    if settings.scale == 'LOG' and not low > 0.0:
+        raise SceneError(f"Object {obj.name!r}: a logarithmic scale needs a positive Minimum, got {low:g}; "
+                         f"set one, or use the automatic range")
     if not high > low:
         # A constant field (or an empty manual range) maps every value to the ramp's left end.
         high = low + max(abs(low), 1.0) * 1e-6
@@ -65,10 +69,11 @@ def transfer_function(obj, entry, matrix_world, mapping):
     settings = obj.cellcast
     table, (low, high) = mapping
     density = extinction_per_world_unit(settings, entry.bounds, matrix_world)
-    key = (table.tobytes(), low, high, density)
+    scale = settings.scale.lower()
+    key = (table.tobytes(), low, high, density, scale)
     tf = _transfer_functions.pop(key, None)
     if tf is None:
-        tf = cellcast_core.TransferFunction(table, (low, high), density=density)
+        tf = cellcast_core.TransferFunction(table, (low, high), density=density, scale=scale)
     _transfer_functions[key] = tf  # most recently used last
     while len(_transfer_functions) > _TRANSFER_FUNCTIONS_KEPT:
         _transfer_functions.popitem(last=False)

@@ -9,7 +9,7 @@ import os
 import bpy
 import cellcast_core
 
-from ..volume_data import ReaderError, demo_volume, finite_range, read_volume
+from ..volume_data import ReaderError, demo_volume, finite_range, positive_range, read_volume
 from ..volume_data.frame_sequences import frame_file, frame_files, is_sequence
 from .errors import SceneError
 from .mesh_cache import mesh_cache
@@ -125,12 +125,18 @@ def loaded_mesh(obj, frame):
 _sequence_ranges = {}
 
 
-def sequence_range(obj, frame_range):
-    """((min, max), warnings) of the object's field over every frame file of its sequence.
+def _union(ranges):
+    ranges = [r for r in ranges if r is not None]
+    return (min(low for low, _ in ranges), max(high for _, high in ranges)) if ranges else None
+
+
+def sequence_range(obj, frame_ranges):
+    """((finite (min, max), positive (min, max) or None), warnings) of the object's field over
+    every frame file of its sequence.
 
     A frame file that cannot be read (or lacks the field) is left out of the range and named
     in a warning: it fails when its own frame renders, and the other frames still render
-    (`frame_range` is this frame's own, in case no file can be read)."""
+    (`frame_ranges` are this frame's own, in case no file can be read)."""
     settings = obj.cellcast
     pattern = bpy.path.abspath(settings.filepath, library=obj.original.library)
     files = tuple((path, _modification_time(path, obj)) for _, path in frame_files(os.path.normpath(pattern)))
@@ -140,20 +146,27 @@ def sequence_range(obj, frame_range):
         ranges, warnings = [], []
         for path, _ in files:
             try:
-                ranges.append(finite_range(_field_values(obj, _read(obj, path, q_path))))
+                values = _field_values(obj, _read(obj, path, q_path))
+                ranges.append((finite_range(values), positive_range(values)))
             except SceneError as error:
                 warnings.append(f"{error}; the sequence's automatic range leaves this frame out")
         _sequence_ranges[key] = (ranges, tuple(warnings))
     ranges, warnings = _sequence_ranges[key]
-    ranges = ranges or [frame_range]
-    return (min(low for low, _ in ranges), max(high for _, high in ranges)), warnings
+    ranges = ranges or [frame_ranges]
+    return (_union(r[0] for r in ranges), _union(r[1] for r in ranges)), warnings
 
 
 def automatic_range(obj, entry):
     """((min, max), warnings): the range the automatic setting maps to the ramp's ends, the
     whole sequence's (the default: a field twice as strong in one frame shows brighter there)
-    or this frame's."""
+    or this frame's; on a logarithmic scale, that of the positive values."""
     settings = obj.cellcast
+    (finite, positive), warnings = (entry.scalar_range, entry.positive_range), ()
     if settings.source == 'FILE' and settings.range_scope == 'SEQUENCE' and is_sequence(settings.filepath):
-        return sequence_range(obj, entry.scalar_range)
-    return entry.scalar_range, ()
+        (finite, positive), warnings = sequence_range(obj, (finite, positive))
+    if settings.scale != 'LOG':
+        return finite, warnings
+    if positive is None:
+        raise SceneError(f"Object {obj.name!r}: field {settings.field!r} has no positive value to map on a "
+                         f"logarithmic scale; choose the linear scale or another field")
+    return positive, warnings

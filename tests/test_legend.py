@@ -15,9 +15,10 @@ def ramp(samples=256):
     return np.stack([t, np.zeros_like(t), 1.0 - t, t], axis=1)
 
 
-def spec(title="temperature", value_range=(300.0, 1200.0), corner='BOTTOM_RIGHT', size=0.2, table=None, position=(0.5, 0.0)):
+def spec(title="temperature", value_range=(300.0, 1200.0), corner='BOTTOM_RIGHT', size=0.2, table=None,
+         position=(0.5, 0.0), scale='LINEAR'):
     return types.SimpleNamespace(title=title, table=ramp() if table is None else table, value_range=value_range,
-                                 corner=corner, position=position, size=size)
+                                 scale=scale, corner=corner, position=position, size=size)
 
 
 def bar(tile, scale):
@@ -54,6 +55,37 @@ def test_ticks_are_round_values_inside_the_range_whose_labels_fit(low, high):
     spacing = (values[1] - values[0]) / (high - low) * legend.BAR_LENGTH
     assert spacing >= max(legend.text_width(t) for t in labels), "labels do not overlap"
     assert np.allclose(np.diff(values), values[1] - values[0]), "linear"
+
+
+@pytest.mark.parametrize("low, high, expected", [
+    (1.0, 10.0, ["1", "2", "5", "10"]),
+    (1.0, 1e4, ["1", "100", "1e+04"]),
+    (1e-3, 1e9, ["1", "1e+05"]),
+    (2.0, 300.0, ["10", "100"]),
+    (3.0, 8.0, ["4", "6", "8"]),  # within a decade: round steps, where their logarithms lie
+])
+def test_log_ticks_are_round_values_per_decade_whose_labels_fit(low, high, expected):
+    values = legend.ticks(low, high, value_scale='LOG')
+    labels = [legend.format_tick(v) for v in values]
+    assert labels == expected
+    assert len(values) >= 2 and all(low * (1 - 1e-9) <= v <= high * (1 + 1e-9) for v in values)
+    places = [legend.fraction(v, low, high, 'LOG') * legend.BAR_LENGTH for v in values]
+    widths = [legend.text_width(t) for t in labels]
+    assert min(np.diff(places)) >= max(widths), "labels do not overlap"
+
+
+def test_a_log_legend_puts_its_ticks_at_the_logarithm_of_their_values():
+    """On a logarithmic scale the tick of 100 over [1, 10^4] is halfway along the bar (the
+    table is even in the logarithm); on a linear one, near the left end."""
+    scale = 1
+    log = legend.draw_legend("rho", ramp(), (1.0, 1e4), scale, 'LOG')
+    linear = legend.draw_legend("rho", ramp(), (1.0, 1e4), scale)
+    tick_row = (legend.PAD + legend.GLYPH_HEIGHT + legend.TITLE_GAP + 2 * legend.STRIP) * scale
+    bar_x = (log.shape[1] - legend.BAR_LENGTH * scale) // 2
+    ticks_at = np.nonzero(log[tick_row, bar_x:bar_x + legend.BAR_LENGTH, 0] == 1.0)[0]
+    assert legend.ticks(1.0, 1e4, value_scale='LOG') == [1.0, 100.0, 1e4]
+    assert list(ticks_at) == [round(f * (legend.BAR_LENGTH - 1)) for f in (0.0, 0.5, 1.0)]
+    assert not np.array_equal(log, linear)
 
 
 def test_tick_labels_are_compact():

@@ -164,6 +164,7 @@ class CELLCAST_PT_volume(PropertiesPanel, bpy.types.Panel):
         row = layout.row()
         row.prop_search(settings, "field", settings, "fields")
         row.label(text=settings.field_association.title())
+        layout.prop(settings, "scale")
         layout.prop(settings, "use_auto_range")
         if settings.use_auto_range and settings.source == 'FILE' and "#" in settings.filepath:
             layout.prop(settings, "range_scope")

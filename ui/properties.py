@@ -64,6 +64,9 @@ def _field_changed(settings, context):
     _tag_object(settings, context)
 
 
+_SCALE_LABELS = {"log": "Logarithmic"}  # the core's scale names, as the menu spells them
+
+
 class CellcastVolumeSettings(bpy.types.PropertyGroup):
     """The volume attached to an object: where its cells come from and how they look."""
 
@@ -122,6 +125,14 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
         update=_field_changed,
     )
     field_association: EnumProperty(name="Association", items=ASSOCIATIONS, default='POINT', update=_tag_object)
+    scale: EnumProperty(
+        name="Scale",
+        description="How the range is spread over the ramp: evenly in the field's value, or in its logarithm "
+                    "(every decade alike, for fields spanning several; values not positive take the ramp's left end)",
+        items=[(name.upper(), _SCALE_LABELS.get(name, name.title()), "") for name in cellcast_core.SCALES],
+        default='LINEAR',
+        update=_tag_object,
+    )
     use_auto_range: BoolProperty(
         name="Automatic Range",
         description="Map the field's minimum and maximum (of the frame rendered) to the ends of the ramp",

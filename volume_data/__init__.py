@@ -18,7 +18,7 @@ from .demo import demo_volume
 from .readers import read_volume
 from .refine import refine_tets
 from .structured import structured_volume
-from .volume import ReaderError, VolumeData, finite_range
+from .volume import ReaderError, VolumeData, finite_range, positive_range
 
 __all__ = [
     "ReaderError",
@@ -26,6 +26,7 @@ __all__ = [
     "boundary_surface",
     "demo_volume",
     "finite_range",
+    "positive_range",
     "read_volume",
     "refine_tets",
     "structured_volume",

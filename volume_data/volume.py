@@ -41,6 +41,15 @@ def finite_range(values) -> tuple[float, float]:
     return (float(finite.min()), float(finite.max()))
 
 
+def positive_range(values) -> Optional[tuple[float, float]]:
+    """(min, max) of the finite positive values, what an automatic range spans on a
+    logarithmic scale; None when none is positive."""
+    positive = values[np.isfinite(values) & (values > 0)]
+    if positive.size == 0:
+        return None
+    return (float(positive.min()), float(positive.max()))
+
+
 class ReaderError(ValueError):
     """A volume file could not be turned into a `VolumeData`; the message names the file."""
 
