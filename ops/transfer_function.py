@@ -21,7 +21,7 @@ class CELLCAST_OT_transfer_function_preset(bpy.types.Operator):
 
     preset: EnumProperty(
         name="Preset",
-        items=[(key, label, f"Matplotlib's {label.lower()} colour map") for key, (label, _) in colormaps.COLORMAPS.items()],
+        items=[(key, label, f"Matplotlib's {label.lower()} colour map") for key, label in colormaps.COLORMAPS.items()],
     )
 
     @classmethod

@@ -9,9 +9,9 @@ from tools.make_colormaps import MAPS, linear_to_srgb
 from volume_object.colormap_data import COLORMAP_DATA
 from volume_object.colormaps import control_points
 
-# The best greedy-then-refined placement of 32 stops reaches within 1/255 (as floats) for
-# most maps; inferno, RdBu and the twilights' sharper turns need up to 2.
-WORST_8BIT_STEPS = 2
+# 32 stops placed and coloured for the least error reach within one 8-bit step of the table
+# (as floats) on every map, the twilights' sharp turns included.
+WORST_8BIT_STEPS = 1
 
 
 @pytest.mark.parametrize("key, name", [(key, name) for key, _, name, _ in MAPS])
@@ -27,4 +27,4 @@ def test_preset_follows_matplotlib(key, name):
     assert np.abs(ramp8 - expected8).max() <= WORST_8BIT_STEPS
     stated = COLORMAP_DATA[key][2]
     assert np.abs(ramp - expected).max() * 255 <= stated + 1e-3, "the module states its error"
-    assert stated <= 1.0 or key in {"INFERNO", "RDBU", "TWILIGHT", "TWILIGHT_SHIFTED"}
+    assert stated <= 1.0
