@@ -19,6 +19,7 @@
 
 mod camera;
 mod cell_interpolation;
+mod cell_segment;
 mod cell_types;
 mod cells;
 mod compositing;

@@ -94,6 +94,21 @@ impl TransferFunction {
         [mix(0), mix(1), mix(2), mix(3) * self.density]
     }
 
+    /// How steep the function gets, per unit of its scalar range taken as 1: the
+    /// largest change between two entries of an emitted colour channel, or of the
+    /// extinction relative to the largest extinction, times the entries per range. A
+    /// field error of `d` changes the colour by at most `steepness * d / range`, and the
+    /// extinction by at most that fraction of its largest.
+    pub fn steepness(&self) -> f64 {
+        let max_alpha = self.table.iter().map(|e| e[3]).fold(0.0, f64::max);
+        let steps = self.table.windows(2).map(|w| {
+            let colour = (0..3).map(|k| (w[1][k] - w[0][k]).abs()).fold(0.0, f64::max);
+            let alpha = if max_alpha > 0.0 { (w[1][3] - w[0][3]).abs() / max_alpha } else { 0.0 };
+            colour.max(alpha)
+        });
+        steps.fold(0.0, f64::max) * (self.table.len().max(2) - 1) as f64
+    }
+
     pub fn bytes(&self) -> usize {
         self.table.len() * std::mem::size_of::<[f64; 4]>()
     }

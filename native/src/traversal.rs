@@ -12,12 +12,11 @@
 //! volume or several (each marched on its own, their segments mixed by `mixing`); Bunyk
 //! et al. share it through a `FaceSource` that turns the degenerate-case handling off.
 
-use crate::cell_interpolation::{field_at, local_coordinates};
+use crate::cell_segment;
 use crate::cell_types::{sorted_triangle, CellTriangle, CellTriangles, CellType};
 use crate::compositing::{Accumulator, SegmentSink};
 use crate::entry_lists::{start_entry, BoundaryProjection, Entry, TileEntries, NO_TRIANGLE};
 use crate::face_source::FaceSource;
-use crate::geometry::{add, scale};
 use crate::integration::{Integrator, Interpolation};
 use crate::mesh::Mesh;
 use crate::mixing::{mix, Medium, VolumeSegments};
@@ -61,7 +60,10 @@ pub fn cast_rays<S: FaceSource>(scenes: &[Scene<'_>], faces: &[S]) -> (Vec<TileO
             projection: BoundaryProjection::build(scene.mesh, scene.camera),
             // Rays from a camera inside the mesh's box may start inside the volume.
             locator: StartLocator::near(scene.mesh, scene.camera.view_frame().eye),
-            tracer: Tracer { mesh: scene.mesh, integrator: scene.integrator, faces, opacity_threshold: scene.opacity_threshold, interpolation: scene.interpolation },
+            tracer: Tracer { mesh: scene.mesh, integrator: scene.integrator, faces, opacity_threshold: scene.opacity_threshold,
+                interpolation: scene.interpolation,
+                field_tolerance: cell_segment::field_tolerance(scene.tf),
+            },
         })
         .collect();
     let first = &scenes[0];
@@ -161,10 +163,10 @@ pub struct Tracer<'a, S: FaceSource> {
     /// Stop once opacity reaches this (1.0 disables early termination).
     pub opacity_threshold: f64,
     pub interpolation: Interpolation,
+    /// The field error allowed along a segment under the cell's own interpolation
+    /// (`cell_segment::field_tolerance` of the volume's transfer function).
+    pub field_tolerance: f64,
 }
-
-/// Samples per segment when the field follows a cell's own (non-linear) interpolation.
-const CELL_SAMPLES: usize = 8;
 
 impl<S: FaceSource> Tracer<'_, S> {
     fn triangles(&self, cell: u32) -> CellTriangles {
@@ -256,28 +258,13 @@ impl<S: FaceSource> Tracer<'_, S> {
     }
 
     /// Composites the segment of `cell` between two (parameter, field) points; true once
-    /// the ray can stop (opaque, or past its clip range).
+    /// the ray can stop (opaque, or past its clip range). With the cell's own
+    /// interpolation, a hexahedron, wedge or pyramid hands the integrator its own field
+    /// along the segment (`cell_segment`); a tetrahedron's is linear either way.
     fn composite<K: SegmentSink>(&self, out: &mut K, ray: &Ray, cell: u32, from: (f64, f64), to: (f64, f64)) -> bool {
         let own = self.interpolation == Interpolation::Cell && self.mesh.cells.kind(cell as usize) != CellType::Tetra;
         let past_end = if own {
-            // The field along the segment follows the cell's own map: sample it and take
-            // each sample-to-sample piece as linear.
-            let field = |t: f64| {
-                let p = add(ray.origin, scale(ray.dir, t));
-                local_coordinates(self.mesh, cell as usize, p).map_or(from.1 + (to.1 - from.1) * (t - from.0) / (to.0 - from.0), |u| field_at(self.mesh, cell as usize, u))
-            };
-            let mut a = (from.0, field(from.0));
-            let mut done = false;
-            for k in 1..=CELL_SAMPLES {
-                let t = from.0 + (to.0 - from.0) * k as f64 / CELL_SAMPLES as f64;
-                let b = (t, field(t));
-                done = out.span(self.integrator, ray, a, b);
-                if done {
-                    break;
-                }
-                a = b;
-            }
-            done
+            cell_segment::composite(out, self.integrator, ray, self.mesh, cell as usize, from, to, self.field_tolerance)
         } else {
             out.span(self.integrator, ray, from, to)
         };

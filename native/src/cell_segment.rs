@@ -1,0 +1,152 @@
+//! The field along a ray's segment through a hexahedron, wedge or pyramid the cell's own
+//! way (`Interpolation::Cell`), handed to the integrator as linear spans with a bound on
+//! their error, instead of at fixed samples.
+//!
+//! Along a straight path in local coordinates every kind's field is a cubic (a product of
+//! at most three coordinates, each linear: `cell_interpolation::along`). The ray is
+//! straight in space, so its local coordinates u(t) are linear exactly where the cell's
+//! map is affine (parallelepipeds, prisms with translated ends: most cells of structured
+//! and CFD grids), and close to linear where the cell is nearly so. So, per segment:
+//!
+//! 1. The map is linearised at the cell's centre. Its tangent's inverse gives local
+//!    coordinates that differ from the true ones by at most `|J^-1| * nonlinearity` (the
+//!    tangent's remainder over the cell, `CellMap::nonlinearity`), which the field's
+//!    gradient bound turns into a bound on the field error. Where that is within half the
+//!    tolerance the segment is the tangent's straight path: no Newton iteration at all.
+//! 2. Otherwise the ends are located by Newton's method from the tangent's guesses (one
+//!    or two iterations), and the path between them is taken as straight where one Newton
+//!    step from the straight path's points at 1/3 and 2/3 moves the field by at most half
+//!    the tolerance; a piece that bends more is halved (at most `MAX_DEPTH` times).
+//! 3. Each straight piece's cubic is cut into `n` linear spans, `n` the fewest whose
+//!    chord error `max|f''| h^2 / 8` (f'' is linear, so its largest size is at an end)
+//!    stays within the other half of the tolerance: one span in most cells, where the
+//!    field varies little across the cell.
+//!
+//! The integrators then take each span as they take a segment between faces (linear
+//! field), so the cost over the paper's face interpolation is the map's set-up and a
+//! few spans, not the eight Newton solves from a cold start per segment of sampling.
+//! Where the map cannot be inverted (a singular Jacobian, a flat or collapsed cell) the
+//! segment is the faces' linear one.
+
+use crate::cell_interpolation::{along, centre, field_monomials, gradient_bound, solve3, CellMap, Monomials};
+use crate::compositing::SegmentSink;
+use crate::geometry::{add, cross, dot, scale, sub, Vec3};
+use crate::integration::Integrator;
+use crate::mesh::Mesh;
+use crate::ray::Ray;
+use crate::transfer::TransferFunction;
+
+/// Halvings of a segment whose local path bends, at the most (64 pieces).
+const MAX_DEPTH: u32 = 6;
+/// Linear spans per straight piece, at the most.
+const MAX_SPANS: usize = 64;
+/// The field error allowed along a segment, as a fraction of the transfer function's
+/// range divided by its steepness (`TransferFunction::steepness`, at least 1). A field
+/// error of that fraction changes an emitted colour channel by at most 1/1024 and the
+/// extinction by at most 1/1024 of its largest (so a ray's opacity by at most about
+/// 1/1024 of its optical depth times its transparency, under 0.4/1024): a quarter of an
+/// 8-bit level where the field errs most, far less on average, since the bound holds at
+/// each span's worst point and the chord errors of a convex piece do not all add up.
+const FIELD_FRACTION: f64 = 1.0 / 1024.0;
+
+/// The field error allowed along a segment of a render through `tf` (see FIELD_FRACTION).
+pub fn field_tolerance(tf: &TransferFunction) -> f64 {
+    let (lo, hi) = tf.range();
+    (hi - lo) * FIELD_FRACTION / tf.steepness().max(1.0)
+}
+
+/// The rows of the inverse of the matrix with columns `m` (its adjugate over its
+/// determinant); None when it is singular.
+#[inline]
+fn inverse([c0, c1, c2]: [Vec3; 3]) -> Option<[Vec3; 3]> {
+    let rows = [cross(c1, c2), cross(c2, c0), cross(c0, c1)];
+    let det = dot(c0, rows[0]);
+    (det.abs() > 1e-300).then(|| rows.map(|r| scale(r, 1.0 / det)))
+}
+
+#[inline]
+fn apply(rows: &[Vec3; 3], v: Vec3) -> Vec3 {
+    rows.map(|r| r[0] * v[0] + r[1] * v[1] + r[2] * v[2])
+}
+
+#[inline]
+fn max_abs(v: Vec3) -> f64 {
+    v[0].abs().max(v[1].abs()).max(v[2].abs())
+}
+
+#[inline]
+fn lerp(a: Vec3, b: Vec3, s: f64) -> Vec3 {
+    add(a, scale(sub(b, a), s))
+}
+
+/// Hands `out` the segment of `ray` through cell `cell` from `from` to `to` ((parameter,
+/// field between faces) pairs: only the parameters are used, unless the cell's map
+/// cannot be inverted), its field the cell's own to within `tolerance`. Returns whether
+/// nothing beyond can be seen (as `SegmentSink::span`).
+pub fn composite<K: SegmentSink>(out: &mut K, integrator: &Integrator<'_>, ray: &Ray, mesh: &Mesh, cell: usize, from: (f64, f64), to: (f64, f64), tolerance: f64) -> bool {
+    let map = CellMap::of(mesh, cell);
+    let field = field_monomials(mesh, cell);
+    let slope = gradient_bound(&field);
+    let at = |t: f64| add(ray.origin, scale(ray.dir, t));
+    let (t0, t1) = (from.0, to.0);
+    let half = 0.5 * tolerance;
+    let uc = centre(map.kind);
+    let (xc, jc) = map.point_and_jacobian(uc);
+    let Some(inv) = inverse(jc) else { return out.span(integrator, ray, from, to) };
+    let tangent = |p: Vec3| add(uc, apply(&inv, sub(p, xc)));
+    let (g0, g1) = (tangent(at(t0)), tangent(at(t1)));
+    let inv_norm = inv.iter().map(|r| r[0].abs() + r[1].abs() + r[2].abs()).fold(0.0, f64::max);
+    if slope * inv_norm * map.nonlinearity() <= half {
+        return straight(out, integrator, ray, &field, (t0, g0), (t1, g1), half);
+    }
+    let (Some(u0), Some(u1)) = (map.locate(at(t0), g0), map.locate(at(t1), g1)) else { return out.span(integrator, ray, from, to) };
+    // Depth-first over the halvings, the front half first: at most one pending piece
+    // per level besides the current one.
+    let mut stack = [(0.0, [0.0; 3], 0.0, [0.0; 3], 0u32); MAX_DEPTH as usize + 2];
+    stack[0] = (t0, u0, t1, u1, 0);
+    let mut pending = 1;
+    while pending > 0 {
+        pending -= 1;
+        let (ta, ua, tb, ub, depth) = stack[pending];
+        let bends = |s: f64| {
+            let (x, jac) = map.point_and_jacobian(lerp(ua, ub, s));
+            solve3(jac, sub(at(ta + s * (tb - ta)), x)).is_none_or(|step| slope * max_abs(step) > half)
+        };
+        if depth < MAX_DEPTH && (bends(1.0 / 3.0) || bends(2.0 / 3.0)) {
+            let tm = 0.5 * (ta + tb);
+            if let Some(um) = map.locate(at(tm), lerp(ua, ub, 0.5)) {
+                stack[pending] = (tm, um, tb, ub, depth + 1);
+                stack[pending + 1] = (ta, ua, tm, um, depth + 1);
+                pending += 2;
+                continue;
+            }
+        }
+        if straight(out, integrator, ray, &field, (ta, ua), (tb, ub), half) {
+            return true;
+        }
+    }
+    false
+}
+
+/// Hands `out` the field along the straight local path from `ua` (at parameter `ta`) to
+/// `ub` (at `tb`) as the fewest equal linear spans whose chord error is within
+/// `tolerance`. Returns whether nothing beyond can be seen.
+fn straight<K: SegmentSink>(out: &mut K, integrator: &Integrator<'_>, ray: &Ray, field: &Monomials, (ta, ua): (f64, Vec3), (tb, ub): (f64, Vec3), tolerance: f64) -> bool {
+    let [k0, k1, k2, k3] = along(field, ua, sub(ub, ua));
+    let cubic = |s: f64| k0 + s * (k1 + s * (k2 + s * k3));
+    // f'' = 2 k2 + 6 k3 s is linear: largest at an end. A NaN field gives one span, which
+    // the integrators take as transparent.
+    let curvature = (2.0 * k2).abs().max((2.0 * k2 + 6.0 * k3).abs());
+    let spans = ((curvature / (8.0 * tolerance)).sqrt().ceil() as usize).clamp(1, MAX_SPANS);
+    let mut a = (ta, cubic(0.0));
+    for i in 1..=spans {
+        let s = i as f64 / spans as f64;
+        let b = (if i == spans { tb } else { ta + s * (tb - ta) }, cubic(s));
+        if out.span(integrator, ray, a, b) {
+            return true;
+        }
+        a = b;
+    }
+    false
+}
+
