@@ -20,6 +20,6 @@ def render_options(scene):
         "threads": render_threads(scene.render),
         "opacity_threshold": settings.opacity_threshold,
         "integration": settings.integration.lower(),
-        # The baselines interpolate between faces only.
-        "interpolation": settings.interpolation.lower() if settings.method in {'EME', 'ME'} else "faces",
+        # The baselines interpolate between faces only: None is the method's own default.
+        "interpolation": settings.interpolation.lower() if settings.method in {'EME', 'ME'} else None,
     }

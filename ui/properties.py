@@ -261,10 +261,14 @@ class CellcastRenderSettings(bpy.types.PropertyGroup):
         name="Interpolation",
         description="How the field varies inside hexahedra, wedges and pyramids (tetrahedra are linear either way)",
         items=[
-            ('FACES', "Faces", "The paper's: linear between the faces' triangle-split values; fastest"),
-            ('CELL', "Cell", "Each cell's own interpolation (trilinear in hexahedra), sampled along the ray; slower, truer"),
+            ('FACES', "Faces", "The paper's: linear between the faces' triangle-split values; a little faster, "
+                               "off by up to a few 8-bit levels where the field bends inside a cell"),
+            ('CELL', "Cell", "Each cell's own interpolation (trilinear in hexahedra), followed along the ray within "
+                             "a fraction of an 8-bit level"),
         ],
-        default='FACES',
+        # The core's default for EME and ME (Method::default_interpolation); ZSweep and
+        # Bunyk interpolate between faces whatever this says (export/render_options.py).
+        default='CELL',
     )
     opacity_threshold: FloatProperty(
         name="Opacity Threshold",

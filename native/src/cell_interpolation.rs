@@ -99,7 +99,8 @@ impl CellMap {
                 coords[k][i] = p[k];
             }
         }
-        CellMap { kind, x: coords.map(|v| monomials(kind, &v)) }
+        // (Written out: an array's `map` is not always inlined, and this runs per segment.)
+        CellMap { kind, x: [monomials(kind, &coords[0]), monomials(kind, &coords[1]), monomials(kind, &coords[2])] }
     }
 
     #[inline]
@@ -111,7 +112,7 @@ impl CellMap {
     #[inline]
     pub fn point_and_jacobian(&self, u: Vec3) -> (Vec3, [Vec3; 3]) {
         let g = [gradient(&self.x[0], u), gradient(&self.x[1], u), gradient(&self.x[2], u)];
-        (self.point(u), [0, 1, 2].map(|j| [g[0][j], g[1][j], g[2][j]]))
+        (self.point(u), [[g[0][0], g[1][0], g[2][0]], [g[0][1], g[1][1], g[2][1]], [g[0][2], g[1][2], g[2][2]]])
     }
 
     /// The largest coefficient (by coordinate) of the non-linear monomials summed: zero

@@ -17,10 +17,10 @@
 //!    or two iterations), and the path between them is taken as straight where one Newton
 //!    step from the straight path's points at 1/3 and 2/3 moves the field by at most half
 //!    the tolerance; a piece that bends more is halved (at most `MAX_DEPTH` times).
-//! 3. Each straight piece's cubic is cut into `n` linear spans, `n` the fewest whose
-//!    chord error `max|f''| h^2 / 8` (f'' is linear, so its largest size is at an end)
-//!    stays within the other half of the tolerance: one span in most cells, where the
-//!    field varies little across the cell.
+//! 3. Each straight piece's cubic is cut into `n` equal linear spans, `n` the fewest
+//!    within the other half of the tolerance (a chord errs by at most `max|f''| h^2 / 8`;
+//!    f'' is linear, so its largest size is at an end), each lowered to the cubic's mean
+//!    over it: one span in most cells, where the field varies little across the cell.
 //!
 //! The integrators then take each span as they take a segment between faces (linear
 //! field), so the cost over the paper's face interpolation is the map's set-up and a
@@ -42,12 +42,16 @@ const MAX_DEPTH: u32 = 6;
 const MAX_SPANS: usize = 64;
 /// The field error allowed along a segment, as a fraction of the transfer function's
 /// range divided by its steepness (`TransferFunction::steepness`, at least 1). A field
-/// error of that fraction changes an emitted colour channel by at most 1/1024 and the
-/// extinction by at most 1/1024 of its largest (so a ray's opacity by at most about
-/// 1/1024 of its optical depth times its transparency, under 0.4/1024): a quarter of an
-/// 8-bit level where the field errs most, far less on average, since the bound holds at
-/// each span's worst point and the chord errors of a convex piece do not all add up.
-const FIELD_FRACTION: f64 = 1.0 / 1024.0;
+/// error of that fraction changes an emitted colour channel by at most 1/512 (half an
+/// 8-bit level) and the extinction by at most 1/512 of its largest, at the worst point
+/// of the worst span. The image errs far less: the spans keep the cubic's mean (see
+/// `straight`), so the errors of a span cancel to first order in the colour and optical
+/// depth it adds up, instead of adding up one-signed along a convex field. Measured
+/// (bench/accuracy_bench.py, the room fire): 3.4e-4 against the reference, the same as
+/// at a quarter of this tolerance (what is left is pre-integration's); at 16 times this
+/// tolerance one span a segment suffices, and a trilinear field's integral along a ray
+/// (tests/test_cell_interpolation.py) is off by more than 1e-4.
+const FIELD_FRACTION: f64 = 1.0 / 512.0;
 
 /// The field error allowed along a segment of a render through `tf` (see FIELD_FRACTION).
 pub fn field_tolerance(tf: &TransferFunction) -> f64 {
@@ -61,12 +65,13 @@ pub fn field_tolerance(tf: &TransferFunction) -> f64 {
 fn inverse([c0, c1, c2]: [Vec3; 3]) -> Option<[Vec3; 3]> {
     let rows = [cross(c1, c2), cross(c2, c0), cross(c0, c1)];
     let det = dot(c0, rows[0]);
-    (det.abs() > 1e-300).then(|| rows.map(|r| scale(r, 1.0 / det)))
+    let k = 1.0 / det;
+    (det.abs() > 1e-300).then_some([scale(rows[0], k), scale(rows[1], k), scale(rows[2], k)])
 }
 
 #[inline]
 fn apply(rows: &[Vec3; 3], v: Vec3) -> Vec3 {
-    rows.map(|r| r[0] * v[0] + r[1] * v[1] + r[2] * v[2])
+    [dot(rows[0], v), dot(rows[1], v), dot(rows[2], v)]
 }
 
 #[inline]
@@ -129,24 +134,31 @@ pub fn composite<K: SegmentSink>(out: &mut K, integrator: &Integrator<'_>, ray: 
 }
 
 /// Hands `out` the field along the straight local path from `ua` (at parameter `ta`) to
-/// `ub` (at `tb`) as the fewest equal linear spans whose chord error is within
-/// `tolerance`. Returns whether nothing beyond can be seen.
+/// `ub` (at `tb`) as the fewest equal linear spans within `tolerance` of it, each the
+/// chord of the cubic lowered by the chord's mean excess (Simpson's rule, exact for a
+/// cubic), so that each span has the cubic's own mean: the optical depth of a linear
+/// transfer function comes out exact, where chords alone would add up one-signed errors
+/// along a convex field. Returns whether nothing beyond can be seen.
 fn straight<K: SegmentSink>(out: &mut K, integrator: &Integrator<'_>, ray: &Ray, field: &Monomials, (ta, ua): (f64, Vec3), (tb, ub): (f64, Vec3), tolerance: f64) -> bool {
     let [k0, k1, k2, k3] = along(field, ua, sub(ub, ua));
     let cubic = |s: f64| k0 + s * (k1 + s * (k2 + s * k3));
-    // f'' = 2 k2 + 6 k3 s is linear: largest at an end. A NaN field gives one span, which
-    // the integrators take as transparent.
+    // A chord of a span of length h departs from the cubic by at most max|f''| h^2 / 8,
+    // and so does its mean excess: the lowered chord is within twice that (within it
+    // where f'' keeps its sign). f'' = 2 k2 + 6 k3 s is linear: largest at an end. A NaN
+    // field gives one span, which the integrators take as transparent.
     let curvature = (2.0 * k2).abs().max((2.0 * k2 + 6.0 * k3).abs());
-    let spans = ((curvature / (8.0 * tolerance)).sqrt().ceil() as usize).clamp(1, MAX_SPANS);
-    let mut a = (ta, cubic(0.0));
+    let spans = ((curvature / (4.0 * tolerance)).sqrt().ceil() as usize).clamp(1, MAX_SPANS);
+    let step = 1.0 / spans as f64;
+    let (mut sa, mut fa, mut a_t) = (0.0, cubic(0.0), ta);
     for i in 1..=spans {
-        let s = i as f64 / spans as f64;
-        let b = (if i == spans { tb } else { ta + s * (tb - ta) }, cubic(s));
-        if out.span(integrator, ray, a, b) {
+        let sb = i as f64 * step;
+        let fb = cubic(sb);
+        let excess = (2.0 / 3.0) * (0.5 * (fa + fb) - cubic(0.5 * (sa + sb)));
+        let b_t = if i == spans { tb } else { ta + sb * (tb - ta) };
+        if out.span(integrator, ray, (a_t, fa - excess), (b_t, fb - excess)) {
             return true;
         }
-        a = b;
+        (sa, fa, a_t) = (sb, fb, b_t);
     }
     false
 }
-

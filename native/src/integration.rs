@@ -55,7 +55,9 @@ pub enum Interpolation {
     /// The paper's: linear between the values at the two faces, each interpolated on the
     /// face's triangles (section 3.3).
     Faces,
-    /// The cell's own (trilinear in a hexahedron), sampled along the segment.
+    /// The cell's own (trilinear in a hexahedron), followed along the segment to within
+    /// a tolerance (`cell_segment`); the ray casters' default
+    /// (`Method::default_interpolation`).
     Cell,
 }
 

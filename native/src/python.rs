@@ -296,11 +296,13 @@ fn result_object(py: Python<'_>, image: Image, stats: &RenderStats) -> PyResult<
 }
 
 /// The options every render takes, checked.
-fn render_options(method: &str, threads: usize, opacity_threshold: f64, integration: &str, interpolation: &str) -> PyResult<RenderOptions> {
+/// `interpolation` None is the method's own default (`Method::default_interpolation`).
+fn render_options(method: &str, threads: usize, opacity_threshold: f64, integration: &str, interpolation: Option<&str>) -> PyResult<RenderOptions> {
+    let method = Method::parse(method).map_err(value_error)?;
     Ok(RenderOptions {
-        method: Method::parse(method).map_err(value_error)?,
+        method,
         integration: Integration::parse(integration).map_err(value_error)?,
-        interpolation: Interpolation::parse(interpolation).map_err(value_error)?,
+        interpolation: interpolation.map_or(Ok(method.default_interpolation()), Interpolation::parse).map_err(value_error)?,
         threads,
         opacity_threshold,
     })
@@ -363,7 +365,7 @@ fn run_render(py: Python<'_>, volumes: &[SceneVolume<'_>], camera: &Camera, opts
 /// `stop_depth`: None or an (H, W) float32 array, per pixel the camera-space depth of an
 /// opaque surface (+inf where none): the volume is integrated up to it.
 #[pyfunction]
-#[pyo3(signature = (mesh, camera, tf, method="eme", threads=0, progress=None, opacity_threshold=0.99, integration=Integration::DEFAULT.name(), interpolation="faces", stop_depth=None))]
+#[pyo3(signature = (mesh, camera, tf, method="eme", threads=0, progress=None, opacity_threshold=0.99, integration=Integration::DEFAULT.name(), interpolation=None, stop_depth=None))]
 #[allow(clippy::too_many_arguments)]
 fn render(
     py: Python<'_>,
@@ -375,7 +377,7 @@ fn render(
     progress: Option<Py<PyAny>>,
     opacity_threshold: f64,
     integration: &str,
-    interpolation: &str,
+    interpolation: Option<&str>,
     stop_depth: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<RenderResult> {
     let opts = render_options(method, threads, opacity_threshold, integration, interpolation)?;
@@ -419,7 +421,7 @@ fn describe(obj: &Bound<'_, PyAny>) -> String {
 /// where volumes overlap their extinctions add and their emissions mix. Same options and
 /// result as `render`; `stats["volumes"]` has each volume's statistics.
 #[pyfunction]
-#[pyo3(signature = (volumes, camera, method="eme", stop_depth=None, threads=0, progress=None, opacity_threshold=0.99, integration=Integration::DEFAULT.name(), interpolation="faces"))]
+#[pyo3(signature = (volumes, camera, method="eme", stop_depth=None, threads=0, progress=None, opacity_threshold=0.99, integration=Integration::DEFAULT.name(), interpolation=None))]
 #[allow(clippy::too_many_arguments)]
 fn render_scene(
     py: Python<'_>,
@@ -431,7 +433,7 @@ fn render_scene(
     progress: Option<Py<PyAny>>,
     opacity_threshold: f64,
     integration: &str,
-    interpolation: &str,
+    interpolation: Option<&str>,
 ) -> PyResult<RenderResult> {
     let opts = render_options(method, threads, opacity_threshold, integration, interpolation)?;
     let stop = self::stop_depth(stop_depth, &camera.camera)?;

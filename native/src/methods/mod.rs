@@ -12,6 +12,7 @@
 //! own structures; `render::render` picks the method and assembles the image.
 
 use crate::error::{parse_name, Result};
+use crate::integration::Interpolation;
 
 pub mod bunyk;
 pub mod eme;
@@ -44,6 +45,18 @@ impl Method {
             Method::Bunyk => "bunyk",
             Method::Zsweep => "zsweep",
             Method::Reference => "reference",
+        }
+    }
+
+    /// The interpolation a render of this method uses when none is asked for (Python's
+    /// `interpolation=None`): the cell's own for the ray casters that follow it (EME,
+    /// ME: within 1/255 of the reference on hexahedra, wedges and pyramids, at about
+    /// 1.4 times the faces' time) and for the reference, which always does; the
+    /// faces' for the paper's baselines, which interpolate between faces only.
+    pub fn default_interpolation(self) -> Interpolation {
+        match self {
+            Method::Eme | Method::Me | Method::Reference => Interpolation::Cell,
+            Method::Bunyk | Method::Zsweep => Interpolation::Faces,
         }
     }
 
