@@ -3,7 +3,9 @@ independent reference renderer, on the paper's datasets and a real hexahedral re
 
 Each dataset is rendered at `size`² (the benchmark's oblique view and transfer function,
 bench/scene.py) by EME with each integration rule and, on grids with other cells than
-tetrahedra, each interpolation, and by the other core methods with the default rule. The
+tetrahedra, each interpolation, and by the other core methods with the default rule and
+their own default interpolation (rows marked `default` are the core's defaults: for EME
+on hexahedra the cell's own interpolation with pre-integration). The
 reference (method="reference": point location, each cell's own interpolation, adaptive
 quadrature) renders a central window of the same image, since it is slow, and errors are
 measured on that window; render times are of the whole image (median of `repeat`).
@@ -55,17 +57,27 @@ def core_default_integration() -> str:
     return cellcast_core.render(mesh, camera, tf).stats["integration"]
 
 
+def core_default_interpolation(method: str) -> str:
+    """The interpolation `method` uses when none is asked for (the core's
+    Method::default_interpolation), as a render without the argument reports it."""
+    mesh = cellcast_core.Mesh(np.eye(4, 3), [[0, 1, 2, 3]], point_scalars=np.zeros(4))  # every method takes tetrahedra
+    camera = cellcast_core.Camera(np.eye(4), "perspective", 1, 1, (-1.0, 1.0, -1.0, 1.0))
+    tf = cellcast_core.TransferFunction([[1.0, 1.0, 1.0, 1.0]], (0.0, 1.0))
+    return cellcast_core.render(mesh, camera, tf, method=method).stats["interpolation"]
+
+
 def window_region(size: int, window: int) -> tuple[int, int, int, int]:
     lo = (size - window) // 2
     return lo, lo, lo + window, lo + window
 
 
-def settings(mesh) -> list[tuple[str, str, str]]:
+def settings(mesh) -> list[tuple[str, str, str | None]]:
     """(method, integration, interpolation) to measure on `mesh`: EME with every rule, the
-    other methods with the core's default (they share its integration code, so their
-    errors differ only where their traversal does)."""
+    other methods with the core's default rule and their own default interpolation (None;
+    they share its integration code, so their errors differ only where their traversal
+    and interpolation do)."""
     default = core_default_integration()
-    rows = [("eme", i, "faces") for i in cellcast_core.INTEGRATIONS] + [(m, default, "faces") for m in RAY_CASTERS if m != "eme"]
+    rows = [("eme", i, "faces") for i in cellcast_core.INTEGRATIONS] + [(m, default, None) for m in RAY_CASTERS if m != "eme"]
     if set(mesh.info()["cells_by_type"]) != {"tetra"}:
         # Tetrahedra interpolate linearly either way; Bunyk takes only tetrahedra.
         rows = [r for r in rows if r[0] != "bunyk"] + [("eme", i, "cell") for i in cellcast_core.INTEGRATIONS]
@@ -122,19 +134,29 @@ def measure(dataset: str, size: int, window: int, repeat: int, data: Path, with_
     reference_s = time.perf_counter() - start
     rows = []
 
-    def add(method, integration, interpolation, render_s, error):
-        rows.append(dict(dataset=dataset, title=spec.title, size=size, window=window, method=method,
-                         integration=integration, interpolation=interpolation, render_s=render_s, error=error,
-                         reference_s=reference_s))  # fmt: skip
-        print(f"{dataset:10s} {method:11s} {integration:13s} {interpolation:5s} {render_s:7.3f} s  "
-              f"max {error['max_abs']:.2e}  rms {error['rms']:.2e}", flush=True)
-
     only_tets = set(mesh.info()["cells_by_type"]) == {"tetra"}
+    default_integration = core_default_integration()
+    default_interpolation = {m: core_default_interpolation(m) for m in RAY_CASTERS}
+
+    def add(method, integration, interpolation, render_s, error):
+        # The core's default for this method: its default rule and interpolation (on
+        # tetrahedra every interpolation is the same linear one).
+        default = method in default_interpolation and integration == default_integration and (
+            only_tets or interpolation == default_interpolation[method])
+        rows.append(dict(dataset=dataset, title=spec.title, size=size, window=window, method=method,
+                         integration=integration, interpolation=interpolation, default=default, render_s=render_s,
+                         error=error, reference_s=reference_s))  # fmt: skip
+        print(f"{dataset:10s} {method:11s} {integration:13s} {interpolation:5s}{' (default)' if default else ' ' * 10} "
+              f"{render_s:7.3f} s  max {error['max_abs']:.2e}  rms {error['rms']:.2e}", flush=True)
+
     for method, integration, interpolation in settings(mesh):
-        options = dict(method=method, integration=integration, interpolation=interpolation, opacity_threshold=1.0)
+        options = dict(method=method, integration=integration, opacity_threshold=1.0)
+        if interpolation is not None:
+            options["interpolation"] = interpolation
         windowed = cellcast_core.render(mesh, cellcast_core.Camera(**view, region=region), tf, **options)
         times = [cellcast_core.render(mesh, cellcast_core.Camera(**view), tf, **options).stats["render_s"] for _ in range(repeat)]
-        add(method, integration, interpolation, statistics.median(times), image_error(windowed.rgba, reference.rgba))
+        # The interpolation the render used, as it reports it (the method's own default for None).
+        add(method, integration, windowed.stats["interpolation"], statistics.median(times), image_error(windowed.rgba, reference.rgba))
     if with_peer:
         peer = run_isolated(vtk_window, dataset=dataset, size=size, window=window, data_dir=str(data))
         if "error" in peer:
@@ -169,7 +191,8 @@ def run(datasets, size: int, window: int, repeat: int, data: Path, with_peer: bo
         print(f"accuracy: skipping {name}: {why}", file=sys.stderr)
     rows = [row for name in names for row in measure(name, size, window, repeat, data, with_peer)]
     return dict(size=size, window=window, repeat=repeat, rows=rows, skipped=skipped, rule=pick_rule(rows),
-                core_default=core_default_integration())  # fmt: skip
+                core_default=core_default_integration(),
+                core_default_interpolation={m: core_default_interpolation(m) for m in RAY_CASTERS})  # fmt: skip
 
 
 def main(argv=None) -> int:

@@ -166,6 +166,9 @@ def speed_vs_accuracy(results: dict, path: Path) -> None:
             hollow = row["interpolation"] == "cell"
             ax.scatter(row["render_s"], max(row["error"]["max_abs"], 1e-9), marker=MARKERS[row["integration"]],
                        color=colour, facecolors="none" if hollow else colour, s=30)  # fmt: skip
+            if row.get("default"):
+                ax.scatter(row["render_s"], max(row["error"]["max_abs"], 1e-9), marker="o", s=140,
+                           facecolors="none", edgecolors="k", linewidths=0.8)  # fmt: skip
         front = pareto_front([(r["render_s"], max(r["error"]["max_abs"], 1e-9)) for r in mine])
         ax.step(*zip(*front), where="post", color="grey", alpha=0.6, linewidth=1)
         ax.axhline(1 / 255, color="grey", linestyle=":")
@@ -179,6 +182,8 @@ def speed_vs_accuracy(results: dict, path: Path) -> None:
     handles += [plt.Line2D([], [], color="k", marker=mk, linestyle="", fillstyle="none" if i == "VTK default" else "full",
                            label=i) for i, mk in MARKERS.items() if any(r["integration"] == i for r in rows)]
     handles += [plt.Line2D([], [], color="k", marker="o", fillstyle="none", linestyle="", label="hollow: cell interpolation"),
+                plt.Line2D([], [], color="k", marker="o", markersize=11, fillstyle="none", linestyle="", linewidth=0.8,
+                           label="ringed: the core's default"),
                 plt.Line2D([], [], color="grey", label="Pareto front"),
                 plt.Line2D([], [], color="grey", linestyle=":", label="1/255")]  # fmt: skip
     fig.legend(handles=handles, fontsize=7, loc="center right")

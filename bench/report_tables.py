@@ -243,7 +243,8 @@ def scaling_table(cases: list[dict]) -> str:
 
 
 def accuracy_table(rows: list[dict]) -> str:
-    body = [[r["title"], LABELS[r["method"]], r["integration"], r["interpolation"], f"{r['render_s']:.3f}",
+    body = [[r["title"], LABELS[r["method"]], r["integration"], r["interpolation"] + (" (default)" if r.get("default") else ""),
+             f"{r['render_s']:.3f}",
              f"{r['error']['max_abs']:.2e}", f"{r['error']['rms']:.2e}", f"{100 * r['error']['over_1_255']:.2f}%"]
             for r in rows]  # fmt: skip
     size = rows[0]["size"] if rows else "?"

@@ -126,12 +126,22 @@ impl CellMap {
     /// Local coordinates of `p` by Newton's method from `guess` (they may lie outside the
     /// cell: see `inside`); None where the Jacobian is singular.
     pub fn locate(&self, p: Vec3, guess: Vec3) -> Option<Vec3> {
+        self.locate_within(p, guess, 1e-13, f64::INFINITY)
+    }
+
+    /// As `locate`, stopping once what is left after a step is under `settled` in every
+    /// coordinate (at most 30 steps): after a step of size d, Newton's method leaves about
+    /// `contraction * d^2` (0 for an affine map; infinite when unknown: then the step
+    /// itself must be under `settled`, what is left after it being far smaller still, as
+    /// the method converges quadratically).
+    pub fn locate_within(&self, p: Vec3, guess: Vec3, settled: f64, contraction: f64) -> Option<Vec3> {
         let mut u = guess;
         for _ in 0..30 {
             let (x, jac) = self.point_and_jacobian(u);
             let step = solve3(jac, sub(p, x))?;
             u = add(u, step);
-            if step.iter().map(|s| s.abs()).fold(0.0, f64::max) < 1e-13 {
+            let d = step[0].abs().max(step[1].abs()).max(step[2].abs());
+            if d < settled || contraction * d * d < settled {
                 break;
             }
         }

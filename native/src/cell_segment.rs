@@ -14,9 +14,11 @@
 //!    gradient bound turns into a bound on the field error. Where that is within half the
 //!    tolerance the segment is the tangent's straight path: no Newton iteration at all.
 //! 2. Otherwise the ends are located by Newton's method from the tangent's guesses (one
-//!    or two iterations), and the path between them is taken as straight where one Newton
-//!    step from the straight path's points at 1/3 and 2/3 moves the field by at most half
-//!    the tolerance; a piece that bends more is halved (at most `MAX_DEPTH` times).
+//!    to three iterations, stopped once a step is worth a 64th of the tolerance), and the
+//!    path between them is taken as straight where one Newton step from the straight
+//!    path's middle moves the field by at most half the tolerance (a smooth path's
+//!    departure from its chord is largest near the middle); a piece that bends more is
+//!    halved there (at most `MAX_DEPTH` times).
 //! 3. Each straight piece's cubic is cut into `n` equal linear spans, `n` the fewest
 //!    within the other half of the tolerance (a chord errs by at most `max|f''| h^2 / 8`;
 //!    f'' is linear, so its largest size is at an end), each lowered to the cubic's mean
@@ -104,7 +106,15 @@ pub fn composite<K: SegmentSink>(out: &mut K, integrator: &Integrator<'_>, ray: 
     if slope * inv_norm * map.nonlinearity() <= half {
         return straight(out, integrator, ray, &field, (t0, g0), (t1, g1), half);
     }
-    let (Some(u0), Some(u1)) = (map.locate(at(t0), g0), map.locate(at(t1), g1)) else { return out.span(integrator, ray, from, to) };
+    // Local coordinates to within a 64th of the tolerance's worth of field. After a
+    // Newton step d, what is left is about |J^-1 x''[d, d]| / 2, and in the unit cube
+    // |x''[d, d]| <= 6 * nonlinearity * |d|^2 (ab, ac and bc give 2 d_i d_j, abc three
+    // such terms): so a step from a close guess is often the last, with no evaluation
+    // after it to confirm it. (J is taken at the centre: a first-order estimate.)
+    let settled = (tolerance / (64.0 * slope)).max(1e-13);
+    let contraction = 3.0 * inv_norm * map.nonlinearity();
+    let locate = |t: f64, guess: Vec3| map.locate_within(at(t), guess, settled, contraction);
+    let (Some(u0), Some(u1)) = (locate(t0, g0), locate(t1, g1)) else { return out.span(integrator, ray, from, to) };
     // Depth-first over the halvings, the front half first: at most one pending piece
     // per level besides the current one.
     let mut stack = [(0.0, [0.0; 3], 0.0, [0.0; 3], 0u32); MAX_DEPTH as usize + 2];
@@ -113,17 +123,27 @@ pub fn composite<K: SegmentSink>(out: &mut K, integrator: &Integrator<'_>, ray: 
     while pending > 0 {
         pending -= 1;
         let (ta, ua, tb, ub, depth) = stack[pending];
-        let bends = |s: f64| {
-            let (x, jac) = map.point_and_jacobian(lerp(ua, ub, s));
-            solve3(jac, sub(at(ta + s * (tb - ta)), x)).is_none_or(|step| slope * max_abs(step) > half)
-        };
-        if depth < MAX_DEPTH && (bends(1.0 / 3.0) || bends(2.0 / 3.0)) {
+        // Along the true path x(u(t)) is straight, so u'' = -J^-1 x''[u', u']: the path
+        // departs from its chord by at most |u''| / 8 over the piece, within
+        // contraction * |ub - ua|^2 / 4. Where that is worth less than half the
+        // tolerance the piece is straight with no evaluation to check it.
+        let chord = max_abs(sub(ub, ua));
+        if depth < MAX_DEPTH && slope * 0.25 * contraction * chord * chord > half {
+            // One Newton step from the straight path's middle measures how far the true
+            // path bends away from it there; it is also the first step towards the true
+            // middle, where a piece that bends too much is halved.
             let tm = 0.5 * (ta + tb);
-            if let Some(um) = map.locate(at(tm), lerp(ua, ub, 0.5)) {
-                stack[pending] = (tm, um, tb, ub, depth + 1);
-                stack[pending + 1] = (ta, ua, tm, um, depth + 1);
-                pending += 2;
-                continue;
+            let pm = at(tm);
+            let guess = lerp(ua, ub, 0.5);
+            let (x, jac) = map.point_and_jacobian(guess);
+            let bend = solve3(jac, sub(pm, x));
+            if bend.is_none_or(|step| slope * max_abs(step) > half) {
+                if let Some(um) = bend.and_then(|step| locate(tm, add(guess, step))) {
+                    stack[pending] = (tm, um, tb, ub, depth + 1);
+                    stack[pending + 1] = (ta, ua, tm, um, depth + 1);
+                    pending += 2;
+                    continue;
+                }
             }
         }
         if straight(out, integrator, ray, &field, (ta, ua), (tb, ub), half) {
