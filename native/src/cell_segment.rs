@@ -14,11 +14,12 @@
 //!    gradient bound turns into a bound on the field error. Where that is within half the
 //!    tolerance the segment is the tangent's straight path: no Newton iteration at all.
 //! 2. Otherwise the ends are located by Newton's method from the tangent's guesses (one
-//!    to three iterations, stopped once a step is worth a 64th of the tolerance), and the
-//!    path between them is taken as straight where one Newton step from the straight
-//!    path's middle moves the field by at most half the tolerance (a smooth path's
-//!    departure from its chord is largest near the middle); a piece that bends more is
-//!    halved there (at most `MAX_DEPTH` times).
+//!    or two iterations, stopped once what is left is worth a 64th of the tolerance), and
+//!    the path between them is taken as straight where a bound on its departure from
+//!    the chord (from the map's non-linear coefficients) is worth at most half the
+//!    tolerance, or else where one Newton step from the straight path's middle moves the
+//!    field by at most that (a smooth path departs from its chord most near the middle);
+//!    a piece that bends more is halved there (at most `MAX_DEPTH` times).
 //! 3. Each straight piece's cubic is cut into `n` equal linear spans, `n` the fewest
 //!    within the other half of the tolerance (a chord errs by at most `max|f''| h^2 / 8`;
 //!    f'' is linear, so its largest size is at an end), each lowered to the cubic's mean
@@ -29,6 +30,12 @@
 //! few spans, not the eight Newton solves from a cold start per segment of sampling.
 //! Where the map cannot be inverted (a singular Jacobian, a flat or collapsed cell) the
 //! segment is the faces' linear one.
+//!
+//! Why the centre's tangent and not the hit triangles' barycentrics for the first guess:
+//! it is exact for affine cells just the same, it needs nothing of how the ray came into
+//! the cell (through a face, from a `Use_Set` scan at an edge, from inside the volume),
+//! and its remainder gives the bound of step 1, which is what lets most cells skip
+//! Newton's method altogether.
 
 use crate::cell_interpolation::{along, centre, field_monomials, gradient_bound, solve3, CellMap, Monomials};
 use crate::compositing::SegmentSink;
@@ -181,4 +188,59 @@ fn straight<K: SegmentSink>(out: &mut K, integrator: &Integrator<'_>, ray: &Ray,
         (sa, fa, a_t) = (sb, fb, b_t);
     }
     false
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A sink that keeps the spans it is handed.
+    #[derive(Default)]
+    struct Spans(Vec<((f64, f64), (f64, f64))>);
+
+    impl SegmentSink for Spans {
+        fn span(&mut self, _: &Integrator<'_>, _: &Ray, from: (f64, f64), to: (f64, f64)) -> bool {
+            self.0.push((from, to));
+            false
+        }
+        fn alpha(&self) -> f64 {
+            0.0
+        }
+    }
+
+    #[test]
+    fn spans_keep_the_cubics_integral_within_the_tolerance() {
+        // A hexahedron's field x y z along the local path from (0.1, 0.2, 0) to (0.6, 0.55, 1).
+        let field = monomials_of_xyz();
+        let (ua, ub) = ([0.1, 0.2, 0.0], [0.6, 0.55, 1.0]);
+        let tf = TransferFunction::new(&[[1.0; 4]], (0.0, 1.0), 1.0).unwrap();
+        let integrator = Integrator::Average(&tf);
+        let ray = Ray { origin: [0.0; 3], dir: [0.0, 0.0, 1.0], param: [0.0; 3], dir_len2: 1.0, depth_per_t: 1.0, t_min: 0.0, t_max: f64::INFINITY, through: [0.0, 0.0, 1.0], reach: 1.0, sign_bound: 0.0 };
+        let cubic = |s: f64| (0.1 + 0.5 * s) * (0.2 + 0.35 * s) * s;
+        for tolerance in [1e-2, 1e-3, 1e-4] {
+            let mut out = Spans::default();
+            straight(&mut out, &integrator, &ray, &field, (2.0, ua), (4.0, ub), tolerance);
+            let n = out.0.len();
+            assert!(n >= 1 && n <= MAX_SPANS);
+            // Each span within the tolerance of the cubic (at its ends and middle; within
+            // half of it where f'' keeps its sign, as here), and
+            // the spans' integral the cubic's (over t in [2, 4]).
+            let mut integral = 0.0;
+            for &((t0, s0), (t1, s1)) in &out.0 {
+                for f in [0.0, 0.5, 1.0] {
+                    let t = t0 + f * (t1 - t0);
+                    assert!((s0 + f * (s1 - s0) - cubic((t - 2.0) / 2.0)).abs() <= 0.5 * tolerance);
+                }
+                integral += 0.5 * (s0 + s1) * (t1 - t0);
+            }
+            let exact = 2.0 * (0.02 / 2.0 + 0.135 / 3.0 + 0.175 / 4.0);
+            assert!((integral - exact).abs() < 1e-12, "{integral} {exact}");
+            assert!(out.0.windows(2).all(|w| w[0].1 .0 == w[1].0 .0) && out.0[0].0 .0 == 2.0 && out.0[n - 1].1 .0 == 4.0);
+        }
+    }
+
+    fn monomials_of_xyz() -> Monomials {
+        // abc alone: the trilinear interpolation of x y z over the unit cube.
+        [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]
+    }
 }

@@ -51,7 +51,7 @@ impl Method {
     /// The interpolation a render of this method uses when none is asked for (Python's
     /// `interpolation=None`): the cell's own for the ray casters that follow it (EME,
     /// ME: within 1/255 of the reference on hexahedra, wedges and pyramids, at about
-    /// 1.4 times the faces' time) and for the reference, which always does; the
+    /// 1.3 times the faces' time) and for the reference, which always does; the
     /// faces' for the paper's baselines, which interpolate between faces only.
     pub fn default_interpolation(self) -> Interpolation {
         match self {
