@@ -174,7 +174,11 @@ fn straight<K: SegmentSink>(out: &mut K, integrator: &Integrator<'_>, ray: &Ray,
     // where f'' keeps its sign). f'' = 2 k2 + 6 k3 s is linear: largest at an end. A NaN
     // field gives one span, which the integrators take as transparent.
     let curvature = (2.0 * k2).abs().max((2.0 * k2 + 6.0 * k3).abs());
-    let spans = ((curvature / (4.0 * tolerance)).sqrt().ceil() as usize).clamp(1, MAX_SPANS);
+    // (Rounded up by hand: without SSE4.1, `ceil` is a call into libm, a tenth of this
+    // function's time.)
+    let root = (curvature / (4.0 * tolerance)).sqrt();
+    let whole = root as usize; // NaN: 0, infinite: usize::MAX
+    let spans = whole.saturating_add(usize::from((whole as f64) < root)).clamp(1, MAX_SPANS);
     let step = 1.0 / spans as f64;
     let (mut sa, mut fa, mut a_t) = (0.0, cubic(0.0), ta);
     for i in 1..=spans {
