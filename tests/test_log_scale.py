@@ -81,6 +81,23 @@ def test_a_field_spanning_decades_along_the_rays_matches_the_reference(integrati
     assert np.abs(on_linear - reference).max() > 0.05
 
 
+def test_hexahedra_on_a_logarithmic_scale_match_the_reference():
+    """Hexahedra with the field spanning decades along the rays: the cell's own (trilinear)
+    interpolation, the ray casters' default, keeps its error bound on the logarithmic scale
+    too, where the table changes fastest at the range's low end."""
+    points, hexes, _ = meshgen.hexahedra(N)
+    c = points / N
+    field = 10.0 ** (DECADES * c[:, 2] * (0.6 + 0.4 * c[:, 0] * c[:, 1]))  # not linear in the cells
+    mesh = cc.Mesh(points, hexes, point_scalars=field)
+    camera, _ = top_view()
+    log = cc.TransferFunction(ramp(), (1.0, 10.0**DECADES), density=0.5, scale="log")
+    reference = cc.render(mesh, camera, log, method="reference", opacity_threshold=1.0).rgba
+    for integration in ("exact", "preintegrated"):
+        result = cc.render(mesh, camera, log, integration=integration, opacity_threshold=1.0)
+        assert result.stats["interpolation"] == "cell" and not result.failed.any()
+        assert np.abs(result.rgba - reference).max() < 1.0 / 255, integration
+
+
 def test_a_logarithmic_scale_needs_a_positive_range_and_a_known_name():
     with pytest.raises(ValueError, match="logarithmic scale needs a positive scalar_range"):
         cc.TransferFunction(ramp(), (0.0, 10.0), scale="log")

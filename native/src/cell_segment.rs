@@ -43,6 +43,7 @@ use crate::geometry::{add, cross, dot, scale, sub, Vec3};
 use crate::integration::Integrator;
 use crate::mesh::Mesh;
 use crate::ray::Ray;
+use crate::scalar_scale::ScalarScale;
 use crate::transfer::TransferFunction;
 
 /// Halvings of a segment whose local path bends, at the most (64 pieces).
@@ -63,9 +64,16 @@ const MAX_SPANS: usize = 64;
 const FIELD_FRACTION: f64 = 1.0 / 512.0;
 
 /// The field error allowed along a segment of a render through `tf` (see FIELD_FRACTION).
+/// On a logarithmic scale the table moves fastest per unit of field at the range's low
+/// end, where a change ds moves ln(s) by ds / lo: there the whole range is lo ln(hi / lo)
+/// of field wide.
 pub fn field_tolerance(tf: &TransferFunction) -> f64 {
     let (lo, hi) = tf.range();
-    (hi - lo) * FIELD_FRACTION / tf.steepness().max(1.0)
+    let width = match tf.scale() {
+        ScalarScale::Linear => hi - lo,
+        ScalarScale::Log => lo * (hi / lo).ln(),
+    };
+    width * FIELD_FRACTION / tf.steepness().max(1.0)
 }
 
 /// The rows of the inverse of the matrix with columns `m` (its adjugate over its
