@@ -272,3 +272,51 @@ def test_hostile_cameras_give_value_error_or_a_clean_render(args):
     camera = call_or_value_error(lambda: cc.Camera(*args))
     if camera is not None:
         assert_renders_cleanly(constant_field_mesh(points, cells), camera)
+
+
+# --- ZSweep on FEM-like hexahedra with warped quads (issue 13) ---
+
+FEM_MESHES = {
+    "twisted beam": lambda: meshgen.mapped_hexahedra((3, 3, 8), meshgen.twisted_beam),
+    "warped shell": lambda: meshgen.mapped_hexahedra((3, 8, 4), meshgen.warped_shell, jitter=0.3, seed=1),
+    "graded jittered": lambda: meshgen.mapped_hexahedra((5, 4, 4), meshgen.graded, jitter=0.3, seed=1),
+}
+
+
+def fem_views(points, size):
+    """The six exact axis views of the whole mesh and three perspective ones."""
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    centre, extent = (lo + hi) / 2, float(np.ptp(points, axis=0).max())
+    half = 0.6 * extent
+    views = [(axis_view(axis, sign, 3 * extent, centre), "orthographic", size, size, (-half, half, -half, half)) for axis in range(3) for sign in (1.0, -1.0)]
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        d = rng.normal(size=3)
+        views.append((look_at(centre + 2.5 * extent * d / np.linalg.norm(d), centre), "perspective", size, size, (-0.3, 0.3, -0.3, 0.3)))
+    return views
+
+
+@pytest.mark.parametrize("name", FEM_MESHES)
+def test_zsweep_takes_the_chords_the_ray_casters_take_through_warped_hexahedra(name):
+    """A hexahedron whose quads are warped is not convex once they are split into
+    triangles: a ray may leave it through one triangle of a folded quad and come back in
+    through the other (past a sliver of the neighbour, or of the outside on the boundary).
+    The ray casters march each cell's chord, first hit to last, the field linear along it;
+    ZSweep took each stretch between two hits in the cell that a point-in-cell test gave
+    its midpoint, which dropped stretches outside the folded triangles, kept others (the
+    cell's trilinear shape held them) and bent the field at the sliver's faces: up to 0.09
+    off on a perspective view of the twisted beam and 0.008 on an axis view of the graded
+    one. It now takes the same chords: the same image as EME and ME, on a smooth field."""
+    points, cells = FEM_MESHES[name]()
+    scalars = meshgen.smooth_field(points)
+    mesh = cc.Mesh(points, cells, point_scalars=scalars)
+    assert mesh.info()["inverted_cells"] == 0
+    table = [[1.0, 0.2, 0.1, 0.2], [0.2, 1.0, 0.3, 1.0], [0.1, 0.3, 1.0, 0.5]]
+    tf = cc.TransferFunction(table, (float(scalars.min()), float(scalars.max())), density=3.0 / float(np.ptp(points, axis=0).max()))
+    for view in fem_views(points, 64):
+        images = {m: cc.render(mesh, cc.Camera(*view), tf, method=m, opacity_threshold=1.0, integration="exact") for m in ROBUST_METHODS}
+        for m, image in images.items():
+            assert not image.failed.any(), m
+        assert images["eme"].rgba[..., 3].max() > 0.3
+        np.testing.assert_allclose(images["zsweep"].rgba, images["eme"].rgba, atol=1e-6)
+        np.testing.assert_allclose(images["me"].rgba, images["eme"].rgba, atol=1e-6)

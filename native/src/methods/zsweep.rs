@@ -17,12 +17,11 @@ use crate::cell_types::{sorted_triangle, CellTriangles};
 use crate::compositing::Accumulator;
 use crate::entry_lists::start_entry;
 use crate::face_source::FaceSource;
-use crate::geometry::{add, scale};
 use crate::integration::Integrator;
 use crate::methods::eme::RecomputedFaces;
 use crate::mesh::{Mesh, Scalars};
 use crate::output::{render_tiles, Rendered, Tile, TileOutput};
-use crate::point_location::{contains, StartLocator};
+use crate::point_location::StartLocator;
 use crate::ray::Ray;
 use crate::scene::Scene;
 use rayon::prelude::*;
@@ -50,6 +49,9 @@ struct Record {
     t: f64,
     /// The field at the intersection (point data).
     s: f64,
+    /// Where a ray that starts inside the volume starts (its field found by point
+    /// location, not on a face).
+    start: bool,
     cell: u32,
     other: u32,
 }
@@ -176,15 +178,61 @@ fn group_end(list: &VecDeque<Record>, start: usize, tolerance: f64) -> usize {
     start + list.range(start..).take_while(|r| r.t - t0 <= tolerance).count()
 }
 
+/// The stretch of a ray through one cell: its first and last hits on the cell's
+/// triangles, (parameter, field) at each.
+#[derive(Clone, Copy)]
+struct Chord {
+    a: (f64, f64),
+    b: (f64, f64),
+}
+
+impl Chord {
+    /// The field at parameter `t`, linear along the chord.
+    fn at(&self, t: f64) -> f64 {
+        let (a, b) = (self.a, self.b);
+        if b.0 > a.0 {
+            a.1 + (b.1 - a.1) * ((t - a.0) / (b.0 - a.0)).clamp(0.0, 1.0)
+        } else {
+            a.1
+        }
+    }
+}
+
+/// The chord of `ray` through cell `c`, as traversal's march takes it; None when the ray
+/// misses the cell's triangles.
+fn chord(mesh: &Mesh, faces: &RecomputedFaces<'_>, ray: &Ray, c: u32) -> Option<Chord> {
+    let cells = &mesh.cells;
+    let mut out: Option<Chord> = None;
+    for tri in CellTriangles::of(cells.kind(c as usize), cells.vertices(c as usize)).as_slice() {
+        let (sorted, _) = sorted_triangle(tri.verts);
+        let Some(hit) = faces.hit(ray, c, tri, sorted) else { continue };
+        let here = (hit.t, mesh.scalar_at(c, sorted, hit.lambda));
+        out = Some(match out {
+            None => Chord { a: here, b: here },
+            Some(ch) => Chord { a: if here.0 < ch.a.0 { here } else { ch.a }, b: if here.0 > ch.b.0 { here } else { ch.b } },
+        });
+    }
+    out
+}
+
 impl BandState {
     /// Composites pixel `i`'s list up to camera depth `limit`, keeping the last group of
     /// records as the start of the next segment. A segment between two groups lies in a
     /// cell whose faces the ray crosses at one end or the other; it is inside the volume
-    /// when its midpoint is inside one of those cells. (Counting external faces instead
-    /// goes wrong where a ray meets the boundary exactly at a vertex or an edge, which
-    /// every triangle around it reports.)
+    /// when its midpoint lies within the chord of one of those cells: between the first
+    /// and the last of the ray's hits on the cell's triangles, the stretch the ray casters
+    /// march through the cell (traversal's `chord`). The field there is the chord's, linear
+    /// between the values at its two ends, as the ray casters take it. A hexahedron whose
+    /// quads are not planar is not convex once split into triangles: a ray may leave it
+    /// through one triangle of a folded quad and come back through the other, into the
+    /// cell again (a boundary quad) or after a sliver of the neighbour (an inner one); the
+    /// ray casters go on through the cell's chord, and so does the sweep. (Counting
+    /// external faces instead goes wrong where a ray meets the boundary exactly at a
+    /// vertex or an edge, which every triangle around it reports; a point-in-cell test of
+    /// the midpoint drops the stretch of a chord outside the folded triangles, or half of
+    /// it where the cell's own trilinear shape holds the midpoint.)
     #[allow(clippy::too_many_arguments)]
-    fn compose(&mut self, mesh: &Mesh, i: usize, limit: f64, ray: &Ray, tolerance: f64, integrator: &Integrator<'_>, threshold: f64) {
+    fn compose(&mut self, mesh: &Mesh, faces: &RecomputedFaces<'_>, i: usize, limit: f64, ray: &Ray, tolerance: f64, integrator: &Integrator<'_>, threshold: f64) {
         let depth_per_t = ray.depth_per_t;
         let list = &mut self.lists[i];
         while !list.is_empty() {
@@ -197,22 +245,40 @@ impl BandState {
             if (list[b - 1].t + tolerance) * depth_per_t > limit {
                 break;
             }
-            let middle = add(ray.origin, scale(ray.dir, 0.5 * (list[0].t + list[a].t)));
+            let middle = 0.5 * (list[0].t + list[a].t);
             let listed = || list.range(..b).flat_map(|r| [r.cell, r.other]);
+            // Of the cells whose chords hold the midpoint, the longest: where a ray crosses
+            // a sliver of a neighbour between the two triangles of a folded quad, both
+            // chords hold it, and the ray casters march the longer one through it.
+            let holding = |cells: &mut dyn Iterator<Item = u32>| {
+                let mut best: Option<(u32, Chord)> = None;
+                for c in cells {
+                    if best.is_some_and(|(b, _)| b == c) {
+                        continue;
+                    }
+                    let Some(ch) = chord(mesh, faces, ray, c) else { continue };
+                    if !(ch.a.0 < middle && middle < ch.b.0) {
+                        continue;
+                    }
+                    let length = ch.b.0 - ch.a.0;
+                    if best.is_none_or(|(b, bc)| length > bc.b.0 - bc.a.0 || (length == bc.b.0 - bc.a.0 && c < b)) {
+                        best = Some((c, ch));
+                    }
+                }
+                best
+            };
             // A face the ray only grazes (a cell 1e-6 thick, the ray along it) is not hit,
             // so the cell between two groups may have no record; it then touches a listed
             // cell, and is found among the cells around the listed cells' vertices.
-            let container = listed().find(|&c| contains(mesh, c, middle)).or_else(|| {
-                listed()
-                    .flat_map(|c| mesh.cells.vertices(c as usize).iter().flat_map(|&v| mesh.use_set.of(v).iter().copied()))
-                    .find(|&c| contains(mesh, c, middle))
+            let container = holding(&mut listed()).or_else(|| {
+                holding(&mut listed().flat_map(|c| mesh.cells.vertices(c as usize).iter().flat_map(|&v| mesh.use_set.of(v).iter().copied())))
             });
             let (ra, rb) = (list[0], list[a]);
             let mut done = false;
-            if let Some(c) = container.filter(|_| rb.t > ra.t) {
+            if let Some((c, ch)) = container.filter(|_| rb.t > ra.t) {
                 let (sa, sb) = match &mesh.scalars {
                     Scalars::Cell(v) => (v[c as usize] as f64, v[c as usize] as f64),
-                    _ => (ra.s, rb.s),
+                    _ => (if ra.start { ra.s } else { ch.at(ra.t) }, ch.at(rb.t)),
                 };
                 done = self.color[i].span(integrator, ray, (ra.t, sa), (rb.t, sb));
                 self.steps[i] += 1;
@@ -268,7 +334,7 @@ impl Sweep {
         if let Some(l) = locator {
             for (i, ray) in rays.iter().enumerate() {
                 if let Some(e) = start_entry(l, ray) {
-                    st.lists[i].push_back(Record { t: e.t, s: e.s, cell: e.cell, other: e.cell });
+                    st.lists[i].push_back(Record { t: e.t, s: e.s, cell: e.cell, other: e.cell, start: true });
                     st.live += 1;
                 }
             }
@@ -283,7 +349,7 @@ impl Sweep {
                 None => target = Some(self.target_after(mesh, f.first)),
                 Some(limit) if z > limit => {
                     for i in 0..n {
-                        st.compose(mesh, i, limit, &rays[i], tolerance, integrator, threshold);
+                        st.compose(mesh, faces, i, limit, &rays[i], tolerance, integrator, threshold);
                     }
                     target = Some(self.target_after(mesh, f.first));
                 }
@@ -306,14 +372,14 @@ impl Sweep {
                     let s = mesh.scalar_at(f.cell, sorted, hit.lambda);
                     let lst = &mut st.lists[i];
                     let at = lst.partition_point(|q| q.t <= hit.t);
-                    lst.insert(at, Record { t: hit.t, s, cell: f.cell, other });
+                    lst.insert(at, Record { t: hit.t, s, cell: f.cell, other, start: false });
                     st.live += 1;
                     st.peak = st.peak.max(st.live);
                 }
             }
         }
         for i in 0..n {
-            st.compose(mesh, i, f64::INFINITY, &rays[i], tolerance, integrator, threshold);
+            st.compose(mesh, faces, i, f64::INFINITY, &rays[i], tolerance, integrator, threshold);
         }
         for i in 0..n {
             out.rgba[i] = st.color[i].rgba();
