@@ -163,9 +163,11 @@ def test_clip_range_cuts_the_volume(method, projection):
     of [7.5, 9] sees 1.5 units of its 3."""
     mesh, _ = constant_mesh("five")
     cam = axis_view(2, 1.0, 10.0, np.zeros(3))
-    frame = (0.3, 2.7, 0.3, 2.7) if projection == "orthographic" else (-0.03, 0.03, -0.03, 0.03)
+    # Rows off the columns' values: no ray lies in the plane of the split's diagonals,
+    # where Bunyk et al. cannot tell the way on (its rays there are failed).
+    frame = (0.3, 2.7, 0.35, 2.75) if projection == "orthographic" else (-0.03, 0.03, -0.03, 0.03)
     if projection == "perspective":
-        cam[:3, 3] = (1.5, 1.5, 10.0)
+        cam[:3, 3] = (1.5, 1.55, 10.0)  # the eye off the diagonal planes, for the same reason
     camera = cc.Camera(cam, projection, 6, 6, frame, clip=(7.5, 9.0))
     result = cc.render(mesh, camera, constant_tf(), method=method, opacity_threshold=1.0)
     origins, dirs = pixel_rays(cam, projection, 6, 6, frame)

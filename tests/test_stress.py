@@ -28,15 +28,36 @@ def renders(case, method):
         yield cc.render(mesh, camera, tf, method=method, opacity_threshold=1.0), expected, ambiguous
 
 
-@pytest.mark.parametrize("method", ROBUST_METHODS)
+# How far a pixel not marked failed may be from the analytic alpha, per method: the
+# robust methods and ZSweep in double precision; Bunyk's parameters are single precision,
+# and the same bound holds for every pixel it does not mark failed.
+TOLERANCES = {"eme": 1e-5, "me": 1e-5, "zsweep": 1e-5, "bunyk": 1e-5}
+
+
+@pytest.mark.parametrize("method", list(TOLERANCES))
 @pytest.mark.parametrize("name", CASES)
-def test_robust_methods_match_the_chord_on_every_case(name, method):
-    for result, expected, ambiguous in renders(CASES[name], method):
+def test_every_pixel_is_right_or_marked_failed(name, method):
+    """No silent wrong pixels (issue 13): on every stress case and view, every pixel off
+    the silhouette is within the method's tolerance of the analytic answer, or its ray is
+    counted in `failed`. A ray completes when it leaves the volume, meets its stop or
+    becomes opaque; any other end of its march is a failure. EME and ME must fail no ray,
+    and ZSweep, which has no failed rays, must simply be right; Bunyk et al. may fail
+    rays (its single precision loses them at vertices and edges), never get one wrong
+    without saying so."""
+    case = CASES[name]
+    if method == "bunyk" and not case.tetrahedral:
+        pytest.skip("Bunyk et al. take tetrahedra only")
+    silent = []
+    for view, (result, expected, ambiguous) in enumerate(renders(case, method)):
         assert np.isfinite(result.rgba).all()
-        if ambiguous.all():  # an aimed view that only grazes the mesh
-            assert not result.failed.any()
-            continue
-        check_alpha(result, expected, ambiguous)
+        if method in ROBUST_METHODS:
+            assert not result.failed.any(), f"view {view}: {result.failed.sum()} failed pixels"
+        error = np.abs(result.rgba[..., 3].astype(np.float64) - expected)
+        wrong = (error >= TOLERANCES[method]) & ~ambiguous & ~result.failed
+        silent += [(view, tuple(p), float(error[tuple(p)])) for p in np.argwhere(wrong)]
+        if method in ROBUST_METHODS and not ambiguous.all():
+            check_alpha(result, expected, ambiguous)
+    assert not silent, f"{len(silent)} wrong pixels not marked failed (view, pixel, error): {silent[:5]}"
 
 
 def measure(case, method):

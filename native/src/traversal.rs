@@ -307,6 +307,12 @@ impl<S: FaceSource> Tracer<'_, S> {
                 continue;
             }
             last_start = entry.t;
+            if !robust && !entry.through_face {
+                // Bunyk et al. cannot tell where a ray entering at an edge goes (its faces
+                // mark a test single precision may have got wrong as one at an edge).
+                out.failed = true;
+                break 'entries;
+            }
             // In a valid grid every entry lies beyond where the ray left the volume last.
             // Cells that overlap (pieces of a mesh pushed into each other) put entries
             // behind it: march from them anyway, compositing only what lies beyond, so the
@@ -329,7 +335,9 @@ impl<S: FaceSource> Tracer<'_, S> {
                 let exit = self.chord(ray, cell, skip).map(|(_, last)| last);
                 let plain_step = match exit {
                     Some(h) if robust => h.hit.t > t_in && !h.hit.on_edge,
-                    Some(h) => h.hit.t >= t_in,
+                    // Bunyk et al.: an exit at an edge (or one its rounding may have got wrong)
+                    // is no sure way on.
+                    Some(h) => h.hit.t >= t_in && !h.hit.on_edge,
                     None => false,
                 };
                 if !plain_step && !robust {

@@ -13,7 +13,8 @@ use crate::camera::{Projection, ViewFrame};
 use crate::cell_types::{sorted_triangle, CellTriangle, CellType};
 use crate::error::{InputError, Result};
 use crate::face_source::FaceSource;
-use crate::geometry::sub;
+use crate::geometry::{cross, dot, l1, sub, Vec3};
+use crate::ray::PLANE_TOLERANCE;
 use crate::mesh::Mesh;
 use crate::output::{Rendered, VolumeRendered};
 use crate::ray::Ray;
@@ -33,6 +34,10 @@ struct Face {
 /// Single-precision face parameters for one view: three edge values `alpha + gamma .
 /// ray.param` (as in `ray_triangle::EdgeParams`), the plane normal and its offset.
 type FaceParams = [f32; 16];
+
+/// Relative rounding of a single-precision edge value, with a margin (some 13 ulps of f32,
+/// on L1 norms of its factors): values within it of zero have no sure sign.
+const F32_TOLERANCE: f64 = 8e-7;
 
 pub struct BunykGrid {
     faces: Vec<Face>,
@@ -152,6 +157,7 @@ fn cross32(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
 /// The faces of one render: the grid and this view's parameters.
 pub struct BunykFaces<'a> {
     pub grid: &'a BunykGrid,
+    pub mesh: &'a Mesh,
     pub params: &'a [FaceParams],
     pub projection: Projection,
 }
@@ -169,11 +175,65 @@ impl FaceSource for BunykFaces<'_> {
         let k = &self.params[f];
         let v = ray.param.map(|x| x as f32);
         let w: [f32; 3] = [0, 1, 2].map(|i| k[4 * i] + k[4 * i + 1] * v[0] + k[4 * i + 2] * v[1] + k[4 * i + 3] * v[2]);
+        // Where single precision may have got a side wrong (an edge value within its
+        // rounding of zero; the value is a product of the direction, a vertex offset from
+        // the camera and the edge, each rounded to f32), the same value in f64 says which
+        // side the ray passes: a decision it contradicts, or a ray through the edge itself
+        // (zero within f64's rounding), makes the hit one at an edge, where the march
+        // counts the ray as lost instead of sending it the wrong way. Bunyk's own answer
+        // is kept, so only its wrong or undecidable tests change anything.
+        let verts = self.grid.faces[f].verts;
+        let points = &self.mesh.points;
+        let eye_offset = match self.projection {
+            Projection::Perspective => (ray.origin, 0.0),
+            Projection::Orthographic => (sub(ray.origin, ray.param), l1(ray.param)),
+        };
+        let magnitude = |p: Vec3, q: Vec3| l1(ray.dir) * (l1(sub(p, eye_offset.0)) + eye_offset.1) * l1(sub(q, p));
+        let exact = |p: Vec3, q: Vec3| dot(ray.dir, cross(sub(p, ray.origin), sub(q, p)));
+        let mut doubtful = false;
+        let mut side = [0.0f64; 3];
+        let mut magnitudes = [0.0f64; 3];
+        for i in 0..3 {
+            let (p, q) = (points[verts[i] as usize], points[verts[(i + 1) % 3] as usize]);
+            magnitudes[i] = magnitude(p, q);
+            if (w[i] as f64).abs() > F32_TOLERANCE * magnitudes[i] {
+                side[i] = w[i].signum() as f64;
+                continue;
+            }
+            let w64 = exact(p, q);
+            if w64.abs() <= PLANE_TOLERANCE * magnitudes[i] {
+                doubtful = true;
+            } else {
+                side[i] = w64.signum();
+                doubtful |= (w[i] as f64).signum() != side[i] || w[i] == 0.0;
+            }
+        }
         let inside = w.iter().all(|&x| x >= 0.0) || w.iter().all(|&x| x <= 0.0);
-        let sum = w[0] + w[1] + w[2];
-        if !inside || sum == 0.0 || !sum.is_finite() {
+        let truly_inside = side.iter().all(|&x| x >= 0.0) || side.iter().all(|&x| x <= 0.0);
+        if !inside && !truly_inside {
             return None;
         }
+        // Which way the ray crosses (the entry lists keep the crossings into the volume):
+        // the sum of the edge values, checked the same way.
+        let mut sum = w[0] + w[1] + w[2];
+        let sum_bound: f64 = magnitudes.iter().sum();
+        if !((sum as f64).abs() > F32_TOLERANCE * sum_bound) || !sum.is_finite() {
+            let sum64: f64 = (0..3).map(|i| exact(points[verts[i] as usize], points[verts[(i + 1) % 3] as usize])).sum();
+            if sum64.abs() <= PLANE_TOLERANCE * sum_bound {
+                // The ray lies in the face's plane: no crossing, whatever Bunyk made of it.
+                if !inside || sum == 0.0 || !sum.is_finite() {
+                    return None;
+                }
+                doubtful = true;
+            } else {
+                doubtful |= (sum as f64).signum() != sum64.signum() || !sum.is_finite();
+                sum = sum64 as f32;
+            }
+        }
+        if sum == 0.0 || !sum.is_finite() {
+            return None;
+        }
+        let doubtful = doubtful || !inside;
         let normal = [k[12], k[13], k[14]];
         let dir = ray.dir.map(|x| x as f32);
         let offset = match self.projection {
@@ -181,8 +241,13 @@ impl FaceSource for BunykFaces<'_> {
             Projection::Orthographic => k[15] - dot32(normal, v),
         };
         let t = offset / dot32(normal, dir);
+        // A crossing lies between the depths of the face's vertices: a parameter outside
+        // them (a ray nearly in the face's plane) is rounding, not a crossing.
+        let ts = verts.map(|v| dot(sub(points[v as usize], ray.origin), ray.dir) / ray.dir_len2);
+        let (lo, hi) = (ts[0].min(ts[1]).min(ts[2]), ts[0].max(ts[1]).max(ts[2]));
+        let slack = F32_TOLERANCE * ray.reach / ray.dir_len2.sqrt();
+        let wild = !((t as f64) >= lo - slack && (t as f64) <= hi + slack);
         // Edge i runs from vertex i to i+1; its value weighs the opposite vertex i+2.
-        let verts = self.grid.faces[f].verts;
         let (sorted, flipped) = sorted_triangle(verts);
         let mut lambda = [0.0; 3];
         for i in 0..3 {
@@ -190,7 +255,7 @@ impl FaceSource for BunykFaces<'_> {
             let slot = sorted.iter().position(|&s| s == opposite).unwrap_or(0);
             lambda[slot] = (w[i] / sum) as f64;
         }
-        Some(Hit { t: t as f64, lambda, on_edge: false, positive: (sum > 0.0) != flipped })
+        Some(Hit { t: t as f64, lambda, on_edge: doubtful || wild, positive: (sum > 0.0) != flipped })
     }
 
     fn across(&self, cell: u32, tri: &CellTriangle) -> u32 {
@@ -224,7 +289,7 @@ pub fn render(scenes: &[Scene<'_>], cached: Vec<&mut Option<BunykGrid>>) -> Resu
     let views: Vec<ViewFrame> = scenes.iter().map(|s| s.camera.view_frame()).collect();
     let params: Vec<Vec<FaceParams>> = scenes.iter().zip(&grids).zip(&views).map(|((s, g), view)| g.params(s.mesh, view)).collect();
     let faces: Vec<BunykFaces<'_>> =
-        grids.iter().zip(&params).zip(&views).map(|((grid, params), view)| BunykFaces { grid, params, projection: view.projection }).collect();
+        grids.iter().zip(scenes).zip(&params).zip(&views).map(|(((grid, s), params), view)| BunykFaces { grid, mesh: s.mesh, params, projection: view.projection }).collect();
     let (tiles, entry_lists) = cast_rays(scenes, &faces);
     let volumes = grids
         .iter()
@@ -239,3 +304,4 @@ pub fn render(scenes: &[Scene<'_>], cached: Vec<&mut Option<BunykGrid>>) -> Resu
         .collect();
     Ok(Rendered { tiles, volumes })
 }
+
