@@ -10,7 +10,7 @@ VTK's answer is taken where its rays go, as its display shows them
 (vtk_peer.expected_as_displayed). Bunyk (ours and VTK's ray caster) takes tetrahedra
 only: ours is not run on other cells, VTK's gets them split by vtkDataSetTriangleFilter.
 
-    .venv/bin/python -m bench.stress_bench [--quick]
+    .venv/bin/python -m bench.stress_bench [--quick] [--methods M ...] [--cases CASE ...]
 """
 
 from __future__ import annotations
@@ -121,9 +121,10 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help=f"only {', '.join(QUICK_CASES)}")
     parser.add_argument("--methods", nargs="+", choices=ALL_METHODS, default=list(ALL_METHODS))
+    parser.add_argument("--cases", nargs="+", choices=list(CASES), metavar="CASE", help="only these cases (default: all)")
     parser.add_argument("--out", type=Path, default=Path("/tmp/stress_bench.json"))
     args = parser.parse_args(argv)
-    stress = run(args.methods, QUICK_CASES if args.quick else None)
+    stress = run(args.methods, QUICK_CASES if args.quick else args.cases)
     args.out.write_text(json.dumps(stress, indent=1))
     print(stress_table(stress))
     return 0
