@@ -3,7 +3,7 @@
 The cases, their views and analytic answers are in fixtures/stress_cases.py (the benchmark
 renders them too: bench/stress_bench.py makes the table of wrong pixels and max error per
 case and method). EME, ME and ZSweep must lose no pixel and stay within 1e-5 of the
-answer; Bunyk is measured.
+answer; Bunyk may lose pixels (counted in `failed`), never get one wrong without saying so.
 """
 
 import numpy as np
