@@ -3,7 +3,7 @@
 The cases, their views and analytic answers are in fixtures/stress_cases.py (the benchmark
 renders them too: bench/stress_bench.py makes the table of wrong pixels and max error per
 case and method). EME, ME and ZSweep must lose no pixel and stay within 1e-5 of the
-answer; Bunyk is measured.
+answer; Bunyk may lose pixels (counted in `failed`), never get one wrong without saying so.
 """
 
 import numpy as np
@@ -28,15 +28,36 @@ def renders(case, method):
         yield cc.render(mesh, camera, tf, method=method, opacity_threshold=1.0), expected, ambiguous
 
 
-@pytest.mark.parametrize("method", ROBUST_METHODS)
+# How far a pixel not marked failed may be from the analytic alpha, per method: the
+# robust methods and ZSweep in double precision; Bunyk's parameters are single precision,
+# and the same bound holds for every pixel it does not mark failed.
+TOLERANCES = {"eme": 1e-5, "me": 1e-5, "zsweep": 1e-5, "bunyk": 1e-5}
+
+
+@pytest.mark.parametrize("method", list(TOLERANCES))
 @pytest.mark.parametrize("name", CASES)
-def test_robust_methods_match_the_chord_on_every_case(name, method):
-    for result, expected, ambiguous in renders(CASES[name], method):
+def test_every_pixel_is_right_or_marked_failed(name, method):
+    """No silent wrong pixels (issue 13): on every stress case and view, every pixel off
+    the silhouette is within the method's tolerance of the analytic answer, or its ray is
+    counted in `failed`. A ray completes when it leaves the volume, meets its stop or
+    becomes opaque; any other end of its march is a failure. EME and ME must fail no ray,
+    and ZSweep, which has no failed rays, must simply be right; Bunyk et al. may fail
+    rays (its single precision loses them at vertices and edges), never get one wrong
+    without saying so."""
+    case = CASES[name]
+    if method == "bunyk" and not case.tetrahedral:
+        pytest.skip("Bunyk et al. take tetrahedra only")
+    silent = []
+    for view, (result, expected, ambiguous) in enumerate(renders(case, method)):
         assert np.isfinite(result.rgba).all()
-        if ambiguous.all():  # an aimed view that only grazes the mesh
-            assert not result.failed.any()
-            continue
-        check_alpha(result, expected, ambiguous)
+        if method in ROBUST_METHODS:
+            assert not result.failed.any(), f"view {view}: {result.failed.sum()} failed pixels"
+        error = np.abs(result.rgba[..., 3].astype(np.float64) - expected)
+        wrong = (error >= TOLERANCES[method]) & ~ambiguous & ~result.failed
+        silent += [(view, tuple(p), float(error[tuple(p)])) for p in np.argwhere(wrong)]
+        if method in ROBUST_METHODS and not ambiguous.all():
+            check_alpha(result, expected, ambiguous)
+    assert not silent, f"{len(silent)} wrong pixels not marked failed (view, pixel, error): {silent[:5]}"
 
 
 def measure(case, method):
@@ -272,3 +293,51 @@ def test_hostile_cameras_give_value_error_or_a_clean_render(args):
     camera = call_or_value_error(lambda: cc.Camera(*args))
     if camera is not None:
         assert_renders_cleanly(constant_field_mesh(points, cells), camera)
+
+
+# --- ZSweep on FEM-like hexahedra with warped quads (issue 13) ---
+
+FEM_MESHES = {
+    "twisted beam": lambda: meshgen.mapped_hexahedra((3, 3, 8), meshgen.twisted_beam),
+    "warped shell": lambda: meshgen.mapped_hexahedra((3, 8, 4), meshgen.warped_shell, jitter=0.3, seed=1),
+    "graded jittered": lambda: meshgen.mapped_hexahedra((5, 4, 4), meshgen.graded, jitter=0.3, seed=1),
+}
+
+
+def fem_views(points, size):
+    """The six exact axis views of the whole mesh and three perspective ones."""
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    centre, extent = (lo + hi) / 2, float(np.ptp(points, axis=0).max())
+    half = 0.6 * extent
+    views = [(axis_view(axis, sign, 3 * extent, centre), "orthographic", size, size, (-half, half, -half, half)) for axis in range(3) for sign in (1.0, -1.0)]
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        d = rng.normal(size=3)
+        views.append((look_at(centre + 2.5 * extent * d / np.linalg.norm(d), centre), "perspective", size, size, (-0.3, 0.3, -0.3, 0.3)))
+    return views
+
+
+@pytest.mark.parametrize("name", FEM_MESHES)
+def test_zsweep_takes_the_chords_the_ray_casters_take_through_warped_hexahedra(name):
+    """A hexahedron whose quads are warped is not convex once they are split into
+    triangles: a ray may leave it through one triangle of a folded quad and come back in
+    through the other (past a sliver of the neighbour, or of the outside on the boundary).
+    The ray casters march each cell's chord, first hit to last, the field linear along it;
+    ZSweep took each stretch between two hits in the cell that a point-in-cell test gave
+    its midpoint, which dropped stretches outside the folded triangles, kept others (the
+    cell's trilinear shape held them) and bent the field at the sliver's faces: up to 0.09
+    off on a perspective view of the twisted beam and 0.008 on an axis view of the graded
+    one. It now takes the same chords: the same image as EME and ME, on a smooth field."""
+    points, cells = FEM_MESHES[name]()
+    scalars = meshgen.smooth_field(points)
+    mesh = cc.Mesh(points, cells, point_scalars=scalars)
+    assert mesh.info()["inverted_cells"] == 0
+    table = [[1.0, 0.2, 0.1, 0.2], [0.2, 1.0, 0.3, 1.0], [0.1, 0.3, 1.0, 0.5]]
+    tf = cc.TransferFunction(table, (float(scalars.min()), float(scalars.max())), density=3.0 / float(np.ptp(points, axis=0).max()))
+    for view in fem_views(points, 64):
+        images = {m: cc.render(mesh, cc.Camera(*view), tf, method=m, opacity_threshold=1.0, integration="exact") for m in ROBUST_METHODS}
+        for m, image in images.items():
+            assert not image.failed.any(), m
+        assert images["eme"].rgba[..., 3].max() > 0.3
+        np.testing.assert_allclose(images["zsweep"].rgba, images["eme"].rgba, atol=1e-6)
+        np.testing.assert_allclose(images["me"].rgba, images["eme"].rgba, atol=1e-6)
