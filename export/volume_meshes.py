@@ -11,16 +11,24 @@ import cellcast_core
 
 from ..volume_data import ReaderError, demo_volume, finite_range, positive_range, read_volume
 from ..volume_data.frame_sequences import frame_file, frame_files, is_sequence
+from ..volume_object.volume_files import stored_path
 from .errors import SceneError
 from .mesh_cache import mesh_cache
 
+
+def _absolute(obj, key):
+    """The object's stored path `key` ('filepath': a '#' sequence's pattern, or 'q_filepath')
+    made absolute (relative to the .blend, or to the library the path comes from), or None."""
+    path, library = stored_path(obj.cellcast, key)
+    return os.path.normpath(bpy.path.abspath(path, library=library)) if path else None
+
+
 def source_file(obj, frame):
     """The absolute path of the object's volume file at `frame` (a sequence's frame file)."""
-    settings = obj.cellcast
-    if not settings.filepath:
+    pattern = _absolute(obj, "filepath")
+    if pattern is None:
         raise SceneError(f"Object {obj.name!r} has no volume file; set one in its Cellcast Volume panel")
-    pattern = bpy.path.abspath(settings.filepath, library=obj.original.library)
-    return os.path.normpath(frame_file(pattern, frame + settings.frame_offset))
+    return os.path.normpath(frame_file(pattern, frame + obj.cellcast.frame_offset))
 
 
 def _modification_time(path, obj):
@@ -63,10 +71,7 @@ def _core_mesh(obj, volume):
 
 def solution_file(obj):
     """The absolute path of the object's PLOT3D solution file, or None."""
-    settings = obj.cellcast
-    if not settings.q_filepath:
-        return None
-    return os.path.normpath(bpy.path.abspath(settings.q_filepath, library=obj.original.library))
+    return _absolute(obj, "q_filepath")
 
 
 def volume_files(obj, frame):
@@ -138,8 +143,7 @@ def sequence_range(obj, frame_ranges):
     in a warning: it fails when its own frame renders, and the other frames still render
     (`frame_ranges` are this frame's own, in case no file can be read)."""
     settings = obj.cellcast
-    pattern = bpy.path.abspath(settings.filepath, library=obj.original.library)
-    files = tuple((path, _modification_time(path, obj)) for _, path in frame_files(os.path.normpath(pattern)))
+    files = tuple((path, _modification_time(path, obj)) for _, path in frame_files(_absolute(obj, "filepath")))
     q_path = solution_file(obj)
     key = (files, settings.field, settings.field_association, settings.split_tets, q_path)
     if key not in _sequence_ranges:

@@ -18,7 +18,7 @@ from bpy.props import (
 )
 
 from ..engine import legend
-from ..volume_object import transfer_function
+from ..volume_object import transfer_function, volume_files
 
 # A fresh import's density (relative): neither blank nor opaque on real data (README, issue 15).
 DEFAULT_RELATIVE_DENSITY = 6.0
@@ -84,17 +84,35 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
         default='FILE',
         update=_tag_object,
     )
+    # The paths live in Volume data-blocks, which Blender remaps and render-farm packers
+    # (BAT) copy and rewrite; these two read and write them (volume_object/volume_files.py).
     filepath: StringProperty(
         name="File",
         description="Volume mesh file; '//' is relative to the .blend, a run of '#' is the frame number",
         subtype='FILE_PATH',
+        get=lambda settings: volume_files.stored_path(settings, "filepath")[0],
+        set=lambda settings, path: volume_files.store_path(settings, "filepath", path),
         update=_tag_object,
     )
     q_filepath: StringProperty(
         name="Q File",
         description="PLOT3D solution file holding the scalars of a PLOT3D grid",
         subtype='FILE_PATH',
+        get=lambda settings: volume_files.stored_path(settings, "q_filepath")[0],
+        set=lambda settings, path: volume_files.store_path(settings, "q_filepath", path),
         update=_tag_object,
+    )
+    file_holder: PointerProperty(
+        name="File Holder", type=bpy.types.Volume, options={'HIDDEN'},
+        description="The Volume data-block holding the path of the volume file (a sequence's frame file)",
+    )
+    file_pattern_name: StringProperty(
+        name="Sequence Name", options={'HIDDEN'},
+        description="A frame sequence's file name with '#' for the number, in the file holder's folder",
+    )
+    q_file_holder: PointerProperty(
+        name="Q File Holder", type=bpy.types.Volume, options={'HIDDEN'},
+        description="The Volume data-block holding the path of the PLOT3D solution file",
     )
     split_tets: BoolProperty(
         name="Split into Tetrahedra",
