@@ -1,4 +1,5 @@
-"""Cellcast's operators: importing volumes, the demo volume, transfer function edits.
+"""Cellcast's operators: importing volumes, the demo volume, transfer function edits, packing
+for a render farm (and the handler moving an older .blend's volume paths into file holders).
 
 The operator modules are imported when the add-on registers (they need bpy), not with
 this package.
@@ -6,7 +7,7 @@ this package.
 
 
 def _operators():
-    from . import demo_volume, import_volume, surface_composite, transfer_function
+    from . import demo_volume, import_volume, render_farm, surface_composite, transfer_function
 
     classes = (
         import_volume.CELLCAST_OT_import_volume,
@@ -18,9 +19,17 @@ def _operators():
         transfer_function.CELLCAST_OT_faithful_colours,
         surface_composite.CELLCAST_OT_composite_surfaces,
         surface_composite.CELLCAST_OT_composite_surfaces_remove,
+        render_farm.CELLCAST_OT_pack_render_farm,
     )
-    menus = (("TOPBAR_MT_file_import", import_volume.menu_import), ("VIEW3D_MT_add", demo_volume.menu_add))
+    menus = (("TOPBAR_MT_file_import", import_volume.menu_import), ("VIEW3D_MT_add", demo_volume.menu_add),
+             ("TOPBAR_MT_file_external_data", render_farm.menu_external_data))
     return classes, menus
+
+
+def _migrate_on_load():
+    from ..volume_object.volume_files import migrate_on_load
+
+    return migrate_on_load
 
 
 def register():
@@ -31,12 +40,15 @@ def register():
         bpy.utils.register_class(cls)
     for menu, draw in menus:
         getattr(bpy.types, menu).append(draw)
+    bpy.app.handlers.load_post.append(_migrate_on_load())
 
 
 def unregister():
     import bpy
 
     classes, menus = _operators()
+    if _migrate_on_load() in bpy.app.handlers.load_post:
+        bpy.app.handlers.load_post.remove(_migrate_on_load())
     for menu, draw in menus:
         getattr(bpy.types, menu).remove(draw)
     for cls in reversed(classes):

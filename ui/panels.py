@@ -104,6 +104,7 @@ class CELLCAST_PT_render(EnginePanel, bpy.types.Panel):
         else:
             layout.label(text=f"Surfaces: {surfaces.name} ({surfaces.render.engine.title()})", icon='SCENE_DATA')
             layout.operator("cellcast.composite_surfaces_remove")
+        layout.operator("cellcast.pack_render_farm", icon='PACKAGE')
 
 
 class CELLCAST_PT_film(EnginePanel, bpy.types.Panel):
