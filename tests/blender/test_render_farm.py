@@ -1,0 +1,289 @@
+"""Render farms: a scene's volume files travel with the job, packed by Blender Asset Tracer
+(BAT, Flamenco's packer, run as `bat pack` from the test environment) or by Cellcast's own
+Pack for Render Farm; the packed job renders, in a fresh Blender session with factory
+settings, the same pixels as the scene before packing, with the original folder gone."""
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from exr_files import read_channels
+from fixtures.volume_files import write_cube, write_gradient_cube
+
+BAT = [sys.executable, "-m", "blender_asset_tracer"]
+FRAMES = (1, 2)
+
+
+def save_two_volumes(folder, blend_path):
+    """(In Blender) A .blend in `folder` rendering frames 1-2 of two volumes: a frame sequence
+    (flow_####.vtu, stored relative to the .blend) and a single file (single.vtu, stored
+    absolute, so a packer has to rewrite it), each frame to //out/frame_####.exr."""
+    import bpy
+    from scene_helpers import add_camera, empty_scene, import_volume
+
+    scene = empty_scene(24, 16)
+    bpy.ops.wm.save_as_mainfile(filepath=blend_path)
+    add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=7.0)
+    sequence = import_volume(os.path.join(folder, "flow_0001.vtu"))
+    single = import_volume(os.path.join(folder, "single.vtu"), relative_path=False)
+    sequence.location.x, single.location.x = -1.6, 1.6
+    for obj in (sequence, single):
+        obj.cellcast.use_auto_range = False
+        obj.cellcast.range_min, obj.cellcast.range_max = 0.0, 1.0
+    scene.frame_start, scene.frame_end = FRAMES
+    if bpy.app.version >= (5, 0, 0):
+        scene.render.image_settings.media_type = 'IMAGE'
+    scene.render.image_settings.file_format = 'OPEN_EXR'
+    scene.render.filepath = "//out/frame_####"
+    bpy.ops.wm.save_as_mainfile(filepath=blend_path)
+    return {name: {"filepath": obj.cellcast.filepath, "holder": obj.cellcast.file_holder.filepath}
+            for name, obj in (("sequence", sequence), ("single", single))}
+
+
+def render_job(blend_path):
+    """(In Blender) `blender -b job.blend -a` on a worker: the paths the volumes read, and the error if any."""
+    import bpy
+    from scene_helpers import addon_module
+
+    bpy.ops.wm.open_mainfile(filepath=blend_path)
+    source_file = addon_module("export.volume_meshes").source_file
+    files = {obj.name: source_file(obj, FRAMES[-1]) for obj in bpy.data.objects if obj.cellcast.is_volume}
+    try:
+        bpy.ops.render.render(animation=True)
+    except RuntimeError as error:
+        return {"error": str(error), "files": files}
+    return {"error": None, "files": files}
+
+
+def pack_with_operator(blend_path, directory):
+    """(In Blender) File > External Data > Pack for Render Farm, as a script calls it; the
+    open file's paths and name before and after, and the error if any."""
+    import bpy
+
+    bpy.ops.wm.open_mainfile(filepath=blend_path)
+
+    def state():
+        return {"blend": bpy.data.filepath,
+                "paths": sorted((o.name, o.cellcast.filepath, o.cellcast.q_filepath)
+                                for o in bpy.data.objects if o.cellcast.is_volume)}
+
+    before = state()
+    try:
+        bpy.ops.cellcast.pack_render_farm(directory=directory)
+        error = None
+    except RuntimeError as failure:
+        error = str(failure)
+    return {"before": before, "after": state(), "error": error}
+
+
+def _images(out_folder):
+    return {frame: read_channels(Path(out_folder) / f"frame_{frame:04d}.exr") for frame in FRAMES}
+
+
+def _assert_same_images(expected, got):
+    for frame in FRAMES:
+        assert expected[frame].keys() == got[frame].keys()
+        for channel, pixels in expected[frame].items():
+            assert np.array_equal(pixels, got[frame][channel]), (frame, channel)
+
+
+def _project(tmp_path):
+    project = tmp_path / "project"
+    project.mkdir()
+    # The field grows from frame to frame, so a wrong frame file shows; file 3 lies outside
+    # the frame range (BAT packs it too, the operator does not).
+    for number in (1, 2, 3):
+        write_cube(project / f"flow_{number:04d}.vtu", value=0.25 * number)
+    write_gradient_cube(project / "single.vtu", 1.0)
+    return project
+
+
+def _bat_pack(blend, target):
+    done = subprocess.run([*BAT, "pack", str(blend), str(target)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "missing" not in (done.stdout + done.stderr).lower(), done.stdout + done.stderr
+    return done
+
+
+def _needs_bat(blender):
+    pytest.importorskip("blender_asset_tracer", reason="no BAT in the test environment: "
+                                                      "pip install -r tools/requirements-dev.txt")
+    # Blender 5.0 and newer save .blend files zstd-compressed (4.2 does not by default); BAT
+    # reads those only with the zstandard module (an extra of its package, bundled with
+    # Blender's own Python, where Flamenco's add-on runs BAT).
+    if blender.line != "4.2":
+        pytest.importorskip("zstandard", reason=f"Blender {blender.line} writes zstd-compressed .blend files: "
+                                                f"BAT reads them only with the zstandard module")
+
+
+def _packs_and_renders_the_same(blender, tmp_path):
+    _needs_bat(blender)
+    project = _project(tmp_path)
+    blend = project / "scene.blend"
+    saved = blender.run(save_two_volumes, folder=str(project), blend_path=str(blend))
+    assert saved["sequence"]["filepath"] == "//flow_####.vtu"
+    assert saved["sequence"]["holder"] == "//flow_0001.vtu", "BAT expands a sequence from a frame file"
+    assert saved["single"]["filepath"] == str(project / "single.vtu")
+    before = blender.run(render_job, blend_path=str(blend))
+    assert before["error"] is None, before
+    expected = _images(project / "out")
+    assert not np.array_equal(expected[1]["A"], expected[2]["A"]), "the two frames differ"
+
+    bat_job = tmp_path / "bat_job"
+    _bat_pack(blend, bat_job)
+    packed = sorted(str(p.relative_to(bat_job)) for p in bat_job.rglob("*.vtu"))
+    assert packed == ["_outside_project" + str(project / "single.vtu"),
+                      "flow_0001.vtu", "flow_0002.vtu", "flow_0003.vtu"]
+
+    op_job = tmp_path / "op_job"
+    packing = blender.run(pack_with_operator, blend_path=str(blend), directory=str(op_job))
+    assert packing["error"] is None, packing
+    assert packing["after"] == packing["before"], "packing leaves the open file's paths and name as they were"
+    assert sorted(str(p.relative_to(op_job)) for p in op_job.rglob("*") if p.is_file()) == [
+        "flow_0001.vtu", "flow_0002.vtu", "scene.blend", "single.vtu"], "the frame range's files, in place"
+
+    moved = tmp_path / "moved_away"
+    project.rename(moved)
+    for job, single in ((bat_job, bat_job / "_outside_project" / str(project / "single.vtu")[1:]),
+                        (op_job, op_job / "single.vtu")):
+        done = blender.run(render_job, blend_path=str(job / "scene.blend"))
+        assert done["error"] is None, (job.name, done)
+        assert done["files"] == {"flow_0001": str(job / "flow_0002.vtu"), "single": str(single)}, job.name
+        _assert_same_images(expected, _images(job / "out"))
+
+
+def test_bat_and_the_pack_operator_pack_jobs_that_render_the_same(blender, tmp_path):
+    _packs_and_renders_the_same(blender, tmp_path)
+
+
+def test_bat_and_the_pack_operator_in_blender_4_2(blender42, tmp_path):
+    _packs_and_renders_the_same(blender42, tmp_path)
+
+
+def test_a_missing_volume_file_at_pack_time_is_an_error(blender, tmp_path):
+    project = _project(tmp_path)
+    blend = project / "scene.blend"
+    blender.run(save_two_volumes, folder=str(project), blend_path=str(blend))
+    (project / "flow_0002.vtu").unlink()
+    packing = blender.run(pack_with_operator, blend_path=str(blend), directory=str(tmp_path / "job"))
+    assert packing["error"] == (f"Error: Object 'flow_0001': volume file {project / 'flow_0002.vtu'} "
+                                f"(frame 2) not found\n")
+    assert not (tmp_path / "job").exists(), "nothing is written"
+    into_itself = blender.run(pack_with_operator, blend_path=str(blend), directory=str(project))
+    assert "another folder than the .blend's own" in into_itself["error"]
+
+
+def save_legacy_volume(cube_path, blend_path):
+    """(In Blender) A .blend whose volume keeps its path only in the object's string
+    property, as Cellcast saved it before the file holders; it renders, read as it is."""
+    import bpy
+    from scene_helpers import add_camera, empty_scene, import_volume, render_error
+
+    scene = empty_scene(16, 16)
+    bpy.ops.wm.save_as_mainfile(filepath=blend_path)
+    add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
+    obj = import_volume(cube_path)
+    holder = obj.cellcast.file_holder
+    obj.cellcast.file_holder = None
+    bpy.data.volumes.remove(holder)
+    obj.cellcast["filepath"] = "//cube.vtu"  # what the old StringProperty stored
+    found = {"filepath": obj.cellcast.filepath, "error": render_error(scene)}
+    bpy.ops.wm.save_as_mainfile(filepath=blend_path)
+    return found
+
+
+def open_and_save(blend_path):
+    """(In Blender) Open the .blend (the add-on moves an old path into a holder) and save it."""
+    import bpy
+
+    bpy.ops.wm.open_mainfile(filepath=blend_path)
+    obj = next(o for o in bpy.data.objects if o.cellcast.is_volume)
+    found = {"filepath": obj.cellcast.filepath, "holder": obj.cellcast.file_holder.filepath,
+             "legacy": "filepath" in obj.cellcast.keys()}
+    bpy.ops.wm.save_mainfile()
+    return found
+
+
+def test_a_volume_path_of_an_older_blend_still_renders_and_packs(blender, tmp_path):
+    _needs_bat(blender)
+    project = tmp_path / "project"
+    project.mkdir()
+    cube = write_cube(project / "cube.vtu")
+    blend = project / "old.blend"
+    legacy = blender.run(save_legacy_volume, cube_path=cube, blend_path=str(blend))
+    assert legacy == {"filepath": "//cube.vtu", "error": None}
+    listed = subprocess.run([*BAT, "list", str(blend)], capture_output=True, text=True)
+    assert "cube.vtu" not in listed.stdout, "BAT does not see a path kept in the old property"
+    migrated = blender.run(open_and_save, blend_path=str(blend))
+    assert migrated == {"filepath": "//cube.vtu", "holder": "//cube.vtu", "legacy": False}
+    listed = subprocess.run([*BAT, "list", str(blend)], capture_output=True, text=True)
+    assert str(project / "cube.vtu") in listed.stdout, listed.stdout + listed.stderr
+
+
+def _write_plot3d_pair(folder):
+    """A PLOT3D grid (3^3 points over [-1, 1]^3, big-endian) and its solution beside it."""
+    dims = (3, 3, 3)
+    axis = np.linspace(-1.0, 1.0, 3)
+    z, y, x = np.meshgrid(axis, axis, axis, indexing="ij")  # i fastest, as PLOT3D orders points
+    points = np.stack([x.ravel(), y.ravel(), z.ravel()])
+    header = np.array(dims, dtype=">i4").tobytes()
+    density = 0.5 + 0.25 * points[0]
+    q = np.vstack([density, np.zeros((3, 27)), np.full(27, 2.5)])
+    folder.mkdir()
+    (folder / "wingxyz.bin").write_bytes(header + points.astype(">f4").tobytes())
+    (folder / "wingq.bin").write_bytes(header + np.array([0.8, 0.0, 1e6, 0.0], dtype=">f4").tobytes()
+                                       + q.astype(">f4").tobytes())
+    return folder / "wingxyz.bin", folder / "wingq.bin"
+
+
+def save_plot3d_scene(grid_path, q_path, blend_path):
+    """(In Blender) A .blend rendering frames 1-2 of a PLOT3D grid with its solution file
+    (both stored relative to the .blend, from another folder) to //out/frame_####.exr."""
+    import bpy
+    from scene_helpers import add_camera, empty_scene, import_volume
+
+    scene = empty_scene(16, 16)
+    bpy.ops.wm.save_as_mainfile(filepath=blend_path)
+    add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
+    obj = import_volume(grid_path, q_filepath=q_path)
+    obj.cellcast.field = "density"
+    scene.frame_start, scene.frame_end = FRAMES
+    if bpy.app.version >= (5, 0, 0):
+        scene.render.image_settings.media_type = 'IMAGE'
+    scene.render.image_settings.file_format = 'OPEN_EXR'
+    scene.render.filepath = "//out/frame_####"
+    bpy.ops.wm.save_as_mainfile(filepath=blend_path)
+    return {"filepath": obj.cellcast.filepath, "q_filepath": obj.cellcast.q_filepath}
+
+
+def test_a_plot3d_solution_travels_with_its_grid(blender, tmp_path):
+    _needs_bat(blender)
+    project = tmp_path / "project"
+    project.mkdir()
+    grid, q = _write_plot3d_pair(tmp_path / "data")
+    blend = project / "wing.blend"
+    saved = blender.run(save_plot3d_scene, grid_path=str(grid), q_path=str(q), blend_path=str(blend))
+    assert saved == {"filepath": "//../data/wingxyz.bin", "q_filepath": "//../data/wingq.bin"}
+    before = blender.run(render_job, blend_path=str(blend))
+    assert before["error"] is None, before
+    expected = _images(project / "out")
+
+    bat_job, op_job = tmp_path / "bat_job", tmp_path / "op_job"
+    _bat_pack(blend, bat_job)
+    packing = blender.run(pack_with_operator, blend_path=str(blend), directory=str(op_job))
+    assert packing["error"] is None, packing
+    assert sorted(str(p.relative_to(op_job)) for p in op_job.rglob("*") if p.is_file()) == [
+        "volumes/data/wingq.bin", "volumes/data/wingxyz.bin", "wing.blend"], "files outside the .blend's folder"
+
+    (tmp_path / "data").rename(tmp_path / "data_moved_away")
+    for job, folder in ((bat_job, bat_job / "_outside_project" / str(tmp_path / "data")[1:]),
+                        (op_job, op_job / "volumes" / "data")):
+        done = blender.run(render_job, blend_path=str(job / "wing.blend"))
+        assert done["error"] is None, (job.name, done)
+        assert done["files"] == {"wingxyz": str(folder / "wingxyz.bin")}, job.name
+        _assert_same_images(expected, _images(job / "out"))
