@@ -55,9 +55,12 @@ def render_job(blend_path):
     files = {obj.name: source_file(obj, FRAMES[-1]) for obj in bpy.data.objects if obj.cellcast.is_volume}
     try:
         bpy.ops.render.render(animation=True)
-    except RuntimeError as error:
-        return {"error": str(error), "files": files}
-    return {"error": None, "files": files}
+        error = None
+    except RuntimeError as failure:
+        error = str(failure)
+    # The holders are Volume data-blocks: Blender must never try to read a .vtu as OpenVDB.
+    loaded = [volume.name for volume in bpy.data.volumes if volume.grids.is_loaded]
+    return {"error": error, "files": files, "holders_loaded": loaded}
 
 
 def pack_with_operator(blend_path, directory):
@@ -130,7 +133,7 @@ def _packs_and_renders_the_same(blender, tmp_path):
     assert saved["sequence"]["holder"] == "//flow_0001.vtu", "BAT expands a sequence from a frame file"
     assert saved["single"]["filepath"] == str(project / "single.vtu")
     before = blender.run(render_job, blend_path=str(blend))
-    assert before["error"] is None, before
+    assert before["error"] is None and before["holders_loaded"] == [], before
     expected = _images(project / "out")
     assert not np.array_equal(expected[1]["A"], expected[2]["A"]), "the two frames differ"
 
@@ -152,7 +155,7 @@ def _packs_and_renders_the_same(blender, tmp_path):
     for job, single in ((bat_job, bat_job / "_outside_project" / str(project / "single.vtu")[1:]),
                         (op_job, op_job / "single.vtu")):
         done = blender.run(render_job, blend_path=str(job / "scene.blend"))
-        assert done["error"] is None, (job.name, done)
+        assert done["error"] is None and done["holders_loaded"] == [], (job.name, done)
         assert done["files"] == {"flow_0001": str(job / "flow_0002.vtu"), "single": str(single)}, job.name
         _assert_same_images(expected, _images(job / "out"))
 
