@@ -335,7 +335,9 @@ def test_zsweep_takes_the_chords_the_ray_casters_take_through_warped_hexahedra(n
     table = [[1.0, 0.2, 0.1, 0.2], [0.2, 1.0, 0.3, 1.0], [0.1, 0.3, 1.0, 0.5]]
     tf = cc.TransferFunction(table, (float(scalars.min()), float(scalars.max())), density=3.0 / float(np.ptp(points, axis=0).max()))
     for view in fem_views(points, 64):
-        images = {m: cc.render(mesh, cc.Camera(*view), tf, method=m, opacity_threshold=1.0, integration="exact") for m in ROBUST_METHODS}
+        # The faces' interpolation, ZSweep's only one (the ray casters' default is the cell's).
+        images = {m: cc.render(mesh, cc.Camera(*view), tf, method=m, opacity_threshold=1.0, integration="exact",
+                               interpolation="faces") for m in ROBUST_METHODS}  # fmt: skip
         for m, image in images.items():
             assert not image.failed.any(), m
         assert images["eme"].rgba[..., 3].max() > 0.3
