@@ -26,10 +26,14 @@ def _operators():
     return classes, menus
 
 
-def _migrate_on_load():
-    from ..volume_object.volume_files import migrate_on_load
+def _handlers():
+    """(handler list, function): an older .blend's paths into holders on load, sequence
+    holders kept naming a file on disk on save."""
+    import bpy
 
-    return migrate_on_load
+    from ..volume_object.volume_files import migrate_on_load, refresh_on_save
+
+    return ((bpy.app.handlers.load_post, migrate_on_load), (bpy.app.handlers.save_pre, refresh_on_save))
 
 
 def register():
@@ -40,15 +44,17 @@ def register():
         bpy.utils.register_class(cls)
     for menu, draw in menus:
         getattr(bpy.types, menu).append(draw)
-    bpy.app.handlers.load_post.append(_migrate_on_load())
+    for handlers, function in _handlers():
+        handlers.append(function)
 
 
 def unregister():
     import bpy
 
     classes, menus = _operators()
-    if _migrate_on_load() in bpy.app.handlers.load_post:
-        bpy.app.handlers.load_post.remove(_migrate_on_load())
+    for handlers, function in _handlers():
+        if function in handlers:
+            handlers.remove(function)
     for menu, draw in menus:
         getattr(bpy.types, menu).remove(draw)
     for cls in reversed(classes):

@@ -9,6 +9,9 @@ path naming one frame file) every file of the name's stem with a number, and rew
 path when the file moves. BAT keeps file names, so a sequence's '#' name is kept in the
 object's settings (`file_pattern_name`) and its folder is the holder's.
 
+Before each save, a sequence holder naming a frame file that is gone is pointed at the
+lowest-numbered one on disk (`refresh_sequence_holders`), so BAT still finds the sequence.
+
 One rule, `stored_path`: the holder's path when the object has a holder, else the path an
 older .blend stored in the object's own string property (read as it is until `migrate`,
 run when a file loads and before Pack for Render Farm, moves it into a holder).
@@ -105,6 +108,27 @@ def migrate_all():
             migrate(obj.cellcast)
 
 
+def refresh_sequence_holders():
+    """Point each sequence holder whose frame file is gone (a sequence trimmed at its start)
+    at the lowest-numbered file of its sequence on disk: BAT packs nothing of a sequence whose
+    holder names a missing file."""
+    for obj in bpy.data.objects:
+        settings = obj.cellcast
+        holder = settings.file_holder if obj.library is None and settings.is_volume else None
+        if holder is None or holder.library is not None or not settings.file_pattern_name:
+            continue
+        path = bpy.path.abspath(holder.filepath)
+        if "*" not in os.path.basename(path) and not os.path.exists(path):
+            refreshed = holder_file(stored_path(settings, "filepath")[0])
+            if refreshed != holder.filepath:
+                holder.filepath = refreshed
+
+
 @bpy.app.handlers.persistent
 def migrate_on_load(_file):
     migrate_all()
+
+
+@bpy.app.handlers.persistent
+def refresh_on_save(_file):
+    refresh_sequence_holders()

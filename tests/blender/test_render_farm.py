@@ -290,3 +290,69 @@ def test_a_plot3d_solution_travels_with_its_grid(blender, tmp_path):
         assert done["error"] is None, (job.name, done)
         assert done["files"] == {"wingxyz": str(folder / "wingxyz.bin")}, job.name
         _assert_same_images(expected, _images(job / "out"))
+
+
+def paths_typed_duplicated_and_saved_elsewhere(folder, blend_path, copy_path):
+    """(In Blender) A pattern typed into the File field whose number is not last (run_####_a.vtu),
+    a duplicate given another file, and Save As into a subfolder: what each path reads."""
+    import bpy
+    from scene_helpers import add_camera, empty_scene, import_volume
+
+    scene = empty_scene(16, 16)
+    bpy.ops.wm.save_as_mainfile(filepath=blend_path)
+    add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
+    obj = import_volume(os.path.join(folder, "flow_0001.vtu"))
+    obj.cellcast.filepath = "//run_####_a.vtu"
+    obj.cellcast.frame_offset = 0
+    twin = obj.copy()
+    scene.collection.objects.link(twin)
+    shared = twin.cellcast.file_holder == obj.cellcast.file_holder
+    twin.cellcast.filepath = "//single.vtu"
+    scene.frame_start, scene.frame_end = FRAMES
+    bpy.ops.wm.save_as_mainfile(filepath=blend_path)
+    found = {"shared_before": shared, "pattern": obj.cellcast.filepath, "holder": obj.cellcast.file_holder.filepath,
+             "twin": twin.cellcast.filepath}
+    bpy.ops.wm.save_as_mainfile(filepath=copy_path)
+    found["after_save_as"] = [obj.cellcast.filepath, twin.cellcast.filepath]
+    return found
+
+
+def test_paths_follow_save_as_and_a_glob_sequence_packs(blender, tmp_path):
+    _needs_bat(blender)
+    project = _project(tmp_path)
+    for number in (1, 2):
+        write_cube(project / f"run_{number:04d}_a.vtu", value=0.25 * number)
+    blend = project / "scene.blend"
+    (project / "sub").mkdir()
+    found = blender.run(paths_typed_duplicated_and_saved_elsewhere, folder=str(project), blend_path=str(blend),
+                        copy_path=str(project / "sub" / "copy.blend"))
+    assert found == {"shared_before": True, "pattern": "//run_####_a.vtu", "holder": "//run_*_a.vtu",
+                     "twin": "//single.vtu", "after_save_as": ["//../run_####_a.vtu", "//../single.vtu"]}, found
+    job = tmp_path / "job"
+    _bat_pack(blend, job)
+    assert sorted(p.name for p in job.glob("*.vtu")) == ["run_0001_a.vtu", "run_0002_a.vtu", "single.vtu"]
+    project.rename(tmp_path / "moved_away")
+    done = blender.run(render_job, blend_path=str(job / "scene.blend"))
+    assert done["error"] is None, done
+    assert sorted(done["files"].values()) == [str(job / "run_0002_a.vtu"), str(job / "single.vtu")]
+
+
+def resave(blend_path):
+    """(In Blender) Open the .blend and save it again: what each volume's holder names."""
+    import bpy
+
+    bpy.ops.wm.open_mainfile(filepath=blend_path)
+    bpy.ops.wm.save_mainfile()
+    return {obj.name: obj.cellcast.file_holder.filepath for obj in bpy.data.objects if obj.cellcast.is_volume}
+
+
+def test_a_sequence_trimmed_at_its_start_still_packs_once_saved(blender, tmp_path):
+    _needs_bat(blender)
+    project = _project(tmp_path)
+    blend = project / "scene.blend"
+    blender.run(save_two_volumes, folder=str(project), blend_path=str(blend))
+    (project / "flow_0001.vtu").unlink()
+    assert blender.run(resave, blend_path=str(blend))["flow_0001"] == "//flow_0002.vtu"
+    job = tmp_path / "job"
+    _bat_pack(blend, job)
+    assert sorted(p.name for p in job.glob("*.vtu")) == ["flow_0002.vtu", "flow_0003.vtu"]
