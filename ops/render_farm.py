@@ -115,8 +115,13 @@ def pack(directory):
     target_blend = os.path.join(target, os.path.basename(blend))
     os.makedirs(target, exist_ok=True)
     for source, destination in copies.items():
-        os.makedirs(os.path.dirname(destination), exist_ok=True)
-        shutil.copy2(source, destination)
+        try:
+            if os.path.exists(destination) and os.path.samefile(source, destination):
+                continue  # the pack folder holds the volume's own folder
+            os.makedirs(os.path.dirname(destination), exist_ok=True)
+            shutil.copy2(source, destination)
+        except OSError as error:
+            raise PackError(f"Cannot copy {source} to {destination}: {error.strerror or error}") from None
 
     # Save As remaps the paths relative to the .blend to the copy's folder: each holder
     # names its packed file relative to the open .blend, and ends up relative to the copy.

@@ -4,7 +4,6 @@ Pack for Render Farm; the packed job renders, in a fresh Blender session with fa
 settings, the same pixels as the scene before packing, with the original folder gone."""
 
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -107,7 +106,7 @@ def _project(tmp_path):
 
 
 def _bat_pack(blend, target):
-    done = subprocess.run([*BAT, "pack", str(blend), str(target)], capture_output=True, text=True)
+    done = subprocess.run([*BAT, "pack", str(blend), str(target)], capture_output=True, text=True, check=False)
     assert done.returncode == 0, done.stdout + done.stderr
     assert "missing" not in (done.stdout + done.stderr).lower(), done.stdout + done.stderr
     return done
@@ -179,6 +178,20 @@ def test_a_missing_volume_file_at_pack_time_is_an_error(blender, tmp_path):
     assert not (tmp_path / "job").exists(), "nothing is written"
     into_itself = blender.run(pack_with_operator, blend_path=str(blend), directory=str(project))
     assert "another folder than the .blend's own" in into_itself["error"]
+    unsaved = blender.run(pack_unsaved, directory=str(tmp_path / "job"))
+    assert unsaved == "Error: Save the .blend first: Pack for Render Farm copies a saved .blend\n"
+
+
+def pack_unsaved(directory):
+    """(In Blender) Pack for Render Farm in a new, never saved file: the error."""
+    import bpy
+
+    bpy.ops.wm.read_homefile(use_empty=True)
+    try:
+        bpy.ops.cellcast.pack_render_farm(directory=directory)
+    except RuntimeError as error:
+        return str(error)
+    return None
 
 
 def save_legacy_volume(cube_path, blend_path):
@@ -207,7 +220,7 @@ def open_and_save(blend_path):
     bpy.ops.wm.open_mainfile(filepath=blend_path)
     obj = next(o for o in bpy.data.objects if o.cellcast.is_volume)
     found = {"filepath": obj.cellcast.filepath, "holder": obj.cellcast.file_holder.filepath,
-             "legacy": "filepath" in obj.cellcast.keys()}
+             "legacy": "filepath" in obj.cellcast}
     bpy.ops.wm.save_mainfile()
     return found
 
@@ -220,11 +233,11 @@ def test_a_volume_path_of_an_older_blend_still_renders_and_packs(blender, tmp_pa
     blend = project / "old.blend"
     legacy = blender.run(save_legacy_volume, cube_path=cube, blend_path=str(blend))
     assert legacy == {"filepath": "//cube.vtu", "error": None}
-    listed = subprocess.run([*BAT, "list", str(blend)], capture_output=True, text=True)
+    listed = subprocess.run([*BAT, "list", str(blend)], capture_output=True, text=True, check=False)
     assert "cube.vtu" not in listed.stdout, "BAT does not see a path kept in the old property"
     migrated = blender.run(open_and_save, blend_path=str(blend))
     assert migrated == {"filepath": "//cube.vtu", "holder": "//cube.vtu", "legacy": False}
-    listed = subprocess.run([*BAT, "list", str(blend)], capture_output=True, text=True)
+    listed = subprocess.run([*BAT, "list", str(blend)], capture_output=True, text=True, check=False)
     assert str(project / "cube.vtu") in listed.stdout, listed.stdout + listed.stderr
 
 
