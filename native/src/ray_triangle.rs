@@ -76,6 +76,9 @@ pub struct Hit {
     pub lambda: [f64; 3],
     /// The ray passes exactly through an edge or a vertex of the triangle.
     pub on_edge: bool,
+    /// Which weights are exactly zero: bit `i` for sorted vertex `i` (the ray then lies
+    /// on the line of the edge opposite it). `on_edge` is `zeros != 0`.
+    pub zeros: u8,
     /// The ray crosses along the sorted triangle's right-hand normal.
     pub positive: bool,
 }
@@ -137,10 +140,23 @@ fn hit_parameter(ray: &Ray, [a, b, c]: [Vec3; 3], w: [f64; 3]) -> f64 {
 pub fn intersect(ray: &Ray, params: &TriangleParams, points: &[Vec3], tri: [u32; 3]) -> Option<Hit> {
     // Weight of a vertex = value of the opposite edge, oriented a -> b -> c.
     let p = |v: u32| points[v as usize];
-    let (wa, exact_a) = exact_sign(edge_value(&params.edges[0], ray), ray, p(tri[1]), p(tri[2]));
-    let (wb, exact_b) = exact_sign(edge_value(&params.edges[1], ray), ray, p(tri[0]), p(tri[2]));
+    let (ra, rb, rc) = (edge_value(&params.edges[0], ray), edge_value(&params.edges[1], ray), edge_value(&params.edges[2], ray));
+    // Two values too large for rounding to flip their signs, and of opposite signs (the
+    // second edge's taken negated): the ray misses, whatever the exact signs of the
+    // others, so they are not computed. This is the common case of a triangle edge-on to
+    // the ray (a side face of a cell seen along a grid axis): its edge along the ray has
+    // value exactly zero, whose exact evaluation is the slowest one, and the other two
+    // cancel. The answer is the one the exact signs below would give, bit for bit.
+    let sure = ray.sign_bound;
+    let sure_pos = ra > sure || rb < -sure || rc > sure;
+    let sure_neg = ra < -sure || rb > sure || rc < -sure;
+    if sure_pos && sure_neg {
+        return None;
+    }
+    let (wa, exact_a) = exact_sign(ra, ray, p(tri[1]), p(tri[2]));
+    let (wb, exact_b) = exact_sign(rb, ray, p(tri[0]), p(tri[2]));
     let wb = -wb;
-    let (wc, exact_c) = exact_sign(edge_value(&params.edges[2], ray), ray, p(tri[0]), p(tri[1]));
+    let (wc, exact_c) = exact_sign(rc, ray, p(tri[0]), p(tri[1]));
     let nonneg = wa >= 0.0 && wb >= 0.0 && wc >= 0.0;
     let nonpos = wa <= 0.0 && wb <= 0.0 && wc <= 0.0;
     if !(nonneg || nonpos) {
@@ -164,6 +180,7 @@ pub fn intersect(ray: &Ray, params: &TriangleParams, points: &[Vec3], tri: [u32;
         t: hit_parameter(ray, [p(tri[0]), p(tri[1]), p(tri[2])], [wa, wb, wc]),
         lambda: [wa / sum, wb / sum, wc / sum],
         on_edge: wa == 0.0 || wb == 0.0 || wc == 0.0,
+        zeros: u8::from(wa == 0.0) | u8::from(wb == 0.0) << 1 | u8::from(wc == 0.0) << 2,
         positive: sum > 0.0,
     })
 }

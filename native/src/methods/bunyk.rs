@@ -190,7 +190,7 @@ impl FaceSource for BunykFaces<'_> {
             let slot = sorted.iter().position(|&s| s == opposite).unwrap_or(0);
             lambda[slot] = (w[i] / sum) as f64;
         }
-        Some(Hit { t: t as f64, lambda, on_edge: false, positive: (sum > 0.0) != flipped })
+        Some(Hit { t: t as f64, lambda, on_edge: false, zeros: 0, positive: (sum > 0.0) != flipped })
     }
 
     fn across(&self, cell: u32, tri: &CellTriangle) -> u32 {
