@@ -95,9 +95,62 @@ fn exact_sign(w: f64, ray: &Ray, p: Vec3, q: Vec3) -> (f64, bool) {
     if w.abs() > ray.sign_bound {
         return (w, false);
     }
-    let c = |v: Vec3| robust::Coord3D { x: v[0], y: v[1], z: v[2] };
     // det[p - o, q - o, through - o]: the edge value of the exact line (o, through).
+    if let Some(exact) = orient3d_without_rounding(p, q, ray.through, ray.origin) {
+        return (exact, true);
+    }
+    let c = |v: Vec3| robust::Coord3D { x: v[0], y: v[1], z: v[2] };
     (robust::orient3d(c(p), c(q), c(ray.through), c(ray.origin)), true)
+}
+
+/// `robust::orient3d(a, b, c, d)` when plain floating point computes it without any
+/// rounding, None otherwise: every difference, product and sum of its first-stage formula
+/// is checked to be exact (its rounding error, computed error-free as in Shewchuk's
+/// predicates, is zero). Then the value is exact and the one the first stage computes,
+/// and costs a few dozen operations instead of the exact stages. That is the case of
+/// the degenerate rays of structured grids seen along their axes: a ray in a plane of
+/// faces, on lattice coordinates, makes many exactly zero orientations, each of which
+/// Shewchuk's adaptive predicate evaluates through all of its stages.
+#[inline]
+fn orient3d_without_rounding(a: Vec3, b: Vec3, c: Vec3, d: Vec3) -> Option<f64> {
+    #[inline]
+    fn diff(a: f64, b: f64) -> Option<f64> {
+        let x = a - b;
+        let bvirt = a - x;
+        let avirt = x + bvirt;
+        ((a - avirt) + (bvirt - b) == 0.0).then_some(x)
+    }
+    #[inline]
+    fn sum(a: f64, b: f64) -> Option<f64> {
+        let x = a + b;
+        let bvirt = x - a;
+        let avirt = x - bvirt;
+        ((a - avirt) + (b - bvirt) == 0.0).then_some(x)
+    }
+    #[inline]
+    fn split(a: f64) -> (f64, f64) {
+        let c = 134_217_729.0 * a;
+        let hi = c - (c - a);
+        (hi, a - hi)
+    }
+    #[inline]
+    fn product(a: f64, b: f64) -> Option<f64> {
+        let x = a * b;
+        if a == 0.0 || b == 0.0 {
+            return Some(x);
+        }
+        let ((ahi, alo), (bhi, blo)) = (split(a), split(b));
+        let err = ((x - ahi * bhi) - alo * bhi) - ahi * blo;
+        (alo * blo - err == 0.0).then_some(x)
+    }
+    let [adx, ady, adz] = [diff(a[0], d[0])?, diff(a[1], d[1])?, diff(a[2], d[2])?];
+    let [bdx, bdy, bdz] = [diff(b[0], d[0])?, diff(b[1], d[1])?, diff(b[2], d[2])?];
+    let [cdx, cdy, cdz] = [diff(c[0], d[0])?, diff(c[1], d[1])?, diff(c[2], d[2])?];
+    let bc = diff(product(bdx, cdy)?, product(cdx, bdy)?)?;
+    let ca = diff(product(cdx, ady)?, product(adx, cdy)?)?;
+    let ab = diff(product(adx, bdy)?, product(bdx, ady)?)?;
+    let det = sum(sum(product(adz, bc)?, product(bdz, ca)?)?, product(cdz, ab)?)?;
+    det.is_finite().then_some(det)
 }
 
 /// A bound on the rounding of the edge value from `p` to `q` (0 when it was made exact):
@@ -183,4 +236,52 @@ pub fn intersect(ray: &Ray, params: &TriangleParams, points: &[Vec3], tri: [u32;
         zeros: u8::from(wa == 0.0) | u8::from(wb == 0.0) << 1 | u8::from(wc == 0.0) << 2,
         positive: sum > 0.0,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::orient3d_without_rounding;
+    use crate::geometry::Vec3;
+
+    fn robust(a: Vec3, b: Vec3, c: Vec3, d: Vec3) -> f64 {
+        let p = |v: Vec3| robust::Coord3D { x: v[0], y: v[1], z: v[2] };
+        robust::orient3d(p(a), p(b), p(c), p(d))
+    }
+
+    /// A small deterministic generator (no dependency): xorshift64*.
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> f64 {
+            self.0 ^= self.0 >> 12;
+            self.0 ^= self.0 << 25;
+            self.0 ^= self.0 >> 27;
+            (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    #[test]
+    fn the_rounding_free_orientation_is_shewchuks_wherever_it_answers() {
+        let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+        let (mut answered, mut zeros) = (0, 0);
+        for i in 0..200_000 {
+            // Lattice points (dyadic, many coplanar and collinear quadruples), the same
+            // moved by an irrational-looking offset, and plain random points.
+            let point = |rng: &mut Rng| -> Vec3 {
+                match i % 3 {
+                    0 => [(rng.next() * 8.0).floor() / 4.0, (rng.next() * 8.0).floor() / 4.0, (rng.next() * 8.0).floor() / 4.0],
+                    1 => [(rng.next() * 4.0).floor() + 0.1, (rng.next() * 4.0).floor() * 1e-3, (rng.next() * 4.0).floor() * 3.7],
+                    _ => [rng.next() * 10.0 - 5.0, rng.next(), rng.next() * 1e6],
+                }
+            };
+            let (a, b, c, d) = (point(&mut rng), point(&mut rng), point(&mut rng), point(&mut rng));
+            let want = robust(a, b, c, d);
+            if let Some(got) = orient3d_without_rounding(a, b, c, d) {
+                answered += 1;
+                zeros += usize::from(got == 0.0);
+                assert_eq!((got > 0.0, got < 0.0), (want > 0.0, want < 0.0), "{a:?} {b:?} {c:?} {d:?}");
+                assert_eq!(got.abs().to_bits(), want.abs().to_bits(), "{got} != {want} at {a:?} {b:?} {c:?} {d:?}");
+            }
+        }
+        assert!(answered > 50_000 && zeros > 3_000, "{answered} answered, {zeros} zeros");
+    }
 }
