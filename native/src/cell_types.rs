@@ -104,6 +104,25 @@ pub struct CellTriangle {
     pub face: u8,
     /// Global vertex indices, counter-clockwise seen from outside.
     pub verts: [u32; 3],
+    /// For a half of a quad, the index in `verts` of the vertex off the split diagonal
+    /// (the diagonal is the edge opposite it); `NOT_SPLIT` for a triangular face.
+    pub off_diagonal: u8,
+}
+
+pub const NOT_SPLIT: u8 = u8::MAX;
+
+impl CellTriangle {
+    /// Whether weights exactly zero at `zeros` (bit `i` for `sorted[i]`, as
+    /// `ray_triangle::Hit::zeros`) put the ray on the quad's split diagonal and nowhere
+    /// else on the triangle's edges: inside the quad, so through the face all the same.
+    #[inline]
+    pub fn on_diagonal_only(&self, sorted: [u32; 3], zeros: u8) -> bool {
+        if self.off_diagonal == NOT_SPLIT || zeros == 0 {
+            return false;
+        }
+        let off = self.verts[self.off_diagonal as usize];
+        sorted.iter().position(|&v| v == off).is_some_and(|i| zeros == 1 << i)
+    }
 }
 
 /// The triangles of one cell, split from its faces (section 3.3: quads become two
@@ -116,25 +135,25 @@ pub struct CellTriangles {
 
 impl CellTriangles {
     pub fn of(kind: CellType, verts: &[u32]) -> CellTriangles {
-        let empty = CellTriangle { local: 0, face: 0, verts: [0; 3] };
+        let empty = CellTriangle { local: 0, face: 0, verts: [0; 3], off_diagonal: NOT_SPLIT };
         let mut out = CellTriangles { len: 0, tris: [empty; MAX_TRIANGLES] };
         for (f, face) in kind.faces().iter().enumerate() {
             let g = |i: usize| verts[face[i % face.len()]];
             if face.len() == 3 {
-                out.push(f, [g(0), g(1), g(2)]);
+                out.push(f, [g(0), g(1), g(2)], NOT_SPLIT);
             } else {
                 // Split along the diagonal through the smallest global index: the same
                 // diagonal in both cells sharing the quad, whatever their local order.
                 let k = (0..4).min_by_key(|&i| g(i)).unwrap_or(0);
-                out.push(f, [g(k), g(k + 1), g(k + 2)]);
-                out.push(f, [g(k), g(k + 2), g(k + 3)]);
+                out.push(f, [g(k), g(k + 1), g(k + 2)], 1);
+                out.push(f, [g(k), g(k + 2), g(k + 3)], 2);
             }
         }
         out
     }
 
-    fn push(&mut self, face: usize, verts: [u32; 3]) {
-        self.tris[self.len] = CellTriangle { local: self.len as u8, face: face as u8, verts };
+    fn push(&mut self, face: usize, verts: [u32; 3], off_diagonal: u8) {
+        self.tris[self.len] = CellTriangle { local: self.len as u8, face: face as u8, verts, off_diagonal };
         self.len += 1;
     }
 
@@ -190,6 +209,30 @@ mod tests {
             v
         };
         assert_eq!(quad_tris(&a), quad_tris(&b));
+    }
+
+    #[test]
+    fn the_split_diagonal_is_the_edge_the_two_halves_share() {
+        let hex = CellTriangles::of(CellType::Hexahedron, &[4, 9, 2, 7, 11, 5, 8, 3]);
+        for f in 0..6 {
+            let halves: Vec<&CellTriangle> = hex.as_slice().iter().filter(|t| t.face == f).collect();
+            assert_eq!(halves.len(), 2);
+            for t in &halves {
+                let off = t.verts[t.off_diagonal as usize];
+                let diagonal: Vec<u32> = t.verts.iter().copied().filter(|&v| v != off).collect();
+                let other = halves.iter().find(|o| o.local != t.local).unwrap();
+                assert!(diagonal.iter().all(|v| other.verts.contains(v)));
+                assert!(!other.verts.contains(&off));
+                // Only the weight of the vertex off the diagonal zero: on the diagonal.
+                let (sorted, _) = sorted_triangle(t.verts);
+                let i = sorted.iter().position(|&v| v == off).unwrap();
+                assert!(t.on_diagonal_only(sorted, 1 << i));
+                assert!(!t.on_diagonal_only(sorted, (1 << i) | (1 << ((i + 1) % 3))));
+                assert!(!t.on_diagonal_only(sorted, 1 << ((i + 1) % 3)));
+            }
+        }
+        let tet = CellTriangles::of(CellType::Tetra, &[0, 1, 2, 3]);
+        assert!(tet.as_slice().iter().all(|t| !t.on_diagonal_only(sorted_triangle(t.verts).0, 1)));
     }
 
     #[test]

@@ -27,6 +27,8 @@ pub struct Entry {
     pub cell: u32,
     /// The entry triangle among the cell's triangles, or `NO_TRIANGLE`.
     pub local: u8,
+    /// The face of the cell the entry triangle belongs to, or `NO_TRIANGLE`.
+    pub face: u8,
     /// The ray enters through the inside of the face, not at one of its edges or vertices
     /// (where it may only touch the volume).
     pub through_face: bool,
@@ -39,7 +41,7 @@ pub const NO_TRIANGLE: u8 = u8::MAX;
 pub fn start_entry(locator: &StartLocator<'_>, ray: &Ray) -> Option<Entry> {
     let t = ray.t_min.max(0.0);
     let (cell, s) = locator.locate(add(ray.origin, scale(ray.dir, t)))?;
-    Some(Entry { t, s, cell, local: NO_TRIANGLE, through_face: true })
+    Some(Entry { t, s, cell, local: NO_TRIANGLE, face: NO_TRIANGLE, through_face: true })
 }
 
 /// A front-facing external triangle and the pixels (region coordinates, inclusive) its
@@ -140,7 +142,10 @@ impl BoundaryProjection {
                     continue;
                 }
                 let s = mesh.scalar_at(p.cell, sorted, hit.lambda);
-                lists.entries.push(Entry { t: hit.t, s, cell: p.cell, local: p.tri.local, through_face: !hit.on_edge });
+                // On the split diagonal of a quad, the ray enters through the inside of
+                // the face all the same (both halves report it; the march takes one).
+                let through_face = !hit.on_edge || p.tri.on_diagonal_only(sorted, hit.zeros);
+                lists.entries.push(Entry { t: hit.t, s, cell: p.cell, local: p.tri.local, face: p.tri.face, through_face });
             }
             lists.entries[start..].sort_by(|a, b| a.t.total_cmp(&b.t).then(a.cell.cmp(&b.cell)).then(a.local.cmp(&b.local)));
             lists.offsets.push(lists.entries.len() as u32);

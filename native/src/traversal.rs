@@ -154,6 +154,48 @@ struct CellHit {
     sorted: [u32; 3],
 }
 
+/// A short list of cells on the stack, moved to the heap only once it outgrows the
+/// stack's room (the Use_Set scan's lists: a few dozen cells around a vertex).
+struct CellList {
+    len: usize,
+    inline: [u32; CellList::INLINE],
+    heap: Vec<u32>,
+}
+
+impl CellList {
+    const INLINE: usize = 96;
+
+    fn as_slice(&self) -> &[u32] {
+        if self.len > Self::INLINE {
+            &self.heap
+        } else {
+            &self.inline[..self.len]
+        }
+    }
+
+    fn contains(&self, c: u32) -> bool {
+        self.as_slice().contains(&c)
+    }
+
+    fn push(&mut self, c: u32) {
+        if self.len < Self::INLINE {
+            self.inline[self.len] = c;
+        } else {
+            if self.len == Self::INLINE {
+                self.heap.extend_from_slice(&self.inline);
+            }
+            self.heap.push(c);
+        }
+        self.len += 1;
+    }
+}
+
+impl Default for CellList {
+    fn default() -> CellList {
+        CellList { len: 0, inline: [0; CellList::INLINE], heap: Vec::new() }
+    }
+}
+
 pub struct Tracer<'a, S: FaceSource> {
     pub mesh: &'a Mesh,
     pub integrator: &'a Integrator<'a>,
@@ -213,46 +255,52 @@ impl<S: FaceSource> Tracer<'_, S> {
     /// Where the ray passes exactly through a vertex or along an edge that `cell` only
     /// touches at a point, the cell that goes on may share no vertex with it; the scan then
     /// widens once, to the Use_Sets of the vertices of the cells that touch the point.
+    /// The cells seen are kept on the stack (a heap list only past `CellList`'s capacity).
     fn scan_use_sets(&self, ray: &Ray, cell: u32, t: f64) -> Option<(u32, f64)> {
-        let tol = self.tolerance(t);
-        let mut seen: Vec<u32> = vec![cell];
-        let mut touching: Vec<u32> = Vec::new();
+        let mut seen = CellList::default();
+        seen.push(cell);
+        let mut touching = CellList::default();
         let mut best: Option<(u32, f64, f64)> = None;
-        let mut sources: Vec<u32> = vec![cell];
-        for _widening in 0..2 {
-            for &source in &sources {
-                for &v in self.mesh.cells.vertices(source as usize) {
-                    for &d in self.mesh.use_set.of(v) {
-                        if seen.contains(&d) {
-                            continue;
-                        }
-                        seen.push(d);
-                        let Some((a, b)) = self.chord(ray, d, None) else { continue };
-                        if a.hit.t > t + tol || b.hit.t < t - tol {
-                            continue;
-                        }
-                        touching.push(d);
-                        if !(b.hit.t > t) {
-                            continue;
-                        }
-                        let better = match best {
-                            None => true,
-                            Some((id, reach, _)) => b.hit.t > reach || (b.hit.t == reach && d < id),
-                        };
-                        if better {
-                            let (sa, sb) = (self.scalar(d, &a), self.scalar(d, &b));
-                            let f = ((t - a.hit.t) / (b.hit.t - a.hit.t)).clamp(0.0, 1.0);
-                            best = Some((d, b.hit.t, sa + (sb - sa) * f));
-                        }
+        self.scan_from(ray, t, &[cell], &mut seen, &mut touching, &mut best);
+        if best.is_none() {
+            let mut unused = CellList::default();
+            self.scan_from(ray, t, touching.as_slice(), &mut seen, &mut unused, &mut best);
+        }
+        best.map(|(d, _, s)| (d, s))
+    }
+
+    /// One round of the scan: the cells of the Use_Sets of the vertices of `sources` not
+    /// `seen` yet; those whose chord holds `t` go to `touching`, and the one reaching
+    /// farthest beyond `t` to `best` (cell, reach, field at `t`).
+    fn scan_from(&self, ray: &Ray, t: f64, sources: &[u32], seen: &mut CellList, touching: &mut CellList, best: &mut Option<(u32, f64, f64)>) {
+        let tol = self.tolerance(t);
+        for &source in sources {
+            for &v in self.mesh.cells.vertices(source as usize) {
+                for &d in self.mesh.use_set.of(v) {
+                    if seen.contains(d) {
+                        continue;
+                    }
+                    seen.push(d);
+                    let Some((a, b)) = self.chord(ray, d, None) else { continue };
+                    if a.hit.t > t + tol || b.hit.t < t - tol {
+                        continue;
+                    }
+                    touching.push(d);
+                    if !(b.hit.t > t) {
+                        continue;
+                    }
+                    let better = match *best {
+                        None => true,
+                        Some((id, reach, _)) => b.hit.t > reach || (b.hit.t == reach && d < id),
+                    };
+                    if better {
+                        let (sa, sb) = (self.scalar(d, &a), self.scalar(d, &b));
+                        let f = ((t - a.hit.t) / (b.hit.t - a.hit.t)).clamp(0.0, 1.0);
+                        *best = Some((d, b.hit.t, sa + (sb - sa) * f));
                     }
                 }
             }
-            if best.is_some() {
-                break;
-            }
-            sources = std::mem::take(&mut touching);
         }
-        best.map(|(d, _, s)| (d, s))
     }
 
     /// Composites the segment of `cell` between two (parameter, field) points; true once
@@ -300,13 +348,18 @@ impl<S: FaceSource> Tracer<'_, S> {
         // other entries at the point's edges would only walk the same way again. (Two
         // entries through the insides of faces at one point are coincident faces of
         // pieces that overlap: both are marched.)
+        // Entries through the two halves of a quad at its split diagonal are one entry
+        // through the face: the second one is passed over like an edge's.
         let mut last_start = f64::NAN;
+        let mut last_face = (u32::MAX, NO_TRIANGLE);
         'entries: for entry in start.iter().chain(entries) {
             let tol = self.tolerance(entry.t);
-            if !entry.through_face && entry.t < t_cur - tol && (entry.t - last_start).abs() <= tol {
+            let same_face = (entry.cell, entry.face) == last_face && entry.face != NO_TRIANGLE;
+            if (!entry.through_face || same_face) && entry.t < t_cur - tol && (entry.t - last_start).abs() <= tol {
                 continue;
             }
             last_start = entry.t;
+            last_face = (entry.cell, entry.face);
             // In a valid grid every entry lies beyond where the ray left the volume last.
             // Cells that overlap (pieces of a mesh pushed into each other) put entries
             // behind it: march from them anyway, compositing only what lies beyond, so the
@@ -319,6 +372,8 @@ impl<S: FaceSource> Tracer<'_, S> {
             // Whether the ray came into `cell` through the inside of a face: it must then
             // find a way out, and not finding one is a lost traversal.
             let mut through_face = entry.through_face;
+            // The chord of `cell` when the step into it already computed it.
+            let mut known_chord: Option<(CellHit, CellHit)> = None;
             loop {
                 steps += 1;
                 out.cell_steps += 1;
@@ -326,9 +381,11 @@ impl<S: FaceSource> Tracer<'_, S> {
                     out.failed = true;
                     break 'entries;
                 }
-                let exit = self.chord(ray, cell, skip).map(|(_, last)| last);
+                let exit = known_chord.take().or_else(|| self.chord(ray, cell, skip)).map(|(_, last)| last);
+                // A ray leaving through the inside of a face steps across it, and so does
+                // one on a quad's split diagonal: both halves lead to the same cell.
                 let plain_step = match exit {
-                    Some(h) if robust => h.hit.t > t_in && !h.hit.on_edge,
+                    Some(h) if robust => h.hit.t > t_in && (!h.hit.on_edge || h.tri.on_diagonal_only(h.sorted, h.hit.zeros)),
                     Some(h) => h.hit.t >= t_in,
                     None => false,
                 };
@@ -362,10 +419,33 @@ impl<S: FaceSource> Tracer<'_, S> {
                         out.degenerate_events += 1;
                         let mut t_here = t_in;
                         if let Some(h) = exit.filter(|h| h.hit.t > t_in) {
-                            if self.composite(color, &seen, cell, (t_in, s_in), (h.hit.t, self.scalar(cell, &h))) {
+                            let s_out = self.scalar(cell, &h);
+                            if self.composite(color, &seen, cell, (t_in, s_in), (h.hit.t, s_out)) {
                                 break 'entries;
                             }
                             t_here = h.hit.t;
+                            // Out through an edge or a vertex of the exit face. Where the ray
+                            // runs on along the boundary of the cell across that face (in a
+                            // face plane, along an edge: a grid seen along its axes) or into
+                            // it, that cell's chord reaches clearly beyond the exit point, and
+                            // the cell carries the ray on (convex, it holds the ray between
+                            // the exit point on its face and its own exit): no Use_Set scan.
+                            // A ray crossing the edge into a cell the face's neighbour only
+                            // touches gets a chord ending at the exit point, and the scan.
+                            let next = self.faces.across(cell, &h.tri);
+                            if next != cell {
+                                if let Some(chord) = self.chord(ray, next, Some(h.sorted)) {
+                                    if chord.1.hit.t > t_here + self.tolerance(t_here) {
+                                        cell = next;
+                                        t_in = t_here;
+                                        s_in = s_out;
+                                        skip = Some(h.sorted);
+                                        through_face = false;
+                                        known_chord = Some(chord);
+                                        continue;
+                                    }
+                                }
+                            }
                         }
                         match self.scan_use_sets(ray, cell, t_here) {
                             Some((next, s)) => {
