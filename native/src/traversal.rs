@@ -17,7 +17,7 @@ use crate::cell_types::{sorted_triangle, CellTriangle, CellTriangles, CellType};
 use crate::compositing::{Accumulator, SegmentSink};
 use crate::entry_lists::{start_entry, BoundaryProjection, Entry, TileEntries, NO_TRIANGLE};
 use crate::face_source::FaceSource;
-use crate::geometry::{add, scale};
+use crate::geometry::{add, cross, l1, norm, scale, sub, Vec3};
 use crate::integration::{Integrator, Interpolation};
 use crate::mesh::Mesh;
 use crate::mixing::{mix, Medium, VolumeSegments};
@@ -196,6 +196,40 @@ impl Default for CellList {
     }
 }
 
+/// Where a Use_Set scan looks for the cell that goes on: the ray parameter `t`, and a
+/// frame across the ray to reject at a glance the candidates its line cannot be in at `t`.
+struct ScanPoint {
+    t: f64,
+    /// The chord tolerance at `t` (`Tracer::tolerance`).
+    tol: f64,
+    origin: Vec3,
+    /// The direction over its squared length: a point's dot product with it is its ray
+    /// parameter.
+    along: Vec3,
+    /// Two directions across the ray.
+    across: [Vec3; 2],
+    /// How far across the ray a candidate's vertices may all lie on one side and the
+    /// ray still pass through it: far above rounding.
+    margin: f64,
+}
+
+impl ScanPoint {
+    fn new(ray: &Ray, t: f64, tol: f64, diagonal: f64) -> ScanPoint {
+        let d = ray.dir;
+        // The axis least aligned with the ray gives a first direction across it.
+        let axis = (0..3).min_by(|&a, &b| d[a].abs().total_cmp(&d[b].abs())).unwrap_or(0);
+        let mut e = [0.0; 3];
+        e[axis] = 1.0;
+        let u = cross(d, e);
+        let u = scale(u, 1.0 / norm(u));
+        let w = cross(d, u);
+        let w = scale(w, 1.0 / norm(w));
+        let here = add(ray.origin, scale(d, t));
+        let margin = 1e-9 * (diagonal + l1(here) + l1(ray.origin));
+        ScanPoint { t, tol, origin: ray.origin, along: scale(d, 1.0 / ray.dir_len2), across: [u, w], margin }
+    }
+}
+
 pub struct Tracer<'a, S: FaceSource> {
     pub mesh: &'a Mesh,
     pub integrator: &'a Integrator<'a>,
@@ -261,10 +295,11 @@ impl<S: FaceSource> Tracer<'_, S> {
         seen.push(cell);
         let mut touching = CellList::default();
         let mut best: Option<(u32, f64, f64)> = None;
-        self.scan_from(ray, t, &[cell], &mut seen, &mut touching, &mut best);
+        let at = ScanPoint::new(ray, t, self.tolerance(t), self.mesh.diagonal);
+        self.scan_from(ray, &at, &[cell], &mut seen, &mut touching, &mut best);
         if best.is_none() {
             let mut unused = CellList::default();
-            self.scan_from(ray, t, touching.as_slice(), &mut seen, &mut unused, &mut best);
+            self.scan_from(ray, &at, touching.as_slice(), &mut seen, &mut unused, &mut best);
         }
         best.map(|(d, _, s)| (d, s))
     }
@@ -272,8 +307,7 @@ impl<S: FaceSource> Tracer<'_, S> {
     /// One round of the scan: the cells of the Use_Sets of the vertices of `sources` not
     /// `seen` yet; those whose chord holds `t` go to `touching`, and the one reaching
     /// farthest beyond `t` to `best` (cell, reach, field at `t`).
-    fn scan_from(&self, ray: &Ray, t: f64, sources: &[u32], seen: &mut CellList, touching: &mut CellList, best: &mut Option<(u32, f64, f64)>) {
-        let tol = self.tolerance(t);
+    fn scan_from(&self, ray: &Ray, at: &ScanPoint, sources: &[u32], seen: &mut CellList, touching: &mut CellList, best: &mut Option<(u32, f64, f64)>) {
         for &source in sources {
             for &v in self.mesh.cells.vertices(source as usize) {
                 for &d in self.mesh.use_set.of(v) {
@@ -281,26 +315,85 @@ impl<S: FaceSource> Tracer<'_, S> {
                         continue;
                     }
                     seen.push(d);
-                    let Some((a, b)) = self.chord(ray, d, None) else { continue };
-                    if a.hit.t > t + tol || b.hit.t < t - tol {
-                        continue;
-                    }
-                    touching.push(d);
-                    if !(b.hit.t > t) {
-                        continue;
-                    }
-                    let better = match *best {
-                        None => true,
-                        Some((id, reach, _)) => b.hit.t > reach || (b.hit.t == reach && d < id),
-                    };
-                    if better {
-                        let (sa, sb) = (self.scalar(d, &a), self.scalar(d, &b));
-                        let f = ((t - a.hit.t) / (b.hit.t - a.hit.t)).clamp(0.0, 1.0);
-                        *best = Some((d, b.hit.t, sa + (sb - sa) * f));
+                    if self.consider(ray, at, d, best) {
+                        touching.push(d);
                     }
                 }
             }
         }
+    }
+
+    /// One candidate of the scan: whether its chord holds `t`; if it also reaches beyond
+    /// `t` farther than `best` (lowest index on ties), it becomes `best`.
+    fn consider(&self, ray: &Ray, at: &ScanPoint, d: u32, best: &mut Option<(u32, f64, f64)>) -> bool {
+        if !self.may_hold(at, d) {
+            return false;
+        }
+        let (t, tol) = (at.t, at.tol);
+        let Some((a, b)) = self.chord(ray, d, None) else { return false };
+        if a.hit.t > t + tol || b.hit.t < t - tol {
+            return false;
+        }
+        if b.hit.t > t {
+            let better = match *best {
+                None => true,
+                Some((id, reach, _)) => b.hit.t > reach || (b.hit.t == reach && d < id),
+            };
+            if better {
+                let (sa, sb) = (self.scalar(d, &a), self.scalar(d, &b));
+                let f = ((t - a.hit.t) / (b.hit.t - a.hit.t)).clamp(0.0, 1.0);
+                *best = Some((d, b.hit.t, sa + (sb - sa) * f));
+            }
+        }
+        true
+    }
+
+    /// Whether the chord of cell `d` may hold `at.t`: false when the cell's vertices all
+    /// lie on one side of the ray (across it, by more than the margin), or all before or
+    /// all beyond `t` along it (by more than twice the tolerance). Every hit of a ray on
+    /// a triangle has its parameter between those of the triangle's vertices (ray_triangle
+    /// clamps it there) and the ray passing through the triangle, so a cell this rejects
+    /// is one `consider` would reject, at a few products a vertex instead of a chord.
+    fn may_hold(&self, at: &ScanPoint, d: u32) -> bool {
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for &v in self.mesh.cells.vertices(d as usize) {
+            let q = sub(self.mesh.points[v as usize], at.origin);
+            for (k, axis) in [at.along, at.across[0], at.across[1]].iter().enumerate() {
+                let x = q[0] * axis[0] + q[1] * axis[1] + q[2] * axis[2];
+                lo[k] = lo[k].min(x);
+                hi[k] = hi[k].max(x);
+            }
+        }
+        let slack = 2.0 * at.tol;
+        !(lo[0] > at.t + slack || hi[0] < at.t - slack || lo[1] > at.margin || hi[1] < -at.margin || lo[2] > at.margin || hi[2] < -at.margin)
+    }
+
+    /// The scan narrowed to where the ray left `cell`: `exit` puts it exactly on a vertex
+    /// of its triangle (two zero weights) or on an edge (one), and in a conforming grid
+    /// every cell the ray goes on into holds that point, so has that vertex, or both ends
+    /// of that edge. The candidates are the cells of the vertex's Use_Set, or those of
+    /// one end's Use_Set that have the other end: a handful (4 around an edge of a
+    /// hexahedral grid), where the Use_Sets of all the cell's vertices hold dozens. None
+    /// when none goes on (the full scan then looks wider).
+    fn scan_carrier(&self, ray: &Ray, cell: u32, exit: &CellHit) -> Option<(u32, f64)> {
+        let zeros = exit.hit.zeros & 7;
+        let (pivot, other) = match zeros.count_ones() {
+            1 => {
+                let i = zeros.trailing_zeros() as usize;
+                (exit.sorted[(i + 1) % 3], Some(exit.sorted[(i + 2) % 3]))
+            }
+            2 => (exit.sorted[(!zeros & 7).trailing_zeros() as usize], None),
+            _ => return None,
+        };
+        let mut best = None;
+        let at = ScanPoint::new(ray, exit.hit.t, self.tolerance(exit.hit.t), self.mesh.diagonal);
+        for &d in self.mesh.use_set.of(pivot) {
+            if d != cell && other.is_none_or(|o| self.mesh.cells.vertices(d as usize).contains(&o)) {
+                self.consider(ray, &at, d, &mut best);
+            }
+        }
+        best.map(|(d, _, s)| (d, s))
     }
 
     /// Composites the segment of `cell` between two (parameter, field) points; true once
@@ -447,7 +540,8 @@ impl<S: FaceSource> Tracer<'_, S> {
                                 }
                             }
                         }
-                        match self.scan_use_sets(ray, cell, t_here) {
+                        let carried = exit.filter(|h| h.hit.t > t_in).and_then(|h| self.scan_carrier(ray, cell, &h));
+                        match carried.or_else(|| self.scan_use_sets(ray, cell, t_here)) {
                             Some((next, s)) => {
                                 cell = next;
                                 t_in = t_here;
