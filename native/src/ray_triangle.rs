@@ -99,8 +99,39 @@ fn exact_sign(w: f64, ray: &Ray, p: Vec3, q: Vec3) -> (f64, bool) {
     if let Some(exact) = orient3d_without_rounding(p, q, ray.through, ray.origin) {
         return (exact, true);
     }
-    let c = |v: Vec3| robust::Coord3D { x: v[0], y: v[1], z: v[2] };
-    (robust::orient3d(c(p), c(q), c(ray.through), c(ray.origin)), true)
+    (remembered_orient3d(p, q, ray.through, ray.origin), true)
+}
+
+/// `robust::orient3d(a, b, c, d)`, remembered per thread for the last few quadruples
+/// (direct-mapped on their bits). A ray through a line of degenerate edges asks for the
+/// same exact edge value several times in a row: the two halves of a quad sharing the
+/// diagonal it lies on, then the next cell's entry face. The value is the predicate's
+/// own, so remembering it changes no decision.
+fn remembered_orient3d(a: Vec3, b: Vec3, c: Vec3, d: Vec3) -> f64 {
+    const SLOTS: usize = 16;
+    type Key = [u64; 12];
+    thread_local! {
+        static REMEMBERED: std::cell::RefCell<[(Key, f64); SLOTS]> = const { std::cell::RefCell::new([([0; 12], f64::NAN); SLOTS]) };
+    }
+    let mut key: Key = [0; 12];
+    for (i, v) in [a, b, c, d].iter().enumerate() {
+        for k in 0..3 {
+            key[3 * i + k] = v[k].to_bits();
+        }
+    }
+    let hash = key.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &x| (h ^ x).wrapping_mul(0x0000_0100_0000_01b3));
+    let slot = (hash >> 60) as usize % SLOTS;
+    let found = REMEMBERED.with(|r| {
+        let r = r.borrow();
+        (r[slot].0 == key && !r[slot].1.is_nan()).then_some(r[slot].1)
+    });
+    if let Some(value) = found {
+        return value;
+    }
+    let p = |v: Vec3| robust::Coord3D { x: v[0], y: v[1], z: v[2] };
+    let value = robust::orient3d(p(a), p(b), p(c), p(d));
+    REMEMBERED.with(|r| r.borrow_mut()[slot] = (key, value));
+    value
 }
 
 /// `robust::orient3d(a, b, c, d)` when plain floating point computes it without any
