@@ -22,7 +22,7 @@ table gives medians of `repeat` renders: seconds, the ratio to the oblique view 
 same projection, cell steps, degenerate events (exits through an edge or a vertex),
 failed pixels. ZSweep is timed on the same views for comparison.
 
-    .venv/bin/python -m bench.axis_view_bench [--quick] [--n 30] [--size 256 512] [--repeat 5]
+    .venv/bin/python -m bench.axis_view_bench [--quick] [--n 30] [--size 256 512] [--repeat 5] [--threads 1 --clock cpu]
 """
 
 from __future__ import annotations
@@ -31,6 +31,7 @@ import argparse
 import json
 import statistics
 import sys
+import time
 from pathlib import Path
 
 import cellcast_core as cc
@@ -110,7 +111,7 @@ def reference_view(name: str) -> str:
     return "oblique persp" if name.endswith("persp") else "oblique ortho"
 
 
-def measure(kind: str, n: int, size: int, repeat: int, methods: list[str], threads: int) -> dict:
+def measure(kind: str, n: int, size: int, repeat: int, methods: list[str], threads: int, clock: str = "wall") -> dict:
     """Every view of one grid at one size with each method, repeats interleaved (a slow
     spell of the machine then hits every view alike); runs in a child process."""
     points, cells, field = grid_arrays(kind, n)
@@ -122,8 +123,10 @@ def measure(kind: str, n: int, size: int, repeat: int, methods: list[str], threa
     for _ in range(repeat):
         for method in methods:
             for name, camera in cameras.items():
+                cpu = time.process_time()
                 result = cc.render(mesh, camera, tf, method=method, threads=threads, opacity_threshold=1.0)
-                times[method, name].append(result.stats["render_s"])
+                cpu = time.process_time() - cpu
+                times[method, name].append(cpu if clock == "cpu" else result.stats["render_s"])
                 stats[method, name] = dict(cell_steps=result.stats["cell_steps"], degenerate_events=result.stats["degenerate_events"],
                                            failed_pixels=result.stats["failed_pixels"], alpha=float(result.rgba[..., 3].mean()))  # fmt: skip
     rows = []
@@ -133,14 +136,14 @@ def measure(kind: str, n: int, size: int, repeat: int, methods: list[str], threa
             ref = reference_view(name)
             base = statistics.median(times[method, ref])
             per_step = (median / stats[method, name]["cell_steps"]) / (base / stats[method, ref]["cell_steps"])
-            rows.append(dict(grid=kind, n=n, size=size, method=method, view=name, render_s=median, times=times[method, name],
+            rows.append(dict(grid=kind, n=n, size=size, method=method, view=name, time_s=median, times=times[method, name],
                              vs_oblique=median / base, vs_oblique_per_step=per_step, **stats[method, name]))  # fmt: skip
     return dict(rows=rows)
 
 
 def print_rows(rows: list[dict]) -> None:
     for r in rows:
-        print(f"axis-views {r['grid']:7s} {r['n']}^3 {r['size']:4d}^2 {r['method']:6s} {r['view']:24s} {r['render_s']:7.3f} s "
+        print(f"axis-views {r['grid']:7s} {r['n']}^3 {r['size']:4d}^2 {r['method']:6s} {r['view']:24s} {r['time_s']:7.3f} s "
               f"x{r['vs_oblique']:5.2f} of oblique (x{r['vs_oblique_per_step']:5.2f} per step)  steps {r['cell_steps']:9d}  degenerate {r['degenerate_events']:7d}  "
               f"failed {r['failed_pixels']}", flush=True)  # fmt: skip
 
@@ -151,11 +154,11 @@ def worst(rows: list[dict], method: str = "eme") -> float | None:
     return max(ratios, default=None)
 
 
-def run(grids=GRIDS, n: int = 30, sizes=(256, 512), repeat: int = 5, methods=METHODS, threads: int = 0) -> dict:
+def run(grids=GRIDS, n: int = 30, sizes=(256, 512), repeat: int = 5, methods=METHODS, threads: int = 0, clock: str = "wall") -> dict:
     rows = []
     for size in sizes:
         for kind in grids:
-            done = run_isolated(measure, kind=kind, n=n, size=size, repeat=repeat, methods=list(methods), threads=threads)
+            done = run_isolated(measure, kind=kind, n=n, size=size, repeat=repeat, methods=list(methods), threads=threads, clock=clock)
             if "error" in done:
                 print(f"axis-views {kind} {size}: ERROR {done['error']}", flush=True)
                 continue
@@ -164,7 +167,7 @@ def run(grids=GRIDS, n: int = 30, sizes=(256, 512), repeat: int = 5, methods=MET
     ratio = worst(rows)
     if ratio is not None:
         print(f"axis-views: EME's worst axis/oblique ratio {ratio:.2f} (target <= {TARGET})", flush=True)
-    return dict(n=n, sizes=list(sizes), repeat=repeat, threads=threads, target=TARGET, worst_eme_ratio=ratio, rows=rows)
+    return dict(n=n, sizes=list(sizes), repeat=repeat, threads=threads, clock=clock, target=TARGET, worst_eme_ratio=ratio, rows=rows)
 
 
 def main(argv=None) -> int:
@@ -174,13 +177,16 @@ def main(argv=None) -> int:
     parser.add_argument("--size", type=int, nargs="+", default=[256, 512], help="image sides")
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--threads", type=int, default=0, help="render threads, 0 = all cores")
+    parser.add_argument("--clock", choices=("wall", "cpu"), default="wall",
+                        help="time a render by its wall clock (stats render_s) or by the process's CPU time, "
+                             "steadier on a loaded machine (with --threads 1)")
     parser.add_argument("--grids", nargs="+", choices=GRIDS, default=list(GRIDS))
     parser.add_argument("--methods", nargs="+", choices=cc.METHODS, default=list(METHODS))
     parser.add_argument("--out", type=Path, default=Path("/tmp/axis_view_bench.json"))
     args = parser.parse_args(argv)
     if args.quick:
         args.n, args.size, args.repeat = 14, [128], 3
-    results = run(args.grids, args.n, args.size, args.repeat, args.methods, args.threads)
+    results = run(args.grids, args.n, args.size, args.repeat, args.methods, args.threads, args.clock)
     results["machine"] = machine_info(args.threads)
     args.out.write_text(json.dumps(results, indent=1))
     return 0
