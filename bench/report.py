@@ -102,6 +102,7 @@ TABLES = {
     "integration_rule": lambda results: tables.rule_table(results["accuracy"]["rule"]),
     "accuracy": lambda results: tables.accuracy_table(results["accuracy"]["rows"]),
     "degenerate": lambda results: tables.degenerate_table(results["degenerate"]),
+    "axis_views": lambda results: tables.axis_view_table(results.get("axis_views")),
     "stress": lambda results: tables.stress_table(results["stress"]),
 }
 

@@ -271,6 +271,20 @@ def degenerate_table(degenerate: dict) -> str:
     return table(header, rows)
 
 
+def axis_view_table(axis_views: dict | None) -> str:
+    """EME's and ZSweep's time on each axis view over the same method's on the oblique view
+    of the same projection, grid and size (and per cell step); a run without the
+    measurement says so."""
+    if not axis_views or not axis_views.get("rows"):
+        return table(["axis views"], [["not measured in this run"]])
+    rows = [[r["grid"], f"{r['n']}³", f"{r['size']}²", LABELS[r["method"]], r["view"], f"{r['time_s']:.3f}",
+             f"{r['vs_oblique']:.2f}", f"{r['vs_oblique_per_step']:.2f}", f"{r['cell_steps']:,}", f"{r['degenerate_events']:,}",
+             f"{r['failed_pixels']:,}"] for r in axis_views["rows"] if not r["view"].startswith("oblique")]  # fmt: skip
+    header = ["grid", "cells", "image", "method", "view", "s (median)", "× oblique", "× oblique per cell step",
+              "cell steps", "degenerate events", "failed pixels"]  # fmt: skip
+    return table(header, rows)
+
+
 def beer_lambert_table(check: dict) -> str:
     rows = [[LABELS[r["method"]], r["view"], f"{r['optical_depth']:g}", r["pixels"], f"{r['median']:.1e}",
              f"{r['p99']:.1e}", f"{r['max']:.1e}", f"{r['colour_max']:.1e}"]

@@ -23,7 +23,7 @@ import sys
 import time
 from pathlib import Path
 
-from bench import accuracy_bench, beer_lambert, charts, degenerate_bench, report, stress_bench, vtk_peer
+from bench import accuracy_bench, axis_view_bench, beer_lambert, charts, degenerate_bench, report, stress_bench, vtk_peer
 from bench.datasets import CELLS, GENERATED_DATASETS, PAPER_DATASETS, TETRAHEDRAL, available
 from bench.measure import REPO, machine_info
 from bench.paper_bench import run_cases
@@ -48,6 +48,9 @@ class Plan:
     cell_caps: dict  # method -> most cells
     repeat_caps: dict  # method -> most renders per case (VTK: warm ones)
     degenerate_n: int
+    axis_view_n: int  # the structured hexahedral grid of the axis-view timing (axis_view_bench)
+    axis_view_sizes: tuple[int, ...]
+    axis_view_repeat: int
     accuracy_datasets: tuple[str, ...]
     accuracy_size: int
     accuracy_window: int
@@ -71,7 +74,7 @@ FULL = Plan(
     # 140 s on the Oxygen Post; at 10^7 cells the baselines' structures take gigabytes.
     size_caps={"vtk-zsweep": 128}, repeat_caps={"vtk-zsweep": 1, "vtk-raycast": 2},
     cell_caps={"bunyk": 1_100_000, "zsweep": 1_100_000, "vtk-raycast": 1_100_000, "vtk-zsweep": 250_000},
-    degenerate_n=8,
+    degenerate_n=8, axis_view_n=30, axis_view_sizes=(256, 512), axis_view_repeat=3,
     # The reference renders a 96² window of the Oxygen Post in minutes.
     accuracy_datasets=(*PAPER_DATASETS, "fire"), accuracy_size=512, accuracy_window=48, accuracy_repeat=1,
     stress_cases=None, beer_lambert_depths=beer_lambert.OPTICAL_DEPTHS,
@@ -82,7 +85,7 @@ QUICK = Plan(
     scaling=("grid-1e4", "grid-1e5"), scaling_size=128, scaling_repeat=1,
     size_caps={"vtk-zsweep": 0}, repeat_caps={},  # ZSweep: in the scaling run only
     cell_caps={"vtk-zsweep": 20_000},
-    degenerate_n=4,
+    degenerate_n=4, axis_view_n=14, axis_view_sizes=(128,), axis_view_repeat=1,
     accuracy_datasets=("bluntfin", "fire"), accuracy_size=128, accuracy_window=32, accuracy_repeat=1,
     stress_cases=stress_bench.QUICK_CASES, beer_lambert_depths=(1.0,),
 )  # fmt: skip
@@ -130,6 +133,8 @@ def run(plan: Plan, args, results_path: Path) -> dict:
     timed(durations, "scaling", lambda: run_cases(scaling_plan(plan), plan.scaling_repeat, args.threads, args.data,
                                                   save("scaling"), plan.repeat_caps))
     results["degenerate"] = timed(durations, "degenerate", lambda: degenerate_bench.run(n=plan.degenerate_n))
+    results["axis_views"] = timed(durations, "axis_views", lambda: axis_view_bench.run(
+        n=plan.axis_view_n, sizes=plan.axis_view_sizes, repeat=plan.axis_view_repeat, threads=args.threads))
     results["beer_lambert"] = timed(durations, "beer_lambert", lambda: beer_lambert.run(depths=plan.beer_lambert_depths))
     results["accuracy"] = timed(durations, "accuracy", lambda: accuracy_bench.run(
         accuracy_sets, plan.accuracy_size, plan.accuracy_window, plan.accuracy_repeat, args.data))
