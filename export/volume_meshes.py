@@ -9,7 +9,7 @@ import os
 import bpy
 import cellcast_core
 
-from ..volume_data import ReaderError, demo_volume, finite_range, read_volume
+from ..volume_data import ReaderError, demo_volume, finite_range, positive_range, read_volume
 from ..volume_data.frame_sequences import frame_file, frame_files, is_sequence
 from .errors import SceneError
 from .mesh_cache import mesh_cache
@@ -86,20 +86,37 @@ def read_object_volume(obj, frame):
     return _read(obj, *volume_files(obj, frame))
 
 
-def cached_mesh(obj, frame):
-    """The object's core mesh for `frame` from the mesh cache, built on a miss."""
+def _mesh_key(obj, frame):
+    """What the object's core mesh at `frame` is made of: its mesh cache key."""
     settings = obj.cellcast
     association = (settings.field, settings.field_association)
     if settings.source == 'DEMO':
-        key = ('DEMO', settings.demo_resolution, *association)
-        return mesh_cache.get(key, lambda: _core_mesh(obj, demo_volume(settings.demo_resolution)))
+        return ('DEMO', settings.demo_resolution, *association)
     path, q_path = volume_files(obj, frame)
-    key = (
+    return (
         'FILE', path, _modification_time(path, obj),
         q_path, q_path and _modification_time(q_path, obj),
         settings.split_tets, *association,
     )
-    return mesh_cache.get(key, lambda: _core_mesh(obj, read_object_volume(obj, frame)))
+
+
+def _volume(obj, frame):
+    settings = obj.cellcast
+    return demo_volume(settings.demo_resolution) if settings.source == 'DEMO' else read_object_volume(obj, frame)
+
+
+def cached_mesh(obj, frame):
+    """The object's core mesh for `frame` from the mesh cache, built on a miss."""
+    return mesh_cache.get(_mesh_key(obj, frame), lambda: _core_mesh(obj, _volume(obj, frame)))
+
+
+def loaded_mesh(obj, frame):
+    """The object's core mesh for `frame` if the mesh cache holds it, else None (also when its
+    file is missing): nothing is read or built."""
+    try:
+        return mesh_cache.peek(_mesh_key(obj, frame))
+    except SceneError:
+        return None
 
 
 # The field's range over a whole frame sequence, keyed on the files (and their modification
@@ -108,12 +125,18 @@ def cached_mesh(obj, frame):
 _sequence_ranges = {}
 
 
-def sequence_range(obj, frame_range):
-    """((min, max), warnings) of the object's field over every frame file of its sequence.
+def _union(ranges):
+    ranges = [r for r in ranges if r is not None]
+    return (min(low for low, _ in ranges), max(high for _, high in ranges)) if ranges else None
+
+
+def sequence_range(obj, frame_ranges):
+    """((finite (min, max), positive (min, max) or None), warnings) of the object's field over
+    every frame file of its sequence.
 
     A frame file that cannot be read (or lacks the field) is left out of the range and named
     in a warning: it fails when its own frame renders, and the other frames still render
-    (`frame_range` is this frame's own, in case no file can be read)."""
+    (`frame_ranges` are this frame's own, in case no file can be read)."""
     settings = obj.cellcast
     pattern = bpy.path.abspath(settings.filepath, library=obj.original.library)
     files = tuple((path, _modification_time(path, obj)) for _, path in frame_files(os.path.normpath(pattern)))
@@ -123,20 +146,27 @@ def sequence_range(obj, frame_range):
         ranges, warnings = [], []
         for path, _ in files:
             try:
-                ranges.append(finite_range(_field_values(obj, _read(obj, path, q_path))))
+                values = _field_values(obj, _read(obj, path, q_path))
+                ranges.append((finite_range(values), positive_range(values)))
             except SceneError as error:
                 warnings.append(f"{error}; the sequence's automatic range leaves this frame out")
         _sequence_ranges[key] = (ranges, tuple(warnings))
     ranges, warnings = _sequence_ranges[key]
-    ranges = ranges or [frame_range]
-    return (min(low for low, _ in ranges), max(high for _, high in ranges)), warnings
+    ranges = ranges or [frame_ranges]
+    return (_union(r[0] for r in ranges), _union(r[1] for r in ranges)), warnings
 
 
 def automatic_range(obj, entry):
     """((min, max), warnings): the range the automatic setting maps to the ramp's ends, the
     whole sequence's (the default: a field twice as strong in one frame shows brighter there)
-    or this frame's."""
+    or this frame's; on a logarithmic scale, that of the positive values."""
     settings = obj.cellcast
+    (finite, positive), warnings = (entry.scalar_range, entry.positive_range), ()
     if settings.source == 'FILE' and settings.range_scope == 'SEQUENCE' and is_sequence(settings.filepath):
-        return sequence_range(obj, entry.scalar_range)
-    return entry.scalar_range, ()
+        (finite, positive), warnings = sequence_range(obj, (finite, positive))
+    if settings.scale != 'LOG':
+        return finite, warnings
+    if positive is None:
+        raise SceneError(f"Object {obj.name!r}: field {settings.field!r} has no positive value to map on a "
+                         f"logarithmic scale; choose the linear scale or another field")
+    return positive, warnings

@@ -3,6 +3,8 @@ Blender panels that Cellcast reuses."""
 
 import bpy
 
+from ..engine import legend
+from ..export.volume_summary import volume_summary
 from ..ids import ENGINE_ID
 from ..volume_object import colour_management, transfer_function
 
@@ -162,6 +164,7 @@ class CELLCAST_PT_volume(PropertiesPanel, bpy.types.Panel):
         row = layout.row()
         row.prop_search(settings, "field", settings, "fields")
         row.label(text=settings.field_association.title())
+        layout.prop(settings, "scale")
         layout.prop(settings, "use_auto_range")
         if settings.use_auto_range and settings.source == 'FILE' and "#" in settings.filepath:
             layout.prop(settings, "range_scope")
@@ -171,6 +174,29 @@ class CELLCAST_PT_volume(PropertiesPanel, bpy.types.Panel):
         column.prop(settings, "range_max")
         layout.prop(settings, "density_mode")
         layout.prop(settings, "density")
+
+
+class CELLCAST_PT_volume_data(PropertiesPanel, bpy.types.Panel):
+    # The Object Data tab of a volume object: what its file holds. (Its mesh is only the
+    # volume's boundary, so Blender's mesh panels below it say little about the volume.)
+    bl_label = "Cellcast Volume Data"
+    bl_context = "data"
+
+    @classmethod
+    def poll(cls, context):
+        return context.object is not None and context.object.cellcast.is_volume
+
+    def draw(self, context):
+        layout = self.layout
+        for label, text, icon in volume_summary(context.object, context.scene.frame_current):
+            split = layout.split(factor=0.3)
+            labels = split.column()
+            labels.alignment = 'RIGHT'
+            labels.label(text=label)
+            split.label(text=text, icon=icon)
+        row = layout.row()
+        row.operator("cellcast.reload_fields", icon='FILE_REFRESH')
+        row.operator("cellcast.load_volume", icon='IMPORT')
 
 
 class CELLCAST_MT_transfer_function_presets(bpy.types.Menu):
@@ -213,6 +239,8 @@ class CELLCAST_PT_legend(PropertiesPanel, bpy.types.Panel):
         settings = context.object.cellcast
         layout.active = settings.show_legend
         layout.prop(settings, "legend_corner")
+        if settings.legend_corner == legend.ANYWHERE:
+            layout.prop(settings, "legend_position")
         layout.prop(settings, "legend_size")
 
 
@@ -221,6 +249,7 @@ classes = (
     CELLCAST_PT_film,
     CELLCAST_PT_passes,
     CELLCAST_PT_volume,
+    CELLCAST_PT_volume_data,
     CELLCAST_MT_transfer_function_presets,
     CELLCAST_PT_transfer_function,
     CELLCAST_PT_legend,

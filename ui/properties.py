@@ -17,6 +17,7 @@ from bpy.props import (
     StringProperty,
 )
 
+from ..engine import legend
 from ..volume_object import transfer_function
 
 # A fresh import's density (relative): neither blank nor opaque on real data (README, issue 15).
@@ -38,6 +39,12 @@ class CellcastFieldItem(bpy.types.PropertyGroup):
     )
 
 
+class CellcastCellCount(bpy.types.PropertyGroup):
+    """How many cells of one kind the volume's file has (name is the kind: "hexahedra"...)."""
+
+    count: IntProperty(name="Cells", min=0)
+
+
 def _tag_object(settings, _context):
     # Renders and the viewport read these settings from the evaluated object (where
     # keyframes and drivers show); a change made from Python or the panel reaches the
@@ -55,6 +62,9 @@ def _field_changed(settings, context):
         settings.field_association = item.association
         settings.range_min, settings.range_max = item.value_range
     _tag_object(settings, context)
+
+
+_SCALE_LABELS = {"log": "Logarithmic"}  # the core's scale names, as the menu spells them
 
 
 class CellcastVolumeSettings(bpy.types.PropertyGroup):
@@ -105,12 +115,24 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
         update=_tag_object,
     )
     fields: CollectionProperty(type=CellcastFieldItem)
+    # What the file held when it was last read (import, Reload Fields), for the Object Data
+    # tab: shown without reading the file again.
+    point_count: IntProperty(name="Points", min=0)
+    cell_counts: CollectionProperty(type=CellcastCellCount)
     field: StringProperty(
         name="Field",
         description="Scalar field the transfer function maps to colour and opacity",
         update=_field_changed,
     )
     field_association: EnumProperty(name="Association", items=ASSOCIATIONS, default='POINT', update=_tag_object)
+    scale: EnumProperty(
+        name="Scale",
+        description="How the range is spread over the ramp: evenly in the field's value, or in its logarithm "
+                    "(every decade alike, for fields spanning several; values not positive take the ramp's left end)",
+        items=[(name.upper(), _SCALE_LABELS.get(name, name.title()), "") for name in cellcast_core.SCALES],
+        default='LINEAR',
+        update=_tag_object,
+    )
     use_auto_range: BoolProperty(
         name="Automatic Range",
         description="Map the field's minimum and maximum (of the frame rendered) to the ends of the ramp",
@@ -158,11 +180,18 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
         update=_tag_object,
     )
     legend_corner: EnumProperty(
-        name="Corner",
-        description="Where in the image the legend lies",
-        items=[('BOTTOM_RIGHT', "Bottom Right", ""), ('BOTTOM_LEFT', "Bottom Left", ""),
-               ('TOP_RIGHT', "Top Right", ""), ('TOP_LEFT', "Top Left", "")],
+        name="Placement",
+        description="Where in the image the legend lies: in a corner (legends sharing one stack), or anywhere, "
+                    "at its Position",
+        items=[(name, name.replace("_", " ").title(), "") for name in legend.PLACEMENTS],
         default='BOTTOM_RIGHT',
+        update=_tag_object,
+    )
+    legend_position: FloatVectorProperty(
+        name="Position",
+        description="Where the legend lies when placed Anywhere: from 0 to 1, left to right and bottom to top "
+                    "(the whole legend stays inside the image)",
+        size=2, default=(0.5, 0.0), min=0.0, max=1.0, subtype='XYZ',
         update=_tag_object,
     )
     legend_size: FloatProperty(
@@ -261,10 +290,14 @@ class CellcastRenderSettings(bpy.types.PropertyGroup):
         name="Interpolation",
         description="How the field varies inside hexahedra, wedges and pyramids (tetrahedra are linear either way)",
         items=[
-            ('FACES', "Faces", "The paper's: linear between the faces' triangle-split values; fastest"),
-            ('CELL', "Cell", "Each cell's own interpolation (trilinear in hexahedra), sampled along the ray; slower, truer"),
+            ('FACES', "Faces", "The paper's: linear between the faces' triangle-split values; a little faster, "
+                               "off by up to a few 8-bit levels where the field bends inside a cell"),
+            ('CELL', "Cell", "Each cell's own interpolation (trilinear in hexahedra), followed along the ray within "
+                             "a fraction of an 8-bit level"),
         ],
-        default='FACES',
+        # The core's default for EME and ME (Method::default_interpolation); ZSweep and
+        # Bunyk interpolate between faces whatever this says (export/render_options.py).
+        default='CELL',
     )
     opacity_threshold: FloatProperty(
         name="Opacity Threshold",
@@ -287,6 +320,7 @@ class CellcastRenderSettings(bpy.types.PropertyGroup):
 
 classes = (
     CellcastFieldItem,
+    CellcastCellCount,
     CellcastVolumeSettings,
     CellcastViewLayerSettings,
     CellcastRenderSettings,

@@ -6,7 +6,7 @@
 use crate::{
     render_scene as render_scene_core, surface_depth as surface_depth_core, watch, CellInput, CellType, Camera, FlatCells, Image, InputError, Integration,
     Interpolation, Mesh, MeshOptions, Method, MethodCache, Progress, Projection, RenderOptions, RenderStats, ScalarInput, SceneVolume, StopDepth,
-    TransferFunction,
+    ScalarScale, TransferFunction,
 };
 use numpy::prelude::*;
 use numpy::{PyArray1, PyReadonlyArrayDyn};
@@ -219,14 +219,15 @@ struct PyTransferFunction {
 #[pymethods]
 impl PyTransferFunction {
     #[new]
-    #[pyo3(signature = (table, scalar_range, density=1.0))]
-    fn new(table: &Bound<'_, PyAny>, scalar_range: (f64, f64), density: f64) -> PyResult<PyTransferFunction> {
+    #[pyo3(signature = (table, scalar_range, density=1.0, scale="linear"))]
+    fn new(table: &Bound<'_, PyAny>, scalar_range: (f64, f64), density: f64, scale: &str) -> PyResult<PyTransferFunction> {
+        let scale = ScalarScale::parse(scale).map_err(value_error)?;
         let t = floats(table, "table")?;
         if t.ndim() != 2 || t.shape()[1] != 4 {
             return Err(PyValueError::new_err(format!("table must have shape (K, 4) of RGBA rows, got {:?}", t.shape())));
         }
         let rows: Vec<[f64; 4]> = slice(&t)?.chunks_exact(4).map(|r| [r[0], r[1], r[2], r[3]]).collect();
-        let tf = TransferFunction::new(&rows, scalar_range, density).map_err(value_error)?;
+        let tf = TransferFunction::with_scale(&rows, scalar_range, density, scale).map_err(value_error)?;
         Ok(PyTransferFunction { tf })
     }
 }
@@ -296,11 +297,13 @@ fn result_object(py: Python<'_>, image: Image, stats: &RenderStats) -> PyResult<
 }
 
 /// The options every render takes, checked.
-fn render_options(method: &str, threads: usize, opacity_threshold: f64, integration: &str, interpolation: &str) -> PyResult<RenderOptions> {
+/// `interpolation` None is the method's own default (`Method::default_interpolation`).
+fn render_options(method: &str, threads: usize, opacity_threshold: f64, integration: &str, interpolation: Option<&str>) -> PyResult<RenderOptions> {
+    let method = Method::parse(method).map_err(value_error)?;
     Ok(RenderOptions {
-        method: Method::parse(method).map_err(value_error)?,
+        method,
         integration: Integration::parse(integration).map_err(value_error)?,
-        interpolation: Interpolation::parse(interpolation).map_err(value_error)?,
+        interpolation: interpolation.map_or(Ok(method.default_interpolation()), Interpolation::parse).map_err(value_error)?,
         threads,
         opacity_threshold,
     })
@@ -363,7 +366,7 @@ fn run_render(py: Python<'_>, volumes: &[SceneVolume<'_>], camera: &Camera, opts
 /// `stop_depth`: None or an (H, W) float32 array, per pixel the camera-space depth of an
 /// opaque surface (+inf where none): the volume is integrated up to it.
 #[pyfunction]
-#[pyo3(signature = (mesh, camera, tf, method="eme", threads=0, progress=None, opacity_threshold=0.99, integration=Integration::DEFAULT.name(), interpolation="faces", stop_depth=None))]
+#[pyo3(signature = (mesh, camera, tf, method="eme", threads=0, progress=None, opacity_threshold=0.99, integration=Integration::DEFAULT.name(), interpolation=None, stop_depth=None))]
 #[allow(clippy::too_many_arguments)]
 fn render(
     py: Python<'_>,
@@ -375,7 +378,7 @@ fn render(
     progress: Option<Py<PyAny>>,
     opacity_threshold: f64,
     integration: &str,
-    interpolation: &str,
+    interpolation: Option<&str>,
     stop_depth: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<RenderResult> {
     let opts = render_options(method, threads, opacity_threshold, integration, interpolation)?;
@@ -419,7 +422,7 @@ fn describe(obj: &Bound<'_, PyAny>) -> String {
 /// where volumes overlap their extinctions add and their emissions mix. Same options and
 /// result as `render`; `stats["volumes"]` has each volume's statistics.
 #[pyfunction]
-#[pyo3(signature = (volumes, camera, method="eme", stop_depth=None, threads=0, progress=None, opacity_threshold=0.99, integration=Integration::DEFAULT.name(), interpolation="faces"))]
+#[pyo3(signature = (volumes, camera, method="eme", stop_depth=None, threads=0, progress=None, opacity_threshold=0.99, integration=Integration::DEFAULT.name(), interpolation=None))]
 #[allow(clippy::too_many_arguments)]
 fn render_scene(
     py: Python<'_>,
@@ -431,7 +434,7 @@ fn render_scene(
     progress: Option<Py<PyAny>>,
     opacity_threshold: f64,
     integration: &str,
-    interpolation: &str,
+    interpolation: Option<&str>,
 ) -> PyResult<RenderResult> {
     let opts = render_options(method, threads, opacity_threshold, integration, interpolation)?;
     let stop = self::stop_depth(stop_depth, &camera.camera)?;
@@ -477,6 +480,7 @@ fn cellcast_core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("METHODS", Method::ALL.map(Method::name))?;
     m.add("INTEGRATIONS", Integration::ALL.map(Integration::name))?;
     m.add("DEFAULT_INTEGRATION", Integration::DEFAULT.name())?;
+    m.add("SCALES", ScalarScale::ALL.map(ScalarScale::name))?;
     m.add_class::<PyMesh>()?;
     m.add_class::<PyCamera>()?;
     m.add_class::<PyTransferFunction>()?;
