@@ -19,8 +19,10 @@ opacity threshold 1 (every ray crosses the whole grid):
 
 Every render of a case runs in one process, views interleaved repeat by repeat, and the
 table gives medians of `repeat` renders: seconds, the ratio to the oblique view of the
-same projection, cell steps, degenerate events (exits through an edge or a vertex),
-failed pixels. ZSweep is timed on the same views for comparison.
+same projection (and per cell step), the ratio to ZSweep's time on the same view, cell
+steps, degenerate events (docs/CORE_API.md), failed pixels. ZSweep, which has no degenerate
+handling, shows what a view's geometry alone costs: an axis view crosses more cells than the
+oblique one framed alike.
 
     .venv/bin/python -m bench.axis_view_bench [--quick] [--n 30] [--size 256 512] [--repeat 5] [--threads 1 --clock cpu]
 """
@@ -71,9 +73,11 @@ def ramp() -> cc.TransferFunction:
     return cc.TransferFunction(table, (-1.0, 2.0))
 
 
-def views(n: int, size: int) -> dict[str, tuple]:
-    """(cam_to_world, projection, width, height, frame) of every view of the n^3 grid."""
+def views(n: int, size: int, points: np.ndarray | None = None) -> dict[str, tuple]:
+    """(cam_to_world, projection, width, height, frame) of every view of the n^3 grid over
+    [0, n]^3 (`points`: its lattice, for the perspective eye; the uniform one if None)."""
     out = {}
+    lattice = [np.arange(n + 1.0)] * 3 if points is None else [np.unique(points[:, a]) for a in range(3)]
     centre = np.full(3, n / 2.0)
     step = (n + 2.0) / size  # the grid and a unit of margin on each side
     for axis in range(3):
@@ -88,7 +92,7 @@ def views(n: int, size: int) -> dict[str, tuple]:
         # of two, the centre row and column exactly in face planes.
         pixel = 2.0 ** np.floor(np.log2(0.5 / size))
         half = size * pixel / 2.0
-        eye = np.round(centre)
+        eye = np.array([c[np.argmin(np.abs(c - n / 2.0))] for c in lattice])  # the lattice point nearest the middle
         eye[axis] = 0.0
         cam = axis_view(axis, 1.0, n + np.ceil((n / 2.0 + 1.0) / half), eye)
         lo = -(size // 2) * pixel - 0.5 * pixel
@@ -117,7 +121,7 @@ def measure(kind: str, n: int, size: int, repeat: int, methods: list[str], threa
     points, cells, field = grid_arrays(kind, n)
     mesh = cc.Mesh(points, cells, point_scalars=field)
     tf = ramp()
-    cameras = {name: cc.Camera(*view) for name, view in views(n, size).items()}
+    cameras = {name: cc.Camera(*view) for name, view in views(n, size, points).items()}
     times = {(m, v): [] for m in methods for v in cameras}
     stats = {}
     for _ in range(repeat):
@@ -130,6 +134,7 @@ def measure(kind: str, n: int, size: int, repeat: int, methods: list[str], threa
                 stats[method, name] = dict(cell_steps=result.stats["cell_steps"], degenerate_events=result.stats["degenerate_events"],
                                            failed_pixels=result.stats["failed_pixels"], alpha=float(result.rgba[..., 3].mean()))  # fmt: skip
     rows = []
+    zsweep = {name: statistics.median(times["zsweep", name]) for name in cameras} if "zsweep" in methods else {}
     for method in methods:
         for name in cameras:
             median = statistics.median(times[method, name])
@@ -137,15 +142,17 @@ def measure(kind: str, n: int, size: int, repeat: int, methods: list[str], threa
             base = statistics.median(times[method, ref])
             per_step = (median / stats[method, name]["cell_steps"]) / (base / stats[method, ref]["cell_steps"])
             rows.append(dict(grid=kind, n=n, size=size, method=method, view=name, time_s=median, times=times[method, name],
-                             vs_oblique=median / base, vs_oblique_per_step=per_step, **stats[method, name]))  # fmt: skip
+                             vs_oblique=median / base, vs_oblique_per_step=per_step,
+                             vs_zsweep=median / zsweep[name] if zsweep else None, **stats[method, name]))  # fmt: skip
     return dict(rows=rows)
 
 
 def print_rows(rows: list[dict]) -> None:
     for r in rows:
+        zsweep = f", x{r['vs_zsweep']:5.2f} of ZSweep's" if r.get("vs_zsweep") and r["method"] != "zsweep" else ""
         print(f"axis-views {r['grid']:7s} {r['n']}^3 {r['size']:4d}^2 {r['method']:6s} {r['view']:24s} {r['time_s']:7.3f} s "
-              f"x{r['vs_oblique']:5.2f} of oblique (x{r['vs_oblique_per_step']:5.2f} per step)  steps {r['cell_steps']:9d}  degenerate {r['degenerate_events']:7d}  "
-              f"failed {r['failed_pixels']}", flush=True)  # fmt: skip
+              f"x{r['vs_oblique']:5.2f} of oblique (x{r['vs_oblique_per_step']:5.2f} per step{zsweep})  steps {r['cell_steps']:9d}  "
+              f"degenerate {r['degenerate_events']:7d}  failed {r['failed_pixels']}", flush=True)  # fmt: skip
 
 
 def worst(rows: list[dict], method: str = "eme") -> float | None:
