@@ -25,6 +25,7 @@ handling, shows what a view's geometry alone costs: an axis view crosses more ce
 oblique one framed alike.
 
     .venv/bin/python -m bench.axis_view_bench [--quick] [--n 30] [--size 256 512] [--repeat 5] [--threads 1 --clock cpu]
+    [--interpolation faces]
 """
 
 from __future__ import annotations
@@ -115,7 +116,8 @@ def reference_view(name: str) -> str:
     return "oblique persp" if name.endswith("persp") else "oblique ortho"
 
 
-def measure(kind: str, n: int, size: int, repeat: int, methods: list[str], threads: int, clock: str = "wall") -> dict:
+def measure(kind: str, n: int, size: int, repeat: int, methods: list[str], threads: int, clock: str = "wall",
+            interpolation: str | None = None) -> dict:
     """Every view of one grid at one size with each method, repeats interleaved (a slow
     spell of the machine then hits every view alike); runs in a child process."""
     points, cells, field = grid_arrays(kind, n)
@@ -128,7 +130,9 @@ def measure(kind: str, n: int, size: int, repeat: int, methods: list[str], threa
         for method in methods:
             for name, camera in cameras.items():
                 cpu = time.process_time()
-                result = cc.render(mesh, camera, tf, method=method, threads=threads, opacity_threshold=1.0)
+                # ZSweep takes the faces' interpolation only; None is each method's default.
+                how = {} if interpolation is None or method == "zsweep" else dict(interpolation=interpolation)
+                result = cc.render(mesh, camera, tf, method=method, threads=threads, opacity_threshold=1.0, **how)
                 cpu = time.process_time() - cpu
                 times[method, name].append(cpu if clock == "cpu" else result.stats["render_s"])
                 stats[method, name] = dict(cell_steps=result.stats["cell_steps"], degenerate_events=result.stats["degenerate_events"],
@@ -161,11 +165,13 @@ def worst(rows: list[dict], method: str = "eme") -> float | None:
     return max(ratios, default=None)
 
 
-def run(grids=GRIDS, n: int = 30, sizes=(256, 512), repeat: int = 5, methods=METHODS, threads: int = 0, clock: str = "wall") -> dict:
+def run(grids=GRIDS, n: int = 30, sizes=(256, 512), repeat: int = 5, methods=METHODS, threads: int = 0, clock: str = "wall",
+        interpolation: str | None = None) -> dict:
     rows = []
     for size in sizes:
         for kind in grids:
-            done = run_isolated(measure, kind=kind, n=n, size=size, repeat=repeat, methods=list(methods), threads=threads, clock=clock)
+            done = run_isolated(measure, kind=kind, n=n, size=size, repeat=repeat, methods=list(methods), threads=threads, clock=clock,
+                                interpolation=interpolation)
             if "error" in done:
                 print(f"axis-views {kind} {size}: ERROR {done['error']}", flush=True)
                 continue
@@ -174,7 +180,8 @@ def run(grids=GRIDS, n: int = 30, sizes=(256, 512), repeat: int = 5, methods=MET
     ratio = worst(rows)
     if ratio is not None:
         print(f"axis-views: EME's worst axis/oblique ratio {ratio:.2f} (target <= {TARGET})", flush=True)
-    return dict(n=n, sizes=list(sizes), repeat=repeat, threads=threads, clock=clock, target=TARGET, worst_eme_ratio=ratio, rows=rows)
+    return dict(n=n, sizes=list(sizes), repeat=repeat, threads=threads, clock=clock, interpolation=interpolation, target=TARGET,
+                worst_eme_ratio=ratio, rows=rows)
 
 
 def main(argv=None) -> int:
@@ -187,13 +194,15 @@ def main(argv=None) -> int:
     parser.add_argument("--clock", choices=("wall", "cpu"), default="wall",
                         help="time a render by its wall clock (stats render_s) or by the process's CPU time, "
                              "steadier on a loaded machine (with --threads 1)")
+    parser.add_argument("--interpolation", choices=("faces", "cell"),
+                        help="EME's interpolation (default: the core's own default for it); ZSweep takes faces")
     parser.add_argument("--grids", nargs="+", choices=GRIDS, default=list(GRIDS))
     parser.add_argument("--methods", nargs="+", choices=cc.METHODS, default=list(METHODS))
     parser.add_argument("--out", type=Path, default=Path("/tmp/axis_view_bench.json"))
     args = parser.parse_args(argv)
     if args.quick:
         args.n, args.size, args.repeat = 14, [128], 3
-    results = run(args.grids, args.n, args.size, args.repeat, args.methods, args.threads, args.clock)
+    results = run(args.grids, args.n, args.size, args.repeat, args.methods, args.threads, args.clock, args.interpolation)
     results["machine"] = machine_info(args.threads)
     args.out.write_text(json.dumps(results, indent=1))
     return 0
