@@ -149,8 +149,9 @@ def run(plan: Plan, args, results_path: Path, only: list[str] | None = None) -> 
         "scaling": lambda: run_cases(scaling_plan(plan), plan.scaling_repeat, args.threads, args.data,
                                      save("scaling"), plan.repeat_caps),
         "degenerate": lambda: degenerate_bench.run(n=plan.degenerate_n),
+        # Ratios of one thread's CPU time: steadier than wall clocks on a shared machine.
         "axis_views": lambda: axis_view_bench.run(n=plan.axis_view_n, sizes=plan.axis_view_sizes,
-                                                  repeat=plan.axis_view_repeat, threads=args.threads),
+                                                  repeat=plan.axis_view_repeat, threads=1, clock="cpu"),
         "beer_lambert": lambda: beer_lambert.run(depths=plan.beer_lambert_depths),
         "accuracy": lambda: accuracy_bench.run(accuracy_sets, plan.accuracy_size, plan.accuracy_window,
                                                plan.accuracy_repeat, args.data),
