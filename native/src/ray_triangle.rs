@@ -76,6 +76,9 @@ pub struct Hit {
     pub lambda: [f64; 3],
     /// The ray passes exactly through an edge or a vertex of the triangle.
     pub on_edge: bool,
+    /// Which weights are exactly zero: bit `i` for sorted vertex `i` (the ray then lies
+    /// on the line of the edge opposite it). `on_edge` is `zeros != 0`.
+    pub zeros: u8,
     /// The ray crosses along the sorted triangle's right-hand normal.
     pub positive: bool,
 }
@@ -92,9 +95,93 @@ fn exact_sign(w: f64, ray: &Ray, p: Vec3, q: Vec3) -> (f64, bool) {
     if w.abs() > ray.sign_bound {
         return (w, false);
     }
-    let c = |v: Vec3| robust::Coord3D { x: v[0], y: v[1], z: v[2] };
     // det[p - o, q - o, through - o]: the edge value of the exact line (o, through).
-    (robust::orient3d(c(p), c(q), c(ray.through), c(ray.origin)), true)
+    if let Some(exact) = orient3d_without_rounding(p, q, ray.through, ray.origin) {
+        return (exact, true);
+    }
+    (remembered_orient3d(p, q, ray.through, ray.origin), true)
+}
+
+/// `robust::orient3d(a, b, c, d)`, remembered per thread for the last few quadruples
+/// (direct-mapped on their bits). A ray through a line of degenerate edges asks for the
+/// same exact edge value several times in a row: the two halves of a quad sharing the
+/// diagonal it lies on, then the next cell's entry face. The value is the predicate's
+/// own, so remembering it changes no decision.
+fn remembered_orient3d(a: Vec3, b: Vec3, c: Vec3, d: Vec3) -> f64 {
+    const SLOTS: usize = 16;
+    type Key = [u64; 12];
+    thread_local! {
+        static REMEMBERED: std::cell::RefCell<[(Key, f64); SLOTS]> = const { std::cell::RefCell::new([([0; 12], f64::NAN); SLOTS]) };
+    }
+    let mut key: Key = [0; 12];
+    for (i, v) in [a, b, c, d].iter().enumerate() {
+        for k in 0..3 {
+            key[3 * i + k] = v[k].to_bits();
+        }
+    }
+    let hash = key.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &x| (h ^ x).wrapping_mul(0x0000_0100_0000_01b3));
+    let slot = (hash >> 60) as usize % SLOTS;
+    let found = REMEMBERED.with(|r| {
+        let r = r.borrow();
+        (r[slot].0 == key && !r[slot].1.is_nan()).then_some(r[slot].1)
+    });
+    if let Some(value) = found {
+        return value;
+    }
+    let p = |v: Vec3| robust::Coord3D { x: v[0], y: v[1], z: v[2] };
+    let value = robust::orient3d(p(a), p(b), p(c), p(d));
+    REMEMBERED.with(|r| r.borrow_mut()[slot] = (key, value));
+    value
+}
+
+/// `robust::orient3d(a, b, c, d)` when plain floating point computes it without any
+/// rounding, None otherwise: every difference, product and sum of its first-stage formula
+/// is checked to be exact (its rounding error, computed error-free as in Shewchuk's
+/// predicates, is zero). Then the value is exact and the one the first stage computes,
+/// and costs a few dozen operations instead of the exact stages. That is the case of
+/// the degenerate rays of structured grids seen along their axes: a ray in a plane of
+/// faces, on lattice coordinates, makes many exactly zero orientations, each of which
+/// Shewchuk's adaptive predicate evaluates through all of its stages.
+#[inline]
+fn orient3d_without_rounding(a: Vec3, b: Vec3, c: Vec3, d: Vec3) -> Option<f64> {
+    #[inline]
+    fn diff(a: f64, b: f64) -> Option<f64> {
+        let x = a - b;
+        let bvirt = a - x;
+        let avirt = x + bvirt;
+        ((a - avirt) + (bvirt - b) == 0.0).then_some(x)
+    }
+    #[inline]
+    fn sum(a: f64, b: f64) -> Option<f64> {
+        let x = a + b;
+        let bvirt = x - a;
+        let avirt = x - bvirt;
+        ((a - avirt) + (b - bvirt) == 0.0).then_some(x)
+    }
+    #[inline]
+    fn split(a: f64) -> (f64, f64) {
+        let c = 134_217_729.0 * a;
+        let hi = c - (c - a);
+        (hi, a - hi)
+    }
+    #[inline]
+    fn product(a: f64, b: f64) -> Option<f64> {
+        let x = a * b;
+        if a == 0.0 || b == 0.0 {
+            return Some(x);
+        }
+        let ((ahi, alo), (bhi, blo)) = (split(a), split(b));
+        let err = ((x - ahi * bhi) - alo * bhi) - ahi * blo;
+        (alo * blo - err == 0.0).then_some(x)
+    }
+    let [adx, ady, adz] = [diff(a[0], d[0])?, diff(a[1], d[1])?, diff(a[2], d[2])?];
+    let [bdx, bdy, bdz] = [diff(b[0], d[0])?, diff(b[1], d[1])?, diff(b[2], d[2])?];
+    let [cdx, cdy, cdz] = [diff(c[0], d[0])?, diff(c[1], d[1])?, diff(c[2], d[2])?];
+    let bc = diff(product(bdx, cdy)?, product(cdx, bdy)?)?;
+    let ca = diff(product(cdx, ady)?, product(adx, cdy)?)?;
+    let ab = diff(product(adx, bdy)?, product(bdx, ady)?)?;
+    let det = sum(sum(product(adz, bc)?, product(bdz, ca)?)?, product(cdz, ab)?)?;
+    det.is_finite().then_some(det)
 }
 
 /// A bound on the rounding of the edge value from `p` to `q` (0 when it was made exact):
@@ -137,10 +224,23 @@ fn hit_parameter(ray: &Ray, [a, b, c]: [Vec3; 3], w: [f64; 3]) -> f64 {
 pub fn intersect(ray: &Ray, params: &TriangleParams, points: &[Vec3], tri: [u32; 3]) -> Option<Hit> {
     // Weight of a vertex = value of the opposite edge, oriented a -> b -> c.
     let p = |v: u32| points[v as usize];
-    let (wa, exact_a) = exact_sign(edge_value(&params.edges[0], ray), ray, p(tri[1]), p(tri[2]));
-    let (wb, exact_b) = exact_sign(edge_value(&params.edges[1], ray), ray, p(tri[0]), p(tri[2]));
+    let (ra, rb, rc) = (edge_value(&params.edges[0], ray), edge_value(&params.edges[1], ray), edge_value(&params.edges[2], ray));
+    // Two values too large for rounding to flip their signs, and of opposite signs (the
+    // second edge's taken negated): the ray misses, whatever the exact signs of the
+    // others, so they are not computed. This is the common case of a triangle edge-on to
+    // the ray (a side face of a cell seen along a grid axis): its edge along the ray has
+    // value exactly zero, whose exact evaluation is the slowest one, and the other two
+    // cancel. The answer is the one the exact signs below would give, bit for bit.
+    let sure = ray.sign_bound;
+    let sure_pos = ra > sure || rb < -sure || rc > sure;
+    let sure_neg = ra < -sure || rb > sure || rc < -sure;
+    if sure_pos && sure_neg {
+        return None;
+    }
+    let (wa, exact_a) = exact_sign(ra, ray, p(tri[1]), p(tri[2]));
+    let (wb, exact_b) = exact_sign(rb, ray, p(tri[0]), p(tri[2]));
     let wb = -wb;
-    let (wc, exact_c) = exact_sign(edge_value(&params.edges[2], ray), ray, p(tri[0]), p(tri[1]));
+    let (wc, exact_c) = exact_sign(rc, ray, p(tri[0]), p(tri[1]));
     let nonneg = wa >= 0.0 && wb >= 0.0 && wc >= 0.0;
     let nonpos = wa <= 0.0 && wb <= 0.0 && wc <= 0.0;
     if !(nonneg || nonpos) {
@@ -164,6 +264,55 @@ pub fn intersect(ray: &Ray, params: &TriangleParams, points: &[Vec3], tri: [u32;
         t: hit_parameter(ray, [p(tri[0]), p(tri[1]), p(tri[2])], [wa, wb, wc]),
         lambda: [wa / sum, wb / sum, wc / sum],
         on_edge: wa == 0.0 || wb == 0.0 || wc == 0.0,
+        zeros: u8::from(wa == 0.0) | u8::from(wb == 0.0) << 1 | u8::from(wc == 0.0) << 2,
         positive: sum > 0.0,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::orient3d_without_rounding;
+    use crate::geometry::Vec3;
+
+    fn robust(a: Vec3, b: Vec3, c: Vec3, d: Vec3) -> f64 {
+        let p = |v: Vec3| robust::Coord3D { x: v[0], y: v[1], z: v[2] };
+        robust::orient3d(p(a), p(b), p(c), p(d))
+    }
+
+    /// A small deterministic generator (no dependency): xorshift64*.
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> f64 {
+            self.0 ^= self.0 >> 12;
+            self.0 ^= self.0 << 25;
+            self.0 ^= self.0 >> 27;
+            (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    #[test]
+    fn the_rounding_free_orientation_is_shewchuks_wherever_it_answers() {
+        let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+        let (mut answered, mut zeros) = (0, 0);
+        for i in 0..200_000 {
+            // Lattice points (dyadic, many coplanar and collinear quadruples), the same
+            // moved by an irrational-looking offset, and plain random points.
+            let point = |rng: &mut Rng| -> Vec3 {
+                match i % 3 {
+                    0 => [(rng.next() * 8.0).floor() / 4.0, (rng.next() * 8.0).floor() / 4.0, (rng.next() * 8.0).floor() / 4.0],
+                    1 => [(rng.next() * 4.0).floor() + 0.1, (rng.next() * 4.0).floor() * 1e-3, (rng.next() * 4.0).floor() * 3.7],
+                    _ => [rng.next() * 10.0 - 5.0, rng.next(), rng.next() * 1e6],
+                }
+            };
+            let (a, b, c, d) = (point(&mut rng), point(&mut rng), point(&mut rng), point(&mut rng));
+            let want = robust(a, b, c, d);
+            if let Some(got) = orient3d_without_rounding(a, b, c, d) {
+                answered += 1;
+                zeros += usize::from(got == 0.0);
+                assert_eq!((got > 0.0, got < 0.0), (want > 0.0, want < 0.0), "{a:?} {b:?} {c:?} {d:?}");
+                assert_eq!(got.abs().to_bits(), want.abs().to_bits(), "{got} != {want} at {a:?} {b:?} {c:?} {d:?}");
+            }
+        }
+        assert!(answered > 50_000 && zeros > 3_000, "{answered} answered, {zeros} zeros");
+    }
 }
