@@ -13,7 +13,7 @@ from ..export.volume_summary import byte_size
 from ..volume_data import ReaderError, read_volume
 from ..volume_data.frame_sequences import frame_sequence
 from ..volume_object import colour_management, framing
-from ..volume_object.blender_objects import describe_volume, new_volume_object
+from ..volume_object.blender_objects import active_volume, describe_volume, new_volume_object
 
 # meshio's volume formats, Silva's .off and PLOT3D grids (and their Q files).
 FILE_PATTERNS = (
@@ -114,8 +114,8 @@ class CELLCAST_OT_reload_fields(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        obj = context.object
-        return obj is not None and obj.cellcast.is_volume and obj.cellcast.source == 'FILE'
+        obj = active_volume(context)
+        return obj is not None and obj.cellcast.source == 'FILE'
 
     def execute(self, context):
         obj = context.object
@@ -138,7 +138,7 @@ class CELLCAST_OT_load_volume(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        return context.object is not None and context.object.cellcast.is_volume
+        return active_volume(context) is not None
 
     def execute(self, context):
         try:

@@ -5,11 +5,12 @@ import bpy
 from bpy.props import EnumProperty
 
 from ..volume_object import colormaps, colour_management, transfer_function
+from ..volume_object.blender_objects import active_volume
 
 
 def _volume_ramp(context):
-    obj = context.object
-    return obj.cellcast.color_ramp if obj is not None and obj.cellcast.is_volume else None
+    obj = active_volume(context)
+    return obj.cellcast.color_ramp if obj is not None else None
 
 
 class CELLCAST_OT_transfer_function_preset(bpy.types.Operator):

@@ -7,6 +7,7 @@ from ..engine import legend
 from ..export.volume_summary import volume_summary
 from ..ids import ENGINE_ID
 from ..volume_object import colour_management, transfer_function
+from ..volume_object.blender_objects import active_volume
 
 # Blender's generic panels list 'BLENDER_RENDER' in COMPAT_ENGINES (the EEVEE id changed
 # between 4.x and 5.x, that one did not); Cellcast shows those that do something for it,
@@ -137,14 +138,18 @@ class CELLCAST_PT_passes(EnginePanel, bpy.types.Panel):
         column.prop(view_layer.cellcast, "use_pass_legend", text="Legend")
 
 
-class CELLCAST_PT_volume(PropertiesPanel, bpy.types.Panel):
-    bl_label = "Cellcast Volume"
-    bl_context = "object"
+class VolumePanel(PropertiesPanel):
+    """A panel of a volume object's, shown whatever the engine, so a volume can be set up
+    before switching to Cellcast."""
 
-    # Shown whatever the engine, so a volume can be set up before switching to Cellcast.
     @classmethod
     def poll(cls, context):
-        return context.object is not None and context.object.cellcast.is_volume
+        return active_volume(context) is not None
+
+
+class CELLCAST_PT_volume(VolumePanel, bpy.types.Panel):
+    bl_label = "Cellcast Volume"
+    bl_context = "object"
 
     def draw(self, context):
         layout = self.layout
@@ -177,15 +182,11 @@ class CELLCAST_PT_volume(PropertiesPanel, bpy.types.Panel):
         layout.prop(settings, "density")
 
 
-class CELLCAST_PT_volume_data(PropertiesPanel, bpy.types.Panel):
+class CELLCAST_PT_volume_data(VolumePanel, bpy.types.Panel):
     # The Object Data tab of a volume object: what its file holds. (Its mesh is only the
     # volume's boundary, so Blender's mesh panels below it say little about the volume.)
     bl_label = "Cellcast Volume Data"
     bl_context = "data"
-
-    @classmethod
-    def poll(cls, context):
-        return context.object is not None and context.object.cellcast.is_volume
 
     def draw(self, context):
         layout = self.layout

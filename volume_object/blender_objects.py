@@ -59,6 +59,13 @@ def hide_from_surface_engines(obj):
     obj.display_type = 'WIRE'
 
 
+def active_volume(context):
+    """The context's object if it carries a Cellcast volume, else None: what the volume's
+    panels and operators act on."""
+    obj = context.object
+    return obj if obj is not None and obj.cellcast.is_volume else None
+
+
 def new_volume_object(context, name, volume, configure):
     """Link a new object showing `volume`'s boundary to the active collection and select it.
 

@@ -18,6 +18,17 @@ BAT = [sys.executable, "-m", "blender_asset_tracer"]
 FRAMES = (1, 2)
 
 
+def save_rendering_exr_frames(scene, blend_path):
+    """(In Blender) Save the scene as `blend_path`, rendering each frame to //out/frame_####.exr."""
+    import bpy
+
+    if bpy.app.version >= (5, 0, 0):
+        scene.render.image_settings.media_type = 'IMAGE'
+    scene.render.image_settings.file_format = 'OPEN_EXR'
+    scene.render.filepath = "//out/frame_####"
+    bpy.ops.wm.save_as_mainfile(filepath=blend_path)
+
+
 def save_two_volumes(folder, blend_path):
     """(In Blender) A .blend in `folder` rendering frames 1-2 of two volumes: a frame sequence
     (flow_####.vtu, stored relative to the .blend) and a single file (single.vtu, stored
@@ -35,11 +46,7 @@ def save_two_volumes(folder, blend_path):
         obj.cellcast.use_auto_range = False
         obj.cellcast.range_min, obj.cellcast.range_max = 0.0, 1.0
     scene.frame_start, scene.frame_end = FRAMES
-    if bpy.app.version >= (5, 0, 0):
-        scene.render.image_settings.media_type = 'IMAGE'
-    scene.render.image_settings.file_format = 'OPEN_EXR'
-    scene.render.filepath = "//out/frame_####"
-    bpy.ops.wm.save_as_mainfile(filepath=blend_path)
+    save_rendering_exr_frames(scene, blend_path)
     return {name: {"filepath": obj.cellcast.filepath, "holder": obj.cellcast.file_holder.filepath}
             for name, obj in (("sequence", sequence), ("single", single))}
 
@@ -269,11 +276,7 @@ def save_plot3d_scene(grid_path, q_path, blend_path):
     obj = import_volume(grid_path, q_filepath=q_path)
     obj.cellcast.field = "density"
     scene.frame_start, scene.frame_end = FRAMES
-    if bpy.app.version >= (5, 0, 0):
-        scene.render.image_settings.media_type = 'IMAGE'
-    scene.render.image_settings.file_format = 'OPEN_EXR'
-    scene.render.filepath = "//out/frame_####"
-    bpy.ops.wm.save_as_mainfile(filepath=blend_path)
+    save_rendering_exr_frames(scene, blend_path)
     return {"filepath": obj.cellcast.filepath, "q_filepath": obj.cellcast.q_filepath}
 
 
