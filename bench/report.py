@@ -20,6 +20,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+from bench import core_targets_report
 from bench import report_tables as tables
 from bench.charts import caption, threads_text
 from bench.paper_reference import PAPER_BAD_PIXELS, PAPER_RATIOS
@@ -104,6 +105,10 @@ TABLES = {
     "degenerate": lambda results: tables.degenerate_table(results["degenerate"]),
     "axis_views": lambda results: tables.axis_view_table(results.get("axis_views")),
     "stress": lambda results: tables.stress_table(results["stress"]),
+    "core_targets": lambda results: core_targets_report.targets_table(results.get("core_targets")),
+    "core_large_mesh": lambda results: core_targets_report.large_mesh_line(results.get("core_targets")),
+    "core_profile": lambda results: core_targets_report.profile_table(results.get("core_targets")),
+    "core_speedup": lambda results: core_targets_report.speedup_line(results.get("core_targets")),
 }
 
 

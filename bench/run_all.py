@@ -24,7 +24,8 @@ import sys
 import time
 from pathlib import Path
 
-from bench import accuracy_bench, axis_view_bench, beer_lambert, charts, degenerate_bench, report, stress_bench, vtk_peer
+from bench import (accuracy_bench, axis_view_bench, beer_lambert, charts, core_targets_bench, degenerate_bench, report,
+                   stress_bench, vtk_peer)
 from bench.datasets import CELLS, GENERATED_DATASETS, PAPER_DATASETS, TETRAHEDRAL, available
 from bench.measure import REPO, machine_info
 from bench.paper_bench import run_cases
@@ -58,6 +59,7 @@ class Plan:
     accuracy_repeat: int
     stress_cases: tuple[str, ...] | None  # None: all of them
     beer_lambert_depths: tuple[float, ...]
+    core_targets: dict  # keyword arguments of core_targets_bench.run (issue #14's table)
 
     def methods(self, dataset: str, size: int | None = None) -> list[str]:
         """The methods that run on `dataset` at `size` (None: the scaling run's size)."""
@@ -78,7 +80,7 @@ FULL = Plan(
     degenerate_n=8, axis_view_n=30, axis_view_sizes=(256, 512), axis_view_repeat=3,
     # The reference renders a 96² window of the Oxygen Post in minutes.
     accuracy_datasets=(*PAPER_DATASETS, "fire"), accuracy_size=512, accuracy_window=48, accuracy_repeat=1,
-    stress_cases=None, beer_lambert_depths=beer_lambert.OPTICAL_DEPTHS,
+    stress_cases=None, beer_lambert_depths=beer_lambert.OPTICAL_DEPTHS, core_targets={},
 )  # fmt: skip
 QUICK = Plan(
     datasets=("bluntfin", "combustion"), fallback_datasets=("grid-1e4", "grid-1e5"),
@@ -89,6 +91,8 @@ QUICK = Plan(
     degenerate_n=4, axis_view_n=14, axis_view_sizes=(128,), axis_view_repeat=1,
     accuracy_datasets=("bluntfin", "fire"), accuracy_size=128, accuracy_window=32, accuracy_repeat=1,
     stress_cases=stress_bench.QUICK_CASES, beer_lambert_depths=(1.0,),
+    # No 10^8 mesh, and no profile: it builds the core again with symbols and runs it under valgrind.
+    core_targets=dict(datasets=("bluntfin",), sizes=(256,), rounds=1, grids=("grid-1e5",), large_side=None, profile_size=0),
 )  # fmt: skip
 
 
@@ -112,7 +116,8 @@ def timed(durations: dict, name: str, work):
 
 # The parts of the benchmark, in the order they run, and the key of each in the results.
 SECTIONS = {"timing": "cases", "scaling": "scaling", "degenerate": "degenerate", "axis_views": "axis_views",
-            "beer_lambert": "beer_lambert", "accuracy": "accuracy", "stress": "stress"}  # fmt: skip
+            "beer_lambert": "beer_lambert", "accuracy": "accuracy", "stress": "stress",
+            "core_targets": "core_targets"}  # fmt: skip
 
 
 def run(plan: Plan, args, results_path: Path, only: list[str] | None = None) -> dict:
@@ -156,6 +161,7 @@ def run(plan: Plan, args, results_path: Path, only: list[str] | None = None) -> 
         "accuracy": lambda: accuracy_bench.run(accuracy_sets, plan.accuracy_size, plan.accuracy_window,
                                                plan.accuracy_repeat, args.data),
         "stress": lambda: stress_bench.run(names=plan.stress_cases),
+        "core_targets": lambda: core_targets_bench.run(**plan.core_targets, threads=args.threads, data=args.data),
     }  # fmt: skip
     for name, key in SECTIONS.items():
         if not only or name in only:

@@ -25,6 +25,7 @@ SECTIONS = [
     "## How to run it",
     "## What is measured",
     "## Targets, and where we stand",
+    "## The core's speed and memory: the targets of issue #14",
     "## Where our numbers differ from the paper's, and why",
     "## The run reported here",
     "## Charts",
@@ -97,6 +98,28 @@ def test_report_has_every_section_and_well_formed_tables(quick_run):
         assert all(set(cell) <= set("-:") for cell in table[1]), table[1]
         assert {len(row) for row in table} == {len(table[0])}, table[0]
     assert "{" not in re.sub(r"`[^`]*`", "", report), "an unfilled template"
+
+
+def test_core_targets_are_measured_side_by_side_and_tabulated(quick_run):
+    """Issue #14's table: every renderer timed in the same rounds, bytes and build time per
+    tetrahedron, the new transfer function's time; each row in the report with its target
+    (the quick run leaves out only the 10^8-tetrahedron mesh and the profile)."""
+    from bench.core_targets_report import ROWS
+
+    targets = json.loads((quick_run / "results.json").read_text())["core_targets"]
+    (case,) = targets["side_by_side"]
+    assert set(case["render_s"]) == {"eme", "me", "bunyk", "vtk-raycast"} and min(case["render_s"].values()) > 0
+    assert case["eme_steps_per_s_per_thread"] > 0
+    (grid,) = targets["builds"]
+    assert grid["build_s"] > 0 and grid["bytes_total"] > 16 * grid["cells"]  # four vertex indices a tet, at least
+    assert all(seconds > 0 for seconds in targets["transfer_function"]["seconds"].values())
+    assert targets["thread_speedup"][0]["speedup"] > 0
+    section = (quick_run / "BENCHMARKS.md").read_text().split("## The core's speed and memory")[1].split("\n## ")[0]
+    (table, *_) = _tables(section)
+    assert [row[0] for row in table[2:]] == [row.label for row in ROWS]
+    unmeasured = [row[0] for row in table[2:] if row[2] == "not measured"]
+    assert unmeasured == [ROWS[7].label], unmeasured  # the 10^8 mesh
+    assert "No profile in this run" in section
 
 
 def test_charts_are_linked_and_readable(quick_run):

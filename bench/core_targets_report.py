@@ -1,0 +1,133 @@
+"""The tables of the core's speed and memory targets (issue #14) in docs/BENCHMARKS.md:
+each row of the issue's table with its value before the change (bench/core_targets_before.json,
+measured by bench/core_targets_bench.py on the core before it) and now (this run's
+core_targets part), the profile's top entries and the speed-up from 1 to 2 threads.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+from typing import Callable
+
+BEFORE = Path(__file__).resolve().with_name("core_targets_before.json")
+MIB = 2**20
+
+
+def _side(part: dict, value: Callable[[dict], float]) -> list[float]:
+    return [value(case) for case in part.get("side_by_side", []) if "error" not in case]
+
+
+def _per_tet(part: dict, value: Callable[[dict], float]) -> list[float]:
+    """`value` of every generated grid and of the 10^8-tet mesh, where measured."""
+    meshes = [*part.get("builds", []), part.get("large_mesh") or {}]
+    return [value(mesh) for mesh in meshes if "cells" in mesh]
+
+
+def _time_ratio(method: str, other: str):
+    return lambda part: _side(part, lambda c: c["render_s"][method] / c["render_s"][other])
+
+
+@dataclasses.dataclass(frozen=True)
+class Row:
+    label: str
+    values: Callable[[dict], list[float]]
+    target: float
+    at_most: bool  # the target is an upper bound (else a lower one)
+    unit: str  # a format of one value
+
+    def text(self, values: list[float]) -> str:
+        if not values:
+            return "not measured"
+        low, high = self.unit.format(min(values)), self.unit.format(max(values))
+        return low if low == high else f"{low} – {high}"
+
+    def worst(self, values: list[float]) -> float:
+        return max(values) if self.at_most else min(values)
+
+    def met(self, values: list[float]) -> bool | None:
+        if not values:
+            return None
+        worst = self.worst(values)
+        return worst <= self.target if self.at_most else worst >= self.target
+
+    def verdict(self, values: list[float]) -> str:
+        met = self.met(values)
+        if met is None:
+            return "not measured"
+        if met:
+            return "**met**"
+        factor = self.worst(values) / self.target if self.at_most else self.target / self.worst(values)
+        return f"**missed** ({factor:.1f}× off at the worst)"
+
+
+ROWS = (
+    Row("EME time / VTK ray-cast mapper time", _time_ratio("eme", "vtk-raycast"), 0.25, True, "{:.2f}"),
+    Row("EME time / our Bunyk time", _time_ratio("eme", "bunyk"), 1.0, True, "{:.2f}"),
+    Row("ME time / our Bunyk time", _time_ratio("me", "bunyk"), 1.0, True, "{:.2f}"),
+    Row("EME cell steps per second per core", lambda p: _side(p, lambda c: c["eme_steps_per_s_per_thread"]), 25e6,
+        False, "{:.3g}"),
+    Row("EME structures per tetrahedron, all in (bytes_total / cells), 10^6–10^8 tets",
+        lambda p: _per_tet(p, lambda m: m["bytes_total"] / m["cells"]), 32, True, "{:.0f} B"),
+    Row("ME structures / Bunyk structures", lambda p: _side(p, lambda c: c["bytes_total"]["me"] / c["bytes_total"]["bunyk"]),
+        0.6, True, "{:.2f}"),
+    Row("mesh build per tetrahedron (build_s / cells)", lambda p: _per_tet(p, lambda m: 1e9 * m["build_s"] / m["cells"]),
+        100, True, "{:.0f} ns"),
+    Row("peak memory of a process building and rendering 10^8 tets, over its structures",
+        lambda p: [p["large_mesh"]["peak_rss_mb"] * MIB / p["large_mesh"]["bytes_total"]] if "cells" in p.get("large_mesh", {}) else [],
+        1.3, True, "{:.2f}×"),
+    Row("a new transfer function before the first pixel (linear, log)",
+        lambda p: [1e3 * s for s in p["transfer_function"]["seconds"].values()] if "seconds" in p.get("transfer_function", {}) else [],
+        30, True, "{:.0f} ms"),
+)  # fmt: skip
+
+
+def before() -> dict | None:
+    return json.loads(BEFORE.read_text()) if BEFORE.is_file() else None
+
+
+def _commit(part: dict | None) -> str:
+    commit = ((part or {}).get("machine") or {}).get("git_commit")
+    return f" ({commit[:7]})" if commit else ""
+
+
+def targets_table(now: dict | None, then: dict | None = None) -> str:
+    then = before() if then is None else then
+    if not now:
+        return "*The core_targets part did not run.*"
+    head = f"| | before{_commit(then)} | now{_commit(now)} | target | |\n|---|---|---|---|---|\n"
+    lines = []
+    for row in ROWS:
+        old, new = (row.values(then) if then else []), row.values(now)
+        sign = "≤" if row.at_most else "≥"
+        lines.append(f"| {row.label} | {row.text(old)} | {row.text(new)} | {sign} {row.unit.format(row.target)} | "
+                     f"{row.verdict(new)} |")  # fmt: skip
+    return head + "\n".join(lines)
+
+
+def large_mesh_line(now: dict | None) -> str:
+    mesh = (now or {}).get("large_mesh") or {}
+    if "cells" not in mesh:
+        return "*The 10^8-tetrahedron mesh was not measured in this run.*"
+    return (f"{mesh['cells']:,} tetrahedra: build {mesh['build_s']:.1f} s, render (256², {mesh['threads']} threads) "
+            f"{mesh['render_s']:.1f} s, structures {mesh['bytes_total'] / 2**30:.2f} GiB, the caller's arrays "
+            f"{mesh['input_bytes'] / 2**30:.2f} GiB, peak RSS of the process {mesh['peak_rss_mb'] / 1024:.2f} GiB.")  # fmt: skip
+
+
+def profile_table(now: dict | None) -> str:
+    profile = (now or {}).get("profile") or {}
+    if "entries" not in profile:
+        return f"*No profile in this run ({profile.get('error', 'not run')}).*"
+    head = (f"EME on {profile['dataset']} at {profile['size']}², one thread, {profile['instructions'] / 1e9:.2f} billion "
+            f"instructions in the render:\n\n| share of the render's instructions | function (with what is inlined into it) |\n|---|---|\n")  # fmt: skip
+    return head + "\n".join(f"| {100 * e['share']:.1f}% | `{e['where']}` |" for e in profile["entries"])
+
+
+def speedup_line(now: dict | None) -> str:
+    runs = [r for r in (now or {}).get("thread_speedup", []) if "speedup" in r]
+    if not runs:
+        return "*The thread speed-up was not measured in this run.*"
+    return "EME from 1 to 2 threads: " + ", ".join(
+        f"{r['dataset']} {r['size']}² {r['speedup']:.2f}× ({r['render_s']['1']:.2f} s → {r['render_s']['2']:.2f} s)"
+        for r in runs) + "."  # fmt: skip
