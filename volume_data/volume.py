@@ -211,3 +211,19 @@ class VolumeData:
             values, where = self.field(field_name)
             args[f"{where}_scalars"] = values
         return args
+
+
+def cell_layout(blocks) -> tuple[np.ndarray, Optional[np.ndarray], Optional[np.ndarray]]:
+    """(cells, cell_types, offsets) of `VolumeData` from blocks of cells of one kind each.
+
+    `blocks` is a sequence of (VTK type, (M, k) int connectivity); the cells keep the
+    blocks' order. All tetrahedra or all hexahedra give the (M, 4) or (M, 8) array (the
+    core's fastest layout), anything else the flat layout with types and offsets.
+    """
+    kinds = {vtk_type for vtk_type, conn in blocks if len(conn)}
+    if len(kinds) == 1 and kinds <= {VTK_TETRA, VTK_HEXAHEDRON}:
+        return np.concatenate([conn for _, conn in blocks]).astype(np.int64), None, None
+    cells = np.concatenate([np.asarray(conn, dtype=np.int64).ravel() for _, conn in blocks])
+    cell_types = np.concatenate([np.full(len(conn), vtk_type, dtype=np.uint8) for vtk_type, conn in blocks])
+    sizes = np.concatenate([np.full(len(conn), VTK_CELL_SIZES[vtk_type], dtype=np.int64) for vtk_type, conn in blocks])
+    return cells, cell_types, np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)

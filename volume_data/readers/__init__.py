@@ -9,6 +9,8 @@ Pure Python + numpy + meshio, no bpy (see the package's docstring).
   ``bluntfinq.bin``, ``wing.xyz`` -> ``wing.q``); given the solution file, the grid is
   found the same way in reverse.
 * Silva's tetrahedral .off: off.py.
+* CGNS (.cgns, HDF5 flavour): cgns.py (the first base and solution; `read_cgns` picks others).
+* Exodus II (.e, .exo, .ex2): exodus.py (time step 0; `read_exodus` picks others).
 * everything else: meshio (meshio_reader.py).
 """
 
@@ -16,12 +18,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .cgns import read_cgns
+from .exodus import exodus_time_steps, read_exodus
 from .meshio_reader import read_meshio
 from .off import read_off
 from .plot3d import PLOT3D_EXTENSIONS, grid_candidates, is_solution_name, read_plot3d, solution_candidates
 from ..volume import ReaderError, VolumeData
 
-__all__ = ["read_meshio", "read_off", "read_plot3d", "read_volume"]
+__all__ = ["exodus_time_steps", "read_cgns", "read_exodus", "read_meshio", "read_off", "read_plot3d", "read_volume"]
+
+EXODUS_EXTENSIONS = (".e", ".exo", ".ex2")
 
 
 def _first_existing(candidates: list[Path]) -> Path | None:
@@ -63,8 +69,15 @@ def read_volume(path, tets: bool = False, q_path=None) -> VolumeData:
     suffix = path.suffix.lower()
     if suffix in PLOT3D_EXTENSIONS or q_path is not None:
         volume = _read_plot3d_pair(path, tets, q_path)
+    elif suffix == ".cgns":
+        volume = read_cgns(path, tets=tets)
     else:
-        volume = read_off(path) if suffix == ".off" else read_meshio(path)
+        if suffix == ".off":
+            volume = read_off(path)
+        elif suffix in EXODUS_EXTENSIONS:
+            volume = read_exodus(path)
+        else:
+            volume = read_meshio(path)
         if tets and (volume.cell_types is not None or volume.cells.shape[1] != 4):
             volume.warnings.append(f"{path.name}: tets=True applies to structured grids only; cells kept as they are")
     for kind, name, count in volume.nonfinite_values():

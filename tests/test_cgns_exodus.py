@@ -1,0 +1,525 @@
+"""CGNS and Exodus II readers, on files written here by the formats' real libraries.
+
+CGNS files are written with h5py node by node, following the SIDS-to-HDF5 file mapping
+(groups with name/label/type attributes, data in " data" datasets, Fortran arrays with
+their dimensions reversed, 1-based element numbers); Exodus II files with netCDF4, in
+netCDF-4 (HDF5) and the classic formats (CDF-1, CDF-2, CDF-5), following the Exodus II
+netCDF mapping. Cells, points and fields read back are compared with what was written
+(analytic fields such as x + 2y); every cell must come out positively oriented in the
+core (VTK's vertex order), which checks the wedge's reordering.
+"""
+
+from __future__ import annotations
+
+import cellcast_core
+import h5py
+import netCDF4
+import numpy as np
+import pytest
+
+from volume_data import ReaderError, read_volume
+from volume_data.readers import exodus_time_steps, read_cgns, read_exodus
+from volume_data.readers.cgns import cgns_bases_and_solutions
+from volume_data.volume import VTK_HEXAHEDRON, VTK_PYRAMID, VTK_TETRA, VTK_WEDGE
+
+# --- cells, in CGNS/Exodus vertex order, each on points of its own --------------------------
+
+CUBE = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]], float)
+# CGNS/Exodus corner lists: the pyramid's base and the wedge's first triangle face their
+# apex / second triangle (counter-clockwise seen from above).
+SHAPES = {
+    "HEXA_8": CUBE,
+    "TETRA_4": np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float),
+    "PYRA_5": np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0.5, 0.5, 1]], float),
+    "PENTA_6": np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 0, 1], [0, 1, 1]], float),
+}
+CGNS_CODE = {"TETRA_4": 10, "TETRA_10": 11, "PYRA_5": 12, "PENTA_6": 14, "HEXA_8": 17, "MIXED": 20,
+             "NGON_n": 22, "NFACE_n": 23, "TRI_3": 5, "QUAD_4": 7}
+VTK_OF = {"HEXA_8": VTK_HEXAHEDRON, "TETRA_4": VTK_TETRA, "PYRA_5": VTK_PYRAMID, "PENTA_6": VTK_WEDGE}
+# Outward faces of each element in the SIDS's local (0-based) numbering.
+SIDS_FACES = {
+    "TETRA_4": [[0, 2, 1], [0, 1, 3], [1, 2, 3], [2, 0, 3]],
+    "PYRA_5": [[0, 3, 2, 1], [0, 1, 4], [1, 2, 4], [2, 3, 4], [3, 0, 4]],
+    "PENTA_6": [[0, 1, 4, 3], [1, 2, 5, 4], [2, 0, 3, 5], [0, 2, 1], [3, 4, 5]],
+    "HEXA_8": [[0, 3, 2, 1], [0, 1, 5, 4], [1, 2, 6, 5], [2, 3, 7, 6], [0, 4, 7, 3], [4, 5, 6, 7]],
+}
+
+
+def cells_apart(names):
+    """(points, [(name, 0-based corners)]) of one element of each name, 3 apart along x."""
+    points, cells = [], []
+    for i, name in enumerate(names):
+        cells.append((name, np.arange(len(SHAPES[name])) + sum(len(p) for p in points)))
+        points.append(SHAPES[name] + [3.0 * i, 0, 0])
+    return np.concatenate(points), cells
+
+
+def field_x2y(points):
+    return points[:, 0] + 2 * points[:, 1]
+
+
+def core_info(volume):
+    return cellcast_core.Mesh(**volume.core_mesh_args()).info()
+
+
+# --- CGNS writing by the SIDS-to-HDF5 mapping ------------------------------------------------
+
+DATA_TYPES = {np.dtype(np.int32): "I4", np.dtype(np.int64): "I8", np.dtype(np.float32): "R4",
+              np.dtype(np.float64): "R8", np.dtype(np.int8): "C1"}
+
+
+def node(parent, name, label, data=None):
+    group = parent.create_group(name, track_order=True)
+    group.attrs.create("name", np.bytes_(name), dtype="S33")
+    group.attrs.create("label", np.bytes_(label), dtype="S33")
+    if isinstance(data, str):
+        data = np.frombuffer(data.encode(), dtype=np.int8)
+    group.attrs.create("type", np.bytes_("MT" if data is None else DATA_TYPES[np.asarray(data).dtype]), dtype="S3")
+    group.attrs.create("flags", np.array([1], dtype=np.int32))
+    if data is not None:
+        group.create_dataset(" data", data=data)
+    return group
+
+
+def cgns_file(path):
+    root = h5py.File(path, "w", track_order=True)
+    root.attrs.create("name", np.bytes_("HDF5 MotherNode"), dtype="S33")
+    root.attrs.create("label", np.bytes_("Root Node of HDF5 File"), dtype="S33")
+    root.attrs.create("type", np.bytes_("MT"), dtype="S3")
+    root.create_dataset(" format", data=np.frombuffer(b"IEEE_LITTLE_64\0", dtype=np.int8))
+    node(root, "CGNSLibraryVersion", "CGNSLibraryVersion_t", np.array([4.2], dtype=np.float32))
+    return root
+
+
+def base_node(root, name="Base", cell_dim=3):
+    return node(root, name, "CGNSBase_t", np.array([cell_dim, 3], dtype=np.int32))
+
+
+def coordinates(zone, xyz):
+    grid = node(zone, "GridCoordinates", "GridCoordinates_t")
+    for axis, name in enumerate(("CoordinateX", "CoordinateY", "CoordinateZ")):
+        node(grid, name, "DataArray_t", np.ascontiguousarray(xyz[..., axis]))
+
+
+def unstructured_zone(base, name, points, n_cells):
+    zone = node(base, name, "Zone_t", np.array([[len(points)], [n_cells], [0]], dtype=np.int64))
+    node(zone, "ZoneType", "ZoneType_t", "Unstructured")
+    coordinates(zone, points)
+    return zone
+
+
+def section(zone, name, kind, start, connectivity, count, offsets=None):
+    elements = node(zone, name, "Elements_t", np.array([CGNS_CODE[kind], 0], dtype=np.int32))
+    node(elements, "ElementRange", "IndexRange_t", np.array([start, start + count - 1], dtype=np.int64))
+    node(elements, "ElementConnectivity", "DataArray_t", np.asarray(connectivity, dtype=np.int64).ravel())
+    if offsets is not None:
+        node(elements, "ElementStartOffset", "DataArray_t", np.asarray(offsets, dtype=np.int64))
+    return elements
+
+
+def solution(zone, name, location, fields):
+    flow = node(zone, name, "FlowSolution_t")
+    if location is not None:
+        node(flow, "GridLocation", "GridLocation_t", location)
+    for field, values in fields.items():
+        node(flow, field, "DataArray_t", np.asarray(values, dtype=np.float64))
+    return flow
+
+
+def structured_grid(dims):
+    """(nk, nj, ni, 3) points of a gently sheared grid: the SIDS (ni, nj, nk) array as stored."""
+    ni, nj, nk = dims
+    k, j, i = np.meshgrid(np.arange(nk), np.arange(nj), np.arange(ni), indexing="ij")
+    return np.stack([i + 0.1 * j, 0.5 * j, 2.0 * k + 0.05 * i], axis=-1).astype(np.float64)
+
+
+def structured_zone(base, name, dims):
+    ni, nj, nk = dims
+    size = np.array([[ni, nj, nk], [ni - 1, nj - 1, nk - 1], [0, 0, 0]], dtype=np.int32)
+    zone = node(base, name, "Zone_t", size)
+    node(zone, "ZoneType", "ZoneType_t", "Structured")
+    xyz = structured_grid(dims)
+    coordinates(zone, xyz)
+    return zone, xyz
+
+
+def write_tets_and_hexes(path):
+    """A hexahedron and a tetrahedron sharing the cube's x = 1 corner points, a boundary quad,
+    a vertex solution x + 2y and a cell-centred one numbering the elements."""
+    points = np.vstack([CUBE, [[2, 0, 0]]])
+    with cgns_file(path) as root:
+        zone = unstructured_zone(base_node(root), "Fluid", points, 2)
+        section(zone, "Hexes", "HEXA_8", 1, np.arange(1, 9), 1)
+        section(zone, "Tets", "TETRA_4", 2, [2, 9, 3, 6], 1)
+        section(zone, "Wall", "QUAD_4", 3, [1, 4, 3, 2], 1)
+        solution(zone, "FlowSolution", None, {"f": field_x2y(points)})
+        solution(zone, "CellData", "CellCenter", {"element": [10.0, 20.0]})
+    return points
+
+
+def test_cgns_tets_and_hexes_with_vertex_and_cell_solutions(tmp_path):
+    path = tmp_path / "mixed.cgns"
+    points = write_tets_and_hexes(path)
+    volume = read_volume(path)
+    assert volume.cell_counts() == {"tetrahedra": 1, "hexahedra": 1}
+    np.testing.assert_array_equal(volume.points, points)
+    np.testing.assert_array_equal(volume.cells, [*range(8), 1, 8, 2, 5])
+    np.testing.assert_array_equal(volume.point_fields["f"], field_x2y(points))
+    assert volume.cell_fields == {}, "solution=None reads the first solution only"
+    assert any("QUAD_4" in w for w in volume.warnings)
+    assert any("'CellData'" in w and "solution=" in w for w in volume.warnings)
+    assert core_info(volume)["inverted_cells"] == 0
+
+    cell_centred = read_cgns(path, solution="CellData")
+    np.testing.assert_array_equal(cell_centred.cell_fields["element"], [10.0, 20.0])
+    assert cgns_bases_and_solutions(path) == {"Base": ["FlowSolution", "CellData"]}
+
+
+def mixed_connectivity(cells):
+    """A MIXED section's array (each element's type code, then its 1-based vertices) and offsets."""
+    entries, offsets = [], [0]
+    for name, corners in cells:
+        entries += [CGNS_CODE[name], *(corners + 1)]
+        offsets.append(len(entries))
+    return np.array(entries), np.array(offsets)
+
+
+@pytest.mark.parametrize("cgns4", [True, False], ids=["ElementStartOffset", "CGNS3-walked"])
+def test_cgns_mixed_section_of_every_kind(tmp_path, cgns4):
+    points, cells = cells_apart(["HEXA_8", "TETRA_4", "PYRA_5", "PENTA_6"])
+    tri = len(points) + np.arange(3)
+    points = np.vstack([points, [[0, 0, 5], [1, 0, 5], [0, 1, 5]]])
+    entries, offsets = mixed_connectivity(cells + [("TRI_3", tri)])
+    path = tmp_path / "mixed.cgns"
+    with cgns_file(path) as root:
+        zone = unstructured_zone(base_node(root), "Zone", points, 4)
+        section(zone, "All", "MIXED", 1, entries, 5, offsets if cgns4 else None)
+        solution(zone, "Cells", "CellCenter", {"number": [1.0, 2.0, 3.0, 4.0]})
+    volume = read_cgns(path)
+    assert volume.cell_counts() == {"tetrahedra": 1, "hexahedra": 1, "wedges": 1, "pyramids": 1}
+    by_type = {int(t): volume.cells[volume.offsets[c]:volume.offsets[c + 1]] for c, t in enumerate(volume.cell_types)}
+    for name, corners in cells:
+        order = [0, 2, 1, 3, 5, 4] if name == "PENTA_6" else list(range(len(corners)))
+        np.testing.assert_array_equal(by_type[VTK_OF[name]], corners[order], err_msg=name)
+    numbers = {int(t): volume.cell_fields["number"][c] for c, t in enumerate(volume.cell_types)}
+    assert numbers == {VTK_HEXAHEDRON: 1.0, VTK_TETRA: 2.0, VTK_PYRAMID: 3.0, VTK_WEDGE: 4.0}
+    info = core_info(volume)
+    assert info["inverted_cells"] == 0 and info["flat_cells"] == 0
+
+
+def test_cgns_higher_order_reduced_to_corners(tmp_path):
+    corners = SHAPES["TETRA_4"]
+    edges = [(0, 1), (1, 2), (2, 0), (0, 3), (1, 3), (2, 3)]
+    points = np.vstack([corners, [(corners[a] + corners[b]) / 2 for a, b in edges]])
+    path = tmp_path / "tet10.cgns"
+    with cgns_file(path) as root:
+        zone = unstructured_zone(base_node(root), "Zone", points, 1)
+        section(zone, "Tet10", "TETRA_10", 1, np.arange(1, 11), 1)
+    volume = read_cgns(path)
+    np.testing.assert_array_equal(volume.cells, [[0, 1, 2, 3]])
+    assert any("1 TETRA_10 elements reduced to their corner vertices" in w for w in volume.warnings)
+
+
+def ngon_nface(cells, shared=()):
+    """NGON_n faces and NFACE_n cells (signed 1-based face numbers) of the cells; a face
+    listed in `shared` as (cell, face, other cell, other face) is stored once, for the first
+    cell, and the other refers to it negated."""
+    faces, cell_faces = [], []
+    alias = {(c2, f2): (c1, f1) for c1, f1, c2, f2 in shared}
+    number = {}
+    for c, (name, corners) in enumerate(cells):
+        refs = []
+        for f, local in enumerate(SIDS_FACES[name]):
+            if (c, f) in alias:
+                refs.append(-number[alias[(c, f)]])
+                continue
+            faces.append(corners[local] + 1)
+            number[(c, f)] = len(faces)
+            refs.append(len(faces))
+        cell_faces.append(refs)
+    return faces, cell_faces
+
+
+def write_ngon(path, points, faces, cell_faces, cgns4=True):
+    def layout(rows):
+        if cgns4:
+            return np.concatenate(rows), np.concatenate([[0], np.cumsum([len(r) for r in rows])])
+        return np.concatenate([[len(r), *r] for r in rows]), None
+
+    with cgns_file(path) as root:
+        zone = unstructured_zone(base_node(root), "Poly", points, len(cell_faces))
+        conn, offsets = layout(faces)
+        section(zone, "Faces", "NGON_n", 1, conn, len(faces), offsets)
+        conn, offsets = layout(cell_faces)
+        section(zone, "Cells", "NFACE_n", len(faces) + 1, conn, len(cell_faces), offsets)
+        solution(zone, "Solution", None, {"f": field_x2y(points)})
+
+
+@pytest.mark.parametrize("cgns4", [True, False], ids=["ElementStartOffset", "CGNS3-counted"])
+def test_cgns_ngon_nface_rebuilt_as_the_four_kinds(tmp_path, cgns4):
+    points, cells = cells_apart(["HEXA_8", "TETRA_4", "PYRA_5", "PENTA_6"])
+    # A second hexahedron on the first one's x = 1 face (face 2 of HEXA_8: 1-2-6-5 in the SIDS,
+    # face 4 of the other: 0-4-7-3 local), stored once and referred to negated.
+    points = np.vstack([points, CUBE[[1, 2, 5, 6]] + [1, 0, 0]])
+    extra = len(points) - 4
+    second = np.array([1, extra, extra + 1, 2, 5, extra + 2, extra + 3, 6])
+    cells.append(("HEXA_8", second))
+    faces, cell_faces = ngon_nface(cells, shared=[(0, 2, 4, 4)])
+    assert any(ref < 0 for ref in cell_faces[4])
+    path = tmp_path / "poly.cgns"
+    write_ngon(path, points, faces, cell_faces, cgns4)
+    volume = read_cgns(path)
+    assert volume.cell_counts() == {"tetrahedra": 1, "hexahedra": 2, "wedges": 1, "pyramids": 1}
+    got = sorted(sorted(volume.cells[volume.offsets[c]:volume.offsets[c + 1]].tolist()) for c in range(volume.n_cells))
+    assert got == sorted(sorted(corners.tolist()) for _name, corners in cells)
+    info = core_info(volume)
+    assert info["inverted_cells"] == 0 and info["flat_cells"] == 0
+    assert info["boundary_faces"] == 6 + 6 + 4 + 5 + 5 - 2, "the two hexahedra share their face"
+    np.testing.assert_array_equal(volume.point_fields["f"], field_x2y(points))
+
+
+def test_cgns_other_polyhedra_refused_naming_zone_and_cell(tmp_path):
+    angles = np.linspace(0, 2 * np.pi, 6)[:-1]
+    ring = np.stack([np.cos(angles), np.sin(angles), np.zeros(5)], axis=1)
+    points = np.vstack([ring, ring + [0, 0, 1]])
+    bottom, top = np.arange(5)[::-1] + 1, np.arange(5, 10) + 1
+    sides = [[i + 1, (i + 1) % 5 + 1, (i + 1) % 5 + 6, i + 6] for i in range(5)]
+    path = tmp_path / "prism5.cgns"
+    write_ngon(path, points, [bottom, top, *map(np.array, sides)], [np.arange(1, 8)])
+    with pytest.raises(ReaderError, match=r"prism5\.cgns.*zone 'Poly'.*cell 8 is a polyhedron with 7 faces"):
+        read_cgns(path)
+
+
+def test_cgns_structured_zone_vertex_and_cell_fields(tmp_path):
+    dims = (4, 3, 2)
+    path = tmp_path / "grid.cgns"
+    with cgns_file(path) as root:
+        zone, xyz = structured_zone(base_node(root), "Block", dims)
+        flat = xyz.reshape(-1, 3)
+        solution(zone, "Nodes", "Vertex", {"f": field_x2y(flat).reshape(xyz.shape[:3])})
+        # Cell (i, j, k) holds i + 10 j + 100 k, stored (nk-1, nj-1, ni-1) as the SIDS says.
+        k, j, i = np.meshgrid(np.arange(1), np.arange(2), np.arange(3), indexing="ij")
+        solution(zone, "Centres", "CellCenter", {"ijk": i + 10 * j + 100 * k})
+    volume = read_cgns(path)
+    np.testing.assert_array_equal(volume.points, flat, "point i + ni (j + nj k) is grid point (i, j, k)")
+    np.testing.assert_array_equal(volume.point_fields["f"], field_x2y(flat))
+    assert volume.cell_counts() == {"hexahedra": 6}
+    np.testing.assert_array_equal(volume.cells[1], [1, 2, 6, 5, 13, 14, 18, 17])
+    cells = read_cgns(path, solution="Centres")
+    np.testing.assert_array_equal(cells.cell_fields["ijk"], [0, 1, 2, 10, 11, 12])
+    tets = read_cgns(path, solution="Centres", tets=True)
+    assert tets.cell_counts() == {"tetrahedra": 30}
+    np.testing.assert_array_equal(tets.cell_fields["ijk"], np.repeat([0, 1, 2, 10, 11, 12], 5))
+    assert core_info(volume)["inverted_cells"] == 0 and core_info(tets)["inverted_cells"] == 0
+
+
+def test_cgns_two_zones_merged_each_with_its_points(tmp_path):
+    path = tmp_path / "zones.cgns"
+    with cgns_file(path) as root:
+        base = base_node(root)
+        hex_zone = unstructured_zone(base, "Inner", CUBE, 1)
+        section(hex_zone, "Hex", "HEXA_8", 1, np.arange(1, 9), 1)
+        solution(hex_zone, "FlowSolution", None, {"p": field_x2y(CUBE), "q": CUBE[:, 2]})
+        grid_zone, xyz = structured_zone(base, "Outer", (3, 2, 2))
+        solution(grid_zone, "FlowSolution", None, {"p": field_x2y(xyz.reshape(-1, 3)).reshape(xyz.shape[:3])})
+    volume = read_cgns(path)
+    points = np.vstack([CUBE, xyz.reshape(-1, 3)])
+    np.testing.assert_array_equal(volume.points, points, "no point merged across zones")
+    assert volume.cell_counts() == {"hexahedra": 3}
+    np.testing.assert_array_equal(volume.point_fields["p"], field_x2y(points))
+    q = volume.point_fields["q"]
+    np.testing.assert_array_equal(q[:8], CUBE[:, 2])
+    assert np.isnan(q[8:]).all()
+    assert any("zone 'Outer' has no point field 'q'" in w for w in volume.warnings)
+
+
+def test_cgns_bases_and_solutions_by_name(tmp_path):
+    path = tmp_path / "bases.cgns"
+    with cgns_file(path) as root:
+        for b, name in enumerate(("Coarse", "Fine")):
+            zone = unstructured_zone(base_node(root, name), "Zone", CUBE + b, 1)
+            section(zone, "Hex", "HEXA_8", 1, np.arange(1, 9), 1)
+            for s, step in enumerate(("Step1", "Step2")):
+                solution(zone, step, None, {"p": np.full(8, 10.0 * b + s)})
+    assert read_cgns(path).point_fields["p"][0] == 0.0
+    assert read_cgns(path, base="Fine").points[0, 0] == 1.0
+    assert read_cgns(path, base="Fine", solution="Step2").point_fields["p"][0] == 11.0
+    with pytest.raises(ReaderError, match=r"bases\.cgns.*no base \(CGNSBase_t\) 'Medium'; available: 'Coarse', 'Fine'"):
+        read_cgns(path, base="Medium")
+    with pytest.raises(ReaderError, match=r"bases\.cgns.*no solution 'Step3'; available: 'Step1', 'Step2'"):
+        read_cgns(path, solution="Step3")
+
+
+def test_cgns_adf_file_gets_the_way_to_convert_it(tmp_path):
+    path = tmp_path / "cfx.cgns"
+    path.write_bytes(b"@(#)ADF Database Version A02011>" + bytes(600))
+    with pytest.raises(ReaderError, match=r"cfx\.cgns.*ADF.*adf2hdf cfx\.cgns.*cgnsconvert -h cfx\.cgns"):
+        read_volume(path)
+
+
+def write_one_hex(path, connectivity=np.arange(1, 9), coordinates_z=True):
+    with cgns_file(path) as root:
+        zone = unstructured_zone(base_node(root), "Zone", CUBE, 1)
+        if not coordinates_z:
+            del zone["GridCoordinates"]["CoordinateZ"]
+        section(zone, "Hex", "HEXA_8", 1, connectivity, 1)
+
+
+def test_cgns_bad_input_names_the_file_and_what_is_wrong(tmp_path):
+    good = tmp_path / "good.cgns"
+    write_one_hex(good)
+    cut = tmp_path / "cut.cgns"
+    cut.write_bytes(good.read_bytes()[: good.stat().st_size // 2])
+    with pytest.raises(ReaderError, match=r"cut\.cgns.*truncated or corrupt"):
+        read_cgns(cut)
+    write_one_hex(tmp_path / "no_z.cgns", coordinates_z=False)
+    with pytest.raises(ReaderError, match=r"no_z\.cgns.*zone 'Zone'.*no CoordinateZ"):
+        read_cgns(tmp_path / "no_z.cgns")
+    write_one_hex(tmp_path / "short.cgns", connectivity=np.arange(1, 7))
+    with pytest.raises(ReaderError, match=r"short\.cgns.*section 'Hex'.*6 entries, 1 HEXA_8 elements need 8"):
+        read_cgns(tmp_path / "short.cgns")
+    write_one_hex(tmp_path / "range.cgns", connectivity=[1, 2, 3, 4, 5, 6, 7, 99])
+    with pytest.raises(ReaderError, match=r"range\.cgns.*zone 'Zone', section 'Hex'.*element 1 refers to vertex 99"):
+        read_cgns(tmp_path / "range.cgns")
+    text = tmp_path / "text.cgns"
+    text.write_text("CGNS? no\n")
+    with pytest.raises(ReaderError, match=r"text\.cgns.*neither the HDF5 nor the ADF"):
+        read_cgns(text)
+
+
+# --- Exodus II -------------------------------------------------------------------------------
+
+TIMES = [0.0, 0.5, 1.0]
+EXODUS_BLOCKS = [(10, "HEX8", "HEXA_8"), (20, "TETRA", "TETRA_4"), (30, "WEDGE6", "PENTA_6"),
+                 (40, "PYRAMID5", "PYRA_5")]
+
+
+def write_exodus(path, file_format, drop=()):
+    """Volume blocks of each kind, a shell block, nodal variable temp = x + 2y + 10 t,
+    element variable stress = block id + element + t on every block, and hex_only defined
+    on the hexahedron block alone (truth table), at 3 time steps."""
+    points, cells = cells_apart([shape for _id, _type, shape in EXODUS_BLOCKS])
+    shell = np.array([[0, 1, 2, 3]])  # the cube's bottom face
+    blocks = [(block_id, elem_type, corners[None, :]) for (block_id, elem_type, _s), (_n, corners) in
+              zip(EXODUS_BLOCKS, cells)] + [(50, "SHELL4", shell)]
+    with netCDF4.Dataset(path, "w", format=file_format) as f:
+        f.title = "cellcast test"
+        f.api_version, f.version, f.floating_point_word_size = np.float32(8.0), np.float32(8.0), 8
+        for name, size in (("len_string", 33), ("len_name", 33), ("four", 4), ("num_dim", 3),
+                           ("num_nodes", len(points)), ("num_elem", sum(len(c) for *_x, c in blocks)),
+                           ("num_el_blk", len(blocks)), ("num_nod_var", 1), ("num_elem_var", 2)):
+            f.createDimension(name, size)
+        f.createDimension("time_step", None)
+        time = f.createVariable("time_whole", "f8", ("time_step",))
+        time[:] = TIMES
+        for axis, name in enumerate(("coordx", "coordy", "coordz")):
+            if name not in drop:
+                f.createVariable(name, "f8", ("num_nodes",))[:] = points[:, axis]
+        f.createVariable("eb_prop1", "i4", ("num_el_blk",))[:] = [b[0] for b in blocks]
+        f["eb_prop1"].setncattr("name", "ID")
+        f.createVariable("eb_names", "S1", ("num_el_blk", "len_name"))[:] = netCDF4.stringtochar(
+            np.array([f"block_{b[0]}" for b in blocks], dtype="S33"))
+        for i, (_id, elem_type, conn) in enumerate(blocks, start=1):
+            f.createDimension(f"num_el_in_blk{i}", len(conn))
+            f.createDimension(f"num_nod_per_el{i}", conn.shape[1])
+            connect = f.createVariable(f"connect{i}", "i4", (f"num_el_in_blk{i}", f"num_nod_per_el{i}"))
+            connect.elem_type = elem_type
+            connect[:] = conn + 1
+        f.createVariable("name_nod_var", "S1", ("num_nod_var", "len_name"))[:] = netCDF4.stringtochar(
+            np.array(["temp"], dtype="S33"))
+        temp = f.createVariable("vals_nod_var1", "f8", ("time_step", "num_nodes"))
+        for s, t in enumerate(TIMES):
+            temp[s] = field_x2y(points) + 10 * t
+        f.createVariable("name_elem_var", "S1", ("num_elem_var", "len_name"))[:] = netCDF4.stringtochar(
+            np.array(["stress", "hex_only"], dtype="S33"))
+        truth = np.zeros((len(blocks), 2), dtype=np.int32)
+        truth[:, 0] = 1
+        truth[0, 1] = 1
+        f.createVariable("elem_var_tab", "i4", ("num_el_blk", "num_elem_var"))[:] = truth
+        for i, (block_id, _type, conn) in enumerate(blocks, start=1):
+            for j in (1, 2):
+                name = f"vals_elem_var{j}eb{i}"
+                if truth[i - 1, j - 1] and name not in drop:
+                    values = f.createVariable(name, "f8", ("time_step", f"num_el_in_blk{i}"))
+                    for s, t in enumerate(TIMES):
+                        values[s] = block_id + np.arange(1, len(conn) + 1) + t + 1000 * (j - 1)
+    return points, cells
+
+
+EXODUS_FORMATS = ["NETCDF4", "NETCDF3_CLASSIC", "NETCDF3_64BIT_OFFSET", "NETCDF3_64BIT_DATA"]
+
+
+@pytest.mark.parametrize("file_format", EXODUS_FORMATS)
+def test_exodus_blocks_variables_and_time_steps(tmp_path, file_format):
+    path = tmp_path / "mesh.exo"
+    points, cells = write_exodus(path, file_format)
+    magic = path.read_bytes()[:4]
+    assert magic == {"NETCDF4": b"\x89HDF", "NETCDF3_CLASSIC": b"CDF\x01", "NETCDF3_64BIT_OFFSET": b"CDF\x02",
+                     "NETCDF3_64BIT_DATA": b"CDF\x05"}[file_format]
+    assert exodus_time_steps(path) == TIMES
+    volume = read_exodus(path, step=2)
+    np.testing.assert_array_equal(volume.points, points)
+    assert volume.cell_counts() == {"tetrahedra": 1, "hexahedra": 1, "wedges": 1, "pyramids": 1}
+    np.testing.assert_array_equal(volume.cell_types, [VTK_HEXAHEDRON, VTK_TETRA, VTK_WEDGE, VTK_PYRAMID])
+    wedge = volume.cells[volume.offsets[2]:volume.offsets[3]]
+    np.testing.assert_array_equal(wedge, cells[2][1][[0, 2, 1, 3, 5, 4]])
+    np.testing.assert_allclose(volume.point_fields["temp"], field_x2y(points) + 10.0)
+    np.testing.assert_allclose(volume.cell_fields["stress"], [12.0, 22.0, 32.0, 42.0])
+    hex_only = volume.cell_fields["hex_only"]
+    assert hex_only[0] == 1012.0 and np.isnan(hex_only[1:]).all()
+    assert any("'hex_only' is not defined on element block 20" in w for w in volume.warnings)
+    assert any("element block 50 ('block_50'): SHELL4" in w for w in volume.warnings)
+    np.testing.assert_allclose(read_exodus(path).point_fields["temp"], field_x2y(points))
+    info = core_info(volume)
+    assert info["inverted_cells"] == 0 and info["flat_cells"] == 0
+    assert read_volume(path).n_cells == 4
+
+
+def test_exodus_higher_order_blocks_reduced_to_corners(tmp_path):
+    corners = SHAPES["HEXA_8"]
+    edges = [(0, 1), (1, 2), (2, 3), (3, 0), (0, 4), (1, 5), (2, 6), (3, 7), (4, 5), (5, 6), (6, 7), (7, 4)]
+    points = np.vstack([corners, [(corners[a] + corners[b]) / 2 for a, b in edges]])
+    path = tmp_path / "hex20.e"
+    with netCDF4.Dataset(path, "w", format="NETCDF3_64BIT_OFFSET") as f:
+        f.createDimension("num_nodes", len(points))
+        f.createDimension("num_el_blk", 1)
+        f.createDimension("num_el_in_blk1", 1)
+        f.createDimension("num_nod_per_el1", 20)
+        for axis, name in enumerate(("coordx", "coordy", "coordz")):
+            f.createVariable(name, "f4", ("num_nodes",))[:] = points[:, axis]
+        f.createVariable("eb_prop1", "i4", ("num_el_blk",))[:] = [7]
+        connect = f.createVariable("connect1", "i4", ("num_el_in_blk1", "num_nod_per_el1"))
+        connect.elem_type = "HEX20"
+        connect[:] = np.arange(1, 21)[None, :]
+    assert exodus_time_steps(path) == []
+    volume = read_exodus(path)
+    np.testing.assert_array_equal(volume.cells, [np.arange(8)])
+    assert any("1 HEX20 elements reduced to their 8 corners" in w for w in volume.warnings)
+
+
+@pytest.mark.parametrize("file_format", ["NETCDF4", "NETCDF3_CLASSIC"])
+def test_exodus_bad_input_names_the_file_and_what_is_wrong(tmp_path, file_format):
+    good = tmp_path / "good.exo"
+    write_exodus(good, file_format)
+    cut = tmp_path / "cut.exo"
+    cut.write_bytes(good.read_bytes()[: good.stat().st_size * 2 // 3])
+    with pytest.raises(ReaderError, match=r"cut\.exo.*truncated"):
+        read_exodus(cut, step=2)
+    with pytest.raises(ReaderError, match=r"good\.exo: no time step 3; the file has 3 \(0 to 2\)"):
+        read_exodus(good, step=3)
+    write_exodus(tmp_path / "flat.exo", file_format, drop={"coordz"})
+    with pytest.raises(ReaderError, match=r"flat\.exo: a 2-D mesh"):
+        read_exodus(tmp_path / "flat.exo")
+    write_exodus(tmp_path / "lost.exo", file_format, drop={"vals_elem_var1eb3"})
+    with pytest.raises(ReaderError, match=r"lost\.exo: element variable 'stress' has no values on element block 30"):
+        read_exodus(tmp_path / "lost.exo")
+    bad = tmp_path / "bad.exo"
+    write_exodus(bad, file_format)
+    with netCDF4.Dataset(bad, "a") as f:
+        f["connect2"][0, 3] = 999
+    with pytest.raises(ReaderError, match=r"bad\.exo: element block 20 \('block_20'\) element 1 refers to node 999"):
+        read_exodus(bad)
+    junk = tmp_path / "junk.e"
+    junk.write_bytes(b"\x00" * 64)
+    with pytest.raises(ReaderError, match=r"junk\.e: not an Exodus II file"):
+        read_volume(junk)

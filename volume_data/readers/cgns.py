@@ -1,0 +1,591 @@
+"""CGNS files (HDF5 flavour) read with h5py.
+
+The node tree follows the CGNS SIDS-to-HDF5 mapping: every node is an HDF5 group with the
+attributes ``name``, ``label`` (the SIDS type, e.g. ``Zone_t``) and ``type`` (the data
+type: MT, I4, I8, R4, R8, C1); a node's data is the dataset ``" data"`` inside its group.
+Arrays are Fortran-ordered in the SIDS and stored with their dimensions reversed, so a
+structured zone's (ni, nj, nk) coordinate array reads as numpy (nk, nj, ni) and ravels
+i fastest, the point order of structured.py. Element indices are 1-based.
+
+What is read, from one CGNSBase_t (``base``; None = the first):
+
+* Unstructured zones: Elements_t sections of TETRA_4, PYRA_5, PENTA_6, HEXA_8 (and their
+  higher-order variants, reduced to their corner vertices, which the SIDS lists first),
+  MIXED (each element's type code before its vertices; located by ElementStartOffset in
+  CGNS 4 files, walked element by element in older ones), and NGON_n/NFACE_n polyhedra
+  whose faces make a tetrahedron, pyramid, wedge or hexahedron (rebuilt from the faces;
+  any other polyhedron is refused naming its zone and cell). Surface and line sections
+  (boundary faces) are skipped.
+* Structured zones: hexahedra over the (ni, nj, nk) points, or 5 tetrahedra per
+  hexahedron with ``tets=True``, as for PLOT3D (structured.py).
+* FlowSolution_t ``solution`` (None = the first one of the first zone), taken by name from
+  every zone; its DataArray_t children are fields at its GridLocation, Vertex (the
+  default) or CellCenter. A cell-centred array is indexed by the zone's volume cells in
+  element-number order.
+
+Zones are merged into one volume: each zone keeps its own points (none are shared across
+zone interfaces, so nothing is merged by position). A field missing from a zone is NaN
+there (it renders transparent) with a warning naming the zone.
+
+Vertex order: CGNS's TETRA_4, PYRA_5 and HEXA_8 are VTK's; PENTA_6's first triangle faces
+the second (SIDS: face 1-3-2 points out), VTK's wedge faces away from it, so the
+triangles' second and third vertices swap.
+
+ADF-flavoured CGNS files (CGNS 2 and older, and ANSYS CFX's) are recognised by their
+first bytes and refused with the way to convert them.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from ..structured import structured_volume
+from ..volume import (
+    VTK_CELL_SIZES,
+    VTK_HEXAHEDRON,
+    VTK_PYRAMID,
+    VTK_TETRA,
+    VTK_WEDGE,
+    ReaderError,
+    VolumeData,
+    cell_layout,
+)
+
+HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+ADF_SIGNATURE = b"@(#)ADF Database"
+
+# ElementType_t (cgnslib.h): code -> (name, vertices per element, VTK type of a volume
+# element or None). Higher-order volume elements list their corners first.
+_ELEMENT_TYPES = {
+    2: ("NODE", 1, None), 3: ("BAR_2", 2, None), 4: ("BAR_3", 3, None), 5: ("TRI_3", 3, None),
+    6: ("TRI_6", 6, None), 7: ("QUAD_4", 4, None), 8: ("QUAD_8", 8, None), 9: ("QUAD_9", 9, None),
+    10: ("TETRA_4", 4, VTK_TETRA), 11: ("TETRA_10", 10, VTK_TETRA), 12: ("PYRA_5", 5, VTK_PYRAMID),
+    13: ("PYRA_14", 14, VTK_PYRAMID), 14: ("PENTA_6", 6, VTK_WEDGE), 15: ("PENTA_15", 15, VTK_WEDGE),
+    16: ("PENTA_18", 18, VTK_WEDGE), 17: ("HEXA_8", 8, VTK_HEXAHEDRON), 18: ("HEXA_20", 20, VTK_HEXAHEDRON),
+    19: ("HEXA_27", 27, VTK_HEXAHEDRON), 21: ("PYRA_13", 13, VTK_PYRAMID), 24: ("BAR_4", 4, None),
+    25: ("TRI_9", 9, None), 26: ("TRI_10", 10, None), 27: ("QUAD_12", 12, None), 28: ("QUAD_16", 16, None),
+    29: ("TETRA_16", 16, VTK_TETRA), 30: ("TETRA_20", 20, VTK_TETRA), 31: ("PYRA_21", 21, VTK_PYRAMID),
+    32: ("PYRA_29", 29, VTK_PYRAMID), 33: ("PYRA_30", 30, VTK_PYRAMID), 34: ("PENTA_24", 24, VTK_WEDGE),
+    35: ("PENTA_38", 38, VTK_WEDGE), 36: ("PENTA_40", 40, VTK_WEDGE), 37: ("HEXA_32", 32, VTK_HEXAHEDRON),
+    38: ("HEXA_56", 56, VTK_HEXAHEDRON), 39: ("HEXA_64", 64, VTK_HEXAHEDRON), 40: ("BAR_5", 5, None),
+    41: ("TRI_12", 12, None), 42: ("TRI_15", 15, None), 43: ("QUAD_P4_16", 16, None), 44: ("QUAD_25", 25, None),
+    45: ("TETRA_22", 22, VTK_TETRA), 46: ("TETRA_34", 34, VTK_TETRA), 47: ("TETRA_35", 35, VTK_TETRA),
+    48: ("PYRA_P4_29", 29, VTK_PYRAMID), 49: ("PYRA_50", 50, VTK_PYRAMID), 50: ("PYRA_55", 55, VTK_PYRAMID),
+    51: ("PENTA_33", 33, VTK_WEDGE), 52: ("PENTA_66", 66, VTK_WEDGE), 53: ("PENTA_75", 75, VTK_WEDGE),
+    54: ("HEXA_44", 44, VTK_HEXAHEDRON), 55: ("HEXA_98", 98, VTK_HEXAHEDRON), 56: ("HEXA_125", 125, VTK_HEXAHEDRON),
+}
+MIXED, NGON_N, NFACE_N = 20, 22, 23
+
+#: CGNS/Exodus corner order -> VTK order, per VTK type (only the wedge differs, see above).
+TO_VTK_ORDER = {VTK_TETRA: [0, 1, 2, 3], VTK_PYRAMID: [0, 1, 2, 3, 4], VTK_WEDGE: [0, 2, 1, 3, 5, 4],
+                VTK_HEXAHEDRON: [0, 1, 2, 3, 4, 5, 6, 7]}
+
+
+def as_text(value) -> str:
+    """An HDF5 attribute, a C1 array or a netCDF char array as a string (fixed-length,
+    NUL-padded in CGNS and Exodus files)."""
+    if isinstance(value, np.ndarray):
+        value = value.tobytes()
+    if isinstance(value, bytes):
+        value = value.decode("latin-1")
+    return str(value).split("\0")[0].strip()
+
+
+def _label(node) -> str:
+    return as_text(node.attrs.get("label", b""))
+
+
+def _children(node, label: str) -> list:
+    """The child nodes of a SIDS type, in file order (the order they were created)."""
+    return [child for child in _ordered(node) if _label(child) == label]
+
+
+def _ordered(node) -> list:
+    """Child groups in file order: h5py lists them in creation order where the file tracks
+    it (the CGNS library's files do), by name otherwise. Links (" link" nodes to other
+    files) are not followed."""
+    import h5py
+
+    return [node[name] for name in node
+            if isinstance(node.get(name, getlink=True), h5py.HardLink) and isinstance(node[name], h5py.Group)]
+
+
+def _data(node, where: str) -> np.ndarray:
+    if " data" not in node:
+        raise ReaderError(f"{where}: node {as_text(node.attrs.get('name', node.name))!r} has no data")
+    return node[" data"][()]
+
+
+def _child_data(node, name: str, where: str):
+    """The data of the child called `name`, or None when there is none."""
+    return _data(node[name], where) if name in node else None
+
+
+def _selected(nodes, wanted, what: str, where: str):
+    if not nodes:
+        raise ReaderError(f"{where}: no {what} in the file")
+    if wanted is None:
+        return nodes[0]
+    for node in nodes:
+        if node.name.rsplit("/", 1)[-1] == wanted:
+            return node
+    available = ", ".join(repr(n.name.rsplit("/", 1)[-1]) for n in nodes)
+    raise ReaderError(f"{where}: no {what} {wanted!r}; available: {available}")
+
+
+def _node_name(node) -> str:
+    return node.name.rsplit("/", 1)[-1]
+
+
+def _zone_type(zone, where: str) -> str:
+    nodes = _children(zone, "ZoneType_t")
+    return as_text(_data(nodes[0], where)) if nodes else "Unstructured"
+
+
+def _coordinates(zone, count: int, where: str, shape=None) -> np.ndarray:
+    grids = _children(zone, "GridCoordinates_t")
+    if not grids:
+        raise ReaderError(f"{where}: no GridCoordinates")
+    grid = grids[0]
+    axes = []
+    for axis in ("CoordinateX", "CoordinateY", "CoordinateZ"):
+        values = _child_data(grid, axis, where)
+        if values is None:
+            raise ReaderError(f"{where}: no {axis} in {_node_name(grid)} (Cartesian coordinates needed)")
+        if shape is not None and values.shape != shape:
+            raise ReaderError(f"{where}: {axis} has shape {values.shape}, expected {shape} (nk, nj, ni)")
+        if values.size != count:
+            raise ReaderError(f"{where}: {axis} has {values.size} values for {count} vertices (truncated?)")
+        axes.append(np.asarray(values, dtype=np.float64).ravel())
+    return np.stack(axes, axis=1)
+
+
+def _element_range(section, where: str) -> tuple[int, int]:
+    values = _child_data(section, "ElementRange", where)
+    if values is None or values.size != 2:
+        raise ReaderError(f"{where}: no ElementRange of two numbers")
+    start, end = (int(v) for v in np.ravel(values))
+    if end < start:
+        raise ReaderError(f"{where}: ElementRange {start}..{end} is empty or reversed")
+    return start, end
+
+
+def _section_offsets(section, connectivity: np.ndarray, count: int, prefix, where: str) -> np.ndarray:
+    """(count+1,) start of each element's entries in a MIXED, NGON_n or NFACE_n array.
+
+    CGNS 4 stores them (ElementStartOffset); older files prefix each element with a number
+    from which its length follows (`prefix(value)` entries after it), walked here.
+    """
+    stored = _child_data(section, "ElementStartOffset", where)
+    if stored is not None:
+        offsets = np.asarray(stored, dtype=np.int64).ravel()
+        if len(offsets) != count + 1 or offsets[0] != 0 or offsets[-1] != len(connectivity) or np.any(np.diff(offsets) < 1):
+            raise ReaderError(f"{where}: ElementStartOffset does not fit {count} elements in {len(connectivity)} entries")
+        return offsets
+    offsets = np.empty(count + 1, dtype=np.int64)
+    at = 0
+    for i in range(count):
+        offsets[i] = at
+        if at >= len(connectivity):
+            raise ReaderError(f"{where}: ElementConnectivity ends at element {i + 1} of {count} (truncated?)")
+        at += 1 + prefix(int(connectivity[at]), i)
+    offsets[count] = at
+    if at != len(connectivity):
+        raise ReaderError(f"{where}: ElementConnectivity has {len(connectivity)} entries, its {count} elements need {at}")
+    return offsets
+
+
+def _element_size(code: int, element: int, where: str) -> int:
+    if code not in _ELEMENT_TYPES:
+        raise ReaderError(f"{where}: element {element} has unknown element type {code}")
+    return _ELEMENT_TYPES[code][1]
+
+
+class _ZoneCells:
+    """The volume cells of one unstructured zone, gathered section by section."""
+
+    def __init__(self, n_vertices: int):
+        self.n_vertices = n_vertices
+        self.blocks: list[tuple[int, np.ndarray]] = []
+        self.element_ids: list[np.ndarray] = []
+        self.reduced: dict[str, int] = defaultdict(int)
+        self.skipped: set[str] = set()
+
+    def add(self, code: int, ids: np.ndarray, corners_1based: np.ndarray, where: str) -> None:
+        """Cells of one element type (all its vertices, 1-based) with their element numbers,
+        from the section `where` names."""
+        name, size, vtk_type = _ELEMENT_TYPES[code]
+        if vtk_type is None:
+            self.skipped.add(name)
+            return
+        corners = VTK_CELL_SIZES[vtk_type]
+        if size > corners:
+            self.reduced[name] += len(ids)
+        conn = corners_1based[:, :corners].astype(np.int64) - 1
+        bad = (conn < 0) | (conn >= self.n_vertices)
+        if bad.any():
+            row, column = np.unravel_index(int(np.argmax(bad)), bad.shape)
+            raise ReaderError(
+                f"{where}: {name} element {int(ids[row])} refers to vertex {int(conn[row, column]) + 1}; "
+                f"the zone has vertices 1 to {self.n_vertices}"
+            )
+        self.blocks.append((vtk_type, conn[:, TO_VTK_ORDER[vtk_type]]))
+        self.element_ids.append(np.asarray(ids, dtype=np.int64))
+
+    def add_polyhedra(self, ids: np.ndarray, cells: list[tuple[int, list[int]]]) -> None:
+        by_type = defaultdict(lambda: ([], []))
+        for element, (vtk_type, vertices) in zip(ids, cells):
+            by_type[vtk_type][0].append(element)
+            by_type[vtk_type][1].append(vertices)
+        for vtk_type, (elements, vertices) in by_type.items():
+            self.blocks.append((vtk_type, np.array(vertices, dtype=np.int64)))
+            self.element_ids.append(np.array(elements, dtype=np.int64))
+
+
+def _read_section(section, zone_cells: _ZoneCells, where: str) -> None:
+    header = np.ravel(_data(section, where))
+    code = int(header[0])
+    start, end = _element_range(section, where)
+    count = end - start + 1
+    ids = np.arange(start, end + 1)
+    connectivity = _child_data(section, "ElementConnectivity", where)
+    if connectivity is None:
+        raise ReaderError(f"{where}: no ElementConnectivity")
+    connectivity = np.asarray(connectivity).ravel()
+    if not np.issubdtype(connectivity.dtype, np.integer):
+        raise ReaderError(f"{where}: ElementConnectivity is {connectivity.dtype}, not integers")
+    if code in (NGON_N, NFACE_N):
+        return  # polyhedra: read per zone once every face is known (_read_polyhedra)
+    if code == MIXED:
+        offsets = _section_offsets(section, connectivity, count,
+                                   lambda c, i: _element_size(c, start + i, where), where)
+        codes = connectivity[offsets[:-1]]
+        for c in np.unique(codes):
+            size = _element_size(int(c), start + int(np.argmax(codes == c)), where)
+            rows = np.flatnonzero(codes == c)
+            if np.any(offsets[rows + 1] - offsets[rows] != size + 1):
+                raise ReaderError(f"{where}: MIXED elements of type {_ELEMENT_TYPES[int(c)][0]} do not have {size} vertices")
+            vertices = connectivity[offsets[rows][:, None] + 1 + np.arange(size)]
+            zone_cells.add(int(c), ids[rows], vertices, where)
+        return
+    size = _element_size(code, start, where)
+    if connectivity.size != count * size:
+        raise ReaderError(
+            f"{where}: ElementConnectivity has {connectivity.size} entries, {count} "
+            f"{_ELEMENT_TYPES[code][0]} elements need {count * size} (truncated?)"
+        )
+    zone_cells.add(code, ids, connectivity.reshape(count, size), where)
+
+
+def _polyhedron(faces: list[list[int]]) -> tuple[int, list[int]] | None:
+    """(VTK type, VTK-ordered vertices) of a cell given by its outward faces, when they make a
+    tetrahedron, pyramid, wedge or hexahedron; None otherwise.
+
+    The base face (a triangle, or the pyramid's and hexahedron's first quad) gives the first
+    vertices, turned to VTK's orientation (VTK's wedge base faces out, the others' face in);
+    each base vertex's other neighbour along an edge off the base gives the opposite ones.
+    """
+    triangles = [f for f in faces if len(f) == 3]
+    quads = [f for f in faces if len(f) == 4]
+    vertices = {v for f in faces for v in f}
+    kinds = {(4, 0, 4): VTK_TETRA, (4, 1, 5): VTK_PYRAMID, (2, 3, 6): VTK_WEDGE, (0, 6, 8): VTK_HEXAHEDRON}
+    vtk_type = kinds.get((len(triangles), len(quads), len(vertices)))
+    if vtk_type is None or len(triangles) + len(quads) != len(faces):
+        return None
+    neighbours = defaultdict(set)
+    for face in faces:
+        for a, b in zip(face, face[1:] + face[:1]):
+            neighbours[a].add(b)
+            neighbours[b].add(a)
+    if vtk_type == VTK_WEDGE:
+        base = list(triangles[0])
+    else:
+        outward = quads[0] if vtk_type in (VTK_PYRAMID, VTK_HEXAHEDRON) else triangles[0]
+        base = [outward[0]] + outward[:0:-1]
+    if vtk_type in (VTK_TETRA, VTK_PYRAMID):
+        return vtk_type, base + sorted(vertices - set(base))
+    opposite = []
+    for v in base:
+        off_base = neighbours[v] - set(base)
+        if len(off_base) != 1:
+            return None
+        opposite.append(off_base.pop())
+    if len(set(opposite)) != len(base):
+        return None
+    return vtk_type, base + opposite
+
+
+def _read_polyhedra(sections, zone_cells: _ZoneCells, zone_where: str) -> None:
+    """NFACE_n cells of a zone, rebuilt from the zone's NGON_n faces."""
+    faces: dict[int, np.ndarray] = {}
+    nface = []
+    for section, where in sections:
+        code = int(np.ravel(_data(section, where))[0])
+        if code not in (NGON_N, NFACE_N):
+            continue
+        start, end = _element_range(section, where)
+        connectivity = np.asarray(_data(section["ElementConnectivity"], where)).ravel().astype(np.int64)
+        offsets = _section_offsets(section, connectivity, end - start + 1, lambda n, i: n, where)
+        # Pre-CGNS 4 arrays keep each element's count before its entries.
+        skip = 0 if "ElementStartOffset" in section else 1
+        if code == NGON_N:
+            for i in range(end - start + 1):
+                faces[start + i] = connectivity[offsets[i] + skip:offsets[i + 1]]
+        else:
+            nface.append((start, end, connectivity, offsets, skip, where))
+    for start, end, connectivity, offsets, skip, where in nface:
+        ids, cells = [], []
+        for i in range(end - start + 1):
+            element = start + i
+            cell_faces = []
+            for signed in connectivity[offsets[i] + skip:offsets[i + 1]]:
+                face = faces.get(abs(int(signed)))
+                if face is None:
+                    raise ReaderError(f"{where}: cell {element} refers to face {int(signed)}, which no NGON_n section defines")
+                ordered = [int(v) - 1 for v in (face if signed > 0 else face[::-1])]
+                cell_faces.append(ordered)
+            cell = _polyhedron(cell_faces)
+            if cell is None:
+                shape = ", ".join(str(len(f)) for f in cell_faces)
+                raise ReaderError(
+                    f"{where}: cell {element} is a polyhedron with {len(cell_faces)} faces of {shape} vertices, "
+                    f"not a tetrahedron, pyramid, wedge or hexahedron (the only polyhedra rendered)"
+                )
+            bad = [v for v in cell[1] if not 0 <= v < zone_cells.n_vertices]
+            if bad:
+                raise ReaderError(f"{where}: cell {element} refers to vertex {bad[0] + 1}; "
+                                  f"the zone has vertices 1 to {zone_cells.n_vertices}")
+            ids.append(element)
+            cells.append(cell)
+        zone_cells.add_polyhedra(np.array(ids), cells)
+
+
+def _unstructured_zone(zone, name: str, source: str, where: str) -> tuple[VolumeData, np.ndarray]:
+    size = np.ravel(_data(zone, where)).astype(np.int64)
+    n_vertices, n_cells = int(size[0]), int(size[1])
+    points = _coordinates(zone, n_vertices, where)
+    zone_cells = _ZoneCells(n_vertices)
+    sections = [(s, f"{where}, section {_node_name(s)!r}") for s in _children(zone, "Elements_t")]
+    for section, section_where in sections:
+        _read_section(section, zone_cells, section_where)
+    _read_polyhedra(sections, zone_cells, where)
+    if not zone_cells.blocks:
+        found = ", ".join(sorted(zone_cells.skipped)) or "no element sections"
+        raise ReaderError(f"{where}: no volume elements (found {found})")
+    warnings = [f"{Path(source).name}: zone {name!r}: {count} {kind} elements reduced to their corner vertices"
+                for kind, count in zone_cells.reduced.items()]
+    if zone_cells.skipped:
+        warnings.append(f"{Path(source).name}: zone {name!r}: non-volume elements skipped: "
+                        f"{', '.join(sorted(zone_cells.skipped))}")
+    cells, cell_types, offsets = cell_layout(zone_cells.blocks)
+    element_ids = np.concatenate(zone_cells.element_ids)
+    # Cell-centred arrays follow the volume elements in element-number order.
+    cell_index = np.argsort(np.argsort(element_ids, kind="stable"), kind="stable")
+    if len(element_ids) != n_cells:
+        warnings.append(f"{Path(source).name}: zone {name!r}: {len(element_ids)} volume elements, "
+                        f"the zone's size says {n_cells} cells")
+    volume = VolumeData(points=points, cells=cells, cell_types=cell_types, offsets=offsets,
+                        point_fields={}, cell_fields={}, source=where, warnings=warnings)
+    return volume, cell_index
+
+
+def _structured_zone(zone, where: str, tets: bool) -> tuple[VolumeData, np.ndarray]:
+    size = np.ravel(_data(zone, where)).astype(np.int64)
+    if size.size != 9:
+        raise ReaderError(f"{where}: structured zone of index dimension {size.size // 3}; only 3-D grids hold volumes")
+    ni, nj, nk = (int(v) for v in size[:3])
+    points = _coordinates(zone, ni * nj * nk, where, shape=(nk, nj, ni))
+    volume = structured_volume(points, (ni, nj, nk), {}, where, tets=tets)
+    n_hexes = (ni - 1) * (nj - 1) * (nk - 1)
+    # A hexahedron's 5 tetrahedra are consecutive (structured.split_hexes_into_five_tets).
+    cell_index = np.repeat(np.arange(n_hexes), 5) if tets else np.arange(n_hexes)
+    return volume, cell_index
+
+
+def _grid_location(solution, where: str) -> str:
+    nodes = _children(solution, "GridLocation_t")
+    return as_text(_data(nodes[0], where)) if nodes else "Vertex"
+
+
+def _zone_fields(solution, volume: VolumeData, cell_index: np.ndarray, n_cells: int, where: str, warnings):
+    """(point fields, cell fields) of a zone's FlowSolution_t node."""
+    location = _grid_location(solution, where)
+    where = f"{where}, solution {_node_name(solution)!r}"
+    if location not in ("Vertex", "CellCenter"):
+        warnings.append(f"{where}: GridLocation {location} skipped (Vertex and CellCenter are read)")
+        return {}, {}
+    point_fields, cell_fields = {}, {}
+    count = volume.n_points if location == "Vertex" else n_cells
+    for array in _children(solution, "DataArray_t"):
+        name = _node_name(array)
+        values = np.asarray(_data(array, where))
+        if not np.issubdtype(values.dtype, np.number):
+            warnings.append(f"{where}: field {name!r} is not numeric; skipped")
+            continue
+        if values.size != count:
+            rind = " (it has Rind planes, which are not read)" if _children(solution, "Rind_t") else ""
+            raise ReaderError(f"{where}: field {name!r} has {values.size} values, the zone has {count} "
+                              f"{'vertices' if location == 'Vertex' else 'cells'}{rind}")
+        values = values.astype(np.float64).ravel()
+        if location == "Vertex":
+            point_fields[name] = values
+        else:
+            cell_fields[name] = values[cell_index]
+    return point_fields, cell_fields
+
+
+def _zone_blocks(volume: VolumeData) -> list[tuple[int, np.ndarray, np.ndarray]]:
+    """(VTK type, connectivity, the cells' numbers in the zone) of each kind of cell in a zone."""
+    if volume.cell_types is None:
+        kind = VTK_TETRA if volume.cells.shape[1] == 4 else VTK_HEXAHEDRON
+        return [(kind, volume.cells, np.arange(volume.n_cells))]
+    kinds, first = np.unique(volume.cell_types, return_index=True)
+    blocks = []
+    for vtk_type in kinds[np.argsort(first)].tolist():  # in order of first appearance
+        rows = np.flatnonzero(volume.cell_types == vtk_type)
+        corners = volume.offsets[rows][:, None] + np.arange(VTK_CELL_SIZES[vtk_type])
+        blocks.append((vtk_type, volume.cells[corners], rows))
+    return blocks
+
+
+def _merge(zones: list[tuple[str, VolumeData, dict, dict]], source: str, warnings: list[str]) -> VolumeData:
+    """One volume of several zones' volumes and fields; each zone keeps its own points.
+
+    A field is taken by name from every zone; where a zone lacks it, NaN (transparent)."""
+    blocks, cell_orders, first_point = [], [], 0
+    for _name, volume, _point_fields, _cell_fields in zones:
+        zone_blocks = _zone_blocks(volume)
+        blocks += [(vtk_type, conn + first_point) for vtk_type, conn, _rows in zone_blocks]
+        cell_orders.append(np.concatenate([rows for _type, _conn, rows in zone_blocks]))
+        first_point += volume.n_points
+
+    def merged(kind: str) -> dict[str, np.ndarray]:
+        index = 2 if kind == "point" else 3
+        fields = {}
+        for name in dict.fromkeys(n for zone in zones for n in zone[index]):
+            parts = []
+            for zone, order in zip(zones, cell_orders):
+                zone_name, volume = zone[0], zone[1]
+                values = zone[index].get(name)
+                if values is None:
+                    warnings.append(f"{Path(source).name}: zone {zone_name!r} has no {kind} field {name!r}; "
+                                    f"NaN there (renders transparent)")
+                    values = np.full(volume.n_points if kind == "point" else volume.n_cells, np.nan)
+                parts.append(values if kind == "point" else values[order])
+            fields[name] = np.concatenate(parts)
+        return fields
+
+    cells, cell_types, offsets = cell_layout(blocks)
+    return VolumeData(points=np.concatenate([zone[1].points for zone in zones]), cells=cells,
+                      cell_types=cell_types, offsets=offsets, point_fields=merged("point"),
+                      cell_fields=merged("cell"), source=source, warnings=warnings)
+
+
+def _check_signature(path: Path) -> None:
+    try:
+        with open(path, "rb") as f:
+            head = f.read(len(ADF_SIGNATURE))
+    except OSError as exc:
+        raise ReaderError(f"{path}: cannot read it ({exc.strerror or exc})") from exc
+    if head.startswith(ADF_SIGNATURE):
+        raise ReaderError(
+            f"{path}: a CGNS file in the older ADF format (as ANSYS CFX and CGNS 2 write it); only HDF5 CGNS "
+            f"files are read. Convert it with the CGNS tools: 'adf2hdf {path.name}' (in place) or "
+            f"'cgnsconvert -h {path.name} {path.stem}_hdf5.cgns'"
+        )
+    if not head.startswith(HDF5_SIGNATURE):
+        raise ReaderError(f"{path}: not a CGNS file (it starts with neither the HDF5 nor the ADF signature)")
+
+
+def _import_h5py():
+    try:
+        import h5py
+    except ImportError as exc:
+        raise ReaderError("reading CGNS needs the Python module h5py, which is not installed") from exc
+    return h5py
+
+
+def read_cgns(path, base=None, solution=None, tets: bool = False) -> VolumeData:
+    """The volume cells and fields of a CGNS (HDF5) file's base, as one `VolumeData`.
+
+    `base` and `solution` name the CGNSBase_t and FlowSolution_t to read (None: the first
+    of each); an unknown name is an error listing the available ones. `tets=True` splits
+    structured zones into 5 tetrahedra per hexahedron.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ReaderError(f"{path}: no such file")
+    _check_signature(path)
+    h5py = _import_h5py()
+    source = str(path)
+    try:
+        with h5py.File(path, "r") as root:
+            return _read_base(root, path, base, solution, tets)
+    except ReaderError:
+        raise
+    except (OSError, KeyError, ValueError, TypeError, IndexError) as exc:
+        raise ReaderError(f"{source}: cannot read it as CGNS/HDF5 (truncated or corrupt file?): "
+                          f"{type(exc).__name__}: {exc}") from exc
+
+
+def cgns_bases_and_solutions(path) -> dict[str, list[str]]:
+    """{base name: the FlowSolution_t names of its zones, in file order}, what `read_cgns`'s
+    `base` and `solution` choose from."""
+    path = Path(path)
+    _check_signature(path)
+    h5py = _import_h5py()
+    try:
+        with h5py.File(path, "r") as root:
+            return {_node_name(b): _solution_names(_children(b, "Zone_t")) for b in _children(root, "CGNSBase_t")}
+    except (OSError, KeyError, ValueError) as exc:
+        raise ReaderError(f"{path}: cannot read it as CGNS/HDF5 (truncated or corrupt file?): {exc}") from exc
+
+
+def _solution_names(zones) -> list[str]:
+    return list(dict.fromkeys(_node_name(s) for z in zones for s in _children(z, "FlowSolution_t")))
+
+
+def _read_base(root, path: Path, base_name, solution_name, tets: bool) -> VolumeData:
+    source = str(path)
+    base = _selected(_children(root, "CGNSBase_t"), base_name, "base (CGNSBase_t)", source)
+    where_base = f"{source}: base {_node_name(base)!r}"
+    cell_dim = int(np.ravel(_data(base, where_base))[0])
+    if cell_dim != 3:
+        raise ReaderError(f"{where_base} has cell dimension {cell_dim}; only 3-D (volume) bases are read")
+    zone_nodes = _children(base, "Zone_t")
+    if not zone_nodes:
+        raise ReaderError(f"{where_base} has no zones")
+    names = _solution_names(zone_nodes)
+    if solution_name is not None and solution_name not in names:
+        raise ReaderError(f"{where_base}: no solution {solution_name!r}; available: "
+                          f"{', '.join(map(repr, names)) or 'none'}")
+    chosen = solution_name if solution_name is not None else (names[0] if names else None)
+    warnings = []
+    if len(names) > 1:
+        warnings.append(f"{path.name}: solution {chosen!r} read; the file also has "
+                        f"{', '.join(repr(n) for n in names if n != chosen)} (choose with solution=)")
+    zones = []
+    for zone in zone_nodes:
+        name = _node_name(zone)
+        where = f"{where_base}, zone {name!r}"
+        kind = _zone_type(zone, where)
+        if kind == "Structured":
+            volume, cell_index = _structured_zone(zone, where, tets)
+            n_cells = int(np.ravel(_data(zone, where))[3:6].prod())
+        elif kind == "Unstructured":
+            volume, cell_index = _unstructured_zone(zone, name, source, where)
+            n_cells = int(np.ravel(_data(zone, where))[1])
+        else:
+            raise ReaderError(f"{where}: ZoneType {kind!r} (Structured or Unstructured expected)")
+        warnings += volume.warnings
+        point_fields, cell_fields = {}, {}
+        solutions = [s for s in _children(zone, "FlowSolution_t") if _node_name(s) == chosen]
+        if chosen is not None and not solutions:
+            warnings.append(f"{path.name}: zone {name!r} has no solution {chosen!r}")
+        if solutions:
+            point_fields, cell_fields = _zone_fields(solutions[0], volume, cell_index, n_cells, where, warnings)
+        zones.append((name, volume, point_fields, cell_fields))
+    return _merge(zones, source, warnings)
