@@ -12,11 +12,22 @@ core (VTK's vertex order), which checks the wedge's reordering.
 from __future__ import annotations
 
 import cellcast_core
-import h5py
 import netCDF4
 import numpy as np
 import pytest
 
+from fixtures.cgns_files import (
+    CGNS_CODE,
+    CUBE,
+    base_node,
+    cgns_file,
+    field_x2y,
+    section,
+    solution,
+    structured_zone,
+    unstructured_zone,
+    write_tets_and_hexes,
+)
 from volume_data import ReaderError, read_volume
 from volume_data.readers import exodus_time_steps, read_cgns, read_exodus
 from volume_data.readers.cgns import cgns_bases_and_solutions
@@ -24,7 +35,6 @@ from volume_data.volume import VTK_HEXAHEDRON, VTK_PYRAMID, VTK_TETRA, VTK_WEDGE
 
 # --- cells, in CGNS/Exodus vertex order, each on points of its own --------------------------
 
-CUBE = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]], float)
 # CGNS/Exodus corner lists: the pyramid's base and the wedge's first triangle face their
 # apex / second triangle (counter-clockwise seen from above).
 SHAPES = {
@@ -33,8 +43,6 @@ SHAPES = {
     "PYRA_5": np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0.5, 0.5, 1]], float),
     "PENTA_6": np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 0, 1], [0, 1, 1]], float),
 }
-CGNS_CODE = {"TETRA_4": 10, "TETRA_10": 11, "PYRA_5": 12, "PENTA_6": 14, "HEXA_8": 17, "MIXED": 20,
-             "NGON_n": 22, "NFACE_n": 23, "TRI_3": 5, "QUAD_4": 7}
 VTK_OF = {"HEXA_8": VTK_HEXAHEDRON, "TETRA_4": VTK_TETRA, "PYRA_5": VTK_PYRAMID, "PENTA_6": VTK_WEDGE}
 # Outward faces of each element in the SIDS's local (0-based) numbering.
 SIDS_FACES = {
@@ -54,107 +62,8 @@ def cells_apart(names):
     return np.concatenate(points), cells
 
 
-def field_x2y(points):
-    return points[:, 0] + 2 * points[:, 1]
-
-
 def core_info(volume):
     return cellcast_core.Mesh(**volume.core_mesh_args()).info()
-
-
-# --- CGNS writing by the SIDS-to-HDF5 mapping ------------------------------------------------
-
-DATA_TYPES = {np.dtype(np.int32): "I4", np.dtype(np.int64): "I8", np.dtype(np.float32): "R4",
-              np.dtype(np.float64): "R8", np.dtype(np.int8): "C1"}
-
-
-def node(parent, name, label, data=None):
-    group = parent.create_group(name, track_order=True)
-    group.attrs.create("name", np.bytes_(name), dtype="S33")
-    group.attrs.create("label", np.bytes_(label), dtype="S33")
-    if isinstance(data, str):
-        data = np.frombuffer(data.encode(), dtype=np.int8)
-    group.attrs.create("type", np.bytes_("MT" if data is None else DATA_TYPES[np.asarray(data).dtype]), dtype="S3")
-    group.attrs.create("flags", np.array([1], dtype=np.int32))
-    if data is not None:
-        group.create_dataset(" data", data=data)
-    return group
-
-
-def cgns_file(path):
-    root = h5py.File(path, "w", track_order=True)
-    root.attrs.create("name", np.bytes_("HDF5 MotherNode"), dtype="S33")
-    root.attrs.create("label", np.bytes_("Root Node of HDF5 File"), dtype="S33")
-    root.attrs.create("type", np.bytes_("MT"), dtype="S3")
-    root.create_dataset(" format", data=np.frombuffer(b"IEEE_LITTLE_64\0", dtype=np.int8))
-    node(root, "CGNSLibraryVersion", "CGNSLibraryVersion_t", np.array([4.2], dtype=np.float32))
-    return root
-
-
-def base_node(root, name="Base", cell_dim=3):
-    return node(root, name, "CGNSBase_t", np.array([cell_dim, 3], dtype=np.int32))
-
-
-def coordinates(zone, xyz):
-    grid = node(zone, "GridCoordinates", "GridCoordinates_t")
-    for axis, name in enumerate(("CoordinateX", "CoordinateY", "CoordinateZ")):
-        node(grid, name, "DataArray_t", np.ascontiguousarray(xyz[..., axis]))
-
-
-def unstructured_zone(base, name, points, n_cells):
-    zone = node(base, name, "Zone_t", np.array([[len(points)], [n_cells], [0]], dtype=np.int64))
-    node(zone, "ZoneType", "ZoneType_t", "Unstructured")
-    coordinates(zone, points)
-    return zone
-
-
-def section(zone, name, kind, start, connectivity, count, offsets=None):
-    elements = node(zone, name, "Elements_t", np.array([CGNS_CODE[kind], 0], dtype=np.int32))
-    node(elements, "ElementRange", "IndexRange_t", np.array([start, start + count - 1], dtype=np.int64))
-    node(elements, "ElementConnectivity", "DataArray_t", np.asarray(connectivity, dtype=np.int64).ravel())
-    if offsets is not None:
-        node(elements, "ElementStartOffset", "DataArray_t", np.asarray(offsets, dtype=np.int64))
-    return elements
-
-
-def solution(zone, name, location, fields):
-    flow = node(zone, name, "FlowSolution_t")
-    if location is not None:
-        node(flow, "GridLocation", "GridLocation_t", location)
-    for field, values in fields.items():
-        node(flow, field, "DataArray_t", np.asarray(values, dtype=np.float64))
-    return flow
-
-
-def structured_grid(dims):
-    """(nk, nj, ni, 3) points of a gently sheared grid: the SIDS (ni, nj, nk) array as stored."""
-    ni, nj, nk = dims
-    k, j, i = np.meshgrid(np.arange(nk), np.arange(nj), np.arange(ni), indexing="ij")
-    return np.stack([i + 0.1 * j, 0.5 * j, 2.0 * k + 0.05 * i], axis=-1).astype(np.float64)
-
-
-def structured_zone(base, name, dims):
-    ni, nj, nk = dims
-    size = np.array([[ni, nj, nk], [ni - 1, nj - 1, nk - 1], [0, 0, 0]], dtype=np.int32)
-    zone = node(base, name, "Zone_t", size)
-    node(zone, "ZoneType", "ZoneType_t", "Structured")
-    xyz = structured_grid(dims)
-    coordinates(zone, xyz)
-    return zone, xyz
-
-
-def write_tets_and_hexes(path):
-    """A hexahedron and a tetrahedron sharing the cube's x = 1 corner points, a boundary quad,
-    a vertex solution x + 2y and a cell-centred one numbering the elements."""
-    points = np.vstack([CUBE, [[2, 0, 0]]])
-    with cgns_file(path) as root:
-        zone = unstructured_zone(base_node(root), "Fluid", points, 2)
-        section(zone, "Hexes", "HEXA_8", 1, np.arange(1, 9), 1)
-        section(zone, "Tets", "TETRA_4", 2, [2, 9, 3, 6], 1)
-        section(zone, "Wall", "QUAD_4", 3, [1, 4, 3, 2], 1)
-        solution(zone, "FlowSolution", None, {"f": field_x2y(points)})
-        solution(zone, "CellData", "CellCenter", {"element": [10.0, 20.0]})
-    return points
 
 
 def test_cgns_tets_and_hexes_with_vertex_and_cell_solutions(tmp_path):
