@@ -432,3 +432,63 @@ def test_exodus_bad_input_names_the_file_and_what_is_wrong(tmp_path, file_format
     junk.write_bytes(b"\x00" * 64)
     with pytest.raises(ReaderError, match=r"junk\.e: not an Exodus II file"):
         read_volume(junk)
+
+
+def test_cgns_bad_fields_and_polyhedra_name_zone_solution_and_field(tmp_path):
+    short = tmp_path / "short_field.cgns"
+    with cgns_file(short) as root:
+        zone = unstructured_zone(base_node(root), "Zone", CUBE, 1)
+        section(zone, "Hex", "HEXA_8", 1, np.arange(1, 9), 1)
+        solution(zone, "Cells", "CellCenter", {"p": [1.0, 2.0]})
+    with pytest.raises(ReaderError, match=r"short_field\.cgns.*zone 'Zone', solution 'Cells': field 'p' has 2 values, "
+                                          r"the zone has 1 cells"):
+        read_cgns(short)
+    points, cells = cells_apart(["TETRA_4"])
+    faces, cell_faces = ngon_nface(cells)
+    cell_faces[0][2] = 17
+    dangling = tmp_path / "dangling.cgns"
+    write_ngon(dangling, points, faces, cell_faces)
+    with pytest.raises(ReaderError, match=r"dangling\.cgns.*section 'Cells'.*cell 5 refers to face 17, which no NGON_n"):
+        read_cgns(dangling)
+    entries, offsets = mixed_connectivity(cells)
+    entries[0] = 99
+    unknown = tmp_path / "unknown_type.cgns"
+    with cgns_file(unknown) as root:
+        zone = unstructured_zone(base_node(root), "Zone", points, 1)
+        section(zone, "All", "MIXED", 1, entries, 1, offsets)
+    with pytest.raises(ReaderError, match=r"unknown_type\.cgns.*section 'All'.*element 1 has unknown element type 99"):
+        read_cgns(unknown)
+
+
+# --- the classic netCDF reader against netCDF4's own reading ----------------------------------
+
+@pytest.mark.parametrize("file_format", ["NETCDF3_CLASSIC", "NETCDF3_64BIT_OFFSET", "NETCDF3_64BIT_DATA"])
+def test_netcdf_classic_reads_what_netcdf4_wrote(tmp_path, file_format):
+    """Record variables whose slabs need padding (3 int16 = 6 bytes), several record variables
+    interleaved, bytes and doubles, text and numeric attributes."""
+    from volume_data.readers.netcdf_classic import NetCDFClassic
+
+    path = tmp_path / "data.nc"
+    rng = np.random.default_rng(3)
+    with netCDF4.Dataset(path, "w", format=file_format) as f:
+        f.createDimension("t", None)
+        f.createDimension("three", 3)
+        f.createDimension("five", 5)
+        f.note = "global text"
+        f.weights = np.array([1.5, 2.5])
+        shorts = f.createVariable("shorts", "i2", ("t", "three"))
+        shorts.units = "counts"
+        floats = f.createVariable("floats", "f4", ("t",))
+        f.createVariable("bytes", "i1", ("five",))[:] = np.arange(-2, 3)
+        f.createVariable("grid", "f8", ("five", "three"))[:] = rng.random((5, 3))
+        for r in range(4):
+            shorts[r] = rng.integers(-1000, 1000, 3)
+            floats[r] = rng.random()
+    with netCDF4.Dataset(path) as expected, NetCDFClassic(path) as mine:
+        assert mine.version == {"NETCDF3_CLASSIC": 1, "NETCDF3_64BIT_OFFSET": 2, "NETCDF3_64BIT_DATA": 5}[file_format]
+        assert mine.dimensions == {"t": 4, "three": 3, "five": 5}
+        assert mine.attributes["note"] == "global text"
+        np.testing.assert_array_equal(mine.attributes["weights"], [1.5, 2.5])
+        assert mine.variables["shorts"].attributes == {"units": "counts"}
+        for name in ("shorts", "floats", "bytes", "grid"):
+            np.testing.assert_array_equal(mine.read(name), expected[name][:], err_msg=name)

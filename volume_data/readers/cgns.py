@@ -130,9 +130,9 @@ def _selected(nodes, wanted, what: str, where: str):
     if wanted is None:
         return nodes[0]
     for node in nodes:
-        if node.name.rsplit("/", 1)[-1] == wanted:
+        if _node_name(node) == wanted:
             return node
-    available = ", ".join(repr(n.name.rsplit("/", 1)[-1]) for n in nodes)
+    available = ", ".join(repr(_node_name(n)) for n in nodes)
     raise ReaderError(f"{where}: no {what} {wanted!r}; available: {available}")
 
 
@@ -245,20 +245,29 @@ class _ZoneCells:
             self.element_ids.append(np.array(elements, dtype=np.int64))
 
 
-def _read_section(section, zone_cells: _ZoneCells, where: str) -> None:
-    header = np.ravel(_data(section, where))
-    code = int(header[0])
-    start, end = _element_range(section, where)
-    count = end - start + 1
-    ids = np.arange(start, end + 1)
+def _element_code(section, where: str) -> int:
+    return int(np.ravel(_data(section, where))[0])  # Elements_t data: [ElementType, boundary count]
+
+
+def _connectivity(section, where: str) -> np.ndarray:
     connectivity = _child_data(section, "ElementConnectivity", where)
     if connectivity is None:
         raise ReaderError(f"{where}: no ElementConnectivity")
     connectivity = np.asarray(connectivity).ravel()
     if not np.issubdtype(connectivity.dtype, np.integer):
         raise ReaderError(f"{where}: ElementConnectivity is {connectivity.dtype}, not integers")
+    return connectivity.astype(np.int64)
+
+
+def _read_section(section, zone_cells: _ZoneCells, where: str) -> None:
+    """The volume elements of a section of fixed-size or MIXED elements."""
+    code = _element_code(section, where)
     if code in (NGON_N, NFACE_N):
         return  # polyhedra: read per zone once every face is known (_read_polyhedra)
+    start, end = _element_range(section, where)
+    count = end - start + 1
+    ids = np.arange(start, end + 1)
+    connectivity = _connectivity(section, where)
     if code == MIXED:
         offsets = _section_offsets(section, connectivity, count,
                                    lambda c, i: _element_size(c, start + i, where), where)
@@ -323,11 +332,11 @@ def _read_polyhedra(sections, zone_cells: _ZoneCells, zone_where: str) -> None:
     faces: dict[int, np.ndarray] = {}
     nface = []
     for section, where in sections:
-        code = int(np.ravel(_data(section, where))[0])
+        code = _element_code(section, where)
         if code not in (NGON_N, NFACE_N):
             continue
         start, end = _element_range(section, where)
-        connectivity = np.asarray(_data(section["ElementConnectivity"], where)).ravel().astype(np.int64)
+        connectivity = _connectivity(section, where)
         offsets = _section_offsets(section, connectivity, end - start + 1, lambda n, i: n, where)
         # Pre-CGNS 4 arrays keep each element's count before its entries.
         skip = 0 if "ElementStartOffset" in section else 1
