@@ -12,6 +12,7 @@ core (VTK's vertex order), which checks the wedge's reordering.
 from __future__ import annotations
 
 import cellcast_core
+import h5py
 import netCDF4
 import numpy as np
 import pytest
@@ -22,6 +23,7 @@ from fixtures.cgns_files import (
     base_node,
     cgns_file,
     field_x2y,
+    node,
     section,
     solution,
     structured_zone,
@@ -492,3 +494,30 @@ def test_netcdf_classic_reads_what_netcdf4_wrote(tmp_path, file_format):
         assert mine.variables["shorts"].attributes == {"units": "counts"}
         for name in ("shorts", "floats", "bytes", "grid"):
             np.testing.assert_array_equal(mine.read(name), expected[name][:], err_msg=name)
+
+
+def test_cgns_linked_grid_in_another_file(tmp_path):
+    """A zone's GridCoordinates kept in a grid file, as CGNS link nodes (type LK) point to it:
+    the HDF5 external link " link" beside the target's " file" and " path"."""
+    grid = tmp_path / "grid.cgns"
+    with cgns_file(grid) as root:
+        unstructured_zone(base_node(root), "Zone", CUBE, 1)
+    path = tmp_path / "solution.cgns"
+    with cgns_file(path) as root:
+        zone = node(base_node(root), "Zone", "Zone_t", np.array([[8], [1], [0]], dtype=np.int64))
+        node(zone, "ZoneType", "ZoneType_t", "Unstructured")
+        link = zone.create_group("GridCoordinates")
+        for key, value in (("name", "GridCoordinates"), ("label", ""), ("type", "LK")):
+            link.attrs.create(key, np.bytes_(value), dtype="S33")
+        link.create_dataset(" file", data=np.frombuffer(b"grid.cgns", dtype=np.int8))
+        link.create_dataset(" path", data=np.frombuffer(b"/Base/Zone/GridCoordinates", dtype=np.int8))
+        link[" link"] = h5py.ExternalLink("grid.cgns", "/Base/Zone/GridCoordinates")
+        section(zone, "Hex", "HEXA_8", 1, np.arange(1, 9), 1)
+        solution(zone, "FlowSolution", None, {"f": field_x2y(CUBE)})
+    volume = read_cgns(path)
+    np.testing.assert_array_equal(volume.points, CUBE)
+    np.testing.assert_array_equal(volume.point_fields["f"], field_x2y(CUBE))
+    grid.unlink()
+    with pytest.raises(ReaderError, match=r"solution\.cgns: node 'GridCoordinates' links to '/Base/Zone/GridCoordinates'"
+                                          r" in grid\.cgns, which cannot be opened"):
+        read_cgns(path)

@@ -104,13 +104,32 @@ def _children(node, label: str) -> list:
 
 
 def _ordered(node) -> list:
-    """Child groups in file order: h5py lists them in creation order where the file tracks
-    it (the CGNS library's files do), by name otherwise. Links (" link" nodes to other
-    files) are not followed."""
+    """Child nodes in file order: h5py lists them in creation order where the file tracks
+    it (the CGNS library's files do), by name otherwise. A link node (type LK: a grid kept
+    in another file, as time series often do) stands for the node it links to."""
     import h5py
 
-    return [node[name] for name in node
-            if isinstance(node.get(name, getlink=True), h5py.HardLink) and isinstance(node[name], h5py.Group)]
+    children = []
+    for name in node:
+        child = node[name] if isinstance(node.get(name, getlink=True), h5py.HardLink) else None
+        if not isinstance(child, h5py.Group):
+            continue
+        if as_text(child.attrs.get("type", b"")) == "LK":
+            child = _link_target(child, name)
+        children.append(child)
+    return children
+
+
+def _link_target(link, name: str):
+    """The node a CGNS link node points to: the HDF5 link " link" inside it, to the node
+    " path" of the file " file" (empty: this file)."""
+    target_file = as_text(link[" file"][()]) if " file" in link else ""
+    target_path = as_text(link[" path"][()]) if " path" in link else "?"
+    try:
+        return link[" link"]
+    except (KeyError, OSError) as exc:
+        raise ReaderError(f"{link.file.filename}: node {name!r} links to {target_path!r} in "
+                          f"{target_file or 'this file'}, which cannot be opened ({exc})") from exc
 
 
 def _data(node, where: str) -> np.ndarray:
