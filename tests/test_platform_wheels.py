@@ -7,7 +7,9 @@ and that it needs nothing but the platform's system libraries (and `python3.dll`
 ABI's DLL that Blender ships). The headers are read with the standard library.
 
 Also here: the third-party wheels bundled with the readers serve every platform and both
-Python lines, and the readers never load the libraries left out of the zip.
+Python lines (meshio and rich, pure Python, one file for all; h5py, compiled, one wheel per
+platform and line, checked like the core), and the readers never load the libraries left out
+of the zip.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from pathlib import Path
 
 import pytest
 
+from fixtures.cgns_files import write_tets_and_hexes
 from fixtures.volume_files import write_cube
 
 REPO = Path(__file__).resolve().parents[1]
@@ -230,22 +233,69 @@ def test_core_binary_format_exports_and_imports(platform):
     assert not any(re.search(r"python3\.?\d+|libpython", lib, re.I) for lib in binary["imports"]), binary["imports"]
 
 
-def test_third_party_wheels_serve_every_platform_and_python_line():
-    """Every bundled wheel other than the core is pure Python (py3-none-any), so the same file
-    serves each platform and both Python lines; tools/build_wheels.sh resolves each one with
-    pip for every (platform, Python) pair and fails if a platform would need another file."""
-    third_party = [Path(w).name for w in MANIFEST["wheels"] if not Path(w).name.startswith("cellcast_core-")]
-    names = {name.split("-")[0] for name in third_party}
-    assert names == {"meshio", "rich"}, names
-    for name in third_party:
+def resolved(platform: str, line: str) -> set[str]:
+    """The third-party wheels tools/build_wheels.sh resolved for a platform and Python line."""
+    stamp = REPO / "wheels" / ".resolved" / f"{platform}-py{line}.txt"
+    assert stamp.is_file(), f"tools/build_wheels.sh did not resolve the wheels for {platform}, Python {line}"
+    return set(stamp.read_text().split())
+
+
+THIRD_PARTY = [Path(w).name for w in MANIFEST["wheels"] if not Path(w).name.startswith("cellcast_core-")]
+PURE_PYTHON = [name for name in THIRD_PARTY if not name.startswith("h5py-")]
+
+
+def test_pure_python_wheels_serve_every_platform_and_python_line():
+    """meshio and rich are pure Python (py3-none-any): the same file serves each platform and
+    both Python lines; tools/build_wheels.sh resolves each one with pip for every (platform,
+    Python) pair, so a platform that needed another file would show here."""
+    assert {name.split("-")[0] for name in THIRD_PARTY} == {"meshio", "rich", "h5py"}, THIRD_PARTY
+    for name in PURE_PYTHON:
         assert (REPO / "wheels" / name).is_file(), name
         python, abi, plat = wheel_tags(name)
         assert abi == "none" and plat == "any" and python in ("py3", "py2.py3"), name
     for platform in MANIFEST["platforms"]:
         for line in PYTHON_LINES:
-            stamp = REPO / "wheels" / ".resolved" / f"{platform}-py{line}.txt"
-            assert stamp.is_file(), f"tools/build_wheels.sh did not resolve the wheels for {platform}, Python {line}"
-            assert set(stamp.read_text().split()) == set(third_party), (platform, line)
+            assert set(PURE_PYTHON) <= resolved(platform, line), (platform, line)
+
+
+# h5py wheel platform tags per Blender platform (Blender matches the CPU, not the OS version).
+H5PY_PLATFORM_TAGS = {
+    "linux-x64": r"manylinux_2_\d+_x86_64",
+    "linux-arm64": r"manylinux_2_\d+_aarch64",
+    "windows-x64": r"win_amd64",
+    "macos-arm64": r"macosx_1[1-9]_0_arm64",
+    "macos-x64": r"macosx_10_\d+_x86_64|macosx_1[1-9]_0_x86_64",
+}
+# Beside the system's libraries, what h5py's modules may need: Windows' Python DLL of their
+# line and the MSVC runtime (Blender ships both beside its Python), and the libraries the wheel
+# carries (libhdf5 and zlib, in h5py.libs/, h5py/.dylibs/ or h5py/).
+BESIDE_BLENDERS_PYTHON = {"vcruntime140.dll", "vcruntime140_1.dll", "msvcp140.dll"}
+
+
+@pytest.mark.parametrize("line", PYTHON_LINES)
+@pytest.mark.parametrize("platform", PLATFORMS)
+def test_h5py_wheel_for_each_platform_and_python_line(platform, line):
+    """One h5py wheel per (platform, Python line), listed in the manifest: its tags say so,
+    its modules are the platform's binaries for the line's Python, and they need nothing the
+    wheel does not carry but the platform's own libraries."""
+    h5py_wheels = [name for name in resolved(platform, line) if name.startswith("h5py-")]
+    assert len(h5py_wheels) == 1, (platform, line, h5py_wheels)
+    name = h5py_wheels[0]
+    assert name in THIRD_PARTY, f"{name} is not in blender_manifest.toml's wheels"
+    cp = "cp" + line.replace(".", "")
+    python, abi, plat = wheel_tags(name)
+    assert (python, abi) == (cp, cp) and re.fullmatch(H5PY_PLATFORM_TAGS[platform], plat), name
+    _tag, form, cpu = PLATFORMS[platform]
+    with zipfile.ZipFile(REPO / "wheels" / name) as z:
+        names = z.namelist()
+        module = next(n for n in names if re.fullmatch(rf"h5py/h5\.(cpython-{cp[2:]}-[^/]+\.so|{cp}-win_amd64\.pyd)", n))
+        binary = READERS[form](z.read(module))
+    assert (binary["format"], binary["cpu"]) == (form, cpu), module
+    assert binary["shared"] and "PyInit_h5" in binary["exports"], module
+    carried = {Path(n).name.lower() for n in names}
+    needed = [lib for lib in binary["imports"] if not system_library(platform, lib)
+              and Path(lib).name.lower() not in carried | BESIDE_BLENDERS_PYTHON | {f"python{cp[2:]}.dll"}]
+    assert not needed, f"{module} needs {needed} (all: {binary['imports']})"
 
 
 READ_WITHOUT_THE_LEFT_OUT = r"""
@@ -259,21 +309,26 @@ class Refuse(importlib.abc.MetaPathFinder):
 sys.meta_path.insert(0, Refuse())
 import meshio, rich
 assert meshio.__file__.startswith(sys.argv[1]) and rich.__file__.startswith(sys.argv[1])
+import h5py
+assert h5py.__file__.startswith(sys.argv[1]), h5py.__file__
 from volume_data.readers import read_volume
 meshio._common.warn("a warning goes through rich")
-print(read_volume(sys.argv[2]).n_cells)
+print(read_volume(sys.argv[2]).n_cells, read_volume(sys.argv[3]).n_cells)
 """
 
 
 def test_readers_never_load_what_the_zip_leaves_out(tmp_path):
     """meshio imports rich (its warnings print through rich.console) and nothing else of rich's
-    dependencies: pygments, markdown-it-py and mdurl are not bundled."""
+    dependencies: pygments, markdown-it-py and mdurl are not bundled. The bundled h5py (this
+    machine's: Linux x64, Python 3.11) reads CGNS without anything else installed."""
     site = tmp_path / "site"
-    for wheel in MANIFEST["wheels"]:
-        if not Path(wheel).name.startswith("cellcast_core-"):
-            zipfile.ZipFile(REPO / wheel).extractall(site)
+    for wheel in resolved("linux-x64", "3.11"):
+        zipfile.ZipFile(REPO / "wheels" / wheel).extractall(site)
     cube = write_cube(tmp_path / "cube.vtu")
-    done = subprocess.run([sys.executable, "-c", READ_WITHOUT_THE_LEFT_OUT, str(site), str(cube)],
+    cgns = tmp_path / "tets_and_hexes.cgns"
+    write_tets_and_hexes(cgns)
+    done = subprocess.run([sys.executable, "-c", READ_WITHOUT_THE_LEFT_OUT, str(site), str(cube), str(cgns)],
                           cwd=REPO, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
-    assert int(done.stdout.split()[-1]) > 0
+    cube_cells, cgns_cells = (int(n) for n in done.stdout.split()[-2:])
+    assert cube_cells > 0 and cgns_cells == 2

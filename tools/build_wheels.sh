@@ -3,9 +3,10 @@
 #   - the core's abi3 wheel (one per platform, Python 3.11 and 3.13 alike), built with maturin
 #     and zig: natively for linux-x64, cross-compiled from this Linux machine for the others
 #     (the Rust targets are added with rustup when missing). Rebuilt only when native/ changed.
-#   - the readers' third-party wheels (meshio, and rich, which meshio imports), resolved with pip
-#     for each platform and both Python lines Blender uses; wheels/.resolved/ records the file
-#     each (platform, Python) pair resolved to, for tests/test_platform_wheels.py.
+#   - the readers' third-party wheels (meshio, and rich, which meshio imports; h5py, for the HDF5
+#     formats: CGNS, netCDF-4 Exodus, and meshio's MED, XDMF, H5M), resolved with pip for each
+#     platform and both Python lines Blender uses; wheels/.resolved/ records the files each
+#     (platform, Python) pair resolved to, for tests/test_platform_wheels.py.
 # Needs .venv (maturin, zig): tools/setup.sh makes it and runs this script.
 #
 # Usage: tools/build_wheels.sh [PLATFORM...]    (default: all of them)
@@ -27,11 +28,23 @@ declare -A TAG=(
     [macos-arm64]=macosx_11_0_arm64
     [macos-x64]=macosx_10_12_x86_64
 )
+# Blender platform -> the platform pip resolves the readers' wheels for: the oldest system
+# Blender 4.2 runs on (glibc 2.28, Windows 10, macOS 11.2; pip also accepts wheels for older
+# ones). Only macos-x64 differs from the core's tag: h5py's Python 3.13 wheel asks for macOS 10.13.
+declare -A PIP_PLATFORM=(
+    [linux-x64]=manylinux_2_28_x86_64
+    [linux-arm64]=manylinux_2_28_aarch64
+    [windows-x64]=win_amd64
+    [macos-arm64]=macosx_11_0_arm64
+    [macos-x64]=macosx_11_0_x86_64
+)
 ALL_PLATFORMS=(linux-x64 linux-arm64 windows-x64 macos-arm64 macos-x64)
 PYTHON_LINES=(3.11 3.13)
 # Not bundled, though rich's metadata asks for them: pygments, markdown-it-py, mdurl (rich loads
-# them only for syntax highlighting and Markdown, which meshio never uses). numpy: Blender ships it.
-THIRD_PARTY=(meshio==5.3.5 rich==15.0.0)
+# them only for syntax highlighting and Markdown, which meshio never uses). numpy, h5py's only
+# dependency: Blender ships it. h5py's wheels are per platform and Python line (compiled, with
+# the HDF5 library inside); Blender installs the one matching its Python.
+THIRD_PARTY=(meshio==5.3.5 rich==15.0.0 h5py==3.16.0)
 
 platforms=("$@")
 [ ${#platforms[@]} -gt 0 ] || platforms=("${ALL_PLATFORMS[@]}")
@@ -72,9 +85,9 @@ for platform in "${platforms[@]}"; do
     echo "build_wheels: $platform built in $((SECONDS - start)) s"
 done
 
-# Third-party wheels: what pip picks for each platform and Python line. All are pure Python
-# today, so every pair resolves to the same files; a platform-specific one would show up here
-# as another file (and be packed only into its platform's zip by Blender's split build).
+# Third-party wheels: what pip picks for each platform and Python line. The pure Python ones
+# resolve to the same files for every pair; h5py's to one file per pair, which Blender's split
+# build packs only into its platform's zip (both Python lines' files in each).
 specs="${THIRD_PARTY[*]}"
 if [ "$(cat wheels/.resolved/specs 2>/dev/null)" != "$specs" ]; then
     rm -f wheels/.resolved/*.txt
@@ -85,7 +98,7 @@ for platform in "${platforms[@]}"; do
         stamp=wheels/.resolved/$platform-py$python.txt
         [ -s "$stamp" ] && continue
         tmp=$(mktemp -d)
-        .venv/bin/python -m pip download --quiet --no-deps --only-binary=:all: --platform "${TAG[$platform]}" \
+        .venv/bin/python -m pip download --quiet --no-deps --only-binary=:all: --platform "${PIP_PLATFORM[$platform]}" \
             --python-version "$python" --implementation cp --dest "$tmp" "${THIRD_PARTY[@]}"
         (cd "$tmp" && ls *.whl) > "$stamp.tmp"
         for file in "$tmp"/*.whl; do

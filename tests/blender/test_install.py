@@ -7,10 +7,14 @@ import types
 import zipfile
 from pathlib import Path
 
+import meshio
+import netCDF4
+import numpy as np
 import pytest
 
 from conftest import ENVIRONMENTS, REPO, blender_python
-from fixtures.volume_files import write_cube
+from fixtures.cgns_files import CUBE, write_tets_and_hexes
+from fixtures.volume_files import write_cube, write_tets
 
 
 def test_zip_holds_the_addon_and_its_wheels_only(extension_zip):
@@ -27,9 +31,17 @@ def test_zip_holds_the_addon_and_its_wheels_only(extension_zip):
 MANIFEST = tomllib.loads((REPO / "blender_manifest.toml").read_text())
 CORE_TAGS = {"linux-x64": "manylinux_2_28_x86_64", "linux-arm64": "manylinux_2_28_aarch64",
              "windows-x64": "win_amd64", "macos-arm64": "macosx_11_0_arm64", "macos-x64": "macosx_10_12_x86_64"}
-# The readers' wheels: pure Python, in every zip. rich's pygments, markdown-it-py and mdurl are
-# never loaded by the readers (tests/test_platform_wheels.py) and are left out.
+# The readers' wheels: meshio and rich, pure Python, in every zip (rich's pygments,
+# markdown-it-py and mdurl are never loaded by the readers, tests/test_platform_wheels.py, and
+# are left out); h5py, compiled, in each zip for its platform and both Python lines.
 THIRD_PARTY = ["wheels/meshio-5.3.5-py3-none-any.whl", "wheels/rich-15.0.0-py3-none-any.whl"]
+H5PY_TAGS = {"linux-x64": ("manylinux_2_28_x86_64",) * 2, "linux-arm64": ("manylinux_2_28_aarch64",) * 2,
+             "windows-x64": ("win_amd64",) * 2, "macos-arm64": ("macosx_11_0_arm64",) * 2,
+             "macos-x64": ("macosx_10_9_x86_64", "macosx_10_13_x86_64")}
+
+
+def h5py_wheels(platform):
+    return [f"wheels/h5py-3.16.0-{cp}-{cp}-{tag}.whl" for cp, tag in zip(("cp311", "cp313"), H5PY_TAGS[platform])]
 
 
 def test_one_zip_per_platform_with_its_own_core_only(extension_zip):
@@ -43,7 +55,7 @@ def test_one_zip_per_platform_with_its_own_core_only(extension_zip):
             manifest = tomllib.loads(z.read("blender_manifest.toml").decode())
             wheels = sorted(n for n in names if n.startswith("wheels/"))
             core = f"wheels/cellcast_core-0.1.0-cp311-abi3-{tag}.whl"
-            assert wheels == sorted([core, *THIRD_PARTY]), (platform, wheels)
+            assert wheels == sorted([core, *THIRD_PARTY, *h5py_wheels(platform)]), (platform, wheels)
             # The very file whose binary tests/test_platform_wheels.py checks.
             assert z.read(core) == (REPO / core).read_bytes(), f"{platform}: {core} differs from wheels/"
         assert manifest["build"]["generated"]["platforms"] == [platform]
@@ -71,6 +83,53 @@ def test_installs_and_registers_the_engine(blender):
     assert "CELLCAST" in blender.install_result["engines"]
     assert blender.install_result["selectable"], "Cellcast is in the Render Engine list"
     assert "extensions" in blender.install_result["module"]
+
+
+def read_hdf5_formats(paths):
+    """(In Blender) The h5py the extension installed, and what File > Import makes of each
+    HDF5-based file."""
+    import bpy
+    import h5py
+    from scene_helpers import empty_scene
+
+    found = {"h5py": h5py.__file__}
+    for path in paths:
+        empty_scene(8, 8)
+        try:
+            bpy.ops.cellcast.import_volume(filepath=path)
+        except RuntimeError as error:
+            found[path] = {"error": str(error)}
+            continue
+        found[path] = {"fields": sorted(f.name for f in bpy.context.object.cellcast.fields)}
+    return found
+
+
+def test_bundled_h5py_reads_the_hdf5_formats(blender, tmp_path):
+    """Blender 5.0 (Python 3.11, numpy 1.x) and 5.1 (Python 3.13) load the zip's h5py for their
+    line and import CGNS, netCDF-4 Exodus and meshio's MED, XDMF and H5M files with it."""
+    cgns = tmp_path / "tets_and_hexes.cgns"
+    write_tets_and_hexes(cgns)
+    exodus = tmp_path / "hex.exo"
+    with netCDF4.Dataset(exodus, "w", format="NETCDF4") as f:
+        f.createDimension("num_nodes", 8)
+        f.createDimension("num_el_in_blk1", 1)
+        f.createDimension("num_nod_per_el1", 8)
+        for axis, name in enumerate(("coordx", "coordy", "coordz")):
+            f.createVariable(name, "f8", ("num_nodes",))[:] = CUBE[:, axis]
+        connect = f.createVariable("connect1", "i4", ("num_el_in_blk1", "num_nod_per_el1"))
+        connect.elem_type = "HEX8"
+        connect[:] = np.arange(1, 9)[None, :]
+    med, xdmf = write_tets(tmp_path / "tets.med"), write_tets(tmp_path / "tets.xdmf")
+    h5m = tmp_path / "tets.h5m"  # meshio's H5M writer takes tetrahedra and point fields only
+    corners = CUBE[[0, 1, 3, 4]]
+    meshio.write(h5m, meshio.Mesh(corners, [("tetra", np.array([[0, 1, 2, 3]]))], point_data={"x": corners[:, 0]}))
+    paths = [str(p) for p in (cgns, exodus, med, xdmf, h5m)]
+    found = blender.run(read_hdf5_formats, paths=paths)
+    assert "/extensions/" in found["h5py"], f"h5py is not the extension's: {found['h5py']}"
+    assert found[str(cgns)] == {"fields": ["f"]}
+    assert found[str(exodus)] == {"fields": []}
+    assert found[med] == found[xdmf] == {"fields": ["pressure", "temperature", "velocity_magnitude"]}
+    assert found[str(h5m)]["fields"] == ["GLOBAL_ID", "x"], found[str(h5m)]
 
 
 def registration():

@@ -438,15 +438,16 @@ def _grid_location(solution, where: str) -> str:
     return as_text(_data(nodes[0], where)) if nodes else "Vertex"
 
 
-def _zone_fields(solution, volume: VolumeData, cell_index: np.ndarray, n_cells: int, where: str, warnings):
-    """(point fields, cell fields) of a zone's FlowSolution_t node."""
+def _zone_fields(solution, volume: VolumeData, cell_index: np.ndarray, where: str, warnings):
+    """(point fields, cell fields) of a zone's FlowSolution_t node; `cell_index` gives each
+    cell of `volume` its place in the cell-centred arrays."""
     location = _grid_location(solution, where)
     where = f"{where}, solution {_node_name(solution)!r}"
     if location not in ("Vertex", "CellCenter"):
         warnings.append(f"{where}: GridLocation {location} skipped (Vertex and CellCenter are read)")
         return {}, {}
     point_fields, cell_fields = {}, {}
-    count = volume.n_points if location == "Vertex" else n_cells
+    count = volume.n_points if location == "Vertex" else int(cell_index.max()) + 1
     for array in _children(solution, "DataArray_t"):
         name = _node_name(array)
         values = np.asarray(_data(array, where))
@@ -602,10 +603,8 @@ def _read_base(root, path: Path, base_name, solution_name, tets: bool) -> Volume
         kind = _zone_type(zone, where)
         if kind == "Structured":
             volume, cell_index = _structured_zone(zone, where, tets)
-            n_cells = int(np.ravel(_data(zone, where))[3:6].prod())
         elif kind == "Unstructured":
             volume, cell_index = _unstructured_zone(zone, name, source, where)
-            n_cells = int(np.ravel(_data(zone, where))[1])
         else:
             raise ReaderError(f"{where}: ZoneType {kind!r} (Structured or Unstructured expected)")
         warnings += volume.warnings
@@ -614,6 +613,6 @@ def _read_base(root, path: Path, base_name, solution_name, tets: bool) -> Volume
         if chosen is not None and not solutions:
             warnings.append(f"{path.name}: zone {name!r} has no solution {chosen!r}")
         if solutions:
-            point_fields, cell_fields = _zone_fields(solutions[0], volume, cell_index, n_cells, where, warnings)
+            point_fields, cell_fields = _zone_fields(solutions[0], volume, cell_index, where, warnings)
         zones.append((name, volume, point_fields, cell_fields))
     return _merge(zones, source, warnings)
