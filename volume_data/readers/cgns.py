@@ -346,7 +346,7 @@ def _polyhedron(faces: list[list[int]]) -> tuple[int, list[int]] | None:
     return vtk_type, base + opposite
 
 
-def _read_polyhedra(sections, zone_cells: _ZoneCells, zone_where: str) -> None:
+def _read_polyhedra(sections, zone_cells: _ZoneCells) -> None:
     """NFACE_n cells of a zone, rebuilt from the zone's NGON_n faces."""
     faces: dict[int, np.ndarray] = {}
     nface = []
@@ -399,7 +399,7 @@ def _unstructured_zone(zone, name: str, source: str, where: str) -> tuple[Volume
     sections = [(s, f"{where}, section {_node_name(s)!r}") for s in _children(zone, "Elements_t")]
     for section, section_where in sections:
         _read_section(section, zone_cells, section_where)
-    _read_polyhedra(sections, zone_cells, where)
+    _read_polyhedra(sections, zone_cells)
     if not zone_cells.blocks:
         found = ", ".join(sorted(zone_cells.skipped)) or "no element sections"
         raise ReaderError(f"{where}: no volume elements (found {found})")
