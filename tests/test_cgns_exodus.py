@@ -11,6 +11,8 @@ core (VTK's vertex order), which checks the wedge's reordering.
 
 from __future__ import annotations
 
+import functools
+
 import cellcast_core
 import h5py
 import netCDF4
@@ -521,3 +523,30 @@ def test_cgns_linked_grid_in_another_file(tmp_path):
     with pytest.raises(ReaderError, match=r"solution\.cgns: node 'GridCoordinates' links to '/Base/Zone/GridCoordinates'"
                                           r" in grid\.cgns, which cannot be opened"):
         read_cgns(path)
+
+
+@pytest.mark.parametrize("kind", ["cgns", "NETCDF4", "NETCDF3_CLASSIC"])
+def test_damaged_files_fail_with_reader_errors_only(tmp_path, kind):
+    """Cut at 25 places and with 8 bytes overwritten 25 times, a file reads or fails with a
+    ReaderError naming it; never another exception (h5py's checksum errors included)."""
+    path = tmp_path / ("good.cgns" if kind == "cgns" else "good.exo")
+    if kind == "cgns":
+        write_tets_and_hexes(path)
+        read = read_cgns
+    else:
+        write_exodus(path, kind)
+        read = functools.partial(read_exodus, step=2)
+    data = np.frombuffer(path.read_bytes(), dtype=np.uint8)
+    rng = np.random.default_rng(7)
+    damaged = [data[:cut] for cut in np.linspace(0, len(data) - 1, 25).astype(int)]
+    for _ in range(25):
+        flipped = data.copy()
+        flipped[rng.integers(0, len(data), 8)] = rng.integers(0, 256, 8)
+        damaged.append(flipped)
+    for i, content in enumerate(damaged):
+        bad = tmp_path / f"damaged{i}{path.suffix}"
+        bad.write_bytes(content.tobytes())
+        try:
+            read(bad)
+        except ReaderError as error:
+            assert str(bad) in str(error)

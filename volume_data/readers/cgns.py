@@ -55,6 +55,9 @@ from ..volume import (
 )
 
 HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+#: What h5py and numpy raise on a truncated or corrupt file (h5py: OSError mostly, KeyError for
+#: a damaged link, RuntimeError for a failed metadata checksum), turned into ReaderError.
+CORRUPT_FILE_ERRORS = (OSError, KeyError, ValueError, TypeError, IndexError, RuntimeError)
 ADF_SIGNATURE = b"@(#)ADF Database"
 
 # ElementType_t (cgnslib.h): code -> (name, vertices per element, VTK type of a volume
@@ -127,7 +130,7 @@ def _link_target(link, name: str):
     target_path = as_text(link[" path"][()]) if " path" in link else "?"
     try:
         return link[" link"]
-    except (KeyError, OSError) as exc:
+    except CORRUPT_FILE_ERRORS as exc:
         raise ReaderError(f"{link.file.filename}: node {name!r} links to {target_path!r} in "
                           f"{target_file or 'this file'}, which cannot be opened ({exc})") from exc
 
@@ -555,7 +558,7 @@ def read_cgns(path, base=None, solution=None, tets: bool = False) -> VolumeData:
             return _read_base(root, path, base, solution, tets)
     except ReaderError:
         raise
-    except (OSError, KeyError, ValueError, TypeError, IndexError) as exc:
+    except CORRUPT_FILE_ERRORS as exc:
         raise ReaderError(f"{source}: cannot read it as CGNS/HDF5 (truncated or corrupt file?): "
                           f"{type(exc).__name__}: {exc}") from exc
 
@@ -569,7 +572,9 @@ def cgns_bases_and_solutions(path) -> dict[str, list[str]]:
     try:
         with h5py.File(path, "r") as root:
             return {_node_name(b): _solution_names(_children(b, "Zone_t")) for b in _children(root, "CGNSBase_t")}
-    except (OSError, KeyError, ValueError) as exc:
+    except ReaderError:
+        raise
+    except CORRUPT_FILE_ERRORS as exc:
         raise ReaderError(f"{path}: cannot read it as CGNS/HDF5 (truncated or corrupt file?): {exc}") from exc
 
 

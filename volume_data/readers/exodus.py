@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from ..volume import VTK_CELL_SIZES, VTK_HEXAHEDRON, VTK_PYRAMID, VTK_TETRA, VTK_WEDGE, ReaderError, VolumeData, cell_layout
-from .cgns import HDF5_SIGNATURE, TO_VTK_ORDER, as_text
+from .cgns import CORRUPT_FILE_ERRORS, HDF5_SIGNATURE, TO_VTK_ORDER, as_text
 from .netcdf_classic import MAGIC, NetCDFClassic
 
 # elem_type prefixes (upper case) of the volume elements: TETRA4, TET10, HEX8, HEX27, WEDGE15...
@@ -97,7 +97,7 @@ def _opened(path: Path):
             variables.close()
     except ReaderError:
         raise
-    except (OSError, KeyError, ValueError, TypeError, IndexError) as exc:
+    except CORRUPT_FILE_ERRORS as exc:
         raise ReaderError(f"{path}: cannot read it as Exodus II (truncated or corrupt file?): "
                           f"{type(exc).__name__}: {exc}") from exc
 
