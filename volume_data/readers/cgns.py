@@ -37,6 +37,7 @@ first bytes and refused with the way to convert them.
 
 from __future__ import annotations
 
+import contextlib
 from collections import defaultdict
 from pathlib import Path
 
@@ -532,12 +533,29 @@ def _check_signature(path: Path) -> None:
         raise ReaderError(f"{path}: not a CGNS file (it starts with neither the HDF5 nor the ADF signature)")
 
 
-def _import_h5py():
+def _import_h5py(path: Path):
     try:
         import h5py
     except ImportError as exc:
-        raise ReaderError("reading CGNS needs the Python module h5py, which is not installed") from exc
+        raise ReaderError(f"{path}: reading CGNS needs the Python module h5py, which is not installed") from exc
     return h5py
+
+
+@contextlib.contextmanager
+def _opened(path: Path):
+    """The root node of a CGNS/HDF5 file; any failure to read it is a ReaderError naming it."""
+    if not path.is_file():
+        raise ReaderError(f"{path}: no such file")
+    _check_signature(path)
+    h5py = _import_h5py(path)
+    try:
+        with h5py.File(path, "r") as root:
+            yield root
+    except ReaderError:
+        raise
+    except CORRUPT_FILE_ERRORS as exc:
+        raise ReaderError(f"{path}: cannot read it as CGNS/HDF5 (truncated or corrupt file?): "
+                          f"{type(exc).__name__}: {exc}") from exc
 
 
 def read_cgns(path, base=None, solution=None, tets: bool = False) -> VolumeData:
@@ -548,34 +566,16 @@ def read_cgns(path, base=None, solution=None, tets: bool = False) -> VolumeData:
     structured zones into 5 tetrahedra per hexahedron.
     """
     path = Path(path)
-    if not path.is_file():
-        raise ReaderError(f"{path}: no such file")
-    _check_signature(path)
-    h5py = _import_h5py()
-    source = str(path)
-    try:
-        with h5py.File(path, "r") as root:
-            return _read_base(root, path, base, solution, tets)
-    except ReaderError:
-        raise
-    except CORRUPT_FILE_ERRORS as exc:
-        raise ReaderError(f"{source}: cannot read it as CGNS/HDF5 (truncated or corrupt file?): "
-                          f"{type(exc).__name__}: {exc}") from exc
+    with _opened(path) as root:
+        return _read_base(root, path, base, solution, tets)
 
 
 def cgns_bases_and_solutions(path) -> dict[str, list[str]]:
     """{base name: the FlowSolution_t names of its zones, in file order}, what `read_cgns`'s
     `base` and `solution` choose from."""
     path = Path(path)
-    _check_signature(path)
-    h5py = _import_h5py()
-    try:
-        with h5py.File(path, "r") as root:
-            return {_node_name(b): _solution_names(_children(b, "Zone_t")) for b in _children(root, "CGNSBase_t")}
-    except ReaderError:
-        raise
-    except CORRUPT_FILE_ERRORS as exc:
-        raise ReaderError(f"{path}: cannot read it as CGNS/HDF5 (truncated or corrupt file?): {exc}") from exc
+    with _opened(path) as root:
+        return {_node_name(b): _solution_names(_children(b, "Zone_t")) for b in _children(root, "CGNSBase_t")}
 
 
 def _solution_names(zones) -> list[str]:
