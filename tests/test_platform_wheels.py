@@ -288,14 +288,16 @@ def test_h5py_wheel_for_each_platform_and_python_line(platform, line):
     _tag, form, cpu = PLATFORMS[platform]
     with zipfile.ZipFile(REPO / "wheels" / name) as z:
         names = z.namelist()
-        module = next(n for n in names if re.fullmatch(rf"h5py/h5\.(cpython-{cp[2:]}-[^/]+\.so|{cp}-win_amd64\.pyd)", n))
-        binary = READERS[form](z.read(module))
-    assert (binary["format"], binary["cpu"]) == (form, cpu), module
-    assert binary["shared"] and "PyInit_h5" in binary["exports"], module
+        modules = [n for n in names if re.fullmatch(rf"h5py/\w+\.(cpython-{cp[2:]}-[^/]+\.so|{cp}-win_amd64\.pyd)", n)]
+        binaries = {module: READERS[form](z.read(module)) for module in modules}
+    assert len(modules) >= 20, f"h5py's compiled modules: {modules}"
     carried = {Path(n).name.lower() for n in names}
-    needed = [lib for lib in binary["imports"] if not system_library(platform, lib)
-              and Path(lib).name.lower() not in carried | BESIDE_BLENDERS_PYTHON | {f"python{cp[2:]}.dll"}]
-    assert not needed, f"{module} needs {needed} (all: {binary['imports']})"
+    for module, binary in binaries.items():
+        assert (binary["format"], binary["cpu"]) == (form, cpu), module
+        assert binary["shared"] and f"PyInit_{Path(module).name.split('.')[0]}" in binary["exports"], module
+        needed = [lib for lib in binary["imports"] if not system_library(platform, lib)
+                  and Path(lib).name.lower() not in carried | BESIDE_BLENDERS_PYTHON | {f"python{cp[2:]}.dll"}]
+        assert not needed, f"{module} needs {needed} (all: {binary['imports']})"
 
 
 READ_WITHOUT_THE_LEFT_OUT = r"""
