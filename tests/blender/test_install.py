@@ -8,12 +8,10 @@ import zipfile
 from pathlib import Path
 
 import meshio
-import netCDF4
 import numpy as np
 import pytest
 
 from conftest import ENVIRONMENTS, REPO, blender_python
-from fixtures.cgns_files import CUBE, write_tets_and_hexes
 from fixtures.volume_files import write_cube, write_tets
 
 
@@ -107,6 +105,11 @@ def read_hdf5_formats(paths):
 def test_bundled_h5py_reads_the_hdf5_formats(blender, tmp_path):
     """Blender 5.0 (Python 3.11, numpy 1.x) and 5.1 (Python 3.13) load the zip's h5py for their
     line and import CGNS, netCDF-4 Exodus and meshio's MED, XDMF and H5M files with it."""
+    # Imported here: Blender imports this module too, before the extension brings h5py, and
+    # never gets netCDF4.
+    import netCDF4
+    from fixtures.cgns_files import CUBE, write_tets_and_hexes
+
     cgns = tmp_path / "tets_and_hexes.cgns"
     write_tets_and_hexes(cgns)
     exodus = tmp_path / "hex.exo"
