@@ -550,3 +550,19 @@ def test_damaged_files_fail_with_reader_errors_only(tmp_path, kind):
             read(bad)
         except ReaderError as error:
             assert str(bad) in str(error)
+
+
+def test_cgns_structured_rind_planes_cut_off(tmp_path):
+    """Rind_t [i below, i above, j below, j above, k below, k above]: ghost layers stored around
+    the grid's arrays, here one i layer on each side and one k layer above."""
+    dims = (4, 3, 2)
+    path = tmp_path / "rind.cgns"
+    with cgns_file(path) as root:
+        zone, xyz = structured_zone(base_node(root), "Block", dims)
+        inner = field_x2y(xyz.reshape(-1, 3)).reshape(xyz.shape[:3])
+        padded = np.full((2 + 1, 3, 4 + 2), -99.0)
+        padded[:2, :, 1:5] = inner
+        flow = solution(zone, "Nodes", "Vertex", {"f": padded})
+        node(flow, "Rind", "Rind_t", np.array([1, 1, 0, 0, 0, 1], dtype=np.int32))
+    volume = read_cgns(path)
+    np.testing.assert_array_equal(volume.point_fields["f"], inner.ravel())

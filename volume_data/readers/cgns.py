@@ -21,7 +21,8 @@ What is read, from one CGNSBase_t (``base``; None = the first):
 * FlowSolution_t ``solution`` (None = the first one of the first zone), taken by name from
   every zone; its DataArray_t children are fields at its GridLocation, Vertex (the
   default) or CellCenter. A cell-centred array is indexed by the zone's volume cells in
-  element-number order.
+  element-number order. A structured zone's rind planes (Rind_t: ghost layers stored
+  around the grid) are cut off.
 
 Zones are merged into one volume: each zone keeps its own points (none are shared across
 zone interfaces, so nothing is merged by position). A field missing from a zone is NaN
@@ -442,9 +443,21 @@ def _grid_location(solution, where: str) -> str:
     return as_text(_data(nodes[0], where)) if nodes else "Vertex"
 
 
-def _zone_fields(solution, volume: VolumeData, cell_index: np.ndarray, where: str, warnings):
+def _without_rind(values: np.ndarray, rind: np.ndarray, shape: tuple[int, int, int], name: str, where: str):
+    """A structured array less its rind planes (ghost layers around the grid; Rind_t data:
+    the i, j and k layers below and above, numpy axes being k, j, i)."""
+    below, above = rind[0::2][::-1], rind[1::2][::-1]
+    padded = tuple(int(n + b + a) for n, b, a in zip(shape, below, above))
+    if values.shape != padded:
+        raise ReaderError(f"{where}: field {name!r} has shape {values.shape}; with its rind planes "
+                          f"{rind.tolist()} the grid's {shape} needs {padded}")
+    return values[tuple(slice(int(b), int(b) + n) for n, b in zip(shape, below))]
+
+
+def _zone_fields(solution, volume: VolumeData, cell_index: np.ndarray, grid_shape, where: str, warnings):
     """(point fields, cell fields) of a zone's FlowSolution_t node; `cell_index` gives each
-    cell of `volume` its place in the cell-centred arrays."""
+    cell of `volume` its place in the cell-centred arrays; `grid_shape` is a structured
+    zone's (nk, nj, ni) (None for an unstructured one), whose rind planes are cut off."""
     location = _grid_location(solution, where)
     where = f"{where}, solution {_node_name(solution)!r}"
     if location not in ("Vertex", "CellCenter"):
@@ -452,16 +465,21 @@ def _zone_fields(solution, volume: VolumeData, cell_index: np.ndarray, where: st
         return {}, {}
     point_fields, cell_fields = {}, {}
     count = volume.n_points if location == "Vertex" else int(cell_index.max()) + 1
+    rind_nodes = _children(solution, "Rind_t")
+    rind = np.ravel(_data(rind_nodes[0], where)).astype(np.int64) if rind_nodes else None
     for array in _children(solution, "DataArray_t"):
         name = _node_name(array)
         values = np.asarray(_data(array, where))
         if not np.issubdtype(values.dtype, np.number):
             warnings.append(f"{where}: field {name!r} is not numeric; skipped")
             continue
+        if rind is not None and rind.any() and grid_shape is not None:
+            shape = grid_shape if location == "Vertex" else tuple(n - 1 for n in grid_shape)
+            values = _without_rind(values, rind, shape, name, where)
         if values.size != count:
-            rind = " (it has Rind planes, which are not read)" if _children(solution, "Rind_t") else ""
+            unread = " (it has Rind planes, read in structured zones only)" if rind is not None and rind.any() else ""
             raise ReaderError(f"{where}: field {name!r} has {values.size} values, the zone has {count} "
-                              f"{'vertices' if location == 'Vertex' else 'cells'}{rind}")
+                              f"{'vertices' if location == 'Vertex' else 'cells'}{unread}")
         values = values.astype(np.float64).ravel()
         if location == "Vertex":
             point_fields[name] = values
@@ -608,8 +626,11 @@ def _read_base(root, path: Path, base_name, solution_name, tets: bool) -> Volume
         kind = _zone_type(zone, where)
         if kind == "Structured":
             volume, cell_index = _structured_zone(zone, where, tets)
+            ni, nj, nk = (int(n) for n in np.ravel(_data(zone, where))[:3])
+            grid_shape = (nk, nj, ni)
         elif kind == "Unstructured":
             volume, cell_index = _unstructured_zone(zone, name, source, where)
+            grid_shape = None
         else:
             raise ReaderError(f"{where}: ZoneType {kind!r} (Structured or Unstructured expected)")
         warnings += volume.warnings
@@ -618,6 +639,6 @@ def _read_base(root, path: Path, base_name, solution_name, tets: bool) -> Volume
         if chosen is not None and not solutions:
             warnings.append(f"{path.name}: zone {name!r} has no solution {chosen!r}")
         if solutions:
-            point_fields, cell_fields = _zone_fields(solutions[0], volume, cell_index, where, warnings)
+            point_fields, cell_fields = _zone_fields(solutions[0], volume, cell_index, grid_shape, where, warnings)
         zones.append((name, volume, point_fields, cell_fields))
     return _merge(zones, source, warnings)
