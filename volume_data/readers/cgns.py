@@ -249,24 +249,24 @@ class _ZoneCells:
         if size > corners:
             self.reduced[name] += len(ids)
         conn = corners_1based[:, :corners].astype(np.int64) - 1
+        self._check_vertices(conn, ids, f"{name} element", where)
+        self.blocks.append((vtk_type, conn[:, TO_VTK_ORDER[vtk_type]]))
+        self.element_ids.append(np.asarray(ids, dtype=np.int64))
+
+    def add_rebuilt(self, vtk_type: int, ids: np.ndarray, corners: np.ndarray, where: str) -> None:
+        """Cells rebuilt from NGON_n faces: (M, k) 0-based vertices in VTK order."""
+        self._check_vertices(corners, ids, "NFACE_n cell", where)
+        self.blocks.append((vtk_type, corners))
+        self.element_ids.append(np.asarray(ids, dtype=np.int64))
+
+    def _check_vertices(self, conn: np.ndarray, ids: np.ndarray, what: str, where: str) -> None:
         bad = (conn < 0) | (conn >= self.n_vertices)
         if bad.any():
             row, column = np.unravel_index(int(np.argmax(bad)), bad.shape)
             raise ReaderError(
-                f"{where}: {name} element {int(ids[row])} refers to vertex {int(conn[row, column]) + 1}; "
+                f"{where}: {what} {int(ids[row])} refers to vertex {int(conn[row, column]) + 1}; "
                 f"the zone has vertices 1 to {self.n_vertices}"
             )
-        self.blocks.append((vtk_type, conn[:, TO_VTK_ORDER[vtk_type]]))
-        self.element_ids.append(np.asarray(ids, dtype=np.int64))
-
-    def add_polyhedra(self, ids: np.ndarray, cells: list[tuple[int, list[int]]]) -> None:
-        by_type = defaultdict(lambda: ([], []))
-        for element, (vtk_type, vertices) in zip(ids, cells):
-            by_type[vtk_type][0].append(element)
-            by_type[vtk_type][1].append(vertices)
-        for vtk_type, (elements, vertices) in by_type.items():
-            self.blocks.append((vtk_type, np.array(vertices, dtype=np.int64)))
-            self.element_ids.append(np.array(elements, dtype=np.int64))
 
 
 def _element_code(section, where: str) -> int:
@@ -313,48 +313,80 @@ def _read_section(section, zone_cells: _ZoneCells, where: str) -> None:
     zone_cells.add(code, ids, connectivity.reshape(count, size), where)
 
 
-def _polyhedron(faces: list[list[int]]) -> tuple[int, list[int]] | None:
-    """(VTK type, VTK-ordered vertices) of a cell given by its outward faces, when they make a
-    tetrahedron, pyramid, wedge or hexahedron; None otherwise.
+# NFACE_n cells rebuilt as VTK cells: (triangles, quads) -> VTK type, and the vertices it has.
+_POLYHEDRA = {(4, 0): VTK_TETRA, (4, 1): VTK_PYRAMID, (2, 3): VTK_WEDGE, (0, 6): VTK_HEXAHEDRON}
+_POLYHEDRON_NAMES = {VTK_TETRA: "tetrahedron", VTK_PYRAMID: "pyramid", VTK_WEDGE: "wedge", VTK_HEXAHEDRON: "hexahedron"}
+_NONE = np.iinfo(np.int64).max  # padding of a triangle's fourth vertex slot
 
-    The base face (a triangle, or the pyramid's and hexahedron's first quad) gives the first
-    vertices, turned to VTK's orientation (VTK's wedge base faces out, the others' face in);
-    each base vertex's other neighbour along an edge off the base gives the opposite ones.
+
+def _outward_faces(face_vertices, face_offsets, face_index, outward) -> tuple[np.ndarray, np.ndarray]:
+    """((R, 4) vertices, (R,) sizes) of the faces referred to, each turned to face out of its
+    cell (an inward face is read backwards); a triangle's fourth slot is _NONE."""
+    sizes = np.diff(face_offsets)[face_index]
+    slot = np.arange(4)
+    used = slot < sizes[:, None]
+    backwards = (sizes[:, None] - slot) % np.maximum(sizes, 1)[:, None]  # 0, s-1, ..., 1
+    backwards = np.where(outward[:, None], slot, backwards)
+    at = face_offsets[face_index][:, None] + np.where(used, backwards, 0)
+    return np.where(used, face_vertices[at], _NONE), sizes
+
+
+def _distinct_count(values: np.ndarray) -> np.ndarray:
+    """Per row, how many distinct values other than _NONE."""
+    ordered = np.sort(values, axis=1)
+    return (ordered[:, :1] != _NONE).sum(axis=1) + ((np.diff(ordered, axis=1) != 0) & (ordered[:, 1:] != _NONE)).sum(axis=1)
+
+
+def _one_of(values: np.ndarray, choices: np.ndarray) -> np.ndarray:
+    """Per row, whether each of `values` (M, n) is one of the row's `choices` (M, k)."""
+    found = np.zeros(values.shape, dtype=bool)
+    for j in range(choices.shape[1]):  # k passes over (M, n): cheaper than an (M, n, k) array
+        found |= values == choices[:, j:j + 1]
+    return found
+
+
+def _rebuild_kind(vtk_type: int, faces: np.ndarray, sizes: np.ndarray):
+    """(M, k) VTK-ordered vertices of M cells of one kind from their (M, F, 4) outward faces,
+    and (M,) whether the faces close up into that kind of cell.
+
+    The base face (the first triangle of a tetrahedron or wedge, the first quad of a pyramid
+    or hexahedron) gives the first vertices, turned to VTK's orientation (VTK's wedge base
+    faces out, the other kinds' face in); a tetrahedron's or pyramid's apex is its vertex off
+    the base, a wedge's or hexahedron's opposite vertices are each base vertex's neighbour
+    along its one edge off the base.
     """
-    triangles = [f for f in faces if len(f) == 3]
-    quads = [f for f in faces if len(f) == 4]
-    vertices = {v for f in faces for v in f}
-    kinds = {(4, 0, 4): VTK_TETRA, (4, 1, 5): VTK_PYRAMID, (2, 3, 6): VTK_WEDGE, (0, 6, 8): VTK_HEXAHEDRON}
-    vtk_type = kinds.get((len(triangles), len(quads), len(vertices)))
-    if vtk_type is None or len(triangles) + len(quads) != len(faces):
-        return None
-    neighbours = defaultdict(set)
-    for face in faces:
-        for a, b in zip(face, face[1:] + face[:1]):
-            neighbours[a].add(b)
-            neighbours[b].add(a)
-    if vtk_type == VTK_WEDGE:
-        base = list(triangles[0])
-    else:
-        outward = quads[0] if vtk_type in (VTK_PYRAMID, VTK_HEXAHEDRON) else triangles[0]
-        base = [outward[0]] + outward[:0:-1]
+    m = len(faces)
+    rows = np.arange(m)
+    k = 4 if vtk_type in (VTK_PYRAMID, VTK_HEXAHEDRON) else 3
+    base = faces[rows, np.argmax(sizes == k, axis=1), :k]
+    if vtk_type != VTK_WEDGE:
+        base = base[:, [0, *range(k - 1, 0, -1)]]
+    vertices = faces.reshape(m, -1)
+    in_base = _one_of(vertices, base)
+    closed = _distinct_count(vertices) == VTK_CELL_SIZES[vtk_type]
     if vtk_type in (VTK_TETRA, VTK_PYRAMID):
-        return vtk_type, base + sorted(vertices - set(base))
-    opposite = []
-    for v in base:
-        off_base = neighbours[v] - set(base)
-        if len(off_base) != 1:
-            return None
-        opposite.append(off_base.pop())
-    if len(set(opposite)) != len(base):
-        return None
-    return vtk_type, base + opposite
+        apex = vertices[rows, np.argmax((vertices != _NONE) & ~in_base, axis=1)]
+        return np.concatenate([base, apex[:, None]], axis=1), closed
+    # Every face's edges, both ways: (vertex, next vertex) around each face.
+    following = np.where(np.arange(4) + 1 < sizes[..., None], np.roll(faces, -1, axis=2), faces[..., :1])
+    following = np.where(faces == _NONE, _NONE, following)
+    starts = np.concatenate([faces, following], axis=1).reshape(m, -1)
+    ends = np.concatenate([following, faces], axis=1).reshape(m, -1)
+    end_off_base = (ends != _NONE) & ~_one_of(ends, base)
+    opposite = np.empty_like(base)
+    for j in range(k):
+        along = (starts == base[:, j:j + 1]) & end_off_base
+        lowest = np.where(along, ends, _NONE).min(axis=1)
+        closed &= along.any(axis=1) & (lowest == np.where(along, ends, -1).max(axis=1))
+        opposite[:, j] = lowest
+    closed &= _distinct_count(opposite) == k
+    return np.concatenate([base, opposite], axis=1), closed
 
 
 def _read_polyhedra(sections, zone_cells: _ZoneCells) -> None:
-    """NFACE_n cells of a zone, rebuilt from the zone's NGON_n faces."""
-    faces: dict[int, np.ndarray] = {}
-    nface = []
+    """NFACE_n cells of a zone, rebuilt from the zone's NGON_n faces as tetrahedra, pyramids,
+    wedges and hexahedra; any other polyhedron is refused, naming its cell."""
+    ngon, nface = [], []
     for section, where in sections:
         code = _element_code(section, where)
         if code not in (NGON_N, NFACE_N):
@@ -362,38 +394,57 @@ def _read_polyhedra(sections, zone_cells: _ZoneCells) -> None:
         start, end = _element_range(section, where)
         connectivity = _connectivity(section, where)
         offsets = _section_offsets(section, connectivity, end - start + 1, lambda n, i: n, where)
-        # Pre-CGNS 4 arrays keep each element's count before its entries.
-        skip = 0 if "ElementStartOffset" in section else 1
-        if code == NGON_N:
-            for i in range(end - start + 1):
-                faces[start + i] = connectivity[offsets[i] + skip:offsets[i + 1]]
-        else:
-            nface.append((start, end, connectivity, offsets, skip, where))
-    for start, end, connectivity, offsets, skip, where in nface:
-        ids, cells = [], []
-        for i in range(end - start + 1):
-            element = start + i
-            cell_faces = []
-            for signed in connectivity[offsets[i] + skip:offsets[i + 1]]:
-                face = faces.get(abs(int(signed)))
-                if face is None:
-                    raise ReaderError(f"{where}: cell {element} refers to face {int(signed)}, which no NGON_n section defines")
-                ordered = [int(v) - 1 for v in (face if signed > 0 else face[::-1])]
-                cell_faces.append(ordered)
-            cell = _polyhedron(cell_faces)
-            if cell is None:
-                shape = ", ".join(str(len(f)) for f in cell_faces)
-                raise ReaderError(
-                    f"{where}: cell {element} is a polyhedron with {len(cell_faces)} faces of {shape} vertices, "
-                    f"not a tetrahedron, pyramid, wedge or hexahedron (the only polyhedra rendered)"
-                )
-            bad = [v for v in cell[1] if not 0 <= v < zone_cells.n_vertices]
-            if bad:
-                raise ReaderError(f"{where}: cell {element} refers to vertex {bad[0] + 1}; "
-                                  f"the zone has vertices 1 to {zone_cells.n_vertices}")
-            ids.append(element)
-            cells.append(cell)
-        zone_cells.add_polyhedra(np.array(ids), cells)
+        if "ElementStartOffset" not in section:  # pre-CGNS 4: each element's count before its entries
+            keep = np.ones(len(connectivity), dtype=bool)
+            keep[offsets[:-1]] = False
+            connectivity, offsets = connectivity[keep], offsets - np.arange(len(offsets))
+        (ngon if code == NGON_N else nface).append((start, end, connectivity, offsets, where))
+    if not nface:
+        return
+    # Every face by its element number: NGON_n sections laid end to end.
+    first_face = min((start for start, *_ in ngon), default=1)
+    last_face = max((end for _, end, *_ in ngon), default=0)
+    face_index_of = np.full(max(last_face - first_face + 1, 0), -1, dtype=np.int64)
+    face_vertices, face_offsets, count = [], [np.zeros(1, dtype=np.int64)], 0
+    for start, end, connectivity, offsets, _where in ngon:
+        face_index_of[start - first_face:end - first_face + 1] = count + np.arange(end - start + 1)
+        face_offsets.append(offsets[1:] + sum(len(v) for v in face_vertices))
+        face_vertices.append(connectivity - 1)
+        count += end - start + 1
+    face_vertices = np.concatenate(face_vertices) if face_vertices else np.zeros(0, dtype=np.int64)
+    face_offsets = np.concatenate(face_offsets)
+    for start, _end, refs, offsets, where in nface:
+        ids = start + np.arange(len(offsets) - 1)
+        position = np.abs(refs) - first_face
+        known = (position >= 0) & (position < len(face_index_of))
+        face_index = np.where(known, face_index_of[np.where(known, position, 0)], -1)
+        if (face_index < 0).any():
+            ref = int(np.argmax(face_index < 0))
+            cell = int(ids[np.searchsorted(offsets, ref, "right") - 1])
+            raise ReaderError(f"{where}: cell {cell} refers to face {int(refs[ref])}, which no NGON_n section defines")
+        faces, sizes = _outward_faces(face_vertices, face_offsets, face_index, refs > 0)
+        n_faces = np.diff(offsets)
+        cell_of_ref = np.repeat(np.arange(len(ids)), n_faces)
+        shape = (np.bincount(cell_of_ref, sizes == 3, len(ids)), np.bincount(cell_of_ref, sizes == 4, len(ids)))
+        kinds = np.full(len(ids), -1)
+        for (triangles, quads), vtk_type in _POLYHEDRA.items():
+            kinds[(shape[0] == triangles) & (shape[1] == quads) & (n_faces == triangles + quads)] = vtk_type
+        if (kinds < 0).any():
+            cell = int(np.argmax(kinds < 0))
+            face_sizes = ", ".join(str(n) for n in np.diff(face_offsets)[face_index[offsets[cell]:offsets[cell + 1]]])
+            raise ReaderError(
+                f"{where}: cell {int(ids[cell])} is a polyhedron with {int(n_faces[cell])} faces of {face_sizes} "
+                f"vertices, not a tetrahedron, pyramid, wedge or hexahedron (the only polyhedra rendered)"
+            )
+        for vtk_type in np.unique(kinds).tolist():
+            cells = np.flatnonzero(kinds == vtk_type)
+            refs_of = offsets[cells][:, None] + np.arange(n_faces[cells[0]])
+            corners, closed = _rebuild_kind(vtk_type, faces[refs_of], sizes[refs_of])
+            if not closed.all():
+                cell = int(ids[cells[np.argmin(closed)]])
+                raise ReaderError(f"{where}: cell {cell} has the faces of a {_POLYHEDRON_NAMES[vtk_type]}, "
+                                  f"but they do not close up into one")
+            zone_cells.add_rebuilt(vtk_type, ids[cells], corners, where)
 
 
 def _unstructured_zone(zone, name: str, source: str, where: str) -> tuple[VolumeData, np.ndarray]:
