@@ -454,6 +454,13 @@ def test_cgns_bad_fields_and_polyhedra_name_zone_solution_and_field(tmp_path):
     write_ngon(dangling, points, faces, cell_faces)
     with pytest.raises(ReaderError, match=r"dangling\.cgns.*section 'Cells'.*cell 5 refers to face 17, which no NGON_n"):
         read_cgns(dangling)
+    hex_points, hex_cells = cells_apart(["HEXA_8"])
+    faces, cell_faces = ngon_nface(hex_cells)
+    faces[1] = np.array([0, 1, 6, 4]) + 1  # a side across the diagonal 1-6: six quads, no hexahedron
+    unclosed = tmp_path / "unclosed.cgns"
+    write_ngon(unclosed, hex_points, faces, cell_faces)
+    with pytest.raises(ReaderError, match=r"unclosed\.cgns.*cell 7 has the faces of a hexahedron, but they do not close"):
+        read_cgns(unclosed)
     entries, offsets = mixed_connectivity(cells)
     entries[0] = 99
     unknown = tmp_path / "unknown_type.cgns"
