@@ -57,10 +57,10 @@ from ..volume import (
 )
 
 HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+ADF_SIGNATURE = b"@(#)ADF Database"
 #: What h5py and numpy raise on a truncated or corrupt file (h5py: OSError mostly, KeyError for
 #: a damaged link, RuntimeError for a failed metadata checksum), turned into ReaderError.
 CORRUPT_FILE_ERRORS = (OSError, KeyError, ValueError, TypeError, IndexError, RuntimeError)
-ADF_SIGNATURE = b"@(#)ADF Database"
 
 # ElementType_t (cgnslib.h): code -> (name, vertices per element, VTK type of a volume
 # element or None). Higher-order volume elements list their corners first.
@@ -215,7 +215,10 @@ def _section_offsets(section, connectivity: np.ndarray, count: int, prefix, wher
         offsets[i] = at
         if at >= len(connectivity):
             raise ReaderError(f"{where}: ElementConnectivity ends at element {i + 1} of {count} (truncated?)")
-        at += 1 + prefix(int(connectivity[at]), i)
+        length = prefix(int(connectivity[at]), i)
+        if length < 1:
+            raise ReaderError(f"{where}: element {i + 1} of the section has {length} entries (corrupt file?)")
+        at += 1 + length
     offsets[count] = at
     if at != len(connectivity):
         raise ReaderError(f"{where}: ElementConnectivity has {len(connectivity)} entries, its {count} elements need {at}")
