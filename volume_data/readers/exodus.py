@@ -174,45 +174,47 @@ def read_exodus(path, step: int = 0) -> VolumeData:
         return _read(variables, path, step)
 
 
-def _read(variables, path: Path, step: int) -> VolumeData:
-    source = str(path)
-    warnings: list[str] = []
-    times = _time_steps(variables)
-    if step < 0 or (step >= len(times) and (len(times) or step)):
-        raise ReaderError(f"{path}: no time step {step}; the file has {len(times)} (0 to {len(times) - 1})"
-                          if len(times) else f"{path}: no time step {step}; the file has no time steps")
-    points = _points(variables, path)
-    n_blocks = _block_count(variables)
-    block_names = _names(variables, "eb_names")
-    block_ids = np.ravel(variables.read("eb_prop1")).tolist() if "eb_prop1" in variables else list(range(1, n_blocks + 1))
+def _check_step(times: np.ndarray, step: int, path: Path) -> None:
+    if len(times) and not 0 <= step < len(times):
+        raise ReaderError(f"{path}: no time step {step}; the file has {len(times)} (0 to {len(times) - 1})")
+    if not len(times) and step != 0:
+        raise ReaderError(f"{path}: no time step {step}; the file has no time steps")
 
-    def label(i: int) -> str:
-        name = block_names[i] if i < len(block_names) and block_names[i] else ""
-        return f"element block {block_ids[i]}" + (f" ({name!r})" if name else "")
 
+def _block_labels(variables, n_blocks: int) -> list[str]:
+    """How messages name each element block: by its id (eb_prop1) and name (eb_names)."""
+    names = _names(variables, "eb_names")
+    ids = np.ravel(variables.read("eb_prop1")).tolist() if "eb_prop1" in variables else list(range(1, n_blocks + 1))
+    return [f"element block {ids[i]}" + (f" ({names[i]!r})" if i < len(names) and names[i] else "")
+            for i in range(n_blocks)]
+
+
+def _volume_blocks(variables, labels: list[str], n_points: int, path: Path, warnings: list[str]):
+    """([(VTK type, (M, k) 0-based VTK-ordered connectivity)], [the blocks' numbers]) of the
+    volume blocks; the others are noted in `warnings`."""
     blocks, kept, skipped = [], [], []
-    for i in range(n_blocks):
+    for i, label in enumerate(labels):
         connect = f"connect{i + 1}"
         if connect not in variables:
             continue  # an empty block has no connectivity variable
         elem_type = as_text(variables.attribute(connect, "elem_type") or b"")
         vtk_type = _volume_type(elem_type)
         if vtk_type is None:
-            skipped.append(f"{label(i)}: {elem_type or 'no elem_type'}")
+            skipped.append(f"{label}: {elem_type or 'no elem_type'}")
             continue
         conn = np.asarray(variables.read(connect))
         corners = VTK_CELL_SIZES[vtk_type]
         if conn.ndim != 2 or not np.issubdtype(conn.dtype, np.integer) or conn.shape[1] < corners:
-            raise ReaderError(f"{path}: {label(i)} ({elem_type}) has connectivity of shape {conn.shape} "
+            raise ReaderError(f"{path}: {label} ({elem_type}) has connectivity of shape {conn.shape} "
                               f"and type {conn.dtype}; {corners} or more integer node numbers per element needed")
         if conn.shape[1] > corners:
-            warnings.append(f"{path.name}: {label(i)}: {len(conn)} {elem_type} elements reduced to their {corners} corners")
+            warnings.append(f"{path.name}: {label}: {len(conn)} {elem_type} elements reduced to their {corners} corners")
         conn = conn[:, :corners].astype(np.int64) - 1
-        bad = (conn < 0) | (conn >= len(points))
+        bad = (conn < 0) | (conn >= n_points)
         if bad.any():
             row, column = np.unravel_index(int(np.argmax(bad)), bad.shape)
-            raise ReaderError(f"{path}: {label(i)} element {row + 1} refers to node {int(conn[row, column]) + 1}; "
-                              f"the file has nodes 1 to {len(points)}")
+            raise ReaderError(f"{path}: {label} element {row + 1} refers to node {int(conn[row, column]) + 1}; "
+                              f"the file has nodes 1 to {n_points}")
         blocks.append((vtk_type, conn[:, TO_VTK_ORDER[vtk_type]]))
         kept.append(i)
     if skipped:
@@ -220,34 +222,47 @@ def _read(variables, path: Path, step: int) -> VolumeData:
     if not blocks:
         raise ReaderError(f"{path}: no volume element blocks (TETRA, HEX, WEDGE, PYRAMID)"
                           + (f"; found {'; '.join(skipped)}" if skipped else ""))
+    return blocks, kept
 
-    point_fields = {}
-    node_var_names = _names(variables, "name_nod_var")
-    if len(times):
-        for j, name in enumerate(node_var_names):
-            point_fields[name] = _node_values(variables, j, step, len(points), name, path)
 
-    cell_fields = {}
-    elem_var_names = _names(variables, "name_elem_var") if len(times) else []
-    truth = (np.asarray(variables.read("elem_var_tab")).reshape(n_blocks, -1) if "elem_var_tab" in variables
-             else np.ones((n_blocks, len(elem_var_names)), dtype=int))
-    for j, name in enumerate(elem_var_names):
+def _element_fields(variables, blocks, kept, labels, step: int, path: Path, warnings: list[str]):
+    """{name: values over the kept blocks' elements} of the element variables at `step`; NaN
+    on a block the truth table leaves the variable off."""
+    names = _names(variables, "name_elem_var")
+    truth = (np.asarray(variables.read("elem_var_tab")).reshape(len(labels), -1) if "elem_var_tab" in variables
+             else np.ones((len(labels), len(names)), dtype=int))
+    fields = {}
+    for j, name in enumerate(names):
         parts = []
-        for (vtk_type, conn), i in zip(blocks, kept):
+        for (_vtk_type, conn), i in zip(blocks, kept):
             values_name = f"vals_elem_var{j + 1}eb{i + 1}"
             if not truth[i, j]:
-                warnings.append(f"{path.name}: element variable {name!r} is not defined on {label(i)}; NaN there")
+                warnings.append(f"{path.name}: element variable {name!r} is not defined on {labels[i]}; NaN there")
                 parts.append(np.full(len(conn), np.nan))
                 continue
             if values_name not in variables:
-                raise ReaderError(f"{path}: element variable {name!r} has no values on {label(i)} ({values_name} missing)")
+                raise ReaderError(f"{path}: element variable {name!r} has no values on {labels[i]} ({values_name} missing)")
             values = np.asarray(variables.read(values_name), dtype=np.float64)
             if values.ndim != 2 or values.shape[1] != len(conn) or step >= values.shape[0]:
-                raise ReaderError(f"{path}: element variable {name!r} on {label(i)} has shape {values.shape}, "
+                raise ReaderError(f"{path}: element variable {name!r} on {labels[i]} has shape {values.shape}, "
                                   f"expected (time steps > {step}, {len(conn)} elements) (truncated file?)")
             parts.append(values[step])
-        cell_fields[name] = np.concatenate(parts)
+        fields[name] = np.concatenate(parts)
+    return fields
 
+
+def _read(variables, path: Path, step: int) -> VolumeData:
+    warnings: list[str] = []
+    times = _time_steps(variables)
+    _check_step(times, step, path)
+    points = _points(variables, path)
+    labels = _block_labels(variables, _block_count(variables))
+    blocks, kept = _volume_blocks(variables, labels, len(points), path, warnings)
+    point_fields, cell_fields = {}, {}
+    if len(times):  # variables have values at time steps only
+        point_fields = {name: _node_values(variables, j, step, len(points), name, path)
+                        for j, name in enumerate(_names(variables, "name_nod_var"))}
+        cell_fields = _element_fields(variables, blocks, kept, labels, step, path, warnings)
     cells, cell_types, offsets = cell_layout(blocks)
     return VolumeData(points=points, cells=cells, cell_types=cell_types, offsets=offsets,
-                      point_fields=point_fields, cell_fields=cell_fields, source=source, warnings=warnings)
+                      point_fields=point_fields, cell_fields=cell_fields, source=str(path), warnings=warnings)
