@@ -36,6 +36,7 @@ from ..volume import ReaderError
 
 MAGIC = b"CDF"
 _DIMENSION, _VARIABLE, _ATTRIBUTE = 10, 11, 12
+# numrecs of a file still being written ("streaming"), per version: the count follows from the size.
 _STREAMING = {1: 0xFFFFFFFF, 2: 0xFFFFFFFF, 5: 0xFFFFFFFFFFFFFFFF}
 
 # nc_type -> numpy big-endian dtype (1-6 classic, 7-11 CDF-5 only).
@@ -44,6 +45,8 @@ _TYPES = {1: ">i1", 2: "S1", 3: ">i2", 4: ">i4", 5: ">f4", 6: ">f8", 7: ">u1", 8
 
 @dataclasses.dataclass
 class Variable:
+    """A variable of the header: where its values lie and how they read (`NetCDFClassic.read`)."""
+
     name: str
     dimensions: tuple[str, ...]
     shape: tuple[int, ...]
@@ -64,7 +67,11 @@ class NetCDFClassic:
         except (OSError, ValueError) as exc:  # ValueError: mmap of an empty file
             raise ReaderError(f"{self.path}: cannot read it as netCDF ({exc})") from exc
         self._at = 0
-        self._parse_header()
+        try:
+            self._parse_header()
+        except BaseException:
+            self.close()
+            raise
 
     def close(self) -> None:
         self._data.close()
