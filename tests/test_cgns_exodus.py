@@ -33,8 +33,7 @@ from fixtures.cgns_files import (
     write_tets_and_hexes,
 )
 from volume_data import ReaderError, read_volume
-from volume_data.readers import exodus_time_steps, read_cgns, read_exodus
-from volume_data.readers.cgns import cgns_bases_and_solutions
+from volume_data.readers import cgns_bases_and_solutions, exodus_time_steps, read_cgns, read_exodus
 from volume_data.volume import VTK_HEXAHEDRON, VTK_PYRAMID, VTK_TETRA, VTK_WEDGE
 
 # --- cells, in CGNS/Exodus vertex order, each on points of its own --------------------------
