@@ -25,7 +25,16 @@ from .off import read_off
 from .plot3d import PLOT3D_EXTENSIONS, grid_candidates, is_solution_name, read_plot3d, solution_candidates
 from ..volume import ReaderError, VolumeData
 
-__all__ = ["cgns_bases_and_solutions", "exodus_time_steps", "read_cgns", "read_exodus", "read_meshio", "read_off", "read_plot3d", "read_volume"]
+__all__ = [
+    "cgns_bases_and_solutions",
+    "exodus_time_steps",
+    "read_cgns",
+    "read_exodus",
+    "read_meshio",
+    "read_off",
+    "read_plot3d",
+    "read_volume",
+]
 
 EXODUS_EXTENSIONS = (".e", ".exo", ".ex2")
 
