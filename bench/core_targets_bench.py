@@ -196,16 +196,25 @@ if {render}:
 _ANNOTATED = re.compile(r"^\s*([\d,]+)\s+\(\s*[\d.]+%\)\s+(.+?):(.+?)(?: \[.*\])?$")
 
 
-def _symbol_build(out: Path) -> Path:
-    """The core built as the release one is, with line tables kept: what callgrind names."""
+def build_core(out: Path, commit: str | None = None) -> Path:
+    """The core built as the release one is, with line tables kept (what callgrind names;
+    they do not change the code), from the working tree or from `commit`: the folder to
+    import it from."""
+    native = REPO / "native"
+    if commit:
+        source = out / "source"
+        source.mkdir(parents=True, exist_ok=True)
+        archive = subprocess.run(["git", "archive", commit, "native"], cwd=REPO, capture_output=True, check=True).stdout
+        subprocess.run(["tar", "-x", "-C", str(source)], input=archive, check=True)
+        native = source / "native"
     env = dict(os.environ, CARGO_PROFILE_RELEASE_DEBUG="line-tables-only", CARGO_PROFILE_RELEASE_STRIP="none",
                CARGO_TARGET_DIR=str(out / "target"))  # fmt: skip
     maturin = Path(sys.executable).with_name("maturin")
-    subprocess.run([str(maturin), "build", "--release", "--quiet", "-m", str(REPO / "native" / "Cargo.toml"),
-                    "-o", str(out / "wheel")], env=env, check=True, capture_output=True)  # fmt: skip
-    wheel = max((out / "wheel").glob("*.whl"), key=lambda w: w.stat().st_mtime)
+    shutil.rmtree(out / "wheel", ignore_errors=True)
+    subprocess.run([str(maturin), "build", "--release", "--quiet", "-m", str(native / "Cargo.toml"), "-o", str(out / "wheel")],
+                   env=env, check=True, capture_output=True)  # fmt: skip
     subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--upgrade", "--target",
-                    str(out / "site"), str(wheel)], check=True, capture_output=True)  # fmt: skip
+                    str(out / "site"), *map(str, (out / "wheel").glob("*.whl"))], check=True, capture_output=True)  # fmt: skip
     return out / "site"
 
 
@@ -236,7 +245,7 @@ def profile(dataset: str, size: int, data: str, top: int = 12) -> dict:
         return dict(error="valgrind is not installed")
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        site = _symbol_build(Path(os.environ.get("CELLCAST_PROFILE_BUILD", tmp)))
+        site = build_core(Path(os.environ.get("CELLCAST_PROFILE_BUILD", tmp)))
         args = dict(dataset=dataset, size=size, data=data)
         both, setup = (_instructions(site, tmp, render=flag, **args) for flag in (True, False))
     render = {key: n - setup.get(key, 0) for key, n in both.items() if n > setup.get(key, 0)}
@@ -258,38 +267,61 @@ def _short(name: str) -> str:
 
 
 def run(datasets=("bluntfin", "combustion", "oxygen"), sizes=(512, 1024), rounds=3, threads=2,
-        grids=("grid-1e6", "grid-1e7"), large_side=273, profile_size=256, data=None) -> dict:  # fmt: skip
+        grids=("grid-1e6", "grid-1e7"), large_side=273, profile_size=256, data=None, baseline_commit=None) -> dict:  # fmt: skip
     """Every measurement above, each in a fresh process. `large_side` None skips the 10^8
-    mesh (273 points a side: 100.6 million tetrahedra)."""
+    mesh (273 points a side: 100.6 million tetrahedra), `profile_size` 0 the profile.
+    `baseline_commit` (the core before a change) is built and measured too, each
+    measurement right after the installed core's, so that both see the same machine; its
+    results go under "baseline"."""
     data = str(data or data_dir())
-    out = dict(rounds=rounds, threads=threads)
-
-    def isolated(label, function, **kwargs):
-        print(f"core_targets: {label}", flush=True)
-        return run_isolated(function, **kwargs)
-
-    out["side_by_side"] = [isolated(f"{d} {s}²", side_by_side, dataset=d, size=s, rounds=rounds, threads=threads, data=data)
-                           for d in datasets for s in sizes]  # fmt: skip
-    out["builds"] = [isolated(g, build_and_bytes, dataset=g, rounds=rounds) for g in grids if g in GENERATED_DATASETS]
+    jobs = [("side_by_side", f"{d} {s}²", side_by_side, dict(dataset=d, size=s, rounds=rounds, threads=threads, data=data))
+            for d in datasets for s in sizes]  # fmt: skip
+    jobs += [("builds", g, build_and_bytes, dict(dataset=g, rounds=rounds)) for g in grids]
     if large_side:
-        out["large_mesh"] = isolated(f"{5 * (large_side - 1) ** 3:,} tets", large_mesh, side=large_side, size=256)
-    out["transfer_function"] = isolated("new transfer function", new_transfer_function, dataset=datasets[0],
-                                        rounds=rounds, data=data)  # fmt: skip
-    out["thread_speedup"] = [isolated(f"threads {d} {sizes[-1]}²", thread_speedup, dataset=d, size=sizes[-1],
-                                      rounds=rounds, data=data) for d in datasets]  # fmt: skip
+        jobs.append(("large_mesh", f"{5 * (large_side - 1) ** 3:,} tets", large_mesh, dict(side=large_side, size=256)))
+    jobs.append(("transfer_function", "new transfer function", new_transfer_function,
+                 dict(dataset=datasets[0], rounds=rounds, data=data)))  # fmt: skip
+    jobs += [("thread_speedup", f"threads {d} {sizes[-1]}²", thread_speedup, dict(dataset=d, size=sizes[-1], rounds=rounds,
+                                                                                data=data)) for d in datasets]  # fmt: skip
+    with tempfile.TemporaryDirectory() as tmp:
+        cores = {"now": None}
+        if baseline_commit:
+            print(f"core_targets: building the core of {baseline_commit}", flush=True)
+            cores["baseline"] = str(build_core(Path(tmp), baseline_commit))
+        results = _measure(jobs, cores, dict(rounds=rounds, threads=threads))
+    out = results["now"]
     if profile_size:
-        out["profile"] = isolated("profile", profile, dataset=datasets[0], size=profile_size, data=data)
+        print("core_targets: profile", flush=True)
+        out["profile"] = run_isolated(profile, dataset=datasets[0], size=profile_size, data=data)
+    if baseline_commit:
+        out["baseline"] = dict(results["baseline"], label=baseline_commit)
     return out
+
+
+def _measure(jobs, cores: dict, common: dict) -> dict:
+    """{core name: {part: result(s)}}: each job run with each core in turn."""
+    lists = {"side_by_side", "builds", "thread_speedup"}
+    results = {name: dict(common) for name in cores}
+    for key, label, function, kwargs in jobs:
+        for name, site in cores.items():
+            print(f"core_targets: {label}" + (f" ({name})" if len(cores) > 1 else ""), flush=True)
+            result = run_isolated(function, core_site=site, **kwargs)
+            if key in lists:
+                results[name].setdefault(key, []).append(result)
+            else:
+                results[name][key] = result
+    return results
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="as tools/bench.sh --quick measures it")
     parser.add_argument("--out", type=Path, default=Path("/tmp/core_targets.json"))
+    parser.add_argument("--baseline-commit", help="also build and measure the core of this commit, beside the installed one")
     args = parser.parse_args(argv)
     from bench.run_all import FULL, QUICK
 
-    kwargs = (QUICK if args.quick else FULL).core_targets
+    kwargs = dict((QUICK if args.quick else FULL).core_targets, baseline_commit=args.baseline_commit)
     command = "python -m bench.core_targets_bench " + " ".join(argv if argv is not None else sys.argv[1:])
     results = dict(machine=machine_info(2), command=command.strip(), **run(**kwargs))
     args.out.write_text(json.dumps(results, indent=1))

@@ -1,17 +1,14 @@
 """The tables of the core's speed and memory targets (issue #14) in docs/BENCHMARKS.md:
-each row of the issue's table with its value before the change (bench/core_targets_before.json,
-measured by bench/core_targets_bench.py on the core before it) and now (this run's
-core_targets part), the profile's top entries and the speed-up from 1 to 2 threads.
+each row of the issue's table with its value on the baseline core (the core before a
+change, measured beside this one: run_all --baseline-commit REV) and on this one, the
+profile's top entries and the speed-up from 1 to 2 threads.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
-from pathlib import Path
 from typing import Callable
 
-BEFORE = Path(__file__).resolve().with_name("core_targets_before.json")
 MIB = 2**20
 
 
@@ -66,8 +63,8 @@ ROWS = (
     Row("EME time / VTK ray-cast mapper time", _time_ratio("eme", "vtk-raycast"), 0.25, True, "{:.2f}"),
     Row("EME time / our Bunyk time", _time_ratio("eme", "bunyk"), 1.0, True, "{:.2f}"),
     Row("ME time / our Bunyk time", _time_ratio("me", "bunyk"), 1.0, True, "{:.2f}"),
-    Row("EME cell steps per second per core", lambda p: _side(p, lambda c: c["eme_steps_per_s_per_thread"]), 25e6,
-        False, "{:.3g}"),
+    Row("EME cell steps per second per core", lambda p: _side(p, lambda c: c["eme_steps_per_s_per_thread"] / 1e6), 25,
+        False, "{:.1f} M"),
     Row("EME structures per tetrahedron, all in (bytes_total / cells), 10^6–10^8 tets",
         lambda p: _per_tet(p, lambda m: m["bytes_total"] / m["cells"]), 32, True, "{:.0f} B"),
     Row("ME structures / Bunyk structures", lambda p: _side(p, lambda c: c["bytes_total"]["me"] / c["bytes_total"]["bunyk"]),
@@ -83,20 +80,13 @@ ROWS = (
 )  # fmt: skip
 
 
-def before() -> dict | None:
-    return json.loads(BEFORE.read_text()) if BEFORE.is_file() else None
-
-
-def _commit(part: dict | None) -> str:
-    commit = ((part or {}).get("machine") or {}).get("git_commit")
-    return f" ({commit[:7]})" if commit else ""
-
-
-def targets_table(now: dict | None, then: dict | None = None) -> str:
-    then = before() if then is None else then
+def targets_table(now: dict | None, commit: str | None) -> str:
+    """The issue's rows: on the baseline core (if measured), on this run's, the target."""
     if not now:
         return "*The core_targets part did not run.*"
-    head = f"| | before{_commit(then)} | now{_commit(now)} | target | |\n|---|---|---|---|---|\n"
+    then = now.get("baseline")
+    before = f"before ({then['label']})" if then else "before (not measured in this run)"
+    head = f"| | {before} | now ({(commit or 'this run')[:7]}) | target | |\n|---|---|---|---|---|\n"
     lines = []
     for row in ROWS:
         old, new = (row.values(then) if then else []), row.values(now)

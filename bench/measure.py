@@ -112,16 +112,19 @@ def machine_info(threads: int) -> dict:
     )
 
 
-def run_isolated(function, **kwargs) -> dict:
+def run_isolated(function, *, core_site: str | None = None, **kwargs) -> dict:
     """`function(**kwargs)` (a function of a bench module) in a fresh process: its JSON-able
     dict result, or {"error": ...} saying how the child died. Keyword arguments and the
-    result travel as JSON, so paths are passed as strings."""
+    result travel as JSON, so paths are passed as strings. `core_site`, a folder holding
+    another build of cellcast_core, is imported by the child instead of the installed one
+    (to measure a core before a change beside the one after it)."""
     module = function.__module__
     if module == "__main__":  # a bench module run with -m: the child imports it by its name
         module = sys.modules["__main__"].__spec__.name
     with tempfile.NamedTemporaryFile("r", suffix=".json") as out:
         child = [sys.executable, "-m", "bench.measure", module, function.__name__, json.dumps(kwargs), out.name]
-        done = subprocess.run(child, capture_output=True, text=True, cwd=REPO)
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, (core_site, os.environ.get("PYTHONPATH")))))
+        done = subprocess.run(child, capture_output=True, text=True, cwd=REPO, env=env)
         text = Path(out.name).read_text()
     if done.returncode != 0 or not text:
         tail = done.stderr.strip().splitlines()[-3:]

@@ -82,6 +82,12 @@ def differences_list(results: dict) -> str:
     return "\n".join(lines)
 
 
+def measured_by(results: dict, section: str) -> dict:
+    """The machine record of the run that last measured `section` (a rerun's, or the run's)."""
+    reruns = [r["machine"] for r in results.get("reruns", []) if section in r["sections"]]
+    return (reruns or [results["machine"]])[-1]
+
+
 def _grouped(make):
     return lambda results: make(by_dataset(results["cases"]))
 
@@ -105,7 +111,8 @@ TABLES = {
     "degenerate": lambda results: tables.degenerate_table(results["degenerate"]),
     "axis_views": lambda results: tables.axis_view_table(results.get("axis_views")),
     "stress": lambda results: tables.stress_table(results["stress"]),
-    "core_targets": lambda results: core_targets_report.targets_table(results.get("core_targets")),
+    "core_targets": lambda results: core_targets_report.targets_table(results.get("core_targets"),
+                                                                       measured_by(results, "core_targets")["git_commit"]),
     "core_large_mesh": lambda results: core_targets_report.large_mesh_line(results.get("core_targets")),
     "core_profile": lambda results: core_targets_report.profile_table(results.get("core_targets")),
     "core_speedup": lambda results: core_targets_report.speedup_line(results.get("core_targets")),

@@ -161,7 +161,8 @@ def run(plan: Plan, args, results_path: Path, only: list[str] | None = None) -> 
         "accuracy": lambda: accuracy_bench.run(accuracy_sets, plan.accuracy_size, plan.accuracy_window,
                                                plan.accuracy_repeat, args.data),
         "stress": lambda: stress_bench.run(names=plan.stress_cases),
-        "core_targets": lambda: core_targets_bench.run(**plan.core_targets, threads=args.threads, data=args.data),
+        "core_targets": lambda: core_targets_bench.run(**plan.core_targets, threads=args.threads, data=args.data,
+                                                       baseline_commit=args.baseline_commit),
     }  # fmt: skip
     for name, key in SECTIONS.items():
         if not only or name in only:
@@ -194,6 +195,8 @@ def main(argv=None) -> int:
     parser.add_argument("--report-only", action="store_true", help="regenerate the report from --results")
     parser.add_argument("--only", nargs="+", choices=list(SECTIONS), metavar="PART",
                         help=f"re-measure only these parts ({', '.join(SECTIONS)}) into --results, keeping the others")
+    parser.add_argument("--baseline-commit", metavar="REV",
+                        help="the core_targets part also builds and measures the core of REV beside this one")
     parser.add_argument("--command", help="the command to quote in the report (tools/bench.sh passes its own)")
     args = parser.parse_args(argv)
     if args.out_dir:
