@@ -9,19 +9,28 @@ Pure Python + numpy + meshio, no bpy (see the package's docstring).
   ``bluntfinq.bin``, ``wing.xyz`` -> ``wing.q``); given the solution file, the grid is
   found the same way in reverse.
 * Silva's tetrahedral .off: off.py.
+* ParaView's collections, .pvd (time steps) and .vtm (blocks): paraview_collections.py.
 * everything else: meshio (meshio_reader.py).
+
+formats.py lists the formats offered (the import dialog's filter); `time_steps` and
+`files_read` answer, for any file, what a frame sequence and a render-farm pack need.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from .formats import format_of
 from .meshio_reader import read_meshio
 from .off import read_off
-from .plot3d import PLOT3D_EXTENSIONS, grid_candidates, is_solution_name, read_plot3d, solution_candidates
+from .paraview_collections import pvd_step_files, pvd_time_steps, read_pvd, read_vtm, vtm_block_files, vtm_blocks
+from .plot3d import grid_candidates, is_solution_name, read_plot3d, solution_candidates
 from ..volume import ReaderError, VolumeData
 
-__all__ = ["read_meshio", "read_off", "read_plot3d", "read_volume"]
+__all__ = ["files_read", "read_meshio", "read_off", "read_plot3d", "read_volume", "time_steps", "vtm_blocks"]
+
+# The time steps of each format whose files hold several (formats.Format.time_steps).
+_TIME_STEPS = {"pvd": pvd_time_steps}
 
 
 def _first_existing(candidates: list[Path]) -> Path | None:
@@ -46,13 +55,39 @@ def _read_plot3d_pair(path: Path, tets: bool, q_path) -> VolumeData:
     return volume
 
 
-def read_volume(path, tets: bool = False, q_path=None) -> VolumeData:
+def _reader(path: Path) -> str:
+    entry = format_of(path)
+    return entry.reader if entry else "meshio"
+
+
+def time_steps(path) -> list[float] | None:
+    """The time of each step of a file holding several (a .pvd), increasing; None for a
+    format whose files hold one."""
+    steps = _TIME_STEPS.get(_reader(Path(path)))
+    return steps(path) if steps else None
+
+
+def files_read(path, step: int | None = None, block: str | None = None) -> list[Path]:
+    """The files `read_volume(path, step=step, block=block)` opens: the file, and for a
+    collection its pieces (a PLOT3D solution file is the caller's `q_path`)."""
+    path = Path(path)
+    reader = _reader(path)
+    if reader == "pvd":
+        return [path, *pvd_step_files(path, step or 0)]
+    if reader == "vtm":
+        return [path, *vtm_block_files(path, block)]
+    return [path]
+
+
+def read_volume(path, tets: bool = False, q_path=None, step: int | None = None, block: str | None = None) -> VolumeData:
     """Read any supported volume file into a `VolumeData`.
 
     `tets=True` splits structured (PLOT3D) grids into 5 tetrahedra per hexahedron, as the
-    paper does for its Table 1 datasets. Unstructured files keep their own cells (the core
-    renders hexahedra, wedges and pyramids natively), and the request is noted in
-    `warnings`. `q_path` names a PLOT3D solution file explicitly. Every failure (missing,
+    paper does for its Table 1 datasets. `step` picks the time step of a file holding
+    several (an index into `time_steps(path)`; None: the first), `block` one block of a
+    .vtm by name (`vtm_blocks`; None: every block merged). Unstructured files keep their
+    own cells (the core renders hexahedra, wedges and pyramids natively), and the request
+    is noted in `warnings`. `q_path` names a PLOT3D solution file explicitly. Every failure (missing,
     truncated or corrupt file, no volume cells, bad cells or fields) raises `ReaderError`
     naming the file. Fields with NaN or infinite values are read (they render transparent)
     and counted in `warnings`.
@@ -60,11 +95,19 @@ def read_volume(path, tets: bool = False, q_path=None) -> VolumeData:
     path = Path(path)
     if not path.is_file():
         raise ReaderError(f"{path}: no such file")
-    suffix = path.suffix.lower()
-    if suffix in PLOT3D_EXTENSIONS or q_path is not None:
+    reader = _reader(path)
+    if step is not None and reader not in _TIME_STEPS:
+        raise ReaderError(f"{path}: asked for time step {step}, but a {path.suffix} file holds one")
+    if block is not None and reader != "vtm":
+        raise ReaderError(f"{path}: asked for block {block!r}, but only a .vtm file has blocks")
+    if reader == "pvd":  # its pieces were read by read_volume, their warnings made there
+        return read_pvd(path, step or 0, tets=tets)
+    if reader == "vtm":
+        return read_vtm(path, block, tets=tets)
+    if reader == "plot3d" or q_path is not None:
         volume = _read_plot3d_pair(path, tets, q_path)
     else:
-        volume = read_off(path) if suffix == ".off" else read_meshio(path)
+        volume = read_off(path) if reader == "off" else read_meshio(path)
         if tets and (volume.cell_types is not None or volume.cells.shape[1] != 4):
             volume.warnings.append(f"{path.name}: tets=True applies to structured grids only; cells kept as they are")
     for kind, name, count in volume.nonfinite_values():

@@ -1,0 +1,57 @@
+"""The formats the bundled readers read: one table, which the import dialog's file filter
+(ops/import_volume.py), `read_volume`'s dispatch and the README's Formats section follow,
+so that none of them offers a format the others do not read.
+
+Each row is one format: its name, its file suffixes, the reader module that reads it
+(`reader`, a key of `read_volume`'s dispatch) and whether one file holds several time steps
+(`time_steps`: the volume object shows step (frame - start frame), as a numbered file
+sequence shows one file per frame). A format is listed only once a file written by its own
+writer imports and renders in Blender (tests/blender/test_import_formats.py): meshio's
+HDF5 and netCDF formats (MED, XDMF, H5M, CGNS, Exodus) need h5py or netCDF4, which the
+extension does not bundle, and are therefore absent.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+
+from .plot3d import PLOT3D_EXTENSIONS
+
+
+@dataclasses.dataclass(frozen=True)
+class Format:
+    name: str
+    suffixes: tuple[str, ...]
+    reader: str  # "meshio", "plot3d", "off", "pvd", "vtm": the module reading it
+    time_steps: bool = False
+
+
+FORMATS = (
+    Format("VTK XML unstructured grid", (".vtu",), "meshio"),
+    Format("VTK legacy", (".vtk",), "meshio"),
+    Format("ParaView data (time series of pieces)", (".pvd",), "pvd", time_steps=True),
+    Format("VTK multiblock", (".vtm",), "vtm"),
+    Format("Gmsh, ANSYS", (".msh",), "meshio"),
+    Format("Abaqus", (".inp",), "meshio"),
+    Format("Medit", (".mesh", ".meshb"), "meshio"),
+    Format("Nastran", (".bdf", ".fem", ".nas"), "meshio"),
+    Format("FLAC3D", (".f3grid",), "meshio"),
+    Format("Tecplot", (".dat", ".tec"), "meshio"),
+    Format("UGRID", (".ugrid",), "meshio"),
+    Format("SU2", (".su2",), "meshio"),
+    Format("Silva's tetrahedral OFF", (".off",), "off"),
+    Format("PLOT3D grid and solution (Q)", PLOT3D_EXTENSIONS, "plot3d"),
+)
+
+_BY_SUFFIX = {suffix: entry for entry in FORMATS for suffix in entry.suffixes}
+
+
+def format_of(path) -> Format | None:
+    """The table's row for `path`'s suffix (any case), or None when it is not listed."""
+    return _BY_SUFFIX.get(os.path.splitext(str(path))[1].lower())
+
+
+def file_patterns() -> str:
+    """Every listed suffix as a file browser's filter, `*.vtu;*.vtk;...`."""
+    return ";".join(f"*{suffix}" for entry in FORMATS for suffix in entry.suffixes)
