@@ -1,16 +1,22 @@
-"""A volume object's cells as the core's `Mesh`: its file (a sequence's frame file), read and
-built once and kept in the mesh cache while renders use it.
+"""A volume object's cells as the core's `Mesh`: its file (a sequence's frame file, or the
+frame's time step of a .pvd), read and built once and kept in the mesh cache while renders
+use it.
+
+A frame shows a '#' sequence's file number (frame + Frame Offset), or the time step of that
+number in a file of time steps (held at the first and the last step; frame_sequences.py).
 
 The add-on talks to the core through its Python API only (docs/CORE_API.md).
 """
 
+import dataclasses
 import os
 
 import bpy
 import cellcast_core
 
 from ..volume_data import ReaderError, demo_volume, finite_range, positive_range, read_volume
-from ..volume_data.frame_sequences import frame_file, frame_files, is_sequence
+from ..volume_data.frame_sequences import frame_file, frame_files, is_sequence, time_step
+from ..volume_data.readers import files_read, time_steps
 from ..volume_object.volume_files import stored_path
 from .errors import SceneError
 from .mesh_cache import mesh_cache
@@ -36,6 +42,38 @@ def _modification_time(path, obj):
         return os.stat(path).st_mtime_ns
     except OSError:
         raise SceneError(f"Object {obj.name!r}: volume file {path} not found") from None
+
+
+# The time steps of each file holding several, keyed on the file and its modification time:
+# the panel and every render ask, and an Exodus file's steps are read from its header.
+_time_steps = {}
+
+
+def file_time_steps(obj, path):
+    """The time steps of the object's file `path` (a .pvd's), or None for a file of one."""
+    key = (path, _modification_time(path, obj))
+    if key not in _time_steps:
+        try:
+            _time_steps[key] = time_steps(path)
+        except ReaderError as error:
+            raise SceneError(f"Object {obj.name!r}: {error}") from None
+    return _time_steps[key]
+
+
+def is_frame_sequence(obj):
+    """Whether the object's frames show different data: a '#' sequence, or a file of several
+    time steps. False when its file is unset or missing (its render says why)."""
+    if obj.cellcast.source != 'FILE':
+        return False
+    path = _absolute(obj, "filepath")
+    if path is None:
+        return False
+    if is_sequence(path):
+        return True
+    try:
+        return len(file_time_steps(obj, path) or ()) > 1
+    except SceneError:
+        return False
 
 
 def _field_values(obj, volume):
@@ -74,21 +112,53 @@ def solution_file(obj):
     return _absolute(obj, "q_filepath")
 
 
-def volume_files(obj, frame):
-    """(path, PLOT3D solution path or None) of the object's volume at `frame`, absolute."""
-    return source_file(obj, frame), solution_file(obj)
+@dataclasses.dataclass(frozen=True)
+class FrameRead:
+    """What the object's volume at one frame is read from: `read_volume`'s arguments."""
+
+    path: str  # absolute: a '#' sequence's frame file, or the file
+    q_path: str | None  # a PLOT3D grid's solution file
+    step: int | None  # the time step of a file holding several
+    block: str | None  # a .vtm's block; None: every block merged
+
+    def volume_files(self):
+        """The file and, for a collection, the pieces this read opens (not the solution file):
+        the mesh cache keys on their modification times, Pack for Render Farm copies them.
+        Raises ReaderError when a collection cannot be parsed."""
+        return [os.path.normpath(f) for f in files_read(self.path, self.step, self.block)]
 
 
-def _read(obj, path, q_path):
+def frame_read(obj, frame):
+    """The FrameRead of the object's volume at scene frame `frame`."""
+    path = source_file(obj, frame)
+    steps = file_time_steps(obj, path) if os.path.isfile(path) else None
+    step = time_step(frame + obj.cellcast.frame_offset, len(steps)) if steps else None
+    return FrameRead(path, solution_file(obj), step, obj.cellcast.block or None)
+
+
+def _read(obj, read):
     try:
-        return read_volume(path, tets=obj.cellcast.split_tets, q_path=q_path)
+        return read_volume(read.path, tets=obj.cellcast.split_tets, q_path=read.q_path, step=read.step,
+                           block=read.block)
     except ReaderError as error:
         raise SceneError(f"Object {obj.name!r}: {error}") from None
 
 
 def read_object_volume(obj, frame):
     """The VolumeData of the object's file at `frame`; a reader's error names the object."""
-    return _read(obj, *volume_files(obj, frame))
+    return _read(obj, frame_read(obj, frame))
+
+
+def _files_key(obj, read):
+    """(file, modification time) of each file `read` opens; the first must exist, a missing
+    piece of a collection is left to the read to report (it names the collection)."""
+    _modification_time(read.path, obj)
+    try:
+        files = read.volume_files()
+    except ReaderError:
+        files = [read.path]  # the read itself says what is wrong with the collection
+    files += [read.q_path] if read.q_path else []
+    return tuple((path, os.stat(path).st_mtime_ns if os.path.exists(path) else None) for path in files)
 
 
 def _mesh_key(obj, frame):
@@ -97,12 +167,8 @@ def _mesh_key(obj, frame):
     association = (settings.field, settings.field_association)
     if settings.source == 'DEMO':
         return ('DEMO', settings.demo_resolution, *association)
-    path, q_path = volume_files(obj, frame)
-    return (
-        'FILE', path, _modification_time(path, obj),
-        q_path, q_path and _modification_time(q_path, obj),
-        settings.split_tets, *association,
-    )
+    read = frame_read(obj, frame)
+    return ('FILE', read, _files_key(obj, read), settings.split_tets, *association)
 
 
 def _volume(obj, frame):
@@ -135,22 +201,33 @@ def _union(ranges):
     return (min(low for low, _ in ranges), max(high for _, high in ranges)) if ranges else None
 
 
+def sequence_reads(obj):
+    """The FrameRead of every member of the object's sequence: each frame file on disk of a
+    '#' sequence, or each time step of its file; [] for a single volume."""
+    path = _absolute(obj, "filepath")
+    if is_sequence(path):
+        return [FrameRead(file, solution_file(obj), None, obj.cellcast.block or None)
+                for _, file in frame_files(path)]
+    steps = file_time_steps(obj, path) if os.path.isfile(path) else None
+    return [FrameRead(path, solution_file(obj), step, obj.cellcast.block or None) for step in range(len(steps or ()))]
+
+
 def sequence_range(obj, frame_ranges):
     """((finite (min, max), positive (min, max) or None), warnings) of the object's field over
-    every frame file of its sequence.
+    every member of its sequence (frame files, or time steps).
 
-    A frame file that cannot be read (or lacks the field) is left out of the range and named
+    A member that cannot be read (or lacks the field) is left out of the range and named
     in a warning: it fails when its own frame renders, and the other frames still render
-    (`frame_ranges` are this frame's own, in case no file can be read)."""
+    (`frame_ranges` are this frame's own, in case none can be read)."""
     settings = obj.cellcast
-    files = tuple((path, _modification_time(path, obj)) for _, path in frame_files(_absolute(obj, "filepath")))
-    q_path = solution_file(obj)
-    key = (files, settings.field, settings.field_association, settings.split_tets, q_path)
+    reads = sequence_reads(obj)
+    files = tuple(_files_key(obj, read) for read in reads)
+    key = (tuple(reads), files, settings.field, settings.field_association, settings.split_tets)
     if key not in _sequence_ranges:
         ranges, warnings = [], []
-        for path, _ in files:
+        for read in reads:
             try:
-                values = _field_values(obj, _read(obj, path, q_path))
+                values = _field_values(obj, _read(obj, read))
                 ranges.append((finite_range(values), positive_range(values)))
             except SceneError as error:
                 warnings.append(f"{error}; the sequence's automatic range leaves this frame out")
@@ -166,7 +243,7 @@ def automatic_range(obj, entry):
     or this frame's; on a logarithmic scale, that of the positive values."""
     settings = obj.cellcast
     (finite, positive), warnings = (entry.scalar_range, entry.positive_range), ()
-    if settings.source == 'FILE' and settings.range_scope == 'SEQUENCE' and is_sequence(settings.filepath):
+    if settings.range_scope == 'SEQUENCE' and is_frame_sequence(obj):
         (finite, positive), warnings = sequence_range(obj, (finite, positive))
     if settings.scale != 'LOG':
         return finite, warnings

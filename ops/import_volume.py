@@ -4,7 +4,7 @@ core mesh ahead of a render."""
 import os
 
 import bpy
-from bpy.props import BoolProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, StringProperty
 from bpy_extras.io_utils import ImportHelper
 
 from ..export.errors import SceneError
@@ -12,14 +12,13 @@ from ..export.volume_meshes import cached_mesh, read_object_volume
 from ..export.volume_summary import byte_size
 from ..volume_data import ReaderError, read_volume
 from ..volume_data.frame_sequences import frame_sequence
+from ..volume_data.readers import has_blocks, time_steps, vtm_blocks
+from ..volume_data.readers.formats import file_patterns
 from ..volume_object import colour_management, framing
 from ..volume_object.blender_objects import active_volume, describe_volume, new_volume_object
 
-# meshio's volume formats, Silva's .off and PLOT3D grids (and their Q files).
-FILE_PATTERNS = (
-    "*.vtu;*.vtk;*.msh;*.inp;*.med;*.xdmf;*.xmf;*.mesh;*.meshb;*.bdf;*.fem;*.nas;*.cgns;*.h5m;"
-    "*.e;*.exo;*.ex2;*.f3grid;*.dat;*.tec;*.ugrid;*.su2;*.off;*.xyz;*.x;*.g;*.grd;*.bin;*.q"
-)
+# The formats the bundled readers read (the readers' own table), and only those.
+FILE_PATTERNS = file_patterns()
 
 def _stored_path(path, relative):
     # Like images and VDB volumes: relative to the .blend ('//') once there is a .blend.
@@ -48,8 +47,18 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
     use_sequence: BoolProperty(
         name="Frame Sequence",
         description="A numbered file (name_0001.vtu) with numbered siblings is read one file per frame, "
-                    "its first file at the scene's start frame",
+                    "its first file at the scene's start frame (a .pvd's time steps are always one per frame, "
+                    "its first step at the start frame)",
         default=True,
+    )
+    vtm_blocks: EnumProperty(
+        name="Blocks",
+        description="What a VTK multiblock (.vtm) file becomes",
+        items=[
+            ('OBJECTS', "One Object per Block", "Each block holding cells becomes an object, named after it"),
+            ('MERGED', "Merged", "Every block in one volume object"),
+        ],
+        default='OBJECTS',
     )
     relative_path: BoolProperty(
         name="Relative Path",
@@ -75,15 +84,18 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
         q_path = os.path.abspath(bpy.path.abspath(self.q_filepath)) if self.q_filepath else None
         # Read everything before creating anything, so that a failure leaves the scene unchanged.
         try:
-            volume = read_volume(path, tets=self.split_tets, q_path=q_path)
+            separate = os.path.isfile(path) and has_blocks(path) and self.vtm_blocks == 'OBJECTS'
+            blocks = [block.name for block in vtm_blocks(path)] if separate else [None]
+            volumes = [read_volume(path, tets=self.split_tets, q_path=q_path, block=block) for block in blocks]
+            steps = time_steps(path)
         except ReaderError as error:
             self.report({'ERROR'}, str(error))
             return {'CANCELLED'}
-        for warning in volume.warnings:
+        for warning in (w for volume in volumes for w in volume.warnings):
             self.report({'WARNING'}, warning)
         sequence = frame_sequence(path) if self.use_sequence else None
 
-        def configure(settings):
+        def configure(settings, block):
             settings.source = 'FILE'
             if sequence:
                 pattern, first_number = sequence
@@ -91,17 +103,23 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
                 settings.frame_offset = first_number - context.scene.frame_start
             else:
                 settings.filepath = _stored_path(path, self.relative_path)
+                if steps:  # step 0 at the scene's start frame
+                    settings.frame_offset = -context.scene.frame_start
             settings.q_filepath = _stored_path(q_path, self.relative_path) if q_path else ""
             settings.split_tets = self.split_tets
+            settings.block = block or ""
 
-        name = os.path.splitext(os.path.basename(path))[0]
-        obj = new_volume_object(context, name, volume, configure)
-        framed = framing.frame_volume(context, obj) if self.frame_camera else None
-        if framed:
-            self.report({'INFO'}, framed)
+        stem = os.path.splitext(os.path.basename(path))[0]
+        for block, volume in zip(blocks, volumes):
+            name = f"{stem} {block}" if block else stem
+            obj = new_volume_object(context, name, volume, lambda settings: configure(settings, block))
+            framed = framing.frame_volume(context, obj) if self.frame_camera else None
+            if framed:
+                self.report({'INFO'}, framed)
+            self.report({'INFO'}, f"Imported {name}: {volume.n_cells:,} cells, "
+                                  f"fields: {', '.join(volume.field_names) or 'none'}")
         if self.faithful_colours:
             colour_management.set_faithful_colours(context.scene)
-        self.report({'INFO'}, f"Imported {volume.n_cells:,} cells, fields: {', '.join(volume.field_names) or 'none'}")
         return {'FINISHED'}
 
 

@@ -2,9 +2,11 @@
 folder with relative paths, for farms and users without Blender Asset Tracer (BAT).
 
 What is copied: each volume object's file, for a '#' sequence the frame file of every frame
-of the frame range of each scene the object is in (with its Frame Offset), and a PLOT3D
-grid's solution file. Files in the .blend's folder keep their place relative to it; files
-elsewhere go to `volumes/<their folder's name>/`. A file missing at pack time is an error
+of the frame range of each scene the object is in (with its Frame Offset), for a ParaView
+collection (.pvd, .vtm) the pieces it names (a .pvd's of the time steps those frames show,
+a .vtm's of the object's block), and a PLOT3D grid's solution file. Files in the .blend's
+folder keep their place relative to it; files elsewhere go to `volumes/<their folder's
+name>/`; a collection's pieces keep their place relative to the collection. A file missing at pack time is an error
 naming the object and the file, and nothing is written. The open file is left as it was:
 the copy is written with Save As's copy option, the paths changed only while it is written.
 """
@@ -16,8 +18,8 @@ import bpy
 from bpy.props import StringProperty
 
 from ..export.errors import SceneError
-from ..export.volume_meshes import solution_file, source_file
-from ..volume_data.frame_sequences import is_sequence
+from ..export.volume_meshes import frame_read, solution_file
+from ..volume_data import ReaderError
 from ..volume_object import volume_files
 
 _MISSING_NAMED = 5  # missing files named in the error; the rest are counted
@@ -37,13 +39,21 @@ def _scene_frames(obj):
 
 
 def _needed_files(obj, frames):
-    """{'filepath': [(frame or None, path)], 'q_filepath': [(None, path)]}: the files of `obj`."""
-    sequence = is_sequence(obj.cellcast.filepath)
-    files = {"filepath": [(frame, source_file(obj, frame)) for frame in frames] if sequence
-             else [(None, source_file(obj, frames[0]))]}
+    """{'filepath': [(frame or None, path)], 'q_filepath': [(None, path)]}: the files of `obj`,
+    the file its holder names first (a sequence's first frame's), each once."""
+    volume = {}
+    for frame in frames:
+        read = frame_read(obj, frame)
+        try:
+            files = read.volume_files()
+        except ReaderError as error:
+            raise PackError(f"Object {obj.name!r}: {error}") from None
+        for path in files:
+            volume.setdefault(path, frame)
+    sequence = len({path for path in (frame_read(obj, frame).path for frame in frames)}) > 1
     q_path = solution_file(obj)
-    files["q_filepath"] = [(None, q_path)] if q_path else []
-    return files
+    return {"filepath": [(frame if sequence else None, path) for path, frame in volume.items()],
+            "q_filepath": [(None, q_path)] if q_path else []}
 
 
 def _target_folder(folder, blend_folder, target, taken):
@@ -107,7 +117,12 @@ def pack(directory):
             folders[source_folder] = _target_folder(source_folder, blend_folder, target, set(folders.values()))
         packed_folder = folders[source_folder]
         for _, path in files:
-            copies[path] = os.path.join(packed_folder, os.path.basename(path))
+            # A collection's pieces where it names them, relative to it (its sub-folders).
+            relative = os.path.relpath(path, source_folder)
+            if relative.startswith(os.pardir) or os.path.isabs(relative):
+                raise PackError(f"Object {obj.name!r}: {files[0][1]} names {path}, outside its folder: Pack for "
+                                f"Render Farm keeps a collection's pieces where it names them, below it")
+            copies[path] = os.path.join(packed_folder, relative)
         holder = getattr(obj.cellcast, volume_files.HOLDERS[key])
         # A sequence's holder names the first frame file packed (BAT expands it again).
         new_paths.append((holder, copies[files[0][1]]))

@@ -10,17 +10,13 @@ import pytest
 
 pytest.importorskip("vtkmodules")
 
-from fixtures.paraview_files import write_cube_piece, write_multiblock, write_pvd, write_time_series
+from fixtures.paraview_files import linear_field, write_cube_piece, write_multiblock, write_pvd, write_time_series
 from fixtures.volume_files import grid_points
 from volume_data import ReaderError, boundary_surface, read_volume
 from volume_data.readers import files_read, time_steps, vtm_blocks
 from volume_data.readers.formats import FORMATS, file_patterns, format_of
 
 REPO = Path(__file__).resolve().parents[1]
-
-
-def linear(points, t=0.0):
-    return points[:, 0] + 2 * points[:, 1] + 3 * points[:, 2] + 10 * t
 
 
 def test_pvd_steps_are_its_timesteps_sorted_and_parts_merge_into_one_volume(tmp_path):
@@ -30,7 +26,7 @@ def test_pvd_steps_are_its_timesteps_sorted_and_parts_merge_into_one_volume(tmp_
         volume = read_volume(pvd, step=step)
         # The two slabs share the plane x = 0: merged, the cube has each grid point once.
         assert volume.n_cells == 4 ** 3 and volume.n_points == 5 ** 3
-        assert np.allclose(volume.point_fields["f"], linear(volume.points, t))
+        assert np.allclose(volume.point_fields["f"], linear_field(volume.points, t))
         assert sorted(np.unique(volume.cell_fields["part"])) == [0.0, 1.0]
         assert np.allclose(np.sort(volume.points, axis=0), np.sort(grid_points(4), axis=0))
         assert not volume.warnings
@@ -55,13 +51,13 @@ def test_vtm_blocks_nested_empty_and_multipiece(tmp_path):
     assert all(f.parent.name == "assembly" for b in blocks for f in b.files), "pieces in the writer's sub-folder"
     left = read_volume(vtm, block="left")
     assert left.n_cells == 32 and np.all(left.points[:, 0] <= 0.0)
-    assert np.allclose(left.point_fields["f"], linear(left.points))
+    assert np.allclose(left.point_fields["f"], linear_field(left.points))
     multipiece = read_volume(vtm, block="block 3")
     assert multipiece.n_cells == 64 and multipiece.n_points == 125 and np.all(multipiece.points[:, 2] >= 2.0)
     merged = read_volume(vtm)
     # Left and inner share x = 0: one cube of 125 points; the shifted cube has its own.
     assert merged.n_cells == 128 and merged.n_points == 250
-    assert np.allclose(merged.point_fields["f"], linear(merged.points))
+    assert np.allclose(merged.point_fields["f"], linear_field(merged.points))
     with pytest.raises(ReaderError, match=r"assembly\.vtm: no block 'nope'; its blocks: 'left', 'right/inner'"):
         read_volume(vtm, block="nope")
 
@@ -123,8 +119,8 @@ def test_steps_and_blocks_outside_the_file_are_errors(tmp_path):
 
 
 def test_a_field_missing_in_one_piece_is_nan_there_and_said(tmp_path):
-    write_cube_piece(tmp_path / "a.vtu", 0, 2, n=2, point_fields=("f", "g"))
-    write_cube_piece(tmp_path / "b.vtu", 1, 2, n=2, point_fields=("f",))
+    write_cube_piece(tmp_path / "a.vtu", 0, 2, n=2, point_fields={"f": linear_field, "g": linear_field})
+    write_cube_piece(tmp_path / "b.vtu", 1, 2, n=2)
     pvd = write_pvd(tmp_path / "mixed.pvd", [(0.0, 0, "a.vtu"), (0.0, 1, "b.vtu")])
     volume = read_volume(pvd)
     g = volume.point_fields["g"]
@@ -134,7 +130,7 @@ def test_a_field_missing_in_one_piece_is_nan_there_and_said(tmp_path):
 
 def test_disagreeing_shared_points_are_said(tmp_path):
     write_cube_piece(tmp_path / "a.vtu", 0, 2, n=2)
-    write_cube_piece(tmp_path / "b.vtu", 1, 2, n=2, field=lambda p: p[:, 0] + 100.0)
+    write_cube_piece(tmp_path / "b.vtu", 1, 2, n=2, point_fields={"f": lambda p: p[:, 0] + 100.0})
     volume = read_volume(write_pvd(tmp_path / "jump.pvd", [(0.0, 0, "a.vtu"), (0.0, 1, "b.vtu")]))
     assert any("point field 'f' differs between pieces at 9 shared points" in w for w in volume.warnings)
 

@@ -4,8 +4,10 @@ Blender panels that Cellcast reuses."""
 import bpy
 
 from ..engine import legend
+from ..export.volume_meshes import is_frame_sequence
 from ..export.volume_summary import volume_summary
 from ..ids import ENGINE_ID
+from ..volume_data.readers import has_blocks
 from ..volume_object import colour_management, transfer_function
 from ..volume_object.blender_objects import active_volume
 
@@ -156,13 +158,16 @@ class CELLCAST_PT_volume(VolumePanel, bpy.types.Panel):
         layout.use_property_split = True
         layout.use_property_decorate = False
         settings = context.object.cellcast
+        sequence = is_frame_sequence(context.object)  # a '#' sequence or a file of time steps
         layout.prop(settings, "source")
         if settings.source == 'FILE':
             row = layout.row(align=True)
             row.prop(settings, "filepath")
             row.operator("cellcast.reload_fields", text="", icon='FILE_REFRESH')
-            if "#" in settings.filepath:
+            if sequence:
                 layout.prop(settings, "frame_offset")
+            if settings.block or has_blocks(settings.filepath):
+                layout.prop(settings, "block")
             layout.prop(settings, "q_filepath")
             layout.prop(settings, "split_tets")
         else:
@@ -172,7 +177,7 @@ class CELLCAST_PT_volume(VolumePanel, bpy.types.Panel):
         row.label(text=settings.field_association.title())
         layout.prop(settings, "scale")
         layout.prop(settings, "use_auto_range")
-        if settings.use_auto_range and settings.source == 'FILE' and "#" in settings.filepath:
+        if settings.use_auto_range and sequence:
             layout.prop(settings, "range_scope")
         column = layout.column(align=True)
         column.active = not settings.use_auto_range

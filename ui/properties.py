@@ -120,9 +120,16 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
         default=False,
         update=_tag_object,
     )
+    block: StringProperty(
+        name="Block",
+        description="The block of a VTK multiblock (.vtm) file this object shows, by its path of names "
+                    "('solid/wall'); empty: every block merged into one volume",
+        update=_tag_object,
+    )
     frame_offset: IntProperty(
         name="Frame Offset",
-        description="Number added to the scene frame to get the file number of a '#' sequence",
+        description="Number added to the scene frame to get the file number of a '#' sequence, "
+                    "or the time step of a file holding several (a .pvd)",
         default=0,
         update=_tag_object,
     )

@@ -1,9 +1,11 @@
 """Frame sequences: one volume file per frame, named by a pattern whose last run of '#' is
-the frame number, zero-padded to the run's length (`flow_####.vtu`: flow_0001.vtu...).
+the frame number, zero-padded to the run's length (`flow_####.vtu`: flow_0001.vtu...); or
+one file holding several time steps (a .pvd, an Exodus file), one step per frame.
 
 One rule, for the import (which turns a numbered file into a pattern), the render (which
 names the frame's file) and the automatic range over the whole sequence (which lists the
-files on disk): a file belongs to a pattern exactly when `frame_file` would name it.
+files on disk): a file belongs to a pattern exactly when `frame_file` would name it. For a
+file of time steps, `time_step` is the one rule from a frame's number to its step.
 """
 
 from __future__ import annotations
@@ -58,3 +60,10 @@ def frame_sequence(path):
     if len(files) < 2:
         return None
     return pattern, files[0][0]
+
+
+def time_step(number: int, count: int) -> int:
+    """The time step (0 to count - 1) frame `number` of a file of `count` steps shows: step
+    `number`, the first before it and the last after the steps end, as a viewer holds the
+    ends of a time series (a scene longer than the simulation keeps its last state)."""
+    return min(max(number, 0), count - 1)

@@ -27,7 +27,7 @@ from .paraview_collections import pvd_step_files, pvd_time_steps, read_pvd, read
 from .plot3d import grid_candidates, is_solution_name, read_plot3d, solution_candidates
 from ..volume import ReaderError, VolumeData
 
-__all__ = ["files_read", "read_meshio", "read_off", "read_plot3d", "read_volume", "time_steps", "vtm_blocks"]
+__all__ = ["files_read", "has_blocks", "read_meshio", "read_off", "read_plot3d", "read_volume", "time_steps", "vtm_blocks"]
 
 # The time steps of each format whose files hold several (formats.Format.time_steps).
 _TIME_STEPS = {"pvd": pvd_time_steps}
@@ -67,6 +67,11 @@ def time_steps(path) -> list[float] | None:
     return steps(path) if steps else None
 
 
+def has_blocks(path) -> bool:
+    """Whether the file is made of blocks `read_volume(path, block=...)` reads one by one (.vtm)."""
+    return _reader(Path(path)) == "vtm"
+
+
 def files_read(path, step: int | None = None, block: str | None = None) -> list[Path]:
     """The files `read_volume(path, step=step, block=block)` opens: the file, and for a
     collection its pieces (a PLOT3D solution file is the caller's `q_path`)."""
@@ -98,7 +103,7 @@ def read_volume(path, tets: bool = False, q_path=None, step: int | None = None, 
     reader = _reader(path)
     if step is not None and reader not in _TIME_STEPS:
         raise ReaderError(f"{path}: asked for time step {step}, but a {path.suffix} file holds one")
-    if block is not None and reader != "vtm":
+    if block is not None and not has_blocks(path):
         raise ReaderError(f"{path}: asked for block {block!r}, but only a .vtm file has blocks")
     if reader == "pvd":  # its pieces were read by read_volume, their warnings made there
         return read_pvd(path, step or 0, tets=tets)

@@ -1,0 +1,241 @@
+"""Every format of the import dialog, end to end in Blender: a file written by the format's own
+writer (meshio for meshio's formats, VTK for .vtu pieces and .vtm, a .pvd as ParaView writes
+it, PLOT3D and Silva's .off by their specifications), imported through
+bpy.ops.cellcast.import_volume, its points, cells and field range checked, and rendered once
+against the closed form; a .pvd's time steps as frames; a missing piece named in Blender.
+
+One Blender session per Blender line runs every format (a session costs seconds)."""
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from exr_files import read_channels
+from fixtures.paraview_files import write_multiblock, write_time_series
+from fixtures.volume_files import grid_hexes, grid_points, hex_to_tets, meshio
+from volume_data.readers.formats import FORMATS
+
+# Not importorskip: Blender imports this module too (for its scenarios), without VTK.
+pytestmark = pytest.mark.skipif(importlib.util.find_spec("vtkmodules") is None, reason="VTK writes the files")
+
+SIZE = 8  # pixels across an orthographic view 4 units wide: pixel centres at +-0.25, +-0.75...
+OPACITY, DENSITY = 1.0, 0.5  # a constant medium: alpha = 1 - exp(-opacity * density * thickness)
+# Formats whose writer keeps the point field "density" = x + 1 (the others keep none, or only
+# their own tags).
+KEEPS_FIELD = {".vtu", ".vtk", ".dat", ".tec", ".xyz", ".x", ".g", ".grd", ".bin", ".q", ".off"}
+
+
+def _cube(path):
+    """The cube [-1, 1]^3 of 2^3 hexahedra with point field "density" = x + 1, by meshio."""
+    points = grid_points(2)
+    meshio.write(str(path), meshio.Mesh(points, [("hexahedron", grid_hexes(2))],
+                                        point_data={"density": points[:, 0] + 1.0}))
+    return str(path)
+
+
+def _plot3d(grid_path, solution_path):
+    """The same cube as a single-block big-endian PLOT3D grid and its Q file (density x + 1)."""
+    points = grid_points(2)
+    header = np.array([3, 3, 3], dtype=">i4").tobytes()
+    Path(grid_path).write_bytes(header + points.T.astype(">f4").tobytes())
+    n = len(points)
+    q = np.vstack([points[:, 0] + 1.0, np.zeros((3, n)), np.ones(n)])
+    Path(solution_path).write_bytes(header + np.array([0.5, 0.0, 1e6, 0.0], dtype=">f4").tobytes()
+                                    + q.astype(">f4").tobytes())
+
+
+def _silva_off(path):
+    """The cube split into 48 tetrahedra, vertices with their scalar (x + 1), as Silva's .off."""
+    points, tets = grid_points(2), hex_to_tets(grid_hexes(2))
+    lines = [f"{len(points)} {len(tets)}"]
+    lines += [f"{x!r} {y!r} {z!r} {x + 1.0!r}" for x, y, z in points.tolist()]
+    lines += [" ".join(map(str, t)) for t in tets.tolist()]
+    Path(path).write_text("\n".join(lines) + "\n")
+    return str(path)
+
+
+def format_files(folder):
+    """{suffix: (file to import, cells, points, field)} for every suffix of the formats table."""
+    files = {}
+    for entry in FORMATS:
+        for suffix in entry.suffixes:
+            if entry.reader == "meshio":
+                # meshio's ASCII UGRID writer writes numpy reprs (np.int64(5)); its binary one is sound.
+                name = "cube.lb8.ugrid" if suffix == ".ugrid" else f"cube{suffix}"
+                files[suffix] = (_cube(folder / name), 8, 27, "density")
+    for number, suffix in enumerate((".xyz", ".x", ".g", ".grd")):
+        _plot3d(folder / f"grid{number}{suffix}", folder / f"grid{number}.q")
+        files[suffix] = (str(folder / f"grid{number}{suffix}"), 8, 27, "density")
+    _plot3d(folder / "cubexyz.bin", folder / "cubeq.bin")
+    files[".bin"] = (str(folder / "cubexyz.bin"), 8, 27, "density")
+    _plot3d(folder / "solution_grid.xyz", folder / "solution_grid.q")
+    files[".q"] = (str(folder / "solution_grid.q"), 8, 27, "density")
+    files[".off"] = (_silva_off(folder / "cube.off"), 48, 27, "scalar")
+    files[".pvd"] = (write_time_series(folder, times=[0.0], parts=2, n=2), 8, 27, "f")
+    files[".vtm"] = (write_multiblock(folder / "assembly.vtm", n=2), 16, 54, "f")
+    return files
+
+
+def import_and_render_each(cases, out_dir):
+    """(In Blender) Each case {suffix: (path, field)} imported into an empty scene under an
+    orthographic camera looking down -z, rendered with a constant medium; what the Object
+    Data tab shows and the render's EXR."""
+    import bpy
+    from scene_helpers import add_camera, constant_transfer_function, empty_scene, write_multilayer_exr
+
+    found = {}
+    for suffix, (path, field) in cases.items():
+        scene = empty_scene(SIZE, SIZE)
+        add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
+        bpy.ops.cellcast.import_volume(filepath=path, frame_camera=False, vtm_blocks='MERGED')
+        obj = bpy.context.object
+        settings = obj.cellcast
+        settings.show_legend = False
+        fields = {f.name: list(f.value_range) for f in settings.fields}
+        result = {"points": settings.point_count, "cells": sum(c.count for c in settings.cell_counts),
+                  "fields": fields, "objects": len(bpy.data.objects) - 1}
+        if field in fields:
+            settings.field = field
+            constant_transfer_function(obj, OPACITY, DENSITY)
+            result["exr"] = write_multilayer_exr(scene, str(Path(out_dir) / suffix.strip(".")))
+        found[suffix] = result
+    return found
+
+
+def _inside(ortho_scale=4.0, size=SIZE, half=1.0):
+    """Pixels whose centre's ray crosses the square |x|, |y| < half (rows bottom to top)."""
+    centres = (np.arange(size) + 0.5) / size * ortho_scale - ortho_scale / 2
+    y, x = np.meshgrid(centres, centres, indexing="ij")
+    return (np.abs(x) < half) & (np.abs(y) < half)
+
+
+def test_every_format_of_the_dialog_imports_and_renders(blender, tmp_path):
+    files = format_files(tmp_path)
+    assert set(files) == {s for entry in FORMATS for s in entry.suffixes}, "a format of the dialog is not tested"
+    found = blender.run(import_and_render_each, cases={s: (path, field) for s, (path, _, _, field) in files.items()},
+                        out_dir=str(tmp_path))
+    thickness = {suffix: 2.0 for suffix in files}
+    thickness[".vtm"] = 4.0  # the multiblock's second cube lies on the first, along the view
+    for suffix, (path, cells, points, field) in files.items():
+        result = found[suffix]
+        assert (result["cells"], result["points"], result["objects"]) == (cells, points, 1), suffix
+        if suffix in KEEPS_FIELD:
+            assert result["fields"][field] == pytest.approx([0.0, 2.0]), suffix
+        if suffix in (".pvd", ".vtm"):
+            # f = x + 2y + 3z over the cube; the multiblock's second cube lies at 2 <= z <= 4.
+            assert result["fields"][field] == pytest.approx([-6.0, 15.0 if suffix == ".vtm" else 6.0]), suffix
+        if "exr" not in result:
+            assert suffix not in KEEPS_FIELD and not any(name == "density" for name in result["fields"]), suffix
+            continue
+        channels = read_channels(result["exr"])
+        alpha = channels["ViewLayer.Combined.A"]
+        expected = np.where(_inside(), 1.0 - np.exp(-OPACITY * DENSITY * thickness[suffix]), 0.0)
+        assert np.abs(alpha - expected).max() < 1e-4, (suffix, alpha)
+    rendered = {s for s, r in found.items() if "exr" in r}
+    assert KEEPS_FIELD | {".pvd", ".vtm"} <= rendered
+
+
+def time_series_frames(pvd, out_dir):
+    """(In Blender) A .pvd imported at start frame 1, field "level" (1 + t, constant per step)
+    through a ramp from transparent to opaque over [0, 4]; frames 1, 2 and 9 rendered (9 is
+    past the last step); the automatic range of "f" over the whole sequence and of one frame."""
+    import bpy
+    from scene_helpers import add_camera, empty_scene, import_volume, scene_snapshot, write_multilayer_exr
+
+    scene = empty_scene(SIZE, SIZE)
+    scene.frame_start, scene.frame_end = 1, 9
+    add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
+    obj = import_volume(pvd)
+    settings = obj.cellcast
+    result = {"frame_offset": settings.frame_offset, "filepath": settings.filepath}
+    settings.show_legend = True
+    ranges = {}
+    for scope in ("SEQUENCE", "FRAME"):
+        settings.range_scope = scope
+        scene.frame_set(2)
+        ranges[scope] = list(scene_snapshot().volumes[0].legend.value_range)
+    result["ranges"] = ranges
+    settings.show_legend = False
+    settings.field = "level"
+    ramp = settings.color_ramp
+    ramp.interpolation = 'LINEAR'
+    ramp.elements[0].position, ramp.elements[0].color = 0.0, (1.0, 1.0, 1.0, 0.0)
+    ramp.elements[-1].position, ramp.elements[-1].color = 1.0, (1.0, 1.0, 1.0, 1.0)
+    settings.use_auto_range = False
+    settings.range_min, settings.range_max = 0.0, 4.0
+    settings.density_mode = 'ABSOLUTE'
+    settings.density = DENSITY
+    result["exr"] = {}
+    for frame in (1, 2, 9):
+        scene.frame_set(frame)
+        result["exr"][frame] = write_multilayer_exr(scene, str(Path(out_dir) / f"frame{frame}"))
+    return result
+
+
+def test_a_pvds_time_steps_are_its_frames(blender, tmp_path):
+    pvd = write_time_series(tmp_path, times=[1.0, 0.0, 0.5], parts=2, n=2)
+    found = blender.run(time_series_frames, pvd=pvd, out_dir=str(tmp_path))
+    assert found["filepath"] == pvd and found["frame_offset"] == -1, "step 0 at the start frame"
+    # f = x + 2y + 3z + 10t: [-6, 6] at t = 0, [4, 16] at t = 1; frame 2 shows t = 0.5.
+    assert found["ranges"]["SEQUENCE"] == pytest.approx([-6.0, 16.0])
+    assert found["ranges"]["FRAME"] == pytest.approx([-1.0, 11.0])
+    # Frame 1: t = 0 (level 1, a quarter up the ramp); frame 2: t = 0.5; frame 9: the last, t = 1.
+    for frame, level in (("1", 1.0), ("2", 1.5), ("9", 2.0)):
+        alpha = read_channels(found["exr"][frame])["ViewLayer.Combined.A"]
+        expected = np.where(_inside(), 1.0 - np.exp(-(level / 4.0) * DENSITY * 2.0), 0.0)
+        assert np.abs(alpha - expected).max() < 1e-3, (frame, alpha)
+
+
+def vtm_blocks_as_objects(vtm):
+    """(In Blender) A .vtm imported one object per block: each object's name, block and cells."""
+    import bpy
+    from scene_helpers import empty_scene
+
+    empty_scene(SIZE, SIZE)
+    bpy.ops.cellcast.import_volume(filepath=vtm, frame_camera=False)
+    return {obj.name: {"block": obj.cellcast.block, "cells": sum(c.count for c in obj.cellcast.cell_counts),
+                       "field": obj.cellcast.field}
+            for obj in bpy.data.objects if obj.cellcast.is_volume}
+
+
+def test_a_vtm_becomes_one_object_per_block(blender, tmp_path):
+    found = blender.run(vtm_blocks_as_objects, vtm=write_multiblock(tmp_path / "assembly.vtm", n=2))
+    assert found == {
+        "assembly left": {"block": "left", "cells": 4, "field": "f"},
+        "assembly right/inner": {"block": "right/inner", "cells": 4, "field": "f"},
+        "assembly block 3": {"block": "block 3", "cells": 8, "field": "f"},
+    }
+
+
+def missing_piece_errors(pvd, missing):
+    """(In Blender) The import of a .pvd whose piece is gone, and the render of one imported
+    before the piece went: each error."""
+    import os
+
+    import bpy
+    from scene_helpers import add_camera, empty_scene, import_volume, render_error
+
+    empty_scene(SIZE, SIZE)
+    found = {}
+    try:
+        bpy.ops.cellcast.import_volume(filepath=pvd)
+    except RuntimeError as error:
+        found["import"] = str(error)
+    scene = empty_scene(SIZE, SIZE)
+    add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
+    os.rename(missing + ".away", missing)
+    import_volume(pvd)
+    os.rename(missing, missing + ".away")
+    found["render"] = render_error(scene)
+    return found
+
+
+def test_a_pvd_with_a_missing_piece_says_which(blender, tmp_path):
+    pvd = write_time_series(tmp_path, times=[0.0], parts=2, n=2)
+    missing = str(tmp_path / "run" / "run_0_1.vtu")
+    Path(missing).rename(missing + ".away")
+    found = blender.run(missing_piece_errors, pvd=pvd, missing=missing)
+    for where in ("import", "render"):
+        assert f"{pvd}: its piece {missing} is missing" in (found.get(where) or ""), (where, found)
