@@ -45,7 +45,8 @@ def _modification_time(path, obj):
 
 
 # The time steps of each file holding several, keyed on the file and its modification time:
-# the panel and every render ask, and an Exodus file's steps are read from its header.
+# the panel and every render ask, and the file is parsed (a .pvd) or its header read to
+# answer. Files of one step are answered by their name alone and not kept.
 _time_steps = {}
 
 
@@ -54,9 +55,12 @@ def file_time_steps(obj, path):
     key = (path, _modification_time(path, obj))
     if key not in _time_steps:
         try:
-            _time_steps[key] = time_steps(path)
+            steps = time_steps(path)
         except ReaderError as error:
             raise SceneError(f"Object {obj.name!r}: {error}") from None
+        if steps is None:
+            return None
+        _time_steps[key] = steps
     return _time_steps[key]
 
 

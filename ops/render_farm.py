@@ -3,10 +3,10 @@ folder with relative paths, for farms and users without Blender Asset Tracer (BA
 
 What is copied: each volume object's file, for a '#' sequence the frame file of every frame
 of the frame range of each scene the object is in (with its Frame Offset), for a ParaView
-collection (.pvd, .vtm) the pieces it names (a .pvd's of the time steps those frames show,
-a .vtm's of the object's block), and a PLOT3D grid's solution file. Files in the .blend's
-folder keep their place relative to it; files elsewhere go to `volumes/<their folder's
-name>/`; a collection's pieces keep their place relative to the collection. A file missing at pack time is an error
+collection the pieces it names (a .pvd's of every time step, a .vtm's of the object's
+block), and a PLOT3D grid's solution file. Files in the .blend's folder keep their place
+relative to it; files elsewhere go to `volumes/<their folder's name>/`; a collection's
+pieces keep their place relative to the collection. A file missing at pack time is an error
 naming the object and the file, and nothing is written. The open file is left as it was:
 the copy is written with Save As's copy option, the paths changed only while it is written.
 """
@@ -18,7 +18,7 @@ import bpy
 from bpy.props import StringProperty
 
 from ..export.errors import SceneError
-from ..export.volume_meshes import frame_read, solution_file
+from ..export.volume_meshes import frame_read, sequence_reads, solution_file
 from ..volume_data import ReaderError
 from ..volume_object import volume_files
 
@@ -41,18 +41,22 @@ def _scene_frames(obj):
 def _needed_files(obj, frames):
     """{'filepath': [(frame or None, path)], 'q_filepath': [(None, path)]}: the files of `obj`,
     the file its holder names first (a sequence's first frame's), each once."""
+    reads = [(frame, frame_read(obj, frame)) for frame in frames]
+    if reads[0][1].step is not None:
+        # Every time step of a .pvd, not only the frame range's: the automatic range over the
+        # sequence reads them all, and must find them on the farm as it does here.
+        reads = [(None, read) for read in sequence_reads(obj)]
     volume = {}
-    for frame in frames:
-        read = frame_read(obj, frame)
+    for frame, read in reads:
         try:
             files = read.volume_files()
         except ReaderError as error:
             raise PackError(f"Object {obj.name!r}: {error}") from None
         for path in files:
             volume.setdefault(path, frame)
-    sequence = len({path for path in (frame_read(obj, frame).path for frame in frames)}) > 1
+    numbered = len({read.path for _, read in reads}) > 1  # a '#' sequence: say which frame lacks its file
     q_path = solution_file(obj)
-    return {"filepath": [(frame if sequence else None, path) for path, frame in volume.items()],
+    return {"filepath": [(frame if numbered else None, path) for path, frame in volume.items()],
             "q_filepath": [(None, q_path)] if q_path else []}
 
 

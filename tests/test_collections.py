@@ -13,6 +13,7 @@ pytest.importorskip("vtkmodules")
 from fixtures.paraview_files import linear_field, write_cube_piece, write_multiblock, write_pvd, write_time_series
 from fixtures.volume_files import grid_points
 from volume_data import ReaderError, boundary_surface, read_volume
+from volume_data.frame_sequences import time_step
 from volume_data.readers import files_read, time_steps, vtm_blocks
 from volume_data.readers.formats import FORMATS, file_patterns, format_of
 
@@ -32,6 +33,11 @@ def test_pvd_steps_are_its_timesteps_sorted_and_parts_merge_into_one_volume(tmp_
         assert not volume.warnings
     assert read_volume(pvd).point_fields["f"].max() == pytest.approx(6.0), "no step: the first"
     assert [p.name for p in files_read(pvd, step=2)] == ["run.pvd", "run_0.5_0.vtu", "run_0.5_1.vtu"]
+
+
+def test_frames_show_their_time_step_held_at_the_ends():
+    assert [time_step(number, 3) for number in (-2, 0, 1, 2, 3, 40)] == [0, 0, 1, 2, 2, 2]
+    assert time_step(5, 1) == 0
 
 
 def test_merged_pieces_are_one_connected_mesh(tmp_path):

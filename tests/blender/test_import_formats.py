@@ -137,6 +137,26 @@ def test_every_format_of_the_dialog_imports_and_renders(blender, tmp_path):
     assert KEEPS_FIELD | {".pvd", ".vtm"} <= rendered
 
 
+def show_level(settings):
+    """(In Blender) The volume's field "level" through a white ramp from transparent to opaque
+    over [0, 4], absolute density DENSITY, no legend: alpha = 1 - exp(-level / 4 * DENSITY * thickness)."""
+    settings.show_legend = False
+    settings.field = "level"
+    ramp = settings.color_ramp
+    ramp.interpolation = 'LINEAR'
+    ramp.elements[0].position, ramp.elements[0].color = 0.0, (1.0, 1.0, 1.0, 0.0)
+    ramp.elements[-1].position, ramp.elements[-1].color = 1.0, (1.0, 1.0, 1.0, 1.0)
+    settings.use_auto_range = False
+    settings.range_min, settings.range_max = 0.0, 4.0
+    settings.density_mode = 'ABSOLUTE'
+    settings.density = DENSITY
+
+
+def level_alpha(level):
+    """The closed form of `show_level`'s picture of the cube at a constant level."""
+    return np.where(_inside(), 1.0 - np.exp(-(level / 4.0) * DENSITY * 2.0), 0.0)
+
+
 def time_series_frames(pvd, out_dir):
     """(In Blender) A .pvd imported at start frame 1, field "level" (1 + t, constant per step)
     through a ramp from transparent to opaque over [0, 4]; frames 1, 2 and 9 rendered (9 is
@@ -157,16 +177,7 @@ def time_series_frames(pvd, out_dir):
         scene.frame_set(2)
         ranges[scope] = list(scene_snapshot().volumes[0].legend.value_range)
     result["ranges"] = ranges
-    settings.show_legend = False
-    settings.field = "level"
-    ramp = settings.color_ramp
-    ramp.interpolation = 'LINEAR'
-    ramp.elements[0].position, ramp.elements[0].color = 0.0, (1.0, 1.0, 1.0, 0.0)
-    ramp.elements[-1].position, ramp.elements[-1].color = 1.0, (1.0, 1.0, 1.0, 1.0)
-    settings.use_auto_range = False
-    settings.range_min, settings.range_max = 0.0, 4.0
-    settings.density_mode = 'ABSOLUTE'
-    settings.density = DENSITY
+    show_level(settings)
     result["exr"] = {}
     for frame in (1, 2, 9):
         scene.frame_set(frame)
@@ -184,8 +195,7 @@ def test_a_pvds_time_steps_are_its_frames(blender, tmp_path):
     # Frame 1: t = 0 (level 1, a quarter up the ramp); frame 2: t = 0.5; frame 9: the last, t = 1.
     for frame, level in (("1", 1.0), ("2", 1.5), ("9", 2.0)):
         alpha = read_channels(found["exr"][frame])["ViewLayer.Combined.A"]
-        expected = np.where(_inside(), 1.0 - np.exp(-(level / 4.0) * DENSITY * 2.0), 0.0)
-        assert np.abs(alpha - expected).max() < 1e-3, (frame, alpha)
+        assert np.abs(alpha - level_alpha(level)).max() < 1e-3, (frame, alpha)
 
 
 def vtm_blocks_as_objects(vtm):
@@ -239,3 +249,54 @@ def test_a_pvd_with_a_missing_piece_says_which(blender, tmp_path):
     found = blender.run(missing_piece_errors, pvd=pvd, missing=missing)
     for where in ("import", "render"):
         assert f"{pvd}: its piece {missing} is missing" in (found.get(where) or ""), (where, found)
+
+
+def pack_collections(pvd, vtm, blend_path, pack_dir):
+    """(In Blender) A saved .blend (frames 1-2) of a .pvd and a .vtm's blocks, packed for a
+    render farm: the files packed, relative to the pack folder."""
+    import os
+
+    import bpy
+    from scene_helpers import add_camera, empty_scene, import_volume
+
+    scene = empty_scene(SIZE, SIZE)
+    bpy.ops.wm.save_as_mainfile(filepath=blend_path)
+    add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
+    import_volume(pvd)
+    bpy.ops.cellcast.import_volume(filepath=vtm, frame_camera=False)
+    scene.frame_start, scene.frame_end = 1, 2
+    bpy.ops.wm.save_as_mainfile(filepath=blend_path)
+    bpy.ops.cellcast.pack_render_farm(directory=pack_dir)
+    return sorted(os.path.relpath(os.path.join(folder, name), pack_dir)
+                  for folder, _, names in os.walk(pack_dir) for name in names)
+
+
+def render_packed_frame(blend_path, frame, out_path):
+    """(In Blender) The packed .blend opened as a worker does, frame `frame` rendered, only the
+    .pvd's object shown: its EXR."""
+    import bpy
+    from scene_helpers import write_multilayer_exr
+
+    bpy.ops.wm.open_mainfile(filepath=blend_path)
+    scene = bpy.context.scene
+    for obj in bpy.data.objects:
+        obj.hide_render = obj.cellcast.is_volume and obj.name != "run"
+    show_level(bpy.data.objects["run"].cellcast)
+    scene.frame_set(frame)
+    return write_multilayer_exr(scene, out_path)
+
+
+def test_pack_for_render_farm_copies_the_pieces(blender, tmp_path):
+    project, pack = tmp_path / "project", tmp_path / "pack"
+    pvd = write_time_series(project, times=[0.0, 0.5, 1.0], parts=2, n=2)
+    vtm = write_multiblock(project / "assembly.vtm", n=2)
+    packed = blender.run(pack_collections, pvd=pvd, vtm=vtm, blend_path=str(project / "scene.blend"),
+                         pack_dir=str(pack))
+    pieces = [f"run/run_{t:g}_{part}.vtu" for t in (0.0, 0.5, 1.0) for part in (0, 1)]
+    assert packed == sorted(["scene.blend", "run.pvd", *pieces, "assembly.vtm",
+                             *(f"assembly/assembly_{i}.vtu" for i in (0, 1, 4, 5))])
+    project.rename(tmp_path / "moved-away")
+    exr = blender.run(render_packed_frame, blend_path=str(pack / "scene.blend"), frame=2,
+                      out_path=str(tmp_path / "packed"))
+    alpha = read_channels(exr)["ViewLayer.Combined.A"]
+    assert np.abs(alpha - level_alpha(1.5)).max() < 1e-3, "frame 2: the step at t = 0.5, from the pack"

@@ -29,7 +29,7 @@ from ..volume import ReaderError, VolumeData
 
 __all__ = ["files_read", "has_blocks", "read_meshio", "read_off", "read_plot3d", "read_volume", "time_steps", "vtm_blocks"]
 
-# The time steps of each format whose files hold several (formats.Format.time_steps).
+# The time steps of each format whose files hold several (a volume object shows one per frame).
 _TIME_STEPS = {"pvd": pvd_time_steps}
 
 

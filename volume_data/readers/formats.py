@@ -2,10 +2,9 @@
 (ops/import_volume.py), `read_volume`'s dispatch and the README's Formats section follow,
 so that none of them offers a format the others do not read.
 
-Each row is one format: its name, its file suffixes, the reader module that reads it
-(`reader`, a key of `read_volume`'s dispatch) and whether one file holds several time steps
-(`time_steps`: the volume object shows step (frame - start frame), as a numbered file
-sequence shows one file per frame). A format is listed only once a file written by its own
+Each row is one format: its name, its file suffixes and the reader module that reads it
+(`reader`, a key of `read_volume`'s dispatch; readers/__init__.py says which hold several
+time steps, shown one per frame). A format is listed only once a file written by its own
 writer imports and renders in Blender (tests/blender/test_import_formats.py): meshio's
 HDF5 and netCDF formats (MED, XDMF, H5M, CGNS, Exodus) need h5py or netCDF4, which the
 extension does not bundle, and are therefore absent.
@@ -24,13 +23,12 @@ class Format:
     name: str
     suffixes: tuple[str, ...]
     reader: str  # "meshio", "plot3d", "off", "pvd", "vtm": the module reading it
-    time_steps: bool = False
 
 
 FORMATS = (
     Format("VTK XML unstructured grid", (".vtu",), "meshio"),
     Format("VTK legacy", (".vtk",), "meshio"),
-    Format("ParaView data (time series of pieces)", (".pvd",), "pvd", time_steps=True),
+    Format("ParaView data (time series of pieces)", (".pvd",), "pvd"),
     Format("VTK multiblock", (".vtm",), "vtm"),
     Format("Gmsh, ANSYS", (".msh",), "meshio"),
     Format("Abaqus", (".inp",), "meshio"),
