@@ -118,9 +118,11 @@ def solution_file(obj):
 
 @dataclasses.dataclass(frozen=True)
 class FrameRead:
-    """What the object's volume at one frame is read from: `read_volume`'s arguments."""
+    """What the object's volume at one frame is read from: `read_volume`'s arguments, which
+    also key its mesh in the mesh cache."""
 
     path: str  # absolute: a '#' sequence's frame file, or the file
+    tets: bool  # structured grids split into tetrahedra
     q_path: str | None  # a PLOT3D grid's solution file
     step: int | None  # the time step of a file holding several
     block: str | None  # a .vtm's block; None: every block merged
@@ -132,18 +134,22 @@ class FrameRead:
         return [os.path.normpath(f) for f in files_read(self.path, self.step, self.block)]
 
 
+def _frame_read(obj, path, step):
+    """The FrameRead of `path` (at `step`) with the object's reader options."""
+    settings = obj.cellcast
+    return FrameRead(path, settings.split_tets, solution_file(obj), step, settings.block or None)
+
+
 def frame_read(obj, frame):
     """The FrameRead of the object's volume at scene frame `frame`."""
     path = source_file(obj, frame)
     steps = file_time_steps(obj, path) if os.path.isfile(path) else None
-    step = time_step(frame + obj.cellcast.frame_offset, len(steps)) if steps else None
-    return FrameRead(path, solution_file(obj), step, obj.cellcast.block or None)
+    return _frame_read(obj, path, time_step(frame + obj.cellcast.frame_offset, len(steps)) if steps else None)
 
 
 def _read(obj, read):
     try:
-        return read_volume(read.path, tets=obj.cellcast.split_tets, q_path=read.q_path, step=read.step,
-                           block=read.block)
+        return read_volume(**dataclasses.asdict(read))
     except ReaderError as error:
         raise SceneError(f"Object {obj.name!r}: {error}") from None
 
@@ -172,7 +178,7 @@ def _mesh_key(obj, frame):
     if settings.source == 'DEMO':
         return ('DEMO', settings.demo_resolution, *association)
     read = frame_read(obj, frame)
-    return ('FILE', read, _files_key(obj, read), settings.split_tets, *association)
+    return ('FILE', read, _files_key(obj, read), *association)
 
 
 def _volume(obj, frame):
@@ -210,10 +216,9 @@ def sequence_reads(obj):
     '#' sequence, or each time step of its file; [] for a single volume."""
     path = _absolute(obj, "filepath")
     if is_sequence(path):
-        return [FrameRead(file, solution_file(obj), None, obj.cellcast.block or None)
-                for _, file in frame_files(path)]
+        return [_frame_read(obj, file, None) for _, file in frame_files(path)]
     steps = file_time_steps(obj, path) if os.path.isfile(path) else None
-    return [FrameRead(path, solution_file(obj), step, obj.cellcast.block or None) for step in range(len(steps or ()))]
+    return [_frame_read(obj, path, step) for step in range(len(steps or ()))]
 
 
 def sequence_range(obj, frame_ranges):
@@ -226,7 +231,7 @@ def sequence_range(obj, frame_ranges):
     settings = obj.cellcast
     reads = sequence_reads(obj)
     files = tuple(_files_key(obj, read) for read in reads)
-    key = (tuple(reads), files, settings.field, settings.field_association, settings.split_tets)
+    key = (tuple(reads), files, settings.field, settings.field_association)
     if key not in _sequence_ranges:
         ranges, warnings = [], []
         for read in reads:
