@@ -48,8 +48,8 @@ def _needed_files(obj, frames):
         reads = [(None, read) for read in sequence_reads(obj)]
     volume = {}
     for frame, read in reads:
-        try:
-            files = read.volume_files()
+        try:  # a file missing altogether is named with the others missing, below
+            files = read.volume_files() if os.path.isfile(read.path) else [read.path]
         except ReaderError as error:
             raise PackError(f"Object {obj.name!r}: {error}") from None
         for path in files:
