@@ -162,3 +162,17 @@ def test_the_readme_lists_every_format_of_the_table():
         assert row is not None, f"README's Formats section lacks {entry.name}"
         for suffix in entry.suffixes:
             assert f"`{suffix}`" in row, (entry.name, suffix)
+
+
+def test_a_pvd_of_multiblock_pieces(tmp_path):
+    """ParaView writes a time series of multiblocks as a .pvd naming .vtm files: each step is
+    its multiblock, every block merged."""
+    for t in (0, 1):
+        write_multiblock(tmp_path / f"assembly_{t}.vtm", n=2)
+    pvd = write_pvd(tmp_path / "series.pvd", [(1.0, 0, "assembly_1.vtm"), (0.0, 0, "assembly_0.vtm")])
+    assert time_steps(pvd) == [0.0, 1.0]
+    volume = read_volume(pvd, step=1)
+    assert volume.n_cells == 16 and volume.n_points == 54
+    # What Pack for Render Farm copies and the mesh cache watches: the multiblock's pieces too.
+    assert [str(p.relative_to(tmp_path)) for p in files_read(pvd, step=1)] == [
+        "series.pvd", "assembly_1.vtm", *(f"assembly_1/assembly_1_{i}.vtu" for i in (0, 1, 4, 5))]

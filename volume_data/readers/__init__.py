@@ -74,14 +74,18 @@ def has_blocks(path) -> bool:
 
 def files_read(path, step: int | None = None, block: str | None = None) -> list[Path]:
     """The files `read_volume(path, step=step, block=block)` opens: the file, and for a
-    collection its pieces (a PLOT3D solution file is the caller's `q_path`)."""
+    collection its pieces, theirs too (a PLOT3D solution file is the caller's `q_path`)."""
     path = Path(path)
     reader = _reader(path)
     if reader == "pvd":
-        return [path, *pvd_step_files(path, step or 0)]
-    if reader == "vtm":
-        return [path, *vtm_block_files(path, block)]
-    return [path]
+        pieces = pvd_step_files(path, step or 0)
+    elif reader == "vtm":
+        pieces = vtm_block_files(path, block)
+    else:
+        return [path]
+    # A piece may be a collection itself (a .pvd of .vtm files): its pieces too. A missing
+    # one is listed as it is, for the caller to report.
+    return [path, *(file for piece in pieces for file in (files_read(piece) if piece.is_file() else [piece]))]
 
 
 def read_volume(path, tets: bool = False, q_path=None, step: int | None = None, block: str | None = None) -> VolumeData:
