@@ -22,9 +22,11 @@ pytestmark = pytest.mark.skipif(importlib.util.find_spec("vtkmodules") is None, 
 
 SIZE = 8  # pixels across an orthographic view 4 units wide: pixel centres at +-0.25, +-0.75...
 OPACITY, DENSITY = 1.0, 0.5  # a constant medium: alpha = 1 - exp(-opacity * density * thickness)
-# Formats whose writer keeps the point field "density" = x + 1 (the others keep none, or only
-# their own tags).
+# Formats whose writer keeps the point field "density" = x + 1; of the others, those whose
+# files come with no field at all (meshio's writers drop point data), the rest with only
+# their own tags (medit:ref, su2:tag...), which render as well through a constant medium.
 KEEPS_FIELD = {".vtu", ".vtk", ".dat", ".tec", ".xyz", ".x", ".g", ".grd", ".bin", ".q", ".off"}
+NO_FIELD = {".msh", ".inp", ".bdf", ".fem", ".nas"}
 
 
 def _cube(path):
@@ -80,10 +82,11 @@ def format_files(folder):
 
 def import_and_render_each(cases, out_dir):
     """(In Blender) Each case {suffix: (path, field)} imported into an empty scene under an
-    orthographic camera looking down -z, rendered with a constant medium; what the Object
-    Data tab shows and the render's EXR."""
+    orthographic camera looking down -z, rendered with a constant medium through its field
+    (else its first; with none, the render's error); what the Object Data tab shows and the
+    render's EXR."""
     import bpy
-    from scene_helpers import add_camera, constant_transfer_function, empty_scene, write_multilayer_exr
+    from scene_helpers import add_camera, constant_transfer_function, empty_scene, render_error, write_multilayer_exr
 
     found = {}
     for suffix, (path, field) in cases.items():
@@ -96,10 +99,13 @@ def import_and_render_each(cases, out_dir):
         fields = {f.name: list(f.value_range) for f in settings.fields}
         result = {"points": settings.point_count, "cells": sum(c.count for c in settings.cell_counts),
                   "fields": fields, "objects": len(bpy.data.objects) - 1}
-        if field in fields:
-            settings.field = field
+        chosen = field if field in fields else next(iter(fields), None)
+        if chosen:
+            settings.field = chosen
             constant_transfer_function(obj, OPACITY, DENSITY)
             result["exr"] = write_multilayer_exr(scene, str(Path(out_dir) / suffix.strip(".")))
+        else:
+            result["render_error"] = render_error(scene)
         found[suffix] = result
     return found
 
@@ -126,15 +132,14 @@ def test_every_format_of_the_dialog_imports_and_renders(blender, tmp_path):
         if suffix in (".pvd", ".vtm"):
             # f = x + 2y + 3z over the cube; the multiblock's second cube lies at 2 <= z <= 4.
             assert result["fields"][field] == pytest.approx([-6.0, 15.0 if suffix == ".vtm" else 6.0]), suffix
-        if "exr" not in result:
-            assert suffix not in KEEPS_FIELD and not any(name == "density" for name in result["fields"]), suffix
+        if suffix in NO_FIELD:
+            assert not result["fields"] and "has no field chosen" in result["render_error"], suffix
             continue
         channels = read_channels(result["exr"])
         alpha = channels["ViewLayer.Combined.A"]
         expected = np.where(_inside(), 1.0 - np.exp(-OPACITY * DENSITY * thickness[suffix]), 0.0)
         assert np.abs(alpha - expected).max() < 1e-4, (suffix, alpha)
-    rendered = {s for s, r in found.items() if "exr" in r}
-    assert KEEPS_FIELD | {".pvd", ".vtm"} <= rendered
+    assert {s for s, r in found.items() if "exr" in r} == set(files) - NO_FIELD
 
 
 def show_level(settings):
