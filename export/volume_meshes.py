@@ -126,6 +126,8 @@ class FrameRead:
     q_path: str | None  # a PLOT3D grid's solution file
     step: int | None  # the time step of a file holding several
     block: str | None  # a .vtm's block; None: every block merged
+    base: str | None  # a CGNS file's base; None: the first
+    solution: str | None  # a CGNS base's flow solution; None: the first
 
     def volume_files(self):
         """The file and, for a collection, the pieces this read opens (not the solution file):
@@ -137,7 +139,8 @@ class FrameRead:
 def _frame_read(obj, path, step):
     """The FrameRead of `path` (at `step`) with the object's reader options."""
     settings = obj.cellcast
-    return FrameRead(path, settings.split_tets, solution_file(obj), step, settings.block or None)
+    return FrameRead(path, settings.split_tets, solution_file(obj), step, settings.block or None,
+                     settings.cgns_base or None, settings.cgns_solution or None)
 
 
 def frame_read(obj, frame):

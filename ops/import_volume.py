@@ -51,6 +51,10 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
                     "its first step at the start frame)",
         default=True,
     )
+    cgns_base: StringProperty(name="CGNS Base", description="The CGNS file's base to read, by name; empty: the first")
+    cgns_solution: StringProperty(
+        name="CGNS Solution", description="The CGNS base's flow solution to read, by name; empty: the first",
+    )
     vtm_blocks: EnumProperty(
         name="Blocks",
         description="What a VTK multiblock (.vtm) file becomes",
@@ -86,7 +90,8 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
         try:
             separate = os.path.isfile(path) and has_blocks(path) and self.vtm_blocks == 'OBJECTS'
             blocks = [block.name for block in vtm_blocks(path)] if separate else [None]
-            volumes = [read_volume(path, tets=self.split_tets, q_path=q_path, block=block) for block in blocks]
+            cgns = {"base": self.cgns_base or None, "solution": self.cgns_solution or None}
+            volumes = [read_volume(path, tets=self.split_tets, q_path=q_path, block=block, **cgns) for block in blocks]
             steps = time_steps(path)
         except ReaderError as error:
             self.report({'ERROR'}, str(error))
@@ -108,6 +113,7 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
             settings.q_filepath = _stored_path(q_path, self.relative_path) if q_path else ""
             settings.split_tets = self.split_tets
             settings.block = block or ""
+            settings.cgns_base, settings.cgns_solution = self.cgns_base, self.cgns_solution
 
         stem = os.path.splitext(os.path.basename(path))[0]
         for block, volume in zip(blocks, volumes):

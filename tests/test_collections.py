@@ -147,8 +147,8 @@ def test_the_dialogs_patterns_are_the_tables_suffixes():
     assert patterns == [f"*{s}" for s in suffixes] and len(set(suffixes)) == len(suffixes)
     for required in (".pvd", ".vtm", ".vtu", ".vtk", ".off", ".xyz", ".q"):
         assert f"*{required}" in patterns
-    # What fails in Blender without h5py or netCDF4 is not offered.
-    for absent in (".med", ".xdmf", ".h5m", ".cgns", ".e", ".exo"):
+    # Formats of surfaces only are not offered: they hold no volume.
+    for absent in (".stl", ".obj", ".ply"):
         assert format_of(f"x{absent}") is None, absent
     assert format_of("RUN.PVD").reader == "pvd"
 

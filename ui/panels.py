@@ -168,6 +168,9 @@ class CELLCAST_PT_volume(VolumePanel, bpy.types.Panel):
                 layout.prop(settings, "frame_offset")
             if settings.block or has_blocks(settings.filepath):
                 layout.prop(settings, "block")
+            if settings.cgns_base or settings.cgns_solution or settings.filepath.lower().endswith(".cgns"):
+                layout.prop(settings, "cgns_base")
+                layout.prop(settings, "cgns_solution")
             layout.prop(settings, "q_filepath")
             layout.prop(settings, "split_tets")
         else:

@@ -126,6 +126,16 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
                     "('solid/wall'); empty: every block merged into one volume",
         update=_tag_object,
     )
+    cgns_base: StringProperty(
+        name="CGNS Base",
+        description="The base (CGNSBase_t) of a CGNS file this object shows, by name; empty: the first",
+        update=_tag_object,
+    )
+    cgns_solution: StringProperty(
+        name="CGNS Solution",
+        description="The flow solution (FlowSolution_t) of a CGNS file this object shows, by name; empty: the first",
+        update=_tag_object,
+    )
     frame_offset: IntProperty(
         name="Frame Offset",
         description="Number added to the scene frame to get the file number of a '#' sequence, "

@@ -25,15 +25,17 @@ OPACITY, DENSITY = 1.0, 0.5  # a constant medium: alpha = 1 - exp(-opacity * den
 # Formats whose writer keeps the point field "density" = x + 1; of the others, those whose
 # files come with no field at all (meshio's writers drop point data), the rest with only
 # their own tags (medit:ref, su2:tag...), which render as well through a constant medium.
-KEEPS_FIELD = {".vtu", ".vtk", ".dat", ".tec", ".xyz", ".x", ".g", ".grd", ".bin", ".q", ".off"}
+KEEPS_FIELD = {".vtu", ".vtk", ".dat", ".tec", ".xyz", ".x", ".g", ".grd", ".bin", ".q", ".off", ".cgns", ".e", ".exo",
+               ".ex2", ".med", ".xdmf", ".xmf", ".h5m"}
 NO_FIELD = {".msh", ".inp", ".bdf", ".fem", ".nas"}
 
 
-def _cube(path):
-    """The cube [-1, 1]^3 of 2^3 hexahedra with point field "density" = x + 1, by meshio."""
+def _cube(path, tets=False):
+    """The cube [-1, 1]^3 of 2^3 hexahedra (or their 48 tetrahedra) with point field
+    "density" = x + 1, by meshio."""
     points = grid_points(2)
-    meshio.write(str(path), meshio.Mesh(points, [("hexahedron", grid_hexes(2))],
-                                        point_data={"density": points[:, 0] + 1.0}))
+    cells = ("tetra", hex_to_tets(grid_hexes(2))) if tets else ("hexahedron", grid_hexes(2))
+    meshio.write(str(path), meshio.Mesh(points, [cells], point_data={"density": points[:, 0] + 1.0}))
     return str(path)
 
 
@@ -58,6 +60,36 @@ def _silva_off(path):
     return str(path)
 
 
+def write_exodus_cube(path, file_format, field_name="level", values=lambda points, t: np.full(len(points), 1.0 + t),
+                      times=(0.0, 0.5, 1.0)):
+    """The cube of `_cube` as an Exodus II file (one HEX8 block) by netCDF4 in `file_format`,
+    nodal variable `field_name` = values(points, t) at each of `times`."""
+    import netCDF4
+
+    points, hexes = grid_points(2), grid_hexes(2)
+    with netCDF4.Dataset(path, "w", format=file_format) as f:
+        f.title = "cube"
+        f.api_version, f.version, f.floating_point_word_size = np.float32(8.0), np.float32(8.0), 8
+        for name, size in (("len_string", 33), ("len_name", 33), ("four", 4), ("num_dim", 3),
+                           ("num_nodes", len(points)), ("num_elem", len(hexes)), ("num_el_blk", 1),
+                           ("num_nod_var", 1), ("num_el_in_blk1", len(hexes)), ("num_nod_per_el1", 8)):
+            f.createDimension(name, size)
+        f.createDimension("time_step", None)
+        f.createVariable("time_whole", "f8", ("time_step",))[:] = times
+        for axis, name in enumerate(("coordx", "coordy", "coordz")):
+            f.createVariable(name, "f8", ("num_nodes",))[:] = points[:, axis]
+        f.createVariable("eb_prop1", "i4", ("num_el_blk",))[:] = [1]
+        connect = f.createVariable("connect1", "i4", ("num_el_in_blk1", "num_nod_per_el1"))
+        connect.elem_type = "HEX8"
+        connect[:] = hexes + 1
+        f.createVariable("name_nod_var", "S1", ("num_nod_var", "len_name"))[:] = netCDF4.stringtochar(
+            np.array([field_name], dtype="S33"))
+        field = f.createVariable("vals_nod_var1", "f8", ("time_step", "num_nodes"))
+        for s, t in enumerate(times):
+            field[s] = values(points, t)
+    return str(path)
+
+
 def format_files(folder):
     """{suffix: (file to import, cells, points, field)} for every suffix of the formats table."""
     files = {}
@@ -66,7 +98,10 @@ def format_files(folder):
             if entry.reader == "meshio":
                 # meshio's ASCII UGRID writer writes numpy reprs (np.int64(5)); its binary one is sound.
                 name = "cube.lb8.ugrid" if suffix == ".ugrid" else f"cube{suffix}"
-                files[suffix] = (_cube(folder / name), 8, 27, "density")
+                if suffix == ".h5m":  # meshio's H5M writer stores tetrahedra, not hexahedra
+                    files[suffix] = (_cube(folder / name, tets=True), 48, 27, "density")
+                else:
+                    files[suffix] = (_cube(folder / name), 8, 27, "density")
     for number, suffix in enumerate((".xyz", ".x", ".g", ".grd")):
         _plot3d(folder / f"grid{number}{suffix}", folder / f"grid{number}.q")
         files[suffix] = (str(folder / f"grid{number}{suffix}"), 8, 27, "density")
@@ -77,6 +112,17 @@ def format_files(folder):
     files[".off"] = (_silva_off(folder / "cube.off"), 48, 27, "scalar")
     files[".pvd"] = (write_time_series(folder, times=[0.0], parts=2, n=2), 8, 27, "f")
     files[".vtm"] = (write_multiblock(folder / "assembly.vtm", n=2), 16, 54, "f")
+    from fixtures.cgns_files import base_node, cgns_file, section, solution, unstructured_zone
+    points, hexes = grid_points(2), grid_hexes(2)
+    with cgns_file(folder / "cube.cgns") as root:
+        zone = unstructured_zone(base_node(root), "Cube", points, len(hexes))
+        section(zone, "Hexes", "HEXA_8", 1, hexes + 1, len(hexes))
+        solution(zone, "FlowSolution", None, {"density": points[:, 0] + 1.0})
+    files[".cgns"] = (str(folder / "cube.cgns"), 8, 27, "density")
+    for suffix in (".e", ".exo", ".ex2"):
+        path = write_exodus_cube(folder / f"cube{suffix}", "NETCDF3_64BIT_OFFSET", "density",
+                                 lambda p, t: p[:, 0] + 1.0, times=[0.0])
+        files[suffix] = (path, 8, 27, "density")
     return files
 
 
@@ -305,3 +351,31 @@ def test_pack_for_render_farm_copies_the_pieces(blender, tmp_path):
                       out_path=str(tmp_path / "packed"))
     alpha = read_channels(exr)["ViewLayer.Combined.A"]
     assert np.abs(alpha - level_alpha(1.5)).max() < 1e-3, "frame 2: the step at t = 0.5, from the pack"
+
+
+def exodus_frames(path, out_dir):
+    """(In Blender) An Exodus file of three time steps (field "level" = 1 + t) imported at
+    start frame 1, frames 1, 2 and 7 (past the last step) rendered through `show_level`."""
+    import bpy
+    from scene_helpers import add_camera, empty_scene, import_volume, write_multilayer_exr
+
+    scene = empty_scene(SIZE, SIZE)
+    scene.frame_start = 1
+    add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
+    obj = import_volume(path)
+    show_level(obj.cellcast)
+    found = {"offset": obj.cellcast.frame_offset, "exr": {}}
+    for frame in (1, 2, 7):
+        scene.frame_set(frame)
+        found["exr"][frame] = write_multilayer_exr(scene, f"{out_dir}/exo{frame}")
+    return found
+
+
+@pytest.mark.parametrize("file_format", ["NETCDF4", "NETCDF3_CLASSIC"])
+def test_exodus_time_steps_are_frames(blender, tmp_path, file_format):
+    path = write_exodus_cube(tmp_path / "cube.exo", file_format)
+    found = blender.run(exodus_frames, path=path, out_dir=str(tmp_path))
+    assert found["offset"] == -1
+    for frame, level in (("1", 1.0), ("2", 1.5), ("7", 2.0)):
+        alpha = read_channels(found["exr"][frame])["ViewLayer.Combined.A"]
+        assert np.abs(alpha - level_alpha(level)).max() < 1e-3, (frame, alpha)

@@ -10,6 +10,8 @@ Pure Python + numpy + meshio, no bpy (see the package's docstring).
   found the same way in reverse.
 * Silva's tetrahedral .off: off.py.
 * ParaView's collections, .pvd (time steps) and .vtm (blocks): paraview_collections.py.
+* CGNS (.cgns, HDF5 flavour): cgns.py (`base` and `solution` pick one; None: the first).
+* Exodus II (.e, .exo, .ex2): exodus.py (one time step per frame).
 * everything else: meshio (meshio_reader.py).
 
 formats.py lists the formats offered (the import dialog's filter); `time_steps` and
@@ -20,6 +22,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .cgns import cgns_bases_and_solutions, read_cgns
+from .exodus import exodus_time_steps, read_exodus
 from .formats import format_of
 from .meshio_reader import read_meshio
 from .off import read_off
@@ -27,10 +31,23 @@ from .paraview_collections import pvd_step_files, pvd_time_steps, read_pvd, read
 from .plot3d import grid_candidates, is_solution_name, read_plot3d, solution_candidates
 from ..volume import ReaderError, VolumeData
 
-__all__ = ["files_read", "has_blocks", "read_meshio", "read_off", "read_plot3d", "read_volume", "time_steps", "vtm_blocks"]
+__all__ = [
+    "cgns_bases_and_solutions",
+    "exodus_time_steps",
+    "files_read",
+    "has_blocks",
+    "read_cgns",
+    "read_exodus",
+    "read_meshio",
+    "read_off",
+    "read_plot3d",
+    "read_volume",
+    "time_steps",
+    "vtm_blocks",
+]
 
 # The time steps of each format whose files hold several (a volume object shows one per frame).
-_TIME_STEPS = {"pvd": pvd_time_steps}
+_TIME_STEPS = {"pvd": pvd_time_steps, "exodus": exodus_time_steps}
 
 
 def _first_existing(candidates: list[Path]) -> Path | None:
@@ -88,13 +105,15 @@ def files_read(path, step: int | None = None, block: str | None = None) -> list[
     return [path, *(file for piece in pieces for file in (files_read(piece) if piece.is_file() else [piece]))]
 
 
-def read_volume(path, tets: bool = False, q_path=None, step: int | None = None, block: str | None = None) -> VolumeData:
+def read_volume(path, tets: bool = False, q_path=None, step: int | None = None, block: str | None = None,
+                base: str | None = None, solution: str | None = None) -> VolumeData:
     """Read any supported volume file into a `VolumeData`.
 
     `tets=True` splits structured (PLOT3D) grids into 5 tetrahedra per hexahedron, as the
     paper does for its Table 1 datasets. `step` picks the time step of a file holding
     several (an index into `time_steps(path)`; None: the first), `block` one block of a
-    .vtm by name (`vtm_blocks`; None: every block merged). Unstructured files keep their
+    .vtm by name (`vtm_blocks`; None: every block merged), `base` and `solution` a CGNS
+    file's base and flow solution by name (None: the first). Unstructured files keep their
     own cells (the core renders hexahedra, wedges and pyramids natively), and the request
     is noted in `warnings`. `q_path` names a PLOT3D solution file explicitly. Every failure (missing,
     truncated or corrupt file, no volume cells, bad cells or fields) raises `ReaderError`
@@ -109,14 +128,21 @@ def read_volume(path, tets: bool = False, q_path=None, step: int | None = None, 
         raise ReaderError(f"{path}: asked for time step {step}, but a {path.suffix} file holds one")
     if block is not None and not has_blocks(path):
         raise ReaderError(f"{path}: asked for block {block!r}, but only a .vtm file has blocks")
+    if (base or solution) and reader != "cgns":
+        raise ReaderError(f"{path}: asked for a CGNS base or solution, but it is not a CGNS file")
     if reader == "pvd":  # its pieces were read by read_volume, their warnings made there
         return read_pvd(path, step or 0, tets=tets)
     if reader == "vtm":
         return read_vtm(path, block, tets=tets)
     if reader == "plot3d" or q_path is not None:
         volume = _read_plot3d_pair(path, tets, q_path)
+    elif reader == "cgns":
+        volume = read_cgns(path, base, solution, tets=tets)
     else:
-        volume = read_off(path) if reader == "off" else read_meshio(path)
+        if reader == "exodus":
+            volume = read_exodus(path, step or 0)
+        else:
+            volume = read_off(path) if reader == "off" else read_meshio(path)
         if tets and (volume.cell_types is not None or volume.cells.shape[1] != 4):
             volume.warnings.append(f"{path.name}: tets=True applies to structured grids only; cells kept as they are")
     for kind, name, count in volume.nonfinite_values():

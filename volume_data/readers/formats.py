@@ -5,9 +5,8 @@ so that none of them offers a format the others do not read.
 Each row is one format: its name, its file suffixes and the reader module that reads it
 (`reader`, a key of `read_volume`'s dispatch; readers/__init__.py says which hold several
 time steps, shown one per frame). A format is listed only once a file written by its own
-writer imports and renders in Blender (tests/blender/test_import_formats.py): meshio's
-HDF5 and netCDF formats (MED, XDMF, H5M, CGNS, Exodus) need h5py or netCDF4, which the
-extension does not bundle, and are therefore absent.
+writer imports and renders in Blender (tests/blender/test_import_formats.py); the HDF5
+ones (CGNS, netCDF-4 Exodus, MED, XDMF, H5M) read with the bundled h5py.
 """
 
 from __future__ import annotations
@@ -22,7 +21,7 @@ from .plot3d import PLOT3D_EXTENSIONS
 class Format:
     name: str
     suffixes: tuple[str, ...]
-    reader: str  # "meshio", "plot3d", "off", "pvd", "vtm": the module reading it
+    reader: str  # "meshio", "plot3d", "off", "pvd", "vtm", "cgns", "exodus": the module reading it
 
 
 FORMATS = (
@@ -38,6 +37,11 @@ FORMATS = (
     Format("Tecplot", (".dat", ".tec"), "meshio"),
     Format("UGRID", (".ugrid",), "meshio"),
     Format("SU2", (".su2",), "meshio"),
+    Format("MED (Salome)", (".med",), "meshio"),
+    Format("XDMF", (".xdmf", ".xmf"), "meshio"),
+    Format("H5M (MOAB)", (".h5m",), "meshio"),
+    Format("CGNS (HDF5)", (".cgns",), "cgns"),
+    Format("Exodus II", (".e", ".exo", ".ex2"), "exodus"),
     Format("Silva's tetrahedral OFF", (".off",), "off"),
     Format("PLOT3D grid and solution (Q)", PLOT3D_EXTENSIONS, "plot3d"),
 )
