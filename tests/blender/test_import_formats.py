@@ -1,8 +1,10 @@
 """Every format of the import dialog, end to end in Blender: a file written by the format's own
 writer (meshio for meshio's formats, VTK for .vtu pieces and .vtm, a .pvd as ParaView writes
-it, PLOT3D and Silva's .off by their specifications), imported through
-bpy.ops.cellcast.import_volume, its points, cells and field range checked, and rendered once
-against the closed form; a .pvd's time steps as frames; a missing piece named in Blender.
+it, CGNS with h5py by the SIDS-to-HDF5 mapping, Exodus II with netCDF4, PLOT3D and Silva's
+.off by their specifications), imported through bpy.ops.cellcast.import_volume, its points,
+cells and field range checked, and rendered once against the closed form; a .pvd's and an
+Exodus file's time steps as frames; a .vtm's blocks as objects; a missing piece named in
+Blender; a collection's pieces packed for a render farm.
 
 One Blender session per Blender line runs every format (a session costs seconds)."""
 
@@ -379,3 +381,38 @@ def test_exodus_time_steps_are_frames(blender, tmp_path, file_format):
     for frame, level in (("1", 1.0), ("2", 1.5), ("7", 2.0)):
         alpha = read_channels(found["exr"][frame])["ViewLayer.Combined.A"]
         assert np.abs(alpha - level_alpha(level)).max() < 1e-3, (frame, alpha)
+
+
+def cgns_base_and_solution(path, out_dir):
+    """(In Blender) A CGNS file of two bases imported with base "Far" and solution "Late"
+    picked in the dialog: what the object keeps and its field's range, then a render (the
+    mesh read again from the file, by the object's settings) through `show_level`."""
+    import bpy
+    from scene_helpers import add_camera, empty_scene, write_multilayer_exr
+
+    scene = empty_scene(SIZE, SIZE)
+    add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
+    bpy.ops.cellcast.import_volume(filepath=path, frame_camera=False, cgns_base="Far", cgns_solution="Late")
+    settings = bpy.context.object.cellcast
+    found = {"kept": [settings.cgns_base, settings.cgns_solution],
+             "level": list(next(f.value_range for f in settings.fields if f.name == "level"))}
+    show_level(settings)
+    found["exr"] = write_multilayer_exr(scene, f"{out_dir}/cgns")
+    return found
+
+
+def test_cgns_base_and_solution_are_kept_on_the_object(blender, tmp_path):
+    from fixtures.cgns_files import base_node, cgns_file, section, solution, unstructured_zone
+
+    points, hexes = grid_points(2), grid_hexes(2)
+    path = tmp_path / "bases.cgns"
+    with cgns_file(path) as root:
+        for b, name in enumerate(("Near", "Far")):
+            zone = unstructured_zone(base_node(root, name), "Cube", points + [0.0, 0.0, 5.0 * b], len(hexes))
+            section(zone, "Hexes", "HEXA_8", 1, hexes + 1, len(hexes))
+            for s, step in enumerate(("Early", "Late")):
+                solution(zone, step, None, {"level": np.full(len(points), 1.0 + b + s)})
+    found = blender.run(cgns_base_and_solution, path=str(path), out_dir=str(tmp_path))
+    assert found["kept"] == ["Far", "Late"] and found["level"] == pytest.approx([3.0, 3.0])
+    alpha = read_channels(found["exr"])["ViewLayer.Combined.A"]
+    assert np.abs(alpha - level_alpha(3.0)).max() < 1e-3, "the render reads base Far, solution Late again"
