@@ -9,9 +9,13 @@ Pure Python + numpy + meshio, no bpy (see the package's docstring).
   ``bluntfinq.bin``, ``wing.xyz`` -> ``wing.q``); given the solution file, the grid is
   found the same way in reverse.
 * Silva's tetrahedral .off: off.py.
-* CGNS (.cgns, HDF5 flavour): cgns.py (the first base and solution; `read_cgns` picks others).
-* Exodus II (.e, .exo, .ex2): exodus.py (time step 0; `read_exodus` picks others).
+* ParaView's collections, .pvd (time steps) and .vtm (blocks): paraview_collections.py.
+* CGNS (.cgns, HDF5 flavour): cgns.py (`base` and `solution` pick one; None: the first).
+* Exodus II (.e, .exo, .ex2): exodus.py (one time step per frame).
 * everything else: meshio (meshio_reader.py).
+
+formats.py lists the formats offered (the import dialog's filter); `time_steps` and
+`files_read` answer, for any file, what a frame sequence and a render-farm pack need.
 """
 
 from __future__ import annotations
@@ -20,23 +24,30 @@ from pathlib import Path
 
 from .cgns import cgns_bases_and_solutions, read_cgns
 from .exodus import exodus_time_steps, read_exodus
+from .formats import format_of
 from .meshio_reader import read_meshio
 from .off import read_off
-from .plot3d import PLOT3D_EXTENSIONS, grid_candidates, is_solution_name, read_plot3d, solution_candidates
+from .paraview_collections import pvd_step_files, pvd_time_steps, read_pvd, read_vtm, vtm_block_files, vtm_blocks
+from .plot3d import grid_candidates, is_solution_name, read_plot3d, solution_candidates
 from ..volume import ReaderError, VolumeData
 
 __all__ = [
     "cgns_bases_and_solutions",
     "exodus_time_steps",
+    "files_read",
+    "has_blocks",
     "read_cgns",
     "read_exodus",
     "read_meshio",
     "read_off",
     "read_plot3d",
     "read_volume",
+    "time_steps",
+    "vtm_blocks",
 ]
 
-EXODUS_EXTENSIONS = (".e", ".exo", ".ex2")
+# The time steps of each format whose files hold several (a volume object shows one per frame).
+_TIME_STEPS = {"pvd": pvd_time_steps, "exodus": exodus_time_steps}
 
 
 def _first_existing(candidates: list[Path]) -> Path | None:
@@ -61,13 +72,50 @@ def _read_plot3d_pair(path: Path, tets: bool, q_path) -> VolumeData:
     return volume
 
 
-def read_volume(path, tets: bool = False, q_path=None) -> VolumeData:
+def _reader(path: Path) -> str:
+    entry = format_of(path)
+    return entry.reader if entry else "meshio"
+
+
+def time_steps(path) -> list[float] | None:
+    """The time of each step of a file holding several (a .pvd), increasing; None for a
+    format whose files hold one."""
+    steps = _TIME_STEPS.get(_reader(Path(path)))
+    return steps(path) if steps else None
+
+
+def has_blocks(path) -> bool:
+    """Whether the file is made of blocks `read_volume(path, block=...)` reads one by one (.vtm)."""
+    return _reader(Path(path)) == "vtm"
+
+
+def files_read(path, step: int | None = None, block: str | None = None) -> list[Path]:
+    """The files `read_volume(path, step=step, block=block)` opens: the file, and for a
+    collection its pieces, theirs too (a PLOT3D solution file is the caller's `q_path`)."""
+    path = Path(path)
+    reader = _reader(path)
+    if reader == "pvd":
+        pieces = pvd_step_files(path, step or 0)
+    elif reader == "vtm":
+        pieces = vtm_block_files(path, block)
+    else:
+        return [path]
+    # A piece may be a collection itself (a .pvd of .vtm files): its pieces too. A missing
+    # one is listed as it is, for the caller to report.
+    return [path, *(file for piece in pieces for file in (files_read(piece) if piece.is_file() else [piece]))]
+
+
+def read_volume(path, tets: bool = False, q_path=None, step: int | None = None, block: str | None = None,
+                base: str | None = None, solution: str | None = None) -> VolumeData:
     """Read any supported volume file into a `VolumeData`.
 
     `tets=True` splits structured (PLOT3D) grids into 5 tetrahedra per hexahedron, as the
-    paper does for its Table 1 datasets. Unstructured files keep their own cells (the core
-    renders hexahedra, wedges and pyramids natively), and the request is noted in
-    `warnings`. `q_path` names a PLOT3D solution file explicitly. Every failure (missing,
+    paper does for its Table 1 datasets. `step` picks the time step of a file holding
+    several (an index into `time_steps(path)`; None: the first), `block` one block of a
+    .vtm by name (`vtm_blocks`; None: every block merged), `base` and `solution` a CGNS
+    file's base and flow solution by name (None: the first). Unstructured files keep their
+    own cells (the core renders hexahedra, wedges and pyramids natively), and the request
+    is noted in `warnings`. `q_path` names a PLOT3D solution file explicitly. Every failure (missing,
     truncated or corrupt file, no volume cells, bad cells or fields) raises `ReaderError`
     naming the file. Fields with NaN or infinite values are read (they render transparent)
     and counted in `warnings`.
@@ -75,18 +123,26 @@ def read_volume(path, tets: bool = False, q_path=None) -> VolumeData:
     path = Path(path)
     if not path.is_file():
         raise ReaderError(f"{path}: no such file")
-    suffix = path.suffix.lower()
-    if suffix in PLOT3D_EXTENSIONS or q_path is not None:
+    reader = _reader(path)
+    if step is not None and reader not in _TIME_STEPS:
+        raise ReaderError(f"{path}: asked for time step {step}, but a {path.suffix} file holds one")
+    if block is not None and not has_blocks(path):
+        raise ReaderError(f"{path}: asked for block {block!r}, but only a .vtm file has blocks")
+    if (base or solution) and reader != "cgns":
+        raise ReaderError(f"{path}: asked for a CGNS base or solution, but it is not a CGNS file")
+    if reader == "pvd":  # its pieces were read by read_volume, their warnings made there
+        return read_pvd(path, step or 0, tets=tets)
+    if reader == "vtm":
+        return read_vtm(path, block, tets=tets)
+    if reader == "plot3d" or q_path is not None:
         volume = _read_plot3d_pair(path, tets, q_path)
-    elif suffix == ".cgns":
-        volume = read_cgns(path, tets=tets)
+    elif reader == "cgns":
+        volume = read_cgns(path, base, solution, tets=tets)
     else:
-        if suffix == ".off":
-            volume = read_off(path)
-        elif suffix in EXODUS_EXTENSIONS:
-            volume = read_exodus(path)
+        if reader == "exodus":
+            volume = read_exodus(path, step or 0)
         else:
-            volume = read_meshio(path)
+            volume = read_off(path) if reader == "off" else read_meshio(path)
         if tets and (volume.cell_types is not None or volume.cells.shape[1] != 4):
             volume.warnings.append(f"{path.name}: tets=True applies to structured grids only; cells kept as they are")
     for kind, name, count in volume.nonfinite_values():
