@@ -1,13 +1,15 @@
 //! The face-neighbour array of every cell and the list of external faces (section 3.1).
 //!
 //! A cell's entry for a face holds the cell across that face, or the cell's own index
-//! when the face is on the boundary. Neighbours are found by scanning the `Use_Set` of
-//! one vertex of the face, as the paper does, so no face table is ever built.
+//! when the face is on the boundary. The paper finds a face's neighbour by scanning the
+//! `Use_Set` of one of its vertices; here the (cell, face) slots are instead grouped by
+//! their face's smallest vertex (a counting sort over vertices) and each small group is
+//! sorted by face key, so every face is matched once, in parallel, without the `Use_Set`
+//! (which the methods then need only for degenerate rays).
 
 use crate::cells::Cells;
-use crate::use_set::UseSet;
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicU32, AtomicUsize, Ordering};
 
 /// An external face: the cell it bounds, the face's index within that cell, and which of
 /// its sides faces out of the volume.
@@ -49,40 +51,63 @@ fn face_key(verts: &[u32], face: &[usize]) -> [u32; 4] {
     key
 }
 
-fn has_face(cells: &Cells, c: usize, key: &[u32; 4]) -> bool {
-    let verts = cells.vertices(c);
-    // A triangle's key ends in padding and a quad's does not, so keys of different face
-    // kinds never compare equal.
-    cells.kind(c).faces().iter().any(|f| face_key(verts, f) == *key)
+/// Calls `visit(slot, key)` for every (cell, face) slot, in slot order.
+fn for_each_face(cells: &Cells, mut visit: impl FnMut(usize, [u32; 4])) {
+    for c in 0..cells.len() {
+        let verts = cells.vertices(c);
+        for (f, face) in cells.kind(c).faces().iter().enumerate() {
+            visit(cells.face_base(c) + f, face_key(verts, face));
+        }
+    }
 }
 
 impl FaceNeighbors {
-    pub fn build(cells: &Cells, use_set: &UseSet) -> FaceNeighbors {
+    /// Matches every face of `cells` (over `n_points` vertices) with the other cells that
+    /// have it. Of two or more, the lowest-indexed other cell is the neighbour; each
+    /// further one counts in `non_manifold` (once per slot that sees it).
+    pub fn build(cells: &Cells, n_points: usize) -> FaceNeighbors {
+        let key_of = |slot: usize| {
+            let (c, f) = cells.slot_owner(slot);
+            face_key(cells.vertices(c), cells.kind(c).faces()[f])
+        };
+        // Counting sort of the slots by smallest face vertex: serial, so each group lists
+        // its slots in increasing order (cells in increasing order).
+        let mut offsets = vec![0u32; n_points + 1];
+        for_each_face(cells, |_, key| offsets[key[0] as usize + 1] += 1);
+        for v in 0..n_points {
+            offsets[v + 1] += offsets[v];
+        }
+        let mut fill = offsets[..n_points].to_vec();
+        let mut grouped = vec![0u32; cells.face_slots()];
+        for_each_face(cells, |slot, key| {
+            let at = &mut fill[key[0] as usize];
+            grouped[*at as usize] = slot as u32;
+            *at += 1;
+        });
+        drop(fill);
+        // Each slot is in exactly one group, so the groups write disjoint entries.
+        let neighbors: Vec<AtomicU32> = (0..cells.face_slots()).map(|_| AtomicU32::new(0)).collect();
         let non_manifold = AtomicUsize::new(0);
-        // One parallel pass over the (cell, face) slots, collected straight into the array.
-        let neighbors = (0..cells.face_slots())
-            .into_par_iter()
-            .map(|slot| {
-                let (c, f) = cells.slot_owner(slot);
-                let verts = cells.vertices(c);
-                let face = cells.kind(c).faces()[f];
-                let key = face_key(verts, face);
-                // Scan the smallest Use_Set among the face's vertices.
-                let pivot = face.iter().map(|&i| verts[i]).min_by_key(|&v| use_set.of(v).len()).unwrap_or(verts[0]);
-                let mut found = c as u32;
-                for &d in use_set.of(pivot) {
-                    if d as usize != c && has_face(cells, d as usize, &key) {
-                        if found == c as u32 {
-                            found = d;
-                        } else {
-                            non_manifold.fetch_add(1, Ordering::Relaxed);
-                        }
-                    }
+        (0..n_points).into_par_iter().with_min_len(1 << 12).for_each_init(Vec::new, |keyed: &mut Vec<([u32; 4], u32)>, v| {
+            let group = &grouped[offsets[v] as usize..offsets[v + 1] as usize];
+            keyed.clear();
+            keyed.extend(group.iter().map(|&slot| (key_of(slot as usize), slot)));
+            // By key, then by slot: within a run of one key, cells increase.
+            keyed.sort_unstable();
+            for run in keyed.chunk_by(|a, b| a.0 == b.0) {
+                let cell = |i: usize| cells.slot_owner(run[i].1 as usize).0 as u32;
+                let first = cell(0);
+                let across_first = if run.len() > 1 { cell(1) } else { first };
+                neighbors[run[0].1 as usize].store(across_first, Ordering::Relaxed);
+                for &(_, slot) in &run[1..] {
+                    neighbors[slot as usize].store(first, Ordering::Relaxed);
                 }
-                found
-            })
-            .collect();
-        FaceNeighbors { neighbors, non_manifold: non_manifold.into_inner() }
+                if run.len() > 2 {
+                    non_manifold.fetch_add(run.len() * (run.len() - 2), Ordering::Relaxed);
+                }
+            }
+        });
+        FaceNeighbors { neighbors: neighbors.into_iter().map(AtomicU32::into_inner).collect(), non_manifold: non_manifold.into_inner() }
     }
 
     #[inline]
@@ -92,15 +117,14 @@ impl FaceNeighbors {
 
     /// The external faces, in cell order.
     pub fn boundary_faces(&self, cells: &Cells) -> Vec<BoundaryFace> {
-        let mut out = Vec::new();
-        for c in 0..cells.len() {
-            for f in 0..cells.kind(c).face_count() {
-                if self.across(cells, c, f) == c as u32 {
-                    out.push(BoundaryFace { cell: c as u32, face: f as u8, facing: Facing::Outward });
-                }
-            }
-        }
-        out
+        (0..cells.len())
+            .into_par_iter()
+            .flat_map_iter(|c| {
+                (0..cells.kind(c).face_count())
+                    .filter(move |&f| self.across(cells, c, f) == c as u32)
+                    .map(move |f| BoundaryFace { cell: c as u32, face: f as u8, facing: Facing::Outward })
+            })
+            .collect()
     }
 
     pub fn bytes(&self) -> usize {

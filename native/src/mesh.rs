@@ -8,6 +8,7 @@ use crate::error::{InputError, Result};
 use crate::face_neighbors::{BoundaryFace, FaceNeighbors, Facing};
 use crate::geometry::{cross, dot, norm, orient3d, sub, Vec3};
 use crate::use_set::UseSet;
+use rayon::prelude::*;
 use std::time::Instant;
 
 /// Cells as the caller gives them, indices not yet checked.
@@ -109,7 +110,7 @@ impl Mesh {
         let flat_cells = flat_ids.len();
         let (scalars, nonfinite_scalars) = read_scalars(scalars, points.len(), cells.len())?;
         let use_set = UseSet::build(points.len(), &cells);
-        let face_neighbors = FaceNeighbors::build(&cells, &use_set);
+        let face_neighbors = FaceNeighbors::build(&cells, points.len());
         let mut boundary_faces = face_neighbors.boundary_faces(&cells);
         orient_flat_boundary(&points, &cells, &face_neighbors, &flat_ids, &mut boundary_faces);
         let bounds = bounding_box(&points);
@@ -243,14 +244,11 @@ fn read_points(flat: &[f64]) -> Result<Vec<Vec3>> {
     if n > u32::MAX as usize - 1 {
         return Err(InputError::new(format!("points: {n} points is more than the core indexes (2^32 - 1)")));
     }
-    let mut points = Vec::with_capacity(n);
-    for (i, p) in flat.chunks_exact(3).enumerate() {
-        if !p.iter().all(|x| x.is_finite()) {
-            return Err(InputError::new(format!("points[{i}] is not finite: ({}, {}, {})", p[0], p[1], p[2])));
-        }
-        points.push([p[0], p[1], p[2]]);
+    if let Some(i) = flat.par_chunks_exact(3).position_first(|p| !p.iter().all(|x| x.is_finite())) {
+        let p = &flat[3 * i..3 * i + 3];
+        return Err(InputError::new(format!("points[{i}] is not finite: ({}, {}, {})", p[0], p[1], p[2])));
     }
-    Ok(points)
+    Ok(flat.par_chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect())
 }
 
 fn vertex_index(value: i64, cell: usize, n_points: usize) -> Result<u32> {
@@ -272,6 +270,44 @@ fn check_distinct(verts: &[u32], cell: usize) -> Result<()> {
     Ok(())
 }
 
+/// The first problem of cell `c`'s vertex list, in the order a reader meets them: an
+/// index out of range, then a vertex used twice.
+fn check_cell_vertices(cell: &[i64], c: usize, n_points: usize) -> Result<()> {
+    let mut verts = [0u32; 8]; // a hexahedron's eight vertices at most
+    for (k, &v) in cell.iter().enumerate() {
+        verts[k] = vertex_index(v, c, n_points)?;
+    }
+    check_distinct(&verts[..cell.len()], c)
+}
+
+/// Cell `c` of a mixed list: its type, checked against its range of the connectivity.
+fn check_mixed_cell(c: usize, conn: &[i64], types: &[i64], offsets: &[i64], n_points: usize) -> Result<CellType> {
+    let kind = CellType::from_vtk(types[c]).ok_or_else(|| {
+        InputError::new(format!(
+            "cell {c} has unsupported VTK cell type {} (supported: 10 tetra, 12 hexahedron, 13 wedge, 14 pyramid)",
+            types[c]
+        ))
+    })?;
+    let (a, b) = (offsets[c], offsets[c + 1]);
+    if !(0 <= a && a <= b && b <= conn.len() as i64) {
+        return Err(InputError::new(format!(
+            "offsets of cell {c} ({a}, {b}) are not an increasing range within the connectivity (length {})",
+            conn.len()
+        )));
+    }
+    if b - a != kind.vertex_count() as i64 {
+        return Err(InputError::new(format!(
+            "cell {c} is a {} with {} vertices in offsets (expected {})",
+            kind.name(),
+            b - a,
+            kind.vertex_count()
+        )));
+    }
+    check_cell_vertices(&conn[a as usize..b as usize], c, n_points)?;
+    Ok(kind)
+}
+
+/// Checks every cell in parallel and reports the first bad one, as a serial reader would.
 fn read_cells(input: CellInput<'_>, n_points: usize) -> Result<Cells> {
     match input {
         CellInput::Uniform { kind, conn } => {
@@ -282,15 +318,10 @@ fn read_cells(input: CellInput<'_>, n_points: usize) -> Result<Cells> {
             if conn.is_empty() {
                 return Err(InputError::new("cells: the mesh has no cells"));
             }
-            let mut out = Vec::with_capacity(conn.len());
-            for (c, cell) in conn.chunks_exact(n).enumerate() {
-                let start = out.len();
-                for &v in cell {
-                    out.push(vertex_index(v, c, n_points)?);
-                }
-                check_distinct(&out[start..], c)?;
+            if let Some(e) = conn.par_chunks_exact(n).enumerate().find_map_first(|(c, cell)| check_cell_vertices(cell, c, n_points).err()) {
+                return Err(e);
             }
-            Ok(Cells::uniform(kind, out))
+            Ok(Cells::uniform(kind, conn.par_iter().map(|&v| v as u32).collect()))
         }
         CellInput::Mixed { conn, types, offsets } => {
             let m = types.len();
@@ -312,38 +343,14 @@ fn read_cells(input: CellInput<'_>, n_points: usize) -> Result<Cells> {
                     offsets[m]
                 )));
             }
-            let mut kinds = Vec::with_capacity(m);
-            let mut out = Vec::with_capacity(conn.len());
-            for c in 0..m {
-                let kind = CellType::from_vtk(types[c]).ok_or_else(|| {
-                    InputError::new(format!(
-                        "cell {c} has unsupported VTK cell type {} (supported: 10 tetra, 12 hexahedron, 13 wedge, 14 pyramid)",
-                        types[c]
-                    ))
-                })?;
-                let (a, b) = (offsets[c], offsets[c + 1]);
-                if !(0 <= a && a <= b && b <= conn.len() as i64) {
-                    return Err(InputError::new(format!(
-                        "offsets of cell {c} ({a}, {b}) are not an increasing range within the connectivity (length {})",
-                        conn.len()
-                    )));
-                }
-                if b - a != kind.vertex_count() as i64 {
-                    return Err(InputError::new(format!(
-                        "cell {c} is a {} with {} vertices in offsets (expected {})",
-                        kind.name(),
-                        b - a,
-                        kind.vertex_count()
-                    )));
-                }
-                let start = out.len();
-                for &v in &conn[a as usize..b as usize] {
-                    out.push(vertex_index(v, c, n_points)?);
-                }
-                check_distinct(&out[start..], c)?;
-                kinds.push(kind);
+            let check = |c: usize| check_mixed_cell(c, conn, types, offsets, n_points);
+            if let Some(e) = (0..m).into_par_iter().find_map_first(|c| check(c).err()) {
+                return Err(e);
             }
-            Ok(Cells::mixed(kinds, out))
+            let kinds = types.par_iter().map(|&t| CellType::from_vtk(t).expect("types checked above")).collect();
+            // The cells' ranges follow one another from 0 to the end (checked), so their
+            // vertices are the connectivity itself.
+            Ok(Cells::mixed(kinds, conn.par_iter().map(|&v| v as u32).collect()))
         }
     }
 }
@@ -371,17 +378,44 @@ fn signed_volume(points: &[Vec3], kind: CellType, verts: &[u32]) -> (f64, f64) {
     (vol, permanent)
 }
 
+/// What `orient_cells` makes of a cell.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Orientation {
+    Positive,
+    Inverted,
+    Flat,
+}
+
+fn orientation(points: &[Vec3], cells: &Cells, c: usize) -> Orientation {
+    let (vol, permanent) = signed_volume(points, cells.kind(c), cells.vertices(c));
+    // Flat when the volume is lost in its own rounding: relative to the permanent, so
+    // the test means the same at any scale and for needles and plates alike.
+    if !(vol.abs() > 1e-12 * permanent) {
+        Orientation::Flat
+    } else if vol < 0.0 {
+        Orientation::Inverted
+    } else {
+        Orientation::Positive
+    }
+}
+
 /// Mirrors inverted cells so every cell's faces point out; lists (or refuses) flat ones.
+/// The volumes are computed in parallel, once; the cells that are not positive are
+/// listed in order, so the first flat one is the one a serial pass would name.
 fn orient_cells(points: &[Vec3], cells: &mut Cells, flat: FlatCells) -> Result<(usize, Vec<u32>)> {
+    let shared: &Cells = cells;
+    let odd: Vec<(u32, Orientation)> = (0..shared.len())
+        .into_par_iter()
+        .map(|c| (c as u32, orientation(points, shared, c)))
+        .filter(|&(_, o)| o != Orientation::Positive)
+        .collect();
     let mut inverted = 0;
     let mut flat_ids = Vec::new();
-    for c in 0..cells.len() {
+    for (c, o) in odd {
+        let c = c as usize;
         let kind = cells.kind(c);
         let verts = cells.vertices(c);
-        let (vol, permanent) = signed_volume(points, kind, verts);
-        // Flat when the volume is lost in its own rounding: relative to the permanent, so
-        // the test means the same at any scale and for needles and plates alike.
-        if !(vol.abs() > 1e-12 * permanent) {
+        if o == Orientation::Flat {
             if flat == FlatCells::Error {
                 return Err(InputError::new(format!(
                     "cell {c} ({}, vertices {:?}) has zero volume; pass flat_cells=\"keep\" to render such cells as empty",
@@ -390,7 +424,7 @@ fn orient_cells(points: &[Vec3], cells: &mut Cells, flat: FlatCells) -> Result<(
                 )));
             }
             flat_ids.push(c as u32);
-        } else if vol < 0.0 {
+        } else {
             let mirrored: Vec<u32> = kind.mirror().iter().map(|&i| verts[i]).collect();
             cells.vertices_mut(c).copy_from_slice(&mirrored);
             inverted += 1;
@@ -462,8 +496,8 @@ fn read_scalars(input: ScalarInput<'_>, n_points: usize, n_cells: usize) -> Resu
         )));
     }
     // Counted after rounding to f32: a finite double beyond f32's range becomes infinite.
-    let stored: Vec<f32> = values.iter().map(|&v| v as f32).collect();
-    let nonfinite = stored.iter().filter(|v| !v.is_finite()).count();
+    let stored: Vec<f32> = values.par_iter().map(|&v| v as f32).collect();
+    let nonfinite = stored.par_iter().filter(|v| !v.is_finite()).count();
     let scalars = if name == "point_scalars" { Scalars::Point(stored) } else { Scalars::Cell(stored) };
     Ok((scalars, nonfinite))
 }
