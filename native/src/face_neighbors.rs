@@ -47,16 +47,24 @@ fn face_key(verts: &[u32], face: &[usize]) -> [u32; 4] {
     for (k, &i) in face.iter().enumerate() {
         key[k] = verts[i];
     }
-    key.sort_unstable();
+    // A sorting network of four: the build sorts every face twice, and the library sort
+    // costs several times more on four elements.
+    for (i, j) in [(0, 1), (2, 3), (0, 2), (1, 3), (1, 2)] {
+        if key[i] > key[j] {
+            key.swap(i, j);
+        }
+    }
     key
 }
 
-/// Calls `visit(slot, key)` for every (cell, face) slot, in slot order.
-fn for_each_face(cells: &Cells, mut visit: impl FnMut(usize, [u32; 4])) {
+/// Calls `visit(slot, v)` for every (cell, face) slot in slot order, `v` the face's
+/// smallest vertex.
+fn for_each_face(cells: &Cells, mut visit: impl FnMut(usize, u32)) {
     for c in 0..cells.len() {
         let verts = cells.vertices(c);
+        let base = cells.face_base(c);
         for (f, face) in cells.kind(c).faces().iter().enumerate() {
-            visit(cells.face_base(c) + f, face_key(verts, face));
+            visit(base + f, face.iter().fold(u32::MAX, |v, &i| v.min(verts[i])));
         }
     }
 }
@@ -73,14 +81,14 @@ impl FaceNeighbors {
         // Counting sort of the slots by smallest face vertex: serial, so each group lists
         // its slots in increasing order (cells in increasing order).
         let mut offsets = vec![0u32; n_points + 1];
-        for_each_face(cells, |_, key| offsets[key[0] as usize + 1] += 1);
+        for_each_face(cells, |_, v| offsets[v as usize + 1] += 1);
         for v in 0..n_points {
             offsets[v + 1] += offsets[v];
         }
         let mut fill = offsets[..n_points].to_vec();
         let mut grouped = vec![0u32; cells.face_slots()];
-        for_each_face(cells, |slot, key| {
-            let at = &mut fill[key[0] as usize];
+        for_each_face(cells, |slot, v| {
+            let at = &mut fill[v as usize];
             grouped[*at as usize] = slot as u32;
             *at += 1;
         });
