@@ -77,7 +77,11 @@ def test_mesh_info_counts_faces_like_table_1():
     assert info["boundary_faces"] == 6 * 9 * 2
     assert info["faces"] == (4 * 135 + info["boundary_faces"]) // 2
     assert set(info["bytes"]) == {"points_vec", "cells_vec", "scalars", "use_set", "face_neighbors", "boundary_faces"}
-    assert info["bytes"]["use_set"] == 4 * (len(points) + 1) + 4 * 4 * 135
+    # The Use_Set is built when a render first needs it (ZSweep always does).
+    assert info["bytes"]["use_set"] == 0
+    mesh = cc.Mesh(points, tets)
+    cc.render(mesh, cc.Camera(look_at((5, 4, 3), (1.5, 1.5, 1.5)), "perspective", 8, 8, (-1, 1, -1, 1)), ramp(), method="zsweep")
+    assert mesh.info()["bytes"]["use_set"] == 4 * (len(points) + 1) + 4 * 4 * 135
     points, conn, types, offsets, _ = meshgen.mixed()
     mixed = cc.Mesh(points, conn, types, offsets).info()
     assert mixed["cells_by_type"] == {"tetra": 6, "hexahedron": 1, "wedge": 2, "pyramid": 6}

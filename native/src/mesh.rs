@@ -1,6 +1,7 @@
 //! The grid the ray casters render: `Points_VEC`, `Cells_VEC`, the rendered field, the
-//! `Use_Set` of every vertex, the face-neighbour array and the external faces, built and
-//! validated once (the preprocessing phase of section 3.1).
+//! face-neighbour array and the external faces, built and validated once (the
+//! preprocessing phase of section 3.1), and the `Use_Set` of every vertex, built the first
+//! time a render needs it.
 
 use crate::cell_types::{CellTriangles, CellType, ALL_CELL_TYPES};
 use crate::cells::Cells;
@@ -9,6 +10,7 @@ use crate::face_neighbors::{BoundaryFace, FaceNeighbors, Facing};
 use crate::geometry::{cross, dot, norm, orient3d, sub, Vec3};
 use crate::use_set::UseSet;
 use rayon::prelude::*;
+use std::sync::OnceLock;
 use std::time::Instant;
 
 /// Cells as the caller gives them, indices not yet checked.
@@ -82,7 +84,9 @@ pub struct Mesh {
     pub points: Vec<Vec3>,
     pub cells: Cells,
     pub scalars: Scalars,
-    pub use_set: UseSet,
+    /// Read only by ZSweep and by rays through a vertex or along an edge (section 3.3), so
+    /// a mesh whose renders meet neither never pays for it; see `use_set()`.
+    use_set: OnceLock<UseSet>,
     pub face_neighbors: FaceNeighbors,
     pub boundary_faces: Vec<BoundaryFace>,
     /// Cells given with negative orientation, mirrored on input.
@@ -109,7 +113,6 @@ impl Mesh {
         let (inverted_cells, flat_ids) = orient_cells(&points, &mut cells, options.flat_cells)?;
         let flat_cells = flat_ids.len();
         let (scalars, nonfinite_scalars) = read_scalars(scalars, points.len(), cells.len())?;
-        let use_set = UseSet::build(points.len(), &cells);
         let face_neighbors = FaceNeighbors::build(&cells, points.len());
         let mut boundary_faces = face_neighbors.boundary_faces(&cells);
         orient_flat_boundary(&points, &cells, &face_neighbors, &flat_ids, &mut boundary_faces);
@@ -119,7 +122,7 @@ impl Mesh {
             points,
             cells,
             scalars,
-            use_set,
+            use_set: OnceLock::new(),
             face_neighbors,
             boundary_faces,
             inverted_cells,
@@ -130,6 +133,13 @@ impl Mesh {
             diagonal,
             build_s: start.elapsed().as_secs_f64(),
         })
+    }
+
+    /// The `Use_Set` of every vertex (section 3.1), built on the first call. Its build is
+    /// serial: a first call may come from a rayon worker mid-render, and a parallel build
+    /// there could steal a task that calls this again on the same thread while it waits.
+    pub fn use_set(&self) -> &UseSet {
+        self.use_set.get_or_init(|| UseSet::build(self.points.len(), &self.cells))
     }
 
     /// Whether cell `c` has zero volume (kept with `FlatCells::Keep`).
@@ -181,9 +191,10 @@ impl Mesh {
     }
 
     /// Bytes of the `Use_Set` and the face-neighbour array: what ME, EME and ZSweep read
-    /// besides (Bunyk et al. keep faces of their own).
+    /// besides (Bunyk et al. keep faces of their own). The `Use_Set` counts 0 until a
+    /// render has needed it.
     pub fn adjacency_bytes(&self) -> [(&'static str, usize); 2] {
-        [("use_set", self.use_set.bytes()), ("face_neighbors", self.face_neighbors.bytes())]
+        [("use_set", self.use_set.get().map_or(0, UseSet::bytes)), ("face_neighbors", self.face_neighbors.bytes())]
     }
 
     /// The edge of a cube of the mesh's mean cell volume within its bounding box: the
@@ -220,7 +231,7 @@ fn check_budget(n_points: usize, cells: &CellInput<'_>, budget: u64) -> Result<(
     let needed = 24 * n_points as u64      // Points_VEC
         + 4 * conn as u64 + mixed as u64   // Cells_VEC
         + 4 * n_points as u64              // the field
-        + 4 * (n_points + 1 + conn) as u64 // Use_Set
+        + 4 * (n_points + 1 + conn) as u64 // Use_Set (built on first use, but any render may need it)
         + 4 * face_slots as u64;           // face neighbours
     if needed > budget {
         const GIB: f64 = (1u64 << 30) as f64;

@@ -313,7 +313,7 @@ impl<S: FaceSource> Tracer<'_, S> {
     fn scan_from(&self, ray: &Ray, at: &ScanPoint, sources: &[u32], seen: &mut CellList, touching: &mut CellList, best: &mut Option<(u32, f64, f64)>) {
         for &source in sources {
             for &v in self.mesh.cells.vertices(source as usize) {
-                for &d in self.mesh.use_set.of(v) {
+                for &d in self.mesh.use_set().of(v) {
                     if seen.contains(d) {
                         continue;
                     }
@@ -391,7 +391,7 @@ impl<S: FaceSource> Tracer<'_, S> {
         };
         let mut best = None;
         let at = ScanPoint::new(ray, exit.hit.t, self.tolerance(exit.hit.t), self.mesh.diagonal);
-        for &d in self.mesh.use_set.of(pivot) {
+        for &d in self.mesh.use_set().of(pivot) {
             if d != cell && other.is_none_or(|o| self.mesh.cells.vertices(d as usize).contains(&o)) {
                 self.consider(ray, &at, d, &mut best);
             }

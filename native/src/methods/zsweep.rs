@@ -136,7 +136,7 @@ impl Sweep {
     fn target_after(&self, mesh: &Mesh, r: u32) -> f64 {
         let v = self.order[r as usize];
         let mut target = self.depth[v as usize];
-        for &c in mesh.use_set.of(v) {
+        for &c in mesh.use_set().of(v) {
             for &u in mesh.cells.vertices(c as usize) {
                 target = target.max(self.depth[u as usize]);
             }
@@ -271,7 +271,7 @@ impl BandState {
             // so the cell between two groups may have no record; it then touches a listed
             // cell, and is found among the cells around the listed cells' vertices.
             let container = holding(&mut listed()).or_else(|| {
-                holding(&mut listed().flat_map(|c| mesh.cells.vertices(c as usize).iter().flat_map(|&v| mesh.use_set.of(v).iter().copied())))
+                holding(&mut listed().flat_map(|c| mesh.cells.vertices(c as usize).iter().flat_map(|&v| mesh.use_set().of(v).iter().copied())))
             });
             let (ra, rb) = (list[0], list[a]);
             let mut done = false;
