@@ -74,9 +74,12 @@ impl FaceNeighbors {
     /// have it. Of two or more, the lowest-indexed other cell is the neighbour; each
     /// further one counts in `non_manifold` (once per slot that sees it).
     pub fn build(cells: &Cells, n_points: usize) -> FaceNeighbors {
-        let key_of = |slot: usize| {
-            let (c, f) = cells.slot_owner(slot);
-            face_key(cells.vertices(c), cells.kind(c).faces()[f])
+        // A slot's face key without its first vertex (the group's, the same for all),
+        // with the slot below it: sorting these sorts by key, then by slot.
+        let sort_key = |slot: u32| {
+            let (c, f) = cells.slot_owner(slot as usize);
+            let [_, a, b, d] = face_key(cells.vertices(c), cells.kind(c).faces()[f]);
+            (a as u128) << 96 | (b as u128) << 64 | (d as u128) << 32 | slot as u128
         };
         // Counting sort of the slots by smallest face vertex: serial, so each group lists
         // its slots in increasing order (cells in increasing order).
@@ -96,19 +99,20 @@ impl FaceNeighbors {
         // Each slot is in exactly one group, so the groups write disjoint entries.
         let neighbors: Vec<AtomicU32> = (0..cells.face_slots()).map(|_| AtomicU32::new(0)).collect();
         let non_manifold = AtomicUsize::new(0);
-        (0..n_points).into_par_iter().with_min_len(1 << 12).for_each_init(Vec::new, |keyed: &mut Vec<([u32; 4], u32)>, v| {
+        (0..n_points).into_par_iter().with_min_len(1 << 12).for_each_init(Vec::new, |keyed: &mut Vec<u128>, v| {
             let group = &grouped[offsets[v] as usize..offsets[v + 1] as usize];
             keyed.clear();
-            keyed.extend(group.iter().map(|&slot| (key_of(slot as usize), slot)));
-            // By key, then by slot: within a run of one key, cells increase.
+            keyed.extend(group.iter().map(|&slot| sort_key(slot)));
+            // Within a run of one key, slots and so cells increase.
             keyed.sort_unstable();
-            for run in keyed.chunk_by(|a, b| a.0 == b.0) {
-                let cell = |i: usize| cells.slot_owner(run[i].1 as usize).0 as u32;
+            for run in keyed.chunk_by(|a, b| a >> 32 == b >> 32) {
+                let slot = |i: usize| run[i] as u32 as usize;
+                let cell = |i: usize| cells.slot_owner(slot(i)).0 as u32;
                 let first = cell(0);
                 let across_first = if run.len() > 1 { cell(1) } else { first };
-                neighbors[run[0].1 as usize].store(across_first, Ordering::Relaxed);
-                for &(_, slot) in &run[1..] {
-                    neighbors[slot as usize].store(first, Ordering::Relaxed);
+                neighbors[slot(0)].store(across_first, Ordering::Relaxed);
+                for i in 1..run.len() {
+                    neighbors[slot(i)].store(first, Ordering::Relaxed);
                 }
                 if run.len() > 2 {
                     non_manifold.fetch_add(run.len() * (run.len() - 2), Ordering::Relaxed);
