@@ -47,8 +47,8 @@ fn face_key(verts: &[u32], face: &[usize]) -> [u32; 4] {
     for (k, &i) in face.iter().enumerate() {
         key[k] = verts[i];
     }
-    // A sorting network of four: the build sorts every face twice, and the library sort
-    // costs several times more on four elements.
+    // A sorting network of four: the build sorts the key of every (cell, face) slot, and
+    // the library sort costs several times more on four elements.
     for (i, j) in [(0, 1), (2, 3), (0, 2), (1, 3), (1, 2)] {
         if key[i] > key[j] {
             key.swap(i, j);
@@ -75,7 +75,8 @@ impl FaceNeighbors {
     /// further one counts in `non_manifold` (once per slot that sees it).
     pub fn build(cells: &Cells, n_points: usize) -> FaceNeighbors {
         // A slot's face key without its first vertex (the group's, the same for all),
-        // with the slot below it: sorting these sorts by key, then by slot.
+        // with the slot below it: sorting these sorts by key, then by slot. A triangle's
+        // key ends in padding and a quad's does not, so faces of different kinds never match.
         let sort_key = |slot: u32| {
             let (c, f) = cells.slot_owner(slot as usize);
             let [_, a, b, d] = face_key(cells.vertices(c), cells.kind(c).faces()[f]);
