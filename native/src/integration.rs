@@ -187,31 +187,49 @@ fn log_cuts(tf: &TransferFunction, s0: f64, s1: f64, fa: f64, fb: f64) -> Vec<f6
     (1..n).map(|j| (a * (b / a).powf(j as f64 / n as f64) - s0) / (s1 - s0)).collect()
 }
 
+/// A piece of a segment (see `pieces`): its share of the segment's length and the transfer
+/// function at its two ends.
+type Piece = (f64, [f64; 4], [f64; 4]);
+
+/// The pieces of the segment from `s0` to `s1`: what `exact` integrates, worked out once
+/// for all the lengths of a pre-integration table.
+fn sampled_pieces(tf: &TransferFunction, s0: f64, s1: f64) -> Vec<Piece> {
+    let at = |f: f64| tf.sample(s0 + (s1 - s0) * f);
+    pieces(tf, s0, s1).into_iter().map(|(fa, fb)| (fb - fa, at(fa), at(fb))).collect()
+}
+
+/// Optical depth at most `step_depth` per Gauss–Legendre step in `linear_piece` for the
+/// exact rule: its error, about 4e-13 times the step's depth to the 11th power, is then
+/// far below double rounding of the composite.
+const EXACT_STEP_DEPTH: f64 = 0.25;
+
 fn exact(tf: &TransferFunction, s0: f64, s1: f64, length: f64) -> SegmentColor {
     if !(s0.is_finite() && s1.is_finite() && length > 0.0) {
         return ([0.0; 3], 0.0);
     }
+    integrate_pieces(&sampled_pieces(tf, s0, s1), length, EXACT_STEP_DEPTH)
+}
+
+/// The segment of `length` cut into `pieces`, each integrated with steps of optical depth
+/// at most `step_depth`.
+fn integrate_pieces(pieces: &[Piece], length: f64, step_depth: f64) -> SegmentColor {
     let mut total: SegmentColor = ([0.0; 3], 0.0);
-    for (fa, fb) in pieces(tf, s0, s1) {
-        let a = tf.sample(s0 + (s1 - s0) * fa);
-        let b = tf.sample(s0 + (s1 - s0) * fb);
-        total = over(total, linear_piece(a, b, (fb - fa) * length));
+    for &(share, a, b) in pieces {
+        total = over(total, linear_piece(a, b, share * length, step_depth));
     }
     total
 }
 
 /// Mean extinction along the segment: its optical depth is this times its length,
 /// whatever the length.
-fn mean_extinction(tf: &TransferFunction, s0: f64, s1: f64) -> f64 {
-    pieces(tf, s0, s1)
-        .into_iter()
-        .map(|(fa, fb)| (fb - fa) * 0.5 * (tf.sample(s0 + (s1 - s0) * fa)[3] + tf.sample(s0 + (s1 - s0) * fb)[3]))
-        .sum()
+fn mean_extinction(pieces: &[Piece]) -> f64 {
+    pieces.iter().map(|(share, a, b)| share * 0.5 * (a[3] + b[3])).sum()
 }
 
-/// A piece of length `l` over which colour and extinction go linearly from `a` to `b`.
-fn linear_piece(a: [f64; 4], b: [f64; 4], l: f64) -> SegmentColor {
-    let steps = ((a[3].max(b[3]) * l) / 0.25).ceil().clamp(1.0, 65536.0) as usize;
+/// A piece of length `l` over which colour and extinction go linearly from `a` to `b`,
+/// in steps of optical depth at most `step_depth`.
+fn linear_piece(a: [f64; 4], b: [f64; 4], l: f64, step_depth: f64) -> SegmentColor {
+    let steps = ((a[3].max(b[3]) * l) / step_depth).ceil().clamp(1.0, 65536.0) as usize;
     let h = l / steps as f64;
     let slope = (b[3] - a[3]) / l;
     let mut out: SegmentColor = ([0.0; 3], 0.0);
@@ -234,21 +252,30 @@ fn linear_piece(a: [f64; 4], b: [f64; 4], l: f64) -> SegmentColor {
     out
 }
 
+/// Optical depth at most this per Gauss–Legendre step for the pre-integration table:
+/// five-point Gauss–Legendre errs about 4e-13 times the step's depth to the 11th power,
+/// 4e-13 at depth 1, still far below the table's single precision (6e-8), in a quarter of
+/// the exact rule's steps on the long segments of the table's longest lengths.
+const TABLE_STEP_DEPTH: f64 = 1.0;
+
 /// The pre-integration table of `tf` around segments of about `typical_length`, kept
 /// with `tf` between renders: the exact integral of every segment, stored as its mean
-/// extinction and its colour per unit opacity.
+/// extinction and its colour per unit opacity. A pair of scalars is cut into its pieces
+/// once for all the table's lengths.
 pub fn preintegrated(tf: &TransferFunction, typical_length: f64) -> Arc<PreintegrationTable> {
-    let color_per_opacity = |s0: f64, s1: f64, length: f64| {
-        let (c, a) = exact(tf, s0, s1, length);
-        if a > 1e-12 {
-            c.map(|x| (x / a) as f32)
-        } else {
-            // A transparent segment: its colour per opacity is the mean colour.
-            let (m0, m1) = (tf.sample(s0), tf.sample(s1));
-            [0, 1, 2].map(|k| (0.5 * (m0[k] + m1[k])) as f32)
+    let node = |s0: f64, s1: f64, lengths: &[f64], color_per_opacity: &mut [[f32; 3]]| {
+        let pieces = sampled_pieces(tf, s0, s1);
+        for (color, &length) in color_per_opacity.iter_mut().zip(lengths) {
+            let (c, a) = integrate_pieces(&pieces, length, TABLE_STEP_DEPTH);
+            *color = if a > 1e-12 {
+                c.map(|x| (x / a) as f32)
+            } else {
+                // A transparent segment: its colour per opacity is the mean colour.
+                let (m0, m1) = (tf.sample(s0), tf.sample(s1));
+                [0, 1, 2].map(|k| (0.5 * (m0[k] + m1[k])) as f32)
+            };
         }
+        mean_extinction(&pieces)
     };
-    tf.preintegration().get_or_build(typical_length, || {
-        PreintegrationTable::tabulate(tf.range(), tf.scale(), typical_length, |s0, s1| mean_extinction(tf, s0, s1), color_per_opacity)
-    })
+    tf.preintegration().get_or_build(typical_length, || PreintegrationTable::tabulate(tf.range(), tf.scale(), typical_length, node))
 }

@@ -17,10 +17,22 @@ pub struct PreintegrationTable {
     /// transfer function's own table is (on a logarithmic scale, every decade alike).
     mapped: (f64, f64),
     scale: ScalarScale,
-    /// Lengths are `base * 2^(j / 2)` for j in 0..LENGTHS.
+    /// Samples per unit of the mapped coordinate, so that a lookup multiplies.
+    per_sample: f64,
+    /// Lengths are `base * 2^(j / 2)` for j in 0..LENGTHS; `base` is a power of two, so
+    /// that multiplying by `1 / base` is exact.
     base: f64,
-    mean_extinction: Vec<f32>,
-    color_per_opacity: Vec<[f32; 3]>,
+    inverse_base: f64,
+    /// One node per pair of scalar samples (front major): everything a lookup reads at one
+    /// corner lies together.
+    nodes: Vec<Node>,
+}
+
+/// The table at one pair of scalar samples.
+#[derive(Clone, Copy)]
+struct Node {
+    mean_extinction: f32,
+    color_per_opacity: [[f32; 3]; LENGTHS],
 }
 
 /// Scalar samples per axis, and length nodes (two per octave around the cell size).
@@ -29,33 +41,31 @@ const LENGTHS: usize = 24;
 
 impl PreintegrationTable {
     /// The table around segments of about `typical_length` (lengths from 1/64 to 64 times
-    /// the nearest power of two to it) over the scalar `range` on `scale`, from the
-    /// segment's mean extinction and its colour per unit opacity (see
-    /// `integration::preintegrated`).
+    /// the nearest power of two to it) over the scalar `range` on `scale`. `node(s0, s1,
+    /// lengths, color_per_opacity)` fills the segment's colour per unit opacity at each of
+    /// `lengths` and returns its mean extinction (see `integration::preintegrated`); the
+    /// pairs are tabulated in parallel.
     pub fn tabulate(
         range: (f64, f64),
         scale: ScalarScale,
         typical_length: f64,
-        mean_extinction: impl Fn(f64, f64) -> f64 + Sync,
-        color_per_opacity: impl Fn(f64, f64, f64) -> [f32; 3] + Sync,
+        node: impl Fn(f64, f64, &[f64], &mut [[f32; 3]]) -> f64 + Sync,
     ) -> PreintegrationTable {
         let base = 2f64.powf(typical_length.max(1e-300).log2().round() - 6.0);
         let mapped = (scale.map(range.0), scale.map(range.1));
         let step = (mapped.1 - mapped.0) / (SAMPLES - 1) as f64;
         let scalar = |i: usize| scale.unmap(mapped.0 + i as f64 * step);
-        let mean_extinction = (0..SAMPLES * SAMPLES)
-            .into_par_iter()
-            .map(|i| mean_extinction(scalar(i / SAMPLES), scalar(i % SAMPLES)) as f32)
-            .collect();
-        let color_per_opacity = (0..LENGTHS * SAMPLES * SAMPLES)
+        let lengths: Vec<f64> = (0..LENGTHS).map(|j| base * 2f64.powf(j as f64 / 2.0)).collect();
+        let nodes = (0..SAMPLES * SAMPLES)
             .into_par_iter()
             .map(|i| {
-                let (j, rest) = (i / (SAMPLES * SAMPLES), i % (SAMPLES * SAMPLES));
-                let length = base * 2f64.powf(j as f64 / 2.0);
-                color_per_opacity(scalar(rest / SAMPLES), scalar(rest % SAMPLES), length)
+                let mut out = Node { mean_extinction: 0.0, color_per_opacity: [[0.0; 3]; LENGTHS] };
+                out.mean_extinction = node(scalar(i / SAMPLES), scalar(i % SAMPLES), &lengths, &mut out.color_per_opacity) as f32;
+                out
             })
             .collect();
-        PreintegrationTable { mapped, scale, base, mean_extinction, color_per_opacity }
+        let per_sample = (SAMPLES - 1) as f64 / (mapped.1 - mapped.0);
+        PreintegrationTable { mapped, scale, per_sample, base, inverse_base: 1.0 / base, nodes }
     }
 
     pub fn typical_length(&self) -> f64 {
@@ -63,41 +73,46 @@ impl PreintegrationTable {
     }
 
     pub fn bytes(&self) -> usize {
-        self.mean_extinction.len() * 4 + self.color_per_opacity.len() * 12
+        self.nodes.len() * std::mem::size_of::<Node>()
     }
 
-    /// Bilinear interpolation over the two scalars of a table of `n`-vectors.
-    fn bilinear<const N: usize>(u0: f64, u1: f64, at: impl Fn(usize, usize) -> [f32; N]) -> [f64; N] {
-        let last = (SAMPLES - 1) as f64;
-        let (u0, u1) = (u0.clamp(0.0, last), u1.clamp(0.0, last));
-        let (i0, i1) = ((u0 as usize).min(SAMPLES - 2), (u1 as usize).min(SAMPLES - 2));
-        let (f0, f1) = (u0 - i0 as f64, u1 - i1 as f64);
-        let mut out = [0.0; N];
-        for (k, o) in out.iter_mut().enumerate() {
-            let top = at(i0, i1)[k] as f64 * (1.0 - f1) + at(i0, i1 + 1)[k] as f64 * f1;
-            let bottom = at(i0 + 1, i1)[k] as f64 * (1.0 - f1) + at(i0 + 1, i1 + 1)[k] as f64 * f1;
-            *o = top * (1.0 - f0) + bottom * f0;
-        }
-        out
+    /// Where scalar `s` falls between the table's samples: the lower sample's index and
+    /// the fraction of the way to the next (clamped to the table).
+    #[inline]
+    fn position(&self, s: f64) -> (usize, f64) {
+        let u = ((self.scale.map(s) - self.mapped.0) * self.per_sample).clamp(0.0, (SAMPLES - 1) as f64);
+        let i = (u as usize).min(SAMPLES - 2);
+        (i, u - i as f64)
     }
 
-    /// Premultiplied colour and opacity of a segment (as `integration::SegmentColor`).
+    /// Premultiplied colour and opacity of a segment (as `integration::SegmentColor`):
+    /// bilinear over the two scalars, and linear between the two nearest length nodes (the
+    /// end nodes beyond the table's lengths).
     pub fn lookup(&self, s0: f64, s1: f64, length: f64) -> ([f64; 3], f64) {
         if !(s0.is_finite() && s1.is_finite() && length > 0.0) {
             return ([0.0; 3], 0.0);
         }
-        let per_sample = (SAMPLES - 1) as f64 / (self.mapped.1 - self.mapped.0);
-        let at = |s: f64| (self.scale.map(s) - self.mapped.0) * per_sample;
-        let (u0, u1) = (at(s0), at(s1));
-        let [tau] = Self::bilinear(u0, u1, |a, b| [self.mean_extinction[a * SAMPLES + b]]);
-        let opacity = -(-tau * length).exp_m1();
-        // Between the two nearest length nodes (the end nodes beyond the table's lengths).
-        let x = (2.0 * (length / self.base).log2()).clamp(0.0, (LENGTHS - 1) as f64);
+        let ((i0, f0), (i1, f1)) = (self.position(s0), self.position(s1));
+        let x = (2.0 * (length * self.inverse_base).log2()).clamp(0.0, (LENGTHS - 1) as f64);
         let j = (x as usize).min(LENGTHS - 2);
         let f = x - j as f64;
-        let node = |j: usize| Self::bilinear(u0, u1, |a, b| self.color_per_opacity[(j * SAMPLES + a) * SAMPLES + b]);
-        let (lo, hi) = (node(j), node(j + 1));
-        ([0, 1, 2].map(|k| opacity * (lo[k] * (1.0 - f) + hi[k] * f)), opacity)
+        let corner = |a: usize, b: usize| &self.nodes[(i0 + a) * SAMPLES + i1 + b];
+        let corners = [(corner(0, 0), corner(0, 1)), (corner(1, 0), corner(1, 1))];
+        // The same weights and order as interpolating each length node bilinearly.
+        let bilinear = |value: &dyn Fn(&Node) -> f64| {
+            let [(n00, n01), (n10, n11)] = corners;
+            let top = value(n00) * (1.0 - f1) + value(n01) * f1;
+            let bottom = value(n10) * (1.0 - f1) + value(n11) * f1;
+            top * (1.0 - f0) + bottom * f0
+        };
+        let tau = bilinear(&|n| n.mean_extinction as f64);
+        let opacity = -(-tau * length).exp_m1();
+        let color = [0, 1, 2].map(|k| {
+            let lo = bilinear(&|n| n.color_per_opacity[j][k] as f64);
+            let hi = bilinear(&|n| n.color_per_opacity[j + 1][k] as f64);
+            opacity * (lo * (1.0 - f) + hi * f)
+        });
+        (color, opacity)
     }
 }
 
