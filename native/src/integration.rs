@@ -16,7 +16,7 @@
 //!   its table.
 
 use crate::error::{parse_name, InputError, Result};
-use crate::preintegration::PreintegrationTable;
+use crate::preintegration::{PreintegrationTable, SegmentIntegral};
 use crate::scalar_scale::ScalarScale;
 use crate::transfer::TransferFunction;
 use std::sync::Arc;
@@ -131,7 +131,7 @@ fn average(tf: &TransferFunction, s0: f64, s1: f64, length: f64) -> SegmentColor
 
 /// Front-to-back composition of `back` behind `front`.
 #[inline]
-fn over(front: SegmentColor, back: SegmentColor) -> SegmentColor {
+pub fn over(front: SegmentColor, back: SegmentColor) -> SegmentColor {
     let t = 1.0 - front.1;
     ([0, 1, 2].map(|k| front.0[k] + t * back.0[k]), front.1 + t * back.1)
 }
@@ -198,24 +198,19 @@ fn sampled_pieces(tf: &TransferFunction, s0: f64, s1: f64) -> Vec<Piece> {
     pieces(tf, s0, s1).into_iter().map(|(fa, fb)| (fb - fa, at(fa), at(fb))).collect()
 }
 
-/// Optical depth at most `step_depth` per Gauss–Legendre step in `linear_piece` for the
-/// exact rule: its error, about 4e-13 times the step's depth to the 11th power, is then
-/// far below double rounding of the composite.
-const EXACT_STEP_DEPTH: f64 = 0.25;
-
 fn exact(tf: &TransferFunction, s0: f64, s1: f64, length: f64) -> SegmentColor {
     if !(s0.is_finite() && s1.is_finite() && length > 0.0) {
         return ([0.0; 3], 0.0);
     }
-    integrate_pieces(&sampled_pieces(tf, s0, s1), length, EXACT_STEP_DEPTH)
+    integrate_pieces(&sampled_pieces(tf, s0, s1), length, linear_piece)
 }
 
-/// The segment of `length` cut into `pieces`, each integrated with steps of optical depth
-/// at most `step_depth`.
-fn integrate_pieces(pieces: &[Piece], length: f64, step_depth: f64) -> SegmentColor {
+/// The segment of `length` cut into `pieces`, each integrated by `piece` (`linear_piece`
+/// or `series_piece`: the same integral).
+fn integrate_pieces(pieces: &[Piece], length: f64, piece: fn([f64; 4], [f64; 4], f64) -> SegmentColor) -> SegmentColor {
     let mut total: SegmentColor = ([0.0; 3], 0.0);
     for &(share, a, b) in pieces {
-        total = over(total, linear_piece(a, b, share * length, step_depth));
+        total = over(total, piece(a, b, share * length));
     }
     total
 }
@@ -226,10 +221,10 @@ fn mean_extinction(pieces: &[Piece]) -> f64 {
     pieces.iter().map(|(share, a, b)| share * 0.5 * (a[3] + b[3])).sum()
 }
 
-/// A piece of length `l` over which colour and extinction go linearly from `a` to `b`,
-/// in steps of optical depth at most `step_depth`.
-fn linear_piece(a: [f64; 4], b: [f64; 4], l: f64, step_depth: f64) -> SegmentColor {
-    let steps = ((a[3].max(b[3]) * l) / step_depth).ceil().clamp(1.0, 65536.0) as usize;
+/// A piece of length `l` over which colour and extinction go linearly from `a` to `b`:
+/// five-point Gauss–Legendre on steps of optical depth at most 1/4.
+fn linear_piece(a: [f64; 4], b: [f64; 4], l: f64) -> SegmentColor {
+    let steps = ((a[3].max(b[3]) * l) / 0.25).ceil().clamp(1.0, 65536.0) as usize;
     let h = l / steps as f64;
     let slope = (b[3] - a[3]) / l;
     let mut out: SegmentColor = ([0.0; 3], 0.0);
@@ -252,30 +247,102 @@ fn linear_piece(a: [f64; 4], b: [f64; 4], l: f64, step_depth: f64) -> SegmentCol
     out
 }
 
-/// Optical depth at most this per Gauss–Legendre step for the pre-integration table:
-/// five-point Gauss–Legendre errs about 4e-13 times the step's depth to the 11th power,
-/// 4e-13 at depth 1, still far below the table's single precision (6e-8), in a quarter of
-/// the exact rule's steps on the long segments of the table's longest lengths.
-const TABLE_STEP_DEPTH: f64 = 1.0;
+/// Optical depth at most this per step of `series_piece`: the Taylor series of a step's
+/// transmittance then has terms below 1.5^k / k!, under 1e-13 from the 20th on.
+const SERIES_STEP_DEPTH: f64 = 1.0;
+const SERIES_TERMS: usize = 32;
+/// Where `transmittance_weights` stops: the terms left are below this fraction of the
+/// opacity, far below the table's single precision (6e-8).
+const SERIES_TOLERANCE: f64 = 1e-13;
+/// 1 / (k + 1) for the series' k-th term, so that summing it does not divide.
+const RECIPROCALS: [f64; SERIES_TERMS] = {
+    let mut r = [0.0; SERIES_TERMS];
+    let mut k = 0;
+    while k < SERIES_TERMS {
+        r[k] = 1.0 / (k + 1) as f64;
+        k += 1;
+    }
+    r
+};
+
+/// The integral of `linear_piece`, to rounding, without an exponential: what the
+/// pre-integration table integrates its 24 x 96 x 96 segments with (five exponentials per
+/// Gauss–Legendre step were nearly all of a new table's time).
+///
+/// On a step of length h where extinction goes linearly from k0 to k1 and colour from c0
+/// to c1, the transmittance from the step's start is e^-K(t), K(t) = A t + B t^2 for t in
+/// [0, 1], A = k0 h, B = (k1 - k0) h / 2. Its Taylor coefficients follow from
+/// y' = -(A + 2 B t) y: a_0 = 1, a_1 = -A, (k + 1) a_(k+1) = -(A a_k + 2 B a_(k-1)).
+/// Integrating by parts (the colour is linear in t), the step's colour is w0 c0 + w1 c1 with
+/// w0 = 1 - ∫ e^-K dt = -Σ a_k / (k + 1) and w1 = ∫ e^-K dt - e^-K(1) = -Σ a_k k / (k + 1)
+/// (sums over k >= 1), and its opacity is w0 + w1 = 1 - e^-K(1): sums of terms of the
+/// result's own size, free of the cancellation 1 - e^-K has on thin steps.
+fn series_piece(a: [f64; 4], b: [f64; 4], l: f64) -> SegmentColor {
+    let steps = ((a[3].max(b[3]) * l) / SERIES_STEP_DEPTH).ceil().clamp(1.0, 65536.0) as usize;
+    let h = l / steps as f64;
+    let at = |i: usize| {
+        let f = i as f64 / steps as f64;
+        [0, 1, 2, 3].map(|k| a[k] + (b[k] - a[k]) * f)
+    };
+    let mut out: SegmentColor = ([0.0; 3], 0.0);
+    let mut start = a;
+    for i in 1..=steps {
+        let end = if i == steps { b } else { at(i) };
+        let (w0, w1) = transmittance_weights(start[3] * h, 0.5 * (end[3] - start[3]) * h);
+        out = over(out, ([0, 1, 2].map(|k| w0 * start[k] + w1 * end[k]), w0 + w1));
+        start = end;
+    }
+    out
+}
+
+/// (w0, w1) of `series_piece` for K(t) = A t + B t^2, summed until two terms in a row are
+/// below `SERIES_TOLERANCE` of the opacity so far (the terms then fall faster than
+/// geometrically); w1 is the opacity less w0 (on a step of depth at most 1, w1 is at least
+/// a quarter of the opacity: no cancellation to speak of).
+fn transmittance_weights(big_a: f64, big_b: f64) -> (f64, f64) {
+    let (mut previous, mut term) = (1.0f64, -big_a);
+    let (mut opacity, mut w0) = (0.0, 0.0);
+    for per in &RECIPROCALS[1..] {
+        opacity -= term;
+        w0 -= term * per;
+        if term.abs() + previous.abs() <= SERIES_TOLERANCE * opacity {
+            break;
+        }
+        (previous, term) = (term, -(big_a * term + 2.0 * big_b * previous) * per);
+    }
+    (w0, opacity - w0)
+}
 
 /// The pre-integration table of `tf` around segments of about `typical_length`, kept
 /// with `tf` between renders: the exact integral of every segment, stored as its mean
-/// extinction and its colour per unit opacity. A pair of scalars is cut into its pieces
-/// once for all the table's lengths.
+/// extinction and its colour per unit opacity.
 pub fn preintegrated(tf: &TransferFunction, typical_length: f64) -> Arc<PreintegrationTable> {
-    let node = |s0: f64, s1: f64, lengths: &[f64], color_per_opacity: &mut [[f32; 3]]| {
-        let pieces = sampled_pieces(tf, s0, s1);
-        for (color, &length) in color_per_opacity.iter_mut().zip(lengths) {
-            let (c, a) = integrate_pieces(&pieces, length, TABLE_STEP_DEPTH);
-            *color = if a > 1e-12 {
-                c.map(|x| (x / a) as f32)
-            } else {
-                // A transparent segment: its colour per opacity is the mean colour.
-                let (m0, m1) = (tf.sample(s0), tf.sample(s1));
-                [0, 1, 2].map(|k| (0.5 * (m0[k] + m1[k])) as f32)
-            };
-        }
-        mean_extinction(&pieces)
-    };
-    tf.preintegration().get_or_build(typical_length, || PreintegrationTable::tabulate(tf.range(), tf.scale(), typical_length, node))
+    tf.preintegration().get_or_build(typical_length, || PreintegrationTable::tabulate(tf.range(), tf.scale(), typical_length, &TableIntegral(tf)))
+}
+
+/// The exact rule's integral as the table takes it: a pair of scalars is cut into its
+/// pieces once for all the table's lengths, and integrated by `series_piece`.
+struct TableIntegral<'a>(&'a TransferFunction);
+
+impl SegmentIntegral for TableIntegral<'_> {
+    /// The pieces, and the mean colour of the two ends.
+    type Pair = (Vec<Piece>, [f64; 3]);
+
+    fn pair(&self, s0: f64, s1: f64) -> Self::Pair {
+        let (m0, m1) = (self.0.sample(s0), self.0.sample(s1));
+        (sampled_pieces(self.0, s0, s1), [0, 1, 2].map(|k| 0.5 * (m0[k] + m1[k])))
+    }
+
+    fn mean_extinction(&self, (pieces, _): &Self::Pair) -> f64 {
+        mean_extinction(pieces)
+    }
+
+    fn segment(&self, (pieces, _): &Self::Pair, length: f64) -> SegmentColor {
+        integrate_pieces(pieces, length, series_piece)
+    }
+
+    /// A transparent segment's colour per opacity is the mean colour.
+    fn transparent_color(&self, (_, mean_color): &Self::Pair) -> [f64; 3] {
+        *mean_color
+    }
 }

@@ -3,9 +3,26 @@
 //! once per transfer function and cell size and looked up with interpolation, and the
 //! slot a transfer function keeps its table in between renders.
 
+use crate::integration::{over, SegmentColor};
 use crate::scalar_scale::ScalarScale;
 use rayon::prelude::*;
 use std::sync::{Arc, Mutex};
+
+/// What a table tabulates (`integration::preintegrated`: the exact integral of a transfer
+/// function): a pair of scalars made ready once, then integrated at every length.
+pub trait SegmentIntegral: Sync {
+    type Pair: Send + Sync;
+    fn pair(&self, s0: f64, s1: f64) -> Self::Pair;
+    /// The segment's optical depth per unit length, whatever its length.
+    fn mean_extinction(&self, pair: &Self::Pair) -> f64;
+    fn segment(&self, pair: &Self::Pair, length: f64) -> SegmentColor;
+    /// Colour per unit opacity of the pair's segments too transparent to divide by their
+    /// opacity.
+    fn transparent_color(&self, pair: &Self::Pair) -> [f64; 3];
+}
+
+/// Below this opacity a segment's colour per opacity is its `transparent_color`.
+const TRANSPARENT: f64 = 1e-12;
 
 /// The exact segment integral tabulated over front scalar, back scalar and length.
 ///
@@ -40,28 +57,50 @@ const SAMPLES: usize = 96;
 const LENGTHS: usize = 24;
 
 impl PreintegrationTable {
-    /// The table around segments of about `typical_length` (lengths from 1/64 to 64 times
-    /// the nearest power of two to it) over the scalar `range` on `scale`. `node(s0, s1,
-    /// lengths, color_per_opacity)` fills the segment's colour per unit opacity at each of
-    /// `lengths` and returns its mean extinction (see `integration::preintegrated`); the
-    /// pairs are tabulated in parallel.
-    pub fn tabulate(
-        range: (f64, f64),
-        scale: ScalarScale,
-        typical_length: f64,
-        node: impl Fn(f64, f64, &[f64], &mut [[f32; 3]]) -> f64 + Sync,
-    ) -> PreintegrationTable {
+    /// The table of `integral` around segments of about `typical_length` (lengths from 1/64
+    /// to 64 times the nearest power of two to it) over the scalar `range` on `scale`, each
+    /// length's pairs in parallel.
+    ///
+    /// On a linear scale a segment between samples `a` and `b` with `a + b` even is the
+    /// segment from `a` to the sample `(a + b) / 2` halfway, at half the length (two length
+    /// nodes down), composited with the one from there to `b`: the exact integral is
+    /// additive so (the incremental construction of Lum, Wilson and Ma 2004, along the
+    /// length axis), and about half the table costs one composition each. On a
+    /// logarithmic scale the samples are spaced geometrically: the halfway scalar is none.
+    pub fn tabulate(range: (f64, f64), scale: ScalarScale, typical_length: f64, integral: &impl SegmentIntegral) -> PreintegrationTable {
         let base = 2f64.powf(typical_length.max(1e-300).log2().round() - 6.0);
         let mapped = (scale.map(range.0), scale.map(range.1));
         let step = (mapped.1 - mapped.0) / (SAMPLES - 1) as f64;
         let scalar = |i: usize| scale.unmap(mapped.0 + i as f64 * step);
-        let lengths: Vec<f64> = (0..LENGTHS).map(|j| base * 2f64.powf(j as f64 / 2.0)).collect();
-        let nodes = (0..SAMPLES * SAMPLES)
-            .into_par_iter()
-            .map(|i| {
-                let mut out = Node { mean_extinction: 0.0, color_per_opacity: [[0.0; 3]; LENGTHS] };
-                out.mean_extinction = node(scalar(i / SAMPLES), scalar(i % SAMPLES), &lengths, &mut out.color_per_opacity) as f32;
-                out
+        let pairs: Vec<_> = (0..SAMPLES * SAMPLES).into_par_iter().map(|i| integral.pair(scalar(i / SAMPLES), scalar(i % SAMPLES))).collect();
+        // segments[j][a * SAMPLES + b]: the segment from sample a to sample b at length node j.
+        let mut segments: Vec<Vec<SegmentColor>> = Vec::with_capacity(LENGTHS);
+        for j in 0..LENGTHS {
+            let length = base * 2f64.powf(j as f64 / 2.0);
+            let level = (0..SAMPLES * SAMPLES)
+                .into_par_iter()
+                .map(|i| {
+                    let (a, b) = (i / SAMPLES, i % SAMPLES);
+                    if scale == ScalarScale::Linear && j >= 2 && (a + b) % 2 == 0 {
+                        let (halves, m) = (&segments[j - 2], (a + b) / 2);
+                        over(halves[a * SAMPLES + m], halves[m * SAMPLES + b])
+                    } else {
+                        integral.segment(&pairs[i], length)
+                    }
+                })
+                .collect();
+            segments.push(level);
+        }
+        let nodes = pairs
+            .par_iter()
+            .enumerate()
+            .map(|(i, pair)| Node {
+                mean_extinction: integral.mean_extinction(pair) as f32,
+                color_per_opacity: std::array::from_fn(|j| {
+                    let (color, opacity) = segments[j][i];
+                    let per_opacity = if opacity > TRANSPARENT { color.map(|c| c / opacity) } else { integral.transparent_color(pair) };
+                    per_opacity.map(|c| c as f32)
+                }),
             })
             .collect();
         let per_sample = (SAMPLES - 1) as f64 / (mapped.1 - mapped.0);
