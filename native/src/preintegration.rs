@@ -126,7 +126,8 @@ impl PreintegrationTable {
 
     /// Premultiplied colour and opacity of a segment (as `integration::SegmentColor`):
     /// bilinear over the two scalars, and linear between the two nearest length nodes (the
-    /// end nodes beyond the table's lengths).
+    /// end nodes beyond the table's lengths). The corners' weights are worked out once for
+    /// the extinction and the six colours (three at each length node) they weigh.
     pub fn lookup(&self, s0: f64, s1: f64, length: f64) -> ([f64; 3], f64) {
         if !(s0.is_finite() && s1.is_finite() && length > 0.0) {
             return ([0.0; 3], 0.0);
@@ -135,23 +136,19 @@ impl PreintegrationTable {
         let x = (2.0 * (length * self.inverse_base).log2()).clamp(0.0, (LENGTHS - 1) as f64);
         let j = (x as usize).min(LENGTHS - 2);
         let f = x - j as f64;
-        let corner = |a: usize, b: usize| &self.nodes[(i0 + a) * SAMPLES + i1 + b];
-        let corners = [(corner(0, 0), corner(0, 1)), (corner(1, 0), corner(1, 1))];
-        // The same weights and order as interpolating each length node bilinearly.
-        let bilinear = |value: &dyn Fn(&Node) -> f64| {
-            let [(n00, n01), (n10, n11)] = corners;
-            let top = value(n00) * (1.0 - f1) + value(n01) * f1;
-            let bottom = value(n10) * (1.0 - f1) + value(n11) * f1;
-            top * (1.0 - f0) + bottom * f0
-        };
-        let tau = bilinear(&|n| n.mean_extinction as f64);
+        let at = |a: usize, b: usize| &self.nodes[(i0 + a) * SAMPLES + i1 + b];
+        let corners = [at(0, 0), at(0, 1), at(1, 0), at(1, 1)];
+        let weights = [(1.0 - f0) * (1.0 - f1), (1.0 - f0) * f1, f0 * (1.0 - f1), f0 * f1];
+        let tau: f64 = corners.iter().zip(weights).map(|(n, w)| w * n.mean_extinction as f64).sum();
         let opacity = -(-tau * length).exp_m1();
-        let color = [0, 1, 2].map(|k| {
-            let lo = bilinear(&|n| n.color_per_opacity[j][k] as f64);
-            let hi = bilinear(&|n| n.color_per_opacity[j + 1][k] as f64);
-            opacity * (lo * (1.0 - f) + hi * f)
-        });
-        (color, opacity)
+        let mut color = [0.0; 3];
+        for (n, w) in corners.iter().zip(weights) {
+            let (near, far) = (w * (1.0 - f), w * f);
+            for k in 0..3 {
+                color[k] += near * n.color_per_opacity[j][k] as f64 + far * n.color_per_opacity[j + 1][k] as f64;
+            }
+        }
+        (color.map(|c| opacity * c), opacity)
     }
 }
 
