@@ -162,8 +162,9 @@ fn pieces(tf: &TransferFunction, s0: f64, s1: f64) -> Vec<(f64, f64)> {
 
 /// How far (in colour and table opacity) the transfer function may stray, on a logarithmic
 /// scale, from the straight line each piece is integrated as: a quarter of 1/255 at the
-/// worst, on a segment across the whole range of a straight ramp (the cuts cost a new
-/// table about 0.5 s on 2 cores, several times a linear one's: fewer would show).
+/// worst, on a segment across the whole range of a straight ramp (the cuts make a new
+/// table several times a linear one's work, bench/preintegration_check.py: fewer would
+/// show).
 const LOG_PIECE_TOLERANCE: f64 = 1e-3;
 
 /// On a logarithmic scale the table goes linearly in ln(s), not along a segment where the
@@ -344,5 +345,34 @@ impl SegmentIntegral for TableIntegral<'_> {
     /// A transparent segment's colour per opacity is the mean colour.
     fn transparent_color(&self, (_, mean_color): &Self::Pair) -> [f64; 3] {
         *mean_color
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The table's series and the exact rule's Gauss–Legendre steps integrate the same
+    /// linear piece: thin and thick, extinction rising, falling, constant and starting at
+    /// zero, a piece of no extinction at all.
+    #[test]
+    fn series_piece_agrees_with_gauss_legendre() {
+        let ends = [
+            ([1.0, 0.5, 0.0, 2.0], [0.0, 0.5, 1.0, 3.0]),
+            ([0.2, 0.9, 0.4, 5.0], [0.7, 0.1, 0.3, 0.0]),
+            ([0.3, 0.3, 0.3, 0.0], [0.9, 0.0, 0.6, 4.0]),
+            ([0.5, 0.25, 0.125, 1.5], [0.5, 0.25, 0.125, 1.5]),
+            ([0.5, 0.25, 0.125, 0.0], [1.0, 0.0, 0.5, 0.0]),
+        ];
+        for (a, b) in ends {
+            for l in [1e-9, 1e-4, 0.01, 0.3, 1.0, 7.0, 40.0] {
+                let (c0, o0) = linear_piece(a, b, l);
+                let (c1, o1) = series_piece(a, b, l);
+                assert!((o0 - o1).abs() <= 1e-13 * o0.max(1e-300), "opacity {o0} {o1} at {a:?} {b:?} {l}");
+                for k in 0..3 {
+                    assert!((c0[k] - c1[k]).abs() <= 1e-12 * o0 + 1e-300, "colour {c0:?} {c1:?} at {a:?} {b:?} {l}");
+                }
+            }
+        }
     }
 }

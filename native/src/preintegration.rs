@@ -81,7 +81,7 @@ impl PreintegrationTable {
                 .into_par_iter()
                 .map(|i| {
                     let (a, b) = (i / SAMPLES, i % SAMPLES);
-                    if scale == ScalarScale::Linear && j >= 2 && (a + b) % 2 == 0 {
+                    if scale == ScalarScale::Linear && j >= 2 && (a + b).is_multiple_of(2) {
                         let (halves, m) = (&segments[j - 2], (a + b) / 2);
                         over(halves[a * SAMPLES + m], halves[m * SAMPLES + b])
                     } else {
@@ -144,8 +144,8 @@ impl PreintegrationTable {
         let mut color = [0.0; 3];
         for (n, w) in corners.iter().zip(weights) {
             let (near, far) = (w * (1.0 - f), w * f);
-            for k in 0..3 {
-                color[k] += near * n.color_per_opacity[j][k] as f64 + far * n.color_per_opacity[j + 1][k] as f64;
+            for (k, c) in color.iter_mut().enumerate() {
+                *c += near * n.color_per_opacity[j][k] as f64 + far * n.color_per_opacity[j + 1][k] as f64;
             }
         }
         (color.map(|c| opacity * c), opacity)
