@@ -131,7 +131,7 @@ fn average(tf: &TransferFunction, s0: f64, s1: f64, length: f64) -> SegmentColor
 
 /// Front-to-back composition of `back` behind `front`.
 #[inline]
-pub fn over(front: SegmentColor, back: SegmentColor) -> SegmentColor {
+fn over(front: SegmentColor, back: SegmentColor) -> SegmentColor {
     let t = 1.0 - front.1;
     ([0, 1, 2].map(|k| front.0[k] + t * back.0[k]), front.1 + t * back.1)
 }
@@ -325,9 +325,14 @@ pub fn preintegrated(tf: &TransferFunction, typical_length: f64) -> Arc<Preinteg
 /// pieces once for all the table's lengths, and integrated by `series_piece`.
 struct TableIntegral<'a>(&'a TransferFunction);
 
+/// Below this opacity a segment's colour per opacity is taken as the mean colour of its
+/// ends: its colour and opacity are too small to divide.
+const TRANSPARENT: f64 = 1e-12;
+
 impl SegmentIntegral for TableIntegral<'_> {
     /// The pieces, and the mean colour of the two ends.
     type Pair = (Vec<Piece>, [f64; 3]);
+    type Segment = SegmentColor;
 
     fn pair(&self, s0: f64, s1: f64) -> Self::Pair {
         let (m0, m1) = (self.0.sample(s0), self.0.sample(s1));
@@ -342,9 +347,13 @@ impl SegmentIntegral for TableIntegral<'_> {
         integrate_pieces(pieces, length, series_piece)
     }
 
-    /// A transparent segment's colour per opacity is the mean colour.
-    fn transparent_color(&self, (_, mean_color): &Self::Pair) -> [f64; 3] {
-        *mean_color
+    fn then(&self, front: SegmentColor, back: SegmentColor) -> SegmentColor {
+        over(front, back)
+    }
+
+    fn color_per_opacity(&self, (_, mean_color): &Self::Pair, (color, opacity): SegmentColor) -> [f32; 3] {
+        let per_opacity = if opacity > TRANSPARENT { color.map(|c| c / opacity) } else { *mean_color };
+        per_opacity.map(|c| c as f32)
     }
 }
 

@@ -3,7 +3,6 @@
 //! once per transfer function and cell size and looked up with interpolation, and the
 //! slot a transfer function keeps its table in between renders.
 
-use crate::integration::{over, SegmentColor};
 use crate::scalar_scale::ScalarScale;
 use rayon::prelude::*;
 use std::sync::{Arc, Mutex};
@@ -12,17 +11,17 @@ use std::sync::{Arc, Mutex};
 /// function): a pair of scalars made ready once, then integrated at every length.
 pub trait SegmentIntegral: Sync {
     type Pair: Send + Sync;
+    /// The integral of one segment.
+    type Segment: Copy + Send + Sync;
     fn pair(&self, s0: f64, s1: f64) -> Self::Pair;
     /// The segment's optical depth per unit length, whatever its length.
     fn mean_extinction(&self, pair: &Self::Pair) -> f64;
-    fn segment(&self, pair: &Self::Pair, length: f64) -> SegmentColor;
-    /// Colour per unit opacity of the pair's segments too transparent to divide by their
-    /// opacity.
-    fn transparent_color(&self, pair: &Self::Pair) -> [f64; 3];
+    fn segment(&self, pair: &Self::Pair, length: f64) -> Self::Segment;
+    /// The integral over `front` and then `back`, from theirs.
+    fn then(&self, front: Self::Segment, back: Self::Segment) -> Self::Segment;
+    /// What the table keeps of a segment of `pair`: its colour per unit opacity.
+    fn color_per_opacity(&self, pair: &Self::Pair, segment: Self::Segment) -> [f32; 3];
 }
-
-/// Below this opacity a segment's colour per opacity is its `transparent_color`.
-const TRANSPARENT: f64 = 1e-12;
 
 /// The exact segment integral tabulated over front scalar, back scalar and length.
 ///
@@ -63,18 +62,18 @@ impl PreintegrationTable {
     ///
     /// On a linear scale a segment between samples `a` and `b` with `a + b` even is the
     /// segment from `a` to the sample `(a + b) / 2` halfway, at half the length (two length
-    /// nodes down), composited with the one from there to `b`: the exact integral is
+    /// nodes down), then (`SegmentIntegral::then`) the one from there to `b`: the exact integral is
     /// additive so (the incremental construction of Lum, Wilson and Ma 2004, along the
     /// length axis), and about half the table costs one composition each. On a
     /// logarithmic scale the samples are spaced geometrically: the halfway scalar is none.
-    pub fn tabulate(range: (f64, f64), scale: ScalarScale, typical_length: f64, integral: &impl SegmentIntegral) -> PreintegrationTable {
+    pub fn tabulate<I: SegmentIntegral>(range: (f64, f64), scale: ScalarScale, typical_length: f64, integral: &I) -> PreintegrationTable {
         let base = 2f64.powf(typical_length.max(1e-300).log2().round() - 6.0);
         let mapped = (scale.map(range.0), scale.map(range.1));
         let step = (mapped.1 - mapped.0) / (SAMPLES - 1) as f64;
         let scalar = |i: usize| scale.unmap(mapped.0 + i as f64 * step);
         let pairs: Vec<_> = (0..SAMPLES * SAMPLES).into_par_iter().map(|i| integral.pair(scalar(i / SAMPLES), scalar(i % SAMPLES))).collect();
         // segments[j][a * SAMPLES + b]: the segment from sample a to sample b at length node j.
-        let mut segments: Vec<Vec<SegmentColor>> = Vec::with_capacity(LENGTHS);
+        let mut segments: Vec<Vec<_>> = Vec::with_capacity(LENGTHS);
         for j in 0..LENGTHS {
             let length = base * 2f64.powf(j as f64 / 2.0);
             let level = (0..SAMPLES * SAMPLES)
@@ -83,7 +82,7 @@ impl PreintegrationTable {
                     let (a, b) = (i / SAMPLES, i % SAMPLES);
                     if scale == ScalarScale::Linear && j >= 2 && (a + b).is_multiple_of(2) {
                         let (halves, m) = (&segments[j - 2], (a + b) / 2);
-                        over(halves[a * SAMPLES + m], halves[m * SAMPLES + b])
+                        integral.then(halves[a * SAMPLES + m], halves[m * SAMPLES + b])
                     } else {
                         integral.segment(&pairs[i], length)
                     }
@@ -96,11 +95,7 @@ impl PreintegrationTable {
             .enumerate()
             .map(|(i, pair)| Node {
                 mean_extinction: integral.mean_extinction(pair) as f32,
-                color_per_opacity: std::array::from_fn(|j| {
-                    let (color, opacity) = segments[j][i];
-                    let per_opacity = if opacity > TRANSPARENT { color.map(|c| c / opacity) } else { integral.transparent_color(pair) };
-                    per_opacity.map(|c| c as f32)
-                }),
+                color_per_opacity: std::array::from_fn(|j| integral.color_per_opacity(pair, segments[j][i])),
             })
             .collect();
         let per_sample = (SAMPLES - 1) as f64 / (mapped.1 - mapped.0);
