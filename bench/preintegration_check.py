@@ -7,8 +7,10 @@ whether a changed core renders the paper's datasets as another build does.
 
 `build-time` renders one pixel of Blunt Fin with a fresh TransferFunction (the benchmark's,
 and the add-on's Viridis table, each on a linear and on a logarithmic scale) and with the
-same one again: the difference is the table's build. `render` writes the images of Blunt Fin, Combustion Chamber and Oxygen Post
-(EME and ME, the default integration, both scales) with whichever cellcast_core is imported
+same one again: the difference is the table's build, in wall-clock time and in the
+process's CPU time (all threads: steadier than the wall clock on a loaded machine).
+`render` writes the images of Blunt Fin, Combustion Chamber and Oxygen Post (EME and ME,
+the default integration, both scales) with whichever cellcast_core is imported
 (PYTHONPATH picks the build), and `compare` reports the largest difference per channel
 between two such files, failing above the tolerance.
 """
@@ -70,14 +72,19 @@ def build_time(threads: int, repeat: int) -> None:
              for scale, bench_args in transfer_functions(volume.points, scalars).items()
              for name, args in (("benchmark", bench_args), ("viridis", colormap_tf(bench_args)))]
     for label, tf_args in cases:
-        builds = []
+        builds, cpu = [], []
         for _ in range(repeat):
             tf = cellcast_core.TransferFunction(**tf_args)
-            fresh = cellcast_core.render(mesh, camera, tf, threads=threads).stats["render_s"]
-            cached = cellcast_core.render(mesh, camera, tf, threads=threads).stats["render_s"]
+            times = []
+            for _ in ("fresh", "cached"):
+                start = time.process_time()
+                times.append((cellcast_core.render(mesh, camera, tf, threads=threads).stats["render_s"],
+                              time.process_time() - start))
+            (fresh, fresh_cpu), (cached, cached_cpu) = times
             builds.append(fresh - cached)
-        print(f"{label}: pre-integration table build {1e3 * statistics.median(builds):.1f} ms median of {repeat} "
-              f"(min {1e3 * min(builds):.1f}, max {1e3 * max(builds):.1f}), threads={threads}")
+            cpu.append(fresh_cpu - cached_cpu)
+        print(f"{label}: pre-integration table build {1e3 * statistics.median(builds):.1f} ms wall, "
+              f"{1e3 * statistics.median(cpu):.1f} ms CPU (all threads), medians of {repeat}, threads={threads}")
 
 
 def render(out: str, size: int) -> None:
