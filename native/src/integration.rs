@@ -16,7 +16,7 @@
 //!   its table.
 
 use crate::error::{parse_name, InputError, Result};
-use crate::preintegration::PreintegrationTable;
+use crate::preintegration::{PreintegrationTable, SegmentIntegral};
 use crate::scalar_scale::ScalarScale;
 use crate::transfer::TransferFunction;
 use std::sync::Arc;
@@ -162,8 +162,9 @@ fn pieces(tf: &TransferFunction, s0: f64, s1: f64) -> Vec<(f64, f64)> {
 
 /// How far (in colour and table opacity) the transfer function may stray, on a logarithmic
 /// scale, from the straight line each piece is integrated as: a quarter of 1/255 at the
-/// worst, on a segment across the whole range of a straight ramp (the cuts cost a new
-/// table about 0.5 s on 2 cores, several times a linear one's: fewer would show).
+/// worst, on a segment across the whole range of a straight ramp (the cuts make a new
+/// table several times a linear one's work, bench/preintegration_check.py: fewer would
+/// show).
 const LOG_PIECE_TOLERANCE: f64 = 1e-3;
 
 /// On a logarithmic scale the table goes linearly in ln(s), not along a segment where the
@@ -187,29 +188,42 @@ fn log_cuts(tf: &TransferFunction, s0: f64, s1: f64, fa: f64, fb: f64) -> Vec<f6
     (1..n).map(|j| (a * (b / a).powf(j as f64 / n as f64) - s0) / (s1 - s0)).collect()
 }
 
+/// A piece of a segment (see `pieces`): its share of the segment's length and the transfer
+/// function at its two ends.
+type Piece = (f64, [f64; 4], [f64; 4]);
+
+/// The pieces of the segment from `s0` to `s1`: what `exact` integrates, worked out once
+/// for all the lengths of a pre-integration table.
+fn sampled_pieces(tf: &TransferFunction, s0: f64, s1: f64) -> Vec<Piece> {
+    let at = |f: f64| tf.sample(s0 + (s1 - s0) * f);
+    pieces(tf, s0, s1).into_iter().map(|(fa, fb)| (fb - fa, at(fa), at(fb))).collect()
+}
+
 fn exact(tf: &TransferFunction, s0: f64, s1: f64, length: f64) -> SegmentColor {
     if !(s0.is_finite() && s1.is_finite() && length > 0.0) {
         return ([0.0; 3], 0.0);
     }
+    integrate_pieces(&sampled_pieces(tf, s0, s1), length, linear_piece)
+}
+
+/// The segment of `length` cut into `pieces`, each integrated by `piece` (`linear_piece`
+/// or `series_piece`: the same integral).
+fn integrate_pieces(pieces: &[Piece], length: f64, piece: fn([f64; 4], [f64; 4], f64) -> SegmentColor) -> SegmentColor {
     let mut total: SegmentColor = ([0.0; 3], 0.0);
-    for (fa, fb) in pieces(tf, s0, s1) {
-        let a = tf.sample(s0 + (s1 - s0) * fa);
-        let b = tf.sample(s0 + (s1 - s0) * fb);
-        total = over(total, linear_piece(a, b, (fb - fa) * length));
+    for &(share, a, b) in pieces {
+        total = over(total, piece(a, b, share * length));
     }
     total
 }
 
 /// Mean extinction along the segment: its optical depth is this times its length,
 /// whatever the length.
-fn mean_extinction(tf: &TransferFunction, s0: f64, s1: f64) -> f64 {
-    pieces(tf, s0, s1)
-        .into_iter()
-        .map(|(fa, fb)| (fb - fa) * 0.5 * (tf.sample(s0 + (s1 - s0) * fa)[3] + tf.sample(s0 + (s1 - s0) * fb)[3]))
-        .sum()
+fn mean_extinction(pieces: &[Piece]) -> f64 {
+    pieces.iter().map(|(share, a, b)| share * 0.5 * (a[3] + b[3])).sum()
 }
 
-/// A piece of length `l` over which colour and extinction go linearly from `a` to `b`.
+/// A piece of length `l` over which colour and extinction go linearly from `a` to `b`:
+/// five-point Gauss–Legendre on steps of optical depth at most 1/4.
 fn linear_piece(a: [f64; 4], b: [f64; 4], l: f64) -> SegmentColor {
     let steps = ((a[3].max(b[3]) * l) / 0.25).ceil().clamp(1.0, 65536.0) as usize;
     let h = l / steps as f64;
@@ -234,21 +248,140 @@ fn linear_piece(a: [f64; 4], b: [f64; 4], l: f64) -> SegmentColor {
     out
 }
 
+/// Optical depth at most this per step of `series_piece`: the Taylor series of a step's
+/// transmittance then has terms below 1.5^k / k!, under 1e-13 from the 20th on.
+const SERIES_STEP_DEPTH: f64 = 1.0;
+const SERIES_TERMS: usize = 32;
+/// Where `transmittance_weights` stops: the terms left are below this fraction of the
+/// opacity, far below the table's single precision (6e-8).
+const SERIES_TOLERANCE: f64 = 1e-13;
+/// 1 / (k + 1) for the series' k-th term, so that summing it does not divide.
+const RECIPROCALS: [f64; SERIES_TERMS] = {
+    let mut r = [0.0; SERIES_TERMS];
+    let mut k = 0;
+    while k < SERIES_TERMS {
+        r[k] = 1.0 / (k + 1) as f64;
+        k += 1;
+    }
+    r
+};
+
+/// The integral of `linear_piece`, to rounding, without an exponential: what the
+/// pre-integration table integrates its 24 x 96 x 96 segments with (five exponentials per
+/// Gauss–Legendre step were nearly all of a new table's time).
+///
+/// On a step of length h where extinction goes linearly from k0 to k1 and colour from c0
+/// to c1, the transmittance from the step's start is e^-K(t), K(t) = A t + B t^2 for t in
+/// [0, 1], A = k0 h, B = (k1 - k0) h / 2. Its Taylor coefficients follow from
+/// y' = -(A + 2 B t) y: a_0 = 1, a_1 = -A, (k + 1) a_(k+1) = -(A a_k + 2 B a_(k-1)).
+/// Integrating by parts (the colour is linear in t), the step's colour is w0 c0 + w1 c1 with
+/// w0 = 1 - ∫ e^-K dt = -Σ a_k / (k + 1) and w1 = ∫ e^-K dt - e^-K(1) = -Σ a_k k / (k + 1)
+/// (sums over k >= 1), and its opacity is w0 + w1 = 1 - e^-K(1): sums of terms of the
+/// result's own size, free of the cancellation 1 - e^-K has on thin steps.
+fn series_piece(a: [f64; 4], b: [f64; 4], l: f64) -> SegmentColor {
+    let steps = ((a[3].max(b[3]) * l) / SERIES_STEP_DEPTH).ceil().clamp(1.0, 65536.0) as usize;
+    let h = l / steps as f64;
+    let at = |i: usize| {
+        let f = i as f64 / steps as f64;
+        [0, 1, 2, 3].map(|k| a[k] + (b[k] - a[k]) * f)
+    };
+    let mut out: SegmentColor = ([0.0; 3], 0.0);
+    let mut start = a;
+    for i in 1..=steps {
+        let end = if i == steps { b } else { at(i) };
+        let (w0, w1) = transmittance_weights(start[3] * h, 0.5 * (end[3] - start[3]) * h);
+        out = over(out, ([0, 1, 2].map(|k| w0 * start[k] + w1 * end[k]), w0 + w1));
+        start = end;
+    }
+    out
+}
+
+/// (w0, w1) of `series_piece` for K(t) = A t + B t^2, summed until two terms in a row are
+/// below `SERIES_TOLERANCE` of the opacity so far (the terms then fall faster than
+/// geometrically); w1 is the opacity less w0 (on a step of depth at most 1, w1 is at least
+/// a quarter of the opacity: no cancellation to speak of).
+fn transmittance_weights(big_a: f64, big_b: f64) -> (f64, f64) {
+    let (mut previous, mut term) = (1.0f64, -big_a);
+    let (mut opacity, mut w0) = (0.0, 0.0);
+    for per in &RECIPROCALS[1..] {
+        opacity -= term;
+        w0 -= term * per;
+        if term.abs() + previous.abs() <= SERIES_TOLERANCE * opacity {
+            break;
+        }
+        (previous, term) = (term, -(big_a * term + 2.0 * big_b * previous) * per);
+    }
+    (w0, opacity - w0)
+}
+
 /// The pre-integration table of `tf` around segments of about `typical_length`, kept
 /// with `tf` between renders: the exact integral of every segment, stored as its mean
 /// extinction and its colour per unit opacity.
 pub fn preintegrated(tf: &TransferFunction, typical_length: f64) -> Arc<PreintegrationTable> {
-    let color_per_opacity = |s0: f64, s1: f64, length: f64| {
-        let (c, a) = exact(tf, s0, s1, length);
-        if a > 1e-12 {
-            c.map(|x| (x / a) as f32)
-        } else {
-            // A transparent segment: its colour per opacity is the mean colour.
-            let (m0, m1) = (tf.sample(s0), tf.sample(s1));
-            [0, 1, 2].map(|k| (0.5 * (m0[k] + m1[k])) as f32)
+    tf.preintegration().get_or_build(typical_length, || PreintegrationTable::tabulate(tf.range(), tf.scale(), typical_length, &TableIntegral(tf)))
+}
+
+/// The exact rule's integral as the table takes it: a pair of scalars is cut into its
+/// pieces once for all the table's lengths, and integrated by `series_piece`.
+struct TableIntegral<'a>(&'a TransferFunction);
+
+/// Below this opacity a segment's colour per opacity is taken as the mean colour of its
+/// ends: its colour and opacity are too small to divide.
+const TRANSPARENT: f64 = 1e-12;
+
+impl SegmentIntegral for TableIntegral<'_> {
+    /// The pieces, and the mean colour of the two ends.
+    type Pair = (Vec<Piece>, [f64; 3]);
+    type Segment = SegmentColor;
+
+    fn pair(&self, s0: f64, s1: f64) -> Self::Pair {
+        let (m0, m1) = (self.0.sample(s0), self.0.sample(s1));
+        (sampled_pieces(self.0, s0, s1), [0, 1, 2].map(|k| 0.5 * (m0[k] + m1[k])))
+    }
+
+    fn mean_extinction(&self, (pieces, _): &Self::Pair) -> f64 {
+        mean_extinction(pieces)
+    }
+
+    fn segment(&self, (pieces, _): &Self::Pair, length: f64) -> SegmentColor {
+        integrate_pieces(pieces, length, series_piece)
+    }
+
+    fn then(&self, front: SegmentColor, back: SegmentColor) -> SegmentColor {
+        over(front, back)
+    }
+
+    fn color_per_opacity(&self, (_, mean_color): &Self::Pair, (color, opacity): SegmentColor) -> [f32; 3] {
+        let per_opacity = if opacity > TRANSPARENT { color.map(|c| c / opacity) } else { *mean_color };
+        per_opacity.map(|c| c as f32)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The table's series and the exact rule's Gauss–Legendre steps integrate the same
+    /// linear piece: thin and thick, extinction rising, falling, constant and starting at
+    /// zero, a piece of no extinction at all.
+    #[test]
+    fn series_piece_agrees_with_gauss_legendre() {
+        let ends = [
+            ([1.0, 0.5, 0.0, 2.0], [0.0, 0.5, 1.0, 3.0]),
+            ([0.2, 0.9, 0.4, 5.0], [0.7, 0.1, 0.3, 0.0]),
+            ([0.3, 0.3, 0.3, 0.0], [0.9, 0.0, 0.6, 4.0]),
+            ([0.5, 0.25, 0.125, 1.5], [0.5, 0.25, 0.125, 1.5]),
+            ([0.5, 0.25, 0.125, 0.0], [1.0, 0.0, 0.5, 0.0]),
+        ];
+        for (a, b) in ends {
+            for l in [1e-9, 1e-4, 0.01, 0.3, 1.0, 7.0, 40.0] {
+                let (c0, o0) = linear_piece(a, b, l);
+                let (c1, o1) = series_piece(a, b, l);
+                assert!((o0 - o1).abs() <= 1e-13 * o0.max(1e-300), "opacity {o0} {o1} at {a:?} {b:?} {l}");
+                for k in 0..3 {
+                    assert!((c0[k] - c1[k]).abs() <= 1e-12 * o0 + 1e-300, "colour {c0:?} {c1:?} at {a:?} {b:?} {l}");
+                }
+            }
         }
-    };
-    tf.preintegration().get_or_build(typical_length, || {
-        PreintegrationTable::tabulate(tf.range(), tf.scale(), typical_length, |s0, s1| mean_extinction(tf, s0, s1), color_per_opacity)
-    })
+    }
 }
