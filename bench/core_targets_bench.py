@@ -44,9 +44,12 @@ import numpy as np
 
 from bench import vtk_peer
 from bench.datasets import DATASETS, GENERATED_DATASETS
+from bench.compare_cores import scales
 from bench.measure import REPO, machine_info, peak_rss_mb, reset_peak_rss, run_isolated
 from bench.scene import oblique_camera, semi_transparent_tf
+from export.transfer_functions import TABLE_SAMPLES
 from fixtures.data import data_dir
+from volume_object.colormap_data import COLORMAP_DATA
 from volume_data.structured import hex_parity, split_hexes_into_five_tets, structured_hexes
 
 OURS = ("eme", "me", "bunyk")
@@ -143,27 +146,33 @@ def large_mesh(side: int, size: int) -> dict:
                 peak_rss_mb=peak_rss_mb())  # fmt: skip
 
 
+def colormap_tf(tf_args: dict) -> dict:
+    """`tf_args` with the add-on's table instead: Viridis's stops on its 256 entries
+    (export.transfer_functions.TABLE_SAMPLES) under the benchmark's alpha ramp, a bend at
+    every stop, as a colour map in Blender has."""
+    stops = COLORMAP_DATA["VIRIDIS"][3]
+    t = np.linspace(0.0, 1.0, TABLE_SAMPLES)
+    rgb = [np.interp(t, [p for p, _ in stops], [c[k] for _, c in stops]) for k in range(3)]
+    return dict(tf_args, table=np.column_stack([*rgb, 0.05 + 0.95 * t]))
+
+
 def new_transfer_function(dataset: str, rounds: int, data: str) -> dict:
-    """Seconds from a new TransferFunction to the first pixel, linear and log scale: the
-    median over `rounds` of (a 4x4 render with a new object) - (the same with that object,
-    now warm)."""
-    volume, spec, view, tf_args = _scene(dataset, 4, data)
+    """Seconds from a new TransferFunction to the first pixel: the median over `rounds` of
+    (a one-pixel render with a new object) - (the same with that object, now warm), for
+    the benchmark's table and the add-on's Viridis, each on a linear and a log scale."""
+    volume, spec, view, tf_args = _scene(dataset, 64, data)
     mesh = cellcast_core.Mesh(**volume.core_mesh_args(spec.field), flat_cells="keep")
-    camera = cellcast_core.Camera(**view)
-    lo, hi = tf_args["scalar_range"]
-    scales = {"linear": tf_args, "log": dict(tf_args, scale="log", scalar_range=(max(lo, hi * 1e-3), hi))}
+    camera = cellcast_core.Camera(**view, region=(32, 32, 33, 33))
+    cases = {f"{table} {scale}": make(args) for scale, args in scales(tf_args).items()
+             for table, make in (("benchmark", dict), ("viridis", colormap_tf))}  # fmt: skip
     out = {}
-    for scale, args in scales.items():
+    for label, args in cases.items():
         seconds = []
         for _ in range(rounds):
             tf = cellcast_core.TransferFunction(**args)
-            cold = time.perf_counter()
-            cellcast_core.render(mesh, camera, tf, method="eme", threads=1)
-            warm = time.perf_counter()
-            cellcast_core.render(mesh, camera, tf, method="eme", threads=1)
-            done = time.perf_counter()
-            seconds.append((warm - cold) - (done - warm))
-        out[scale] = statistics.median(seconds)
+            cold, warm = (cellcast_core.render(mesh, camera, tf, method="eme", threads=1).stats["render_s"] for _ in "cw")
+            seconds.append(cold - warm)
+        out[label] = statistics.median(seconds)
     return dict(dataset=dataset, rounds=rounds, seconds=out)
 
 

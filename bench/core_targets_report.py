@@ -74,7 +74,7 @@ ROWS = (
     Row("peak memory of a process building and rendering 10^8 tets, over its structures",
         lambda p: [p["large_mesh"]["peak_rss_mb"] * MIB / p["large_mesh"]["bytes_total"]] if "cells" in p.get("large_mesh", {}) else [],
         1.3, True, "{:.2f}×"),
-    Row("a new transfer function before the first pixel (linear, log)",
+    Row("a new transfer function before the first pixel (the benchmark's and Viridis, linear and log)",
         lambda p: [1e3 * s for s in p["transfer_function"]["seconds"].values()] if "seconds" in p.get("transfer_function", {}) else [],
         30, True, "{:.0f} ms"),
 )  # fmt: skip

@@ -12,7 +12,7 @@ TABLE_SAMPLES = 256
 
 # Transfer functions kept between renders and preview updates, keyed on what they are
 # made of: the core builds a pre-integration table inside a TransferFunction on its first
-# render (a fraction of a second to seconds), so handing it a new object each time would
+# render (tens to a hundred milliseconds), so handing it a new object each time would
 # rebuild the table each time. Each holds about 3 MB of table; a few cover the objects of
 # a scene and the last edits of a colour ramp.
 _TRANSFER_FUNCTIONS_KEPT = 8

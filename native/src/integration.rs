@@ -163,7 +163,7 @@ fn pieces(tf: &TransferFunction, s0: f64, s1: f64) -> Vec<(f64, f64)> {
 /// How far (in colour and table opacity) the transfer function may stray, on a logarithmic
 /// scale, from the straight line each piece is integrated as: a quarter of 1/255 at the
 /// worst, on a segment across the whole range of a straight ramp (the cuts make a new
-/// table several times a linear one's work, bench/preintegration_check.py: fewer would
+/// table several times a linear one's work, the core_targets part of bench/: fewer would
 /// show).
 const LOG_PIECE_TOLERANCE: f64 = 1e-3;
 
