@@ -22,7 +22,9 @@ pub const ALL_CELL_TYPES: [CellType; 4] =
 /// The most triangles one cell has (a hexahedron: six quads, two triangles each).
 pub const MAX_TRIANGLES: usize = 12;
 
-const TETRA_FACES: [&[usize]; 4] = [&[0, 2, 1], &[0, 1, 3], &[1, 2, 3], &[2, 0, 3]];
+/// A tetrahedron's faces as fixed-size triples, for the march's tetrahedron step.
+pub const TETRA_TRIANGLES: [[usize; 3]; 4] = [[0, 2, 1], [0, 1, 3], [1, 2, 3], [2, 0, 3]];
+const TETRA_FACES: [&[usize]; 4] = [&TETRA_TRIANGLES[0], &TETRA_TRIANGLES[1], &TETRA_TRIANGLES[2], &TETRA_TRIANGLES[3]];
 const HEXAHEDRON_FACES: [&[usize]; 6] = [
     &[0, 3, 2, 1],
     &[4, 5, 6, 7],

@@ -7,11 +7,21 @@
 use crate::cell_types::CellTriangle;
 use crate::mesh::Mesh;
 use crate::ray::Ray;
-use crate::ray_triangle::Hit;
+use crate::ray_triangle::{EdgeValue, Hit};
 
 pub trait FaceSource: Sync {
     /// The ray against `tri`, a triangle of `cell` whose sorted vertices are `sorted`.
     fn hit(&self, ray: &Ray, cell: u32, tri: &CellTriangle, sorted: [u32; 3]) -> Option<Hit>;
+
+    /// `hit`, given the ray's values for the triangle's edges (`bc`, `ac`, `ab` of
+    /// `sorted`) that other tests of the march computed (`EdgeValue::UNKNOWN` for the
+    /// others), and keeping in `values` those it computes. The same answer as `hit`. A
+    /// source whose faces each round their own edges (Bunyk et al.) answers `hit` and
+    /// shares nothing.
+    fn hit_sharing(&self, ray: &Ray, cell: u32, tri: &CellTriangle, sorted: [u32; 3], values: &mut [EdgeValue; 3]) -> Option<Hit> {
+        let _ = values;
+        self.hit(ray, cell, tri, sorted)
+    }
 
     /// The cell across the face of `tri`, or `cell` itself when the face is external.
     fn across(&self, cell: u32, tri: &CellTriangle) -> u32;

@@ -60,11 +60,21 @@ fn edge_params(view: &ViewFrame, p: Vec3, q: Vec3) -> EdgeParams {
     }
 }
 
+/// The end points of edge `i` of a sorted triangle, as indices into it: the edge opposite
+/// vertex `i`, smaller index first (`bc`, `ac`, `ab`).
+pub const EDGE_ENDS: [[usize; 2]; 3] = [[1, 2], [0, 2], [0, 1]];
+
+/// The parameters of edge `i` (`EDGE_ENDS`) of the triangle with sorted vertices `tri`.
+#[inline]
+pub fn triangle_edge_params(view: &ViewFrame, points: &[Vec3], tri: [u32; 3], i: usize) -> EdgeParams {
+    let [p, q] = EDGE_ENDS[i];
+    edge_params(view, points[tri[p] as usize], points[tri[q] as usize])
+}
+
 /// Face parameters of the triangle with sorted vertices `tri`.
 #[inline]
 pub fn triangle_params(view: &ViewFrame, points: &[Vec3], tri: [u32; 3]) -> TriangleParams {
-    let [a, b, c] = tri.map(|v| points[v as usize]);
-    TriangleParams { edges: [edge_params(view, b, c), edge_params(view, a, c), edge_params(view, a, b)] }
+    TriangleParams { edges: [0, 1, 2].map(|i| triangle_edge_params(view, points, tri, i)) }
 }
 
 /// Where a ray meets a triangle.
@@ -83,9 +93,49 @@ pub struct Hit {
     pub positive: bool,
 }
 
-#[inline]
-fn edge_value(e: &EdgeParams, ray: &Ray) -> f64 {
-    e[0] + e[1] * ray.param[0] + e[2] * ray.param[1] + e[3] * ray.param[2]
+/// The value of one edge for one ray, as the triangle test decides with it: unknown, then
+/// the floating-point value, then, once a test needs its sign for sure, the value
+/// `exact_sign` makes of it. It depends on the edge and the ray alone (the edge's end
+/// points in increasing index order), so the triangles of a tetrahedron, and the cell the
+/// ray goes on into across one of them, may share it (`intersect_sharing`) and decide
+/// exactly as if each had computed it.
+#[derive(Clone, Copy, Debug)]
+pub struct EdgeValue {
+    w: f64,
+    state: EdgeState,
+    /// `exact_sign` made `w` exact.
+    exact: bool,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum EdgeState {
+    Unknown,
+    Rounded,
+    /// `w` went through `exact_sign`.
+    Resolved,
+}
+
+impl EdgeValue {
+    pub const UNKNOWN: EdgeValue = EdgeValue { w: 0.0, state: EdgeState::Unknown, exact: false };
+
+    #[inline]
+    fn of(e: &EdgeParams, ray: &Ray) -> EdgeValue {
+        EdgeValue { w: e[0] + e[1] * ray.param[0] + e[2] * ray.param[1] + e[3] * ray.param[2], state: EdgeState::Rounded, exact: false }
+    }
+
+    pub fn is_known(&self) -> bool {
+        self.state != EdgeState::Unknown
+    }
+
+    /// The value with a sure sign, and whether it is exact (computed once).
+    #[inline]
+    fn resolve(&mut self, ray: &Ray, p: Vec3, q: Vec3) -> (f64, bool) {
+        if self.state != EdgeState::Resolved {
+            (self.w, self.exact) = exact_sign(self.w, ray, p, q);
+            self.state = EdgeState::Resolved;
+        }
+        (self.w, self.exact)
+    }
 }
 
 /// The edge value `w` of the edge from `p` to `q`, made exact where rounding could have
@@ -222,25 +272,50 @@ fn hit_parameter(ray: &Ray, [a, b, c]: [Vec3; 3], w: [f64; 3]) -> f64 {
 /// triangle that has them), none when the ray misses or lies in the triangle's plane.
 #[inline]
 pub fn intersect(ray: &Ray, params: &TriangleParams, points: &[Vec3], tri: [u32; 3]) -> Option<Hit> {
+    let mut values = params.edges.map(|e| EdgeValue::of(&e, ray));
+    decide(ray, points, tri, &mut values)
+}
+
+/// `intersect` on the triangle's edge values `values` (`bc`, `ac`, `ab`) where they are
+/// known, those unknown computed from `params(i)`, the parameters of edge `i`; `values`
+/// keeps what the test computed, for the triangles sharing these edges. The same
+/// decisions, bit for bit, as `intersect` on the triangle's parameters.
+#[inline]
+pub fn intersect_sharing(ray: &Ray, points: &[Vec3], tri: [u32; 3], values: &mut [EdgeValue; 3], mut params: impl FnMut(usize) -> EdgeParams) -> Option<Hit> {
+    for (i, v) in values.iter_mut().enumerate() {
+        if !v.is_known() {
+            *v = EdgeValue::of(&params(i), ray);
+        }
+    }
+    decide(ray, points, tri, values)
+}
+
+/// `intersect` on the triangle's edge values (`bc`, `ac`, `ab`), resolving in place those
+/// whose sign it needs for sure.
+#[inline]
+fn decide(ray: &Ray, points: &[Vec3], tri: [u32; 3], values: &mut [EdgeValue; 3]) -> Option<Hit> {
     // Weight of a vertex = value of the opposite edge, oriented a -> b -> c.
     let p = |v: u32| points[v as usize];
-    let (ra, rb, rc) = (edge_value(&params.edges[0], ray), edge_value(&params.edges[1], ray), edge_value(&params.edges[2], ray));
+    let (ra, rb, rc) = (values[0].w, values[1].w, values[2].w);
     // Two values too large for rounding to flip their signs, and of opposite signs (the
     // second edge's taken negated): the ray misses, whatever the exact signs of the
     // others, so they are not computed. This is the common case of a triangle edge-on to
     // the ray (a side face of a cell seen along a grid axis): its edge along the ray has
     // value exactly zero, whose exact evaluation is the slowest one, and the other two
-    // cancel. The answer is the one the exact signs below would give, bit for bit.
+    // cancel. The answer is the one the exact signs below would give, bit for bit. (A
+    // value another triangle already resolved is past `exact_sign`: a sure sign here is
+    // its sign there too.)
     let sure = ray.sign_bound;
     let sure_pos = ra > sure || rb < -sure || rc > sure;
     let sure_neg = ra < -sure || rb > sure || rc < -sure;
     if sure_pos && sure_neg {
         return None;
     }
-    let (wa, exact_a) = exact_sign(ra, ray, p(tri[1]), p(tri[2]));
-    let (wb, exact_b) = exact_sign(rb, ray, p(tri[0]), p(tri[2]));
+    let (a, b, c) = (p(tri[0]), p(tri[1]), p(tri[2]));
+    let (wa, exact_a) = values[0].resolve(ray, b, c);
+    let (wb, exact_b) = values[1].resolve(ray, a, c);
+    let (wc, exact_c) = values[2].resolve(ray, a, b);
     let wb = -wb;
-    let (wc, exact_c) = exact_sign(rc, ray, p(tri[0]), p(tri[1]));
     let nonneg = wa >= 0.0 && wb >= 0.0 && wc >= 0.0;
     let nonpos = wa <= 0.0 && wb <= 0.0 && wc <= 0.0;
     if !(nonneg || nonpos) {
@@ -254,14 +329,12 @@ pub fn intersect(ray: &Ray, params: &TriangleParams, points: &[Vec3], tri: [u32;
     // rounding, so a ray that only grazes a needle triangle (a slope of 1e-9 along a cell
     // 1e-6 thick and 1e3 long) still crosses it, as the cells on either side need.
     // (Bounded only here, for the few triangles the ray passes the sign test of.)
-    let bound = rounding(ray, exact_a, p(tri[1]), p(tri[2]))
-        + rounding(ray, exact_b, p(tri[0]), p(tri[2]))
-        + rounding(ray, exact_c, p(tri[0]), p(tri[1]));
+    let bound = rounding(ray, exact_a, b, c) + rounding(ray, exact_b, a, c) + rounding(ray, exact_c, a, b);
     if !(sum.abs() > bound) || !sum.is_finite() {
         return None;
     }
     Some(Hit {
-        t: hit_parameter(ray, [p(tri[0]), p(tri[1]), p(tri[2])], [wa, wb, wc]),
+        t: hit_parameter(ray, [a, b, c], [wa, wb, wc]),
         lambda: [wa / sum, wb / sum, wc / sum],
         on_edge: wa == 0.0 || wb == 0.0 || wc == 0.0,
         zeros: u8::from(wa == 0.0) | u8::from(wb == 0.0) << 1 | u8::from(wc == 0.0) << 2,

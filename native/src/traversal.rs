@@ -13,7 +13,7 @@
 //! et al. share it through a `FaceSource` that turns the degenerate-case handling off.
 
 use crate::cell_segment;
-use crate::cell_types::{sorted_triangle, CellTriangle, CellTriangles, CellType};
+use crate::cell_types::{sorted_triangle, CellTriangle, CellTriangles, CellType, NOT_SPLIT, TETRA_TRIANGLES};
 use crate::compositing::{Accumulator, SegmentSink};
 use crate::entry_lists::{start_entry, BoundaryProjection, Entry, TileEntries, NO_TRIANGLE};
 use crate::face_source::FaceSource;
@@ -24,7 +24,7 @@ use crate::mixing::{mix, Medium, VolumeSegments};
 use crate::output::{region_tiles, render_tiles, TileOutput, VolumeCounts};
 use crate::point_location::StartLocator;
 use crate::ray::Ray;
-use crate::ray_triangle::Hit;
+use crate::ray_triangle::{EdgeValue, Hit, EDGE_ENDS};
 use crate::scene::Scene;
 
 /// What the march keeps for one volume of the render: its boundary projected and binned,
@@ -155,7 +155,14 @@ struct CellHit {
     hit: Hit,
     tri: CellTriangle,
     sorted: [u32; 3],
+    /// The ray's values for the triangle's edges (`bc`, `ac`, `ab` of `sorted`), for the
+    /// cell across it.
+    edges: [EdgeValue; 3],
 }
+
+/// Index of the edge between two local vertices of a tetrahedron among its six (the
+/// diagonal is no edge and never asked for).
+const TETRA_EDGE: [[usize; 4]; 4] = [[6, 0, 1, 2], [0, 6, 3, 4], [1, 3, 6, 5], [2, 4, 5, 6]];
 
 /// A short list of cells on the stack, moved to the heap only once it outgrows the
 /// stack's room (the Use_Set scan's lists: a few dozen cells around a vertex).
@@ -265,8 +272,9 @@ impl<S: FaceSource> Tracer<'_, S> {
             if Some(sorted) == skip {
                 continue;
             }
-            if let Some(hit) = self.faces.hit(ray, cell, tri, sorted) {
-                let h = CellHit { hit, tri: *tri, sorted };
+            let mut edges = [EdgeValue::UNKNOWN; 3];
+            if let Some(hit) = self.faces.hit_sharing(ray, cell, tri, sorted, &mut edges) {
+                let h = CellHit { hit, tri: *tri, sorted, edges };
                 if first.is_none_or(|f| hit.t < f.hit.t) {
                     first = Some(h);
                 }
@@ -276,6 +284,72 @@ impl<S: FaceSource> Tracer<'_, S> {
             }
         }
         Some((first?, last?))
+    }
+
+    /// Where the ray leaves `cell`, entered through the triangle with sorted vertices and
+    /// edge values `entered` (None for a cell the ray starts in or was carried into by the
+    /// Use_Set scan): the last hit of its chord.
+    fn exit(&self, ray: &Ray, cell: u32, entered: Option<([u32; 3], [EdgeValue; 3])>) -> Option<CellHit> {
+        if let Some((entry, carried)) = entered {
+            if self.mesh.cells.kind(cell as usize) == CellType::Tetra {
+                if let Some(exit) = self.tetra_exit(ray, cell, entry, carried) {
+                    return exit;
+                }
+            }
+        }
+        self.chord(ray, cell, entered.map(|(entry, _)| entry)).map(|(_, last)| last)
+    }
+
+    /// `chord(ray, cell, Some(entry))`'s last hit for a tetrahedron, the step through a
+    /// tetrahedron made cheap: its triangles are built from its four vertices directly, and
+    /// share the values of its six edges, those of the entry triangle `carried` from the
+    /// step into it (`bc`, `ac`, `ab` of `entry`; unknown where that step did not compute
+    /// them). A step then computes the three edges to the vertex off the entry face, not
+    /// nine (the reuse of Marmitt and Slusallek, "Fast ray traversal of tetrahedral and
+    /// hexahedral meshes for direct volume rendering", EuroVis 2006), and every decision is
+    /// the one `chord` makes: the same triangles in the same order, each edge value the
+    /// same. None when `entry` is not a face of the cell (a grid that does not conform).
+    fn tetra_exit(&self, ray: &Ray, cell: u32, entry: [u32; 3], carried: [EdgeValue; 3]) -> Option<Option<CellHit>> {
+        let g: [u32; 4] = self.mesh.cells.vertices(cell as usize).try_into().ok()?;
+        let local = |v: u32| g.iter().position(|&x| x == v);
+        let entry_local = [local(entry[0])?, local(entry[1])?, local(entry[2])?];
+        let mut values = [EdgeValue::UNKNOWN; 6];
+        for ([a, b], value) in EDGE_ENDS.iter().zip(carried) {
+            values[TETRA_EDGE[entry_local[*a]][entry_local[*b]]] = value;
+        }
+        let mut last: Option<CellHit> = None;
+        for (f, face) in TETRA_TRIANGLES.iter().enumerate() {
+            // The face's local vertices in increasing global index (three compare-swaps).
+            let [mut x, mut y, mut z] = *face;
+            if g[x] > g[y] {
+                std::mem::swap(&mut x, &mut y);
+            }
+            if g[y] > g[z] {
+                std::mem::swap(&mut y, &mut z);
+            }
+            if g[x] > g[y] {
+                std::mem::swap(&mut x, &mut y);
+            }
+            let sorted = [g[x], g[y], g[z]];
+            if sorted == entry {
+                continue;
+            }
+            // Edges `bc`, `ac`, `ab` of the sorted triangle (`EDGE_ENDS`).
+            let slots = [TETRA_EDGE[y][z], TETRA_EDGE[x][z], TETRA_EDGE[x][y]];
+            let mut edges = [values[slots[0]], values[slots[1]], values[slots[2]]];
+            // As `CellTriangles::of` makes it: one triangle a face, in the face's order.
+            let tri = CellTriangle { local: f as u8, face: f as u8, verts: [g[face[0]], g[face[1]], g[face[2]]], off_diagonal: NOT_SPLIT };
+            let hit = self.faces.hit_sharing(ray, cell, &tri, sorted, &mut edges);
+            values[slots[0]] = edges[0];
+            values[slots[1]] = edges[1];
+            values[slots[2]] = edges[2];
+            if let Some(hit) = hit {
+                if last.is_none_or(|l| hit.t > l.hit.t) {
+                    last = Some(CellHit { hit, tri, sorted, edges });
+                }
+            }
+        }
+        Some(last)
     }
 
     /// Tolerance on ray parameters when matching the exit of one cell with the entry of
@@ -455,7 +529,9 @@ impl<S: FaceSource> Tracer<'_, S> {
             let mut cell = entry.cell;
             let mut t_in = entry.t;
             let mut s_in = entry.s;
-            let mut skip = (entry.local != NO_TRIANGLE).then(|| sorted_triangle(self.triangles(cell).tris[entry.local as usize].verts).0);
+            // The triangle the ray came into `cell` through (sorted) and its edge values.
+            let mut entered = (entry.local != NO_TRIANGLE)
+                .then(|| (sorted_triangle(self.triangles(cell).tris[entry.local as usize].verts).0, [EdgeValue::UNKNOWN; 3]));
             // Whether the ray came into `cell` through the inside of a face: it must then
             // find a way out, and not finding one is a lost traversal.
             let mut through_face = entry.through_face;
@@ -468,7 +544,10 @@ impl<S: FaceSource> Tracer<'_, S> {
                     out.failed = true;
                     break 'entries;
                 }
-                let exit = known_chord.take().or_else(|| self.chord(ray, cell, skip)).map(|(_, last)| last);
+                let exit = match known_chord.take() {
+                    Some((_, last)) => Some(last),
+                    None => self.exit(ray, cell, entered),
+                };
                 // A ray leaving through the inside of a face steps across it, and so does
                 // one on a quad's split diagonal: both halves lead to the same cell.
                 let plain_step = match exit {
@@ -502,7 +581,7 @@ impl<S: FaceSource> Tracer<'_, S> {
                         cell = next;
                         t_in = h.hit.t;
                         s_in = s_out;
-                        skip = Some(h.sorted);
+                        entered = Some((h.sorted, h.edges));
                     }
                     _ => {
                         out.degenerate_events += 1;
@@ -528,7 +607,7 @@ impl<S: FaceSource> Tracer<'_, S> {
                                         cell = next;
                                         t_in = t_here;
                                         s_in = s_out;
-                                        skip = Some(h.sorted);
+                                        entered = Some((h.sorted, h.edges));
                                         through_face = false;
                                         known_chord = Some(chord);
                                         continue;
@@ -542,7 +621,7 @@ impl<S: FaceSource> Tracer<'_, S> {
                                 cell = next;
                                 t_in = t_here;
                                 s_in = s;
-                                skip = None;
+                                entered = None;
                                 through_face = false;
                             }
                             None => {
@@ -558,5 +637,105 @@ impl<S: FaceSource> Tracer<'_, S> {
             }
         }
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::{Camera, Projection};
+    use crate::integration::Integration;
+    use crate::mesh::{CellInput, MeshOptions, ScalarInput};
+    use crate::methods::eme::RecomputedFaces;
+    use crate::transfer::TransferFunction;
+
+    /// A 2 x 2 x 2 lattice of cubes, six tetrahedra each around its main diagonal: a ray
+    /// down an axis or a diagonal through pixel centres on half units meets vertices,
+    /// edges and face planes exactly.
+    fn lattice_tetrahedra() -> Mesh {
+        const N: usize = 2;
+        const SIX: [[usize; 4]; 6] = [[0, 1, 2, 6], [0, 2, 3, 6], [0, 3, 7, 6], [0, 7, 4, 6], [0, 4, 5, 6], [0, 5, 1, 6]];
+        let m = (N + 1) as i64;
+        let id = |i: usize, j: usize, k: usize| (i as i64) + m * ((j as i64) + m * k as i64);
+        let mut points = Vec::new();
+        for k in 0..=N {
+            for j in 0..=N {
+                for i in 0..=N {
+                    points.extend([i as f64, j as f64, k as f64]);
+                }
+            }
+        }
+        let mut conn = Vec::new();
+        for k in 0..N {
+            for j in 0..N {
+                for i in 0..N {
+                    let h = [id(i, j, k), id(i + 1, j, k), id(i + 1, j + 1, k), id(i, j + 1, k), id(i, j, k + 1), id(i + 1, j, k + 1), id(i + 1, j + 1, k + 1), id(i, j + 1, k + 1)];
+                    conn.extend(SIX.iter().flat_map(|t| t.map(|a| h[a])));
+                }
+            }
+        }
+        let scalars: Vec<f64> = (0..points.len() / 3).map(|i| i as f64).collect();
+        Mesh::new(&points, CellInput::Uniform { kind: CellType::Tetra, conn: &conn }, ScalarInput::Point(&scalars), &MeshOptions::default()).unwrap()
+    }
+
+    /// Cameras looking at the lattice down an axis, along a face diagonal and along the
+    /// main diagonal, pixel centres every half unit (on vertices and edges), both projections.
+    fn cameras(mesh: &Mesh) -> Vec<Camera> {
+        let s = 1.0 / 2f64.sqrt();
+        let t = 1.0 / 3f64.sqrt();
+        // cam_to_world rotations (columns: right, up, backward) and eye positions.
+        let views: [([[f64; 3]; 3], [f64; 3]); 3] = [
+            ([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], [1.0, 1.0, 7.0]),
+            ([[s, 0.0, s], [-s, 0.0, s], [0.0, 1.0, 0.0]], [6.0, 6.0, 1.0]),
+            ([[s, -s * t, t], [-s, -s * t, t], [0.0, 2.0 * s * t, t]], [7.0, 7.0, 7.0]),
+        ];
+        let mut out = Vec::new();
+        for (r, eye) in views {
+            let m = [[r[0][0], r[0][1], r[0][2], eye[0]], [r[1][0], r[1][1], r[1][2], eye[1]], [r[2][0], r[2][1], r[2][2], eye[2]], [0.0, 0.0, 0.0, 1.0]];
+            out.push(Camera::new(m, Projection::Orthographic, 17, 17, [-4.25, 4.25, -4.25, 4.25], None, None).unwrap().for_points(&mesh.points));
+            out.push(Camera::new(m, Projection::Perspective, 17, 17, [-0.6, 0.6, -0.6, 0.6], None, None).unwrap().for_points(&mesh.points));
+        }
+        out
+    }
+
+    #[test]
+    fn the_tetrahedron_step_decides_as_the_chord_through_vertices_and_edges() {
+        let mesh = lattice_tetrahedra();
+        let tf = TransferFunction::new(&[[1.0, 1.0, 1.0, 1.0]], (0.0, 1.0), 1.0).unwrap();
+        let integrator = Integrator::new(Integration::Average, &tf, 1.0);
+        let (mut compared, mut at_edges, mut carried_known) = (0, 0, 0);
+        for camera in cameras(&mesh) {
+            let faces = RecomputedFaces { mesh: &mesh, view: camera.view_frame() };
+            let tracer = Tracer { mesh: &mesh, integrator: &integrator, faces: &faces, opacity_threshold: 1.0, interpolation: Interpolation::Faces, field_tolerance: 0.0 };
+            for (row, col) in (0..17).flat_map(|r| (0..17).map(move |c| (r, c))) {
+                let ray = camera.ray(row, col);
+                for cell in 0..mesh.cells.len() as u32 {
+                    for entry in tracer.triangles(cell).as_slice() {
+                        let sorted = sorted_triangle(entry.verts).0;
+                        // The entry's edge values as the step into the cell leaves them
+                        // (through the test of the same triangle), and none known.
+                        let mut carried = [EdgeValue::UNKNOWN; 3];
+                        faces.hit_sharing(&ray, cell, entry, sorted, &mut carried);
+                        carried_known += usize::from(carried.iter().all(EdgeValue::is_known));
+                        for edges in [carried, [EdgeValue::UNKNOWN; 3]] {
+                            let want = tracer.chord(&ray, cell, Some(sorted)).map(|(_, last)| last);
+                            let got = tracer.tetra_exit(&ray, cell, sorted, edges).expect("the entry is a face of the cell");
+                            compared += 1;
+                            match (want, got) {
+                                (None, None) => {}
+                                (Some(w), Some(g)) => {
+                                    at_edges += usize::from(w.hit.zeros != 0);
+                                    assert_eq!((w.tri, w.sorted, w.hit.zeros, w.hit.positive, w.hit.on_edge), (g.tri, g.sorted, g.hit.zeros, g.hit.positive, g.hit.on_edge));
+                                    assert_eq!(w.hit.t.to_bits(), g.hit.t.to_bits());
+                                    assert_eq!(w.hit.lambda.map(f64::to_bits), g.hit.lambda.map(f64::to_bits));
+                                }
+                                (w, g) => panic!("cell {cell} entered by {sorted:?}, ray ({row}, {col}): chord {:?}, tetrahedron step {:?}", w.map(|h| h.sorted), g.map(|h| h.sorted)),
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        assert!(compared > 100_000 && at_edges > 1_000 && carried_known > 10_000, "{compared} compared, {at_edges} at edges, {carried_known} carried");
     }
 }

@@ -9,7 +9,7 @@ use crate::face_source::{neighbor_across, FaceSource};
 use crate::mesh::Mesh;
 use crate::output::{Rendered, VolumeRendered};
 use crate::ray::Ray;
-use crate::ray_triangle::{intersect, triangle_params, Hit};
+use crate::ray_triangle::{intersect, intersect_sharing, triangle_edge_params, triangle_params, EdgeValue, Hit};
 use crate::scene::Scene;
 use crate::traversal::cast_rays;
 
@@ -24,6 +24,13 @@ impl FaceSource for RecomputedFaces<'_> {
     #[inline]
     fn hit(&self, ray: &Ray, _cell: u32, _tri: &CellTriangle, sorted: [u32; 3]) -> Option<Hit> {
         intersect(ray, &triangle_params(&self.view, &self.mesh.points, sorted), &self.mesh.points, sorted)
+    }
+
+    /// Only the parameters of the edges not known yet are computed.
+    #[inline]
+    fn hit_sharing(&self, ray: &Ray, _cell: u32, _tri: &CellTriangle, sorted: [u32; 3], values: &mut [EdgeValue; 3]) -> Option<Hit> {
+        let points = &self.mesh.points;
+        intersect_sharing(ray, points, sorted, values, |i| triangle_edge_params(&self.view, points, sorted, i))
     }
 
     #[inline]

@@ -15,7 +15,7 @@ use crate::face_source::{neighbor_across, FaceSource};
 use crate::mesh::Mesh;
 use crate::output::{Rendered, VolumeRendered};
 use crate::ray::Ray;
-use crate::ray_triangle::{intersect, triangle_params, Hit, TriangleParams};
+use crate::ray_triangle::{intersect, intersect_sharing, triangle_params, EdgeValue, Hit, TriangleParams};
 use crate::scene::Scene;
 use crate::traversal::cast_rays;
 use rayon::prelude::*;
@@ -132,6 +132,13 @@ pub struct StoredFaces<'a> {
 impl FaceSource for StoredFaces<'_> {
     fn hit(&self, ray: &Ray, cell: u32, tri: &CellTriangle, sorted: [u32; 3]) -> Option<Hit> {
         intersect(ray, &self.params(cell, tri, sorted), &self.mesh.points, sorted)
+    }
+
+    /// The face's record is read (created on its first test) only when one of its edges
+    /// is not known yet: a face whose edges the march knows needs no parameters.
+    fn hit_sharing(&self, ray: &Ray, cell: u32, tri: &CellTriangle, sorted: [u32; 3], values: &mut [EdgeValue; 3]) -> Option<Hit> {
+        let mut params = None;
+        intersect_sharing(ray, &self.mesh.points, sorted, values, |i| params.get_or_insert_with(|| self.params(cell, tri, sorted)).edges[i])
     }
 
     #[inline]
