@@ -127,6 +127,13 @@ impl EdgeValue {
         self.state != EdgeState::Unknown
     }
 
+    /// Whether these values of a triangle's edges (`bc`, `ac`, `ab`), all resolved, put
+    /// the ray through the inside of the triangle: weights of one sign, none zero.
+    pub fn through_inside(values: &[EdgeValue; 3]) -> bool {
+        let [a, b, c] = values.map(|v| if v.state == EdgeState::Resolved { v.w } else { 0.0 });
+        (a > 0.0 && -b > 0.0 && c > 0.0) || (a < 0.0 && -b < 0.0 && c < 0.0)
+    }
+
     /// The value with a sure sign, and whether it is exact (computed once).
     #[inline]
     fn resolve(&mut self, ray: &Ray, p: Vec3, q: Vec3) -> (f64, bool) {

@@ -309,6 +309,13 @@ impl<S: FaceSource> Tracer<'_, S> {
     /// hexahedral meshes for direct volume rendering", EuroVis 2006), and every decision is
     /// the one `chord` makes: the same triangles in the same order, each edge value the
     /// same. None when `entry` is not a face of the cell (a grid that does not conform).
+    ///
+    /// Once a triangle is hit through its inside, the other two cannot be hit when the
+    /// carried values put the ray through the inside of the entry triangle: each edge
+    /// value is one number for both faces that share the edge, which run along it in
+    /// opposite directions (outward), so with the entry's three edges of one sign the
+    /// other faces can only be crossed the other way, and with the exit's three edges of
+    /// that sign too, a third face gets both signs. The search stops there.
     fn tetra_exit(&self, ray: &Ray, cell: u32, entry: [u32; 3], carried: [EdgeValue; 3]) -> Option<Option<CellHit>> {
         let g: [u32; 4] = self.mesh.cells.vertices(cell as usize).try_into().ok()?;
         let local = |v: u32| g.iter().position(|&x| x == v);
@@ -317,6 +324,7 @@ impl<S: FaceSource> Tracer<'_, S> {
         for ([a, b], value) in EDGE_ENDS.iter().zip(carried) {
             values[TETRA_EDGE[entry_local[*a]][entry_local[*b]]] = value;
         }
+        let entered_inside = EdgeValue::through_inside(&carried);
         let mut last: Option<CellHit> = None;
         for (f, face) in TETRA_TRIANGLES.iter().enumerate() {
             // The face's local vertices in increasing global index (three compare-swaps).
@@ -346,6 +354,9 @@ impl<S: FaceSource> Tracer<'_, S> {
             if let Some(hit) = hit {
                 if last.is_none_or(|l| hit.t > l.hit.t) {
                     last = Some(CellHit { hit, tri, sorted, edges });
+                }
+                if entered_inside && hit.zeros == 0 {
+                    break;
                 }
             }
         }
