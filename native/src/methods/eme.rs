@@ -14,7 +14,8 @@ use crate::scene::Scene;
 use crate::traversal::cast_rays;
 
 /// EME-Raycast keeps no face array: every face's parameters are recomputed each time a
-/// ray tests it (section 3.2).
+/// ray tests it (section 3.2); within one step of the march, the edges a tetrahedron's
+/// faces share are computed once (`FaceSource::hit_sharing`).
 pub struct RecomputedFaces<'a> {
     pub mesh: &'a Mesh,
     pub view: ViewFrame,
