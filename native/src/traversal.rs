@@ -651,19 +651,20 @@ impl<S: FaceSource> Tracer<'_, S> {
     }
 }
 
+/// The check that the tetrahedron step decides as the chord, run by each face source's
+/// tests (`methods::eme`, `methods::me`), which this module does not depend on.
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::camera::{Camera, Projection};
     use crate::integration::Integration;
     use crate::mesh::{CellInput, MeshOptions, ScalarInput};
-    use crate::methods::eme::RecomputedFaces;
     use crate::transfer::TransferFunction;
 
     /// A 2 x 2 x 2 lattice of cubes, six tetrahedra each around its main diagonal: a ray
     /// down an axis or a diagonal through pixel centres on half units meets vertices,
     /// edges and face planes exactly.
-    fn lattice_tetrahedra() -> Mesh {
+    pub(crate) fn lattice_tetrahedra() -> Mesh {
         const N: usize = 2;
         const SIX: [[usize; 4]; 6] = [[0, 1, 2, 6], [0, 2, 3, 6], [0, 3, 7, 6], [0, 7, 4, 6], [0, 4, 5, 6], [0, 5, 1, 6]];
         let m = (N + 1) as i64;
@@ -691,7 +692,7 @@ mod tests {
 
     /// Cameras looking at the lattice down an axis, along a face diagonal and along the
     /// main diagonal, pixel centres every half unit (on vertices and edges), both projections.
-    fn cameras(mesh: &Mesh) -> Vec<Camera> {
+    pub(crate) fn cameras(mesh: &Mesh) -> Vec<Camera> {
         let s = 1.0 / 2f64.sqrt();
         let t = 1.0 / 3f64.sqrt();
         // cam_to_world rotations (columns: right, up, backward) and eye positions.
@@ -709,22 +710,22 @@ mod tests {
         out
     }
 
-    #[test]
-    fn the_tetrahedron_step_decides_as_the_chord_through_vertices_and_edges() {
-        let mesh = lattice_tetrahedra();
+    /// For every pixel ray of `cameras(mesh)`, every cell and every face of it as the
+    /// entry, with the entry's edge values as the step into the cell leaves them (through
+    /// the test of the same triangle) and with none known: the tetrahedron step's exit is
+    /// the chord's, bit for bit. `faces` makes the face source of a camera.
+    pub(crate) fn assert_tetra_step_is_the_chord<'m, S: FaceSource>(mesh: &'m Mesh, faces: impl Fn(&Camera) -> S) {
         let tf = TransferFunction::new(&[[1.0, 1.0, 1.0, 1.0]], (0.0, 1.0), 1.0).unwrap();
         let integrator = Integrator::new(Integration::Average, &tf, 1.0);
         let (mut compared, mut at_edges, mut carried_known) = (0, 0, 0);
-        for camera in cameras(&mesh) {
-            let faces = RecomputedFaces { mesh: &mesh, view: camera.view_frame() };
-            let tracer = Tracer { mesh: &mesh, integrator: &integrator, faces: &faces, opacity_threshold: 1.0, interpolation: Interpolation::Faces, field_tolerance: 0.0 };
+        for camera in cameras(mesh) {
+            let faces = faces(&camera);
+            let tracer = Tracer { mesh, integrator: &integrator, faces: &faces, opacity_threshold: 1.0, interpolation: Interpolation::Faces, field_tolerance: 0.0 };
             for (row, col) in (0..17).flat_map(|r| (0..17).map(move |c| (r, c))) {
                 let ray = camera.ray(row, col);
                 for cell in 0..mesh.cells.len() as u32 {
                     for entry in tracer.triangles(cell).as_slice() {
                         let sorted = sorted_triangle(entry.verts).0;
-                        // The entry's edge values as the step into the cell leaves them
-                        // (through the test of the same triangle), and none known.
                         let mut carried = [EdgeValue::UNKNOWN; 3];
                         faces.hit_sharing(&ray, cell, entry, sorted, &mut carried);
                         carried_known += usize::from(carried.iter().all(EdgeValue::is_known));

@@ -56,3 +56,15 @@ pub fn render(scenes: &[Scene<'_>]) -> Rendered {
         .collect();
     Rendered { tiles, volumes }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::RecomputedFaces;
+    use crate::traversal::tests::{assert_tetra_step_is_the_chord, lattice_tetrahedra};
+
+    #[test]
+    fn the_tetrahedron_step_decides_as_the_chord_through_vertices_and_edges() {
+        let mesh = lattice_tetrahedra();
+        assert_tetra_step_is_the_chord(&mesh, |camera| RecomputedFaces { mesh: &mesh, view: camera.view_frame() });
+    }
+}

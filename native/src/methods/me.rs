@@ -206,3 +206,25 @@ pub fn render(scenes: &[Scene<'_>], cached: Vec<&mut Option<FacesVec>>) -> Rende
         .collect();
     Rendered { tiles, volumes }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::{FacesVec, StoredFaces};
+    use crate::traversal::tests::{assert_tetra_step_is_the_chord, lattice_tetrahedra};
+
+    #[test]
+    fn the_tetrahedron_step_decides_as_the_chord_through_vertices_and_edges() {
+        let mesh = lattice_tetrahedra();
+        let cameras = crate::traversal::tests::cameras(&mesh);
+        let stored: Vec<FacesVec> = cameras
+            .iter()
+            .map(|camera| {
+                let mut faces = FacesVec::new(&mesh.cells);
+                faces.prepare(camera.view_frame(), &mesh);
+                faces
+            })
+            .collect();
+        let index = |camera: &crate::camera::Camera| cameras.iter().position(|c| c.view_frame() == camera.view_frame()).unwrap();
+        assert_tetra_step_is_the_chord(&mesh, |camera| StoredFaces { faces: &stored[index(camera)], mesh: &mesh, view: camera.view_frame() });
+    }
+}
