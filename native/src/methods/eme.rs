@@ -9,12 +9,13 @@ use crate::face_source::{neighbor_across, FaceSource};
 use crate::mesh::Mesh;
 use crate::output::{Rendered, VolumeRendered};
 use crate::ray::Ray;
-use crate::ray_triangle::{intersect, triangle_params, Hit};
+use crate::ray_triangle::{intersect, intersect_sharing, triangle_edge_params, triangle_params, EdgeValue, Hit};
 use crate::scene::Scene;
 use crate::traversal::cast_rays;
 
 /// EME-Raycast keeps no face array: every face's parameters are recomputed each time a
-/// ray tests it (section 3.2).
+/// ray tests it (section 3.2); within one step of the march, the edges a tetrahedron's
+/// faces share are computed once (`FaceSource::hit_sharing`).
 pub struct RecomputedFaces<'a> {
     pub mesh: &'a Mesh,
     pub view: ViewFrame,
@@ -24,6 +25,13 @@ impl FaceSource for RecomputedFaces<'_> {
     #[inline]
     fn hit(&self, ray: &Ray, _cell: u32, _tri: &CellTriangle, sorted: [u32; 3]) -> Option<Hit> {
         intersect(ray, &triangle_params(&self.view, &self.mesh.points, sorted), &self.mesh.points, sorted)
+    }
+
+    /// Only the parameters of the edges not known yet are computed.
+    #[inline]
+    fn hit_sharing(&self, ray: &Ray, _cell: u32, _tri: &CellTriangle, sorted: [u32; 3], values: &mut [EdgeValue; 3]) -> Option<Hit> {
+        let points = &self.mesh.points;
+        intersect_sharing(ray, points, sorted, values, |i| triangle_edge_params(&self.view, points, sorted, i))
     }
 
     #[inline]
@@ -47,4 +55,16 @@ pub fn render(scenes: &[Scene<'_>]) -> Rendered {
         })
         .collect();
     Rendered { tiles, volumes }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::RecomputedFaces;
+    use crate::traversal::tests::{assert_tetra_step_is_the_chord, lattice_tetrahedra};
+
+    #[test]
+    fn the_tetrahedron_step_decides_as_the_chord_through_vertices_and_edges() {
+        let mesh = lattice_tetrahedra();
+        assert_tetra_step_is_the_chord(&mesh, |camera| RecomputedFaces { mesh: &mesh, view: camera.view_frame() });
+    }
 }

@@ -15,7 +15,7 @@ use crate::face_source::{neighbor_across, FaceSource};
 use crate::mesh::Mesh;
 use crate::output::{Rendered, VolumeRendered};
 use crate::ray::Ray;
-use crate::ray_triangle::{intersect, triangle_params, Hit, TriangleParams};
+use crate::ray_triangle::{intersect, intersect_sharing, triangle_params, EdgeValue, Hit, TriangleParams};
 use crate::scene::Scene;
 use crate::traversal::cast_rays;
 use rayon::prelude::*;
@@ -134,6 +134,13 @@ impl FaceSource for StoredFaces<'_> {
         intersect(ray, &self.params(cell, tri, sorted), &self.mesh.points, sorted)
     }
 
+    /// The face's record is read (created on its first test) only when one of its edges
+    /// is not known yet: a face whose edges the march knows needs no parameters.
+    fn hit_sharing(&self, ray: &Ray, cell: u32, tri: &CellTriangle, sorted: [u32; 3], values: &mut [EdgeValue; 3]) -> Option<Hit> {
+        let mut params = None;
+        intersect_sharing(ray, &self.mesh.points, sorted, values, |i| params.get_or_insert_with(|| self.params(cell, tri, sorted)).edges[i])
+    }
+
     #[inline]
     fn across(&self, cell: u32, tri: &CellTriangle) -> u32 {
         neighbor_across(self.mesh, cell, tri)
@@ -198,4 +205,26 @@ pub fn render(scenes: &[Scene<'_>], cached: Vec<&mut Option<FacesVec>>) -> Rende
         })
         .collect();
     Rendered { tiles, volumes }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{FacesVec, StoredFaces};
+    use crate::traversal::tests::{assert_tetra_step_is_the_chord, lattice_tetrahedra};
+
+    #[test]
+    fn the_tetrahedron_step_decides_as_the_chord_through_vertices_and_edges() {
+        let mesh = lattice_tetrahedra();
+        let cameras = crate::traversal::tests::cameras(&mesh);
+        let stored: Vec<FacesVec> = cameras
+            .iter()
+            .map(|camera| {
+                let mut faces = FacesVec::new(&mesh.cells);
+                faces.prepare(camera.view_frame(), &mesh);
+                faces
+            })
+            .collect();
+        let index = |camera: &crate::camera::Camera| cameras.iter().position(|c| c.view_frame() == camera.view_frame()).unwrap();
+        assert_tetra_step_is_the_chord(&mesh, |camera| StoredFaces { faces: &stored[index(camera)], mesh: &mesh, view: camera.view_frame() });
+    }
 }
