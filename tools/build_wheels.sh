@@ -30,14 +30,10 @@ declare -A TAG=(
 )
 # Blender platform -> the platform pip resolves the readers' wheels for: the oldest system
 # Blender 4.2 runs on (glibc 2.28, Windows 10, macOS 11.2; pip also accepts wheels for older
-# ones). Only macos-x64 differs from the core's tag: h5py's Python 3.13 wheel asks for macOS 10.13.
-declare -A PIP_PLATFORM=(
-    [linux-x64]=manylinux_2_28_x86_64
-    [linux-arm64]=manylinux_2_28_aarch64
-    [windows-x64]=win_amd64
-    [macos-arm64]=macosx_11_0_arm64
-    [macos-x64]=macosx_11_0_x86_64
-)
+# ones): the core's tag, but on macos-x64, where h5py's Python 3.13 wheel asks for macOS 10.13.
+declare -A PIP_PLATFORM
+for platform in "${!TAG[@]}"; do PIP_PLATFORM[$platform]=${TAG[$platform]}; done
+PIP_PLATFORM[macos-x64]=macosx_11_0_x86_64
 ALL_PLATFORMS=(linux-x64 linux-arm64 windows-x64 macos-arm64 macos-x64)
 PYTHON_LINES=(3.11 3.13)
 # Not bundled, though rich's metadata asks for them: pygments, markdown-it-py, mdurl (rich loads
