@@ -261,7 +261,9 @@ def test_vtu_mixed_cells_flat_layout(tmp_path):
     assert volume.cell_types.tolist() == [12, 13, 14]
     assert volume.cell_types.dtype == np.uint8 and volume.offsets.dtype == np.int64
     assert volume.offsets.tolist() == [0, 8, 14, 19]
-    assert volume.cells[8:14].tolist() == [4, 5, 8, 7, 6, 9]
+    # meshio writes its wedges (Gmsh's vertex order) mirrored into VTK's order; the file
+    # holds [4, 8, 5, 7, 9, 6], which the VTK reader gives as it is.
+    assert volume.cells[8:14].tolist() == [4, 8, 5, 7, 9, 6]
     np.testing.assert_array_equal(volume.cell_fields["id"], [1.0, 2.0, 3.0])  # triangles' values dropped
     assert any("triangle" in w for w in volume.warnings)
 

@@ -101,17 +101,23 @@ def structured_volume(
     source: str,
     tets: bool = False,
     warnings: list[str] | None = None,
+    cell_fields: dict[str, np.ndarray] | None = None,
 ) -> VolumeData:
-    """A curvilinear grid (points in i-fastest order) as hexahedra, or 5 tetrahedra per hexahedron."""
+    """A curvilinear grid (points in i-fastest order) as hexahedra, or 5 tetrahedra per hexahedron.
+
+    `cell_fields` are per hexahedron, in the same i-fastest order; each of a hexahedron's
+    5 tetrahedra takes its value.
+    """
     hexes = structured_hexes(dims, source)
     cells = split_hexes_into_five_tets(hexes, hex_parity(dims)) if tets else hexes
+    cell_fields = {name: np.repeat(values, 5) if tets else values for name, values in (cell_fields or {}).items()}
     return VolumeData(
         points=points,
         cells=_orient_positive(points, cells),
         cell_types=None,
         offsets=None,
         point_fields=point_fields,
-        cell_fields={},
+        cell_fields=cell_fields,
         source=source,
         warnings=list(warnings or []),
     )

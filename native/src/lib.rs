@@ -47,6 +47,7 @@ mod scalar_scale;
 mod transfer;
 mod traversal;
 mod use_set;
+mod vtk_files;
 
 #[cfg(feature = "python")]
 mod python;
@@ -64,3 +65,4 @@ pub use stop_depth::StopDepth;
 pub use surface_depth::surface_depth;
 pub use scalar_scale::ScalarScale;
 pub use transfer::TransferFunction;
+pub use vtk_files::{read_vtk, Cells, Field, VtkData};

@@ -488,5 +488,6 @@ fn cellcast_core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(render, m)?)?;
     m.add_function(wrap_pyfunction!(render_scene, m)?)?;
     m.add_function(wrap_pyfunction!(surface_depth, m)?)?;
+    m.add_function(wrap_pyfunction!(crate::vtk_files::python::read_vtk, m)?)?;
     Ok(())
 }

@@ -9,6 +9,8 @@ Pure Python + numpy + meshio, no bpy (see the package's docstring).
   ``bluntfinq.bin``, ``wing.xyz`` -> ``wing.q``); given the solution file, the grid is
   found the same way in reverse.
 * Silva's tetrahedral .off: off.py.
+* VTK's own formats (.vtk, .vtu, .vts, .vtr, .vti, .pvtu, .pvts, .pvtr, .pvti): vtk_files.py,
+  read by the core.
 * everything else: meshio (meshio_reader.py).
 """
 
@@ -19,9 +21,10 @@ from pathlib import Path
 from .meshio_reader import read_meshio
 from .off import read_off
 from .plot3d import PLOT3D_EXTENSIONS, grid_candidates, is_solution_name, read_plot3d, solution_candidates
+from .vtk_files import VTK_EXTENSIONS, read_vtk_file
 from ..volume import ReaderError, VolumeData
 
-__all__ = ["read_meshio", "read_off", "read_plot3d", "read_volume"]
+__all__ = ["read_meshio", "read_off", "read_plot3d", "read_volume", "read_vtk_file"]
 
 
 def _first_existing(candidates: list[Path]) -> Path | None:
@@ -49,7 +52,7 @@ def _read_plot3d_pair(path: Path, tets: bool, q_path) -> VolumeData:
 def read_volume(path, tets: bool = False, q_path=None) -> VolumeData:
     """Read any supported volume file into a `VolumeData`.
 
-    `tets=True` splits structured (PLOT3D) grids into 5 tetrahedra per hexahedron, as the
+    `tets=True` splits structured (PLOT3D, VTK) grids into 5 tetrahedra per hexahedron, as the
     paper does for its Table 1 datasets. Unstructured files keep their own cells (the core
     renders hexahedra, wedges and pyramids natively), and the request is noted in
     `warnings`. `q_path` names a PLOT3D solution file explicitly. Every failure (missing,
@@ -64,7 +67,10 @@ def read_volume(path, tets: bool = False, q_path=None) -> VolumeData:
     if suffix in PLOT3D_EXTENSIONS or q_path is not None:
         volume = _read_plot3d_pair(path, tets, q_path)
     else:
-        volume = read_off(path) if suffix == ".off" else read_meshio(path)
+        if suffix in VTK_EXTENSIONS:
+            volume = read_vtk_file(path, tets=tets)
+        else:
+            volume = read_off(path) if suffix == ".off" else read_meshio(path)
         if tets and (volume.cell_types is not None or volume.cells.shape[1] != 4):
             volume.warnings.append(f"{path.name}: tets=True applies to structured grids only; cells kept as they are")
     for kind, name, count in volume.nonfinite_values():

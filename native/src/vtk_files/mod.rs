@@ -1,0 +1,110 @@
+//! VTK's own file formats, read straight into the core's mesh inputs (issue #16): legacy
+//! `.vtk` (legacy.rs) and XML `.vtu`/`.vts`/`.vtr`/`.vti` with their parallel
+//! `.pvtu`/`.pvts`/`.pvtr`/`.pvti` (xml.rs). A file becomes one `VtkData`: points,
+//! unstructured cells (VTK's connectivity, offsets and cell types) or the point dims of a
+//! structured grid, and the numeric point and cell arrays as f64. Arrays that cannot be a
+//! field (strings, bits) are skipped with a note; what is wrong with a file is an
+//! `InputError` naming the file and the array or byte offset, never a panic.
+
+mod binary;
+mod compression;
+mod data_array;
+mod lattice;
+mod legacy;
+mod pieces;
+mod xml;
+
+#[cfg(feature = "python")]
+pub mod python;
+
+use std::path::Path;
+
+use crate::error::{InputError, Result};
+
+/// A numeric array per point or per cell: `components` values per item, item after item.
+#[derive(Debug)]
+pub struct Field {
+    pub name: String,
+    pub components: usize,
+    pub values: Vec<f64>,
+}
+
+#[derive(Debug)]
+pub enum Cells {
+    /// VTK's cell arrays; `offsets` has the leading 0 (M + 1 entries).
+    Unstructured { connectivity: Vec<i64>, offsets: Vec<i64>, types: Vec<u8> },
+    /// A structured grid of (ni, nj, nk) points, i fastest; cells in the same order.
+    Structured { dims: [usize; 3] },
+}
+
+#[derive(Debug)]
+pub struct VtkData {
+    /// (x, y, z) of each point.
+    pub points: Vec<f64>,
+    pub cells: Cells,
+    pub point_data: Vec<Field>,
+    pub cell_data: Vec<Field>,
+    /// What was skipped and why, for the reader's warnings.
+    pub notes: Vec<String>,
+}
+
+impl VtkData {
+    pub fn n_points(&self) -> usize {
+        self.points.len() / 3
+    }
+
+    pub fn n_cells(&self) -> usize {
+        match &self.cells {
+            Cells::Unstructured { types, .. } => types.len(),
+            Cells::Structured { dims } => dims.iter().map(|&d| d.saturating_sub(1)).product(),
+        }
+    }
+}
+
+/// Reads the legacy or XML VTK file at `path` (told apart by their first bytes).
+pub fn read_vtk(path: &Path) -> Result<VtkData> {
+    read_file(path).map_err(|problem| InputError::new(format!("{}: {problem}", path.display())))
+}
+
+/// `read_vtk`'s work, its error without the file name.
+fn read_file(path: &Path) -> std::result::Result<VtkData, String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("cannot read it ({e})"))?;
+    let start = bytes.trim_ascii_start();
+    if start.starts_with(b"# vtk") {
+        legacy::read(&bytes)
+    } else if start.starts_with(b"<") {
+        xml::read(&bytes, path)
+    } else {
+        Err("neither a legacy VTK file (first line \"# vtk DataFile Version ...\") nor a VTK XML file (<VTKFile ...>)".into())
+    }
+}
+
+/// Checks that `offsets` (leading 0 included) cut `connectivity` into cells in order.
+fn check_offsets(offsets: &[i64], connectivity_len: usize) -> std::result::Result<(), String> {
+    if offsets.first().is_some_and(|&first| first != 0) {
+        return Err(format!("the cell offsets start at {}, not 0", offsets[0]));
+    }
+    if let Some(cell) = offsets.windows(2).position(|w| w[1] < w[0]) {
+        return Err(format!("cell offsets decrease at cell {cell} ({} then {})", offsets[cell], offsets[cell + 1]));
+    }
+    match offsets.last() {
+        Some(&last) if last < 0 || last as u64 != connectivity_len as u64 => {
+            Err(format!("the cell offsets end at {last}, the connectivity has {connectivity_len} entries"))
+        }
+        _ => Ok(()),
+    }
+}
+
+/// Checks a field's length: one tuple per item.
+fn check_field(field: &Field, kind: &str, count: usize) -> std::result::Result<(), String> {
+    if field.values.len() != count * field.components {
+        return Err(format!(
+            "{kind} field {:?} has {} values, expected {} ({} per {kind} for {count} {kind}s; truncated or inconsistent file?)",
+            field.name,
+            field.values.len(),
+            count * field.components,
+            field.components
+        ));
+    }
+    Ok(())
+}

@@ -1,0 +1,372 @@
+//! VTK's XML formats: serial UnstructuredGrid (.vtu), StructuredGrid (.vts),
+//! RectilinearGrid (.vtr) and ImageData (.vti), and their parallel P-files, which list
+//! piece files. The element tree is parsed with quick-xml up to the AppendedData
+//! section, whose raw bytes are not XML; arrays are then decoded where they lie.
+
+use std::ops::Range;
+use std::path::Path;
+
+use quick_xml::events::{BytesStart, Event};
+use quick_xml::Reader;
+
+use super::binary::{base64_payload, raw_payload, Encoding, HeaderType};
+use super::compression::Compressor;
+use super::data_array::{decode_into_target, parse_ascii, ByteOrder, ScalarType, Target};
+use super::lattice::{image_points, rectilinear_points};
+use super::pieces::{assemble_structured, extent_dims, merge_unstructured, StructuredPiece};
+use super::{check_field, check_offsets, Cells, Field, VtkData};
+
+struct Element {
+    name: String,
+    attributes: Vec<(String, String)>,
+    children: Vec<Element>,
+    /// Byte range of the text of a DataArray (inline data).
+    content: Range<usize>,
+}
+
+impl Element {
+    fn new(start: &BytesStart<'_>) -> Result<Element, String> {
+        let name = start.name().into_inner().to_string();
+        let mut attributes = Vec::new();
+        for attribute in start.attributes() {
+            let attribute = attribute.map_err(|e| format!("bad attribute in <{name}>: {e}"))?;
+            let value = attribute.normalized_value(quick_xml::XmlVersion::Implicit1_0).map_err(|e| format!("bad attribute in <{name}>: {e}"))?;
+            attributes.push((attribute.key.into_inner().to_string(), value.trim().to_string()));
+        }
+        Ok(Element { name, attributes, children: Vec::new(), content: 0..0 })
+    }
+
+    fn attr(&self, key: &str) -> Option<&str> {
+        self.attributes.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str())
+    }
+
+    fn required(&self, key: &str) -> Result<&str, String> {
+        self.attr(key).ok_or_else(|| format!("<{}> has no {key} attribute", self.name))
+    }
+
+    fn number<T: std::str::FromStr>(&self, key: &str) -> Result<T, String> {
+        let text = self.required(key)?;
+        text.parse().map_err(|_| format!("<{}> has {key}={text:?}, not a count", self.name))
+    }
+
+    fn numbers<T: std::str::FromStr, const N: usize>(&self, key: &str) -> Result<Option<[T; N]>, String> {
+        let Some(text) = self.attr(key) else { return Ok(None) };
+        let values: Vec<T> = text.split_ascii_whitespace().map(str::parse).collect::<Result<_, _>>().map_err(|_| format!("<{}> has {key}={text:?}, not {N} numbers", self.name))?;
+        values.try_into().map(Some).map_err(|_| format!("<{}> has {key}={text:?}, not {N} numbers", self.name))
+    }
+
+    fn child(&self, name: &str) -> Option<&Element> {
+        self.children.iter().find(|c| c.name == name)
+    }
+
+    fn required_child(&self, name: &str) -> Result<&Element, String> {
+        self.child(name).ok_or_else(|| format!("<{}> has no <{name}> element", self.name))
+    }
+
+    fn children_named<'a>(&'a self, name: &'a str) -> impl Iterator<Item = &'a Element> + 'a {
+        self.children.iter().filter(move |c| c.name == name)
+    }
+}
+
+/// The AppendedData section: where its data starts (after the `_` that opens it).
+struct Appended {
+    start: usize,
+    base64: bool,
+}
+
+/// The element tree (its root) and the appended data, if any.
+fn parse_tree(bytes: &[u8]) -> Result<(Element, Option<Appended>), String> {
+    let mut reader = Reader::from_reader(bytes);
+    let mut stack: Vec<Element> = Vec::new();
+    let mut appended = None;
+    let mut done = None;
+    let xml_error = |reader: &Reader<&[u8]>, e: quick_xml::Error| format!("not well-formed XML at byte {}: {e}", reader.error_position());
+    while done.is_none() {
+        match reader.read_event().map_err(|e| xml_error(&reader, e))? {
+            Event::Start(start) => {
+                let mut element = Element::new(&start)?;
+                if element.name == "AppendedData" {
+                    let after = reader.buffer_position() as usize;
+                    let underscore = bytes[after..].iter().position(|&b| b == b'_').ok_or("<AppendedData> has no '_' before its data")?;
+                    let base64 = match element.attr("encoding") {
+                        Some("raw") => false,
+                        Some("base64") => true,
+                        other => return Err(format!("<AppendedData> has encoding {other:?}, neither \"raw\" nor \"base64\"")),
+                    };
+                    appended = Some(Appended { start: after + underscore + 1, base64 });
+                    break;
+                }
+                if matches!(element.name.as_str(), "DataArray" | "Array") {
+                    let span = reader.read_to_end(start.name()).map_err(|e| xml_error(&reader, e))?;
+                    element.content = span.start as usize..span.end as usize;
+                    stack.last_mut().ok_or("a DataArray outside <VTKFile>")?.children.push(element);
+                } else {
+                    stack.push(element);
+                }
+            }
+            Event::Empty(start) => {
+                let element = Element::new(&start)?;
+                match stack.last_mut() {
+                    Some(parent) => parent.children.push(element),
+                    None => done = Some(element),
+                }
+            }
+            Event::End(_) => {
+                let element = stack.pop().ok_or("a closing tag without its opening tag")?;
+                match stack.last_mut() {
+                    Some(parent) => parent.children.push(element),
+                    None => done = Some(element),
+                }
+            }
+            Event::Eof => break,
+            _ => {}
+        }
+    }
+    if let Some(root) = done {
+        return Ok((root, appended));
+    }
+    if appended.is_none() {
+        return Err(match stack.first() {
+            Some(root) => format!("the XML ends before </{}> (truncated file?)", root.name),
+            None => "no XML elements (empty or not a VTK XML file)".into(),
+        });
+    }
+    // Close what is open at the AppendedData section: its closing tags follow the data.
+    while let Some(element) = stack.pop() {
+        match stack.last_mut() {
+            Some(parent) => parent.children.push(element),
+            None => return Ok((element, appended)),
+        }
+    }
+    Err("<AppendedData> outside <VTKFile>".into())
+}
+
+/// A file's bytes and how its arrays are stored.
+struct File<'a> {
+    bytes: &'a [u8],
+    encoding: Encoding,
+    appended: Option<Appended>,
+}
+
+/// The reason an array cannot be a field, for arrays of the types VTK has beside numbers.
+fn not_a_field(ty: &str) -> Option<&'static str> {
+    match ty {
+        "String" => Some("strings"),
+        "Bit" => Some("bits"),
+        _ => None,
+    }
+}
+
+impl File<'_> {
+    /// The values of a DataArray as T: `count` of them when given.
+    fn array<T: Target>(&self, element: &Element, count: Option<usize>) -> Result<Vec<T>, String> {
+        let name = element.attr("Name").unwrap_or("");
+        let format = element.attr("format").unwrap_or("ascii");
+        let position = match format {
+            "appended" => self.appended.as_ref().map_or(0, |a| a.start) + element.attr("offset").and_then(|o| o.parse().ok()).unwrap_or(0),
+            _ => element.content.start,
+        };
+        let context = |e: String| format!("DataArray {name:?} (at byte {position}): {e}");
+        let ty_name = element.required("type").map_err(context)?;
+        let ty = ScalarType::from_xml_name(ty_name).ok_or_else(|| context(format!("unknown data type {ty_name:?}")))?;
+        let payload = match format {
+            "ascii" => {
+                let text = std::str::from_utf8(&self.bytes[element.content.clone()]).map_err(|_| context("ASCII data that is not text".into()))?;
+                return parse_ascii(text, ty, count).map_err(context);
+            }
+            "binary" => base64_payload(&self.bytes[element.content.clone()], &self.encoding),
+            "appended" => {
+                let appended = self.appended.as_ref().ok_or_else(|| context("format=\"appended\" but the file has no <AppendedData>".into()))?;
+                let offset: usize = element.number("offset").map_err(context)?;
+                let data = self.bytes.get(appended.start + offset..).ok_or_else(|| context(format!("offset {offset} is past the end of the file (truncated?)")))?;
+                if appended.base64 {
+                    base64_payload(data, &self.encoding)
+                } else {
+                    raw_payload(data, &self.encoding)
+                }
+            }
+            other => return Err(context(format!("unknown format {other:?} (ascii, binary or appended)"))),
+        }
+        .map_err(context)?;
+        let len = payload.len().map_err(context)?;
+        if len % ty.size() != 0 {
+            return Err(context(format!("{len} bytes is not a whole number of {ty_name} values")));
+        }
+        let n = len / ty.size();
+        if let Some(expected) = count.filter(|&c| c != n) {
+            return Err(context(format!("{n} values, expected {expected}")));
+        }
+        decode_into_target(n, ty, self.encoding.order, |out| payload.fill(out)).map_err(context)
+    }
+
+    /// The points of a <Points> element: N (x, y, z).
+    fn points(&self, piece: &Element, n: usize) -> Result<Vec<f64>, String> {
+        let array = piece.required_child("Points")?.required_child("DataArray")?;
+        let components: usize = array.attr("NumberOfComponents").map_or(Ok(1), |_| array.number("NumberOfComponents"))?;
+        if components != 3 {
+            return Err(format!("the points have {components} components, not 3"));
+        }
+        self.array(array, Some(3 * n))
+    }
+
+    /// The numeric arrays of a PointData or CellData element for `count` items.
+    fn fields(&self, piece: &Element, section: &str, kind: &str, count: usize, notes: &mut Vec<String>) -> Result<Vec<Field>, String> {
+        let mut fields = Vec::new();
+        for array in piece.child(section).into_iter().flat_map(|s| s.children_named("DataArray")) {
+            let name = array.attr("Name").unwrap_or("").to_string();
+            if let Some(what) = array.attr("type").and_then(not_a_field) {
+                notes.push(format!("{kind} array {name:?} holds {what}, which cannot be a field; skipped"));
+                continue;
+            }
+            let components: usize = array.attr("NumberOfComponents").map_or(Ok(1), |_| array.number("NumberOfComponents"))?;
+            if components == 0 {
+                return Err(format!("{kind} field {name:?} has NumberOfComponents=0"));
+            }
+            let field = Field { values: self.array(array, None)?, name, components };
+            check_field(&field, kind, count)?;
+            fields.push(field);
+        }
+        Ok(fields)
+    }
+
+    /// Notes for the FieldData arrays that are not numbers (the numeric ones belong to the
+    /// dataset, not to points or cells, and are not read).
+    fn field_data_notes(&self, grid: &Element, notes: &mut Vec<String>) {
+        for array in grid.child("FieldData").into_iter().flat_map(|f| f.children_named("DataArray").chain(f.children_named("Array"))) {
+            if let Some(what) = array.attr("type").and_then(not_a_field) {
+                notes.push(format!("field data array {:?} holds {what}, which cannot be a field; skipped", array.attr("Name").unwrap_or("")));
+            }
+        }
+    }
+
+    fn unstructured_piece(&self, piece: &Element) -> Result<VtkData, String> {
+        let n_points: usize = piece.number("NumberOfPoints")?;
+        let n_cells: usize = piece.number("NumberOfCells")?;
+        let points = if n_points == 0 { Vec::new() } else { self.points(piece, n_points)? };
+        let (connectivity, offsets, types) = if n_cells == 0 {
+            (Vec::new(), vec![0], Vec::new())
+        } else {
+            let cells = piece.required_child("Cells")?;
+            let named = |name: &str| cells.children_named("DataArray").find(|a| a.attr("Name") == Some(name)).ok_or_else(|| format!("<Cells> has no {name} DataArray"));
+            let mut offsets: Vec<i64> = self.array(named("offsets")?, Some(n_cells))?;
+            offsets.insert(0, 0); // VTK's XML offsets are the cells' ends; the room is there (decode_into_target)
+            let connectivity_len = usize::try_from(*offsets.last().expect("n_cells > 0")).map_err(|_| "the last cell offset is negative".to_string())?;
+            check_offsets(&offsets, connectivity_len)?;
+            let connectivity: Vec<i64> = self.array(named("connectivity")?, Some(connectivity_len))?;
+            let types: Vec<u8> = self.array(named("types")?, Some(n_cells))?;
+            (connectivity, offsets, types)
+        };
+        let mut notes = Vec::new();
+        let point_data = self.fields(piece, "PointData", "point", n_points, &mut notes)?;
+        let cell_data = self.fields(piece, "CellData", "cell", n_cells, &mut notes)?;
+        Ok(VtkData { points, cells: Cells::Unstructured { connectivity, offsets, types }, point_data, cell_data, notes })
+    }
+
+    /// A piece of a StructuredGrid, RectilinearGrid or ImageData (`grid`).
+    fn structured_piece(&self, grid: &Element, piece: &Element) -> Result<StructuredPiece, String> {
+        let extent: [i64; 6] = piece.numbers("Extent")?.ok_or("<Piece> has no Extent attribute")?;
+        let dims = extent_dims(extent)?;
+        let n_points = dims.iter().product::<usize>();
+        let n_cells = dims.iter().map(|&d| d.saturating_sub(1)).product::<usize>();
+        let points = match grid.name.as_str() {
+            "StructuredGrid" => self.points(piece, n_points)?,
+            "RectilinearGrid" => {
+                let arrays: Vec<&Element> = piece.required_child("Coordinates")?.children_named("DataArray").collect();
+                let [x, y, z] = arrays.as_slice() else { return Err(format!("<Coordinates> has {} DataArrays, not 3", arrays.len())) };
+                rectilinear_points(&self.array(x, Some(dims[0]))?, &self.array(y, Some(dims[1]))?, &self.array(z, Some(dims[2]))?)
+            }
+            _ => {
+                let origin: [f64; 3] = grid.numbers("Origin")?.unwrap_or([0.0; 3]);
+                let spacing: [f64; 3] = grid.numbers("Spacing")?.unwrap_or([1.0; 3]);
+                let direction: [f64; 9] = grid.numbers("Direction")?.unwrap_or([1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]);
+                image_points(extent, origin, spacing, direction)?
+            }
+        };
+        let mut notes = Vec::new();
+        let point_data = self.fields(piece, "PointData", "point", n_points, &mut notes)?;
+        let cell_data = self.fields(piece, "CellData", "cell", n_cells, &mut notes)?;
+        Ok(StructuredPiece { extent, data: VtkData { points, cells: Cells::Structured { dims }, point_data, cell_data, notes } })
+    }
+}
+
+/// The dataset types of VTKFile's `type` (serial and parallel), for messages.
+const SERIAL_TYPES: [&str; 4] = ["UnstructuredGrid", "StructuredGrid", "RectilinearGrid", "ImageData"];
+
+/// A file's element tree and how its arrays are stored.
+fn open(bytes: &[u8]) -> Result<(File<'_>, Element), String> {
+    let (root, appended) = parse_tree(bytes)?;
+    if root.name != "VTKFile" {
+        return Err(format!("the root element is <{}>, not <VTKFile>", root.name));
+    }
+    let order = match root.attr("byte_order") {
+        None | Some("LittleEndian") => ByteOrder::Little,
+        Some("BigEndian") => ByteOrder::Big,
+        Some(other) => return Err(format!("byte_order {other:?} is neither LittleEndian nor BigEndian")),
+    };
+    let encoding = Encoding { header: HeaderType::from_attribute(root.attr("header_type"))?, order, compressor: Compressor::from_attribute(root.attr("compressor"))? };
+    Ok((File { bytes, encoding, appended }, root))
+}
+
+pub fn read(bytes: &[u8], path: &Path) -> Result<VtkData, String> {
+    let (file, root) = open(bytes)?;
+    let kind = root.required("type")?;
+    let grid = root.required_child(kind)?;
+    let mut data = match kind.strip_prefix('P') {
+        Some(serial) if SERIAL_TYPES.contains(&serial) => read_parallel(grid, serial, path)?,
+        _ if kind == "UnstructuredGrid" => {
+            let pieces: Vec<VtkData> = grid.children_named("Piece").map(|p| file.unstructured_piece(p)).collect::<Result<_, _>>()?;
+            if pieces.is_empty() {
+                return Err("<UnstructuredGrid> has no <Piece>".into());
+            }
+            merge_unstructured(pieces)
+        }
+        _ if SERIAL_TYPES.contains(&kind) => {
+            let pieces: Vec<StructuredPiece> = grid.children_named("Piece").map(|p| file.structured_piece(grid, p)).collect::<Result<_, _>>()?;
+            let whole = match grid.numbers("WholeExtent")? {
+                Some(whole) => whole,
+                None => pieces.first().ok_or_else(|| format!("<{kind}> has no <Piece>"))?.extent,
+            };
+            assemble_structured(whole, pieces)?
+        }
+        _ if kind == "PolyData" => return Err("a VTK PolyData file holds surfaces, lines and points only, no volume cells".into()),
+        _ => return Err(format!("VTK XML type {kind:?} is not read here (read: {}, and their parallel P- files)", SERIAL_TYPES.join(", "))),
+    };
+    let mut notes = Vec::new();
+    file.field_data_notes(grid, &mut notes);
+    notes.append(&mut data.notes);
+    data.notes = notes;
+    Ok(data)
+}
+
+/// A parallel file (PUnstructuredGrid, ...): its piece files, read and joined.
+fn read_parallel(grid: &Element, serial: &str, path: &Path) -> Result<VtkData, String> {
+    let folder = path.parent().unwrap_or(Path::new("."));
+    let sources: Vec<&str> = grid.children_named("Piece").map(|p| p.required("Source")).collect::<Result<_, _>>()?;
+    if sources.is_empty() {
+        return Err(format!("<P{serial}> lists no <Piece> files"));
+    }
+    let mut unstructured = Vec::new();
+    let mut structured = Vec::new();
+    for source in sources {
+        let piece_path = folder.join(source);
+        let bytes = std::fs::read(&piece_path).map_err(|e| format!("cannot read its piece file {} ({e})", piece_path.display()))?;
+        let context = |e: String| format!("piece file {}: {e}", piece_path.display());
+        let (file, root) = open(&bytes).map_err(context)?;
+        if root.attr("type") != Some(serial) {
+            return Err(context(format!("its type is {:?}, the parallel file's pieces are {serial}", root.attr("type").unwrap_or(""))));
+        }
+        let piece_grid = root.required_child(serial).map_err(context)?;
+        for piece in piece_grid.children_named("Piece") {
+            if serial == "UnstructuredGrid" {
+                unstructured.push(file.unstructured_piece(piece).map_err(context)?);
+            } else {
+                structured.push(file.structured_piece(piece_grid, piece).map_err(context)?);
+            }
+        }
+    }
+    if serial == "UnstructuredGrid" {
+        return Ok(merge_unstructured(unstructured));
+    }
+    let whole = grid.numbers("WholeExtent")?.ok_or_else(|| format!("<P{serial}> has no WholeExtent attribute"))?;
+    assemble_structured(whole, structured)
+}

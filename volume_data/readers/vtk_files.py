@@ -1,0 +1,173 @@
+"""VTK's own formats, read by the core (`cellcast_core.read_vtk`, native/src/vtk_files/):
+legacy .vtk (ASCII and binary) and XML .vtu, .vts, .vtr, .vti and their parallel
+.pvtu, .pvts, .pvtr, .pvti files, every encoding, compressor and data type VTK writes.
+
+The core returns the file's arrays once, in the layout `VolumeData` takes, so a large
+file is not copied on the way (the reason this does not go through meshio, issue #16).
+The rules are meshio_reader.py's:
+
+* only tetrahedra, hexahedra, wedges and pyramids are kept; other cells (surfaces, lines,
+  polyhedra) are dropped with a warning, and their cell data with them;
+* higher-order volume cells (quadratic, triquadratic, Lagrange, Bezier) keep their corner
+  vertices, which VTK lists first, with a warning; voxels become hexahedra (VTK's voxel
+  numbers its corners in x-y-z order, the hexahedron around its faces);
+* a field of 1 component keeps its name, one of 2 or 3 (a vector) becomes
+  ``<name>_magnitude``; more components (tensors, colours) are skipped with a warning;
+* structured grids (.vts, .vtr, .vti and the legacy STRUCTURED_GRID, RECTILINEAR_GRID
+  and STRUCTURED_POINTS) become hexahedra as PLOT3D grids do (structured.py), or 5
+  tetrahedra per hexahedron with ``tets=True``.
+
+What the core skips (string and bit arrays) arrives as notes and becomes warnings.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..structured import structured_volume
+from ..volume import VTK_CELL_SIZES, VTK_HEXAHEDRON, VTK_PYRAMID, VTK_TETRA, VTK_WEDGE, ReaderError, VolumeData
+
+VTK_EXTENSIONS = (".vtk", ".vtu", ".vts", ".vtr", ".vti", ".pvtu", ".pvts", ".pvtr", ".pvti")
+
+VTK_VOXEL = 11
+
+# VTK's higher-order volume cells (vtkCellType.h): name, and the linear cell of their corners.
+_HIGHER_ORDER = {
+    24: ("quadratic tetra", VTK_TETRA),
+    25: ("quadratic hexahedron", VTK_HEXAHEDRON),
+    26: ("quadratic wedge", VTK_WEDGE),
+    27: ("quadratic pyramid", VTK_PYRAMID),
+    29: ("triquadratic hexahedron", VTK_HEXAHEDRON),
+    31: ("quadratic linear wedge", VTK_WEDGE),
+    32: ("biquadratic quadratic wedge", VTK_WEDGE),
+    33: ("biquadratic quadratic hexahedron", VTK_HEXAHEDRON),
+    37: ("triquadratic pyramid", VTK_PYRAMID),
+    71: ("Lagrange tetrahedron", VTK_TETRA),
+    72: ("Lagrange hexahedron", VTK_HEXAHEDRON),
+    73: ("Lagrange wedge", VTK_WEDGE),
+    74: ("Lagrange pyramid", VTK_PYRAMID),
+    78: ("Bezier tetrahedron", VTK_TETRA),
+    79: ("Bezier hexahedron", VTK_HEXAHEDRON),
+    80: ("Bezier wedge", VTK_WEDGE),
+    81: ("Bezier pyramid", VTK_PYRAMID),
+}
+
+# Names of the cells that are dropped, for the warning.
+_OTHER_CELL_NAMES = {
+    1: "vertex", 2: "poly_vertex", 3: "line", 4: "poly_line", 5: "triangle", 6: "triangle_strip", 7: "polygon",
+    8: "pixel", 9: "quad", 21: "quadratic_edge", 22: "quadratic_triangle", 23: "quadratic_quad", 42: "polyhedron",
+}  # fmt: skip
+
+# The voxel's corners in hexahedron order: its corners 2 and 3 (and 6 and 7) swap places.
+_VOXEL_AS_HEXAHEDRON = np.array([0, 1, 3, 2, 4, 5, 7, 6])
+
+# VTK type -> the linear volume cell it is kept as (0: dropped).
+_KEPT_AS = np.zeros(256, dtype=np.uint8)
+_KEPT_AS[list(VTK_CELL_SIZES)] = list(VTK_CELL_SIZES)
+_KEPT_AS[VTK_VOXEL] = VTK_HEXAHEDRON
+for _type, (_, _linear) in _HIGHER_ORDER.items():
+    _KEPT_AS[_type] = _linear
+
+_CORNERS = np.zeros(256, dtype=np.int64)
+_CORNERS[list(VTK_CELL_SIZES)] = list(VTK_CELL_SIZES.values())
+
+
+def _read_core(path: Path) -> dict:
+    # Imported here, not with the module: the other readers work without the compiled core.
+    import cellcast_core
+
+    try:
+        return cellcast_core.read_vtk(str(path))
+    except ValueError as exc:
+        raise ReaderError(str(exc)) from exc
+
+
+def _fields(arrays: dict, kind: str, source: str, warnings: list[str], keep=None) -> dict[str, np.ndarray]:
+    """1-D float64 fields: scalars as they are, vectors as magnitudes (`keep`: the cells kept)."""
+    fields = {}
+    for name, values in arrays.items():
+        if keep is not None:
+            values = values[keep]
+        if values.ndim == 1:
+            fields[name] = values
+        elif values.shape[1] <= 3:
+            fields[f"{name}_magnitude"] = np.linalg.norm(values, axis=1)
+        else:
+            warnings.append(f"{source}: {kind} field {name!r} has {values.shape[1]} components (a tensor?); skipped")
+    return fields
+
+
+def _type_names(types) -> str:
+    return ", ".join(_OTHER_CELL_NAMES.get(int(t), f"VTK type {int(t)}") for t in types)
+
+
+def _volume_cells(data: dict, path: Path, warnings: list[str]):
+    """(cells, cell_types, offsets, kept) in `VolumeData`'s layout from VTK's cell arrays;
+    `kept` is None when every cell is kept, else a boolean mask of the kept ones."""
+    connectivity, offsets, types = data["connectivity"], data["offsets"], data["types"]
+    kept_as = _KEPT_AS[types]
+    kept = kept_as != 0
+    if not kept.any():
+        found = _type_names(np.unique(types)) or "no cells"
+        raise ReaderError(f"{path}: no volume cells (tetra, hexahedron, wedge, pyramid); found {found}")
+    sizes = np.diff(offsets)
+    corners = _CORNERS[kept_as]
+    linear = _CORNERS[types] != 0
+    wrong = kept & ((sizes < corners) | (linear & (sizes != corners)))
+    if wrong.any():
+        cell = int(np.argmax(wrong))
+        raise ReaderError(f"{path}: cell {cell} (VTK type {int(types[cell])}) has {int(sizes[cell])} vertices, needs {int(corners[cell])}")
+    reshaped = kept_as != types
+    if kept.all() and not reshaped.any():
+        cells, cell_types, new_offsets = connectivity, types, offsets
+    else:
+        for t in np.unique(types[reshaped & kept]):
+            count = int(np.count_nonzero(types == t))
+            if t == VTK_VOXEL:
+                warnings.append(f"{path.name}: {count} voxels read as hexahedra")
+            else:
+                name, linear_type = _HIGHER_ORDER[int(t)]
+                warnings.append(f"{path.name}: {count} {name} cells reduced to their {VTK_CELL_SIZES[linear_type]} corner vertices")
+        dropped = np.unique(types[~kept])
+        if len(dropped):
+            warnings.append(f"{path.name}: non-volume cells dropped: {_type_names(dropped)}")
+        k = corners[kept]
+        new_offsets = np.concatenate([[0], np.cumsum(k)])
+        # Position of each kept vertex in the file's connectivity: its cell's start + its rank.
+        source = np.repeat(offsets[:-1][kept] - new_offsets[:-1], k) + np.arange(new_offsets[-1])
+        voxels = np.flatnonzero(types[kept] == VTK_VOXEL)
+        if len(voxels):
+            within = new_offsets[voxels][:, None] + np.arange(8)
+            source[within] = source[new_offsets[voxels][:, None] + _VOXEL_AS_HEXAHEDRON]
+        cells, cell_types = connectivity[source], kept_as[kept]
+    if cell_types[0] in (VTK_TETRA, VTK_HEXAHEDRON) and (cell_types == cell_types[0]).all():
+        return cells.reshape(-1, VTK_CELL_SIZES[int(cell_types[0])]), None, None, None if kept.all() else kept
+    return cells, cell_types, new_offsets, None if kept.all() else kept
+
+
+def read_vtk_file(path, tets: bool = False) -> VolumeData:
+    """The volume cells and scalar fields of a VTK file, as a `VolumeData`."""
+    path = Path(path)
+    data = _read_core(path)
+    source = str(path)
+    warnings = [f"{path.name}: {note}" for note in data["notes"]]
+    point_fields = _fields(data["point_data"], "point", source, warnings)
+    if "dims" in data:
+        cell_fields = _fields(data["cell_data"], "cell", source, warnings)
+        return structured_volume(data["points"], data["dims"], point_fields, source, tets=tets, warnings=warnings,
+                                 cell_fields=cell_fields)  # fmt: skip
+    if len(data["types"]) == 0:
+        raise ReaderError(f"{path}: no volume cells (the file has no cells)")
+    cells, cell_types, offsets, kept = _volume_cells(data, path, warnings)
+    return VolumeData(
+        points=data["points"],
+        cells=cells,
+        cell_types=cell_types,
+        offsets=offsets,
+        point_fields=point_fields,
+        cell_fields=_fields(data["cell_data"], "cell", source, warnings, keep=kept),
+        source=source,
+        warnings=warnings,
+    )
