@@ -129,8 +129,12 @@ impl Target for f64 {
     fn swap_bytes(self) -> f64 {
         f64::from_bits(self.to_bits().swap_bytes())
     }
-    fn parse(word: &str, _ty: ScalarType) -> Option<f64> {
-        word.parse().ok()
+    /// A Float32 array's text is read as float32 (what VTK holds), then widened.
+    fn parse(word: &str, ty: ScalarType) -> Option<f64> {
+        match ty {
+            ScalarType::Float32 => word.parse::<f32>().ok().map(f64::from),
+            _ => word.parse().ok(),
+        }
     }
 }
 

@@ -66,6 +66,19 @@ impl Element {
     fn children_named<'a>(&'a self, name: &'a str) -> impl Iterator<Item = &'a Element> + 'a {
         self.children.iter().filter(move |c| c.name == name)
     }
+
+    /// The arrays of a PointData, CellData or FieldData element: VTK writes numeric ones
+    /// as <DataArray>, string arrays as <Array>.
+    fn arrays(&self) -> impl Iterator<Item = &Element> + '_ {
+        self.children.iter().filter(|c| matches!(c.name.as_str(), "DataArray" | "Array"))
+    }
+
+    /// The inline data of a DataArray: its text, up to the InformationKey elements VTK
+    /// may write after it.
+    fn text<'b>(&self, bytes: &'b [u8]) -> &'b [u8] {
+        let content = &bytes[self.content.clone()];
+        &content[..content.iter().position(|&b| b == b'<').unwrap_or(content.len())]
+    }
 }
 
 /// The AppendedData section: where its data starts (after the `_` that opens it).
@@ -93,6 +106,10 @@ fn parse_tree(bytes: &[u8]) -> Result<(Element, Option<Appended>), String> {
                         Some("base64") => true,
                         other => return Err(format!("<AppendedData> has encoding {other:?}, neither \"raw\" nor \"base64\"")),
                     };
+                    // The data is not XML: a file cut inside it is known by its missing end.
+                    if !bytes.trim_ascii_end().ends_with(b"</VTKFile>") {
+                        return Err("the file does not end with </VTKFile> after its AppendedData (truncated?)".into());
+                    }
                     appended = Some(Appended { start: after + underscore + 1, base64 });
                     break;
                 }
@@ -171,10 +188,10 @@ impl File<'_> {
         let ty = ScalarType::from_xml_name(ty_name).ok_or_else(|| context(format!("unknown data type {ty_name:?}")))?;
         let payload = match format {
             "ascii" => {
-                let text = std::str::from_utf8(&self.bytes[element.content.clone()]).map_err(|_| context("ASCII data that is not text".into()))?;
+                let text = std::str::from_utf8(element.text(self.bytes)).map_err(|_| context("ASCII data that is not text".into()))?;
                 return parse_ascii(text, ty, count).map_err(context);
             }
-            "binary" => base64_payload(&self.bytes[element.content.clone()], &self.encoding),
+            "binary" => base64_payload(element.text(self.bytes), &self.encoding),
             "appended" => {
                 let appended = self.appended.as_ref().ok_or_else(|| context("format=\"appended\" but the file has no <AppendedData>".into()))?;
                 let offset: usize = element.number("offset").map_err(context)?;
@@ -212,7 +229,7 @@ impl File<'_> {
     /// The numeric arrays of a PointData or CellData element for `count` items.
     fn fields(&self, piece: &Element, section: &str, kind: &str, count: usize, notes: &mut Vec<String>) -> Result<Vec<Field>, String> {
         let mut fields = Vec::new();
-        for array in piece.child(section).into_iter().flat_map(|s| s.children_named("DataArray")) {
+        for array in piece.child(section).into_iter().flat_map(Element::arrays) {
             let name = array.attr("Name").unwrap_or("").to_string();
             if let Some(what) = array.attr("type").and_then(not_a_field) {
                 notes.push(format!("{kind} array {name:?} holds {what}, which cannot be a field; skipped"));
@@ -232,7 +249,7 @@ impl File<'_> {
     /// Notes for the FieldData arrays that are not numbers (the numeric ones belong to the
     /// dataset, not to points or cells, and are not read).
     fn field_data_notes(&self, grid: &Element, notes: &mut Vec<String>) {
-        for array in grid.child("FieldData").into_iter().flat_map(|f| f.children_named("DataArray").chain(f.children_named("Array"))) {
+        for array in grid.child("FieldData").into_iter().flat_map(Element::arrays) {
             if let Some(what) = array.attr("type").and_then(not_a_field) {
                 notes.push(format!("field data array {:?} holds {what}, which cannot be a field; skipped", array.attr("Name").unwrap_or("")));
             }
