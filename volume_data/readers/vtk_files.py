@@ -70,7 +70,7 @@ _KEPT_AS[VTK_VOXEL] = VTK_HEXAHEDRON
 for _type, (_, _linear) in _HIGHER_ORDER.items():
     _KEPT_AS[_type] = _linear
 
-_CORNERS = np.zeros(256, dtype=np.int64)
+_CORNERS = np.zeros(256, dtype=np.uint8)  # uint8 like the types: no 8-byte copy per cell
 _CORNERS[list(VTK_CELL_SIZES)] = list(VTK_CELL_SIZES.values())
 
 
@@ -107,6 +107,9 @@ def _volume_cells(data: dict, path: Path, warnings: list[str]):
     """(cells, cell_types, offsets, kept) in `VolumeData`'s layout from VTK's cell arrays;
     `kept` is None when every cell is kept, else a boolean mask of the kept ones."""
     connectivity, offsets, types = data["connectivity"], data["offsets"], data["types"]
+    first = int(types[0])
+    if first in (VTK_TETRA, VTK_HEXAHEDRON) and data["cell_size"] == VTK_CELL_SIZES[first] and (types == first).all():
+        return connectivity.reshape(-1, data["cell_size"]), None, None, None  # the usual file: one kind of cell
     kept_as = _KEPT_AS[types]
     kept = kept_as != 0
     if not kept.any():
@@ -134,7 +137,7 @@ def _volume_cells(data: dict, path: Path, warnings: list[str]):
         if len(dropped):
             warnings.append(f"{path.name}: non-volume cells dropped: {_type_names(dropped)}")
         k = corners[kept]
-        new_offsets = np.concatenate([[0], np.cumsum(k)])
+        new_offsets = np.concatenate([[0], np.cumsum(k, dtype=np.int64)])
         # Position of each kept vertex in the file's connectivity: its cell's start + its rank.
         source = np.repeat(offsets[:-1][kept] - new_offsets[:-1], k) + np.arange(new_offsets[-1])
         voxels = np.flatnonzero(types[kept] == VTK_VOXEL)

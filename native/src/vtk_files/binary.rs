@@ -7,6 +7,7 @@
 //! blocks, base64-encoded as a second stream (as vtkXMLWriter writes them).
 
 use std::borrow::Cow;
+use std::ops::Range;
 
 use base64::Engine;
 
@@ -45,10 +46,38 @@ pub struct Encoding {
     pub compressor: Compressor,
 }
 
+/// The compressed blocks after the header: raw bytes, or the base64 characters that encode them.
+pub enum BlockData<'a> {
+    Raw(&'a [u8]),
+    Base64(&'a [u8]),
+}
+
+impl<'a> BlockData<'a> {
+    /// The compressed bytes at `range`: base64 characters come in groups of 4 for 3 bytes,
+    /// so a block is decoded from the groups that hold it.
+    fn bytes(&self, range: Range<usize>) -> Result<Cow<'a, [u8]>, String> {
+        let truncated = |held: usize| format!("the compressed blocks need {} bytes, the file holds {held} (truncated?)", range.end);
+        match *self {
+            BlockData::Raw(bytes) => bytes.get(range.clone()).map(Cow::Borrowed).ok_or_else(|| truncated(bytes.len())),
+            BlockData::Base64(text) => {
+                let groups = text.get(range.start / 3 * 4..base64_chars(range.end)).ok_or_else(|| truncated(text.len() / 4 * 3))?;
+                let mut decoded = decode_base64(groups)?;
+                let skip = range.start % 3;
+                if decoded.len() < skip + range.len() {
+                    return Err(truncated(range.start + decoded.len()));
+                }
+                decoded.truncate(skip + range.len());
+                decoded.drain(..skip);
+                Ok(Cow::Owned(decoded))
+            }
+        }
+    }
+}
+
 /// An array's bytes, ready to be written where they belong.
 pub enum Payload<'a> {
     Plain(Cow<'a, [u8]>),
-    Compressed { blocks: Blocks, data: Cow<'a, [u8]>, compressor: Compressor },
+    Compressed { blocks: Blocks, data: BlockData<'a>, compressor: Compressor },
 }
 
 impl Payload<'_> {
@@ -67,7 +96,7 @@ impl Payload<'_> {
                 out.copy_from_slice(bytes);
                 Ok(())
             }
-            Payload::Compressed { blocks, data, compressor } => blocks.inflate(*compressor, data, out),
+            Payload::Compressed { blocks, data, compressor } => blocks.inflate(*compressor, |range| data.bytes(range), out),
         }
     }
 }
@@ -103,7 +132,7 @@ pub fn raw_payload<'a>(bytes: &'a [u8], encoding: &Encoding) -> Result<Payload<'
     }
     let blocks = read_blocks(|count| header_words(bytes, encoding, count))?;
     let start = (3 + blocks.compressed_sizes.len()) * size;
-    Ok(Payload::Compressed { data: Cow::Borrowed(&bytes[start..]), blocks, compressor: encoding.compressor })
+    Ok(Payload::Compressed { data: BlockData::Raw(&bytes[start..]), blocks, compressor: encoding.compressor })
 }
 
 /// The block header, read in two steps: its first three words say how many follow.
@@ -119,17 +148,7 @@ fn base64_chars(n: usize) -> usize {
 }
 
 fn decode_base64(text: &[u8]) -> Result<Vec<u8>, String> {
-    let engine = &base64::engine::general_purpose::STANDARD;
-    let decoded = match engine.decode(text) {
-        Ok(bytes) => bytes,
-        // Some writers wrap long base64 lines; VTK's reader skips whitespace too.
-        Err(_) if text.iter().any(u8::is_ascii_whitespace) => {
-            let compact: Vec<u8> = text.iter().copied().filter(|b| !b.is_ascii_whitespace()).collect();
-            engine.decode(&compact).map_err(|e| format!("bad base64 data: {e}"))?
-        }
-        Err(e) => return Err(format!("bad base64 data: {e}")),
-    };
-    Ok(decoded)
+    base64::engine::general_purpose::STANDARD.decode(text).map_err(|e| format!("bad base64 data: {e}"))
 }
 
 fn base64_prefix(text: &[u8], chars: usize) -> Result<Vec<u8>, String> {
@@ -139,7 +158,7 @@ fn base64_prefix(text: &[u8], chars: usize) -> Result<Vec<u8>, String> {
 
 /// The array at the start of `text`, base64 (inline binary data, which `text` holds
 /// whole, or appended base64 data, which runs on into the next arrays).
-pub fn base64_payload(text: &[u8], encoding: &Encoding) -> Result<Payload<'static>, String> {
+pub fn base64_payload<'a>(text: &'a [u8], encoding: &Encoding) -> Result<Payload<'a>, String> {
     let text = text.trim_ascii_start();
     let size = encoding.header.size();
     if encoding.compressor == Compressor::None {
@@ -155,8 +174,6 @@ pub fn base64_payload(text: &[u8], encoding: &Encoding) -> Result<Payload<'stati
     }
     let blocks = read_blocks(|count| header_words(&base64_prefix(text, base64_chars(count * size))?, encoding, count))?;
     let header_chars = base64_chars((3 + blocks.compressed_sizes.len()) * size);
-    let data_chars = base64_chars(blocks.compressed_len()?);
-    let rest = text.get(header_chars..).unwrap_or_default().trim_ascii_start();
-    let data = base64_prefix(rest, data_chars.min(rest.len()))?;
-    Ok(Payload::Compressed { blocks, data: Cow::Owned(data), compressor: encoding.compressor })
+    let data = text.get(header_chars..).unwrap_or_default().trim_ascii_start();
+    Ok(Payload::Compressed { blocks, data: BlockData::Base64(data), compressor: encoding.compressor })
 }

@@ -3,7 +3,11 @@
 //! bytes, each compressed on its own, after a header of
 //! `[number of blocks, block size, size of the last block (0: a full one), compressed size of each block]`.
 //! Blocks are independent, so they are inflated in parallel, each straight into its place
-//! in the array.
+//! in the array (and, in base64 files, each decoded from its own characters: the
+//! compressed array is never whole in memory).
+
+use std::borrow::Cow;
+use std::ops::Range;
 
 use rayon::prelude::*;
 
@@ -87,26 +91,19 @@ impl Blocks {
         (n - 1).checked_mul(self.block_size).and_then(|full| full.checked_add(last)).ok_or_else(|| "compressed header sizes overflow".to_string())
     }
 
-    pub fn compressed_len(&self) -> Result<usize, String> {
-        self.compressed_sizes.iter().try_fold(0usize, |sum, &s| sum.checked_add(s)).ok_or_else(|| "compressed header sizes overflow".to_string())
-    }
-
-    /// Inflates the blocks of `data` (the compressed bytes after the header) into `out`,
-    /// which is `uncompressed_len` long.
-    pub fn inflate(&self, compressor: Compressor, data: &[u8], out: &mut [u8]) -> Result<(), String> {
-        let needed = self.compressed_len()?;
-        if data.len() < needed {
-            return Err(format!("the compressed blocks need {needed} bytes, the file holds {} (truncated?)", data.len()));
-        }
-        let mut inputs = Vec::with_capacity(self.compressed_sizes.len());
-        let mut start = 0;
+    /// Inflates the blocks into `out`, which is `uncompressed_len` long; `block(range)` gives
+    /// the compressed bytes at `range` of the data after the header.
+    pub fn inflate<'a>(&self, compressor: Compressor, block: impl Fn(Range<usize>) -> Result<Cow<'a, [u8]>, String> + Sync, out: &mut [u8]) -> Result<(), String> {
+        let mut ranges = Vec::with_capacity(self.compressed_sizes.len());
+        let mut start = 0usize;
         for &size in &self.compressed_sizes {
-            inputs.push(&data[start..start + size]);
-            start += size;
+            let end = start.checked_add(size).ok_or("compressed header sizes overflow")?;
+            ranges.push(start..end);
+            start = end;
         }
         out.par_chunks_mut(self.block_size.max(1))
-            .zip(inputs.par_iter())
+            .zip(ranges.into_par_iter())
             .enumerate()
-            .try_for_each(|(i, (out, input))| compressor.inflate(input, out).map_err(|e| format!("block {i}: {e}")))
+            .try_for_each(|(i, (out, range))| compressor.inflate(&block(range)?, out).map_err(|e| format!("block {i}: {e}")))
     }
 }

@@ -28,7 +28,8 @@ fn fields_dict<'py>(py: Python<'py>, fields: Vec<Field>, count: usize) -> PyResu
 
 /// Reads a legacy (.vtk) or XML (.vtu, .vts, .vtr, .vti, .pvtu, .pvts, .pvtr, .pvti) VTK
 /// file: a dict with "points" (N, 3) float64; for unstructured grids "connectivity"
-/// int64, "offsets" int64 (M + 1, from 0) and "types" uint8 (VTK cell types); for
+/// int64, "offsets" int64 (M + 1, from 0), "types" uint8 (VTK cell types) and
+/// "cell_size" (the vertex count of every cell when all have the same, else None); for
 /// structured ones "dims" (ni, nj, nk), points and cells i fastest; "point_data" and
 /// "cell_data" {name: float64 array, (N,) or (N, components)}; "notes", what was skipped.
 /// A file that cannot be read raises ValueError naming it and the problem.
@@ -40,6 +41,9 @@ pub fn read_vtk<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDi
     d.set_item("points", PyArray1::from_vec(py, data.points).reshape([n_points, 3])?)?;
     match data.cells {
         Cells::Unstructured { connectivity, offsets, types } => {
+            // Lets the caller take uniform cells as an (M, k) array without scanning the offsets.
+            let size = offsets.get(1).copied().filter(|&k| offsets.windows(2).all(|w| w[1] - w[0] == k));
+            d.set_item("cell_size", size)?;
             d.set_item("connectivity", PyArray1::from_vec(py, connectivity))?;
             d.set_item("offsets", PyArray1::from_vec(py, offsets))?;
             d.set_item("types", PyArray1::from_vec(py, types))?;
