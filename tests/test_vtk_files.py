@@ -306,6 +306,18 @@ def data_with_cells(n):
     return grid
 
 
+def test_ghost_cells_of_parallel_pieces_are_dropped(tmp_path):
+    """A cell a parallel writer copied from another piece (vtkGhostType DUPLICATECELL)
+    is there twice in the joined pieces: it is read once."""
+    grid = data_with_cells(3)
+    ghost = np.array([0, vtk.vtkDataSetAttributes.DUPLICATECELL, 0], dtype=np.uint8)
+    grid.GetCellData().AddArray(array(ghost, vtk.vtkDataSetAttributes.GhostArrayName()))
+    volume = read_volume(write_xml(tmp_path / "ghosts.vtu", grid))
+    assert volume.n_cells == 2 and "vtkGhostType" not in volume.field_names
+    np.testing.assert_array_equal(volume.cell_fields["mat"], [-2, 12])
+    assert any("1 ghost cells" in w for w in volume.warnings), volume.warnings
+
+
 def test_vtu_through_read_volume_keeps_the_volume_cells(tmp_path):
     path = write_xml(tmp_path / "mixed.vtu", mixed_grid())
     volume = read_volume(path)

@@ -65,4 +65,4 @@ pub use stop_depth::StopDepth;
 pub use surface_depth::surface_depth;
 pub use scalar_scale::ScalarScale;
 pub use transfer::TransferFunction;
-pub use vtk_files::{read_vtk, Cells, Field, VtkData};
+pub use vtk_files::{read_vtk, read_vtk_bytes, Cells, Field, VtkData};

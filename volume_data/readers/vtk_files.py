@@ -70,6 +70,12 @@ _KEPT_AS[VTK_VOXEL] = VTK_HEXAHEDRON
 for _type, (_, _linear) in _HIGHER_ORDER.items():
     _KEPT_AS[_type] = _linear
 
+# Parallel writers add layers of ghost cells, copies of the neighbouring pieces' cells,
+# marked in vtkGhostType (vtkDataSetAttributes::DUPLICATECELL); drawn twice they would
+# double the volume's opacity there. The array is bookkeeping, not a field.
+_GHOST_ARRAY = "vtkGhostType"
+_DUPLICATE_CELL = 1
+
 _CORNERS = np.zeros(256, dtype=np.uint8)  # uint8 like the types: no 8-byte copy per cell
 _CORNERS[list(VTK_CELL_SIZES)] = list(VTK_CELL_SIZES.values())
 
@@ -103,15 +109,22 @@ def _type_names(types) -> str:
     return ", ".join(_OTHER_CELL_NAMES.get(int(t), f"VTK type {int(t)}") for t in types)
 
 
-def _volume_cells(data: dict, path: Path, warnings: list[str]):
+def _volume_cells(data: dict, path: Path, warnings: list[str], duplicate=None):
     """(cells, cell_types, offsets, kept) in `VolumeData`'s layout from VTK's cell arrays;
-    `kept` is None when every cell is kept, else a boolean mask of the kept ones."""
+    `kept` is None when every cell is kept, else a boolean mask of the kept ones.
+    `duplicate` marks the ghost cells to drop."""
     connectivity, offsets, types = data["connectivity"], data["offsets"], data["types"]
+    if duplicate is not None and not duplicate.any():
+        duplicate = None
     first = int(types[0])
-    if first in (VTK_TETRA, VTK_HEXAHEDRON) and data["cell_size"] == VTK_CELL_SIZES[first] and (types == first).all():
+    uniform = first in (VTK_TETRA, VTK_HEXAHEDRON) and data["cell_size"] == VTK_CELL_SIZES[first]
+    if uniform and duplicate is None and (types == first).all():
         return connectivity.reshape(-1, data["cell_size"]), None, None, None  # the usual file: one kind of cell
     kept_as = _KEPT_AS[types]
     kept = kept_as != 0
+    if duplicate is not None:
+        kept &= ~duplicate
+        warnings.append(f"{path.name}: {int(np.count_nonzero(duplicate))} ghost cells (copies from other pieces) dropped")
     if not kept.any():
         found = _type_names(np.unique(types)) or "no cells"
         raise ReaderError(f"{path}: no volume cells (tetra, hexahedron, wedge, pyramid); found {found}")
@@ -133,7 +146,7 @@ def _volume_cells(data: dict, path: Path, warnings: list[str]):
             else:
                 name, linear_type = _HIGHER_ORDER[int(t)]
                 warnings.append(f"{path.name}: {count} {name} cells reduced to their {VTK_CELL_SIZES[linear_type]} corner vertices")
-        dropped = np.unique(types[~kept])
+        dropped = np.unique(types[kept_as == 0])
         if len(dropped):
             warnings.append(f"{path.name}: non-volume cells dropped: {_type_names(dropped)}")
         k = corners[kept]
@@ -156,14 +169,17 @@ def read_vtk_file(path, tets: bool = False) -> VolumeData:
     data = _read_core(path)
     source = str(path)
     warnings = [f"{path.name}: {note}" for note in data["notes"]]
+    data["point_data"].pop(_GHOST_ARRAY, None)
+    ghost = data["cell_data"].pop(_GHOST_ARRAY, None)
     point_fields = _fields(data["point_data"], "point", source, warnings)
-    if "dims" in data:
+    if "dims" in data:  # structured pieces are joined by extent: a ghost layer lies on the cells it copies
         cell_fields = _fields(data["cell_data"], "cell", source, warnings)
         return structured_volume(data["points"], data["dims"], point_fields, source, tets=tets, warnings=warnings,
                                  cell_fields=cell_fields)  # fmt: skip
     if len(data["types"]) == 0:
         raise ReaderError(f"{path}: no volume cells (the file has no cells)")
-    cells, cell_types, offsets, kept = _volume_cells(data, path, warnings)
+    duplicate = None if ghost is None else (ghost.astype(np.uint8) & _DUPLICATE_CELL) != 0
+    cells, cell_types, offsets, kept = _volume_cells(data, path, warnings, duplicate)
     return VolumeData(
         points=data["points"],
         cells=cells,

@@ -63,20 +63,22 @@ impl VtkData {
 
 /// Reads the legacy or XML VTK file at `path` (told apart by their first bytes).
 pub fn read_vtk(path: &Path) -> Result<VtkData> {
-    read_file(path).map_err(|problem| InputError::new(format!("{}: {problem}", path.display())))
+    let bytes = std::fs::read(path).map_err(|e| InputError::new(format!("{}: cannot read it ({e})", path.display())))?;
+    read_vtk_bytes(&bytes, path)
 }
 
-/// `read_vtk`'s work, its error without the file name.
-fn read_file(path: &Path) -> std::result::Result<VtkData, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read it ({e})"))?;
+/// `read_vtk` of a file's bytes: `path` names the file in errors and is where a parallel
+/// file's pieces are looked for.
+pub fn read_vtk_bytes(bytes: &[u8], path: &Path) -> Result<VtkData> {
     let start = bytes.trim_ascii_start();
-    if start.starts_with(b"# vtk") {
-        legacy::read(&bytes)
+    let read = if start.starts_with(b"# vtk") {
+        legacy::read(bytes)
     } else if start.starts_with(b"<") {
-        xml::read(&bytes, path)
+        xml::read(bytes, path)
     } else {
         Err("neither a legacy VTK file (first line \"# vtk DataFile Version ...\") nor a VTK XML file (<VTKFile ...>)".into())
-    }
+    };
+    read.map_err(|problem| InputError::new(format!("{}: {problem}", path.display())))
 }
 
 /// Checks that `offsets` (leading 0 included) cut `connectivity` into cells in order.
