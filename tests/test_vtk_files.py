@@ -491,6 +491,20 @@ def test_xml_and_legacy_problems_are_named(tmp_path):
     refused(path, "offsets", "2 values, expected 3")
 
 
+def test_counts_beyond_memory_are_refused_before_allocating(tmp_path):
+    """A header may announce anything; what would not fit the mesh's memory budget is an
+    error, not an allocation that aborts Blender."""
+    path = tmp_path / "huge.vtk"
+    path.write_text("# vtk DataFile Version 3.0\nt\nASCII\nDATASET STRUCTURED_POINTS\n"
+                    "DIMENSIONS 100000 100000 100000\nORIGIN 0 0 0\nSPACING 1 1 1\n")  # fmt: skip
+    refused(path, "more than the memory budget")
+    path = write_xml(tmp_path / "huge.vtu", data_with_cells(2), "appended", "none", 64)
+    data = path.read_bytes()
+    start = data.index(b"_", data.index(b"<AppendedData")) + 1
+    path.write_bytes(data[:start] + (2**62).to_bytes(8, "little") + data[start + 8:])  # the first array's byte count
+    refused(path, "truncated")
+
+
 def test_vertex_indices_out_of_range_are_refused(tmp_path):
     path = write_xml(tmp_path / "bad.vtu", data_with_cells(2), "ascii", "none")
     text = path.read_text()

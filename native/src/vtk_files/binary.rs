@@ -132,7 +132,7 @@ pub fn raw_payload<'a>(bytes: &'a [u8], encoding: &Encoding) -> Result<Payload<'
     }
     let blocks = read_blocks(|count| header_words(bytes, encoding, count))?;
     let start = (3 + blocks.compressed_sizes.len()) * size;
-    Ok(Payload::Compressed { data: BlockData::Raw(&bytes[start..]), blocks, compressor: encoding.compressor })
+    compressed(blocks, BlockData::Raw(&bytes[start..]), encoding.compressor)
 }
 
 /// The block header, read in two steps: its first three words say how many follow.
@@ -164,6 +164,9 @@ pub fn base64_payload<'a>(text: &'a [u8], encoding: &Encoding) -> Result<Payload
     if encoding.compressor == Compressor::None {
         let head = base64_prefix(text, base64_chars(size))?;
         let n = length(header_words(&head, encoding, 1)?[0])?;
+        if n > text.len() {
+            return Err(format!("the array's header says {n} bytes, the base64 data holds fewer (truncated?)"));
+        }
         let mut bytes = base64_prefix(text, base64_chars(size.saturating_add(n)))?;
         if bytes.len() < size + n {
             return Err(format!("the array's header says {n} bytes, the base64 data holds {} (truncated?)", bytes.len().saturating_sub(size)));
@@ -175,5 +178,18 @@ pub fn base64_payload<'a>(text: &'a [u8], encoding: &Encoding) -> Result<Payload
     let blocks = read_blocks(|count| header_words(&base64_prefix(text, base64_chars(count * size))?, encoding, count))?;
     let header_chars = base64_chars((3 + blocks.compressed_sizes.len()) * size);
     let data = text.get(header_chars..).unwrap_or_default().trim_ascii_start();
-    Ok(Payload::Compressed { blocks, data: BlockData::Base64(data), compressor: encoding.compressor })
+    compressed(blocks, BlockData::Base64(data), encoding.compressor)
+}
+
+/// A compressed payload whose blocks the file holds (their sizes are the header's word).
+fn compressed<'a>(blocks: Blocks, data: BlockData<'a>, compressor: Compressor) -> Result<Payload<'a>, String> {
+    let held = match data {
+        BlockData::Raw(bytes) => bytes.len(),
+        BlockData::Base64(text) => text.len() / 4 * 3,
+    };
+    let needed = blocks.compressed_sizes.iter().try_fold(0usize, |sum, &s| sum.checked_add(s)).filter(|&n| n <= held);
+    if needed.is_none() {
+        return Err(format!("the compressed blocks' sizes add up to more than the {held} bytes the file holds (truncated?)"));
+    }
+    Ok(Payload::Compressed { blocks, data, compressor })
 }

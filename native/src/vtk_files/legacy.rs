@@ -263,7 +263,7 @@ fn read_section(words: &mut Words<'_>, data: &mut Dataset, keyword: &str) -> Res
         "points" => {
             let n: usize = words.number("the point count")?;
             let ty = words.word("the points' data type")?;
-            data.points = Some(words.values(ty, 3 * n, "the points")?);
+            data.points = Some(words.values(ty, n.checked_mul(3).ok_or("too many points")?, "the points")?);
         }
         "cells" => {
             let (a, b): (usize, usize) = (words.number("the cell count")?, words.number("the cell list size")?);
@@ -343,7 +343,7 @@ fn read_section(words: &mut Words<'_>, data: &mut Dataset, keyword: &str) -> Res
             let name = decode_name(words.word("the name")?);
             let per_item: usize = words.number("the value count")?;
             let ty = if words.binary { "unsigned_char" } else { "float" };
-            words.skip_values(ty, count * per_item, &name)?;
+            words.skip_values(ty, count.checked_mul(per_item).ok_or("too many values")?, &name)?;
             data.notes.push(format!("{} {name:?} skipped (colours are not fields)", lower.to_ascii_uppercase()));
         }
         "field" => {
@@ -362,12 +362,13 @@ fn read_section(words: &mut Words<'_>, data: &mut Dataset, keyword: &str) -> Res
 /// Reads an attribute array of `n` items into the open section.
 fn attribute(words: &mut Words<'_>, data: &mut Dataset, name: &str, ty: &str, components: usize, n: usize) -> Result<(), String> {
     let what = format!("{} field {:?}", data.section.map_or("", |s| s.0.name()), decode_name(name));
+    let count = n.checked_mul(components).ok_or_else(|| format!("{what}: too many values"))?;
     if matches!(ty.to_ascii_lowercase().as_str(), "bit" | "string" | "utf8_string") {
-        words.skip_values(ty, n * components, &what)?;
+        words.skip_values(ty, count, &what)?;
         data.notes.push(format!("{what} holds {}, which cannot be a field; skipped", ty.to_ascii_lowercase()));
         return Ok(());
     }
-    let values = words.values(ty, n * components, &what)?;
+    let values = words.values(ty, count, &what)?;
     data.add_field(name, components, values);
     Ok(())
 }

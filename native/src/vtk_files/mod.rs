@@ -20,6 +20,7 @@ pub mod python;
 use std::path::Path;
 
 use crate::error::{InputError, Result};
+use crate::mesh::MeshOptions;
 
 /// A numeric array per point or per cell: `components` values per item, item after item.
 #[derive(Debug)]
@@ -99,14 +100,26 @@ fn check_offsets(offsets: &[i64], connectivity_len: usize) -> std::result::Resul
 
 /// Checks a field's length: one tuple per item.
 fn check_field(field: &Field, kind: &str, count: usize) -> std::result::Result<(), String> {
-    if field.values.len() != count * field.components {
+    if field.values.len() as u128 != count as u128 * field.components as u128 {
         return Err(format!(
             "{kind} field {:?} has {} values, expected {} ({} per {kind} for {count} {kind}s; truncated or inconsistent file?)",
             field.name,
             field.values.len(),
-            count * field.components,
+            count as u128 * field.components as u128,
             field.components
         ));
     }
     Ok(())
+}
+
+/// `count` items of `item_bytes` each, or an error if the file announces more than the
+/// memory budget a mesh gets (`MeshOptions::default_budget`): a corrupt count or header
+/// must be an error, not an allocation that aborts the process.
+fn check_size(count: usize, item_bytes: usize, what: &str) -> std::result::Result<usize, String> {
+    let budget = MeshOptions::default_budget();
+    let bytes = count as u128 * item_bytes as u128;
+    if bytes > u128::from(budget) {
+        return Err(format!("{what} would take {bytes} bytes ({count} of {item_bytes} bytes), more than the memory budget ({budget} bytes, half this machine's memory); a corrupt count?"));
+    }
+    Ok(count)
 }

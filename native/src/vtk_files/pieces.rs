@@ -1,7 +1,7 @@
 //! One dataset from several pieces (the Pieces of one XML file, or the piece files of a
 //! parallel .pvtu/.pvts/.pvtr/.pvti file).
 
-use super::{Cells, Field, VtkData};
+use super::{check_size, Cells, Field, VtkData};
 
 /// The field names every piece has with the same components, in the first piece's order;
 /// a note names the fields some pieces lack.
@@ -73,10 +73,11 @@ pub fn extent_dims(extent: [i64; 6]) -> Result<[usize; 3], String> {
         let n = extent[2 * a + 1].checked_sub(extent[2 * a]).and_then(|d| d.checked_add(1));
         n.and_then(|n| usize::try_from(n).ok()).filter(|&n| n > 0 && n < 1 << 31)
     };
-    match (dim(0), dim(1), dim(2)) {
-        (Some(i), Some(j), Some(k)) if i.checked_mul(j).and_then(|ij| ij.checked_mul(k)).is_some_and(|n| n < 1 << 40) => Ok([i, j, k]),
-        _ => Err(format!("extent {extent:?} is not a grid (each upper bound must be >= its lower bound)")),
-    }
+    let (Some(i), Some(j), Some(k)) = (dim(0), dim(1), dim(2)) else {
+        return Err(format!("extent {extent:?} is not a grid (each upper bound must be >= its lower bound)"));
+    };
+    check_size(i * j * k, 3 * std::mem::size_of::<f64>(), &format!("the points of extent {extent:?}"))?;
+    Ok([i, j, k])
 }
 
 /// Structured pieces as one grid over `whole` (its extent): each piece's points and

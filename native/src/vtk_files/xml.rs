@@ -14,7 +14,7 @@ use super::compression::Compressor;
 use super::data_array::{decode_into_target, parse_ascii, ByteOrder, ScalarType, Target};
 use super::lattice::{image_points, rectilinear_points};
 use super::pieces::{assemble_structured, extent_dims, merge_unstructured, StructuredPiece};
-use super::{check_field, check_offsets, Cells, Field, VtkData};
+use super::{check_field, check_offsets, check_size, Cells, Field, VtkData};
 
 struct Element {
     name: String,
@@ -195,7 +195,7 @@ impl File<'_> {
             "appended" => {
                 let appended = self.appended.as_ref().ok_or_else(|| context("format=\"appended\" but the file has no <AppendedData>".into()))?;
                 let offset: usize = element.number("offset").map_err(context)?;
-                let data = self.bytes.get(appended.start + offset..).ok_or_else(|| context(format!("offset {offset} is past the end of the file (truncated?)")))?;
+                let data = appended.start.checked_add(offset).and_then(|at| self.bytes.get(at..)).ok_or_else(|| context(format!("offset {offset} is past the end of the file (truncated?)")))?;
                 if appended.base64 {
                     base64_payload(data, &self.encoding)
                 } else {
@@ -213,6 +213,7 @@ impl File<'_> {
         if let Some(expected) = count.filter(|&c| c != n) {
             return Err(context(format!("{n} values, expected {expected}")));
         }
+        check_size(n, ty.size().max(std::mem::size_of::<T>()), "the array").map_err(context)?;
         decode_into_target(n, ty, self.encoding.order, |out| payload.fill(out)).map_err(context)
     }
 
@@ -223,7 +224,7 @@ impl File<'_> {
         if components != 3 {
             return Err(format!("the points have {components} components, not 3"));
         }
-        self.array(array, Some(3 * n))
+        self.array(array, Some(n.checked_mul(3).ok_or("too many points")?))
     }
 
     /// The numeric arrays of a PointData or CellData element for `count` items.
@@ -239,7 +240,9 @@ impl File<'_> {
             if components == 0 {
                 return Err(format!("{kind} field {name:?} has NumberOfComponents=0"));
             }
-            let field = Field { values: self.array(array, None)?, name, components };
+            // The count the field must have, checked before its values are decoded.
+            let values = components.checked_mul(count).ok_or_else(|| format!("{kind} field {name:?}: too many values"))?;
+            let field = Field { values: self.array(array, Some(values)).map_err(|e| format!("{kind} field {name:?}: {e}"))?, name, components };
             check_field(&field, kind, count)?;
             fields.push(field);
         }
