@@ -140,7 +140,7 @@ def _volume_cells(data: dict, path: Path, warnings: list[str], duplicate=None):
         cells, cell_types, new_offsets = connectivity, types, offsets
     else:
         for t in np.unique(types[reshaped & kept]):
-            count = int(np.count_nonzero(types == t))
+            count = int(np.count_nonzero(types[kept] == t))
             if t == VTK_VOXEL:
                 warnings.append(f"{path.name}: {count} voxels read as hexahedra")
             else:
