@@ -67,10 +67,12 @@ def read_volume(path, tets: bool = False, q_path=None) -> VolumeData:
     if suffix in PLOT3D_EXTENSIONS or q_path is not None:
         volume = _read_plot3d_pair(path, tets, q_path)
     else:
-        if suffix in VTK_EXTENSIONS:
+        if suffix == ".off":
+            volume = read_off(path)
+        elif suffix in VTK_EXTENSIONS:
             volume = read_vtk_file(path, tets=tets)
         else:
-            volume = read_off(path) if suffix == ".off" else read_meshio(path)
+            volume = read_meshio(path)
         if tets and (volume.cell_types is not None or volume.cells.shape[1] != 4):
             volume.warnings.append(f"{path.name}: tets=True applies to structured grids only; cells kept as they are")
     for kind, name, count in volume.nonfinite_values():
