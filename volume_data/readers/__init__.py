@@ -9,6 +9,8 @@ Pure Python + numpy + meshio, no bpy (see the package's docstring).
   ``bluntfinq.bin``, ``wing.xyz`` -> ``wing.q``); given the solution file, the grid is
   found the same way in reverse.
 * Silva's tetrahedral .off: off.py.
+* CGNS (.cgns, HDF5 flavour): cgns.py (the first base and solution; `read_cgns` picks others).
+* Exodus II (.e, .exo, .ex2): exodus.py (time step 0; `read_exodus` picks others).
 * VTK's own formats (.vtk, .vtu, .vts, .vtr, .vti, .pvtu, .pvts, .pvtr, .pvti): vtk_files.py,
   read by the core.
 * everything else: meshio (meshio_reader.py).
@@ -18,13 +20,27 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .cgns import cgns_bases_and_solutions, read_cgns
+from .exodus import exodus_time_steps, read_exodus
 from .meshio_reader import read_meshio
 from .off import read_off
 from .plot3d import PLOT3D_EXTENSIONS, grid_candidates, is_solution_name, read_plot3d, solution_candidates
 from .vtk_files import VTK_EXTENSIONS, read_vtk_file
 from ..volume import ReaderError, VolumeData
 
-__all__ = ["read_meshio", "read_off", "read_plot3d", "read_volume", "read_vtk_file"]
+__all__ = [
+    "cgns_bases_and_solutions",
+    "exodus_time_steps",
+    "read_cgns",
+    "read_exodus",
+    "read_meshio",
+    "read_off",
+    "read_plot3d",
+    "read_volume",
+    "read_vtk_file",
+]
+
+EXODUS_EXTENSIONS = (".e", ".exo", ".ex2")
 
 
 def _first_existing(candidates: list[Path]) -> Path | None:
@@ -66,9 +82,13 @@ def read_volume(path, tets: bool = False, q_path=None) -> VolumeData:
     suffix = path.suffix.lower()
     if suffix in PLOT3D_EXTENSIONS or q_path is not None:
         volume = _read_plot3d_pair(path, tets, q_path)
+    elif suffix == ".cgns":
+        volume = read_cgns(path, tets=tets)
     else:
         if suffix == ".off":
             volume = read_off(path)
+        elif suffix in EXODUS_EXTENSIONS:
+            volume = read_exodus(path)
         elif suffix in VTK_EXTENSIONS:
             volume = read_vtk_file(path, tets=tets)
         else:
