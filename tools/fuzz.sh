@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
-# Fuzzes the core's mesh construction and rendering (native/fuzz, cargo-fuzz with
-# libFuzzer) for a fixed time: tools/fuzz.sh [seconds, default 60]. A finding (a panic, a
-# hang over 30 s, an out-of-bounds read under the address sanitizer) fails the script and
-# leaves the input in native/fuzz/artifacts/mesh_render/. The corpus it grows is kept in
-# native/fuzz/corpus/ (ignored by git), so each run goes on from the last. The inputs of
-# past findings (native/fuzz/seeds/, committed) are replayed first, on their own: mixed
-# into the corpus, a slow one draws the fuzzer's mutations and starves the search.
+# Fuzzes the core (native/fuzz, cargo-fuzz with libFuzzer) for a fixed time, shared by its
+# targets: mesh construction and rendering (mesh_render) and the VTK file reader
+# (vtk_files): tools/fuzz.sh [seconds, default 60]. A finding (a panic, a hang over 30 s,
+# an out-of-bounds read under the address sanitizer) fails the script and leaves the input
+# in native/fuzz/artifacts/<target>/. The corpus each grows is kept in native/fuzz/corpus/
+# (ignored by git), so each run goes on from the last. The inputs in native/fuzz/seeds/
+# (committed: past findings, and files VTK's writers wrote) are replayed first, on their
+# own: mixed into the corpus, a slow one draws the fuzzer's mutations and starves the search.
 set -euo pipefail
 cd "$(dirname "$0")/../native/fuzz"
 seconds="${1:-60}"
@@ -17,9 +18,13 @@ if ! cargo fuzz --version >/dev/null 2>&1; then
     echo "fuzz: installing cargo-fuzz"
     cargo install cargo-fuzz --locked --version 0.13.2
 fi
-mkdir -p corpus/mesh_render
-echo "== fuzz: replaying the inputs of past findings"
-cargo +nightly fuzz run mesh_render seeds/mesh_render/* -- -timeout=30 -rss_limit_mb=2048
-echo "== fuzz: mesh_render for ${seconds} s"
-cargo +nightly fuzz run mesh_render corpus/mesh_render -- \
-    -max_total_time="$seconds" -timeout=30 -rss_limit_mb=2048 -max_len=4096 -print_final_stats=1
+targets=(mesh_render vtk_files)
+share=$(( seconds / ${#targets[@]} ))
+for target in "${targets[@]}"; do
+    mkdir -p "corpus/$target"
+    echo "== fuzz: replaying the seeds of $target"
+    cargo +nightly fuzz run "$target" "seeds/$target"/* -- -timeout=30 -rss_limit_mb=2048
+    echo "== fuzz: $target for ${share} s"
+    cargo +nightly fuzz run "$target" "corpus/$target" -- \
+        -max_total_time="$share" -timeout=30 -rss_limit_mb=2048 -max_len=4096 -print_final_stats=1
+done

@@ -1,7 +1,7 @@
 """Volume meshes as data, without Blender: `VolumeData`, the one type every reader returns,
 and what is derived from it.
 
-Pure Python + numpy (+ meshio for the formats it reads), no bpy: the add-on imports it
+Pure Python + numpy (+ meshio, h5py and the core's VTK reader for the formats they read), no bpy: the add-on imports it
 relatively, and tests, benchmarks and users' scripts import it as the package
 `volume_data` with the repository root on the path (pytest.ini puts it there for tests).
 

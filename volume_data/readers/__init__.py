@@ -1,6 +1,6 @@
 """Volume mesh readers: files in, `VolumeData` (the core's Mesh inputs) out.
 
-Pure Python + numpy + meshio, no bpy (see the package's docstring).
+Pure Python + numpy, with meshio, h5py and the core (VTK's formats) for the files they read; no bpy (see the package's docstring).
 
 `read_volume` picks the reader from the file name:
 
@@ -9,6 +9,8 @@ Pure Python + numpy + meshio, no bpy (see the package's docstring).
   ``bluntfinq.bin``, ``wing.xyz`` -> ``wing.q``); given the solution file, the grid is
   found the same way in reverse.
 * Silva's tetrahedral .off: off.py.
+* VTK's own formats (.vtk, .vtu, .vts, .vtr, .vti and the parallel .pvtu, .pvts, .pvtr,
+  .pvti): vtk_files.py, read by the core.
 * ParaView's collections, .pvd (time steps) and .vtm (blocks): paraview_collections.py.
 * CGNS (.cgns, HDF5 flavour): cgns.py (`base` and `solution` pick one; None: the first).
 * Exodus II (.e, .exo, .ex2): exodus.py (one time step per frame).
@@ -29,6 +31,7 @@ from .meshio_reader import read_meshio
 from .off import read_off
 from .paraview_collections import pvd_step_files, pvd_time_steps, read_pvd, read_vtm, vtm_block_files, vtm_blocks
 from .plot3d import grid_candidates, is_solution_name, read_plot3d, solution_candidates
+from .vtk_files import read_vtk_file
 from ..volume import ReaderError, VolumeData
 
 __all__ = [
@@ -42,6 +45,7 @@ __all__ = [
     "read_off",
     "read_plot3d",
     "read_volume",
+    "read_vtk_file",
     "time_steps",
     "vtm_blocks",
 ]
@@ -109,7 +113,7 @@ def read_volume(path, tets: bool = False, q_path=None, step: int | None = None, 
                 base: str | None = None, solution: str | None = None) -> VolumeData:
     """Read any supported volume file into a `VolumeData`.
 
-    `tets=True` splits structured (PLOT3D) grids into 5 tetrahedra per hexahedron, as the
+    `tets=True` splits structured (PLOT3D, VTK) grids into 5 tetrahedra per hexahedron, as the
     paper does for its Table 1 datasets. `step` picks the time step of a file holding
     several (an index into `time_steps(path)`; None: the first), `block` one block of a
     .vtm by name (`vtm_blocks`; None: every block merged), `base` and `solution` a CGNS
@@ -138,6 +142,8 @@ def read_volume(path, tets: bool = False, q_path=None, step: int | None = None, 
         volume = _read_plot3d_pair(path, tets, q_path)
     elif reader == "cgns":
         volume = read_cgns(path, base, solution, tets=tets)
+    elif reader == "vtk":
+        volume = read_vtk_file(path, tets=tets)
     else:
         if reader == "exodus":
             volume = read_exodus(path, step or 0)

@@ -21,12 +21,14 @@ from .plot3d import PLOT3D_EXTENSIONS
 class Format:
     name: str
     suffixes: tuple[str, ...]
-    reader: str  # "meshio", "plot3d", "off", "pvd", "vtm", "cgns", "exodus": the module reading it
+    reader: str  # "vtk", "meshio", "plot3d", "off", "pvd", "vtm", "cgns", "exodus": the module reading it
 
 
 FORMATS = (
-    Format("VTK XML unstructured grid", (".vtu",), "meshio"),
-    Format("VTK legacy", (".vtk",), "meshio"),
+    Format("VTK XML unstructured grid", (".vtu",), "vtk"),
+    Format("VTK XML structured, rectilinear and image grids", (".vts", ".vtr", ".vti"), "vtk"),
+    Format("VTK XML parallel (pieces)", (".pvtu", ".pvts", ".pvtr", ".pvti"), "vtk"),
+    Format("VTK legacy", (".vtk",), "vtk"),
     Format("ParaView data (time series of pieces)", (".pvd",), "pvd"),
     Format("VTK multiblock", (".vtm",), "vtm"),
     Format("Gmsh, ANSYS", (".msh",), "meshio"),
