@@ -1,5 +1,5 @@
 """Every format of the import dialog, end to end in Blender: a file written by the format's own
-writer (meshio for meshio's formats, VTK for .vtu pieces and .vtm, a .pvd as ParaView writes
+writer (meshio for meshio's formats, VTK for its own formats and .vtm, a .pvd as ParaView writes
 it, CGNS with h5py by the SIDS-to-HDF5 mapping, Exodus II with netCDF4, PLOT3D and Silva's
 .off by their specifications), imported through bpy.ops.cellcast.import_volume, its points,
 cells and field range checked, and rendered once against the closed form; a .pvd's and an
@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from exr_files import read_channels
-from fixtures.paraview_files import write_multiblock, write_time_series
+from fixtures.paraview_files import write_multiblock, write_time_series, write_vtk_cube
 from fixtures.volume_files import grid_hexes, grid_points, hex_to_tets, meshio
 from volume_data.readers.formats import FORMATS
 
@@ -27,7 +27,7 @@ OPACITY, DENSITY = 1.0, 0.5  # a constant medium: alpha = 1 - exp(-opacity * den
 # Formats whose writer keeps the point field "density" = x + 1; of the others, those whose
 # files come with no field at all (meshio's writers drop point data), the rest with only
 # their own tags (medit:ref, su2:tag...), which render as well through a constant medium.
-KEEPS_FIELD = {".vtu", ".vtk", ".dat", ".tec", ".xyz", ".x", ".g", ".grd", ".bin", ".q", ".off", ".cgns", ".e", ".exo",
+KEEPS_FIELD = {".vtu", ".vtk", ".vts", ".vtr", ".vti", ".pvtu", ".pvts", ".pvtr", ".pvti", ".dat", ".tec", ".xyz", ".x", ".g", ".grd", ".bin", ".q", ".off", ".cgns", ".e", ".exo",
                ".ex2", ".med", ".xdmf", ".xmf", ".h5m"}
 NO_FIELD = {".msh", ".inp", ".bdf", ".fem", ".nas"}
 
@@ -97,6 +97,8 @@ def format_files(folder):
     files = {}
     for entry in FORMATS:
         for suffix in entry.suffixes:
+            if entry.reader == "vtk":
+                files[suffix] = (write_vtk_cube(folder / f"cube{suffix}"), 8, 27, "density")
             if entry.reader == "meshio":
                 # meshio's ASCII UGRID writer writes numpy reprs (np.int64(5)); its binary one is sound.
                 name = "cube.lb8.ugrid" if suffix == ".ugrid" else f"cube{suffix}"
