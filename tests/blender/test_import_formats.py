@@ -192,6 +192,44 @@ def test_every_format_of_the_dialog_imports_and_renders(blender, tmp_path):
     assert {s for s, r in found.items() if "exr" in r} == set(files) - NO_FIELD
 
 
+def issue_16_files(folder):
+    """The three files of issue #16 that VTK reads and the first reader refused, as the cube of
+    `write_vtk_cube`: a .vtu with a vtkStringArray in its FieldData (as ParaView and VTK's CGNS
+    reader write), one with a vtkBitArray cell field, a legacy .vtk with a blank line between
+    its title and ASCII (as in VTK's own example data)."""
+    from vtkmodules.vtkCommonCore import vtkBitArray, vtkStringArray
+
+    def strings(data):
+        family = vtkStringArray()
+        family.SetName("FamilyName")
+        family.InsertNextValue("Fluid")
+        data.GetFieldData().AddArray(family)
+
+    def bits(data):
+        selected = vtkBitArray()
+        selected.SetName("selected")
+        for cell in range(data.GetNumberOfCells()):
+            selected.InsertNextValue(cell % 2)
+        data.GetCellData().AddArray(selected)
+
+    blank = Path(write_vtk_cube(folder / "blank_line.vtk"))
+    lines = blank.read_bytes().split(b"\n")
+    blank.write_bytes(b"\n".join(lines[:2] + [b""] + lines[2:]))
+    return {"string array": (write_vtk_cube(folder / "strings.vtu", strings), "density"),
+            "bit array": (write_vtk_cube(folder / "bits.vtu", bits), "density"),
+            "blank line": (str(blank), "density")}
+
+
+def test_the_vtk_files_the_first_reader_refused_import_and_render(blender, tmp_path):
+    found = blender.run(import_and_render_each, cases=issue_16_files(tmp_path), out_dir=str(tmp_path))
+    for label, result in found.items():
+        assert (result["cells"], result["points"]) == (8, 27), label
+        assert set(result["fields"]) == {"density"}, (label, result["fields"])  # strings and bits are no field
+        alpha = read_channels(result["exr"])["ViewLayer.Combined.A"]
+        expected = np.where(_inside(), 1.0 - np.exp(-OPACITY * DENSITY * 2.0), 0.0)
+        assert np.abs(alpha - expected).max() < 1e-4, (label, alpha)
+
+
 def show_level(settings):
     """(In Blender) The volume's field "level" through a white ramp from transparent to opaque
     over [0, 4], absolute density DENSITY, no legend: alpha = 1 - exp(-level / 4 * DENSITY * thickness)."""
