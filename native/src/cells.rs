@@ -5,10 +5,12 @@
 //! for per-cell types and offsets.
 
 use crate::cell_types::CellType;
+use crate::storage::Storage;
 
 pub struct Cells {
-    /// Global vertex indices of every cell, one cell after another.
-    conn: Vec<u32>,
+    /// Global vertex indices of every cell, one cell after another: the caller's array
+    /// itself where it had the core's layout.
+    conn: Storage<u32>,
     layout: Layout,
 }
 
@@ -24,7 +26,7 @@ enum Layout {
 }
 
 impl Cells {
-    pub fn uniform(kind: CellType, conn: Vec<u32>) -> Cells {
+    pub fn uniform(kind: CellType, conn: Storage<u32>) -> Cells {
         Cells { conn, layout: Layout::Uniform(kind) }
     }
 
@@ -40,7 +42,7 @@ impl Cells {
         }
         offsets.push(v);
         face_offsets.push(f);
-        Cells { conn, layout: Layout::Mixed { types, offsets, face_offsets } }
+        Cells { conn: Storage::Owned(conn), layout: Layout::Mixed { types, offsets, face_offsets } }
     }
 
     pub fn len(&self) -> usize {
@@ -73,12 +75,13 @@ impl Cells {
         }
     }
 
+    /// Cell `c`'s vertices to rewrite; the first call on an adopted connectivity copies it.
     pub fn vertices_mut(&mut self, c: usize) -> &mut [u32] {
         let range = match &self.layout {
             Layout::Uniform(kind) => c * kind.vertex_count()..(c + 1) * kind.vertex_count(),
             Layout::Mixed { offsets, .. } => offsets[c] as usize..offsets[c + 1] as usize,
         };
-        &mut self.conn[range]
+        &mut self.conn.to_mut()[range]
     }
 
     /// First slot of cell `c` in the face-neighbour array.
@@ -111,6 +114,11 @@ impl Cells {
 
     pub fn connectivity(&self) -> &[u32] {
         &self.conn
+    }
+
+    /// Whether the connectivity is the caller's array, read in place.
+    pub fn is_adopted(&self) -> bool {
+        self.conn.is_adopted()
     }
 
     pub fn is_mixed(&self) -> bool {

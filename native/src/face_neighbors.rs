@@ -6,10 +6,20 @@
 //! their face's smallest vertex (a counting sort over vertices) and each small group is
 //! sorted by face key, so every face is matched once, in parallel, without the `Use_Set`
 //! (which the methods then need only for degenerate rays).
+//!
+//! The grouped slots are a temporary as large as the face-neighbour array itself, so they
+//! are grouped in `BATCHES` ranges of smallest vertex, one after another (issue #14): the
+//! build's peak holds a fraction of them.
 
 use crate::cells::Cells;
 use rayon::prelude::*;
+use std::ops::Range;
 use std::sync::atomic::{AtomicU32, AtomicUsize, Ordering};
+
+/// Ranges of smallest vertex grouped one after another, of about equal numbers of slots:
+/// the grouped temporary is a quarter of the face-neighbour array, for two more passes
+/// over the cells that skip most cells whole (see `for_each_face`).
+const BATCHES: usize = 4;
 
 /// An external face: the cell it bounds, the face's index within that cell, and which of
 /// its sides faces out of the volume.
@@ -57,14 +67,23 @@ fn face_key(verts: &[u32], face: &[usize]) -> [u32; 4] {
     key
 }
 
-/// Calls `visit(slot, v)` for every (cell, face) slot in slot order, `v` the face's
-/// smallest vertex.
-fn for_each_face(cells: &Cells, mut visit: impl FnMut(usize, u32)) {
+/// Calls `visit(slot, v)` for every (cell, face) slot in slot order whose face's smallest
+/// vertex `v` is in `range`.
+fn for_each_face(cells: &Cells, range: Range<u32>, mut visit: impl FnMut(usize, u32)) {
     for c in 0..cells.len() {
         let verts = cells.vertices(c);
+        // A face's smallest vertex lies between the cell's smallest and its largest: a
+        // cell entirely outside the range has no face to visit, found without its faces.
+        let (lo, hi) = verts.iter().fold((u32::MAX, 0), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+        if hi < range.start || lo >= range.end {
+            continue;
+        }
         let base = cells.face_base(c);
         for (f, face) in cells.kind(c).faces().iter().enumerate() {
-            visit(base + f, face.iter().fold(u32::MAX, |v, &i| v.min(verts[i])));
+            let v = face.iter().fold(u32::MAX, |v, &i| v.min(verts[i]));
+            if range.contains(&v) {
+                visit(base + f, v);
+            }
         }
     }
 }
@@ -85,41 +104,50 @@ impl FaceNeighbors {
         // Counting sort of the slots by smallest face vertex: serial, so each group lists
         // its slots in increasing order (cells in increasing order).
         let mut offsets = vec![0u32; n_points + 1];
-        for_each_face(cells, |_, v| offsets[v as usize + 1] += 1);
+        for_each_face(cells, 0..n_points as u32, |_, v| offsets[v as usize + 1] += 1);
         for v in 0..n_points {
             offsets[v + 1] += offsets[v];
         }
-        let mut fill = offsets[..n_points].to_vec();
-        let mut grouped = vec![0u32; cells.face_slots()];
-        for_each_face(cells, |slot, v| {
-            let at = &mut fill[v as usize];
-            grouped[*at as usize] = slot as u32;
-            *at += 1;
-        });
-        drop(fill);
         // Each slot is in exactly one group, so the groups write disjoint entries.
         let neighbors: Vec<AtomicU32> = (0..cells.face_slots()).map(|_| AtomicU32::new(0)).collect();
         let non_manifold = AtomicUsize::new(0);
-        (0..n_points).into_par_iter().with_min_len(1 << 12).for_each_init(Vec::new, |keyed: &mut Vec<u128>, v| {
-            let group = &grouped[offsets[v] as usize..offsets[v + 1] as usize];
-            keyed.clear();
-            keyed.extend(group.iter().map(|&slot| sort_key(slot)));
-            // Within a run of one key, slots and so cells increase.
-            keyed.sort_unstable();
-            for run in keyed.chunk_by(|a, b| a >> 32 == b >> 32) {
-                let slot = |i: usize| run[i] as u32 as usize;
-                let cell = |i: usize| cells.slot_owner(slot(i)).0 as u32;
-                let first = cell(0);
-                let across_first = if run.len() > 1 { cell(1) } else { first };
-                neighbors[slot(0)].store(across_first, Ordering::Relaxed);
-                for i in 1..run.len() {
-                    neighbors[slot(i)].store(first, Ordering::Relaxed);
+        let total = cells.face_slots() as u64;
+        let mut start = 0;
+        for b in 1..=BATCHES {
+            // The first vertex whose group starts at or past b / BATCHES of the slots.
+            let end = if b == BATCHES { n_points } else { offsets.partition_point(|&o| (o as u64) * (BATCHES as u64) < b as u64 * total) };
+            let end = end.max(start);
+            let base = offsets[start];
+            let mut fill: Vec<u32> = offsets[start..end].iter().map(|&o| o - base).collect();
+            let mut grouped = vec![0u32; (offsets[end] - base) as usize];
+            for_each_face(cells, start as u32..end as u32, |slot, v| {
+                let at = &mut fill[v as usize - start];
+                grouped[*at as usize] = slot as u32;
+                *at += 1;
+            });
+            drop(fill);
+            (start..end).into_par_iter().with_min_len(1 << 12).for_each_init(Vec::new, |keyed: &mut Vec<u128>, v| {
+                let group = &grouped[(offsets[v] - base) as usize..(offsets[v + 1] - base) as usize];
+                keyed.clear();
+                keyed.extend(group.iter().map(|&slot| sort_key(slot)));
+                // Within a run of one key, slots and so cells increase.
+                keyed.sort_unstable();
+                for run in keyed.chunk_by(|a, b| a >> 32 == b >> 32) {
+                    let slot = |i: usize| run[i] as u32 as usize;
+                    let cell = |i: usize| cells.slot_owner(slot(i)).0 as u32;
+                    let first = cell(0);
+                    let across_first = if run.len() > 1 { cell(1) } else { first };
+                    neighbors[slot(0)].store(across_first, Ordering::Relaxed);
+                    for i in 1..run.len() {
+                        neighbors[slot(i)].store(first, Ordering::Relaxed);
+                    }
+                    if run.len() > 2 {
+                        non_manifold.fetch_add(run.len() * (run.len() - 2), Ordering::Relaxed);
+                    }
                 }
-                if run.len() > 2 {
-                    non_manifold.fetch_add(run.len() * (run.len() - 2), Ordering::Relaxed);
-                }
-            }
-        });
+            });
+            start = end;
+        }
         FaceNeighbors { neighbors: neighbors.into_iter().map(AtomicU32::into_inner).collect(), non_manifold: non_manifold.into_inner() }
     }
 

@@ -2,21 +2,37 @@
 //! face-neighbour array and the external faces, built and validated once (the
 //! preprocessing phase of section 3.1), and the `Use_Set` of every vertex, built the first
 //! time a render needs it.
+//!
+//! Points, a one-type connectivity and the field are read in place from the caller's
+//! arrays where these already have the core's layout (`Adopted`, issue #14); anything
+//! else is converted into arrays of the core's own.
 
 use crate::cell_types::{CellTriangles, CellType, ALL_CELL_TYPES};
 use crate::cells::Cells;
 use crate::error::{InputError, Result};
 use crate::face_neighbors::{BoundaryFace, FaceNeighbors, Facing};
 use crate::geometry::{cross, dot, norm, orient3d, sub, Vec3};
+use crate::storage::{Adopted, Storage};
 use crate::use_set::UseSet;
 use rayon::prelude::*;
 use std::sync::OnceLock;
 use std::time::Instant;
 
+/// Points as the caller gives them, not yet checked.
+pub enum PointInput<'a> {
+    /// x, y, z of every point, one point after another: copied.
+    Flat(&'a [f64]),
+    /// The caller's points, read in place.
+    Adopted(Adopted<Vec3>),
+}
+
 /// Cells as the caller gives them, indices not yet checked.
 pub enum CellInput<'a> {
     /// Every cell of one type: `conn.len()` is a multiple of its vertex count.
     Uniform { kind: CellType, conn: &'a [i64] },
+    /// Every cell of one type, the caller's connectivity read in place (copied only if a
+    /// cell needs mirroring, see `orient_cells`).
+    Adopted { kind: CellType, conn: Adopted<u32> },
     /// VTK-style mixed list: `offsets` (M+1) into the flat `conn`, and VTK type ids.
     Mixed { conn: &'a [i64], types: &'a [i64], offsets: &'a [i64] },
 }
@@ -58,17 +74,21 @@ impl Default for MeshOptions {
 }
 
 /// The field rendered: one value per point (interpolated) or per cell (constant).
+/// Values in double precision are rounded to the single precision the core stores; values
+/// already in single precision are read in place.
 pub enum ScalarInput<'a> {
     None,
     Point(&'a [f64]),
     Cell(&'a [f64]),
+    AdoptedPoint(Adopted<f32>),
+    AdoptedCell(Adopted<f32>),
 }
 
 /// The rendered field, stored in single precision: it is the data, not a ray parameter.
 pub enum Scalars {
     Constant,
-    Point(Vec<f32>),
-    Cell(Vec<f32>),
+    Point(Storage<f32>),
+    Cell(Storage<f32>),
 }
 
 impl Scalars {
@@ -81,7 +101,7 @@ impl Scalars {
 }
 
 pub struct Mesh {
-    pub points: Vec<Vec3>,
+    pub points: Storage<Vec3>,
     pub cells: Cells,
     pub scalars: Scalars,
     /// Read only by ZSweep and by rays through a vertex or along an edge (section 3.3), so
@@ -105,9 +125,18 @@ pub struct Mesh {
 }
 
 impl Mesh {
+    /// A mesh of points given as a flat list of coordinates.
     pub fn new(points: &[f64], cells: CellInput<'_>, scalars: ScalarInput<'_>, options: &MeshOptions) -> Result<Mesh> {
+        Mesh::build(PointInput::Flat(points), cells, scalars, options)
+    }
+
+    pub fn build(points: PointInput<'_>, cells: CellInput<'_>, scalars: ScalarInput<'_>, options: &MeshOptions) -> Result<Mesh> {
         let start = Instant::now();
-        check_budget(points.len() / 3, &cells, options.memory_budget)?;
+        let n_points = match &points {
+            PointInput::Flat(flat) => flat.len() / 3,
+            PointInput::Adopted(p) => p.len(),
+        };
+        check_budget(n_points, &cells, options.memory_budget)?;
         let points = read_points(points)?;
         let mut cells = read_cells(cells, points.len())?;
         let (inverted_cells, flat_ids) = orient_cells(&points, &mut cells, options.flat_cells)?;
@@ -172,6 +201,16 @@ impl Mesh {
         ALL_CELL_TYPES.iter().copied().zip(counts).filter(|&(_, n)| n > 0).collect()
     }
 
+    /// The structures read in place from the caller's arrays (counted in `bytes()` all the
+    /// same: the mesh reads them, only the caller allocated them).
+    pub fn adopted(&self) -> Vec<&'static str> {
+        let scalars = matches!(&self.scalars, Scalars::Point(v) | Scalars::Cell(v) if v.is_adopted());
+        [("points_vec", self.points.is_adopted()), ("cells_vec", self.cells.is_adopted()), ("scalars", scalars)]
+            .into_iter()
+            .filter_map(|(name, adopted)| adopted.then_some(name))
+            .collect()
+    }
+
     /// Exact bytes of every structure the mesh keeps, with the paper's names.
     pub fn bytes(&self) -> Vec<(&'static str, usize)> {
         let [points_vec, cells_vec, scalars, boundary_faces] = self.common_bytes();
@@ -225,6 +264,10 @@ fn check_budget(n_points: usize, cells: &CellInput<'_>, budget: u64) -> Result<(
             let m = conn.len() / kind.vertex_count();
             (conn.len(), m, m * kind.face_count(), 0)
         }
+        CellInput::Adopted { kind, conn } => {
+            let m = conn.len() / kind.vertex_count();
+            (conn.len(), m, m * kind.face_count(), 0)
+        }
         // At most six faces a cell; per cell a type byte and two offsets.
         CellInput::Mixed { conn, types, .. } => (conn.len(), types.len(), 6 * types.len(), 9 * types.len()),
     };
@@ -244,22 +287,36 @@ fn check_budget(n_points: usize, cells: &CellInput<'_>, budget: u64) -> Result<(
     Ok(())
 }
 
-fn read_points(flat: &[f64]) -> Result<Vec<Vec3>> {
-    if flat.len() % 3 != 0 {
-        return Err(InputError::new("points must have shape (N, 3)"));
+fn read_points(input: PointInput<'_>) -> Result<Storage<Vec3>> {
+    match input {
+        PointInput::Flat(flat) => {
+            let (points, rest) = flat.as_chunks::<3>();
+            if !rest.is_empty() {
+                return Err(InputError::new("points must have shape (N, 3)"));
+            }
+            check_points(points)?;
+            Ok(Storage::Owned(points.par_iter().copied().collect()))
+        }
+        PointInput::Adopted(points) => {
+            check_points(&points)?;
+            Ok(Storage::Adopted(points))
+        }
     }
-    let n = flat.len() / 3;
+}
+
+fn check_points(points: &[Vec3]) -> Result<()> {
+    let n = points.len();
     if n < 4 {
         return Err(InputError::new(format!("points: a volume needs at least 4 points, got {n}")));
     }
     if n > u32::MAX as usize - 1 {
         return Err(InputError::new(format!("points: {n} points is more than the core indexes (2^32 - 1)")));
     }
-    if let Some(i) = flat.par_chunks_exact(3).position_first(|p| !p.iter().all(|x| x.is_finite())) {
-        let p = &flat[3 * i..3 * i + 3];
+    if let Some(i) = points.par_iter().position_first(|p| !p.iter().all(|x| x.is_finite())) {
+        let p = points[i];
         return Err(InputError::new(format!("points[{i}] is not finite: ({}, {}, {})", p[0], p[1], p[2])));
     }
-    Ok(flat.par_chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect())
+    Ok(())
 }
 
 fn vertex_index(value: i64, cell: usize, n_points: usize) -> Result<u32> {
@@ -283,10 +340,10 @@ fn check_distinct(verts: &[u32], cell: usize) -> Result<()> {
 
 /// The first problem of cell `c`'s vertex list, in the order a reader meets them: an
 /// index out of range, then a vertex used twice.
-fn check_cell_vertices(cell: &[i64], c: usize, n_points: usize) -> Result<()> {
+fn check_cell_vertices<T: Copy + Into<i64>>(cell: &[T], c: usize, n_points: usize) -> Result<()> {
     let mut verts = [0u32; 8]; // a hexahedron's eight vertices at most
     for (k, &v) in cell.iter().enumerate() {
-        verts[k] = vertex_index(v, c, n_points)?;
+        verts[k] = vertex_index(v.into(), c, n_points)?;
     }
     check_distinct(&verts[..cell.len()], c)
 }
@@ -322,17 +379,12 @@ fn check_mixed_cell(c: usize, conn: &[i64], types: &[i64], offsets: &[i64], n_po
 fn read_cells(input: CellInput<'_>, n_points: usize) -> Result<Cells> {
     match input {
         CellInput::Uniform { kind, conn } => {
-            let n = kind.vertex_count();
-            if conn.len() % n != 0 {
-                return Err(InputError::new(format!("cells of type {} need {n} vertices each", kind.name())));
-            }
-            if conn.is_empty() {
-                return Err(InputError::new("cells: the mesh has no cells"));
-            }
-            if let Some(e) = conn.par_chunks_exact(n).enumerate().find_map_first(|(c, cell)| check_cell_vertices(cell, c, n_points).err()) {
-                return Err(e);
-            }
-            Ok(Cells::uniform(kind, conn.par_iter().map(|&v| v as u32).collect()))
+            check_uniform(kind, conn, n_points)?;
+            Ok(Cells::uniform(kind, Storage::Owned(conn.par_iter().map(|&v| v as u32).collect())))
+        }
+        CellInput::Adopted { kind, conn } => {
+            check_uniform(kind, &conn, n_points)?;
+            Ok(Cells::uniform(kind, Storage::Adopted(conn)))
         }
         CellInput::Mixed { conn, types, offsets } => {
             let m = types.len();
@@ -363,6 +415,21 @@ fn read_cells(input: CellInput<'_>, n_points: usize) -> Result<Cells> {
             // vertices are the connectivity itself.
             Ok(Cells::mixed(kinds, conn.par_iter().map(|&v| v as u32).collect()))
         }
+    }
+}
+
+/// Checks a one-type connectivity: whole cells, at least one, every cell's vertices.
+fn check_uniform<T: Copy + Into<i64> + Sync>(kind: CellType, conn: &[T], n_points: usize) -> Result<()> {
+    let n = kind.vertex_count();
+    if conn.len() % n != 0 {
+        return Err(InputError::new(format!("cells of type {} need {n} vertices each", kind.name())));
+    }
+    if conn.is_empty() {
+        return Err(InputError::new("cells: the mesh has no cells"));
+    }
+    match conn.par_chunks_exact(n).enumerate().find_map_first(|(c, cell)| check_cell_vertices(cell, c, n_points).err()) {
+        Some(e) => Err(e),
+        None => Ok(()),
     }
 }
 
@@ -411,6 +478,10 @@ fn orientation(points: &[Vec3], cells: &Cells, c: usize) -> Orientation {
 }
 
 /// Mirrors inverted cells so every cell's faces point out; lists (or refuses) flat ones.
+/// An adopted connectivity is copied on the first mirrored cell (`Cells::vertices_mut`)
+/// rather than keeping the fix-up beside it: every step of every method reads a cell's
+/// vertices, and a second place to look would cost each of them a branch, while a mesh
+/// given with inverted cells then pays the copy the caller's layout would have saved.
 /// The volumes are computed in parallel, once; the cells that are not positive are
 /// listed in order, so the first flat one is the one a serial pass would name.
 fn orient_cells(points: &[Vec3], cells: &mut Cells, flat: FlatCells) -> Result<(usize, Vec<u32>)> {
@@ -494,23 +565,24 @@ fn orient_flat_boundary(points: &[Vec3], cells: &Cells, neighbors: &FaceNeighbor
 }
 
 fn read_scalars(input: ScalarInput<'_>, n_points: usize, n_cells: usize) -> Result<(Scalars, usize)> {
-    let (values, expected, name) = match input {
+    let (stored, per_point) = match input {
         ScalarInput::None => return Ok((Scalars::Constant, 0)),
-        ScalarInput::Point(v) => (v, n_points, "point_scalars"),
-        ScalarInput::Cell(v) => (v, n_cells, "cell_scalars"),
+        ScalarInput::Point(v) => (rounded(v), true),
+        ScalarInput::Cell(v) => (rounded(v), false),
+        ScalarInput::AdoptedPoint(v) => (Storage::Adopted(v), true),
+        ScalarInput::AdoptedCell(v) => (Storage::Adopted(v), false),
     };
-    if values.len() != expected {
-        let what = if name == "point_scalars" { "points" } else { "cells" };
-        return Err(InputError::new(format!(
-            "{name} has {} values but the mesh has {expected} {what}",
-            values.len()
-        )));
+    let (name, expected, what) = if per_point { ("point_scalars", n_points, "points") } else { ("cell_scalars", n_cells, "cells") };
+    if stored.len() != expected {
+        return Err(InputError::new(format!("{name} has {} values but the mesh has {expected} {what}", stored.len())));
     }
     // Counted after rounding to f32: a finite double beyond f32's range becomes infinite.
-    let stored: Vec<f32> = values.par_iter().map(|&v| v as f32).collect();
     let nonfinite = stored.par_iter().filter(|v| !v.is_finite()).count();
-    let scalars = if name == "point_scalars" { Scalars::Point(stored) } else { Scalars::Cell(stored) };
-    Ok((scalars, nonfinite))
+    Ok((if per_point { Scalars::Point(stored) } else { Scalars::Cell(stored) }, nonfinite))
+}
+
+fn rounded(values: &[f64]) -> Storage<f32> {
+    Storage::Owned(values.par_iter().map(|&v| v as f32).collect())
 }
 
 fn bounding_box(points: &[Vec3]) -> [Vec3; 2] {

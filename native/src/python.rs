@@ -5,7 +5,7 @@
 
 use crate::{
     render_scene as render_scene_core, surface_depth as surface_depth_core, watch, CellInput, CellType, Camera, FlatCells, Image, InputError, Integration,
-    Interpolation, Mesh, MeshOptions, Method, MethodCache, Progress, Projection, RenderOptions, RenderStats, ScalarInput, SceneVolume, StopDepth,
+    Interpolation, Mesh, MeshOptions, Method, MethodCache, PointInput, Progress, Projection, RenderOptions, RenderStats, ScalarInput, SceneVolume, StopDepth,
     ScalarScale, TransferFunction,
 };
 use numpy::prelude::*;
@@ -45,6 +45,99 @@ fn slice<'a, T: numpy::Element>(a: &'a PyReadonlyArrayDyn<'_, T>) -> PyResult<&'
     a.as_slice().map_err(|e| PyRuntimeError::new_err(e.to_string()))
 }
 
+/// A caller's numpy array read in place by a mesh (issue #14). Holding it keeps the
+/// memory alive, and the array is marked read-only while the mesh lives (`adopt`), so
+/// that it can be neither written nor resized through it.
+struct CallerArray<T> {
+    array: Py<PyAny>,
+    data: *const T,
+    len: usize,
+}
+
+// The mesh only reads the array, and nothing writes it while the mesh holds it.
+unsafe impl<T> Send for CallerArray<T> {}
+unsafe impl<T> Sync for CallerArray<T> {}
+
+impl<T> std::ops::Deref for CallerArray<T> {
+    type Target = [T];
+
+    fn deref(&self) -> &[T] {
+        // `data` and `len` are those of the array `self.array` keeps alive (`adopt`).
+        unsafe { std::slice::from_raw_parts(self.data, self.len) }
+    }
+}
+
+/// Points adopted as the core's `[x, y, z]` triples.
+struct CallerPoints(CallerArray<f64>);
+
+impl std::ops::Deref for CallerPoints {
+    type Target = [[f64; 3]];
+
+    fn deref(&self) -> &[[f64; 3]] {
+        self.0.as_chunks::<3>().0
+    }
+}
+
+/// `obj` itself, read in place as `T`s, if it is a numpy array of `dtype` (native byte
+/// order), C-contiguous, aligned, owning its memory (so no other array of the caller's
+/// own writes into it) and of a shape `shape_ok` accepts; `None` to convert it instead.
+/// The array is marked read-only here, and `release` gives back what a failed build took.
+fn adopt<T: numpy::Element>(obj: &Bound<'_, PyAny>, dtype: &str, shape_ok: impl Fn(&[usize]) -> bool) -> PyResult<Option<CallerArray<T>>> {
+    let np = obj.py().import("numpy")?;
+    if !obj.is_instance(&np.getattr("ndarray")?)? || !obj.getattr("dtype")?.eq(np.getattr("dtype")?.call1((dtype,))?)? {
+        return Ok(None);
+    }
+    let flags = obj.getattr("flags")?;
+    for flag in ["c_contiguous", "aligned", "owndata", "writeable"] {
+        if !flags.getattr(flag)?.extract::<bool>()? {
+            return Ok(None);
+        }
+    }
+    let arr: PyReadonlyArrayDyn<'_, T> = obj.extract()?;
+    if !shape_ok(arr.shape()) {
+        return Ok(None);
+    }
+    let (data, len) = (slice(&arr)?.as_ptr(), arr.len());
+    drop(arr);
+    flags.setattr("writeable", false)?;
+    Ok(Some(CallerArray { array: obj.clone().unbind(), data, len }))
+}
+
+/// The caller's one-type connectivity read in place: uint32 as it is, int32 when no index
+/// is negative (the same bits as uint32 then; a negative one goes the int64 way, for the
+/// error that names it).
+fn adopt_cells(
+    py: Python<'_>,
+    cells: &Bound<'_, PyAny>,
+    uniform_kind: &dyn Fn(&[usize]) -> Option<CellType>,
+    adopted: &mut Vec<Py<PyAny>>,
+) -> PyResult<Option<(CellType, crate::Adopted<u32>)>> {
+    let kind = |a: &Bound<'_, PyAny>| -> PyResult<Option<CellType>> { Ok(uniform_kind(&a.getattr("shape")?.extract::<Vec<usize>>()?)) };
+    if let Some(a) = adopt::<u32>(cells, "uint32", |s| uniform_kind(s).is_some())? {
+        adopted.push(a.array.clone_ref(py));
+        return Ok(kind(cells)?.map(|k| (k, Box::new(a) as crate::Adopted<u32>)));
+    }
+    if let Some(a) = adopt::<i32>(cells, "int32", |s| uniform_kind(s).is_some())? {
+        if a.iter().any(|&v| v < 0) {
+            release(py, &[a.array])?;
+            return Ok(None);
+        }
+        adopted.push(a.array.clone_ref(py));
+        // i32 and u32 have one size and alignment, and a non-negative i32 is the same u32.
+        let a = CallerArray { array: a.array, data: a.data as *const u32, len: a.len };
+        return Ok(kind(cells)?.map(|k| (k, Box::new(a) as crate::Adopted<u32>)));
+    }
+    Ok(None)
+}
+
+/// Makes the arrays a failed build adopted writeable again.
+fn release(py: Python<'_>, adopted: &[Py<PyAny>]) -> PyResult<()> {
+    for array in adopted {
+        array.bind(py).getattr("flags")?.setattr("writeable", true)?;
+    }
+    Ok(())
+}
+
 /// An unstructured volume grid ready to render: `Points_VEC`, `Cells_VEC`, `Use_Set`,
 /// face neighbours and external faces, plus ME's `Faces_VEC` once an ME render needs it.
 #[pyclass(name = "Mesh", module = "cellcast_core", frozen)]
@@ -74,53 +167,96 @@ impl PyMesh {
             "keep" => FlatCells::Keep,
             other => return Err(PyValueError::new_err(format!("flat_cells must be \"error\" or \"keep\", got {other:?}"))),
         };
-        let pts = floats(points, "points")?;
-        if pts.ndim() != 2 || pts.shape()[1] != 3 {
-            return Err(PyValueError::new_err(format!("points must have shape (N, 3), got {:?}", pts.shape())));
-        }
-        let conn = ints(cells, "cells")?;
-        let types = cell_types.map(|t| ints(t, "cell_types")).transpose()?;
-        let offs = offsets.map(|o| ints(o, "offsets")).transpose()?;
-        let derived_offsets: Vec<i64>;
-        let cell_input = match &types {
-            None => {
-                let kind = match conn.shape() {
-                    [_, 4] => CellType::Tetra,
-                    [_, 8] => CellType::Hexahedron,
-                    shape => {
-                        return Err(PyValueError::new_err(format!(
-                            "cells must have shape (M, 4) for tetrahedra or (M, 8) for hexahedra, or come with cell_types and offsets; got {shape:?}"
-                        )))
-                    }
-                };
-                CellInput::Uniform { kind, conn: slice(&conn)? }
-            }
-            Some(types) => {
-                if types.ndim() != 1 {
-                    return Err(PyValueError::new_err("cell_types must be one-dimensional"));
+        // The arrays marked read-only by `adopt`, to give back if the build fails.
+        let mut adopted: Vec<Py<PyAny>> = Vec::new();
+        let result = (|| -> PyResult<Mesh> {
+            let pts;
+            let point_input = match adopt::<f64>(points, "float64", |s| matches!(s, [_, 3]))? {
+                Some(a) => {
+                    adopted.push(a.array.clone_ref(py));
+                    PointInput::Adopted(Box::new(CallerPoints(a)))
                 }
-                let offsets = match (&offs, conn.shape()) {
-                    (Some(o), _) => slice(o)?,
-                    (None, [m, k]) if *m == types.len() => {
-                        derived_offsets = (0..=*m as i64).map(|i| i * *k as i64).collect();
-                        &derived_offsets
+                None => {
+                    pts = floats(points, "points")?;
+                    if pts.ndim() != 2 || pts.shape()[1] != 3 {
+                        return Err(PyValueError::new_err(format!("points must have shape (N, 3), got {:?}", pts.shape())));
                     }
-                    _ => return Err(PyValueError::new_err("cells given as a flat list need offsets (M + 1 entries)")),
-                };
-                CellInput::Mixed { conn: slice(&conn)?, types: slice(types)?, offsets }
+                    PointInput::Flat(slice(&pts)?)
+                }
+            };
+            let uniform_kind = |shape: &[usize]| match shape {
+                [_, 4] => Some(CellType::Tetra),
+                [_, 8] => Some(CellType::Hexahedron),
+                _ => None,
+            };
+            let adopted_cells = match cell_types {
+                Some(_) => None,
+                None => adopt_cells(py, cells, &uniform_kind, &mut adopted)?,
+            };
+            let conn;
+            let types;
+            let offs;
+            let derived_offsets: Vec<i64>;
+            let cell_input = match adopted_cells {
+                Some((kind, conn)) => CellInput::Adopted { kind, conn },
+                None => {
+                    conn = ints(cells, "cells")?;
+                    types = cell_types.map(|t| ints(t, "cell_types")).transpose()?;
+                    offs = offsets.map(|o| ints(o, "offsets")).transpose()?;
+                    match &types {
+                        None => {
+                            let Some(kind) = uniform_kind(conn.shape()) else {
+                                return Err(PyValueError::new_err(format!(
+                                    "cells must have shape (M, 4) for tetrahedra or (M, 8) for hexahedra, or come with cell_types and offsets; got {:?}",
+                                    conn.shape()
+                                )));
+                            };
+                            CellInput::Uniform { kind, conn: slice(&conn)? }
+                        }
+                        Some(types) => {
+                            if types.ndim() != 1 {
+                                return Err(PyValueError::new_err("cell_types must be one-dimensional"));
+                            }
+                            let offsets = match (&offs, conn.shape()) {
+                                (Some(o), _) => slice(o)?,
+                                (None, [m, k]) if *m == types.len() => {
+                                    derived_offsets = (0..=*m as i64).map(|i| i * *k as i64).collect();
+                                    &derived_offsets
+                                }
+                                _ => return Err(PyValueError::new_err("cells given as a flat list need offsets (M + 1 entries)")),
+                            };
+                            CellInput::Mixed { conn: slice(&conn)?, types: slice(types)?, offsets }
+                        }
+                    }
+                }
+            };
+            if point_scalars.is_some() && cell_scalars.is_some() {
+                return Err(PyValueError::new_err("give point_scalars or cell_scalars, not both"));
             }
-        };
-        let ps = point_scalars.map(|s| floats(s, "point_scalars")).transpose()?;
-        let cs = cell_scalars.map(|s| floats(s, "cell_scalars")).transpose()?;
-        let scalars = match (&ps, &cs) {
-            (Some(_), Some(_)) => return Err(PyValueError::new_err("give point_scalars or cell_scalars, not both")),
-            (Some(p), None) => ScalarInput::Point(slice(p)?),
-            (None, Some(c)) => ScalarInput::Cell(slice(c)?),
-            (None, None) => ScalarInput::None,
-        };
-        let points = slice(&pts)?;
-        let options = MeshOptions { flat_cells: flat, memory_budget: memory_budget.unwrap_or_else(MeshOptions::default_budget) };
-        let mesh = py.detach(|| Mesh::new(points, cell_input, scalars, &options)).map_err(value_error)?;
+            let field;
+            let scalars = match (point_scalars, cell_scalars) {
+                (Some(s), _) | (_, Some(s)) => {
+                    let per_point = point_scalars.is_some();
+                    match adopt::<f32>(s, "float32", |_| true)? {
+                        Some(a) => {
+                            adopted.push(a.array.clone_ref(py));
+                            if per_point { ScalarInput::AdoptedPoint(Box::new(a)) } else { ScalarInput::AdoptedCell(Box::new(a)) }
+                        }
+                        None => {
+                            field = floats(s, if per_point { "point_scalars" } else { "cell_scalars" })?;
+                            if per_point { ScalarInput::Point(slice(&field)?) } else { ScalarInput::Cell(slice(&field)?) }
+                        }
+                    }
+                }
+                (None, None) => ScalarInput::None,
+            };
+            let options = MeshOptions { flat_cells: flat, memory_budget: memory_budget.unwrap_or_else(MeshOptions::default_budget) };
+            py.detach(|| Mesh::build(point_input, cell_input, scalars, &options)).map_err(value_error)
+        })();
+        if result.is_err() {
+            release(py, &adopted)?;
+        }
+        let mesh = result?;
         Ok(PyMesh { mesh, cache: MethodCache::default() })
     }
 
@@ -143,6 +279,7 @@ impl PyMesh {
         d.set_item("nonfinite_scalars", m.nonfinite_scalars)?;
         d.set_item("non_manifold_faces", m.face_neighbors.non_manifold)?;
         d.set_item("build_s", m.build_s)?;
+        d.set_item("adopted", m.adopted())?;
         let bytes = PyDict::new(py);
         for (name, n) in m.bytes().into_iter().chain(self.cache.bytes()) {
             bytes.set_item(name, n)?;
