@@ -60,6 +60,8 @@ def test_uint32_and_int32_cells_render_as_int64_and_are_read_in_place():
         assert not cells.flags.writeable
         with pytest.raises(ValueError):
             cells[0, 0] = 1
+        del mesh
+        assert cells.flags.writeable and field.flags.writeable
 
 
 def test_inverted_cells_are_mirrored_without_writing_the_callers_array():
@@ -74,6 +76,7 @@ def test_inverted_cells_are_mirrored_without_writing_the_callers_array():
     assert np.array_equal(cells, before)
     # Mirroring copied the connectivity (copy-on-write); the points and field are still the caller's.
     assert info["adopted"] == ["points_vec", "scalars"]
+    assert cells.flags.writeable and not points.flags.writeable
     assert_same_images(images(mesh), images(cc.Mesh(points.copy(), tets, point_scalars=field.copy())))
 
 

@@ -46,8 +46,9 @@ fn slice<'a, T: numpy::Element>(a: &'a PyReadonlyArrayDyn<'_, T>) -> PyResult<&'
 }
 
 /// A caller's numpy array read in place by a mesh (issue #14). Holding it keeps the
-/// memory alive, and the array is marked read-only while the mesh lives (`adopt`), so
-/// that it can be neither written nor resized through it.
+/// memory alive, and the array is marked read-only while it is held (`adopt`), so that it
+/// can be neither written nor resized through it; dropping it (with the mesh, a failed
+/// build, or a connectivity copied to mirror cells) makes it writeable again.
 struct CallerArray<T> {
     array: Py<PyAny>,
     data: *const T,
@@ -67,6 +68,15 @@ impl<T> std::ops::Deref for CallerArray<T> {
     }
 }
 
+impl<T> Drop for CallerArray<T> {
+    fn drop(&mut self) {
+        // `adopt` took only writeable arrays. A failure here leaves it read-only, nothing worse.
+        Python::attach(|py| {
+            let _ = self.array.bind(py).getattr("flags").and_then(|f| f.setattr("writeable", true));
+        });
+    }
+}
+
 /// Points adopted as the core's `[x, y, z]` triples.
 struct CallerPoints(CallerArray<f64>);
 
@@ -81,7 +91,6 @@ impl std::ops::Deref for CallerPoints {
 /// `obj` itself, read in place as `T`s, if it is a numpy array of `dtype` (native byte
 /// order), C-contiguous, aligned, owning its memory (so no other array of the caller's
 /// own writes into it) and of a shape `shape_ok` accepts; `None` to convert it instead.
-/// The array is marked read-only here, and `release` gives back what a failed build took.
 fn adopt<T: numpy::Element>(obj: &Bound<'_, PyAny>, dtype: &str, shape_ok: impl Fn(&[usize]) -> bool) -> PyResult<Option<CallerArray<T>>> {
     let np = obj.py().import("numpy")?;
     if !obj.is_instance(&np.getattr("ndarray")?)? || !obj.getattr("dtype")?.eq(np.getattr("dtype")?.call1((dtype,))?)? {
@@ -107,35 +116,26 @@ fn adopt<T: numpy::Element>(obj: &Bound<'_, PyAny>, dtype: &str, shape_ok: impl 
 /// is negative (the same bits as uint32 then; a negative one goes the int64 way, for the
 /// error that names it).
 fn adopt_cells(
-    py: Python<'_>,
     cells: &Bound<'_, PyAny>,
     uniform_kind: &dyn Fn(&[usize]) -> Option<CellType>,
-    adopted: &mut Vec<Py<PyAny>>,
 ) -> PyResult<Option<(CellType, crate::Adopted<u32>)>> {
     let kind = |a: &Bound<'_, PyAny>| -> PyResult<Option<CellType>> { Ok(uniform_kind(&a.getattr("shape")?.extract::<Vec<usize>>()?)) };
     if let Some(a) = adopt::<u32>(cells, "uint32", |s| uniform_kind(s).is_some())? {
-        adopted.push(a.array.clone_ref(py));
         return Ok(kind(cells)?.map(|k| (k, Box::new(a) as crate::Adopted<u32>)));
     }
     if let Some(a) = adopt::<i32>(cells, "int32", |s| uniform_kind(s).is_some())? {
         if a.iter().any(|&v| v < 0) {
-            release(py, &[a.array])?;
             return Ok(None);
         }
-        adopted.push(a.array.clone_ref(py));
         // i32 and u32 have one size and alignment, and a non-negative i32 is the same u32.
-        let a = CallerArray { array: a.array, data: a.data as *const u32, len: a.len };
+        // The array moves to the u32 view without a drop in between (which would make it
+        // writeable).
+        let a = std::mem::ManuallyDrop::new(a);
+        let array = unsafe { std::ptr::read(&a.array) };
+        let a = CallerArray { array, data: a.data as *const u32, len: a.len };
         return Ok(kind(cells)?.map(|k| (k, Box::new(a) as crate::Adopted<u32>)));
     }
     Ok(None)
-}
-
-/// Makes the arrays a failed build adopted writeable again.
-fn release(py: Python<'_>, adopted: &[Py<PyAny>]) -> PyResult<()> {
-    for array in adopted {
-        array.bind(py).getattr("flags")?.setattr("writeable", true)?;
-    }
-    Ok(())
 }
 
 /// An unstructured volume grid ready to render: `Points_VEC`, `Cells_VEC`, `Use_Set`,
@@ -167,96 +167,83 @@ impl PyMesh {
             "keep" => FlatCells::Keep,
             other => return Err(PyValueError::new_err(format!("flat_cells must be \"error\" or \"keep\", got {other:?}"))),
         };
-        // The arrays marked read-only by `adopt`, to give back if the build fails.
-        let mut adopted: Vec<Py<PyAny>> = Vec::new();
-        let result = (|| -> PyResult<Mesh> {
-            let pts;
-            let point_input = match adopt::<f64>(points, "float64", |s| matches!(s, [_, 3]))? {
-                Some(a) => {
-                    adopted.push(a.array.clone_ref(py));
-                    PointInput::Adopted(Box::new(CallerPoints(a)))
+        let pts;
+        let point_input = match adopt::<f64>(points, "float64", |s| matches!(s, [_, 3]))? {
+            Some(a) => PointInput::Adopted(Box::new(CallerPoints(a))),
+            None => {
+                pts = floats(points, "points")?;
+                if pts.ndim() != 2 || pts.shape()[1] != 3 {
+                    return Err(PyValueError::new_err(format!("points must have shape (N, 3), got {:?}", pts.shape())));
                 }
-                None => {
-                    pts = floats(points, "points")?;
-                    if pts.ndim() != 2 || pts.shape()[1] != 3 {
-                        return Err(PyValueError::new_err(format!("points must have shape (N, 3), got {:?}", pts.shape())));
-                    }
-                    PointInput::Flat(slice(&pts)?)
-                }
-            };
-            let uniform_kind = |shape: &[usize]| match shape {
-                [_, 4] => Some(CellType::Tetra),
-                [_, 8] => Some(CellType::Hexahedron),
-                _ => None,
-            };
-            let adopted_cells = match cell_types {
-                Some(_) => None,
-                None => adopt_cells(py, cells, &uniform_kind, &mut adopted)?,
-            };
-            let conn;
-            let types;
-            let offs;
-            let derived_offsets: Vec<i64>;
-            let cell_input = match adopted_cells {
-                Some((kind, conn)) => CellInput::Adopted { kind, conn },
-                None => {
-                    conn = ints(cells, "cells")?;
-                    types = cell_types.map(|t| ints(t, "cell_types")).transpose()?;
-                    offs = offsets.map(|o| ints(o, "offsets")).transpose()?;
-                    match &types {
-                        None => {
-                            let Some(kind) = uniform_kind(conn.shape()) else {
-                                return Err(PyValueError::new_err(format!(
-                                    "cells must have shape (M, 4) for tetrahedra or (M, 8) for hexahedra, or come with cell_types and offsets; got {:?}",
-                                    conn.shape()
-                                )));
-                            };
-                            CellInput::Uniform { kind, conn: slice(&conn)? }
-                        }
-                        Some(types) => {
-                            if types.ndim() != 1 {
-                                return Err(PyValueError::new_err("cell_types must be one-dimensional"));
-                            }
-                            let offsets = match (&offs, conn.shape()) {
-                                (Some(o), _) => slice(o)?,
-                                (None, [m, k]) if *m == types.len() => {
-                                    derived_offsets = (0..=*m as i64).map(|i| i * *k as i64).collect();
-                                    &derived_offsets
-                                }
-                                _ => return Err(PyValueError::new_err("cells given as a flat list need offsets (M + 1 entries)")),
-                            };
-                            CellInput::Mixed { conn: slice(&conn)?, types: slice(types)?, offsets }
-                        }
-                    }
-                }
-            };
-            if point_scalars.is_some() && cell_scalars.is_some() {
-                return Err(PyValueError::new_err("give point_scalars or cell_scalars, not both"));
+                PointInput::Flat(slice(&pts)?)
             }
-            let field;
-            let scalars = match (point_scalars, cell_scalars) {
-                (Some(s), _) | (_, Some(s)) => {
-                    let per_point = point_scalars.is_some();
-                    match adopt::<f32>(s, "float32", |_| true)? {
-                        Some(a) => {
-                            adopted.push(a.array.clone_ref(py));
-                            if per_point { ScalarInput::AdoptedPoint(Box::new(a)) } else { ScalarInput::AdoptedCell(Box::new(a)) }
+        };
+        let uniform_kind = |shape: &[usize]| match shape {
+            [_, 4] => Some(CellType::Tetra),
+            [_, 8] => Some(CellType::Hexahedron),
+            _ => None,
+        };
+        let adopted_cells = match cell_types {
+            Some(_) => None,
+            None => adopt_cells(cells, &uniform_kind)?,
+        };
+        let conn;
+        let types;
+        let offs;
+        let derived_offsets: Vec<i64>;
+        let cell_input = match adopted_cells {
+            Some((kind, conn)) => CellInput::Adopted { kind, conn },
+            None => {
+                conn = ints(cells, "cells")?;
+                types = cell_types.map(|t| ints(t, "cell_types")).transpose()?;
+                offs = offsets.map(|o| ints(o, "offsets")).transpose()?;
+                match &types {
+                    None => {
+                        let Some(kind) = uniform_kind(conn.shape()) else {
+                            return Err(PyValueError::new_err(format!(
+                                "cells must have shape (M, 4) for tetrahedra or (M, 8) for hexahedra, or come with cell_types and offsets; got {:?}",
+                                conn.shape()
+                            )));
+                        };
+                        CellInput::Uniform { kind, conn: slice(&conn)? }
+                    }
+                    Some(types) => {
+                        if types.ndim() != 1 {
+                            return Err(PyValueError::new_err("cell_types must be one-dimensional"));
                         }
-                        None => {
-                            field = floats(s, if per_point { "point_scalars" } else { "cell_scalars" })?;
-                            if per_point { ScalarInput::Point(slice(&field)?) } else { ScalarInput::Cell(slice(&field)?) }
-                        }
+                        let offsets = match (&offs, conn.shape()) {
+                            (Some(o), _) => slice(o)?,
+                            (None, [m, k]) if *m == types.len() => {
+                                derived_offsets = (0..=*m as i64).map(|i| i * *k as i64).collect();
+                                &derived_offsets
+                            }
+                            _ => return Err(PyValueError::new_err("cells given as a flat list need offsets (M + 1 entries)")),
+                        };
+                        CellInput::Mixed { conn: slice(&conn)?, types: slice(types)?, offsets }
                     }
                 }
-                (None, None) => ScalarInput::None,
-            };
-            let options = MeshOptions { flat_cells: flat, memory_budget: memory_budget.unwrap_or_else(MeshOptions::default_budget) };
-            py.detach(|| Mesh::build(point_input, cell_input, scalars, &options)).map_err(value_error)
-        })();
-        if result.is_err() {
-            release(py, &adopted)?;
+            }
+        };
+        if point_scalars.is_some() && cell_scalars.is_some() {
+            return Err(PyValueError::new_err("give point_scalars or cell_scalars, not both"));
         }
-        let mesh = result?;
+        let field;
+        let scalars = match (point_scalars, cell_scalars) {
+            (Some(s), _) | (_, Some(s)) => {
+                let per_point = point_scalars.is_some();
+                match adopt::<f32>(s, "float32", |_| true)? {
+                    Some(a) if per_point => ScalarInput::AdoptedPoint(Box::new(a)),
+                    Some(a) => ScalarInput::AdoptedCell(Box::new(a)),
+                    None => {
+                        field = floats(s, if per_point { "point_scalars" } else { "cell_scalars" })?;
+                        if per_point { ScalarInput::Point(slice(&field)?) } else { ScalarInput::Cell(slice(&field)?) }
+                    }
+                }
+            }
+            (None, None) => ScalarInput::None,
+        };
+        let options = MeshOptions { flat_cells: flat, memory_budget: memory_budget.unwrap_or_else(MeshOptions::default_budget) };
+        let mesh = py.detach(|| Mesh::build(point_input, cell_input, scalars, &options)).map_err(value_error)?;
         Ok(PyMesh { mesh, cache: MethodCache::default() })
     }
 
