@@ -70,9 +70,15 @@ impl<T> std::ops::Deref for CallerArray<T> {
 
 impl<T> Drop for CallerArray<T> {
     fn drop(&mut self) {
-        // `adopt` took only writeable arrays. A failure here leaves it read-only, nothing worse.
+        // `adopt` took only writeable arrays. A failure here leaves it read-only, nothing
+        // worse. The mesh may go while an exception is on its way (a render that raised, its
+        // mesh a temporary): that exception is kept aside, not lost to these calls.
         Python::attach(|py| {
+            let pending = PyErr::take(py);
             let _ = self.array.bind(py).getattr("flags").and_then(|f| f.setattr("writeable", true));
+            if let Some(e) = pending {
+                e.restore(py);
+            }
         });
     }
 }
