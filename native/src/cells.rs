@@ -42,7 +42,7 @@ impl Cells {
         }
         offsets.push(v);
         face_offsets.push(f);
-        Cells { conn: Storage::Owned(conn), layout: Layout::Mixed { types, offsets, face_offsets } }
+        Cells { conn: Storage::owned(conn), layout: Layout::Mixed { types, offsets, face_offsets } }
     }
 
     pub fn len(&self) -> usize {

@@ -11,14 +11,18 @@
 //! are grouped in `BATCHES` ranges of smallest vertex, one after another (issue #14): the
 //! build's peak holds a fraction of them.
 
+use crate::cell_types::CellType;
 use crate::cells::Cells;
 use rayon::prelude::*;
 use std::ops::Range;
 use std::sync::atomic::{AtomicU32, AtomicUsize, Ordering};
 
 /// Ranges of smallest vertex grouped one after another, of about equal numbers of slots:
-/// the grouped temporary is a quarter of the face-neighbour array, for two more passes
-/// over the cells that skip most cells whole (see `for_each_face`).
+/// the grouped temporary is a quarter of the face-neighbour array, for three more passes
+/// over the cells, each skipping most cells whole (see `for_each_face`). Measured on
+/// 8.4M tets: peak 402 MiB with 4 batches, 433 with 2, 925 before adoption and batches;
+/// on 3e5 tets (callgrind, one thread) the build runs 16% more instructions than one
+/// batch (10% with 2).
 const BATCHES: usize = 4;
 
 /// An external face: the cell it bounds, the face's index within that cell, and which of
@@ -70,20 +74,31 @@ fn face_key(verts: &[u32], face: &[usize]) -> [u32; 4] {
 /// Calls `visit(slot, v)` for every (cell, face) slot in slot order whose face's smallest
 /// vertex `v` is in `range`.
 fn for_each_face(cells: &Cells, range: Range<u32>, mut visit: impl FnMut(usize, u32)) {
-    for c in 0..cells.len() {
-        let verts = cells.vertices(c);
+    let mut visit_cell = |c: usize, kind: CellType, verts: &[u32]| {
         // A face's smallest vertex lies between the cell's smallest and its largest: a
         // cell entirely outside the range has no face to visit, found without its faces.
         let (lo, hi) = verts.iter().fold((u32::MAX, 0), |(lo, hi), &v| (lo.min(v), hi.max(v)));
         if hi < range.start || lo >= range.end {
-            continue;
+            return;
         }
         let base = cells.face_base(c);
-        for (f, face) in cells.kind(c).faces().iter().enumerate() {
+        for (f, face) in kind.faces().iter().enumerate() {
             let v = face.iter().fold(u32::MAX, |v, &i| v.min(verts[i]));
             if range.contains(&v) {
                 visit(base + f, v);
             }
+        }
+    };
+    if cells.is_mixed() {
+        for c in 0..cells.len() {
+            visit_cell(c, cells.kind(c), cells.vertices(c));
+        }
+    } else {
+        // One type: the cells are fixed-size chunks of the connectivity, read without a
+        // lookup per cell (the batches pass over every cell, see `BATCHES`).
+        let kind = cells.kind(0);
+        for (c, verts) in cells.connectivity().chunks_exact(kind.vertex_count()).enumerate() {
+            visit_cell(c, kind, verts);
         }
     }
 }

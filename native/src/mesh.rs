@@ -295,11 +295,11 @@ fn read_points(input: PointInput<'_>) -> Result<Storage<Vec3>> {
                 return Err(InputError::new("points must have shape (N, 3)"));
             }
             check_points(points)?;
-            Ok(Storage::Owned(points.par_iter().copied().collect()))
+            Ok(Storage::owned(points.par_iter().copied().collect()))
         }
         PointInput::Adopted(points) => {
             check_points(&points)?;
-            Ok(Storage::Adopted(points))
+            Ok(Storage::adopted(points))
         }
     }
 }
@@ -380,11 +380,11 @@ fn read_cells(input: CellInput<'_>, n_points: usize) -> Result<Cells> {
     match input {
         CellInput::Uniform { kind, conn } => {
             check_uniform(kind, conn, n_points)?;
-            Ok(Cells::uniform(kind, Storage::Owned(conn.par_iter().map(|&v| v as u32).collect())))
+            Ok(Cells::uniform(kind, Storage::owned(conn.par_iter().map(|&v| v as u32).collect())))
         }
         CellInput::Adopted { kind, conn } => {
             check_uniform(kind, &conn, n_points)?;
-            Ok(Cells::uniform(kind, Storage::Adopted(conn)))
+            Ok(Cells::uniform(kind, Storage::adopted(conn)))
         }
         CellInput::Mixed { conn, types, offsets } => {
             let m = types.len();
@@ -569,8 +569,8 @@ fn read_scalars(input: ScalarInput<'_>, n_points: usize, n_cells: usize) -> Resu
         ScalarInput::None => return Ok((Scalars::Constant, 0)),
         ScalarInput::Point(v) => (rounded(v), true),
         ScalarInput::Cell(v) => (rounded(v), false),
-        ScalarInput::AdoptedPoint(v) => (Storage::Adopted(v), true),
-        ScalarInput::AdoptedCell(v) => (Storage::Adopted(v), false),
+        ScalarInput::AdoptedPoint(v) => (Storage::adopted(v), true),
+        ScalarInput::AdoptedCell(v) => (Storage::adopted(v), false),
     };
     let (name, expected, what) = if per_point { ("point_scalars", n_points, "points") } else { ("cell_scalars", n_cells, "cells") };
     if stored.len() != expected {
@@ -582,7 +582,7 @@ fn read_scalars(input: ScalarInput<'_>, n_points: usize, n_cells: usize) -> Resu
 }
 
 fn rounded(values: &[f64]) -> Storage<f32> {
-    Storage::Owned(values.par_iter().map(|&v| v as f32).collect())
+    Storage::owned(values.par_iter().map(|&v| v as f32).collect())
 }
 
 fn bounding_box(points: &[Vec3]) -> [Vec3; 2] {
