@@ -259,15 +259,13 @@ impl Mesh {
 
 /// Refuses a mesh whose structures would exceed `budget`, from its counts alone.
 fn check_budget(n_points: usize, cells: &CellInput<'_>, budget: u64) -> Result<()> {
+    let uniform = |kind: &CellType, len: usize| {
+        let m = len / kind.vertex_count();
+        (len, m, m * kind.face_count(), 0)
+    };
     let (conn, n_cells, face_slots, mixed) = match cells {
-        CellInput::Uniform { kind, conn } => {
-            let m = conn.len() / kind.vertex_count();
-            (conn.len(), m, m * kind.face_count(), 0)
-        }
-        CellInput::Adopted { kind, conn } => {
-            let m = conn.len() / kind.vertex_count();
-            (conn.len(), m, m * kind.face_count(), 0)
-        }
+        CellInput::Uniform { kind, conn } => uniform(kind, conn.len()),
+        CellInput::Adopted { kind, conn } => uniform(kind, conn.len()),
         // At most six faces a cell; per cell a type byte and two offsets.
         CellInput::Mixed { conn, types, .. } => (conn.len(), types.len(), 6 * types.len(), 9 * types.len()),
     };
