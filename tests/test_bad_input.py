@@ -1,6 +1,7 @@
 """Bad input through the readers, format by format.
 
-Every format the readers take (meshio's, Silva's .off, PLOT3D grid and solution files) is
+Every format the readers take (VTK's and meshio's, Silva's .off, PLOT3D grid and solution
+files, CGNS, Exodus II in netCDF-4 and classic files, a ParaView .pvd) is
 written small and good, then damaged: cut short at many points, bytes overwritten, deleted
 or inserted, replaced by a file of another kind, written with no volume cells, with a
 field of the wrong length, with cells naming points that do not exist, with coordinates
@@ -150,6 +151,56 @@ def read_plot3d_by_solution(path):
     return read_volume(path.with_suffix(".xyz"), q_path=path)
 
 
+def write_cgns(path, mesh):
+    """An HDF5 CGNS file (h5py, by the SIDS-to-HDF5 mapping): one zone of TETRA_4, "T" at the vertices."""
+    from fixtures.cgns_files import base_node, cgns_file, section, solution, unstructured_zone
+
+    tets = mesh.cells_dict["tetra"]
+    with cgns_file(path) as root:
+        zone = unstructured_zone(base_node(root), "Zone", mesh.points, len(tets))
+        section(zone, "Tets", "TETRA_4", 1, tets + 1, len(tets))
+        solution(zone, "Nodes", None, {"T": mesh.point_data["T"]})
+
+
+def exodus_format(filename, file_format):
+    """Exodus II by netCDF4 in `file_format`: one TETRA block, nodal "T" and element "p", one time step."""
+
+    def write(path, mesh):
+        import netCDF4
+
+        points, tets = mesh.points, mesh.cells_dict["tetra"]
+        with netCDF4.Dataset(path, "w", format=file_format) as f:
+            f.api_version, f.version, f.floating_point_word_size = np.float32(8.0), np.float32(8.0), 8
+            for name, size in (("len_name", 33), ("num_dim", 3), ("num_nodes", len(points)), ("num_elem", len(tets)),
+                               ("num_el_blk", 1), ("num_nod_var", 1), ("num_elem_var", 1),
+                               ("num_el_in_blk1", len(tets)), ("num_nod_per_el1", 4)):  # fmt: skip
+                f.createDimension(name, size)
+            f.createDimension("time_step", None)
+            f.createVariable("time_whole", "f8", ("time_step",))[:] = [0.0]
+            for axis, name in enumerate(("coordx", "coordy", "coordz")):
+                f.createVariable(name, "f8", ("num_nodes",))[:] = points[:, axis]
+            f.createVariable("eb_prop1", "i4", ("num_el_blk",))[:] = [1]
+            connect = f.createVariable("connect1", "i4", ("num_el_in_blk1", "num_nod_per_el1"))
+            connect.elem_type = "TETRA"
+            connect[:] = tets + 1
+            for kind, name, values, size in (("nod", "T", mesh.point_data["T"], "num_nodes"),
+                                             ("elem", "p", mesh.cell_data["p"][0], "num_el_in_blk1")):  # fmt: skip
+                f.createVariable(f"name_{kind}_var", "S1", (f"num_{kind}_var", "len_name"))[:] = netCDF4.stringtochar(
+                    np.array([name], dtype="S33"))
+                variable = "vals_nod_var1" if kind == "nod" else "vals_elem_var1eb1"
+                f.createVariable(variable, "f8", ("time_step", size))[0] = values
+
+    return Format(filename, write, True, surface=False)
+
+
+def write_pvd(path, mesh):
+    """A ParaView .pvd of one time step, its piece a .vtu beside it (the damage is the .pvd's)."""
+    piece = Path(path).with_name("piece.vtu")
+    meshio.write(str(piece), mesh)
+    Path(path).write_text('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n  <Collection>\n'
+                          '    <DataSet timestep="0" part="0" file="piece.vtu"/>\n  </Collection>\n</VTKFile>\n')
+
+
 FORMATS = {
     "vtu": meshio_format("mesh.vtu", True),
     "vtu-ascii": meshio_format("mesh.vtu", True, binary=False),
@@ -171,6 +222,10 @@ FORMATS = {
     "off": Format("mesh.off", write_off, True, surface=False),
     "plot3d-grid": Format("mesh.xyz", write_plot3d, True, read=read_plot3d_by_grid, surface=False),
     "plot3d-solution": Format("mesh.q", write_plot3d, True, read=read_plot3d_by_solution, surface=False),
+    "cgns": Format("mesh.cgns", write_cgns, True, surface=False),
+    "exodus-netcdf4": exodus_format("mesh.e", "NETCDF4"),
+    "exodus-classic": exodus_format("mesh.exo", "NETCDF3_64BIT_OFFSET"),
+    "pvd": Format("mesh.pvd", write_pvd, True, surface=False),
 }
 ALL_FORMATS = pytest.mark.parametrize("name", sorted(FORMATS))
 

@@ -158,7 +158,11 @@ def _read_pieces(collection: Path, files: list[Path], tets: bool) -> VolumeData:
             volumes.append(read_volume(file, tets=tets))
         except ReaderError as error:
             raise ReaderError(f"{collection}: its piece {file.name} cannot be read: {error}") from None
-    return volumes[0] if len(volumes) == 1 else merge_volumes(volumes, str(collection))
+    if len(volumes) > 1:
+        return merge_volumes(volumes, str(collection))
+    # What is said of the volume later (a field it lacks) names the collection the user chose.
+    volumes[0].source = f"{collection} (its piece {files[0].name})"
+    return volumes[0]
 
 
 def _flat_cells(volume: VolumeData) -> tuple[np.ndarray, np.ndarray]:
