@@ -30,7 +30,7 @@ from pathlib import Path
 import meshio
 import numpy as np
 
-from ..volume import VTK_CELL_SIZES, VTK_HEXAHEDRON, VTK_PYRAMID, VTK_TETRA, VTK_WEDGE, ReaderError, VolumeData
+from ..volume import VTK_CELL_SIZES, VTK_HEXAHEDRON, VTK_PYRAMID, VTK_TETRA, VTK_WEDGE, ReaderError, VolumeData, cell_layout
 
 _VTK_TYPE_OF_MESHIO = {"tetra": VTK_TETRA, "hexahedron": VTK_HEXAHEDRON, "wedge": VTK_WEDGE, "pyramid": VTK_PYRAMID}
 _VOLUME_CELL_NAME = re.compile(r"(tetra|hexahedron|wedge|pyramid)(\d*)$")
@@ -215,7 +215,7 @@ def read_meshio(path) -> VolumeData:
 
     source = str(path)
     warnings: list[str] = []
-    kept_blocks, vtk_types, connectivity = [], [], []
+    kept_blocks, volume_blocks = [], []
     for index, block in enumerate(mesh.cells):
         vtk_type = _volume_cell_type(block.type)
         if vtk_type is None:
@@ -227,24 +227,16 @@ def read_meshio(path) -> VolumeData:
         if data.shape[1] != corners:
             warnings.append(f"{path.name}: {len(data)} {block.type} cells reduced to their {corners} corner vertices")
         kept_blocks.append(index)
-        vtk_types.append(np.full(len(data), vtk_type, dtype=np.uint8))
-        connectivity.append(data[:, :corners].astype(np.int64))
+        volume_blocks.append((vtk_type, data[:, :corners]))
     if not kept_blocks:
         found = ", ".join(sorted({block.type for block in mesh.cells})) or "no cells"
         raise ReaderError(f"{path}: no volume cells (tetra, hexahedron, wedge, pyramid); found {found}")
     dropped = sorted({block.type for i, block in enumerate(mesh.cells) if i not in kept_blocks})
     if dropped:
         warnings.append(f"{path.name}: non-volume cells dropped: {', '.join(dropped)}")
-
-    cell_types = np.concatenate(vtk_types)
     if meshio_format == "su2":
-        _check_su2_count(path, len(cell_types))
-    if len(set(cell_types.tolist())) == 1 and cell_types[0] in (VTK_TETRA, VTK_HEXAHEDRON):
-        cells, cell_types, offsets = np.concatenate(connectivity), None, None
-    else:
-        cells = np.concatenate([c.ravel() for c in connectivity])
-        sizes = np.concatenate([np.full(len(c), c.shape[1], dtype=np.int64) for c in connectivity])
-        offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+        _check_su2_count(path, sum(len(data) for _, data in volume_blocks))
+    cells, cell_types, offsets = cell_layout(volume_blocks)
 
     cell_data = {name: np.concatenate([blocks[i] for i in kept_blocks]) for name, blocks in mesh.cell_data.items()}
     return VolumeData(
