@@ -56,7 +56,7 @@ PROBLEMS = {
     "png": "truncated or corrupt",
     "empty": "truncated or corrupt",
     "surface_only": "no volume cells",
-    "short_field": r'len\(points\) = 64, but len\(point_data\["density"\]\) = 59',
+    "short_field": r'"density".*59 values, expected 64',
     "bad_cells": "cell 1 refers to vertex 9",
     "no_field": "no point field 'density'",
 }

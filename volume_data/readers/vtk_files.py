@@ -85,7 +85,10 @@ def _read_core(path: Path) -> dict:
     try:
         return cellcast_core.read_vtk(str(path))
     except ValueError as exc:
-        raise ReaderError(str(exc)) from exc
+        # The core names the file, the array or keyword and where; the user also needs to
+        # hear that the file is at fault (a file VTK reads, this reads too), as the other
+        # readers say it.
+        raise ReaderError(f"{exc} (truncated or corrupt file?)") from exc
 
 
 def _fields(arrays: dict, kind: str, source: str, warnings: list[str], keep=None) -> dict[str, np.ndarray]:
