@@ -31,7 +31,7 @@ import pytest
 import cellcast_core as cc
 from fixtures import meshgen
 from fixtures.cameras import axis_view
-
+from fixtures.exodus_files import write_exodus
 from fixtures.volume_files import shorten_ascii_vtu_field, write_garbage, write_png
 from volume_data import ReaderError, VolumeData, read_volume
 from volume_data.readers.plot3d import PLOT3D_EXTENSIONS
@@ -166,29 +166,9 @@ def exodus_format(filename, file_format):
     """Exodus II by netCDF4 in `file_format`: one TETRA block, nodal "T" and element "p", one time step."""
 
     def write(path, mesh):
-        import netCDF4
-
-        points, tets = mesh.points, mesh.cells_dict["tetra"]
-        with netCDF4.Dataset(path, "w", format=file_format) as f:
-            f.api_version, f.version, f.floating_point_word_size = np.float32(8.0), np.float32(8.0), 8
-            for name, size in (("len_name", 33), ("num_dim", 3), ("num_nodes", len(points)), ("num_elem", len(tets)),
-                               ("num_el_blk", 1), ("num_nod_var", 1), ("num_elem_var", 1),
-                               ("num_el_in_blk1", len(tets)), ("num_nod_per_el1", 4)):  # fmt: skip
-                f.createDimension(name, size)
-            f.createDimension("time_step", None)
-            f.createVariable("time_whole", "f8", ("time_step",))[:] = [0.0]
-            for axis, name in enumerate(("coordx", "coordy", "coordz")):
-                f.createVariable(name, "f8", ("num_nodes",))[:] = points[:, axis]
-            f.createVariable("eb_prop1", "i4", ("num_el_blk",))[:] = [1]
-            connect = f.createVariable("connect1", "i4", ("num_el_in_blk1", "num_nod_per_el1"))
-            connect.elem_type = "TETRA"
-            connect[:] = tets + 1
-            for kind, name, values, size in (("nod", "T", mesh.point_data["T"], "num_nodes"),
-                                             ("elem", "p", mesh.cell_data["p"][0], "num_el_in_blk1")):  # fmt: skip
-                f.createVariable(f"name_{kind}_var", "S1", (f"num_{kind}_var", "len_name"))[:] = netCDF4.stringtochar(
-                    np.array([name], dtype="S33"))
-                variable = "vals_nod_var1" if kind == "nod" else "vals_elem_var1eb1"
-                f.createVariable(variable, "f8", ("time_step", size))[0] = values
+        blocks = [(1, "TETRA", mesh.cells_dict["tetra"])]
+        write_exodus(path, mesh.points, blocks, file_format=file_format, nodal={"T": lambda t: mesh.point_data["T"]},
+                     element={"p": {0: lambda t: mesh.cell_data["p"][0]}})
 
     return Format(filename, write, True, surface=False)
 

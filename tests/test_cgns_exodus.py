@@ -32,6 +32,7 @@ from fixtures.cgns_files import (
     unstructured_zone,
     write_tets_and_hexes,
 )
+from fixtures.exodus_files import write_exodus as write_exodus_file
 from volume_data import ReaderError, read_volume
 from volume_data.readers import cgns_bases_and_solutions, exodus_time_steps, read_cgns, read_exodus
 from volume_data.volume import VTK_HEXAHEDRON, VTK_PYRAMID, VTK_TETRA, VTK_WEDGE
@@ -314,47 +315,15 @@ def write_exodus(path, file_format, drop=()):
     shell = np.array([[0, 1, 2, 3]])  # the cube's bottom face
     blocks = [(block_id, elem_type, corners[None, :]) for (block_id, elem_type, _s), (_n, corners) in
               zip(EXODUS_BLOCKS, cells)] + [(50, "SHELL4", shell)]
-    with netCDF4.Dataset(path, "w", format=file_format) as f:
-        f.title = "cellcast test"
-        f.api_version, f.version, f.floating_point_word_size = np.float32(8.0), np.float32(8.0), 8
-        for name, size in (("len_string", 33), ("len_name", 33), ("four", 4), ("num_dim", 3),
-                           ("num_nodes", len(points)), ("num_elem", sum(len(c) for *_x, c in blocks)),
-                           ("num_el_blk", len(blocks)), ("num_nod_var", 1), ("num_elem_var", 2)):
-            f.createDimension(name, size)
-        f.createDimension("time_step", None)
-        time = f.createVariable("time_whole", "f8", ("time_step",))
-        time[:] = TIMES
-        for axis, name in enumerate(("coordx", "coordy", "coordz")):
-            if name not in drop:
-                f.createVariable(name, "f8", ("num_nodes",))[:] = points[:, axis]
-        f.createVariable("eb_prop1", "i4", ("num_el_blk",))[:] = [b[0] for b in blocks]
-        f["eb_prop1"].setncattr("name", "ID")
-        f.createVariable("eb_names", "S1", ("num_el_blk", "len_name"))[:] = netCDF4.stringtochar(
-            np.array([f"block_{b[0]}" for b in blocks], dtype="S33"))
-        for i, (_id, elem_type, conn) in enumerate(blocks, start=1):
-            f.createDimension(f"num_el_in_blk{i}", len(conn))
-            f.createDimension(f"num_nod_per_el{i}", conn.shape[1])
-            connect = f.createVariable(f"connect{i}", "i4", (f"num_el_in_blk{i}", f"num_nod_per_el{i}"))
-            connect.elem_type = elem_type
-            connect[:] = conn + 1
-        f.createVariable("name_nod_var", "S1", ("num_nod_var", "len_name"))[:] = netCDF4.stringtochar(
-            np.array(["temp"], dtype="S33"))
-        temp = f.createVariable("vals_nod_var1", "f8", ("time_step", "num_nodes"))
-        for s, t in enumerate(TIMES):
-            temp[s] = field_x2y(points) + 10 * t
-        f.createVariable("name_elem_var", "S1", ("num_elem_var", "len_name"))[:] = netCDF4.stringtochar(
-            np.array(["stress", "hex_only"], dtype="S33"))
-        truth = np.zeros((len(blocks), 2), dtype=np.int32)
-        truth[:, 0] = 1
-        truth[0, 1] = 1
-        f.createVariable("elem_var_tab", "i4", ("num_el_blk", "num_elem_var"))[:] = truth
-        for i, (block_id, _type, conn) in enumerate(blocks, start=1):
-            for j in (1, 2):
-                name = f"vals_elem_var{j}eb{i}"
-                if truth[i - 1, j - 1] and name not in drop:
-                    values = f.createVariable(name, "f8", ("time_step", f"num_el_in_blk{i}"))
-                    for s, t in enumerate(TIMES):
-                        values[s] = block_id + np.arange(1, len(conn) + 1) + t + 1000 * (j - 1)
+
+    def element_values(j):
+        return {b: (lambda t, block_id=block_id, n=len(conn): block_id + np.arange(1, n + 1) + t + 1000 * j)
+                for b, (block_id, _type, conn) in enumerate(blocks)}
+
+    hex_only = element_values(1)
+    write_exodus_file(path, points, blocks, file_format=file_format, times=TIMES, drop=drop,
+                      nodal={"temp": lambda t: field_x2y(points) + 10 * t},
+                      element={"stress": element_values(0), "hex_only": {0: hex_only[0]}})
     return points, cells
 
 

@@ -13,6 +13,7 @@ import itertools
 import numpy as np
 import pytest
 
+from fixtures.vtk_writers import COMPRESSORS, write_legacy, write_xml
 from volume_data import ReaderError, read_volume
 from volume_data.readers import read_meshio
 
@@ -138,57 +139,6 @@ def image_data(dims=(4, 3, 5)):
 
 
 # ---------------------------------------------------------------- writing and reading with VTK
-
-XML_WRITERS = {
-    ".vtu": vtk.vtkXMLUnstructuredGridWriter,
-    ".vts": vtk.vtkXMLStructuredGridWriter,
-    ".vtr": vtk.vtkXMLRectilinearGridWriter,
-    ".vti": vtk.vtkXMLImageDataWriter,
-    ".pvtu": vtk.vtkXMLPUnstructuredGridWriter,
-    ".pvts": vtk.vtkXMLPStructuredGridWriter,
-    ".pvtr": vtk.vtkXMLPRectilinearGridWriter,
-    ".pvti": vtk.vtkXMLPImageDataWriter,
-}
-COMPRESSORS = {"none": "SetCompressorTypeToNone", "zlib": "SetCompressorTypeToZLib", "lz4": "SetCompressorTypeToLZ4",
-               "lzma": "SetCompressorTypeToLZMA"}  # fmt: skip
-
-
-def write_xml(path, data, mode="appended", compressor="zlib", header=64, encode=False, big_endian=False, pieces=None):
-    writer = XML_WRITERS[path.suffix]()
-    writer.SetFileName(str(path))
-    writer.SetInputData(data)
-    getattr(writer, {"ascii": "SetDataModeToAscii", "binary": "SetDataModeToBinary", "appended": "SetDataModeToAppended"}[mode])()
-    getattr(writer, COMPRESSORS[compressor])()
-    writer.SetHeaderType(writer.UInt64 if header == 64 else writer.UInt32)
-    writer.SetEncodeAppendedData(encode)
-    if big_endian:
-        writer.SetByteOrderToBigEndian()
-    if pieces:
-        writer.SetNumberOfPieces(pieces)
-        writer.SetStartPiece(0)
-        writer.SetEndPiece(pieces - 1)
-    assert writer.Write() == 1
-    return path
-
-
-LEGACY_WRITERS = {
-    "vtkUnstructuredGrid": vtk.vtkUnstructuredGridWriter,
-    "vtkStructuredGrid": vtk.vtkStructuredGridWriter,
-    "vtkRectilinearGrid": vtk.vtkRectilinearGridWriter,
-    "vtkImageData": vtk.vtkStructuredPointsWriter,
-}
-
-
-def write_legacy(path, data, binary, version=None):
-    writer = LEGACY_WRITERS[data.GetClassName()]()
-    writer.SetFileName(str(path))
-    writer.SetInputData(data)
-    writer.SetFileType(vtk.VTK_BINARY if binary else vtk.VTK_ASCII)
-    if version is not None:
-        writer.SetFileVersion(version)
-    assert writer.Write() == 1
-    return path
-
 
 XML_READERS = {
     ".vtu": vtk.vtkXMLUnstructuredGridReader,

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from exr_files import read_channels
+from fixtures.exodus_files import write_exodus
 from fixtures.paraview_files import write_multiblock, write_time_series, write_vtk_cube
 from fixtures.volume_files import grid_hexes, grid_points, hex_to_tets, meshio
 from volume_data.readers.formats import FORMATS
@@ -66,30 +67,9 @@ def write_exodus_cube(path, file_format, field_name="level", values=lambda point
                       times=(0.0, 0.5, 1.0)):
     """The cube of `_cube` as an Exodus II file (one HEX8 block) by netCDF4 in `file_format`,
     nodal variable `field_name` = values(points, t) at each of `times`."""
-    import netCDF4
-
-    points, hexes = grid_points(2), grid_hexes(2)
-    with netCDF4.Dataset(path, "w", format=file_format) as f:
-        f.title = "cube"
-        f.api_version, f.version, f.floating_point_word_size = np.float32(8.0), np.float32(8.0), 8
-        for name, size in (("len_string", 33), ("len_name", 33), ("four", 4), ("num_dim", 3),
-                           ("num_nodes", len(points)), ("num_elem", len(hexes)), ("num_el_blk", 1),
-                           ("num_nod_var", 1), ("num_el_in_blk1", len(hexes)), ("num_nod_per_el1", 8)):
-            f.createDimension(name, size)
-        f.createDimension("time_step", None)
-        f.createVariable("time_whole", "f8", ("time_step",))[:] = times
-        for axis, name in enumerate(("coordx", "coordy", "coordz")):
-            f.createVariable(name, "f8", ("num_nodes",))[:] = points[:, axis]
-        f.createVariable("eb_prop1", "i4", ("num_el_blk",))[:] = [1]
-        connect = f.createVariable("connect1", "i4", ("num_el_in_blk1", "num_nod_per_el1"))
-        connect.elem_type = "HEX8"
-        connect[:] = hexes + 1
-        f.createVariable("name_nod_var", "S1", ("num_nod_var", "len_name"))[:] = netCDF4.stringtochar(
-            np.array([field_name], dtype="S33"))
-        field = f.createVariable("vals_nod_var1", "f8", ("time_step", "num_nodes"))
-        for s, t in enumerate(times):
-            field[s] = values(points, t)
-    return str(path)
+    points = grid_points(2)
+    return write_exodus(path, points, [(1, "HEX8", grid_hexes(2))], file_format=file_format, times=times,
+                        nodal={field_name: lambda t: values(points, t)}, title="cube")
 
 
 def format_files(folder):
