@@ -113,26 +113,22 @@ pub fn assemble_structured(whole: [i64; 6], mut pieces: Vec<StructuredPiece>) ->
             let (i, j, k) = (index % local[0], index / local[0] % local[1], index / (local[0] * local[1]));
             origin[0] + i + global[0] * (origin[1] + j + global[1] * (origin[2] + k))
         };
-        for p in 0..piece.data.n_points() {
-            let g = place(piece_dims, dims, p);
-            points[3 * g..3 * g + 3].copy_from_slice(&piece.data.points[3 * p..3 * p + 3]);
-            covered[g] = true;
-        }
-        for field in &mut point_data {
-            let values = take(&mut piece.data.point_data, &field.name).values;
-            let c = field.components;
-            for p in 0..values.len() / c {
-                let g = place(piece_dims, dims, p);
-                field.values[c * g..c * g + c].copy_from_slice(&values[c * p..c * p + c]);
+        // A piece's items (`c` values each, in the order of its `local` dims) copied to
+        // their place in the whole grid's `global` dims: the points, then each field.
+        let copy = |target: &mut [f64], values: &[f64], c: usize, local: [usize; 3], global: [usize; 3]| {
+            for q in 0..values.len() / c {
+                let g = place(local, global, q);
+                target[c * g..c * g + c].copy_from_slice(&values[c * q..c * q + c]);
             }
+        };
+        copy(&mut points, &piece.data.points, 3, piece_dims, dims);
+        for p in 0..piece.data.n_points() {
+            covered[place(piece_dims, dims, p)] = true;
         }
         let piece_cells = piece_dims.map(|d| d.saturating_sub(1));
-        for field in &mut cell_data {
-            let values = take(&mut piece.data.cell_data, &field.name).values;
-            let c = field.components;
-            for q in 0..values.len() / c {
-                let g = place(piece_cells, cell_dims, q);
-                field.values[c * g..c * g + c].copy_from_slice(&values[c * q..c * q + c]);
+        for (fields, from, local, global) in [(&mut point_data, &mut piece.data.point_data, piece_dims, dims), (&mut cell_data, &mut piece.data.cell_data, piece_cells, cell_dims)] {
+            for field in fields.iter_mut() {
+                copy(&mut field.values, &take(from, &field.name).values, field.components, local, global);
             }
         }
     }
