@@ -16,6 +16,7 @@ from ..volume_data.readers import has_blocks, time_steps, vtm_blocks
 from ..volume_data.readers.formats import file_patterns
 from ..volume_object import colour_management, framing
 from ..volume_object.blender_objects import active_volume, describe_volume, new_volume_object
+from ..volume_object.read_settings import READ_SETTINGS
 
 # The formats the bundled readers read (the readers' own table), and only those.
 FILE_PATTERNS = file_patterns()
@@ -39,11 +40,7 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
         description="PLOT3D solution file; empty finds the grid's usual neighbour (wingxyz.bin -> wingq.bin)",
         subtype='FILE_PATH',
     )
-    split_tets: BoolProperty(
-        name="Split into Tetrahedra",
-        description="Split the hexahedra of a structured (PLOT3D) grid into 5 tetrahedra each",
-        default=False,
-    )
+    split_tets: BoolProperty(**READ_SETTINGS["split_tets"])
     use_sequence: BoolProperty(
         name="Frame Sequence",
         description="A numbered file (name_0001.vtu) with numbered siblings is read one file per frame, "
@@ -51,10 +48,8 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
                     "its first step at the start frame)",
         default=True,
     )
-    cgns_base: StringProperty(name="CGNS Base", description="The CGNS file's base to read, by name; empty: the first")
-    cgns_solution: StringProperty(
-        name="CGNS Solution", description="The CGNS base's flow solution to read, by name; empty: the first",
-    )
+    cgns_base: StringProperty(**READ_SETTINGS["cgns_base"])
+    cgns_solution: StringProperty(**READ_SETTINGS["cgns_solution"])
     vtm_blocks: EnumProperty(
         name="Blocks",
         description="What a VTK multiblock (.vtm) file becomes",

@@ -19,6 +19,7 @@ from bpy.props import (
 
 from ..engine import legend
 from ..volume_object import transfer_function, volume_files
+from ..volume_object.read_settings import READ_SETTINGS
 
 # A fresh import's density (relative): neither blank nor opaque on real data (README, issue 15).
 DEFAULT_RELATIVE_DENSITY = 6.0
@@ -114,28 +115,15 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
         name="Q File Holder", type=bpy.types.Volume, options={'HIDDEN'},
         description="The Volume data-block holding the path of the PLOT3D solution file",
     )
-    split_tets: BoolProperty(
-        name="Split into Tetrahedra",
-        description="Split the hexahedra of a structured grid into 5 tetrahedra each",
-        default=False,
-        update=_tag_object,
-    )
+    split_tets: BoolProperty(**READ_SETTINGS["split_tets"], update=_tag_object)
     block: StringProperty(
         name="Block",
         description="The block of a VTK multiblock (.vtm) file this object shows, by its path of names "
                     "('solid/wall'); empty: every block merged into one volume",
         update=_tag_object,
     )
-    cgns_base: StringProperty(
-        name="CGNS Base",
-        description="The base (CGNSBase_t) of a CGNS file this object shows, by name; empty: the first",
-        update=_tag_object,
-    )
-    cgns_solution: StringProperty(
-        name="CGNS Solution",
-        description="The flow solution (FlowSolution_t) of a CGNS file this object shows, by name; empty: the first",
-        update=_tag_object,
-    )
+    cgns_base: StringProperty(**READ_SETTINGS["cgns_base"], update=_tag_object)
+    cgns_solution: StringProperty(**READ_SETTINGS["cgns_solution"], update=_tag_object)
     frame_offset: IntProperty(
         name="Frame Offset",
         description="Number added to the scene frame to get the file number of a '#' sequence, "
