@@ -203,15 +203,9 @@ fn exact(tf: &TransferFunction, s0: f64, s1: f64, length: f64) -> SegmentColor {
     if !(s0.is_finite() && s1.is_finite() && length > 0.0) {
         return ([0.0; 3], 0.0);
     }
-    integrate_pieces(&sampled_pieces(tf, s0, s1), length, linear_piece)
-}
-
-/// The segment of `length` cut into `pieces`, each integrated by `piece` (`linear_piece`
-/// or `series_piece`: the same integral).
-fn integrate_pieces(pieces: &[Piece], length: f64, piece: fn([f64; 4], [f64; 4], f64) -> SegmentColor) -> SegmentColor {
     let mut total: SegmentColor = ([0.0; 3], 0.0);
-    for &(share, a, b) in pieces {
-        total = over(total, piece(a, b, share * length));
+    for (share, a, b) in sampled_pieces(tf, s0, s1) {
+        total = over(total, linear_piece(a, b, share * length));
     }
     total
 }
@@ -278,40 +272,117 @@ const RECIPROCALS: [f64; SERIES_TERMS] = {
 /// w0 = 1 - ∫ e^-K dt = -Σ a_k / (k + 1) and w1 = ∫ e^-K dt - e^-K(1) = -Σ a_k k / (k + 1)
 /// (sums over k >= 1), and its opacity is w0 + w1 = 1 - e^-K(1): sums of terms of the
 /// result's own size, free of the cancellation 1 - e^-K has on thin steps.
+#[cfg(test)]
 fn series_piece(a: [f64; 4], b: [f64; 4], l: f64) -> SegmentColor {
-    let steps = ((a[3].max(b[3]) * l) / SERIES_STEP_DEPTH).ceil().clamp(1.0, 65536.0) as usize;
-    let h = l / steps as f64;
-    let at = |i: usize| {
-        let f = i as f64 / steps as f64;
-        [0, 1, 2, 3].map(|k| a[k] + (b[k] - a[k]) * f)
-    };
-    let mut out: SegmentColor = ([0.0; 3], 0.0);
-    let mut start = a;
-    for i in 1..=steps {
-        let end = if i == steps { b } else { at(i) };
-        let (w0, w1) = transmittance_weights(start[3] * h, 0.5 * (end[3] - start[3]) * h);
-        out = over(out, ([0, 1, 2].map(|k| w0 * start[k] + w1 * end[k]), w0 + w1));
-        start = end;
-    }
-    out
+    series_segment(&[(1.0, a, b)], l)
 }
 
-/// (w0, w1) of `series_piece` for K(t) = A t + B t^2, summed until two terms in a row are
-/// below `SERIES_TOLERANCE` of the opacity so far (the terms then fall faster than
-/// geometrically); w1 is the opacity less w0 (on a step of depth at most 1, w1 is at least
-/// a quarter of the opacity: no cancellation to speak of).
-fn transmittance_weights(big_a: f64, big_b: f64) -> (f64, f64) {
-    let (mut previous, mut term) = (1.0f64, -big_a);
-    let (mut opacity, mut w0) = (0.0, 0.0);
+/// The segment of `length` cut into `pieces` (`sampled_pieces`), each piece integrated as
+/// `series_piece` is and composited behind the ones before it.
+///
+/// Each step's series is a chain of dependent multiplications (a term from the two before
+/// it): summed one step after another, the processor waits on that chain nearly all the
+/// time. The steps of all the pieces are independent until they are composited, so their
+/// series are summed `LANES` at a time side by side (`transmittance_weights`), and the
+/// results composited in order afterwards: the same arithmetic, bit for bit, and a new
+/// table on a logarithmic scale (8.5 pieces a segment) about 12% faster.
+fn series_segment(pieces: &[Piece], length: f64) -> SegmentColor {
+    let mut batch = StepBatch::default();
+    for &(share, a, b) in pieces {
+        let l = share * length;
+        let steps = ((a[3].max(b[3]) * l) / SERIES_STEP_DEPTH).ceil().clamp(1.0, 65536.0) as usize;
+        let h = l / steps as f64;
+        let at = |i: usize| {
+            let f = i as f64 / steps as f64;
+            [0, 1, 2, 3].map(|k| a[k] + (b[k] - a[k]) * f)
+        };
+        let mut start = a;
+        for i in 1..=steps {
+            let end = if i == steps { b } else { at(i) };
+            batch.push(start, end, h, i == steps);
+            start = end;
+        }
+    }
+    batch.flush();
+    batch.total
+}
+
+/// Steps of `series_segment` waiting for their series, and the composite so far: of the
+/// whole pieces (`total`) and of the steps of the piece under way (`piece`), so that each
+/// piece is composited whole behind the ones before it.
+#[derive(Default)]
+struct StepBatch {
+    /// Each step's colours at its two ends (extinction last)...
+    ends: [([f64; 4], [f64; 4]); LANES],
+    /// ...its A and B (see `series_piece`)...
+    big_a: [f64; LANES],
+    big_b: [f64; LANES],
+    /// ...and whether it ends its piece.
+    last: [bool; LANES],
+    len: usize,
+    piece: SegmentColor,
+    total: SegmentColor,
+}
+
+/// Series summed side by side: enough independent chains to keep the processor's
+/// multipliers busy while each waits on its own.
+const LANES: usize = 8;
+
+impl StepBatch {
+    fn push(&mut self, start: [f64; 4], end: [f64; 4], h: f64, last: bool) {
+        let i = self.len;
+        self.ends[i] = (start, end);
+        self.big_a[i] = start[3] * h;
+        self.big_b[i] = 0.5 * (end[3] - start[3]) * h;
+        self.last[i] = last;
+        self.len += 1;
+        if self.len == LANES {
+            self.flush();
+        }
+    }
+
+    /// Sums the waiting steps' series and composites them in order.
+    fn flush(&mut self) {
+        let (w0, w1) = transmittance_weights(&self.big_a, &self.big_b, self.len);
+        for i in 0..self.len {
+            let (start, end) = self.ends[i];
+            self.piece = over(self.piece, ([0, 1, 2].map(|k| w0[i] * start[k] + w1[i] * end[k]), w0[i] + w1[i]));
+            if self.last[i] {
+                self.total = over(self.total, self.piece);
+                self.piece = ([0.0; 3], 0.0);
+            }
+        }
+        self.len = 0;
+    }
+}
+
+/// (w0, w1) of `series_piece` for K(t) = A t + B t^2 in each of the first `len` lanes,
+/// each summed until two terms in a row are below `SERIES_TOLERANCE` of the opacity so far
+/// (the terms then fall faster than geometrically), a lane that is done left as it is while
+/// the others go on; w1 is the opacity less w0 (on a step of depth at most 1, w1 is at
+/// least a quarter of the opacity: no cancellation to speak of).
+fn transmittance_weights(big_a: &[f64; LANES], big_b: &[f64; LANES], len: usize) -> ([f64; LANES], [f64; LANES]) {
+    let mut done: [bool; LANES] = std::array::from_fn(|i| i >= len);
+    let (mut previous, mut term) = ([1.0f64; LANES], big_a.map(|a| -a));
+    let (mut opacity, mut w0) = ([0.0; LANES], [0.0; LANES]);
     for per in &RECIPROCALS[1..] {
-        opacity -= term;
-        w0 -= term * per;
-        if term.abs() + previous.abs() <= SERIES_TOLERANCE * opacity {
+        for i in 0..LANES {
+            if done[i] {
+                continue;
+            }
+            opacity[i] -= term[i];
+            w0[i] -= term[i] * per;
+            if term[i].abs() + previous[i].abs() <= SERIES_TOLERANCE * opacity[i] {
+                done[i] = true;
+            } else {
+                (previous[i], term[i]) = (term[i], -(big_a[i] * term[i] + 2.0 * big_b[i] * previous[i]) * per);
+            }
+        }
+        if done.iter().all(|&d| d) {
             break;
         }
-        (previous, term) = (term, -(big_a * term + 2.0 * big_b * previous) * per);
     }
-    (w0, opacity - w0)
+    (w0, std::array::from_fn(|i| opacity[i] - w0[i]))
 }
 
 /// The pre-integration table of `tf` around segments of about `typical_length`, kept
@@ -344,7 +415,7 @@ impl SegmentIntegral for TableIntegral<'_> {
     }
 
     fn segment(&self, (pieces, _): &Self::Pair, length: f64) -> SegmentColor {
-        integrate_pieces(pieces, length, series_piece)
+        series_segment(pieces, length)
     }
 
     fn then(&self, front: SegmentColor, back: SegmentColor) -> SegmentColor {
