@@ -128,9 +128,7 @@ impl PreintegrationTable {
             return ([0.0; 3], 0.0);
         }
         let ((i0, f0), (i1, f1)) = (self.position(s0), self.position(s1));
-        let x = (2.0 * (length * self.inverse_base).log2()).clamp(0.0, (LENGTHS - 1) as f64);
-        let j = (x as usize).min(LENGTHS - 2);
-        let f = x - j as f64;
+        let (j, f) = length_position(length * self.inverse_base);
         let at = |a: usize, b: usize| &self.nodes[(i0 + a) * SAMPLES + i1 + b];
         let corners = [at(0, 0), at(0, 1), at(1, 0), at(1, 1)];
         let weights = [(1.0 - f0) * (1.0 - f1), (1.0 - f0) * f1, f0 * (1.0 - f1), f0 * f1];
@@ -145,6 +143,42 @@ impl PreintegrationTable {
         }
         (color.map(|c| opacity * c), opacity)
     }
+}
+
+/// The longest length node, over `base`: 2^((LENGTHS - 1) / 2).
+const LONGEST: f64 = (1u64 << ((LENGTHS - 1) / 2)) as f64 * std::f64::consts::SQRT_2;
+const _: () = assert!(LENGTHS % 2 == 0, "LONGEST takes the last node half an octave above a power of two");
+
+/// Where a length of `q` times `base` falls between the length nodes (`base * 2^(j / 2)`):
+/// the lower node and the fraction of the way to the next in log2 (the end nodes beyond
+/// them), that is 2 log2(q) split into its integer and fractional parts, without a log2
+/// (a call to libm's `__log2_fma` per segment, 2.6% of EME's instructions).
+///
+/// The octave is the exponent of `q`'s bits and the half octave whether its mantissa `m`
+/// (in [1, 2)) reaches sqrt(2); what is left, `r` (m or m / sqrt(2), in [1, sqrt(2)]),
+/// gives the fraction 2 log2(r) by the series ln r = 2 atanh(z) = 2 (z + z^3/3 + z^5/5 ...),
+/// z = (r - 1) / (r + 1) <= 0.172 (Abramowitz and Stegun 4.1.27): six terms leave the
+/// fraction within 5e-11 of the logarithm's, far below the table's single precision.
+#[inline]
+fn length_position(q: f64) -> (usize, f64) {
+    if !(q > 1.0) {
+        return (0, 0.0);
+    }
+    if !(q < LONGEST) {
+        return (LENGTHS - 2, 1.0);
+    }
+    const MANTISSA: u64 = (1 << 52) - 1;
+    let bits = q.to_bits();
+    // q > 1 is normal and its exponent is at least 1023.
+    let octave = ((bits >> 52) - 1023) as usize;
+    let m = f64::from_bits((bits & MANTISSA) | 1f64.to_bits());
+    let (j, r) = if m < std::f64::consts::SQRT_2 { (2 * octave, m) } else { (2 * octave + 1, m * std::f64::consts::FRAC_1_SQRT_2) };
+    let z = (r - 1.0) / (r + 1.0);
+    let z2 = z * z;
+    let series = 1.0 + z2 * (1.0 / 3.0 + z2 * (1.0 / 5.0 + z2 * (1.0 / 7.0 + z2 * (1.0 / 9.0 + z2 * (1.0 / 11.0)))));
+    // 2 log2(r) = 2 ln(r) / ln 2 = 4 z series / ln 2.
+    let f = 4.0 / std::f64::consts::LN_2 * z * series;
+    (j.min(LENGTHS - 2), f.clamp(0.0, 1.0))
 }
 
 /// The table a transfer function keeps, built by the first render that asks for it: it
@@ -165,6 +199,30 @@ impl PreintegrationCache {
                 *cached = Some(table.clone());
                 table
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `length_position` is 2 log2(q) clamped to the nodes, split at its integer part: to
+    /// 1e-10 from below the shortest node to beyond the longest, across every half octave.
+    #[test]
+    fn length_position_is_twice_log2() {
+        let mut q = 0.25f64;
+        while q < 4.0 * LONGEST {
+            let (j, f) = length_position(q);
+            let x = (2.0 * q.log2()).clamp(0.0, (LENGTHS - 1) as f64);
+            assert!(j <= LENGTHS - 2 && (0.0..=1.0).contains(&f), "{q}: {j} {f}");
+            assert!((j as f64 + f - x).abs() <= 1e-10, "{q}: {j} + {f} against {x}");
+            q *= 1.000_37;
+        }
+        for q in [1.0, std::f64::consts::SQRT_2, 2.0, LONGEST, f64::INFINITY, f64::MIN_POSITIVE, 0.0] {
+            let (j, f) = length_position(q);
+            let x = (2.0 * q.log2()).clamp(0.0, (LENGTHS - 1) as f64);
+            assert!((j as f64 + f - x).abs() <= 1e-10, "{q}: {j} + {f} against {x}");
         }
     }
 }
