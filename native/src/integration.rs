@@ -285,7 +285,7 @@ fn series_piece(a: [f64; 4], b: [f64; 4], l: f64) -> SegmentColor {
 /// time. The steps of all the pieces are independent until they are composited, so their
 /// series are summed `LANES` at a time side by side (`transmittance_weights`), and the
 /// results composited in order afterwards: the same arithmetic, bit for bit, and a new
-/// table on a logarithmic scale (8.5 pieces a segment) about 12% faster.
+/// table on a logarithmic scale (8.5 pieces a segment) about a quarter faster.
 fn series_segment(pieces: &[Piece], length: f64) -> SegmentColor {
     let mut batch = StepBatch::default();
     for &(share, a, b) in pieces {
@@ -326,7 +326,7 @@ struct StepBatch {
 
 /// Series summed side by side: enough independent chains to keep the processor's
 /// multipliers busy while each waits on its own.
-const LANES: usize = 8;
+const LANES: usize = 4;
 
 impl StepBatch {
     fn push(&mut self, start: [f64; 4], end: [f64; 4], h: f64, last: bool) {
