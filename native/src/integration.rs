@@ -284,8 +284,9 @@ fn series_piece(a: [f64; 4], b: [f64; 4], l: f64) -> SegmentColor {
 /// it): summed one step after another, the processor waits on that chain nearly all the
 /// time. The steps of all the pieces are independent until they are composited, so their
 /// series are summed `LANES` at a time side by side (`transmittance_weights`), and the
-/// results composited in order afterwards: the same arithmetic, bit for bit, and a new
-/// table on a logarithmic scale (8.5 pieces a segment) about a quarter faster.
+/// results composited in order afterwards: the same sums (a lane may take a few more of
+/// the terms below the tolerance), and a new table on a logarithmic scale (8.5 pieces a
+/// segment) about a third faster.
 fn series_segment(pieces: &[Piece], length: f64) -> SegmentColor {
     let mut batch = StepBatch::default();
     for &(share, a, b) in pieces {
@@ -325,7 +326,8 @@ struct StepBatch {
 }
 
 /// Series summed side by side: enough independent chains to keep the processor's
-/// multipliers busy while each waits on its own.
+/// multipliers busy while each waits on its own, two vectors of two on any x86-64 (eight
+/// spill registers and wait longer on their slowest lane; two leave the chains' latency).
 const LANES: usize = 4;
 
 impl StepBatch {
@@ -357,28 +359,24 @@ impl StepBatch {
 }
 
 /// (w0, w1) of `series_piece` for K(t) = A t + B t^2 in each of the first `len` lanes,
-/// each summed until two terms in a row are below `SERIES_TOLERANCE` of the opacity so far
-/// (the terms then fall faster than geometrically), a lane that is done left as it is while
-/// the others go on; w1 is the opacity less w0 (on a step of depth at most 1, w1 is at
-/// least a quarter of the opacity: no cancellation to speak of).
+/// summed in step until two terms in a row are below `SERIES_TOLERANCE` of the opacity so
+/// far in every lane (the terms then fall faster than geometrically: a lane that got there
+/// first only gains the smaller terms after); w1 is the opacity less w0 (on a step of depth
+/// at most 1, w1 is at least a quarter of the opacity: no cancellation to speak of). The
+/// lanes' sums are alike, without a branch, so that they go side by side.
 fn transmittance_weights(big_a: &[f64; LANES], big_b: &[f64; LANES], len: usize) -> ([f64; LANES], [f64; LANES]) {
-    let mut done: [bool; LANES] = std::array::from_fn(|i| i >= len);
     let (mut previous, mut term) = ([1.0f64; LANES], big_a.map(|a| -a));
     let (mut opacity, mut w0) = ([0.0; LANES], [0.0; LANES]);
     for per in &RECIPROCALS[1..] {
+        let mut converged = true;
         for i in 0..LANES {
-            if done[i] {
-                continue;
-            }
             opacity[i] -= term[i];
             w0[i] -= term[i] * per;
-            if term[i].abs() + previous[i].abs() <= SERIES_TOLERANCE * opacity[i] {
-                done[i] = true;
-            } else {
-                (previous[i], term[i]) = (term[i], -(big_a[i] * term[i] + 2.0 * big_b[i] * previous[i]) * per);
-            }
+            // `|`, not `||`: no branch per lane (the lanes past `len` hold an earlier batch's steps).
+            converged &= (term[i].abs() + previous[i].abs() <= SERIES_TOLERANCE * opacity[i]) | (i >= len);
+            (previous[i], term[i]) = (term[i], -(big_a[i] * term[i] + 2.0 * big_b[i] * previous[i]) * per);
         }
-        if done.iter().all(|&d| d) {
+        if converged {
             break;
         }
     }
