@@ -286,7 +286,7 @@ fn series_piece(a: [f64; 4], b: [f64; 4], l: f64) -> SegmentColor {
 /// series are summed `LANES` at a time side by side (`transmittance_weights`), and the
 /// results composited in order afterwards: the same sums (a lane may take a few more of
 /// the terms below the tolerance), and a new table on a logarithmic scale (8.5 pieces a
-/// segment) about a third faster.
+/// segment) in a third less time (Viridis on a linear scale too).
 fn series_segment(pieces: &[Piece], length: f64) -> SegmentColor {
     let mut batch = StepBatch::default();
     for &(share, a, b) in pieces {
