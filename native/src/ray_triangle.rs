@@ -41,7 +41,7 @@ pub struct TriangleParams {
     pub edges: [EdgeParams; 3],
 }
 
-#[inline]
+#[inline(always)]
 fn edge_params(view: &ViewFrame, p: Vec3, q: Vec3) -> EdgeParams {
     // (p-e) x (q-e) written (p-e) x (q-p): the same vector, but its rounding error scales
     // with the edge's length times its distance, not with the distance squared, so the
@@ -65,7 +65,7 @@ fn edge_params(view: &ViewFrame, p: Vec3, q: Vec3) -> EdgeParams {
 pub const EDGE_ENDS: [[usize; 2]; 3] = [[1, 2], [0, 2], [0, 1]];
 
 /// The parameters of edge `i` (`EDGE_ENDS`) of the triangle with sorted vertices `tri`.
-#[inline]
+#[inline(always)]
 pub fn triangle_edge_params(view: &ViewFrame, points: &[Vec3], tri: [u32; 3], i: usize) -> EdgeParams {
     let [p, q] = EDGE_ENDS[i];
     edge_params(view, points[tri[p] as usize], points[tri[q] as usize])
@@ -147,11 +147,19 @@ impl EdgeValue {
 
 /// The edge value `w` of the edge from `p` to `q`, made exact where rounding could have
 /// flipped its sign, and whether it now is exact.
-#[inline]
+#[inline(always)]
 fn exact_sign(w: f64, ray: &Ray, p: Vec3, q: Vec3) -> (f64, bool) {
     if w.abs() > ray.sign_bound {
         return (w, false);
     }
+    exact_edge_value(ray, p, q)
+}
+
+/// The exact edge value of the edge from `p` to `q`, out of line: the rare case of
+/// `exact_sign`, kept out of the triangle test's straight path.
+#[cold]
+#[inline(never)]
+fn exact_edge_value(ray: &Ray, p: Vec3, q: Vec3) -> (f64, bool) {
     // det[p - o, q - o, through - o]: the edge value of the exact line (o, through).
     if let Some(exact) = orient3d_without_rounding(p, q, ray.through, ray.origin) {
         return (exact, true);
@@ -252,6 +260,26 @@ fn rounding(ray: &Ray, exact: bool, p: Vec3, q: Vec3) -> f64 {
     }
 }
 
+/// A bound above the three `rounding`s of any triangle of the mesh, from the ray alone: a
+/// crossing rate above it is above theirs, and their sum need not be computed (the common
+/// case, a triangle crossed well away from its plane; the `rounding`s take the rest).
+///
+/// Every mesh point lies within `ray.reach` (L1) of the camera, so an edge's computed L1
+/// length is at most `2 reach` (times `1 + 7 eps`), each `rounding` at most
+/// `K 2 reach (1 + 8 eps)` with `K = PLANE_TOLERANCE |dir|_1 reach` rounded as `rounding`
+/// rounds it, and their sum below `6.001 K reach`: `8 K reach` is above it. Only where
+/// that is a normal number: below, rounding is no longer relative. Infinite or NaN where
+/// `reach` is (a camera that does not know its points): no triangle passes it.
+#[inline]
+fn rounding_above(ray: &Ray) -> f64 {
+    let above = PLANE_TOLERANCE * l1(ray.dir) * ray.reach * (8.0 * ray.reach);
+    if above >= f64::MIN_POSITIVE {
+        above
+    } else {
+        f64::INFINITY
+    }
+}
+
 /// The ray parameter where the ray crosses the plane of triangle `[a, b, c]`, which it hits
 /// with edge weights `w`.
 ///
@@ -336,8 +364,13 @@ fn decide(ray: &Ray, points: &[Vec3], tri: [u32; 3], values: &mut [EdgeValue; 3]
     // rounding, so a ray that only grazes a needle triangle (a slope of 1e-9 along a cell
     // 1e-6 thick and 1e3 long) still crosses it, as the cells on either side need.
     // (Bounded only here, for the few triangles the ray passes the sign test of.)
-    let bound = rounding(ray, exact_a, b, c) + rounding(ray, exact_b, a, c) + rounding(ray, exact_c, a, b);
-    if !(sum.abs() > bound) || !sum.is_finite() {
+    if !(sum.abs() > rounding_above(ray)) {
+        let bound = rounding(ray, exact_a, b, c) + rounding(ray, exact_b, a, c) + rounding(ray, exact_c, a, b);
+        if !(sum.abs() > bound) {
+            return None;
+        }
+    }
+    if !sum.is_finite() {
         return None;
     }
     Some(Hit {
