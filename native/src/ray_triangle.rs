@@ -373,11 +373,12 @@ fn decide(ray: &Ray, points: &[Vec3], tri: [u32; 3], values: &mut [EdgeValue; 3]
     if !sum.is_finite() {
         return None;
     }
+    let zeros = u8::from(wa == 0.0) | u8::from(wb == 0.0) << 1 | u8::from(wc == 0.0) << 2;
     Some(Hit {
         t: hit_parameter(ray, [a, b, c], [wa, wb, wc]),
         lambda: [wa / sum, wb / sum, wc / sum],
-        on_edge: wa == 0.0 || wb == 0.0 || wc == 0.0,
-        zeros: u8::from(wa == 0.0) | u8::from(wb == 0.0) << 1 | u8::from(wc == 0.0) << 2,
+        on_edge: zeros != 0,
+        zeros,
         positive: sum > 0.0,
     })
 }
