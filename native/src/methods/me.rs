@@ -7,34 +7,55 @@
 //! shared by two cells is usually stored once (two threads racing on the same face may
 //! both append; the loser's record is never used and is counted). Records persist across
 //! renders; when the view changes only their parameters are recomputed.
+//!
+//! A record is the face's parameters and nothing else (the paper's records are a few
+//! dozen bytes, Tables 3–7): the words of its three edges, without the alpha that a
+//! perspective view makes 0 for every edge (all rays start at the eye,
+//! `ray_triangle::EdgeParams`), and without the face's vertices: a new view finds them
+//! through the cells whose slots refer to the record. The parameters stay the f64 values
+//! EME computes, which the exact edge signs start from, so ME and EME decide alike.
 
-use crate::camera::ViewFrame;
+use crate::camera::{Projection, ViewFrame};
 use crate::cell_types::{sorted_triangle, CellTriangle, CellTriangles};
 use crate::cells::Cells;
 use crate::face_source::{neighbor_across, FaceSource};
 use crate::mesh::Mesh;
 use crate::output::{Rendered, VolumeRendered};
 use crate::ray::Ray;
-use crate::ray_triangle::{intersect, intersect_sharing, triangle_params, EdgeValue, Hit, TriangleParams};
+use crate::ray_triangle::{intersect, intersect_sharing, triangle_params, EdgeParams, EdgeValue, Hit, TriangleParams};
 use crate::scene::Scene;
 use crate::traversal::cast_rays;
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicU32, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicU32, AtomicU64, AtomicUsize, Ordering};
 use std::sync::OnceLock;
 
 const UNSET: u32 = u32::MAX;
 /// Records per allocation: memory grows with the faces met, a chunk at a time.
 const CHUNK: usize = 256;
 
-struct FaceRecord {
-    tri: [u32; 3],
-    params: TriangleParams,
+/// The words of an edge a record stores under `projection`: a perspective edge's alpha is
+/// 0 for every ray, so only its gamma is kept.
+fn edge_words(projection: Projection) -> usize {
+    match projection {
+        Projection::Perspective => 3,
+        Projection::Orthographic => 4,
+    }
 }
 
-type Chunk = Box<[OnceLock<FaceRecord>]>;
+/// `CHUNK` records of `3 * edge_words` f64 bits each. Atomic words, because a record is
+/// written by the thread that creates it and read by others once its index is published
+/// in a slot (release then acquire: the reader sees every word). Relaxed atomic loads and
+/// stores are plain moves on the targets we build for, and need no per-record lock.
+type Chunk = Box<[AtomicU64]>;
+
+fn new_chunk(edge_words: usize) -> Chunk {
+    (0..CHUNK * 3 * edge_words).map(|_| AtomicU64::new(0)).collect()
+}
 
 pub struct FacesVec {
     view: Option<ViewFrame>,
+    /// Words per edge in the records (`edge_words` of the view's projection).
+    edge_words: usize,
     /// Per cell-local triangle: its index in the records, or UNSET.
     triangular_faces: Vec<AtomicU32>,
     /// First slot of each cell, for mixed meshes (uniform ones compute it).
@@ -64,6 +85,7 @@ impl FacesVec {
         let chunk_count = (2 * slots).div_ceil(CHUNK) + 1;
         FacesVec {
             view: None,
+            edge_words: edge_words(Projection::Perspective),
             triangular_faces: (0..slots).map(|_| AtomicU32::new(UNSET)).collect(),
             tri_offsets,
             tris_per_cell,
@@ -73,15 +95,36 @@ impl FacesVec {
     }
 
     /// Makes the stored parameters those of `view`, recomputing every existing record
-    /// when the view changed ("only the faces parameters must be recomputed").
+    /// when the view changed ("only the faces parameters must be recomputed"). A record's
+    /// face is found from a cell whose slot refers to it; a face shared by two cells is
+    /// recomputed from both, to the same values (a record does not say which cells refer
+    /// to it, to stay small). Race losers, referred to by no slot, are never read again.
     pub fn prepare(&mut self, view: ViewFrame, mesh: &Mesh) {
         if self.view == Some(view) {
             return;
         }
-        self.chunks.par_iter_mut().for_each(|chunk| {
-            if let Some(records) = chunk.get_mut() {
-                for record in records.iter_mut().filter_map(|r| r.get_mut()) {
-                    record.params = triangle_params(&view, &mesh.points, record.tri);
+        let words = edge_words(view.projection);
+        if words != self.edge_words {
+            // Another projection stores another number of words: the chunks are remade
+            // at the new size and every referred record written below.
+            for chunk in self.chunks.iter_mut().filter_map(|c| c.get_mut()) {
+                *chunk = new_chunk(words);
+            }
+            self.edge_words = words;
+        }
+        let this = &*self;
+        let cells = &mesh.cells;
+        (0..cells.len()).into_par_iter().for_each(|c| {
+            let first = this.slot(c as u32, 0);
+            let kind = cells.kind(c);
+            let slots = &this.triangular_faces[first..first + kind.triangle_count()];
+            if slots.iter().all(|s| s.load(Ordering::Relaxed) == UNSET) {
+                return;
+            }
+            for t in CellTriangles::of(kind, cells.vertices(c)).as_slice() {
+                let index = slots[t.local as usize].load(Ordering::Relaxed);
+                if index != UNSET {
+                    this.write(index, &triangle_params(&view, &mesh.points, sorted_triangle(t.verts).0));
                 }
             }
         });
@@ -97,7 +140,7 @@ impl FacesVec {
     pub fn bytes(&self) -> [(&'static str, usize); 2] {
         let triangular_faces = self.triangular_faces.len() * 4 + self.tri_offsets.as_ref().map_or(0, |o| o.len() * 4);
         let allocated = self.chunks.iter().filter(|c| c.get().is_some()).count();
-        let faces_vec = allocated * CHUNK * std::mem::size_of::<OnceLock<FaceRecord>>() + self.chunks.len() * std::mem::size_of::<OnceLock<Chunk>>();
+        let faces_vec = allocated * CHUNK * 3 * self.edge_words * 8 + self.chunks.len() * std::mem::size_of::<OnceLock<Chunk>>();
         [("triangular_faces", triangular_faces), ("faces_vec", faces_vec)]
     }
 
@@ -108,17 +151,42 @@ impl FacesVec {
         }
     }
 
-    fn record(&self, index: u32) -> Option<&FaceRecord> {
+    /// The words of record `index`, if its chunk exists.
+    fn words(&self, index: u32) -> Option<&[AtomicU64]> {
         let i = index as usize;
-        self.chunks.get(i / CHUNK)?.get()?[i % CHUNK].get()
+        let size = 3 * self.edge_words;
+        Some(&self.chunks.get(i / CHUNK)?.get()?[(i % CHUNK) * size..][..size])
+    }
+
+    fn record(&self, index: u32) -> Option<TriangleParams> {
+        let words = self.words(index)?;
+        let word = |k: usize| f64::from_bits(words[k].load(Ordering::Relaxed));
+        let edge = |i: usize| -> EdgeParams {
+            match self.edge_words {
+                3 => [0.0, word(3 * i), word(3 * i + 1), word(3 * i + 2)],
+                _ => [word(4 * i), word(4 * i + 1), word(4 * i + 2), word(4 * i + 3)],
+            }
+        };
+        Some(TriangleParams { edges: [edge(0), edge(1), edge(2)] })
+    }
+
+    fn write(&self, index: u32, params: &TriangleParams) {
+        let Some(words) = self.words(index) else { return };
+        // A perspective record drops each edge's alpha, the first of its four words.
+        let skip = 4 - self.edge_words;
+        let kept = params.edges.iter().flat_map(|e| &e[skip..]);
+        for (word, value) in words.iter().zip(kept) {
+            word.store(value.to_bits(), Ordering::Relaxed);
+        }
     }
 
     /// Appends a record; None once the (never reached) capacity is exhausted.
-    fn append(&self, tri: [u32; 3], params: TriangleParams) -> Option<u32> {
+    fn append(&self, params: &TriangleParams) -> Option<u32> {
         let i = self.len.fetch_add(1, Ordering::Relaxed);
-        let chunk = self.chunks.get(i / CHUNK)?.get_or_init(|| (0..CHUNK).map(|_| OnceLock::new()).collect());
-        chunk[i % CHUNK].set(FaceRecord { tri, params }).ok()?;
-        Some(i as u32)
+        self.chunks.get(i / CHUNK)?.get_or_init(|| new_chunk(self.edge_words));
+        let index = u32::try_from(i).ok().filter(|&i| i != UNSET)?;
+        self.write(index, params);
+        Some(index)
     }
 }
 
@@ -154,12 +222,12 @@ impl StoredFaces<'_> {
         let slot = &faces.triangular_faces[faces.slot(cell, tri.local)];
         let index = slot.load(Ordering::Acquire);
         if index != UNSET {
-            if let Some(record) = faces.record(index) {
-                return record.params;
+            if let Some(params) = faces.record(index) {
+                return params;
             }
         }
         let params = triangle_params(&self.view, &self.mesh.points, sorted);
-        let Some(index) = faces.append(sorted, params) else { return params };
+        let Some(index) = faces.append(&params) else { return params };
         if slot.compare_exchange(UNSET, index, Ordering::Release, Ordering::Relaxed).is_ok() {
             self.share_with_neighbor(cell, tri, sorted, index);
         }
@@ -209,7 +277,10 @@ pub fn render(scenes: &[Scene<'_>], cached: Vec<&mut Option<FacesVec>>) -> Rende
 
 #[cfg(test)]
 mod tests {
-    use super::{FacesVec, StoredFaces};
+    use super::{FacesVec, StoredFaces, UNSET};
+    use crate::cell_types::{sorted_triangle, CellTriangle, CellTriangles};
+    use crate::ray_triangle::triangle_params;
+    use std::sync::atomic::Ordering;
     use crate::traversal::tests::{assert_tetra_step_is_the_chord, lattice_tetrahedra};
 
     #[test]
@@ -226,5 +297,40 @@ mod tests {
             .collect();
         let index = |camera: &crate::camera::Camera| cameras.iter().position(|c| c.view_frame() == camera.view_frame()).unwrap();
         assert_tetra_step_is_the_chord(&mesh, |camera| StoredFaces { faces: &stored[index(camera)], mesh: &mesh, view: camera.view_frame() });
+    }
+
+    /// One `Faces_VEC` through views of both projections in turn: after each new view the
+    /// records created under the earlier ones hold exactly the parameters EME computes
+    /// for it, though a record keeps neither its vertices nor a perspective alpha.
+    #[test]
+    fn a_new_view_recomputes_every_record_as_eme_computes_it() {
+        let mesh = lattice_tetrahedra();
+        let cameras = crate::traversal::tests::cameras(&mesh);
+        let mut faces = FacesVec::new(&mesh.cells);
+        let triangles: Vec<(u32, CellTriangle)> = (0..mesh.cells.len())
+            .flat_map(|c| CellTriangles::of(mesh.cells.kind(c), mesh.cells.vertices(c)).as_slice().iter().map(|t| (c as u32, *t)).collect::<Vec<_>>())
+            .collect();
+        for (k, camera) in cameras.iter().chain(cameras.iter().rev()).enumerate() {
+            let view = camera.view_frame();
+            faces.prepare(view, &mesh);
+            // Half the views create records, on every other cell, so that the records
+            // recomputed were made under another view, perhaps another projection.
+            if k % 2 == 0 {
+                let source = StoredFaces { faces: &faces, mesh: &mesh, view };
+                for (c, t) in triangles.iter().filter(|(c, _)| c % 2 == k as u32 / 2 % 2) {
+                    source.params(*c, t, sorted_triangle(t.verts).0);
+                }
+            }
+            let mut checked = 0;
+            for (c, t) in &triangles {
+                let index = faces.triangular_faces[faces.slot(*c, t.local)].load(Ordering::Relaxed);
+                if index == UNSET {
+                    continue;
+                }
+                assert_eq!(faces.record(index), Some(triangle_params(&view, &mesh.points, sorted_triangle(t.verts).0)));
+                checked += 1;
+            }
+            assert!(checked > 0);
+        }
     }
 }
