@@ -22,7 +22,7 @@ use crate::face_source::{neighbor_across, FaceSource};
 use crate::mesh::Mesh;
 use crate::output::{Rendered, VolumeRendered};
 use crate::ray::Ray;
-use crate::ray_triangle::{intersect, intersect_sharing, triangle_params, EdgeParams, EdgeValue, Hit, TriangleParams};
+use crate::ray_triangle::{intersect, intersect_sharing, triangle_params, EdgeValue, Hit, TriangleParams};
 use crate::scene::Scene;
 use crate::traversal::cast_rays;
 use rayon::prelude::*;
@@ -112,6 +112,10 @@ impl FacesVec {
             }
             self.edge_words = words;
         }
+        self.view = Some(view);
+        if *self.len.get_mut() == 0 {
+            return; // a new FacesVec: nothing to recompute
+        }
         let this = &*self;
         let cells = &mesh.cells;
         (0..cells.len()).into_par_iter().for_each(|c| {
@@ -128,7 +132,6 @@ impl FacesVec {
                 }
             }
         });
-        self.view = Some(view);
     }
 
     /// Faces created so far (records appended, including race losers).
@@ -152,31 +155,39 @@ impl FacesVec {
     }
 
     /// The words of record `index`, if its chunk exists.
+    #[inline]
     fn words(&self, index: u32) -> Option<&[AtomicU64]> {
         let i = index as usize;
         let size = 3 * self.edge_words;
         Some(&self.chunks.get(i / CHUNK)?.get()?[(i % CHUNK) * size..][..size])
     }
 
+    /// The parameters of record `index`. Each projection reads its record as an array of
+    /// known length, so that the reads need no bounds checks (this is ME's hot path).
+    #[inline]
     fn record(&self, index: u32) -> Option<TriangleParams> {
         let words = self.words(index)?;
-        let word = |k: usize| f64::from_bits(words[k].load(Ordering::Relaxed));
-        let edge = |i: usize| -> EdgeParams {
-            match self.edge_words {
-                3 => [0.0, word(3 * i), word(3 * i + 1), word(3 * i + 2)],
-                _ => [word(4 * i), word(4 * i + 1), word(4 * i + 2), word(4 * i + 3)],
-            }
+        let f = |w: &AtomicU64| f64::from_bits(w.load(Ordering::Relaxed));
+        let edges = if self.edge_words == 3 {
+            let w: &[AtomicU64; 9] = words.try_into().ok()?;
+            let edge = |k: usize| [0.0, f(&w[k]), f(&w[k + 1]), f(&w[k + 2])];
+            [edge(0), edge(3), edge(6)]
+        } else {
+            let w: &[AtomicU64; 12] = words.try_into().ok()?;
+            let edge = |k: usize| [f(&w[k]), f(&w[k + 1]), f(&w[k + 2]), f(&w[k + 3])];
+            [edge(0), edge(4), edge(8)]
         };
-        Some(TriangleParams { edges: [edge(0), edge(1), edge(2)] })
+        Some(TriangleParams { edges })
     }
 
     fn write(&self, index: u32, params: &TriangleParams) {
         let Some(words) = self.words(index) else { return };
         // A perspective record drops each edge's alpha, the first of its four words.
-        let skip = 4 - self.edge_words;
-        let kept = params.edges.iter().flat_map(|e| &e[skip..]);
-        for (word, value) in words.iter().zip(kept) {
-            word.store(value.to_bits(), Ordering::Relaxed);
+        let (per_edge, skip) = (self.edge_words, 4 - self.edge_words);
+        for (i, edge) in params.edges.iter().enumerate() {
+            for (word, value) in words[per_edge * i..][..per_edge].iter().zip(&edge[skip..]) {
+                word.store(value.to_bits(), Ordering::Relaxed);
+            }
         }
     }
 
