@@ -96,9 +96,8 @@ impl FacesVec {
 
     /// Makes the stored parameters those of `view`, recomputing every existing record
     /// when the view changed ("only the faces parameters must be recomputed"). A record's
-    /// face is found from a cell whose slot refers to it; a face shared by two cells is
-    /// recomputed from both, to the same values (a record does not say which cells refer
-    /// to it, to stay small). Race losers, referred to by no slot, are never read again.
+    /// face is found from a cell whose slot refers to it (a record does not keep its
+    /// vertices, to stay small). Race losers, referred to by no slot, are never read again.
     pub fn prepare(&mut self, view: ViewFrame, mesh: &Mesh) {
         if self.view == Some(view) {
             return;
@@ -113,9 +112,13 @@ impl FacesVec {
             self.edge_words = words;
         }
         self.view = Some(view);
-        if *self.len.get_mut() == 0 {
+        let len = *self.len.get_mut();
+        if len == 0 {
             return; // a new FacesVec: nothing to recompute
         }
+        // One bit per record, for this pass only: the first of its cells to reach a record
+        // recomputes it, the other skips it (half the work on a mesh of shared faces).
+        let recomputed: Vec<AtomicU64> = (0..len.div_ceil(64)).map(|_| AtomicU64::new(0)).collect();
         let this = &*self;
         let cells = &mesh.cells;
         (0..cells.len()).into_par_iter().for_each(|c| {
@@ -127,7 +130,8 @@ impl FacesVec {
             }
             for t in CellTriangles::of(kind, cells.vertices(c)).as_slice() {
                 let index = slots[t.local as usize].load(Ordering::Relaxed);
-                if index != UNSET {
+                let bit = 1u64 << (index % 64);
+                if index != UNSET && recomputed[index as usize / 64].fetch_or(bit, Ordering::Relaxed) & bit == 0 {
                     this.write(index, &triangle_params(&view, &mesh.points, sorted_triangle(t.verts).0));
                 }
             }
@@ -180,13 +184,25 @@ impl FacesVec {
         Some(TriangleParams { edges })
     }
 
+    /// Stores `params` in record `index`, as `record` reads it back.
+    #[inline]
     fn write(&self, index: u32, params: &TriangleParams) {
         let Some(words) = self.words(index) else { return };
-        // A perspective record drops each edge's alpha, the first of its four words.
-        let (per_edge, skip) = (self.edge_words, 4 - self.edge_words);
-        for (i, edge) in params.edges.iter().enumerate() {
-            for (word, value) in words[per_edge * i..][..per_edge].iter().zip(&edge[skip..]) {
-                word.store(value.to_bits(), Ordering::Relaxed);
+        let e = &params.edges;
+        if self.edge_words == 3 {
+            let Ok(w) = <&[AtomicU64; 9]>::try_from(words) else { return };
+            // A perspective record drops each edge's alpha, the first of its four words.
+            for i in 0..3 {
+                for k in 0..3 {
+                    w[3 * i + k].store(e[i][k + 1].to_bits(), Ordering::Relaxed);
+                }
+            }
+        } else {
+            let Ok(w) = <&[AtomicU64; 12]>::try_from(words) else { return };
+            for i in 0..3 {
+                for k in 0..4 {
+                    w[4 * i + k].store(e[i][k].to_bits(), Ordering::Relaxed);
+                }
             }
         }
     }
