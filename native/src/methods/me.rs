@@ -8,8 +8,9 @@
 //! both append; the loser's record is never used and is counted). Records persist across
 //! renders; when the view changes only their parameters are recomputed.
 //!
-//! A record is the face's parameters and nothing else (the paper's records are a few
-//! dozen bytes, Tables 3–7): the words of its three edges, without the alpha that a
+//! A record is the face's parameters and nothing else (the paper's face is some 52 bytes:
+//! section 3.2 saves "about 52 Mb" per million faces without it): the words of its three
+//! edges, 72 bytes in perspective, 96 in orthographic, without the alpha that a
 //! perspective view makes 0 for every edge (all rays start at the eye,
 //! `ray_triangle::EdgeParams`), and without the face's vertices: a new view finds them
 //! through the cells whose slots refer to the record. The parameters stay the f64 values
