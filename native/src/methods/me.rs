@@ -7,8 +7,16 @@
 //! shared by two cells is usually stored once (two threads racing on the same face may
 //! both append; the loser's record is never used and is counted). Records persist across
 //! renders; when the view changes only their parameters are recomputed.
+//!
+//! A record is the face's parameters and nothing else (the paper's face is some 52 bytes:
+//! section 3.2 saves "about 52 Mb" per million faces without it): the words of its three
+//! edges, 72 bytes in perspective, 96 in orthographic, without the alpha that a
+//! perspective view makes 0 for every edge (all rays start at the eye,
+//! `ray_triangle::EdgeParams`), and without the face's vertices: a new view finds them
+//! through the cells whose slots refer to the record. The parameters stay the f64 values
+//! EME computes, which the exact edge signs start from, so ME and EME decide alike.
 
-use crate::camera::ViewFrame;
+use crate::camera::{Projection, ViewFrame};
 use crate::cell_types::{sorted_triangle, CellTriangle, CellTriangles};
 use crate::cells::Cells;
 use crate::face_source::{neighbor_across, FaceSource};
@@ -19,22 +27,36 @@ use crate::ray_triangle::{intersect, intersect_sharing, triangle_params, EdgeVal
 use crate::scene::Scene;
 use crate::traversal::cast_rays;
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicU32, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicU32, AtomicU64, AtomicUsize, Ordering};
 use std::sync::OnceLock;
 
 const UNSET: u32 = u32::MAX;
 /// Records per allocation: memory grows with the faces met, a chunk at a time.
 const CHUNK: usize = 256;
 
-struct FaceRecord {
-    tri: [u32; 3],
-    params: TriangleParams,
+/// The words of an edge a record stores under `projection`: a perspective edge's alpha is
+/// 0 for every ray, so only its gamma is kept.
+fn edge_words(projection: Projection) -> usize {
+    match projection {
+        Projection::Perspective => 3,
+        Projection::Orthographic => 4,
+    }
 }
 
-type Chunk = Box<[OnceLock<FaceRecord>]>;
+/// `CHUNK` records of `3 * edge_words` f64 bits each. Atomic words, because a record is
+/// written by the thread that creates it and read by others once its index is published
+/// in a slot (release then acquire: the reader sees every word). Relaxed atomic loads and
+/// stores are plain moves on the targets we build for, and need no per-record lock.
+type Chunk = Box<[AtomicU64]>;
+
+fn new_chunk(edge_words: usize) -> Chunk {
+    (0..CHUNK * 3 * edge_words).map(|_| AtomicU64::new(0)).collect()
+}
 
 pub struct FacesVec {
     view: Option<ViewFrame>,
+    /// Words per edge in the records (`edge_words` of the view's projection).
+    edge_words: usize,
     /// Per cell-local triangle: its index in the records, or UNSET.
     triangular_faces: Vec<AtomicU32>,
     /// First slot of each cell, for mixed meshes (uniform ones compute it).
@@ -64,6 +86,7 @@ impl FacesVec {
         let chunk_count = (2 * slots).div_ceil(CHUNK) + 1;
         FacesVec {
             view: None,
+            edge_words: edge_words(Projection::Perspective),
             triangular_faces: (0..slots).map(|_| AtomicU32::new(UNSET)).collect(),
             tri_offsets,
             tris_per_cell,
@@ -73,19 +96,47 @@ impl FacesVec {
     }
 
     /// Makes the stored parameters those of `view`, recomputing every existing record
-    /// when the view changed ("only the faces parameters must be recomputed").
+    /// when the view changed ("only the faces parameters must be recomputed"). A record's
+    /// face is found from a cell whose slot refers to it (a record does not keep its
+    /// vertices, to stay small). Race losers, referred to by no slot, are never read again.
     pub fn prepare(&mut self, view: ViewFrame, mesh: &Mesh) {
         if self.view == Some(view) {
             return;
         }
-        self.chunks.par_iter_mut().for_each(|chunk| {
-            if let Some(records) = chunk.get_mut() {
-                for record in records.iter_mut().filter_map(|r| r.get_mut()) {
-                    record.params = triangle_params(&view, &mesh.points, record.tri);
+        let words = edge_words(view.projection);
+        if words != self.edge_words {
+            // Another projection stores another number of words: the chunks are remade
+            // at the new size and every referred record written below.
+            for chunk in self.chunks.iter_mut().filter_map(|c| c.get_mut()) {
+                *chunk = new_chunk(words);
+            }
+            self.edge_words = words;
+        }
+        self.view = Some(view);
+        let len = *self.len.get_mut();
+        if len == 0 {
+            return; // a new FacesVec: nothing to recompute
+        }
+        // One bit per record, for this pass only: the first of its cells to reach a record
+        // recomputes it, the other skips it (half the work on a mesh of shared faces).
+        let recomputed: Vec<AtomicU64> = (0..len.div_ceil(64)).map(|_| AtomicU64::new(0)).collect();
+        let this = &*self;
+        let cells = &mesh.cells;
+        (0..cells.len()).into_par_iter().for_each(|c| {
+            let first = this.slot(c as u32, 0);
+            let kind = cells.kind(c);
+            let slots = &this.triangular_faces[first..first + kind.triangle_count()];
+            if slots.iter().all(|s| s.load(Ordering::Relaxed) == UNSET) {
+                return;
+            }
+            for t in CellTriangles::of(kind, cells.vertices(c)).as_slice() {
+                let index = slots[t.local as usize].load(Ordering::Relaxed);
+                let bit = 1u64 << (index % 64);
+                if index != UNSET && recomputed[index as usize / 64].fetch_or(bit, Ordering::Relaxed) & bit == 0 {
+                    this.write(index, &triangle_params(&view, &mesh.points, sorted_triangle(t.verts).0));
                 }
             }
         });
-        self.view = Some(view);
     }
 
     /// Faces created so far (records appended, including race losers).
@@ -97,7 +148,7 @@ impl FacesVec {
     pub fn bytes(&self) -> [(&'static str, usize); 2] {
         let triangular_faces = self.triangular_faces.len() * 4 + self.tri_offsets.as_ref().map_or(0, |o| o.len() * 4);
         let allocated = self.chunks.iter().filter(|c| c.get().is_some()).count();
-        let faces_vec = allocated * CHUNK * std::mem::size_of::<OnceLock<FaceRecord>>() + self.chunks.len() * std::mem::size_of::<OnceLock<Chunk>>();
+        let faces_vec = allocated * CHUNK * 3 * self.edge_words * 8 + self.chunks.len() * std::mem::size_of::<OnceLock<Chunk>>();
         [("triangular_faces", triangular_faces), ("faces_vec", faces_vec)]
     }
 
@@ -108,17 +159,62 @@ impl FacesVec {
         }
     }
 
-    fn record(&self, index: u32) -> Option<&FaceRecord> {
+    /// The words of record `index`, if its chunk exists.
+    #[inline]
+    fn words(&self, index: u32) -> Option<&[AtomicU64]> {
         let i = index as usize;
-        self.chunks.get(i / CHUNK)?.get()?[i % CHUNK].get()
+        let size = 3 * self.edge_words;
+        Some(&self.chunks.get(i / CHUNK)?.get()?[(i % CHUNK) * size..][..size])
+    }
+
+    /// The parameters of record `index`. Each projection reads its record as an array of
+    /// known length, so that the reads need no bounds checks (this is ME's hot path).
+    #[inline]
+    fn record(&self, index: u32) -> Option<TriangleParams> {
+        let words = self.words(index)?;
+        let f = |w: &AtomicU64| f64::from_bits(w.load(Ordering::Relaxed));
+        let edges = if self.edge_words == 3 {
+            let w: &[AtomicU64; 9] = words.try_into().ok()?;
+            let edge = |k: usize| [0.0, f(&w[k]), f(&w[k + 1]), f(&w[k + 2])];
+            [edge(0), edge(3), edge(6)]
+        } else {
+            let w: &[AtomicU64; 12] = words.try_into().ok()?;
+            let edge = |k: usize| [f(&w[k]), f(&w[k + 1]), f(&w[k + 2]), f(&w[k + 3])];
+            [edge(0), edge(4), edge(8)]
+        };
+        Some(TriangleParams { edges })
+    }
+
+    /// Stores `params` in record `index`, as `record` reads it back.
+    #[inline]
+    fn write(&self, index: u32, params: &TriangleParams) {
+        let Some(words) = self.words(index) else { return };
+        let e = &params.edges;
+        if self.edge_words == 3 {
+            let Ok(w) = <&[AtomicU64; 9]>::try_from(words) else { return };
+            // A perspective record drops each edge's alpha, the first of its four words.
+            for i in 0..3 {
+                for k in 0..3 {
+                    w[3 * i + k].store(e[i][k + 1].to_bits(), Ordering::Relaxed);
+                }
+            }
+        } else {
+            let Ok(w) = <&[AtomicU64; 12]>::try_from(words) else { return };
+            for i in 0..3 {
+                for k in 0..4 {
+                    w[4 * i + k].store(e[i][k].to_bits(), Ordering::Relaxed);
+                }
+            }
+        }
     }
 
     /// Appends a record; None once the (never reached) capacity is exhausted.
-    fn append(&self, tri: [u32; 3], params: TriangleParams) -> Option<u32> {
+    fn append(&self, params: &TriangleParams) -> Option<u32> {
         let i = self.len.fetch_add(1, Ordering::Relaxed);
-        let chunk = self.chunks.get(i / CHUNK)?.get_or_init(|| (0..CHUNK).map(|_| OnceLock::new()).collect());
-        chunk[i % CHUNK].set(FaceRecord { tri, params }).ok()?;
-        Some(i as u32)
+        self.chunks.get(i / CHUNK)?.get_or_init(|| new_chunk(self.edge_words));
+        let index = u32::try_from(i).ok().filter(|&i| i != UNSET)?;
+        self.write(index, params);
+        Some(index)
     }
 }
 
@@ -154,12 +250,12 @@ impl StoredFaces<'_> {
         let slot = &faces.triangular_faces[faces.slot(cell, tri.local)];
         let index = slot.load(Ordering::Acquire);
         if index != UNSET {
-            if let Some(record) = faces.record(index) {
-                return record.params;
+            if let Some(params) = faces.record(index) {
+                return params;
             }
         }
         let params = triangle_params(&self.view, &self.mesh.points, sorted);
-        let Some(index) = faces.append(sorted, params) else { return params };
+        let Some(index) = faces.append(&params) else { return params };
         if slot.compare_exchange(UNSET, index, Ordering::Release, Ordering::Relaxed).is_ok() {
             self.share_with_neighbor(cell, tri, sorted, index);
         }
@@ -209,7 +305,10 @@ pub fn render(scenes: &[Scene<'_>], cached: Vec<&mut Option<FacesVec>>) -> Rende
 
 #[cfg(test)]
 mod tests {
-    use super::{FacesVec, StoredFaces};
+    use super::{FacesVec, StoredFaces, UNSET};
+    use crate::cell_types::{sorted_triangle, CellTriangle, CellTriangles};
+    use crate::ray_triangle::triangle_params;
+    use std::sync::atomic::Ordering;
     use crate::traversal::tests::{assert_tetra_step_is_the_chord, lattice_tetrahedra};
 
     #[test]
@@ -226,5 +325,40 @@ mod tests {
             .collect();
         let index = |camera: &crate::camera::Camera| cameras.iter().position(|c| c.view_frame() == camera.view_frame()).unwrap();
         assert_tetra_step_is_the_chord(&mesh, |camera| StoredFaces { faces: &stored[index(camera)], mesh: &mesh, view: camera.view_frame() });
+    }
+
+    /// One `Faces_VEC` through views of both projections in turn: after each new view the
+    /// records created under the earlier ones hold exactly the parameters EME computes
+    /// for it, though a record keeps neither its vertices nor a perspective alpha.
+    #[test]
+    fn a_new_view_recomputes_every_record_as_eme_computes_it() {
+        let mesh = lattice_tetrahedra();
+        let cameras = crate::traversal::tests::cameras(&mesh);
+        let mut faces = FacesVec::new(&mesh.cells);
+        let triangles: Vec<(u32, CellTriangle)> = (0..mesh.cells.len())
+            .flat_map(|c| CellTriangles::of(mesh.cells.kind(c), mesh.cells.vertices(c)).as_slice().iter().map(|t| (c as u32, *t)).collect::<Vec<_>>())
+            .collect();
+        for (k, camera) in cameras.iter().chain(cameras.iter().rev()).enumerate() {
+            let view = camera.view_frame();
+            faces.prepare(view, &mesh);
+            // Half the views create records, on every other cell, so that the records
+            // recomputed were made under another view, perhaps another projection.
+            if k % 2 == 0 {
+                let source = StoredFaces { faces: &faces, mesh: &mesh, view };
+                for (c, t) in triangles.iter().filter(|(c, _)| c % 2 == k as u32 / 2 % 2) {
+                    source.params(*c, t, sorted_triangle(t.verts).0);
+                }
+            }
+            let mut checked = 0;
+            for (c, t) in &triangles {
+                let index = faces.triangular_faces[faces.slot(*c, t.local)].load(Ordering::Relaxed);
+                if index == UNSET {
+                    continue;
+                }
+                assert_eq!(faces.record(index), Some(triangle_params(&view, &mesh.points, sorted_triangle(t.verts).0)));
+                checked += 1;
+            }
+            assert!(checked > 0);
+        }
     }
 }
