@@ -113,8 +113,9 @@ pub struct Mesh {
     pub inverted_cells: usize,
     /// Cells of zero volume kept (see `FlatCells`).
     pub flat_cells: usize,
-    /// Their indices, increasing.
-    pub flat_ids: Vec<u32>,
+    /// Which cells are flat, a bit a cell (`flat_bit`), empty when none is: the march asks
+    /// `is_flat` on every step, so the answer is one load, not a search of their indices.
+    flat_bits: Vec<u64>,
     /// Scalars that were NaN or infinite; they render as transparent.
     pub nonfinite_scalars: usize,
     /// Lowest and highest corners of the points' bounding box.
@@ -141,10 +142,11 @@ impl Mesh {
         let mut cells = read_cells(cells, points.len())?;
         let (inverted_cells, flat_ids) = orient_cells(&points, &mut cells, options.flat_cells)?;
         let flat_cells = flat_ids.len();
+        let flat_bits = flat_bit_set(&flat_ids, cells.len());
         let (scalars, nonfinite_scalars) = read_scalars(scalars, points.len(), cells.len())?;
         let face_neighbors = FaceNeighbors::build(&cells, points.len());
         let mut boundary_faces = face_neighbors.boundary_faces(&cells);
-        orient_flat_boundary(&points, &cells, &face_neighbors, &flat_ids, &mut boundary_faces);
+        orient_flat_boundary(&points, &cells, &face_neighbors, &flat_bits, &mut boundary_faces);
         let bounds = bounding_box(&points);
         let diagonal = norm(sub(bounds[1], bounds[0]));
         Ok(Mesh {
@@ -156,7 +158,7 @@ impl Mesh {
             boundary_faces,
             inverted_cells,
             flat_cells,
-            flat_ids,
+            flat_bits,
             nonfinite_scalars,
             bounds,
             diagonal,
@@ -172,8 +174,9 @@ impl Mesh {
     }
 
     /// Whether cell `c` has zero volume (kept with `FlatCells::Keep`).
+    #[inline]
     pub fn is_flat(&self, c: u32) -> bool {
-        !self.flat_ids.is_empty() && self.flat_ids.binary_search(&c).is_ok()
+        flat_bit(&self.flat_bits, c)
     }
 
     /// Number of distinct faces, a face shared by two cells counted once (Table 1).
@@ -223,7 +226,8 @@ impl Mesh {
     pub fn common_bytes(&self) -> [(&'static str, usize); 4] {
         [
             ("points_vec", self.points.len() * std::mem::size_of::<Vec3>()),
-            ("cells_vec", self.cells.bytes()),
+            // The flat cells' bits are a property of the cells, kept beside them.
+            ("cells_vec", self.cells.bytes() + self.flat_bits.len() * 8),
             ("scalars", self.scalars.bytes()),
             ("boundary_faces", self.boundary_faces.len() * std::mem::size_of::<BoundaryFace>()),
         ]
@@ -513,16 +517,35 @@ fn orient_cells(points: &[Vec3], cells: &mut Cells, flat: FlatCells) -> Result<(
     Ok((inverted, flat_ids))
 }
 
+/// A bit for each of `n_cells` cells, set for `flat_ids`; no words at all when there are
+/// none, so a mesh without flat cells pays nothing.
+fn flat_bit_set(flat_ids: &[u32], n_cells: usize) -> Vec<u64> {
+    if flat_ids.is_empty() {
+        return Vec::new();
+    }
+    let mut bits = vec![0u64; n_cells.div_ceil(64)];
+    for &c in flat_ids {
+        bits[c as usize / 64] |= 1 << (c % 64);
+    }
+    bits
+}
+
+/// Whether cell `c`'s bit is set in `flat_bit_set`'s words (none set when there are none).
+#[inline]
+fn flat_bit(bits: &[u64], c: u32) -> bool {
+    bits.get(c as usize / 64).is_some_and(|w| w >> (c % 64) & 1 != 0)
+}
+
 /// Gives each external face of a flat cell the side that looks out of the volume: a flat
 /// cell's vertex order says nothing of it, so the face would let rays in from the side of
 /// the real cells behind it (and none from outside). The real cells across the flat
 /// cell's other faces lie behind its outside; where they lie on both sides, or there are
 /// none, either side may be the way in.
-fn orient_flat_boundary(points: &[Vec3], cells: &Cells, neighbors: &FaceNeighbors, flat_ids: &[u32], boundary: &mut [BoundaryFace]) {
-    if flat_ids.is_empty() {
+fn orient_flat_boundary(points: &[Vec3], cells: &Cells, neighbors: &FaceNeighbors, flat_bits: &[u64], boundary: &mut [BoundaryFace]) {
+    if flat_bits.is_empty() {
         return;
     }
-    let is_flat = |c: u32| flat_ids.binary_search(&c).is_ok();
+    let is_flat = |c: u32| flat_bit(flat_bits, c);
     for b in boundary.iter_mut().filter(|b| is_flat(b.cell)) {
         let c = b.cell as usize;
         let tris = CellTriangles::of(cells.kind(c), cells.vertices(c));
