@@ -10,12 +10,24 @@
 //! The grouped slots are a temporary as large as the face-neighbour array itself, so they
 //! are grouped in `BATCHES` ranges of smallest vertex, one after another (issue #14): the
 //! build's peak holds a fraction of them.
+//!
+//! The array is kept in one byte a slot (issue #14: the bytes per tetrahedron): a
+//! neighbour is stored as its difference from the cell's own index, and the differences
+//! a mesh has are few where its cells are numbered along its grid (a generated or
+//! structured grid split into tetrahedra has a few dozen: the cells of a hexahedron, and
+//! of the next hexahedron along each axis), so each slot's byte indexes a table of them.
+//! The rare slot whose difference found no place in the table keeps its neighbour in a
+//! sorted exceptions list; a mesh with many such slots (cells numbered in no grid order)
+//! keeps the plain array of four bytes a slot instead. Either way `across` gives the same
+//! cell, so no image changes: cell order is untouched (a reorder would change the
+//! "lowest index on ties" decisions of the march).
 
 use crate::cell_types::CellType;
 use crate::cells::Cells;
 use rayon::prelude::*;
 use std::ops::Range;
-use std::sync::atomic::{AtomicU32, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicU32, AtomicU64, AtomicU8, AtomicUsize, Ordering};
+use std::sync::{Mutex, PoisonError};
 
 /// Ranges of smallest vertex grouped one after another, of about equal numbers of slots:
 /// the grouped temporary is a quarter of the face-neighbour array, for three more passes
@@ -48,11 +60,181 @@ pub enum Facing {
     Both,
 }
 
+/// The code of a slot whose neighbour is in the exceptions list.
+const ESCAPE: u8 = u8::MAX;
+
+/// Table entries a difference may take (every code but `ESCAPE`).
+const TABLE: usize = ESCAPE as usize;
+
+/// Entries tried for a difference before its slot is left to the exceptions: bounds the
+/// build's cost on a mesh whose differences do not fit the table.
+const PROBES: usize = 8;
+
+/// The compact form is kept while at most one slot in this many is an exception: an
+/// exception costs the march a binary search and 8 bytes, so beyond this the plain
+/// array is both faster and not much larger. Judged on the first batch (see `build`)
+/// and again on all slots.
+const EXCEPTION_SHARE: usize = 64;
+
 pub struct FaceNeighbors {
-    /// Indexed by `cells.face_base(c) + face`.
-    pub neighbors: Vec<u32>,
+    store: Store,
     /// Faces shared by more than two cells (a non-manifold join); the first other cell wins.
     pub non_manifold: usize,
+}
+
+/// The neighbour of slot `cells.face_base(c) + face`.
+enum Store {
+    /// `c + deltas[codes[slot]]` (wrapping: the difference of two `u32` indices is exact
+    /// modulo 2^32), or `exceptions`' entry for the slot where its code is `ESCAPE`.
+    Coded { codes: Vec<u8>, deltas: [u32; TABLE + 1], exceptions: Vec<(u32, u32)> },
+    /// The neighbour itself.
+    Plain(Vec<u32>),
+}
+
+impl Store {
+    #[inline]
+    fn neighbor(&self, cells: &Cells, c: usize, face: usize) -> u32 {
+        let slot = cells.face_base(c) + face;
+        match self {
+            Store::Coded { codes, deltas, exceptions } => match codes[slot] {
+                ESCAPE => exception(exceptions, slot),
+                code => (c as u32).wrapping_add(deltas[code as usize]),
+            },
+            Store::Plain(neighbors) => neighbors[slot],
+        }
+    }
+
+}
+
+/// Where the matching writes each slot's neighbour, from every thread at once.
+enum Sink {
+    Coded { codes: Vec<AtomicU8>, table: DeltaTable, exceptions: Mutex<Vec<(u32, u32)>> },
+    Plain(Vec<AtomicU32>),
+}
+
+impl Sink {
+    fn coded(slots: usize) -> Sink {
+        Sink::Coded {
+            codes: (0..slots).map(|_| AtomicU8::new(0)).collect(),
+            table: DeltaTable::new(),
+            // Locked only for a slot whose difference found no code: rare, or the first
+            // batch hands the rest to the plain array.
+            exceptions: Mutex::new(Vec::new()),
+        }
+    }
+
+    #[inline(always)]
+    fn put(&self, slot: usize, owner: u32, neighbor: u32) {
+        match self {
+            Sink::Coded { codes, table, exceptions } => table.put(codes, exceptions, slot, owner, neighbor),
+            Sink::Plain(neighbors) => neighbors[slot].store(neighbor, Ordering::Relaxed),
+        }
+    }
+
+    /// Whether the `done` slots written so far have more exceptions than the compact
+    /// form keeps.
+    fn too_many_exceptions(&self, done: usize) -> bool {
+        match self {
+            Sink::Coded { exceptions, .. } => exceptions.lock().unwrap_or_else(PoisonError::into_inner).len() * EXCEPTION_SHARE > done,
+            Sink::Plain(_) => false,
+        }
+    }
+
+    /// The plain array of the slots written so far (a slot not yet written holds no
+    /// meaningful cell until it is): each code decoded in place, the exceptions scattered
+    /// to their slots, neither sorted nor searched.
+    fn into_plain(self, cells: &Cells) -> Sink {
+        let Sink::Coded { codes, table, exceptions } = self else { return self };
+        let deltas = table.into_deltas();
+        let neighbors: Vec<AtomicU32> = vec![0u32; codes.len()].into_iter().map(AtomicU32::new).collect();
+        (0..cells.len()).into_par_iter().with_min_len(1 << 12).for_each(|c| {
+            let base = cells.face_base(c);
+            for slot in base..base + cells.kind(c).face_count() {
+                let code = codes[slot].load(Ordering::Relaxed);
+                if code != ESCAPE {
+                    neighbors[slot].store((c as u32).wrapping_add(deltas[code as usize]), Ordering::Relaxed);
+                }
+            }
+        });
+        for (slot, neighbor) in exceptions.into_inner().unwrap_or_else(PoisonError::into_inner) {
+            neighbors[slot as usize].store(neighbor, Ordering::Relaxed);
+        }
+        Sink::Plain(neighbors)
+    }
+}
+
+impl From<Sink> for Store {
+    fn from(sink: Sink) -> Store {
+        match sink {
+            Sink::Coded { codes, table, exceptions } => {
+                let mut exceptions = exceptions.into_inner().unwrap_or_else(PoisonError::into_inner);
+                exceptions.sort_unstable();
+                Store::Coded { codes: codes.into_iter().map(AtomicU8::into_inner).collect(), deltas: table.into_deltas(), exceptions }
+            }
+            Sink::Plain(neighbors) => Store::Plain(neighbors.into_iter().map(AtomicU32::into_inner).collect()),
+        }
+    }
+}
+
+/// The table of differences, filled while the faces are matched in parallel: an open-
+/// addressing hash whose entry index is the difference's code. Entries are only ever
+/// added, so a code once given stays valid; which code a difference gets depends on the
+/// threads' timing, the neighbour it decodes to does not.
+struct DeltaTable {
+    /// 0 when free, else the difference with bit 32 set.
+    entries: [AtomicU64; TABLE],
+}
+
+impl DeltaTable {
+    fn new() -> DeltaTable {
+        DeltaTable { entries: std::array::from_fn(|_| AtomicU64::new(0)) }
+    }
+
+    /// The code of `delta`, added to the table if it has room near the difference's hash.
+    #[inline(always)]
+    fn code(&self, delta: u32) -> u8 {
+        let key = delta as u64 | 1 << 32;
+        // Fibonacci hashing (Knuth, TAOCP vol. 3, 6.4) spreads the small differences of
+        // either sign over the table.
+        let start = ((delta.wrapping_mul(0x9E37_79B9) as u64 * TABLE as u64) >> 32) as usize;
+        for i in 0..PROBES {
+            let at = (start + i) % TABLE;
+            let entry = &self.entries[at];
+            let mut now = entry.load(Ordering::Relaxed);
+            if now == 0 {
+                now = entry.compare_exchange(0, key, Ordering::Relaxed, Ordering::Relaxed).unwrap_or_else(|v| v);
+                if now == 0 {
+                    return at as u8;
+                }
+            }
+            if now == key {
+                return at as u8;
+            }
+        }
+        ESCAPE
+    }
+
+    /// Stores slot `slot`'s `neighbor` (its cell being `owner`): its code, and the
+    /// neighbour itself in `exceptions` where the difference has none. Forced inline into
+    /// the matching loop, which calls it for every slot: called through a closure, it was
+    /// not inlined, and the Blunt Fin's build ran 10% more instructions than with the plain
+    /// array instead of 8% (callgrind).
+    #[inline(always)]
+    fn put(&self, codes: &[AtomicU8], exceptions: &Mutex<Vec<(u32, u32)>>, slot: usize, owner: u32, neighbor: u32) {
+        let code = self.code(neighbor.wrapping_sub(owner));
+        if code == ESCAPE {
+            exceptions.lock().unwrap_or_else(PoisonError::into_inner).push((slot as u32, neighbor));
+        }
+        codes[slot].store(code, Ordering::Relaxed);
+    }
+
+    fn into_deltas(self) -> [u32; TABLE + 1] {
+        let mut deltas = [0; TABLE + 1];
+        for (d, e) in deltas.iter_mut().zip(self.entries) {
+            *d = e.into_inner() as u32;
+        }
+        deltas
+    }
 }
 
 /// Sorted global vertices of a face, padded with `u32::MAX` (faces have 3 or 4 vertices).
@@ -124,7 +306,7 @@ impl FaceNeighbors {
             offsets[v + 1] += offsets[v];
         }
         // Each slot is in exactly one group, so the groups write disjoint entries.
-        let neighbors: Vec<AtomicU32> = (0..cells.face_slots()).map(|_| AtomicU32::new(0)).collect();
+        let mut sink = Sink::coded(cells.face_slots());
         let non_manifold = AtomicUsize::new(0);
         let total = cells.face_slots() as u64;
         let mut start = 0;
@@ -141,6 +323,7 @@ impl FaceNeighbors {
                 *at += 1;
             });
             drop(fill);
+            let sink_ref = &sink;
             (start..end).into_par_iter().with_min_len(1 << 12).for_each_init(Vec::new, |keyed: &mut Vec<u128>, v| {
                 let group = &grouped[(offsets[v] - base) as usize..(offsets[v + 1] - base) as usize];
                 keyed.clear();
@@ -150,11 +333,15 @@ impl FaceNeighbors {
                 for run in keyed.chunk_by(|a, b| a >> 32 == b >> 32) {
                     let slot = |i: usize| run[i] as u32 as usize;
                     let cell = |i: usize| cells.slot_owner(slot(i)).0 as u32;
+                    // Each owner found once: a slot's owner costs a division.
                     let first = cell(0);
-                    let across_first = if run.len() > 1 { cell(1) } else { first };
-                    neighbors[slot(0)].store(across_first, Ordering::Relaxed);
-                    for i in 1..run.len() {
-                        neighbors[slot(i)].store(first, Ordering::Relaxed);
+                    let second = if run.len() > 1 { cell(1) } else { first };
+                    sink_ref.put(slot(0), first, second);
+                    if run.len() > 1 {
+                        sink_ref.put(slot(1), second, first);
+                    }
+                    for i in 2..run.len() {
+                        sink_ref.put(slot(i), cell(i), first);
                     }
                     if run.len() > 2 {
                         non_manifold.fetch_add(run.len() * (run.len() - 2), Ordering::Relaxed);
@@ -162,13 +349,25 @@ impl FaceNeighbors {
                 }
             });
             start = end;
+            // The first batch, a quarter of the slots, tells whether the cells are in grid
+            // order: if not, the rest is matched straight into the plain array, rather
+            // than each slot probing a full table and listing its exception (on the SPX,
+            // 59k distinct differences, that doubled the build's instructions).
+            if b == 1 && sink.too_many_exceptions(offsets[end] as usize) {
+                sink = sink.into_plain(cells);
+            }
         }
-        FaceNeighbors { neighbors: neighbors.into_iter().map(AtomicU32::into_inner).collect(), non_manifold: non_manifold.into_inner() }
+        if sink.too_many_exceptions(cells.face_slots()) {
+            sink = sink.into_plain(cells);
+        }
+        FaceNeighbors { store: Store::from(sink), non_manifold: non_manifold.into_inner() }
     }
 
+    /// The cell across face `face` of cell `c`, or `c` where the face is external: the
+    /// read of every step of ME and EME.
     #[inline]
     pub fn across(&self, cells: &Cells, c: usize, face: usize) -> u32 {
-        self.neighbors[cells.face_base(c) + face]
+        self.store.neighbor(cells, c, face)
     }
 
     /// The external faces, in cell order.
@@ -183,7 +382,130 @@ impl FaceNeighbors {
             .collect()
     }
 
+    /// Bytes of the compact form of `slots` slots without exceptions: what an ordered
+    /// grid's face neighbours take.
+    pub fn compact_bytes(slots: usize) -> u64 {
+        (slots + std::mem::size_of::<[u32; TABLE + 1]>()) as u64
+    }
+
     pub fn bytes(&self) -> usize {
-        self.neighbors.len() * 4
+        match &self.store {
+            Store::Coded { codes, deltas, exceptions } => {
+                codes.len() + std::mem::size_of_val(deltas) + exceptions.len() * std::mem::size_of::<(u32, u32)>()
+            }
+            Store::Plain(neighbors) => neighbors.len() * 4,
+        }
+    }
+}
+
+/// The neighbour of an escaped slot; kept out of line, as the march rarely needs it.
+#[cold]
+#[inline(never)]
+fn exception(exceptions: &[(u32, u32)], slot: usize) -> u32 {
+    let at = exceptions.binary_search_by_key(&(slot as u32), |e| e.0).expect("every escaped slot is listed in the exceptions");
+    exceptions[at].1
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::storage::Storage;
+    use std::collections::HashMap;
+
+    /// An n^3-cube grid, each cube split into the six tetrahedra around its diagonal
+    /// (Freudenthal's split, conforming across cubes), cells in grid order.
+    fn grid(n: u32) -> Vec<[u32; 4]> {
+        let id = |i: u32, j: u32, k: u32| (k * (n + 1) + j) * (n + 1) + i;
+        let mut tets = Vec::new();
+        for k in 0..n {
+            for j in 0..n {
+                for i in 0..n {
+                    for axes in [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]] {
+                        let mut at = [i, j, k];
+                        let mut tet = [id(i, j, k); 4];
+                        for (t, &a) in tet[1..].iter_mut().zip(&axes) {
+                            at[a] += 1;
+                            *t = id(at[0], at[1], at[2]);
+                        }
+                        tets.push(tet);
+                    }
+                }
+            }
+        }
+        tets
+    }
+
+    /// The neighbour of every slot by brute force: the lowest other cell with the face.
+    fn reference(tets: &[[u32; 4]]) -> Vec<u32> {
+        let kind = CellType::Tetra;
+        let mut owners: HashMap<[u32; 4], Vec<u32>> = HashMap::new();
+        for (c, t) in tets.iter().enumerate() {
+            for face in kind.faces() {
+                owners.entry(face_key(t, face)).or_default().push(c as u32);
+            }
+        }
+        let mut expected = Vec::new();
+        for (c, t) in tets.iter().enumerate() {
+            for face in kind.faces() {
+                let others = &owners[&face_key(t, face)];
+                expected.push(others.iter().copied().find(|&d| d != c as u32).unwrap_or(c as u32));
+            }
+        }
+        expected
+    }
+
+    /// The built neighbours against `reference`, and the exceptions the compact form
+    /// keeps (`None` where it fell back to the plain array).
+    fn check(tets: &[[u32; 4]]) -> Option<usize> {
+        let n_points = tets.iter().flatten().max().map_or(0, |&v| v as usize + 1);
+        let cells = Cells::uniform(CellType::Tetra, Storage::owned(tets.concat()));
+        let built = FaceNeighbors::build(&cells, n_points);
+        let got: Vec<u32> = (0..cells.len()).flat_map(|c| (0..4).map(move |f| (c, f))).map(|(c, f)| built.across(&cells, c, f)).collect();
+        assert_eq!(got, reference(tets));
+        match &built.store {
+            Store::Coded { codes, exceptions, .. } => {
+                assert_eq!(codes.iter().filter(|&&c| c == ESCAPE).count(), exceptions.len());
+                assert_eq!(built.bytes(), codes.len() + 4 * (TABLE + 1) + 8 * exceptions.len());
+                Some(exceptions.len())
+            }
+            Store::Plain(neighbors) => {
+                assert_eq!(built.bytes(), 4 * neighbors.len());
+                None
+            }
+        }
+    }
+
+    /// Swaps of cells picked by a linear congruential generator (Knuth's MMIX constants).
+    fn swap_cells(tets: &mut [[u32; 4]], swaps: usize) {
+        let (mut state, len) = (12345u64, tets.len());
+        let mut next = || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (state >> 33) as usize % len
+        };
+        for _ in 0..swaps {
+            let (a, b) = (next(), next());
+            tets.swap(a, b);
+        }
+    }
+
+    #[test]
+    fn a_grid_in_order_is_coded_without_exceptions() {
+        assert_eq!(check(&grid(6)), Some(0));
+    }
+
+    #[test]
+    fn a_few_cells_out_of_order_are_exceptions() {
+        let mut tets = grid(16);
+        swap_cells(&mut tets, 60);
+        let exceptions = check(&tets).expect("a few exceptions keep the compact form");
+        assert!(exceptions > 0);
+    }
+
+    #[test]
+    fn cells_in_no_order_keep_the_plain_array() {
+        let mut tets = grid(8);
+        let all = tets.len();
+        swap_cells(&mut tets, all);
+        assert_eq!(check(&tets), None);
     }
 }

@@ -137,7 +137,11 @@ impl Mesh {
             PointInput::Flat(flat) => flat.len() / 3,
             PointInput::Adopted(p) => p.len(),
         };
-        check_budget(n_points, &cells, options.memory_budget)?;
+        // Refused before anything is allocated where even the face neighbours' compact
+        // form would not fit; checked again once they are built, for a mesh whose cells
+        // need the plain array.
+        let needed = Needed::of(n_points, &cells);
+        needed.check(FaceNeighbors::compact_bytes(needed.face_slots), options.memory_budget)?;
         let points = read_points(points)?;
         let mut cells = read_cells(cells, points.len())?;
         let (inverted_cells, flat_ids) = orient_cells(&points, &mut cells, options.flat_cells)?;
@@ -145,6 +149,7 @@ impl Mesh {
         let flat_bits = flat_bit_set(&flat_ids, cells.len());
         let (scalars, nonfinite_scalars) = read_scalars(scalars, points.len(), cells.len())?;
         let face_neighbors = FaceNeighbors::build(&cells, points.len());
+        needed.check(face_neighbors.bytes() as u64, options.memory_budget)?;
         let mut boundary_faces = face_neighbors.boundary_faces(&cells);
         orient_flat_boundary(&points, &cells, &face_neighbors, &flat_bits, &mut boundary_faces);
         let bounds = bounding_box(&points);
@@ -261,32 +266,51 @@ impl Mesh {
     }
 }
 
-/// Refuses a mesh whose structures would exceed `budget`, from its counts alone.
-fn check_budget(n_points: usize, cells: &CellInput<'_>, budget: u64) -> Result<()> {
-    let uniform = |kind: &CellType, len: usize| {
-        let m = len / kind.vertex_count();
-        (len, m, m * kind.face_count(), 0)
-    };
-    let (conn, n_cells, face_slots, mixed) = match cells {
-        CellInput::Uniform { kind, conn } => uniform(kind, conn.len()),
-        CellInput::Adopted { kind, conn } => uniform(kind, conn.len()),
-        // At most six faces a cell; per cell a type byte and two offsets.
-        CellInput::Mixed { conn, types, .. } => (conn.len(), types.len(), 6 * types.len(), 9 * types.len()),
-    };
-    let needed = 24 * n_points as u64      // Points_VEC
-        + 4 * conn as u64 + mixed as u64   // Cells_VEC
-        + 4 * n_points as u64              // the field
-        + 4 * (n_points + 1 + conn) as u64 // Use_Set (built on first use, but any render may need it)
-        + 4 * face_slots as u64;           // face neighbours
-    if needed > budget {
-        const GIB: f64 = (1u64 << 30) as f64;
-        return Err(InputError::new(format!(
-            "the mesh ({n_points} points, {n_cells} cells) needs about {:.2} GiB for its structures, more than the memory budget of {:.2} GiB; raise memory_budget if the machine has the memory",
-            needed as f64 / GIB,
-            budget as f64 / GIB
-        )));
+/// The bytes a mesh's structures need, from its counts alone, the face neighbours apart:
+/// their size is known only once they are matched (`FaceNeighbors`' compact form, or the
+/// plain array for cells in no grid order).
+struct Needed {
+    n_points: usize,
+    n_cells: usize,
+    face_slots: usize,
+    others: u64,
+}
+
+impl Needed {
+    fn of(n_points: usize, cells: &CellInput<'_>) -> Needed {
+        let uniform = |kind: &CellType, len: usize| {
+            let m = len / kind.vertex_count();
+            (len, m, m * kind.face_count(), 0)
+        };
+        let (conn, n_cells, face_slots, mixed) = match cells {
+            CellInput::Uniform { kind, conn } => uniform(kind, conn.len()),
+            CellInput::Adopted { kind, conn } => uniform(kind, conn.len()),
+            // At most six faces a cell; per cell a type byte and two offsets.
+            CellInput::Mixed { conn, types, .. } => (conn.len(), types.len(), 6 * types.len(), 9 * types.len()),
+        };
+        let others = 24 * n_points as u64      // Points_VEC
+            + 4 * conn as u64 + mixed as u64   // Cells_VEC
+            + 4 * n_points as u64              // the field
+            + 4 * (n_points + 1 + conn) as u64; // Use_Set (built on first use, but any render may need it)
+        Needed { n_points, n_cells, face_slots, others }
     }
-    Ok(())
+
+    /// Refuses the mesh if its structures, with `face_bytes` of face neighbours, exceed
+    /// `budget`.
+    fn check(&self, face_bytes: u64, budget: u64) -> Result<()> {
+        let needed = self.others + face_bytes;
+        if needed > budget {
+            const GIB: f64 = (1u64 << 30) as f64;
+            return Err(InputError::new(format!(
+                "the mesh ({} points, {} cells) needs about {:.2} GiB for its structures, more than the memory budget of {:.2} GiB; raise memory_budget if the machine has the memory",
+                self.n_points,
+                self.n_cells,
+                needed as f64 / GIB,
+                budget as f64 / GIB
+            )));
+        }
+        Ok(())
+    }
 }
 
 fn read_points(input: PointInput<'_>) -> Result<Storage<Vec3>> {
