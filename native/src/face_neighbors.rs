@@ -502,6 +502,17 @@ mod tests {
     }
 
     #[test]
+    fn cells_out_of_order_past_the_first_batch_turn_to_the_plain_array_at_the_end() {
+        // The upper half of the grid (its highest vertices, matched in the last batches)
+        // shuffled: the first batch keeps the compact form, the whole needs the plain array.
+        let mut tets = grid(12);
+        let half = tets.len() / 2;
+        let shuffled = tets.len() - half;
+        swap_cells(&mut tets[half..], shuffled);
+        assert_eq!(check(&tets), None);
+    }
+
+    #[test]
     fn cells_in_no_order_keep_the_plain_array() {
         let mut tets = grid(8);
         let all = tets.len();
