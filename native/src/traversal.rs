@@ -291,10 +291,8 @@ impl<S: FaceSource> Tracer<'_, S> {
     /// Use_Set scan): the last hit of its chord.
     fn exit(&self, ray: &Ray, cell: u32, entered: Option<([u32; 3], [EdgeValue; 3])>) -> Option<CellHit> {
         if let Some((entry, carried)) = entered {
-            if self.mesh.cells.kind(cell as usize) == CellType::Tetra {
-                if let Some(exit) = self.tetra_exit(ray, cell, entry, carried) {
-                    return exit;
-                }
+            if let Some((g, entry_local)) = self.tetra_entry(cell, entry) {
+                return self.tetra_exit(ray, cell, g, entry, entry_local, carried);
             }
         }
         self.chord(ray, cell, entered.map(|(entry, _)| entry)).map(|(_, last)| last)
@@ -308,7 +306,7 @@ impl<S: FaceSource> Tracer<'_, S> {
     /// nine (the reuse of Marmitt and Slusallek, "Fast ray traversal of tetrahedral and
     /// hexahedral meshes for direct volume rendering", EuroVis 2006), and every decision is
     /// the one `chord` makes: the same triangles in the same order, each edge value the
-    /// same. None when `entry` is not a face of the cell (a grid that does not conform).
+    /// same. `tetra_entry` tells where it applies.
     ///
     /// Once a triangle is hit through its inside, the other two cannot be hit when the
     /// carried values put the ray through the inside of the entry triangle: each edge
@@ -316,10 +314,7 @@ impl<S: FaceSource> Tracer<'_, S> {
     /// opposite directions (outward), so with the entry's three edges of one sign the
     /// other faces can only be crossed the other way, and with the exit's three edges of
     /// that sign too, a third face gets both signs. The search stops there.
-    fn tetra_exit(&self, ray: &Ray, cell: u32, entry: [u32; 3], carried: [EdgeValue; 3]) -> Option<Option<CellHit>> {
-        let g: [u32; 4] = self.mesh.cells.vertices(cell as usize).try_into().ok()?;
-        let local = |v: u32| g.iter().position(|&x| x == v);
-        let entry_local = [local(entry[0])?, local(entry[1])?, local(entry[2])?];
+    fn tetra_exit(&self, ray: &Ray, cell: u32, g: [u32; 4], entry: [u32; 3], entry_local: [usize; 3], carried: [EdgeValue; 3]) -> Option<CellHit> {
         let mut values = [EdgeValue::UNKNOWN; 6];
         for ([a, b], value) in EDGE_ENDS.iter().zip(carried) {
             values[TETRA_EDGE[entry_local[*a]][entry_local[*b]]] = value;
@@ -360,7 +355,24 @@ impl<S: FaceSource> Tracer<'_, S> {
                 }
             }
         }
-        Some(last)
+        last
+    }
+
+    /// Where `tetra_exit` takes the step out of `cell`, entered through the triangle with
+    /// sorted vertices `entry`: a tetrahedron, whose four vertices it returns with the
+    /// local positions of the entry's. None for another cell, and where `entry` is not a
+    /// face of the cell (a grid that does not conform): `chord` takes those. Apart from
+    /// `tetra_exit` so that the exit it finds is built in the place `exit` returns it
+    /// from, not copied out of an `Option<Option<CellHit>>` (about 40 instructions a cell
+    /// step, callgrind).
+    #[inline]
+    fn tetra_entry(&self, cell: u32, entry: [u32; 3]) -> Option<([u32; 4], [usize; 3])> {
+        if self.mesh.cells.kind(cell as usize) != CellType::Tetra {
+            return None;
+        }
+        let g: [u32; 4] = self.mesh.cells.vertices(cell as usize).try_into().ok()?;
+        let local = |v: u32| g.iter().position(|&x| x == v);
+        Some((g, [local(entry[0])?, local(entry[1])?, local(entry[2])?]))
     }
 
     /// Tolerance on ray parameters when matching the exit of one cell with the entry of
@@ -731,7 +743,8 @@ pub(crate) mod tests {
                         carried_known += usize::from(carried.iter().all(EdgeValue::is_known));
                         for edges in [carried, [EdgeValue::UNKNOWN; 3]] {
                             let want = tracer.chord(&ray, cell, Some(sorted)).map(|(_, last)| last);
-                            let got = tracer.tetra_exit(&ray, cell, sorted, edges).expect("the entry is a face of the cell");
+                            let (g, entry_local) = tracer.tetra_entry(cell, sorted).expect("the entry is a face of the cell");
+                            let got = tracer.tetra_exit(&ray, cell, g, sorted, entry_local, edges);
                             compared += 1;
                             match (want, got) {
                                 (None, None) => {}
