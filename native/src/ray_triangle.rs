@@ -103,24 +103,27 @@ pub struct Hit {
 pub struct EdgeValue {
     w: f64,
     state: EdgeState,
-    /// `exact_sign` made `w` exact.
-    exact: bool,
 }
 
+/// One field, not a state and an "exact" flag: a value is copied several times a cell
+/// step (into a triangle's test, back into the tetrahedron's six, on to the next cell),
+/// and one byte less to move is a few instructions less each time.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum EdgeState {
     Unknown,
     Rounded,
-    /// `w` went through `exact_sign`.
+    /// `w` went through `exact_sign`, which left it rounded (its sign was sure).
     Resolved,
+    /// `w` went through `exact_sign`, which made it exact.
+    Exact,
 }
 
 impl EdgeValue {
-    pub const UNKNOWN: EdgeValue = EdgeValue { w: 0.0, state: EdgeState::Unknown, exact: false };
+    pub const UNKNOWN: EdgeValue = EdgeValue { w: 0.0, state: EdgeState::Unknown };
 
     #[inline]
     fn of(e: &EdgeParams, ray: &Ray) -> EdgeValue {
-        EdgeValue { w: e[0] + e[1] * ray.param[0] + e[2] * ray.param[1] + e[3] * ray.param[2], state: EdgeState::Rounded, exact: false }
+        EdgeValue { w: e[0] + e[1] * ray.param[0] + e[2] * ray.param[1] + e[3] * ray.param[2], state: EdgeState::Rounded }
     }
 
     pub fn is_known(&self) -> bool {
@@ -130,18 +133,19 @@ impl EdgeValue {
     /// Whether these values of a triangle's edges (`bc`, `ac`, `ab`), all resolved, put
     /// the ray through the inside of the triangle: weights of one sign, none zero.
     pub fn through_inside(values: &[EdgeValue; 3]) -> bool {
-        let [a, b, c] = values.map(|v| if v.state == EdgeState::Resolved { v.w } else { 0.0 });
+        let [a, b, c] = values.map(|v| if matches!(v.state, EdgeState::Resolved | EdgeState::Exact) { v.w } else { 0.0 });
         (a > 0.0 && -b > 0.0 && c > 0.0) || (a < 0.0 && -b < 0.0 && c < 0.0)
     }
 
     /// The value with a sure sign, and whether it is exact (computed once).
     #[inline]
     fn resolve(&mut self, ray: &Ray, p: Vec3, q: Vec3) -> (f64, bool) {
-        if self.state != EdgeState::Resolved {
-            (self.w, self.exact) = exact_sign(self.w, ray, p, q);
-            self.state = EdgeState::Resolved;
+        if matches!(self.state, EdgeState::Unknown | EdgeState::Rounded) {
+            let exact;
+            (self.w, exact) = exact_sign(self.w, ray, p, q);
+            self.state = if exact { EdgeState::Exact } else { EdgeState::Resolved };
         }
-        (self.w, self.exact)
+        (self.w, self.state == EdgeState::Exact)
     }
 }
 
