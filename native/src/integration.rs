@@ -249,11 +249,12 @@ const SERIES_TERMS: usize = 32;
 /// Where `transmittance_weights` stops: the terms left are below this fraction of the
 /// opacity, far below the table's single precision (6e-8).
 const SERIES_TOLERANCE: f64 = 1e-13;
-/// 1 / (k + 1) for the series' k-th term, so that summing it does not divide.
-const RECIPROCALS: [f64; SERIES_TERMS] = {
-    let mut r = [0.0; SERIES_TERMS];
+/// 1 / (k + 1) for the series' k-th term and for the moments of `scaled_weights` (up to
+/// twice as many), so that summing them does not divide.
+const RECIPROCALS: [f64; 2 * SERIES_TERMS] = {
+    let mut r = [0.0; 2 * SERIES_TERMS];
     let mut k = 0;
-    while k < SERIES_TERMS {
+    while k < 2 * SERIES_TERMS {
         r[k] = 1.0 / (k + 1) as f64;
         k += 1;
     }
@@ -274,41 +275,44 @@ const RECIPROCALS: [f64; SERIES_TERMS] = {
 /// result's own size, free of the cancellation 1 - e^-K has on thin steps.
 #[cfg(test)]
 fn series_piece(a: [f64; 4], b: [f64; 4], l: f64) -> SegmentColor {
-    series_segment(&[(1.0, a, b)], l)
+    series_segments(&[(1.0, a, b)], &[l])[0]
 }
 
-/// The segment of `length` cut into `pieces` (`sampled_pieces`), each piece integrated as
-/// `series_piece` is and composited behind the ones before it.
+/// The segment cut into `pieces` (`sampled_pieces`) at each of `lengths` (increasing),
+/// each piece integrated as `series_piece` is and composited behind the ones before it.
 ///
-/// Each step's series is a chain of dependent multiplications (a term from the two before
-/// it): summed one step after another, the processor waits on that chain nearly all the
-/// time. The steps of all the pieces are independent until they are composited, so their
-/// series are summed `LANES` at a time side by side (`transmittance_weights`), and the
-/// results composited in order afterwards: the same sums (a lane may take a few more of
-/// the terms below the tolerance), and a new table on a logarithmic scale (8.5 pieces a
-/// segment) in a third less time (Viridis on a linear scale too).
-fn series_segment(pieces: &[Piece], length: f64) -> SegmentColor {
-    let mut batch = StepBatch::default();
+/// At nearly all of a table's lengths a piece is a single step (of optical depth at most
+/// `SERIES_STEP_DEPTH`; 95% of a new table's steps on the paper's transfer functions), and
+/// a single step's K at length h is that at its longest single-step length H times
+/// r = h / H: its opacity and w0 are power series in r whose coefficients are worked out
+/// once per piece (`scaled_weights`), then evaluated at every such length, in place of a
+/// series summed per length. Its longer lengths are stepped (`StepBatch`). A new table
+/// (bluntfin, one thread, CPU time) on a log scale 54 -> 40 ms, Viridis 36 -> 30 ms (log
+/// 73 -> 53 ms); the benchmark's linear table, of few pieces, 13 -> 15 ms.
+fn series_segments(pieces: &[Piece], lengths: &[f64]) -> Vec<SegmentColor> {
+    let mut totals: Vec<SegmentColor> = vec![([0.0; 3], 0.0); lengths.len()];
     for &(share, a, b) in pieces {
-        let l = share * length;
-        let steps = ((a[3].max(b[3]) * l) / SERIES_STEP_DEPTH).ceil().clamp(1.0, 65536.0) as usize;
-        let h = l / steps as f64;
-        let at = |i: usize| {
-            let f = i as f64 / steps as f64;
-            [0, 1, 2, 3].map(|k| a[k] + (b[k] - a[k]) * f)
-        };
-        let mut start = a;
-        for i in 1..=steps {
-            let end = if i == steps { b } else { at(i) };
-            batch.push(start, end, h, i == steps);
-            start = end;
+        let steps = |length: f64| ((a[3].max(b[3]) * share * length) / SERIES_STEP_DEPTH).ceil().clamp(1.0, 65536.0) as usize;
+        // The lengths are increasing, and so are their steps: the single steps come first.
+        let single = lengths.iter().take_while(|&&length| steps(length) == 1).count();
+        if single > 0 {
+            let longest = lengths[single - 1];
+            let h = share * longest;
+            scaled_weights(a[3] * h, 0.5 * (b[3] - a[3]) * h, &lengths[..single], longest, |j, w0, w1| {
+                totals[j] = over(totals[j], ([0, 1, 2].map(|k| w0 * a[k] + w1 * b[k]), w0 + w1));
+            });
+        }
+        for (&length, total) in lengths[single..].iter().zip(&mut totals[single..]) {
+            let mut batch = StepBatch::default();
+            batch.push_piece(a, b, share * length, steps(length));
+            batch.flush();
+            *total = over(*total, batch.total);
         }
     }
-    batch.flush();
-    batch.total
+    totals
 }
 
-/// Steps of `series_segment` waiting for their series, and the composite so far: of the
+/// Steps of `series_segments` waiting for their series, and the composite so far: of the
 /// whole pieces (`total`) and of the steps of the piece under way (`piece`), so that each
 /// piece is composited whole behind the ones before it.
 #[derive(Default)]
@@ -331,6 +335,21 @@ struct StepBatch {
 const LANES: usize = 4;
 
 impl StepBatch {
+    /// The `steps` steps of a piece of length `l` from `a` to `b`.
+    fn push_piece(&mut self, a: [f64; 4], b: [f64; 4], l: f64, steps: usize) {
+        let h = l / steps as f64;
+        let at = |i: usize| {
+            let f = i as f64 / steps as f64;
+            [0, 1, 2, 3].map(|k| a[k] + (b[k] - a[k]) * f)
+        };
+        let mut start = a;
+        for i in 1..=steps {
+            let end = if i == steps { b } else { at(i) };
+            self.push(start, end, h, i == steps);
+            start = end;
+        }
+    }
+
     fn push(&mut self, start: [f64; 4], end: [f64; 4], h: f64, last: bool) {
         let i = self.len;
         self.ends[i] = (start, end);
@@ -367,7 +386,7 @@ impl StepBatch {
 fn transmittance_weights(big_a: &[f64; LANES], big_b: &[f64; LANES], len: usize) -> ([f64; LANES], [f64; LANES]) {
     let (mut previous, mut term) = ([1.0f64; LANES], big_a.map(|a| -a));
     let (mut opacity, mut w0) = ([0.0; LANES], [0.0; LANES]);
-    for per in &RECIPROCALS[1..] {
+    for per in &RECIPROCALS[1..SERIES_TERMS] {
         let mut converged = true;
         for i in 0..LANES {
             opacity[i] -= term[i];
@@ -381,6 +400,58 @@ fn transmittance_weights(big_a: &[f64; LANES], big_b: &[f64; LANES], len: usize)
         }
     }
     (w0, std::array::from_fn(|i| opacity[i] - w0[i]))
+}
+
+/// (w0, w1) of `series_piece` for K(t) = A t + B t^2 shortened to each of `ratios` of
+/// its length (K then r K): power series in the ratio r, their coefficients worked out
+/// once. The opacity is 1 - e^(-r K(1)) = Σ (-1)^(n+1) r^n K(1)^n / n!, and
+/// w0 = 1 - ∫ e^(-r K) dt = Σ (-1)^(n+1) r^n M_n / n! with the moments
+/// M_n = ∫ K^n dt = Σ_j C(n, j) A^(n-j) B^j / (n + j + 1) over t in [0, 1]. On a step of
+/// depth at most `SERIES_STEP_DEPTH` the terms fall faster than |A| + |B| to the n over n!:
+/// enough of them to reach `SERIES_TOLERANCE` of the first (the binomial sum cancels at most
+/// 3^n-fold, B >= -A / 2, on terms too small to matter). Both sums by Horner's rule, four
+/// ratios side by side.
+fn scaled_weights(big_a: f64, big_b: f64, lengths: &[f64], longest: f64, mut weights: impl FnMut(usize, f64, f64)) {
+    let depth = big_a.abs() + big_b.abs();
+    // How many terms at ratio r: the first whose bound (r depth)^n / n! is below the tolerance.
+    let terms_at = |r: f64| {
+        let (mut terms, mut bound) = (1, r * depth);
+        while bound > SERIES_TOLERANCE * r * depth && terms < SERIES_TERMS - 1 {
+            terms += 1;
+            bound *= r * depth * RECIPROCALS[terms - 1];
+        }
+        terms
+    };
+    let terms = terms_at(1.0);
+    // opacity_series[n], w0_series[n]: the coefficients of r^n.
+    let (mut opacity_series, mut w0_series) = ([0.0; SERIES_TERMS], [0.0; SERIES_TERMS]);
+    let (mut binomial, mut a_powers, mut b_powers) = ([0.0; SERIES_TERMS], [1.0; SERIES_TERMS], [1.0; SERIES_TERMS]);
+    binomial[0] = 1.0;
+    let (mut factorial, mut sign) = (1.0, 1.0);
+    for n in 1..=terms {
+        (a_powers[n], b_powers[n]) = (a_powers[n - 1] * big_a, b_powers[n - 1] * big_b);
+        for j in (1..=n).rev() {
+            binomial[j] += binomial[j - 1];
+        }
+        factorial *= RECIPROCALS[n - 1];
+        let moment: f64 = (0..=n).map(|j| binomial[j] * a_powers[n - j] * b_powers[j] * RECIPROCALS[n + j]).sum();
+        opacity_series[n] = sign * factorial * (big_a + big_b).powi(n as i32);
+        w0_series[n] = sign * factorial * moment;
+        sign = -sign;
+    }
+    for (c, chunk) in lengths.chunks(LANES).enumerate() {
+        let r: [f64; LANES] = std::array::from_fn(|i| chunk.get(i).map_or(0.0, |length| length / longest));
+        let (mut opacity, mut w0) = ([0.0; LANES], [0.0; LANES]);
+        for n in (1..=terms_at(r.iter().fold(0.0, |m: f64, &r| m.max(r)))).rev() {
+            for i in 0..LANES {
+                opacity[i] = (opacity[i] + opacity_series[n]) * r[i];
+                w0[i] = (w0[i] + w0_series[n]) * r[i];
+            }
+        }
+        for i in 0..chunk.len() {
+            weights(c * LANES + i, w0[i], opacity[i] - w0[i]);
+        }
+    }
 }
 
 /// The pre-integration table of `tf` around segments of about `typical_length`, kept
@@ -412,8 +483,8 @@ impl SegmentIntegral for TableIntegral<'_> {
         mean_extinction(pieces)
     }
 
-    fn segment(&self, (pieces, _): &Self::Pair, length: f64) -> SegmentColor {
-        series_segment(pieces, length)
+    fn segments(&self, (pieces, _): &Self::Pair, lengths: &[f64]) -> Vec<SegmentColor> {
+        series_segments(pieces, lengths)
     }
 
     fn then(&self, front: SegmentColor, back: SegmentColor) -> SegmentColor {
@@ -450,6 +521,27 @@ mod tests {
                 for k in 0..3 {
                     assert!((c0[k] - c1[k]).abs() <= 1e-12 * o0 + 1e-300, "colour {c0:?} {c1:?} at {a:?} {b:?} {l}");
                 }
+            }
+        }
+    }
+
+    /// A table's lengths integrated at once (`series_segments`: the single steps by power
+    /// series in the length, the longer lengths stepped) agree with each length summed on
+    /// its own (`series_piece`, its agreement with Gauss–Legendre tested above), across the
+    /// lengths where the pieces turn from one step to several and on pieces of rising and
+    /// falling extinction (at a length of 0.045 both are within 1e-16 of a 40-digit
+    /// quadrature, Gauss–Legendre within 4e-12).
+    #[test]
+    fn series_segments_agree_with_series_piece() {
+        let (a, m, b) = ([1.0, 0.5, 0.0, 2.0], [0.2, 0.9, 0.4, 5.0], [0.3, 0.3, 0.3, 0.0]);
+        let pieces = [(0.25, a, m), (0.75, m, b)];
+        let lengths: Vec<f64> = (0..24).map(|j| 1e-3 * 2f64.powf(j as f64 / 2.0)).collect();
+        let all = series_segments(&pieces, &lengths);
+        for (&l, (c1, o1)) in lengths.iter().zip(all) {
+            let (c0, o0) = over(series_piece(a, m, 0.25 * l), series_piece(m, b, 0.75 * l));
+            assert!((o0 - o1).abs() <= 1e-14 * o0, "opacity {o0} {o1} at {l}");
+            for k in 0..3 {
+                assert!((c0[k] - c1[k]).abs() <= 1e-14 * o0, "colour {c0:?} {c1:?} at {l}");
             }
         }
     }

@@ -16,7 +16,9 @@ pub trait SegmentIntegral: Sync {
     fn pair(&self, s0: f64, s1: f64) -> Self::Pair;
     /// The segment's optical depth per unit length, whatever its length.
     fn mean_extinction(&self, pair: &Self::Pair) -> f64;
-    fn segment(&self, pair: &Self::Pair, length: f64) -> Self::Segment;
+    /// The integrals of segments of `pair` at each of `lengths` (in increasing order): all
+    /// of a pair's lengths at once, so that what they share is worked out once.
+    fn segments(&self, pair: &Self::Pair, lengths: &[f64]) -> Vec<Self::Segment>;
     /// The integral over `front` and then `back`, from theirs.
     fn then(&self, front: Self::Segment, back: Self::Segment) -> Self::Segment;
     /// What the table keeps of a segment of `pair`: its colour per unit opacity.
@@ -57,8 +59,9 @@ const LENGTHS: usize = 24;
 
 impl PreintegrationTable {
     /// The table of `integral` around segments of about `typical_length` (lengths from 1/64
-    /// to 64 times the nearest power of two to it) over the scalar `range` on `scale`, each
-    /// length's pairs in parallel.
+    /// to 64 times the nearest power of two to it) over the scalar `range` on `scale`: the
+    /// pairs in parallel, each integrated at all its lengths at once
+    /// (`SegmentIntegral::segments`), then each length's compositions from halves.
     ///
     /// On a linear scale a segment between samples `a` and `b` with `a + b` even is the
     /// segment from `a` to the sample `(a + b) / 2` halfway, at half the length (two length
@@ -72,19 +75,23 @@ impl PreintegrationTable {
         let step = (mapped.1 - mapped.0) / (SAMPLES - 1) as f64;
         let scalar = |i: usize| scale.unmap(mapped.0 + i as f64 * step);
         let pairs: Vec<_> = (0..SAMPLES * SAMPLES).into_par_iter().map(|i| integral.pair(scalar(i / SAMPLES), scalar(i % SAMPLES))).collect();
+        let lengths: [f64; LENGTHS] = std::array::from_fn(|j| base * 2f64.powf(j as f64 / 2.0));
+        let halved = |i: usize| scale == ScalarScale::Linear && (i / SAMPLES + i % SAMPLES).is_multiple_of(2);
+        // direct[i][j]: the segment of pair i integrated at length node j, at every node that
+        // is not composited from halves (a prefix of the lengths).
+        let direct: Vec<Vec<_>> = pairs.par_iter().enumerate().map(|(i, pair)| integral.segments(pair, &lengths[..if halved(i) { 2 } else { LENGTHS }])).collect();
         // segments[j][a * SAMPLES + b]: the segment from sample a to sample b at length node j.
         let mut segments: Vec<Vec<_>> = Vec::with_capacity(LENGTHS);
         for j in 0..LENGTHS {
-            let length = base * 2f64.powf(j as f64 / 2.0);
             let level = (0..SAMPLES * SAMPLES)
                 .into_par_iter()
                 .map(|i| {
                     let (a, b) = (i / SAMPLES, i % SAMPLES);
-                    if scale == ScalarScale::Linear && j >= 2 && (a + b).is_multiple_of(2) {
+                    if j >= 2 && halved(i) {
                         let (halves, m) = (&segments[j - 2], (a + b) / 2);
                         integral.then(halves[a * SAMPLES + m], halves[m * SAMPLES + b])
                     } else {
-                        integral.segment(&pairs[i], length)
+                        direct[i][j]
                     }
                 })
                 .collect();
