@@ -287,8 +287,8 @@ fn series_piece(a: [f64; 4], b: [f64; 4], l: f64) -> SegmentColor {
 /// r = h / H: its opacity and w0 are power series in r whose coefficients are worked out
 /// once per piece (`scaled_weights`), then evaluated at every such length, in place of a
 /// series summed per length. Its longer lengths are stepped (`StepBatch`). A new table
-/// (bluntfin, one thread, CPU time) on a log scale 54 -> 40 ms, Viridis 36 -> 30 ms (log
-/// 73 -> 53 ms); the benchmark's linear table, of few pieces, 13 -> 15 ms.
+/// (bluntfin, one thread, CPU time) on a log scale 54 -> 37 ms, Viridis 36 -> 30 ms (log
+/// 73 -> 49 ms), with `PreintegrationTable::tabulate` keeping a pair's lengths together.
 fn series_segments(pieces: &[Piece], lengths: &[f64]) -> Vec<SegmentColor> {
     let mut totals: Vec<SegmentColor> = vec![([0.0; 3], 0.0); lengths.len()];
     for &(share, a, b) in pieces {

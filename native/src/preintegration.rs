@@ -77,32 +77,41 @@ impl PreintegrationTable {
         let pairs: Vec<_> = (0..SAMPLES * SAMPLES).into_par_iter().map(|i| integral.pair(scalar(i / SAMPLES), scalar(i % SAMPLES))).collect();
         let lengths: [f64; LENGTHS] = std::array::from_fn(|j| base * 2f64.powf(j as f64 / 2.0));
         let halved = |i: usize| scale == ScalarScale::Linear && (i / SAMPLES + i % SAMPLES).is_multiple_of(2);
-        // direct[i][j]: the segment of pair i integrated at length node j, at every node that
-        // is not composited from halves (a prefix of the lengths).
-        let direct: Vec<Vec<_>> = pairs.par_iter().enumerate().map(|(i, pair)| integral.segments(pair, &lengths[..if halved(i) { 2 } else { LENGTHS }])).collect();
-        // segments[j][a * SAMPLES + b]: the segment from sample a to sample b at length node j.
-        let mut segments: Vec<Vec<_>> = Vec::with_capacity(LENGTHS);
-        for j in 0..LENGTHS {
-            let level = (0..SAMPLES * SAMPLES)
+        // segments[i][j]: the segment of pair i (from sample i / SAMPLES to i % SAMPLES) at
+        // length node j, first at every node not composited from halves (a prefix of them)...
+        let mut segments: Vec<Vec<_>> = pairs
+            .par_iter()
+            .enumerate()
+            .map(|(i, pair)| {
+                let mut all = integral.segments(pair, &lengths[..if halved(i) { 2 } else { LENGTHS }]);
+                all.reserve_exact(LENGTHS - all.len());
+                all
+            })
+            .collect();
+        // ...then the halved pairs' other nodes, a length node at a time.
+        for j in 2..LENGTHS {
+            if scale != ScalarScale::Linear {
+                break;
+            }
+            let level: Vec<_> = (0..SAMPLES * SAMPLES)
                 .into_par_iter()
+                .filter(|&i| halved(i))
                 .map(|i| {
                     let (a, b) = (i / SAMPLES, i % SAMPLES);
-                    if j >= 2 && halved(i) {
-                        let (halves, m) = (&segments[j - 2], (a + b) / 2);
-                        integral.then(halves[a * SAMPLES + m], halves[m * SAMPLES + b])
-                    } else {
-                        direct[i][j]
-                    }
+                    let m = (a + b) / 2;
+                    integral.then(segments[a * SAMPLES + m][j - 2], segments[m * SAMPLES + b][j - 2])
                 })
                 .collect();
-            segments.push(level);
+            for (i, segment) in (0..SAMPLES * SAMPLES).filter(|&i| halved(i)).zip(level) {
+                segments[i].push(segment);
+            }
         }
         let nodes = pairs
             .par_iter()
             .enumerate()
             .map(|(i, pair)| Node {
                 mean_extinction: integral.mean_extinction(pair) as f32,
-                color_per_opacity: std::array::from_fn(|j| integral.color_per_opacity(pair, segments[j][i])),
+                color_per_opacity: std::array::from_fn(|j| integral.color_per_opacity(pair, segments[i][j])),
             })
             .collect();
         let per_sample = (SAMPLES - 1) as f64 / (mapped.1 - mapped.0);
