@@ -16,7 +16,9 @@ pub trait SegmentIntegral: Sync {
     fn pair(&self, s0: f64, s1: f64) -> Self::Pair;
     /// The segment's optical depth per unit length, whatever its length.
     fn mean_extinction(&self, pair: &Self::Pair) -> f64;
-    fn segment(&self, pair: &Self::Pair, length: f64) -> Self::Segment;
+    /// The integrals of segments of `pair` at each of `lengths` (in increasing order): all
+    /// of a pair's lengths at once, so that what they share is worked out once.
+    fn segments(&self, pair: &Self::Pair, lengths: &[f64]) -> Vec<Self::Segment>;
     /// The integral over `front` and then `back`, from theirs.
     fn then(&self, front: Self::Segment, back: Self::Segment) -> Self::Segment;
     /// What the table keeps of a segment of `pair`: its colour per unit opacity.
@@ -57,8 +59,9 @@ const LENGTHS: usize = 24;
 
 impl PreintegrationTable {
     /// The table of `integral` around segments of about `typical_length` (lengths from 1/64
-    /// to 64 times the nearest power of two to it) over the scalar `range` on `scale`, each
-    /// length's pairs in parallel.
+    /// to 64 times the nearest power of two to it) over the scalar `range` on `scale`: the
+    /// pairs in parallel, each integrated at all its lengths at once
+    /// (`SegmentIntegral::segments`), then each length's compositions from halves.
     ///
     /// On a linear scale a segment between samples `a` and `b` with `a + b` even is the
     /// segment from `a` to the sample `(a + b) / 2` halfway, at half the length (two length
@@ -72,30 +75,43 @@ impl PreintegrationTable {
         let step = (mapped.1 - mapped.0) / (SAMPLES - 1) as f64;
         let scalar = |i: usize| scale.unmap(mapped.0 + i as f64 * step);
         let pairs: Vec<_> = (0..SAMPLES * SAMPLES).into_par_iter().map(|i| integral.pair(scalar(i / SAMPLES), scalar(i % SAMPLES))).collect();
-        // segments[j][a * SAMPLES + b]: the segment from sample a to sample b at length node j.
-        let mut segments: Vec<Vec<_>> = Vec::with_capacity(LENGTHS);
-        for j in 0..LENGTHS {
-            let length = base * 2f64.powf(j as f64 / 2.0);
-            let level = (0..SAMPLES * SAMPLES)
+        let lengths: [f64; LENGTHS] = std::array::from_fn(|j| base * 2f64.powf(j as f64 / 2.0));
+        let halved = |i: usize| scale == ScalarScale::Linear && (i / SAMPLES + i % SAMPLES).is_multiple_of(2);
+        // segments[i][j]: the segment of pair i (from sample i / SAMPLES to i % SAMPLES) at
+        // length node j, first at every node not composited from halves (a prefix of them)...
+        let mut segments: Vec<Vec<_>> = pairs
+            .par_iter()
+            .enumerate()
+            .map(|(i, pair)| {
+                let mut all = integral.segments(pair, &lengths[..if halved(i) { 2 } else { LENGTHS }]);
+                all.reserve_exact(LENGTHS - all.len());
+                all
+            })
+            .collect();
+        // ...then the halved pairs' other nodes, a length node at a time.
+        for j in 2..LENGTHS {
+            if scale != ScalarScale::Linear {
+                break;
+            }
+            let level: Vec<_> = (0..SAMPLES * SAMPLES)
                 .into_par_iter()
+                .filter(|&i| halved(i))
                 .map(|i| {
                     let (a, b) = (i / SAMPLES, i % SAMPLES);
-                    if scale == ScalarScale::Linear && j >= 2 && (a + b).is_multiple_of(2) {
-                        let (halves, m) = (&segments[j - 2], (a + b) / 2);
-                        integral.then(halves[a * SAMPLES + m], halves[m * SAMPLES + b])
-                    } else {
-                        integral.segment(&pairs[i], length)
-                    }
+                    let m = (a + b) / 2;
+                    integral.then(segments[a * SAMPLES + m][j - 2], segments[m * SAMPLES + b][j - 2])
                 })
                 .collect();
-            segments.push(level);
+            for (i, segment) in (0..SAMPLES * SAMPLES).filter(|&i| halved(i)).zip(level) {
+                segments[i].push(segment);
+            }
         }
         let nodes = pairs
             .par_iter()
             .enumerate()
             .map(|(i, pair)| Node {
                 mean_extinction: integral.mean_extinction(pair) as f32,
-                color_per_opacity: std::array::from_fn(|j| integral.color_per_opacity(pair, segments[j][i])),
+                color_per_opacity: std::array::from_fn(|j| integral.color_per_opacity(pair, segments[i][j])),
             })
             .collect();
         let per_sample = (SAMPLES - 1) as f64 / (mapped.1 - mapped.0);
