@@ -25,6 +25,7 @@
 use crate::cell_types::CellType;
 use crate::cells::Cells;
 use rayon::prelude::*;
+use std::collections::HashMap;
 use std::ops::Range;
 use std::sync::atomic::{AtomicU32, AtomicU64, AtomicU8, AtomicUsize, Ordering};
 use std::sync::{Mutex, PoisonError};
@@ -115,7 +116,9 @@ enum Sink {
 impl Sink {
     fn coded(slots: usize) -> Sink {
         Sink::Coded {
-            codes: (0..slots).map(|_| AtomicU8::new(0)).collect(),
+            // A slot not yet written reads as an exception not yet listed: `ranked`
+            // counts only the slots written.
+            codes: (0..slots).map(|_| AtomicU8::new(ESCAPE)).collect(),
             table: DeltaTable::new(),
             // Locked only for a slot whose difference found no code: rare, or the first
             // batch hands the rest to the plain array.
@@ -131,13 +134,88 @@ impl Sink {
         }
     }
 
-    /// Whether the `done` slots written so far have more exceptions than the compact
-    /// form keeps.
-    fn too_many_exceptions(&self, done: usize) -> bool {
-        match self {
-            Sink::Coded { exceptions, .. } => exceptions.lock().unwrap_or_else(PoisonError::into_inner).len() * EXCEPTION_SHARE > done,
-            Sink::Plain(_) => false,
+    /// The differences of the slots written so far, each with its number of slots, most
+    /// slots first and ties by value: a function of the mesh alone, unlike the table the
+    /// threads filled (every slot's difference is in the table or with its exception).
+    fn ranked(&self, cells: &Cells) -> Vec<(u64, u32)> {
+        let Sink::Coded { codes, table, exceptions } = self else { return Vec::new() };
+        let histogram = codes
+            .par_chunks(1 << 16)
+            .fold(|| [0u64; TABLE + 1], |mut h, chunk| {
+                for code in chunk {
+                    h[code.load(Ordering::Relaxed) as usize] += 1;
+                }
+                h
+            })
+            .reduce(|| [0u64; TABLE + 1], |a, b| std::array::from_fn(|i| a[i] + b[i]));
+        let deltas = table.deltas();
+        let exceptions = exceptions.lock().unwrap_or_else(PoisonError::into_inner);
+        let mut escaped: Vec<u32> = exceptions.iter().map(|&(slot, neighbor)| neighbor.wrapping_sub(cells.slot_owner(slot as usize).0 as u32)).collect();
+        escaped.sort_unstable();
+        let mut counts: Vec<(u32, u64)> = (0..TABLE).filter(|&at| histogram[at] > 0).map(|at| (deltas[at], histogram[at])).collect();
+        counts.extend(escaped.chunk_by(|a, b| a == b).map(|run| (run[0], run.len() as u64)));
+        counts.sort_unstable();
+        let mut merged: Vec<(u64, u32)> = counts.chunk_by(|a, b| a.0 == b.0).map(|run| (run.iter().map(|e| e.1).sum(), run[0].0)).collect();
+        merged.sort_unstable_by_key(|&(n, delta)| (std::cmp::Reverse(n), delta));
+        merged
+    }
+
+    /// Whether the `done` slots written so far, with the table of their `TABLE` most
+    /// common differences (`ranked`), would have more exceptions than the compact form keeps.
+    fn too_many_exceptions(ranked: &[(u64, u32)], done: usize) -> bool {
+        let escaped: u64 = ranked.iter().skip(TABLE).map(|e| e.0).sum();
+        escaped as usize * EXCEPTION_SHARE > done
+    }
+
+    /// The compact form with the table of the `TABLE` most common differences, coded in
+    /// rank order, so that codes and exceptions (and the bytes) are the mesh's alone,
+    /// not the threads' timing: slots whose difference left the table turn exceptions,
+    /// exceptions whose difference has a place now are coded.
+    fn settle(self, cells: &Cells, ranked: &[(u64, u32)]) -> Store {
+        let (codes, table, exceptions) = match self {
+            Sink::Coded { codes, table, exceptions } => (codes, table, exceptions),
+            Sink::Plain(neighbors) => return plain_store(neighbors),
+        };
+        let mut deltas = [0u32; TABLE + 1];
+        for (d, &(_, delta)) in deltas.iter_mut().zip(ranked) {
+            *d = delta;
         }
+        let code_of: HashMap<u32, u8> = ranked.iter().take(TABLE).enumerate().map(|(code, &(_, delta))| (delta, code as u8)).collect();
+        let old = table.deltas();
+        let recode: [u8; TABLE + 1] = std::array::from_fn(|at| if at == TABLE { ESCAPE } else { code_of.get(&old[at]).copied().unwrap_or(ESCAPE) });
+        // Where every difference has a place (all of an ordered grid's do), none leaves
+        // the table: the codes are renumbered in place, with no cell to find for a slot.
+        let evicted = ranked.len() > TABLE;
+        if !evicted {
+            codes.par_chunks(1 << 16).for_each(|chunk| {
+                for code in chunk {
+                    code.store(recode[code.load(Ordering::Relaxed) as usize], Ordering::Relaxed);
+                }
+            });
+        }
+        let mut settled: Vec<(u32, u32)> = (0..if evicted { cells.len() } else { 0 })
+            .into_par_iter()
+            .with_min_len(1 << 12)
+            .flat_map_iter(|c| {
+                let base = cells.face_base(c);
+                let (codes, recode, old) = (&codes, &recode, &old);
+                (base..base + cells.kind(c).face_count()).filter_map(move |slot| {
+                    let code = codes[slot].load(Ordering::Relaxed);
+                    let new = recode[code as usize];
+                    codes[slot].store(new, Ordering::Relaxed);
+                    (code != ESCAPE && new == ESCAPE).then(|| (slot as u32, (c as u32).wrapping_add(old[code as usize])))
+                })
+            })
+            .collect();
+        for (slot, neighbor) in exceptions.into_inner().unwrap_or_else(PoisonError::into_inner) {
+            let delta = neighbor.wrapping_sub(cells.slot_owner(slot as usize).0 as u32);
+            match code_of.get(&delta) {
+                Some(&code) => codes[slot as usize].store(code, Ordering::Relaxed),
+                None => settled.push((slot, neighbor)),
+            }
+        }
+        settled.sort_unstable();
+        Store::Coded { codes: codes.into_iter().map(AtomicU8::into_inner).collect(), deltas, exceptions: settled }
     }
 
     /// The plain array of the slots written so far (a slot not yet written holds no
@@ -145,7 +223,7 @@ impl Sink {
     /// to their slots, neither sorted nor searched.
     fn into_plain(self, cells: &Cells) -> Sink {
         let Sink::Coded { codes, table, exceptions } = self else { return self };
-        let deltas = table.into_deltas();
+        let deltas = table.deltas();
         let neighbors: Vec<AtomicU32> = vec![0u32; codes.len()].into_iter().map(AtomicU32::new).collect();
         (0..cells.len()).into_par_iter().with_min_len(1 << 12).for_each(|c| {
             let base = cells.face_base(c);
@@ -163,23 +241,16 @@ impl Sink {
     }
 }
 
-impl From<Sink> for Store {
-    fn from(sink: Sink) -> Store {
-        match sink {
-            Sink::Coded { codes, table, exceptions } => {
-                let mut exceptions = exceptions.into_inner().unwrap_or_else(PoisonError::into_inner);
-                exceptions.sort_unstable();
-                Store::Coded { codes: codes.into_iter().map(AtomicU8::into_inner).collect(), deltas: table.into_deltas(), exceptions }
-            }
-            Sink::Plain(neighbors) => Store::Plain(neighbors.into_iter().map(AtomicU32::into_inner).collect()),
-        }
-    }
+/// The plain array of a plain sink (a coded one is settled, see `Sink::settle`).
+fn plain_store(neighbors: Vec<AtomicU32>) -> Store {
+    Store::Plain(neighbors.into_iter().map(AtomicU32::into_inner).collect())
 }
 
 /// The table of differences, filled while the faces are matched in parallel: an open-
 /// addressing hash whose entry index is the difference's code. Entries are only ever
-/// added, so a code once given stays valid; which code a difference gets depends on the
-/// threads' timing, the neighbour it decodes to does not.
+/// added, so a code once given stays valid; which code a difference gets, and which
+/// differences find no place, depends on the threads' timing, so the table is settled
+/// once all slots are written (`Sink::settle`).
 struct DeltaTable {
     /// 0 when free, else the difference with bit 32 set.
     entries: [AtomicU64; TABLE],
@@ -228,10 +299,10 @@ impl DeltaTable {
         codes[slot].store(code, Ordering::Relaxed);
     }
 
-    fn into_deltas(self) -> [u32; TABLE + 1] {
+    fn deltas(&self) -> [u32; TABLE + 1] {
         let mut deltas = [0; TABLE + 1];
-        for (d, e) in deltas.iter_mut().zip(self.entries) {
-            *d = e.into_inner() as u32;
+        for (d, e) in deltas.iter_mut().zip(&self.entries) {
+            *d = e.load(Ordering::Relaxed) as u32;
         }
         deltas
     }
@@ -353,14 +424,18 @@ impl FaceNeighbors {
             // order: if not, the rest is matched straight into the plain array, rather
             // than each slot probing a full table and listing its exception (on the SPX,
             // 59k distinct differences, that doubled the build's instructions).
-            if b == 1 && sink.too_many_exceptions(offsets[end] as usize) {
+            // Judged by the table the batch's slots would settle to, not by the one the
+            // threads filled, so that the choice is the mesh's alone.
+            if b == 1 && Sink::too_many_exceptions(&sink.ranked(cells), offsets[end] as usize) {
                 sink = sink.into_plain(cells);
             }
         }
-        if sink.too_many_exceptions(cells.face_slots()) {
+        let ranked = sink.ranked(cells);
+        if Sink::too_many_exceptions(&ranked, cells.face_slots()) {
             sink = sink.into_plain(cells);
         }
-        FaceNeighbors { store: Store::from(sink), non_manifold: non_manifold.into_inner() }
+        let store = sink.settle(cells, &ranked);
+        FaceNeighbors { store, non_manifold: non_manifold.into_inner() }
     }
 
     /// The cell across face `face` of cell `c`, or `c` where the face is external: the
@@ -510,6 +585,37 @@ mod tests {
         let shuffled = tets.len() - half;
         swap_cells(&mut tets[half..], shuffled);
         assert_eq!(check(&tets), None);
+    }
+
+    #[test]
+    fn the_table_is_the_meshs_alone_whatever_the_threads() {
+        // Enough swaps that the differences overflow the table (16 or so unusual slots a
+        // swap, about 1% of the slots), on enough vertices for several threads' work:
+        // which differences the threads placed first varied with their timing before the
+        // table was settled.
+        for swaps in [60, 1000] {
+            let mut tets = grid(40);
+            swap_cells(&mut tets, swaps);
+            let n_points = tets.iter().flatten().max().map_or(0, |&v| v as usize + 1);
+            let cells = Cells::uniform(CellType::Tetra, Storage::owned(tets.concat()));
+            let built: Vec<FaceNeighbors> = [1, 2, 4, 7]
+                .into_iter()
+                .map(|threads| {
+                    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a thread pool");
+                    pool.install(|| FaceNeighbors::build(&cells, n_points))
+                })
+                .collect();
+            for other in &built[1..] {
+                assert_eq!(other.bytes(), built[0].bytes());
+                match (&built[0].store, &other.store) {
+                    (Store::Coded { codes, deltas, exceptions }, Store::Coded { codes: c, deltas: d, exceptions: e }) => {
+                        assert!(codes == c && deltas == d && exceptions == e);
+                    }
+                    (Store::Plain(a), Store::Plain(b)) => assert!(a == b),
+                    _ => panic!("one build compact, another plain"),
+                }
+            }
+        }
     }
 
     #[test]
