@@ -160,6 +160,14 @@ impl Sink {
         merged
     }
 
+    /// The slots the threads' table has left to the exceptions so far.
+    fn listed_exceptions(&self) -> usize {
+        match self {
+            Sink::Coded { exceptions, .. } => exceptions.lock().unwrap_or_else(PoisonError::into_inner).len(),
+            Sink::Plain(_) => 0,
+        }
+    }
+
     /// Whether the `done` slots written so far, with the table of their `TABLE` most
     /// common differences (`ranked`), would have more exceptions than the compact form keeps.
     fn too_many_exceptions(ranked: &[(u64, u32)], done: usize) -> bool {
@@ -426,7 +434,9 @@ impl FaceNeighbors {
             // 59k distinct differences, that doubled the build's instructions).
             // Judged by the table the batch's slots would settle to, not by the one the
             // threads filled, so that the choice is the mesh's alone.
-            if b == 1 && Sink::too_many_exceptions(&sink.ranked(cells), offsets[end] as usize) {
+            // The threads' table never codes more slots than the settled one, so where its
+            // exceptions are few enough, so are the settled table's, known without a count.
+            if b == 1 && sink.listed_exceptions() * EXCEPTION_SHARE > offsets[end] as usize && Sink::too_many_exceptions(&sink.ranked(cells), offsets[end] as usize) {
                 sink = sink.into_plain(cells);
             }
         }
