@@ -64,7 +64,9 @@ impl Cells {
         }
     }
 
-    #[inline]
+    /// Forced inline: with its bounds checks and panics the compiler kept it out of line
+    /// where it is called for every slot (the face-neighbour build's sort keys) or cell.
+    #[inline(always)]
     pub fn vertices(&self, c: usize) -> &[u32] {
         match &self.layout {
             Layout::Uniform(kind) => {
