@@ -210,10 +210,15 @@ def eme_vs_me_table(grouped: dict[str, list[dict]]) -> str:
     return table(["dataset", "size", "EME time / ME time", "EME bytes / ME bytes"], rows)
 
 
-def growth(cases: list[dict], method: str) -> tuple[float, float] | None:
-    """(bytes at the smallest size, at the largest) of `method`, or None."""
+def growth(cases: list[dict], method: str, without: tuple[str, ...] = ()) -> tuple[float, float] | None:
+    """(bytes at the smallest size, at the largest) of `method`, less the structures
+    `without`, or None."""
     mine = sorted((c for c in cases if c["method"] == method and c["bytes_total"] is not None), key=lambda c: c["size"])
-    return (mine[0]["bytes_total"], mine[-1]["bytes_total"]) if len(mine) > 1 else None
+
+    def total(case):
+        return case["bytes_total"] - sum(case["bytes"].get(name, 0) for name in without)
+
+    return (total(mine[0]), total(mine[-1])) if len(mine) > 1 else None
 
 
 def growth_table(grouped: dict[str, list[dict]]) -> str:
