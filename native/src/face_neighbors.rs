@@ -104,7 +104,6 @@ impl Store {
             Store::Plain(neighbors) => neighbors[slot],
         }
     }
-
 }
 
 /// Where the matching writes each slot's neighbour, from every thread at once.

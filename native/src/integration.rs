@@ -312,20 +312,16 @@ fn series_segments(pieces: &[Piece], lengths: &[f64]) -> Vec<SegmentColor> {
     totals
 }
 
-/// Steps of `series_segments` waiting for their series, and the composite so far: of the
-/// whole pieces (`total`) and of the steps of the piece under way (`piece`), so that each
-/// piece is composited whole behind the ones before it.
+/// The steps of one piece of `series_segments` waiting for their series, and the
+/// composite of those already summed (`total`).
 #[derive(Default)]
 struct StepBatch {
     /// Each step's colours at its two ends (extinction last)...
     ends: [([f64; 4], [f64; 4]); LANES],
-    /// ...its A and B (see `series_piece`)...
+    /// ...and its A and B (see `series_piece`).
     big_a: [f64; LANES],
     big_b: [f64; LANES],
-    /// ...and whether it ends its piece.
-    last: [bool; LANES],
     len: usize,
-    piece: SegmentColor,
     total: SegmentColor,
 }
 
@@ -345,17 +341,16 @@ impl StepBatch {
         let mut start = a;
         for i in 1..=steps {
             let end = if i == steps { b } else { at(i) };
-            self.push(start, end, h, i == steps);
+            self.push(start, end, h);
             start = end;
         }
     }
 
-    fn push(&mut self, start: [f64; 4], end: [f64; 4], h: f64, last: bool) {
+    fn push(&mut self, start: [f64; 4], end: [f64; 4], h: f64) {
         let i = self.len;
         self.ends[i] = (start, end);
         self.big_a[i] = start[3] * h;
         self.big_b[i] = 0.5 * (end[3] - start[3]) * h;
-        self.last[i] = last;
         self.len += 1;
         if self.len == LANES {
             self.flush();
@@ -367,11 +362,7 @@ impl StepBatch {
         let (w0, w1) = transmittance_weights(&self.big_a, &self.big_b, self.len);
         for i in 0..self.len {
             let (start, end) = self.ends[i];
-            self.piece = over(self.piece, ([0, 1, 2].map(|k| w0[i] * start[k] + w1[i] * end[k]), w0[i] + w1[i]));
-            if self.last[i] {
-                self.total = over(self.total, self.piece);
-                self.piece = ([0.0; 3], 0.0);
-            }
+            self.total = over(self.total, ([0, 1, 2].map(|k| w0[i] * start[k] + w1[i] * end[k]), w0[i] + w1[i]));
         }
         self.len = 0;
     }

@@ -88,22 +88,21 @@ impl PreintegrationTable {
                 all
             })
             .collect();
-        // ...then the halved pairs' other nodes, a length node at a time.
-        for j in 2..LENGTHS {
-            if scale != ScalarScale::Linear {
-                break;
-            }
-            let level: Vec<_> = (0..SAMPLES * SAMPLES)
-                .into_par_iter()
-                .filter(|&i| halved(i))
-                .map(|i| {
-                    let (a, b) = (i / SAMPLES, i % SAMPLES);
-                    let m = (a + b) / 2;
-                    integral.then(segments[a * SAMPLES + m][j - 2], segments[m * SAMPLES + b][j - 2])
-                })
-                .collect();
-            for (i, segment) in (0..SAMPLES * SAMPLES).filter(|&i| halved(i)).zip(level) {
-                segments[i].push(segment);
+        // ...then the halved pairs' other nodes (a linear scale's), a length node at a time.
+        if scale == ScalarScale::Linear {
+            for j in 2..LENGTHS {
+                let level: Vec<_> = (0..SAMPLES * SAMPLES)
+                    .into_par_iter()
+                    .filter(|&i| halved(i))
+                    .map(|i| {
+                        let (a, b) = (i / SAMPLES, i % SAMPLES);
+                        let m = (a + b) / 2;
+                        integral.then(segments[a * SAMPLES + m][j - 2], segments[m * SAMPLES + b][j - 2])
+                    })
+                    .collect();
+                for (i, segment) in (0..SAMPLES * SAMPLES).filter(|&i| halved(i)).zip(level) {
+                    segments[i].push(segment);
+                }
             }
         }
         let nodes = pairs
