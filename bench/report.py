@@ -48,6 +48,7 @@ def span(values, fmt="{:.0f}") -> str:
 def targets_list(results: dict) -> str:
     grouped = paper_cases(results)
     lines = [v.markdown() for v in verdicts(results)]
+
     def growth(without=()):
         pairs = [tables.growth(cases, "eme", without) for cases in grouped.values()]
         return [100 * (hi - lo) / lo for pair in pairs if pair for lo, hi in [pair]]
@@ -56,11 +57,10 @@ def targets_list(results: dict) -> str:
     if everything:
         # The Use_Set is built on the first ray through a vertex or an edge (section 3.3),
         # at its one size whatever the image: a small image may have no such ray.
-        apart = span(lazy_use_set_apart, "{:+.1f}")
+        whole, apart = span(everything, "{:+.1f}"), span(lazy_use_set_apart, "{:+.1f}")
         lines.append(f"* EME's memory flat with image size (the paper's argument for it): "
-                     f"{span(everything, '{:+.1f}')}% from the smallest to the largest image on "
-                     f"{len(everything)} paper datasets"
-                     + ("." if apart == span(everything, "{:+.1f}") else
+                     f"{whole}% from the smallest to the largest image on {len(everything)} paper datasets"
+                     + ("." if apart == whole else
                         f"; {apart}% without the Use_Set, whose size does not depend on the image but which is built "
                         f"only once a ray passes through a vertex or an edge, which the smallest images may not have."))  # fmt: skip
     failed = sum(c["failed_pixels"] for cases in grouped.values() for c in cases if c["method"] in ("me", "eme", "zsweep"))
