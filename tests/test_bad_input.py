@@ -205,6 +205,9 @@ FORMATS = {
     "cgns": Format("mesh.cgns", write_cgns, True, surface=False),
     "exodus-netcdf4": exodus_format("mesh.e", "NETCDF4"),
     "exodus-classic": exodus_format("mesh.exo", "NETCDF3_64BIT_OFFSET"),
+    # Genesis meshes: `.g` is PLOT3D's grid suffix too, told apart by the netCDF signature.
+    "genesis-g": exodus_format("mesh.g", "NETCDF3_CLASSIC"),
+    "genesis-gen": exodus_format("mesh.gen", "NETCDF4"),
     "pvd": Format("mesh.pvd", write_pvd, True, surface=False),
 }
 ALL_FORMATS = pytest.mark.parametrize("name", sorted(FORMATS))

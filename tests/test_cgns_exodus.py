@@ -34,7 +34,7 @@ from fixtures.cgns_files import (
 )
 from fixtures.exodus_files import write_exodus as write_exodus_file
 from volume_data import ReaderError, read_volume
-from volume_data.readers import cgns_bases_and_solutions, exodus_time_steps, read_cgns, read_exodus
+from volume_data.readers import cgns_bases_and_solutions, exodus_time_steps, read_cgns, read_exodus, time_steps
 from volume_data.volume import VTK_HEXAHEDRON, VTK_PYRAMID, VTK_TETRA, VTK_WEDGE
 
 # --- cells, in CGNS/Exodus vertex order, each on points of its own --------------------------
@@ -541,3 +541,92 @@ def test_cgns_structured_rind_planes_cut_off(tmp_path):
         node(flow, "Rind", "Rind_t", np.array([1, 1, 0, 0, 0, 1], dtype=np.int32))
     volume = read_cgns(path)
     np.testing.assert_array_equal(volume.point_fields["f"], inner.ravel())
+
+
+# --- what a file is, by its content --------------------------------------------------------
+
+
+@pytest.mark.parametrize("suffix", [".g", ".gen", ".e", ".exo", ".ex2"])
+@pytest.mark.parametrize("file_format", ["NETCDF4", "NETCDF3_CLASSIC", "NETCDF3_64BIT_DATA"])
+def test_genesis_and_exodus_read_by_content_whatever_the_suffix(tmp_path, suffix, file_format):
+    """A Genesis mesh (`.g`, `.gen`: an Exodus file of the mesh alone) goes to the Exodus
+    reader; `.g` is also PLOT3D's grid suffix, and a netCDF file is never a PLOT3D grid."""
+    path = tmp_path / f"mesh{suffix}"
+    points, _cells = write_exodus(path, file_format)
+    volume = read_volume(path)
+    assert volume.cell_counts() == {"tetrahedra": 1, "hexahedra": 1, "wedges": 1, "pyramids": 1}
+    np.testing.assert_array_equal(volume.points, points)
+    assert time_steps(path) == TIMES, "its time steps are frames, as any Exodus file's"
+
+
+def test_a_plot3d_g_grid_still_goes_to_the_plot3d_reader(tmp_path):
+    dims = (3, 2, 2)
+    points = np.stack(np.meshgrid(np.arange(3.0), np.arange(2.0), np.arange(2.0), indexing="ij"), -1)
+    points = points.transpose(2, 1, 0, 3).reshape(-1, 3)  # i fastest, as PLOT3D stores them
+    path = tmp_path / "wing.g"
+    path.write_bytes(np.array(dims, ">i4").tobytes() + points.T.astype(">f4").tobytes())
+    volume = read_volume(path)
+    assert volume.cell_counts() == {"hexahedra": 2}
+    np.testing.assert_array_equal(volume.points, points)
+
+
+def test_a_g_file_neither_plot3d_nor_netcdf_is_a_plot3d_error(tmp_path):
+    path = tmp_path / "junk.g"
+    path.write_bytes(b"CDF\x07" + bytes(60))  # "CDF" with no netCDF version after it
+    with pytest.raises(ReaderError, match=r"junk\.g"):
+        read_volume(path)
+
+
+# CGNS 3.0's ElementType_t codes (cgnslib.h of 3.0: PYRA_13 was 13, so the types after it
+# were one higher than today's up to MIXED, 21; PYRA_13 is 21 since 3.1).
+CGNS_30_CODE = {"TETRA_4": 10, "PYRA_5": 12, "PYRA_13": 13, "PYRA_14": 14, "PENTA_6": 15, "HEXA_8": 18,
+                "HEXA_20": 19, "MIXED": 21}
+
+
+def write_cgns_version(path, version, code, connectivity, count, points):
+    with cgns_file(path) as root:
+        root["CGNSLibraryVersion"][" data"][...] = np.float32(version)
+        zone = unstructured_zone(base_node(root), "Zone", points, count)
+        elements = node(zone, "Cells", "Elements_t", np.array([code, 0], dtype=np.int32))
+        node(elements, "ElementRange", "IndexRange_t", np.array([1, count], dtype=np.int64))
+        node(elements, "ElementConnectivity", "DataArray_t", np.asarray(connectivity, dtype=np.int64).ravel())
+
+
+@pytest.mark.parametrize("version", [3.0, 3.04])
+def test_cgns_30_element_codes_read_as_the_cgns_library_reads_them(tmp_path, version):
+    """A HEXA_8 section of a CGNS 3.0 file carries code 18 (today's HEXA_20): the CGNS
+    library renumbers it (cgi_read_section), so the file holds one hexahedron."""
+    path = tmp_path / "v30.cgns"
+    write_cgns_version(path, version, CGNS_30_CODE["HEXA_8"], np.arange(1, 9), 1, CUBE)
+    volume = read_cgns(path)
+    assert volume.cell_counts() == {"hexahedra": 1}
+    np.testing.assert_array_equal(volume.cells[0], np.arange(8))
+    # The same bytes in a 3.1 file are a HEXA_20 section, 12 vertices short.
+    write_cgns_version(path, 3.1, CGNS_30_CODE["HEXA_8"], np.arange(1, 9), 1, CUBE)
+    with pytest.raises(ReaderError, match=r"8 entries, 1 HEXA_20 elements need 20"):
+        read_cgns(path)
+
+
+def test_cgns_30_mixed_section_codes_renumbered(tmp_path):
+    """A 3.0 MIXED section (code 21) of a wedge (15), a hexahedron (18) and a PYRA_13 (13,
+    today's 21) reads as the three kinds, each on points of its own."""
+    points, cells = cells_apart(["PENTA_6", "HEXA_8", "PYRA_5"])
+    pyramid_13 = np.concatenate([cells[2][1] + 1, np.full(8, cells[2][1][0] + 1)])  # corners first, then mid-edges
+    connectivity = np.concatenate([[CGNS_30_CODE["PENTA_6"]], cells[0][1] + 1, [CGNS_30_CODE["HEXA_8"]], cells[1][1] + 1,
+                                   [CGNS_30_CODE["PYRA_13"]], pyramid_13])
+    path = tmp_path / "mixed30.cgns"
+    write_cgns_version(path, 3.0, CGNS_30_CODE["MIXED"], connectivity, 3, points)
+    volume = read_cgns(path)
+    assert volume.cell_counts() == {"wedges": 1, "hexahedra": 1, "pyramids": 1}
+    assert any("1 PYRA_13 elements reduced to their corner vertices" in w for w in volume.warnings)
+    assert core_info(volume)["inverted_cells"] == 0
+
+
+@pytest.mark.parametrize("what", [b"@(#)", b"    ", b"\0\0\0\0", b"#ADF"])
+def test_cgns_adf_file_recognised_by_its_header_whatever_its_first_bytes(tmp_path, what):
+    """The CGNS library knows ADF by "ADF Database Version" after the "what" string's
+    first four bytes (cgio_check_file), not by "@(#)"."""
+    path = tmp_path / "old.cgns"
+    path.write_bytes(what + b"ADF Database Version A02011>" + b"AdF0" + bytes(600))
+    with pytest.raises(ReaderError, match=r"old\.cgns.*older ADF format.*adf2hdf old\.cgns"):
+        read_volume(path)

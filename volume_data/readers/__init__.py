@@ -4,7 +4,8 @@ Pure Python + numpy, with meshio, h5py and the core (VTK's formats) for the file
 
 `read_volume` picks the reader from the file name:
 
-* PLOT3D (.xyz, .x, .g, .grd, .q, .bin): plot3d.py. Given the grid file, the solution is
+* PLOT3D (.xyz, .x, .g, .grd, .q, .bin): plot3d.py, unless the file is netCDF (a Genesis
+  `.g`: formats.reader_of). Given the grid file, the solution is
   `q_path` or, when that is None, the usual neighbour (``bluntfinxyz.bin`` ->
   ``bluntfinq.bin``, ``wing.xyz`` -> ``wing.q``); given the solution file, the grid is
   found the same way in reverse.
@@ -13,7 +14,8 @@ Pure Python + numpy, with meshio, h5py and the core (VTK's formats) for the file
   .pvti): vtk_files.py, read by the core.
 * ParaView's collections, .pvd (time steps) and .vtm (blocks): paraview_collections.py.
 * CGNS (.cgns, HDF5 flavour): cgns.py (`base` and `solution` pick one; None: the first).
-* Exodus II (.e, .exo, .ex2): exodus.py (one time step per frame).
+* Exodus II and Genesis (.e, .exo, .ex2, .gen, and a netCDF .g): exodus.py (one time step
+  per frame).
 * everything else: meshio (meshio_reader.py).
 
 formats.py lists the formats offered (the import dialog's filter); `time_steps` and
@@ -26,7 +28,7 @@ from pathlib import Path
 
 from .cgns import cgns_bases_and_solutions, read_cgns
 from .exodus import exodus_time_steps, read_exodus
-from .formats import format_of
+from .formats import reader_of
 from .meshio_reader import read_meshio
 from .off import read_off
 from .paraview_collections import pvd_step_files, pvd_time_steps, read_pvd, read_vtm, vtm_block_files, vtm_blocks
@@ -77,8 +79,7 @@ def _read_plot3d_pair(path: Path, tets: bool, q_path) -> VolumeData:
 
 
 def _reader(path: Path) -> str:
-    entry = format_of(path)
-    return entry.reader if entry else "meshio"
+    return reader_of(path) or "meshio"
 
 
 def time_steps(path) -> list[float] | None:

@@ -32,8 +32,11 @@ Vertex order: CGNS's TETRA_4, PYRA_5 and HEXA_8 are VTK's; PENTA_6's first trian
 the second (SIDS: face 1-3-2 points out), VTK's wedge faces away from it, so the
 triangles' second and third vertices swap.
 
-ADF-flavoured CGNS files (CGNS 2 and older, and ANSYS CFX's) are recognised by their
-first bytes and refused with the way to convert them.
+Element type codes are read as the CGNS library reads them: a file written by CGNS 3.0
+numbers the types after PYRA_5 differently, renumbered here as there.
+
+ADF-flavoured CGNS files (CGNS 2 and older, and ANSYS CFX's) are recognised by their file
+header, as the CGNS library does, and refused with the way to convert them.
 """
 
 from __future__ import annotations
@@ -57,7 +60,10 @@ from ..volume import (
 )
 
 HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
-ADF_SIGNATURE = b"@(#)ADF Database"
+# The ADF file header: a 32-byte "what" string, "@(#)ADF Database Version A02011>", whose
+# first four bytes are free; the CGNS library recognises ADF by the 20 bytes after them
+# (cgio_check_file in cgns_io.c).
+ADF_SIGNATURE, ADF_SIGNATURE_AT = b"ADF Database Version", 4
 #: What h5py and numpy raise on a truncated or corrupt file (h5py: OSError mostly, KeyError for
 #: a damaged link, RuntimeError for a failed metadata checksum), turned into ReaderError.
 CORRUPT_FILE_ERRORS = (OSError, KeyError, ValueError, TypeError, IndexError, RuntimeError)
@@ -83,6 +89,11 @@ _ELEMENT_TYPES = {
     54: ("HEXA_44", 44, VTK_HEXAHEDRON), 55: ("HEXA_98", 98, VTK_HEXAHEDRON), 56: ("HEXA_125", 125, VTK_HEXAHEDRON),
 }
 MIXED, NGON_N, NFACE_N = 20, 22, 23
+PYRA_5, PYRA_13 = 12, 21
+# Files of CGNS 3.0 (3000 <= CGNSLibraryVersion * 1000 < 3100) number the element types
+# between PYRA_5 and NGON_n differently: 3.1 moved PYRA_13 after MIXED. The CGNS library
+# renumbers them on reading (cgi_read_section in cgns_internals.c), and so does this reader.
+_RENUMBERED_VERSIONS = range(3000, 3100)
 
 #: CGNS/Exodus corner order -> VTK order, per VTK type (only the wedge differs, see above).
 TO_VTK_ORDER = {VTK_TETRA: [0, 1, 2, 3], VTK_PYRAMID: [0, 1, 2, 3, 4], VTK_WEDGE: [0, 2, 1, 3, 5, 4],
@@ -272,8 +283,19 @@ class _ZoneCells:
             )
 
 
-def _element_code(section, where: str) -> int:
-    return int(np.ravel(_data(section, where))[0])  # Elements_t data: [ElementType, boundary count]
+def _as_read(codes, version: int):
+    """Element type codes of a file of CGNS `version` (1000 x CGNSLibraryVersion) in
+    today's numbering (see _RENUMBERED_VERSIONS)."""
+    if version not in _RENUMBERED_VERSIONS:
+        return codes
+    codes = np.asarray(codes)
+    moved = (codes > PYRA_5) & (codes < NGON_N)
+    return np.where(moved, np.where(codes == PYRA_5 + 1, PYRA_13, codes - 1), codes)
+
+
+def _element_code(section, where: str, version: int) -> int:
+    # Elements_t data: [ElementType, boundary count]
+    return int(_as_read(int(np.ravel(_data(section, where))[0]), version))
 
 
 def _connectivity(section, where: str) -> np.ndarray:
@@ -286,9 +308,9 @@ def _connectivity(section, where: str) -> np.ndarray:
     return connectivity.astype(np.int64)
 
 
-def _read_section(section, zone_cells: _ZoneCells, where: str) -> None:
+def _read_section(section, zone_cells: _ZoneCells, where: str, version: int) -> None:
     """The volume elements of a section of fixed-size or MIXED elements."""
-    code = _element_code(section, where)
+    code = _element_code(section, where, version)
     if code in (NGON_N, NFACE_N):
         return  # polyhedra: read per zone once every face is known (_read_polyhedra)
     start, end = _element_range(section, where)
@@ -297,8 +319,8 @@ def _read_section(section, zone_cells: _ZoneCells, where: str) -> None:
     connectivity = _connectivity(section, where)
     if code == MIXED:
         offsets = _section_offsets(section, connectivity, count,
-                                   lambda c, i: _element_size(c, start + i, where), where)
-        codes = connectivity[offsets[:-1]]
+                                   lambda c, i: _element_size(int(_as_read(c, version)), start + i, where), where)
+        codes = _as_read(connectivity[offsets[:-1]], version)
         for c in np.unique(codes):
             size = _element_size(int(c), start + int(np.argmax(codes == c)), where)
             rows = np.flatnonzero(codes == c)
@@ -386,12 +408,12 @@ def _rebuild_kind(vtk_type: int, faces: np.ndarray, sizes: np.ndarray):
     return np.concatenate([base, opposite], axis=1), closed
 
 
-def _read_polyhedra(sections, zone_cells: _ZoneCells) -> None:
+def _read_polyhedra(sections, zone_cells: _ZoneCells, version: int) -> None:
     """NFACE_n cells of a zone, rebuilt from the zone's NGON_n faces as tetrahedra, pyramids,
     wedges and hexahedra; any other polyhedron is refused, naming its cell."""
     ngon, nface = [], []
     for section, where in sections:
-        code = _element_code(section, where)
+        code = _element_code(section, where, version)
         if code not in (NGON_N, NFACE_N):
             continue
         start, end = _element_range(section, where)
@@ -450,15 +472,15 @@ def _read_polyhedra(sections, zone_cells: _ZoneCells) -> None:
             zone_cells.add_rebuilt(vtk_type, ids[cells], corners, where)
 
 
-def _unstructured_zone(zone, name: str, source: str, where: str) -> tuple[VolumeData, np.ndarray]:
+def _unstructured_zone(zone, name: str, source: str, where: str, version: int) -> tuple[VolumeData, np.ndarray]:
     size = np.ravel(_data(zone, where)).astype(np.int64)
     n_vertices, n_cells = int(size[0]), int(size[1])
     points = _coordinates(zone, n_vertices, where)
     zone_cells = _ZoneCells(n_vertices)
     sections = [(s, f"{where}, section {_node_name(s)!r}") for s in _children(zone, "Elements_t")]
     for section, section_where in sections:
-        _read_section(section, zone_cells, section_where)
-    _read_polyhedra(sections, zone_cells)
+        _read_section(section, zone_cells, section_where, version)
+    _read_polyhedra(sections, zone_cells, version)
     if not zone_cells.blocks:
         found = ", ".join(sorted(zone_cells.skipped)) or "no element sections"
         raise ReaderError(f"{where}: no volume elements (found {found})")
@@ -592,10 +614,10 @@ def _merge(zones: list[tuple[str, VolumeData, dict, dict]], source: str, warning
 def _check_signature(path: Path) -> None:
     try:
         with open(path, "rb") as f:
-            head = f.read(len(ADF_SIGNATURE))
+            head = f.read(ADF_SIGNATURE_AT + len(ADF_SIGNATURE))
     except OSError as exc:
         raise ReaderError(f"{path}: cannot read it ({exc.strerror or exc})") from exc
-    if head.startswith(ADF_SIGNATURE):
+    if head[ADF_SIGNATURE_AT:] == ADF_SIGNATURE:
         raise ReaderError(
             f"{path}: a CGNS file in the older ADF format (as ANSYS CFX and CGNS 2 write it); only HDF5 CGNS "
             f"files are read. Convert it with the CGNS tools: 'adf2hdf {path.name}' (in place) or "
@@ -654,6 +676,14 @@ def _solution_names(zones) -> list[str]:
     return list(dict.fromkeys(_node_name(s) for z in zones for s in _children(z, "FlowSolution_t")))
 
 
+def _library_version(root) -> int:
+    """1000 x the file's CGNSLibraryVersion, rounded as the CGNS library does (cg_open);
+    0 when the file has none."""
+    node = next(iter(_children(root, "CGNSLibraryVersion_t")), None)
+    values = np.ravel(node[" data"][()]) if node is not None and " data" in node else ()
+    return int(1000.0 * float(values[0]) + 0.5) if len(values) else 0
+
+
 def _read_base(root, path: Path, base_name, solution_name, tets: bool) -> VolumeData:
     source = str(path)
     base = _selected(_children(root, "CGNSBase_t"), base_name, "base (CGNSBase_t)", source)
@@ -669,6 +699,7 @@ def _read_base(root, path: Path, base_name, solution_name, tets: bool) -> Volume
         raise ReaderError(f"{where_base}: no solution {solution_name!r}; available: "
                           f"{', '.join(map(repr, names)) or 'none'}")
     chosen = solution_name if solution_name is not None else (names[0] if names else None)
+    version = _library_version(root)
     warnings = []
     if len(names) > 1:
         warnings.append(f"{path.name}: solution {chosen!r} read; the file also has "
@@ -683,7 +714,7 @@ def _read_base(root, path: Path, base_name, solution_name, tets: bool) -> Volume
             ni, nj, nk = (int(n) for n in np.ravel(_data(zone, where))[:3])
             grid_shape = (nk, nj, ni)
         elif kind == "Unstructured":
-            volume, cell_index = _unstructured_zone(zone, name, source, where)
+            volume, cell_index = _unstructured_zone(zone, name, source, where, version)
             grid_shape = None
         else:
             raise ReaderError(f"{where}: ZoneType {kind!r} (Structured or Unstructured expected)")

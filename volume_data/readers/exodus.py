@@ -1,4 +1,4 @@
-"""Exodus II files (.e, .exo, .ex2): element blocks, nodal and element variables, time steps.
+"""Exodus II and Genesis files (.e, .exo, .ex2, .gen, .g): element blocks, nodal and element variables, time steps.
 
 An Exodus II file is a netCDF file with fixed variable names (the Exodus II API manual,
 "the netCDF mapping"): coordinates ``coordx``/``coordy``/``coordz`` (or one ``coord``
@@ -27,7 +27,7 @@ import numpy as np
 
 from ..volume import VTK_CELL_SIZES, VTK_HEXAHEDRON, VTK_PYRAMID, VTK_TETRA, VTK_WEDGE, ReaderError, VolumeData, cell_layout
 from .cgns import CORRUPT_FILE_ERRORS, HDF5_SIGNATURE, TO_VTK_ORDER, as_text
-from .netcdf_classic import MAGIC, NetCDFClassic
+from .netcdf_classic import MAGIC, VERSIONS, NetCDFClassic
 
 # elem_type prefixes (upper case) of the volume elements: TETRA4, TET10, HEX8, HEX27, WEDGE15...
 _VOLUME_TYPES = (("TET", VTK_TETRA), ("HEX", VTK_HEXAHEDRON), ("WEDGE", VTK_WEDGE), ("PYRAMID", VTK_PYRAMID))
@@ -74,6 +74,12 @@ class _ClassicVariables:
 
     def close(self) -> None:
         self._file.close()
+
+
+def is_netcdf(head: bytes) -> bool:
+    """Whether a file starting with `head` (its first 8 bytes) is netCDF: classic ("CDF"
+    and the version byte) or netCDF-4 (HDF5), as every Exodus and Genesis file is."""
+    return (head[:3] == MAGIC and head[3:4] in [bytes([v]) for v in VERSIONS]) or head.startswith(HDF5_SIGNATURE)
 
 
 @contextlib.contextmanager

@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import os
 
+from .exodus import is_netcdf
 from .plot3d import PLOT3D_EXTENSIONS
 
 
@@ -43,7 +44,7 @@ FORMATS = (
     Format("XDMF", (".xdmf", ".xmf"), "meshio"),
     Format("H5M (MOAB)", (".h5m",), "meshio"),
     Format("CGNS (HDF5)", (".cgns",), "cgns"),
-    Format("Exodus II", (".e", ".exo", ".ex2"), "exodus"),
+    Format("Exodus II and Genesis", (".e", ".exo", ".ex2", ".gen"), "exodus"),
     Format("Silva's tetrahedral OFF", (".off",), "off"),
     Format("PLOT3D grid and solution (Q)", PLOT3D_EXTENSIONS, "plot3d"),
 )
@@ -54,6 +55,24 @@ _BY_SUFFIX = {suffix: entry for entry in FORMATS for suffix in entry.suffixes}
 def format_of(path) -> Format | None:
     """The table's row for `path`'s suffix (any case), or None when it is not listed."""
     return _BY_SUFFIX.get(os.path.splitext(str(path))[1].lower())
+
+
+def reader_of(path) -> str | None:
+    """The reader of the file `path`: its row's, but a file with a PLOT3D suffix that is
+    netCDF (by its first bytes) is a Genesis/Exodus mesh: `.g` is both PLOT3D's grid suffix
+    and Genesis', and a PLOT3D grid starts with its dimensions, never with netCDF's or
+    HDF5's signature. None when the suffix is not listed."""
+    entry = format_of(path)
+    if entry is None:
+        return None
+    if entry.reader == "plot3d":
+        try:
+            with open(path, "rb") as f:
+                if is_netcdf(f.read(8)):
+                    return "exodus"
+        except OSError:
+            pass  # a missing or unreadable file: its reader says so
+    return entry.reader
 
 
 def file_patterns() -> str:

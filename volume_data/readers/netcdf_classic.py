@@ -35,9 +35,10 @@ import numpy as np
 from ..volume import ReaderError
 
 MAGIC = b"CDF"
+VERSIONS = (1, 2, 5)  # the byte after MAGIC: CDF-1 (classic), CDF-2 (64-bit offset), CDF-5 (64-bit data)
 _DIMENSION, _VARIABLE, _ATTRIBUTE = 10, 11, 12
 # numrecs of a file still being written ("streaming"), per version: the count follows from the size.
-_STREAMING = {1: 0xFFFFFFFF, 2: 0xFFFFFFFF, 5: 0xFFFFFFFFFFFFFFFF}
+_STREAMING = dict(zip(VERSIONS, (0xFFFFFFFF, 0xFFFFFFFF, 0xFFFFFFFFFFFFFFFF)))
 
 # nc_type -> numpy big-endian dtype (1-6 classic, 7-11 CDF-5 only).
 _TYPES = {1: ">i1", 2: "S1", 3: ">i2", 4: ">i4", 5: ">f4", 6: ">f8", 7: ">u1", 8: ">u2", 9: ">u4", 10: ">i8", 11: ">u8"}
