@@ -15,7 +15,7 @@ import bpy
 import cellcast_core
 
 from ..volume_data import ReaderError, demo_volume, finite_range, positive_range, read_volume
-from ..volume_data.frame_sequences import frame_file, frame_files, is_sequence, time_step
+from ..volume_data.frame_sequences import frame_file, frame_files, is_sequence, mesh_differences, mesh_signature, time_step
 from ..volume_data.readers import files_read, time_steps
 from ..volume_object.volume_files import stored_path
 from .errors import SceneError
@@ -157,9 +157,38 @@ def _read(obj, read):
         raise SceneError(f"Object {obj.name!r}: {error}") from None
 
 
+# The MeshSignature of each sequence's first file, keyed on its FrameRead and files: every
+# other frame's file is checked against it, so the first is read once while it does not
+# change (a signature is a count and names: kept without bound).
+_first_frames = {}
+
+
+def _check_sequence_frame(obj, frame, read, volume):
+    """Refuse a '#' sequence's frame file that is not a frame of the first file's mesh (other
+    cells or fields: a file that only shares the name), naming the frame, the file and what
+    differs."""
+    pattern = _absolute(obj, "filepath")
+    files = frame_files(pattern) if is_sequence(pattern) else []
+    first = os.path.normpath(files[0][1]) if files else read.path
+    if first == read.path:
+        return
+    first_read = dataclasses.replace(read, path=first)
+    key = (first_read, _files_key(obj, first_read))
+    if key not in _first_frames:
+        _first_frames[key] = mesh_signature(_read(obj, first_read))
+    differences = mesh_differences(_first_frames[key], volume)
+    if differences:
+        raise SceneError(f"Object {obj.name!r}: frame {frame}'s file {read.path} differs from the sequence's "
+                         f"first file {os.path.basename(first)}: {'; '.join(differences)}")
+
+
 def read_object_volume(obj, frame):
-    """The VolumeData of the object's file at `frame`; a reader's error names the object."""
-    return _read(obj, frame_read(obj, frame))
+    """The VolumeData of the object's file at `frame`; a reader's error names the object, and
+    so does a sequence's frame file that is not of the first file's mesh."""
+    read = frame_read(obj, frame)
+    volume = _read(obj, read)
+    _check_sequence_frame(obj, frame, read, volume)
+    return volume
 
 
 def _files_key(obj, read):

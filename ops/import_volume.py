@@ -11,8 +11,8 @@ from ..export.errors import SceneError
 from ..export.volume_meshes import cached_mesh, read_object_volume
 from ..export.volume_summary import byte_size
 from ..volume_data import ReaderError, read_volume
-from ..volume_data.frame_sequences import frame_sequence
-from ..volume_data.readers import has_blocks, time_steps, vtm_blocks
+from ..volume_data.frame_sequences import frame_sequence, frame_files, is_run_of_one_mesh
+from ..volume_data.readers import has_blocks, read_vtm_blocks, time_steps
 from ..volume_data.readers.formats import file_patterns
 from ..volume_object import colour_management, framing
 from ..volume_object.blender_objects import active_volume, describe_volume, new_volume_object
@@ -42,12 +42,15 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
     )
     split_tets: BoolProperty(**READ_SETTINGS["split_tets"])
     use_sequence: BoolProperty(
-        name="Frame Sequence",
-        description="A numbered file (name_0001.vtu) with numbered siblings is read one file per frame, "
-                    "its first file at the scene's start frame (a .pvd's time steps are always one per frame, "
-                    "its first step at the start frame)",
-        default=True,
+        name="Sequence",
+        description="Read a numbered file (name_0001.vtu) and its numbered neighbours one file per frame, the "
+                    "first at the scene's start frame; unticked, the file is read alone whatever its name. Ticked "
+                    "by default only when the next (or previous) number's file holds the same mesh: the same cell "
+                    "count and fields (a .pvd's or an Exodus file's time steps are always one per frame)",
+        default=False,
     )
+    # The file whose neighbours set the dialog's Sequence default (see check).
+    sequence_checked_for: StringProperty(options={'HIDDEN', 'SKIP_SAVE'})
     cgns_base: StringProperty(**READ_SETTINGS["cgns_base"])
     cgns_solution: StringProperty(**READ_SETTINGS["cgns_solution"])
     vtm_blocks: EnumProperty(
@@ -78,22 +81,60 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
         default=True,
     )
 
-    def execute(self, context):
+    def _paths(self):
         path = os.path.abspath(bpy.path.abspath(self.filepath))
-        q_path = os.path.abspath(bpy.path.abspath(self.q_filepath)) if self.q_filepath else None
+        return path, os.path.abspath(bpy.path.abspath(self.q_filepath)) if self.q_filepath else None
+
+    def _read(self, path, q_path, block=None):
+        cgns = {"base": self.cgns_base or None, "solution": self.cgns_solution or None}
+        return read_volume(path, tets=self.split_tets, q_path=q_path, block=block, **cgns)
+
+    def _blocks(self, path, q_path):
+        """([(block name or None, volume)] the import makes objects of, notes of what it skipped)."""
+        if os.path.isfile(path) and has_blocks(path) and self.vtm_blocks == 'OBJECTS':
+            return read_vtm_blocks(path, tets=self.split_tets)
+        return [(None, self._read(path, q_path))], []
+
+    def _is_run(self, path, q_path, block, volume):
+        return is_run_of_one_mesh(path, volume, lambda file: self._read(file, q_path, block))
+
+    def check(self, context):
+        # The file browser calls this when the chosen file changes: Sequence follows the new
+        # file's neighbours (the user's tick stands until another file is chosen).
+        changed = super().check(context)
+        path, q_path = self._paths()
+        if path == self.sequence_checked_for:
+            return changed
+        self.sequence_checked_for = path
+        try:
+            block, volume = self._blocks(path, q_path)[0][0] if frame_sequence(path) else (None, None)
+            self.use_sequence = volume is not None and self._is_run(path, q_path, block, volume)
+        except ReaderError:
+            self.use_sequence = False  # the import itself will say what is wrong with the file
+        return True
+
+    def execute(self, context):
+        path, q_path = self._paths()
         # Read everything before creating anything, so that a failure leaves the scene unchanged.
         try:
-            separate = os.path.isfile(path) and has_blocks(path) and self.vtm_blocks == 'OBJECTS'
-            blocks = [block.name for block in vtm_blocks(path)] if separate else [None]
-            cgns = {"base": self.cgns_base or None, "solution": self.cgns_solution or None}
-            volumes = [read_volume(path, tets=self.split_tets, q_path=q_path, block=block, **cgns) for block in blocks]
+            named, notes = self._blocks(path, q_path)
             steps = time_steps(path)
+            if self.properties.is_property_set("use_sequence"):
+                wanted = self.use_sequence
+            else:  # not chosen (a script, or a dialog that never checked): the file's neighbours decide
+                wanted = self._is_run(path, q_path, *named[0])
         except ReaderError as error:
             self.report({'ERROR'}, str(error))
             return {'CANCELLED'}
-        for warning in (w for volume in volumes for w in volume.warnings):
+        for warning in notes + [w for _, volume in named for w in volume.warnings]:
             self.report({'WARNING'}, warning)
-        sequence = frame_sequence(path) if self.use_sequence else None
+        sequence = frame_sequence(path) if wanted else None
+        if sequence:
+            self.report({'INFO'}, f"{os.path.basename(sequence[0])}: a sequence of {len(frame_files(sequence[0]))} "
+                                  f"files, one per frame")
+        elif frame_sequence(path):
+            self.report({'INFO'}, f"{os.path.basename(path)} read alone (tick Sequence to read its numbered "
+                                  f"neighbours one per frame)")
 
         def configure(settings, block):
             settings.source = 'FILE'
@@ -111,7 +152,7 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
             settings.cgns_base, settings.cgns_solution = self.cgns_base, self.cgns_solution
 
         stem = os.path.splitext(os.path.basename(path))[0]
-        for block, volume in zip(blocks, volumes):
+        for block, volume in named:
             name = f"{stem} {block}" if block else stem
             obj = new_volume_object(context, name, volume, lambda settings: configure(settings, block))
             framed = framing.frame_volume(context, obj) if self.frame_camera else None

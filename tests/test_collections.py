@@ -10,11 +10,18 @@ import pytest
 
 pytest.importorskip("vtkmodules")
 
-from fixtures.paraview_files import linear_field, write_cube_piece, write_multiblock, write_pvd, write_time_series
+from fixtures.paraview_files import (
+    linear_field,
+    write_cube_piece,
+    write_multiblock,
+    write_multiblock_with_surfaces,
+    write_pvd,
+    write_time_series,
+)
 from fixtures.volume_files import grid_points
 from volume_data import ReaderError, boundary_surface, read_volume
 from volume_data.frame_sequences import time_step
-from volume_data.readers import files_read, time_steps, vtm_blocks
+from volume_data.readers import files_read, read_vtm_blocks, time_steps, vtm_blocks
 from volume_data.readers.formats import FORMATS, file_patterns, format_of
 
 REPO = Path(__file__).resolve().parents[1]
@@ -176,3 +183,31 @@ def test_a_pvd_of_multiblock_pieces(tmp_path):
     # What Pack for Render Farm copies and the mesh cache watches: the multiblock's pieces too.
     assert [str(p.relative_to(tmp_path)) for p in files_read(pvd, step=1)] == [
         "series.pvd", "assembly_1.vtm", *(f"assembly_1/assembly_1_{i}.vtu" for i in (0, 1, 4, 5))]
+
+
+def test_a_multiblock_keeps_its_volume_blocks_and_names_the_surface_blocks_it_skips(tmp_path):
+    """A solver's .vtm: a volume block, a fault surface (.vtp) and a boundary patch (a .vtu of
+    quads): merged, the volume is the cube's 64 hexahedra and the notes name the two others;
+    one object per block, only the volume block is kept."""
+    vtm = write_multiblock_with_surfaces(tmp_path / "model.vtm")
+    merged = read_volume(vtm)
+    assert merged.n_cells == 64 and merged.n_points == 125
+    assert np.allclose(merged.point_fields["f"], linear_field(merged.points))
+    assert "model.vtm: block 'fault' (model_1.vtp) has no volume cells; skipped" in merged.warnings
+    assert "model.vtm: block 'boundary/wall' (model_2.vtu) has no volume cells; skipped" in merged.warnings
+    blocks, notes = read_vtm_blocks(vtm)
+    assert [(name, volume.n_cells) for name, volume in blocks] == [("internal", 64)]
+    assert notes == ["model.vtm: block 'fault' has no volume cells; skipped",
+                     "model.vtm: block 'boundary/wall' has no volume cells; skipped"]
+    with pytest.raises(ReaderError, match=r"block 'fault' of .*model\.vtm: no volume cells in any of its pieces "
+                                          r"\(.*model_1\.vtp: a VTK PolyData file holds surfaces"):
+        read_volume(vtm, block="fault")
+
+
+def test_a_multiblock_without_volume_cells_is_refused_naming_it(tmp_path):
+    vtm = write_multiblock_with_surfaces(tmp_path / "surfaces.vtm", volume=False)
+    with pytest.raises(ReaderError, match=r"surfaces\.vtm: no volume cells in any of its pieces \(.*surfaces_0\.vtp: a VTK PolyData "
+                                          r"file holds surfaces.*; .*surfaces_1\.vtu: no volume cells.*found quad"):
+        read_volume(vtm)
+    with pytest.raises(ReaderError, match=r"surfaces\.vtm: no volume cells in any of its blocks \('fault', 'boundary/wall'\)"):
+        read_vtm_blocks(vtm)

@@ -6,12 +6,21 @@ One rule, for the import (which turns a numbered file into a pattern), the rende
 names the frame's file) and the automatic range over the whole sequence (which lists the
 files on disk): a file belongs to a pattern exactly when `frame_file` would name it. For a
 file of time steps, `time_step` is the one rule from a frame's number to its step.
+
+A numbered file is one file unless the user asks for a sequence; the import asks by default
+only when the file is one of a run of the same mesh (`is_run_of_one_mesh`: a neighbouring
+number's file has the same cells and fields, `mesh_differences`), so that `case_Re2000.vtk`
+beside `case_Re1000.vtk` stays itself. The render reports a frame's file that differs from
+the sequence's first (`mesh_differences` again).
 """
 
 from __future__ import annotations
 
+import collections
 import os
 import re
+
+from .volume import ReaderError
 
 # The last run of '#' in a file name.
 _PLACEHOLDER = re.compile(r"#+(?=[^#]*$)")
@@ -60,6 +69,44 @@ def frame_sequence(path):
     if len(files) < 2:
         return None
     return pattern, files[0][0]
+
+
+# What makes files frames of one mesh, kept of a frame without its arrays.
+MeshSignature = collections.namedtuple("MeshSignature", "n_cells point_fields cell_fields")
+
+
+def mesh_signature(volume) -> MeshSignature:
+    return MeshSignature(volume.n_cells, tuple(volume.point_fields), tuple(volume.cell_fields))
+
+
+def mesh_differences(first, other) -> list[str]:
+    """What differs between two frames of one sequence (VolumeData or their MeshSignature):
+    the cell count and the point and cell field names ([] when they are one mesh's frames)."""
+    differences = []
+    if first.n_cells != other.n_cells:
+        differences.append(f"{other.n_cells:,} cells, not {first.n_cells:,}")
+    for kind in ("point", "cell"):
+        names, others = list(getattr(first, f"{kind}_fields")), list(getattr(other, f"{kind}_fields"))
+        if sorted(names) != sorted(others):
+            differences.append(f"{kind} fields {', '.join(others) or 'none'}, not {', '.join(names) or 'none'}")
+    return differences
+
+
+def is_run_of_one_mesh(path, volume, read) -> bool:
+    """Whether `path` (read as `volume`) is one of a run of frames of one mesh: the file of
+    the next number (else of the previous one) is there and `read(file)` gives the same
+    cells and fields. One neighbour is read, nothing more; one that cannot be read is no run."""
+    sequence = frame_sequence(path)
+    if sequence is None:
+        return False
+    number = int(_NUMBERED_NAME.match(os.path.basename(path)).group(2))
+    for neighbour in (frame_file(sequence[0], number + 1), frame_file(sequence[0], number - 1)):
+        if os.path.isfile(neighbour):
+            try:
+                return not mesh_differences(volume, read(neighbour))
+            except ReaderError:  # a neighbour that cannot be read is no frame of this mesh
+                return False
+    return False
 
 
 def time_step(number: int, count: int) -> int:

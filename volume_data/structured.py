@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .volume import ReaderError, VolumeData
+from .volume import NoVolumeCells, ReaderError, VolumeData
 
 # Hexahedron corners in VTK order as (di, dj, dk) offsets from the cell's first point.
 _HEX_CORNER_OFFSETS = ((0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0), (0, 0, 1), (1, 0, 1), (1, 1, 1), (0, 1, 1))
@@ -33,7 +33,7 @@ _FIVE_TETS_B = np.array([[1, 2, 0, 5], [3, 0, 2, 7], [4, 7, 5, 0], [6, 5, 7, 2],
 def _check_dims(dims, source: str) -> tuple[int, int, int]:
     ni, nj, nk = (int(d) for d in dims)
     if min(ni, nj, nk) < 2:
-        raise ReaderError(f"{source}: grid {ni}x{nj}x{nk} has no volume cells (every dimension must be >= 2)")
+        raise NoVolumeCells(f"{source}: grid {ni}x{nj}x{nk} has no volume cells (every dimension must be >= 2)")
     return ni, nj, nk
 
 

@@ -54,6 +54,11 @@ class ReaderError(ValueError):
     """A volume file could not be turned into a `VolumeData`; the message names the file."""
 
 
+class NoVolumeCells(ReaderError):
+    """The file holds no volume cells (only surfaces, lines or points, or no cells): a
+    collection skips such a piece, where a file on its own is refused."""
+
+
 @dataclasses.dataclass
 class VolumeData:
     """A volume mesh with its scalar fields, ready for `cellcast_core.Mesh`.
@@ -93,7 +98,7 @@ class VolumeData:
         elif self.cells.ndim != 2 or self.cells.shape[1] not in (4, 8):
             raise ReaderError(f"{self.source}: cells must be (M, 4) or (M, 8), got {self.cells.shape}")
         if self.n_cells == 0:
-            raise ReaderError(f"{self.source}: no volume cells (the file's cell lists are empty)")
+            raise NoVolumeCells(f"{self.source}: no volume cells (the file's cell lists are empty)")
         if flat:
             self._check_flat_layout()
         self._check_vertex_indices()

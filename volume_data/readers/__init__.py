@@ -31,10 +31,10 @@ from .exodus import exodus_time_steps, read_exodus
 from .formats import reader_of
 from .meshio_reader import read_meshio
 from .off import read_off
-from .paraview_collections import pvd_step_files, pvd_time_steps, read_pvd, read_vtm, vtm_block_files, vtm_blocks
+from .paraview_collections import pvd_step_files, pvd_time_steps, read_pvd, read_vtm, read_vtm_blocks, vtm_block_files, vtm_blocks
 from .plot3d import grid_candidates, is_solution_name, read_plot3d, solution_candidates
 from .vtk_files import read_vtk_file
-from ..volume import ReaderError, VolumeData
+from ..volume import NoVolumeCells, ReaderError, VolumeData
 
 __all__ = [
     "cgns_bases_and_solutions",
@@ -48,9 +48,14 @@ __all__ = [
     "read_plot3d",
     "read_volume",
     "read_vtk_file",
+    "read_vtm_blocks",
     "time_steps",
     "vtm_blocks",
 ]
+
+# VTK's PolyData files (by the suffix VTK's writers give them) hold surfaces, lines and
+# points only: collections name them (foamToVTK's boundary patches), the dialog does not.
+_POLYDATA_SUFFIXES = (".vtp", ".pvtp")
 
 # The time steps of each format whose files hold several (a volume object shows one per frame).
 _TIME_STEPS = {"pvd": pvd_time_steps, "exodus": exodus_time_steps}
@@ -128,6 +133,8 @@ def read_volume(path, tets: bool = False, q_path=None, step: int | None = None, 
     path = Path(path)
     if not path.is_file():
         raise ReaderError(f"{path}: no such file")
+    if path.suffix.lower() in _POLYDATA_SUFFIXES:
+        raise NoVolumeCells(f"{path}: a VTK PolyData file holds surfaces, lines and points only, no volume cells")
     reader = _reader(path)
     if step is not None and reader not in _TIME_STEPS:
         raise ReaderError(f"{path}: asked for time step {step}, but a {path.suffix} file holds one")

@@ -54,6 +54,7 @@ from ..volume import (
     VTK_PYRAMID,
     VTK_TETRA,
     VTK_WEDGE,
+    NoVolumeCells,
     ReaderError,
     VolumeData,
     cell_layout,
@@ -483,7 +484,7 @@ def _unstructured_zone(zone, name: str, source: str, where: str, version: int) -
     _read_polyhedra(sections, zone_cells, version)
     if not zone_cells.blocks:
         found = ", ".join(sorted(zone_cells.skipped)) or "no element sections"
-        raise ReaderError(f"{where}: no volume elements (found {found})")
+        raise NoVolumeCells(f"{where}: no volume elements (found {found})")
     warnings = [f"{Path(source).name}: zone {name!r}: {count} {kind} elements reduced to their corner vertices"
                 for kind, count in zone_cells.reduced.items()]
     if zone_cells.skipped:

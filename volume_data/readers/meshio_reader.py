@@ -30,7 +30,7 @@ from pathlib import Path
 import meshio
 import numpy as np
 
-from ..volume import VTK_CELL_SIZES, VTK_HEXAHEDRON, VTK_PYRAMID, VTK_TETRA, VTK_WEDGE, ReaderError, VolumeData, cell_layout
+from ..volume import VTK_CELL_SIZES, VTK_HEXAHEDRON, VTK_PYRAMID, VTK_TETRA, VTK_WEDGE, NoVolumeCells, ReaderError, VolumeData, cell_layout
 
 _VTK_TYPE_OF_MESHIO = {"tetra": VTK_TETRA, "hexahedron": VTK_HEXAHEDRON, "wedge": VTK_WEDGE, "pyramid": VTK_PYRAMID}
 _VOLUME_CELL_NAME = re.compile(r"(tetra|hexahedron|wedge|pyramid)(\d*)$")
@@ -135,7 +135,7 @@ def _check_tetgen_headers(path: Path) -> None:
 def _check_before_reading(path: Path, meshio_format: str | None) -> None:
     """Refuse, before meshio sees them, the files it would hang on or read wrongly."""
     if meshio_format in _SURFACE_ONLY_FORMATS:
-        raise ReaderError(f"{path}: {meshio_format.upper()} files hold surfaces only, no volume cells")
+        raise NoVolumeCells(f"{path}: {meshio_format.upper()} files hold surfaces only, no volume cells")
     if meshio_format == "tetgen":
         _check_tetgen_headers(path)
     _check_gmsh_complete(path)  # .msh is Gmsh's or ANSYS's: known by its first line
@@ -230,7 +230,7 @@ def read_meshio(path) -> VolumeData:
         volume_blocks.append((vtk_type, data[:, :corners]))
     if not kept_blocks:
         found = ", ".join(sorted({block.type for block in mesh.cells})) or "no cells"
-        raise ReaderError(f"{path}: no volume cells (tetra, hexahedron, wedge, pyramid); found {found}")
+        raise NoVolumeCells(f"{path}: no volume cells (tetra, hexahedron, wedge, pyramid); found {found}")
     dropped = sorted({block.type for i, block in enumerate(mesh.cells) if i not in kept_blocks})
     if dropped:
         warnings.append(f"{path.name}: non-volume cells dropped: {', '.join(dropped)}")

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..volume import ReaderError, VolumeData
+from ..volume import NoVolumeCells, ReaderError, VolumeData
 
 
 def _data_lines(text: str) -> list[str]:
@@ -57,7 +57,7 @@ def read_off(path) -> VolumeData:
         lines = lines[1:]
     header = lines[0].split() if lines else []
     if len(header) == 3:
-        raise ReaderError(f"{path}: a Geomview surface OFF file ('n_vertices n_faces n_edges'), no volume cells")
+        raise NoVolumeCells(f"{path}: a Geomview surface OFF file ('n_vertices n_faces n_edges'), no volume cells")
     try:
         n_vertices, n_tets = (int(tok) for tok in header)
     except ValueError:

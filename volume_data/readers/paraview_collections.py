@@ -10,6 +10,10 @@ XML files that name other VTK files, each read by `read_volume`.
   several DataSets). A DataSet without a file is an empty block and is skipped. A block is
   named by the path of names (the index where a block has none) from the root: "solid/wall".
 
+Pieces and blocks without volume cells (a fault surface, foamToVTK's boundary patches) are
+skipped with a note naming them; only a collection (or a block asked for) with no volume
+cells at all is refused, naming it.
+
 Pieces are named relative to the collection's folder. Merged pieces share the points they
 have in common (bit-identical coordinates, as the pieces of one partitioned mesh have along
 their cuts), so that rays cross from piece to piece inside one mesh, not in and out of
@@ -27,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..volume import VTK_CELL_SIZES, VTK_HEXAHEDRON, VTK_TETRA, ReaderError, VolumeData
+from ..volume import VTK_CELL_SIZES, VTK_HEXAHEDRON, VTK_TETRA, NoVolumeCells, ReaderError, VolumeData
 
 
 @dataclasses.dataclass(frozen=True)
@@ -140,29 +144,64 @@ def vtm_block_files(path, block: str | None) -> list[Path]:
 
 def read_vtm(path, block: str | None = None, tets: bool = False) -> VolumeData:
     """The .vtm's block named `block` (see `vtm_blocks`), or every block merged when None."""
-    return _read_pieces(Path(path), vtm_block_files(path, block), tets)
+    if block is not None:
+        return _read_pieces(Path(path), vtm_block_files(path, block), tets, f"block {block!r} of {path}")
+    blocks = vtm_blocks(path)
+    return _read_pieces(Path(path), [file for b in blocks for file in b.files], tets,
+                        of={file: f"block {b.name!r}" for b in blocks for file in b.files})
+
+
+def read_vtm_blocks(path, tets: bool = False) -> tuple[list[tuple[str, VolumeData]], list[str]]:
+    """([(block name, its volume)] of each block of the .vtm holding volume cells, notes
+    naming the blocks skipped for having none); refused when no block has any."""
+    path = Path(path)
+    kept, skipped = [], []
+    for block in vtm_blocks(path):
+        try:
+            kept.append((block.name, read_vtm(path, block.name, tets)))
+        except NoVolumeCells:
+            skipped.append(block.name)
+    if not kept:
+        raise NoVolumeCells(f"{path}: no volume cells in any of its blocks ({', '.join(map(repr, skipped))})")
+    notes = [f"{path.name}: block {name!r} has no volume cells; skipped" for name in skipped]
+    return kept, notes
 
 
 # --- pieces ----------------------------------------------------------------------------------
 
-def _read_pieces(collection: Path, files: list[Path], tets: bool) -> VolumeData:
+def _read_pieces(collection: Path, files: list[Path], tets: bool, what: str | None = None,
+                 of: dict | None = None) -> VolumeData:
+    """The pieces `files` of `collection` merged into one volume; those without volume cells
+    skipped with a note (naming the piece, and its block from `of` {file: block}). `what`
+    names the part of the collection they make (a block) in the error when none has any."""
     # Imported here: the package's read_volume dispatches to this module, and a piece may be
     # any format it reads (a .pvd's pieces are often .vtm files).
     from . import read_volume
 
-    volumes = []
+    volumes, read, skipped = [], [], []
     for file in files:
         if not file.is_file():
             raise ReaderError(f"{collection}: its piece {file} is missing")
         try:
             volumes.append(read_volume(file, tets=tets))
+            read.append(file)
+        except NoVolumeCells as error:
+            skipped.append((file, error))
         except ReaderError as error:
             raise ReaderError(f"{collection}: its piece {file.name} cannot be read: {error}") from None
+    if not volumes:
+        reasons = "; ".join(str(error) for _, error in skipped)
+        raise NoVolumeCells(f"{what or collection}: no volume cells in any of its pieces ({reasons})")
+    notes = [f"{collection.name}: {(of or {}).get(file, 'piece')} ({file.name}) has no volume cells; skipped"
+             for file, _ in skipped]
     if len(volumes) > 1:
-        return merge_volumes(volumes, str(collection))
-    # What is said of the volume later (a field it lacks) names the collection the user chose.
-    volumes[0].source = f"{collection} (its piece {files[0].name})"
-    return volumes[0]
+        volume = merge_volumes(volumes, str(collection))
+    else:
+        volume = volumes[0]
+        # What is said of the volume later (a field it lacks) names the collection the user chose.
+        volume.source = f"{collection} (its piece {read[0].name})"
+    volume.warnings[:0] = notes
+    return volume
 
 
 def _flat_cells(volume: VolumeData) -> tuple[np.ndarray, np.ndarray]:

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from ..structured import structured_volume
-from ..volume import VTK_CELL_SIZES, VTK_HEXAHEDRON, VTK_PYRAMID, VTK_TETRA, VTK_WEDGE, ReaderError, VolumeData
+from ..volume import VTK_CELL_SIZES, VTK_HEXAHEDRON, VTK_PYRAMID, VTK_TETRA, VTK_WEDGE, NoVolumeCells, ReaderError, VolumeData
 
 VTK_VOXEL = 11
 
@@ -128,7 +128,7 @@ def _volume_cells(data: dict, path: Path, warnings: list[str], duplicate=None):
         warnings.append(f"{path.name}: {int(np.count_nonzero(duplicate))} ghost cells (copies from other pieces) dropped")
     if not kept.any():
         found = _type_names(np.unique(types)) or "no cells"
-        raise ReaderError(f"{path}: no volume cells (tetra, hexahedron, wedge, pyramid); found {found}")
+        raise NoVolumeCells(f"{path}: no volume cells (tetra, hexahedron, wedge, pyramid); found {found}")
     sizes = np.diff(offsets)
     corners = _CORNERS[kept_as]
     linear = _CORNERS[types] != 0
@@ -178,7 +178,7 @@ def read_vtk_file(path, tets: bool = False) -> VolumeData:
         return structured_volume(data["points"], data["dims"], point_fields, source, tets=tets, warnings=warnings,
                                  cell_fields=cell_fields)  # fmt: skip
     if len(data["types"]) == 0:
-        raise ReaderError(f"{path}: no volume cells (the file has no cells)")
+        raise NoVolumeCells(f"{path}: no volume cells (the file has no cells)")
     duplicate = None if ghost is None else (ghost.astype(np.uint8) & _DUPLICATE_CELL) != 0
     cells, cell_types, offsets, kept = _volume_cells(data, path, warnings, duplicate)
     return VolumeData(
