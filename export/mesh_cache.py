@@ -19,9 +19,14 @@ from ..volume_data import finite_range, positive_range
 @dataclasses.dataclass
 class CachedMesh:
     mesh: object  # cellcast_core.Mesh
-    scalar_range: tuple  # finite (min, max) of the field, for the automatic range
+    scalar_range: tuple  # finite (min, max) of the field, for the automatic range; None: no field
     positive_range: tuple  # the same of its positive values (None: none), on a logarithmic scale
     bounds: tuple  # object-space (min xyz, max xyz) of the points, for the relative density
+
+    @property
+    def uniform(self):
+        """Whether the mesh has no field: a uniform medium (see transfer_functions.colour_mapping)."""
+        return self.scalar_range is None
 
 
 def point_bounds(points):
@@ -40,12 +45,13 @@ class MeshCache:
         self.builds = 0  # meshes built since creation; tests check that re-renders reuse them
 
     def get(self, key, build):
-        """The entry for `key`, made by `build()` -> (mesh, scalars, points) when missing."""
+        """The entry for `key`, made by `build()` -> (mesh, scalars or None, points) when missing."""
         self._used.add(key)
         entry = self._entries.get(key)
         if entry is None:
             mesh, scalars, points = build()
-            entry = CachedMesh(mesh, finite_range(scalars), positive_range(scalars), point_bounds(points))
+            ranges = (finite_range(scalars), positive_range(scalars)) if scalars is not None else (None, None)
+            entry = CachedMesh(mesh, *ranges, point_bounds(points))
             self._entries[key] = entry
             self.builds += 1
         return entry

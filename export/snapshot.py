@@ -127,8 +127,9 @@ def snapshot_scene(depsgraph):
             auto_range, warnings = automatic_range(obj, entry)
             mapping = colour_mapping(obj, auto_range)
             tf = transfer_function(obj, entry, matrix_world, mapping)
-            volumes.append(VolumeSnapshot(obj.name, obj.cellcast.field, object_to_world, entry.mesh, tf,
-                                          _legend(obj.cellcast, mapping), warnings))
+            legend = None if entry.uniform else _legend(obj.cellcast, mapping)  # no field, no scale to show
+            volumes.append(VolumeSnapshot(obj.name, obj.cellcast.field, object_to_world, entry.mesh, tf, legend,
+                                          warnings))
     finally:
         mesh_cache.end_render()
     # Surfaces matter only where a volume is: without one there is nothing for them to end.

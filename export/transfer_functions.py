@@ -5,6 +5,7 @@ import collections
 import math
 
 import cellcast_core
+import numpy as np
 
 from .errors import SceneError
 
@@ -44,11 +45,17 @@ def colour_mapping(obj, auto_range):
     """(table, (low, high)) of `obj`'s settings: its colour ramp as (TABLE_SAMPLES, 4) RGBA
     evenly spaced over the scalar range it maps (on its scale: in the logarithm of the value
     on a logarithmic one); `auto_range` is what the automatic range spans. What the render
-    maps with, and what its legend shows."""
+    maps with, and what its legend shows.
+
+    A volume without fields (`auto_range` None) is a uniform medium: every entry is the
+    ramp's top one (colour and opacity: what the highest value of a field would get), so
+    that the ramp still sets its colour and the density with its opacity."""
     settings = obj.cellcast
     table = settings.transfer_function_table(TABLE_SAMPLES)
     if table is None:
         raise SceneError(f"Object {obj.name!r} has lost its transfer function's colour ramp")
+    if auto_range is None:
+        return np.repeat(table[-1:], len(table), axis=0), (0.0, 1.0)
     low, high = auto_range if settings.use_auto_range else (settings.range_min, settings.range_max)
     if settings.scale == 'LOG' and not low > 0.0:
         raise SceneError(f"Object {obj.name!r}: a logarithmic scale needs a positive Minimum, got {low:g}; "
@@ -69,7 +76,7 @@ def transfer_function(obj, entry, matrix_world, mapping):
     settings = obj.cellcast
     table, (low, high) = mapping
     density = extinction_per_world_unit(settings, entry.bounds, matrix_world)
-    scale = settings.scale.lower()
+    scale = "linear" if entry.uniform else settings.scale.lower()  # a uniform medium has no values to scale
     key = (table.tobytes(), low, high, density, scale)
     tf = _transfer_functions.pop(key, None)
     if tf is None:

@@ -81,8 +81,12 @@ def is_frame_sequence(obj):
 
 
 def _field_values(obj, volume):
+    """The values of the object's field in `volume`; None for a volume without fields (and
+    none chosen), which renders as a uniform medium."""
     settings = obj.cellcast
     fields = volume.point_fields if settings.field_association == 'POINT' else volume.cell_fields
+    if not settings.field and not volume.point_fields and not volume.cell_fields:
+        return None
     if not settings.field:
         raise SceneError(f"Object {obj.name!r} has no field chosen; pick one in its Cellcast Volume panel")
     if settings.field not in fields:
@@ -97,14 +101,15 @@ def _field_values(obj, volume):
 
 
 def _core_mesh(obj, volume):
-    """(cellcast_core.Mesh, scalars, points) of the object's chosen field in `volume`."""
+    """(cellcast_core.Mesh, scalars, points) of the object's chosen field in `volume` (scalars
+    None, and none in the core, for a volume without fields)."""
     scalars = _field_values(obj, volume)
     where = "point" if obj.cellcast.field_association == 'POINT' else "cell"
+    field = {f"{where}_scalars": scalars} if scalars is not None else {}
     try:
         # Real structured grids collapse rows of points into flat cells; rays cross them.
         mesh = cellcast_core.Mesh(
-            volume.points, volume.cells, volume.cell_types, volume.offsets, **{f"{where}_scalars": scalars},
-            flat_cells="keep",
+            volume.points, volume.cells, volume.cell_types, volume.offsets, **field, flat_cells="keep",
         )
     except ValueError as error:
         raise SceneError(f"Object {obj.name!r}: cannot build the volume of {volume.source}: {error}") from None
@@ -269,7 +274,8 @@ def sequence_range(obj, frame_ranges):
         for read in reads:
             try:
                 values = _field_values(obj, _read(obj, read))
-                ranges.append((finite_range(values), positive_range(values)))
+                if values is not None:
+                    ranges.append((finite_range(values), positive_range(values)))
             except SceneError as error:
                 warnings.append(f"{error}; the sequence's automatic range leaves this frame out")
         _sequence_ranges[key] = (ranges, tuple(warnings))
@@ -281,8 +287,11 @@ def sequence_range(obj, frame_ranges):
 def automatic_range(obj, entry):
     """((min, max), warnings): the range the automatic setting maps to the ramp's ends, the
     whole sequence's (the default: a field twice as strong in one frame shows brighter there)
-    or this frame's; on a logarithmic scale, that of the positive values."""
+    or this frame's; on a logarithmic scale, that of the positive values. None for a mesh
+    without fields (a uniform medium)."""
     settings = obj.cellcast
+    if entry.uniform:
+        return None, ()  # no field: nothing to map
     (finite, positive), warnings = (entry.scalar_range, entry.positive_range), ()
     if settings.range_scope == 'SEQUENCE' and is_frame_sequence(obj):
         (finite, positive), warnings = sequence_range(obj, (finite, positive))

@@ -175,9 +175,14 @@ class CELLCAST_PT_volume(VolumePanel, bpy.types.Panel):
             layout.prop(settings, "split_tets")
         else:
             layout.prop(settings, "demo_resolution")
-        row = layout.row()
-        row.prop_search(settings, "field", settings, "fields")
-        row.label(text=settings.field_association.title())
+        if not settings.fields and not settings.field:
+            # export/transfer_functions.colour_mapping: the ramp's top colour and opacity.
+            layout.label(text="No fields: rendered as a uniform medium", icon='INFO')
+            layout.label(text="(the ramp's top colour and opacity)")
+        else:
+            row = layout.row()
+            row.prop_search(settings, "field", settings, "fields")
+            row.label(text=settings.field_association.title())
         layout.prop(settings, "scale")
         layout.prop(settings, "use_auto_range")
         if settings.use_auto_range and sequence:

@@ -86,12 +86,12 @@ def enable_passes(scene):
 
 def save_animation(sequence_pattern, blend_path, frames):
     """A .blend rendering a file sequence's `frames` (first, last) to //out/frame_####.png,
-    saved before the import so that the volume's path is stored relative to it; the
-    imported object."""
+    saved before the import so that the volume's path is stored relative to it, the
+    sequence chosen in the import; the imported object."""
     scene = empty_scene(16, 16)
     bpy.ops.wm.save_as_mainfile(filepath=blend_path)
     add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
-    obj = import_volume(sequence_pattern.replace("####", "0001"))
+    obj = import_volume(sequence_pattern.replace("####", "0001"), use_sequence=True)  # whatever the files hold
     constant_transfer_function(obj, 1.0, 0.5)
     scene.frame_start, scene.frame_end = frames
     scene.render.image_settings.file_format = 'PNG'
@@ -101,6 +101,38 @@ def save_animation(sequence_pattern, blend_path, frames):
 
 
 # --- rendering --------------------------------------------------------------------------------
+
+def printed_by(action):
+    """(the RuntimeError's message or None, what Blender printed to stdout meanwhile) of
+    action(): in background mode the reports of operators and render engines (warnings,
+    info) are printed there, the errors raised as RuntimeError."""
+    import ctypes
+    import os
+    import sys
+    import tempfile
+
+    libc = ctypes.CDLL(None)
+    sys.stdout.flush()
+    libc.fflush(None)
+    saved = os.dup(1)
+    error = None
+    with tempfile.TemporaryFile() as capture:
+        os.dup2(capture.fileno(), 1)
+        try:
+            action()
+        except RuntimeError as raised:
+            error = str(raised)
+        finally:
+            sys.stdout.flush()
+            libc.fflush(None)
+            os.dup2(saved, 1)
+            os.close(saved)
+        capture.seek(0)
+        printed = capture.read().decode(errors="replace")
+    sys.stdout.write(printed)  # still in the session's log
+    return error, printed
+
+
 
 def write_multilayer_exr(scene, path):
     settings = scene.render.image_settings

@@ -13,7 +13,6 @@ test modules of the same name from folders without __init__.py.)
 import math
 import os
 import re
-import sys
 
 import numpy as np
 
@@ -86,35 +85,6 @@ def _data_blocks():
     return found
 
 
-def _printed_by(action):
-    """(the RuntimeError's message or None, what Blender printed to stdout meanwhile) of
-    action(): in background mode the reports of operators and render engines (warnings,
-    info) are printed there, the errors raised as RuntimeError."""
-    import ctypes
-    import tempfile
-
-    libc = ctypes.CDLL(None)
-    sys.stdout.flush()
-    libc.fflush(None)
-    saved = os.dup(1)
-    error = None
-    with tempfile.TemporaryFile() as capture:
-        os.dup2(capture.fileno(), 1)
-        try:
-            action()
-        except RuntimeError as raised:
-            error = str(raised)
-        finally:
-            sys.stdout.flush()
-            libc.fflush(None)
-            os.dup2(saved, 1)
-            os.close(saved)
-        capture.seek(0)
-        printed = capture.read().decode(errors="replace")
-    sys.stdout.write(printed)  # still in the session's log
-    return error, printed
-
-
 def _file_digest(path):
     import hashlib
 
@@ -141,8 +111,8 @@ def bad_input(volume_path, imports, renders, nan_path, blend_path, exr_path):
     - afterwards the .blend on disk is unchanged and reopens with the same data;
     - `nan_path` (a field with NaN values) imports and renders with warnings."""
     import bpy
-    from scene_helpers import add_camera, constant_transfer_function, empty_scene, import_volume, render_error, \
-        write_multilayer_exr
+    from scene_helpers import add_camera, constant_transfer_function, empty_scene, import_volume, printed_by, \
+        render_error, write_multilayer_exr
 
     scene = empty_scene(32, 32)
     add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
@@ -155,7 +125,7 @@ def bad_input(volume_path, imports, renders, nan_path, blend_path, exr_path):
 
     for case, path in imports.items():
         before = _data_blocks()
-        error, printed = _printed_by(lambda: bpy.ops.cellcast.import_volume(filepath=path))
+        error, printed = printed_by(lambda: bpy.ops.cellcast.import_volume(filepath=path))
         found["imports"][case] = {"error": error, "unchanged": _data_blocks() == before}
 
     good_content = volume_path + ".good"
@@ -165,7 +135,7 @@ def bad_input(volume_path, imports, renders, nan_path, blend_path, exr_path):
         mtime_ns += 10**9
         _replace_file(volume_path, path, mtime_ns)
         before = _data_blocks()
-        error, printed = _printed_by(bpy.ops.render.render)
+        error, printed = printed_by(bpy.ops.render.render)
         found["renders"][case] = {"error": error, "unchanged": _data_blocks() == before}
     _replace_file(volume_path, good_content, mtime_ns + 10**9)
 
@@ -177,11 +147,11 @@ def bad_input(volume_path, imports, renders, nan_path, blend_path, exr_path):
 
     scene = empty_scene(32, 32)
     add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
-    error, printed = _printed_by(lambda: bpy.ops.cellcast.import_volume(filepath=nan_path))
+    error, printed = printed_by(lambda: bpy.ops.cellcast.import_volume(filepath=nan_path))
     found["nan_import"] = {"error": error, "printed": printed}
     obj = bpy.context.object
     constant_transfer_function(obj, 1.0, 0.5)
-    error, printed = _printed_by(lambda: write_multilayer_exr(scene, exr_path))
+    error, printed = printed_by(lambda: write_multilayer_exr(scene, exr_path))
     found["nan_render"] = {"error": error, "printed": printed, "exr": exr_path + ".exr", "object": obj.name}
     return found
 

@@ -5,7 +5,16 @@ import pytest
 
 from exr_files import read_channels
 from fixtures.data import data_dir
-from fixtures.volume_files import write_cube, write_surface_only, write_tets, write_wedges_and_pyramids
+from fixtures.volume_files import (
+    grid_hexes,
+    grid_points,
+    hex_to_tets,
+    meshio,
+    write_cube,
+    write_surface_only,
+    write_tets,
+    write_wedges_and_pyramids,
+)
 
 SHARED_DATA = data_dir()
 
@@ -166,3 +175,117 @@ def test_readme_walkthrough_on_the_fire_simulation(blender, tmp_path):
     assert np.all(channels["ViewLayer.Failed.X"] == 0.0)
     assert channels["ViewLayer.Cells.X"].max() > 5
     assert np.isfinite(channels["ViewLayer.Depth.Z"][alpha > 0]).all()
+
+
+# --- numbered files: one file unless a sequence is chosen ----------------------------------
+
+SIZE, DENSITY = 16, 0.5  # an orthographic view 4 units wide from above; a constant medium of extinction 0.5
+
+
+def write_box(path, n, half, fields=("density",)):
+    """The box [-half, half]^3 of n^3 hexahedra by meshio, point fields `fields` (all 1)."""
+    points = grid_points(n, -half, half)
+    meshio.write(str(path), meshio.Mesh(points, [("hexahedron", grid_hexes(n))],
+                                         point_data={name: np.ones(len(points)) for name in fields}))
+    return str(path)
+
+
+def box_alpha(half):
+    """Alpha of the box of half-side `half` seen along z, a constant medium: 1 - exp(-DENSITY
+    2 half) where the pixel's centre lies over the box (centres at +-0.125, +-0.375...), 0 off it."""
+    centres = (np.arange(SIZE) + 0.5) / SIZE * 4.0 - 2.0
+    y, x = np.meshgrid(centres, centres, indexing="ij")
+    return np.where((np.abs(x) < half) & (np.abs(y) < half), 1.0 - np.exp(-DENSITY * 2 * half), 0.0)
+
+
+def render_frames(path, out_path, frames, **options):
+    """(In Blender) Import `path` (with the import's `options`) under an orthographic camera
+    from above, a constant medium of extinction DENSITY; render each frame to an EXR (or its
+    error): what the object stores and each frame's EXR."""
+    import bpy
+    from scene_helpers import add_camera, constant_transfer_function, empty_scene, import_volume, render_error, \
+        write_multilayer_exr
+
+    scene = empty_scene(SIZE, SIZE)
+    add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
+    obj = import_volume(path, **options)
+    constant_transfer_function(obj, 1.0, DENSITY)
+    found = {"filepath": obj.cellcast.filepath, "cells": sum(c.count for c in obj.cellcast.cell_counts),
+             "exr": {}, "errors": {}}
+    for frame in frames:
+        scene.frame_set(frame)
+        error = render_error(scene)
+        if error:
+            found["errors"][frame] = error
+        else:
+            found["exr"][frame] = write_multilayer_exr(scene, f"{out_path}_{frame}")
+    bpy.ops.wm.read_homefile(use_empty=True)
+    return found
+
+
+def test_a_file_whose_name_ends_in_digits_renders_itself(blender, tmp_path):
+    """The issue's folder: case_Re1000.vtk (the box of half-side 1, 27 cells) and
+    case_Re2000.vtk (half-side 0.5, 8 cells); importing the second keeps its own path and
+    every frame renders it, never the other file."""
+    write_box(tmp_path / "case_Re1000.vtk", 3, 1.0)
+    asked = write_box(tmp_path / "case_Re2000.vtk", 2, 0.5)
+    found = blender.run(render_frames, path=asked, out_path=str(tmp_path / "re"), frames=[1, 2])
+    assert found["filepath"] == asked and found["cells"] == 8 and not found["errors"], found
+    for frame in (1, 2):
+        alpha = read_channels(found["exr"][str(frame)])["ViewLayer.Combined.A"]
+        assert np.abs(alpha - box_alpha(0.5)).max() < 1e-4, (frame, alpha)
+
+
+def test_a_sequence_whose_frame_differs_from_the_first_is_reported(blender, tmp_path):
+    """flow_0001 is the box of 8 cells with one field, flow_0002 one of 27 cells with two: no
+    run, so the import reads flow_0001 alone; chosen as a sequence, frame 1 renders and
+    frame 2 is an error naming the frame, its file and what differs."""
+    write_box(tmp_path / "flow_0001.vtu", 2, 0.5)
+    write_box(tmp_path / "flow_0002.vtu", 3, 0.5, ("density", "pressure"))
+    first = str(tmp_path / "flow_0001.vtu")
+    alone = blender.run(render_frames, path=first, out_path=str(tmp_path / "alone"), frames=[2])
+    assert alone["filepath"] == first and not alone["errors"], alone
+    assert np.abs(read_channels(alone["exr"]["2"])["ViewLayer.Combined.A"] - box_alpha(0.5)).max() < 1e-4
+    chosen = blender.run(render_frames, path=first, out_path=str(tmp_path / "chosen"), frames=[1, 2],
+                         use_sequence=True)
+    assert chosen["filepath"] == str(tmp_path / "flow_####.vtu"), chosen
+    assert np.abs(read_channels(chosen["exr"]["1"])["ViewLayer.Combined.A"] - box_alpha(0.5)).max() < 1e-4
+    assert list(chosen["errors"]) == ["2"], chosen
+    message = chosen["errors"]["2"]
+    assert (f"frame 2's file {tmp_path / 'flow_0002.vtu'} differs from the sequence's first file flow_0001.vtu: "
+            f"27 cells, not 8; point fields density, pressure, not density") in message, message
+
+
+# --- a mesh without fields ------------------------------------------------------------------
+
+def render_uniform(path, out_path):
+    """(In Blender) A .vtu without fields imported at the default transfer function (viridis,
+    opacity rising to 1 at the top), absolute density DENSITY, legend on: its EXR, the ramp's
+    top colour and what the field list holds."""
+    from scene_helpers import add_camera, empty_scene, import_volume, write_multilayer_exr
+
+    scene = empty_scene(SIZE, SIZE)
+    add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
+    obj = import_volume(path, legend=True)
+    settings = obj.cellcast
+    settings.density_mode, settings.density = 'ABSOLUTE', DENSITY
+    return {"exr": write_multilayer_exr(scene, out_path), "top": list(settings.color_ramp.evaluate(1.0)),
+            "fields": len(settings.fields), "field": settings.field}
+
+
+def test_a_mesh_without_fields_renders_as_a_uniform_medium(blender, tmp_path):
+    """The box [-1, 1]^3 in 48 tetrahedra, no field: along z every ray inside crosses a
+    chord of 2, so alpha = 1 - exp(-DENSITY * top opacity 1 * 2) = 0.632, and the colour is
+    the ramp's top one (premultiplied: colour * alpha); off the box nothing, and no legend."""
+    path = tmp_path / "bare.vtu"
+    points = grid_points(2)
+    meshio.write(str(path), meshio.Mesh(points, [("tetra", hex_to_tets(grid_hexes(2)))]))
+    found = blender.run(render_uniform, path=str(path), out_path=str(tmp_path / "bare"))
+    assert found["fields"] == 0 and found["field"] == ""
+    channels = read_channels(found["exr"])
+    alpha = channels["ViewLayer.Combined.A"]
+    assert found["top"][3] == pytest.approx(1.0)
+    assert np.abs(alpha - box_alpha(1.0)).max() < 1e-4, alpha
+    for channel, top in zip("RGB", found["top"][:3]):
+        colour = channels[f"ViewLayer.Combined.{channel}"]
+        assert np.abs(colour - top * box_alpha(1.0)).max() < 1e-4, (channel, colour)

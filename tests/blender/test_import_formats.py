@@ -29,7 +29,7 @@ OPACITY, DENSITY = 1.0, 0.5  # a constant medium: alpha = 1 - exp(-opacity * den
 # files come with no field at all (meshio's writers drop point data), the rest with only
 # their own tags (medit:ref, su2:tag...), which render as well through a constant medium.
 KEEPS_FIELD = {".vtu", ".vtk", ".vts", ".vtr", ".vti", ".pvtu", ".pvts", ".pvtr", ".pvti", ".dat", ".tec", ".xyz", ".x", ".g", ".grd", ".bin", ".q", ".off", ".cgns", ".e", ".exo",
-               ".ex2", ".med", ".xdmf", ".xmf", ".h5m"}
+               ".ex2", ".gen", ".med", ".xdmf", ".xmf", ".h5m"}
 NO_FIELD = {".msh", ".inp", ".bdf", ".fem", ".nas"}
 
 
@@ -103,7 +103,7 @@ def format_files(folder):
         section(zone, "Hexes", "HEXA_8", 1, hexes + 1, len(hexes))
         solution(zone, "FlowSolution", None, {"density": points[:, 0] + 1.0})
     files[".cgns"] = (str(folder / "cube.cgns"), 8, 27, "density")
-    for suffix in (".e", ".exo", ".ex2"):
+    for suffix in (".e", ".exo", ".ex2", ".gen"):
         path = write_exodus_cube(folder / f"cube{suffix}", "NETCDF3_64BIT_OFFSET", "density",
                                  lambda p, t: p[:, 0] + 1.0, times=[0.0])
         files[suffix] = (path, 8, 27, "density")
@@ -113,10 +113,10 @@ def format_files(folder):
 def import_and_render_each(cases, out_dir):
     """(In Blender) Each case {suffix: (path, field)} imported into an empty scene under an
     orthographic camera looking down -z, rendered with a constant medium through its field
-    (else its first; with none, the render's error); what the Object Data tab shows and the
-    render's EXR."""
+    (else its first; with none, as a uniform medium of the ramp's top); what the Object Data
+    tab shows and the render's EXR."""
     import bpy
-    from scene_helpers import add_camera, constant_transfer_function, empty_scene, render_error, write_multilayer_exr
+    from scene_helpers import add_camera, constant_transfer_function, empty_scene, write_multilayer_exr
 
     found = {}
     for suffix, (path, field) in cases.items():
@@ -132,10 +132,8 @@ def import_and_render_each(cases, out_dir):
         chosen = field if field in fields else next(iter(fields), None)
         if chosen:
             settings.field = chosen
-            constant_transfer_function(obj, OPACITY, DENSITY)
-            result["exr"] = write_multilayer_exr(scene, str(Path(out_dir) / suffix.strip(".")))
-        else:
-            result["render_error"] = render_error(scene)
+        constant_transfer_function(obj, OPACITY, DENSITY)
+        result["exr"] = write_multilayer_exr(scene, str(Path(out_dir) / suffix.strip(".")))
         found[suffix] = result
     return found
 
@@ -163,13 +161,11 @@ def test_every_format_of_the_dialog_imports_and_renders(blender, tmp_path):
             # f = x + 2y + 3z over the cube; the multiblock's second cube lies at 2 <= z <= 4.
             assert result["fields"][field] == pytest.approx([-6.0, 15.0 if suffix == ".vtm" else 6.0]), suffix
         if suffix in NO_FIELD:
-            assert not result["fields"] and "has no field chosen" in result["render_error"], suffix
-            continue
+            assert not result["fields"], suffix  # rendered as a uniform medium: the same alpha
         channels = read_channels(result["exr"])
         alpha = channels["ViewLayer.Combined.A"]
         expected = np.where(_inside(), 1.0 - np.exp(-OPACITY * DENSITY * thickness[suffix]), 0.0)
         assert np.abs(alpha - expected).max() < 1e-4, (suffix, alpha)
-    assert {s for s, r in found.items() if "exr" in r} == set(files) - NO_FIELD
 
 
 def issue_16_files(folder):
@@ -290,6 +286,52 @@ def test_a_vtm_becomes_one_object_per_block(blender, tmp_path):
         "assembly right/inner": {"block": "right/inner", "cells": 4, "field": "f"},
         "assembly block 3": {"block": "block 3", "cells": 8, "field": "f"},
     }
+
+
+def vtm_with_surfaces(vtm, out_dir):
+    """(In Blender) A .vtm of a volume block and surface blocks imported in each Blocks mode
+    and rendered as a constant medium: per mode the objects' names and blocks, their cells,
+    what the import printed (its notes) and the render's EXR."""
+    import bpy
+    from scene_helpers import add_camera, constant_transfer_function, empty_scene, printed_by, write_multilayer_exr
+
+    found = {}
+    for mode in ('OBJECTS', 'MERGED'):
+        scene = empty_scene(SIZE, SIZE)
+        add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
+        error, printed = printed_by(lambda: bpy.ops.cellcast.import_volume(filepath=vtm, frame_camera=False,
+                                                                            vtm_blocks=mode))
+        volumes = [obj for obj in bpy.data.objects if obj.cellcast.is_volume]
+        for obj in volumes:
+            obj.cellcast.show_legend = False
+            constant_transfer_function(obj, OPACITY, DENSITY)
+        found[mode] = {"error": error, "printed": printed,
+                       "objects": {obj.name: [obj.cellcast.block, sum(c.count for c in obj.cellcast.cell_counts)]
+                                   for obj in volumes},
+                       "exr": write_multilayer_exr(scene, str(Path(out_dir) / mode))}
+    return found
+
+
+def test_a_vtm_with_surface_blocks_imports_its_volume_block(blender, tmp_path):
+    """A solver's multiblock (fixtures.paraview_files.write_multiblock_with_surfaces): the
+    cube's 64 hexahedra, a fault surface (.vtp) and a boundary patch (quads): in both modes
+    the volume block is imported, the import names what it skipped, and the render is the
+    cube's: alpha = 1 - exp(-0.5 * 2) over it."""
+    from fixtures.paraview_files import write_multiblock_with_surfaces
+
+    found = blender.run(vtm_with_surfaces, vtm=write_multiblock_with_surfaces(tmp_path / "model.vtm"),
+                        out_dir=str(tmp_path))
+    assert found["OBJECTS"]["objects"] == {"model internal": ["internal", 64]}
+    assert found["MERGED"]["objects"] == {"model": ["", 64]}
+    for mode in ('OBJECTS', 'MERGED'):
+        result = found[mode]
+        assert result["error"] is None, result
+        for block in ("fault", "boundary/wall"):
+            assert f"block '{block}'" in result["printed"] and "has no volume cells; skipped" in result["printed"], \
+                (mode, result["printed"])
+        alpha = read_channels(result["exr"])["ViewLayer.Combined.A"]
+        expected = np.where(_inside(), 1.0 - np.exp(-OPACITY * DENSITY * 2.0), 0.0)
+        assert np.abs(alpha - expected).max() < 1e-4, (mode, alpha)
 
 
 def missing_piece_errors(pvd, missing):
