@@ -48,6 +48,7 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
                     "by default only when the next (or previous) number's file holds the same mesh: the same cell "
                     "count and fields (a .pvd's or an Exodus file's time steps are always one per frame)",
         default=False,
+        options={'SKIP_SAVE'},  # never the last import's choice: each file's default comes from its neighbours
     )
     # The file whose neighbours set the dialog's Sequence default (see check).
     sequence_checked_for: StringProperty(options={'HIDDEN', 'SKIP_SAVE'})
