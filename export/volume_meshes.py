@@ -171,7 +171,7 @@ _first_frames = {}
 def _check_sequence_frame(obj, frame, read, volume):
     """Refuse a '#' sequence's frame file that is not a frame of the first file's mesh (other
     cells or fields: a file that only shares the name), naming the frame, the file and what
-    differs."""
+    differs. A first file that cannot be read is its own frame's error, not this one's."""
     pattern = _absolute(obj, "filepath")
     files = frame_files(pattern) if is_sequence(pattern) else []
     first = os.path.normpath(files[0][1]) if files else read.path
@@ -180,7 +180,10 @@ def _check_sequence_frame(obj, frame, read, volume):
     first_read = dataclasses.replace(read, path=first)
     key = (first_read, _files_key(obj, first_read))
     if key not in _first_frames:
-        _first_frames[key] = mesh_signature(_read(obj, first_read))
+        try:
+            _first_frames[key] = mesh_signature(_read(obj, first_read))
+        except SceneError:
+            return
     differences = mesh_differences(_first_frames[key], volume)
     if differences:
         raise SceneError(f"Object {obj.name!r}: frame {frame}'s file {read.path} differs from the sequence's "

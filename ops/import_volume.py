@@ -110,7 +110,7 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
         try:
             block, volume = self._blocks(path, q_path)[0][0] if frame_sequence(path) else (None, None)
             self.use_sequence = volume is not None and self._is_run(path, q_path, block, volume)
-        except ReaderError:
+        except (ReaderError, OSError):
             self.use_sequence = False  # the import itself will say what is wrong with the file
         return True
 

@@ -584,8 +584,7 @@ CGNS_30_CODE = {"TETRA_4": 10, "PYRA_5": 12, "PYRA_13": 13, "PYRA_14": 14, "PENT
 
 
 def write_cgns_version(path, version, code, connectivity, count, points):
-    with cgns_file(path) as root:
-        root["CGNSLibraryVersion"][" data"][...] = np.float32(version)
+    with cgns_file(path, version) as root:
         zone = unstructured_zone(base_node(root), "Zone", points, count)
         elements = node(zone, "Cells", "Elements_t", np.array([code, 0], dtype=np.int32))
         node(elements, "ElementRange", "IndexRange_t", np.array([1, count], dtype=np.int64))
