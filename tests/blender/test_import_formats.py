@@ -168,6 +168,22 @@ def test_every_format_of_the_dialog_imports_and_renders(blender, tmp_path):
         assert np.abs(alpha - expected).max() < 1e-4, (suffix, alpha)
 
 
+def test_a_genesis_g_file_imports_as_exodus_beside_a_plot3d_g(blender, tmp_path):
+    """`.g` is Genesis' suffix and PLOT3D's grid suffix: the netCDF one goes to the Exodus
+    reader, the other to PLOT3D's; both are the cube with density x + 1 and render so."""
+    genesis = write_exodus_cube(tmp_path / "mesh.g", "NETCDF3_CLASSIC", "density", lambda p, t: p[:, 0] + 1.0,
+                                times=[0.0])
+    _plot3d(tmp_path / "grid.g", tmp_path / "grid.q")
+    cases = {"genesis.g": (genesis, "density"), "plot3d.g": (str(tmp_path / "grid.g"), "density")}
+    found = blender.run(import_and_render_each, cases=cases, out_dir=str(tmp_path))
+    for case, result in found.items():
+        assert (result["cells"], result["points"]) == (8, 27), case
+        assert result["fields"]["density"] == pytest.approx([0.0, 2.0]), case
+        alpha = read_channels(result["exr"])["ViewLayer.Combined.A"]
+        expected = np.where(_inside(), 1.0 - np.exp(-OPACITY * DENSITY * 2.0), 0.0)
+        assert np.abs(alpha - expected).max() < 1e-4, (case, alpha)
+
+
 def issue_16_files(folder):
     """The three files of issue #16 that VTK reads and the first reader refused, as the cube of
     `write_vtk_cube`: a .vtu with a vtkStringArray in its FieldData (as ParaView and VTK's CGNS

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from conftest import ENVIRONMENTS, REPO, blender_python
-from fixtures.volume_files import write_cube, write_tets
+from fixtures.volume_files import grid_hexes, grid_points, write_cube, write_tets
 
 
 def test_zip_holds_the_addon_and_its_wheels_only(extension_zip):
@@ -239,6 +239,13 @@ def test_panels_draw_existing_settings(blender, tmp_path):
     assert {"use_pass_z", "use_pass_cells", "use_pass_failed"} <= set(drawn["CELLCAST_PT_passes"])
     assert {"filepath", "field", "fields", "density", "range_min"} <= set(drawn["CELLCAST_PT_volume"])
     assert "color_ramp" in drawn["CELLCAST_PT_transfer_function"]
+
+
+def test_the_volume_panel_says_a_mesh_without_fields_is_a_uniform_medium(blender, tmp_path):
+    path = tmp_path / "bare.vtu"
+    meshio.write(str(path), meshio.Mesh(grid_points(2), [("hexahedron", grid_hexes(2))]))
+    drawn = blender.run(panels_draw, cube_path=str(path))["CELLCAST_PT_volume"]
+    assert "No fields: rendered as a uniform medium" in drawn and "field" not in drawn, drawn
 
 
 def generic_panels():
