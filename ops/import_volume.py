@@ -11,7 +11,7 @@ from ..export.errors import SceneError
 from ..export.volume_meshes import cached_mesh, read_object_volume
 from ..export.volume_summary import byte_size
 from ..volume_data import ReaderError, read_volume
-from ..volume_data.frame_sequences import frame_sequence, frame_files, is_run_of_one_mesh
+from ..volume_data.frame_sequences import frame_files, frame_sequence, is_run_of_one_mesh, is_sequence
 from ..volume_data.readers import has_blocks, read_vtm_blocks, time_steps
 from ..volume_data.readers.formats import file_patterns
 from ..volume_object import colour_management, framing
@@ -130,6 +130,12 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
         for warning in notes + [w for _, volume in named for w in volume.warnings]:
             self.report({'WARNING'}, warning)
         sequence = frame_sequence(path) if wanted else None
+        if not sequence and is_sequence(path):
+            # The object keeps a sequence as its '#' pattern (volume_files.py), so a file of its own
+            # whose name has a '#' would be read as one: refused rather than rendering another file.
+            self.report({'ERROR'}, f"{path}: its name has a '#', which Cellcast reads as a frame sequence's "
+                                   f"number; rename the file to import it alone")
+            return {'CANCELLED'}
         if sequence:
             self.report({'INFO'}, f"{os.path.basename(sequence[0])}: a sequence of {len(frame_files(sequence[0]))} "
                                   f"files, one per frame")

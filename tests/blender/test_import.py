@@ -84,9 +84,11 @@ def test_import_failures_leave_the_scene_unchanged(blender, tmp_path):
         "corrupt": str(corrupt),
         "surface_only": write_surface_only(tmp_path / "triangles.vtu"),
     }
+    files["hash_in_name"] = write_cube(tmp_path / "run#3.vtu")
     found = blender.run(import_files, paths=list(files.values()))
     for key, path in files.items():
         assert found[path]["unchanged"], key
+    assert "run#3.vtu: its name has a '#'" in found[files["hash_in_name"]]["error"]
     assert "no such file" in found[files["missing"]]["error"]
     assert "corrupt.vtu" in found[files["corrupt"]]["error"]
     assert "no volume cells" in found[files["surface_only"]]["error"]
