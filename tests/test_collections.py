@@ -176,3 +176,25 @@ def test_a_pvd_of_multiblock_pieces(tmp_path):
     # What Pack for Render Farm copies and the mesh cache watches: the multiblock's pieces too.
     assert [str(p.relative_to(tmp_path)) for p in files_read(pvd, step=1)] == [
         "series.pvd", "assembly_1.vtm", *(f"assembly_1/assembly_1_{i}.vtu" for i in (0, 1, 4, 5))]
+
+
+def test_pieces_a_packer_moved_are_read_where_their_folder_is_now(tmp_path):
+    """A render-farm packer may move a collection's pieces away from where it names them
+    (BAT puts files outside its project under _outside_project/): `piece_folders` says
+    where each folder of pieces is now, also for the pieces of a nested collection, and the
+    read gives the same volume."""
+    for t in (0, 1):
+        write_multiblock(tmp_path / "series" / f"assembly_{t}.vtm", n=2)
+    pvd = write_pvd(tmp_path / "series.pvd", [(0.0, 0, "series/assembly_0.vtm"), (1.0, 0, "series/assembly_1.vtm")])
+    expected = read_volume(pvd, step=1)
+    moved = tmp_path / "elsewhere"
+    (tmp_path / "series").rename(moved)
+    with pytest.raises(ReaderError, match="its piece .*assembly_1.vtm is missing"):
+        read_volume(pvd, step=1)
+    # The .vtm names its pieces in assembly_1/ beside it: relative to the .pvd, series/assembly_1.
+    folders = {"series": str(moved), "series/assembly_1": str(moved / "assembly_1")}
+    volume = read_volume(pvd, step=1, piece_folders=folders)
+    assert np.array_equal(volume.points, expected.points) and np.array_equal(volume.cells, expected.cells)
+    assert np.array_equal(volume.point_fields["f"], expected.point_fields["f"])
+    assert [str(p.relative_to(tmp_path)) for p in files_read(pvd, step=1, piece_folders=folders)] == [
+        "series.pvd", "elsewhere/assembly_1.vtm", *(f"elsewhere/assembly_1/assembly_1_{i}.vtu" for i in (0, 1, 4, 5))]

@@ -463,3 +463,27 @@ def test_vertex_indices_out_of_range_are_refused(tmp_path):
     first = text[body:].split()[0]
     path.write_text(text[:body] + text[body:].replace(first, "99", 1))
     refused(path, "cell 0 refers to vertex 99")
+
+
+def test_parallel_pieces_a_packer_moved_are_read_where_their_folder_is_now(tmp_path):
+    """The core opens a parallel file's pieces beside it; pieces moved elsewhere (a packer's
+    `_outside_project/`) are read from the folder `piece_folders` names, through a copy of
+    the parallel file naming them there; the parallel file itself is left as it was."""
+    from volume_data.readers import files_read
+
+    path = write_xml(tmp_path / "grid.pvts", structured_grid(), "appended", "zlib", 64, False, pieces=2)
+    expected = read_volume(path)
+    moved = tmp_path / "moved"
+    moved.mkdir()
+    for piece in tmp_path.glob("grid_*.vts"):
+        piece.rename(moved / piece.name)
+    original = path.read_bytes()
+    with pytest.raises(ReaderError, match="grid_0.vts"):
+        read_volume(path)
+    volume = read_volume(path, piece_folders={".": str(moved)})
+    assert np.array_equal(volume.points, expected.points) and np.array_equal(volume.cells, expected.cells)
+    assert volume.point_fields.keys() == expected.point_fields.keys()
+    assert all(np.array_equal(volume.point_fields[n], expected.point_fields[n]) for n in expected.point_fields)
+    assert path.read_bytes() == original
+    assert [p.name for p in files_read(path, piece_folders={".": str(moved)})[1:]] == ["grid_0.vts", "grid_1.vts"]
+    assert {p.parent for p in files_read(path, piece_folders={".": str(moved)})[1:]} == {moved}

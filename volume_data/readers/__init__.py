@@ -16,8 +16,10 @@ Pure Python + numpy, with meshio, h5py and the core (VTK's formats) for the file
 * Exodus II (.e, .exo, .ex2): exodus.py (one time step per frame).
 * everything else: meshio (meshio_reader.py).
 
-formats.py lists the formats offered (the import dialog's filter); `time_steps` and
-`files_read` answer, for any file, what a frame sequence and a render-farm pack need.
+formats.py lists the formats offered (the import dialog's filter); `time_steps`,
+`files_read` and `plot3d_files` answer, for any file, what a frame sequence and a render-farm
+pack need. A collection's or parallel file's pieces are read where `piece_folders` says they
+are now (piece_folders.py), else where it names them.
 """
 
 from __future__ import annotations
@@ -30,8 +32,9 @@ from .formats import format_of
 from .meshio_reader import read_meshio
 from .off import read_off
 from .paraview_collections import pvd_step_files, pvd_time_steps, read_pvd, read_vtm, vtm_block_files, vtm_blocks
+from .piece_folders import Locate, nested, piece_locator
 from .plot3d import grid_candidates, is_solution_name, read_plot3d, solution_candidates
-from .vtk_files import read_vtk_file
+from .vtk_files import parallel_piece_files, read_vtk_file
 from ..volume import ReaderError, VolumeData
 
 __all__ = [
@@ -39,6 +42,7 @@ __all__ = [
     "exodus_time_steps",
     "files_read",
     "has_blocks",
+    "plot3d_files",
     "read_cgns",
     "read_exodus",
     "read_meshio",
@@ -58,19 +62,27 @@ def _first_existing(candidates: list[Path]) -> Path | None:
     return next((c for c in candidates if c.is_file()), None)
 
 
-def _read_plot3d_pair(path: Path, tets: bool, q_path) -> VolumeData:
-    """Resolve which file is the grid and which the solution, then read them."""
-    if q_path is None and is_solution_name(path):
+def plot3d_files(path, q_path=None) -> tuple[Path, Path | None]:
+    """(grid, solution or None) that a PLOT3D read of `path` opens: `q_path` when given, else
+    the usual neighbour of a grid file (none when there is none), or the grid of a solution
+    file. Raises ReaderError when a solution file has no grid beside it."""
+    path = Path(path)
+    if q_path is not None:
+        return path, Path(q_path)
+    if is_solution_name(path):
         grid = _first_existing(grid_candidates(path))
         if grid is None:
             looked = ", ".join(c.name for c in grid_candidates(path))
             raise ReaderError(f"{path}: looks like a PLOT3D solution (Q) file, but no grid file found (looked for {looked})")
-        return read_plot3d(grid, path, tets=tets)
-    if q_path is not None:
-        return read_plot3d(path, q_path, tets=tets)
-    found = _first_existing(solution_candidates(path))
-    volume = read_plot3d(path, found, tets=tets)
-    if found is None:
+        return grid, path
+    return path, _first_existing(solution_candidates(path))
+
+
+def _read_plot3d_pair(path: Path, tets: bool, q_path) -> VolumeData:
+    """Resolve which file is the grid and which the solution, then read them."""
+    grid, solution = plot3d_files(path, q_path)
+    volume = read_plot3d(grid, solution, tets=tets)
+    if solution is None:
         looked = ", ".join(c.name for c in solution_candidates(path)) or "none by name"
         volume.warnings.append(f"{path.name}: no PLOT3D solution file found (looked for {looked}); geometry only")
     return volume
@@ -93,24 +105,37 @@ def has_blocks(path) -> bool:
     return _reader(Path(path)) == "vtm"
 
 
-def files_read(path, step: int | None = None, block: str | None = None) -> list[Path]:
-    """The files `read_volume(path, step=step, block=block)` opens: the file, and for a
-    collection its pieces, theirs too (a PLOT3D solution file is the caller's `q_path`)."""
-    path = Path(path)
+def _pieces_named(path: Path, step: int | None, block: str | None) -> list[Path]:
+    """The pieces the file names, as it names them: a collection's (of the step or block), a
+    parallel file's; [] for a file of none."""
     reader = _reader(path)
     if reader == "pvd":
-        pieces = pvd_step_files(path, step or 0)
-    elif reader == "vtm":
-        pieces = vtm_block_files(path, block)
-    else:
-        return [path]
-    # A piece may be a collection itself (a .pvd of .vtm files): its pieces too. A missing
-    # one is listed as it is, for the caller to report.
-    return [path, *(file for piece in pieces for file in (files_read(piece) if piece.is_file() else [piece]))]
+        return pvd_step_files(path, step or 0)
+    if reader == "vtm":
+        return vtm_block_files(path, block)
+    return parallel_piece_files(path) if reader == "vtk" else []
+
+
+def _files_located(path: Path, locate: Locate, step: int | None, block: str | None) -> list[Path]:
+    files = [path]
+    for named in _pieces_named(path, step, block):
+        # A piece may name pieces itself (a .pvd of .vtm files): theirs too. A missing one
+        # is listed as it is, for the caller to report.
+        found = locate(named)
+        files += _files_located(found, nested(locate, named, found), None, None) if found.is_file() else [found]
+    return files
+
+
+def files_read(path, step: int | None = None, block: str | None = None, piece_folders=None) -> list[Path]:
+    """The files `read_volume(path, step=step, block=block, piece_folders=piece_folders)`
+    opens: the file, and the pieces of a collection or parallel file, theirs too (a PLOT3D
+    solution file is the caller's `q_path`, see `plot3d_files`). Without `piece_folders`,
+    the pieces where the files name them."""
+    return _files_located(Path(path), piece_locator(path, piece_folders), step, block)
 
 
 def read_volume(path, tets: bool = False, q_path=None, step: int | None = None, block: str | None = None,
-                base: str | None = None, solution: str | None = None) -> VolumeData:
+                base: str | None = None, solution: str | None = None, piece_folders=None) -> VolumeData:
     """Read any supported volume file into a `VolumeData`.
 
     `tets=True` splits structured (PLOT3D, VTK) grids into 5 tetrahedra per hexahedron, as the
@@ -119,11 +144,20 @@ def read_volume(path, tets: bool = False, q_path=None, step: int | None = None, 
     .vtm by name (`vtm_blocks`; None: every block merged), `base` and `solution` a CGNS
     file's base and flow solution by name (None: the first). Unstructured files keep their
     own cells (the core renders hexahedra, wedges and pyramids natively), and the request
-    is noted in `warnings`. `q_path` names a PLOT3D solution file explicitly. Every failure (missing,
+    is noted in `warnings`. `q_path` names a PLOT3D solution file explicitly. `piece_folders`
+    ({folder of pieces as named, relative to `path`'s folder: the folder they are in now})
+    reads the pieces of a collection or parallel file from where a packer moved them. Every failure (missing,
     truncated or corrupt file, no volume cells, bad cells or fields) raises `ReaderError`
     naming the file. Fields with NaN or infinite values are read (they render transparent)
     and counted in `warnings`.
     """
+    return read_located(path, piece_locator(path, piece_folders), tets=tets, q_path=q_path, step=step, block=block,
+                        base=base, solution=solution)
+
+
+def read_located(path, locate: Locate, tets: bool = False, q_path=None, step: int | None = None,
+                 block: str | None = None, base: str | None = None, solution: str | None = None) -> VolumeData:
+    """`read_volume`, the pieces the file names read where `locate` finds them (piece_folders.py)."""
     path = Path(path)
     if not path.is_file():
         raise ReaderError(f"{path}: no such file")
@@ -135,15 +169,15 @@ def read_volume(path, tets: bool = False, q_path=None, step: int | None = None, 
     if (base or solution) and reader != "cgns":
         raise ReaderError(f"{path}: asked for a CGNS base or solution, but it is not a CGNS file")
     if reader == "pvd":  # its pieces were read by read_volume, their warnings made there
-        return read_pvd(path, step or 0, tets=tets)
+        return read_pvd(path, step or 0, tets=tets, locate=locate)
     if reader == "vtm":
-        return read_vtm(path, block, tets=tets)
+        return read_vtm(path, block, tets=tets, locate=locate)
     if reader == "plot3d" or q_path is not None:
         volume = _read_plot3d_pair(path, tets, q_path)
     elif reader == "cgns":
         volume = read_cgns(path, base, solution, tets=tets)
     elif reader == "vtk":
-        volume = read_vtk_file(path, tets=tets)
+        volume = read_vtk_file(path, tets=tets, locate=locate)
     else:
         if reader == "exodus":
             volume = read_exodus(path, step or 0)

@@ -15,6 +15,7 @@ import dataclasses
 import os
 
 from .plot3d import PLOT3D_EXTENSIONS
+from .vtk_files import PARALLEL_SUFFIXES
 
 
 @dataclasses.dataclass(frozen=True)
@@ -27,7 +28,7 @@ class Format:
 FORMATS = (
     Format("VTK XML unstructured grid", (".vtu",), "vtk"),
     Format("VTK XML structured, rectilinear and image grids", (".vts", ".vtr", ".vti"), "vtk"),
-    Format("VTK XML parallel (pieces)", (".pvtu", ".pvts", ".pvtr", ".pvti"), "vtk"),
+    Format("VTK XML parallel (pieces)", PARALLEL_SUFFIXES, "vtk"),
     Format("VTK legacy", (".vtk",), "vtk"),
     Format("ParaView data (time series of pieces)", (".pvd",), "pvd"),
     Format("VTK multiblock", (".vtm",), "vtm"),

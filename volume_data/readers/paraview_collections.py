@@ -10,7 +10,8 @@ XML files that name other VTK files, each read by `read_volume`.
   several DataSets). A DataSet without a file is an empty block and is skipped. A block is
   named by the path of names (the index where a block has none) from the root: "solid/wall".
 
-Pieces are named relative to the collection's folder. Merged pieces share the points they
+Pieces are named relative to the collection's folder, and read where `locate` finds them
+(piece_folders.py: where named, or where a packer moved them). Merged pieces share the points they
 have in common (bit-identical coordinates, as the pieces of one partitioned mesh have along
 their cuts), so that rays cross from piece to piece inside one mesh, not in and out of
 touching boundaries.
@@ -27,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .piece_folders import Locate, nested, piece_locator
 from ..volume import VTK_CELL_SIZES, VTK_HEXAHEDRON, VTK_TETRA, ReaderError, VolumeData
 
 
@@ -95,9 +97,9 @@ def pvd_step_files(path, step: int) -> list[Path]:
     return [file for timestep, _, file in sorted(entries, key=lambda e: e[1]) if timestep == steps[step]]
 
 
-def read_pvd(path, step: int = 0, tets: bool = False) -> VolumeData:
+def read_pvd(path, step: int = 0, tets: bool = False, locate: Locate | None = None) -> VolumeData:
     """Time step `step` of the .pvd: its pieces merged into one volume."""
-    return _read_pieces(Path(path), pvd_step_files(path, step), tets)
+    return _read_pieces(Path(path), pvd_step_files(path, step), tets, locate)
 
 
 # --- .vtm ------------------------------------------------------------------------------------
@@ -138,24 +140,25 @@ def vtm_block_files(path, block: str | None) -> list[Path]:
     return list(chosen[0].files)
 
 
-def read_vtm(path, block: str | None = None, tets: bool = False) -> VolumeData:
+def read_vtm(path, block: str | None = None, tets: bool = False, locate: Locate | None = None) -> VolumeData:
     """The .vtm's block named `block` (see `vtm_blocks`), or every block merged when None."""
-    return _read_pieces(Path(path), vtm_block_files(path, block), tets)
+    return _read_pieces(Path(path), vtm_block_files(path, block), tets, locate)
 
 
 # --- pieces ----------------------------------------------------------------------------------
 
-def _read_pieces(collection: Path, files: list[Path], tets: bool) -> VolumeData:
+def _read_pieces(collection: Path, named: list[Path], tets: bool, locate: Locate | None) -> VolumeData:
     # Imported here: the package's read_volume dispatches to this module, and a piece may be
     # any format it reads (a .pvd's pieces are often .vtm files).
-    from . import read_volume
+    from . import read_located
 
-    volumes = []
-    for file in files:
+    locate = locate or piece_locator(collection)
+    volumes, files = [], [locate(file) for file in named]
+    for name, file in zip(named, files):
         if not file.is_file():
             raise ReaderError(f"{collection}: its piece {file} is missing")
         try:
-            volumes.append(read_volume(file, tets=tets))
+            volumes.append(read_located(file, nested(locate, name, file), tets=tets))
         except ReaderError as error:
             raise ReaderError(f"{collection}: its piece {file.name} cannot be read: {error}") from None
     if len(volumes) > 1:

@@ -18,16 +18,24 @@ The rules are meshio_reader.py's:
   tetrahedra per hexahedron with ``tets=True``.
 
 What the core skips (string and bit arrays) arrives as notes and becomes warnings.
+
+A parallel file's pieces are read where `locate` finds them (piece_folders.py); the core
+opens them beside the parallel file, so pieces a packer moved are read through a copy of it
+naming them where they are.
 """
 
 from __future__ import annotations
 
+import tempfile
+import xml.etree.ElementTree as ElementTree
 from pathlib import Path
 
 import numpy as np
 
 from ..structured import structured_volume
 from ..volume import VTK_CELL_SIZES, VTK_HEXAHEDRON, VTK_PYRAMID, VTK_TETRA, VTK_WEDGE, ReaderError, VolumeData
+
+PARALLEL_SUFFIXES = (".pvtu", ".pvts", ".pvtr", ".pvti")  # files naming pieces (<Piece Source=...>)
 
 VTK_VOXEL = 11
 
@@ -89,6 +97,43 @@ def _read_core(path: Path) -> dict:
         # hear that the file is at fault (a file VTK reads, this reads too), as the other
         # readers say it.
         raise ReaderError(f"{exc} (truncated or corrupt file?)") from exc
+
+
+def _parallel_pieces(path: Path):
+    """(the parsed parallel file, its <Piece> elements naming a file), or None for a serial
+    file (a large .vtu is never parsed here) or one the core will say is broken."""
+    if path.suffix.lower() not in PARALLEL_SUFFIXES:
+        return None
+    try:
+        tree = ElementTree.parse(path)
+    except (ElementTree.ParseError, OSError):
+        return None
+    grid = tree.getroot().find(tree.getroot().get("type", ""))
+    return None if grid is None else (tree, [piece for piece in grid.findall("Piece") if piece.get("Source")])
+
+
+def parallel_piece_files(path) -> list[Path]:
+    """The piece files a parallel file names, as it names them (beside it); [] for a serial file."""
+    path = Path(path)
+    parsed = _parallel_pieces(path)
+    return [path.parent / piece.get("Source") for piece in parsed[1]] if parsed else []
+
+
+def _read_located(path: Path, locate) -> dict:
+    """The core's read of `path`, its pieces (a parallel file's) where `locate` finds them."""
+    parsed = _parallel_pieces(path) if locate else None
+    if parsed is None or all(locate(path.parent / p.get("Source")) == path.parent / p.get("Source") for p in parsed[1]):
+        return _read_core(path)
+    tree, pieces = parsed
+    for piece in pieces:
+        piece.set("Source", str(locate(path.parent / piece.get("Source")).resolve()))  # joined to the folder: kept absolute
+    with tempfile.TemporaryDirectory() as folder:
+        copy = Path(folder) / path.name
+        tree.write(copy)
+        try:
+            return _read_core(copy)
+        except ReaderError as error:
+            raise ReaderError(str(error).replace(str(copy), str(path))) from None
 
 
 def _fields(arrays: dict, kind: str, source: str, warnings: list[str], keep=None) -> dict[str, np.ndarray]:
@@ -164,10 +209,11 @@ def _volume_cells(data: dict, path: Path, warnings: list[str], duplicate=None):
     return cells, cell_types, new_offsets, None if kept.all() else kept
 
 
-def read_vtk_file(path, tets: bool = False) -> VolumeData:
-    """The volume cells and scalar fields of a VTK file, as a `VolumeData`."""
+def read_vtk_file(path, tets: bool = False, locate=None) -> VolumeData:
+    """The volume cells and scalar fields of a VTK file, as a `VolumeData` (a parallel file's
+    pieces where `locate` finds them; None: beside it)."""
     path = Path(path)
-    data = _read_core(path)
+    data = _read_located(path, locate)
     source = str(path)
     warnings = [f"{path.name}: {note}" for note in data["notes"]]
     data["point_data"].pop(_GHOST_ARRAY, None)
