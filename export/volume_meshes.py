@@ -17,7 +17,7 @@ import cellcast_core
 from ..volume_data import ReaderError, demo_volume, finite_range, positive_range, read_volume
 from ..volume_data.frame_sequences import frame_file, frame_files, is_sequence, time_step
 from ..volume_data.readers import files_read, time_steps
-from ..volume_object.volume_files import stored_path
+from ..volume_object.volume_files import piece_folders, stored_path
 from .errors import SceneError
 from .mesh_cache import mesh_cache
 
@@ -128,19 +128,20 @@ class FrameRead:
     block: str | None  # a .vtm's block; None: every block merged
     base: str | None  # a CGNS file's base; None: the first
     solution: str | None  # a CGNS base's flow solution; None: the first
+    piece_folders: tuple  # ((folder as named, where its pieces are), ...) of a collection or parallel file
 
     def volume_files(self):
-        """The file and, for a collection, the pieces this read opens (not the solution file):
-        the mesh cache keys on their modification times, Pack for Render Farm copies them.
-        Raises ReaderError when a collection cannot be parsed."""
-        return [os.path.normpath(f) for f in files_read(self.path, self.step, self.block)]
+        """The file and, for a collection or parallel file, the pieces this read opens (not
+        the solution file): the mesh cache keys on their modification times, Pack for Render
+        Farm copies them. Raises ReaderError when a collection cannot be parsed."""
+        return [os.path.normpath(f) for f in files_read(self.path, self.step, self.block, self.piece_folders)]
 
 
 def _frame_read(obj, path, step):
     """The FrameRead of `path` (at `step`) with the object's reader options."""
     settings = obj.cellcast
     return FrameRead(path, settings.split_tets, solution_file(obj), step, settings.block or None,
-                     settings.cgns_base or None, settings.cgns_solution or None)
+                     settings.cgns_base or None, settings.cgns_solution or None, piece_folders(settings))
 
 
 def frame_read(obj, frame):

@@ -12,14 +12,19 @@ from ..export.volume_meshes import cached_mesh, read_object_volume
 from ..export.volume_summary import byte_size
 from ..volume_data import ReaderError, read_volume
 from ..volume_data.frame_sequences import frame_sequence
-from ..volume_data.readers import has_blocks, time_steps, vtm_blocks
-from ..volume_data.readers.formats import file_patterns
+from ..volume_data.readers import has_blocks, plot3d_files, time_steps, vtm_blocks
+from ..volume_data.readers.formats import file_patterns, format_of
 from ..volume_object import colour_management, framing
 from ..volume_object.blender_objects import active_volume, describe_volume, new_volume_object
 from ..volume_object.read_settings import READ_SETTINGS
 
 # The formats the bundled readers read (the readers' own table), and only those.
 FILE_PATTERNS = file_patterns()
+
+def _reader_of(path):
+    entry = format_of(path)
+    return entry.reader if entry else None
+
 
 def _stored_path(path, relative):
     # Like images and VDB volumes: relative to the .blend ('//') once there is a .blend.
@@ -81,8 +86,17 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
     def execute(self, context):
         path = os.path.abspath(bpy.path.abspath(self.filepath))
         q_path = os.path.abspath(bpy.path.abspath(self.q_filepath)) if self.q_filepath else None
+        stem = os.path.splitext(os.path.basename(path))[0]
+        sequence = frame_sequence(path) if self.use_sequence and os.path.isfile(path) else None
         # Read everything before creating anything, so that a failure leaves the scene unchanged.
         try:
+            found_q = None
+            if q_path is None and not sequence and _reader_of(path) == "plot3d":
+                # The pair the reader finds, recorded as if chosen (a chosen Q file's grid as
+                # the File): the files travel to a render farm only when the object holds both.
+                grid, solution = plot3d_files(path)
+                found_q = str(solution) if solution and str(solution) != path else None
+                path, q_path = str(grid), str(solution) if solution else None
             separate = os.path.isfile(path) and has_blocks(path) and self.vtm_blocks == 'OBJECTS'
             blocks = [block.name for block in vtm_blocks(path)] if separate else [None]
             cgns = {"base": self.cgns_base or None, "solution": self.cgns_solution or None}
@@ -93,7 +107,8 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
             return {'CANCELLED'}
         for warning in (w for volume in volumes for w in volume.warnings):
             self.report({'WARNING'}, warning)
-        sequence = frame_sequence(path) if self.use_sequence else None
+        if found_q:
+            self.report({'INFO'}, f"Q File: {os.path.basename(found_q)}, found beside the grid")
 
         def configure(settings, block):
             settings.source = 'FILE'
@@ -110,7 +125,6 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
             settings.block = block or ""
             settings.cgns_base, settings.cgns_solution = self.cgns_base, self.cgns_solution
 
-        stem = os.path.splitext(os.path.basename(path))[0]
         for block, volume in zip(blocks, volumes):
             name = f"{stem} {block}" if block else stem
             obj = new_volume_object(context, name, volume, lambda settings: configure(settings, block))

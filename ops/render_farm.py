@@ -4,7 +4,8 @@ folder with relative paths, for farms and users without Blender Asset Tracer (BA
 What is copied: each volume object's file, for a '#' sequence the frame file of every frame
 of the frame range of each scene the object is in (with its Frame Offset), for a ParaView
 collection the pieces it names (a .pvd's of every time step, a .vtm's of the object's
-block), and a PLOT3D grid's solution file. Files in the .blend's folder keep their place
+block, a parallel file's), and a PLOT3D grid's solution file; the pieces' holders
+(volume_files.py) point at them in the copy. Files in the .blend's folder keep their place
 relative to it; files elsewhere go to `volumes/<their folder's name>/`; a collection's
 pieces keep their place relative to the collection. A file missing at pack time is an error
 naming the object and the file, and nothing is written. The open file is left as it was:
@@ -88,6 +89,7 @@ def pack(directory):
         raise PackError(f"Pack into another folder than the .blend's own ({blend_folder}): "
                         f"the packed .blend would replace it")
     volume_files.migrate_all()  # the paths an older .blend kept, into holders (their values unchanged)
+    volume_files.refresh_holders()  # the pieces' holders as the files name them now
 
     volumes = [obj for obj in bpy.data.objects if obj.cellcast.is_volume and obj.cellcast.source == 'FILE']
     plan, missing = [], []  # plan: (obj, key, [(frame, source path)])
@@ -130,6 +132,11 @@ def pack(directory):
         holder = getattr(obj.cellcast, volume_files.HOLDERS[key])
         # A sequence's holder names the first frame file packed (BAT expands it again).
         new_paths.append((holder, copies[files[0][1]]))
+        if key == "filepath":  # each folder of pieces' holder, where its pieces are packed
+            now = dict(volume_files.piece_folders(obj.cellcast))
+            new_paths += [(item.holder, os.path.join(packed_folder, os.path.relpath(now[item.folder], source_folder),
+                                                     os.path.basename(item.holder.filepath)))
+                          for item in obj.cellcast.piece_holders if item.holder is not None]
 
     target_blend = os.path.join(target, os.path.basename(blend))
     os.makedirs(target, exist_ok=True)

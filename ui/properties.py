@@ -46,11 +46,30 @@ class CellcastCellCount(bpy.types.PropertyGroup):
     count: IntProperty(name="Cells", min=0)
 
 
+class CellcastPieceHolder(bpy.types.PropertyGroup):
+    """The holder of one folder of the pieces a collection or parallel file names
+    (volume_object/volume_files.py)."""
+
+    folder: StringProperty(
+        name="Folder", options={'HIDDEN'},
+        description="The folder of the pieces as the volume file names it, relative to the file's folder",
+    )
+    holder: PointerProperty(
+        name="Holder", type=bpy.types.Volume, options={'HIDDEN'},
+        description="The Volume data-block holding the folder the pieces are in (the piece, or a glob of them)",
+    )
+
+
 def _tag_object(settings, _context):
     # Renders and the viewport read these settings from the evaluated object (where
     # keyframes and drivers show); a change made from Python or the panel reaches the
     # evaluated copy only once the object is tagged for the depsgraph.
     settings.id_data.update_tag()
+
+
+def _block_changed(settings, context):
+    volume_files.store_pieces(settings)  # another block, other pieces
+    _tag_object(settings, context)
 
 
 def _field_changed(settings, context):
@@ -115,12 +134,13 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
         name="Q File Holder", type=bpy.types.Volume, options={'HIDDEN'},
         description="The Volume data-block holding the path of the PLOT3D solution file",
     )
+    piece_holders: CollectionProperty(type=CellcastPieceHolder, options={'HIDDEN'})
     split_tets: BoolProperty(**READ_SETTINGS["split_tets"], update=_tag_object)
     block: StringProperty(
         name="Block",
         description="The block of a VTK multiblock (.vtm) file this object shows, by its path of names "
                     "('solid/wall'); empty: every block merged into one volume",
-        update=_tag_object,
+        update=_block_changed,
     )
     cgns_base: StringProperty(**READ_SETTINGS["cgns_base"], update=_tag_object)
     cgns_solution: StringProperty(**READ_SETTINGS["cgns_solution"], update=_tag_object)
@@ -342,6 +362,7 @@ class CellcastRenderSettings(bpy.types.PropertyGroup):
 
 
 classes = (
+    CellcastPieceHolder,
     CellcastFieldItem,
     CellcastCellCount,
     CellcastVolumeSettings,

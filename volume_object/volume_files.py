@@ -9,8 +9,19 @@ path naming one frame file) every file of the name's stem with a number, and rew
 path when the file moves. BAT keeps file names, so a sequence's '#' name is kept in the
 object's settings (`file_pattern_name`) and its folder is the holder's.
 
+The pieces a collection (.pvd, .vtm) or a parallel file (.pvtu...) names have holders too
+(`piece_holders`): one per folder of pieces, named after the file and the folder, holding
+the one piece there, or with *Sequence* on a glob of their names (`fire/fire_*.vtu`, the
+names' common start and end) that BAT expands to every piece. The holder's key is the folder
+as the file names it (relative to the file's folder); a render reads the pieces of that
+folder from the holder's folder (`piece_folders`), so they are found where BAT put them even
+when it moved them away from the file (pieces outside its project). A .pvd of 100 time
+steps x 4 parts in one folder has one holder: one per piece would list hundreds of
+data-blocks, one per step would depend on how each step's files are named.
+
 Before each save, a sequence holder naming a frame file that is gone is pointed at the
-lowest-numbered one on disk (`refresh_sequence_holders`), so BAT still finds the sequence.
+lowest-numbered one on disk, and the piece holders follow the files as they are now
+(`refresh_holders`): a folder of pieces added or gone, a piece renamed.
 
 One rule, `stored_path`: the holder's path when the object has a holder, else the path an
 older .blend stored in the object's own string property (read as it is until `migrate`,
@@ -21,7 +32,9 @@ import os
 
 import bpy
 
+from ..volume_data import ReaderError
 from ..volume_data.frame_sequences import frame_file, frame_files, is_sequence
+from ..volume_data.readers import files_read, time_steps
 
 # The settings' path property -> the pointer to its holder.
 HOLDERS = {"filepath": "file_holder", "q_filepath": "q_file_holder"}
@@ -70,6 +83,22 @@ def holder_file(pattern):
     return folder + _bat_sequence_name(name, files[0][0] if files else 1)
 
 
+def _own_holder(holder, name):
+    """`holder`, or a new holder named `name` when there is none or it is not the object's own."""
+    if holder is None or holder.users > 1 or holder.library is not None:
+        # A duplicated object shares its original's holders: it gets its own.
+        return bpy.data.volumes.new(f"{name} (Cellcast)")
+    return holder
+
+
+def _hold(holder, path, sequence):
+    # Set only when changed: a save (refresh_holders) leaves unchanged holders untouched.
+    if holder.filepath != path:
+        holder.filepath = path
+    if holder.is_sequence != sequence:
+        holder.is_sequence = sequence
+
+
 def store_path(settings, key, path):
     """Keep `path` as the settings' `key` (see stored_path), in the object's own holder."""
     if key in settings:
@@ -79,14 +108,79 @@ def store_path(settings, key, path):
         settings.file_pattern_name = _split(path)[1] if sequence else ""
     if not path:
         setattr(settings, HOLDERS[key], None)
-        return
-    holder = getattr(settings, HOLDERS[key])
-    if holder is None or holder.users > 1 or holder.library is not None:
-        # A duplicated object shares its original's holder: it gets one of its own.
-        holder = bpy.data.volumes.new(f"{_split(path)[1]} (Cellcast)")
+    else:
+        holder = _own_holder(getattr(settings, HOLDERS[key]), _split(path)[1])
         setattr(settings, HOLDERS[key], holder)
-    holder.filepath = holder_file(path) if sequence else path
-    holder.is_sequence = sequence
+        _hold(holder, holder_file(path) if sequence else path, sequence)
+    if key == "filepath":
+        store_pieces(settings)
+
+
+def _glob(names):
+    """One piece's name, or a glob of several: their common start, '*', their common end."""
+    if len(names) == 1:
+        return names[0]
+    start = os.path.commonprefix(names)
+    end = os.path.commonprefix([name[::-1] for name in names])[::-1]
+    end = end[len(end) - min(len(end), min(map(len, names)) - len(start)):]  # no overlap with the start
+    return start + "*" + end
+
+
+def _named_pieces(settings):
+    """{folder of pieces as named, relative to the volume file's folder: their names} of every
+    file the object's reads name (each frame file of a sequence, each time step, its block),
+    or None when its file is missing or cannot be parsed (the holders then stay as they are)."""
+    pattern, library = stored_path(settings, "filepath")
+    path = os.path.normpath(bpy.path.abspath(pattern, library=library)) if pattern else ""
+    files = [file for _, file in frame_files(path)] if is_sequence(path) else [path]
+    if not files or not all(os.path.isfile(file) for file in files):
+        return None
+    folders = {}
+    try:
+        for file in files:
+            steps = time_steps(file)
+            for step in range(len(steps)) if steps else [None]:
+                for piece in files_read(file, step, settings.block or None)[1:]:
+                    folder = os.path.relpath(os.path.dirname(piece), os.path.dirname(file)).replace(os.sep, "/")
+                    folders.setdefault(folder, set()).add(os.path.basename(piece))
+    except ReaderError:
+        return None
+    return folders
+
+
+def store_pieces(settings):
+    """Give each folder of pieces the object's file names a holder (see the module's docstring);
+    a folder's holder keeps its folder (where BAT or the user put the pieces) and follows
+    their names."""
+    folders = _named_pieces(settings) if settings.file_holder is not None else {}
+    if folders is None:
+        return
+    items = settings.piece_holders
+    for index in reversed(range(len(items))):
+        if items[index].folder not in folders:
+            items.remove(index)
+    kept = {item.folder: item for item in items}
+    file_folder, file_name = _split(stored_path(settings, "filepath")[0])
+    for folder, names in sorted(folders.items()):
+        item = kept.get(folder) or items.add()
+        item.folder = folder
+        glob = _glob(sorted(names))
+        if item.holder is not None:
+            where = _split(item.holder.filepath)[0]
+        else:
+            where = file_folder if folder == "." else f"{file_folder}{folder}/"
+        holder = _own_holder(item.holder, f"{file_name}: {'' if folder == '.' else folder + '/'}{glob}")
+        if item.holder != holder:
+            item.holder = holder
+        _hold(holder, where + glob, len(names) > 1)
+
+
+def piece_folders(settings):
+    """((folder of pieces as named, the absolute folder its holder names), ...): where a render
+    reads the pieces the object's file names (read_volume's `piece_folders`)."""
+    return tuple((item.folder, os.path.dirname(os.path.normpath(
+        bpy.path.abspath(item.holder.filepath, library=item.holder.original.library))))
+        for item in settings.piece_holders if item.holder is not None)
 
 
 def migrate(settings):
@@ -108,20 +202,21 @@ def migrate_all():
             migrate(obj.cellcast)
 
 
-def refresh_sequence_holders():
+def refresh_holders():
     """Point each sequence holder whose frame file is gone (a sequence trimmed at its start)
-    at the lowest-numbered file of its sequence on disk: BAT packs nothing of a sequence whose
-    holder names a missing file."""
+    at the lowest-numbered file of its sequence on disk (BAT packs nothing of a sequence whose
+    holder names a missing file), and the piece holders at the pieces named now."""
     for obj in bpy.data.objects:
         settings = obj.cellcast
         holder = settings.file_holder if obj.library is None and settings.is_volume else None
-        if holder is None or holder.library is not None or not settings.file_pattern_name:
+        if holder is None or holder.library is not None:
             continue
         path = bpy.path.abspath(holder.filepath)
-        if "*" not in os.path.basename(path) and not os.path.exists(path):
+        if settings.file_pattern_name and "*" not in os.path.basename(path) and not os.path.exists(path):
             refreshed = holder_file(stored_path(settings, "filepath")[0])
             if refreshed != holder.filepath:
                 holder.filepath = refreshed
+        store_pieces(settings)
 
 
 @bpy.app.handlers.persistent
@@ -131,4 +226,4 @@ def migrate_on_load(_file):
 
 @bpy.app.handlers.persistent
 def refresh_on_save(_file):
-    refresh_sequence_holders()
+    refresh_holders()

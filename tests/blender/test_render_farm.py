@@ -3,6 +3,7 @@
 Pack for Render Farm; the packed job renders, in a fresh Blender session with factory
 settings, the same pixels as the scene before packing, with the original folder gone."""
 
+import importlib.util
 import os
 import subprocess
 import sys
@@ -12,6 +13,7 @@ import numpy as np
 import pytest
 
 from exr_files import read_channels
+from fixtures.paraview_files import write_multiblock, write_pvd, write_time_series, write_vtk_cube
 from fixtures.volume_files import write_cube, write_gradient_cube
 
 BAT = [sys.executable, "-m", "blender_asset_tracer"]
@@ -52,13 +54,17 @@ def save_two_volumes(folder, blend_path):
 
 
 def render_job(blend_path):
-    """(In Blender) `blender -b job.blend -a` on a worker: the paths the volumes read, and the error if any."""
+    """(In Blender) `blender -b job.blend -a` on a worker: the paths the volumes read (the
+    last frame's file, and every file a read of it opens), and the error if any."""
     import bpy
     from scene_helpers import addon_module
 
     bpy.ops.wm.open_mainfile(filepath=blend_path)
-    source_file = addon_module("export.volume_meshes").source_file
-    files = {obj.name: source_file(obj, FRAMES[-1]) for obj in bpy.data.objects if obj.cellcast.is_volume}
+    meshes = addon_module("export.volume_meshes")
+    volumes = [obj for obj in bpy.data.objects if obj.cellcast.is_volume]
+    files = {obj.name: meshes.source_file(obj, FRAMES[-1]) for obj in volumes}
+    read = {obj.name: sorted(meshes.frame_read(obj, FRAMES[-1]).volume_files()
+                             + [meshes.solution_file(obj)] * bool(obj.cellcast.q_filepath)) for obj in volumes}
     try:
         bpy.ops.render.render(animation=True)
         error = None
@@ -66,7 +72,7 @@ def render_job(blend_path):
         error = str(failure)
     # The holders are Volume data-blocks: Blender must never try to read a .vtu as OpenVDB.
     loaded = [volume.name for volume in bpy.data.volumes if volume.grids.is_loaded]
-    return {"error": error, "files": files, "holders_loaded": loaded}
+    return {"error": error, "files": files, "read": read, "holders_loaded": loaded}
 
 
 def pack_with_operator(blend_path, directory):
@@ -264,30 +270,39 @@ def _write_plot3d_pair(folder):
     return folder / "wingxyz.bin", folder / "wingq.bin"
 
 
-def save_plot3d_scene(grid_path, q_path, blend_path):
-    """(In Blender) A .blend rendering frames 1-2 of a PLOT3D grid with its solution file
-    (both stored relative to the .blend, from another folder) to //out/frame_####.exr."""
+def save_plot3d_scene(grid_path, blend_path):
+    """(In Blender) A .blend rendering frames 1-2 of a PLOT3D grid imported alone (its
+    solution file found beside it; both stored relative to the .blend, from another folder)
+    to //out/frame_####.exr; the paths and holders stored, and what the import said."""
     import bpy
     from scene_helpers import add_camera, empty_scene, import_volume
 
     scene = empty_scene(16, 16)
     bpy.ops.wm.save_as_mainfile(filepath=blend_path)
     add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
-    obj = import_volume(grid_path, q_filepath=q_path)
+    obj = import_volume(grid_path)
     obj.cellcast.field = "density"
     scene.frame_start, scene.frame_end = FRAMES
     save_rendering_exr_frames(scene, blend_path)
-    return {"filepath": obj.cellcast.filepath, "q_filepath": obj.cellcast.q_filepath}
+    settings = obj.cellcast
+    return {"filepath": settings.filepath, "q_filepath": settings.q_filepath,
+            "holders": [settings.file_holder.filepath, settings.q_file_holder.filepath],
+            "holder_names": [settings.file_holder.name, settings.q_file_holder.name]}
 
 
-def test_a_plot3d_solution_travels_with_its_grid(blender, tmp_path):
+def test_a_found_plot3d_solution_travels_with_its_grid(blender, tmp_path):
+    """The import finds the grid's Q file beside it (wingxyz.bin -> wingq.bin) and records it
+    as if chosen, in a holder of its own: BAT and Pack for Render Farm pack it, and the job
+    renders the density field it holds with the original folder gone."""
     _needs_bat(blender)
     project = tmp_path / "project"
     project.mkdir()
     grid, q = _write_plot3d_pair(tmp_path / "data")
     blend = project / "wing.blend"
-    saved = blender.run(save_plot3d_scene, grid_path=str(grid), q_path=str(q), blend_path=str(blend))
-    assert saved == {"filepath": "//../data/wingxyz.bin", "q_filepath": "//../data/wingq.bin"}
+    saved = blender.run(save_plot3d_scene, grid_path=str(grid), blend_path=str(blend))
+    assert saved == {"filepath": "//../data/wingxyz.bin", "q_filepath": "//../data/wingq.bin",
+                     "holders": ["//../data/wingxyz.bin", "//../data/wingq.bin"],
+                     "holder_names": ["wingxyz.bin (Cellcast)", "wingq.bin (Cellcast)"]}
     before = blender.run(render_job, blend_path=str(blend))
     assert before["error"] is None, before
     expected = _images(project / "out")
@@ -305,7 +320,142 @@ def test_a_plot3d_solution_travels_with_its_grid(blender, tmp_path):
         done = blender.run(render_job, blend_path=str(job / "wing.blend"))
         assert done["error"] is None, (job.name, done)
         assert done["files"] == {"wingxyz": str(folder / "wingxyz.bin")}, job.name
+        assert done["read"] == {"wingxyz": [str(folder / "wingq.bin"), str(folder / "wingxyz.bin")]}, job.name
         _assert_same_images(expected, _images(job / "out"))
+    assert expected[1]["A"].max() > 0.1, "the density field shows"
+
+
+needs_vtk = pytest.mark.skipif(importlib.util.find_spec("vtkmodules") is None, reason="VTK's writers write the files")
+
+
+def _piece_holders():
+    """(In Blender) Each volume's piece holders: [folder as named, holder's name, path, sequence]."""
+    import bpy
+
+    return {obj.name: [[item.folder, item.holder.name, item.holder.filepath, item.holder.is_sequence]
+                       for item in obj.cellcast.piece_holders]
+            for obj in bpy.data.objects if obj.cellcast.is_volume}
+
+
+def save_collections_scene(files, blend_path):
+    """(In Blender) A .blend rendering frames 1-2 of the volumes [(file, field)] side by side
+    (a .vtm's blocks merged) to //out/frame_####.exr; their piece holders."""
+    import bpy
+    from scene_helpers import add_camera, empty_scene, import_volume
+
+    scene = empty_scene(48, 16)
+    bpy.ops.wm.save_as_mainfile(filepath=blend_path)
+    add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=10.0)
+    for x, (path, field) in zip((-3.2, 0.0, 3.2), files):
+        obj = import_volume(path, vtm_blocks='MERGED')
+        obj.location.x = x
+        obj.cellcast.field = field
+    scene.frame_start, scene.frame_end = FRAMES
+    save_rendering_exr_frames(scene, blend_path)
+    return _piece_holders()
+
+
+def _packed_files(job, data):
+    """The files under `job` below the folder `data` was packed to, relative to that folder."""
+    return sorted(str(p.relative_to(job / data)) for p in (job / data).rglob("*") if p.is_file())
+
+
+@needs_vtk
+def test_the_pieces_of_collections_and_parallel_files_travel(blender, tmp_path):
+    """A .pvd of two time steps with its pieces in a sub-folder, a .vtm (its pieces in the
+    writer's sub-folder) and a .pvtu (its piece beside it), outside the .blend's folder: each
+    folder of pieces has a holder BAT follows (a glob of several pieces, or the one piece);
+    BAT and Pack for Render Farm pack every piece, and with the original folder gone both
+    jobs render the same pixels, reading every file from the pack."""
+    _needs_bat(blender)
+    data = tmp_path / "data"
+    files = [[write_time_series(data, times=[0.0, 1.0], parts=2, n=2, name="fire"), "f"],
+             [write_multiblock(data / "assembly.vtm", n=2), "f"], [write_vtk_cube(data / "cube.pvtu"), "density"]]
+    project = tmp_path / "project"
+    project.mkdir()
+    blend = project / "scene.blend"
+    holders = blender.run(save_collections_scene, files=files, blend_path=str(blend))
+    assert holders == {
+        "fire": [["fire", "fire.pvd: fire/fire_*.vtu (Cellcast)", "//../data/fire/fire_*.vtu", True]],
+        "assembly": [["assembly", "assembly.vtm: assembly/assembly_*.vtu (Cellcast)",
+                      "//../data/assembly/assembly_*.vtu", True]],
+        "cube": [[".", "cube.pvtu: cube_0.vtu (Cellcast)", "//../data/cube_0.vtu", False]]}, holders
+    before = blender.run(render_job, blend_path=str(blend))
+    assert before["error"] is None and before["holders_loaded"] == [], before
+    expected = _images(project / "out")
+    assert not np.array_equal(expected[1]["R"], expected[2]["R"]), "the .pvd's two time steps differ"
+    for third in np.array_split(expected[1]["A"], 3, axis=1):
+        assert third.max() > 0.1, "each volume shows"
+
+    bat_job, op_job = tmp_path / "bat_job", tmp_path / "op_job"
+    _bat_pack(blend, bat_job)
+    pieces = sorted(["assembly.vtm", *(f"assembly/assembly_{i}.vtu" for i in (0, 1, 4, 5)), "cube.pvtu", "cube_0.vtu",
+                     "fire.pvd", *(f"fire/fire_{t}_{p}.vtu" for t in (0, 1) for p in (0, 1))])
+    bat_data = Path("_outside_project", *data.parts[1:])
+    assert _packed_files(bat_job, bat_data) == pieces
+    packing = blender.run(pack_with_operator, blend_path=str(blend), directory=str(op_job))
+    assert packing["error"] is None, packing
+    assert _packed_files(op_job, "volumes/data") == pieces
+
+    data.rename(tmp_path / "data_moved_away")
+    for job, folder in ((bat_job, bat_job / bat_data), (op_job, op_job / "volumes" / "data")):
+        done = blender.run(render_job, blend_path=str(job / "scene.blend"))
+        assert done["error"] is None and done["holders_loaded"] == [], (job.name, done)
+        assert sorted(f for read in done["read"].values() for f in read) == sorted(
+            str(folder / file) for file in pieces if not file.startswith("fire/fire_0")), job.name
+        _assert_same_images(expected, _images(job / "out"))
+
+
+def resave_listing_pieces(blend_path):
+    """(In Blender) Open the .blend and save it again: the piece holders after the save."""
+    import bpy
+
+    bpy.ops.wm.open_mainfile(filepath=blend_path)
+    bpy.ops.wm.save_mainfile()
+    return _piece_holders()
+
+
+@needs_vtk
+def test_pieces_bat_moves_away_from_their_collection_render_where_it_put_them(blender, tmp_path):
+    """A .pvd in the project naming pieces outside it (../sim/fire/...): BAT keeps the .pvd in
+    place and puts the pieces under _outside_project/, where the .pvd does not name them; the
+    job reads them where their holder points. The holder follows the .pvd when it changes
+    (a time step added, seen by the next save), so BAT packs the new pieces too."""
+    _needs_bat(blender)
+    sim = tmp_path / "sim"
+    write_time_series(sim, times=[0.0, 1.0], parts=2, n=2, name="fire")
+    project = tmp_path / "project"
+    project.mkdir()
+    pvd = project / "fire.pvd"
+
+    def entries(times):
+        return [(t, part, f"../sim/fire/fire_{t:g}_{part}.vtu") for t in times for part in (0, 1)]
+
+    write_pvd(pvd, entries([0.0]))
+    blend = project / "scene.blend"
+    first = blender.run(save_collections_scene, files=[[str(pvd), "f"]], blend_path=str(blend))
+    assert first == {"fire": [["../sim/fire", "fire.pvd: ../sim/fire/fire_0_*.vtu (Cellcast)",
+                               "//../sim/fire/fire_0_*.vtu", True]]}
+    write_pvd(pvd, entries([0.0, 1.0]))
+    resaved = blender.run(resave_listing_pieces, blend_path=str(blend))
+    assert resaved == {"fire": [["../sim/fire", "fire.pvd: ../sim/fire/fire_0_*.vtu (Cellcast)",
+                                 "//../sim/fire/fire_*.vtu", True]]}, "the holder's path follows; its name stays"
+    before = blender.run(render_job, blend_path=str(blend))
+    assert before["error"] is None, before
+    expected = _images(project / "out")
+    assert not np.array_equal(expected[1]["R"], expected[2]["R"]), "the two time steps differ"
+
+    job = tmp_path / "job"
+    _bat_pack(blend, job)
+    moved = Path("_outside_project", *sim.parts[1:], "fire")
+    assert _packed_files(job, ".") == sorted(["fire.pvd", *(str(moved / f"fire_{t}_{p}.vtu") for t in (0, 1) for p in (0, 1)),
+                                              "pack-info.txt", "scene.blend"])
+    sim.rename(tmp_path / "sim_moved_away")
+    done = blender.run(render_job, blend_path=str(job / "scene.blend"))
+    assert done["error"] is None, done
+    assert done["read"] == {"fire": sorted([str(job / "fire.pvd"), str(job / moved / "fire_1_0.vtu"),
+                                            str(job / moved / "fire_1_1.vtu")])}
+    _assert_same_images(expected, _images(job / "out"))
 
 
 def paths_typed_duplicated_and_saved_elsewhere(folder, blend_path, copy_path):
