@@ -14,7 +14,7 @@ from ..volume_data import ReaderError, read_volume
 from ..volume_data.frame_sequences import frame_sequence
 from ..volume_data.readers import has_blocks, plot3d_files, time_steps, vtm_blocks
 from ..volume_data.readers.formats import file_patterns, format_of
-from ..volume_object import colour_management, framing
+from ..volume_object import colour_management, framing, volume_files
 from ..volume_object.blender_objects import active_volume, describe_volume, new_volume_object
 from ..volume_object.read_settings import READ_SETTINGS
 
@@ -42,7 +42,8 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
     filter_glob: StringProperty(default=FILE_PATTERNS, options={'HIDDEN'})
     q_filepath: StringProperty(
         name="Q File",
-        description="PLOT3D solution file; empty finds the grid's usual neighbour (wingxyz.bin -> wingq.bin)",
+        description="PLOT3D solution file; empty finds the grid's usual neighbour (wingxyz.bin -> wingq.bin), "
+                    "which becomes the object's Q File",
         subtype='FILE_PATH',
     )
     split_tets: BoolProperty(**READ_SETTINGS["split_tets"])
@@ -160,6 +161,8 @@ class CELLCAST_OT_reload_fields(bpy.types.Operator):
         for warning in volume.warnings:
             self.report({'WARNING'}, warning)
         describe_volume(obj.cellcast, volume)
+        if obj.library is None:  # a collection edited since: its pieces' holders follow
+            volume_files.store_pieces(obj.cellcast)
         return {'FINISHED'}
 
 

@@ -28,6 +28,7 @@ older .blend stored in the object's own string property (read as it is until `mi
 run when a file loads and before Pack for Render Farm, moves it into a holder).
 """
 
+import glob
 import os
 
 import bpy
@@ -123,7 +124,7 @@ def _glob(names):
     start = os.path.commonprefix(names)
     end = os.path.commonprefix([name[::-1] for name in names])[::-1]
     end = end[len(end) - min(len(end), min(map(len, names)) - len(start)):]  # no overlap with the start
-    return start + "*" + end
+    return glob.escape(start) + "*" + glob.escape(end)  # a '[' in a name matches itself
 
 
 def _named_pieces(settings):
@@ -132,18 +133,18 @@ def _named_pieces(settings):
     or None when its file is missing or cannot be parsed (the holders then stay as they are)."""
     pattern, library = stored_path(settings, "filepath")
     path = os.path.normpath(bpy.path.abspath(pattern, library=library)) if pattern else ""
-    files = [file for _, file in frame_files(path)] if is_sequence(path) else [path]
-    if not files or not all(os.path.isfile(file) for file in files):
-        return None
     folders = {}
     try:
+        files = [file for _, file in frame_files(path)] if is_sequence(path) else [path]
+        if not files or not all(os.path.isfile(file) for file in files):
+            return None
         for file in files:
             steps = time_steps(file)
             for step in range(len(steps)) if steps else [None]:
                 for piece in files_read(file, step, settings.block or None)[1:]:
                     folder = os.path.relpath(os.path.dirname(piece), os.path.dirname(file)).replace(os.sep, "/")
                     folders.setdefault(folder, set()).add(os.path.basename(piece))
-    except ReaderError:
+    except (ReaderError, OSError):  # a sequence's folder missing, a collection unreadable
         return None
     return folders
 
@@ -162,17 +163,22 @@ def store_pieces(settings):
     kept = {item.folder: item for item in items}
     file_folder, file_name = _split(stored_path(settings, "filepath")[0])
     for folder, names in sorted(folders.items()):
-        item = kept.get(folder) or items.add()
-        item.folder = folder
-        glob = _glob(sorted(names))
+        item = kept.get(folder)
+        if item is None:
+            item = items.add()
+            item.folder = folder
+        name = _glob(sorted(names))
         if item.holder is not None:
             where = _split(item.holder.filepath)[0]
         else:
             where = file_folder if folder == "." else f"{file_folder}{folder}/"
-        holder = _own_holder(item.holder, f"{file_name}: {'' if folder == '.' else folder + '/'}{glob}")
+        label = f"{file_name}: {'' if folder == '.' else folder + '/'}{name}"
+        holder = _own_holder(item.holder, label)
         if item.holder != holder:
             item.holder = holder
-        _hold(holder, where + glob, len(names) > 1)
+        if holder.filepath != where + name:
+            holder.name = f"{label} (Cellcast)"  # its name in Blender File > Volumes follows the pieces
+        _hold(holder, where + name, len(names) > 1)
 
 
 def piece_folders(settings):

@@ -438,8 +438,8 @@ def test_pieces_bat_moves_away_from_their_collection_render_where_it_put_them(bl
                                "//../sim/fire/fire_0_*.vtu", True]]}
     write_pvd(pvd, entries([0.0, 1.0]))
     resaved = blender.run(resave_listing_pieces, blend_path=str(blend))
-    assert resaved == {"fire": [["../sim/fire", "fire.pvd: ../sim/fire/fire_0_*.vtu (Cellcast)",
-                                 "//../sim/fire/fire_*.vtu", True]]}, "the holder's path follows; its name stays"
+    assert resaved == {"fire": [["../sim/fire", "fire.pvd: ../sim/fire/fire_*.vtu (Cellcast)",
+                                 "//../sim/fire/fire_*.vtu", True]]}, "the holder follows the pieces"
     before = blender.run(render_job, blend_path=str(blend))
     assert before["error"] is None, before
     expected = _images(project / "out")
