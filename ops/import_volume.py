@@ -12,9 +12,9 @@ from ..export.volume_meshes import cached_mesh, read_object_volume
 from ..export.volume_summary import byte_size
 from ..volume_data import ReaderError, read_volume
 from ..volume_data.frame_sequences import frame_files, frame_sequence, is_run_of_one_mesh, is_sequence
-from ..volume_data.readers import has_blocks, read_vtm_blocks, time_steps
-from ..volume_data.readers.formats import file_patterns
-from ..volume_object import colour_management, framing
+from ..volume_data.readers import has_blocks, plot3d_files, read_vtm_blocks, time_steps
+from ..volume_data.readers.formats import file_patterns, reader_of
+from ..volume_object import colour_management, framing, volume_files
 from ..volume_object.blender_objects import active_volume, describe_volume, new_volume_object
 from ..volume_object.read_settings import READ_SETTINGS
 
@@ -37,7 +37,8 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
     filter_glob: StringProperty(default=FILE_PATTERNS, options={'HIDDEN'})
     q_filepath: StringProperty(
         name="Q File",
-        description="PLOT3D solution file; empty finds the grid's usual neighbour (wingxyz.bin -> wingq.bin)",
+        description="PLOT3D solution file; empty finds the grid's usual neighbour (wingxyz.bin -> wingq.bin), "
+                    "which becomes the object's Q File",
         subtype='FILE_PATH',
     )
     split_tets: BoolProperty(**READ_SETTINGS["split_tets"])
@@ -116,8 +117,16 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
 
     def execute(self, context):
         path, q_path = self._paths()
+        chosen_q = q_path
         # Read everything before creating anything, so that a failure leaves the scene unchanged.
         try:
+            found_q = None
+            if q_path is None and reader_of(path) == "plot3d":
+                # The pair the reader finds, recorded as if chosen (a chosen Q file's grid as
+                # the File): the files travel to a render farm only when the object holds both.
+                grid, solution = plot3d_files(path)
+                found_q = str(solution) if solution and str(solution) != path else None
+                path, q_path = str(grid), str(solution) if solution else None
             named, notes = self._blocks(path, q_path)
             steps = time_steps(path)
             if self.properties.is_property_set("use_sequence"):
@@ -130,6 +139,8 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
         for warning in notes + [w for _, volume in named for w in volume.warnings]:
             self.report({'WARNING'}, warning)
         sequence = frame_sequence(path) if wanted else None
+        if sequence:  # each frame's grid finds its own Q file when it is read
+            q_path, found_q = chosen_q, None
         if not sequence and is_sequence(path):
             # The object keeps a sequence as its '#' pattern (volume_files.py), so a file of its own
             # whose name has a '#' would be read as one: refused rather than rendering another file.
@@ -142,6 +153,8 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
         elif frame_sequence(path):
             self.report({'INFO'}, f"{os.path.basename(path)} read alone (tick Sequence to read its numbered "
                                   f"neighbours one per frame)")
+        if found_q:
+            self.report({'INFO'}, f"Q File: {os.path.basename(found_q)}, found beside the grid")
 
         def configure(settings, block):
             settings.source = 'FILE'
@@ -194,6 +207,8 @@ class CELLCAST_OT_reload_fields(bpy.types.Operator):
         for warning in volume.warnings:
             self.report({'WARNING'}, warning)
         describe_volume(obj.cellcast, volume)
+        if obj.library is None:  # a collection edited since: its pieces' holders follow
+            volume_files.store_pieces(obj.cellcast)
         return {'FINISHED'}
 
 

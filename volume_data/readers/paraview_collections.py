@@ -14,7 +14,8 @@ Pieces and blocks without volume cells (a fault surface, foamToVTK's boundary pa
 skipped with a note naming them; only a collection (or a block asked for) with no volume
 cells at all is refused, naming it.
 
-Pieces are named relative to the collection's folder. Merged pieces share the points they
+Pieces are named relative to the collection's folder, and read where `locate` finds them
+(piece_folders.py: where named, or where a packer moved them). Merged pieces share the points they
 have in common (bit-identical coordinates, as the pieces of one partitioned mesh have along
 their cuts), so that rays cross from piece to piece inside one mesh, not in and out of
 touching boundaries.
@@ -31,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .piece_folders import Locate, nested, piece_locator
 from ..volume import VTK_CELL_SIZES, VTK_HEXAHEDRON, VTK_TETRA, NoVolumeCells, ReaderError, VolumeData
 
 
@@ -99,9 +101,9 @@ def pvd_step_files(path, step: int) -> list[Path]:
     return [file for timestep, _, file in sorted(entries, key=lambda e: e[1]) if timestep == steps[step]]
 
 
-def read_pvd(path, step: int = 0, tets: bool = False) -> VolumeData:
+def read_pvd(path, step: int = 0, tets: bool = False, locate: Locate | None = None) -> VolumeData:
     """Time step `step` of the .pvd: its pieces merged into one volume."""
-    return _read_pieces(Path(path), pvd_step_files(path, step), tets)
+    return _read_pieces(Path(path), pvd_step_files(path, step), tets, locate)
 
 
 # --- .vtm ------------------------------------------------------------------------------------
@@ -142,23 +144,23 @@ def vtm_block_files(path, block: str | None) -> list[Path]:
     return list(chosen[0].files)
 
 
-def read_vtm(path, block: str | None = None, tets: bool = False) -> VolumeData:
+def read_vtm(path, block: str | None = None, tets: bool = False, locate: Locate | None = None) -> VolumeData:
     """The .vtm's block named `block` (see `vtm_blocks`), or every block merged when None."""
     if block is not None:
-        return _read_pieces(Path(path), vtm_block_files(path, block), tets, f"block {block!r} of {path}")
+        return _read_pieces(Path(path), vtm_block_files(path, block), tets, locate, f"block {block!r} of {path}")
     blocks = vtm_blocks(path)
-    return _read_pieces(Path(path), [file for b in blocks for file in b.files], tets,
+    return _read_pieces(Path(path), [file for b in blocks for file in b.files], tets, locate,
                         of={file: f"block {b.name!r}" for b in blocks for file in b.files})
 
 
-def read_vtm_blocks(path, tets: bool = False) -> tuple[list[tuple[str, VolumeData]], list[str]]:
+def read_vtm_blocks(path, tets: bool = False, locate: Locate | None = None) -> tuple[list[tuple[str, VolumeData]], list[str]]:
     """([(block name, its volume)] of each block of the .vtm holding volume cells, notes
     naming the blocks skipped for having none); refused when no block has any."""
     path = Path(path)
     kept, skipped = [], []
     for block in vtm_blocks(path):
         try:
-            kept.append((block.name, read_vtm(path, block.name, tets)))
+            kept.append((block.name, read_vtm(path, block.name, tets, locate)))
         except NoVolumeCells:
             skipped.append(block.name)
     if not kept:
@@ -169,31 +171,33 @@ def read_vtm_blocks(path, tets: bool = False) -> tuple[list[tuple[str, VolumeDat
 
 # --- pieces ----------------------------------------------------------------------------------
 
-def _read_pieces(collection: Path, files: list[Path], tets: bool, what: str | None = None,
+def _read_pieces(collection: Path, named: list[Path], tets: bool, locate: Locate | None, what: str | None = None,
                  of: dict | None = None) -> VolumeData:
-    """The pieces `files` of `collection` merged into one volume; those without volume cells
-    skipped with a note (naming the piece, and its block from `of` {file: block}). `what`
-    names the part of the collection they make (a block) in the error when none has any."""
+    """The pieces `named` of `collection` (read where `locate` finds them) merged into one
+    volume; those without volume cells skipped with a note (naming the piece, and its block
+    from `of` {file as named: block}). `what` names the part of the collection they make (a
+    block) in the error when none has any."""
     # Imported here: the package's read_volume dispatches to this module, and a piece may be
     # any format it reads (a .pvd's pieces are often .vtm files).
-    from . import read_volume
+    from . import read_located
 
+    locate = locate or piece_locator(collection)
     volumes, read, skipped = [], [], []
-    for file in files:
+    for name, file in zip(named, [locate(file) for file in named]):
         if not file.is_file():
             raise ReaderError(f"{collection}: its piece {file} is missing")
         try:
-            volumes.append(read_volume(file, tets=tets))
+            volumes.append(read_located(file, nested(locate, name, file), tets=tets))
             read.append(file)
         except NoVolumeCells as error:
-            skipped.append((file, error))
+            skipped.append((name, file, error))
         except ReaderError as error:
             raise ReaderError(f"{collection}: its piece {file.name} cannot be read: {error}") from None
     if not volumes:
-        reasons = "; ".join(str(error) for _, error in skipped)
+        reasons = "; ".join(str(error) for _, _, error in skipped)
         raise NoVolumeCells(f"{what or collection}: no volume cells in any of its pieces ({reasons})")
-    notes = [f"{collection.name}: {(of or {}).get(file, 'piece')} ({file.name}) has no volume cells; skipped"
-             for file, _ in skipped]
+    notes = [f"{collection.name}: {(of or {}).get(name, 'piece')} ({file.name}) has no volume cells; skipped"
+             for name, file, _ in skipped]
     if len(volumes) > 1:
         volume = merge_volumes(volumes, str(collection))
     else:
