@@ -73,7 +73,8 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
 
     frame_camera: BoolProperty(
         name="Frame Camera",
-        description="Aim the scene's camera at the volume when it does not see it whole, "
+        description="Aim the scene's camera at the volume, keeping its orientation, when it does not see it "
+                    "whole or shows it over less than 60% of the frame's width and height (it then fills 85%), "
                     "and add a camera when the scene has none",
         default=True,
     )
