@@ -11,9 +11,7 @@ and a final render may interleave; the worst that does is rebuild a mesh one of 
 
 import dataclasses
 
-import numpy as np
-
-from ..volume_data import finite_range, positive_range
+from ..volume_data import MeanChord, finite_range, positive_range
 
 
 @dataclasses.dataclass
@@ -21,16 +19,7 @@ class CachedMesh:
     mesh: object  # cellcast_core.Mesh
     scalar_range: tuple  # finite (min, max) of the field, for the automatic range
     positive_range: tuple  # the same of its positive values (None: none), on a logarithmic scale
-    bounds: tuple  # object-space (min xyz, max xyz) of the points, for the relative density
-
-
-def point_bounds(points):
-    """(min xyz, max xyz) of the finite points, as float tuples; zeros when there are none."""
-    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    points = points[np.isfinite(points).all(axis=1)]
-    if len(points) == 0:
-        return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
-    return tuple(map(float, points.min(axis=0))), tuple(map(float, points.max(axis=0)))
+    mean_chord: MeanChord  # the volume's, in object space, for the relative density
 
 
 class MeshCache:
@@ -40,12 +29,12 @@ class MeshCache:
         self.builds = 0  # meshes built since creation; tests check that re-renders reuse them
 
     def get(self, key, build):
-        """The entry for `key`, made by `build()` -> (mesh, scalars, points) when missing."""
+        """The entry for `key`, made by `build()` -> (mesh, scalars, VolumeData) when missing."""
         self._used.add(key)
         entry = self._entries.get(key)
         if entry is None:
-            mesh, scalars, points = build()
-            entry = CachedMesh(mesh, finite_range(scalars), positive_range(scalars), point_bounds(points))
+            mesh, scalars, volume = build()
+            entry = CachedMesh(mesh, finite_range(scalars), positive_range(scalars), MeanChord.of(volume))
             self._entries[key] = entry
             self.builds += 1
         return entry
@@ -65,7 +54,6 @@ class MeshCache:
     def clear(self):
         self._entries.clear()
         self._used = set()
-
 
 
 mesh_cache = MeshCache()

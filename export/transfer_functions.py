@@ -2,7 +2,6 @@
 between renders."""
 
 import collections
-import math
 
 import cellcast_core
 
@@ -19,25 +18,17 @@ _TRANSFER_FUNCTIONS_KEPT = 8
 _transfer_functions = collections.OrderedDict()
 
 
-def world_diagonal(bounds, matrix_world):
-    """Length in world units of the object-space bounding box's diagonal under `matrix_world`
-    (its linear part: a rotation leaves it alone, any scale, non-uniform too, enters it)."""
-    low, high = bounds
-    diagonal = [h - l for l, h in zip(low, high)]
-    return math.sqrt(sum(sum(matrix_world[row][col] * diagonal[col] for col in range(3)) ** 2
-                         for row in range(3)))
-
-
-def extinction_per_world_unit(settings, bounds, matrix_world):
+def extinction_per_world_unit(settings, mean_chord, matrix_world):
     """The core's density (extinction per world unit at full ramp opacity) of the settings.
 
-    'RELATIVE': the density is the optical depth across the volume's bounding-box diagonal,
-    in world units under the object's current transform, so the picture is the same at any
-    object scale. 'ABSOLUTE': it is the extinction per world unit already."""
+    'RELATIVE': the density is the optical depth across the volume's mean chord (4 V / S,
+    volume_data/mean_chord.py) in world units under the object's current transform, so the
+    picture is the same at any object scale, and a slab or a pipe reads like a cube.
+    'ABSOLUTE': it is the extinction per world unit already."""
     if settings.density_mode == 'ABSOLUTE':
         return settings.density
-    diagonal = world_diagonal(bounds, matrix_world)
-    return settings.density / diagonal if diagonal > 0.0 else 0.0
+    chord = mean_chord.length([[matrix_world[row][col] for col in range(3)] for row in range(3)])
+    return settings.density / chord if chord > 0.0 else 0.0
 
 
 def colour_mapping(obj, auto_range):
@@ -60,15 +51,15 @@ def colour_mapping(obj, auto_range):
 
 
 def transfer_function(obj, entry, matrix_world, mapping):
-    """The core TransferFunction of `obj`'s settings, for its mesh cache entry `entry` (the
-    bounding box for the relative density) seen through `matrix_world` (the object's, or its
+    """The core TransferFunction of `obj`'s settings, for its mesh cache entry `entry` (its
+    mean chord for the relative density) seen through `matrix_world` (the object's, or its
     instance's); `mapping` is its colour_mapping.
 
     Equal ramps, ranges and densities give the same object, so identity tells whether the
     colour map changed."""
     settings = obj.cellcast
     table, (low, high) = mapping
-    density = extinction_per_world_unit(settings, entry.bounds, matrix_world)
+    density = extinction_per_world_unit(settings, entry.mean_chord, matrix_world)
     scale = settings.scale.lower()
     key = (table.tobytes(), low, high, density, scale)
     tf = _transfer_functions.pop(key, None)

@@ -97,7 +97,7 @@ def _field_values(obj, volume):
 
 
 def _core_mesh(obj, volume):
-    """(cellcast_core.Mesh, scalars, points) of the object's chosen field in `volume`."""
+    """(cellcast_core.Mesh, scalars, volume) of the object's chosen field in `volume`."""
     scalars = _field_values(obj, volume)
     where = "point" if obj.cellcast.field_association == 'POINT' else "cell"
     try:
@@ -108,7 +108,7 @@ def _core_mesh(obj, volume):
         )
     except ValueError as error:
         raise SceneError(f"Object {obj.name!r}: cannot build the volume of {volume.source}: {error}") from None
-    return mesh, scalars, volume.points
+    return mesh, scalars, volume
 
 
 def solution_file(obj):

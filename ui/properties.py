@@ -21,8 +21,9 @@ from ..engine import legend
 from ..volume_object import transfer_function, volume_files
 from ..volume_object.read_settings import READ_SETTINGS
 
-# A fresh import's density (relative): neither blank nor opaque on real data (README, issue 15).
-DEFAULT_RELATIVE_DENSITY = 6.0
+# A fresh import's density (relative): neither blank nor opaque on real data (README, issue 15);
+# the room fire's picture of the 6 across its bounding-box diagonal, 3.9 times its mean chord.
+DEFAULT_RELATIVE_DENSITY = 1.5
 
 ASSOCIATIONS = [
     ('POINT', "Point", "One value per vertex, interpolated inside the cells"),
@@ -178,8 +179,9 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
     density_mode: EnumProperty(
         name="Density Mode",
         items=[
-            ('RELATIVE', "Relative", "Density is the optical depth across the volume's bounding-box diagonal at "
-                                     "full ramp opacity: the same picture at any size of the data and object scale"),
+            ('RELATIVE', "Relative", "Density is the optical depth across the volume's mean chord (4 x volume / "
+                                     "surface area) at full ramp opacity: the same picture at any size of the data "
+                                     "and object scale, and slabs and pipes read like cubes"),
             ('ABSOLUTE', "Absolute", "Density is the extinction per world unit at full ramp opacity: a larger "
                                      "object is more opaque"),
         ],
@@ -188,8 +190,9 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
     )
     density: FloatProperty(
         name="Density",
-        description="Relative: optical depth across the volume's bounding-box diagonal (in world units, under the "
-                    "object's scale) at full ramp opacity. Absolute: extinction per world unit at full ramp opacity",
+        description="Relative: optical depth across the volume's mean chord, 4 x volume / boundary area (in world "
+                    "units, under the object's scale), at full ramp opacity. Absolute: extinction per world unit at "
+                    "full ramp opacity",
         default=DEFAULT_RELATIVE_DENSITY, min=0.0, soft_max=100.0,
         update=_tag_object,
     )

@@ -9,18 +9,21 @@ relatively, and tests, benchmarks and users' scripts import it as the package
 * structured.py: curvilinear grids as hexahedra or 5-tetrahedra splits;
 * refine.py: regular 1:8 refinement of tetrahedral meshes (the paper's SPX);
 * boundary.py: the boundary surface, which becomes a volume object's Blender mesh;
+* mean_chord.py: the mean chord 4V/S, the length the relative density is across;
 * demo.py: the generated demonstration volume.
 * frame_sequences.py: one file per frame, named by a '#' pattern.
 """
 
 from .boundary import boundary_surface
 from .demo import demo_volume
+from .mean_chord import MeanChord
 from .readers import read_volume
 from .refine import refine_tets
 from .structured import structured_volume
 from .volume import ReaderError, VolumeData, finite_range, positive_range
 
 __all__ = [
+    "MeanChord",
     "ReaderError",
     "VolumeData",
     "boundary_surface",

@@ -17,7 +17,7 @@ CELL_FACES = {
 }
 
 
-def _cells_by_type(volume):
+def cells_by_type(volume):
     """{VTK type: (M_t, size) connectivity} of the volume's cells."""
     if volume.cell_types is None:
         vtk_type = VTK_TETRA if volume.cells.shape[1] == 4 else VTK_HEXAHEDRON
@@ -33,12 +33,14 @@ def _cells_by_type(volume):
 
 def _faces_seen_once(faces):
     """The rows of (F, k) `faces` whose vertex set occurs only once, in their original order."""
-    keys = np.sort(faces, axis=1)
+    keys = np.sort(faces, axis=1).astype(np.int64)
     # Lexicographic sort and neighbour comparison: several times faster than np.unique(axis=0)
-    # on the millions of faces of a large mesh.
-    order = np.lexsort(keys.T[::-1])
-    sorted_keys = keys[order]
-    same_as_next = np.all(sorted_keys[1:] == sorted_keys[:-1], axis=1)
+    # on the millions of faces of a large mesh; two indices (each < 2^31) packed in one int64
+    # key halve the keys to sort by, three times faster again.
+    packed = [keys[:, i] << 32 | keys[:, i + 1] if i + 1 < keys.shape[1] else keys[:, i]
+              for i in range(0, keys.shape[1], 2)]
+    order = np.lexsort(packed[::-1])
+    same_as_next = np.logical_and.reduce([key[order][1:] == key[order][:-1] for key in packed])
     shared = np.zeros(len(faces), dtype=bool)
     shared[1:] |= same_as_next
     shared[:-1] |= same_as_next
@@ -51,7 +53,7 @@ def boundary_surface(volume):
     Only the vertices the boundary uses are kept, renumbered in their original order.
     """
     by_size = {3: [], 4: []}
-    for vtk_type, cells in _cells_by_type(volume).items():
+    for vtk_type, cells in cells_by_type(volume).items():
         for face in CELL_FACES[vtk_type]:
             by_size[len(face)].append(cells[:, face])
     faces = [_faces_seen_once(np.concatenate(f)) for f in by_size.values() if f]
