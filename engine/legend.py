@@ -1,10 +1,10 @@
-"""The colour legend of final renders: pure numpy, no bpy (and no `blf`, which needs a GPU
-context that background renders do not have), so it is drawn with its own bitmap font.
+"""The colour legend of final renders: pure numpy, no bpy; its text comes from legend_font.py
+(Blender's UI font drawn by blf into an image buffer, or a bitmap font where blf cannot).
 
 A legend is a small opaque-ish panel: the field's name, the colour bar (the colour map
 opaque above, the same with its opacity over a checker below, so opacity shows), tick marks
 and their values (`%.3g`; round values per decade on a logarithmic scale). Everything is measured in font pixels ("units") and
-scaled by one integer factor, so the text stays crisp at any size. Layers are premultiplied
+scaled by one integer factor, the text drawn at that size. Layers are premultiplied
 RGBA, rows top to bottom (as the core's passes).
 """
 
@@ -12,69 +12,18 @@ import math
 
 import numpy as np
 
-# A 5x7 bitmap font: each glyph is 7 rows of 5 pixels, "#" on. Lowercase letters draw as
-# capitals (so %g's exponent shows as "E"); a character not here draws as "?".
-_GLYPH_ROWS = {
-    " ": "..... ..... ..... ..... ..... ..... .....",
-    "0": ".###. #...# #..## #.#.# ##..# #...# .###.",
-    "1": "..#.. .##.. ..#.. ..#.. ..#.. ..#.. .###.",
-    "2": ".###. #...# ....# ...#. ..#.. .#... #####",
-    "3": "##### ...#. ..#.. ...#. ....# #...# .###.",
-    "4": "...#. ..##. .#.#. #..#. ##### ...#. ...#.",
-    "5": "##### #.... ####. ....# ....# #...# .###.",
-    "6": "..##. .#... #.... ####. #...# #...# .###.",
-    "7": "##### ....# ...#. ..#.. .#... .#... .#...",
-    "8": ".###. #...# #...# .###. #...# #...# .###.",
-    "9": ".###. #...# #...# .#### ....# ...#. .##..",
-    "A": ".###. #...# #...# ##### #...# #...# #...#",
-    "B": "####. #...# #...# ####. #...# #...# ####.",
-    "C": ".###. #...# #.... #.... #.... #...# .###.",
-    "D": "###.. #..#. #...# #...# #...# #..#. ###..",
-    "E": "##### #.... #.... ####. #.... #.... #####",
-    "F": "##### #.... #.... ####. #.... #.... #....",
-    "G": ".###. #...# #.... #.### #...# #...# .####",
-    "H": "#...# #...# #...# ##### #...# #...# #...#",
-    "I": ".###. ..#.. ..#.. ..#.. ..#.. ..#.. .###.",
-    "J": "..### ...#. ...#. ...#. ...#. #..#. .##..",
-    "K": "#...# #..#. #.#.. ##... #.#.. #..#. #...#",
-    "L": "#.... #.... #.... #.... #.... #.... #####",
-    "M": "#...# ##.## #.#.# #.#.# #...# #...# #...#",
-    "N": "#...# #...# ##..# #.#.# #..## #...# #...#",
-    "O": ".###. #...# #...# #...# #...# #...# .###.",
-    "P": "####. #...# #...# ####. #.... #.... #....",
-    "Q": ".###. #...# #...# #...# #.#.# #..#. .##.#",
-    "R": "####. #...# #...# ####. #.#.. #..#. #...#",
-    "S": ".#### #.... #.... .###. ....# ....# ####.",
-    "T": "##### ..#.. ..#.. ..#.. ..#.. ..#.. ..#..",
-    "U": "#...# #...# #...# #...# #...# #...# .###.",
-    "V": "#...# #...# #...# #...# #...# .#.#. ..#..",
-    "W": "#...# #...# #...# #.#.# #.#.# #.#.# .#.#.",
-    "X": "#...# #...# .#.#. ..#.. .#.#. #...# #...#",
-    "Y": "#...# #...# .#.#. ..#.. ..#.. ..#.. ..#..",
-    "Z": "##### ....# ...#. ..#.. .#... #.... #####",
-    ".": "..... ..... ..... ..... ..... .##.. .##..",
-    "-": "..... ..... ..... ##### ..... ..... .....",
-    "+": "..... ..#.. ..#.. ##### ..#.. ..#.. .....",
-    "_": "..... ..... ..... ..... ..... ..... #####",
-    "(": "...#. ..#.. .#... .#... .#... ..#.. ...#.",
-    ")": ".#... ..#.. ...#. ...#. ...#. ..#.. .#...",
-    "/": "..... ....# ...#. ..#.. .#... #.... .....",
-    ":": "..... .##.. .##.. ..... .##.. .##.. .....",
-    "?": ".###. #...# ....# ...#. ..#.. ..... ..#..",
-}
-GLYPHS = {char: np.array([[c == "#" for c in row] for row in rows.split()], dtype=bool)
-          for char, rows in _GLYPH_ROWS.items()}
-GLYPH_WIDTH, GLYPH_HEIGHT = 5, 7
-ADVANCE = GLYPH_WIDTH + 1  # one blank column between characters
+from .legend_font import FONT
 
 # The panel's layout, in units (font pixels).
+TEXT_HEIGHT = FONT.line_units
+LABEL_ROOM = 12  # at least this between two tick labels (two characters of the bitmap font)
 PAD = 3
 TITLE_GAP = 3
 STRIP = 6  # the colour strip, then the opacity strip under it
 TICK = 3
 LABEL_GAP = 2
 BAR_LENGTH = 100
-HEIGHT_UNITS = PAD + GLYPH_HEIGHT + TITLE_GAP + 2 * STRIP + TICK + LABEL_GAP + GLYPH_HEIGHT + PAD
+HEIGHT_UNITS = PAD + TEXT_HEIGHT + TITLE_GAP + 2 * STRIP + TICK + LABEL_GAP + TEXT_HEIGHT + PAD
 CHECKER = 3  # checker squares under the opacity strip
 CHECKER_SHADES = (0.35, 0.1)  # scene-linear greys
 BACKING = (0.02, 0.02, 0.02, 0.75)  # the panel behind the text (straight RGBA)
@@ -89,17 +38,13 @@ PLACEMENTS = (*CORNERS, ANYWHERE)
 
 
 def text_width(text):
-    """Width of `text` in units."""
-    return max(0, len(text) * ADVANCE - 1)
+    """Width of `text` in units (a float with Blender's font)."""
+    return FONT.width(text)
 
 
 def text_mask(text, scale=1):
-    """(7 * scale, text_width * scale) bool: the pixels of `text` in the bitmap font."""
-    mask = np.zeros((GLYPH_HEIGHT, max(text_width(text), 0)), dtype=bool)
-    for i, char in enumerate(text):
-        glyph = GLYPHS.get(char.upper(), GLYPHS["?"])
-        mask[:, i * ADVANCE:i * ADVANCE + GLYPH_WIDTH] = glyph
-    return np.kron(mask, np.ones((scale, scale), dtype=bool)).astype(bool)
+    """(TEXT_HEIGHT * scale, about text_width * scale) float32 coverage of `text`'s pixels."""
+    return FONT.mask(text, scale)
 
 
 def format_tick(value):
@@ -136,7 +81,7 @@ def _fits(values, low, high, length, value_scale='LINEAR'):
         spacing = min(b - a for a, b in zip(places, places[1:]))
     else:
         spacing = (values[1] - values[0]) / (high - low) * length
-    return spacing >= max(text_width(t) for t in labels) + 2 * ADVANCE
+    return spacing >= max(text_width(t) for t in labels) + LABEL_ROOM
 
 
 def _decade_ticks(low, high, mantissas, stride):
@@ -179,10 +124,11 @@ def _checker(height, width, scale):
     return np.where((rows + cols) % 2 == 0, *CHECKER_SHADES).astype(np.float32)
 
 
-def _fill(tile, mask, rgb, y, x):
-    """Paint `mask` opaque `rgb` into tile (premultiplied) at (y, x)."""
-    region = tile[y:y + mask.shape[0], x:x + mask.shape[1]]
-    region[mask[:region.shape[0], :region.shape[1]]] = (*rgb, 1.0)
+def _fill(tile, coverage, rgb, y, x):
+    """Lay opaque `rgb` over tile (premultiplied) at (y, x) where `coverage` (0 to 1) says."""
+    region = tile[y:y + coverage.shape[0], x:x + coverage.shape[1]]
+    cover = coverage[:region.shape[0], :region.shape[1], None]
+    region[...] = cover * np.array((*rgb, 1.0), dtype=np.float32) + (1.0 - cover) * region
 
 
 def draw_legend(title, table, value_range, scale, value_scale='LINEAR'):
@@ -198,7 +144,7 @@ def draw_legend(title, table, value_range, scale, value_scale='LINEAR'):
     values = ticks(low, high, value_scale=value_scale)
     labels = [format_tick(v) for v in values]
     margin = math.ceil(max(text_width(t) for t in labels) / 2)
-    width = max(2 * (PAD + margin) + BAR_LENGTH, 2 * PAD + text_width(title))
+    width = max(2 * (PAD + margin) + BAR_LENGTH, 2 * PAD + math.ceil(text_width(title)))
     s = scale
     tile = np.empty((HEIGHT_UNITS * s, width * s, 4), dtype=np.float32)
     tile[...] = (*(c * BACKING[3] for c in BACKING[:3]), BACKING[3])
@@ -206,7 +152,7 @@ def draw_legend(title, table, value_range, scale, value_scale='LINEAR'):
 
     # The bar: the table sampled at each pixel column's centre (evenly, as it is spaced).
     bar_x = (width - BAR_LENGTH) // 2 * s
-    bar_y = (PAD + GLYPH_HEIGHT + TITLE_GAP) * s
+    bar_y = (PAD + TEXT_HEIGHT + TITLE_GAP) * s
     length = BAR_LENGTH * s
     # The first and last columns are the range's ends exactly.
     positions = np.arange(length) / max(length - 1, 1) * (len(table) - 1)

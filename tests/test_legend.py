@@ -6,7 +6,7 @@ import types
 import numpy as np
 import pytest
 
-from engine import legend
+from engine import legend, legend_font
 
 
 def ramp(samples=256):
@@ -23,19 +23,23 @@ def spec(title="temperature", value_range=(300.0, 1200.0), corner='BOTTOM_RIGHT'
 
 def bar(tile, scale):
     """(colour strip, opacity strip) of a drawn legend, as (rows, columns, 4)."""
-    y = (legend.PAD + legend.GLYPH_HEIGHT + legend.TITLE_GAP) * scale
+    y = (legend.PAD + legend.TEXT_HEIGHT + legend.TITLE_GAP) * scale
     x = (tile.shape[1] // scale - legend.BAR_LENGTH) // 2 * scale
     strip = legend.STRIP * scale
     length = legend.BAR_LENGTH * scale
     return tile[y:y + strip, x:x + length], tile[y + strip:y + 2 * strip, x:x + length]
 
 
-def test_every_character_a_label_or_field_name_needs_has_a_glyph():
-    for char in "0123456789abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ.-+e _()/:":
-        assert char.upper() in legend.GLYPHS, char
-    for glyph in legend.GLYPHS.values():
+def test_the_bitmap_font_has_a_glyph_for_every_character_of_labels_and_units():
+    """The fallback where blf cannot draw into a buffer (Blender 4.2, and here without Blender)."""
+    assert isinstance(legend.FONT, legend_font.BitmapFont), "outside Blender the layout uses the bitmap font"
+    for char in "0123456789abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ.-+e _()/:[]|,=%*'°µ²³":
+        assert char in legend_font.GLYPHS or char.upper() in legend_font.GLYPHS, char
+    for glyph in legend_font.GLYPHS.values():
         assert glyph.shape == (7, 5)
-    assert len({legend.GLYPHS[c].tobytes() for c in "0123456789"}) == 10, "digits differ"
+    assert len({legend_font.GLYPHS[c].tobytes() for c in "0123456789"}) == 10, "digits differ"
+    question = legend.text_mask("?")
+    assert not any(np.array_equal(legend.text_mask(c), question) for c in "[]°µ²"), "drawn, not as '?'"
 
 
 def test_text_scales_by_whole_pixels():
@@ -80,7 +84,7 @@ def test_a_log_legend_puts_its_ticks_at_the_logarithm_of_their_values():
     scale = 1
     log = legend.draw_legend("rho", ramp(), (1.0, 1e4), scale, 'LOG')
     linear = legend.draw_legend("rho", ramp(), (1.0, 1e4), scale)
-    tick_row = (legend.PAD + legend.GLYPH_HEIGHT + legend.TITLE_GAP + 2 * legend.STRIP) * scale
+    tick_row = (legend.PAD + legend.TEXT_HEIGHT + legend.TITLE_GAP + 2 * legend.STRIP) * scale
     bar_x = (log.shape[1] - legend.BAR_LENGTH * scale) // 2
     ticks_at = np.nonzero(log[tick_row, bar_x:bar_x + legend.BAR_LENGTH, 0] == 1.0)[0]
     assert legend.ticks(1.0, 1e4, value_scale='LOG') == [1.0, 100.0, 1e4]
@@ -114,12 +118,12 @@ def test_a_legend_is_premultiplied_and_its_text_is_ink():
     assert np.all(tile[..., :3] <= tile[..., 3:4] + 1e-6)
     assert np.all(tile[..., 3] >= legend.BACKING[3] - 1e-6), "a backing behind everything"
     title = tile[legend.PAD:legend.PAD + 7, legend.PAD:legend.PAD + legend.text_width("abc")]
-    assert np.array_equal(title[..., 0] == 1.0, legend.text_mask("abc"))
+    assert np.array_equal(title[..., 0] == 1.0, legend.text_mask("abc") == 1.0)
 
 
 def label_band(tile, scale):
-    y = (legend.HEIGHT_UNITS - legend.PAD - legend.GLYPH_HEIGHT) * scale
-    return tile[y:y + legend.GLYPH_HEIGHT * scale, :, 0] == 1.0
+    y = (legend.HEIGHT_UNITS - legend.PAD - legend.TEXT_HEIGHT) * scale
+    return tile[y:y + legend.TEXT_HEIGHT * scale, :, 0] == 1.0
 
 
 def test_the_labels_follow_the_range():

@@ -1,15 +1,31 @@
 """The colour legend in final renders: in the Combined pass of the EXR and the PNG with the
 colour map's end colours at the bar's ends, alone in its own Legend pass, gone when turned
-off, and following the range the render used."""
+off, following the range the render used, and drawing any text a field's name carries.
+
+The layout's sizes (in font units) follow the font the add-on draws with in Blender (its UI
+font through blf, or the bitmap font where blf cannot draw into a buffer), so the scenarios
+return them; the tests measure the images with those."""
+
+import types
 
 import numpy as np
 from exr_files import read_channels
 
-from engine import legend
 from fixtures.volume_files import write_gradient_cube
 
 WIDTH, HEIGHT = 320, 240
 VIRIDIS_ENDS = ((0x44, 0x01, 0x54), (0xFD, 0xE7, 0x25))  # #440154, #fde725
+
+
+LAYOUT = ("HEIGHT_UNITS", "PAD", "TEXT_HEIGHT", "TITLE_GAP", "STRIP", "BAR_LENGTH", "BACKING")
+
+
+def layout():
+    """(In Blender) The add-on's legend layout sizes, by name."""
+    from scene_helpers import addon_module
+
+    drawn = addon_module("engine.legend")
+    return {name: getattr(drawn, name) for name in LAYOUT} | {"FONT": type(drawn.FONT).__name__}
 
 
 def legend_renders(cube_path, out_dir):
@@ -32,8 +48,13 @@ def legend_renders(cube_path, out_dir):
     settings.use_auto_range = False
     settings.range_min, settings.range_max = 0.0, 1.0
     scene.view_layers[0].cellcast.use_pass_legend = True
+    from scene_helpers import addon_module
+
+    drawn = addon_module("engine.legend")
+    scale = drawn.legend_scale(settings.legend_size, HEIGHT)
     found = {"view": scene.view_settings.view_transform, "corner": settings.legend_corner,
-             "size": settings.legend_size, "title": settings.field,
+             "scale": scale, "title": settings.field, "layout": layout(),
+             "title_mask": drawn.text_mask(settings.field, scale).tolist(),
              "ramp_ends": [list(settings.color_ramp.evaluate(t)) for t in (0.0, 1.0)]}
     scene.render.image_settings.file_format = 'PNG'
     scene.render.image_settings.color_mode = 'RGBA'
@@ -63,19 +84,31 @@ def box(layer):
     return rows.min(), cols.min(), rows.max() - rows.min() + 1, cols.max() - cols.min() + 1
 
 
-def bar_ends(image, legend_box, scale):
+def bar_ends(image, legend_box, scale, legend):
     """The pixels at the colour strip's two ends (middle row)."""
     top, left, _, width = legend_box
-    y = top + (legend.PAD + legend.GLYPH_HEIGHT + legend.TITLE_GAP + legend.STRIP // 2) * scale
+    y = top + (legend.PAD + legend.TEXT_HEIGHT + legend.TITLE_GAP + legend.STRIP // 2) * scale
     x = left + (width // scale - legend.BAR_LENGTH) // 2 * scale
     return image[y, x], image[y, x + legend.BAR_LENGTH * scale - 1]
 
 
-def ink(layer, legend_box, row_units, scale):
-    """The ink mask of the legend's text row starting `row_units` below its top."""
+def text_row(layer, legend_box, row_units, scale, legend):
+    """The red channel of the legend's text row starting `row_units` below its top."""
     top, left, _, width = legend_box
     y = top + row_units * scale
-    return np.all(layer[y:y + legend.GLYPH_HEIGHT * scale, left:left + width] == 1.0, axis=-1)
+    return layer[y:y + legend.TEXT_HEIGHT * scale, left:left + width, 0]
+
+
+def drawn_text(mask, legend):
+    """The red channel of white text of coverage `mask` over the legend's backing."""
+    backing = legend.BACKING[0] * legend.BACKING[3]
+    return mask + (1.0 - mask) * backing
+
+
+def title_region(layer, legend_box, scale, legend, mask):
+    """The legend's title row where `mask` (the title's drawing) lies."""
+    row = text_row(layer, legend_box, legend.PAD, scale, legend)
+    return row[:, legend.PAD * scale:legend.PAD * scale + mask.shape[1]]
 
 
 def test_the_legend_renders_into_combined_png_and_its_own_pass(blender, tmp_path):
@@ -84,7 +117,7 @@ def test_the_legend_renders_into_combined_png_and_its_own_pass(blender, tmp_path
     cube = write_gradient_cube(tmp_path / "gradient.vtu", scale=1.0)
     found = blender.run(legend_renders, cube_path=cube, out_dir=str(tmp_path))
     assert found["view"] == "Standard" and found["corner"] == 'BOTTOM_RIGHT'
-    scale = legend.legend_scale(found["size"], HEIGHT)
+    scale, legend = found["scale"], types.SimpleNamespace(**found["layout"])
     on, off, wide = (read_channels(found[k]) for k in ("on", "off", "wide_range"))
     layer, combined_on, combined_off = rgba(on, "Legend"), rgba(on, "Combined"), rgba(off, "Combined")
 
@@ -107,20 +140,79 @@ def test_the_legend_renders_into_combined_png_and_its_own_pass(blender, tmp_path
     assert np.array_equal(moved[margin:margin + height, margin:margin + width], layer[top:top + height, left:left + width])
 
     # The bar's ends are the ramp's end colours: in the EXR (scene-linear) and in the PNG.
-    for pixel, expected in zip(bar_ends(combined_on, legend_box, scale), found["ramp_ends"]):
+    for pixel, expected in zip(bar_ends(combined_on, legend_box, scale, legend), found["ramp_ends"]):
         assert np.allclose(pixel[:3], expected[:3], atol=1e-4) and pixel[3] == 1.0, (pixel, expected)
     png = np.asarray(Image.open(found["png"]).convert("RGBA")).astype(int)
-    for pixel, expected in zip(bar_ends(png, legend_box, scale), VIRIDIS_ENDS):
+    for pixel, expected in zip(bar_ends(png, legend_box, scale, legend), VIRIDIS_ENDS):
         assert np.abs(pixel - (*expected, 255)).max() <= 3, (pixel, expected)
 
     # A changed range changes the tick labels, not the title.
     wide_layer = rgba(wide, "Legend")
     wide_box = box(wide_layer)
-    label_row = legend.HEIGHT_UNITS - legend.PAD - legend.GLYPH_HEIGHT
-    labels, wide_labels = ink(layer, legend_box, label_row, scale), ink(wide_layer, wide_box, label_row, scale)
+    label_row = legend.HEIGHT_UNITS - legend.PAD - legend.TEXT_HEIGHT
+    labels, wide_labels = (text_row(lay, b, label_row, scale, legend) > 0.5 for lay, b in
+                           ((layer, legend_box), (wide_layer, wide_box)))
     assert labels.any() and wide_labels.any()
     assert labels.shape != wide_labels.shape or not np.array_equal(labels, wide_labels)
-    title_width = legend.text_width(found["title"]) * scale
-    title = ink(layer, legend_box, legend.PAD, scale)[:, legend.PAD * scale:legend.PAD * scale + title_width]
-    wide_title = ink(wide_layer, wide_box, legend.PAD, scale)[:, legend.PAD * scale:legend.PAD * scale + title_width]
-    assert np.array_equal(title, legend.text_mask(found["title"], scale)) and np.array_equal(title, wide_title)
+    mask = np.array(found["title_mask"])
+    title = title_region(layer, legend_box, scale, legend, mask)
+    assert np.allclose(title, drawn_text(mask, legend), atol=1e-5), "the title is the font's drawing of it"
+    assert np.array_equal(title, title_region(wide_layer, wide_box, scale, legend, mask))
+
+
+UNICODE_NAME = "temperature [°C] µm²"
+# The same with what the bitmap font of before lacked drawn as it drew them.
+AS_QUESTION_MARKS = "TEMPERATURE ??C? ?M?"
+
+
+def unicode_legend(cube_path, out_path):
+    """(In Blender) The legend of a volume whose field is named UNICODE_NAME, 0.5 of the image
+    tall, rendered with its Legend pass; the font's drawings of the name, of it in capitals,
+    and of it as the bitmap font drew it before."""
+    from scene_helpers import add_camera, addon_module, empty_scene, import_volume, write_multilayer_exr
+
+    scene = empty_scene(960, 480)
+    add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
+    obj = import_volume(cube_path, legend=True)
+    obj.cellcast.legend_size = 0.5
+    scene.view_layers[0].cellcast.use_pass_legend = True
+    drawn = addon_module("engine.legend")
+    scale = drawn.legend_scale(obj.cellcast.legend_size, 480)
+    masks = {text: drawn.text_mask(text, scale).tolist() for text in
+             (obj.cellcast.field, obj.cellcast.field.upper(), AS_QUESTION_MARKS)}
+    return {"title": obj.cellcast.field, "scale": scale, "layout": layout(), "masks": masks,
+            "exr": write_multilayer_exr(scene, out_path)}
+
+
+def check_unicode_legend(found, tmp_path):
+    from PIL import Image
+
+    assert found["title"] == UNICODE_NAME
+    scale, legend = found["scale"], types.SimpleNamespace(**found["layout"])
+    masks = {text: np.array(mask) for text, mask in found["masks"].items()}
+    layer = rgba(read_channels(found["exr"]), "Legend")
+    Image.fromarray((np.clip(layer, 0, 1) * 255).astype(np.uint8)).save(tmp_path / "legend.png")  # to look at
+    mask = masks[UNICODE_NAME]
+    title = title_region(layer, box(layer), scale, legend, mask)
+    assert np.allclose(title, drawn_text(mask, legend), atol=1e-5), "the title is the font's drawing of the name"
+    question = masks[AS_QUESTION_MARKS]
+    assert mask.shape != question.shape or np.abs(mask - question).max() > 0.5, \
+        "brackets, degree, micro and squared are drawn, not as '?'"
+    return masks
+
+
+def test_a_field_name_with_units_and_symbols_draws_as_it_is_written(blender, tmp_path):
+    cube = write_gradient_cube(tmp_path / "gradient.vtu", scale=1.0, name=UNICODE_NAME)
+    found = blender.run(unicode_legend, cube_path=cube, out_path=str(tmp_path / "unicode"))
+    assert found["layout"]["FONT"] == "BlenderFont", "Blender 4.3 and later draw with their UI font"
+    masks = check_unicode_legend(found, tmp_path)
+    upper = masks[UNICODE_NAME.upper()]
+    assert masks[UNICODE_NAME].shape != upper.shape or np.abs(masks[UNICODE_NAME] - upper).max() > 0.5, \
+        "lower case is drawn as lower case"
+
+
+def test_blender_42_draws_units_and_symbols_with_its_bitmap_font(blender42, tmp_path):
+    cube = write_gradient_cube(tmp_path / "gradient.vtu", scale=1.0, name=UNICODE_NAME)
+    found = blender42.run(unicode_legend, cube_path=cube, out_path=str(tmp_path / "unicode"))
+    assert found["layout"]["FONT"] == "BitmapFont", "4.2's blf cannot draw into an image buffer"
+    check_unicode_legend(found, tmp_path)
