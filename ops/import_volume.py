@@ -112,14 +112,15 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
             settings.cgns_base, settings.cgns_solution = self.cgns_base, self.cgns_solution
 
         stem = os.path.splitext(os.path.basename(path))[0]
+        objects = []
         for block, volume in zip(blocks, volumes):
             name = f"{stem} {block}" if block else stem
-            obj = new_volume_object(context, name, volume, lambda settings: configure(settings, block))
-            framed = framing.frame_volume(context, obj) if self.frame_camera else None
-            if framed:
-                self.report({'INFO'}, framed)
+            objects.append(new_volume_object(context, name, volume, lambda settings: configure(settings, block)))
             self.report({'INFO'}, f"Imported {name}: {volume.n_cells:,} cells, "
                                   f"fields: {', '.join(volume.field_names) or 'none'}")
+        framed = framing.frame_volumes(context, objects) if self.frame_camera else None  # a .vtm's blocks together
+        if framed:
+            self.report({'INFO'}, framed)
         if self.faithful_colours:
             colour_management.set_faithful_colours(context.scene)
         return {'FINISHED'}

@@ -23,7 +23,7 @@ NEW_CAMERA_DIRECTION = Vector((0.55, -0.7, 0.45)).normalized()
 
 def _boundary_points(obj):
     """(N, 3) world coordinates of the object's mesh vertices (the volume's boundary)."""
-    bpy.context.view_layer.update()  # the new object's world matrix
+    bpy.context.view_layer.update()  # the new objects' world matrices
     mesh = obj.data
     points = np.empty(len(mesh.vertices) * 3, dtype=np.float64)
     mesh.vertices.foreach_get("co", points)
@@ -129,12 +129,12 @@ def aim_camera(scene, camera, points):
     data.clip_end = max(data.clip_end, 1.01 * farthest)
 
 
-def frame_volume(context, obj):
-    """Make the scene's camera show `obj` whole over a useful share of the frame; a sentence
-    saying what was done, or None."""
+def frame_volumes(context, objects):
+    """Make the scene's camera show the `objects` together whole over a useful share of the
+    frame; a sentence saying what was done, or None."""
     scene = context.scene
     camera = scene.camera
-    points = _boundary_points(obj)
+    points = np.concatenate([_boundary_points(obj) for obj in objects])
     if len(points) == 0:
         return None
     if camera is None:

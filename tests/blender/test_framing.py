@@ -120,3 +120,19 @@ def test_a_camera_that_shows_the_volume_well_stays(blender, tmp_path):
     assert found["camera"] and not found["moved"]
     spans, cut_off = volume_extent(found["exr"])
     assert not cut_off and abs(spans[1] - 2 / (2 * 6 * 18 / 50 * 1080 / 1920)) < 0.03, spans
+
+
+def test_the_blocks_of_a_multiblock_are_framed_together(blender, tmp_path):
+    # Two blocks, two objects, 4 units apart: framed one by one, the camera would end up on
+    # the last alone.
+    for name, x in (("left", -3.0), ("right", 2.0)):
+        write_box(tmp_path / f"{name}.vtu", (x, -0.5, -0.5), (x + 1.0, 0.5, 0.5))
+    vtm = tmp_path / "blocks.vtm"
+    vtm.write_text('<?xml version="1.0"?>\n<VTKFile type="vtkMultiBlockDataSet" version="1.0">\n'
+                   '  <vtkMultiBlockDataSet>\n    <DataSet index="0" name="left" file="left.vtu"/>\n'
+                   '    <DataSet index="1" name="right" file="right.vtu"/>\n  </vtkMultiBlockDataSet>\n</VTKFile>\n')
+    found = blender.run(import_and_render, volume_path=str(vtm), out_path=str(tmp_path / "f12"), startup=False)
+    assert_fills_the_frame(found)
+    seen = read_channels(found["exr"])["ViewLayer.Depth.Z"] < MISS_DEPTH
+    columns = np.flatnonzero(seen.any(axis=0))
+    assert len(np.flatnonzero(np.diff(columns) > 1)) == 1, "both blocks, a gap between them"
