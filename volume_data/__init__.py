@@ -10,10 +10,12 @@ relatively, and tests, benchmarks and users' scripts import it as the package
 * refine.py: regular 1:8 refinement of tetrahedral meshes (the paper's SPX);
 * boundary.py: the boundary surface, which becomes a volume object's Blender mesh;
 * demo.py: the generated demonstration volume.
+* default_field.py: the field a fresh import renders (a physical quantity, not a flag).
 * frame_sequences.py: one file per frame, named by a '#' pattern.
 """
 
 from .boundary import boundary_surface
+from .default_field import default_field
 from .demo import demo_volume
 from .readers import read_volume
 from .refine import refine_tets
@@ -24,6 +26,7 @@ __all__ = [
     "ReaderError",
     "VolumeData",
     "boundary_surface",
+    "default_field",
     "demo_volume",
     "finite_range",
     "positive_range",

@@ -4,7 +4,7 @@ import bpy
 import numpy as np
 
 from . import transfer_function
-from ..volume_data import boundary_surface, finite_range
+from ..volume_data import boundary_surface, default_field, finite_range
 
 
 def boundary_mesh(name, volume):
@@ -24,7 +24,7 @@ def boundary_mesh(name, volume):
 
 def describe_volume(settings, volume):
     """Record in `settings` what `volume` holds: its points and cells by kind, and its fields,
-    keeping the chosen field if it is still there."""
+    keeping the chosen field if it is still there, else choosing volume_data's default field."""
     settings.point_count = volume.n_points
     settings.cell_counts.clear()
     for kind, count in volume.cell_counts().items():
@@ -41,7 +41,7 @@ def describe_volume(settings, volume):
             item.value_range = finite_range(values)
     names = [f.name for f in settings.fields]
     # Assigning the field sets its association and range (the property's update callback).
-    settings.field = chosen if chosen in names else (names[0] if names else "")
+    settings.field = chosen if chosen in names else (default_field(volume) or "")
 
 
 # Ray visibility of the boundary mesh in Cycles and EEVEE: none. The mesh only stands for the
