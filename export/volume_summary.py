@@ -43,10 +43,14 @@ def _memory_rows(obj, frame):
     rows = [("Memory", f"{byte_size(sum(info['bytes'].values()))} in the core", 'NONE')]
     rows += [(f"  {name}", byte_size(size), 'NONE') for name, size in info["bytes"].items()]
     # What the core changed or kept of the cells: the numbers say whether the file is sound.
-    for key, text in (("flat_cells", "zero-volume cells kept"), ("inverted_cells", "inverted cells mirrored"),
-                      ("non_manifold_faces", "faces shared by more than two cells")):  # fmt: skip
+    for key, text in (("flat_cells", "zero-volume cells kept"), ("non_manifold_faces", "faces shared by more than two cells")):
         if info[key]:
             rows.append(("", f"{info[key]:,} {text}", 'INFO'))
+    # Cells ordered the other way round from VTK's convention are information, not a fault:
+    # some writers order every cell so, and the core mirrors them as it loads.
+    if info["inverted_cells"]:
+        cells = "every cell" if info["inverted_cells"] == info["cells"] else f"{info['inverted_cells']:,} cells"
+        rows.append(("", f"{cells} ordered the other way round from VTK's convention: mirrored on load", 'INFO'))
     return rows
 
 

@@ -4,7 +4,7 @@ import os
 
 import meshio
 
-from fixtures.volume_files import write_tets, write_wedges_and_pyramids
+from fixtures.volume_files import grid_hexes, grid_points, write_tets, write_wedges_and_pyramids
 
 
 def data_tab(paths):
@@ -70,3 +70,23 @@ def test_data_tab_shows_file_cells_fields_and_memory(blender, tmp_path):
         assert sum(shown["core_cells"].values()) == sum(by_kind.values())
     gone = found["gone"]
     assert gone[0] == ["File", f"{tets} not found", 'ERROR']
+
+
+def write_clockwise_cube(path, every=1):
+    """A 3x3x3 hexahedral cube whose every `every`-th hexahedron is ordered the other way
+    round from VTK's convention (each face's corners reversed), as some writers order them."""
+    hexes = grid_hexes(3)
+    hexes[::every] = hexes[::every][:, [0, 3, 2, 1, 4, 7, 6, 5]]
+    points = grid_points(3)
+    meshio.write(str(path), meshio.Mesh(points, [("hexahedron", hexes)], point_data={"x": points[:, 0]}))
+    return str(path)
+
+
+def test_cell_order_is_reported_as_information(blender, tmp_path):
+    every = write_clockwise_cube(tmp_path / "clockwise.vtu")
+    some = write_clockwise_cube(tmp_path / "some_clockwise.vtu", every=3)  # cells 0, 3, ..., 24: 9 of 27
+    found = blender.run(data_tab, paths=[every, some])
+    notes = {path: [(text, icon) for name, text, icon in found[path]["loaded"] if name == ""] for path in (every, some)}
+    assert ("every cell ordered the other way round from VTK's convention: mirrored on load", 'INFO') in notes[every]
+    assert ("9 cells ordered the other way round from VTK's convention: mirrored on load", 'INFO') in notes[some]
+    assert not any("inverted" in text for path in notes for text, _ in notes[path])
