@@ -90,7 +90,7 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
     filepath: StringProperty(
         name="File",
         description="Volume mesh file; '//' is relative to the .blend, a run of '#' is the frame number",
-        subtype='FILE_PATH',
+        subtype='FILE_PATH', options=volume_files.PATH_OPTIONS,
         get=lambda settings: volume_files.stored_path(settings, "filepath")[0],
         set=lambda settings, path: volume_files.store_path(settings, "filepath", path),
         update=_tag_object,
@@ -98,7 +98,7 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
     q_filepath: StringProperty(
         name="Q File",
         description="PLOT3D solution file holding the scalars of a PLOT3D grid",
-        subtype='FILE_PATH',
+        subtype='FILE_PATH', options=volume_files.PATH_OPTIONS,
         get=lambda settings: volume_files.stored_path(settings, "q_filepath")[0],
         set=lambda settings, path: volume_files.store_path(settings, "q_filepath", path),
         update=_tag_object,

@@ -26,6 +26,14 @@ from ..volume_data.frame_sequences import frame_file, frame_files, is_sequence
 # The settings' path property -> the pointer to its holder.
 HOLDERS = {"filepath": "file_holder", "q_filepath": "q_file_holder"}
 
+# The options of a path property that may start with '//': newer Blender (5.0 here) warns
+# ("does not support blend relative "//" prefix") on every assignment of such a path to a
+# FILE_PATH property without PATH_SUPPORTS_BLEND_RELATIVE; 4.2 rejects that option (its
+# properties have no is_path_supports_blend_relative), and accepts '//' paths without it.
+# ANIMATABLE is what a property has when given no options.
+PATH_OPTIONS = {'ANIMATABLE'} | ({'PATH_SUPPORTS_BLEND_RELATIVE'}
+                                 if "is_path_supports_blend_relative" in bpy.types.Property.bl_rna.properties else set())
+
 
 def _split(path):
     """(folder part with its trailing separator, file name) of a stored path, '//' kept."""
