@@ -29,7 +29,21 @@ def empty_passes(height, width):
     }
 
 
-def over_background(combined, color):
-    """Make premultiplied RGBA opaque over a constant colour (film not transparent)."""
-    combined[..., :3] += (1.0 - combined[..., 3:4]) * np.asarray(color[:3], dtype=np.float32)
-    combined[..., 3] = 1.0
+def cut_holdout(passes, holdout):
+    """Cut the holdout volumes' opacity (the colour of `holdout`, the core's render of the
+    holdouts white and the other volumes black) out of the Combined alpha; kept as the
+    "Holdout" array, what the background must not fill."""
+    cut = np.asarray(holdout.rgba, dtype=np.float32)[..., 0]
+    combined = passes["Combined"]
+    combined[..., 3] = np.maximum(combined[..., 3] - cut, 0.0)  # max: float32 rounding only
+    passes["Holdout"] = cut
+
+
+def over_background(combined, color, holdout=None):
+    """Make premultiplied RGBA opaque over a constant colour (film not transparent), except
+    where holdout volumes cut it (`holdout`: their opacity per pixel): the background fills
+    what the volumes' transmittance lets through, and the alpha is 1 less the holdouts'."""
+    cut = 0.0 if holdout is None else holdout
+    transmitted = 1.0 - combined[..., 3] - cut
+    combined[..., :3] += transmitted[..., None] * np.asarray(color[:3], dtype=np.float32)
+    combined[..., 3] = 1.0 - cut

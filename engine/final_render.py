@@ -5,7 +5,7 @@ import numpy as np
 
 from ..export import views
 from ..export.errors import SceneError
-from ..export.snapshot import snapshot_scene
+from ..export.snapshot import blender_volume_objects, snapshot_scene
 from . import compositing, legend
 from .pipeline import render_snapshot
 
@@ -44,8 +44,11 @@ def render(engine, depsgraph):
     rendered = render_snapshot(snapshot, view, progress)
     if rendered.result is not None:
         _report(engine, snapshot, rendered.result.stats)
+    unrendered = blender_volume_objects(depsgraph)
+    if unrendered:
+        engine.report({'WARNING'}, blender_volumes_warning(unrendered, scene.cellcast.surface_scene))
     if snapshot.background is not None:
-        compositing.over_background(rendered.passes["Combined"], snapshot.background)
+        compositing.over_background(rendered.passes["Combined"], snapshot.background, rendered.passes.get("Holdout"))
     # The legends lie over the background too (in the PNG as in the EXR), and alone in their pass.
     legends = [v.legend for v in snapshot.volumes if v.legend is not None]
     rendered.passes["Legend"] = legend.legend_layer(legends, view.width, view.height, view.region)
@@ -72,6 +75,16 @@ def _report(engine, snapshot, stats):
     engine.update_stats("", f"Cellcast | {names} | {stats['method'].upper()} | "
                             f"{cells:,} cells | {used_mb:.1f} MiB | {stats['render_s']:.2f} s")
     engine.update_memory_stats(memory_used=used_mb, memory_peak=used_mb)
+
+
+def blender_volumes_warning(names, surface_scene):
+    """What a render says of the Blender Volume objects `names` in the scene."""
+    listed = ", ".join(repr(name) for name in names)
+    if surface_scene is None:
+        return (f"Volume objects {listed} are not rendered by Cellcast; Composite over Surfaces "
+                f"(Render Properties > Cellcast) renders them with Cycles or EEVEE")
+    return (f"Volume objects {listed} are not rendered by Cellcast but by the Surfaces scene "
+            f"{surface_scene.name!r}, under the Cellcast volumes")
 
 
 def nonfinite_warning(volume, count):

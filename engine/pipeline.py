@@ -6,6 +6,12 @@ Every volume goes into one core render (cellcast_core.render_scene): a ray cross
 volumes it meets, integrated together in depth order, so overlapping volumes mix exactly
 (extinction adds, emission mixes). The scene's surfaces end the rays: their depth at each
 pixel centre (cellcast_core.surface_depth, the same rays) is the render's stop depth.
+
+A holdout volume (as in Cycles) emits nothing, hides what lies behind it and leaves zero
+alpha where it is opaque: along a ray with transmittance T(s) through every volume, the
+Combined pass is (integral of T kappa c over the other volumes, alpha - H), where H, the
+integral of T kappa over the holdouts, is the colour of a second render in which the
+holdouts are white and the others black (extinction unchanged, so T is the same).
 """
 
 import dataclasses
@@ -40,6 +46,27 @@ def render_snapshot(snapshot, view, progress=None, render_scene=cellcast_core.re
     if not snapshot.surfaces.empty:
         stop_depth = cellcast_core.surface_depth(snapshot.surfaces.points, snapshot.surfaces.triangles, camera)
     volumes = [(v.mesh, v.transfer_function, v.object_to_world) for v in snapshot.volumes]
-    result = render_scene(volumes, camera, stop_depth=stop_depth, progress=progress, **snapshot.options)
-    return RenderedView(compositing.passes(result, view), result, result.stats["cancelled"],
-                        time.perf_counter() - started)
+    masks = [(v.mesh, v.holdout_mask, v.object_to_world) for v in snapshot.volumes if v.holdout_mask is not None]
+    if not masks:
+        result = render_scene(volumes, camera, stop_depth=stop_depth, progress=progress, **snapshot.options)
+        return RenderedView(compositing.passes(result, view), result, result.stats["cancelled"],
+                            time.perf_counter() - started)
+    # Holdout volumes: the same rays twice, the volumes' colours (holdouts black), then the
+    # holdouts' share of the opacity (holdouts white, the others black), cut out of the alpha.
+    result = render_scene(volumes, camera, stop_depth=stop_depth, progress=_part(progress, 0.0, 0.5),
+                          **snapshot.options)
+    passes = compositing.passes(result, view)
+    cancelled = result.stats["cancelled"]
+    if not cancelled:
+        holdout = render_scene(masks, camera, stop_depth=stop_depth, progress=_part(progress, 0.5, 1.0),
+                               **snapshot.options)
+        compositing.cut_holdout(passes, holdout)
+        cancelled = holdout.stats["cancelled"]
+    return RenderedView(passes, result, cancelled, time.perf_counter() - started)
+
+
+def _part(progress, start, end):
+    """progress(fraction) for a render that is the span start..end of the whole."""
+    if progress is None:
+        return None
+    return lambda fraction: progress(start + (end - start) * fraction)

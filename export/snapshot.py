@@ -44,6 +44,10 @@ class VolumeSnapshot:
     transfer_function: object  # cellcast_core.TransferFunction, kept between renders
     legend: Legend = None  # None when its legend is off (final renders only: not in `key`)
     warnings: tuple = ()  # what a final render reports about it (frames left out of its range)
+    # The holdout render's transfer function when the scene shows a holdout volume, else None:
+    # white (with the volume's opacity) for a holdout volume, black for the others, so that
+    # the holdout render's colour is the opacity the holdouts take (engine/pipeline.py).
+    holdout_mask: object = None
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -74,6 +78,13 @@ def visible_volume_objects(depsgraph):
         if instance.show_self and obj.type == 'MESH' and obj.original.cellcast.is_volume:
             found.append((obj, instance.matrix_world.copy()))
     return found
+
+
+def blender_volume_objects(depsgraph):
+    """Names of the visible Blender Volume objects (OpenVDB grids) of `depsgraph`, sorted:
+    Cellcast does not render them (Composite over Surfaces' Cycles or EEVEE does)."""
+    return sorted({instance.object.original.name for instance in depsgraph.object_instances
+                   if instance.show_self and instance.object.type == 'VOLUME'})
 
 
 def world_background(world):
@@ -108,6 +119,14 @@ def _background(scene):
     return world_background(scene.world) if scene.world is not None else (0.0, 0.0, 0.0)
 
 
+def _coloured(mapping, rgb):
+    """`mapping` with every entry of its table coloured `rgb`, its opacity kept."""
+    table, value_range = mapping
+    table = table.copy()
+    table[:, :3] = rgb
+    return table, value_range
+
+
 def snapshot_scene(depsgraph):
     """SceneSnapshot of every visible volume of `depsgraph` (main thread: reads bpy).
 
@@ -116,7 +135,7 @@ def snapshot_scene(depsgraph):
     (a missing file, an unknown field, a zero scale...).
     """
     scene = depsgraph.scene
-    volumes = []
+    volumes, made = [], []
     mesh_cache.begin_render()
     try:
         for obj, matrix_world in visible_volume_objects(depsgraph):
@@ -126,9 +145,18 @@ def snapshot_scene(depsgraph):
                 raise SceneError(f"Object {obj.name!r} has a zero scale; its volume cannot be rendered")
             auto_range, warnings = automatic_range(obj, entry)
             mapping = colour_mapping(obj, auto_range)
-            tf = transfer_function(obj, entry, matrix_world, mapping)
+            # A holdout volume (Object > Visibility > Holdout, or its collection's) emits
+            # nothing and hides what lies behind it; the holdout render cuts its opacity out
+            # of the alpha. It draws no legend.
+            holdout = obj.original.holdout_get(view_layer=depsgraph.view_layer)
+            tf = transfer_function(obj, entry, matrix_world, _coloured(mapping, 0.0) if holdout else mapping)
             volumes.append(VolumeSnapshot(obj.name, obj.cellcast.field, object_to_world, entry.mesh, tf,
-                                          _legend(obj.cellcast, mapping), warnings))
+                                          None if holdout else _legend(obj.cellcast, mapping), warnings))
+            made.append((obj, entry, matrix_world, mapping, holdout))
+        if any(holdout for *_, holdout in made):
+            volumes = [dataclasses.replace(volume, holdout_mask=transfer_function(
+                obj, entry, matrix_world, _coloured(mapping, 1.0 if holdout else 0.0)))
+                for volume, (obj, entry, matrix_world, mapping, holdout) in zip(volumes, made)]
     finally:
         mesh_cache.end_render()
     # Surfaces matter only where a volume is: without one there is nothing for them to end.
@@ -136,7 +164,7 @@ def snapshot_scene(depsgraph):
     options = render_options(scene)
     background = _background(scene)
     key = (
-        tuple((v.name, v.mesh, tuple(v.object_to_world.ravel()), v.transfer_function) for v in volumes),
+        tuple((v.name, v.mesh, tuple(v.object_to_world.ravel()), v.transfer_function, v.holdout_mask) for v in volumes),
         surfaces.key,
         tuple(sorted(options.items())),
         background,
