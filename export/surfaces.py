@@ -29,7 +29,7 @@ class Surfaces:
         return len(self.triangles) == 0
 
 
-def _local_triangles(obj):
+def local_triangles(obj):
     """(points (N, 3) float64, triangles (T, 3) int64) of an evaluated object's geometry."""
     mesh = obj.to_mesh()
     try:
@@ -60,7 +60,7 @@ def scene_surfaces(depsgraph):
         obj = instance.object
         key = (obj.original.name, obj.data.as_pointer() if obj.data is not None else 0)
         if key not in local:
-            local[key] = _local_triangles(obj)
+            local[key] = local_triangles(obj)
         points, triangles = local[key]
         if len(triangles) == 0:
             continue

@@ -14,9 +14,10 @@ from ..volume_data import ReaderError, read_volume
 from ..volume_data.frame_sequences import frame_sequence
 from ..volume_data.readers import has_blocks, time_steps, vtm_blocks
 from ..volume_data.readers.formats import file_patterns
-from ..volume_object import colour_management, framing
+from ..volume_object import colour_management, framing, volume_files
 from ..volume_object.blender_objects import active_volume, describe_volume, new_volume_object
 from ..volume_object.read_settings import READ_SETTINGS
+from . import surface_composite
 
 # The formats the bundled readers read (the readers' own table), and only those.
 FILE_PATTERNS = file_patterns()
@@ -38,7 +39,7 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
     q_filepath: StringProperty(
         name="Q File",
         description="PLOT3D solution file; empty finds the grid's usual neighbour (wingxyz.bin -> wingq.bin)",
-        subtype='FILE_PATH',
+        subtype='FILE_PATH', options=volume_files.PATH_OPTIONS,
     )
     split_tets: BoolProperty(**READ_SETTINGS["split_tets"])
     use_sequence: BoolProperty(
@@ -78,6 +79,14 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
         default=True,
     )
 
+    composite_surfaces: BoolProperty(
+        name="Composite over Surfaces",
+        description="When the camera's rays through the volume meet surfaces of the scene, render those with "
+                    "Cycles (preview samples, denoised) and composite the volume over them, so that F12 shows "
+                    "the surfaces that cut the volume (Render Properties > Cellcast)",
+        default=True,
+    )
+
     def execute(self, context):
         path = os.path.abspath(bpy.path.abspath(self.filepath))
         q_path = os.path.abspath(bpy.path.abspath(self.q_filepath)) if self.q_filepath else None
@@ -111,9 +120,11 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
             settings.cgns_base, settings.cgns_solution = self.cgns_base, self.cgns_solution
 
         stem = os.path.splitext(os.path.basename(path))[0]
+        objects = []
         for block, volume in zip(blocks, volumes):
             name = f"{stem} {block}" if block else stem
             obj = new_volume_object(context, name, volume, lambda settings: configure(settings, block))
+            objects.append(obj)
             framed = framing.frame_volume(context, obj) if self.frame_camera else None
             if framed:
                 self.report({'INFO'}, framed)
@@ -121,7 +132,17 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
                                   f"fields: {', '.join(volume.field_names) or 'none'}")
         if self.faithful_colours:
             colour_management.set_faithful_colours(context.scene)
+        if self.composite_surfaces:
+            self._composite_if_surfaces_meet(context, objects)
         return {'FINISHED'}
+
+    def _composite_if_surfaces_meet(self, context, objects):
+        scene = context.scene
+        if scene.cellcast.surface_scene is None and any(surface_composite.surfaces_meet_volume(context, obj)
+                                                        for obj in objects):
+            surfaces = surface_composite.composite_over_surfaces(scene, 'CYCLES')
+            self.report({'INFO'}, f"The volume meets the scene's surfaces: they render with Cycles in scene "
+                                  f"{surfaces.name!r}, composited under the volume (Render Properties > Cellcast)")
 
 
 class CELLCAST_OT_reload_fields(bpy.types.Operator):

@@ -13,8 +13,12 @@ survives saving, reopening, and render-farm workers started with --factory-start
 """
 
 import bpy
+import cellcast_core
+import numpy as np
 from bpy.props import EnumProperty
 
+from ..export import views
+from ..export.surfaces import local_triangles, scene_surfaces
 from ..ids import ENGINE_ID
 
 # Blender 5 keeps a compositor as a node group of its own; 4.x as the scene's node tree.
@@ -22,7 +26,30 @@ _COMPOSITOR_GROUPS = bpy.app.version >= (5, 0, 0)
 # The EEVEE id changed between 4.x and 5.x.
 _EEVEE_ID = 'BLENDER_EEVEE' if bpy.app.version >= (5, 0, 0) else 'BLENDER_EEVEE_NEXT'
 SURFACE_ENGINES = {'CYCLES': 'CYCLES', 'EEVEE': _EEVEE_ID}
+# The Surfaces scene renders a preview, not a final frame: Cycles' 4096 samples take a minute
+# at 480x270 (17 at 1920x1080); 32 adaptive samples, denoised (OpenImageDenoise, bundled with
+# Blender's Cycles), take about a second and show no noise. EEVEE keeps its defaults.
+# {engine: {settings group of the scene: {property: value}}}; drawn, and changed, in
+# Render Properties > Cellcast > Surfaces.
+PREVIEW_SETTINGS = {
+    'CYCLES': {"cycles": {"samples": 32, "use_adaptive_sampling": True, "use_denoising": True}},
+    'EEVEE': {},
+}
+# What Render Properties > Cellcast > Surfaces shows of the Surfaces scene, by its engine id:
+# [(settings group of the scene, property)].
+SHOWN_SETTINGS = {
+    'CYCLES': [("cycles", "samples"), ("cycles", "use_adaptive_sampling"), ("cycles", "adaptive_threshold"),
+               ("cycles", "use_denoising"), ("cycles", "denoiser")],
+    _EEVEE_ID: [("eevee", "taa_render_samples")],
+}
+# The width of the camera picture in which surfaces_meet_volume looks for a ray meeting both.
+_MEETING_TEST_WIDTH = 128
 _SEPARATOR = "\t"
+
+
+def engine_name(scene):
+    """The scene's render engine as Blender's menu names it ("Cycles", "EEVEE")."""
+    return bpy.types.UILayout.enum_item_name(scene.render, "engine", scene.render.engine)
 
 
 def _new_compositor_group(scene, surfaces):
@@ -103,6 +130,47 @@ def _restore_compositor(scene):
     settings.composite_nodes = settings.composite_saved_link = ""
 
 
+def composite_over_surfaces(scene, engine):
+    """Add the Surfaces scene rendering `scene`'s surfaces with `engine` ('CYCLES', 'EEVEE')
+    at the preview settings and composite the volumes over it; the Surfaces scene."""
+    surfaces = bpy.data.scenes.new(f"{scene.name} Surfaces")
+    surfaces.render.engine = SURFACE_ENGINES[engine]
+    for group, values in PREVIEW_SETTINGS[engine].items():
+        for name, value in values.items():
+            setattr(getattr(surfaces, group), name, value)
+    surfaces.background_set = scene  # every object of the scene, those added later too
+    surfaces.camera = scene.camera
+    surfaces.world = scene.world
+    # The film's transparency is the final picture's: the surfaces' (the World shows
+    # behind them, HDRI included); the volumes' layer must be premultiplied over nothing.
+    surfaces.render.film_transparent = scene.render.film_transparent
+    scene.cellcast.composite_saved_film_transparent = scene.render.film_transparent
+    scene.render.film_transparent = True
+    scene.cellcast.surface_scene = surfaces
+    _set_up_compositor(scene, surfaces)
+    return surfaces
+
+
+def surfaces_meet_volume(context, obj):
+    """Whether a ray of the scene camera through the volume object `obj` meets a surface
+    (in front of the volume, inside it or behind it), tested with the core's rays at a
+    coarse resolution of the camera's picture: then Cellcast alone would show a hole there."""
+    scene = context.scene
+    depsgraph = context.evaluated_depsgraph_get()
+    surfaces = scene_surfaces(depsgraph)
+    if scene.camera is None or surfaces.empty:
+        return False
+    aspect = (scene.render.resolution_y * scene.render.pixel_aspect_y) / (scene.render.resolution_x * scene.render.pixel_aspect_x)
+    width, height = _MEETING_TEST_WIDTH, max(1, round(_MEETING_TEST_WIDTH * aspect))
+    camera = views.scene_camera_view(scene.camera.evaluated_get(depsgraph), scene.render, width, height).core_camera()
+    boundary = obj.evaluated_get(depsgraph)
+    points, triangles = local_triangles(boundary)
+    matrix = np.array(boundary.matrix_world, dtype=np.float64)
+    volume = cellcast_core.surface_depth(points @ matrix[:3, :3].T + matrix[:3, 3], triangles, camera)
+    met = cellcast_core.surface_depth(surfaces.points, surfaces.triangles, camera)
+    return bool(np.any(np.isfinite(volume) & np.isfinite(met)))
+
+
 class CELLCAST_OT_composite_surfaces(bpy.types.Operator):
     """Render the scene's surfaces with Cycles or EEVEE and composite the volumes over them, in one render"""
 
@@ -127,20 +195,9 @@ class CELLCAST_OT_composite_surfaces(bpy.types.Operator):
         if scene.camera is None:
             self.report({'ERROR'}, "The scene has no camera; add one before compositing over surfaces")
             return {'CANCELLED'}
-        surfaces = bpy.data.scenes.new(f"{scene.name} Surfaces")
-        surfaces.render.engine = SURFACE_ENGINES[self.engine]
-        surfaces.background_set = scene  # every object of the scene, those added later too
-        surfaces.camera = scene.camera
-        surfaces.world = scene.world
-        # The film's transparency is the final picture's: the surfaces' (the World shows
-        # behind them, HDRI included); the volumes' layer must be premultiplied over nothing.
-        surfaces.render.film_transparent = scene.render.film_transparent
-        scene.cellcast.composite_saved_film_transparent = scene.render.film_transparent
-        scene.render.film_transparent = True
-        scene.cellcast.surface_scene = surfaces
-        _set_up_compositor(scene, surfaces)
-        self.report({'INFO'}, f"Surfaces render with {self.engine.title()} in scene {surfaces.name!r}; "
-                              f"its render settings are in that scene")
+        surfaces = composite_over_surfaces(scene, self.engine)
+        self.report({'INFO'}, f"Surfaces render with {engine_name(surfaces)} in scene {surfaces.name!r}; "
+                              f"its samples are in Render Properties > Cellcast > Surfaces")
         return {'FINISHED'}
 
 

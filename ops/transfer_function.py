@@ -1,5 +1,5 @@
-"""Operators that edit a volume object's transfer function (colour map presets and
-inversion) and make the scene show its colours faithfully."""
+"""Operators that edit a volume object's transfer function (colour map presets,
+inversion, a new one in place of a deleted one) and make the scene show its colours faithfully."""
 
 import bpy
 from bpy.props import EnumProperty
@@ -47,6 +47,24 @@ class CELLCAST_OT_transfer_function_invert(bpy.types.Operator):
 
     def execute(self, context):
         transfer_function.invert_colors(_volume_ramp(context))
+        return {'FINISHED'}
+
+
+class CELLCAST_OT_transfer_function_new(bpy.types.Operator):
+    """Give the volume a new transfer function (viridis, opacity rising linearly), in place of a missing one"""
+
+    bl_idname = "cellcast.transfer_function_new"
+    bl_label = "New Transfer Function"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    @classmethod
+    def poll(cls, context):
+        obj = active_volume(context)
+        return obj is not None and obj.cellcast.color_ramp is None
+
+    def execute(self, context):
+        obj = context.object
+        obj.cellcast.transfer_function = transfer_function.new_transfer_function(f"{obj.name} Transfer Function")
         return {'FINISHED'}
 
 

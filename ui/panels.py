@@ -2,11 +2,13 @@
 Blender panels that Cellcast reuses."""
 
 import bpy
+from bl_ui import properties_material
 
 from ..engine import legend
 from ..export.volume_meshes import is_frame_sequence
 from ..export.volume_summary import volume_summary
 from ..ids import ENGINE_ID
+from ..ops import surface_composite
 from ..volume_data.readers import has_blocks
 from ..volume_object import colour_management, transfer_function
 from ..volume_object.blender_objects import active_volume
@@ -15,10 +17,10 @@ from ..volume_object.blender_objects import active_volume
 # between 4.x and 5.x, that one did not); Cellcast shows those that do something for it,
 # named here group by group (a name missing from a Blender version is skipped). Left out,
 # because Cellcast ignores them: stereoscopy and multi-view output (it renders one view),
-# Simplify, Freestyle and Grease Pencil, lights and light probes, materials and the shader
-# nodes' texture mapping, the Shading / light linking panel, OpenVDB volume data, curves
-# (hair) and point cloud data, particles' render settings, a mesh's texture space, and the
-# light/material preview. (Listed in bpy 4.2, 5.0 and 5.1: of the 290 (4.2) or 300 (5.x)
+# Simplify, Freestyle and Grease Pencil, light probes, the shader nodes' texture mapping,
+# the Shading / light linking panel, OpenVDB volume data, curves (hair) and point cloud
+# data, particles' render settings, a mesh's texture space, and the light/material preview
+# (a preview render by Cellcast shows no surface). (Listed in bpy 4.2, 5.0 and 5.1: of the 290 (4.2) or 300 (5.x)
 # such panels, 68 (4.2) or 74 (5.x) stay hidden.)
 _GENERIC_PANELS = (
     # Output: Blender writes, encodes, stamps and post-processes what Cellcast renders, at
@@ -36,6 +38,10 @@ _GENERIC_PANELS = (
     "VIEWLAYER_PT_context_layer", "VIEWLAYER_PT_layer",
     # World: the background behind the volumes is the World's colour.
     "WORLD_PT_context_world", "WORLD_PT_custom_props", "WORLD_PT_animation",
+    # Lights and materials light and colour the surfaces that Composite over Surfaces renders
+    # under the volumes (the light's own settings: _SURFACE_PANELS).
+    "DATA_PT_context_light", "DATA_PT_spot", "DATA_PT_custom_props_light", "DATA_PT_light_animation",
+    "MATERIAL_PT_custom_props", "MATERIAL_PT_animation",
     # Objects: visibility (Show in Renders, holdouts of collections) is honoured.
     "OBJECT_PT_visibility", "OBJECT_PT_custom_props",
     # Cameras: lens, sensor, clipping, shift and the viewport's guides are what Cellcast's
@@ -64,6 +70,12 @@ _GENERIC_PANELS = (
 # simulation, and the textures that modifiers, brushes and force fields read.
 _GENERIC_PANEL_FAMILIES = ("PHYSICS_PT_", "PARTICLE_PT_", "TEXTURE_PT_")
 _UNUSED_IN_FAMILIES = ("PARTICLE_PT_render",)  # how particles render: Cellcast does not
+# The surfaces' own settings, which Cycles and EEVEE render under the volumes (Composite over
+# Surfaces): no generic panel shows a light's colour and power or the World's surface shader
+# (in 4.2, 5.0 and 5.1 those list no 'BLENDER_RENDER'), so Cellcast shows EEVEE's, whose ids
+# are the same in every version (the EEVEE engine's id is not). EEVEE's light distance,
+# shadow and influence panels are EEVEE's alone, so not these.
+_SURFACE_PANELS = ("DATA_PT_EEVEE_light", "EEVEE_WORLD_PT_surface")
 
 _panels_made_compatible = []
 
@@ -101,13 +113,30 @@ class CELLCAST_PT_render(EnginePanel, bpy.types.Panel):
             column = layout.column(align=True)
             column.label(text=f"Colours are not the colour map's: {', '.join(alterations)}", icon='ERROR')
             column.operator("cellcast.faithful_colours", icon='COLOR')
-        surfaces = settings.surface_scene
-        if surfaces is None:
+        if settings.surface_scene is None:
             layout.operator_menu_enum("cellcast.composite_surfaces", "engine", text="Composite over Surfaces")
-        else:
-            layout.label(text=f"Surfaces: {surfaces.name} ({surfaces.render.engine.title()})", icon='SCENE_DATA')
-            layout.operator("cellcast.composite_surfaces_remove")
         layout.operator("cellcast.pack_render_farm", icon='PACKAGE')
+
+
+class CELLCAST_PT_surfaces(EnginePanel, bpy.types.Panel):
+    # The Surfaces scene's render settings, drawn here: they are part of this scene's F12.
+    bl_label = "Surfaces"
+    bl_context = "render"
+    bl_parent_id = "CELLCAST_PT_render"
+
+    @classmethod
+    def poll(cls, context):
+        return super().poll(context) and context.scene.cellcast.surface_scene is not None
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        surfaces = context.scene.cellcast.surface_scene
+        layout.label(text=f"{surfaces.name}, rendered by {surface_composite.engine_name(surfaces)}", icon='SCENE_DATA')
+        for group, name in surface_composite.SHOWN_SETTINGS.get(surfaces.render.engine, ()):
+            layout.prop(getattr(surfaces, group), name)
+        layout.operator("cellcast.composite_surfaces_remove")
 
 
 class CELLCAST_PT_film(EnginePanel, bpy.types.Panel):
@@ -209,6 +238,25 @@ class CELLCAST_PT_volume_data(VolumePanel, bpy.types.Panel):
         row.operator("cellcast.load_volume", icon='IMPORT')
 
 
+class SurfaceMaterialPanel:
+    """EEVEE's material panel of the same name, for the surfaces under the volumes, but not for a
+    volume object: a material on its boundary mesh does nothing (only Cellcast renders it)."""
+
+    COMPAT_ENGINES = {ENGINE_ID}
+
+    @classmethod
+    def poll(cls, context):
+        return active_volume(context) is None and super().poll(context)
+
+
+class CELLCAST_PT_material_slots(SurfaceMaterialPanel, properties_material.EEVEE_MATERIAL_PT_context_material):
+    bl_idname = "CELLCAST_PT_material_slots"  # not its base's, which Blender's class names
+
+
+class CELLCAST_PT_material_surface(SurfaceMaterialPanel, properties_material.EEVEE_MATERIAL_PT_surface):
+    bl_idname = "CELLCAST_PT_material_surface"
+
+
 class CELLCAST_MT_transfer_function_presets(bpy.types.Menu):
     bl_label = "Colour Map Presets"
 
@@ -226,6 +274,7 @@ class CELLCAST_PT_transfer_function(PropertiesPanel, bpy.types.Panel):
         settings = context.object.cellcast
         if settings.color_ramp is None:
             layout.label(text="The transfer function's node group is missing", icon='ERROR')
+            layout.operator("cellcast.transfer_function_new", icon='ADD')
             return
         row = layout.row(align=True)
         row.menu("CELLCAST_MT_transfer_function_presets", text="Presets")
@@ -256,10 +305,13 @@ class CELLCAST_PT_legend(PropertiesPanel, bpy.types.Panel):
 
 classes = (
     CELLCAST_PT_render,
+    CELLCAST_PT_surfaces,
     CELLCAST_PT_film,
     CELLCAST_PT_passes,
     CELLCAST_PT_volume,
     CELLCAST_PT_volume_data,
+    CELLCAST_PT_material_slots,
+    CELLCAST_PT_material_surface,
     CELLCAST_MT_transfer_function_presets,
     CELLCAST_PT_transfer_function,
     CELLCAST_PT_legend,
@@ -279,10 +331,17 @@ def shows_for_cellcast(name):
     return name.startswith(_GENERIC_PANEL_FAMILIES) and not name.startswith(_UNUSED_IN_FAMILIES)
 
 
+def _made_compatible(panel):
+    engines = getattr(panel, "COMPAT_ENGINES", None)
+    if not engines:
+        return False
+    return panel.__name__ in _SURFACE_PANELS or ('BLENDER_RENDER' in engines and shows_for_cellcast(panel.__name__))
+
+
 def make_generic_panels_compatible():
     for panel in set(_panel_classes()):
         engines = getattr(panel, "COMPAT_ENGINES", None)
-        if engines and 'BLENDER_RENDER' in engines and shows_for_cellcast(panel.__name__):
+        if _made_compatible(panel):
             engines.add(ENGINE_ID)
             _panels_made_compatible.append(panel)
 

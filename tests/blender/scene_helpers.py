@@ -54,11 +54,12 @@ def add_camera(scene, location, rotation=(0.0, 0.0, 0.0), ortho_scale=None, lens
     return camera
 
 
-def import_volume(path, frame_camera=False, legend=False, **options):
+def import_volume(path, frame_camera=False, legend=False, composite_surfaces=False, **options):
     """Import as File > Import does; the tests' cameras are placed on purpose (some inside or
-    beside the volume), so the camera is not framed unless asked, and their pixels are the
+    beside the volume), so the camera is not framed unless asked, nor are their surfaces composited
+    under the volume (Composite over Surfaces) unless asked, and their pixels are the
     volume's alone, so its colour legend is off unless asked."""
-    bpy.ops.cellcast.import_volume(filepath=path, frame_camera=frame_camera, **options)
+    bpy.ops.cellcast.import_volume(filepath=path, frame_camera=frame_camera, composite_surfaces=composite_surfaces, **options)
     obj = bpy.context.object
     obj.cellcast.show_legend = legend
     return obj

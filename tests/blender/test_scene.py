@@ -74,7 +74,7 @@ def exact_cycles(scene):
 
 
 def write_exr(scene, path):
-    """Write the composite (a plain RGBA EXR): what F12 shows."""
+    """Write the composite (a plain RGBA EXR): what F12 shows (of `scene`, not only the window's)."""
     import bpy
 
     settings = scene.render.image_settings
@@ -84,7 +84,7 @@ def write_exr(scene, path):
     settings.color_depth = '32'
     settings.color_mode = 'RGBA'
     scene.render.filepath = path
-    bpy.ops.render.render(write_still=True)
+    bpy.ops.render.render(write_still=True, scene=scene.name)
     return path + ".exr"
 
 
@@ -401,3 +401,174 @@ def test_linked_library_objects_render(blender, tmp_path):
     open_volume = (np.abs(x + 0.5) < 0.15) & (np.abs(y + 0.5) < 0.15)
     assert np.allclose(alpha[over_inner], 1 - math.exp(-OPACITY * DENSITY * 0.75), atol=1e-4)
     assert np.allclose(alpha[open_volume], 1 - math.exp(-OPACITY * DENSITY * 2.0), atol=1e-4)
+
+
+# --- holdout volumes ------------------------------------------------------------------------------
+# The cube volume A at the origin (extinction 0.6, VOLUME_COLOR) and a holdout copy B moved to
+# x in [0, 2], z in [2, 4] (extinction 0.4), seen from above: chords of 2 through each.
+HOLDOUT_DENSITY = 0.5
+BACKGROUND = (0.2, 0.3, 0.4)
+
+
+def holdout_scene(cube_path, out_path):
+    """(In Blender) A and the holdout B rendered over transparency and over the World's colour."""
+    import bpy
+    from scene_helpers import add_camera, constant_transfer_function, empty_scene, import_volume, write_multilayer_exr
+
+    scene = empty_scene(WIDTH, HEIGHT)
+    add_camera(scene, location=(0.0, 0.0, CAMERA_Z), ortho_scale=ORTHO_SCALE)
+    constant_transfer_function(import_volume(cube_path), OPACITY, DENSITY, color=VOLUME_COLOR)
+    holdout = import_volume(cube_path)
+    constant_transfer_function(holdout, OPACITY, HOLDOUT_DENSITY, color=(0.0, 1.0, 0.0))
+    holdout.location = (1.0, 0.0, 3.0)
+    holdout.is_holdout = True
+    transparent = write_multilayer_exr(scene, out_path + "_transparent")
+    scene.render.film_transparent = False
+    scene.world = bpy.data.worlds.new("World")
+    scene.world.color = BACKGROUND  # no nodes in 4.x; 5.x: the Background node's default
+    scene.world.use_nodes = False if bpy.app.version < (5, 0, 0) else True
+    if bpy.app.version >= (5, 0, 0):
+        scene.world.node_tree.nodes["Background"].inputs["Color"].default_value = (*BACKGROUND, 1.0)
+    return {"transparent": transparent, "opaque": write_multilayer_exr(scene, out_path + "_opaque"),
+            "layer": bpy.context.view_layer.name}
+
+
+def expected_holdout(opaque):
+    """(H, W, 4) the closed form of the Combined pass, and (H, W) pixels near an edge. Along a
+    ray through both, the holdout's transmittance T_B attenuates A, H = 1 - T_B is cut out of
+    the alpha, and the background fills what both let through: as Cycles' holdout."""
+    x, y = pixel_centres()
+    margin = ORTHO_SCALE / WIDTH
+    in_a = (np.abs(x) < 1) & (np.abs(y) < 1)
+    in_b = (x > 0) & (x < 2) & (np.abs(y) < 1)
+    t_a = np.where(in_a, math.exp(-OPACITY * DENSITY * 2.0), 1.0)
+    t_b = np.where(in_b, math.exp(-OPACITY * HOLDOUT_DENSITY * 2.0), 1.0)
+    rgb = (t_b * (1.0 - t_a))[..., None] * np.array(VOLUME_COLOR)
+    alpha = t_b * (1.0 - t_a)
+    if opaque:
+        rgb = rgb + (t_b * t_a)[..., None] * np.array(BACKGROUND)
+        alpha = t_b
+    near_edge = np.zeros(x.shape, dtype=bool)
+    for edge in (-1.0, 0.0, 1.0):
+        near_edge |= np.abs(x - edge) < margin
+    near_edge |= np.abs(np.abs(y) - 1.0) < margin
+    return np.concatenate([rgb, alpha[..., None]], axis=-1), near_edge
+
+
+def test_holdout_volume_cuts_its_opacity_out_of_the_alpha(blender, cube, tmp_path):
+    done = blender.run(holdout_scene, cube_path=cube, out_path=str(tmp_path / "holdout"))
+    for key in ("transparent", "opaque"):
+        channels = read_channels(done[key])
+        combined = np.stack([channels[f"{done['layer']}.Combined.{c}"] for c in "RGBA"], axis=-1)
+        expected, near_edge = expected_holdout(key == "opaque")
+        error = np.abs(combined - expected).max(axis=-1)[~near_edge]
+        assert error.max() <= 1e-4, (key, error.max())
+        x, _ = pixel_centres()
+        only_holdout = (x > 1.0 + 1e-3) & ~near_edge
+        assert np.all(combined[only_holdout & (np.abs(pixel_centres()[1]) < 1)][..., 1] < 0.5), \
+            "the holdout's own colour (green) never shows"
+
+
+# --- the first F12 in Blender's startup scene -------------------------------------------------------
+
+def fire_in_startup_scene(fire_path, out_path, composite_surfaces):
+    """(In Blender's startup scene, Cellcast the engine) Import the fire with the dialog's
+    defaults (Composite over Surfaces as given) and render F12 to an EXR; the pixels where the
+    startup cube lies in front of the fire, and the Surfaces scene rendered alone."""
+    import bpy
+    import cellcast_core
+    import numpy as np
+    from scene_helpers import ENGINE, addon_module
+
+    bpy.ops.wm.read_homefile()
+    scene = bpy.context.scene
+    scene.render.engine = ENGINE
+    scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 160, 90, 100
+    bpy.ops.cellcast.import_volume(filepath=fire_path, composite_surfaces=composite_surfaces)
+    fire = bpy.context.object
+    fire.cellcast.show_legend = False
+    # Where the cube is nearer the camera than the fire's boundary: the fire is cut there.
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    views, surfaces = addon_module("export.views"), addon_module("export.surfaces")
+    camera = views.scene_camera_view(scene.camera.evaluated_get(depsgraph), scene.render, 160, 90).core_camera()
+
+    def depth(name):
+        obj = bpy.data.objects[name].evaluated_get(depsgraph)
+        points, triangles = surfaces.local_triangles(obj)
+        matrix = np.array(obj.matrix_world)
+        return cellcast_core.surface_depth(points @ matrix[:3, :3].T + matrix[:3, 3], triangles, camera)
+
+    cube_depth, fire_depth = depth("Cube"), depth(fire.name)
+    found = {"cut": (np.isfinite(fire_depth) & (cube_depth < fire_depth)).tolist(),
+             "fire": np.isfinite(fire_depth).tolist(),
+             "surface_scene": scene.cellcast.surface_scene and scene.cellcast.surface_scene.name,
+             "world": list(addon_module("export.snapshot").world_background(scene.world))}
+    found["exr"] = write_exr(scene, out_path)
+    if scene.cellcast.surface_scene is not None:
+        surfaces_scene = scene.cellcast.surface_scene
+        found["samples"] = surfaces_scene.cycles.samples
+        found["denoising"] = surfaces_scene.cycles.use_denoising
+        # Alone it renders at its own size (in the composite, at the Cellcast scene's).
+        render, own = scene.render, surfaces_scene.render
+        own.resolution_x, own.resolution_y, own.resolution_percentage = (
+            render.resolution_x, render.resolution_y, render.resolution_percentage)
+        found["surfaces_exr"] = write_exr(surfaces_scene, out_path + "_surfaces")
+    return found
+
+
+def test_first_f12_of_the_fire_in_the_startup_scene_shows_the_cube(blender, tmp_path):
+    """The cube that cuts the fire is in the picture, rendered by Cycles; without Composite over
+    Surfaces, the README's old behaviour: the fire cut at the cube, and nothing drawn there."""
+    fire = str(SHARED_FIRE)
+    if not SHARED_FIRE.is_file():
+        pytest.skip(f"{SHARED_FIRE} is absent")
+    done = blender.run(fire_in_startup_scene, fire_path=fire, out_path=str(tmp_path / "on"), composite_surfaces=True)
+    assert done["surface_scene"] == "Scene Surfaces" and done["samples"] == 32 and done["denoising"]
+    cut = np.array(done["cut"])
+    assert cut.sum() > 50, "the startup cube lies in front of part of the fire"
+    rgb, alpha = composite_rgb(done["exr"])
+    surfaces_rgb, _ = composite_rgb(done["surfaces_exr"])
+    # Where the cube is in front of the fire, F12 is Cycles' cube: opaque, the Surfaces
+    # scene's very pixels (the same render), not the World's colour.
+    assert np.all(alpha[cut] > 0.999)
+    assert np.abs(rgb[cut] - surfaces_rgb[cut]).max() < 2e-3
+    assert np.abs(rgb[cut] - np.array(done["world"])).max(axis=-1).mean() > 0.05
+    off = blender.run(fire_in_startup_scene, fire_path=fire, out_path=str(tmp_path / "off"), composite_surfaces=False)
+    assert off["surface_scene"] is None
+    rgb_off, alpha_off = composite_rgb(off["exr"])
+    # Cellcast alone: the fire stops at the cube, which it does not draw: the World's colour.
+    cut_off = np.array(off["cut"])
+    assert np.allclose(rgb_off[cut_off], np.array(off["world"]), atol=1e-4) and np.all(alpha_off[cut_off] == 1.0)
+
+
+SHARED_FIRE = __import__("fixtures.data", fromlist=["data_dir"]).data_dir() / "real" / "fire_ug.vtu"
+
+
+# --- Blender's own volumes ------------------------------------------------------------------------
+
+def blender_volume_in_scene(cube_path, composite):
+    """(In Blender) A Cellcast volume and a Blender Volume object rendered (F12)."""
+    import bpy
+    from scene_helpers import add_camera, empty_scene, import_volume
+
+    scene = empty_scene(16, 16)
+    add_camera(scene, location=(0.0, 0.0, CAMERA_Z), ortho_scale=ORTHO_SCALE)
+    import_volume(cube_path)
+    bpy.ops.object.volume_add()
+    bpy.context.object.name = "Smoke"
+    if composite:
+        bpy.ops.cellcast.composite_surfaces(engine='CYCLES')
+        scene.cellcast.surface_scene.cycles.samples = 1
+    bpy.ops.render.render()
+    return {}
+
+
+def test_blender_volume_objects_are_named_in_a_warning(blender, cube):
+    done = blender.session(blender_volume_in_scene, cube_path=cube, composite=False)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert ("Warning: Volume objects 'Smoke' are not rendered by Cellcast; Composite over Surfaces "
+            "(Render Properties > Cellcast) renders them with Cycles or EEVEE") in done.stdout
+    composited = blender.session(blender_volume_in_scene, cube_path=cube, composite=True)
+    assert composited.returncode == 0, composited.stderr[-3000:]
+    assert ("Warning: Volume objects 'Smoke' are not rendered by Cellcast but by the Surfaces scene "
+            "'Scene Surfaces', under the Cellcast volumes") in composited.stdout
