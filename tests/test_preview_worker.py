@@ -36,6 +36,7 @@ class Volume:
     mesh: object
     object_to_world: np.ndarray
     transfer_function: object
+    holdout_mask: object = None  # no holdout volume
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

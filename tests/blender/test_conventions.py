@@ -55,13 +55,22 @@ def surface_panels(cube_path):
     found["volume"] = polls(volume)
     light.data.type = 'SPOT'
     found["light"] = polls(light)
+    found["surfaces_panel_before"] = bpy.types.CELLCAST_PT_surfaces.poll(bpy.context)
     bpy.ops.cellcast.composite_surfaces(engine='EEVEE')
+    found["surfaces_panel_after"] = bpy.types.CELLCAST_PT_surfaces.poll(bpy.context)
     found["eevee_name"] = addon_module("ops.surface_composite").engine_name(scene.cellcast.surface_scene)
     return found
 
 
 def test_surface_settings_show_under_cellcast_but_not_on_volumes(blender, tmp_path):
-    found = blender.run(surface_panels, cube_path=write_cube(tmp_path / "cube.vtu"))
+    assert_surface_panels(blender.run(surface_panels, cube_path=write_cube(tmp_path / "cube.vtu")))
+
+
+def test_surface_settings_show_blender_4_2(blender42, tmp_path):
+    assert_surface_panels(blender42.run(surface_panels, cube_path=write_cube(tmp_path / "cube.vtu")))
+
+
+def assert_surface_panels(found):
     assert found["cube"]["slots"] and found["cube"]["surface"], "the cube's material slots and surface"
     assert found["cube"]["world"] and found["cube"]["world_context"], "the World's surface"
     assert not found["volume"]["slots"] and not found["volume"]["surface"], "a material does nothing on a volume"
@@ -71,6 +80,8 @@ def test_surface_settings_show_under_cellcast_but_not_on_volumes(blender, tmp_pa
     assert not light["light_shadow"], "EEVEE's own shadow settings stay EEVEE's"
     # Blender's names for its engines, not their ids ("Blender_Eevee"), in 4.x and 5.x alike.
     assert found["startup_engine_name"] == "EEVEE" and found["eevee_name"] == "EEVEE"
+    # The Surfaces scene's samples sit under the Cellcast panel once there is one.
+    assert not found["surfaces_panel_before"] and found["surfaces_panel_after"]
 
 
 def recreate_transfer_function(cube_path):
