@@ -49,6 +49,14 @@ def test_whole_numbers_with_many_values_are_a_quantity(tmp_path):
     assert default_field(volume) == "T"
 
 
+def test_few_whole_values_with_negatives_are_a_quantity(tmp_path):
+    # A coarse grid's temperature 10 x: -10, 0 and 10 (a label counts from 0 or 1).
+    volume = write_fields(tmp_path / "coarse.vtu", {"phase": lambda p: (p[:, 0] > 0).astype(float),
+                                                    "temperature": lambda p: np.round(10.0 * p[:, 0])})
+    assert np.unique(volume.point_fields["temperature"]).size <= 16
+    assert default_field(volume) == "temperature"
+
+
 def test_a_file_of_labels_renders_the_first_that_varies(tmp_path):
     volume = write_fields(tmp_path / "only_labels.vtu", {"mask": lambda p: np.zeros(len(p)), "region_id": sign})
     assert default_field(volume) == "region_id"

@@ -20,8 +20,8 @@ from ..volume_object.blender_objects import active_volume
 # Simplify, Freestyle and Grease Pencil, light probes, the shader nodes' texture mapping,
 # the Shading / light linking panel, OpenVDB volume data, curves (hair) and point cloud
 # data, particles' render settings, a mesh's texture space, and the light/material preview
-# (a preview render by Cellcast shows no surface). (Listed in bpy 4.2, 5.0 and 5.1: of the 290 (4.2) or 300 (5.x)
-# such panels, 68 (4.2) or 74 (5.x) stay hidden.)
+# (a preview render by Cellcast shows no surface). (Listed in bpy 4.2, 5.0 and 5.1: of the
+# 290 (4.2) or 300 (5.x) such panels, 64 (4.2) or 68 (5.x) stay hidden.)
 _GENERIC_PANELS = (
     # Output: Blender writes, encodes, stamps and post-processes what Cellcast renders, at
     # the format's size, for the frame range (time stretching remaps the frames it renders).
@@ -239,8 +239,10 @@ class CELLCAST_PT_volume_data(VolumePanel, bpy.types.Panel):
 
 
 class SurfaceMaterialPanel:
-    """EEVEE's material panel of the same name, for the surfaces under the volumes, but not for a
-    volume object: a material on its boundary mesh does nothing (only Cellcast renders it)."""
+    """One of EEVEE's material panels (the other base class), shown for Cellcast as the surfaces
+    under the volumes need it, but not for a volume object: a material on its boundary mesh
+    does nothing (only Cellcast renders it). Copies rather than EEVEE's own panels, so that the
+    poll can leave volume objects out."""
 
     COMPAT_ENGINES = {ENGINE_ID}
 

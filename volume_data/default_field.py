@@ -3,7 +3,8 @@ that is a physical quantity, not a flag, an id, a mask or a blanking array.
 
 A field is taken for a label when a word of its name says so (PLOT3D's `iblank`, VTK's
 `vtkGhostType` and `vtkOriginalCellIds`, Gmsh's `gmsh:physical`, material or region ids...),
-or when its values are whole numbers taking few distinct values (a label whatever its name);
+or when its values are few distinct whole numbers, none negative (ids, flags and masks count
+from 0 or 1; a coarse mesh's quantity may take few whole values too, -10, 0 and 10);
 a field holding one value shows nothing and is passed over too. When every field is
 passed over, the first one that varies is rendered, else the first.
 """
@@ -20,7 +21,7 @@ LABEL_WORDS = frozenset({
     "region", "zone", "block", "part", "partition", "rank", "proc", "processor", "tag", "tags",
     "label", "labels", "physical", "geometrical",
 })
-# A whole-number field with at most this many distinct values is a label (a flag, a few ids).
+# A field of whole numbers, none negative, with at most this many distinct values is a label.
 MAX_LABEL_VALUES = 16
 
 
@@ -35,7 +36,8 @@ def is_label(name, values):
         return True
     finite = values[np.isfinite(values)]
     # The whole-number test first: it is one pass, np.unique sorts.
-    return bool(np.all(finite == np.round(finite))) and np.unique(finite).size <= MAX_LABEL_VALUES
+    whole = bool(np.all(finite == np.round(finite))) and not np.any(finite < 0)
+    return whole and np.unique(finite).size <= MAX_LABEL_VALUES
 
 
 def _varies(values):

@@ -58,7 +58,7 @@ PROBLEMS = {
     "surface_only": "no volume cells",
     "short_field": r'"density".*59 values, expected 64',
     "bad_cells": "cell 1 refers to vertex 9",
-    "no_field": "no point field 'density'",
+    "no_field": "no cell field 'radius'",  # the cube's point field "density" is constant: not its default
 }
 
 
@@ -191,7 +191,7 @@ def test_bad_files_fail_cleanly_and_nan_renders_with_a_warning(blender, tmp_path
     files = bad_files(tmp_path)
     renders = {case: path for case, path in files.items() if case != "missing"}
     renders["missing"] = None  # the volume's file deleted
-    renders["no_field"] = write_tets(tmp_path / "other_fields.vtu")  # has no "density"
+    renders["no_field"] = write_tets(tmp_path / "other_fields.vtu")  # has no "radius"
     found = blender.run(bad_input, volume_path=volume, imports=files, renders=renders,
                         nan_path=write_half_nan_cube(tmp_path / "half_nan.vtu"),
                         blend_path=str(tmp_path / "scene.blend"), exr_path=str(tmp_path / "nan"))

@@ -263,16 +263,20 @@ def generic_panels():
 
 def check_generic_panels(found):
     shown = set(found["shown"])
+    # The lights' and the World's surface panels show: Composite over Surfaces renders them.
     for wanted in ("RENDER_PT_format", "RENDER_PT_frame_range", "RENDER_PT_output", "RENDER_PT_stamp",
                    "RENDER_PT_post_processing", "RENDER_PT_color_management", "DATA_PT_lens", "DATA_PT_camera",
-                   "OBJECT_PT_visibility", "DATA_PT_context_mesh", "WORLD_PT_context_world"):
+                   "OBJECT_PT_visibility", "DATA_PT_context_mesh", "WORLD_PT_context_world",
+                   "DATA_PT_context_light", "DATA_PT_EEVEE_light", "DATA_PT_spot", "EEVEE_WORLD_PT_surface"):
         assert wanted in shown, wanted
-    for prefix in ("DATA_PT_volume_", "DATA_PT_context_volume", "DATA_PT_light", "DATA_PT_context_light",
-                   "DATA_PT_spot", "MATERIAL_PT_", "EEVEE_", "RENDER_PT_freestyle", "VIEWLAYER_PT_freestyle",
-                   "RENDER_PT_simplify", "RENDER_PT_stereoscopy", "RENDER_PT_output_views",
+    # EEVEE's material panels are not made Cellcast's: its own copies leave volume objects out.
+    for prefix in ("DATA_PT_volume_", "DATA_PT_context_volume", "DATA_PT_EEVEE_light_", "EEVEE_MATERIAL_PT_",
+                   "MATERIAL_PT_preview", "EEVEE_WORLD_PT_volume", "EEVEE_WORLD_PT_mist", "RENDER_PT_freestyle",
+                   "VIEWLAYER_PT_freestyle", "RENDER_PT_simplify", "RENDER_PT_stereoscopy", "RENDER_PT_output_views",
                    "DATA_PT_camera_stereoscopy", "RENDER_PT_gpencil", "DATA_PT_texture_space",
                    "PARTICLE_PT_render", "DATA_PT_preview", "OBJECT_PT_shading"):
         assert not any(name.startswith(prefix) for name in shown), (prefix, sorted(shown))
+    assert "DATA_PT_light" not in shown, "Workbench's light panel: EEVEE's shows the light"
     assert len(found["not_shown"]) >= 40, "the panels that do nothing for Cellcast stay hidden"
 
 
