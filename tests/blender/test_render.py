@@ -384,7 +384,8 @@ def mesh_cache(cube_path, hidden_missing_path):
     obj.location.y = 0.3
     errors.append(render_error(scene))
     builds["camera_ramp_transform"] = mesh_builds()
-    obj.cellcast.field = "radius"
+    assert obj.cellcast.field == "radius", "the cube's default field (its density is constant)"
+    obj.cellcast.field = "density"
     errors.append(render_error(scene))
     builds["other_field"] = mesh_builds()
     return {"builds": builds, "errors": errors}
