@@ -57,6 +57,14 @@ def test_few_whole_values_with_negatives_are_a_quantity(tmp_path):
     assert default_field(volume) == "temperature"
 
 
+def test_a_frame_of_a_sequence_keeps_its_constant_fields(tmp_path):
+    # One frame's constant density may vary over the frames: it is not passed over there.
+    volume = write_fields(tmp_path / "flow_0001.vtu", {"iblank": sign, "density": lambda p: np.full(len(p), 0.5),
+                                                       "pressure": lambda p: p[:, 0]})
+    assert default_field(volume) == "pressure"
+    assert default_field(volume, sequence=True) == "density"
+
+
 def test_a_file_of_labels_renders_the_first_that_varies(tmp_path):
     volume = write_fields(tmp_path / "only_labels.vtu", {"mask": lambda p: np.zeros(len(p)), "region_id": sign})
     assert default_field(volume) == "region_id"

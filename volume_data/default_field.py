@@ -5,8 +5,9 @@ A field is taken for a label when a word of its name says so (PLOT3D's `iblank`,
 `vtkGhostType` and `vtkOriginalCellIds`, Gmsh's `gmsh:physical`, material or region ids...),
 or when its values are few distinct whole numbers, none negative (ids, flags and masks count
 from 0 or 1; a coarse mesh's quantity may take few whole values too, -10, 0 and 10);
-a field holding one value shows nothing and is passed over too. When every field is
-passed over, the first one that varies is rendered, else the first.
+a field holding one value shows nothing and is passed over too, unless the volume is one
+frame of a sequence (where it may vary from frame to frame). When every field is passed
+over, the first one that varies is rendered, else the first.
 """
 
 import re
@@ -45,10 +46,11 @@ def _varies(values):
     return high > low
 
 
-def default_field(volume):
-    """The name of the field `volume` is first rendered with, or None when it has none."""
+def default_field(volume, sequence=False):
+    """The name of the field `volume` is first rendered with, or None when it has none;
+    `sequence`: the volume is one frame of several (a '#' sequence, a .pvd's time step)."""
     names = volume.field_names
     fields = [(name, volume.field(name)[0]) for name in names]
-    varying = [name for name, values in fields if _varies(values)]
+    varying = [name for name, values in fields if sequence or _varies(values)]
     physical = [name for name, values in fields if name in varying and not is_label(name, values)]
     return next(iter(physical + varying + names), None)

@@ -4,6 +4,7 @@ import bpy
 import numpy as np
 
 from . import transfer_function
+from ..export.volume_meshes import is_frame_sequence
 from ..volume_data import boundary_surface, default_field, finite_range
 
 
@@ -41,7 +42,8 @@ def describe_volume(settings, volume):
             item.value_range = finite_range(values)
     names = [f.name for f in settings.fields]
     # Assigning the field sets its association and range (the property's update callback).
-    settings.field = chosen if chosen in names else (default_field(volume) or "")
+    sequence = is_frame_sequence(settings.id_data)
+    settings.field = chosen if chosen in names else (default_field(volume, sequence) or "")
 
 
 # Ray visibility of the boundary mesh in Cycles and EEVEE: none. The mesh only stands for the

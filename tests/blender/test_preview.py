@@ -176,8 +176,8 @@ def preview_cancel(cube_path, changes):
             obj.cellcast.color_ramp.elements[0].color = (0.2, 0.4, 1.0, 0.7)
         elif change == "density":
             obj.cellcast.density *= 1.5
-        elif change == "field":
-            obj.cellcast.field = "radius"
+        elif change == "field":  # the cube's other field (its default, radius, varies; density is constant)
+            obj.cellcast.field = "density"
         else:
             raise ValueError(change)
         submitted = [worker.set_snapshot(scene_snapshot()),
