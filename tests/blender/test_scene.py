@@ -456,7 +456,14 @@ def expected_holdout(opaque):
 
 
 def test_holdout_volume_cuts_its_opacity_out_of_the_alpha(blender, cube, tmp_path):
-    done = blender.run(holdout_scene, cube_path=cube, out_path=str(tmp_path / "holdout"))
+    assert_holdout_closed_form(blender.run(holdout_scene, cube_path=cube, out_path=str(tmp_path / "holdout")))
+
+
+def test_holdout_smoke_blender_4_2(blender42, cube, tmp_path):
+    assert_holdout_closed_form(blender42.run(holdout_scene, cube_path=cube, out_path=str(tmp_path / "holdout")))
+
+
+def assert_holdout_closed_form(done):
     for key in ("transparent", "opaque"):
         channels = read_channels(done[key])
         combined = np.stack([channels[f"{done['layer']}.Combined.{c}"] for c in "RGBA"], axis=-1)
