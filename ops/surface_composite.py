@@ -8,7 +8,8 @@ holds every object of the scene, those added later included (volume objects are 
 to Cycles and EEVEE, see volume_object/blender_objects.py). The Cellcast scene's compositor
 reads both scenes' Render Layers in the same render and lays the volumes over the surfaces
 with a premultiplied Alpha Over. The volumes' rays stop at the surfaces (export/surfaces.py),
-so what is behind a surface is not painted over it. Everything is data in the .blend: it
+so what is behind a surface is not painted over it. The import sets it up itself when the
+volume's rays meet surfaces (`surfaces_meet_volume`). Everything is data in the .blend: it
 survives saving, reopening, and render-farm workers started with --factory-startup.
 """
 
@@ -26,9 +27,10 @@ _COMPOSITOR_GROUPS = bpy.app.version >= (5, 0, 0)
 # The EEVEE id changed between 4.x and 5.x.
 _EEVEE_ID = 'BLENDER_EEVEE' if bpy.app.version >= (5, 0, 0) else 'BLENDER_EEVEE_NEXT'
 SURFACE_ENGINES = {'CYCLES': 'CYCLES', 'EEVEE': _EEVEE_ID}
-# The Surfaces scene renders a preview, not a final frame: Cycles' 4096 samples take a minute
-# at 480x270 (17 at 1920x1080); 32 adaptive samples, denoised (OpenImageDenoise, bundled with
-# Blender's Cycles), take about a second and show no noise. EEVEE keeps its defaults.
+# The Surfaces scene renders a preview, not a final frame: Cycles' default 4096 samples took
+# a minute at 480x270 (17 at 1920x1080, issue 32); 32 adaptive samples are a preview's, and
+# the denoiser (OpenImageDenoise, bundled with Blender's Cycles) hides their noise. EEVEE
+# keeps its defaults.
 # {engine: {settings group of the scene: {property: value}}}; drawn, and changed, in
 # Render Properties > Cellcast > Surfaces.
 PREVIEW_SETTINGS = {
