@@ -17,6 +17,7 @@ from ..volume_data.readers.formats import file_patterns, reader_of
 from ..volume_object import colour_management, framing, volume_files
 from ..volume_object.blender_objects import active_volume, describe_volume, new_volume_object
 from ..volume_object.read_settings import READ_SETTINGS
+from . import surface_composite
 
 # The formats the bundled readers read (the readers' own table), and only those.
 FILE_PATTERNS = file_patterns()
@@ -39,7 +40,7 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
         name="Q File",
         description="PLOT3D solution file; empty finds the grid's usual neighbour (wingxyz.bin -> wingq.bin), "
                     "which becomes the object's Q File",
-        subtype='FILE_PATH',
+        subtype='FILE_PATH', options=volume_files.PATH_OPTIONS,
     )
     split_tets: BoolProperty(**READ_SETTINGS["split_tets"])
     use_sequence: BoolProperty(
@@ -81,6 +82,14 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
         description="Aim the scene's camera at the volume, keeping its orientation, when it does not see it "
                     "whole or shows it over less than 60% of the frame's width and height (it then fills 85%), "
                     "and add a camera when the scene has none",
+        default=True,
+    )
+
+    composite_surfaces: BoolProperty(
+        name="Composite over Surfaces",
+        description="When the camera's rays through the volume meet surfaces of the scene, render those with "
+                    "Cycles (preview samples, denoised) and composite the volume over them, so that F12 shows "
+                    "the surfaces that cut the volume (Render Properties > Cellcast)",
         default=True,
     )
 
@@ -184,7 +193,17 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
             self.report({'INFO'}, framed)
         if self.faithful_colours:
             colour_management.set_faithful_colours(context.scene)
+        if self.composite_surfaces:
+            self._composite_if_surfaces_meet(context, objects)
         return {'FINISHED'}
+
+    def _composite_if_surfaces_meet(self, context, objects):
+        scene = context.scene
+        if scene.cellcast.surface_scene is None and any(surface_composite.surfaces_meet_volume(context, obj)
+                                                        for obj in objects):
+            surfaces = surface_composite.composite_over_surfaces(scene, 'CYCLES')
+            self.report({'INFO'}, f"The volume meets the scene's surfaces: they render with Cycles in scene "
+                                  f"{surfaces.name!r}, composited under the volume (Render Properties > Cellcast)")
 
 
 class CELLCAST_OT_reload_fields(bpy.types.Operator):

@@ -11,10 +11,12 @@ relatively, and tests, benchmarks and users' scripts import it as the package
 * boundary.py: the boundary surface, which becomes a volume object's Blender mesh;
 * mean_chord.py: the mean chord 4V/S, the length the relative density is across;
 * demo.py: the generated demonstration volume.
+* default_field.py: the field a fresh import renders (a physical quantity, not a flag).
 * frame_sequences.py: one file per frame, named by a '#' pattern.
 """
 
 from .boundary import boundary_surface
+from .default_field import default_field
 from .demo import demo_volume
 from .mean_chord import MeanChord
 from .readers import read_volume
@@ -27,6 +29,7 @@ __all__ = [
     "ReaderError",
     "VolumeData",
     "boundary_surface",
+    "default_field",
     "demo_volume",
     "finite_range",
     "positive_range",
