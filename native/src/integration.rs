@@ -86,7 +86,7 @@ pub type SegmentColor = ([f64; 3], f64);
 pub enum Integrator<'a> {
     Average(&'a TransferFunction),
     Exact(&'a TransferFunction),
-    Preintegrated(Arc<PreintegrationTable>),
+    Preintegrated(&'a TransferFunction, Arc<PreintegrationTable>),
 }
 
 impl<'a> Integrator<'a> {
@@ -96,22 +96,26 @@ impl<'a> Integrator<'a> {
         match rule {
             Integration::Average => Integrator::Average(tf),
             Integration::Exact => Integrator::Exact(tf),
-            Integration::Preintegrated => Integrator::Preintegrated(preintegrated(tf, typical_length)),
+            Integration::Preintegrated => Integrator::Preintegrated(tf, preintegrated(tf, typical_length)),
         }
     }
 
     #[inline]
     pub fn segment(&self, s0: f64, s1: f64, length: f64) -> SegmentColor {
         match self {
+            // One value all along (every segment of a cell field, constant inside its
+            // cell): a constant medium, whose closed form `average` is then, bit for bit,
+            // under every rule; the table would only approximate it.
+            Integrator::Exact(tf) | Integrator::Preintegrated(tf, _) if s0 == s1 => average(tf, s0, s1, length),
             Integrator::Average(tf) => average(tf, s0, s1, length),
             Integrator::Exact(tf) => exact(tf, s0, s1, length),
-            Integrator::Preintegrated(table) => table.lookup(s0, s1, length),
+            Integrator::Preintegrated(_, table) => table.lookup(s0, s1, length),
         }
     }
 
     pub fn bytes(&self) -> usize {
         match self {
-            Integrator::Preintegrated(table) => table.bytes(),
+            Integrator::Preintegrated(_, table) => table.bytes(),
             _ => 0,
         }
     }

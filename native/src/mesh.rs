@@ -251,6 +251,15 @@ impl Mesh {
         self.diagonal / 3f64.sqrt() / (self.cells.len().max(1) as f64).cbrt()
     }
 
+    /// The value of cell `c` when the field is one per cell (constant inside it).
+    #[inline]
+    pub fn cell_value(&self, c: u32) -> Option<f64> {
+        match &self.scalars {
+            Scalars::Cell(v) => Some(v[c as usize] as f64),
+            _ => None,
+        }
+    }
+
     /// The field at a point of cell `c` given by barycentric weights on three vertices.
     #[inline]
     pub fn scalar_at(&self, c: u32, verts: [u32; 3], lambda: [f64; 3]) -> f64 {

@@ -502,7 +502,12 @@ impl<S: FaceSource> Tracer<'_, S> {
     /// along the segment (`cell_segment`); a tetrahedron's is linear either way.
     fn composite<K: SegmentSink>(&self, out: &mut K, ray: &Ray, cell: u32, from: (f64, f64), to: (f64, f64)) -> bool {
         let own = self.interpolation == Interpolation::Cell && self.mesh.cells.kind(cell as usize) != CellType::Tetra;
-        let past_end = if own {
+        let past_end = if let Some(s) = self.mesh.cell_value(cell) {
+            // A cell field is constant inside the cell and jumps at its faces: the segment
+            // takes the cell's value at both ends, whatever the march carried in from the
+            // face of the cell before (a ramp from the last cell's value otherwise).
+            out.span(self.integrator, ray, (from.0, s), (to.0, s))
+        } else if own {
             cell_segment::composite(out, self.integrator, ray, self.mesh, cell as usize, from, to, self.field_tolerance)
         } else {
             out.span(self.integrator, ray, from, to)

@@ -32,8 +32,11 @@ pub struct Reference<'a> {
 }
 
 impl Reference<'_> {
-    /// Colour and extinction at ray parameter `t` (zero outside the volume).
-    fn medium(&self, ray: &Ray, t: f64, last: &mut Option<usize>) -> [f64; 4] {
+    /// Colour and extinction at ray parameter `t` (zero outside the volume), and the piece
+    /// of the medium the point lies in: 0 outside every cell, else its cell (+1) where the
+    /// field is one per cell (constant in each cell, it jumps at the faces), else 1 (a
+    /// point field is continuous inside the volume).
+    fn medium(&self, ray: &Ray, t: f64, last: &mut Option<usize>) -> ([f64; 4], usize) {
         let p = add(ray.origin, scale(ray.dir, t));
         let try_cell = |c: usize| {
             let u = local_coordinates(self.mesh, c, p)?;
@@ -45,9 +48,9 @@ impl Reference<'_> {
         match found {
             Some((c, s)) => {
                 *last = Some(c);
-                self.tf.sample(s)
+                (self.tf.sample(s), if self.mesh.cell_value(c as u32).is_some() { c + 1 } else { 1 })
             }
-            None => [0.0; 4],
+            None => ([0.0; 4], 0),
         }
     }
 
@@ -90,15 +93,18 @@ fn trace(seen: &[(&Reference<'_>, Ray)], t0: f64, t1: f64, tolerance: f64, max_s
     const B5: [f64; 7] = [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0, 0.0];
     const B4: [f64; 7] = [5179.0 / 57600.0, 0.0, 7571.0 / 16695.0, 393.0 / 640.0, -92097.0 / 339200.0, 187.0 / 2100.0, 1.0 / 40.0];
     let mut last = vec![None; seen.len()];
-    let mut f = |t: f64, y: &[f64; 4]| -> [f64; 4] {
+    // The derivatives at `t`, and the pieces of the media there (see `medium`), one
+    // number for all the volumes.
+    let mut f = |t: f64, y: &[f64; 4]| -> ([f64; 4], usize) {
         let (first, others) = seen.split_first().expect("a reference ray sees a volume");
-        let mut m = first.0.medium(&first.1, t, &mut last[0]);
+        let (mut m, mut pieces) = first.0.medium(&first.1, t, &mut last[0]);
         if !others.is_empty() {
             // Emission adds as colour times extinction; the sum is turned back into a
             // colour (the extinction-weighted mean) for the equations below.
             let mut kc = [m[0] * m[3], m[1] * m[3], m[2] * m[3]];
             for ((volume, ray), last) in others.iter().zip(&mut last[1..]) {
-                let n = volume.medium(ray, t, last);
+                let (n, piece) = volume.medium(ray, t, last);
+                pieces = pieces.wrapping_mul(0x9E37_79B9).wrapping_add(piece);
                 m[3] += n[3];
                 for k in 0..3 {
                     kc[k] += n[k] * n[3];
@@ -109,7 +115,7 @@ fn trace(seen: &[(&Reference<'_>, Ray)], t0: f64, t1: f64, tolerance: f64, max_s
             }
         }
         let w = m[3] * (-y[0]).exp();
-        [m[3], m[0] * w, m[1] * w, m[2] * w]
+        ([m[3], m[0] * w, m[1] * w, m[2] * w], pieces)
     };
     let (mut t, mut y) = (t0, [0.0; 4]);
     let span = t1 - t0;
@@ -118,6 +124,12 @@ fn trace(seen: &[(&Reference<'_>, Ray)], t0: f64, t1: f64, tolerance: f64, max_s
     // and no step below what moves `t` at all (far from the origin, span * 1e-12 may).
     let max_step = max_step.max(span / MAX_STEPS);
     let min_step = (span * 1e-12).max(4.0 * f64::EPSILON * t0.abs().max(t1.abs()));
+    // A step whose stages lie in more than one piece of the medium crosses a jump (a face
+    // between cells of a cell field, or the volume's outside): the error estimate sees a
+    // jump only through the stages, and where the pieces before and after it have equal
+    // values a sliver between two stages would go unseen. Such a step is halved until it
+    // is this short; a step inside one piece (convex cells) holds no other.
+    let jump_step = (span * 1e-9).max(min_step);
     let mut h = (span / 64.0).min(max_step);
     // A smooth medium takes about span / max_step steps, and a few rejected ones at
     // each cell face. A medium the step control cannot follow (the fuzz target found
@@ -131,6 +143,7 @@ fn trace(seen: &[(&Reference<'_>, Ray)], t0: f64, t1: f64, tolerance: f64, max_s
         }
         h = h.min(t1 - t);
         let mut k = [[0.0; 4]; 7];
+        let mut pieces = [0; 7];
         for i in 0..7 {
             let mut yi = y;
             for (j, kj) in k.iter().enumerate().take(i) {
@@ -138,7 +151,7 @@ fn trace(seen: &[(&Reference<'_>, Ray)], t0: f64, t1: f64, tolerance: f64, max_s
                     *yq += h * A[i][j] * kj[q];
                 }
             }
-            k[i] = f(t + C[i] * h, &yi);
+            (k[i], pieces[i]) = f(t + C[i] * h, &yi);
         }
         let mut y5 = y;
         let mut err: f64 = 0.0;
@@ -150,6 +163,11 @@ fn trace(seen: &[(&Reference<'_>, Ray)], t0: f64, t1: f64, tolerance: f64, max_s
             }
             y5[q] += h * s5;
             err = err.max((h * (s5 - s4)).abs());
+        }
+        let across_jump = pieces.iter().any(|&p| p != pieces[0]);
+        if across_jump && h > jump_step {
+            h = (0.5 * h).max(jump_step);
+            continue;
         }
         if err <= tolerance || h <= min_step {
             t += h;
