@@ -59,15 +59,16 @@ def test_cell_fields_are_constant_in_each_cell(kind, method, interpolation, inte
     views = [(look_at(centre + eye, centre), "perspective", 33, frame) for eye in EYES]
     # Axis views put pixel centres on vertices, edges and the faces between values.
     views += [(cam, "orthographic", count, f) for _, cam, count, f in list(snapped_views(3.0))[::3]]
+    medium = cf.CellMedium(points, cells, values)
     for cam, projection, size, f in views:
         camera = cc.Camera(cam, projection, size, size, f)
         result = cc.render(mesh, camera, tf, method=method, opacity_threshold=1.0, integration=integration, interpolation=interpolation)
         rays = pixel_rays(cam, projection, size, size, f)
-        expected, ambiguous = cf.ambiguous(points, cells, values, *rays, projection)
+        expected, ambiguous = medium.answer(*rays, projection)
         if method == "reference":
             # Its steps are at most 1/32 of the typical cell: a shorter chord, where a ray
             # clips a corner of the mesh, may fall between two of its stages unseen.
-            ambiguous |= cf.short_chords(points, cells, *rays, below=typical_cell_size(points[conn], len(cells)) / 32)
+            ambiguous |= medium.short_chords(*rays, below=typical_cell_size(points[conn], len(cells)) / 32)
         check(result, expected, ambiguous, method)
 
 

@@ -6,6 +6,8 @@ case and method). EME, ME and ZSweep must lose no pixel and stay within 1e-5 of 
 answer; Bunyk may lose pixels (counted in `failed`), never get one wrong without saying so.
 """
 
+import functools
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
@@ -13,6 +15,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 import cellcast_core as cc
+from fixtures import cell_fields as cf
 from fixtures import meshgen
 from fixtures import stress_meshes as sm
 from fixtures.cameras import axis_view, look_at, pixel_rays
@@ -57,6 +60,45 @@ def test_every_pixel_is_right_or_marked_failed(name, method):
         silent += [(view, tuple(p), float(error[tuple(p)])) for p in np.argwhere(wrong)]
         if method in ROBUST_METHODS and not ambiguous.all():
             check_alpha(result, expected, ambiguous)
+    assert not silent, f"{len(silent)} wrong pixels not marked failed (view, pixel, error): {silent[:5]}"
+
+
+CELL_FIELD_CASES = [name for name, case in CASES.items() if case.convex_cells]
+
+
+@functools.cache
+def cell_field_answers(name):
+    """The case's mesh with a field per cell jumping from cell to cell, and per view the
+    closed-form image with its ambiguous pixels (fixtures.cell_fields)."""
+    case = CASES[name]
+    points, *arrays = case.mesh_arrays
+    cells = cf.cell_list(*arrays)
+    values = cf.cell_values(len(cells), seed=len(name))
+    medium = cf.CellMedium(points, cells, values, density=case.tau)
+    answers = [medium.answer(*pixel_rays(cam, p, w, h, frame), p) for cam, p, w, h, frame in case.views]
+    return values, answers
+
+
+@pytest.mark.parametrize("method", list(TOLERANCES))
+@pytest.mark.parametrize("name", CELL_FIELD_CASES)
+def test_cell_fields_every_pixel_is_right_or_marked_failed(name, method):
+    """The same with a field per cell (what finite-volume solvers write): constant in each
+    cell, jumping at its faces, colour and alpha against the closed form, every pixel
+    right or counted in `failed`, EME, ME and ZSweep failing none."""
+    case = CASES[name]
+    if method == "bunyk" and not case.tetrahedral:
+        pytest.skip("Bunyk et al. take tetrahedra only")
+    values, answers = cell_field_answers(name)
+    mesh = cc.Mesh(*case.mesh_arrays, cell_scalars=values, **case.mesh_options)
+    tf = cf.transfer_function(density=case.tau)
+    silent = []
+    for view, ((cam, projection, width, height, frame), (expected, ambiguous)) in enumerate(zip(case.views, answers)):
+        result = cc.render(mesh, cc.Camera(cam, projection, width, height, frame), tf, method=method, opacity_threshold=1.0)
+        if method in ROBUST_METHODS:
+            assert not result.failed.any(), f"view {view}: {result.failed.sum()} failed pixels"
+        error = np.abs(result.rgba.astype(np.float64) - expected).max(axis=-1)
+        wrong = (error >= TOLERANCES[method]) & ~ambiguous & ~result.failed
+        silent += [(view, tuple(p), float(error[tuple(p)])) for p in np.argwhere(wrong)]
     assert not silent, f"{len(silent)} wrong pixels not marked failed (view, pixel, error): {silent[:5]}"
 
 
