@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from exr_files import read_channels
-from fixtures.volume_files import write_bad_cells, write_cube
+from fixtures.volume_files import write_bad_cells, write_cell_layers, write_cube
 
 OPACITY, DENSITY = 0.8, 0.5
 
@@ -63,6 +63,45 @@ def test_constant_cube_matches_beer_lambert(blender, cube, tmp_path):
     assert np.all(depth[:, :12] >= 1e9)
     assert np.all(channels[f"{layer}.Cells.X"][14:34, 18:46] >= 3)
     assert np.all(channels[f"{layer}.Failed.X"] == 0.0)
+
+
+def cell_layers(path, out_path):
+    """(In Blender) The two-layer cell field seen from above at the defaults (EME,
+    pre-integrated), a ramp from red (alpha 0.2) at 0 to blue (alpha 1) at 1, absolute
+    density 1."""
+    from scene_helpers import add_camera, empty_scene, import_volume, write_multilayer_exr
+
+    scene = empty_scene(16, 16)
+    add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=1.0)
+    obj = import_volume(path)
+    settings = obj.cellcast
+    settings.field, settings.field_association = "layer", 'CELL'
+    ramp = settings.color_ramp
+    while len(ramp.elements) > 2:
+        ramp.elements.remove(ramp.elements[-1])
+    (low, high) = ramp.elements
+    low.position, low.color = 0.0, (1.0, 0.0, 0.0, 0.2)
+    high.position, high.color = 1.0, (0.0, 0.0, 1.0, 1.0)
+    settings.use_auto_range = False
+    settings.range_min, settings.range_max = 0.0, 1.0
+    settings.density_mode, settings.density = 'ABSOLUTE', 1.0
+    return {"exr": write_multilayer_exr(scene, out_path), "view_layer": scene.view_layers[0].name}
+
+
+def test_a_cell_field_is_constant_in_each_cell(blender, tmp_path):
+    # Issue 30: a field per cell (finite-volume solvers' output) jumps at the faces; it was
+    # integrated as a ramp from the value of the cell just left. Seen from above, each ray
+    # crosses one unit of the top layer (0.75: colour (0.25, 0, 0.75), extinction 0.8) and
+    # then one of the bottom one (0.25: colour (0.75, 0, 0.25), extinction 0.4):
+    #   alpha = 1 - exp(-1.2) = 0.698806,
+    #   R = 0.25 (1 - e^-0.8) + 0.75 e^-0.8 (1 - e^-0.4) = 0.248769,
+    #   B = 0.75 (1 - e^-0.8) + 0.25 e^-0.8 (1 - e^-0.4) = 0.450037.
+    done = blender.run(cell_layers, path=write_cell_layers(tmp_path / "layers.vtu"), out_path=str(tmp_path / "layers"))
+    channels = read_channels(done["exr"])
+    layer = done["view_layer"]
+    for channel, expected in zip("RGBA", [0.248769, 0.0, 0.450037, 0.698806]):
+        values = channels[f"{layer}.Combined.{channel}"]
+        assert np.allclose(values, expected, atol=1e-4), (channel, values.min(), values.max(), expected)
 
 
 @pytest.mark.parametrize("integration", ['AVERAGE', 'EXACT'])
