@@ -14,6 +14,12 @@ def _modules():
 
 
 def register():
+    # Checked before any module is imported, so that nothing is registered half-way: Blender
+    # shows the ImportError's message in its report and the console.
+    from .dependencies import missing_numpy
+
+    if message := missing_numpy():
+        raise ImportError(message)
     for module in _modules():
         module.register()
 

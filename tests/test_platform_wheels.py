@@ -6,8 +6,8 @@ files: the wheel's tags, the binary's format and CPU, that it exports `PyInit_ce
 and that it needs nothing but the platform's system libraries (and `python3.dll`, the stable
 ABI's DLL that Blender ships). The headers are read with the standard library.
 
-Also here: the third-party wheels bundled with the readers serve every platform and both
-Python lines (meshio and rich, pure Python, one file for all; h5py, compiled, one wheel per
+Also here: the third-party wheels bundled with the readers serve every platform and every
+Python line the manifest's compiled wheels name (meshio and rich, pure Python, one file for all; h5py, compiled, one wheel per
 platform and line, checked like the core), and the readers never load the libraries left out
 of the zip.
 """
@@ -39,7 +39,6 @@ PLATFORMS = {
     "macos-arm64": ("macosx_11_0_arm64", "macho", "arm64"),
     "macos-x64": ("macosx_10_12_x86_64", "macho", "x86_64"),
 }
-PYTHON_LINES = ("3.11", "3.13")  # Blender 4.2-5.0, 5.1+
 
 # What a module may need at run time: the platform's own libraries. Linux: the manylinux_2_28
 # policy's list (libgcc_s is part of every glibc system) minus libstdc++, which the core must
@@ -242,11 +241,14 @@ def resolved(platform: str, line: str) -> set[str]:
 
 THIRD_PARTY = [Path(w).name for w in MANIFEST["wheels"] if not Path(w).name.startswith("cellcast_core-")]
 PURE_PYTHON = [name for name in THIRD_PARTY if not name.startswith("h5py-")]
+# The Python lines the manifest bundles h5py for (tools/build_wheels.sh's PYTHON_LINES; that they
+# cover every tested Blender's Python is tests/blender/test_install.py's check).
+PYTHON_LINES = sorted({f"3.{wheel_tags(name)[0][3:]}" for name in THIRD_PARTY if name.startswith("h5py-")})
 
 
 def test_pure_python_wheels_serve_every_platform_and_python_line():
     """meshio and rich are pure Python (py3-none-any): the same file serves each platform and
-    both Python lines; tools/build_wheels.sh resolves each one with pip for every (platform,
+    every Python line; tools/build_wheels.sh resolves each one with pip for every (platform,
     Python) pair, so a platform that needed another file would show here."""
     assert {name.split("-")[0] for name in THIRD_PARTY} == {"meshio", "rich", "h5py"}, THIRD_PARTY
     for name in PURE_PYTHON:

@@ -15,7 +15,7 @@ cd "$(dirname "$0")/.."
 
 python=${BLENDER_EXT_PYTHON:-}
 if [ -z "$python" ]; then
-    for venv in .venv-bpy50 .venv-bpy51 .venv-bpy42; do
+    for venv in .venv-bpy53 .venv-bpy52 .venv-bpy45 .venv-bpy42; do
         if [ -x "$venv/bin/python" ]; then python=$venv/bin/python; break; fi
     done
 fi

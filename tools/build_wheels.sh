@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # Fills wheels/ with every wheel the extension bundles, for every platform it claims:
-#   - the core's abi3 wheel (one per platform, Python 3.11 and 3.13 alike), built with maturin
+#   - the core's abi3 wheel (one per platform, every Python from 3.11 on), built with maturin
 #     and zig: natively for linux-x64, cross-compiled from this Linux machine for the others
 #     (the Rust targets are added with rustup when missing). Rebuilt only when native/ changed.
 #   - the readers' third-party wheels (meshio, and rich, which meshio imports; h5py, for the HDF5
 #     formats: CGNS, netCDF-4 Exodus, and meshio's MED, XDMF, H5M), resolved with pip for each
-#     platform and both Python lines Blender uses; wheels/.resolved/ records the files each
+#     platform and every Python line a supported Blender runs on; wheels/.resolved/ records the files each
 #     (platform, Python) pair resolved to, for tests/test_platform_wheels.py.
 # Needs .venv (maturin, zig): tools/setup.sh makes it and runs this script.
 #
@@ -30,12 +30,14 @@ declare -A TAG=(
 )
 # Blender platform -> the platform pip resolves the readers' wheels for: the oldest system
 # Blender 4.2 runs on (glibc 2.28, Windows 10, macOS 11.2; pip also accepts wheels for older
-# ones): the core's tag, but on macos-x64, where h5py's Python 3.13 wheel asks for macOS 10.13.
+# ones): the core's tag, but on macos-x64, where h5py's Python 3.13 and 3.14 wheels ask for macOS 10.13, 10.15.
 declare -A PIP_PLATFORM
 for platform in "${!TAG[@]}"; do PIP_PLATFORM[$platform]=${TAG[$platform]}; done
 PIP_PLATFORM[macos-x64]=macosx_11_0_x86_64
 ALL_PLATFORMS=(linux-x64 linux-arm64 windows-x64 macos-arm64 macos-x64)
-PYTHON_LINES=(3.11 3.13)
+# Blender 4.2-5.0 run Python 3.11, 5.1+ 3.13, distributions' builds their system's (Debian's 5.2.2:
+# 3.14). tests/blender/test_install.py fails when a tested Blender's Python is missing here.
+PYTHON_LINES=(3.11 3.13 3.14)
 # Not bundled, though rich's metadata asks for them: pygments, markdown-it-py, mdurl (rich loads
 # them only for syntax highlighting and Markdown, which meshio never uses). numpy, h5py's only
 # dependency: Blender ships it. h5py's wheels are per platform and Python line (compiled, with
@@ -83,7 +85,7 @@ done
 
 # Third-party wheels: what pip picks for each platform and Python line. The pure Python ones
 # resolve to the same files for every pair; h5py's to one file per pair, which Blender's split
-# build packs only into its platform's zip (both Python lines' files in each).
+# build packs only into its platform's zip (every Python line's file in each).
 specs="${THIRD_PARTY[*]}"
 if [ "$(cat wheels/.resolved/specs 2>/dev/null)" != "$specs" ]; then
     rm -f wheels/.resolved/*.txt

@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
 # Creates the virtual environments the Blender tests run in, one per Blender line, each with the
 # `bpy` module wheel from PyPI plus what the tests use (numpy, pytest, OpenEXR, meshio):
-#   .venv-bpy50  Python 3.11 + bpy 5.0.1
-#   .venv-bpy51  Python 3.13 + bpy 5.1.2
-#   .venv-bpy42  Python 3.11 + bpy 4.2.23 (smoke test of the minimum version the manifest claims)
+#   .venv-bpy53  Python 3.13 + bpy 5.3.1  (the current release: full suite)
+#   .venv-bpy52  Python 3.13 + bpy 5.2.6  (the newest LTS: full suite)
+#   .venv-bpy45  Python 3.11 + bpy 4.5.18 (the previous LTS: smoke tests)
+#   .venv-bpy42  Python 3.11 + bpy 4.2.23 (the minimum the manifest claims: smoke tests)
+# Which tests run on which line: tests/blender/conftest.py (FULL_LINES) and the README.
 # Idempotent: an environment whose bpy already has the wanted version is left alone.
-# Usage: tools/setup_blender.sh [50|51|42 ...]   (default: all three)
+# Usage: tools/setup_blender.sh [53|52|45|42 ...]   (default: all four)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -35,12 +37,13 @@ setup_venv() {  # dir python bpy_version
 }
 
 lines=("$@")
-[ ${#lines[@]} -eq 0 ] && lines=(50 51 42)
+[ ${#lines[@]} -eq 0 ] && lines=(53 52 45 42)
 for line in "${lines[@]}"; do
     case $line in
-        50) setup_venv .venv-bpy50 "$PY311" 5.0.1 ;;
-        51) setup_venv .venv-bpy51 "$PY313" 5.1.2 ;;
+        53) setup_venv .venv-bpy53 "$PY313" 5.3.1 ;;
+        52) setup_venv .venv-bpy52 "$PY313" 5.2.6 ;;
+        45) setup_venv .venv-bpy45 "$PY311" 4.5.18 ;;
         42) setup_venv .venv-bpy42 "$PY311" 4.2.23 ;;
-        *) echo "unknown Blender line $line (50, 51 or 42)" >&2; exit 2 ;;
+        *) echo "unknown Blender line $line (53, 52, 45 or 42)" >&2; exit 2 ;;
     esac
 done

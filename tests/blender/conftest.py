@@ -21,16 +21,38 @@ RUNNER = Path(__file__).with_name("session_runner.py")
 RESULT_MARKER = "CELLCAST_RESULT "
 SESSION_TIMEOUT_S = 600
 
-# Blender line -> its test environment. 4.2 LTS, the minimum the manifest claims, gets the
-# smoke test only (install and one render).
-ENVIRONMENTS = {"5.0": ".venv-bpy50", "5.1": ".venv-bpy51", "4.2": ".venv-bpy42"}
-FULL_LINES = ["5.0", "5.1"]
+# Blender line -> its test environment (tools/setup_blender.sh) and the Python it runs on. The
+# full suite runs on the newest LTS and the current release; the older LTS lines (4.2, the
+# minimum the manifest claims, and 4.5) run the tests marked `smoke` (install, import, F12
+# against a closed form, batch, composite...). The README's supported-versions table says the same.
+ENVIRONMENTS = {"5.3": (".venv-bpy53", "3.13"), "5.2": (".venv-bpy52", "3.13"),
+                "4.5": (".venv-bpy45", "3.11"), "4.2": (".venv-bpy42", "3.11")}
+FULL_LINES = ["5.2", "5.3"]
+# Distribution builds on their system's Python, run by test_distribution_blender.py in the Debian
+# roots of tools/setup_debian_blender.sh: suite -> (Blender version, Python line).
+DISTRIBUTION_BLENDERS = {"trixie": ("4.3.2", "3.13"), "sid": ("5.2.2", "3.14")}
+# Every Python a tested Blender runs on: the bundled compiled wheels must cover each (test_install.py).
+TESTED_PYTHON_LINES = sorted({python for _venv, python in ENVIRONMENTS.values()}
+                             | {python for _version, python in DISTRIBUTION_BLENDERS.values()})
+
+
+def pytest_generate_tests(metafunc):
+    """Tests taking `blender` run on FULL_LINES, those marked `smoke` on every line; the id
+    names the line (test_x[blender5.3])."""
+    if "blender" in metafunc.fixturenames:
+        lines = list(ENVIRONMENTS) if metafunc.definition.get_closest_marker("smoke") else FULL_LINES
+        metafunc.parametrize("blender", lines, indirect=True, ids=line_id)
+
+
+def line_id(line):
+    return f"blender{line}"
 
 
 def blender_python(line):
-    python = REPO / ENVIRONMENTS[line] / "bin" / "python"
+    venv = ENVIRONMENTS[line][0]
+    python = REPO / venv / "bin" / "python"
     if not python.exists():
-        pytest.skip(f"no Blender {line} environment ({ENVIRONMENTS[line]}); run tools/setup_blender.sh")
+        pytest.skip(f"no Blender {line} environment ({venv}); run tools/setup_blender.sh")
     return python
 
 
@@ -58,20 +80,29 @@ class BlenderLine:
         """The finished process of a new Blender session running scenario(**args), whatever
         its exit (as a render farm sees it)."""
         folder = Path(inspect.getfile(scenario)).parent
-        env = dict(os.environ, BLENDER_USER_RESOURCES=str(self.user_resources), PYTHONNOUSERSITE="1",
-                   PYTHONPATH=os.pathsep.join([str(folder), str(REPO)]))
-        command = [str(self.python), str(RUNNER), *(["--install"] if install else []),
-                   scenario.__module__, scenario.__name__, json.dumps(args)]
+        env = {"BLENDER_USER_RESOURCES": str(self.user_resources), "PYTHONNOUSERSITE": "1",
+               "PYTHONPATH": os.pathsep.join([str(folder), str(REPO)])}
+        runner_args = [*(["--install"] if install else []), scenario.__module__, scenario.__name__, json.dumps(args)]
+        command, env = self.command(runner_args, env)
         return subprocess.run(command, env=env, capture_output=True, text=True, timeout=SESSION_TIMEOUT_S)
+
+    def command(self, runner_args, env):
+        """The command line and environment that run session_runner.py with runner_args and env
+        added: here the bpy module's Python (test_distribution_blender.py runs a Blender binary)."""
+        return [str(self.python), str(RUNNER), *runner_args], dict(os.environ, **env)
 
     def run(self, scenario, *, install=False, **args):
         """The JSON result of scenario(**args) run in a new Blender session; it must succeed."""
+        return self.run_with_console(scenario, install=install, **args)[0]
+
+    def run_with_console(self, scenario, *, install=False, **args):
+        """run's result, and what the session printed (stdout, then stderr), as a user's console shows it."""
         done = self.session(scenario, install=install, **args)
         log = (f"Blender {self.line} {scenario.__name__} (exit {done.returncode}):\n"
                f"{done.stdout[-6000:]}\n{done.stderr[-6000:]}")
         results = [line for line in done.stdout.splitlines() if line.startswith(RESULT_MARKER)]
         assert done.returncode == 0 and results, log
-        return json.loads(results[-1][len(RESULT_MARKER):])
+        return json.loads(results[-1][len(RESULT_MARKER):]), done.stdout + done.stderr
 
 
 def install_extension(zip_path):
@@ -88,6 +119,8 @@ def install_extension(zip_path):
         "selectable": engine_selectable(),
         "engines": render_engines(),
         "module": sys.modules[ADDON].__file__,
+        "version": bpy.app.version_string,
+        "python": f"{sys.version_info.major}.{sys.version_info.minor}",
     }
 
 
@@ -104,11 +137,7 @@ def installed_line(line, extension_zip, tmp_path_factory):
     return _installed[line]
 
 
-@pytest.fixture(params=FULL_LINES, ids=lambda line: f"blender{line}")
-def blender(request, extension_zip, tmp_path_factory):
-    return installed_line(request.param, extension_zip, tmp_path_factory)
-
-
 @pytest.fixture
-def blender42(extension_zip, tmp_path_factory):
-    return installed_line("4.2", extension_zip, tmp_path_factory)
+def blender(request, extension_zip, tmp_path_factory):
+    """The Blender line of the test's id (pytest_generate_tests), with the extension installed."""
+    return installed_line(request.param, extension_zip, tmp_path_factory)

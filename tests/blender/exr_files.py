@@ -1,12 +1,14 @@
 """Reading the multilayer EXR files the renders write (Blender 4.x single-part, 5.x multi-part)."""
 
 import numpy as np
-
-OpenEXR = __import__("pytest").importorskip("OpenEXR")
+import pytest
 
 
 def read_channels(path):
     """{channel name: (H, W) float32}, rows top to bottom, from every part of the file."""
+    # Imported here: Blender sessions import the test modules too, and a distribution's Blender
+    # (test_distribution_blender.py) has no OpenEXR.
+    OpenEXR = pytest.importorskip("OpenEXR")
     channels = {}
     with OpenEXR.File(str(path), separate_channels=True) as exr:
         for part in exr.parts:

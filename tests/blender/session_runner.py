@@ -1,4 +1,5 @@
-"""One Blender session of a test: `<venv python> session_runner.py [--install] MODULE FUNCTION JSON_ARGS`.
+"""One Blender session of a test: `<venv python> session_runner.py [--install] MODULE FUNCTION JSON_ARGS`
+(in a Blender binary: `blender -b --python-use-system-env --python session_runner.py -- ARGS`).
 
 bpy renders one scene setup per process reliably, so every scenario runs in a fresh
 process (conftest.py starts it, with BLENDER_USER_RESOURCES pointing at the sandbox the
@@ -47,4 +48,5 @@ def main(argv):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    # A Blender binary passes its whole command line: the runner's arguments follow "--".
+    main(sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:])

@@ -29,6 +29,7 @@ def render_animation(blend_path):
     return {"error": None, "builds": mesh_builds()}
 
 
+@pytest.mark.smoke
 def test_animation_renders_each_frame_of_a_sequence(blender, tmp_path):
     for frame in (1, 2):
         write_cube(tmp_path / f"flow_{frame:04d}.vtu", value=0.3 * frame)

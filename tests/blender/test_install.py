@@ -11,7 +11,7 @@ import meshio
 import numpy as np
 import pytest
 
-from conftest import ENVIRONMENTS, REPO, blender_python
+from conftest import ENVIRONMENTS, REPO, TESTED_PYTHON_LINES, blender_python, line_id
 from fixtures.volume_files import write_cube, write_tets
 
 
@@ -31,15 +31,39 @@ CORE_TAGS = {"linux-x64": "manylinux_2_28_x86_64", "linux-arm64": "manylinux_2_2
              "windows-x64": "win_amd64", "macos-arm64": "macosx_11_0_arm64", "macos-x64": "macosx_10_12_x86_64"}
 # The readers' wheels: meshio and rich, pure Python, in every zip (rich's pygments,
 # markdown-it-py and mdurl are never loaded by the readers, tests/test_platform_wheels.py, and
-# are left out); h5py, compiled, in each zip for its platform and both Python lines.
+# are left out); h5py, compiled, in each zip for its platform and each Python line
+# (TESTED_PYTHON_LINES: those of the Blender lines and distribution builds the tests run).
 THIRD_PARTY = ["wheels/meshio-5.3.5-py3-none-any.whl", "wheels/rich-15.0.0-py3-none-any.whl"]
-H5PY_TAGS = {"linux-x64": ("manylinux_2_28_x86_64",) * 2, "linux-arm64": ("manylinux_2_28_aarch64",) * 2,
-             "windows-x64": ("win_amd64",) * 2, "macos-arm64": ("macosx_11_0_arm64",) * 2,
-             "macos-x64": ("macosx_10_9_x86_64", "macosx_10_13_x86_64")}
+# h5py's platform tag per Blender platform, the same for every Python line but on macOS Intel.
+H5PY_TAGS = {"linux-x64": "manylinux_2_28_x86_64", "linux-arm64": "manylinux_2_28_aarch64",
+             "windows-x64": "win_amd64", "macos-arm64": "macosx_11_0_arm64",
+             "macos-x64": {"3.11": "macosx_10_9_x86_64", "3.13": "macosx_10_13_x86_64", "3.14": "macosx_10_15_x86_64"}}
+
+
+def h5py_wheel(platform, line):
+    tag = H5PY_TAGS[platform] if isinstance(H5PY_TAGS[platform], str) else H5PY_TAGS[platform][line]
+    cp = "cp" + line.replace(".", "")
+    return f"wheels/h5py-3.16.0-{cp}-{cp}-{tag}.whl"
 
 
 def h5py_wheels(platform):
-    return [f"wheels/h5py-3.16.0-{cp}-{cp}-{tag}.whl" for cp, tag in zip(("cp311", "cp313"), H5PY_TAGS[platform])]
+    return [h5py_wheel(platform, line) for line in TESTED_PYTHON_LINES]
+
+
+def test_compiled_wheels_cover_the_python_of_every_tested_blender():
+    """Blender allows an extension only on the Python lines its wheels name (the core's abi3
+    wheel: its line and every later one; h5py's: its own line only) and refuses it elsewhere, as
+    Debian's 5.2.2 on Python 3.14 did when h5py came for 3.11 and 3.13 only. Every Python a
+    tested Blender runs on (conftest.py's lines) needs each compiled wheel for each platform."""
+    listed = {w.removeprefix("./") for w in MANIFEST["wheels"]}
+    for platform, tag in CORE_TAGS.items():
+        assert f"wheels/cellcast_core-0.1.0-cp311-abi3-{tag}.whl" in listed, platform  # 3.11 and later
+        for line in TESTED_PYTHON_LINES:
+            assert h5py_wheel(platform, line) in listed, f"no h5py for {platform}, Python {line} in the manifest"
+    compiled = {w for w in listed if "-none-any" not in w}
+    assert compiled == {f"wheels/cellcast_core-0.1.0-cp311-abi3-{tag}.whl" for tag in CORE_TAGS.values()} | {
+        h5py_wheel(platform, line) for platform in CORE_TAGS for line in TESTED_PYTHON_LINES}, \
+        "no compiled wheel for a Python line no tested Blender runs"
 
 
 def test_one_zip_per_platform_with_its_own_core_only(extension_zip):
@@ -64,7 +88,7 @@ def test_one_zip_per_platform_with_its_own_core_only(extension_zip):
         assert not any("__pycache__" in n or n.endswith(".so") or n.endswith(".pyd") for n in names), platform
 
 
-@pytest.mark.parametrize("line", ENVIRONMENTS)
+@pytest.mark.parametrize("line", ENVIRONMENTS, ids=line_id)
 def test_every_zip_passes_the_validator_of_each_blender_line(extension_zip, line):
     """Blender's own validator (its extension CLI, from the line's bpy wheel) accepts every
     platform's zip, the split manifests naming linux-arm64 and macOS included."""
@@ -76,7 +100,10 @@ def test_every_zip_passes_the_validator_of_each_blender_line(extension_zip, line
         assert done.returncode == 0 and "Success" in done.stdout, (line, platform, done.stdout, done.stderr)
 
 
+@pytest.mark.smoke
 def test_installs_and_registers_the_engine(blender):
+    assert blender.install_result["version"].startswith(blender.line + "."), blender.install_result["version"]
+    assert blender.install_result["python"] == ENVIRONMENTS[blender.line][1], "the Python line conftest.py declares"
     assert blender.install_result["enabled"]
     assert "CELLCAST" in blender.install_result["engines"]
     assert blender.install_result["selectable"], "Cellcast is in the Render Engine list"
@@ -102,8 +129,9 @@ def read_hdf5_formats(paths):
     return found
 
 
+@pytest.mark.smoke
 def test_bundled_h5py_reads_the_hdf5_formats(blender, tmp_path):
-    """Blender 5.0 (Python 3.11, numpy 1.x) and 5.1 (Python 3.13) load the zip's h5py for their
+    """Blender 4.2 and 4.5 (Python 3.11, numpy 1.x), 5.2 and 5.3 (Python 3.13) load the zip's h5py for their
     line and import CGNS, netCDF-4 Exodus and meshio's MED, XDMF and H5M files with it."""
     # Imported here: Blender imports this module too, before the extension brings h5py, and
     # never gets netCDF4.
@@ -133,6 +161,49 @@ def test_bundled_h5py_reads_the_hdf5_formats(blender, tmp_path):
     assert found[str(exodus)] == {"fields": []}
     assert found[med] == found[xdmf] == {"fields": ["pressure", "temperature", "velocity_magnitude"]}
     assert found[str(h5m)]["fields"] == ["GLOBAL_ID", "x"], found[str(h5m)]
+
+
+def enable_without_numpy():
+    """(In Blender, the extension installed but not enabled) Enable it as the Preferences'
+    checkbox does while `import numpy` fails, as in a distribution's Blender on a system Python
+    without numpy: what Blender reports, and what got registered."""
+    import importlib.abc
+    import sys
+
+    import bpy
+    from scene_helpers import ADDON, render_engines
+
+    class NoNumpy(importlib.abc.MetaPathFinder):
+        def find_spec(self, name, path, target=None):
+            if name.partition(".")[0] == "numpy":
+                raise ModuleNotFoundError(f"No module named {name!r}", name=name)  # Python's own words
+
+    for name in [name for name in sys.modules if name.partition(".")[0] == "numpy"]:
+        del sys.modules[name]  # Blender's own modules may have imported it already
+    sys.meta_path.insert(0, NoNumpy())
+    try:
+        bpy.ops.preferences.addon_enable(module=ADDON)
+        report = None
+    except RuntimeError as error:  # an operator's ERROR report, in background mode
+        report = str(error)
+    return {"report": report, "enabled": ADDON in bpy.context.preferences.addons, "engines": render_engines(),
+            "types": [name for name in dir(bpy.types) if name.lower().startswith("cellcast")],
+            "object_settings": hasattr(bpy.types.Object, "cellcast"), "scene_settings": hasattr(bpy.types.Scene, "cellcast")}
+
+
+@pytest.mark.smoke
+def test_without_numpy_enabling_says_how_to_install_it(blender):
+    done, console = blender.run_with_console(enable_without_numpy, install=True)
+    report = done["report"]
+    assert report is not None, "Blender reports the failure"
+    for words in ("Cellcast needs numpy", "No module named 'numpy'", "Blender's official builds bring numpy",
+                  "Debian, Ubuntu: sudo apt install python3-numpy", "Fedora: sudo dnf install python3-numpy",
+                  "Arch: sudo pacman -S python-numpy"):
+        assert words in report, (words, report)
+        assert words in console, (words, console[-3000:])
+    assert f"Python {ENVIRONMENTS[blender.line][1]}" in report, "names the Python to install numpy for"
+    assert not done["enabled"] and "CELLCAST" not in done["engines"], done
+    assert done["types"] == [] and not done["object_settings"] and not done["scene_settings"], "nothing registered half-way"
 
 
 def registration():
@@ -276,9 +347,6 @@ def check_generic_panels(found):
     assert len(found["not_shown"]) >= 40, "the panels that do nothing for Cellcast stay hidden"
 
 
+@pytest.mark.smoke
 def test_only_panels_that_do_something_show_for_cellcast(blender):
     check_generic_panels(blender.run(generic_panels))
-
-
-def test_generic_panels_blender_4_2(blender42):
-    check_generic_panels(blender42.run(generic_panels))

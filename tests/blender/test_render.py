@@ -37,6 +37,7 @@ def render_cube(cube_path, out_path, scale, location, opacity, density, width=64
     return {"exr": write_multilayer_exr(scene, out_path), "view_layer": scene.view_layers[0].name}
 
 
+@pytest.mark.smoke
 def test_constant_cube_matches_beer_lambert(blender, cube, tmp_path):
     # Cube [-1, 1]^3 scaled 1.5 along the view axis: a 3 world unit chord; density is per
     # world unit, so alpha = 1 - exp(-opacity * density * 3).
@@ -74,13 +75,6 @@ def test_camera_clip_range_cuts_the_volume(blender, cube, tmp_path, integration)
                        clip=[0.1, 9.0], integration=integration)
     alpha = read_channels(done["exr"])[f"{done['view_layer']}.Combined.A"]
     assert np.allclose(alpha[14:34, 18:46], 1.0 - math.exp(-OPACITY * DENSITY * 1.0), atol=2e-3)
-
-
-def test_smoke_blender_4_2(blender42, cube, tmp_path):
-    done = blender42.run(render_cube, cube_path=cube, out_path=str(tmp_path / "cube"),
-                         scale=[1.0, 1.0, 1.0], location=[0.0, 0.0, 0.0], opacity=OPACITY, density=DENSITY)
-    alpha = read_channels(done["exr"])["ViewLayer.Combined.A"]
-    assert np.allclose(alpha[14:34, 18:46], 1.0 - math.exp(-OPACITY * DENSITY * 2.0), atol=2e-3)
 
 
 def world_background(cube_path, out_path, color, strength):

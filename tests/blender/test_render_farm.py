@@ -122,10 +122,10 @@ def _bat_pack(blend, target):
 def _needs_bat(blender):
     pytest.importorskip("blender_asset_tracer", reason="no BAT in the test environment: "
                                                       "pip install -r tools/requirements-dev.txt")
-    # Blender 5.0 and newer save .blend files zstd-compressed (4.2 does not by default); BAT
+    # Blender 5.0 and newer save .blend files zstd-compressed (4.x does not by default); BAT
     # reads those only with the zstandard module (an extra of its package, bundled with
     # Blender's own Python, where Flamenco's add-on runs BAT).
-    if blender.line != "4.2":
+    if int(blender.line.split(".")[0]) >= 5:
         pytest.importorskip("zstandard", reason=f"Blender {blender.line} writes zstd-compressed .blend files: "
                                                 f"BAT reads them only with the zstandard module")
 
@@ -166,12 +166,9 @@ def _packs_and_renders_the_same(blender, tmp_path):
         _assert_same_images(expected, _images(job / "out"))
 
 
+@pytest.mark.smoke
 def test_bat_and_the_pack_operator_pack_jobs_that_render_the_same(blender, tmp_path):
     _packs_and_renders_the_same(blender, tmp_path)
-
-
-def test_bat_and_the_pack_operator_in_blender_4_2(blender42, tmp_path):
-    _packs_and_renders_the_same(blender42, tmp_path)
 
 
 def test_a_missing_volume_file_at_pack_time_is_an_error(blender, tmp_path):

@@ -224,6 +224,7 @@ def assert_matches_closed_form(exr):
 
 # --- the tests -------------------------------------------------------------------------------------
 
+@pytest.mark.smoke
 def test_composite_over_cycles_matches_the_closed_form(blender, cube, tmp_path):
     done = blender.run(composite_scene, cube_path=cube, out_path=str(tmp_path / "composite"))
     assert done["scenes"] == ["Scene", "Scene Surfaces"]
@@ -242,17 +243,12 @@ def test_composite_survives_saving_and_a_factory_worker(blender, cube, tmp_path)
         assert_matches_closed_form(frame)
 
 
+@pytest.mark.smoke
 def test_undo_restores_the_scene(blender, cube):
     done = blender.run(composite_then_undo, cube_path=cube)
     assert done["during"]["scenes"] == ["Scene", "Scene Surfaces"]
     assert done["during"]["film_transparent"] is True
     assert done["after"] == done["before"]
-
-
-def test_composite_smoke_blender_4_2(blender42, cube, tmp_path):
-    done = blender42.run(composite_scene, cube_path=cube, out_path=str(tmp_path / "composite"))
-    assert_matches_closed_form(done["exr"])
-    assert blender42.run(composite_then_undo, cube_path=cube)["after"]["scenes"] == ["Scene"]
 
 
 def test_volume_alone_stops_at_surfaces(blender, cube, tmp_path):
