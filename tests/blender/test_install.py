@@ -1,6 +1,7 @@
 """Packaging: the zips Blender's own CLI builds (one per platform) validate; the Linux one
 installs offline and registers. The other platforms' zips are checked as files only."""
 
+import re
 import subprocess
 import tomllib
 import types
@@ -11,7 +12,7 @@ import meshio
 import numpy as np
 import pytest
 
-from conftest import ENVIRONMENTS, REPO, TESTED_PYTHON_LINES, blender_python, line_id
+from conftest import DISTRIBUTION_BLENDERS, ENVIRONMENTS, FULL_LINES, REPO, TESTED_PYTHON_LINES, blender_python, line_id
 from fixtures.volume_files import write_cube, write_tets
 
 
@@ -86,6 +87,30 @@ def test_one_zip_per_platform_with_its_own_core_only(extension_zip):
         assert not any(n.split("/")[0] in ("native", "tests", "bench", "docs", "tools", "dist", "fixtures")
                        for n in names), platform
         assert not any("__pycache__" in n or n.endswith(".so") or n.endswith(".pyd") for n in names), platform
+
+
+def test_readme_and_manifest_claim_the_lines_tested():
+    """The README's supported-versions table names each tested line with its Python and its
+    tests (the full suite on FULL_LINES, smoke tests on the others), and its minimum is the
+    manifest's blender_version_min, the oldest line tested."""
+    readme = (REPO / "README.md").read_text()
+    table = readme[readme.index("**Supported versions**"):].split("\n\n")[1]
+    rows = [[cell.strip() for cell in row.strip("|").split("|")] for row in table.splitlines()[2:]]
+    lines = {}
+    for blender, python, _tested_with, tests in rows:
+        suite = re.search(r"\((\w+)\)$", blender) if blender.startswith("Debian's") else None
+        key = suite.group(1) if suite else re.match(r"\d+\.\d+", blender).group()
+        lines[key] = (blender, python.split()[0], tests)
+    assert set(lines) == set(ENVIRONMENTS) | set(DISTRIBUTION_BLENDERS), sorted(lines)
+    for line, (_venv, python) in ENVIRONMENTS.items():
+        _blender, claimed_python, tests = lines[line]
+        assert claimed_python == python, line
+        assert tests.startswith("the full Blender suite" if line in FULL_LINES else "smoke tests"), (line, tests)
+    for suite, (version, python) in DISTRIBUTION_BLENDERS.items():
+        assert version in lines[suite][0] and lines[suite][1] == python, suite
+    oldest = min(ENVIRONMENTS, key=lambda line: tuple(map(int, line.split("."))))
+    assert MANIFEST["blender_version_min"] == f"{oldest}.0", "the manifest claims the oldest line tested"
+    assert "`blender_version_min`" in lines[oldest][0]
 
 
 @pytest.mark.parametrize("line", ENVIRONMENTS, ids=line_id)

@@ -157,8 +157,10 @@ def composite_then_undo(cube_path):
         if bpy.app.version >= (5, 0, 0):
             compositor = scene.compositing_node_group.name if scene.compositing_node_group else None
         else:
+            # 4.x: once made, a scene's node tree stays (it is part of the scene; nothing removes
+            # it): with use_nodes off it composes nothing, whatever nodes it kept.
             compositor = (scene.use_nodes, sorted(n.bl_idname for n in scene.node_tree.nodes)
-                          if scene.node_tree else None)
+                          if scene.use_nodes else None)
         return {"scenes": sorted(s.name for s in bpy.data.scenes), "film_transparent": scene.render.film_transparent,
                 "compositor": compositor, "node_groups": sorted(g.name for g in bpy.data.node_groups)}
 
