@@ -2,7 +2,7 @@
 # Runs every test from a fresh machine: sets up the core and the Blender environments,
 # runs the crate's own tests and a minute of fuzzing (tools/fuzz.sh), then one pytest run
 # over the core, the readers and the Blender extension (each Blender line in its own
-# subprocess, from the real zip).
+# subprocess, from the real zip; the lines and their tests: README.md, Supported versions).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -11,6 +11,10 @@ tools/setup.sh
 VTK_DEFAULT_OPENGL_WINDOW=$(tools/setup_bench.sh)
 export VTK_DEFAULT_OPENGL_WINDOW
 tools/setup_blender.sh
+# Debian's own Blender builds (4.3.2 on Python 3.13, 5.2.2 on 3.14) in chroots made once per machine
+# (about 3 minutes the first time, then a no-op); where they cannot be made (no root, no Debian
+# archive), tests/blender/test_distribution_blender.py skips, saying why.
+tools/setup_debian_blender.sh || echo "== Debian's Blender roots not made: their tests will skip"
 echo "== cargo test (native/)"
 cargo test --release --quiet --manifest-path native/Cargo.toml
 tools/fuzz.sh 60

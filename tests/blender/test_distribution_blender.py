@@ -40,12 +40,12 @@ class DebianBlender(BlenderLine):
                    "--python", str(RUNNER), "--", *runner_args]
         return self.chroot(*blender, env=[f"{name}={value}" for name, value in env.items()]), dict(os.environ)
 
-    def install(self, zip_path):
-        """`blender --command extension install-file`, as the README tells users; its output."""
-        done = subprocess.run(self.chroot("blender", "--command", "extension", "install-file", "-r", "user_default",
-                                          "-e", str(zip_path), env=[f"BLENDER_USER_RESOURCES={self.user_resources}"]),
+    def extension_command(self, *args):
+        """`blender --command extension ARGS` (Blender's extension command line); its output."""
+        done = subprocess.run(self.chroot("blender", "--command", "extension", *args,
+                                          env=[f"BLENDER_USER_RESOURCES={self.user_resources}"]),
                               capture_output=True, text=True, timeout=300)
-        assert done.returncode == 0, f"{self.line}: install-file failed:\n{done.stdout}\n{done.stderr}"
+        assert done.returncode == 0, f"{self.line}: extension {args[0]} failed:\n{done.stdout}\n{done.stderr}"
         return done.stdout + done.stderr
 
 
@@ -63,7 +63,8 @@ def debian_blender(request, extension_zip, tmp_path_factory):
     skip_unless_made(request.param)
     blender = DebianBlender(request.param, tmp_path_factory.mktemp(f"debian-{request.param}-user"),
                             tmp_path_factory.getbasetemp())
-    blender.install_output = blender.install(extension_zip)
+    # As the README tells users.
+    blender.install_output = blender.extension_command("install-file", "-r", "user_default", "-e", str(extension_zip))
     return blender
 
 
@@ -78,8 +79,9 @@ def versions():
             "numpy": numpy.__file__}
 
 
-def test_installs_on_the_systems_python_and_numpy(debian_blender):
+def test_installs_on_the_systems_python_and_numpy(debian_blender, extension_zip):
     assert 'Installed "cellcast"' in debian_blender.install_output, debian_blender.install_output
+    assert "Success" in debian_blender.extension_command("validate", str(extension_zip)), "Blender's own validator"
     found = debian_blender.run(versions)
     version, python = DISTRIBUTION_BLENDERS[debian_blender.suite]
     assert found["version"].startswith(version) and found["python"] == python, found
@@ -99,16 +101,47 @@ def hdf5_round_trip(path):
 
 # Debian's 4.3.2 links the system's libhdf5 (1.14.5, through its OpenVDB/Alembic libraries); the
 # bundled h5py's modules then bind to its symbols instead of those of the HDF5 (2.0.0) in their
-# wheel and fail at import ("Not a datatype"). Known, not fixed yet: strict, so a fix shows.
-HDF5_CLASH = pytest.mark.xfail(strict=True, reason="Debian's Blender 4.3.2 has the system's libhdf5 loaded")
+# wheel and fail at import ("Not a datatype"). Known, not fixed yet: a strict xfail, so a fix shows.
+HDF5_CLASH = {"trixie"}
 
 
-@pytest.mark.parametrize("debian_blender", [pytest.param("trixie", marks=HDF5_CLASH), "sid"], indirect=True,
-                         ids=lambda suite: f"debian-{suite}")
+def suites_marking_the_clash():
+    return [pytest.param(suite, marks=[pytest.mark.xfail(strict=True, reason="the system's libhdf5 is loaded")]
+                         if suite in HDF5_CLASH else []) for suite in DISTRIBUTION_BLENDERS]
+
+
+@pytest.mark.parametrize("debian_blender", suites_marking_the_clash(), indirect=True, ids=lambda suite: f"debian-{suite}")
 def test_bundled_h5py_for_its_python(debian_blender, tmp_path):
     found = debian_blender.run(hdf5_round_trip, path=str(tmp_path / "x.h5"))
     assert "/extensions/" in found["h5py"], f"the zip's h5py: {found['h5py']}"
     assert found["x"] == [0.0, 1.0, 2.0, 3.0, 4.0]
+
+
+def import_cgns(path):
+    """(In Blender) File > Import of a CGNS file: the fields it found, or Blender's error report."""
+    import bpy
+
+    try:
+        bpy.ops.cellcast.import_volume(filepath=path)
+    except RuntimeError as error:
+        return {"error": str(error)}
+    return {"fields": sorted(f.name for f in bpy.context.object.cellcast.fields)}
+
+
+def test_cgns_imports_or_says_why_it_cannot(debian_blender, tmp_path):
+    """Where the bundled h5py loads, a CGNS file imports; where it cannot (HDF5_CLASH), the import
+    is an error naming the file and the reason, not a traceback."""
+    from fixtures.cgns_files import write_tets_and_hexes  # imported here: Blender imports this module too
+
+    path = tmp_path / "tets_and_hexes.cgns"
+    write_tets_and_hexes(path)
+    found = debian_blender.run(import_cgns, path=str(path))
+    if debian_blender.suite in HDF5_CLASH:
+        assert found["error"].strip().endswith(f"{path}: reading CGNS needs the Python module h5py, which fails to load in this "
+                                       f"Blender (ValueError: Not a datatype (not a datatype)); this Blender has another "
+                                       f"HDF5 library loaded, which the bundled h5py cannot work with"), found
+    else:
+        assert found == {"fields": ["f"]}
 
 
 def test_f12_matches_the_closed_form(debian_blender, tmp_path):

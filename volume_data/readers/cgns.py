@@ -55,6 +55,7 @@ from ..volume import (
     VolumeData,
     cell_layout,
 )
+from .hdf5 import import_h5py
 
 HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 ADF_SIGNATURE = b"@(#)ADF Database"
@@ -605,21 +606,13 @@ def _check_signature(path: Path) -> None:
         raise ReaderError(f"{path}: not a CGNS file (it starts with neither the HDF5 nor the ADF signature)")
 
 
-def _import_h5py(path: Path):
-    try:
-        import h5py
-    except ImportError as exc:
-        raise ReaderError(f"{path}: reading CGNS needs the Python module h5py, which is not installed") from exc
-    return h5py
-
-
 @contextlib.contextmanager
 def _opened(path: Path):
     """The root node of a CGNS/HDF5 file; any failure to read it is a ReaderError naming it."""
     if not path.is_file():
         raise ReaderError(f"{path}: no such file")
     _check_signature(path)
-    h5py = _import_h5py(path)
+    h5py = import_h5py(path, "reading CGNS")
     try:
         with h5py.File(path, "r") as root:
             yield root

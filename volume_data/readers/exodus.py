@@ -27,6 +27,7 @@ import numpy as np
 
 from ..volume import VTK_CELL_SIZES, VTK_HEXAHEDRON, VTK_PYRAMID, VTK_TETRA, VTK_WEDGE, ReaderError, VolumeData, cell_layout
 from .cgns import CORRUPT_FILE_ERRORS, HDF5_SIGNATURE, TO_VTK_ORDER, as_text
+from .hdf5 import import_h5py
 from .netcdf_classic import MAGIC, NetCDFClassic
 
 # elem_type prefixes (upper case) of the volume elements: TETRA4, TET10, HEX8, HEX27, WEDGE15...
@@ -37,12 +38,7 @@ class _HDF5Variables:
     """The variables of a netCDF-4 file, read with h5py (each one an HDF5 dataset)."""
 
     def __init__(self, path: Path):
-        try:
-            import h5py
-        except ImportError as exc:
-            raise ReaderError(f"{path}: reading a netCDF-4 Exodus file needs the Python module h5py, "
-                              f"which is not installed") from exc
-        self._file = h5py.File(path, "r")
+        self._file = import_h5py(path, "reading a netCDF-4 Exodus file").File(path, "r")
 
     def __contains__(self, name: str) -> bool:
         return name in self._file
