@@ -5,12 +5,14 @@ tools/setup_blender.sh); a line whose environment is missing is skipped with a m
 saying how to make it. A test hands `blender.run` one of its module's scenario functions
 (code that runs inside Blender, beside the test that asserts on its result): it runs in a
 new subprocess through session_runner.py, with the extension installed from its zip as a
-user installs it.
+user installs it. Which lines run which tests: ENVIRONMENTS and FULL_LINES below; Debian's own
+Blender binaries: test_distribution_blender.py.
 """
 
 import inspect
 import json
 import os
+import re
 import subprocess
 from pathlib import Path
 
@@ -46,6 +48,18 @@ def pytest_generate_tests(metafunc):
 
 def line_id(line):
     return f"blender{line}"
+
+
+def pytest_terminal_summary(terminalreporter):
+    """One line per Blender line that ran (the ids' [blender5.3], [debian-sid]): its tests' outcomes."""
+    counts = {}
+    for outcome in ("passed", "failed", "error", "skipped", "xfailed", "xpassed"):
+        for report in terminalreporter.stats.get(outcome, []):
+            if found := re.search(r"\[(blender[\d.]+|debian-\w+)", report.nodeid):
+                line = counts.setdefault(found.group(1), {})
+                line[outcome] = line.get(outcome, 0) + 1
+    for line, outcomes in counts.items():
+        terminalreporter.write_line(f"{line}: " + ", ".join(f"{n} {outcome}" for outcome, n in outcomes.items()))
 
 
 def blender_python(line):
