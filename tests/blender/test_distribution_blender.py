@@ -117,31 +117,38 @@ def test_bundled_h5py_for_its_python(debian_blender, tmp_path):
     assert found["x"] == [0.0, 1.0, 2.0, 3.0, 4.0]
 
 
-def import_cgns(path):
-    """(In Blender) File > Import of a CGNS file: the fields it found, or Blender's error report."""
+def import_volume(path):
+    """(In Blender) File > Import of a volume file: the fields it found, or Blender's error report."""
     import bpy
 
     try:
         bpy.ops.cellcast.import_volume(filepath=path)
     except RuntimeError as error:
-        return {"error": str(error)}
+        return {"error": str(error).strip()}
     return {"fields": sorted(f.name for f in bpy.context.object.cellcast.fields)}
 
 
-def test_cgns_imports_or_says_why_it_cannot(debian_blender, tmp_path):
-    """Where the bundled h5py loads, a CGNS file imports; where it cannot (HDF5_CLASH), the import
-    is an error naming the file and the reason, not a traceback."""
-    from fixtures.cgns_files import write_tets_and_hexes  # imported here: Blender imports this module too
+@pytest.mark.parametrize("kind, fields", [("CGNS", ["f"]), ("MED", ["pressure", "temperature", "velocity_magnitude"])])
+def test_hdf5_formats_import_or_say_why_they_cannot(debian_blender, tmp_path, kind, fields):
+    """Where the bundled h5py loads, CGNS (our reader) and MED (meshio's) files import; where it
+    cannot (HDF5_CLASH), the import is an error naming the file and the reason, not a traceback
+    nor a file called corrupt."""
+    # Imported here: Blender imports this module too, and h5py fails there in HDF5_CLASH.
+    from fixtures.cgns_files import write_tets_and_hexes
+    from fixtures.volume_files import write_tets
 
-    path = tmp_path / "tets_and_hexes.cgns"
-    write_tets_and_hexes(path)
-    found = debian_blender.run(import_cgns, path=str(path))
-    if debian_blender.suite in HDF5_CLASH:
-        assert found["error"].strip().endswith(f"{path}: reading CGNS needs the Python module h5py, which fails to load in this "
-                                       f"Blender (ValueError: Not a datatype (not a datatype)); this Blender has another "
-                                       f"HDF5 library loaded, which the bundled h5py cannot work with"), found
+    path = tmp_path / f"volume.{kind.lower()}"
+    if kind == "CGNS":
+        write_tets_and_hexes(path)
     else:
-        assert found == {"fields": ["f"]}
+        write_tets(path)
+    found = debian_blender.run(import_volume, path=str(path))
+    if debian_blender.suite in HDF5_CLASH:
+        assert found["error"].endswith(f"{path}: reading {kind} needs the Python module h5py, which fails to load in "
+                                       f"this Blender (ValueError: Not a datatype (not a datatype)); this Blender has "
+                                       f"another HDF5 library loaded, which the bundled h5py cannot work with"), found
+    else:
+        assert found == {"fields": fields}
 
 
 def test_f12_matches_the_closed_form(debian_blender, tmp_path):

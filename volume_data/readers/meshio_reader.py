@@ -31,6 +31,7 @@ import meshio
 import numpy as np
 
 from ..volume import VTK_CELL_SIZES, VTK_HEXAHEDRON, VTK_PYRAMID, VTK_TETRA, VTK_WEDGE, ReaderError, VolumeData, cell_layout
+from .hdf5 import import_h5py
 
 _VTK_TYPE_OF_MESHIO = {"tetra": VTK_TETRA, "hexahedron": VTK_HEXAHEDRON, "wedge": VTK_WEDGE, "pyramid": VTK_PYRAMID}
 _VOLUME_CELL_NAME = re.compile(r"(tetra|hexahedron|wedge|pyramid)(\d*)$")
@@ -46,6 +47,10 @@ _FORMATS_THAT_LOOP_AT_EOF = {"tecplot": "r", "nastran": "r", "mdpa": "rb"}
 # and meshio's PLY reader loops forever on a truncated header, its WKT reader backtracks
 # for ever on a truncated triangle list.
 _SURFACE_ONLY_FORMATS = {"obj", "ply", "stl", "wkt", "svg"}
+
+# Formats meshio reads with h5py (its XDMF reader imports it for every data item, inline ones
+# too): an h5py that cannot load is said so before meshio's failure would blame the file.
+_FORMATS_READ_WITH_H5PY = {"med", "h5m", "xdmf"}
 
 # The largest part of meshio's own printed diagnosis quoted in an error message.
 _PRINTED_CHARS_QUOTED = 300
@@ -138,6 +143,8 @@ def _check_before_reading(path: Path, meshio_format: str | None) -> None:
         raise ReaderError(f"{path}: {meshio_format.upper()} files hold surfaces only, no volume cells")
     if meshio_format == "tetgen":
         _check_tetgen_headers(path)
+    if meshio_format in _FORMATS_READ_WITH_H5PY:
+        import_h5py(path, f"reading {meshio_format.upper()}")
     _check_gmsh_complete(path)  # .msh is Gmsh's or ANSYS's: known by its first line
 
 
