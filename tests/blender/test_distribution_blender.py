@@ -7,7 +7,6 @@ loads its bundled wheels for that Python, and F12 in the background matches the 
 import math
 import os
 import subprocess
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -52,10 +51,11 @@ class DebianBlender(BlenderLine):
 def skip_unless_made(suite):
     if os.geteuid() != 0:
         pytest.skip(f"Debian's Blender ({suite}) runs in a chroot: needs root")
-    where = subprocess.run([str(CHROOT), "--where", suite], capture_output=True, text=True).stdout.strip()
-    if not (Path(where) / ".cellcast-packages").is_file():
-        pytest.skip(f"no Debian {suite} root with Blender {DISTRIBUTION_BLENDERS[suite][0]} in {where}: run "
-                    f"tools/setup_debian_blender.sh {suite} (root, debootstrap, and Debian's archive within reach)")
+    done = subprocess.run([str(CHROOT), suite, "true"], capture_output=True, text=True)
+    if done.returncode == 2:  # the root is not made: the script says where and how
+        pytest.skip(f"Blender {DISTRIBUTION_BLENDERS[suite][0]}: {done.stderr.strip()} (it needs root, debootstrap "
+                    f"and Debian's archive within reach)")
+    assert done.returncode == 0, done.stderr
 
 
 @pytest.fixture(scope="module", params=DISTRIBUTION_BLENDERS, ids=lambda suite: f"debian-{suite}")
