@@ -6,7 +6,7 @@
 # Each root is made once per machine with debootstrap, outside the clone (CELLCAST_DEBIAN_ROOTS,
 # default /var/cache/cellcast: debian-<suite>/), from the archive the machine's own apt sources
 # name, with blender, python3-numpy (Debian packages it apart from Blender) and what the window
-# tests drive Blender's GUI with (Xvfb, Mesa, ImageMagick, xdotool). About 3 minutes and 1-2 GB
+# tests drive Blender's GUI with (Xvfb, Mesa, ImageMagick, xdotool). About 1-2 minutes and 1.4 GB
 # per root. A root is written under a temporary name and renamed when complete, so a failed
 # build leaves nothing half made; a complete one is left alone (given the packages added here since).
 # Needs root (debootstrap, chroot); installs debootstrap with apt-get when missing.

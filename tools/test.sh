@@ -12,7 +12,7 @@ VTK_DEFAULT_OPENGL_WINDOW=$(tools/setup_bench.sh)
 export VTK_DEFAULT_OPENGL_WINDOW
 tools/setup_blender.sh
 # Debian's own Blender builds (4.3.2 on Python 3.13, 5.2.2 on 3.14) in chroots made once per machine
-# (about 3 minutes the first time, then a no-op); where they cannot be made (no root, no Debian
+# (about 3 minutes the first time for both, then a no-op); where they cannot be made (no root, no Debian
 # archive), tests/blender/test_distribution_blender.py skips, saying why.
 tools/setup_debian_blender.sh || echo "== Debian's Blender roots not made: their tests will skip"
 echo "== cargo test (native/)"
