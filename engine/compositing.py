@@ -30,6 +30,9 @@ def empty_passes(height, width):
 
 
 def over_background(combined, color):
-    """Make premultiplied RGBA opaque over a constant colour (film not transparent)."""
+    """Make premultiplied RGBA opaque over a constant colour (film not transparent); with
+    `color` None (transparent film) leave it premultiplied."""
+    if color is None:
+        return
     combined[..., :3] += (1.0 - combined[..., 3:4]) * np.asarray(color[:3], dtype=np.float32)
     combined[..., 3] = 1.0

@@ -6,7 +6,7 @@ import numpy as np
 from ..export import views
 from ..export.errors import SceneError
 from ..export.snapshot import snapshot_scene
-from . import compositing, legend
+from . import legend
 from .pipeline import render_snapshot
 
 
@@ -44,9 +44,7 @@ def render(engine, depsgraph):
     rendered = render_snapshot(snapshot, view, progress)
     if rendered.result is not None:
         _report(engine, snapshot, rendered.result.stats)
-    if snapshot.background is not None:
-        compositing.over_background(rendered.passes["Combined"], snapshot.background)
-    # The legends lie over the background too (in the PNG as in the EXR), and alone in their pass.
+    # The legends lie over the background (render_snapshot's) too (in the PNG as in the EXR), and alone in their pass.
     legends = [v.legend for v in snapshot.volumes if v.legend is not None]
     rendered.passes["Legend"] = legend.legend_layer(legends, view.width, view.height, view.region)
     if legends:

@@ -25,21 +25,26 @@ class RenderedView:
 
 
 def render_snapshot(snapshot, view, progress=None, render_scene=cellcast_core.render_scene):
-    """RenderedView of the snapshot's volumes seen through `view`, cut at its surfaces
-    (premultiplied, before any background).
+    """RenderedView of the snapshot's volumes seen through `view`, cut at its surfaces,
+    premultiplied over the snapshot's background (opaque; still premultiplied alone with
+    transparent film): the one place where F12 and the viewport preview get their film.
 
     progress(fraction) returning False cancels; `render_scene` is the core's (a caller may
     wrap it, to watch or slow it).
     """
     started = time.perf_counter()
-    if not snapshot.volumes:
+    result = None
+    if snapshot.volumes:
+        camera = view.core_camera()
+        stop_depth = None
+        if not snapshot.surfaces.empty:
+            stop_depth = cellcast_core.surface_depth(snapshot.surfaces.points, snapshot.surfaces.triangles, camera)
+        volumes = [(v.mesh, v.transfer_function, v.object_to_world) for v in snapshot.volumes]
+        result = render_scene(volumes, camera, stop_depth=stop_depth, progress=progress, **snapshot.options)
+        passes = compositing.passes(result, view)
+    else:
         width, height = view.region_size
-        return RenderedView(compositing.empty_passes(height, width), None, False, time.perf_counter() - started)
-    camera = view.core_camera()
-    stop_depth = None
-    if not snapshot.surfaces.empty:
-        stop_depth = cellcast_core.surface_depth(snapshot.surfaces.points, snapshot.surfaces.triangles, camera)
-    volumes = [(v.mesh, v.transfer_function, v.object_to_world) for v in snapshot.volumes]
-    result = render_scene(volumes, camera, stop_depth=stop_depth, progress=progress, **snapshot.options)
-    return RenderedView(compositing.passes(result, view), result, result.stats["cancelled"],
-                        time.perf_counter() - started)
+        passes = compositing.empty_passes(height, width)
+    compositing.over_background(passes["Combined"], snapshot.background)
+    cancelled = result is not None and result.stats["cancelled"]
+    return RenderedView(passes, result, cancelled, time.perf_counter() - started)

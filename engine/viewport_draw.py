@@ -29,8 +29,14 @@ class DrawCache:
 
 
 def draw_image(engine, cache, scene, width, height, image):
-    """Draw `image` (premultiplied RGBA) stretched over the width x height region, over the
-    viewport's background, through the scene's display transform."""
+    """Draw `image` stretched over the width x height region: opaque (the volumes over the
+    World's colour, as F12 renders them) or, with transparent film, premultiplied over what
+    Blender draws behind a render engine's view (the transparency checkerboard).
+
+    The display-space shader only samples the texture: the viewport's buffer is scene
+    linear, and Blender applies the scene's view transform, look, exposure, gamma and curves
+    to all of it afterwards, as it does to Cycles' and EEVEE's views. So the background must
+    already be in the pixels (composited in linear light, as F12 does), not drawn under them."""
     import gpu  # here: see the module's docstring
     from gpu_extras.presets import draw_texture_2d
 
