@@ -403,3 +403,45 @@ def test_orthographic_viewport_sees_behind_its_view_point(blender, cube):
     assert found["behind"]["error"] is None
     assert found["behind"]["centre"] == pytest.approx(1 - np.exp(-0.6 * 2.0), abs=2e-3)
     assert found["beyond_near"]["max_alpha"] == 0.0
+
+
+def preview_over_world(cube_path, out_path, color, strength):
+    """(In Blender) The preview worker's final image of a camera view with the film not
+    transparent, in a World whose Background node is `color` x `strength`, and F12's render."""
+    import bpy
+    from scene_helpers import addon_module, camera_viewport_view, preview_scene, scene_snapshot, \
+        write_multilayer_exr
+
+    width, height = 48, 36
+    scene, camera_object, obj = preview_scene(cube_path, width, height, CAMERAS["perspective"])
+    scene.render.film_transparent = False
+    world = scene.world = bpy.data.worlds.new("World")
+    if bpy.app.version < (5, 0, 0):
+        world.use_nodes = True  # 5.0+: a world always uses its nodes
+    background = next(node for node in world.node_tree.nodes if node.type == 'BACKGROUND')
+    background.inputs["Color"].default_value = (*color, 1.0)
+    background.inputs["Strength"].default_value = strength
+    exr = write_multilayer_exr(scene, out_path)
+    worker = addon_module("engine.preview_worker").PreviewWorker()
+    worker.set_snapshot(scene_snapshot())
+    worker.set_view(camera_viewport_view(camera_object, width, height))
+    idle = worker.wait_idle(60)
+    image = worker.image()
+    worker.close()
+    return {"exr": exr, "idle": idle, "final": image.final, "rgba": image.rgba.tolist()}
+
+
+def test_preview_shows_the_worlds_colour_as_f12_does(blender, cube, tmp_path):
+    """What the viewport draws (opaque: Blender's view transform then applies to it as to F12's
+    image; checked in a real window by tests/gui/test_viewport_colours.py)."""
+    color, strength = [0.8, 0.3, 0.05], 1.5
+    found = blender.run(preview_over_world, cube_path=cube, out_path=str(tmp_path / "f12"), color=color, strength=strength)
+    assert found["idle"] and found["final"]
+    rgba = np.array(found["rgba"])
+    channels = read_channels(found["exr"])
+    rendered = np.stack([channels[f"ViewLayer.Combined.{c}"] for c in "RGBA"], axis=-1)
+    assert np.all(rgba[..., 3] == 1.0), "opaque film: the viewport's image is opaque, as F12's"
+    # A corner misses the cube: the World's colour times its strength, (1.2, 0.45, 0.075).
+    assert np.allclose(rgba[0, 0, :3], np.array(color) * strength, atol=1e-6)
+    assert rgba[..., :3].std(axis=(0, 1)).max() > 0.05, "the volume shows over it"
+    assert np.allclose(rgba, rendered, atol=1e-4), "the viewport's pixels are F12's"

@@ -1,0 +1,136 @@
+"""(In a real Blender window, run by test_viewport_colours.py) The demo volume in Rendered
+shading through the camera, for each colour management case: a screenshot of the screen
+(ImageMagick's `import`, from outside Blender's drawing) and F12's image of the same scene
+at the same resolution, with where the camera frame lies in the screenshot.
+
+Usage: blender -p 0 0 W H --factory-startup --python viewport_window.py -- ZIP OUT_DIR CASES_JSON
+Writes OUT_DIR/<case>.viewport.png, <case>.f12.png, frames.json, then quits; on any error
+OUT_DIR/error.txt and quits.
+"""
+
+import json
+import subprocess
+import sys
+import time
+import traceback
+from pathlib import Path
+
+import bpy
+from bpy_extras.view3d_utils import location_3d_to_region_2d
+
+ADDON = "bl_ext.user_default.cellcast"
+zip_path, out_dir, cases_json = sys.argv[sys.argv.index("--") + 1:]
+OUT = Path(out_dir)
+CASES = json.loads(cases_json)
+# The render's size: the camera frame in the viewport at 1:1 zoom.
+WIDTH, HEIGHT = 360, 270
+
+
+def view3d():
+    for window in bpy.context.window_manager.windows:
+        for area in window.screen.areas:
+            if area.type == 'VIEW_3D':
+                region = next(r for r in area.regions if r.type == 'WINDOW')
+                return window, area, region
+    raise RuntimeError("no 3D viewport")
+
+
+def setup():
+    subprocess.run(["xdotool", "key", "Escape"], check=True)  # the splash screen
+    bpy.ops.extensions.package_install_files(filepath=zip_path, repo="user_default", enable_on_install=True)
+    assert ADDON in bpy.context.preferences.addons, "the extension did not enable"
+    scene = bpy.context.scene
+    for obj in list(scene.objects):
+        if obj.type != 'CAMERA':
+            bpy.data.objects.remove(obj)
+    scene.render.engine = 'CELLCAST'
+    scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = WIDTH, HEIGHT, 100
+    # Dither adds up to about 1/255 of noise to F12's PNG; off, so that what is compared is colour.
+    scene.render.dither_intensity = 0.0
+    camera = scene.camera
+    camera.location, camera.rotation_euler = (3.2, -3.6, 2.4), (1.1, 0.0, 0.72)
+    bpy.ops.cellcast.add_demo_volume()
+    bpy.context.object.cellcast.show_legend = False  # the viewport draws no legend (yet)
+
+
+def show_camera_view():
+    window, area, region = view3d()
+    space = area.spaces.active
+    space.shading.type = 'RENDERED'
+    space.overlay.show_overlays = False
+    space.show_gizmo = False
+    space.show_region_toolbar = space.show_region_header = space.show_region_ui = False
+    rv3d = space.region_3d
+    rv3d.view_perspective = 'CAMERA'
+    with bpy.context.temp_override(window=window, area=area, region=region):
+        bpy.ops.view3d.zoom_camera_1_to_1()
+    rv3d.view_camera_offset = (0.0, 0.0)
+
+
+def apply_case(case):
+    scene = bpy.context.scene
+    view = scene.view_settings
+    view.view_transform = case["view_transform"]
+    view.look = case.get("look", "None")
+    view.exposure = case.get("exposure", 0.0)
+    view.gamma = case.get("gamma", 1.0)
+    scene.render.film_transparent = case.get("film_transparent", False)
+    world = scene.world
+    background = next(n for n in world.node_tree.nodes if n.type == 'BACKGROUND')
+    background.inputs["Color"].default_value = (*case.get("world", (0.050876, 0.050876, 0.050876)), 1.0)
+    background.inputs["Strength"].default_value = case.get("strength", 1.0)
+
+
+def preview_final():
+    """True once every live preview has drawn its full-resolution image and is idle."""
+    workers = list(sys.modules[ADDON + ".engine.preview_worker"]._live)
+    return bool(workers) and all(not w.busy and w.image() is not None and w.image().final for w in workers)
+
+
+def camera_frame():
+    """(left, top, right, bottom) of the camera frame in screen pixels (top-left origin)."""
+    scene = bpy.context.scene
+    window, area, region = view3d()
+    camera = scene.camera
+    corners = [camera.matrix_world @ c for c in camera.data.view_frame(scene=scene)]
+    points = [location_3d_to_region_2d(region, area.spaces.active.region_3d, c) for c in corners]
+    xs, ys = [p.x + region.x for p in points], [window.height - (p.y + region.y) for p in points]
+    return [min(xs), min(ys), max(xs), max(ys)], [window.width, window.height]
+
+
+def steps():
+    setup()
+    yield 1.0
+    show_camera_view()
+    yield 1.0
+    frames = {}
+    for case in CASES:
+        apply_case(case)
+        started = time.monotonic()
+        yield 0.5  # the depsgraph update reaches the engine, a new request starts
+        while not preview_final():
+            assert time.monotonic() - started < 60, f"{case['name']}: the preview never finished"
+            yield 0.2
+        yield 1.0  # the final image is drawn
+        shot = OUT / f"{case['name']}.viewport.png"
+        subprocess.run(["import", "-window", "root", str(shot)], check=True)
+        frames[case["name"]] = camera_frame()
+        bpy.ops.render.render()
+        bpy.data.images["Render Result"].save_render(str(OUT / f"{case['name']}.f12.png"))
+    (OUT / "frames.json").write_text(json.dumps(frames))
+
+
+def run(generator=steps()):
+    try:
+        delay = next(generator)
+    except StopIteration:
+        bpy.ops.wm.quit_blender()
+        return None
+    except Exception:
+        (OUT / "error.txt").write_text(traceback.format_exc())
+        bpy.ops.wm.quit_blender()
+        return None
+    return delay
+
+
+bpy.app.timers.register(run, first_interval=2.0, persistent=True)
