@@ -8,9 +8,10 @@ Blender with the ME-Raycast and EME-Raycast ray casters."""
 
 def _modules():
     from . import engine, ops, ui
+    from .volume_object import wireframe
 
     # Settings first: the operators and the engine use them.
-    return (ui, ops, engine)
+    return (ui, wireframe, ops, engine)
 
 
 def register():

@@ -2,7 +2,7 @@
 view on the main thread, the status text, the redraw timer and drawing.
 
 What to render and when is preview_worker.py's (no bpy); drawing is viewport_draw.py's,
-the only user of gpu.
+its only user of gpu.
 """
 
 import traceback

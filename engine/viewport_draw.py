@@ -1,4 +1,5 @@
-"""Drawing the viewport preview's image: the only place that uses `gpu`.
+"""Drawing the viewport preview's image (the volumes' wireframe in other shadings is
+volume_object/wireframe.py's).
 
 In background mode `gpu` imports but every drawing call raises, so it is imported inside
 the drawing function, never at module level. What to draw is decided in preview.py.

@@ -51,12 +51,29 @@ _RAY_VISIBILITY = ("visible_camera", "visible_diffuse", "visible_glossy", "visib
                    "visible_volume_scatter", "visible_shadow")
 
 
+# The viewport material of the boundary meshes: a clear colour (see wireframe.py).
+CLEAR_MATERIAL = "Cellcast Volume Boundary"
+
+
 def hide_from_surface_engines(obj):
-    """Make a volume object invisible to Cycles and EEVEE and draw it as a wireframe in Solid
-    shading: only Cellcast renders it."""
+    """Make a volume object invisible to Cycles and EEVEE, and in the viewport draw nothing
+    but the selection outline in Rendered shading and a wireframe (wireframe.py's) in Solid
+    and Material Preview shading: only Cellcast renders it."""
     for flag in _RAY_VISIBILITY:
         setattr(obj, flag, False)
-    obj.display_type = 'WIRE'
+    # Display type Solid with alpha 0 in the colours the Workbench uses (the material's, the
+    # object's): Blender draws no surface and no wire, only the outline when selected.
+    obj.display_type = 'SOLID'
+    obj.color[3] = 0.0
+    obj.data.materials.append(clear_material())
+
+
+def clear_material():
+    material = bpy.data.materials.get(CLEAR_MATERIAL)
+    if material is None:
+        material = bpy.data.materials.new(CLEAR_MATERIAL)
+        material.diffuse_color = (0.8, 0.8, 0.8, 0.0)
+    return material
 
 
 def active_volume(context):

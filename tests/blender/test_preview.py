@@ -445,3 +445,33 @@ def test_preview_shows_the_worlds_colour_as_f12_does(blender, cube, tmp_path):
     assert np.allclose(rgba[0, 0, :3], np.array(color) * strength, atol=1e-6)
     assert rgba[..., :3].std(axis=(0, 1)).max() > 0.05, "the volume shows over it"
     assert np.allclose(rgba, rendered, atol=1e-4), "the viewport's pixels are F12's"
+
+
+def volume_display(resolution):
+    """(In Blender) How Blender draws a new demo volume's boundary mesh in the viewport, and
+    the edges of the wireframe the add-on draws for it in Solid shading."""
+    import bpy
+    from scene_helpers import addon_module, empty_scene
+
+    empty_scene(32, 24)
+    bpy.ops.cellcast.add_demo_volume(resolution=resolution)
+    obj = bpy.context.object
+    edges = addon_module("volume_object.wireframe").feature_edges(obj.data)
+    corners = {tuple(round(c, 6) for c in obj.data.vertices[i].co) for edge in edges for i in edge}
+    return {"display_type": obj.display_type, "object_alpha": obj.color[3],
+            "material_alphas": [m.diffuse_color[3] for m in obj.data.materials],
+            "faces": len(obj.data.polygons), "edges": len(edges), "corners": len(corners)}
+
+
+def test_volume_draws_no_cage_in_rendered_shading(blender):
+    """Display type Solid with clear viewport colours: in Rendered shading Blender draws only
+    the selection outline (display type Wire drew a black cage there, checked in a window by
+    tests/gui/test_viewport_colours.py); the add-on's Solid wireframe keeps a cube's 12 edges,
+    not the edges between its coplanar boundary triangles."""
+    found = blender.run(volume_display, resolution=4)
+    assert found["display_type"] == "SOLID"
+    assert found["object_alpha"] == 0.0 and found["material_alphas"] == [0.0]
+    # 4 x 4 hexahedra a side, each side's squares split into triangles: 6 * 16 * 2 faces.
+    assert found["faces"] == 6 * 16 * 2
+    assert found["edges"] == 12 * 4, "a cube's 12 edges, each split at the 4 grid steps"
+    assert found["corners"] == 8 + 12 * 3

@@ -228,7 +228,7 @@ def test_composite_over_cycles_matches_the_closed_form(blender, cube, tmp_path):
     done = blender.run(composite_scene, cube_path=cube, out_path=str(tmp_path / "composite"))
     assert done["scenes"] == ["Scene", "Scene Surfaces"]
     assert done["surface_engine"] == "CYCLES"
-    assert done["volume_visible_to_cycles"] is False and done["volume_display"] == "WIRE"
+    assert done["volume_visible_to_cycles"] is False and done["volume_display"] == "SOLID"
     assert {"Image", "Alpha", "Depth", "Cells", "Failed"} <= set(done["cellcast_sockets"])
     assert_matches_closed_form(done["exr"])
 

@@ -1,4 +1,5 @@
-"""Rendered shading through the camera against F12, in a real Blender window: Debian's
+"""Rendered shading through the camera against F12, and no wire cage over the volume, in a
+real Blender window: Debian's
 Blender 4.3.2 (tools/setup_debian_blender.sh's trixie root) under Xvfb with Mesa's software
 OpenGL. viewport_window.py drives the window; this compares its screenshots with F12's PNGs.
 
@@ -100,3 +101,25 @@ def test_camera_view_matches_f12(window_run, case):
     assert np.abs(seen[EDGE, EDGE] - corner).max() <= 2, (seen[EDGE, EDGE], corner)
     assert f12[f12.shape[0] // 2, f12.shape[1] // 2].tolist() != corner.tolist(), "the volume shows"
     assert difference.max() <= 2, f"{case}: up to {difference.max():.1f}/255 off F12"
+
+
+def inside_frame(out, frames, name):
+    """The screenshot `name`'s pixels inside the camera frame, EDGE pixels in from its edge."""
+    (left, top, right, bottom), _ = frames[name]
+    shot = np.asarray(Image.open(out / f"{name}.png").convert("RGB"), dtype=np.int64)
+    return shot[int(np.ceil(top)) + EDGE:int(bottom) - EDGE, int(np.ceil(left)) + EDGE:int(right) - EDGE]
+
+
+def test_rendered_shading_draws_no_cage(window_run):
+    """Rendered shading draws the volume alone (Blender's black wire, theme colour (0, 0, 0),
+    nowhere), its outline when selected (Blender's orange, (255, 160, 40) in the default theme);
+    Solid shading still draws the wireframe. The last colour case (Standard, exposure 0.7)
+    has a background of 106 and no volume pixel darker than it in every channel."""
+    out, frames = window_run
+    black = lambda pixels: int((pixels.max(axis=-1) < 30).sum())
+    orange = lambda pixels: int(((pixels[..., 0] > 200) & (np.abs(pixels[..., 1] - 150) < 40) & (pixels[..., 2] < 90)).sum())
+    rendered, selected = inside_frame(out, frames, "cage_rendered"), inside_frame(out, frames, "cage_rendered_selected")
+    assert black(rendered) == 0, "no wire over the volume"
+    # (A few of the volume's own pixels are orange enough too.)
+    assert orange(selected) > orange(rendered) + 100, "selected: its outline"
+    assert black(inside_frame(out, frames, "cage_solid")) > 100, "Solid shading: the wireframe"

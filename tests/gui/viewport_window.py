@@ -4,6 +4,8 @@ shading through the camera, for each colour management case: a screenshot of the
 at the same resolution, with where the camera frame lies in the screenshot.
 
 Usage: blender -p 0 0 W H --factory-startup --python viewport_window.py -- ZIP OUT_DIR CASES_JSON
+Then, with overlays on, Rendered shading with the volume not selected and selected, and Solid
+shading: cage_rendered.png, cage_rendered_selected.png, cage_solid.png.
 Writes OUT_DIR/<case>.viewport.png, <case>.f12.png, frames.json, then quits; on any error
 OUT_DIR/error.txt and quits.
 """
@@ -117,6 +119,24 @@ def steps():
         frames[case["name"]] = camera_frame()
         bpy.ops.render.render()
         bpy.data.images["Render Result"].save_render(str(OUT / f"{case['name']}.f12.png"))
+    # The cage: with overlays on, Rendered shading with the volume not selected, then selected
+    # (its outline), then Solid shading (its wireframe).
+    space = view3d()[1].spaces.active
+    space.overlay.show_overlays = True
+    space.overlay.show_cursor = False  # the 3D cursor's black and white ring sits on the volume
+    volume = next(o for o in bpy.context.scene.objects if o.cellcast.is_volume)
+    for name, shading, selected in (("rendered", 'RENDERED', False), ("rendered_selected", 'RENDERED', True),
+                                    ("solid", 'SOLID', False)):
+        space.shading.type = shading
+        volume.select_set(selected)
+        started = time.monotonic()
+        yield 0.5
+        while shading == 'RENDERED' and not preview_final():
+            assert time.monotonic() - started < 60, f"{name}: the preview never finished"
+            yield 0.2
+        yield 1.0
+        subprocess.run(["import", "-window", "root", str(OUT / f"cage_{name}.png")], check=True)
+        frames[f"cage_{name}"] = camera_frame()
     (OUT / "frames.json").write_text(json.dumps(frames))
 
 
