@@ -83,7 +83,8 @@ def draw_wireframes():
     theme = context.preferences.themes[0].view_3d
     # No depth test: the clear surface is still in the depth buffer, where it hides the back
     # edges and breaks the front ones into dashes. So the wireframe lies in front of
-    # everything, as Blender draws an object with In Front.
+    # everything, as Blender draws an object with In Front. (5.x enters with depth test on.)
+    gpu.state.depth_test_set('NONE')
     for obj in volumes:
         batch = _batch(obj.data, shader)
         with gpu.matrix.push_pop():

@@ -1,14 +1,15 @@
 """Rendered shading through the camera against F12, and no wire cage over the volume, in a
-real Blender window: Debian's
-Blender 4.3.2 (tools/setup_debian_blender.sh's trixie root) under Xvfb with Mesa's software
-OpenGL. viewport_window.py drives the window; this compares its screenshots with F12's PNGs.
+real Blender window: Debian's Blender 4.3.2 and 5.2.2 LTS (tools/setup_debian_blender.sh's
+trixie and sid roots) under Xvfb with Mesa's software OpenGL. viewport_window.py drives the
+window; this compares its screenshots with F12's PNGs.
 
-Needs root and the root made by tools/setup_debian_blender.sh; skipped otherwise.
+Needs root and the roots made by tools/setup_debian_blender.sh; skipped otherwise.
 """
 
 import json
 import os
 import subprocess
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -17,8 +18,8 @@ from PIL import Image
 
 REPO = Path(__file__).resolve().parents[2]
 CHROOT = REPO / "tools" / "debian_chroot.sh"
-SUITE = "trixie"  # Blender 4.3.2
-DISPLAY = 93
+# {Debian suite: (its Blender, its Python's wheel tag, the X display its Xvfb gets)}
+SUITES = {"trixie": ("4.3.2", "cp313", 93), "sid": ("5.2.2", "cp314", 94)}
 SCREEN = (1280, 800)
 CASES = [
     {"name": "standard", "view_transform": "Standard"},
@@ -31,35 +32,41 @@ CASES = [
 EDGE = 3
 
 
-def debian_root():
+def debian_root(suite):
     if os.geteuid() != 0:
         pytest.skip("window tests need root (chroot into the Debian root)")
     if not CHROOT.exists():
         pytest.skip("no tools/debian_chroot.sh (it comes with tools/setup_debian_blender.sh)")
-    root = Path(subprocess.run([str(CHROOT), "--where", SUITE], capture_output=True, text=True).stdout.strip())
+    root = Path(subprocess.run([str(CHROOT), "--where", suite], capture_output=True, text=True).stdout.strip())
     if not (root / ".cellcast-packages").exists():
-        pytest.skip(f"no Debian {SUITE} root in {root}; run tools/setup_debian_blender.sh {SUITE}")
+        pytest.skip(f"no Debian {suite} root in {root}; run tools/setup_debian_blender.sh {suite}")
     return root
 
 
-@pytest.fixture(scope="module")
-def window_run(tmp_path_factory):
-    debian_root()
+@pytest.fixture(scope="module", params=sorted(SUITES), ids=lambda suite: f"blender{SUITES[suite][0]}")
+def window_run(request, tmp_path_factory):
+    suite = request.param
+    version, python_tag, display = SUITES[suite]
+    debian_root(suite)
     built = subprocess.run(["bash", str(REPO / "tools" / "build_extension.sh")], cwd=REPO, capture_output=True, text=True)
     assert built.returncode == 0, f"build_extension.sh failed:\n{built.stdout}\n{built.stderr}"
     zip_path = Path(built.stdout.strip().splitlines()[-1]).resolve()
+    h5py = [n for n in zipfile.ZipFile(zip_path).namelist() if "/h5py-" in n]
+    if h5py and not any(f"-{python_tag}-" in n for n in h5py):
+        # Blender refuses an extension whose wheels leave out its Python.
+        pytest.skip(f"the zip has no h5py wheel for Blender {version}'s Python ({python_tag})")
     out = tmp_path_factory.mktemp("window")
     work = Path(out) / "zip"
     work.mkdir()
     (work / zip_path.name).write_bytes(zip_path.read_bytes())
-    script = (f"Xvfb :{DISPLAY} -screen 0 {SCREEN[0]}x{SCREEN[1]}x24 >/dev/null 2>&1 & xvfb=$!; sleep 2; "
+    script = (f"Xvfb :{display} -screen 0 {SCREEN[0]}x{SCREEN[1]}x24 >/dev/null 2>&1 & xvfb=$!; sleep 2; "
               f"timeout 300 blender -p 0 0 {SCREEN[0]} {SCREEN[1]} --factory-startup "
               f"--python {Path(__file__).parent / 'viewport_window.py'} -- "
               f"{work / zip_path.name} {out} '{json.dumps(CASES)}' > {out / 'blender.log'} 2>&1; "
               f"rc=$?; kill $xvfb; exit $rc")
     done = subprocess.run([str(CHROOT), "--bind", str(out), "--bind", str(Path(__file__).parent),
-                           "--env", f"DISPLAY=:{DISPLAY}", "--env", f"BLENDER_USER_RESOURCES={out / 'user'}",
-                           SUITE, "bash", "-c", script], capture_output=True, text=True, timeout=400)
+                           "--env", f"DISPLAY=:{display}", "--env", f"BLENDER_USER_RESOURCES={out / 'user'}",
+                           suite, "bash", "-c", script], capture_output=True, text=True, timeout=400)
     error = out / "error.txt"
     assert not error.exists(), error.read_text()
     assert done.returncode == 0, f"Blender failed:\n{(out / 'blender.log').read_text()[-3000:]}"
