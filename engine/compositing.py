@@ -42,7 +42,10 @@ def cut_holdout(passes, holdout):
 def over_background(combined, color, holdout=None):
     """Make premultiplied RGBA opaque over a constant colour (film not transparent), except
     where holdout volumes cut it (`holdout`: their opacity per pixel): the background fills
-    what the volumes' transmittance lets through, and the alpha is 1 less the holdouts'."""
+    what the volumes' transmittance lets through, and the alpha is 1 less the holdouts'.
+    With `color` None (transparent film) leave it premultiplied."""
+    if color is None:
+        return
     cut = 0.0 if holdout is None else holdout
     transmitted = 1.0 - combined[..., 3] - cut
     combined[..., :3] += transmitted[..., None] * np.asarray(color[:3], dtype=np.float32)

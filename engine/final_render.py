@@ -6,7 +6,7 @@ import numpy as np
 from ..export import views
 from ..export.errors import SceneError
 from ..export.snapshot import blender_volume_objects, snapshot_scene
-from . import compositing, legend
+from . import legend
 from .pipeline import render_snapshot
 
 
@@ -47,9 +47,7 @@ def render(engine, depsgraph):
     unrendered = blender_volume_objects(depsgraph)
     if unrendered:
         engine.report({'WARNING'}, blender_volumes_warning(unrendered, scene.cellcast.surface_scene))
-    if snapshot.background is not None:
-        compositing.over_background(rendered.passes["Combined"], snapshot.background, rendered.passes.get("Holdout"))
-    # The legends lie over the background too (in the PNG as in the EXR), and alone in their pass.
+    # The legends lie over the background (render_snapshot's) too (in the PNG as in the EXR), and alone in their pass.
     legends = [v.legend for v in snapshot.volumes if v.legend is not None]
     rendered.passes["Legend"] = legend.legend_layer(legends, view.width, view.height, view.region)
     if legends:

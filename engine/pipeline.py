@@ -31,16 +31,25 @@ class RenderedView:
 
 
 def render_snapshot(snapshot, view, progress=None, render_scene=cellcast_core.render_scene):
-    """RenderedView of the snapshot's volumes seen through `view`, cut at its surfaces
-    (premultiplied, before any background).
+    """RenderedView of the snapshot's volumes seen through `view`, cut at its surfaces,
+    premultiplied over the snapshot's background (opaque, but where holdout volumes cut it;
+    still premultiplied alone with transparent film): the one place where F12 and the
+    viewport preview get their film.
 
     progress(fraction) returning False cancels; `render_scene` is the core's (a caller may
     wrap it, to watch or slow it).
     """
     started = time.perf_counter()
+    passes, result, cancelled = _render_volumes(snapshot, view, progress, render_scene)
+    compositing.over_background(passes["Combined"], snapshot.background, passes.get("Holdout"))
+    return RenderedView(passes, result, cancelled, time.perf_counter() - started)
+
+
+def _render_volumes(snapshot, view, progress, render_scene):
+    """(passes, the core's result or None, cancelled) of the volumes alone, premultiplied."""
     if not snapshot.volumes:
         width, height = view.region_size
-        return RenderedView(compositing.empty_passes(height, width), None, False, time.perf_counter() - started)
+        return compositing.empty_passes(height, width), None, False
     camera = view.core_camera()
     stop_depth = None
     if not snapshot.surfaces.empty:
@@ -49,8 +58,7 @@ def render_snapshot(snapshot, view, progress=None, render_scene=cellcast_core.re
     masks = [(v.mesh, v.holdout_mask, v.object_to_world) for v in snapshot.volumes if v.holdout_mask is not None]
     if not masks:
         result = render_scene(volumes, camera, stop_depth=stop_depth, progress=progress, **snapshot.options)
-        return RenderedView(compositing.passes(result, view), result, result.stats["cancelled"],
-                            time.perf_counter() - started)
+        return compositing.passes(result, view), result, result.stats["cancelled"]
     # Holdout volumes: the same rays twice, the volumes' colours (holdouts black), then the
     # holdouts' share of the opacity (holdouts white, the others black), cut out of the alpha.
     result = render_scene(volumes, camera, stop_depth=stop_depth, progress=_part(progress, 0.0, 0.5),
@@ -62,7 +70,7 @@ def render_snapshot(snapshot, view, progress=None, render_scene=cellcast_core.re
                                **snapshot.options)
         compositing.cut_holdout(passes, holdout)
         cancelled = holdout.stats["cancelled"]
-    return RenderedView(passes, result, cancelled, time.perf_counter() - started)
+    return passes, result, cancelled
 
 
 def _part(progress, start, end):

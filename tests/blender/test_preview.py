@@ -403,3 +403,75 @@ def test_orthographic_viewport_sees_behind_its_view_point(blender, cube):
     assert found["behind"]["error"] is None
     assert found["behind"]["centre"] == pytest.approx(1 - np.exp(-0.6 * 2.0), abs=2e-3)
     assert found["beyond_near"]["max_alpha"] == 0.0
+
+
+def preview_over_world(cube_path, out_path, color, strength):
+    """(In Blender) The preview worker's final image of a camera view with the film not
+    transparent, in a World whose Background node is `color` x `strength`, and F12's render."""
+    import bpy
+    from scene_helpers import addon_module, camera_viewport_view, preview_scene, scene_snapshot, \
+        write_multilayer_exr
+
+    width, height = 48, 36
+    scene, camera_object, obj = preview_scene(cube_path, width, height, CAMERAS["perspective"])
+    scene.render.film_transparent = False
+    world = scene.world = bpy.data.worlds.new("World")
+    if bpy.app.version < (5, 0, 0):
+        world.use_nodes = True  # 5.0+: a world always uses its nodes
+    background = next(node for node in world.node_tree.nodes if node.type == 'BACKGROUND')
+    background.inputs["Color"].default_value = (*color, 1.0)
+    background.inputs["Strength"].default_value = strength
+    exr = write_multilayer_exr(scene, out_path)
+    worker = addon_module("engine.preview_worker").PreviewWorker()
+    worker.set_snapshot(scene_snapshot())
+    worker.set_view(camera_viewport_view(camera_object, width, height))
+    idle = worker.wait_idle(60)
+    image = worker.image()
+    worker.close()
+    return {"exr": exr, "idle": idle, "final": image.final, "rgba": image.rgba.tolist()}
+
+
+def test_preview_shows_the_worlds_colour_as_f12_does(blender, cube, tmp_path):
+    """What the viewport draws (opaque: Blender's view transform then applies to it as to F12's
+    image; checked in a real window by tests/gui/test_viewport_colours.py)."""
+    color, strength = [0.8, 0.3, 0.05], 1.5
+    found = blender.run(preview_over_world, cube_path=cube, out_path=str(tmp_path / "f12"), color=color, strength=strength)
+    assert found["idle"] and found["final"]
+    rgba = np.array(found["rgba"])
+    channels = read_channels(found["exr"])
+    rendered = np.stack([channels[f"ViewLayer.Combined.{c}"] for c in "RGBA"], axis=-1)
+    assert np.all(rgba[..., 3] == 1.0), "opaque film: the viewport's image is opaque, as F12's"
+    # A corner misses the cube: the World's colour times its strength, (1.2, 0.45, 0.075).
+    assert np.allclose(rgba[0, 0, :3], np.array(color) * strength, atol=1e-6)
+    assert rgba[..., :3].std(axis=(0, 1)).max() > 0.05, "the volume shows over it"
+    assert np.allclose(rgba, rendered, atol=1e-4), "the viewport's pixels are F12's"
+
+
+def volume_display(resolution):
+    """(In Blender) How Blender draws a new demo volume's boundary mesh in the viewport, and
+    the edges of the wireframe the add-on draws for it in Solid shading."""
+    import bpy
+    from scene_helpers import addon_module, empty_scene
+
+    empty_scene(32, 24)
+    bpy.ops.cellcast.add_demo_volume(resolution=resolution)
+    obj = bpy.context.object
+    edges = addon_module("volume_object.wireframe").feature_edges(obj.data)
+    corners = {tuple(round(c, 6) for c in obj.data.vertices[i].co) for edge in edges for i in edge}
+    return {"display_type": obj.display_type, "object_alpha": obj.color[3],
+            "material_alphas": [m.diffuse_color[3] for m in obj.data.materials],
+            "faces": len(obj.data.polygons), "edges": len(edges), "corners": len(corners)}
+
+
+def test_volume_draws_no_cage_in_rendered_shading(blender):
+    """Display type Solid with clear viewport colours: in Rendered shading Blender draws only
+    the selection outline (display type Wire drew a black cage there, checked in a window by
+    tests/gui/test_viewport_colours.py); the add-on's Solid wireframe keeps a cube's 12 edges,
+    not the edges between its coplanar boundary triangles."""
+    found = blender.run(volume_display, resolution=4)
+    assert found["display_type"] == "SOLID"
+    assert found["object_alpha"] == 0.0 and found["material_alphas"] == [0.0]
+    # 4 x 4 hexahedra a side, each side's squares split into triangles: 6 * 16 * 2 faces.
+    assert found["faces"] == 6 * 16 * 2
+    assert found["edges"] == 12 * 4, "a cube's 12 edges, each split at the 4 grid steps"
+    assert found["corners"] == 8 + 12 * 3
