@@ -105,11 +105,12 @@ impl<'a> Integrator<'a> {
         match self {
             // One value all along (every segment of a cell field, constant inside its
             // cell): a constant medium, whose closed form `average` is then, bit for bit,
-            // under every rule; the table would only approximate it.
-            Integrator::Exact(tf) | Integrator::Preintegrated(tf, _) if s0 == s1 => average(tf, s0, s1, length),
+            // under every rule; the table would only approximate it (it says so for both
+            // ends at one place of it, rounding or the range's ends aside).
+            Integrator::Exact(tf) if s0 == s1 => average(tf, s0, s1, length),
             Integrator::Average(tf) => average(tf, s0, s1, length),
             Integrator::Exact(tf) => exact(tf, s0, s1, length),
-            Integrator::Preintegrated(_, table) => table.lookup(s0, s1, length),
+            Integrator::Preintegrated(tf, table) => table.lookup(s0, s1, length).unwrap_or_else(|| average(tf, s0, s0, length)),
         }
     }
 

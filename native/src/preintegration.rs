@@ -137,12 +137,17 @@ impl PreintegrationTable {
     /// Premultiplied colour and opacity of a segment (as `integration::SegmentColor`):
     /// bilinear over the two scalars, and linear between the two nearest length nodes (the
     /// end nodes beyond the table's lengths). The corners' weights are worked out once for
-    /// the extinction and the six colours (three at each length node) they weigh.
-    pub fn lookup(&self, s0: f64, s1: f64, length: f64) -> ([f64; 3], f64) {
+    /// the extinction and the six colours (three at each length node) they weigh. None
+    /// where both scalars fall at one place of the table (one value all along, or both
+    /// beyond one end of its range): a constant medium, whose closed form the caller takes.
+    pub fn lookup(&self, s0: f64, s1: f64, length: f64) -> Option<([f64; 3], f64)> {
         if !(s0.is_finite() && s1.is_finite() && length > 0.0) {
-            return ([0.0; 3], 0.0);
+            return Some(([0.0; 3], 0.0));
         }
         let ((i0, f0), (i1, f1)) = (self.position(s0), self.position(s1));
+        if (i0, f0) == (i1, f1) {
+            return None;
+        }
         let (j, f) = length_position(length * self.inverse_base);
         let at = |a: usize, b: usize| &self.nodes[(i0 + a) * SAMPLES + i1 + b];
         let corners = [at(0, 0), at(0, 1), at(1, 0), at(1, 1)];
@@ -156,7 +161,7 @@ impl PreintegrationTable {
                 *c += near * n.color_per_opacity[j][k] as f64 + far * n.color_per_opacity[j + 1][k] as f64;
             }
         }
-        (color.map(|c| opacity * c), opacity)
+        Some((color.map(|c| opacity * c), opacity))
     }
 }
 

@@ -62,12 +62,9 @@ def surface_panels(cube_path):
     return found
 
 
+@pytest.mark.smoke
 def test_surface_settings_show_under_cellcast_but_not_on_volumes(blender, tmp_path):
     assert_surface_panels(blender.run(surface_panels, cube_path=write_cube(tmp_path / "cube.vtu")))
-
-
-def test_surface_settings_show_blender_4_2(blender42, tmp_path):
-    assert_surface_panels(blender42.run(surface_panels, cube_path=write_cube(tmp_path / "cube.vtu")))
 
 
 def assert_surface_panels(found):
@@ -132,10 +129,7 @@ def _printed_warnings(blender, tmp_path):
     return [line for line in (done.stdout + done.stderr).splitlines() if "warning" in line.lower()]
 
 
+@pytest.mark.smoke
 def test_import_prints_no_warning(blender, tmp_path):
-    """No RuntimeWarning (a '//' path on a FILE_PATH property) nor any other on 5.0 and 5.1."""
+    """No RuntimeWarning (a '//' path on a FILE_PATH property) nor any other, on every line."""
     assert _printed_warnings(blender, tmp_path) == []
-
-
-def test_import_prints_no_warning_blender_4_2(blender42, tmp_path):
-    assert _printed_warnings(blender42, tmp_path) == []

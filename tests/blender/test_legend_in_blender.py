@@ -9,6 +9,7 @@ return them; the tests measure the images with those."""
 import types
 
 import numpy as np
+import pytest
 from exr_files import read_channels
 
 from fixtures.volume_files import write_gradient_cube
@@ -201,18 +202,17 @@ def check_unicode_legend(found, tmp_path):
     return masks
 
 
+@pytest.mark.smoke
 def test_a_field_name_with_units_and_symbols_draws_as_it_is_written(blender, tmp_path):
     cube = write_gradient_cube(tmp_path / "gradient.vtu", scale=1.0, name=UNICODE_NAME)
     found = blender.run(unicode_legend, cube_path=cube, out_path=str(tmp_path / "unicode"))
+    if blender.line == "4.2":
+        # 4.2's blf cannot draw into an image buffer: the bitmap font, capitals only.
+        assert found["layout"]["FONT"] == "BitmapFont"
+        check_unicode_legend(found, tmp_path)
+        return
     assert found["layout"]["FONT"] == "BlenderFont", "Blender 4.3 and later draw with their UI font"
     masks = check_unicode_legend(found, tmp_path)
     upper = masks[UNICODE_NAME.upper()]
     assert masks[UNICODE_NAME].shape != upper.shape or np.abs(masks[UNICODE_NAME] - upper).max() > 0.5, \
         "lower case is drawn as lower case"
-
-
-def test_blender_42_draws_units_and_symbols_with_its_bitmap_font(blender42, tmp_path):
-    cube = write_gradient_cube(tmp_path / "gradient.vtu", scale=1.0, name=UNICODE_NAME)
-    found = blender42.run(unicode_legend, cube_path=cube, out_path=str(tmp_path / "unicode"))
-    assert found["layout"]["FONT"] == "BitmapFont", "4.2's blf cannot draw into an image buffer"
-    check_unicode_legend(found, tmp_path)

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from exr_files import read_channels
+from fixtures.data import data_file
 from fixtures.volume_files import write_cube
 
 WIDTH, HEIGHT, ORTHO_SCALE, CAMERA_Z = 64, 48, 4.0, 10.0
@@ -453,12 +454,9 @@ def expected_holdout(opaque):
     return np.concatenate([rgb, alpha[..., None]], axis=-1), near_edge
 
 
+@pytest.mark.smoke
 def test_holdout_volume_cuts_its_opacity_out_of_the_alpha(blender, cube, tmp_path):
     assert_holdout_closed_form(blender.run(holdout_scene, cube_path=cube, out_path=str(tmp_path / "holdout")))
-
-
-def test_holdout_smoke_blender_4_2(blender42, cube, tmp_path):
-    assert_holdout_closed_form(blender42.run(holdout_scene, cube_path=cube, out_path=str(tmp_path / "holdout")))
 
 
 def assert_holdout_closed_form(done):
@@ -476,10 +474,10 @@ def assert_holdout_closed_form(done):
 
 # --- the first F12 in Blender's startup scene -------------------------------------------------------
 
-def fire_in_startup_scene(fire_path, out_path, composite_surfaces):
-    """(In Blender's startup scene, Cellcast the engine) Import the fire with the dialog's
+def volume_in_startup_scene(volume_path, out_path, composite_surfaces):
+    """(In Blender's startup scene, Cellcast the engine) Import a volume with the dialog's
     defaults (Composite over Surfaces as given) and render F12 to an EXR; the pixels where the
-    startup cube lies in front of the fire, and the Surfaces scene rendered alone."""
+    startup cube lies in front of the volume, and the Surfaces scene rendered alone."""
     import bpy
     import cellcast_core
     import numpy as np
@@ -489,7 +487,7 @@ def fire_in_startup_scene(fire_path, out_path, composite_surfaces):
     scene = bpy.context.scene
     scene.render.engine = ENGINE
     scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 160, 90, 100
-    bpy.ops.cellcast.import_volume(filepath=fire_path, composite_surfaces=composite_surfaces)
+    bpy.ops.cellcast.import_volume(filepath=volume_path, composite_surfaces=composite_surfaces)
     fire = bpy.context.object
     fire.cellcast.show_legend = False
     # Where the cube is nearer the camera than the fire's boundary: the fire is cut there.
@@ -521,32 +519,38 @@ def fire_in_startup_scene(fire_path, out_path, composite_surfaces):
     return found
 
 
-def test_first_f12_of_the_fire_in_the_startup_scene_shows_the_cube(blender, tmp_path):
-    """The cube that cuts the fire is in the picture, rendered by Cycles; without Composite over
-    Surfaces, the README's old behaviour: the fire cut at the cube, and nothing drawn there."""
-    fire = str(SHARED_FIRE)
-    if not SHARED_FIRE.is_file():
-        pytest.skip(f"{SHARED_FIRE} is absent")
-    done = blender.run(fire_in_startup_scene, fire_path=fire, out_path=str(tmp_path / "on"), composite_surfaces=True)
-    assert done["surface_scene"] == "Scene Surfaces" and done["samples"] == 32 and done["denoising"]
+FIRST_PICTURES = ["real/fire_ug.vtu", "paper/bluntfinxyz.bin", "paper/combxyz.bin", "paper/postxyz.bin", "paper/spx.vtk"]
+
+
+@pytest.mark.parametrize("dataset", FIRST_PICTURES)
+def test_first_f12_of_a_dataset_in_the_startup_scene_has_no_notch(blender, tmp_path, dataset):
+    """Where the startup cube lies in front of the volume (the framed camera's view), the cube is
+    in the picture, rendered by Cycles: opaque, the Surfaces scene's very pixels, not the World's
+    colour; no hole is cut where nothing is drawn. (The volume's share of the frame: test_framing.)"""
+    done = blender.run(volume_in_startup_scene, volume_path=str(data_file(dataset)), out_path=str(tmp_path / "on"),
+                       composite_surfaces=True)
     cut = np.array(done["cut"])
-    assert cut.sum() > 50, "the startup cube lies in front of part of the fire"
+    if not cut.any():
+        assert done["surface_scene"] is None, "no surface meets the volume: nothing to composite"
+        return
+    assert done["surface_scene"] == "Scene Surfaces" and done["samples"] == 32 and done["denoising"]
     rgb, alpha = composite_rgb(done["exr"])
     surfaces_rgb, _ = composite_rgb(done["surfaces_exr"])
-    # Where the cube is in front of the fire, F12 is Cycles' cube: opaque, the Surfaces
-    # scene's very pixels (the same render), not the World's colour.
     assert np.all(alpha[cut] > 0.999)
     assert np.abs(rgb[cut] - surfaces_rgb[cut]).max() < 2e-3
     assert np.abs(rgb[cut] - np.array(done["world"])).max(axis=-1).mean() > 0.05
-    off = blender.run(fire_in_startup_scene, fire_path=fire, out_path=str(tmp_path / "off"), composite_surfaces=False)
+
+
+def test_without_the_composite_the_fire_is_cut_where_the_cube_is(blender, tmp_path):
+    """Composite over Surfaces off: the README's old behaviour, the fire cut at the cube, which
+    Cellcast does not draw: the World's colour there."""
+    off = blender.run(volume_in_startup_scene, volume_path=str(data_file("real/fire_ug.vtu")), out_path=str(tmp_path / "off"),
+                      composite_surfaces=False)
     assert off["surface_scene"] is None
     rgb_off, alpha_off = composite_rgb(off["exr"])
-    # Cellcast alone: the fire stops at the cube, which it does not draw: the World's colour.
     cut_off = np.array(off["cut"])
+    assert cut_off.sum() > 50, "the startup cube lies in front of part of the fire"
     assert np.allclose(rgb_off[cut_off], np.array(off["world"]), atol=1e-4) and np.all(alpha_off[cut_off] == 1.0)
-
-
-SHARED_FIRE = __import__("fixtures.data", fromlist=["data_dir"]).data_dir() / "real" / "fire_ug.vtu"
 
 
 # --- Blender's own volumes ------------------------------------------------------------------------
