@@ -125,6 +125,7 @@ TABLES = {
     "core_large_mesh": lambda results: core_targets_report.large_mesh_line(results.get("core_targets")),
     "core_profile": lambda results: core_targets_report.profile_table(results.get("core_targets")),
     "core_speedup": lambda results: core_targets_report.speedup_line(results.get("core_targets")),
+    "density": lambda results: tables.density_tables(results.get("density")),
 }
 
 
@@ -223,13 +224,20 @@ def _stress_values(stress: dict) -> dict:
                 known_bugs=known or None)  # fmt: skip
 
 
+def _density_values(density: dict | None) -> dict:
+    baseline = (density or {}).get("baseline", {})
+    commit = baseline.get("commit") or (f"`{baseline['site']}`" if baseline.get("site") else "no baseline")
+    return dict(density_repeat=(density or {}).get("repeat", 0), density_baseline=commit)
+
+
 def values(results: dict) -> dict:
     grouped = paper_cases(results)
     degenerate = results["degenerate"]
     return dict(**_setup_values(results), **_beer_lambert_values(results["beer_lambert"]), paper_run=bool(grouped),
                 **_bunyk_failures(grouped), **_eme_against_me(grouped), **_me_memory(grouped), **_zsweep_lists(grouped),
                 **_accuracy_values(results["accuracy"]), degenerate_n=degenerate["n"],
-                degenerate_pixels_per_cell=degenerate["pixels_per_cell"], **_stress_values(results["stress"]))  # fmt: skip
+                degenerate_pixels_per_cell=degenerate["pixels_per_cell"], **_stress_values(results["stress"]),
+                **_density_values(results.get("density")))  # fmt: skip
 
 
 # --- the template ---

@@ -324,3 +324,42 @@ def stress_table(stress: dict) -> str:
     methods = stress["methods"]
     rows = [[name] + [_stress_cell(row.get(m)) for m in methods] for name, row in stress["table"].items()]
     return table(["case"] + [LABELS[m] for m in methods], rows)
+
+
+def _seconds(row) -> str:
+    return "-" if row is None else f"{row['seconds']:.3f}"
+
+
+def _density_rows(density: dict, part: str, key) -> list[tuple]:
+    """(case, integration, this core's row, the baseline's row or None) of one part of
+    bench/density_bench.py's results, in the order measured."""
+    current = [r for r in density["current"].get("rows", []) if r["part"] == part]
+    baseline = {(key(r), r["integration"]): r for r in density.get("baseline", {}).get("rows", []) if r["part"] == part}
+    return [(key(r), r["integration"], r, baseline.get((key(r), r["integration"]))) for r in current]
+
+
+def density_tables(density: dict | None) -> str:
+    """Render time (first render, CPU seconds) against the density, the logarithmic range and
+    the camera's place, per integration rule; the baseline's beside it when measured ("-":
+    not measured, its sweep stopped after a slower case)."""
+    if not density or "error" in density.get("current", {}):
+        return table([], [])
+    before = "baseline" in density
+    columns = (lambda cur, base: [_seconds(base), _seconds(cur)]) if before else (lambda cur, base: [_seconds(cur)])
+    times = ["before (s)", "after (s)"] if before else ["time (s)"]
+    sweep = [[f"{case:.0e}", integration, *columns(cur, base)]
+             for case, integration, cur, base in _density_rows(density, "density", lambda r: r["density"])]  # fmt: skip
+    logs = _density_rows(density, "log", lambda r: r["decades"])
+    linear = {integration: cur["seconds"] for case, integration, cur, _ in logs if case == 0}
+    log_rows = [["linear" if case == 0 else f"log, {case} decades", integration, *columns(cur, base),
+                 f"{cur['seconds'] / linear[integration]:.2f}"] for case, integration, cur, base in logs]  # fmt: skip
+    cams = _density_rows(density, "camera", lambda r: r["camera"])
+    outside = {integration: cur["seconds"] / cur["cell_steps"] for case, integration, cur, _ in cams if case == "outside"}
+    cam_rows = [[case, integration, *columns(cur, base), f"{cur['cell_steps']:,}",
+                 f"{1e9 * cur['seconds'] / cur['cell_steps']:.0f}",
+                 f"{cur['seconds'] / cur['cell_steps'] / outside[integration]:.2f}"] for case, integration, cur, base in cams]  # fmt: skip
+    return "\n\n".join([
+        table(["relative density", "integration", *times], sweep),
+        table(["scale", "integration", *times, "after / linear"], log_rows),
+        table(["camera", "integration", *times, "cell steps", "ns per step (after)", "per step / outside"], cam_rows),
+    ])  # fmt: skip

@@ -24,8 +24,8 @@ import sys
 import time
 from pathlib import Path
 
-from bench import (accuracy_bench, axis_view_bench, beer_lambert, charts, core_targets_bench, degenerate_bench, report,
-                   stress_bench, vtk_peer)
+from bench import (accuracy_bench, axis_view_bench, beer_lambert, charts, core_targets_bench, degenerate_bench,
+                   density_bench, report, stress_bench, vtk_peer)
 from bench.datasets import CELLS, GENERATED_DATASETS, PAPER_DATASETS, TETRAHEDRAL, available
 from bench.measure import REPO, machine_info
 from bench.paper_bench import run_cases
@@ -60,6 +60,7 @@ class Plan:
     stress_cases: tuple[str, ...] | None  # None: all of them
     beer_lambert_depths: tuple[float, ...]
     core_targets: dict  # keyword arguments of core_targets_bench.run (issue #14's table)
+    density_repeat: int  # renders per case of density_bench (issue #32's density, log range and camera)
 
     def methods(self, dataset: str, size: int | None = None) -> list[str]:
         """The methods that run on `dataset` at `size` (None: the scaling run's size)."""
@@ -80,7 +81,7 @@ FULL = Plan(
     degenerate_n=8, axis_view_n=30, axis_view_sizes=(256, 512), axis_view_repeat=3,
     # The reference renders a 96² window of the Oxygen Post in minutes.
     accuracy_datasets=(*PAPER_DATASETS, "fire"), accuracy_size=512, accuracy_window=48, accuracy_repeat=1,
-    stress_cases=None, beer_lambert_depths=beer_lambert.OPTICAL_DEPTHS, core_targets={},
+    stress_cases=None, beer_lambert_depths=beer_lambert.OPTICAL_DEPTHS, core_targets={}, density_repeat=3,
 )  # fmt: skip
 QUICK = Plan(
     datasets=("bluntfin", "combustion"), fallback_datasets=("grid-1e4", "grid-1e5"),
@@ -93,6 +94,7 @@ QUICK = Plan(
     stress_cases=stress_bench.QUICK_CASES, beer_lambert_depths=(1.0,),
     # No 10^8 mesh, and no profile: it builds the core again with symbols and runs it under valgrind.
     core_targets=dict(datasets=("bluntfin",), sizes=(256,), rounds=1, grids=("grid-1e5",), large_side=None, profile_size=0),
+    density_repeat=1,
 )  # fmt: skip
 
 
@@ -117,7 +119,7 @@ def timed(durations: dict, name: str, work):
 # The parts of the benchmark, in the order they run, and the key of each in the results.
 SECTIONS = {"timing": "cases", "scaling": "scaling", "degenerate": "degenerate", "axis_views": "axis_views",
             "beer_lambert": "beer_lambert", "accuracy": "accuracy", "stress": "stress",
-            "core_targets": "core_targets"}  # fmt: skip
+            "core_targets": "core_targets", "density": "density"}  # fmt: skip
 
 
 def run(plan: Plan, args, results_path: Path, only: list[str] | None = None) -> dict:
@@ -163,6 +165,7 @@ def run(plan: Plan, args, results_path: Path, only: list[str] | None = None) -> 
         "stress": lambda: stress_bench.run(names=plan.stress_cases),
         "core_targets": lambda: core_targets_bench.run(**plan.core_targets, threads=args.threads, data=args.data,
                                                        baseline_commit=args.baseline_commit),
+        "density": lambda: density_bench.run(data=args.data, repeat=plan.density_repeat, baseline_commit=args.baseline_commit),
     }  # fmt: skip
     for name, key in SECTIONS.items():
         if not only or name in only:
@@ -196,7 +199,7 @@ def main(argv=None) -> int:
     parser.add_argument("--only", nargs="+", choices=list(SECTIONS), metavar="PART",
                         help=f"re-measure only these parts ({', '.join(SECTIONS)}) into --results, keeping the others")
     parser.add_argument("--baseline-commit", metavar="REV",
-                        help="the core_targets part also builds and measures the core of REV beside this one")
+                        help="the core_targets and density parts also build and measure the core of REV beside this one")
     parser.add_argument("--command", help="the command to quote in the report (tools/bench.sh passes its own)")
     args = parser.parse_args(argv)
     if args.out_dir:

@@ -216,6 +216,20 @@ pub fn field_monomials(mesh: &Mesh, c: usize) -> Monomials {
     }
 }
 
+/// The lowest and highest field in cell `c`: every kind's interpolation weighs the
+/// corners' values with shape functions that are not negative and sum to one inside it,
+/// so its field lies between its corners' (the cell's own value for cell scalars).
+pub fn field_bounds(mesh: &Mesh, c: usize) -> (f64, f64) {
+    match &mesh.scalars {
+        Scalars::Constant => (0.0, 0.0),
+        Scalars::Cell(v) => (v[c] as f64, v[c] as f64),
+        Scalars::Point(v) => mesh.cells.vertices(c).iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &p| {
+            let s = v[p as usize] as f64;
+            (lo.min(s), hi.max(s))
+        }),
+    }
+}
+
 /// The field at local coordinates `u` of cell `c`, interpolated the cell's own way.
 pub fn field_at(mesh: &Mesh, c: usize, u: Vec3) -> f64 {
     eval(&field_monomials(mesh, c), u)

@@ -37,7 +37,7 @@
 //! and its remainder gives the bound of step 1, which is what lets most cells skip
 //! Newton's method altogether.
 
-use crate::cell_interpolation::{along, centre, field_monomials, gradient_bound, solve3, CellMap, Monomials};
+use crate::cell_interpolation::{along, centre, field_bounds, field_monomials, gradient_bound, solve3, CellMap, Monomials};
 use crate::compositing::SegmentSink;
 use crate::geometry::{add, cross, dot, scale, sub, Vec3};
 use crate::integration::Integrator;
@@ -63,17 +63,64 @@ const MAX_SPANS: usize = 64;
 /// (tests/test_cell_interpolation.py) is off by more than 1e-4.
 const FIELD_FRACTION: f64 = 1.0 / 512.0;
 
-/// The field error allowed along a segment of a render through `tf` (see FIELD_FRACTION).
-/// On a logarithmic scale the table moves fastest per unit of field at the range's low
-/// end, where a change ds moves ln(s) by ds / lo: there the whole range is lo ln(hi / lo)
-/// of field wide.
-pub fn field_tolerance(tf: &TransferFunction) -> f64 {
+/// The field error allowed along a segment of a render through a transfer function (see
+/// FIELD_FRACTION), where the field is about some value.
+#[derive(Clone, Copy, Debug)]
+pub struct FieldTolerance {
+    /// On a linear scale the tolerance; on a logarithmic one, the tolerance per unit of field.
+    per_unit: f64,
+    /// The logarithmic scale's range (None on a linear scale): there a change ds of the
+    /// field moves ln(s) by ds / s, so the tolerance is `per_unit` times the field (the
+    /// range's width in ln(s) is the linear scale's width), the table flat below `lo` and
+    /// above `hi`.
+    log_range: Option<(f64, f64)>,
+}
+
+/// The field tolerance of a render through `tf` (see `FieldTolerance`).
+pub fn field_tolerance(tf: &TransferFunction) -> FieldTolerance {
     let (lo, hi) = tf.range();
-    let width = match tf.scale() {
-        ScalarScale::Linear => hi - lo,
-        ScalarScale::Log => lo * (hi / lo).ln(),
+    let (width, log_range) = match tf.scale() {
+        ScalarScale::Linear => (hi - lo, None),
+        ScalarScale::Log => ((hi / lo).ln(), Some((lo, hi))),
     };
-    width * FIELD_FRACTION / tf.steepness().max(1.0)
+    FieldTolerance { per_unit: width * FIELD_FRACTION / tf.steepness().max(1.0), log_range }
+}
+
+impl FieldTolerance {
+    /// The tolerance over cell `cell` of `mesh` (its lowest field's, see `within`).
+    #[inline]
+    fn in_cell(&self, mesh: &Mesh, cell: usize) -> f64 {
+        match self.log_range {
+            None => self.per_unit,
+            Some(_) => {
+                let (low, high) = field_bounds(mesh, cell);
+                self.within(low, high)
+            }
+        }
+    }
+
+    /// How many times a span of `straight` may be halved where its own field needs a
+    /// smaller tolerance than its cell's lowest: on a linear scale none is smaller.
+    #[inline]
+    fn halvings(&self) -> u32 {
+        if self.log_range.is_some() {
+            MAX_SPAN_DEPTH
+        } else {
+            0
+        }
+    }
+
+    /// Where the field is no lower than `low` and no higher than `high`: on a logarithmic
+    /// scale the tolerance at `low` (at the range's low end for anything below it), and no
+    /// bound at all where the whole stretch lies below the range, where the table is flat.
+    #[inline]
+    fn within(&self, low: f64, high: f64) -> f64 {
+        match self.log_range {
+            None => self.per_unit,
+            Some((lo, _)) if high <= lo => f64::INFINITY,
+            Some((lo, hi)) => self.per_unit * low.clamp(lo, hi),
+        }
+    }
 }
 
 /// The rows of the inverse of the matrix with columns `m` (its adjugate over its
@@ -103,9 +150,11 @@ fn lerp(a: Vec3, b: Vec3, s: f64) -> Vec3 {
 
 /// Hands `out` the segment of `ray` through cell `cell` from `from` to `to` ((parameter,
 /// field between faces) pairs: only the parameters are used, unless the cell's map
-/// cannot be inverted), its field the cell's own to within `tolerance`. Returns whether
-/// nothing beyond can be seen (as `SegmentSink::span`).
-pub fn composite<K: SegmentSink>(out: &mut K, integrator: &Integrator<'_>, ray: &Ray, mesh: &Mesh, cell: usize, from: (f64, f64), to: (f64, f64), tolerance: f64) -> bool {
+/// cannot be inverted), its field the cell's own to within `field_tolerance` (over the
+/// cell's range of field; each span's own, see `straight`). Returns whether nothing beyond
+/// can be seen (as `SegmentSink::span`).
+pub fn composite<K: SegmentSink>(out: &mut K, integrator: &Integrator<'_>, ray: &Ray, mesh: &Mesh, cell: usize, from: (f64, f64), to: (f64, f64), field_tolerance: FieldTolerance) -> bool {
+    let tolerance = field_tolerance.in_cell(mesh, cell);
     let map = CellMap::of(mesh, cell);
     let field = field_monomials(mesh, cell);
     let slope = gradient_bound(&field);
@@ -119,7 +168,7 @@ pub fn composite<K: SegmentSink>(out: &mut K, integrator: &Integrator<'_>, ray: 
     let (g0, g1) = (tangent(at(t0)), tangent(at(t1)));
     let inv_norm = inv.iter().map(|r| r[0].abs() + r[1].abs() + r[2].abs()).fold(0.0, f64::max);
     if slope * inv_norm * map.nonlinearity() <= half {
-        return straight(out, integrator, ray, &field, (t0, g0), (t1, g1), half);
+        return straight(out, integrator, ray, &field, (t0, g0), (t1, g1), field_tolerance);
     }
     // Local coordinates to within a 64th of the tolerance's worth of field. After a
     // Newton step d, what is left is about |J^-1 x''[d, d]| / 2, and in the unit cube
@@ -161,7 +210,7 @@ pub fn composite<K: SegmentSink>(out: &mut K, integrator: &Integrator<'_>, ray: 
                 }
             }
         }
-        if straight(out, integrator, ray, &field, (ta, ua), (tb, ub), half) {
+        if straight(out, integrator, ray, &field, (ta, ua), (tb, ub), field_tolerance) {
             return true;
         }
     }
@@ -169,37 +218,89 @@ pub fn composite<K: SegmentSink>(out: &mut K, integrator: &Integrator<'_>, ray: 
 }
 
 /// Hands `out` the field along the straight local path from `ua` (at parameter `ta`) to
-/// `ub` (at `tb`) as the fewest equal linear spans within `tolerance` of it, each the
-/// chord of the cubic lowered by the chord's mean excess (Simpson's rule, exact for a
-/// cubic), so that each span has the cubic's own mean: the optical depth of a linear
+/// `ub` (at `tb`) as the fewest equal linear spans within half the field tolerance of it,
+/// each the chord of the cubic lowered by the chord's mean excess (Simpson's rule, exact
+/// for a cubic), so that each span has the cubic's own mean: the optical depth of a linear
 /// transfer function comes out exact, where chords alone would add up one-signed errors
-/// along a convex field. Returns whether nothing beyond can be seen.
-fn straight<K: SegmentSink>(out: &mut K, integrator: &Integrator<'_>, ray: &Ray, field: &Monomials, (ta, ua): (f64, Vec3), (tb, ub): (f64, Vec3), tolerance: f64) -> bool {
-    let [k0, k1, k2, k3] = along(field, ua, sub(ub, ua));
-    let cubic = |s: f64| k0 + s * (k1 + s * (k2 + s * k3));
+/// along a convex field. On a logarithmic scale the spans are those of the tolerance at
+/// the path's higher end, the loosest, each halved again (`lowered_span`) where its own
+/// field is low enough to need it: a path from near zero to the range's top needs fine
+/// spans only near zero, not along all its length. Returns whether nothing beyond can be
+/// seen.
+fn straight<K: SegmentSink>(out: &mut K, integrator: &Integrator<'_>, ray: &Ray, field: &Monomials, (ta, ua): (f64, Vec3), (tb, ub): (f64, Vec3), field_tolerance: FieldTolerance) -> bool {
+    let cubic = Cubic(along(field, ua, sub(ub, ua)));
+    let high = cubic.at(0.0).max(cubic.at(1.0));
+    let tolerance = 0.5 * field_tolerance.within(high, high);
     // A chord of a span of length h departs from the cubic by at most max|f''| h^2 / 8,
     // and so does its mean excess: the lowered chord is within twice that (within it
     // where f'' keeps its sign). f'' = 2 k2 + 6 k3 s is linear: largest at an end. A NaN
     // field gives one span, which the integrators take as transparent.
-    let curvature = (2.0 * k2).abs().max((2.0 * k2 + 6.0 * k3).abs());
+    let curvature = cubic.curvature(0.0, 1.0);
     // (Rounded up by hand: without SSE4.1, `ceil` is a call into libm, a tenth of this
     // function's time.)
     let root = (curvature / (4.0 * tolerance)).sqrt();
     let whole = root as usize; // NaN: 0, infinite: usize::MAX
     let spans = whole.saturating_add(usize::from((whole as f64) < root)).clamp(1, MAX_SPANS);
     let step = 1.0 / spans as f64;
-    let (mut sa, mut fa, mut a_t) = (0.0, cubic(0.0), ta);
+    let at_t = |s: f64| ta + s * (tb - ta);
+    let mut sa = 0.0;
     for i in 1..=spans {
         let sb = i as f64 * step;
-        let fb = cubic(sb);
-        let excess = (2.0 / 3.0) * (0.5 * (fa + fb) - cubic(0.5 * (sa + sb)));
-        let b_t = if i == spans { tb } else { ta + sb * (tb - ta) };
-        if out.span(integrator, ray, (a_t, fa - excess), (b_t, fb - excess)) {
+        let span = Span { sa, sb, ta: if i == 1 { ta } else { at_t(sa) }, tb: if i == spans { tb } else { at_t(sb) } };
+        if lowered_span(out, integrator, ray, &cubic, span, field_tolerance, field_tolerance.halvings()) {
             return true;
         }
-        (sa, fa, a_t) = (sb, fb, b_t);
+        sa = sb;
     }
     false
+}
+
+/// The field along a straight local path: k0 + k1 s + k2 s^2 + k3 s^3 for s in [0, 1].
+struct Cubic([f64; 4]);
+
+impl Cubic {
+    #[inline]
+    fn at(&self, s: f64) -> f64 {
+        let [k0, k1, k2, k3] = self.0;
+        k0 + s * (k1 + s * (k2 + s * k3))
+    }
+
+    /// The largest |f''| over [sa, sb] (f'' is linear: at an end).
+    #[inline]
+    fn curvature(&self, sa: f64, sb: f64) -> f64 {
+        let [_, _, k2, k3] = self.0;
+        (2.0 * k2 + 6.0 * k3 * sa).abs().max((2.0 * k2 + 6.0 * k3 * sb).abs())
+    }
+}
+
+/// A span of a straight path: from `sa` to `sb` of the path, at ray parameters `ta`, `tb`.
+#[derive(Clone, Copy)]
+struct Span {
+    sa: f64,
+    sb: f64,
+    ta: f64,
+    tb: f64,
+}
+
+/// Halvings of a span of `straight` at the most, on a logarithmic scale (64 pieces).
+const MAX_SPAN_DEPTH: u32 = 6;
+
+/// Hands `out` the span's lowered chord (see `straight`), or its halves where its chord
+/// errs by more than a quarter of the tolerance at its own lowest field (`FieldTolerance::
+/// within`: a logarithmic scale's, which shrinks with the field; on a linear scale the
+/// spans of `straight` already meet it). Returns whether nothing beyond can be seen.
+fn lowered_span<K: SegmentSink>(out: &mut K, integrator: &Integrator<'_>, ray: &Ray, cubic: &Cubic, span: Span, field_tolerance: FieldTolerance, halvings: u32) -> bool {
+    let Span { sa, sb, ta, tb } = span;
+    let (fa, fb) = (cubic.at(sa), cubic.at(sb));
+    let h = sb - sa;
+    let chord_error = cubic.curvature(sa, sb) * h * h / 8.0;
+    if halvings > 0 && chord_error > 0.25 * field_tolerance.within(fa.min(fb) - chord_error, fa.max(fb) + chord_error) {
+        let (sm, tm) = (0.5 * (sa + sb), 0.5 * (ta + tb));
+        return lowered_span(out, integrator, ray, cubic, Span { sa, sb: sm, ta, tb: tm }, field_tolerance, halvings - 1)
+            || lowered_span(out, integrator, ray, cubic, Span { sa: sm, sb, ta: tm, tb }, field_tolerance, halvings - 1);
+    }
+    let excess = (2.0 / 3.0) * (0.5 * (fa + fb) - cubic.at(0.5 * (sa + sb)));
+    out.span(integrator, ray, (ta, fa - excess), (tb, fb - excess))
 }
 
 #[cfg(test)]
@@ -231,7 +332,8 @@ mod tests {
         let cubic = |s: f64| (0.1 + 0.5 * s) * (0.2 + 0.35 * s) * s;
         for tolerance in [1e-2, 1e-3, 1e-4] {
             let mut out = Spans::default();
-            straight(&mut out, &integrator, &ray, &field, (2.0, ua), (4.0, ub), tolerance);
+            let field_tolerance = FieldTolerance { per_unit: 2.0 * tolerance, log_range: None };
+            straight(&mut out, &integrator, &ray, &field, (2.0, ua), (4.0, ub), field_tolerance);
             let n = out.0.len();
             assert!(n >= 1 && n <= MAX_SPANS);
             // Each span within the tolerance of the cubic (at its ends and middle; within

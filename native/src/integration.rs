@@ -206,6 +206,9 @@ fn exact(tf: &TransferFunction, s0: f64, s1: f64, length: f64) -> SegmentColor {
     let mut total: SegmentColor = ([0.0; 3], 0.0);
     for (share, a, b) in sampled_pieces(tf, s0, s1) {
         total = over(total, linear_piece(a, b, share * length));
+        if opaque(total) {
+            break;
+        }
     }
     total
 }
@@ -217,8 +220,9 @@ fn mean_extinction(pieces: &[Piece]) -> f64 {
 }
 
 /// A piece of length `l` over which colour and extinction go linearly from `a` to `b`:
-/// five-point Gauss–Legendre on steps of optical depth at most 1/4.
+/// five-point Gauss–Legendre on steps of optical depth at most 1/4, over its `visible_part`.
 fn linear_piece(a: [f64; 4], b: [f64; 4], l: f64) -> SegmentColor {
+    let (b, l) = visible_part(a, b, l);
     let steps = ((a[3].max(b[3]) * l) / 0.25).ceil().clamp(1.0, 65536.0) as usize;
     let h = l / steps as f64;
     let slope = (b[3] - a[3]) / l;
@@ -240,6 +244,37 @@ fn linear_piece(a: [f64; 4], b: [f64; 4], l: f64) -> SegmentColor {
         out = over(out, (color, -(-depth(h)).exp_m1()));
     }
     out
+}
+
+/// The optical depth past which a piece is not integrated (`visible_part`): what lies
+/// behind it shows through at most e^-30 = 9.4e-14 of its colour, below the
+/// double-precision rounding of a colour over the 8-bit levels and far below a table's
+/// single precision (6e-8).
+const OPAQUE_DEPTH: f64 = 30.0;
+
+/// Whether a composite lets through no more than a piece cut at `OPAQUE_DEPTH` does (a
+/// little above e^-30, so that such a piece counts whatever the rounding): nothing behind
+/// it is integrated.
+#[inline]
+fn opaque((_, opacity): SegmentColor) -> bool {
+    opacity >= 1.0 - 1e-13
+}
+
+/// The front of a piece over which colour and extinction go linearly from `a` to `b` over
+/// length `l`, as its end and length: up to where its optical depth reaches `OPAQUE_DEPTH`
+/// (all of it when it is thinner). Its steps of bounded depth are then bounded in number
+/// whatever the density: the front's optical depth is 30 and its extinction, linear and
+/// not negative, at most twice its mean, so its largest extinction times its length is at
+/// most 60 (stepping the whole piece, they grew with its depth).
+fn visible_part(a: [f64; 4], b: [f64; 4], l: f64) -> ([f64; 4], f64) {
+    let (k0, k1) = (a[3] * l, b[3] * l);
+    if !(0.5 * (k0 + k1) > OPAQUE_DEPTH) {
+        return (b, l);
+    }
+    // Where the depth k0 f + (k1 - k0) f^2 / 2 reaches it: the positive root, in the form
+    // that does not cancel (k0 + the root is positive: k1 > 60 where k0 is 0).
+    let f = (2.0 * OPAQUE_DEPTH / (k0 + (k0 * k0 + 2.0 * (k1 - k0) * OPAQUE_DEPTH).max(0.0).sqrt())).min(1.0);
+    ([0, 1, 2, 3].map(|k| a[k] + (b[k] - a[k]) * f), l * f)
 }
 
 /// Optical depth at most this per step of `series_piece`: the Taylor series of a step's
@@ -292,9 +327,9 @@ fn series_piece(a: [f64; 4], b: [f64; 4], l: f64) -> SegmentColor {
 fn series_segments(pieces: &[Piece], lengths: &[f64]) -> Vec<SegmentColor> {
     let mut totals: Vec<SegmentColor> = vec![([0.0; 3], 0.0); lengths.len()];
     for &(share, a, b) in pieces {
-        let steps = |length: f64| ((a[3].max(b[3]) * share * length) / SERIES_STEP_DEPTH).ceil().clamp(1.0, 65536.0) as usize;
+        let steps_over = |a: [f64; 4], b: [f64; 4], l: f64| ((a[3].max(b[3]) * l) / SERIES_STEP_DEPTH).ceil().clamp(1.0, 65536.0) as usize;
         // The lengths are increasing, and so are their steps: the single steps come first.
-        let single = lengths.iter().take_while(|&&length| steps(length) == 1).count();
+        let single = lengths.iter().take_while(|&&length| steps_over(a, b, share * length) == 1).count();
         if single > 0 {
             let longest = lengths[single - 1];
             let h = share * longest;
@@ -303,8 +338,12 @@ fn series_segments(pieces: &[Piece], lengths: &[f64]) -> Vec<SegmentColor> {
             });
         }
         for (&length, total) in lengths[single..].iter().zip(&mut totals[single..]) {
+            if opaque(*total) {
+                continue;
+            }
+            let (end, l) = visible_part(a, b, share * length);
             let mut batch = StepBatch::default();
-            batch.push_piece(a, b, share * length, steps(length));
+            batch.push_piece(a, end, l, steps_over(a, end, l));
             batch.flush();
             *total = over(*total, batch.total);
         }

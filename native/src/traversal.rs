@@ -249,7 +249,7 @@ pub struct Tracer<'a, S: FaceSource> {
     pub interpolation: Interpolation,
     /// The field error allowed along a segment under the cell's own interpolation
     /// (`cell_segment::field_tolerance` of the volume's transfer function).
-    pub field_tolerance: f64,
+    pub field_tolerance: cell_segment::FieldTolerance,
 }
 
 impl<S: FaceSource> Tracer<'_, S> {
@@ -732,7 +732,7 @@ pub(crate) mod tests {
         let (mut compared, mut at_edges, mut carried_known) = (0, 0, 0);
         for camera in cameras(mesh) {
             let faces = faces(&camera);
-            let tracer = Tracer { mesh, integrator: &integrator, faces: &faces, opacity_threshold: 1.0, interpolation: Interpolation::Faces, field_tolerance: 0.0 };
+            let tracer = Tracer { mesh, integrator: &integrator, faces: &faces, opacity_threshold: 1.0, interpolation: Interpolation::Faces, field_tolerance: cell_segment::field_tolerance(&tf) };
             for (row, col) in (0..17).flat_map(|r| (0..17).map(move |c| (r, c))) {
                 let ray = camera.ray(row, col);
                 for cell in 0..mesh.cells.len() as u32 {
