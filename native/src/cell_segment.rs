@@ -24,6 +24,9 @@
 //!    within the other half of the tolerance (a chord errs by at most `max|f''| h^2 / 8`;
 //!    f'' is linear, so its largest size is at an end), each lowered to the cubic's mean
 //!    over it: one span in most cells, where the field varies little across the cell.
+//!    On a logarithmic scale the tolerance shrinks with the field (the table moves by
+//!    ds / s per change ds): steps 1 and 2 take the one of the cell's lowest value, and
+//!    a span is halved again where its own field is lower than the piece's top.
 //!
 //! The integrators then take each span as they take a segment between faces (linear
 //! field), so the cost over the paper's face interpolation is the map's set-up and a

@@ -555,6 +555,35 @@ mod tests {
         }
     }
 
+    /// Past full opacity a piece is integrated only up to `OPAQUE_DEPTH`, by both the exact
+    /// rule's Gauss–Legendre steps and the table's series: at optical depths from 30 to
+    /// 10^12 (the steps of the whole piece would have grown with it) both are the closed
+    /// forms. Constant extinction k over length l, colour linear from c0 to c1: colour
+    /// c0 (1 - e^-D) + (c1 - c0) (1 - e^-D (1 + D)) / D with D = k l; extinction rising from
+    /// 0, one colour c: opacity 1 - e^(-D/2), colour c times it.
+    #[test]
+    fn opaque_pieces_are_their_closed_forms_at_any_depth() {
+        for depth in [30.0f64, 100.0, 1e4, 1e6, 1e9, 1e12] {
+            let (a, b) = ([0.9, 0.2, 0.1, depth], [0.1, 0.4, 1.0, depth]);
+            let t = (-depth).exp();
+            let colour = [0, 1, 2].map(|k| a[k] * (1.0 - t) + (b[k] - a[k]) * (1.0 - t * (1.0 + depth)) / depth);
+            let (c, r) = ([0.8, 0.3, 0.55, 0.0], [0.8, 0.3, 0.55, depth]);
+            let opacity = -(-0.5 * depth).exp_m1();
+            for rule in [linear_piece, series_piece] {
+                let (c0, o0) = rule(a, b, 1.0);
+                assert!((o0 - (1.0 - t)).abs() <= 1e-13, "opacity {o0} at depth {depth}");
+                for k in 0..3 {
+                    assert!((c0[k] - colour[k]).abs() <= 1e-13, "colour {c0:?} {colour:?} at depth {depth}");
+                }
+                let (c1, o1) = rule(c, r, 1.0);
+                assert!((o1 - opacity).abs() <= 1e-13, "rising opacity {o1} at depth {depth}");
+                for k in 0..3 {
+                    assert!((c1[k] - c[k] * opacity).abs() <= 1e-13, "rising colour {c1:?} at depth {depth}");
+                }
+            }
+        }
+    }
+
     /// A table's lengths integrated at once (`series_segments`: the single steps by power
     /// series in the length, the longer lengths stepped) agree with each length summed on
     /// its own (`series_piece`, its agreement with Gauss–Legendre tested above), across the
