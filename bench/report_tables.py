@@ -351,7 +351,7 @@ def density_tables(density: dict | None) -> str:
              for case, integration, cur, base in _density_rows(density, "density", lambda r: r["density"])]  # fmt: skip
     logs = _density_rows(density, "log", lambda r: r["decades"])
     linear = {integration: cur["seconds"] for case, integration, cur, _ in logs if case == 0}
-    log_rows = [["linear" if case == 0 else f"log, {case} decades", integration, *columns(cur, base),
+    log_rows = [["linear" if case == 0 else f"log, {case} decade{'s' * (case > 1)}", integration, *columns(cur, base),
                  f"{cur['seconds'] / linear[integration]:.2f}"] for case, integration, cur, base in logs]  # fmt: skip
     cams = _density_rows(density, "camera", lambda r: r["camera"])
     outside = {integration: cur["seconds"] / cur["cell_steps"] for case, integration, cur, _ in cams if case == "outside"}

@@ -26,6 +26,7 @@ SECTIONS = [
     "## What is measured",
     "## Targets, and where we stand",
     "## The core's speed and memory: the targets of issue #14",
+    "## Render time against density, logarithmic range and camera (issue #32)",
     "## Where our numbers differ from the paper's, and why",
     "## The run reported here",
     "## Charts",
@@ -71,6 +72,8 @@ def test_results_hold_machine_command_and_every_part(quick_run):
     assert {s["method"] for s in results["degenerate"]["summary"]} == METHODS
     assert set(results["stress"]["methods"]) == METHODS and results["stress"]["table"]
     assert results["beer_lambert"]["rows"]
+    density = results["density"]["current"]["rows"]
+    assert {r["part"] for r in density} == {"density", "log", "camera"} and all(r["seconds"] > 0 for r in density)
 
 
 def _tables(markdown: str):
