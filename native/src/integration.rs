@@ -9,7 +9,8 @@
 //!   field (Williams and Max 1992; Moreland and Angel 2004): the segment is split at every
 //!   control point the field crosses; on each piece colour and extinction are linear, and
 //!   the integral is evaluated in double precision to rounding (sub-intervals of optical
-//!   depth at most 1/4, five-point Gauss–Legendre on each).
+//!   depth at most 1/4, five-point Gauss–Legendre on each), up to optical depth 30, past
+//!   which nothing shows (`visible_part`): its steps are bounded whatever the density.
 //! - `Preintegrated`: the exact integral tabulated over (front scalar, back scalar, length)
 //!   (Röttger, Kraus and Ertl 2000; Engel et al. 2001), built once per transfer function
 //!   and cell size and looked up with interpolation: as fast as `Average`, as accurate as
