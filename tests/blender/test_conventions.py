@@ -1,6 +1,8 @@
 """Blender's conventions: Blender's own settings drive Cellcast (threads), its settings sit
 where Blender keeps them (Film), and only panels that do something show for Cellcast."""
 
+import pytest
+
 from fixtures.volume_files import write_cube
 
 
