@@ -9,8 +9,9 @@ import traceback
 import weakref
 
 import bpy
+from bpy_extras import view3d_utils
 
-from ..export.errors import SceneError
+from ..export.errors import SceneError, short_message
 from ..export.snapshot import snapshot_scene
 from ..export.views import viewport_view
 from . import viewport_draw
@@ -30,14 +31,19 @@ class ViewportSession:
         self.worker = worker or PreviewWorker()
         self.redraw_timer = RedrawTimer(self.worker, engine)
         self.draw_cache = viewport_draw.DrawCache()
+        self.legend_cache = viewport_draw.LegendCache()
+        self.legends = ()  # the newest snapshot's volumes' legends (F12's)
         self._status = None
 
     def update_scene(self, engine, depsgraph):
         """The scene changed (Blender calls view_update for every depsgraph update): take a
         new snapshot; a new request starts only if something that shows changed."""
         started = False
+        self.legends = ()
         try:
-            started = self.worker.set_snapshot(snapshot_scene(depsgraph))
+            snapshot = snapshot_scene(depsgraph)
+            started = self.worker.set_snapshot(snapshot)
+            self.legends = tuple(v.legend for v in snapshot.volumes if v.legend is not None)
         except SceneError as error:
             self.worker.fail(str(error))
         except Exception as error:  # the core's errors and anything unforeseen
@@ -62,12 +68,14 @@ class ViewportSession:
         image = self.worker.image()
         if image is not None:
             engine.draw_preview_image(self.draw_cache, depsgraph.scene, region.width, region.height, image)
+            if self.legends and not self.worker.error:
+                engine.draw_preview_legends(self.legend_cache, depsgraph.scene, self.legends, legend_frame(context))
 
     def show_status(self, engine):
         """The viewport's status text: the error, or the step shown; set only when it changes."""
         image = self.worker.image()
         if self.worker.error:
-            text = f"Cellcast: {self.worker.error}"
+            text = short_message(f"Cellcast: {self.worker.error}")
         elif image is None:
             text = "Cellcast: rendering" if self.worker.busy else ""
         else:
@@ -81,7 +89,24 @@ class ViewportSession:
         """Stop the worker (joined), the redraw timer and the texture. True if the worker ended."""
         self.redraw_timer.stop()
         self.draw_cache.free()
+        self.legend_cache.free()
         return self.worker.close()
+
+
+def legend_frame(context):
+    """(x, y, width, height), from the region's bottom left, of what F12's image shows: the
+    camera frame in camera view (as Blender draws its border), else the whole region."""
+    region, region_3d = context.region, context.region_data
+    camera = context.scene.camera
+    if region_3d.view_perspective != 'CAMERA' or camera is None:
+        return (0, 0, region.width, region.height)
+    corners = [camera.matrix_world @ corner for corner in camera.data.view_frame(scene=context.scene)]
+    points = [view3d_utils.location_3d_to_region_2d(region, region_3d, corner) for corner in corners]
+    if any(point is None for point in points):
+        return (0, 0, region.width, region.height)
+    xs, ys = [p.x for p in points], [p.y for p in points]
+    x, y = round(min(xs)), round(min(ys))
+    return (x, y, max(1, round(max(xs)) - x), max(1, round(max(ys)) - y))
 
 
 class RedrawTimer:

@@ -1,9 +1,17 @@
-"""Drawing the viewport preview's image (the volumes' wireframe in other shadings is
-volume_object/wireframe.py's).
+"""Drawing the viewport preview's image and the volumes' colour legends over it (the volumes'
+wireframe in other shadings is volume_object/wireframe.py's).
 
 In background mode `gpu` imports but every drawing call raises, so it is imported inside
 the drawing function, never at module level. What to draw is decided in preview.py.
+
+The legends are F12's (legend.legend_layer: the same layout, Blender's font through blf),
+laid out for the frame they lie in and uploaded once per change, so that the viewport shows
+exactly what F12 writes, at the viewport's size.
 """
+
+import numpy as np
+
+from . import legend
 
 
 class DrawCache:
@@ -27,6 +35,70 @@ class DrawCache:
     def free(self):
         self.texture = None
         self.serial = None
+
+
+class LegendCache:
+    """The texture of the legends drawn last (cropped to where they are) and where it lies;
+    made again only when the legends or the frame they lie in change."""
+
+    def __init__(self):
+        self.key = None
+        self.texture = None
+        self.rect = None  # (x, y, width, height) of the texture in the region, from the bottom left
+        self.made = 0
+
+    def texture_for(self, legends, frame):
+        """(texture, rect) of the legends laid out as F12 lays them out in an image of the
+        frame's size (x, y, width, height: the camera frame in camera view, else the region),
+        or (None, None) when none shows."""
+        x, y, width, height = frame
+        key = (tuple(_legend_key(item) for item in legends), frame)
+        if key != self.key:
+            self.key, self.texture, self.rect = key, None, None
+            layer = legend.legend_layer(legends, width, height)
+            rows, cols = np.nonzero(layer[..., 3] > 0.0)
+            if len(rows):
+                top, bottom, left, right = rows.min(), rows.max() + 1, cols.min(), cols.max() + 1
+                crop = np.ascontiguousarray(layer[top:bottom, left:right][::-1])  # rows from the bottom, as GL's
+                self.texture = _texture(crop)
+                self.rect = (x + left, y + height - bottom, right - left, bottom - top)
+                self.made += 1
+        return self.texture, self.rect
+
+    def free(self):
+        self.key = self.texture = self.rect = None
+
+
+def _legend_key(item):
+    return (item.title, np.asarray(item.table).tobytes(), tuple(item.value_range), item.scale, item.corner,
+            tuple(item.position), item.size)
+
+
+def _texture(pixels):
+    """An RGBA16F texture of (h, w, 4) float32 `pixels`, rows from the bottom."""
+    import gpu  # here: see the module's docstring
+
+    height, width = pixels.shape[:2]
+    buffer = gpu.types.Buffer('FLOAT', width * height * 4, pixels.ravel())
+    return gpu.types.GPUTexture((width, height), format='RGBA16F', data=buffer)
+
+
+def draw_legends(engine, cache, scene, legends, frame):
+    """Draw the volumes' legends over the image, placed and sized in `frame` as F12 places them
+    in its image, through the scene's view transform as the image (and F12's legends) are."""
+    import gpu  # here: see the module's docstring
+    from gpu_extras.presets import draw_texture_2d
+
+    texture, rect = cache.texture_for(legends, frame)
+    if texture is None:
+        return
+    gpu.state.blend_set('ALPHA_PREMULT')
+    engine.bind_display_space_shader(scene)
+    try:
+        draw_texture_2d(texture, rect[:2], *rect[2:])
+    finally:
+        engine.unbind_display_space_shader()
+        gpu.state.blend_set('NONE')
 
 
 def draw_image(engine, cache, scene, width, height, image):

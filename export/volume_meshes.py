@@ -33,7 +33,7 @@ def source_file(obj, frame):
     """The absolute path of the object's volume file at `frame` (a sequence's frame file)."""
     pattern = _absolute(obj, "filepath")
     if pattern is None:
-        raise SceneError(f"Object {obj.name!r} has no volume file; set one in its Cellcast Volume panel")
+        raise SceneError(f"Object {obj.name!r} has no volume file; set one in its Object Data tab (Cellcast Volume)")
     return os.path.normpath(frame_file(pattern, frame + obj.cellcast.frame_offset))
 
 
@@ -88,7 +88,7 @@ def _field_values(obj, volume):
     if not settings.field and not volume.point_fields and not volume.cell_fields:
         return None
     if not settings.field:
-        raise SceneError(f"Object {obj.name!r} has no field chosen; pick one in its Cellcast Volume panel")
+        raise SceneError(f"Object {obj.name!r} has no field chosen; pick one in its Object Data tab (Cellcast Volume > Field)")
     if settings.field not in fields:
         where = settings.field_association.lower()
         available = ", ".join(

@@ -9,6 +9,17 @@ from .errors import SceneError
 from .volume_meshes import loaded_mesh, source_file
 
 
+# The core mesh's structures (mesh.info()["bytes"], named as in the paper) as a user reads them.
+STRUCTURE_NAMES = {
+    "points_vec": "Points", "cells_vec": "Cells", "scalars": "Field values", "boundary_faces": "Boundary faces",
+    "use_set": "Vertex use sets", "face_neighbors": "Face neighbours",
+}
+
+
+def structure_name(key):
+    return STRUCTURE_NAMES.get(key, key.replace("_", " ").capitalize())
+
+
 def byte_size(count):
     """`count` bytes as Blender's status bar writes memory: B, KiB, MiB or GiB."""
     for unit in ("B", "KiB", "MiB"):
@@ -29,7 +40,7 @@ def _file_rows(obj, frame):
     try:
         rows = [("File", f"{os.path.basename(path)}, {byte_size(os.path.getsize(path))}", 'FILE')]
     except OSError:
-        return [("File", f"{path} not found", 'ERROR')]
+        return [("File", f"{os.path.basename(path)} not found", 'ERROR')]
     if is_sequence(settings.filepath):
         rows.append(("Frame", f"file number {frame + settings.frame_offset} of a '#' sequence", 'NONE'))
     return rows
@@ -41,7 +52,7 @@ def _memory_rows(obj, frame):
         return [("Memory", "not loaded: a render or Load builds it", 'INFO')]
     info = entry.mesh.info()
     rows = [("Memory", f"{byte_size(sum(info['bytes'].values()))} in the core", 'NONE')]
-    rows += [(f"  {name}", byte_size(size), 'NONE') for name, size in info["bytes"].items()]
+    rows += [(f"  {structure_name(name)}", byte_size(size), 'NONE') for name, size in info["bytes"].items()]
     # What the core changed or kept of the cells: the numbers say whether the file is sound.
     for key, text in (("flat_cells", "zero-volume cells kept"), ("non_manifold_faces", "faces shared by more than two cells")):
         if info[key]:

@@ -21,6 +21,31 @@ from . import surface_composite
 
 # The formats the bundled readers read (the readers' own table), and only those.
 FILE_PATTERNS = file_patterns()
+# File > Import's entry, named as Blender names its own ("Wavefront (.obj)"): the best-known
+# of those formats, the rest in the dialog's filter.
+MENU_LABEL = "Unstructured Volume (.vtu, .vtk, .cgns, …)"
+
+
+def dialog_sections(path):
+    """The import dialog's foldable sections of options for the file `path`: each format's
+    own options only for its files."""
+    reader = reader_of(path)  # a Genesis .g is no PLOT3D grid
+    own = {"cgns": "CGNS", "vtm": "Blocks", "plot3d": "PLOT3D"}.get(reader)
+    return ("Volume", own, "Scene") if own else ("Volume", "Scene")
+
+
+def found_q_file(path):
+    """What the dialog says of the Q file a PLOT3D grid's import reads when none is chosen."""
+    try:
+        grid, solution = plot3d_files(path)
+    except ReaderError as error:
+        return str(error)
+    if solution is None:
+        return "No Q file found beside the grid"
+    if os.path.samefile(solution, path):
+        return f"A Q file: its grid found beside it, {grid.name}"
+    return f"Found beside the grid: {solution.name}"
+
 
 def _stored_path(path, relative):
     # Like images and VDB volumes: relative to the .blend ('//') once there is a .blend.
@@ -92,6 +117,33 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
                     "the surfaces that cut the volume (Render Properties > Cellcast)",
         default=True,
     )
+
+    # Options by what they concern, foldable as Blender's importers show theirs (layout.panel,
+    # Blender 4.1+); a format's own options only while one of its files is chosen.
+    # Check boxes take the full width, their label beside them (split, a label as long as
+    # "Composite over Surfaces" is cut in the file browser's side bar); the others are split.
+    _SECTION_OPTIONS = {
+        "Volume": (("use_sequence", None), ("split_tets", None), ("relative_path", None)),
+        "CGNS": (("cgns_base", "Base"), ("cgns_solution", "Solution")),
+        "Blocks": (("vtm_blocks", "Blocks"),),
+        "PLOT3D": (("q_filepath", None),),
+        "Scene": (("frame_camera", None), ("faithful_colours", None), ("composite_surfaces", None)),
+    }
+
+    def draw(self, context):
+        path = self._paths()[0]
+        for section in dialog_sections(path):
+            header, body = self.layout.panel(f"CELLCAST_import_{section.lower()}")
+            header.label(text=section)
+            if body is None:  # folded
+                continue
+            body.use_property_decorate = False
+            for name, text in self._SECTION_OPTIONS[section]:
+                row = body.row()
+                row.use_property_split = self.bl_rna.properties[name].type != 'BOOLEAN'
+                row.prop(self, name, **({"text": text} if text else {}))
+            if section == "PLOT3D" and not self.q_filepath and os.path.isfile(path):
+                body.label(text=found_q_file(path), icon='INFO')
 
     def _paths(self):
         path = os.path.abspath(bpy.path.abspath(self.filepath))
@@ -255,4 +307,4 @@ class CELLCAST_OT_load_volume(bpy.types.Operator):
 
 
 def menu_import(self, _context):
-    self.layout.operator(CELLCAST_OT_import_volume.bl_idname, text="Unstructured Volume")
+    self.layout.operator(CELLCAST_OT_import_volume.bl_idname, text=MENU_LABEL)

@@ -1,8 +1,10 @@
 """Cellcast's panels (render settings, passes, volume object, transfer function), and the
 Blender panels that Cellcast reuses."""
 
+import textwrap
+
 import bpy
-from bl_ui import properties_material
+from bl_ui import properties_data_mesh, properties_material
 
 from ..engine import legend
 from ..export.volume_meshes import is_frame_sequence
@@ -10,6 +12,7 @@ from ..export.volume_summary import volume_summary
 from ..ids import ENGINE_ID
 from ..ops import surface_composite
 from ..volume_data.readers import has_blocks
+from ..volume_data.readers.formats import format_of
 from ..volume_object import colour_management, transfer_function
 from ..volume_object.blender_objects import active_volume
 
@@ -77,7 +80,48 @@ _UNUSED_IN_FAMILIES = ("PARTICLE_PT_render",)  # how particles render: Cellcast 
 # shadow and influence panels are EEVEE's alone, so not these.
 _SURFACE_PANELS = ("DATA_PT_EEVEE_light", "EEVEE_WORLD_PT_surface")
 
+# Blender's mesh panels that do nothing for a volume object, whose mesh is only the
+# volume's boundary (its name, animation and custom properties stay): hidden for volume
+# objects, whatever the engine, as Blender's Volume objects have no such panels. Surface
+# meshes keep them. (Their ids in 4.2 and 5.x; one missing from a version is skipped.)
+_MESH_PANELS_HIDDEN_FOR_VOLUMES = (
+    "DATA_PT_vertex_groups", "DATA_PT_shape_keys", "DATA_PT_uv_texture", "DATA_PT_vertex_colors",
+    "DATA_PT_mesh_attributes", "DATA_PT_customdata", "DATA_PT_remesh", "DATA_PT_texture_space",
+)
+# How wide a character of Blender's UI font is, about, at UI scale 1 (for wrapping labels),
+# and the label column's share of a row split as use_property_split splits it.
+CHARACTER_PX = 7
+SPLIT_FACTOR = 0.4
+
 _panels_made_compatible = []
+_polls_wrapped = {}  # panel class: its own poll (in its __dict__) or None
+
+
+def split_layout(layout):
+    """`layout` with labels on the left of their values, as Blender's panels draw properties."""
+    layout.use_property_split = True
+    layout.use_property_decorate = False
+    return layout
+
+
+def wrapped_label(layout, context, text, icon='NONE', share=1.0):
+    """`text` as labels wrapped to the `share` of the region's width they get (a label is
+    one line, cut where it overflows)."""
+    column = layout.column(align=True)
+    region = context.region
+    width = (region.width * share - 40) / (CHARACTER_PX * context.preferences.view.ui_scale) if region else 60
+    for i, line in enumerate(textwrap.wrap(text, max(16, int(width))) or [""]):
+        column.label(text=line, icon=icon if i == 0 or icon == 'NONE' else 'BLANK1')
+    return column
+
+
+def labelled_text(layout, context, label, text, icon='NONE'):
+    """A label on the left and (wrapped) text on the right, split as Blender splits a property."""
+    split = layout.split(factor=SPLIT_FACTOR)
+    labels = split.column()
+    labels.alignment = 'RIGHT'
+    labels.label(text=label)
+    wrapped_label(split, context, text, icon, share=1.0 - SPLIT_FACTOR)
 
 
 class PropertiesPanel:
@@ -153,6 +197,33 @@ class CELLCAST_PT_film(EnginePanel, bpy.types.Panel):
         layout.prop(context.scene.render, "film_transparent", text="Transparent")
 
 
+class CELLCAST_PT_performance(EnginePanel, bpy.types.Panel):
+    # Where Cycles keeps Threads (Render > Performance > Threads).
+    bl_label = "Performance"
+    bl_context = "render"
+    bl_options = {'DEFAULT_CLOSED'}
+
+    def draw(self, context):
+        pass
+
+
+class CELLCAST_PT_threads(EnginePanel, bpy.types.Panel):
+    # Blender's own setting, as Cycles draws it; `blender -t N` shows here as Fixed, N
+    # (export/render_options.render_threads reads it for F12 and the viewport).
+    bl_label = "Threads"
+    bl_context = "render"
+    bl_parent_id = "CELLCAST_PT_performance"
+
+    def draw(self, context):
+        layout = split_layout(self.layout)
+        render = context.scene.render
+        column = layout.column()
+        column.prop(render, "threads_mode")
+        sub = column.column(align=True)
+        sub.enabled = render.threads_mode == 'FIXED'
+        sub.prop(render, "threads")
+
+
 class CELLCAST_PT_passes(EnginePanel, bpy.types.Panel):
     bl_label = "Passes"
     bl_context = "view_layer"
@@ -170,8 +241,11 @@ class CELLCAST_PT_passes(EnginePanel, bpy.types.Panel):
 
 
 class VolumePanel(PropertiesPanel):
-    """A panel of a volume object's, shown whatever the engine, so a volume can be set up
+    """A panel of a volume object's Object Data tab (where Blender's Volume objects keep their
+    file, grids and render settings), shown whatever the engine, so a volume can be set up
     before switching to Cellcast."""
+
+    bl_context = "data"
 
     @classmethod
     def poll(cls, context):
@@ -180,64 +254,77 @@ class VolumePanel(PropertiesPanel):
 
 class CELLCAST_PT_volume(VolumePanel, bpy.types.Panel):
     bl_label = "Cellcast Volume"
-    bl_context = "object"
 
     def draw(self, context):
-        layout = self.layout
-        layout.use_property_split = True
-        layout.use_property_decorate = False
+        layout = split_layout(self.layout)
         settings = context.object.cellcast
-        sequence = is_frame_sequence(context.object)  # a '#' sequence or a file of time steps
-        layout.prop(settings, "source")
-        if settings.source == 'FILE':
-            row = layout.row(align=True)
-            row.prop(settings, "filepath")
-            row.operator("cellcast.reload_fields", text="", icon='FILE_REFRESH')
-            if sequence:
-                layout.prop(settings, "frame_offset")
-            if settings.block or has_blocks(settings.filepath):
-                layout.prop(settings, "block")
-            if settings.cgns_base or settings.cgns_solution or settings.filepath.lower().endswith(".cgns"):
-                layout.prop(settings, "cgns_base")
-                layout.prop(settings, "cgns_solution")
-            layout.prop(settings, "q_filepath")
-            layout.prop(settings, "split_tets")
-        else:
+        layout.prop(settings, "source", expand=True)
+        if settings.source == 'DEMO':
             layout.prop(settings, "demo_resolution")
+            return
+        row = layout.row(align=True)
+        row.prop(settings, "filepath")
+        row.operator("cellcast.reload_fields", text="", icon='FILE_REFRESH')
+        if is_frame_sequence(context.object):  # a '#' sequence or a file of time steps
+            layout.prop(settings, "frame_offset")
+        if settings.block or has_blocks(settings.filepath):
+            layout.prop(settings, "block")
+        if settings.cgns_base or settings.cgns_solution or settings.filepath.lower().endswith(".cgns"):
+            column = layout.column(align=True)
+            column.prop(settings, "cgns_base", text="CGNS Base")
+            column.prop(settings, "cgns_solution", text="Solution")
+        if settings.q_filepath or getattr(format_of(settings.filepath), "reader", None) == "plot3d":
+            layout.prop(settings, "q_filepath")
+        layout.prop(settings, "split_tets")
+
+
+class CELLCAST_PT_field(VolumePanel, bpy.types.Panel):
+    bl_label = "Field"
+    bl_parent_id = "CELLCAST_PT_volume"
+
+    def draw(self, context):
+        layout = split_layout(self.layout)
+        settings = context.object.cellcast
         if not settings.fields and not settings.field:
             # export/transfer_functions.colour_mapping: the ramp's top colour and opacity.
-            layout.label(text="No fields: rendered as a uniform medium", icon='INFO')
-            layout.label(text="(the ramp's top colour and opacity)")
+            wrapped_label(layout, context, "No fields: rendered as a uniform medium (the ramp's top colour and opacity)", 'INFO')
+            return
+        layout.prop_search(settings, "field", settings, "fields", text="Field")
+        associations = {f.association for f in settings.fields if f.name == settings.field}
+        if len(associations) > 1:  # a point and a cell field of one name: the user picks
+            layout.row().prop(settings, "field_association", expand=True)
         else:
-            row = layout.row()
-            row.prop_search(settings, "field", settings, "fields")
-            row.label(text=settings.field_association.title())
+            labelled_text(layout, context, "Data", settings.field_association.title())
         layout.prop(settings, "scale")
         layout.prop(settings, "use_auto_range")
-        if settings.use_auto_range and sequence:
+        if settings.use_auto_range and is_frame_sequence(context.object):
             layout.prop(settings, "range_scope")
         column = layout.column(align=True)
         column.active = not settings.use_auto_range
         column.prop(settings, "range_min")
         column.prop(settings, "range_max")
-        layout.prop(settings, "density_mode")
+
+
+class CELLCAST_PT_density(VolumePanel, bpy.types.Panel):
+    bl_label = "Density"
+    bl_parent_id = "CELLCAST_PT_volume"
+
+    def draw(self, context):
+        layout = split_layout(self.layout)
+        settings = context.object.cellcast
+        layout.prop(settings, "density_mode", text="Mode")
         layout.prop(settings, "density")
 
 
 class CELLCAST_PT_volume_data(VolumePanel, bpy.types.Panel):
-    # The Object Data tab of a volume object: what its file holds. (Its mesh is only the
-    # volume's boundary, so Blender's mesh panels below it say little about the volume.)
-    bl_label = "Cellcast Volume Data"
-    bl_context = "data"
+    # What the volume's file holds (its mesh is only the volume's boundary).
+    bl_label = "Volume Data"
+    bl_options = {'DEFAULT_CLOSED'}
 
     def draw(self, context):
         layout = self.layout
         for label, text, icon in volume_summary(context.object, context.scene.frame_current):
-            split = layout.split(factor=0.3)
-            labels = split.column()
-            labels.alignment = 'RIGHT'
-            labels.label(text=label)
-            split.label(text=text, icon=icon)
+            labelled_text(layout, context, label, text, icon)
         row = layout.row()
         row.operator("cellcast.reload_fields", icon='FILE_REFRESH')
         row.operator("cellcast.load_volume", icon='IMPORT')
@@ -271,9 +358,8 @@ class CELLCAST_MT_transfer_function_presets(bpy.types.Menu):
         self.layout.operator_enum("cellcast.transfer_function_preset", "preset")
 
 
-class CELLCAST_PT_transfer_function(PropertiesPanel, bpy.types.Panel):
+class CELLCAST_PT_transfer_function(VolumePanel, bpy.types.Panel):
     bl_label = "Transfer Function"
-    bl_context = "object"
     bl_parent_id = "CELLCAST_PT_volume"
 
     def draw(self, context):
@@ -289,9 +375,8 @@ class CELLCAST_PT_transfer_function(PropertiesPanel, bpy.types.Panel):
         layout.template_color_ramp(transfer_function.ramp_node(settings.transfer_function), "color_ramp", expand=True)
 
 
-class CELLCAST_PT_legend(PropertiesPanel, bpy.types.Panel):
+class CELLCAST_PT_legend(VolumePanel, bpy.types.Panel):
     bl_label = "Legend"
-    bl_context = "object"
     bl_parent_id = "CELLCAST_PT_volume"
     bl_options = {'DEFAULT_CLOSED'}
 
@@ -315,13 +400,17 @@ classes = (
     CELLCAST_PT_surfaces,
     CELLCAST_PT_film,
     CELLCAST_PT_passes,
-    CELLCAST_PT_volume,
-    CELLCAST_PT_volume_data,
-    CELLCAST_PT_material_slots,
-    CELLCAST_PT_material_surface,
+    CELLCAST_PT_performance,
+    CELLCAST_PT_threads,
+    CELLCAST_PT_volume,  # registered before Blender's panels of a mesh that stay (they poll first)
+    CELLCAST_PT_field,
+    CELLCAST_PT_density,
     CELLCAST_MT_transfer_function_presets,
     CELLCAST_PT_transfer_function,
     CELLCAST_PT_legend,
+    CELLCAST_PT_volume_data,
+    CELLCAST_PT_material_slots,
+    CELLCAST_PT_material_surface,
 )
 
 
@@ -359,13 +448,43 @@ def restore_generic_panels():
     _panels_made_compatible.clear()
 
 
+def _hidden_for_volumes(poll):
+    """A poll that is `poll` (a bound classmethod) but False for a volume object."""
+    @classmethod
+    def hidden_for_volumes(cls, context):
+        return active_volume(context) is None and poll.__func__(cls, context)
+    return hidden_for_volumes
+
+
+def hide_mesh_panels_for_volumes():
+    """Wrap the poll of each of Blender's mesh panels that do nothing for a volume (as add-ons
+    wrap Blender's panels: the class's own poll kept, put back on unregister)."""
+    for name in _MESH_PANELS_HIDDEN_FOR_VOLUMES:
+        panel = getattr(properties_data_mesh, name, None)
+        if panel is None or panel in _polls_wrapped:
+            continue
+        _polls_wrapped[panel] = panel.__dict__.get("poll")
+        panel.poll = _hidden_for_volumes(panel.poll)
+
+
+def restore_mesh_panels():
+    for panel, poll in _polls_wrapped.items():
+        if poll is None:
+            del panel.poll  # it inherited its poll (MeshButtonsPanel's)
+        else:
+            panel.poll = poll
+    _polls_wrapped.clear()
+
+
 def register():
     for cls in classes:
         bpy.utils.register_class(cls)
     make_generic_panels_compatible()
+    hide_mesh_panels_for_volumes()
 
 
 def unregister():
+    restore_mesh_panels()
     restore_generic_panels()
     for cls in reversed(classes):
         bpy.utils.unregister_class(cls)

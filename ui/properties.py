@@ -221,7 +221,8 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
     show_legend: BoolProperty(
         name="Legend",
         description="Draw a colour legend (the colour map with its opacity, the field's name, its range and "
-                    "ticks) into final renders, and into the view layer's Legend pass",
+                    "ticks) into final renders, the viewport's Rendered shading (in the camera frame in camera view) "
+                    "and the view layer's Legend pass",
         default=True,
         update=_tag_object,
     )
@@ -298,19 +299,25 @@ class CellcastViewLayerSettings(bpy.types.PropertyGroup):
 # names (cellcast_core.METHODS, INTEGRATIONS) in capitals, which is how a .blend stores the
 # choice; a method without text here (the slow "reference") is not offered.
 METHOD_TEXT = {
-    "eme": ("EME-Raycast", "Enhanced Memory Efficient Ray-casting: the smaller data structures"),
-    "me": ("ME-Raycast", "Memory Efficient Ray-casting: keeps the face array EME drops"),
+    "eme": ("EME-Raycast", "Enhanced Memory Efficient Ray-casting, the default: the fastest robust method and the "
+                           "least memory; every cell type"),
+    "me": ("ME-Raycast", "Memory Efficient Ray-casting: as robust as EME, with the face array EME drops (more "
+                         "memory, still far less than Bunyk et al.'s); for comparing with the paper's ME"),
     "bunyk": ("Bunyk et al. (baseline)",
-              "The ray caster the paper improves: all faces in single precision, tetrahedra only, "
-              "loses rays through vertices and edges"),
+              "The ray caster the paper improves, for comparison only: tetrahedra only, all faces in single "
+              "precision (the most memory), may lose rays through vertices and edges (Failed pass)"),
     "zsweep": ("ZSweep (baseline)",
-               "The projective baseline: a depth sweep with per-pixel lists, memory grows with the image"),
+               "The projective baseline, for comparison only: a depth sweep with per-pixel lists, its memory "
+               "grows with the image"),
 }
 INTEGRATION_TEXT = {
-    "average": ("Average", "The paper's rule: fastest; colour errs where the colour map changes within a cell"),
+    "average": ("Average", "The paper's rule, the fastest: colours err where the colour map changes within a "
+                           "cell (coarse meshes, sharp ramps)"),
     "preintegrated": ("Pre-integrated",
-                      "A table of exact segment integrals, built once per colour map: about as fast, close to exact"),
-    "exact": ("Exact", "Integrates the colour map exactly along each segment: slowest, the reference"),
+                      "A table of exact segment integrals, built once per colour map: about as fast as Average, "
+                      "close to exact; the choice for sharp ramps"),
+    "exact": ("Exact", "Integrates the colour map exactly along each segment: the slowest, the reference to "
+                       "check the others against"),
 }
 
 
@@ -323,6 +330,7 @@ class CellcastRenderSettings(bpy.types.PropertyGroup):
 
     method: EnumProperty(
         name="Method",
+        description="The ray caster: EME-Raycast unless comparing with the paper's others",
         items=_core_items(cellcast_core.METHODS, METHOD_TEXT),
         default='EME',
     )
@@ -334,12 +342,14 @@ class CellcastRenderSettings(bpy.types.PropertyGroup):
     )
     interpolation: EnumProperty(
         name="Interpolation",
-        description="How the field varies inside hexahedra, wedges and pyramids (tetrahedra are linear either way)",
+        description="How the field varies inside hexahedra, wedges and pyramids (tetrahedra are linear either way; "
+                    "ZSweep and Bunyk et al. always interpolate between faces)",
         items=[
             ('FACES', "Faces", "The paper's: linear between the faces' triangle-split values; a little faster, "
-                               "off by up to a few 8-bit levels where the field bends inside a cell"),
-            ('CELL', "Cell", "Each cell's own interpolation (trilinear in hexahedra), followed along the ray within "
-                             "a fraction of an 8-bit level"),
+                               "several 8-bit levels off where the field bends inside a cell (for comparing with "
+                               "the paper)"),
+            ('CELL', "Cell", "The default: each cell's own interpolation (trilinear in hexahedra), followed along the "
+                             "ray within 1/255 of the reference"),
         ],
         # The core's default for EME and ME (Method::default_interpolation); ZSweep and
         # Bunyk interpolate between faces whatever this says (export/render_options.py).
