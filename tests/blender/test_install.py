@@ -316,9 +316,11 @@ def panels_draw(cube_path):
 
     scene = empty_scene(8, 8)
     obj = import_volume(cube_path)
-    context = types.SimpleNamespace(object=obj, scene=scene, view_layer=scene.view_layers[0], engine=ENGINE)
+    context = types.SimpleNamespace(object=obj, scene=scene, view_layer=scene.view_layers[0], engine=ENGINE,
+                                    region=None, preferences=bpy.context.preferences)
     found = {}
     for panel in (bpy.types.CELLCAST_PT_render, bpy.types.CELLCAST_PT_film, bpy.types.CELLCAST_PT_passes, bpy.types.CELLCAST_PT_volume,
+                  bpy.types.CELLCAST_PT_field, bpy.types.CELLCAST_PT_density,
                   bpy.types.CELLCAST_PT_transfer_function, bpy.types.CELLCAST_MT_transfer_function_presets):
         drawn = []
         assert not hasattr(panel, "poll") or panel.poll(context), panel.__name__
@@ -333,15 +335,17 @@ def test_panels_draw_existing_settings(blender, tmp_path):
     assert "film_transparent" not in drawn["CELLCAST_PT_render"], "Transparent is in the Film panel"
     assert drawn["CELLCAST_PT_film"] == ["film_transparent"]
     assert {"use_pass_z", "use_pass_cells", "use_pass_failed"} <= set(drawn["CELLCAST_PT_passes"])
-    assert {"filepath", "field", "fields", "density", "range_min"} <= set(drawn["CELLCAST_PT_volume"])
+    assert "filepath" in drawn["CELLCAST_PT_volume"]
+    assert {"field", "fields", "range_min"} <= set(drawn["CELLCAST_PT_field"])
+    assert "density" in drawn["CELLCAST_PT_density"]
     assert "color_ramp" in drawn["CELLCAST_PT_transfer_function"]
 
 
 def test_the_volume_panel_says_a_mesh_without_fields_is_a_uniform_medium(blender, tmp_path):
     path = tmp_path / "bare.vtu"
     meshio.write(str(path), meshio.Mesh(grid_points(2), [("hexahedron", grid_hexes(2))]))
-    drawn = blender.run(panels_draw, cube_path=str(path))["CELLCAST_PT_volume"]
-    assert "No fields: rendered as a uniform medium" in drawn and "field" not in drawn, drawn
+    drawn = blender.run(panels_draw, cube_path=str(path))["CELLCAST_PT_field"]
+    assert " ".join(drawn).startswith("No fields: rendered as a uniform medium") and "field" not in drawn, drawn
 
 
 def generic_panels():
