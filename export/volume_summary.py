@@ -52,7 +52,7 @@ def _memory_rows(obj, frame):
         return [("Memory", "not loaded: a render or Load builds it", 'INFO')]
     info = entry.mesh.info()
     rows = [("Memory", f"{byte_size(sum(info['bytes'].values()))} in the core", 'NONE')]
-    rows += [(f"  {structure_name(name)}", byte_size(size), 'NONE') for name, size in info["bytes"].items()]
+    rows += [("", f"{structure_name(name)}: {byte_size(size)}", 'NONE') for name, size in info["bytes"].items()]
     # What the core changed or kept of the cells: the numbers say whether the file is sound.
     for key, text in (("flat_cells", "zero-volume cells kept"), ("non_manifold_faces", "faces shared by more than two cells")):
         if info[key]:

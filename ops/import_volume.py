@@ -140,7 +140,7 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
             body.use_property_decorate = False
             for name, text in self._SECTION_OPTIONS[section]:
                 row = body.row()
-                row.use_property_split = self.bl_rna.properties[name].type != 'BOOLEAN'
+                row.use_property_split = not isinstance(getattr(self, name), bool)
                 row.prop(self, name, **({"text": text} if text else {}))
             if section == "PLOT3D" and not self.q_filepath and os.path.isfile(path):
                 body.label(text=found_q_file(path), icon='INFO')

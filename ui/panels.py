@@ -154,8 +154,7 @@ class CELLCAST_PT_render(EnginePanel, bpy.types.Panel):
         layout.prop(settings, "opacity_threshold")
         alterations = colour_management.colour_map_alterations(context.scene)
         if alterations:
-            column = layout.column(align=True)
-            column.label(text=f"Colours are not the colour map's: {', '.join(alterations)}", icon='ERROR')
+            column = wrapped_label(layout, context, f"Colours are not the colour map's: {', '.join(alterations)}", 'ERROR')
             column.operator("cellcast.faithful_colours", icon='COLOR')
         if settings.surface_scene is None:
             layout.operator_menu_enum("cellcast.composite_surfaces", "engine", text="Composite over Surfaces")
@@ -296,7 +295,7 @@ class CELLCAST_PT_field(VolumePanel, bpy.types.Panel):
         else:
             labelled_text(layout, context, "Data", settings.field_association.title())
         layout.prop(settings, "scale")
-        layout.prop(settings, "use_auto_range")
+        layout.column(heading="Range").prop(settings, "use_auto_range", text="Automatic")
         if settings.use_auto_range and is_frame_sequence(context.object):
             layout.prop(settings, "range_scope")
         column = layout.column(align=True)

@@ -31,7 +31,8 @@ def colours_in_png(cube_path, out_dir, faithful_colours):
     obj = bpy.context.object
     constant_transfer_function(obj, 1.0, 50.0, color=tuple(_linear(c) for c in VIRIDIS_TOP))
     scene.render.image_settings.file_format = 'PNG'
-    context = types.SimpleNamespace(object=obj, scene=scene, view_layer=scene.view_layers[0], engine=ENGINE)
+    context = types.SimpleNamespace(object=obj, scene=scene, view_layer=scene.view_layers[0], engine=ENGINE,
+                                    region=None, preferences=bpy.context.preferences)
 
     def state(name):
         drawn = []

@@ -67,10 +67,10 @@ def test_data_tab_shows_file_cells_fields_and_memory(blender, tmp_path):
         scale = {"B": 1, "KiB": 2**10, "MiB": 2**20, "GiB": 2**30}[unit]
         assert abs(float(value) * scale - shown["core_bytes"]) <= 0.05 * scale, (value, unit, shown["core_bytes"])
         # The core's structures as a user reads them (not the paper's points_vec, use_set...), each with its size.
-        structures = {name.strip(): text for name, text, _ in loaded[[r[0] for r in loaded].index("Memory") + 1:]
-                      if name.startswith("  ")}
+        structures = dict(text.split(": ") for name, text, _ in loaded[[r[0] for r in loaded].index("Memory") + 1:]
+                          if name == "" and ": " in text)
         assert {"Points", "Cells", "Field values", "Boundary faces", "Face neighbours", "Vertex use sets"} <= set(structures)
-        assert all(text.split()[-1] in ("B", "KiB", "MiB") for text in structures.values()), structures
+        assert all(size.split()[-1] in ("B", "KiB", "MiB") for size in structures.values()), structures
         assert sum(shown["core_cells"].values()) == sum(by_kind.values())
     gone = found["gone"]
     assert gone[0] == ["File", f"{os.path.basename(tets)} not found", 'ERROR']  # its name: the path is above
