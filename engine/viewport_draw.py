@@ -24,10 +24,7 @@ class DrawCache:
 
     def texture_for(self, image):
         if image.serial != self.serial or self.texture is None:
-            import gpu
-
-            buffer = gpu.types.Buffer('FLOAT', image.width * image.height * 4, image.pixels)
-            self.texture = gpu.types.GPUTexture((image.width, image.height), format='RGBA16F', data=buffer)
+            self.texture = _texture(image.width, image.height, image.pixels)
             self.serial = image.serial
             self.uploads += 1
         return self.texture
@@ -51,17 +48,12 @@ class LegendCache:
         """(texture, rect) of the legends laid out as F12 lays them out in an image of the
         frame's size (x, y, width, height: the camera frame in camera view, else the region),
         or (None, None) when none shows."""
-        x, y, width, height = frame
         key = (tuple(_legend_key(item) for item in legends), frame)
         if key != self.key:
             self.key, self.texture, self.rect = key, None, None
-            layer = legend.legend_layer(legends, width, height)
-            rows, cols = np.nonzero(layer[..., 3] > 0.0)
-            if len(rows):
-                top, bottom, left, right = rows.min(), rows.max() + 1, cols.min(), cols.max() + 1
-                crop = np.ascontiguousarray(layer[top:bottom, left:right][::-1])  # rows from the bottom, as GL's
-                self.texture = _texture(crop)
-                self.rect = (x + left, y + height - bottom, right - left, bottom - top)
+            pixels, self.rect = legend_placement(legends, frame)
+            if pixels is not None:
+                self.texture = _texture(pixels.shape[1], pixels.shape[0], pixels.ravel())
                 self.made += 1
         return self.texture, self.rect
 
@@ -69,17 +61,30 @@ class LegendCache:
         self.key = self.texture = self.rect = None
 
 
+def legend_placement(legends, frame):
+    """(pixels, rect) of the legends as F12 lays them out in an image of the frame's size: the
+    (h, w, 4) premultiplied pixels (rows from the bottom, as GL's) of where they lie, and that
+    rect (x, y, width, height) in the region, from its bottom left; (None, None) when none shows."""
+    x, y, width, height = frame
+    layer = legend.legend_layer(legends, width, height)
+    rows, cols = np.nonzero(layer[..., 3] > 0.0)
+    if not len(rows):
+        return None, None
+    top, bottom, left, right = rows.min(), rows.max() + 1, cols.min(), cols.max() + 1
+    pixels = np.ascontiguousarray(layer[top:bottom, left:right][::-1])
+    return pixels, (x + int(left), y + height - int(bottom), int(right - left), int(bottom - top))
+
+
 def _legend_key(item):
     return (item.title, np.asarray(item.table).tobytes(), tuple(item.value_range), item.scale, item.corner,
             tuple(item.position), item.size)
 
 
-def _texture(pixels):
-    """An RGBA16F texture of (h, w, 4) float32 `pixels`, rows from the bottom."""
+def _texture(width, height, pixels):
+    """An RGBA16F texture of width x height float32 RGBA `pixels` (flat), rows from the bottom."""
     import gpu  # here: see the module's docstring
 
-    height, width = pixels.shape[:2]
-    buffer = gpu.types.Buffer('FLOAT', width * height * 4, pixels.ravel())
+    buffer = gpu.types.Buffer('FLOAT', width * height * 4, pixels)
     return gpu.types.GPUTexture((width, height), format='RGBA16F', data=buffer)
 
 
