@@ -67,9 +67,10 @@ def test_data_tab_shows_file_cells_fields_and_memory(blender, tmp_path):
         scale = {"B": 1, "KiB": 2**10, "MiB": 2**20, "GiB": 2**30}[unit]
         assert abs(float(value) * scale - shown["core_bytes"]) <= 0.05 * scale, (value, unit, shown["core_bytes"])
         # The core's structures as a user reads them (not the paper's points_vec, use_set...), each with its size.
-        structures = dict(text.split(": ") for name, text, _ in loaded[[r[0] for r in loaded].index("Memory") + 1:]
-                          if name == "" and ": " in text)
-        assert {"Points", "Cells", "Field values", "Boundary faces", "Face neighbours", "Vertex use sets"} <= set(structures)
+        names = ("Points", "Cells", "Field values", "Boundary faces", "Face neighbours", "Vertex use sets")
+        structures = dict(text.split(": ", 1) for name, text, _ in loaded[[r[0] for r in loaded].index("Memory") + 1:]
+                          if name == "" and text.split(": ")[0] in names)
+        assert set(structures) == set(names), structures
         assert all(size.split()[-1] in ("B", "KiB", "MiB") for size in structures.values()), structures
         assert sum(shown["core_cells"].values()) == sum(by_kind.values())
     gone = found["gone"]
