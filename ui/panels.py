@@ -203,7 +203,7 @@ class CELLCAST_PT_performance(EnginePanel, bpy.types.Panel):
     bl_options = {'DEFAULT_CLOSED'}
 
     def draw(self, context):
-        pass
+        pass  # a heading: its sub-panels draw, as Cycles' Performance panel
 
 
 class CELLCAST_PT_threads(EnginePanel, bpy.types.Panel):
@@ -401,7 +401,9 @@ classes = (
     CELLCAST_PT_passes,
     CELLCAST_PT_performance,
     CELLCAST_PT_threads,
-    CELLCAST_PT_volume,  # registered before Blender's panels of a mesh that stay (they poll first)
+    # The Object Data tab: after the mesh's name (Blender's, registered first), before its
+    # Animation and Custom Properties (Blender orders those last: bl_order 999 and 1000).
+    CELLCAST_PT_volume,
     CELLCAST_PT_field,
     CELLCAST_PT_density,
     CELLCAST_MT_transfer_function_presets,
