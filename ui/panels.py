@@ -104,6 +104,14 @@ def split_layout(layout):
     return layout
 
 
+def full_width(layout):
+    """A column of `layout` whose properties take the whole width (a check box's label beside
+    it, not cut in a narrow editor's value column)."""
+    column = layout.column()
+    column.use_property_split = False
+    return column
+
+
 def wrapped_label(layout, context, text, icon='NONE', share=1.0):
     """`text` as labels wrapped to the `share` of the region's width they get (a label is
     one line, cut where it overflows)."""
@@ -261,8 +269,10 @@ class CELLCAST_PT_volume(VolumePanel, bpy.types.Panel):
         if settings.source == 'DEMO':
             layout.prop(settings, "demo_resolution")
             return
-        row = layout.row(align=True)
-        row.prop(settings, "filepath")
+        # The file across the whole width, without a label, as Blender's Volume objects show
+        # theirs: split, a narrow editor showed "/wor…" (a path field shows its start).
+        row = full_width(layout).row(align=True)
+        row.prop(settings, "filepath", text="")
         row.operator("cellcast.reload_fields", text="", icon='FILE_REFRESH')
         if is_frame_sequence(context.object):  # a '#' sequence or a file of time steps
             layout.prop(settings, "frame_offset")
@@ -274,7 +284,7 @@ class CELLCAST_PT_volume(VolumePanel, bpy.types.Panel):
             column.prop(settings, "cgns_solution", text="Solution")
         if settings.q_filepath or getattr(format_of(settings.filepath), "reader", None) == "plot3d":
             layout.prop(settings, "q_filepath")
-        layout.prop(settings, "split_tets")
+        full_width(layout).prop(settings, "split_tets")
 
 
 class CELLCAST_PT_field(VolumePanel, bpy.types.Panel):
