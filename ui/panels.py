@@ -89,8 +89,10 @@ _MESH_PANELS_HIDDEN_FOR_VOLUMES = (
     "DATA_PT_mesh_attributes", "DATA_PT_customdata", "DATA_PT_remesh", "DATA_PT_texture_space",
 )
 # How wide a character of Blender's UI font is, about, at UI scale 1 (for wrapping labels),
-# and the label column's share of a row split as use_property_split splits it.
+# the pixels a panel's margins and a label's icon take of the region's width, and the label
+# column's share of a row split as use_property_split splits it.
 CHARACTER_PX = 7
+MARGIN_PX = 40
 SPLIT_FACTOR = 0.4
 
 _panels_made_compatible = []
@@ -117,7 +119,7 @@ def wrapped_label(layout, context, text, icon='NONE', share=1.0):
     one line, cut where it overflows)."""
     column = layout.column(align=True)
     region = context.region
-    width = (region.width * share - 40) / (CHARACTER_PX * context.preferences.view.ui_scale) if region else 60
+    width = (region.width * share - MARGIN_PX) / (CHARACTER_PX * context.preferences.view.ui_scale) if region else 60
     for i, line in enumerate(textwrap.wrap(text, max(16, int(width))) or [""]):
         column.label(text=line, icon=icon if i == 0 or icon == 'NONE' else 'BLANK1')
     return column
