@@ -503,6 +503,7 @@ def volume_in_startup_scene(volume_path, out_path, composite_surfaces):
 
     cube_depth, fire_depth = depth("Cube"), depth(fire.name)
     found = {"cut": (np.isfinite(fire_depth) & (cube_depth < fire_depth)).tolist(),
+             "meets": (np.isfinite(fire_depth) & np.isfinite(cube_depth)).tolist(),
              "fire": np.isfinite(fire_depth).tolist(),
              "surface_scene": scene.cellcast.surface_scene and scene.cellcast.surface_scene.name,
              "world": list(addon_module("export.snapshot").world_background(scene.world))}
@@ -529,9 +530,11 @@ def test_first_f12_of_a_dataset_in_the_startup_scene_has_no_notch(blender, tmp_p
     colour; no hole is cut where nothing is drawn. (The volume's share of the frame: test_framing.)"""
     done = blender.run(volume_in_startup_scene, volume_path=str(data_file(dataset)), out_path=str(tmp_path / "on"),
                        composite_surfaces=True)
-    cut = np.array(done["cut"])
+    cut, meets = np.array(done["cut"]), np.array(done["meets"])
+    # The cube on a ray through the volume (in front of it, inside or behind it) ends that ray:
+    # it must be in the picture, so the surfaces are composited.
+    assert done["surface_scene"] is not None or not meets.any(), f"the cube is on {meets.sum()} rays through the volume"
     if not cut.any():
-        assert done["surface_scene"] is None, "no surface meets the volume: nothing to composite"
         return
     assert done["surface_scene"] == "Scene Surfaces" and done["samples"] == 32 and done["denoising"]
     rgb, alpha = composite_rgb(done["exr"])
