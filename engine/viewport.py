@@ -30,7 +30,8 @@ class ViewportSession:
         self.worker = worker or PreviewWorker()
         self.redraw_timer = RedrawTimer(self.worker, engine)
         self.draw_cache = viewport_draw.DrawCache()
-        self._status = None
+        self.status = None  # the status text shown (update_stats has no getter)
+        _sessions.add(self)
 
     def update_scene(self, engine, depsgraph):
         """The scene changed (Blender calls view_update for every depsgraph update): take a
@@ -73,8 +74,8 @@ class ViewportSession:
         else:
             step = "" if image.final else f" (step {image.step + 1}/{image.steps})"
             text = f"Cellcast | {image.width} x {image.height}{step}"
-        if text != self._status:
-            self._status = text
+        if text != self.status:
+            self.status = text
             engine.update_stats("", text)
 
     def free(self):
@@ -82,6 +83,16 @@ class ViewportSession:
         self.redraw_timer.stop()
         self.draw_cache.free()
         return self.worker.close()
+
+
+# Every viewport session: what statuses() reads.
+_sessions = weakref.WeakSet()
+
+
+def statuses():
+    """The status text of each open viewport preview (Blender keeps update_stats' text with no
+    getter): what a script, or the window tests, can read of what the viewport says."""
+    return [s.status for s in list(_sessions) if not s.worker.closed]
 
 
 class RedrawTimer:

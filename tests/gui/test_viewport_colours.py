@@ -1,76 +1,19 @@
 """Rendered shading through the camera against F12, and no wire cage over the volume, in a
 real Blender window: Debian's Blender 4.3.2 and 5.2.2 LTS (tools/setup_debian_blender.sh's
 trixie and sid roots) under Xvfb with Mesa's software OpenGL. viewport_window.py drives the
-window; this compares its screenshots with F12's PNGs.
+window (one session per version, conftest.py); this compares its screenshots with F12's PNGs.
 
 Needs root and the roots made by tools/setup_debian_blender.sh; skipped otherwise.
 """
-
-import json
-import os
-import subprocess
-import zipfile
-from pathlib import Path
 
 import numpy as np
 import pytest
 from PIL import Image
 
-REPO = Path(__file__).resolve().parents[2]
-CHROOT = REPO / "tools" / "debian_chroot.sh"
-# {Debian suite: (its Blender, its Python's wheel tag, the X display its Xvfb gets)}
-SUITES = {"trixie": ("4.3.2", "cp313", 93), "sid": ("5.2.2", "cp314", 94)}
-SCREEN = (1280, 800)
-CASES = [
-    {"name": "standard", "view_transform": "Standard"},
-    {"name": "filmic_look", "view_transform": "Filmic", "look": "Medium High Contrast"},
-    {"name": "agx_punchy", "view_transform": "AgX", "look": "AgX - Punchy"},
-    {"name": "orange_world", "view_transform": "AgX", "world": [0.8, 0.3, 0.05], "strength": 1.5},
-    {"name": "exposure_gamma", "view_transform": "Standard", "exposure": 0.7, "gamma": 1.3},
-]
+from gui_session import CASES, SCREEN
+
 # Pixels next to the camera frame's edge: its line and the passepartout.
 EDGE = 3
-
-
-def debian_root(suite):
-    if os.geteuid() != 0:
-        pytest.skip("window tests need root (chroot into the Debian root)")
-    if not CHROOT.exists():
-        pytest.skip("no tools/debian_chroot.sh (it comes with tools/setup_debian_blender.sh)")
-    root = Path(subprocess.run([str(CHROOT), "--where", suite], capture_output=True, text=True).stdout.strip())
-    if not (root / ".cellcast-packages").exists():
-        pytest.skip(f"no Debian {suite} root in {root}; run tools/setup_debian_blender.sh {suite}")
-    return root
-
-
-@pytest.fixture(scope="module", params=sorted(SUITES), ids=lambda suite: f"blender{SUITES[suite][0]}")
-def window_run(request, tmp_path_factory):
-    suite = request.param
-    version, python_tag, display = SUITES[suite]
-    debian_root(suite)
-    built = subprocess.run(["bash", str(REPO / "tools" / "build_extension.sh")], cwd=REPO, capture_output=True, text=True)
-    assert built.returncode == 0, f"build_extension.sh failed:\n{built.stdout}\n{built.stderr}"
-    zip_path = Path(built.stdout.strip().splitlines()[-1]).resolve()
-    h5py = [n for n in zipfile.ZipFile(zip_path).namelist() if "/h5py-" in n]
-    if h5py and not any(f"-{python_tag}-" in n for n in h5py):
-        # Blender refuses an extension whose wheels leave out its Python.
-        pytest.skip(f"the zip has no h5py wheel for Blender {version}'s Python ({python_tag})")
-    out = tmp_path_factory.mktemp("window")
-    work = Path(out) / "zip"
-    work.mkdir()
-    (work / zip_path.name).write_bytes(zip_path.read_bytes())
-    script = (f"Xvfb :{display} -screen 0 {SCREEN[0]}x{SCREEN[1]}x24 >/dev/null 2>&1 & xvfb=$!; sleep 2; "
-              f"timeout 300 blender -p 0 0 {SCREEN[0]} {SCREEN[1]} --factory-startup "
-              f"--python {Path(__file__).parent / 'viewport_window.py'} -- "
-              f"{work / zip_path.name} {out} '{json.dumps(CASES)}' > {out / 'blender.log'} 2>&1; "
-              f"rc=$?; kill $xvfb; exit $rc")
-    done = subprocess.run([str(CHROOT), "--bind", str(out), "--bind", str(Path(__file__).parent),
-                           "--env", f"DISPLAY=:{display}", "--env", f"BLENDER_USER_RESOURCES={out / 'user'}",
-                           suite, "bash", "-c", script], capture_output=True, text=True, timeout=400)
-    error = out / "error.txt"
-    assert not error.exists(), error.read_text()
-    assert done.returncode == 0, f"Blender failed:\n{(out / 'blender.log').read_text()[-3000:]}"
-    return out, json.loads((out / "frames.json").read_text())
 
 
 def f12_at_screen_pixels(f12, frame):
@@ -93,7 +36,7 @@ def f12_at_screen_pixels(f12, frame):
 
 @pytest.mark.parametrize("case", [c["name"] for c in CASES])
 def test_camera_view_matches_f12(window_run, case):
-    out, frames = window_run
+    out, frames, _ = window_run
     frame, screen = frames[case]
     assert screen == list(SCREEN)
     shot = np.asarray(Image.open(out / f"{case}.viewport.png").convert("RGB"), dtype=np.float64)
@@ -122,7 +65,7 @@ def test_rendered_shading_draws_no_cage(window_run):
     nowhere), its outline when selected (Blender's orange, (255, 160, 40) in the default theme);
     Solid shading still draws the wireframe. The last colour case (Standard, exposure 0.7)
     has a background of 106 and no volume pixel darker than it in every channel."""
-    out, frames = window_run
+    out, frames, _ = window_run
     black = lambda pixels: int((pixels.max(axis=-1) < 30).sum())
     orange = lambda pixels: int(((pixels[..., 0] > 200) & (np.abs(pixels[..., 1] - 150) < 40) & (pixels[..., 2] < 90)).sum())
     rendered, selected = inside_frame(out, frames, "cage_rendered"), inside_frame(out, frames, "cage_rendered_selected")

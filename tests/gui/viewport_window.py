@@ -1,11 +1,13 @@
-"""(In a real Blender window, run by test_viewport_colours.py) The demo volume in Rendered
+"""(In a real Blender window, run by tests/gui/conftest.py) The demo volume in Rendered
 shading through the camera, for each colour management case: a screenshot of the screen
 (ImageMagick's `import`, from outside Blender's drawing) and F12's image of the same scene
 at the same resolution, with where the camera frame lies in the screenshot.
 
-Usage: blender -p 0 0 W H --factory-startup --python viewport_window.py -- ZIP OUT_DIR CASES_JSON
+Usage: blender -p 0 0 W H --factory-startup --python viewport_window.py -- ZIP OUT_DIR CASES_JSON VTU
 Then, with overlays on, Rendered shading with the volume not selected and selected, and Solid
 shading: cage_rendered.png, cage_rendered_selected.png, cage_solid.png.
+Then window_checks.py's checks 1-6 (VTU: a volume file for the error check): checks.json,
+shots.npz, viewport_rendered.png.
 Writes OUT_DIR/<case>.viewport.png, <case>.f12.png, frames.json, then quits; on any error
 OUT_DIR/error.txt and quits.
 """
@@ -18,23 +20,18 @@ import traceback
 from pathlib import Path
 
 import bpy
-from bpy_extras.view3d_utils import location_3d_to_region_2d
+import numpy as np
 
-ADDON = "bl_ext.user_default.cellcast"
-zip_path, out_dir, cases_json = sys.argv[sys.argv.index("--") + 1:]
+sys.path.insert(0, str(Path(__file__).parent))  # window.py and window_checks.py beside this script
+import window_checks  # noqa: E402
+from window import ADDON, addon_module, camera_frame, view3d  # noqa: E402
+
+zip_path, out_dir, cases_json, vtu_path = sys.argv[sys.argv.index("--") + 1:]
 OUT = Path(out_dir)
 CASES = json.loads(cases_json)
 # The render's size: the camera frame in the viewport at 1:1 zoom.
 WIDTH, HEIGHT = 360, 270
-
-
-def view3d():
-    for window in bpy.context.window_manager.windows:
-        for area in window.screen.areas:
-            if area.type == 'VIEW_3D':
-                region = next(r for r in area.regions if r.type == 'WINDOW')
-                return window, area, region
-    raise RuntimeError("no 3D viewport")
+RESULTS = {}  # window_checks.py's measurements
 
 
 def setup():
@@ -85,19 +82,8 @@ def apply_case(case):
 
 def preview_final():
     """True once every live preview has drawn its full-resolution image and is idle."""
-    workers = list(sys.modules[ADDON + ".engine.preview_worker"]._live)
+    workers = list(addon_module("engine.preview_worker")._live)
     return bool(workers) and all(not w.busy and w.image() is not None and w.image().final for w in workers)
-
-
-def camera_frame():
-    """(left, top, right, bottom) of the camera frame in screen pixels (top-left origin)."""
-    scene = bpy.context.scene
-    window, area, region = view3d()
-    camera = scene.camera
-    corners = [camera.matrix_world @ c for c in camera.data.view_frame(scene=scene)]
-    points = [location_3d_to_region_2d(region, area.spaces.active.region_3d, c) for c in corners]
-    xs, ys = [p.x + region.x for p in points], [window.height - (p.y + region.y) for p in points]
-    return [min(xs), min(ys), max(xs), max(ys)], [window.width, window.height]
 
 
 def steps():
@@ -138,6 +124,17 @@ def steps():
         subprocess.run(["import", "-window", "root", str(OUT / f"cage_{name}.png")], check=True)
         frames[f"cage_{name}"] = camera_frame()
     (OUT / "frames.json").write_text(json.dumps(frames))
+    # The README's checks 1-6, in the state the cage left: overlays on, Solid shading.
+    results, shots = RESULTS, {}
+    yield from window_checks.progressive(results, shots)
+    yield from window_checks.idle(results)
+    yield from window_checks.docs_picture(OUT)
+    yield from window_checks.edits(results)
+    yield from window_checks.errors(results, shots, vtu_path)
+    yield from window_checks.orbit_zoom(results, OUT)
+    yield from window_checks.cancellation(results)
+    (OUT / "checks.json").write_text(json.dumps(results))
+    np.savez_compressed(OUT / "shots.npz", **shots)
 
 
 def run(generator=steps()):
@@ -148,6 +145,7 @@ def run(generator=steps()):
         return None
     except Exception:
         (OUT / "error.txt").write_text(traceback.format_exc())
+        (OUT / "checks.json").write_text(json.dumps(RESULTS))  # what was measured up to the error
         bpy.ops.wm.quit_blender()
         return None
     return delay

@@ -1,0 +1,74 @@
+"""One real Blender window session per Debian Blender (tools/setup_debian_blender.sh's roots,
+under Xvfb): viewport_window.py runs the colour cases, the cage and window_checks.py's checks
+in it, and leaves its screenshots and measurements in a folder; the tests judge them."""
+
+import json
+import os
+import subprocess
+import time
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from fixtures.volume_files import write_gradient_cube
+
+REPO = Path(__file__).resolve().parents[2]
+CHROOT = REPO / "tools" / "debian_chroot.sh"
+# {Debian suite: (its Blender, its Python's wheel tag, the X display its Xvfb gets)}
+SUITES = {"trixie": ("4.3.2", "cp313", 93), "sid": ("5.2.2", "cp314", 94)}
+SCREEN = (1280, 800)
+CASES = [
+    {"name": "standard", "view_transform": "Standard"},
+    {"name": "filmic_look", "view_transform": "Filmic", "look": "Medium High Contrast"},
+    {"name": "agx_punchy", "view_transform": "AgX", "look": "AgX - Punchy"},
+    {"name": "orange_world", "view_transform": "AgX", "world": [0.8, 0.3, 0.05], "strength": 1.5},
+    {"name": "exposure_gamma", "view_transform": "Standard", "exposure": 0.7, "gamma": 1.3},
+]
+SESSION_TIMEOUT_S = 400
+
+
+def debian_root(suite):
+    if os.geteuid() != 0:
+        pytest.skip("window tests need root (chroot into the Debian root)")
+    if not CHROOT.exists():
+        pytest.skip("no tools/debian_chroot.sh (it comes with tools/setup_debian_blender.sh)")
+    root = Path(subprocess.run([str(CHROOT), "--where", suite], capture_output=True, text=True).stdout.strip())
+    if not (root / ".cellcast-packages").exists():
+        pytest.skip(f"no Debian {suite} root in {root}; run tools/setup_debian_blender.sh {suite}")
+    # lexists: `import` is a link through /etc/alternatives, absolute inside the root.
+    missing = [tool for tool in ("Xvfb", "xdotool", "import") if not os.path.lexists(root / "usr" / "bin" / tool)]
+    if missing:
+        pytest.skip(f"the Debian {suite} root in {root} lacks {', '.join(missing)}; run tools/setup_debian_blender.sh {suite}")
+    return root
+
+
+def run_session(suite, out):
+    """Run the window session of `suite`'s Blender into `out`; (frames.json, checks.json, seconds)."""
+    version, python_tag, display = SUITES[suite]
+    debian_root(suite)
+    built = subprocess.run(["bash", str(REPO / "tools" / "build_extension.sh")], cwd=REPO, capture_output=True, text=True)
+    assert built.returncode == 0, f"build_extension.sh failed:\n{built.stdout}\n{built.stderr}"
+    zip_path = Path(built.stdout.strip().splitlines()[-1]).resolve()
+    h5py = [n for n in zipfile.ZipFile(zip_path).namelist() if "/h5py-" in n]
+    if h5py and not any(f"-{python_tag}-" in n for n in h5py):
+        # Blender refuses an extension whose wheels leave out its Python.
+        pytest.skip(f"the zip has no h5py wheel for Blender {version}'s Python ({python_tag})")
+    work = out / "zip"
+    work.mkdir()
+    (work / zip_path.name).write_bytes(zip_path.read_bytes())
+    vtu = write_gradient_cube(out / "cube.vtu", 1.0, n=6)
+    script = (f"Xvfb :{display} -screen 0 {SCREEN[0]}x{SCREEN[1]}x24 >/dev/null 2>&1 & xvfb=$!; sleep 2; "
+              f"timeout {SESSION_TIMEOUT_S - 60} blender -p 0 0 {SCREEN[0]} {SCREEN[1]} --factory-startup "
+              f"--python {Path(__file__).parent / 'viewport_window.py'} -- "
+              f"{work / zip_path.name} {out} '{json.dumps(CASES)}' {vtu} > {out / 'blender.log'} 2>&1; "
+              f"rc=$?; kill $xvfb; exit $rc")
+    started = time.monotonic()
+    done = subprocess.run([str(CHROOT), "--bind", str(out), "--bind", str(Path(__file__).parent),
+                           "--env", f"DISPLAY=:{display}", "--env", f"BLENDER_USER_RESOURCES={out / 'user'}",
+                           suite, "bash", "-c", script], capture_output=True, text=True, timeout=SESSION_TIMEOUT_S)
+    seconds = time.monotonic() - started
+    error = out / "error.txt"
+    assert not error.exists(), error.read_text() + "\n" + (out / "blender.log").read_text()[-3000:]
+    assert done.returncode == 0, f"Blender failed:\n{(out / 'blender.log').read_text()[-3000:]}"
+    return json.loads((out / "frames.json").read_text()), json.loads((out / "checks.json").read_text()), seconds
