@@ -124,7 +124,9 @@ def steps():
         subprocess.run(["import", "-window", "root", str(OUT / f"cage_{name}.png")], check=True)
         frames[f"cage_{name}"] = camera_frame()
     (OUT / "frames.json").write_text(json.dumps(frames))
-    # The README's checks 1-6, in the state the cage left: overlays on, Solid shading.
+    # The README's checks 1-6, in the state the cage left (overlays on, Solid shading), with
+    # the first colour case's colour management (the last one's exposure washes the picture out).
+    apply_case(CASES[0])
     results, shots = RESULTS, {}
     yield from window_checks.progressive(results, shots)
     yield from window_checks.idle(results)
