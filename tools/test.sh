@@ -20,7 +20,7 @@ cargo test --release --quiet --manifest-path native/Cargo.toml
 tools/fuzz.sh 60
 echo "== pytest: core, readers, Blender extension"
 .venv/bin/python -m pytest -q tests --ignore=tests/gui
-# The README's viewport checks in real windows: one session per Debian Blender (about 1.5 minutes
+# The README's viewport checks in real windows: one session per Debian Blender (about 2 minutes
 # each); skipped, saying why, without root or the Debian roots.
 echo "== pytest: real Blender windows (tests/gui)"
 .venv/bin/python -m pytest -q -rs tests/gui
