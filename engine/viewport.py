@@ -33,7 +33,8 @@ class ViewportSession:
         self.draw_cache = viewport_draw.DrawCache()
         self.legend_cache = viewport_draw.LegendCache()
         self.legends = ()  # the newest snapshot's volumes' legends (F12's)
-        self._status = None
+        self.status = None  # the status text shown (update_stats has no getter)
+        _sessions.add(self)
 
     def update_scene(self, engine, depsgraph):
         """The scene changed (Blender calls view_update for every depsgraph update): take a
@@ -81,8 +82,8 @@ class ViewportSession:
         else:
             step = "" if image.final else f" (step {image.step + 1}/{image.steps})"
             text = f"Cellcast | {image.width} x {image.height}{step}"
-        if text != self._status:
-            self._status = text
+        if text != self.status:
+            self.status = text
             engine.update_stats("", text)
 
     def free(self):
@@ -107,6 +108,16 @@ def legend_frame(context):
     xs, ys = [p.x for p in points], [p.y for p in points]
     x, y = round(min(xs)), round(min(ys))
     return (x, y, max(1, round(max(xs)) - x), max(1, round(max(ys)) - y))
+
+
+# Every viewport session: what statuses() reads.
+_sessions = weakref.WeakSet()
+
+
+def statuses():
+    """The status text of each open viewport preview (Blender keeps update_stats' text with no
+    getter): what a script, or the window tests, can read of what the viewport says."""
+    return [s.status for s in list(_sessions) if not s.worker.closed]
 
 
 class RedrawTimer:
