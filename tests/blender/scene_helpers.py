@@ -78,6 +78,17 @@ def constant_transfer_function(obj, opacity, density, color=(1.0, 1.0, 1.0)):
     settings.density = density
 
 
+def world_background(scene, color, strength):
+    """A new World for the scene whose Background node is `color` x `strength`; the World."""
+    world = scene.world = bpy.data.worlds.new("World")
+    if bpy.app.version < (5, 0, 0):
+        world.use_nodes = True  # 5.0+: a world always uses its nodes
+    background = next(node for node in world.node_tree.nodes if node.type == 'BACKGROUND')
+    background.inputs["Color"].default_value = (*color, 1.0)
+    background.inputs["Strength"].default_value = strength
+    return world
+
+
 def enable_passes(scene):
     view_layer = scene.view_layers[0]
     view_layer.use_pass_z = True

@@ -408,19 +408,13 @@ def test_orthographic_viewport_sees_behind_its_view_point(blender, cube):
 def preview_over_world(cube_path, out_path, color, strength):
     """(In Blender) The preview worker's final image of a camera view with the film not
     transparent, in a World whose Background node is `color` x `strength`, and F12's render."""
-    import bpy
     from scene_helpers import addon_module, camera_viewport_view, preview_scene, scene_snapshot, \
-        write_multilayer_exr
+        world_background, write_multilayer_exr
 
     width, height = 48, 36
     scene, camera_object, obj = preview_scene(cube_path, width, height, CAMERAS["perspective"])
     scene.render.film_transparent = False
-    world = scene.world = bpy.data.worlds.new("World")
-    if bpy.app.version < (5, 0, 0):
-        world.use_nodes = True  # 5.0+: a world always uses its nodes
-    background = next(node for node in world.node_tree.nodes if node.type == 'BACKGROUND')
-    background.inputs["Color"].default_value = (*color, 1.0)
-    background.inputs["Strength"].default_value = strength
+    world_background(scene, color, strength)
     exr = write_multilayer_exr(scene, out_path)
     worker = addon_module("engine.preview_worker").PreviewWorker()
     worker.set_snapshot(scene_snapshot())

@@ -116,30 +116,24 @@ def test_camera_clip_range_cuts_the_volume(blender, cube, tmp_path, integration)
     assert np.allclose(alpha[14:34, 18:46], 1.0 - math.exp(-OPACITY * DENSITY * 1.0), atol=2e-3)
 
 
-def world_background(cube_path, out_path, color, strength):
+def world_scene(cube_path, out_path, color, strength):
     """(In Blender) The cube of render_cube with the film not transparent, in a World whose
     Background node is `color` x `strength` and whose viewport colour is something else."""
-    import bpy
     from scene_helpers import add_camera, constant_transfer_function, empty_scene, import_volume, \
-        write_multilayer_exr
+        world_background, write_multilayer_exr
 
     scene = empty_scene(64, 48)
     scene.render.film_transparent = False
     add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
     constant_transfer_function(import_volume(cube_path), OPACITY, DENSITY)
-    world = scene.world = bpy.data.worlds.new("World")
-    if bpy.app.version < (5, 0, 0):
-        world.use_nodes = True  # 5.0+: a world always uses its nodes
-    background = next(node for node in world.node_tree.nodes if node.type == 'BACKGROUND')
-    background.inputs["Color"].default_value = (*color, 1.0)
-    background.inputs["Strength"].default_value = strength
+    world = world_background(scene, color, strength)
     world.color = (0.9, 0.0, 0.9)  # the viewport display colour: not what a render shows
     return {"exr": write_multilayer_exr(scene, out_path)}
 
 
 def test_opaque_film_shows_the_worlds_background_node(blender, cube, tmp_path):
     color, strength = [0.2, 0.1, 0.05], 2.0
-    done = blender.run(world_background, cube_path=cube, out_path=str(tmp_path / "world"),
+    done = blender.run(world_scene, cube_path=cube, out_path=str(tmp_path / "world"),
                        color=color, strength=strength)
     channels = read_channels(done["exr"])
     rgba = np.stack([channels[f"ViewLayer.Combined.{c}"] for c in "RGBA"], axis=-1)
