@@ -135,26 +135,27 @@ class BlenderFont:
     def __init__(self, blf, imbuf):
         self._blf, self._imbuf = blf, imbuf
         self._folder = None
-        self._font = None
+        self._copy = None  # our copy of Blender's UI font file ("" where it has none)
 
     def _font_id(self):
         """A font id of our own: blf.load of the file Blender already loaded returns Blender's
         UI font id, whose size, colour and buffer the interface's drawing (in another thread
-        during F12) would share, so a copy of the file is loaded under another name."""
-        if self._font is None:
+        during F12) would share, so a copy of the file is loaded under another name. Loaded
+        at every use: Blender drops the fonts scripts loaded when it opens a file (a kept
+        id is then unknown to blf), and blf.load of a file it holds returns its id."""
+        if self._copy is None:
             import bpy
 
             self._folder = tempfile.mkdtemp(prefix="cellcast-legend-")
             atexit.register(shutil.rmtree, self._folder, ignore_errors=True)
             fonts = bpy.utils.system_resource('DATAFILES', path="fonts")
             source = os.path.join(fonts, "Inter.woff2") if fonts else ""
-            font = -1
+            self._copy = ""
             if os.path.isfile(source):
-                copy = os.path.join(self._folder, "cellcast-legend-Inter.woff2")
-                shutil.copyfile(source, copy)
-                font = self._blf.load(copy)
-            self._font = font if font >= 0 else 0  # 0: the UI font itself, if Inter is not found
-        return self._font
+                self._copy = os.path.join(self._folder, "cellcast-legend-Inter.woff2")
+                shutil.copyfile(source, self._copy)
+        font = self._blf.load(self._copy) if self._copy else -1
+        return font if font >= 0 else 0  # 0: the UI font itself, if Inter is not found
 
     def width(self, text):
         font = self._font_id()

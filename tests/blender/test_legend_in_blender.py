@@ -216,3 +216,28 @@ def test_a_field_name_with_units_and_symbols_draws_as_it_is_written(blender, tmp
     upper = masks[UNICODE_NAME.upper()]
     assert masks[UNICODE_NAME].shape != upper.shape or np.abs(masks[UNICODE_NAME] - upper).max() > 0.5, \
         "lower case is drawn as lower case"
+
+
+def legends_in_two_files(first_path, second_path, out_path):
+    """(In Blender) F12 with a legend, then another file opened (Blender drops the fonts that
+    scripts loaded) and F12 of another volume, with a legend of another title: each render's
+    EXR."""
+    from scene_helpers import add_camera, empty_scene, import_volume, write_multilayer_exr
+
+    exrs = []
+    for i, path in enumerate((first_path, second_path)):
+        scene = empty_scene(320, 160)
+        add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
+        import_volume(path, legend=True)
+        scene.view_layers[0].cellcast.use_pass_legend = True
+        exrs.append(write_multilayer_exr(scene, f"{out_path}_{i}"))
+    return exrs
+
+
+def test_the_legend_draws_after_another_file_is_opened(blender, tmp_path):
+    # The legend's font was kept by its id, which Blender forgets when it opens a file: F12
+    # then failed with "bind_imbuf: unknown fontid" (tools/demo.sh's second scene).
+    first = write_gradient_cube(tmp_path / "first.vtu", scale=1.0, name="pressure")
+    second = write_gradient_cube(tmp_path / "second.vtu", scale=1.0, name="temperature")
+    for exr in blender.run(legends_in_two_files, first_path=first, second_path=second, out_path=str(tmp_path / "f12")):
+        assert rgba(read_channels(exr), "Legend")[..., 3].max() > 0.9, "the legend is drawn"
