@@ -120,7 +120,7 @@ def render_fire_scene(out_dir):
     ramp = fire.cellcast.color_ramp
     for element in ramp.elements:  # cool air clear, the hot plume dense
         element.color = (*element.color[:3], min(1.0, max(0.0, element.position - 0.1) * 1.5))
-    fire.cellcast.density = 40.0  # optical depth across the room's diagonal at full opacity
+    fire.cellcast.density = 10.0  # optical depth across the room's mean chord (4 V / S) at full opacity
     material = bpy.data.materials.new("Plaster")
     if material.node_tree is None:  # 4.x: a new material has no nodes until asked
         material.use_nodes = True
