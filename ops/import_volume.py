@@ -180,6 +180,7 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
     def execute(self, context):
         path, q_path = self._paths()
         chosen_q = q_path
+        stem = os.path.splitext(os.path.basename(path))[0]  # the file chosen names the object (a Q file too)
         # Read everything before creating anything, so that a failure leaves the scene unchanged.
         try:
             found_q = None
@@ -233,7 +234,6 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
             settings.block = block or ""
             settings.cgns_base, settings.cgns_solution = self.cgns_base, self.cgns_solution
 
-        stem = os.path.splitext(os.path.basename(path))[0]
         objects = []
         for block, volume in named:
             name = f"{stem} {block}" if block else stem

@@ -287,6 +287,22 @@ def save_plot3d_scene(grid_path, blend_path):
             "holder_names": [settings.file_holder.name, settings.q_file_holder.name]}
 
 
+def import_chosen_file(path):
+    """(In Blender) Import `path` alone in an empty scene: the object's name and its files."""
+    from scene_helpers import empty_scene, import_volume
+
+    empty_scene(16, 16)
+    obj = import_volume(path)
+    return {"name": obj.name, "filepath": obj.cellcast.filepath, "q_filepath": obj.cellcast.q_filepath}
+
+
+def test_a_chosen_plot3d_solution_names_the_object_and_finds_its_grid(blender, tmp_path):
+    """Choosing the Q file itself: its grid becomes the File, the Q file the Q File, and the
+    object keeps the name of the file the user chose."""
+    grid, q = _write_plot3d_pair(tmp_path / "data")
+    assert blender.run(import_chosen_file, path=str(q)) == {"name": "wingq", "filepath": str(grid), "q_filepath": str(q)}
+
+
 def test_a_found_plot3d_solution_travels_with_its_grid(blender, tmp_path):
     """The import finds the grid's Q file beside it (wingxyz.bin -> wingq.bin) and records it
     as if chosen, in a holder of its own: BAT and Pack for Render Farm pack it, and the job
