@@ -15,6 +15,9 @@ tools/setup_blender.sh
 # (about 3 minutes the first time for both, then a no-op); where they cannot be made (no root, no Debian
 # archive), tests/blender/test_distribution_blender.py skips, saying why.
 tools/setup_debian_blender.sh || echo "== Debian's Blender roots not made: their tests will skip"
+echo "== rustfmt --check (native/, native/fuzz/)"
+cargo fmt --check --manifest-path native/Cargo.toml
+cargo fmt --check --manifest-path native/fuzz/Cargo.toml
 echo "== cargo test (native/)"
 cargo test --release --quiet --manifest-path native/Cargo.toml
 tools/fuzz.sh 60

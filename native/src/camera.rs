@@ -48,7 +48,8 @@ pub struct ViewFrame {
 }
 
 fn invert3(m: [[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
-    let det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+    let det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+        - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
         + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
     if !(det.abs() > 1e-300) || !det.is_finite() {
         return None;
@@ -88,26 +89,38 @@ impl Camera {
         clip: Option<(f64, f64)>,
     ) -> Result<Camera> {
         if cam_to_world.iter().flatten().any(|x| !x.is_finite()) {
-            return Err(InputError::new("cam_to_world has a value that is not finite"));
+            return Err(InputError::new(
+                "cam_to_world has a value that is not finite",
+            ));
         }
         if cam_to_world[3] != [0.0, 0.0, 0.0, 1.0] {
-            return Err(InputError::new("cam_to_world must be an affine 4x4 matrix (last row 0 0 0 1)"));
+            return Err(InputError::new(
+                "cam_to_world must be an affine 4x4 matrix (last row 0 0 0 1)",
+            ));
         }
         let linear = [
             [cam_to_world[0][0], cam_to_world[0][1], cam_to_world[0][2]],
             [cam_to_world[1][0], cam_to_world[1][1], cam_to_world[1][2]],
             [cam_to_world[2][0], cam_to_world[2][1], cam_to_world[2][2]],
         ];
-        let inverse = invert3(linear).ok_or_else(|| InputError::new("cam_to_world is singular (a camera axis has zero length)"))?;
+        let inverse = invert3(linear).ok_or_else(|| {
+            InputError::new("cam_to_world is singular (a camera axis has zero length)")
+        })?;
         if width == 0 || height == 0 {
-            return Err(InputError::new(format!("the image must have at least one pixel, got {width}x{height}")));
+            return Err(InputError::new(format!(
+                "the image must have at least one pixel, got {width}x{height}"
+            )));
         }
         if width > 65536 || height > 65536 {
-            return Err(InputError::new(format!("image size {width}x{height} exceeds 65536 pixels on a side")));
+            return Err(InputError::new(format!(
+                "image size {width}x{height} exceeds 65536 pixels on a side"
+            )));
         }
         let [l, r, b, t] = frame;
         if !frame.iter().all(|x| x.is_finite()) || !(r > l) || !(t > b) {
-            return Err(InputError::new(format!("frame must be finite with left < right and bottom < top, got {frame:?}")));
+            return Err(InputError::new(format!(
+                "frame must be finite with left < right and bottom < top, got {frame:?}"
+            )));
         }
         let region = region.unwrap_or([0, 0, width, height]);
         let [x0, y0, x1, y1] = region;
@@ -118,7 +131,9 @@ impl Camera {
         }
         let clip = clip.unwrap_or((0.0, f64::INFINITY));
         if !(clip.0 >= 0.0 && clip.1 > clip.0) || clip.0.is_infinite() {
-            return Err(InputError::new(format!("clip must be (start, end) with 0 <= start < end, got {clip:?}")));
+            return Err(InputError::new(format!(
+                "clip must be (start, end) with 0 <= start < end, got {clip:?}"
+            )));
         }
         Ok(Camera {
             linear,
@@ -141,27 +156,58 @@ impl Camera {
     /// where a parameter is.
     pub fn in_mesh_space(&self, mesh_to_world: [[f64; 4]; 4]) -> Result<Camera> {
         if mesh_to_world.iter().flatten().any(|x| !x.is_finite()) {
-            return Err(InputError::new("mesh_to_world has a value that is not finite"));
+            return Err(InputError::new(
+                "mesh_to_world has a value that is not finite",
+            ));
         }
         if mesh_to_world[3] != [0.0, 0.0, 0.0, 1.0] {
-            return Err(InputError::new("mesh_to_world must be an affine 4x4 matrix (last row 0 0 0 1)"));
+            return Err(InputError::new(
+                "mesh_to_world must be an affine 4x4 matrix (last row 0 0 0 1)",
+            ));
         }
-        let linear = [0, 1, 2].map(|r| [mesh_to_world[r][0], mesh_to_world[r][1], mesh_to_world[r][2]]);
-        let to_mesh = invert3(linear).ok_or_else(|| InputError::new("mesh_to_world is singular (it flattens the volume)"))?;
-        let offset = [mesh_to_world[0][3], mesh_to_world[1][3], mesh_to_world[2][3]];
+        let linear = [0, 1, 2].map(|r| {
+            [
+                mesh_to_world[r][0],
+                mesh_to_world[r][1],
+                mesh_to_world[r][2],
+            ]
+        });
+        let to_mesh = invert3(linear)
+            .ok_or_else(|| InputError::new("mesh_to_world is singular (it flattens the volume)"))?;
+        let offset = [
+            mesh_to_world[0][3],
+            mesh_to_world[1][3],
+            mesh_to_world[2][3],
+        ];
         // cam_to_mesh = mesh_to_world^-1 cam_to_world, column by column.
-        let columns = [0, 1, 2].map(|c| mul(&to_mesh, [self.linear[0][c], self.linear[1][c], self.linear[2][c]]));
+        let columns = [0, 1, 2].map(|c| {
+            mul(
+                &to_mesh,
+                [self.linear[0][c], self.linear[1][c], self.linear[2][c]],
+            )
+        });
         let translation = mul(&to_mesh, sub(self.translation, offset));
         let mut cam_to_mesh = [[0.0, 0.0, 0.0, 1.0]; 4];
         for r in 0..3 {
             cam_to_mesh[r] = [columns[0][r], columns[1][r], columns[2][r], translation[r]];
         }
-        Camera::new(cam_to_mesh, self.projection, self.width, self.height, self.frame, Some(self.region), Some(self.clip))
-            .map_err(|e| InputError::new(format!("the camera in the volume's space: {}", e.0)))
+        Camera::new(
+            cam_to_mesh,
+            self.projection,
+            self.width,
+            self.height,
+            self.frame,
+            Some(self.region),
+            Some(self.clip),
+        )
+        .map_err(|e| InputError::new(format!("the camera in the volume's space: {}", e.0)))
     }
 
     pub fn region_size(&self) -> (usize, usize) {
-        ((self.region[2] - self.region[0]) as usize, (self.region[3] - self.region[1]) as usize)
+        (
+            (self.region[2] - self.region[0]) as usize,
+            (self.region[3] - self.region[1]) as usize,
+        )
     }
 
     fn to_mesh_dir(&self, v: Vec3) -> Vec3 {
@@ -169,7 +215,11 @@ impl Camera {
     }
 
     pub fn view_frame(&self) -> ViewFrame {
-        ViewFrame { projection: self.projection, eye: self.translation, axis: self.to_mesh_dir([0.0, 0.0, -1.0]) }
+        ViewFrame {
+            projection: self.projection,
+            eye: self.translation,
+            axis: self.to_mesh_dir([0.0, 0.0, -1.0]),
+        }
     }
 
     /// Camera-space position of a pixel centre on the view rectangle.
@@ -187,12 +237,34 @@ impl Camera {
             Projection::Perspective => {
                 let len = (x * x + y * y + 1.0).sqrt();
                 let dir = self.to_mesh_dir([x / len, y / len, -1.0 / len]);
-                self.clipped(Ray { origin: self.translation, dir, param: dir, dir_len2: dot(dir, dir), depth_per_t: 1.0 / len, t_min: 0.0, t_max: 0.0, through: [0.0; 3], reach: 0.0, sign_bound: 0.0 })
+                self.clipped(Ray {
+                    origin: self.translation,
+                    dir,
+                    param: dir,
+                    dir_len2: dot(dir, dir),
+                    depth_per_t: 1.0 / len,
+                    t_min: 0.0,
+                    t_max: 0.0,
+                    through: [0.0; 3],
+                    reach: 0.0,
+                    sign_bound: 0.0,
+                })
             }
             Projection::Orthographic => {
                 let offset = self.to_mesh_dir([x, y, 0.0]);
                 let dir = self.to_mesh_dir([0.0, 0.0, -1.0]);
-                self.clipped(Ray { origin: add(self.translation, offset), dir, param: offset, dir_len2: dot(dir, dir), depth_per_t: 1.0, t_min: 0.0, t_max: 0.0, through: [0.0; 3], reach: 0.0, sign_bound: 0.0 })
+                self.clipped(Ray {
+                    origin: add(self.translation, offset),
+                    dir,
+                    param: offset,
+                    dir_len2: dot(dir, dir),
+                    depth_per_t: 1.0,
+                    t_min: 0.0,
+                    t_max: 0.0,
+                    through: [0.0; 3],
+                    reach: 0.0,
+                    sign_bound: 0.0,
+                })
             }
         }
     }
@@ -209,8 +281,14 @@ impl Camera {
 
     /// This camera for rendering `points`: it knows how far they are, to bound rounding.
     pub fn for_points(&self, points: &[Vec3]) -> Camera {
-        let radius = points.iter().map(|&p| l1(sub(p, self.translation))).fold(0.0, f64::max);
-        Camera { scene_radius: radius, ..*self }
+        let radius = points
+            .iter()
+            .map(|&p| l1(sub(p, self.translation)))
+            .fold(0.0, f64::max);
+        Camera {
+            scene_radius: radius,
+            ..*self
+        }
     }
 
     fn clipped(&self, ray: Ray) -> Ray {
@@ -268,9 +346,15 @@ impl Camera {
             return None;
         } else if projected.iter().any(Option::is_none) {
             // Straddles the camera plane: every pixel is a candidate.
-            return self.region_pixels((x0 as f64, x0 as f64 + w as f64 - 1.0), (y0 as f64, y0 as f64 + h as f64 - 1.0));
+            return self.region_pixels(
+                (x0 as f64, x0 as f64 + w as f64 - 1.0),
+                (y0 as f64, y0 as f64 + h as f64 - 1.0),
+            );
         }
-        let (mut cols, mut rows) = ((f64::INFINITY, f64::NEG_INFINITY), (f64::INFINITY, f64::NEG_INFINITY));
+        let (mut cols, mut rows) = (
+            (f64::INFINITY, f64::NEG_INFINITY),
+            (f64::INFINITY, f64::NEG_INFINITY),
+        );
         for (col, row) in projected.into_iter().flatten() {
             cols = (cols.0.min(col), cols.1.max(col));
             rows = (rows.0.min(row), rows.1.max(row));
@@ -281,7 +365,11 @@ impl Camera {
     /// The region's pixels (region coordinates, inclusive ranges) whose centres lie in the
     /// rectangle of continuous image pixel coordinates `cols` x `rows`, with a small
     /// margin; None when there is none.
-    pub fn region_pixels(&self, cols: (f64, f64), rows: (f64, f64)) -> Option<((u32, u32), (u32, u32))> {
+    pub fn region_pixels(
+        &self,
+        cols: (f64, f64),
+        rows: (f64, f64),
+    ) -> Option<((u32, u32), (u32, u32))> {
         let (w, h) = self.region_size();
         let [x0, y0, _, _] = self.region;
         // A small margin in pixels: projection and ray generation round differently.
@@ -291,6 +379,9 @@ impl Camera {
             let hi = (hi + MARGIN).floor().min(n as f64 - 1.0);
             (lo <= hi).then_some((lo as u32, hi as u32))
         };
-        Some((clamp(cols.0 - x0 as f64, cols.1 - x0 as f64, w)?, clamp(rows.0 - y0 as f64, rows.1 - y0 as f64, h)?))
+        Some((
+            clamp(cols.0 - x0 as f64, cols.1 - x0 as f64, w)?,
+            clamp(rows.0 - y0 as f64, rows.1 - y0 as f64, h)?,
+        ))
     }
 }

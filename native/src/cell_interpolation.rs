@@ -26,7 +26,16 @@ pub type Monomials = [f64; 8];
 #[inline]
 fn monomials(kind: CellType, v: &[f64]) -> Monomials {
     match kind {
-        CellType::Tetra => [v[0], v[1] - v[0], v[2] - v[0], v[3] - v[0], 0.0, 0.0, 0.0, 0.0],
+        CellType::Tetra => [
+            v[0],
+            v[1] - v[0],
+            v[2] - v[0],
+            v[3] - v[0],
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ],
         CellType::Hexahedron => [
             v[0],
             v[1] - v[0],
@@ -37,28 +46,60 @@ fn monomials(kind: CellType, v: &[f64]) -> Monomials {
             v[0] - v[3] + v[7] - v[4],
             -v[0] + v[1] - v[2] + v[3] + v[4] - v[5] + v[6] - v[7],
         ],
-        CellType::Wedge => [v[0], v[1] - v[0], v[2] - v[0], v[3] - v[0], 0.0, v[0] - v[1] - v[3] + v[4], v[0] - v[2] - v[3] + v[5], 0.0],
-        CellType::Pyramid => [v[0], v[1] - v[0], v[3] - v[0], v[4] - v[0], v[0] - v[1] + v[2] - v[3], v[0] - v[1], v[0] - v[3], -v[0] + v[1] - v[2] + v[3]],
+        CellType::Wedge => [
+            v[0],
+            v[1] - v[0],
+            v[2] - v[0],
+            v[3] - v[0],
+            0.0,
+            v[0] - v[1] - v[3] + v[4],
+            v[0] - v[2] - v[3] + v[5],
+            0.0,
+        ],
+        CellType::Pyramid => [
+            v[0],
+            v[1] - v[0],
+            v[3] - v[0],
+            v[4] - v[0],
+            v[0] - v[1] + v[2] - v[3],
+            v[0] - v[1],
+            v[0] - v[3],
+            -v[0] + v[1] - v[2] + v[3],
+        ],
     }
 }
 
 /// The value at `u` of the combination with coefficients `m`.
 #[inline]
 pub fn eval(m: &Monomials, [a, b, c]: Vec3) -> f64 {
-    m[0] + m[1] * a + m[2] * b + m[3] * c + m[4] * a * b + m[5] * a * c + m[6] * b * c + m[7] * a * b * c
+    m[0] + m[1] * a
+        + m[2] * b
+        + m[3] * c
+        + m[4] * a * b
+        + m[5] * a * c
+        + m[6] * b * c
+        + m[7] * a * b * c
 }
 
 /// The gradient at `u` (over a, b, c) of the combination with coefficients `m`.
 #[inline]
 pub fn gradient(m: &Monomials, [a, b, c]: Vec3) -> Vec3 {
-    [m[1] + m[4] * b + m[5] * c + m[7] * b * c, m[2] + m[4] * a + m[6] * c + m[7] * a * c, m[3] + m[5] * a + m[6] * b + m[7] * a * b]
+    [
+        m[1] + m[4] * b + m[5] * c + m[7] * b * c,
+        m[2] + m[4] * a + m[6] * c + m[7] * a * c,
+        m[3] + m[5] * a + m[6] * b + m[7] * a * b,
+    ]
 }
 
 /// A bound on the L1 norm of the gradient of `m` over the unit cube of local coordinates
 /// (every kind's cell lies in it): each monomial's partials are at most 1 there.
 #[inline]
 pub fn gradient_bound(m: &Monomials) -> f64 {
-    m[1].abs() + m[2].abs() + m[3].abs() + 2.0 * (m[4].abs() + m[5].abs() + m[6].abs()) + 3.0 * m[7].abs()
+    m[1].abs()
+        + m[2].abs()
+        + m[3].abs()
+        + 2.0 * (m[4].abs() + m[5].abs() + m[6].abs())
+        + 3.0 * m[7].abs()
 }
 
 /// The cubic (coefficients of 1, s, s^2, s^3) that `m` is along the straight path
@@ -72,10 +113,27 @@ pub fn along(m: &Monomials, u0: Vec3, d: Vec3) -> [f64; 4] {
     let ab = [a0 * b0, a0 * db + b0 * da, da * db];
     let ac = [a0 * c0, a0 * dc + c0 * da, da * dc];
     let bc = [b0 * c0, b0 * dc + c0 * db, db * dc];
-    let abc = [ab[0] * c0, ab[0] * dc + ab[1] * c0, ab[1] * dc + ab[2] * c0, ab[2] * dc];
+    let abc = [
+        ab[0] * c0,
+        ab[0] * dc + ab[1] * c0,
+        ab[1] * dc + ab[2] * c0,
+        ab[2] * dc,
+    ];
     [
-        m[0] + m[1] * a0 + m[2] * b0 + m[3] * c0 + m[4] * ab[0] + m[5] * ac[0] + m[6] * bc[0] + m[7] * abc[0],
-        m[1] * da + m[2] * db + m[3] * dc + m[4] * ab[1] + m[5] * ac[1] + m[6] * bc[1] + m[7] * abc[1],
+        m[0] + m[1] * a0
+            + m[2] * b0
+            + m[3] * c0
+            + m[4] * ab[0]
+            + m[5] * ac[0]
+            + m[6] * bc[0]
+            + m[7] * abc[0],
+        m[1] * da
+            + m[2] * db
+            + m[3] * dc
+            + m[4] * ab[1]
+            + m[5] * ac[1]
+            + m[6] * bc[1]
+            + m[7] * abc[1],
         m[4] * ab[2] + m[5] * ac[2] + m[6] * bc[2] + m[7] * abc[2],
         m[7] * abc[3],
     ]
@@ -100,19 +158,41 @@ impl CellMap {
             }
         }
         // (Written out: an array's `map` is not always inlined, and this runs per segment.)
-        CellMap { kind, x: [monomials(kind, &coords[0]), monomials(kind, &coords[1]), monomials(kind, &coords[2])] }
+        CellMap {
+            kind,
+            x: [
+                monomials(kind, &coords[0]),
+                monomials(kind, &coords[1]),
+                monomials(kind, &coords[2]),
+            ],
+        }
     }
 
     #[inline]
     pub fn point(&self, u: Vec3) -> Vec3 {
-        [eval(&self.x[0], u), eval(&self.x[1], u), eval(&self.x[2], u)]
+        [
+            eval(&self.x[0], u),
+            eval(&self.x[1], u),
+            eval(&self.x[2], u),
+        ]
     }
 
     /// The point at `u` and the Jacobian's columns there (derivatives along a, b, c).
     #[inline]
     pub fn point_and_jacobian(&self, u: Vec3) -> (Vec3, [Vec3; 3]) {
-        let g = [gradient(&self.x[0], u), gradient(&self.x[1], u), gradient(&self.x[2], u)];
-        (self.point(u), [[g[0][0], g[1][0], g[2][0]], [g[0][1], g[1][1], g[2][1]], [g[0][2], g[1][2], g[2][2]]])
+        let g = [
+            gradient(&self.x[0], u),
+            gradient(&self.x[1], u),
+            gradient(&self.x[2], u),
+        ];
+        (
+            self.point(u),
+            [
+                [g[0][0], g[1][0], g[2][0]],
+                [g[0][1], g[1][1], g[2][1]],
+                [g[0][2], g[1][2], g[2][2]],
+            ],
+        )
     }
 
     /// The largest coefficient (by coordinate) of the non-linear monomials summed: zero
@@ -120,7 +200,9 @@ impl CellMap {
     /// parallel translated ends). Over the unit cube the map differs from its tangent at
     /// any point by at most this times 3 (each monomial's own remainder is at most 1).
     pub fn nonlinearity(&self) -> f64 {
-        (4..8).map(|k| self.x.iter().map(|m| m[k].abs()).fold(0.0, f64::max)).sum()
+        (4..8)
+            .map(|k| self.x.iter().map(|m| m[k].abs()).fold(0.0, f64::max))
+            .sum()
     }
 
     /// Local coordinates of `p` by Newton's method from `guess` (they may lie outside the
@@ -134,7 +216,13 @@ impl CellMap {
     /// `contraction * d^2` (0 for an affine map; infinite when unknown: then the step
     /// itself must be under `settled`, what is left after it being far smaller still, as
     /// the method converges quadratically).
-    pub fn locate_within(&self, p: Vec3, guess: Vec3, settled: f64, contraction: f64) -> Option<Vec3> {
+    pub fn locate_within(
+        &self,
+        p: Vec3,
+        guess: Vec3,
+        settled: f64,
+        contraction: f64,
+    ) -> Option<Vec3> {
         let mut u = guess;
         for _ in 0..30 {
             let (x, jac) = self.point_and_jacobian(u);
@@ -223,10 +311,13 @@ pub fn field_bounds(mesh: &Mesh, c: usize) -> (f64, f64) {
     match &mesh.scalars {
         Scalars::Constant => (0.0, 0.0),
         Scalars::Cell(v) => (v[c] as f64, v[c] as f64),
-        Scalars::Point(v) => mesh.cells.vertices(c).iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &p| {
-            let s = v[p as usize] as f64;
-            (lo.min(s), hi.max(s))
-        }),
+        Scalars::Point(v) => mesh.cells.vertices(c).iter().fold(
+            (f64::INFINITY, f64::NEG_INFINITY),
+            |(lo, hi), &p| {
+                let s = v[p as usize] as f64;
+                (lo.min(s), hi.max(s))
+            },
+        ),
     }
 }
 
@@ -245,14 +336,39 @@ mod tests {
             CellType::Tetra => vec![1.0 - a - b - c, a, b, c],
             CellType::Hexahedron => {
                 let f = |x: f64, k: i32| if k == 1 { x } else { 1.0 - x };
-                let corners = [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]];
-                corners.iter().map(|k| f(a, k[0]) * f(b, k[1]) * f(c, k[2])).collect()
+                let corners = [
+                    [0, 0, 0],
+                    [1, 0, 0],
+                    [1, 1, 0],
+                    [0, 1, 0],
+                    [0, 0, 1],
+                    [1, 0, 1],
+                    [1, 1, 1],
+                    [0, 1, 1],
+                ];
+                corners
+                    .iter()
+                    .map(|k| f(a, k[0]) * f(b, k[1]) * f(c, k[2]))
+                    .collect()
             }
             CellType::Wedge => {
                 let t = 1.0 - a - b;
-                vec![t * (1.0 - c), a * (1.0 - c), b * (1.0 - c), t * c, a * c, b * c]
+                vec![
+                    t * (1.0 - c),
+                    a * (1.0 - c),
+                    b * (1.0 - c),
+                    t * c,
+                    a * c,
+                    b * c,
+                ]
             }
-            CellType::Pyramid => vec![(1.0 - a) * (1.0 - b) * (1.0 - c), a * (1.0 - b) * (1.0 - c), a * b * (1.0 - c), (1.0 - a) * b * (1.0 - c), c],
+            CellType::Pyramid => vec![
+                (1.0 - a) * (1.0 - b) * (1.0 - c),
+                a * (1.0 - b) * (1.0 - c),
+                a * b * (1.0 - c),
+                (1.0 - a) * b * (1.0 - c),
+                c,
+            ],
         }
     }
 
@@ -276,7 +392,10 @@ mod tests {
                     let (mut up, mut dn) = (u, u);
                     up[k] += 1e-6;
                     dn[k] -= 1e-6;
-                    assert!((g[k] - (eval(&m, up) - eval(&m, dn)) / 2e-6).abs() < 1e-6, "{kind:?} gradient");
+                    assert!(
+                        (g[k] - (eval(&m, up) - eval(&m, dn)) / 2e-6).abs() < 1e-6,
+                        "{kind:?} gradient"
+                    );
                 }
             }
         }

@@ -40,7 +40,9 @@
 //! and its remainder gives the bound of step 1, which is what lets most cells skip
 //! Newton's method altogether.
 
-use crate::cell_interpolation::{along, centre, field_bounds, field_monomials, gradient_bound, solve3, CellMap, Monomials};
+use crate::cell_interpolation::{
+    along, centre, field_bounds, field_monomials, gradient_bound, solve3, CellMap, Monomials,
+};
 use crate::compositing::SegmentSink;
 use crate::geometry::{add, cross, dot, scale, sub, Vec3};
 use crate::integration::Integrator;
@@ -86,7 +88,10 @@ pub fn field_tolerance(tf: &TransferFunction) -> FieldTolerance {
         ScalarScale::Linear => (hi - lo, None),
         ScalarScale::Log => ((hi / lo).ln(), Some((lo, hi))),
     };
-    FieldTolerance { per_unit: width * FIELD_FRACTION / tf.steepness().max(1.0), log_range }
+    FieldTolerance {
+        per_unit: width * FIELD_FRACTION / tf.steepness().max(1.0),
+        log_range,
+    }
 }
 
 impl FieldTolerance {
@@ -156,7 +161,16 @@ fn lerp(a: Vec3, b: Vec3, s: f64) -> Vec3 {
 /// cannot be inverted), its field the cell's own to within `field_tolerance` (over the
 /// cell's range of field; each span's own, see `straight`). Returns whether nothing beyond
 /// can be seen (as `SegmentSink::span`).
-pub fn composite<K: SegmentSink>(out: &mut K, integrator: &Integrator<'_>, ray: &Ray, mesh: &Mesh, cell: usize, from: (f64, f64), to: (f64, f64), field_tolerance: FieldTolerance) -> bool {
+pub fn composite<K: SegmentSink>(
+    out: &mut K,
+    integrator: &Integrator<'_>,
+    ray: &Ray,
+    mesh: &Mesh,
+    cell: usize,
+    from: (f64, f64),
+    to: (f64, f64),
+    field_tolerance: FieldTolerance,
+) -> bool {
     let tolerance = field_tolerance.in_cell(mesh, cell);
     let map = CellMap::of(mesh, cell);
     let field = field_monomials(mesh, cell);
@@ -166,12 +180,25 @@ pub fn composite<K: SegmentSink>(out: &mut K, integrator: &Integrator<'_>, ray: 
     let half = 0.5 * tolerance;
     let uc = centre(map.kind);
     let (xc, jc) = map.point_and_jacobian(uc);
-    let Some(inv) = inverse(jc) else { return out.span(integrator, ray, from, to) };
+    let Some(inv) = inverse(jc) else {
+        return out.span(integrator, ray, from, to);
+    };
     let tangent = |p: Vec3| add(uc, apply(&inv, sub(p, xc)));
     let (g0, g1) = (tangent(at(t0)), tangent(at(t1)));
-    let inv_norm = inv.iter().map(|r| r[0].abs() + r[1].abs() + r[2].abs()).fold(0.0, f64::max);
+    let inv_norm = inv
+        .iter()
+        .map(|r| r[0].abs() + r[1].abs() + r[2].abs())
+        .fold(0.0, f64::max);
     if slope * inv_norm * map.nonlinearity() <= half {
-        return straight(out, integrator, ray, &field, (t0, g0), (t1, g1), field_tolerance);
+        return straight(
+            out,
+            integrator,
+            ray,
+            &field,
+            (t0, g0),
+            (t1, g1),
+            field_tolerance,
+        );
     }
     // Local coordinates to within a 64th of the tolerance's worth of field. After a
     // Newton step d, what is left is about |J^-1 x''[d, d]| / 2, and in the unit cube
@@ -181,7 +208,9 @@ pub fn composite<K: SegmentSink>(out: &mut K, integrator: &Integrator<'_>, ray: 
     let settled = (tolerance / (64.0 * slope)).max(1e-13);
     let contraction = 3.0 * inv_norm * map.nonlinearity();
     let locate = |t: f64, guess: Vec3| map.locate_within(at(t), guess, settled, contraction);
-    let (Some(u0), Some(u1)) = (locate(t0, g0), locate(t1, g1)) else { return out.span(integrator, ray, from, to) };
+    let (Some(u0), Some(u1)) = (locate(t0, g0), locate(t1, g1)) else {
+        return out.span(integrator, ray, from, to);
+    };
     // Depth-first over the halvings, the front half first: at most one pending piece
     // per level besides the current one.
     let mut stack = [(0.0, [0.0; 3], 0.0, [0.0; 3], 0u32); MAX_DEPTH as usize + 2];
@@ -213,7 +242,15 @@ pub fn composite<K: SegmentSink>(out: &mut K, integrator: &Integrator<'_>, ray: 
                 }
             }
         }
-        if straight(out, integrator, ray, &field, (ta, ua), (tb, ub), field_tolerance) {
+        if straight(
+            out,
+            integrator,
+            ray,
+            &field,
+            (ta, ua),
+            (tb, ub),
+            field_tolerance,
+        ) {
             return true;
         }
     }
@@ -230,7 +267,15 @@ pub fn composite<K: SegmentSink>(out: &mut K, integrator: &Integrator<'_>, ray: 
 /// field is low enough to need it: a path from near zero to the range's top needs fine
 /// spans only near zero, not along all its length. Returns whether nothing beyond can be
 /// seen.
-fn straight<K: SegmentSink>(out: &mut K, integrator: &Integrator<'_>, ray: &Ray, field: &Monomials, (ta, ua): (f64, Vec3), (tb, ub): (f64, Vec3), field_tolerance: FieldTolerance) -> bool {
+fn straight<K: SegmentSink>(
+    out: &mut K,
+    integrator: &Integrator<'_>,
+    ray: &Ray,
+    field: &Monomials,
+    (ta, ua): (f64, Vec3),
+    (tb, ub): (f64, Vec3),
+    field_tolerance: FieldTolerance,
+) -> bool {
     let cubic = Cubic(along(field, ua, sub(ub, ua)));
     let high = cubic.at(0.0).max(cubic.at(1.0));
     let tolerance = 0.5 * field_tolerance.within(high, high);
@@ -243,14 +288,29 @@ fn straight<K: SegmentSink>(out: &mut K, integrator: &Integrator<'_>, ray: &Ray,
     // function's time.)
     let root = (curvature / (4.0 * tolerance)).sqrt();
     let whole = root as usize; // NaN: 0, infinite: usize::MAX
-    let spans = whole.saturating_add(usize::from((whole as f64) < root)).clamp(1, MAX_SPANS);
+    let spans = whole
+        .saturating_add(usize::from((whole as f64) < root))
+        .clamp(1, MAX_SPANS);
     let step = 1.0 / spans as f64;
     let at_t = |s: f64| ta + s * (tb - ta);
     let mut sa = 0.0;
     for i in 1..=spans {
         let sb = i as f64 * step;
-        let span = Span { sa, sb, ta: if i == 1 { ta } else { at_t(sa) }, tb: if i == spans { tb } else { at_t(sb) } };
-        if lowered_span(out, integrator, ray, &cubic, span, field_tolerance, field_tolerance.halvings()) {
+        let span = Span {
+            sa,
+            sb,
+            ta: if i == 1 { ta } else { at_t(sa) },
+            tb: if i == spans { tb } else { at_t(sb) },
+        };
+        if lowered_span(
+            out,
+            integrator,
+            ray,
+            &cubic,
+            span,
+            field_tolerance,
+            field_tolerance.halvings(),
+        ) {
             return true;
         }
         sa = sb;
@@ -272,7 +332,9 @@ impl Cubic {
     #[inline]
     fn curvature(&self, sa: f64, sb: f64) -> f64 {
         let [_, _, k2, k3] = self.0;
-        (2.0 * k2 + 6.0 * k3 * sa).abs().max((2.0 * k2 + 6.0 * k3 * sb).abs())
+        (2.0 * k2 + 6.0 * k3 * sa)
+            .abs()
+            .max((2.0 * k2 + 6.0 * k3 * sb).abs())
     }
 }
 
@@ -292,15 +354,51 @@ const MAX_SPAN_DEPTH: u32 = 6;
 /// errs by more than a quarter of the tolerance at its own lowest field (`FieldTolerance::
 /// within`: a logarithmic scale's, which shrinks with the field; on a linear scale the
 /// spans of `straight` already meet it). Returns whether nothing beyond can be seen.
-fn lowered_span<K: SegmentSink>(out: &mut K, integrator: &Integrator<'_>, ray: &Ray, cubic: &Cubic, span: Span, field_tolerance: FieldTolerance, halvings: u32) -> bool {
+fn lowered_span<K: SegmentSink>(
+    out: &mut K,
+    integrator: &Integrator<'_>,
+    ray: &Ray,
+    cubic: &Cubic,
+    span: Span,
+    field_tolerance: FieldTolerance,
+    halvings: u32,
+) -> bool {
     let Span { sa, sb, ta, tb } = span;
     let (fa, fb) = (cubic.at(sa), cubic.at(sb));
     let h = sb - sa;
     let chord_error = cubic.curvature(sa, sb) * h * h / 8.0;
-    if halvings > 0 && chord_error > 0.25 * field_tolerance.within(fa.min(fb) - chord_error, fa.max(fb) + chord_error) {
+    if halvings > 0
+        && chord_error
+            > 0.25 * field_tolerance.within(fa.min(fb) - chord_error, fa.max(fb) + chord_error)
+    {
         let (sm, tm) = (0.5 * (sa + sb), 0.5 * (ta + tb));
-        return lowered_span(out, integrator, ray, cubic, Span { sa, sb: sm, ta, tb: tm }, field_tolerance, halvings - 1)
-            || lowered_span(out, integrator, ray, cubic, Span { sa: sm, sb, ta: tm, tb }, field_tolerance, halvings - 1);
+        return lowered_span(
+            out,
+            integrator,
+            ray,
+            cubic,
+            Span {
+                sa,
+                sb: sm,
+                ta,
+                tb: tm,
+            },
+            field_tolerance,
+            halvings - 1,
+        ) || lowered_span(
+            out,
+            integrator,
+            ray,
+            cubic,
+            Span {
+                sa: sm,
+                sb,
+                ta: tm,
+                tb,
+            },
+            field_tolerance,
+            halvings - 1,
+        );
     }
     let excess = (2.0 / 3.0) * (0.5 * (fa + fb) - cubic.at(0.5 * (sa + sb)));
     out.span(integrator, ray, (ta, fa - excess), (tb, fb - excess))
@@ -331,12 +429,34 @@ mod tests {
         let (ua, ub) = ([0.1, 0.2, 0.0], [0.6, 0.55, 1.0]);
         let tf = TransferFunction::new(&[[1.0; 4]], (0.0, 1.0), 1.0).unwrap();
         let integrator = Integrator::Average(&tf);
-        let ray = Ray { origin: [0.0; 3], dir: [0.0, 0.0, 1.0], param: [0.0; 3], dir_len2: 1.0, depth_per_t: 1.0, t_min: 0.0, t_max: f64::INFINITY, through: [0.0, 0.0, 1.0], reach: 1.0, sign_bound: 0.0 };
+        let ray = Ray {
+            origin: [0.0; 3],
+            dir: [0.0, 0.0, 1.0],
+            param: [0.0; 3],
+            dir_len2: 1.0,
+            depth_per_t: 1.0,
+            t_min: 0.0,
+            t_max: f64::INFINITY,
+            through: [0.0, 0.0, 1.0],
+            reach: 1.0,
+            sign_bound: 0.0,
+        };
         let cubic = |s: f64| (0.1 + 0.5 * s) * (0.2 + 0.35 * s) * s;
         for tolerance in [1e-2, 1e-3, 1e-4] {
             let mut out = Spans::default();
-            let field_tolerance = FieldTolerance { per_unit: 2.0 * tolerance, log_range: None };
-            straight(&mut out, &integrator, &ray, &field, (2.0, ua), (4.0, ub), field_tolerance);
+            let field_tolerance = FieldTolerance {
+                per_unit: 2.0 * tolerance,
+                log_range: None,
+            };
+            straight(
+                &mut out,
+                &integrator,
+                &ray,
+                &field,
+                (2.0, ua),
+                (4.0, ub),
+                field_tolerance,
+            );
             let n = out.0.len();
             assert!(n >= 1 && n <= MAX_SPANS);
             // Each span within the tolerance of the cubic (at its ends and middle; within
@@ -352,7 +472,11 @@ mod tests {
             }
             let exact = 2.0 * (0.02 / 2.0 + 0.135 / 3.0 + 0.175 / 4.0);
             assert!((integral - exact).abs() < 1e-12, "{integral} {exact}");
-            assert!(out.0.windows(2).all(|w| w[0].1 .0 == w[1].0 .0) && out.0[0].0 .0 == 2.0 && out.0[n - 1].1 .0 == 4.0);
+            assert!(
+                out.0.windows(2).all(|w| w[0].1 .0 == w[1].0 .0)
+                    && out.0[0].0 .0 == 2.0
+                    && out.0[n - 1].1 .0 == 4.0
+            );
         }
     }
 

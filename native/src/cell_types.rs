@@ -16,15 +16,24 @@ pub enum CellType {
     Pyramid = 14,
 }
 
-pub const ALL_CELL_TYPES: [CellType; 4] =
-    [CellType::Tetra, CellType::Hexahedron, CellType::Wedge, CellType::Pyramid];
+pub const ALL_CELL_TYPES: [CellType; 4] = [
+    CellType::Tetra,
+    CellType::Hexahedron,
+    CellType::Wedge,
+    CellType::Pyramid,
+];
 
 /// The most triangles one cell has (a hexahedron: six quads, two triangles each).
 pub const MAX_TRIANGLES: usize = 12;
 
 /// A tetrahedron's faces as fixed-size triples, for the march's tetrahedron step.
 pub const TETRA_TRIANGLES: [[usize; 3]; 4] = [[0, 2, 1], [0, 1, 3], [1, 2, 3], [2, 0, 3]];
-const TETRA_FACES: [&[usize]; 4] = [&TETRA_TRIANGLES[0], &TETRA_TRIANGLES[1], &TETRA_TRIANGLES[2], &TETRA_TRIANGLES[3]];
+const TETRA_FACES: [&[usize]; 4] = [
+    &TETRA_TRIANGLES[0],
+    &TETRA_TRIANGLES[1],
+    &TETRA_TRIANGLES[2],
+    &TETRA_TRIANGLES[3],
+];
 const HEXAHEDRON_FACES: [&[usize]; 6] = [
     &[0, 3, 2, 1],
     &[4, 5, 6, 7],
@@ -33,9 +42,20 @@ const HEXAHEDRON_FACES: [&[usize]; 6] = [
     &[2, 3, 7, 6],
     &[3, 0, 4, 7],
 ];
-const WEDGE_FACES: [&[usize]; 5] =
-    [&[0, 1, 2], &[3, 5, 4], &[0, 3, 4, 1], &[1, 4, 5, 2], &[2, 5, 3, 0]];
-const PYRAMID_FACES: [&[usize]; 5] = [&[0, 3, 2, 1], &[0, 1, 4], &[1, 2, 4], &[2, 3, 4], &[3, 0, 4]];
+const WEDGE_FACES: [&[usize]; 5] = [
+    &[0, 1, 2],
+    &[3, 5, 4],
+    &[0, 3, 4, 1],
+    &[1, 4, 5, 2],
+    &[2, 5, 3, 0],
+];
+const PYRAMID_FACES: [&[usize]; 5] = [
+    &[0, 3, 2, 1],
+    &[0, 1, 4],
+    &[1, 2, 4],
+    &[2, 3, 4],
+    &[3, 0, 4],
+];
 
 impl CellType {
     pub fn from_vtk(id: i64) -> Option<CellType> {
@@ -123,7 +143,10 @@ impl CellTriangle {
             return false;
         }
         let off = self.verts[self.off_diagonal as usize];
-        sorted.iter().position(|&v| v == off).is_some_and(|i| zeros == 1 << i)
+        sorted
+            .iter()
+            .position(|&v| v == off)
+            .is_some_and(|i| zeros == 1 << i)
     }
 }
 
@@ -137,8 +160,16 @@ pub struct CellTriangles {
 
 impl CellTriangles {
     pub fn of(kind: CellType, verts: &[u32]) -> CellTriangles {
-        let empty = CellTriangle { local: 0, face: 0, verts: [0; 3], off_diagonal: NOT_SPLIT };
-        let mut out = CellTriangles { len: 0, tris: [empty; MAX_TRIANGLES] };
+        let empty = CellTriangle {
+            local: 0,
+            face: 0,
+            verts: [0; 3],
+            off_diagonal: NOT_SPLIT,
+        };
+        let mut out = CellTriangles {
+            len: 0,
+            tris: [empty; MAX_TRIANGLES],
+        };
         for (f, face) in kind.faces().iter().enumerate() {
             let g = |i: usize| verts[face[i % face.len()]];
             if face.len() == 3 {
@@ -155,7 +186,12 @@ impl CellTriangles {
     }
 
     fn push(&mut self, face: usize, verts: [u32; 3], off_diagonal: u8) {
-        self.tris[self.len] = CellTriangle { local: self.len as u8, face: face as u8, verts, off_diagonal };
+        self.tris[self.len] = CellTriangle {
+            local: self.len as u8,
+            face: face as u8,
+            verts,
+            off_diagonal,
+        };
         self.len += 1;
     }
 
@@ -206,7 +242,12 @@ mod tests {
         let a = CellTriangles::of(CellType::Pyramid, &[7, 3, 9, 5, 1]);
         let b = CellTriangles::of(CellType::Pyramid, &[7, 5, 9, 3, 0]);
         let quad_tris = |t: &CellTriangles| {
-            let mut v: Vec<[u32; 3]> = t.as_slice().iter().filter(|t| t.face == 0).map(|t| sorted_triangle(t.verts).0).collect();
+            let mut v: Vec<[u32; 3]> = t
+                .as_slice()
+                .iter()
+                .filter(|t| t.face == 0)
+                .map(|t| sorted_triangle(t.verts).0)
+                .collect();
             v.sort();
             v
         };
@@ -217,7 +258,8 @@ mod tests {
     fn the_split_diagonal_is_the_edge_the_two_halves_share() {
         let hex = CellTriangles::of(CellType::Hexahedron, &[4, 9, 2, 7, 11, 5, 8, 3]);
         for f in 0..6 {
-            let halves: Vec<&CellTriangle> = hex.as_slice().iter().filter(|t| t.face == f).collect();
+            let halves: Vec<&CellTriangle> =
+                hex.as_slice().iter().filter(|t| t.face == f).collect();
             assert_eq!(halves.len(), 2);
             for t in &halves {
                 let off = t.verts[t.off_diagonal as usize];
@@ -234,7 +276,10 @@ mod tests {
             }
         }
         let tet = CellTriangles::of(CellType::Tetra, &[0, 1, 2, 3]);
-        assert!(tet.as_slice().iter().all(|t| !t.on_diagonal_only(sorted_triangle(t.verts).0, 1)));
+        assert!(tet
+            .as_slice()
+            .iter()
+            .all(|t| !t.on_diagonal_only(sorted_triangle(t.verts).0, 1)));
     }
 
     #[test]

@@ -27,7 +27,10 @@ enum Layout {
 
 impl Cells {
     pub fn uniform(kind: CellType, conn: Storage<u32>) -> Cells {
-        Cells { conn, layout: Layout::Uniform(kind) }
+        Cells {
+            conn,
+            layout: Layout::Uniform(kind),
+        }
     }
 
     pub fn mixed(types: Vec<CellType>, conn: Vec<u32>) -> Cells {
@@ -42,7 +45,14 @@ impl Cells {
         }
         offsets.push(v);
         face_offsets.push(f);
-        Cells { conn: Storage::owned(conn), layout: Layout::Mixed { types, offsets, face_offsets } }
+        Cells {
+            conn: Storage::owned(conn),
+            layout: Layout::Mixed {
+                types,
+                offsets,
+                face_offsets,
+            },
+        }
     }
 
     pub fn len(&self) -> usize {
@@ -73,7 +83,9 @@ impl Cells {
                 let n = kind.vertex_count();
                 &self.conn[c * n..(c + 1) * n]
             }
-            Layout::Mixed { offsets, .. } => &self.conn[offsets[c] as usize..offsets[c + 1] as usize],
+            Layout::Mixed { offsets, .. } => {
+                &self.conn[offsets[c] as usize..offsets[c + 1] as usize]
+            }
         }
     }
 
@@ -131,9 +143,11 @@ impl Cells {
         let conn = self.conn.len() * 4;
         match &self.layout {
             Layout::Uniform(_) => conn,
-            Layout::Mixed { types, offsets, face_offsets } => {
-                conn + types.len() + offsets.len() * 4 + face_offsets.len() * 4
-            }
+            Layout::Mixed {
+                types,
+                offsets,
+                face_offsets,
+            } => conn + types.len() + offsets.len() * 4 + face_offsets.len() * 4,
         }
     }
 }

@@ -17,11 +17,25 @@ pub struct Accumulator {
 /// The part of the segment from (t0, s0) to (t1, s1) that lies inside the ray's clip
 /// range, as ((a, sa), (b, sb)) with the field linear in between; None when empty.
 #[inline]
-pub fn clipped_segment(ray: &Ray, (t0, s0): (f64, f64), (t1, s1): (f64, f64)) -> Option<((f64, f64), (f64, f64))> {
+pub fn clipped_segment(
+    ray: &Ray,
+    (t0, s0): (f64, f64),
+    (t1, s1): (f64, f64),
+) -> Option<((f64, f64), (f64, f64))> {
     let (a, b) = (t0.max(ray.t_min), t1.min(ray.t_max));
     if b > a {
-        let at = |t: f64| if t1 > t0 { s0 + (s1 - s0) * ((t - t0) / (t1 - t0)) } else { s0 };
-        let (sa, sb) = if (a, b) == (t0, t1) { (s0, s1) } else { (at(a), at(b)) };
+        let at = |t: f64| {
+            if t1 > t0 {
+                s0 + (s1 - s0) * ((t - t0) / (t1 - t0))
+            } else {
+                s0
+            }
+        };
+        let (sa, sb) = if (a, b) == (t0, t1) {
+            (s0, s1)
+        } else {
+            (at(a), at(b))
+        };
         Some(((a, sa), (b, sb)))
     } else {
         None
@@ -34,7 +48,13 @@ pub fn clipped_segment(ray: &Ray, (t0, s0): (f64, f64), (t1, s1): (f64, f64)) ->
 pub trait SegmentSink: Default {
     /// Takes the segment from `from` to `to` (see `Accumulator::span`); true once nothing
     /// beyond `to` can be seen.
-    fn span(&mut self, integrator: &Integrator<'_>, ray: &Ray, from: (f64, f64), to: (f64, f64)) -> bool;
+    fn span(
+        &mut self,
+        integrator: &Integrator<'_>,
+        ray: &Ray,
+        from: (f64, f64),
+        to: (f64, f64),
+    ) -> bool;
 
     /// The opacity of what the sink took so far, for early ray termination.
     fn alpha(&self) -> f64;
@@ -42,7 +62,13 @@ pub trait SegmentSink: Default {
 
 impl SegmentSink for Accumulator {
     #[inline]
-    fn span(&mut self, integrator: &Integrator<'_>, ray: &Ray, from: (f64, f64), to: (f64, f64)) -> bool {
+    fn span(
+        &mut self,
+        integrator: &Integrator<'_>,
+        ray: &Ray,
+        from: (f64, f64),
+        to: (f64, f64),
+    ) -> bool {
         Accumulator::span(self, integrator, ray, from, to)
     }
 
@@ -57,7 +83,13 @@ impl Accumulator {
     /// clip range, the field linear in between. Returns whether the ray has reached the
     /// end of its range (nothing beyond `t1` can be seen).
     #[inline]
-    pub fn span(&mut self, integrator: &Integrator<'_>, ray: &Ray, from: (f64, f64), to: (f64, f64)) -> bool {
+    pub fn span(
+        &mut self,
+        integrator: &Integrator<'_>,
+        ray: &Ray,
+        from: (f64, f64),
+        to: (f64, f64),
+    ) -> bool {
         if let Some(((a, sa), (b, sb))) = clipped_segment(ray, from, to) {
             self.first_t.get_or_insert(a);
             self.add(integrator.segment(sa, sb, b - a));
@@ -76,7 +108,12 @@ impl Accumulator {
     }
 
     pub fn rgba(&self) -> [f32; 4] {
-        [self.rgb[0] as f32, self.rgb[1] as f32, self.rgb[2] as f32, self.alpha as f32]
+        [
+            self.rgb[0] as f32,
+            self.rgb[1] as f32,
+            self.rgb[2] as f32,
+            self.alpha as f32,
+        ]
     }
 }
 
@@ -89,10 +126,26 @@ mod tests {
     fn constant_medium_composites_to_beer_lambert() {
         let tf = TransferFunction::new(&[[1.0, 0.5, 0.25, 2.0]], (0.0, 1.0), 0.5).unwrap();
         let integrator = Integrator::Average(&tf);
-        let ray = Ray { origin: [0.0; 3], dir: [0.0, 0.0, -1.0], param: [0.0; 3], dir_len2: 1.0, depth_per_t: 1.0, t_min: 0.0, t_max: f64::INFINITY, through: [0.0, 0.0, -1.0], reach: 1.0, sign_bound: 0.0 };
+        let ray = Ray {
+            origin: [0.0; 3],
+            dir: [0.0, 0.0, -1.0],
+            param: [0.0; 3],
+            dir_len2: 1.0,
+            depth_per_t: 1.0,
+            t_min: 0.0,
+            t_max: f64::INFINITY,
+            through: [0.0, 0.0, -1.0],
+            reach: 1.0,
+            sign_bound: 0.0,
+        };
         let mut acc = Accumulator::default();
         for i in 0..10 {
-            acc.span(&integrator, &ray, (0.1 * i as f64, 0.3), (0.1 * (i + 1) as f64, 0.7));
+            acc.span(
+                &integrator,
+                &ray,
+                (0.1 * i as f64, 0.3),
+                (0.1 * (i + 1) as f64, 0.7),
+            );
         }
         let expected = 1.0 - (-1.0f64 * 1.0).exp();
         assert!((acc.alpha - expected).abs() < 1e-12);

@@ -41,7 +41,14 @@ pub const NO_TRIANGLE: u8 = u8::MAX;
 pub fn start_entry(locator: &StartLocator<'_>, ray: &Ray) -> Option<Entry> {
     let t = ray.t_min.max(0.0);
     let (cell, s) = locator.locate(add(ray.origin, scale(ray.dir, t)))?;
-    Some(Entry { t, s, cell, local: NO_TRIANGLE, face: NO_TRIANGLE, through_face: true })
+    Some(Entry {
+        t,
+        s,
+        cell,
+        local: NO_TRIANGLE,
+        face: NO_TRIANGLE,
+        through_face: true,
+    })
 }
 
 /// A front-facing external triangle and the pixels (region coordinates, inclusive) its
@@ -74,7 +81,8 @@ impl BoundaryProjection {
             .par_iter()
             .flat_map_iter(|b| {
                 let cells = &mesh.cells;
-                let tris = CellTriangles::of(cells.kind(b.cell as usize), cells.vertices(b.cell as usize));
+                let tris =
+                    CellTriangles::of(cells.kind(b.cell as usize), cells.vertices(b.cell as usize));
                 tris.as_slice()
                     .iter()
                     .filter(|t| t.face == b.face)
@@ -109,17 +117,30 @@ impl BoundaryProjection {
                 }
             }
         }
-        BoundaryProjection { tris, bin_offsets, bins }
+        BoundaryProjection {
+            tris,
+            bin_offsets,
+            bins,
+        }
     }
 
     pub fn bytes(&self) -> usize {
-        self.tris.len() * std::mem::size_of::<ProjectedTriangle>() + (self.bin_offsets.len() + self.bins.len()) * 4
+        self.tris.len() * std::mem::size_of::<ProjectedTriangle>()
+            + (self.bin_offsets.len() + self.bins.len()) * 4
     }
 
     /// Builds the sorted entry lists of every pixel of `tile` into `lists`.
-    pub fn tile_entries<S: FaceSource>(&self, mesh: &Mesh, camera: &Camera, faces: &S, tile: &Tile, lists: &mut TileEntries) {
+    pub fn tile_entries<S: FaceSource>(
+        &self,
+        mesh: &Mesh,
+        camera: &Camera,
+        faces: &S,
+        tile: &Tile,
+        lists: &mut TileEntries,
+    ) {
         lists.clear();
-        let candidates = &self.bins[self.bin_offsets[tile.index] as usize..self.bin_offsets[tile.index + 1] as usize];
+        let candidates = &self.bins
+            [self.bin_offsets[tile.index] as usize..self.bin_offsets[tile.index + 1] as usize];
         for (row, col) in tile.pixels() {
             let ray = camera.region_ray(row, col);
             let start = lists.entries.len();
@@ -130,7 +151,9 @@ impl BoundaryProjection {
                     continue;
                 }
                 let (sorted, flipped) = sorted_triangle(p.tri.verts);
-                let Some(hit) = faces.hit(&ray, p.cell, &p.tri, sorted) else { continue };
+                let Some(hit) = faces.hit(&ray, p.cell, &p.tri, sorted) else {
+                    continue;
+                };
                 // Entering: crossing against the outward normal, in front of the camera.
                 let against = hit.positive == flipped;
                 let entering = match p.facing {
@@ -145,9 +168,20 @@ impl BoundaryProjection {
                 // On the split diagonal of a quad, the ray enters through the inside of
                 // the face all the same (both halves report it; the march takes one).
                 let through_face = !hit.on_edge || p.tri.on_diagonal_only(sorted, hit.zeros);
-                lists.entries.push(Entry { t: hit.t, s, cell: p.cell, local: p.tri.local, face: p.tri.face, through_face });
+                lists.entries.push(Entry {
+                    t: hit.t,
+                    s,
+                    cell: p.cell,
+                    local: p.tri.local,
+                    face: p.tri.face,
+                    through_face,
+                });
             }
-            lists.entries[start..].sort_by(|a, b| a.t.total_cmp(&b.t).then(a.cell.cmp(&b.cell)).then(a.local.cmp(&b.local)));
+            lists.entries[start..].sort_by(|a, b| {
+                a.t.total_cmp(&b.t)
+                    .then(a.cell.cmp(&b.cell))
+                    .then(a.local.cmp(&b.local))
+            });
             lists.offsets.push(lists.entries.len() as u32);
         }
     }
@@ -178,7 +212,13 @@ impl TileEntries {
 
 /// Projects one external triangle if its outside (`facing`) faces the camera; None when it
 /// faces away, lies behind the camera or outside the region.
-fn project(mesh: &Mesh, camera: &Camera, cell: u32, tri: CellTriangle, facing: Facing) -> Option<ProjectedTriangle> {
+fn project(
+    mesh: &Mesh,
+    camera: &Camera,
+    cell: u32,
+    tri: CellTriangle,
+    facing: Facing,
+) -> Option<ProjectedTriangle> {
     let view = camera.view_frame();
     let verts = tri.verts;
     let [a, b, c] = verts.map(|v| sub(mesh.points[v as usize], view.eye));
@@ -196,5 +236,11 @@ fn project(mesh: &Mesh, camera: &Camera, cell: u32, tri: CellTriangle, facing: F
         return None;
     }
     let (cols, rows) = camera.pixel_bounds(verts.map(|v| mesh.points[v as usize]))?;
-    Some(ProjectedTriangle { cell, tri, facing, cols, rows })
+    Some(ProjectedTriangle {
+        cell,
+        tri,
+        facing,
+        cols,
+        rows,
+    })
 }

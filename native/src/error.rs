@@ -24,9 +24,20 @@ pub type Result<T> = std::result::Result<T, InputError>;
 /// The one of `all` that `name_of` calls `name`, or an error naming every choice: a list
 /// of options (`Method::ALL`, `Integration::ALL`) is written once and parsed, named and
 /// listed from there.
-pub fn parse_name<T: Copy>(what: &str, name: &str, all: &[T], name_of: fn(T) -> &'static str) -> Result<T> {
-    all.iter().copied().find(|&x| name_of(x) == name).ok_or_else(|| {
-        let choices: Vec<String> = all.iter().map(|&x| format!("{:?}", name_of(x))).collect();
-        InputError::new(format!("unknown {what} {name:?}: choose one of {}", choices.join(", ")))
-    })
+pub fn parse_name<T: Copy>(
+    what: &str,
+    name: &str,
+    all: &[T],
+    name_of: fn(T) -> &'static str,
+) -> Result<T> {
+    all.iter()
+        .copied()
+        .find(|&x| name_of(x) == name)
+        .ok_or_else(|| {
+            let choices: Vec<String> = all.iter().map(|&x| format!("{:?}", name_of(x))).collect();
+            InputError::new(format!(
+                "unknown {what} {name:?}: choose one of {}",
+                choices.join(", ")
+            ))
+        })
 }

@@ -87,7 +87,11 @@ pub struct FaceNeighbors {
 enum Store {
     /// `c + deltas[codes[slot]]` (wrapping: the difference of two `u32` indices is exact
     /// modulo 2^32), or `exceptions`' entry for the slot where its code is `ESCAPE`.
-    Coded { codes: Vec<u8>, deltas: [u32; TABLE + 1], exceptions: Vec<(u32, u32)> },
+    Coded {
+        codes: Vec<u8>,
+        deltas: [u32; TABLE + 1],
+        exceptions: Vec<(u32, u32)>,
+    },
     /// The neighbour itself.
     Plain(Vec<u32>),
 }
@@ -97,7 +101,11 @@ impl Store {
     fn neighbor(&self, cells: &Cells, c: usize, face: usize) -> u32 {
         let slot = cells.face_base(c) + face;
         match self {
-            Store::Coded { codes, deltas, exceptions } => match codes[slot] {
+            Store::Coded {
+                codes,
+                deltas,
+                exceptions,
+            } => match codes[slot] {
                 ESCAPE => exception(exceptions, slot),
                 code => (c as u32).wrapping_add(deltas[code as usize]),
             },
@@ -108,7 +116,11 @@ impl Store {
 
 /// Where the matching writes each slot's neighbour, from every thread at once.
 enum Sink {
-    Coded { codes: Vec<AtomicU8>, table: DeltaTable, exceptions: Mutex<Vec<(u32, u32)>> },
+    Coded {
+        codes: Vec<AtomicU8>,
+        table: DeltaTable,
+        exceptions: Mutex<Vec<(u32, u32)>>,
+    },
     Plain(Vec<AtomicU32>),
 }
 
@@ -128,7 +140,11 @@ impl Sink {
     #[inline(always)]
     fn put(&self, slot: usize, owner: u32, neighbor: u32) {
         match self {
-            Sink::Coded { codes, table, exceptions } => table.put(codes, exceptions, slot, owner, neighbor),
+            Sink::Coded {
+                codes,
+                table,
+                exceptions,
+            } => table.put(codes, exceptions, slot, owner, neighbor),
             Sink::Plain(neighbors) => neighbors[slot].store(neighbor, Ordering::Relaxed),
         }
     }
@@ -137,24 +153,52 @@ impl Sink {
     /// slots first and ties by value: a function of the mesh alone, unlike the table the
     /// threads filled (every slot's difference is in the table or with its exception).
     fn ranked(&self, cells: &Cells) -> Vec<(u64, u32)> {
-        let Sink::Coded { codes, table, exceptions } = self else { return Vec::new() };
+        let Sink::Coded {
+            codes,
+            table,
+            exceptions,
+        } = self
+        else {
+            return Vec::new();
+        };
         let histogram = codes
             .par_chunks(1 << 16)
-            .fold(|| [0u64; TABLE + 1], |mut h, chunk| {
-                for code in chunk {
-                    h[code.load(Ordering::Relaxed) as usize] += 1;
-                }
-                h
-            })
-            .reduce(|| [0u64; TABLE + 1], |a, b| std::array::from_fn(|i| a[i] + b[i]));
+            .fold(
+                || [0u64; TABLE + 1],
+                |mut h, chunk| {
+                    for code in chunk {
+                        h[code.load(Ordering::Relaxed) as usize] += 1;
+                    }
+                    h
+                },
+            )
+            .reduce(
+                || [0u64; TABLE + 1],
+                |a, b| std::array::from_fn(|i| a[i] + b[i]),
+            );
         let deltas = table.deltas();
         let exceptions = exceptions.lock().unwrap_or_else(PoisonError::into_inner);
-        let mut escaped: Vec<u32> = exceptions.iter().map(|&(slot, neighbor)| neighbor.wrapping_sub(cells.slot_owner(slot as usize).0 as u32)).collect();
+        let mut escaped: Vec<u32> = exceptions
+            .iter()
+            .map(|&(slot, neighbor)| {
+                neighbor.wrapping_sub(cells.slot_owner(slot as usize).0 as u32)
+            })
+            .collect();
         escaped.sort_unstable();
-        let mut counts: Vec<(u32, u64)> = (0..TABLE).filter(|&at| histogram[at] > 0).map(|at| (deltas[at], histogram[at])).collect();
-        counts.extend(escaped.chunk_by(|a, b| a == b).map(|run| (run[0], run.len() as u64)));
+        let mut counts: Vec<(u32, u64)> = (0..TABLE)
+            .filter(|&at| histogram[at] > 0)
+            .map(|at| (deltas[at], histogram[at]))
+            .collect();
+        counts.extend(
+            escaped
+                .chunk_by(|a, b| a == b)
+                .map(|run| (run[0], run.len() as u64)),
+        );
         counts.sort_unstable();
-        let mut merged: Vec<(u64, u32)> = counts.chunk_by(|a, b| a.0 == b.0).map(|run| (run.iter().map(|e| e.1).sum(), run[0].0)).collect();
+        let mut merged: Vec<(u64, u32)> = counts
+            .chunk_by(|a, b| a.0 == b.0)
+            .map(|run| (run.iter().map(|e| e.1).sum(), run[0].0))
+            .collect();
         merged.sort_unstable_by_key(|&(n, delta)| (std::cmp::Reverse(n), delta));
         merged
     }
@@ -162,7 +206,10 @@ impl Sink {
     /// The slots the threads' table has left to the exceptions so far.
     fn listed_exceptions(&self) -> usize {
         match self {
-            Sink::Coded { exceptions, .. } => exceptions.lock().unwrap_or_else(PoisonError::into_inner).len(),
+            Sink::Coded { exceptions, .. } => exceptions
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner)
+                .len(),
             Sink::Plain(_) => 0,
         }
     }
@@ -180,23 +227,41 @@ impl Sink {
     /// exceptions whose difference has a place now are coded.
     fn settle(self, cells: &Cells, ranked: &[(u64, u32)]) -> Store {
         let (codes, table, exceptions) = match self {
-            Sink::Coded { codes, table, exceptions } => (codes, table, exceptions),
+            Sink::Coded {
+                codes,
+                table,
+                exceptions,
+            } => (codes, table, exceptions),
             Sink::Plain(neighbors) => return plain_store(neighbors),
         };
         let mut deltas = [0u32; TABLE + 1];
         for (d, &(_, delta)) in deltas.iter_mut().zip(ranked) {
             *d = delta;
         }
-        let code_of: HashMap<u32, u8> = ranked.iter().take(TABLE).enumerate().map(|(code, &(_, delta))| (delta, code as u8)).collect();
+        let code_of: HashMap<u32, u8> = ranked
+            .iter()
+            .take(TABLE)
+            .enumerate()
+            .map(|(code, &(_, delta))| (delta, code as u8))
+            .collect();
         let old = table.deltas();
-        let recode: [u8; TABLE + 1] = std::array::from_fn(|at| if at == TABLE { ESCAPE } else { code_of.get(&old[at]).copied().unwrap_or(ESCAPE) });
+        let recode: [u8; TABLE + 1] = std::array::from_fn(|at| {
+            if at == TABLE {
+                ESCAPE
+            } else {
+                code_of.get(&old[at]).copied().unwrap_or(ESCAPE)
+            }
+        });
         // Where every difference has a place (all of an ordered grid's do), none leaves
         // the table: the codes are renumbered in place, with no cell to find for a slot.
         let evicted = ranked.len() > TABLE;
         if !evicted {
             codes.par_chunks(1 << 16).for_each(|chunk| {
                 for code in chunk {
-                    code.store(recode[code.load(Ordering::Relaxed) as usize], Ordering::Relaxed);
+                    code.store(
+                        recode[code.load(Ordering::Relaxed) as usize],
+                        Ordering::Relaxed,
+                    );
                 }
             });
         }
@@ -210,11 +275,15 @@ impl Sink {
                     let code = codes[slot].load(Ordering::Relaxed);
                     let new = recode[code as usize];
                     codes[slot].store(new, Ordering::Relaxed);
-                    (code != ESCAPE && new == ESCAPE).then(|| (slot as u32, (c as u32).wrapping_add(old[code as usize])))
+                    (code != ESCAPE && new == ESCAPE)
+                        .then(|| (slot as u32, (c as u32).wrapping_add(old[code as usize])))
                 })
             })
             .collect();
-        for (slot, neighbor) in exceptions.into_inner().unwrap_or_else(PoisonError::into_inner) {
+        for (slot, neighbor) in exceptions
+            .into_inner()
+            .unwrap_or_else(PoisonError::into_inner)
+        {
             let delta = neighbor.wrapping_sub(cells.slot_owner(slot as usize).0 as u32);
             match code_of.get(&delta) {
                 Some(&code) => codes[slot as usize].store(code, Ordering::Relaxed),
@@ -222,26 +291,49 @@ impl Sink {
             }
         }
         settled.sort_unstable();
-        Store::Coded { codes: codes.into_iter().map(AtomicU8::into_inner).collect(), deltas, exceptions: settled }
+        Store::Coded {
+            codes: codes.into_iter().map(AtomicU8::into_inner).collect(),
+            deltas,
+            exceptions: settled,
+        }
     }
 
     /// The plain array of the slots written so far (a slot not yet written holds no
     /// meaningful cell until it is): each code decoded in place, the exceptions scattered
     /// to their slots, neither sorted nor searched.
     fn into_plain(self, cells: &Cells) -> Sink {
-        let Sink::Coded { codes, table, exceptions } = self else { return self };
+        let Sink::Coded {
+            codes,
+            table,
+            exceptions,
+        } = self
+        else {
+            return self;
+        };
         let deltas = table.deltas();
-        let neighbors: Vec<AtomicU32> = vec![0u32; codes.len()].into_iter().map(AtomicU32::new).collect();
-        (0..cells.len()).into_par_iter().with_min_len(1 << 12).for_each(|c| {
-            let base = cells.face_base(c);
-            for slot in base..base + cells.kind(c).face_count() {
-                let code = codes[slot].load(Ordering::Relaxed);
-                if code != ESCAPE {
-                    neighbors[slot].store((c as u32).wrapping_add(deltas[code as usize]), Ordering::Relaxed);
+        let neighbors: Vec<AtomicU32> = vec![0u32; codes.len()]
+            .into_iter()
+            .map(AtomicU32::new)
+            .collect();
+        (0..cells.len())
+            .into_par_iter()
+            .with_min_len(1 << 12)
+            .for_each(|c| {
+                let base = cells.face_base(c);
+                for slot in base..base + cells.kind(c).face_count() {
+                    let code = codes[slot].load(Ordering::Relaxed);
+                    if code != ESCAPE {
+                        neighbors[slot].store(
+                            (c as u32).wrapping_add(deltas[code as usize]),
+                            Ordering::Relaxed,
+                        );
+                    }
                 }
-            }
-        });
-        for (slot, neighbor) in exceptions.into_inner().unwrap_or_else(PoisonError::into_inner) {
+            });
+        for (slot, neighbor) in exceptions
+            .into_inner()
+            .unwrap_or_else(PoisonError::into_inner)
+        {
             neighbors[slot as usize].store(neighbor, Ordering::Relaxed);
         }
         Sink::Plain(neighbors)
@@ -265,7 +357,9 @@ struct DeltaTable {
 
 impl DeltaTable {
     fn new() -> DeltaTable {
-        DeltaTable { entries: std::array::from_fn(|_| AtomicU64::new(0)) }
+        DeltaTable {
+            entries: std::array::from_fn(|_| AtomicU64::new(0)),
+        }
     }
 
     /// The code of `delta`, added to the table if it has room near the difference's hash.
@@ -280,7 +374,9 @@ impl DeltaTable {
             let entry = &self.entries[at];
             let mut now = entry.load(Ordering::Relaxed);
             if now == 0 {
-                now = entry.compare_exchange(0, key, Ordering::Relaxed, Ordering::Relaxed).unwrap_or_else(|v| v);
+                now = entry
+                    .compare_exchange(0, key, Ordering::Relaxed, Ordering::Relaxed)
+                    .unwrap_or_else(|v| v);
                 if now == 0 {
                     return at as u8;
                 }
@@ -298,10 +394,20 @@ impl DeltaTable {
     /// not inlined, and the Blunt Fin's build ran 10% more instructions than with the plain
     /// array instead of 8% (callgrind).
     #[inline(always)]
-    fn put(&self, codes: &[AtomicU8], exceptions: &Mutex<Vec<(u32, u32)>>, slot: usize, owner: u32, neighbor: u32) {
+    fn put(
+        &self,
+        codes: &[AtomicU8],
+        exceptions: &Mutex<Vec<(u32, u32)>>,
+        slot: usize,
+        owner: u32,
+        neighbor: u32,
+    ) {
         let code = self.code(neighbor.wrapping_sub(owner));
         if code == ESCAPE {
-            exceptions.lock().unwrap_or_else(PoisonError::into_inner).push((slot as u32, neighbor));
+            exceptions
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner)
+                .push((slot as u32, neighbor));
         }
         codes[slot].store(code, Ordering::Relaxed);
     }
@@ -337,7 +443,9 @@ fn for_each_face(cells: &Cells, range: Range<u32>, mut visit: impl FnMut(usize, 
     let mut visit_cell = |c: usize, kind: CellType, verts: &[u32]| {
         // A face's smallest vertex lies between the cell's smallest and its largest: a
         // cell entirely outside the range has no face to visit, found without its faces.
-        let (lo, hi) = verts.iter().fold((u32::MAX, 0), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+        let (lo, hi) = verts
+            .iter()
+            .fold((u32::MAX, 0), |(lo, hi), &v| (lo.min(v), hi.max(v)));
         if hi < range.start || lo >= range.end {
             return;
         }
@@ -357,7 +465,11 @@ fn for_each_face(cells: &Cells, range: Range<u32>, mut visit: impl FnMut(usize, 
         // One type: the cells are fixed-size chunks of the connectivity, read without a
         // lookup per cell (the batches pass over every cell, see `BATCHES`).
         let kind = cells.kind(0);
-        for (c, verts) in cells.connectivity().chunks_exact(kind.vertex_count()).enumerate() {
+        for (c, verts) in cells
+            .connectivity()
+            .chunks_exact(kind.vertex_count())
+            .enumerate()
+        {
             visit_cell(c, kind, verts);
         }
     }
@@ -379,7 +491,9 @@ impl FaceNeighbors {
         // Counting sort of the slots by smallest face vertex: serial, so each group lists
         // its slots in increasing order (cells in increasing order).
         let mut offsets = vec![0u32; n_points + 1];
-        for_each_face(cells, 0..n_points as u32, |_, v| offsets[v as usize + 1] += 1);
+        for_each_face(cells, 0..n_points as u32, |_, v| {
+            offsets[v as usize + 1] += 1
+        });
         for v in 0..n_points {
             offsets[v + 1] += offsets[v];
         }
@@ -390,7 +504,11 @@ impl FaceNeighbors {
         let mut start = 0;
         for b in 1..=BATCHES {
             // The first vertex whose group starts at or past b / BATCHES of the slots.
-            let end = if b == BATCHES { n_points } else { offsets.partition_point(|&o| (o as u64) * (BATCHES as u64) < b as u64 * total) };
+            let end = if b == BATCHES {
+                n_points
+            } else {
+                offsets.partition_point(|&o| (o as u64) * (BATCHES as u64) < b as u64 * total)
+            };
             let end = end.max(start);
             let base = offsets[start];
             let mut fill: Vec<u32> = offsets[start..end].iter().map(|&o| o - base).collect();
@@ -402,30 +520,34 @@ impl FaceNeighbors {
             });
             drop(fill);
             let sink_ref = &sink;
-            (start..end).into_par_iter().with_min_len(1 << 12).for_each_init(Vec::new, |keyed: &mut Vec<u128>, v| {
-                let group = &grouped[(offsets[v] - base) as usize..(offsets[v + 1] - base) as usize];
-                keyed.clear();
-                keyed.extend(group.iter().map(|&slot| sort_key(slot)));
-                // Within a run of one key, slots and so cells increase.
-                keyed.sort_unstable();
-                for run in keyed.chunk_by(|a, b| a >> 32 == b >> 32) {
-                    let slot = |i: usize| run[i] as u32 as usize;
-                    let cell = |i: usize| cells.slot_owner(slot(i)).0 as u32;
-                    // Each owner found once: a slot's owner costs a division.
-                    let first = cell(0);
-                    let second = if run.len() > 1 { cell(1) } else { first };
-                    sink_ref.put(slot(0), first, second);
-                    if run.len() > 1 {
-                        sink_ref.put(slot(1), second, first);
+            (start..end)
+                .into_par_iter()
+                .with_min_len(1 << 12)
+                .for_each_init(Vec::new, |keyed: &mut Vec<u128>, v| {
+                    let group =
+                        &grouped[(offsets[v] - base) as usize..(offsets[v + 1] - base) as usize];
+                    keyed.clear();
+                    keyed.extend(group.iter().map(|&slot| sort_key(slot)));
+                    // Within a run of one key, slots and so cells increase.
+                    keyed.sort_unstable();
+                    for run in keyed.chunk_by(|a, b| a >> 32 == b >> 32) {
+                        let slot = |i: usize| run[i] as u32 as usize;
+                        let cell = |i: usize| cells.slot_owner(slot(i)).0 as u32;
+                        // Each owner found once: a slot's owner costs a division.
+                        let first = cell(0);
+                        let second = if run.len() > 1 { cell(1) } else { first };
+                        sink_ref.put(slot(0), first, second);
+                        if run.len() > 1 {
+                            sink_ref.put(slot(1), second, first);
+                        }
+                        for i in 2..run.len() {
+                            sink_ref.put(slot(i), cell(i), first);
+                        }
+                        if run.len() > 2 {
+                            non_manifold.fetch_add(run.len() * (run.len() - 2), Ordering::Relaxed);
+                        }
                     }
-                    for i in 2..run.len() {
-                        sink_ref.put(slot(i), cell(i), first);
-                    }
-                    if run.len() > 2 {
-                        non_manifold.fetch_add(run.len() * (run.len() - 2), Ordering::Relaxed);
-                    }
-                }
-            });
+                });
             start = end;
             // The first batch, a quarter of the slots, tells whether the cells are in grid
             // order: if not, the rest is matched straight into the plain array, rather
@@ -435,7 +557,10 @@ impl FaceNeighbors {
             // threads filled, so that the choice is the mesh's alone.
             // The threads' table never codes more slots than the settled one, so where its
             // exceptions are few enough, so are the settled table's, known without a count.
-            if b == 1 && sink.listed_exceptions() * EXCEPTION_SHARE > offsets[end] as usize && Sink::too_many_exceptions(&sink.ranked(cells), offsets[end] as usize) {
+            if b == 1
+                && sink.listed_exceptions() * EXCEPTION_SHARE > offsets[end] as usize
+                && Sink::too_many_exceptions(&sink.ranked(cells), offsets[end] as usize)
+            {
                 sink = sink.into_plain(cells);
             }
         }
@@ -444,7 +569,10 @@ impl FaceNeighbors {
             sink = sink.into_plain(cells);
         }
         let store = sink.settle(cells, &ranked);
-        FaceNeighbors { store, non_manifold: non_manifold.into_inner() }
+        FaceNeighbors {
+            store,
+            non_manifold: non_manifold.into_inner(),
+        }
     }
 
     /// The cell across face `face` of cell `c`, or `c` where the face is external: the
@@ -461,7 +589,11 @@ impl FaceNeighbors {
             .flat_map_iter(|c| {
                 (0..cells.kind(c).face_count())
                     .filter(move |&f| self.across(cells, c, f) == c as u32)
-                    .map(move |f| BoundaryFace { cell: c as u32, face: f as u8, facing: Facing::Outward })
+                    .map(move |f| BoundaryFace {
+                        cell: c as u32,
+                        face: f as u8,
+                        facing: Facing::Outward,
+                    })
             })
             .collect()
     }
@@ -474,8 +606,14 @@ impl FaceNeighbors {
 
     pub fn bytes(&self) -> usize {
         match &self.store {
-            Store::Coded { codes, deltas, exceptions } => {
-                codes.len() + std::mem::size_of_val(deltas) + exceptions.len() * std::mem::size_of::<(u32, u32)>()
+            Store::Coded {
+                codes,
+                deltas,
+                exceptions,
+            } => {
+                codes.len()
+                    + std::mem::size_of_val(deltas)
+                    + exceptions.len() * std::mem::size_of::<(u32, u32)>()
             }
             Store::Plain(neighbors) => neighbors.len() * 4,
         }
@@ -486,7 +624,9 @@ impl FaceNeighbors {
 #[cold]
 #[inline(never)]
 fn exception(exceptions: &[(u32, u32)], slot: usize) -> u32 {
-    let at = exceptions.binary_search_by_key(&(slot as u32), |e| e.0).expect("every escaped slot is listed in the exceptions");
+    let at = exceptions
+        .binary_search_by_key(&(slot as u32), |e| e.0)
+        .expect("every escaped slot is listed in the exceptions");
     exceptions[at].1
 }
 
@@ -504,7 +644,14 @@ mod tests {
         for k in 0..n {
             for j in 0..n {
                 for i in 0..n {
-                    for axes in [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]] {
+                    for axes in [
+                        [0, 1, 2],
+                        [0, 2, 1],
+                        [1, 0, 2],
+                        [1, 2, 0],
+                        [2, 0, 1],
+                        [2, 1, 0],
+                    ] {
                         let mut at = [i, j, k];
                         let mut tet = [id(i, j, k); 4];
                         for (t, &a) in tet[1..].iter_mut().zip(&axes) {
@@ -532,7 +679,13 @@ mod tests {
         for (c, t) in tets.iter().enumerate() {
             for face in kind.faces() {
                 let others = &owners[&face_key(t, face)];
-                expected.push(others.iter().copied().find(|&d| d != c as u32).unwrap_or(c as u32));
+                expected.push(
+                    others
+                        .iter()
+                        .copied()
+                        .find(|&d| d != c as u32)
+                        .unwrap_or(c as u32),
+                );
             }
         }
         expected
@@ -544,12 +697,23 @@ mod tests {
         let n_points = tets.iter().flatten().max().map_or(0, |&v| v as usize + 1);
         let cells = Cells::uniform(CellType::Tetra, Storage::owned(tets.concat()));
         let built = FaceNeighbors::build(&cells, n_points);
-        let got: Vec<u32> = (0..cells.len()).flat_map(|c| (0..4).map(move |f| (c, f))).map(|(c, f)| built.across(&cells, c, f)).collect();
+        let got: Vec<u32> = (0..cells.len())
+            .flat_map(|c| (0..4).map(move |f| (c, f)))
+            .map(|(c, f)| built.across(&cells, c, f))
+            .collect();
         assert_eq!(got, reference(tets));
         match &built.store {
-            Store::Coded { codes, exceptions, .. } => {
-                assert_eq!(codes.iter().filter(|&&c| c == ESCAPE).count(), exceptions.len());
-                assert_eq!(built.bytes(), codes.len() + 4 * (TABLE + 1) + 8 * exceptions.len());
+            Store::Coded {
+                codes, exceptions, ..
+            } => {
+                assert_eq!(
+                    codes.iter().filter(|&&c| c == ESCAPE).count(),
+                    exceptions.len()
+                );
+                assert_eq!(
+                    built.bytes(),
+                    codes.len() + 4 * (TABLE + 1) + 8 * exceptions.len()
+                );
                 Some(exceptions.len())
             }
             Store::Plain(neighbors) => {
@@ -563,7 +727,9 @@ mod tests {
     fn swap_cells(tets: &mut [[u32; 4]], swaps: usize) {
         let (mut state, len) = (12345u64, tets.len());
         let mut next = || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (state >> 33) as usize % len
         };
         for _ in 0..swaps {
@@ -610,14 +776,28 @@ mod tests {
             let built: Vec<FaceNeighbors> = [1, 2, 4, 7]
                 .into_iter()
                 .map(|threads| {
-                    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a thread pool");
+                    let pool = rayon::ThreadPoolBuilder::new()
+                        .num_threads(threads)
+                        .build()
+                        .expect("a thread pool");
                     pool.install(|| FaceNeighbors::build(&cells, n_points))
                 })
                 .collect();
             for other in &built[1..] {
                 assert_eq!(other.bytes(), built[0].bytes());
                 match (&built[0].store, &other.store) {
-                    (Store::Coded { codes, deltas, exceptions }, Store::Coded { codes: c, deltas: d, exceptions: e }) => {
+                    (
+                        Store::Coded {
+                            codes,
+                            deltas,
+                            exceptions,
+                        },
+                        Store::Coded {
+                            codes: c,
+                            deltas: d,
+                            exceptions: e,
+                        },
+                    ) => {
                         assert!(codes == c && deltas == d && exceptions == e);
                     }
                     (Store::Plain(a), Store::Plain(b)) => assert!(a == b),

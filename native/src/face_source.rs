@@ -18,7 +18,14 @@ pub trait FaceSource: Sync {
     /// others), and keeping in `values` those it computes. The same answer as `hit`. A
     /// source whose faces each round their own edges (Bunyk et al.) answers `hit` and
     /// shares nothing.
-    fn hit_sharing(&self, ray: &Ray, cell: u32, tri: &CellTriangle, sorted: [u32; 3], values: &mut [EdgeValue; 3]) -> Option<Hit> {
+    fn hit_sharing(
+        &self,
+        ray: &Ray,
+        cell: u32,
+        tri: &CellTriangle,
+        sorted: [u32; 3],
+        values: &mut [EdgeValue; 3],
+    ) -> Option<Hit> {
         let _ = values;
         self.hit(ray, cell, tri, sorted)
     }
@@ -36,5 +43,6 @@ pub trait FaceSource: Sync {
 /// The face-neighbour array of section 3.1, shared by ME and EME.
 #[inline]
 pub fn neighbor_across(mesh: &Mesh, cell: u32, tri: &CellTriangle) -> u32 {
-    mesh.face_neighbors.across(&mesh.cells, cell as usize, tri.face as usize)
+    mesh.face_neighbors
+        .across(&mesh.cells, cell as usize, tri.face as usize)
 }

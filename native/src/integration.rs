@@ -36,7 +36,11 @@ impl Integration {
     pub const DEFAULT: Integration = Integration::Preintegrated;
 
     /// Every rule, in the order callers list them (Python's `cellcast_core.INTEGRATIONS`).
-    pub const ALL: [Integration; 3] = [Integration::Average, Integration::Preintegrated, Integration::Exact];
+    pub const ALL: [Integration; 3] = [
+        Integration::Average,
+        Integration::Preintegrated,
+        Integration::Exact,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -68,7 +72,9 @@ impl Interpolation {
         match name {
             "faces" => Ok(Interpolation::Faces),
             "cell" => Ok(Interpolation::Cell),
-            _ => Err(InputError::new(format!("unknown interpolation {name:?}: choose \"faces\" or \"cell\""))),
+            _ => Err(InputError::new(format!(
+                "unknown interpolation {name:?}: choose \"faces\" or \"cell\""
+            ))),
         }
     }
 
@@ -97,7 +103,9 @@ impl<'a> Integrator<'a> {
         match rule {
             Integration::Average => Integrator::Average(tf),
             Integration::Exact => Integrator::Exact(tf),
-            Integration::Preintegrated => Integrator::Preintegrated(tf, preintegrated(tf, typical_length)),
+            Integration::Preintegrated => {
+                Integrator::Preintegrated(tf, preintegrated(tf, typical_length))
+            }
         }
     }
 
@@ -111,7 +119,9 @@ impl<'a> Integrator<'a> {
             Integrator::Exact(tf) if s0 == s1 => average(tf, s0, s1, length),
             Integrator::Average(tf) => average(tf, s0, s1, length),
             Integrator::Exact(tf) => exact(tf, s0, s1, length),
-            Integrator::Preintegrated(tf, table) => table.lookup(s0, s1, length).unwrap_or_else(|| average(tf, s0, s0, length)),
+            Integrator::Preintegrated(tf, table) => table
+                .lookup(s0, s1, length)
+                .unwrap_or_else(|| average(tf, s0, s0, length)),
         }
     }
 
@@ -139,12 +149,27 @@ fn average(tf: &TransferFunction, s0: f64, s1: f64, length: f64) -> SegmentColor
 #[inline]
 fn over(front: SegmentColor, back: SegmentColor) -> SegmentColor {
     let t = 1.0 - front.1;
-    ([0, 1, 2].map(|k| front.0[k] + t * back.0[k]), front.1 + t * back.1)
+    (
+        [0, 1, 2].map(|k| front.0[k] + t * back.0[k]),
+        front.1 + t * back.1,
+    )
 }
 
 /// Gauss–Legendre nodes and weights on [0, 1], five points.
-const GL_NODES: [f64; 5] = [0.046910077030668, 0.230765344947158, 0.5, 0.769234655052842, 0.953089922969332];
-const GL_WEIGHTS: [f64; 5] = [0.118463442528095, 0.239314335249683, 0.284444444444444, 0.239314335249683, 0.118463442528095];
+const GL_NODES: [f64; 5] = [
+    0.046910077030668,
+    0.230765344947158,
+    0.5,
+    0.769234655052842,
+    0.953089922969332,
+];
+const GL_WEIGHTS: [f64; 5] = [
+    0.118463442528095,
+    0.239314335249683,
+    0.284444444444444,
+    0.239314335249683,
+    0.118463442528095,
+];
 
 /// The pieces of the segment (as fractions of it) between the control points where the
 /// transfer function bends that the field crosses: on each, colour and extinction are linear
@@ -156,14 +181,24 @@ fn pieces(tf: &TransferFunction, s0: f64, s1: f64) -> Vec<(f64, f64)> {
     match tf.scale() {
         ScalarScale::Linear => cuts.extend(kinks.iter().map(|&k| (k as f64 - u0) / (u1 - u0))),
         ScalarScale::Log => {
-            cuts.extend(kinks.iter().map(|&k| (tf.scalar_at(k as f64) - s0) / (s1 - s0)));
+            cuts.extend(
+                kinks
+                    .iter()
+                    .map(|&k| (tf.scalar_at(k as f64) - s0) / (s1 - s0)),
+            );
             cuts.sort_by(f64::total_cmp);
-            let bends: Vec<f64> = cuts.windows(2).flat_map(|w| log_cuts(tf, s0, s1, w[0], w[1])).collect();
+            let bends: Vec<f64> = cuts
+                .windows(2)
+                .flat_map(|w| log_cuts(tf, s0, s1, w[0], w[1]))
+                .collect();
             cuts.extend(bends);
         }
     }
     cuts.sort_by(f64::total_cmp);
-    cuts.windows(2).filter(|w| w[1] > w[0]).map(|w| (w[0], w[1])).collect()
+    cuts.windows(2)
+        .filter(|w| w[1] > w[0])
+        .map(|w| (w[0], w[1]))
+        .collect()
 }
 
 /// How far (in colour and table opacity) the transfer function may stray, on a logarithmic
@@ -184,14 +219,20 @@ fn log_cuts(tf: &TransferFunction, s0: f64, s1: f64, fa: f64, fb: f64) -> Vec<f6
     let (a, b) = (at(fa), at(fb));
     let (ca, cb) = (tf.sample(a), tf.sample(b));
     let density = tf.density().max(f64::MIN_POSITIVE);
-    let change = (0..3).map(|k| (cb[k] - ca[k]).abs()).fold((cb[3] - ca[3]).abs() / density, f64::max);
+    let change = (0..3)
+        .map(|k| (cb[k] - ca[k]).abs())
+        .fold((cb[3] - ca[3]).abs() / density, f64::max);
     // Steps so that (ln r / n)^2 / 8 * change / ln r <= tolerance.
-    let n = ((b / a).ln().abs() * change / (8.0 * LOG_PIECE_TOLERANCE)).sqrt().ceil();
+    let n = ((b / a).ln().abs() * change / (8.0 * LOG_PIECE_TOLERANCE))
+        .sqrt()
+        .ceil();
     if !(n > 1.0) {
         return Vec::new();
     }
     let n = n.min(4096.0) as usize;
-    (1..n).map(|j| (a * (b / a).powf(j as f64 / n as f64) - s0) / (s1 - s0)).collect()
+    (1..n)
+        .map(|j| (a * (b / a).powf(j as f64 / n as f64) - s0) / (s1 - s0))
+        .collect()
 }
 
 /// A piece of a segment (see `pieces`): its share of the segment's length and the transfer
@@ -202,7 +243,10 @@ type Piece = (f64, [f64; 4], [f64; 4]);
 /// for all the lengths of a pre-integration table.
 fn sampled_pieces(tf: &TransferFunction, s0: f64, s1: f64) -> Vec<Piece> {
     let at = |f: f64| tf.sample(s0 + (s1 - s0) * f);
-    pieces(tf, s0, s1).into_iter().map(|(fa, fb)| (fb - fa, at(fa), at(fb))).collect()
+    pieces(tf, s0, s1)
+        .into_iter()
+        .map(|(fa, fb)| (fb - fa, at(fa), at(fb)))
+        .collect()
 }
 
 fn exact(tf: &TransferFunction, s0: f64, s1: f64, length: f64) -> SegmentColor {
@@ -222,7 +266,10 @@ fn exact(tf: &TransferFunction, s0: f64, s1: f64, length: f64) -> SegmentColor {
 /// Mean extinction along the segment: its optical depth is this times its length,
 /// whatever the length.
 fn mean_extinction(pieces: &[Piece]) -> f64 {
-    pieces.iter().map(|(share, a, b)| share * 0.5 * (a[3] + b[3])).sum()
+    pieces
+        .iter()
+        .map(|(share, a, b)| share * 0.5 * (a[3] + b[3]))
+        .sum()
 }
 
 /// A piece of length `l` over which colour and extinction go linearly from `a` to `b`:
@@ -279,7 +326,9 @@ fn visible_part(a: [f64; 4], b: [f64; 4], l: f64) -> ([f64; 4], f64) {
     }
     // Where the depth k0 f + (k1 - k0) f^2 / 2 reaches it: the positive root, in the form
     // that does not cancel (k0 + the root is positive: k1 > 60 where k0 is 0).
-    let f = (2.0 * OPAQUE_DEPTH / (k0 + (k0 * k0 + 2.0 * (k1 - k0) * OPAQUE_DEPTH).max(0.0).sqrt())).min(1.0);
+    let f = (2.0 * OPAQUE_DEPTH
+        / (k0 + (k0 * k0 + 2.0 * (k1 - k0) * OPAQUE_DEPTH).max(0.0).sqrt()))
+    .min(1.0);
     ([0, 1, 2, 3].map(|k| a[k] + (b[k] - a[k]) * f), l * f)
 }
 
@@ -333,15 +382,31 @@ fn series_piece(a: [f64; 4], b: [f64; 4], l: f64) -> SegmentColor {
 fn series_segments(pieces: &[Piece], lengths: &[f64]) -> Vec<SegmentColor> {
     let mut totals: Vec<SegmentColor> = vec![([0.0; 3], 0.0); lengths.len()];
     for &(share, a, b) in pieces {
-        let steps_over = |a: [f64; 4], b: [f64; 4], l: f64| ((a[3].max(b[3]) * l) / SERIES_STEP_DEPTH).ceil().clamp(1.0, 65536.0) as usize;
+        let steps_over = |a: [f64; 4], b: [f64; 4], l: f64| {
+            ((a[3].max(b[3]) * l) / SERIES_STEP_DEPTH)
+                .ceil()
+                .clamp(1.0, 65536.0) as usize
+        };
         // The lengths are increasing, and so are their steps: the single steps come first.
-        let single = lengths.iter().take_while(|&&length| steps_over(a, b, share * length) == 1).count();
+        let single = lengths
+            .iter()
+            .take_while(|&&length| steps_over(a, b, share * length) == 1)
+            .count();
         if single > 0 {
             let longest = lengths[single - 1];
             let h = share * longest;
-            scaled_weights(a[3] * h, 0.5 * (b[3] - a[3]) * h, &lengths[..single], longest, |j, w0, w1| {
-                totals[j] = over(totals[j], ([0, 1, 2].map(|k| w0 * a[k] + w1 * b[k]), w0 + w1));
-            });
+            scaled_weights(
+                a[3] * h,
+                0.5 * (b[3] - a[3]) * h,
+                &lengths[..single],
+                longest,
+                |j, w0, w1| {
+                    totals[j] = over(
+                        totals[j],
+                        ([0, 1, 2].map(|k| w0 * a[k] + w1 * b[k]), w0 + w1),
+                    );
+                },
+            );
         }
         for (&length, total) in lengths[single..].iter().zip(&mut totals[single..]) {
             if opaque(*total) {
@@ -407,7 +472,13 @@ impl StepBatch {
         let (w0, w1) = transmittance_weights(&self.big_a, &self.big_b, self.len);
         for i in 0..self.len {
             let (start, end) = self.ends[i];
-            self.total = over(self.total, ([0, 1, 2].map(|k| w0[i] * start[k] + w1[i] * end[k]), w0[i] + w1[i]));
+            self.total = over(
+                self.total,
+                (
+                    [0, 1, 2].map(|k| w0[i] * start[k] + w1[i] * end[k]),
+                    w0[i] + w1[i],
+                ),
+            );
         }
         self.len = 0;
     }
@@ -419,7 +490,11 @@ impl StepBatch {
 /// first only gains the smaller terms after); w1 is the opacity less w0 (on a step of depth
 /// at most 1, w1 is at least a quarter of the opacity: no cancellation to speak of). The
 /// lanes' sums are alike, without a branch, so that they go side by side.
-fn transmittance_weights(big_a: &[f64; LANES], big_b: &[f64; LANES], len: usize) -> ([f64; LANES], [f64; LANES]) {
+fn transmittance_weights(
+    big_a: &[f64; LANES],
+    big_b: &[f64; LANES],
+    len: usize,
+) -> ([f64; LANES], [f64; LANES]) {
     let (mut previous, mut term) = ([1.0f64; LANES], big_a.map(|a| -a));
     let (mut opacity, mut w0) = ([0.0; LANES], [0.0; LANES]);
     for per in &RECIPROCALS[1..SERIES_TERMS] {
@@ -428,8 +503,12 @@ fn transmittance_weights(big_a: &[f64; LANES], big_b: &[f64; LANES], len: usize)
             opacity[i] -= term[i];
             w0[i] -= term[i] * per;
             // `|`, not `||`: no branch per lane (the lanes past `len` hold an earlier batch's steps).
-            converged &= (term[i].abs() + previous[i].abs() <= SERIES_TOLERANCE * opacity[i]) | (i >= len);
-            (previous[i], term[i]) = (term[i], -(big_a[i] * term[i] + 2.0 * big_b[i] * previous[i]) * per);
+            converged &=
+                (term[i].abs() + previous[i].abs() <= SERIES_TOLERANCE * opacity[i]) | (i >= len);
+            (previous[i], term[i]) = (
+                term[i],
+                -(big_a[i] * term[i] + 2.0 * big_b[i] * previous[i]) * per,
+            );
         }
         if converged {
             break;
@@ -447,7 +526,13 @@ fn transmittance_weights(big_a: &[f64; LANES], big_b: &[f64; LANES], len: usize)
 /// enough of them to reach `SERIES_TOLERANCE` of the first (the binomial sum cancels at most
 /// 3^n-fold, B >= -A / 2, on terms too small to matter). Both sums by Horner's rule, four
 /// ratios side by side.
-fn scaled_weights(big_a: f64, big_b: f64, lengths: &[f64], longest: f64, mut weights: impl FnMut(usize, f64, f64)) {
+fn scaled_weights(
+    big_a: f64,
+    big_b: f64,
+    lengths: &[f64],
+    longest: f64,
+    mut weights: impl FnMut(usize, f64, f64),
+) {
     let depth = big_a.abs() + big_b.abs();
     // How many terms at ratio r: the first whose bound (r depth)^n / n! is below the tolerance.
     let terms_at = |r: f64| {
@@ -461,7 +546,11 @@ fn scaled_weights(big_a: f64, big_b: f64, lengths: &[f64], longest: f64, mut wei
     let terms = terms_at(1.0);
     // opacity_series[n], w0_series[n]: the coefficients of r^n.
     let (mut opacity_series, mut w0_series) = ([0.0; SERIES_TERMS], [0.0; SERIES_TERMS]);
-    let (mut binomial, mut a_powers, mut b_powers) = ([0.0; SERIES_TERMS], [1.0; SERIES_TERMS], [1.0; SERIES_TERMS]);
+    let (mut binomial, mut a_powers, mut b_powers) = (
+        [0.0; SERIES_TERMS],
+        [1.0; SERIES_TERMS],
+        [1.0; SERIES_TERMS],
+    );
     binomial[0] = 1.0;
     let (mut factorial, mut sign) = (1.0, 1.0);
     for n in 1..=terms {
@@ -470,13 +559,16 @@ fn scaled_weights(big_a: f64, big_b: f64, lengths: &[f64], longest: f64, mut wei
             binomial[j] += binomial[j - 1];
         }
         factorial *= RECIPROCALS[n - 1];
-        let moment: f64 = (0..=n).map(|j| binomial[j] * a_powers[n - j] * b_powers[j] * RECIPROCALS[n + j]).sum();
+        let moment: f64 = (0..=n)
+            .map(|j| binomial[j] * a_powers[n - j] * b_powers[j] * RECIPROCALS[n + j])
+            .sum();
         opacity_series[n] = sign * factorial * (big_a + big_b).powi(n as i32);
         w0_series[n] = sign * factorial * moment;
         sign = -sign;
     }
     for (c, chunk) in lengths.chunks(LANES).enumerate() {
-        let r: [f64; LANES] = std::array::from_fn(|i| chunk.get(i).map_or(0.0, |length| length / longest));
+        let r: [f64; LANES] =
+            std::array::from_fn(|i| chunk.get(i).map_or(0.0, |length| length / longest));
         let (mut opacity, mut w0) = ([0.0; LANES], [0.0; LANES]);
         for n in (1..=terms_at(r.iter().fold(0.0, |m: f64, &r| m.max(r)))).rev() {
             for i in 0..LANES {
@@ -494,7 +586,9 @@ fn scaled_weights(big_a: f64, big_b: f64, lengths: &[f64], longest: f64, mut wei
 /// with `tf` between renders: the exact integral of every segment, stored as its mean
 /// extinction and its colour per unit opacity.
 pub fn preintegrated(tf: &TransferFunction, typical_length: f64) -> Arc<PreintegrationTable> {
-    tf.preintegration().get_or_build(typical_length, || PreintegrationTable::tabulate(tf.range(), tf.scale(), typical_length, &TableIntegral(tf)))
+    tf.preintegration().get_or_build(typical_length, || {
+        PreintegrationTable::tabulate(tf.range(), tf.scale(), typical_length, &TableIntegral(tf))
+    })
 }
 
 /// The exact rule's integral as the table takes it: a pair of scalars is cut into its
@@ -512,7 +606,10 @@ impl SegmentIntegral for TableIntegral<'_> {
 
     fn pair(&self, s0: f64, s1: f64) -> Self::Pair {
         let (m0, m1) = (self.0.sample(s0), self.0.sample(s1));
-        (sampled_pieces(self.0, s0, s1), [0, 1, 2].map(|k| 0.5 * (m0[k] + m1[k])))
+        (
+            sampled_pieces(self.0, s0, s1),
+            [0, 1, 2].map(|k| 0.5 * (m0[k] + m1[k])),
+        )
     }
 
     fn mean_extinction(&self, (pieces, _): &Self::Pair) -> f64 {
@@ -527,8 +624,16 @@ impl SegmentIntegral for TableIntegral<'_> {
         over(front, back)
     }
 
-    fn color_per_opacity(&self, (_, mean_color): &Self::Pair, (color, opacity): SegmentColor) -> [f32; 3] {
-        let per_opacity = if opacity > TRANSPARENT { color.map(|c| c / opacity) } else { *mean_color };
+    fn color_per_opacity(
+        &self,
+        (_, mean_color): &Self::Pair,
+        (color, opacity): SegmentColor,
+    ) -> [f32; 3] {
+        let per_opacity = if opacity > TRANSPARENT {
+            color.map(|c| c / opacity)
+        } else {
+            *mean_color
+        };
         per_opacity.map(|c| c as f32)
     }
 }
@@ -553,9 +658,15 @@ mod tests {
             for l in [1e-9, 1e-4, 0.01, 0.3, 1.0, 7.0, 40.0] {
                 let (c0, o0) = linear_piece(a, b, l);
                 let (c1, o1) = series_piece(a, b, l);
-                assert!((o0 - o1).abs() <= 1e-13 * o0.max(1e-300), "opacity {o0} {o1} at {a:?} {b:?} {l}");
+                assert!(
+                    (o0 - o1).abs() <= 1e-13 * o0.max(1e-300),
+                    "opacity {o0} {o1} at {a:?} {b:?} {l}"
+                );
                 for k in 0..3 {
-                    assert!((c0[k] - c1[k]).abs() <= 1e-12 * o0 + 1e-300, "colour {c0:?} {c1:?} at {a:?} {b:?} {l}");
+                    assert!(
+                        (c0[k] - c1[k]).abs() <= 1e-12 * o0 + 1e-300,
+                        "colour {c0:?} {c1:?} at {a:?} {b:?} {l}"
+                    );
                 }
             }
         }
@@ -572,19 +683,32 @@ mod tests {
         for depth in [30.0f64, 100.0, 1e4, 1e6, 1e9, 1e12] {
             let (a, b) = ([0.9, 0.2, 0.1, depth], [0.1, 0.4, 1.0, depth]);
             let t = (-depth).exp();
-            let colour = [0, 1, 2].map(|k| a[k] * (1.0 - t) + (b[k] - a[k]) * (1.0 - t * (1.0 + depth)) / depth);
+            let colour = [0, 1, 2]
+                .map(|k| a[k] * (1.0 - t) + (b[k] - a[k]) * (1.0 - t * (1.0 + depth)) / depth);
             let (c, r) = ([0.8, 0.3, 0.55, 0.0], [0.8, 0.3, 0.55, depth]);
             let opacity = -(-0.5 * depth).exp_m1();
             for rule in [linear_piece, series_piece] {
                 let (c0, o0) = rule(a, b, 1.0);
-                assert!((o0 - (1.0 - t)).abs() <= 1e-13, "opacity {o0} at depth {depth}");
+                assert!(
+                    (o0 - (1.0 - t)).abs() <= 1e-13,
+                    "opacity {o0} at depth {depth}"
+                );
                 for k in 0..3 {
-                    assert!((c0[k] - colour[k]).abs() <= 1e-13, "colour {c0:?} {colour:?} at depth {depth}");
+                    assert!(
+                        (c0[k] - colour[k]).abs() <= 1e-13,
+                        "colour {c0:?} {colour:?} at depth {depth}"
+                    );
                 }
                 let (c1, o1) = rule(c, r, 1.0);
-                assert!((o1 - opacity).abs() <= 1e-13, "rising opacity {o1} at depth {depth}");
+                assert!(
+                    (o1 - opacity).abs() <= 1e-13,
+                    "rising opacity {o1} at depth {depth}"
+                );
                 for k in 0..3 {
-                    assert!((c1[k] - c[k] * opacity).abs() <= 1e-13, "rising colour {c1:?} at depth {depth}");
+                    assert!(
+                        (c1[k] - c[k] * opacity).abs() <= 1e-13,
+                        "rising colour {c1:?} at depth {depth}"
+                    );
                 }
             }
         }
@@ -598,7 +722,11 @@ mod tests {
     /// quadrature, Gauss–Legendre within 4e-12).
     #[test]
     fn series_segments_agree_with_series_piece() {
-        let (a, m, b) = ([1.0, 0.5, 0.0, 2.0], [0.2, 0.9, 0.4, 5.0], [0.3, 0.3, 0.3, 0.0]);
+        let (a, m, b) = (
+            [1.0, 0.5, 0.0, 2.0],
+            [0.2, 0.9, 0.4, 5.0],
+            [0.3, 0.3, 0.3, 0.0],
+        );
         let pieces = [(0.25, a, m), (0.75, m, b)];
         let lengths: Vec<f64> = (0..24).map(|j| 1e-3 * 2f64.powf(j as f64 / 2.0)).collect();
         let all = series_segments(&pieces, &lengths);
@@ -606,7 +734,10 @@ mod tests {
             let (c0, o0) = over(series_piece(a, m, 0.25 * l), series_piece(m, b, 0.75 * l));
             assert!((o0 - o1).abs() <= 1e-14 * o0, "opacity {o0} {o1} at {l}");
             for k in 0..3 {
-                assert!((c0[k] - c1[k]).abs() <= 1e-14 * o0, "colour {c0:?} {c1:?} at {l}");
+                assert!(
+                    (c0[k] - c1[k]).abs() <= 1e-14 * o0,
+                    "colour {c0:?} {c1:?} at {l}"
+                );
             }
         }
     }

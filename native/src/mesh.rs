@@ -34,7 +34,11 @@ pub enum CellInput<'a> {
     /// cell needs mirroring, see `orient_cells`).
     Adopted { kind: CellType, conn: Adopted<u32> },
     /// VTK-style mixed list: `offsets` (M+1) into the flat `conn`, and VTK type ids.
-    Mixed { conn: &'a [i64], types: &'a [i64], offsets: &'a [i64] },
+    Mixed {
+        conn: &'a [i64],
+        types: &'a [i64],
+        offsets: &'a [i64],
+    },
 }
 
 /// What to do with cells of zero volume (all vertices on a plane, a line or a point).
@@ -61,7 +65,12 @@ impl MeshOptions {
     /// Half the machine's physical memory: room for the caller's own arrays and Blender.
     pub fn default_budget() -> u64 {
         let total = std::fs::read_to_string("/proc/meminfo").ok().and_then(|m| {
-            m.lines().find(|l| l.starts_with("MemTotal:"))?.split_whitespace().nth(1)?.parse::<u64>().ok()
+            m.lines()
+                .find(|l| l.starts_with("MemTotal:"))?
+                .split_whitespace()
+                .nth(1)?
+                .parse::<u64>()
+                .ok()
         });
         total.map_or(8 << 30, |kib| kib * 1024 / 2)
     }
@@ -69,7 +78,10 @@ impl MeshOptions {
 
 impl Default for MeshOptions {
     fn default() -> MeshOptions {
-        MeshOptions { flat_cells: FlatCells::Error, memory_budget: MeshOptions::default_budget() }
+        MeshOptions {
+            flat_cells: FlatCells::Error,
+            memory_budget: MeshOptions::default_budget(),
+        }
     }
 }
 
@@ -127,11 +139,21 @@ pub struct Mesh {
 
 impl Mesh {
     /// A mesh of points given as a flat list of coordinates.
-    pub fn new(points: &[f64], cells: CellInput<'_>, scalars: ScalarInput<'_>, options: &MeshOptions) -> Result<Mesh> {
+    pub fn new(
+        points: &[f64],
+        cells: CellInput<'_>,
+        scalars: ScalarInput<'_>,
+        options: &MeshOptions,
+    ) -> Result<Mesh> {
         Mesh::build(PointInput::Flat(points), cells, scalars, options)
     }
 
-    pub fn build(points: PointInput<'_>, cells: CellInput<'_>, scalars: ScalarInput<'_>, options: &MeshOptions) -> Result<Mesh> {
+    pub fn build(
+        points: PointInput<'_>,
+        cells: CellInput<'_>,
+        scalars: ScalarInput<'_>,
+        options: &MeshOptions,
+    ) -> Result<Mesh> {
         let start = Instant::now();
         let n_points = match &points {
             PointInput::Flat(flat) => flat.len() / 3,
@@ -141,7 +163,10 @@ impl Mesh {
         // form would not fit; checked again once they are built, for a mesh whose cells
         // need the plain array.
         let needed = Needed::of(n_points, &cells);
-        needed.check(FaceNeighbors::compact_bytes(needed.face_slots), options.memory_budget)?;
+        needed.check(
+            FaceNeighbors::compact_bytes(needed.face_slots),
+            options.memory_budget,
+        )?;
         let points = read_points(points)?;
         let mut cells = read_cells(cells, points.len())?;
         let (inverted_cells, flat_ids) = orient_cells(&points, &mut cells, options.flat_cells)?;
@@ -151,7 +176,13 @@ impl Mesh {
         let face_neighbors = FaceNeighbors::build(&cells, points.len());
         needed.check(face_neighbors.bytes() as u64, options.memory_budget)?;
         let mut boundary_faces = face_neighbors.boundary_faces(&cells);
-        orient_flat_boundary(&points, &cells, &face_neighbors, &flat_bits, &mut boundary_faces);
+        orient_flat_boundary(
+            &points,
+            &cells,
+            &face_neighbors,
+            &flat_bits,
+            &mut boundary_faces,
+        );
         let bounds = bounding_box(&points);
         let diagonal = norm(sub(bounds[1], bounds[0]));
         Ok(Mesh {
@@ -175,7 +206,8 @@ impl Mesh {
     /// serial: a first call may come from a rayon worker mid-render, and a parallel build
     /// there could steal a task that calls this again on the same thread while it waits.
     pub fn use_set(&self) -> &UseSet {
-        self.use_set.get_or_init(|| UseSet::build(self.points.len(), &self.cells))
+        self.use_set
+            .get_or_init(|| UseSet::build(self.points.len(), &self.cells))
     }
 
     /// Whether cell `c` has zero volume (kept with `FlatCells::Keep`).
@@ -191,7 +223,9 @@ impl Mesh {
 
     /// Number of distinct triangles once every quad is split.
     pub fn triangle_count(&self) -> usize {
-        let slots: usize = (0..self.cells.len()).map(|c| self.cells.kind(c).triangle_count()).sum();
+        let slots: usize = (0..self.cells.len())
+            .map(|c| self.cells.kind(c).triangle_count())
+            .sum();
         let boundary: usize = self
             .boundary_faces
             .iter()
@@ -206,35 +240,58 @@ impl Mesh {
             let k = self.cells.kind(c);
             counts[ALL_CELL_TYPES.iter().position(|&t| t == k).unwrap_or(0)] += 1;
         }
-        ALL_CELL_TYPES.iter().copied().zip(counts).filter(|&(_, n)| n > 0).collect()
+        ALL_CELL_TYPES
+            .iter()
+            .copied()
+            .zip(counts)
+            .filter(|&(_, n)| n > 0)
+            .collect()
     }
 
     /// The structures read in place from the caller's arrays (counted in `bytes()` all the
     /// same: the mesh reads them, only the caller allocated them).
     pub fn adopted(&self) -> Vec<&'static str> {
-        let scalars = matches!(&self.scalars, Scalars::Point(v) | Scalars::Cell(v) if v.is_adopted());
-        [("points_vec", self.points.is_adopted()), ("cells_vec", self.cells.is_adopted()), ("scalars", scalars)]
-            .into_iter()
-            .filter_map(|(name, adopted)| adopted.then_some(name))
-            .collect()
+        let scalars =
+            matches!(&self.scalars, Scalars::Point(v) | Scalars::Cell(v) if v.is_adopted());
+        [
+            ("points_vec", self.points.is_adopted()),
+            ("cells_vec", self.cells.is_adopted()),
+            ("scalars", scalars),
+        ]
+        .into_iter()
+        .filter_map(|(name, adopted)| adopted.then_some(name))
+        .collect()
     }
 
     /// Exact bytes of every structure the mesh keeps, with the paper's names.
     pub fn bytes(&self) -> Vec<(&'static str, usize)> {
         let [points_vec, cells_vec, scalars, boundary_faces] = self.common_bytes();
         let [use_set, face_neighbors] = self.adjacency_bytes();
-        vec![points_vec, cells_vec, scalars, use_set, face_neighbors, boundary_faces]
+        vec![
+            points_vec,
+            cells_vec,
+            scalars,
+            use_set,
+            face_neighbors,
+            boundary_faces,
+        ]
     }
 
     /// Bytes of what every method reads: `Points_VEC`, `Cells_VEC`, the field and the
     /// external faces.
     pub fn common_bytes(&self) -> [(&'static str, usize); 4] {
         [
-            ("points_vec", self.points.len() * std::mem::size_of::<Vec3>()),
+            (
+                "points_vec",
+                self.points.len() * std::mem::size_of::<Vec3>(),
+            ),
             // The flat cells' bits are a property of the cells, kept beside them.
             ("cells_vec", self.cells.bytes() + self.flat_bits.len() * 8),
             ("scalars", self.scalars.bytes()),
-            ("boundary_faces", self.boundary_faces.len() * std::mem::size_of::<BoundaryFace>()),
+            (
+                "boundary_faces",
+                self.boundary_faces.len() * std::mem::size_of::<BoundaryFace>(),
+            ),
         ]
     }
 
@@ -242,7 +299,10 @@ impl Mesh {
     /// besides (Bunyk et al. keep faces of their own). The `Use_Set` counts 0 until a
     /// render has needed it.
     pub fn adjacency_bytes(&self) -> [(&'static str, usize); 2] {
-        [("use_set", self.use_set.get().map_or(0, UseSet::bytes)), ("face_neighbors", self.face_neighbors.bytes())]
+        [
+            ("use_set", self.use_set.get().map_or(0, UseSet::bytes)),
+            ("face_neighbors", self.face_neighbors.bytes()),
+        ]
     }
 
     /// The edge of a cube of the mesh's mean cell volume within its bounding box: the
@@ -295,13 +355,20 @@ impl Needed {
             CellInput::Uniform { kind, conn } => uniform(kind, conn.len()),
             CellInput::Adopted { kind, conn } => uniform(kind, conn.len()),
             // At most six faces a cell; per cell a type byte and two offsets.
-            CellInput::Mixed { conn, types, .. } => (conn.len(), types.len(), 6 * types.len(), 9 * types.len()),
+            CellInput::Mixed { conn, types, .. } => {
+                (conn.len(), types.len(), 6 * types.len(), 9 * types.len())
+            }
         };
         let others = 24 * n_points as u64      // Points_VEC
             + 4 * conn as u64 + mixed as u64   // Cells_VEC
             + 4 * n_points as u64              // the field
             + 4 * (n_points + 1 + conn) as u64; // Use_Set (built on first use, but any render may need it)
-        Needed { n_points, n_cells, face_slots, others }
+        Needed {
+            n_points,
+            n_cells,
+            face_slots,
+            others,
+        }
     }
 
     /// Refuses the mesh if its structures, with `face_bytes` of face neighbours, exceed
@@ -342,14 +409,24 @@ fn read_points(input: PointInput<'_>) -> Result<Storage<Vec3>> {
 fn check_points(points: &[Vec3]) -> Result<()> {
     let n = points.len();
     if n < 4 {
-        return Err(InputError::new(format!("points: a volume needs at least 4 points, got {n}")));
+        return Err(InputError::new(format!(
+            "points: a volume needs at least 4 points, got {n}"
+        )));
     }
     if n > u32::MAX as usize - 1 {
-        return Err(InputError::new(format!("points: {n} points is more than the core indexes (2^32 - 1)")));
+        return Err(InputError::new(format!(
+            "points: {n} points is more than the core indexes (2^32 - 1)"
+        )));
     }
-    if let Some(i) = points.par_iter().position_first(|p| !p.iter().all(|x| x.is_finite())) {
+    if let Some(i) = points
+        .par_iter()
+        .position_first(|p| !p.iter().all(|x| x.is_finite()))
+    {
         let p = points[i];
-        return Err(InputError::new(format!("points[{i}] is not finite: ({}, {}, {})", p[0], p[1], p[2])));
+        return Err(InputError::new(format!(
+            "points[{i}] is not finite: ({}, {}, {})",
+            p[0], p[1], p[2]
+        )));
     }
     Ok(())
 }
@@ -367,7 +444,9 @@ fn vertex_index(value: i64, cell: usize, n_points: usize) -> Result<u32> {
 fn check_distinct(verts: &[u32], cell: usize) -> Result<()> {
     for (i, v) in verts.iter().enumerate() {
         if verts[..i].contains(v) {
-            return Err(InputError::new(format!("cell {cell} uses vertex {v} twice (a collapsed cell has no volume)")));
+            return Err(InputError::new(format!(
+                "cell {cell} uses vertex {v} twice (a collapsed cell has no volume)"
+            )));
         }
     }
     Ok(())
@@ -384,7 +463,13 @@ fn check_cell_vertices<T: Copy + Into<i64>>(cell: &[T], c: usize, n_points: usiz
 }
 
 /// Cell `c` of a mixed list: its type, checked against its range of the connectivity.
-fn check_mixed_cell(c: usize, conn: &[i64], types: &[i64], offsets: &[i64], n_points: usize) -> Result<CellType> {
+fn check_mixed_cell(
+    c: usize,
+    conn: &[i64],
+    types: &[i64],
+    offsets: &[i64],
+    n_points: usize,
+) -> Result<CellType> {
     let kind = CellType::from_vtk(types[c]).ok_or_else(|| {
         InputError::new(format!(
             "cell {c} has unsupported VTK cell type {} (supported: 10 tetra, 12 hexahedron, 13 wedge, 14 pyramid)",
@@ -415,13 +500,20 @@ fn read_cells(input: CellInput<'_>, n_points: usize) -> Result<Cells> {
     match input {
         CellInput::Uniform { kind, conn } => {
             check_uniform(kind, conn, n_points)?;
-            Ok(Cells::uniform(kind, Storage::owned(conn.par_iter().map(|&v| v as u32).collect())))
+            Ok(Cells::uniform(
+                kind,
+                Storage::owned(conn.par_iter().map(|&v| v as u32).collect()),
+            ))
         }
         CellInput::Adopted { kind, conn } => {
             check_uniform(kind, &conn, n_points)?;
             Ok(Cells::uniform(kind, Storage::adopted(conn)))
         }
-        CellInput::Mixed { conn, types, offsets } => {
+        CellInput::Mixed {
+            conn,
+            types,
+            offsets,
+        } => {
             let m = types.len();
             if m == 0 {
                 return Err(InputError::new("cells: the mesh has no cells"));
@@ -445,24 +537,41 @@ fn read_cells(input: CellInput<'_>, n_points: usize) -> Result<Cells> {
             if let Some(e) = (0..m).into_par_iter().find_map_first(|c| check(c).err()) {
                 return Err(e);
             }
-            let kinds = types.par_iter().map(|&t| CellType::from_vtk(t).expect("types checked above")).collect();
+            let kinds = types
+                .par_iter()
+                .map(|&t| CellType::from_vtk(t).expect("types checked above"))
+                .collect();
             // The cells' ranges follow one another from 0 to the end (checked), so their
             // vertices are the connectivity itself.
-            Ok(Cells::mixed(kinds, conn.par_iter().map(|&v| v as u32).collect()))
+            Ok(Cells::mixed(
+                kinds,
+                conn.par_iter().map(|&v| v as u32).collect(),
+            ))
         }
     }
 }
 
 /// Checks a one-type connectivity: whole cells, at least one, every cell's vertices.
-fn check_uniform<T: Copy + Into<i64> + Sync>(kind: CellType, conn: &[T], n_points: usize) -> Result<()> {
+fn check_uniform<T: Copy + Into<i64> + Sync>(
+    kind: CellType,
+    conn: &[T],
+    n_points: usize,
+) -> Result<()> {
     let n = kind.vertex_count();
     if conn.len() % n != 0 {
-        return Err(InputError::new(format!("cells of type {} need {n} vertices each", kind.name())));
+        return Err(InputError::new(format!(
+            "cells of type {} need {n} vertices each",
+            kind.name()
+        )));
     }
     if conn.is_empty() {
         return Err(InputError::new("cells: the mesh has no cells"));
     }
-    match conn.par_chunks_exact(n).enumerate().find_map_first(|(c, cell)| check_cell_vertices(cell, c, n_points).err()) {
+    match conn
+        .par_chunks_exact(n)
+        .enumerate()
+        .find_map_first(|(c, cell)| check_cell_vertices(cell, c, n_points).err())
+    {
         Some(e) => Err(e),
         None => Ok(()),
     }
@@ -485,7 +594,9 @@ fn signed_volume(points: &[Vec3], kind: CellType, verts: &[u32]) -> (f64, f64) {
         for i in 1..face.len() - 1 {
             vol += orient3d(centroid, p(0), p(i), p(i + 1));
             let [a, b, c] = [p(0), p(i), p(i + 1)].map(|q| sub(q, centroid).map(f64::abs));
-            permanent += a[0] * (b[1] * c[2] + b[2] * c[1]) + a[1] * (b[2] * c[0] + b[0] * c[2]) + a[2] * (b[0] * c[1] + b[1] * c[0]);
+            permanent += a[0] * (b[1] * c[2] + b[2] * c[1])
+                + a[1] * (b[2] * c[0] + b[0] * c[2])
+                + a[2] * (b[0] * c[1] + b[1] * c[0]);
         }
     }
     (vol, permanent)
@@ -566,7 +677,8 @@ fn flat_bit_set(flat_ids: &[u32], n_cells: usize) -> Vec<u64> {
 /// Whether cell `c`'s bit is set in `flat_bit_set`'s words (none set when there are none).
 #[inline]
 fn flat_bit(bits: &[u64], c: u32) -> bool {
-    bits.get(c as usize / 64).is_some_and(|w| w >> (c % 64) & 1 != 0)
+    bits.get(c as usize / 64)
+        .is_some_and(|w| w >> (c % 64) & 1 != 0)
 }
 
 /// Gives each external face of a flat cell the side that looks out of the volume: a flat
@@ -574,7 +686,13 @@ fn flat_bit(bits: &[u64], c: u32) -> bool {
 /// the real cells behind it (and none from outside). The real cells across the flat
 /// cell's other faces lie behind its outside; where they lie on both sides, or there are
 /// none, either side may be the way in.
-fn orient_flat_boundary(points: &[Vec3], cells: &Cells, neighbors: &FaceNeighbors, flat_bits: &[u64], boundary: &mut [BoundaryFace]) {
+fn orient_flat_boundary(
+    points: &[Vec3],
+    cells: &Cells,
+    neighbors: &FaceNeighbors,
+    flat_bits: &[u64],
+    boundary: &mut [BoundaryFace],
+) {
     if flat_bits.is_empty() {
         return;
     }
@@ -588,7 +706,15 @@ fn orient_flat_boundary(points: &[Vec3], cells: &Cells, neighbors: &FaceNeighbor
             .as_slice()
             .iter()
             .filter(|t| t.face == b.face)
-            .map(|t| (p(t.verts[0]), cross(sub(p(t.verts[1]), p(t.verts[0])), sub(p(t.verts[2]), p(t.verts[0])))))
+            .map(|t| {
+                (
+                    p(t.verts[0]),
+                    cross(
+                        sub(p(t.verts[1]), p(t.verts[0])),
+                        sub(p(t.verts[2]), p(t.verts[0])),
+                    ),
+                )
+            })
             .max_by(|x, y| dot(x.1, x.1).total_cmp(&dot(y.1, y.1)))
         else {
             continue;
@@ -618,7 +744,11 @@ fn orient_flat_boundary(points: &[Vec3], cells: &Cells, neighbors: &FaceNeighbor
     }
 }
 
-fn read_scalars(input: ScalarInput<'_>, n_points: usize, n_cells: usize) -> Result<(Scalars, usize)> {
+fn read_scalars(
+    input: ScalarInput<'_>,
+    n_points: usize,
+    n_cells: usize,
+) -> Result<(Scalars, usize)> {
     let (stored, per_point) = match input {
         ScalarInput::None => return Ok((Scalars::Constant, 0)),
         ScalarInput::Point(v) => (rounded(v), true),
@@ -626,13 +756,27 @@ fn read_scalars(input: ScalarInput<'_>, n_points: usize, n_cells: usize) -> Resu
         ScalarInput::AdoptedPoint(v) => (Storage::adopted(v), true),
         ScalarInput::AdoptedCell(v) => (Storage::adopted(v), false),
     };
-    let (name, expected, what) = if per_point { ("point_scalars", n_points, "points") } else { ("cell_scalars", n_cells, "cells") };
+    let (name, expected, what) = if per_point {
+        ("point_scalars", n_points, "points")
+    } else {
+        ("cell_scalars", n_cells, "cells")
+    };
     if stored.len() != expected {
-        return Err(InputError::new(format!("{name} has {} values but the mesh has {expected} {what}", stored.len())));
+        return Err(InputError::new(format!(
+            "{name} has {} values but the mesh has {expected} {what}",
+            stored.len()
+        )));
     }
     // Counted after rounding to f32: a finite double beyond f32's range becomes infinite.
     let nonfinite = stored.par_iter().filter(|v| !v.is_finite()).count();
-    Ok((if per_point { Scalars::Point(stored) } else { Scalars::Cell(stored) }, nonfinite))
+    Ok((
+        if per_point {
+            Scalars::Point(stored)
+        } else {
+            Scalars::Cell(stored)
+        },
+        nonfinite,
+    ))
 }
 
 fn rounded(values: &[f64]) -> Storage<f32> {

@@ -65,15 +65,28 @@ impl VolumeSegments {
 }
 
 impl SegmentSink for VolumeSegments {
-    fn span(&mut self, integrator: &Integrator<'_>, ray: &Ray, from: (f64, f64), to: (f64, f64)) -> bool {
+    fn span(
+        &mut self,
+        integrator: &Integrator<'_>,
+        ray: &Ray,
+        from: (f64, f64),
+        to: (f64, f64),
+    ) -> bool {
         // What lies behind the last segment's end was taken already (a march restarted
         // behind it, in pieces that overlap): only what lies beyond is kept.
-        let seen = Ray { t_min: ray.t_min.max(self.end()), ..*ray };
+        let seen = Ray {
+            t_min: ray.t_min.max(self.end()),
+            ..*ray
+        };
         if let Some((a, b)) = clipped_segment(&seen, from, to) {
             let color = integrator.segment(a.1, b.1, b.0 - a.0);
             self.own.first_t.get_or_insert(a.0);
             self.own.add(color);
-            self.segments.push(Segment { from: a, to: b, color });
+            self.segments.push(Segment {
+                from: a,
+                to: b,
+                color,
+            });
         }
         to.0 >= ray.t_max
     }
@@ -91,7 +104,11 @@ pub type Medium<'a> = (&'a TransferFunction, &'a Integrator<'a>);
 /// disables early termination).
 pub fn mix(volumes: &mut [VolumeSegments], media: &[Medium<'_>], threshold: f64) -> Accumulator {
     let mut out = Accumulator::default();
-    let mut t = volumes.iter().filter_map(|v| v.segments.first()).map(|s| s.from.0).fold(f64::INFINITY, f64::min);
+    let mut t = volumes
+        .iter()
+        .filter_map(|v| v.segments.first())
+        .map(|s| s.from.0)
+        .fold(f64::INFINITY, f64::min);
     let mut active: Vec<usize> = Vec::with_capacity(volumes.len());
     while t < f64::INFINITY {
         // The volumes whose current segment covers `t`, and the next break after it.
@@ -101,7 +118,9 @@ pub fn mix(volumes: &mut [VolumeSegments], media: &[Medium<'_>], threshold: f64)
             while vol.next < vol.segments.len() && vol.segments[vol.next].to.0 <= t {
                 vol.next += 1;
             }
-            let Some(seg) = vol.segments.get(vol.next) else { continue };
+            let Some(seg) = vol.segments.get(vol.next) else {
+                continue;
+            };
             if seg.from.0 <= t {
                 active.push(v);
                 next = next.min(seg.to.0);
@@ -120,13 +139,19 @@ pub fn mix(volumes: &mut [VolumeSegments], media: &[Medium<'_>], threshold: f64)
                 if (t, next) == (seg.from.0, seg.to.0) {
                     out.add(seg.color);
                 } else {
-                    out.add(media[v].1.segment(seg.field_at(t), seg.field_at(next), next - t));
+                    out.add(
+                        media[v]
+                            .1
+                            .segment(seg.field_at(t), seg.field_at(next), next - t),
+                    );
                 }
             }
             _ => {
                 out.first_t.get_or_insert(t);
-                let stretch: Vec<(Segment, &TransferFunction)> =
-                    active.iter().map(|&v| (volumes[v].segments[volumes[v].next], media[v].0)).collect();
+                let stretch: Vec<(Segment, &TransferFunction)> = active
+                    .iter()
+                    .map(|&v| (volumes[v].segments[volumes[v].next], media[v].0))
+                    .collect();
                 overlap(&mut out, t, next, &stretch);
             }
         }
@@ -142,9 +167,17 @@ pub fn mix(volumes: &mut [VolumeSegments], media: &[Medium<'_>], threshold: f64)
 /// overlap: midpoint sub-pieces, each constant, integrated exactly.
 fn overlap(out: &mut Accumulator, t0: f64, t1: f64, stretch: &[(Segment, &TransferFunction)]) {
     let length = t1 - t0;
-    let extinction = |t: f64| stretch.iter().map(|(seg, tf)| tf.sample(seg.field_at(t))[3]).sum::<f64>();
+    let extinction = |t: f64| {
+        stretch
+            .iter()
+            .map(|(seg, tf)| tf.sample(seg.field_at(t))[3])
+            .sum::<f64>()
+    };
     let depth = length * extinction(t0).max(extinction(t1));
-    let entries: f64 = stretch.iter().map(|(seg, tf)| (tf.position(seg.field_at(t1)) - tf.position(seg.field_at(t0))).abs()).sum();
+    let entries: f64 = stretch
+        .iter()
+        .map(|(seg, tf)| (tf.position(seg.field_at(t1)) - tf.position(seg.field_at(t0))).abs())
+        .sum();
     let pieces = (8.0 * depth).max(4.0 * entries).ceil().clamp(1.0, 256.0) as usize;
     let h = length / pieces as f64;
     for k in 0..pieces {
@@ -158,7 +191,11 @@ fn overlap(out: &mut Accumulator, t0: f64, t1: f64, stretch: &[(Segment, &Transf
             }
         }
         let opacity = -(-kappa * h).exp_m1();
-        let color = if kappa > 0.0 { emission.map(|e| e / kappa * opacity) } else { [0.0; 3] };
+        let color = if kappa > 0.0 {
+            emission.map(|e| e / kappa * opacity)
+        } else {
+            [0.0; 3]
+        };
         out.add((color, opacity));
     }
 }
@@ -168,7 +205,18 @@ mod tests {
     use super::*;
 
     fn ray() -> Ray {
-        Ray { origin: [0.0; 3], dir: [0.0, 0.0, -1.0], param: [0.0; 3], dir_len2: 1.0, depth_per_t: 1.0, t_min: 0.0, t_max: f64::INFINITY, through: [0.0, 0.0, -1.0], reach: 1.0, sign_bound: 0.0 }
+        Ray {
+            origin: [0.0; 3],
+            dir: [0.0, 0.0, -1.0],
+            param: [0.0; 3],
+            dir_len2: 1.0,
+            depth_per_t: 1.0,
+            t_min: 0.0,
+            t_max: f64::INFINITY,
+            through: [0.0, 0.0, -1.0],
+            reach: 1.0,
+            sign_bound: 0.0,
+        }
     }
 
     #[test]
@@ -189,7 +237,12 @@ mod tests {
         expected.add(([0.0, 0.0, e2], e2));
         let out = mix(&mut [a, b], &[(&red, &ir), (&blue, &ib)], 1.0);
         for k in 0..3 {
-            assert!((out.rgb[k] - expected.rgb[k]).abs() < 1e-12, "{:?} {:?}", out.rgb, expected.rgb);
+            assert!(
+                (out.rgb[k] - expected.rgb[k]).abs() < 1e-12,
+                "{:?} {:?}",
+                out.rgb,
+                expected.rgb
+            );
         }
         assert!((out.alpha - expected.alpha).abs() < 1e-12);
     }

@@ -49,7 +49,11 @@ pub fn region_tiles(camera: &Camera) -> Vec<Tile> {
     (0..across * h.div_ceil(TILE))
         .map(|index| {
             let (tx, ty) = (index % across, index / across);
-            Tile { index, cols: (tx * TILE, ((tx + 1) * TILE).min(w)), rows: (ty * TILE, ((ty + 1) * TILE).min(h)) }
+            Tile {
+                index,
+                cols: (tx * TILE, ((tx + 1) * TILE).min(w)),
+                rows: (ty * TILE, ((ty + 1) * TILE).min(h)),
+            }
         })
         .collect()
 }
@@ -137,8 +141,18 @@ pub struct VolumeRendered {
 
 impl Rendered {
     /// The tiles of a method that rendered one volume, with that volume's structures.
-    pub fn single(tiles: Vec<TileOutput>, bytes: Vec<(&'static str, usize)>, faces_created: Option<usize>) -> Rendered {
-        Rendered { tiles, volumes: vec![VolumeRendered { bytes, faces_created }] }
+    pub fn single(
+        tiles: Vec<TileOutput>,
+        bytes: Vec<(&'static str, usize)>,
+        faces_created: Option<usize>,
+    ) -> Rendered {
+        Rendered {
+            tiles,
+            volumes: vec![VolumeRendered {
+                bytes,
+                faces_created,
+            }],
+        }
     }
 }
 
@@ -162,7 +176,14 @@ impl Image {
     /// The image the tiles of a `width` x `height` region make together.
     pub fn from_tiles(width: usize, height: usize, tiles: &[TileOutput]) -> Image {
         let n = width * height;
-        let mut image = Image { width, height, rgba: vec![0.0; 4 * n], depth: vec![f32::INFINITY; n], cells: vec![0; n], failed: vec![false; n] };
+        let mut image = Image {
+            width,
+            height,
+            rgba: vec![0.0; 4 * n],
+            depth: vec![f32::INFINITY; n],
+            cells: vec![0; n],
+            failed: vec![false; n],
+        };
         for t in tiles {
             for (i, (row, col)) in t.tile.pixels().enumerate() {
                 let p = row * width + col;
@@ -222,6 +243,10 @@ pub struct RenderStats {
 
 impl RenderStats {
     pub fn bytes_total(&self) -> usize {
-        self.bytes.iter().filter(|(name, _)| *name != "image").map(|(_, n)| n).sum()
+        self.bytes
+            .iter()
+            .filter(|(name, _)| *name != "image")
+            .map(|(_, n)| n)
+            .sum()
     }
 }

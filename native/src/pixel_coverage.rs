@@ -28,7 +28,9 @@ impl Coverage {
     /// The coverage of the triangle projected to `corners` (col, row), or None when the
     /// 2D test cannot be trusted (a triangle nearly edge-on, or projected very far out).
     pub fn new(corners: [(f64, f64); 3]) -> Option<Coverage> {
-        let largest = corners.iter().fold(0.0f64, |m, &(x, y)| m.max(x.abs()).max(y.abs()));
+        let largest = corners
+            .iter()
+            .fold(0.0f64, |m, &(x, y)| m.max(x.abs()).max(y.abs()));
         if !(largest <= LARGEST) {
             return None;
         }
@@ -48,7 +50,9 @@ impl Coverage {
             let (nx, ny) = (-dy * sign / len, dx * sign / len);
             [nx, ny, MARGIN - (nx * a.0 + ny * a.1)]
         };
-        Some(Coverage { edges: [edge(p, q), edge(q, r), edge(r, p)] })
+        Some(Coverage {
+            edges: [edge(p, q), edge(q, r), edge(r, p)],
+        })
     }
 
     /// The inclusive column range of `row` within `cols` (inclusive) whose centres may be
@@ -76,12 +80,16 @@ mod tests {
     use super::*;
 
     fn covered(c: &Coverage, row: usize, cols: (usize, usize)) -> Vec<usize> {
-        c.row_span(row as f64, cols).map_or(vec![], |(a, b)| (a..=b).collect())
+        c.row_span(row as f64, cols)
+            .map_or(vec![], |(a, b)| (a..=b).collect())
     }
 
     #[test]
     fn spans_hold_the_triangle_and_its_margin_in_either_orientation() {
-        for corners in [[(0.0, 0.0), (10.0, 0.0), (0.0, 10.0)], [(0.0, 0.0), (0.0, 10.0), (10.0, 0.0)]] {
+        for corners in [
+            [(0.0, 0.0), (10.0, 0.0), (0.0, 10.0)],
+            [(0.0, 0.0), (0.0, 10.0), (10.0, 0.0)],
+        ] {
             let c = Coverage::new(corners).unwrap();
             // Row 3: x + y <= 10 holds columns 0..=7, column 7 on the edge's other side
             // by 0 (on it: 7 + 3 = 10).

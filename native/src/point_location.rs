@@ -33,8 +33,13 @@ impl CellGrid {
                     b[k] = b[k].max(p[k]);
                 }
             }
-            let index = |x: f64, k: usize| (((x - lo[k]) / size[k]).floor().max(0.0) as usize).min(dims[k] - 1);
-            ([0, 1, 2].map(|k| index(a[k], k)), [0, 1, 2].map(|k| index(b[k], k)))
+            let index = |x: f64, k: usize| {
+                (((x - lo[k]) / size[k]).floor().max(0.0) as usize).min(dims[k] - 1)
+            };
+            (
+                [0, 1, 2].map(|k| index(a[k], k)),
+                [0, 1, 2].map(|k| index(b[k], k)),
+            )
         };
         let mut counts = vec![0u32; dims[0] * dims[1] * dims[2] + 1];
         let visit = |c: usize, f: &mut dyn FnMut(usize)| {
@@ -61,7 +66,13 @@ impl CellGrid {
                 fill[v] += 1;
             });
         }
-        CellGrid { lo, size, dims, offsets: counts, cells }
+        CellGrid {
+            lo,
+            size,
+            dims,
+            offsets: counts,
+            cells,
+        }
     }
 
     /// The cells whose bounding boxes overlap the voxel of `p`.
@@ -80,7 +91,10 @@ impl CellGrid {
 
     /// The corners of the box the voxels cover (the mesh's bounding box, up to rounding).
     pub fn bounds(&self) -> [Vec3; 2] {
-        [self.lo, [0, 1, 2].map(|k| self.lo[k] + self.size[k] * self.dims[k] as f64)]
+        [
+            self.lo,
+            [0, 1, 2].map(|k| self.lo[k] + self.size[k] * self.dims[k] as f64),
+        ]
     }
 
     pub fn bytes(&self) -> usize {
@@ -95,14 +109,18 @@ impl CellGrid {
 pub fn contains(mesh: &Mesh, c: u32, p: Vec3) -> bool {
     let cells = &mesh.cells;
     let kind = cells.kind(c as usize);
-    let convex_inside = CellTriangles::of(kind, cells.vertices(c as usize)).as_slice().iter().all(|t| {
-        let [a, b, q] = t.verts.map(|v| mesh.points[v as usize]);
-        let (ab, aq, ap) = (sub(b, a), sub(q, a), sub(p, a));
-        let side = dot(cross(ab, aq), ap);
-        side <= 1e-12 * norm(ab) * norm(aq) * norm(ap)
-    });
+    let convex_inside = CellTriangles::of(kind, cells.vertices(c as usize))
+        .as_slice()
+        .iter()
+        .all(|t| {
+            let [a, b, q] = t.verts.map(|v| mesh.points[v as usize]);
+            let (ab, aq, ap) = (sub(b, a), sub(q, a), sub(p, a));
+            let side = dot(cross(ab, aq), ap);
+            side <= 1e-12 * norm(ab) * norm(aq) * norm(ap)
+        });
     convex_inside
-        || (kind != CellType::Tetra && local_coordinates(mesh, c as usize, p).is_some_and(|u| inside(kind, u)))
+        || (kind != CellType::Tetra
+            && local_coordinates(mesh, c as usize, p).is_some_and(|u| inside(kind, u)))
 }
 
 /// Finds the cell holding the start of rays that begin inside the volume (a camera inside
@@ -119,12 +137,20 @@ impl<'a> StartLocator<'a> {
     pub fn near(mesh: &'a Mesh, eye: Vec3) -> Option<StartLocator<'a>> {
         let [lo, hi] = mesh.bounds;
         let inside_box = (0..3).all(|k| eye[k] >= lo[k] && eye[k] <= hi[k]);
-        inside_box.then(|| StartLocator { mesh, grid: CellGrid::build(mesh) })
+        inside_box.then(|| StartLocator {
+            mesh,
+            grid: CellGrid::build(mesh),
+        })
     }
 
     /// The cell holding `p` and the field there.
     pub fn locate(&self, p: Vec3) -> Option<(u32, f64)> {
-        let c = self.grid.candidates(p).iter().copied().find(|&c| contains(self.mesh, c, p))?;
+        let c = self
+            .grid
+            .candidates(p)
+            .iter()
+            .copied()
+            .find(|&c| contains(self.mesh, c, p))?;
         let u = local_coordinates(self.mesh, c as usize, p)?;
         Some((c, field_at(self.mesh, c as usize, u)))
     }

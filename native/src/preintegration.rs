@@ -69,21 +69,32 @@ impl PreintegrationTable {
     /// additive so (the incremental construction of Lum, Wilson and Ma 2004, along the
     /// length axis), and about half the table costs one composition each. On a
     /// logarithmic scale the samples are spaced geometrically: the halfway scalar is none.
-    pub fn tabulate<I: SegmentIntegral>(range: (f64, f64), scale: ScalarScale, typical_length: f64, integral: &I) -> PreintegrationTable {
+    pub fn tabulate<I: SegmentIntegral>(
+        range: (f64, f64),
+        scale: ScalarScale,
+        typical_length: f64,
+        integral: &I,
+    ) -> PreintegrationTable {
         let base = 2f64.powf(typical_length.max(1e-300).log2().round() - 6.0);
         let mapped = (scale.map(range.0), scale.map(range.1));
         let step = (mapped.1 - mapped.0) / (SAMPLES - 1) as f64;
         let scalar = |i: usize| scale.unmap(mapped.0 + i as f64 * step);
-        let pairs: Vec<_> = (0..SAMPLES * SAMPLES).into_par_iter().map(|i| integral.pair(scalar(i / SAMPLES), scalar(i % SAMPLES))).collect();
+        let pairs: Vec<_> = (0..SAMPLES * SAMPLES)
+            .into_par_iter()
+            .map(|i| integral.pair(scalar(i / SAMPLES), scalar(i % SAMPLES)))
+            .collect();
         let lengths: [f64; LENGTHS] = std::array::from_fn(|j| base * 2f64.powf(j as f64 / 2.0));
-        let halved = |i: usize| scale == ScalarScale::Linear && (i / SAMPLES + i % SAMPLES).is_multiple_of(2);
+        let halved = |i: usize| {
+            scale == ScalarScale::Linear && (i / SAMPLES + i % SAMPLES).is_multiple_of(2)
+        };
         // segments[i][j]: the segment of pair i (from sample i / SAMPLES to i % SAMPLES) at
         // length node j, first at every node not composited from halves (a prefix of them)...
         let mut segments: Vec<Vec<_>> = pairs
             .par_iter()
             .enumerate()
             .map(|(i, pair)| {
-                let mut all = integral.segments(pair, &lengths[..if halved(i) { 2 } else { LENGTHS }]);
+                let mut all =
+                    integral.segments(pair, &lengths[..if halved(i) { 2 } else { LENGTHS }]);
                 all.reserve_exact(LENGTHS - all.len());
                 all
             })
@@ -97,7 +108,10 @@ impl PreintegrationTable {
                     .map(|i| {
                         let (a, b) = (i / SAMPLES, i % SAMPLES);
                         let m = (a + b) / 2;
-                        integral.then(segments[a * SAMPLES + m][j - 2], segments[m * SAMPLES + b][j - 2])
+                        integral.then(
+                            segments[a * SAMPLES + m][j - 2],
+                            segments[m * SAMPLES + b][j - 2],
+                        )
                     })
                     .collect();
                 for (i, segment) in (0..SAMPLES * SAMPLES).filter(|&i| halved(i)).zip(level) {
@@ -110,11 +124,20 @@ impl PreintegrationTable {
             .enumerate()
             .map(|(i, pair)| Node {
                 mean_extinction: integral.mean_extinction(pair) as f32,
-                color_per_opacity: std::array::from_fn(|j| integral.color_per_opacity(pair, segments[i][j])),
+                color_per_opacity: std::array::from_fn(|j| {
+                    integral.color_per_opacity(pair, segments[i][j])
+                }),
             })
             .collect();
         let per_sample = (SAMPLES - 1) as f64 / (mapped.1 - mapped.0);
-        PreintegrationTable { mapped, scale, per_sample, base, inverse_base: 1.0 / base, nodes }
+        PreintegrationTable {
+            mapped,
+            scale,
+            per_sample,
+            base,
+            inverse_base: 1.0 / base,
+            nodes,
+        }
     }
 
     pub fn typical_length(&self) -> f64 {
@@ -129,7 +152,8 @@ impl PreintegrationTable {
     /// the fraction of the way to the next (clamped to the table).
     #[inline]
     fn position(&self, s: f64) -> (usize, f64) {
-        let u = ((self.scale.map(s) - self.mapped.0) * self.per_sample).clamp(0.0, (SAMPLES - 1) as f64);
+        let u = ((self.scale.map(s) - self.mapped.0) * self.per_sample)
+            .clamp(0.0, (SAMPLES - 1) as f64);
         let i = (u as usize).min(SAMPLES - 2);
         (i, u - i as f64)
     }
@@ -151,14 +175,24 @@ impl PreintegrationTable {
         let (j, f) = length_position(length * self.inverse_base);
         let at = |a: usize, b: usize| &self.nodes[(i0 + a) * SAMPLES + i1 + b];
         let corners = [at(0, 0), at(0, 1), at(1, 0), at(1, 1)];
-        let weights = [(1.0 - f0) * (1.0 - f1), (1.0 - f0) * f1, f0 * (1.0 - f1), f0 * f1];
-        let tau: f64 = corners.iter().zip(weights).map(|(n, w)| w * n.mean_extinction as f64).sum();
+        let weights = [
+            (1.0 - f0) * (1.0 - f1),
+            (1.0 - f0) * f1,
+            f0 * (1.0 - f1),
+            f0 * f1,
+        ];
+        let tau: f64 = corners
+            .iter()
+            .zip(weights)
+            .map(|(n, w)| w * n.mean_extinction as f64)
+            .sum();
         let opacity = -(-tau * length).exp_m1();
         let mut color = [0.0; 3];
         for (n, w) in corners.iter().zip(weights) {
             let (near, far) = (w * (1.0 - f), w * f);
             for (k, c) in color.iter_mut().enumerate() {
-                *c += near * n.color_per_opacity[j][k] as f64 + far * n.color_per_opacity[j + 1][k] as f64;
+                *c += near * n.color_per_opacity[j][k] as f64
+                    + far * n.color_per_opacity[j + 1][k] as f64;
             }
         }
         Some((color.map(|c| opacity * c), opacity))
@@ -167,7 +201,10 @@ impl PreintegrationTable {
 
 /// The longest length node, over `base`: 2^((LENGTHS - 1) / 2).
 const LONGEST: f64 = (1u64 << ((LENGTHS - 1) / 2)) as f64 * std::f64::consts::SQRT_2;
-const _: () = assert!(LENGTHS % 2 == 0, "LONGEST takes the last node half an octave above a power of two");
+const _: () = assert!(
+    LENGTHS % 2 == 0,
+    "LONGEST takes the last node half an octave above a power of two"
+);
 
 /// Where a length of `q` times `base` falls between the length nodes (`base * 2^(j / 2)`):
 /// the lower node and the fraction of the way to the next in log2 (the end nodes beyond
@@ -192,10 +229,16 @@ fn length_position(q: f64) -> (usize, f64) {
     // q > 1 is normal and its exponent is at least 1023.
     let octave = ((bits >> 52) - 1023) as usize;
     let m = f64::from_bits((bits & MANTISSA) | 1f64.to_bits());
-    let (j, r) = if m < std::f64::consts::SQRT_2 { (2 * octave, m) } else { (2 * octave + 1, m * std::f64::consts::FRAC_1_SQRT_2) };
+    let (j, r) = if m < std::f64::consts::SQRT_2 {
+        (2 * octave, m)
+    } else {
+        (2 * octave + 1, m * std::f64::consts::FRAC_1_SQRT_2)
+    };
     let z = (r - 1.0) / (r + 1.0);
     let z2 = z * z;
-    let series = 1.0 + z2 * (1.0 / 3.0 + z2 * (1.0 / 5.0 + z2 * (1.0 / 7.0 + z2 * (1.0 / 9.0 + z2 * (1.0 / 11.0)))));
+    let series = 1.0
+        + z2 * (1.0 / 3.0
+            + z2 * (1.0 / 5.0 + z2 * (1.0 / 7.0 + z2 * (1.0 / 9.0 + z2 * (1.0 / 11.0)))));
     // 2 log2(r) = 2 ln(r) / ln 2 = 4 z series / ln 2.
     let f = 4.0 / std::f64::consts::LN_2 * z * series;
     (j.min(LENGTHS - 2), f.clamp(0.0, 1.0))
@@ -209,8 +252,15 @@ pub struct PreintegrationCache(Mutex<Option<Arc<PreintegrationTable>>>);
 impl PreintegrationCache {
     /// The table around segments of about `typical_length`: the one kept if it was
     /// tabulated around the same power of two, else a new one from `build`, then kept.
-    pub fn get_or_build(&self, typical_length: f64, build: impl FnOnce() -> PreintegrationTable) -> Arc<PreintegrationTable> {
-        let mut cached = self.0.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    pub fn get_or_build(
+        &self,
+        typical_length: f64,
+        build: impl FnOnce() -> PreintegrationTable,
+    ) -> Arc<PreintegrationTable> {
+        let mut cached = self
+            .0
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
         let wanted = 2f64.powf(typical_length.max(1e-300).log2().round());
         match cached.as_ref() {
             Some(table) if table.typical_length() == wanted => table.clone(),
@@ -236,13 +286,27 @@ mod tests {
             let (j, f) = length_position(q);
             let x = (2.0 * q.log2()).clamp(0.0, (LENGTHS - 1) as f64);
             assert!(j <= LENGTHS - 2 && (0.0..=1.0).contains(&f), "{q}: {j} {f}");
-            assert!((j as f64 + f - x).abs() <= 1e-10, "{q}: {j} + {f} against {x}");
+            assert!(
+                (j as f64 + f - x).abs() <= 1e-10,
+                "{q}: {j} + {f} against {x}"
+            );
             q *= 1.000_37;
         }
-        for q in [1.0, std::f64::consts::SQRT_2, 2.0, LONGEST, f64::INFINITY, f64::MIN_POSITIVE, 0.0] {
+        for q in [
+            1.0,
+            std::f64::consts::SQRT_2,
+            2.0,
+            LONGEST,
+            f64::INFINITY,
+            f64::MIN_POSITIVE,
+            0.0,
+        ] {
             let (j, f) = length_position(q);
             let x = (2.0 * q.log2()).clamp(0.0, (LENGTHS - 1) as f64);
-            assert!((j as f64 + f - x).abs() <= 1e-10, "{q}: {j} + {f} against {x}");
+            assert!(
+                (j as f64 + f - x).abs() <= 1e-10,
+                "{q}: {j} + {f} against {x}"
+            );
         }
     }
 }

@@ -36,7 +36,11 @@ const PROGRESS_INTERVAL: Duration = Duration::from_millis(50);
 /// done, every `PROGRESS_INTERVAL` at most; `report` returning false cancels the render
 /// through `progress`. Once cancelled, the watcher has had its say: no more calls.
 /// Returns what `render` returned, or the payload of its panic.
-pub fn watch<T: Send>(progress: &Progress, render: impl FnOnce() -> T + Send, mut report: impl FnMut(f64) -> bool) -> std::thread::Result<T> {
+pub fn watch<T: Send>(
+    progress: &Progress,
+    render: impl FnOnce() -> T + Send,
+    mut report: impl FnMut(f64) -> bool,
+) -> std::thread::Result<T> {
     std::thread::scope(|scope| {
         let (tx, rx) = mpsc::channel();
         let worker = scope.spawn(move || {

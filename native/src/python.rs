@@ -4,9 +4,10 @@
 //! Python as a `ValueError` naming the problem. Rendering releases the GIL.
 
 use crate::{
-    render_scene as render_scene_core, surface_depth as surface_depth_core, watch, CellInput, CellType, Camera, FlatCells, Image, InputError, Integration,
-    Interpolation, Mesh, MeshOptions, Method, MethodCache, PointInput, Progress, Projection, RenderOptions, RenderStats, ScalarInput, SceneVolume, StopDepth,
-    ScalarScale, TransferFunction,
+    render_scene as render_scene_core, surface_depth as surface_depth_core, watch, Camera,
+    CellInput, CellType, FlatCells, Image, InputError, Integration, Interpolation, Mesh,
+    MeshOptions, Method, MethodCache, PointInput, Progress, Projection, RenderOptions, RenderStats,
+    ScalarInput, ScalarScale, SceneVolume, StopDepth, TransferFunction,
 };
 use numpy::prelude::*;
 use numpy::{PyArray1, PyReadonlyArrayDyn};
@@ -20,7 +21,13 @@ fn value_error(e: InputError) -> PyErr {
 
 /// A contiguous copy of `obj` as `dtype` ("float64" or "int64"), refusing arrays whose
 /// kind is not one of `kinds` (numpy dtype kinds) instead of silently casting them.
-fn numeric<'py>(obj: &Bound<'py, PyAny>, name: &str, dtype: &str, kinds: &str, what: &str) -> PyResult<Bound<'py, PyAny>> {
+fn numeric<'py>(
+    obj: &Bound<'py, PyAny>,
+    name: &str,
+    dtype: &str,
+    kinds: &str,
+    what: &str,
+) -> PyResult<Bound<'py, PyAny>> {
     let np = obj.py().import("numpy")?;
     let arr = np
         .call_method1("asarray", (obj,))
@@ -28,7 +35,9 @@ fn numeric<'py>(obj: &Bound<'py, PyAny>, name: &str, dtype: &str, kinds: &str, w
     let kind: String = arr.getattr("dtype")?.getattr("kind")?.extract()?;
     if !kinds.contains(kind.as_str()) {
         let dt = arr.getattr("dtype")?.str()?.to_string();
-        return Err(PyValueError::new_err(format!("{name} must be {what}, got dtype {dt}")));
+        return Err(PyValueError::new_err(format!(
+            "{name} must be {what}, got dtype {dt}"
+        )));
     }
     np.call_method1("ascontiguousarray", (arr, dtype))
 }
@@ -42,7 +51,8 @@ fn ints<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<PyReadonlyArrayDyn
 }
 
 fn slice<'a, T: numpy::Element>(a: &'a PyReadonlyArrayDyn<'_, T>) -> PyResult<&'a [T]> {
-    a.as_slice().map_err(|e| PyRuntimeError::new_err(e.to_string()))
+    a.as_slice()
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))
 }
 
 /// A caller's numpy array read in place by a mesh (issue #14). Holding it keeps the
@@ -75,7 +85,11 @@ impl<T> Drop for CallerArray<T> {
         // mesh a temporary): that exception is kept aside, not lost to these calls.
         Python::attach(|py| {
             let pending = PyErr::take(py);
-            let _ = self.array.bind(py).getattr("flags").and_then(|f| f.setattr("writeable", true));
+            let _ = self
+                .array
+                .bind(py)
+                .getattr("flags")
+                .and_then(|f| f.setattr("writeable", true));
             if let Some(e) = pending {
                 e.restore(py);
             }
@@ -97,9 +111,17 @@ impl std::ops::Deref for CallerPoints {
 /// `obj` itself, read in place as `T`s, if it is a numpy array of `dtype` (native byte
 /// order), C-contiguous, aligned, owning its memory (so no other array of the caller's
 /// own writes into it) and of a shape `shape_ok` accepts; `None` to convert it instead.
-fn adopt<T: numpy::Element>(obj: &Bound<'_, PyAny>, dtype: &str, shape_ok: impl Fn(&[usize]) -> bool) -> PyResult<Option<CallerArray<T>>> {
+fn adopt<T: numpy::Element>(
+    obj: &Bound<'_, PyAny>,
+    dtype: &str,
+    shape_ok: impl Fn(&[usize]) -> bool,
+) -> PyResult<Option<CallerArray<T>>> {
     let np = obj.py().import("numpy")?;
-    if !obj.is_instance(&np.getattr("ndarray")?)? || !obj.getattr("dtype")?.eq(np.getattr("dtype")?.call1((dtype,))?)? {
+    if !obj.is_instance(&np.getattr("ndarray")?)?
+        || !obj
+            .getattr("dtype")?
+            .eq(np.getattr("dtype")?.call1((dtype,))?)?
+    {
         return Ok(None);
     }
     let flags = obj.getattr("flags")?;
@@ -115,7 +137,11 @@ fn adopt<T: numpy::Element>(obj: &Bound<'_, PyAny>, dtype: &str, shape_ok: impl 
     let (data, len) = (slice(&arr)?.as_ptr(), arr.len());
     drop(arr);
     flags.setattr("writeable", false)?;
-    Ok(Some(CallerArray { array: obj.clone().unbind(), data, len }))
+    Ok(Some(CallerArray {
+        array: obj.clone().unbind(),
+        data,
+        len,
+    }))
 }
 
 /// The caller's one-type connectivity read in place: uint32 as it is, int32 when no index
@@ -125,7 +151,9 @@ fn adopt_cells(
     cells: &Bound<'_, PyAny>,
     uniform_kind: &dyn Fn(&[usize]) -> Option<CellType>,
 ) -> PyResult<Option<(CellType, crate::Adopted<u32>)>> {
-    let kind = |a: &Bound<'_, PyAny>| -> PyResult<Option<CellType>> { Ok(uniform_kind(&a.getattr("shape")?.extract::<Vec<usize>>()?)) };
+    let kind = |a: &Bound<'_, PyAny>| -> PyResult<Option<CellType>> {
+        Ok(uniform_kind(&a.getattr("shape")?.extract::<Vec<usize>>()?))
+    };
     if let Some(a) = adopt::<u32>(cells, "uint32", |s| uniform_kind(s).is_some())? {
         return Ok(kind(cells)?.map(|k| (k, Box::new(a) as crate::Adopted<u32>)));
     }
@@ -138,7 +166,11 @@ fn adopt_cells(
         // writeable).
         let a = std::mem::ManuallyDrop::new(a);
         let array = unsafe { std::ptr::read(&a.array) };
-        let a = CallerArray { array, data: a.data as *const u32, len: a.len };
+        let a = CallerArray {
+            array,
+            data: a.data as *const u32,
+            len: a.len,
+        };
         return Ok(kind(cells)?.map(|k| (k, Box::new(a) as crate::Adopted<u32>)));
     }
     Ok(None)
@@ -171,7 +203,11 @@ impl PyMesh {
         let flat = match flat_cells {
             "error" => FlatCells::Error,
             "keep" => FlatCells::Keep,
-            other => return Err(PyValueError::new_err(format!("flat_cells must be \"error\" or \"keep\", got {other:?}"))),
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "flat_cells must be \"error\" or \"keep\", got {other:?}"
+                )))
+            }
         };
         let pts;
         let point_input = match adopt::<f64>(points, "float64", |s| matches!(s, [_, 3]))? {
@@ -179,7 +215,10 @@ impl PyMesh {
             None => {
                 pts = floats(points, "points")?;
                 if pts.ndim() != 2 || pts.shape()[1] != 3 {
-                    return Err(PyValueError::new_err(format!("points must have shape (N, 3), got {:?}", pts.shape())));
+                    return Err(PyValueError::new_err(format!(
+                        "points must have shape (N, 3), got {:?}",
+                        pts.shape()
+                    )));
                 }
                 PointInput::Flat(slice(&pts)?)
             }
@@ -211,11 +250,16 @@ impl PyMesh {
                                 conn.shape()
                             )));
                         };
-                        CellInput::Uniform { kind, conn: slice(&conn)? }
+                        CellInput::Uniform {
+                            kind,
+                            conn: slice(&conn)?,
+                        }
                     }
                     Some(types) => {
                         if types.ndim() != 1 {
-                            return Err(PyValueError::new_err("cell_types must be one-dimensional"));
+                            return Err(PyValueError::new_err(
+                                "cell_types must be one-dimensional",
+                            ));
                         }
                         let offsets = match (&offs, conn.shape()) {
                             (Some(o), _) => slice(o)?,
@@ -223,15 +267,25 @@ impl PyMesh {
                                 derived_offsets = (0..=*m as i64).map(|i| i * *k as i64).collect();
                                 &derived_offsets
                             }
-                            _ => return Err(PyValueError::new_err("cells given as a flat list need offsets (M + 1 entries)")),
+                            _ => {
+                                return Err(PyValueError::new_err(
+                                    "cells given as a flat list need offsets (M + 1 entries)",
+                                ))
+                            }
                         };
-                        CellInput::Mixed { conn: slice(&conn)?, types: slice(types)?, offsets }
+                        CellInput::Mixed {
+                            conn: slice(&conn)?,
+                            types: slice(types)?,
+                            offsets,
+                        }
                     }
                 }
             }
         };
         if point_scalars.is_some() && cell_scalars.is_some() {
-            return Err(PyValueError::new_err("give point_scalars or cell_scalars, not both"));
+            return Err(PyValueError::new_err(
+                "give point_scalars or cell_scalars, not both",
+            ));
         }
         let field;
         let scalars = match (point_scalars, cell_scalars) {
@@ -241,16 +295,35 @@ impl PyMesh {
                     Some(a) if per_point => ScalarInput::AdoptedPoint(Box::new(a)),
                     Some(a) => ScalarInput::AdoptedCell(Box::new(a)),
                     None => {
-                        field = floats(s, if per_point { "point_scalars" } else { "cell_scalars" })?;
-                        if per_point { ScalarInput::Point(slice(&field)?) } else { ScalarInput::Cell(slice(&field)?) }
+                        field = floats(
+                            s,
+                            if per_point {
+                                "point_scalars"
+                            } else {
+                                "cell_scalars"
+                            },
+                        )?;
+                        if per_point {
+                            ScalarInput::Point(slice(&field)?)
+                        } else {
+                            ScalarInput::Cell(slice(&field)?)
+                        }
                     }
                 }
             }
             (None, None) => ScalarInput::None,
         };
-        let options = MeshOptions { flat_cells: flat, memory_budget: memory_budget.unwrap_or_else(MeshOptions::default_budget) };
-        let mesh = py.detach(|| Mesh::build(point_input, cell_input, scalars, &options)).map_err(value_error)?;
-        Ok(PyMesh { mesh, cache: MethodCache::default() })
+        let options = MeshOptions {
+            flat_cells: flat,
+            memory_budget: memory_budget.unwrap_or_else(MeshOptions::default_budget),
+        };
+        let mesh = py
+            .detach(|| Mesh::build(point_input, cell_input, scalars, &options))
+            .map_err(value_error)?;
+        Ok(PyMesh {
+            mesh,
+            cache: MethodCache::default(),
+        })
     }
 
     /// Counts and the exact bytes of every structure built so far.
@@ -282,7 +355,11 @@ impl PyMesh {
     }
 
     fn __repr__(&self) -> String {
-        format!("<cellcast_core.Mesh: {} vertices, {} cells>", self.mesh.points.len(), self.mesh.cells.len())
+        format!(
+            "<cellcast_core.Mesh: {} vertices, {} cells>",
+            self.mesh.points.len(),
+            self.mesh.cells.len()
+        )
     }
 }
 
@@ -308,7 +385,10 @@ impl PyCamera {
     ) -> PyResult<PyCamera> {
         let m = floats(cam_to_world, "cam_to_world")?;
         if m.shape() != [4, 4] {
-            return Err(PyValueError::new_err(format!("cam_to_world must be a 4x4 matrix, got shape {:?}", m.shape())));
+            return Err(PyValueError::new_err(format!(
+                "cam_to_world must be a 4x4 matrix, got shape {:?}",
+                m.shape()
+            )));
         }
         let v = slice(&m)?;
         let matrix = [0, 1, 2, 3].map(|r| [0, 1, 2, 3].map(|c| v[4 * r + c]));
@@ -322,14 +402,31 @@ impl PyCamera {
             }
         };
         let dim = |x: i64, name: &str| -> PyResult<u32> {
-            u32::try_from(x).map_err(|_| PyValueError::new_err(format!("{name} must be a pixel count from 0 to 2^32, got {x}")))
+            u32::try_from(x).map_err(|_| {
+                PyValueError::new_err(format!(
+                    "{name} must be a pixel count from 0 to 2^32, got {x}"
+                ))
+            })
         };
         let region = match region {
-            Some((x0, y0, x1, y1)) => Some([dim(x0, "region")?, dim(y0, "region")?, dim(x1, "region")?, dim(y1, "region")?]),
+            Some((x0, y0, x1, y1)) => Some([
+                dim(x0, "region")?,
+                dim(y0, "region")?,
+                dim(x1, "region")?,
+                dim(y1, "region")?,
+            ]),
             None => None,
         };
-        let camera = Camera::new(matrix, projection, dim(width, "width")?, dim(height, "height")?, [frame.0, frame.1, frame.2, frame.3], region, clip)
-            .map_err(value_error)?;
+        let camera = Camera::new(
+            matrix,
+            projection,
+            dim(width, "width")?,
+            dim(height, "height")?,
+            [frame.0, frame.1, frame.2, frame.3],
+            region,
+            clip,
+        )
+        .map_err(value_error)?;
         Ok(PyCamera { camera })
     }
 
@@ -350,14 +447,26 @@ struct PyTransferFunction {
 impl PyTransferFunction {
     #[new]
     #[pyo3(signature = (table, scalar_range, density=1.0, scale="linear"))]
-    fn new(table: &Bound<'_, PyAny>, scalar_range: (f64, f64), density: f64, scale: &str) -> PyResult<PyTransferFunction> {
+    fn new(
+        table: &Bound<'_, PyAny>,
+        scalar_range: (f64, f64),
+        density: f64,
+        scale: &str,
+    ) -> PyResult<PyTransferFunction> {
         let scale = ScalarScale::parse(scale).map_err(value_error)?;
         let t = floats(table, "table")?;
         if t.ndim() != 2 || t.shape()[1] != 4 {
-            return Err(PyValueError::new_err(format!("table must have shape (K, 4) of RGBA rows, got {:?}", t.shape())));
+            return Err(PyValueError::new_err(format!(
+                "table must have shape (K, 4) of RGBA rows, got {:?}",
+                t.shape()
+            )));
         }
-        let rows: Vec<[f64; 4]> = slice(&t)?.chunks_exact(4).map(|r| [r[0], r[1], r[2], r[3]]).collect();
-        let tf = TransferFunction::with_scale(&rows, scalar_range, density, scale).map_err(value_error)?;
+        let rows: Vec<[f64; 4]> = slice(&t)?
+            .chunks_exact(4)
+            .map(|r| [r[0], r[1], r[2], r[3]])
+            .collect();
+        let tf = TransferFunction::with_scale(&rows, scalar_range, density, scale)
+            .map_err(value_error)?;
         Ok(PyTransferFunction { tf })
     }
 }
@@ -387,12 +496,28 @@ fn stats_dict<'py>(py: Python<'py>, s: &RenderStats) -> PyResult<Bound<'py, PyDi
     d.set_item("render_s", s.render_s)?;
     d.set_item("rays", s.rays)?;
     d.set_item("cancelled", s.cancelled)?;
-    counts(&d, s.cell_steps, s.degenerate_events, s.failed_pixels, s.faces_created, &s.bytes, s.bytes_total())?;
+    counts(
+        &d,
+        s.cell_steps,
+        s.degenerate_events,
+        s.failed_pixels,
+        s.faces_created,
+        &s.bytes,
+        s.bytes_total(),
+    )?;
     let volumes = PyList::empty(py);
     for v in &s.volumes {
         let vd = PyDict::new(py);
         vd.set_item("build_s", v.build_s)?;
-        counts(&vd, v.cell_steps, v.degenerate_events, v.failed_pixels, v.faces_created, &v.bytes, v.bytes_total())?;
+        counts(
+            &vd,
+            v.cell_steps,
+            v.degenerate_events,
+            v.failed_pixels,
+            v.faces_created,
+            &v.bytes,
+            v.bytes_total(),
+        )?;
         volumes.append(vd)?;
     }
     d.set_item("volumes", volumes)?;
@@ -400,7 +525,15 @@ fn stats_dict<'py>(py: Python<'py>, s: &RenderStats) -> PyResult<Bound<'py, PyDi
 }
 
 /// The counts and bytes a render's statistics and each volume's share have alike.
-fn counts(d: &Bound<'_, PyDict>, cell_steps: u64, degenerate_events: u64, failed_pixels: u64, faces_created: Option<usize>, bytes: &[(&str, usize)], bytes_total: usize) -> PyResult<()> {
+fn counts(
+    d: &Bound<'_, PyDict>,
+    cell_steps: u64,
+    degenerate_events: u64,
+    failed_pixels: u64,
+    faces_created: Option<usize>,
+    bytes: &[(&str, usize)],
+    bytes_total: usize,
+) -> PyResult<()> {
     d.set_item("cell_steps", cell_steps)?;
     d.set_item("degenerate_events", degenerate_events)?;
     d.set_item("failed_pixels", failed_pixels)?;
@@ -418,22 +551,42 @@ fn counts(d: &Bound<'_, PyDict>, cell_steps: u64, degenerate_events: u64, failed
 fn result_object(py: Python<'_>, image: Image, stats: &RenderStats) -> PyResult<RenderResult> {
     let (w, h) = (image.width, image.height);
     Ok(RenderResult {
-        rgba: PyArray1::from_vec(py, image.rgba).reshape([h, w, 4])?.into_any().unbind(),
-        depth: PyArray1::from_vec(py, image.depth).reshape([h, w])?.into_any().unbind(),
-        cells: PyArray1::from_vec(py, image.cells).reshape([h, w])?.into_any().unbind(),
-        failed: PyArray1::from_vec(py, image.failed).reshape([h, w])?.into_any().unbind(),
+        rgba: PyArray1::from_vec(py, image.rgba)
+            .reshape([h, w, 4])?
+            .into_any()
+            .unbind(),
+        depth: PyArray1::from_vec(py, image.depth)
+            .reshape([h, w])?
+            .into_any()
+            .unbind(),
+        cells: PyArray1::from_vec(py, image.cells)
+            .reshape([h, w])?
+            .into_any()
+            .unbind(),
+        failed: PyArray1::from_vec(py, image.failed)
+            .reshape([h, w])?
+            .into_any()
+            .unbind(),
         stats: stats_dict(py, stats)?.unbind(),
     })
 }
 
 /// The options every render takes, checked.
 /// `interpolation` None is the method's own default (`Method::default_interpolation`).
-fn render_options(method: &str, threads: usize, opacity_threshold: f64, integration: &str, interpolation: Option<&str>) -> PyResult<RenderOptions> {
+fn render_options(
+    method: &str,
+    threads: usize,
+    opacity_threshold: f64,
+    integration: &str,
+    interpolation: Option<&str>,
+) -> PyResult<RenderOptions> {
     let method = Method::parse(method).map_err(value_error)?;
     Ok(RenderOptions {
         method,
         integration: Integration::parse(integration).map_err(value_error)?,
-        interpolation: interpolation.map_or(Ok(method.default_interpolation()), Interpolation::parse).map_err(value_error)?,
+        interpolation: interpolation
+            .map_or(Ok(method.default_interpolation()), Interpolation::parse)
+            .map_err(value_error)?,
         threads,
         opacity_threshold,
     })
@@ -442,30 +595,51 @@ fn render_options(method: &str, threads: usize, opacity_threshold: f64, integrat
 /// `stop_depth` as the core takes it: None, or an (H, W) float32 array of the camera's
 /// region (checked again by the core: no NaN, nothing negative).
 fn stop_depth(obj: Option<&Bound<'_, PyAny>>, camera: &Camera) -> PyResult<Option<StopDepth>> {
-    let Some(obj) = obj.filter(|o| !o.is_none()) else { return Ok(None) };
+    let Some(obj) = obj.filter(|o| !o.is_none()) else {
+        return Ok(None);
+    };
     let (w, h) = camera.region_size();
     let np = obj.py().import("numpy")?;
-    let arr = np.call_method1("asarray", (obj,)).map_err(|e| PyValueError::new_err(format!("stop_depth must be an array: {e}")))?;
+    let arr = np
+        .call_method1("asarray", (obj,))
+        .map_err(|e| PyValueError::new_err(format!("stop_depth must be an array: {e}")))?;
     let dtype = arr.getattr("dtype")?.str()?.to_string();
     if dtype != "float32" {
-        return Err(PyValueError::new_err(format!("stop_depth must be a float32 array, got dtype {dtype}")));
+        return Err(PyValueError::new_err(format!(
+            "stop_depth must be a float32 array, got dtype {dtype}"
+        )));
     }
     let shape: Vec<usize> = arr.getattr("shape")?.extract()?;
     if shape != [h, w] {
-        return Err(PyValueError::new_err(format!("stop_depth must have the shape ({h}, {w}) of the camera's region, got {shape:?}")));
+        return Err(PyValueError::new_err(format!(
+            "stop_depth must have the shape ({h}, {w}) of the camera's region, got {shape:?}"
+        )));
     }
-    let arr: PyReadonlyArrayDyn<'_, f32> = np.call_method1("ascontiguousarray", (arr,))?.extract()?;
-    StopDepth::new(w, h, slice(&arr)?.to_vec()).map(Some).map_err(value_error)
+    let arr: PyReadonlyArrayDyn<'_, f32> =
+        np.call_method1("ascontiguousarray", (arr,))?.extract()?;
+    StopDepth::new(w, h, slice(&arr)?.to_vec())
+        .map(Some)
+        .map_err(value_error)
 }
 
 /// Runs a render of `volumes` off the GIL, reporting to `progress` (see `render`).
-fn run_render(py: Python<'_>, volumes: &[SceneVolume<'_>], camera: &Camera, opts: &RenderOptions, stop: Option<&StopDepth>, progress: Option<Py<PyAny>>) -> PyResult<RenderResult> {
+fn run_render(
+    py: Python<'_>,
+    volumes: &[SceneVolume<'_>],
+    camera: &Camera,
+    opts: &RenderOptions,
+    stop: Option<&StopDepth>,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<RenderResult> {
     let state = Progress::default();
     let mut callback_error: Option<PyErr> = None;
     // The callable's answer: keep going unless it returns False or raises.
     let report = |fraction: f64| {
         let Some(cb) = &progress else { return true };
-        match Python::attach(|py| cb.call1(py, (fraction,)).map(|r| !r.bind(py).is(&*PyBool::new(py, false)))) {
+        match Python::attach(|py| {
+            cb.call1(py, (fraction,))
+                .map(|r| !r.bind(py).is(&*PyBool::new(py, false)))
+        }) {
             Ok(keep_going) => keep_going,
             Err(e) => {
                 callback_error = Some(e);
@@ -473,12 +647,22 @@ fn run_render(py: Python<'_>, volumes: &[SceneVolume<'_>], camera: &Camera, opts
             }
         }
     };
-    let outcome = py.detach(|| watch(&state, || render_scene_core(volumes, camera, opts, stop, &state), report));
+    let outcome = py.detach(|| {
+        watch(
+            &state,
+            || render_scene_core(volumes, camera, opts, stop, &state),
+            report,
+        )
+    });
     if let Some(e) = callback_error {
         return Err(e);
     }
     let (image, stats) = outcome
-        .map_err(|_| PyRuntimeError::new_err("cellcast_core: the render stopped on an internal error (please report it)"))?
+        .map_err(|_| {
+            PyRuntimeError::new_err(
+                "cellcast_core: the render stopped on an internal error (please report it)",
+            )
+        })?
         .map_err(value_error)?;
     if let Some(cb) = &progress {
         if !stats.cancelled {
@@ -511,40 +695,88 @@ fn render(
     interpolation: Option<&str>,
     stop_depth: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<RenderResult> {
-    let opts = render_options(method, threads, opacity_threshold, integration, interpolation)?;
+    let opts = render_options(
+        method,
+        threads,
+        opacity_threshold,
+        integration,
+        interpolation,
+    )?;
     let stop = self::stop_depth(stop_depth, &camera.camera)?;
-    let volume = SceneVolume { mesh: &mesh.mesh, cache: &mesh.cache, tf: &tf.tf, mesh_to_world: None };
-    run_render(py, &[volume], &camera.camera, &opts, stop.as_ref(), progress)
+    let volume = SceneVolume {
+        mesh: &mesh.mesh,
+        cache: &mesh.cache,
+        tf: &tf.tf,
+        mesh_to_world: None,
+    };
+    run_render(
+        py,
+        &[volume],
+        &camera.camera,
+        &opts,
+        stop.as_ref(),
+        progress,
+    )
 }
 
 /// One entry of `volumes`: (mesh, transfer function, mesh_to_world as rows).
-type VolumeEntry<'py> = (PyRef<'py, PyMesh>, PyRef<'py, PyTransferFunction>, [[f64; 4]; 4]);
+type VolumeEntry<'py> = (
+    PyRef<'py, PyMesh>,
+    PyRef<'py, PyTransferFunction>,
+    [[f64; 4]; 4],
+);
 
 fn volume_entry<'py>(i: usize, item: &Bound<'py, PyAny>) -> PyResult<VolumeEntry<'py>> {
-    let triple = || PyValueError::new_err(format!("volumes[{i}] must be a (mesh, transfer_function, mesh_to_world) triple, got {}", describe(item)));
-    let is_sequence = item.is_instance_of::<pyo3::types::PyTuple>() || item.is_instance_of::<PyList>();
+    let triple = || {
+        PyValueError::new_err(format!(
+            "volumes[{i}] must be a (mesh, transfer_function, mesh_to_world) triple, got {}",
+            describe(item)
+        ))
+    };
+    let is_sequence =
+        item.is_instance_of::<pyo3::types::PyTuple>() || item.is_instance_of::<PyList>();
     if !is_sequence || item.len()? != 3 {
         return Err(triple());
     }
     let mesh = item.get_item(0)?;
-    let mesh = mesh
-        .extract::<PyRef<'py, PyMesh>>()
-        .map_err(|_| PyTypeError::new_err(format!("volumes[{i}][0] must be a cellcast_core.Mesh, got {}", describe(&mesh))))?;
+    let mesh = mesh.extract::<PyRef<'py, PyMesh>>().map_err(|_| {
+        PyTypeError::new_err(format!(
+            "volumes[{i}][0] must be a cellcast_core.Mesh, got {}",
+            describe(&mesh)
+        ))
+    })?;
     let tf = item.get_item(1)?;
     let tf = tf
         .extract::<PyRef<'py, PyTransferFunction>>()
-        .map_err(|_| PyTypeError::new_err(format!("volumes[{i}][1] must be a cellcast_core.TransferFunction, got {}", describe(&tf))))?;
-    let m = floats(&item.get_item(2)?, &format!("volumes[{i}][2] (mesh_to_world)"))?;
+        .map_err(|_| {
+            PyTypeError::new_err(format!(
+                "volumes[{i}][1] must be a cellcast_core.TransferFunction, got {}",
+                describe(&tf)
+            ))
+        })?;
+    let m = floats(
+        &item.get_item(2)?,
+        &format!("volumes[{i}][2] (mesh_to_world)"),
+    )?;
     if m.shape() != [4, 4] {
-        return Err(PyValueError::new_err(format!("volumes[{i}][2] (mesh_to_world) must be a 4x4 matrix, got shape {:?}", m.shape())));
+        return Err(PyValueError::new_err(format!(
+            "volumes[{i}][2] (mesh_to_world) must be a 4x4 matrix, got shape {:?}",
+            m.shape()
+        )));
     }
     let v = slice(&m)?;
-    Ok((mesh, tf, [0, 1, 2, 3].map(|r| [0, 1, 2, 3].map(|c| v[4 * r + c]))))
+    Ok((
+        mesh,
+        tf,
+        [0, 1, 2, 3].map(|r| [0, 1, 2, 3].map(|c| v[4 * r + c])),
+    ))
 }
 
 /// A short description of a Python object for an error message: its type.
 fn describe(obj: &Bound<'_, PyAny>) -> String {
-    obj.get_type().name().map_or_else(|_| "an object".to_string(), |n| n.to_string())
+    obj.get_type()
+        .name()
+        .map_or_else(|_| "an object".to_string(), |n| n.to_string())
 }
 
 /// Renders several volumes in one image: `volumes` is a list of (mesh, transfer_function,
@@ -566,15 +798,37 @@ fn render_scene(
     integration: &str,
     interpolation: Option<&str>,
 ) -> PyResult<RenderResult> {
-    let opts = render_options(method, threads, opacity_threshold, integration, interpolation)?;
+    let opts = render_options(
+        method,
+        threads,
+        opacity_threshold,
+        integration,
+        interpolation,
+    )?;
     let stop = self::stop_depth(stop_depth, &camera.camera)?;
     let items: Vec<Bound<'_, PyAny>> = volumes
         .try_iter()
-        .map_err(|_| PyTypeError::new_err(format!("volumes must be a list of (mesh, transfer_function, mesh_to_world), got {}", describe(volumes))))?
+        .map_err(|_| {
+            PyTypeError::new_err(format!(
+                "volumes must be a list of (mesh, transfer_function, mesh_to_world), got {}",
+                describe(volumes)
+            ))
+        })?
         .collect::<PyResult<_>>()?;
-    let entries: Vec<VolumeEntry<'_>> = items.iter().enumerate().map(|(i, item)| volume_entry(i, item)).collect::<PyResult<_>>()?;
-    let scene: Vec<SceneVolume<'_>> =
-        entries.iter().map(|(mesh, tf, m)| SceneVolume { mesh: &mesh.mesh, cache: &mesh.cache, tf: &tf.tf, mesh_to_world: Some(*m) }).collect();
+    let entries: Vec<VolumeEntry<'_>> = items
+        .iter()
+        .enumerate()
+        .map(|(i, item)| volume_entry(i, item))
+        .collect::<PyResult<_>>()?;
+    let scene: Vec<SceneVolume<'_>> = entries
+        .iter()
+        .map(|(mesh, tf, m)| SceneVolume {
+            mesh: &mesh.mesh,
+            cache: &mesh.cache,
+            tf: &tf.tf,
+            mesh_to_world: Some(*m),
+        })
+        .collect();
     run_render(py, &scene, &camera.camera, &opts, stop.as_ref(), progress)
 }
 
@@ -584,22 +838,48 @@ fn render_scene(
 /// `stop_depth`. `points` (N, 3) in the camera's space, `triangles` (T, 3) integers.
 #[pyfunction]
 #[pyo3(signature = (points, triangles, camera, threads=0))]
-fn surface_depth<'py>(py: Python<'py>, points: &Bound<'py, PyAny>, triangles: &Bound<'py, PyAny>, camera: &PyCamera, threads: usize) -> PyResult<Bound<'py, PyAny>> {
+fn surface_depth<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    triangles: &Bound<'py, PyAny>,
+    camera: &PyCamera,
+    threads: usize,
+) -> PyResult<Bound<'py, PyAny>> {
     let pts = floats(points, "points")?;
     if pts.ndim() != 2 || pts.shape()[1] != 3 {
-        return Err(PyValueError::new_err(format!("points must have shape (N, 3), got {:?}", pts.shape())));
+        return Err(PyValueError::new_err(format!(
+            "points must have shape (N, 3), got {:?}",
+            pts.shape()
+        )));
     }
     let np = py.import("numpy")?;
-    let tri_array = np.call_method1("asarray", (triangles,)).map_err(|e| PyValueError::new_err(format!("triangles must be an array of integers: {e}")))?;
+    let tri_array = np.call_method1("asarray", (triangles,)).map_err(|e| {
+        PyValueError::new_err(format!("triangles must be an array of integers: {e}"))
+    })?;
     let empty = tri_array.getattr("size")?.extract::<usize>()? == 0;
-    let tris = if empty { None } else { Some(ints(&tri_array, "triangles")?) };
+    let tris = if empty {
+        None
+    } else {
+        Some(ints(&tri_array, "triangles")?)
+    };
     if let Some(t) = &tris {
         if t.ndim() != 2 || t.shape()[1] != 3 {
-            return Err(PyValueError::new_err(format!("triangles must have shape (T, 3), got {:?}", t.shape())));
+            return Err(PyValueError::new_err(format!(
+                "triangles must have shape (T, 3), got {:?}",
+                t.shape()
+            )));
         }
     }
-    let (p, t) = (slice(&pts)?, match &tris { Some(t) => slice(t)?, None => &[] });
-    let depth = py.detach(|| surface_depth_core(p, t, &camera.camera, threads)).map_err(value_error)?;
+    let (p, t) = (
+        slice(&pts)?,
+        match &tris {
+            Some(t) => slice(t)?,
+            None => &[],
+        },
+    );
+    let depth = py
+        .detach(|| surface_depth_core(p, t, &camera.camera, threads))
+        .map_err(value_error)?;
     let (w, h) = camera.camera.region_size();
     Ok(PyArray1::from_vec(py, depth).reshape([h, w])?.into_any())
 }

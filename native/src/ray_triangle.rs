@@ -66,7 +66,12 @@ pub const EDGE_ENDS: [[usize; 2]; 3] = [[1, 2], [0, 2], [0, 1]];
 
 /// The parameters of edge `i` (`EDGE_ENDS`) of the triangle with sorted vertices `tri`.
 #[inline(always)]
-pub fn triangle_edge_params(view: &ViewFrame, points: &[Vec3], tri: [u32; 3], i: usize) -> EdgeParams {
+pub fn triangle_edge_params(
+    view: &ViewFrame,
+    points: &[Vec3],
+    tri: [u32; 3],
+    i: usize,
+) -> EdgeParams {
     let [p, q] = EDGE_ENDS[i];
     edge_params(view, points[tri[p] as usize], points[tri[q] as usize])
 }
@@ -74,7 +79,9 @@ pub fn triangle_edge_params(view: &ViewFrame, points: &[Vec3], tri: [u32; 3], i:
 /// Face parameters of the triangle with sorted vertices `tri`.
 #[inline]
 pub fn triangle_params(view: &ViewFrame, points: &[Vec3], tri: [u32; 3]) -> TriangleParams {
-    TriangleParams { edges: [0, 1, 2].map(|i| triangle_edge_params(view, points, tri, i)) }
+    TriangleParams {
+        edges: [0, 1, 2].map(|i| triangle_edge_params(view, points, tri, i)),
+    }
 }
 
 /// Where a ray meets a triangle.
@@ -119,11 +126,17 @@ enum EdgeState {
 }
 
 impl EdgeValue {
-    pub const UNKNOWN: EdgeValue = EdgeValue { w: 0.0, state: EdgeState::Unknown };
+    pub const UNKNOWN: EdgeValue = EdgeValue {
+        w: 0.0,
+        state: EdgeState::Unknown,
+    };
 
     #[inline]
     fn of(e: &EdgeParams, ray: &Ray) -> EdgeValue {
-        EdgeValue { w: e[0] + e[1] * ray.param[0] + e[2] * ray.param[1] + e[3] * ray.param[2], state: EdgeState::Rounded }
+        EdgeValue {
+            w: e[0] + e[1] * ray.param[0] + e[2] * ray.param[1] + e[3] * ray.param[2],
+            state: EdgeState::Rounded,
+        }
     }
 
     pub fn is_known(&self) -> bool {
@@ -133,7 +146,13 @@ impl EdgeValue {
     /// Whether these values of a triangle's edges (`bc`, `ac`, `ab`), all resolved, put
     /// the ray through the inside of the triangle: weights of one sign, none zero.
     pub fn through_inside(values: &[EdgeValue; 3]) -> bool {
-        let [a, b, c] = values.map(|v| if matches!(v.state, EdgeState::Resolved | EdgeState::Exact) { v.w } else { 0.0 });
+        let [a, b, c] = values.map(|v| {
+            if matches!(v.state, EdgeState::Resolved | EdgeState::Exact) {
+                v.w
+            } else {
+                0.0
+            }
+        });
         (a > 0.0 && -b > 0.0 && c > 0.0) || (a < 0.0 && -b < 0.0 && c < 0.0)
     }
 
@@ -143,7 +162,11 @@ impl EdgeValue {
         if matches!(self.state, EdgeState::Unknown | EdgeState::Rounded) {
             let exact;
             (self.w, exact) = exact_sign(self.w, ray, p, q);
-            self.state = if exact { EdgeState::Exact } else { EdgeState::Resolved };
+            self.state = if exact {
+                EdgeState::Exact
+            } else {
+                EdgeState::Resolved
+            };
         }
         (self.w, self.state == EdgeState::Exact)
     }
@@ -188,7 +211,9 @@ fn remembered_orient3d(a: Vec3, b: Vec3, c: Vec3, d: Vec3) -> f64 {
             key[3 * i + k] = v[k].to_bits();
         }
     }
-    let hash = key.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &x| (h ^ x).wrapping_mul(0x0000_0100_0000_01b3));
+    let hash = key.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &x| {
+        (h ^ x).wrapping_mul(0x0000_0100_0000_01b3)
+    });
     let slot = (hash >> 60) as usize % SLOTS;
     let found = REMEMBERED.with(|r| {
         let r = r.borrow();
@@ -197,7 +222,11 @@ fn remembered_orient3d(a: Vec3, b: Vec3, c: Vec3, d: Vec3) -> f64 {
     if let Some(value) = found {
         return value;
     }
-    let p = |v: Vec3| robust::Coord3D { x: v[0], y: v[1], z: v[2] };
+    let p = |v: Vec3| robust::Coord3D {
+        x: v[0],
+        y: v[1],
+        z: v[2],
+    };
     let value = robust::orient3d(p(a), p(b), p(c), p(d));
     REMEMBERED.with(|r| r.borrow_mut()[slot] = (key, value));
     value
@@ -249,7 +278,10 @@ fn orient3d_without_rounding(a: Vec3, b: Vec3, c: Vec3, d: Vec3) -> Option<f64> 
     let bc = diff(product(bdx, cdy)?, product(cdx, bdy)?)?;
     let ca = diff(product(cdx, ady)?, product(adx, cdy)?)?;
     let ab = diff(product(adx, bdy)?, product(bdx, ady)?)?;
-    let det = sum(sum(product(adz, bc)?, product(bdz, ca)?)?, product(cdz, ab)?)?;
+    let det = sum(
+        sum(product(adz, bc)?, product(bdz, ca)?)?,
+        product(cdz, ab)?,
+    )?;
     det.is_finite().then_some(det)
 }
 
@@ -310,7 +342,12 @@ fn hit_parameter(ray: &Ray, [a, b, c]: [Vec3; 3], w: [f64; 3]) -> f64 {
 /// values have one sign (zeros count as inside, so edges and vertices belong to every
 /// triangle that has them), none when the ray misses or lies in the triangle's plane.
 #[inline]
-pub fn intersect(ray: &Ray, params: &TriangleParams, points: &[Vec3], tri: [u32; 3]) -> Option<Hit> {
+pub fn intersect(
+    ray: &Ray,
+    params: &TriangleParams,
+    points: &[Vec3],
+    tri: [u32; 3],
+) -> Option<Hit> {
     let mut values = params.edges.map(|e| EdgeValue::of(&e, ray));
     decide(ray, points, tri, &mut values)
 }
@@ -320,7 +357,13 @@ pub fn intersect(ray: &Ray, params: &TriangleParams, points: &[Vec3], tri: [u32;
 /// keeps what the test computed, for the triangles sharing these edges. The same
 /// decisions, bit for bit, as `intersect` on the triangle's parameters.
 #[inline]
-pub fn intersect_sharing(ray: &Ray, points: &[Vec3], tri: [u32; 3], values: &mut [EdgeValue; 3], mut params: impl FnMut(usize) -> EdgeParams) -> Option<Hit> {
+pub fn intersect_sharing(
+    ray: &Ray,
+    points: &[Vec3],
+    tri: [u32; 3],
+    values: &mut [EdgeValue; 3],
+    mut params: impl FnMut(usize) -> EdgeParams,
+) -> Option<Hit> {
     for (i, v) in values.iter_mut().enumerate() {
         if !v.is_known() {
             *v = EdgeValue::of(&params(i), ray);
@@ -369,7 +412,9 @@ fn decide(ray: &Ray, points: &[Vec3], tri: [u32; 3], values: &mut [EdgeValue; 3]
     // 1e-6 thick and 1e3 long) still crosses it, as the cells on either side need.
     // (Bounded only here, for the few triangles the ray passes the sign test of.)
     if !(sum.abs() > rounding_above(ray)) {
-        let bound = rounding(ray, exact_a, b, c) + rounding(ray, exact_b, a, c) + rounding(ray, exact_c, a, b);
+        let bound = rounding(ray, exact_a, b, c)
+            + rounding(ray, exact_b, a, c)
+            + rounding(ray, exact_c, a, b);
         if !(sum.abs() > bound) {
             return None;
         }
@@ -393,7 +438,11 @@ mod tests {
     use crate::geometry::Vec3;
 
     fn robust(a: Vec3, b: Vec3, c: Vec3, d: Vec3) -> f64 {
-        let p = |v: Vec3| robust::Coord3D { x: v[0], y: v[1], z: v[2] };
+        let p = |v: Vec3| robust::Coord3D {
+            x: v[0],
+            y: v[1],
+            z: v[2],
+        };
         robust::orient3d(p(a), p(b), p(c), p(d))
     }
 
@@ -417,20 +466,44 @@ mod tests {
             // moved by an irrational-looking offset, and plain random points.
             let point = |rng: &mut Rng| -> Vec3 {
                 match i % 3 {
-                    0 => [(rng.next() * 8.0).floor() / 4.0, (rng.next() * 8.0).floor() / 4.0, (rng.next() * 8.0).floor() / 4.0],
-                    1 => [(rng.next() * 4.0).floor() + 0.1, (rng.next() * 4.0).floor() * 1e-3, (rng.next() * 4.0).floor() * 3.7],
+                    0 => [
+                        (rng.next() * 8.0).floor() / 4.0,
+                        (rng.next() * 8.0).floor() / 4.0,
+                        (rng.next() * 8.0).floor() / 4.0,
+                    ],
+                    1 => [
+                        (rng.next() * 4.0).floor() + 0.1,
+                        (rng.next() * 4.0).floor() * 1e-3,
+                        (rng.next() * 4.0).floor() * 3.7,
+                    ],
                     _ => [rng.next() * 10.0 - 5.0, rng.next(), rng.next() * 1e6],
                 }
             };
-            let (a, b, c, d) = (point(&mut rng), point(&mut rng), point(&mut rng), point(&mut rng));
+            let (a, b, c, d) = (
+                point(&mut rng),
+                point(&mut rng),
+                point(&mut rng),
+                point(&mut rng),
+            );
             let want = robust(a, b, c, d);
             if let Some(got) = orient3d_without_rounding(a, b, c, d) {
                 answered += 1;
                 zeros += usize::from(got == 0.0);
-                assert_eq!((got > 0.0, got < 0.0), (want > 0.0, want < 0.0), "{a:?} {b:?} {c:?} {d:?}");
-                assert_eq!(got.abs().to_bits(), want.abs().to_bits(), "{got} != {want} at {a:?} {b:?} {c:?} {d:?}");
+                assert_eq!(
+                    (got > 0.0, got < 0.0),
+                    (want > 0.0, want < 0.0),
+                    "{a:?} {b:?} {c:?} {d:?}"
+                );
+                assert_eq!(
+                    got.abs().to_bits(),
+                    want.abs().to_bits(),
+                    "{got} != {want} at {a:?} {b:?} {c:?} {d:?}"
+                );
             }
         }
-        assert!(answered > 50_000 && zeros > 3_000, "{answered} answered, {zeros} zeros");
+        assert!(
+            answered > 50_000 && zeros > 3_000,
+            "{answered} answered, {zeros} zeros"
+        );
     }
 }

@@ -52,7 +52,8 @@ impl MethodCache {
 /// A structure of the cache, for one render; an error when a render that held it
 /// stopped on an internal error, leaving it unusable.
 fn lock<T>(slot: &Mutex<T>) -> Result<MutexGuard<'_, T>> {
-    slot.lock().map_err(|_| InputError::new("a previous render of this mesh failed; build the Mesh again"))
+    slot.lock()
+        .map_err(|_| InputError::new("a previous render of this mesh failed; build the Mesh again"))
 }
 
 /// One volume of a scene: a mesh with what its methods keep between renders, its transfer
@@ -68,18 +69,44 @@ pub struct SceneVolume<'a> {
 
 /// Renders `mesh` seen by `camera` with the chosen method: the scene of one volume, in
 /// the camera's space, with no opaque surface.
-pub fn render(mesh: &Mesh, cache: &MethodCache, camera: &Camera, tf: &TransferFunction, opts: &RenderOptions, progress: &Progress) -> Result<(Image, RenderStats)> {
-    render_scene(&[SceneVolume { mesh, cache, tf, mesh_to_world: None }], camera, opts, None, progress)
+pub fn render(
+    mesh: &Mesh,
+    cache: &MethodCache,
+    camera: &Camera,
+    tf: &TransferFunction,
+    opts: &RenderOptions,
+    progress: &Progress,
+) -> Result<(Image, RenderStats)> {
+    render_scene(
+        &[SceneVolume {
+            mesh,
+            cache,
+            tf,
+            mesh_to_world: None,
+        }],
+        camera,
+        opts,
+        None,
+        progress,
+    )
 }
 
 /// Renders every volume of `volumes` seen by `camera` (in world space) in one image: each
 /// ray crosses every volume it meets, their segments integrated together in depth order
 /// (`mixing`); opaque surfaces end the rays at `stop`. One volume renders exactly as
 /// `render` does. ZSweep renders one volume at a time.
-pub fn render_scene(volumes: &[SceneVolume<'_>], camera: &Camera, opts: &RenderOptions, stop: Option<&StopDepth>, progress: &Progress) -> Result<(Image, RenderStats)> {
+pub fn render_scene(
+    volumes: &[SceneVolume<'_>],
+    camera: &Camera,
+    opts: &RenderOptions,
+    stop: Option<&StopDepth>,
+    progress: &Progress,
+) -> Result<(Image, RenderStats)> {
     check_options(opts)?;
     if volumes.is_empty() {
-        return Err(InputError::new("volumes must list at least one (mesh, transfer_function, mesh_to_world)"));
+        return Err(InputError::new(
+            "volumes must list at least one (mesh, transfer_function, mesh_to_world)",
+        ));
     }
     if volumes.len() > 1 && opts.method == Method::Zsweep {
         return Err(InputError::new(format!(
@@ -102,7 +129,9 @@ pub fn render_scene(volumes: &[SceneVolume<'_>], camera: &Camera, opts: &RenderO
             let seen = match v.mesh_to_world {
                 // The identity leaves the camera as `render` has it, to the bit.
                 Some(m) if m == IDENTITY => *camera,
-                Some(m) => camera.in_mesh_space(m).map_err(|e| InputError::new(format!("volumes[{i}]: {}", e.0)))?,
+                Some(m) => camera
+                    .in_mesh_space(m)
+                    .map_err(|e| InputError::new(format!("volumes[{i}]: {}", e.0)))?,
                 None => *camera,
             };
             Ok(seen.for_points(&v.mesh.points))
@@ -112,7 +141,16 @@ pub fn render_scene(volumes: &[SceneVolume<'_>], camera: &Camera, opts: &RenderO
     let start = Instant::now();
     // Segment lengths are world lengths: a scaled volume's cells are that much longer.
     let integrators: Vec<Integrator<'_>> = pool.install(|| {
-        volumes.iter().map(|v| Integrator::new(opts.integration, v.tf, v.mesh.typical_cell_size() * length_scale(v.mesh_to_world))).collect()
+        volumes
+            .iter()
+            .map(|v| {
+                Integrator::new(
+                    opts.integration,
+                    v.tf,
+                    v.mesh.typical_cell_size() * length_scale(v.mesh_to_world),
+                )
+            })
+            .collect()
     });
     let scenes: Vec<Scene<'_>> = volumes
         .iter()
@@ -136,21 +174,32 @@ pub fn render_scene(volumes: &[SceneVolume<'_>], camera: &Camera, opts: &RenderO
     Ok((image, stats))
 }
 
-const IDENTITY: [[f64; 4]; 4] = [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]];
+const IDENTITY: [[f64; 4]; 4] = [
+    [1.0, 0.0, 0.0, 0.0],
+    [0.0, 1.0, 0.0, 0.0],
+    [0.0, 0.0, 1.0, 0.0],
+    [0.0, 0.0, 0.0, 1.0],
+];
 
 /// How much the affine map scales lengths (the cube root of its determinant's size).
 fn length_scale(mesh_to_world: Option<[[f64; 4]; 4]>) -> f64 {
     let Some(m) = mesh_to_world else { return 1.0 };
-    let det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+    let det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+        - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
         + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
     det.abs().cbrt()
 }
 
 fn check_options(opts: &RenderOptions) -> Result<()> {
     if !(opts.opacity_threshold > 0.0 && opts.opacity_threshold <= 1.0) {
-        return Err(InputError::new(format!("opacity_threshold must be in (0, 1], got {}", opts.opacity_threshold)));
+        return Err(InputError::new(format!(
+            "opacity_threshold must be in (0, 1], got {}",
+            opts.opacity_threshold
+        )));
     }
-    if opts.interpolation == Interpolation::Cell && matches!(opts.method, Method::Zsweep | Method::Bunyk) {
+    if opts.interpolation == Interpolation::Cell
+        && matches!(opts.method, Method::Zsweep | Method::Bunyk)
+    {
         return Err(InputError::new(format!(
             "interpolation=\"cell\" is for the ray casters \"eme\" and \"me\" (\"{}\" interpolates between faces)",
             opts.method.name()
@@ -175,7 +224,11 @@ fn check_image_budget(w: usize, h: usize) -> Result<()> {
 
 /// The render's own thread pool of `threads` workers (0: one per core), and their number.
 pub fn thread_pool(threads: usize) -> Result<(rayon::ThreadPool, usize)> {
-    let threads = if threads == 0 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { threads };
+    let threads = if threads == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        threads
+    };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -194,8 +247,15 @@ struct Slots<'a, T> {
 }
 
 impl<'a, T> Slots<'a, T> {
-    fn lock(volumes: &'a [SceneVolume<'a>], slot: impl Fn(&'a MethodCache) -> &'a Mutex<Option<T>>) -> Result<Slots<'a, T>> {
-        let mut out = Slots { guards: Vec::new(), spares: Vec::new(), which: Vec::new() };
+    fn lock(
+        volumes: &'a [SceneVolume<'a>],
+        slot: impl Fn(&'a MethodCache) -> &'a Mutex<Option<T>>,
+    ) -> Result<Slots<'a, T>> {
+        let mut out = Slots {
+            guards: Vec::new(),
+            spares: Vec::new(),
+            which: Vec::new(),
+        };
         for (i, v) in volumes.iter().enumerate() {
             if volumes[..i].iter().any(|u| std::ptr::eq(u.cache, v.cache)) {
                 out.which.push((true, out.spares.len()));
@@ -210,13 +270,27 @@ impl<'a, T> Slots<'a, T> {
 
     /// Every volume's slot, in the volumes' order.
     fn slots(&mut self) -> Vec<&mut Option<T>> {
-        let mut guards: Vec<Option<&mut Option<T>>> = self.guards.iter_mut().map(|g| Some(&mut **g)).collect();
+        let mut guards: Vec<Option<&mut Option<T>>> =
+            self.guards.iter_mut().map(|g| Some(&mut **g)).collect();
         let mut spares: Vec<Option<&mut Option<T>>> = self.spares.iter_mut().map(Some).collect();
-        self.which.iter().filter_map(|&(spare, k)| if spare { spares[k].take() } else { guards[k].take() }).collect()
+        self.which
+            .iter()
+            .filter_map(|&(spare, k)| {
+                if spare {
+                    spares[k].take()
+                } else {
+                    guards[k].take()
+                }
+            })
+            .collect()
     }
 }
 
-fn run_method(method: Method, scenes: &[Scene<'_>], volumes: &[SceneVolume<'_>]) -> Result<Rendered> {
+fn run_method(
+    method: Method,
+    scenes: &[Scene<'_>],
+    volumes: &[SceneVolume<'_>],
+) -> Result<Rendered> {
     Ok(match method {
         Method::Eme => eme::render(scenes),
         Method::Me => me::render(scenes, Slots::lock(volumes, |c| &c.faces_vec)?.slots()),
@@ -229,7 +303,14 @@ fn run_method(method: Method, scenes: &[Scene<'_>], volumes: &[SceneVolume<'_>])
 /// The statistics of a render, with the bytes of every structure it read: those every
 /// method reads, the method's own, the transfer function's and the image; per volume,
 /// and summed over the volumes by name.
-fn statistics(scenes: &[Scene<'_>], opts: &RenderOptions, threads: usize, render_s: f64, image: &Image, rendered: Rendered) -> RenderStats {
+fn statistics(
+    scenes: &[Scene<'_>],
+    opts: &RenderOptions,
+    threads: usize,
+    render_s: f64,
+    image: &Image,
+    rendered: Rendered,
+) -> RenderStats {
     let counted = rendered.tiles.iter().any(|t| !t.volumes.is_empty());
     let failed_pixels = image.failed.iter().filter(|&&f| f).count() as u64;
     let cell_steps = image.cells.iter().map(|&c| c as u64).sum();
@@ -241,17 +322,38 @@ fn statistics(scenes: &[Scene<'_>], opts: &RenderOptions, threads: usize, render
         .map(|(v, (scene, built))| {
             let mut bytes = scene.mesh.common_bytes().to_vec();
             bytes.extend(built.bytes);
-            bytes.push(("transfer_function", scene.tf.bytes() + scene.integrator.bytes()));
-            let sum = |f: fn(&VolumeCounts) -> u64| rendered.tiles.iter().filter_map(|t| t.volumes.get(v)).map(f).sum::<u64>();
+            bytes.push((
+                "transfer_function",
+                scene.tf.bytes() + scene.integrator.bytes(),
+            ));
+            let sum = |f: fn(&VolumeCounts) -> u64| {
+                rendered
+                    .tiles
+                    .iter()
+                    .filter_map(|t| t.volumes.get(v))
+                    .map(f)
+                    .sum::<u64>()
+            };
             let (steps, degenerate, failed) = if counted {
-                (sum(|c| c.cell_steps), sum(|c| c.degenerate_events), sum(|c| c.failed_pixels))
+                (
+                    sum(|c| c.cell_steps),
+                    sum(|c| c.degenerate_events),
+                    sum(|c| c.failed_pixels),
+                )
             } else if scenes.len() == 1 {
                 (cell_steps, degenerate_events, failed_pixels)
             } else {
                 // The reference integrates the volumes together: a lost ray is every one's.
                 (0, 0, failed_pixels)
             };
-            VolumeStats { build_s: scene.mesh.build_s, cell_steps: steps, degenerate_events: degenerate, failed_pixels: failed, faces_created: built.faces_created, bytes }
+            VolumeStats {
+                build_s: scene.mesh.build_s,
+                cell_steps: steps,
+                degenerate_events: degenerate,
+                failed_pixels: failed,
+                faces_created: built.faces_created,
+                bytes,
+            }
         })
         .collect();
     let mut bytes: Vec<(&'static str, usize)> = Vec::new();

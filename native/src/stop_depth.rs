@@ -19,7 +19,11 @@ impl StopDepth {
     /// A `width` x `height` map of depths, each not negative (+inf where no surface is).
     pub fn new(width: usize, height: usize, depth: Vec<f32>) -> Result<StopDepth> {
         if depth.len() != width * height {
-            return Err(InputError::new(format!("stop_depth has {} values, the {width}x{height} region needs {}", depth.len(), width * height)));
+            return Err(InputError::new(format!(
+                "stop_depth has {} values, the {width}x{height} region needs {}",
+                depth.len(),
+                width * height
+            )));
         }
         if let Some(i) = depth.iter().position(|d| !(*d >= 0.0)) {
             return Err(InputError::new(format!(
@@ -29,7 +33,11 @@ impl StopDepth {
                 i % width
             )));
         }
-        Ok(StopDepth { width, height, depth })
+        Ok(StopDepth {
+            width,
+            height,
+            depth,
+        })
     }
 
     /// (width, height) of the map.
@@ -45,7 +53,10 @@ impl StopDepth {
         if d == f32::INFINITY {
             return ray;
         }
-        Ray { t_max: ray.t_max.min(f64::from(d) / ray.depth_per_t), ..ray }
+        Ray {
+            t_max: ray.t_max.min(f64::from(d) / ray.depth_per_t),
+            ..ray
+        }
     }
 }
 

@@ -32,11 +32,19 @@ unsafe impl<T: Send + Sync> Sync for Storage<T> {}
 
 impl<T: Clone + 'static> Storage<T> {
     pub fn owned(v: Vec<T>) -> Storage<T> {
-        Storage { data: v.as_ptr(), len: v.len(), owner: Owner::Owned(v) }
+        Storage {
+            data: v.as_ptr(),
+            len: v.len(),
+            owner: Owner::Owned(v),
+        }
     }
 
     pub fn adopted(a: Adopted<T>) -> Storage<T> {
-        Storage { data: a.as_ptr(), len: a.len(), owner: Owner::Adopted(a) }
+        Storage {
+            data: a.as_ptr(),
+            len: a.len(),
+            owner: Owner::Adopted(a),
+        }
     }
 
     /// The entries to write into: an adopted array is copied first (copy-on-write), so the

@@ -45,18 +45,35 @@ type Footprint = (PixelBounds, Option<Coverage>, f64);
 /// depth of the nearest triangle its ray meets within the clip range, +inf where none.
 /// `points` is flat (x, y, z), in the camera's space; `triangles` flat vertex triples.
 /// Zero-area triangles are never hit.
-pub fn surface_depth(points: &[f64], triangles: &[i64], camera: &Camera, threads: usize) -> Result<Vec<f32>> {
+pub fn surface_depth(
+    points: &[f64],
+    triangles: &[i64],
+    camera: &Camera,
+    threads: usize,
+) -> Result<Vec<f32>> {
     if !points.len().is_multiple_of(3) {
-        return Err(InputError::new(format!("points must be (x, y, z) triples, got {} numbers", points.len())));
+        return Err(InputError::new(format!(
+            "points must be (x, y, z) triples, got {} numbers",
+            points.len()
+        )));
     }
     if !triangles.len().is_multiple_of(3) {
-        return Err(InputError::new(format!("triangles must be vertex triples, got {} indices", triangles.len())));
+        return Err(InputError::new(format!(
+            "triangles must be vertex triples, got {} indices",
+            triangles.len()
+        )));
     }
     let points: Vec<Vec3> = points.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect();
     if let Some(i) = points.iter().position(|p| p.iter().any(|x| !x.is_finite())) {
-        return Err(InputError::new(format!("points[{i}] is not finite: {:?}", points[i])));
+        return Err(InputError::new(format!(
+            "points[{i}] is not finite: {:?}",
+            points[i]
+        )));
     }
-    if let Some(i) = triangles.iter().position(|&v| v < 0 || v as u64 >= points.len() as u64) {
+    if let Some(i) = triangles
+        .iter()
+        .position(|&v| v < 0 || v as u64 >= points.len() as u64)
+    {
         return Err(InputError::new(format!(
             "triangles[{}] refers to vertex {}, but there are {} points",
             i / 3,
@@ -64,14 +81,26 @@ pub fn surface_depth(points: &[f64], triangles: &[i64], camera: &Camera, threads
             points.len()
         )));
     }
-    let triangles: Vec<[u32; 3]> = triangles.chunks_exact(3).map(|t| [t[0] as u32, t[1] as u32, t[2] as u32]).collect();
+    let triangles: Vec<[u32; 3]> = triangles
+        .chunks_exact(3)
+        .map(|t| [t[0] as u32, t[1] as u32, t[2] as u32])
+        .collect();
     let (w, h) = camera.region_size();
     let (pool, _) = thread_pool(threads)?;
     Ok(pool.install(|| depth_map(&points, &triangles, &camera.for_points(&points), w, h)))
 }
 
-fn depth_map(points: &[Vec3], triangles: &[[u32; 3]], camera: &Camera, w: usize, h: usize) -> Vec<f32> {
-    let footprints: Vec<Option<Footprint>> = triangles.par_iter().map(|&t| triangle_pixels(camera, points, t)).collect();
+fn depth_map(
+    points: &[Vec3],
+    triangles: &[[u32; 3]],
+    camera: &Camera,
+    w: usize,
+    h: usize,
+) -> Vec<f32> {
+    let footprints: Vec<Option<Footprint>> = triangles
+        .par_iter()
+        .map(|&t| triangle_pixels(camera, points, t))
+        .collect();
     let tiles = region_tiles(camera);
     let bins = bin(&footprints, &tiles, w);
     let view = camera.view_frame();
@@ -79,30 +108,48 @@ fn depth_map(points: &[Vec3], triangles: &[[u32; 3]], camera: &Camera, w: usize,
         .par_iter()
         .map(|tile| {
             let mut depth = vec![f32::INFINITY; tile.pixel_count()];
-            let listed = &bins.list[bins.offsets[tile.index] as usize..bins.offsets[tile.index + 1] as usize];
+            let listed = &bins.list
+                [bins.offsets[tile.index] as usize..bins.offsets[tile.index + 1] as usize];
             if listed.is_empty() {
                 return depth;
             }
-            let mut listed: Vec<(Footprint, u32)> = listed.iter().filter_map(|&ti| Some((footprints[ti as usize]?, ti))).collect();
+            let mut listed: Vec<(Footprint, u32)> = listed
+                .iter()
+                .filter_map(|&ti| Some((footprints[ti as usize]?, ti)))
+                .collect();
             listed.sort_unstable_by(|a, b| a.0 .2.total_cmp(&b.0 .2));
-            let rays: Vec<Ray> = tile.pixels().map(|(row, col)| camera.region_ray(row, col)).collect();
+            let rays: Vec<Ray> = tile
+                .pixels()
+                .map(|(row, col)| camera.region_ray(row, col))
+                .collect();
             let tile_w = tile.cols.1 - tile.cols.0;
             for ((((c0, c1), (r0, r1)), coverage, _), ti) in listed {
                 let (sorted, _) = sorted_triangle(triangles[ti as usize]);
                 let corners = sorted.map(|v| points[v as usize]);
                 // Made at the first pixel that needs them: most triangles are hidden.
                 let mut params = None;
-                let cols = ((c0 as usize).max(tile.cols.0), (c1 as usize).min(tile.cols.1 - 1));
+                let cols = (
+                    (c0 as usize).max(tile.cols.0),
+                    (c1 as usize).min(tile.cols.1 - 1),
+                );
                 for row in (r0 as usize).max(tile.rows.0)..=(r1 as usize).min(tile.rows.1 - 1) {
-                    let Some((col0, col1)) = coverage.map_or(Some(cols), |c| c.row_span(row as f64, cols)) else { continue };
+                    let Some((col0, col1)) =
+                        coverage.map_or(Some(cols), |c| c.row_span(row as f64, cols))
+                    else {
+                        continue;
+                    };
                     for col in col0..=col1 {
                         let i = (row - tile.rows.0) * tile_w + (col - tile.cols.0);
                         let ray = &rays[i];
-                        if depth[i] < f32::INFINITY && nearest_depth(ray, corners) > depth[i] as f64 {
+                        if depth[i] < f32::INFINITY && nearest_depth(ray, corners) > depth[i] as f64
+                        {
                             continue;
                         }
-                        let params = params.get_or_insert_with(|| triangle_params(&view, points, sorted));
-                        let Some(hit) = intersect(ray, params, points, sorted) else { continue };
+                        let params =
+                            params.get_or_insert_with(|| triangle_params(&view, points, sorted));
+                        let Some(hit) = intersect(ray, params, points, sorted) else {
+                            continue;
+                        };
                         if hit.t >= ray.t_min && hit.t <= ray.t_max {
                             // (+ 0.0: a surface through the eye is at depth 0, not -0.)
                             depth[i] = depth[i].min((hit.t * ray.depth_per_t) as f32 + 0.0);
@@ -129,7 +176,10 @@ fn depth_map(points: &[Vec3], triangles: &[[u32; 3]], camera: &Camera, w: usize,
 #[inline]
 fn nearest_depth(ray: &Ray, corners: [Vec3; 3]) -> f64 {
     let along = corners.map(|v| dot(sub(v, ray.origin), ray.dir));
-    let (lo, hi) = (along[0].min(along[1]).min(along[2]), along[0].max(along[1]).max(along[2]));
+    let (lo, hi) = (
+        along[0].min(along[1]).min(along[2]),
+        along[0].max(along[1]).max(along[2]),
+    );
     let lo = (lo - 1e-9 * lo.abs().max(hi.abs())) / ray.dir_len2;
     let depth = lo * ray.depth_per_t;
     depth - 1e-9 * depth.abs()
@@ -160,7 +210,10 @@ fn triangle_pixels(camera: &Camera, points: &[Vec3], t: [u32; 3]) -> Option<Foot
     match camera.projection {
         Projection::Orthographic => q.into_iter().for_each(&mut push),
         Projection::Perspective => {
-            let size = q.iter().flat_map(|p| p.iter()).fold(0.0f64, |m, x| m.max(x.abs()));
+            let size = q
+                .iter()
+                .flat_map(|p| p.iter())
+                .fold(0.0f64, |m, x| m.max(x.abs()));
             let cut = near.max(1e-9 * size).max(f64::MIN_POSITIVE);
             for k in 0..3 {
                 let (p, r) = (q[k], q[(k + 1) % 3]);
@@ -177,7 +230,10 @@ fn triangle_pixels(camera: &Camera, points: &[Vec3], t: [u32; 3]) -> Option<Foot
         }
     }
     let polygon = &polygon[..corners];
-    let (mut cols, mut rows) = ((f64::INFINITY, f64::NEG_INFINITY), (f64::INFINITY, f64::NEG_INFINITY));
+    let (mut cols, mut rows) = (
+        (f64::INFINITY, f64::NEG_INFINITY),
+        (f64::INFINITY, f64::NEG_INFINITY),
+    );
     let mut projected = [(0.0, 0.0); 4];
     for (k, &p) in polygon.iter().enumerate() {
         let (col, row) = camera.project_camera_point(p)?;
@@ -188,7 +244,11 @@ fn triangle_pixels(camera: &Camera, points: &[Vec3], t: [u32; 3]) -> Option<Foot
     if !(cols.0.is_finite() && cols.1.is_finite() && rows.0.is_finite() && rows.1.is_finite()) {
         // Projected beyond what f64 holds (a point within rounding of the eye): every pixel.
         let (w, h) = camera.region_size();
-        return Some((((0, w as u32 - 1), (0, h as u32 - 1)), None, depth[0].min(depth[1]).min(depth[2])));
+        return Some((
+            ((0, w as u32 - 1), (0, h as u32 - 1)),
+            None,
+            depth[0].min(depth[1]).min(depth[2]),
+        ));
     }
     // Only the whole triangle projects to its corners: a clipped one also has rays meeting
     // it behind the cut, within rounding of the eye, wherever they point.
@@ -196,11 +256,19 @@ fn triangle_pixels(camera: &Camera, points: &[Vec3], t: [u32; 3]) -> Option<Foot
         [a, b, c] if [a, b, c] == [&q[0], &q[1], &q[2]] => {
             let [x0, y0, _, _] = camera.region;
             let shift = |(col, row): (f64, f64)| (col - x0 as f64, row - y0 as f64);
-            Coverage::new([shift(projected[0]), shift(projected[1]), shift(projected[2])])
+            Coverage::new([
+                shift(projected[0]),
+                shift(projected[1]),
+                shift(projected[2]),
+            ])
         }
         _ => None,
     };
-    Some((camera.region_pixels(cols, rows)?, coverage, depth[0].min(depth[1]).min(depth[2])))
+    Some((
+        camera.region_pixels(cols, rows)?,
+        coverage,
+        depth[0].min(depth[1]).min(depth[2]),
+    ))
 }
 
 /// Triangles per tile: `list[offsets[i]..offsets[i + 1]]` are those whose pixel bounds
@@ -213,7 +281,9 @@ struct Bins {
 fn bin(footprints: &[Option<Footprint>], tiles: &[Tile], w: usize) -> Bins {
     let across = w.div_ceil(TILE);
     let tiles_of = |((c0, c1), (r0, r1)): PixelBounds| {
-        (r0 as usize / TILE..=r1 as usize / TILE).flat_map(move |ty| (c0 as usize / TILE..=c1 as usize / TILE).map(move |tx| ty * across + tx))
+        (r0 as usize / TILE..=r1 as usize / TILE).flat_map(move |ty| {
+            (c0 as usize / TILE..=c1 as usize / TILE).map(move |tx| ty * across + tx)
+        })
     };
     let mut offsets = vec![0u32; tiles.len() + 1];
     for (b, _, _) in footprints.iter().flatten() {
@@ -244,23 +314,38 @@ mod tests {
     fn camera(projection: Projection, clip: Option<(f64, f64)>) -> Camera {
         // At (0.5, 0.5, 5) looking down -Z; 8x8 pixels over [-0.5, 0.5]^2 (perspective: at
         // depth 1), so pixel centres fall on multiples of 1/8 and on the diagonal below.
-        let m = [[1.0, 0.0, 0.0, 0.5], [0.0, 1.0, 0.0, 0.5], [0.0, 0.0, 1.0, 5.0], [0.0, 0.0, 0.0, 1.0]];
+        let m = [
+            [1.0, 0.0, 0.0, 0.5],
+            [0.0, 1.0, 0.0, 0.5],
+            [0.0, 0.0, 1.0, 5.0],
+            [0.0, 0.0, 0.0, 1.0],
+        ];
         Camera::new(m, projection, 8, 8, [-0.5, 0.5, -0.5, 0.5], None, clip).unwrap()
     }
 
     /// The unit square at z = 0 as two triangles sharing the diagonal (0,0)-(1,1).
     fn square() -> (Vec<f64>, Vec<i64>) {
-        (vec![0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 1.0, 0.0], vec![0, 1, 2, 0, 2, 3])
+        (
+            vec![0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 1.0, 0.0],
+            vec![0, 1, 2, 0, 2, 3],
+        )
     }
 
     #[test]
     fn a_square_of_two_triangles_has_no_crack_along_its_diagonal() {
         let (points, tris) = square();
         // Orthographic: the square covers the whole 8x8 frame, pixel centres on its diagonal.
-        let depth = surface_depth(&points, &tris, &camera(Projection::Orthographic, None), 1).unwrap();
+        let depth =
+            surface_depth(&points, &tris, &camera(Projection::Orthographic, None), 1).unwrap();
         assert!(depth.iter().all(|&d| d == 5.0), "{depth:?}");
         // The same with half the square: the diagonal's pixels belong to the half kept.
-        let depth = surface_depth(&points, &tris[..3], &camera(Projection::Orthographic, None), 1).unwrap();
+        let depth = surface_depth(
+            &points,
+            &tris[..3],
+            &camera(Projection::Orthographic, None),
+            1,
+        )
+        .unwrap();
         let hit = depth.iter().filter(|d| d.is_finite()).count();
         assert_eq!(hit, 28 + 8, "the lower triangle and its diagonal");
     }
@@ -268,11 +353,18 @@ mod tests {
     #[test]
     fn perspective_depth_is_along_the_axis_and_clipped() {
         let (points, tris) = square();
-        let depth = surface_depth(&points, &tris, &camera(Projection::Perspective, None), 2).unwrap();
+        let depth =
+            surface_depth(&points, &tris, &camera(Projection::Perspective, None), 2).unwrap();
         // The frame at depth 1 is 1 wide, at depth 5 it is 5 wide: the square is the middle.
         assert_eq!(depth.iter().filter(|d| **d == 5.0).count(), 4);
         assert!(depth.iter().all(|d| *d == 5.0 || d.is_infinite()));
-        let clipped = surface_depth(&points, &tris, &camera(Projection::Perspective, Some((0.1, 4.0))), 2).unwrap();
+        let clipped = surface_depth(
+            &points,
+            &tris,
+            &camera(Projection::Perspective, Some((0.1, 4.0))),
+            2,
+        )
+        .unwrap();
         assert!(clipped.iter().all(|d| d.is_infinite()));
     }
 
@@ -282,8 +374,22 @@ mod tests {
         // behind the camera (z = 10) to far in front: the rows below the horizon hit it
         // at depth 1 / |y| of their ray, the rows above miss it.
         let points = vec![-50.0, -1.0, 10.0, 50.0, -1.0, 10.0, 0.0, -1.0, -100.0];
-        let m = [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]];
-        let cam = Camera::new(m, Projection::Perspective, 8, 8, [-0.5, 0.5, -0.5, 0.5], None, None).unwrap();
+        let m = [
+            [1.0, 0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0, 0.0],
+            [0.0, 0.0, 0.0, 1.0],
+        ];
+        let cam = Camera::new(
+            m,
+            Projection::Perspective,
+            8,
+            8,
+            [-0.5, 0.5, -0.5, 0.5],
+            None,
+            None,
+        )
+        .unwrap();
         let depth = surface_depth(&points, &[0, 1, 2], &cam, 1).unwrap();
         for row in 0..8 {
             let y = 0.5 - (row as f64 + 0.5) / 8.0;
@@ -305,9 +411,18 @@ mod tests {
         assert!(surface_depth(&points, &[0, 1, 7], &cam, 1).is_err());
         assert!(surface_depth(&points, &[0, 1, -1], &cam, 1).is_err());
         assert!(surface_depth(&[f64::NAN, 0.0, 0.0], &[], &cam, 1).is_err());
-        assert!(surface_depth(&points, &[0, 1, 1, 0, 0, 0], &cam, 1).unwrap().iter().all(|d| d.is_infinite()));
+        assert!(surface_depth(&points, &[0, 1, 1, 0, 0, 0], &cam, 1)
+            .unwrap()
+            .iter()
+            .all(|d| d.is_infinite()));
         let collinear = [0.0, 0.0, 0.0, 0.5, 0.5, 0.0, 1.0, 1.0, 0.0];
-        assert!(surface_depth(&collinear, &[0, 1, 2], &cam, 1).unwrap().iter().all(|d| d.is_infinite()));
-        assert!(surface_depth(&points, &[], &cam, 1).unwrap().iter().all(|d| d.is_infinite()));
+        assert!(surface_depth(&collinear, &[0, 1, 2], &cam, 1)
+            .unwrap()
+            .iter()
+            .all(|d| d.is_infinite()));
+        assert!(surface_depth(&points, &[], &cam, 1)
+            .unwrap()
+            .iter()
+            .all(|d| d.is_infinite()));
     }
 }

@@ -35,7 +35,12 @@ impl TransferFunction {
         TransferFunction::with_scale(table, range, density, ScalarScale::Linear)
     }
 
-    pub fn with_scale(table: &[[f64; 4]], range: (f64, f64), density: f64, scale: ScalarScale) -> Result<TransferFunction> {
+    pub fn with_scale(
+        table: &[[f64; 4]],
+        range: (f64, f64),
+        density: f64,
+        scale: ScalarScale,
+    ) -> Result<TransferFunction> {
         if table.is_empty() {
             return Err(InputError::new("table must have at least one RGBA entry"));
         }
@@ -43,7 +48,10 @@ impl TransferFunction {
             return Err(InputError::new(format!("table entry {i} is not finite")));
         }
         if let Some(i) = table.iter().position(|e| e[3] < 0.0) {
-            return Err(InputError::new(format!("table entry {i} has negative alpha {}", table[i][3])));
+            return Err(InputError::new(format!(
+                "table entry {i} has negative alpha {}",
+                table[i][3]
+            )));
         }
         if !(range.0.is_finite() && range.1.is_finite() && range.1 > range.0) {
             return Err(InputError::new(format!(
@@ -58,7 +66,9 @@ impl TransferFunction {
             )));
         }
         if !(density.is_finite() && density >= 0.0) {
-            return Err(InputError::new(format!("density must be finite and not negative, got {density}")));
+            return Err(InputError::new(format!(
+                "density must be finite and not negative, got {density}"
+            )));
         }
         Ok(TransferFunction {
             table: table.to_vec(),
@@ -101,13 +111,15 @@ impl TransferFunction {
 
     /// Position of scalar `s` in table entries (0 at the first, len-1 at the last), unclamped.
     pub fn position(&self, s: f64) -> f64 {
-        (self.scale.map(s) - self.mapped.0) / (self.mapped.1 - self.mapped.0) * (self.table.len() - 1) as f64
+        (self.scale.map(s) - self.mapped.0) / (self.mapped.1 - self.mapped.0)
+            * (self.table.len() - 1) as f64
     }
 
     /// The scalar at table position `u` (the inverse of `position`).
     pub fn scalar_at(&self, u: f64) -> f64 {
         let n = (self.table.len() - 1).max(1) as f64;
-        self.scale.unmap(self.mapped.0 + (self.mapped.1 - self.mapped.0) * u / n)
+        self.scale
+            .unmap(self.mapped.0 + (self.mapped.1 - self.mapped.0) * u / n)
     }
 
     /// Where the pre-integration table of this transfer function is kept between renders
@@ -124,7 +136,9 @@ impl TransferFunction {
             return [0.0; 4];
         }
         let n = self.table.len();
-        let u = ((self.scale.map(s) - self.mapped.0) / (self.mapped.1 - self.mapped.0)).clamp(0.0, 1.0) * (n - 1) as f64;
+        let u = ((self.scale.map(s) - self.mapped.0) / (self.mapped.1 - self.mapped.0))
+            .clamp(0.0, 1.0)
+            * (n - 1) as f64;
         let i = (u.floor() as usize).min(n.saturating_sub(2));
         let f = if n == 1 { 0.0 } else { u - i as f64 };
         let a = self.table[i];
@@ -141,8 +155,14 @@ impl TransferFunction {
     pub fn steepness(&self) -> f64 {
         let max_alpha = self.table.iter().map(|e| e[3]).fold(0.0, f64::max);
         let steps = self.table.windows(2).map(|w| {
-            let colour = (0..3).map(|k| (w[1][k] - w[0][k]).abs()).fold(0.0, f64::max);
-            let alpha = if max_alpha > 0.0 { (w[1][3] - w[0][3]).abs() / max_alpha } else { 0.0 };
+            let colour = (0..3)
+                .map(|k| (w[1][k] - w[0][k]).abs())
+                .fold(0.0, f64::max);
+            let alpha = if max_alpha > 0.0 {
+                (w[1][3] - w[0][3]).abs() / max_alpha
+            } else {
+                0.0
+            };
             colour.max(alpha)
         });
         steps.fold(0.0, f64::max) * (self.table.len().max(2) - 1) as f64
@@ -164,11 +184,17 @@ const KINK_TOLERANCE: f64 = 1e-6;
 /// the interior entries whose value is off the line through their two neighbours.
 fn kinks(table: &[[f64; 4]]) -> Vec<usize> {
     let last = table.len() - 1;
-    let scale: [f64; 4] = [0, 1, 2, 3].map(|c| table.iter().map(|e| e[c].abs()).fold(0.0, f64::max));
+    let scale: [f64; 4] =
+        [0, 1, 2, 3].map(|c| table.iter().map(|e| e[c].abs()).fold(0.0, f64::max));
     let bends = |k: usize| {
-        (0..4).any(|c| (table[k - 1][c] + table[k + 1][c] - 2.0 * table[k][c]).abs() > KINK_TOLERANCE * scale[c])
+        (0..4).any(|c| {
+            (table[k - 1][c] + table[k + 1][c] - 2.0 * table[k][c]).abs()
+                > KINK_TOLERANCE * scale[c]
+        })
     };
-    let mut kinks: Vec<usize> = std::iter::once(0).chain((1..last).filter(|&k| bends(k))).collect();
+    let mut kinks: Vec<usize> = std::iter::once(0)
+        .chain((1..last).filter(|&k| bends(k)))
+        .collect();
     if last > 0 {
         kinks.push(last);
     }
@@ -181,7 +207,12 @@ mod tests {
 
     #[test]
     fn table_interpolates_and_clamps() {
-        let tf = TransferFunction::new(&[[0.0, 0.0, 0.0, 0.0], [1.0, 1.0, 1.0, 1.0]], (10.0, 20.0), 1.0).unwrap();
+        let tf = TransferFunction::new(
+            &[[0.0, 0.0, 0.0, 0.0], [1.0, 1.0, 1.0, 1.0]],
+            (10.0, 20.0),
+            1.0,
+        )
+        .unwrap();
         assert!((tf.sample(15.0)[0] - 0.5).abs() < 1e-12);
         assert_eq!(tf.sample(-5.0)[3], 0.0);
         assert_eq!(tf.sample(99.0)[3], 1.0);
@@ -191,7 +222,10 @@ mod tests {
     #[test]
     fn kinks_are_where_the_function_bends() {
         // Up 0..4, flat 4..6, down 6..8.
-        let t: Vec<[f64; 4]> = [0.0, 1.0, 2.0, 3.0, 4.0, 4.0, 4.0, 2.0, 0.0].iter().map(|&v| [v, 0.0, 0.0, 1.0]).collect();
+        let t: Vec<[f64; 4]> = [0.0, 1.0, 2.0, 3.0, 4.0, 4.0, 4.0, 2.0, 0.0]
+            .iter()
+            .map(|&v| [v, 0.0, 0.0, 1.0])
+            .collect();
         let tf = TransferFunction::new(&t, (0.0, 8.0), 1.0).unwrap();
         assert_eq!(tf.kinks, vec![0, 4, 6, 8]);
         assert_eq!(tf.kinks_between(0.5, 7.5), &[4, 6]);
@@ -205,7 +239,9 @@ mod tests {
         let tf = TransferFunction::with_scale(&t, (1.0, 100.0), 1.0, ScalarScale::Log).unwrap();
         assert!((tf.sample(10.0)[0] - 1.0).abs() < 1e-12);
         assert!((tf.sample(10f64.powf(1.5))[0] - 1.5).abs() < 1e-12);
-        assert!((tf.position(10.0) - 1.0).abs() < 1e-12 && (tf.scalar_at(1.0) - 10.0).abs() < 1e-12);
+        assert!(
+            (tf.position(10.0) - 1.0).abs() < 1e-12 && (tf.scalar_at(1.0) - 10.0).abs() < 1e-12
+        );
         // Not positive: below the range, the first entry.
         assert_eq!(tf.sample(0.0)[0], 0.0);
         assert_eq!(tf.sample(-5.0)[0], 0.0);

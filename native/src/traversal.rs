@@ -13,7 +13,9 @@
 //! et al. share it through a `FaceSource` that turns the degenerate-case handling off.
 
 use crate::cell_segment;
-use crate::cell_types::{sorted_triangle, CellTriangle, CellTriangles, CellType, NOT_SPLIT, TETRA_TRIANGLES};
+use crate::cell_types::{
+    sorted_triangle, CellTriangle, CellTriangles, CellType, NOT_SPLIT, TETRA_TRIANGLES,
+};
 use crate::compositing::{Accumulator, SegmentSink};
 use crate::entry_lists::{start_entry, BoundaryProjection, Entry, TileEntries, NO_TRIANGLE};
 use crate::face_source::FaceSource;
@@ -52,7 +54,10 @@ struct WorkerLists {
 /// the bytes of its entry lists: the projection, and the largest tile's lists once per
 /// worker (each worker keeps one tile's lists alive at a time; this runs inside the
 /// render's thread pool).
-pub fn cast_rays<S: FaceSource>(scenes: &[Scene<'_>], faces: &[S]) -> (Vec<TileOutput>, Vec<(&'static str, usize)>) {
+pub fn cast_rays<S: FaceSource>(
+    scenes: &[Scene<'_>],
+    faces: &[S],
+) -> (Vec<TileOutput>, Vec<(&'static str, usize)>) {
     let volumes: Vec<CastVolume<'_, S>> = scenes
         .iter()
         .zip(faces)
@@ -61,7 +66,11 @@ pub fn cast_rays<S: FaceSource>(scenes: &[Scene<'_>], faces: &[S]) -> (Vec<TileO
             projection: BoundaryProjection::build(scene.mesh, scene.camera),
             // Rays from a camera inside the mesh's box may start inside the volume.
             locator: StartLocator::near(scene.mesh, scene.camera.view_frame().eye),
-            tracer: Tracer { mesh: scene.mesh, integrator: scene.integrator, faces, opacity_threshold: scene.opacity_threshold,
+            tracer: Tracer {
+                mesh: scene.mesh,
+                integrator: scene.integrator,
+                faces,
+                opacity_threshold: scene.opacity_threshold,
                 interpolation: scene.interpolation,
                 field_tolerance: cell_segment::field_tolerance(scene.tf),
             },
@@ -70,61 +79,95 @@ pub fn cast_rays<S: FaceSource>(scenes: &[Scene<'_>], faces: &[S]) -> (Vec<TileO
     let first = &scenes[0];
     let media: Vec<Medium<'_>> = scenes.iter().map(|s| (s.tf, s.integrator)).collect();
     let tiles = region_tiles(first.camera);
-    let outputs = render_tiles(&tiles, first.progress, WorkerLists::default, |worker, tile, out| {
-        worker.entries.resize_with(volumes.len(), TileEntries::default);
-        worker.segments.resize_with(volumes.len(), VolumeSegments::default);
-        out.volumes = vec![VolumeCounts::default(); volumes.len()];
-        for ((v, lists), counts) in volumes.iter().zip(&mut worker.entries).zip(&mut out.volumes) {
-            v.projection.tile_entries(v.scene.mesh, v.scene.camera, v.tracer.faces, tile, lists);
-            counts.list_bytes = lists.bytes();
-        }
-        out.list_bytes = out.volumes.iter().map(|c| c.list_bytes).sum();
-        if let [v] = volumes.as_slice() {
-            let lists = &worker.entries[0];
-            for (i, ray) in tile.rays(v.scene).enumerate() {
-                let start = v.locator.as_ref().and_then(|l| start_entry(l, &ray));
-                let mut color = Accumulator::default();
-                let trace = v.tracer.trace(&ray, start, lists.pixel(i), &mut color);
-                out.rgba[i] = color.rgba();
-                out.depth[i] = color.first_t.map_or(f32::INFINITY, |t| (t * ray.depth_per_t) as f32);
-                out.cells[i] = trace.cell_steps;
-                out.failed[i] = trace.failed;
-                out.degenerate_events += trace.degenerate_events as u64;
-                out.volumes[0].add(&trace);
+    let outputs = render_tiles(
+        &tiles,
+        first.progress,
+        WorkerLists::default,
+        |worker, tile, out| {
+            worker
+                .entries
+                .resize_with(volumes.len(), TileEntries::default);
+            worker
+                .segments
+                .resize_with(volumes.len(), VolumeSegments::default);
+            out.volumes = vec![VolumeCounts::default(); volumes.len()];
+            for ((v, lists), counts) in volumes
+                .iter()
+                .zip(&mut worker.entries)
+                .zip(&mut out.volumes)
+            {
+                v.projection.tile_entries(
+                    v.scene.mesh,
+                    v.scene.camera,
+                    v.tracer.faces,
+                    tile,
+                    lists,
+                );
+                counts.list_bytes = lists.bytes();
             }
-            return;
-        }
-        for (i, (row, col)) in tile.pixels().enumerate() {
-            // Once one volume alone is opaque, the volumes together are too: the others
-            // need not be traced beyond where it became so.
-            let mut opaque_at = f64::INFINITY;
-            let mut depth_per_t = 1.0;
-            for ((v, (lists, segments)), counts) in volumes.iter().zip(worker.entries.iter().zip(&mut worker.segments)).zip(&mut out.volumes) {
-                let mut ray = v.scene.region_ray(row, col);
-                ray.t_max = ray.t_max.min(opaque_at);
-                depth_per_t = ray.depth_per_t;
-                let start = v.locator.as_ref().and_then(|l| start_entry(l, &ray));
-                segments.clear();
-                let trace = v.tracer.trace(&ray, start, lists.pixel(i), segments);
-                if v.scene.opacity_threshold < 1.0 && segments.alpha() >= v.scene.opacity_threshold {
-                    opaque_at = opaque_at.min(segments.end());
+            out.list_bytes = out.volumes.iter().map(|c| c.list_bytes).sum();
+            if let [v] = volumes.as_slice() {
+                let lists = &worker.entries[0];
+                for (i, ray) in tile.rays(v.scene).enumerate() {
+                    let start = v.locator.as_ref().and_then(|l| start_entry(l, &ray));
+                    let mut color = Accumulator::default();
+                    let trace = v.tracer.trace(&ray, start, lists.pixel(i), &mut color);
+                    out.rgba[i] = color.rgba();
+                    out.depth[i] = color
+                        .first_t
+                        .map_or(f32::INFINITY, |t| (t * ray.depth_per_t) as f32);
+                    out.cells[i] = trace.cell_steps;
+                    out.failed[i] = trace.failed;
+                    out.degenerate_events += trace.degenerate_events as u64;
+                    out.volumes[0].add(&trace);
                 }
-                out.cells[i] += trace.cell_steps;
-                out.failed[i] |= trace.failed;
-                out.degenerate_events += trace.degenerate_events as u64;
-                counts.add(&trace);
+                return;
             }
-            let color = mix(&mut worker.segments, &media, first.opacity_threshold);
-            out.rgba[i] = color.rgba();
-            out.depth[i] = color.first_t.map_or(f32::INFINITY, |t| (t * depth_per_t) as f32);
-        }
-    });
+            for (i, (row, col)) in tile.pixels().enumerate() {
+                // Once one volume alone is opaque, the volumes together are too: the others
+                // need not be traced beyond where it became so.
+                let mut opaque_at = f64::INFINITY;
+                let mut depth_per_t = 1.0;
+                for ((v, (lists, segments)), counts) in volumes
+                    .iter()
+                    .zip(worker.entries.iter().zip(&mut worker.segments))
+                    .zip(&mut out.volumes)
+                {
+                    let mut ray = v.scene.region_ray(row, col);
+                    ray.t_max = ray.t_max.min(opaque_at);
+                    depth_per_t = ray.depth_per_t;
+                    let start = v.locator.as_ref().and_then(|l| start_entry(l, &ray));
+                    segments.clear();
+                    let trace = v.tracer.trace(&ray, start, lists.pixel(i), segments);
+                    if v.scene.opacity_threshold < 1.0
+                        && segments.alpha() >= v.scene.opacity_threshold
+                    {
+                        opaque_at = opaque_at.min(segments.end());
+                    }
+                    out.cells[i] += trace.cell_steps;
+                    out.failed[i] |= trace.failed;
+                    out.degenerate_events += trace.degenerate_events as u64;
+                    counts.add(&trace);
+                }
+                let color = mix(&mut worker.segments, &media, first.opacity_threshold);
+                out.rgba[i] = color.rgba();
+                out.depth[i] = color
+                    .first_t
+                    .map_or(f32::INFINITY, |t| (t * depth_per_t) as f32);
+            }
+        },
+    );
     let workers = rayon::current_num_threads().min(outputs.len()).max(1);
     let bytes = volumes
         .iter()
         .enumerate()
         .map(|(v, vol)| {
-            let largest = outputs.iter().filter_map(|t| t.volumes.get(v)).map(|c| c.list_bytes).max().unwrap_or(0);
+            let largest = outputs
+                .iter()
+                .filter_map(|t| t.volumes.get(v))
+                .map(|c| c.list_bytes)
+                .max()
+                .unwrap_or(0);
             ("entry_lists", vol.projection.bytes() + workers * largest)
         })
         .collect();
@@ -202,7 +245,11 @@ impl CellList {
 
 impl Default for CellList {
     fn default() -> CellList {
-        CellList { len: 0, inline: [0; CellList::INLINE], heap: Vec::new() }
+        CellList {
+            len: 0,
+            inline: [0; CellList::INLINE],
+            heap: Vec::new(),
+        }
     }
 }
 
@@ -227,7 +274,9 @@ impl ScanPoint {
     fn new(ray: &Ray, t: f64, tol: f64, diagonal: f64) -> ScanPoint {
         let d = ray.dir;
         // The axis least aligned with the ray gives a first direction across it.
-        let axis = (0..3).min_by(|&a, &b| d[a].abs().total_cmp(&d[b].abs())).unwrap_or(0);
+        let axis = (0..3)
+            .min_by(|&a, &b| d[a].abs().total_cmp(&d[b].abs()))
+            .unwrap_or(0);
         let mut e = [0.0; 3];
         e[axis] = 1.0;
         let u = cross(d, e);
@@ -236,7 +285,14 @@ impl ScanPoint {
         let w = scale(w, 1.0 / norm(w));
         let here = add(ray.origin, scale(d, t));
         let margin = 1e-9 * (diagonal + l1(here) + l1(ray.origin));
-        ScanPoint { t, tol, origin: ray.origin, along: scale(d, 1.0 / ray.dir_len2), across: [u, w], margin }
+        ScanPoint {
+            t,
+            tol,
+            origin: ray.origin,
+            along: scale(d, 1.0 / ray.dir_len2),
+            across: [u, w],
+            margin,
+        }
     }
 }
 
@@ -274,7 +330,12 @@ impl<S: FaceSource> Tracer<'_, S> {
             }
             let mut edges = [EdgeValue::UNKNOWN; 3];
             if let Some(hit) = self.faces.hit_sharing(ray, cell, tri, sorted, &mut edges) {
-                let h = CellHit { hit, tri: *tri, sorted, edges };
+                let h = CellHit {
+                    hit,
+                    tri: *tri,
+                    sorted,
+                    edges,
+                };
                 if first.is_none_or(|f| hit.t < f.hit.t) {
                     first = Some(h);
                 }
@@ -289,13 +350,19 @@ impl<S: FaceSource> Tracer<'_, S> {
     /// Where the ray leaves `cell`, entered through the triangle with sorted vertices and
     /// edge values `entered` (None for a cell the ray starts in or was carried into by the
     /// Use_Set scan): the last hit of its chord.
-    fn exit(&self, ray: &Ray, cell: u32, entered: Option<([u32; 3], [EdgeValue; 3])>) -> Option<CellHit> {
+    fn exit(
+        &self,
+        ray: &Ray,
+        cell: u32,
+        entered: Option<([u32; 3], [EdgeValue; 3])>,
+    ) -> Option<CellHit> {
         if let Some((entry, carried)) = entered {
             if let Some((g, entry_local)) = self.tetra_entry(cell, entry) {
                 return self.tetra_exit(ray, cell, g, entry, entry_local, carried);
             }
         }
-        self.chord(ray, cell, entered.map(|(entry, _)| entry)).map(|(_, last)| last)
+        self.chord(ray, cell, entered.map(|(entry, _)| entry))
+            .map(|(_, last)| last)
     }
 
     /// `chord(ray, cell, Some(entry))`'s last hit for a tetrahedron, the step through a
@@ -314,7 +381,15 @@ impl<S: FaceSource> Tracer<'_, S> {
     /// opposite directions (outward), so with the entry's three edges of one sign the
     /// other faces can only be crossed the other way, and with the exit's three edges of
     /// that sign too, a third face gets both signs. The search stops there.
-    fn tetra_exit(&self, ray: &Ray, cell: u32, g: [u32; 4], entry: [u32; 3], entry_local: [usize; 3], carried: [EdgeValue; 3]) -> Option<CellHit> {
+    fn tetra_exit(
+        &self,
+        ray: &Ray,
+        cell: u32,
+        g: [u32; 4],
+        entry: [u32; 3],
+        entry_local: [usize; 3],
+        carried: [EdgeValue; 3],
+    ) -> Option<CellHit> {
         let mut values = [EdgeValue::UNKNOWN; 6];
         for ([a, b], value) in EDGE_ENDS.iter().zip(carried) {
             values[TETRA_EDGE[entry_local[*a]][entry_local[*b]]] = value;
@@ -341,14 +416,24 @@ impl<S: FaceSource> Tracer<'_, S> {
             let slots = [TETRA_EDGE[y][z], TETRA_EDGE[x][z], TETRA_EDGE[x][y]];
             let mut edges = [values[slots[0]], values[slots[1]], values[slots[2]]];
             // As `CellTriangles::of` makes it: one triangle a face, in the face's order.
-            let tri = CellTriangle { local: f as u8, face: f as u8, verts: [g[face[0]], g[face[1]], g[face[2]]], off_diagonal: NOT_SPLIT };
+            let tri = CellTriangle {
+                local: f as u8,
+                face: f as u8,
+                verts: [g[face[0]], g[face[1]], g[face[2]]],
+                off_diagonal: NOT_SPLIT,
+            };
             let hit = self.faces.hit_sharing(ray, cell, &tri, sorted, &mut edges);
             values[slots[0]] = edges[0];
             values[slots[1]] = edges[1];
             values[slots[2]] = edges[2];
             if let Some(hit) = hit {
                 if last.is_none_or(|l| hit.t > l.hit.t) {
-                    last = Some(CellHit { hit, tri, sorted, edges });
+                    last = Some(CellHit {
+                        hit,
+                        tri,
+                        sorted,
+                        edges,
+                    });
                 }
                 if entered_inside && hit.zeros == 0 {
                     break;
@@ -399,7 +484,14 @@ impl<S: FaceSource> Tracer<'_, S> {
         self.scan_from(ray, &at, &[cell], &mut seen, &mut touching, &mut best);
         if best.is_none() {
             let mut unused = CellList::default();
-            self.scan_from(ray, &at, touching.as_slice(), &mut seen, &mut unused, &mut best);
+            self.scan_from(
+                ray,
+                &at,
+                touching.as_slice(),
+                &mut seen,
+                &mut unused,
+                &mut best,
+            );
         }
         best.map(|(d, _, s)| (d, s))
     }
@@ -407,7 +499,15 @@ impl<S: FaceSource> Tracer<'_, S> {
     /// One round of the scan: the cells of the Use_Sets of the vertices of `sources` not
     /// `seen` yet; those whose chord holds `t` go to `touching`, and the one reaching
     /// farthest beyond `t` to `best` (cell, reach, field at `t`).
-    fn scan_from(&self, ray: &Ray, at: &ScanPoint, sources: &[u32], seen: &mut CellList, touching: &mut CellList, best: &mut Option<(u32, f64, f64)>) {
+    fn scan_from(
+        &self,
+        ray: &Ray,
+        at: &ScanPoint,
+        sources: &[u32],
+        seen: &mut CellList,
+        touching: &mut CellList,
+        best: &mut Option<(u32, f64, f64)>,
+    ) {
         for &source in sources {
             for &v in self.mesh.cells.vertices(source as usize) {
                 for &d in self.mesh.use_set().of(v) {
@@ -425,12 +525,20 @@ impl<S: FaceSource> Tracer<'_, S> {
 
     /// One candidate of the scan: whether its chord holds `t`; if it also reaches beyond
     /// `t` farther than `best` (lowest index on ties), it becomes `best`.
-    fn consider(&self, ray: &Ray, at: &ScanPoint, d: u32, best: &mut Option<(u32, f64, f64)>) -> bool {
+    fn consider(
+        &self,
+        ray: &Ray,
+        at: &ScanPoint,
+        d: u32,
+        best: &mut Option<(u32, f64, f64)>,
+    ) -> bool {
         if !self.may_hold(at, d) {
             return false;
         }
         let (t, tol) = (at.t, at.tol);
-        let Some((a, b)) = self.chord(ray, d, None) else { return false };
+        let Some((a, b)) = self.chord(ray, d, None) else {
+            return false;
+        };
         if a.hit.t > t + tol || b.hit.t < t - tol {
             return false;
         }
@@ -466,7 +574,12 @@ impl<S: FaceSource> Tracer<'_, S> {
             }
         }
         let slack = 2.0 * at.tol;
-        !(lo[0] > at.t + slack || hi[0] < at.t - slack || lo[1] > at.margin || hi[1] < -at.margin || lo[2] > at.margin || hi[2] < -at.margin)
+        !(lo[0] > at.t + slack
+            || hi[0] < at.t - slack
+            || lo[1] > at.margin
+            || hi[1] < -at.margin
+            || lo[2] > at.margin
+            || hi[2] < -at.margin)
     }
 
     /// The scan narrowed to where the ray left `cell`: `exit` puts it exactly on a vertex
@@ -487,9 +600,15 @@ impl<S: FaceSource> Tracer<'_, S> {
             _ => return None,
         };
         let mut best = None;
-        let at = ScanPoint::new(ray, exit.hit.t, self.tolerance(exit.hit.t), self.mesh.diagonal);
+        let at = ScanPoint::new(
+            ray,
+            exit.hit.t,
+            self.tolerance(exit.hit.t),
+            self.mesh.diagonal,
+        );
         for &d in self.mesh.use_set().of(pivot) {
-            if d != cell && other.is_none_or(|o| self.mesh.cells.vertices(d as usize).contains(&o)) {
+            if d != cell && other.is_none_or(|o| self.mesh.cells.vertices(d as usize).contains(&o))
+            {
                 self.consider(ray, &at, d, &mut best);
             }
         }
@@ -500,15 +619,32 @@ impl<S: FaceSource> Tracer<'_, S> {
     /// the ray can stop (opaque, or past its clip range). With the cell's own
     /// interpolation, a hexahedron, wedge or pyramid hands the integrator its own field
     /// along the segment (`cell_segment`); a tetrahedron's is linear either way.
-    fn composite<K: SegmentSink>(&self, out: &mut K, ray: &Ray, cell: u32, from: (f64, f64), to: (f64, f64)) -> bool {
-        let own = self.interpolation == Interpolation::Cell && self.mesh.cells.kind(cell as usize) != CellType::Tetra;
+    fn composite<K: SegmentSink>(
+        &self,
+        out: &mut K,
+        ray: &Ray,
+        cell: u32,
+        from: (f64, f64),
+        to: (f64, f64),
+    ) -> bool {
+        let own = self.interpolation == Interpolation::Cell
+            && self.mesh.cells.kind(cell as usize) != CellType::Tetra;
         let past_end = if let Some(s) = self.mesh.cell_value(cell) {
             // A cell field is constant inside the cell and jumps at its faces: the segment
             // takes the cell's value at both ends, whatever the march carried in from the
             // face of the cell before (a ramp from the last cell's value otherwise).
             out.span(self.integrator, ray, (from.0, s), (to.0, s))
         } else if own {
-            cell_segment::composite(out, self.integrator, ray, self.mesh, cell as usize, from, to, self.field_tolerance)
+            cell_segment::composite(
+                out,
+                self.integrator,
+                ray,
+                self.mesh,
+                cell as usize,
+                from,
+                to,
+                self.field_tolerance,
+            )
         } else {
             out.span(self.integrator, ray, from, to)
         };
@@ -517,7 +653,13 @@ impl<S: FaceSource> Tracer<'_, S> {
 
     /// Marches one ray from where it starts inside the volume, if it does, then from its
     /// sorted entry points, handing every segment to `color`.
-    pub fn trace<K: SegmentSink>(&self, ray: &Ray, start: Option<Entry>, entries: &[Entry], color: &mut K) -> PixelTrace {
+    pub fn trace<K: SegmentSink>(
+        &self,
+        ray: &Ray,
+        start: Option<Entry>,
+        entries: &[Entry],
+        color: &mut K,
+    ) -> PixelTrace {
         let mut out = PixelTrace::default();
         // Each cell is visited at most once per segment and segments start at distinct
         // entries, so this bound is never reached by a correct march: it only guards
@@ -538,7 +680,10 @@ impl<S: FaceSource> Tracer<'_, S> {
         'entries: for entry in start.iter().chain(entries) {
             let tol = self.tolerance(entry.t);
             let same_face = (entry.cell, entry.face) == last_face && entry.face != NO_TRIANGLE;
-            if (!entry.through_face || same_face) && entry.t < t_cur - tol && (entry.t - last_start).abs() <= tol {
+            if (!entry.through_face || same_face)
+                && entry.t < t_cur - tol
+                && (entry.t - last_start).abs() <= tol
+            {
                 continue;
             }
             last_start = entry.t;
@@ -553,13 +698,20 @@ impl<S: FaceSource> Tracer<'_, S> {
             // Cells that overlap (pieces of a mesh pushed into each other) put entries
             // behind it: march from them anyway, compositing only what lies beyond, so the
             // ray sees the union of the pieces, as ZSweep does.
-            let seen = Ray { t_min: ray.t_min.max(t_cur), ..*ray };
+            let seen = Ray {
+                t_min: ray.t_min.max(t_cur),
+                ..*ray
+            };
             let mut cell = entry.cell;
             let mut t_in = entry.t;
             let mut s_in = entry.s;
             // The triangle the ray came into `cell` through (sorted) and its edge values.
-            let mut entered = (entry.local != NO_TRIANGLE)
-                .then(|| (sorted_triangle(self.triangles(cell).tris[entry.local as usize].verts).0, [EdgeValue::UNKNOWN; 3]));
+            let mut entered = (entry.local != NO_TRIANGLE).then(|| {
+                (
+                    sorted_triangle(self.triangles(cell).tris[entry.local as usize].verts).0,
+                    [EdgeValue::UNKNOWN; 3],
+                )
+            });
             // Whether the ray came into `cell` through the inside of a face: it must then
             // find a way out, and not finding one is a lost traversal.
             let mut through_face = entry.through_face;
@@ -579,7 +731,10 @@ impl<S: FaceSource> Tracer<'_, S> {
                 // A ray leaving through the inside of a face steps across it, and so does
                 // one on a quad's split diagonal: both halves lead to the same cell.
                 let plain_step = match exit {
-                    Some(h) if robust => h.hit.t > t_in && (!h.hit.on_edge || h.tri.on_diagonal_only(h.sorted, h.hit.zeros)),
+                    Some(h) if robust => {
+                        h.hit.t > t_in
+                            && (!h.hit.on_edge || h.tri.on_diagonal_only(h.sorted, h.hit.zeros))
+                    }
                     // Bunyk et al.: an exit at an edge (or one its rounding may have got wrong)
                     // is no sure way on.
                     Some(h) => h.hit.t >= t_in && !h.hit.on_edge,
@@ -643,7 +798,9 @@ impl<S: FaceSource> Tracer<'_, S> {
                                 }
                             }
                         }
-                        let carried = exit.filter(|h| h.hit.t > t_in).and_then(|h| self.scan_carrier(ray, cell, &h));
+                        let carried = exit
+                            .filter(|h| h.hit.t > t_in)
+                            .and_then(|h| self.scan_carrier(ray, cell, &h));
                         match carried.or_else(|| self.scan_use_sets(ray, cell, t_here)) {
                             Some((next, s)) => {
                                 cell = next;
@@ -683,7 +840,14 @@ pub(crate) mod tests {
     /// edges and face planes exactly.
     pub(crate) fn lattice_tetrahedra() -> Mesh {
         const N: usize = 2;
-        const SIX: [[usize; 4]; 6] = [[0, 1, 2, 6], [0, 2, 3, 6], [0, 3, 7, 6], [0, 7, 4, 6], [0, 4, 5, 6], [0, 5, 1, 6]];
+        const SIX: [[usize; 4]; 6] = [
+            [0, 1, 2, 6],
+            [0, 2, 3, 6],
+            [0, 3, 7, 6],
+            [0, 7, 4, 6],
+            [0, 4, 5, 6],
+            [0, 5, 1, 6],
+        ];
         let m = (N + 1) as i64;
         let id = |i: usize, j: usize, k: usize| (i as i64) + m * ((j as i64) + m * k as i64);
         let mut points = Vec::new();
@@ -698,13 +862,31 @@ pub(crate) mod tests {
         for k in 0..N {
             for j in 0..N {
                 for i in 0..N {
-                    let h = [id(i, j, k), id(i + 1, j, k), id(i + 1, j + 1, k), id(i, j + 1, k), id(i, j, k + 1), id(i + 1, j, k + 1), id(i + 1, j + 1, k + 1), id(i, j + 1, k + 1)];
+                    let h = [
+                        id(i, j, k),
+                        id(i + 1, j, k),
+                        id(i + 1, j + 1, k),
+                        id(i, j + 1, k),
+                        id(i, j, k + 1),
+                        id(i + 1, j, k + 1),
+                        id(i + 1, j + 1, k + 1),
+                        id(i, j + 1, k + 1),
+                    ];
                     conn.extend(SIX.iter().flat_map(|t| t.map(|a| h[a])));
                 }
             }
         }
         let scalars: Vec<f64> = (0..points.len() / 3).map(|i| i as f64).collect();
-        Mesh::new(&points, CellInput::Uniform { kind: CellType::Tetra, conn: &conn }, ScalarInput::Point(&scalars), &MeshOptions::default()).unwrap()
+        Mesh::new(
+            &points,
+            CellInput::Uniform {
+                kind: CellType::Tetra,
+                conn: &conn,
+            },
+            ScalarInput::Point(&scalars),
+            &MeshOptions::default(),
+        )
+        .unwrap()
     }
 
     /// Cameras looking at the lattice down an axis, along a face diagonal and along the
@@ -714,15 +896,53 @@ pub(crate) mod tests {
         let t = 1.0 / 3f64.sqrt();
         // cam_to_world rotations (columns: right, up, backward) and eye positions.
         let views: [([[f64; 3]; 3], [f64; 3]); 3] = [
-            ([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], [1.0, 1.0, 7.0]),
-            ([[s, 0.0, s], [-s, 0.0, s], [0.0, 1.0, 0.0]], [6.0, 6.0, 1.0]),
-            ([[s, -s * t, t], [-s, -s * t, t], [0.0, 2.0 * s * t, t]], [7.0, 7.0, 7.0]),
+            (
+                [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+                [1.0, 1.0, 7.0],
+            ),
+            (
+                [[s, 0.0, s], [-s, 0.0, s], [0.0, 1.0, 0.0]],
+                [6.0, 6.0, 1.0],
+            ),
+            (
+                [[s, -s * t, t], [-s, -s * t, t], [0.0, 2.0 * s * t, t]],
+                [7.0, 7.0, 7.0],
+            ),
         ];
         let mut out = Vec::new();
         for (r, eye) in views {
-            let m = [[r[0][0], r[0][1], r[0][2], eye[0]], [r[1][0], r[1][1], r[1][2], eye[1]], [r[2][0], r[2][1], r[2][2], eye[2]], [0.0, 0.0, 0.0, 1.0]];
-            out.push(Camera::new(m, Projection::Orthographic, 17, 17, [-4.25, 4.25, -4.25, 4.25], None, None).unwrap().for_points(&mesh.points));
-            out.push(Camera::new(m, Projection::Perspective, 17, 17, [-0.6, 0.6, -0.6, 0.6], None, None).unwrap().for_points(&mesh.points));
+            let m = [
+                [r[0][0], r[0][1], r[0][2], eye[0]],
+                [r[1][0], r[1][1], r[1][2], eye[1]],
+                [r[2][0], r[2][1], r[2][2], eye[2]],
+                [0.0, 0.0, 0.0, 1.0],
+            ];
+            out.push(
+                Camera::new(
+                    m,
+                    Projection::Orthographic,
+                    17,
+                    17,
+                    [-4.25, 4.25, -4.25, 4.25],
+                    None,
+                    None,
+                )
+                .unwrap()
+                .for_points(&mesh.points),
+            );
+            out.push(
+                Camera::new(
+                    m,
+                    Projection::Perspective,
+                    17,
+                    17,
+                    [-0.6, 0.6, -0.6, 0.6],
+                    None,
+                    None,
+                )
+                .unwrap()
+                .for_points(&mesh.points),
+            );
         }
         out
     }
@@ -731,13 +951,23 @@ pub(crate) mod tests {
     /// entry, with the entry's edge values as the step into the cell leaves them (through
     /// the test of the same triangle) and with none known: the tetrahedron step's exit is
     /// the chord's, bit for bit. `faces` makes the face source of a camera.
-    pub(crate) fn assert_tetra_step_is_the_chord<'m, S: FaceSource>(mesh: &'m Mesh, faces: impl Fn(&Camera) -> S) {
+    pub(crate) fn assert_tetra_step_is_the_chord<'m, S: FaceSource>(
+        mesh: &'m Mesh,
+        faces: impl Fn(&Camera) -> S,
+    ) {
         let tf = TransferFunction::new(&[[1.0, 1.0, 1.0, 1.0]], (0.0, 1.0), 1.0).unwrap();
         let integrator = Integrator::new(Integration::Average, &tf, 1.0);
         let (mut compared, mut at_edges, mut carried_known) = (0, 0, 0);
         for camera in cameras(mesh) {
             let faces = faces(&camera);
-            let tracer = Tracer { mesh, integrator: &integrator, faces: &faces, opacity_threshold: 1.0, interpolation: Interpolation::Faces, field_tolerance: cell_segment::field_tolerance(&tf) };
+            let tracer = Tracer {
+                mesh,
+                integrator: &integrator,
+                faces: &faces,
+                opacity_threshold: 1.0,
+                interpolation: Interpolation::Faces,
+                field_tolerance: cell_segment::field_tolerance(&tf),
+            };
             for (row, col) in (0..17).flat_map(|r| (0..17).map(move |c| (r, c))) {
                 let ray = camera.ray(row, col);
                 for cell in 0..mesh.cells.len() as u32 {
@@ -748,7 +978,9 @@ pub(crate) mod tests {
                         carried_known += usize::from(carried.iter().all(EdgeValue::is_known));
                         for edges in [carried, [EdgeValue::UNKNOWN; 3]] {
                             let want = tracer.chord(&ray, cell, Some(sorted)).map(|(_, last)| last);
-                            let (g, entry_local) = tracer.tetra_entry(cell, sorted).expect("the entry is a face of the cell");
+                            let (g, entry_local) = tracer
+                                .tetra_entry(cell, sorted)
+                                .expect("the entry is a face of the cell");
                             let got = tracer.tetra_exit(&ray, cell, g, sorted, entry_local, edges);
                             compared += 1;
                             match (want, got) {
@@ -766,6 +998,9 @@ pub(crate) mod tests {
                 }
             }
         }
-        assert!(compared > 100_000 && at_edges > 1_000 && carried_known > 10_000, "{compared} compared, {at_edges} at edges, {carried_known} carried");
+        assert!(
+            compared > 100_000 && at_edges > 1_000 && carried_known > 10_000,
+            "{compared} compared, {at_edges} at edges, {carried_known} carried"
+        );
     }
 }

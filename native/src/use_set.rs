@@ -28,7 +28,10 @@ impl UseSet {
                 fill[v as usize] += 1;
             }
         }
-        UseSet { offsets, cells: flat }
+        UseSet {
+            offsets,
+            cells: flat,
+        }
     }
 
     #[inline]

@@ -42,11 +42,18 @@ fn code_only(text: &str) -> String {
                 i += 1;
             }
             i += 2;
-        } else if s[i] == 'r' && matches!(at(i + 1), Some('"' | '#')) && !s[..i].last().is_some_and(|c| c.is_alphanumeric() || *c == '_') {
+        } else if s[i] == 'r'
+            && matches!(at(i + 1), Some('"' | '#'))
+            && !s[..i]
+                .last()
+                .is_some_and(|c| c.is_alphanumeric() || *c == '_')
+        {
             // A raw string: r"…", r#"…"#.
             let hashes = s[i + 1..].iter().take_while(|&&c| c == '#').count();
             i += 2 + hashes;
-            let end: String = std::iter::once('"').chain(std::iter::repeat_n('#', hashes)).collect();
+            let end: String = std::iter::once('"')
+                .chain(std::iter::repeat_n('#', hashes))
+                .collect();
             while i < s.len() && !s[i..].iter().take(end.len()).copied().eq(end.chars()) {
                 i += 1;
             }
@@ -150,20 +157,32 @@ fn paths_after(code: &str, prefix: &str) -> Vec<Vec<String>> {
 
 /// The deepest module of `modules` that `path` (segments from the root) names, else None.
 fn module_named(path: &[String], modules: &BTreeSet<String>) -> Option<String> {
-    (1..=path.len()).rev().map(|n| path[..n].join("::")).find(|m| modules.contains(m))
+    (1..=path.len())
+        .rev()
+        .map(|n| path[..n].join("::"))
+        .find(|m| modules.contains(m))
 }
 
 /// The module graph of a source tree given as (path under `src/`, text) pairs; an error
 /// names a `crate::` path that is neither a module nor a re-export of the root.
 fn module_graph(files: &[(String, String)]) -> Result<Graph, String> {
-    let modules: BTreeSet<String> = files.iter().map(|(path, _)| module_of(path)).filter(|m| !m.is_empty()).collect();
+    let modules: BTreeSet<String> = files
+        .iter()
+        .map(|(path, _)| module_of(path))
+        .filter(|m| !m.is_empty())
+        .collect();
     // What the root re-exports, by name: `pub use camera::{Camera, Projection};`.
     let mut reexports: BTreeMap<String, String> = BTreeMap::new();
     for (path, text) in files.iter().filter(|(path, _)| module_of(path).is_empty()) {
         let code = code_only(text);
         for reexported in paths_after(&code, "pub use ") {
-            let (Some(name), Some(module)) = (reexported.last(), module_named(&reexported, &modules)) else {
-                return Err(format!("{path}: `pub use {}` re-exports no module's item", reexported.join("::")));
+            let (Some(name), Some(module)) =
+                (reexported.last(), module_named(&reexported, &modules))
+            else {
+                return Err(format!(
+                    "{path}: `pub use {}` re-exports no module's item",
+                    reexported.join("::")
+                ));
             };
             reexports.insert(name.clone(), module);
         }
@@ -177,15 +196,27 @@ fn module_graph(files: &[(String, String)]) -> Result<Graph, String> {
         let code = code_only(text);
         let mut paths = paths_after(&code, "crate::");
         // In a nested file, `super::` is the parent module.
-        if let Some((parent, _)) = module.rsplit_once("::").filter(|_| !path.ends_with("mod.rs")) {
+        if let Some((parent, _)) = module
+            .rsplit_once("::")
+            .filter(|_| !path.ends_with("mod.rs"))
+        {
             let parent: Vec<String> = parent.split("::").map(String::from).collect();
-            paths.extend(paths_after(&code, "super::").into_iter().map(|p| [parent.clone(), p].concat()));
+            paths.extend(
+                paths_after(&code, "super::")
+                    .into_iter()
+                    .map(|p| [parent.clone(), p].concat()),
+            );
         }
         let deps = graph.entry(module.clone()).or_default();
         for p in paths.into_iter().filter(|p| !p.is_empty()) {
             let target = module_named(&p, &modules)
                 .or_else(|| reexports.get(&p[0]).cloned())
-                .ok_or_else(|| format!("{path}: `crate::{}` names no module and nothing the root re-exports", p.join("::")))?;
+                .ok_or_else(|| {
+                    format!(
+                        "{path}: `crate::{}` names no module and nothing the root re-exports",
+                        p.join("::")
+                    )
+                })?;
             if target != module {
                 deps.insert(target);
             }
@@ -196,7 +227,12 @@ fn module_graph(files: &[(String, String)]) -> Result<Graph, String> {
 
 /// A cycle of the graph (its modules in order, the first again at the end), if any.
 fn find_cycle(graph: &Graph) -> Option<Vec<String>> {
-    fn visit(m: &str, graph: &Graph, done: &mut BTreeSet<String>, stack: &mut Vec<String>) -> Option<Vec<String>> {
+    fn visit(
+        m: &str,
+        graph: &Graph,
+        done: &mut BTreeSet<String>,
+        stack: &mut Vec<String>,
+    ) -> Option<Vec<String>> {
         if let Some(at) = stack.iter().position(|s| s == m) {
             let mut cycle = stack[at..].to_vec();
             cycle.push(m.to_string());
@@ -216,7 +252,9 @@ fn find_cycle(graph: &Graph) -> Option<Vec<String>> {
         None
     }
     let mut done = BTreeSet::new();
-    graph.keys().find_map(|m| visit(m, graph, &mut done, &mut Vec::new()))
+    graph
+        .keys()
+        .find_map(|m| visit(m, graph, &mut done, &mut Vec::new()))
 }
 
 /// Every `.rs` file under `dir`, as (path relative to `root`, text).
@@ -226,8 +264,15 @@ fn read_sources(root: &Path, dir: &Path, out: &mut Vec<(String, String)>) {
         if path.is_dir() {
             read_sources(root, &path, out);
         } else if path.extension().is_some_and(|e| e == "rs") {
-            let relative = path.strip_prefix(root).expect("under src/").to_string_lossy().replace('\\', "/");
-            out.push((relative, std::fs::read_to_string(&path).expect("a readable source file")));
+            let relative = path
+                .strip_prefix(root)
+                .expect("under src/")
+                .to_string_lossy()
+                .replace('\\', "/");
+            out.push((
+                relative,
+                std::fs::read_to_string(&path).expect("a readable source file"),
+            ));
         }
     }
 }
@@ -238,7 +283,10 @@ fn the_core_has_no_module_cycle() {
     let mut files = Vec::new();
     read_sources(&src, &src, &mut files);
     let graph = module_graph(&files).unwrap_or_else(|e| panic!("{e}"));
-    assert!(graph.contains_key("methods::me") && graph["methods::me"].contains("traversal"), "the graph misses known imports: {graph:?}");
+    assert!(
+        graph.contains_key("methods::me") && graph["methods::me"].contains("traversal"),
+        "the graph misses known imports: {graph:?}"
+    );
     if let Some(cycle) = find_cycle(&graph) {
         panic!("module cycle: {}", cycle.join(" -> "));
     }
@@ -257,13 +305,22 @@ fn a_cycle_is_found_and_named_through_groups_super_and_reexports() {
     ];
     // `Whatever` is neither a module nor re-exported: named as such.
     let err = module_graph(&files).expect_err("an unknown path");
-    assert!(err.contains("a.rs") && err.contains("crate::Whatever"), "{err}");
+    assert!(
+        err.contains("a.rs") && err.contains("crate::Whatever"),
+        "{err}"
+    );
     let mut files = files;
     files[1] = file("a.rs", "//! Not a dependency: crate::methods::c.\nuse crate::{b::{self, Bee as B}, Dee as _};\nconst S: &str = \"crate::methods::d\";\n");
     let graph = module_graph(&files).expect("a graph");
-    assert_eq!(graph["a"], BTreeSet::from(["b".to_string(), "methods::d".to_string()]));
+    assert_eq!(
+        graph["a"],
+        BTreeSet::from(["b".to_string(), "methods::d".to_string()])
+    );
     assert_eq!(find_cycle(&graph), None, "{graph:?}");
     files[5] = file("methods/d.rs", "pub struct Dee(crate::a::Ay);\n");
     let cycle = find_cycle(&module_graph(&files).expect("a graph")).expect("a cycle");
-    assert_eq!(cycle.join(" -> "), "a -> b -> methods::c -> methods::d -> a");
+    assert_eq!(
+        cycle.join(" -> "),
+        "a -> b -> methods::c -> methods::d -> a"
+    );
 }

@@ -19,14 +19,30 @@
 
 use arbitrary::{Result, Unstructured};
 use cellcast_core::{
-    render, render_scene, surface_depth, Camera, CellInput, CellType, FlatCells, Integration, Interpolation, Mesh, MeshOptions, Method, MethodCache,
-    Progress, Projection, RenderOptions, ScalarInput, ScalarScale, SceneVolume, StopDepth, TransferFunction,
+    render, render_scene, surface_depth, Camera, CellInput, CellType, FlatCells, Integration,
+    Interpolation, Mesh, MeshOptions, Method, MethodCache, Progress, Projection, RenderOptions,
+    ScalarInput, ScalarScale, SceneVolume, StopDepth, TransferFunction,
 };
 use libfuzzer_sys::fuzz_target;
 
 /// Corners of a unit hexahedron in VTK order, and its split into five tetrahedra.
-const HEX: [[i64; 3]; 8] = [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]];
-const FIVE_TETS: [[usize; 4]; 5] = [[0, 1, 3, 4], [1, 2, 3, 6], [1, 4, 5, 6], [3, 4, 6, 7], [1, 3, 4, 6]];
+const HEX: [[i64; 3]; 8] = [
+    [0, 0, 0],
+    [1, 0, 0],
+    [1, 1, 0],
+    [0, 1, 0],
+    [0, 0, 1],
+    [1, 0, 1],
+    [1, 1, 1],
+    [0, 1, 1],
+];
+const FIVE_TETS: [[usize; 4]; 5] = [
+    [0, 1, 3, 4],
+    [1, 2, 3, 6],
+    [1, 4, 5, 6],
+    [3, 4, 6, 7],
+    [1, 3, 4, 6],
+];
 /// A wedge and a pyramid from the corners of a hexahedron (VTK vertex orders).
 const WEDGE: [usize; 6] = [0, 1, 3, 4, 5, 7];
 const PYRAMID: [usize; 5] = [0, 1, 2, 3, 6];
@@ -46,8 +62,15 @@ fn lattice(n: usize, style: u8) -> (Vec<f64>, Vec<i64>, Vec<i64>, Vec<i64>) {
     }
     let (mut conn, mut types, mut offsets) = (Vec::new(), Vec::new(), vec![0i64]);
     for cube in 0..n * n * n {
-        let o = [(cube % n) as i64, ((cube / n) % n) as i64, (cube / (n * n)) as i64];
-        let v: Vec<i64> = HEX.iter().map(|c| id(o[0] + c[0], o[1] + c[1], o[2] + c[2])).collect();
+        let o = [
+            (cube % n) as i64,
+            ((cube / n) % n) as i64,
+            (cube / (n * n)) as i64,
+        ];
+        let v: Vec<i64> = HEX
+            .iter()
+            .map(|c| id(o[0] + c[0], o[1] + c[1], o[2] + c[2]))
+            .collect();
         let mut push = |vtk: i64, verts: &[usize]| {
             conn.extend(verts.iter().map(|&k| v[k]));
             types.push(vtk);
@@ -86,14 +109,21 @@ fn mesh(u: &mut Unstructured<'_>) -> Result<Option<Mesh>> {
             }
             2 => {
                 // Move a point onto another: coincident vertices, flat cells.
-                let (a, b) = (u.choose_index(points.len() / 3)?, u.choose_index(points.len() / 3)?);
+                let (a, b) = (
+                    u.choose_index(points.len() / 3)?,
+                    u.choose_index(points.len() / 3)?,
+                );
                 for k in 0..3 {
                     points[3 * a + k] = points[3 * b + k];
                 }
             }
             3 => {
                 let i = u.choose_index(conn.len())?;
-                conn[i] = if u.arbitrary()? { u.arbitrary()? } else { u.int_in_range(-1..=(points.len() / 3) as i64)? };
+                conn[i] = if u.arbitrary()? {
+                    u.arbitrary()?
+                } else {
+                    u.int_in_range(-1..=(points.len() / 3) as i64)?
+                };
             }
             4 => {
                 let i = u.choose_index(types.len())?;
@@ -105,16 +135,35 @@ fn mesh(u: &mut Unstructured<'_>) -> Result<Option<Mesh>> {
             }
         }
     }
-    let scalars: Vec<f64> = (0..points.len() / 3).map(|i| if u.ratio(1, 8).unwrap_or(false) { f64::NAN } else { i as f64 }).collect();
+    let scalars: Vec<f64> = (0..points.len() / 3)
+        .map(|i| {
+            if u.ratio(1, 8).unwrap_or(false) {
+                f64::NAN
+            } else {
+                i as f64
+            }
+        })
+        .collect();
     let options = MeshOptions {
-        flat_cells: if u.arbitrary()? { FlatCells::Keep } else { FlatCells::Error },
+        flat_cells: if u.arbitrary()? {
+            FlatCells::Keep
+        } else {
+            FlatCells::Error
+        },
         memory_budget: 64 << 20,
     };
     let all_tets = types.iter().all(|&t| t == 10) && conn.len() % 4 == 0;
     let input = if all_tets && mixed_style == 4 {
-        CellInput::Uniform { kind: CellType::Tetra, conn: &conn }
+        CellInput::Uniform {
+            kind: CellType::Tetra,
+            conn: &conn,
+        }
     } else {
-        CellInput::Mixed { conn: &conn, types: &types, offsets: &offsets }
+        CellInput::Mixed {
+            conn: &conn,
+            types: &types,
+            offsets: &offsets,
+        }
     };
     Ok(Mesh::new(&points, input, ScalarInput::Point(&scalars), &options).ok())
 }
@@ -144,35 +193,60 @@ fn camera(u: &mut Unstructured<'_>) -> Result<Option<Camera>> {
             m[i][j] += 0.5;
         }
     }
-    let projection = if u.arbitrary()? { Projection::Perspective } else { Projection::Orthographic };
+    let projection = if u.arbitrary()? {
+        Projection::Perspective
+    } else {
+        Projection::Orthographic
+    };
     let (w, h) = (u.int_in_range(0..=9u32)?, u.int_in_range(1..=9u32)?);
     let half = f64::from(u.int_in_range(0u8..=8)?) * 0.25;
-    let frame = if u.ratio(1, 8)? { [hostile(u)?, hostile(u)?, hostile(u)?, hostile(u)?] } else { [-half, half, -half, half] };
+    let frame = if u.ratio(1, 8)? {
+        [hostile(u)?, hostile(u)?, hostile(u)?, hostile(u)?]
+    } else {
+        [-half, half, -half, half]
+    };
     let region = if u.ratio(1, 4)? {
-        Some([u.int_in_range(0..=9)?, u.int_in_range(0..=9)?, u.int_in_range(0..=10)?, u.int_in_range(0..=10)?])
+        Some([
+            u.int_in_range(0..=9)?,
+            u.int_in_range(0..=9)?,
+            u.int_in_range(0..=10)?,
+            u.int_in_range(0..=10)?,
+        ])
     } else {
         None
     };
-    let clip = if u.ratio(1, 4)? { Some((hostile(u)?, hostile(u)?)) } else { None };
+    let clip = if u.ratio(1, 4)? {
+        Some((hostile(u)?, hostile(u)?))
+    } else {
+        None
+    };
     Ok(Camera::new(m, projection, w, h, frame, region, clip).ok())
 }
 
 fn transfer_function(u: &mut Unstructured<'_>) -> Result<Option<TransferFunction>> {
     let entries = u.int_in_range(1..=5usize)?;
-    let mut table: Vec<[f64; 4]> = (0..entries).map(|i| [i as f64 / 4.0, 0.5, 1.0, 0.2 * i as f64]).collect();
+    let mut table: Vec<[f64; 4]> = (0..entries)
+        .map(|i| [i as f64 / 4.0, 0.5, 1.0, 0.2 * i as f64])
+        .collect();
     if u.ratio(1, 8)? {
         let (i, k) = (u.choose_index(entries)?, u.int_in_range(0..=3usize)?);
         table[i][k] = hostile(u)?;
     }
     let scale = *u.choose(&ScalarScale::ALL)?;
-    let range = if u.ratio(1, 8)? { (hostile(u)?, hostile(u)?) } else { (0.5, 30.0) };
+    let range = if u.ratio(1, 8)? {
+        (hostile(u)?, hostile(u)?)
+    } else {
+        (0.5, 30.0)
+    };
     let density = if u.ratio(1, 8)? { hostile(u)? } else { 1.0 };
     Ok(TransferFunction::with_scale(&table, range, density, scale).ok())
 }
 
 fn run(data: &[u8]) -> Result<()> {
     let mut u = Unstructured::new(data);
-    let (Some(mesh), Some(camera), Some(tf)) = (mesh(&mut u)?, camera(&mut u)?, transfer_function(&mut u)?) else {
+    let (Some(mesh), Some(camera), Some(tf)) =
+        (mesh(&mut u)?, camera(&mut u)?, transfer_function(&mut u)?)
+    else {
         return Ok(());
     };
     let cache = MethodCache::default();
@@ -201,8 +275,20 @@ fn run(data: &[u8]) -> Result<()> {
 
 /// Two volumes (the mesh, and the mesh again moved by a transform that may be anything)
 /// behind an opaque triangle, through every method.
-fn scene(u: &mut Unstructured<'_>, mesh: &Mesh, cache: &MethodCache, camera: &Camera, tf: &TransferFunction, integration: Integration) -> Result<()> {
-    let mut m = [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]];
+fn scene(
+    u: &mut Unstructured<'_>,
+    mesh: &Mesh,
+    cache: &MethodCache,
+    camera: &Camera,
+    tf: &TransferFunction,
+    integration: Integration,
+) -> Result<()> {
+    let mut m = [
+        [1.0, 0.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0, 0.0],
+        [0.0, 0.0, 1.0, 0.0],
+        [0.0, 0.0, 0.0, 1.0],
+    ];
     for _ in 0..u.int_in_range(0..=3u8)? {
         let (i, j) = (u.int_in_range(0..=3usize)?, u.int_in_range(0..=3usize)?);
         m[i][j] = hostile(u)?;
@@ -213,9 +299,28 @@ fn scene(u: &mut Unstructured<'_>, mesh: &Mesh, cache: &MethodCache, camera: &Ca
         Ok(depth) => StopDepth::new(w, h, depth).ok(),
         Err(_) => None,
     };
-    let volumes = [SceneVolume { mesh, cache, tf, mesh_to_world: None }, SceneVolume { mesh, cache, tf, mesh_to_world: Some(m) }];
+    let volumes = [
+        SceneVolume {
+            mesh,
+            cache,
+            tf,
+            mesh_to_world: None,
+        },
+        SceneVolume {
+            mesh,
+            cache,
+            tf,
+            mesh_to_world: Some(m),
+        },
+    ];
     for method in Method::ALL {
-        let opts = RenderOptions { method, integration, interpolation: Interpolation::Faces, threads: 1, opacity_threshold: if u.arbitrary()? { 1.0 } else { 0.99 } };
+        let opts = RenderOptions {
+            method,
+            integration,
+            interpolation: Interpolation::Faces,
+            threads: 1,
+            opacity_threshold: if u.arbitrary()? { 1.0 } else { 0.99 },
+        };
         let _ = render_scene(&volumes, camera, &opts, stop.as_ref(), &Progress::default());
     }
     Ok(())

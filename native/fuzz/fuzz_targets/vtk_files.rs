@@ -17,9 +17,16 @@ use cellcast_core::{read_vtk_bytes, Cells};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|bytes: &[u8]| {
-    let Ok(data) = read_vtk_bytes(bytes, Path::new("fuzzed.vtu")) else { return };
+    let Ok(data) = read_vtk_bytes(bytes, Path::new("fuzzed.vtu")) else {
+        return;
+    };
     assert_eq!(data.points.len() % 3, 0);
-    if let Cells::Unstructured { connectivity, offsets, types } = &data.cells {
+    if let Cells::Unstructured {
+        connectivity,
+        offsets,
+        types,
+    } = &data.cells
+    {
         assert_eq!(offsets.len(), types.len() + 1);
         assert_eq!(offsets[0], 0);
         assert!(offsets.windows(2).all(|w| w[0] <= w[1]));

@@ -14,10 +14,10 @@ use crate::cell_types::{sorted_triangle, CellTriangle, CellType};
 use crate::error::{InputError, Result};
 use crate::face_source::FaceSource;
 use crate::geometry::{cross, dot, l1, sub, Vec3};
-use crate::ray::PLANE_TOLERANCE;
 use crate::mesh::Mesh;
 use crate::output::{Rendered, VolumeRendered};
 use crate::ray::Ray;
+use crate::ray::PLANE_TOLERANCE;
 use crate::ray_triangle::Hit;
 use crate::scene::Scene;
 use crate::traversal::cast_rays;
@@ -72,7 +72,10 @@ impl BunykGrid {
             for (f, local) in CellType::Tetra.faces().iter().enumerate() {
                 let tri = [verts[local[0]], verts[local[1]], verts[local[2]]];
                 let key = sorted_triangle(tri).0;
-                let existing = referred[key[0] as usize].iter().copied().find(|&i| sorted_triangle(faces[i as usize].verts).0 == key);
+                let existing = referred[key[0] as usize]
+                    .iter()
+                    .copied()
+                    .find(|&i| sorted_triangle(faces[i as usize].verts).0 == key);
                 own[f] = match existing {
                     Some(i) => {
                         faces[i as usize].cells[1] = c as u32;
@@ -80,7 +83,10 @@ impl BunykGrid {
                     }
                     None => {
                         let i = faces.len() as u32;
-                        faces.push(Face { verts: tri, cells: [c as u32; 2] });
+                        faces.push(Face {
+                            verts: tri,
+                            cells: [c as u32; 2],
+                        });
                         for v in tri {
                             referred[v as usize].push(i);
                         }
@@ -97,19 +103,33 @@ impl BunykGrid {
             referred_by.extend_from_slice(list);
         }
         referred_offsets.push(referred_by.len() as u32);
-        Ok(BunykGrid { faces, cell_faces, referred_offsets, referred_by })
+        Ok(BunykGrid {
+            faces,
+            cell_faces,
+            referred_offsets,
+            referred_by,
+        })
     }
 
     /// Parameters of every face for `view`, computed at the start of a render.
     pub fn params(&self, mesh: &Mesh, view: &ViewFrame) -> Vec<FaceParams> {
-        self.faces.par_iter().map(|f| face_params(mesh, view, f.verts)).collect()
+        self.faces
+            .par_iter()
+            .map(|f| face_params(mesh, view, f.verts))
+            .collect()
     }
 
     pub fn bytes(&self) -> [(&'static str, usize); 3] {
         [
             ("faces", self.faces.len() * std::mem::size_of::<Face>()),
-            ("cell_faces", self.cell_faces.len() * std::mem::size_of::<[u32; 4]>()),
-            ("referred_by", (self.referred_offsets.len() + self.referred_by.len()) * 4),
+            (
+                "cell_faces",
+                self.cell_faces.len() * std::mem::size_of::<[u32; 4]>(),
+            ),
+            (
+                "referred_by",
+                (self.referred_offsets.len() + self.referred_by.len()) * 4,
+            ),
         ]
     }
 }
@@ -151,7 +171,11 @@ fn dot32(a: [f32; 3], b: [f32; 3]) -> f32 {
 }
 
 fn cross32(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 
 /// The faces of one render: the grid and this view's parameters.
@@ -174,7 +198,8 @@ impl FaceSource for BunykFaces<'_> {
         let f = self.face(cell, tri) as usize;
         let k = &self.params[f];
         let v = ray.param.map(|x| x as f32);
-        let w: [f32; 3] = [0, 1, 2].map(|i| k[4 * i] + k[4 * i + 1] * v[0] + k[4 * i + 2] * v[1] + k[4 * i + 3] * v[2]);
+        let w: [f32; 3] = [0, 1, 2]
+            .map(|i| k[4 * i] + k[4 * i + 1] * v[0] + k[4 * i + 2] * v[1] + k[4 * i + 3] * v[2]);
         // Where single precision may have got a side wrong (an edge value within its
         // rounding of zero; the value is a product of the direction, a vertex offset from
         // the camera and the edge, each rounded to f32), the same value in f64 says which
@@ -188,13 +213,18 @@ impl FaceSource for BunykFaces<'_> {
             Projection::Perspective => (ray.origin, 0.0),
             Projection::Orthographic => (sub(ray.origin, ray.param), l1(ray.param)),
         };
-        let magnitude = |p: Vec3, q: Vec3| l1(ray.dir) * (l1(sub(p, eye_offset.0)) + eye_offset.1) * l1(sub(q, p));
+        let magnitude = |p: Vec3, q: Vec3| {
+            l1(ray.dir) * (l1(sub(p, eye_offset.0)) + eye_offset.1) * l1(sub(q, p))
+        };
         let exact = |p: Vec3, q: Vec3| dot(ray.dir, cross(sub(p, ray.origin), sub(q, p)));
         let mut doubtful = false;
         let mut side = [0.0f64; 3];
         let mut magnitudes = [0.0f64; 3];
         for i in 0..3 {
-            let (p, q) = (points[verts[i] as usize], points[verts[(i + 1) % 3] as usize]);
+            let (p, q) = (
+                points[verts[i] as usize],
+                points[verts[(i + 1) % 3] as usize],
+            );
             magnitudes[i] = magnitude(p, q);
             if (w[i] as f64).abs() > F32_TOLERANCE * magnitudes[i] {
                 side[i] = w[i].signum() as f64;
@@ -218,7 +248,14 @@ impl FaceSource for BunykFaces<'_> {
         let mut sum = w[0] + w[1] + w[2];
         let sum_bound: f64 = magnitudes.iter().sum();
         if !((sum as f64).abs() > F32_TOLERANCE * sum_bound) || !sum.is_finite() {
-            let sum64: f64 = (0..3).map(|i| exact(points[verts[i] as usize], points[verts[(i + 1) % 3] as usize])).sum();
+            let sum64: f64 = (0..3)
+                .map(|i| {
+                    exact(
+                        points[verts[i] as usize],
+                        points[verts[(i + 1) % 3] as usize],
+                    )
+                })
+                .sum();
             if sum64.abs() <= PLANE_TOLERANCE * sum_bound {
                 // The ray lies in the face's plane: no crossing, whatever Bunyk made of it.
                 if !inside || sum == 0.0 || !sum.is_finite() {
@@ -255,7 +292,13 @@ impl FaceSource for BunykFaces<'_> {
             let slot = sorted.iter().position(|&s| s == opposite).unwrap_or(0);
             lambda[slot] = (w[i] / sum) as f64;
         }
-        Some(Hit { t: t as f64, lambda, on_edge: doubtful || wild, zeros: 0, positive: (sum > 0.0) != flipped })
+        Some(Hit {
+            t: t as f64,
+            lambda,
+            on_edge: doubtful || wild,
+            zeros: 0,
+            positive: (sum > 0.0) != flipped,
+        })
     }
 
     fn across(&self, cell: u32, tri: &CellTriangle) -> u32 {
@@ -287,9 +330,24 @@ pub fn render(scenes: &[Scene<'_>], cached: Vec<&mut Option<BunykGrid>>) -> Resu
         grids.push(grid);
     }
     let views: Vec<ViewFrame> = scenes.iter().map(|s| s.camera.view_frame()).collect();
-    let params: Vec<Vec<FaceParams>> = scenes.iter().zip(&grids).zip(&views).map(|((s, g), view)| g.params(s.mesh, view)).collect();
-    let faces: Vec<BunykFaces<'_>> =
-        grids.iter().zip(scenes).zip(&params).zip(&views).map(|(((grid, s), params), view)| BunykFaces { grid, mesh: s.mesh, params, projection: view.projection }).collect();
+    let params: Vec<Vec<FaceParams>> = scenes
+        .iter()
+        .zip(&grids)
+        .zip(&views)
+        .map(|((s, g), view)| g.params(s.mesh, view))
+        .collect();
+    let faces: Vec<BunykFaces<'_>> = grids
+        .iter()
+        .zip(scenes)
+        .zip(&params)
+        .zip(&views)
+        .map(|(((grid, s), params), view)| BunykFaces {
+            grid,
+            mesh: s.mesh,
+            params,
+            projection: view.projection,
+        })
+        .collect();
     let (tiles, entry_lists) = cast_rays(scenes, &faces);
     let volumes = grids
         .iter()
@@ -299,9 +357,11 @@ pub fn render(scenes: &[Scene<'_>], cached: Vec<&mut Option<BunykGrid>>) -> Resu
             let mut bytes = grid.bytes().to_vec();
             bytes.push(("face_params", std::mem::size_of_val(params.as_slice())));
             bytes.push(lists);
-            VolumeRendered { bytes, faces_created: None }
+            VolumeRendered {
+                bytes,
+                faces_created: None,
+            }
         })
         .collect();
     Ok(Rendered { tiles, volumes })
 }
-

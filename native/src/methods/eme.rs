@@ -9,7 +9,9 @@ use crate::face_source::{neighbor_across, FaceSource};
 use crate::mesh::Mesh;
 use crate::output::{Rendered, VolumeRendered};
 use crate::ray::Ray;
-use crate::ray_triangle::{intersect, intersect_sharing, triangle_edge_params, triangle_params, EdgeValue, Hit};
+use crate::ray_triangle::{
+    intersect, intersect_sharing, triangle_edge_params, triangle_params, EdgeValue, Hit,
+};
 use crate::scene::Scene;
 use crate::traversal::cast_rays;
 
@@ -24,14 +26,28 @@ pub struct RecomputedFaces<'a> {
 impl FaceSource for RecomputedFaces<'_> {
     #[inline]
     fn hit(&self, ray: &Ray, _cell: u32, _tri: &CellTriangle, sorted: [u32; 3]) -> Option<Hit> {
-        intersect(ray, &triangle_params(&self.view, &self.mesh.points, sorted), &self.mesh.points, sorted)
+        intersect(
+            ray,
+            &triangle_params(&self.view, &self.mesh.points, sorted),
+            &self.mesh.points,
+            sorted,
+        )
     }
 
     /// Only the parameters of the edges not known yet are computed.
     #[inline]
-    fn hit_sharing(&self, ray: &Ray, _cell: u32, _tri: &CellTriangle, sorted: [u32; 3], values: &mut [EdgeValue; 3]) -> Option<Hit> {
+    fn hit_sharing(
+        &self,
+        ray: &Ray,
+        _cell: u32,
+        _tri: &CellTriangle,
+        sorted: [u32; 3],
+        values: &mut [EdgeValue; 3],
+    ) -> Option<Hit> {
         let points = &self.mesh.points;
-        intersect_sharing(ray, points, sorted, values, |i| triangle_edge_params(&self.view, points, sorted, i))
+        intersect_sharing(ray, points, sorted, values, |i| {
+            triangle_edge_params(&self.view, points, sorted, i)
+        })
     }
 
     #[inline]
@@ -44,14 +60,23 @@ impl FaceSource for RecomputedFaces<'_> {
 /// face neighbours.
 /// Several volumes (`scenes`) are marched together.
 pub fn render(scenes: &[Scene<'_>]) -> Rendered {
-    let faces: Vec<RecomputedFaces<'_>> = scenes.iter().map(|s| RecomputedFaces { mesh: s.mesh, view: s.camera.view_frame() }).collect();
+    let faces: Vec<RecomputedFaces<'_>> = scenes
+        .iter()
+        .map(|s| RecomputedFaces {
+            mesh: s.mesh,
+            view: s.camera.view_frame(),
+        })
+        .collect();
     let (tiles, entry_lists) = cast_rays(scenes, &faces);
     let volumes = scenes
         .iter()
         .zip(entry_lists)
         .map(|(scene, lists)| {
             let [use_set, face_neighbors] = scene.mesh.adjacency_bytes();
-            VolumeRendered { bytes: vec![use_set, face_neighbors, lists], faces_created: None }
+            VolumeRendered {
+                bytes: vec![use_set, face_neighbors, lists],
+                faces_created: None,
+            }
         })
         .collect();
     Rendered { tiles, volumes }
@@ -65,6 +90,9 @@ mod tests {
     #[test]
     fn the_tetrahedron_step_decides_as_the_chord_through_vertices_and_edges() {
         let mesh = lattice_tetrahedra();
-        assert_tetra_step_is_the_chord(&mesh, |camera| RecomputedFaces { mesh: &mesh, view: camera.view_frame() });
+        assert_tetra_step_is_the_chord(&mesh, |camera| RecomputedFaces {
+            mesh: &mesh,
+            view: camera.view_frame(),
+        });
     }
 }

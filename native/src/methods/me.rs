@@ -23,7 +23,9 @@ use crate::face_source::{neighbor_across, FaceSource};
 use crate::mesh::Mesh;
 use crate::output::{Rendered, VolumeRendered};
 use crate::ray::Ray;
-use crate::ray_triangle::{intersect, intersect_sharing, triangle_params, EdgeValue, Hit, TriangleParams};
+use crate::ray_triangle::{
+    intersect, intersect_sharing, triangle_params, EdgeValue, Hit, TriangleParams,
+};
 use crate::scene::Scene;
 use crate::traversal::cast_rays;
 use rayon::prelude::*;
@@ -50,7 +52,9 @@ fn edge_words(projection: Projection) -> usize {
 type Chunk = Box<[AtomicU64]>;
 
 fn new_chunk(edge_words: usize) -> Chunk {
-    (0..CHUNK * 3 * edge_words).map(|_| AtomicU64::new(0)).collect()
+    (0..CHUNK * 3 * edge_words)
+        .map(|_| AtomicU64::new(0))
+        .collect()
 }
 
 pub struct FacesVec {
@@ -78,7 +82,11 @@ impl FacesVec {
             offsets.push(total);
             (Some(offsets), total as usize, 0)
         } else {
-            let per = if cells.is_empty() { 0 } else { cells.kind(0).triangle_count() };
+            let per = if cells.is_empty() {
+                0
+            } else {
+                cells.kind(0).triangle_count()
+            };
             (None, cells.len() * per, per)
         };
         // Races can append a few records more than there are slots; twice the slots is a
@@ -132,8 +140,13 @@ impl FacesVec {
             for t in CellTriangles::of(kind, cells.vertices(c)).as_slice() {
                 let index = slots[t.local as usize].load(Ordering::Relaxed);
                 let bit = 1u64 << (index % 64);
-                if index != UNSET && recomputed[index as usize / 64].fetch_or(bit, Ordering::Relaxed) & bit == 0 {
-                    this.write(index, &triangle_params(&view, &mesh.points, sorted_triangle(t.verts).0));
+                if index != UNSET
+                    && recomputed[index as usize / 64].fetch_or(bit, Ordering::Relaxed) & bit == 0
+                {
+                    this.write(
+                        index,
+                        &triangle_params(&view, &mesh.points, sorted_triangle(t.verts).0),
+                    );
                 }
             }
         });
@@ -141,15 +154,22 @@ impl FacesVec {
 
     /// Faces created so far (records appended, including race losers).
     pub fn created(&self) -> usize {
-        self.len.load(Ordering::Relaxed).min(self.chunks.len() * CHUNK)
+        self.len
+            .load(Ordering::Relaxed)
+            .min(self.chunks.len() * CHUNK)
     }
 
     /// Bytes of the cells' `Triangular_Faces` slots and of the records allocated so far.
     pub fn bytes(&self) -> [(&'static str, usize); 2] {
-        let triangular_faces = self.triangular_faces.len() * 4 + self.tri_offsets.as_ref().map_or(0, |o| o.len() * 4);
+        let triangular_faces =
+            self.triangular_faces.len() * 4 + self.tri_offsets.as_ref().map_or(0, |o| o.len() * 4);
         let allocated = self.chunks.iter().filter(|c| c.get().is_some()).count();
-        let faces_vec = allocated * CHUNK * 3 * self.edge_words * 8 + self.chunks.len() * std::mem::size_of::<OnceLock<Chunk>>();
-        [("triangular_faces", triangular_faces), ("faces_vec", faces_vec)]
+        let faces_vec = allocated * CHUNK * 3 * self.edge_words * 8
+            + self.chunks.len() * std::mem::size_of::<OnceLock<Chunk>>();
+        [
+            ("triangular_faces", triangular_faces),
+            ("faces_vec", faces_vec),
+        ]
     }
 
     fn slot(&self, cell: u32, local: u8) -> usize {
@@ -188,10 +208,14 @@ impl FacesVec {
     /// Stores `params` in record `index`, as `record` reads it back.
     #[inline]
     fn write(&self, index: u32, params: &TriangleParams) {
-        let Some(words) = self.words(index) else { return };
+        let Some(words) = self.words(index) else {
+            return;
+        };
         let e = &params.edges;
         if self.edge_words == 3 {
-            let Ok(w) = <&[AtomicU64; 9]>::try_from(words) else { return };
+            let Ok(w) = <&[AtomicU64; 9]>::try_from(words) else {
+                return;
+            };
             // A perspective record drops each edge's alpha, the first of its four words.
             for i in 0..3 {
                 for k in 0..3 {
@@ -199,7 +223,9 @@ impl FacesVec {
                 }
             }
         } else {
-            let Ok(w) = <&[AtomicU64; 12]>::try_from(words) else { return };
+            let Ok(w) = <&[AtomicU64; 12]>::try_from(words) else {
+                return;
+            };
             for i in 0..3 {
                 for k in 0..4 {
                     w[4 * i + k].store(e[i][k].to_bits(), Ordering::Relaxed);
@@ -211,7 +237,9 @@ impl FacesVec {
     /// Appends a record; None once the (never reached) capacity is exhausted.
     fn append(&self, params: &TriangleParams) -> Option<u32> {
         let i = self.len.fetch_add(1, Ordering::Relaxed);
-        self.chunks.get(i / CHUNK)?.get_or_init(|| new_chunk(self.edge_words));
+        self.chunks
+            .get(i / CHUNK)?
+            .get_or_init(|| new_chunk(self.edge_words));
         let index = u32::try_from(i).ok().filter(|&i| i != UNSET)?;
         self.write(index, params);
         Some(index)
@@ -227,14 +255,30 @@ pub struct StoredFaces<'a> {
 
 impl FaceSource for StoredFaces<'_> {
     fn hit(&self, ray: &Ray, cell: u32, tri: &CellTriangle, sorted: [u32; 3]) -> Option<Hit> {
-        intersect(ray, &self.params(cell, tri, sorted), &self.mesh.points, sorted)
+        intersect(
+            ray,
+            &self.params(cell, tri, sorted),
+            &self.mesh.points,
+            sorted,
+        )
     }
 
     /// The face's record is read (created on its first test) only when one of its edges
     /// is not known yet: a face whose edges the march knows needs no parameters.
-    fn hit_sharing(&self, ray: &Ray, cell: u32, tri: &CellTriangle, sorted: [u32; 3], values: &mut [EdgeValue; 3]) -> Option<Hit> {
+    fn hit_sharing(
+        &self,
+        ray: &Ray,
+        cell: u32,
+        tri: &CellTriangle,
+        sorted: [u32; 3],
+        values: &mut [EdgeValue; 3],
+    ) -> Option<Hit> {
         let mut params = None;
-        intersect_sharing(ray, &self.mesh.points, sorted, values, |i| params.get_or_insert_with(|| self.params(cell, tri, sorted)).edges[i])
+        intersect_sharing(ray, &self.mesh.points, sorted, values, |i| {
+            params
+                .get_or_insert_with(|| self.params(cell, tri, sorted))
+                .edges[i]
+        })
     }
 
     #[inline]
@@ -255,8 +299,13 @@ impl StoredFaces<'_> {
             }
         }
         let params = triangle_params(&self.view, &self.mesh.points, sorted);
-        let Some(index) = faces.append(&params) else { return params };
-        if slot.compare_exchange(UNSET, index, Ordering::Release, Ordering::Relaxed).is_ok() {
+        let Some(index) = faces.append(&params) else {
+            return params;
+        };
+        if slot
+            .compare_exchange(UNSET, index, Ordering::Release, Ordering::Relaxed)
+            .is_ok()
+        {
             self.share_with_neighbor(cell, tri, sorted, index);
         }
         params
@@ -265,12 +314,19 @@ impl StoredFaces<'_> {
     /// Publishes a new face in the slot of the cell across it, so it is created once.
     fn share_with_neighbor(&self, cell: u32, tri: &CellTriangle, sorted: [u32; 3], index: u32) {
         let cells = &self.mesh.cells;
-        let other = self.mesh.face_neighbors.across(cells, cell as usize, tri.face as usize);
+        let other = self
+            .mesh
+            .face_neighbors
+            .across(cells, cell as usize, tri.face as usize);
         if other == cell {
             return;
         }
         let theirs = CellTriangles::of(cells.kind(other as usize), cells.vertices(other as usize));
-        if let Some(t) = theirs.as_slice().iter().find(|t| sorted_triangle(t.verts).0 == sorted) {
+        if let Some(t) = theirs
+            .as_slice()
+            .iter()
+            .find(|t| sorted_triangle(t.verts).0 == sorted)
+        {
             let slot = &self.faces.triangular_faces[self.faces.slot(other, t.local)];
             let _ = slot.compare_exchange(UNSET, index, Ordering::Release, Ordering::Relaxed);
         }
@@ -286,7 +342,11 @@ pub fn render(scenes: &[Scene<'_>], cached: Vec<&mut Option<FacesVec>>) -> Rende
         let (mesh, view) = (scene.mesh, scene.camera.view_frame());
         let stored = slot.get_or_insert_with(|| FacesVec::new(&mesh.cells));
         stored.prepare(view, mesh);
-        faces.push(StoredFaces { faces: stored, mesh, view });
+        faces.push(StoredFaces {
+            faces: stored,
+            mesh,
+            view,
+        });
     }
     let (tiles, entry_lists) = cast_rays(scenes, &faces);
     let volumes = faces
@@ -297,7 +357,10 @@ pub fn render(scenes: &[Scene<'_>], cached: Vec<&mut Option<FacesVec>>) -> Rende
             // After the march: the records are those the rays created.
             bytes.extend(f.faces.bytes());
             bytes.push(lists);
-            VolumeRendered { bytes, faces_created: Some(f.faces.created()) }
+            VolumeRendered {
+                bytes,
+                faces_created: Some(f.faces.created()),
+            }
         })
         .collect();
     Rendered { tiles, volumes }
@@ -308,8 +371,8 @@ mod tests {
     use super::{FacesVec, StoredFaces, UNSET};
     use crate::cell_types::{sorted_triangle, CellTriangle, CellTriangles};
     use crate::ray_triangle::triangle_params;
-    use std::sync::atomic::Ordering;
     use crate::traversal::tests::{assert_tetra_step_is_the_chord, lattice_tetrahedra};
+    use std::sync::atomic::Ordering;
 
     #[test]
     fn the_tetrahedron_step_decides_as_the_chord_through_vertices_and_edges() {
@@ -323,8 +386,17 @@ mod tests {
                 faces
             })
             .collect();
-        let index = |camera: &crate::camera::Camera| cameras.iter().position(|c| c.view_frame() == camera.view_frame()).unwrap();
-        assert_tetra_step_is_the_chord(&mesh, |camera| StoredFaces { faces: &stored[index(camera)], mesh: &mesh, view: camera.view_frame() });
+        let index = |camera: &crate::camera::Camera| {
+            cameras
+                .iter()
+                .position(|c| c.view_frame() == camera.view_frame())
+                .unwrap()
+        };
+        assert_tetra_step_is_the_chord(&mesh, |camera| StoredFaces {
+            faces: &stored[index(camera)],
+            mesh: &mesh,
+            view: camera.view_frame(),
+        });
     }
 
     /// One `Faces_VEC` through views of both projections in turn: after each new view the
@@ -336,7 +408,13 @@ mod tests {
         let cameras = crate::traversal::tests::cameras(&mesh);
         let mut faces = FacesVec::new(&mesh.cells);
         let triangles: Vec<(u32, CellTriangle)> = (0..mesh.cells.len())
-            .flat_map(|c| CellTriangles::of(mesh.cells.kind(c), mesh.cells.vertices(c)).as_slice().iter().map(|t| (c as u32, *t)).collect::<Vec<_>>())
+            .flat_map(|c| {
+                CellTriangles::of(mesh.cells.kind(c), mesh.cells.vertices(c))
+                    .as_slice()
+                    .iter()
+                    .map(|t| (c as u32, *t))
+                    .collect::<Vec<_>>()
+            })
             .collect();
         for (k, camera) in cameras.iter().chain(cameras.iter().rev()).enumerate() {
             let view = camera.view_frame();
@@ -344,7 +422,11 @@ mod tests {
             // Half the views create records, on every other cell, so that the records
             // recomputed were made under another view, perhaps another projection.
             if k % 2 == 0 {
-                let source = StoredFaces { faces: &faces, mesh: &mesh, view };
+                let source = StoredFaces {
+                    faces: &faces,
+                    mesh: &mesh,
+                    view,
+                };
                 for (c, t) in triangles.iter().filter(|(c, _)| c % 2 == k as u32 / 2 % 2) {
                     source.params(*c, t, sorted_triangle(t.verts).0);
                 }
@@ -355,7 +437,14 @@ mod tests {
                 if index == UNSET {
                     continue;
                 }
-                assert_eq!(faces.record(index), Some(triangle_params(&view, &mesh.points, sorted_triangle(t.verts).0)));
+                assert_eq!(
+                    faces.record(index),
+                    Some(triangle_params(
+                        &view,
+                        &mesh.points,
+                        sorted_triangle(t.verts).0
+                    ))
+                );
                 checked += 1;
             }
             assert!(checked > 0);

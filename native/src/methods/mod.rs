@@ -36,7 +36,13 @@ pub enum Method {
 
 impl Method {
     /// Every method, in the order callers list them (Python's `cellcast_core.METHODS`).
-    pub const ALL: [Method; 5] = [Method::Eme, Method::Me, Method::Bunyk, Method::Zsweep, Method::Reference];
+    pub const ALL: [Method; 5] = [
+        Method::Eme,
+        Method::Me,
+        Method::Bunyk,
+        Method::Zsweep,
+        Method::Reference,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {

@@ -43,12 +43,22 @@ impl Reference<'_> {
             inside(self.mesh.cells.kind(c), u).then(|| field_at(self.mesh, c, u))
         };
         let found = last.and_then(|c| try_cell(c).map(|s| (c, s))).or_else(|| {
-            self.grid.candidates(p).iter().find_map(|&c| try_cell(c as usize).map(|s| (c as usize, s)))
+            self.grid
+                .candidates(p)
+                .iter()
+                .find_map(|&c| try_cell(c as usize).map(|s| (c as usize, s)))
         });
         match found {
             Some((c, s)) => {
                 *last = Some(c);
-                (self.tf.sample(s), if self.mesh.cell_value(c as u32).is_some() { c + 1 } else { 1 })
+                (
+                    self.tf.sample(s),
+                    if self.mesh.cell_value(c as u32).is_some() {
+                        c + 1
+                    } else {
+                        1
+                    },
+                )
             }
             None => ([0.0; 4], 0),
         }
@@ -65,7 +75,10 @@ impl Reference<'_> {
                 }
                 continue;
             }
-            let (a, b) = ((lo[k] - ray.origin[k]) / ray.dir[k], (hi[k] - ray.origin[k]) / ray.dir[k]);
+            let (a, b) = (
+                (lo[k] - ray.origin[k]) / ray.dir[k],
+                (hi[k] - ray.origin[k]) / ray.dir[k],
+            );
             t0 = t0.max(a.min(b));
             t1 = t1.min(a.max(b));
         }
@@ -78,7 +91,13 @@ impl Reference<'_> {
 /// all), steps no longer than `max_step` (so no cell much thinner than the others is
 /// stepped over); None when the step control gave up (see `attempts`). Where volumes
 /// overlap their extinctions and emissions (colour times extinction) add.
-fn trace(seen: &[(&Reference<'_>, Ray)], t0: f64, t1: f64, tolerance: f64, max_step: f64) -> Option<[f64; 4]> {
+fn trace(
+    seen: &[(&Reference<'_>, Ray)],
+    t0: f64,
+    t1: f64,
+    tolerance: f64,
+    max_step: f64,
+) -> Option<[f64; 4]> {
     // Dormand–Prince 5(4) on y = (optical depth, r, g, b).
     const C: [f64; 7] = [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];
     const A: [[f64; 6]; 7] = [
@@ -86,12 +105,49 @@ fn trace(seen: &[(&Reference<'_>, Ray)], t0: f64, t1: f64, tolerance: f64, max_s
         [0.2, 0.0, 0.0, 0.0, 0.0, 0.0],
         [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
         [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
-        [19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0, 0.0, 0.0],
-        [9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0, 0.0],
-        [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0],
+        [
+            19372.0 / 6561.0,
+            -25360.0 / 2187.0,
+            64448.0 / 6561.0,
+            -212.0 / 729.0,
+            0.0,
+            0.0,
+        ],
+        [
+            9017.0 / 3168.0,
+            -355.0 / 33.0,
+            46732.0 / 5247.0,
+            49.0 / 176.0,
+            -5103.0 / 18656.0,
+            0.0,
+        ],
+        [
+            35.0 / 384.0,
+            0.0,
+            500.0 / 1113.0,
+            125.0 / 192.0,
+            -2187.0 / 6784.0,
+            11.0 / 84.0,
+        ],
     ];
-    const B5: [f64; 7] = [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0, 0.0];
-    const B4: [f64; 7] = [5179.0 / 57600.0, 0.0, 7571.0 / 16695.0, 393.0 / 640.0, -92097.0 / 339200.0, 187.0 / 2100.0, 1.0 / 40.0];
+    const B5: [f64; 7] = [
+        35.0 / 384.0,
+        0.0,
+        500.0 / 1113.0,
+        125.0 / 192.0,
+        -2187.0 / 6784.0,
+        11.0 / 84.0,
+        0.0,
+    ];
+    const B4: [f64; 7] = [
+        5179.0 / 57600.0,
+        0.0,
+        7571.0 / 16695.0,
+        393.0 / 640.0,
+        -92097.0 / 339200.0,
+        187.0 / 2100.0,
+        1.0 / 40.0,
+    ];
     let mut last = vec![None; seen.len()];
     // The derivatives at `t`, and the pieces of the media there (see `medium`), one
     // number for all the volumes.
@@ -177,7 +233,11 @@ fn trace(seen: &[(&Reference<'_>, Ray)], t0: f64, t1: f64, tolerance: f64, max_s
             }
         }
         // The usual step-size controller, kept within a factor of 5 either way.
-        let factor = if err > 0.0 { 0.9 * (tolerance / err).powf(0.2) } else { 5.0 };
+        let factor = if err > 0.0 {
+            0.9 * (tolerance / err).powf(0.2)
+        } else {
+            5.0
+        };
         h = (h * factor.clamp(0.2, 5.0)).clamp(min_step, max_step.max(min_step));
     }
     (t >= t1 || (-y[0]).exp() < 1e-12).then_some([y[1], y[2], y[3], -(-y[0]).exp_m1()])
@@ -190,49 +250,86 @@ fn trace(seen: &[(&Reference<'_>, Ray)], t0: f64, t1: f64, tolerance: f64, max_s
 /// cell counts.
 pub fn render(scenes: &[Scene<'_>]) -> Rendered {
     let grids: Vec<CellGrid> = scenes.iter().map(|s| CellGrid::build(s.mesh)).collect();
-    let references: Vec<Reference<'_>> = scenes.iter().zip(&grids).map(|(s, grid)| Reference { mesh: s.mesh, grid, tf: s.tf }).collect();
+    let references: Vec<Reference<'_>> = scenes
+        .iter()
+        .zip(&grids)
+        .map(|(s, grid)| Reference {
+            mesh: s.mesh,
+            grid,
+            tf: s.tf,
+        })
+        .collect();
     // Tolerance per step on optical depth and colour; steps at most 1/32 of the typical
     // cell, so that the thin cells of graded grids (boundary layers) are not stepped over:
     // at 1/4 the reference missed colour in some pixels of the Combustion Chamber.
-    let max_steps: Vec<f64> = references.iter().map(|r| r.mesh.typical_cell_size() / 32.0).collect();
+    let max_steps: Vec<f64> = references
+        .iter()
+        .map(|r| r.mesh.typical_cell_size() / 32.0)
+        .collect();
     let first = &scenes[0];
-    let tiles = render_tiles(&region_tiles(first.camera), first.progress, || (), |_, tile, out| {
-        for (i, (row, col)) in tile.pixels().enumerate() {
-            let rays: Vec<Ray> = scenes.iter().map(|s| s.region_ray(row, col)).collect();
-            // The volumes whose boxes the ray meets, by where it enters them.
-            let mut extents: Vec<(f64, f64, usize)> =
-                references.iter().zip(&rays).enumerate().filter_map(|(v, (r, ray))| r.extent(ray).map(|(t0, t1)| (t0, t1, v))).collect();
-            extents.sort_by(|a, b| a.0.total_cmp(&b.0));
-            let mut color: Option<[f64; 4]> = None;
-            let mut k = 0;
-            while k < extents.len() {
-                // A stretch where boxes overlap: integrated through all of them together.
-                let (t0, mut t1) = (extents[k].0, extents[k].1);
-                let mut group = k + 1;
-                while group < extents.len() && extents[group].0 < t1 {
-                    t1 = t1.max(extents[group].1);
-                    group += 1;
-                }
-                let seen: Vec<(&Reference<'_>, Ray)> = extents[k..group].iter().map(|&(_, _, v)| (&references[v], rays[v])).collect();
-                let max_step = extents[k..group].iter().map(|&(_, _, v)| max_steps[v] / rays[v].dir_len2.sqrt()).fold(f64::INFINITY, f64::min);
-                k = group;
-                let Some(c) = trace(&seen, t0, t1, 1e-10, max_step) else {
-                    out.failed[i] = true;
-                    break;
-                };
-                color = Some(match color {
-                    None => c,
-                    Some(front) => {
-                        let t = 1.0 - front[3];
-                        [front[0] + t * c[0], front[1] + t * c[1], front[2] + t * c[2], front[3] + t * c[3]]
+    let tiles = render_tiles(
+        &region_tiles(first.camera),
+        first.progress,
+        || (),
+        |_, tile, out| {
+            for (i, (row, col)) in tile.pixels().enumerate() {
+                let rays: Vec<Ray> = scenes.iter().map(|s| s.region_ray(row, col)).collect();
+                // The volumes whose boxes the ray meets, by where it enters them.
+                let mut extents: Vec<(f64, f64, usize)> = references
+                    .iter()
+                    .zip(&rays)
+                    .enumerate()
+                    .filter_map(|(v, (r, ray))| r.extent(ray).map(|(t0, t1)| (t0, t1, v)))
+                    .collect();
+                extents.sort_by(|a, b| a.0.total_cmp(&b.0));
+                let mut color: Option<[f64; 4]> = None;
+                let mut k = 0;
+                while k < extents.len() {
+                    // A stretch where boxes overlap: integrated through all of them together.
+                    let (t0, mut t1) = (extents[k].0, extents[k].1);
+                    let mut group = k + 1;
+                    while group < extents.len() && extents[group].0 < t1 {
+                        t1 = t1.max(extents[group].1);
+                        group += 1;
                     }
-                });
+                    let seen: Vec<(&Reference<'_>, Ray)> = extents[k..group]
+                        .iter()
+                        .map(|&(_, _, v)| (&references[v], rays[v]))
+                        .collect();
+                    let max_step = extents[k..group]
+                        .iter()
+                        .map(|&(_, _, v)| max_steps[v] / rays[v].dir_len2.sqrt())
+                        .fold(f64::INFINITY, f64::min);
+                    k = group;
+                    let Some(c) = trace(&seen, t0, t1, 1e-10, max_step) else {
+                        out.failed[i] = true;
+                        break;
+                    };
+                    color = Some(match color {
+                        None => c,
+                        Some(front) => {
+                            let t = 1.0 - front[3];
+                            [
+                                front[0] + t * c[0],
+                                front[1] + t * c[1],
+                                front[2] + t * c[2],
+                                front[3] + t * c[3],
+                            ]
+                        }
+                    });
+                }
+                if let Some(c) = color {
+                    out.rgba[i] = c.map(|x| x as f32);
+                }
             }
-            if let Some(c) = color {
-                out.rgba[i] = c.map(|x| x as f32);
-            }
-        }
-    });
-    let volumes = grids.iter().map(|g| VolumeRendered { bytes: vec![("cell_grid", g.bytes())], faces_created: None }).collect();
+        },
+    );
+    let volumes = grids
+        .iter()
+        .map(|g| VolumeRendered {
+            bytes: vec![("cell_grid", g.bytes())],
+            faces_created: None,
+        })
+        .collect();
     Rendered { tiles, volumes }
 }

@@ -18,8 +18,8 @@ use crate::compositing::Accumulator;
 use crate::entry_lists::start_entry;
 use crate::face_source::FaceSource;
 use crate::integration::Integrator;
-use crate::methods::eme::RecomputedFaces;
 use crate::mesh::{Mesh, Scalars};
+use crate::methods::eme::RecomputedFaces;
 use crate::output::{render_tiles, Rendered, Tile, TileOutput};
 use crate::point_location::StartLocator;
 use crate::ray::Ray;
@@ -72,8 +72,9 @@ impl Sweep {
     pub fn build(mesh: &Mesh, camera: &Camera) -> Sweep {
         let depth: Vec<f64> = mesh.points.par_iter().map(|&p| camera.depth(p)).collect();
         // The sweep order: vertices popped from a heap keyed on depth (ties by index).
-        let mut heap: BinaryHeap<Reverse<(OrderedDepth, u32)>> =
-            (0..mesh.points.len() as u32).map(|v| Reverse((OrderedDepth(depth[v as usize]), v))).collect();
+        let mut heap: BinaryHeap<Reverse<(OrderedDepth, u32)>> = (0..mesh.points.len() as u32)
+            .map(|v| Reverse((OrderedDepth(depth[v as usize]), v)))
+            .collect();
         let mut order = Vec::with_capacity(mesh.points.len());
         while let Some(Reverse((_, v))) = heap.pop() {
             order.push(v);
@@ -95,8 +96,16 @@ impl Sweep {
                         continue;
                     }
                     let first = t.verts.iter().map(|&v| rank[v as usize]).min().unwrap_or(0);
-                    if let Some((cols, rows)) = camera.pixel_bounds(t.verts.map(|v| mesh.points[v as usize])) {
-                        out.push(SweepFace { first, cell: c as u32, local: t.local, cols, rows });
+                    if let Some((cols, rows)) =
+                        camera.pixel_bounds(t.verts.map(|v| mesh.points[v as usize]))
+                    {
+                        out.push(SweepFace {
+                            first,
+                            cell: c as u32,
+                            local: t.local,
+                            cols,
+                            rows,
+                        });
                     }
                 }
                 out
@@ -122,7 +131,14 @@ impl Sweep {
                 fill[b] += 1;
             }
         }
-        Sweep { order, depth, faces, band_offsets, band_faces, bands }
+        Sweep {
+            order,
+            depth,
+            faces,
+            band_offsets,
+            band_faces,
+            bands,
+        }
     }
 
     pub fn bytes(&self) -> usize {
@@ -175,7 +191,11 @@ struct BandState {
 /// crosses several triangles there, whose parameters agree only up to rounding.
 fn group_end(list: &VecDeque<Record>, start: usize, tolerance: f64) -> usize {
     let t0 = list[start].t;
-    start + list.range(start..).take_while(|r| r.t - t0 <= tolerance).count()
+    start
+        + list
+            .range(start..)
+            .take_while(|r| r.t - t0 <= tolerance)
+            .count()
 }
 
 /// The stretch of a ray through one cell: its first and last hits on the cell's
@@ -205,11 +225,16 @@ fn chord(mesh: &Mesh, faces: &RecomputedFaces<'_>, ray: &Ray, c: u32) -> Option<
     let mut out: Option<Chord> = None;
     for tri in CellTriangles::of(cells.kind(c as usize), cells.vertices(c as usize)).as_slice() {
         let (sorted, _) = sorted_triangle(tri.verts);
-        let Some(hit) = faces.hit(ray, c, tri, sorted) else { continue };
+        let Some(hit) = faces.hit(ray, c, tri, sorted) else {
+            continue;
+        };
         let here = (hit.t, mesh.scalar_at(c, sorted, hit.lambda));
         out = Some(match out {
             None => Chord { a: here, b: here },
-            Some(ch) => Chord { a: if here.0 < ch.a.0 { here } else { ch.a }, b: if here.0 > ch.b.0 { here } else { ch.b } },
+            Some(ch) => Chord {
+                a: if here.0 < ch.a.0 { here } else { ch.a },
+                b: if here.0 > ch.b.0 { here } else { ch.b },
+            },
         });
     }
     out
@@ -232,7 +257,17 @@ impl BandState {
     /// the midpoint drops the stretch of a chord outside the folded triangles, or half of
     /// it where the cell's own trilinear shape holds the midpoint.)
     #[allow(clippy::too_many_arguments)]
-    fn compose(&mut self, mesh: &Mesh, faces: &RecomputedFaces<'_>, i: usize, limit: f64, ray: &Ray, tolerance: f64, integrator: &Integrator<'_>, threshold: f64) {
+    fn compose(
+        &mut self,
+        mesh: &Mesh,
+        faces: &RecomputedFaces<'_>,
+        i: usize,
+        limit: f64,
+        ray: &Ray,
+        tolerance: f64,
+        integrator: &Integrator<'_>,
+        threshold: f64,
+    ) {
         let depth_per_t = ray.depth_per_t;
         let list = &mut self.lists[i];
         while !list.is_empty() {
@@ -256,12 +291,16 @@ impl BandState {
                     if best.is_some_and(|(b, _)| b == c) {
                         continue;
                     }
-                    let Some(ch) = chord(mesh, faces, ray, c) else { continue };
+                    let Some(ch) = chord(mesh, faces, ray, c) else {
+                        continue;
+                    };
                     if !(ch.a.0 < middle && middle < ch.b.0) {
                         continue;
                     }
                     let length = ch.b.0 - ch.a.0;
-                    if best.is_none_or(|(b, bc)| length > bc.b.0 - bc.a.0 || (length == bc.b.0 - bc.a.0 && c < b)) {
+                    if best.is_none_or(|(b, bc)| {
+                        length > bc.b.0 - bc.a.0 || (length == bc.b.0 - bc.a.0 && c < b)
+                    }) {
                         best = Some((c, ch));
                     }
                 }
@@ -271,7 +310,12 @@ impl BandState {
             // so the cell between two groups may have no record; it then touches a listed
             // cell, and is found among the cells around the listed cells' vertices.
             let container = holding(&mut listed()).or_else(|| {
-                holding(&mut listed().flat_map(|c| mesh.cells.vertices(c as usize).iter().flat_map(|&v| mesh.use_set().of(v).iter().copied())))
+                holding(&mut listed().flat_map(|c| {
+                    mesh.cells
+                        .vertices(c as usize)
+                        .iter()
+                        .flat_map(|&v| mesh.use_set().of(v).iter().copied())
+                }))
             });
             let (ra, rb) = (list[0], list[a]);
             let mut done = false;
@@ -303,19 +347,49 @@ pub fn render(scene: &Scene<'_>) -> Rendered {
     let (mesh, camera) = (scene.mesh, scene.camera);
     let sweep = Sweep::build(mesh, camera);
     let (w, h) = camera.region_size();
-    let bands: Vec<Tile> = (0..sweep.bands).map(|band| Tile { index: band, cols: (0, w), rows: (band * BAND, ((band + 1) * BAND).min(h)) }).collect();
-    let faces = RecomputedFaces { mesh, view: camera.view_frame() };
+    let bands: Vec<Tile> = (0..sweep.bands)
+        .map(|band| Tile {
+            index: band,
+            cols: (0, w),
+            rows: (band * BAND, ((band + 1) * BAND).min(h)),
+        })
+        .collect();
+    let faces = RecomputedFaces {
+        mesh,
+        view: camera.view_frame(),
+    };
     let locator = StartLocator::near(mesh, camera.view_frame().eye);
-    let tiles = render_tiles(&bands, scene.progress, || (), |_, band, out| sweep.band(scene, &faces, locator.as_ref(), band, out));
+    let tiles = render_tiles(
+        &bands,
+        scene.progress,
+        || (),
+        |_, band, out| sweep.band(scene, &faces, locator.as_ref(), band, out),
+    );
     let [use_set, face_neighbors] = mesh.adjacency_bytes();
     let pixel_lists = tiles.iter().map(|t| t.list_bytes).sum();
-    Rendered::single(tiles, vec![use_set, face_neighbors, ("sweep", sweep.bytes()), ("pixel_lists", pixel_lists)], None)
+    Rendered::single(
+        tiles,
+        vec![
+            use_set,
+            face_neighbors,
+            ("sweep", sweep.bytes()),
+            ("pixel_lists", pixel_lists),
+        ],
+        None,
+    )
 }
 
 impl Sweep {
     /// Sweeps the rows of `band`, every pixel's list composited as the sweep passes each
     /// target-Z, into `out`.
-    fn band(&self, scene: &Scene<'_>, faces: &RecomputedFaces<'_>, locator: Option<&StartLocator<'_>>, band: &Tile, out: &mut TileOutput) {
+    fn band(
+        &self,
+        scene: &Scene<'_>,
+        faces: &RecomputedFaces<'_>,
+        locator: Option<&StartLocator<'_>>,
+        band: &Tile,
+        out: &mut TileOutput,
+    ) {
         let (mesh, integrator, threshold) = (scene.mesh, scene.integrator, scene.opacity_threshold);
         // The same scale of tolerance as the ray casters use to match an exit with an entry.
         let tolerance = 1e-10 * mesh.diagonal;
@@ -334,14 +408,21 @@ impl Sweep {
         if let Some(l) = locator {
             for (i, ray) in rays.iter().enumerate() {
                 if let Some(e) = start_entry(l, ray) {
-                    st.lists[i].push_back(Record { t: e.t, s: e.s, cell: e.cell, other: e.cell, start: true });
+                    st.lists[i].push_back(Record {
+                        t: e.t,
+                        s: e.s,
+                        cell: e.cell,
+                        other: e.cell,
+                        start: true,
+                    });
                     st.live += 1;
                 }
             }
             st.peak = st.peak.max(st.live);
         }
         let mut target: Option<f64> = None;
-        let list = &self.band_faces[self.band_offsets[band.index] as usize..self.band_offsets[band.index + 1] as usize];
+        let list = &self.band_faces
+            [self.band_offsets[band.index] as usize..self.band_offsets[band.index + 1] as usize];
         for &fi in list {
             let f = self.faces[fi as usize];
             let z = self.depth[self.order[f.first as usize] as usize];
@@ -349,14 +430,18 @@ impl Sweep {
                 None => target = Some(self.target_after(mesh, f.first)),
                 Some(limit) if z > limit => {
                     for i in 0..n {
-                        st.compose(mesh, faces, i, limit, &rays[i], tolerance, integrator, threshold);
+                        st.compose(
+                            mesh, faces, i, limit, &rays[i], tolerance, integrator, threshold,
+                        );
                     }
                     target = Some(self.target_after(mesh, f.first));
                 }
                 Some(_) => {}
             }
             let cells = &mesh.cells;
-            let tri = CellTriangles::of(cells.kind(f.cell as usize), cells.vertices(f.cell as usize)).tris[f.local as usize];
+            let tri =
+                CellTriangles::of(cells.kind(f.cell as usize), cells.vertices(f.cell as usize))
+                    .tris[f.local as usize];
             let (sorted, _) = sorted_triangle(tri.verts);
             let other = faces.across(f.cell, &tri);
             for r in f.rows.0.max(rows.0 as u32)..=f.rows.1.min(rows.1 as u32 - 1) {
@@ -365,27 +450,50 @@ impl Sweep {
                     if st.finished[i] {
                         continue;
                     }
-                    let Some(hit) = faces.hit(&rays[i], f.cell, &tri, sorted) else { continue };
+                    let Some(hit) = faces.hit(&rays[i], f.cell, &tri, sorted) else {
+                        continue;
+                    };
                     if !(hit.t > 0.0) {
                         continue;
                     }
                     let s = mesh.scalar_at(f.cell, sorted, hit.lambda);
                     let lst = &mut st.lists[i];
                     let at = lst.partition_point(|q| q.t <= hit.t);
-                    lst.insert(at, Record { t: hit.t, s, cell: f.cell, other, start: false });
+                    lst.insert(
+                        at,
+                        Record {
+                            t: hit.t,
+                            s,
+                            cell: f.cell,
+                            other,
+                            start: false,
+                        },
+                    );
                     st.live += 1;
                     st.peak = st.peak.max(st.live);
                 }
             }
         }
         for i in 0..n {
-            st.compose(mesh, faces, i, f64::INFINITY, &rays[i], tolerance, integrator, threshold);
+            st.compose(
+                mesh,
+                faces,
+                i,
+                f64::INFINITY,
+                &rays[i],
+                tolerance,
+                integrator,
+                threshold,
+            );
         }
         for i in 0..n {
             out.rgba[i] = st.color[i].rgba();
-            out.depth[i] = st.color[i].first_t.map_or(f32::INFINITY, |t| (t * rays[i].depth_per_t) as f32);
+            out.depth[i] = st.color[i]
+                .first_t
+                .map_or(f32::INFINITY, |t| (t * rays[i].depth_per_t) as f32);
             out.cells[i] = st.steps[i];
         }
-        out.list_bytes = st.peak * std::mem::size_of::<Record>() + n * std::mem::size_of::<VecDeque<Record>>();
+        out.list_bytes =
+            st.peak * std::mem::size_of::<Record>() + n * std::mem::size_of::<VecDeque<Record>>();
     }
 }

@@ -40,21 +40,32 @@ impl Compressor {
             Compressor::None => unreachable!("uncompressed arrays have no blocks"),
             Compressor::Zlib => {
                 let mut z = flate2::Decompress::new(true);
-                let status = z.decompress(input, out, flate2::FlushDecompress::Finish).map_err(|e| format!("zlib: {e}"))?;
+                let status = z
+                    .decompress(input, out, flate2::FlushDecompress::Finish)
+                    .map_err(|e| format!("zlib: {e}"))?;
                 if status != flate2::Status::StreamEnd {
-                    return Err("zlib: the block inflates to more or fewer bytes than the header says".into());
+                    return Err(
+                        "zlib: the block inflates to more or fewer bytes than the header says"
+                            .into(),
+                    );
                 }
                 z.total_out() as usize
             }
-            Compressor::Lz4 => lz4_flex::block::decompress_into(input, out).map_err(|e| format!("lz4: {e}"))?,
+            Compressor::Lz4 => {
+                lz4_flex::block::decompress_into(input, out).map_err(|e| format!("lz4: {e}"))?
+            }
             Compressor::Lzma => {
                 let mut cursor = std::io::Cursor::new(&mut *out);
-                lzma_rs::xz_decompress(&mut &input[..], &mut cursor).map_err(|e| format!("lzma: {e}"))?;
+                lzma_rs::xz_decompress(&mut &input[..], &mut cursor)
+                    .map_err(|e| format!("lzma: {e}"))?;
                 cursor.position() as usize
             }
         };
         if written != out.len() {
-            return Err(format!("a block inflates to {written} bytes, the header says {}", out.len()));
+            return Err(format!(
+                "a block inflates to {written} bytes, the header says {}",
+                out.len()
+            ));
         }
         Ok(())
     }
@@ -72,11 +83,22 @@ impl Blocks {
     /// From the header's integers: `[n, block size, last size, n compressed sizes]`.
     pub fn from_header(words: &[u64]) -> Result<Blocks, String> {
         let size = |w: u64| usize::try_from(w).map_err(|_| format!("block size {w} is too large"));
-        let [_, block, last] = *words.first_chunk::<3>().ok_or("compressed header cut short")?;
+        let [_, block, last] = *words
+            .first_chunk::<3>()
+            .ok_or("compressed header cut short")?;
         let sizes = &words[3..];
-        let blocks = Blocks { block_size: size(block)?, last_size: size(last)?, compressed_sizes: sizes.iter().map(|&w| size(w)).collect::<Result<_, _>>()? };
-        if blocks.last_size > blocks.block_size || (blocks.block_size == 0 && !blocks.compressed_sizes.is_empty()) {
-            return Err(format!("compressed header has blocks of {} bytes, the last of {}", blocks.block_size, blocks.last_size));
+        let blocks = Blocks {
+            block_size: size(block)?,
+            last_size: size(last)?,
+            compressed_sizes: sizes.iter().map(|&w| size(w)).collect::<Result<_, _>>()?,
+        };
+        if blocks.last_size > blocks.block_size
+            || (blocks.block_size == 0 && !blocks.compressed_sizes.is_empty())
+        {
+            return Err(format!(
+                "compressed header has blocks of {} bytes, the last of {}",
+                blocks.block_size, blocks.last_size
+            ));
         }
         Ok(blocks)
     }
@@ -87,23 +109,41 @@ impl Blocks {
         if n == 0 {
             return Ok(0);
         }
-        let last = if self.last_size == 0 { self.block_size } else { self.last_size };
-        (n - 1).checked_mul(self.block_size).and_then(|full| full.checked_add(last)).ok_or_else(|| "compressed header sizes overflow".to_string())
+        let last = if self.last_size == 0 {
+            self.block_size
+        } else {
+            self.last_size
+        };
+        (n - 1)
+            .checked_mul(self.block_size)
+            .and_then(|full| full.checked_add(last))
+            .ok_or_else(|| "compressed header sizes overflow".to_string())
     }
 
     /// Inflates the blocks into `out`, which is `uncompressed_len` long; `block(range)` gives
     /// the compressed bytes at `range` of the data after the header.
-    pub fn inflate<'a>(&self, compressor: Compressor, block: impl Fn(Range<usize>) -> Result<Cow<'a, [u8]>, String> + Sync, out: &mut [u8]) -> Result<(), String> {
+    pub fn inflate<'a>(
+        &self,
+        compressor: Compressor,
+        block: impl Fn(Range<usize>) -> Result<Cow<'a, [u8]>, String> + Sync,
+        out: &mut [u8],
+    ) -> Result<(), String> {
         let mut ranges = Vec::with_capacity(self.compressed_sizes.len());
         let mut start = 0usize;
         for &size in &self.compressed_sizes {
-            let end = start.checked_add(size).ok_or("compressed header sizes overflow")?;
+            let end = start
+                .checked_add(size)
+                .ok_or("compressed header sizes overflow")?;
             ranges.push(start..end);
             start = end;
         }
         out.par_chunks_mut(self.block_size.max(1))
             .zip(ranges.into_par_iter())
             .enumerate()
-            .try_for_each(|(i, (out, range))| compressor.inflate(&block(range)?, out).map_err(|e| format!("block {i}: {e}")))
+            .try_for_each(|(i, (out, range))| {
+                compressor
+                    .inflate(&block(range)?, out)
+                    .map_err(|e| format!("block {i}: {e}"))
+            })
     }
 }

@@ -96,7 +96,11 @@ pub enum ByteOrder {
 }
 
 impl ByteOrder {
-    pub const NATIVE: ByteOrder = if cfg!(target_endian = "big") { ByteOrder::Big } else { ByteOrder::Little };
+    pub const NATIVE: ByteOrder = if cfg!(target_endian = "big") {
+        ByteOrder::Big
+    } else {
+        ByteOrder::Little
+    };
 }
 
 /// A type the arrays are returned as.
@@ -182,7 +186,12 @@ impl Target for u8 {
 fn as_bytes_mut<T: Target>(values: &mut [T]) -> &mut [u8] {
     // SAFETY: T is u8, i64 or f64 (the only `Target`s): plain numbers without padding, for
     // which every byte pattern is a valid value, and u8 has alignment 1.
-    unsafe { std::slice::from_raw_parts_mut(values.as_mut_ptr().cast::<u8>(), std::mem::size_of_val(values)) }
+    unsafe {
+        std::slice::from_raw_parts_mut(
+            values.as_mut_ptr().cast::<u8>(),
+            std::mem::size_of_val(values),
+        )
+    }
 }
 
 /// `count` values of type `ty` in `order`, as T: `fill` writes the file's bytes of the
@@ -214,14 +223,22 @@ pub fn decode_into_target<T: Target>(
 /// Floating-point arrays cannot be vertex indices, offsets or cell types.
 pub fn check_kind<T: Target>(ty: ScalarType) -> Result<(), String> {
     if ty.is_float() && T::from_f64(0.0).is_none() {
-        return Err(format!("it holds {} values where {} are needed", ty.xml_name(), T::KIND));
+        return Err(format!(
+            "it holds {} values where {} are needed",
+            ty.xml_name(),
+            T::KIND
+        ));
     }
     Ok(())
 }
 
 /// The values of `bytes` (type `ty`, byte order `order`) as T; an error names the first
 /// value T cannot hold.
-pub fn convert<T: Target>(bytes: &[u8], ty: ScalarType, order: ByteOrder) -> Result<Vec<T>, String> {
+pub fn convert<T: Target>(
+    bytes: &[u8],
+    ty: ScalarType,
+    order: ByteOrder,
+) -> Result<Vec<T>, String> {
     macro_rules! each {
         ($src:ty, $widen:ident, $via:ty) => {{
             const N: usize = std::mem::size_of::<$src>();
@@ -232,7 +249,9 @@ pub fn convert<T: Target>(bytes: &[u8], ty: ScalarType, order: ByteOrder) -> Res
                     ByteOrder::Little => <$src>::from_le_bytes(raw),
                     ByteOrder::Big => <$src>::from_be_bytes(raw),
                 };
-                out.push(T::$widen(v as $via).ok_or_else(|| format!("value {i} ({v}) is not one of the {} it must be", T::KIND))?);
+                out.push(T::$widen(v as $via).ok_or_else(|| {
+                    format!("value {i} ({v}) is not one of the {} it must be", T::KIND)
+                })?);
             }
             Ok(out)
         }};
@@ -253,12 +272,22 @@ pub fn convert<T: Target>(bytes: &[u8], ty: ScalarType, order: ByteOrder) -> Res
 
 /// Value `i` of an ASCII array of file type `ty`.
 pub fn parse_word<T: Target>(word: &str, ty: ScalarType, i: usize) -> Result<T, String> {
-    T::parse(word, ty).ok_or_else(|| format!("value {i} ({word:?}) is not one of the {} a {} array holds", T::KIND, ty.xml_name()))
+    T::parse(word, ty).ok_or_else(|| {
+        format!(
+            "value {i} ({word:?}) is not one of the {} a {} array holds",
+            T::KIND,
+            ty.xml_name()
+        )
+    })
 }
 
 /// Parses whitespace-separated ASCII values of file type `ty`, `count` of them when given
 /// (an error says how many there are instead), else all of them.
-pub fn parse_ascii<T: Target>(text: &str, ty: ScalarType, count: Option<usize>) -> Result<Vec<T>, String> {
+pub fn parse_ascii<T: Target>(
+    text: &str,
+    ty: ScalarType,
+    count: Option<usize>,
+) -> Result<Vec<T>, String> {
     check_kind::<T>(ty)?;
     let mut out = Vec::with_capacity(count.unwrap_or(0) + 1);
     for (i, word) in text.split_ascii_whitespace().enumerate() {

@@ -18,11 +18,21 @@ fn lattice_points(dims: [usize; 3], point: impl Fn(usize, usize, usize) -> [f64;
 
 /// The points of an image (ImageData, legacy STRUCTURED_POINTS) over `extent`:
 /// origin + direction * (spacing * index), where VTK places them.
-pub fn image_points(extent: [i64; 6], origin: [f64; 3], spacing: [f64; 3], direction: [f64; 9]) -> Result<Vec<f64>, String> {
+pub fn image_points(
+    extent: [i64; 6],
+    origin: [f64; 3],
+    spacing: [f64; 3],
+    direction: [f64; 9],
+) -> Result<Vec<f64>, String> {
     let dims = extent_dims(extent)?;
     Ok(lattice_points(dims, |i, j, k| {
         let step = [0, 1, 2].map(|a| ([i, j, k][a] as i64 + extent[2 * a]) as f64 * spacing[a]);
-        [0, 1, 2].map(|r| origin[r] + direction[3 * r] * step[0] + direction[3 * r + 1] * step[1] + direction[3 * r + 2] * step[2])
+        [0, 1, 2].map(|r| {
+            origin[r]
+                + direction[3 * r] * step[0]
+                + direction[3 * r + 1] * step[1]
+                + direction[3 * r + 2] * step[2]
+        })
     }))
 }
 

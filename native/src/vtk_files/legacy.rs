@@ -11,7 +11,12 @@ use super::lattice::{image_points, rectilinear_points};
 use super::{check_field, check_offsets, Cells, Field, VtkData};
 
 /// The datasets read here, as DATASET names them.
-const DATASETS: [&str; 4] = ["UNSTRUCTURED_GRID", "STRUCTURED_GRID", "RECTILINEAR_GRID", "STRUCTURED_POINTS"];
+const DATASETS: [&str; 4] = [
+    "UNSTRUCTURED_GRID",
+    "STRUCTURED_GRID",
+    "RECTILINEAR_GRID",
+    "STRUCTURED_POINTS",
+];
 
 struct Words<'a> {
     bytes: &'a [u8],
@@ -29,17 +34,20 @@ impl<'a> Words<'a> {
         while self.pos < self.bytes.len() && !self.bytes[self.pos].is_ascii_whitespace() {
             self.pos += 1;
         }
-        (start < self.pos).then(|| std::str::from_utf8(&self.bytes[start..self.pos]).unwrap_or("\u{fffd}"))
+        (start < self.pos)
+            .then(|| std::str::from_utf8(&self.bytes[start..self.pos]).unwrap_or("\u{fffd}"))
     }
 
     fn word(&mut self, what: &str) -> Result<&'a str, String> {
-        self.next().ok_or_else(|| format!("the file ends where {what} should be (truncated?)"))
+        self.next()
+            .ok_or_else(|| format!("the file ends where {what} should be (truncated?)"))
     }
 
     fn number<T: std::str::FromStr>(&mut self, what: &str) -> Result<T, String> {
         let at = self.pos;
         let word = self.word(what)?;
-        word.parse().map_err(|_| format!("{what} should be a number, found {word:?} (byte {at})"))
+        word.parse()
+            .map_err(|_| format!("{what} should be a number, found {word:?} (byte {at})"))
     }
 
     /// The next word if it is `keyword` (any case); else nothing is consumed.
@@ -69,7 +77,13 @@ impl<'a> Words<'a> {
 
     fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8], String> {
         let data = self.bytes.get(self.pos..).and_then(|rest| rest.get(..n));
-        let data = data.ok_or_else(|| format!("{what} needs {n} bytes at byte {}, the file has {} more (truncated?)", self.pos, self.bytes.len() - self.pos))?;
+        let data = data.ok_or_else(|| {
+            format!(
+                "{what} needs {n} bytes at byte {}, the file has {} more (truncated?)",
+                self.pos,
+                self.bytes.len() - self.pos
+            )
+        })?;
         self.pos += n;
         Ok(data)
     }
@@ -82,12 +96,21 @@ impl<'a> Words<'a> {
         check_kind::<T>(ty).map_err(context)?;
         if self.binary {
             self.to_line_start();
-            let bytes = self.take(count.checked_mul(ty.size()).ok_or_else(|| context(format!("{count} values is too many")))?, what)?;
+            let bytes = self.take(
+                count
+                    .checked_mul(ty.size())
+                    .ok_or_else(|| context(format!("{count} values is too many")))?,
+                what,
+            )?;
             return convert(bytes, ty, ByteOrder::Big).map_err(context);
         }
         let mut values = Vec::with_capacity(count.min(self.bytes.len()));
         for i in 0..count {
-            let word = self.next().ok_or_else(|| context(format!("the file ends after {i} of its {count} values (truncated?)")))?;
+            let word = self.next().ok_or_else(|| {
+                context(format!(
+                    "the file ends after {i} of its {count} values (truncated?)"
+                ))
+            })?;
             values.push(parse_word(word, ty, i).map_err(context)?);
         }
         Ok(values)
@@ -111,14 +134,18 @@ impl<'a> Words<'a> {
                 self.line();
                 for i in 0..count {
                     if self.pos >= self.bytes.len() {
-                        return Err(format!("{what}: the file ends after {i} of its {count} strings (truncated?)"));
+                        return Err(format!(
+                            "{what}: the file ends after {i} of its {count} strings (truncated?)"
+                        ));
                     }
                     self.line();
                 }
             }
             "bit" => {
                 for i in 0..count {
-                    self.next().ok_or_else(|| format!("{what}: the file ends after {i} of its {count} bits (truncated?)"))?;
+                    self.next().ok_or_else(|| {
+                        format!("{what}: the file ends after {i} of its {count} bits (truncated?)")
+                    })?;
                 }
             }
             _ => {
@@ -137,7 +164,10 @@ impl<'a> Words<'a> {
         for &b in self.take(width - 1, what)? {
             length = length << 8 | u64::from(b);
         }
-        self.take(usize::try_from(length).map_err(|_| format!("{what}: a string of {length} bytes"))?, what)?;
+        self.take(
+            usize::try_from(length).map_err(|_| format!("{what}: a string of {length} bytes"))?,
+            what,
+        )?;
         Ok(())
     }
 
@@ -149,7 +179,8 @@ impl<'a> Words<'a> {
 }
 
 fn scalar_type(word: &str) -> Result<ScalarType, String> {
-    ScalarType::from_legacy_name(&word.to_ascii_lowercase()).ok_or_else(|| format!("unknown data type {word:?}"))
+    ScalarType::from_legacy_name(&word.to_ascii_lowercase())
+        .ok_or_else(|| format!("unknown data type {word:?}"))
 }
 
 /// Names in legacy files have their spaces and other special characters written as %XX.
@@ -158,7 +189,10 @@ fn decode_name(name: &str) -> String {
     let mut out = Vec::with_capacity(bytes.len());
     let mut i = 0;
     while i < bytes.len() {
-        let hex = bytes.get(i + 1..i + 3).and_then(|h| std::str::from_utf8(h).ok()).and_then(|h| u8::from_str_radix(h, 16).ok());
+        let hex = bytes
+            .get(i + 1..i + 3)
+            .and_then(|h| std::str::from_utf8(h).ok())
+            .and_then(|h| u8::from_str_radix(h, 16).ok());
         match (bytes[i], hex) {
             (b'%', Some(b)) => {
                 out.push(b);
@@ -206,7 +240,11 @@ struct Dataset {
 
 impl Dataset {
     fn add_field(&mut self, name: &str, components: usize, values: Vec<f64>) {
-        let field = Field { name: decode_name(name), components, values };
+        let field = Field {
+            name: decode_name(name),
+            components,
+            values,
+        };
         match self.section {
             Some((Kind::Point, _)) => self.point_data.push(field),
             _ => self.cell_data.push(field),
@@ -214,16 +252,25 @@ impl Dataset {
     }
 
     fn section(&self, keyword: &str) -> Result<(Kind, usize), String> {
-        self.section.ok_or_else(|| format!("{keyword} comes before POINT_DATA or CELL_DATA"))
+        self.section
+            .ok_or_else(|| format!("{keyword} comes before POINT_DATA or CELL_DATA"))
     }
 }
 
 fn triple<T: std::str::FromStr>(words: &mut Words<'_>, what: &str) -> Result<[T; 3], String> {
-    Ok([words.number(what)?, words.number(what)?, words.number(what)?])
+    Ok([
+        words.number(what)?,
+        words.number(what)?,
+        words.number(what)?,
+    ])
 }
 
 pub fn read(bytes: &[u8]) -> Result<VtkData, String> {
-    let mut words = Words { bytes, pos: 0, binary: false };
+    let mut words = Words {
+        bytes,
+        pos: 0,
+        binary: false,
+    };
     let first = words.line();
     if !first.trim_ascii().starts_with(b"# vtk DataFile") {
         return Err("the first line is not \"# vtk DataFile Version x.y\"".into());
@@ -233,7 +280,11 @@ pub fn read(bytes: &[u8]) -> Result<VtkData, String> {
     words.binary = match format.to_ascii_lowercase().as_str() {
         "ascii" => false,
         "binary" => true,
-        _ => return Err(format!("the line after the title should say ASCII or BINARY, found {format:?}")),
+        _ => {
+            return Err(format!(
+                "the line after the title should say ASCII or BINARY, found {format:?}"
+            ))
+        }
     };
     if !words.keyword("DATASET") {
         let found = words.next().unwrap_or("the end of the file");
@@ -242,8 +293,14 @@ pub fn read(bytes: &[u8]) -> Result<VtkData, String> {
     let kind = words.word("the dataset type")?.to_ascii_uppercase();
     if !DATASETS.contains(&kind.as_str()) {
         return Err(match kind.as_str() {
-            "POLYDATA" => "a legacy POLYDATA file holds surfaces, lines and points only, no volume cells".into(),
-            _ => format!("legacy dataset {kind:?} is not read here (read: {})", DATASETS.join(", ")),
+            "POLYDATA" => {
+                "a legacy POLYDATA file holds surfaces, lines and points only, no volume cells"
+                    .into()
+            }
+            _ => format!(
+                "legacy dataset {kind:?} is not read here (read: {})",
+                DATASETS.join(", ")
+            ),
         });
     }
     let mut data = Dataset::default();
@@ -251,7 +308,8 @@ pub fn read(bytes: &[u8]) -> Result<VtkData, String> {
         let at = words.pos;
         words.next().map(|w| (w, at))
     } {
-        read_section(&mut words, &mut data, keyword.0).map_err(|e| format!("{} (at byte {}): {e}", keyword.0, keyword.1))?;
+        read_section(&mut words, &mut data, keyword.0)
+            .map_err(|e| format!("{} (at byte {}): {e}", keyword.0, keyword.1))?;
     }
     finish(&kind, data)
 }
@@ -263,10 +321,14 @@ fn read_section(words: &mut Words<'_>, data: &mut Dataset, keyword: &str) -> Res
         "points" => {
             let n: usize = words.number("the point count")?;
             let ty = words.word("the points' data type")?;
-            data.points = Some(words.values(ty, n.checked_mul(3).ok_or("too many points")?, "the points")?);
+            data.points =
+                Some(words.values(ty, n.checked_mul(3).ok_or("too many points")?, "the points")?);
         }
         "cells" => {
-            let (a, b): (usize, usize) = (words.number("the cell count")?, words.number("the cell list size")?);
+            let (a, b): (usize, usize) = (
+                words.number("the cell count")?,
+                words.number("the cell list size")?,
+            );
             data.cells = Some(if words.keyword("OFFSETS") {
                 let ty = words.word("the offsets' data type")?;
                 let offsets: Vec<i64> = words.values(ty, a, "the cell offsets")?;
@@ -291,7 +353,8 @@ fn read_section(words: &mut Words<'_>, data: &mut Dataset, keyword: &str) -> Res
         "x_coordinates" | "y_coordinates" | "z_coordinates" => {
             let n: usize = words.number("the coordinate count")?;
             let ty = words.word("the coordinates' data type")?;
-            data.coordinates[(lower.as_bytes()[0] - b'x') as usize] = Some(words.values(ty, n, keyword)?);
+            data.coordinates[(lower.as_bytes()[0] - b'x') as usize] =
+                Some(words.values(ty, n, keyword)?);
         }
         "point_data" => data.section = Some((Kind::Point, words.number("the point count")?)),
         "cell_data" => data.section = Some((Kind::Cell, words.number("the cell count")?)),
@@ -302,7 +365,9 @@ fn read_section(words: &mut Words<'_>, data: &mut Dataset, keyword: &str) -> Res
             let rest = String::from_utf8_lossy(words.line()).into_owned();
             let components: usize = match rest.trim() {
                 "" => 1,
-                c => c.parse().map_err(|_| format!("{c:?} is not a component count"))?,
+                c => c
+                    .parse()
+                    .map_err(|_| format!("{c:?} is not a component count"))?,
             };
             if words.keyword("LOOKUP_TABLE") {
                 words.word("the lookup table name")?;
@@ -342,9 +407,20 @@ fn read_section(words: &mut Words<'_>, data: &mut Dataset, keyword: &str) -> Res
             };
             let name = decode_name(words.word("the name")?);
             let per_item: usize = words.number("the value count")?;
-            let ty = if words.binary { "unsigned_char" } else { "float" };
-            words.skip_values(ty, count.checked_mul(per_item).ok_or("too many values")?, &name)?;
-            data.notes.push(format!("{} {name:?} skipped (colours are not fields)", lower.to_ascii_uppercase()));
+            let ty = if words.binary {
+                "unsigned_char"
+            } else {
+                "float"
+            };
+            words.skip_values(
+                ty,
+                count.checked_mul(per_item).ok_or("too many values")?,
+                &name,
+            )?;
+            data.notes.push(format!(
+                "{} {name:?} skipped (colours are not fields)",
+                lower.to_ascii_uppercase()
+            ));
         }
         "field" => {
             words.word("the field's name")?;
@@ -360,12 +436,31 @@ fn read_section(words: &mut Words<'_>, data: &mut Dataset, keyword: &str) -> Res
 }
 
 /// Reads an attribute array of `n` items into the open section.
-fn attribute(words: &mut Words<'_>, data: &mut Dataset, name: &str, ty: &str, components: usize, n: usize) -> Result<(), String> {
-    let what = format!("{} field {:?}", data.section.map_or("", |s| s.0.name()), decode_name(name));
-    let count = n.checked_mul(components).ok_or_else(|| format!("{what}: too many values"))?;
-    if matches!(ty.to_ascii_lowercase().as_str(), "bit" | "string" | "utf8_string") {
+fn attribute(
+    words: &mut Words<'_>,
+    data: &mut Dataset,
+    name: &str,
+    ty: &str,
+    components: usize,
+    n: usize,
+) -> Result<(), String> {
+    let what = format!(
+        "{} field {:?}",
+        data.section.map_or("", |s| s.0.name()),
+        decode_name(name)
+    );
+    let count = n
+        .checked_mul(components)
+        .ok_or_else(|| format!("{what}: too many values"))?;
+    if matches!(
+        ty.to_ascii_lowercase().as_str(),
+        "bit" | "string" | "utf8_string"
+    ) {
         words.skip_values(ty, count, &what)?;
-        data.notes.push(format!("{what} holds {}, which cannot be a field; skipped", ty.to_ascii_lowercase()));
+        data.notes.push(format!(
+            "{what} holds {}, which cannot be a field; skipped",
+            ty.to_ascii_lowercase()
+        ));
         return Ok(());
     }
     let values = words.values(ty, count, &what)?;
@@ -391,10 +486,20 @@ fn field_array(words: &mut Words<'_>, data: &mut Dataset) -> Result<(), String> 
         return attribute(words, data, name, ty, components, tuples);
     }
     let what = format!("field data array {:?}", decode_name(name));
-    if matches!(ty.to_ascii_lowercase().as_str(), "bit" | "string" | "utf8_string") {
-        data.notes.push(format!("{what} holds {}, which cannot be a field; skipped", ty.to_ascii_lowercase()));
+    if matches!(
+        ty.to_ascii_lowercase().as_str(),
+        "bit" | "string" | "utf8_string"
+    ) {
+        data.notes.push(format!(
+            "{what} holds {}, which cannot be a field; skipped",
+            ty.to_ascii_lowercase()
+        ));
     }
-    words.skip_values(ty, components.checked_mul(tuples).ok_or("too many values")?, &what)
+    words.skip_values(
+        ty,
+        components.checked_mul(tuples).ok_or("too many values")?,
+        &what,
+    )
 }
 
 /// The classic cell list `[n, i_1 .. i_n]*` of `cells` cells as (connectivity, offsets).
@@ -404,58 +509,122 @@ fn split_cell_list(list: &[i64], cells: usize) -> Result<(Vec<i64>, Vec<i64>), S
     offsets.push(0);
     let mut at = 0;
     for cell in 0..cells {
-        let n = list.get(at).copied().ok_or_else(|| format!("the cell list ends at cell {cell} of {cells}"))?;
-        let ids = usize::try_from(n).ok().and_then(|n| list.get(at + 1..at + 1 + n));
-        let ids = ids.ok_or_else(|| format!("cell {cell} says it has {n} points, the cell list has {} more entries", list.len() - at - 1))?;
+        let n = list
+            .get(at)
+            .copied()
+            .ok_or_else(|| format!("the cell list ends at cell {cell} of {cells}"))?;
+        let ids = usize::try_from(n)
+            .ok()
+            .and_then(|n| list.get(at + 1..at + 1 + n));
+        let ids = ids.ok_or_else(|| {
+            format!(
+                "cell {cell} says it has {n} points, the cell list has {} more entries",
+                list.len() - at - 1
+            )
+        })?;
         connectivity.extend_from_slice(ids);
         offsets.push(connectivity.len() as i64);
         at += 1 + ids.len();
     }
     if at != list.len() {
-        return Err(format!("the cell list has {} entries, its {cells} cells use {at}", list.len()));
+        return Err(format!(
+            "the cell list has {} entries, its {cells} cells use {at}",
+            list.len()
+        ));
     }
     Ok((connectivity, offsets))
 }
 
 /// The dataset's VtkData, checked.
 fn finish(kind: &str, mut data: Dataset) -> Result<VtkData, String> {
-    let structured_dims = || data.dims.ok_or_else(|| format!("the {kind} has no DIMENSIONS"));
-    let (points, cells) = match kind {
-        "UNSTRUCTURED_GRID" => {
-            let (connectivity, offsets) = data.cells.take().unwrap_or((Vec::new(), vec![0]));
-            let types = data.types.take().unwrap_or_default();
-            if types.len() + 1 != offsets.len() {
-                return Err(format!("CELLS has {} cells, CELL_TYPES {}", offsets.len() - 1, types.len()));
-            }
-            (data.points.take().unwrap_or_default(), Cells::Unstructured { connectivity, offsets, types })
-        }
-        "STRUCTURED_GRID" => {
-            let dims = structured_dims()?;
-            let points = data.points.take().ok_or("the STRUCTURED_GRID has no POINTS")?;
-            if points.len() != 3 * dims.iter().product::<usize>() {
-                return Err(format!("DIMENSIONS {dims:?} need {} points, POINTS has {}", dims.iter().product::<usize>(), points.len() / 3));
-            }
-            (points, Cells::Structured { dims })
-        }
-        "RECTILINEAR_GRID" => {
-            let dims = structured_dims()?;
-            let [x, y, z] = std::mem::take(&mut data.coordinates);
-            let axes = [x, y, z].into_iter().zip(dims).zip("XYZ".chars()).map(|((c, d), axis)| match c {
-                Some(c) if c.len() == d => Ok(c),
-                Some(c) => Err(format!("{axis}_COORDINATES has {} values, DIMENSIONS say {d}", c.len())),
-                None => Err(format!("the RECTILINEAR_GRID has no {axis}_COORDINATES")),
-            });
-            let [x, y, z]: [Vec<f64>; 3] = axes.collect::<Result<Vec<_>, _>>()?.try_into().expect("three axes");
-            (rectilinear_points(&x, &y, &z), Cells::Structured { dims })
-        }
-        _ => {
-            let dims = structured_dims()?;
-            let extent = [0, dims[0] as i64 - 1, 0, dims[1] as i64 - 1, 0, dims[2] as i64 - 1];
-            let identity = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
-            (image_points(extent, data.origin.unwrap_or([0.0; 3]), data.spacing.unwrap_or([1.0; 3]), identity)?, Cells::Structured { dims })
-        }
+    let structured_dims = || {
+        data.dims
+            .ok_or_else(|| format!("the {kind} has no DIMENSIONS"))
     };
-    let out = VtkData { points, cells, point_data: data.point_data, cell_data: data.cell_data, notes: data.notes };
+    let (points, cells) =
+        match kind {
+            "UNSTRUCTURED_GRID" => {
+                let (connectivity, offsets) = data.cells.take().unwrap_or((Vec::new(), vec![0]));
+                let types = data.types.take().unwrap_or_default();
+                if types.len() + 1 != offsets.len() {
+                    return Err(format!(
+                        "CELLS has {} cells, CELL_TYPES {}",
+                        offsets.len() - 1,
+                        types.len()
+                    ));
+                }
+                (
+                    data.points.take().unwrap_or_default(),
+                    Cells::Unstructured {
+                        connectivity,
+                        offsets,
+                        types,
+                    },
+                )
+            }
+            "STRUCTURED_GRID" => {
+                let dims = structured_dims()?;
+                let points = data
+                    .points
+                    .take()
+                    .ok_or("the STRUCTURED_GRID has no POINTS")?;
+                if points.len() != 3 * dims.iter().product::<usize>() {
+                    return Err(format!(
+                        "DIMENSIONS {dims:?} need {} points, POINTS has {}",
+                        dims.iter().product::<usize>(),
+                        points.len() / 3
+                    ));
+                }
+                (points, Cells::Structured { dims })
+            }
+            "RECTILINEAR_GRID" => {
+                let dims = structured_dims()?;
+                let [x, y, z] = std::mem::take(&mut data.coordinates);
+                let axes = [x, y, z].into_iter().zip(dims).zip("XYZ".chars()).map(
+                    |((c, d), axis)| match c {
+                        Some(c) if c.len() == d => Ok(c),
+                        Some(c) => Err(format!(
+                            "{axis}_COORDINATES has {} values, DIMENSIONS say {d}",
+                            c.len()
+                        )),
+                        None => Err(format!("the RECTILINEAR_GRID has no {axis}_COORDINATES")),
+                    },
+                );
+                let [x, y, z]: [Vec<f64>; 3] = axes
+                    .collect::<Result<Vec<_>, _>>()?
+                    .try_into()
+                    .expect("three axes");
+                (rectilinear_points(&x, &y, &z), Cells::Structured { dims })
+            }
+            _ => {
+                let dims = structured_dims()?;
+                let extent = [
+                    0,
+                    dims[0] as i64 - 1,
+                    0,
+                    dims[1] as i64 - 1,
+                    0,
+                    dims[2] as i64 - 1,
+                ];
+                let identity = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
+                (
+                    image_points(
+                        extent,
+                        data.origin.unwrap_or([0.0; 3]),
+                        data.spacing.unwrap_or([1.0; 3]),
+                        identity,
+                    )?,
+                    Cells::Structured { dims },
+                )
+            }
+        };
+    let out = VtkData {
+        points,
+        cells,
+        point_data: data.point_data,
+        cell_data: data.cell_data,
+        notes: data.notes,
+    };
     for field in &out.point_data {
         check_field(field, "point", out.n_points())?;
     }

@@ -33,7 +33,11 @@ pub struct Field {
 #[derive(Debug)]
 pub enum Cells {
     /// VTK's cell arrays; `offsets` has the leading 0 (M + 1 entries).
-    Unstructured { connectivity: Vec<i64>, offsets: Vec<i64>, types: Vec<u8> },
+    Unstructured {
+        connectivity: Vec<i64>,
+        offsets: Vec<i64>,
+        types: Vec<u8>,
+    },
     /// A structured grid of (ni, nj, nk) points, i fastest; cells in the same order.
     Structured { dims: [usize; 3] },
 }
@@ -64,7 +68,8 @@ impl VtkData {
 
 /// Reads the legacy or XML VTK file at `path` (told apart by their first bytes).
 pub fn read_vtk(path: &Path) -> Result<VtkData> {
-    let bytes = std::fs::read(path).map_err(|e| InputError::new(format!("{}: cannot read it ({e})", path.display())))?;
+    let bytes = std::fs::read(path)
+        .map_err(|e| InputError::new(format!("{}: cannot read it ({e})", path.display())))?;
     read_vtk_bytes(&bytes, path)
 }
 
@@ -88,12 +93,16 @@ fn check_offsets(offsets: &[i64], connectivity_len: usize) -> std::result::Resul
         return Err(format!("the cell offsets start at {}, not 0", offsets[0]));
     }
     if let Some(cell) = offsets.windows(2).position(|w| w[1] < w[0]) {
-        return Err(format!("cell offsets decrease at cell {cell} ({} then {})", offsets[cell], offsets[cell + 1]));
+        return Err(format!(
+            "cell offsets decrease at cell {cell} ({} then {})",
+            offsets[cell],
+            offsets[cell + 1]
+        ));
     }
     match offsets.last() {
-        Some(&last) if last < 0 || last as u64 != connectivity_len as u64 => {
-            Err(format!("the cell offsets end at {last}, the connectivity has {connectivity_len} entries"))
-        }
+        Some(&last) if last < 0 || last as u64 != connectivity_len as u64 => Err(format!(
+            "the cell offsets end at {last}, the connectivity has {connectivity_len} entries"
+        )),
         _ => Ok(()),
     }
 }

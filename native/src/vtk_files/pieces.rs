@@ -5,10 +5,17 @@ use super::{check_size, Cells, Field, VtkData};
 
 /// The field names every piece has with the same components, in the first piece's order;
 /// a note names the fields some pieces lack.
-fn common_fields(pieces: &[Vec<Field>], kind: &str, notes: &mut Vec<String>) -> Vec<(String, usize)> {
+fn common_fields(
+    pieces: &[Vec<Field>],
+    kind: &str,
+    notes: &mut Vec<String>,
+) -> Vec<(String, usize)> {
     let mut common = Vec::new();
     for field in pieces.first().into_iter().flatten() {
-        let everywhere = pieces.iter().all(|p| p.iter().any(|f| f.name == field.name && f.components == field.components));
+        let everywhere = pieces.iter().all(|p| {
+            p.iter()
+                .any(|f| f.name == field.name && f.components == field.components)
+        });
         if everywhere {
             common.push((field.name.clone(), field.components));
         } else {
@@ -19,7 +26,10 @@ fn common_fields(pieces: &[Vec<Field>], kind: &str, notes: &mut Vec<String>) -> 
 }
 
 fn take(fields: &mut Vec<Field>, name: &str) -> Field {
-    let at = fields.iter().position(|f| f.name == name).expect("common_fields found it in every piece");
+    let at = fields
+        .iter()
+        .position(|f| f.name == name)
+        .expect("common_fields found it in every piece");
     fields.swap_remove(at)
 }
 
@@ -29,35 +39,90 @@ pub fn merge_unstructured(mut pieces: Vec<VtkData>) -> VtkData {
     if pieces.len() == 1 {
         return pieces.pop().expect("one piece");
     }
-    let mut notes: Vec<String> = pieces.iter_mut().flat_map(|p| std::mem::take(&mut p.notes)).collect();
+    let mut notes: Vec<String> = pieces
+        .iter_mut()
+        .flat_map(|p| std::mem::take(&mut p.notes))
+        .collect();
     notes.dedup();
-    let point_names = common_fields(&pieces.iter().map(|p| p.point_data.iter().map(copy_header).collect()).collect::<Vec<_>>(), "point", &mut notes);
-    let cell_names = common_fields(&pieces.iter().map(|p| p.cell_data.iter().map(copy_header).collect()).collect::<Vec<_>>(), "cell", &mut notes);
-    let (mut points, mut connectivity, mut offsets, mut types) = (Vec::new(), Vec::new(), vec![0i64], Vec::new());
-    let mut point_data: Vec<Field> = point_names.iter().map(|(n, c)| Field { name: n.clone(), components: *c, values: Vec::new() }).collect();
-    let mut cell_data: Vec<Field> = cell_names.iter().map(|(n, c)| Field { name: n.clone(), components: *c, values: Vec::new() }).collect();
+    let point_names = common_fields(
+        &pieces
+            .iter()
+            .map(|p| p.point_data.iter().map(copy_header).collect())
+            .collect::<Vec<_>>(),
+        "point",
+        &mut notes,
+    );
+    let cell_names = common_fields(
+        &pieces
+            .iter()
+            .map(|p| p.cell_data.iter().map(copy_header).collect())
+            .collect::<Vec<_>>(),
+        "cell",
+        &mut notes,
+    );
+    let (mut points, mut connectivity, mut offsets, mut types) =
+        (Vec::new(), Vec::new(), vec![0i64], Vec::new());
+    let mut point_data: Vec<Field> = point_names
+        .iter()
+        .map(|(n, c)| Field {
+            name: n.clone(),
+            components: *c,
+            values: Vec::new(),
+        })
+        .collect();
+    let mut cell_data: Vec<Field> = cell_names
+        .iter()
+        .map(|(n, c)| Field {
+            name: n.clone(),
+            components: *c,
+            values: Vec::new(),
+        })
+        .collect();
     for mut piece in pieces {
         let point_base = (points.len() / 3) as i64;
         let conn_base = connectivity.len() as i64;
         points.extend_from_slice(&piece.points);
-        if let Cells::Unstructured { connectivity: c, offsets: o, types: t } = &piece.cells {
+        if let Cells::Unstructured {
+            connectivity: c,
+            offsets: o,
+            types: t,
+        } = &piece.cells
+        {
             connectivity.extend(c.iter().map(|&v| v + point_base));
             offsets.extend(o[1..].iter().map(|&v| v + conn_base));
             types.extend_from_slice(t);
         }
         for field in &mut point_data {
-            field.values.extend(take(&mut piece.point_data, &field.name).values);
+            field
+                .values
+                .extend(take(&mut piece.point_data, &field.name).values);
         }
         for field in &mut cell_data {
-            field.values.extend(take(&mut piece.cell_data, &field.name).values);
+            field
+                .values
+                .extend(take(&mut piece.cell_data, &field.name).values);
         }
     }
-    VtkData { points, cells: Cells::Unstructured { connectivity, offsets, types }, point_data, cell_data, notes }
+    VtkData {
+        points,
+        cells: Cells::Unstructured {
+            connectivity,
+            offsets,
+            types,
+        },
+        point_data,
+        cell_data,
+        notes,
+    }
 }
 
 /// A field's name and components, for `common_fields`.
 fn copy_header(f: &Field) -> Field {
-    Field { name: f.name.clone(), components: f.components, values: Vec::new() }
+    Field {
+        name: f.name.clone(),
+        components: f.components,
+        values: Vec::new(),
+    }
 }
 
 /// A piece of a structured grid: its extent (i0, i1, j0, j1, k0, k1) in the whole grid's
@@ -70,20 +135,32 @@ pub struct StructuredPiece {
 /// The point dims of an extent.
 pub fn extent_dims(extent: [i64; 6]) -> Result<[usize; 3], String> {
     let dim = |a: usize| {
-        let n = extent[2 * a + 1].checked_sub(extent[2 * a]).and_then(|d| d.checked_add(1));
-        n.and_then(|n| usize::try_from(n).ok()).filter(|&n| n > 0 && n < 1 << 31)
+        let n = extent[2 * a + 1]
+            .checked_sub(extent[2 * a])
+            .and_then(|d| d.checked_add(1));
+        n.and_then(|n| usize::try_from(n).ok())
+            .filter(|&n| n > 0 && n < 1 << 31)
     };
     let (Some(i), Some(j), Some(k)) = (dim(0), dim(1), dim(2)) else {
-        return Err(format!("extent {extent:?} is not a grid (each upper bound must be >= its lower bound)"));
+        return Err(format!(
+            "extent {extent:?} is not a grid (each upper bound must be >= its lower bound)"
+        ));
     };
-    check_size(i * j * k, 3 * std::mem::size_of::<f64>(), &format!("the points of extent {extent:?}"))?;
+    check_size(
+        i * j * k,
+        3 * std::mem::size_of::<f64>(),
+        &format!("the points of extent {extent:?}"),
+    )?;
     Ok([i, j, k])
 }
 
 /// Structured pieces as one grid over `whole` (its extent): each piece's points and
 /// fields copied to their place. Pieces share their boundary layer of points; every point
 /// of the whole extent must come from some piece.
-pub fn assemble_structured(whole: [i64; 6], mut pieces: Vec<StructuredPiece>) -> Result<VtkData, String> {
+pub fn assemble_structured(
+    whole: [i64; 6],
+    mut pieces: Vec<StructuredPiece>,
+) -> Result<VtkData, String> {
     let dims = extent_dims(whole)?;
     if pieces.len() == 1 && pieces[0].extent == whole {
         let mut data = pieces.pop().expect("one piece").data;
@@ -91,31 +168,72 @@ pub fn assemble_structured(whole: [i64; 6], mut pieces: Vec<StructuredPiece>) ->
         return Ok(data);
     }
     let cell_dims = dims.map(|d| d.saturating_sub(1));
-    let mut notes: Vec<String> = pieces.iter_mut().flat_map(|p| std::mem::take(&mut p.data.notes)).collect();
+    let mut notes: Vec<String> = pieces
+        .iter_mut()
+        .flat_map(|p| std::mem::take(&mut p.data.notes))
+        .collect();
     notes.dedup();
-    let point_names = common_fields(&pieces.iter().map(|p| p.data.point_data.iter().map(copy_header).collect()).collect::<Vec<_>>(), "point", &mut notes);
-    let cell_names = common_fields(&pieces.iter().map(|p| p.data.cell_data.iter().map(copy_header).collect()).collect::<Vec<_>>(), "cell", &mut notes);
+    let point_names = common_fields(
+        &pieces
+            .iter()
+            .map(|p| p.data.point_data.iter().map(copy_header).collect())
+            .collect::<Vec<_>>(),
+        "point",
+        &mut notes,
+    );
+    let cell_names = common_fields(
+        &pieces
+            .iter()
+            .map(|p| p.data.cell_data.iter().map(copy_header).collect())
+            .collect::<Vec<_>>(),
+        "cell",
+        &mut notes,
+    );
     let n_points = dims.iter().product::<usize>();
     let n_cells = cell_dims.iter().product::<usize>();
     let mut points = vec![f64::NAN; 3 * n_points];
     let mut covered = vec![false; n_points];
-    let mut point_data: Vec<Field> = point_names.iter().map(|(n, c)| Field { name: n.clone(), components: *c, values: vec![f64::NAN; c * n_points] }).collect();
-    let mut cell_data: Vec<Field> = cell_names.iter().map(|(n, c)| Field { name: n.clone(), components: *c, values: vec![f64::NAN; c * n_cells] }).collect();
+    let mut point_data: Vec<Field> = point_names
+        .iter()
+        .map(|(n, c)| Field {
+            name: n.clone(),
+            components: *c,
+            values: vec![f64::NAN; c * n_points],
+        })
+        .collect();
+    let mut cell_data: Vec<Field> = cell_names
+        .iter()
+        .map(|(n, c)| Field {
+            name: n.clone(),
+            components: *c,
+            values: vec![f64::NAN; c * n_cells],
+        })
+        .collect();
     for mut piece in pieces {
         let e = piece.extent;
         if (0..3).any(|a| e[2 * a] < whole[2 * a] || e[2 * a + 1] > whole[2 * a + 1]) {
-            return Err(format!("piece extent {e:?} is outside the whole extent {whole:?}"));
+            return Err(format!(
+                "piece extent {e:?} is outside the whole extent {whole:?}"
+            ));
         }
         let piece_dims = extent_dims(e)?;
         let origin = [0, 1, 2].map(|a| (e[2 * a] - whole[2 * a]) as usize);
         // Local item (i, j, k) of a grid of `local` dims -> index in a grid of `global` dims.
         let place = |local: [usize; 3], global: [usize; 3], index: usize| {
-            let (i, j, k) = (index % local[0], index / local[0] % local[1], index / (local[0] * local[1]));
+            let (i, j, k) = (
+                index % local[0],
+                index / local[0] % local[1],
+                index / (local[0] * local[1]),
+            );
             origin[0] + i + global[0] * (origin[1] + j + global[1] * (origin[2] + k))
         };
         // A piece's items (`c` values each, in the order of its `local` dims) copied to
         // their place in the whole grid's `global` dims: the points, then each field.
-        let copy = |target: &mut [f64], values: &[f64], c: usize, local: [usize; 3], global: [usize; 3]| {
+        let copy = |target: &mut [f64],
+                    values: &[f64],
+                    c: usize,
+                    local: [usize; 3],
+                    global: [usize; 3]| {
             for q in 0..values.len() / c {
                 let g = place(local, global, q);
                 target[c * g..c * g + c].copy_from_slice(&values[c * q..c * q + c]);
@@ -126,15 +244,44 @@ pub fn assemble_structured(whole: [i64; 6], mut pieces: Vec<StructuredPiece>) ->
             covered[place(piece_dims, dims, p)] = true;
         }
         let piece_cells = piece_dims.map(|d| d.saturating_sub(1));
-        for (fields, from, local, global) in [(&mut point_data, &mut piece.data.point_data, piece_dims, dims), (&mut cell_data, &mut piece.data.cell_data, piece_cells, cell_dims)] {
+        for (fields, from, local, global) in [
+            (
+                &mut point_data,
+                &mut piece.data.point_data,
+                piece_dims,
+                dims,
+            ),
+            (
+                &mut cell_data,
+                &mut piece.data.cell_data,
+                piece_cells,
+                cell_dims,
+            ),
+        ] {
             for field in fields.iter_mut() {
-                copy(&mut field.values, &take(from, &field.name).values, field.components, local, global);
+                copy(
+                    &mut field.values,
+                    &take(from, &field.name).values,
+                    field.components,
+                    local,
+                    global,
+                );
             }
         }
     }
     if let Some(missing) = covered.iter().position(|&c| !c) {
-        let (i, j, k) = (missing % dims[0], missing / dims[0] % dims[1], missing / (dims[0] * dims[1]));
+        let (i, j, k) = (
+            missing % dims[0],
+            missing / dims[0] % dims[1],
+            missing / (dims[0] * dims[1]),
+        );
         return Err(format!("the pieces do not cover the whole extent {whole:?}: no piece has point ({i}, {j}, {k})"));
     }
-    Ok(VtkData { points, cells: Cells::Structured { dims }, point_data, cell_data, notes })
+    Ok(VtkData {
+        points,
+        cells: Cells::Structured { dims },
+        point_data,
+        cell_data,
+        notes,
+    })
 }

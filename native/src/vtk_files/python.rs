@@ -13,7 +13,11 @@ use pyo3::types::{PyDict, PyList};
 use super::{Cells, Field};
 
 /// {name: (N,) or (N, components) float64 array} of `fields`, in the file's order.
-fn fields_dict<'py>(py: Python<'py>, fields: Vec<Field>, count: usize) -> PyResult<Bound<'py, PyDict>> {
+fn fields_dict<'py>(
+    py: Python<'py>,
+    fields: Vec<Field>,
+    count: usize,
+) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     for field in fields {
         let array = PyArray1::from_vec(py, field.values);
@@ -35,14 +39,26 @@ fn fields_dict<'py>(py: Python<'py>, fields: Vec<Field>, count: usize) -> PyResu
 /// A file that cannot be read raises ValueError naming it and the problem.
 #[pyfunction]
 pub fn read_vtk<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>> {
-    let data = py.detach(|| super::read_vtk(&path)).map_err(|e| PyValueError::new_err(e.0))?;
+    let data = py
+        .detach(|| super::read_vtk(&path))
+        .map_err(|e| PyValueError::new_err(e.0))?;
     let (n_points, n_cells) = (data.n_points(), data.n_cells());
     let d = PyDict::new(py);
-    d.set_item("points", PyArray1::from_vec(py, data.points).reshape([n_points, 3])?)?;
+    d.set_item(
+        "points",
+        PyArray1::from_vec(py, data.points).reshape([n_points, 3])?,
+    )?;
     match data.cells {
-        Cells::Unstructured { connectivity, offsets, types } => {
+        Cells::Unstructured {
+            connectivity,
+            offsets,
+            types,
+        } => {
             // Lets the caller take uniform cells as an (M, k) array without scanning the offsets.
-            let size = offsets.get(1).copied().filter(|&k| offsets.windows(2).all(|w| w[1] - w[0] == k));
+            let size = offsets
+                .get(1)
+                .copied()
+                .filter(|&k| offsets.windows(2).all(|w| w[1] - w[0] == k));
             d.set_item("cell_size", size)?;
             d.set_item("connectivity", PyArray1::from_vec(py, connectivity))?;
             d.set_item("offsets", PyArray1::from_vec(py, offsets))?;

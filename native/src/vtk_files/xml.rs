@@ -30,29 +30,56 @@ impl Element {
         let mut attributes = Vec::new();
         for attribute in start.attributes() {
             let attribute = attribute.map_err(|e| format!("bad attribute in <{name}>: {e}"))?;
-            let value = attribute.normalized_value(quick_xml::XmlVersion::Implicit1_0).map_err(|e| format!("bad attribute in <{name}>: {e}"))?;
-            attributes.push((attribute.key.into_inner().to_string(), value.trim().to_string()));
+            let value = attribute
+                .normalized_value(quick_xml::XmlVersion::Implicit1_0)
+                .map_err(|e| format!("bad attribute in <{name}>: {e}"))?;
+            attributes.push((
+                attribute.key.into_inner().to_string(),
+                value.trim().to_string(),
+            ));
         }
-        Ok(Element { name, attributes, children: Vec::new(), content: 0..0 })
+        Ok(Element {
+            name,
+            attributes,
+            children: Vec::new(),
+            content: 0..0,
+        })
     }
 
     fn attr(&self, key: &str) -> Option<&str> {
-        self.attributes.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str())
+        self.attributes
+            .iter()
+            .find(|(k, _)| k == key)
+            .map(|(_, v)| v.as_str())
     }
 
     fn required(&self, key: &str) -> Result<&str, String> {
-        self.attr(key).ok_or_else(|| format!("<{}> has no {key} attribute", self.name))
+        self.attr(key)
+            .ok_or_else(|| format!("<{}> has no {key} attribute", self.name))
     }
 
     fn number<T: std::str::FromStr>(&self, key: &str) -> Result<T, String> {
         let text = self.required(key)?;
-        text.parse().map_err(|_| format!("<{}> has {key}={text:?}, not a count", self.name))
+        text.parse()
+            .map_err(|_| format!("<{}> has {key}={text:?}, not a count", self.name))
     }
 
-    fn numbers<T: std::str::FromStr, const N: usize>(&self, key: &str) -> Result<Option<[T; N]>, String> {
-        let Some(text) = self.attr(key) else { return Ok(None) };
-        let values: Vec<T> = text.split_ascii_whitespace().map(str::parse).collect::<Result<_, _>>().map_err(|_| format!("<{}> has {key}={text:?}, not {N} numbers", self.name))?;
-        values.try_into().map(Some).map_err(|_| format!("<{}> has {key}={text:?}, not {N} numbers", self.name))
+    fn numbers<T: std::str::FromStr, const N: usize>(
+        &self,
+        key: &str,
+    ) -> Result<Option<[T; N]>, String> {
+        let Some(text) = self.attr(key) else {
+            return Ok(None);
+        };
+        let values: Vec<T> = text
+            .split_ascii_whitespace()
+            .map(str::parse)
+            .collect::<Result<_, _>>()
+            .map_err(|_| format!("<{}> has {key}={text:?}, not {N} numbers", self.name))?;
+        values
+            .try_into()
+            .map(Some)
+            .map_err(|_| format!("<{}> has {key}={text:?}, not {N} numbers", self.name))
     }
 
     fn child(&self, name: &str) -> Option<&Element> {
@@ -60,7 +87,8 @@ impl Element {
     }
 
     fn required_child(&self, name: &str) -> Result<&Element, String> {
-        self.child(name).ok_or_else(|| format!("<{}> has no <{name}> element", self.name))
+        self.child(name)
+            .ok_or_else(|| format!("<{}> has no <{name}> element", self.name))
     }
 
     fn children_named<'a>(&'a self, name: &'a str) -> impl Iterator<Item = &'a Element> + 'a {
@@ -70,14 +98,19 @@ impl Element {
     /// The arrays of a PointData, CellData or FieldData element: VTK writes numeric ones
     /// as <DataArray>, string arrays as <Array>.
     fn arrays(&self) -> impl Iterator<Item = &Element> + '_ {
-        self.children.iter().filter(|c| matches!(c.name.as_str(), "DataArray" | "Array"))
+        self.children
+            .iter()
+            .filter(|c| matches!(c.name.as_str(), "DataArray" | "Array"))
     }
 
     /// The inline data of a DataArray: its text, up to the InformationKey elements VTK
     /// may write after it.
     fn text<'b>(&self, bytes: &'b [u8]) -> &'b [u8] {
         let content = &bytes[self.content.clone()];
-        &content[..content.iter().position(|&b| b == b'<').unwrap_or(content.len())]
+        &content[..content
+            .iter()
+            .position(|&b| b == b'<')
+            .unwrap_or(content.len())]
     }
 }
 
@@ -93,30 +126,51 @@ fn parse_tree(bytes: &[u8]) -> Result<(Element, Option<Appended>), String> {
     let mut stack: Vec<Element> = Vec::new();
     let mut appended = None;
     let mut done = None;
-    let xml_error = |reader: &Reader<&[u8]>, e: quick_xml::Error| format!("not well-formed XML at byte {}: {e}", reader.error_position());
+    let xml_error = |reader: &Reader<&[u8]>, e: quick_xml::Error| {
+        format!(
+            "not well-formed XML at byte {}: {e}",
+            reader.error_position()
+        )
+    };
     while done.is_none() {
         match reader.read_event().map_err(|e| xml_error(&reader, e))? {
             Event::Start(start) => {
                 let mut element = Element::new(&start)?;
                 if element.name == "AppendedData" {
                     let after = reader.buffer_position() as usize;
-                    let underscore = bytes[after..].iter().position(|&b| b == b'_').ok_or("<AppendedData> has no '_' before its data")?;
+                    let underscore = bytes[after..]
+                        .iter()
+                        .position(|&b| b == b'_')
+                        .ok_or("<AppendedData> has no '_' before its data")?;
                     let base64 = match element.attr("encoding") {
                         Some("raw") => false,
                         Some("base64") => true,
-                        other => return Err(format!("<AppendedData> has encoding {other:?}, neither \"raw\" nor \"base64\"")),
+                        other => {
+                            return Err(format!(
+                            "<AppendedData> has encoding {other:?}, neither \"raw\" nor \"base64\""
+                        ))
+                        }
                     };
                     // The data is not XML: a file cut inside it is known by its missing end.
                     if !bytes.trim_ascii_end().ends_with(b"</VTKFile>") {
                         return Err("the file does not end with </VTKFile> after its AppendedData (truncated?)".into());
                     }
-                    appended = Some(Appended { start: after + underscore + 1, base64 });
+                    appended = Some(Appended {
+                        start: after + underscore + 1,
+                        base64,
+                    });
                     break;
                 }
                 if matches!(element.name.as_str(), "DataArray" | "Array") {
-                    let span = reader.read_to_end(start.name()).map_err(|e| xml_error(&reader, e))?;
+                    let span = reader
+                        .read_to_end(start.name())
+                        .map_err(|e| xml_error(&reader, e))?;
                     element.content = span.start as usize..span.end as usize;
-                    stack.last_mut().ok_or("a DataArray outside <VTKFile>")?.children.push(element);
+                    stack
+                        .last_mut()
+                        .ok_or("a DataArray outside <VTKFile>")?
+                        .children
+                        .push(element);
                 } else {
                     stack.push(element);
                 }
@@ -180,34 +234,58 @@ impl File<'_> {
         let name = element.attr("Name").unwrap_or("");
         let format = element.attr("format").unwrap_or("ascii");
         let position = match format {
-            "appended" => self.appended.as_ref().map_or(0, |a| a.start) + element.attr("offset").and_then(|o| o.parse().ok()).unwrap_or(0),
+            "appended" => {
+                self.appended.as_ref().map_or(0, |a| a.start)
+                    + element
+                        .attr("offset")
+                        .and_then(|o| o.parse().ok())
+                        .unwrap_or(0)
+            }
             _ => element.content.start,
         };
         let context = |e: String| format!("DataArray {name:?} (at byte {position}): {e}");
         let ty_name = element.required("type").map_err(context)?;
-        let ty = ScalarType::from_xml_name(ty_name).ok_or_else(|| context(format!("unknown data type {ty_name:?}")))?;
+        let ty = ScalarType::from_xml_name(ty_name)
+            .ok_or_else(|| context(format!("unknown data type {ty_name:?}")))?;
         let payload = match format {
             "ascii" => {
-                let text = std::str::from_utf8(element.text(self.bytes)).map_err(|_| context("ASCII data that is not text".into()))?;
+                let text = std::str::from_utf8(element.text(self.bytes))
+                    .map_err(|_| context("ASCII data that is not text".into()))?;
                 return parse_ascii(text, ty, count).map_err(context);
             }
             "binary" => base64_payload(element.text(self.bytes), &self.encoding),
             "appended" => {
-                let appended = self.appended.as_ref().ok_or_else(|| context("format=\"appended\" but the file has no <AppendedData>".into()))?;
+                let appended = self.appended.as_ref().ok_or_else(|| {
+                    context("format=\"appended\" but the file has no <AppendedData>".into())
+                })?;
                 let offset: usize = element.number("offset").map_err(context)?;
-                let data = appended.start.checked_add(offset).and_then(|at| self.bytes.get(at..)).ok_or_else(|| context(format!("offset {offset} is past the end of the file (truncated?)")))?;
+                let data = appended
+                    .start
+                    .checked_add(offset)
+                    .and_then(|at| self.bytes.get(at..))
+                    .ok_or_else(|| {
+                        context(format!(
+                            "offset {offset} is past the end of the file (truncated?)"
+                        ))
+                    })?;
                 if appended.base64 {
                     base64_payload(data, &self.encoding)
                 } else {
                     raw_payload(data, &self.encoding)
                 }
             }
-            other => return Err(context(format!("unknown format {other:?} (ascii, binary or appended)"))),
+            other => {
+                return Err(context(format!(
+                    "unknown format {other:?} (ascii, binary or appended)"
+                )))
+            }
         }
         .map_err(context)?;
         let len = payload.len().map_err(context)?;
         if len % ty.size() != 0 {
-            return Err(context(format!("{len} bytes is not a whole number of {ty_name} values")));
+            return Err(context(format!(
+                "{len} bytes is not a whole number of {ty_name} values"
+            )));
         }
         let n = len / ty.size();
         if let Some(expected) = count.filter(|&c| c != n) {
@@ -219,8 +297,12 @@ impl File<'_> {
 
     /// The points of a <Points> element: N (x, y, z).
     fn points(&self, piece: &Element, n: usize) -> Result<Vec<f64>, String> {
-        let array = piece.required_child("Points")?.required_child("DataArray")?;
-        let components: usize = array.attr("NumberOfComponents").map_or(Ok(1), |_| array.number("NumberOfComponents"))?;
+        let array = piece
+            .required_child("Points")?
+            .required_child("DataArray")?;
+        let components: usize = array
+            .attr("NumberOfComponents")
+            .map_or(Ok(1), |_| array.number("NumberOfComponents"))?;
         if components != 3 {
             return Err(format!("the points have {components} components, not 3"));
         }
@@ -228,21 +310,40 @@ impl File<'_> {
     }
 
     /// The numeric arrays of a PointData or CellData element for `count` items.
-    fn fields(&self, piece: &Element, section: &str, kind: &str, count: usize, notes: &mut Vec<String>) -> Result<Vec<Field>, String> {
+    fn fields(
+        &self,
+        piece: &Element,
+        section: &str,
+        kind: &str,
+        count: usize,
+        notes: &mut Vec<String>,
+    ) -> Result<Vec<Field>, String> {
         let mut fields = Vec::new();
         for array in piece.child(section).into_iter().flat_map(Element::arrays) {
             let name = array.attr("Name").unwrap_or("").to_string();
             if let Some(what) = array.attr("type").and_then(not_a_field) {
-                notes.push(format!("{kind} array {name:?} holds {what}, which cannot be a field; skipped"));
+                notes.push(format!(
+                    "{kind} array {name:?} holds {what}, which cannot be a field; skipped"
+                ));
                 continue;
             }
-            let components: usize = array.attr("NumberOfComponents").map_or(Ok(1), |_| array.number("NumberOfComponents"))?;
+            let components: usize = array
+                .attr("NumberOfComponents")
+                .map_or(Ok(1), |_| array.number("NumberOfComponents"))?;
             if components == 0 {
                 return Err(format!("{kind} field {name:?} has NumberOfComponents=0"));
             }
             // The count the field must have, checked before its values are decoded.
-            let values = components.checked_mul(count).ok_or_else(|| format!("{kind} field {name:?}: too many values"))?;
-            let field = Field { values: self.array(array, Some(values)).map_err(|e| format!("{kind} field {name:?}: {e}"))?, name, components };
+            let values = components
+                .checked_mul(count)
+                .ok_or_else(|| format!("{kind} field {name:?}: too many values"))?;
+            let field = Field {
+                values: self
+                    .array(array, Some(values))
+                    .map_err(|e| format!("{kind} field {name:?}: {e}"))?,
+                name,
+                components,
+            };
             check_field(&field, kind, count)?;
             fields.push(field);
         }
@@ -252,9 +353,16 @@ impl File<'_> {
     /// Notes for the FieldData arrays that are not numbers (the numeric ones belong to the
     /// dataset, not to points or cells, and are not read).
     fn field_data_notes(&self, grid: &Element, notes: &mut Vec<String>) {
-        for array in grid.child("FieldData").into_iter().flat_map(Element::arrays) {
+        for array in grid
+            .child("FieldData")
+            .into_iter()
+            .flat_map(Element::arrays)
+        {
             if let Some(what) = array.attr("type").and_then(not_a_field) {
-                notes.push(format!("field data array {:?} holds {what}, which cannot be a field; skipped", array.attr("Name").unwrap_or("")));
+                notes.push(format!(
+                    "field data array {:?} holds {what}, which cannot be a field; skipped",
+                    array.attr("Name").unwrap_or("")
+                ));
             }
         }
     }
@@ -262,69 +370,138 @@ impl File<'_> {
     fn unstructured_piece(&self, piece: &Element) -> Result<VtkData, String> {
         let n_points: usize = piece.number("NumberOfPoints")?;
         let n_cells: usize = piece.number("NumberOfCells")?;
-        let points = if n_points == 0 { Vec::new() } else { self.points(piece, n_points)? };
+        let points = if n_points == 0 {
+            Vec::new()
+        } else {
+            self.points(piece, n_points)?
+        };
         let (connectivity, offsets, types) = if n_cells == 0 {
             (Vec::new(), vec![0], Vec::new())
         } else {
             let cells = piece.required_child("Cells")?;
-            let named = |name: &str| cells.children_named("DataArray").find(|a| a.attr("Name") == Some(name)).ok_or_else(|| format!("<Cells> has no {name} DataArray"));
+            let named = |name: &str| {
+                cells
+                    .children_named("DataArray")
+                    .find(|a| a.attr("Name") == Some(name))
+                    .ok_or_else(|| format!("<Cells> has no {name} DataArray"))
+            };
             let mut offsets: Vec<i64> = self.array(named("offsets")?, Some(n_cells))?;
             offsets.insert(0, 0); // VTK's XML offsets are the cells' ends; the room is there (decode_into_target)
-            let connectivity_len = usize::try_from(*offsets.last().expect("n_cells > 0")).map_err(|_| "the last cell offset is negative".to_string())?;
+            let connectivity_len = usize::try_from(*offsets.last().expect("n_cells > 0"))
+                .map_err(|_| "the last cell offset is negative".to_string())?;
             check_offsets(&offsets, connectivity_len)?;
-            let connectivity: Vec<i64> = self.array(named("connectivity")?, Some(connectivity_len))?;
+            let connectivity: Vec<i64> =
+                self.array(named("connectivity")?, Some(connectivity_len))?;
             let types: Vec<u8> = self.array(named("types")?, Some(n_cells))?;
             (connectivity, offsets, types)
         };
         let mut notes = Vec::new();
         let point_data = self.fields(piece, "PointData", "point", n_points, &mut notes)?;
         let cell_data = self.fields(piece, "CellData", "cell", n_cells, &mut notes)?;
-        Ok(VtkData { points, cells: Cells::Unstructured { connectivity, offsets, types }, point_data, cell_data, notes })
+        Ok(VtkData {
+            points,
+            cells: Cells::Unstructured {
+                connectivity,
+                offsets,
+                types,
+            },
+            point_data,
+            cell_data,
+            notes,
+        })
     }
 
     /// A piece of a StructuredGrid, RectilinearGrid or ImageData (`grid`).
     fn structured_piece(&self, grid: &Element, piece: &Element) -> Result<StructuredPiece, String> {
-        let extent: [i64; 6] = piece.numbers("Extent")?.ok_or("<Piece> has no Extent attribute")?;
+        let extent: [i64; 6] = piece
+            .numbers("Extent")?
+            .ok_or("<Piece> has no Extent attribute")?;
         let dims = extent_dims(extent)?;
         let n_points = dims.iter().product::<usize>();
         let n_cells = dims.iter().map(|&d| d.saturating_sub(1)).product::<usize>();
         let points = match grid.name.as_str() {
             "StructuredGrid" => self.points(piece, n_points)?,
             "RectilinearGrid" => {
-                let arrays: Vec<&Element> = piece.required_child("Coordinates")?.children_named("DataArray").collect();
-                let [x, y, z] = arrays.as_slice() else { return Err(format!("<Coordinates> has {} DataArrays, not 3", arrays.len())) };
-                rectilinear_points(&self.array(x, Some(dims[0]))?, &self.array(y, Some(dims[1]))?, &self.array(z, Some(dims[2]))?)
+                let arrays: Vec<&Element> = piece
+                    .required_child("Coordinates")?
+                    .children_named("DataArray")
+                    .collect();
+                let [x, y, z] = arrays.as_slice() else {
+                    return Err(format!(
+                        "<Coordinates> has {} DataArrays, not 3",
+                        arrays.len()
+                    ));
+                };
+                rectilinear_points(
+                    &self.array(x, Some(dims[0]))?,
+                    &self.array(y, Some(dims[1]))?,
+                    &self.array(z, Some(dims[2]))?,
+                )
             }
             _ => {
                 let origin: [f64; 3] = grid.numbers("Origin")?.unwrap_or([0.0; 3]);
                 let spacing: [f64; 3] = grid.numbers("Spacing")?.unwrap_or([1.0; 3]);
-                let direction: [f64; 9] = grid.numbers("Direction")?.unwrap_or([1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]);
+                let direction: [f64; 9] = grid
+                    .numbers("Direction")?
+                    .unwrap_or([1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]);
                 image_points(extent, origin, spacing, direction)?
             }
         };
         let mut notes = Vec::new();
         let point_data = self.fields(piece, "PointData", "point", n_points, &mut notes)?;
         let cell_data = self.fields(piece, "CellData", "cell", n_cells, &mut notes)?;
-        Ok(StructuredPiece { extent, data: VtkData { points, cells: Cells::Structured { dims }, point_data, cell_data, notes } })
+        Ok(StructuredPiece {
+            extent,
+            data: VtkData {
+                points,
+                cells: Cells::Structured { dims },
+                point_data,
+                cell_data,
+                notes,
+            },
+        })
     }
 }
 
 /// The dataset types of VTKFile's `type` (serial and parallel), for messages.
-const SERIAL_TYPES: [&str; 4] = ["UnstructuredGrid", "StructuredGrid", "RectilinearGrid", "ImageData"];
+const SERIAL_TYPES: [&str; 4] = [
+    "UnstructuredGrid",
+    "StructuredGrid",
+    "RectilinearGrid",
+    "ImageData",
+];
 
 /// A file's element tree and how its arrays are stored.
 fn open(bytes: &[u8]) -> Result<(File<'_>, Element), String> {
     let (root, appended) = parse_tree(bytes)?;
     if root.name != "VTKFile" {
-        return Err(format!("the root element is <{}>, not <VTKFile>", root.name));
+        return Err(format!(
+            "the root element is <{}>, not <VTKFile>",
+            root.name
+        ));
     }
     let order = match root.attr("byte_order") {
         None | Some("LittleEndian") => ByteOrder::Little,
         Some("BigEndian") => ByteOrder::Big,
-        Some(other) => return Err(format!("byte_order {other:?} is neither LittleEndian nor BigEndian")),
+        Some(other) => {
+            return Err(format!(
+                "byte_order {other:?} is neither LittleEndian nor BigEndian"
+            ))
+        }
     };
-    let encoding = Encoding { header: HeaderType::from_attribute(root.attr("header_type"))?, order, compressor: Compressor::from_attribute(root.attr("compressor"))? };
-    Ok((File { bytes, encoding, appended }, root))
+    let encoding = Encoding {
+        header: HeaderType::from_attribute(root.attr("header_type"))?,
+        order,
+        compressor: Compressor::from_attribute(root.attr("compressor"))?,
+    };
+    Ok((
+        File {
+            bytes,
+            encoding,
+            appended,
+        },
+        root,
+    ))
 }
 
 pub fn read(bytes: &[u8], path: &Path) -> Result<VtkData, String> {
@@ -334,22 +511,42 @@ pub fn read(bytes: &[u8], path: &Path) -> Result<VtkData, String> {
     let mut data = match kind.strip_prefix('P') {
         Some(serial) if SERIAL_TYPES.contains(&serial) => read_parallel(grid, serial, path)?,
         _ if kind == "UnstructuredGrid" => {
-            let pieces: Vec<VtkData> = grid.children_named("Piece").map(|p| file.unstructured_piece(p)).collect::<Result<_, _>>()?;
+            let pieces: Vec<VtkData> = grid
+                .children_named("Piece")
+                .map(|p| file.unstructured_piece(p))
+                .collect::<Result<_, _>>()?;
             if pieces.is_empty() {
                 return Err("<UnstructuredGrid> has no <Piece>".into());
             }
             merge_unstructured(pieces)
         }
         _ if SERIAL_TYPES.contains(&kind) => {
-            let pieces: Vec<StructuredPiece> = grid.children_named("Piece").map(|p| file.structured_piece(grid, p)).collect::<Result<_, _>>()?;
+            let pieces: Vec<StructuredPiece> = grid
+                .children_named("Piece")
+                .map(|p| file.structured_piece(grid, p))
+                .collect::<Result<_, _>>()?;
             let whole = match grid.numbers("WholeExtent")? {
                 Some(whole) => whole,
-                None => pieces.first().ok_or_else(|| format!("<{kind}> has no <Piece>"))?.extent,
+                None => {
+                    pieces
+                        .first()
+                        .ok_or_else(|| format!("<{kind}> has no <Piece>"))?
+                        .extent
+                }
             };
             assemble_structured(whole, pieces)?
         }
-        _ if kind == "PolyData" => return Err("a VTK PolyData file holds surfaces, lines and points only, no volume cells".into()),
-        _ => return Err(format!("VTK XML type {kind:?} is not read here (read: {}, and their parallel P- files)", SERIAL_TYPES.join(", "))),
+        _ if kind == "PolyData" => {
+            return Err(
+                "a VTK PolyData file holds surfaces, lines and points only, no volume cells".into(),
+            )
+        }
+        _ => {
+            return Err(format!(
+                "VTK XML type {kind:?} is not read here (read: {}, and their parallel P- files)",
+                SERIAL_TYPES.join(", ")
+            ))
+        }
     };
     let mut notes = Vec::new();
     file.field_data_notes(grid, &mut notes);
@@ -361,7 +558,10 @@ pub fn read(bytes: &[u8], path: &Path) -> Result<VtkData, String> {
 /// A parallel file (PUnstructuredGrid, ...): its piece files, read and joined.
 fn read_parallel(grid: &Element, serial: &str, path: &Path) -> Result<VtkData, String> {
     let folder = path.parent().unwrap_or(Path::new("."));
-    let sources: Vec<&str> = grid.children_named("Piece").map(|p| p.required("Source")).collect::<Result<_, _>>()?;
+    let sources: Vec<&str> = grid
+        .children_named("Piece")
+        .map(|p| p.required("Source"))
+        .collect::<Result<_, _>>()?;
     if sources.is_empty() {
         return Err(format!("<P{serial}> lists no <Piece> files"));
     }
@@ -369,11 +569,15 @@ fn read_parallel(grid: &Element, serial: &str, path: &Path) -> Result<VtkData, S
     let mut structured = Vec::new();
     for source in sources {
         let piece_path = folder.join(source);
-        let bytes = std::fs::read(&piece_path).map_err(|e| format!("cannot read its piece file {} ({e})", piece_path.display()))?;
+        let bytes = std::fs::read(&piece_path)
+            .map_err(|e| format!("cannot read its piece file {} ({e})", piece_path.display()))?;
         let context = |e: String| format!("piece file {}: {e}", piece_path.display());
         let (file, root) = open(&bytes).map_err(context)?;
         if root.attr("type") != Some(serial) {
-            return Err(context(format!("its type is {:?}, the parallel file's pieces are {serial}", root.attr("type").unwrap_or(""))));
+            return Err(context(format!(
+                "its type is {:?}, the parallel file's pieces are {serial}",
+                root.attr("type").unwrap_or("")
+            )));
         }
         let piece_grid = root.required_child(serial).map_err(context)?;
         for piece in piece_grid.children_named("Piece") {
@@ -387,6 +591,8 @@ fn read_parallel(grid: &Element, serial: &str, path: &Path) -> Result<VtkData, S
     if serial == "UnstructuredGrid" {
         return Ok(merge_unstructured(unstructured));
     }
-    let whole = grid.numbers("WholeExtent")?.ok_or_else(|| format!("<P{serial}> has no WholeExtent attribute"))?;
+    let whole = grid
+        .numbers("WholeExtent")?
+        .ok_or_else(|| format!("<P{serial}> has no WholeExtent attribute"))?;
     assemble_structured(whole, structured)
 }
