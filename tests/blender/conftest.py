@@ -9,6 +9,7 @@ user installs it. Which lines run which tests: ENVIRONMENTS and FULL_LINES below
 Blender binaries: test_distribution_blender.py.
 """
 
+import fcntl
 import inspect
 import json
 import os
@@ -71,15 +72,25 @@ def blender_python(line):
 
 
 @pytest.fixture(scope="session")
-def extension_zip():
+def extension_zip(tmp_path_factory):
     """The Linux x64 zip (the last line build_extension.sh prints); the other platforms' zips,
-    built by the same run, lie beside it in dist/."""
+    built by the same run, lie beside it in dist/. Built once per test run: under pytest -n the
+    workers share a lock and a note of the zip in the run's common temporary folder, so that no
+    worker rebuilds dist/ while another one's Blender installs from it."""
     if not (REPO / ".venv" / "bin" / "maturin").exists():
         pytest.skip("no .venv to build the core wheels with; run tools/setup.sh")
-    built = subprocess.run(["bash", str(REPO / "tools" / "build_extension.sh")], cwd=REPO,
-                           capture_output=True, text=True)
-    assert built.returncode == 0, f"build_extension.sh failed:\n{built.stdout}\n{built.stderr}"
-    return Path(built.stdout.strip().splitlines()[-1]).resolve()
+    shared = tmp_path_factory.getbasetemp()  # the run's folder (under -n: each worker's, in the run's)
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        shared = shared.parent
+    with open(shared / "extension_zip.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        note = shared / "extension_zip.txt"
+        if not note.exists():
+            built = subprocess.run(["bash", str(REPO / "tools" / "build_extension.sh")], cwd=REPO,
+                                   capture_output=True, text=True)
+            assert built.returncode == 0, f"build_extension.sh failed:\n{built.stdout}\n{built.stderr}"
+            note.write_text(str(Path(built.stdout.strip().splitlines()[-1]).resolve()))
+        return Path(note.read_text())
 
 
 class BlenderLine:
