@@ -52,6 +52,9 @@ class CellcastRenderEngine(bpy.types.RenderEngine):
     def draw_preview_image(self, cache, scene, width, height, image):
         viewport_draw.draw_image(self, cache, scene, width, height, image)
 
+    def draw_preview_surfaces(self, cache, surfaces, background, region_3d):
+        viewport_draw.draw_surfaces(cache, surfaces, background, region_3d)
+
     def draw_preview_legends(self, cache, scene, legends, frame):
         viewport_draw.draw_legends(self, cache, scene, legends, frame)
 

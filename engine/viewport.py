@@ -5,6 +5,7 @@ What to render and when is preview_worker.py's (no bpy); drawing is viewport_dra
 its only user of gpu.
 """
 
+import dataclasses
 import traceback
 import weakref
 
@@ -12,7 +13,7 @@ import bpy
 from bpy_extras import view3d_utils
 
 from ..export.errors import SceneError, short_message
-from ..export.snapshot import snapshot_scene
+from ..export.snapshot import picture_background, snapshot_scene
 from ..export.views import viewport_view
 from . import viewport_draw
 from .preview_worker import PreviewWorker
@@ -28,11 +29,15 @@ class ViewportSession:
     """
 
     def __init__(self, engine, worker=None):
+        self.engine = weakref.ref(engine)  # weakly: the engine holds the session
         self.worker = worker or PreviewWorker()
         self.redraw_timer = RedrawTimer(self.worker, engine)
         self.draw_cache = viewport_draw.DrawCache()
         self.legend_cache = viewport_draw.LegendCache()
+        self.surface_cache = viewport_draw.SurfaceCache()
         self.legends = ()  # the newest snapshot's volumes' legends (F12's)
+        # (surfaces, background) drawn under the image when the rays meet surfaces, else None
+        self.underlay = None
         self.status = None  # the status text shown (update_stats has no getter)
         _sessions.add(self)
 
@@ -41,8 +46,15 @@ class ViewportSession:
         new snapshot; a new request starts only if something that shows changed."""
         started = False
         self.legends = ()
+        self.underlay = None
         try:
             snapshot = snapshot_scene(depsgraph)
+            if not snapshot.surfaces.empty:
+                # The surfaces the rays stop at are drawn under the volumes, so a cut volume
+                # never shows an unexplained hole: the image is the volumes alone then, laid
+                # over the surfaces and the background (draw).
+                self.underlay = (snapshot.surfaces, picture_background(depsgraph.scene))
+                snapshot = dataclasses.replace(snapshot, background=None)
             started = self.worker.set_snapshot(snapshot)
             self.legends = tuple(v.legend for v in snapshot.volumes if v.legend is not None)
         except SceneError as error:
@@ -68,6 +80,8 @@ class ViewportSession:
         self.show_status(engine)
         image = self.worker.image()
         if image is not None:
+            if self.underlay is not None:
+                engine.draw_preview_surfaces(self.surface_cache, *self.underlay, context.region_data)
             engine.draw_preview_image(self.draw_cache, depsgraph.scene, region.width, region.height, image)
             if self.legends and not self.worker.error:
                 engine.draw_preview_legends(self.legend_cache, depsgraph.scene, self.legends, legend_frame(context))
@@ -91,6 +105,7 @@ class ViewportSession:
         self.redraw_timer.stop()
         self.draw_cache.free()
         self.legend_cache.free()
+        self.surface_cache.free()
         return self.worker.close()
 
 
@@ -118,6 +133,37 @@ def statuses():
     """The status text of each open viewport preview (Blender keeps update_stats' text with no
     getter): what a script, or the window tests, can read of what the viewport says."""
     return [s.status for s in list(_sessions) if not s.worker.closed]
+
+
+# The colour ramps' stops: a volume's ramp lives in a node group of its own
+# (volume_object/transfer_function.py) that the scene's depsgraph does not depend on, so a
+# stop moved by a script (or a drag that tags nothing) brings no view_update. The message bus,
+# which every RNA change publishes (from the UI and from Python alike), tells each open
+# preview to take a new snapshot; an unchanged snapshot starts no render.
+_RAMP_OWNER = object()
+
+
+def watch_ramps():
+    for key in (bpy.types.ColorRamp, bpy.types.ColorRampElement):
+        bpy.msgbus.subscribe_rna(key=key, owner=_RAMP_OWNER, args=(), notify=_ramps_changed)
+
+
+def unwatch_ramps():
+    bpy.msgbus.clear_by_owner(_RAMP_OWNER)
+
+
+@bpy.app.handlers.persistent
+def watch_ramps_after_load(*_args):
+    """Blender clears every message bus subscription when it opens a file."""
+    watch_ramps()
+
+
+def _ramps_changed():
+    for session in list(_sessions):
+        engine = session.engine()
+        if engine is not None and not session.worker.closed:
+            engine.tag_update()
+            engine.tag_redraw()
 
 
 class RedrawTimer:

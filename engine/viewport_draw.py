@@ -1,5 +1,6 @@
-"""Drawing the viewport preview's image and the volumes' colour legends over it (the volumes'
-wireframe in other shadings is volume_object/wireframe.py's).
+"""Drawing the viewport preview: the scene's surfaces under the volumes' image, the image,
+and the volumes' colour legends over it (the volumes' wireframe in other shadings is
+volume_object/wireframe.py's).
 
 In background mode `gpu` imports but every drawing call raises, so it is imported inside
 the drawing function, never at module level. What to draw is decided in preview.py.
@@ -80,6 +81,120 @@ def _legend_key(item):
             tuple(item.position), item.size)
 
 
+class SurfaceCache:
+    """The batch of the surfaces drawn last, one flat triangle per surface triangle with its
+    normal and colour; made again only when the surfaces or their colours change."""
+
+    def __init__(self):
+        self.surfaces = None  # the Surfaces the batch was made of (a snapshot's: new each update)
+        self.key = None
+        self.batch = None
+        self.shader = None
+        self.made = 0
+
+    def batch_for(self, surfaces):
+        if surfaces is not self.surfaces:
+            self.surfaces = surfaces
+            key = (surfaces.key, surfaces.colors.tobytes())
+            if key != self.key:
+                self.key, self.batch = key, None
+        if self.batch is None:
+            self.shader = self.shader or _surface_shader()
+            self.batch = _surface_batch(self.shader, surfaces)
+            self.made += 1
+        return self.shader, self.batch
+
+    def free(self):
+        self.surfaces = self.key = self.batch = self.shader = None
+
+
+def flat_triangles(surfaces):
+    """{"pos", "nor", "color"}: (3T, 3) float32 corners of each triangle, its unit normal
+    (zero for a triangle without area), and at each corner (3T, 4) its colour and whether
+    light shades it (Surfaces.colors)."""
+    corners = surfaces.points[surfaces.triangles]
+    normals = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    lengths = np.linalg.norm(normals, axis=1, keepdims=True)
+    normals = np.divide(normals, lengths, out=np.zeros_like(normals), where=lengths > 0.0)
+    return {"pos": corners.reshape(-1, 3).astype(np.float32),
+            "nor": np.repeat(normals, 3, axis=0).astype(np.float32),
+            "color": np.repeat(np.asarray(surfaces.colors, dtype=np.float32), 3, axis=0)}
+
+
+# The surfaces' shading: an emitting surface in its colour, as every renderer shows it; the
+# others lit from the eye, as Solid shading's default studio light and the headlight of most
+# previews, two-sided (a mesh's inside shows as its outside does), with an ambient floor so
+# that a surface seen edge-on is still told from the background.
+SURFACE_AMBIENT = 0.25
+_SURFACE_VERTEX = """
+void main()
+{
+  vec3 to_eye = perspective > 0.5 ? -(view * vec4(pos, 1.0)).xyz : vec3(0.0, 0.0, 1.0);
+  float facing = abs(dot(normalize((view * vec4(nor, 0.0)).xyz), normalize(to_eye)));
+  shaded = vec4(color.rgb * mix(1.0, ambient + (1.0 - ambient) * facing, color.a), 1.0);
+  gl_Position = view_projection * vec4(pos, 1.0);
+}
+"""
+_SURFACE_FRAGMENT = """
+void main()
+{
+  frag_color = shaded;
+}
+"""
+
+
+def _surface_shader():
+    import gpu  # here: see the module's docstring
+
+    info = gpu.types.GPUShaderCreateInfo()
+    info.push_constant('MAT4', "view_projection")
+    info.push_constant('MAT4', "view")
+    info.push_constant('FLOAT', "perspective")
+    info.push_constant('FLOAT', "ambient")
+    info.vertex_in(0, 'VEC3', "pos")
+    info.vertex_in(1, 'VEC3', "nor")
+    info.vertex_in(2, 'VEC4', "color")
+    interface = gpu.types.GPUStageInterfaceInfo("cellcast_surface")
+    interface.smooth('VEC4', "shaded")
+    info.vertex_out(interface)
+    info.fragment_out(0, 'VEC4', "frag_color")
+    info.vertex_source(_SURFACE_VERTEX)
+    info.fragment_source(_SURFACE_FRAGMENT)
+    return gpu.shader.create_from_info(info)
+
+
+def _surface_batch(shader, surfaces):
+    from gpu_extras.batch import batch_for_shader
+
+    return batch_for_shader(shader, 'TRIS', flat_triangles(surfaces))
+
+
+def draw_surfaces(cache, surfaces, background, region_3d):
+    """Clear the view to `background` (scene-linear RGB; None, with transparent film, leaves
+    what Blender drew) and draw the surfaces through the viewport's own matrices, depth
+    tested among themselves: what the volumes' image (whose rays stop at the same surfaces)
+    is then laid over, premultiplied, as F12 lays the volumes over the surfaces' render."""
+    import gpu  # here: see the module's docstring
+
+    framebuffer = gpu.state.active_framebuffer_get()
+    framebuffer.clear(color=None if background is None else (*background, 1.0), depth=1.0)
+    if surfaces.empty:
+        return
+    shader, batch = cache.batch_for(surfaces)
+    gpu.state.depth_test_set('LESS_EQUAL')
+    gpu.state.depth_mask_set(True)
+    try:
+        shader.bind()
+        shader.uniform_float("view_projection", region_3d.window_matrix @ region_3d.view_matrix)
+        shader.uniform_float("view", region_3d.view_matrix)
+        shader.uniform_float("perspective", 1.0 if region_3d.is_perspective else 0.0)
+        shader.uniform_float("ambient", SURFACE_AMBIENT)
+        batch.draw(shader)
+    finally:
+        gpu.state.depth_mask_set(False)
+        gpu.state.depth_test_set('NONE')
+
+
 def _texture(width, height, pixels):
     """An RGBA16F texture of width x height float32 RGBA `pixels` (flat), rows from the bottom."""
     import gpu  # here: see the module's docstring
@@ -108,13 +223,15 @@ def draw_legends(engine, cache, scene, legends, frame):
 
 def draw_image(engine, cache, scene, width, height, image):
     """Draw `image` stretched over the width x height region: opaque (the volumes over the
-    World's colour, as F12 renders them) or, with transparent film, premultiplied over what
-    Blender draws behind a render engine's view (the transparency checkerboard).
+    World's colour, as F12 renders them), or premultiplied over the surfaces draw_surfaces
+    drew, or, with transparent film, over what Blender draws behind a render engine's view
+    (the transparency checkerboard).
 
     The display-space shader only samples the texture: the viewport's buffer is scene
     linear, and Blender applies the scene's view transform, look, exposure, gamma and curves
-    to all of it afterwards, as it does to Cycles' and EEVEE's views. So the background must
-    already be in the pixels (composited in linear light, as F12 does), not drawn under them."""
+    to all of it afterwards, as it does to Cycles' and EEVEE's views. So what lies under the
+    image (the World's colour, the surfaces) is scene linear too, composited in linear light
+    as F12 composites it."""
     import gpu  # here: see the module's docstring
     from gpu_extras.presets import draw_texture_2d
 

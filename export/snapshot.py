@@ -119,6 +119,14 @@ def _background(scene):
     return world_background(scene.world) if scene.world is not None else (0.0, 0.0, 0.0)
 
 
+def picture_background(scene):
+    """The background of the picture F12 makes of `scene`: with Composite over Surfaces set
+    up, the Surfaces scene's (its film and World lie behind the volumes there), else the
+    scene's own (scene-linear RGB, or None with transparent film)."""
+    surfaces = scene.cellcast.surface_scene
+    return _background(surfaces if surfaces is not None else scene)
+
+
 def _coloured(mapping, rgb):
     """`mapping` with every entry of its table coloured `rgb`, its opacity kept."""
     table, value_range = mapping

@@ -16,6 +16,8 @@ import numpy as np
 
 # Object types whose evaluated geometry converts to a mesh (Object.to_mesh).
 GEOMETRY_TYPES = {'MESH', 'CURVE', 'SURFACE', 'FONT', 'META'}
+# A triangle without a material: Blender's default surface colour (its default material's), lit.
+NO_MATERIAL_COLOR = (0.8, 0.8, 0.8, 1.0)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -23,14 +25,19 @@ class Surfaces:
     points: np.ndarray  # (N, 3) float64, world space
     triangles: np.ndarray  # (T, 3) int64 indices into points
     key: bytes  # a digest of both: equal exactly when the surfaces did not change
+    # (T, 4) float32 of each triangle's material: its scene-linear colour and 1 where light
+    # shades it (0: it emits that colour): what the viewport preview draws the surfaces in
+    # (engine/viewport_draw.py); not in `key`, the rays do not depend on it.
+    colors: np.ndarray = None
 
     @property
     def empty(self):
         return len(self.triangles) == 0
 
 
-def local_triangles(obj):
-    """(points (N, 3) float64, triangles (T, 3) int64) of an evaluated object's geometry."""
+def local_triangles(obj, with_colors=False):
+    """(points (N, 3) float64, triangles (T, 3) int64) of an evaluated object's geometry, and
+    with_colors the (T, 4) float32 material_color of each triangle's material."""
     mesh = obj.to_mesh()
     try:
         mesh.calc_loop_triangles()
@@ -38,9 +45,41 @@ def local_triangles(obj):
         mesh.vertices.foreach_get("co", points)
         triangles = np.empty(len(mesh.loop_triangles) * 3, dtype=np.int64)
         mesh.loop_triangles.foreach_get("vertices", triangles)
+        if with_colors:
+            slots = np.array([material_color(slot.material) for slot in obj.material_slots] or [NO_MATERIAL_COLOR],
+                             dtype=np.float32)
+            material = np.empty(len(mesh.loop_triangles), dtype=np.int32)
+            mesh.loop_triangles.foreach_get("material_index", material)
+            colors = slots[np.clip(material, 0, len(slots) - 1)]
     finally:
         obj.to_mesh_clear()
+    if with_colors:
+        return points.reshape(-1, 3), triangles.reshape(-1, 3), colors
     return points.reshape(-1, 3), triangles.reshape(-1, 3)
+
+
+def material_color(material):
+    """(r, g, b, lit) of a material as a preview draws it: an Emission shader feeding its
+    Material Output emits its Color times Strength (lit 0: as every renderer shows it); another
+    shader is lit, in its Base Color (or Color); where those inputs are linked to what this
+    cannot evaluate (a texture), in the material's viewport display colour, as Solid shading."""
+    if material is None:
+        return NO_MATERIAL_COLOR
+    shader = None
+    # use_nodes is gone in Blender 5 (materials always use nodes there).
+    if material.node_tree is not None and getattr(material, "use_nodes", True):
+        output = next((n for n in material.node_tree.nodes if n.type == 'OUTPUT_MATERIAL' and n.is_active_output), None)
+        surface = output.inputs["Surface"] if output is not None else None
+        if surface is not None and surface.is_linked:
+            shader = surface.links[0].from_node
+    if shader is not None and shader.type == 'EMISSION':
+        color, strength = shader.inputs["Color"], shader.inputs["Strength"]
+        if not (color.is_linked or strength.is_linked):
+            return (*(float(c) * float(strength.default_value) for c in color.default_value[:3]), 0.0)
+    color = shader and (shader.inputs.get("Base Color") or shader.inputs.get("Color"))
+    if color is not None and not color.is_linked:
+        return (*(float(c) for c in color.default_value[:3]), 1.0)
+    return (*(float(c) for c in material.diffuse_color[:3]), 1.0)
 
 
 def _is_surface(instance):
@@ -53,30 +92,31 @@ def scene_surfaces(depsgraph):
     """Surfaces of every object of `depsgraph` that renders (the render depsgraph holds only
     what is visible: hide_render, excluded collections and disabled instancers never get here)."""
     local = {}  # the geometry of each evaluated object data, shared by its instances
-    all_points, all_triangles, count = [], [], 0
+    all_points, all_triangles, all_colors, count = [], [], [], 0
     for instance in depsgraph.object_instances:
         if not _is_surface(instance):
             continue
         obj = instance.object
         key = (obj.original.name, obj.data.as_pointer() if obj.data is not None else 0)
         if key not in local:
-            local[key] = local_triangles(obj)
-        points, triangles = local[key]
+            local[key] = local_triangles(obj, with_colors=True)
+        points, triangles, colors = local[key]
         if len(triangles) == 0:
             continue
         matrix = np.array(instance.matrix_world, dtype=np.float64)
         all_points.append(points @ matrix[:3, :3].T + matrix[:3, 3])
         all_triangles.append(triangles + count)
+        all_colors.append(colors)
         count += len(points)
     if not all_triangles:
         return NO_SURFACES
-    return _surfaces(np.concatenate(all_points), np.concatenate(all_triangles))
+    return _surfaces(np.concatenate(all_points), np.concatenate(all_triangles), np.concatenate(all_colors))
 
 
-def _surfaces(points, triangles):
+def _surfaces(points, triangles, colors):
     digest = hashlib.blake2b(points.tobytes(), digest_size=16)
     digest.update(triangles.tobytes())
-    return Surfaces(points, triangles, digest.digest())
+    return Surfaces(points, triangles, digest.digest(), colors)
 
 
-NO_SURFACES = _surfaces(np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64))
+NO_SURFACES = _surfaces(np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64), np.zeros((0, 4), dtype=np.float32))

@@ -469,3 +469,70 @@ def test_volume_draws_no_cage_in_rendered_shading(blender):
     assert found["faces"] == 6 * 16 * 2
     assert found["edges"] == 12 * 4, "a cube's 12 edges, each split at the 4 grid steps"
     assert found["corners"] == 8 + 12 * 3
+
+
+def preview_among_surfaces(cube_path):
+    """(In Blender) A cube volume before an emitting backdrop and beside a lit box, in an orange
+    World, seen through the camera by a ViewportSession: what it hands the engine to draw under
+    the image (the surfaces' colours, the background), the image, and F12's Combined pass."""
+    import bpy
+    from scene_helpers import addon_module, camera_region_3d, preview_scene, world_background
+
+    width, height = 48, 36
+    scene, camera_object, obj = preview_scene(cube_path, width, height, CAMERAS["perspective"])
+    scene.render.film_transparent = False
+    world_background(scene, [0.8, 0.3, 0.05], 1.5)
+    glow, paint = bpy.data.materials.new("Glow"), bpy.data.materials.new("Paint")
+    if bpy.app.version < (5, 0, 0):
+        glow.use_nodes = paint.use_nodes = True  # 5.0+: a material always uses its nodes
+    nodes = glow.node_tree.nodes
+    nodes.remove(nodes["Principled BSDF"])
+    emission = nodes.new("ShaderNodeEmission")
+    emission.inputs["Color"].default_value = (0.2, 0.4, 0.6, 1.0)
+    emission.inputs["Strength"].default_value = 2.0
+    glow.node_tree.links.new(emission.outputs["Emission"], nodes["Material Output"].inputs["Surface"])
+    paint.node_tree.nodes["Principled BSDF"].inputs["Base Color"].default_value = (0.1, 0.7, 0.2, 1.0)
+    # The backdrop: a plane facing the camera (its -Y) 3 units behind the cube's centre; the box
+    # off to the side.
+    bpy.ops.mesh.primitive_plane_add(size=30.0, location=(0.0, 3.0, 0.0), rotation=(np.pi / 2, 0.0, 0.0))
+    bpy.context.object.data.materials.append(glow)
+    bpy.ops.mesh.primitive_cube_add(size=0.5, location=(-1.8, 0.0, 0.0))
+    bpy.context.object.data.materials.append(paint)
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+
+    class Engine(recording_engine(addon_module("engine.render_engine").CellcastRenderEngine).__class__):
+        def draw_preview_surfaces(self, cache, surfaces, background, region_3d):
+            self.under = {"colors": np.unique(surfaces.colors, axis=0).tolist(), "triangles": len(surfaces.triangles),
+                          "background": background}
+
+    engine = Engine()
+    session = addon_module("engine.viewport").ViewportSession(engine)
+    engine.viewport = session
+    region = types.SimpleNamespace(width=width, height=height)
+    context = types.SimpleNamespace(region=region, region_data=camera_region_3d(camera_object, width, height), scene=scene)
+    session.update_scene(engine, depsgraph)
+    session.draw(engine, context, depsgraph)
+    idle = session.worker.wait_idle(60)
+    session.draw(engine, context, depsgraph)
+    image = session.worker.image()
+    session.free()
+    f12 = addon_module("export.snapshot").snapshot_scene(bpy.context.evaluated_depsgraph_get())
+    return {"idle": idle, "final": image.final, "under": engine.under, "rgba": image.rgba.tolist(),
+            "f12_background": list(f12.background)}
+
+
+def test_surfaces_are_drawn_under_the_preview(blender, cube):
+    """The surfaces that stop the rays are drawn in the Cellcast view (never an unexplained
+    hole): the session hands the engine every surface triangle with its material's colour
+    (emitting: Color x Strength, unlit; otherwise the Base Color, lit) and the World's colour, and the image to lay over them is the volume alone,
+    premultiplied (alpha 0 where a ray meets no volume), F12's background left as it was."""
+    found = blender.run(preview_among_surfaces, cube_path=cube)
+    assert found["idle"] and found["final"]
+    under = found["under"]
+    assert under["triangles"] == 2 + 12  # the plane's two triangles, the box's twelve
+    assert np.allclose(under["colors"], [[0.1, 0.7, 0.2, 1.0], [0.4, 0.8, 1.2, 0.0]], atol=1e-6), under["colors"]
+    assert under["background"] == pytest.approx([1.2, 0.45, 0.075], abs=1e-6)
+    rgba = np.array(found["rgba"])
+    assert rgba[0, 0].tolist() == [0.0, 0.0, 0.0, 0.0], "a ray that meets no volume: nothing"
+    assert rgba[..., 3].max() > 0.5, "the volume shows"
+    assert found["f12_background"] == pytest.approx([1.2, 0.45, 0.075], abs=1e-6), "F12 keeps its background"

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from fixtures.volume_files import write_gradient_cube
+from fixtures.volume_files import write_bad_cells, write_gradient_cube
 
 REPO = Path(__file__).resolve().parents[2]
 CHROOT = REPO / "tools" / "debian_chroot.sh"
@@ -58,6 +58,7 @@ def run_session(suite, out):
     work.mkdir()
     (work / zip_path.name).write_bytes(zip_path.read_bytes())
     vtu = write_gradient_cube(out / "cube.vtu", 1.0, n=6)
+    write_bad_cells(out / "bad_cells.vtu")  # window_checks.py's BAD_MESH
     script = (f"Xvfb :{display} -screen 0 {SCREEN[0]}x{SCREEN[1]}x24 >/dev/null 2>&1 & xvfb=$!; sleep 2; "
               f"timeout {SESSION_TIMEOUT_S - 60} blender -p 0 0 {SCREEN[0]} {SCREEN[1]} --factory-startup "
               f"--python {Path(__file__).parent / 'viewport_window.py'} -- "

@@ -53,19 +53,12 @@ def test_orbit_and_zoom_stay_responsive(window_run):
 
 
 def test_edits_are_followed(window_run):
-    """Check 3: each density step and the preset show within a second."""
+    """Check 3: each density step, each colour-ramp stop moved (by a script: no depsgraph
+    update reaches the engine then, the message bus does) and the preset show within a second."""
     _, _, checks = window_run
+    assert [name for name, _, _ in checks["edits"]].count("ramp stop") == 3
     for name, seconds, status in checks["edits"]:
-        if name == "ramp stop":
-            continue  # see test_ramp_stop_moved_from_python_is_followed
         assert seconds is not None and seconds < 1.0, (name, seconds, status)
-
-
-@pytest.mark.xfail(strict=True, reason="a ramp stop moved by a Python assignment (even with its node tree "
-                                       "tagged) reaches no view_update; the ramp widget's drag was followed by hand")
-def test_ramp_stop_moved_from_python_is_followed(window_run):
-    _, _, checks = window_run
-    assert all(seconds is not None for name, seconds, _ in checks["edits"] if name == "ramp stop")
 
 
 def test_idle_when_nothing_changes(window_run):
@@ -77,11 +70,14 @@ def test_idle_when_nothing_changes(window_run):
 
 
 def test_errors_shown_and_cleared(window_run):
-    """Check 5: a missing file and an unknown field: the status says why (naming the file or
-    the field), the volume is gone (the camera frame one flat colour); fixed, it is back."""
+    """Check 5: a missing file, an unknown field and a mesh that fails to build: the status
+    says why (naming the file or the field; the bad cell and the point it names), the volume
+    is gone (the camera frame one flat colour); fixed, it is back."""
     out, _, checks = window_run
     pictures = shots(out)
     good = pictures["errors_good"]
+    assert sorted(checks["errors"]) == ["mesh_fails_to_build", "missing_file", "unknown_field"]
+    assert re.search(r"cell 1 refers to vertex 9", checks["errors"]["mesh_fails_to_build"]["status"])
     for name, measured in checks["errors"].items():
         assert measured["status"].startswith("Cellcast: ") and measured["bad"].split("/")[-1] in measured["status"], measured
         broken = pictures[f"errors_{name}"].astype(np.int16)

@@ -53,6 +53,38 @@ def test_camera_view_matches_f12(window_run, case):
     assert difference.max() <= 2, f"{case}: up to {difference.max():.1f}/255 off F12"
 
 
+def test_composite_preview_shows_the_surfaces(window_run):
+    """With Composite over Surfaces (Cycles), Rendered shading shows the surfaces under the
+    volume as F12's composite has them: a backdrop behind the volume seen through it, a ball
+    in front hiding part of it. Every pixel away from an edge (where F12's 3 x 3 neighbours
+    differ by more than 3/255: edges are anti-aliased in Cycles, not in the preview) within
+    4/255 of F12, those of the ball and of the backdrop through the volume among them."""
+    out, frames, _ = window_run
+    frame, _ = frames["surfaces"]
+    shot = np.asarray(Image.open(out / "surfaces.viewport.png").convert("RGB"), dtype=np.float64)
+    f12 = np.asarray(Image.open(out / "surfaces.f12.png").convert("RGB"), dtype=np.float64)
+    expected, ys, xs = f12_at_screen_pixels(f12, frame)
+    seen = shot[ys[0]:ys[-1] + 1, xs[0]:xs[-1] + 1]
+    height, width = expected.shape[:2]
+    neighbours = np.stack([expected[1 + dy:height - 1 + dy, 1 + dx:width - 1 + dx]
+                           for dy in (-1, 0, 1) for dx in (-1, 0, 1)])
+    flat = np.zeros((height, width), dtype=bool)
+    flat[1:-1, 1:-1] = (np.ptp(neighbours, axis=0).max(axis=-1) <= 3)
+    flat[:EDGE + 1], flat[-EDGE - 1:], flat[:, :EDGE + 1], flat[:, -EDGE - 1:] = False, False, False, False
+    difference = np.abs(seen - expected).max(axis=-1)
+    # sRGB of the emitted colours through Standard (viewport_window.py's BALL and BACKDROP).
+    ball = (np.abs(expected - [231, 179, 63]).max(axis=-1) <= 4) & flat
+    backdrop = (np.abs(expected - [89, 149, 203]).max(axis=-1) <= 4) & flat
+    volume = flat & ~ball & ~backdrop
+    assert ball.sum() > 300, "the ball shows in F12"
+    assert backdrop.sum() > 300, "the backdrop shows in F12 around the volume"
+    assert volume.sum() > 3000, "the volume shows over the backdrop in F12"
+    assert flat.mean() > 0.8, "most of the frame is away from edges"
+    assert difference[ball].max() <= 4, f"the ball in front: up to {difference[ball].max():.0f}/255 off F12"
+    assert difference[volume].max() <= 4, f"the volume over the backdrop: up to {difference[volume].max():.0f}/255 off F12"
+    assert difference[flat].max() <= 4, f"up to {difference[flat].max():.0f}/255 off F12 away from edges"
+
+
 def inside_frame(out, frames, name):
     """The screenshot `name`'s pixels inside the camera frame, EDGE pixels in from its edge."""
     (left, top, right, bottom), _ = frames[name]

@@ -6,6 +6,8 @@ at the same resolution, with where the camera frame lies in the screenshot.
 Usage: blender -p 0 0 W H --factory-startup --python viewport_window.py -- ZIP OUT_DIR CASES_JSON VTU
 Then, with overlays on, Rendered shading with the volume not selected and selected, and Solid
 shading: cage_rendered.png, cage_rendered_selected.png, cage_solid.png.
+Then Composite over Surfaces (Cycles) with emitting surfaces behind and in front of the volume:
+surfaces.viewport.png and surfaces.f12.png.
 Then window_checks.py's checks 1-6 (VTU: a volume file for the error check): checks.json,
 shots.npz, viewport_rendered.png.
 Writes OUT_DIR/<case>.viewport.png, <case>.f12.png, frames.json, then quits; on any error
@@ -80,6 +82,64 @@ def apply_case(case):
     background.inputs["Strength"].default_value = case.get("strength", 1.0)
 
 
+# The composite preview's surfaces: emitting, so that Cycles' F12 shows each in its colour
+# exactly (no light, no noise) and the viewport draws them so too: a backdrop behind the volume
+# (seen through it) and a ball between the camera and the volume (hiding part of it).
+BACKDROP = (0.10, 0.30, 0.60)
+BALL = (0.80, 0.45, 0.05)
+
+
+def emitting(name, color):
+    material = bpy.data.materials.new(name)
+    if bpy.app.version < (5, 0, 0):
+        material.use_nodes = True  # 5.0+: a material always uses its nodes
+    nodes = material.node_tree.nodes
+    nodes.remove(nodes["Principled BSDF"])
+    emission = nodes.new("ShaderNodeEmission")
+    emission.inputs["Color"].default_value = (*color, 1.0)
+    material.node_tree.links.new(emission.outputs["Emission"], nodes["Material Output"].inputs["Surface"])
+    return material
+
+
+def composite_preview(frames):
+    """Composite over Surfaces (Cycles) with a backdrop behind the volume and a ball in front:
+    the Rendered viewport (surfaces.viewport.png) and F12's composite (surfaces.f12.png)."""
+    from mathutils import Vector
+
+    apply_case(CASES[0])
+    scene = bpy.context.scene
+    space = view3d()[1].spaces.active
+    space.shading.type = 'RENDERED'
+    overlays, space.overlay.show_overlays = space.overlay.show_overlays, False
+    active = bpy.context.view_layer.objects.active
+    to_camera = scene.camera.location.normalized()
+    bpy.ops.mesh.primitive_plane_add(size=12.0, location=-1.6 * to_camera)
+    backdrop = bpy.context.object
+    backdrop.rotation_euler = to_camera.to_track_quat('Z', 'Y').to_euler()
+    backdrop.data.materials.append(emitting("Backdrop", BACKDROP))
+    bpy.ops.mesh.primitive_uv_sphere_add(radius=0.35, location=2.0 * to_camera + Vector((0.35, 0.3, 0.25)))
+    ball = bpy.context.object
+    ball.data.materials.append(emitting("Ball", BALL))
+    bpy.ops.object.shade_smooth()
+    bpy.ops.cellcast.composite_surfaces(engine='CYCLES')
+    started = time.monotonic()
+    yield 0.5
+    while not preview_final():
+        assert time.monotonic() - started < 60, "surfaces: the preview never finished"
+        yield 0.2
+    yield 1.0
+    subprocess.run(["import", "-window", "root", str(OUT / "surfaces.viewport.png")], check=True)
+    frames["surfaces"] = camera_frame()
+    bpy.ops.render.render()
+    bpy.data.images["Render Result"].save_render(str(OUT / "surfaces.f12.png"))
+    bpy.ops.cellcast.composite_surfaces_remove()
+    for obj in (backdrop, ball):
+        bpy.data.objects.remove(obj)
+    bpy.context.view_layer.objects.active = active
+    space.overlay.show_overlays = overlays
+    yield 0.5
+
+
 def preview_final():
     """True once every live preview has drawn its full-resolution image and is idle."""
     workers = list(addon_module("engine.preview_worker")._live)
@@ -123,6 +183,7 @@ def steps():
         yield 1.0
         subprocess.run(["import", "-window", "root", str(OUT / f"cage_{name}.png")], check=True)
         frames[f"cage_{name}"] = camera_frame()
+    yield from composite_preview(frames)
     (OUT / "frames.json").write_text(json.dumps(frames))
     # The README's checks 1-6, in the state the cage left (overlays on, Solid shading), with
     # the first colour case's colour management (the last one's exposure washes the picture out).

@@ -11,6 +11,7 @@ it measured in `results[name]` and the screenshots it keeps in `shots` (saved as
 import re
 import subprocess
 import time
+from pathlib import Path
 
 import bpy
 import numpy as np
@@ -26,6 +27,8 @@ STABLE_S = 1.2
 LARGE_DEMO = 40
 GIVE_UP_S = 30.0
 EDIT_GIVE_UP_S = 5.0
+# The mesh that fails to build, beside the check's volume file (gui_session.py writes it).
+BAD_MESH = "bad_cells.vtu"
 
 
 def differs(a, b, tolerance=2):
@@ -120,9 +123,7 @@ def edits(results):
     edits = [("density", lambda v=v: setattr(obj.cellcast, "density", v)) for v in (6.0, 9.0, 14.0, 20.0)]
 
     def move_stop(position):
-        ramp.elements[-1].position = position
-        # The ramp widget's drag tags its node tree; an assignment from Python does not.
-        ramp.id_data.update_tag()
+        ramp.elements[-1].position = position  # as a script does: no depsgraph update follows
     edits += [("ramp stop", lambda p=p: move_stop(p)) for p in (0.9, 0.75, 0.6)]
     window, area, region = view3d()
 
@@ -144,8 +145,8 @@ def edits(results):
 
 
 def errors(results, shots, vtu_path):
-    """Check 5: a missing file and an unknown field clear the volume with the reason in the
-    status text; fixing each brings the volume back."""
+    """Check 5: a missing file, an unknown field and a mesh that fails to build clear the
+    volume with the reason in the status text; fixing each brings the volume back."""
     window, area, region = view3d()
     box = frame_box()
     camera = bpy.context.scene.camera
@@ -160,7 +161,11 @@ def errors(results, shots, vtu_path):
     good_path, good_field = obj.cellcast.filepath, obj.cellcast.field
     space = area.spaces.active
     space.overlay.show_overlays = False  # the grid and the outline would show where the volume went
-    cases = {"missing_file": ("filepath", good_path.replace(".vtu", "_missing.vtu")), "unknown_field": ("field", "no_such_field")}
+    # gui_session.py writes the mesh that fails to build (a cell naming a point that does not
+    # exist) beside the good one.
+    bad_mesh = str(Path(vtu_path).with_name(BAD_MESH))
+    cases = {"missing_file": ("filepath", good_path.replace(".vtu", "_missing.vtu")), "unknown_field": ("field", "no_such_field"),
+             "mesh_fails_to_build": ("filepath", bad_mesh)}
     results["errors"] = {}
     (_, _, good), = (yield from until_stable(box, time.monotonic()))[-1:]
     shots["errors_good"] = good
