@@ -9,21 +9,12 @@ bpy-free ones (pipeline, preview_worker, compositing) are tested outside Blender
 
 
 def register():
-    import bpy
-
-    from . import render_engine, viewport
+    from . import render_engine
 
     render_engine.register()
-    viewport.watch_ramps()
-    bpy.app.handlers.load_post.append(viewport.watch_ramps_after_load)
 
 
 def unregister():
-    import bpy
+    from . import render_engine
 
-    from . import render_engine, viewport
-
-    if viewport.watch_ramps_after_load in bpy.app.handlers.load_post:
-        bpy.app.handlers.load_post.remove(viewport.watch_ramps_after_load)
-    viewport.unwatch_ramps()
     render_engine.unregister()

@@ -29,7 +29,6 @@ class ViewportSession:
     """
 
     def __init__(self, engine, worker=None):
-        self.engine = weakref.ref(engine)  # weakly: the engine holds the session
         self.worker = worker or PreviewWorker()
         self.redraw_timer = RedrawTimer(self.worker, engine)
         self.draw_cache = viewport_draw.DrawCache()
@@ -48,7 +47,7 @@ class ViewportSession:
         self.legends = ()
         self.underlay = None
         try:
-            snapshot = snapshot_scene(depsgraph)
+            snapshot = snapshot_scene(depsgraph, shaded_surfaces=True)
             if not snapshot.surfaces.empty:
                 # The surfaces the rays stop at are drawn under the volumes, so a cut volume
                 # never shows an unexplained hole: the image is the volumes alone then, laid
@@ -133,37 +132,6 @@ def statuses():
     """The status text of each open viewport preview (Blender keeps update_stats' text with no
     getter): what a script, or the window tests, can read of what the viewport says."""
     return [s.status for s in list(_sessions) if not s.worker.closed]
-
-
-# The colour ramps' stops: a volume's ramp lives in a node group of its own
-# (volume_object/transfer_function.py) that the scene's depsgraph does not depend on, so a
-# stop moved by a script (or a drag that tags nothing) brings no view_update. The message bus,
-# which every RNA change publishes (from the UI and from Python alike), tells each open
-# preview to take a new snapshot; an unchanged snapshot starts no render.
-_RAMP_OWNER = object()
-
-
-def watch_ramps():
-    for key in (bpy.types.ColorRamp, bpy.types.ColorRampElement):
-        bpy.msgbus.subscribe_rna(key=key, owner=_RAMP_OWNER, args=(), notify=_ramps_changed)
-
-
-def unwatch_ramps():
-    bpy.msgbus.clear_by_owner(_RAMP_OWNER)
-
-
-@bpy.app.handlers.persistent
-def watch_ramps_after_load(*_args):
-    """Blender clears every message bus subscription when it opens a file."""
-    watch_ramps()
-
-
-def _ramps_changed():
-    for session in list(_sessions):
-        engine = session.engine()
-        if engine is not None and not session.worker.closed:
-            engine.tag_update()
-            engine.tag_redraw()
 
 
 class RedrawTimer:

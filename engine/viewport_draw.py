@@ -82,8 +82,8 @@ def _legend_key(item):
 
 
 class SurfaceCache:
-    """The batch of the surfaces drawn last, one flat triangle per surface triangle with its
-    normal and colour; made again only when the surfaces or their colours change."""
+    """The batch of the surfaces drawn last, each triangle with its corners' normals and its
+    colour; made again only when the surfaces or their shading change."""
 
     def __init__(self):
         self.surfaces = None  # the Surfaces the batch was made of (a snapshot's: new each update)
@@ -95,7 +95,7 @@ class SurfaceCache:
     def batch_for(self, surfaces):
         if surfaces is not self.surfaces:
             self.surfaces = surfaces
-            key = (surfaces.key, surfaces.colors.tobytes())
+            key = (surfaces.key, surfaces.shading.colors.tobytes(), surfaces.shading.normals.tobytes())
             if key != self.key:
                 self.key, self.batch = key, None
         if self.batch is None:
@@ -108,17 +108,14 @@ class SurfaceCache:
         self.surfaces = self.key = self.batch = self.shader = None
 
 
-def flat_triangles(surfaces):
-    """{"pos", "nor", "color"}: (3T, 3) float32 corners of each triangle, its unit normal
-    (zero for a triangle without area), and at each corner (3T, 4) its colour and whether
-    light shades it (Surfaces.colors)."""
-    corners = surfaces.points[surfaces.triangles]
-    normals = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
-    lengths = np.linalg.norm(normals, axis=1, keepdims=True)
-    normals = np.divide(normals, lengths, out=np.zeros_like(normals), where=lengths > 0.0)
-    return {"pos": corners.reshape(-1, 3).astype(np.float32),
-            "nor": np.repeat(normals, 3, axis=0).astype(np.float32),
-            "color": np.repeat(np.asarray(surfaces.colors, dtype=np.float32), 3, axis=0)}
+def corner_attributes(surfaces):
+    """{"pos", "nor", "color"} at each triangle's corners, (3T, 3) float32 positions and unit
+    normals and (3T, 4) colours with whether light shades them (Surfaces.shading): a corner of
+    its own for every triangle, as flat and smooth faces both need."""
+    shading = surfaces.shading
+    return {"pos": surfaces.points[surfaces.triangles].reshape(-1, 3).astype(np.float32),
+            "nor": np.ascontiguousarray(shading.normals.reshape(-1, 3), dtype=np.float32),
+            "color": np.repeat(np.asarray(shading.colors, dtype=np.float32), 3, axis=0)}
 
 
 # The surfaces' shading: an emitting surface in its colour, as every renderer shows it; the
@@ -166,7 +163,7 @@ def _surface_shader():
 def _surface_batch(shader, surfaces):
     from gpu_extras.batch import batch_for_shader
 
-    return batch_for_shader(shader, 'TRIS', flat_triangles(surfaces))
+    return batch_for_shader(shader, 'TRIS', corner_attributes(surfaces))
 
 
 def draw_surfaces(cache, surfaces, background, region_3d):

@@ -135,8 +135,9 @@ def _coloured(mapping, rgb):
     return table, value_range
 
 
-def snapshot_scene(depsgraph):
-    """SceneSnapshot of every visible volume of `depsgraph` (main thread: reads bpy).
+def snapshot_scene(depsgraph, shaded_surfaces=False):
+    """SceneSnapshot of every visible volume of `depsgraph` (main thread: reads bpy); its
+    surfaces with their Shading when `shaded_surfaces` (the viewport draws them).
 
     Meshes come from the mesh cache: only a changed file, field or frame builds one, and
     only the meshes of this render stay in it. Raises SceneError for what the user must fix
@@ -168,7 +169,7 @@ def snapshot_scene(depsgraph):
     finally:
         mesh_cache.end_render()
     # Surfaces matter only where a volume is: without one there is nothing for them to end.
-    surfaces = scene_surfaces(depsgraph) if volumes else NO_SURFACES
+    surfaces = scene_surfaces(depsgraph, shaded_surfaces) if volumes else NO_SURFACES
     options = render_options(scene)
     background = _background(scene)
     key = (

@@ -21,41 +21,59 @@ NO_MATERIAL_COLOR = (0.8, 0.8, 0.8, 1.0)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
+class Shading:
+    """How the viewport preview draws the surfaces (engine/viewport_draw.py), per triangle."""
+
+    colors: np.ndarray  # (T, 4) float32: material_color of its material
+    normals: np.ndarray  # (T, 3, 3) float32 unit world-space normal at each corner (smooth or flat, as Blender shades it)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
 class Surfaces:
     points: np.ndarray  # (N, 3) float64, world space
     triangles: np.ndarray  # (T, 3) int64 indices into points
     key: bytes  # a digest of both: equal exactly when the surfaces did not change
-    # (T, 4) float32 of each triangle's material: its scene-linear colour and 1 where light
-    # shades it (0: it emits that colour): what the viewport preview draws the surfaces in
-    # (engine/viewport_draw.py); not in `key`, the rays do not depend on it.
-    colors: np.ndarray = None
+    # The viewport's drawing of them, when asked for (scene_surfaces); not in `key`: the rays
+    # do not depend on it.
+    shading: Shading = None
 
     @property
     def empty(self):
         return len(self.triangles) == 0
 
 
-def local_triangles(obj, with_colors=False):
-    """(points (N, 3) float64, triangles (T, 3) int64) of an evaluated object's geometry, and
-    with_colors the (T, 4) float32 material_color of each triangle's material."""
+def local_triangles(obj):
+    """(points (N, 3) float64, triangles (T, 3) int64) of an evaluated object's geometry."""
     mesh = obj.to_mesh()
     try:
-        mesh.calc_loop_triangles()
-        points = np.empty(len(mesh.vertices) * 3, dtype=np.float64)
-        mesh.vertices.foreach_get("co", points)
-        triangles = np.empty(len(mesh.loop_triangles) * 3, dtype=np.int64)
-        mesh.loop_triangles.foreach_get("vertices", triangles)
-        if with_colors:
-            slots = np.array([material_color(slot.material) for slot in obj.material_slots] or [NO_MATERIAL_COLOR],
-                             dtype=np.float32)
-            material = np.empty(len(mesh.loop_triangles), dtype=np.int32)
-            mesh.loop_triangles.foreach_get("material_index", material)
-            colors = slots[np.clip(material, 0, len(slots) - 1)]
+        return _mesh_triangles(mesh)
     finally:
         obj.to_mesh_clear()
-    if with_colors:
-        return points.reshape(-1, 3), triangles.reshape(-1, 3), colors
+
+
+def _mesh_triangles(mesh):
+    mesh.calc_loop_triangles()
+    points = np.empty(len(mesh.vertices) * 3, dtype=np.float64)
+    mesh.vertices.foreach_get("co", points)
+    triangles = np.empty(len(mesh.loop_triangles) * 3, dtype=np.int64)
+    mesh.loop_triangles.foreach_get("vertices", triangles)
     return points.reshape(-1, 3), triangles.reshape(-1, 3)
+
+
+def _shaded_triangles(obj):
+    """(points, triangles, colors (T, 4) float32, object-space corner normals (T, 3, 3) float32)."""
+    mesh = obj.to_mesh()
+    try:
+        points, triangles = _mesh_triangles(mesh)
+        slots = np.array([material_color(slot.material) for slot in obj.material_slots] or [NO_MATERIAL_COLOR],
+                         dtype=np.float32)
+        material = np.empty(len(triangles), dtype=np.int32)
+        mesh.loop_triangles.foreach_get("material_index", material)
+        normals = np.empty(len(triangles) * 9, dtype=np.float32)
+        mesh.loop_triangles.foreach_get("split_normals", normals)
+    finally:
+        obj.to_mesh_clear()
+    return points, triangles, slots[np.clip(material, 0, len(slots) - 1)], normals.reshape(-1, 3, 3)
 
 
 def material_color(material):
@@ -88,35 +106,48 @@ def _is_surface(instance):
             and obj.visible_camera)
 
 
-def scene_surfaces(depsgraph):
+def scene_surfaces(depsgraph, shaded=False):
     """Surfaces of every object of `depsgraph` that renders (the render depsgraph holds only
-    what is visible: hide_render, excluded collections and disabled instancers never get here)."""
+    what is visible: hide_render, excluded collections and disabled instancers never get here);
+    shaded, with the Shading the viewport draws them with (F12 needs none)."""
     local = {}  # the geometry of each evaluated object data, shared by its instances
-    all_points, all_triangles, all_colors, count = [], [], [], 0
+    all_points, all_triangles, all_colors, all_normals, count = [], [], [], [], 0
     for instance in depsgraph.object_instances:
         if not _is_surface(instance):
             continue
         obj = instance.object
         key = (obj.original.name, obj.data.as_pointer() if obj.data is not None else 0)
         if key not in local:
-            local[key] = local_triangles(obj, with_colors=True)
-        points, triangles, colors = local[key]
+            local[key] = _shaded_triangles(obj) if shaded else local_triangles(obj)
+        points, triangles, *shading = local[key]
         if len(triangles) == 0:
             continue
         matrix = np.array(instance.matrix_world, dtype=np.float64)
         all_points.append(points @ matrix[:3, :3].T + matrix[:3, 3])
         all_triangles.append(triangles + count)
-        all_colors.append(colors)
         count += len(points)
+        if shaded:
+            colors, normals = shading
+            all_colors.append(colors)
+            all_normals.append(_world_normals(normals, matrix))
     if not all_triangles:
         return NO_SURFACES
-    return _surfaces(np.concatenate(all_points), np.concatenate(all_triangles), np.concatenate(all_colors))
+    shading = Shading(np.concatenate(all_colors), np.concatenate(all_normals)) if shaded else None
+    return _surfaces(np.concatenate(all_points), np.concatenate(all_triangles), shading)
 
 
-def _surfaces(points, triangles, colors):
+def _world_normals(normals, matrix):
+    """Object-space unit normals (..., 3) through an object's world matrix (its inverse
+    transpose: normals stay perpendicular under non-uniform scale), unit again."""
+    world = normals @ np.linalg.inv(matrix[:3, :3]).astype(np.float32)
+    lengths = np.linalg.norm(world, axis=-1, keepdims=True)
+    return np.divide(world, lengths, out=np.zeros_like(world), where=lengths > 0.0)
+
+
+def _surfaces(points, triangles, shading=None):
     digest = hashlib.blake2b(points.tobytes(), digest_size=16)
     digest.update(triangles.tobytes())
-    return Surfaces(points, triangles, digest.digest(), colors)
+    return Surfaces(points, triangles, digest.digest(), shading)
 
 
-NO_SURFACES = _surfaces(np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64), np.zeros((0, 4), dtype=np.float32))
+NO_SURFACES = _surfaces(np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64))

@@ -502,7 +502,9 @@ def preview_among_surfaces(cube_path):
 
     class Engine(recording_engine(addon_module("engine.render_engine").CellcastRenderEngine).__class__):
         def draw_preview_surfaces(self, cache, surfaces, background, region_3d):
-            self.under = {"colors": np.unique(surfaces.colors, axis=0).tolist(), "triangles": len(surfaces.triangles),
+            shading = surfaces.shading
+            self.under = {"colors": np.unique(shading.colors, axis=0).tolist(), "triangles": len(surfaces.triangles),
+                          "normals": np.unique(np.round(shading.normals.reshape(-1, 3), 6), axis=0).tolist(),
                           "background": background}
 
     engine = Engine()
@@ -532,6 +534,10 @@ def test_surfaces_are_drawn_under_the_preview(blender, cube):
     assert under["triangles"] == 2 + 12  # the plane's two triangles, the box's twelve
     assert np.allclose(under["colors"], [[0.1, 0.7, 0.2, 1.0], [0.4, 0.8, 1.2, 0.0]], atol=1e-6), under["colors"]
     assert under["background"] == pytest.approx([1.2, 0.45, 0.075], abs=1e-6)
+    # Flat faces: the plane's normal turned by its rotation (+Z to -Y: towards the camera),
+    # the box's six axes.
+    axes = [[-1, 0, 0], [0, -1, 0], [0, 0, -1], [0, 0, 1], [0, 1, 0], [1, 0, 0]]
+    assert np.allclose(under["normals"], axes, atol=1e-6), under["normals"]
     rgba = np.array(found["rgba"])
     assert rgba[0, 0].tolist() == [0.0, 0.0, 0.0, 0.0], "a ray that meets no volume: nothing"
     assert rgba[..., 3].max() > 0.5, "the volume shows"

@@ -53,8 +53,9 @@ def test_orbit_and_zoom_stay_responsive(window_run):
 
 
 def test_edits_are_followed(window_run):
-    """Check 3: each density step, each colour-ramp stop moved (by a script: no depsgraph
-    update reaches the engine then, the message bus does) and the preset show within a second."""
+    """Check 3: each density step, each move of a colour-ramp stop and the preset show within
+    a second. (A stop moved by a script is followed as the widget's drag is: the expected
+    failure recorded before moved the last of the demo's 32 stops, which changes no pixel.)"""
     _, _, checks = window_run
     assert [name for name, _, _ in checks["edits"]].count("ramp stop") == 3
     for name, seconds, status in checks["edits"]:

@@ -64,9 +64,10 @@ def volume_object():
 
 def docs_picture(out):
     """Rendered shading through the camera of the volume among surfaces (a floor under it, a
-    sphere through it), overlays off: docs/viewport_rendered.png."""
+    smooth sphere through it), overlays off: docs/viewport_rendered.png."""
     bpy.ops.mesh.primitive_plane_add(size=6.0, location=(0.0, 0.0, -1.05))
-    bpy.ops.mesh.primitive_uv_sphere_add(radius=0.6, location=(0.9, -0.9, 0.3))
+    bpy.ops.mesh.primitive_uv_sphere_add(radius=0.45, location=(0.45, -0.45, -0.1))
+    bpy.ops.object.shade_smooth()
     space = view3d()[1].spaces.active
     space.overlay.show_overlays = False
     box = frame_box(inset=0)
@@ -123,8 +124,10 @@ def edits(results):
     edits = [("density", lambda v=v: setattr(obj.cellcast, "density", v)) for v in (6.0, 9.0, 14.0, 20.0)]
 
     def move_stop(position):
-        ramp.elements[-1].position = position  # as a script does: no depsgraph update follows
-    edits += [("ramp stop", lambda p=p: move_stop(p)) for p in (0.9, 0.75, 0.6)]
+        # The middle one of the demo's 32 stops, as a script moves it (the last one moved up
+        # to 0.6 changed no pixel of F12's image).
+        ramp.elements[16].position = position
+    edits += [("ramp stop", lambda p=p: move_stop(p)) for p in (0.9, 0.2, 0.9)]
     window, area, region = view3d()
 
     def preset():
