@@ -44,6 +44,7 @@ from bench.measure import machine_info, run_isolated
 from fixtures import meshgen
 from fixtures import stress_meshes as sm
 from fixtures.cameras import axis_view, look_at
+from fixtures.methods import CAPABILITIES
 
 METHODS = ("eme", "zsweep")
 GRIDS = ("uniform", "graded")
@@ -130,8 +131,8 @@ def measure(kind: str, n: int, size: int, repeat: int, methods: list[str], threa
         for method in methods:
             for name, camera in cameras.items():
                 cpu = time.process_time()
-                # ZSweep takes the faces' interpolation only; None is each method's default.
-                how = {} if interpolation is None or method == "zsweep" else dict(interpolation=interpolation)
+                # Each method's default for an interpolation it does not take (ZSweep: the faces' only).
+                how = dict(interpolation=interpolation) if interpolation in CAPABILITIES[method]["interpolations"] else {}
                 result = cc.render(mesh, camera, tf, method=method, threads=threads, opacity_threshold=1.0, **how)
                 cpu = time.process_time() - cpu
                 times[method, name].append(cpu if clock == "cpu" else result.stats["render_s"])

@@ -11,6 +11,7 @@ scaling, accuracy, degenerate-view, stress and Beer-Lambert tables.
 from __future__ import annotations
 
 from bench.paper_reference import PAPER_BAD_PIXELS, PAPER_RATIOS
+from fixtures.methods import ROBUST_METHODS
 
 MIB = 2**20
 # Every method's label, in the order of the tables' rows: the paper's (ME first), then VTK's.
@@ -166,7 +167,7 @@ def bad_pixels_table(grouped: dict[str, list[dict]]) -> str:
         by_key = keyed(cases)
         if not any(("bunyk", size) in by_key for size in sizes):
             continue
-        others = sum(by_key[(m, s)]["failed_pixels"] for m in ("me", "eme", "zsweep") for s in sizes if (m, s) in by_key)
+        others = sum(by_key[(m, s)]["failed_pixels"] for m in ROBUST_METHODS for s in sizes if (m, s) in by_key)
         paper = {size: "-" if count is None else count for size, count in PAPER_BAD_PIXELS.get(dataset, {}).items()}
         rows.append([dataset] + [f"{by_key[('bunyk', s)]['failed_pixels']} ({paper.get(s, '-')})" if ("bunyk", s) in by_key
                                  else "-" for s in sizes] + [others])  # fmt: skip

@@ -28,13 +28,14 @@ from bench.renderers import ALL_METHODS, Renderer
 from bench.report_tables import stress_table
 from bench.vtk_peer import MAPPERS, expected_as_displayed
 from fixtures.constant_medium import constant_tf_args
+from fixtures.methods import tetrahedra_only
 from fixtures.stress_cases import CASES, KNOWN
 
 QUICK_CASES = ("tets 5/hex", "delaunay slivers", "wedges+pyramids")
 
 
 def takes(method: str, case) -> bool:
-    return method != "bunyk" or case.tetrahedral
+    return case.tetrahedral or method in MAPPERS or not tetrahedra_only(method)
 
 
 def zoomed_in(view, points) -> bool:

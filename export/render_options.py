@@ -1,6 +1,8 @@
 """The scene's Cellcast render settings as keyword arguments of `cellcast_core.render`:
 one translation, shared by final renders and the viewport preview so the two match."""
 
+import cellcast_core
+
 
 def render_threads(render):
     """The core's thread count from Blender's own setting (Render > Performance > Threads).
@@ -15,11 +17,13 @@ def render_options(scene):
 
     The settings' enum items are the core's names in capitals (ui/properties.py)."""
     settings = scene.cellcast
+    method, interpolation = settings.method.lower(), settings.interpolation.lower()
     return {
-        "method": settings.method.lower(),
+        "method": method,
         "threads": render_threads(scene.render),
         "opacity_threshold": settings.opacity_threshold,
         "integration": settings.integration.lower(),
-        # The baselines interpolate between faces only: None is the method's own default.
-        "interpolation": settings.interpolation.lower() if settings.method in {'EME', 'ME'} else None,
+        # An interpolation the method does not take (the baselines interpolate between faces
+        # only): None, the method's own default.
+        "interpolation": interpolation if interpolation in cellcast_core.METHOD_CAPABILITIES[method]["interpolations"] else None,
     }

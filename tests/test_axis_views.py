@@ -20,9 +20,10 @@ from fixtures import stress_meshes as sm
 from fixtures.cameras import axis_view, pixel_rays
 from fixtures.constant_medium import TAU, check_alpha, constant_field_mesh, constant_tf
 from fixtures.image_error import image_error
+from fixtures.methods import EITHER_INTERPOLATION
 from fixtures.stress_cases import hull_answer
 
-METHODS = ["eme", "me"]
+METHODS = EITHER_INTERPOLATION
 N = 4
 GRIDS = {
     "uniform": [np.arange(N + 1.0)] * 3,

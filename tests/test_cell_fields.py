@@ -12,16 +12,15 @@ from fixtures import cell_fields as cf
 from fixtures.cameras import axis_view, look_at, pixel_rays
 from fixtures.constant_medium import snapped_views
 from fixtures.meshgen import FIVE_TETS_EVEN, FIVE_TETS_ODD
+from fixtures.methods import other_interpolations, takes_cells
 
 # The ray casters cut each segment at the cell's faces: double precision throughout. The
 # reference's step control sees a jump only through its stages, and may step over the
 # sliver of a cell a ray clips between two of them (a few 1e-4 there): within 1e-3.
 TOLERANCES = {"eme": 1e-5, "me": 1e-5, "bunyk": 1e-5, "zsweep": 1e-5, "reference": 1e-3}
 KINDS = ["tetra", "hexahedron", "wedge", "pyramid", "mixed"]
-# Each method with the interpolations it takes (None: its default); Bunyk et al. take
-# tetrahedra only.
-METHODS = {"eme": [None, "faces"], "me": [None, "faces"], "bunyk": [None], "zsweep": [None], "reference": [None]}
-CASES = [(m, i) for m, interps in METHODS.items() for i in interps]
+# Each method with the interpolations it takes (None: its default).
+CASES = [(m, i) for m in cc.METHODS for i in [None] + other_interpolations(m)]
 # Eyes placed from the mesh's centre, off every lattice plane.
 EYES = [(4.1, -4.7, 5.3), (-4.4, 0.9, 0.7)]
 
@@ -47,12 +46,12 @@ def check(result, expected, ambiguous, method):
 @pytest.mark.parametrize(("method", "interpolation"), CASES)
 @pytest.mark.parametrize("kind", KINDS)
 def test_cell_fields_are_constant_in_each_cell(kind, method, interpolation, integration):
-    if method == "bunyk" and kind != "tetra":
-        pytest.skip("Bunyk et al. take tetrahedra only")
     points, conn, types, offsets = cf.mesh_of(kind)
     cells = cf.cell_list(conn, types, offsets)
     values = cf.cell_values(len(cells))
     mesh = cc.Mesh(points, conn, types, offsets, cell_scalars=values)
+    if not takes_cells(method, mesh):
+        pytest.skip("Bunyk et al. take tetrahedra only")
     tf = cf.transfer_function()
     frame = (-0.35, 0.35, -0.35, 0.35)
     centre = 0.5 * (points[conn].min(axis=0) + points[conn].max(axis=0))
@@ -86,8 +85,6 @@ TWO_CUBES_RGBA = [0.181269, 0.0, 0.517537, 0.698806]
 @pytest.mark.parametrize("split", ["hexahedra", "five"])
 @pytest.mark.parametrize(("method", "interpolation"), CASES)
 def test_two_cubes_of_cell_values_seen_along_the_axis(split, method, interpolation):
-    if method == "bunyk" and split == "hexahedra":
-        pytest.skip("Bunyk et al. take tetrahedra only")
     xs = np.arange(3.0)
     z, y, x = np.meshgrid([0.0, 1.0], [0.0, 1.0], xs, indexing="ij")
     points = np.column_stack([x.ravel(), y.ravel(), z.ravel()])
@@ -100,6 +97,8 @@ def test_two_cubes_of_cell_values_seen_along_the_axis(split, method, interpolati
     else:
         cells = hexes
     mesh = cc.Mesh(points, cells, cell_scalars=values)
+    if not takes_cells(method, mesh):
+        pytest.skip("Bunyk et al. take tetrahedra only")
     tf = cc.TransferFunction(TWO_CUBES_TABLE, (0.0, 1.0))
     # Looking down -x from x = 7, 8 x 8 pixels over the cubes' square section, off its edges.
     camera = cc.Camera(axis_view(0, 1.0, 5.0, np.array([2.0, 0.0, 0.0])), "orthographic", 8, 8, (0.05, 0.95, 0.05, 0.95))

@@ -11,6 +11,7 @@ import cellcast_core as cc
 from fixtures import meshgen
 from fixtures.cameras import look_at
 from fixtures.image_error import LEVEL, image_error
+from fixtures.methods import EITHER_INTERPOLATION, methods_that
 
 
 def field(points):
@@ -63,7 +64,7 @@ def inner(alpha):
     return np.all([covered[1 + dy : 1 + dy + h, 1 + dx : 1 + dx + w] for dy in (-1, 0, 1) for dx in (-1, 0, 1)], axis=0)
 
 
-def errors(mesh, camera, tf, methods=("eme", "me"), inner_only=False):
+def errors(mesh, camera, tf, methods=EITHER_INTERPOLATION, inner_only=False):
     """Each method's max error against the reference with the default interpolation and
     with "faces" (over the inner pixels only if asked), after checking what each render
     reports it used."""
@@ -119,7 +120,7 @@ def test_baselines_keep_the_faces_and_refuse_the_cells():
     tf = ramp_tf(field(points))
     camera = oblique(points, 8)
     assert cc.render(mesh, camera, tf, method="zsweep").stats["interpolation"] == "faces"
-    for method in ("zsweep", "bunyk"):
+    for method in methods_that(lambda c: "cell" not in c["interpolations"]):
         with pytest.raises(ValueError, match='interpolation="cell" is for the ray casters'):
             cc.render(mesh, camera, tf, method=method, interpolation="cell")
 

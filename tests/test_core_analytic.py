@@ -11,7 +11,6 @@ import cellcast_core as cc
 from fixtures import meshgen
 from fixtures.cameras import axis_view, look_at, pixel_rays
 from fixtures.constant_medium import (
-    ROBUST_METHODS,
     TAU,
     ambiguous_pixels,
     check_alpha,
@@ -21,6 +20,7 @@ from fixtures.constant_medium import (
     hole_and_notch,
     snapped_views,
 )
+from fixtures.methods import ROBUST_METHODS
 
 
 @pytest.mark.parametrize("kind", ["five", "six", "hexahedra", "mixed"])

@@ -228,3 +228,32 @@ def test_camera_inside_the_mesh_does_not_fail():
     camera = cc.Camera(look_at((3.1, 2.9, 3.05), (0.0, 0.0, 0.0)), "perspective", 32, 32, (-1, 1, -1, 1))
     result = cc.render(mesh, camera, ramp())
     assert not result.failed.any() and (result.rgba[..., 3] > 0).all()
+
+
+@pytest.mark.parametrize("method", cc.METHODS)
+def test_each_method_does_what_its_capabilities_say(method):
+    """cellcast_core.METHOD_CAPABILITIES, which the add-on's menus, the fixtures and the
+    benchmarks read, against what a render does: the interpolations taken (the others
+    refused, naming those that take them), the default, the rules and the cell types."""
+    can = cc.METHOD_CAPABILITIES[method]
+    points, conn, types, offsets, _ = meshgen.mixed()
+    mixed = cc.Mesh(points, conn, types, offsets, point_scalars=points[:, 0])
+    tets, n = smooth_mesh()
+    camera = oblique_camera(n, 8)
+    assert cc.render(tets, camera, ramp(), method=method).stats["interpolation"] == can["default_interpolation"]
+    for interpolation in ("faces", "cell"):
+        if interpolation in can["interpolations"]:
+            assert cc.render(tets, camera, ramp(), method=method, interpolation=interpolation).stats["interpolation"] == interpolation
+        else:
+            takers = [m for m in cc.METHODS if interpolation in cc.METHOD_CAPABILITIES[m]["interpolations"]]
+            with pytest.raises(ValueError, match=f'interpolation="{interpolation}" is for the ray casters "{takers[0]}"'):
+                cc.render(tets, camera, ramp(), method=method, interpolation=interpolation)
+    for integration in can["integrations"]:
+        assert cc.render(tets, camera, ramp(), method=method, integration=integration).stats["integration"] == integration
+    every_type = set(mixed.info()["cells_by_type"])
+    assert set(can["cell_types"]) <= every_type
+    if set(can["cell_types"]) == every_type:
+        assert not cc.render(mixed, oblique_camera(1, 8), ramp(), method=method).failed.all()
+    else:
+        with pytest.raises(ValueError, match=f'"{method}" handles tetrahedral grids only'):
+            cc.render(mixed, oblique_camera(1, 8), ramp(), method=method)

@@ -7,8 +7,9 @@ import pytest
 import cellcast_core as cc
 from fixtures import meshgen
 from fixtures.cameras import look_at, pixel_rays
-from fixtures.constant_medium import ROBUST_METHODS, snapped_views
+from fixtures.constant_medium import snapped_views
 from fixtures.data import data_file
+from fixtures.methods import ROBUST_METHODS
 from fixtures.smooth_field import ramp, smooth_mesh
 from volume_data import read_volume
 

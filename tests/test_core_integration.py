@@ -10,6 +10,7 @@ import cellcast_core as cc
 from fixtures import meshgen
 from fixtures.cameras import look_at
 from fixtures.image_error import image_error
+from fixtures.methods import EITHER_INTERPOLATION, ROBUST_METHODS
 from fixtures.smooth_field import ramp, smooth_mesh
 
 # Colour and opacity at the two ends of the transfer function's range [0, 1].
@@ -57,7 +58,7 @@ CASES = {
 
 
 @pytest.mark.parametrize("case", CASES)
-@pytest.mark.parametrize("method", ["eme", "me", "zsweep"])
+@pytest.mark.parametrize("method", ROBUST_METHODS)
 def test_exact_integration_matches_the_closed_form(case, method):
     make, (x, y), (s_front, s_back, length) = CASES[case]
     expected = closed_form(s_front, s_back, length)
@@ -174,7 +175,7 @@ def test_cell_interpolation_follows_the_hexahedras_own_field():
     reference = cc.render(mesh, camera, tf, method="reference")
     error = {}
     for interpolation in ("faces", "cell"):
-        for method in ("eme", "me"):
+        for method in EITHER_INTERPOLATION:
             result = cc.render(mesh, camera, tf, method=method, integration="exact", interpolation=interpolation,
                                opacity_threshold=1.0)
             error[interpolation, method] = image_error(result.rgba, reference.rgba)["max_abs"]

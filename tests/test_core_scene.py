@@ -11,6 +11,7 @@ import pytest
 import cellcast_core as cc
 from fixtures.cameras import axis_view, look_at, pixel_rays
 from fixtures.constant_medium import TAU, constant_mesh, constant_tf, snapped_views
+from fixtures.methods import SCENE_METHODS, methods_that
 from fixtures.scene_media import (
     Volume,
     affine,
@@ -24,8 +25,6 @@ from fixtures.scene_media import (
 )
 
 TOLERANCE = 1e-5
-# The methods that take several volumes; ZSweep renders one at a time.
-SCENE_METHODS = ["eme", "me", "bunyk", "reference"]
 
 
 def chord_in_front(origins, dirs, boxes, t_stop):
@@ -250,7 +249,7 @@ def test_non_convex_volume_overlapping_a_box(method):
     check_scene(volumes, method, 12 if method == "reference" else 30, views=views)
 
 
-@pytest.mark.parametrize("method", ["eme", "me", "bunyk", "reference"])
+@pytest.mark.parametrize("method", SCENE_METHODS)
 def test_stop_depth_with_several_volumes(method):
     volumes = three_boxes()[:2] if method == "reference" else three_boxes()
     points, triangles = plane_quad((1.2, 1.0, 1.3), (0.3, -1.0, 2.0))
@@ -299,12 +298,13 @@ def test_a_mesh_listed_twice_and_stats_per_volume():
     assert all(v["faces_created"] > 0 for v in stats["volumes"])
 
 
-def test_zsweep_renders_one_volume_at_a_time():
+@pytest.mark.parametrize("method", methods_that(lambda c: not c["several_volumes"]))
+def test_zsweep_renders_one_volume_at_a_time(method):
     volumes = three_boxes()
     camera = cc.Camera(look_at((6.0, -5.0, 5.0), (1.2, 1.2, 1.2)), "perspective", 8, 8, (-0.3, 0.3, -0.3, 0.3))
-    with pytest.raises(ValueError, match="zsweep"):
-        cc.render_scene([v.entry() for v in volumes], camera, method="zsweep")
-    cc.render_scene([volumes[0].entry()], camera, method="zsweep")
+    with pytest.raises(ValueError, match=method):
+        cc.render_scene([v.entry() for v in volumes], camera, method=method)
+    cc.render_scene([volumes[0].entry()], camera, method=method)
 
 
 def test_early_termination_with_several_volumes():

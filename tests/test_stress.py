@@ -19,7 +19,8 @@ from fixtures import cell_fields as cf
 from fixtures import meshgen
 from fixtures import stress_meshes as sm
 from fixtures.cameras import axis_view, look_at, pixel_rays
-from fixtures.constant_medium import ROBUST_METHODS, TAU, ambiguous_pixels, check_alpha, constant_field_mesh, constant_tf
+from fixtures.constant_medium import TAU, ambiguous_pixels, check_alpha, constant_field_mesh, constant_tf
+from fixtures.methods import ROBUST_METHODS, tetrahedra_only
 from fixtures.stress_cases import CASES, COLLAPSED, FOUR
 
 
@@ -48,7 +49,7 @@ def test_every_pixel_is_right_or_marked_failed(name, method):
     rays (its single precision loses them at vertices and edges), never get one wrong
     without saying so."""
     case = CASES[name]
-    if method == "bunyk" and not case.tetrahedral:
+    if tetrahedra_only(method) and not case.tetrahedral:
         pytest.skip("Bunyk et al. take tetrahedra only")
     silent = []
     for view, (result, expected, ambiguous) in enumerate(renders(case, method)):
@@ -86,7 +87,7 @@ def test_cell_fields_every_pixel_is_right_or_marked_failed(name, method):
     cell, jumping at its faces, colour and alpha against the closed form, every pixel
     right or counted in `failed`, EME, ME and ZSweep failing none."""
     case = CASES[name]
-    if method == "bunyk" and not case.tetrahedral:
+    if tetrahedra_only(method) and not case.tetrahedral:
         pytest.skip("Bunyk et al. take tetrahedra only")
     values, answers = cell_field_answers(name)
     mesh = cc.Mesh(*case.mesh_arrays, cell_scalars=values, **case.mesh_options)

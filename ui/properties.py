@@ -321,6 +321,9 @@ INTEGRATION_TEXT = {
 }
 
 
+DEFAULT_METHOD = 'EME'
+
+
 def _core_items(names, text):
     return [(name.upper(), *text[name]) for name in names if name in text]
 
@@ -332,7 +335,7 @@ class CellcastRenderSettings(bpy.types.PropertyGroup):
         name="Method",
         description="The ray caster: EME-Raycast unless comparing with the paper's others",
         items=_core_items(cellcast_core.METHODS, METHOD_TEXT),
-        default='EME',
+        default=DEFAULT_METHOD,
     )
     integration: EnumProperty(
         name="Integration",
@@ -351,9 +354,9 @@ class CellcastRenderSettings(bpy.types.PropertyGroup):
             ('CELL', "Cell", "The default: each cell's own interpolation (trilinear in hexahedra), followed along the "
                              "ray within 1/255 of the reference"),
         ],
-        # The core's default for EME and ME (Method::default_interpolation); ZSweep and
-        # Bunyk interpolate between faces whatever this says (export/render_options.py).
-        default='CELL',
+        # The core's default for the default method (Method::capabilities); a method that
+        # does not take the one chosen uses its own (export/render_options.py).
+        default=cellcast_core.METHOD_CAPABILITIES[DEFAULT_METHOD.lower()]["default_interpolation"].upper(),
     )
     opacity_threshold: FloatProperty(
         name="Opacity Threshold",

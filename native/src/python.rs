@@ -884,10 +884,41 @@ fn surface_depth<'py>(
     Ok(PyArray1::from_vec(py, depth).reshape([h, w])?.into_any())
 }
 
+/// `cellcast_core.METHOD_CAPABILITIES`: per method name, what `Method::capabilities` says,
+/// in the API's names.
+fn method_capabilities(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let out = PyDict::new(py);
+    for method in Method::ALL {
+        let c = method.capabilities();
+        let d = PyDict::new(py);
+        d.set_item("robust", c.robust)?;
+        d.set_item(
+            "cell_types",
+            c.cell_types.iter().map(|t| t.name()).collect::<Vec<_>>(),
+        )?;
+        d.set_item(
+            "interpolations",
+            c.interpolations
+                .iter()
+                .map(|i| i.name())
+                .collect::<Vec<_>>(),
+        )?;
+        d.set_item(
+            "integrations",
+            c.integrations.iter().map(|i| i.name()).collect::<Vec<_>>(),
+        )?;
+        d.set_item("several_volumes", c.several_volumes)?;
+        d.set_item("default_interpolation", c.default_interpolation.name())?;
+        out.set_item(method.name(), d)?;
+    }
+    Ok(out)
+}
+
 #[pymodule]
 fn cellcast_core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("METHODS", Method::ALL.map(Method::name))?;
+    m.add("METHOD_CAPABILITIES", method_capabilities(m.py())?)?;
     m.add("INTEGRATIONS", Integration::ALL.map(Integration::name))?;
     m.add("DEFAULT_INTEGRATION", Integration::DEFAULT.name())?;
     m.add("SCALES", ScalarScale::ALL.map(ScalarScale::name))?;

@@ -197,15 +197,7 @@ fn check_options(opts: &RenderOptions) -> Result<()> {
             opts.opacity_threshold
         )));
     }
-    if opts.interpolation == Interpolation::Cell
-        && matches!(opts.method, Method::Zsweep | Method::Bunyk)
-    {
-        return Err(InputError::new(format!(
-            "interpolation=\"cell\" is for the ray casters \"eme\" and \"me\" (\"{}\" interpolates between faces)",
-            opts.method.name()
-        )));
-    }
-    Ok(())
+    opts.method.check_interpolation(opts.interpolation)
 }
 
 /// Refuses an image whose passes alone would take more than the default memory budget.

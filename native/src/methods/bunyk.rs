@@ -10,11 +10,12 @@
 //! - tetrahedra only.
 
 use crate::camera::{Projection, ViewFrame};
-use crate::cell_types::{sorted_triangle, CellTriangle, CellType};
+use crate::cell_types::{sorted_triangle, CellTriangle, CellType, ALL_CELL_TYPES};
 use crate::error::{InputError, Result};
 use crate::face_source::FaceSource;
 use crate::geometry::{cross, dot, l1, sub, Vec3};
 use crate::mesh::Mesh;
+use crate::methods::{methods_in_words, Method};
 use crate::output::{Rendered, VolumeRendered};
 use crate::ray::Ray;
 use crate::ray::PLANE_TOLERANCE;
@@ -54,13 +55,14 @@ impl BunykGrid {
         let others: Vec<String> = mesh
             .cells_by_type()
             .into_iter()
-            .filter(|&(kind, _)| kind != CellType::Tetra)
+            .filter(|(kind, _)| !Method::Bunyk.capabilities().cell_types.contains(kind))
             .map(|(kind, n)| format!("{n} {}", kind.name()))
             .collect();
         if !others.is_empty() {
             return Err(InputError::new(format!(
-                "method \"bunyk\" handles tetrahedral grids only (as the original), but this mesh has {}; use \"eme\", \"me\" or \"zsweep\"",
-                others.join(", ")
+                "method \"bunyk\" handles tetrahedral grids only (as the original), but this mesh has {}; use {}",
+                others.join(", "),
+                methods_in_words(|c| c.robust && c.cell_types == ALL_CELL_TYPES, "or")
             )));
         }
         let mut referred: Vec<Vec<u32>> = vec![Vec::new(); mesh.points.len()];

@@ -10,9 +10,14 @@
 //! `traversal`. Each module's `render` takes the `Scene` (and, for ME and Bunyk, what
 //! they keep with the mesh between renders) and returns its tiles and the bytes of its
 //! own structures; `render::render` picks the method and assembles the image.
+//!
+//! What each method can do is written once, in `Method::capabilities`: the core's checks
+//! read it, and so, through `cellcast_core.METHOD_CAPABILITIES`, do the add-on's menus,
+//! the fixtures, the tests and the benchmarks.
 
-use crate::error::{parse_name, Result};
-use crate::integration::Interpolation;
+use crate::cell_types::{CellType, ALL_CELL_TYPES};
+use crate::error::{parse_name, InputError, Result};
+use crate::integration::{Integration, Interpolation};
 
 pub mod bunyk;
 pub mod eme;
@@ -54,19 +59,110 @@ impl Method {
         }
     }
 
-    /// The interpolation a render of this method uses when none is asked for (Python's
-    /// `interpolation=None`): the cell's own for the ray casters that follow it (EME,
-    /// ME: within 1/255 of the reference on hexahedra, wedges and pyramids, at about
-    /// 1.3 times the faces' time) and for the reference, which always does; the
-    /// faces' for the paper's baselines, which interpolate between faces only.
-    pub fn default_interpolation(self) -> Interpolation {
+    /// What this method can do (Python's `cellcast_core.METHOD_CAPABILITIES[name]`).
+    pub fn capabilities(self) -> Capabilities {
+        const BOTH: &[Interpolation] = &[Interpolation::Faces, Interpolation::Cell];
         match self {
-            Method::Eme | Method::Me | Method::Reference => Interpolation::Cell,
-            Method::Bunyk | Method::Zsweep => Interpolation::Faces,
+            Method::Eme | Method::Me => Capabilities {
+                robust: true,
+                cell_types: &ALL_CELL_TYPES,
+                interpolations: BOTH,
+                several_volumes: true,
+                default_interpolation: Interpolation::Cell,
+                integrations: &Integration::ALL,
+            },
+            Method::Bunyk => Capabilities {
+                robust: false,
+                cell_types: &[CellType::Tetra],
+                interpolations: &[Interpolation::Faces],
+                several_volumes: true,
+                default_interpolation: Interpolation::Faces,
+                integrations: &Integration::ALL,
+            },
+            Method::Zsweep => Capabilities {
+                robust: true,
+                cell_types: &ALL_CELL_TYPES,
+                interpolations: &[Interpolation::Faces],
+                several_volumes: false,
+                default_interpolation: Interpolation::Faces,
+                integrations: &Integration::ALL,
+            },
+            Method::Reference => Capabilities {
+                robust: false,
+                cell_types: &ALL_CELL_TYPES,
+                interpolations: &[Interpolation::Cell],
+                several_volumes: true,
+                default_interpolation: Interpolation::Cell,
+                integrations: &Integration::ALL,
+            },
         }
+    }
+
+    /// The interpolation a render of this method uses when none is asked for (Python's
+    /// `interpolation=None`).
+    pub fn default_interpolation(self) -> Interpolation {
+        self.capabilities().default_interpolation
+    }
+
+    /// Refuses an interpolation this method does not take, naming the methods that do.
+    pub fn check_interpolation(self, interpolation: Interpolation) -> Result<()> {
+        let own = self.capabilities().interpolations;
+        if own.contains(&interpolation) {
+            return Ok(());
+        }
+        let why = if own == [Interpolation::Faces] {
+            "interpolates between faces"
+        } else {
+            "follows each cell's own interpolation"
+        };
+        Err(InputError::new(format!(
+            "interpolation={:?} is for the ray casters {} ({:?} {why})",
+            interpolation.name(),
+            methods_in_words(|c| c.interpolations.contains(&interpolation), "and"),
+            self.name()
+        )))
     }
 
     pub fn parse(name: &str) -> Result<Method> {
         parse_name("method", name, &Method::ALL, Method::name)
+    }
+}
+
+/// What a method can do: the one source of these subsets.
+#[derive(Clone, Copy, Debug)]
+pub struct Capabilities {
+    /// Loses no ray through a vertex, along an edge or across a face (section 3.3): EME
+    /// and ME by their degenerate handling, ZSweep by its sweep. Bunyk's single-precision
+    /// stepping loses some (measured, not required); the reference steps through the
+    /// cells and may miss one a ray crosses for less than its step.
+    pub robust: bool,
+    /// The cell types it renders (Bunyk et al.: tetrahedra only, as the original).
+    pub cell_types: &'static [CellType],
+    /// The interpolations it takes: the baselines interpolate between faces only, the
+    /// reference always follows each cell's own, EME and ME take both.
+    pub interpolations: &'static [Interpolation],
+    /// The integration rules it takes (the reference takes them all and integrates each
+    /// segment adaptively whichever is asked).
+    pub integrations: &'static [Integration],
+    /// Several volumes in one image (`render_scene`); ZSweep sweeps one mesh.
+    pub several_volumes: bool,
+    /// The interpolation used when none is asked for: the cell's own for EME and ME
+    /// (within 1/255 of the reference on hexahedra, wedges and pyramids, at about 1.3
+    /// times the faces' time) and the reference, the faces' for the paper's baselines.
+    pub default_interpolation: Interpolation,
+}
+
+/// The names of the methods `which` picks, quoted, in words: "a", "a and b", "a, b and c"
+/// (`and` is the last word between them).
+pub fn methods_in_words(which: impl Fn(&Capabilities) -> bool, and: &str) -> String {
+    let names: Vec<String> = Method::ALL
+        .into_iter()
+        .filter(|m| which(&m.capabilities()))
+        .map(|m| format!("{:?}", m.name()))
+        .collect();
+    match names.as_slice() {
+        [] => String::new(),
+        [one] => one.clone(),
+        [rest @ .., last] => format!("{} {and} {last}", rest.join(", ")),
     }
 }
