@@ -14,6 +14,16 @@ def _modules():
     return (ui, wireframe, ops, engine)
 
 
+def _handlers():
+    """(handler list, function): an older .blend's volume paths moved into file holders on
+    load, sequence holders kept naming a file on disk on save."""
+    import bpy
+
+    from .volume_object.volume_files import migrate_on_load, refresh_on_save
+
+    return ((bpy.app.handlers.load_post, migrate_on_load), (bpy.app.handlers.save_pre, refresh_on_save))
+
+
 def register():
     # Checked before any module is imported, so that nothing is registered half-way: Blender
     # shows the ImportError's message in its report and the console.
@@ -23,8 +33,13 @@ def register():
         raise ImportError(message)
     for module in _modules():
         module.register()
+    for handlers, function in _handlers():
+        handlers.append(function)
 
 
 def unregister():
+    for handlers, function in _handlers():
+        if function in handlers:
+            handlers.remove(function)
     for module in reversed(_modules()):
         module.unregister()

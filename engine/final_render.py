@@ -4,8 +4,8 @@ the snapshot, written into Blender's render result as passes."""
 import numpy as np
 
 from ..export import views
-from ..export.errors import SceneError
 from ..export.snapshot import blender_volume_objects, snapshot_scene
+from ..messages import SceneError
 from . import legend
 from .pipeline import render_snapshot
 

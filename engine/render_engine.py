@@ -5,9 +5,9 @@ import traceback
 
 import bpy
 
-from ..export.errors import SceneError
 from ..export.mesh_cache import mesh_cache
 from ..ids import ENGINE_ID
+from ..messages import SceneError
 from . import final_render, preview_worker, viewport, viewport_draw
 
 

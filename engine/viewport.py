@@ -11,9 +11,9 @@ import weakref
 import bpy
 from bpy_extras import view3d_utils
 
-from ..export.errors import SceneError, short_message
 from ..export.snapshot import snapshot_scene
 from ..export.views import viewport_view
+from ..messages import SceneError, short_message
 from . import viewport_draw
 from .preview_worker import PreviewWorker
 

@@ -12,7 +12,8 @@ import dataclasses
 
 import numpy as np
 
-from .errors import SceneError
+from ..messages import SceneError
+
 from .mesh_cache import mesh_cache
 from .render_options import render_options
 from .surfaces import NO_SURFACES, Surfaces, scene_surfaces

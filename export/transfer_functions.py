@@ -6,7 +6,8 @@ import collections
 import cellcast_core
 import numpy as np
 
-from .errors import SceneError
+from . import scene_error
+
 
 TABLE_SAMPLES = 256
 
@@ -44,12 +45,12 @@ def colour_mapping(obj, auto_range):
     settings = obj.cellcast
     table = settings.transfer_function_table(TABLE_SAMPLES)
     if table is None:
-        raise SceneError(f"Object {obj.name!r} has lost its transfer function's colour ramp")
+        raise scene_error(f"Object {obj.name!r} has lost its transfer function's colour ramp")
     if auto_range is None:
         return np.repeat(table[-1:], len(table), axis=0), (0.0, 1.0)
     low, high = auto_range if settings.use_auto_range else (settings.range_min, settings.range_max)
     if settings.scale == 'LOG' and not low > 0.0:
-        raise SceneError(f"Object {obj.name!r}: a logarithmic scale needs a positive Minimum, got {low:g}; "
+        raise scene_error(f"Object {obj.name!r}: a logarithmic scale needs a positive Minimum, got {low:g}; "
                          f"set one, or use the automatic range")
     if not high > low:
         # A constant field (or an empty manual range) maps every value to the ramp's left end.

@@ -11,7 +11,7 @@ import dataclasses
 import cellcast_core
 import numpy as np
 
-from .errors import SceneError
+from . import scene_error
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -82,7 +82,7 @@ def view_frame(camera, render, width, height):
 
 def projection(camera):
     if camera.type == 'PANO':
-        raise SceneError("Cellcast cannot render a panoramic camera; use a perspective or orthographic one")
+        raise scene_error("Cellcast cannot render a panoramic camera; use a perspective or orthographic one")
     return "orthographic" if camera.type == 'ORTHO' else "perspective"
 
 
@@ -112,7 +112,7 @@ def border_region(render, width, height):
     y0 = int(render.border_min_y * height)  # from the bottom, as Blender counts
     y1 = int(render.border_max_y * height)
     if x1 <= x0 or y1 <= y0:
-        raise SceneError("The render border is empty")
+        raise scene_error("The render border is empty")
     return (x0, height - y1, x1, height - y0)
 
 

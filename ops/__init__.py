@@ -1,5 +1,5 @@
-"""Cellcast's operators: importing volumes, the demo volume, transfer function edits, packing
-for a render farm (and the handler moving an older .blend's volume paths into file holders).
+"""Cellcast's operators: importing volumes, the demo volume, transfer function edits,
+Composite over Surfaces, packing for a render farm.
 
 The operator modules are imported when the add-on registers (they need bpy), not with
 this package.
@@ -27,16 +27,6 @@ def _operators():
     return classes, menus
 
 
-def _handlers():
-    """(handler list, function): an older .blend's paths into holders on load, sequence
-    holders kept naming a file on disk on save."""
-    import bpy
-
-    from ..volume_object.volume_files import migrate_on_load, refresh_on_save
-
-    return ((bpy.app.handlers.load_post, migrate_on_load), (bpy.app.handlers.save_pre, refresh_on_save))
-
-
 def register():
     import bpy
 
@@ -45,17 +35,12 @@ def register():
         bpy.utils.register_class(cls)
     for menu, draw in menus:
         getattr(bpy.types, menu).append(draw)
-    for handlers, function in _handlers():
-        handlers.append(function)
 
 
 def unregister():
     import bpy
 
     classes, menus = _operators()
-    for handlers, function in _handlers():
-        if function in handlers:
-            handlers.remove(function)
     for menu, draw in menus:
         getattr(bpy.types, menu).remove(draw)
     for cls in reversed(classes):

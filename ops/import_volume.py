@@ -7,15 +7,15 @@ import bpy
 from bpy.props import BoolProperty, EnumProperty, StringProperty
 from bpy_extras.io_utils import ImportHelper
 
-from ..export.errors import SceneError
-from ..export.volume_meshes import cached_mesh, read_object_volume
-from ..export.volume_summary import byte_size
+from ..export.volume_meshes import cached_mesh
+from ..messages import SceneError, byte_size
 from ..volume_data import ReaderError, read_volume
 from ..volume_data.frame_sequences import frame_files, frame_sequence, is_run_of_one_mesh, is_sequence
 from ..volume_data.readers import has_blocks, plot3d_files, read_vtm_blocks, time_steps
 from ..volume_data.readers.formats import file_patterns, reader_of
 from ..volume_object import colour_management, framing, volume_files
 from ..volume_object.blender_objects import active_volume, describe_volume, new_volume_object
+from ..volume_object.frame_reads import read_object_volume
 from ..volume_object.read_settings import READ_SETTINGS
 from . import surface_composite
 

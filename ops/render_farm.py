@@ -18,10 +18,10 @@ import shutil
 import bpy
 from bpy.props import StringProperty
 
-from ..export.errors import SceneError
-from ..export.volume_meshes import frame_read, sequence_reads, solution_file
+from ..messages import SceneError
 from ..volume_data import ReaderError
 from ..volume_object import volume_files
+from ..volume_object.frame_reads import frame_read, sequence_reads, solution_file
 
 _MISSING_NAMED = 5  # missing files named in the error; the rest are counted
 

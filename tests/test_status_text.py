@@ -1,6 +1,6 @@
 """The viewport's status text of an error: one line, file names rather than paths."""
 
-from export.errors import STATUS_CHARACTERS, short_message
+from messages import STATUS_CHARACTERS, short_message
 
 
 def test_paths_become_file_names_and_the_line_is_cut():

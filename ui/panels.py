@@ -7,14 +7,14 @@ import bpy
 from bl_ui import properties_data_mesh, properties_material
 
 from ..engine import legend
-from ..export.volume_meshes import is_frame_sequence
-from ..export.volume_summary import volume_summary
 from ..ids import ENGINE_ID
 from ..ops import surface_composite
 from ..volume_data.readers import has_blocks
 from ..volume_data.readers.formats import format_of
 from ..volume_object import colour_management, transfer_function
 from ..volume_object.blender_objects import active_volume
+from ..volume_object.frame_reads import is_frame_sequence
+from .volume_summary import volume_summary
 
 # Blender's generic panels list 'BLENDER_RENDER' in COMPAT_ENGINES (the EEVEE id changed
 # between 4.x and 5.x, that one did not); Cellcast shows those that do something for it,

@@ -4,8 +4,8 @@ import bpy
 import numpy as np
 
 from . import transfer_function
-from ..export.volume_meshes import is_frame_sequence
 from ..volume_data import boundary_surface, default_field, finite_range
+from .frame_reads import is_frame_sequence
 
 
 def boundary_mesh(name, volume):

@@ -60,7 +60,7 @@ def render_job(blend_path):
     from scene_helpers import addon_module
 
     bpy.ops.wm.open_mainfile(filepath=blend_path)
-    meshes = addon_module("export.volume_meshes")
+    meshes = addon_module("volume_object.frame_reads")
     volumes = [obj for obj in bpy.data.objects if obj.cellcast.is_volume]
     files = {obj.name: meshes.source_file(obj, FRAMES[-1]) for obj in volumes}
     read = {obj.name: sorted(meshes.frame_read(obj, FRAMES[-1]).volume_files()

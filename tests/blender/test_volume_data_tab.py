@@ -13,7 +13,7 @@ def data_tab(paths):
     import bpy
     from scene_helpers import addon_module, empty_scene, import_volume
 
-    summary = addon_module("export.volume_summary").volume_summary
+    summary = addon_module("ui.volume_summary").volume_summary
     panel = bpy.types.CELLCAST_PT_volume_data
     found = {"context": panel.bl_context}
     for path in paths:

@@ -4,9 +4,10 @@ the panel only lays them out, and the tests read the same rows."""
 
 import os
 
+from ..export.volume_meshes import loaded_mesh
+from ..messages import SceneError, byte_size
 from ..volume_data.frame_sequences import is_sequence
-from .errors import SceneError
-from .volume_meshes import loaded_mesh, source_file
+from ..volume_object.frame_reads import source_file
 
 
 # The core mesh's structures (mesh.info()["bytes"], named as in the paper) as a user reads them.
@@ -18,15 +19,6 @@ STRUCTURE_NAMES = {
 
 def structure_name(key):
     return STRUCTURE_NAMES.get(key, key.replace("_", " ").capitalize())
-
-
-def byte_size(count):
-    """`count` bytes as Blender's status bar writes memory: B, KiB, MiB or GiB."""
-    for unit in ("B", "KiB", "MiB"):
-        if count < 1024:
-            return f"{count:.0f} {unit}" if unit == "B" else f"{count:.1f} {unit}"
-        count /= 1024
-    return f"{count:.1f} GiB"
 
 
 def _file_rows(obj, frame):
