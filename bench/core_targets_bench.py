@@ -191,8 +191,8 @@ def thread_speedup(dataset: str, size: int, rounds: int, data: str) -> dict:
 
 # --- the profile ---
 
+# Run with the repository and the built core on PYTHONPATH.
 PROFILE_SCRIPT = """
-import sys; sys.path.insert(0, {repo!r})
 from bench.core_targets_bench import _scene
 import cellcast_core
 volume, spec, view, tf_args = _scene({dataset!r}, {size}, {data!r})
@@ -231,10 +231,10 @@ def _instructions(site: Path, tmp: Path, **script) -> dict[str, int]:
     """Instructions executed per function by PROFILE_SCRIPT under callgrind (a function's
     own, with what the compiler inlined into it)."""
     path = tmp / "profile.py"
-    path.write_text(PROFILE_SCRIPT.format(repo=str(REPO), **script))
+    path.write_text(PROFILE_SCRIPT.format(**script))
     out = tmp / "callgrind.out"
     subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", sys.executable, str(path)],
-                   env=dict(os.environ, PYTHONPATH=str(site)), check=True, capture_output=True)  # fmt: skip
+                   env=dict(os.environ, PYTHONPATH=os.pathsep.join([str(site), str(REPO)])), check=True, capture_output=True)  # fmt: skip
     text = subprocess.run(["callgrind_annotate", "--inclusive=no", "--threshold=100", "--auto=no", str(out)],
                           capture_output=True, text=True, check=True).stdout  # fmt: skip
     counts: dict[str, int] = {}
@@ -273,6 +273,11 @@ def _short(name: str) -> str:
 
 
 # --- the whole part ---
+
+
+# What --quick (and tools/bench.sh --quick) measures: `run`'s arguments. No 10^8 mesh, and no
+# profile: it builds the core again with symbols and runs it under valgrind.
+QUICK = dict(datasets=("bluntfin",), sizes=(256,), rounds=1, grids=("grid-1e5",), large_side=None, profile_size=0)
 
 
 def run(datasets=("bluntfin", "combustion", "oxygen"), sizes=(512, 1024), rounds=3, threads=2,
@@ -328,9 +333,7 @@ def main(argv=None) -> int:
     parser.add_argument("--out", type=Path, default=Path("/tmp/core_targets.json"))
     parser.add_argument("--baseline-commit", help="also build and measure the core of this commit, beside the installed one")
     args = parser.parse_args(argv)
-    from bench.run_all import FULL, QUICK
-
-    kwargs = dict((QUICK if args.quick else FULL).core_targets, baseline_commit=args.baseline_commit)
+    kwargs = dict(QUICK if args.quick else {}, baseline_commit=args.baseline_commit)
     command = "python -m bench.core_targets_bench " + " ".join(argv if argv is not None else sys.argv[1:])
     results = dict(machine=machine_info(2), command=command.strip(), **run(**kwargs))
     args.out.write_text(json.dumps(results, indent=1))

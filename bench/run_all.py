@@ -31,6 +31,7 @@ from bench.measure import REPO, machine_info
 from bench.paper_bench import run_cases
 from bench.renderers import ALL_METHODS
 from fixtures.data import data_dir
+from fixtures.methods import tetrahedra_only
 
 
 @dataclasses.dataclass
@@ -59,7 +60,7 @@ class Plan:
     accuracy_repeat: int
     stress_cases: tuple[str, ...] | None  # None: all of them
     beer_lambert_depths: tuple[float, ...]
-    core_targets: dict  # keyword arguments of core_targets_bench.run (issue #14's table)
+    core_targets: dict  # keyword arguments of core_targets_bench.run (issue #14's table; {}: its defaults, the full run)
     density_repeat: int  # renders per case of density_bench (issue #32's density, log range and camera)
 
     def methods(self, dataset: str, size: int | None = None) -> list[str]:
@@ -67,7 +68,7 @@ class Plan:
         inf = float("inf")
         return [m for m in ALL_METHODS
                 if CELLS[dataset] <= self.cell_caps.get(m, inf) and (size is None or size <= self.size_caps.get(m, inf))
-                and (m != "bunyk" or dataset in TETRAHEDRAL)]  # fmt: skip
+                and (dataset in TETRAHEDRAL or m in vtk_peer.MAPPERS or not tetrahedra_only(m))]  # fmt: skip
 
 
 FULL = Plan(
@@ -92,8 +93,7 @@ QUICK = Plan(
     degenerate_n=4, axis_view_n=14, axis_view_sizes=(128,), axis_view_repeat=1,
     accuracy_datasets=("bluntfin", "fire"), accuracy_size=128, accuracy_window=32, accuracy_repeat=1,
     stress_cases=stress_bench.QUICK_CASES, beer_lambert_depths=(1.0,),
-    # No 10^8 mesh, and no profile: it builds the core again with symbols and runs it under valgrind.
-    core_targets=dict(datasets=("bluntfin",), sizes=(256,), rounds=1, grids=("grid-1e5",), large_side=None, profile_size=0),
+    core_targets=core_targets_bench.QUICK,
     density_repeat=1,
 )  # fmt: skip
 

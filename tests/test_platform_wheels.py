@@ -14,6 +14,7 @@ of the zip.
 
 from __future__ import annotations
 
+import os
 import re
 import struct
 import subprocess
@@ -302,9 +303,10 @@ def test_h5py_wheel_for_each_platform_and_python_line(platform, line):
         assert not needed, f"{module} needs {needed} (all: {binary['imports']})"
 
 
+# Run with the extracted wheels on PYTHONPATH, ahead of this environment's packages.
 READ_WITHOUT_THE_LEFT_OUT = r"""
-import importlib.abc, sys
-sys.path.insert(0, sys.argv[1])
+import importlib.abc, os, sys
+site = os.environ["PYTHONPATH"]
 LEFT_OUT = {"pygments", "markdown_it", "mdurl"}
 class Refuse(importlib.abc.MetaPathFinder):
     def find_spec(self, name, path, target=None):
@@ -312,12 +314,12 @@ class Refuse(importlib.abc.MetaPathFinder):
             raise ImportError(f"{name} is not in the extension zip")
 sys.meta_path.insert(0, Refuse())
 import meshio, rich
-assert meshio.__file__.startswith(sys.argv[1]) and rich.__file__.startswith(sys.argv[1])
+assert meshio.__file__.startswith(site) and rich.__file__.startswith(site)
 import h5py
-assert h5py.__file__.startswith(sys.argv[1]), h5py.__file__
+assert h5py.__file__.startswith(site), h5py.__file__
 from volume_data.readers import read_volume
 meshio._common.warn("a warning goes through rich")
-print(read_volume(sys.argv[2]).n_cells, read_volume(sys.argv[3]).n_cells)
+print(read_volume(sys.argv[1]).n_cells, read_volume(sys.argv[2]).n_cells)
 """
 
 
@@ -331,8 +333,8 @@ def test_readers_never_load_what_the_zip_leaves_out(tmp_path):
     cube = write_cube(tmp_path / "cube.vtu")
     cgns = tmp_path / "tets_and_hexes.cgns"
     write_tets_and_hexes(cgns)
-    done = subprocess.run([sys.executable, "-c", READ_WITHOUT_THE_LEFT_OUT, str(site), str(cube), str(cgns)],
-                          cwd=REPO, capture_output=True, text=True, timeout=120)
+    done = subprocess.run([sys.executable, "-c", READ_WITHOUT_THE_LEFT_OUT, str(cube), str(cgns)], cwd=REPO,
+                          env=dict(os.environ, PYTHONPATH=str(site)), capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     cube_cells, cgns_cells = (int(n) for n in done.stdout.split()[-2:])
     assert cube_cells > 0 and cgns_cells == 2

@@ -1,4 +1,11 @@
 //! The one error type of the core: bad input, described so a user can find it.
+//!
+//! The one policy for a poisoned lock (a thread panicked holding it): where what it guards
+//! is always whole, because a panic cannot leave it half-written (the pre-integration
+//! table, replaced in one assignment once built; the face neighbours' exceptions, pushed
+//! one finished entry at a time), its value is taken back (`PoisonError::into_inner`) and
+//! the work carries on; where a panic can leave it half-built (a method's structures kept
+//! with the mesh, `render::lock`), taking it is an `InputError` asking for the mesh again.
 
 use std::fmt;
 

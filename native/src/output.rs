@@ -5,7 +5,6 @@
 
 use crate::camera::Camera;
 use crate::integration::{Integration, Interpolation};
-use crate::methods::Method;
 use crate::progress::Progress;
 use crate::ray::Ray;
 use crate::scene::Scene;
@@ -221,7 +220,9 @@ impl VolumeStats {
 }
 
 pub struct RenderStats {
-    pub method: Method,
+    /// The method's name (`Method::name`): the statistics name it, so that this module,
+    /// which every method renders through, depends on none of them.
+    pub method: &'static str,
     pub integration: Integration,
     pub interpolation: Interpolation,
     pub threads: usize,

@@ -5,7 +5,7 @@
 
 use crate::scalar_scale::ScalarScale;
 use rayon::prelude::*;
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, PoisonError};
 
 /// What a table tabulates (`integration::preintegrated`: the exact integral of a transfer
 /// function): a pair of scalars made ready once, then integrated at every length.
@@ -257,10 +257,9 @@ impl PreintegrationCache {
         typical_length: f64,
         build: impl FnOnce() -> PreintegrationTable,
     ) -> Arc<PreintegrationTable> {
-        let mut cached = self
-            .0
-            .lock()
-            .unwrap_or_else(|poisoned| poisoned.into_inner());
+        // Poisoned, carried on (the policy: error.rs): the kept table is replaced whole,
+        // only once `build` has returned.
+        let mut cached = self.0.lock().unwrap_or_else(PoisonError::into_inner);
         let wanted = 2f64.powf(typical_length.max(1e-300).log2().round());
         match cached.as_ref() {
             Some(table) if table.typical_length() == wanted => table.clone(),

@@ -488,7 +488,7 @@ struct RenderResult {
 
 fn stats_dict<'py>(py: Python<'py>, s: &RenderStats) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    d.set_item("method", s.method.name())?;
+    d.set_item("method", s.method)?;
     d.set_item("integration", s.integration.name())?;
     d.set_item("interpolation", s.interpolation.name())?;
     d.set_item("threads", s.threads)?;

@@ -358,7 +358,7 @@ fn statistics(
     bytes.push(("image", image.bytes()));
     let faces: Vec<usize> = volumes.iter().filter_map(|v| v.faces_created).collect();
     RenderStats {
-        method: opts.method,
+        method: opts.method.name(),
         integration: opts.integration,
         interpolation: opts.interpolation,
         threads,

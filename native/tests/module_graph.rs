@@ -292,6 +292,29 @@ fn the_core_has_no_module_cycle() {
     }
 }
 
+/// The graph of the folders: each module in a folder (`methods::me`) counted as the folder
+/// (`methods`), dependencies within one folder left out.
+fn folder_graph(graph: &Graph) -> Graph {
+    let folder = |m: &str| m.split("::").next().unwrap_or_default().to_string();
+    let mut out = Graph::new();
+    for (m, deps) in graph {
+        let entry = out.entry(folder(m)).or_default();
+        entry.extend(deps.iter().map(|d| folder(d)).filter(|d| *d != folder(m)));
+    }
+    out
+}
+
+#[test]
+fn the_core_has_no_folder_cycle() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut files = Vec::new();
+    read_sources(&src, &src, &mut files);
+    let graph = folder_graph(&module_graph(&files).unwrap_or_else(|e| panic!("{e}")));
+    if let Some(cycle) = find_cycle(&graph) {
+        panic!("folder cycle: {}", cycle.join(" -> "));
+    }
+}
+
 #[test]
 fn a_cycle_is_found_and_named_through_groups_super_and_reexports() {
     let file = |path: &str, text: &str| (path.to_string(), text.to_string());
