@@ -210,7 +210,7 @@ impl Camera {
         )
     }
 
-    fn to_mesh_dir(&self, v: Vec3) -> Vec3 {
+    fn mesh_dir(&self, v: Vec3) -> Vec3 {
         mul(&self.linear, v)
     }
 
@@ -218,7 +218,7 @@ impl Camera {
         ViewFrame {
             projection: self.projection,
             eye: self.translation,
-            axis: self.to_mesh_dir([0.0, 0.0, -1.0]),
+            axis: self.mesh_dir([0.0, 0.0, -1.0]),
         }
     }
 
@@ -236,7 +236,7 @@ impl Camera {
         match self.projection {
             Projection::Perspective => {
                 let len = (x * x + y * y + 1.0).sqrt();
-                let dir = self.to_mesh_dir([x / len, y / len, -1.0 / len]);
+                let dir = self.mesh_dir([x / len, y / len, -1.0 / len]);
                 self.clipped(Ray {
                     origin: self.translation,
                     dir,
@@ -251,8 +251,8 @@ impl Camera {
                 })
             }
             Projection::Orthographic => {
-                let offset = self.to_mesh_dir([x, y, 0.0]);
-                let dir = self.to_mesh_dir([0.0, 0.0, -1.0]);
+                let offset = self.mesh_dir([x, y, 0.0]);
+                let dir = self.mesh_dir([0.0, 0.0, -1.0]);
                 self.clipped(Ray {
                     origin: add(self.translation, offset),
                     dir,

@@ -161,6 +161,7 @@ fn lerp(a: Vec3, b: Vec3, s: f64) -> Vec3 {
 /// cannot be inverted), its field the cell's own to within `field_tolerance` (over the
 /// cell's range of field; each span's own, see `straight`). Returns whether nothing beyond
 /// can be seen (as `SegmentSink::span`).
+#[allow(clippy::too_many_arguments)] // what one segment is, each named: a struct of them would be built per segment of every ray
 pub fn composite<K: SegmentSink>(
     out: &mut K,
     integrator: &Integrator<'_>,
@@ -458,7 +459,7 @@ mod tests {
                 field_tolerance,
             );
             let n = out.0.len();
-            assert!(n >= 1 && n <= MAX_SPANS);
+            assert!((1..=MAX_SPANS).contains(&n));
             // Each span within the tolerance of the cubic (at its ends and middle; within
             // half of it where f'' keeps its sign, as here), and
             // the spans' integral the cubic's (over t in [2, 4]).

@@ -101,8 +101,8 @@ impl Accumulator {
     #[inline]
     pub fn add(&mut self, (color, opacity): SegmentColor) {
         let t = 1.0 - self.alpha;
-        for k in 0..3 {
-            self.rgb[k] += t * color[k];
+        for (sum, c) in self.rgb.iter_mut().zip(color) {
+            *sum += t * c;
         }
         self.alpha += t * opacity;
     }
@@ -147,7 +147,7 @@ mod tests {
                 (0.1 * (i + 1) as f64, 0.7),
             );
         }
-        let expected = 1.0 - (-1.0f64 * 1.0).exp();
+        let expected = 1.0 - (-1.0f64).exp();
         assert!((acc.alpha - expected).abs() < 1e-12);
         assert!((acc.rgb[1] - 0.5 * expected).abs() < 1e-12);
     }

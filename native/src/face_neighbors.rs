@@ -84,6 +84,7 @@ pub struct FaceNeighbors {
 }
 
 /// The neighbour of slot `cells.face_base(c) + face`.
+#[allow(clippy::large_enum_variant)] // one per mesh: the kilobyte of its delta table is nothing beside the codes
 enum Store {
     /// `c + deltas[codes[slot]]` (wrapping: the difference of two `u32` indices is exact
     /// modulo 2^32), or `exceptions`' entry for the slot where its code is `ESCAPE`.
@@ -115,6 +116,7 @@ impl Store {
 }
 
 /// Where the matching writes each slot's neighbour, from every thread at once.
+#[allow(clippy::large_enum_variant)] // one per build, as `Store`
 enum Sink {
     Coded {
         codes: Vec<AtomicU8>,

@@ -17,6 +17,10 @@
 //! - opaque surfaces: `surface_depth` finds where pixel rays meet triangles, and
 //!   `stop_depth` ends the rays there.
 
+// `!(x > y)` is how the core refuses a NaN together with the values out of range (a NaN
+// compares false): `partial_cmp` would hide that.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 mod camera;
 mod cell_interpolation;
 mod cell_segment;

@@ -558,7 +558,7 @@ fn check_uniform<T: Copy + Into<i64> + Sync>(
     n_points: usize,
 ) -> Result<()> {
     let n = kind.vertex_count();
-    if conn.len() % n != 0 {
+    if !conn.len().is_multiple_of(n) {
         return Err(InputError::new(format!(
             "cells of type {} need {n} vertices each",
             kind.name()
@@ -728,8 +728,8 @@ fn orient_flat_boundary(
             let verts = cells.vertices(d as usize);
             let mut centroid = [0.0; 3];
             for &v in verts {
-                for k in 0..3 {
-                    centroid[k] += p(v)[k] / verts.len() as f64;
+                for (sum, x) in centroid.iter_mut().zip(p(v)) {
+                    *sum += x / verts.len() as f64;
                 }
             }
             let side = dot(normal, sub(centroid, a));

@@ -43,11 +43,11 @@ fn numeric<'py>(
 }
 
 fn floats<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<PyReadonlyArrayDyn<'py, f64>> {
-    Ok(numeric(obj, name, "float64", "fiub", "an array of numbers")?.extract()?)
+    numeric(obj, name, "float64", "fiub", "an array of numbers")?.extract()
 }
 
 fn ints<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<PyReadonlyArrayDyn<'py, i64>> {
-    Ok(numeric(obj, name, "int64", "iub", "an array of integers")?.extract()?)
+    numeric(obj, name, "int64", "iub", "an array of integers")?.extract()
 }
 
 fn slice<'a, T: numpy::Element>(a: &'a PyReadonlyArrayDyn<'_, T>) -> PyResult<&'a [T]> {

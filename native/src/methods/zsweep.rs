@@ -429,10 +429,8 @@ impl Sweep {
             match target {
                 None => target = Some(self.target_after(mesh, f.first)),
                 Some(limit) if z > limit => {
-                    for i in 0..n {
-                        st.compose(
-                            mesh, faces, i, limit, &rays[i], tolerance, integrator, threshold,
-                        );
+                    for (i, ray) in rays.iter().enumerate().take(n) {
+                        st.compose(mesh, faces, i, limit, ray, tolerance, integrator, threshold);
                     }
                     target = Some(self.target_after(mesh, f.first));
                 }
@@ -474,23 +472,23 @@ impl Sweep {
                 }
             }
         }
-        for i in 0..n {
+        for (i, ray) in rays.iter().enumerate().take(n) {
             st.compose(
                 mesh,
                 faces,
                 i,
                 f64::INFINITY,
-                &rays[i],
+                ray,
                 tolerance,
                 integrator,
                 threshold,
             );
         }
-        for i in 0..n {
+        for (i, ray) in rays.iter().enumerate().take(n) {
             out.rgba[i] = st.color[i].rgba();
             out.depth[i] = st.color[i]
                 .first_t
-                .map_or(f32::INFINITY, |t| (t * rays[i].depth_per_t) as f32);
+                .map_or(f32::INFINITY, |t| (t * ray.depth_per_t) as f32);
             out.cells[i] = st.steps[i];
         }
         out.list_bytes =

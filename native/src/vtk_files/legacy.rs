@@ -69,7 +69,7 @@ impl<'a> Words<'a> {
     }
 
     /// Binary values start on the line after their keyword line.
-    fn to_line_start(&mut self) {
+    fn skip_to_line_start(&mut self) {
         if self.pos > 0 && self.bytes[self.pos - 1] != b'\n' {
             self.line();
         }
@@ -95,7 +95,7 @@ impl<'a> Words<'a> {
         let ty = scalar_type(ty).map_err(context)?;
         check_kind::<T>(ty).map_err(context)?;
         if self.binary {
-            self.to_line_start();
+            self.skip_to_line_start();
             let bytes = self.take(
                 count
                     .checked_mul(ty.size())
@@ -120,11 +120,11 @@ impl<'a> Words<'a> {
     fn skip_values(&mut self, ty: &str, count: usize, what: &str) -> Result<(), String> {
         match ty.to_ascii_lowercase().as_str() {
             "bit" if self.binary => {
-                self.to_line_start();
+                self.skip_to_line_start();
                 self.take(count.div_ceil(8), what)?;
             }
             "string" | "utf8_string" if self.binary => {
-                self.to_line_start();
+                self.skip_to_line_start();
                 for _ in 0..count {
                     self.binary_string(what)?;
                 }
