@@ -160,13 +160,13 @@ def test_the_dialogs_patterns_are_the_tables_suffixes():
     assert format_of("RUN.PVD").reader == "pvd"
 
 
-def test_the_readme_lists_every_format_of_the_table():
-    readme = (REPO / "README.md").read_text()
-    section = readme[readme.index("## Formats"):]
+def test_the_manual_lists_every_format_of_the_table():
+    manual = (REPO / "docs" / "MANUAL.md").read_text()
+    section = manual[manual.index("## Formats"):]
     section = section[:section.index("\n## ", 1)]
     for entry in FORMATS:
         row = next((line for line in section.splitlines() if line.startswith(f"| {entry.name} |")), None)
-        assert row is not None, f"README's Formats section lacks {entry.name}"
+        assert row is not None, f"docs/MANUAL.md's Formats section lacks {entry.name}"
         for suffix in entry.suffixes:
             assert f"`{suffix}`" in row, (entry.name, suffix)
 

@@ -1,7 +1,7 @@
 """The README's demo: Blender (the bpy module) renders the generated demo volume with the
 installed extension, to a multilayer EXR with its passes and a PNG; and, where the shared
 data has it, the room fire among its room's walls, composited over Cycles
-(demo-out/cellcast_scene.png, the README's "Volumes in a scene" picture).
+(demo-out/cellcast_scene.png, the picture of the README's first render and the manual's "Volumes in a scene").
 
 Run by tools/demo.sh with a Blender environment's Python:
     <venv>/bin/python tools/demo.py ZIP OUT_DIR

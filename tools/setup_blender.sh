@@ -5,7 +5,7 @@
 #   .venv-bpy52  Python 3.13 + bpy 5.2.6  (the newest LTS: full suite)
 #   .venv-bpy45  Python 3.11 + bpy 4.5.18 (the previous LTS: smoke tests)
 #   .venv-bpy42  Python 3.11 + bpy 4.2.23 (the minimum the manifest claims: smoke tests)
-# Which tests run on which line: tests/blender/conftest.py (FULL_LINES) and the README.
+# Which tests run on which line: tests/blender/conftest.py (FULL_LINES) and docs/MANUAL.md (Supported versions).
 # Idempotent: an environment whose bpy already has the wanted version is left alone.
 # Usage: tools/setup_blender.sh [53|52|45|42 ...]   (default: all four)
 set -euo pipefail

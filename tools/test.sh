@@ -2,7 +2,7 @@
 # Runs every test from a fresh machine: sets up the core and the Blender environments,
 # runs the crate's own tests and a minute of fuzzing (tools/fuzz.sh), then one pytest run
 # over the core, the readers and the Blender extension (each Blender line in its own
-# subprocess, from the real zip; the lines and their tests: README.md, Supported versions).
+# subprocess, from the real zip; the lines and their tests: docs/MANUAL.md, Supported versions).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -22,8 +22,8 @@ echo "== cargo test (native/)"
 cargo test --release --quiet --manifest-path native/Cargo.toml
 tools/fuzz.sh 60
 echo "== pytest: core, readers, Blender extension"
-.venv/bin/python -m pytest -q tests --ignore=tests/gui
-# The README's viewport checks in real windows: one session per Debian Blender (about 2 minutes
+.venv/bin/python -m pytest -q --durations=15 tests --ignore=tests/gui
+# The manual's viewport checks in real windows (docs/MANUAL.md): one session per Debian Blender (about 2 minutes
 # each); skipped, saying why, without root or the Debian roots.
 echo "== pytest: real Blender windows (tests/gui)"
-.venv/bin/python -m pytest -q -rs tests/gui
+.venv/bin/python -m pytest -q -rs --durations=15 tests/gui

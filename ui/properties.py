@@ -21,7 +21,7 @@ from ..engine import legend
 from ..volume_object import transfer_function, volume_files
 from ..volume_object.read_settings import READ_SETTINGS
 
-# A fresh import's density (relative): neither blank nor opaque on real data (README, issue 15);
+# A fresh import's density (relative): neither blank nor opaque on real data (docs/MANUAL.md, issue 15);
 # the room fire's picture of the 6 across its bounding-box diagonal, 3.9 times its mean chord.
 DEFAULT_RELATIVE_DENSITY = 1.5
 

@@ -26,7 +26,7 @@ SESSION_TIMEOUT_S = 600
 # Blender line -> its test environment (tools/setup_blender.sh) and the Python it runs on. The
 # full suite runs on the newest LTS and the current release; the older LTS lines (4.2, the
 # minimum the manifest claims, and 4.5) run the tests marked `smoke` (install, import, F12
-# against a closed form, batch, composite...). The README's supported-versions table says the same.
+# against a closed form, batch, composite...). The manual's supported-versions table (docs/MANUAL.md) says the same.
 ENVIRONMENTS = {"5.3": (".venv-bpy53", "3.13"), "5.2": (".venv-bpy52", "3.13"),
                 "4.5": (".venv-bpy45", "3.11"), "4.2": (".venv-bpy42", "3.11")}
 FULL_LINES = ["5.2", "5.3"]

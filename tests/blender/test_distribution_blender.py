@@ -63,7 +63,7 @@ def debian_blender(request, extension_zip, tmp_path_factory):
     skip_unless_made(request.param)
     blender = DebianBlender(request.param, tmp_path_factory.mktemp(f"debian-{request.param}-user"),
                             tmp_path_factory.getbasetemp())
-    # As the README tells users.
+    # As the manual (docs/MANUAL.md) tells users.
     blender.install_output = blender.extension_command("install-file", "-r", "user_default", "-e", str(extension_zip))
     return blender
 

@@ -144,7 +144,7 @@ FIRE = SHARED_DATA / "real" / "fire_ug.vtu"
 
 
 def readme_walkthrough(path, out_path):
-    """(In Blender) The README's steps on a real result: import, pick the field, apply a
+    """(In Blender) The manual's steps on a real result: import, pick the field, apply a
     preset, turn on the passes, render (F12's operator) to a multilayer EXR."""
     import bpy
     from mathutils import Vector

@@ -89,11 +89,11 @@ def test_one_zip_per_platform_with_its_own_core_only(extension_zip):
         assert not any("__pycache__" in n or n.endswith(".so") or n.endswith(".pyd") for n in names), platform
 
 
-def test_readme_and_manifest_claim_the_lines_tested():
-    """The README's supported-versions table names each tested line with its Python and its
+def test_manual_and_manifest_claim_the_lines_tested():
+    """The manual's supported-versions table names each tested line with its Python and its
     tests (the full suite on FULL_LINES, smoke tests on the others), and its minimum is the
     manifest's blender_version_min, the oldest line tested."""
-    readme = (REPO / "README.md").read_text()
+    readme = (REPO / "docs" / "MANUAL.md").read_text()
     table = readme[readme.index("**Supported versions**"):].split("\n\n")[1]
     rows = [[cell.strip() for cell in row.strip("|").split("|")] for row in table.splitlines()[2:]]
     lines = {}

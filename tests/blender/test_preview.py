@@ -4,7 +4,7 @@ the worker they feed, the status text, the redraw timer, and the engine being fr
 
 Drawing needs a GPU, which background mode lacks: these tests stop at the images the
 viewport would draw and at the engine's decisions (what to render, when to ask for a
-redraw, when to stop). README's "Viewport preview" check list covers the rest. The worker's
+redraw, when to stop). docs/MANUAL.md's "Viewport preview" check list covers the rest. The worker's
 own logic, which needs no Blender, is tested in tests/test_preview_worker.py.
 """
 

@@ -545,7 +545,7 @@ def test_first_f12_of_a_dataset_in_the_startup_scene_has_no_notch(blender, tmp_p
 
 
 def test_without_the_composite_the_fire_is_cut_where_the_cube_is(blender, tmp_path):
-    """Composite over Surfaces off: the README's old behaviour, the fire cut at the cube, which
+    """Composite over Surfaces off: the manual's old behaviour, the fire cut at the cube, which
     Cellcast does not draw: the World's colour there."""
     off = blender.run(volume_in_startup_scene, volume_path=str(data_file("real/fire_ug.vtu")), out_path=str(tmp_path / "off"),
                       composite_surfaces=False)

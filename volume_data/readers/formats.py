@@ -1,5 +1,5 @@
 """The formats the bundled readers read: one table, which the import dialog's file filter
-(ops/import_volume.py), `read_volume`'s dispatch and the README's Formats section follow,
+(ops/import_volume.py), `read_volume`'s dispatch and the Formats section of docs/MANUAL.md follow,
 so that none of them offers a format the others do not read.
 
 Each row is one format: its name, its file suffixes and the reader module that reads it
