@@ -40,6 +40,7 @@ from bench.renderers import RAY_CASTERS
 from bench.scene import oblique_camera, semi_transparent_tf
 from fixtures.data import data_dir
 from fixtures.image_error import LEVEL, image_error
+from fixtures.methods import tetrahedra_only
 
 PEER = "vtk-raycast"
 CRITERION = LEVEL  # 1/255
@@ -80,7 +81,7 @@ def settings(mesh) -> list[tuple[str, str, str | None]]:
     rows = [("eme", i, "faces") for i in cellcast_core.INTEGRATIONS] + [(m, default, None) for m in RAY_CASTERS if m != "eme"]
     if set(mesh.info()["cells_by_type"]) != {"tetra"}:
         # Tetrahedra interpolate linearly either way; Bunyk takes only tetrahedra.
-        rows = [r for r in rows if r[0] != "bunyk"] + [("eme", i, "cell") for i in cellcast_core.INTEGRATIONS]
+        rows = [r for r in rows if not tetrahedra_only(r[0])] + [("eme", i, "cell") for i in cellcast_core.INTEGRATIONS]
     return rows
 
 

@@ -24,8 +24,10 @@ import cellcast_core
 import numpy as np
 
 from bench.datasets import DATASETS, PAPER_DATASETS, REAL_DATASETS, TETRAHEDRAL
+from bench.renderers import RAY_CASTERS
 from bench.scene import oblique_camera, semi_transparent_tf
 from fixtures.data import data_dir
+from fixtures.methods import tetrahedra_only
 
 OUTPUTS = ("rgba", "depth", "cells", "failed")
 # A logarithmic scale needs a positive range: the benchmark's, its low end raised to a
@@ -46,7 +48,7 @@ def render(out: Path, names: list[str], size: int) -> None:
         volume = spec.load(data_dir())
         mesh = cellcast_core.Mesh(**volume.core_mesh_args(spec.field), flat_cells="keep")
         camera = cellcast_core.Camera(**oblique_camera(volume.points, size))
-        methods = ("eme", "me", "bunyk", "zsweep") if name in TETRAHEDRAL else ("eme", "me", "zsweep")
+        methods = [m for m in RAY_CASTERS if name in TETRAHEDRAL or not tetrahedra_only(m)]
         for scale, tf_args in scales(semi_transparent_tf(volume.points, volume.field(spec.field)[0])).items():
             tf = cellcast_core.TransferFunction(**tf_args)
             for method in methods:

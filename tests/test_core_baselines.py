@@ -45,7 +45,7 @@ def agree_on_oblique_views(mesh, cameras, tf):
         assert reference[..., 3].max() > 0.1
         for method, result in images.items():
             ok = ~result.failed
-            if method != "bunyk":
+            if method in ROBUST_METHODS:
                 assert not result.failed.any(), method
                 np.testing.assert_allclose(result.depth, images["eme"].depth, rtol=1e-6)
             assert np.abs(result.rgba - reference)[ok].max() < 1e-4, method
