@@ -8,6 +8,7 @@ scaled by one integer factor, the text drawn at that size. Layers are premultipl
 RGBA, rows top to bottom (as the core's passes).
 """
 
+import collections
 import math
 
 import numpy as np
@@ -29,12 +30,6 @@ CHECKER_SHADES = (0.35, 0.1)  # scene-linear greys
 BACKING = (0.02, 0.02, 0.02, 0.75)  # the panel behind the text (straight RGBA)
 INK = (1.0, 1.0, 1.0)
 MAX_TICKS = 6
-CORNERS = ('BOTTOM_RIGHT', 'BOTTOM_LEFT', 'TOP_RIGHT', 'TOP_LEFT')
-# Where a legend may lie: in a corner (legends sharing one stack away from it), or anywhere,
-# at a position given as fractions of the room the image leaves around the legend, so that
-# every position keeps the whole legend inside the image's margins.
-ANYWHERE = 'ANYWHERE'
-PLACEMENTS = (*CORNERS, ANYWHERE)
 
 
 def text_width(text):
@@ -197,8 +192,9 @@ def legend_layer(legends, width, height, region=None):
     region (x0, y0, x1, y1; rows from the top) of a width x height image (None: all of it).
 
     Each legend has title, table, value_range, scale ('LINEAR' or 'LOG'), corner (one of
-    PLACEMENTS), position ((x, y)
-    from 0 to 1, left to right and bottom to top, where an ANYWHERE legend lies) and size (its
+    volume_object/legend_placements.py's CORNERS, or None: anywhere, at its position), position
+    ((x, y) from 0 to 1, left to right and bottom to top, of the room the image leaves around
+    the legend, where a legend of no corner lies) and size (its
     height as a fraction of the image height); legends sharing a corner stack away from it, a
     legend equal to one already drawn is not drawn again, and one that does not fit inside
     the image's margins (a thumbnail) is left out.
@@ -206,7 +202,7 @@ def legend_layer(legends, width, height, region=None):
     x0, y0, x1, y1 = region or (0, 0, width, height)
     layer = np.zeros((y1 - y0, x1 - x0, 4), dtype=np.float32)
     margin = max(1, round(0.02 * min(width, height)))
-    taken = {corner: 0 for corner in CORNERS}
+    taken = collections.Counter()  # per corner, the height its stack has taken
     drawn = set()
     for legend in legends:
         table = np.asarray(legend.table, dtype=np.float32)
@@ -219,7 +215,7 @@ def legend_layer(legends, width, height, region=None):
         h, w = tile.shape[:2]
         if h > height - 2 * margin or w > width - 2 * margin:
             continue
-        if legend.corner == ANYWHERE:
+        if legend.corner is None:
             across, up = (min(max(float(f), 0.0), 1.0) for f in legend.position)
             x = margin + round(across * (width - 2 * margin - w))
             y = margin + round((1.0 - up) * (height - 2 * margin - h))

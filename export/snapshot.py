@@ -13,6 +13,7 @@ import dataclasses
 import numpy as np
 
 from ..messages import SceneError
+from ..volume_object.legend_placements import ANYWHERE
 
 from .mesh_cache import mesh_cache
 from .render_options import render_options
@@ -29,8 +30,8 @@ class Legend:
     table: np.ndarray  # (n, 4) straight RGBA the render mapped value_range with
     value_range: tuple  # (low, high) the render used
     scale: str  # 'LINEAR' or 'LOG': how the table is spaced over value_range
-    corner: str  # one of engine/legend.py's PLACEMENTS
-    position: tuple  # (x, y) from 0 to 1 where an 'ANYWHERE' legend lies
+    corner: str | None  # one of volume_object/legend_placements.py's CORNERS; None: anywhere, at position
+    position: tuple  # (x, y) from 0 to 1 where a legend of no corner lies
     size: float  # its height, a fraction of the image height
 
 
@@ -110,7 +111,8 @@ def _legend(settings, mapping):
     if not settings.show_legend:
         return None
     table, value_range = mapping
-    return Legend(settings.field, table, value_range, settings.scale, settings.legend_corner,
+    corner = None if settings.legend_corner == ANYWHERE else settings.legend_corner
+    return Legend(settings.field, table, value_range, settings.scale, corner,
                   tuple(settings.legend_position), settings.legend_size)
 
 

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from engine import legend, legend_font
+from volume_object.legend_placements import CORNERS
 
 
 def ramp(samples=256):
@@ -133,7 +134,7 @@ def test_the_labels_follow_the_range():
     assert first.shape != second.shape or not np.array_equal(label_band(first, 1), label_band(second, 1))
 
 
-@pytest.mark.parametrize("corner", legend.CORNERS)
+@pytest.mark.parametrize("corner", CORNERS)
 def test_placement_in_its_corner_sized_by_the_image_height(corner):
     width, height = 640, 400
     layer = legend.legend_layer([spec(corner=corner, size=0.2)], width, height)
@@ -150,14 +151,14 @@ def test_placement_anywhere_keeps_the_legend_inside_the_margins(position):
     """(0, 0) puts the legend in the bottom-left corner, (1, 1) in the top-right, and every
     position in between moves it linearly over the room the image leaves around it."""
     width, height = 640, 400
-    layer = legend.legend_layer([spec(corner=legend.ANYWHERE, position=position)], width, height)
+    layer = legend.legend_layer([spec(corner=None, position=position)], width, height)
     rows, cols = np.nonzero(layer[..., 3] > 0)
     h, w = rows.max() - rows.min() + 1, cols.max() - cols.min() + 1
     margin = round(0.02 * height)
     assert cols.min() == margin + round(position[0] * (width - 2 * margin - w))
     assert rows.max() == height - 1 - margin - round(position[1] * (height - 2 * margin - h))
-    assert np.array_equal(layer, legend.legend_layer([spec(corner=legend.ANYWHERE, position=position),
-                                                      spec(corner=legend.ANYWHERE, position=position)], width, height))
+    assert np.array_equal(layer, legend.legend_layer([spec(corner=None, position=position),
+                                                      spec(corner=None, position=position)], width, height))
 
 
 def test_legends_in_one_corner_stack_and_equal_ones_are_drawn_once():

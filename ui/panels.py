@@ -6,7 +6,6 @@ import textwrap
 import bpy
 from bl_ui import properties_data_mesh, properties_material
 
-from ..engine import legend
 from ..ids import ENGINE_ID
 from ..ops import surface_composite
 from ..volume_data.readers import has_blocks
@@ -14,6 +13,7 @@ from ..volume_data.readers.formats import format_of
 from ..volume_object import colour_management, transfer_function
 from ..volume_object.blender_objects import active_volume
 from ..volume_object.frame_reads import is_frame_sequence
+from ..volume_object.legend_placements import ANYWHERE
 from .volume_summary import volume_summary
 
 # Blender's generic panels list 'BLENDER_RENDER' in COMPAT_ENGINES (the EEVEE id changed
@@ -401,7 +401,7 @@ class CELLCAST_PT_legend(VolumePanel, bpy.types.Panel):
         settings = context.object.cellcast
         layout.active = settings.show_legend
         layout.prop(settings, "legend_corner")
-        if settings.legend_corner == legend.ANYWHERE:
+        if settings.legend_corner == ANYWHERE:
             layout.prop(settings, "legend_position")
         layout.prop(settings, "legend_size")
 

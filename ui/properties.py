@@ -17,8 +17,8 @@ from bpy.props import (
     StringProperty,
 )
 
-from ..engine import legend
 from ..volume_object import transfer_function, volume_files
+from ..volume_object.legend_placements import PLACEMENTS
 from ..volume_object.read_settings import READ_SETTINGS
 
 # A fresh import's density (relative): neither blank nor opaque on real data (docs/MANUAL.md, issue 15);
@@ -230,7 +230,7 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
         name="Placement",
         description="Where in the image the legend lies: in a corner (legends sharing one stack), or anywhere, "
                     "at its Position",
-        items=[(name, name.replace("_", " ").title(), "") for name in legend.PLACEMENTS],
+        items=[(name, name.replace("_", " ").title(), "") for name in PLACEMENTS],
         default='BOTTOM_RIGHT',
         update=_tag_object,
     )
