@@ -118,6 +118,7 @@ def frame_read(obj, frame):
 
 
 def read_frame(obj, read):
+    """The VolumeData `read` (a FrameRead of `obj`) reads; a reader's error names the object."""
     try:
         return read_volume(**dataclasses.asdict(read))
     except ReaderError as error:
@@ -184,5 +185,6 @@ def sequence_reads(obj):
 
 
 def object_volume(obj, frame):
+    """The VolumeData of the object at `frame`: its file's, or the generated demo volume."""
     settings = obj.cellcast
     return demo_volume(settings.demo_resolution) if settings.source == 'DEMO' else read_object_volume(obj, frame)
