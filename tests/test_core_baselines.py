@@ -7,8 +7,9 @@ import pytest
 import cellcast_core as cc
 from fixtures import meshgen
 from fixtures.cameras import look_at, pixel_rays
-from fixtures.constant_medium import ROBUST_METHODS, snapped_views
+from fixtures.constant_medium import snapped_views
 from fixtures.data import data_file
+from fixtures.methods import ROBUST_METHODS
 from fixtures.smooth_field import ramp, smooth_mesh
 from volume_data import read_volume
 
@@ -44,7 +45,7 @@ def agree_on_oblique_views(mesh, cameras, tf):
         assert reference[..., 3].max() > 0.1
         for method, result in images.items():
             ok = ~result.failed
-            if method != "bunyk":
+            if method in ROBUST_METHODS:
                 assert not result.failed.any(), method
                 np.testing.assert_allclose(result.depth, images["eme"].depth, rtol=1e-6)
             assert np.abs(result.rgba - reference)[ok].max() < 1e-4, method

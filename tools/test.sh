@@ -2,7 +2,7 @@
 # Runs every test from a fresh machine: sets up the core and the Blender environments,
 # runs the crate's own tests and a minute of fuzzing (tools/fuzz.sh), then one pytest run (a worker per core)
 # over the core, the readers and the Blender extension (each Blender line in its own
-# subprocess, from the real zip; the lines and their tests: README.md, Supported versions).
+# subprocess, from the real zip; the lines and their tests: docs/MANUAL.md, Supported versions).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -30,7 +30,7 @@ wait "$debian_setup" || echo "== Debian's Blender roots not made: their tests wi
 cat "$debian_log" && rm -f "$debian_log"
 echo "== pytest: core, readers, Blender extension (a worker per core)"
 .venv/bin/python -m pytest -q -n auto --durations=15 tests --ignore=tests/gui
-# The README's viewport checks in real windows: one session per Debian Blender (about 2 minutes
+# The manual's viewport checks in real windows (docs/MANUAL.md): one session per Debian Blender (about 2 minutes
 # each); skipped, saying why, without root or the Debian roots.
 echo "== pytest: real Blender windows (tests/gui)"
 .venv/bin/python -m pytest -q -rs --durations=15 tests/gui

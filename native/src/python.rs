@@ -43,11 +43,11 @@ fn numeric<'py>(
 }
 
 fn floats<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<PyReadonlyArrayDyn<'py, f64>> {
-    Ok(numeric(obj, name, "float64", "fiub", "an array of numbers")?.extract()?)
+    numeric(obj, name, "float64", "fiub", "an array of numbers")?.extract()
 }
 
 fn ints<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<PyReadonlyArrayDyn<'py, i64>> {
-    Ok(numeric(obj, name, "int64", "iub", "an array of integers")?.extract()?)
+    numeric(obj, name, "int64", "iub", "an array of integers")?.extract()
 }
 
 fn slice<'a, T: numpy::Element>(a: &'a PyReadonlyArrayDyn<'_, T>) -> PyResult<&'a [T]> {
@@ -488,7 +488,7 @@ struct RenderResult {
 
 fn stats_dict<'py>(py: Python<'py>, s: &RenderStats) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    d.set_item("method", s.method.name())?;
+    d.set_item("method", s.method)?;
     d.set_item("integration", s.integration.name())?;
     d.set_item("interpolation", s.interpolation.name())?;
     d.set_item("threads", s.threads)?;
@@ -884,10 +884,41 @@ fn surface_depth<'py>(
     Ok(PyArray1::from_vec(py, depth).reshape([h, w])?.into_any())
 }
 
+/// `cellcast_core.METHOD_CAPABILITIES`: per method name, what `Method::capabilities` says,
+/// in the API's names.
+fn method_capabilities(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let out = PyDict::new(py);
+    for method in Method::ALL {
+        let c = method.capabilities();
+        let d = PyDict::new(py);
+        d.set_item("robust", c.robust)?;
+        d.set_item(
+            "cell_types",
+            c.cell_types.iter().map(|t| t.name()).collect::<Vec<_>>(),
+        )?;
+        d.set_item(
+            "interpolations",
+            c.interpolations
+                .iter()
+                .map(|i| i.name())
+                .collect::<Vec<_>>(),
+        )?;
+        d.set_item(
+            "integrations",
+            c.integrations.iter().map(|i| i.name()).collect::<Vec<_>>(),
+        )?;
+        d.set_item("several_volumes", c.several_volumes)?;
+        d.set_item("default_interpolation", c.default_interpolation.name())?;
+        out.set_item(method.name(), d)?;
+    }
+    Ok(out)
+}
+
 #[pymodule]
 fn cellcast_core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("METHODS", Method::ALL.map(Method::name))?;
+    m.add("METHOD_CAPABILITIES", method_capabilities(m.py())?)?;
     m.add("INTEGRATIONS", Integration::ALL.map(Integration::name))?;
     m.add("DEFAULT_INTEGRATION", Integration::DEFAULT.name())?;
     m.add("SCALES", ScalarScale::ALL.map(ScalarScale::name))?;
