@@ -30,20 +30,32 @@ class CachedMesh:
 class MeshCache:
     def __init__(self):
         self._entries = {}
+        self._failures = {}  # key -> why its build failed, while the renders still ask for it
         self._used = set()
         self.builds = 0  # meshes built since creation; tests check that re-renders reuse them
 
     def get(self, key, build):
-        """The entry for `key`, made by `build()` -> (mesh, scalars or None, VolumeData) when missing."""
+        """The entry for `key`, made by `build()` -> (mesh, scalars or None, VolumeData) when missing.
+        A build that raises is remembered (failure) and raises again."""
         self._used.add(key)
         entry = self._entries.get(key)
         if entry is None:
-            mesh, scalars, volume = build()
+            try:
+                mesh, scalars, volume = build()
+            except Exception as error:
+                self._failures[key] = str(error)
+                raise
+            self._failures.pop(key, None)
             ranges = (finite_range(scalars), positive_range(scalars)) if scalars is not None else (None, None)
             entry = CachedMesh(mesh, *ranges, MeanChord.of(volume))
             self._entries[key] = entry
             self.builds += 1
         return entry
+
+    def failure(self, key):
+        """Why the last build of `key` failed (the error's message), or None: what a panel
+        shows of a volume the render could not build."""
+        return self._failures.get(key)
 
     def peek(self, key):
         """The entry for `key` if one is built, else None; builds nothing and keeps no entry
@@ -56,9 +68,12 @@ class MeshCache:
     def end_render(self):
         for key in set(self._entries) - self._used:
             self._entries.pop(key, None)
+        for key in set(self._failures) - self._used:
+            self._failures.pop(key, None)
 
     def clear(self):
         self._entries.clear()
+        self._failures.clear()
         self._used = set()
 
 

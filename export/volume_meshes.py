@@ -73,6 +73,15 @@ def loaded_mesh(obj, frame):
         return None
 
 
+def build_failure(obj, frame):
+    """Why the last render could not build the object's mesh for `frame` (its message), or
+    None: nothing is read or built."""
+    try:
+        return mesh_cache.failure(_mesh_key(obj, frame))
+    except SceneError:
+        return None
+
+
 # The field's range over a whole frame sequence, keyed on the files (and their modification
 # times), the field and the reader's options: reading every frame is slow, and the range
 # stays the same while none of them changes.

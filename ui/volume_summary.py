@@ -4,8 +4,8 @@ the panel only lays them out, and the tests read the same rows."""
 
 import os
 
-from ..export.volume_meshes import loaded_mesh
-from ..messages import SceneError, byte_size
+from ..export.volume_meshes import build_failure, loaded_mesh
+from ..messages import SceneError, byte_size, short_message
 from ..volume_data.frame_sequences import is_sequence
 from ..volume_object.frame_reads import source_file
 
@@ -40,6 +40,9 @@ def _file_rows(obj, frame):
 
 def _memory_rows(obj, frame):
     entry = loaded_mesh(obj, frame)
+    failure = build_failure(obj, frame) if entry is None else None
+    if failure is not None:  # what the viewport's status and F12's report said (paths as file names)
+        return [("Memory", f"not built: {short_message(failure, limit=1000)}", 'ERROR')]
     if entry is None:
         return [("Memory", "not loaded: a render or Load builds it", 'INFO')]
     info = entry.mesh.info()

@@ -4,7 +4,7 @@ import os
 
 import meshio
 
-from fixtures.volume_files import grid_hexes, grid_points, write_tets, write_wedges_and_pyramids
+from fixtures.volume_files import grid_hexes, grid_points, write_bad_cells, write_tets, write_wedges_and_pyramids
 
 
 def data_tab(paths):
@@ -95,3 +95,48 @@ def test_cell_order_is_reported_as_information(blender, tmp_path):
     assert ("every cell ordered the other way round from VTK's convention: mirrored on load", 'INFO') in notes[every]
     assert ("9 cells ordered the other way round from VTK's convention: mirrored on load", 'INFO') in notes[some]
     assert not any("inverted" in text for path in notes for text, _ in notes[path])
+
+
+def failed_builds(good_path, bad_path):
+    """(In Blender) What the Volume Data panel's rows say after a render could not build the
+    volume (a mesh that fails to build, then an unknown field), and after each is put right."""
+    import bpy
+    from scene_helpers import addon_module, empty_scene, import_volume
+
+    summary = addon_module("ui.volume_summary").volume_summary
+    snapshot_scene = addon_module("export.snapshot").snapshot_scene
+    SceneError = addon_module("messages").SceneError
+    scene = empty_scene(8, 8)
+    obj = import_volume(good_path)
+    good_field = obj.cellcast.field
+
+    def render():
+        try:
+            snapshot_scene(bpy.context.evaluated_depsgraph_get())
+            return None
+        except SceneError as error:
+            return str(error)
+
+    found = {}
+    for name, prop, bad, good in (("bad_mesh", "filepath", bad_path, good_path), ("unknown_field", "field", "no_such_field", good_field)):
+        setattr(obj.cellcast, prop, bad)
+        found[name] = {"error": render(), "rows": [list(r) for r in summary(obj, scene.frame_current)]}
+        setattr(obj.cellcast, prop, good)
+        found[name]["fixed_error"] = render()
+        found[name]["fixed_rows"] = [list(r) for r in summary(obj, scene.frame_current)]
+    return found
+
+
+def test_the_panel_says_why_a_render_could_not_build_the_volume(blender, tmp_path):
+    """The error the viewport's status and F12 report shows in the Volume Data panel too, where
+    the volume's memory would be, until a render builds it."""
+    found = blender.run(failed_builds, good_path=write_tets(tmp_path / "tets.vtu"),
+                        bad_path=write_bad_cells(tmp_path / "bad_cells.vtu"))
+    for name, problem in (("bad_mesh", "bad_cells.vtu: cell 1 refers to vertex 9"), ("unknown_field", "no point field 'no_such_field'")):
+        shown = found[name]
+        assert problem in shown["error"], shown["error"]
+        memory = next(row for row in shown["rows"] if row[0] == "Memory")
+        assert memory[2] == 'ERROR' and problem in memory[1] and str(tmp_path) not in memory[1], memory
+        assert shown["fixed_error"] is None
+        fixed = next(row for row in shown["fixed_rows"] if row[0] == "Memory")
+        assert fixed[2] != 'ERROR' and fixed[1].endswith("in the core"), fixed
