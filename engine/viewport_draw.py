@@ -123,11 +123,13 @@ def corner_attributes(surfaces):
 # previews, two-sided (a mesh's inside shows as its outside does), with an ambient floor so
 # that a surface seen edge-on is still told from the background.
 SURFACE_AMBIENT = 0.25
+# (World space throughout: a view matrix besides view_projection would pass the 128 bytes of
+# push constants some drivers allow, Mesa's among them.)
 _SURFACE_VERTEX = """
 void main()
 {
-  vec3 to_eye = perspective > 0.5 ? -(view * vec4(pos, 1.0)).xyz : vec3(0.0, 0.0, 1.0);
-  float facing = abs(dot(normalize((view * vec4(nor, 0.0)).xyz), normalize(to_eye)));
+  vec3 to_eye = perspective > 0.5 ? eye - pos : -forward;
+  float facing = abs(dot(nor, normalize(to_eye)));
   shaded = vec4(color.rgb * mix(1.0, ambient + (1.0 - ambient) * facing, color.a), 1.0);
   gl_Position = view_projection * vec4(pos, 1.0);
 }
@@ -145,7 +147,8 @@ def _surface_shader():
 
     info = gpu.types.GPUShaderCreateInfo()
     info.push_constant('MAT4', "view_projection")
-    info.push_constant('MAT4', "view")
+    info.push_constant('VEC3', "eye")
+    info.push_constant('VEC3', "forward")
     info.push_constant('FLOAT', "perspective")
     info.push_constant('FLOAT', "ambient")
     info.vertex_in(0, 'VEC3', "pos")
@@ -182,8 +185,10 @@ def draw_surfaces(cache, surfaces, background, region_3d):
     gpu.state.depth_mask_set(True)
     try:
         shader.bind()
+        camera_to_world = region_3d.view_matrix.inverted()
         shader.uniform_float("view_projection", region_3d.window_matrix @ region_3d.view_matrix)
-        shader.uniform_float("view", region_3d.view_matrix)
+        shader.uniform_float("eye", camera_to_world.translation)
+        shader.uniform_float("forward", -camera_to_world.col[2].xyz.normalized())  # the view looks down its -Z
         shader.uniform_float("perspective", 1.0 if region_3d.is_perspective else 0.0)
         shader.uniform_float("ambient", SURFACE_AMBIENT)
         batch.draw(shader)

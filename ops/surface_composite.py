@@ -132,6 +132,13 @@ def _restore_compositor(scene):
     settings.composite_nodes = settings.composite_saved_link = ""
 
 
+def _cycles_denoises():
+    """Whether this Blender's Cycles has OpenImageDenoise (the PREVIEW_SETTINGS' denoiser)."""
+    import _cycles  # Cycles' compiled module, there whenever the Cycles engine is
+
+    return bool(getattr(_cycles, "with_openimagedenoise", True))
+
+
 def composite_over_surfaces(scene, engine):
     """Add the Surfaces scene rendering `scene`'s surfaces with `engine` ('CYCLES', 'EEVEE')
     at the preview settings and composite the volumes over it; the Surfaces scene."""
@@ -140,6 +147,10 @@ def composite_over_surfaces(scene, engine):
     for group, values in PREVIEW_SETTINGS[engine].items():
         for name, value in values.items():
             setattr(getattr(surfaces, group), name, value)
+    if engine == 'CYCLES' and not _cycles_denoises():
+        # Denoising on, Cycles without OpenImageDenoise (some Linux distributions' builds)
+        # prints "Failed to denoise" at every render and renders noisy anyway.
+        surfaces.cycles.use_denoising = False
     surfaces.background_set = scene  # every object of the scene, those added later too
     surfaces.camera = scene.camera
     surfaces.world = scene.world
