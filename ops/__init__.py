@@ -16,6 +16,8 @@ def _operators():
         demo_volume.CELLCAST_OT_add_demo_volume,
         transfer_function.CELLCAST_OT_transfer_function_preset,
         transfer_function.CELLCAST_OT_transfer_function_invert,
+        transfer_function.CELLCAST_OT_opacity_preset,
+        transfer_function.CELLCAST_OT_opacity_curve_separate,
         transfer_function.CELLCAST_OT_transfer_function_new,
         transfer_function.CELLCAST_OT_faithful_colours,
         surface_composite.CELLCAST_OT_composite_surfaces,

@@ -384,6 +384,19 @@ class CELLCAST_PT_transfer_function(VolumePanel, bpy.types.Panel):
         row.menu("CELLCAST_MT_transfer_function_presets", text="Presets")
         row.operator("cellcast.transfer_function_invert", text="", icon='ARROW_LEFTRIGHT')
         layout.template_color_ramp(transfer_function.ramp_node(settings.transfer_function), "color_ramp", expand=True)
+        opacity = transfer_function.opacity_node(settings.transfer_function)
+        if opacity is None:  # a transfer function made before the opacity curve: its ramp's alpha
+            layout.operator("cellcast.opacity_curve_separate", icon='FCURVE')
+            return
+        layout.menu("CELLCAST_MT_opacity_presets", text="Opacity Presets")
+        layout.template_curve_mapping(opacity, "mapping")
+
+
+class CELLCAST_MT_opacity_presets(bpy.types.Menu):
+    bl_label = "Opacity Presets"
+
+    def draw(self, _context):
+        self.layout.operator_enum("cellcast.opacity_preset", "preset")
 
 
 class CELLCAST_PT_legend(VolumePanel, bpy.types.Panel):
@@ -420,6 +433,7 @@ classes = (
     CELLCAST_PT_density,
     CELLCAST_MT_transfer_function_presets,
     CELLCAST_PT_transfer_function,
+    CELLCAST_MT_opacity_presets,
     CELLCAST_PT_legend,
     CELLCAST_PT_volume_data,
     CELLCAST_PT_material_slots,

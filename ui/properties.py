@@ -18,7 +18,7 @@ from bpy.props import (
 )
 
 from ..engine import legend
-from ..volume_object import transfer_function, volume_files
+from ..volume_object import opacity_curves, transfer_function, volume_files
 from ..volume_object.read_settings import READ_SETTINGS
 
 # A fresh import's density (relative): neither blank nor opaque on real data (README, issue 15);
@@ -249,7 +249,7 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
     )
     transfer_function: PointerProperty(
         name="Transfer Function",
-        description="Node group hosting the colour ramp",
+        description="Node group hosting the colour ramp and the opacity curve",
         type=bpy.types.NodeTree,
         update=_tag_object,
     )
@@ -259,11 +259,14 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
         return transfer_function.color_ramp_of(self.transfer_function)
 
     def transfer_function_table(self, samples=256):
-        """(samples, 4) float32 RGBA of the colour ramp, evenly spaced over the scalar range."""
+        """(samples, 4) float32 RGBA of the colour ramp, its opacity times the opacity curve's,
+        evenly spaced over the scalar range."""
         ramp = self.color_ramp
         if ramp is None:
             return None
-        return np.array([ramp.evaluate(i / (samples - 1)) for i in range(samples)], dtype=np.float32)
+        colours = np.array([ramp.evaluate(i / (samples - 1)) for i in range(samples)], dtype=np.float32)
+        opacity = transfer_function.opacity_table(self.transfer_function, samples)
+        return colours if opacity is None else opacity_curves.with_opacity(colours, opacity)
 
 
 def _passes_changed(settings, _context):

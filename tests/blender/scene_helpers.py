@@ -65,6 +65,14 @@ def import_volume(path, frame_camera=False, legend=False, composite_surfaces=Fal
     return obj
 
 
+def ramp_alpha_only(settings):
+    """The opacity curve flat at 1, so that the colour ramp's alpha alone is the opacity (as a
+    test sets it)."""
+    transfer_function = addon_module("volume_object.transfer_function")
+    flat = addon_module("volume_object.opacity_curves").preset_points('FLAT')
+    transfer_function.set_opacity_points(transfer_function.opacity_curve(settings.transfer_function), flat)
+
+
 def constant_transfer_function(obj, opacity, density, color=(1.0, 1.0, 1.0)):
     """Every scalar maps to `color` with `opacity`: extinction = opacity * density per world
     unit (absolute density, as analytic answers take it)."""
@@ -72,6 +80,7 @@ def constant_transfer_function(obj, opacity, density, color=(1.0, 1.0, 1.0)):
     ramp = settings.color_ramp
     for element in ramp.elements:
         element.color = (*color, opacity)
+    ramp_alpha_only(settings)
     settings.use_auto_range = False
     settings.range_min, settings.range_max = 0.0, 1.0
     settings.density_mode = 'ABSOLUTE'

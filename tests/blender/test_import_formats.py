@@ -225,9 +225,14 @@ def test_the_vtk_files_the_first_reader_refused_import_and_render(blender, tmp_p
 def show_level(settings):
     """(In Blender) The volume's field "level" through a white ramp from transparent to opaque
     over [0, 4], absolute density DENSITY, no legend: alpha = 1 - exp(-level / 4 * DENSITY * thickness)."""
+    from scene_helpers import ramp_alpha_only
+
     settings.show_legend = False
     settings.field = "level"
     ramp = settings.color_ramp
+    ramp_alpha_only(settings)
+    while len(ramp.elements) > 2:
+        ramp.elements.remove(ramp.elements[-1])
     ramp.interpolation = 'LINEAR'
     ramp.elements[0].position, ramp.elements[0].color = 0.0, (1.0, 1.0, 1.0, 0.0)
     ramp.elements[-1].position, ramp.elements[-1].color = 1.0, (1.0, 1.0, 1.0, 1.0)

@@ -289,6 +289,10 @@ class CheckingLayout:
         assert getattr(data, name) is not None
         self.drawn.append(name)
 
+    def template_curve_mapping(self, data, name, **kwargs):
+        assert getattr(data, name) is not None
+        self.drawn.append(name)
+
     def operator(self, idname, **kwargs):
         module, name = idname.split(".")
         assert hasattr(getattr(self.bpy.ops, module), name), idname
@@ -338,7 +342,7 @@ def test_panels_draw_existing_settings(blender, tmp_path):
     assert "filepath" in drawn["CELLCAST_PT_volume"]
     assert {"field", "fields", "range_min"} <= set(drawn["CELLCAST_PT_field"])
     assert "density" in drawn["CELLCAST_PT_density"]
-    assert "color_ramp" in drawn["CELLCAST_PT_transfer_function"]
+    assert {"color_ramp", "CELLCAST_MT_opacity_presets", "mapping"} <= set(drawn["CELLCAST_PT_transfer_function"])
 
 
 def test_the_volume_panel_says_a_mesh_without_fields_is_a_uniform_medium(blender, tmp_path):

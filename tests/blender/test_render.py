@@ -70,7 +70,7 @@ def cell_layers(path, out_path):
     """(In Blender) The two-layer cell field seen from above at the defaults (EME,
     pre-integrated), a ramp from red (alpha 0.2) at 0 to blue (alpha 1) at 1, absolute
     density 1."""
-    from scene_helpers import add_camera, empty_scene, import_volume, write_multilayer_exr
+    from scene_helpers import add_camera, empty_scene, import_volume, ramp_alpha_only, write_multilayer_exr
 
     scene = empty_scene(16, 16)
     add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=1.0)
@@ -78,6 +78,7 @@ def cell_layers(path, out_path):
     settings = obj.cellcast
     settings.field, settings.field_association = "layer", 'CELL'
     ramp = settings.color_ramp
+    ramp_alpha_only(settings)
     while len(ramp.elements) > 2:
         ramp.elements.remove(ramp.elements[-1])
     (low, high) = ramp.elements
