@@ -1,14 +1,18 @@
-"""The colour legend of final renders: pure numpy, no bpy; its text comes from legend_font.py
-(Blender's UI font drawn by blf into an image buffer, or a bitmap font where blf cannot).
+"""The scalar bar (colour legend) of final renders: pure numpy, no bpy; its text comes from
+legend_font.py (Blender's UI font drawn by blf into an image buffer, or a bitmap font where
+blf cannot).
 
-A legend is a small opaque-ish panel: the field's name, the colour bar (the colour map
-opaque above, the same with its opacity over a checker below, so opacity shows), tick marks
-and their values (`%.3g`; round values per decade on a logarithmic scale). Everything is measured in font pixels ("units") and
-scaled by one integer factor, the text drawn at that size. Layers are premultiplied
-RGBA, rows top to bottom (as the core's passes).
+A scalar bar is a small opaque-ish panel: its title (the field's name, or the user's) with
+its units, the colour bar (the colour map opaque, beside the same with its opacity over a
+checker, so opacity shows), horizontal or vertical, tick marks and their values: the range's
+ends always, and the round values between them whose labels fit (see `ticks`), in the user's
+label format (`%.4g` by default, exponents written as powers of ten: 1.5×10⁵). Everything is
+measured in font pixels ("units") and scaled by one integer factor, the text drawn at that
+size. Layers are premultiplied RGBA, rows top to bottom (as the core's passes).
 """
 
 import math
+import re
 
 import numpy as np
 
@@ -16,25 +20,33 @@ from .legend_font import FONT
 
 # The panel's layout, in units (font pixels).
 TEXT_HEIGHT = FONT.line_units
-LABEL_ROOM = 12  # at least this between two tick labels (two characters of the bitmap font)
+LABEL_ROOM = 12  # at least this between two tick labels side by side (two characters of the bitmap font)
+LABEL_LEADING = 2  # at least this between two tick labels one above the other (a vertical bar)
 PAD = 3
 TITLE_GAP = 3
-STRIP = 6  # the colour strip, then the opacity strip under it
+STRIP = 6  # the colour strip, then the opacity strip under it (beside it, vertical)
 TICK = 3
+MINOR_TICK = 2  # the unlabelled marks of each power of ten (a logarithmic bar)
+MINOR_ROOM = 3  # at least this between two of them, or none are drawn
 LABEL_GAP = 2
 BAR_LENGTH = 100
 HEIGHT_UNITS = PAD + TEXT_HEIGHT + TITLE_GAP + 2 * STRIP + TICK + LABEL_GAP + TEXT_HEIGHT + PAD
+# A vertical bar's panel: the title over the bar, half a label's height beyond each end.
+VERTICAL_HEIGHT_UNITS = PAD + TEXT_HEIGHT + TITLE_GAP + TEXT_HEIGHT + BAR_LENGTH + PAD
 CHECKER = 3  # checker squares under the opacity strip
 CHECKER_SHADES = (0.35, 0.1)  # scene-linear greys
 BACKING = (0.02, 0.02, 0.02, 0.75)  # the panel behind the text (straight RGBA)
 INK = (1.0, 1.0, 1.0)
-MAX_TICKS = 6
+MAX_TICKS = 6  # labels between the ends, at most
+ORIENTATIONS = ('HORIZONTAL', 'VERTICAL')
+DEFAULT_FORMAT = "%.4g"  # 1200 as 1200, not 1.2e+03
 CORNERS = ('BOTTOM_RIGHT', 'BOTTOM_LEFT', 'TOP_RIGHT', 'TOP_LEFT')
 # Where a legend may lie: in a corner (legends sharing one stack away from it), or anywhere,
 # at a position given as fractions of the room the image leaves around the legend, so that
 # every position keeps the whole legend inside the image's margins.
 ANYWHERE = 'ANYWHERE'
 PLACEMENTS = (*CORNERS, ANYWHERE)
+_SUPERSCRIPTS = str.maketrans("0123456789-", "⁰¹²³⁴⁵⁶⁷⁸⁹⁻")
 
 
 def text_width(text):
@@ -47,8 +59,27 @@ def text_mask(text, scale=1):
     return FONT.mask(text, scale)
 
 
-def format_tick(value):
-    return "%.3g" % (value + 0.0)  # + 0.0: no "-0"
+def check_format(label_format):
+    """Raise ValueError, saying why, unless `label_format` formats one number (printf style: %.4g, %.1f, %.2e)."""
+    try:
+        label_format % 1.0
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"label format {label_format!r} does not format one number ({error}); "
+                         f"write one as %.4g, %.1f or %.2e") from None
+
+
+def format_tick(value, label_format=DEFAULT_FORMAT):
+    """A tick's label. The default format writes an exponent as a power of ten (1.5×10⁵, 10⁻²⁰);
+    another format is the user's, written as it is."""
+    text = label_format % (value + 0.0)  # + 0.0: no "-0"
+    found = re.fullmatch(r"(-?[\d.]+)e([+-])(\d+)", text) if label_format == DEFAULT_FORMAT else None
+    if found is None:
+        return text
+    mantissa, sign, exponent = found.groups()
+    power = "10" + (("-" if sign == "-" else "") + str(int(exponent))).translate(_SUPERSCRIPTS)
+    if mantissa in ("1", "-1"):
+        return mantissa[:-1] + power
+    return f"{mantissa}×{power}"
 
 
 def _nice_step(rough):
@@ -70,18 +101,10 @@ def fraction(value, low, high, value_scale='LINEAR'):
     return (value - low) / (high - low)
 
 
-def _fits(values, low, high, length, value_scale='LINEAR'):
-    labels = [format_tick(v) for v in values]
-    if len(set(labels)) < len(labels):
-        return False
-    if len(values) < 2:
-        return True
-    if value_scale == 'LOG':
-        places = [fraction(v, low, high, value_scale) * length for v in values]
-        spacing = min(b - a for a, b in zip(places, places[1:]))
-    else:
-        spacing = (values[1] - values[0]) / (high - low) * length
-    return spacing >= max(text_width(t) for t in labels) + LABEL_ROOM
+def _apart(a, b, label_a, label_b, vertical):
+    """Whether labels `label_a` at `a` and `label_b` at `b` (units along the bar) do not touch."""
+    room = TEXT_HEIGHT + LABEL_LEADING if vertical else (text_width(label_a) + text_width(label_b)) / 2 + LABEL_ROOM
+    return abs(b - a) >= room
 
 
 def _decade_ticks(low, high, mantissas, stride):
@@ -93,29 +116,71 @@ def _decade_ticks(low, high, mantissas, stride):
     return found
 
 
-def ticks(low, high, length=BAR_LENGTH, value_scale='LINEAR'):
-    """Tick values for a bar of `length` units over [low, high]: multiples of a round step
-    (1, 2, 2.5 or 5 times a power of ten), as many as their labels leave room for; the
-    range's ends when no round step fits. On a 'LOG' scale first 1, 2 and 5 times each power
-    of ten, then the powers of ten (every one, or every 2nd, 5th, 10th...), then (within a
-    decade or so, where the logarithm is nearly straight) the round steps, each where its
-    logarithm lies."""
+def ticks(low, high, length=BAR_LENGTH, value_scale='LINEAR', label_format=DEFAULT_FORMAT, vertical=False):
+    """The labelled values of a bar of `length` units over [low, high], in order: the range's
+    ends, and between them the one of these sets whose labels fit (each apart from the next
+    and from the ends' labels, those too near an end left out) with the most labels, at most
+    MAX_TICKS (the first of equals): multiples of a round step (1, 2, 2.5 or 5 times a power
+    of ten). On a 'LOG' scale, before them, 1, 2 and 5 times each power of ten, then the
+    powers of ten (every one, or every 2nd, 5th, 10th...), and the round steps only within a
+    decade, where the logarithm is nearly straight, each where its logarithm lies.
+    [low] for an empty range, and when even the ends' labels do not fit."""
     if not (high > low and math.isfinite(low) and math.isfinite(high)):
         return [low]
-    log = value_scale == 'LOG' and low > 0.0
+    scale = 'LOG' if value_scale == 'LOG' and low > 0.0 else 'LINEAR'
+
+    def place(value):
+        return fraction(value, low, high, scale) * length
+
+    def label(value):
+        return format_tick(value, label_format)
+
+    if label(low) == label(high) or not _apart(0.0, length, label(low), label(high), vertical):
+        return [low]
     decades = [((1.0, 2.0, 5.0), 1)] + [((1.0,), stride) for stride in (1, 2, 5, 10, 20, 50, 100)]
-    candidates = [_decade_ticks(low, high, m, stride) for m, stride in decades] if log else []
-    candidates += [_multiples(low, high, _nice_step((high - low) / count)) for count in range(MAX_TICKS, 1, -1)]
-    scale = 'LOG' if log else 'LINEAR'
+    candidates = [_decade_ticks(low, high, m, stride) for m, stride in decades] if scale == 'LOG' else []
+    if scale == 'LINEAR' or high < 10.0 * low:  # a logarithmic bar within a decade: nearly straight there
+        candidates += [_multiples(low, high, _nice_step((high - low) / count)) for count in range(MAX_TICKS + 1, 1, -1)]
+    best = []
     for values in candidates:
-        if 2 <= len(values) <= (MAX_TICKS if log else len(values)) and _fits(values, low, high, length, scale):
-            return values
-    return [low, high] if _fits([low, high], low, high, length, scale) else [low]
+        inner = [v for v in values if low < v < high
+                 and _apart(0.0, place(v), label(low), label(v), vertical)
+                 and _apart(place(v), length, label(v), label(high), vertical)]
+        texts = [label(v) for v in (low, *inner, high)]
+        if len(best) < len(inner) <= MAX_TICKS and len(set(texts)) == len(texts) and all(
+                _apart(place(a), place(b), label(a), label(b), vertical) for a, b in zip(inner, inner[1:])):
+            best = inner
+    return [low, *best, high]
 
 
-def legend_scale(size, image_height):
+def minor_ticks(low, high, length=BAR_LENGTH, value_scale='LINEAR'):
+    """The unlabelled marks of a logarithmic bar: every power of ten in [low, high] (or every
+    2nd, 5th, 10th...: the first that lie MINOR_ROOM units apart or more); none on a linear bar."""
+    if value_scale != 'LOG' or not (high > low > 0.0):
+        return []
+    per_decade = length / math.log10(high / low)
+    stride = next((k for k in (1, 2, 5, 10, 20, 50, 100) if k * per_decade >= MINOR_ROOM), None)
+    return _decade_ticks(low, high, (1.0,), stride) if stride else []
+
+
+def title_text(title, units):
+    """The bar's title line: the title, and its units in brackets when it has any."""
+    return f"{title} [{units}]" if units else title
+
+
+def height_units(orientation):
+    return VERTICAL_HEIGHT_UNITS if orientation == 'VERTICAL' else HEIGHT_UNITS
+
+
+def legend_scale(size, image_height, orientation='HORIZONTAL'):
     """The integer pixels per unit of a legend `size` times the image height tall."""
-    return max(1, int(size * image_height / HEIGHT_UNITS))
+    return max(1, int(size * image_height / height_units(orientation)))
+
+
+def _units_wide(text, scale):
+    """The whole units `text` drawn at `scale` covers: its drawing, not text_width, since
+    Blender's font at a few pixels a unit draws wider than its measure at eight."""
+    return math.ceil(text_mask(text, scale).shape[1] / scale)
 
 
 def _checker(height, width, scale):
@@ -131,54 +196,106 @@ def _fill(tile, coverage, rgb, y, x):
     region[...] = cover * np.array((*rgb, 1.0), dtype=np.float32) + (1.0 - cover) * region
 
 
-def draw_legend(title, table, value_range, scale, value_scale='LINEAR'):
-    """(h, w, 4) float32 premultiplied RGBA of one legend, rows top to bottom, `scale` pixels
-    a unit.
-
-    `table` is the transfer function's (n, 4) straight RGBA over `value_range` (low, high),
-    evenly spaced in the value or, on a 'LOG' `value_scale`, in its logarithm, as the render
-    used it.
-    """
-    table = np.asarray(table, dtype=np.float32)
-    low, high = (float(v) for v in value_range)
-    values = ticks(low, high, value_scale=value_scale)
-    labels = [format_tick(v) for v in values]
-    margin = math.ceil(max(text_width(t) for t in labels) / 2)
-    width = max(2 * (PAD + margin) + BAR_LENGTH, 2 * PAD + math.ceil(text_width(title)))
-    s = scale
-    tile = np.empty((HEIGHT_UNITS * s, width * s, 4), dtype=np.float32)
-    tile[...] = (*(c * BACKING[3] for c in BACKING[:3]), BACKING[3])
-    _fill(tile, text_mask(title, s), INK, PAD * s, PAD * s)
-
-    # The bar: the table sampled at each pixel column's centre (evenly, as it is spaced).
-    bar_x = (width - BAR_LENGTH) // 2 * s
-    bar_y = (PAD + TEXT_HEIGHT + TITLE_GAP) * s
-    length = BAR_LENGTH * s
-    # The first and last columns are the range's ends exactly.
+def _bar_colours(table, length):
+    """(length, 4) straight RGBA of the table at each pixel along the bar, low to high (evenly,
+    as it is spaced): the first and last are the range's ends exactly."""
     positions = np.arange(length) / max(length - 1, 1) * (len(table) - 1)
     lower = np.minimum(positions.astype(int), len(table) - 2) if len(table) > 1 else np.zeros(length, int)
     t = (positions - lower)[:, None] if len(table) > 1 else np.zeros((length, 1))
     upper = np.minimum(lower + 1, len(table) - 1)
-    rgba = table[lower] * (1 - t) + table[upper] * t
-    strip = STRIP * s
-    tile[bar_y:bar_y + strip, bar_x:bar_x + length] = np.concatenate(
-        [rgba[:, :3], np.ones((length, 1))], axis=1)[None]
-    alpha = np.clip(rgba[:, 3], 0.0, 1.0)[None, :, None]
-    checker = _checker(strip, length, s)[..., None]
-    tile[bar_y + strip:bar_y + 2 * strip, bar_x:bar_x + length, :3] = rgba[None, :, :3] * alpha + checker * (1 - alpha)
-    tile[bar_y + strip:bar_y + 2 * strip, bar_x:bar_x + length, 3] = 1.0
+    return table[lower] * (1 - t) + table[upper] * t
 
-    # Ticks under the bar, each value's label centred under its tick (kept inside the panel).
+
+def _strips(rgba, scale):
+    """(colour strip, opacity strip): (STRIP * scale, length, 4) each, opaque: the colours, and
+    the colours with their opacity over a checker."""
+    length, strip = len(rgba), STRIP * scale
+    colour = np.broadcast_to(np.concatenate([rgba[:, :3], np.ones((length, 1))], axis=1)[None], (strip, length, 4))
+    alpha = np.clip(rgba[:, 3], 0.0, 1.0)[None, :, None]
+    opacity = np.ones((strip, length, 4), dtype=np.float32)
+    opacity[..., :3] = rgba[None, :, :3] * alpha + _checker(strip, length, scale)[..., None] * (1 - alpha)
+    return colour, opacity
+
+
+def draw_legend(title, table, value_range, scale, value_scale='LINEAR', units="", orientation='HORIZONTAL',
+                label_format=DEFAULT_FORMAT):
+    """(h, w, 4) float32 premultiplied RGBA of one scalar bar, rows top to bottom, `scale`
+    pixels a unit.
+
+    `table` is the transfer function's (n, 4) straight RGBA over `value_range` (low, high),
+    evenly spaced in the value or, on a 'LOG' `value_scale`, in its logarithm, as the render
+    used it; `orientation` one of ORIENTATIONS (a vertical bar runs from low at the bottom
+    to high at the top, its labels on the right).
+    """
+    table = np.asarray(table, dtype=np.float32)
+    low, high = (float(v) for v in value_range)
+    vertical = orientation == 'VERTICAL'
+    values = ticks(low, high, value_scale=value_scale, label_format=label_format, vertical=vertical)
+    labels = [format_tick(v, label_format) for v in values]
+    minor = minor_ticks(low, high, value_scale=value_scale)
+    heading = title_text(title, units)
+    s = scale
+    if vertical:
+        width = max(2 * PAD + 2 * STRIP + TICK + LABEL_GAP + max(_units_wide(t, scale) for t in labels),
+                    2 * PAD + _units_wide(heading, scale))
+    else:
+        margin = math.ceil(max(_units_wide(labels[0], scale), _units_wide(labels[-1], scale)) / 2)
+        width = max(2 * (PAD + margin) + BAR_LENGTH, 2 * PAD + _units_wide(heading, scale))
+    tile = np.empty((height_units(orientation) * s, width * s, 4), dtype=np.float32)
+    tile[...] = (*(c * BACKING[3] for c in BACKING[:3]), BACKING[3])
+    _fill(tile, text_mask(heading, s), INK, PAD * s, PAD * s)
+    length, strip = BAR_LENGTH * s, STRIP * s
+    colour, opacity = _strips(_bar_colours(table, length), s)
+
+    def along(value):  # pixels from the bar's low end
+        return round((fraction(value, low, high, value_scale) if high > low else 0.0) * (length - 1))
+
+    if vertical:
+        bar_y, bar_x = (PAD + TEXT_HEIGHT + TITLE_GAP + TEXT_HEIGHT // 2) * s, PAD * s
+        # Low at the bottom: the strips turned a quarter, their low end down.
+        tile[bar_y:bar_y + length, bar_x:bar_x + strip] = colour.transpose(1, 0, 2)[::-1]
+        tile[bar_y:bar_y + length, bar_x + strip:bar_x + 2 * strip] = opacity.transpose(1, 0, 2)[::-1]
+        tick_x = bar_x + 2 * strip
+        for value in minor:
+            y = bar_y + length - 1 - min(max(along(value) + s // 2, s - 1), length - 1)
+            tile[y:y + s, tick_x:tick_x + MINOR_TICK * s] = (*INK, 1.0)
+        for value, label in zip(values, labels):
+            y = bar_y + length - 1 - min(max(along(value) + s // 2, s - 1), length - 1)
+            tile[y:y + s, tick_x:tick_x + TICK * s] = (*INK, 1.0)
+            mask = text_mask(label, s)
+            _fill(tile, mask, INK, y + s // 2 - mask.shape[0] // 2, tick_x + (TICK + LABEL_GAP) * s)
+        return tile
+
+    # Horizontal: ticks under the bar, each value's label centred under its tick (kept inside the panel).
+    bar_x = (width - BAR_LENGTH) // 2 * s
+    bar_y = (PAD + TEXT_HEIGHT + TITLE_GAP) * s
+    tile[bar_y:bar_y + strip, bar_x:bar_x + length] = colour
+    tile[bar_y + strip:bar_y + 2 * strip, bar_x:bar_x + length] = opacity
     tick_y = bar_y + 2 * strip
     label_y = tick_y + (TICK + LABEL_GAP) * s
+    for value in minor:
+        x = bar_x + min(max(along(value) - s // 2, 0), length - s)
+        tile[tick_y:tick_y + MINOR_TICK * s, x:x + s] = (*INK, 1.0)
     for value, label in zip(values, labels):
-        along = fraction(value, low, high, value_scale) if high > low else 0.0
-        x = bar_x + min(max(round(along * (length - 1)) - s // 2, 0), length - s)
+        x = bar_x + min(max(along(value) - s // 2, 0), length - s)
         tile[tick_y:tick_y + TICK * s, x:x + s] = (*INK, 1.0)
         mask = text_mask(label, s)
         left = min(max(x - mask.shape[1] // 2, PAD * s), tile.shape[1] - PAD * s - mask.shape[1])
         _fill(tile, mask, INK, label_y, left)
     return tile
+
+
+def legend_key(legend):
+    """What makes two legends the same colour map, drawn as one bar: its title, units, table,
+    range and scale (placed and drawn as the first of them says)."""
+    return (legend.title, legend.units, np.asarray(legend.table, dtype=np.float32).tobytes(),
+            tuple(legend.value_range), legend.scale)
+
+
+def layer_key(legend):
+    """Everything of `legend` that its drawing in legend_layer depends on."""
+    return (*legend_key(legend), legend.orientation, legend.label_format, legend.corner, tuple(legend.position),
+            legend.size)
 
 
 def _paste(layer, tile, y, x):
@@ -196,12 +313,13 @@ def legend_layer(legends, width, height, region=None):
     """(h, w, 4) float32 premultiplied RGBA of the legends alone over transparency, for the
     region (x0, y0, x1, y1; rows from the top) of a width x height image (None: all of it).
 
-    Each legend has title, table, value_range, scale ('LINEAR' or 'LOG'), corner (one of
-    PLACEMENTS), position ((x, y)
-    from 0 to 1, left to right and bottom to top, where an ANYWHERE legend lies) and size (its
-    height as a fraction of the image height); legends sharing a corner stack away from it, a
-    legend equal to one already drawn is not drawn again, and one that does not fit inside
-    the image's margins (a thumbnail) is left out.
+    Each legend has title, units, table, value_range, scale ('LINEAR' or 'LOG'), orientation
+    (one of ORIENTATIONS), label_format, corner (one of PLACEMENTS), position ((x, y) from 0 to
+    1, left to right and bottom to top, where an ANYWHERE legend lies) and size (its height as
+    a fraction of the image height); legends sharing a corner stack away from it, a legend of
+    a colour map already drawn (legend_key) is not drawn again (one bar per colour map, where
+    the first of its legends puts it), and one that does not fit inside the image's margins
+    (a thumbnail) is left out.
     """
     x0, y0, x1, y1 = region or (0, 0, width, height)
     layer = np.zeros((y1 - y0, x1 - x0, 4), dtype=np.float32)
@@ -209,13 +327,13 @@ def legend_layer(legends, width, height, region=None):
     taken = {corner: 0 for corner in CORNERS}
     drawn = set()
     for legend in legends:
-        table = np.asarray(legend.table, dtype=np.float32)
-        key = (legend.title, table.tobytes(), tuple(legend.value_range), legend.scale, legend.corner,
-               tuple(legend.position), legend.size)
+        key = legend_key(legend)
         if key in drawn:
             continue
         drawn.add(key)
-        tile = draw_legend(legend.title, table, legend.value_range, legend_scale(legend.size, height), legend.scale)
+        tile = draw_legend(legend.title, legend.table, legend.value_range,
+                           legend_scale(legend.size, height, legend.orientation), legend.scale, legend.units,
+                           legend.orientation, legend.label_format)
         h, w = tile.shape[:2]
         if h > height - 2 * margin or w > width - 2 * margin:
             continue

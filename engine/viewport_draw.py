@@ -48,7 +48,7 @@ class LegendCache:
         """(texture, rect) of the legends laid out as F12 lays them out in an image of the
         frame's size (x, y, width, height: the camera frame in camera view, else the region),
         or (None, None) when none shows."""
-        key = (tuple(_legend_key(item) for item in legends), frame)
+        key = (tuple(legend.layer_key(item) for item in legends), frame)
         if key != self.key:
             self.key, self.texture, self.rect = key, None, None
             pixels, self.rect = legend_placement(legends, frame)
@@ -73,11 +73,6 @@ def legend_placement(legends, frame):
     top, bottom, left, right = rows.min(), rows.max() + 1, cols.min(), cols.max() + 1
     pixels = np.ascontiguousarray(layer[top:bottom, left:right][::-1])
     return pixels, (x + int(left), y + height - int(bottom), int(right - left), int(bottom - top))
-
-
-def _legend_key(item):
-    return (item.title, np.asarray(item.table).tobytes(), tuple(item.value_range), item.scale, item.corner,
-            tuple(item.position), item.size)
 
 
 def _texture(width, height, pixels):

@@ -12,6 +12,8 @@ import dataclasses
 
 import numpy as np
 
+from ..engine.legend import check_format, legend_key
+from ..volume_data.field_units import split_units
 from .errors import SceneError
 from .mesh_cache import mesh_cache
 from .render_options import render_options
@@ -24,10 +26,13 @@ from .volume_meshes import automatic_range, cached_mesh
 class Legend:
     """A volume's colour legend in final renders (engine/legend.py draws it)."""
 
-    title: str  # the field's name
+    title: str  # the user's title, or the field's name without its units
+    units: str  # the user's units, or those the field's name carries ("" for none)
     table: np.ndarray  # (n, 4) straight RGBA the render mapped value_range with
     value_range: tuple  # (low, high) the render used
     scale: str  # 'LINEAR' or 'LOG': how the table is spaced over value_range
+    orientation: str  # one of engine/legend.py's ORIENTATIONS
+    label_format: str  # printf-style, checked (engine/legend.check_format)
     corner: str  # one of engine/legend.py's PLACEMENTS
     position: tuple  # (x, y) from 0 to 1 where an 'ANYWHERE' legend lies
     size: float  # its height, a fraction of the image height
@@ -105,12 +110,31 @@ def world_background(world):
     return tuple(float(c) for c in world.color[:3])
 
 
-def _legend(settings, mapping):
+def _legend(obj, mapping):
+    settings = obj.cellcast
     if not settings.show_legend:
         return None
+    try:
+        check_format(settings.legend_format)
+    except ValueError as error:
+        raise SceneError(f"Object {obj.name!r}: the legend's {error}") from None
     table, value_range = mapping
-    return Legend(settings.field, table, value_range, settings.scale, settings.legend_corner,
+    name, units = split_units(settings.field)
+    return Legend(settings.legend_title or name, settings.legend_units or units, table, value_range, settings.scale,
+                  settings.legend_orientation, settings.legend_format, settings.legend_corner,
                   tuple(settings.legend_position), settings.legend_size)
+
+
+def _told_apart(volumes):
+    """`volumes` with the object's name added to the titles of legends that share a title
+    (and units) but not a colour map (engine/legend.legend_key), so that no two bars read alike."""
+    maps = {}
+    for volume in volumes:
+        if volume.legend is not None:
+            maps.setdefault((volume.legend.title, volume.legend.units), set()).add(legend_key(volume.legend))
+    return [volume if volume.legend is None or len(maps[(volume.legend.title, volume.legend.units)]) < 2 else
+            dataclasses.replace(volume, legend=dataclasses.replace(volume.legend, title=f"{volume.legend.title} ({volume.name})"))
+            for volume in volumes]
 
 
 def _background(scene):
@@ -150,7 +174,7 @@ def snapshot_scene(depsgraph):
             # of the alpha. It draws no legend, nor does a volume without a field (no scale).
             holdout = obj.original.holdout_get(view_layer=depsgraph.view_layer)
             tf = transfer_function(obj, entry, matrix_world, _coloured(mapping, 0.0) if holdout else mapping)
-            legend = None if holdout or entry.uniform else _legend(obj.cellcast, mapping)
+            legend = None if holdout or entry.uniform else _legend(obj, mapping)
             volumes.append(VolumeSnapshot(obj.name, obj.cellcast.field, object_to_world, entry.mesh, tf, legend, warnings))
             made.append((obj, entry, matrix_world, mapping, holdout))
         if any(holdout for *_, holdout in made):
@@ -159,6 +183,7 @@ def snapshot_scene(depsgraph):
                 for volume, (obj, entry, matrix_world, mapping, holdout) in zip(volumes, made)]
     finally:
         mesh_cache.end_render()
+    volumes = _told_apart(volumes)
     # Surfaces matter only where a volume is: without one there is nothing for them to end.
     surfaces = scene_surfaces(depsgraph) if volumes else NO_SURFACES
     options = render_options(scene)

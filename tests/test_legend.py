@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from engine import legend, legend_font
+from volume_data.field_units import split_units
 
 
 def ramp(samples=256):
@@ -16,9 +17,10 @@ def ramp(samples=256):
 
 
 def spec(title="temperature", value_range=(300.0, 1200.0), corner='BOTTOM_RIGHT', size=0.2, table=None,
-         position=(0.5, 0.0), scale='LINEAR'):
-    return types.SimpleNamespace(title=title, table=ramp() if table is None else table, value_range=value_range,
-                                 scale=scale, corner=corner, position=position, size=size)
+         position=(0.5, 0.0), scale='LINEAR', units="", orientation='HORIZONTAL', label_format=legend.DEFAULT_FORMAT):
+    return types.SimpleNamespace(title=title, units=units, table=ramp() if table is None else table,
+                                 value_range=value_range, scale=scale, orientation=orientation,
+                                 label_format=label_format, corner=corner, position=position, size=size)
 
 
 def bar(tile, scale):
@@ -50,53 +52,105 @@ def test_text_scales_by_whole_pixels():
 
 
 @pytest.mark.parametrize("low, high", [(0.0, 1.0), (300.0, 1200.0), (-1.5e-4, 2e-4), (-7.0, -3.0), (1234.0, 98765.0)])
-def test_ticks_are_round_values_inside_the_range_whose_labels_fit(low, high):
+def test_ticks_are_the_range_s_ends_and_round_values_between_whose_labels_fit(low, high):
     values = legend.ticks(low, high)
-    assert len(values) >= 2
-    assert all(low - 1e-9 * (high - low) <= v <= high + 1e-9 * (high - low) for v in values)
+    assert values[0] == low and values[-1] == high, "the range's ends are labelled"
+    inner = values[1:-1]
+    assert all(low < v < high for v in inner)
     labels = [legend.format_tick(v) for v in values]
     assert len(set(labels)) == len(labels)
-    spacing = (values[1] - values[0]) / (high - low) * legend.BAR_LENGTH
-    assert spacing >= max(legend.text_width(t) for t in labels), "labels do not overlap"
-    assert np.allclose(np.diff(values), values[1] - values[0]), "linear"
-
-
-@pytest.mark.parametrize("low, high, expected", [
-    (1.0, 10.0, ["1", "2", "5", "10"]),
-    (1.0, 1e4, ["1", "100", "1e+04"]),
-    (1e-3, 1e9, ["1", "1e+05"]),
-    (2.0, 300.0, ["10", "100"]),
-    (3.0, 8.0, ["4", "6", "8"]),  # within a decade: round steps, where their logarithms lie
-])
-def test_log_ticks_are_round_values_per_decade_whose_labels_fit(low, high, expected):
-    values = legend.ticks(low, high, value_scale='LOG')
-    labels = [legend.format_tick(v) for v in values]
-    assert labels == expected
-    assert len(values) >= 2 and all(low * (1 - 1e-9) <= v <= high * (1 + 1e-9) for v in values)
-    places = [legend.fraction(v, low, high, 'LOG') * legend.BAR_LENGTH for v in values]
+    places = [(v - low) / (high - low) * legend.BAR_LENGTH for v in values]
     widths = [legend.text_width(t) for t in labels]
-    assert min(np.diff(places)) >= max(widths), "labels do not overlap"
+    assert all(b - a >= (wa + wb) / 2 for a, b, wa, wb in zip(places, places[1:], widths, widths[1:])), "no overlap"
+    assert np.allclose(np.diff(inner), inner[1] - inner[0]) if len(inner) > 1 else True, "a round step"
+
+
+# Hand-worked with the bitmap font (a label of n characters is 6 n - 1 units wide; two labels
+# side by side need half their widths and LABEL_ROOM = 12 between their centres, one above the
+# other TEXT_HEIGHT + 2 = 9) on the 100-unit bar:
+@pytest.mark.parametrize("low, high, scale, vertical, expected", [
+    # 298.15-692.4 (the issue's 298-692, labelled 400 and 600 before): the multiples of 100;
+    # 300 (0.5 units) and 400 (25.8, needing (29 + 17) / 2 + 12 = 35 from "298.1") touch the low
+    # end's label, 600 (23.4 from the high end) the high one's: 500 alone between the ends.
+    (298.15, 692.4, 'LINEAR', False, ["298.1", "500", "692.4"]),
+    # Up the vertical bar 9 units apart suffice: 400 (25.9), 500, 600 (23.4 from 692).
+    (298.0, 692.0, 'LINEAR', True, ["298", "400", "500", "600", "692"]),
+    # 0.19-4.98 on a logarithmic bar (ln 26.21 = 3.266 over 100 units; "2" and "4" before):
+    # 1-2-5 within the decades: 0.2 (1.6 units) and 0.5 (29.6 < (23 + 17) / 2 + 12 = 32) touch
+    # "0.19"; 1 (50.8) and 2 (72.1, 27.9 >= 26 from "4.98") fit, 21.3 >= 17 apart.
+    (0.19, 4.98, 'LOG', False, ["0.19", "1", "2", "4.98"]),
+    (1.0, 10.0, 'LOG', False, ["1", "2", "5", "10"]),
+    # 1 to 10^4: 1-2-5 and each decade (25 units apart, labels "10", "1000" of 11 and 23) do
+    # not fit; every second decade does: 100 at the middle, the ends written as powers of ten.
+    (1.0, 1e4, 'LOG', False, ["1", "100", "10⁴"]),
+    # 44 decades (the issue's automatic range, "1E-40, 1E-20" before): a power every 5 decades
+    # is 12.2 units apart for labels of 29; every 10th: 10⁻³⁰ (24.4) touches 10⁻⁴⁰, 10⁻¹⁰ and 1
+    # touch "10"; 10⁻²⁰ at 48.8 stays, between the ends.
+    (1e-40, 10.0, 'LOG', False, ["10⁻⁴⁰", "10⁻²⁰", "10"]),
+    # Within a decade the round steps too, where their logarithms lie (100 ln(v / 3) / ln(8 / 3)):
+    # 1-2-5 gives 5 alone; steps of 1: 4 (29.3), 5 (52.1), 6 (70.7), 22.8 and 18.6 >= 17 apart;
+    # 7 (86.4) touches "8".
+    (3.0, 8.0, 'LOG', False, ["3", "4", "5", "6", "8"]),
+    # 298-692 up a vertical logarithmic bar: 500 alone of 1-2-5; the steps of 100 give three.
+    (298.0, 692.0, 'LOG', True, ["298", "400", "500", "600", "692"]),
+])
+def test_tick_values_hand_worked(low, high, scale, vertical, expected):
+    values = legend.ticks(low, high, value_scale=scale, vertical=vertical)
+    assert [legend.format_tick(v) for v in values] == expected
+
+
+def test_a_logarithmic_bar_marks_its_decades():
+    # 1 to 10^4: 25 units a decade, every power marked; 10^-40 to 10: 2.44 units a decade,
+    # under MINOR_ROOM = 3, so every second power (4.9 apart).
+    assert legend.minor_ticks(1.0, 1e4, value_scale='LOG') == pytest.approx([1.0, 10.0, 100.0, 1e3, 1e4])
+    marks = legend.minor_ticks(1e-40, 10.0, value_scale='LOG')
+    assert len(marks) == 21 and marks[0] == pytest.approx(1e-40) and marks[-1] == pytest.approx(1.0)
+    assert legend.minor_ticks(1.0, 1e4) == [], "none on a linear bar"
 
 
 def test_a_log_legend_puts_its_ticks_at_the_logarithm_of_their_values():
     """On a logarithmic scale the tick of 100 over [1, 10^4] is halfway along the bar (the
-    table is even in the logarithm); on a linear one, near the left end."""
+    table is even in the logarithm); on a linear one, near the left end. The decades between
+    have shorter marks."""
     scale = 1
     log = legend.draw_legend("rho", ramp(), (1.0, 1e4), scale, 'LOG')
     linear = legend.draw_legend("rho", ramp(), (1.0, 1e4), scale)
     tick_row = (legend.PAD + legend.TEXT_HEIGHT + legend.TITLE_GAP + 2 * legend.STRIP) * scale
     bar_x = (log.shape[1] - legend.BAR_LENGTH * scale) // 2
-    ticks_at = np.nonzero(log[tick_row, bar_x:bar_x + legend.BAR_LENGTH, 0] == 1.0)[0]
+    ticks_at = np.nonzero(log[tick_row + legend.MINOR_TICK, bar_x:bar_x + legend.BAR_LENGTH, 0] == 1.0)[0]
+    marks_at = np.nonzero(log[tick_row, bar_x:bar_x + legend.BAR_LENGTH, 0] == 1.0)[0]
     assert legend.ticks(1.0, 1e4, value_scale='LOG') == [1.0, 100.0, 1e4]
     assert list(ticks_at) == [round(f * (legend.BAR_LENGTH - 1)) for f in (0.0, 0.5, 1.0)]
+    assert list(marks_at) == [round(f * (legend.BAR_LENGTH - 1)) for f in (0.0, 0.25, 0.5, 0.75, 1.0)]
     assert not np.array_equal(log, linear)
 
 
-def test_tick_labels_are_compact():
+def test_tick_labels_are_compact_and_follow_the_format():
     assert [legend.format_tick(v) for v in legend.ticks(0.0, 1.0)] == ["0", "0.5", "1"]
     assert legend.format_tick(-0.0) == "0"
-    assert legend.format_tick(123456.0) == "1.23e+05"
+    assert legend.format_tick(1200.0) == "1200"
+    assert legend.format_tick(123456.0) == "1.235×10⁵" and legend.format_tick(-1e-7) == "-10⁻⁷"
     assert legend.ticks(0.5, 0.5) == [0.5], "a constant field: its one value"
+    assert [legend.format_tick(v, "%.2f") for v in legend.ticks(0.0, 1.0, label_format="%.2f")] == ["0.00", "0.50", "1.00"]
+    assert legend.format_tick(123456.0, "%.1e") == "1.2e+05", "another format is written as it is"
+    legend.check_format("%.1f K")
+    for bad in ("%d %d", "K", "%s%", "%("):
+        with pytest.raises(ValueError, match="does not format one number"):
+            legend.check_format(bad)
+
+
+def test_a_vertical_bar_runs_up_from_its_low_end_with_its_labels_on_the_right():
+    scale = 2
+    tile = legend.draw_legend("t", ramp(), (0.0, 1.0), scale, units="K", orientation='VERTICAL')
+    assert tile.shape[0] == legend.VERTICAL_HEIGHT_UNITS * scale
+    top = (legend.PAD + legend.TEXT_HEIGHT + legend.TITLE_GAP + legend.TEXT_HEIGHT // 2) * scale
+    column = tile[top:top + legend.BAR_LENGTH * scale, legend.PAD * scale]
+    # The colour strip: blue (0) at the bottom, red (1) at the top.
+    assert np.allclose(column[-1, :3], [0.0, 0.0, 1.0]) and np.allclose(column[0, :3], [1.0, 0.0, 0.0])
+    assert np.allclose(column[::-1, 0], np.linspace(0.0, 1.0, len(column)), atol=1e-5)
+    heading = tile[legend.PAD * scale:(legend.PAD + legend.TEXT_HEIGHT) * scale, legend.PAD * scale:, 0]
+    mask = legend.text_mask("t [K]", scale)
+    assert np.array_equal(heading[:, :mask.shape[1]] == 1.0, mask == 1.0), "the title with its units"
 
 
 def test_the_bar_shows_the_table_over_the_range_and_its_opacity_over_a_checker():
@@ -169,6 +223,22 @@ def test_legends_in_one_corner_stack_and_equal_ones_are_drawn_once():
     rows = np.nonzero(both[..., 3].max(axis=1) > 0)[0]
     assert len(rows) > 2 * legend.HEIGHT_UNITS * legend.legend_scale(0.2, 600) - 1
     assert np.array_equal(both[one[..., 3] > 0], one[one[..., 3] > 0]), "the first stays in the corner"
+
+
+def test_one_bar_per_colour_map_where_the_first_of_its_legends_puts_it():
+    first = legend.legend_layer([spec(corner='TOP_LEFT')], 800, 600)
+    shared = legend.legend_layer([spec(corner='TOP_LEFT'), spec(corner='BOTTOM_RIGHT')], 800, 600)
+    assert np.array_equal(first, shared), "two objects showing one map: one bar"
+    apart = legend.legend_layer([spec(corner='TOP_LEFT'), spec(corner='BOTTOM_RIGHT', units="K")], 800, 600)
+    assert not np.array_equal(first, apart)
+
+
+def test_a_field_name_s_units_are_the_bar_s_units():
+    assert split_units("temperature [K]") == ("temperature", "K")
+    assert split_units("p (Pa)") == ("p", "Pa")
+    assert split_units("rho(x) (kg/m³)") == ("rho(x)", "kg/m³")
+    assert split_units("temperature [°C] µm²") == ("temperature [°C] µm²", ""), "text after the units: none"
+    assert split_units("T") == ("T", "") and split_units("[K]") == ("[K]", "")
 
 
 def test_a_render_border_gets_its_window_of_the_legend():

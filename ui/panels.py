@@ -11,6 +11,7 @@ from ..export.volume_meshes import is_frame_sequence
 from ..export.volume_summary import volume_summary
 from ..ids import ENGINE_ID
 from ..ops import surface_composite
+from ..volume_data.field_units import split_units
 from ..volume_data.readers import has_blocks
 from ..volume_data.readers.formats import format_of
 from ..volume_object import colour_management, transfer_function
@@ -413,6 +414,11 @@ class CELLCAST_PT_legend(VolumePanel, bpy.types.Panel):
         layout.use_property_decorate = False
         settings = context.object.cellcast
         layout.active = settings.show_legend
+        title, units = split_units(settings.field)  # what empty Title and Units stand for
+        layout.prop(settings, "legend_title", placeholder=title)
+        layout.prop(settings, "legend_units", placeholder=units or "None")
+        layout.prop(settings, "legend_orientation", expand=True)
+        layout.prop(settings, "legend_format")
         layout.prop(settings, "legend_corner")
         if settings.legend_corner == legend.ANYWHERE:
             layout.prop(settings, "legend_position")

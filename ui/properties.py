@@ -241,6 +241,31 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
         size=2, default=(0.5, 0.0), min=0.0, max=1.0, subtype='XYZ',
         update=_tag_object,
     )
+    legend_title: StringProperty(
+        name="Title",
+        description="The scalar bar's title; empty: the field's name (without the units the name carries)",
+        update=_tag_object,
+    )
+    legend_units: StringProperty(
+        name="Units",
+        description="The units after the title, in brackets; empty: those the field's name carries in the file "
+                    "('temperature [K]', 'p (Pa)'), if any",
+        update=_tag_object,
+    )
+    legend_orientation: EnumProperty(
+        name="Orientation",
+        description="Which way the colour bar runs: across, its labels under it, or up, its labels on its right",
+        items=[(name, name.title(), "") for name in legend.ORIENTATIONS],
+        default='HORIZONTAL',
+        update=_tag_object,
+    )
+    legend_format: StringProperty(
+        name="Label Format",
+        description="printf-style format of the tick labels (%.4g, %.1f, %.2e...); the default %.4g writes "
+                    "exponents as powers of ten (1.5×10⁵)",
+        default=legend.DEFAULT_FORMAT,
+        update=_tag_object,
+    )
     legend_size: FloatProperty(
         name="Size",
         description="The legend's height as a fraction of the image height (its text scales in whole pixels)",

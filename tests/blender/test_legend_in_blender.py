@@ -32,7 +32,8 @@ def layout():
 def legend_renders(cube_path, out_dir):
     """(In Blender) A viridis volume (the import's preset, Standard view transform) rendered
     with its legend to PNG, then to multilayer EXR with the Legend pass: with the range
-    0..1, with 0..1000, with the legend off, and placed anywhere at (0, 1): the top left."""
+    0..1, with 0..1000, with the legend off, placed anywhere at (0, 1): the top left, and
+    there with a title and units of the user's on a vertical bar."""
     import bpy
     from scene_helpers import (
         add_camera,
@@ -72,6 +73,12 @@ def legend_renders(cube_path, out_dir):
     settings.legend_corner = 'ANYWHERE'
     settings.legend_position = (0.0, 1.0)
     found["top_left"] = write_multilayer_exr(scene, f"{out_dir}/top_left")
+    # The user's title and units, on a vertical bar there.
+    settings.legend_title, settings.legend_units, settings.legend_orientation = "Density", "g/cm³", 'VERTICAL'
+    vertical_scale = drawn.legend_scale(settings.legend_size, HEIGHT, 'VERTICAL')
+    found["titled"] = write_multilayer_exr(scene, f"{out_dir}/titled")
+    found["titled_scale"] = vertical_scale
+    found["titled_mask"] = drawn.text_mask("Density [g/cm³]", vertical_scale).tolist()
     return found
 
 
@@ -115,7 +122,8 @@ def title_region(layer, legend_box, scale, legend, mask):
 def test_the_legend_renders_into_combined_png_and_its_own_pass(blender, tmp_path):
     from PIL import Image  # the test's side only: Blender's Python has no Pillow
 
-    cube = write_gradient_cube(tmp_path / "gradient.vtu", scale=1.0)
+    # The field's name carries its units, as many writers put them: the title line shows them.
+    cube = write_gradient_cube(tmp_path / "gradient.vtu", scale=1.0, name="density [kg/m³]")
     found = blender.run(legend_renders, cube_path=cube, out_dir=str(tmp_path))
     assert found["view"] == "Standard" and found["corner"] == 'BOTTOM_RIGHT'
     scale, legend = found["scale"], types.SimpleNamespace(**found["layout"])
@@ -159,6 +167,15 @@ def test_the_legend_renders_into_combined_png_and_its_own_pass(blender, tmp_path
     title = title_region(layer, legend_box, scale, legend, mask)
     assert np.allclose(title, drawn_text(mask, legend), atol=1e-5), "the title is the font's drawing of it"
     assert np.array_equal(title, title_region(wide_layer, wide_box, scale, legend, mask))
+
+    # The title and units the user gave, read back from the Legend pass: the font's drawing of
+    # "Density [g/cm³]" (units in brackets), on a bar taller than wide.
+    titled = rgba(read_channels(found["titled"]), "Legend")
+    titled_box = box(titled)
+    assert titled_box[2] > titled_box[3], "vertical"
+    mask = np.array(found["titled_mask"])
+    assert np.allclose(title_region(titled, titled_box, found["titled_scale"], legend, mask), drawn_text(mask, legend),
+                       atol=1e-5), "the user's title and units"
 
 
 UNICODE_NAME = "temperature [°C] µm²"
