@@ -14,6 +14,7 @@ import numpy as np
 
 from ..engine.legend import check_format, legend_key
 from ..volume_data.field_units import split_units
+from ..volume_object.shared_maps import share_key
 from .errors import SceneError
 from .mesh_cache import mesh_cache
 from .render_options import render_options
@@ -151,6 +152,24 @@ def _coloured(mapping, rgb):
     return table, value_range
 
 
+def _range_key(obj):
+    """What volumes sharing one automatic range have in common (volume_object/shared_maps.py),
+    or None for one whose range is its own."""
+    key = share_key(obj.cellcast)
+    return None if key is None or not obj.cellcast.use_auto_range else (*key, obj.cellcast.scale)
+
+
+def _shared_ranges(ranges):
+    """{range key: the union of the automatic ranges} of (object, automatic range) pairs."""
+    union = {}
+    for obj, auto_range in ranges:
+        key = _range_key(obj)
+        if key is not None and auto_range is not None:
+            low, high = union.get(key, auto_range)
+            union[key] = (min(low, auto_range[0]), max(high, auto_range[1]))
+    return union
+
+
 def snapshot_scene(depsgraph):
     """SceneSnapshot of every visible volume of `depsgraph` (main thread: reads bpy).
 
@@ -162,13 +181,16 @@ def snapshot_scene(depsgraph):
     volumes, made = [], []
     mesh_cache.begin_render()
     try:
+        found = []
         for obj, matrix_world in visible_volume_objects(depsgraph):
             entry = cached_mesh(obj, scene.frame_current)
             object_to_world = np.array(matrix_world, dtype=np.float64)
             if np.linalg.det(object_to_world[:3, :3]) == 0.0:
                 raise SceneError(f"Object {obj.name!r} has a zero scale; its volume cannot be rendered")
-            auto_range, warnings = automatic_range(obj, entry)
-            mapping = colour_mapping(obj, auto_range)
+            found.append((obj, matrix_world, object_to_world, entry, *automatic_range(obj, entry)))
+        shared = _shared_ranges((obj, auto_range) for obj, _, _, _, auto_range, _ in found)
+        for obj, matrix_world, object_to_world, entry, auto_range, warnings in found:
+            mapping = colour_mapping(obj, shared.get(_range_key(obj), auto_range))
             # A holdout volume (Object > Visibility > Holdout, or its collection's) emits
             # nothing and hides what lies behind it; the holdout render cuts its opacity out
             # of the alpha. It draws no legend, nor does a volume without a field (no scale).

@@ -381,6 +381,7 @@ class CELLCAST_PT_transfer_function(VolumePanel, bpy.types.Panel):
             layout.label(text="The transfer function's node group is missing", icon='ERROR')
             layout.operator("cellcast.transfer_function_new", icon='ADD')
             return
+        layout.prop(settings, "share_colour_map")
         row = layout.row(align=True)
         row.menu("CELLCAST_MT_transfer_function_presets", text="Presets")
         row.operator("cellcast.transfer_function_invert", text="", icon='ARROW_LEFTRIGHT')

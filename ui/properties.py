@@ -18,7 +18,7 @@ from bpy.props import (
 )
 
 from ..engine import legend
-from ..volume_object import opacity_curves, transfer_function, volume_files
+from ..volume_object import opacity_curves, shared_maps, transfer_function, volume_files
 from ..volume_object.read_settings import READ_SETTINGS
 
 # A fresh import's density (relative): neither blank nor opaque on real data (README, issue 15);
@@ -82,6 +82,13 @@ def _field_changed(settings, context):
         item = next((f for f in matches if f.association == 'POINT'), matches[0])
         settings.field_association = item.association
         settings.range_min, settings.range_max = item.value_range
+    _share_changed(settings, context)
+
+
+def _share_changed(settings, context):
+    # Another field, or sharing turned on or off: the colour map of the field's sharers, or one of its own.
+    if settings.transfer_function is not None:
+        shared_maps.assign_transfer_function(settings.id_data)
     _tag_object(settings, context)
 
 
@@ -168,7 +175,7 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
         description="Scalar field the transfer function maps to colour and opacity",
         update=_field_changed,
     )
-    field_association: EnumProperty(name="Association", items=ASSOCIATIONS, default='POINT', update=_tag_object)
+    field_association: EnumProperty(name="Association", items=ASSOCIATIONS, default='POINT', update=_share_changed)
     scale: EnumProperty(
         name="Scale",
         description="How the range is spread over the ramp: evenly in the field's value, or in its logarithm "
@@ -176,6 +183,14 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
         items=[(name.upper(), _SCALE_LABELS.get(name, name.title()), "") for name in cellcast_core.SCALES],
         default='LINEAR',
         update=_tag_object,
+    )
+    share_colour_map: BoolProperty(
+        name="Share Colour Map",
+        description="Share one colour map (colours, opacity) and one automatic range with every volume object "
+                    "showing this field, as ParaView shares a lookup table per array (a .vtm's blocks too); "
+                    "off: a copy of its own",
+        default=True,
+        update=_share_changed,
     )
     use_auto_range: BoolProperty(
         name="Automatic Range",

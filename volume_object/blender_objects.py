@@ -3,7 +3,7 @@
 import bpy
 import numpy as np
 
-from . import transfer_function
+from . import shared_maps
 from ..export.volume_meshes import is_frame_sequence
 from ..volume_data import boundary_surface, default_field, finite_range
 
@@ -95,7 +95,7 @@ def new_volume_object(context, name, volume, configure):
     settings.is_volume = True
     configure(settings)
     describe_volume(settings, volume)
-    settings.transfer_function = transfer_function.new_transfer_function(f"{name} Transfer Function")
+    shared_maps.assign_transfer_function(obj)
     hide_from_surface_engines(obj)
     context.collection.objects.link(obj)
     for selected in context.selected_objects:

@@ -74,9 +74,10 @@ def ramp_alpha_only(settings):
 
 
 def constant_transfer_function(obj, opacity, density, color=(1.0, 1.0, 1.0)):
-    """Every scalar maps to `color` with `opacity`: extinction = opacity * density per world
+    """Every scalar maps to `color` with `opacity` (a colour map not shared with other volumes): extinction = opacity * density per world
     unit (absolute density, as analytic answers take it)."""
     settings = obj.cellcast
+    settings.share_colour_map = False  # this object's own map, whatever other volumes show the field
     ramp = settings.color_ramp
     for element in ramp.elements:
         element.color = (*color, opacity)

@@ -17,7 +17,7 @@ import pytest
 from exr_files import read_channels
 from fixtures.exodus_files import write_exodus
 from fixtures.paraview_files import write_multiblock, write_time_series, write_vtk_cube
-from fixtures.volume_files import grid_hexes, grid_points, hex_to_tets, meshio
+from fixtures.volume_files import grid_hexes, grid_points, hex_to_tets, meshio, write_gradient_cube
 from volume_data.readers.formats import FORMATS
 
 # Not importorskip: Blender imports this module too (for its scenarios), without VTK.
@@ -288,25 +288,54 @@ def test_a_pvds_time_steps_are_its_frames(blender, tmp_path):
         assert np.abs(alpha - level_alpha(level)).max() < 1e-3, (frame, alpha)
 
 
-def vtm_blocks_as_objects(vtm):
-    """(In Blender) A .vtm imported one object per block: each object's name, block and cells."""
+def vtm_blocks_as_objects(vtm, cube):
+    """(In Blender) A .vtm imported one object per block: each object's name, block and cells;
+    the colour map each block's render uses, then with a cube showing the same field
+    imported, then with a block's map separated."""
     import bpy
-    from scene_helpers import empty_scene
+    from scene_helpers import empty_scene, scene_snapshot
 
     empty_scene(SIZE, SIZE)
     bpy.ops.cellcast.import_volume(filepath=vtm, frame_camera=False)
-    return {obj.name: {"block": obj.cellcast.block, "cells": sum(c.count for c in obj.cellcast.cell_counts),
-                       "field": obj.cellcast.field}
-            for obj in bpy.data.objects if obj.cellcast.is_volume}
+    found = {"objects": {obj.name: {"block": obj.cellcast.block, "cells": sum(c.count for c in obj.cellcast.cell_counts),
+                                    "field": obj.cellcast.field}
+                         for obj in bpy.data.objects if obj.cellcast.is_volume}}
+
+    def shared():
+        """{object: [its transfer function's name, the range its render maps]}"""
+        return {v.name: [bpy.data.objects[v.name].cellcast.transfer_function.name, list(v.legend.value_range)]
+                for v in scene_snapshot().volumes}
+
+    found["blocks"] = shared()
+    bpy.ops.cellcast.import_volume(filepath=cube, frame_camera=False)  # another object showing f
+    found["with_cube"] = shared()
+    bpy.data.objects["assembly block 3"].cellcast.share_colour_map = False
+    found["separated"] = shared()
+    return found
 
 
-def test_a_vtm_becomes_one_object_per_block(blender, tmp_path):
-    found = blender.run(vtm_blocks_as_objects, vtm=write_multiblock(tmp_path / "assembly.vtm", n=2))
-    assert found == {
+def test_a_vtm_becomes_one_object_per_block_sharing_one_colour_map(blender, tmp_path):
+    cube = write_gradient_cube(tmp_path / "cube.vtu", scale=30.0, name="f")  # f = 15 (x + 1): 0 to 30
+    found = blender.run(vtm_blocks_as_objects, vtm=write_multiblock(tmp_path / "assembly.vtm", n=2), cube=cube)
+    assert found["objects"] == {
         "assembly left": {"block": "left", "cells": 4, "field": "f"},
         "assembly right/inner": {"block": "right/inner", "cells": 4, "field": "f"},
         "assembly block 3": {"block": "block 3", "cells": 8, "field": "f"},
     }
+    # f = x + 2y + 3z: the left slab (x in [-1, 0], y, z in [-1, 1]) spans [-6, 5], the right
+    # one [-5, 6], block 3 (both, 3 up in z) [3, 15]: the blocks share one map over [-6, 15].
+    blocks = found["blocks"]
+    assert len({group for group, _ in blocks.values()}) == 1, "one transfer function"
+    assert all(r == pytest.approx([-6.0, 15.0]) for _, r in blocks.values()), blocks
+    # Another object showing f (0 to 30) joins the map: [-6, 30] for all four.
+    with_cube = found["with_cube"]
+    assert len(with_cube) == 4 and len({group for group, _ in with_cube.values()}) == 1
+    assert all(r == pytest.approx([-6.0, 30.0]) for _, r in with_cube.values()), with_cube
+    # Separated on request: block 3 has a map of its own over its own range, the others keep theirs.
+    separated = found["separated"]
+    assert separated["assembly block 3"][1] == pytest.approx([3.0, 15.0])
+    assert separated["assembly block 3"][0] != separated["cube"][0]
+    assert all(separated[name][1] == pytest.approx([-6.0, 30.0]) for name in ("assembly left", "cube"))
 
 
 def vtm_with_surfaces(vtm, out_dir):
