@@ -3,7 +3,8 @@ frame's time step of a .pvd), read and built once and kept in the mesh cache whi
 use it.
 
 A frame shows a '#' sequence's file number (frame + Frame Offset), or the time step of that
-number in a file of time steps (held at the first and the last step; frame_sequences.py).
+number in a file of time steps (held at the first and the last step), or, with frames per
+time unit, the step of that frame's time (frame_sequences.py).
 
 The add-on talks to the core through its Python API only (docs/CORE_API.md).
 """
@@ -15,7 +16,8 @@ import bpy
 import cellcast_core
 
 from ..volume_data import ReaderError, demo_volume, finite_range, positive_range, read_volume
-from ..volume_data.frame_sequences import frame_file, frame_files, is_sequence, mesh_differences, mesh_signature, time_step
+from ..volume_data.frame_sequences import frame_file, frame_files, is_sequence, mesh_differences, mesh_signature, \
+    time_step, timed_step
 from ..volume_data.readers import files_read, time_steps
 from ..volume_object.volume_files import piece_folders, stored_path
 from .errors import SceneError
@@ -149,11 +151,18 @@ def _frame_read(obj, path, step):
                      settings.cgns_base or None, settings.cgns_solution or None, piece_folders(settings))
 
 
+def frame_step(obj, frame, steps):
+    """The time step scene frame `frame` shows of the object's file of time `steps`: one step a
+    frame, or by their time values at the object's frames per time unit."""
+    number, per_unit = frame + obj.cellcast.frame_offset, obj.cellcast.frames_per_time_unit
+    return timed_step(number, steps, per_unit) if per_unit > 0.0 else time_step(number, len(steps))
+
+
 def frame_read(obj, frame):
     """The FrameRead of the object's volume at scene frame `frame`."""
     path = source_file(obj, frame)
     steps = file_time_steps(obj, path) if os.path.isfile(path) else None
-    return _frame_read(obj, path, time_step(frame + obj.cellcast.frame_offset, len(steps)) if steps else None)
+    return _frame_read(obj, path, frame_step(obj, frame, steps) if steps else None)
 
 
 def _read(obj, read):

@@ -4,14 +4,14 @@ core mesh ahead of a render."""
 import os
 
 import bpy
-from bpy.props import BoolProperty, EnumProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, StringProperty
 from bpy_extras.io_utils import ImportHelper
 
 from ..export.errors import SceneError
 from ..export.volume_meshes import cached_mesh, read_object_volume
 from ..export.volume_summary import byte_size
 from ..volume_data import ReaderError, read_volume
-from ..volume_data.frame_sequences import frame_files, frame_sequence, is_run_of_one_mesh, is_sequence
+from ..volume_data.frame_sequences import frame_files, frame_sequence, is_run_of_one_mesh, is_sequence, step_frames
 from ..volume_data.readers import has_blocks, plot3d_files, read_vtm_blocks, time_steps
 from ..volume_data.readers.formats import file_patterns, reader_of
 from ..volume_object import colour_management, framing, volume_files
@@ -50,6 +50,15 @@ def found_q_file(path):
 def _stored_path(path, relative):
     # Like images and VDB volumes: relative to the .blend ('//') once there is a .blend.
     return bpy.path.relpath(path) if relative and bpy.data.is_saved else path
+
+
+def _frames_spanned(sequence, steps, frames_per_time_unit):
+    """How many frames a time series spans: a '#' sequence's file numbers from its first to its
+    last, or a file's time steps (frame_sequences.step_frames); 1 for a single volume."""
+    if sequence:
+        numbers = [number for number, _ in frame_files(sequence[0])]
+        return numbers[-1] - numbers[0] + 1
+    return step_frames(steps, frames_per_time_unit) if steps else 1
 
 
 class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
@@ -102,6 +111,19 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
         default=True,
     )
 
+    set_frame_range: BoolProperty(
+        name="Set Frame Range",
+        description="Make the scene's frame range span a time series' steps (a sequence's files, a .pvd's or an "
+                    "Exodus file's time steps), from its start frame",
+        default=True,
+    )
+    frames_per_time_unit: FloatProperty(
+        name="Frames per Time Unit",
+        description="Place a file's time steps by their time values: this many frames per unit of time from the "
+                    "first step; 0: one step per frame",
+        default=0.0, min=0.0, soft_max=1000.0,
+    )
+
     frame_camera: BoolProperty(
         name="Frame Camera",
         description="Aim the scene's camera at the volume, keeping its orientation, when it does not see it "
@@ -123,11 +145,12 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
     # Check boxes take the full width, their label beside them (split, a label as long as
     # "Composite over Surfaces" is cut in the file browser's side bar); the others are split.
     _SECTION_OPTIONS = {
-        "Volume": (("use_sequence", None), ("split_tets", None), ("relative_path", None)),
+        "Volume": (("use_sequence", None), ("frames_per_time_unit", None), ("split_tets", None), ("relative_path", None)),
         "CGNS": (("cgns_base", "Base"), ("cgns_solution", "Solution")),
         "Blocks": (("vtm_blocks", "Blocks"),),
         "PLOT3D": (("q_filepath", None),),
-        "Scene": (("frame_camera", None), ("faithful_colours", None), ("composite_surfaces", None)),
+        "Scene": (("set_frame_range", None), ("frame_camera", None), ("faithful_colours", None),
+                  ("composite_surfaces", None)),
     }
 
     def draw(self, context):
@@ -229,6 +252,7 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
                 settings.filepath = _stored_path(path, self.relative_path)
                 if steps:  # step 0 at the scene's start frame
                     settings.frame_offset = -context.scene.frame_start
+                    settings.frames_per_time_unit = self.frames_per_time_unit
             settings.q_filepath = _stored_path(q_path, self.relative_path) if q_path else ""
             settings.split_tets = self.split_tets
             settings.block = block or ""
@@ -240,6 +264,11 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
             objects.append(new_volume_object(context, name, volume, lambda settings: configure(settings, block)))
             self.report({'INFO'}, f"Imported {name}: {volume.n_cells:,} cells, "
                                   f"fields: {', '.join(volume.field_names) or 'none'}")
+        frames = _frames_spanned(sequence, steps, self.frames_per_time_unit)
+        if self.set_frame_range and frames > 1:
+            scene = context.scene
+            scene.frame_end = scene.frame_start + frames - 1
+            self.report({'INFO'}, f"Scene frames {scene.frame_start}-{scene.frame_end}: the time series' {frames} frames")
         framed = framing.frame_volumes(context, objects) if self.frame_camera else None  # a .vtm's blocks together
         if framed:
             self.report({'INFO'}, framed)

@@ -12,6 +12,7 @@ from ..export.volume_summary import volume_summary
 from ..ids import ENGINE_ID
 from ..ops import surface_composite
 from ..volume_data.field_units import split_units
+from ..volume_data.frame_sequences import is_sequence
 from ..volume_data.readers import has_blocks
 from ..volume_data.readers.formats import format_of
 from ..volume_object import colour_management, transfer_function
@@ -279,6 +280,8 @@ class CELLCAST_PT_volume(VolumePanel, bpy.types.Panel):
         row.operator("cellcast.reload_fields", text="", icon='FILE_REFRESH')
         if is_frame_sequence(context.object):  # a '#' sequence or a file of time steps
             layout.prop(settings, "frame_offset")
+            if not is_sequence(settings.filepath):  # time steps have time values
+                layout.prop(settings, "frames_per_time_unit")
         if settings.block or has_blocks(settings.filepath):
             layout.prop(settings, "block")
         if settings.cgns_base or settings.cgns_solution or settings.filepath.lower().endswith(".cgns"):

@@ -18,6 +18,8 @@ from bpy.props import (
 )
 
 from ..engine import legend
+from ..export.errors import SceneError
+from ..export.volume_meshes import is_frame_sequence, sequence_range
 from ..volume_object import opacity_curves, shared_maps, transfer_function, volume_files
 from ..volume_object.read_settings import READ_SETTINGS
 
@@ -82,7 +84,26 @@ def _field_changed(settings, context):
         item = next((f for f in matches if f.association == 'POINT'), matches[0])
         settings.field_association = item.association
         settings.range_min, settings.range_max = item.value_range
+        _show_sequence_range(settings)
     _share_changed(settings, context)
+
+
+def _show_sequence_range(settings):
+    """Minimum and Maximum show the range the render maps: a sequence's automatic range spans
+    every frame (read once and kept for the renders); a file or a frame, its field's range."""
+    obj = settings.id_data
+    if not (settings.use_auto_range and settings.range_scope == 'SEQUENCE' and is_frame_sequence(obj)):
+        return
+    try:
+        (finite, _), _ = sequence_range(obj, (None, None))
+    except SceneError:
+        return  # the render says what is wrong with the files
+    if finite is not None:
+        settings.range_min, settings.range_max = finite
+
+
+def _range_scope_changed(settings, context):
+    _field_changed(settings, context)  # the field's range of this frame's file, or the sequence's
 
 
 def _share_changed(settings, context):
@@ -159,6 +180,14 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
         default=0,
         update=_tag_object,
     )
+    frames_per_time_unit: FloatProperty(
+        name="Frames per Time Unit",
+        description="Place a file's time steps (a .pvd's, an Exodus file's) by their time values: this many frames "
+                    "per unit of time from the first step, each frame showing the last step at or before its "
+                    "time; 0: one step per frame",
+        default=0.0, min=0.0, soft_max=1000.0,
+        update=_tag_object,
+    )
     demo_resolution: IntProperty(
         name="Resolution",
         description="Hexahedra along each side of the demo dataset's grid",
@@ -205,7 +234,7 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
                 "The field's minimum and maximum over every frame file: frames compare (read once and kept)"),
                ('FRAME', "Each Frame", "Each frame's own minimum and maximum: every frame uses the whole ramp")],
         default='SEQUENCE',
-        update=_tag_object,
+        update=_range_scope_changed,
     )
     range_min: FloatProperty(name="Minimum", description="Scalar mapped to the ramp's left end", default=0.0,
                              update=_tag_object)

@@ -114,3 +114,21 @@ def time_step(number: int, count: int) -> int:
     `number`, the first before it and the last after the steps end, as a viewer holds the
     ends of a time series (a scene longer than the simulation keeps its last state)."""
     return min(max(number, 0), count - 1)
+
+
+def timed_step(number: int, times, frames_per_unit: float) -> int:
+    """The time step frame `number` (0 at the first step) shows when the steps lie by their
+    time values, `frames_per_unit` frames per unit of time: the last step at or before the
+    frame's time, times[0] + number / frames_per_unit (held at the ends, as time_step)."""
+    at = times[0] + number / frames_per_unit
+    tolerance = 1e-9 * max(abs(times[-1] - times[0]), 1.0)  # a frame on a step's time shows that step
+    return max(0, sum(1 for t in times if t <= at + tolerance) - 1)
+
+
+def step_frames(times, frames_per_unit: float) -> int:
+    """How many frames a time series spans from its first step to its last: one per step, or
+    by their time values at `frames_per_unit` frames per unit of time (0: one per step)."""
+    if not frames_per_unit > 0.0:
+        return len(times)
+    return round((times[-1] - times[0]) * frames_per_unit) + 1
+

@@ -248,18 +248,24 @@ def level_alpha(level):
 
 
 def time_series_frames(pvd, out_dir):
-    """(In Blender) A .pvd imported at start frame 1, field "level" (1 + t, constant per step)
+    """(In Blender) A .pvd imported at start frame 1 (the scene's frames 1-250): the frame range
+    and the Minimum and Maximum of "f" it leaves; field "level" (1 + t, constant per step)
     through a ramp from transparent to opaque over [0, 4]; frames 1, 2 and 9 rendered (9 is
-    past the last step); the automatic range of "f" over the whole sequence and of one frame."""
+    past the last step); the automatic range of "f" over the whole sequence and of one frame;
+    imported again by its time values: the frame range and the step of frames 0 to 7."""
     import bpy
-    from scene_helpers import add_camera, empty_scene, import_volume, scene_snapshot, write_multilayer_exr
+    from scene_helpers import add_camera, addon_module, empty_scene, import_volume, scene_snapshot, \
+        write_multilayer_exr
 
     scene = empty_scene(SIZE, SIZE)
-    scene.frame_start, scene.frame_end = 1, 9
+    scene.frame_start, scene.frame_end = 1, 250
     add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
     obj = import_volume(pvd)
     settings = obj.cellcast
-    result = {"frame_offset": settings.frame_offset, "filepath": settings.filepath}
+    result = {"frame_offset": settings.frame_offset, "filepath": settings.filepath,
+              "frame_range": [scene.frame_start, scene.frame_end]}
+    settings.field = "f"
+    result["shown_range"] = [settings.range_min, settings.range_max]  # the panel's Minimum and Maximum
     settings.show_legend = True
     ranges = {}
     for scope in ("SEQUENCE", "FRAME"):
@@ -272,6 +278,11 @@ def time_series_frames(pvd, out_dir):
     for frame in (1, 2, 9):
         scene.frame_set(frame)
         result["exr"][frame] = write_multilayer_exr(scene, str(Path(out_dir) / f"frame{frame}"))
+    # By their time values, 4 frames per unit of time.
+    timed = import_volume(pvd, frames_per_time_unit=4.0)
+    frame_read = addon_module("export.volume_meshes").frame_read
+    result["timed"] = {"frame_range": [scene.frame_start, scene.frame_end],
+                       "steps": [frame_read(timed, frame).step for frame in range(0, 8)]}
     return result
 
 
@@ -279,6 +290,12 @@ def test_a_pvds_time_steps_are_its_frames(blender, tmp_path):
     pvd = write_time_series(tmp_path, times=[1.0, 0.0, 0.5], parts=2, n=2)
     found = blender.run(time_series_frames, pvd=pvd, out_dir=str(tmp_path))
     assert found["filepath"] == pvd and found["frame_offset"] == -1, "step 0 at the start frame"
+    assert found["frame_range"] == [1, 3], "the scene's frames are the 3 steps (1-250 before)"
+    assert found["shown_range"] == pytest.approx([-6.0, 16.0]), "the panel shows the sequence's range"
+    # Times 0, 0.5, 1 at 4 frames per unit: frames 1 to 5, the step at or before each frame's
+    # time (frame - 1) / 4: frames 0 and before step 0, 1-2 step 0, 3-4 step 1 (t = 0.5), 5 on step 2.
+    assert found["timed"]["frame_range"] == [1, 5]
+    assert found["timed"]["steps"] == [0, 0, 0, 1, 1, 2, 2, 2]
     # f = x + 2y + 3z + 10t: [-6, 6] at t = 0, [4, 16] at t = 1; frame 2 shows t = 0.5.
     assert found["ranges"]["SEQUENCE"] == pytest.approx([-6.0, 16.0])
     assert found["ranges"]["FRAME"] == pytest.approx([-1.0, 11.0])
