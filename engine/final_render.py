@@ -47,8 +47,9 @@ def render(engine, depsgraph):
     unrendered = blender_volume_objects(depsgraph)
     if unrendered:
         engine.report({'WARNING'}, blender_volumes_warning(unrendered, scene.cellcast.surface_scene))
-    # The legends lie over the background (render_snapshot's) too (in the PNG as in the EXR), and alone in their pass.
-    legends = [v.legend for v in snapshot.volumes if v.legend is not None]
+    # The legends (and time labels) lie over the background (render_snapshot's) too (in the PNG as in the EXR),
+    # and alone in their pass.
+    legends = snapshot.overlays
     rendered.passes["Legend"] = legend.legend_layer(legends, view.width, view.height, view.region)
     if legends:
         legend.over(rendered.passes["Combined"], rendered.passes["Legend"])

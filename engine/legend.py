@@ -11,6 +11,7 @@ measured in font pixels ("units") and scaled by one integer factor, the text dra
 size. Layers are premultiplied RGBA, rows top to bottom (as the core's passes).
 """
 
+import dataclasses
 import math
 import re
 
@@ -285,6 +286,25 @@ def draw_legend(title, table, value_range, scale, value_scale='LINEAR', units=""
     return tile
 
 
+@dataclasses.dataclass(frozen=True)
+class TextLabel:
+    """A line of text over the image (a time series' time), placed as legends are, its text
+    as tall as a legend's of the same size."""
+
+    text: str
+    corner: str  # one of CORNERS
+    size: float  # the height of a legend of the same text size, a fraction of the image height
+
+
+def draw_label(text, scale):
+    """(h, w, 4) float32 premultiplied RGBA of `text` on the legends' backing."""
+    mask = text_mask(text, scale)
+    tile = np.empty(((2 * PAD + TEXT_HEIGHT) * scale, mask.shape[1] + 2 * PAD * scale, 4), dtype=np.float32)
+    tile[...] = (*(c * BACKING[3] for c in BACKING[:3]), BACKING[3])
+    _fill(tile, mask, INK, PAD * scale, PAD * scale)
+    return tile
+
+
 def legend_key(legend):
     """What makes two legends the same colour map, drawn as one bar: its title, units, table,
     range and scale (placed and drawn as the first of them says)."""
@@ -293,9 +313,19 @@ def legend_key(legend):
 
 
 def layer_key(legend):
-    """Everything of `legend` that its drawing in legend_layer depends on."""
+    """Everything of `legend` (or TextLabel) that its drawing in legend_layer depends on."""
+    if isinstance(legend, TextLabel):
+        return (legend.text, legend.corner, legend.size)
     return (*legend_key(legend), legend.orientation, legend.label_format, legend.corner, tuple(legend.position),
             legend.size)
+
+
+def _tile(legend, height):
+    if isinstance(legend, TextLabel):
+        return draw_label(legend.text, legend_scale(legend.size, height))
+    return draw_legend(legend.title, legend.table, legend.value_range,
+                       legend_scale(legend.size, height, legend.orientation), legend.scale, legend.units,
+                       legend.orientation, legend.label_format)
 
 
 def _paste(layer, tile, y, x):
@@ -319,7 +349,8 @@ def legend_layer(legends, width, height, region=None):
     a fraction of the image height); legends sharing a corner stack away from it, a legend of
     a colour map already drawn (legend_key) is not drawn again (one bar per colour map, where
     the first of its legends puts it), and one that does not fit inside the image's margins
-    (a thumbnail) is left out.
+    (a thumbnail) is left out. A TextLabel among them (text, corner, size) is placed alike,
+    drawn once per text.
     """
     x0, y0, x1, y1 = region or (0, 0, width, height)
     layer = np.zeros((y1 - y0, x1 - x0, 4), dtype=np.float32)
@@ -327,13 +358,11 @@ def legend_layer(legends, width, height, region=None):
     taken = {corner: 0 for corner in CORNERS}
     drawn = set()
     for legend in legends:
-        key = legend_key(legend)
+        key = (legend.text,) if isinstance(legend, TextLabel) else legend_key(legend)
         if key in drawn:
             continue
         drawn.add(key)
-        tile = draw_legend(legend.title, legend.table, legend.value_range,
-                           legend_scale(legend.size, height, legend.orientation), legend.scale, legend.units,
-                           legend.orientation, legend.label_format)
+        tile = _tile(legend, height)
         h, w = tile.shape[:2]
         if h > height - 2 * margin or w > width - 2 * margin:
             continue

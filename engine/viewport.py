@@ -44,7 +44,7 @@ class ViewportSession:
         try:
             snapshot = snapshot_scene(depsgraph)
             started = self.worker.set_snapshot(snapshot)
-            self.legends = tuple(v.legend for v in snapshot.volumes if v.legend is not None)
+            self.legends = snapshot.overlays
         except SceneError as error:
             self.worker.fail(str(error))
         except Exception as error:  # the core's errors and anything unforeseen

@@ -12,7 +12,7 @@ import dataclasses
 
 import numpy as np
 
-from ..engine.legend import check_format, legend_key
+from ..engine.legend import TextLabel, check_format, format_tick, legend_key
 from ..volume_data.field_units import split_units
 from ..volume_object.shared_maps import share_key
 from .errors import SceneError
@@ -20,7 +20,7 @@ from .mesh_cache import mesh_cache
 from .render_options import render_options
 from .surfaces import NO_SURFACES, Surfaces, scene_surfaces
 from .transfer_functions import colour_mapping, transfer_function
-from .volume_meshes import automatic_range, cached_mesh
+from .volume_meshes import automatic_range, cached_mesh, frame_time
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -49,6 +49,7 @@ class VolumeSnapshot:
     mesh: object  # cellcast_core.Mesh, from the mesh cache
     transfer_function: object  # cellcast_core.TransferFunction, kept between renders
     legend: Legend = None  # None when its legend is off (final renders only: not in `key`)
+    time_label: object = None  # engine/legend.TextLabel of its time step's time, when asked (not in `key`)
     warnings: tuple = ()  # what a final render reports about it (frames left out of its range)
     # The holdout render's transfer function when the scene shows a holdout volume, else None:
     # white (with the volume's opacity) for a holdout volume, black for the others, so that
@@ -67,6 +68,11 @@ class SceneSnapshot:
     options: dict  # keyword arguments of cellcast_core.render besides mesh, camera, tf, progress
     background: tuple  # scene-linear RGB behind the volumes, or None with transparent film
     key: tuple
+
+    @property
+    def overlays(self):
+        """What is drawn over the image (engine/legend.legend_layer): the volumes' legends and time labels."""
+        return tuple(item for v in self.volumes for item in (v.legend, v.time_label) if item is not None)
 
 
 def visible_volume_objects(depsgraph):
@@ -124,6 +130,13 @@ def _legend(obj, mapping):
     return Legend(settings.legend_title or name, settings.legend_units or units, table, value_range, settings.scale,
                   settings.legend_orientation, settings.legend_format, settings.legend_corner,
                   tuple(settings.legend_position), settings.legend_size)
+
+
+def _time_label(obj, frame):
+    """The TextLabel "t = <time>" of the time step `obj` shows at `frame`, at the top left, as
+    tall as its legend's text; None when not asked or without time values."""
+    time = frame_time(obj, frame) if obj.cellcast.show_time else None
+    return None if time is None else TextLabel(f"t = {format_tick(time)}", 'TOP_LEFT', obj.cellcast.legend_size)
 
 
 def _told_apart(volumes):
@@ -197,7 +210,8 @@ def snapshot_scene(depsgraph):
             holdout = obj.original.holdout_get(view_layer=depsgraph.view_layer)
             tf = transfer_function(obj, entry, matrix_world, _coloured(mapping, 0.0) if holdout else mapping)
             legend = None if holdout or entry.uniform else _legend(obj, mapping)
-            volumes.append(VolumeSnapshot(obj.name, obj.cellcast.field, object_to_world, entry.mesh, tf, legend, warnings))
+            volumes.append(VolumeSnapshot(obj.name, obj.cellcast.field, object_to_world, entry.mesh, tf, legend,
+                                          _time_label(obj, scene.frame_current), warnings))
             made.append((obj, entry, matrix_world, mapping, holdout))
         if any(holdout for *_, holdout in made):
             volumes = [dataclasses.replace(volume, holdout_mask=transfer_function(

@@ -158,6 +158,16 @@ def frame_step(obj, frame, steps):
     return timed_step(number, steps, per_unit) if per_unit > 0.0 else time_step(number, len(steps))
 
 
+def frame_time(obj, frame):
+    """The time value of the step scene frame `frame` shows of the object's file of time steps,
+    or None (a '#' sequence's files, or a single volume, have none)."""
+    if obj.cellcast.source != 'FILE' or is_sequence(_absolute(obj, "filepath") or ""):
+        return None
+    path = source_file(obj, frame)
+    steps = file_time_steps(obj, path) if os.path.isfile(path) else None
+    return steps[frame_step(obj, frame, steps)] if steps else None
+
+
 def frame_read(obj, frame):
     """The FrameRead of the object's volume at scene frame `frame`."""
     path = source_file(obj, frame)

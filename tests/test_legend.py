@@ -233,6 +233,18 @@ def test_one_bar_per_colour_map_where_the_first_of_its_legends_puts_it():
     assert not np.array_equal(first, apart)
 
 
+def test_a_time_label_lies_in_its_corner_once_per_text():
+    label = legend.TextLabel("t = 0.5", 'TOP_LEFT', 0.2)
+    layer = legend.legend_layer([label, legend.TextLabel("t = 0.5", 'TOP_LEFT', 0.2), spec()], 800, 600)
+    scale = legend.legend_scale(0.2, 600)  # as a legend of size 0.2
+    tile = legend.draw_label("t = 0.5", scale)
+    margin = round(0.02 * 600)
+    assert np.array_equal(layer[margin:margin + tile.shape[0], margin:margin + tile.shape[1]], tile)
+    assert not layer[margin + tile.shape[0]:margin + 2 * tile.shape[0], :margin * 4].any(), "drawn once"
+    text = tile[legend.PAD * scale:(legend.PAD + legend.TEXT_HEIGHT) * scale, legend.PAD * scale:-legend.PAD * scale, 0]
+    assert np.array_equal(text == 1.0, legend.text_mask("t = 0.5", scale) == 1.0)
+
+
 def test_a_field_name_s_units_are_the_bar_s_units():
     assert split_units("temperature [K]") == ("temperature", "K")
     assert split_units("p (Pa)") == ("p", "Pa")

@@ -282,6 +282,7 @@ class CELLCAST_PT_volume(VolumePanel, bpy.types.Panel):
             layout.prop(settings, "frame_offset")
             if not is_sequence(settings.filepath):  # time steps have time values
                 layout.prop(settings, "frames_per_time_unit")
+                layout.prop(settings, "show_time")
         if settings.block or has_blocks(settings.filepath):
             layout.prop(settings, "block")
         if settings.cgns_base or settings.cgns_solution or settings.filepath.lower().endswith(".cgns"):

@@ -285,6 +285,13 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
         size=2, default=(0.5, 0.0), min=0.0, max=1.0, subtype='XYZ',
         update=_tag_object,
     )
+    show_time: BoolProperty(
+        name="Time Label",
+        description="Draw the time of the step shown (a .pvd's or an Exodus file's time value, \"t = 0.5\") at "
+                    "the image's top left, as tall as the legend's text, into final renders and the Legend pass",
+        default=False,
+        update=_tag_object,
+    )
     legend_title: StringProperty(
         name="Title",
         description="The scalar bar's title; empty: the field's name (without the units the name carries)",

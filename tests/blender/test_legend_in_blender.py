@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from exr_files import read_channels
 
+from fixtures.paraview_files import write_time_series
 from fixtures.volume_files import write_gradient_cube
 
 WIDTH, HEIGHT = 320, 240
@@ -29,11 +30,11 @@ def layout():
     return {name: getattr(drawn, name) for name in LAYOUT} | {"FONT": type(drawn.FONT).__name__}
 
 
-def legend_renders(cube_path, out_dir):
+def legend_renders(cube_path, pvd, out_dir):
     """(In Blender) A viridis volume (the import's preset, Standard view transform) rendered
     with its legend to PNG, then to multilayer EXR with the Legend pass: with the range
     0..1, with 0..1000, with the legend off, placed anywhere at (0, 1): the top left, and
-    there with a title and units of the user's on a vertical bar."""
+    there with a title and units of the user's on a vertical bar; a .pvd's time label."""
     import bpy
     from scene_helpers import (
         add_camera,
@@ -79,6 +80,13 @@ def legend_renders(cube_path, out_dir):
     found["titled"] = write_multilayer_exr(scene, f"{out_dir}/titled")
     found["titled_scale"] = vertical_scale
     found["titled_mask"] = drawn.text_mask("Density [g/cm³]", vertical_scale).tolist()
+    # A .pvd's time label, alone in the Legend pass (no legends) at frame 2: its step at t = 0.5.
+    settings.show_legend = False
+    series = import_volume(pvd)
+    series.cellcast.show_time = True
+    scene.frame_set(2)
+    found["time"] = write_multilayer_exr(scene, f"{out_dir}/time")
+    found["time_tile"] = drawn.draw_label("t = 0.5", drawn.legend_scale(series.cellcast.legend_size, HEIGHT)).tolist()
     return found
 
 
@@ -124,7 +132,8 @@ def test_the_legend_renders_into_combined_png_and_its_own_pass(blender, tmp_path
 
     # The field's name carries its units, as many writers put them: the title line shows them.
     cube = write_gradient_cube(tmp_path / "gradient.vtu", scale=1.0, name="density [kg/m³]")
-    found = blender.run(legend_renders, cube_path=cube, out_dir=str(tmp_path))
+    pvd = write_time_series(tmp_path, times=[0.0, 0.5, 1.0], parts=1, n=2)
+    found = blender.run(legend_renders, cube_path=cube, pvd=pvd, out_dir=str(tmp_path))
     assert found["view"] == "Standard" and found["corner"] == 'BOTTOM_RIGHT'
     scale, legend = found["scale"], types.SimpleNamespace(**found["layout"])
     on, off, wide = (read_channels(found[k]) for k in ("on", "off", "wide_range"))
@@ -176,6 +185,11 @@ def test_the_legend_renders_into_combined_png_and_its_own_pass(blender, tmp_path
     mask = np.array(found["titled_mask"])
     assert np.allclose(title_region(titled, titled_box, found["titled_scale"], legend, mask), drawn_text(mask, legend),
                        atol=1e-5), "the user's title and units"
+
+    # The time label: "t = 0.5" (frame 2's step) at the top left, inside the margins, alone.
+    time_layer, tile = rgba(read_channels(found["time"]), "Legend"), np.array(found["time_tile"])
+    assert box(time_layer) == (margin, margin, *tile.shape[:2])
+    assert np.allclose(time_layer[margin:margin + tile.shape[0], margin:margin + tile.shape[1]], tile, atol=1e-5)
 
 
 UNICODE_NAME = "temperature [°C] µm²"
