@@ -225,7 +225,10 @@ def test_vtu_tets_with_point_vector_and_cell_fields(tmp_path):
     np.testing.assert_allclose(volume.point_fields["vel_magnitude"], 5.0)
     assert volume.field("mat")[1] == "cell"
     np.testing.assert_array_equal(volume.field("mat")[0], [7.0, 9.0])
-    assert volume.field_names == ["T", "vel_magnitude", "mat"]
+    # The vector (3, 0, 4) as ParaView offers it: its magnitude, then each component.
+    for component, value in zip("xyz", (3.0, 0.0, 4.0)):
+        np.testing.assert_array_equal(volume.point_fields[f"vel_{component}"], value)
+    assert volume.field_names == ["T", "vel_magnitude", "vel_x", "vel_y", "vel_z", "mat"]
 
 
 def test_vtu_hexes(tmp_path):
@@ -412,15 +415,17 @@ def test_fire_ug():
     volume = read_volume(data_file("real/fire_ug.vtu"))
     assert (volume.n_points, volume.n_cells) == (12_323, 10_462)
     assert volume.cells.shape == (10_462, 8)
-    assert set(volume.point_fields) == {"t", "u", "v", "w", "uvw_magnitude", "mfrac"}
+    assert set(volume.point_fields) == {"t", "u", "v", "w", "uvw_magnitude", "uvw_x", "uvw_y", "uvw_z", "mfrac"}
     speed = np.sqrt(sum(volume.point_fields[c] ** 2 for c in "uvw"))
     np.testing.assert_allclose(volume.point_fields["uvw_magnitude"], speed, rtol=1e-5, atol=1e-6)
+    for component, c in zip("xyz", "uvw"):  # the file's uvw is its u, v, w together
+        np.testing.assert_allclose(volume.point_fields[f"uvw_{component}"], volume.point_fields[c], rtol=1e-6)
 
 
 def test_disk_out_ref():
     volume = read_volume(data_file("real/disk_out_ref.vtu"))
     assert (volume.n_points, volume.n_cells) == (8_499, 7_472)
-    assert set(volume.point_fields) == {"Temp", "V_magnitude", "Pres", "AsH3", "GaMe3", "CH4", "H2"}
+    assert set(volume.point_fields) == {"Temp", "V_magnitude", "V_x", "V_y", "V_z", "Pres", "AsH3", "GaMe3", "CH4", "H2"}
 
 
 @pytest.mark.parametrize("dataset", TABLE1)

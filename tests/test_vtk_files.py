@@ -278,11 +278,12 @@ def test_vtu_through_read_volume_keeps_the_volume_cells(tmp_path):
     assert any("triangle" in w and "dropped" in w for w in volume.warnings), volume.warnings
     assert any("1 voxels read as hexahedra" in w for w in volume.warnings), volume.warnings
     assert any("1 quadratic tetra cells reduced to their 4 corner vertices" in w for w in volume.warnings), volume.warnings
-    # Cell values of the kept cells only, vectors as magnitudes, the 9-component tensor skipped.
+    # Cell values of the kept cells only, vectors as magnitudes and components, the 9-component tensor skipped.
     np.testing.assert_array_equal(volume.cell_fields["mat"], np.array([0, 2, 3, 4, 5, 6]) * 7 - 2)
     np.testing.assert_allclose(volume.point_fields["vel_magnitude"], np.hypot(np.arange(len(MIXED_POINTS)) * 3.0, 4.0))
     assert "stress" not in volume.field_names and any("'stress' has 9 components" in w for w in volume.warnings)
-    assert set(volume.field_names) == {"T", "vel_magnitude", "i16", "mat", "flag", "u32"}
+    np.testing.assert_allclose(volume.point_fields["vel_x"], np.arange(len(MIXED_POINTS)) * 3.0)
+    assert set(volume.field_names) == {"T", "vel_magnitude", "vel_x", "vel_y", "vel_z", "i16", "mat", "flag", "u32"}
     # VTK's orientation is the core's: no cell is inverted.
     info = cc.Mesh(**volume.core_mesh_args("T")).info()
     assert info["inverted_cells"] == 0 and info["cells_by_type"] == {"tetra": 2, "hexahedron": 2, "wedge": 1, "pyramid": 1}

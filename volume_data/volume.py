@@ -59,12 +59,26 @@ class NoVolumeCells(ReaderError):
     collection skips such a piece, where a file on its own is refused."""
 
 
+VECTOR_COMPONENTS = ("x", "y", "z")
+
+
+def vector_fields(name, values) -> dict:
+    """The scalar fields of a vector field `name` of (n, 2) or (n, 3) `values`, as ParaView
+    offers a vector's: its magnitude ``<name>_magnitude`` and each component, ``<name>_x``,
+    ``<name>_y`` (and ``<name>_z``); 1-D float64 each."""
+    values = np.asarray(values, dtype=np.float64)
+    fields = {f"{name}_magnitude": np.linalg.norm(values, axis=1)}
+    for k, component in enumerate(VECTOR_COMPONENTS[:values.shape[1]]):
+        fields[f"{name}_{component}"] = np.ascontiguousarray(values[:, k])
+    return fields
+
+
 @dataclasses.dataclass
 class VolumeData:
     """A volume mesh with its scalar fields, ready for `cellcast_core.Mesh`.
 
     ``point_fields`` arrays have one value per point, ``cell_fields`` one per cell; all are
-    1-D float64 (readers turn vector fields into ``<name>_magnitude``). ``source`` is the
+    1-D float64 (readers turn a vector field into its magnitude and components, `vector_fields`). ``source`` is the
     file (or generator) the mesh came from and is used in error messages. ``warnings``
     collects what a reader had to approximate (higher-order cells reduced to their corners,
     renumbered indices...) so that the UI can show it.

@@ -128,7 +128,7 @@ def import_volume(path):
     return {"fields": sorted(f.name for f in bpy.context.object.cellcast.fields)}
 
 
-@pytest.mark.parametrize("kind, fields", [("CGNS", ["f"]), ("MED", ["pressure", "temperature", "velocity_magnitude"])])
+@pytest.mark.parametrize("kind, fields", [("CGNS", ["f"]), ("MED", ["pressure", "temperature", "velocity_magnitude", "velocity_x", "velocity_y", "velocity_z"])])
 def test_hdf5_formats_import_or_say_why_they_cannot(debian_blender, tmp_path, kind, fields):
     """Where the bundled h5py loads, CGNS (our reader) and MED (meshio's) files import; where it
     cannot (HDF5_CLASH), the import is an error naming the file and the reason, not a traceback

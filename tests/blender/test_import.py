@@ -62,7 +62,8 @@ def test_imports_each_format_with_its_fields(blender, tmp_path):
     tets = found[files["tets_vtu"]]
     # A 2x2x2 grid: the boundary is 6 sides x 4 quads x 2 triangles; vertices all but the centre.
     assert tets["faces"] == 48 and tets["vertices"] == 26
-    assert tets["fields"] == {"temperature": "POINT", "velocity_magnitude": "POINT", "pressure": "CELL"}
+    assert tets["fields"] == {"temperature": "POINT", "velocity_magnitude": "POINT", "velocity_x": "POINT",
+                              "velocity_y": "POINT", "velocity_z": "POINT", "pressure": "CELL"}
     assert tets["field"] == "temperature" and tets["association"] == 'POINT'
     assert tets["range"] == pytest.approx([-10.0, 10.0])
     assert tets["filepath"] == files["tets_vtu"], "an unsaved .blend keeps absolute paths"
@@ -111,7 +112,7 @@ def test_reload_lists_the_new_files_fields(blender, tmp_path):
     tets = write_tets(tmp_path / "tets.vtu")
     found = blender.run(reload_fields, first_path=write_cube(tmp_path / "cube.vtu"), second_path=tets)
     assert found["before"] == ["density", "radius"]
-    assert found["after"] == ["temperature", "velocity_magnitude", "pressure"]
+    assert found["after"] == ["temperature", "velocity_magnitude", "velocity_x", "velocity_y", "velocity_z", "pressure"]
     assert found["field"] == "temperature", "the old field is gone: the first new one is chosen"
 
 

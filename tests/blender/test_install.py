@@ -184,7 +184,8 @@ def test_bundled_h5py_reads_the_hdf5_formats(blender, tmp_path):
     assert "/extensions/" in found["h5py"], f"h5py is not the extension's: {found['h5py']}"
     assert found[str(cgns)] == {"fields": ["f"]}
     assert found[str(exodus)] == {"fields": []}
-    assert found[med] == found[xdmf] == {"fields": ["pressure", "temperature", "velocity_magnitude"]}
+    assert found[med] == found[xdmf] == {"fields": ["pressure", "temperature", "velocity_magnitude", "velocity_x",
+                                                    "velocity_y", "velocity_z"]}
     assert found[str(h5m)]["fields"] == ["GLOBAL_ID", "x"], found[str(h5m)]
 
 

@@ -9,7 +9,7 @@ vertices, which meshio lists first, and the reduction is reported in `warnings`.
 Fields are kept when they are numeric and per point (point_data) or per cell (cell_data,
 which meshio stores as one array per cell block; the arrays of the kept blocks are
 concatenated in block order, the order of the cells). Scalars keep their name; vector
-fields become ``<name>_magnitude``; tensors are skipped with a warning.
+fields become ``<name>_magnitude``, ``<name>_x``, ``_y`` (and ``_z``); tensors are skipped with a warning.
 
 meshio trusts its input; what it lets through on bad files is caught here: any exception
 (or sys.exit) while reading becomes a `ReaderError` naming the file; readers that would
@@ -30,7 +30,8 @@ from pathlib import Path
 import meshio
 import numpy as np
 
-from ..volume import VTK_CELL_SIZES, VTK_HEXAHEDRON, VTK_PYRAMID, VTK_TETRA, VTK_WEDGE, NoVolumeCells, ReaderError, VolumeData, cell_layout
+from ..volume import VTK_CELL_SIZES, VTK_HEXAHEDRON, VTK_PYRAMID, VTK_TETRA, VTK_WEDGE, NoVolumeCells, ReaderError, VolumeData, cell_layout, \
+    vector_fields
 from .hdf5 import import_h5py
 
 _VTK_TYPE_OF_MESHIO = {"tetra": VTK_TETRA, "hexahedron": VTK_HEXAHEDRON, "wedge": VTK_WEDGE, "pyramid": VTK_PYRAMID}
@@ -189,7 +190,7 @@ def _volume_cell_type(meshio_type: str) -> int | None:
 
 
 def _scalar_fields(data: dict, kind: str, source: str, warnings: list[str]) -> dict[str, np.ndarray]:
-    """1-D float64 fields from meshio arrays: scalars as they are, vectors as magnitudes."""
+    """1-D float64 fields from meshio arrays: scalars as they are, vectors as their magnitudes and components."""
     fields = {}
     for name, values in data.items():
         values = np.asarray(values)
@@ -197,8 +198,8 @@ def _scalar_fields(data: dict, kind: str, source: str, warnings: list[str]) -> d
             warnings.append(f"{source}: {kind} field {name!r} is not numeric; skipped")
         elif values.ndim == 1 or (values.ndim == 2 and values.shape[1] == 1):
             fields[name] = values.reshape(-1).astype(np.float64)
-        elif values.ndim == 2:
-            fields[f"{name}_magnitude"] = np.linalg.norm(values.astype(np.float64), axis=1)
+        elif values.ndim == 2 and values.shape[1] <= 3:
+            fields.update(vector_fields(name, values))
         else:
             warnings.append(f"{source}: {kind} field {name!r} has shape {values.shape[1:]} per item; skipped")
     return fields

@@ -12,7 +12,7 @@ The rules are meshio_reader.py's:
   vertices, which VTK lists first, with a warning; voxels become hexahedra (VTK's voxel
   numbers its corners in x-y-z order, the hexahedron around its faces);
 * a field of 1 component keeps its name, one of 2 or 3 (a vector) becomes
-  ``<name>_magnitude``; more components (tensors, colours) are skipped with a warning;
+  ``<name>_magnitude`` and its components ``<name>_x``, ``_y`` (``_z``); more components (tensors, colours) are skipped with a warning;
 * structured grids (.vts, .vtr, .vti and the legacy STRUCTURED_GRID, RECTILINEAR_GRID
   and STRUCTURED_POINTS) become hexahedra as PLOT3D grids do (structured.py), or 5
   tetrahedra per hexahedron with ``tets=True``.
@@ -33,7 +33,8 @@ from pathlib import Path
 import numpy as np
 
 from ..structured import structured_volume
-from ..volume import VTK_CELL_SIZES, VTK_HEXAHEDRON, VTK_PYRAMID, VTK_TETRA, VTK_WEDGE, NoVolumeCells, ReaderError, VolumeData
+from ..volume import VTK_CELL_SIZES, VTK_HEXAHEDRON, VTK_PYRAMID, VTK_TETRA, VTK_WEDGE, NoVolumeCells, ReaderError, VolumeData, \
+    vector_fields
 
 PARALLEL_SUFFIXES = (".pvtu", ".pvts", ".pvtr", ".pvti")  # files naming pieces (<Piece Source=...>)
 
@@ -137,7 +138,7 @@ def _read_located(path: Path, locate) -> dict:
 
 
 def _fields(arrays: dict, kind: str, source: str, warnings: list[str], keep=None) -> dict[str, np.ndarray]:
-    """1-D float64 fields: scalars as they are, vectors as magnitudes (`keep`: the cells kept)."""
+    """1-D float64 fields: scalars as they are, vectors as their magnitudes and components (`keep`: the cells kept)."""
     fields = {}
     for name, values in arrays.items():
         if keep is not None:
@@ -145,7 +146,7 @@ def _fields(arrays: dict, kind: str, source: str, warnings: list[str], keep=None
         if values.ndim == 1:
             fields[name] = values
         elif values.shape[1] <= 3:
-            fields[f"{name}_magnitude"] = np.linalg.norm(values, axis=1)
+            fields.update(vector_fields(name, values))
         else:
             warnings.append(f"{source}: {kind} field {name!r} has {values.shape[1]} components (a tensor?); skipped")
     return fields
