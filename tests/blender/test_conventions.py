@@ -96,8 +96,7 @@ def recreate_transfer_function(cube_path):
     found["lost"] = volume.cellcast.color_ramp is None
     found["polls_without"] = bpy.ops.cellcast.transfer_function_new.poll()
     bpy.ops.cellcast.transfer_function_new()
-    ramp = volume.cellcast.color_ramp
-    found["ends"] = [list(ramp.evaluate(0.0)), list(ramp.evaluate(1.0))]
+    found["ends"] = volume.cellcast.transfer_function_table(2).tolist()  # the ramp's colours, the curve's opacity
     found["fake_user"] = volume.cellcast.transfer_function.use_fake_user
     return found
 
@@ -106,8 +105,8 @@ def test_a_deleted_transfer_function_can_be_recreated(blender, tmp_path):
     found = blender.run(recreate_transfer_function, cube_path=write_cube(tmp_path / "cube.vtu"))
     assert not found["polls_with_ramp"] and found["lost"] and found["polls_without"]
     low, high = found["ends"]
-    # viridis (#440154 at 0, #fde725 at 1, as linear RGB within 1/255), opacity 0 to 1.
-    assert low[3] == 0.0 and high[3] == 1.0
+    # viridis (#440154 at 0, #fde725 at 1, as linear RGB within 1/255), opacity 0 to 1 (the default curve's ends).
+    assert low[3] == 0.0 and abs(high[3] - 1.0) < 1e-6  # Blender's curve, read through its table
     assert abs(high[0] - 0.9823) < 0.01 and abs(high[1] - 0.7991) < 0.01 and low[2] > low[1]
     assert found["fake_user"]
 

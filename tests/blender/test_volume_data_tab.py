@@ -3,6 +3,7 @@
 import os
 
 import meshio
+import numpy as np
 
 from fixtures.volume_files import grid_hexes, grid_points, write_tets, write_wedges_and_pyramids
 
@@ -58,7 +59,10 @@ def test_data_tab_shows_file_cells_fields_and_memory(blender, tmp_path):
         for kind, count in by_kind.items():
             assert row(rows, f"  {names[kind]}") == f"{count:,}"
         fields = [text for name, text, _ in rows if name in ("Fields", "")]
-        assert len(fields) == len(written.point_data) + len(written.cell_data)
+        # One row per scalar array; a vector's magnitude and components, one each.
+        components = [1 if np.ndim(values) == 1 else 1 + np.shape(values)[1]
+                      for values in [*written.point_data.values(), *(v[0] for v in written.cell_data.values())]]
+        assert len(fields) == sum(components)
         assert sum("(rendered)" in text for text in fields) == 1
         assert row(rows, "Memory").startswith("not loaded")
         loaded = shown["loaded"]
