@@ -109,7 +109,8 @@ def bad_input(volume_path, imports, renders, nan_path, blend_path, exr_path):
     - `renders` {case: path or None}: each is copied over `volume_path` (None deletes it)
       and the scene rendered: each render must fail with the message, changing nothing;
     - afterwards the .blend on disk is unchanged and reopens with the same data;
-    - `nan_path` (a field with NaN values) imports and renders with warnings."""
+    - `nan_path` (a field with NaN values) imports and renders with warnings;
+    - a legend's label format that formats no single number fails the render, saying so."""
     import bpy
     from scene_helpers import add_camera, constant_transfer_function, empty_scene, import_volume, printed_by, \
         render_error, write_multilayer_exr
@@ -122,6 +123,9 @@ def bad_input(volume_path, imports, renders, nan_path, blend_path, exr_path):
     saved = {"digest": _file_digest(blend_path), "data": _data_blocks(),
              "settings": [obj.name, obj.cellcast.filepath, obj.cellcast.field]}
     found = {"good_render": render_error(scene), "imports": {}, "renders": {}}
+    obj.cellcast.show_legend, obj.cellcast.legend_format = True, "%d %d"  # a label format of two numbers
+    found["bad_format"] = render_error(scene)
+    obj.cellcast.show_legend, obj.cellcast.legend_format = False, "%.4g"
 
     for case, path in imports.items():
         before = _data_blocks()
@@ -166,6 +170,8 @@ def test_bad_files_fail_cleanly_and_nan_renders_with_a_warning(blender, tmp_path
                         nan_path=write_half_nan_cube(tmp_path / "half_nan.vtu"),
                         blend_path=str(tmp_path / "scene.blend"), exr_path=str(tmp_path / "nan"))
     assert found["good_render"] is None
+    assert ("Object 'volume': the legend's label format '%d %d' does not format one number"
+            in found["bad_format"]), found["bad_format"]
 
     for case, path in files.items():
         imported = found["imports"][case]
