@@ -55,7 +55,7 @@ class ViewportSession:
                 self.underlay = (snapshot.surfaces, picture_background(depsgraph.scene))
                 snapshot = dataclasses.replace(snapshot, background=None)
             started = self.worker.set_snapshot(snapshot)
-            self.legends = tuple(v.legend for v in snapshot.volumes if v.legend is not None)
+            self.legends = snapshot.overlays
         except SceneError as error:
             self.worker.fail(str(error))
         except Exception as error:  # the core's errors and anything unforeseen

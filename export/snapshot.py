@@ -12,9 +12,11 @@ import dataclasses
 
 import numpy as np
 
+from ..legend.bar import TextLabel, check_format, format_tick, legend_key
 from ..messages import SceneError
-from ..volume_object.legend_placements import ANYWHERE
-
+from ..volume_data.field_units import split_units
+from ..volume_object.frame_reads import frame_time
+from ..volume_object.shared_maps import share_key
 from .mesh_cache import mesh_cache
 from .render_options import render_options
 from .surfaces import NO_SURFACES, Surfaces, scene_surfaces
@@ -24,14 +26,17 @@ from .volume_meshes import automatic_range, cached_mesh
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Legend:
-    """A volume's colour legend in final renders (engine/legend.py draws it)."""
+    """A volume's colour legend in final renders (legend/bar.py draws it)."""
 
-    title: str  # the field's name
+    title: str  # the user's title, or the field's name without its units
+    units: str  # the user's units, or those the field's name carries ("" for none)
     table: np.ndarray  # (n, 4) straight RGBA the render mapped value_range with
     value_range: tuple  # (low, high) the render used
     scale: str  # 'LINEAR' or 'LOG': how the table is spaced over value_range
-    corner: str | None  # one of volume_object/legend_placements.py's CORNERS; None: anywhere, at position
-    position: tuple  # (x, y) from 0 to 1 where a legend of no corner lies
+    orientation: str  # one of legend/bar.py's ORIENTATIONS
+    label_format: str  # printf-style, checked (legend/bar.check_format)
+    corner: str  # one of legend/bar.py's PLACEMENTS
+    position: tuple  # (x, y) from 0 to 1 where an 'ANYWHERE' legend lies
     size: float  # its height, a fraction of the image height
 
 
@@ -45,6 +50,7 @@ class VolumeSnapshot:
     mesh: object  # cellcast_core.Mesh, from the mesh cache
     transfer_function: object  # cellcast_core.TransferFunction, kept between renders
     legend: Legend = None  # None when its legend is off (final renders only: not in `key`)
+    time_label: object = None  # legend/bar.TextLabel of its time step's time, when asked (not in `key`)
     warnings: tuple = ()  # what a final render reports about it (frames left out of its range)
     # The holdout render's transfer function when the scene shows a holdout volume, else None:
     # white (with the volume's opacity) for a holdout volume, black for the others, so that
@@ -63,6 +69,11 @@ class SceneSnapshot:
     options: dict  # keyword arguments of cellcast_core.render besides mesh, camera, tf, progress
     background: tuple  # scene-linear RGB behind the volumes, or None with transparent film
     key: tuple
+
+    @property
+    def overlays(self):
+        """What is drawn over the image (legend/bar.legend_layer): the volumes' legends and time labels."""
+        return tuple(item for v in self.volumes for item in (v.legend, v.time_label) if item is not None)
 
 
 def visible_volume_objects(depsgraph):
@@ -107,13 +118,38 @@ def world_background(world):
     return tuple(float(c) for c in world.color[:3])
 
 
-def _legend(settings, mapping):
+def _legend(obj, mapping):
+    settings = obj.cellcast
     if not settings.show_legend:
         return None
+    try:
+        check_format(settings.legend_format)
+    except ValueError as error:
+        raise SceneError(f"Object {obj.name!r}: the legend's {error}") from None
     table, value_range = mapping
-    corner = None if settings.legend_corner == ANYWHERE else settings.legend_corner
-    return Legend(settings.field, table, value_range, settings.scale, corner,
+    name, units = split_units(settings.field)
+    return Legend(settings.legend_title or name, settings.legend_units or units, table, value_range, settings.scale,
+                  settings.legend_orientation, settings.legend_format, settings.legend_corner,
                   tuple(settings.legend_position), settings.legend_size)
+
+
+def _time_label(obj, frame):
+    """The TextLabel "t = <time>" of the time step `obj` shows at `frame`, at the top left, as
+    tall as its legend's text; None when not asked or without time values."""
+    time = frame_time(obj, frame) if obj.cellcast.show_time else None
+    return None if time is None else TextLabel(f"t = {format_tick(time)}", 'TOP_LEFT', obj.cellcast.legend_size)
+
+
+def _told_apart(volumes):
+    """`volumes` with the object's name added to the titles of legends that share a title
+    (and units) but not a colour map (legend/bar.legend_key), so that no two bars read alike."""
+    maps = {}
+    for volume in volumes:
+        if volume.legend is not None:
+            maps.setdefault((volume.legend.title, volume.legend.units), set()).add(legend_key(volume.legend))
+    return [volume if volume.legend is None or len(maps[(volume.legend.title, volume.legend.units)]) < 2 else
+            dataclasses.replace(volume, legend=dataclasses.replace(volume.legend, title=f"{volume.legend.title} ({volume.name})"))
+            for volume in volumes]
 
 
 def _background(scene):
@@ -138,6 +174,24 @@ def _coloured(mapping, rgb):
     return table, value_range
 
 
+def _range_key(obj):
+    """What volumes sharing one automatic range have in common (volume_object/shared_maps.py),
+    or None for one whose range is its own."""
+    key = share_key(obj.cellcast)
+    return None if key is None or not obj.cellcast.use_auto_range else (*key, obj.cellcast.scale)
+
+
+def _shared_ranges(ranges):
+    """{range key: the union of the automatic ranges} of (object, automatic range) pairs."""
+    union = {}
+    for obj, auto_range in ranges:
+        key = _range_key(obj)
+        if key is not None and auto_range is not None:
+            low, high = union.get(key, auto_range)
+            union[key] = (min(low, auto_range[0]), max(high, auto_range[1]))
+    return union
+
+
 def snapshot_scene(depsgraph, shaded_surfaces=False):
     """SceneSnapshot of every visible volume of `depsgraph` (main thread: reads bpy); its
     surfaces with their Shading when `shaded_surfaces` (the viewport draws them).
@@ -150,20 +204,24 @@ def snapshot_scene(depsgraph, shaded_surfaces=False):
     volumes, made = [], []
     mesh_cache.begin_render()
     try:
+        found = []
         for obj, matrix_world in visible_volume_objects(depsgraph):
             entry = cached_mesh(obj, scene.frame_current)
             object_to_world = np.array(matrix_world, dtype=np.float64)
             if np.linalg.det(object_to_world[:3, :3]) == 0.0:
                 raise SceneError(f"Object {obj.name!r} has a zero scale; its volume cannot be rendered")
-            auto_range, warnings = automatic_range(obj, entry)
-            mapping = colour_mapping(obj, auto_range)
+            found.append((obj, matrix_world, object_to_world, entry, *automatic_range(obj, entry)))
+        shared = _shared_ranges((obj, auto_range) for obj, _, _, _, auto_range, _ in found)
+        for obj, matrix_world, object_to_world, entry, auto_range, warnings in found:
+            mapping = colour_mapping(obj, shared.get(_range_key(obj), auto_range))
             # A holdout volume (Object > Visibility > Holdout, or its collection's) emits
             # nothing and hides what lies behind it; the holdout render cuts its opacity out
             # of the alpha. It draws no legend, nor does a volume without a field (no scale).
             holdout = obj.original.holdout_get(view_layer=depsgraph.view_layer)
             tf = transfer_function(obj, entry, matrix_world, _coloured(mapping, 0.0) if holdout else mapping)
-            legend = None if holdout or entry.uniform else _legend(obj.cellcast, mapping)
-            volumes.append(VolumeSnapshot(obj.name, obj.cellcast.field, object_to_world, entry.mesh, tf, legend, warnings))
+            legend = None if holdout or entry.uniform else _legend(obj, mapping)
+            volumes.append(VolumeSnapshot(obj.name, obj.cellcast.field, object_to_world, entry.mesh, tf, legend,
+                                          _time_label(obj, scene.frame_current), warnings))
             made.append((obj, entry, matrix_world, mapping, holdout))
         if any(holdout for *_, holdout in made):
             volumes = [dataclasses.replace(volume, holdout_mask=transfer_function(
@@ -171,6 +229,7 @@ def snapshot_scene(depsgraph, shaded_surfaces=False):
                 for volume, (obj, entry, matrix_world, mapping, holdout) in zip(volumes, made)]
     finally:
         mesh_cache.end_render()
+    volumes = _told_apart(volumes)
     # Surfaces matter only where a volume is: without one there is nothing for them to end.
     surfaces = scene_surfaces(depsgraph, shaded_surfaces) if volumes else NO_SURFACES
     options = render_options(scene)

@@ -28,7 +28,7 @@ def imported_rooms(room: str) -> set[str]:
 
 def test_the_layout_table_names_every_arrow_of_the_rooms():
     documented = documented_arrows()
-    assert set(documented) == {"volume_data", "volume_object", "export", "engine", "ops", "ui"}, documented
+    assert set(documented) == {"volume_data", "legend", "volume_object", "export", "engine", "ops", "ui"}, documented
     for room, imports in documented.items():
         assert imported_rooms(room) == imports, room
 

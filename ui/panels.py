@@ -8,12 +8,14 @@ from bl_ui import properties_data_mesh, properties_material
 
 from ..ids import ENGINE_ID
 from ..ops import surface_composite
+from ..volume_data.field_units import split_units
+from ..volume_data.frame_sequences import is_sequence
 from ..volume_data.readers import has_blocks
 from ..volume_data.readers.formats import format_of
 from ..volume_object import colour_management, transfer_function
 from ..volume_object.blender_objects import active_volume
 from ..volume_object.frame_reads import is_frame_sequence
-from ..volume_object.legend_placements import ANYWHERE
+from ..legend.bar import ANYWHERE
 from .volume_summary import volume_summary
 
 # Blender's generic panels list 'BLENDER_RENDER' in COMPAT_ENGINES (the EEVEE id changed
@@ -278,6 +280,9 @@ class CELLCAST_PT_volume(VolumePanel, bpy.types.Panel):
         row.operator("cellcast.reload_fields", text="", icon='FILE_REFRESH')
         if is_frame_sequence(context.object):  # a '#' sequence or a file of time steps
             layout.prop(settings, "frame_offset")
+            if not is_sequence(settings.filepath):  # time steps have time values
+                layout.prop(settings, "frames_per_time_unit")
+                layout.prop(settings, "show_time")
         if settings.block or has_blocks(settings.filepath):
             layout.prop(settings, "block")
         if settings.cgns_base or settings.cgns_solution or settings.filepath.lower().endswith(".cgns"):
@@ -380,10 +385,24 @@ class CELLCAST_PT_transfer_function(VolumePanel, bpy.types.Panel):
             layout.label(text="The transfer function's node group is missing", icon='ERROR')
             layout.operator("cellcast.transfer_function_new", icon='ADD')
             return
+        layout.prop(settings, "share_colour_map")
         row = layout.row(align=True)
         row.menu("CELLCAST_MT_transfer_function_presets", text="Presets")
         row.operator("cellcast.transfer_function_invert", text="", icon='ARROW_LEFTRIGHT')
         layout.template_color_ramp(transfer_function.ramp_node(settings.transfer_function), "color_ramp", expand=True)
+        opacity = transfer_function.opacity_node(settings.transfer_function)
+        if opacity is None:  # a transfer function made before the opacity curve: its ramp's alpha
+            layout.operator("cellcast.opacity_curve_separate", icon='FCURVE')
+            return
+        layout.menu("CELLCAST_MT_opacity_presets", text="Opacity Presets")
+        layout.template_curve_mapping(opacity, "mapping")
+
+
+class CELLCAST_MT_opacity_presets(bpy.types.Menu):
+    bl_label = "Opacity Presets"
+
+    def draw(self, _context):
+        self.layout.operator_enum("cellcast.opacity_preset", "preset")
 
 
 class CELLCAST_PT_legend(VolumePanel, bpy.types.Panel):
@@ -400,6 +419,11 @@ class CELLCAST_PT_legend(VolumePanel, bpy.types.Panel):
         layout.use_property_decorate = False
         settings = context.object.cellcast
         layout.active = settings.show_legend
+        title, units = split_units(settings.field)  # what empty Title and Units stand for
+        layout.prop(settings, "legend_title", placeholder=title)
+        layout.prop(settings, "legend_units", placeholder=units or "None")
+        layout.prop(settings, "legend_orientation", expand=True)
+        layout.prop(settings, "legend_format")
         layout.prop(settings, "legend_corner")
         if settings.legend_corner == ANYWHERE:
             layout.prop(settings, "legend_position")
@@ -420,6 +444,7 @@ classes = (
     CELLCAST_PT_density,
     CELLCAST_MT_transfer_function_presets,
     CELLCAST_PT_transfer_function,
+    CELLCAST_MT_opacity_presets,
     CELLCAST_PT_legend,
     CELLCAST_PT_volume_data,
     CELLCAST_PT_material_slots,

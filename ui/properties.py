@@ -17,8 +17,11 @@ from bpy.props import (
     StringProperty,
 )
 
-from ..volume_object import transfer_function, volume_files
-from ..volume_object.legend_placements import PLACEMENTS
+from ..export.volume_meshes import sequence_range
+from ..legend import bar as legend
+from ..messages import SceneError
+from ..volume_object import opacity_curves, shared_maps, transfer_function, volume_files
+from ..volume_object.frame_reads import is_frame_sequence
 from ..volume_object.read_settings import READ_SETTINGS
 
 # A fresh import's density (relative): neither blank nor opaque on real data (docs/MANUAL.md, issue 15);
@@ -82,6 +85,32 @@ def _field_changed(settings, context):
         item = next((f for f in matches if f.association == 'POINT'), matches[0])
         settings.field_association = item.association
         settings.range_min, settings.range_max = item.value_range
+        _show_sequence_range(settings)
+    _share_changed(settings, context)
+
+
+def _show_sequence_range(settings):
+    """Minimum and Maximum show the range the render maps: a sequence's automatic range spans
+    every frame (read once and kept for the renders); a file or a frame, its field's range."""
+    obj = settings.id_data
+    if not (settings.use_auto_range and settings.range_scope == 'SEQUENCE' and is_frame_sequence(obj)):
+        return
+    try:
+        (finite, _), _ = sequence_range(obj, (None, None))
+    except SceneError:
+        return  # the render says what is wrong with the files
+    if finite is not None:
+        settings.range_min, settings.range_max = finite
+
+
+def _range_scope_changed(settings, context):
+    _field_changed(settings, context)  # the field's range of this frame's file, or the sequence's
+
+
+def _share_changed(settings, context):
+    # Another field, or sharing turned on or off: the colour map of the field's sharers, or one of its own.
+    if settings.transfer_function is not None:
+        shared_maps.assign_transfer_function(settings.id_data)
     _tag_object(settings, context)
 
 
@@ -152,6 +181,14 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
         default=0,
         update=_tag_object,
     )
+    frames_per_time_unit: FloatProperty(
+        name="Frames per Time Unit",
+        description="Place a file's time steps (a .pvd's, an Exodus file's) by their time values: this many frames "
+                    "per unit of time from the first step, each frame showing the last step at or before its "
+                    "time; 0: one step per frame",
+        default=0.0, min=0.0, soft_max=1000.0,
+        update=_tag_object,
+    )
     demo_resolution: IntProperty(
         name="Resolution",
         description="Hexahedra along each side of the demo dataset's grid",
@@ -168,7 +205,7 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
         description="Scalar field the transfer function maps to colour and opacity",
         update=_field_changed,
     )
-    field_association: EnumProperty(name="Association", items=ASSOCIATIONS, default='POINT', update=_tag_object)
+    field_association: EnumProperty(name="Association", items=ASSOCIATIONS, default='POINT', update=_share_changed)
     scale: EnumProperty(
         name="Scale",
         description="How the range is spread over the ramp: evenly in the field's value, or in its logarithm "
@@ -176,6 +213,14 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
         items=[(name.upper(), _SCALE_LABELS.get(name, name.title()), "") for name in cellcast_core.SCALES],
         default='LINEAR',
         update=_tag_object,
+    )
+    share_colour_map: BoolProperty(
+        name="Share Colour Map",
+        description="Share one colour map (colours, opacity) and one automatic range with every volume object "
+                    "showing this field, as ParaView shares a lookup table per array (a .vtm's blocks too); "
+                    "off: a copy of its own",
+        default=True,
+        update=_share_changed,
     )
     use_auto_range: BoolProperty(
         name="Automatic Range",
@@ -190,7 +235,7 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
                 "The field's minimum and maximum over every frame file: frames compare (read once and kept)"),
                ('FRAME', "Each Frame", "Each frame's own minimum and maximum: every frame uses the whole ramp")],
         default='SEQUENCE',
-        update=_tag_object,
+        update=_range_scope_changed,
     )
     range_min: FloatProperty(name="Minimum", description="Scalar mapped to the ramp's left end", default=0.0,
                              update=_tag_object)
@@ -230,7 +275,7 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
         name="Placement",
         description="Where in the image the legend lies: in a corner (legends sharing one stack), or anywhere, "
                     "at its Position",
-        items=[(name, name.replace("_", " ").title(), "") for name in PLACEMENTS],
+        items=[(name, name.replace("_", " ").title(), "") for name in legend.PLACEMENTS],
         default='BOTTOM_RIGHT',
         update=_tag_object,
     )
@@ -241,6 +286,38 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
         size=2, default=(0.5, 0.0), min=0.0, max=1.0, subtype='XYZ',
         update=_tag_object,
     )
+    show_time: BoolProperty(
+        name="Time Label",
+        description="Draw the time of the step shown (a .pvd's or an Exodus file's time value, \"t = 0.5\") at "
+                    "the image's top left, as tall as the legend's text, into final renders and the Legend pass",
+        default=False,
+        update=_tag_object,
+    )
+    legend_title: StringProperty(
+        name="Title",
+        description="The scalar bar's title; empty: the field's name (without the units the name carries)",
+        update=_tag_object,
+    )
+    legend_units: StringProperty(
+        name="Units",
+        description="The units after the title, in brackets; empty: those the field's name carries in the file "
+                    "('temperature [K]', 'p (Pa)'), if any",
+        update=_tag_object,
+    )
+    legend_orientation: EnumProperty(
+        name="Orientation",
+        description="Which way the colour bar runs: across, its labels under it, or up, its labels on its right",
+        items=[(name, name.title(), "") for name in legend.ORIENTATIONS],
+        default='HORIZONTAL',
+        update=_tag_object,
+    )
+    legend_format: StringProperty(
+        name="Label Format",
+        description="printf-style format of the tick labels (%.4g, %.1f, %.2e...); the default %.4g writes "
+                    "exponents as powers of ten (1.5×10⁵)",
+        default=legend.DEFAULT_FORMAT,
+        update=_tag_object,
+    )
     legend_size: FloatProperty(
         name="Size",
         description="The legend's height as a fraction of the image height (its text scales in whole pixels)",
@@ -249,7 +326,7 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
     )
     transfer_function: PointerProperty(
         name="Transfer Function",
-        description="Node group hosting the colour ramp",
+        description="Node group hosting the colour ramp and the opacity curve",
         type=bpy.types.NodeTree,
         update=_tag_object,
     )
@@ -259,11 +336,14 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
         return transfer_function.color_ramp_of(self.transfer_function)
 
     def transfer_function_table(self, samples=256):
-        """(samples, 4) float32 RGBA of the colour ramp, evenly spaced over the scalar range."""
+        """(samples, 4) float32 RGBA of the colour ramp, its opacity times the opacity curve's,
+        evenly spaced over the scalar range."""
         ramp = self.color_ramp
         if ramp is None:
             return None
-        return np.array([ramp.evaluate(i / (samples - 1)) for i in range(samples)], dtype=np.float32)
+        colours = np.array([ramp.evaluate(i / (samples - 1)) for i in range(samples)], dtype=np.float32)
+        opacity = transfer_function.opacity_table(self.transfer_function, samples)
+        return colours if opacity is None else opacity_curves.with_opacity(colours, opacity)
 
 
 def _passes_changed(settings, _context):

@@ -17,7 +17,7 @@ import pytest
 from exr_files import read_channels
 from fixtures.exodus_files import write_exodus
 from fixtures.paraview_files import write_multiblock, write_time_series, write_vtk_cube
-from fixtures.volume_files import grid_hexes, grid_points, hex_to_tets, meshio
+from fixtures.volume_files import grid_hexes, grid_points, hex_to_tets, meshio, write_gradient_cube
 from volume_data.readers.formats import FORMATS
 
 # Not importorskip: Blender imports this module too (for its scenarios), without VTK.
@@ -225,9 +225,14 @@ def test_the_vtk_files_the_first_reader_refused_import_and_render(blender, tmp_p
 def show_level(settings):
     """(In Blender) The volume's field "level" through a white ramp from transparent to opaque
     over [0, 4], absolute density DENSITY, no legend: alpha = 1 - exp(-level / 4 * DENSITY * thickness)."""
+    from scene_helpers import ramp_alpha_only
+
     settings.show_legend = False
     settings.field = "level"
     ramp = settings.color_ramp
+    ramp_alpha_only(settings)
+    while len(ramp.elements) > 2:
+        ramp.elements.remove(ramp.elements[-1])
     ramp.interpolation = 'LINEAR'
     ramp.elements[0].position, ramp.elements[0].color = 0.0, (1.0, 1.0, 1.0, 0.0)
     ramp.elements[-1].position, ramp.elements[-1].color = 1.0, (1.0, 1.0, 1.0, 1.0)
@@ -243,18 +248,24 @@ def level_alpha(level):
 
 
 def time_series_frames(pvd, out_dir):
-    """(In Blender) A .pvd imported at start frame 1, field "level" (1 + t, constant per step)
+    """(In Blender) A .pvd imported at start frame 1 (the scene's frames 1-250): the frame range
+    and the Minimum and Maximum of "f" it leaves; field "level" (1 + t, constant per step)
     through a ramp from transparent to opaque over [0, 4]; frames 1, 2 and 9 rendered (9 is
-    past the last step); the automatic range of "f" over the whole sequence and of one frame."""
+    past the last step); the automatic range of "f" over the whole sequence and of one frame;
+    imported again by its time values: the frame range and the step of frames 0 to 7."""
     import bpy
-    from scene_helpers import add_camera, empty_scene, import_volume, scene_snapshot, write_multilayer_exr
+    from scene_helpers import add_camera, addon_module, empty_scene, import_volume, scene_snapshot, \
+        write_multilayer_exr
 
     scene = empty_scene(SIZE, SIZE)
-    scene.frame_start, scene.frame_end = 1, 9
+    scene.frame_start, scene.frame_end = 1, 250
     add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
     obj = import_volume(pvd)
     settings = obj.cellcast
-    result = {"frame_offset": settings.frame_offset, "filepath": settings.filepath}
+    result = {"frame_offset": settings.frame_offset, "filepath": settings.filepath,
+              "frame_range": [scene.frame_start, scene.frame_end]}
+    settings.field = "f"
+    result["shown_range"] = [settings.range_min, settings.range_max]  # the panel's Minimum and Maximum
     settings.show_legend = True
     ranges = {}
     for scope in ("SEQUENCE", "FRAME"):
@@ -267,6 +278,11 @@ def time_series_frames(pvd, out_dir):
     for frame in (1, 2, 9):
         scene.frame_set(frame)
         result["exr"][frame] = write_multilayer_exr(scene, str(Path(out_dir) / f"frame{frame}"))
+    # By their time values, 4 frames per unit of time.
+    timed = import_volume(pvd, frames_per_time_unit=4.0)
+    frame_read = addon_module("export.volume_meshes").frame_read
+    result["timed"] = {"frame_range": [scene.frame_start, scene.frame_end],
+                       "steps": [frame_read(timed, frame).step for frame in range(0, 8)]}
     return result
 
 
@@ -274,6 +290,12 @@ def test_a_pvds_time_steps_are_its_frames(blender, tmp_path):
     pvd = write_time_series(tmp_path, times=[1.0, 0.0, 0.5], parts=2, n=2)
     found = blender.run(time_series_frames, pvd=pvd, out_dir=str(tmp_path))
     assert found["filepath"] == pvd and found["frame_offset"] == -1, "step 0 at the start frame"
+    assert found["frame_range"] == [1, 3], "the scene's frames are the 3 steps (1-250 before)"
+    assert found["shown_range"] == pytest.approx([-6.0, 16.0]), "the panel shows the sequence's range"
+    # Times 0, 0.5, 1 at 4 frames per unit: frames 1 to 5, the step at or before each frame's
+    # time (frame - 1) / 4: frames 0 and before step 0, 1-2 step 0, 3-4 step 1 (t = 0.5), 5 on step 2.
+    assert found["timed"]["frame_range"] == [1, 5]
+    assert found["timed"]["steps"] == [0, 0, 0, 1, 1, 2, 2, 2]
     # f = x + 2y + 3z + 10t: [-6, 6] at t = 0, [4, 16] at t = 1; frame 2 shows t = 0.5.
     assert found["ranges"]["SEQUENCE"] == pytest.approx([-6.0, 16.0])
     assert found["ranges"]["FRAME"] == pytest.approx([-1.0, 11.0])
@@ -283,25 +305,54 @@ def test_a_pvds_time_steps_are_its_frames(blender, tmp_path):
         assert np.abs(alpha - level_alpha(level)).max() < 1e-3, (frame, alpha)
 
 
-def vtm_blocks_as_objects(vtm):
-    """(In Blender) A .vtm imported one object per block: each object's name, block and cells."""
+def vtm_blocks_as_objects(vtm, cube):
+    """(In Blender) A .vtm imported one object per block: each object's name, block and cells;
+    the colour map each block's render uses, then with a cube showing the same field
+    imported, then with a block's map separated."""
     import bpy
-    from scene_helpers import empty_scene
+    from scene_helpers import empty_scene, scene_snapshot
 
     empty_scene(SIZE, SIZE)
     bpy.ops.cellcast.import_volume(filepath=vtm, frame_camera=False)
-    return {obj.name: {"block": obj.cellcast.block, "cells": sum(c.count for c in obj.cellcast.cell_counts),
-                       "field": obj.cellcast.field}
-            for obj in bpy.data.objects if obj.cellcast.is_volume}
+    found = {"objects": {obj.name: {"block": obj.cellcast.block, "cells": sum(c.count for c in obj.cellcast.cell_counts),
+                                    "field": obj.cellcast.field}
+                         for obj in bpy.data.objects if obj.cellcast.is_volume}}
+
+    def shared():
+        """{object: [its transfer function's name, the range its render maps]}"""
+        return {v.name: [bpy.data.objects[v.name].cellcast.transfer_function.name, list(v.legend.value_range)]
+                for v in scene_snapshot().volumes}
+
+    found["blocks"] = shared()
+    bpy.ops.cellcast.import_volume(filepath=cube, frame_camera=False)  # another object showing f
+    found["with_cube"] = shared()
+    bpy.data.objects["assembly block 3"].cellcast.share_colour_map = False
+    found["separated"] = shared()
+    return found
 
 
-def test_a_vtm_becomes_one_object_per_block(blender, tmp_path):
-    found = blender.run(vtm_blocks_as_objects, vtm=write_multiblock(tmp_path / "assembly.vtm", n=2))
-    assert found == {
+def test_a_vtm_becomes_one_object_per_block_sharing_one_colour_map(blender, tmp_path):
+    cube = write_gradient_cube(tmp_path / "cube.vtu", scale=30.0, name="f")  # f = 15 (x + 1): 0 to 30
+    found = blender.run(vtm_blocks_as_objects, vtm=write_multiblock(tmp_path / "assembly.vtm", n=2), cube=cube)
+    assert found["objects"] == {
         "assembly left": {"block": "left", "cells": 4, "field": "f"},
         "assembly right/inner": {"block": "right/inner", "cells": 4, "field": "f"},
         "assembly block 3": {"block": "block 3", "cells": 8, "field": "f"},
     }
+    # f = x + 2y + 3z: the left slab (x in [-1, 0], y, z in [-1, 1]) spans [-6, 5], the right
+    # one [-5, 6], block 3 (both, 3 up in z) [3, 15]: the blocks share one map over [-6, 15].
+    blocks = found["blocks"]
+    assert len({group for group, _ in blocks.values()}) == 1, "one transfer function"
+    assert all(r == pytest.approx([-6.0, 15.0]) for _, r in blocks.values()), blocks
+    # Another object showing f (0 to 30) joins the map: [-6, 30] for all four.
+    with_cube = found["with_cube"]
+    assert len(with_cube) == 4 and len({group for group, _ in with_cube.values()}) == 1
+    assert all(r == pytest.approx([-6.0, 30.0]) for _, r in with_cube.values()), with_cube
+    # Separated on request: block 3 has a map of its own over its own range, the others keep theirs.
+    separated = found["separated"]
+    assert separated["assembly block 3"][1] == pytest.approx([3.0, 15.0])
+    assert separated["assembly block 3"][0] != separated["cube"][0]
+    assert all(separated[name][1] == pytest.approx([-6.0, 30.0]) for name in ("assembly left", "cube"))
 
 
 def vtm_with_surfaces(vtm, out_dir):

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from exr_files import read_channels
 
+from fixtures.paraview_files import write_time_series
 from fixtures.volume_files import write_gradient_cube
 
 WIDTH, HEIGHT = 320, 240
@@ -25,14 +26,15 @@ def layout():
     """(In Blender) The add-on's legend layout sizes, by name."""
     from scene_helpers import addon_module
 
-    drawn = addon_module("engine.legend")
+    drawn = addon_module("legend.bar")
     return {name: getattr(drawn, name) for name in LAYOUT} | {"FONT": type(drawn.FONT).__name__}
 
 
-def legend_renders(cube_path, out_dir):
+def legend_renders(cube_path, pvd, out_dir):
     """(In Blender) A viridis volume (the import's preset, Standard view transform) rendered
     with its legend to PNG, then to multilayer EXR with the Legend pass: with the range
-    0..1, with 0..1000, with the legend off, and placed anywhere at (0, 1): the top left."""
+    0..1, with 0..1000, with the legend off, placed anywhere at (0, 1): the top left, and
+    there with a title and units of the user's on a vertical bar; a .pvd's time label."""
     import bpy
     from scene_helpers import (
         add_camera,
@@ -51,7 +53,7 @@ def legend_renders(cube_path, out_dir):
     scene.view_layers[0].cellcast.use_pass_legend = True
     from scene_helpers import addon_module
 
-    drawn = addon_module("engine.legend")
+    drawn = addon_module("legend.bar")
     scale = drawn.legend_scale(settings.legend_size, HEIGHT)
     found = {"view": scene.view_settings.view_transform, "corner": settings.legend_corner,
              "scale": scale, "title": settings.field, "layout": layout(),
@@ -72,6 +74,19 @@ def legend_renders(cube_path, out_dir):
     settings.legend_corner = 'ANYWHERE'
     settings.legend_position = (0.0, 1.0)
     found["top_left"] = write_multilayer_exr(scene, f"{out_dir}/top_left")
+    # The user's title and units, on a vertical bar there.
+    settings.legend_title, settings.legend_units, settings.legend_orientation = "Density", "g/cm³", 'VERTICAL'
+    vertical_scale = drawn.legend_scale(settings.legend_size, HEIGHT, 'VERTICAL')
+    found["titled"] = write_multilayer_exr(scene, f"{out_dir}/titled")
+    found["titled_scale"] = vertical_scale
+    found["titled_mask"] = drawn.text_mask("Density [g/cm³]", vertical_scale).tolist()
+    # A .pvd's time label, alone in the Legend pass (no legends) at frame 2: its step at t = 0.5.
+    settings.show_legend = False
+    series = import_volume(pvd)
+    series.cellcast.show_time = True
+    scene.frame_set(2)
+    found["time"] = write_multilayer_exr(scene, f"{out_dir}/time")
+    found["time_tile"] = drawn.draw_label("t = 0.5", drawn.legend_scale(series.cellcast.legend_size, HEIGHT)).tolist()
     return found
 
 
@@ -115,8 +130,10 @@ def title_region(layer, legend_box, scale, legend, mask):
 def test_the_legend_renders_into_combined_png_and_its_own_pass(blender, tmp_path):
     from PIL import Image  # the test's side only: Blender's Python has no Pillow
 
-    cube = write_gradient_cube(tmp_path / "gradient.vtu", scale=1.0)
-    found = blender.run(legend_renders, cube_path=cube, out_dir=str(tmp_path))
+    # The field's name carries its units, as many writers put them: the title line shows them.
+    cube = write_gradient_cube(tmp_path / "gradient.vtu", scale=1.0, name="density [kg/m³]")
+    pvd = write_time_series(tmp_path, times=[0.0, 0.5, 1.0], parts=1, n=2)
+    found = blender.run(legend_renders, cube_path=cube, pvd=pvd, out_dir=str(tmp_path))
     assert found["view"] == "Standard" and found["corner"] == 'BOTTOM_RIGHT'
     scale, legend = found["scale"], types.SimpleNamespace(**found["layout"])
     on, off, wide = (read_channels(found[k]) for k in ("on", "off", "wide_range"))
@@ -160,6 +177,20 @@ def test_the_legend_renders_into_combined_png_and_its_own_pass(blender, tmp_path
     assert np.allclose(title, drawn_text(mask, legend), atol=1e-5), "the title is the font's drawing of it"
     assert np.array_equal(title, title_region(wide_layer, wide_box, scale, legend, mask))
 
+    # The title and units the user gave, read back from the Legend pass: the font's drawing of
+    # "Density [g/cm³]" (units in brackets), on a bar taller than wide.
+    titled = rgba(read_channels(found["titled"]), "Legend")
+    titled_box = box(titled)
+    assert titled_box[2] > titled_box[3], "vertical"
+    mask = np.array(found["titled_mask"])
+    assert np.allclose(title_region(titled, titled_box, found["titled_scale"], legend, mask), drawn_text(mask, legend),
+                       atol=1e-5), "the user's title and units"
+
+    # The time label: "t = 0.5" (frame 2's step) at the top left, inside the margins, alone.
+    time_layer, tile = rgba(read_channels(found["time"]), "Legend"), np.array(found["time_tile"])
+    assert box(time_layer) == (margin, margin, *tile.shape[:2])
+    assert np.allclose(time_layer[margin:margin + tile.shape[0], margin:margin + tile.shape[1]], tile, atol=1e-5)
+
 
 UNICODE_NAME = "temperature [°C] µm²"
 # The same with what the bitmap font of before lacked drawn as it drew them.
@@ -177,7 +208,7 @@ def unicode_legend(cube_path, out_path):
     obj = import_volume(cube_path, legend=True)
     obj.cellcast.legend_size = 0.5
     scene.view_layers[0].cellcast.use_pass_legend = True
-    drawn = addon_module("engine.legend")
+    drawn = addon_module("legend.bar")
     scale = drawn.legend_scale(obj.cellcast.legend_size, 480)
     masks = {text: drawn.text_mask(text, scale).tolist() for text in
              (obj.cellcast.field, obj.cellcast.field.upper(), AS_QUESTION_MARKS)}

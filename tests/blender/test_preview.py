@@ -503,9 +503,15 @@ def preview_among_surfaces(cube_path):
     class Engine(recording_engine(addon_module("engine.render_engine").CellcastRenderEngine).__class__):
         def draw_preview_surfaces(self, cache, surfaces, background, region_3d):
             shading = surfaces.shading
+            drawn = addon_module("engine.viewport_draw").corner_attributes(surfaces)
             self.under = {"colors": np.unique(shading.colors, axis=0).tolist(), "triangles": len(surfaces.triangles),
                           "normals": np.unique(np.round(shading.normals.reshape(-1, 3), 6), axis=0).tolist(),
-                          "background": background}
+                          "background": background,
+                          # What reaches the GPU: each triangle's three corners of its own.
+                          "corners_ok": bool(np.array_equal(drawn["pos"], surfaces.points[surfaces.triangles].reshape(-1, 3)
+                                                            .astype(np.float32))
+                                             and np.array_equal(drawn["nor"], shading.normals.reshape(-1, 3))
+                                             and np.array_equal(drawn["color"], np.repeat(shading.colors, 3, axis=0)))}
 
     engine = Engine()
     session = addon_module("engine.viewport").ViewportSession(engine)
@@ -538,6 +544,7 @@ def test_surfaces_are_drawn_under_the_preview(blender, cube):
     # the box's six axes.
     axes = [[-1, 0, 0], [0, -1, 0], [0, 0, -1], [0, 0, 1], [0, 1, 0], [1, 0, 0]]
     assert np.allclose(under["normals"], axes, atol=1e-6), under["normals"]
+    assert under["corners_ok"]
     rgba = np.array(found["rgba"])
     assert rgba[0, 0].tolist() == [0.0, 0.0, 0.0, 0.0], "a ray that meets no volume: nothing"
     assert rgba[..., 3].max() > 0.5, "the volume shows"

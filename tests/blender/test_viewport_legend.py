@@ -55,7 +55,7 @@ def viewport_legends(cube_path):
     scene.render.resolution_x, scene.render.resolution_y = 800, 600
     obj.cellcast.show_legend = True
     snapshot = addon_module("export.snapshot").snapshot_scene(bpy.context.evaluated_depsgraph_get())
-    layer = addon_module("engine.legend").legend_layer([v.legend for v in snapshot.volumes], 800, 600)
+    layer = addon_module("legend.bar").legend_layer([v.legend for v in snapshot.volumes], 800, 600)
     found["f12_layer_at"] = [list(map(int, a)) for a in (layer[..., 3] > 0).nonzero()]
     found["f12"] = layer.tolist()
     return found
