@@ -34,7 +34,7 @@ def render(engine, depsgraph):
     view = views.scene_camera_view(camera_object.evaluated_get(depsgraph), scene.render,
                                    engine.resolution_x, engine.resolution_y)
     engine.update_stats("", "Cellcast: loading volumes")
-    snapshot = snapshot_scene(depsgraph)
+    snapshot = snapshot_scene(depsgraph, cull_view(engine, camera_object, view))
 
     def progress(fraction):
         engine.update_progress(fraction)
@@ -55,23 +55,34 @@ def render(engine, depsgraph):
     _write_result(engine, depsgraph.view_layer, *view.region_size, rendered.passes)
 
 
+def cull_view(engine, camera_object, view):
+    """The view the render's meshes are culled to (None: whole meshes). Every frame's own,
+    but where an animation's camera moves: one whole mesh then serves every frame, where
+    culling to each frame's view would read and build it again each frame. (The viewport
+    never culls: each orbit or zoom would rebuild its meshes.)"""
+    return None if engine.is_animation and views.is_animated(camera_object) else view
+
+
 def _report(engine, snapshot, stats):
     """The render's statistics in Blender's status line, the volumes' warnings, and a warning
     per volume whose field has NaN or infinite values."""
-    cells = 0
+    cells = given = 0
     for volume in snapshot.volumes:
         for warning in volume.warnings:
             engine.report({'WARNING'}, warning)
         info = volume.mesh.info()
         cells += info["cells"]
+        given += info["cells_given"]
         if info["nonfinite_scalars"]:
             # Not an error: the core renders them transparent, but the image may not be what
             # the user expects (a solver's NaN, a blanked region).
             engine.report({'WARNING'}, nonfinite_warning(volume, info["nonfinite_scalars"]))
     used_mb = stats["bytes_total"] / 2**20
     names = ", ".join(v.name for v in snapshot.volumes)
+    # With view culling, the cells built of those the files hold.
+    kept = f"{cells:,} cells" if cells == given else f"{cells:,} of {given:,} cells in view"
     engine.update_stats("", f"Cellcast | {names} | {stats['method'].upper()} | "
-                            f"{cells:,} cells | {used_mb:.1f} MiB | {stats['render_s']:.2f} s")
+                            f"{kept} | {used_mb:.1f} MiB | {stats['render_s']:.2f} s")
     engine.update_memory_stats(memory_used=used_mb, memory_peak=used_mb)
 
 

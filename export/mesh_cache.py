@@ -45,6 +45,12 @@ class MeshCache:
             self.builds += 1
         return entry
 
+    def share(self, key, entry):
+        """Keeps `entry` under `key` as well, as used by this render (a culled build that kept
+        every cell is the whole mesh)."""
+        self._used.add(key)
+        self._entries.setdefault(key, entry)
+
     def peek(self, key):
         """The entry for `key` if one is built, else None; builds nothing and keeps no entry
         alive (for what shows a loaded mesh, not for renders)."""

@@ -17,6 +17,7 @@ from .mesh_cache import mesh_cache
 from .render_options import render_options
 from .surfaces import NO_SURFACES, Surfaces, scene_surfaces
 from .transfer_functions import colour_mapping, transfer_function
+from .views import Culling
 from .volume_meshes import automatic_range, cached_mesh
 
 
@@ -127,19 +128,26 @@ def _coloured(mapping, rgb):
     return table, value_range
 
 
-def snapshot_scene(depsgraph):
+def snapshot_scene(depsgraph, cull_view=None):
     """SceneSnapshot of every visible volume of `depsgraph` (main thread: reads bpy).
 
     Meshes come from the mesh cache: only a changed file, field or frame builds one, and
-    only the meshes of this render stay in it. Raises SceneError for what the user must fix
-    (a missing file, an unknown field, a zero scale...).
+    only the meshes of this render stay in it. With `cull_view` (a final render's View) a
+    mesh built here leaves out the cells that view reaches at none of the object's
+    instances (volume_meshes.cached_mesh). Raises SceneError for what the user must fix (a
+    missing file, an unknown field, a zero scale...).
     """
     scene = depsgraph.scene
     volumes, made = [], []
+    found = visible_volume_objects(depsgraph)
+    placements = {}
+    for obj, matrix_world in found:
+        placements.setdefault(obj.original.name_full, []).append(matrix_world)
     mesh_cache.begin_render()
     try:
-        for obj, matrix_world in visible_volume_objects(depsgraph):
-            entry = cached_mesh(obj, scene.frame_current)
+        for obj, matrix_world in found:
+            culling = None if cull_view is None else Culling.of(cull_view, placements[obj.original.name_full])
+            entry = cached_mesh(obj, scene.frame_current, culling)
             object_to_world = np.array(matrix_world, dtype=np.float64)
             if np.linalg.det(object_to_world[:3, :3]) == 0.0:
                 raise SceneError(f"Object {obj.name!r} has a zero scale; its volume cannot be rendered")

@@ -167,3 +167,34 @@ def viewport_view(region_3d, width, height):
         pose, "perspective" if perspective else "orthographic",
         int(width), int(height), frame_from_projection(window, perspective), clip=(near, far),
     )
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Culling:
+    """What a final render builds a volume's mesh for: the cells no ray of the view reaches
+    at any of the mesh's placements (its instances) are left out (the core's view culling,
+    Mesh(views=...)). `key` is equal exactly when the views are."""
+
+    views: list  # [(cellcast_core.Camera, (4, 4) object to world)]
+    key: tuple
+
+    @classmethod
+    def of(cls, view, placements):
+        camera = view.core_camera()
+        placements = [np.asarray(m, dtype=np.float64) for m in placements]
+        return cls([(camera, m) for m in placements], (view.key, tuple(tuple(m.ravel()) for m in placements)))
+
+
+def is_animated(camera_object):
+    """Whether the camera's view may change over the frames: it, its data or a parent has
+    keyframes, drivers or NLA strips, or constraints."""
+    def moving(animation_data):
+        return animation_data is not None and bool(
+            animation_data.action or len(animation_data.drivers) or len(animation_data.nla_tracks))
+
+    obj = camera_object
+    while obj is not None:
+        if moving(obj.animation_data) or len(obj.constraints) or moving(getattr(obj.data, "animation_data", None)):
+            return True
+        obj = obj.parent
+    return False

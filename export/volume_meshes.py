@@ -100,16 +100,16 @@ def _field_values(obj, volume):
     return fields[settings.field]
 
 
-def _core_mesh(obj, volume):
+def _core_mesh(obj, volume, views=None):
     """(cellcast_core.Mesh, scalars, volume) of the object's chosen field in `volume` (scalars
-    None, and none in the core, for a volume without fields)."""
+    None, and none in the core, for a volume without fields), culled to `views` if given."""
     scalars = _field_values(obj, volume)
     where = "point" if obj.cellcast.field_association == 'POINT' else "cell"
     field = {f"{where}_scalars": scalars} if scalars is not None else {}
     try:
         # Real structured grids collapse rows of points into flat cells; rays cross them.
         mesh = cellcast_core.Mesh(
-            volume.points, volume.cells, volume.cell_types, volume.offsets, **field, flat_cells="keep",
+            volume.points, volume.cells, volume.cell_types, volume.offsets, **field, flat_cells="keep", views=views,
         )
     except ValueError as error:
         raise SceneError(f"Object {obj.name!r}: cannot build the volume of {volume.source}: {error}") from None
@@ -227,9 +227,19 @@ def _volume(obj, frame):
     return demo_volume(settings.demo_resolution) if settings.source == 'DEMO' else read_object_volume(obj, frame)
 
 
-def cached_mesh(obj, frame):
-    """The object's core mesh for `frame` from the mesh cache, built on a miss."""
-    return mesh_cache.get(_mesh_key(obj, frame), lambda: _core_mesh(obj, _volume(obj, frame)))
+def cached_mesh(obj, frame, culling=None):
+    """The object's core mesh for `frame` from the mesh cache, built on a miss: the whole
+    mesh, or with a `views.Culling` the cells its views reach. A whole mesh already built
+    (the viewport's) serves a culled render as it is; a cull that kept every cell is cached
+    as the whole mesh, so a render from another view reuses it."""
+    key = _mesh_key(obj, frame)
+    if culling is None or mesh_cache.peek(key) is not None:
+        return mesh_cache.get(key, lambda: _core_mesh(obj, _volume(obj, frame)))
+    entry = mesh_cache.get((key, culling.key), lambda: _core_mesh(obj, _volume(obj, frame), culling.views))
+    info = entry.mesh.info()
+    if info["cells"] == info["cells_given"]:
+        mesh_cache.share(key, entry)
+    return entry
 
 
 def loaded_mesh(obj, frame):

@@ -48,6 +48,7 @@ mod surface_depth;
 mod transfer;
 mod traversal;
 mod use_set;
+mod view_culling;
 mod vtk_files;
 
 #[cfg(feature = "python")]

@@ -7,6 +7,7 @@
 //! arrays where these already have the core's layout (`Adopted`, issue #14); anything
 //! else is converted into arrays of the core's own.
 
+use crate::camera::Camera;
 use crate::cell_types::{CellTriangles, CellType, ALL_CELL_TYPES};
 use crate::cells::Cells;
 use crate::error::{InputError, Result};
@@ -14,6 +15,7 @@ use crate::face_neighbors::{BoundaryFace, FaceNeighbors, Facing};
 use crate::geometry::{cross, dot, norm, orient3d, sub, Vec3};
 use crate::storage::{Adopted, Storage};
 use crate::use_set::UseSet;
+use crate::view_culling::{self, kept_values, Kept};
 use rayon::prelude::*;
 use std::sync::OnceLock;
 use std::time::Instant;
@@ -53,12 +55,15 @@ pub enum FlatCells {
 }
 
 /// How a mesh is built.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct MeshOptions {
     pub flat_cells: FlatCells,
     /// Bytes the mesh's structures may take; a larger mesh is refused before anything is
     /// allocated, with what it would need.
     pub memory_budget: u64,
+    /// The views (cameras in the mesh's space) the mesh is built for: the cells no ray of
+    /// theirs can reach are dropped (`view_culling`). Empty: every cell is built.
+    pub views: Vec<Camera>,
 }
 
 impl MeshOptions {
@@ -81,6 +86,7 @@ impl Default for MeshOptions {
         MeshOptions {
             flat_cells: FlatCells::Error,
             memory_budget: MeshOptions::default_budget(),
+            views: Vec::new(),
         }
     }
 }
@@ -134,6 +140,9 @@ pub struct Mesh {
     pub bounds: [Vec3; 2],
     /// Length of the bounding-box diagonal: the scale of the tolerances.
     pub diagonal: f64,
+    /// Cells given, before view culling dropped those no view reaches: with `bounds` (of
+    /// every point given) the scale of a typical cell, the same culled or not.
+    pub cells_given: usize,
     pub build_s: f64,
 }
 
@@ -161,18 +170,39 @@ impl Mesh {
         };
         // Refused before anything is allocated where even the face neighbours' compact
         // form would not fit; checked again once they are built, for a mesh whose cells
-        // need the plain array.
+        // need the plain array. A mesh built for views is checked once culled.
         let needed = Needed::of(n_points, &cells);
-        needed.check(
-            FaceNeighbors::compact_bytes(needed.face_slots),
-            options.memory_budget,
-        )?;
+        if options.views.is_empty() {
+            needed.check(
+                FaceNeighbors::compact_bytes(needed.face_slots),
+                options.memory_budget,
+            )?;
+        }
         let points = read_points(points)?;
-        let mut cells = read_cells(cells, points.len())?;
-        let (inverted_cells, flat_ids) = orient_cells(&points, &mut cells, options.flat_cells)?;
+        check_cells(&cells, points.len())?;
+        let cells_given = needed.n_cells;
+        let scalars = read_scalars(scalars, points.len(), cells_given)?;
+        let bounds = bounding_box(&points);
+        // Culled from the input itself: the cells dropped are never converted.
+        let (points, mut cells, kept) = match view_culling::cull(&points, &cells, &options.views) {
+            Some((kept_points, culled, kept)) => (kept_points, culled, Some(kept)),
+            None => (points, all_cells(cells), None),
+        };
+        let needed = match &kept {
+            Some(_) => Needed::of_cells(points.len(), &cells),
+            None => needed,
+        };
+        if kept.is_some() {
+            needed.check(
+                FaceNeighbors::compact_bytes(needed.face_slots),
+                options.memory_budget,
+            )?;
+        }
+        let (scalars, nonfinite_scalars) = kept_scalars(scalars, kept.as_ref());
+        let (inverted_cells, flat_ids) =
+            orient_cells(&points, &mut cells, options.flat_cells, kept.as_ref())?;
         let flat_cells = flat_ids.len();
         let flat_bits = flat_bit_set(&flat_ids, cells.len());
-        let (scalars, nonfinite_scalars) = read_scalars(scalars, points.len(), cells.len())?;
         let face_neighbors = FaceNeighbors::build(&cells, points.len());
         needed.check(face_neighbors.bytes() as u64, options.memory_budget)?;
         let mut boundary_faces = face_neighbors.boundary_faces(&cells);
@@ -183,7 +213,6 @@ impl Mesh {
             &flat_bits,
             &mut boundary_faces,
         );
-        let bounds = bounding_box(&points);
         let diagonal = norm(sub(bounds[1], bounds[0]));
         Ok(Mesh {
             points,
@@ -198,6 +227,7 @@ impl Mesh {
             nonfinite_scalars,
             bounds,
             diagonal,
+            cells_given,
             build_s: start.elapsed().as_secs_f64(),
         })
     }
@@ -308,7 +338,14 @@ impl Mesh {
     /// The edge of a cube of the mesh's mean cell volume within its bounding box: the
     /// length of a typical segment.
     pub fn typical_cell_size(&self) -> f64 {
-        self.diagonal / 3f64.sqrt() / (self.cells.len().max(1) as f64).cbrt()
+        self.diagonal / 3f64.sqrt() / (self.cells_given.max(1) as f64).cbrt()
+    }
+
+    /// The eight corners of the bounding box of every point given (culled or not): every
+    /// mesh point lies within their farthest from a camera (`Camera::for_points`).
+    pub fn box_corners(&self) -> [Vec3; 8] {
+        let [lo, hi] = self.bounds;
+        std::array::from_fn(|i| [0, 1, 2].map(|k| if i >> k & 1 == 0 { lo[k] } else { hi[k] }))
     }
 
     /// The value of cell `c` when the field is one per cell (constant inside it).
@@ -359,6 +396,24 @@ impl Needed {
                 (conn.len(), types.len(), 6 * types.len(), 9 * types.len())
             }
         };
+        Needed::counted(n_points, n_cells, conn, face_slots, mixed)
+    }
+
+    /// The same of cells already read (a culled mesh).
+    fn of_cells(n_points: usize, cells: &Cells) -> Needed {
+        let n_cells = cells.len();
+        let mixed = if cells.is_mixed() { 9 * n_cells } else { 0 };
+        let conn = cells.connectivity().len();
+        Needed::counted(n_points, n_cells, conn, cells.face_slots(), mixed)
+    }
+
+    fn counted(
+        n_points: usize,
+        n_cells: usize,
+        conn: usize,
+        face_slots: usize,
+        mixed: usize,
+    ) -> Needed {
         let others = 24 * n_points as u64      // Points_VEC
             + 4 * conn as u64 + mixed as u64   // Cells_VEC
             + 4 * n_points as u64              // the field
@@ -496,19 +551,10 @@ fn check_mixed_cell(
 }
 
 /// Checks every cell in parallel and reports the first bad one, as a serial reader would.
-fn read_cells(input: CellInput<'_>, n_points: usize) -> Result<Cells> {
+fn check_cells(input: &CellInput<'_>, n_points: usize) -> Result<()> {
     match input {
-        CellInput::Uniform { kind, conn } => {
-            check_uniform(kind, conn, n_points)?;
-            Ok(Cells::uniform(
-                kind,
-                Storage::owned(conn.par_iter().map(|&v| v as u32).collect()),
-            ))
-        }
-        CellInput::Adopted { kind, conn } => {
-            check_uniform(kind, &conn, n_points)?;
-            Ok(Cells::uniform(kind, Storage::adopted(conn)))
-        }
+        CellInput::Uniform { kind, conn } => check_uniform(*kind, conn, n_points),
+        CellInput::Adopted { kind, conn } => check_uniform(*kind, conn, n_points),
         CellInput::Mixed {
             conn,
             types,
@@ -534,19 +580,30 @@ fn read_cells(input: CellInput<'_>, n_points: usize) -> Result<Cells> {
                 )));
             }
             let check = |c: usize| check_mixed_cell(c, conn, types, offsets, n_points);
-            if let Some(e) = (0..m).into_par_iter().find_map_first(|c| check(c).err()) {
-                return Err(e);
+            match (0..m).into_par_iter().find_map_first(|c| check(c).err()) {
+                Some(e) => Err(e),
+                None => Ok(()),
             }
+        }
+    }
+}
+
+/// Every cell of a checked input, in the core's layout.
+fn all_cells(input: CellInput<'_>) -> Cells {
+    match input {
+        CellInput::Uniform { kind, conn } => Cells::uniform(
+            kind,
+            Storage::owned(conn.par_iter().map(|&v| v as u32).collect()),
+        ),
+        CellInput::Adopted { kind, conn } => Cells::uniform(kind, Storage::adopted(conn)),
+        CellInput::Mixed { conn, types, .. } => {
             let kinds = types
                 .par_iter()
-                .map(|&t| CellType::from_vtk(t).expect("types checked above"))
+                .map(|&t| CellType::from_vtk(t).expect("types checked"))
                 .collect();
             // The cells' ranges follow one another from 0 to the end (checked), so their
             // vertices are the connectivity itself.
-            Ok(Cells::mixed(
-                kinds,
-                conn.par_iter().map(|&v| v as u32).collect(),
-            ))
+            Cells::mixed(kinds, conn.par_iter().map(|&v| v as u32).collect())
         }
     }
 }
@@ -630,7 +687,12 @@ fn orientation(points: &[Vec3], cells: &Cells, c: usize) -> Orientation {
 /// given with inverted cells then pays the copy the caller's layout would have saved.
 /// The volumes are computed in parallel, once; the cells that are not positive are
 /// listed in order, so the first flat one is the one a serial pass would name.
-fn orient_cells(points: &[Vec3], cells: &mut Cells, flat: FlatCells) -> Result<(usize, Vec<u32>)> {
+fn orient_cells(
+    points: &[Vec3],
+    cells: &mut Cells,
+    flat: FlatCells,
+    kept: Option<&Kept>,
+) -> Result<(usize, Vec<u32>)> {
     let shared: &Cells = cells;
     let odd: Vec<(u32, Orientation)> = (0..shared.len())
         .into_par_iter()
@@ -645,10 +707,17 @@ fn orient_cells(points: &[Vec3], cells: &mut Cells, flat: FlatCells) -> Result<(
         let verts = cells.vertices(c);
         if o == Orientation::Flat {
             if flat == FlatCells::Error {
+                // Named as given, before a cull renumbered them.
+                let (given, verts): (usize, Vec<u32>) = match kept {
+                    Some(k) => (
+                        k.cells[c] as usize,
+                        verts.iter().map(|&v| k.points[v as usize]).collect(),
+                    ),
+                    None => (c, verts.to_vec()),
+                };
                 return Err(InputError::new(format!(
-                    "cell {c} ({}, vertices {:?}) has zero volume; pass flat_cells=\"keep\" to render such cells as empty",
-                    kind.name(),
-                    verts
+                    "cell {given} ({}, vertices {verts:?}) has zero volume; pass flat_cells=\"keep\" to render such cells as empty",
+                    kind.name()
                 )));
             }
             flat_ids.push(c as u32);
@@ -744,13 +813,9 @@ fn orient_flat_boundary(
     }
 }
 
-fn read_scalars(
-    input: ScalarInput<'_>,
-    n_points: usize,
-    n_cells: usize,
-) -> Result<(Scalars, usize)> {
+fn read_scalars(input: ScalarInput<'_>, n_points: usize, n_cells: usize) -> Result<Scalars> {
     let (stored, per_point) = match input {
-        ScalarInput::None => return Ok((Scalars::Constant, 0)),
+        ScalarInput::None => return Ok(Scalars::Constant),
         ScalarInput::Point(v) => (rounded(v), true),
         ScalarInput::Cell(v) => (rounded(v), false),
         ScalarInput::AdoptedPoint(v) => (Storage::adopted(v), true),
@@ -767,16 +832,27 @@ fn read_scalars(
             stored.len()
         )));
     }
-    // Counted after rounding to f32: a finite double beyond f32's range becomes infinite.
-    let nonfinite = stored.par_iter().filter(|v| !v.is_finite()).count();
-    Ok((
-        if per_point {
-            Scalars::Point(stored)
-        } else {
-            Scalars::Cell(stored)
-        },
-        nonfinite,
-    ))
+    Ok(if per_point {
+        Scalars::Point(stored)
+    } else {
+        Scalars::Cell(stored)
+    })
+}
+
+/// The field of the cells and points a cull kept (all of it without a cull), and how many
+/// of its values are NaN or infinite: counted after rounding to f32, where a finite double
+/// beyond f32's range becomes infinite.
+fn kept_scalars(scalars: Scalars, kept: Option<&Kept>) -> (Scalars, usize) {
+    let scalars = match (scalars, kept) {
+        (Scalars::Point(v), Some(k)) => Scalars::Point(kept_values(&k.points, &v)),
+        (Scalars::Cell(v), Some(k)) => Scalars::Cell(kept_values(&k.cells, &v)),
+        (scalars, _) => scalars,
+    };
+    let nonfinite = match &scalars {
+        Scalars::Constant => 0,
+        Scalars::Point(v) | Scalars::Cell(v) => v.par_iter().filter(|v| !v.is_finite()).count(),
+    };
+    (scalars, nonfinite)
 }
 
 fn rounded(values: &[f64]) -> Storage<f32> {

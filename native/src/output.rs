@@ -209,6 +209,10 @@ pub struct VolumeStats {
     /// Pixels whose traversal of this volume was lost.
     pub failed_pixels: u64,
     pub faces_created: Option<usize>,
+    /// Cells the mesh holds, and those it was given before view culling dropped the ones no
+    /// view reaches (`Mesh::cells_given`).
+    pub cells: usize,
+    pub cells_given: usize,
     /// Exact bytes of this volume's structures (its mesh's, its method's, its transfer
     /// function's; the image is the render's).
     pub bytes: Vec<(&'static str, usize)>,

@@ -21,7 +21,9 @@ pub struct CellGrid {
 impl CellGrid {
     pub fn build(mesh: &Mesh) -> CellGrid {
         let [lo, hi] = mesh.bounds;
-        let per_axis = ((mesh.cells.len() as f64).cbrt().ceil() as usize).clamp(1, 256);
+        // Sized by the cells given, not those a view cull kept: the same bins either way,
+        // so a point near a face finds the same cell first.
+        let per_axis = ((mesh.cells_given as f64).cbrt().ceil() as usize).clamp(1, 256);
         let dims = [per_axis; 3];
         let size = [0, 1, 2].map(|k| ((hi[k] - lo[k]) / per_axis as f64).max(1e-300));
         let voxel_range = |c: usize| {

@@ -187,7 +187,7 @@ struct PyMesh {
 #[pymethods]
 impl PyMesh {
     #[new]
-    #[pyo3(signature = (points, cells, cell_types=None, offsets=None, point_scalars=None, cell_scalars=None, flat_cells="error", memory_budget=None))]
+    #[pyo3(signature = (points, cells, cell_types=None, offsets=None, point_scalars=None, cell_scalars=None, flat_cells="error", memory_budget=None, views=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -199,7 +199,9 @@ impl PyMesh {
         cell_scalars: Option<&Bound<'_, PyAny>>,
         flat_cells: &str,
         memory_budget: Option<u64>,
+        views: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<PyMesh> {
+        let views = views.map(mesh_views).transpose()?.unwrap_or_default();
         let flat = match flat_cells {
             "error" => FlatCells::Error,
             "keep" => FlatCells::Keep,
@@ -316,6 +318,7 @@ impl PyMesh {
         let options = MeshOptions {
             flat_cells: flat,
             memory_budget: memory_budget.unwrap_or_else(MeshOptions::default_budget),
+            views,
         };
         let mesh = py
             .detach(|| Mesh::build(point_input, cell_input, scalars, &options))
@@ -332,6 +335,7 @@ impl PyMesh {
         let d = PyDict::new(py);
         d.set_item("vertices", m.points.len())?;
         d.set_item("cells", m.cells.len())?;
+        d.set_item("cells_given", m.cells_given)?;
         d.set_item("faces", m.face_count())?;
         d.set_item("triangles", m.triangle_count())?;
         d.set_item("boundary_faces", m.boundary_faces.len())?;
@@ -509,6 +513,8 @@ fn stats_dict<'py>(py: Python<'py>, s: &RenderStats) -> PyResult<Bound<'py, PyDi
     for v in &s.volumes {
         let vd = PyDict::new(py);
         vd.set_item("build_s", v.build_s)?;
+        vd.set_item("cells", v.cells)?;
+        vd.set_item("cells_given", v.cells_given)?;
         counts(
             &vd,
             v.cell_steps,
@@ -770,6 +776,49 @@ fn volume_entry<'py>(i: usize, item: &Bound<'py, PyAny>) -> PyResult<VolumeEntry
         tf,
         [0, 1, 2, 3].map(|r| [0, 1, 2, 3].map(|c| v[4 * r + c])),
     ))
+}
+
+/// The cameras in the mesh's space of `Mesh(views=...)`: each entry a Camera (already in
+/// the mesh's space) or a (Camera, mesh_to_world) pair, as the mesh will be rendered.
+fn mesh_views(views: &Bound<'_, PyAny>) -> PyResult<Vec<Camera>> {
+    let mut cameras = Vec::new();
+    for (i, item) in views.try_iter()?.enumerate() {
+        let item = item?;
+        let name = format!("views[{i}]");
+        if let Ok(camera) = item.extract::<PyRef<'_, PyCamera>>() {
+            cameras.push(camera.camera);
+            continue;
+        }
+        let is_pair = (item.is_instance_of::<pyo3::types::PyTuple>()
+            || item.is_instance_of::<PyList>())
+            && item.len()? == 2;
+        let camera = is_pair
+            .then(|| item.get_item(0).ok())
+            .flatten()
+            .and_then(|c| c.extract::<PyRef<'_, PyCamera>>().ok())
+            .ok_or_else(|| {
+                PyTypeError::new_err(format!(
+                    "{name} must be a cellcast_core.Camera or a (Camera, mesh_to_world) pair, got {}",
+                    describe(&item)
+                ))
+            })?;
+        let m = floats(&item.get_item(1)?, &format!("{name}[1] (mesh_to_world)"))?;
+        if m.shape() != [4, 4] {
+            return Err(PyValueError::new_err(format!(
+                "{name}[1] (mesh_to_world) must be a 4x4 matrix, got shape {:?}",
+                m.shape()
+            )));
+        }
+        let v = slice(&m)?;
+        let m = [0, 1, 2, 3].map(|r| [0, 1, 2, 3].map(|c| v[4 * r + c]));
+        cameras.push(
+            camera
+                .camera
+                .in_mesh_space(m)
+                .map_err(|e| PyValueError::new_err(format!("{name}: {}", e.0)))?,
+        );
+    }
+    Ok(cameras)
 }
 
 /// A short description of a Python object for an error message: its type.

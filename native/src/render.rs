@@ -134,7 +134,8 @@ pub fn render_scene(
                     .map_err(|e| InputError::new(format!("volumes[{i}]: {}", e.0)))?,
                 None => *camera,
             };
-            Ok(seen.for_points(&v.mesh.points))
+            // The box of every point given: a culled mesh bounds its rounding as the whole one.
+            Ok(seen.for_points(&v.mesh.box_corners()))
         })
         .collect::<Result<Vec<Camera>>>()?;
     let (pool, threads) = thread_pool(opts.threads)?;
@@ -352,6 +353,8 @@ fn statistics(
                 degenerate_events: degenerate,
                 failed_pixels: failed,
                 faces_created: built.faces_created,
+                cells: scene.mesh.cells.len(),
+                cells_given: scene.mesh.cells_given,
                 bytes,
             }
         })

@@ -452,3 +452,45 @@ def test_renders_reuse_the_transfer_function(blender, cube):
     assert blender.run(transfer_function_reuse, cube_path=cube) == {
         "moved_reuses": True, "recoloured_is_new": True, "same_ramp_again_reuses": True,
     }
+
+
+def culled_close_up(cube_path, out_dir):
+    """(In Blender) F12 of a close-up of a quarter of the cube, its status line caught by a
+    render_stats handler; then the same after *Load* built the whole mesh."""
+    import bpy
+    from scene_helpers import add_camera, constant_transfer_function, empty_scene, enable_passes, import_volume, \
+        mesh_builds, write_multilayer_exr
+
+    scene = empty_scene(32, 32)
+    add_camera(scene, location=(0.5, 0.5, 10.0), ortho_scale=1.0)
+    obj = import_volume(cube_path)
+    obj.cellcast.field = "radius"
+    obj.cellcast.field_association = 'CELL'
+    constant_transfer_function(obj, 0.8, 0.5)
+    enable_passes(scene)
+    lines = []
+    handler = lambda *args: lines.append(" ".join(str(a) for a in args))  # noqa: E731
+    bpy.app.handlers.render_stats.append(handler)
+    culled = write_multilayer_exr(scene, os.path.join(out_dir, "culled"))
+    culled_lines, lines[:] = list(lines), []
+    bpy.context.view_layer.objects.active = obj
+    bpy.ops.cellcast.load_volume()
+    whole = write_multilayer_exr(scene, os.path.join(out_dir, "whole"))
+    bpy.app.handlers.render_stats.remove(handler)
+    return {"culled": culled, "whole": whole, "culled_lines": culled_lines, "whole_lines": lines,
+            "builds": mesh_builds()}
+
+
+def test_a_close_up_builds_the_cells_in_view_and_renders_the_same(blender, tmp_path):
+    # 8^3 hexahedra of side 0.25 over [-1, 1]^3; the camera sees x, y in [0, 1] (32 pixels),
+    # widened by a pixel (1/32): the columns over [-0.25, 1], 5 x 5 of 8 cells = 200 of 512.
+    cube = write_cube(tmp_path / "cube8.vtu", n=8)
+    done = blender.run(culled_close_up, cube_path=cube, out_dir=str(tmp_path))
+    assert any("200 of 512 cells in view" in line for line in done["culled_lines"]), done["culled_lines"]
+    assert any("| 512 cells |" in line for line in done["whole_lines"]), done["whole_lines"]
+    assert done["builds"] == 2
+    culled, whole = read_channels(done["culled"]), read_channels(done["whole"])
+    assert set(culled) == set(whole)
+    for name in whole:
+        assert np.array_equal(culled[name].view(np.uint32), whole[name].view(np.uint32)), name
+    assert whole["ViewLayer.Combined.A"].max() > 0.5

@@ -1,0 +1,219 @@
+//! View culling (issue #28): before a mesh is built, the cells no ray of the views it is
+//! built for can reach are dropped, so a close-up of a large mesh builds the structures of
+//! the cells in view only.
+//!
+//! A view is a camera (in the mesh's space) with its region: its rays pass through the
+//! centres of the region's pixels, from the camera point (perspective) or the camera plane
+//! (orthographic) on. A cell is dropped when, for every view, all its vertices lie strictly
+//! outside one plane of the view's frustum, widened by `PIXEL_MARGIN` pixels beyond the
+//! region: the cell (convex hull of its vertices) then lies outside every view, and no ray
+//! of theirs meets it or a face it shares with a kept cell (the new external faces a cull
+//! makes are faces of dropped cells). Conservative: a kept cell may still be unseen.
+//!
+//! The clip range culls nothing but what lies behind an orthographic camera's plane: a
+//! march starts at the first external face in front of the camera, before the clip start,
+//! and takes one step into the cell where the clip end lies or into the first one it enters
+//! past it (the Cells pass counts those steps), so cells outside the clip range are visited.
+//!
+//! The kept cells and the points they use are renumbered in their order, so every
+//! order-dependent choice (a quad's split diagonal through its smallest vertex index,
+//! ZSweep's sweep of the vertices, ties between entry points and candidate cells) comes
+//! out the same; the mesh keeps the bounding box and cell count of the whole grid for its
+//! tolerances and typical cell size (`Mesh::cells_given`), so the images are those of the
+//! whole mesh, bit for bit.
+
+use crate::camera::{Camera, Projection};
+use crate::cell_types::CellType;
+use crate::cells::Cells;
+use crate::geometry::{l1, Vec3};
+use crate::mesh::CellInput;
+use crate::storage::Storage;
+use rayon::prelude::*;
+
+/// Pixels the frustum reaches beyond its region on every side: pixel-centre rays lie half a
+/// pixel inside the region's edge; the rest is room for samples spread over a pixel.
+const PIXEL_MARGIN: f64 = 1.0;
+
+/// Relative slack of a plane test (the rounding of a point mapped into camera space is a
+/// few ulps of its distance from the camera).
+const ROUNDING: f64 = 1e-9;
+
+/// A view's frustum in its camera's space: x and y of the region's rectangle (widened by
+/// `PIXEL_MARGIN`) at distance 1 (perspective) or in camera units (orthographic).
+struct Frustum {
+    camera: Camera,
+    x: (f64, f64),
+    y: (f64, f64),
+}
+
+impl Frustum {
+    fn of(camera: &Camera) -> Frustum {
+        let [l, r, b, t] = camera.frame;
+        let [x0, y0, x1, y1] = camera.region.map(f64::from);
+        let px = (r - l) / f64::from(camera.width);
+        let py = (t - b) / f64::from(camera.height);
+        Frustum {
+            camera: *camera,
+            x: (l + (x0 - PIXEL_MARGIN) * px, l + (x1 + PIXEL_MARGIN) * px),
+            y: (t - (y1 + PIXEL_MARGIN) * py, t - (y0 - PIXEL_MARGIN) * py),
+        }
+    }
+
+    /// A bit for each plane `p` lies strictly outside of (0 inside the frustum).
+    fn outcode(&self, p: Vec3) -> u8 {
+        let q = self.camera.to_camera(p);
+        let depth = -q[2];
+        let slack = ROUNDING * l1(q);
+        // Perspective: the planes through the camera point, x = x0 depth...; together
+        // they also hold every point behind it outside.
+        let (scale, behind) = match self.camera.projection {
+            Projection::Perspective => (depth, false),
+            Projection::Orthographic => (1.0, depth < -slack),
+        };
+        u8::from(q[0] < self.x.0 * scale - slack)
+            | u8::from(q[0] > self.x.1 * scale + slack) << 1
+            | u8::from(q[1] < self.y.0 * scale - slack) << 2
+            | u8::from(q[1] > self.y.1 * scale + slack) << 3
+            | u8::from(behind) << 4
+    }
+}
+
+/// A checked cell input's cells, read in place.
+struct InputCells<'a, 'b>(&'a CellInput<'b>);
+
+impl InputCells<'_, '_> {
+    fn len(&self) -> usize {
+        match self.0 {
+            CellInput::Uniform { kind, conn } => conn.len() / kind.vertex_count(),
+            CellInput::Adopted { kind, conn } => conn.len() / kind.vertex_count(),
+            CellInput::Mixed { types, .. } => types.len(),
+        }
+    }
+
+    fn kind(&self, c: usize) -> CellType {
+        match self.0 {
+            CellInput::Uniform { kind, .. } | CellInput::Adopted { kind, .. } => *kind,
+            CellInput::Mixed { types, .. } => CellType::from_vtk(types[c]).expect("types checked"),
+        }
+    }
+
+    /// Cell `c`'s vertices into `out`; how many.
+    fn vertices(&self, c: usize, out: &mut [u32; 8]) -> usize {
+        let wide = |conn: &[i64], out: &mut [u32; 8]| {
+            for (o, &v) in out.iter_mut().zip(conn) {
+                *o = v as u32;
+            }
+            conn.len()
+        };
+        match self.0 {
+            CellInput::Uniform { kind, conn } => {
+                let n = kind.vertex_count();
+                wide(&conn[c * n..(c + 1) * n], out)
+            }
+            CellInput::Adopted { kind, conn } => {
+                let n = kind.vertex_count();
+                out[..n].copy_from_slice(&conn[c * n..(c + 1) * n]);
+                n
+            }
+            CellInput::Mixed { conn, offsets, .. } => {
+                wide(&conn[offsets[c] as usize..offsets[c + 1] as usize], out)
+            }
+        }
+    }
+}
+
+/// Whether each cell may be met by a ray of one of `views` (cameras in the mesh's space).
+fn visible_cells(points: &[Vec3], cells: &InputCells<'_, '_>, views: &[Camera]) -> Vec<bool> {
+    let mut keep = vec![false; cells.len()];
+    let mut codes = vec![0u8; points.len()];
+    for camera in views {
+        let frustum = Frustum::of(camera);
+        codes
+            .par_iter_mut()
+            .zip(points.par_iter())
+            .for_each(|(code, &p)| *code = frustum.outcode(p));
+        keep.par_iter_mut().enumerate().for_each(|(c, kept)| {
+            if !*kept {
+                let mut verts = [0u32; 8];
+                let n = cells.vertices(c, &mut verts);
+                *kept = verts[..n]
+                    .iter()
+                    .fold(u8::MAX, |all, &v| all & codes[v as usize])
+                    == 0;
+            }
+        });
+    }
+    keep
+}
+
+/// What a cull kept: the original index of every kept cell and point, in order.
+pub struct Kept {
+    pub cells: Vec<u32>,
+    pub points: Vec<u32>,
+}
+
+/// The entries `ids` of a per-point or per-cell array.
+pub fn kept_values<T: Copy + Send + Sync + 'static>(ids: &[u32], values: &[T]) -> Storage<T> {
+    Storage::owned(ids.par_iter().map(|&i| values[i as usize]).collect())
+}
+
+/// The points and cells (of a checked input) that `views` may see (see the module's
+/// comment), renumbered in order, and what was kept; None when there are no views or
+/// every cell is kept. Only the kept cells are converted.
+pub fn cull(
+    points: &[Vec3],
+    input: &CellInput<'_>,
+    views: &[Camera],
+) -> Option<(Storage<Vec3>, Cells, Kept)> {
+    if views.is_empty() {
+        return None;
+    }
+    let cells = InputCells(input);
+    let keep = visible_cells(points, &cells, views);
+    if keep.iter().all(|&k| k) {
+        return None;
+    }
+    let kept_cells: Vec<u32> = (0..cells.len() as u32)
+        .into_par_iter()
+        .filter(|&c| keep[c as usize])
+        .collect();
+    let mut renumbered = vec![u32::MAX; points.len()];
+    let mut verts = [0u32; 8];
+    for &c in &kept_cells {
+        let n = cells.vertices(c as usize, &mut verts);
+        for &v in &verts[..n] {
+            renumbered[v as usize] = 0;
+        }
+    }
+    let mut kept_points = Vec::new();
+    for (v, new) in renumbered.iter_mut().enumerate() {
+        if *new == 0 {
+            *new = kept_points.len() as u32;
+            kept_points.push(v as u32);
+        }
+    }
+    let renumbered = &renumbered;
+    let conn: Vec<u32> = kept_cells
+        .par_iter()
+        .flat_map_iter(|&c| {
+            let mut verts = [0u32; 8];
+            let n = cells.vertices(c as usize, &mut verts);
+            (0..n).map(move |k| renumbered[verts[k] as usize])
+        })
+        .collect();
+    let culled = match input {
+        CellInput::Mixed { .. } => Cells::mixed(
+            kept_cells.iter().map(|&c| cells.kind(c as usize)).collect(),
+            conn,
+        ),
+        _ => Cells::uniform(cells.kind(0), Storage::owned(conn)),
+    };
+    Some((
+        kept_values(&kept_points, points),
+        culled,
+        Kept {
+            cells: kept_cells,
+            points: kept_points,
+        },
+    ))
+}
