@@ -5,8 +5,8 @@ import numpy as np
 
 from ..export import views
 from ..export.errors import SceneError
-from ..export.snapshot import blender_volume_objects, snapshot_scene
-from . import legend
+from ..export.snapshot import blender_volume_objects, snapshot_scene, visible_volume_objects
+from . import legend, tiles
 from .pipeline import render_snapshot
 
 
@@ -33,8 +33,18 @@ def render(engine, depsgraph):
     # resolution_x/y already include the resolution percentage.
     view = views.scene_camera_view(camera_object.evaluated_get(depsgraph), scene.render,
                                    engine.resolution_x, engine.resolution_y)
+    # A farm worker's tile (`-- --cellcast-tile K/N`): its rows of the frame, culled to them,
+    # drawn where the whole render draws them in a result of the whole frame's size.
+    offset = (0, 0)
+    try:
+        tile = tiles.requested_tile()
+        if tile is not None:
+            view = tiles.tile_view(view, tile)
+            offset = (0, view.height - view.region[3])
+    except tiles.TileError as error:
+        raise SceneError(str(error)) from None
     engine.update_stats("", "Cellcast: loading volumes")
-    snapshot = snapshot_scene(depsgraph, cull_view(engine, camera_object, view))
+    snapshot = snapshot_scene(depsgraph, cull_view(engine, depsgraph, camera_object, view, tile))
 
     def progress(fraction):
         engine.update_progress(fraction)
@@ -52,15 +62,19 @@ def render(engine, depsgraph):
     rendered.passes["Legend"] = legend.legend_layer(legends, view.width, view.height, view.region)
     if legends:
         legend.over(rendered.passes["Combined"], rendered.passes["Legend"])
-    _write_result(engine, depsgraph.view_layer, *view.region_size, rendered.passes)
+    _write_result(engine, depsgraph.view_layer, offset, *view.region_size, rendered.passes)
 
 
-def cull_view(engine, camera_object, view):
+def cull_view(engine, depsgraph, camera_object, view, tile):
     """The view the render's meshes are culled to (None: whole meshes). Every frame's own,
-    but where an animation's camera moves: one whole mesh then serves every frame, where
-    culling to each frame's view would read and build it again each frame. (The viewport
-    never culls: each orbit or zoom would rebuild its meshes.)"""
-    return None if engine.is_animation and views.is_animated(camera_object) else view
+    but where an animation's camera or a volume moves: one whole mesh then serves every
+    frame, where culling to each frame's view would read and build it again each frame. A
+    tile always culls: it is a farm worker's band. (The viewport never culls: each orbit or
+    zoom would rebuild its meshes.)"""
+    if tile is None and engine.is_animation and (views.is_animated(camera_object) or any(
+            views.is_animated(obj.original) for obj, _ in visible_volume_objects(depsgraph))):
+        return None
+    return view
 
 
 def _report(engine, snapshot, stats):
@@ -101,9 +115,10 @@ def nonfinite_warning(volume, count):
     return f"Object {volume.name!r}: field {volume.field!r} has {count:,} NaN or infinite values; they render transparent"
 
 
-def _write_result(engine, view_layer, width, height, passes):
-    # With a render border the result is clamped to it: (0, 0) is its bottom-left pixel.
-    result = engine.begin_result(0, 0, width, height, layer=view_layer.name)
+def _write_result(engine, view_layer, offset, width, height, passes):
+    # With a render border the result is clamped to it: (0, 0) is its bottom-left pixel; a
+    # tile is placed at `offset` (x, y from the bottom) in the whole frame's.
+    result = engine.begin_result(*offset, width, height, layer=view_layer.name)
     for render_pass in result.layers[0].passes:
         pixels = passes.get(render_pass.name)
         if pixels is not None:

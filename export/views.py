@@ -185,14 +185,13 @@ class Culling:
         return cls([(camera, m) for m in placements], (view.key, tuple(tuple(m.ravel()) for m in placements)))
 
 
-def is_animated(camera_object):
-    """Whether the camera's view may change over the frames: it, its data or a parent has
-    keyframes, drivers or NLA strips, or constraints."""
+def is_animated(obj):
+    """Whether an object (a camera, a volume) may move or change over the frames: it, its
+    data or a parent has keyframes, drivers or NLA strips, or constraints."""
     def moving(animation_data):
         return animation_data is not None and bool(
             animation_data.action or len(animation_data.drivers) or len(animation_data.nla_tracks))
 
-    obj = camera_object
     while obj is not None:
         if moving(obj.animation_data) or len(obj.constraints) or moving(getattr(obj.data, "animation_data", None)):
             return True
