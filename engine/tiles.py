@@ -75,7 +75,11 @@ def assemble(pattern, frame, tiles, extension):
     for k, path in enumerate(paths):
         if not os.path.isfile(path):
             raise TileError(f"frame {frame}: tile {k} of {tiles} is missing: {path}")
-    inputs = [oiio.ImageInput.open(path) for path in paths]
+    # Read as stored: OpenImageIO would otherwise premultiply a PNG's alpha on reading and
+    # divide it out on writing, which changes pixels of low alpha.
+    config = oiio.ImageSpec()
+    config.attribute("oiio:UnassociatedAlpha", 1)
+    inputs = [oiio.ImageInput.open(path, config) for path in paths]
     specs, images = [], []
     subimage = 0
     while inputs[0].seek_subimage(subimage, 0):

@@ -21,7 +21,7 @@ import addon_utils
 def _bundled_site_packages():
     """The site-packages of the Python a Blender binary bundles (OpenImageIO's bindings are
     there): a binary has it on sys.path, the bpy module does not."""
-    found = glob.glob(os.path.join(os.path.dirname(bpy.__file__), "*", "python", "lib", "python*", "site-packages"))
+    found = glob.glob(os.path.join(bpy.utils.resource_path('LOCAL'), "python", "lib", "python*", "site-packages"))
     return found[:1]
 
 
