@@ -4,9 +4,10 @@ the snapshot, written into Blender's render result as passes."""
 import numpy as np
 
 from ..export import views
-from ..export.snapshot import blender_volume_objects, snapshot_scene
-from ..messages import SceneError
+from ..export.snapshot import blender_volume_objects, snapshot_scene, visible_volume_objects
 from ..legend import bar as legend
+from ..messages import SceneError
+from . import tiles
 from .pipeline import render_snapshot
 
 
@@ -33,8 +34,18 @@ def render(engine, depsgraph):
     # resolution_x/y already include the resolution percentage.
     view = views.scene_camera_view(camera_object.evaluated_get(depsgraph), scene.render,
                                    engine.resolution_x, engine.resolution_y)
+    # A farm worker's tile (`-- --cellcast-tile K/N`): its rows of the frame, culled to them,
+    # drawn where the whole render draws them in a result of the whole frame's size.
+    offset = (0, 0)
+    try:
+        tile = tiles.requested_tile()
+        if tile is not None:
+            view = tiles.tile_view(view, tile)
+            offset = (0, view.height - view.region[3])
+    except tiles.TileError as error:
+        raise SceneError(str(error)) from None
     engine.update_stats("", "Cellcast: loading volumes")
-    snapshot = snapshot_scene(depsgraph)
+    snapshot = snapshot_scene(depsgraph, cull_view(engine, depsgraph, camera_object, view, tile))
 
     def progress(fraction):
         engine.update_progress(fraction)
@@ -53,26 +64,41 @@ def render(engine, depsgraph):
     rendered.passes["Legend"] = legend.legend_layer(legends, view.width, view.height, view.region)
     if legends:
         legend.over(rendered.passes["Combined"], rendered.passes["Legend"])
-    _write_result(engine, depsgraph.view_layer, *view.region_size, rendered.passes)
+    _write_result(engine, depsgraph.view_layer, offset, *view.region_size, rendered.passes)
+
+
+def cull_view(engine, depsgraph, camera_object, view, tile):
+    """The view the render's meshes are culled to (None: whole meshes). Every frame's own,
+    but where an animation's camera or a volume moves: one whole mesh then serves every
+    frame, where culling to each frame's view would read and build it again each frame. A
+    tile always culls: it is a farm worker's band. (The viewport never culls: each orbit or
+    zoom would rebuild its meshes.)"""
+    if tile is None and engine.is_animation and (views.is_animated(camera_object) or any(
+            views.is_animated(obj.original) for obj, _ in visible_volume_objects(depsgraph))):
+        return None
+    return view
 
 
 def _report(engine, snapshot, stats):
     """The render's statistics in Blender's status line, the volumes' warnings, and a warning
     per volume whose field has NaN or infinite values."""
-    cells = 0
+    cells = given = 0
     for volume in snapshot.volumes:
         for warning in volume.warnings:
             engine.report({'WARNING'}, warning)
         info = volume.mesh.info()
         cells += info["cells"]
+        given += info["cells_given"]
         if info["nonfinite_scalars"]:
             # Not an error: the core renders them transparent, but the image may not be what
             # the user expects (a solver's NaN, a blanked region).
             engine.report({'WARNING'}, nonfinite_warning(volume, info["nonfinite_scalars"]))
     used_mb = stats["bytes_total"] / 2**20
     names = ", ".join(v.name for v in snapshot.volumes)
+    # With view culling, the cells built of those the files hold.
+    kept = f"{cells:,} cells" if cells == given else f"{cells:,} of {given:,} cells in view"
     engine.update_stats("", f"Cellcast | {names} | {stats['method'].upper()} | "
-                            f"{cells:,} cells | {used_mb:.1f} MiB | {stats['render_s']:.2f} s")
+                            f"{kept} | {used_mb:.1f} MiB | {stats['render_s']:.2f} s")
     engine.update_memory_stats(memory_used=used_mb, memory_peak=used_mb)
 
 
@@ -91,9 +117,10 @@ def nonfinite_warning(volume, count):
     return f"Object {volume.name!r}: field {volume.field!r} has {count:,} NaN or infinite values; they render transparent"
 
 
-def _write_result(engine, view_layer, width, height, passes):
-    # With a render border the result is clamped to it: (0, 0) is its bottom-left pixel.
-    result = engine.begin_result(0, 0, width, height, layer=view_layer.name)
+def _write_result(engine, view_layer, offset, width, height, passes):
+    # With a render border the result is clamped to it: (0, 0) is its bottom-left pixel; a
+    # tile is placed at `offset` (x, y from the bottom) in the whole frame's.
+    result = engine.begin_result(*offset, width, height, layer=view_layer.name)
     for render_pass in result.layers[0].passes:
         pixels = passes.get(render_pass.name)
         if pixels is not None:

@@ -34,18 +34,21 @@ class MeshCache:
         self._used = set()
         self.builds = 0  # meshes built since creation; tests check that re-renders reuse them
 
-    def get(self, key, build):
+    def get(self, key, build, failure_key=None):
         """The entry for `key`, made by `build()` -> (mesh, scalars or None, VolumeData) when missing.
-        A build that raises is remembered (failure) and raises again."""
+        A build that raises is remembered (failure) under `failure_key` (default `key`: a culled
+        build's is its whole mesh's, the one a panel asks about) and raises again."""
+        failure_key = key if failure_key is None else failure_key
         self._used.add(key)
         entry = self._entries.get(key)
         if entry is None:
             try:
                 mesh, scalars, volume = build()
             except Exception as error:
-                self._failures[key] = str(error)
+                self._failures[failure_key] = str(error)
+                self._used.add(failure_key)
                 raise
-            self._failures.pop(key, None)
+            self._failures.pop(failure_key, None)
             ranges = (finite_range(scalars), positive_range(scalars)) if scalars is not None else (None, None)
             entry = CachedMesh(mesh, *ranges, MeanChord.of(volume))
             self._entries[key] = entry
@@ -56,6 +59,12 @@ class MeshCache:
         """Why the last build of `key` failed (the error's message), or None: what a panel
         shows of a volume the render could not build."""
         return self._failures.get(key)
+
+    def share(self, key, entry):
+        """Keeps `entry` under `key` as well, as used by this render (a culled build that kept
+        every cell is the whole mesh)."""
+        self._used.add(key)
+        self._entries.setdefault(key, entry)
 
     def peek(self, key):
         """The entry for `key` if one is built, else None; builds nothing and keeps no entry
