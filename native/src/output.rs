@@ -1,5 +1,5 @@
 //! What a render produces, and the one loop that produces it: the camera's region cut
-//! into tiles, the tiles rendered in parallel with rayon (each skipped once the render is
+//! into tiles, the tiles rendered in parallel on rayon's workers (each skipped once the render is
 //! cancelled, counted when done), and the image and statistics assembled from them.
 //! Every method renders through `render_tiles`; ZSweep's tiles are bands of whole rows.
 
@@ -9,8 +9,7 @@ use crate::methods::Method;
 use crate::progress::Progress;
 use crate::ray::Ray;
 use crate::scene::Scene;
-use rayon::prelude::*;
-use std::sync::atomic::Ordering;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Pixels per side of a tile.
 pub const TILE: usize = 16;
@@ -99,9 +98,14 @@ impl TileOutput {
     }
 }
 
-/// Renders `tiles` in parallel: `render_tile` fills a tile's output, with a per-worker
-/// state made by `init` (a ray caster's entry lists, reused from tile to tile). A tile
-/// not started when the render is cancelled stays transparent.
+/// Renders `tiles` in parallel: every worker of the pool takes the next tile no one has
+/// taken (one shared counter) until none is left, so that every worker stays busy to the
+/// last tile wherever the work lies in the view. (Rayon's split of the list into a few
+/// chunks run whole by one worker each left one worker 61 % of Combustion's view: 1.57
+/// times faster on 2 threads than on 1.) `render_tile` fills a tile's output, with the
+/// worker's own state made once by `init` (a ray caster's entry lists, reused from tile
+/// to tile). A tile not started when the render is cancelled stays transparent. The
+/// outputs come back in the order of `tiles`.
 pub fn render_tiles<S>(
     tiles: &[Tile],
     progress: &Progress,
@@ -109,18 +113,28 @@ pub fn render_tiles<S>(
     render_tile: impl Fn(&mut S, &Tile, &mut TileOutput) + Sync + Send,
 ) -> Vec<TileOutput> {
     progress.tiles_total.store(tiles.len(), Ordering::Relaxed);
-    tiles
-        .par_iter()
-        .map_init(init, |state, tile| {
+    let next = AtomicUsize::new(0);
+    let taken: Vec<Vec<(usize, TileOutput)>> = rayon::broadcast(|_| {
+        let mut state = init();
+        let mut mine = Vec::new();
+        loop {
+            let k = next.fetch_add(1, Ordering::Relaxed);
+            let Some(tile) = tiles.get(k) else {
+                return mine;
+            };
             let mut out = TileOutput::empty(*tile);
-            if progress.cancelled() {
-                return out;
+            if !progress.cancelled() {
+                render_tile(&mut state, tile, &mut out);
+                progress.tiles_done.fetch_add(1, Ordering::Relaxed);
             }
-            render_tile(state, tile, &mut out);
-            progress.tiles_done.fetch_add(1, Ordering::Relaxed);
-            out
-        })
-        .collect()
+            mine.push((k, out));
+        }
+    });
+    let mut outputs: Vec<Option<TileOutput>> = tiles.iter().map(|_| None).collect();
+    for (k, out) in taken.into_iter().flatten() {
+        outputs[k] = Some(out);
+    }
+    outputs.into_iter().flatten().collect()
 }
 
 /// What a method hands back: its tiles and, for each volume, what it built for it.
