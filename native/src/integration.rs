@@ -17,6 +17,7 @@
 //!   its table.
 
 use crate::error::{parse_name, InputError, Result};
+use crate::opacity::opacity;
 use crate::preintegration::{PreintegrationTable, SegmentIntegral};
 use crate::scalar_scale::ScalarScale;
 use crate::transfer::TransferFunction;
@@ -141,7 +142,7 @@ fn average(tf: &TransferFunction, s0: f64, s1: f64, length: f64) -> SegmentColor
     let a = tf.sample(s0);
     let b = tf.sample(s1);
     let tau = 0.5 * (a[3] + b[3]);
-    let opacity = -(-tau * length).exp_m1();
+    let opacity = opacity(tau * length);
     ([0, 1, 2].map(|k| opacity * 0.5 * (a[k] + b[k])), opacity)
 }
 
@@ -294,7 +295,7 @@ fn linear_piece(a: [f64; 4], b: [f64; 4], l: f64) -> SegmentColor {
                 color[k] += emission * (a[k] + (b[k] - a[k]) * f);
             }
         }
-        out = over(out, (color, -(-depth(h)).exp_m1()));
+        out = over(out, (color, opacity(depth(h))));
     }
     out
 }

@@ -32,6 +32,7 @@ mod integration;
 mod mesh;
 mod methods;
 mod mixing;
+mod opacity;
 mod output;
 mod pixel_coverage;
 mod point_location;

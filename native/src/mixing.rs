@@ -16,6 +16,7 @@
 
 use crate::compositing::{clipped_segment, Accumulator, SegmentSink};
 use crate::integration::{Integrator, SegmentColor};
+use crate::opacity::opacity;
 use crate::ray::Ray;
 use crate::transfer::TransferFunction;
 
@@ -190,7 +191,7 @@ fn overlap(out: &mut Accumulator, t0: f64, t1: f64, stretch: &[(Segment, &Transf
                 emission[i] += c[3] * c[i];
             }
         }
-        let opacity = -(-kappa * h).exp_m1();
+        let opacity = opacity(kappa * h);
         let color = if kappa > 0.0 {
             emission.map(|e| e / kappa * opacity)
         } else {

@@ -3,6 +3,7 @@
 //! once per transfer function and cell size and looked up with interpolation, and the
 //! slot a transfer function keeps its table in between renders.
 
+use crate::opacity::opacity;
 use crate::scalar_scale::ScalarScale;
 use rayon::prelude::*;
 use std::sync::{Arc, Mutex};
@@ -186,7 +187,7 @@ impl PreintegrationTable {
             .zip(weights)
             .map(|(n, w)| w * n.mean_extinction as f64)
             .sum();
-        let opacity = -(-tau * length).exp_m1();
+        let opacity = opacity(tau * length);
         let mut color = [0.0; 3];
         for (n, w) in corners.iter().zip(weights) {
             let (near, far) = (w * (1.0 - f), w * f);
