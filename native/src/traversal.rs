@@ -665,34 +665,12 @@ impl<S: FaceSource> Tracer<'_, S> {
         // entries, so this bound is never reached by a correct march: it only guards
         // against a mesh whose cells overlap in ways no valid grid does.
         let step_limit = 4 * self.mesh.cells.len() as u64 + 1024;
-        let mut steps: u64 = 0;
+        // How far the ray has been marched: where it last left the volume.
         let mut t_cur = f64::NEG_INFINITY;
-        let robust = self.faces.handles_degeneracies();
-        // Where the last march started: a ray entering at an edge or vertex meets every
-        // boundary triangle there, and once a march from that point has gone on, the
-        // other entries at the point's edges would only walk the same way again. (Two
-        // entries through the insides of faces at one point are coincident faces of
-        // pieces that overlap: both are marched.)
-        // Entries through the two halves of a quad at its split diagonal are one entry
-        // through the face: the second one is passed over like an edge's.
-        let mut last_start = f64::NAN;
-        let mut last_face = (u32::MAX, NO_TRIANGLE);
-        'entries: for entry in start.iter().chain(entries) {
-            let tol = self.tolerance(entry.t);
-            let same_face = (entry.cell, entry.face) == last_face && entry.face != NO_TRIANGLE;
-            if (!entry.through_face || same_face)
-                && entry.t < t_cur - tol
-                && (entry.t - last_start).abs() <= tol
-            {
+        let mut last = LastStart::default();
+        for entry in start.iter().chain(entries) {
+            if last.passes_over(entry, t_cur, self.tolerance(entry.t)) {
                 continue;
-            }
-            last_start = entry.t;
-            last_face = (entry.cell, entry.face);
-            if !robust && !entry.through_face {
-                // Bunyk et al. cannot tell where a ray entering at an edge goes (its faces
-                // mark a test single precision may have got wrong as one at an edge).
-                out.failed = true;
-                break 'entries;
             }
             // In a valid grid every entry lies beyond where the ray left the volume last.
             // Cells that overlap (pieces of a mesh pushed into each other) put entries
@@ -702,126 +680,292 @@ impl<S: FaceSource> Tracer<'_, S> {
                 t_min: ray.t_min.max(t_cur),
                 ..*ray
             };
-            let mut cell = entry.cell;
-            let mut t_in = entry.t;
-            let mut s_in = entry.s;
-            // The triangle the ray came into `cell` through (sorted) and its edge values.
-            let mut entered = (entry.local != NO_TRIANGLE).then(|| {
-                (
-                    sorted_triangle(self.triangles(cell).tris[entry.local as usize].verts).0,
-                    [EdgeValue::UNKNOWN; 3],
-                )
-            });
-            // Whether the ray came into `cell` through the inside of a face: it must then
-            // find a way out, and not finding one is a lost traversal.
-            let mut through_face = entry.through_face;
-            // The chord of `cell` when the step into it already computed it.
-            let mut known_chord: Option<(CellHit, CellHit)> = None;
-            loop {
-                steps += 1;
-                out.cell_steps += 1;
-                if steps > step_limit {
-                    out.failed = true;
-                    break 'entries;
+            match self.march(ray, &seen, entry, step_limit, &mut out, color) {
+                End::NewEntry { t, lost } => {
+                    out.failed |= lost;
+                    t_cur = t_cur.max(t);
                 }
-                let exit = match known_chord.take() {
-                    Some((_, last)) => Some(last),
-                    None => self.exit(ray, cell, entered),
-                };
-                // A ray leaving through the inside of a face steps across it, and so does
-                // one on a quad's split diagonal: both halves lead to the same cell.
-                let plain_step = match exit {
-                    Some(h) if robust => {
-                        h.hit.t > t_in
-                            && (!h.hit.on_edge || h.tri.on_diagonal_only(h.sorted, h.hit.zeros))
-                    }
-                    // Bunyk et al.: an exit at an edge (or one its rounding may have got wrong)
-                    // is no sure way on.
-                    Some(h) => h.hit.t >= t_in && !h.hit.on_edge,
-                    None => false,
-                };
-                if !plain_step && !robust {
-                    // Bunyk et al.: no next face, the pixel's traversal ends here (Table 2).
-                    out.failed = true;
-                    break 'entries;
-                }
-                match exit {
-                    Some(h) if plain_step => {
-                        let s_out = self.scalar(cell, &h);
-                        if self.composite(color, &seen, cell, (t_in, s_in), (h.hit.t, s_out)) {
-                            break 'entries;
-                        }
-                        let next = self.faces.across(cell, &h.tri);
-                        if next == cell {
-                            // Left through an external face: on to the next entry point.
-                            t_cur = t_cur.max(h.hit.t);
-                            continue 'entries;
-                        }
-                        // Out of a flat cell the step may lead back into the cell the
-                        // ray just left (its faces lie in one plane): no way on from there
-                        // is then a way out, not a lost ray.
-                        through_face = !self.mesh.is_flat(cell);
-                        cell = next;
-                        t_in = h.hit.t;
-                        s_in = s_out;
-                        entered = Some((h.sorted, h.edges));
-                    }
-                    _ => {
-                        out.degenerate_events += 1;
-                        let mut t_here = t_in;
-                        if let Some(h) = exit.filter(|h| h.hit.t > t_in) {
-                            let s_out = self.scalar(cell, &h);
-                            if self.composite(color, &seen, cell, (t_in, s_in), (h.hit.t, s_out)) {
-                                break 'entries;
-                            }
-                            t_here = h.hit.t;
-                            // Out through an edge or a vertex of the exit face. Where the ray
-                            // runs on along the boundary of the cell across that face (in a
-                            // face plane, along an edge: a grid seen along its axes) or into
-                            // it, that cell's chord reaches clearly beyond the exit point, and
-                            // the cell carries the ray on (convex, it holds the ray between
-                            // the exit point on its face and its own exit): no Use_Set scan.
-                            // A ray crossing the edge into a cell the face's neighbour only
-                            // touches gets a chord ending at the exit point, and the scan.
-                            let next = self.faces.across(cell, &h.tri);
-                            if next != cell {
-                                if let Some(chord) = self.chord(ray, next, Some(h.sorted)) {
-                                    if chord.1.hit.t > t_here + self.tolerance(t_here) {
-                                        cell = next;
-                                        t_in = t_here;
-                                        s_in = s_out;
-                                        entered = Some((h.sorted, h.edges));
-                                        through_face = false;
-                                        known_chord = Some(chord);
-                                        continue;
-                                    }
-                                }
-                            }
-                        }
-                        let carried = exit
-                            .filter(|h| h.hit.t > t_in)
-                            .and_then(|h| self.scan_carrier(ray, cell, &h));
-                        match carried.or_else(|| self.scan_use_sets(ray, cell, t_here)) {
-                            Some((next, s)) => {
-                                cell = next;
-                                t_in = t_here;
-                                s_in = s;
-                                entered = None;
-                                through_face = false;
-                            }
-                            None => {
-                                // No cell goes on from here: the ray leaves the volume,
-                                // unless it came in through a face and found no way out.
-                                out.failed |= exit.is_none() && through_face;
-                                t_cur = t_cur.max(t_here);
-                                continue 'entries;
-                            }
-                        }
-                    }
+                End::Stop { lost } => {
+                    out.failed |= lost;
+                    break;
                 }
             }
         }
         out
+    }
+
+    /// Marches the ray from `entry`, step after step, until it leaves the volume (a new
+    /// entry) or stops, compositing what lies in `seen`; counts its steps in `out`.
+    fn march<K: SegmentSink>(
+        &self,
+        ray: &Ray,
+        seen: &Ray,
+        entry: &Entry,
+        step_limit: u64,
+        out: &mut PixelTrace,
+        color: &mut K,
+    ) -> End {
+        if self.crossing(Crossed::Entry(entry)) == Crossing::Lost {
+            return End::Stop { lost: true };
+        }
+        let mut at = At {
+            cell: entry.cell,
+            t_in: entry.t,
+            s_in: entry.s,
+            entered: (entry.local != NO_TRIANGLE).then(|| {
+                let tri = &self.triangles(entry.cell).tris[entry.local as usize];
+                (sorted_triangle(tri.verts).0, [EdgeValue::UNKNOWN; 3])
+            }),
+            through_face: entry.through_face,
+            known_exit: None,
+        };
+        loop {
+            out.cell_steps += 1;
+            if u64::from(out.cell_steps) > step_limit {
+                return End::Stop { lost: true };
+            }
+            let exit = at
+                .known_exit
+                .take()
+                .or_else(|| self.exit(ray, at.cell, at.entered));
+            let step = match self.crossing(Crossed::Exit(exit.as_ref(), at.t_in)) {
+                Crossing::Inside => {
+                    let h = exit
+                        .as_ref()
+                        .expect("an exit through a face's inside is a hit");
+                    self.plain_step(seen, &mut at, h, color)
+                }
+                Crossing::Degenerate => {
+                    out.degenerate_events += 1;
+                    self.degenerate_step(ray, seen, &mut at, exit.as_ref(), color)
+                }
+                Crossing::Lost => Step::End(End::Stop { lost: true }),
+            };
+            if let Step::End(end) = step {
+                return end;
+            }
+        }
+    }
+
+    /// How the ray crosses a face: into the volume at an entry point, or out of the cell
+    /// it came into at `t_in` (`exit`: the last hit of the cell's chord, None where it has
+    /// none). Through the inside of the face (a quad's split diagonal too: both halves
+    /// lead to the same cell), or at a degenerate point: an edge or a vertex, a hit behind
+    /// `t_in`, no exit at all. The one place where the march of Bunyk et al. differs:
+    /// their faces mark a test single precision may have got wrong as one at an edge, and
+    /// at a degenerate point they cannot tell where the ray goes (Table 2), so its
+    /// traversal is lost there; ME and EME search on (section 3.3), and start a march at
+    /// an entry at an edge as at any other.
+    fn crossing(&self, crossed: Crossed<'_>) -> Crossing {
+        let robust = self.faces.handles_degeneracies();
+        let inside = match crossed {
+            Crossed::Entry(entry) => robust || entry.through_face,
+            Crossed::Exit(Some(h), t_in) if robust => {
+                h.hit.t > t_in && (!h.hit.on_edge || h.tri.on_diagonal_only(h.sorted, h.hit.zeros))
+            }
+            Crossed::Exit(Some(h), t_in) => h.hit.t >= t_in && !h.hit.on_edge,
+            Crossed::Exit(None, _) => false,
+        };
+        match (inside, robust) {
+            (true, _) => Crossing::Inside,
+            (false, true) => Crossing::Degenerate,
+            (false, false) => Crossing::Lost,
+        }
+    }
+
+    /// The step out of `at.cell` through the inside of the exit face `h`: the segment
+    /// composited, then into the cell across the face, or out of the volume.
+    fn plain_step<K: SegmentSink>(
+        &self,
+        seen: &Ray,
+        at: &mut At,
+        h: &CellHit,
+        color: &mut K,
+    ) -> Step {
+        let s_out = self.scalar(at.cell, h);
+        if self.composite(color, seen, at.cell, (at.t_in, at.s_in), (h.hit.t, s_out)) {
+            return Step::End(End::Stop { lost: false });
+        }
+        let next = self.faces.across(at.cell, &h.tri);
+        if next == at.cell {
+            // Left through an external face: on to the next entry point.
+            return Step::End(End::NewEntry {
+                t: h.hit.t,
+                lost: false,
+            });
+        }
+        // Out of a flat cell the step may lead back into the cell the ray just left (its
+        // faces lie in one plane): no way on from there is then a way out, not a lost ray.
+        let through_face = !self.mesh.is_flat(at.cell);
+        at.go(
+            next,
+            h.hit.t,
+            s_out,
+            Some((h.sorted, h.edges)),
+            through_face,
+        );
+        Step::Next
+    }
+
+    /// The step out of `at.cell` at a degenerate point (`crossing`): the segment up to the
+    /// exit, where it lies ahead, composited, then on into the cell across the exit face
+    /// where that cell carries the ray on, else into the cell a Use_Set scan finds, else
+    /// out of the volume.
+    fn degenerate_step<K: SegmentSink>(
+        &self,
+        ray: &Ray,
+        seen: &Ray,
+        at: &mut At,
+        exit: Option<&CellHit>,
+        color: &mut K,
+    ) -> Step {
+        let ahead = exit.filter(|h| h.hit.t > at.t_in);
+        let mut t_here = at.t_in;
+        if let Some(h) = ahead {
+            let s_out = self.scalar(at.cell, h);
+            if self.composite(color, seen, at.cell, (at.t_in, at.s_in), (h.hit.t, s_out)) {
+                return Step::End(End::Stop { lost: false });
+            }
+            t_here = h.hit.t;
+            if let Some((next, last)) = self.carried_across(ray, at.cell, h) {
+                at.go(next, t_here, s_out, Some((h.sorted, h.edges)), false);
+                at.known_exit = Some(last);
+                return Step::Next;
+            }
+        }
+        let carried = ahead.and_then(|h| self.scan_carrier(ray, at.cell, h));
+        match carried.or_else(|| self.scan_use_sets(ray, at.cell, t_here)) {
+            Some((next, s)) => {
+                at.go(next, t_here, s, None, false);
+                Step::Next
+            }
+            // No cell goes on from here: the ray leaves the volume, unless it came in
+            // through a face and found no way out.
+            None => Step::End(End::NewEntry {
+                t: t_here,
+                lost: exit.is_none() && at.through_face,
+            }),
+        }
+    }
+
+    /// The cell across the exit face `h` of `cell` and the last hit of its chord, where
+    /// that cell carries the ray on from an exit at an edge or a vertex of the face. Where
+    /// the ray runs on along the boundary of the cell across (in a face plane, along an
+    /// edge: a grid seen along its axes) or into it, that cell's chord reaches clearly
+    /// beyond the exit point, and the cell carries the ray on (convex, it holds the ray
+    /// between the exit point on its face and its own exit): no Use_Set scan. A ray
+    /// crossing the edge into a cell the face's neighbour only touches gets a chord ending
+    /// at the exit point, and the scan.
+    fn carried_across(&self, ray: &Ray, cell: u32, h: &CellHit) -> Option<(u32, CellHit)> {
+        let next = self.faces.across(cell, &h.tri);
+        if next == cell {
+            return None;
+        }
+        let (_, last) = self.chord(ray, next, Some(h.sorted))?;
+        (last.hit.t > h.hit.t + self.tolerance(h.hit.t)).then_some((next, last))
+    }
+}
+
+/// Where the march stands: in `cell` since parameter `t_in`, with the field `s_in` there.
+struct At {
+    cell: u32,
+    t_in: f64,
+    s_in: f64,
+    /// The triangle the ray came into `cell` through (sorted) and its edge values; None
+    /// for a cell the ray starts in or was carried into by the Use_Set scan.
+    entered: Option<([u32; 3], [EdgeValue; 3])>,
+    /// The ray came into `cell` through the inside of a face: it must then find a way
+    /// out, and not finding one is a lost traversal.
+    through_face: bool,
+    /// The exit of `cell` when the step into it already found it (`carried_across`).
+    known_exit: Option<CellHit>,
+}
+
+impl At {
+    /// Into cell `next` at `t` (field `s`), entered through `entered`.
+    fn go(
+        &mut self,
+        next: u32,
+        t: f64,
+        s: f64,
+        entered: Option<([u32; 3], [EdgeValue; 3])>,
+        through_face: bool,
+    ) {
+        self.cell = next;
+        self.t_in = t;
+        self.s_in = s;
+        self.entered = entered;
+        self.through_face = through_face;
+    }
+}
+
+/// What a step of the march did: into the next cell (the march's `At` moved there), or
+/// the end of the march.
+enum Step {
+    Next,
+    End(End),
+}
+
+/// How a march from one entry point ended.
+enum End {
+    /// Out of the volume at parameter `t`: on to the next entry point; `lost` where the
+    /// ray came in through a face and found no way out.
+    NewEntry { t: f64, lost: bool },
+    /// The ray is done: opaque or past its clip range, or `lost`.
+    Stop { lost: bool },
+}
+
+/// Where `Tracer::crossing` looks: an entry point, or an exit from the cell the ray
+/// came into at a parameter.
+enum Crossed<'h> {
+    Entry(&'h Entry),
+    Exit(Option<&'h CellHit>, f64),
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Crossing {
+    /// Through the inside of a face: the plain step.
+    Inside,
+    /// At a degenerate point (section 3.3): the degenerate step.
+    Degenerate,
+    /// Where Bunyk et al. lose the pixel's traversal.
+    Lost,
+}
+
+/// Where the last march of a ray started: a ray entering at an edge or vertex meets every
+/// boundary triangle there, and once a march from that point has gone on, the other
+/// entries at the point's edges would only walk the same way again. (Two entries through
+/// the insides of faces at one point are coincident faces of pieces that overlap: both are
+/// marched.) Entries through the two halves of a quad at its split diagonal are one entry
+/// through the face: the second one is passed over like an edge's.
+struct LastStart {
+    t: f64,
+    face: (u32, u8),
+}
+
+impl Default for LastStart {
+    fn default() -> LastStart {
+        LastStart {
+            t: f64::NAN,
+            face: (u32::MAX, NO_TRIANGLE),
+        }
+    }
+}
+
+impl LastStart {
+    /// Whether `entry` is passed over, the ray marched to `t_cur` (`tol`: the tolerance
+    /// at the entry); if not, it is the last start from now on.
+    fn passes_over(&mut self, entry: &Entry, t_cur: f64, tol: f64) -> bool {
+        let same_face = (entry.cell, entry.face) == self.face && entry.face != NO_TRIANGLE;
+        if (!entry.through_face || same_face)
+            && entry.t < t_cur - tol
+            && (entry.t - self.t).abs() <= tol
+        {
+            return true;
+        }
+        self.t = entry.t;
+        self.face = (entry.cell, entry.face);
+        false
     }
 }
 
