@@ -3,14 +3,16 @@
 
 /// The opacity of optical depth `depth` (at least 0): 1 - e^(-depth). A segment's opacity
 /// is on the latency chain of the march (each ray composites segment after segment), and
-/// libm's `expm1` took 10.6 % of EME's time (issue 27); below 1/8, where nearly every cell
-/// of a semi-transparent volume falls, a short series does it. 1 - e^(-x) = x P(x) with
+/// libm's `expm1` took 10.6 % of EME's time (issue 27); below 1/8 (a cell of a semi-transparent
+/// volume: the benchmark's optical depth 2 across half the box is tens of cells), a short
+/// series does it. 1 - e^(-x) = x P(x) with
 /// P(x) = sum over k >= 0 of (-x)^k / (k + 1)!, an alternating series of decreasing terms
 /// for x < 1: stopped after ten terms, it errs by less than the first one left out,
 /// x^10 / 11! <= 8^-10 / 39916800 = 2.4e-17, while P(x) >= 1 - x/2 >= 15/16, so the
 /// relative error of the truncation is below 2.6e-17 (an eighth of an ulp); the
-/// evaluation (Estrin's scheme: four levels instead of Horner's ten) adds a few ulp, and
-/// `opacity_series_is_expm1_to_a_few_ulp` checks the whole against `expm1`.
+/// evaluation (Estrin's scheme: a chain eight operations deep where Horner's is twenty)
+/// adds a few ulp, and `opacity_series_is_expm1_to_a_few_ulp` checks the whole against
+/// `expm1`.
 #[inline]
 pub fn opacity(depth: f64) -> f64 {
     if !(depth < 0.125) {
@@ -47,7 +49,7 @@ mod tests {
     use super::*;
 
     /// Across [0, 1/8), densely and near its ends, the series is `expm1` to 4 ulp of the
-    /// result (the truncation's eighth of an ulp and the rounding of eleven operations);
+    /// result (the truncation's eighth of an ulp and the rounding of 22 operations);
     /// 0 is 0 and the depths beyond go to `expm1` itself.
     #[test]
     fn opacity_series_is_expm1_to_a_few_ulp() {

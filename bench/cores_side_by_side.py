@@ -1,0 +1,85 @@
+"""Several builds of the core timed side by side in one process: each build's extension
+loaded under its own module object, the same grid, camera and transfer function rendered
+by each in turn, round after round (interleaved, so that a shared machine's load falls
+on all of them alike), at each thread count; per build, the median and fastest render
+time, the 1 -> N speed-up of the medians, and a digest of the image (colour, depth and
+cells: equal digests, bit-identical images).
+
+Each build is a folder holding `cellcast_core/` (the `site` of `core_targets_bench.build_core`,
+or `native/target/release/libcellcast_core.so` copied to `cellcast_core/cellcast_core.abi3.so`):
+
+    .venv/bin/python -m bench.cores_side_by_side /tmp/before /tmp/after --datasets combustion bluntfin --size 256 --threads 1 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import importlib.machinery
+import importlib.util
+import json
+import statistics
+import sys
+from pathlib import Path
+
+import numpy as np
+
+
+def load_core(folder: Path):
+    """The extension in `folder`/cellcast_core as a module object of its own (the module's
+    name stays `cellcast_core`, which its init function needs; sys.modules keeps none)."""
+    path = next((folder / "cellcast_core").glob("cellcast_core*.so"))
+    loader = importlib.machinery.ExtensionFileLoader("cellcast_core", str(path))
+    module = importlib.util.module_from_spec(importlib.util.spec_from_file_location("cellcast_core", path, loader=loader))
+    loader.exec_module(module)
+    sys.modules.pop("cellcast_core", None)
+    return module
+
+
+def digest(result) -> str:
+    arrays = (np.asarray(result.rgba), np.asarray(result.depth), np.asarray(result.cells))
+    return hashlib.sha1(b"".join(a.tobytes() for a in arrays)).hexdigest()[:12]
+
+
+def measure(cores: dict, dataset: str, size: int, threads: list[int], rounds: int, method: str) -> dict:
+    from bench.core_targets_bench import _scene
+    from fixtures.data import data_dir
+
+    volume, spec, view, tf_args = _scene(dataset, size, str(data_dir()))
+    scenes = {}
+    for name, core in cores.items():
+        mesh = core.Mesh(**volume.core_mesh_args(spec.field), flat_cells="keep")
+        camera, tf = core.Camera(**view), core.TransferFunction(**tf_args)
+        first = core.render(mesh, camera, tf, method=method, threads=threads[-1])  # warm: the table, the structures
+        scenes[name] = (core, mesh, camera, tf, digest(first))
+    times = {(name, t): [] for name in cores for t in threads}
+    for _ in range(rounds):
+        for t in threads:
+            for name, (core, mesh, camera, tf, _) in scenes.items():
+                times[name, t].append(core.render(mesh, camera, tf, method=method, threads=t).stats["render_s"])
+    out = dict(dataset=dataset, size=size, method=method, rounds=rounds)
+    for name in cores:
+        median = {t: statistics.median(times[name, t]) for t in threads}
+        out[name] = dict(image=scenes[name][4], median_s=median, fastest_s={t: min(times[name, t]) for t in threads},
+                         speedup=median[threads[0]] / median[threads[-1]])  # fmt: skip
+    return out
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("cores", nargs="+", type=Path, help="folders holding cellcast_core/, the first the baseline")
+    parser.add_argument("--datasets", nargs="+", default=["combustion", "bluntfin", "oxygen"])
+    parser.add_argument("--size", type=int, default=256)
+    parser.add_argument("--threads", nargs="+", type=int, default=[1, 2])
+    parser.add_argument("--rounds", type=int, default=5)
+    parser.add_argument("--method", default="eme")
+    args = parser.parse_args(argv)
+    cores = {str(folder): load_core(folder) for folder in args.cores}
+    sys.modules["cellcast_core"] = next(iter(cores.values()))  # what bench's modules import
+    for dataset in args.datasets:
+        print(json.dumps(measure(cores, dataset, args.size, args.threads, args.rounds, args.method)), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
