@@ -36,6 +36,7 @@ mod integration;
 mod mesh;
 mod methods;
 mod mixing;
+mod opacity;
 mod output;
 mod pixel_coverage;
 mod point_location;
