@@ -203,6 +203,61 @@ impl Camera {
         .map_err(|e| InputError::new(format!("the camera in the volume's space: {}", e.0)))
     }
 
+    /// This camera's view through one sample of a pixel (`sampling`): every pixel's ray
+    /// moved `offset` pixels (columns to the right, rows down) and, through a thin lens
+    /// `(point, focus)`, started at `point` (camera-space x, y on the lens, the camera's
+    /// plane z = 0) and aimed at where the pinhole ray meets the plane of focus, depth
+    /// `focus` (Cycles' thin lens). From the lens point p every such ray aims at
+    /// (x focus, y focus, -focus) for the pinhole's frame point (x, y), along
+    /// (x - p/focus, y - p/focus, -1): a pinhole camera at p whose frame is moved by
+    /// -p/focus, so every method renders it as it renders any camera. Depths stay along
+    /// the camera's -Z from its plane (the Z pass), which the lens lies in.
+    pub fn sample_view(
+        &self,
+        offset: (f64, f64),
+        lens: Option<((f64, f64), f64)>,
+    ) -> Result<Camera> {
+        let [l, r, b, t] = self.frame;
+        let (mut dx, mut dy) = (
+            offset.0 * (r - l) / self.width as f64,
+            -offset.1 * (t - b) / self.height as f64,
+        );
+        let mut translation = self.translation;
+        if let Some(((px, py), focus)) = lens {
+            if self.projection == Projection::Orthographic {
+                return Err(InputError::new(
+                    "depth of field (lens) needs a perspective camera",
+                ));
+            }
+            if !(focus > 0.0 && focus.is_finite() && px.is_finite() && py.is_finite()) {
+                return Err(InputError::new(format!(
+                    "the lens needs a focus distance > 0 and a finite point, got {focus} and ({px}, {py})"
+                )));
+            }
+            dx -= px / focus;
+            dy -= py / focus;
+            translation = add(translation, self.to_mesh_dir([px, py, 0.0]));
+        }
+        let mut cam_to_world = [[0.0, 0.0, 0.0, 1.0]; 4];
+        for k in 0..3 {
+            cam_to_world[k] = [
+                self.linear[k][0],
+                self.linear[k][1],
+                self.linear[k][2],
+                translation[k],
+            ];
+        }
+        Camera::new(
+            cam_to_world,
+            self.projection,
+            self.width,
+            self.height,
+            [l + dx, r + dx, b + dy, t + dy],
+            Some(self.region),
+            Some(self.clip),
+        )
+    }
+
     pub fn region_size(&self) -> (usize, usize) {
         (
             (self.region[2] - self.region[0]) as usize,

@@ -14,6 +14,8 @@
 //! - a render: `render` (options, dispatch, statistics) over a `scene` per volume, through
 //!   the tile loop of `output`, watched through `progress`; several volumes along a ray
 //!   are integrated together by `mixing`;
+//! - several rays per pixel: `sampling` (anti-aliasing under the `pixel_filter`, depth of
+//!   field through a thin lens), each sample a view of the `camera`;
 //! - opaque surfaces: `surface_depth` finds where pixel rays meet triangles, and
 //!   `stop_depth` ends the rays there.
 
@@ -34,12 +36,14 @@ mod methods;
 mod mixing;
 mod output;
 mod pixel_coverage;
+mod pixel_filter;
 mod point_location;
 mod preintegration;
 mod progress;
 mod ray;
 mod ray_triangle;
 mod render;
+mod sampling;
 mod scalar_scale;
 mod scene;
 mod stop_depth;
@@ -62,6 +66,7 @@ pub use methods::Method;
 pub use output::{Image, RenderStats, VolumeStats};
 pub use progress::{watch, Progress};
 pub use render::{render, render_scene, MethodCache, RenderOptions, SceneVolume};
+pub use sampling::{render_sampled, Lens, Sampled, Sampling, Surfaces};
 pub use scalar_scale::ScalarScale;
 pub use stop_depth::StopDepth;
 pub use storage::Adopted;

@@ -11,17 +11,23 @@ use std::time::{Duration, Instant};
 pub struct Progress {
     pub tiles_done: AtomicUsize,
     pub tiles_total: AtomicUsize,
+    /// A render of several passes (`sampling`): the passes finished, and how many there are
+    /// (0 for one pass).
+    pub passes_done: AtomicUsize,
+    pub passes_total: AtomicUsize,
     pub cancel: AtomicBool,
 }
 
 impl Progress {
     pub fn fraction(&self) -> f64 {
         let total = self.tiles_total.load(Ordering::Relaxed);
-        if total == 0 {
+        let pass = if total == 0 {
             0.0
         } else {
             self.tiles_done.load(Ordering::Relaxed) as f64 / total as f64
-        }
+        };
+        let passes = self.passes_total.load(Ordering::Relaxed).max(1);
+        (self.passes_done.load(Ordering::Relaxed) as f64 + pass.min(1.0)) / passes as f64
     }
 
     pub fn cancelled(&self) -> bool {

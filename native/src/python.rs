@@ -4,10 +4,10 @@
 //! Python as a `ValueError` naming the problem. Rendering releases the GIL.
 
 use crate::{
-    render_scene as render_scene_core, surface_depth as surface_depth_core, watch, Camera,
-    CellInput, CellType, FlatCells, Image, InputError, Integration, Interpolation, Mesh,
-    MeshOptions, Method, MethodCache, PointInput, Progress, Projection, RenderOptions, RenderStats,
-    ScalarInput, ScalarScale, SceneVolume, StopDepth, TransferFunction,
+    render_sampled, surface_depth as surface_depth_core, watch, Camera, CellInput, CellType,
+    FlatCells, InputError, Integration, Interpolation, Lens, Mesh, MeshOptions, Method,
+    MethodCache, PointInput, Progress, Projection, RenderOptions, RenderStats, Sampled, Sampling,
+    ScalarInput, ScalarScale, SceneVolume, StopDepth, Surfaces, TransferFunction,
 };
 use numpy::prelude::*;
 use numpy::{PyArray1, PyReadonlyArrayDyn};
@@ -482,6 +482,11 @@ struct RenderResult {
     cells: Py<PyAny>,
     #[pyo3(get)]
     failed: Py<PyAny>,
+    /// Per pixel: the samples its estimate has, and how many of them were lost.
+    #[pyo3(get)]
+    samples: Py<PyAny>,
+    #[pyo3(get)]
+    failed_samples: Py<PyAny>,
     #[pyo3(get)]
     stats: Py<PyDict>,
 }
@@ -548,8 +553,15 @@ fn counts(
     d.set_item("bytes_total", bytes_total)
 }
 
-fn result_object(py: Python<'_>, image: Image, stats: &RenderStats) -> PyResult<RenderResult> {
+fn result_object(py: Python<'_>, sampled: Sampled) -> PyResult<RenderResult> {
+    let Sampled {
+        image,
+        stats,
+        samples,
+        failed_samples,
+    } = sampled;
     let (w, h) = (image.width, image.height);
+    let stats = &stats;
     Ok(RenderResult {
         rgba: PyArray1::from_vec(py, image.rgba)
             .reshape([h, w, 4])?
@@ -564,6 +576,14 @@ fn result_object(py: Python<'_>, image: Image, stats: &RenderStats) -> PyResult<
             .into_any()
             .unbind(),
         failed: PyArray1::from_vec(py, image.failed)
+            .reshape([h, w])?
+            .into_any()
+            .unbind(),
+        samples: PyArray1::from_vec(py, samples)
+            .reshape([h, w])?
+            .into_any()
+            .unbind(),
+        failed_samples: PyArray1::from_vec(py, failed_samples)
             .reshape([h, w])?
             .into_any()
             .unbind(),
@@ -628,7 +648,8 @@ fn run_render(
     volumes: &[SceneVolume<'_>],
     camera: &Camera,
     opts: &RenderOptions,
-    stop: Option<&StopDepth>,
+    surfaces: Surfaces<'_>,
+    sampling: &Sampling,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<RenderResult> {
     let state = Progress::default();
@@ -650,14 +671,14 @@ fn run_render(
     let outcome = py.detach(|| {
         watch(
             &state,
-            || render_scene_core(volumes, camera, opts, stop, &state),
+            || render_sampled(volumes, camera, opts, surfaces, sampling, &state),
             report,
         )
     });
     if let Some(e) = callback_error {
         return Err(e);
     }
-    let (image, stats) = outcome
+    let sampled = outcome
         .map_err(|_| {
             PyRuntimeError::new_err(
                 "cellcast_core: the render stopped on an internal error (please report it)",
@@ -665,11 +686,11 @@ fn run_render(
         })?
         .map_err(value_error)?;
     if let Some(cb) = &progress {
-        if !stats.cancelled {
+        if !sampled.stats.cancelled {
             cb.call1(py, (1.0,))?;
         }
     }
-    result_object(py, image, &stats)
+    result_object(py, sampled)
 }
 
 /// Renders `mesh` seen by `camera` through `tf`.
@@ -709,12 +730,14 @@ fn render(
         tf: &tf.tf,
         mesh_to_world: None,
     };
+    let surfaces = stop.as_ref().map_or(Surfaces::None, Surfaces::Depth);
     run_render(
         py,
         &[volume],
         &camera.camera,
         &opts,
-        stop.as_ref(),
+        surfaces,
+        &Sampling::CENTRE,
         progress,
     )
 }
@@ -784,7 +807,7 @@ fn describe(obj: &Bound<'_, PyAny>) -> String {
 /// where volumes overlap their extinctions add and their emissions mix. Same options and
 /// result as `render`; `stats["volumes"]` has each volume's statistics.
 #[pyfunction]
-#[pyo3(signature = (volumes, camera, method="eme", stop_depth=None, threads=0, progress=None, opacity_threshold=0.99, integration=Integration::DEFAULT.name(), interpolation=None))]
+#[pyo3(signature = (volumes, camera, method="eme", stop_depth=None, threads=0, progress=None, opacity_threshold=0.99, integration=Integration::DEFAULT.name(), interpolation=None, surfaces=None, samples=1, filter_size=1.5, adaptive=true, lens=None))]
 #[allow(clippy::too_many_arguments)]
 fn render_scene(
     py: Python<'_>,
@@ -797,6 +820,11 @@ fn render_scene(
     opacity_threshold: f64,
     integration: &str,
     interpolation: Option<&str>,
+    surfaces: Option<&Bound<'_, PyAny>>,
+    samples: usize,
+    filter_size: f64,
+    adaptive: bool,
+    lens: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<RenderResult> {
     let opts = render_options(
         method,
@@ -829,7 +857,104 @@ fn render_scene(
             mesh_to_world: Some(*m),
         })
         .collect();
-    run_render(py, &scene, &camera.camera, &opts, stop.as_ref(), progress)
+    let triangles = surfaces
+        .filter(|o| !o.is_none())
+        .map(surface_triangles)
+        .transpose()?;
+    let surfaces = match (&stop, &triangles) {
+        (Some(_), Some(_)) => {
+            return Err(PyValueError::new_err(
+                "pass stop_depth or surfaces, not both",
+            ))
+        }
+        (Some(stop), None) => Surfaces::Depth(stop),
+        (None, Some((p, t))) => Surfaces::Triangles(p, t),
+        (None, None) => Surfaces::None,
+    };
+    let sampling = Sampling {
+        samples,
+        filter_size,
+        adaptive,
+        lens: lens.map(lens_of).transpose()?,
+    };
+    run_render(
+        py,
+        &scene,
+        &camera.camera,
+        &opts,
+        surfaces,
+        &sampling,
+        progress,
+    )
+}
+
+/// `surfaces` as the core takes them: (points (N, 3) in the camera's space, triangles
+/// (T, 3) integers), flat; checked by `surface_depth`.
+fn surface_triangles(obj: &Bound<'_, PyAny>) -> PyResult<(Vec<f64>, Vec<i64>)> {
+    let (points, triangles): (Bound<'_, PyAny>, Bound<'_, PyAny>) =
+        obj.extract().map_err(|_| {
+            PyValueError::new_err(format!(
+                "surfaces must be a (points, triangles) pair, got {}",
+                describe(obj)
+            ))
+        })?;
+    let p = floats(&points, "surfaces[0] (points)")?;
+    if p.ndim() != 2 || p.shape()[1] != 3 {
+        return Err(PyValueError::new_err(format!(
+            "surfaces[0] (points) must have shape (N, 3), got {:?}",
+            p.shape()
+        )));
+    }
+    let np = obj.py().import("numpy")?;
+    let t = np.call_method1("asarray", (triangles,))?;
+    if t.getattr("size")?.extract::<usize>()? == 0 {
+        return Ok((slice(&p)?.to_vec(), Vec::new()));
+    }
+    let t = ints(&t, "surfaces[1] (triangles)")?;
+    if t.ndim() != 2 || t.shape()[1] != 3 {
+        return Err(PyValueError::new_err(format!(
+            "surfaces[1] (triangles) must have shape (T, 3), got {:?}",
+            t.shape()
+        )));
+    }
+    Ok((slice(&p)?.to_vec(), slice(&t)?.to_vec()))
+}
+
+/// A thin lens from its dict: radius and focus_distance (camera-space units), blades (0:
+/// a disk), rotation (radians), ratio (anamorphic).
+fn lens_of(d: &Bound<'_, PyDict>) -> PyResult<Lens> {
+    let get = |key: &str, default: Option<f64>| -> PyResult<f64> {
+        match d.get_item(key)? {
+            Some(v) => v.extract::<f64>().map_err(|_| {
+                PyValueError::new_err(format!(
+                    "lens[{key:?}] must be a number, got {}",
+                    describe(&v)
+                ))
+            }),
+            None => default.ok_or_else(|| PyValueError::new_err(format!("lens needs {key:?}"))),
+        }
+    };
+    for key in d.keys() {
+        let key: String = key.extract()?;
+        if !["radius", "focus_distance", "blades", "rotation", "ratio"].contains(&key.as_str()) {
+            return Err(PyValueError::new_err(format!(
+                "lens has an unknown key {key:?} (radius, focus_distance, blades, rotation, ratio)"
+            )));
+        }
+    }
+    let blades = get("blades", Some(0.0))?;
+    if !(blades >= 0.0 && blades <= 1000.0 && blades.fract() == 0.0) {
+        return Err(PyValueError::new_err(format!(
+            "lens[\"blades\"] must be a whole number of blades (0 for a disk), got {blades}"
+        )));
+    }
+    Ok(Lens {
+        radius: get("radius", None)?,
+        focus_distance: get("focus_distance", None)?,
+        blades: blades as u32,
+        rotation: get("rotation", Some(0.0))?,
+        ratio: get("ratio", Some(1.0))?,
+    })
 }
 
 /// The camera-space depth (Blender's Z pass: along the camera's -Z) of the nearest of

@@ -40,6 +40,11 @@ impl StopDepth {
         })
     }
 
+    /// The depths, rows top to bottom.
+    pub fn depths(&self) -> &[f32] {
+        &self.depth
+    }
+
     /// (width, height) of the map.
     pub fn size(&self) -> (usize, usize) {
         (self.width, self.height)

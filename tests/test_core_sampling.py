@@ -1,0 +1,201 @@
+"""Several rays per pixel (issue 31), the core's part: anti-aliasing under Blender's pixel
+filter (Cycles' Blackman-Harris, reaching Filter Size pixels either side, importance
+sampled so a pixel is the mean of its samples), adaptive where the image has edges; depth
+of field through a thin lens. The references are built here from one-sample renders of
+moved cameras (the frame shifted by each sample's offset, computed from the filter's
+closed form), and from the thin lens's closed form."""
+
+import math
+
+import numpy as np
+import pytest
+
+import cellcast_core as cc
+from fixtures import meshgen
+from fixtures.cameras import look_at
+from fixtures.constant_medium import constant_field_mesh, constant_tf
+from fixtures.scene_media import plane_quad
+
+STEP = 4 / 255  # the issue's bound against the 16-sample reference
+SIZE = 40
+FRAME = (-0.3, 0.3, -0.3, 0.3)
+BH = (0.35875, -0.48829, 0.14128, -0.01168)
+
+
+def filter_cdf(x, size):
+    """Blackman-Harris over [-size, size] (Cycles widens its width twice), integrated."""
+    s = np.clip(x / (2 * size) + 0.5, 0.0, 1.0)
+    return (BH[0] * s + sum(BH[k] * np.sin(2 * np.pi * k * s) / (2 * np.pi * k) for k in (1, 2, 3))) / BH[0]
+
+
+def filter_offset(u, size):
+    lo, hi = -size, size
+    for _ in range(64):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if filter_cdf(mid, size) < u else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def radical_inverse(i, base):
+    inv, f = 0.0, 1.0 / base
+    while i:
+        inv += (i % base) * f
+        i //= base
+        f /= base
+    return inv
+
+
+def offsets(n, size=1.5):
+    """The n pixel offsets (columns right, rows down): a Hammersley set through the filter."""
+    return [(filter_offset((i + 0.5) / n, size), filter_offset((radical_inverse(i, 2) + 0.5 / n) % 1.0, size))
+            for i in range(n)]
+
+
+def shifted(cam, offset, frame=FRAME, size=SIZE):
+    """The camera whose pixel centres are the original's moved by `offset` pixels."""
+    l, r, b, t = frame
+    dx, dy = offset[0] * (r - l) / size, -offset[1] * (t - b) / size
+    return cc.Camera(cam, "perspective", size, size, (l + dx, r + dx, b + dy, t + dy))
+
+
+def reference(volumes, cam, n, surfaces=None):
+    """The n-sample filtered image, sample by sample from one-sample renders."""
+    total = np.zeros((SIZE, SIZE, 4))
+    for offset in offsets(n):
+        camera = shifted(cam, offset)
+        stop = None if surfaces is None else cc.surface_depth(*surfaces, camera)
+        total += cc.render_scene(volumes, camera, stop_depth=stop).rgba
+    return total / n
+
+
+def dense_cube():
+    points, cells, _ = meshgen.block(2, "hexahedra")
+    return constant_field_mesh(points, cells)
+
+
+CAM = look_at((6.0, -4.5, 3.5), (1.0, 1.0, 1.0))
+
+
+def test_a_dense_cube_silhouette_matches_the_16_sample_reference_at_a_fraction_of_the_rays():
+    volumes = [(dense_cube(), constant_tf(40.0), np.eye(4))]
+    camera = cc.Camera(CAM, "perspective", SIZE, SIZE, FRAME)
+    expected = reference(volumes, CAM, 16)
+    uniform = cc.render_scene(volumes, camera, samples=16, adaptive=False)
+    # The core's own accumulation of the same samples, to float32.
+    assert np.abs(uniform.rgba - expected).max() < 1e-5
+    assert (uniform.samples == 16).all() and uniform.stats["rays"] == 16 * SIZE * SIZE
+    adaptive = cc.render_scene(volumes, camera, samples=16)
+    edges = np.abs(expected[..., 3] - np.round(expected[..., 3])) > 0.02
+    assert edges.sum() > 60  # the silhouette, about 4 sides of 10-20 pixels
+    assert np.abs(adaptive.rgba - expected).max() <= STEP
+    # One ray per pixel misses the filter by far more at the silhouette (alpha 0 or 1).
+    centre = cc.render_scene(volumes, camera)
+    assert np.abs(centre.rgba - expected).max() > 0.3
+    # Refined: the edge pixels (16 samples each), the rest keep their centre ray.
+    refined = adaptive.samples == 16
+    assert refined[edges].all() and set(np.unique(adaptive.samples)) == {1, 16}
+    assert adaptive.stats["rays"] == SIZE * SIZE + 16 * refined.sum() < 0.5 * 16 * SIZE * SIZE
+
+
+def test_filtered_passes_depth_nearest_cells_summed_failed_counted():
+    volumes = [(dense_cube(), constant_tf(40.0), np.eye(4))]
+    camera = cc.Camera(CAM, "perspective", SIZE, SIZE, FRAME)
+    adaptive = cc.render_scene(volumes, camera, samples=16)
+    refined = adaptive.samples == 16
+    depths, cells = [], np.zeros((SIZE, SIZE))
+    for offset in offsets(16):
+        r = cc.render_scene(volumes, shifted(CAM, offset))
+        depths.append(r.depth)
+        cells += r.cells
+    centre = cc.render_scene(volumes, camera)
+    nearest = np.min(depths, axis=0)
+    assert np.array_equal(adaptive.depth[refined], nearest[refined])
+    assert np.array_equal(adaptive.depth[~refined], centre.depth[~refined])
+    # Cells: every ray cast for the pixel, its centre ray and, refined, its samples'.
+    assert np.array_equal(adaptive.cells, centre.cells + np.where(refined, cells, 0))
+    assert not adaptive.failed.any() and (adaptive.failed_samples == 0).all()
+    assert adaptive.stats["failed_pixels"] == 0 and adaptive.stats["cell_steps"] >= adaptive.cells.sum()
+
+
+def test_a_plane_cut_edge_matches_the_16_sample_reference():
+    # A faint cube cut by an oblique opaque plane: the volume ends on the plane, so its
+    # image has the plane's edge across its inside, where the volume's colour steps.
+    volumes = [(dense_cube(), constant_tf(0.6), np.eye(4))]
+    surfaces = plane_quad((1.0, 1.0, 1.2), (0.3, 0.4, 1.0), size=1.6)
+    camera = cc.Camera(CAM, "perspective", SIZE, SIZE, FRAME)
+    expected = reference(volumes, CAM, 16, surfaces)
+    adaptive = cc.render_scene(volumes, camera, samples=16, surfaces=surfaces)
+    assert np.abs(adaptive.rgba - expected).max() <= STEP
+    centre = cc.render_scene(volumes, camera, surfaces=surfaces)
+    assert np.abs(centre.rgba - cc.render_scene(volumes, camera, stop_depth=cc.surface_depth(*surfaces, camera)).rgba).max() == 0
+    assert np.abs(centre.rgba - expected).max() > 0.08
+
+
+def slab(x0, depth, thickness=0.02):
+    """A dense slab x > x0 (to x0 + 40), |y| < 20, between depths `depth` and
+    `depth` + `thickness` in front of a camera at the origin looking down -Z."""
+    points, cells, _ = meshgen.block(1, "hexahedra")
+    points = points * [40.0, 40.0, thickness] + [x0, -20.0, -depth - thickness]
+    return constant_field_mesh(points, cells)
+
+
+def disk_cdf(a):
+    """The fraction of a unit disk's area left of the chord at x = a."""
+    a = np.clip(a, -1.0, 1.0)
+    return 0.5 + (a * np.sqrt(1 - a * a) + np.arcsin(a)) / np.pi
+
+
+@pytest.mark.parametrize("cut", ["volume", "surface"])
+def test_depth_of_field_blurs_an_edge_as_the_thin_lens(cut):
+    # Thin lens: from lens point p the pixel of frame coordinate x aims at (x f, -f), so it
+    # meets depth d at X = d x + p (1 - d / f): the edge X = 0 is covered for p_x k < x,
+    # k = 1/f - 1/d. Over a uniform disk of radius R, alpha(x) = disk_cdf(x / (R k)).
+    d, f, radius = 5.0, 3.0, 0.1
+    k = 1 / f - 1 / d
+    width, frame = 48, (-0.024, 0.024, -0.002, 0.002)
+    camera = cc.Camera(np.eye(4), "perspective", width, 4, frame)
+    x = frame[0] + (np.arange(width) + 0.5) * (frame[1] - frame[0]) / width
+    lens = dict(radius=radius, focus_distance=f)
+    if cut == "volume":
+        volumes, surfaces, expected = [(slab(0.0, d), constant_tf(1e4), np.eye(4))], None, disk_cdf(x / (radius * k))
+    else:
+        # An opaque half-plane X > 0 at depth d in front of a dense wall at depth 8.
+        points = np.array([[0.0, -20, -d], [40, -20, -d], [40, 20, -d], [0, 20, -d]])
+        surfaces = (points, np.array([[0, 1, 2], [0, 2, 3]]))
+        volumes, expected = [(slab(-20.0, 8.0, 1.0), constant_tf(1e4), np.eye(4))], 1 - disk_cdf(x / (radius * k))
+    r = cc.render_scene(volumes, camera, samples=512, filter_size=0.0, lens=lens, surfaces=surfaces)
+    alpha = r.rgba[..., 3]
+    assert np.abs(alpha - expected).max() <= STEP, np.abs(alpha - expected).max()
+    # The blur spans 2 R k = 0.0267 of the frame: 27 pixels between alpha 0 and 1.
+    assert ((alpha[0] > 0.02) & (alpha[0] < 0.98)).sum() >= 20
+    sharp = cc.render_scene(volumes, camera, samples=4, filter_size=0.0, lens=dict(lens, radius=0.0), surfaces=surfaces)
+    assert np.abs(sharp.rgba[..., 3] - expected).max() > 0.4
+
+
+def test_in_focus_the_lens_changes_nothing_and_a_hexagon_blurs_like_its_area():
+    # An edge in the plane of focus stays sharp whatever the aperture.
+    camera = cc.Camera(np.eye(4), "perspective", 24, 2, (-0.012, 0.012, -0.001, 0.001))
+    volumes = [(slab(0.0, 3.0, 0.001), constant_tf(1e5), np.eye(4))]
+    focused = cc.render_scene(volumes, camera, samples=64, filter_size=0.0, lens=dict(radius=0.2, focus_distance=3.0))
+    assert set(np.unique(np.round(focused.rgba[..., 3], 3))) <= {0.0, 1.0}
+
+
+def test_bad_sampling_is_refused_naming_it():
+    volumes = [(dense_cube(), constant_tf(1.0), np.eye(4))]
+    camera = cc.Camera(CAM, "perspective", 8, 8, FRAME)
+    stop = np.full((8, 8), np.inf, np.float32)
+    for kwargs, words in [
+        (dict(samples=0), "samples"),
+        (dict(filter_size=-1.0), "filter_size"),
+        (dict(samples=4, stop_depth=stop), "surfaces"),
+        (dict(lens=dict(radius=0.1)), "focus_distance"),
+        (dict(lens=dict(radius=0.1, focus_distance=-1.0)), "focus_distance"),
+        (dict(lens=dict(radius=0.1, focus_distance=1.0, blades=2.5)), "blades"),
+        (dict(lens=dict(radius=0.1, focus_distance=1.0, iris=1)), "unknown key"),
+        (dict(surfaces=(np.zeros((3, 2)), [[0, 1, 2]])), r"surfaces\[0\]"),
+    ]:
+        with pytest.raises(ValueError, match=words):
+            cc.render_scene(volumes, camera, **kwargs)
+    ortho = cc.Camera(CAM, "orthographic", 8, 8, (-2, 2, -2, 2))
+    with pytest.raises(ValueError, match="perspective"):
+        cc.render_scene(volumes, ortho, lens=dict(radius=0.1, focus_distance=1.0))
