@@ -8,14 +8,16 @@ MISS_DEPTH = 1e10
 
 def passes(result, view):
     """{pass name: (h, w[, 4]) float32} of the core's result for `view`'s region: Combined
-    premultiplied RGBA, Depth of the first point seen (MISS_DEPTH where none), Cells
-    traversed over all volumes, Failed 1 where a traversal lost its way."""
+    premultiplied RGBA (the mean of a pixel's samples), Depth of the nearest first point its
+    samples saw (MISS_DEPTH where none; Blender's Z is not filtered), Cells traversed over
+    all volumes by all its rays, Failed the fraction of its samples whose traversal lost
+    its way (1 for a lost pixel of one sample)."""
     depth = result.depth
     return {
         "Combined": np.asarray(result.rgba, dtype=np.float32),
         "Depth": np.where(np.isfinite(depth), depth, MISS_DEPTH).astype(np.float32),
         "Cells": result.cells.astype(np.float32),
-        "Failed": result.failed.astype(np.float32),
+        "Failed": (result.failed_samples / result.samples).astype(np.float32),
     }
 
 

@@ -3,7 +3,7 @@ the snapshot, written into Blender's render result as passes."""
 
 import numpy as np
 
-from ..export import views
+from ..export import render_options, views
 from ..export.errors import SceneError
 from ..export.snapshot import blender_volume_objects, snapshot_scene
 from . import legend
@@ -41,7 +41,11 @@ def render(engine, depsgraph):
         # Returning False cancels the core's render (Esc in the UI).
         return not engine.test_break()
 
-    rendered = render_snapshot(snapshot, view, progress)
+    camera = camera_object.evaluated_get(depsgraph)
+    rendered = render_snapshot(snapshot, view, progress, sampling=render_options.sampling_options(scene, camera))
+    unrendered_lens = render_options.depth_of_field_warning(camera)
+    if unrendered_lens:
+        engine.report({'WARNING'}, unrendered_lens)
     if rendered.result is not None:
         _report(engine, snapshot, rendered.result.stats)
     unrendered = blender_volume_objects(depsgraph)

@@ -5,7 +5,9 @@ preview's worker thread too.
 Every volume goes into one core render (cellcast_core.render_scene): a ray crosses all the
 volumes it meets, integrated together in depth order, so overlapping volumes mix exactly
 (extinction adds, emission mixes). The scene's surfaces end the rays: their depth at each
-pixel centre (cellcast_core.surface_depth, the same rays) is the render's stop depth.
+pixel centre (cellcast_core.surface_depth, the same rays) is the render's stop depth; the
+core finds it again along each sample's rays when a final render takes several per pixel
+(anti-aliasing, depth of field: `sampling`, export/render_options.sampling_options).
 
 A holdout volume (as in Cycles) emits nothing, hides what lies behind it and leaves zero
 alpha where it is opaque: along a ray with transmittance T(s) through every volume, the
@@ -30,44 +32,46 @@ class RenderedView:
     seconds: float
 
 
-def render_snapshot(snapshot, view, progress=None, render_scene=cellcast_core.render_scene):
+def render_snapshot(snapshot, view, progress=None, render_scene=cellcast_core.render_scene, sampling=None):
     """RenderedView of the snapshot's volumes seen through `view`, cut at its surfaces,
     premultiplied over the snapshot's background (opaque, but where holdout volumes cut it;
     still premultiplied alone with transparent film): the one place where F12 and the
     viewport preview get their film.
 
     progress(fraction) returning False cancels; `render_scene` is the core's (a caller may
-    wrap it, to watch or slow it).
+    wrap it, to watch or slow it); `sampling`, keyword arguments of it (samples,
+    filter_size, adaptive, lens), takes several rays per pixel (None: one, at its centre).
     """
     started = time.perf_counter()
-    passes, result, cancelled = _render_volumes(snapshot, view, progress, render_scene)
+    options = dict(snapshot.options, **(sampling or {}))
+    passes, result, cancelled = _render_volumes(snapshot, view, progress, render_scene, options)
     compositing.over_background(passes["Combined"], snapshot.background, passes.get("Holdout"))
     return RenderedView(passes, result, cancelled, time.perf_counter() - started)
 
 
-def _render_volumes(snapshot, view, progress, render_scene):
+def _render_volumes(snapshot, view, progress, render_scene, options):
     """(passes, the core's result or None, cancelled) of the volumes alone, premultiplied."""
     if not snapshot.volumes:
         width, height = view.region_size
         return compositing.empty_passes(height, width), None, False
     camera = view.core_camera()
-    stop_depth = None
+    surfaces = None
     if not snapshot.surfaces.empty:
-        stop_depth = cellcast_core.surface_depth(snapshot.surfaces.points, snapshot.surfaces.triangles, camera)
+        surfaces = (snapshot.surfaces.points, snapshot.surfaces.triangles)
     volumes = [(v.mesh, v.transfer_function, v.object_to_world) for v in snapshot.volumes]
     masks = [(v.mesh, v.holdout_mask, v.object_to_world) for v in snapshot.volumes if v.holdout_mask is not None]
     if not masks:
-        result = render_scene(volumes, camera, stop_depth=stop_depth, progress=progress, **snapshot.options)
+        result = render_scene(volumes, camera, surfaces=surfaces, progress=progress, **options)
         return compositing.passes(result, view), result, result.stats["cancelled"]
     # Holdout volumes: the same rays twice, the volumes' colours (holdouts black), then the
     # holdouts' share of the opacity (holdouts white, the others black), cut out of the alpha.
-    result = render_scene(volumes, camera, stop_depth=stop_depth, progress=_part(progress, 0.0, 0.5),
-                          **snapshot.options)
+    # (Adaptive sampling refines each render where its own image has edges: the holdouts'
+    # edges are the second's.)
+    result = render_scene(volumes, camera, surfaces=surfaces, progress=_part(progress, 0.0, 0.5), **options)
     passes = compositing.passes(result, view)
     cancelled = result.stats["cancelled"]
     if not cancelled:
-        holdout = render_scene(masks, camera, stop_depth=stop_depth, progress=_part(progress, 0.5, 1.0),
-                               **snapshot.options)
+        holdout = render_scene(masks, camera, surfaces=surfaces, progress=_part(progress, 0.5, 1.0), **options)
         compositing.cut_holdout(passes, holdout)
         cancelled = holdout.stats["cancelled"]
     return passes, result, cancelled

@@ -192,6 +192,20 @@ class CELLCAST_PT_surfaces(EnginePanel, bpy.types.Panel):
         layout.operator("cellcast.composite_surfaces_remove")
 
 
+class CELLCAST_PT_sampling(EnginePanel, bpy.types.Panel):
+    # Where Cycles keeps its samples (Render > Sampling).
+    bl_label = "Sampling"
+    bl_context = "render"
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        settings = context.scene.cellcast
+        layout.prop(settings, "samples", text="Render")
+        layout.prop(settings, "use_adaptive_sampling")
+
+
 class CELLCAST_PT_film(EnginePanel, bpy.types.Panel):
     # Where Cycles and EEVEE keep Transparent; Blender has no generic Film panel to reuse
     # (none lists 'BLENDER_RENDER' in 4.2, 5.0 or 5.1).
@@ -203,6 +217,7 @@ class CELLCAST_PT_film(EnginePanel, bpy.types.Panel):
         layout = self.layout
         layout.use_property_split = True
         layout.use_property_decorate = False
+        layout.prop(context.scene.render, "filter_size")
         layout.prop(context.scene.render, "film_transparent", text="Transparent")
 
 
@@ -408,6 +423,7 @@ class CELLCAST_PT_legend(VolumePanel, bpy.types.Panel):
 
 classes = (
     CELLCAST_PT_render,
+    CELLCAST_PT_sampling,
     CELLCAST_PT_surfaces,
     CELLCAST_PT_film,
     CELLCAST_PT_passes,

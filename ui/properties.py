@@ -360,6 +360,19 @@ class CellcastRenderSettings(bpy.types.PropertyGroup):
         description="Stop a ray once its accumulated opacity reaches this (early ray termination; 1 disables it)",
         default=0.99, min=0.01, max=1.0,
     )
+    samples: IntProperty(
+        name="Samples",
+        description="Rays per pixel of a final render under the pixel filter (Film > Filter Size), and through the "
+                    "camera's lens when it has depth of field; 1 (the default, the fastest) casts one ray through each "
+                    "pixel centre. With adaptive sampling only the pixels at edges take them (the viewport casts one)",
+        default=1, min=1, max=4096, soft_max=256,
+    )
+    use_adaptive_sampling: BoolProperty(
+        name="Adaptive Sampling",
+        description="Cast the samples only where a first ray per pixel shows edges (silhouettes, steep gradients, "
+                    "where surfaces cut the volume); elsewhere one ray per pixel. Depth of field samples every pixel",
+        default=True,
+    )
     # Set by the "Composite over Surfaces" operator (ops/surface_composite.py), and what it
     # changed, so that its undo operator restores the scene as it was.
     surface_scene: PointerProperty(

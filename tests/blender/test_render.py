@@ -66,6 +66,70 @@ def test_constant_cube_matches_beer_lambert(blender, cube, tmp_path):
     assert np.all(channels[f"{layer}.Failed.X"] == 0.0)
 
 
+def sampled_cube(cube_path, out_path, samples, lens=None):
+    """(In Blender) An opaque cube's silhouette (a 30 degree turn about the view axis, under
+    render_cube's orthographic camera) at `samples` per pixel; with `lens` (focus distance,
+    f-stop) a perspective camera with depth of field looks at the cube flattened to a slab
+    at depth 10 instead."""
+    from scene_helpers import add_camera, constant_transfer_function, empty_scene, enable_passes, import_volume, \
+        write_multilayer_exr
+
+    scene = empty_scene(64, 48)
+    scene.cellcast.samples = samples
+    obj = import_volume(cube_path)
+    if lens is None:
+        add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
+        obj.rotation_euler = (0.0, 0.0, math.radians(30.0))
+        constant_transfer_function(obj, 1.0, 50.0)
+    else:
+        camera = add_camera(scene, location=(0.0, 0.0, 10.0), lens=50.0)
+        camera.data.dof.use_dof = True
+        camera.data.dof.focus_distance, camera.data.dof.aperture_fstop = lens
+        scene.render.filter_size = 0.0  # the lens's blur alone
+        obj.scale = (1.0, 1.0, 0.01)
+        constant_transfer_function(obj, 1.0, 1e4)
+    enable_passes(scene)
+    return {"exr": write_multilayer_exr(scene, out_path), "view_layer": scene.view_layers[0].name}
+
+
+def test_samples_filter_the_silhouette_and_the_lens_blurs_as_a_thin_lens(blender, cube, tmp_path):
+    # Issue 31. One ray per pixel: the opaque cube's alpha is 0 or 1. Sixteen (adaptive):
+    # the silhouette pixels are filtered (Blackman-Harris over 1.5 pixels either side), the
+    # covered area kept (the filter's weights sum to one: the sum of alpha is the square's
+    # 2 x 2 units at 16 pixels per unit, 1024 pixels), the inside and outside untouched.
+    channel = {}
+    for samples in (1, 16):
+        done = blender.run(sampled_cube, cube_path=cube, out_path=str(tmp_path / f"aa{samples}"), samples=samples)
+        channel[samples] = read_channels(done["exr"])
+        layer = done["view_layer"]
+    sharp, smooth = (channel[n][f"{layer}.Combined.A"] for n in (1, 16))
+    partial = (smooth > 0.05) & (smooth < 0.95)
+    assert not ((sharp > 0.05) & (sharp < 0.95)).any()
+    assert partial.sum() > 100, partial.sum()  # the four sides, about 32 pixels each
+    assert abs(smooth.sum() - 1024.0) < 6.0 and abs(sharp.sum() - 1024.0) < 40.0, (smooth.sum(), sharp.sum())
+    assert np.array_equal(smooth[sharp == smooth], sharp[sharp == smooth]) and (sharp == smooth).mean() > 0.8
+    # The passes of filtered pixels: Depth the nearest sample's (the top face, 10 - 1 = 9),
+    # none lost (Failed is the fraction of lost samples), Cells counting every ray's.
+    depth = channel[16][f"{layer}.Depth.Z"]
+    assert np.allclose(depth[partial], 9.0, atol=1e-3)
+    assert np.all(channel[16][f"{layer}.Failed.X"] == 0.0)
+    assert np.all(channel[16][f"{layer}.Cells.X"][partial] > channel[1][f"{layer}.Cells.X"][partial])
+
+    # Depth of field: focus 5, f/0.1 with a 50 mm lens, aperture radius 0.05 / 0.2 = 0.25.
+    # The slab's edge x = 1 at depth 10 is at frame 0.1 (distance 1); from lens point p it is
+    # seen at 0.1 + p (1/5 - 1/10), so over the disk the middle row's alpha is the share of
+    # the disk left of the chord at (0.1 - x) / (0.25 * 0.1) (closed form below), 2.2 pixels
+    # of the 64 across the frame's 0.72 either side of the edge.
+    done = blender.run(sampled_cube, cube_path=cube, out_path=str(tmp_path / "dof"), samples=512, lens=[5.0, 0.1])
+    alpha = read_channels(done["exr"])[f"{layer}.Combined.A"][24]
+    x = -0.36 + (np.arange(64) + 0.5) * 0.72 / 64
+    a = np.clip((0.1 - x) / 0.025, -1.0, 1.0)
+    share = 0.5 + (a * np.sqrt(1 - a * a) + np.arcsin(a)) / np.pi
+    right = x > 0.0
+    assert np.abs(alpha[right] - share[right]).max() < 0.03, np.round(alpha[right], 3)
+    assert ((alpha[right] > 0.02) & (alpha[right] < 0.98)).sum() >= 3
+
+
 def cell_layers(path, out_path):
     """(In Blender) The two-layer cell field seen from above at the defaults (EME,
     pre-integrated), a ramp from red (alpha 0.2) at 0 to blue (alpha 1) at 1, absolute
