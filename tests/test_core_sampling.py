@@ -12,7 +12,7 @@ import pytest
 
 import cellcast_core as cc
 from fixtures import meshgen
-from fixtures.cameras import look_at
+from fixtures.cameras import look_at, pixel_rays
 from fixtures.constant_medium import constant_field_mesh, constant_tf
 from fixtures.scene_media import plane_quad
 
@@ -199,3 +199,89 @@ def test_bad_sampling_is_refused_naming_it():
     ortho = cc.Camera(CAM, "orthographic", 8, 8, (-2, 2, -2, 2))
     with pytest.raises(ValueError, match="perspective"):
         cc.render_scene(volumes, ortho, lens=dict(radius=0.1, focus_distance=1.0))
+
+
+# --- clip planes and boxes -------------------------------------------------------------
+
+def kept_chord(origins, dirs, lo, hi, planes):
+    """Length of each ray inside the box [lo, hi] and every half-space a.x + d <= 0 of
+    `planes`, from its origin on (the slab intervals of the box and the planes
+    intersected), and where that starts."""
+    out, start = np.zeros(origins.shape[:2]), np.full(origins.shape[:2], np.inf)
+    for r, c in np.ndindex(*out.shape):
+        o, d = origins[r, c], dirs[r, c]
+        t0, t1 = 0.0, np.inf
+        for axis in range(3):
+            if d[axis] == 0:
+                if not lo[axis] <= o[axis] <= hi[axis]:
+                    t1 = -np.inf
+                continue
+            a, b = sorted(((lo[axis] - o[axis]) / d[axis], (hi[axis] - o[axis]) / d[axis]))
+            t0, t1 = max(t0, a), min(t1, b)
+        for plane in planes:
+            n, k = np.asarray(plane[:3]), plane[3]
+            a, b = n @ d, n @ o + k
+            if a > 0:
+                t1 = min(t1, -b / a)
+            elif a < 0:
+                t0 = max(t0, -b / a)
+            elif b > 0:
+                t1 = -np.inf
+        out[r, c] = max(t1 - t0, 0.0)
+        start[r, c] = t0 if t1 > t0 else np.inf
+    return out, start
+
+
+def oblique_view(size):
+    cam = look_at((5.0, -3.0, 4.0), (1.0, 1.0, 1.0))
+    frame = (-0.35, 0.35, -0.35, 0.35)
+    return cam, cc.Camera(cam, "perspective", size, size, frame), pixel_rays(cam, "perspective", size, size, frame)
+
+
+PLANE = (1.0, 2.0, -1.5, -1.9)  # kept: x + 2 y - 1.5 z <= 1.9, through the cube's inside
+# The box [0.4, 1.7] x [0.2, 1.5] x [0.6, 1.9] as six half-spaces.
+BOX = [(-1, 0, 0, 0.4), (1, 0, 0, -1.7), (0, -1, 0, 0.2), (0, 1, 0, -1.5), (0, 0, -1, 0.6), (0, 0, 1, -1.9)]
+
+
+@pytest.mark.parametrize("method", ["eme", "me", "bunyk", "zsweep", "reference"])
+@pytest.mark.parametrize("planes", [[PLANE], BOX], ids=["plane", "box"])
+def test_clip_planes_and_boxes_keep_the_analytic_chords(method, planes):
+    from fixtures.constant_medium import TAU
+
+    points, cells, _ = meshgen.block(2, "five")
+    size = 24
+    cam, camera, (origins, dirs) = oblique_view(size)
+    # The mesh is the unit-cube block [0, 2]^3 scaled by 1.5 about the origin and moved:
+    # the planes are the world's, so they cut it where the world says.
+    m = np.diag([1.5, 1.5, 1.5, 1.0])
+    m[:3, 3] = (-0.5, -0.5, -0.5)
+    mesh = constant_field_mesh(points, cells)
+    r = cc.render_scene([(mesh, constant_tf(), m, np.array(planes, float))], camera, method=method)
+    chord, start = kept_chord(origins, dirs, np.full(3, -0.5), np.full(3, 2.5), planes)
+    whole, _ = kept_chord(origins, dirs, np.full(3, -0.5), np.full(3, 2.5), [])
+    expected = 1 - np.exp(-TAU * chord)
+    # Rays grazing an edge of the box or the cut may go either way by a hair.
+    assert (np.abs(r.rgba[..., 3] - expected) < 1e-4).mean() > 0.97
+    assert np.abs(r.rgba[..., 3] - expected).max() < 0.05
+    assert (whole - chord > 0.3).sum() > 50  # the cut removes much of the volume
+    # The Depth pass is where the kept part starts: at the cut where the ray meets it first.
+    if method != "reference":  # colour only
+        seen = chord > 1e-3
+        depth = start * (dirs @ -cam[:3, 2])
+        assert (np.abs(r.depth[seen] - depth[seen]) < 1e-4).mean() > 0.97
+
+
+def test_clip_planes_cut_only_their_volume_and_are_checked():
+    points, cells, _ = meshgen.block(2, "hexahedra")
+    mesh = constant_field_mesh(points, cells)
+    cam, camera, (origins, dirs) = oblique_view(16)
+    whole = cc.render_scene([(mesh, constant_tf(), np.eye(4))], camera)
+    # A plane keeping everything (-1 <= 0) changes nothing, to the bit.
+    kept = cc.render_scene([(mesh, constant_tf(), np.eye(4), [(0.0, 0.0, 0.0 + 1e-300, -1.0)])], camera)
+    assert np.array_equal(kept.rgba, whole.rgba)
+    # Two volumes, only the second cut away entirely (z >= 100 kept): the first alone shows.
+    both = cc.render_scene([(mesh, constant_tf(), np.eye(4)), (mesh, constant_tf(), np.eye(4), [(0, 0, -1, 100.0)])], camera)
+    assert np.allclose(both.rgba, whole.rgba, atol=1e-5)
+    for planes, words in [([(0, 0, 0, 1.0)], "normal"), ([(np.nan, 0, 1, 0)], "finite"), ([(1, 2, 3)], "shape")]:
+        with pytest.raises(ValueError, match=words):
+            cc.render_scene([(mesh, constant_tf(), np.eye(4), planes)], camera)

@@ -14,6 +14,7 @@
 //! - a render: `render` (options, dispatch, statistics) over a `scene` per volume, through
 //!   the tile loop of `output`, watched through `progress`; several volumes along a ray
 //!   are integrated together by `mixing`;
+//! - cuts: `clip_planes` (planes and boxes that cut chosen volumes, per ray an interval);
 //! - several rays per pixel: `sampling` (anti-aliasing under the `pixel_filter`, depth of
 //!   field through a thin lens), each sample a view of the `camera`;
 //! - opaque surfaces: `surface_depth` finds where pixel rays meet triangles, and
@@ -24,6 +25,7 @@ mod cell_interpolation;
 mod cell_segment;
 mod cell_types;
 mod cells;
+mod clip_planes;
 mod compositing;
 mod entry_lists;
 mod error;
@@ -59,6 +61,7 @@ mod python;
 
 pub use camera::{Camera, Projection};
 pub use cell_types::CellType;
+pub use clip_planes::Plane;
 pub use error::{InputError, Result};
 pub use integration::{Integration, Interpolation};
 pub use mesh::{CellInput, FlatCells, Mesh, MeshOptions, PointInput, ScalarInput};

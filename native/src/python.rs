@@ -6,8 +6,8 @@
 use crate::{
     render_sampled, surface_depth as surface_depth_core, watch, Camera, CellInput, CellType,
     FlatCells, InputError, Integration, Interpolation, Lens, Mesh, MeshOptions, Method,
-    MethodCache, PointInput, Progress, Projection, RenderOptions, RenderStats, Sampled, Sampling,
-    ScalarInput, ScalarScale, SceneVolume, StopDepth, Surfaces, TransferFunction,
+    MethodCache, Plane, PointInput, Progress, Projection, RenderOptions, RenderStats, Sampled,
+    Sampling, ScalarInput, ScalarScale, SceneVolume, StopDepth, Surfaces, TransferFunction,
 };
 use numpy::prelude::*;
 use numpy::{PyArray1, PyReadonlyArrayDyn};
@@ -729,6 +729,7 @@ fn render(
         cache: &mesh.cache,
         tf: &tf.tf,
         mesh_to_world: None,
+        clip: &[],
     };
     let surfaces = stop.as_ref().map_or(Surfaces::None, Surfaces::Depth);
     run_render(
@@ -742,23 +743,24 @@ fn render(
     )
 }
 
-/// One entry of `volumes`: (mesh, transfer function, mesh_to_world as rows).
+/// One entry of `volumes`: (mesh, transfer function, mesh_to_world as rows, clip planes).
 type VolumeEntry<'py> = (
     PyRef<'py, PyMesh>,
     PyRef<'py, PyTransferFunction>,
     [[f64; 4]; 4],
+    Vec<Plane>,
 );
 
 fn volume_entry<'py>(i: usize, item: &Bound<'py, PyAny>) -> PyResult<VolumeEntry<'py>> {
     let triple = || {
         PyValueError::new_err(format!(
-            "volumes[{i}] must be a (mesh, transfer_function, mesh_to_world) triple, got {}",
+            "volumes[{i}] must be a (mesh, transfer_function, mesh_to_world) triple, or with clip_planes a fourth, got {}",
             describe(item)
         ))
     };
     let is_sequence =
         item.is_instance_of::<pyo3::types::PyTuple>() || item.is_instance_of::<PyList>();
-    if !is_sequence || item.len()? != 3 {
+    if !is_sequence || !(3..=4).contains(&item.len()?) {
         return Err(triple());
     }
     let mesh = item.get_item(0)?;
@@ -788,11 +790,37 @@ fn volume_entry<'py>(i: usize, item: &Bound<'py, PyAny>) -> PyResult<VolumeEntry
         )));
     }
     let v = slice(&m)?;
+    let clip = if item.len()? == 4 {
+        clip_planes(&item.get_item(3)?, i)?
+    } else {
+        Vec::new()
+    };
     Ok((
         mesh,
         tf,
         [0, 1, 2, 3].map(|r| [0, 1, 2, 3].map(|c| v[4 * r + c])),
+        clip,
     ))
+}
+
+/// `volumes[i][3]`: (K, 4) world-space planes (a, b, c, d), each keeping a x + b y + c z +
+/// d <= 0 (checked by the core).
+fn clip_planes(obj: &Bound<'_, PyAny>, i: usize) -> PyResult<Vec<Plane>> {
+    let name = format!("volumes[{i}][3] (clip_planes)");
+    let p = floats(obj, &name)?;
+    if p.len() == 0 {
+        return Ok(Vec::new());
+    }
+    if p.ndim() != 2 || p.shape()[1] != 4 {
+        return Err(PyValueError::new_err(format!(
+            "{name} must have shape (K, 4) of planes (a, b, c, d), got {:?}",
+            p.shape()
+        )));
+    }
+    Ok(slice(&p)?
+        .chunks_exact(4)
+        .map(|r| [r[0], r[1], r[2], r[3]])
+        .collect())
 }
 
 /// A short description of a Python object for an error message: its type.
@@ -850,11 +878,12 @@ fn render_scene(
         .collect::<PyResult<_>>()?;
     let scene: Vec<SceneVolume<'_>> = entries
         .iter()
-        .map(|(mesh, tf, m)| SceneVolume {
+        .map(|(mesh, tf, m, clip)| SceneVolume {
             mesh: &mesh.mesh,
             cache: &mesh.cache,
             tf: &tf.tf,
             mesh_to_world: Some(*m),
+            clip,
         })
         .collect();
     let triangles = surfaces

@@ -4,6 +4,7 @@
 //! structure assembled from what it returns.
 
 use crate::camera::Camera;
+use crate::clip_planes::{self, Plane};
 use crate::error::{InputError, Result};
 use crate::integration::{Integration, Integrator, Interpolation};
 use crate::mesh::{Mesh, MeshOptions};
@@ -65,6 +66,8 @@ pub struct SceneVolume<'a> {
     pub tf: &'a TransferFunction,
     /// Affine 4x4, rows; may scale (ray lengths stay world units).
     pub mesh_to_world: Option<[[f64; 4]; 4]>,
+    /// World-space half-spaces that keep this volume (`clip_planes`; none: all of it).
+    pub clip: &'a [Plane],
 }
 
 /// Renders `mesh` seen by `camera` with the chosen method: the scene of one volume, in
@@ -83,6 +86,7 @@ pub fn render(
             cache,
             tf,
             mesh_to_world: None,
+            clip: &[],
         }],
         camera,
         opts,
@@ -137,6 +141,15 @@ pub fn render_scene(
             Ok(seen.for_points(&v.mesh.points))
         })
         .collect::<Result<Vec<Camera>>>()?;
+    let clips = volumes
+        .iter()
+        .enumerate()
+        .map(|(i, v)| {
+            clip_planes::check(v.clip)
+                .map_err(|e| InputError::new(format!("volumes[{i}]: {}", e.0)))?;
+            Ok(clip_planes::in_mesh_space(v.clip, v.mesh_to_world))
+        })
+        .collect::<Result<Vec<Vec<Plane>>>>()?;
     let (pool, threads) = thread_pool(opts.threads)?;
     let start = Instant::now();
     // Segment lengths are world lengths: a scaled volume's cells are that much longer.
@@ -156,7 +169,8 @@ pub fn render_scene(
         .iter()
         .zip(&cameras)
         .zip(&integrators)
-        .map(|((v, camera), integrator)| Scene {
+        .zip(&clips)
+        .map(|(((v, camera), integrator), clip)| Scene {
             mesh: v.mesh,
             camera,
             tf: v.tf,
@@ -164,6 +178,7 @@ pub fn render_scene(
             opacity_threshold: opts.opacity_threshold,
             interpolation: opts.interpolation,
             stop,
+            clip,
             progress,
         })
         .collect();

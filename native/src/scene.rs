@@ -4,6 +4,7 @@
 //! each with the camera in that volume's mesh space; they share everything else.
 
 use crate::camera::Camera;
+use crate::clip_planes::{clip, Plane};
 use crate::integration::{Integrator, Interpolation};
 use crate::mesh::Mesh;
 use crate::progress::Progress;
@@ -24,17 +25,25 @@ pub struct Scene<'a> {
     pub interpolation: Interpolation,
     /// Where opaque surfaces end each pixel's ray, if anywhere.
     pub stop: Option<&'a StopDepth>,
+    /// The half-spaces that keep this volume, in the mesh's space (`clip_planes`).
+    pub clip: &'a [Plane],
     pub progress: &'a Progress,
 }
 
 impl Scene<'_> {
-    /// The ray of region pixel (row, col), ended at the pixel's opaque surface.
+    /// The ray of region pixel (row, col), ended at the pixel's opaque surface and kept
+    /// within the volume's clip planes.
     #[inline]
     pub fn region_ray(&self, row: usize, col: usize) -> Ray {
         let ray = self.camera.region_ray(row, col);
-        match self.stop {
+        let ray = match self.stop {
             Some(stop) => stop.limit(ray, row, col),
             None => ray,
+        };
+        if self.clip.is_empty() {
+            ray
+        } else {
+            clip(ray, self.clip)
         }
     }
 }

@@ -305,12 +305,14 @@ fn scene(
             cache,
             tf,
             mesh_to_world: None,
+            clip: &[],
         },
         SceneVolume {
             mesh,
             cache,
             tf,
             mesh_to_world: Some(m),
+            clip: &[],
         },
     ];
     for method in Method::ALL {
