@@ -58,8 +58,8 @@ def _render_volumes(snapshot, view, progress, render_scene, options):
     surfaces = None
     if not snapshot.surfaces.empty:
         surfaces = (snapshot.surfaces.points, snapshot.surfaces.triangles)
-    volumes = [(v.mesh, v.transfer_function, v.object_to_world) for v in snapshot.volumes]
-    masks = [(v.mesh, v.holdout_mask, v.object_to_world) for v in snapshot.volumes if v.holdout_mask is not None]
+    volumes = [v.core_volume(v.transfer_function) for v in snapshot.volumes]
+    masks = [v.core_volume(v.holdout_mask) for v in snapshot.volumes if v.holdout_mask is not None]
     if not masks:
         result = render_scene(volumes, camera, surfaces=surfaces, progress=progress, **options)
         return compositing.passes(result, view), result, result.stats["cancelled"]

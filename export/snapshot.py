@@ -12,6 +12,7 @@ import dataclasses
 
 import numpy as np
 
+from .clip_planes import clip_planes
 from .errors import SceneError
 from .mesh_cache import mesh_cache
 from .render_options import render_options
@@ -48,6 +49,14 @@ class VolumeSnapshot:
     # white (with the volume's opacity) for a holdout volume, black for the others, so that
     # the holdout render's colour is the opacity the holdouts take (engine/pipeline.py).
     holdout_mask: object = None
+    # (K, 4) world planes that cut it (its Clip Empty: export/clip_planes.py), or None.
+    clip_planes: np.ndarray = None
+
+    def core_volume(self, transfer_function):
+        """The volume as cellcast_core.render_scene lists it, through `transfer_function`."""
+        if self.clip_planes is None:
+            return (self.mesh, transfer_function, self.object_to_world)
+        return (self.mesh, transfer_function, self.object_to_world, self.clip_planes)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -127,6 +136,15 @@ def _coloured(mapping, rgb):
     return table, value_range
 
 
+def _clip_planes(obj, depsgraph):
+    """The world planes of the volume's Clip Empty as this frame places it, or None."""
+    empty = obj.original.cellcast.clip_object
+    if empty is None:
+        return None
+    empty = empty.evaluated_get(depsgraph)
+    return clip_planes(empty.matrix_world, empty.empty_display_type, empty.empty_display_size)
+
+
 def snapshot_scene(depsgraph):
     """SceneSnapshot of every visible volume of `depsgraph` (main thread: reads bpy).
 
@@ -151,7 +169,8 @@ def snapshot_scene(depsgraph):
             holdout = obj.original.holdout_get(view_layer=depsgraph.view_layer)
             tf = transfer_function(obj, entry, matrix_world, _coloured(mapping, 0.0) if holdout else mapping)
             legend = None if holdout or entry.uniform else _legend(obj.cellcast, mapping)
-            volumes.append(VolumeSnapshot(obj.name, obj.cellcast.field, object_to_world, entry.mesh, tf, legend, warnings))
+            volumes.append(VolumeSnapshot(obj.name, obj.cellcast.field, object_to_world, entry.mesh, tf, legend, warnings,
+                                          clip_planes=_clip_planes(obj, depsgraph)))
             made.append((obj, entry, matrix_world, mapping, holdout))
         if any(holdout for *_, holdout in made):
             volumes = [dataclasses.replace(volume, holdout_mask=transfer_function(
@@ -164,7 +183,8 @@ def snapshot_scene(depsgraph):
     options = render_options(scene)
     background = _background(scene)
     key = (
-        tuple((v.name, v.mesh, tuple(v.object_to_world.ravel()), v.transfer_function, v.holdout_mask) for v in volumes),
+        tuple((v.name, v.mesh, tuple(v.object_to_world.ravel()), v.transfer_function, v.holdout_mask,
+               None if v.clip_planes is None else tuple(v.clip_planes.ravel())) for v in volumes),
         surfaces.key,
         tuple(sorted(options.items())),
         background,

@@ -304,6 +304,16 @@ class CELLCAST_PT_volume(VolumePanel, bpy.types.Panel):
         full_width(layout).prop(settings, "split_tets")
 
 
+class CELLCAST_PT_clip(VolumePanel, bpy.types.Panel):
+    bl_label = "Clip"
+    bl_parent_id = "CELLCAST_PT_volume"
+    bl_options = {'DEFAULT_CLOSED'}
+
+    def draw(self, context):
+        layout = split_layout(self.layout)
+        layout.prop(context.object.cellcast, "clip_object")
+
+
 class CELLCAST_PT_field(VolumePanel, bpy.types.Panel):
     bl_label = "Field"
     bl_parent_id = "CELLCAST_PT_volume"
@@ -433,6 +443,7 @@ classes = (
     # Animation and Custom Properties (Blender orders those last: bl_order 999 and 1000).
     CELLCAST_PT_volume,
     CELLCAST_PT_field,
+    CELLCAST_PT_clip,
     CELLCAST_PT_density,
     CELLCAST_MT_transfer_function_presets,
     CELLCAST_PT_transfer_function,

@@ -216,6 +216,15 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
         default=DEFAULT_RELATIVE_DENSITY, min=0.0, soft_max=100.0,
         update=_tag_object,
     )
+    clip_object: PointerProperty(
+        name="Clip",
+        description="An Empty that cuts this volume exactly: a Cube Empty keeps what lies inside its cube, any other "
+                    "keeps the side of its local XY plane away from its local Z axis (what a Single Arrow points "
+                    "away from)",
+        type=bpy.types.Object,
+        poll=lambda _settings, obj: obj.type == 'EMPTY',
+        update=_tag_object,
+    )
     # On for every volume: a picture of a field whose colours nobody can read is not a
     # result, and a scientist publishing it needs the legend far more often than not.
     show_legend: BoolProperty(

@@ -130,6 +130,42 @@ def test_samples_filter_the_silhouette_and_the_lens_blurs_as_a_thin_lens(blender
     assert ((alpha[right] > 0.02) & (alpha[right] < 0.98)).sum() >= 3
 
 
+def clipped_cube(cube_path, out_path, display_type, rotation, size):
+    """(In Blender) render_cube's cube seen from above, cut by a Clip Empty at the origin."""
+    import bpy
+    from scene_helpers import add_camera, constant_transfer_function, empty_scene, import_volume, write_multilayer_exr
+
+    scene = empty_scene(64, 48)
+    add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
+    obj = import_volume(cube_path)
+    constant_transfer_function(obj, OPACITY, DENSITY)
+    empty = bpy.data.objects.new("Clip", None)
+    empty.empty_display_type, empty.empty_display_size = display_type, size
+    empty.rotation_euler = rotation
+    scene.collection.objects.link(empty)
+    obj.cellcast.clip_object = empty
+    return {"exr": write_multilayer_exr(scene, out_path), "view_layer": scene.view_layers[0].name}
+
+
+def test_a_clip_empty_cuts_the_volume_exactly(blender, cube, tmp_path):
+    # Issue 31. A Single Arrow Empty turned 90 degrees about Y points its local Z along world
+    # +X: it keeps x <= 0, the left half of the 2-unit cube (columns 16-31 at 16 pixels per
+    # unit), each ray's chord 2 (alpha 1 - exp(-0.8 x 0.5 x 2) = 0.5507). A Cube Empty of size
+    # 0.5 keeps [-0.5, 0.5]^3: chord 1 (alpha 0.3297) over columns 24-39, rows 16-31.
+    done = blender.run(clipped_cube, cube_path=cube, out_path=str(tmp_path / "plane"), display_type='SINGLE_ARROW',
+                       rotation=[0.0, math.radians(90.0), 0.0], size=1.0)
+    alpha = read_channels(done["exr"])[f"{done['view_layer']}.Combined.A"]
+    assert np.allclose(alpha[10:38, 17:31], 1 - math.exp(-OPACITY * DENSITY * 2.0), atol=2e-3)
+    assert np.all(alpha[:, 32:] == 0.0)
+    done = blender.run(clipped_cube, cube_path=cube, out_path=str(tmp_path / "box"), display_type='CUBE',
+                       rotation=[0.0, 0.0, 0.0], size=0.5)
+    alpha = read_channels(done["exr"])[f"{done['view_layer']}.Combined.A"]
+    assert np.allclose(alpha[17:31, 25:39], 1 - math.exp(-OPACITY * DENSITY * 1.0), atol=2e-3)
+    outside = np.ones_like(alpha, bool)
+    outside[16:32, 24:40] = False
+    assert np.all(alpha[outside] == 0.0)
+
+
 def cell_layers(path, out_path):
     """(In Blender) The two-layer cell field seen from above at the defaults (EME,
     pre-integrated), a ramp from red (alpha 0.2) at 0 to blue (alpha 1) at 1, absolute
