@@ -8,10 +8,10 @@
 //! filter is importance sampled: every sample weighs the same).
 //!
 //! Adaptive anti-aliasing (no lens): a first pass casts the pixel-centre rays (the image
-//! of one sample per pixel); the pixels whose neighbourhood within the filter's reach
-//! shows an edge (a colour or opacity step over `ADAPTIVE_STEP`: silhouettes, steep
-//! gradients; or a surface's edge or a depth step in the stop depth, where surfaces cut
-//! the volume) take the samples; the others keep their centre ray. A sample pass ends the
+//! of one sample per pixel); the pixels that show an edge (`needs_samples`: a colour or
+//! opacity off the mean of their neighbours by over `ADAPTIVE_STEP`: silhouettes, bends of
+//! steep gradients; or a surface's edge or a depth step in the stop depth, where surfaces
+//! cut the volume), and those within the filter's reach of them, take the samples; the others keep their centre ray. A sample pass ends the
 //! rays of the pixels it does not refine at depth 0 (their stop depth), so they cost
 //! their entry lists only. With a lens every pixel may blur, so every pixel takes every
 //! sample.
@@ -34,9 +34,9 @@ use crate::surface_depth::surface_depth;
 use std::f64::consts::PI;
 use std::sync::atomic::Ordering;
 
-/// A pixel whose window (within the filter's reach) spans more than this in a channel of
-/// its premultiplied RGBA is refined: an unrefined pixel's centre sample is then within
-/// about this of its filtered value.
+/// A pixel more than this off the mean of its neighbours in a channel of its premultiplied
+/// RGBA is refined: at an edge between two unrefined pixels the step is then under about
+/// three times this, of which a pixel's filter sees a tenth beyond its half pixel.
 pub const ADAPTIVE_STEP: f32 = 2.0 / 255.0;
 
 /// A stop-depth window spanning more than this fraction of its nearest depth holds a
@@ -201,10 +201,13 @@ fn aperture_point(lens: &Lens, a: f64, b: f64) -> (f64, f64) {
 }
 
 /// The pixels of a `w` x `h` region that need more than their centre ray, from the first
-/// pass's premultiplied `rgba` and, with surfaces, their stop `depth`: those whose window
-/// of `reach` pixels either side spans more than `ADAPTIVE_STEP` in a channel, or holds a
-/// surface's edge (finite and infinite stop depths, or a span over `DEPTH_STEP` of the
-/// nearest) where some volume shows.
+/// pass's premultiplied `rgba` and, with surfaces, their stop `depth`: those whose value in
+/// a channel is more than `ADAPTIVE_STEP` from the mean of their eight neighbours (an edge
+/// or a bend: a symmetric filter of a linear gradient is its centre value, so a steep but
+/// straight gradient needs no samples), or whose 3 x 3 window holds a surface's edge
+/// (finite and infinite stop depths, or a span over `DEPTH_STEP` of the nearest) where some
+/// volume shows; then the pixels within `reach` - 1 of those (a wider filter reaches
+/// further beyond the pixels next to an edge).
 pub fn needs_samples(
     rgba: &[f32],
     depth: Option<&[f32]>,
@@ -216,21 +219,48 @@ pub fn needs_samples(
     let mut wanted = vec![false; w * h];
     for k in 0..4 {
         let values = channel(k);
-        let (lo, hi) = window_range(&values, w, h, reach);
-        for i in 0..w * h {
-            wanted[i] |= hi[i] - lo[i] > ADAPTIVE_STEP;
+        for (i, mean) in neighbour_mean(&values, w, h).into_iter().enumerate() {
+            wanted[i] |= (values[i] - mean).abs() > ADAPTIVE_STEP;
         }
     }
     if let Some(depth) = depth {
-        let (_, alpha) = window_range(&channel(3), w, h, reach);
-        let (lo, hi) = window_range(depth, w, h, reach);
+        let (_, alpha) = window_range(&channel(3), w, h, 1);
+        let (lo, hi) = window_range(depth, w, h, 1);
         for i in 0..w * h {
             let edge = (hi[i] == f32::INFINITY && lo[i] < f32::INFINITY)
                 || (hi[i] < f32::INFINITY && hi[i] - lo[i] > DEPTH_STEP * lo[i]);
             wanted[i] |= edge && alpha[i] > 0.0;
         }
     }
+    if reach > 1 {
+        let flags: Vec<f32> = wanted.iter().map(|&x| f32::from(u8::from(x))).collect();
+        let (_, near) = window_range(&flags, w, h, reach - 1);
+        wanted = near.iter().map(|&x| x > 0.0).collect();
+    }
     wanted
+}
+
+/// The mean of each pixel's neighbours (eight inside the image, fewer at its border).
+fn neighbour_mean(values: &[f32], w: usize, h: usize) -> Vec<f32> {
+    (0..w * h)
+        .map(|p| {
+            let (r, c) = (p / w, p % w);
+            let (mut sum, mut n) = (0.0, 0.0);
+            for rr in r.saturating_sub(1)..=(r + 1).min(h - 1) {
+                for cc in c.saturating_sub(1)..=(c + 1).min(w - 1) {
+                    if (rr, cc) != (r, c) {
+                        sum += values[rr * w + cc];
+                        n += 1.0;
+                    }
+                }
+            }
+            if n > 0.0 {
+                sum / n
+            } else {
+                values[p]
+            }
+        })
+        .collect()
 }
 
 /// The least and greatest value of each pixel's window of `reach` pixels either side
@@ -299,7 +329,8 @@ pub fn render_sampled(
     if adaptive {
         let stop = stop_depth(surfaces, camera, opts.threads)?;
         let (image, centre_stats) = render_scene(volumes, camera, opts, stop.as_ref(), progress)?;
-        let reach = (sampling.filter_size.ceil() as usize).clamp(1, 3);
+        // A filter wider than 16 pixels blurs edges further than this looks (its tails are light).
+        let reach = (sampling.filter_size.ceil() as usize).clamp(1, 16);
         wanted = needs_samples(
             &image.rgba,
             stop.as_ref().map(StopDepth::depths),
