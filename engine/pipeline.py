@@ -58,8 +58,8 @@ def _render_volumes(snapshot, view, progress, render_scene, options):
     surfaces = None
     if not snapshot.surfaces.empty:
         surfaces = (snapshot.surfaces.points, snapshot.surfaces.triangles)
-    volumes = [v.core_volume(v.transfer_function) for v in snapshot.volumes]
-    masks = [v.core_volume(v.holdout_mask) for v in snapshot.volumes if v.holdout_mask is not None]
+    volumes = [_core_volume(v, v.transfer_function) for v in snapshot.volumes]
+    masks = [_core_volume(v, v.holdout_mask) for v in snapshot.volumes if v.holdout_mask is not None]
     if not masks:
         result = render_scene(volumes, camera, surfaces=surfaces, progress=progress, **options)
         return compositing.passes(result, view), result, result.stats["cancelled"]
@@ -75,6 +75,14 @@ def _render_volumes(snapshot, view, progress, render_scene, options):
         compositing.cut_holdout(passes, holdout)
         cancelled = holdout.stats["cancelled"]
     return passes, result, cancelled
+
+
+def _core_volume(volume, transfer_function):
+    """The snapshot's volume as cellcast_core.render_scene lists it, through `transfer_function`,
+    with its clip planes if it has any."""
+    if volume.clip_planes is None:
+        return (volume.mesh, transfer_function, volume.object_to_world)
+    return (volume.mesh, transfer_function, volume.object_to_world, volume.clip_planes)
 
 
 def _part(progress, start, end):

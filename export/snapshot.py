@@ -52,12 +52,6 @@ class VolumeSnapshot:
     # (K, 4) world planes that cut it (its Clip Empty: export/clip_planes.py), or None.
     clip_planes: np.ndarray = None
 
-    def core_volume(self, transfer_function):
-        """The volume as cellcast_core.render_scene lists it, through `transfer_function`."""
-        if self.clip_planes is None:
-            return (self.mesh, transfer_function, self.object_to_world)
-        return (self.mesh, transfer_function, self.object_to_world, self.clip_planes)
-
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class SceneSnapshot:

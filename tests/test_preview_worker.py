@@ -37,6 +37,7 @@ class Volume:
     object_to_world: np.ndarray
     transfer_function: object
     holdout_mask: object = None  # no holdout volume
+    clip_planes: object = None  # no clip Empty
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
