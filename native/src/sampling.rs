@@ -343,7 +343,9 @@ pub fn render_sampled(
         next_pass(progress);
     }
     for i in 0..sampling.samples {
-        if progress.cancelled() || !wanted.iter().any(|&x| x) {
+        // The first pass runs even when cancelled already (it then returns at once, its
+        // tiles empty): the statistics come from the passes.
+        if !wanted.iter().any(|&x| x) || (stats.is_some() && progress.cancelled()) {
             break;
         }
         let (offset, point) = sample_point(i, sampling.samples, sampling);
