@@ -3,7 +3,7 @@ the snapshot, written into Blender's render result as passes."""
 
 import numpy as np
 
-from ..export import views
+from ..export import render_options, views
 from ..export.snapshot import blender_volume_objects, snapshot_scene, visible_volume_objects
 from ..legend import bar as legend
 from ..messages import SceneError
@@ -45,14 +45,19 @@ def render(engine, depsgraph):
     except tiles.TileError as error:
         raise SceneError(str(error)) from None
     engine.update_stats("", "Cellcast: loading volumes")
-    snapshot = snapshot_scene(depsgraph, cull_view(engine, depsgraph, camera_object, view, tile))
+    camera = camera_object.evaluated_get(depsgraph)
+    sampling = render_options.sampling_options(scene, camera)
+    snapshot = snapshot_scene(depsgraph, cull_view=cull_view(engine, depsgraph, camera_object, view, tile, sampling))
 
     def progress(fraction):
         engine.update_progress(fraction)
         # Returning False cancels the core's render (Esc in the UI).
         return not engine.test_break()
 
-    rendered = render_snapshot(snapshot, view, progress)
+    rendered = render_snapshot(snapshot, view, progress, sampling=sampling)
+    unrendered_lens = render_options.depth_of_field_warning(camera)
+    if unrendered_lens:
+        engine.report({'WARNING'}, unrendered_lens)
     if rendered.result is not None:
         _report(engine, snapshot, rendered.result.stats)
     unrendered = blender_volume_objects(depsgraph)
@@ -67,12 +72,17 @@ def render(engine, depsgraph):
     _write_result(engine, depsgraph.view_layer, offset, *view.region_size, rendered.passes)
 
 
-def cull_view(engine, depsgraph, camera_object, view, tile):
+def cull_view(engine, depsgraph, camera_object, view, tile, sampling):
     """The view the render's meshes are culled to (None: whole meshes). Every frame's own,
     but where an animation's camera or a volume moves: one whole mesh then serves every
     frame, where culling to each frame's view would read and build it again each frame. A
     tile always culls: it is a farm worker's band. (The viewport never culls: each orbit or
-    zoom would rebuild its meshes.)"""
+    zoom would rebuild its meshes.) The core culls to the frustum of the pixel-centre rays,
+    one pixel wider: anti-aliasing's samples reach Filter Size pixels past their pixel and a
+    lens (depth of field) starts rays off the pinhole, so such renders build whole meshes
+    (`sampling`: render_options.sampling_options')."""
+    if sampling["samples"] > 1 or "lens" in sampling:
+        return None
     if tile is None and engine.is_animation and (views.is_animated(camera_object) or any(
             views.is_animated(obj.original) for obj, _ in visible_volume_objects(depsgraph))):
         return None

@@ -17,6 +17,7 @@ from ..messages import SceneError
 from ..volume_data.field_units import split_units
 from ..volume_object.frame_reads import frame_time
 from ..volume_object.shared_maps import share_key
+from .clip_planes import clip_planes
 from .mesh_cache import mesh_cache
 from .render_options import render_options
 from .surfaces import NO_SURFACES, Surfaces, scene_surfaces
@@ -57,6 +58,8 @@ class VolumeSnapshot:
     # white (with the volume's opacity) for a holdout volume, black for the others, so that
     # the holdout render's colour is the opacity the holdouts take (engine/pipeline.py).
     holdout_mask: object = None
+    # (K, 4) world planes that cut it (its Clip Empty: export/clip_planes.py), or None.
+    clip_planes: np.ndarray = None
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -175,6 +178,15 @@ def _coloured(mapping, rgb):
     return table, value_range
 
 
+def _clip_planes(obj, depsgraph):
+    """The world planes of the volume's Clip Empty as this frame places it, or None."""
+    empty = obj.original.cellcast.clip_object
+    if empty is None:
+        return None
+    empty = empty.evaluated_get(depsgraph)
+    return clip_planes(empty.matrix_world, empty.empty_display_type, empty.empty_display_size)
+
+
 def _range_key(obj):
     """What volumes sharing one automatic range have in common (volume_object/shared_maps.py),
     or None for one whose range is its own."""
@@ -229,7 +241,8 @@ def snapshot_scene(depsgraph, shaded_surfaces=False, cull_view=None):
             tf = transfer_function(obj, entry, matrix_world, _coloured(mapping, 0.0) if holdout else mapping)
             legend = None if holdout or entry.uniform else _legend(obj, mapping)
             volumes.append(VolumeSnapshot(obj.name, obj.cellcast.field, object_to_world, entry.mesh, tf, legend,
-                                          _time_label(obj, scene.frame_current), warnings))
+                                          _time_label(obj, scene.frame_current), warnings,
+                                          clip_planes=_clip_planes(obj, depsgraph)))
             made.append((obj, entry, matrix_world, mapping, holdout))
         if any(holdout for *_, holdout in made):
             volumes = [dataclasses.replace(volume, holdout_mask=transfer_function(
@@ -243,7 +256,8 @@ def snapshot_scene(depsgraph, shaded_surfaces=False, cull_view=None):
     options = render_options(scene)
     background = _background(scene)
     key = (
-        tuple((v.name, v.mesh, tuple(v.object_to_world.ravel()), v.transfer_function, v.holdout_mask) for v in volumes),
+        tuple((v.name, v.mesh, tuple(v.object_to_world.ravel()), v.transfer_function, v.holdout_mask,
+               None if v.clip_planes is None else tuple(v.clip_planes.ravel())) for v in volumes),
         surfaces.key,
         tuple(sorted(options.items())),
         background,

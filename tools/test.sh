@@ -22,6 +22,8 @@ tools/setup_blender.sh
 echo "== rustfmt --check (native/, native/fuzz/)"
 cargo fmt --check --manifest-path native/Cargo.toml
 cargo fmt --check --manifest-path native/fuzz/Cargo.toml
+echo "== clippy (native/)"
+cargo clippy --release --quiet --all-targets --features python --manifest-path native/Cargo.toml -- -D warnings
 echo "== cargo test (native/)"
 cargo test --release --quiet --manifest-path native/Cargo.toml
 tools/fuzz.sh 60

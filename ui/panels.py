@@ -194,6 +194,20 @@ class CELLCAST_PT_surfaces(EnginePanel, bpy.types.Panel):
         layout.operator("cellcast.composite_surfaces_remove")
 
 
+class CELLCAST_PT_sampling(EnginePanel, bpy.types.Panel):
+    # Where Cycles keeps its samples (Render > Sampling).
+    bl_label = "Sampling"
+    bl_context = "render"
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        settings = context.scene.cellcast
+        layout.prop(settings, "samples", text="Render")
+        layout.prop(settings, "use_adaptive_sampling")
+
+
 class CELLCAST_PT_film(EnginePanel, bpy.types.Panel):
     # Where Cycles and EEVEE keep Transparent; Blender has no generic Film panel to reuse
     # (none lists 'BLENDER_RENDER' in 4.2, 5.0 or 5.1).
@@ -205,6 +219,7 @@ class CELLCAST_PT_film(EnginePanel, bpy.types.Panel):
         layout = self.layout
         layout.use_property_split = True
         layout.use_property_decorate = False
+        layout.prop(context.scene.render, "filter_size")
         layout.prop(context.scene.render, "film_transparent", text="Transparent")
 
 
@@ -292,6 +307,16 @@ class CELLCAST_PT_volume(VolumePanel, bpy.types.Panel):
         if settings.q_filepath or getattr(format_of(settings.filepath), "reader", None) == "plot3d":
             layout.prop(settings, "q_filepath")
         full_width(layout).prop(settings, "split_tets")
+
+
+class CELLCAST_PT_clip(VolumePanel, bpy.types.Panel):
+    bl_label = "Clip"
+    bl_parent_id = "CELLCAST_PT_volume"
+    bl_options = {'DEFAULT_CLOSED'}
+
+    def draw(self, context):
+        layout = split_layout(self.layout)
+        layout.prop(context.object.cellcast, "clip_object")
 
 
 class CELLCAST_PT_field(VolumePanel, bpy.types.Panel):
@@ -432,6 +457,7 @@ class CELLCAST_PT_legend(VolumePanel, bpy.types.Panel):
 
 classes = (
     CELLCAST_PT_render,
+    CELLCAST_PT_sampling,
     CELLCAST_PT_surfaces,
     CELLCAST_PT_film,
     CELLCAST_PT_passes,
@@ -441,6 +467,7 @@ classes = (
     # Animation and Custom Properties (Blender orders those last: bl_order 999 and 1000).
     CELLCAST_PT_volume,
     CELLCAST_PT_field,
+    CELLCAST_PT_clip,
     CELLCAST_PT_density,
     CELLCAST_MT_transfer_function_presets,
     CELLCAST_PT_transfer_function,

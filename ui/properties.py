@@ -261,6 +261,15 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
         default=DEFAULT_RELATIVE_DENSITY, min=0.0, soft_max=100.0,
         update=_tag_object,
     )
+    clip_object: PointerProperty(
+        name="Clip",
+        description="An Empty that cuts this volume exactly: a Cube Empty keeps what lies inside its cube, any other "
+                    "keeps the side of its local XY plane away from its local Z axis (what a Single Arrow points "
+                    "away from)",
+        type=bpy.types.Object,
+        poll=lambda _settings, obj: obj.type == 'EMPTY',
+        update=_tag_object,
+    )
     # On for every volume: a picture of a field whose colours nobody can read is not a
     # result, and a scientist publishing it needs the legend far more often than not.
     show_legend: BoolProperty(
@@ -442,6 +451,19 @@ class CellcastRenderSettings(bpy.types.PropertyGroup):
         name="Opacity Threshold",
         description="Stop a ray once its accumulated opacity reaches this (early ray termination; 1 disables it)",
         default=0.99, min=0.01, max=1.0,
+    )
+    samples: IntProperty(
+        name="Samples",
+        description="Rays per pixel of a final render under the pixel filter (Film > Filter Size), and through the "
+                    "camera's lens when it has depth of field; 1 (the default, the fastest) casts one ray through each "
+                    "pixel centre. With adaptive sampling only the pixels at edges take them (the viewport casts one)",
+        default=1, min=1, max=4096, soft_max=256,
+    )
+    use_adaptive_sampling: BoolProperty(
+        name="Adaptive Sampling",
+        description="Cast the samples only where a first ray per pixel shows edges (silhouettes, steep gradients, "
+                    "where surfaces cut the volume); elsewhere one ray per pixel. Depth of field samples every pixel",
+        default=True,
     )
     # Set by the "Composite over Surfaces" operator (ops/surface_composite.py), and what it
     # changed, so that its undo operator restores the scene as it was.

@@ -5,7 +5,8 @@
 //! nothing of Blender: its only front end is the Python module in `python.rs`.
 //!
 //! The modules are private; what callers use is re-exported below. Where to look:
-//! - the grid: `mesh` (built from `cell_types`, `cells`, `use_set`, `face_neighbors`);
+//! - the grid: `mesh` (built from the caller's `mesh_input`, only the cells some view reaches
+//!   (`view_culling`), with `cell_types`, `cells`, `use_set`, `face_neighbors`);
 //! - the view: `camera` makes each `ray`; `ray_triangle` is the exact test every method uses;
 //! - the medium: `transfer` (the transfer function, on a `scalar_scale`), `integration` and `preintegration`
 //!   (a segment's colour), `compositing` (front to back along a ray);
@@ -14,6 +15,9 @@
 //! - a render: `render` (options, dispatch, statistics) over a `scene` per volume, through
 //!   the tile loop of `output`, watched through `progress`; several volumes along a ray
 //!   are integrated together by `mixing`;
+//! - cuts: `clip_planes` (planes and boxes that cut chosen volumes, per ray an interval);
+//! - several rays per pixel: `sampling` (anti-aliasing under the `pixel_filter`, depth of
+//!   field through a thin lens), each sample a view of the `camera`;
 //! - opaque surfaces: `surface_depth` finds where pixel rays meet triangles, and
 //!   `stop_depth` ends the rays there.
 
@@ -26,6 +30,7 @@ mod cell_interpolation;
 mod cell_segment;
 mod cell_types;
 mod cells;
+mod clip_planes;
 mod compositing;
 mod entry_lists;
 mod error;
@@ -34,17 +39,20 @@ mod face_source;
 mod geometry;
 mod integration;
 mod mesh;
+mod mesh_input;
 mod methods;
 mod mixing;
 mod opacity;
 mod output;
 mod pixel_coverage;
+mod pixel_filter;
 mod point_location;
 mod preintegration;
 mod progress;
 mod ray;
 mod ray_triangle;
 mod render;
+mod sampling;
 mod scalar_scale;
 mod scene;
 mod stop_depth;
@@ -61,13 +69,16 @@ mod python;
 
 pub use camera::{Camera, Projection};
 pub use cell_types::CellType;
+pub use clip_planes::Plane;
 pub use error::{InputError, Result};
 pub use integration::{Integration, Interpolation};
-pub use mesh::{CellInput, FlatCells, Mesh, MeshOptions, PointInput, ScalarInput};
+pub use mesh::{FlatCells, Mesh, MeshOptions, ScalarInput};
+pub use mesh_input::{CellInput, PointInput};
 pub use methods::Method;
 pub use output::{Image, RenderStats, VolumeStats};
 pub use progress::{watch, Progress};
 pub use render::{render, render_scene, MethodCache, RenderOptions, SceneVolume};
+pub use sampling::{render_sampled, Lens, Sampled, Sampling, Surfaces};
 pub use scalar_scale::ScalarScale;
 pub use stop_depth::StopDepth;
 pub use storage::Adopted;

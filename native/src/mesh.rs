@@ -13,35 +13,13 @@ use crate::cells::Cells;
 use crate::error::{InputError, Result};
 use crate::face_neighbors::{BoundaryFace, FaceNeighbors, Facing};
 use crate::geometry::{cross, dot, norm, orient3d, sub, Vec3};
+use crate::mesh_input::{CellInput, PointInput};
 use crate::storage::{Adopted, Storage};
 use crate::use_set::UseSet;
 use crate::view_culling::{self, kept_values, Kept};
 use rayon::prelude::*;
 use std::sync::OnceLock;
 use std::time::Instant;
-
-/// Points as the caller gives them, not yet checked.
-pub enum PointInput<'a> {
-    /// x, y, z of every point, one point after another: copied.
-    Flat(&'a [f64]),
-    /// The caller's points, read in place.
-    Adopted(Adopted<Vec3>),
-}
-
-/// Cells as the caller gives them, indices not yet checked.
-pub enum CellInput<'a> {
-    /// Every cell of one type: `conn.len()` is a multiple of its vertex count.
-    Uniform { kind: CellType, conn: &'a [i64] },
-    /// Every cell of one type, the caller's connectivity read in place (copied only if a
-    /// cell needs mirroring, see `orient_cells`).
-    Adopted { kind: CellType, conn: Adopted<u32> },
-    /// VTK-style mixed list: `offsets` (M+1) into the flat `conn`, and VTK type ids.
-    Mixed {
-        conn: &'a [i64],
-        types: &'a [i64],
-        offsets: &'a [i64],
-    },
-}
 
 /// What to do with cells of zero volume (all vertices on a plane, a line or a point).
 /// Real grids have them: structured CFD grids often collapse a row of points onto an axis

@@ -203,7 +203,7 @@ impl PreintegrationTable {
 /// The longest length node, over `base`: 2^((LENGTHS - 1) / 2).
 const LONGEST: f64 = (1u64 << ((LENGTHS - 1) / 2)) as f64 * std::f64::consts::SQRT_2;
 const _: () = assert!(
-    LENGTHS % 2 == 0,
+    LENGTHS.is_multiple_of(2),
     "LONGEST takes the last node half an octave above a power of two"
 );
 

@@ -976,7 +976,8 @@ pub(crate) mod tests {
     use super::*;
     use crate::camera::{Camera, Projection};
     use crate::integration::Integration;
-    use crate::mesh::{CellInput, MeshOptions, ScalarInput};
+    use crate::mesh::{MeshOptions, ScalarInput};
+    use crate::mesh_input::CellInput;
     use crate::transfer::TransferFunction;
 
     /// A 2 x 2 x 2 lattice of cubes, six tetrahedra each around its main diagonal: a ray
@@ -1095,8 +1096,8 @@ pub(crate) mod tests {
     /// entry, with the entry's edge values as the step into the cell leaves them (through
     /// the test of the same triangle) and with none known: the tetrahedron step's exit is
     /// the chord's, bit for bit. `faces` makes the face source of a camera.
-    pub(crate) fn assert_tetra_step_is_the_chord<'m, S: FaceSource>(
-        mesh: &'m Mesh,
+    pub(crate) fn assert_tetra_step_is_the_chord<S: FaceSource>(
+        mesh: &Mesh,
         faces: impl Fn(&Camera) -> S,
     ) {
         let tf = TransferFunction::new(&[[1.0, 1.0, 1.0, 1.0]], (0.0, 1.0), 1.0).unwrap();

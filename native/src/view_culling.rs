@@ -26,7 +26,7 @@ use crate::camera::{Camera, Projection};
 use crate::cell_types::CellType;
 use crate::cells::Cells;
 use crate::geometry::{l1, Vec3};
-use crate::mesh::CellInput;
+use crate::mesh_input::CellInput;
 use crate::storage::Storage;
 use rayon::prelude::*;
 
