@@ -22,7 +22,9 @@ def missing_numpy():
     except ImportError as error:
         python = f"Python {sys.version_info.major}.{sys.version_info.minor}, {sys.executable}"
         commands = "; ".join(f"{family}: {command}" for family, command in NUMPY_PACKAGES)
-        return (f"Add-on Cellcast needs numpy, which this Blender's Python ({python}) does not have ({error}). "
-                f"Blender's official builds bring numpy; a Linux distribution's Blender runs on the system's "
-                f"Python: install the distribution's numpy package ({commands}), then restart Blender")
+        return (
+            f"Add-on Cellcast needs numpy, which this Blender's Python ({python}) does not have ({error}). "
+            f"Blender's official builds bring numpy; a Linux distribution's Blender runs on the system's "
+            f"Python: install the distribution's numpy package ({commands}), then restart Blender"
+        )
     return None

@@ -18,7 +18,7 @@ class SceneError(Exception):
 def short_message(text, limit=STATUS_CHARACTERS):
     """`text` for one line: each path as its file name, cut to `limit` characters."""
     text = _PATH.sub(r"\1", text)
-    return text if len(text) <= limit else text[:limit - 1].rstrip() + "…"
+    return text if len(text) <= limit else text[: limit - 1].rstrip() + "…"
 
 
 def byte_size(count):

@@ -78,7 +78,9 @@ def settings(mesh) -> list[tuple[str, str, str | None]]:
     they share its integration code, so their errors differ only where their traversal
     and interpolation do)."""
     default = core_default_integration()
-    rows = [("eme", i, "faces") for i in cellcast_core.INTEGRATIONS] + [(m, default, None) for m in RAY_CASTERS if m != "eme"]
+    rows = [("eme", i, "faces") for i in cellcast_core.INTEGRATIONS] + [
+        (m, default, None) for m in RAY_CASTERS if m != "eme"
+    ]
     if set(mesh.info()["cells_by_type"]) != {"tetra"}:
         # Tetrahedra interpolate linearly either way; Bunyk takes only tetrahedra.
         rows = [r for r in rows if not tetrahedra_only(r[0])] + [("eme", i, "cell") for i in cellcast_core.INTEGRATIONS]
@@ -93,8 +95,10 @@ def vtk_window(dataset: str, size: int, window: int, data_dir: str) -> dict:
     view = oblique_camera(volume.points, size)
     vtk = vtk_peer.import_vtk()
     peer = vtk_peer.Peer(PEER)
-    peer.set_data(vtk_peer.unstructured_grid(vtk, **volume.core_mesh_args(spec.field)),
-                  vtk_peer.volume_property(vtk, **semi_transparent_tf(volume.points, volume.field(spec.field)[0])))  # fmt: skip
+    peer.set_data(
+        vtk_peer.unstructured_grid(vtk, **volume.core_mesh_args(spec.field)),
+        vtk_peer.volume_property(vtk, **semi_transparent_tf(volume.points, volume.field(spec.field)[0])),
+    )
     args = (view["cam_to_world"], view["projection"], size, size, view["frame"])
     peer.render(*args)  # cold: builds VTK's structures
     times, image = [], None
@@ -115,8 +119,9 @@ def vtk_reference(mesh, tf, view: dict, size: int, window: int):
     shifted = dict(view, frame=(left - half[0], right - half[0], bottom - half[1], top - half[1]))
     x0, y0, x1, y1 = window_region(size, window)
     region = (x0 - 1, y0 - 1, x1 + 1, y1 + 1)
-    samples = cellcast_core.render(mesh, cellcast_core.Camera(**shifted, region=region), tf, integration="exact",
-                                   opacity_threshold=1.0).rgba  # fmt: skip
+    samples = cellcast_core.render(
+        mesh, cellcast_core.Camera(**shifted, region=region), tf, integration="exact", opacity_threshold=1.0
+    ).rgba
     full = np.zeros((size, size, 4))
     full[region[1] : region[3], region[0] : region[2]] = samples
     displayed = np.stack([vtk_peer.as_displayed(full[..., c]) for c in range(4)], axis=-1)
@@ -142,29 +147,58 @@ def measure(dataset: str, size: int, window: int, repeat: int, data: Path, with_
     def add(method, integration, interpolation, render_s, error):
         # The core's default for this method: its default rule and interpolation (on
         # tetrahedra every interpolation is the same linear one).
-        default = method in default_interpolation and integration == default_integration and (
-            only_tets or interpolation == default_interpolation[method])
-        rows.append(dict(dataset=dataset, title=spec.title, size=size, window=window, method=method,
-                         integration=integration, interpolation=interpolation, default=default, render_s=render_s,
-                         error=error, reference_s=reference_s))  # fmt: skip
-        print(f"{dataset:10s} {method:11s} {integration:13s} {interpolation:5s}{' (default)' if default else ' ' * 10} "
-              f"{render_s:7.3f} s  max {error['max_abs']:.2e}  rms {error['rms']:.2e}", flush=True)
+        default = (
+            method in default_interpolation
+            and integration == default_integration
+            and (only_tets or interpolation == default_interpolation[method])
+        )
+        rows.append(
+            dict(
+                dataset=dataset,
+                title=spec.title,
+                size=size,
+                window=window,
+                method=method,
+                integration=integration,
+                interpolation=interpolation,
+                default=default,
+                render_s=render_s,
+                error=error,
+                reference_s=reference_s,
+            )
+        )
+        print(
+            f"{dataset:10s} {method:11s} {integration:13s} {interpolation:5s}{' (default)' if default else ' ' * 10} "
+            f"{render_s:7.3f} s  max {error['max_abs']:.2e}  rms {error['rms']:.2e}",
+            flush=True,
+        )
 
     for method, integration, interpolation in settings(mesh):
         options = dict(method=method, integration=integration, opacity_threshold=1.0)
         if interpolation is not None:
             options["interpolation"] = interpolation
         windowed = cellcast_core.render(mesh, cellcast_core.Camera(**view, region=region), tf, **options)
-        times = [cellcast_core.render(mesh, cellcast_core.Camera(**view), tf, **options).stats["render_s"] for _ in range(repeat)]
+        times = [
+            cellcast_core.render(mesh, cellcast_core.Camera(**view), tf, **options).stats["render_s"]
+            for _ in range(repeat)
+        ]
         # The interpolation the render used, as it reports it (the method's own default for None).
-        add(method, integration, windowed.stats["interpolation"], statistics.median(times), image_error(windowed.rgba, reference.rgba))
+        add(
+            method,
+            integration,
+            windowed.stats["interpolation"],
+            statistics.median(times),
+            image_error(windowed.rgba, reference.rgba),
+        )
     if with_peer:
         peer = run_isolated(vtk_window, dataset=dataset, size=size, window=window, data_dir=str(data))
         if "error" in peer:
             print(f"{dataset:10s} {PEER}: {peer['error']}", file=sys.stderr)
         else:
             # The window's outermost pixels blend samples outside the reference's window.
-            error = image_error(np.asarray(peer["rgba"])[1:-1, 1:-1], vtk_reference(mesh, tf, view, size, window)[1:-1, 1:-1])
+            error = image_error(
+                np.asarray(peer["rgba"])[1:-1, 1:-1], vtk_reference(mesh, tf, view, size, window)[1:-1, 1:-1]
+            )
             add(PEER, "VTK default", "faces" if only_tets else "split to tets", peer["render_s"], error)
     return rows
 
@@ -175,15 +209,20 @@ def pick_rule(rows: list[dict]) -> dict:
     mine = [r for r in rows if r["method"] == "eme" and r["interpolation"] == "faces" and r["title"] in paper]
     rules = {}
     for r in mine:
-        rule = rules.setdefault(r["integration"], dict(integration=r["integration"], render_s=0.0, max_error=0.0, datasets=0))
+        rule = rules.setdefault(
+            r["integration"], dict(integration=r["integration"], render_s=0.0, max_error=0.0, datasets=0)
+        )
         rule["render_s"] += r["render_s"]
         rule["max_error"] = max(rule["max_error"], r["error"]["max_abs"])
         rule["datasets"] += 1
     ranked = sorted(rules.values(), key=lambda rule: rule["render_s"])
     passing = [rule for rule in ranked if rule["max_error"] < CRITERION]
-    return dict(criterion="the fastest integration whose max error stays under 1/255 on the paper datasets",
-                datasets=sorted({r["title"] for r in mine}), rules=ranked,
-                picked=passing[0]["integration"] if passing else None)  # fmt: skip
+    return dict(
+        criterion="the fastest integration whose max error stays under 1/255 on the paper datasets",
+        datasets=sorted({r["title"] for r in mine}),
+        rules=ranked,
+        picked=passing[0]["integration"] if passing else None,
+    )
 
 
 def run(datasets, size: int, window: int, repeat: int, data: Path, with_peer: bool = True) -> dict:
@@ -191,9 +230,16 @@ def run(datasets, size: int, window: int, repeat: int, data: Path, with_peer: bo
     for name, why in skipped.items():
         print(f"accuracy: skipping {name}: {why}", file=sys.stderr)
     rows = [row for name in names for row in measure(name, size, window, repeat, data, with_peer)]
-    return dict(size=size, window=window, repeat=repeat, rows=rows, skipped=skipped, rule=pick_rule(rows),
-                core_default=core_default_integration(),
-                core_default_interpolation={m: core_default_interpolation(m) for m in RAY_CASTERS})  # fmt: skip
+    return dict(
+        size=size,
+        window=window,
+        repeat=repeat,
+        rows=rows,
+        skipped=skipped,
+        rule=pick_rule(rows),
+        core_default=core_default_integration(),
+        core_default_interpolation={m: core_default_interpolation(m) for m in RAY_CASTERS},
+    )
 
 
 def main(argv=None) -> int:

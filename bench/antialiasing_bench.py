@@ -62,8 +62,10 @@ def report(name, volumes, camera, args) -> None:
     _, reference = render(args.reference, False)
     _, centre = render(1, True)
     edges = np.abs(reference.rgba - centre.rgba).max(axis=-1) > 2 / 255
-    print(f"\nBlunt Fin {WIDTH}x{HEIGHT}, {name}, EME, {args.threads} threads; reference: {args.reference} uniform "
-          f"samples; {edges.sum():,} edge pixels ({edges.mean():.1%})\n")
+    print(
+        f"\nBlunt Fin {WIDTH}x{HEIGHT}, {name}, EME, {args.threads} threads; reference: {args.reference} uniform "
+        f"samples; {edges.sum():,} edge pixels ({edges.mean():.1%})\n"
+    )
     print("| samples | sampling | time (s) | rays per pixel | mean error | mean error at edges | largest error |")
     print("|---:|---|---:|---:|---:|---:|---:|")
     for samples in SAMPLES:
@@ -71,8 +73,10 @@ def report(name, volumes, camera, args) -> None:
             seconds, result = render(samples, adaptive)
             error = np.abs(result.rgba - reference.rgba).max(axis=-1) * 255
             label = "one ray" if samples == 1 else ("adaptive" if adaptive else "uniform")
-            print(f"| {samples} | {label} | {seconds:.2f} | {result.stats['rays'] / (WIDTH * HEIGHT):.2f} | "
-                  f"{error.mean():.2f} | {error[edges].mean():.2f} | {error.max():.1f} |")
+            print(
+                f"| {samples} | {label} | {seconds:.2f} | {result.stats['rays'] / (WIDTH * HEIGHT):.2f} | "
+                f"{error.mean():.2f} | {error[edges].mean():.2f} | {error.max():.1f} |"
+            )
 
 
 if __name__ == "__main__":

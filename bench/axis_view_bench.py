@@ -71,7 +71,9 @@ def grid_arrays(kind: str, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def ramp() -> cc.TransferFunction:
     """A 16-entry ramp over the field's range [-1, 2], thin enough to see through the grid."""
-    table = np.column_stack([np.linspace(0, 1, 16), np.linspace(1, 0, 16), np.full(16, 0.3), np.linspace(0.01, 0.12, 16)])
+    table = np.column_stack(
+        [np.linspace(0, 1, 16), np.linspace(1, 0, 16), np.full(16, 0.3), np.linspace(0.01, 0.12, 16)]
+    )
     return cc.TransferFunction(table, (-1.0, 2.0))
 
 
@@ -117,8 +119,16 @@ def reference_view(name: str) -> str:
     return "oblique persp" if name.endswith("persp") else "oblique ortho"
 
 
-def measure(kind: str, n: int, size: int, repeat: int, methods: list[str], threads: int, clock: str = "wall",
-            interpolation: str | None = None) -> dict:
+def measure(
+    kind: str,
+    n: int,
+    size: int,
+    repeat: int,
+    methods: list[str],
+    threads: int,
+    clock: str = "wall",
+    interpolation: str | None = None,
+) -> dict:
     """Every view of one grid at one size with each method, repeats interleaved (a slow
     spell of the machine then hits every view alike); runs in a child process."""
     points, cells, field = grid_arrays(kind, n)
@@ -132,12 +142,18 @@ def measure(kind: str, n: int, size: int, repeat: int, methods: list[str], threa
             for name, camera in cameras.items():
                 cpu = time.process_time()
                 # Each method's default for an interpolation it does not take (ZSweep: the faces' only).
-                how = dict(interpolation=interpolation) if interpolation in CAPABILITIES[method]["interpolations"] else {}
+                how = (
+                    dict(interpolation=interpolation) if interpolation in CAPABILITIES[method]["interpolations"] else {}
+                )
                 result = cc.render(mesh, camera, tf, method=method, threads=threads, opacity_threshold=1.0, **how)
                 cpu = time.process_time() - cpu
                 times[method, name].append(cpu if clock == "cpu" else result.stats["render_s"])
-                stats[method, name] = dict(cell_steps=result.stats["cell_steps"], degenerate_events=result.stats["degenerate_events"],
-                                           failed_pixels=result.stats["failed_pixels"], alpha=float(result.rgba[..., 3].mean()))  # fmt: skip
+                stats[method, name] = dict(
+                    cell_steps=result.stats["cell_steps"],
+                    degenerate_events=result.stats["degenerate_events"],
+                    failed_pixels=result.stats["failed_pixels"],
+                    alpha=float(result.rgba[..., 3].mean()),
+                )
     rows = []
     zsweep = {name: statistics.median(times["zsweep", name]) for name in cameras} if "zsweep" in methods else {}
     for method in methods:
@@ -146,18 +162,33 @@ def measure(kind: str, n: int, size: int, repeat: int, methods: list[str], threa
             ref = reference_view(name)
             base = statistics.median(times[method, ref])
             per_step = (median / stats[method, name]["cell_steps"]) / (base / stats[method, ref]["cell_steps"])
-            rows.append(dict(grid=kind, n=n, size=size, method=method, view=name, time_s=median, times=times[method, name],
-                             vs_oblique=median / base, vs_oblique_per_step=per_step,
-                             vs_zsweep=median / zsweep[name] if zsweep else None, **stats[method, name]))  # fmt: skip
+            rows.append(
+                dict(
+                    grid=kind,
+                    n=n,
+                    size=size,
+                    method=method,
+                    view=name,
+                    time_s=median,
+                    times=times[method, name],
+                    vs_oblique=median / base,
+                    vs_oblique_per_step=per_step,
+                    vs_zsweep=median / zsweep[name] if zsweep else None,
+                    **stats[method, name],
+                )
+            )
     return dict(rows=rows)
 
 
 def print_rows(rows: list[dict]) -> None:
     for r in rows:
         zsweep = f", x{r['vs_zsweep']:5.2f} of ZSweep's" if r.get("vs_zsweep") and r["method"] != "zsweep" else ""
-        print(f"axis-views {r['grid']:7s} {r['n']}^3 {r['size']:4d}^2 {r['method']:6s} {r['view']:24s} {r['time_s']:7.3f} s "
-              f"x{r['vs_oblique']:5.2f} of oblique (x{r['vs_oblique_per_step']:5.2f} per step{zsweep})  steps {r['cell_steps']:9d}  "
-              f"degenerate {r['degenerate_events']:7d}  failed {r['failed_pixels']}", flush=True)  # fmt: skip
+        print(
+            f"axis-views {r['grid']:7s} {r['n']}^3 {r['size']:4d}^2 {r['method']:6s} {r['view']:24s} {r['time_s']:7.3f} s "
+            f"x{r['vs_oblique']:5.2f} of oblique (x{r['vs_oblique_per_step']:5.2f} per step{zsweep})  steps {r['cell_steps']:9d}  "
+            f"degenerate {r['degenerate_events']:7d}  failed {r['failed_pixels']}",
+            flush=True,
+        )
 
 
 def worst(rows: list[dict], method: str = "eme") -> float | None:
@@ -166,13 +197,30 @@ def worst(rows: list[dict], method: str = "eme") -> float | None:
     return max(ratios, default=None)
 
 
-def run(grids=GRIDS, n: int = 30, sizes=(256, 512), repeat: int = 5, methods=METHODS, threads: int = 0, clock: str = "wall",
-        interpolation: str | None = None) -> dict:
+def run(
+    grids=GRIDS,
+    n: int = 30,
+    sizes=(256, 512),
+    repeat: int = 5,
+    methods=METHODS,
+    threads: int = 0,
+    clock: str = "wall",
+    interpolation: str | None = None,
+) -> dict:
     rows = []
     for size in sizes:
         for kind in grids:
-            done = run_isolated(measure, kind=kind, n=n, size=size, repeat=repeat, methods=list(methods), threads=threads, clock=clock,
-                                interpolation=interpolation)
+            done = run_isolated(
+                measure,
+                kind=kind,
+                n=n,
+                size=size,
+                repeat=repeat,
+                methods=list(methods),
+                threads=threads,
+                clock=clock,
+                interpolation=interpolation,
+            )
             if "error" in done:
                 print(f"axis-views {kind} {size}: ERROR {done['error']}", flush=True)
                 continue
@@ -181,8 +229,17 @@ def run(grids=GRIDS, n: int = 30, sizes=(256, 512), repeat: int = 5, methods=MET
     ratio = worst(rows)
     if ratio is not None:
         print(f"axis-views: EME's worst axis/oblique ratio {ratio:.2f} (target <= {TARGET})", flush=True)
-    return dict(n=n, sizes=list(sizes), repeat=repeat, threads=threads, clock=clock, interpolation=interpolation, target=TARGET,
-                worst_eme_ratio=ratio, rows=rows)
+    return dict(
+        n=n,
+        sizes=list(sizes),
+        repeat=repeat,
+        threads=threads,
+        clock=clock,
+        interpolation=interpolation,
+        target=TARGET,
+        worst_eme_ratio=ratio,
+        rows=rows,
+    )
 
 
 def main(argv=None) -> int:
@@ -192,18 +249,27 @@ def main(argv=None) -> int:
     parser.add_argument("--size", type=int, nargs="+", default=[256, 512], help="image sides")
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--threads", type=int, default=0, help="render threads, 0 = all cores")
-    parser.add_argument("--clock", choices=("wall", "cpu"), default="wall",
-                        help="time a render by its wall clock (stats render_s) or by the process's CPU time, "
-                             "steadier on a loaded machine (with --threads 1)")
-    parser.add_argument("--interpolation", choices=("faces", "cell"),
-                        help="EME's interpolation (default: the core's own default for it); ZSweep takes faces")
+    parser.add_argument(
+        "--clock",
+        choices=("wall", "cpu"),
+        default="wall",
+        help="time a render by its wall clock (stats render_s) or by the process's CPU time, "
+        "steadier on a loaded machine (with --threads 1)",
+    )
+    parser.add_argument(
+        "--interpolation",
+        choices=("faces", "cell"),
+        help="EME's interpolation (default: the core's own default for it); ZSweep takes faces",
+    )
     parser.add_argument("--grids", nargs="+", choices=GRIDS, default=list(GRIDS))
     parser.add_argument("--methods", nargs="+", choices=cc.METHODS, default=list(METHODS))
     parser.add_argument("--out", type=Path, default=Path("/tmp/axis_view_bench.json"))
     args = parser.parse_args(argv)
     if args.quick:
         args.n, args.size, args.repeat = 14, [128], 3
-    results = run(args.grids, args.n, args.size, args.repeat, args.methods, args.threads, args.clock, args.interpolation)
+    results = run(
+        args.grids, args.n, args.size, args.repeat, args.methods, args.threads, args.clock, args.interpolation
+    )
     results["machine"] = machine_info(args.threads)
     args.out.write_text(json.dumps(results, indent=1))
     return 0

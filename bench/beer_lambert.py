@@ -39,8 +39,10 @@ def views():
     centre = np.full(3, SIDE / 2)
     eye = centre + 3.0 * SIDE * np.array([0.83, -0.47, 0.61])
     half = 0.9 * SIDE
-    return [("perspective", (look_at(eye, centre), "perspective", SIZE, SIZE, (-0.3, 0.3, -0.3, 0.3))),
-            ("orthographic", (look_at(eye, centre), "orthographic", SIZE, SIZE, (-half, half, -half, half)))]  # fmt: skip
+    return [
+        ("perspective", (look_at(eye, centre), "perspective", SIZE, SIZE, (-0.3, 0.3, -0.3, 0.3))),
+        ("orthographic", (look_at(eye, centre), "orthographic", SIZE, SIZE, (-half, half, -half, half))),
+    ]
 
 
 def inside_by(mask: np.ndarray, margin: int) -> np.ndarray:
@@ -48,8 +50,13 @@ def inside_by(mask: np.ndarray, margin: int) -> np.ndarray:
     kept = mask.copy()
     for _ in range(margin):
         padded = np.pad(kept, 1)
-        kept = np.logical_and.reduce([padded[1 + dy : padded.shape[0] - 1 + dy, 1 + dx : padded.shape[1] - 1 + dx]
-                                      for dy in (-1, 0, 1) for dx in (-1, 0, 1)])  # fmt: skip
+        kept = np.logical_and.reduce(
+            [
+                padded[1 + dy : padded.shape[0] - 1 + dy, 1 + dx : padded.shape[1] - 1 + dx]
+                for dy in (-1, 0, 1)
+                for dx in (-1, 0, 1)
+            ]
+        )
     return kept
 
 
@@ -71,10 +78,19 @@ def measure(method: str, depths: list[float]) -> dict:
             inside = inside_by(expected > 0, 2)
             alpha_error = np.abs(rgba[..., 3] - expected)[inside]
             colour_error = np.abs(rgba[..., :3] - expected[..., None] * np.array(EMISSION))[inside]
-            rows.append(dict(method=method, view=name, optical_depth=depth, pixels=int(inside.sum()),
-                             alpha_max=float(expected[inside].max()),
-                             median=float(np.median(alpha_error)), p99=float(np.percentile(alpha_error, 99)),
-                             max=float(alpha_error.max()), colour_max=float(colour_error.max())))  # fmt: skip
+            rows.append(
+                dict(
+                    method=method,
+                    view=name,
+                    optical_depth=depth,
+                    pixels=int(inside.sum()),
+                    alpha_max=float(expected[inside].max()),
+                    median=float(np.median(alpha_error)),
+                    p99=float(np.percentile(alpha_error, 99)),
+                    max=float(alpha_error.max()),
+                    colour_max=float(colour_error.max()),
+                )
+            )
     return dict(rows=rows)
 
 
@@ -87,8 +103,11 @@ def run(methods=METHODS, depths=OPTICAL_DEPTHS) -> dict:
         if "error" in r:
             print(f"beer-lambert {r['method']:11s} ERROR {r['error']}")
         else:
-            print(f"beer-lambert {r['method']:11s} {r['view']:12s} depth {r['optical_depth']:4.2f}  alpha error median "
-                  f"{r['median']:.1e} p99 {r['p99']:.1e} max {r['max']:.1e}  colour max {r['colour_max']:.1e}", flush=True)
+            print(
+                f"beer-lambert {r['method']:11s} {r['view']:12s} depth {r['optical_depth']:4.2f}  alpha error median "
+                f"{r['median']:.1e} p99 {r['p99']:.1e} max {r['max']:.1e}  colour max {r['colour_max']:.1e}",
+                flush=True,
+            )
     return dict(side=SIDE, emission=EMISSION, size=SIZE, depths=list(depths), rows=rows)
 
 

@@ -42,8 +42,10 @@ def threads_text(results: dict) -> str:
 
 def caption(results: dict) -> str:
     m = results["machine"]
-    return (f"{m['cpu']}, {m['cores']} cores, {m['memory_gb']} GiB; {threads_text(results)}; "
-            f"{results['mode']} run, command: {results['command']}")  # fmt: skip
+    return (
+        f"{m['cpu']}, {m['cores']} cores, {m['memory_gb']} GiB; {threads_text(results)}; "
+        f"{results['mode']} run, command: {results['command']}"
+    )
 
 
 def _finish(fig, results: dict, path: Path, right: float = 1.0) -> None:
@@ -91,7 +93,9 @@ def _lines(ax, cases: list[dict], x_key: str, y, error_bars: bool = False) -> No
         if error_bars:
             low = [v - c["render_s"]["min"] for v, c in zip(ys, mine)]
             high = [c["render_s"]["max"] - v for v, c in zip(ys, mine)]
-            ax.errorbar(xs, ys, yerr=[low, high], color=colour, linestyle=style, marker="o", ms=3, label=label, capsize=2)
+            ax.errorbar(
+                xs, ys, yerr=[low, high], color=colour, linestyle=style, marker="o", ms=3, label=label, capsize=2
+            )
         else:
             ax.plot(xs, ys, color=colour, linestyle=style, marker="o", ms=3, label=label)
 
@@ -123,8 +127,9 @@ def memory_vs_size(results: dict, path: Path) -> None:
             _plain_log_y(ax)
     axes[0, 0].legend(fontsize=7)
     axes[1, 0].legend(fontsize=7)
-    fig.suptitle("Memory against image size: the core's count of its structures (top), the process's peak (bottom)",
-                 fontsize=10)  # fmt: skip
+    fig.suptitle(
+        "Memory against image size: the core's count of its structures (top), the process's peak (bottom)", fontsize=10
+    )
     _finish(fig, results, path)
 
 
@@ -164,28 +169,64 @@ def speed_vs_accuracy(results: dict, path: Path) -> None:
         for row in mine:
             _, colour, _ = STYLE[row["method"]]
             hollow = row["interpolation"] == "cell"
-            ax.scatter(row["render_s"], max(row["error"]["max_abs"], 1e-9), marker=MARKERS[row["integration"]],
-                       color=colour, facecolors="none" if hollow else colour, s=30)  # fmt: skip
+            ax.scatter(
+                row["render_s"],
+                max(row["error"]["max_abs"], 1e-9),
+                marker=MARKERS[row["integration"]],
+                color=colour,
+                facecolors="none" if hollow else colour,
+                s=30,
+            )
             if row.get("default"):
-                ax.scatter(row["render_s"], max(row["error"]["max_abs"], 1e-9), marker="o", s=140,
-                           facecolors="none", edgecolors="k", linewidths=0.8)  # fmt: skip
+                ax.scatter(
+                    row["render_s"],
+                    max(row["error"]["max_abs"], 1e-9),
+                    marker="o",
+                    s=140,
+                    facecolors="none",
+                    edgecolors="k",
+                    linewidths=0.8,
+                )
         front = pareto_front([(r["render_s"], max(r["error"]["max_abs"], 1e-9)) for r in mine])
         ax.step(*zip(*front), where="post", color="grey", alpha=0.6, linewidth=1)
         ax.axhline(1 / 255, color="grey", linestyle=":")
-        ax.set(xscale="log", yscale="log", title=title, xlabel=f"render s at {mine[0]['size']}² (median)",
-               ylabel="max error vs reference")  # fmt: skip
+        ax.set(
+            xscale="log",
+            yscale="log",
+            title=title,
+            xlabel=f"render s at {mine[0]['size']}² (median)",
+            ylabel="max error vs reference",
+        )
         ax.xaxis.set_major_formatter(PLAIN)
         ax.xaxis.set_minor_formatter(PLAIN)
         ax.tick_params(axis="x", which="minor", labelsize=6)
-    handles = [plt.Line2D([], [], color=STYLE[m][1], marker="o", linestyle="", label=STYLE[m][0])
-               for m in dict.fromkeys(r["method"] for r in rows)]
-    handles += [plt.Line2D([], [], color="k", marker=mk, linestyle="", fillstyle="none" if i == "VTK default" else "full",
-                           label=i) for i, mk in MARKERS.items() if any(r["integration"] == i for r in rows)]
-    handles += [plt.Line2D([], [], color="k", marker="o", fillstyle="none", linestyle="", label="hollow: cell interpolation"),
-                plt.Line2D([], [], color="k", marker="o", markersize=11, fillstyle="none", linestyle="", linewidth=0.8,
-                           label="ringed: the core's default"),
-                plt.Line2D([], [], color="grey", label="Pareto front"),
-                plt.Line2D([], [], color="grey", linestyle=":", label="1/255")]  # fmt: skip
+    handles = [
+        plt.Line2D([], [], color=STYLE[m][1], marker="o", linestyle="", label=STYLE[m][0])
+        for m in dict.fromkeys(r["method"] for r in rows)
+    ]
+    handles += [
+        plt.Line2D(
+            [], [], color="k", marker=mk, linestyle="", fillstyle="none" if i == "VTK default" else "full", label=i
+        )
+        for i, mk in MARKERS.items()
+        if any(r["integration"] == i for r in rows)
+    ]
+    handles += [
+        plt.Line2D([], [], color="k", marker="o", fillstyle="none", linestyle="", label="hollow: cell interpolation"),
+        plt.Line2D(
+            [],
+            [],
+            color="k",
+            marker="o",
+            markersize=11,
+            fillstyle="none",
+            linestyle="",
+            linewidth=0.8,
+            label="ringed: the core's default",
+        ),
+        plt.Line2D([], [], color="grey", label="Pareto front"),
+        plt.Line2D([], [], color="grey", linestyle=":", label="1/255"),
+    ]
     fig.legend(handles=handles, fontsize=7, loc="center right")
     fig.suptitle("Speed against accuracy: one point per method and integration setting", fontsize=11)
     _finish(fig, results, path, right=0.82)
@@ -194,16 +235,27 @@ def speed_vs_accuracy(results: dict, path: Path) -> None:
 def failures(results: dict, path: Path) -> None:
     degenerate = [s for s in results["degenerate"]["summary"] if not s.get("error")]
     stress = results["stress"]
-    totals = {m: sum(row[m]["wrong"] for row in stress["table"].values() if m in row and "error" not in row[m])
-              for m in stress["methods"]}  # fmt: skip
+    totals = {
+        m: sum(row[m]["wrong"] for row in stress["table"].values() if m in row and "error" not in row[m])
+        for m in stress["methods"]
+    }
     fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.4))
-    for ax, counts, title in ((left, {s["method"]: s["wrong"] for s in degenerate}, "Degenerate axis-aligned views"),
-                              (right, totals, f"Stress cases ({len(stress['table'])}), all views")):  # fmt: skip
+    for ax, counts, title in (
+        (left, {s["method"]: s["wrong"] for s in degenerate}, "Degenerate axis-aligned views"),
+        (right, totals, f"Stress cases ({len(stress['table'])}), all views"),
+    ):
         names = list(counts)
-        bars = ax.bar([STYLE[n][0] for n in names], [max(counts[n], 0.5) for n in names], color=[STYLE[n][1] for n in names])
+        bars = ax.bar(
+            [STYLE[n][0] for n in names], [max(counts[n], 0.5) for n in names], color=[STYLE[n][1] for n in names]
+        )
         for bar, name in zip(bars, names):
-            ax.annotate(f"{counts[name]:,}", (bar.get_x() + bar.get_width() / 2, bar.get_height()),
-                        ha="center", va="bottom", fontsize=7)  # fmt: skip
+            ax.annotate(
+                f"{counts[name]:,}",
+                (bar.get_x() + bar.get_width() / 2, bar.get_height()),
+                ha="center",
+                va="bottom",
+                fontsize=7,
+            )
         ax.set(yscale="log", title=title, ylabel="wrong or lost pixels")
         ax.tick_params(axis="x", labelrotation=30, labelsize=7)
     fig.suptitle("Failed or wrong pixels per method and peer (off by more than 1/255, VTK 2/255)", fontsize=11)

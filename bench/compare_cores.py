@@ -77,8 +77,10 @@ def compare(a: Path, b: Path, tolerance: float) -> int:
         cells = int((first[f"{case}/cells"] != second[f"{case}/cells"]).sum())
         bad = colour > tolerance or failed > 0
         broken += bad
-        print(f"{'BROKEN ' if bad else ''}{case}: colour {colour:.2e}, depth {depth:.2e}, "
-              f"{failed} pixels failed differently, {cells} pixels with another cell")  # fmt: skip
+        print(
+            f"{'BROKEN ' if bad else ''}{case}: colour {colour:.2e}, depth {depth:.2e}, "
+            f"{failed} pixels failed differently, {cells} pixels with another cell"
+        )
     for key in sorted(k for k in second.files if "/eme/" in k and k.endswith("/rgba")):
         me = key.replace("/eme/", "/me/")
         if not np.array_equal(second[key], second[me]):

@@ -36,14 +36,13 @@ import statistics
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import cellcast_core
 import numpy as np
 
 from bench import vtk_peer
-from bench.datasets import DATASETS, GENERATED_DATASETS
+from bench.datasets import DATASETS
 from bench.compare_cores import scales
 from bench.measure import REPO, machine_info, peak_rss_mb, reset_peak_rss, run_isolated
 from bench.scene import oblique_camera, semi_transparent_tf
@@ -88,10 +87,17 @@ def side_by_side(dataset: str, size: int, rounds: int, threads: int, data: str) 
         times[PEER].append(peer.render(*frame)[1])
     median = {m: statistics.median(t) for m, t in times.items()}
     eme = stats["eme"]
-    return dict(dataset=dataset, title=spec.title, size=size, rounds=rounds, threads=eme["threads"],
-                cells=int(volume.n_cells), render_s=median,
-                bytes_total={m: stats[m]["bytes_total"] for m in OURS},
-                eme_steps_per_s_per_thread=eme["cell_steps"] / median["eme"] / eme["threads"])  # fmt: skip
+    return dict(
+        dataset=dataset,
+        title=spec.title,
+        size=size,
+        rounds=rounds,
+        threads=eme["threads"],
+        cells=int(volume.n_cells),
+        render_s=median,
+        bytes_total={m: stats[m]["bytes_total"] for m in OURS},
+        eme_steps_per_s_per_thread=eme["cell_steps"] / median["eme"] / eme["threads"],
+    )
 
 
 def build_and_bytes(dataset: str, rounds: int) -> dict:
@@ -109,9 +115,15 @@ def build_and_bytes(dataset: str, rounds: int) -> dict:
     tf = cellcast_core.TransferFunction(**semi_transparent_tf(volume.points, volume.field(spec.field)[0]))
     camera = cellcast_core.Camera(**oblique_camera(volume.points, 64))
     stats = cellcast_core.render(cellcast_core.Mesh(**mesh_args), camera, tf, method="eme").stats
-    return dict(dataset=dataset, cells=int(volume.n_cells), threads=stats["threads"], build_s=statistics.median(builds),
-                bytes_total=stats["bytes_total"], bytes_without_image_and_table=stats["bytes_total"]
-                - sum(v for k, v in stats["bytes"].items() if k in ("image", "transfer_function")))  # fmt: skip
+    return dict(
+        dataset=dataset,
+        cells=int(volume.n_cells),
+        threads=stats["threads"],
+        build_s=statistics.median(builds),
+        bytes_total=stats["bytes_total"],
+        bytes_without_image_and_table=stats["bytes_total"]
+        - sum(v for k, v in stats["bytes"].items() if k in ("image", "transfer_function")),
+    )
 
 
 def _cube_tets(side: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -128,7 +140,9 @@ def _cube_tets(side: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     tets = np.empty((5 * len(hexes), 4), dtype=np.uint32)
     slab = (side - 1) ** 2
     for start in range(0, len(hexes), slab):
-        tets[5 * start:5 * (start + slab)] = split_hexes_into_five_tets(hexes[start:start + slab], odd[start:start + slab])
+        tets[5 * start : 5 * (start + slab)] = split_hexes_into_five_tets(
+            hexes[start : start + slab], odd[start : start + slab]
+        )
     del hexes, odd
     return points, tets, scalars
 
@@ -141,9 +155,16 @@ def large_mesh(side: int, size: int) -> dict:
     tf = cellcast_core.TransferFunction(**semi_transparent_tf(points, scalars))
     stats = cellcast_core.render(mesh, cellcast_core.Camera(**oblique_camera(points, size)), tf, method="eme").stats
     input_bytes = points.nbytes + tets.nbytes + scalars.nbytes
-    return dict(cells=len(tets), build_s=stats["build_s"], render_s=stats["render_s"], threads=stats["threads"],
-                bytes_total=stats["bytes_total"], input_bytes=input_bytes, rss_inputs_mb=rss_inputs,
-                peak_rss_mb=peak_rss_mb())  # fmt: skip
+    return dict(
+        cells=len(tets),
+        build_s=stats["build_s"],
+        render_s=stats["render_s"],
+        threads=stats["threads"],
+        bytes_total=stats["bytes_total"],
+        input_bytes=input_bytes,
+        rss_inputs_mb=rss_inputs,
+        peak_rss_mb=peak_rss_mb(),
+    )
 
 
 def colormap_tf(tf_args: dict) -> dict:
@@ -163,14 +184,19 @@ def new_transfer_function(dataset: str, rounds: int, data: str) -> dict:
     volume, spec, view, tf_args = _scene(dataset, 64, data)
     mesh = cellcast_core.Mesh(**volume.core_mesh_args(spec.field), flat_cells="keep")
     camera = cellcast_core.Camera(**view, region=(32, 32, 33, 33))
-    cases = {f"{table} {scale}": make(args) for scale, args in scales(tf_args).items()
-             for table, make in (("benchmark", dict), ("viridis", colormap_tf))}  # fmt: skip
+    cases = {
+        f"{table} {scale}": make(args)
+        for scale, args in scales(tf_args).items()
+        for table, make in (("benchmark", dict), ("viridis", colormap_tf))
+    }
     out = {}
     for label, args in cases.items():
         seconds = []
         for _ in range(rounds):
             tf = cellcast_core.TransferFunction(**args)
-            cold, warm = (cellcast_core.render(mesh, camera, tf, method="eme", threads=1).stats["render_s"] for _ in "cw")
+            cold, warm = (
+                cellcast_core.render(mesh, camera, tf, method="eme", threads=1).stats["render_s"] for _ in "cw"
+            )
             seconds.append(cold - warm)
         out[label] = statistics.median(seconds)
     return dict(dataset=dataset, rounds=rounds, seconds=out)
@@ -184,7 +210,9 @@ def thread_speedup(dataset: str, size: int, rounds: int, data: str) -> dict:
     times = {1: [], 2: []}
     for _ in range(rounds):
         for threads in times:
-            times[threads].append(cellcast_core.render(mesh, camera, tf, method="eme", threads=threads).stats["render_s"])
+            times[threads].append(
+                cellcast_core.render(mesh, camera, tf, method="eme", threads=threads).stats["render_s"]
+            )
     median = {t: statistics.median(v) for t, v in times.items()}
     return dict(dataset=dataset, size=size, rounds=rounds, render_s=median, speedup=median[1] / median[2])
 
@@ -216,14 +244,36 @@ def build_core(out: Path, commit: str | None = None) -> Path:
         archive = subprocess.run(["git", "archive", commit, "native"], cwd=REPO, capture_output=True, check=True).stdout
         subprocess.run(["tar", "-x", "-C", str(source)], input=archive, check=True)
         native = source / "native"
-    env = dict(os.environ, CARGO_PROFILE_RELEASE_DEBUG="line-tables-only", CARGO_PROFILE_RELEASE_STRIP="none",
-               CARGO_TARGET_DIR=str(out / "target"))  # fmt: skip
+    env = dict(
+        os.environ,
+        CARGO_PROFILE_RELEASE_DEBUG="line-tables-only",
+        CARGO_PROFILE_RELEASE_STRIP="none",
+        CARGO_TARGET_DIR=str(out / "target"),
+    )
     maturin = Path(sys.executable).with_name("maturin")
     shutil.rmtree(out / "wheel", ignore_errors=True)
-    subprocess.run([str(maturin), "build", "--release", "--quiet", "-m", str(native / "Cargo.toml"), "-o", str(out / "wheel")],
-                   env=env, check=True, capture_output=True)  # fmt: skip
-    subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--upgrade", "--target",
-                    str(out / "site"), *map(str, (out / "wheel").glob("*.whl"))], check=True, capture_output=True)  # fmt: skip
+    subprocess.run(
+        [str(maturin), "build", "--release", "--quiet", "-m", str(native / "Cargo.toml"), "-o", str(out / "wheel")],
+        env=env,
+        check=True,
+        capture_output=True,
+    )
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--no-deps",
+            "--upgrade",
+            "--target",
+            str(out / "site"),
+            *map(str, (out / "wheel").glob("*.whl")),
+        ],
+        check=True,
+        capture_output=True,
+    )
     return out / "site"
 
 
@@ -233,10 +283,18 @@ def _instructions(site: Path, tmp: Path, **script) -> dict[str, int]:
     path = tmp / "profile.py"
     path.write_text(PROFILE_SCRIPT.format(**script))
     out = tmp / "callgrind.out"
-    subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", sys.executable, str(path)],
-                   env=dict(os.environ, PYTHONPATH=os.pathsep.join([str(site), str(REPO)])), check=True, capture_output=True)  # fmt: skip
-    text = subprocess.run(["callgrind_annotate", "--inclusive=no", "--threshold=100", "--auto=no", str(out)],
-                          capture_output=True, text=True, check=True).stdout  # fmt: skip
+    subprocess.run(
+        ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", sys.executable, str(path)],
+        env=dict(os.environ, PYTHONPATH=os.pathsep.join([str(site), str(REPO)])),
+        check=True,
+        capture_output=True,
+    )
+    text = subprocess.run(
+        ["callgrind_annotate", "--inclusive=no", "--threshold=100", "--auto=no", str(out)],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
     counts: dict[str, int] = {}
     for line in text.splitlines():
         if (match := _ANNOTATED.match(line)) and "PROGRAM TOTALS" not in line:
@@ -260,8 +318,9 @@ def profile(dataset: str, size: int, data: str, top: int = 12) -> dict:
     render = {key: n - setup.get(key, 0) for key, n in both.items() if n > setup.get(key, 0)}
     total = sum(render.values())
     entries = sorted(render.items(), key=lambda kv: -kv[1])[:top]
-    return dict(dataset=dataset, size=size, instructions=total,
-                entries=[dict(where=key, share=n / total) for key, n in entries])  # fmt: skip
+    return dict(
+        dataset=dataset, size=size, instructions=total, entries=[dict(where=key, share=n / total) for key, n in entries]
+    )
 
 
 def _short(name: str) -> str:
@@ -280,23 +339,48 @@ def _short(name: str) -> str:
 QUICK = dict(datasets=("bluntfin",), sizes=(256,), rounds=1, grids=("grid-1e5",), large_side=None, profile_size=0)
 
 
-def run(datasets=("bluntfin", "combustion", "oxygen"), sizes=(512, 1024), rounds=3, threads=2,
-        grids=("grid-1e6", "grid-1e7"), large_side=273, profile_size=256, data=None, baseline_commit=None) -> dict:  # fmt: skip
+def run(
+    datasets=("bluntfin", "combustion", "oxygen"),
+    sizes=(512, 1024),
+    rounds=3,
+    threads=2,
+    grids=("grid-1e6", "grid-1e7"),
+    large_side=273,
+    profile_size=256,
+    data=None,
+    baseline_commit=None,
+) -> dict:
     """Every measurement above, each in a fresh process. `large_side` None skips the 10^8
     mesh (273 points a side: 100.6 million tetrahedra), `profile_size` 0 the profile.
     `baseline_commit` (the core before a change) is built and measured too, each
     measurement right after the installed core's, so that both see the same machine; its
     results go under "baseline"."""
     data = str(data or data_dir())
-    jobs = [("side_by_side", f"{d} {s}²", side_by_side, dict(dataset=d, size=s, rounds=rounds, threads=threads, data=data))
-            for d in datasets for s in sizes]  # fmt: skip
+    jobs = [
+        ("side_by_side", f"{d} {s}²", side_by_side, dict(dataset=d, size=s, rounds=rounds, threads=threads, data=data))
+        for d in datasets
+        for s in sizes
+    ]
     jobs += [("builds", g, build_and_bytes, dict(dataset=g, rounds=rounds)) for g in grids]
     if large_side:
         jobs.append(("large_mesh", f"{5 * (large_side - 1) ** 3:,} tets", large_mesh, dict(side=large_side, size=256)))
-    jobs.append(("transfer_function", "new transfer function", new_transfer_function,
-                 dict(dataset=datasets[0], rounds=rounds, data=data)))  # fmt: skip
-    jobs += [("thread_speedup", f"threads {d} {sizes[-1]}²", thread_speedup, dict(dataset=d, size=sizes[-1], rounds=rounds,
-                                                                                data=data)) for d in datasets]  # fmt: skip
+    jobs.append(
+        (
+            "transfer_function",
+            "new transfer function",
+            new_transfer_function,
+            dict(dataset=datasets[0], rounds=rounds, data=data),
+        )
+    )
+    jobs += [
+        (
+            "thread_speedup",
+            f"threads {d} {sizes[-1]}²",
+            thread_speedup,
+            dict(dataset=d, size=sizes[-1], rounds=rounds, data=data),
+        )
+        for d in datasets
+    ]
     with tempfile.TemporaryDirectory() as tmp:
         cores = {"now": None}
         if baseline_commit:
@@ -331,7 +415,9 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="as tools/bench.sh --quick measures it")
     parser.add_argument("--out", type=Path, default=Path("/tmp/core_targets.json"))
-    parser.add_argument("--baseline-commit", help="also build and measure the core of this commit, beside the installed one")
+    parser.add_argument(
+        "--baseline-commit", help="also build and measure the core of this commit, beside the installed one"
+    )
     args = parser.parse_args(argv)
     kwargs = dict(QUICK if args.quick else {}, baseline_commit=args.baseline_commit)
     command = "python -m bench.core_targets_bench " + " ".join(argv if argv is not None else sys.argv[1:])

@@ -63,21 +63,57 @@ ROWS = (
     Row("EME time / VTK ray-cast mapper time", _time_ratio("eme", "vtk-raycast"), 0.25, True, "{:.2f}"),
     Row("EME time / our Bunyk time", _time_ratio("eme", "bunyk"), 1.0, True, "{:.2f}"),
     Row("ME time / our Bunyk time", _time_ratio("me", "bunyk"), 1.0, True, "{:.2f}"),
-    Row("EME cell steps per second per core", lambda p: _side(p, lambda c: c["eme_steps_per_s_per_thread"] / 1e6), 25,
-        False, "{:.1f} M"),
-    Row("EME structures per tetrahedron, all in (bytes_total / cells), 10^6–10^8 tets",
-        lambda p: _per_tet(p, lambda m: m["bytes_total"] / m["cells"]), 32, True, "{:.0f} B"),
-    Row("ME structures / Bunyk structures", lambda p: _side(p, lambda c: c["bytes_total"]["me"] / c["bytes_total"]["bunyk"]),
-        0.6, True, "{:.2f}"),
-    Row("mesh build per tetrahedron (build_s / cells)", lambda p: _per_tet(p, lambda m: 1e9 * m["build_s"] / m["cells"]),
-        100, True, "{:.0f} ns"),
-    Row("peak memory of a process building and rendering 10^8 tets, over its structures",
-        lambda p: [p["large_mesh"]["peak_rss_mb"] * MIB / p["large_mesh"]["bytes_total"]] if "cells" in p.get("large_mesh", {}) else [],
-        1.3, True, "{:.2f}×"),
-    Row("a new transfer function before the first pixel (the benchmark's and Viridis, linear and log)",
-        lambda p: [1e3 * s for s in p["transfer_function"]["seconds"].values()] if "seconds" in p.get("transfer_function", {}) else [],
-        30, True, "{:.0f} ms"),
-)  # fmt: skip
+    Row(
+        "EME cell steps per second per core",
+        lambda p: _side(p, lambda c: c["eme_steps_per_s_per_thread"] / 1e6),
+        25,
+        False,
+        "{:.1f} M",
+    ),
+    Row(
+        "EME structures per tetrahedron, all in (bytes_total / cells), 10^6–10^8 tets",
+        lambda p: _per_tet(p, lambda m: m["bytes_total"] / m["cells"]),
+        32,
+        True,
+        "{:.0f} B",
+    ),
+    Row(
+        "ME structures / Bunyk structures",
+        lambda p: _side(p, lambda c: c["bytes_total"]["me"] / c["bytes_total"]["bunyk"]),
+        0.6,
+        True,
+        "{:.2f}",
+    ),
+    Row(
+        "mesh build per tetrahedron (build_s / cells)",
+        lambda p: _per_tet(p, lambda m: 1e9 * m["build_s"] / m["cells"]),
+        100,
+        True,
+        "{:.0f} ns",
+    ),
+    Row(
+        "peak memory of a process building and rendering 10^8 tets, over its structures",
+        lambda p: (
+            [p["large_mesh"]["peak_rss_mb"] * MIB / p["large_mesh"]["bytes_total"]]
+            if "cells" in p.get("large_mesh", {})
+            else []
+        ),
+        1.3,
+        True,
+        "{:.2f}×",
+    ),
+    Row(
+        "a new transfer function before the first pixel (the benchmark's and Viridis, linear and log)",
+        lambda p: (
+            [1e3 * s for s in p["transfer_function"]["seconds"].values()]
+            if "seconds" in p.get("transfer_function", {})
+            else []
+        ),
+        30,
+        True,
+        "{:.0f} ms",
+    ),
+)
 
 
 def targets_table(now: dict | None, commit: str | None) -> str:
@@ -91,8 +127,10 @@ def targets_table(now: dict | None, commit: str | None) -> str:
     for row in ROWS:
         old, new = (row.values(then) if then else []), row.values(now)
         sign = "≤" if row.at_most else "≥"
-        lines.append(f"| {row.label} | {row.text(old)} | {row.text(new)} | {sign} {row.unit.format(row.target)} | "
-                     f"{row.verdict(new)} |")  # fmt: skip
+        lines.append(
+            f"| {row.label} | {row.text(old)} | {row.text(new)} | {sign} {row.unit.format(row.target)} | "
+            f"{row.verdict(new)} |"
+        )
     return head + "\n".join(lines)
 
 
@@ -100,17 +138,21 @@ def large_mesh_line(now: dict | None) -> str:
     mesh = (now or {}).get("large_mesh") or {}
     if "cells" not in mesh:
         return "*The 10^8-tetrahedron mesh was not measured in this run.*"
-    return (f"{mesh['cells']:,} tetrahedra: build {mesh['build_s']:.1f} s, render (256², {mesh['threads']} threads) "
-            f"{mesh['render_s']:.1f} s, structures {mesh['bytes_total'] / 2**30:.2f} GiB, the caller's arrays "
-            f"{mesh['input_bytes'] / 2**30:.2f} GiB, peak RSS of the process {mesh['peak_rss_mb'] / 1024:.2f} GiB.")  # fmt: skip
+    return (
+        f"{mesh['cells']:,} tetrahedra: build {mesh['build_s']:.1f} s, render (256², {mesh['threads']} threads) "
+        f"{mesh['render_s']:.1f} s, structures {mesh['bytes_total'] / 2**30:.2f} GiB, the caller's arrays "
+        f"{mesh['input_bytes'] / 2**30:.2f} GiB, peak RSS of the process {mesh['peak_rss_mb'] / 1024:.2f} GiB."
+    )
 
 
 def profile_table(now: dict | None) -> str:
     profile = (now or {}).get("profile") or {}
     if "entries" not in profile:
         return f"*No profile in this run ({profile.get('error', 'not run')}).*"
-    head = (f"EME on {profile['dataset']} at {profile['size']}², one thread, {profile['instructions'] / 1e9:.2f} billion "
-            f"instructions in the render:\n\n| share of the render's instructions | function (with what is inlined into it) |\n|---|---|\n")  # fmt: skip
+    head = (
+        f"EME on {profile['dataset']} at {profile['size']}², one thread, {profile['instructions'] / 1e9:.2f} billion "
+        f"instructions in the render:\n\n| share of the render's instructions | function (with what is inlined into it) |\n|---|---|\n"
+    )
     return head + "\n".join(f"| {100 * e['share']:.1f}% | `{e['where']}` |" for e in profile["entries"])
 
 
@@ -118,6 +160,11 @@ def speedup_line(now: dict | None) -> str:
     runs = [r for r in (now or {}).get("thread_speedup", []) if "speedup" in r]
     if not runs:
         return "*The thread speed-up was not measured in this run.*"
-    return "EME from 1 to 2 threads: " + ", ".join(
-        f"{r['dataset']} {r['size']}² {r['speedup']:.2f}× ({r['render_s']['1']:.2f} s → {r['render_s']['2']:.2f} s)"
-        for r in runs) + "."  # fmt: skip
+    return (
+        "EME from 1 to 2 threads: "
+        + ", ".join(
+            f"{r['dataset']} {r['size']}² {r['speedup']:.2f}× ({r['render_s']['1']:.2f} s → {r['render_s']['2']:.2f} s)"
+            for r in runs
+        )
+        + "."
+    )

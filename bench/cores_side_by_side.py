@@ -30,7 +30,9 @@ def load_core(folder: Path):
     name stays `cellcast_core`, which its init function needs; sys.modules keeps none)."""
     path = next((folder / "cellcast_core").glob("cellcast_core*.so"))
     loader = importlib.machinery.ExtensionFileLoader("cellcast_core", str(path))
-    module = importlib.util.module_from_spec(importlib.util.spec_from_file_location("cellcast_core", path, loader=loader))
+    module = importlib.util.module_from_spec(
+        importlib.util.spec_from_file_location("cellcast_core", path, loader=loader)
+    )
     loader.exec_module(module)
     sys.modules.pop("cellcast_core", None)
     return module
@@ -60,8 +62,12 @@ def measure(cores: dict, dataset: str, size: int, threads: list[int], rounds: in
     out = dict(dataset=dataset, size=size, method=method, rounds=rounds)
     for name in cores:
         median = {t: statistics.median(times[name, t]) for t in threads}
-        out[name] = dict(image=scenes[name][4], median_s=median, fastest_s={t: min(times[name, t]) for t in threads},
-                         speedup=median[threads[0]] / median[threads[-1]])  # fmt: skip
+        out[name] = dict(
+            image=scenes[name][4],
+            median_s=median,
+            fastest_s={t: min(times[name, t]) for t in threads},
+            speedup=median[threads[0]] / median[threads[-1]],
+        )
     return out
 
 

@@ -75,9 +75,11 @@ def main() -> None:
         culled_bytes = sum(info["bytes"].values())
         a, b = (cc.render(m, camera, tf, method="eme") for m in (whole, culled))
         same = all(np.array_equal(x, y) for x, y in [(a.rgba, b.rgba), (a.depth, b.depth), (a.cells, b.cells)])
-        print(f"| {name} | {info['cells']:,} | {info['cells'] / cells:.3f} | {culled_bytes / 2**20:.1f} | "
-              f"{culled_bytes / whole_bytes:.3f} | {culled_s:.3f} | {culled_s / whole_s:.3f} | "
-              f"{'bit-identical' if same else 'DIFFER'} |")
+        print(
+            f"| {name} | {info['cells']:,} | {info['cells'] / cells:.3f} | {culled_bytes / 2**20:.1f} | "
+            f"{culled_bytes / whole_bytes:.3f} | {culled_s:.3f} | {culled_s / whole_s:.3f} | "
+            f"{'bit-identical' if same else 'DIFFER'} |"
+        )
         culled = None
 
 

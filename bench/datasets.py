@@ -38,27 +38,39 @@ def _plot3d(xyz: str) -> Callable[[Path], VolumeData]:
 
 
 PAPER_DATASETS = {
-    "bluntfin": Dataset("Blunt Fin", ("paper/bluntfinxyz.bin", "paper/bluntfinq.bin"), "density",
-                        _plot3d("paper/bluntfinxyz.bin")),
-    "combustion": Dataset("Combustion Chamber", ("paper/combxyz.bin", "paper/combq.bin"), "density",
-                          _plot3d("paper/combxyz.bin")),
-    "oxygen": Dataset("Oxygen Post", ("paper/postxyz.bin", "paper/postq.bin"), "velocity_magnitude",
-                      _plot3d("paper/postxyz.bin")),
-    "spx": Dataset("SPX (refined twice)", ("paper/spx.vtk",), "scalars",
-                   lambda data_dir: refine_tets(read_volume(data_dir / "paper/spx.vtk"), levels=2)),
+    "bluntfin": Dataset(
+        "Blunt Fin", ("paper/bluntfinxyz.bin", "paper/bluntfinq.bin"), "density", _plot3d("paper/bluntfinxyz.bin")
+    ),
+    "combustion": Dataset(
+        "Combustion Chamber", ("paper/combxyz.bin", "paper/combq.bin"), "density", _plot3d("paper/combxyz.bin")
+    ),
+    "oxygen": Dataset(
+        "Oxygen Post", ("paper/postxyz.bin", "paper/postq.bin"), "velocity_magnitude", _plot3d("paper/postxyz.bin")
+    ),
+    "spx": Dataset(
+        "SPX (refined twice)",
+        ("paper/spx.vtk",),
+        "scalars",
+        lambda data_dir: refine_tets(read_volume(data_dir / "paper/spx.vtk"), levels=2),
+    ),
     "delta": Dataset("Delta Wing (stand-in)", (), "vorticity", lambda data_dir: delta_wing_standin()),
-}  # fmt: skip
+}
 
 
 def _generated_grid(side: int) -> Dataset:
-    return Dataset(f"generated grid {side}³ ({5 * (side - 1) ** 3:,} tets)", (), "vorticity",
-                   lambda data_dir: delta_wing_standin((side, side, side)))  # fmt: skip
+    return Dataset(
+        f"generated grid {side}³ ({5 * (side - 1) ** 3:,} tets)",
+        (),
+        "vorticity",
+        lambda data_dir: delta_wing_standin((side, side, side)),
+    )
 
 
 REAL_DATASETS = {
-    "fire": Dataset("Room fire (hexahedra)", ("real/fire_ug.vtu",), "t",
-                    lambda data_dir: read_volume(data_dir / "real/fire_ug.vtu")),
-}  # fmt: skip
+    "fire": Dataset(
+        "Room fire (hexahedra)", ("real/fire_ug.vtu",), "t", lambda data_dir: read_volume(data_dir / "real/fire_ug.vtu")
+    ),
+}
 # Points per side for about 10^k cells: 5 (side - 1)^3 tetrahedra.
 _SIDES = {f"grid-{label}": round((float(label) / 5) ** (1 / 3)) + 1 for label in ("1e4", "1e5", "1e6", "1e7")}
 GENERATED_CELLS = {name: 5 * (side - 1) ** 3 for name, side in _SIDES.items()}
@@ -66,8 +78,15 @@ GENERATED_DATASETS = {name: _generated_grid(side) for name, side in _SIDES.items
 DATASETS = {**PAPER_DATASETS, **REAL_DATASETS, **GENERATED_DATASETS}
 # Cells of each dataset as loaded (Table 1 for the paper's, which the readers reproduce),
 # to plan which methods run on it before loading it.
-CELLS = {"bluntfin": 187_395, "combustion": 215_040, "oxygen": 513_375, "spx": 827_904, "delta": 1_005_675,
-         "fire": 10_462, **GENERATED_CELLS}  # fmt: skip
+CELLS = {
+    "bluntfin": 187_395,
+    "combustion": 215_040,
+    "oxygen": 513_375,
+    "spx": 827_904,
+    "delta": 1_005_675,
+    "fire": 10_462,
+    **GENERATED_CELLS,
+}
 TETRAHEDRAL = set(DATASETS) - set(REAL_DATASETS)  # the others need methods that take any cell
 
 

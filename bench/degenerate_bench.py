@@ -51,8 +51,12 @@ def views(n: int) -> list[tuple[str, tuple]]:
         cam = axis_view(axis, 1.0, n + 5.0, np.zeros(3))
         for where, shift in (("centres", -pixel / 2), ("corners", 0.0)):
             lo = -1.0 + shift
-            found.append((f"axis {axis} orthographic, pixel {where} on the lattice",
-                          (cam, "orthographic", count, count, (lo, lo + count * pixel, lo, lo + count * pixel))))
+            found.append(
+                (
+                    f"axis {axis} orthographic, pixel {where} on the lattice",
+                    (cam, "orthographic", count, count, (lo, lo + count * pixel, lo, lo + count * pixel)),
+                )
+            )
         # Perspective from a lattice point on the block's axis: pixel directions on
         # multiples of 1/64, the centre row and column in face planes.
         centre = np.full(3, n / 2.0)
@@ -62,16 +66,25 @@ def views(n: int) -> list[tuple[str, tuple]]:
         cam = axis_view(axis, 1.0, n + 5.0, centre)
         for where, shift in (("centres", -step / 2), ("corners", 0.0)):
             lo = -(count // 2) * step + shift
-            found.append((f"axis {axis} perspective, pixel {where} on the lattice",
-                          (cam, "perspective", count, count, (lo, lo + count * step, lo, lo + count * step))))
-    return found  # fmt: skip
+            found.append(
+                (
+                    f"axis {axis} perspective, pixel {where} on the lattice",
+                    (cam, "perspective", count, count, (lo, lo + count * step, lo, lo + count * step)),
+                )
+            )
+    return found
 
 
 def flat_around(expected: np.ndarray) -> np.ndarray:
     """Pixels whose 3x3 neighbourhood of answers spans less than FLAT."""
     padded = np.pad(expected, 1, mode="edge")
-    shifted = np.stack([padded[1 + dy : padded.shape[0] - 1 + dy, 1 + dx : padded.shape[1] - 1 + dx]
-                        for dy in (-1, 0, 1) for dx in (-1, 0, 1)])  # fmt: skip
+    shifted = np.stack(
+        [
+            padded[1 + dy : padded.shape[0] - 1 + dy, 1 + dx : padded.shape[1] - 1 + dx]
+            for dy in (-1, 0, 1)
+            for dx in (-1, 0, 1)
+        ]
+    )
     return shifted.max(axis=0) - shifted.min(axis=0) < FLAT
 
 
@@ -80,9 +93,13 @@ def judge(alpha, expected, ambiguous, failed, quantum) -> dict:
     error = np.abs(alpha - expected)
     wrong = (judged & (error > TOLERANCE + quantum)) | failed
     footprint = judged & (expected > 0)
-    return dict(judged=int(judged.sum()), wrong=int(wrong.sum()), failed=int(failed.sum()),
-                max_error=float(error[judged].max(initial=0.0)),
-                levels=int(np.unique(np.round(alpha[footprint] * 255)).size))  # fmt: skip
+    return dict(
+        judged=int(judged.sum()),
+        wrong=int(wrong.sum()),
+        failed=int(failed.sum()),
+        max_error=float(error[judged].max(initial=0.0)),
+        levels=int(np.unique(np.round(alpha[footprint] * 255)).size),
+    )
 
 
 def measure(methods: list[str], n: int) -> list[dict]:
@@ -102,8 +119,14 @@ def measure(methods: list[str], n: int) -> list[dict]:
                 expected, ambiguous = answer(*pixel_rays(*view), view[1])
             for renderer in renderers:
                 rgba, failed, quantum = renderer.render(view)
-                rows[renderer.method].append(dict(split=split, view=name, projection=view[1],
-                                                  **judge(rgba[..., 3], expected, ambiguous, failed, quantum)))  # fmt: skip
+                rows[renderer.method].append(
+                    dict(
+                        split=split,
+                        view=name,
+                        projection=view[1],
+                        **judge(rgba[..., 3], expected, ambiguous, failed, quantum),
+                    )
+                )
     return dict(results=[dict(method=method, n=n, rows=rows[method]) for method in methods])
 
 
@@ -111,10 +134,16 @@ def summary(result: dict) -> dict:
     """Totals of one method over its views; orthographic levels: the most distinct 8-bit
     values in one footprint that should be flat."""
     rows = result.get("rows", [])
-    return dict(method=result["method"], error=result.get("error"), views=len(rows),
-                judged=sum(r["judged"] for r in rows), wrong=sum(r["wrong"] for r in rows),
-                failed=sum(r["failed"] for r in rows), max_error=max((r["max_error"] for r in rows), default=None),
-                levels=max((r["levels"] for r in rows if r["projection"] == "orthographic"), default=None))  # fmt: skip
+    return dict(
+        method=result["method"],
+        error=result.get("error"),
+        views=len(rows),
+        judged=sum(r["judged"] for r in rows),
+        wrong=sum(r["wrong"] for r in rows),
+        failed=sum(r["failed"] for r in rows),
+        max_error=max((r["max_error"] for r in rows), default=None),
+        levels=max((r["levels"] for r in rows if r["projection"] == "orthographic"), default=None),
+    )
 
 
 def run(methods=ALL_METHODS, n: int = 8) -> dict:
@@ -125,11 +154,24 @@ def run(methods=ALL_METHODS, n: int = 8) -> dict:
         done = run_isolated(measure, methods=group, n=n)
         results += [dict(method=m, error=done["error"]) for m in group] if "error" in done else done["results"]
     for s in map(summary, results):
-        print(f"degenerate {s['method']:11s} " + (f"ERROR {s['error']}" if s["error"] else
-              f"wrong {s['wrong']:6d} of {s['judged']:7d} judged, failed {s['failed']}, max error {s['max_error']:.2e}, "
-              f"flat footprint levels {s['levels']}"), flush=True)  # fmt: skip
-    return dict(n=n, splits=list(SPLITS), pixels_per_cell=PIXELS_PER_CELL, tau=TAU, results=results,
-                summary=[summary(r) for r in results])  # fmt: skip
+        print(
+            f"degenerate {s['method']:11s} "
+            + (
+                f"ERROR {s['error']}"
+                if s["error"]
+                else f"wrong {s['wrong']:6d} of {s['judged']:7d} judged, failed {s['failed']}, max error {s['max_error']:.2e}, "
+                f"flat footprint levels {s['levels']}"
+            ),
+            flush=True,
+        )
+    return dict(
+        n=n,
+        splits=list(SPLITS),
+        pixels_per_cell=PIXELS_PER_CELL,
+        tau=TAU,
+        results=results,
+        summary=[summary(r) for r in results],
+    )
 
 
 def main(argv=None) -> int:

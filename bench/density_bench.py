@@ -90,8 +90,14 @@ def measure(data: str, repeat: int, cutoff: bool) -> dict:
     for integration in INTEGRATIONS:
         for density in DENSITIES:
             tf_args = dict(table=ramp(), scalar_range=(float(t.min()), float(t.max())), density=density / diagonal)
-            rows.append(dict(part="density", integration=integration, density=density,
-                             **_time(cc, mesh, camera, tf_args, integration, repeat)))  # fmt: skip
+            rows.append(
+                dict(
+                    part="density",
+                    integration=integration,
+                    density=density,
+                    **_time(cc, mesh, camera, tf_args, integration, repeat),
+                )
+            )
             if cutoff and rows[-1]["seconds"] > CUTOFF_S:
                 break
     mesh = cc.Mesh(**fire.core_mesh_args("mfrac"))
@@ -101,8 +107,15 @@ def measure(data: str, repeat: int, cutoff: bool) -> dict:
         scales = [("linear", 0, (float(m.min()), top))] + [("log", d, (top * 10.0**-d, top)) for d in DECADES]
         for scale, decades, scalar_range in scales:
             tf_args = dict(table=ramp(), scalar_range=scalar_range, density=10.0 / diagonal, scale=scale)
-            rows.append(dict(part="log", integration=integration, scale=scale, decades=decades,
-                             **_time(cc, mesh, camera, tf_args, integration, repeat)))  # fmt: skip
+            rows.append(
+                dict(
+                    part="log",
+                    integration=integration,
+                    scale=scale,
+                    decades=decades,
+                    **_time(cc, mesh, camera, tf_args, integration, repeat),
+                )
+            )
     disk = read_volume(Path(data) / "real" / "disk_out_ref.vtu")
     mesh = cc.Mesh(**disk.core_mesh_args("Temp"))
     temp = disk.field("Temp")[0]
@@ -111,23 +124,37 @@ def measure(data: str, repeat: int, cutoff: bool) -> dict:
     for integration in INTEGRATIONS:
         for where, camera in cameras.items():
             tf_args = dict(table=ramp(), scalar_range=(float(temp.min()), float(temp.max())), density=2.0 / diagonal)
-            rows.append(dict(part="camera", integration=integration, camera=where,
-                             **_time(cc, mesh, camera, tf_args, integration, repeat)))  # fmt: skip
+            rows.append(
+                dict(
+                    part="camera",
+                    integration=integration,
+                    camera=where,
+                    **_time(cc, mesh, camera, tf_args, integration, repeat),
+                )
+            )
     return dict(rows=rows)
 
 
 def run(data=None, repeat=3, baseline_commit=None, baseline_site=None) -> dict:
     """This core's cases, and the baseline's beside them when one is given."""
     data = str(data or data_dir())
-    out = dict(size=[WIDTH, HEIGHT], repeat=repeat, threads=1, clock="cpu",
-               current=run_isolated(measure, data=data, repeat=repeat, cutoff=False))  # fmt: skip
+    out = dict(
+        size=[WIDTH, HEIGHT],
+        repeat=repeat,
+        threads=1,
+        clock="cpu",
+        current=run_isolated(measure, data=data, repeat=repeat, cutoff=False),
+    )
     if baseline_commit and not baseline_site:
         from bench.core_targets_bench import build_core
 
         baseline_site = str(build_core(Path(tempfile.mkdtemp(prefix="density-baseline-")), baseline_commit))
     if baseline_site:
-        out["baseline"] = dict(commit=baseline_commit, site=baseline_site,
-                               **run_isolated(measure, core_site=baseline_site, data=data, repeat=repeat, cutoff=True))  # fmt: skip
+        out["baseline"] = dict(
+            commit=baseline_commit,
+            site=baseline_site,
+            **run_isolated(measure, core_site=baseline_site, data=data, repeat=repeat, cutoff=True),
+        )
     return out
 
 

@@ -30,6 +30,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 
+
 def _status_mb(field: str) -> float:
     with open("/proc/self/status") as status:
         for line in status:

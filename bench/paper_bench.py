@@ -74,25 +74,43 @@ def run_case(dataset: str, method: str, size: int, repeat: int, threads: int, da
     first, info = stats[0], runs[0]["info"]
     peak = peak_rss_mb()
     return dict(
-        dataset=dataset, title=spec.title, method=method, size=size, repeat=repeat, threads=first["threads"],
-        vertices=info["vertices"], cells=info["cells"], faces=info["faces"], flat_cells=info["flat_cells"],
+        dataset=dataset,
+        title=spec.title,
+        method=method,
+        size=size,
+        repeat=repeat,
+        threads=first["threads"],
+        vertices=info["vertices"],
+        cells=info["cells"],
+        faces=info["faces"],
+        flat_cells=info["flat_cells"],
         mesh_s=runs[0]["mesh_s"],
         build_s=spread([s["build_s"] for s in stats])["median"],
-        render_s=render_s, wall_s=spread([run["wall_s"] for run in runs])["median"],
-        rays=first["rays"], cell_steps=first["cell_steps"], cell_steps_per_s=first["cell_steps"] / render_s["median"],
-        bytes=first["bytes"], bytes_total=first["bytes_total"], faces_created=first.get("faces_created"),
-        failed_pixels=first["failed_pixels"], degenerate_events=first["degenerate_events"],
+        render_s=render_s,
+        wall_s=spread([run["wall_s"] for run in runs])["median"],
+        rays=first["rays"],
+        cell_steps=first["cell_steps"],
+        cell_steps_per_s=first["cell_steps"] / render_s["median"],
+        bytes=first["bytes"],
+        bytes_total=first["bytes_total"],
+        faces_created=first.get("faces_created"),
+        failed_pixels=first["failed_pixels"],
+        degenerate_events=first["degenerate_events"],
         integration=first.get("integration"),
-        rss_after_load_mb=rss_loaded, peak_rss_mb=peak, render_rss_mb=peak - rss_loaded,
-        load_average_1min=os.getloadavg()[0], core_build=build,
-    )  # fmt: skip
+        rss_after_load_mb=rss_loaded,
+        peak_rss_mb=peak,
+        render_rss_mb=peak - rss_loaded,
+        load_average_1min=os.getloadavg()[0],
+        core_build=build,
+    )
 
 
 def measure_case(dataset: str, method: str, size: int, repeat: int, threads: int, data_dir: Path) -> dict:
     """One case in its own process: ours through run_case, VTK's through vtk_peer.run_case."""
     run = vtk_peer.run_case if method in vtk_peer.MAPPERS else run_case
-    case = run_isolated(run, dataset=dataset, method=method, size=size, repeat=repeat,
-                        threads=threads, data_dir=str(data_dir))  # fmt: skip
+    case = run_isolated(
+        run, dataset=dataset, method=method, size=size, repeat=repeat, threads=threads, data_dir=str(data_dir)
+    )
     case.setdefault("dataset", dataset)
     case.setdefault("title", DATASETS[dataset].title)
     case.setdefault("method", method)
@@ -105,8 +123,10 @@ def describe(case: dict) -> str:
     if "error" in case:
         return f"{head}  ERROR {case['error']}"
     memory = f"{case['bytes_total'] / 2**20:8.1f} MB" if case["bytes_total"] is not None else "       - MB"
-    return (f"{head}  render {case['render_s']['median']:8.3f} s  build {case['build_s']:6.3f} s  {memory}"
-            f"  failed {case['failed_pixels']}  peak RSS {case['peak_rss_mb']:.0f} MB")  # fmt: skip
+    return (
+        f"{head}  render {case['render_s']['median']:8.3f} s  build {case['build_s']:6.3f} s  {memory}"
+        f"  failed {case['failed_pixels']}  peak RSS {case['peak_rss_mb']:.0f} MB"
+    )
 
 
 def run_cases(plan, repeat: int, threads: int, data_dir: Path, on_case=None, repeat_caps=None) -> list[dict]:

@@ -40,5 +40,7 @@ class Renderer:
             rgba = self.peer.render(*view)[0]
             return rgba, np.zeros(rgba.shape[:2], bool), QUANTUM
         # Opacity threshold 1: the comparisons want the whole chord, not an early stop.
-        result = cellcast_core.render(self.mesh, cellcast_core.Camera(*view), self.tf, method=self.method, opacity_threshold=1.0)
+        result = cellcast_core.render(
+            self.mesh, cellcast_core.Camera(*view), self.tf, method=self.method, opacity_threshold=1.0
+        )
         return result.rgba, result.failed, 0.0

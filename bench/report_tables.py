@@ -15,8 +15,14 @@ from fixtures.methods import ROBUST_METHODS
 
 MIB = 2**20
 # Every method's label, in the order of the tables' rows: the paper's (ME first), then VTK's.
-LABELS = {"me": "ME", "eme": "EME", "bunyk": "BUNYK", "zsweep": "ZSWEEP",
-          "vtk-raycast": "VTK ray cast", "vtk-zsweep": "VTK ZSweep"}  # fmt: skip
+LABELS = {
+    "me": "ME",
+    "eme": "EME",
+    "bunyk": "BUNYK",
+    "zsweep": "ZSWEEP",
+    "vtk-raycast": "VTK ray cast",
+    "vtk-zsweep": "VTK ZSweep",
+}
 METHOD_ORDER = list(LABELS)
 
 
@@ -64,21 +70,30 @@ def machine_table(results: dict, threads: str) -> str:
     rows = [
         ["CPU", f"{m['cpu']}, {m['cores']} cores ({m['cores_available']} available), {m['memory_gb']} GiB RAM"],
         ["render threads", threads],
-        ["software", f"{m['os']}, Python {m['python']}, numpy {m['numpy']}, cellcast_core {m['cellcast_core']}, "
-                     f"VTK {m.get('vtk')} ({results.get('vtk_window')} off-screen)"],
+        [
+            "software",
+            f"{m['os']}, Python {m['python']}, numpy {m['numpy']}, cellcast_core {m['cellcast_core']}, "
+            f"VTK {m.get('vtk')} ({results.get('vtk_window')} off-screen)",
+        ],
         ["commit", commit],
         ["core build (hash of the extension module)", _builds(results.get("cases", []) + results.get("scaling", []))],
         ["date", m["date"]],
-        ["load average (1, 5, 15 min) at start / end",
-         f"{_loads(m.get('load_average_start'))} / {_loads(m.get('load_average_end'))}"],
+        [
+            "load average (1, 5, 15 min) at start / end",
+            f"{_loads(m.get('load_average_start'))} / {_loads(m.get('load_average_end'))}",
+        ],
         ["time per part", durations or "not recorded"],
         ["command", f"`{results['command']}`"],
-    ]  # fmt: skip
+    ]
     for rerun in results.get("reruns", []):
         r = rerun["machine"]
-        rows.append([f"re-measured: {', '.join(rerun['sections'])}",
-                     f"commit {_commit(r)}, {r['date']}, load average {_loads(r.get('load_average_start'))} / "
-                     f"{_loads(r.get('load_average_end'))}, `{rerun['command']}`"])  # fmt: skip
+        rows.append(
+            [
+                f"re-measured: {', '.join(rerun['sections'])}",
+                f"commit {_commit(r)}, {r['date']}, load average {_loads(r.get('load_average_start'))} / "
+                f"{_loads(r.get('load_average_end'))}, `{rerun['command']}`",
+            ]
+        )
     skipped = "".join(f"\n\nSkipped: {name}: {why}" for name, why in results.get("skipped", {}).items())
     return table(["", ""], rows) + skipped
 
@@ -92,22 +107,43 @@ def _dash(value, fmt: str) -> str:
 
 
 def time_tables(grouped: dict[str, list[dict]]) -> str:
-    header = ["size", "method", "threads", "build s", "render s median (min-max)", "cell steps", "M steps/s",
-              "structures MiB", "peak RSS MiB (above loaded)", "failed px", "load avg"]  # fmt: skip
+    header = [
+        "size",
+        "method",
+        "threads",
+        "build s",
+        "render s median (min-max)",
+        "cell steps",
+        "M steps/s",
+        "structures MiB",
+        "peak RSS MiB (above loaded)",
+        "failed px",
+        "load avg",
+    ]
     parts = []
     for dataset, cases in grouped.items():
         first = next((c for c in cases if c["flat_cells"] is not None), cases[0])
         rows = [
-            [f"{c['size']}²", LABELS[c["method"]], c["threads"], f"{c['build_s']:.3f}",
-             f"{c['render_s']['median']:.3f} ({c['render_s']['min']:.3f}-{c['render_s']['max']:.3f})",
-             _dash(c["cell_steps"], ","), _dash(c["cell_steps_per_s"] and c["cell_steps_per_s"] / 1e6, ".1f"),
-             mib(c["bytes_total"]), f"{c['peak_rss_mb']:.0f} ({c['render_rss_mb']:.0f})",
-             _dash(c["failed_pixels"], "d"), f"{c['load_average_1min']:.1f}"]  # fmt: skip
+            [
+                f"{c['size']}²",
+                LABELS[c["method"]],
+                c["threads"],
+                f"{c['build_s']:.3f}",
+                f"{c['render_s']['median']:.3f} ({c['render_s']['min']:.3f}-{c['render_s']['max']:.3f})",
+                _dash(c["cell_steps"], ","),
+                _dash(c["cell_steps_per_s"] and c["cell_steps_per_s"] / 1e6, ".1f"),
+                mib(c["bytes_total"]),
+                f"{c['peak_rss_mb']:.0f} ({c['render_rss_mb']:.0f})",
+                _dash(c["failed_pixels"], "d"),
+                f"{c['load_average_1min']:.1f}",
+            ]
             for c in cases
         ]
         flat = f" ({first['flat_cells']:,} flat)" if first["flat_cells"] else ""
-        title = (f"### {dataset}: {first['vertices']:,} vertices, {first['cells']:,} cells{flat}, "
-                 f"{first['repeat']} run(s) per case")  # fmt: skip
+        title = (
+            f"### {dataset}: {first['vertices']:,} vertices, {first['cells']:,} cells{flat}, "
+            f"{first['repeat']} run(s) per case"
+        )
         parts.append(title + "\n\n" + table(header, rows))
     return "\n\n".join(parts)
 
@@ -117,9 +153,12 @@ def bytes_tables(grouped: dict[str, list[dict]]) -> str:
     for dataset, cases in grouped.items():
         cases = [c for c in cases if c["bytes"] is not None]
         structures = list(dict.fromkeys(name for c in cases for name in c["bytes"]))
-        rows = [[f"{c['size']}²", LABELS[c["method"]]] + [mib(c["bytes"].get(s)) for s in structures]
-                + [f"{c['faces_created']:,}" if c.get("faces_created") is not None else "-"]
-                for c in cases]  # fmt: skip
+        rows = [
+            [f"{c['size']}²", LABELS[c["method"]]]
+            + [mib(c["bytes"].get(s)) for s in structures]
+            + [f"{c['faces_created']:,}" if c.get("faces_created") is not None else "-"]
+            for c in cases
+        ]
         header = ["size", "method"] + structures + ["faces created (ME)"]
         parts.append(f"### {dataset} (MiB; image is not in the totals)\n\n" + table(header, rows))
     return "\n\n".join(parts)
@@ -131,10 +170,12 @@ def ratios(cases: list[dict], size: int, method: str) -> list[float] | None:
     ours, bunyk, zsweep = by_key.get((method, size)), by_key.get(("bunyk", size)), by_key.get(("zsweep", size))
     if not (ours and bunyk and zsweep):
         return None
-    return [100 * ours["render_s"]["median"] / bunyk["render_s"]["median"],
-            100 * ours["render_s"]["median"] / zsweep["render_s"]["median"],
-            100 * ours["bytes_total"] / bunyk["bytes_total"],
-            100 * ours["bytes_total"] / zsweep["bytes_total"]]  # fmt: skip
+    return [
+        100 * ours["render_s"]["median"] / bunyk["render_s"]["median"],
+        100 * ours["render_s"]["median"] / zsweep["render_s"]["median"],
+        100 * ours["bytes_total"] / bunyk["bytes_total"],
+        100 * ours["bytes_total"] / zsweep["bytes_total"],
+    ]
 
 
 def paper_ratio_tables(grouped: dict[str, list[dict]]) -> str:
@@ -151,8 +192,10 @@ def paper_ratio_tables(grouped: dict[str, list[dict]]) -> str:
                 if mine is None:
                     continue
                 theirs = paper.get(size, (None, None))[index]
-                rows.append([f"{size}²", LABELS[method]] + [
-                    f"{m:.0f}% ({t}%)" if theirs else f"{m:.0f}%" for m, t in zip(mine, theirs or [None] * 4)])
+                rows.append(
+                    [f"{size}²", LABELS[method]]
+                    + [f"{m:.0f}% ({t}%)" if theirs else f"{m:.0f}%" for m, t in zip(mine, theirs or [None] * 4)]
+                )
         if rows:
             header = ["size", "method", "time % BUNYK", "time % ZSweep", "memory % BUNYK", "memory % ZSweep"]
             parts.append(f"### {dataset} (ours, the paper's in brackets)\n\n" + table(header, rows))
@@ -169,8 +212,14 @@ def bad_pixels_table(grouped: dict[str, list[dict]]) -> str:
             continue
         others = sum(by_key[(m, s)]["failed_pixels"] for m in ROBUST_METHODS for s in sizes if (m, s) in by_key)
         paper = {size: "-" if count is None else count for size, count in PAPER_BAD_PIXELS.get(dataset, {}).items()}
-        rows.append([dataset] + [f"{by_key[('bunyk', s)]['failed_pixels']} ({paper.get(s, '-')})" if ("bunyk", s) in by_key
-                                 else "-" for s in sizes] + [others])  # fmt: skip
+        rows.append(
+            [dataset]
+            + [
+                f"{by_key[('bunyk', s)]['failed_pixels']} ({paper.get(s, '-')})" if ("bunyk", s) in by_key else "-"
+                for s in sizes
+            ]
+            + [others]
+        )
     if not rows:
         return "Bunyk was not run."
     return table(["dataset"] + [f"BUNYK {size}²" for size in sizes] + ["ME + EME + ZSweep, all sizes"], rows)
@@ -187,14 +236,28 @@ def peer_table(grouped: dict[str, list[dict]]) -> str:
                 other = by_key.get((peer, size))
                 if not (eme and other):
                     continue
-                rows.append([dataset, f"{size}²", LABELS[peer],
-                             f"{eme['render_s']['median']:.3f} / {other['render_s']['median']:.3f}",
-                             f"{100 * eme['render_s']['median'] / other['render_s']['median']:.0f}%",
-                             f"{eme['build_s']:.3f} / {other['build_s']:.3f}",
-                             f"{eme['render_rss_mb']:.0f} / {other['render_rss_mb']:.0f}",
-                             f"{100 * eme['render_rss_mb'] / max(other['render_rss_mb'], 1e-9):.0f}%"])  # fmt: skip
-    header = ["dataset", "size", "peer", "render s EME / peer", "EME time % peer", "build s EME / peer",
-              "peak RSS above loaded MiB, EME / peer", "EME memory % peer"]  # fmt: skip
+                rows.append(
+                    [
+                        dataset,
+                        f"{size}²",
+                        LABELS[peer],
+                        f"{eme['render_s']['median']:.3f} / {other['render_s']['median']:.3f}",
+                        f"{100 * eme['render_s']['median'] / other['render_s']['median']:.0f}%",
+                        f"{eme['build_s']:.3f} / {other['build_s']:.3f}",
+                        f"{eme['render_rss_mb']:.0f} / {other['render_rss_mb']:.0f}",
+                        f"{100 * eme['render_rss_mb'] / max(other['render_rss_mb'], 1e-9):.0f}%",
+                    ]
+                )
+    header = [
+        "dataset",
+        "size",
+        "peer",
+        "render s EME / peer",
+        "EME time % peer",
+        "build s EME / peer",
+        "peak RSS above loaded MiB, EME / peer",
+        "EME memory % peer",
+    ]
     return table(header, rows)
 
 
@@ -205,9 +268,14 @@ def eme_vs_me_table(grouped: dict[str, list[dict]]) -> str:
         for size in sorted({c["size"] for c in cases}):
             me, eme = by_key.get(("me", size)), by_key.get(("eme", size))
             if me and eme:
-                rows.append([dataset, f"{size}²",
-                             f"{100 * eme['render_s']['median'] / me['render_s']['median']:.0f}%",
-                             f"{100 * eme['bytes_total'] / me['bytes_total']:.0f}%"])  # fmt: skip
+                rows.append(
+                    [
+                        dataset,
+                        f"{size}²",
+                        f"{100 * eme['render_s']['median'] / me['render_s']['median']:.0f}%",
+                        f"{100 * eme['bytes_total'] / me['bytes_total']:.0f}%",
+                    ]
+                )
     return table(["dataset", "size", "EME time / ME time", "EME bytes / ME bytes"], rows)
 
 
@@ -232,8 +300,9 @@ def growth_table(grouped: dict[str, list[dict]]) -> str:
             pair = growth(cases, method)
             row += [mib(pair[0]), mib(pair[1]), f"{100 * (pair[1] - pair[0]) / pair[0]:+.1f}%"] if pair else ["-"] * 3
         rows.append(row)
-    header = ["dataset"] + [f"{LABELS[m]} {s}" for m in ("eme", "me", "zsweep")
-                            for s in (f"{small}² MiB", f"{large}² MiB", "change")]  # fmt: skip
+    header = ["dataset"] + [
+        f"{LABELS[m]} {s}" for m in ("eme", "me", "zsweep") for s in (f"{small}² MiB", f"{large}² MiB", "change")
+    ]
     return table(header, rows)
 
 
@@ -244,34 +313,75 @@ def errors_table(cases: list[dict]) -> str:
             failed.setdefault((c["title"], c["error"]), []).append(f"{LABELS[c['method']]} {c['size']}²")
     if not failed:
         return "No case was refused or crashed."
-    return table(["dataset", "cases", "error"], [[title, ", ".join(which), error] for (title, error), which in failed.items()])
+    return table(
+        ["dataset", "cases", "error"], [[title, ", ".join(which), error] for (title, error), which in failed.items()]
+    )
 
 
 def scaling_table(cases: list[dict]) -> str:
     cases = sorted((c for c in cases if "error" not in c), key=lambda c: (c["cells"], METHOD_ORDER.index(c["method"])))
-    rows = [[f"{c['cells']:,}", LABELS[c["method"]], c["threads"], f"{c['mesh_s'] + c['build_s']:.2f}",
-             f"{c['render_s']['median']:.3f}", _dash(c["cell_steps_per_s"] and c["cell_steps_per_s"] / 1e6, ".1f"),
-             mib(c["bytes_total"]), f"{c['peak_rss_mb']:.0f}"] for c in cases]  # fmt: skip
-    header = ["cells", "method", "threads", "build s (VTK: conversion + cold - warm)", "render s", "M steps/s",
-              "structures MiB", "peak RSS MiB"]  # fmt: skip
+    rows = [
+        [
+            f"{c['cells']:,}",
+            LABELS[c["method"]],
+            c["threads"],
+            f"{c['mesh_s'] + c['build_s']:.2f}",
+            f"{c['render_s']['median']:.3f}",
+            _dash(c["cell_steps_per_s"] and c["cell_steps_per_s"] / 1e6, ".1f"),
+            mib(c["bytes_total"]),
+            f"{c['peak_rss_mb']:.0f}",
+        ]
+        for c in cases
+    ]
+    header = [
+        "cells",
+        "method",
+        "threads",
+        "build s (VTK: conversion + cold - warm)",
+        "render s",
+        "M steps/s",
+        "structures MiB",
+        "peak RSS MiB",
+    ]
     return table(header, rows)
 
 
 def accuracy_table(rows: list[dict]) -> str:
-    body = [[r["title"], LABELS[r["method"]], r["integration"], r["interpolation"] + (" (default)" if r.get("default") else ""),
-             f"{r['render_s']:.3f}",
-             f"{r['error']['max_abs']:.2e}", f"{r['error']['rms']:.2e}", f"{100 * r['error']['over_1_255']:.2f}%"]
-            for r in rows]  # fmt: skip
+    body = [
+        [
+            r["title"],
+            LABELS[r["method"]],
+            r["integration"],
+            r["interpolation"] + (" (default)" if r.get("default") else ""),
+            f"{r['render_s']:.3f}",
+            f"{r['error']['max_abs']:.2e}",
+            f"{r['error']['rms']:.2e}",
+            f"{100 * r['error']['over_1_255']:.2f}%",
+        ]
+        for r in rows
+    ]
     size = rows[0]["size"] if rows else "?"
-    header = ["dataset", "method", "integration", "interpolation", f"render s at {size}²", "max error", "RMS error",
-              "pixels off > 1/255"]  # fmt: skip
+    header = [
+        "dataset",
+        "method",
+        "integration",
+        "interpolation",
+        f"render s at {size}²",
+        "max error",
+        "RMS error",
+        "pixels off > 1/255",
+    ]
     return table(header, body)
 
 
 def rule_table(rule: dict) -> str:
-    rows = [[r["integration"], f"{r['render_s']:.3f}", f"{r['max_error']:.2e}", "yes" if r["max_error"] < 1 / 255 else "no"]
-            for r in rule["rules"]]  # fmt: skip
-    return table(["integration (EME, faces)", "render s, sum over datasets", "max error, worst dataset", "under 1/255"], rows)
+    rows = [
+        [r["integration"], f"{r['render_s']:.3f}", f"{r['max_error']:.2e}", "yes" if r["max_error"] < 1 / 255 else "no"]
+        for r in rule["rules"]
+    ]
+    return table(
+        ["integration (EME, faces)", "render s, sum over datasets", "max error, worst dataset", "under 1/255"], rows
+    )
 
 
 def degenerate_table(degenerate: dict) -> str:
@@ -280,10 +390,26 @@ def degenerate_table(degenerate: dict) -> str:
         if s.get("error"):
             rows.append([LABELS[s["method"]], "-", "-", "-", "-", s["error"]])
         else:
-            rows.append([LABELS[s["method"]], s["views"], f"{s['judged']:,}", f"{s['wrong']:,}", f"{s['failed']:,}",
-                         f"{s['max_error']:.2e}", s["levels"]])  # fmt: skip
-    header = ["method", "views", "pixels judged", "wrong or lost", "lost (traversal failed)", "max error",
-              "most 8-bit values in one flat footprint"]  # fmt: skip
+            rows.append(
+                [
+                    LABELS[s["method"]],
+                    s["views"],
+                    f"{s['judged']:,}",
+                    f"{s['wrong']:,}",
+                    f"{s['failed']:,}",
+                    f"{s['max_error']:.2e}",
+                    s["levels"],
+                ]
+            )
+    header = [
+        "method",
+        "views",
+        "pixels judged",
+        "wrong or lost",
+        "lost (traversal failed)",
+        "max error",
+        "most 8-bit values in one flat footprint",
+    ]
     return table(header, rows)
 
 
@@ -293,20 +419,64 @@ def axis_view_table(axis_views: dict | None) -> str:
     measurement says so."""
     if not axis_views or not axis_views.get("rows"):
         return table(["axis views"], [["not measured in this run"]])
-    rows = [[r["grid"], f"{r['n']}³", f"{r['size']}²", LABELS[r["method"]], r["view"], f"{r['time_s']:.3f}",
-             f"{r['vs_oblique']:.2f}", f"{r['vs_oblique_per_step']:.2f}", f"{r['cell_steps']:,}", f"{r['degenerate_events']:,}",
-             f"{r['failed_pixels']:,}"] for r in axis_views["rows"] if not r["view"].startswith("oblique")]  # fmt: skip
-    header = ["grid", "cells", "image", "method", "view", "s (median)", "× oblique", "× oblique per cell step",
-              "cell steps", "degenerate events", "failed pixels"]  # fmt: skip
+    rows = [
+        [
+            r["grid"],
+            f"{r['n']}³",
+            f"{r['size']}²",
+            LABELS[r["method"]],
+            r["view"],
+            f"{r['time_s']:.3f}",
+            f"{r['vs_oblique']:.2f}",
+            f"{r['vs_oblique_per_step']:.2f}",
+            f"{r['cell_steps']:,}",
+            f"{r['degenerate_events']:,}",
+            f"{r['failed_pixels']:,}",
+        ]
+        for r in axis_views["rows"]
+        if not r["view"].startswith("oblique")
+    ]
+    header = [
+        "grid",
+        "cells",
+        "image",
+        "method",
+        "view",
+        "s (median)",
+        "× oblique",
+        "× oblique per cell step",
+        "cell steps",
+        "degenerate events",
+        "failed pixels",
+    ]
     return table(header, rows)
 
 
 def beer_lambert_table(check: dict) -> str:
-    rows = [[LABELS[r["method"]], r["view"], f"{r['optical_depth']:g}", r["pixels"], f"{r['median']:.1e}",
-             f"{r['p99']:.1e}", f"{r['max']:.1e}", f"{r['colour_max']:.1e}"]
-            for r in check["rows"] if "error" not in r]  # fmt: skip
-    header = ["method", "view", "optical depth across the cube", "pixels", "alpha error median", "99th percentile",
-              "max", "max colour error"]  # fmt: skip
+    rows = [
+        [
+            LABELS[r["method"]],
+            r["view"],
+            f"{r['optical_depth']:g}",
+            r["pixels"],
+            f"{r['median']:.1e}",
+            f"{r['p99']:.1e}",
+            f"{r['max']:.1e}",
+            f"{r['colour_max']:.1e}",
+        ]
+        for r in check["rows"]
+        if "error" not in r
+    ]
+    header = [
+        "method",
+        "view",
+        "optical depth across the cube",
+        "pixels",
+        "alpha error median",
+        "99th percentile",
+        "max",
+        "max colour error",
+    ]
     return table(header, rows)
 
 
@@ -316,7 +486,9 @@ def _stress_cell(result) -> str:
     if "error" in result:
         return "crashed" if "crashed" in result["error"] else "refused"
     lost = f" ({result['failed']} lost)" if result["failed"] else ""
-    partial = f" ({result['views']} of {result['views'] + result['skipped_views']} views)" if result["skipped_views"] else ""
+    partial = (
+        f" ({result['views']} of {result['views'] + result['skipped_views']} views)" if result["skipped_views"] else ""
+    )
     return f"{result['wrong']}{lost} / {result['max_error']:.1e}{partial}"
 
 
@@ -348,19 +520,42 @@ def density_tables(density: dict | None) -> str:
     before = "baseline" in density
     columns = (lambda cur, base: [_seconds(base), _seconds(cur)]) if before else (lambda cur, base: [_seconds(cur)])
     times = ["before (s)", "after (s)"] if before else ["time (s)"]
-    sweep = [[f"{case:.0e}", integration, *columns(cur, base)]
-             for case, integration, cur, base in _density_rows(density, "density", lambda r: r["density"])]  # fmt: skip
+    sweep = [
+        [f"{case:.0e}", integration, *columns(cur, base)]
+        for case, integration, cur, base in _density_rows(density, "density", lambda r: r["density"])
+    ]
     logs = _density_rows(density, "log", lambda r: r["decades"])
     linear = {integration: cur["seconds"] for case, integration, cur, _ in logs if case == 0}
-    log_rows = [["linear" if case == 0 else f"log, {case} decade{'s' * (case > 1)}", integration, *columns(cur, base),
-                 f"{cur['seconds'] / linear[integration]:.2f}"] for case, integration, cur, base in logs]  # fmt: skip
+    log_rows = [
+        [
+            "linear" if case == 0 else f"log, {case} decade{'s' * (case > 1)}",
+            integration,
+            *columns(cur, base),
+            f"{cur['seconds'] / linear[integration]:.2f}",
+        ]
+        for case, integration, cur, base in logs
+    ]
     cams = _density_rows(density, "camera", lambda r: r["camera"])
-    outside = {integration: cur["seconds"] / cur["cell_steps"] for case, integration, cur, _ in cams if case == "outside"}
-    cam_rows = [[case, integration, *columns(cur, base), f"{cur['cell_steps']:,}",
-                 f"{1e9 * cur['seconds'] / cur['cell_steps']:.0f}",
-                 f"{cur['seconds'] / cur['cell_steps'] / outside[integration]:.2f}"] for case, integration, cur, base in cams]  # fmt: skip
-    return "\n\n".join([
-        table(["relative density", "integration", *times], sweep),
-        table(["scale", "integration", *times, "after / linear"], log_rows),
-        table(["camera", "integration", *times, "cell steps", "ns per step (after)", "per step / outside"], cam_rows),
-    ])  # fmt: skip
+    outside = {
+        integration: cur["seconds"] / cur["cell_steps"] for case, integration, cur, _ in cams if case == "outside"
+    }
+    cam_rows = [
+        [
+            case,
+            integration,
+            *columns(cur, base),
+            f"{cur['cell_steps']:,}",
+            f"{1e9 * cur['seconds'] / cur['cell_steps']:.0f}",
+            f"{cur['seconds'] / cur['cell_steps'] / outside[integration]:.2f}",
+        ]
+        for case, integration, cur, base in cams
+    ]
+    return "\n\n".join(
+        [
+            table(["relative density", "integration", *times], sweep),
+            table(["scale", "integration", *times, "after / linear"], log_rows),
+            table(
+                ["camera", "integration", *times, "cell steps", "ns per step (after)", "per step / outside"], cam_rows
+            ),
+        ]
+    )

@@ -24,8 +24,18 @@ import sys
 import time
 from pathlib import Path
 
-from bench import (accuracy_bench, axis_view_bench, beer_lambert, charts, core_targets_bench, degenerate_bench,
-                   density_bench, report, stress_bench, vtk_peer)
+from bench import (
+    accuracy_bench,
+    axis_view_bench,
+    beer_lambert,
+    charts,
+    core_targets_bench,
+    degenerate_bench,
+    density_bench,
+    report,
+    stress_bench,
+    vtk_peer,
+)
 from bench.datasets import CELLS, GENERATED_DATASETS, PAPER_DATASETS, TETRAHEDRAL, available
 from bench.measure import REPO, machine_info
 from bench.paper_bench import run_cases
@@ -60,42 +70,74 @@ class Plan:
     accuracy_repeat: int
     stress_cases: tuple[str, ...] | None  # None: all of them
     beer_lambert_depths: tuple[float, ...]
-    core_targets: dict  # keyword arguments of core_targets_bench.run (issue #14's table; {}: its defaults, the full run)
+    core_targets: (
+        dict  # keyword arguments of core_targets_bench.run (issue #14's table; {}: its defaults, the full run)
+    )
     density_repeat: int  # renders per case of density_bench (issue #32's density, log range and camera)
 
     def methods(self, dataset: str, size: int | None = None) -> list[str]:
         """The methods that run on `dataset` at `size` (None: the scaling run's size)."""
         inf = float("inf")
-        return [m for m in ALL_METHODS
-                if CELLS[dataset] <= self.cell_caps.get(m, inf) and (size is None or size <= self.size_caps.get(m, inf))
-                and (dataset in TETRAHEDRAL or m in vtk_peer.MAPPERS or not tetrahedra_only(m))]  # fmt: skip
+        return [
+            m
+            for m in ALL_METHODS
+            if CELLS[dataset] <= self.cell_caps.get(m, inf)
+            and (size is None or size <= self.size_caps.get(m, inf))
+            and (dataset in TETRAHEDRAL or m in vtk_peer.MAPPERS or not tetrahedra_only(m))
+        ]
 
 
 FULL = Plan(
-    datasets=(*PAPER_DATASETS, "fire"), fallback_datasets=("grid-1e5", "grid-1e6"),
-    sizes=(128, 256, 512, 1024), repeat=3,
-    scaling=tuple(GENERATED_DATASETS), scaling_size=256, scaling_repeat=1,
+    datasets=(*PAPER_DATASETS, "fire"),
+    fallback_datasets=("grid-1e5", "grid-1e6"),
+    sizes=(128, 256, 512, 1024),
+    repeat=3,
+    scaling=tuple(GENERATED_DATASETS),
+    scaling_size=256,
+    scaling_repeat=1,
     # VTK's ZSweep takes 13 s an image at 128² on Blunt Fin, 30 s on the Delta Wing and
     # 140 s on the Oxygen Post; at 10^7 cells the baselines' structures take gigabytes.
-    size_caps={"vtk-zsweep": 128}, repeat_caps={"vtk-zsweep": 1, "vtk-raycast": 2},
+    size_caps={"vtk-zsweep": 128},
+    repeat_caps={"vtk-zsweep": 1, "vtk-raycast": 2},
     cell_caps={"bunyk": 1_100_000, "zsweep": 1_100_000, "vtk-raycast": 1_100_000, "vtk-zsweep": 250_000},
-    degenerate_n=8, axis_view_n=30, axis_view_sizes=(256, 512), axis_view_repeat=3,
+    degenerate_n=8,
+    axis_view_n=30,
+    axis_view_sizes=(256, 512),
+    axis_view_repeat=3,
     # The reference renders a 96² window of the Oxygen Post in minutes.
-    accuracy_datasets=(*PAPER_DATASETS, "fire"), accuracy_size=512, accuracy_window=48, accuracy_repeat=1,
-    stress_cases=None, beer_lambert_depths=beer_lambert.OPTICAL_DEPTHS, core_targets={}, density_repeat=3,
-)  # fmt: skip
+    accuracy_datasets=(*PAPER_DATASETS, "fire"),
+    accuracy_size=512,
+    accuracy_window=48,
+    accuracy_repeat=1,
+    stress_cases=None,
+    beer_lambert_depths=beer_lambert.OPTICAL_DEPTHS,
+    core_targets={},
+    density_repeat=3,
+)
 QUICK = Plan(
-    datasets=("bluntfin", "combustion"), fallback_datasets=("grid-1e4", "grid-1e5"),
-    sizes=(128, 256), repeat=1,
-    scaling=("grid-1e4", "grid-1e5"), scaling_size=128, scaling_repeat=1,
-    size_caps={"vtk-zsweep": 0}, repeat_caps={},  # ZSweep: in the scaling run only
+    datasets=("bluntfin", "combustion"),
+    fallback_datasets=("grid-1e4", "grid-1e5"),
+    sizes=(128, 256),
+    repeat=1,
+    scaling=("grid-1e4", "grid-1e5"),
+    scaling_size=128,
+    scaling_repeat=1,
+    size_caps={"vtk-zsweep": 0},
+    repeat_caps={},  # ZSweep: in the scaling run only
     cell_caps={"vtk-zsweep": 20_000},
-    degenerate_n=4, axis_view_n=14, axis_view_sizes=(128,), axis_view_repeat=1,
-    accuracy_datasets=("bluntfin", "fire"), accuracy_size=128, accuracy_window=32, accuracy_repeat=1,
-    stress_cases=stress_bench.QUICK_CASES, beer_lambert_depths=(1.0,),
+    degenerate_n=4,
+    axis_view_n=14,
+    axis_view_sizes=(128,),
+    axis_view_repeat=1,
+    accuracy_datasets=("bluntfin", "fire"),
+    accuracy_size=128,
+    accuracy_window=32,
+    accuracy_repeat=1,
+    stress_cases=stress_bench.QUICK_CASES,
+    beer_lambert_depths=(1.0,),
     core_targets=core_targets_bench.QUICK,
     density_repeat=1,
-)  # fmt: skip
+)
 
 
 def with_fallback(names, fallback, data_dir: Path) -> tuple[list[str], dict]:
@@ -117,9 +159,17 @@ def timed(durations: dict, name: str, work):
 
 
 # The parts of the benchmark, in the order they run, and the key of each in the results.
-SECTIONS = {"timing": "cases", "scaling": "scaling", "degenerate": "degenerate", "axis_views": "axis_views",
-            "beer_lambert": "beer_lambert", "accuracy": "accuracy", "stress": "stress",
-            "core_targets": "core_targets", "density": "density"}  # fmt: skip
+SECTIONS = {
+    "timing": "cases",
+    "scaling": "scaling",
+    "degenerate": "degenerate",
+    "axis_views": "axis_views",
+    "beer_lambert": "beer_lambert",
+    "accuracy": "accuracy",
+    "stress": "stress",
+    "core_targets": "core_targets",
+    "density": "density",
+}
 
 
 def run(plan: Plan, args, results_path: Path, only: list[str] | None = None) -> dict:
@@ -128,19 +178,32 @@ def run(plan: Plan, args, results_path: Path, only: list[str] | None = None) -> 
     names the commit, date and command of each re-measured part."""
     window = vtk_peer.offscreen_window()
     if window is None:
-        raise SystemExit("run_all: VTK cannot open an off-screen window (EGL or OSMesa); tools/bench.sh installs "
-                         "libosmesa6 where it can (apt-get, as root), or set VTK_DEFAULT_OPENGL_WINDOW")
+        raise SystemExit(
+            "run_all: VTK cannot open an off-screen window (EGL or OSMesa); tools/bench.sh installs "
+            "libosmesa6 where it can (apt-get, as root), or set VTK_DEFAULT_OPENGL_WINDOW"
+        )
     datasets, skipped = with_fallback(plan.datasets, plan.fallback_datasets, args.data)
     accuracy_sets, accuracy_skipped = with_fallback(plan.accuracy_datasets, plan.fallback_datasets[:1], args.data)
     if only:
         results = json.loads(results_path.read_text())
         if results["mode"] != ("quick" if args.quick else "full"):
-            raise SystemExit(f"run_all: {results_path} holds a {results['mode']} run: re-measure its parts in that mode")
-        results.setdefault("reruns", []).append(dict(sections=only, machine=machine_info(args.threads), command=args.command))
+            raise SystemExit(
+                f"run_all: {results_path} holds a {results['mode']} run: re-measure its parts in that mode"
+            )
+        results.setdefault("reruns", []).append(
+            dict(sections=only, machine=machine_info(args.threads), command=args.command)
+        )
     else:
-        results = dict(machine=machine_info(args.threads), command=args.command, mode="quick" if args.quick else "full",
-                       vtk_window=window, plan=dataclasses.asdict(plan), skipped={**skipped, **accuracy_skipped},
-                       data_dir=str(args.data), durations_s={})  # fmt: skip
+        results = dict(
+            machine=machine_info(args.threads),
+            command=args.command,
+            mode="quick" if args.quick else "full",
+            vtk_window=window,
+            plan=dataclasses.asdict(plan),
+            skipped={**skipped, **accuracy_skipped},
+            data_dir=str(args.data),
+            durations_s={},
+        )
     durations = results["durations_s"]
 
     def save(key):
@@ -153,28 +216,36 @@ def run(plan: Plan, args, results_path: Path, only: list[str] | None = None) -> 
     timing = [(d, m, s) for d in datasets for s in plan.sizes for m in plan.methods(d, s)]
     work = {
         "timing": lambda: run_cases(timing, plan.repeat, args.threads, args.data, save("cases"), plan.repeat_caps),
-        "scaling": lambda: run_cases(scaling_plan(plan), plan.scaling_repeat, args.threads, args.data,
-                                     save("scaling"), plan.repeat_caps),
+        "scaling": lambda: run_cases(
+            scaling_plan(plan), plan.scaling_repeat, args.threads, args.data, save("scaling"), plan.repeat_caps
+        ),
         "degenerate": lambda: degenerate_bench.run(n=plan.degenerate_n),
         # Ratios of one thread's CPU time: steadier than wall clocks on a shared machine.
-        "axis_views": lambda: axis_view_bench.run(n=plan.axis_view_n, sizes=plan.axis_view_sizes,
-                                                  repeat=plan.axis_view_repeat, threads=1, clock="cpu"),
+        "axis_views": lambda: axis_view_bench.run(
+            n=plan.axis_view_n, sizes=plan.axis_view_sizes, repeat=plan.axis_view_repeat, threads=1, clock="cpu"
+        ),
         "beer_lambert": lambda: beer_lambert.run(depths=plan.beer_lambert_depths),
-        "accuracy": lambda: accuracy_bench.run(accuracy_sets, plan.accuracy_size, plan.accuracy_window,
-                                               plan.accuracy_repeat, args.data),
+        "accuracy": lambda: accuracy_bench.run(
+            accuracy_sets, plan.accuracy_size, plan.accuracy_window, plan.accuracy_repeat, args.data
+        ),
         "stress": lambda: stress_bench.run(names=plan.stress_cases),
-        "core_targets": lambda: core_targets_bench.run(**plan.core_targets, threads=args.threads, data=args.data,
-                                                       baseline_commit=args.baseline_commit),
-        "density": lambda: density_bench.run(data=args.data, repeat=plan.density_repeat, baseline_commit=args.baseline_commit),
-    }  # fmt: skip
+        "core_targets": lambda: core_targets_bench.run(
+            **plan.core_targets, threads=args.threads, data=args.data, baseline_commit=args.baseline_commit
+        ),
+        "density": lambda: density_bench.run(
+            data=args.data, repeat=plan.density_repeat, baseline_commit=args.baseline_commit
+        ),
+    }
     for name, key in SECTIONS.items():
         if not only or name in only:
             results[key] = timed(durations, name, work[name])
-    end = (results["reruns"][-1]["machine"] if only else results["machine"])
+    end = results["reruns"][-1]["machine"] if only else results["machine"]
     end["load_average_end"] = os.getloadavg()
     ran = results["cases"] + results["scaling"]
-    by_method = {m: sorted({c["threads"] for c in ran if c["method"] == m and "threads" in c})
-                 for m in dict.fromkeys(c["method"] for c in ran)}  # fmt: skip
+    by_method = {
+        m: sorted({c["threads"] for c in ran if c["method"] == m and "threads" in c})
+        for m in dict.fromkeys(c["method"] for c in ran)
+    }
     results["threads"] = dict(requested=args.threads, by_method=by_method)
     results_path.write_text(json.dumps(results, indent=1))
     return results
@@ -196,10 +267,18 @@ def main(argv=None) -> int:
     parser.add_argument("--threads", type=int, default=0, help="render threads, 0 = all cores")
     parser.add_argument("--data", type=Path, default=data_dir(), help="the shared data folder")
     parser.add_argument("--report-only", action="store_true", help="regenerate the report from --results")
-    parser.add_argument("--only", nargs="+", choices=list(SECTIONS), metavar="PART",
-                        help=f"re-measure only these parts ({', '.join(SECTIONS)}) into --results, keeping the others")
-    parser.add_argument("--baseline-commit", metavar="REV",
-                        help="the core_targets and density parts also build and measure the core of REV beside this one")
+    parser.add_argument(
+        "--only",
+        nargs="+",
+        choices=list(SECTIONS),
+        metavar="PART",
+        help=f"re-measure only these parts ({', '.join(SECTIONS)}) into --results, keeping the others",
+    )
+    parser.add_argument(
+        "--baseline-commit",
+        metavar="REV",
+        help="the core_targets and density parts also build and measure the core of REV beside this one",
+    )
     parser.add_argument("--command", help="the command to quote in the report (tools/bench.sh passes its own)")
     args = parser.parse_args(argv)
     if args.out_dir:

@@ -63,8 +63,15 @@ def measure(methods: list[str], names: list[str]) -> dict:
         row = {}
         for method in (m for m in methods if takes(m, case)):
             try:
-                renderer = Renderer(method, points, cells, np.full(len(points), 0.5), constant_tf_args(case.tau),
-                                    *types_and_offsets, **({} if method in MAPPERS else case.mesh_options))  # fmt: skip
+                renderer = Renderer(
+                    method,
+                    points,
+                    cells,
+                    np.full(len(points), 0.5),
+                    constant_tf_args(case.tau),
+                    *types_and_offsets,
+                    **({} if method in MAPPERS else case.mesh_options),
+                )
             except ValueError as exc:
                 row[method] = dict(error=str(exc))
                 continue
@@ -101,7 +108,9 @@ def run(methods=ALL_METHODS, names=None) -> dict:
             print(f"stress: {group} crashed ({done['error']}); rerunning case by case", file=sys.stderr)
             for name in names:
                 one = run_isolated(measure, methods=group, names=[name])
-                table[name].update({m: dict(error=one["error"]) for m in group} if "error" in one else one["table"][name])
+                table[name].update(
+                    {m: dict(error=one["error"]) for m in group} if "error" in one else one["table"][name]
+                )
         else:
             for name, row in done["table"].items():
                 table[name].update(row)
@@ -122,7 +131,9 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help=f"only {', '.join(QUICK_CASES)}")
     parser.add_argument("--methods", nargs="+", choices=ALL_METHODS, default=list(ALL_METHODS))
-    parser.add_argument("--cases", nargs="+", choices=list(CASES), metavar="CASE", help="only these cases (default: all)")
+    parser.add_argument(
+        "--cases", nargs="+", choices=list(CASES), metavar="CASE", help="only these cases (default: all)"
+    )
     parser.add_argument("--out", type=Path, default=Path("/tmp/stress_bench.json"))
     args = parser.parse_args(argv)
     stress = run(args.methods, QUICK_CASES if args.quick else args.cases)

@@ -64,7 +64,9 @@ def main() -> None:
     print(f"surface_depth at {WIDTH}x{HEIGHT}, {args.threads} threads, median of {args.repeats}")
     for count in COUNTS:
         tri_points, triangles = random_triangles(count, lo, hi)
-        seconds, depth = median_time(lambda: cc.surface_depth(tri_points, triangles, camera, threads=args.threads), args.repeats)
+        seconds, depth = median_time(
+            lambda: cc.surface_depth(tri_points, triangles, camera, threads=args.threads), args.repeats
+        )
         covered = float(np.isfinite(depth).mean())
         print(f"  {count:>9,} triangles: {seconds:7.3f} s  ({covered:.0%} of pixels covered)")
 
@@ -72,8 +74,10 @@ def main() -> None:
     mesh = cc.Mesh(points, volume.cells, point_scalars=scalars, flat_cells="keep")
     tf = cc.TransferFunction(**semi_transparent_tf(points, scalars))
     seconds, result = median_time(lambda: cc.render(mesh, camera, tf, method="eme", threads=args.threads), args.repeats)
-    print(f"  EME volume render, Blunt Fin ({len(volume.cells):,} tetrahedra): {seconds:7.3f} s "
-          f"(render_s {result.stats['render_s']:.3f} s)")  # fmt: skip
+    print(
+        f"  EME volume render, Blunt Fin ({len(volume.cells):,} tetrahedra): {seconds:7.3f} s "
+        f"(render_s {result.stats['render_s']:.3f} s)"
+    )
 
 
 if __name__ == "__main__":

@@ -110,8 +110,10 @@ def unstructured_grid(vtk, points, cells, cell_types=None, offsets=None, point_s
         offsets = np.arange(0, count * width + 1, width, dtype=np.int64)
         cell_types = np.full(count, {4: vtk.VTK_TETRA, 8: vtk.VTK_HEXAHEDRON}[width], dtype=np.uint8)
     connectivity = vtk.vtkCellArray()
-    connectivity.SetData(numpy_support.numpy_to_vtkIdTypeArray(np.asarray(offsets, dtype=np.int64), deep=1),
-                         numpy_support.numpy_to_vtkIdTypeArray(np.ascontiguousarray(cells.ravel()), deep=1))
+    connectivity.SetData(
+        numpy_support.numpy_to_vtkIdTypeArray(np.asarray(offsets, dtype=np.int64), deep=1),
+        numpy_support.numpy_to_vtkIdTypeArray(np.ascontiguousarray(cells.ravel()), deep=1),
+    )
     grid.SetCells(numpy_support.numpy_to_vtk(np.asarray(cell_types, dtype=np.uint8), deep=1), connectivity)
     for scalars, data in ((point_scalars, grid.GetPointData()), (cell_scalars, grid.GetCellData())):
         if scalars is not None:
@@ -205,8 +207,7 @@ class Peer:
         """Size the window and render a single tetrahedron through the mapper (call before
         set_data): the GL context, frame buffers, shaders and the mapper's fixed buffers
         exist afterwards, so that what set_data and render add is the data's own cost."""
-        tet = unstructured_grid(self.vtk, np.eye(4, 3), np.array([[0, 1, 2, 3]]),
-                                point_scalars=np.arange(4.0))  # fmt: skip
+        tet = unstructured_grid(self.vtk, np.eye(4, 3), np.array([[0, 1, 2, 3]]), point_scalars=np.arange(4.0))
         self.window.SetSize(width, height)
         self.set_data(tet, volume_property(self.vtk, [[1.0, 1.0, 1.0, 1.0]] * 2, (0.0, 3.0)))
         self.renderer.ResetCamera()
@@ -284,15 +285,34 @@ def run_case(dataset: str, method: str, size: int, repeat: int, threads: int, da
     warm = [peer.render(view["cam_to_world"], view["projection"], size, size, view["frame"])[1] for _ in range(repeat)]
     render_s = spread(warm)
     return dict(
-        dataset=dataset, title=spec.title, method=method, size=size, repeat=repeat, threads=peer.threads,
-        vertices=volume.n_points, cells=volume.n_cells, flat_cells=None,
-        mesh_s=convert_s, build_s=max(cold_s - render_s["median"], 0.0), cold_render_s=cold_s,
-        render_s=render_s, wall_s=render_s["median"], rays=size * size, cell_steps=None, cell_steps_per_s=None,
-        bytes=None, bytes_total=None, failed_pixels=None, degenerate_events=None,
+        dataset=dataset,
+        title=spec.title,
+        method=method,
+        size=size,
+        repeat=repeat,
+        threads=peer.threads,
+        vertices=volume.n_points,
+        cells=volume.n_cells,
+        flat_cells=None,
+        mesh_s=convert_s,
+        build_s=max(cold_s - render_s["median"], 0.0),
+        cold_render_s=cold_s,
+        render_s=render_s,
+        wall_s=render_s["median"],
+        rays=size * size,
+        cell_steps=None,
+        cell_steps_per_s=None,
+        bytes=None,
+        bytes_total=None,
+        failed_pixels=None,
+        degenerate_events=None,
         covered_pixels=int((image[..., 3] > 0).sum()),
-        rss_after_load_mb=rss_loaded, peak_rss_mb=peak_rss_mb(), render_rss_mb=peak_rss_mb() - rss_loaded,
-        load_average_1min=os.getloadavg()[0], scalars_on=where,
-    )  # fmt: skip
+        rss_after_load_mb=rss_loaded,
+        peak_rss_mb=peak_rss_mb(),
+        render_rss_mb=peak_rss_mb() - rss_loaded,
+        load_average_1min=os.getloadavg()[0],
+        scalars_on=where,
+    )
 
 
 def main(argv=None) -> int:

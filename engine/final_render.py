@@ -13,15 +13,15 @@ from .pipeline import render_snapshot
 
 def render_passes(view_layer):
     """[(name, channels, channel ids, type)] of the passes `view_layer` asks for."""
-    passes = [("Combined", 4, "RGBA", 'COLOR')]
+    passes = [("Combined", 4, "RGBA", "COLOR")]
     if view_layer.use_pass_z:
-        passes.append(("Depth", 1, "Z", 'VALUE'))
+        passes.append(("Depth", 1, "Z", "VALUE"))
     if view_layer.cellcast.use_pass_cells:
-        passes.append(("Cells", 1, "X", 'VALUE'))
+        passes.append(("Cells", 1, "X", "VALUE"))
     if view_layer.cellcast.use_pass_failed:
-        passes.append(("Failed", 1, "X", 'VALUE'))
+        passes.append(("Failed", 1, "X", "VALUE"))
     if view_layer.cellcast.use_pass_legend:
-        passes.append(("Legend", 4, "RGBA", 'COLOR'))
+        passes.append(("Legend", 4, "RGBA", "COLOR"))
     return passes
 
 
@@ -32,8 +32,9 @@ def render(engine, depsgraph):
     if camera_object is None:
         raise SceneError("The scene has no camera")
     # resolution_x/y already include the resolution percentage.
-    view = views.scene_camera_view(camera_object.evaluated_get(depsgraph), scene.render,
-                                   engine.resolution_x, engine.resolution_y)
+    view = views.scene_camera_view(
+        camera_object.evaluated_get(depsgraph), scene.render, engine.resolution_x, engine.resolution_y
+    )
     # A farm worker's tile (`-- --cellcast-tile K/N`): its rows of the frame, culled to them,
     # drawn where the whole render draws them in a result of the whole frame's size.
     offset = (0, 0)
@@ -57,12 +58,12 @@ def render(engine, depsgraph):
     rendered = render_snapshot(snapshot, view, progress, sampling=sampling)
     unrendered_lens = render_options.depth_of_field_warning(camera)
     if unrendered_lens:
-        engine.report({'WARNING'}, unrendered_lens)
+        engine.report({"WARNING"}, unrendered_lens)
     if rendered.result is not None:
         _report(engine, snapshot, rendered.result.stats)
     unrendered = blender_volume_objects(depsgraph)
     if unrendered:
-        engine.report({'WARNING'}, blender_volumes_warning(unrendered, scene.cellcast.surface_scene))
+        engine.report({"WARNING"}, blender_volumes_warning(unrendered, scene.cellcast.surface_scene))
     # The legends (and time labels) lie over the background (render_snapshot's) too (in the PNG as in the EXR),
     # and alone in their pass.
     legends = snapshot.overlays
@@ -83,8 +84,14 @@ def cull_view(engine, depsgraph, camera_object, view, tile, sampling):
     (`sampling`: render_options.sampling_options')."""
     if sampling["samples"] > 1 or "lens" in sampling:
         return None
-    if tile is None and engine.is_animation and (views.is_animated(camera_object) or any(
-            views.is_animated(obj.original) for obj, _ in visible_volume_objects(depsgraph))):
+    if (
+        tile is None
+        and engine.is_animation
+        and (
+            views.is_animated(camera_object)
+            or any(views.is_animated(obj.original) for obj, _ in visible_volume_objects(depsgraph))
+        )
+    ):
         return None
     return view
 
@@ -95,20 +102,21 @@ def _report(engine, snapshot, stats):
     cells = given = 0
     for volume in snapshot.volumes:
         for warning in volume.warnings:
-            engine.report({'WARNING'}, warning)
+            engine.report({"WARNING"}, warning)
         info = volume.mesh.info()
         cells += info["cells"]
         given += info["cells_given"]
         if info["nonfinite_scalars"]:
             # Not an error: the core renders them transparent, but the image may not be what
             # the user expects (a solver's NaN, a blanked region).
-            engine.report({'WARNING'}, nonfinite_warning(volume, info["nonfinite_scalars"]))
+            engine.report({"WARNING"}, nonfinite_warning(volume, info["nonfinite_scalars"]))
     used_mb = stats["bytes_total"] / 2**20
     names = ", ".join(v.name for v in snapshot.volumes)
     # With view culling, the cells built of those the files hold.
     kept = f"{cells:,} cells" if cells == given else f"{cells:,} of {given:,} cells in view"
-    engine.update_stats("", f"Cellcast | {names} | {stats['method'].upper()} | "
-                            f"{kept} | {used_mb:.1f} MiB | {stats['render_s']:.2f} s")
+    engine.update_stats(
+        "", f"Cellcast | {names} | {stats['method'].upper()} | {kept} | {used_mb:.1f} MiB | {stats['render_s']:.2f} s"
+    )
     engine.update_memory_stats(memory_used=used_mb, memory_peak=used_mb)
 
 
@@ -116,15 +124,21 @@ def blender_volumes_warning(names, surface_scene):
     """What a render says of the Blender Volume objects `names` in the scene."""
     listed = ", ".join(repr(name) for name in names)
     if surface_scene is None:
-        return (f"Volume objects {listed} are not rendered by Cellcast; Composite over Surfaces "
-                f"(Render Properties > Cellcast) renders them with Cycles or EEVEE")
-    return (f"Volume objects {listed} are not rendered by Cellcast but by the Surfaces scene "
-            f"{surface_scene.name!r}, under the Cellcast volumes")
+        return (
+            f"Volume objects {listed} are not rendered by Cellcast; Composite over Surfaces "
+            f"(Render Properties > Cellcast) renders them with Cycles or EEVEE"
+        )
+    return (
+        f"Volume objects {listed} are not rendered by Cellcast but by the Surfaces scene "
+        f"{surface_scene.name!r}, under the Cellcast volumes"
+    )
 
 
 def nonfinite_warning(volume, count):
     """What a render says about a volume whose field has `count` NaN or infinite values."""
-    return f"Object {volume.name!r}: field {volume.field!r} has {count:,} NaN or infinite values; they render transparent"
+    return (
+        f"Object {volume.name!r}: field {volume.field!r} has {count:,} NaN or infinite values; they render transparent"
+    )
 
 
 def _write_result(engine, view_layer, offset, width, height, passes):

@@ -33,6 +33,7 @@ WORKER_NAME = "cellcast-preview"
 
 # --- what the worker renders ------------------------------------------------------------------
 
+
 def resolution_steps(width, height, seconds_per_pixel=None, budget_s=FIRST_STEP_BUDGET_S):
     """[(w, h)] of the steps of a request for a width x height region, coarse first, the last
     at full resolution; sizes that repeat (small regions) appear once."""
@@ -309,9 +310,12 @@ class PreviewWorker:
             if self._superseded(request):
                 self._log(PreviewEvent("superseded", request.serial, step, width, height))
                 return
-            rendered = render_snapshot(request.snapshot, request.view.resized(width, height),
-                                       lambda _fraction: not self._superseded(request),
-                                       render_scene=self._counted_render)
+            rendered = render_snapshot(
+                request.snapshot,
+                request.view.resized(width, height),
+                lambda _fraction: not self._superseded(request),
+                render_scene=self._counted_render,
+            )
             if rendered.cancelled:
                 stats = dict(rendered.result.stats)
                 self._log(PreviewEvent("cancelled", request.serial, step, width, height, stats=stats))
@@ -324,8 +328,17 @@ class PreviewWorker:
                 superseded = self._superseded(request)
                 if not superseded:
                     self._image_serials += 1
-                    self._image = PreviewImage(self._image_serials, request.serial, request.key, step,
-                                               len(request.steps), width, height, pixels, rendered.seconds)
+                    self._image = PreviewImage(
+                        self._image_serials,
+                        request.serial,
+                        request.key,
+                        step,
+                        len(request.steps),
+                        width,
+                        height,
+                        pixels,
+                        rendered.seconds,
+                    )
             if superseded:
                 self._log(PreviewEvent("superseded", request.serial, step, width, height))
                 return

@@ -38,10 +38,10 @@ class CellcastRenderEngine(bpy.types.RenderEngine):
         try:
             final_render.render(self, depsgraph)
         except SceneError as error:
-            self.report({'ERROR'}, str(error))
+            self.report({"ERROR"}, str(error))
         except Exception as error:  # the core's errors and anything unforeseen
             traceback.print_exc()
-            self.report({'ERROR'}, f"Cellcast: {error}")
+            self.report({"ERROR"}, f"Cellcast: {error}")
 
     def view_update(self, context, depsgraph):
         self._viewport_session().update_scene(self, depsgraph)

@@ -23,7 +23,7 @@ class TileError(Exception):
 def requested_tile(argv=None):
     """(k, n) of `--cellcast-tile K/N` among Blender's arguments after `--`, or None."""
     argv = sys.argv if argv is None else argv
-    extra = argv[argv.index("--") + 1:] if "--" in argv else []
+    extra = argv[argv.index("--") + 1 :] if "--" in argv else []
     if TILE_OPTION not in extra:
         return None
     i = extra.index(TILE_OPTION)
@@ -57,7 +57,7 @@ def frame_path(pattern, frame):
     if not runs:
         return f"{pattern}{frame:04d}"
     run = runs[-1]
-    return f"{pattern[:run.start()]}{frame:0{len(run.group())}d}{pattern[run.end():]}"
+    return f"{pattern[: run.start()]}{frame:0{len(run.group())}d}{pattern[run.end() :]}"
 
 
 def tile_output(pattern, k):
@@ -86,11 +86,15 @@ def assemble(pattern, frame, tiles, extension):
         spec = oiio.ImageSpec(inputs[0].spec())
         image = inputs[0].read_image(subimage, 0, 0, spec.nchannels, oiio.FLOAT)
         for k, tile in enumerate(inputs[1:], 1):
-            if not tile.seek_subimage(subimage, 0) or (tile.spec().width, tile.spec().height,
-                                                       tuple(tile.spec().channelnames)) != (
-                    spec.width, spec.height, tuple(spec.channelnames)):
-                raise TileError(f"frame {frame}: tile {k} ({paths[k]}) is not a tile of {paths[0]}'s image "
-                                f"(part {subimage}: other size or channels)")
+            if not tile.seek_subimage(subimage, 0) or (
+                tile.spec().width,
+                tile.spec().height,
+                tuple(tile.spec().channelnames),
+            ) != (spec.width, spec.height, tuple(spec.channelnames)):
+                raise TileError(
+                    f"frame {frame}: tile {k} ({paths[k]}) is not a tile of {paths[0]}'s image "
+                    f"(part {subimage}: other size or channels)"
+                )
             first, end = tile_rows(k, tiles, spec.height)
             image[first:end] = tile.read_image(subimage, 0, 0, spec.nchannels, oiio.FLOAT)[first:end]
         specs.append(spec)
@@ -114,13 +118,16 @@ def main(argv=None):
     """The assembly command: Blender's arguments after `--` are
     `OUTPUT_PATTERN FRAME TILES EXTENSION`; exits non-zero naming what is wrong."""
     argv = sys.argv if argv is None else argv
-    args = argv[argv.index("--") + 1:] if "--" in argv else []
+    args = argv[argv.index("--") + 1 :] if "--" in argv else []
     try:
         pattern, frame, tiles, extension = args
         written = assemble(pattern, int(frame), int(tiles), extension)
     except (ValueError, TileError) as error:
-        message = str(error) if isinstance(error, TileError) else (
-            f"usage: -- OUTPUT_PATTERN FRAME TILES EXTENSION (e.g. /out/frame_#### 3 4 .exr), got {args}")
+        message = (
+            str(error)
+            if isinstance(error, TileError)
+            else (f"usage: -- OUTPUT_PATTERN FRAME TILES EXTENSION (e.g. /out/frame_#### 3 4 .exr), got {args}")
+        )
         print(f"Cellcast: {message}", file=sys.stderr)
         sys.exit(1)
     print(f"Cellcast: assembled {written}")

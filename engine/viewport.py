@@ -113,7 +113,7 @@ def legend_frame(context):
     camera frame in camera view (as Blender draws its border), else the whole region."""
     region, region_3d = context.region, context.region_data
     camera = context.scene.camera
-    if region_3d.view_perspective != 'CAMERA' or camera is None:
+    if region_3d.view_perspective != "CAMERA" or camera is None:
         return (0, 0, region.width, region.height)
     corners = [camera.matrix_world @ corner for corner in camera.data.view_frame(scene=context.scene)]
     points = [view3d_utils.location_3d_to_region_2d(region, region_3d, corner) for corner in corners]

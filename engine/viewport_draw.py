@@ -108,9 +108,11 @@ def corner_attributes(surfaces):
     normals and (3T, 4) colours with whether light shades them (Surfaces.shading): a corner of
     its own for every triangle, as flat and smooth faces both need."""
     shading = surfaces.shading
-    return {"pos": surfaces.points[surfaces.triangles].reshape(-1, 3).astype(np.float32),
-            "nor": np.ascontiguousarray(shading.normals.reshape(-1, 3), dtype=np.float32),
-            "color": np.repeat(np.asarray(shading.colors, dtype=np.float32), 3, axis=0)}
+    return {
+        "pos": surfaces.points[surfaces.triangles].reshape(-1, 3).astype(np.float32),
+        "nor": np.ascontiguousarray(shading.normals.reshape(-1, 3), dtype=np.float32),
+        "color": np.repeat(np.asarray(shading.colors, dtype=np.float32), 3, axis=0),
+    }
 
 
 # The surfaces' shading: an emitting surface in its colour, as every renderer shows it; the
@@ -141,18 +143,18 @@ def _surface_shader():
     import gpu  # here: see the module's docstring
 
     info = gpu.types.GPUShaderCreateInfo()
-    info.push_constant('MAT4', "view_projection")
-    info.push_constant('VEC3', "eye")
-    info.push_constant('VEC3', "forward")
-    info.push_constant('FLOAT', "perspective")
-    info.push_constant('FLOAT', "ambient")
-    info.vertex_in(0, 'VEC3', "pos")
-    info.vertex_in(1, 'VEC3', "nor")
-    info.vertex_in(2, 'VEC4', "color")
+    info.push_constant("MAT4", "view_projection")
+    info.push_constant("VEC3", "eye")
+    info.push_constant("VEC3", "forward")
+    info.push_constant("FLOAT", "perspective")
+    info.push_constant("FLOAT", "ambient")
+    info.vertex_in(0, "VEC3", "pos")
+    info.vertex_in(1, "VEC3", "nor")
+    info.vertex_in(2, "VEC4", "color")
     interface = gpu.types.GPUStageInterfaceInfo("cellcast_surface")
-    interface.smooth('VEC4', "shaded")
+    interface.smooth("VEC4", "shaded")
     info.vertex_out(interface)
-    info.fragment_out(0, 'VEC4', "frag_color")
+    info.fragment_out(0, "VEC4", "frag_color")
     info.vertex_source(_SURFACE_VERTEX)
     info.fragment_source(_SURFACE_FRAGMENT)
     return gpu.shader.create_from_info(info)
@@ -161,7 +163,7 @@ def _surface_shader():
 def _surface_batch(shader, surfaces):
     from gpu_extras.batch import batch_for_shader
 
-    return batch_for_shader(shader, 'TRIS', corner_attributes(surfaces))
+    return batch_for_shader(shader, "TRIS", corner_attributes(surfaces))
 
 
 def draw_surfaces(cache, surfaces, background, region_3d):
@@ -176,7 +178,7 @@ def draw_surfaces(cache, surfaces, background, region_3d):
     if surfaces.empty:
         return
     shader, batch = cache.batch_for(surfaces)
-    gpu.state.depth_test_set('LESS_EQUAL')
+    gpu.state.depth_test_set("LESS_EQUAL")
     gpu.state.depth_mask_set(True)
     try:
         shader.bind()
@@ -189,15 +191,15 @@ def draw_surfaces(cache, surfaces, background, region_3d):
         batch.draw(shader)
     finally:
         gpu.state.depth_mask_set(False)
-        gpu.state.depth_test_set('NONE')
+        gpu.state.depth_test_set("NONE")
 
 
 def _texture(width, height, pixels):
     """An RGBA16F texture of width x height float32 RGBA `pixels` (flat), rows from the bottom."""
     import gpu  # here: see the module's docstring
 
-    buffer = gpu.types.Buffer('FLOAT', width * height * 4, pixels)
-    return gpu.types.GPUTexture((width, height), format='RGBA16F', data=buffer)
+    buffer = gpu.types.Buffer("FLOAT", width * height * 4, pixels)
+    return gpu.types.GPUTexture((width, height), format="RGBA16F", data=buffer)
 
 
 def draw_legends(engine, cache, scene, legends, frame):
@@ -209,13 +211,13 @@ def draw_legends(engine, cache, scene, legends, frame):
     texture, rect = cache.texture_for(legends, frame)
     if texture is None:
         return
-    gpu.state.blend_set('ALPHA_PREMULT')
+    gpu.state.blend_set("ALPHA_PREMULT")
     engine.bind_display_space_shader(scene)
     try:
         draw_texture_2d(texture, rect[:2], *rect[2:])
     finally:
         engine.unbind_display_space_shader()
-        gpu.state.blend_set('NONE')
+        gpu.state.blend_set("NONE")
 
 
 def draw_image(engine, cache, scene, width, height, image):
@@ -233,10 +235,10 @@ def draw_image(engine, cache, scene, width, height, image):
     from gpu_extras.presets import draw_texture_2d
 
     texture = cache.texture_for(image)
-    gpu.state.blend_set('ALPHA_PREMULT')
+    gpu.state.blend_set("ALPHA_PREMULT")
     engine.bind_display_space_shader(scene)
     try:
         draw_texture_2d(texture, (0, 0), width, height)
     finally:
         engine.unbind_display_space_shader()
-        gpu.state.blend_set('NONE')
+        gpu.state.blend_set("NONE")

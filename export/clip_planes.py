@@ -17,7 +17,7 @@ def clip_planes(matrix_world, display_type, display_size):
     applied to (w, 1), so local z <= 0 is that row itself, and |local k| <= size its pair
     of rows, offset by -size."""
     local = np.linalg.inv(np.asarray(matrix_world, dtype=np.float64))
-    if display_type != 'CUBE':
+    if display_type != "CUBE":
         return local[2:3].copy()
     planes = []
     for k in range(3):

@@ -11,7 +11,7 @@ def render_threads(render):
 
     `blender -t N` shows here too: while it is given, Blender reports threads_mode 'FIXED'
     and threads N whatever the scene says. 'AUTO' is 0, the core's every core."""
-    return render.threads if render.threads_mode == 'FIXED' else 0
+    return render.threads if render.threads_mode == "FIXED" else 0
 
 
 def render_options(scene):
@@ -27,7 +27,9 @@ def render_options(scene):
         "integration": settings.integration.lower(),
         # An interpolation the method does not take (the baselines interpolate between faces
         # only): None, the method's own default.
-        "interpolation": interpolation if interpolation in cellcast_core.METHOD_CAPABILITIES[method]["interpolations"] else None,
+        "interpolation": interpolation
+        if interpolation in cellcast_core.METHOD_CAPABILITIES[method]["interpolations"]
+        else None,
     }
 
 
@@ -38,8 +40,11 @@ def sampling_options(scene, camera_object):
     object's depth along the view axis or the focus distance; perspective cameras only: see
     depth_of_field_warning)."""
     settings = scene.cellcast
-    options = {"samples": settings.samples, "filter_size": scene.render.filter_size,
-               "adaptive": settings.use_adaptive_sampling}
+    options = {
+        "samples": settings.samples,
+        "filter_size": scene.render.filter_size,
+        "adaptive": settings.use_adaptive_sampling,
+    }
     lens = camera_lens(camera_object)
     if lens is not None:
         options["lens"] = lens
@@ -50,7 +55,7 @@ def camera_lens(camera_object):
     """The core's lens of a perspective camera with depth of field on, else None."""
     camera = camera_object.data
     dof = camera.dof
-    if not dof.use_dof or camera.type != 'PERSP':
+    if not dof.use_dof or camera.type != "PERSP":
         return None
     if dof.focus_object is not None:
         offset = dof.focus_object.matrix_world.translation - camera_object.matrix_world.translation
@@ -59,15 +64,21 @@ def camera_lens(camera_object):
     else:
         focus = dof.focus_distance
     # Cycles' floor of the f-stop (blender/camera.cpp); the core needs a focus depth > 0.
-    return {"radius": camera.lens * 1e-3 / (2.0 * max(dof.aperture_fstop, 1e-5)),
-            "focus_distance": max(focus, 1e-5), "blades": dof.aperture_blades,
-            "rotation": dof.aperture_rotation, "ratio": dof.aperture_ratio}
+    return {
+        "radius": camera.lens * 1e-3 / (2.0 * max(dof.aperture_fstop, 1e-5)),
+        "focus_distance": max(focus, 1e-5),
+        "blades": dof.aperture_blades,
+        "rotation": dof.aperture_rotation,
+        "ratio": dof.aperture_ratio,
+    }
 
 
 def depth_of_field_warning(camera_object):
     """What a final render says of depth of field it does not render, or None."""
     camera = camera_object.data
-    if camera.dof.use_dof and camera.type != 'PERSP':
-        return (f"Camera {camera_object.name!r}: Cellcast renders depth of field for perspective cameras only; "
-                f"the volumes are sharp")
+    if camera.dof.use_dof and camera.type != "PERSP":
+        return (
+            f"Camera {camera_object.name!r}: Cellcast renders depth of field for perspective cameras only; "
+            f"the volumes are sharp"
+        )
     return None

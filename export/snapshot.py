@@ -92,7 +92,7 @@ def visible_volume_objects(depsgraph):
     found = []
     for instance in depsgraph.object_instances:
         obj = instance.object
-        if instance.show_self and obj.type == 'MESH' and obj.original.cellcast.is_volume:
+        if instance.show_self and obj.type == "MESH" and obj.original.cellcast.is_volume:
             found.append((obj, instance.matrix_world.copy()))
     return found
 
@@ -100,8 +100,13 @@ def visible_volume_objects(depsgraph):
 def blender_volume_objects(depsgraph):
     """Names of the visible Blender Volume objects (OpenVDB grids) of `depsgraph`, sorted:
     Cellcast does not render them (Composite over Surfaces' Cycles or EEVEE does)."""
-    return sorted({instance.object.original.name for instance in depsgraph.object_instances
-                   if instance.show_self and instance.object.type == 'VOLUME'})
+    return sorted(
+        {
+            instance.object.original.name
+            for instance in depsgraph.object_instances
+            if instance.show_self and instance.object.type == "VOLUME"
+        }
+    )
 
 
 def world_background(world):
@@ -111,9 +116,9 @@ def world_background(world):
     output = None
     # use_nodes is gone in Blender 5 (worlds always use nodes there).
     if world.node_tree is not None and getattr(world, "use_nodes", True):
-        output = next((n for n in world.node_tree.nodes if n.type == 'OUTPUT_WORLD' and n.is_active_output), None)
+        output = next((n for n in world.node_tree.nodes if n.type == "OUTPUT_WORLD" and n.is_active_output), None)
     surface = output.inputs["Surface"] if output is not None else None
-    if surface is not None and surface.is_linked and surface.links[0].from_node.type == 'BACKGROUND':
+    if surface is not None and surface.is_linked and surface.links[0].from_node.type == "BACKGROUND":
         background = surface.links[0].from_node
         color, strength = background.inputs["Color"].default_value, background.inputs["Strength"].default_value
         return tuple(float(c) * float(strength) for c in color[:3])
@@ -132,16 +137,25 @@ def _legend(obj, mapping):
         raise SceneError(f"Object {obj.name!r}: the legend's {error}") from None
     table, value_range = mapping
     name, units = split_units(settings.field)
-    return Legend(settings.legend_title or name, settings.legend_units or units, table, value_range, settings.scale,
-                  settings.legend_orientation, settings.legend_format, settings.legend_corner,
-                  tuple(settings.legend_position), settings.legend_size)
+    return Legend(
+        settings.legend_title or name,
+        settings.legend_units or units,
+        table,
+        value_range,
+        settings.scale,
+        settings.legend_orientation,
+        settings.legend_format,
+        settings.legend_corner,
+        tuple(settings.legend_position),
+        settings.legend_size,
+    )
 
 
 def _time_label(obj, frame):
     """The TextLabel "t = <time>" of the time step `obj` shows at `frame`, at the top left, as
     tall as its legend's text; None when not asked or without time values."""
     time = frame_time(obj, frame) if obj.cellcast.show_time else None
-    return None if time is None else TextLabel(f"t = {format_tick(time)}", 'TOP_LEFT', obj.cellcast.legend_size)
+    return None if time is None else TextLabel(f"t = {format_tick(time)}", "TOP_LEFT", obj.cellcast.legend_size)
 
 
 def _told_apart(volumes):
@@ -151,9 +165,14 @@ def _told_apart(volumes):
     for volume in volumes:
         if volume.legend is not None:
             maps.setdefault((volume.legend.title, volume.legend.units), set()).add(legend_key(volume.legend))
-    return [volume if volume.legend is None or len(maps[(volume.legend.title, volume.legend.units)]) < 2 else
-            dataclasses.replace(volume, legend=dataclasses.replace(volume.legend, title=f"{volume.legend.title} ({volume.name})"))
-            for volume in volumes]
+    return [
+        volume
+        if volume.legend is None or len(maps[(volume.legend.title, volume.legend.units)]) < 2
+        else dataclasses.replace(
+            volume, legend=dataclasses.replace(volume.legend, title=f"{volume.legend.title} ({volume.name})")
+        )
+        for volume in volumes
+    ]
 
 
 def _background(scene):
@@ -240,14 +259,30 @@ def snapshot_scene(depsgraph, shaded_surfaces=False, cull_view=None):
             holdout = obj.original.holdout_get(view_layer=depsgraph.view_layer)
             tf = transfer_function(obj, entry, matrix_world, _coloured(mapping, 0.0) if holdout else mapping)
             legend = None if holdout or entry.uniform else _legend(obj, mapping)
-            volumes.append(VolumeSnapshot(obj.name, obj.cellcast.field, object_to_world, entry.mesh, tf, legend,
-                                          _time_label(obj, scene.frame_current), warnings,
-                                          clip_planes=_clip_planes(obj, depsgraph)))
+            volumes.append(
+                VolumeSnapshot(
+                    obj.name,
+                    obj.cellcast.field,
+                    object_to_world,
+                    entry.mesh,
+                    tf,
+                    legend,
+                    _time_label(obj, scene.frame_current),
+                    warnings,
+                    clip_planes=_clip_planes(obj, depsgraph),
+                )
+            )
             made.append((obj, entry, matrix_world, mapping, holdout))
         if any(holdout for *_, holdout in made):
-            volumes = [dataclasses.replace(volume, holdout_mask=transfer_function(
-                obj, entry, matrix_world, _coloured(mapping, 1.0 if holdout else 0.0)))
-                for volume, (obj, entry, matrix_world, mapping, holdout) in zip(volumes, made)]
+            volumes = [
+                dataclasses.replace(
+                    volume,
+                    holdout_mask=transfer_function(
+                        obj, entry, matrix_world, _coloured(mapping, 1.0 if holdout else 0.0)
+                    ),
+                )
+                for volume, (obj, entry, matrix_world, mapping, holdout) in zip(volumes, made)
+            ]
     finally:
         mesh_cache.end_render()
     volumes = _told_apart(volumes)
@@ -256,8 +291,17 @@ def snapshot_scene(depsgraph, shaded_surfaces=False, cull_view=None):
     options = render_options(scene)
     background = _background(scene)
     key = (
-        tuple((v.name, v.mesh, tuple(v.object_to_world.ravel()), v.transfer_function, v.holdout_mask,
-               None if v.clip_planes is None else tuple(v.clip_planes.ravel())) for v in volumes),
+        tuple(
+            (
+                v.name,
+                v.mesh,
+                tuple(v.object_to_world.ravel()),
+                v.transfer_function,
+                v.holdout_mask,
+                None if v.clip_planes is None else tuple(v.clip_planes.ravel()),
+            )
+            for v in volumes
+        ),
         surfaces.key,
         tuple(sorted(options.items())),
         background,

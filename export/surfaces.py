@@ -15,7 +15,7 @@ import hashlib
 import numpy as np
 
 # Object types whose evaluated geometry converts to a mesh (Object.to_mesh).
-GEOMETRY_TYPES = {'MESH', 'CURVE', 'SURFACE', 'FONT', 'META'}
+GEOMETRY_TYPES = {"MESH", "CURVE", "SURFACE", "FONT", "META"}
 # A triangle without a material: Blender's default surface colour (its default material's), lit.
 NO_MATERIAL_COLOR = (0.8, 0.8, 0.8, 1.0)
 
@@ -25,7 +25,9 @@ class Shading:
     """How the viewport preview draws the surfaces (engine/viewport_draw.py), per triangle."""
 
     colors: np.ndarray  # (T, 4) float32: material_color of its material
-    normals: np.ndarray  # (T, 3, 3) float32 unit world-space normal at each corner (smooth or flat, as Blender shades it)
+    normals: (
+        np.ndarray
+    )  # (T, 3, 3) float32 unit world-space normal at each corner (smooth or flat, as Blender shades it)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -65,8 +67,9 @@ def _shaded_triangles(obj):
     mesh = obj.to_mesh()
     try:
         points, triangles = _mesh_triangles(mesh)
-        slots = np.array([material_color(slot.material) for slot in obj.material_slots] or [NO_MATERIAL_COLOR],
-                         dtype=np.float32)
+        slots = np.array(
+            [material_color(slot.material) for slot in obj.material_slots] or [NO_MATERIAL_COLOR], dtype=np.float32
+        )
         material = np.empty(len(triangles), dtype=np.int32)
         mesh.loop_triangles.foreach_get("material_index", material)
         normals = np.empty(len(triangles) * 9, dtype=np.float32)
@@ -86,11 +89,11 @@ def material_color(material):
     shader = None
     # use_nodes is gone in Blender 5 (materials always use nodes there).
     if material.node_tree is not None and getattr(material, "use_nodes", True):
-        output = next((n for n in material.node_tree.nodes if n.type == 'OUTPUT_MATERIAL' and n.is_active_output), None)
+        output = next((n for n in material.node_tree.nodes if n.type == "OUTPUT_MATERIAL" and n.is_active_output), None)
         surface = output.inputs["Surface"] if output is not None else None
         if surface is not None and surface.is_linked:
             shader = surface.links[0].from_node
-    if shader is not None and shader.type == 'EMISSION':
+    if shader is not None and shader.type == "EMISSION":
         color, strength = shader.inputs["Color"], shader.inputs["Strength"]
         if not (color.is_linked or strength.is_linked):
             return (*(float(c) * float(strength.default_value) for c in color.default_value[:3]), 0.0)
@@ -102,8 +105,9 @@ def material_color(material):
 
 def _is_surface(instance):
     obj = instance.object
-    return (instance.show_self and obj.type in GEOMETRY_TYPES and not obj.original.cellcast.is_volume
-            and obj.visible_camera)
+    return (
+        instance.show_self and obj.type in GEOMETRY_TYPES and not obj.original.cellcast.is_volume and obj.visible_camera
+    )
 
 
 def scene_surfaces(depsgraph, shaded=False):

@@ -27,7 +27,7 @@ def extinction_per_world_unit(settings, mean_chord, matrix_world):
     volume_data/mean_chord.py) in world units under the object's current transform, so the
     picture is the same at any object scale, and a slab or a pipe reads like a cube.
     'ABSOLUTE': it is the extinction per world unit already."""
-    if settings.density_mode == 'ABSOLUTE':
+    if settings.density_mode == "ABSOLUTE":
         return settings.density
     chord = mean_chord.length([[matrix_world[row][col] for col in range(3)] for row in range(3)])
     return settings.density / chord if chord > 0.0 else 0.0
@@ -49,9 +49,11 @@ def colour_mapping(obj, auto_range):
     if auto_range is None:
         return np.repeat(table[-1:], len(table), axis=0), (0.0, 1.0)
     low, high = auto_range if settings.use_auto_range else (settings.range_min, settings.range_max)
-    if settings.scale == 'LOG' and not low > 0.0:
-        raise scene_error(f"Object {obj.name!r}: a logarithmic scale needs a positive Minimum, got {low:g}; "
-                         f"set one, or use the automatic range")
+    if settings.scale == "LOG" and not low > 0.0:
+        raise scene_error(
+            f"Object {obj.name!r}: a logarithmic scale needs a positive Minimum, got {low:g}; "
+            f"set one, or use the automatic range"
+        )
     if not high > low:
         # A constant field (or an empty manual range) maps every value to the ramp's left end.
         high = low + max(abs(low), 1.0) * 1e-6

@@ -29,8 +29,9 @@ class View:
     def core_camera(self):
         """The core camera in world space (each volume is placed by its own matrix). Ray
         lengths are camera units, i.e. world units, as the pose has no scale."""
-        return cellcast_core.Camera(self.pose, self.projection, self.width, self.height,
-                                    self.frame, region=self.region, clip=self.clip)
+        return cellcast_core.Camera(
+            self.pose, self.projection, self.width, self.height, self.frame, region=self.region, clip=self.clip
+        )
 
     def resized(self, width, height):
         """The same view at another resolution (the viewport preview's coarse steps)."""
@@ -44,8 +45,15 @@ class View:
     @property
     def key(self):
         """Equal exactly when two views show the same pixels."""
-        return (tuple(self.pose.ravel()), self.projection, self.width, self.height, tuple(self.frame),
-                self.region, self.clip)
+        return (
+            tuple(self.pose.ravel()),
+            self.projection,
+            self.width,
+            self.height,
+            tuple(self.frame),
+            self.region,
+            self.clip,
+        )
 
 
 def view_frame(camera, render, width, height):
@@ -60,15 +68,15 @@ def view_frame(camera, render, width, height):
     aspect_y = height * render.pixel_aspect_y
     ycor = render.pixel_aspect_y / render.pixel_aspect_x
     fit = camera.sensor_fit
-    if fit == 'AUTO':
-        fit = 'HORIZONTAL' if aspect_x >= aspect_y else 'VERTICAL'
-    if camera.type == 'ORTHO':
+    if fit == "AUTO":
+        fit = "HORIZONTAL" if aspect_x >= aspect_y else "VERTICAL"
+    if camera.type == "ORTHO":
         extent = camera.ortho_scale
     else:
         # AUTO uses the sensor width for whichever dimension is larger.
-        sensor = camera.sensor_height if camera.sensor_fit == 'VERTICAL' else camera.sensor_width
+        sensor = camera.sensor_height if camera.sensor_fit == "VERTICAL" else camera.sensor_width
         extent = sensor / camera.lens
-    viewfac = width if fit == 'HORIZONTAL' else ycor * height
+    viewfac = width if fit == "HORIZONTAL" else ycor * height
     pixel_size = extent / viewfac
     dx = camera.shift_x * viewfac
     dy = camera.shift_y * viewfac
@@ -81,9 +89,9 @@ def view_frame(camera, render, width, height):
 
 
 def projection(camera):
-    if camera.type == 'PANO':
+    if camera.type == "PANO":
         raise scene_error("Cellcast cannot render a panoramic camera; use a perspective or orthographic one")
-    return "orthographic" if camera.type == 'ORTHO' else "perspective"
+    return "orthographic" if camera.type == "ORTHO" else "perspective"
 
 
 def camera_pose(matrix_world):
@@ -120,8 +128,12 @@ def scene_camera_view(camera_object, render, width, height):
     """The View of a render through the scene's camera (with its border, if any)."""
     camera = camera_object.data
     return View(
-        camera_pose(camera_object.matrix_world), projection(camera),
-        int(width), int(height), view_frame(camera, render, width, height), border_region(render, width, height),
+        camera_pose(camera_object.matrix_world),
+        projection(camera),
+        int(width),
+        int(height),
+        view_frame(camera, render, width, height),
+        border_region(render, width, height),
         (camera.clip_start, camera.clip_end),
     )
 
@@ -132,10 +144,18 @@ def frame_from_projection(matrix, perspective):
     (perspective) or in view units (orthographic)."""
     if perspective:
         # x_ndc = (m00 x + m02 z) / -z at z = -1.
-        return ((-1 + matrix[0][2]) / matrix[0][0], (1 + matrix[0][2]) / matrix[0][0],
-                (-1 + matrix[1][2]) / matrix[1][1], (1 + matrix[1][2]) / matrix[1][1])
-    return ((-1 - matrix[0][3]) / matrix[0][0], (1 - matrix[0][3]) / matrix[0][0],
-            (-1 - matrix[1][3]) / matrix[1][1], (1 - matrix[1][3]) / matrix[1][1])
+        return (
+            (-1 + matrix[0][2]) / matrix[0][0],
+            (1 + matrix[0][2]) / matrix[0][0],
+            (-1 + matrix[1][2]) / matrix[1][1],
+            (1 + matrix[1][2]) / matrix[1][1],
+        )
+    return (
+        (-1 - matrix[0][3]) / matrix[0][0],
+        (1 - matrix[0][3]) / matrix[0][0],
+        (-1 - matrix[1][3]) / matrix[1][1],
+        (1 - matrix[1][3]) / matrix[1][1],
+    )
 
 
 def clip_from_projection(matrix, perspective):
@@ -164,8 +184,12 @@ def viewport_view(region_3d, width, height):
     if not far > near:
         far = float("inf")
     return View(
-        pose, "perspective" if perspective else "orthographic",
-        int(width), int(height), frame_from_projection(window, perspective), clip=(near, far),
+        pose,
+        "perspective" if perspective else "orthographic",
+        int(width),
+        int(height),
+        frame_from_projection(window, perspective),
+        clip=(near, far),
     )
 
 
@@ -188,9 +212,11 @@ class Culling:
 def is_animated(obj):
     """Whether an object (a camera, a volume) may move or change over the frames: it, its
     data or a parent has keyframes, drivers or NLA strips, or constraints."""
+
     def moving(animation_data):
         return animation_data is not None and bool(
-            animation_data.action or len(animation_data.drivers) or len(animation_data.nla_tracks))
+            animation_data.action or len(animation_data.drivers) or len(animation_data.nla_tracks)
+        )
 
     while obj is not None:
         if moving(obj.animation_data) or len(obj.constraints) or moving(getattr(obj.data, "animation_data", None)):

@@ -9,7 +9,14 @@ import cellcast_core
 
 from ..messages import SceneError
 from ..volume_data import finite_range, positive_range
-from ..volume_object.frame_reads import files_key, frame_read, is_frame_sequence, object_volume, read_frame, sequence_reads
+from ..volume_object.frame_reads import (
+    files_key,
+    frame_read,
+    is_frame_sequence,
+    object_volume,
+    read_frame,
+    sequence_reads,
+)
 from .mesh_cache import mesh_cache
 
 
@@ -17,16 +24,19 @@ def _field_values(obj, volume):
     """The values of the object's field in `volume`; None for a volume without fields (and
     none chosen), which renders as a uniform medium."""
     settings = obj.cellcast
-    fields = volume.point_fields if settings.field_association == 'POINT' else volume.cell_fields
+    fields = volume.point_fields if settings.field_association == "POINT" else volume.cell_fields
     if not settings.field and not volume.point_fields and not volume.cell_fields:
         return None
     if not settings.field:
-        raise SceneError(f"Object {obj.name!r} has no field chosen; pick one in its Object Data tab (Cellcast Volume > Field)")
+        raise SceneError(
+            f"Object {obj.name!r} has no field chosen; pick one in its Object Data tab (Cellcast Volume > Field)"
+        )
     if settings.field not in fields:
         where = settings.field_association.lower()
-        available = ", ".join(
-            [f"{n} (point)" for n in volume.point_fields] + [f"{n} (cell)" for n in volume.cell_fields]
-        ) or "none"
+        available = (
+            ", ".join([f"{n} (point)" for n in volume.point_fields] + [f"{n} (cell)" for n in volume.cell_fields])
+            or "none"
+        )
         raise SceneError(
             f"Object {obj.name!r}: no {where} field {settings.field!r} in {volume.source}; available: {available}"
         )
@@ -37,12 +47,18 @@ def _core_mesh(obj, volume, views=None):
     """(cellcast_core.Mesh, scalars, volume) of the object's chosen field in `volume` (scalars
     None, and none in the core, for a volume without fields), culled to `views` if given."""
     scalars = _field_values(obj, volume)
-    where = "point" if obj.cellcast.field_association == 'POINT' else "cell"
+    where = "point" if obj.cellcast.field_association == "POINT" else "cell"
     field = {f"{where}_scalars": scalars} if scalars is not None else {}
     try:
         # Real structured grids collapse rows of points into flat cells; rays cross them.
         mesh = cellcast_core.Mesh(
-            volume.points, volume.cells, volume.cell_types, volume.offsets, **field, flat_cells="keep", views=views,
+            volume.points,
+            volume.cells,
+            volume.cell_types,
+            volume.offsets,
+            **field,
+            flat_cells="keep",
+            views=views,
         )
     except ValueError as error:
         raise SceneError(f"Object {obj.name!r}: cannot build the volume of {volume.source}: {error}") from None
@@ -53,10 +69,10 @@ def _mesh_key(obj, frame):
     """What the object's core mesh at `frame` is made of: its mesh cache key."""
     settings = obj.cellcast
     association = (settings.field, settings.field_association)
-    if settings.source == 'DEMO':
-        return ('DEMO', settings.demo_resolution, *association)
+    if settings.source == "DEMO":
+        return ("DEMO", settings.demo_resolution, *association)
     read = frame_read(obj, frame)
-    return ('FILE', read, files_key(obj, read), *association)
+    return ("FILE", read, files_key(obj, read), *association)
 
 
 def cached_mesh(obj, frame, culling=None):
@@ -67,8 +83,9 @@ def cached_mesh(obj, frame, culling=None):
     key = _mesh_key(obj, frame)
     if culling is None or mesh_cache.peek(key) is not None:
         return mesh_cache.get(key, lambda: _core_mesh(obj, object_volume(obj, frame)))
-    entry = mesh_cache.get((key, culling.key), lambda: _core_mesh(obj, object_volume(obj, frame), culling.views),
-                           failure_key=key)
+    entry = mesh_cache.get(
+        (key, culling.key), lambda: _core_mesh(obj, object_volume(obj, frame), culling.views), failure_key=key
+    )
     info = entry.mesh.info()
     if info["cells"] == info["cells_given"]:
         mesh_cache.share(key, entry)
@@ -139,11 +156,13 @@ def automatic_range(obj, entry):
     if entry.uniform:
         return None, ()  # no field: nothing to map
     (finite, positive), warnings = (entry.scalar_range, entry.positive_range), ()
-    if settings.range_scope == 'SEQUENCE' and is_frame_sequence(obj):
+    if settings.range_scope == "SEQUENCE" and is_frame_sequence(obj):
         (finite, positive), warnings = sequence_range(obj, (finite, positive))
-    if settings.scale != 'LOG':
+    if settings.scale != "LOG":
         return finite, warnings
     if positive is None:
-        raise SceneError(f"Object {obj.name!r}: field {settings.field!r} has no positive value to map on a "
-                         f"logarithmic scale; choose the linear scale or another field")
+        raise SceneError(
+            f"Object {obj.name!r}: field {settings.field!r} has no positive value to map on a "
+            f"logarithmic scale; choose the linear scale or another field"
+        )
     return positive, warnings

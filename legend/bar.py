@@ -39,13 +39,13 @@ CHECKER_SHADES = (0.35, 0.1)  # scene-linear greys
 BACKING = (0.02, 0.02, 0.02, 0.75)  # the panel behind the text (straight RGBA)
 INK = (1.0, 1.0, 1.0)
 MAX_TICKS = 6  # labels between the ends, at most
-ORIENTATIONS = ('HORIZONTAL', 'VERTICAL')
+ORIENTATIONS = ("HORIZONTAL", "VERTICAL")
 DEFAULT_FORMAT = "%.4g"  # 1200 as 1200, not 1.2e+03
-CORNERS = ('BOTTOM_RIGHT', 'BOTTOM_LEFT', 'TOP_RIGHT', 'TOP_LEFT')
+CORNERS = ("BOTTOM_RIGHT", "BOTTOM_LEFT", "TOP_RIGHT", "TOP_LEFT")
 # Where a legend may lie: in a corner (legends sharing one stack away from it), or anywhere,
 # at a position given as fractions of the room the image leaves around the legend, so that
 # every position keeps the whole legend inside the image's margins.
-ANYWHERE = 'ANYWHERE'
+ANYWHERE = "ANYWHERE"
 PLACEMENTS = (*CORNERS, ANYWHERE)
 _SUPERSCRIPTS = str.maketrans("0123456789-", "⁰¹²³⁴⁵⁶⁷⁸⁹⁻")
 
@@ -65,8 +65,9 @@ def check_format(label_format):
     try:
         label_format % 1.0
     except (TypeError, ValueError) as error:
-        raise ValueError(f"label format {label_format!r} does not format one number ({error}); "
-                         f"write one as %.4g, %.1f or %.2e") from None
+        raise ValueError(
+            f"label format {label_format!r} does not format one number ({error}); write one as %.4g, %.1f or %.2e"
+        ) from None
 
 
 def format_tick(value, label_format=DEFAULT_FORMAT):
@@ -94,10 +95,10 @@ def _multiples(low, high, step):
     return [0.0 if abs(k * step) < step * 1e-9 else k * step for k in range(first, last + 1)]
 
 
-def fraction(value, low, high, value_scale='LINEAR'):
+def fraction(value, low, high, value_scale="LINEAR"):
     """Where `value` lies along the bar over [low, high], from 0 to 1: in the value, or in
     its logarithm on a 'LOG' scale (as the render's table is spaced)."""
-    if value_scale == 'LOG':
+    if value_scale == "LOG":
         return (math.log(value) - math.log(low)) / (math.log(high) - math.log(low))
     return (value - low) / (high - low)
 
@@ -117,7 +118,7 @@ def _decade_ticks(low, high, mantissas, stride):
     return found
 
 
-def ticks(low, high, length=BAR_LENGTH, value_scale='LINEAR', label_format=DEFAULT_FORMAT, vertical=False):
+def ticks(low, high, length=BAR_LENGTH, value_scale="LINEAR", label_format=DEFAULT_FORMAT, vertical=False):
     """The labelled values of a bar of `length` units over [low, high], in order: the range's
     ends, and between them the one of these sets whose labels fit (each apart from the next
     and from the ends' labels, those too near an end left out) with the most labels, at most
@@ -128,7 +129,7 @@ def ticks(low, high, length=BAR_LENGTH, value_scale='LINEAR', label_format=DEFAU
     [low] for an empty range, and when even the ends' labels do not fit."""
     if not (high > low and math.isfinite(low) and math.isfinite(high)):
         return [low]
-    scale = 'LOG' if value_scale == 'LOG' and low > 0.0 else 'LINEAR'
+    scale = "LOG" if value_scale == "LOG" and low > 0.0 else "LINEAR"
 
     def place(value):
         return fraction(value, low, high, scale) * length
@@ -139,25 +140,32 @@ def ticks(low, high, length=BAR_LENGTH, value_scale='LINEAR', label_format=DEFAU
     if label(low) == label(high) or not _apart(0.0, length, label(low), label(high), vertical):
         return [low]
     decades = [((1.0, 2.0, 5.0), 1)] + [((1.0,), stride) for stride in (1, 2, 5, 10, 20, 50, 100)]
-    candidates = [_decade_ticks(low, high, m, stride) for m, stride in decades] if scale == 'LOG' else []
-    if scale == 'LINEAR' or high < 10.0 * low:  # a logarithmic bar within a decade: nearly straight there
+    candidates = [_decade_ticks(low, high, m, stride) for m, stride in decades] if scale == "LOG" else []
+    if scale == "LINEAR" or high < 10.0 * low:  # a logarithmic bar within a decade: nearly straight there
         candidates += [_multiples(low, high, _nice_step((high - low) / count)) for count in range(MAX_TICKS + 1, 1, -1)]
     best = []
     for values in candidates:
-        inner = [v for v in values if low < v < high
-                 and _apart(0.0, place(v), label(low), label(v), vertical)
-                 and _apart(place(v), length, label(v), label(high), vertical)]
+        inner = [
+            v
+            for v in values
+            if low < v < high
+            and _apart(0.0, place(v), label(low), label(v), vertical)
+            and _apart(place(v), length, label(v), label(high), vertical)
+        ]
         texts = [label(v) for v in (low, *inner, high)]
-        if len(best) < len(inner) <= MAX_TICKS and len(set(texts)) == len(texts) and all(
-                _apart(place(a), place(b), label(a), label(b), vertical) for a, b in zip(inner, inner[1:])):
+        if (
+            len(best) < len(inner) <= MAX_TICKS
+            and len(set(texts)) == len(texts)
+            and all(_apart(place(a), place(b), label(a), label(b), vertical) for a, b in zip(inner, inner[1:]))
+        ):
             best = inner
     return [low, *best, high]
 
 
-def minor_ticks(low, high, length=BAR_LENGTH, value_scale='LINEAR'):
+def minor_ticks(low, high, length=BAR_LENGTH, value_scale="LINEAR"):
     """The unlabelled marks of a logarithmic bar: every power of ten in [low, high] (or every
     2nd, 5th, 10th...: the first that lie MINOR_ROOM units apart or more); none on a linear bar."""
-    if value_scale != 'LOG' or not (high > low > 0.0):
+    if value_scale != "LOG" or not (high > low > 0.0):
         return []
     per_decade = length / math.log10(high / low)
     stride = next((k for k in (1, 2, 5, 10, 20, 50, 100) if k * per_decade >= MINOR_ROOM), None)
@@ -170,10 +178,10 @@ def title_text(title, units):
 
 
 def height_units(orientation):
-    return VERTICAL_HEIGHT_UNITS if orientation == 'VERTICAL' else HEIGHT_UNITS
+    return VERTICAL_HEIGHT_UNITS if orientation == "VERTICAL" else HEIGHT_UNITS
 
 
-def legend_scale(size, image_height, orientation='HORIZONTAL'):
+def legend_scale(size, image_height, orientation="HORIZONTAL"):
     """The integer pixels per unit of a legend `size` times the image height tall."""
     return max(1, int(size * image_height / height_units(orientation)))
 
@@ -192,8 +200,8 @@ def _checker(height, width, scale):
 
 def _fill(tile, coverage, rgb, y, x):
     """Lay opaque `rgb` over tile (premultiplied) at (y, x) where `coverage` (0 to 1) says."""
-    region = tile[y:y + coverage.shape[0], x:x + coverage.shape[1]]
-    cover = coverage[:region.shape[0], :region.shape[1], None]
+    region = tile[y : y + coverage.shape[0], x : x + coverage.shape[1]]
+    cover = coverage[: region.shape[0], : region.shape[1], None]
     region[...] = cover * np.array((*rgb, 1.0), dtype=np.float32) + (1.0 - cover) * region
 
 
@@ -218,8 +226,16 @@ def _strips(rgba, scale):
     return colour, opacity
 
 
-def draw_legend(title, table, value_range, scale, value_scale='LINEAR', units="", orientation='HORIZONTAL',
-                label_format=DEFAULT_FORMAT):
+def draw_legend(
+    title,
+    table,
+    value_range,
+    scale,
+    value_scale="LINEAR",
+    units="",
+    orientation="HORIZONTAL",
+    label_format=DEFAULT_FORMAT,
+):
     """(h, w, 4) float32 premultiplied RGBA of one scalar bar, rows top to bottom, `scale`
     pixels a unit.
 
@@ -230,15 +246,17 @@ def draw_legend(title, table, value_range, scale, value_scale='LINEAR', units=""
     """
     table = np.asarray(table, dtype=np.float32)
     low, high = (float(v) for v in value_range)
-    vertical = orientation == 'VERTICAL'
+    vertical = orientation == "VERTICAL"
     values = ticks(low, high, value_scale=value_scale, label_format=label_format, vertical=vertical)
     labels = [format_tick(v, label_format) for v in values]
     minor = minor_ticks(low, high, value_scale=value_scale)
     heading = title_text(title, units)
     s = scale
     if vertical:
-        width = max(2 * PAD + 2 * STRIP + TICK + LABEL_GAP + max(_units_wide(t, scale) for t in labels),
-                    2 * PAD + _units_wide(heading, scale))
+        width = max(
+            2 * PAD + 2 * STRIP + TICK + LABEL_GAP + max(_units_wide(t, scale) for t in labels),
+            2 * PAD + _units_wide(heading, scale),
+        )
     else:
         margin = math.ceil(max(_units_wide(labels[0], scale), _units_wide(labels[-1], scale)) / 2)
         width = max(2 * (PAD + margin) + BAR_LENGTH, 2 * PAD + _units_wide(heading, scale))
@@ -254,15 +272,15 @@ def draw_legend(title, table, value_range, scale, value_scale='LINEAR', units=""
     if vertical:
         bar_y, bar_x = (PAD + TEXT_HEIGHT + TITLE_GAP + TEXT_HEIGHT // 2) * s, PAD * s
         # Low at the bottom: the strips turned a quarter, their low end down.
-        tile[bar_y:bar_y + length, bar_x:bar_x + strip] = colour.transpose(1, 0, 2)[::-1]
-        tile[bar_y:bar_y + length, bar_x + strip:bar_x + 2 * strip] = opacity.transpose(1, 0, 2)[::-1]
+        tile[bar_y : bar_y + length, bar_x : bar_x + strip] = colour.transpose(1, 0, 2)[::-1]
+        tile[bar_y : bar_y + length, bar_x + strip : bar_x + 2 * strip] = opacity.transpose(1, 0, 2)[::-1]
         tick_x = bar_x + 2 * strip
         for value in minor:
             y = bar_y + length - 1 - min(max(along(value) + s // 2, s - 1), length - 1)
-            tile[y:y + s, tick_x:tick_x + MINOR_TICK * s] = (*INK, 1.0)
+            tile[y : y + s, tick_x : tick_x + MINOR_TICK * s] = (*INK, 1.0)
         for value, label in zip(values, labels):
             y = bar_y + length - 1 - min(max(along(value) + s // 2, s - 1), length - 1)
-            tile[y:y + s, tick_x:tick_x + TICK * s] = (*INK, 1.0)
+            tile[y : y + s, tick_x : tick_x + TICK * s] = (*INK, 1.0)
             mask = text_mask(label, s)
             _fill(tile, mask, INK, y + s // 2 - mask.shape[0] // 2, tick_x + (TICK + LABEL_GAP) * s)
         return tile
@@ -270,16 +288,16 @@ def draw_legend(title, table, value_range, scale, value_scale='LINEAR', units=""
     # Horizontal: ticks under the bar, each value's label centred under its tick (kept inside the panel).
     bar_x = (width - BAR_LENGTH) // 2 * s
     bar_y = (PAD + TEXT_HEIGHT + TITLE_GAP) * s
-    tile[bar_y:bar_y + strip, bar_x:bar_x + length] = colour
-    tile[bar_y + strip:bar_y + 2 * strip, bar_x:bar_x + length] = opacity
+    tile[bar_y : bar_y + strip, bar_x : bar_x + length] = colour
+    tile[bar_y + strip : bar_y + 2 * strip, bar_x : bar_x + length] = opacity
     tick_y = bar_y + 2 * strip
     label_y = tick_y + (TICK + LABEL_GAP) * s
     for value in minor:
         x = bar_x + min(max(along(value) - s // 2, 0), length - s)
-        tile[tick_y:tick_y + MINOR_TICK * s, x:x + s] = (*INK, 1.0)
+        tile[tick_y : tick_y + MINOR_TICK * s, x : x + s] = (*INK, 1.0)
     for value, label in zip(values, labels):
         x = bar_x + min(max(along(value) - s // 2, 0), length - s)
-        tile[tick_y:tick_y + TICK * s, x:x + s] = (*INK, 1.0)
+        tile[tick_y : tick_y + TICK * s, x : x + s] = (*INK, 1.0)
         mask = text_mask(label, s)
         left = min(max(x - mask.shape[1] // 2, PAD * s), tile.shape[1] - PAD * s - mask.shape[1])
         _fill(tile, mask, INK, label_y, left)
@@ -308,24 +326,42 @@ def draw_label(text, scale):
 def legend_key(legend):
     """What makes two legends the same colour map, drawn as one bar: its title, units, table,
     range and scale (placed and drawn as the first of them says)."""
-    return (legend.title, legend.units, np.asarray(legend.table, dtype=np.float32).tobytes(),
-            tuple(legend.value_range), legend.scale)
+    return (
+        legend.title,
+        legend.units,
+        np.asarray(legend.table, dtype=np.float32).tobytes(),
+        tuple(legend.value_range),
+        legend.scale,
+    )
 
 
 def layer_key(legend):
     """Everything of `legend` (or TextLabel) that its drawing in legend_layer depends on."""
     if isinstance(legend, TextLabel):
         return (legend.text, legend.corner, legend.size)
-    return (*legend_key(legend), legend.orientation, legend.label_format, legend.corner, tuple(legend.position),
-            legend.size)
+    return (
+        *legend_key(legend),
+        legend.orientation,
+        legend.label_format,
+        legend.corner,
+        tuple(legend.position),
+        legend.size,
+    )
 
 
 def _tile(legend, height):
     if isinstance(legend, TextLabel):
         return draw_label(legend.text, legend_scale(legend.size, height))
-    return draw_legend(legend.title, legend.table, legend.value_range,
-                       legend_scale(legend.size, height, legend.orientation), legend.scale, legend.units,
-                       legend.orientation, legend.label_format)
+    return draw_legend(
+        legend.title,
+        legend.table,
+        legend.value_range,
+        legend_scale(legend.size, height, legend.orientation),
+        legend.scale,
+        legend.units,
+        legend.orientation,
+        legend.label_format,
+    )
 
 
 def _paste(layer, tile, y, x):
@@ -334,7 +370,7 @@ def _paste(layer, tile, y, x):
     y1, x1 = min(y + tile.shape[0], layer.shape[0]), min(x + tile.shape[1], layer.shape[1])
     if y1 <= y0 or x1 <= x0:
         return
-    src = tile[y0 - y:y1 - y, x0 - x:x1 - x]
+    src = tile[y0 - y : y1 - y, x0 - x : x1 - x]
     dst = layer[y0:y1, x0:x1]
     dst[...] = src + (1.0 - src[..., 3:4]) * dst
 
@@ -371,9 +407,9 @@ def legend_layer(legends, width, height, region=None):
             x = margin + round(across * (width - 2 * margin - w))
             y = margin + round((1.0 - up) * (height - 2 * margin - h))
         else:
-            x = margin if legend.corner.endswith('LEFT') else width - margin - w
+            x = margin if legend.corner.endswith("LEFT") else width - margin - w
             offset = taken[legend.corner]
-            y = margin + offset if legend.corner.startswith('TOP') else height - margin - offset - h
+            y = margin + offset if legend.corner.startswith("TOP") else height - margin - offset - h
             taken[legend.corner] += h + margin
         _paste(layer, tile, y - y0, x - x0)
     return layer

@@ -91,11 +91,11 @@ _GLYPH_ROWS = {
     "⁹": ".###. .#.#. .###. ...#. .###. ..... .....",
     "⁻": "..... ..... .###. ..... ..... ..... .....",
 }
-GLYPHS = {char: np.array([[c == "#" for c in row] for row in rows.split()], dtype=bool)
-          for char, rows in _GLYPH_ROWS.items()}
+GLYPHS = {
+    char: np.array([[c == "#" for c in row] for row in rows.split()], dtype=bool) for char, rows in _GLYPH_ROWS.items()
+}
 GLYPH_WIDTH, GLYPH_HEIGHT = 5, 7
 ADVANCE = GLYPH_WIDTH + 1  # one blank column between characters
-
 
 
 class BitmapFont:
@@ -108,7 +108,7 @@ class BitmapFont:
         mask = np.zeros((GLYPH_HEIGHT, self.width(text)), dtype=bool)
         for i, char in enumerate(text):
             glyph = GLYPHS.get(char, GLYPHS.get(char.upper(), GLYPHS["?"]))
-            mask[:, i * ADVANCE:i * ADVANCE + GLYPH_WIDTH] = glyph
+            mask[:, i * ADVANCE : i * ADVANCE + GLYPH_WIDTH] = glyph
         return np.kron(mask, np.ones((scale, scale), dtype=bool)).astype(np.float32)
 
 
@@ -126,11 +126,11 @@ def _read_bmp_grey(path):
     """(h, w) float32 of a 24-bit BMP's green channel over 255, rows top to bottom."""
     with open(path, "rb") as file:
         data = file.read()
-    offset, = struct.unpack("<I", data[10:14])
+    (offset,) = struct.unpack("<I", data[10:14])
     width, height = struct.unpack("<ii", data[18:26])
     row = (3 * width + 3) & ~3
     pixels = np.frombuffer(data, np.uint8, row * abs(height), offset).reshape(abs(height), row)
-    grey = pixels[:, :3 * width].reshape(abs(height), width, 3)[..., 1].astype(np.float32) / 255.0
+    grey = pixels[:, : 3 * width].reshape(abs(height), width, 3)[..., 1].astype(np.float32) / 255.0
     return grey[::-1] if height > 0 else grey  # a positive height stores the bottom row first
 
 
@@ -159,7 +159,7 @@ class BlenderFont:
 
             self._folder = tempfile.mkdtemp(prefix="cellcast-legend-")
             atexit.register(shutil.rmtree, self._folder, ignore_errors=True)
-            fonts = bpy.utils.system_resource('DATAFILES', path="fonts")
+            fonts = bpy.utils.system_resource("DATAFILES", path="fonts")
             source = os.path.join(fonts, "Inter.woff2") if fonts else ""
             self._copy = ""
             if os.path.isfile(source):

@@ -24,8 +24,11 @@ def _operators():
         surface_composite.CELLCAST_OT_composite_surfaces_remove,
         render_farm.CELLCAST_OT_pack_render_farm,
     )
-    menus = (("TOPBAR_MT_file_import", import_volume.menu_import), ("VIEW3D_MT_add", demo_volume.menu_add),
-             ("TOPBAR_MT_file_external_data", render_farm.menu_external_data))
+    menus = (
+        ("TOPBAR_MT_file_import", import_volume.menu_import),
+        ("VIEW3D_MT_add", demo_volume.menu_add),
+        ("TOPBAR_MT_file_external_data", render_farm.menu_external_data),
+    )
     return classes, menus
 
 

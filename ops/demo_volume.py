@@ -12,19 +12,21 @@ class CELLCAST_OT_add_demo_volume(bpy.types.Operator):
 
     bl_idname = "cellcast.add_demo_volume"
     bl_label = "Volume Mesh"
-    bl_options = {'REGISTER', 'UNDO'}
+    bl_options = {"REGISTER", "UNDO"}
 
     resolution: IntProperty(
         name="Resolution",
         description="Hexahedra along each side of the grid (each split into 5 tetrahedra)",
-        default=16, min=2, max=128,
+        default=16,
+        min=2,
+        max=128,
     )
 
     def execute(self, context):
         volume = demo_volume(self.resolution)
 
         def configure(settings):
-            settings.source = 'DEMO'
+            settings.source = "DEMO"
             settings.demo_resolution = self.resolution
             # The density is the default relative one, as for an imported file: seen from a
             # side, alpha reaches about 0.82 (the old absolute 4 per unit, 13.9 relative,
@@ -32,8 +34,8 @@ class CELLCAST_OT_add_demo_volume(bpy.types.Operator):
 
         obj = new_volume_object(context, "Volume Mesh", volume, configure)
         obj.location = context.scene.cursor.location
-        return {'FINISHED'}
+        return {"FINISHED"}
 
 
 def menu_add(self, _context):
-    self.layout.operator(CELLCAST_OT_add_demo_volume.bl_idname, text="Volume Mesh", icon='OUTLINER_OB_VOLUME')
+    self.layout.operator(CELLCAST_OT_add_demo_volume.bl_idname, text="Volume Mesh", icon="OUTLINER_OB_VOLUME")

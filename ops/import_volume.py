@@ -66,38 +66,39 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
 
     bl_idname = "cellcast.import_volume"
     bl_label = "Import Unstructured Volume"
-    bl_options = {'REGISTER', 'UNDO'}
+    bl_options = {"REGISTER", "UNDO"}
 
     filename_ext = ""
-    filter_glob: StringProperty(default=FILE_PATTERNS, options={'HIDDEN'})
+    filter_glob: StringProperty(default=FILE_PATTERNS, options={"HIDDEN"})
     q_filepath: StringProperty(
         name="Q File",
         description="PLOT3D solution file; empty finds the grid's usual neighbour (wingxyz.bin -> wingq.bin), "
-                    "which becomes the object's Q File",
-        subtype='FILE_PATH', options=volume_files.PATH_OPTIONS,
+        "which becomes the object's Q File",
+        subtype="FILE_PATH",
+        options=volume_files.PATH_OPTIONS,
     )
     split_tets: BoolProperty(**READ_SETTINGS["split_tets"])
     use_sequence: BoolProperty(
         name="Sequence",
         description="Read a numbered file (name_0001.vtu) and its numbered neighbours one file per frame, the "
-                    "first at the scene's start frame; unticked, the file is read alone whatever its name. Ticked "
-                    "by default only when the next (or previous) number's file holds the same mesh: the same cell "
-                    "count and fields (a .pvd's or an Exodus file's time steps are always one per frame)",
+        "first at the scene's start frame; unticked, the file is read alone whatever its name. Ticked "
+        "by default only when the next (or previous) number's file holds the same mesh: the same cell "
+        "count and fields (a .pvd's or an Exodus file's time steps are always one per frame)",
         default=False,
-        options={'SKIP_SAVE'},  # never the last import's choice: each file's default comes from its neighbours
+        options={"SKIP_SAVE"},  # never the last import's choice: each file's default comes from its neighbours
     )
     # The file whose neighbours set the dialog's Sequence default (see check).
-    sequence_checked_for: StringProperty(options={'HIDDEN', 'SKIP_SAVE'})
+    sequence_checked_for: StringProperty(options={"HIDDEN", "SKIP_SAVE"})
     cgns_base: StringProperty(**READ_SETTINGS["cgns_base"])
     cgns_solution: StringProperty(**READ_SETTINGS["cgns_solution"])
     vtm_blocks: EnumProperty(
         name="Blocks",
         description="What a VTK multiblock (.vtm) file becomes",
         items=[
-            ('OBJECTS', "One Object per Block", "Each block holding cells becomes an object, named after it"),
-            ('MERGED', "Merged", "Every block in one volume object"),
+            ("OBJECTS", "One Object per Block", "Each block holding cells becomes an object, named after it"),
+            ("MERGED", "Merged", "Every block in one volume object"),
         ],
-        default='OBJECTS',
+        default="OBJECTS",
     )
     relative_path: BoolProperty(
         name="Relative Path",
@@ -107,36 +108,38 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
     faithful_colours: BoolProperty(
         name="Faithful Colours",
         description="Set the scene's view transform to Standard (no look, exposure, gamma or curves), so that "
-                    "the picture shows the colour map's colours exactly; Blender's default AgX shifts them",
+        "the picture shows the colour map's colours exactly; Blender's default AgX shifts them",
         default=True,
     )
 
     set_frame_range: BoolProperty(
         name="Set Frame Range",
         description="Make the scene's frame range span a time series' steps (a sequence's files, a .pvd's or an "
-                    "Exodus file's time steps), from its start frame",
+        "Exodus file's time steps), from its start frame",
         default=True,
     )
     frames_per_time_unit: FloatProperty(
         name="Frames per Time Unit",
         description="Place a file's time steps by their time values: this many frames per unit of time from the "
-                    "first step; 0: one step per frame",
-        default=0.0, min=0.0, soft_max=1000.0,
+        "first step; 0: one step per frame",
+        default=0.0,
+        min=0.0,
+        soft_max=1000.0,
     )
 
     frame_camera: BoolProperty(
         name="Frame Camera",
         description="Aim the scene's camera at the volume, keeping its orientation, when it does not see it "
-                    "whole or shows it over less than 60% of the frame's width and height (it then fills 85%), "
-                    "and add a camera when the scene has none",
+        "whole or shows it over less than 60% of the frame's width and height (it then fills 85%), "
+        "and add a camera when the scene has none",
         default=True,
     )
 
     composite_surfaces: BoolProperty(
         name="Composite over Surfaces",
         description="When the camera's rays through the volume meet surfaces of the scene, render those with "
-                    "Cycles (preview samples, denoised) and composite the volume over them, so that F12 shows "
-                    "the surfaces that cut the volume (Render Properties > Cellcast)",
+        "Cycles (preview samples, denoised) and composite the volume over them, so that F12 shows "
+        "the surfaces that cut the volume (Render Properties > Cellcast)",
         default=True,
     )
 
@@ -145,12 +148,21 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
     # Check boxes take the full width, their label beside them (split, a label as long as
     # "Composite over Surfaces" is cut in the file browser's side bar); the others are split.
     _SECTION_OPTIONS = {
-        "Volume": (("use_sequence", None), ("frames_per_time_unit", None), ("split_tets", None), ("relative_path", None)),
+        "Volume": (
+            ("use_sequence", None),
+            ("frames_per_time_unit", None),
+            ("split_tets", None),
+            ("relative_path", None),
+        ),
         "CGNS": (("cgns_base", "Base"), ("cgns_solution", "Solution")),
         "Blocks": (("vtm_blocks", "Blocks"),),
         "PLOT3D": (("q_filepath", None),),
-        "Scene": (("set_frame_range", None), ("frame_camera", None), ("faithful_colours", None),
-                  ("composite_surfaces", None)),
+        "Scene": (
+            ("set_frame_range", None),
+            ("frame_camera", None),
+            ("faithful_colours", None),
+            ("composite_surfaces", None),
+        ),
     }
 
     def draw(self, context):
@@ -166,7 +178,7 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
                 row.use_property_split = not isinstance(getattr(self, name), bool)
                 row.prop(self, name, **({"text": text} if text else {}))
             if section == "PLOT3D" and not self.q_filepath and os.path.isfile(path):
-                body.label(text=found_q_file(path), icon='INFO')
+                body.label(text=found_q_file(path), icon="INFO")
 
     def _paths(self):
         path = os.path.abspath(bpy.path.abspath(self.filepath))
@@ -178,7 +190,7 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
 
     def _blocks(self, path, q_path):
         """([(block name or None, volume)] the import makes objects of, notes of what it skipped)."""
-        if os.path.isfile(path) and has_blocks(path) and self.vtm_blocks == 'OBJECTS':
+        if os.path.isfile(path) and has_blocks(path) and self.vtm_blocks == "OBJECTS":
             return read_vtm_blocks(path, tets=self.split_tets)
         return [(None, self._read(path, q_path))], []
 
@@ -220,30 +232,37 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
             else:  # not chosen (a script, or a dialog that never checked): the file's neighbours decide
                 wanted = self._is_run(path, q_path, *named[0])
         except ReaderError as error:
-            self.report({'ERROR'}, str(error))
-            return {'CANCELLED'}
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
         for warning in notes + [w for _, volume in named for w in volume.warnings]:
-            self.report({'WARNING'}, warning)
+            self.report({"WARNING"}, warning)
         sequence = frame_sequence(path) if wanted else None
         if sequence:  # each frame's grid finds its own Q file when it is read
             q_path, found_q = chosen_q, None
         if not sequence and is_sequence(path):
             # The object keeps a sequence as its '#' pattern (volume_files.py), so a file of its own
             # whose name has a '#' would be read as one: refused rather than rendering another file.
-            self.report({'ERROR'}, f"{path}: its name has a '#', which Cellcast reads as a frame sequence's "
-                                   f"number; rename the file to import it alone")
-            return {'CANCELLED'}
+            self.report(
+                {"ERROR"},
+                f"{path}: its name has a '#', which Cellcast reads as a frame sequence's "
+                f"number; rename the file to import it alone",
+            )
+            return {"CANCELLED"}
         if sequence:
-            self.report({'INFO'}, f"{os.path.basename(sequence[0])}: a sequence of {len(frame_files(sequence[0]))} "
-                                  f"files, one per frame")
+            self.report(
+                {"INFO"},
+                f"{os.path.basename(sequence[0])}: a sequence of {len(frame_files(sequence[0]))} files, one per frame",
+            )
         elif frame_sequence(path):
-            self.report({'INFO'}, f"{os.path.basename(path)} read alone (tick Sequence to read its numbered "
-                                  f"neighbours one per frame)")
+            self.report(
+                {"INFO"},
+                f"{os.path.basename(path)} read alone (tick Sequence to read its numbered neighbours one per frame)",
+            )
         if found_q:
-            self.report({'INFO'}, f"Q File: {os.path.basename(found_q)}, found beside the grid")
+            self.report({"INFO"}, f"Q File: {os.path.basename(found_q)}, found beside the grid")
 
         def configure(settings, block):
-            settings.source = 'FILE'
+            settings.source = "FILE"
             if sequence:
                 pattern, first_number = sequence
                 settings.filepath = _stored_path(pattern, self.relative_path)
@@ -262,29 +281,37 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
         for block, volume in named:
             name = f"{stem} {block}" if block else stem
             objects.append(new_volume_object(context, name, volume, lambda settings: configure(settings, block)))
-            self.report({'INFO'}, f"Imported {name}: {volume.n_cells:,} cells, "
-                                  f"fields: {', '.join(volume.field_names) or 'none'}")
+            self.report(
+                {"INFO"},
+                f"Imported {name}: {volume.n_cells:,} cells, fields: {', '.join(volume.field_names) or 'none'}",
+            )
         frames = _frames_spanned(sequence, steps, self.frames_per_time_unit)
         if self.set_frame_range and frames > 1:
             scene = context.scene
             scene.frame_end = scene.frame_start + frames - 1
-            self.report({'INFO'}, f"Scene frames {scene.frame_start}-{scene.frame_end}: the time series' {frames} frames")
+            self.report(
+                {"INFO"}, f"Scene frames {scene.frame_start}-{scene.frame_end}: the time series' {frames} frames"
+            )
         framed = framing.frame_volumes(context, objects) if self.frame_camera else None  # a .vtm's blocks together
         if framed:
-            self.report({'INFO'}, framed)
+            self.report({"INFO"}, framed)
         if self.faithful_colours:
             colour_management.set_faithful_colours(context.scene)
         if self.composite_surfaces:
             self._composite_if_surfaces_meet(context, objects)
-        return {'FINISHED'}
+        return {"FINISHED"}
 
     def _composite_if_surfaces_meet(self, context, objects):
         scene = context.scene
-        if scene.cellcast.surface_scene is None and any(surface_composite.surfaces_meet_volume(context, obj)
-                                                        for obj in objects):
-            surfaces = surface_composite.composite_over_surfaces(scene, 'CYCLES')
-            self.report({'INFO'}, f"The volume meets the scene's surfaces: they render with Cycles in scene "
-                                  f"{surfaces.name!r}, composited under the volume (Render Properties > Cellcast)")
+        if scene.cellcast.surface_scene is None and any(
+            surface_composite.surfaces_meet_volume(context, obj) for obj in objects
+        ):
+            surfaces = surface_composite.composite_over_surfaces(scene, "CYCLES")
+            self.report(
+                {"INFO"},
+                f"The volume meets the scene's surfaces: they render with Cycles in scene "
+                f"{surfaces.name!r}, composited under the volume (Render Properties > Cellcast)",
+            )
 
 
 class CELLCAST_OT_reload_fields(bpy.types.Operator):
@@ -292,26 +319,26 @@ class CELLCAST_OT_reload_fields(bpy.types.Operator):
 
     bl_idname = "cellcast.reload_fields"
     bl_label = "Reload Fields"
-    bl_options = {'REGISTER', 'UNDO'}
+    bl_options = {"REGISTER", "UNDO"}
 
     @classmethod
     def poll(cls, context):
         obj = active_volume(context)
-        return obj is not None and obj.cellcast.source == 'FILE'
+        return obj is not None and obj.cellcast.source == "FILE"
 
     def execute(self, context):
         obj = context.object
         try:
             volume = read_object_volume(obj, context.scene.frame_current)
         except SceneError as error:
-            self.report({'ERROR'}, str(error))
-            return {'CANCELLED'}
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
         for warning in volume.warnings:
-            self.report({'WARNING'}, warning)
+            self.report({"WARNING"}, warning)
         describe_volume(obj.cellcast, volume)
         if obj.library is None:  # a collection edited since: its pieces' holders follow
             volume_files.store_pieces(obj.cellcast)
-        return {'FINISHED'}
+        return {"FINISHED"}
 
 
 class CELLCAST_OT_load_volume(bpy.types.Operator):
@@ -328,11 +355,11 @@ class CELLCAST_OT_load_volume(bpy.types.Operator):
         try:
             entry = cached_mesh(context.object, context.scene.frame_current)
         except SceneError as error:
-            self.report({'ERROR'}, str(error))
-            return {'CANCELLED'}
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
         size = byte_size(sum(entry.mesh.info()["bytes"].values()))
-        self.report({'INFO'}, f"Loaded {context.object.name!r}: {size} in the core")
-        return {'FINISHED'}
+        self.report({"INFO"}, f"Loaded {context.object.name!r}: {size} in the core")
+        return {"FINISHED"}
 
 
 def menu_import(self, _context):

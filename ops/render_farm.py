@@ -57,8 +57,10 @@ def _needed_files(obj, frames):
             volume.setdefault(path, frame)
     numbered = len({read.path for _, read in reads}) > 1  # a '#' sequence: say which frame lacks its file
     q_path = solution_file(obj)
-    return {"filepath": [(frame if numbered else None, path) for path, frame in volume.items()],
-            "q_filepath": [(None, q_path)] if q_path else []}
+    return {
+        "filepath": [(frame if numbered else None, path) for path, frame in volume.items()],
+        "q_filepath": [(None, q_path)] if q_path else [],
+    }
 
 
 def _target_folder(folder, blend_folder, target, taken):
@@ -86,20 +88,23 @@ def pack(directory):
     if not target:
         raise PackError("Choose the folder to pack into")
     if os.path.normcase(target) == os.path.normcase(blend_folder):
-        raise PackError(f"Pack into another folder than the .blend's own ({blend_folder}): "
-                        f"the packed .blend would replace it")
+        raise PackError(
+            f"Pack into another folder than the .blend's own ({blend_folder}): the packed .blend would replace it"
+        )
     volume_files.migrate_all()  # the paths an older .blend kept, into holders (their values unchanged)
     volume_files.refresh_holders()  # the pieces' holders as the files name them now
 
-    volumes = [obj for obj in bpy.data.objects if obj.cellcast.is_volume and obj.cellcast.source == 'FILE']
+    volumes = [obj for obj in bpy.data.objects if obj.cellcast.is_volume and obj.cellcast.source == "FILE"]
     plan, missing = [], []  # plan: (obj, key, [(frame, source path)])
     for obj in volumes:
         frames = _scene_frames(obj)
         if not frames:
             continue  # in no scene: it does not render
         if obj.library is not None:
-            raise PackError(f"Object {obj.name!r} is linked from {obj.library.filepath}: Pack for Render Farm "
-                            f"packs the volumes of this .blend; pack the library's with BAT")
+            raise PackError(
+                f"Object {obj.name!r} is linked from {obj.library.filepath}: Pack for Render Farm "
+                f"packs the volumes of this .blend; pack the library's with BAT"
+            )
         try:
             needed = _needed_files(obj, frames)
         except SceneError as error:
@@ -126,17 +131,28 @@ def pack(directory):
             # A collection's pieces where it names them, relative to it (its sub-folders).
             relative = os.path.relpath(path, source_folder)
             if relative.startswith(os.pardir) or os.path.isabs(relative):
-                raise PackError(f"Object {obj.name!r}: {files[0][1]} names {path}, outside its folder: Pack for "
-                                f"Render Farm keeps a collection's pieces where it names them, below it")
+                raise PackError(
+                    f"Object {obj.name!r}: {files[0][1]} names {path}, outside its folder: Pack for "
+                    f"Render Farm keeps a collection's pieces where it names them, below it"
+                )
             copies[path] = os.path.join(packed_folder, relative)
         holder = getattr(obj.cellcast, volume_files.HOLDERS[key])
         # A sequence's holder names the first frame file packed (BAT expands it again).
         new_paths.append((holder, copies[files[0][1]]))
         if key == "filepath":  # each folder of pieces' holder, where its pieces are packed
             now = dict(volume_files.piece_folders(obj.cellcast))
-            new_paths += [(item.holder, os.path.join(packed_folder, os.path.relpath(now[item.folder], source_folder),
-                                                     os.path.basename(item.holder.filepath)))
-                          for item in obj.cellcast.piece_holders if item.holder is not None]
+            new_paths += [
+                (
+                    item.holder,
+                    os.path.join(
+                        packed_folder,
+                        os.path.relpath(now[item.folder], source_folder),
+                        os.path.basename(item.holder.filepath),
+                    ),
+                )
+                for item in obj.cellcast.piece_holders
+                if item.holder is not None
+            ]
 
     target_blend = os.path.join(target, os.path.basename(blend))
     os.makedirs(target, exist_ok=True)
@@ -166,28 +182,30 @@ def pack(directory):
 
 
 class CELLCAST_OT_pack_render_farm(bpy.types.Operator):
-    """Copy the .blend and every Cellcast volume file it renders (each frame file of a sequence's frame range, """ \
+    (
+        """Copy the .blend and every Cellcast volume file it renders (each frame file of a sequence's frame range, """
         """PLOT3D solution files) into a folder, with relative paths, to send to a render farm"""
+    )
 
     bl_idname = "cellcast.pack_render_farm"
     bl_label = "Pack for Render Farm"
 
-    directory: StringProperty(name="Folder", description="The folder to pack into", subtype='DIR_PATH')
+    directory: StringProperty(name="Folder", description="The folder to pack into", subtype="DIR_PATH")
 
     def invoke(self, context, _event):
         context.window_manager.fileselect_add(self)
-        return {'RUNNING_MODAL'}
+        return {"RUNNING_MODAL"}
 
     def execute(self, _context):
         try:
             files = pack(self.directory)
         except PackError as error:
-            self.report({'ERROR'}, str(error))
-            return {'CANCELLED'}
-        self.report({'INFO'}, f"Packed {files[0]} and {len(files) - 1} volume files")
-        return {'FINISHED'}
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"Packed {files[0]} and {len(files) - 1} volume files")
+        return {"FINISHED"}
 
 
 def menu_external_data(self, _context):
     self.layout.separator()
-    self.layout.operator(CELLCAST_OT_pack_render_farm.bl_idname, icon='PACKAGE')
+    self.layout.operator(CELLCAST_OT_pack_render_farm.bl_idname, icon="PACKAGE")

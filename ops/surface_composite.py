@@ -25,8 +25,8 @@ from ..ids import ENGINE_ID
 # Blender 5 keeps a compositor as a node group of its own; 4.x as the scene's node tree.
 _COMPOSITOR_GROUPS = bpy.app.version >= (5, 0, 0)
 # The EEVEE id changed between 4.x and 5.x.
-_EEVEE_ID = 'BLENDER_EEVEE' if bpy.app.version >= (5, 0, 0) else 'BLENDER_EEVEE_NEXT'
-SURFACE_ENGINES = {'CYCLES': 'CYCLES', 'EEVEE': _EEVEE_ID}
+_EEVEE_ID = "BLENDER_EEVEE" if bpy.app.version >= (5, 0, 0) else "BLENDER_EEVEE_NEXT"
+SURFACE_ENGINES = {"CYCLES": "CYCLES", "EEVEE": _EEVEE_ID}
 # The Surfaces scene renders a preview, not a final frame: Cycles' default 4096 samples took
 # a minute at 480x270 (17 at 1920x1080, issue 32); 32 adaptive samples are a preview's, and
 # the denoiser (OpenImageDenoise, bundled with Blender's Cycles) hides their noise. EEVEE
@@ -34,14 +34,19 @@ SURFACE_ENGINES = {'CYCLES': 'CYCLES', 'EEVEE': _EEVEE_ID}
 # {engine: {settings group of the scene: {property: value}}}; drawn, and changed, in
 # Render Properties > Cellcast > Surfaces.
 PREVIEW_SETTINGS = {
-    'CYCLES': {"cycles": {"samples": 32, "use_adaptive_sampling": True, "use_denoising": True}},
-    'EEVEE': {},
+    "CYCLES": {"cycles": {"samples": 32, "use_adaptive_sampling": True, "use_denoising": True}},
+    "EEVEE": {},
 }
 # What Render Properties > Cellcast > Surfaces shows of the Surfaces scene, by its engine id:
 # [(settings group of the scene, property)].
 SHOWN_SETTINGS = {
-    'CYCLES': [("cycles", "samples"), ("cycles", "use_adaptive_sampling"), ("cycles", "adaptive_threshold"),
-               ("cycles", "use_denoising"), ("cycles", "denoiser")],
+    "CYCLES": [
+        ("cycles", "samples"),
+        ("cycles", "use_adaptive_sampling"),
+        ("cycles", "adaptive_threshold"),
+        ("cycles", "use_denoising"),
+        ("cycles", "denoiser"),
+    ],
     _EEVEE_ID: [("eevee", "taa_render_samples")],
 }
 # The width of the camera picture in which surfaces_meet_volume looks for a ray meeting both.
@@ -57,7 +62,7 @@ def engine_name(scene):
 def _new_compositor_group(scene, surfaces):
     """A compositor node group: the surfaces' image under the volumes' (5.x)."""
     tree = bpy.data.node_groups.new(f"{scene.name} Cellcast Composite", "CompositorNodeTree")
-    tree.interface.new_socket("Image", in_out='OUTPUT', socket_type='NodeSocketColor')
+    tree.interface.new_socket("Image", in_out="OUTPUT", socket_type="NodeSocketColor")
     volumes_layer = tree.nodes.new("CompositorNodeRLayers")
     volumes_layer.scene = scene
     surfaces_layer = tree.nodes.new("CompositorNodeRLayers")
@@ -147,7 +152,7 @@ def composite_over_surfaces(scene, engine):
     for group, values in PREVIEW_SETTINGS[engine].items():
         for name, value in values.items():
             setattr(getattr(surfaces, group), name, value)
-    if engine == 'CYCLES' and not _cycles_denoises():
+    if engine == "CYCLES" and not _cycles_denoises():
         # Denoising on, Cycles without OpenImageDenoise (some Linux distributions' builds)
         # prints "Failed to denoise" at every render and renders noisy anyway.
         surfaces.cycles.use_denoising = False
@@ -173,7 +178,9 @@ def surfaces_meet_volume(context, obj):
     surfaces = scene_surfaces(depsgraph)
     if scene.camera is None or surfaces.empty:
         return False
-    aspect = (scene.render.resolution_y * scene.render.pixel_aspect_y) / (scene.render.resolution_x * scene.render.pixel_aspect_x)
+    aspect = (scene.render.resolution_y * scene.render.pixel_aspect_y) / (
+        scene.render.resolution_x * scene.render.pixel_aspect_x
+    )
     width, height = _MEETING_TEST_WIDTH, max(1, round(_MEETING_TEST_WIDTH * aspect))
     camera = views.scene_camera_view(scene.camera.evaluated_get(depsgraph), scene.render, width, height).core_camera()
     boundary = obj.evaluated_get(depsgraph)
@@ -189,13 +196,15 @@ class CELLCAST_OT_composite_surfaces(bpy.types.Operator):
 
     bl_idname = "cellcast.composite_surfaces"
     bl_label = "Composite over Surfaces"
-    bl_options = {'REGISTER', 'UNDO'}
+    bl_options = {"REGISTER", "UNDO"}
 
     engine: EnumProperty(
         name="Surface Engine",
-        items=[('CYCLES', "Cycles", "Render the surfaces with Cycles"),
-               ('EEVEE', "EEVEE", "Render the surfaces with EEVEE")],
-        default='CYCLES',
+        items=[
+            ("CYCLES", "Cycles", "Render the surfaces with Cycles"),
+            ("EEVEE", "EEVEE", "Render the surfaces with EEVEE"),
+        ],
+        default="CYCLES",
     )
 
     @classmethod
@@ -206,12 +215,15 @@ class CELLCAST_OT_composite_surfaces(bpy.types.Operator):
     def execute(self, context):
         scene = context.scene
         if scene.camera is None:
-            self.report({'ERROR'}, "The scene has no camera; add one before compositing over surfaces")
-            return {'CANCELLED'}
+            self.report({"ERROR"}, "The scene has no camera; add one before compositing over surfaces")
+            return {"CANCELLED"}
         surfaces = composite_over_surfaces(scene, self.engine)
-        self.report({'INFO'}, f"Surfaces render with {engine_name(surfaces)} in scene {surfaces.name!r}; "
-                              f"its samples are in Render Properties > Cellcast > Surfaces")
-        return {'FINISHED'}
+        self.report(
+            {"INFO"},
+            f"Surfaces render with {engine_name(surfaces)} in scene {surfaces.name!r}; "
+            f"its samples are in Render Properties > Cellcast > Surfaces",
+        )
+        return {"FINISHED"}
 
 
 class CELLCAST_OT_composite_surfaces_remove(bpy.types.Operator):
@@ -219,7 +231,7 @@ class CELLCAST_OT_composite_surfaces_remove(bpy.types.Operator):
 
     bl_idname = "cellcast.composite_surfaces_remove"
     bl_label = "Stop Compositing over Surfaces"
-    bl_options = {'REGISTER', 'UNDO'}
+    bl_options = {"REGISTER", "UNDO"}
 
     @classmethod
     def poll(cls, context):
@@ -233,4 +245,4 @@ class CELLCAST_OT_composite_surfaces_remove(bpy.types.Operator):
         surfaces = settings.surface_scene
         settings.surface_scene = None
         bpy.data.scenes.remove(surfaces)
-        return {'FINISHED'}
+        return {"FINISHED"}

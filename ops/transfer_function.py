@@ -18,7 +18,7 @@ class CELLCAST_OT_transfer_function_preset(bpy.types.Operator):
 
     bl_idname = "cellcast.transfer_function_preset"
     bl_label = "Colour Map Preset"
-    bl_options = {'REGISTER', 'UNDO'}
+    bl_options = {"REGISTER", "UNDO"}
 
     preset: EnumProperty(
         name="Preset",
@@ -31,7 +31,7 @@ class CELLCAST_OT_transfer_function_preset(bpy.types.Operator):
 
     def execute(self, context):
         transfer_function.apply_preset(_volume_ramp(context), self.preset)
-        return {'FINISHED'}
+        return {"FINISHED"}
 
 
 class CELLCAST_OT_transfer_function_invert(bpy.types.Operator):
@@ -39,7 +39,7 @@ class CELLCAST_OT_transfer_function_invert(bpy.types.Operator):
 
     bl_idname = "cellcast.transfer_function_invert"
     bl_label = "Invert Colours"
-    bl_options = {'REGISTER', 'UNDO'}
+    bl_options = {"REGISTER", "UNDO"}
 
     @classmethod
     def poll(cls, context):
@@ -47,7 +47,7 @@ class CELLCAST_OT_transfer_function_invert(bpy.types.Operator):
 
     def execute(self, context):
         transfer_function.invert_colors(_volume_ramp(context))
-        return {'FINISHED'}
+        return {"FINISHED"}
 
 
 class CELLCAST_OT_opacity_preset(bpy.types.Operator):
@@ -55,16 +55,29 @@ class CELLCAST_OT_opacity_preset(bpy.types.Operator):
 
     bl_idname = "cellcast.opacity_preset"
     bl_label = "Opacity Preset"
-    bl_options = {'REGISTER', 'UNDO'}
+    bl_options = {"REGISTER", "UNDO"}
 
     preset: EnumProperty(name="Preset", items=[(key, *text) for key, text in opacity_curves.PRESETS.items()])
-    value: FloatProperty(name="Value", description="The field value of a tent's peak or a step's rise "
-                                                   "(opening: the middle of the volume's range)")
-    width: FloatProperty(name="Width", description="A tent's half-width, a fraction of the range",
-                         default=0.1, min=0.001, max=1.0, subtype='FACTOR')
-    level: FloatProperty(name="Opacity", description="The opacity of the tent's peak, the step's top, the ramp's "
-                                                     "top, or everywhere (flat)",
-                         default=1.0, min=0.0, max=1.0, subtype='FACTOR')
+    value: FloatProperty(
+        name="Value",
+        description="The field value of a tent's peak or a step's rise (opening: the middle of the volume's range)",
+    )
+    width: FloatProperty(
+        name="Width",
+        description="A tent's half-width, a fraction of the range",
+        default=0.1,
+        min=0.001,
+        max=1.0,
+        subtype="FACTOR",
+    )
+    level: FloatProperty(
+        name="Opacity",
+        description="The opacity of the tent's peak, the step's top, the ramp's top, or everywhere (flat)",
+        default=1.0,
+        min=0.0,
+        max=1.0,
+        subtype="FACTOR",
+    )
 
     @classmethod
     def poll(cls, context):
@@ -82,7 +95,7 @@ class CELLCAST_OT_opacity_preset(bpy.types.Operator):
         points = opacity_curves.preset_points(self.preset, position, self.width, self.level)
         transfer_function.set_opacity_points(transfer_function.opacity_curve(settings.transfer_function), points)
         settings.id_data.update_tag()  # the render reads the curve from the evaluated object
-        return {'FINISHED'}
+        return {"FINISHED"}
 
 
 class CELLCAST_OT_opacity_curve_separate(bpy.types.Operator):
@@ -90,17 +103,20 @@ class CELLCAST_OT_opacity_curve_separate(bpy.types.Operator):
 
     bl_idname = "cellcast.opacity_curve_separate"
     bl_label = "Separate Opacity Curve"
-    bl_options = {'REGISTER', 'UNDO'}
+    bl_options = {"REGISTER", "UNDO"}
 
     @classmethod
     def poll(cls, context):
         obj = active_volume(context)
-        return obj is not None and obj.cellcast.color_ramp is not None and \
-            transfer_function.opacity_node(obj.cellcast.transfer_function) is None
+        return (
+            obj is not None
+            and obj.cellcast.color_ramp is not None
+            and transfer_function.opacity_node(obj.cellcast.transfer_function) is None
+        )
 
     def execute(self, context):
         transfer_function.opacity_curve(context.object.cellcast.transfer_function)
-        return {'FINISHED'}
+        return {"FINISHED"}
 
 
 class CELLCAST_OT_transfer_function_new(bpy.types.Operator):
@@ -108,7 +124,7 @@ class CELLCAST_OT_transfer_function_new(bpy.types.Operator):
 
     bl_idname = "cellcast.transfer_function_new"
     bl_label = "New Transfer Function"
-    bl_options = {'REGISTER', 'UNDO'}
+    bl_options = {"REGISTER", "UNDO"}
 
     @classmethod
     def poll(cls, context):
@@ -118,7 +134,7 @@ class CELLCAST_OT_transfer_function_new(bpy.types.Operator):
     def execute(self, context):
         obj = context.object
         obj.cellcast.transfer_function = transfer_function.new_transfer_function(f"{obj.name} Transfer Function")
-        return {'FINISHED'}
+        return {"FINISHED"}
 
 
 class CELLCAST_OT_faithful_colours(bpy.types.Operator):
@@ -126,8 +142,8 @@ class CELLCAST_OT_faithful_colours(bpy.types.Operator):
 
     bl_idname = "cellcast.faithful_colours"
     bl_label = "Faithful Colours"
-    bl_options = {'REGISTER', 'UNDO'}
+    bl_options = {"REGISTER", "UNDO"}
 
     def execute(self, context):
         colour_management.set_faithful_colours(context.scene)
-        return {'FINISHED'}
+        return {"FINISHED"}

@@ -56,7 +56,9 @@ def views(points, size_cap=None):
                 a = -0.5 - PIXEL / 2.0 + shift  # centre k at -0.5 + shift + k/8
                 b = a + count * PIXEL
                 frame = (a, b, a, b) if sign > 0 else (-b, -a, a, b)
-                found.append((f"{tag} orthographic, centres {where} the lattice", (cam, "orthographic", count, count, frame)))
+                found.append(
+                    (f"{tag} orthographic, centres {where} the lattice", (cam, "orthographic", count, count, frame))
+                )
             # Perspective from the lattice point above the grid's middle vertex, 4 past
             # its far side; directions on multiples of 1/64, the centre ones axis-aligned.
             middle = points[np.argmin(np.linalg.norm(points - (lo + hi) / 2.0, axis=1))].copy()
@@ -66,7 +68,12 @@ def views(points, size_cap=None):
             if size_cap:
                 count = min(count, size_cap)
             half = count * step / 2.0
-            found.append((f"{tag} perspective from a lattice point", (cam, "perspective", count, count, (-half, half, -half, half))))
+            found.append(
+                (
+                    f"{tag} perspective from a lattice point",
+                    (cam, "perspective", count, count, (-half, half, -half, half)),
+                )
+            )
     return found
 
 
@@ -108,7 +115,9 @@ def test_smooth_field_matches_the_reference(grid):
     lo, hi = points.min(axis=0), points.max(axis=0)
     outside = hull_answer(sm.box_equations(lo, hi), TAU, float(np.max(hi - lo)))
     mesh = cc.Mesh(points, hexahedra(), point_scalars=smooth_field(points))
-    table = np.column_stack([np.linspace(0, 1, 8), np.linspace(0.2, 0.9, 8), np.linspace(1, 0, 8), np.linspace(0.1, 0.6, 8)])
+    table = np.column_stack(
+        [np.linspace(0, 1, 8), np.linspace(0.2, 0.9, 8), np.linspace(1, 0, 8), np.linspace(0.1, 0.6, 8)]
+    )
     tf = cc.TransferFunction(table, (-1.0, 2.0), density=1.0)
     # One view of each kind per axis keeps the reference's time down.
     chosen = [(name, view) for name, view in views(points, size_cap=33) if name.startswith("+") and "off" not in name]
@@ -120,7 +129,9 @@ def test_smooth_field_matches_the_reference(grid):
         judged = ~silhouette
         images = {}
         for method in METHODS:
-            images[method] = cc.render(mesh, camera, tf, method=method, integration="exact", interpolation="cell", opacity_threshold=1.0)
+            images[method] = cc.render(
+                mesh, camera, tf, method=method, integration="exact", interpolation="cell", opacity_threshold=1.0
+            )
             result = images[method]
             assert not result.failed.any(), f"{grid} {name} {method}"
             error = image_error(result.rgba[judged], reference.rgba[judged])["max_abs"]

@@ -167,8 +167,14 @@ def exodus_format(filename, file_format):
 
     def write(path, mesh):
         blocks = [(1, "TETRA", mesh.cells_dict["tetra"])]
-        write_exodus(path, mesh.points, blocks, file_format=file_format, nodal={"T": lambda t: mesh.point_data["T"]},
-                     element={"p": {0: lambda t: mesh.cell_data["p"][0]}})
+        write_exodus(
+            path,
+            mesh.points,
+            blocks,
+            file_format=file_format,
+            nodal={"T": lambda t: mesh.point_data["T"]},
+            element={"p": {0: lambda t: mesh.cell_data["p"][0]}},
+        )
 
     return Format(filename, write, True, surface=False)
 
@@ -177,8 +183,10 @@ def write_pvd(path, mesh):
     """A ParaView .pvd of one time step, its piece a .vtu beside it (the damage is the .pvd's)."""
     piece = Path(path).with_name("piece.vtu")
     meshio.write(str(piece), mesh)
-    Path(path).write_text('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n  <Collection>\n'
-                          '    <DataSet timestep="0" part="0" file="piece.vtu"/>\n  </Collection>\n</VTKFile>\n')
+    Path(path).write_text(
+        '<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n  <Collection>\n'
+        '    <DataSet timestep="0" part="0" file="piece.vtu"/>\n  </Collection>\n</VTKFile>\n'
+    )
 
 
 FORMATS = {
@@ -262,7 +270,7 @@ def is_leading_part(partial, full):
     for fields, complete in ((partial.point_fields, full.point_fields), (partial.cell_fields, full.cell_fields)):
         for name, values in fields.items():
             expected = complete.get(name)
-            if expected is None or not np.array_equal(values, expected[:len(values)], equal_nan=True):
+            if expected is None or not np.array_equal(values, expected[: len(values)], equal_nan=True):
                 return False
     return True
 
@@ -330,7 +338,7 @@ def corrupted(data, seed):
         for i in rng.integers(0, len(data), int(rng.integers(1, 5))):
             data[i] = int(rng.choice(list(b"0123456789-.eE \n")))
     elif kind == 2:
-        del data[at:at + int(rng.integers(1, 20))]
+        del data[at : at + int(rng.integers(1, 20))]
     else:
         data[at:at] = rng.integers(0, 256, int(rng.integers(1, 20)), dtype=np.uint8).tobytes()
     return bytes(data)
@@ -379,10 +387,16 @@ def test_files_of_another_kind_are_refused(tmp_path, content):
         assert_refused(Format(path.name, None, True), path)
 
 
-@pytest.mark.parametrize("header, problem", [
-    ("-1 2", "negative count"), ("5 0", "no volume cells"), ("99999999999 2", "expected 99999999999 vertex lines"),
-    ("5.5 2", "first line must be"), ("nan 2", "first line must be"),
-])
+@pytest.mark.parametrize(
+    "header, problem",
+    [
+        ("-1 2", "negative count"),
+        ("5 0", "no volume cells"),
+        ("99999999999 2", "expected 99999999999 vertex lines"),
+        ("5.5 2", "first line must be"),
+        ("nan 2", "first line must be"),
+    ],
+)
 def test_off_headers_with_impossible_counts_are_refused(tmp_path, header, problem):
     spec, path = written(tmp_path, "off")
     path.write_text(header + "\n" + path.read_text().split("\n", 1)[1])
@@ -495,7 +509,7 @@ def test_coordinates_that_are_not_numbers_are_refused(tmp_path, name):
         plot3d_pair(tmp_path / "mesh")
         path = tmp_path / "mesh.xyz"
         data = bytearray(path.read_bytes())
-        data[12 + 4 * 7: 12 + 4 * 8] = np.array([np.nan], dtype=">f4").tobytes()  # x of point 7
+        data[12 + 4 * 7 : 12 + 4 * 8] = np.array([np.nan], dtype=">f4").tobytes()  # x of point 7
         path.write_bytes(bytes(data))
         assert_refused(FORMATS["plot3d-grid"], path, "point 7 has a coordinate that is not finite")
         return
@@ -520,8 +534,9 @@ def test_nonfinite_scalars_are_read_counted_and_reported(tmp_path, name):
     values, _ = volume.field(field)
     expected = 2 if name.startswith("plot3d") else 3  # the solution has one NaN and one inf density
     assert np.count_nonzero(~np.isfinite(values)) == expected
-    assert any(re.search(rf"point field '{field}' has {expected} NaN or infinite values", w) for w in volume.warnings), \
-        volume.warnings
+    assert any(
+        re.search(rf"point field '{field}' has {expected} NaN or infinite values", w) for w in volume.warnings
+    ), volume.warnings
     if "p" in volume.cell_fields:
         assert any("cell field 'p' has 1 NaN or infinite values of 2" in w for w in volume.warnings), volume.warnings
     mesh = cc.Mesh(**volume.core_mesh_args(field), flat_cells="keep")
@@ -545,11 +560,17 @@ def render_image(path, field, integration):
     pixel centres avoid every grid and diagonal plane, so no ray runs along a face."""
     volume = read_volume(path)
     mesh = cc.Mesh(**volume.core_mesh_args(field))
-    table = np.column_stack([np.linspace(0.2, 1.0, 8), np.linspace(1.0, 0.2, 8), np.full(8, 0.5),
-                             np.linspace(0.2, 0.6, 8)])
+    table = np.column_stack(
+        [np.linspace(0.2, 1.0, 8), np.linspace(1.0, 0.2, 8), np.full(8, 0.5), np.linspace(0.2, 0.6, 8)]
+    )
     size = 32
-    camera = cc.Camera(axis_view(2, 1.0, 10.0, (N / 2, N / 2, N / 2)), "orthographic", size, size,
-                       (-N / 2 - 0.5, N / 2 + 0.5, -N / 2 - 0.37, N / 2 + 0.63))
+    camera = cc.Camera(
+        axis_view(2, 1.0, 10.0, (N / 2, N / 2, N / 2)),
+        "orthographic",
+        size,
+        size,
+        (-N / 2 - 0.5, N / 2 + 0.5, -N / 2 - 0.37, N / 2 + 0.63),
+    )
     result = cc.render(mesh, camera, cc.TransferFunction(table, (0.0, 2.0)), integration=integration)
     assert not result.failed.any()
     return result.rgba, mesh.info()
@@ -557,8 +578,12 @@ def render_image(path, field, integration):
 
 def write_block(path, cell_type, points, cells, kept, point_field, cell_field):
     """The `kept` cells of the block as .vtu with the point field "s" and the cell field "c"."""
-    meshio.write(path, meshio.Mesh(points, [(cell_type, cells[kept])],
-                                   point_data={"s": point_field}, cell_data={"c": [cell_field[kept]]}))
+    meshio.write(
+        path,
+        meshio.Mesh(
+            points, [(cell_type, cells[kept])], point_data={"s": point_field}, cell_data={"c": [cell_field[kept]]}
+        ),
+    )
     return path
 
 
@@ -601,7 +626,10 @@ def test_a_nan_point_makes_the_tetrahedra_around_it_transparent(tmp_path, integr
         rgba_nan, info = render_image(with_nan, "s", integration)
         rgba_without, _ = render_image(without, "s", integration)
         assert info["nonfinite_scalars"] == 1
-        assert not np.allclose(rgba_without, render_image(write_block(
-            tmp_path / "all.vtu", "tetra", points, tets, everything, s, c), "s", integration)[0]), \
-            "the missing cells are in view"
+        assert not np.allclose(
+            rgba_without,
+            render_image(write_block(tmp_path / "all.vtu", "tetra", points, tets, everything, s, c), "s", integration)[
+                0
+            ],
+        ), "the missing cells are in view"
         np.testing.assert_allclose(rgba_nan, rgba_without, atol=1e-6)

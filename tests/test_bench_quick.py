@@ -40,8 +40,20 @@ SECTIONS = [
     "## Degenerate views",
     "## Stress cases: wrong pixels and max error",
 ]
-CASE_FIELDS = {"dataset", "method", "size", "threads", "build_s", "render_s", "cell_steps_per_s", "bytes",
-               "bytes_total", "peak_rss_mb", "render_rss_mb", "failed_pixels"}  # fmt: skip
+CASE_FIELDS = {
+    "dataset",
+    "method",
+    "size",
+    "threads",
+    "build_s",
+    "render_s",
+    "cell_steps_per_s",
+    "bytes",
+    "bytes_total",
+    "peak_rss_mb",
+    "render_rss_mb",
+    "failed_pixels",
+}
 METHODS = set(ALL_METHODS)
 
 
@@ -50,8 +62,13 @@ def quick_run(tmp_path_factory):
     if vtk_peer.offscreen_window() is None:
         pytest.skip("VTK cannot render off-screen here (EGL or OSMesa): tools/bench.sh installs libosmesa6 as root")
     out = tmp_path_factory.mktemp("bench")
-    done = subprocess.run([sys.executable, "-m", "bench.run_all", "--quick", "--out-dir", str(out)],
-                          cwd=REPO, capture_output=True, text=True, timeout=1200)  # fmt: skip
+    done = subprocess.run(
+        [sys.executable, "-m", "bench.run_all", "--quick", "--out-dir", str(out)],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=1200,
+    )
     assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-4000:]
     return out
 
@@ -143,8 +160,13 @@ def test_one_part_is_measured_again_and_the_report_says_so(quick_run, tmp_path):
     re-measured it."""
     (tmp_path / "results.json").write_bytes((quick_run / "results.json").read_bytes())
     before = json.loads((tmp_path / "results.json").read_text())
-    done = subprocess.run([sys.executable, "-m", "bench.run_all", "--quick", "--out-dir", str(tmp_path), "--only", "beer_lambert"],
-                          cwd=REPO, capture_output=True, text=True, timeout=600)  # fmt: skip
+    done = subprocess.run(
+        [sys.executable, "-m", "bench.run_all", "--quick", "--out-dir", str(tmp_path), "--only", "beer_lambert"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-4000:]
     after = json.loads((tmp_path / "results.json").read_text())
     assert [r["sections"] for r in after["reruns"]] == [["beer_lambert"]]

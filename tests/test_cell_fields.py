@@ -38,7 +38,9 @@ def check(result, expected, ambiguous, method):
         assert not result.failed.any(), f"{result.failed.sum()} failed pixels"
     error = np.abs(result.rgba.astype(np.float64) - expected).max(axis=-1)
     wrong = (error >= TOLERANCES[method]) & ~ambiguous & ~result.failed
-    assert not wrong.any(), f"{wrong.sum()} wrong pixels, max error {error[wrong].max():.3g} at {np.argwhere(wrong)[:5]}"
+    assert not wrong.any(), (
+        f"{wrong.sum()} wrong pixels, max error {error[wrong].max():.3g} at {np.argwhere(wrong)[:5]}"
+    )
     assert (expected[..., 3] > 0.1).sum() >= 9, "the view must see the mesh"
 
 
@@ -61,7 +63,9 @@ def test_cell_fields_are_constant_in_each_cell(kind, method, interpolation, inte
     medium = cf.CellMedium(points, cells, values)
     for cam, projection, size, f in views:
         camera = cc.Camera(cam, projection, size, size, f)
-        result = cc.render(mesh, camera, tf, method=method, opacity_threshold=1.0, integration=integration, interpolation=interpolation)
+        result = cc.render(
+            mesh, camera, tf, method=method, opacity_threshold=1.0, integration=integration, interpolation=interpolation
+        )
         rays = pixel_rays(cam, projection, size, size, f)
         expected, ambiguous = medium.answer(*rays, projection)
         if method == "reference":
@@ -89,10 +93,29 @@ def test_two_cubes_of_cell_values_seen_along_the_axis(split, method, interpolati
     z, y, x = np.meshgrid([0.0, 1.0], [0.0, 1.0], xs, indexing="ij")
     points = np.column_stack([x.ravel(), y.ravel(), z.ravel()])
     # Point (i, j, k) is i + 3 (j + 2 k); the cubes' corners in VTK order.
-    hexes = np.array([[i + 3 * (j + 2 * k) for i, j, k in [(c, 0, 0), (c + 1, 0, 0), (c + 1, 1, 0), (c, 1, 0), (c, 0, 1), (c + 1, 0, 1), (c + 1, 1, 1), (c, 1, 1)]] for c in (0, 1)])
+    hexes = np.array(
+        [
+            [
+                i + 3 * (j + 2 * k)
+                for i, j, k in [
+                    (c, 0, 0),
+                    (c + 1, 0, 0),
+                    (c + 1, 1, 0),
+                    (c, 1, 0),
+                    (c, 0, 1),
+                    (c + 1, 0, 1),
+                    (c + 1, 1, 1),
+                    (c, 1, 1),
+                ]
+            ]
+            for c in (0, 1)
+        ]
+    )
     values = np.array([1.0, 0.0])
     if split == "five":
-        cells = np.array([[h[a] for a in t] for c, h in enumerate(hexes) for t in (FIVE_TETS_EVEN if c % 2 == 0 else FIVE_TETS_ODD)])
+        cells = np.array(
+            [[h[a] for a in t] for c, h in enumerate(hexes) for t in (FIVE_TETS_EVEN if c % 2 == 0 else FIVE_TETS_ODD)]
+        )
         values = np.repeat(values, 5)
     else:
         cells = hexes
@@ -101,7 +124,9 @@ def test_two_cubes_of_cell_values_seen_along_the_axis(split, method, interpolati
         pytest.skip("Bunyk et al. take tetrahedra only")
     tf = cc.TransferFunction(TWO_CUBES_TABLE, (0.0, 1.0))
     # Looking down -x from x = 7, 8 x 8 pixels over the cubes' square section, off its edges.
-    camera = cc.Camera(axis_view(0, 1.0, 5.0, np.array([2.0, 0.0, 0.0])), "orthographic", 8, 8, (0.05, 0.95, 0.05, 0.95))
+    camera = cc.Camera(
+        axis_view(0, 1.0, 5.0, np.array([2.0, 0.0, 0.0])), "orthographic", 8, 8, (0.05, 0.95, 0.05, 0.95)
+    )
     result = cc.render(mesh, camera, tf, method=method, interpolation=interpolation, opacity_threshold=1.0)
     # Bunyk et al. lose the rays along the tetrahedra's face diagonals, and say so.
     done = ~result.failed

@@ -44,8 +44,9 @@ def warped(points):
     x, y, z = points.T
     n = points.max(axis=0)
     bump = np.sin(np.pi * x / n[0]) * np.sin(np.pi * y / n[1]) * np.sin(np.pi * z / n[2])
-    return points + 0.3 * bump[:, None] * np.column_stack([np.sin(1.7 * y + 0.5 * z), np.sin(1.3 * z + 0.9 * x),
-                                                           np.cos(1.1 * x + 0.7 * y)])  # fmt: skip
+    return points + 0.3 * bump[:, None] * np.column_stack(
+        [np.sin(1.7 * y + 0.5 * z), np.sin(1.3 * z + 0.9 * x), np.cos(1.1 * x + 0.7 * y)]
+    )
 
 
 def oblique(points, size=28, direction=(1.0, -0.75, 0.6)):
@@ -147,15 +148,28 @@ def test_trilinear_field_along_a_diagonal_ray_is_the_cubics_integral(method, int
     colour, density = np.array([0.3, 0.6, 0.9]), 2.5
     tf = cc.TransferFunction([[*colour, 0.0], [*colour, 1.0]], (0.0, 1.0), density=density)
     p0, d = np.array([0.1, 0.2, 0.0]), np.array([0.5, 0.35, 1.0])  # enters the bottom, leaves the top at t = 1
-    cubic = np.polynomial.Polynomial([p0[0], d[0]]) * np.polynomial.Polynomial([p0[1], d[1]]) * np.polynomial.Polynomial([p0[2], d[2]])
+    cubic = (
+        np.polynomial.Polynomial([p0[0], d[0]])
+        * np.polynomial.Polynomial([p0[1], d[1]])
+        * np.polynomial.Polynomial([p0[2], d[2]])
+    )
     depth = density * np.linalg.norm(d) * (cubic.integ()(1.0) - cubic.integ()(0.0))
     opacity = 1.0 - np.exp(-depth)
     expected = np.append(colour * opacity, opacity)
     assert opacity > 0.25
-    rgba = cc.render(mesh, orthographic_along(p0, d), tf, method=method, integration=integration, opacity_threshold=1.0).rgba[0, 0]
+    rgba = cc.render(
+        mesh, orthographic_along(p0, d), tf, method=method, integration=integration, opacity_threshold=1.0
+    ).rgba[0, 0]
     np.testing.assert_allclose(rgba, expected, atol=1e-4 if integration == "preintegrated" else 1e-6)
     # The faces' interpolation is linear between the faces' values (0 and x y at the top):
     # visibly off here.
-    faces = cc.render(mesh, orthographic_along(p0, d), tf, method=method, integration=integration, opacity_threshold=1.0,
-                      interpolation="faces").rgba[0, 0]  # fmt: skip
+    faces = cc.render(
+        mesh,
+        orthographic_along(p0, d),
+        tf,
+        method=method,
+        integration=integration,
+        opacity_threshold=1.0,
+        interpolation="faces",
+    ).rgba[0, 0]
     assert abs(faces[3] - opacity) > 10 * LEVEL

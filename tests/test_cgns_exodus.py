@@ -110,7 +110,7 @@ def test_cgns_mixed_section_of_every_kind(tmp_path, cgns4):
         solution(zone, "Cells", "CellCenter", {"number": [1.0, 2.0, 3.0, 4.0]})
     volume = read_cgns(path)
     assert volume.cell_counts() == {"tetrahedra": 1, "hexahedra": 1, "wedges": 1, "pyramids": 1}
-    by_type = {int(t): volume.cells[volume.offsets[c]:volume.offsets[c + 1]] for c, t in enumerate(volume.cell_types)}
+    by_type = {int(t): volume.cells[volume.offsets[c] : volume.offsets[c + 1]] for c, t in enumerate(volume.cell_types)}
     for name, corners in cells:
         order = [0, 2, 1, 3, 5, 4] if name == "PENTA_6" else list(range(len(corners)))
         np.testing.assert_array_equal(by_type[VTK_OF[name]], corners[order], err_msg=name)
@@ -183,7 +183,9 @@ def test_cgns_ngon_nface_rebuilt_as_the_four_kinds(tmp_path, cgns4):
     write_ngon(path, points, faces, cell_faces, cgns4)
     volume = read_cgns(path)
     assert volume.cell_counts() == {"tetrahedra": 1, "hexahedra": 2, "wedges": 1, "pyramids": 1}
-    got = sorted(sorted(volume.cells[volume.offsets[c]:volume.offsets[c + 1]].tolist()) for c in range(volume.n_cells))
+    got = sorted(
+        sorted(volume.cells[volume.offsets[c] : volume.offsets[c + 1]].tolist()) for c in range(volume.n_cells)
+    )
     assert got == sorted(sorted(corners.tolist()) for _name, corners in cells)
     info = core_info(volume)
     assert info["inverted_cells"] == 0 and info["flat_cells"] == 0
@@ -303,8 +305,12 @@ def test_cgns_bad_input_names_the_file_and_what_is_wrong(tmp_path):
 # --- Exodus II -------------------------------------------------------------------------------
 
 TIMES = [0.0, 0.5, 1.0]
-EXODUS_BLOCKS = [(10, "HEX8", "HEXA_8"), (20, "TETRA", "TETRA_4"), (30, "WEDGE6", "PENTA_6"),
-                 (40, "PYRAMID5", "PYRA_5")]
+EXODUS_BLOCKS = [
+    (10, "HEX8", "HEXA_8"),
+    (20, "TETRA", "TETRA_4"),
+    (30, "WEDGE6", "PENTA_6"),
+    (40, "PYRAMID5", "PYRA_5"),
+]
 
 
 def write_exodus(path, file_format, drop=()):
@@ -313,17 +319,28 @@ def write_exodus(path, file_format, drop=()):
     on the hexahedron block alone (truth table), at 3 time steps."""
     points, cells = cells_apart([shape for _id, _type, shape in EXODUS_BLOCKS])
     shell = np.array([[0, 1, 2, 3]])  # the cube's bottom face
-    blocks = [(block_id, elem_type, corners[None, :]) for (block_id, elem_type, _s), (_n, corners) in
-              zip(EXODUS_BLOCKS, cells)] + [(50, "SHELL4", shell)]
+    blocks = [
+        (block_id, elem_type, corners[None, :])
+        for (block_id, elem_type, _s), (_n, corners) in zip(EXODUS_BLOCKS, cells)
+    ] + [(50, "SHELL4", shell)]
 
     def element_values(j):
-        return {b: (lambda t, block_id=block_id, n=len(conn): block_id + np.arange(1, n + 1) + t + 1000 * j)
-                for b, (block_id, _type, conn) in enumerate(blocks)}
+        return {
+            b: (lambda t, block_id=block_id, n=len(conn): block_id + np.arange(1, n + 1) + t + 1000 * j)
+            for b, (block_id, _type, conn) in enumerate(blocks)
+        }
 
     hex_only = element_values(1)
-    write_exodus_file(path, points, blocks, file_format=file_format, times=TIMES, drop=drop,
-                      nodal={"temp": lambda t: field_x2y(points) + 10 * t},
-                      element={"stress": element_values(0), "hex_only": {0: hex_only[0]}})
+    write_exodus_file(
+        path,
+        points,
+        blocks,
+        file_format=file_format,
+        times=TIMES,
+        drop=drop,
+        nodal={"temp": lambda t: field_x2y(points) + 10 * t},
+        element={"stress": element_values(0), "hex_only": {0: hex_only[0]}},
+    )
     return points, cells
 
 
@@ -335,14 +352,21 @@ def test_exodus_blocks_variables_and_time_steps(tmp_path, file_format):
     path = tmp_path / "mesh.exo"
     points, cells = write_exodus(path, file_format)
     magic = path.read_bytes()[:4]
-    assert magic == {"NETCDF4": b"\x89HDF", "NETCDF3_CLASSIC": b"CDF\x01", "NETCDF3_64BIT_OFFSET": b"CDF\x02",
-                     "NETCDF3_64BIT_DATA": b"CDF\x05"}[file_format]
+    assert (
+        magic
+        == {
+            "NETCDF4": b"\x89HDF",
+            "NETCDF3_CLASSIC": b"CDF\x01",
+            "NETCDF3_64BIT_OFFSET": b"CDF\x02",
+            "NETCDF3_64BIT_DATA": b"CDF\x05",
+        }[file_format]
+    )
     assert exodus_time_steps(path) == TIMES
     volume = read_exodus(path, step=2)
     np.testing.assert_array_equal(volume.points, points)
     assert volume.cell_counts() == {"tetrahedra": 1, "hexahedra": 1, "wedges": 1, "pyramids": 1}
     np.testing.assert_array_equal(volume.cell_types, [VTK_HEXAHEDRON, VTK_TETRA, VTK_WEDGE, VTK_PYRAMID])
-    wedge = volume.cells[volume.offsets[2]:volume.offsets[3]]
+    wedge = volume.cells[volume.offsets[2] : volume.offsets[3]]
     np.testing.assert_array_equal(wedge, cells[2][1][[0, 2, 1, 3, 5, 4]])
     np.testing.assert_allclose(volume.point_fields["temp"], field_x2y(points) + 10.0)
     np.testing.assert_allclose(volume.cell_fields["stress"], [12.0, 22.0, 32.0, 42.0])
@@ -412,22 +436,29 @@ def test_cgns_bad_fields_and_polyhedra_name_zone_solution_and_field(tmp_path):
         zone = unstructured_zone(base_node(root), "Zone", CUBE, 1)
         section(zone, "Hex", "HEXA_8", 1, np.arange(1, 9), 1)
         solution(zone, "Cells", "CellCenter", {"p": [1.0, 2.0]})
-    with pytest.raises(ReaderError, match=r"short_field\.cgns.*zone 'Zone', solution 'Cells': field 'p' has 2 values, "
-                                          r"the zone has 1 cells"):
+    with pytest.raises(
+        ReaderError,
+        match=r"short_field\.cgns.*zone 'Zone', solution 'Cells': field 'p' has 2 values, "
+        r"the zone has 1 cells",
+    ):
         read_cgns(short)
     points, cells = cells_apart(["TETRA_4"])
     faces, cell_faces = ngon_nface(cells)
     cell_faces[0][2] = 17
     dangling = tmp_path / "dangling.cgns"
     write_ngon(dangling, points, faces, cell_faces)
-    with pytest.raises(ReaderError, match=r"dangling\.cgns.*section 'Cells'.*cell 5 refers to face 17, which no NGON_n"):
+    with pytest.raises(
+        ReaderError, match=r"dangling\.cgns.*section 'Cells'.*cell 5 refers to face 17, which no NGON_n"
+    ):
         read_cgns(dangling)
     hex_points, hex_cells = cells_apart(["HEXA_8"])
     faces, cell_faces = ngon_nface(hex_cells)
     faces[1] = np.array([0, 1, 6, 4]) + 1  # a side across the diagonal 1-6: six quads, no hexahedron
     unclosed = tmp_path / "unclosed.cgns"
     write_ngon(unclosed, hex_points, faces, cell_faces)
-    with pytest.raises(ReaderError, match=r"unclosed\.cgns.*cell 7 has the faces of a hexahedron, but they do not close"):
+    with pytest.raises(
+        ReaderError, match=r"unclosed\.cgns.*cell 7 has the faces of a hexahedron, but they do not close"
+    ):
         read_cgns(unclosed)
     entries, offsets = mixed_connectivity(cells)
     entries[0] = 99
@@ -440,6 +471,7 @@ def test_cgns_bad_fields_and_polyhedra_name_zone_solution_and_field(tmp_path):
 
 
 # --- the classic netCDF reader against netCDF4's own reading ----------------------------------
+
 
 @pytest.mark.parametrize("file_format", ["NETCDF3_CLASSIC", "NETCDF3_64BIT_OFFSET", "NETCDF3_64BIT_DATA"])
 def test_netcdf_classic_reads_what_netcdf4_wrote(tmp_path, file_format):
@@ -495,8 +527,11 @@ def test_cgns_linked_grid_in_another_file(tmp_path):
     np.testing.assert_array_equal(volume.points, CUBE)
     np.testing.assert_array_equal(volume.point_fields["f"], field_x2y(CUBE))
     grid.unlink()
-    with pytest.raises(ReaderError, match=r"solution\.cgns: node 'GridCoordinates' links to '/Base/Zone/GridCoordinates'"
-                                          r" in grid\.cgns, which cannot be opened"):
+    with pytest.raises(
+        ReaderError,
+        match=r"solution\.cgns: node 'GridCoordinates' links to '/Base/Zone/GridCoordinates'"
+        r" in grid\.cgns, which cannot be opened",
+    ):
         read_cgns(path)
 
 
@@ -579,8 +614,16 @@ def test_a_g_file_neither_plot3d_nor_netcdf_is_a_plot3d_error(tmp_path):
 
 # CGNS 3.0's ElementType_t codes (cgnslib.h of 3.0: PYRA_13 was 13, so the types after it
 # were one higher than today's up to MIXED, 21; PYRA_13 is 21 since 3.1).
-CGNS_30_CODE = {"TETRA_4": 10, "PYRA_5": 12, "PYRA_13": 13, "PYRA_14": 14, "PENTA_6": 15, "HEXA_8": 18,
-                "HEXA_20": 19, "MIXED": 21}
+CGNS_30_CODE = {
+    "TETRA_4": 10,
+    "PYRA_5": 12,
+    "PYRA_13": 13,
+    "PYRA_14": 14,
+    "PENTA_6": 15,
+    "HEXA_8": 18,
+    "HEXA_20": 19,
+    "MIXED": 21,
+}
 
 
 def write_cgns_version(path, version, code, connectivity, count, points):
@@ -611,8 +654,16 @@ def test_cgns_30_mixed_section_codes_renumbered(tmp_path):
     today's 21) reads as the three kinds, each on points of its own."""
     points, cells = cells_apart(["PENTA_6", "HEXA_8", "PYRA_5"])
     pyramid_13 = np.concatenate([cells[2][1] + 1, np.full(8, cells[2][1][0] + 1)])  # corners first, then mid-edges
-    connectivity = np.concatenate([[CGNS_30_CODE["PENTA_6"]], cells[0][1] + 1, [CGNS_30_CODE["HEXA_8"]], cells[1][1] + 1,
-                                   [CGNS_30_CODE["PYRA_13"]], pyramid_13])
+    connectivity = np.concatenate(
+        [
+            [CGNS_30_CODE["PENTA_6"]],
+            cells[0][1] + 1,
+            [CGNS_30_CODE["HEXA_8"]],
+            cells[1][1] + 1,
+            [CGNS_30_CODE["PYRA_13"]],
+            pyramid_13,
+        ]
+    )
     path = tmp_path / "mixed30.cgns"
     write_cgns_version(path, 3.0, CGNS_30_CODE["MIXED"], connectivity, 3, points)
     volume = read_cgns(path)

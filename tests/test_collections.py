@@ -33,7 +33,7 @@ def test_pvd_steps_are_its_timesteps_sorted_and_parts_merge_into_one_volume(tmp_
     for step, t in enumerate([0.0, 0.25, 0.5]):
         volume = read_volume(pvd, step=step)
         # The two slabs share the plane x = 0: merged, the cube has each grid point once.
-        assert volume.n_cells == 4 ** 3 and volume.n_points == 5 ** 3
+        assert volume.n_cells == 4**3 and volume.n_points == 5**3
         assert np.allclose(volume.point_fields["f"], linear_field(volume.points, t))
         assert sorted(np.unique(volume.cell_fields["part"])) == [0.0, 1.0]
         assert np.allclose(np.sort(volume.points, axis=0), np.sort(grid_points(4), axis=0))
@@ -94,15 +94,22 @@ def test_an_unreadable_piece_names_both(tmp_path):
         read_volume(pvd)
 
 
-@pytest.mark.parametrize("text, message", [
-    ('<VTKFile type="Collection"><Collection><DataSet file="a.vtu"', "bad XML"),
-    ('<VTKFile type="Collection"><Collection></Collection></VTKFile>', "has no DataSet"),
-    ('<VTKFile type="UnstructuredGrid"><UnstructuredGrid/></VTKFile>',
-     "expected <VTKFile type='Collection'>, found <VTKFile type='UnstructuredGrid'>"),
-    ('<VTKFile type="Collection"><Collection><DataSet timestep="soon" file="a.vtu"/></Collection></VTKFile>',
-     "timestep='soon', not a number"),
-    ('<VTKFile type="Collection"><Collection><DataSet timestep="0"/></Collection></VTKFile>', "names no file"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ('<VTKFile type="Collection"><Collection><DataSet file="a.vtu"', "bad XML"),
+        ('<VTKFile type="Collection"><Collection></Collection></VTKFile>', "has no DataSet"),
+        (
+            '<VTKFile type="UnstructuredGrid"><UnstructuredGrid/></VTKFile>',
+            "expected <VTKFile type='Collection'>, found <VTKFile type='UnstructuredGrid'>",
+        ),
+        (
+            '<VTKFile type="Collection"><Collection><DataSet timestep="soon" file="a.vtu"/></Collection></VTKFile>',
+            "timestep='soon', not a number",
+        ),
+        ('<VTKFile type="Collection"><Collection><DataSet timestep="0"/></Collection></VTKFile>', "names no file"),
+    ],
+)
 def test_bad_pvd_files_are_refused_by_name(tmp_path, text, message):
     pvd = tmp_path / "bad.pvd"
     pvd.write_text(text)
@@ -113,8 +120,10 @@ def test_bad_pvd_files_are_refused_by_name(tmp_path, text, message):
 
 def test_a_vtm_of_empty_blocks_is_refused(tmp_path):
     vtm = tmp_path / "empty.vtm"
-    vtm.write_text('<VTKFile type="vtkMultiBlockDataSet"><vtkMultiBlockDataSet><DataSet index="0"/>'
-                   '<Block index="1"><DataSet index="0"/></Block></vtkMultiBlockDataSet></VTKFile>')
+    vtm.write_text(
+        '<VTKFile type="vtkMultiBlockDataSet"><vtkMultiBlockDataSet><DataSet index="0"/>'
+        '<Block index="1"><DataSet index="0"/></Block></vtkMultiBlockDataSet></VTKFile>'
+    )
     with pytest.raises(ReaderError, match=r"empty\.vtm: the multiblock file has no DataSet naming a file"):
         read_volume(vtm)
 
@@ -162,8 +171,8 @@ def test_the_dialogs_patterns_are_the_tables_suffixes():
 
 def test_the_manual_lists_every_format_of_the_table():
     manual = (REPO / "docs" / "MANUAL.md").read_text()
-    section = manual[manual.index("## Formats"):]
-    section = section[:section.index("\n## ", 1)]
+    section = manual[manual.index("## Formats") :]
+    section = section[: section.index("\n## ", 1)]
     for entry in FORMATS:
         row = next((line for line in section.splitlines() if line.startswith(f"| {entry.name} |")), None)
         assert row is not None, f"docs/MANUAL.md's Formats section lacks {entry.name}"
@@ -182,7 +191,10 @@ def test_a_pvd_of_multiblock_pieces(tmp_path):
     assert volume.n_cells == 16 and volume.n_points == 54
     # What Pack for Render Farm copies and the mesh cache watches: the multiblock's pieces too.
     assert [str(p.relative_to(tmp_path)) for p in files_read(pvd, step=1)] == [
-        "series.pvd", "assembly_1.vtm", *(f"assembly_1/assembly_1_{i}.vtu" for i in (0, 1, 4, 5))]
+        "series.pvd",
+        "assembly_1.vtm",
+        *(f"assembly_1/assembly_1_{i}.vtu" for i in (0, 1, 4, 5)),
+    ]
 
 
 def test_a_multiblock_keeps_its_volume_blocks_and_names_the_surface_blocks_it_skips(tmp_path):
@@ -197,19 +209,29 @@ def test_a_multiblock_keeps_its_volume_blocks_and_names_the_surface_blocks_it_sk
     assert "model.vtm: block 'boundary/wall' (model_2.vtu) has no volume cells; skipped" in merged.warnings
     blocks, notes = read_vtm_blocks(vtm)
     assert [(name, volume.n_cells) for name, volume in blocks] == [("internal", 64)]
-    assert notes == ["model.vtm: block 'fault' has no volume cells; skipped",
-                     "model.vtm: block 'boundary/wall' has no volume cells; skipped"]
-    with pytest.raises(ReaderError, match=r"block 'fault' of .*model\.vtm: no volume cells in any of its pieces "
-                                          r"\(.*model_1\.vtp: a VTK PolyData file holds surfaces"):
+    assert notes == [
+        "model.vtm: block 'fault' has no volume cells; skipped",
+        "model.vtm: block 'boundary/wall' has no volume cells; skipped",
+    ]
+    with pytest.raises(
+        ReaderError,
+        match=r"block 'fault' of .*model\.vtm: no volume cells in any of its pieces "
+        r"\(.*model_1\.vtp: a VTK PolyData file holds surfaces",
+    ):
         read_volume(vtm, block="fault")
 
 
 def test_a_multiblock_without_volume_cells_is_refused_naming_it(tmp_path):
     vtm = write_multiblock_with_surfaces(tmp_path / "surfaces.vtm", volume=False)
-    with pytest.raises(ReaderError, match=r"surfaces\.vtm: no volume cells in any of its pieces \(.*surfaces_0\.vtp: a VTK PolyData "
-                                          r"file holds surfaces.*; .*surfaces_1\.vtu: no volume cells.*found quad"):
+    with pytest.raises(
+        ReaderError,
+        match=r"surfaces\.vtm: no volume cells in any of its pieces \(.*surfaces_0\.vtp: a VTK PolyData "
+        r"file holds surfaces.*; .*surfaces_1\.vtu: no volume cells.*found quad",
+    ):
         read_volume(vtm)
-    with pytest.raises(ReaderError, match=r"surfaces\.vtm: no volume cells in any of its blocks \('fault', 'boundary/wall'\)"):
+    with pytest.raises(
+        ReaderError, match=r"surfaces\.vtm: no volume cells in any of its blocks \('fault', 'boundary/wall'\)"
+    ):
         read_vtm_blocks(vtm)
 
 
@@ -232,4 +254,7 @@ def test_pieces_a_packer_moved_are_read_where_their_folder_is_now(tmp_path):
     assert np.array_equal(volume.points, expected.points) and np.array_equal(volume.cells, expected.cells)
     assert np.array_equal(volume.point_fields["f"], expected.point_fields["f"])
     assert [str(p.relative_to(tmp_path)) for p in files_read(pvd, step=1, piece_folders=folders)] == [
-        "series.pvd", "elsewhere/assembly_1.vtm", *(f"elsewhere/assembly_1/assembly_1_{i}.vtu" for i in (0, 1, 4, 5))]
+        "series.pvd",
+        "elsewhere/assembly_1.vtm",
+        *(f"elsewhere/assembly_1/assembly_1_{i}.vtu" for i in (0, 1, 4, 5)),
+    ]

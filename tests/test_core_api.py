@@ -37,7 +37,9 @@ def test_me_and_eme_give_identical_images_and_me_reuses_its_faces():
     created = me.stats["faces_created"]
     # Another view: the faces already met are kept (their parameters recomputed), and
     # the picture still matches EME's exactly.
-    other = cc.Camera(look_at((-1.5 * n, 2.5 * n, 1.2 * n), (n / 2, n / 2, n / 2)), "perspective", 64, 64, (-0.3, 0.3, -0.3, 0.3))
+    other = cc.Camera(
+        look_at((-1.5 * n, 2.5 * n, 1.2 * n), (n / 2, n / 2, n / 2)), "perspective", 64, 64, (-0.3, 0.3, -0.3, 0.3)
+    )
     me2 = cc.render(mesh, other, ramp(), method="me")
     assert me2.stats["faces_created"] >= created
     assert np.array_equal(me2.rgba, cc.render(mesh, other, ramp(), method="eme").rgba)
@@ -80,7 +82,12 @@ def test_mesh_info_counts_faces_like_table_1():
     # The Use_Set is built when a render first needs it (ZSweep always does).
     assert info["bytes"]["use_set"] == 0
     mesh = cc.Mesh(points, tets)
-    cc.render(mesh, cc.Camera(look_at((5, 4, 3), (1.5, 1.5, 1.5)), "perspective", 8, 8, (-1, 1, -1, 1)), ramp(), method="zsweep")
+    cc.render(
+        mesh,
+        cc.Camera(look_at((5, 4, 3), (1.5, 1.5, 1.5)), "perspective", 8, 8, (-1, 1, -1, 1)),
+        ramp(),
+        method="zsweep",
+    )
     assert mesh.info()["bytes"]["use_set"] == 4 * (len(points) + 1) + 4 * 4 * 135
     points, conn, types, offsets, _ = meshgen.mixed()
     mixed = cc.Mesh(points, conn, types, offsets).info()
@@ -127,12 +134,24 @@ TET = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])
         (dict(points=np.vstack([TET[:3], [np.nan, 0, 1]]), cells=[[0, 1, 2, 3]]), r"points\[3\] is not finite"),
         (dict(points=np.vstack([TET, [0.5, 0.5, 0]]), cells=[[0, 1, 2, 3], [0, 1, 2, 4]]), "cell 1 .* has zero volume"),
         (dict(points=TET, cells=[[0, 1, 1, 3]]), "cell 0 uses vertex 1 twice"),
-        (dict(points=TET, cells=[0, 1, 2, 3], cell_types=[5], offsets=[0, 4]), "cell 0 has unsupported VTK cell type 5"),
+        (
+            dict(points=TET, cells=[0, 1, 2, 3], cell_types=[5], offsets=[0, 4]),
+            "cell 0 has unsupported VTK cell type 5",
+        ),
         (dict(points=TET, cells=[0, 1, 2, 3], cell_types=[10], offsets=[0, 3]), "offsets must start at 0 and end"),
-        (dict(points=TET, cells=[0, 1, 2, 3], cell_types=[12], offsets=[0, 4]), "cell 0 is a hexahedron with 4 vertices"),
+        (
+            dict(points=TET, cells=[0, 1, 2, 3], cell_types=[12], offsets=[0, 4]),
+            "cell 0 is a hexahedron with 4 vertices",
+        ),
         (dict(points=TET, cells=[0, 1, 2, 3], cell_types=[10]), "need offsets"),
-        (dict(points=TET, cells=[[0, 1, 2, 3]], point_scalars=[1.0, 2.0]), "point_scalars has 2 values but the mesh has 4 points"),
-        (dict(points=TET, cells=[[0, 1, 2, 3]], cell_scalars=[1.0, 2.0]), "cell_scalars has 2 values but the mesh has 1 cells"),
+        (
+            dict(points=TET, cells=[[0, 1, 2, 3]], point_scalars=[1.0, 2.0]),
+            "point_scalars has 2 values but the mesh has 4 points",
+        ),
+        (
+            dict(points=TET, cells=[[0, 1, 2, 3]], cell_scalars=[1.0, 2.0]),
+            "cell_scalars has 2 values but the mesh has 1 cells",
+        ),
         (dict(points=TET, cells=[[0, 1, 2, 3]], point_scalars=[0.0] * 4, cell_scalars=[0.0]), "not both"),
     ],
 )
@@ -243,13 +262,20 @@ def test_each_method_does_what_its_capabilities_say(method):
     assert cc.render(tets, camera, ramp(), method=method).stats["interpolation"] == can["default_interpolation"]
     for interpolation in ("faces", "cell"):
         if interpolation in can["interpolations"]:
-            assert cc.render(tets, camera, ramp(), method=method, interpolation=interpolation).stats["interpolation"] == interpolation
+            assert (
+                cc.render(tets, camera, ramp(), method=method, interpolation=interpolation).stats["interpolation"]
+                == interpolation
+            )
         else:
             takers = [m for m in cc.METHODS if interpolation in cc.METHOD_CAPABILITIES[m]["interpolations"]]
-            with pytest.raises(ValueError, match=f'interpolation="{interpolation}" is for the ray casters "{takers[0]}"'):
+            with pytest.raises(
+                ValueError, match=f'interpolation="{interpolation}" is for the ray casters "{takers[0]}"'
+            ):
                 cc.render(tets, camera, ramp(), method=method, interpolation=interpolation)
     for integration in can["integrations"]:
-        assert cc.render(tets, camera, ramp(), method=method, integration=integration).stats["integration"] == integration
+        assert (
+            cc.render(tets, camera, ramp(), method=method, integration=integration).stats["integration"] == integration
+        )
     every_type = set(mixed.info()["cells_by_type"])
     assert set(can["cell_types"]) <= every_type
     if set(can["cell_types"]) == every_type:

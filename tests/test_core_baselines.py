@@ -24,7 +24,9 @@ def random_oblique_cameras(n, count, size, seed):
         d = rng.normal(size=3)
         d /= np.linalg.norm(d)
         eye = centre + d * n * rng.uniform(1.8, 2.6)
-        yield cc.Camera(look_at(eye, centre + rng.uniform(-0.1, 0.1, 3) * n), "perspective", size, size, (-0.35, 0.35, -0.35, 0.35))
+        yield cc.Camera(
+            look_at(eye, centre + rng.uniform(-0.1, 0.1, 3) * n), "perspective", size, size, (-0.35, 0.35, -0.35, 0.35)
+        )
 
 
 def test_all_methods_agree_on_oblique_views():
@@ -68,8 +70,12 @@ def test_all_methods_agree_on_the_paper_datasets(grid):
     for _ in range(2):
         d = rng.normal(size=3)
         d /= np.linalg.norm(d)
-        cameras.append(cc.Camera(look_at(centre + 4 * radius * d, centre), "perspective", 96, 96, (-0.27, 0.27, -0.27, 0.27)))
-    table = np.column_stack([np.linspace(0, 1, 32), np.linspace(0.3, 0.8, 32), np.linspace(1, 0, 32), np.linspace(0, 1, 32)])
+        cameras.append(
+            cc.Camera(look_at(centre + 4 * radius * d, centre), "perspective", 96, 96, (-0.27, 0.27, -0.27, 0.27))
+        )
+    table = np.column_stack(
+        [np.linspace(0, 1, 32), np.linspace(0.3, 0.8, 32), np.linspace(1, 0, 32), np.linspace(0, 1, 32)]
+    )
     tf = cc.TransferFunction(table, (float(density.min()), float(density.max())), density=1.5 / radius)
     failed, compared = agree_on_oblique_views(mesh, cameras, tf)
     # Bunyk loses some rays in single precision (the paper's Table 2), few of them.

@@ -128,7 +128,9 @@ def decades_block(with_zeros):
     if with_zeros:
         field[(c[:, 0] + c[:, 1] < 0.6) & (c[:, 2] < 0.6)] = 0.0
     cam = axis_view(2, 1.0, n + 5.0, np.zeros(3))
-    return cc.Mesh(points, hexes, point_scalars=field), cc.Camera(cam, "orthographic", 20, 20, (0.0, float(n), 0.0, float(n)))
+    return cc.Mesh(points, hexes, point_scalars=field), cc.Camera(
+        cam, "orthographic", 20, 20, (0.0, float(n), 0.0, float(n))
+    )
 
 
 @pytest.mark.parametrize("with_zeros", [False, True])

@@ -39,7 +39,11 @@ def closed_form(s_front, s_back, length, table=(LOW, HIGH)):
     a, b = t0, (t1 - t0) / length
     assert b > 0, "the erf form below is for extinction growing along the ray"
     k = math.sqrt(b / 2)
-    integral = math.exp(a * a / (2 * b)) * math.sqrt(math.pi / (2 * b)) * (math.erf(k * (length + a / b)) - math.erf(k * a / b))
+    integral = (
+        math.exp(a * a / (2 * b))
+        * math.sqrt(math.pi / (2 * b))
+        * (math.erf(k * (length + a / b)) - math.erf(k * a / b))
+    )
     transparency = math.exp(-(a * length + b * length * length / 2))
     color = c0 - c1 * transparency + (c1 - c0) / length * integral
     return np.append(color, 1 - transparency)
@@ -75,8 +79,12 @@ def test_average_rule_errs_as_theory_predicts(case):
     make, (x, y), (s_front, s_back, length) = CASES[case]
     exact = closed_form(s_front, s_back, length)
     result = cc.render(make(), looking_up(x, y), linear_tf(), integration="average", opacity_threshold=1.0).rgba[0, 0]
-    mean = (np.array(LOW[:3]) * (1 - s_front) + np.array(HIGH[:3]) * s_front
-            + np.array(LOW[:3]) * (1 - s_back) + np.array(HIGH[:3]) * s_back) / 2
+    mean = (
+        np.array(LOW[:3]) * (1 - s_front)
+        + np.array(HIGH[:3]) * s_front
+        + np.array(LOW[:3]) * (1 - s_back)
+        + np.array(HIGH[:3]) * s_back
+    ) / 2
     predicted = np.append(mean * exact[3], exact[3])
     np.testing.assert_allclose(result, predicted, atol=1e-6)
     assert np.abs(result - exact)[:3].max() > 1 / 255, "the case must show the rule's error in 8 bits"
@@ -116,7 +124,13 @@ def numeric_segment(table, s_front, s_back, length, steps=200_000):
 def test_exact_integration_splits_at_the_control_points_crossed():
     """A transfer function with a narrow opaque band: the average of the end points misses
     it entirely; exact integration finds it."""
-    table = [(0.0, 0.0, 1.0, 0.0), (0.0, 0.0, 1.0, 0.05), (1.0, 0.8, 0.0, 4.0), (0.0, 0.0, 1.0, 0.05), (0.0, 0.0, 1.0, 0.0)]
+    table = [
+        (0.0, 0.0, 1.0, 0.0),
+        (0.0, 0.0, 1.0, 0.05),
+        (1.0, 0.8, 0.0, 4.0),
+        (0.0, 0.0, 1.0, 0.05),
+        (0.0, 0.0, 1.0, 0.0),
+    ]
     tf = cc.TransferFunction(table, (0.0, 1.0), density=DENSITY)
     mesh = cc.Mesh(HEX, [list(range(8))], point_scalars=HEX[:, 2])
     expected = numeric_segment(table, 0.0, 1.0, 1.0)
@@ -169,15 +183,18 @@ def test_cell_interpolation_follows_the_hexahedras_own_field():
     points, cells, _ = meshgen.hexahedra(3)
     field = points[:, 0] * points[:, 1] * points[:, 2] / 27.0
     mesh = cc.Mesh(points, cells, point_scalars=field)
-    table = np.column_stack([np.linspace(0, 1, 8), np.linspace(0.2, 0.9, 8), np.linspace(1, 0, 8), np.linspace(0.1, 2.0, 8)])
+    table = np.column_stack(
+        [np.linspace(0, 1, 8), np.linspace(0.2, 0.9, 8), np.linspace(1, 0, 8), np.linspace(0.1, 2.0, 8)]
+    )
     tf = cc.TransferFunction(table, (0.0, 1.0), density=1.0)
     camera = cc.Camera(look_at((7.0, -5.0, 6.0), (1.5, 1.5, 1.5)), "perspective", 32, 32, (-0.3, 0.3, -0.3, 0.3))
     reference = cc.render(mesh, camera, tf, method="reference")
     error = {}
     for interpolation in ("faces", "cell"):
         for method in EITHER_INTERPOLATION:
-            result = cc.render(mesh, camera, tf, method=method, integration="exact", interpolation=interpolation,
-                               opacity_threshold=1.0)
+            result = cc.render(
+                mesh, camera, tf, method=method, integration="exact", interpolation=interpolation, opacity_threshold=1.0
+            )
             error[interpolation, method] = image_error(result.rgba, reference.rgba)["max_abs"]
     assert error["cell", "eme"] == error["cell", "me"] and error["faces", "eme"] == error["faces", "me"]
     assert error["cell", "eme"] < 0.25 * error["faces", "eme"], error

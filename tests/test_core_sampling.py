@@ -5,8 +5,6 @@ of field through a thin lens. The references are built here from one-sample rend
 moved cameras (the frame shifted by each sample's offset, computed from the filter's
 closed form), and from the thin lens's closed form."""
 
-import math
-
 import numpy as np
 import pytest
 
@@ -47,8 +45,10 @@ def radical_inverse(i, base):
 
 def offsets(n, size=1.5):
     """The n pixel offsets (columns right, rows down): a Hammersley set through the filter."""
-    return [(filter_offset((i + 0.5) / n, size), filter_offset((radical_inverse(i, 2) + 0.5 / n) % 1.0, size))
-            for i in range(n)]
+    return [
+        (filter_offset((i + 0.5) / n, size), filter_offset((radical_inverse(i, 2) + 0.5 / n) % 1.0, size))
+        for i in range(n)
+    ]
 
 
 def shifted(cam, offset, frame=FRAME, size=SIZE):
@@ -127,7 +127,12 @@ def test_a_plane_cut_edge_matches_the_16_sample_reference():
     adaptive = cc.render_scene(volumes, camera, samples=16, surfaces=surfaces)
     assert np.abs(adaptive.rgba - expected).max() <= STEP
     centre = cc.render_scene(volumes, camera, surfaces=surfaces)
-    assert np.abs(centre.rgba - cc.render_scene(volumes, camera, stop_depth=cc.surface_depth(*surfaces, camera)).rgba).max() == 0
+    assert (
+        np.abs(
+            centre.rgba - cc.render_scene(volumes, camera, stop_depth=cc.surface_depth(*surfaces, camera)).rgba
+        ).max()
+        == 0
+    )
     assert np.abs(centre.rgba - expected).max() > 0.08
 
 
@@ -202,6 +207,7 @@ def test_bad_sampling_is_refused_naming_it():
 
 
 # --- clip planes and boxes -------------------------------------------------------------
+
 
 def kept_chord(origins, dirs, lo, hi, planes):
     """Length of each ray inside the box [lo, hi] and every half-space a.x + d <= 0 of
@@ -280,7 +286,9 @@ def test_clip_planes_cut_only_their_volume_and_are_checked():
     kept = cc.render_scene([(mesh, constant_tf(), np.eye(4), [(0.0, 0.0, 0.0 + 1e-300, -1.0)])], camera)
     assert np.array_equal(kept.rgba, whole.rgba)
     # Two volumes, only the second cut away entirely (z >= 100 kept): the first alone shows.
-    both = cc.render_scene([(mesh, constant_tf(), np.eye(4)), (mesh, constant_tf(), np.eye(4), [(0, 0, -1, 100.0)])], camera)
+    both = cc.render_scene(
+        [(mesh, constant_tf(), np.eye(4)), (mesh, constant_tf(), np.eye(4), [(0, 0, -1, 100.0)])], camera
+    )
     assert np.allclose(both.rgba, whole.rgba, atol=1e-5)
     for planes, words in [([(0, 0, 0, 1.0)], "normal"), ([(np.nan, 0, 1, 0)], "finite"), ([(1, 2, 3)], "shape")]:
         with pytest.raises(ValueError, match=words):

@@ -67,7 +67,9 @@ def check_plane_render(mesh, boxes, cam, projection, size, frame, plane, method=
     seen = np.isfinite(analytic)
     # A plane through a ray's origin: depth 0 or just behind, rounding decides.
     sure = ~edge & ~(np.abs(plane_t) < 1e-9)
-    assert np.array_equal(np.isfinite(found)[sure], seen[sure]), f"{(np.isfinite(found) != seen)[sure].sum()} pixels disagree"
+    assert np.array_equal(np.isfinite(found)[sure], seen[sure]), (
+        f"{(np.isfinite(found) != seen)[sure].sum()} pixels disagree"
+    )
     both = seen & np.isfinite(found)
     assert np.allclose(found[both], analytic[both], rtol=1e-6, atol=1e-6)
     depth_per_t = dirs @ -cam[:3, 2]
@@ -424,7 +426,11 @@ def smooth_overlap(n):
     """Two blocks 2 units across of n^3 cells, overlapping, with linear fields and ramps."""
     s = 2.0 / n
     return [
-        (linear_field_block(n, (0.6, 0.3, 0.1), 0.0), linear_ramp((1.0, 0.2, 0.0), (0.8, 0.9, 0.1), 1.2), affine(scale=s)),
+        (
+            linear_field_block(n, (0.6, 0.3, 0.1), 0.0),
+            linear_ramp((1.0, 0.2, 0.0), (0.8, 0.9, 0.1), 1.2),
+            affine(scale=s),
+        ),
         (
             linear_field_block(n, (-0.2, 0.5, 0.4), 0.1),
             linear_ramp((0.0, 0.3, 1.0), (0.6, 0.1, 0.9), 1.5),
@@ -464,11 +470,17 @@ def test_overlapping_volumes_with_linear_fields_agree_with_the_reference(method)
             assert not reference.failed.any() and not any(a.failed.any() for a in alone)
             both = (alone[0].rgba[..., 3] > 0.05) & (alone[1].rgba[..., 3] > 0.05)
             assert both.sum() > size, "the volumes must overlap on screen"
-            single = max(np.abs(run([v], method).rgba.astype(np.float64) - a.rgba).max() for v, a in zip(volumes, alone))
+            single = max(
+                np.abs(run([v], method).rgba.astype(np.float64) - a.rgba).max() for v, a in zip(volumes, alone)
+            )
             result = run(volumes, method)
             assert not result.failed.any(), f"{method}: {result.failed.sum()} failed pixels"
             err = np.abs(result.rgba.astype(np.float64) - reference.rgba).max(axis=-1)
-            assert err.max() < SMOOTH_TOLERANCE, f"{method} n={n} {projection}: {err.max():.3g} (one volume alone: {single:.3g})"
-            assert err.max() <= 1.5 * single + 1e-4, f"{method} n={n} {projection}: {err.max():.3g}, one alone {single:.3g}"
+            assert err.max() < SMOOTH_TOLERANCE, (
+                f"{method} n={n} {projection}: {err.max():.3g} (one volume alone: {single:.3g})"
+            )
+            assert err.max() <= 1.5 * single + 1e-4, (
+                f"{method} n={n} {projection}: {err.max():.3g}, one alone {single:.3g}"
+            )
             overlap_error[n] = max(overlap_error.get(n, 0.0), err[both].max())
     assert overlap_error[8] < 0.6 * overlap_error[4], overlap_error

@@ -40,11 +40,16 @@ def linear_field(points):
 @pytest.mark.parametrize("flat", FLAT_BASES)
 @pytest.mark.parametrize("integration", INTEGRATIONS)
 def test_pyramid_seen_through_its_flat_base_matches_the_reference(flat, integration):
-    mesh = cc.Mesh(PYRAMID_POINTS, np.array(PYRAMID_CELLS + [flat]), point_scalars=linear_field(PYRAMID_POINTS), flat_cells="keep")
+    mesh = cc.Mesh(
+        PYRAMID_POINTS, np.array(PYRAMID_CELLS + [flat]), point_scalars=linear_field(PYRAMID_POINTS), flat_cells="keep"
+    )
     # The same pyramid without its flat cell: the rays enter the same real cells.
     bare = cc.Mesh(PYRAMID_POINTS, np.array(PYRAMID_CELLS), point_scalars=linear_field(PYRAMID_POINTS))
     tf = cc.TransferFunction(table=[(1.0, 0.2, 0.1, 1.0), (0.1, 0.3, 1.0, 1.0)], scalar_range=(0.0, 1.0), density=2.0)
-    views = [(BELOW, "orthographic", FRAME), (look_at((0.2, 0.3, -3.0), (0.5, 0.5, 0.3)), "perspective", (-0.25, 0.25, -0.25, 0.25))]
+    views = [
+        (BELOW, "orthographic", FRAME),
+        (look_at((0.2, 0.3, -3.0), (0.5, 0.5, 0.3)), "perspective", (-0.25, 0.25, -0.25, 0.25)),
+    ]
     for cam, projection, frame in views:
         camera = cc.Camera(cam, projection, 24, 24, frame)
         ref = cc.render(mesh, camera, tf, method="reference", opacity_threshold=1.0, integration=integration)
@@ -53,7 +58,9 @@ def test_pyramid_seen_through_its_flat_base_matches_the_reference(flat, integrat
             r = cc.render(mesh, camera, tf, method=method, opacity_threshold=1.0, integration=integration)
             assert not r.failed.any(), method
             # The rules differ from the reference's by their own error on one big cell.
-            np.testing.assert_allclose(r.rgba, ref.rgba, atol=REFERENCE_ATOL[integration], err_msg=f"{method} {projection}")
+            np.testing.assert_allclose(
+                r.rgba, ref.rgba, atol=REFERENCE_ATOL[integration], err_msg=f"{method} {projection}"
+            )
             without = cc.render(bare, camera, tf, method=method, opacity_threshold=1.0, integration=integration)
             np.testing.assert_allclose(r.rgba, without.rgba, atol=1e-6, err_msg=f"{method} {projection}")
             seen = ref.rgba[..., 3] > 1e-3
@@ -125,9 +132,13 @@ def test_block_with_flat_boundary_cells_matches_the_reference(integration):
     for cam, projection, frame in BLOCK_VIEWS:
         camera = cc.Camera(cam, projection, 30, 30, frame)
         ref = cc.render(mesh, camera, tf, method="reference", opacity_threshold=1.0, integration=integration)
-        images = [cc.render(mesh, camera, tf, method=m, opacity_threshold=1.0, integration=integration) for m in CASTERS]
+        images = [
+            cc.render(mesh, camera, tf, method=m, opacity_threshold=1.0, integration=integration) for m in CASTERS
+        ]
         for method, r in zip(CASTERS, images):
             assert not r.failed.any(), method
-            np.testing.assert_allclose(r.rgba, ref.rgba, atol=REFERENCE_ATOL[integration], err_msg=f"{method} {projection}")
+            np.testing.assert_allclose(
+                r.rgba, ref.rgba, atol=REFERENCE_ATOL[integration], err_msg=f"{method} {projection}"
+            )
         # ME and EME make the same decisions with the same arithmetic.
         assert np.array_equal(images[0].rgba, images[1].rgba)

@@ -29,11 +29,22 @@ def test_frame_file_zero_pads_to_the_placeholder_and_grows_past_it(tmp_path):
 
 
 def test_frame_files_are_exactly_the_files_frame_file_names(tmp_path):
-    touch(tmp_path, "flow_0002.vtu", "flow_0001.vtu", "flow_12345.vtu", "flow_00003.vtu", "flow_01.vtu",
-          "flow_0004.vtk", "other_0005.vtu")
+    touch(
+        tmp_path,
+        "flow_0002.vtu",
+        "flow_0001.vtu",
+        "flow_12345.vtu",
+        "flow_00003.vtu",
+        "flow_01.vtu",
+        "flow_0004.vtk",
+        "other_0005.vtu",
+    )
     found = frame_files(str(tmp_path / "flow_####.vtu"))
-    assert found == [(1, str(tmp_path / "flow_0001.vtu")), (2, str(tmp_path / "flow_0002.vtu")),
-                     (12345, str(tmp_path / "flow_12345.vtu"))]
+    assert found == [
+        (1, str(tmp_path / "flow_0001.vtu")),
+        (2, str(tmp_path / "flow_0002.vtu")),
+        (12345, str(tmp_path / "flow_12345.vtu")),
+    ]
 
 
 def test_a_numbered_file_with_a_sibling_is_a_sequence_from_its_first_number(tmp_path):
@@ -45,11 +56,16 @@ def test_a_numbered_file_with_a_sibling_is_a_sequence_from_its_first_number(tmp_
 
 # --- which numbered files are a run of one mesh ---------------------------------------------
 
+
 def write_grid(path, n, fields=("f",)):
     """The cube [-1, 1]^3 of n^3 hexahedra by meshio, with point fields `fields` (x + i)."""
     points, hexes = grid_points(n), grid_hexes(n)
-    meshio.write(str(path), meshio.Mesh(points, [("hexahedron", hexes)],
-                                         point_data={name: points[:, 0] + i for i, name in enumerate(fields)}))
+    meshio.write(
+        str(path),
+        meshio.Mesh(
+            points, [("hexahedron", hexes)], point_data={name: points[:, 0] + i for i, name in enumerate(fields)}
+        ),
+    )
     return str(path)
 
 
@@ -79,11 +95,14 @@ def test_a_run_of_one_mesh_is_a_run_and_a_neighbour_of_another_mesh_is_not(tmp_p
     for path in (tmp_path / "cells_0001.vtu", tmp_path / "fields_0001.vtu"):
         assert not is_run_of_one_mesh(str(path), read_volume(path), read_volume)
     assert mesh_differences(read_volume(tmp_path / "cells_0001.vtu"), read_volume(tmp_path / "cells_0002.vtu")) == [
-        "27 cells, not 8"]
+        "27 cells, not 8"
+    ]
     assert mesh_differences(read_volume(tmp_path / "fields_0001.vtu"), read_volume(tmp_path / "fields_0002.vtu")) == [
-        "point fields f, g, not f"]
+        "point fields f, g, not f"
+    ]
     # A neighbour that cannot be read is no frame of the mesh.
     (tmp_path / "broken_0002.vtu").write_text("not a VTK file")
     write_grid(tmp_path / "broken_0001.vtu", 2)
-    assert not is_run_of_one_mesh(str(tmp_path / "broken_0001.vtu"), read_volume(tmp_path / "broken_0001.vtu"),
-                                  read_volume)
+    assert not is_run_of_one_mesh(
+        str(tmp_path / "broken_0001.vtu"), read_volume(tmp_path / "broken_0001.vtu"), read_volume
+    )

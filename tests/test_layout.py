@@ -10,7 +10,7 @@ REPO = Path(__file__).resolve().parent.parent
 
 def documented_arrows() -> dict[str, set[str]]:
     text = (REPO / "docs" / "LAYOUT.md").read_text()
-    section = text[text.index("## Which room imports which"):]
+    section = text[text.index("## Which room imports which") :]
     rows = re.findall(r"^\| `(\w+)` \| (.+) \|$", section, re.M)
     return {room: set(re.findall(r"`(\w+)`", imports)) for room, imports in rows}
 

@@ -24,7 +24,9 @@ def block():
 
 
 def camera():
-    return cc.Camera(look_at((2.2 * N, -1.6 * N, 1.9 * N), (N / 2, N / 2, N / 2)), "perspective", 48, 48, (-0.32, 0.32, -0.32, 0.32))
+    return cc.Camera(
+        look_at((2.2 * N, -1.6 * N, 1.9 * N), (N / 2, N / 2, N / 2)), "perspective", 48, 48, (-0.32, 0.32, -0.32, 0.32)
+    )
 
 
 def images(mesh):

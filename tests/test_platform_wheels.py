@@ -47,13 +47,36 @@ PLATFORMS = {
 # stable ABI's python3.dll; no MinGW runtime (libgcc_s_seh, libwinpthread, libstdc++).
 # macOS: libSystem, libiconv/libcharset (in every macOS's /usr/lib; Rust's std links them) and
 # Apple's frameworks only; Python's symbols are looked up at load time, never linked.
-LINUX_SYSTEM = {"libc.so.6", "libm.so.6", "libpthread.so.0", "libdl.so.2", "librt.so.1", "libgcc_s.so.1",
-                "ld-linux-x86-64.so.2", "ld-linux-aarch64.so.1"}
-WINDOWS_SYSTEM = {"kernel32.dll", "ntdll.dll", "advapi32.dll", "bcrypt.dll", "bcryptprimitives.dll",
-                  "ws2_32.dll", "userenv.dll", "msvcrt.dll", "ucrtbase.dll", "synchronization.dll",
-                  "api-ms-win-core-synch-l1-2-0.dll", "python3.dll"}
-MACOS_SYSTEM = {"/usr/lib/libSystem.B.dylib", "/usr/lib/libiconv.2.dylib", "/usr/lib/libcharset.1.dylib",
-                "/usr/lib/libresolv.9.dylib"}
+LINUX_SYSTEM = {
+    "libc.so.6",
+    "libm.so.6",
+    "libpthread.so.0",
+    "libdl.so.2",
+    "librt.so.1",
+    "libgcc_s.so.1",
+    "ld-linux-x86-64.so.2",
+    "ld-linux-aarch64.so.1",
+}
+WINDOWS_SYSTEM = {
+    "kernel32.dll",
+    "ntdll.dll",
+    "advapi32.dll",
+    "bcrypt.dll",
+    "bcryptprimitives.dll",
+    "ws2_32.dll",
+    "userenv.dll",
+    "msvcrt.dll",
+    "ucrtbase.dll",
+    "synchronization.dll",
+    "api-ms-win-core-synch-l1-2-0.dll",
+    "python3.dll",
+}
+MACOS_SYSTEM = {
+    "/usr/lib/libSystem.B.dylib",
+    "/usr/lib/libiconv.2.dylib",
+    "/usr/lib/libcharset.1.dylib",
+    "/usr/lib/libresolv.9.dylib",
+}
 
 
 def core_wheel(platform: str) -> Path:
@@ -67,31 +90,31 @@ def core_wheel(platform: str) -> Path:
 
 
 def wheel_tags(name: str) -> tuple[str, str, str]:
-    python, abi, platform = name[:-len(".whl")].split("-")[-3:]
+    python, abi, platform = name[: -len(".whl")].split("-")[-3:]
     return python, abi, platform
 
 
 def extension_module(wheel: Path) -> tuple[str, bytes]:
     with zipfile.ZipFile(wheel) as z:
-        modules = [n for n in z.namelist()
-                   if re.fullmatch(r"cellcast_core/cellcast_core[^/]*\.(so|pyd)", n)]
+        modules = [n for n in z.namelist() if re.fullmatch(r"cellcast_core/cellcast_core[^/]*\.(so|pyd)", n)]
         assert len(modules) == 1, z.namelist()
         return modules[0], z.read(modules[0])
 
 
 # --- ELF -------------------------------------------------------------------------------------
 
+
 def read_elf(data: bytes) -> dict:
     assert data[:4] == b"\x7fELF", "not ELF"
     assert data[4] == 2 and data[5] == 1, "not 64-bit little-endian ELF"
     e_type, e_machine = struct.unpack_from("<HH", data, 16)
-    e_shoff, = struct.unpack_from("<Q", data, 0x28)
+    (e_shoff,) = struct.unpack_from("<Q", data, 0x28)
     e_shentsize, e_shnum, e_shstrndx = struct.unpack_from("<HHH", data, 0x3A)
     sections = [struct.unpack_from("<IIQQQQIIQQ", data, e_shoff + i * e_shentsize) for i in range(e_shnum)]
 
     def string(section, offset):
         start = sections[section][4] + offset
-        return data[start:data.index(b"\0", start)].decode()
+        return data[start : data.index(b"\0", start)].decode()
 
     exports, needed = set(), []
     for name, kind, _flags, _addr, offset, size, link, _info, _align, entsize in sections:
@@ -111,15 +134,16 @@ def read_elf(data: bytes) -> dict:
 
 # --- PE --------------------------------------------------------------------------------------
 
+
 def read_pe(data: bytes) -> dict:
     assert data[:2] == b"MZ", "not PE (no MZ header)"
-    pe, = struct.unpack_from("<I", data, 0x3C)
-    assert data[pe:pe + 4] == b"PE\0\0", "not PE"
+    (pe,) = struct.unpack_from("<I", data, 0x3C)
+    assert data[pe : pe + 4] == b"PE\0\0", "not PE"
     machine, nsections, _time, _symtab, _nsyms, opt_size, characteristics = struct.unpack_from("<HHIIIHH", data, pe + 4)
     opt = pe + 24
-    magic, = struct.unpack_from("<H", data, opt)
+    (magic,) = struct.unpack_from("<H", data, opt)
     assert magic == 0x20B, "not PE32+"
-    ndirs, = struct.unpack_from("<I", data, opt + 108)
+    (ndirs,) = struct.unpack_from("<I", data, opt + 108)
     dirs = [struct.unpack_from("<II", data, opt + 112 + 8 * i) for i in range(ndirs)]
     sections = [struct.unpack_from("<8sIIII", data, opt + opt_size + 40 * i) for i in range(nsections)]
 
@@ -131,13 +155,17 @@ def read_pe(data: bytes) -> dict:
 
     def cstring(rva):
         start = offset(rva)
-        return data[start:data.index(b"\0", start)].decode()
+        return data[start : data.index(b"\0", start)].decode()
 
     exports = set()
     export_rva, export_size = dirs[0]
     if export_size:
         base = offset(export_rva)
-        nnames, _functions, names_rva = struct.unpack_from("<I", data, base + 24)[0], None, struct.unpack_from("<I", data, base + 32)[0]
+        nnames, _functions, names_rva = (
+            struct.unpack_from("<I", data, base + 24)[0],
+            None,
+            struct.unpack_from("<I", data, base + 32)[0],
+        )
         names = offset(names_rva)
         exports = {cstring(struct.unpack_from("<I", data, names + 4 * i)[0]) for i in range(nnames)}
 
@@ -150,10 +178,17 @@ def read_pe(data: bytes) -> dict:
             imports.append(cstring(struct.unpack_from("<I", data, at + name_at)[0]))
             at += stride
     cpu = {0x8664: "x86_64", 0xAA64: "arm64"}.get(machine, hex(machine))
-    return {"format": "pe", "cpu": cpu, "shared": bool(characteristics & 0x2000), "exports": exports, "imports": imports}
+    return {
+        "format": "pe",
+        "cpu": cpu,
+        "shared": bool(characteristics & 0x2000),
+        "exports": exports,
+        "imports": imports,
+    }
 
 
 # --- Mach-O ----------------------------------------------------------------------------------
+
 
 def read_macho(data: bytes) -> dict:
     magic, cputype, _sub, filetype, ncmds, _size, _flags = struct.unpack_from("<IiiIIII", data, 0)
@@ -164,20 +199,26 @@ def read_macho(data: bytes) -> dict:
         cmd, cmdsize = struct.unpack_from("<II", data, at)
         signed |= cmd == 0x1D  # LC_CODE_SIGNATURE
         if cmd in (0xC, 0x80000018, 0x8000001F, 0x80000023):  # LC_LOAD_DYLIB, _WEAK_, REEXPORT_, LAZY_LOAD_
-            name_offset, = struct.unpack_from("<I", data, at + 8)
-            raw = data[at + name_offset:at + cmdsize]
-            imports.append(raw[:raw.index(b"\0")].decode())
+            (name_offset,) = struct.unpack_from("<I", data, at + 8)
+            raw = data[at + name_offset : at + cmdsize]
+            imports.append(raw[: raw.index(b"\0")].decode())
         elif cmd == 0x2:  # LC_SYMTAB
             symoff, nsyms, stroff, _strsize = struct.unpack_from("<IIII", data, at + 8)
             for i in range(nsyms):
                 n_strx, n_type, _sect, _desc, _value = struct.unpack_from("<IBBHQ", data, symoff + 16 * i)
                 if n_type & 0x01 and n_type & 0x0E == 0x0E and not n_type & 0xE0:  # N_EXT, N_SECT, not a stab
                     start = stroff + n_strx
-                    exports.add(data[start:data.index(b"\0", start)].decode().removeprefix("_"))
+                    exports.add(data[start : data.index(b"\0", start)].decode().removeprefix("_"))
         at += cmdsize
     cpu = {0x01000007: "x86_64", 0x0100000C: "arm64"}.get(cputype, hex(cputype))
-    return {"format": "macho", "cpu": cpu, "shared": filetype in (6, 8), "exports": exports, "imports": imports,
-            "signed": signed}
+    return {
+        "format": "macho",
+        "cpu": cpu,
+        "shared": filetype in (6, 8),
+        "exports": exports,
+        "imports": imports,
+        "signed": signed,
+    }
 
 
 READERS = {"elf": read_elf, "pe": read_pe, "macho": read_macho}
@@ -193,6 +234,7 @@ def system_library(platform: str, library: str) -> bool:
 
 
 # --- Tests -----------------------------------------------------------------------------------
+
 
 def test_manifest_claims_the_platforms_built_here():
     assert set(MANIFEST["platforms"]) == set(PLATFORMS)
@@ -298,8 +340,12 @@ def test_h5py_wheel_for_each_platform_and_python_line(platform, line):
     for module, binary in binaries.items():
         assert (binary["format"], binary["cpu"]) == (form, cpu), module
         assert binary["shared"] and f"PyInit_{Path(module).name.split('.')[0]}" in binary["exports"], module
-        needed = [lib for lib in binary["imports"] if not system_library(platform, lib)
-                  and Path(lib).name.lower() not in carried | BESIDE_BLENDERS_PYTHON | {f"python{cp[2:]}.dll"}]
+        needed = [
+            lib
+            for lib in binary["imports"]
+            if not system_library(platform, lib)
+            and Path(lib).name.lower() not in carried | BESIDE_BLENDERS_PYTHON | {f"python{cp[2:]}.dll"}
+        ]
         assert not needed, f"{module} needs {needed} (all: {binary['imports']})"
 
 
@@ -333,8 +379,14 @@ def test_readers_never_load_what_the_zip_leaves_out(tmp_path):
     cube = write_cube(tmp_path / "cube.vtu")
     cgns = tmp_path / "tets_and_hexes.cgns"
     write_tets_and_hexes(cgns)
-    done = subprocess.run([sys.executable, "-c", READ_WITHOUT_THE_LEFT_OUT, str(cube), str(cgns)], cwd=REPO,
-                          env=dict(os.environ, PYTHONPATH=str(site)), capture_output=True, text=True, timeout=120)
+    done = subprocess.run(
+        [sys.executable, "-c", READ_WITHOUT_THE_LEFT_OUT, str(cube), str(cgns)],
+        cwd=REPO,
+        env=dict(os.environ, PYTHONPATH=str(site)),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert done.returncode == 0, done.stderr
     cube_cells, cgns_cells = (int(n) for n in done.stdout.split()[-2:])
     assert cube_cells > 0 and cgns_cells == 2

@@ -71,8 +71,7 @@ def snapshot(volume, shift=0.0):
 
 def view(width=96, height=72, eye_x=2.0):
     """A perspective view of the cube from -y (a new object each call, of an equal key)."""
-    return View(look_at((eye_x, -6.0, 3.0), (2.0, 2.0, 2.0)), "perspective", width, height,
-                (-0.5, 0.5, -0.375, 0.375))
+    return View(look_at((eye_x, -6.0, 3.0), (2.0, 2.0, 2.0)), "perspective", width, height, (-0.5, 0.5, -0.375, 0.375))
 
 
 class HeldRender:
@@ -100,8 +99,7 @@ class HeldRender:
 
 
 def finished(worker, request=None):
-    return [(e.width, e.height) for e in worker.events()
-            if e.kind == "finished" and request in (None, e.request)]
+    return [(e.width, e.height) for e in worker.events() if e.kind == "finished" and request in (None, e.request)]
 
 
 @pytest.fixture

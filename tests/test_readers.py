@@ -244,8 +244,19 @@ def test_vtu_hexes(tmp_path):
 def mixed_mesh() -> meshio.Mesh:
     """A hex, a wedge on top of it, a pyramid beside it, plus boundary triangles to drop."""
     points = np.array(
-        [[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1],
-         [0, 0, 2], [0, 1, 2], [2, 0.5, 0.5]]  # fmt: skip
+        [
+            [0.0, 0, 0],
+            [1, 0, 0],
+            [1, 1, 0],
+            [0, 1, 0],
+            [0, 0, 1],
+            [1, 0, 1],
+            [1, 1, 1],
+            [0, 1, 1],
+            [0, 0, 2],
+            [0, 1, 2],
+            [2, 0.5, 0.5],
+        ]
     )
     cells = [
         ("triangle", np.array([[0, 1, 2], [4, 5, 8]])),
@@ -276,7 +287,10 @@ def test_gmsh_msh_tets_with_boundary_triangles(tmp_path):
     mesh = meshio.Mesh(
         UNIT_TET_POINTS,
         [("triangle", np.array([[0, 1, 2]])), ("tetra", np.array([[0, 1, 2, 3], [1, 2, 3, 4]]))],
-        cell_data={"gmsh:physical": [np.array([1]), np.array([5, 6])], "gmsh:geometrical": [np.array([1]), np.array([2, 2])]},
+        cell_data={
+            "gmsh:physical": [np.array([1]), np.array([5, 6])],
+            "gmsh:geometrical": [np.array([1]), np.array([2, 2])],
+        },
     )
     meshio.write(path, mesh, file_format="gmsh22", binary=False)
     volume = read_volume(path)
@@ -322,9 +336,14 @@ def test_meshio_errors_name_the_file(tmp_path):
 
 def one_tet(point_values) -> VolumeData:
     return VolumeData(
-        points=UNIT_TET_POINTS[:4].copy(), cells=np.array([[0, 1, 2, 3]]), cell_types=None, offsets=None,
-        point_fields={"s": np.asarray(point_values, float)}, cell_fields={"c": np.array([4.0])}, source="one tet",
-    )  # fmt: skip
+        points=UNIT_TET_POINTS[:4].copy(),
+        cells=np.array([[0, 1, 2, 3]]),
+        cell_types=None,
+        offsets=None,
+        point_fields={"s": np.asarray(point_values, float)},
+        cell_fields={"c": np.array([4.0])},
+        source="one tet",
+    )
 
 
 def test_refine_one_tet_is_exact_and_positive():
@@ -341,9 +360,14 @@ def test_refine_one_tet_is_exact_and_positive():
 
 def test_refine_shares_midpoints_between_neighbours():
     two = VolumeData(
-        points=UNIT_TET_POINTS, cells=np.array([[0, 1, 2, 3], [1, 2, 3, 4]]), cell_types=None, offsets=None,
-        point_fields={}, cell_fields={}, source="two tets",
-    )  # fmt: skip
+        points=UNIT_TET_POINTS,
+        cells=np.array([[0, 1, 2, 3], [1, 2, 3, 4]]),
+        cell_types=None,
+        offsets=None,
+        point_fields={},
+        cell_fields={},
+        source="two tets",
+    )
     refined = refine_tets(two, levels=2)
     assert refined.n_cells == 2 * 64
     assert tet_faces(refined.cells)[2] == 2  # conforming across the shared face
@@ -425,7 +449,18 @@ def test_fire_ug():
 def test_disk_out_ref():
     volume = read_volume(data_file("real/disk_out_ref.vtu"))
     assert (volume.n_points, volume.n_cells) == (8_499, 7_472)
-    assert set(volume.point_fields) == {"Temp", "V_magnitude", "V_x", "V_y", "V_z", "Pres", "AsH3", "GaMe3", "CH4", "H2"}
+    assert set(volume.point_fields) == {
+        "Temp",
+        "V_magnitude",
+        "V_x",
+        "V_y",
+        "V_z",
+        "Pres",
+        "AsH3",
+        "GaMe3",
+        "CH4",
+        "H2",
+    }
 
 
 @pytest.mark.parametrize("dataset", TABLE1)

@@ -4,8 +4,10 @@ from messages import STATUS_CHARACTERS, short_message
 
 
 def test_paths_become_file_names_and_the_line_is_cut():
-    message = ("Cellcast: Object 'fire': no point field 'zz' in /work/shared/data/real/fire_ug.vtu; available: "
-               + ", ".join(f"field_{i} (point)" for i in range(30)))
+    message = (
+        "Cellcast: Object 'fire': no point field 'zz' in /work/shared/data/real/fire_ug.vtu; available: "
+        + ", ".join(f"field_{i} (point)" for i in range(30))
+    )
     short = short_message(message)
     assert short.startswith("Cellcast: Object 'fire': no point field 'zz' in fire_ug.vtu; available: field_0 (point)")
     assert len(short) == STATUS_CHARACTERS and short.endswith("…")

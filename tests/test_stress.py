@@ -94,7 +94,9 @@ def test_cell_fields_every_pixel_is_right_or_marked_failed(name, method):
     tf = cf.transfer_function(density=case.tau)
     silent = []
     for view, ((cam, projection, width, height, frame), (expected, ambiguous)) in enumerate(zip(case.views, answers)):
-        result = cc.render(mesh, cc.Camera(cam, projection, width, height, frame), tf, method=method, opacity_threshold=1.0)
+        result = cc.render(
+            mesh, cc.Camera(cam, projection, width, height, frame), tf, method=method, opacity_threshold=1.0
+        )
         if method in ROBUST_METHODS:
             assert not result.failed.any(), f"view {view}: {result.failed.sum()} failed pixels"
         error = np.abs(result.rgba.astype(np.float64) - expected).max(axis=-1)
@@ -120,7 +122,9 @@ def measure(case, method):
 def test_bunyk_is_measured_and_loses_pixels_somewhere():
     """The paper's claim, on our cases: Bunyk's face-neighbour stepping loses rays that
     hit vertices and edges. It must not crash or hang on any tetrahedral case."""
-    results = {name: measure(case, "bunyk") for name, case in CASES.items() if case.tetrahedral and name != "graded cubes"}
+    results = {
+        name: measure(case, "bunyk") for name, case in CASES.items() if case.tetrahedral and name != "graded cubes"
+    }
     assert all("error" not in r for r in results.values()), results
     assert sum(r["failed"] for r in results.values()) > 0, results
 
@@ -134,7 +138,12 @@ def test_overlapping_cells_composite_their_union():
     mesh = constant_field_mesh(points, cells)
     cam = axis_view(0, 1.0, 8.0, np.zeros(3))
     frame = (0.0, 1.0, 0.0, 1.0)
-    seen = {m: cc.render(mesh, cc.Camera(cam, "orthographic", 4, 4, frame), constant_tf(TAU), method=m, opacity_threshold=1.0) for m in ROBUST_METHODS}
+    seen = {
+        m: cc.render(
+            mesh, cc.Camera(cam, "orthographic", 4, 4, frame), constant_tf(TAU), method=m, opacity_threshold=1.0
+        )
+        for m in ROBUST_METHODS
+    }
     chord = {m: -np.log1p(-seen[m].rgba[..., 3].astype(np.float64)) / TAU for m in ROBUST_METHODS}
     for m in ROBUST_METHODS:
         assert not seen[m].failed.any()
@@ -147,9 +156,17 @@ def test_camera_inside_the_mesh_sees_from_the_eye_to_the_exit(method, projection
     points, cells, boxes = meshgen.hexahedra(3)
     cam = axis_view(2, 1.0, 0.0, (1.5, 1.5, 1.5))  # at the centre, looking down
     frame = (-0.5, 0.5, -0.5, 0.5)
-    result = cc.render(constant_field_mesh(points, cells), cc.Camera(cam, projection, 3, 3, frame), constant_tf(TAU), method=method, opacity_threshold=1.0)
+    result = cc.render(
+        constant_field_mesh(points, cells),
+        cc.Camera(cam, projection, 3, 3, frame),
+        constant_tf(TAU),
+        method=method,
+        opacity_threshold=1.0,
+    )
     origins, dirs = pixel_rays(cam, projection, 3, 3, frame)
-    np.testing.assert_allclose(result.rgba[..., 3], 1.0 - np.exp(-TAU * meshgen.box_chord(origins, dirs, boxes)), atol=1e-5)
+    np.testing.assert_allclose(
+        result.rgba[..., 3], 1.0 - np.exp(-TAU * meshgen.box_chord(origins, dirs, boxes)), atol=1e-5
+    )
 
 
 @pytest.mark.parametrize("kind", ["hexahedra", "five"])
@@ -183,7 +200,12 @@ def render_all_robust(mesh, view, tf):
 
 
 @PROPERTY
-@given(n=st.integers(1, 3), kind=st.sampled_from(["five", "six", "hexahedra"]), bits=st.integers(1, 2**27 - 1), seed=st.integers(0, 2**32 - 1))
+@given(
+    n=st.integers(1, 3),
+    kind=st.sampled_from(["five", "six", "hexahedra"]),
+    bits=st.integers(1, 2**27 - 1),
+    seed=st.integers(0, 2**32 - 1),
+)
 def test_random_cell_subsets_match_the_box_chords(n, kind, bits, seed):
     def keep(i, j, k):
         return (bits >> (i + n * (j + n * k))) & 1
@@ -197,7 +219,12 @@ def test_random_cell_subsets_match_the_box_chords(n, kind, bits, seed):
 
 
 @PROPERTY
-@given(n=st.integers(2, 4), kind=st.sampled_from(["five", "six", "hexahedra"]), amplitude=st.floats(0.0, 0.2), seed=st.integers(0, 2**32 - 1))
+@given(
+    n=st.integers(2, 4),
+    kind=st.sampled_from(["five", "six", "hexahedra"]),
+    amplitude=st.floats(0.0, 0.2),
+    seed=st.integers(0, 2**32 - 1),
+)
 def test_jittered_grids_keep_their_outside_chord(n, kind, amplitude, seed):
     points, cells, boxes = meshgen.block(n, kind)
     mesh = constant_field_mesh(sm.jitter_interior(points, n, amplitude, seed), cells)
@@ -227,7 +254,9 @@ def assert_renders_cleanly(mesh, camera):
             assert np.isfinite(result.rgba).all() and not result.failed.any(), method
 
 
-HOSTILE_FLOATS = st.floats(allow_nan=True, allow_infinity=True, width=64) | st.sampled_from([0.0, -0.0, 1e308, -1e308, 5e-324, 1e6])
+HOSTILE_FLOATS = st.floats(allow_nan=True, allow_infinity=True, width=64) | st.sampled_from(
+    [0.0, -0.0, 1e308, -1e308, 5e-324, 1e6]
+)
 HOSTILE_INTS = st.integers(-(2**63), 2**64 - 1) | st.integers(-2, 40)
 ARRAY_DTYPES = st.sampled_from([np.float64, np.float32, np.int64, np.int32, np.uint8, np.bool_, np.complex128])
 
@@ -252,7 +281,11 @@ def garbage_points(draw):
 def garbage_cells(draw):
     width = draw(st.sampled_from([4, 8, 5, 6, 3, 0]))
     rows = draw(st.integers(0, 6))
-    base = np.array([c for *_, c in meshgen.cube_cells(2)])[:rows] if width == 8 else meshgen.tetrahedra(2, "six")[1][:rows]
+    base = (
+        np.array([c for *_, c in meshgen.cube_cells(2)])[:rows]
+        if width == 8
+        else meshgen.tetrahedra(2, "six")[1][:rows]
+    )
     cells = base[:, :width] if width <= base.shape[1] else np.zeros((rows, width), np.int64)
     cells = cells.astype(object).copy()
     for r, c in draw(st.lists(st.tuples(st.integers(0, 5), st.integers(0, 7)), max_size=3)):
@@ -268,11 +301,18 @@ def garbage_cells(draw):
 
 
 @PROPERTY
-@given(points=garbage_points(), cells=garbage_cells(), scalars=st.none() | hnp.arrays(np.float64, st.integers(0, 30), elements=HOSTILE_FLOATS), flat=st.sampled_from(["error", "keep", "bogus"]))
+@given(
+    points=garbage_points(),
+    cells=garbage_cells(),
+    scalars=st.none() | hnp.arrays(np.float64, st.integers(0, 30), elements=HOSTILE_FLOATS),
+    flat=st.sampled_from(["error", "keep", "bogus"]),
+)
 def test_garbage_arrays_give_value_error_or_a_clean_render(points, cells, scalars, flat):
     mesh = call_or_value_error(lambda: cc.Mesh(points, cells, point_scalars=scalars, flat_cells=flat))
     if mesh is not None:
-        assert_renders_cleanly(mesh, cc.Camera(look_at((5.0, -4.0, 6.0), (1.0, 1.0, 1.0)), "perspective", 8, 8, (-0.4, 0.4, -0.4, 0.4)))
+        assert_renders_cleanly(
+            mesh, cc.Camera(look_at((5.0, -4.0, 6.0), (1.0, 1.0, 1.0)), "perspective", 8, 8, (-0.4, 0.4, -0.4, 0.4))
+        )
 
 
 @st.composite
@@ -301,7 +341,9 @@ def test_garbage_mixed_connectivity_gives_value_error_or_a_clean_render(arrays):
     points, conn, types, offsets = arrays
     mesh = call_or_value_error(lambda: constant_field_mesh(points, conn, types, offsets))
     if mesh is not None:
-        assert_renders_cleanly(mesh, cc.Camera(look_at((6.0, -4.0, 5.0), (1.5, 0.5, 1.0)), "perspective", 8, 8, (-0.5, 0.5, -0.5, 0.5)))
+        assert_renders_cleanly(
+            mesh, cc.Camera(look_at((6.0, -4.0, 5.0), (1.5, 0.5, 1.0)), "perspective", 8, 8, (-0.5, 0.5, -0.5, 0.5))
+        )
 
 
 @st.composite
@@ -320,12 +362,28 @@ def hostile_cameras(draw):
     else:
         distance = {"outside": 5.0, "inside": 0.0, "far": 1e9}[kind]
         d = rng.normal(size=3)
-        cam = look_at(np.full(3, 1.0) + rng.uniform(-0.6, 0.6, 3) + distance * d / np.linalg.norm(d), np.full(3, 1.0) - d)
+        cam = look_at(
+            np.full(3, 1.0) + rng.uniform(-0.6, 0.6, 3) + distance * d / np.linalg.norm(d), np.full(3, 1.0) - d
+        )
     projection = draw(st.sampled_from(["perspective", "orthographic", "fisheye"]))
     width, height = draw(st.sampled_from([0, 1, 2, 7, 16])), draw(st.sampled_from([0, 1, 3, 16]))
-    frame = draw(st.sampled_from([(-0.5, 0.5, -0.5, 0.5), (-3.0, 3.0, -3.0, 3.0), (0.2, 0.2, -1.0, 1.0), (1.0, -1.0, -1.0, 1.0), (-1e-300, 1e-300, -1e-300, 1e-300), (-1e300, 1e300, -1.0, 1.0)]) | st.tuples(*[HOSTILE_FLOATS] * 4))
+    frame = draw(
+        st.sampled_from(
+            [
+                (-0.5, 0.5, -0.5, 0.5),
+                (-3.0, 3.0, -3.0, 3.0),
+                (0.2, 0.2, -1.0, 1.0),
+                (1.0, -1.0, -1.0, 1.0),
+                (-1e-300, 1e-300, -1e-300, 1e-300),
+                (-1e300, 1e300, -1.0, 1.0),
+            ]
+        )
+        | st.tuples(*[HOSTILE_FLOATS] * 4)
+    )
     region = draw(st.none() | st.tuples(*[st.integers(-2, 20)] * 4))
-    clip = draw(st.none() | st.sampled_from([(0.0, np.inf), (0.1, 100.0), (5.0, 5.0), (10.0, 1.0), (-1.0, 1.0), (np.nan, 1.0)]))
+    clip = draw(
+        st.none() | st.sampled_from([(0.0, np.inf), (0.1, 100.0), (5.0, 5.0), (10.0, 1.0), (-1.0, 1.0), (np.nan, 1.0)])
+    )
     return cam, projection, width, height, frame, region, clip
 
 
@@ -352,11 +410,23 @@ def fem_views(points, size):
     lo, hi = points.min(axis=0), points.max(axis=0)
     centre, extent = (lo + hi) / 2, float(np.ptp(points, axis=0).max())
     half = 0.6 * extent
-    views = [(axis_view(axis, sign, 3 * extent, centre), "orthographic", size, size, (-half, half, -half, half)) for axis in range(3) for sign in (1.0, -1.0)]
+    views = [
+        (axis_view(axis, sign, 3 * extent, centre), "orthographic", size, size, (-half, half, -half, half))
+        for axis in range(3)
+        for sign in (1.0, -1.0)
+    ]
     rng = np.random.default_rng(0)
     for _ in range(3):
         d = rng.normal(size=3)
-        views.append((look_at(centre + 2.5 * extent * d / np.linalg.norm(d), centre), "perspective", size, size, (-0.3, 0.3, -0.3, 0.3)))
+        views.append(
+            (
+                look_at(centre + 2.5 * extent * d / np.linalg.norm(d), centre),
+                "perspective",
+                size,
+                size,
+                (-0.3, 0.3, -0.3, 0.3),
+            )
+        )
     return views
 
 
@@ -376,11 +446,17 @@ def test_zsweep_takes_the_chords_the_ray_casters_take_through_warped_hexahedra(n
     mesh = cc.Mesh(points, cells, point_scalars=scalars)
     assert mesh.info()["inverted_cells"] == 0
     table = [[1.0, 0.2, 0.1, 0.2], [0.2, 1.0, 0.3, 1.0], [0.1, 0.3, 1.0, 0.5]]
-    tf = cc.TransferFunction(table, (float(scalars.min()), float(scalars.max())), density=3.0 / float(np.ptp(points, axis=0).max()))
+    tf = cc.TransferFunction(
+        table, (float(scalars.min()), float(scalars.max())), density=3.0 / float(np.ptp(points, axis=0).max())
+    )
     for view in fem_views(points, 64):
         # The faces' interpolation, ZSweep's only one (the ray casters' default is the cell's).
-        images = {m: cc.render(mesh, cc.Camera(*view), tf, method=m, opacity_threshold=1.0, integration="exact",
-                               interpolation="faces") for m in ROBUST_METHODS}  # fmt: skip
+        images = {
+            m: cc.render(
+                mesh, cc.Camera(*view), tf, method=m, opacity_threshold=1.0, integration="exact", interpolation="faces"
+            )
+            for m in ROBUST_METHODS
+        }
         for m, image in images.items():
             assert not image.failed.any(), m
         assert images["eme"].rgba[..., 3].max() > 0.3

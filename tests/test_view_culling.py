@@ -18,9 +18,15 @@ METHODS = ["eme", "me", "bunyk", "zsweep", "reference"]
 
 def same_images(a, b):
     """Whether two results are the same to the bit: colour, depth, cells traversed, failed."""
-    return all(np.array_equal(x, y) for x, y in
-               [(a.rgba.view(np.uint32), b.rgba.view(np.uint32)), (a.depth.view(np.uint32), b.depth.view(np.uint32)),
-                (a.cells, b.cells), (a.failed, b.failed)])
+    return all(
+        np.array_equal(x, y)
+        for x, y in [
+            (a.rgba.view(np.uint32), b.rgba.view(np.uint32)),
+            (a.depth.view(np.uint32), b.depth.view(np.uint32)),
+            (a.cells, b.cells),
+            (a.failed, b.failed),
+        ]
+    )
 
 
 def camera(args):
@@ -133,8 +139,10 @@ def test_a_camera_path_culls_to_every_frame_and_renders_each_the_same():
     arrays, field = smooth_mesh()
     whole = cc.Mesh(*arrays, **field)
     tf = colour_tf(field)
-    frames = [cc.Camera(look_at((x, -2.0, 2.5), (x, 1.0, 1.5)), "perspective", 24, 16, (-0.2, 0.2, -0.13, 0.13))
-              for x in np.linspace(1.0, 3.5, 5)]
+    frames = [
+        cc.Camera(look_at((x, -2.0, 2.5), (x, 1.0, 1.5)), "perspective", 24, 16, (-0.2, 0.2, -0.13, 0.13))
+        for x in np.linspace(1.0, 3.5, 5)
+    ]
     culled = cc.Mesh(*arrays, **field, views=frames)
     one = cc.Mesh(*arrays, **field, views=frames[:1])
     assert one.info()["cells"] < culled.info()["cells"] < whole.info()["cells"]
@@ -183,7 +191,9 @@ def test_statistics_say_how_many_cells_were_kept():
 
 def test_bad_views_and_culled_errors_name_what_was_given():
     arrays, field = smooth_mesh()
-    with pytest.raises(TypeError, match=r"views\[0\] must be a cellcast_core.Camera or a \(Camera, mesh_to_world\) pair, got int"):
+    with pytest.raises(
+        TypeError, match=r"views\[0\] must be a cellcast_core.Camera or a \(Camera, mesh_to_world\) pair, got int"
+    ):
         cc.Mesh(*arrays, **field, views=[5])
     cam = cc.Camera(np.eye(4), "perspective", 8, 8, (-1, 1, -1, 1))
     with pytest.raises(ValueError, match=r"views\[0\]\[1\] \(mesh_to_world\) must be a 4x4 matrix"):
@@ -194,5 +204,7 @@ def test_bad_views_and_culled_errors_name_what_was_given():
     points[cells[last, 3]] = points[cells[last, :3]].mean(axis=0)
     x, y, _ = points[cells[last]].mean(axis=0)
     high = cc.Camera(look_at((x, y, 20.0), (x, y, 0.0)), "orthographic", 8, 8, (-0.3, 0.3, -0.3, 0.3))
-    with pytest.raises(ValueError, match=rf"cell {last} \(tetra, vertices \[{', '.join(map(str, cells[last]))}\]\) has zero volume"):
+    with pytest.raises(
+        ValueError, match=rf"cell {last} \(tetra, vertices \[{', '.join(map(str, cells[last]))}\]\) has zero volume"
+    ):
         cc.Mesh(points, cells, views=[high])

@@ -26,12 +26,33 @@ from vtk.util.numpy_support import numpy_to_vtk, vtk_to_numpy  # noqa: E402
 # One cell of each kind the core renders, a voxel, a quadratic tetra and a triangle, on
 # VTK's own reference points (vtkCell parametric coordinates, positively oriented).
 MIXED_POINTS = np.array(
-    [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1],  # hexahedron
-     [2, 0, 0], [2, 1, 0], [3, 0, 0], [2, 0, 1], [2, 1, 1], [3, 0, 1],                        # wedge
-     [4, 0, 0], [5, 0, 0], [5, 1, 0], [4, 1, 0], [4.5, 0.5, 1],                               # pyramid
-     [6, 0, 0], [7, 0, 0], [6, 1, 0], [6, 0, 1]],                                             # tetra
+    [
+        [0, 0, 0],
+        [1, 0, 0],
+        [1, 1, 0],
+        [0, 1, 0],
+        [0, 0, 1],
+        [1, 0, 1],
+        [1, 1, 1],
+        [0, 1, 1],  # hexahedron
+        [2, 0, 0],
+        [2, 1, 0],
+        [3, 0, 0],
+        [2, 0, 1],
+        [2, 1, 1],
+        [3, 0, 1],  # wedge
+        [4, 0, 0],
+        [5, 0, 0],
+        [5, 1, 0],
+        [4, 1, 0],
+        [4.5, 0.5, 1],  # pyramid
+        [6, 0, 0],
+        [7, 0, 0],
+        [6, 1, 0],
+        [6, 0, 1],
+    ],  # tetra
     dtype=float,
-)  # fmt: skip
+)
 HEX = list(range(8))
 WEDGE = [8, 9, 10, 11, 12, 13]  # (0, 1, 2) facing out, as vtkWedge defines it
 PYRAMID = [14, 15, 16, 17, 18]
@@ -172,7 +193,9 @@ def numeric_arrays(attributes):
         a = attributes.GetAbstractArray(i)
         if isinstance(a, vtk.vtkDataArray) and not isinstance(a, vtk.vtkBitArray):
             values = vtk_to_numpy(a).astype(np.float64)
-            found[a.GetName()] = values.reshape(-1) if a.GetNumberOfComponents() == 1 else values.reshape(len(values), -1)
+            found[a.GetName()] = (
+                values.reshape(-1) if a.GetNumberOfComponents() == 1 else values.reshape(len(values), -1)
+            )
     return found
 
 
@@ -223,15 +246,24 @@ def test_vtu_in_every_form_vtk_writes(tmp_path, mode, compressor, encode, header
 
 
 @pytest.mark.parametrize("suffix, make", [(".vts", structured_grid), (".vtr", rectilinear_grid), (".vti", image_data)])
-@pytest.mark.parametrize("mode, compressor, encode", [("ascii", "none", False), ("binary", "lz4", False), ("appended", "zlib", False),
-                                                      ("appended", "lzma", True)])  # fmt: skip
+@pytest.mark.parametrize(
+    "mode, compressor, encode",
+    [("ascii", "none", False), ("binary", "lz4", False), ("appended", "zlib", False), ("appended", "lzma", True)],
+)
 def test_structured_xml_files(tmp_path, suffix, make, mode, compressor, encode):
     path = write_xml(tmp_path / f"grid{suffix}", make(), mode, compressor, 32, encode)
     assert_reads_as_vtk_does(path)
 
 
-@pytest.mark.parametrize("suffix, make", [(".pvtu", lambda: mixed_grid(non_numeric=False)), (".pvts", structured_grid),
-                                          (".pvtr", rectilinear_grid), (".pvti", image_data)])  # fmt: skip
+@pytest.mark.parametrize(
+    "suffix, make",
+    [
+        (".pvtu", lambda: mixed_grid(non_numeric=False)),
+        (".pvts", structured_grid),
+        (".pvtr", rectilinear_grid),
+        (".pvti", image_data),
+    ],
+)
 def test_parallel_xml_files_join_their_pieces(tmp_path, suffix, make):
     """VTK's parallel writers split the data into piece files; VTK's parallel readers
     join them into one dataset, and so does the core."""
@@ -251,7 +283,9 @@ def data_with_cells(n):
     grid.SetPoints(points)
     m = n + 1
     for i in range(n):
-        grid.InsertNextCell(vtk.VTK_HEXAHEDRON, 8, [i, i + 1, i + 1 + m, i + m, i + 2 * m, i + 1 + 2 * m, i + 1 + 3 * m, i + 3 * m])
+        grid.InsertNextCell(
+            vtk.VTK_HEXAHEDRON, 8, [i, i + 1, i + 1 + m, i + m, i + 2 * m, i + 1 + 2 * m, i + 1 + 3 * m, i + 3 * m]
+        )
     add_arrays(grid, grid.GetNumberOfPoints(), n, non_numeric=False)
     return grid
 
@@ -277,7 +311,9 @@ def test_vtu_through_read_volume_keeps_the_volume_cells(tmp_path):
     assert cells == [HEX, WEDGE, PYRAMID, TETRA, HEX, TETRA]
     assert any("triangle" in w and "dropped" in w for w in volume.warnings), volume.warnings
     assert any("1 voxels read as hexahedra" in w for w in volume.warnings), volume.warnings
-    assert any("1 quadratic tetra cells reduced to their 4 corner vertices" in w for w in volume.warnings), volume.warnings
+    assert any("1 quadratic tetra cells reduced to their 4 corner vertices" in w for w in volume.warnings), (
+        volume.warnings
+    )
     # Cell values of the kept cells only, vectors as magnitudes and components, the 9-component tensor skipped.
     np.testing.assert_array_equal(volume.cell_fields["mat"], np.array([0, 2, 3, 4, 5, 6]) * 7 - 2)
     np.testing.assert_allclose(volume.point_fields["vel_magnitude"], np.hypot(np.arange(len(MIXED_POINTS)) * 3.0, 4.0))
@@ -286,7 +322,12 @@ def test_vtu_through_read_volume_keeps_the_volume_cells(tmp_path):
     assert set(volume.field_names) == {"T", "vel_magnitude", "vel_x", "vel_y", "vel_z", "i16", "mat", "flag", "u32"}
     # VTK's orientation is the core's: no cell is inverted.
     info = cc.Mesh(**volume.core_mesh_args("T")).info()
-    assert info["inverted_cells"] == 0 and info["cells_by_type"] == {"tetra": 2, "hexahedron": 2, "wedge": 1, "pyramid": 1}
+    assert info["inverted_cells"] == 0 and info["cells_by_type"] == {
+        "tetra": 2,
+        "hexahedron": 2,
+        "wedge": 1,
+        "pyramid": 1,
+    }
 
 
 # ---------------------------------------------------------------- legacy files
@@ -418,7 +459,7 @@ def test_corrupt_compressed_block_names_the_array(tmp_path):
     path = write_xml(tmp_path / "zlib.vtu", data_with_cells(3), "appended", "zlib")
     data = bytearray(path.read_bytes())
     start = data.index(b"_", data.index(b"<AppendedData")) + 1
-    data[start + 40:start + 60] = b"\xff" * 20  # inside the first array's compressed bytes
+    data[start + 40 : start + 60] = b"\xff" * 20  # inside the first array's compressed bytes
     path.write_bytes(bytes(data))
     refused(path, "DataArray", "zlib")
 
@@ -432,10 +473,10 @@ def test_xml_and_legacy_problems_are_named(tmp_path):
     refused(path, "POLYDATA", "no volume cells")
     path = tmp_path / "word.vtk"
     path.write_text("# vtk DataFile Version 3.0\nt\nASCII\nDATASET UNSTRUCTURED_GRID\nPOINTS 1 float\n0 0 zero\n")
-    refused(path, "the points", "\"zero\"")
+    refused(path, "the points", '"zero"')
     path = write_xml(tmp_path / "unknown.vtu", data_with_cells(1), "ascii", "none")
     path.write_text(path.read_text().replace('type="Float32"', 'type="Float128"', 1))
-    refused(path, "unknown data type \"Float128\"")
+    refused(path, 'unknown data type "Float128"')
     path = write_xml(tmp_path / "short.vtu", data_with_cells(2), "ascii", "none")
     text = path.read_text()
     path.write_text(text.replace('NumberOfCells="2"', 'NumberOfCells="3"'))
@@ -446,13 +487,15 @@ def test_counts_beyond_memory_are_refused_before_allocating(tmp_path):
     """A header may announce anything; what would not fit the mesh's memory budget is an
     error, not an allocation that aborts Blender."""
     path = tmp_path / "huge.vtk"
-    path.write_text("# vtk DataFile Version 3.0\nt\nASCII\nDATASET STRUCTURED_POINTS\n"
-                    "DIMENSIONS 100000 100000 100000\nORIGIN 0 0 0\nSPACING 1 1 1\n")  # fmt: skip
+    path.write_text(
+        "# vtk DataFile Version 3.0\nt\nASCII\nDATASET STRUCTURED_POINTS\n"
+        "DIMENSIONS 100000 100000 100000\nORIGIN 0 0 0\nSPACING 1 1 1\n"
+    )
     refused(path, "more than the memory budget")
     path = write_xml(tmp_path / "huge.vtu", data_with_cells(2), "appended", "none", 64)
     data = path.read_bytes()
     start = data.index(b"_", data.index(b"<AppendedData")) + 1
-    path.write_bytes(data[:start] + (2**62).to_bytes(8, "little") + data[start + 8:])  # the first array's byte count
+    path.write_bytes(data[:start] + (2**62).to_bytes(8, "little") + data[start + 8 :])  # the first array's byte count
     refused(path, "truncated")
 
 

@@ -52,14 +52,14 @@ def build_scene():
     view_layer.use_pass_z = True
     view_layer.cellcast.use_pass_cells = True
     bpy.ops.cellcast.add_demo_volume(resolution=32)
-    bpy.ops.cellcast.transfer_function_preset(preset='VIRIDIS')
+    bpy.ops.cellcast.transfer_function_preset(preset="VIRIDIS")
     bpy.ops.cellcast.faithful_colours()  # the colour map's colours, not AgX's
     camera_data = bpy.data.cameras.new("Camera")
     camera_data.lens = 40.0
     camera = bpy.data.objects.new("Camera", camera_data)
     camera.location = (3.2, -3.6, 2.4)
     # Aim the camera's -Z at the volume's centre, +Y up.
-    camera.rotation_euler = (Vector((0.0, 0.0, 0.0)) - camera.location).to_track_quat('-Z', 'Y').to_euler()
+    camera.rotation_euler = (Vector((0.0, 0.0, 0.0)) - camera.location).to_track_quat("-Z", "Y").to_euler()
     scene.collection.objects.link(camera)
     scene.camera = camera
     return scene
@@ -68,15 +68,15 @@ def build_scene():
 def render(scene, out_dir):
     settings = scene.render.image_settings
     if bpy.app.version >= (5, 0, 0):
-        settings.media_type = 'MULTI_LAYER_IMAGE'  # 5.0+: chosen before the file format
-    settings.file_format = 'OPEN_EXR_MULTILAYER'
-    settings.color_depth = '32'
+        settings.media_type = "MULTI_LAYER_IMAGE"  # 5.0+: chosen before the file format
+    settings.file_format = "OPEN_EXR_MULTILAYER"
+    settings.color_depth = "32"
     exr = os.path.join(out_dir, "cellcast_demo.exr")
     scene.render.filepath = exr
     bpy.ops.render.render(write_still=True)
     if bpy.app.version >= (5, 0, 0):
-        settings.media_type = 'IMAGE'
-    settings.file_format = 'PNG'
+        settings.media_type = "IMAGE"
+    settings.file_format = "PNG"
     png = os.path.join(out_dir, "cellcast_demo.png")
     bpy.data.images["Render Result"].save_render(filepath=png, scene=scene)
     return exr, png
@@ -116,7 +116,7 @@ def render_fire_scene(out_dir):
     bpy.ops.cellcast.import_volume(filepath=FIRE, frame_camera=False)  # placed below
     fire = bpy.context.object
     fire.cellcast.field = "t"
-    bpy.ops.cellcast.transfer_function_preset(preset='INFERNO')
+    bpy.ops.cellcast.transfer_function_preset(preset="INFERNO")
     ramp = fire.cellcast.color_ramp
     for element in ramp.elements:  # cool air clear, the hot plume dense
         element.color = (*element.color[:3], min(1.0, max(0.0, element.position - 0.1) * 1.5))
@@ -127,22 +127,22 @@ def render_fire_scene(out_dir):
     material.node_tree.nodes["Principled BSDF"].inputs["Base Color"].default_value = (0.3, 0.29, 0.27, 1.0)
     for name, (low, high) in ROOM_WALLS.items():
         add_box(scene, name, low, high, material)
-    sun = bpy.data.objects.new("Sun", bpy.data.lights.new("Sun", 'SUN'))
+    sun = bpy.data.objects.new("Sun", bpy.data.lights.new("Sun", "SUN"))
     sun.data.energy = 2.0
     sun.rotation_euler = (0.7, 0.2, 0.4)
     scene.collection.objects.link(sun)
     camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
     camera.data.lens = 24.0
     camera.location = (1.0, -5.5, 3.4)
-    camera.rotation_euler = (Vector((3.2, 1.3, 0.9)) - camera.location).to_track_quat('-Z', 'Y').to_euler()
+    camera.rotation_euler = (Vector((3.2, 1.3, 0.9)) - camera.location).to_track_quat("-Z", "Y").to_euler()
     scene.collection.objects.link(camera)
     scene.camera = camera
-    bpy.ops.cellcast.composite_surfaces(engine='CYCLES')
+    bpy.ops.cellcast.composite_surfaces(engine="CYCLES")
     scene.cellcast.surface_scene.cycles.samples = 32
     settings = scene.render.image_settings
     if bpy.app.version >= (5, 0, 0):
-        settings.media_type = 'IMAGE'
-    settings.file_format = 'PNG'
+        settings.media_type = "IMAGE"
+    settings.file_format = "PNG"
     png = os.path.join(out_dir, "cellcast_scene.png")
     scene.render.filepath = png
     bpy.ops.render.render(write_still=True)

@@ -15,6 +15,10 @@ if [ -z "$PY311" ]; then
 fi
 [ -n "$PY311" ] || { echo "setup: Python 3.11 not found (set PY311=/path/to/python3.11)" >&2; exit 1; }
 command -v cargo >/dev/null || { echo "setup: cargo not found; install Rust (rustup) first" >&2; exit 1; }
+# The test command's formatter and linter (a minimal rustup profile leaves them out).
+if command -v rustup >/dev/null && ! { cargo fmt --version && cargo clippy --version; } >/dev/null 2>&1; then
+    rustup component add rustfmt clippy
+fi
 
 if [ ! -x .venv/bin/python ]; then
     echo "setup: creating .venv with $PY311"

@@ -22,6 +22,9 @@ tools/setup_blender.sh
 echo "== rustfmt --check (native/, native/fuzz/)"
 cargo fmt --check --manifest-path native/Cargo.toml
 cargo fmt --check --manifest-path native/fuzz/Cargo.toml
+echo "== ruff (Python: format and lint, ruff.toml)"
+.venv/bin/ruff format --check --quiet .
+.venv/bin/ruff check --quiet .
 echo "== clippy (native/)"
 cargo clippy --release --quiet --all-targets --features python --manifest-path native/Cargo.toml -- -D warnings
 echo "== cargo test (native/)"

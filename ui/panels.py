@@ -30,45 +30,89 @@ from .volume_summary import volume_summary
 _GENERIC_PANELS = (
     # Output: Blender writes, encodes, stamps and post-processes what Cellcast renders, at
     # the format's size, for the frame range (time stretching remaps the frames it renders).
-    "RENDER_PT_format", "RENDER_PT_frame_range", "RENDER_PT_time_stretching",
-    "RENDER_PT_output", "RENDER_PT_output_color_management", "RENDER_PT_output_pixel_density",
-    "RENDER_PT_encoding", "RENDER_PT_encoding_video", "RENDER_PT_encoding_audio",
-    "RENDER_PT_post_processing", "RENDER_PT_stamp", "RENDER_PT_stamp_note", "RENDER_PT_stamp_burn",
+    "RENDER_PT_format",
+    "RENDER_PT_frame_range",
+    "RENDER_PT_time_stretching",
+    "RENDER_PT_output",
+    "RENDER_PT_output_color_management",
+    "RENDER_PT_output_pixel_density",
+    "RENDER_PT_encoding",
+    "RENDER_PT_encoding_video",
+    "RENDER_PT_encoding_audio",
+    "RENDER_PT_post_processing",
+    "RENDER_PT_stamp",
+    "RENDER_PT_stamp_note",
+    "RENDER_PT_stamp_burn",
     # Colour management: the view transform, look, exposure and curves apply to Cellcast's
     # image as to any engine's (the Cellcast panel warns when they change the colour map).
-    "RENDER_PT_color_management", "RENDER_PT_color_management_display_settings",
-    "RENDER_PT_color_management_curves", "RENDER_PT_color_management_white_balance",
-    "RENDER_PT_color_management_working_space", "RENDER_PT_color_management_advanced",
+    "RENDER_PT_color_management",
+    "RENDER_PT_color_management_display_settings",
+    "RENDER_PT_color_management_curves",
+    "RENDER_PT_color_management_white_balance",
+    "RENDER_PT_color_management_working_space",
+    "RENDER_PT_color_management_advanced",
     # View layers: Use for Rendering and Render Single Layer decide which layers render.
-    "VIEWLAYER_PT_context_layer", "VIEWLAYER_PT_layer",
+    "VIEWLAYER_PT_context_layer",
+    "VIEWLAYER_PT_layer",
     # World: the background behind the volumes is the World's colour.
-    "WORLD_PT_context_world", "WORLD_PT_custom_props", "WORLD_PT_animation",
+    "WORLD_PT_context_world",
+    "WORLD_PT_custom_props",
+    "WORLD_PT_animation",
     # Lights and materials light and colour the surfaces that Composite over Surfaces renders
     # under the volumes (the light's own settings: _SURFACE_PANELS).
-    "DATA_PT_context_light", "DATA_PT_spot", "DATA_PT_custom_props_light", "DATA_PT_light_animation",
-    "MATERIAL_PT_custom_props", "MATERIAL_PT_animation",
+    "DATA_PT_context_light",
+    "DATA_PT_spot",
+    "DATA_PT_custom_props_light",
+    "DATA_PT_light_animation",
+    "MATERIAL_PT_custom_props",
+    "MATERIAL_PT_animation",
     # Objects: visibility (Show in Renders, holdouts of collections) is honoured.
-    "OBJECT_PT_visibility", "OBJECT_PT_custom_props",
+    "OBJECT_PT_visibility",
+    "OBJECT_PT_custom_props",
     # Cameras: lens, sensor, clipping, shift and the viewport's guides are what Cellcast's
     # camera is made of (not stereoscopy, not depth of field, which has no such panel).
-    "DATA_PT_context_camera", "DATA_PT_lens", "DATA_PT_camera", "CAMERA_PT_presets",
-    "DATA_PT_camera_display", "DATA_PT_camera_display_composition_guides",
-    "DATA_PT_camera_safe_areas", "DATA_PT_camera_safe_areas_center_cut", "CAMERA_PT_safe_areas_presets",
-    "DATA_PT_camera_background_image", "DATA_PT_custom_props_camera", "DATA_PT_camera_animation",
+    "DATA_PT_context_camera",
+    "DATA_PT_lens",
+    "DATA_PT_camera",
+    "CAMERA_PT_presets",
+    "DATA_PT_camera_display",
+    "DATA_PT_camera_display_composition_guides",
+    "DATA_PT_camera_safe_areas",
+    "DATA_PT_camera_safe_areas_center_cut",
+    "CAMERA_PT_safe_areas_presets",
+    "DATA_PT_camera_background_image",
+    "DATA_PT_custom_props_camera",
+    "DATA_PT_camera_animation",
     # Meshes: a volume object is a mesh (its boundary), and the scene's other meshes are the
     # surfaces composited under the volumes; editing geometry is no engine's business.
-    "DATA_PT_context_mesh", "DATA_PT_vertex_groups", "DATA_PT_shape_keys", "DATA_PT_uv_texture",
-    "DATA_PT_vertex_colors", "DATA_PT_mesh_attributes", "DATA_PT_customdata", "DATA_PT_remesh",
-    "DATA_PT_custom_props_mesh", "DATA_PT_mesh_animation",
+    "DATA_PT_context_mesh",
+    "DATA_PT_vertex_groups",
+    "DATA_PT_shape_keys",
+    "DATA_PT_uv_texture",
+    "DATA_PT_vertex_colors",
+    "DATA_PT_mesh_attributes",
+    "DATA_PT_customdata",
+    "DATA_PT_remesh",
+    "DATA_PT_custom_props_mesh",
+    "DATA_PT_mesh_animation",
     # Speakers: their sound goes into an encoded animation whatever renders the pictures.
-    "DATA_PT_context_speaker", "DATA_PT_speaker", "DATA_PT_distance", "DATA_PT_cone",
-    "DATA_PT_custom_props_speaker", "DATA_PT_speaker_animation",
+    "DATA_PT_context_speaker",
+    "DATA_PT_speaker",
+    "DATA_PT_distance",
+    "DATA_PT_cone",
+    "DATA_PT_custom_props_speaker",
+    "DATA_PT_speaker_animation",
     # The sequencer's strips (Post Processing > Sequencer).
-    "SEQUENCER_PT_custom_props", "STRIP_PT_custom_props",
+    "SEQUENCER_PT_custom_props",
+    "STRIP_PT_custom_props",
     # Custom properties of armatures, bones, curves, lattices and metaballs: scripts and
     # drivers read them whatever renders (4.2 lists these for its engines; 5.0 for all).
-    "BONE_PT_custom_props", "DATA_PT_custom_props_arm", "DATA_PT_custom_props_bcoll",
-    "DATA_PT_custom_props_curve", "DATA_PT_custom_props_lattice", "DATA_PT_custom_props_metaball",
+    "BONE_PT_custom_props",
+    "DATA_PT_custom_props_arm",
+    "DATA_PT_custom_props_bcoll",
+    "DATA_PT_custom_props_curve",
+    "DATA_PT_custom_props_lattice",
+    "DATA_PT_custom_props_metaball",
 )
 # Whole families that are simulation or editing tools rather than rendering: physics (a
 # rigid body moves a volume object; the rest simulates the surfaces), particle systems'
@@ -87,8 +131,14 @@ _SURFACE_PANELS = ("DATA_PT_EEVEE_light", "EEVEE_WORLD_PT_surface")
 # objects, whatever the engine, as Blender's Volume objects have no such panels. Surface
 # meshes keep them. (Their ids in 4.2 and 5.x; one missing from a version is skipped.)
 _MESH_PANELS_HIDDEN_FOR_VOLUMES = (
-    "DATA_PT_vertex_groups", "DATA_PT_shape_keys", "DATA_PT_uv_texture", "DATA_PT_vertex_colors",
-    "DATA_PT_mesh_attributes", "DATA_PT_customdata", "DATA_PT_remesh", "DATA_PT_texture_space",
+    "DATA_PT_vertex_groups",
+    "DATA_PT_shape_keys",
+    "DATA_PT_uv_texture",
+    "DATA_PT_vertex_colors",
+    "DATA_PT_mesh_attributes",
+    "DATA_PT_customdata",
+    "DATA_PT_remesh",
+    "DATA_PT_texture_space",
 )
 # How wide a character of Blender's UI font is, about, at UI scale 1 (for wrapping labels),
 # the pixels a panel's margins and a label's icon take of the region's width, and the label
@@ -116,22 +166,22 @@ def full_width(layout):
     return column
 
 
-def wrapped_label(layout, context, text, icon='NONE', share=1.0):
+def wrapped_label(layout, context, text, icon="NONE", share=1.0):
     """`text` as labels wrapped to the `share` of the region's width they get (a label is
     one line, cut where it overflows)."""
     column = layout.column(align=True)
     region = context.region
     width = (region.width * share - MARGIN_PX) / (CHARACTER_PX * context.preferences.view.ui_scale) if region else 60
     for i, line in enumerate(textwrap.wrap(text, max(16, int(width))) or [""]):
-        column.label(text=line, icon=icon if i == 0 or icon == 'NONE' else 'BLANK1')
+        column.label(text=line, icon=icon if i == 0 or icon == "NONE" else "BLANK1")
     return column
 
 
-def labelled_text(layout, context, label, text, icon='NONE'):
+def labelled_text(layout, context, label, text, icon="NONE"):
     """A label on the left and (wrapped) text on the right, split as Blender splits a property."""
     split = layout.split(factor=SPLIT_FACTOR)
     labels = split.column()
-    labels.alignment = 'RIGHT'
+    labels.alignment = "RIGHT"
     labels.label(text=label)
     wrapped_label(split, context, text, icon, share=1.0 - SPLIT_FACTOR)
 
@@ -139,8 +189,8 @@ def labelled_text(layout, context, label, text, icon='NONE'):
 class PropertiesPanel:
     """What every Cellcast panel of the Properties editor shares (as Cycles' base panel)."""
 
-    bl_space_type = 'PROPERTIES'
-    bl_region_type = 'WINDOW'
+    bl_space_type = "PROPERTIES"
+    bl_region_type = "WINDOW"
 
 
 class EnginePanel(PropertiesPanel):
@@ -166,11 +216,13 @@ class CELLCAST_PT_render(EnginePanel, bpy.types.Panel):
         layout.prop(settings, "opacity_threshold")
         alterations = colour_management.colour_map_alterations(context.scene)
         if alterations:
-            column = wrapped_label(layout, context, f"Colours are not the colour map's: {', '.join(alterations)}", 'ERROR')
-            column.operator("cellcast.faithful_colours", icon='COLOR')
+            column = wrapped_label(
+                layout, context, f"Colours are not the colour map's: {', '.join(alterations)}", "ERROR"
+            )
+            column.operator("cellcast.faithful_colours", icon="COLOR")
         if settings.surface_scene is None:
             layout.operator_menu_enum("cellcast.composite_surfaces", "engine", text="Composite over Surfaces")
-        layout.operator("cellcast.pack_render_farm", icon='PACKAGE')
+        layout.operator("cellcast.pack_render_farm", icon="PACKAGE")
 
 
 class CELLCAST_PT_surfaces(EnginePanel, bpy.types.Panel):
@@ -188,7 +240,7 @@ class CELLCAST_PT_surfaces(EnginePanel, bpy.types.Panel):
         layout.use_property_split = True
         layout.use_property_decorate = False
         surfaces = context.scene.cellcast.surface_scene
-        layout.label(text=f"{surfaces.name}, rendered by {surface_composite.engine_name(surfaces)}", icon='SCENE_DATA')
+        layout.label(text=f"{surfaces.name}, rendered by {surface_composite.engine_name(surfaces)}", icon="SCENE_DATA")
         for group, name in surface_composite.SHOWN_SETTINGS.get(surfaces.render.engine, ()):
             layout.prop(getattr(surfaces, group), name)
         layout.operator("cellcast.composite_surfaces_remove")
@@ -213,7 +265,7 @@ class CELLCAST_PT_film(EnginePanel, bpy.types.Panel):
     # (none lists 'BLENDER_RENDER' in 4.2, 5.0 or 5.1).
     bl_label = "Film"
     bl_context = "render"
-    bl_options = {'DEFAULT_CLOSED'}
+    bl_options = {"DEFAULT_CLOSED"}
 
     def draw(self, context):
         layout = self.layout
@@ -227,7 +279,7 @@ class CELLCAST_PT_performance(EnginePanel, bpy.types.Panel):
     # Where Cycles keeps Threads (Render > Performance > Threads).
     bl_label = "Performance"
     bl_context = "render"
-    bl_options = {'DEFAULT_CLOSED'}
+    bl_options = {"DEFAULT_CLOSED"}
 
     def draw(self, context):
         pass  # a heading: its sub-panels draw, as Cycles' Performance panel
@@ -246,7 +298,7 @@ class CELLCAST_PT_threads(EnginePanel, bpy.types.Panel):
         column = layout.column()
         column.prop(render, "threads_mode")
         sub = column.column(align=True)
-        sub.enabled = render.threads_mode == 'FIXED'
+        sub.enabled = render.threads_mode == "FIXED"
         sub.prop(render, "threads")
 
 
@@ -285,14 +337,14 @@ class CELLCAST_PT_volume(VolumePanel, bpy.types.Panel):
         layout = split_layout(self.layout)
         settings = context.object.cellcast
         layout.prop(settings, "source", expand=True)
-        if settings.source == 'DEMO':
+        if settings.source == "DEMO":
             layout.prop(settings, "demo_resolution")
             return
         # The file across the whole width, without a label, as Blender's Volume objects show
         # theirs: split, a narrow editor showed "/wor…" (a path field shows its start).
         row = full_width(layout).row(align=True)
         row.prop(settings, "filepath", text="")
-        row.operator("cellcast.reload_fields", text="", icon='FILE_REFRESH')
+        row.operator("cellcast.reload_fields", text="", icon="FILE_REFRESH")
         if is_frame_sequence(context.object):  # a '#' sequence or a file of time steps
             layout.prop(settings, "frame_offset")
             if not is_sequence(settings.filepath):  # time steps have time values
@@ -312,7 +364,7 @@ class CELLCAST_PT_volume(VolumePanel, bpy.types.Panel):
 class CELLCAST_PT_clip(VolumePanel, bpy.types.Panel):
     bl_label = "Clip"
     bl_parent_id = "CELLCAST_PT_volume"
-    bl_options = {'DEFAULT_CLOSED'}
+    bl_options = {"DEFAULT_CLOSED"}
 
     def draw(self, context):
         layout = split_layout(self.layout)
@@ -328,7 +380,9 @@ class CELLCAST_PT_field(VolumePanel, bpy.types.Panel):
         settings = context.object.cellcast
         if not settings.fields and not settings.field:
             # export/transfer_functions.colour_mapping: the ramp's top colour and opacity.
-            wrapped_label(layout, context, "No fields: rendered as a uniform medium (the ramp's top colour and opacity)", 'INFO')
+            wrapped_label(
+                layout, context, "No fields: rendered as a uniform medium (the ramp's top colour and opacity)", "INFO"
+            )
             return
         layout.prop_search(settings, "field", settings, "fields", text="Field")
         associations = {f.association for f in settings.fields if f.name == settings.field}
@@ -360,15 +414,15 @@ class CELLCAST_PT_density(VolumePanel, bpy.types.Panel):
 class CELLCAST_PT_volume_data(VolumePanel, bpy.types.Panel):
     # What the volume's file holds (its mesh is only the volume's boundary).
     bl_label = "Volume Data"
-    bl_options = {'DEFAULT_CLOSED'}
+    bl_options = {"DEFAULT_CLOSED"}
 
     def draw(self, context):
         layout = self.layout
         for label, text, icon in volume_summary(context.object, context.scene.frame_current):
             labelled_text(layout, context, label, text, icon)
         row = layout.row()
-        row.operator("cellcast.reload_fields", icon='FILE_REFRESH')
-        row.operator("cellcast.load_volume", icon='IMPORT')
+        row.operator("cellcast.reload_fields", icon="FILE_REFRESH")
+        row.operator("cellcast.load_volume", icon="IMPORT")
 
 
 class SurfaceMaterialPanel:
@@ -407,17 +461,17 @@ class CELLCAST_PT_transfer_function(VolumePanel, bpy.types.Panel):
         layout = self.layout
         settings = context.object.cellcast
         if settings.color_ramp is None:
-            layout.label(text="The transfer function's node group is missing", icon='ERROR')
-            layout.operator("cellcast.transfer_function_new", icon='ADD')
+            layout.label(text="The transfer function's node group is missing", icon="ERROR")
+            layout.operator("cellcast.transfer_function_new", icon="ADD")
             return
         layout.prop(settings, "share_colour_map")
         row = layout.row(align=True)
         row.menu("CELLCAST_MT_transfer_function_presets", text="Presets")
-        row.operator("cellcast.transfer_function_invert", text="", icon='ARROW_LEFTRIGHT')
+        row.operator("cellcast.transfer_function_invert", text="", icon="ARROW_LEFTRIGHT")
         layout.template_color_ramp(transfer_function.ramp_node(settings.transfer_function), "color_ramp", expand=True)
         opacity = transfer_function.opacity_node(settings.transfer_function)
         if opacity is None:  # a transfer function made before the opacity curve: its ramp's alpha
-            layout.operator("cellcast.opacity_curve_separate", icon='FCURVE')
+            layout.operator("cellcast.opacity_curve_separate", icon="FCURVE")
             return
         layout.menu("CELLCAST_MT_opacity_presets", text="Opacity Presets")
         layout.template_curve_mapping(opacity, "mapping")
@@ -433,7 +487,7 @@ class CELLCAST_MT_opacity_presets(bpy.types.Menu):
 class CELLCAST_PT_legend(VolumePanel, bpy.types.Panel):
     bl_label = "Legend"
     bl_parent_id = "CELLCAST_PT_volume"
-    bl_options = {'DEFAULT_CLOSED'}
+    bl_options = {"DEFAULT_CLOSED"}
 
     def draw_header(self, context):
         self.layout.prop(context.object.cellcast, "show_legend", text="")
@@ -496,7 +550,7 @@ def _made_compatible(panel):
     engines = getattr(panel, "COMPAT_ENGINES", None)
     if not engines:
         return False
-    return panel.__name__ in _SURFACE_PANELS or ('BLENDER_RENDER' in engines and shows_for_cellcast(panel.__name__))
+    return panel.__name__ in _SURFACE_PANELS or ("BLENDER_RENDER" in engines and shows_for_cellcast(panel.__name__))
 
 
 def make_generic_panels_compatible():
@@ -515,9 +569,11 @@ def restore_generic_panels():
 
 def _hidden_for_volumes(poll):
     """A poll that is `poll` (a bound classmethod) but False for a volume object."""
+
     @classmethod
     def hidden_for_volumes(cls, context):
         return active_volume(context) is None and poll.__func__(cls, context)
+
     return hidden_for_volumes
 
 

@@ -29,8 +29,8 @@ from ..volume_object.read_settings import READ_SETTINGS
 DEFAULT_RELATIVE_DENSITY = 1.5
 
 ASSOCIATIONS = [
-    ('POINT', "Point", "One value per vertex, interpolated inside the cells"),
-    ('CELL', "Cell", "One value per cell, constant inside it"),
+    ("POINT", "Point", "One value per vertex, interpolated inside the cells"),
+    ("CELL", "Cell", "One value per cell, constant inside it"),
 ]
 
 
@@ -39,7 +39,9 @@ class CellcastFieldItem(bpy.types.PropertyGroup):
 
     association: EnumProperty(name="Association", items=ASSOCIATIONS)
     value_range: FloatVectorProperty(
-        name="Range", size=2, options={'HIDDEN'},
+        name="Range",
+        size=2,
+        options={"HIDDEN"},
         description="The field's finite minimum and maximum in the file, as last read",
     )
 
@@ -55,11 +57,14 @@ class CellcastPieceHolder(bpy.types.PropertyGroup):
     (volume_object/volume_files.py)."""
 
     folder: StringProperty(
-        name="Folder", options={'HIDDEN'},
+        name="Folder",
+        options={"HIDDEN"},
         description="The folder of the pieces as the volume file names it, relative to the file's folder",
     )
     holder: PointerProperty(
-        name="Holder", type=bpy.types.Volume, options={'HIDDEN'},
+        name="Holder",
+        type=bpy.types.Volume,
+        options={"HIDDEN"},
         description="The Volume data-block holding the folder the pieces are in (the piece, or a glob of them)",
     )
 
@@ -82,7 +87,7 @@ def _field_changed(settings, context):
     # minimum and maximum would mean nothing for this one.
     matches = [f for f in settings.fields if f.name == settings.field]
     if matches:
-        item = next((f for f in matches if f.association == 'POINT'), matches[0])
+        item = next((f for f in matches if f.association == "POINT"), matches[0])
         settings.field_association = item.association
         settings.range_min, settings.range_max = item.value_range
         _show_sequence_range(settings)
@@ -93,7 +98,7 @@ def _show_sequence_range(settings):
     """Minimum and Maximum show the range the render maps: a sequence's automatic range spans
     every frame (read once and kept for the renders); a file or a frame, its field's range."""
     obj = settings.id_data
-    if not (settings.use_auto_range and settings.range_scope == 'SEQUENCE' and is_frame_sequence(obj)):
+    if not (settings.use_auto_range and settings.range_scope == "SEQUENCE" and is_frame_sequence(obj)):
         return
     try:
         (finite, _), _ = sequence_range(obj, (None, None))
@@ -128,10 +133,10 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
     source: EnumProperty(
         name="Source",
         items=[
-            ('FILE', "File", "Cells read from a volume mesh file"),
-            ('DEMO', "Demo", "The generated demonstration dataset"),
+            ("FILE", "File", "Cells read from a volume mesh file"),
+            ("DEMO", "Demo", "The generated demonstration dataset"),
         ],
-        default='FILE',
+        default="FILE",
         update=_tag_object,
     )
     # The paths live in Volume data-blocks, which Blender remaps and render-farm packers
@@ -139,7 +144,8 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
     filepath: StringProperty(
         name="File",
         description="Volume mesh file; '//' is relative to the .blend, a run of '#' is the frame number",
-        subtype='FILE_PATH', options=volume_files.PATH_OPTIONS,
+        subtype="FILE_PATH",
+        options=volume_files.PATH_OPTIONS,
         get=lambda settings: volume_files.stored_path(settings, "filepath")[0],
         set=lambda settings, path: volume_files.store_path(settings, "filepath", path),
         update=_tag_object,
@@ -147,29 +153,35 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
     q_filepath: StringProperty(
         name="Q File",
         description="PLOT3D solution file holding the scalars of a PLOT3D grid",
-        subtype='FILE_PATH', options=volume_files.PATH_OPTIONS,
+        subtype="FILE_PATH",
+        options=volume_files.PATH_OPTIONS,
         get=lambda settings: volume_files.stored_path(settings, "q_filepath")[0],
         set=lambda settings, path: volume_files.store_path(settings, "q_filepath", path),
         update=_tag_object,
     )
     file_holder: PointerProperty(
-        name="File Holder", type=bpy.types.Volume, options={'HIDDEN'},
+        name="File Holder",
+        type=bpy.types.Volume,
+        options={"HIDDEN"},
         description="The Volume data-block holding the path of the volume file (a sequence's frame file)",
     )
     file_pattern_name: StringProperty(
-        name="Sequence Name", options={'HIDDEN'},
+        name="Sequence Name",
+        options={"HIDDEN"},
         description="A frame sequence's file name with '#' for the number, in the file holder's folder",
     )
     q_file_holder: PointerProperty(
-        name="Q File Holder", type=bpy.types.Volume, options={'HIDDEN'},
+        name="Q File Holder",
+        type=bpy.types.Volume,
+        options={"HIDDEN"},
         description="The Volume data-block holding the path of the PLOT3D solution file",
     )
-    piece_holders: CollectionProperty(type=CellcastPieceHolder, options={'HIDDEN'})
+    piece_holders: CollectionProperty(type=CellcastPieceHolder, options={"HIDDEN"})
     split_tets: BoolProperty(**READ_SETTINGS["split_tets"], update=_tag_object)
     block: StringProperty(
         name="Block",
         description="The block of a VTK multiblock (.vtm) file this object shows, by its path of names "
-                    "('solid/wall'); empty: every block merged into one volume",
+        "('solid/wall'); empty: every block merged into one volume",
         update=_block_changed,
     )
     cgns_base: StringProperty(**READ_SETTINGS["cgns_base"], update=_tag_object)
@@ -177,22 +189,26 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
     frame_offset: IntProperty(
         name="Frame Offset",
         description="Number added to the scene frame to get the file number of a '#' sequence, "
-                    "or the time step of a file holding several (a .pvd)",
+        "or the time step of a file holding several (a .pvd)",
         default=0,
         update=_tag_object,
     )
     frames_per_time_unit: FloatProperty(
         name="Frames per Time Unit",
         description="Place a file's time steps (a .pvd's, an Exodus file's) by their time values: this many frames "
-                    "per unit of time from the first step, each frame showing the last step at or before its "
-                    "time; 0: one step per frame",
-        default=0.0, min=0.0, soft_max=1000.0,
+        "per unit of time from the first step, each frame showing the last step at or before its "
+        "time; 0: one step per frame",
+        default=0.0,
+        min=0.0,
+        soft_max=1000.0,
         update=_tag_object,
     )
     demo_resolution: IntProperty(
         name="Resolution",
         description="Hexahedra along each side of the demo dataset's grid",
-        default=16, min=2, max=128,
+        default=16,
+        min=2,
+        max=128,
         update=_tag_object,
     )
     fields: CollectionProperty(type=CellcastFieldItem)
@@ -205,20 +221,20 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
         description="Scalar field the transfer function maps to colour and opacity",
         update=_field_changed,
     )
-    field_association: EnumProperty(name="Association", items=ASSOCIATIONS, default='POINT', update=_share_changed)
+    field_association: EnumProperty(name="Association", items=ASSOCIATIONS, default="POINT", update=_share_changed)
     scale: EnumProperty(
         name="Scale",
         description="How the range is spread over the ramp: evenly in the field's value, or in its logarithm "
-                    "(every decade alike, for fields spanning several; values not positive take the ramp's left end)",
+        "(every decade alike, for fields spanning several; values not positive take the ramp's left end)",
         items=[(name.upper(), _SCALE_LABELS.get(name, name.title()), "") for name in cellcast_core.SCALES],
-        default='LINEAR',
+        default="LINEAR",
         update=_tag_object,
     )
     share_colour_map: BoolProperty(
         name="Share Colour Map",
         description="Share one colour map (colours, opacity) and one automatic range with every volume object "
-                    "showing this field, as ParaView shares a lookup table per array (a .vtm's blocks too); "
-                    "off: a copy of its own",
+        "showing this field, as ParaView shares a lookup table per array (a .vtm's blocks too); "
+        "off: a copy of its own",
         default=True,
         update=_share_changed,
     )
@@ -231,43 +247,59 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
     range_scope: EnumProperty(
         name="Range Over",
         description="What the automatic range spans for a frame sequence",
-        items=[('SEQUENCE', "Whole Sequence",
-                "The field's minimum and maximum over every frame file: frames compare (read once and kept)"),
-               ('FRAME', "Each Frame", "Each frame's own minimum and maximum: every frame uses the whole ramp")],
-        default='SEQUENCE',
+        items=[
+            (
+                "SEQUENCE",
+                "Whole Sequence",
+                "The field's minimum and maximum over every frame file: frames compare (read once and kept)",
+            ),
+            ("FRAME", "Each Frame", "Each frame's own minimum and maximum: every frame uses the whole ramp"),
+        ],
+        default="SEQUENCE",
         update=_range_scope_changed,
     )
-    range_min: FloatProperty(name="Minimum", description="Scalar mapped to the ramp's left end", default=0.0,
-                             update=_tag_object)
-    range_max: FloatProperty(name="Maximum", description="Scalar mapped to the ramp's right end", default=1.0,
-                             update=_tag_object)
+    range_min: FloatProperty(
+        name="Minimum", description="Scalar mapped to the ramp's left end", default=0.0, update=_tag_object
+    )
+    range_max: FloatProperty(
+        name="Maximum", description="Scalar mapped to the ramp's right end", default=1.0, update=_tag_object
+    )
     density_mode: EnumProperty(
         name="Density Mode",
         items=[
-            ('RELATIVE', "Relative", "Density is the optical depth across the volume's mean chord (4 x volume / "
-                                     "surface area) at full ramp opacity: the same picture at any size of the data "
-                                     "and object scale, and slabs and pipes read like cubes"),
-            ('ABSOLUTE', "Absolute", "Density is the extinction per world unit at full ramp opacity: a larger "
-                                     "object is more opaque"),
+            (
+                "RELATIVE",
+                "Relative",
+                "Density is the optical depth across the volume's mean chord (4 x volume / "
+                "surface area) at full ramp opacity: the same picture at any size of the data "
+                "and object scale, and slabs and pipes read like cubes",
+            ),
+            (
+                "ABSOLUTE",
+                "Absolute",
+                "Density is the extinction per world unit at full ramp opacity: a larger object is more opaque",
+            ),
         ],
-        default='RELATIVE',
+        default="RELATIVE",
         update=_tag_object,
     )
     density: FloatProperty(
         name="Density",
         description="Relative: optical depth across the volume's mean chord, 4 x volume / boundary area (in world "
-                    "units, under the object's scale), at full ramp opacity. Absolute: extinction per world unit at "
-                    "full ramp opacity",
-        default=DEFAULT_RELATIVE_DENSITY, min=0.0, soft_max=100.0,
+        "units, under the object's scale), at full ramp opacity. Absolute: extinction per world unit at "
+        "full ramp opacity",
+        default=DEFAULT_RELATIVE_DENSITY,
+        min=0.0,
+        soft_max=100.0,
         update=_tag_object,
     )
     clip_object: PointerProperty(
         name="Clip",
         description="An Empty that cuts this volume exactly: a Cube Empty keeps what lies inside its cube, any other "
-                    "keeps the side of its local XY plane away from its local Z axis (what a Single Arrow points "
-                    "away from)",
+        "keeps the side of its local XY plane away from its local Z axis (what a Single Arrow points "
+        "away from)",
         type=bpy.types.Object,
-        poll=lambda _settings, obj: obj.type == 'EMPTY',
+        poll=lambda _settings, obj: obj.type == "EMPTY",
         update=_tag_object,
     )
     # On for every volume: a picture of a field whose colours nobody can read is not a
@@ -275,30 +307,34 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
     show_legend: BoolProperty(
         name="Legend",
         description="Draw a colour legend (the colour map with its opacity, the field's name, its range and "
-                    "ticks) into final renders, the viewport's Rendered shading (in the camera frame in camera view) "
-                    "and the view layer's Legend pass",
+        "ticks) into final renders, the viewport's Rendered shading (in the camera frame in camera view) "
+        "and the view layer's Legend pass",
         default=True,
         update=_tag_object,
     )
     legend_corner: EnumProperty(
         name="Placement",
         description="Where in the image the legend lies: in a corner (legends sharing one stack), or anywhere, "
-                    "at its Position",
+        "at its Position",
         items=[(name, name.replace("_", " ").title(), "") for name in legend.PLACEMENTS],
-        default='BOTTOM_RIGHT',
+        default="BOTTOM_RIGHT",
         update=_tag_object,
     )
     legend_position: FloatVectorProperty(
         name="Position",
         description="Where the legend lies when placed Anywhere: from 0 to 1, left to right and bottom to top "
-                    "(the whole legend stays inside the image)",
-        size=2, default=(0.5, 0.0), min=0.0, max=1.0, subtype='XYZ',
+        "(the whole legend stays inside the image)",
+        size=2,
+        default=(0.5, 0.0),
+        min=0.0,
+        max=1.0,
+        subtype="XYZ",
         update=_tag_object,
     )
     show_time: BoolProperty(
         name="Time Label",
         description="Draw the time of the step shown (a .pvd's or an Exodus file's time value, \"t = 0.5\") at "
-                    "the image's top left, as tall as the legend's text, into final renders and the Legend pass",
+        "the image's top left, as tall as the legend's text, into final renders and the Legend pass",
         default=False,
         update=_tag_object,
     )
@@ -310,27 +346,30 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
     legend_units: StringProperty(
         name="Units",
         description="The units after the title, in brackets; empty: those the field's name carries in the file "
-                    "('temperature [K]', 'p (Pa)'), if any",
+        "('temperature [K]', 'p (Pa)'), if any",
         update=_tag_object,
     )
     legend_orientation: EnumProperty(
         name="Orientation",
         description="Which way the colour bar runs: across, its labels under it, or up, its labels on its right",
         items=[(name, name.title(), "") for name in legend.ORIENTATIONS],
-        default='HORIZONTAL',
+        default="HORIZONTAL",
         update=_tag_object,
     )
     legend_format: StringProperty(
         name="Label Format",
         description="printf-style format of the tick labels (%.4g, %.1f, %.2e...); the default %.4g writes "
-                    "exponents as powers of ten (1.5×10⁵)",
+        "exponents as powers of ten (1.5×10⁵)",
         default=legend.DEFAULT_FORMAT,
         update=_tag_object,
     )
     legend_size: FloatProperty(
         name="Size",
         description="The legend's height as a fraction of the image height (its text scales in whole pixels)",
-        default=0.15, min=0.02, max=1.0, subtype='FACTOR',
+        default=0.15,
+        min=0.02,
+        max=1.0,
+        subtype="FACTOR",
         update=_tag_object,
     )
     transfer_function: PointerProperty(
@@ -388,29 +427,46 @@ class CellcastViewLayerSettings(bpy.types.PropertyGroup):
 # names (cellcast_core.METHODS, INTEGRATIONS) in capitals, which is how a .blend stores the
 # choice; a method without text here (the slow "reference") is not offered.
 METHOD_TEXT = {
-    "eme": ("EME-Raycast", "Enhanced Memory Efficient Ray-casting, the default: the fastest robust method and the "
-                           "least memory; every cell type"),
-    "me": ("ME-Raycast", "Memory Efficient Ray-casting: as robust as EME, with the face array EME drops (more "
-                         "memory, still far less than Bunyk et al.'s); for comparing with the paper's ME"),
-    "bunyk": ("Bunyk et al. (baseline)",
-              "The ray caster the paper improves, for comparison only: tetrahedra only, all faces in single "
-              "precision (the most memory), may lose rays through vertices and edges (Failed pass)"),
-    "zsweep": ("ZSweep (baseline)",
-               "The projective baseline, for comparison only: a depth sweep with per-pixel lists, its memory "
-               "grows with the image"),
+    "eme": (
+        "EME-Raycast",
+        "Enhanced Memory Efficient Ray-casting, the default: the fastest robust method and the "
+        "least memory; every cell type",
+    ),
+    "me": (
+        "ME-Raycast",
+        "Memory Efficient Ray-casting: as robust as EME, with the face array EME drops (more "
+        "memory, still far less than Bunyk et al.'s); for comparing with the paper's ME",
+    ),
+    "bunyk": (
+        "Bunyk et al. (baseline)",
+        "The ray caster the paper improves, for comparison only: tetrahedra only, all faces in single "
+        "precision (the most memory), may lose rays through vertices and edges (Failed pass)",
+    ),
+    "zsweep": (
+        "ZSweep (baseline)",
+        "The projective baseline, for comparison only: a depth sweep with per-pixel lists, its memory "
+        "grows with the image",
+    ),
 }
 INTEGRATION_TEXT = {
-    "average": ("Average", "The paper's rule, the fastest: colours err where the colour map changes within a "
-                           "cell (coarse meshes, sharp ramps)"),
-    "preintegrated": ("Pre-integrated",
-                      "A table of exact segment integrals, built once per colour map: about as fast as Average, "
-                      "close to exact; the choice for sharp ramps"),
-    "exact": ("Exact", "Integrates the colour map exactly along each segment: the slowest, the reference to "
-                       "check the others against"),
+    "average": (
+        "Average",
+        "The paper's rule, the fastest: colours err where the colour map changes within a "
+        "cell (coarse meshes, sharp ramps)",
+    ),
+    "preintegrated": (
+        "Pre-integrated",
+        "A table of exact segment integrals, built once per colour map: about as fast as Average, "
+        "close to exact; the choice for sharp ramps",
+    ),
+    "exact": (
+        "Exact",
+        "Integrates the colour map exactly along each segment: the slowest, the reference to check the others against",
+    ),
 }
 
 
-DEFAULT_METHOD = 'EME'
+DEFAULT_METHOD = "EME"
 
 
 def _core_items(names, text):
@@ -435,13 +491,21 @@ class CellcastRenderSettings(bpy.types.PropertyGroup):
     interpolation: EnumProperty(
         name="Interpolation",
         description="How the field varies inside hexahedra, wedges and pyramids (tetrahedra are linear either way; "
-                    "ZSweep and Bunyk et al. always interpolate between faces)",
+        "ZSweep and Bunyk et al. always interpolate between faces)",
         items=[
-            ('FACES', "Faces", "The paper's: linear between the faces' triangle-split values; a little faster, "
-                               "several 8-bit levels off where the field bends inside a cell (for comparing with "
-                               "the paper)"),
-            ('CELL', "Cell", "The default: each cell's own interpolation (trilinear in hexahedra), followed along the "
-                             "ray within 1/255 of the reference"),
+            (
+                "FACES",
+                "Faces",
+                "The paper's: linear between the faces' triangle-split values; a little faster, "
+                "several 8-bit levels off where the field bends inside a cell (for comparing with "
+                "the paper)",
+            ),
+            (
+                "CELL",
+                "Cell",
+                "The default: each cell's own interpolation (trilinear in hexahedra), followed along the "
+                "ray within 1/255 of the reference",
+            ),
         ],
         # The core's default for the default method (Method::capabilities); a method that
         # does not take the one chosen uses its own (export/render_options.py).
@@ -450,19 +514,24 @@ class CellcastRenderSettings(bpy.types.PropertyGroup):
     opacity_threshold: FloatProperty(
         name="Opacity Threshold",
         description="Stop a ray once its accumulated opacity reaches this (early ray termination; 1 disables it)",
-        default=0.99, min=0.01, max=1.0,
+        default=0.99,
+        min=0.01,
+        max=1.0,
     )
     samples: IntProperty(
         name="Samples",
         description="Rays per pixel of a final render under the pixel filter (Film > Filter Size), and through the "
-                    "camera's lens when it has depth of field; 1 (the default, the fastest) casts one ray through each "
-                    "pixel centre. With adaptive sampling only the pixels at edges take them (the viewport casts one)",
-        default=1, min=1, max=4096, soft_max=256,
+        "camera's lens when it has depth of field; 1 (the default, the fastest) casts one ray through each "
+        "pixel centre. With adaptive sampling only the pixels at edges take them (the viewport casts one)",
+        default=1,
+        min=1,
+        max=4096,
+        soft_max=256,
     )
     use_adaptive_sampling: BoolProperty(
         name="Adaptive Sampling",
         description="Cast the samples only where a first ray per pixel shows edges (silhouettes, steep gradients, "
-                    "where surfaces cut the volume); elsewhere one ray per pixel. Depth of field samples every pixel",
+        "where surfaces cut the volume); elsewhere one ray per pixel. Depth of field samples every pixel",
         default=True,
     )
     # Set by the "Composite over Surfaces" operator (ops/surface_composite.py), and what it
@@ -472,11 +541,11 @@ class CellcastRenderSettings(bpy.types.PropertyGroup):
         description="The scene whose engine renders this scene's surfaces, composited under the volumes",
         type=bpy.types.Scene,
     )
-    composite_saved_film_transparent: BoolProperty(options={'HIDDEN'})
-    composite_saved_compositor: PointerProperty(type=bpy.types.NodeTree, options={'HIDDEN'})
-    composite_saved_use_nodes: BoolProperty(options={'HIDDEN'})
-    composite_saved_link: StringProperty(options={'HIDDEN'})
-    composite_nodes: StringProperty(options={'HIDDEN'})
+    composite_saved_film_transparent: BoolProperty(options={"HIDDEN"})
+    composite_saved_compositor: PointerProperty(type=bpy.types.NodeTree, options={"HIDDEN"})
+    composite_saved_use_nodes: BoolProperty(options={"HIDDEN"})
+    composite_saved_link: StringProperty(options={"HIDDEN"})
+    composite_nodes: StringProperty(options={"HIDDEN"})
 
 
 classes = (

@@ -37,8 +37,9 @@ def _faces_seen_once(faces):
     # Lexicographic sort and neighbour comparison: several times faster than np.unique(axis=0)
     # on the millions of faces of a large mesh; two indices (each < 2^31) packed in one int64
     # key halve the keys to sort by, three times faster again.
-    packed = [keys[:, i] << 32 | keys[:, i + 1] if i + 1 < keys.shape[1] else keys[:, i]
-              for i in range(0, keys.shape[1], 2)]
+    packed = [
+        keys[:, i] << 32 | keys[:, i + 1] if i + 1 < keys.shape[1] else keys[:, i] for i in range(0, keys.shape[1], 2)
+    ]
     order = np.lexsort(packed[::-1])
     same_as_next = np.logical_and.reduce([key[order][1:] == key[order][:-1] for key in packed])
     shared = np.zeros(len(faces), dtype=bool)

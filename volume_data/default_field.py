@@ -17,11 +17,35 @@ import numpy as np
 from .volume import finite_range
 
 # Words of a field's name (split at separators, case changes and digits) that name a label.
-LABEL_WORDS = frozenset({
-    "iblank", "blank", "blanking", "id", "ids", "flag", "flags", "mask", "ghost", "material", "mat",
-    "region", "zone", "block", "part", "partition", "rank", "proc", "processor", "tag", "tags",
-    "label", "labels", "physical", "geometrical",
-})
+LABEL_WORDS = frozenset(
+    {
+        "iblank",
+        "blank",
+        "blanking",
+        "id",
+        "ids",
+        "flag",
+        "flags",
+        "mask",
+        "ghost",
+        "material",
+        "mat",
+        "region",
+        "zone",
+        "block",
+        "part",
+        "partition",
+        "rank",
+        "proc",
+        "processor",
+        "tag",
+        "tags",
+        "label",
+        "labels",
+        "physical",
+        "geometrical",
+    }
+)
 # A field of whole numbers, none negative, with at most this many distinct values is a label.
 MAX_LABEL_VALUES = 16
 

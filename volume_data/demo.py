@@ -20,7 +20,7 @@ def demo_volume(resolution=16):
     z, y, x = np.meshgrid(axis, axis, axis, indexing="ij")
     points = np.column_stack([x.ravel(), y.ravel(), z.ravel()])
     blobs = (
-        np.exp(-3.0 * ((x - 0.3) ** 2 + y ** 2 + z ** 2))
+        np.exp(-3.0 * ((x - 0.3) ** 2 + y**2 + z**2))
         + 0.7 * np.exp(-8.0 * ((x + 0.45) ** 2 + (y + 0.25) ** 2 + (z - 0.3) ** 2))
     ).ravel()
     volume = structured_volume(points, (n, n, n), {"blobs": blobs}, SOURCE_NAME, tets=True)

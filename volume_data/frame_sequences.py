@@ -38,7 +38,7 @@ def frame_file(pattern, number: int) -> str:
     match = _PLACEHOLDER.search(name)
     if not match:
         return pattern
-    return os.path.join(directory, name[:match.start()] + str(number).zfill(len(match.group())) + name[match.end():])
+    return os.path.join(directory, name[: match.start()] + str(number).zfill(len(match.group())) + name[match.end() :])
 
 
 def frame_files(pattern) -> list[tuple[int, str]]:
@@ -47,7 +47,7 @@ def frame_files(pattern) -> list[tuple[int, str]]:
     match = _PLACEHOLDER.search(name)
     if not match:
         return []
-    numbered = re.compile(re.escape(name[:match.start()]) + r"(\d+)" + re.escape(name[match.end():]) + "$")
+    numbered = re.compile(re.escape(name[: match.start()]) + r"(\d+)" + re.escape(name[match.end() :]) + "$")
     found = []
     for file in os.listdir(directory or "."):
         m = numbered.match(file)
@@ -131,4 +131,3 @@ def step_frames(times, frames_per_unit: float) -> int:
     if not frames_per_unit > 0.0:
         return len(times)
     return round((times[-1] - times[0]) * frames_per_unit) + 1
-

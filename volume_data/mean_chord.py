@@ -68,8 +68,10 @@ class MeanChord:
         m = np.asarray(linear, dtype=np.float64)
         columns = m.T
         # The cofactor matrix, det(M) M^-T, by columns: it exists for a singular M too.
-        cofactor = np.stack([np.cross(columns[1], columns[2]), np.cross(columns[2], columns[0]),
-                             np.cross(columns[0], columns[1])], axis=1)
+        cofactor = np.stack(
+            [np.cross(columns[1], columns[2]), np.cross(columns[2], columns[0]), np.cross(columns[0], columns[1])],
+            axis=1,
+        )
         surface = float(np.linalg.norm(self.vector_areas @ cofactor.T, axis=1).sum())
         volume = abs(float(np.linalg.det(m))) * self.volume
         return 4.0 * volume / surface if surface > 0.0 else 0.0

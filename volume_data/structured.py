@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .volume import NoVolumeCells, ReaderError, VolumeData
+from .volume import NoVolumeCells, VolumeData
 
 # Hexahedron corners in VTK order as (di, dj, dk) offsets from the cell's first point.
 _HEX_CORNER_OFFSETS = ((0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0), (0, 0, 1), (1, 0, 1), (1, 1, 1), (0, 1, 1))
@@ -71,9 +71,7 @@ def split_hexes_into_five_tets(hexes: np.ndarray, odd: np.ndarray) -> np.ndarray
 def tet_signed_volumes(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
     """Six times the signed volume of each tetrahedron; positive in VTK orientation."""
     p0 = points[tets[:, 0]]
-    return np.einsum(
-        "ij,ij->i", np.cross(points[tets[:, 1]] - p0, points[tets[:, 2]] - p0), points[tets[:, 3]] - p0
-    )
+    return np.einsum("ij,ij->i", np.cross(points[tets[:, 1]] - p0, points[tets[:, 2]] - p0), points[tets[:, 3]] - p0)
 
 
 def _orient_positive(points: np.ndarray, cells: np.ndarray) -> np.ndarray:
@@ -121,4 +119,3 @@ def structured_volume(
         source=source,
         warnings=list(warnings or []),
     )
-

@@ -68,7 +68,7 @@ def vector_fields(name, values) -> dict:
     ``<name>_y`` (and ``<name>_z``); 1-D float64 each."""
     values = np.asarray(values, dtype=np.float64)
     fields = {f"{name}_magnitude": np.linalg.norm(values, axis=1)}
-    for k, component in enumerate(VECTOR_COMPONENTS[:values.shape[1]]):
+    for k, component in enumerate(VECTOR_COMPONENTS[: values.shape[1]]):
         fields[f"{name}_{component}"] = np.ascontiguousarray(values[:, k])
     return fields
 
@@ -137,7 +137,9 @@ class VolumeData:
         known = np.isin(self.cell_types, list(VTK_CELL_SIZES))
         if not known.all():
             cell = int(np.argmin(known))
-            raise ReaderError(f"{self.source}: cell {cell} has VTK type {int(self.cell_types[cell])}, not a volume cell")
+            raise ReaderError(
+                f"{self.source}: cell {cell} has VTK type {int(self.cell_types[cell])}, not a volume cell"
+            )
         size_of_type = np.zeros(256, dtype=np.int64)
         size_of_type[list(VTK_CELL_SIZES)] = list(VTK_CELL_SIZES.values())
         wrong = np.diff(self.offsets) != size_of_type[self.cell_types]

@@ -34,7 +34,7 @@ def describe_volume(settings, volume):
         item.count = count
     chosen = settings.field
     settings.fields.clear()
-    for association, fields in (('POINT', volume.point_fields), ('CELL', volume.cell_fields)):
+    for association, fields in (("POINT", volume.point_fields), ("CELL", volume.cell_fields)):
         for name, values in fields.items():
             item = settings.fields.add()
             item.name = name
@@ -49,8 +49,14 @@ def describe_volume(settings, volume):
 # Ray visibility of the boundary mesh in Cycles and EEVEE: none. The mesh only stands for the
 # volume (to select, transform and frame it); rendered as a surface it would be an opaque
 # box hiding what is inside. Cellcast reads the volume, not these flags.
-_RAY_VISIBILITY = ("visible_camera", "visible_diffuse", "visible_glossy", "visible_transmission",
-                   "visible_volume_scatter", "visible_shadow")
+_RAY_VISIBILITY = (
+    "visible_camera",
+    "visible_diffuse",
+    "visible_glossy",
+    "visible_transmission",
+    "visible_volume_scatter",
+    "visible_shadow",
+)
 
 
 # The viewport material of the boundary meshes: a clear colour (see wireframe.py).
@@ -65,7 +71,7 @@ def hide_from_surface_engines(obj):
         setattr(obj, flag, False)
     # Display type Solid with alpha 0 in the colours the Workbench uses (the material's, the
     # object's): Blender draws no surface and no wire, only the outline when selected.
-    obj.display_type = 'SOLID'
+    obj.display_type = "SOLID"
     obj.color[3] = 0.0
     obj.data.materials.append(clear_material())
 

@@ -5,8 +5,8 @@ colours (viridis' top #fde725 comes out (199, 183, 103)); the Standard view tran
 no look, no exposure, gamma 1 and no curves writes the ramp's colours unchanged.
 """
 
-FAITHFUL_VIEW_TRANSFORM = 'Standard'
-FAITHFUL_LOOK = 'None'
+FAITHFUL_VIEW_TRANSFORM = "Standard"
+FAITHFUL_LOOK = "None"
 
 
 def colour_map_alterations(scene):

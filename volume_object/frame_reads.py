@@ -15,8 +15,15 @@ import bpy
 
 from ..messages import SceneError
 from ..volume_data import ReaderError, demo_volume, read_volume
-from ..volume_data.frame_sequences import frame_file, frame_files, is_sequence, mesh_differences, mesh_signature, \
-    time_step, timed_step
+from ..volume_data.frame_sequences import (
+    frame_file,
+    frame_files,
+    is_sequence,
+    mesh_differences,
+    mesh_signature,
+    time_step,
+    timed_step,
+)
 from ..volume_data.readers import files_read, time_steps
 from .volume_files import piece_folders, stored_path
 
@@ -66,7 +73,7 @@ def file_time_steps(obj, path):
 def is_frame_sequence(obj):
     """Whether the object's frames show different data: a '#' sequence, or a file of several
     time steps. False when its file is unset or missing (its render says why)."""
-    if obj.cellcast.source != 'FILE':
+    if obj.cellcast.source != "FILE":
         return False
     path = _absolute(obj, "filepath")
     if path is None:
@@ -108,8 +115,16 @@ class FrameRead:
 def _frame_read(obj, path, step):
     """The FrameRead of `path` (at `step`) with the object's reader options."""
     settings = obj.cellcast
-    return FrameRead(path, settings.split_tets, solution_file(obj), step, settings.block or None,
-                     settings.cgns_base or None, settings.cgns_solution or None, piece_folders(settings))
+    return FrameRead(
+        path,
+        settings.split_tets,
+        solution_file(obj),
+        step,
+        settings.block or None,
+        settings.cgns_base or None,
+        settings.cgns_solution or None,
+        piece_folders(settings),
+    )
 
 
 def frame_step(obj, frame, steps):
@@ -122,7 +137,7 @@ def frame_step(obj, frame, steps):
 def frame_time(obj, frame):
     """The time value of the step scene frame `frame` shows of the object's file of time steps,
     or None (a '#' sequence's files, or a single volume, have none)."""
-    if obj.cellcast.source != 'FILE' or is_sequence(_absolute(obj, "filepath") or ""):
+    if obj.cellcast.source != "FILE" or is_sequence(_absolute(obj, "filepath") or ""):
         return None
     path = source_file(obj, frame)
     steps = file_time_steps(obj, path) if os.path.isfile(path) else None
@@ -168,8 +183,10 @@ def _check_sequence_frame(obj, frame, read, volume):
             return
     differences = mesh_differences(_first_frames[key], volume)
     if differences:
-        raise SceneError(f"Object {obj.name!r}: frame {frame}'s file {read.path} differs from the sequence's "
-                         f"first file {os.path.basename(first)}: {'; '.join(differences)}")
+        raise SceneError(
+            f"Object {obj.name!r}: frame {frame}'s file {read.path} differs from the sequence's "
+            f"first file {os.path.basename(first)}: {'; '.join(differences)}"
+        )
 
 
 def read_object_volume(obj, frame):
@@ -206,4 +223,4 @@ def sequence_reads(obj):
 def object_volume(obj, frame):
     """The VolumeData of the object at `frame`: its file's, or the generated demo volume."""
     settings = obj.cellcast
-    return demo_volume(settings.demo_resolution) if settings.source == 'DEMO' else read_object_volume(obj, frame)
+    return demo_volume(settings.demo_resolution) if settings.source == "DEMO" else read_object_volume(obj, frame)

@@ -36,7 +36,7 @@ def _frame_bounds(scene, data):
     for a perspective camera (tangents), in world units for an orthographic one. Blender's
     view_frame takes the sensor fit, the aspect and the shift into account."""
     corners = [Vector(c) for c in data.view_frame(scene=scene)]
-    depth = 1.0 if data.type == 'ORTHO' else -corners[0].z
+    depth = 1.0 if data.type == "ORTHO" else -corners[0].z
     xs, ys = [c.x / depth for c in corners], [c.y / depth for c in corners]
     return (min(xs), max(xs)), (min(ys), max(ys))
 
@@ -55,7 +55,7 @@ def frame_share(scene, camera, points):
     depth = -local[:, 2]
     if not ((depth >= data.clip_start) & (depth <= data.clip_end)).all():
         return None
-    scale = np.ones_like(depth) if data.type == 'ORTHO' else depth
+    scale = np.ones_like(depth) if data.type == "ORTHO" else depth
     spans = []
     for axis, (low, high) in enumerate(_frame_bounds(scene, data)):
         u = (local[:, axis] / scale - low) / (high - low)
@@ -120,7 +120,7 @@ def aim_camera(scene, camera, points):
     rotation = camera.matrix_world.to_3x3().normalized()
     local = points @ np.array(rotation)  # the points in the camera's axes (rows of p . axis)
     data = camera.data
-    aim = _aim_orthographic if data.type == 'ORTHO' else _aim_perspective
+    aim = _aim_orthographic if data.type == "ORTHO" else _aim_perspective
     position, nearest, farthest = aim(scene, data, local)
     matrix = camera.matrix_world.copy()
     matrix.translation = rotation @ position
@@ -141,10 +141,10 @@ def frame_volumes(context, objects):
         camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
         scene.collection.objects.link(camera)
         scene.camera = camera
-        camera.rotation_euler = (-NEW_CAMERA_DIRECTION).to_track_quat('-Z', 'Y').to_euler()
+        camera.rotation_euler = (-NEW_CAMERA_DIRECTION).to_track_quat("-Z", "Y").to_euler()
         aim_camera(scene, camera, points)
         return "Added a camera framing the volume"
-    if camera.data.type == 'PANO':
+    if camera.data.type == "PANO":
         return None
     share = frame_share(scene, camera, points)
     if share is not None and max(share) >= MIN_SHARE:

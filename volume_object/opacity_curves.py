@@ -13,11 +13,14 @@ import numpy as np
 
 # preset key -> (label, what it does), the Opacity Presets menu
 PRESETS = {
-    'RAMP': ("Ramp", "Opacity rising linearly from 0 at the range's low end to the level at its high end"),
-    'TENT': ("Tent at a Value", "Opaque (the level) at one value, falling linearly to 0 a width away on each side: "
-                                "shows one value's surroundings, an isosurface-like shell"),
-    'STEP': ("Step at a Value", "Transparent below a value, the level from it up: hides the low values"),
-    'FLAT': ("Flat", "The same opacity (the level) for every value: the colour map alone tells values apart"),
+    "RAMP": ("Ramp", "Opacity rising linearly from 0 at the range's low end to the level at its high end"),
+    "TENT": (
+        "Tent at a Value",
+        "Opaque (the level) at one value, falling linearly to 0 a width away on each side: "
+        "shows one value's surroundings, an isosurface-like shell",
+    ),
+    "STEP": ("Step at a Value", "Transparent below a value, the level from it up: hides the low values"),
+    "FLAT": ("Flat", "The same opacity (the level) for every value: the colour map alone tells values apart"),
 }
 
 # A step rises over one interval of the render's table (export/transfer_functions.TABLE_SAMPLES
@@ -38,15 +41,15 @@ def _tent(x, position, width, level):
 def preset_points(preset, position=0.5, width=0.25, level=1.0):
     """[(x, opacity)] of `preset`, x increasing from 0 to 1: its value's ramp position
     `position` (tent and step), the tent's half-width `width`, the opacity `level`."""
-    if preset == 'RAMP':
+    if preset == "RAMP":
         return [(0.0, 0.0), (1.0, level)]
-    if preset == 'FLAT':
+    if preset == "FLAT":
         return [(0.0, level), (1.0, level)]
-    if preset == 'STEP':
+    if preset == "STEP":
         low, high = position - STEP_WIDTH / 2, position + STEP_WIDTH / 2
         inner = [(x, y) for x, y in ((low, 0.0), (high, level)) if 0.0 < x < 1.0]
         return [(0.0, 0.0 if low > 0.0 else level), *inner, (1.0, level if high < 1.0 else 0.0)]
-    if preset == 'TENT':
+    if preset == "TENT":
         if not width > 0.0:
             raise ValueError(f"a tent needs a positive width, got {width:g}")
         xs = sorted({0.0, 1.0, *(x for x in (position - width, position, position + width) if 0.0 < x < 1.0)})
@@ -58,7 +61,7 @@ def position_of(value, value_range, scale):
     """The ramp position (0 to 1, clamped) of the field value `value` over `value_range` on
     `scale` ('LINEAR', or 'LOG': in the logarithm of the value)."""
     low, high = value_range
-    if scale == 'LOG':
+    if scale == "LOG":
         if not (value > 0.0 and low > 0.0 and high > 0.0):
             return 0.0  # as the render maps values not positive: to the ramp's left end
         value, low, high = math.log(value), math.log(low), math.log(high)

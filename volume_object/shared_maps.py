@@ -21,9 +21,15 @@ def share_key(settings):
 def _peers(obj):
     """The other volume objects sharing `obj`'s colour map (a transfer function among them)."""
     key = share_key(obj.cellcast)
-    return [other for other in bpy.data.objects
-            if other is not obj and other.cellcast.is_volume and key is not None
-            and share_key(other.cellcast) == key and other.cellcast.transfer_function is not None]
+    return [
+        other
+        for other in bpy.data.objects
+        if other is not obj
+        and other.cellcast.is_volume
+        and key is not None
+        and share_key(other.cellcast) == key
+        and other.cellcast.transfer_function is not None
+    ]
 
 
 def _users(group, obj):

@@ -23,8 +23,8 @@ def new_transfer_function(name, preset="VIRIDIS"):
     node = group.nodes.new("ShaderNodeValToRGB")
     node.name = RAMP_NODE_NAME
     ramp = node.color_ramp
-    ramp.color_mode = 'RGB'
-    ramp.interpolation = 'LINEAR'
+    ramp.color_mode = "RGB"
+    ramp.interpolation = "LINEAR"
     ramp.elements[0].color = (0.0, 0.0, 0.0, 1.0)
     ramp.elements[1].color = (1.0, 1.0, 1.0, 1.0)
     apply_preset(ramp, preset)
@@ -64,7 +64,7 @@ def set_opacity_points(mapping, points):
     for x, y in points[2:]:
         curve.points.new(x, y)
     for point in curve.points:
-        point.handle_type = 'VECTOR'  # straight pieces between the points, as the presets mean
+        point.handle_type = "VECTOR"  # straight pieces between the points, as the presets mean
     mapping.update()
 
 
@@ -101,17 +101,11 @@ def _set_elements(ramp, elements):
 
 def apply_preset(ramp, preset):
     """Give the ramp the colours of `preset`, keeping its opacity curve (the user's work)."""
-    elements = [
-        (position, (*rgb, ramp.evaluate(position)[3]))
-        for position, rgb in colormaps.control_points(preset)
-    ]
+    elements = [(position, (*rgb, ramp.evaluate(position)[3])) for position, rgb in colormaps.control_points(preset)]
     _set_elements(ramp, elements)
 
 
 def invert_colors(ramp):
     """Reverse the ramp's colours along the scalar axis, keeping its opacity curve."""
-    elements = [
-        (1.0 - e.position, (*e.color[:3], ramp.evaluate(1.0 - e.position)[3]))
-        for e in ramp.elements
-    ]
+    elements = [(1.0 - e.position, (*e.color[:3], ramp.evaluate(1.0 - e.position)[3])) for e in ramp.elements]
     _set_elements(ramp, sorted(elements, key=lambda e: e[0]))

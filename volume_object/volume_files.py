@@ -45,8 +45,11 @@ HOLDERS = {"filepath": "file_holder", "q_filepath": "q_file_holder"}
 # FILE_PATH property without PATH_SUPPORTS_BLEND_RELATIVE; 4.2 rejects that option (its
 # properties have no is_path_supports_blend_relative), and accepts '//' paths without it.
 # ANIMATABLE is what a property has when given no options.
-PATH_OPTIONS = {'ANIMATABLE'} | ({'PATH_SUPPORTS_BLEND_RELATIVE'}
-                                 if "is_path_supports_blend_relative" in bpy.types.Property.bl_rna.properties else set())
+PATH_OPTIONS = {"ANIMATABLE"} | (
+    {"PATH_SUPPORTS_BLEND_RELATIVE"}
+    if "is_path_supports_blend_relative" in bpy.types.Property.bl_rna.properties
+    else set()
+)
 
 
 def _split(path):
@@ -131,7 +134,7 @@ def _glob(names):
         return names[0]
     start = os.path.commonprefix(names)
     end = os.path.commonprefix([name[::-1] for name in names])[::-1]
-    end = end[len(end) - min(len(end), min(map(len, names)) - len(start)):]  # no overlap with the start
+    end = end[len(end) - min(len(end), min(map(len, names)) - len(start)) :]  # no overlap with the start
     return glob.escape(start) + "*" + glob.escape(end)  # a '[' in a name matches itself
 
 
@@ -192,9 +195,16 @@ def store_pieces(settings):
 def piece_folders(settings):
     """((folder of pieces as named, the absolute folder its holder names), ...): where a render
     reads the pieces the object's file names (read_volume's `piece_folders`)."""
-    return tuple((item.folder, os.path.dirname(os.path.normpath(
-        bpy.path.abspath(item.holder.filepath, library=item.holder.original.library))))
-        for item in settings.piece_holders if item.holder is not None)
+    return tuple(
+        (
+            item.folder,
+            os.path.dirname(
+                os.path.normpath(bpy.path.abspath(item.holder.filepath, library=item.holder.original.library))
+            ),
+        )
+        for item in settings.piece_holders
+        if item.holder is not None
+    )
 
 
 def migrate(settings):

@@ -14,7 +14,7 @@ import bpy
 import numpy as np
 
 # The shadings that get the wireframe: those where Blender draws meshes, but not their wires.
-WIREFRAME_SHADINGS = {'SOLID', 'MATERIAL'}
+WIREFRAME_SHADINGS = {"SOLID", "MATERIAL"}
 # Two faces whose unit normals' dot product is above this are coplanar: their shared edge is
 # left out, as Blender's wireframe threshold leaves it out (a cube's split faces show 12 edges).
 COPLANAR_DOT = 1.0 - 1e-6
@@ -56,7 +56,7 @@ def _batch(mesh, shader):
     if cached is None or cached[0] != key:
         points = np.empty(len(mesh.vertices) * 3, dtype=np.float32)
         mesh.vertices.foreach_get("co", points)
-        batch = batch_for_shader(shader, 'LINES', {"pos": points.reshape(-1, 3)}, indices=feature_edges(mesh))
+        batch = batch_for_shader(shader, "LINES", {"pos": points.reshape(-1, 3)}, indices=feature_edges(mesh))
         cached = _batches[mesh.session_uid] = (key, batch)
     return cached[1]
 
@@ -76,15 +76,15 @@ def draw_wireframes():
         return
     import gpu  # here: in background mode `gpu` imports but drawing raises
 
-    volumes = [obj for obj in context.visible_objects if obj.type == 'MESH' and obj.cellcast.is_volume]
+    volumes = [obj for obj in context.visible_objects if obj.type == "MESH" and obj.cellcast.is_volume]
     if not volumes:
         return
-    shader = gpu.shader.from_builtin('UNIFORM_COLOR')
+    shader = gpu.shader.from_builtin("UNIFORM_COLOR")
     theme = context.preferences.themes[0].view_3d
     # No depth test: the clear surface is still in the depth buffer, where it hides the back
     # edges and breaks the front ones into dashes. So the wireframe lies in front of
     # everything, as Blender draws an object with In Front. (5.x enters with depth test on.)
-    gpu.state.depth_test_set('NONE')
+    gpu.state.depth_test_set("NONE")
     for obj in volumes:
         batch = _batch(obj.data, shader)
         with gpu.matrix.push_pop():
@@ -95,12 +95,12 @@ def draw_wireframes():
 
 def register():
     global _handle
-    _handle = bpy.types.SpaceView3D.draw_handler_add(draw_wireframes, (), 'WINDOW', 'POST_VIEW')
+    _handle = bpy.types.SpaceView3D.draw_handler_add(draw_wireframes, (), "WINDOW", "POST_VIEW")
 
 
 def unregister():
     global _handle
     if _handle is not None:
-        bpy.types.SpaceView3D.draw_handler_remove(_handle, 'WINDOW')
+        bpy.types.SpaceView3D.draw_handler_remove(_handle, "WINDOW")
     _handle = None
     _batches.clear()

@@ -21,14 +21,14 @@ import addon_utils
 def _bundled_site_packages():
     """The site-packages of the Python a Blender binary bundles (OpenImageIO's bindings are
     there): a binary has it on sys.path, the bpy module does not."""
-    found = glob.glob(os.path.join(bpy.utils.resource_path('LOCAL'), "python", "lib", "python*", "site-packages"))
+    found = glob.glob(os.path.join(bpy.utils.resource_path("LOCAL"), "python", "lib", "python*", "site-packages"))
     return found[:1]
 
 
 def main(argv):
     sys.argv = [sys.argv[0], *argv]
     sys.path += _bundled_site_packages()
-    ours = argv[:argv.index("--")] if "--" in argv else argv
+    ours = argv[: argv.index("--")] if "--" in argv else argv
     exit_code = 0
     i = 0
     while i < len(ours):

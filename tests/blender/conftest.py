@@ -28,15 +28,21 @@ SESSION_TIMEOUT_S = 600
 # full suite runs on the newest LTS and the current release; the older LTS lines (4.2, the
 # minimum the manifest claims, and 4.5) run the tests marked `smoke` (install, import, F12
 # against a closed form, batch, composite...). The manual's supported-versions table (docs/MANUAL.md) says the same.
-ENVIRONMENTS = {"5.3": (".venv-bpy53", "3.13"), "5.2": (".venv-bpy52", "3.13"),
-                "4.5": (".venv-bpy45", "3.11"), "4.2": (".venv-bpy42", "3.11")}
+ENVIRONMENTS = {
+    "5.3": (".venv-bpy53", "3.13"),
+    "5.2": (".venv-bpy52", "3.13"),
+    "4.5": (".venv-bpy45", "3.11"),
+    "4.2": (".venv-bpy42", "3.11"),
+}
 FULL_LINES = ["5.2", "5.3"]
 # Distribution builds on their system's Python, run by test_distribution_blender.py in the Debian
 # roots of tools/setup_debian_blender.sh: suite -> (Blender version, Python line).
 DISTRIBUTION_BLENDERS = {"trixie": ("4.3.2", "3.13"), "sid": ("5.2.2", "3.14")}
 # Every Python a tested Blender runs on: the bundled compiled wheels must cover each (test_install.py).
-TESTED_PYTHON_LINES = sorted({python for _venv, python in ENVIRONMENTS.values()}
-                             | {python for _version, python in DISTRIBUTION_BLENDERS.values()})
+TESTED_PYTHON_LINES = sorted(
+    {python for _venv, python in ENVIRONMENTS.values()}
+    | {python for _version, python in DISTRIBUTION_BLENDERS.values()}
+)
 
 
 def pytest_generate_tests(metafunc):
@@ -86,8 +92,9 @@ def extension_zip(tmp_path_factory):
         fcntl.flock(lock, fcntl.LOCK_EX)
         note = shared / "extension_zip.txt"
         if not note.exists():
-            built = subprocess.run(["bash", str(REPO / "tools" / "build_extension.sh")], cwd=REPO,
-                                   capture_output=True, text=True)
+            built = subprocess.run(
+                ["bash", str(REPO / "tools" / "build_extension.sh")], cwd=REPO, capture_output=True, text=True
+            )
             assert built.returncode == 0, f"build_extension.sh failed:\n{built.stdout}\n{built.stderr}"
             note.write_text(str(Path(built.stdout.strip().splitlines()[-1]).resolve()))
         return Path(note.read_text())
@@ -105,8 +112,11 @@ class BlenderLine:
         """The finished process of a new Blender session running scenario(**args), whatever
         its exit (as a render farm sees it)."""
         folder = Path(inspect.getfile(scenario)).parent
-        env = {"BLENDER_USER_RESOURCES": str(self.user_resources), "PYTHONNOUSERSITE": "1",
-               "PYTHONPATH": os.pathsep.join([str(folder), str(REPO)])}
+        env = {
+            "BLENDER_USER_RESOURCES": str(self.user_resources),
+            "PYTHONNOUSERSITE": "1",
+            "PYTHONPATH": os.pathsep.join([str(folder), str(REPO)]),
+        }
         runner_args = [*(["--install"] if install else []), scenario.__module__, scenario.__name__, json.dumps(args)]
         command, env = self.command(runner_args, env)
         return subprocess.run(command, env=env, capture_output=True, text=True, timeout=SESSION_TIMEOUT_S)
@@ -123,11 +133,13 @@ class BlenderLine:
     def run_with_console(self, scenario, *, install=False, **args):
         """run's result, and what the session printed (stdout, then stderr), as a user's console shows it."""
         done = self.session(scenario, install=install, **args)
-        log = (f"Blender {self.line} {scenario.__name__} (exit {done.returncode}):\n"
-               f"{done.stdout[-6000:]}\n{done.stderr[-6000:]}")
+        log = (
+            f"Blender {self.line} {scenario.__name__} (exit {done.returncode}):\n"
+            f"{done.stdout[-6000:]}\n{done.stderr[-6000:]}"
+        )
         results = [line for line in done.stdout.splitlines() if line.startswith(RESULT_MARKER)]
         assert done.returncode == 0 and results, log
-        return json.loads(results[-1][len(RESULT_MARKER):]), done.stdout + done.stderr
+        return json.loads(results[-1][len(RESULT_MARKER) :]), done.stdout + done.stderr
 
 
 def install_extension(zip_path):

@@ -27,6 +27,7 @@ def mesh_builds():
 
 # --- scene building ---------------------------------------------------------------------------
 
+
 def empty_scene(width, height, percentage=100):
     bpy.ops.wm.read_homefile(use_empty=True)
     scene = bpy.context.scene
@@ -37,10 +38,18 @@ def empty_scene(width, height, percentage=100):
     return scene
 
 
-def add_camera(scene, location, rotation=(0.0, 0.0, 0.0), ortho_scale=None, lens=50.0,
-               shift=(0.0, 0.0), sensor_fit='AUTO', kind=None):
+def add_camera(
+    scene,
+    location,
+    rotation=(0.0, 0.0, 0.0),
+    ortho_scale=None,
+    lens=50.0,
+    shift=(0.0, 0.0),
+    sensor_fit="AUTO",
+    kind=None,
+):
     data = bpy.data.cameras.new("Camera")
-    data.type = kind or ('ORTHO' if ortho_scale else 'PERSP')
+    data.type = kind or ("ORTHO" if ortho_scale else "PERSP")
     if ortho_scale:
         data.ortho_scale = ortho_scale
     data.lens = lens
@@ -59,7 +68,9 @@ def import_volume(path, frame_camera=False, legend=False, composite_surfaces=Fal
     beside the volume), so the camera is not framed unless asked, nor are their surfaces composited
     under the volume (Composite over Surfaces) unless asked, and their pixels are the
     volume's alone, so its colour legend is off unless asked."""
-    bpy.ops.cellcast.import_volume(filepath=path, frame_camera=frame_camera, composite_surfaces=composite_surfaces, **options)
+    bpy.ops.cellcast.import_volume(
+        filepath=path, frame_camera=frame_camera, composite_surfaces=composite_surfaces, **options
+    )
     obj = bpy.context.object
     obj.cellcast.show_legend = legend
     return obj
@@ -69,7 +80,7 @@ def ramp_alpha_only(settings):
     """The opacity curve flat at 1, so that the colour ramp's alpha alone is the opacity (as a
     test sets it)."""
     transfer_function = addon_module("volume_object.transfer_function")
-    flat = addon_module("volume_object.opacity_curves").preset_points('FLAT')
+    flat = addon_module("volume_object.opacity_curves").preset_points("FLAT")
     transfer_function.set_opacity_points(transfer_function.opacity_curve(settings.transfer_function), flat)
 
 
@@ -84,7 +95,7 @@ def constant_transfer_function(obj, opacity, density, color=(1.0, 1.0, 1.0)):
     ramp_alpha_only(settings)
     settings.use_auto_range = False
     settings.range_min, settings.range_max = 0.0, 1.0
-    settings.density_mode = 'ABSOLUTE'
+    settings.density_mode = "ABSOLUTE"
     settings.density = density
 
 
@@ -93,7 +104,7 @@ def world_background(scene, color, strength):
     world = scene.world = bpy.data.worlds.new("World")
     if bpy.app.version < (5, 0, 0):
         world.use_nodes = True  # 5.0+: a world always uses its nodes
-    background = next(node for node in world.node_tree.nodes if node.type == 'BACKGROUND')
+    background = next(node for node in world.node_tree.nodes if node.type == "BACKGROUND")
     background.inputs["Color"].default_value = (*color, 1.0)
     background.inputs["Strength"].default_value = strength
     return world
@@ -116,13 +127,14 @@ def save_animation(sequence_pattern, blend_path, frames):
     obj = import_volume(sequence_pattern.replace("####", "0001"), use_sequence=True)  # whatever the files hold
     constant_transfer_function(obj, 1.0, 0.5)
     scene.frame_start, scene.frame_end = frames
-    scene.render.image_settings.file_format = 'PNG'
+    scene.render.image_settings.file_format = "PNG"
     scene.render.filepath = "//out/frame_####"
     bpy.ops.wm.save_as_mainfile(filepath=blend_path)
     return obj
 
 
 # --- rendering --------------------------------------------------------------------------------
+
 
 def printed_by(action):
     """(the RuntimeError's message or None, what Blender printed to stdout meanwhile) of
@@ -155,13 +167,12 @@ def printed_by(action):
     return error, printed
 
 
-
 def write_multilayer_exr(scene, path):
     settings = scene.render.image_settings
     if bpy.app.version >= (5, 0, 0):
-        settings.media_type = 'MULTI_LAYER_IMAGE'  # 5.0+: chosen before the file format
-    settings.file_format = 'OPEN_EXR_MULTILAYER'
-    settings.color_depth = '32'
+        settings.media_type = "MULTI_LAYER_IMAGE"  # 5.0+: chosen before the file format
+    settings.file_format = "OPEN_EXR_MULTILAYER"
+    settings.color_depth = "32"
     scene.render.filepath = path
     bpy.ops.render.render(write_still=True)
     return path + ".exr"  # a still's file is the path and the format's extension
@@ -195,13 +206,14 @@ def engine_selectable():
 # A viewport needs a window (none in background mode): a camera's matrices stand in for the
 # RegionView3D of a viewport looking through it.
 
+
 def camera_region_3d(camera_object, width, height):
     """What a 3D viewport looking through `camera_object` at width x height gives view_draw."""
     depsgraph = bpy.context.evaluated_depsgraph_get()
     return types.SimpleNamespace(
         view_matrix=camera_object.matrix_world.inverted(),
         window_matrix=camera_object.calc_matrix_camera(depsgraph, x=width, y=height),
-        is_perspective=camera_object.data.type != 'ORTHO',
+        is_perspective=camera_object.data.type != "ORTHO",
     )
 
 
@@ -230,7 +242,15 @@ def preview_events(worker, request=None):
     found = []
     for event in worker.events():
         if request is None or event.request == request:
-            found.append({"kind": event.kind, "request": event.request, "step": event.step,
-                          "width": event.width, "height": event.height, "message": event.message,
-                          "stats": event.stats and {"cancelled": event.stats["cancelled"]}})
+            found.append(
+                {
+                    "kind": event.kind,
+                    "request": event.request,
+                    "step": event.step,
+                    "width": event.width,
+                    "height": event.height,
+                    "message": event.message,
+                    "stats": event.stats and {"cancelled": event.stats["cancelled"]},
+                }
+            )
     return found

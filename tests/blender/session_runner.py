@@ -49,4 +49,4 @@ def main(argv):
 
 if __name__ == "__main__":
     # A Blender binary passes its whole command line: the runner's arguments follow "--".
-    main(sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:])
+    main(sys.argv[sys.argv.index("--") + 1 :] if "--" in sys.argv else sys.argv[1:])

@@ -71,6 +71,7 @@ def assert_reads_well(message, path, problem):
 
 # --- in Blender ---------------------------------------------------------------------------------
 
+
 def _data_blocks():
     """{collection: sorted names} of every data-block collection in bpy.data, minus Blender's
     own Render Result image (a render makes it whether or not it succeeds)."""
@@ -80,8 +81,11 @@ def _data_blocks():
     for name in dir(bpy.data):
         collection = getattr(bpy.data, name, None)
         if isinstance(collection, bpy.types.bpy_prop_collection):
-            found[name] = sorted(item.name for item in collection
-                                 if not (isinstance(item, bpy.types.Image) and item.type == 'RENDER_RESULT'))
+            found[name] = sorted(
+                item.name
+                for item in collection
+                if not (isinstance(item, bpy.types.Image) and item.type == "RENDER_RESULT")
+            )
     return found
 
 
@@ -112,16 +116,26 @@ def bad_input(volume_path, imports, renders, nan_path, blend_path, exr_path):
     - `nan_path` (a field with NaN values) imports and renders with warnings;
     - a legend's label format that formats no single number fails the render, saying so."""
     import bpy
-    from scene_helpers import add_camera, constant_transfer_function, empty_scene, import_volume, printed_by, \
-        render_error, write_multilayer_exr
+    from scene_helpers import (
+        add_camera,
+        constant_transfer_function,
+        empty_scene,
+        import_volume,
+        printed_by,
+        render_error,
+        write_multilayer_exr,
+    )
 
     scene = empty_scene(32, 32)
     add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
     obj = import_volume(volume_path)
     constant_transfer_function(obj, 1.0, 0.5)
     bpy.ops.wm.save_as_mainfile(filepath=blend_path)
-    saved = {"digest": _file_digest(blend_path), "data": _data_blocks(),
-             "settings": [obj.name, obj.cellcast.filepath, obj.cellcast.field]}
+    saved = {
+        "digest": _file_digest(blend_path),
+        "data": _data_blocks(),
+        "settings": [obj.name, obj.cellcast.filepath, obj.cellcast.field],
+    }
     found = {"good_render": render_error(scene), "imports": {}, "renders": {}}
     obj.cellcast.show_legend, obj.cellcast.legend_format = True, "%d %d"  # a label format of two numbers
     found["bad_format"] = render_error(scene)
@@ -146,8 +160,10 @@ def bad_input(volume_path, imports, renders, nan_path, blend_path, exr_path):
     found["blend_unchanged"] = _file_digest(blend_path) == saved["digest"]
     bpy.ops.wm.open_mainfile(filepath=blend_path)
     reopened = bpy.data.objects[saved["settings"][0]]
-    found["reopened_same"] = (_data_blocks() == saved["data"]
-                              and [reopened.name, reopened.cellcast.filepath, reopened.cellcast.field] == saved["settings"])
+    found["reopened_same"] = (
+        _data_blocks() == saved["data"]
+        and [reopened.name, reopened.cellcast.filepath, reopened.cellcast.field] == saved["settings"]
+    )
 
     scene = empty_scene(32, 32)
     add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
@@ -166,12 +182,19 @@ def test_bad_files_fail_cleanly_and_nan_renders_with_a_warning(blender, tmp_path
     renders = {case: path for case, path in files.items() if case != "missing"}
     renders["missing"] = None  # the volume's file deleted
     renders["no_field"] = write_tets(tmp_path / "other_fields.vtu")  # has no "radius"
-    found = blender.run(bad_input, volume_path=volume, imports=files, renders=renders,
-                        nan_path=write_half_nan_cube(tmp_path / "half_nan.vtu"),
-                        blend_path=str(tmp_path / "scene.blend"), exr_path=str(tmp_path / "nan"))
+    found = blender.run(
+        bad_input,
+        volume_path=volume,
+        imports=files,
+        renders=renders,
+        nan_path=write_half_nan_cube(tmp_path / "half_nan.vtu"),
+        blend_path=str(tmp_path / "scene.blend"),
+        exr_path=str(tmp_path / "nan"),
+    )
     assert found["good_render"] is None
-    assert ("Object 'volume': the legend's label format '%d %d' does not format one number"
-            in found["bad_format"]), found["bad_format"]
+    assert "Object 'volume': the legend's label format '%d %d' does not format one number" in found["bad_format"], (
+        found["bad_format"]
+    )
 
     for case, path in files.items():
         imported = found["imports"][case]
@@ -189,8 +212,10 @@ def test_bad_files_fail_cleanly_and_nan_renders_with_a_warning(blender, tmp_path
     nan_import, nan_render = found["nan_import"], found["nan_render"]
     assert nan_import["error"] is None and nan_render["error"] is None
     assert "Warning: half_nan.vtu: cell field 'density' has 32 NaN or infinite values of 64" in nan_import["printed"]
-    assert (f"Warning: Object {nan_render['object']!r}: field 'density' has 32 NaN or infinite values; "
-            f"they render transparent") in nan_render["printed"]
+    assert (
+        f"Warning: Object {nan_render['object']!r}: field 'density' has 32 NaN or infinite values; "
+        f"they render transparent"
+    ) in nan_render["printed"]
     # ... and transparent: the cube spans columns and rows 8..23 of 32, x < 0 is 8..15.
     alpha = read_channels(nan_render["exr"])["ViewLayer.Combined.A"]
     assert np.allclose(alpha[9:23, 9:15], 1.0 - math.exp(-0.5 * 2.0), atol=2e-3)
@@ -216,8 +241,11 @@ def test_batch_render_warns_on_nan_and_exits_non_zero_on_a_bad_frame(blender, tm
     write_half_nan_cube(tmp_path / "flow_0001.vtu")
     write_truncated(tmp_path / "flow_0002.vtu", write_cube(tmp_path / "complete.vtu", n=4), 0.6)
     # The finished process, as a render farm sees it (blender.run insists on success).
-    done = blender.session(batch_render_sequence, sequence_pattern=str(tmp_path / "flow_####.vtu"),
-                            blend_path=str(tmp_path / "scene.blend"))
+    done = blender.session(
+        batch_render_sequence,
+        sequence_pattern=str(tmp_path / "flow_####.vtu"),
+        blend_path=str(tmp_path / "scene.blend"),
+    )
     log = f"exit {done.returncode}\n{done.stdout[-4000:]}\n{done.stderr[-4000:]}"
     assert done.returncode == 1, log  # an error, not a crash (a signal would be negative)
     assert "RuntimeError: Error: Object 'flow_0001'" in done.stderr, log

@@ -34,8 +34,9 @@ def test_animation_renders_each_frame_of_a_sequence(blender, tmp_path):
     for frame in (1, 2):
         write_cube(tmp_path / f"flow_{frame:04d}.vtu", value=0.3 * frame)
     blend = tmp_path / "scene.blend"
-    saved = blender.run(save_animation, sequence_pattern=str(tmp_path / "flow_####.vtu"),
-                        blend_path=str(blend), frames=[1, 2])
+    saved = blender.run(
+        save_animation, sequence_pattern=str(tmp_path / "flow_####.vtu"), blend_path=str(blend), frames=[1, 2]
+    )
     assert saved["filepath"] == "//flow_####.vtu", "a saved .blend stores relative paths"
     done = blender.run(render_animation, blend_path=str(blend))
     assert done["error"] is None
@@ -47,8 +48,7 @@ def test_failing_animation_raises_and_writes_nothing(blender, tmp_path):
     write_cube(tmp_path / "flow_0001.vtu")
     write_cube(tmp_path / "flow_0002.vtu")
     blend = tmp_path / "scene.blend"
-    blender.run(save_animation, sequence_pattern=str(tmp_path / "flow_####.vtu"),
-                blend_path=str(blend), frames=[1, 2])
+    blender.run(save_animation, sequence_pattern=str(tmp_path / "flow_####.vtu"), blend_path=str(blend), frames=[1, 2])
     (tmp_path / "flow_0001.vtu").unlink()
     done = blender.run(render_animation, blend_path=str(blend))
     assert "flow_0001.vtu" in done["error"] and "not found" in done["error"]
@@ -78,8 +78,12 @@ def test_the_automatic_range_spans_the_whole_sequence_by_default(blender, tmp_pa
     # sequence the frames differ; per frame each maps to the whole ramp and they look alike.
     for scale, frame in zip((0.5, 1.0, 2.0), (1, 2, 3)):
         write_gradient_cube(tmp_path / f"flow_{frame:04d}.vtu", scale)
-    done = blender.run(render_sequence_frames, sequence_pattern=str(tmp_path / "flow_####.vtu"),
-                       out_path=str(tmp_path / "frame"), range_scope=range_scope)
+    done = blender.run(
+        render_sequence_frames,
+        sequence_pattern=str(tmp_path / "flow_####.vtu"),
+        out_path=str(tmp_path / "frame"),
+        range_scope=range_scope,
+    )
     alpha = dict(zip((1, 2, 3), (read_channels(path)[f"{done['view_layer']}.Combined.A"] for path in done["frames"])))
     assert alpha[2].max() > 0.05
     if range_scope == "SEQUENCE":
@@ -104,8 +108,8 @@ def save_keyed_density(cube_path, blend_path):
     scene.frame_set(1)
     scene.frame_start, scene.frame_end = 1, 2
     if bpy.app.version >= (5, 0, 0):
-        scene.render.image_settings.media_type = 'IMAGE'
-    scene.render.image_settings.file_format = 'OPEN_EXR'
+        scene.render.image_settings.media_type = "IMAGE"
+    scene.render.image_settings.file_format = "OPEN_EXR"
     scene.render.filepath = "//out/frame_####"
     bpy.ops.wm.save_as_mainfile(filepath=blend_path)
     return {}

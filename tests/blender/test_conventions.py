@@ -15,9 +15,9 @@ def threads_from_blender(cube_path):
     scene = empty_scene(8, 8)
     import_volume(cube_path)
     found = {"has_own_setting": "threads" in scene.cellcast.bl_rna.properties}
-    scene.render.threads_mode = 'AUTO'
+    scene.render.threads_mode = "AUTO"
     found["auto"] = scene_snapshot().options["threads"]
-    scene.render.threads_mode, scene.render.threads = 'FIXED', 3
+    scene.render.threads_mode, scene.render.threads = "FIXED", 3
     found["fixed"] = scene_snapshot().options["threads"]
     return found
 
@@ -42,23 +42,32 @@ def surface_panels(cube_path):
     found = {"startup_engine_name": addon_module("ops.surface_composite").engine_name(scene)}
     scene.render.engine = ENGINE
     volume = import_volume(cube_path)
-    panels = {"slots": "CELLCAST_PT_material_slots", "surface": "CELLCAST_PT_material_surface",
-              "light": "DATA_PT_EEVEE_light", "light_context": "DATA_PT_context_light", "spot": "DATA_PT_spot",
-              "world": "EEVEE_WORLD_PT_surface", "world_context": "WORLD_PT_context_world",
-              "light_shadow": "DATA_PT_EEVEE_light_shadow"}
+    panels = {
+        "slots": "CELLCAST_PT_material_slots",
+        "surface": "CELLCAST_PT_material_surface",
+        "light": "DATA_PT_EEVEE_light",
+        "light_context": "DATA_PT_context_light",
+        "spot": "DATA_PT_spot",
+        "world": "EEVEE_WORLD_PT_surface",
+        "world_context": "WORLD_PT_context_world",
+        "light_shadow": "DATA_PT_EEVEE_light_shadow",
+    }
 
     def polls(obj):
-        light_data = obj.data if obj.type == 'LIGHT' else None
+        light_data = obj.data if obj.type == "LIGHT" else None
         with bpy.context.temp_override(object=obj, material=obj.active_material, light=light_data, world=scene.world):
-            return {key: bool(getattr(bpy.types, name).poll(bpy.context)) for key, name in panels.items()
-                    if hasattr(bpy.types, name)}
+            return {
+                key: bool(getattr(bpy.types, name).poll(bpy.context))
+                for key, name in panels.items()
+                if hasattr(bpy.types, name)
+            }
 
     found["cube"] = polls(cube)
     found["volume"] = polls(volume)
-    light.data.type = 'SPOT'
+    light.data.type = "SPOT"
     found["light"] = polls(light)
     found["surfaces_panel_before"] = bpy.types.CELLCAST_PT_surfaces.poll(bpy.context)
-    bpy.ops.cellcast.composite_surfaces(engine='EEVEE')
+    bpy.ops.cellcast.composite_surfaces(engine="EEVEE")
     found["surfaces_panel_after"] = bpy.types.CELLCAST_PT_surfaces.poll(bpy.context)
     found["eevee_name"] = addon_module("ops.surface_composite").engine_name(scene.cellcast.surface_scene)
     return found
@@ -123,8 +132,9 @@ def import_into_startup(path, blend_path):
 
 
 def _printed_warnings(blender, tmp_path):
-    done = blender.session(import_into_startup, path=write_cube(tmp_path / "cube.vtu"),
-                           blend_path=str(tmp_path / "scene.blend"))
+    done = blender.session(
+        import_into_startup, path=write_cube(tmp_path / "cube.vtu"), blend_path=str(tmp_path / "scene.blend")
+    )
     assert done.returncode == 0, done.stderr[-3000:]
     assert '"filepath": "//cube.vtu"' in done.stdout, done.stdout[-2000:]
     return [line for line in (done.stdout + done.stderr).splitlines() if "warning" in line.lower()]

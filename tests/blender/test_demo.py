@@ -19,7 +19,7 @@ def demo_and_presets():
 
     alpha_before = [ramp.evaluate(t / 4)[3] for t in range(5)]
     curve_before = opacity()
-    bpy.ops.cellcast.transfer_function_preset(preset='MAGMA')
+    bpy.ops.cellcast.transfer_function_preset(preset="MAGMA")
     magma = [list(ramp.evaluate(t / 4)) for t in range(5)]
     bpy.ops.cellcast.transfer_function_invert()
     inverted = [list(ramp.evaluate(t / 4)) for t in range(5)]

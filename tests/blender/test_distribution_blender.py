@@ -35,15 +35,29 @@ class DebianBlender(BlenderLine):
         return [str(CHROOT), *flags, self.suite, *command]
 
     def command(self, runner_args, env):
-        blender = ["blender", "-b", "--python-use-system-env", "--python-exit-code", "1",
-                   "--python", str(RUNNER), "--", *runner_args]
+        blender = [
+            "blender",
+            "-b",
+            "--python-use-system-env",
+            "--python-exit-code",
+            "1",
+            "--python",
+            str(RUNNER),
+            "--",
+            *runner_args,
+        ]
         return self.chroot(*blender, env=[f"{name}={value}" for name, value in env.items()]), dict(os.environ)
 
     def extension_command(self, *args):
         """`blender --command extension ARGS` (Blender's extension command line); its output."""
-        done = subprocess.run(self.chroot("blender", "--command", "extension", *args,
-                                          env=[f"BLENDER_USER_RESOURCES={self.user_resources}"]),
-                              capture_output=True, text=True, timeout=300)
+        done = subprocess.run(
+            self.chroot(
+                "blender", "--command", "extension", *args, env=[f"BLENDER_USER_RESOURCES={self.user_resources}"]
+            ),
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
         assert done.returncode == 0, f"{self.line}: extension {args[0]} failed:\n{done.stdout}\n{done.stderr}"
         return done.stdout + done.stderr
 
@@ -53,16 +67,19 @@ def skip_unless_made(suite):
         pytest.skip(f"Debian's Blender ({suite}) runs in a chroot: needs root")
     done = subprocess.run([str(CHROOT), suite, "true"], capture_output=True, text=True)
     if done.returncode == 2:  # the root is not made: the script says where and how
-        pytest.skip(f"Blender {DISTRIBUTION_BLENDERS[suite][0]}: {done.stderr.strip()} (it needs root, debootstrap "
-                    f"and Debian's archive within reach)")
+        pytest.skip(
+            f"Blender {DISTRIBUTION_BLENDERS[suite][0]}: {done.stderr.strip()} (it needs root, debootstrap "
+            f"and Debian's archive within reach)"
+        )
     assert done.returncode == 0, done.stderr
 
 
 @pytest.fixture(scope="module", params=DISTRIBUTION_BLENDERS, ids=lambda suite: f"debian-{suite}")
 def debian_blender(request, extension_zip, tmp_path_factory):
     skip_unless_made(request.param)
-    blender = DebianBlender(request.param, tmp_path_factory.mktemp(f"debian-{request.param}-user"),
-                            tmp_path_factory.getbasetemp())
+    blender = DebianBlender(
+        request.param, tmp_path_factory.mktemp(f"debian-{request.param}-user"), tmp_path_factory.getbasetemp()
+    )
     # As the manual (docs/MANUAL.md) tells users.
     blender.install_output = blender.extension_command("install-file", "-r", "user_default", "-e", str(extension_zip))
     return blender
@@ -75,8 +92,11 @@ def versions():
     import bpy
     import numpy
 
-    return {"version": bpy.app.version_string, "python": f"{sys.version_info.major}.{sys.version_info.minor}",
-            "numpy": numpy.__file__}
+    return {
+        "version": bpy.app.version_string,
+        "python": f"{sys.version_info.major}.{sys.version_info.minor}",
+        "numpy": numpy.__file__,
+    }
 
 
 def test_installs_on_the_systems_python_and_numpy(debian_blender, extension_zip):
@@ -106,11 +126,20 @@ HDF5_CLASH = {"trixie"}
 
 
 def suites_marking_the_clash():
-    return [pytest.param(suite, marks=[pytest.mark.xfail(strict=True, reason="the system's libhdf5 is loaded")]
-                         if suite in HDF5_CLASH else []) for suite in DISTRIBUTION_BLENDERS]
+    return [
+        pytest.param(
+            suite,
+            marks=[pytest.mark.xfail(strict=True, reason="the system's libhdf5 is loaded")]
+            if suite in HDF5_CLASH
+            else [],
+        )
+        for suite in DISTRIBUTION_BLENDERS
+    ]
 
 
-@pytest.mark.parametrize("debian_blender", suites_marking_the_clash(), indirect=True, ids=lambda suite: f"debian-{suite}")
+@pytest.mark.parametrize(
+    "debian_blender", suites_marking_the_clash(), indirect=True, ids=lambda suite: f"debian-{suite}"
+)
 def test_bundled_h5py_for_its_python(debian_blender, tmp_path):
     found = debian_blender.run(hdf5_round_trip, path=str(tmp_path / "x.h5"))
     assert "/extensions/" in found["h5py"], f"the zip's h5py: {found['h5py']}"
@@ -128,7 +157,13 @@ def import_volume(path):
     return {"fields": sorted(f.name for f in bpy.context.object.cellcast.fields)}
 
 
-@pytest.mark.parametrize("kind, fields", [("CGNS", ["f"]), ("MED", ["pressure", "temperature", "velocity_magnitude", "velocity_x", "velocity_y", "velocity_z"])])
+@pytest.mark.parametrize(
+    "kind, fields",
+    [
+        ("CGNS", ["f"]),
+        ("MED", ["pressure", "temperature", "velocity_magnitude", "velocity_x", "velocity_y", "velocity_z"]),
+    ],
+)
 def test_hdf5_formats_import_or_say_why_they_cannot(debian_blender, tmp_path, kind, fields):
     """Where the bundled h5py loads, CGNS (our reader) and MED (meshio's) files import; where it
     cannot (HDF5_CLASH), the import is an error naming the file and the reason, not a traceback
@@ -144,9 +179,11 @@ def test_hdf5_formats_import_or_say_why_they_cannot(debian_blender, tmp_path, ki
         write_tets(path)
     found = debian_blender.run(import_volume, path=str(path))
     if debian_blender.suite in HDF5_CLASH:
-        assert found["error"].endswith(f"{path}: reading {kind} needs the Python module h5py, which fails to load in "
-                                       f"this Blender (ValueError: Not a datatype (not a datatype)); this Blender has "
-                                       f"another HDF5 library loaded, which the bundled h5py cannot work with"), found
+        assert found["error"].endswith(
+            f"{path}: reading {kind} needs the Python module h5py, which fails to load in "
+            f"this Blender (ValueError: Not a datatype (not a datatype)); this Blender has "
+            f"another HDF5 library loaded, which the bundled h5py cannot work with"
+        ), found
     else:
         assert found == {"fields": fields}
 
@@ -155,8 +192,15 @@ def test_f12_matches_the_closed_form(debian_blender, tmp_path):
     # test_render.py's constant cube, [-1, 1]^3 under an orthographic camera looking down -Z:
     # a chord of 2, so alpha = 1 - exp(-opacity * density * 2) = 1 - exp(-0.8) = 0.5507, and
     # the colour (premultiplied white) equals it.
-    done = debian_blender.run(render_cube, cube_path=write_cube(tmp_path / "cube.vtu"), out_path=str(tmp_path / "cube"),
-                              scale=[1.0, 1.0, 1.0], location=[0.0, 0.0, 0.0], opacity=OPACITY, density=DENSITY)
+    done = debian_blender.run(
+        render_cube,
+        cube_path=write_cube(tmp_path / "cube.vtu"),
+        out_path=str(tmp_path / "cube"),
+        scale=[1.0, 1.0, 1.0],
+        location=[0.0, 0.0, 0.0],
+        opacity=OPACITY,
+        density=DENSITY,
+    )
     channels = read_channels(done["exr"])
     layer = done["view_layer"]
     expected = 1.0 - math.exp(-OPACITY * DENSITY * 2.0)

@@ -63,49 +63,67 @@ def assert_fills_the_frame(found):
 # 10 m pipe 10 cm thick (a bounding sphere would leave it at the frame's height: under half its
 # width).
 LIFT = 2.5
-MADE = {name: ((x0, y0, z0 + LIFT), (x1, y1, z1 + LIFT), cells) for name, ((x0, y0, z0), (x1, y1, z1), cells) in {
-    "antenna": ((-0.035, -0.002, -0.002), (0.035, 0.002, 0.002), (4, 1, 1)),
-    "cube": ((-0.5, -0.5, -0.5), (0.5, 0.5, 0.5), (2, 2, 2)),
-    "pipe": ((-5.0, -0.05, -0.05), (5.0, 0.05, 0.05), (20, 1, 1)),
-}.items()}
+MADE = {
+    name: ((x0, y0, z0 + LIFT), (x1, y1, z1 + LIFT), cells)
+    for name, ((x0, y0, z0), (x1, y1, z1), cells) in {
+        "antenna": ((-0.035, -0.002, -0.002), (0.035, 0.002, 0.002), (4, 1, 1)),
+        "cube": ((-0.5, -0.5, -0.5), (0.5, 0.5, 0.5), (2, 2, 2)),
+        "pipe": ((-5.0, -0.05, -0.05), (5.0, 0.05, 0.05), (20, 1, 1)),
+    }.items()
+}
 
 
 @pytest.mark.parametrize("name", MADE)
 def test_a_made_volume_fills_the_startup_cameras_frame(blender, tmp_path, name):
     low, high, cells = MADE[name]
     path = write_box(tmp_path / f"{name}.vtu", low, high, cells)
-    assert_fills_the_frame(blender.run(import_and_render, volume_path=path, out_path=str(tmp_path / name),
-                                       startup=True))
+    assert_fills_the_frame(
+        blender.run(import_and_render, volume_path=path, out_path=str(tmp_path / name), startup=True)
+    )
 
 
-@pytest.mark.parametrize("dataset", ["real/fire_ug.vtu", "paper/bluntfinxyz.bin", "paper/combxyz.bin",
-                                     "paper/postxyz.bin", "paper/spx.vtk"])
+@pytest.mark.parametrize(
+    "dataset", ["real/fire_ug.vtu", "paper/bluntfinxyz.bin", "paper/combxyz.bin", "paper/postxyz.bin", "paper/spx.vtk"]
+)
 def test_a_dataset_fills_the_startup_cameras_frame(blender, tmp_path, dataset):
     path = str(data_file(dataset))
-    assert_fills_the_frame(blender.run(import_and_render, volume_path=path, out_path=str(tmp_path / "f12"),
-                                       startup=True))
+    assert_fills_the_frame(
+        blender.run(import_and_render, volume_path=path, out_path=str(tmp_path / "f12"), startup=True)
+    )
 
 
 def test_the_option_leaves_the_camera_alone(blender, tmp_path):
-    found = blender.run(import_and_render, volume_path=str(data_file("real/fire_ug.vtu")),
-                        out_path=str(tmp_path / "f12"), startup=True, frame_camera=False)
+    found = blender.run(
+        import_and_render,
+        volume_path=str(data_file("real/fire_ug.vtu")),
+        out_path=str(tmp_path / "f12"),
+        startup=True,
+        frame_camera=False,
+    )
     assert found["camera"] and not found["moved"]
     assert volume_extent(found["exr"])[1], "the startup camera does not see the room fire whole"
 
 
 def test_import_adds_a_camera_framing_the_volume(blender, tmp_path):
     pipe = write_box(tmp_path / "pipe.vtu", *MADE["pipe"])
-    assert blender.run(import_and_render, volume_path=pipe, out_path=str(tmp_path / "none"), startup=False,
-                       frame_camera=False) == {"camera": False}
-    assert_fills_the_frame(blender.run(import_and_render, volume_path=pipe, out_path=str(tmp_path / "f12"),
-                                       startup=False))
+    assert blender.run(
+        import_and_render, volume_path=pipe, out_path=str(tmp_path / "none"), startup=False, frame_camera=False
+    ) == {"camera": False}
+    assert_fills_the_frame(
+        blender.run(import_and_render, volume_path=pipe, out_path=str(tmp_path / "f12"), startup=False)
+    )
 
 
 def test_an_orthographic_camera_is_scaled_to_the_volume(blender, tmp_path):
     # Looking down -Z from above with a 100-unit-wide view: the 10 m pipe spans 10 % of it.
     pipe = write_box(tmp_path / "pipe.vtu", *MADE["pipe"])
-    found = blender.run(import_and_render, volume_path=pipe, out_path=str(tmp_path / "f12"), startup=False,
-                        camera=((30.0, 20.0, 10.0), (0.0, 0.0, 0.0), 100.0))
+    found = blender.run(
+        import_and_render,
+        volume_path=pipe,
+        out_path=str(tmp_path / "f12"),
+        startup=False,
+        camera=((30.0, 20.0, 10.0), (0.0, 0.0, 0.0), 100.0),
+    )
     width, _ = assert_fills_the_frame(found)
     assert 0.8 <= width <= 0.9, "the pipe's length fills FILL (85 %) of the width"
 
@@ -115,8 +133,13 @@ def test_a_camera_that_shows_the_volume_well_stays(blender, tmp_path):
     # 2 / (2 * 6 * tan) of the height with tan = 18 / 50 * 1080 / 1920 (50 mm lens, 36 mm
     # sensor across): 82 %, inside the frame, so the camera stays.
     cube = write_cube(tmp_path / "cube.vtu")
-    found = blender.run(import_and_render, volume_path=cube, out_path=str(tmp_path / "f12"), startup=False,
-                        camera=((0.0, -7.0, 0.0), (np.pi / 2, 0.0, 0.0), None))
+    found = blender.run(
+        import_and_render,
+        volume_path=cube,
+        out_path=str(tmp_path / "f12"),
+        startup=False,
+        camera=((0.0, -7.0, 0.0), (np.pi / 2, 0.0, 0.0), None),
+    )
     assert found["camera"] and not found["moved"]
     spans, cut_off = volume_extent(found["exr"])
     assert not cut_off and abs(spans[1] - 2 / (2 * 6 * 18 / 50 * 1080 / 1920)) < 0.03, spans
@@ -128,9 +151,11 @@ def test_the_blocks_of_a_multiblock_are_framed_together(blender, tmp_path):
     for name, x in (("left", -3.0), ("right", 2.0)):
         write_box(tmp_path / f"{name}.vtu", (x, -0.5, -0.5), (x + 1.0, 0.5, 0.5))
     vtm = tmp_path / "blocks.vtm"
-    vtm.write_text('<?xml version="1.0"?>\n<VTKFile type="vtkMultiBlockDataSet" version="1.0">\n'
-                   '  <vtkMultiBlockDataSet>\n    <DataSet index="0" name="left" file="left.vtu"/>\n'
-                   '    <DataSet index="1" name="right" file="right.vtu"/>\n  </vtkMultiBlockDataSet>\n</VTKFile>\n')
+    vtm.write_text(
+        '<?xml version="1.0"?>\n<VTKFile type="vtkMultiBlockDataSet" version="1.0">\n'
+        '  <vtkMultiBlockDataSet>\n    <DataSet index="0" name="left" file="left.vtu"/>\n'
+        '    <DataSet index="1" name="right" file="right.vtu"/>\n  </vtkMultiBlockDataSet>\n</VTKFile>\n'
+    )
     found = blender.run(import_and_render, volume_path=str(vtm), out_path=str(tmp_path / "f12"), startup=False)
     assert_fills_the_frame(found)
     seen = read_channels(found["exr"])["ViewLayer.Depth.Z"] < MISS_DEPTH

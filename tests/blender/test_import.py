@@ -62,9 +62,15 @@ def test_imports_each_format_with_its_fields(blender, tmp_path):
     tets = found[files["tets_vtu"]]
     # A 2x2x2 grid: the boundary is 6 sides x 4 quads x 2 triangles; vertices all but the centre.
     assert tets["faces"] == 48 and tets["vertices"] == 26
-    assert tets["fields"] == {"temperature": "POINT", "velocity_magnitude": "POINT", "velocity_x": "POINT",
-                              "velocity_y": "POINT", "velocity_z": "POINT", "pressure": "CELL"}
-    assert tets["field"] == "temperature" and tets["association"] == 'POINT'
+    assert tets["fields"] == {
+        "temperature": "POINT",
+        "velocity_magnitude": "POINT",
+        "velocity_x": "POINT",
+        "velocity_y": "POINT",
+        "velocity_z": "POINT",
+        "pressure": "CELL",
+    }
+    assert tets["field"] == "temperature" and tets["association"] == "POINT"
     assert tets["range"] == pytest.approx([-10.0, 10.0])
     assert tets["filepath"] == files["tets_vtu"], "an unsaved .blend keeps absolute paths"
     for key in ("hex_vtk", "hex_inp"):
@@ -159,19 +165,22 @@ def readme_walkthrough(path, out_path):
     size = max((c - centre).length for c in corners)
     location = centre + Vector((1.0, -1.2, 0.8)).normalized() * 3.0 * size
     camera = add_camera(scene, location=location, lens=35.0)
-    camera.rotation_euler = (centre - location).to_track_quat('-Z', 'Y').to_euler()
+    camera.rotation_euler = (centre - location).to_track_quat("-Z", "Y").to_euler()
     obj.cellcast.field = "t"
-    bpy.ops.cellcast.transfer_function_preset(preset='INFERNO')
+    bpy.ops.cellcast.transfer_function_preset(preset="INFERNO")
     enable_passes(scene)
-    return {"exr": write_multilayer_exr(scene, out_path), "association": obj.cellcast.field_association,
-            "range": [obj.cellcast.range_min, obj.cellcast.range_max]}
+    return {
+        "exr": write_multilayer_exr(scene, out_path),
+        "association": obj.cellcast.field_association,
+        "range": [obj.cellcast.range_min, obj.cellcast.range_max],
+    }
 
 
 @pytest.mark.skipif(not FIRE.is_file(), reason=f"{FIRE} is absent")
 def test_readme_walkthrough_on_the_fire_simulation(blender, tmp_path):
     """Import fire_ug.vtu, pick the temperature `t`, apply a preset, render with passes."""
     done = blender.run(readme_walkthrough, path=str(FIRE), out_path=str(tmp_path / "fire"))
-    assert done["association"] == 'POINT' and done["range"][1] > done["range"][0]
+    assert done["association"] == "POINT" and done["range"][1] > done["range"][0]
     channels = read_channels(done["exr"])
     alpha = channels["ViewLayer.Combined.A"]
     assert (alpha > 0.05).mean() > 0.1, "the fire's volume covers part of the frame"
@@ -188,8 +197,12 @@ SIZE, DENSITY = 16, 0.5  # an orthographic view 4 units wide from above; a const
 def write_box(path, n, half, fields=("density",)):
     """The box [-half, half]^3 of n^3 hexahedra by meshio, point fields `fields` (all 1)."""
     points = grid_points(n, -half, half)
-    meshio.write(str(path), meshio.Mesh(points, [("hexahedron", grid_hexes(n))],
-                                         point_data={name: np.ones(len(points)) for name in fields}))
+    meshio.write(
+        str(path),
+        meshio.Mesh(
+            points, [("hexahedron", grid_hexes(n))], point_data={name: np.ones(len(points)) for name in fields}
+        ),
+    )
     return str(path)
 
 
@@ -206,15 +219,25 @@ def render_frames(path, out_path, frames, **options):
     from above, a constant medium of extinction DENSITY; render each frame to an EXR (or its
     error): what the object stores and each frame's EXR."""
     import bpy
-    from scene_helpers import add_camera, constant_transfer_function, empty_scene, import_volume, render_error, \
-        write_multilayer_exr
+    from scene_helpers import (
+        add_camera,
+        constant_transfer_function,
+        empty_scene,
+        import_volume,
+        render_error,
+        write_multilayer_exr,
+    )
 
     scene = empty_scene(SIZE, SIZE)
     add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
     obj = import_volume(path, **options)
     constant_transfer_function(obj, 1.0, DENSITY)
-    found = {"filepath": obj.cellcast.filepath, "cells": sum(c.count for c in obj.cellcast.cell_counts),
-             "exr": {}, "errors": {}}
+    found = {
+        "filepath": obj.cellcast.filepath,
+        "cells": sum(c.count for c in obj.cellcast.cell_counts),
+        "exr": {},
+        "errors": {},
+    }
     for frame in frames:
         scene.frame_set(frame)
         error = render_error(scene)
@@ -249,17 +272,19 @@ def test_a_sequence_whose_frame_differs_from_the_first_is_reported(blender, tmp_
     alone = blender.run(render_frames, path=first, out_path=str(tmp_path / "alone"), frames=[2])
     assert alone["filepath"] == first and not alone["errors"], alone
     assert np.abs(read_channels(alone["exr"]["2"])["ViewLayer.Combined.A"] - box_alpha(0.5)).max() < 1e-4
-    chosen = blender.run(render_frames, path=first, out_path=str(tmp_path / "chosen"), frames=[1, 2],
-                         use_sequence=True)
+    chosen = blender.run(render_frames, path=first, out_path=str(tmp_path / "chosen"), frames=[1, 2], use_sequence=True)
     assert chosen["filepath"] == str(tmp_path / "flow_####.vtu"), chosen
     assert np.abs(read_channels(chosen["exr"]["1"])["ViewLayer.Combined.A"] - box_alpha(0.5)).max() < 1e-4
     assert list(chosen["errors"]) == ["2"], chosen
     message = chosen["errors"]["2"]
-    assert (f"frame 2's file {tmp_path / 'flow_0002.vtu'} differs from the sequence's first file flow_0001.vtu: "
-            f"27 cells, not 8; point fields density, pressure, not density") in message, message
+    assert (
+        f"frame 2's file {tmp_path / 'flow_0002.vtu'} differs from the sequence's first file flow_0001.vtu: "
+        f"27 cells, not 8; point fields density, pressure, not density"
+    ) in message, message
 
 
 # --- a mesh without fields ------------------------------------------------------------------
+
 
 def render_uniform(path, out_path):
     """(In Blender) A .vtu without fields imported at the default transfer function (viridis,
@@ -271,9 +296,13 @@ def render_uniform(path, out_path):
     add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
     obj = import_volume(path, legend=True)
     settings = obj.cellcast
-    settings.density_mode, settings.density = 'ABSOLUTE', DENSITY
-    return {"exr": write_multilayer_exr(scene, out_path), "top": list(settings.color_ramp.evaluate(1.0)),
-            "fields": len(settings.fields), "field": settings.field}
+    settings.density_mode, settings.density = "ABSOLUTE", DENSITY
+    return {
+        "exr": write_multilayer_exr(scene, out_path),
+        "top": list(settings.color_ramp.evaluate(1.0)),
+        "fields": len(settings.fields),
+        "field": settings.field,
+    }
 
 
 def test_a_mesh_without_fields_renders_as_a_uniform_medium(blender, tmp_path):

@@ -28,8 +28,35 @@ OPACITY, DENSITY = 1.0, 0.5  # a constant medium: alpha = 1 - exp(-opacity * den
 # Formats whose writer keeps the point field "density" = x + 1; of the others, those whose
 # files come with no field at all (meshio's writers drop point data), the rest with only
 # their own tags (medit:ref, su2:tag...), which render as well through a constant medium.
-KEEPS_FIELD = {".vtu", ".vtk", ".vts", ".vtr", ".vti", ".pvtu", ".pvts", ".pvtr", ".pvti", ".dat", ".tec", ".xyz", ".x", ".g", ".grd", ".bin", ".q", ".off", ".cgns", ".e", ".exo",
-               ".ex2", ".gen", ".med", ".xdmf", ".xmf", ".h5m"}
+KEEPS_FIELD = {
+    ".vtu",
+    ".vtk",
+    ".vts",
+    ".vtr",
+    ".vti",
+    ".pvtu",
+    ".pvts",
+    ".pvtr",
+    ".pvti",
+    ".dat",
+    ".tec",
+    ".xyz",
+    ".x",
+    ".g",
+    ".grd",
+    ".bin",
+    ".q",
+    ".off",
+    ".cgns",
+    ".e",
+    ".exo",
+    ".ex2",
+    ".gen",
+    ".med",
+    ".xdmf",
+    ".xmf",
+    ".h5m",
+}
 NO_FIELD = {".msh", ".inp", ".bdf", ".fem", ".nas"}
 
 
@@ -49,8 +76,9 @@ def _plot3d(grid_path, solution_path):
     Path(grid_path).write_bytes(header + points.T.astype(">f4").tobytes())
     n = len(points)
     q = np.vstack([points[:, 0] + 1.0, np.zeros((3, n)), np.ones(n)])
-    Path(solution_path).write_bytes(header + np.array([0.5, 0.0, 1e6, 0.0], dtype=">f4").tobytes()
-                                    + q.astype(">f4").tobytes())
+    Path(solution_path).write_bytes(
+        header + np.array([0.5, 0.0, 1e6, 0.0], dtype=">f4").tobytes() + q.astype(">f4").tobytes()
+    )
 
 
 def _silva_off(path):
@@ -63,13 +91,21 @@ def _silva_off(path):
     return str(path)
 
 
-def write_exodus_cube(path, file_format, field_name="level", values=lambda points, t: np.full(len(points), 1.0 + t),
-                      times=(0.0, 0.5, 1.0)):
+def write_exodus_cube(
+    path, file_format, field_name="level", values=lambda points, t: np.full(len(points), 1.0 + t), times=(0.0, 0.5, 1.0)
+):
     """The cube of `_cube` as an Exodus II file (one HEX8 block) by netCDF4 in `file_format`,
     nodal variable `field_name` = values(points, t) at each of `times`."""
     points = grid_points(2)
-    return write_exodus(path, points, [(1, "HEX8", grid_hexes(2))], file_format=file_format, times=times,
-                        nodal={field_name: lambda t: values(points, t)}, title="cube")
+    return write_exodus(
+        path,
+        points,
+        [(1, "HEX8", grid_hexes(2))],
+        file_format=file_format,
+        times=times,
+        nodal={field_name: lambda t: values(points, t)},
+        title="cube",
+    )
 
 
 def format_files(folder):
@@ -97,6 +133,7 @@ def format_files(folder):
     files[".pvd"] = (write_time_series(folder, times=[0.0], parts=2, n=2), 8, 27, "f")
     files[".vtm"] = (write_multiblock(folder / "assembly.vtm", n=2), 16, 54, "f")
     from fixtures.cgns_files import base_node, cgns_file, section, solution, unstructured_zone
+
     points, hexes = grid_points(2), grid_hexes(2)
     with cgns_file(folder / "cube.cgns") as root:
         zone = unstructured_zone(base_node(root), "Cube", points, len(hexes))
@@ -104,8 +141,9 @@ def format_files(folder):
         solution(zone, "FlowSolution", None, {"density": points[:, 0] + 1.0})
     files[".cgns"] = (str(folder / "cube.cgns"), 8, 27, "density")
     for suffix in (".e", ".exo", ".ex2", ".gen"):
-        path = write_exodus_cube(folder / f"cube{suffix}", "NETCDF3_64BIT_OFFSET", "density",
-                                 lambda p, t: p[:, 0] + 1.0, times=[0.0])
+        path = write_exodus_cube(
+            folder / f"cube{suffix}", "NETCDF3_64BIT_OFFSET", "density", lambda p, t: p[:, 0] + 1.0, times=[0.0]
+        )
         files[suffix] = (path, 8, 27, "density")
     return files
 
@@ -122,13 +160,17 @@ def import_and_render_each(cases, out_dir):
     for suffix, (path, field) in cases.items():
         scene = empty_scene(SIZE, SIZE)
         add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
-        bpy.ops.cellcast.import_volume(filepath=path, frame_camera=False, vtm_blocks='MERGED')
+        bpy.ops.cellcast.import_volume(filepath=path, frame_camera=False, vtm_blocks="MERGED")
         obj = bpy.context.object
         settings = obj.cellcast
         settings.show_legend = False
         fields = {f.name: list(f.value_range) for f in settings.fields}
-        result = {"points": settings.point_count, "cells": sum(c.count for c in settings.cell_counts),
-                  "fields": fields, "objects": len(bpy.data.objects) - 1}
+        result = {
+            "points": settings.point_count,
+            "cells": sum(c.count for c in settings.cell_counts),
+            "fields": fields,
+            "objects": len(bpy.data.objects) - 1,
+        }
         chosen = field if field in fields else next(iter(fields), None)
         if chosen:
             settings.field = chosen
@@ -148,8 +190,11 @@ def _inside(ortho_scale=4.0, size=SIZE, half=1.0):
 def test_every_format_of_the_dialog_imports_and_renders(blender, tmp_path):
     files = format_files(tmp_path)
     assert set(files) == {s for entry in FORMATS for s in entry.suffixes}, "a format of the dialog is not tested"
-    found = blender.run(import_and_render_each, cases={s: (path, field) for s, (path, _, _, field) in files.items()},
-                        out_dir=str(tmp_path))
+    found = blender.run(
+        import_and_render_each,
+        cases={s: (path, field) for s, (path, _, _, field) in files.items()},
+        out_dir=str(tmp_path),
+    )
     thickness = {suffix: 2.0 for suffix in files}
     thickness[".vtm"] = 4.0  # the multiblock's second cube lies on the first, along the view
     for suffix, (path, cells, points, field) in files.items():
@@ -171,8 +216,9 @@ def test_every_format_of_the_dialog_imports_and_renders(blender, tmp_path):
 def test_a_genesis_g_file_imports_as_exodus_beside_a_plot3d_g(blender, tmp_path):
     """`.g` is Genesis' suffix and PLOT3D's grid suffix: the netCDF one goes to the Exodus
     reader, the other to PLOT3D's; both are the cube with density x + 1 and render so."""
-    genesis = write_exodus_cube(tmp_path / "mesh.g", "NETCDF3_CLASSIC", "density", lambda p, t: p[:, 0] + 1.0,
-                                times=[0.0])
+    genesis = write_exodus_cube(
+        tmp_path / "mesh.g", "NETCDF3_CLASSIC", "density", lambda p, t: p[:, 0] + 1.0, times=[0.0]
+    )
     _plot3d(tmp_path / "grid.g", tmp_path / "grid.q")
     cases = {"genesis.g": (genesis, "density"), "plot3d.g": (str(tmp_path / "grid.g"), "density")}
     found = blender.run(import_and_render_each, cases=cases, out_dir=str(tmp_path))
@@ -207,9 +253,11 @@ def issue_16_files(folder):
     blank = Path(write_vtk_cube(folder / "blank_line.vtk"))
     lines = blank.read_bytes().split(b"\n")
     blank.write_bytes(b"\n".join(lines[:2] + [b""] + lines[2:]))
-    return {"string array": (write_vtk_cube(folder / "strings.vtu", strings), "density"),
-            "bit array": (write_vtk_cube(folder / "bits.vtu", bits), "density"),
-            "blank line": (str(blank), "density")}
+    return {
+        "string array": (write_vtk_cube(folder / "strings.vtu", strings), "density"),
+        "bit array": (write_vtk_cube(folder / "bits.vtu", bits), "density"),
+        "blank line": (str(blank), "density"),
+    }
 
 
 def test_the_vtk_files_the_first_reader_refused_import_and_render(blender, tmp_path):
@@ -233,12 +281,12 @@ def show_level(settings):
     ramp_alpha_only(settings)
     while len(ramp.elements) > 2:
         ramp.elements.remove(ramp.elements[-1])
-    ramp.interpolation = 'LINEAR'
+    ramp.interpolation = "LINEAR"
     ramp.elements[0].position, ramp.elements[0].color = 0.0, (1.0, 1.0, 1.0, 0.0)
     ramp.elements[-1].position, ramp.elements[-1].color = 1.0, (1.0, 1.0, 1.0, 1.0)
     settings.use_auto_range = False
     settings.range_min, settings.range_max = 0.0, 4.0
-    settings.density_mode = 'ABSOLUTE'
+    settings.density_mode = "ABSOLUTE"
     settings.density = DENSITY
 
 
@@ -253,17 +301,18 @@ def time_series_frames(pvd, out_dir):
     through a ramp from transparent to opaque over [0, 4]; frames 1, 2 and 9 rendered (9 is
     past the last step); the automatic range of "f" over the whole sequence and of one frame;
     imported again by its time values: the frame range and the step of frames 0 to 7."""
-    import bpy
-    from scene_helpers import add_camera, addon_module, empty_scene, import_volume, scene_snapshot, \
-        write_multilayer_exr
+    from scene_helpers import add_camera, addon_module, empty_scene, import_volume, scene_snapshot, write_multilayer_exr
 
     scene = empty_scene(SIZE, SIZE)
     scene.frame_start, scene.frame_end = 1, 250
     add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
     obj = import_volume(pvd)
     settings = obj.cellcast
-    result = {"frame_offset": settings.frame_offset, "filepath": settings.filepath,
-              "frame_range": [scene.frame_start, scene.frame_end]}
+    result = {
+        "frame_offset": settings.frame_offset,
+        "filepath": settings.filepath,
+        "frame_range": [scene.frame_start, scene.frame_end],
+    }
     settings.field = "f"
     result["shown_range"] = [settings.range_min, settings.range_max]  # the panel's Minimum and Maximum
     settings.show_legend = True
@@ -281,8 +330,10 @@ def time_series_frames(pvd, out_dir):
     # By their time values, 4 frames per unit of time.
     timed = import_volume(pvd, frames_per_time_unit=4.0)
     frame_read = addon_module("export.volume_meshes").frame_read
-    result["timed"] = {"frame_range": [scene.frame_start, scene.frame_end],
-                       "steps": [frame_read(timed, frame).step for frame in range(0, 8)]}
+    result["timed"] = {
+        "frame_range": [scene.frame_start, scene.frame_end],
+        "steps": [frame_read(timed, frame).step for frame in range(0, 8)],
+    }
     return result
 
 
@@ -314,14 +365,24 @@ def vtm_blocks_as_objects(vtm, cube):
 
     empty_scene(SIZE, SIZE)
     bpy.ops.cellcast.import_volume(filepath=vtm, frame_camera=False)
-    found = {"objects": {obj.name: {"block": obj.cellcast.block, "cells": sum(c.count for c in obj.cellcast.cell_counts),
-                                    "field": obj.cellcast.field}
-                         for obj in bpy.data.objects if obj.cellcast.is_volume}}
+    found = {
+        "objects": {
+            obj.name: {
+                "block": obj.cellcast.block,
+                "cells": sum(c.count for c in obj.cellcast.cell_counts),
+                "field": obj.cellcast.field,
+            }
+            for obj in bpy.data.objects
+            if obj.cellcast.is_volume
+        }
+    }
 
     def shared():
         """{object: [its transfer function's name, the range its render maps]}"""
-        return {v.name: [bpy.data.objects[v.name].cellcast.transfer_function.name, list(v.legend.value_range)]
-                for v in scene_snapshot().volumes}
+        return {
+            v.name: [bpy.data.objects[v.name].cellcast.transfer_function.name, list(v.legend.value_range)]
+            for v in scene_snapshot().volumes
+        }
 
     found["blocks"] = shared()
     bpy.ops.cellcast.import_volume(filepath=cube, frame_camera=False)  # another object showing f
@@ -363,19 +424,24 @@ def vtm_with_surfaces(vtm, out_dir):
     from scene_helpers import add_camera, constant_transfer_function, empty_scene, printed_by, write_multilayer_exr
 
     found = {}
-    for mode in ('OBJECTS', 'MERGED'):
+    for mode in ("OBJECTS", "MERGED"):
         scene = empty_scene(SIZE, SIZE)
         add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
-        error, printed = printed_by(lambda: bpy.ops.cellcast.import_volume(filepath=vtm, frame_camera=False,
-                                                                            vtm_blocks=mode))
+        error, printed = printed_by(
+            lambda: bpy.ops.cellcast.import_volume(filepath=vtm, frame_camera=False, vtm_blocks=mode)
+        )
         volumes = [obj for obj in bpy.data.objects if obj.cellcast.is_volume]
         for obj in volumes:
             obj.cellcast.show_legend = False
             constant_transfer_function(obj, OPACITY, DENSITY)
-        found[mode] = {"error": error, "printed": printed,
-                       "objects": {obj.name: [obj.cellcast.block, sum(c.count for c in obj.cellcast.cell_counts)]
-                                   for obj in volumes},
-                       "exr": write_multilayer_exr(scene, str(Path(out_dir) / mode))}
+        found[mode] = {
+            "error": error,
+            "printed": printed,
+            "objects": {
+                obj.name: [obj.cellcast.block, sum(c.count for c in obj.cellcast.cell_counts)] for obj in volumes
+            },
+            "exr": write_multilayer_exr(scene, str(Path(out_dir) / mode)),
+        }
     return found
 
 
@@ -386,16 +452,19 @@ def test_a_vtm_with_surface_blocks_imports_its_volume_block(blender, tmp_path):
     cube's: alpha = 1 - exp(-0.5 * 2) over it."""
     from fixtures.paraview_files import write_multiblock_with_surfaces
 
-    found = blender.run(vtm_with_surfaces, vtm=write_multiblock_with_surfaces(tmp_path / "model.vtm"),
-                        out_dir=str(tmp_path))
+    found = blender.run(
+        vtm_with_surfaces, vtm=write_multiblock_with_surfaces(tmp_path / "model.vtm"), out_dir=str(tmp_path)
+    )
     assert found["OBJECTS"]["objects"] == {"model internal": ["internal", 64]}
     assert found["MERGED"]["objects"] == {"model": ["", 64]}
-    for mode in ('OBJECTS', 'MERGED'):
+    for mode in ("OBJECTS", "MERGED"):
         result = found[mode]
         assert result["error"] is None, result
         for block in ("fault", "boundary/wall"):
-            assert f"block '{block}'" in result["printed"] and "has no volume cells; skipped" in result["printed"], \
-                (mode, result["printed"])
+            assert f"block '{block}'" in result["printed"] and "has no volume cells; skipped" in result["printed"], (
+                mode,
+                result["printed"],
+            )
         alpha = read_channels(result["exr"])["ViewLayer.Combined.A"]
         expected = np.where(_inside(), 1.0 - np.exp(-OPACITY * DENSITY * 2.0), 0.0)
         assert np.abs(alpha - expected).max() < 1e-4, (mode, alpha)
@@ -449,8 +518,11 @@ def pack_collections(pvd, vtm, blend_path, pack_dir):
     scene.frame_start, scene.frame_end = 1, 2
     bpy.ops.wm.save_as_mainfile(filepath=blend_path)
     bpy.ops.cellcast.pack_render_farm(directory=pack_dir)
-    return sorted(os.path.relpath(os.path.join(folder, name), pack_dir)
-                  for folder, _, names in os.walk(pack_dir) for name in names)
+    return sorted(
+        os.path.relpath(os.path.join(folder, name), pack_dir)
+        for folder, _, names in os.walk(pack_dir)
+        for name in names
+    )
 
 
 def render_packed_frame(blend_path, frame, out_path):
@@ -472,14 +544,17 @@ def test_pack_for_render_farm_copies_the_pieces(blender, tmp_path):
     project, pack = tmp_path / "project", tmp_path / "pack"
     pvd = write_time_series(project, times=[0.0, 0.5, 1.0], parts=2, n=2)
     vtm = write_multiblock(project / "assembly.vtm", n=2)
-    packed = blender.run(pack_collections, pvd=pvd, vtm=vtm, blend_path=str(project / "scene.blend"),
-                         pack_dir=str(pack))
+    packed = blender.run(
+        pack_collections, pvd=pvd, vtm=vtm, blend_path=str(project / "scene.blend"), pack_dir=str(pack)
+    )
     pieces = [f"run/run_{t:g}_{part}.vtu" for t in (0.0, 0.5, 1.0) for part in (0, 1)]
-    assert packed == sorted(["scene.blend", "run.pvd", *pieces, "assembly.vtm",
-                             *(f"assembly/assembly_{i}.vtu" for i in (0, 1, 4, 5))])
+    assert packed == sorted(
+        ["scene.blend", "run.pvd", *pieces, "assembly.vtm", *(f"assembly/assembly_{i}.vtu" for i in (0, 1, 4, 5))]
+    )
     project.rename(tmp_path / "moved-away")
-    exr = blender.run(render_packed_frame, blend_path=str(pack / "scene.blend"), frame=2,
-                      out_path=str(tmp_path / "packed"))
+    exr = blender.run(
+        render_packed_frame, blend_path=str(pack / "scene.blend"), frame=2, out_path=str(tmp_path / "packed")
+    )
     alpha = read_channels(exr)["ViewLayer.Combined.A"]
     assert np.abs(alpha - level_alpha(1.5)).max() < 1e-3, "frame 2: the step at t = 0.5, from the pack"
 
@@ -487,7 +562,6 @@ def test_pack_for_render_farm_copies_the_pieces(blender, tmp_path):
 def exodus_frames(path, out_dir):
     """(In Blender) An Exodus file of three time steps (field "level" = 1 + t) imported at
     start frame 1, frames 1, 2 and 7 (past the last step) rendered through `show_level`."""
-    import bpy
     from scene_helpers import add_camera, empty_scene, import_volume, write_multilayer_exr
 
     scene = empty_scene(SIZE, SIZE)
@@ -523,8 +597,10 @@ def cgns_base_and_solution(path, out_dir):
     add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
     bpy.ops.cellcast.import_volume(filepath=path, frame_camera=False, cgns_base="Far", cgns_solution="Late")
     settings = bpy.context.object.cellcast
-    found = {"kept": [settings.cgns_base, settings.cgns_solution],
-             "level": list(next(f.value_range for f in settings.fields if f.name == "level"))}
+    found = {
+        "kept": [settings.cgns_base, settings.cgns_solution],
+        "level": list(next(f.value_range for f in settings.fields if f.name == "level")),
+    }
     show_level(settings)
     found["exr"] = write_multilayer_exr(scene, f"{out_dir}/cgns")
     return found

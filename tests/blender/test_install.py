@@ -6,7 +6,6 @@ import subprocess
 import tomllib
 import types
 import zipfile
-from pathlib import Path
 
 import meshio
 import numpy as np
@@ -28,17 +27,26 @@ def test_zip_holds_the_addon_and_its_wheels_only(extension_zip):
 
 
 MANIFEST = tomllib.loads((REPO / "blender_manifest.toml").read_text())
-CORE_TAGS = {"linux-x64": "manylinux_2_28_x86_64", "linux-arm64": "manylinux_2_28_aarch64",
-             "windows-x64": "win_amd64", "macos-arm64": "macosx_11_0_arm64", "macos-x64": "macosx_10_12_x86_64"}
+CORE_TAGS = {
+    "linux-x64": "manylinux_2_28_x86_64",
+    "linux-arm64": "manylinux_2_28_aarch64",
+    "windows-x64": "win_amd64",
+    "macos-arm64": "macosx_11_0_arm64",
+    "macos-x64": "macosx_10_12_x86_64",
+}
 # The readers' wheels: meshio and rich, pure Python, in every zip (rich's pygments,
 # markdown-it-py and mdurl are never loaded by the readers, tests/test_platform_wheels.py, and
 # are left out); h5py, compiled, in each zip for its platform and each Python line
 # (TESTED_PYTHON_LINES: those of the Blender lines and distribution builds the tests run).
 THIRD_PARTY = ["wheels/meshio-5.3.5-py3-none-any.whl", "wheels/rich-15.0.0-py3-none-any.whl"]
 # h5py's platform tag per Blender platform, the same for every Python line but on macOS Intel.
-H5PY_TAGS = {"linux-x64": "manylinux_2_28_x86_64", "linux-arm64": "manylinux_2_28_aarch64",
-             "windows-x64": "win_amd64", "macos-arm64": "macosx_11_0_arm64",
-             "macos-x64": {"3.11": "macosx_10_9_x86_64", "3.13": "macosx_10_13_x86_64", "3.14": "macosx_10_15_x86_64"}}
+H5PY_TAGS = {
+    "linux-x64": "manylinux_2_28_x86_64",
+    "linux-arm64": "manylinux_2_28_aarch64",
+    "windows-x64": "win_amd64",
+    "macos-arm64": "macosx_11_0_arm64",
+    "macos-x64": {"3.11": "macosx_10_9_x86_64", "3.13": "macosx_10_13_x86_64", "3.14": "macosx_10_15_x86_64"},
+}
 
 
 def h5py_wheel(platform, line):
@@ -63,8 +71,8 @@ def test_compiled_wheels_cover_the_python_of_every_tested_blender():
             assert h5py_wheel(platform, line) in listed, f"no h5py for {platform}, Python {line} in the manifest"
     compiled = {w for w in listed if "-none-any" not in w}
     assert compiled == {f"wheels/cellcast_core-0.1.0-cp311-abi3-{tag}.whl" for tag in CORE_TAGS.values()} | {
-        h5py_wheel(platform, line) for platform in CORE_TAGS for line in TESTED_PYTHON_LINES}, \
-        "no compiled wheel for a Python line no tested Blender runs"
+        h5py_wheel(platform, line) for platform in CORE_TAGS for line in TESTED_PYTHON_LINES
+    }, "no compiled wheel for a Python line no tested Blender runs"
 
 
 def test_one_zip_per_platform_with_its_own_core_only(extension_zip):
@@ -84,8 +92,9 @@ def test_one_zip_per_platform_with_its_own_core_only(extension_zip):
         assert manifest["build"]["generated"]["platforms"] == [platform]
         assert sorted(w.removeprefix("./") for w in manifest["build"]["generated"]["wheels"]) == wheels
         assert {"__init__.py", "ids.py"} <= set(names)
-        assert not any(n.split("/")[0] in ("native", "tests", "bench", "docs", "tools", "dist", "fixtures")
-                       for n in names), platform
+        assert not any(
+            n.split("/")[0] in ("native", "tests", "bench", "docs", "tools", "dist", "fixtures") for n in names
+        ), platform
         assert not any("__pycache__" in n or n.endswith(".so") or n.endswith(".pyd") for n in names), platform
 
 
@@ -94,7 +103,7 @@ def test_manual_and_manifest_claim_the_lines_tested():
     tests (the full suite on FULL_LINES, smoke tests on the others), and its minimum is the
     manifest's blender_version_min, the oldest line tested."""
     readme = (REPO / "docs" / "MANUAL.md").read_text()
-    table = readme[readme.index("**Supported versions**"):].split("\n\n")[1]
+    table = readme[readme.index("**Supported versions**") :].split("\n\n")[1]
     rows = [[cell.strip() for cell in row.strip("|").split("|")] for row in table.splitlines()[2:]]
     lines = {}
     for blender, python, _tested_with, tests in rows:
@@ -118,10 +127,14 @@ def test_every_zip_passes_the_validator_of_each_blender_line(extension_zip, line
     """Blender's own validator (its extension CLI, from the line's bpy wheel) accepts every
     platform's zip, the split manifests naming linux-arm64 and macOS included."""
     python = blender_python(line)
-    cli = next(python.parent.parent.glob("lib/python3.*/site-packages/bpy/*/scripts/addons_core/bl_pkg/cli/blender_ext.py"))
+    cli = next(
+        python.parent.parent.glob("lib/python3.*/site-packages/bpy/*/scripts/addons_core/bl_pkg/cli/blender_ext.py")
+    )
     for platform in CORE_TAGS:
         path = extension_zip.with_name(f"cellcast-0.1.0-{platform.replace('-', '_')}.zip")
-        done = subprocess.run([str(python), str(cli), "validate", str(path)], capture_output=True, text=True, timeout=120)
+        done = subprocess.run(
+            [str(python), str(cli), "validate", str(path)], capture_output=True, text=True, timeout=120
+        )
         assert done.returncode == 0 and "Success" in done.stdout, (line, platform, done.stdout, done.stderr)
 
 
@@ -184,8 +197,11 @@ def test_bundled_h5py_reads_the_hdf5_formats(blender, tmp_path):
     assert "/extensions/" in found["h5py"], f"h5py is not the extension's: {found['h5py']}"
     assert found[str(cgns)] == {"fields": ["f"]}
     assert found[str(exodus)] == {"fields": []}
-    assert found[med] == found[xdmf] == {"fields": ["pressure", "temperature", "velocity_magnitude", "velocity_x",
-                                                    "velocity_y", "velocity_z"]}
+    assert (
+        found[med]
+        == found[xdmf]
+        == {"fields": ["pressure", "temperature", "velocity_magnitude", "velocity_x", "velocity_y", "velocity_z"]}
+    )
     assert found[str(h5m)]["fields"] == ["GLOBAL_ID", "x"], found[str(h5m)]
 
 
@@ -212,9 +228,14 @@ def enable_without_numpy():
         report = None
     except RuntimeError as error:  # an operator's ERROR report, in background mode
         report = str(error)
-    return {"report": report, "enabled": ADDON in bpy.context.preferences.addons, "engines": render_engines(),
-            "types": [name for name in dir(bpy.types) if name.lower().startswith("cellcast")],
-            "object_settings": hasattr(bpy.types.Object, "cellcast"), "scene_settings": hasattr(bpy.types.Scene, "cellcast")}
+    return {
+        "report": report,
+        "enabled": ADDON in bpy.context.preferences.addons,
+        "engines": render_engines(),
+        "types": [name for name in dir(bpy.types) if name.lower().startswith("cellcast")],
+        "object_settings": hasattr(bpy.types.Object, "cellcast"),
+        "scene_settings": hasattr(bpy.types.Scene, "cellcast"),
+    }
 
 
 @pytest.mark.smoke
@@ -222,14 +243,21 @@ def test_without_numpy_enabling_says_how_to_install_it(blender):
     done, console = blender.run_with_console(enable_without_numpy, install=True)
     report = done["report"]
     assert report is not None, "Blender reports the failure"
-    for words in ("Cellcast needs numpy", "No module named 'numpy'", "Blender's official builds bring numpy",
-                  "Debian, Ubuntu: sudo apt install python3-numpy", "Fedora: sudo dnf install python3-numpy",
-                  "Arch: sudo pacman -S python-numpy"):
+    for words in (
+        "Cellcast needs numpy",
+        "No module named 'numpy'",
+        "Blender's official builds bring numpy",
+        "Debian, Ubuntu: sudo apt install python3-numpy",
+        "Fedora: sudo dnf install python3-numpy",
+        "Arch: sudo pacman -S python-numpy",
+    ):
         assert words in report, (words, report)
         assert words in console, (words, console[-3000:])
     assert f"Python {ENVIRONMENTS[blender.line][1]}" in report, "names the Python to install numpy for"
     assert not done["enabled"] and "CELLCAST" not in done["engines"], done
-    assert done["types"] == [] and not done["object_settings"] and not done["scene_settings"], "nothing registered half-way"
+    assert done["types"] == [] and not done["object_settings"] and not done["scene_settings"], (
+        "nothing registered half-way"
+    )
 
 
 def registration():
@@ -321,12 +349,25 @@ def panels_draw(cube_path):
 
     scene = empty_scene(8, 8)
     obj = import_volume(cube_path)
-    context = types.SimpleNamespace(object=obj, scene=scene, view_layer=scene.view_layers[0], engine=ENGINE,
-                                    region=None, preferences=bpy.context.preferences)
+    context = types.SimpleNamespace(
+        object=obj,
+        scene=scene,
+        view_layer=scene.view_layers[0],
+        engine=ENGINE,
+        region=None,
+        preferences=bpy.context.preferences,
+    )
     found = {}
-    for panel in (bpy.types.CELLCAST_PT_render, bpy.types.CELLCAST_PT_film, bpy.types.CELLCAST_PT_passes, bpy.types.CELLCAST_PT_volume,
-                  bpy.types.CELLCAST_PT_field, bpy.types.CELLCAST_PT_density,
-                  bpy.types.CELLCAST_PT_transfer_function, bpy.types.CELLCAST_MT_transfer_function_presets):
+    for panel in (
+        bpy.types.CELLCAST_PT_render,
+        bpy.types.CELLCAST_PT_film,
+        bpy.types.CELLCAST_PT_passes,
+        bpy.types.CELLCAST_PT_volume,
+        bpy.types.CELLCAST_PT_field,
+        bpy.types.CELLCAST_PT_density,
+        bpy.types.CELLCAST_PT_transfer_function,
+        bpy.types.CELLCAST_MT_transfer_function_presets,
+    ):
         drawn = []
         assert not hasattr(panel, "poll") or panel.poll(context), panel.__name__
         panel.draw(types.SimpleNamespace(layout=CheckingLayout(bpy, drawn)), context)
@@ -368,25 +409,54 @@ def generic_panels():
     engines = {p.__name__: getattr(p, "COMPAT_ENGINES", ()) for p in panels}
     return {
         "shown": sorted(name for name, compat in engines.items() if ENGINE in compat),
-        "not_shown": sorted(name for name, compat in engines.items()
-                            if 'BLENDER_RENDER' in compat and ENGINE not in compat),
+        "not_shown": sorted(
+            name for name, compat in engines.items() if "BLENDER_RENDER" in compat and ENGINE not in compat
+        ),
     }
 
 
 def check_generic_panels(found):
     shown = set(found["shown"])
     # The lights' and the World's surface panels show: Composite over Surfaces renders them.
-    for wanted in ("RENDER_PT_format", "RENDER_PT_frame_range", "RENDER_PT_output", "RENDER_PT_stamp",
-                   "RENDER_PT_post_processing", "RENDER_PT_color_management", "DATA_PT_lens", "DATA_PT_camera",
-                   "OBJECT_PT_visibility", "DATA_PT_context_mesh", "WORLD_PT_context_world",
-                   "DATA_PT_context_light", "DATA_PT_EEVEE_light", "DATA_PT_spot", "EEVEE_WORLD_PT_surface"):
+    for wanted in (
+        "RENDER_PT_format",
+        "RENDER_PT_frame_range",
+        "RENDER_PT_output",
+        "RENDER_PT_stamp",
+        "RENDER_PT_post_processing",
+        "RENDER_PT_color_management",
+        "DATA_PT_lens",
+        "DATA_PT_camera",
+        "OBJECT_PT_visibility",
+        "DATA_PT_context_mesh",
+        "WORLD_PT_context_world",
+        "DATA_PT_context_light",
+        "DATA_PT_EEVEE_light",
+        "DATA_PT_spot",
+        "EEVEE_WORLD_PT_surface",
+    ):
         assert wanted in shown, wanted
     # EEVEE's material panels are not made Cellcast's: its own copies leave volume objects out.
-    for prefix in ("DATA_PT_volume_", "DATA_PT_context_volume", "DATA_PT_EEVEE_light_", "EEVEE_MATERIAL_PT_",
-                   "MATERIAL_PT_preview", "EEVEE_WORLD_PT_volume", "EEVEE_WORLD_PT_mist", "RENDER_PT_freestyle",
-                   "VIEWLAYER_PT_freestyle", "RENDER_PT_simplify", "RENDER_PT_stereoscopy", "RENDER_PT_output_views",
-                   "DATA_PT_camera_stereoscopy", "RENDER_PT_gpencil", "DATA_PT_texture_space",
-                   "PARTICLE_PT_render", "DATA_PT_preview", "OBJECT_PT_shading"):
+    for prefix in (
+        "DATA_PT_volume_",
+        "DATA_PT_context_volume",
+        "DATA_PT_EEVEE_light_",
+        "EEVEE_MATERIAL_PT_",
+        "MATERIAL_PT_preview",
+        "EEVEE_WORLD_PT_volume",
+        "EEVEE_WORLD_PT_mist",
+        "RENDER_PT_freestyle",
+        "VIEWLAYER_PT_freestyle",
+        "RENDER_PT_simplify",
+        "RENDER_PT_stereoscopy",
+        "RENDER_PT_output_views",
+        "DATA_PT_camera_stereoscopy",
+        "RENDER_PT_gpencil",
+        "DATA_PT_texture_space",
+        "PARTICLE_PT_render",
+        "DATA_PT_preview",
+        "OBJECT_PT_shading",
+    ):
         assert not any(name.startswith(prefix) for name in shown), (prefix, sorted(shown))
     assert "DATA_PT_light" not in shown, "Workbench's light panel: EEVEE's shows the light"
     assert len(found["not_shown"]) >= 40, "the panels that do nothing for Cellcast stay hidden"

@@ -55,12 +55,17 @@ def legend_renders(cube_path, pvd, out_dir):
 
     drawn = addon_module("legend.bar")
     scale = drawn.legend_scale(settings.legend_size, HEIGHT)
-    found = {"view": scene.view_settings.view_transform, "corner": settings.legend_corner,
-             "scale": scale, "title": settings.field, "layout": layout(),
-             "title_mask": drawn.text_mask(settings.field, scale).tolist(),
-             "ramp_ends": [list(settings.color_ramp.evaluate(t)) for t in (0.0, 1.0)]}
-    scene.render.image_settings.file_format = 'PNG'
-    scene.render.image_settings.color_mode = 'RGBA'
+    found = {
+        "view": scene.view_settings.view_transform,
+        "corner": settings.legend_corner,
+        "scale": scale,
+        "title": settings.field,
+        "layout": layout(),
+        "title_mask": drawn.text_mask(settings.field, scale).tolist(),
+        "ramp_ends": [list(settings.color_ramp.evaluate(t)) for t in (0.0, 1.0)],
+    }
+    scene.render.image_settings.file_format = "PNG"
+    scene.render.image_settings.color_mode = "RGBA"
     scene.render.filepath = f"{out_dir}/legend"
     bpy.ops.render.render(write_still=True)
     found["png"] = scene.render.filepath + ".png"
@@ -71,12 +76,12 @@ def legend_renders(cube_path, pvd, out_dir):
     settings.show_legend = False
     found["off"] = write_multilayer_exr(scene, f"{out_dir}/off")
     settings.show_legend = True
-    settings.legend_corner = 'ANYWHERE'
+    settings.legend_corner = "ANYWHERE"
     settings.legend_position = (0.0, 1.0)
     found["top_left"] = write_multilayer_exr(scene, f"{out_dir}/top_left")
     # The user's title and units, on a vertical bar there.
-    settings.legend_title, settings.legend_units, settings.legend_orientation = "Density", "g/cm³", 'VERTICAL'
-    vertical_scale = drawn.legend_scale(settings.legend_size, HEIGHT, 'VERTICAL')
+    settings.legend_title, settings.legend_units, settings.legend_orientation = "Density", "g/cm³", "VERTICAL"
+    vertical_scale = drawn.legend_scale(settings.legend_size, HEIGHT, "VERTICAL")
     found["titled"] = write_multilayer_exr(scene, f"{out_dir}/titled")
     found["titled_scale"] = vertical_scale
     found["titled_mask"] = drawn.text_mask("Density [g/cm³]", vertical_scale).tolist()
@@ -112,7 +117,7 @@ def text_row(layer, legend_box, row_units, scale, legend):
     """The red channel of the legend's text row starting `row_units` below its top."""
     top, left, _, width = legend_box
     y = top + row_units * scale
-    return layer[y:y + legend.TEXT_HEIGHT * scale, left:left + width, 0]
+    return layer[y : y + legend.TEXT_HEIGHT * scale, left : left + width, 0]
 
 
 def drawn_text(mask, legend):
@@ -124,7 +129,7 @@ def drawn_text(mask, legend):
 def title_region(layer, legend_box, scale, legend, mask):
     """The legend's title row where `mask` (the title's drawing) lies."""
     row = text_row(layer, legend_box, legend.PAD, scale, legend)
-    return row[:, legend.PAD * scale:legend.PAD * scale + mask.shape[1]]
+    return row[:, legend.PAD * scale : legend.PAD * scale + mask.shape[1]]
 
 
 def test_the_legend_renders_into_combined_png_and_its_own_pass(blender, tmp_path):
@@ -134,7 +139,7 @@ def test_the_legend_renders_into_combined_png_and_its_own_pass(blender, tmp_path
     cube = write_gradient_cube(tmp_path / "gradient.vtu", scale=1.0, name="density [kg/m³]")
     pvd = write_time_series(tmp_path, times=[0.0, 0.5, 1.0], parts=1, n=2)
     found = blender.run(legend_renders, cube_path=cube, pvd=pvd, out_dir=str(tmp_path))
-    assert found["view"] == "Standard" and found["corner"] == 'BOTTOM_RIGHT'
+    assert found["view"] == "Standard" and found["corner"] == "BOTTOM_RIGHT"
     scale, legend = found["scale"], types.SimpleNamespace(**found["layout"])
     on, off, wide = (read_channels(found[k]) for k in ("on", "off", "wide_range"))
     layer, combined_on, combined_off = rgba(on, "Legend"), rgba(on, "Combined"), rgba(off, "Combined")
@@ -148,14 +153,16 @@ def test_the_legend_renders_into_combined_png_and_its_own_pass(blender, tmp_path
     assert combined_on[..., 3].max() > 0 and np.abs(combined_on - combined_off).max() > 0.5
     assert np.allclose(combined_on, layer + (1.0 - layer[..., 3:4]) * combined_off, atol=1e-5)
     outside = np.ones(layer.shape[:2], dtype=bool)
-    outside[top:top + height, left:left + width] = False
+    outside[top : top + height, left : left + width] = False
     assert not layer[outside].any()
     # Turned off, nothing of it is left.
     assert not rgba(off, "Legend").any()
     # Placed anywhere: at (0, 1), the top left inside the margins, the same legend.
     moved = rgba(read_channels(found["top_left"]), "Legend")
     assert box(moved) == (margin, margin, height, width)
-    assert np.array_equal(moved[margin:margin + height, margin:margin + width], layer[top:top + height, left:left + width])
+    assert np.array_equal(
+        moved[margin : margin + height, margin : margin + width], layer[top : top + height, left : left + width]
+    )
 
     # The bar's ends are the ramp's end colours: in the EXR (scene-linear) and in the PNG.
     for pixel, expected in zip(bar_ends(combined_on, legend_box, scale, legend), found["ramp_ends"]):
@@ -168,8 +175,9 @@ def test_the_legend_renders_into_combined_png_and_its_own_pass(blender, tmp_path
     wide_layer = rgba(wide, "Legend")
     wide_box = box(wide_layer)
     label_row = legend.HEIGHT_UNITS - legend.PAD - legend.TEXT_HEIGHT
-    labels, wide_labels = (text_row(lay, b, label_row, scale, legend) > 0.5 for lay, b in
-                           ((layer, legend_box), (wide_layer, wide_box)))
+    labels, wide_labels = (
+        text_row(lay, b, label_row, scale, legend) > 0.5 for lay, b in ((layer, legend_box), (wide_layer, wide_box))
+    )
     assert labels.any() and wide_labels.any()
     assert labels.shape != wide_labels.shape or not np.array_equal(labels, wide_labels)
     mask = np.array(found["title_mask"])
@@ -183,13 +191,14 @@ def test_the_legend_renders_into_combined_png_and_its_own_pass(blender, tmp_path
     titled_box = box(titled)
     assert titled_box[2] > titled_box[3], "vertical"
     mask = np.array(found["titled_mask"])
-    assert np.allclose(title_region(titled, titled_box, found["titled_scale"], legend, mask), drawn_text(mask, legend),
-                       atol=1e-5), "the user's title and units"
+    assert np.allclose(
+        title_region(titled, titled_box, found["titled_scale"], legend, mask), drawn_text(mask, legend), atol=1e-5
+    ), "the user's title and units"
 
     # The time label: "t = 0.5" (frame 2's step) at the top left, inside the margins, alone.
     time_layer, tile = rgba(read_channels(found["time"]), "Legend"), np.array(found["time_tile"])
     assert box(time_layer) == (margin, margin, *tile.shape[:2])
-    assert np.allclose(time_layer[margin:margin + tile.shape[0], margin:margin + tile.shape[1]], tile, atol=1e-5)
+    assert np.allclose(time_layer[margin : margin + tile.shape[0], margin : margin + tile.shape[1]], tile, atol=1e-5)
 
 
 UNICODE_NAME = "temperature [°C] µm²"
@@ -210,10 +219,17 @@ def unicode_legend(cube_path, out_path):
     scene.view_layers[0].cellcast.use_pass_legend = True
     drawn = addon_module("legend.bar")
     scale = drawn.legend_scale(obj.cellcast.legend_size, 480)
-    masks = {text: drawn.text_mask(text, scale).tolist() for text in
-             (obj.cellcast.field, obj.cellcast.field.upper(), AS_QUESTION_MARKS)}
-    return {"title": obj.cellcast.field, "scale": scale, "layout": layout(), "masks": masks,
-            "exr": write_multilayer_exr(scene, out_path)}
+    masks = {
+        text: drawn.text_mask(text, scale).tolist()
+        for text in (obj.cellcast.field, obj.cellcast.field.upper(), AS_QUESTION_MARKS)
+    }
+    return {
+        "title": obj.cellcast.field,
+        "scale": scale,
+        "layout": layout(),
+        "masks": masks,
+        "exr": write_multilayer_exr(scene, out_path),
+    }
 
 
 def check_unicode_legend(found, tmp_path):
@@ -228,8 +244,9 @@ def check_unicode_legend(found, tmp_path):
     title = title_region(layer, box(layer), scale, legend, mask)
     assert np.allclose(title, drawn_text(mask, legend), atol=1e-5), "the title is the font's drawing of the name"
     question = masks[AS_QUESTION_MARKS]
-    assert mask.shape != question.shape or np.abs(mask - question).max() > 0.5, \
+    assert mask.shape != question.shape or np.abs(mask - question).max() > 0.5, (
         "brackets, degree, micro and squared are drawn, not as '?'"
+    )
     return masks
 
 
@@ -245,8 +262,9 @@ def test_a_field_name_with_units_and_symbols_draws_as_it_is_written(blender, tmp
     assert found["layout"]["FONT"] == "BlenderFont", "Blender 4.3 and later draw with their UI font"
     masks = check_unicode_legend(found, tmp_path)
     upper = masks[UNICODE_NAME.upper()]
-    assert masks[UNICODE_NAME].shape != upper.shape or np.abs(masks[UNICODE_NAME] - upper).max() > 0.5, \
+    assert masks[UNICODE_NAME].shape != upper.shape or np.abs(masks[UNICODE_NAME] - upper).max() > 0.5, (
         "lower case is drawn as lower case"
+    )
 
 
 def legends_in_two_files(first_path, second_path, out_path):

@@ -19,8 +19,14 @@ def decades_field(x):
 
 def write_decades_cube(path):
     points = grid_points(N)
-    meshio.write(str(path), meshio.Mesh(points, [("hexahedron", grid_hexes(N))], point_data={
-        "rho": decades_field(points[:, 0]), "negative": -np.ones(len(points))}))
+    meshio.write(
+        str(path),
+        meshio.Mesh(
+            points,
+            [("hexahedron", grid_hexes(N))],
+            point_data={"rho": decades_field(points[:, 0]), "negative": -np.ones(len(points))},
+        ),
+    )
     return str(path)
 
 
@@ -29,8 +35,14 @@ def log_renders(path, out_dir):
     on the logarithmic scale with the automatic range, on the linear scale, and the errors of
     a manual range from 0 and of a field with no positive value."""
     import bpy
-    from scene_helpers import add_camera, empty_scene, import_volume, ramp_alpha_only, render_error, \
-        write_multilayer_exr
+    from scene_helpers import (
+        add_camera,
+        empty_scene,
+        import_volume,
+        ramp_alpha_only,
+        render_error,
+        write_multilayer_exr,
+    )
 
     scene = empty_scene(SIZE, SIZE)
     add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=2.0)
@@ -42,20 +54,20 @@ def log_renders(path, out_dir):
         ramp.elements.remove(ramp.elements[-1])
     for element, (position, value) in zip(ramp.elements, ((0.0, 0.0), (1.0, 1.0))):
         element.position, element.color = position, (value, value, value, OPACITY)
-    settings.density_mode, settings.density = 'ABSOLUTE', DENSITY
+    settings.density_mode, settings.density = "ABSOLUTE", DENSITY
     found = {"default": settings.scale}
-    settings.scale = 'LOG'
+    settings.scale = "LOG"
     found["log"] = write_multilayer_exr(scene, f"{out_dir}/log")
-    settings.scale = 'LINEAR'
+    settings.scale = "LINEAR"
     found["linear"] = write_multilayer_exr(scene, f"{out_dir}/linear")
     # The opacity curve's presets, by the menu's operator (the ramp's alpha OPACITY stays).
-    settings.scale = 'LOG'
-    bpy.ops.cellcast.opacity_preset(preset='TENT', value=10.0, width=0.25, level=1.0)
+    settings.scale = "LOG"
+    bpy.ops.cellcast.opacity_preset(preset="TENT", value=10.0, width=0.25, level=1.0)
     found["tent"] = write_multilayer_exr(scene, f"{out_dir}/tent")
-    settings.scale = 'LINEAR'
-    bpy.ops.cellcast.opacity_preset(preset='STEP', value=10.0, level=0.5)
+    settings.scale = "LINEAR"
+    bpy.ops.cellcast.opacity_preset(preset="STEP", value=10.0, level=0.5)
     found["step"] = write_multilayer_exr(scene, f"{out_dir}/step")
-    settings.scale = 'LOG'
+    settings.scale = "LOG"
     settings.use_auto_range = False
     settings.range_min, settings.range_max = 0.0, 100.0
     found["zero_minimum"] = render_error(scene)
@@ -67,7 +79,7 @@ def log_renders(path, out_dir):
 
 def test_a_logarithmic_scale_gives_each_decade_its_share_of_the_ramp(blender, tmp_path):
     found = blender.run(log_renders, path=write_decades_cube(tmp_path / "decades.vtu"), out_dir=str(tmp_path))
-    assert found["default"] == 'LINEAR'
+    assert found["default"] == "LINEAR"
     # Down the cube, the field is constant along each ray: the grid's linear interpolation of
     # 10^(x + 1) at the ray's x. The emitted grey is where that lies on the ramp: log10(s) / 2
     # on the logarithmic scale over the automatic range [1, 100], (s - 1) / 99 on the linear.
@@ -88,8 +100,9 @@ def test_a_logarithmic_scale_gives_each_decade_its_share_of_the_ramp(blender, tm
     # corner the opacity is up to half a sample's rise off (tent: 4 / 256 / 2 = 0.008).
     t_log, t_linear = np.log10(s) / 2.0, (s - 1.0) / 99.0
     for name, t, opacity, corners in (
-            ("tent", t_log, OPACITY * np.maximum(0.0, 1.0 - np.abs(t_log - 0.5) / 0.25), (0.25, 0.5, 0.75)),
-            ("step", t_linear, OPACITY * 0.5 * (t_linear >= 9.0 / 99.0), (9.0 / 99.0,))):
+        ("tent", t_log, OPACITY * np.maximum(0.0, 1.0 - np.abs(t_log - 0.5) / 0.25), (0.25, 0.5, 0.75)),
+        ("step", t_linear, OPACITY * 0.5 * (t_linear >= 9.0 / 99.0), (9.0 / 99.0,)),
+    ):
         a = read_channels(found[name])["ViewLayer.Combined.A"]
         expected = 1.0 - np.exp(-opacity * DENSITY * 2.0)
         away = np.min([np.abs(t - c) for c in corners], axis=0) > 2.0 / 255.0

@@ -30,22 +30,31 @@ def colours_in_png(cube_path, out_dir, faithful_colours):
     bpy.ops.cellcast.import_volume(filepath=cube_path, faithful_colours=faithful_colours)
     obj = bpy.context.object
     constant_transfer_function(obj, 1.0, 50.0, color=tuple(_linear(c) for c in VIRIDIS_TOP))
-    scene.render.image_settings.file_format = 'PNG'
-    context = types.SimpleNamespace(object=obj, scene=scene, view_layer=scene.view_layers[0], engine=ENGINE,
-                                    region=None, preferences=bpy.context.preferences)
+    scene.render.image_settings.file_format = "PNG"
+    context = types.SimpleNamespace(
+        object=obj,
+        scene=scene,
+        view_layer=scene.view_layers[0],
+        engine=ENGINE,
+        region=None,
+        preferences=bpy.context.preferences,
+    )
 
     def state(name):
         drawn = []
         bpy.types.CELLCAST_PT_render.draw(types.SimpleNamespace(layout=CheckingLayout(bpy, drawn)), context)
         scene.render.filepath = f"{out_dir}/{name}"
         bpy.ops.render.render(write_still=True)
-        return {"view": [scene.view_settings.view_transform, scene.view_settings.look],
-                "warned": any(text.startswith("Colours are not the colour map's") for text in drawn),
-                "button": "cellcast.faithful_colours" in drawn, "png": scene.render.filepath + ".png"}
+        return {
+            "view": [scene.view_settings.view_transform, scene.view_settings.look],
+            "warned": any(text.startswith("Colours are not the colour map's") for text in drawn),
+            "button": "cellcast.faithful_colours" in drawn,
+            "png": scene.render.filepath + ".png",
+        }
 
     found["imported"] = state("imported")
-    scene.view_settings.view_transform = 'Standard'
-    scene.view_settings.look = 'High Contrast'
+    scene.view_settings.view_transform = "Standard"
+    scene.view_settings.look = "High Contrast"
     found["look"] = state("look")
     bpy.ops.cellcast.faithful_colours()
     found["fixed"] = state("fixed")
@@ -59,8 +68,9 @@ def centre(png):
 
 
 def test_import_sets_faithful_colours(blender, tmp_path):
-    found = blender.run(colours_in_png, cube_path=write_cube(tmp_path / "cube.vtu"), out_dir=str(tmp_path),
-                        faithful_colours=True)
+    found = blender.run(
+        colours_in_png, cube_path=write_cube(tmp_path / "cube.vtu"), out_dir=str(tmp_path), faithful_colours=True
+    )
     assert found["before"][0] == "AgX", "Blender's default, which the import changes"
     imported = found["imported"]
     assert imported["view"] == ["Standard", "None"] and not imported["warned"] and not imported["button"]
@@ -70,8 +80,9 @@ def test_import_sets_faithful_colours(blender, tmp_path):
 
 
 def test_without_the_option_the_panel_warns_and_its_button_fixes(blender, tmp_path):
-    found = blender.run(colours_in_png, cube_path=write_cube(tmp_path / "cube.vtu"), out_dir=str(tmp_path),
-                        faithful_colours=False)
+    found = blender.run(
+        colours_in_png, cube_path=write_cube(tmp_path / "cube.vtu"), out_dir=str(tmp_path), faithful_colours=False
+    )
     imported = found["imported"]
     assert imported["view"][0] == "AgX" and imported["warned"] and imported["button"]
     shifted = np.array(centre(imported["png"])[:3])

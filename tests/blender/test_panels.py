@@ -10,12 +10,28 @@ from test_render_farm import _write_plot3d_pair
 
 from fixtures.volume_files import write_cube
 
-VOLUME_PANELS = ("CELLCAST_PT_volume", "CELLCAST_PT_field", "CELLCAST_PT_density", "CELLCAST_PT_transfer_function",
-                 "CELLCAST_PT_legend", "CELLCAST_PT_volume_data")
-HIDDEN_MESH_PANELS = ("DATA_PT_vertex_groups", "DATA_PT_shape_keys", "DATA_PT_uv_texture", "DATA_PT_vertex_colors",
-                      "DATA_PT_mesh_attributes", "DATA_PT_customdata", "DATA_PT_texture_space")
+VOLUME_PANELS = (
+    "CELLCAST_PT_volume",
+    "CELLCAST_PT_field",
+    "CELLCAST_PT_density",
+    "CELLCAST_PT_transfer_function",
+    "CELLCAST_PT_legend",
+    "CELLCAST_PT_volume_data",
+)
+HIDDEN_MESH_PANELS = (
+    "DATA_PT_vertex_groups",
+    "DATA_PT_shape_keys",
+    "DATA_PT_uv_texture",
+    "DATA_PT_vertex_colors",
+    "DATA_PT_mesh_attributes",
+    "DATA_PT_customdata",
+    "DATA_PT_texture_space",
+)
 
-OWN_POLLS = ("DATA_PT_vertex_groups", "DATA_PT_shape_keys")  # in bl_ui's properties_data_mesh; the others inherit theirs
+OWN_POLLS = (
+    "DATA_PT_vertex_groups",
+    "DATA_PT_shape_keys",
+)  # in bl_ui's properties_data_mesh; the others inherit theirs
 
 
 def data_tab_panels(cube_path):
@@ -38,21 +54,25 @@ def data_tab_panels(cube_path):
         with bpy.context.temp_override(object=obj, active_object=obj, mesh=obj.data):
             return {name: bool(getattr(bpy.types, name).poll(bpy.context)) for name in names}
 
-    for engine in (ENGINE, 'CYCLES', 'BLENDER_EEVEE_NEXT' if bpy.app.version < (5, 0) else 'BLENDER_EEVEE'):
+    for engine in (ENGINE, "CYCLES", "BLENDER_EEVEE_NEXT" if bpy.app.version < (5, 0) else "BLENDER_EEVEE"):
         scene.render.engine = engine
-        found["polls"][engine] = {"cube": polls(cube, mesh_panels), "volume": polls(volume, mesh_panels),
-                                  "volume_panels": polls(volume, VOLUME_PANELS),
-                                  "context_mesh": polls(volume, ["DATA_PT_context_mesh"])}
+        found["polls"][engine] = {
+            "cube": polls(cube, mesh_panels),
+            "volume": polls(volume, mesh_panels),
+            "volume_panels": polls(volume, VOLUME_PANELS),
+            "context_mesh": polls(volume, ["DATA_PT_context_mesh"]),
+        }
     scene.render.engine = ENGINE
-    context = types.SimpleNamespace(object=volume, scene=scene, region=None, preferences=bpy.context.preferences,
-                                    engine=ENGINE)
+    context = types.SimpleNamespace(
+        object=volume, scene=scene, region=None, preferences=bpy.context.preferences, engine=ENGINE
+    )
     found["drawn"] = {}
     for name in VOLUME_PANELS + ("CELLCAST_PT_threads",):
         drawn = []
         getattr(bpy.types, name).draw(types.SimpleNamespace(layout=CheckingLayout(bpy, drawn)), context)
         found["drawn"][name] = drawn
     addon_utils.disable(ADDON)
-    scene.render.engine = 'CYCLES'
+    scene.render.engine = "CYCLES"
     found["volume_after_disable"] = polls(volume, mesh_panels)
     found["after_disable"] = {name: "poll" in getattr(properties_data_mesh, name).__dict__ for name in mesh_panels}
     return found
@@ -94,7 +114,7 @@ def threads_in_the_core(cube_path):
     render_snapshot = addon_module("engine.pipeline").render_snapshot
     views = addon_module("export.views")
     found = {"cpus": os.cpu_count()}
-    for mode, count in (('FIXED', 2), ('AUTO', 1)):
+    for mode, count in (("FIXED", 2), ("AUTO", 1)):
         scene.render.threads_mode, scene.render.threads = mode, count
         view = views.scene_camera_view(scene.camera, scene.render, 16, 16)
         found[mode] = render_snapshot(scene_snapshot(), view).result.stats["threads"]
@@ -113,15 +133,24 @@ def import_dialog(paths):
     from scene_helpers import addon_module
 
     module = addon_module("ops.import_volume")
-    return {"sections": {name: list(module.dialog_sections(path)) for name, path in paths.items()},
-            "found_q": module.found_q_file(paths["plot3d"]), "found_grid": module.found_q_file(paths["q"]),
-            "label": module.MENU_LABEL, "filter": module.FILE_PATTERNS.split(";")}
+    return {
+        "sections": {name: list(module.dialog_sections(path)) for name, path in paths.items()},
+        "found_q": module.found_q_file(paths["plot3d"]),
+        "found_grid": module.found_q_file(paths["q"]),
+        "label": module.MENU_LABEL,
+        "filter": module.FILE_PATTERNS.split(";"),
+    }
 
 
 def test_import_dialog_shows_each_format_s_options_for_its_files(blender, tmp_path):
     grid, solution = _write_plot3d_pair(tmp_path / "plot3d")
-    paths = {"vtu": write_cube(tmp_path / "cube.vtu"), "cgns": str(tmp_path / "case.cgns"),
-             "vtm": str(tmp_path / "blocks.vtm"), "plot3d": str(grid), "q": str(solution)}
+    paths = {
+        "vtu": write_cube(tmp_path / "cube.vtu"),
+        "cgns": str(tmp_path / "case.cgns"),
+        "vtm": str(tmp_path / "blocks.vtm"),
+        "plot3d": str(grid),
+        "q": str(solution),
+    }
     found = blender.run(import_dialog, paths=paths)
     sections = found["sections"]
     assert sections["vtu"] == ["Volume", "Scene"]

@@ -59,8 +59,15 @@ def preview_progressive(cube_path, out_path, camera):
     """(In Blender) One preview request: its steps, coarse first, the last one equal to F12's
     image; then redraws and re-renders when nothing (or only something unseen) changed."""
     import bpy
-    from scene_helpers import addon_module, camera_viewport_view, mesh_builds, preview_events, preview_scene, \
-        scene_snapshot, write_multilayer_exr
+    from scene_helpers import (
+        addon_module,
+        camera_viewport_view,
+        mesh_builds,
+        preview_events,
+        preview_scene,
+        scene_snapshot,
+        write_multilayer_exr,
+    )
 
     width, height = 96, 72
     scene, camera_object, obj = preview_scene(cube_path, width, height, camera)
@@ -80,8 +87,12 @@ def preview_progressive(cube_path, out_path, camera):
     found["events"] = preview_events(worker)
     found["shown_at_final_step"] = list(shown_at_final_step)
     image = worker.image()
-    found["final"] = {"size": [image.width, image.height], "step": image.step, "steps": image.steps,
-                      "alpha": image.rgba[..., 3].tolist()}
+    found["final"] = {
+        "size": [image.width, image.height],
+        "step": image.step,
+        "steps": image.steps,
+        "alpha": image.rgba[..., 3].tolist(),
+    }
     found["redraw_polls"] = [worker.poll_redraw(), worker.poll_redraw()]
     found["builds_first"] = mesh_builds()
     counts = (worker.requests, worker.renders)
@@ -100,8 +111,10 @@ def preview_progressive(cube_path, out_path, camera):
     # Moving the camera and editing the ramp re-render with the same mesh.
     camera_object.location.x += 0.3
     obj.cellcast.color_ramp.elements[0].color = (1.0, 0.2, 0.2, 0.9)
-    found["moved_submits"] = [worker.set_snapshot(scene_snapshot()),
-                              worker.set_view(camera_viewport_view(camera_object, width, height))]
+    found["moved_submits"] = [
+        worker.set_snapshot(scene_snapshot()),
+        worker.set_view(camera_viewport_view(camera_object, width, height)),
+    ]
     worker.wait_idle(60)
     found["builds_after_view_and_ramp"] = mesh_builds()
     found["after_move_image"] = [worker.image().request, worker.image().final]
@@ -127,8 +140,9 @@ def test_coarse_image_first_then_full_resolution(blender, cube, tmp_path, camera
 
 
 def test_nothing_changed_renders_and_redraws_nothing(blender, cube, tmp_path):
-    found = blender.run(preview_progressive, cube_path=cube, out_path=str(tmp_path / "f12"),
-                        camera=CAMERAS["perspective"])
+    found = blender.run(
+        preview_progressive, cube_path=cube, out_path=str(tmp_path / "f12"), camera=CAMERAS["perspective"]
+    )
     assert found["redraw_polls"] == [True, False], "one redraw per new image"
     assert found["unchanged_submits"] == [False, False, False]
     now, before = found["unchanged_counts"]
@@ -148,12 +162,18 @@ def preview_cancel(cube_path, changes):
     and the new request run to its end. The mesh is rebuilt for a new field only."""
     import threading
 
-    from scene_helpers import addon_module, camera_viewport_view, mesh_builds, preview_events, preview_scene, \
-        scene_snapshot
+    from scene_helpers import (
+        addon_module,
+        camera_viewport_view,
+        mesh_builds,
+        preview_events,
+        preview_scene,
+        scene_snapshot,
+    )
 
     width, height = 640, 480
     scene, camera_object, obj = preview_scene(cube_path, width, height, FINE_CAMERA)
-    scene.render.threads_mode, scene.render.threads = 'FIXED', 1  # the full step lasts as long on any machine
+    scene.render.threads_mode, scene.render.threads = "FIXED", 1  # the full step lasts as long on any machine
     module = addon_module("engine.preview_worker")
     found = {}
     for change in changes:
@@ -180,15 +200,21 @@ def preview_cancel(cube_path, changes):
             obj.cellcast.field = "density"
         else:
             raise ValueError(change)
-        submitted = [worker.set_snapshot(scene_snapshot()),
-                     worker.set_view(camera_viewport_view(camera_object, width, height))]
+        submitted = [
+            worker.set_snapshot(scene_snapshot()),
+            worker.set_view(camera_viewport_view(camera_object, width, height)),
+        ]
         proceed.set()
         idle = worker.wait_idle(120)
         found[change] = {
-            "held": held, "idle": idle, "submitted": submitted,
+            "held": held,
+            "idle": idle,
+            "submitted": submitted,
             "builds": [builds_before, mesh_builds()],
-            "first": preview_events(worker, 1), "second": preview_events(worker, 2),
-            "requests": worker.requests, "error": worker.error,
+            "first": preview_events(worker, 1),
+            "second": preview_events(worker, 2),
+            "requests": worker.requests,
+            "error": worker.error,
             "image": [worker.image().request, worker.image().final],
             "closed": worker.close(),
         }
@@ -211,8 +237,10 @@ def test_a_change_cancels_the_render_in_flight_and_restarts(blender, fine_cube):
         first, second = done["first"], done["second"]
         assert finished(first) == [(80, 60), (160, 120), (320, 240)], (change, first)
         cancelled = [e for e in first if e["kind"] == "cancelled"]
-        assert len(cancelled) == 1 and [cancelled[0][k] for k in ("step", "width", "height")] == [3, 640, 480], \
-            (change, first)
+        assert len(cancelled) == 1 and [cancelled[0][k] for k in ("step", "width", "height")] == [3, 640, 480], (
+            change,
+            first,
+        )
         assert cancelled[0]["stats"] == {"cancelled": True}, "the core itself stopped (stats['cancelled'])"
         assert finished(second)[-1] == (640, 480) and all(e["kind"] == "finished" for e in second), (change, second)
         assert done["image"] == [2, True], change
@@ -259,12 +287,11 @@ def preview_engine_lifecycle(cube_path):
 
     import addon_utils
     import bpy
-    from scene_helpers import ADDON, addon_module, camera_region_3d, camera_viewport_view, preview_scene, \
-        scene_snapshot
+    from scene_helpers import ADDON, addon_module, camera_region_3d, camera_viewport_view, preview_scene, scene_snapshot
 
     width, height = 640, 480
     scene, camera_object, obj = preview_scene(cube_path, width, height, FINE_CAMERA)
-    scene.render.threads_mode, scene.render.threads = 'FIXED', 1  # the full step lasts as long on any machine
+    scene.render.threads_mode, scene.render.threads = "FIXED", 1  # the full step lasts as long on any machine
     module = addon_module("engine.preview_worker")
     viewport_draw = addon_module("engine.viewport_draw")
     in_flight, watching = threading.Event(), []
@@ -274,8 +301,10 @@ def preview_engine_lifecycle(cube_path):
             in_flight.set()
 
     def context():
-        return types.SimpleNamespace(region=types.SimpleNamespace(width=width, height=height),
-                                     region_data=camera_region_3d(camera_object, width, height))
+        return types.SimpleNamespace(
+            region=types.SimpleNamespace(width=width, height=height),
+            region_data=camera_region_3d(camera_object, width, height),
+        )
 
     def depsgraph():
         return bpy.context.evaluated_depsgraph_get()
@@ -283,7 +312,8 @@ def preview_engine_lifecycle(cube_path):
     found = {}
     engine = recording_engine(addon_module("engine.render_engine").CellcastRenderEngine)
     engine.viewport = session = addon_module("engine.viewport").ViewportSession(
-        engine, module.PreviewWorker(render_scene=watched_render(watch)))
+        engine, module.PreviewWorker(render_scene=watched_render(watch))
+    )
     worker = session.worker
     session.update_scene(engine, depsgraph())  # view_update
     session.draw(engine, context(), depsgraph())  # view_draw
@@ -377,12 +407,14 @@ def preview_orthographic_viewport(cube_path):
     obj = import_volume(cube_path)
     constant_transfer_function(obj, 1.0, 0.6)
     left, right, bottom, top, near, far = -2.0, 2.0, -1.5, 1.5, -10.0, 10.0
-    window = Matrix((
-        (2 / (right - left), 0, 0, -(right + left) / (right - left)),
-        (0, 2 / (top - bottom), 0, -(top + bottom) / (top - bottom)),
-        (0, 0, -2 / (far - near), -(far + near) / (far - near)),
-        (0, 0, 0, 1),
-    ))
+    window = Matrix(
+        (
+            (2 / (right - left), 0, 0, -(right + left) / (right - left)),
+            (0, 2 / (top - bottom), 0, -(top + bottom) / (top - bottom)),
+            (0, 0, -2 / (far - near), -(far + near) / (far - near)),
+            (0, 0, 0, 1),
+        )
+    )
     region_3d = types.SimpleNamespace(view_matrix=Matrix.Identity(4), window_matrix=window, is_perspective=False)
     found = {}
     for name, z in (("behind", 3.0), ("beyond_near", 12.0)):
@@ -408,8 +440,14 @@ def test_orthographic_viewport_sees_behind_its_view_point(blender, cube):
 def preview_over_world(cube_path, out_path, color, strength):
     """(In Blender) The preview worker's final image of a camera view with the film not
     transparent, in a World whose Background node is `color` x `strength`, and F12's render."""
-    from scene_helpers import addon_module, camera_viewport_view, preview_scene, scene_snapshot, \
-        world_background, write_multilayer_exr
+    from scene_helpers import (
+        addon_module,
+        camera_viewport_view,
+        preview_scene,
+        scene_snapshot,
+        world_background,
+        write_multilayer_exr,
+    )
 
     width, height = 48, 36
     scene, camera_object, obj = preview_scene(cube_path, width, height, CAMERAS["perspective"])
@@ -429,7 +467,9 @@ def test_preview_shows_the_worlds_colour_as_f12_does(blender, cube, tmp_path):
     """What the viewport draws (opaque: Blender's view transform then applies to it as to F12's
     image; checked in a real window by tests/gui/test_viewport_colours.py)."""
     color, strength = [0.8, 0.3, 0.05], 1.5
-    found = blender.run(preview_over_world, cube_path=cube, out_path=str(tmp_path / "f12"), color=color, strength=strength)
+    found = blender.run(
+        preview_over_world, cube_path=cube, out_path=str(tmp_path / "f12"), color=color, strength=strength
+    )
     assert found["idle"] and found["final"]
     rgba = np.array(found["rgba"])
     channels = read_channels(found["exr"])
@@ -452,9 +492,14 @@ def volume_display(resolution):
     obj = bpy.context.object
     edges = addon_module("volume_object.wireframe").feature_edges(obj.data)
     corners = {tuple(round(c, 6) for c in obj.data.vertices[i].co) for edge in edges for i in edge}
-    return {"display_type": obj.display_type, "object_alpha": obj.color[3],
-            "material_alphas": [m.diffuse_color[3] for m in obj.data.materials],
-            "faces": len(obj.data.polygons), "edges": len(edges), "corners": len(corners)}
+    return {
+        "display_type": obj.display_type,
+        "object_alpha": obj.color[3],
+        "material_alphas": [m.diffuse_color[3] for m in obj.data.materials],
+        "faces": len(obj.data.polygons),
+        "edges": len(edges),
+        "corners": len(corners),
+    }
 
 
 def test_volume_draws_no_cage_in_rendered_shading(blender):
@@ -504,20 +549,26 @@ def preview_among_surfaces(cube_path):
         def draw_preview_surfaces(self, cache, surfaces, background, region_3d):
             shading = surfaces.shading
             drawn = addon_module("engine.viewport_draw").corner_attributes(surfaces)
-            self.under = {"colors": np.unique(shading.colors, axis=0).tolist(), "triangles": len(surfaces.triangles),
-                          "normals": np.unique(np.round(shading.normals.reshape(-1, 3), 6), axis=0).tolist(),
-                          "background": background,
-                          # What reaches the GPU: each triangle's three corners of its own.
-                          "corners_ok": bool(np.array_equal(drawn["pos"], surfaces.points[surfaces.triangles].reshape(-1, 3)
-                                                            .astype(np.float32))
-                                             and np.array_equal(drawn["nor"], shading.normals.reshape(-1, 3))
-                                             and np.array_equal(drawn["color"], np.repeat(shading.colors, 3, axis=0)))}
+            self.under = {
+                "colors": np.unique(shading.colors, axis=0).tolist(),
+                "triangles": len(surfaces.triangles),
+                "normals": np.unique(np.round(shading.normals.reshape(-1, 3), 6), axis=0).tolist(),
+                "background": background,
+                # What reaches the GPU: each triangle's three corners of its own.
+                "corners_ok": bool(
+                    np.array_equal(drawn["pos"], surfaces.points[surfaces.triangles].reshape(-1, 3).astype(np.float32))
+                    and np.array_equal(drawn["nor"], shading.normals.reshape(-1, 3))
+                    and np.array_equal(drawn["color"], np.repeat(shading.colors, 3, axis=0))
+                ),
+            }
 
     engine = Engine()
     session = addon_module("engine.viewport").ViewportSession(engine)
     engine.viewport = session
     region = types.SimpleNamespace(width=width, height=height)
-    context = types.SimpleNamespace(region=region, region_data=camera_region_3d(camera_object, width, height), scene=scene)
+    context = types.SimpleNamespace(
+        region=region, region_data=camera_region_3d(camera_object, width, height), scene=scene
+    )
     session.update_scene(engine, depsgraph)
     session.draw(engine, context, depsgraph)
     idle = session.worker.wait_idle(60)
@@ -525,8 +576,13 @@ def preview_among_surfaces(cube_path):
     image = session.worker.image()
     session.free()
     f12 = addon_module("export.snapshot").snapshot_scene(bpy.context.evaluated_depsgraph_get())
-    return {"idle": idle, "final": image.final, "under": engine.under, "rgba": image.rgba.tolist(),
-            "f12_background": list(f12.background)}
+    return {
+        "idle": idle,
+        "final": image.final,
+        "under": engine.under,
+        "rgba": image.rgba.tolist(),
+        "f12_background": list(f12.background),
+    }
 
 
 def test_surfaces_are_drawn_under_the_preview(blender, cube):

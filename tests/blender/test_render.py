@@ -17,12 +17,19 @@ def cube(tmp_path):
     return write_cube(tmp_path / "cube.vtu")
 
 
-def render_cube(cube_path, out_path, scale, location, opacity, density, width=64, height=48, clip=None,
-                integration='AVERAGE'):
+def render_cube(
+    cube_path, out_path, scale, location, opacity, density, width=64, height=48, clip=None, integration="AVERAGE"
+):
     """(In Blender) A constant-field cube under an orthographic camera looking down -Z, all
     passes on; `clip` is the camera's (clip_start, clip_end)."""
-    from scene_helpers import add_camera, constant_transfer_function, empty_scene, enable_passes, import_volume, \
-        write_multilayer_exr
+    from scene_helpers import (
+        add_camera,
+        constant_transfer_function,
+        empty_scene,
+        enable_passes,
+        import_volume,
+        write_multilayer_exr,
+    )
 
     scene = empty_scene(width, height)
     scene.cellcast.integration = integration
@@ -41,12 +48,22 @@ def render_cube(cube_path, out_path, scale, location, opacity, density, width=64
 def test_constant_cube_matches_beer_lambert(blender, cube, tmp_path):
     # Cube [-1, 1]^3 scaled 1.5 along the view axis: a 3 world unit chord; density is per
     # world unit, so alpha = 1 - exp(-opacity * density * 3).
-    done = blender.run(render_cube, cube_path=cube, out_path=str(tmp_path / "cube"),
-                       scale=[1.0, 1.0, 1.5], location=[0.0, 0.0, 0.5], opacity=OPACITY, density=DENSITY)
+    done = blender.run(
+        render_cube,
+        cube_path=cube,
+        out_path=str(tmp_path / "cube"),
+        scale=[1.0, 1.0, 1.5],
+        location=[0.0, 0.0, 0.5],
+        opacity=OPACITY,
+        density=DENSITY,
+    )
     channels = read_channels(done["exr"])
     layer = done["view_layer"]
     expected_names = {f"{layer}.Combined.{c}" for c in "RGBA"} | {
-        f"{layer}.Depth.Z", f"{layer}.Cells.X", f"{layer}.Failed.X"}
+        f"{layer}.Depth.Z",
+        f"{layer}.Cells.X",
+        f"{layer}.Failed.X",
+    }
     assert expected_names <= set(channels), sorted(channels)
 
     alpha = channels[f"{layer}.Combined.A"]
@@ -71,8 +88,14 @@ def sampled_cube(cube_path, out_path, samples, lens=None):
     render_cube's orthographic camera) at `samples` per pixel; with `lens` (focus distance,
     f-stop) a perspective camera with depth of field looks at the cube flattened to a slab
     at depth 10 instead."""
-    from scene_helpers import add_camera, constant_transfer_function, empty_scene, enable_passes, import_volume, \
-        write_multilayer_exr
+    from scene_helpers import (
+        add_camera,
+        constant_transfer_function,
+        empty_scene,
+        enable_passes,
+        import_volume,
+        write_multilayer_exr,
+    )
 
     scene = empty_scene(64, 48)
     scene.cellcast.samples = samples
@@ -152,13 +175,25 @@ def test_a_clip_empty_cuts_the_volume_exactly(blender, cube, tmp_path):
     # +X: it keeps x <= 0, the left half of the 2-unit cube (columns 16-31 at 16 pixels per
     # unit), each ray's chord 2 (alpha 1 - exp(-0.8 x 0.5 x 2) = 0.5507). A Cube Empty of size
     # 0.5 keeps [-0.5, 0.5]^3: chord 1 (alpha 0.3297) over columns 24-39, rows 16-31.
-    done = blender.run(clipped_cube, cube_path=cube, out_path=str(tmp_path / "plane"), display_type='SINGLE_ARROW',
-                       rotation=[0.0, math.radians(90.0), 0.0], size=1.0)
+    done = blender.run(
+        clipped_cube,
+        cube_path=cube,
+        out_path=str(tmp_path / "plane"),
+        display_type="SINGLE_ARROW",
+        rotation=[0.0, math.radians(90.0), 0.0],
+        size=1.0,
+    )
     alpha = read_channels(done["exr"])[f"{done['view_layer']}.Combined.A"]
     assert np.allclose(alpha[10:38, 17:31], 1 - math.exp(-OPACITY * DENSITY * 2.0), atol=2e-3)
     assert np.all(alpha[:, 32:] == 0.0)
-    done = blender.run(clipped_cube, cube_path=cube, out_path=str(tmp_path / "box"), display_type='CUBE',
-                       rotation=[0.0, 0.0, 0.0], size=0.5)
+    done = blender.run(
+        clipped_cube,
+        cube_path=cube,
+        out_path=str(tmp_path / "box"),
+        display_type="CUBE",
+        rotation=[0.0, 0.0, 0.0],
+        size=0.5,
+    )
     alpha = read_channels(done["exr"])[f"{done['view_layer']}.Combined.A"]
     assert np.allclose(alpha[17:31, 25:39], 1 - math.exp(-OPACITY * DENSITY * 1.0), atol=2e-3)
     outside = np.ones_like(alpha, bool)
@@ -176,7 +211,7 @@ def cell_layers(path, out_path):
     add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=1.0)
     obj = import_volume(path)
     settings = obj.cellcast
-    settings.field, settings.field_association = "layer", 'CELL'
+    settings.field, settings.field_association = "layer", "CELL"
     ramp = settings.color_ramp
     ramp_alpha_only(settings)
     while len(ramp.elements) > 2:
@@ -186,7 +221,7 @@ def cell_layers(path, out_path):
     high.position, high.color = 1.0, (0.0, 0.0, 1.0, 1.0)
     settings.use_auto_range = False
     settings.range_min, settings.range_max = 0.0, 1.0
-    settings.density_mode, settings.density = 'ABSOLUTE', 1.0
+    settings.density_mode, settings.density = "ABSOLUTE", 1.0
     return {"exr": write_multilayer_exr(scene, out_path), "view_layer": scene.view_layers[0].name}
 
 
@@ -206,13 +241,21 @@ def test_a_cell_field_is_constant_in_each_cell(blender, tmp_path):
         assert np.allclose(values, expected, atol=1e-4), (channel, values.min(), values.max(), expected)
 
 
-@pytest.mark.parametrize("integration", ['AVERAGE', 'EXACT'])
+@pytest.mark.parametrize("integration", ["AVERAGE", "EXACT"])
 def test_camera_clip_range_cuts_the_volume(blender, cube, tmp_path, integration):
     # The cube's top is 8 units below the camera and its chord 3: clipping at depth 9 leaves 1
     # (a constant medium: every integration rule gives the same answer).
-    done = blender.run(render_cube, cube_path=cube, out_path=str(tmp_path / "clipped"),
-                       scale=[1.0, 1.0, 1.5], location=[0.0, 0.0, 0.5], opacity=OPACITY, density=DENSITY,
-                       clip=[0.1, 9.0], integration=integration)
+    done = blender.run(
+        render_cube,
+        cube_path=cube,
+        out_path=str(tmp_path / "clipped"),
+        scale=[1.0, 1.0, 1.5],
+        location=[0.0, 0.0, 0.5],
+        opacity=OPACITY,
+        density=DENSITY,
+        clip=[0.1, 9.0],
+        integration=integration,
+    )
     alpha = read_channels(done["exr"])[f"{done['view_layer']}.Combined.A"]
     assert np.allclose(alpha[14:34, 18:46], 1.0 - math.exp(-OPACITY * DENSITY * 1.0), atol=2e-3)
 
@@ -220,8 +263,14 @@ def test_camera_clip_range_cuts_the_volume(blender, cube, tmp_path, integration)
 def world_scene(cube_path, out_path, color, strength):
     """(In Blender) The cube of render_cube with the film not transparent, in a World whose
     Background node is `color` x `strength` and whose viewport colour is something else."""
-    from scene_helpers import add_camera, constant_transfer_function, empty_scene, import_volume, \
-        world_background, write_multilayer_exr
+    from scene_helpers import (
+        add_camera,
+        constant_transfer_function,
+        empty_scene,
+        import_volume,
+        world_background,
+        write_multilayer_exr,
+    )
 
     scene = empty_scene(64, 48)
     scene.render.film_transparent = False
@@ -234,8 +283,7 @@ def world_scene(cube_path, out_path, color, strength):
 
 def test_opaque_film_shows_the_worlds_background_node(blender, cube, tmp_path):
     color, strength = [0.2, 0.1, 0.05], 2.0
-    done = blender.run(world_scene, cube_path=cube, out_path=str(tmp_path / "world"),
-                       color=color, strength=strength)
+    done = blender.run(world_scene, cube_path=cube, out_path=str(tmp_path / "world"), color=color, strength=strength)
     channels = read_channels(done["exr"])
     rgba = np.stack([channels[f"ViewLayer.Combined.{c}"] for c in "RGBA"], axis=-1)
     assert np.all(rgba[..., 3] == 1.0)
@@ -276,8 +324,7 @@ def test_passes_are_compositor_sockets(blender, cube):
 
 def two_cubes(cube_path, out_path, opacity, density):
     """(In Blender) Two cubes one behind the other along the view axis (composited front to back)."""
-    from scene_helpers import add_camera, constant_transfer_function, empty_scene, import_volume, \
-        write_multilayer_exr
+    from scene_helpers import add_camera, constant_transfer_function, empty_scene, import_volume, write_multilayer_exr
 
     scene = empty_scene(32, 32)
     add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=6.0)
@@ -301,10 +348,10 @@ def test_volumes_composite_front_to_back(blender, cube, tmp_path):
 
 CAMERAS = {
     "perspective": dict(location=[2.0, -3.0, 1.5], rotation=[1.2, 0.0, 0.5], lens=40.0),
-    "shifted_vertical_fit": dict(location=[2.0, -3.0, 1.5], rotation=[1.2, 0.0, 0.5], lens=30.0,
-                                 shift=[0.1, -0.15], sensor_fit='VERTICAL'),
-    "orthographic": dict(location=[1.0, -4.0, 0.5], rotation=[1.5, 0.0, 0.2], ortho_scale=5.0,
-                         shift=[-0.05, 0.1]),
+    "shifted_vertical_fit": dict(
+        location=[2.0, -3.0, 1.5], rotation=[1.2, 0.0, 0.5], lens=30.0, shift=[0.1, -0.15], sensor_fit="VERTICAL"
+    ),
+    "orthographic": dict(location=[1.0, -4.0, 0.5], rotation=[1.5, 0.0, 0.2], ortho_scale=5.0, shift=[-0.05, 0.1]),
 }
 
 
@@ -321,18 +368,22 @@ def projection_frames(cameras, width, height):
     for settings in cameras:
         camera = add_camera(scene, location=(0.0, 0.0, 0.0), **settings)
         matrix = camera.calc_matrix_camera(depsgraph, x=width, y=height)
-        found.append({
-            "from_settings": views.view_frame(camera.data, scene.render, width, height),
-            "from_projection": views.frame_from_projection(matrix, camera.data.type != 'ORTHO'),
-        })
+        found.append(
+            {
+                "from_settings": views.view_frame(camera.data, scene.render, width, height),
+                "from_projection": views.frame_from_projection(matrix, camera.data.type != "ORTHO"),
+            }
+        )
     return found
 
 
 def test_view_frame_matches_blenders_projection(blender):
-    cameras = [dict(ortho_scale=None, lens=35.0, shift=[0.2, -0.1]),
-               dict(lens=80.0, sensor_fit='VERTICAL'),
-               dict(lens=20.0, sensor_fit='HORIZONTAL', shift=[0.0, 0.3]),
-               dict(ortho_scale=3.0, shift=[-0.1, 0.05])]
+    cameras = [
+        dict(ortho_scale=None, lens=35.0, shift=[0.2, -0.1]),
+        dict(lens=80.0, sensor_fit="VERTICAL"),
+        dict(lens=20.0, sensor_fit="HORIZONTAL", shift=[0.0, 0.3]),
+        dict(ortho_scale=3.0, shift=[-0.1, 0.05]),
+    ]
     for width, height in ((160, 90), (90, 160)):
         for found in blender.run(projection_frames, cameras=cameras, width=width, height=height):
             assert found["from_settings"] == pytest.approx(found["from_projection"], rel=1e-5), (width, height)
@@ -346,8 +397,16 @@ def viewport_preview(cube_path, out_path, camera):
     region_3d stands in for a viewport looking through the scene camera.
     """
     import bpy
-    from scene_helpers import add_camera, addon_module, camera_viewport_view, constant_transfer_function, \
-        empty_scene, import_volume, scene_snapshot, write_multilayer_exr
+    from scene_helpers import (
+        add_camera,
+        addon_module,
+        camera_viewport_view,
+        constant_transfer_function,
+        empty_scene,
+        import_volume,
+        scene_snapshot,
+        write_multilayer_exr,
+    )
 
     width, height = 40, 30
     scene = empty_scene(width, height)
@@ -362,14 +421,19 @@ def viewport_preview(cube_path, out_path, camera):
     passes = addon_module("engine.pipeline").render_snapshot(scene_snapshot(), view).passes
     bpy.data.objects.remove(bpy.context.object)
     alone = addon_module("engine.pipeline").render_snapshot(scene_snapshot(), view).passes
-    return {"exr": exr, "alpha": passes["Combined"][..., 3].tolist(),
-            "alpha_without_surface": alone["Combined"][..., 3].tolist()}
+    return {
+        "exr": exr,
+        "alpha": passes["Combined"][..., 3].tolist(),
+        "alpha_without_surface": alone["Combined"][..., 3].tolist(),
+    }
 
 
 @pytest.mark.parametrize("camera", ["perspective", "orthographic"])
 def test_viewport_preview_sees_what_the_camera_renders(blender, cube, tmp_path, camera):
-    settings = {"perspective": dict(location=[0.5, -5.0, 1.0], rotation=[1.4, 0.0, 0.1], lens=30.0, shift=[0.1, 0.0]),
-                "orthographic": dict(location=[0.5, -5.0, 1.0], rotation=[1.4, 0.0, 0.1], ortho_scale=4.0)}[camera]
+    settings = {
+        "perspective": dict(location=[0.5, -5.0, 1.0], rotation=[1.4, 0.0, 0.1], lens=30.0, shift=[0.1, 0.0]),
+        "orthographic": dict(location=[0.5, -5.0, 1.0], rotation=[1.4, 0.0, 0.1], ortho_scale=4.0),
+    }[camera]
     done = blender.run(viewport_preview, cube_path=cube, out_path=str(tmp_path / "f12"), camera=settings)
     rendered = read_channels(done["exr"])["ViewLayer.Combined.A"]
     assert rendered.max() > 0.3
@@ -382,8 +446,7 @@ def world_point(cube_path, out_path, point, camera, width, height, percentage=10
     """(In Blender) A small cube centred on a world point; where world_to_camera_view says it must land."""
     from bpy_extras.object_utils import world_to_camera_view
     from mathutils import Vector
-    from scene_helpers import add_camera, constant_transfer_function, empty_scene, import_volume, \
-        write_multilayer_exr
+    from scene_helpers import add_camera, constant_transfer_function, empty_scene, import_volume, write_multilayer_exr
 
     scene = empty_scene(width, height, percentage)
     camera_object = add_camera(scene, **camera)
@@ -400,8 +463,16 @@ def world_point(cube_path, out_path, point, camera, width, height, percentage=10
 
 @pytest.mark.parametrize("camera", sorted(CAMERAS))
 def test_world_point_lands_where_blender_projects_it(blender, cube, tmp_path, camera):
-    done = blender.run(world_point, cube_path=cube, out_path=str(tmp_path / camera),
-                       point=[0.4, 0.3, -0.2], camera=CAMERAS[camera], width=120, height=90, percentage=50)
+    done = blender.run(
+        world_point,
+        cube_path=cube,
+        out_path=str(tmp_path / camera),
+        point=[0.4, 0.3, -0.2],
+        camera=CAMERAS[camera],
+        width=120,
+        height=90,
+        percentage=50,
+    )
     alpha = read_channels(done["exr"])["ViewLayer.Combined.A"]
     width, height = done["size"]
     assert alpha.shape == (height, width)
@@ -417,8 +488,7 @@ def test_world_point_lands_where_blender_projects_it(blender, cube, tmp_path, ca
 
 def border(cube_path, out_dir, crop):
     """(In Blender) The same scene rendered whole and with a border (cropped to it or not)."""
-    from scene_helpers import add_camera, constant_transfer_function, empty_scene, import_volume, \
-        write_multilayer_exr
+    from scene_helpers import add_camera, constant_transfer_function, empty_scene, import_volume, write_multilayer_exr
 
     scene = empty_scene(100, 80, percentage=50)
     add_camera(scene, location=(0.3, -0.2, 6.0), lens=35.0)
@@ -465,10 +535,10 @@ def errors(cube_path, missing_path, bad_field_path, bad_cells_path):
     found = {}
     scene = empty_scene(16, 16)
     found["no_camera"] = render_error(scene)
-    add_camera(scene, location=(0.0, 0.0, 10.0), kind='PANO')
+    add_camera(scene, location=(0.0, 0.0, 10.0), kind="PANO")
     import_volume(cube_path)
     found["panoramic"] = render_error(scene)
-    scene.camera.data.type = 'PERSP'
+    scene.camera.data.type = "PERSP"
     found["ok"] = render_error(scene)
     obj = bpy.context.object
     obj.cellcast.filepath = missing_path
@@ -484,14 +554,21 @@ def errors(cube_path, missing_path, bad_field_path, bad_cells_path):
 
 def test_failures_are_render_errors(blender, cube, tmp_path):
     bad_cells = write_bad_cells(tmp_path / "bad_cells.vtu")
-    found = blender.run(errors, cube_path=cube, missing_path=str(tmp_path / "missing.vtu"), bad_field_path=cube,
-                        bad_cells_path=bad_cells)
+    found = blender.run(
+        errors,
+        cube_path=cube,
+        missing_path=str(tmp_path / "missing.vtu"),
+        bad_field_path=cube,
+        bad_cells_path=bad_cells,
+    )
     assert found["ok"] is None
     assert "no camera" in found["no_camera"]
     assert "panoramic" in found["panoramic"]
     assert "missing.vtu" in found["missing_file"] and "not found" in found["missing_file"]
     assert "no_such_field" in found["unknown_field"] and "density" in found["unknown_field"]
-    assert "bad_cells.vtu" in found["bad_cells"] and "cell 1 refers to vertex 9" in found["bad_cells"], found["bad_cells"]
+    assert "bad_cells.vtu" in found["bad_cells"] and "cell 1 refers to vertex 9" in found["bad_cells"], found[
+        "bad_cells"
+    ]
 
 
 def mesh_cache(cube_path, hidden_missing_path):
@@ -543,15 +620,20 @@ def transfer_function_reuse(cube_path):
     obj.cellcast.color_ramp.elements[0].color = (0.0, 0.0, 0.0, 0.0)
     obj.cellcast.color_ramp.elements[0].color = (1.0, 0.0, 0.0, 0.5)
     back = current()
-    return {"moved_reuses": moved is first, "recoloured_is_new": recoloured is not first,
-            "same_ramp_again_reuses": back is recoloured}
+    return {
+        "moved_reuses": moved is first,
+        "recoloured_is_new": recoloured is not first,
+        "same_ramp_again_reuses": back is recoloured,
+    }
 
 
 def test_renders_reuse_the_transfer_function(blender, cube):
     # Pre-integration (the default) tabulates the transfer function inside the core's
     # object on first use; a new object per render would rebuild the table every time.
     assert blender.run(transfer_function_reuse, cube_path=cube) == {
-        "moved_reuses": True, "recoloured_is_new": True, "same_ramp_again_reuses": True,
+        "moved_reuses": True,
+        "recoloured_is_new": True,
+        "same_ramp_again_reuses": True,
     }
 
 
@@ -559,14 +641,21 @@ def culled_close_up(cube_path, out_dir):
     """(In Blender) F12 of a close-up of a quarter of the cube, its status line caught by a
     render_stats handler; then the same after *Load* built the whole mesh."""
     import bpy
-    from scene_helpers import add_camera, constant_transfer_function, empty_scene, enable_passes, import_volume, \
-        mesh_builds, write_multilayer_exr
+    from scene_helpers import (
+        add_camera,
+        constant_transfer_function,
+        empty_scene,
+        enable_passes,
+        import_volume,
+        mesh_builds,
+        write_multilayer_exr,
+    )
 
     scene = empty_scene(32, 32)
     add_camera(scene, location=(0.5, 0.5, 10.0), ortho_scale=1.0)
     obj = import_volume(cube_path)
     obj.cellcast.field = "radius"
-    obj.cellcast.field_association = 'CELL'
+    obj.cellcast.field_association = "CELL"
     constant_transfer_function(obj, 0.8, 0.5)
     enable_passes(scene)
     lines = []
@@ -578,8 +667,13 @@ def culled_close_up(cube_path, out_dir):
     bpy.ops.cellcast.load_volume()
     whole = write_multilayer_exr(scene, os.path.join(out_dir, "whole"))
     bpy.app.handlers.render_stats.remove(handler)
-    return {"culled": culled, "whole": whole, "culled_lines": culled_lines, "whole_lines": lines,
-            "builds": mesh_builds()}
+    return {
+        "culled": culled,
+        "whole": whole,
+        "culled_lines": culled_lines,
+        "whole_lines": lines,
+        "builds": mesh_builds(),
+    }
 
 
 def test_a_close_up_builds_the_cells_in_view_and_renders_the_same(blender, tmp_path):

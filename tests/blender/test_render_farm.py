@@ -25,8 +25,8 @@ def save_rendering_exr_frames(scene, blend_path):
     import bpy
 
     if bpy.app.version >= (5, 0, 0):
-        scene.render.image_settings.media_type = 'IMAGE'
-    scene.render.image_settings.file_format = 'OPEN_EXR'
+        scene.render.image_settings.media_type = "IMAGE"
+    scene.render.image_settings.file_format = "OPEN_EXR"
     scene.render.filepath = "//out/frame_####"
     bpy.ops.wm.save_as_mainfile(filepath=blend_path)
 
@@ -49,8 +49,10 @@ def save_two_volumes(folder, blend_path):
         obj.cellcast.range_min, obj.cellcast.range_max = 0.0, 1.0
     scene.frame_start, scene.frame_end = FRAMES
     save_rendering_exr_frames(scene, blend_path)
-    return {name: {"filepath": obj.cellcast.filepath, "holder": obj.cellcast.file_holder.filepath}
-            for name, obj in (("sequence", sequence), ("single", single))}
+    return {
+        name: {"filepath": obj.cellcast.filepath, "holder": obj.cellcast.file_holder.filepath}
+        for name, obj in (("sequence", sequence), ("single", single))
+    }
 
 
 def render_job(blend_path):
@@ -63,8 +65,13 @@ def render_job(blend_path):
     meshes = addon_module("volume_object.frame_reads")
     volumes = [obj for obj in bpy.data.objects if obj.cellcast.is_volume]
     files = {obj.name: meshes.source_file(obj, FRAMES[-1]) for obj in volumes}
-    read = {obj.name: sorted(meshes.frame_read(obj, FRAMES[-1]).volume_files()
-                             + [meshes.solution_file(obj)] * bool(obj.cellcast.q_filepath)) for obj in volumes}
+    read = {
+        obj.name: sorted(
+            meshes.frame_read(obj, FRAMES[-1]).volume_files()
+            + [meshes.solution_file(obj)] * bool(obj.cellcast.q_filepath)
+        )
+        for obj in volumes
+    }
     try:
         bpy.ops.render.render(animation=True)
         error = None
@@ -83,9 +90,12 @@ def pack_with_operator(blend_path, directory):
     bpy.ops.wm.open_mainfile(filepath=blend_path)
 
     def state():
-        return {"blend": bpy.data.filepath,
-                "paths": sorted((o.name, o.cellcast.filepath, o.cellcast.q_filepath)
-                                for o in bpy.data.objects if o.cellcast.is_volume)}
+        return {
+            "blend": bpy.data.filepath,
+            "paths": sorted(
+                (o.name, o.cellcast.filepath, o.cellcast.q_filepath) for o in bpy.data.objects if o.cellcast.is_volume
+            ),
+        }
 
     before = state()
     try:
@@ -126,14 +136,18 @@ def _bat_pack(blend, target):
 
 
 def _needs_bat(blender):
-    pytest.importorskip("blender_asset_tracer", reason="no BAT in the test environment: "
-                                                      "pip install -r tools/requirements-dev.txt")
+    pytest.importorskip(
+        "blender_asset_tracer", reason="no BAT in the test environment: pip install -r tools/requirements-dev.txt"
+    )
     # Blender 5.0 and newer save .blend files zstd-compressed (4.x does not by default); BAT
     # reads those only with the zstandard module (an extra of its package, bundled with
     # Blender's own Python, where Flamenco's add-on runs BAT).
     if int(blender.line.split(".")[0]) >= 5:
-        pytest.importorskip("zstandard", reason=f"Blender {blender.line} writes zstd-compressed .blend files: "
-                                                f"BAT reads them only with the zstandard module")
+        pytest.importorskip(
+            "zstandard",
+            reason=f"Blender {blender.line} writes zstd-compressed .blend files: "
+            f"BAT reads them only with the zstandard module",
+        )
 
 
 def _packs_and_renders_the_same(blender, tmp_path):
@@ -152,20 +166,30 @@ def _packs_and_renders_the_same(blender, tmp_path):
     bat_job = tmp_path / "bat_job"
     _bat_pack(blend, bat_job)
     packed = sorted(str(p.relative_to(bat_job)) for p in bat_job.rglob("*.vtu"))
-    assert packed == ["_outside_project" + str(project / "single.vtu"),
-                      "flow_0001.vtu", "flow_0002.vtu", "flow_0003.vtu"]
+    assert packed == [
+        "_outside_project" + str(project / "single.vtu"),
+        "flow_0001.vtu",
+        "flow_0002.vtu",
+        "flow_0003.vtu",
+    ]
 
     op_job = tmp_path / "op_job"
     packing = blender.run(pack_with_operator, blend_path=str(blend), directory=str(op_job))
     assert packing["error"] is None, packing
     assert packing["after"] == packing["before"], "packing leaves the open file's paths and name as they were"
     assert sorted(str(p.relative_to(op_job)) for p in op_job.rglob("*") if p.is_file()) == [
-        "flow_0001.vtu", "flow_0002.vtu", "scene.blend", "single.vtu"], "the frame range's files, in place"
+        "flow_0001.vtu",
+        "flow_0002.vtu",
+        "scene.blend",
+        "single.vtu",
+    ], "the frame range's files, in place"
 
     moved = tmp_path / "moved_away"
     project.rename(moved)
-    for job, single in ((bat_job, bat_job / "_outside_project" / str(project / "single.vtu")[1:]),
-                        (op_job, op_job / "single.vtu")):
+    for job, single in (
+        (bat_job, bat_job / "_outside_project" / str(project / "single.vtu")[1:]),
+        (op_job, op_job / "single.vtu"),
+    ):
         done = blender.run(render_job, blend_path=str(job / "scene.blend"))
         assert done["error"] is None and done["holders_loaded"] == [], (job.name, done)
         assert done["files"] == {"flow_0001": str(job / "flow_0002.vtu"), "single": str(single)}, job.name
@@ -183,8 +207,9 @@ def test_a_missing_volume_file_at_pack_time_is_an_error(blender, tmp_path):
     blender.run(save_two_volumes, folder=str(project), blend_path=str(blend))
     (project / "flow_0002.vtu").unlink()
     packing = blender.run(pack_with_operator, blend_path=str(blend), directory=str(tmp_path / "job"))
-    assert packing["error"] == (f"Error: Object 'flow_0001': volume file {project / 'flow_0002.vtu'} "
-                                f"(frame 2) not found\n")
+    assert packing["error"] == (
+        f"Error: Object 'flow_0001': volume file {project / 'flow_0002.vtu'} (frame 2) not found\n"
+    )
     assert not (tmp_path / "job").exists(), "nothing is written"
     into_itself = blender.run(pack_with_operator, blend_path=str(blend), directory=str(project))
     assert "another folder than the .blend's own" in into_itself["error"]
@@ -229,8 +254,11 @@ def open_and_save(blend_path):
 
     bpy.ops.wm.open_mainfile(filepath=blend_path)
     obj = next(o for o in bpy.data.objects if o.cellcast.is_volume)
-    found = {"filepath": obj.cellcast.filepath, "holder": obj.cellcast.file_holder.filepath,
-             "legacy": "filepath" in obj.cellcast}
+    found = {
+        "filepath": obj.cellcast.filepath,
+        "holder": obj.cellcast.file_holder.filepath,
+        "legacy": "filepath" in obj.cellcast,
+    }
     bpy.ops.wm.save_mainfile()
     return found
 
@@ -262,8 +290,9 @@ def _write_plot3d_pair(folder):
     q = np.vstack([density, np.zeros((3, 27)), np.full(27, 2.5)])
     folder.mkdir()
     (folder / "wingxyz.bin").write_bytes(header + points.astype(">f4").tobytes())
-    (folder / "wingq.bin").write_bytes(header + np.array([0.8, 0.0, 1e6, 0.0], dtype=">f4").tobytes()
-                                       + q.astype(">f4").tobytes())
+    (folder / "wingq.bin").write_bytes(
+        header + np.array([0.8, 0.0, 1e6, 0.0], dtype=">f4").tobytes() + q.astype(">f4").tobytes()
+    )
     return folder / "wingxyz.bin", folder / "wingq.bin"
 
 
@@ -282,9 +311,12 @@ def save_plot3d_scene(grid_path, blend_path):
     scene.frame_start, scene.frame_end = FRAMES
     save_rendering_exr_frames(scene, blend_path)
     settings = obj.cellcast
-    return {"filepath": settings.filepath, "q_filepath": settings.q_filepath,
-            "holders": [settings.file_holder.filepath, settings.q_file_holder.filepath],
-            "holder_names": [settings.file_holder.name, settings.q_file_holder.name]}
+    return {
+        "filepath": settings.filepath,
+        "q_filepath": settings.q_filepath,
+        "holders": [settings.file_holder.filepath, settings.q_file_holder.filepath],
+        "holder_names": [settings.file_holder.name, settings.q_file_holder.name],
+    }
 
 
 def import_chosen_file(path):
@@ -300,7 +332,11 @@ def test_a_chosen_plot3d_solution_names_the_object_and_finds_its_grid(blender, t
     """Choosing the Q file itself: its grid becomes the File, the Q file the Q File, and the
     object keeps the name of the file the user chose."""
     grid, q = _write_plot3d_pair(tmp_path / "data")
-    assert blender.run(import_chosen_file, path=str(q)) == {"name": "wingq", "filepath": str(grid), "q_filepath": str(q)}
+    assert blender.run(import_chosen_file, path=str(q)) == {
+        "name": "wingq",
+        "filepath": str(grid),
+        "q_filepath": str(q),
+    }
 
 
 def test_a_found_plot3d_solution_travels_with_its_grid(blender, tmp_path):
@@ -313,9 +349,12 @@ def test_a_found_plot3d_solution_travels_with_its_grid(blender, tmp_path):
     grid, q = _write_plot3d_pair(tmp_path / "data")
     blend = project / "wing.blend"
     saved = blender.run(save_plot3d_scene, grid_path=str(grid), blend_path=str(blend))
-    assert saved == {"filepath": "//../data/wingxyz.bin", "q_filepath": "//../data/wingq.bin",
-                     "holders": ["//../data/wingxyz.bin", "//../data/wingq.bin"],
-                     "holder_names": ["wingxyz.bin (Cellcast)", "wingq.bin (Cellcast)"]}
+    assert saved == {
+        "filepath": "//../data/wingxyz.bin",
+        "q_filepath": "//../data/wingq.bin",
+        "holders": ["//../data/wingxyz.bin", "//../data/wingq.bin"],
+        "holder_names": ["wingxyz.bin (Cellcast)", "wingq.bin (Cellcast)"],
+    }
     before = blender.run(render_job, blend_path=str(blend))
     assert before["error"] is None, before
     expected = _images(project / "out")
@@ -325,11 +364,16 @@ def test_a_found_plot3d_solution_travels_with_its_grid(blender, tmp_path):
     packing = blender.run(pack_with_operator, blend_path=str(blend), directory=str(op_job))
     assert packing["error"] is None, packing
     assert sorted(str(p.relative_to(op_job)) for p in op_job.rglob("*") if p.is_file()) == [
-        "volumes/data/wingq.bin", "volumes/data/wingxyz.bin", "wing.blend"], "files outside the .blend's folder"
+        "volumes/data/wingq.bin",
+        "volumes/data/wingxyz.bin",
+        "wing.blend",
+    ], "files outside the .blend's folder"
 
     (tmp_path / "data").rename(tmp_path / "data_moved_away")
-    for job, folder in ((bat_job, bat_job / "_outside_project" / str(tmp_path / "data")[1:]),
-                        (op_job, op_job / "volumes" / "data")):
+    for job, folder in (
+        (bat_job, bat_job / "_outside_project" / str(tmp_path / "data")[1:]),
+        (op_job, op_job / "volumes" / "data"),
+    ):
         done = blender.run(render_job, blend_path=str(job / "wing.blend"))
         assert done["error"] is None, (job.name, done)
         assert done["files"] == {"wingxyz": str(folder / "wingxyz.bin")}, job.name
@@ -345,9 +389,14 @@ def _piece_holders():
     """(In Blender) Each volume's piece holders: [folder as named, holder's name, path, sequence]."""
     import bpy
 
-    return {obj.name: [[item.folder, item.holder.name, item.holder.filepath, item.holder.is_sequence]
-                       for item in obj.cellcast.piece_holders]
-            for obj in bpy.data.objects if obj.cellcast.is_volume}
+    return {
+        obj.name: [
+            [item.folder, item.holder.name, item.holder.filepath, item.holder.is_sequence]
+            for item in obj.cellcast.piece_holders
+        ]
+        for obj in bpy.data.objects
+        if obj.cellcast.is_volume
+    }
 
 
 def save_collections_scene(files, blend_path):
@@ -360,7 +409,7 @@ def save_collections_scene(files, blend_path):
     bpy.ops.wm.save_as_mainfile(filepath=blend_path)
     add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=10.0)
     for x, (path, field) in zip((-3.2, 0.0, 3.2), files):
-        obj = import_volume(path, vtm_blocks='MERGED')
+        obj = import_volume(path, vtm_blocks="MERGED")
         obj.location.x = x
         obj.cellcast.field = field
     scene.frame_start, scene.frame_end = FRAMES
@@ -382,17 +431,22 @@ def test_the_pieces_of_collections_and_parallel_files_travel(blender, tmp_path):
     jobs render the same pixels, reading every file from the pack."""
     _needs_bat(blender)
     data = tmp_path / "data"
-    files = [[write_time_series(data, times=[0.0, 1.0], parts=2, n=2, name="fire"), "f"],
-             [write_multiblock(data / "assembly.vtm", n=2), "f"], [write_vtk_cube(data / "cube.pvtu"), "density"]]
+    files = [
+        [write_time_series(data, times=[0.0, 1.0], parts=2, n=2, name="fire"), "f"],
+        [write_multiblock(data / "assembly.vtm", n=2), "f"],
+        [write_vtk_cube(data / "cube.pvtu"), "density"],
+    ]
     project = tmp_path / "project"
     project.mkdir()
     blend = project / "scene.blend"
     holders = blender.run(save_collections_scene, files=files, blend_path=str(blend))
     assert holders == {
         "fire": [["fire", "fire.pvd: fire/fire_*.vtu (Cellcast)", "//../data/fire/fire_*.vtu", True]],
-        "assembly": [["assembly", "assembly.vtm: assembly/assembly_*.vtu (Cellcast)",
-                      "//../data/assembly/assembly_*.vtu", True]],
-        "cube": [[".", "cube.pvtu: cube_0.vtu (Cellcast)", "//../data/cube_0.vtu", False]]}, holders
+        "assembly": [
+            ["assembly", "assembly.vtm: assembly/assembly_*.vtu (Cellcast)", "//../data/assembly/assembly_*.vtu", True]
+        ],
+        "cube": [[".", "cube.pvtu: cube_0.vtu (Cellcast)", "//../data/cube_0.vtu", False]],
+    }, holders
     before = blender.run(render_job, blend_path=str(blend))
     assert before["error"] is None and before["holders_loaded"] == [], before
     expected = _images(project / "out")
@@ -402,8 +456,16 @@ def test_the_pieces_of_collections_and_parallel_files_travel(blender, tmp_path):
 
     bat_job, op_job = tmp_path / "bat_job", tmp_path / "op_job"
     _bat_pack(blend, bat_job)
-    pieces = sorted(["assembly.vtm", *(f"assembly/assembly_{i}.vtu" for i in (0, 1, 4, 5)), "cube.pvtu", "cube_0.vtu",
-                     "fire.pvd", *(f"fire/fire_{t}_{p}.vtu" for t in (0, 1) for p in (0, 1))])
+    pieces = sorted(
+        [
+            "assembly.vtm",
+            *(f"assembly/assembly_{i}.vtu" for i in (0, 1, 4, 5)),
+            "cube.pvtu",
+            "cube_0.vtu",
+            "fire.pvd",
+            *(f"fire/fire_{t}_{p}.vtu" for t in (0, 1) for p in (0, 1)),
+        ]
+    )
     bat_data = Path("_outside_project", *data.parts[1:])
     assert _packed_files(bat_job, bat_data) == pieces
     packing = blender.run(pack_with_operator, blend_path=str(blend), directory=str(op_job))
@@ -415,7 +477,8 @@ def test_the_pieces_of_collections_and_parallel_files_travel(blender, tmp_path):
         done = blender.run(render_job, blend_path=str(job / "scene.blend"))
         assert done["error"] is None and done["holders_loaded"] == [], (job.name, done)
         assert sorted(f for read in done["read"].values() for f in read) == sorted(
-            str(folder / file) for file in pieces if not file.startswith("fire/fire_0")), job.name
+            str(folder / file) for file in pieces if not file.startswith("fire/fire_0")
+        ), job.name
         _assert_same_images(expected, _images(job / "out"))
 
 
@@ -447,12 +510,14 @@ def test_pieces_bat_moves_away_from_their_collection_render_where_it_put_them(bl
     write_pvd(pvd, entries([0.0]))
     blend = project / "scene.blend"
     first = blender.run(save_collections_scene, files=[[str(pvd), "f"]], blend_path=str(blend))
-    assert first == {"fire": [["../sim/fire", "fire.pvd: ../sim/fire/fire_0_*.vtu (Cellcast)",
-                               "//../sim/fire/fire_0_*.vtu", True]]}
+    assert first == {
+        "fire": [["../sim/fire", "fire.pvd: ../sim/fire/fire_0_*.vtu (Cellcast)", "//../sim/fire/fire_0_*.vtu", True]]
+    }
     write_pvd(pvd, entries([0.0, 1.0]))
     resaved = blender.run(resave_listing_pieces, blend_path=str(blend))
-    assert resaved == {"fire": [["../sim/fire", "fire.pvd: ../sim/fire/fire_*.vtu (Cellcast)",
-                                 "//../sim/fire/fire_*.vtu", True]]}, "the holder follows the pieces"
+    assert resaved == {
+        "fire": [["../sim/fire", "fire.pvd: ../sim/fire/fire_*.vtu (Cellcast)", "//../sim/fire/fire_*.vtu", True]]
+    }, "the holder follows the pieces"
     before = blender.run(render_job, blend_path=str(blend))
     assert before["error"] is None, before
     expected = _images(project / "out")
@@ -461,13 +526,20 @@ def test_pieces_bat_moves_away_from_their_collection_render_where_it_put_them(bl
     job = tmp_path / "job"
     _bat_pack(blend, job)
     moved = Path("_outside_project", *sim.parts[1:], "fire")
-    assert _packed_files(job, ".") == sorted(["fire.pvd", *(str(moved / f"fire_{t}_{p}.vtu") for t in (0, 1) for p in (0, 1)),
-                                              "pack-info.txt", "scene.blend"])
+    assert _packed_files(job, ".") == sorted(
+        [
+            "fire.pvd",
+            *(str(moved / f"fire_{t}_{p}.vtu") for t in (0, 1) for p in (0, 1)),
+            "pack-info.txt",
+            "scene.blend",
+        ]
+    )
     sim.rename(tmp_path / "sim_moved_away")
     done = blender.run(render_job, blend_path=str(job / "scene.blend"))
     assert done["error"] is None, done
-    assert done["read"] == {"fire": sorted([str(job / "fire.pvd"), str(job / moved / "fire_1_0.vtu"),
-                                            str(job / moved / "fire_1_1.vtu")])}
+    assert done["read"] == {
+        "fire": sorted([str(job / "fire.pvd"), str(job / moved / "fire_1_0.vtu"), str(job / moved / "fire_1_1.vtu")])
+    }
     _assert_same_images(expected, _images(job / "out"))
 
 
@@ -489,8 +561,12 @@ def paths_typed_duplicated_and_saved_elsewhere(folder, blend_path, copy_path):
     twin.cellcast.filepath = "//single.vtu"
     scene.frame_start, scene.frame_end = FRAMES
     bpy.ops.wm.save_as_mainfile(filepath=blend_path)
-    found = {"shared_before": shared, "pattern": obj.cellcast.filepath, "holder": obj.cellcast.file_holder.filepath,
-             "twin": twin.cellcast.filepath}
+    found = {
+        "shared_before": shared,
+        "pattern": obj.cellcast.filepath,
+        "holder": obj.cellcast.file_holder.filepath,
+        "twin": twin.cellcast.filepath,
+    }
     bpy.ops.wm.save_as_mainfile(filepath=copy_path)
     found["after_save_as"] = [obj.cellcast.filepath, twin.cellcast.filepath]
     return found
@@ -503,10 +579,19 @@ def test_paths_follow_save_as_and_a_glob_sequence_packs(blender, tmp_path):
         write_cube(project / f"run_{number:04d}_a.vtu", value=0.25 * number)
     blend = project / "scene.blend"
     (project / "sub").mkdir()
-    found = blender.run(paths_typed_duplicated_and_saved_elsewhere, folder=str(project), blend_path=str(blend),
-                        copy_path=str(project / "sub" / "copy.blend"))
-    assert found == {"shared_before": True, "pattern": "//run_####_a.vtu", "holder": "//run_*_a.vtu",
-                     "twin": "//single.vtu", "after_save_as": ["//../run_####_a.vtu", "//../single.vtu"]}, found
+    found = blender.run(
+        paths_typed_duplicated_and_saved_elsewhere,
+        folder=str(project),
+        blend_path=str(blend),
+        copy_path=str(project / "sub" / "copy.blend"),
+    )
+    assert found == {
+        "shared_before": True,
+        "pattern": "//run_####_a.vtu",
+        "holder": "//run_*_a.vtu",
+        "twin": "//single.vtu",
+        "after_save_as": ["//../run_####_a.vtu", "//../single.vtu"],
+    }, found
     job = tmp_path / "job"
     _bat_pack(blend, job)
     assert sorted(p.name for p in job.glob("*.vtu")) == ["run_0001_a.vtu", "run_0002_a.vtu", "single.vtu"]

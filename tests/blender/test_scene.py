@@ -35,6 +35,7 @@ def cube(tmp_path):
 
 # --- the Blender side ---------------------------------------------------------------------------
 
+
 def add_emissive_box(name, low, high, color):
     """A box mesh object with an emission shader of `color` (strength 1)."""
     import bpy
@@ -80,10 +81,10 @@ def write_exr(scene, path):
 
     settings = scene.render.image_settings
     if bpy.app.version >= (5, 0, 0):
-        settings.media_type = 'IMAGE'
-    settings.file_format = 'OPEN_EXR'
-    settings.color_depth = '32'
-    settings.color_mode = 'RGBA'
+        settings.media_type = "IMAGE"
+    settings.file_format = "OPEN_EXR"
+    settings.color_depth = "32"
+    settings.color_mode = "RGBA"
     scene.render.filepath = path
     bpy.ops.render.render(write_still=True, scene=scene.name)
     return path + ".exr"
@@ -105,12 +106,14 @@ def composite_scene(cube_path, out_path, blend_path=None, boxes=BOXES):
     enable_passes(scene)
     (first, *later) = boxes.items()
     add_emissive_box(first[0], *first[1])
-    assert bpy.ops.cellcast.composite_surfaces(engine='CYCLES') == {'FINISHED'}
+    assert bpy.ops.cellcast.composite_surfaces(engine="CYCLES") == {"FINISHED"}
     for name, (low, high, color) in later:  # objects added after the set-up are included
         add_emissive_box(name, low, high, color)
     surfaces = scene.cellcast.surface_scene
     exact_cycles(surfaces)
-    volumes_layer = next(n for n in compositor_nodes(scene) if n.bl_idname == "CompositorNodeRLayers" and n.scene == scene)
+    volumes_layer = next(
+        n for n in compositor_nodes(scene) if n.bl_idname == "CompositorNodeRLayers" and n.scene == scene
+    )
     found = {
         "cellcast_sockets": [o.name for o in volumes_layer.outputs if o.enabled],
         "scenes": sorted(s.name for s in bpy.data.scenes),
@@ -140,8 +143,10 @@ def render_saved_animation(blend_path):
     bpy.ops.wm.open_mainfile(filepath=blend_path, load_ui=False)
     scene = bpy.context.scene
     bpy.ops.render.render(animation=True)
-    return {"frames": [bpy.path.abspath(scene.render.frame_path(frame=f)) for f in (1, 2)],
-            "exist": [os.path.isfile(bpy.path.abspath(scene.render.frame_path(frame=f))) for f in (1, 2)]}
+    return {
+        "frames": [bpy.path.abspath(scene.render.frame_path(frame=f)) for f in (1, 2)],
+        "exist": [os.path.isfile(bpy.path.abspath(scene.render.frame_path(frame=f))) for f in (1, 2)],
+    }
 
 
 def composite_then_undo(cube_path):
@@ -160,19 +165,26 @@ def composite_then_undo(cube_path):
         else:
             # 4.x: once made, a scene's node tree stays (it is part of the scene; nothing removes
             # it): with use_nodes off it composes nothing, whatever nodes it kept.
-            compositor = (scene.use_nodes, sorted(n.bl_idname for n in scene.node_tree.nodes)
-                          if scene.use_nodes else None)
-        return {"scenes": sorted(s.name for s in bpy.data.scenes), "film_transparent": scene.render.film_transparent,
-                "compositor": compositor, "node_groups": sorted(g.name for g in bpy.data.node_groups)}
+            compositor = (
+                scene.use_nodes,
+                sorted(n.bl_idname for n in scene.node_tree.nodes) if scene.use_nodes else None,
+            )
+        return {
+            "scenes": sorted(s.name for s in bpy.data.scenes),
+            "film_transparent": scene.render.film_transparent,
+            "compositor": compositor,
+            "node_groups": sorted(g.name for g in bpy.data.node_groups),
+        }
 
     before = state()
-    bpy.ops.cellcast.composite_surfaces(engine='CYCLES')
+    bpy.ops.cellcast.composite_surfaces(engine="CYCLES")
     during = state()
     bpy.ops.cellcast.composite_surfaces_remove()
     return {"before": before, "during": during, "after": state()}
 
 
 # --- the closed form ------------------------------------------------------------------------------
+
 
 def pixel_centres():
     """(x, y) world coordinates of the pixel centres, rows top to bottom (EXR order)."""
@@ -192,10 +204,15 @@ def expected_composite():
     near_edge = np.zeros(x.shape, dtype=bool)
     for low, high, emitted in BOXES.values():
         inside = (x > low[0]) & (x < high[0]) & (y > low[1]) & (y < high[1])
-        edge = (np.abs(x - low[0]) < margin) | (np.abs(x - high[0]) < margin) | \
-               (np.abs(y - low[1]) < margin) | (np.abs(y - high[1]) < margin)
-        near_edge |= edge & (x > low[0] - margin) & (x < high[0] + margin) & \
-            (y > low[1] - margin) & (y < high[1] + margin)
+        edge = (
+            (np.abs(x - low[0]) < margin)
+            | (np.abs(x - high[0]) < margin)
+            | (np.abs(y - low[1]) < margin)
+            | (np.abs(y - high[1]) < margin)
+        )
+        near_edge |= (
+            edge & (x > low[0] - margin) & (x < high[0] + margin) & (y > low[1] - margin) & (y < high[1] + margin)
+        )
         nearer = inside & (high[2] > top)
         top = np.where(nearer, high[2], top)
         color[nearer] = emitted
@@ -226,6 +243,7 @@ def assert_matches_closed_form(exr):
 
 
 # --- the tests -------------------------------------------------------------------------------------
+
 
 @pytest.mark.smoke
 def test_composite_over_cycles_matches_the_closed_form(blender, cube, tmp_path):
@@ -276,8 +294,14 @@ def test_volume_alone_stops_at_surfaces(blender, cube, tmp_path):
 def volume_alone(cube_path, out_path):
     """(In Blender) The composite scene's objects rendered by Cellcast alone."""
     import bpy
-    from scene_helpers import add_camera, constant_transfer_function, empty_scene, enable_passes, import_volume, \
-        write_multilayer_exr
+    from scene_helpers import (
+        add_camera,
+        constant_transfer_function,
+        empty_scene,
+        enable_passes,
+        import_volume,
+        write_multilayer_exr,
+    )
 
     scene = empty_scene(WIDTH, HEIGHT)
     add_camera(scene, location=(0.0, 0.0, CAMERA_Z), ortho_scale=ORTHO_SCALE)
@@ -291,7 +315,7 @@ def volume_alone(cube_path, out_path):
     add_emissive_box("Hidden", *over_open_volume).hide_render = True
     add_emissive_box("Unseen", *over_open_volume).visible_camera = False
     scene.collection.objects.link(bpy.data.objects.new("Empty", None))
-    scene.collection.objects.link(bpy.data.objects.new("Light", bpy.data.lights.new("Light", 'POINT')))
+    scene.collection.objects.link(bpy.data.objects.new("Light", bpy.data.lights.new("Light", "POINT")))
     edges = bpy.data.meshes.new("Edges")
     edges.from_pydata([(-1, -1, 1.5), (1, 1, 1.5)], [(0, 1)], [])
     scene.collection.objects.link(bpy.data.objects.new("Edges", edges))
@@ -302,15 +326,23 @@ def volume_alone(cube_path, out_path):
 # --- overlapping volumes ---------------------------------------------------------------------------
 
 # (location, scale, rotation about z, colour) of each cube volume; the two overlap.
-OVERLAPPING = [((-0.4, 0.0, 0.0), (0.8, 0.8, 1.2), 0.0, (1.0, 0.2, 0.1)),
-               ((0.4, 0.1, 0.3), (0.9, 0.7, 0.9), 0.5, (0.1, 0.3, 1.0))]
+OVERLAPPING = [
+    ((-0.4, 0.0, 0.0), (0.8, 0.8, 1.2), 0.0, (1.0, 0.2, 0.1)),
+    ((0.4, 0.1, 0.3), (0.9, 0.7, 0.9), 0.5, (0.1, 0.3, 1.0)),
+]
 
 
 def overlapping_volumes(cube_path, out_path):
     """(In Blender) Two overlapping cube volumes of different colours and transforms, F12."""
     import bpy
-    from scene_helpers import add_camera, constant_transfer_function, empty_scene, enable_passes, import_volume, \
-        write_multilayer_exr
+    from scene_helpers import (
+        add_camera,
+        constant_transfer_function,
+        empty_scene,
+        enable_passes,
+        import_volume,
+        write_multilayer_exr,
+    )
 
     scene = empty_scene(WIDTH, HEIGHT)
     add_camera(scene, location=(0.0, -3.0, 9.5), rotation=(0.3, 0.0, 0.0), ortho_scale=ORTHO_SCALE)  # tilted
@@ -320,10 +352,14 @@ def overlapping_volumes(cube_path, out_path):
         constant_transfer_function(volume, OPACITY, DENSITY, color=color)
     enable_passes(scene)
     camera = scene.camera
-    return {"exr": write_multilayer_exr(scene, out_path), "view_layer": bpy.context.view_layer.name,
-            "options": {"method": scene.cellcast.method.lower(), "integration": scene.cellcast.integration.lower()},
-            "camera": [list(row) for row in camera.matrix_world], "clip": [camera.data.clip_start, camera.data.clip_end],
-            "matrices": [[list(row) for row in o.matrix_world] for o in scene.objects if o.cellcast.is_volume]}
+    return {
+        "exr": write_multilayer_exr(scene, out_path),
+        "view_layer": bpy.context.view_layer.name,
+        "options": {"method": scene.cellcast.method.lower(), "integration": scene.cellcast.integration.lower()},
+        "camera": [list(row) for row in camera.matrix_world],
+        "clip": [camera.data.clip_start, camera.data.clip_end],
+        "matrices": [[list(row) for row in o.matrix_world] for o in scene.objects if o.cellcast.is_volume],
+    }
 
 
 def test_overlapping_volumes_in_f12_match_the_cores_render_scene(blender, cube, tmp_path):
@@ -338,8 +374,14 @@ def test_overlapping_volumes_in_f12_match_the_cores_render_scene(blender, cube, 
     volume = read_volume(cube)
     mesh = cellcast_core.Mesh(volume.points, volume.cells, point_scalars=volume.point_fields["density"])
     half_w, half_h = ORTHO_SCALE / 2, ORTHO_SCALE / 2 * HEIGHT / WIDTH
-    camera = cellcast_core.Camera(np.array(done["camera"]), "orthographic", WIDTH, HEIGHT,
-                                  (-half_w, half_w, -half_h, half_h), clip=tuple(done["clip"]))
+    camera = cellcast_core.Camera(
+        np.array(done["camera"]),
+        "orthographic",
+        WIDTH,
+        HEIGHT,
+        (-half_w, half_w, -half_h, half_h),
+        clip=tuple(done["clip"]),
+    )
     volumes = []
     for (_, _, _, color), matrix in zip(OVERLAPPING, done["matrices"]):
         table = np.tile(np.array([*color, OPACITY], dtype=np.float32), (256, 1))
@@ -353,6 +395,7 @@ def test_overlapping_volumes_in_f12_match_the_cores_render_scene(blender, cube, 
 
 
 # --- linked library objects ------------------------------------------------------------------------
+
 
 def save_library(cube_path, library_path):
     """(In Blender) A library .blend holding a volume (its file stored relative to the
@@ -381,8 +424,11 @@ def render_linked(library_path, out_path):
     for obj in target.objects:
         scene.collection.objects.link(obj)
     enable_passes(scene)
-    return {"linked": sorted(o.name for o in scene.objects if o.library is not None),
-            "exr": write_multilayer_exr(scene, out_path), "view_layer": bpy.context.view_layer.name}
+    return {
+        "linked": sorted(o.name for o in scene.objects if o.library is not None),
+        "exr": write_multilayer_exr(scene, out_path),
+        "view_layer": bpy.context.view_layer.name,
+    }
 
 
 def test_linked_library_objects_render(blender, tmp_path):
@@ -428,8 +474,11 @@ def holdout_scene(cube_path, out_path):
     scene.world.use_nodes = False if bpy.app.version < (5, 0, 0) else True
     if bpy.app.version >= (5, 0, 0):
         scene.world.node_tree.nodes["Background"].inputs["Color"].default_value = (*BACKGROUND, 1.0)
-    return {"transparent": transparent, "opaque": write_multilayer_exr(scene, out_path + "_opaque"),
-            "layer": bpy.context.view_layer.name}
+    return {
+        "transparent": transparent,
+        "opaque": write_multilayer_exr(scene, out_path + "_opaque"),
+        "layer": bpy.context.view_layer.name,
+    }
 
 
 def expected_holdout(opaque):
@@ -468,11 +517,13 @@ def assert_holdout_closed_form(done):
         assert error.max() <= 1e-4, (key, error.max())
         x, _ = pixel_centres()
         only_holdout = (x > 1.0 + 1e-3) & ~near_edge
-        assert np.all(combined[only_holdout & (np.abs(pixel_centres()[1]) < 1)][..., 1] < 0.5), \
+        assert np.all(combined[only_holdout & (np.abs(pixel_centres()[1]) < 1)][..., 1] < 0.5), (
             "the holdout's own colour (green) never shows"
+        )
 
 
 # --- the first F12 in Blender's startup scene -------------------------------------------------------
+
 
 def volume_in_startup_scene(volume_path, out_path, composite_surfaces):
     """(In Blender's startup scene, Cellcast the engine) Import a volume with the dialog's
@@ -502,11 +553,13 @@ def volume_in_startup_scene(volume_path, out_path, composite_surfaces):
         return cellcast_core.surface_depth(points @ matrix[:3, :3].T + matrix[:3, 3], triangles, camera)
 
     cube_depth, fire_depth = depth("Cube"), depth(fire.name)
-    found = {"cut": (np.isfinite(fire_depth) & (cube_depth < fire_depth)).tolist(),
-             "meets": (np.isfinite(fire_depth) & np.isfinite(cube_depth)).tolist(),
-             "fire": np.isfinite(fire_depth).tolist(),
-             "surface_scene": scene.cellcast.surface_scene and scene.cellcast.surface_scene.name,
-             "world": list(addon_module("export.snapshot").world_background(scene.world))}
+    found = {
+        "cut": (np.isfinite(fire_depth) & (cube_depth < fire_depth)).tolist(),
+        "meets": (np.isfinite(fire_depth) & np.isfinite(cube_depth)).tolist(),
+        "fire": np.isfinite(fire_depth).tolist(),
+        "surface_scene": scene.cellcast.surface_scene and scene.cellcast.surface_scene.name,
+        "world": list(addon_module("export.snapshot").world_background(scene.world)),
+    }
     found["exr"] = write_exr(scene, out_path)
     if scene.cellcast.surface_scene is not None:
         surfaces_scene = scene.cellcast.surface_scene
@@ -515,12 +568,21 @@ def volume_in_startup_scene(volume_path, out_path, composite_surfaces):
         # Alone it renders at its own size (in the composite, at the Cellcast scene's).
         render, own = scene.render, surfaces_scene.render
         own.resolution_x, own.resolution_y, own.resolution_percentage = (
-            render.resolution_x, render.resolution_y, render.resolution_percentage)
+            render.resolution_x,
+            render.resolution_y,
+            render.resolution_percentage,
+        )
         found["surfaces_exr"] = write_exr(surfaces_scene, out_path + "_surfaces")
     return found
 
 
-FIRST_PICTURES = ["real/fire_ug.vtu", "paper/bluntfinxyz.bin", "paper/combxyz.bin", "paper/postxyz.bin", "paper/spx.vtk"]
+FIRST_PICTURES = [
+    "real/fire_ug.vtu",
+    "paper/bluntfinxyz.bin",
+    "paper/combxyz.bin",
+    "paper/postxyz.bin",
+    "paper/spx.vtk",
+]
 
 
 @pytest.mark.parametrize("dataset", FIRST_PICTURES)
@@ -528,8 +590,12 @@ def test_first_f12_of_a_dataset_in_the_startup_scene_has_no_notch(blender, tmp_p
     """Where the startup cube lies in front of the volume (the framed camera's view), the cube is
     in the picture, rendered by Cycles: opaque, the Surfaces scene's very pixels, not the World's
     colour; no hole is cut where nothing is drawn. (The volume's share of the frame: test_framing.)"""
-    done = blender.run(volume_in_startup_scene, volume_path=str(data_file(dataset)), out_path=str(tmp_path / "on"),
-                       composite_surfaces=True)
+    done = blender.run(
+        volume_in_startup_scene,
+        volume_path=str(data_file(dataset)),
+        out_path=str(tmp_path / "on"),
+        composite_surfaces=True,
+    )
     cut, meets = np.array(done["cut"]), np.array(done["meets"])
     # The cube on a ray through the volume (in front of it, inside or behind it) ends that ray:
     # it must be in the picture, so the surfaces are composited.
@@ -547,8 +613,12 @@ def test_first_f12_of_a_dataset_in_the_startup_scene_has_no_notch(blender, tmp_p
 def test_without_the_composite_the_fire_is_cut_where_the_cube_is(blender, tmp_path):
     """Composite over Surfaces off: the manual's old behaviour, the fire cut at the cube, which
     Cellcast does not draw: the World's colour there."""
-    off = blender.run(volume_in_startup_scene, volume_path=str(data_file("real/fire_ug.vtu")), out_path=str(tmp_path / "off"),
-                      composite_surfaces=False)
+    off = blender.run(
+        volume_in_startup_scene,
+        volume_path=str(data_file("real/fire_ug.vtu")),
+        out_path=str(tmp_path / "off"),
+        composite_surfaces=False,
+    )
     assert off["surface_scene"] is None
     rgb_off, alpha_off = composite_rgb(off["exr"])
     cut_off = np.array(off["cut"])
@@ -557,6 +627,7 @@ def test_without_the_composite_the_fire_is_cut_where_the_cube_is(blender, tmp_pa
 
 
 # --- Blender's own volumes ------------------------------------------------------------------------
+
 
 def blender_volume_in_scene(cube_path, composite):
     """(In Blender) A Cellcast volume and a Blender Volume object rendered (F12)."""
@@ -569,7 +640,7 @@ def blender_volume_in_scene(cube_path, composite):
     bpy.ops.object.volume_add()
     bpy.context.object.name = "Smoke"
     if composite:
-        bpy.ops.cellcast.composite_surfaces(engine='CYCLES')
+        bpy.ops.cellcast.composite_surfaces(engine="CYCLES")
         scene.cellcast.surface_scene.cycles.samples = 1
     bpy.ops.render.render()
     return {}
@@ -578,9 +649,13 @@ def blender_volume_in_scene(cube_path, composite):
 def test_blender_volume_objects_are_named_in_a_warning(blender, cube):
     done = blender.session(blender_volume_in_scene, cube_path=cube, composite=False)
     assert done.returncode == 0, done.stderr[-3000:]
-    assert ("Warning: Volume objects 'Smoke' are not rendered by Cellcast; Composite over Surfaces "
-            "(Render Properties > Cellcast) renders them with Cycles or EEVEE") in done.stdout
+    assert (
+        "Warning: Volume objects 'Smoke' are not rendered by Cellcast; Composite over Surfaces "
+        "(Render Properties > Cellcast) renders them with Cycles or EEVEE"
+    ) in done.stdout
     composited = blender.session(blender_volume_in_scene, cube_path=cube, composite=True)
     assert composited.returncode == 0, composited.stderr[-3000:]
-    assert ("Warning: Volume objects 'Smoke' are not rendered by Cellcast but by the Surfaces scene "
-            "'Scene Surfaces', under the Cellcast volumes") in composited.stdout
+    assert (
+        "Warning: Volume objects 'Smoke' are not rendered by Cellcast but by the Surfaces scene "
+        "'Scene Surfaces', under the Cellcast volumes"
+    ) in composited.stdout

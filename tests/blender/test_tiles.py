@@ -45,14 +45,14 @@ def save_moving_volume(cube_path, blend_path, extension):
     settings = scene.render.image_settings
     if extension == ".exr":
         if bpy.app.version >= (5, 0, 0):
-            settings.media_type = 'MULTI_LAYER_IMAGE'
-        settings.file_format = 'OPEN_EXR_MULTILAYER'
-        settings.color_depth = '32'
+            settings.media_type = "MULTI_LAYER_IMAGE"
+        settings.file_format = "OPEN_EXR_MULTILAYER"
+        settings.color_depth = "32"
     else:
         if bpy.app.version >= (5, 0, 0):
-            settings.media_type = 'IMAGE'
-        settings.file_format = 'PNG'
-        settings.color_mode = 'RGBA'
+            settings.media_type = "IMAGE"
+        settings.file_format = "PNG"
+        settings.color_mode = "RGBA"
     scene.frame_start, scene.frame_end = FRAMES[0], FRAMES[-1]
     bpy.ops.wm.save_as_mainfile(filepath=blend_path)
     return {}
@@ -61,10 +61,15 @@ def save_moving_volume(cube_path, blend_path, extension):
 def worker_blender(blender, folder):
     """An executable `blender` for the workers: blender_command.py in the sandbox."""
     path = folder / "blender"
-    env = {"BLENDER_USER_RESOURCES": str(blender.user_resources), "PYTHONNOUSERSITE": "1",
-           "PYTHONPATH": os.pathsep.join([str(Path(__file__).parent), str(REPO)])}
+    env = {
+        "BLENDER_USER_RESOURCES": str(blender.user_resources),
+        "PYTHONNOUSERSITE": "1",
+        "PYTHONPATH": os.pathsep.join([str(Path(__file__).parent), str(REPO)]),
+    }
     exports = " ".join(f"{k}='{v}'" for k, v in env.items())
-    path.write_text(f"#!/bin/sh\nexec env {exports} '{blender.python}' '{Path(__file__).parent / 'blender_command.py'}' \"$@\"\n")
+    path.write_text(
+        f"#!/bin/sh\nexec env {exports} '{blender.python}' '{Path(__file__).parent / 'blender_command.py'}' \"$@\"\n"
+    )
     path.chmod(0o755)
     return str(path)
 
@@ -78,16 +83,52 @@ def tiled_job(blender, tmp_path, extension, frames):
     blend = tmp_path / "scene.blend"
     blender.run(save_moving_volume, cube_path=cube, blend_path=str(blend), extension=extension)
     worker = worker_blender(blender, tmp_path)
-    single = subprocess.run([worker, "-b", str(blend), "--factory-startup", "--addons", ADDON, "-E", "CELLCAST",
-                             "-o", str(tmp_path / "single" / "frame_####"), "-a"], capture_output=True, text=True)
+    single = subprocess.run(
+        [
+            worker,
+            "-b",
+            str(blend),
+            "--factory-startup",
+            "--addons",
+            ADDON,
+            "-E",
+            "CELLCAST",
+            "-o",
+            str(tmp_path / "single" / "frame_####"),
+            "-a",
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert single.returncode == 0, single.stdout[-3000:] + single.stderr[-3000:]
     pattern = str(tmp_path / "tiled" / "frame_####")
     first, last = frames[0], frames[-1]
     job = subprocess.run(
-        [str(OPENJD), "run", str(TEMPLATE), "--step", "AssembleFrames", "--run-dependencies",
-         "-p", f"BlendFile={blend}", "-p", f"Output={pattern}", "-p", f"Frames={first}-{last}",
-         "-p", f"Tiles={TILES}", "-p", f"TileIndices=0-{TILES - 1}", "-p", f"Extension={extension}",
-         "-p", f"Blender={worker}"], capture_output=True, text=True)
+        [
+            str(OPENJD),
+            "run",
+            str(TEMPLATE),
+            "--step",
+            "AssembleFrames",
+            "--run-dependencies",
+            "-p",
+            f"BlendFile={blend}",
+            "-p",
+            f"Output={pattern}",
+            "-p",
+            f"Frames={first}-{last}",
+            "-p",
+            f"Tiles={TILES}",
+            "-p",
+            f"TileIndices=0-{TILES - 1}",
+            "-p",
+            f"Extension={extension}",
+            "-p",
+            f"Blender={worker}",
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert job.returncode == 0, job.stdout[-6000:] + job.stderr[-3000:]
     return tmp_path / "single", pattern, worker
 
@@ -111,9 +152,26 @@ def test_openjd_tiles_assemble_into_the_single_render(blender, tmp_path):
     # A missing tile: the assembly fails, naming it, and writes nothing.
     os.remove(tiled / "frame_0002_tile2.exr")
     os.remove(tiled / "frame_0002.exr")
-    failed = subprocess.run([worker, "-b", "--factory-startup", "--addons", ADDON, "--python-exit-code", "1",
-                             "--python-expr", "from bl_ext.user_default.cellcast.engine import tiles; tiles.main()",
-                             "--", pattern, "2", str(TILES), ".exr"], capture_output=True, text=True)
+    failed = subprocess.run(
+        [
+            worker,
+            "-b",
+            "--factory-startup",
+            "--addons",
+            ADDON,
+            "--python-exit-code",
+            "1",
+            "--python-expr",
+            "from bl_ext.user_default.cellcast.engine import tiles; tiles.main()",
+            "--",
+            pattern,
+            "2",
+            str(TILES),
+            ".exr",
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert failed.returncode != 0
     assert f"frame 2: tile 2 of 4 is missing: {tiled / 'frame_0002_tile2.exr'}" in failed.stderr, failed.stderr[-2000:]
     assert not (tiled / "frame_0002.exr").exists()

@@ -25,14 +25,15 @@ def viewport_legends(cube_path):
     region = types.SimpleNamespace(width=width, height=height)
     through_camera = camera_region_3d(camera_object, width, height)
     # What a viewport in camera view has besides (Blender's camera view matrices are the camera's).
-    through_camera.view_perspective = 'CAMERA'
+    through_camera.view_perspective = "CAMERA"
     through_camera.perspective_matrix = through_camera.window_matrix @ through_camera.view_matrix
-    user_view = types.SimpleNamespace(**{**vars(through_camera), "view_perspective": 'PERSP'})
+    user_view = types.SimpleNamespace(**{**vars(through_camera), "view_perspective": "PERSP"})
 
     engine = recording_engine(addon_module("engine.render_engine").CellcastRenderEngine)
     engine.legends_drawn = []
     engine.draw_preview_legends = lambda cache, scene, legends, frame: engine.legends_drawn.append(
-        ([item.title for item in legends], list(frame)))
+        ([item.title for item in legends], list(frame))
+    )
     session = addon_module("engine.viewport").ViewportSession(engine)
     engine.viewport = session
     session.update_scene(engine, depsgraph)

@@ -60,8 +60,10 @@ def test_data_tab_shows_file_cells_fields_and_memory(blender, tmp_path):
             assert row(rows, f"  {names[kind]}") == f"{count:,}"
         fields = [text for name, text, _ in rows if name in ("Fields", "")]
         # One row per scalar array; a vector's magnitude and components, one each.
-        components = [1 if np.ndim(values) == 1 else 1 + np.shape(values)[1]
-                      for values in [*written.point_data.values(), *(v[0] for v in written.cell_data.values())]]
+        components = [
+            1 if np.ndim(values) == 1 else 1 + np.shape(values)[1]
+            for values in [*written.point_data.values(), *(v[0] for v in written.cell_data.values())]
+        ]
         assert len(fields) == sum(components)
         assert sum("(rendered)" in text for text in fields) == 1
         assert row(rows, "Memory").startswith("not loaded")
@@ -72,13 +74,16 @@ def test_data_tab_shows_file_cells_fields_and_memory(blender, tmp_path):
         assert abs(float(value) * scale - shown["core_bytes"]) <= 0.05 * scale, (value, unit, shown["core_bytes"])
         # The core's structures as a user reads them (not the paper's points_vec, use_set...), each with its size.
         names = ("Points", "Cells", "Field values", "Boundary faces", "Face neighbours", "Vertex use sets")
-        structures = dict(text.split(": ", 1) for name, text, _ in loaded[[r[0] for r in loaded].index("Memory") + 1:]
-                          if name == "" and text.split(": ")[0] in names)
+        structures = dict(
+            text.split(": ", 1)
+            for name, text, _ in loaded[[r[0] for r in loaded].index("Memory") + 1 :]
+            if name == "" and text.split(": ")[0] in names
+        )
         assert set(structures) == set(names), structures
         assert all(size.split()[-1] in ("B", "KiB", "MiB") for size in structures.values()), structures
         assert sum(shown["core_cells"].values()) == sum(by_kind.values())
     gone = found["gone"]
-    assert gone[0] == ["File", f"{os.path.basename(tets)} not found", 'ERROR']  # its name: the path is above
+    assert gone[0] == ["File", f"{os.path.basename(tets)} not found", "ERROR"]  # its name: the path is above
 
 
 def write_clockwise_cube(path, every=1):
@@ -96,8 +101,8 @@ def test_cell_order_is_reported_as_information(blender, tmp_path):
     some = write_clockwise_cube(tmp_path / "some_clockwise.vtu", every=3)  # cells 0, 3, ..., 24: 9 of 27
     found = blender.run(data_tab, paths=[every, some])
     notes = {path: [(text, icon) for name, text, icon in found[path]["loaded"] if name == ""] for path in (every, some)}
-    assert ("every cell ordered the other way round from VTK's convention: mirrored on load", 'INFO') in notes[every]
-    assert ("9 cells ordered the other way round from VTK's convention: mirrored on load", 'INFO') in notes[some]
+    assert ("every cell ordered the other way round from VTK's convention: mirrored on load", "INFO") in notes[every]
+    assert ("9 cells ordered the other way round from VTK's convention: mirrored on load", "INFO") in notes[some]
     assert not any("inverted" in text for path in notes for text, _ in notes[path])
 
 
@@ -122,7 +127,10 @@ def failed_builds(good_path, bad_path):
             return str(error)
 
     found = {}
-    for name, prop, bad, good in (("bad_mesh", "filepath", bad_path, good_path), ("unknown_field", "field", "no_such_field", good_field)):
+    for name, prop, bad, good in (
+        ("bad_mesh", "filepath", bad_path, good_path),
+        ("unknown_field", "field", "no_such_field", good_field),
+    ):
         setattr(obj.cellcast, prop, bad)
         found[name] = {"error": render(), "rows": [list(r) for r in summary(obj, scene.frame_current)]}
         setattr(obj.cellcast, prop, good)
@@ -134,13 +142,17 @@ def failed_builds(good_path, bad_path):
 def test_the_panel_says_why_a_render_could_not_build_the_volume(blender, tmp_path):
     """The error the viewport's status and F12 report shows in the Volume Data panel too, where
     the volume's memory would be, until a render builds it."""
-    found = blender.run(failed_builds, good_path=write_tets(tmp_path / "tets.vtu"),
-                        bad_path=write_bad_cells(tmp_path / "bad_cells.vtu"))
-    for name, problem in (("bad_mesh", "bad_cells.vtu: cell 1 refers to vertex 9"), ("unknown_field", "no point field 'no_such_field'")):
+    found = blender.run(
+        failed_builds, good_path=write_tets(tmp_path / "tets.vtu"), bad_path=write_bad_cells(tmp_path / "bad_cells.vtu")
+    )
+    for name, problem in (
+        ("bad_mesh", "bad_cells.vtu: cell 1 refers to vertex 9"),
+        ("unknown_field", "no point field 'no_such_field'"),
+    ):
         shown = found[name]
         assert problem in shown["error"], shown["error"]
         memory = next(row for row in shown["rows"] if row[0] == "Memory")
-        assert memory[2] == 'ERROR' and problem in memory[1] and str(tmp_path) not in memory[1], memory
+        assert memory[2] == "ERROR" and problem in memory[1] and str(tmp_path) not in memory[1], memory
         assert shown["fixed_error"] is None
         fixed = next(row for row in shown["fixed_rows"] if row[0] == "Memory")
-        assert fixed[2] != 'ERROR' and fixed[1].endswith("in the core"), fixed
+        assert fixed[2] != "ERROR" and fixed[1].endswith("in the core"), fixed

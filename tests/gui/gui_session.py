@@ -39,7 +39,9 @@ def debian_root(suite):
     # lexists: `import` is a link through /etc/alternatives, absolute inside the root.
     missing = [tool for tool in ("Xvfb", "xdotool", "import") if not os.path.lexists(root / "usr" / "bin" / tool)]
     if missing:
-        pytest.skip(f"the Debian {suite} root in {root} lacks {', '.join(missing)}; run tools/setup_debian_blender.sh {suite}")
+        pytest.skip(
+            f"the Debian {suite} root in {root} lacks {', '.join(missing)}; run tools/setup_debian_blender.sh {suite}"
+        )
     return root
 
 
@@ -47,7 +49,9 @@ def run_session(suite, out):
     """Run the window session of `suite`'s Blender into `out`; (frames.json, checks.json, seconds)."""
     version, python_tag, display = SUITES[suite]
     debian_root(suite)
-    built = subprocess.run(["bash", str(REPO / "tools" / "build_extension.sh")], cwd=REPO, capture_output=True, text=True)
+    built = subprocess.run(
+        ["bash", str(REPO / "tools" / "build_extension.sh")], cwd=REPO, capture_output=True, text=True
+    )
     assert built.returncode == 0, f"build_extension.sh failed:\n{built.stdout}\n{built.stderr}"
     zip_path = Path(built.stdout.strip().splitlines()[-1]).resolve()
     h5py = [n for n in zipfile.ZipFile(zip_path).namelist() if "/h5py-" in n]
@@ -59,15 +63,34 @@ def run_session(suite, out):
     (work / zip_path.name).write_bytes(zip_path.read_bytes())
     vtu = write_gradient_cube(out / "cube.vtu", 1.0, n=6)
     write_bad_cells(out / "bad_cells.vtu")  # window_checks.py's BAD_MESH
-    script = (f"Xvfb :{display} -screen 0 {SCREEN[0]}x{SCREEN[1]}x24 >/dev/null 2>&1 & xvfb=$!; sleep 2; "
-              f"timeout {SESSION_TIMEOUT_S - 60} blender -p 0 0 {SCREEN[0]} {SCREEN[1]} --factory-startup "
-              f"--python {Path(__file__).parent / 'viewport_window.py'} -- "
-              f"{work / zip_path.name} {out} '{json.dumps(CASES)}' {vtu} > {out / 'blender.log'} 2>&1; "
-              f"rc=$?; kill $xvfb; exit $rc")
+    script = (
+        f"Xvfb :{display} -screen 0 {SCREEN[0]}x{SCREEN[1]}x24 >/dev/null 2>&1 & xvfb=$!; sleep 2; "
+        f"timeout {SESSION_TIMEOUT_S - 60} blender -p 0 0 {SCREEN[0]} {SCREEN[1]} --factory-startup "
+        f"--python {Path(__file__).parent / 'viewport_window.py'} -- "
+        f"{work / zip_path.name} {out} '{json.dumps(CASES)}' {vtu} > {out / 'blender.log'} 2>&1; "
+        f"rc=$?; kill $xvfb; exit $rc"
+    )
     started = time.monotonic()
-    done = subprocess.run([str(CHROOT), "--bind", str(out), "--bind", str(Path(__file__).parent),
-                           "--env", f"DISPLAY=:{display}", "--env", f"BLENDER_USER_RESOURCES={out / 'user'}",
-                           suite, "bash", "-c", script], capture_output=True, text=True, timeout=SESSION_TIMEOUT_S)
+    done = subprocess.run(
+        [
+            str(CHROOT),
+            "--bind",
+            str(out),
+            "--bind",
+            str(Path(__file__).parent),
+            "--env",
+            f"DISPLAY=:{display}",
+            "--env",
+            f"BLENDER_USER_RESOURCES={out / 'user'}",
+            suite,
+            "bash",
+            "-c",
+            script,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=SESSION_TIMEOUT_S,
+    )
     seconds = time.monotonic() - started
     error = out / "error.txt"
     assert not error.exists(), error.read_text() + "\n" + (out / "blender.log").read_text()[-3000:]

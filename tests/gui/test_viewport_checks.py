@@ -80,11 +80,15 @@ def test_errors_shown_and_cleared(window_run):
     assert sorted(checks["errors"]) == ["mesh_fails_to_build", "missing_file", "unknown_field"]
     assert re.search(r"cell 1 refers to vertex 9", checks["errors"]["mesh_fails_to_build"]["status"])
     for name, measured in checks["errors"].items():
-        assert measured["status"].startswith("Cellcast: ") and measured["bad"].split("/")[-1] in measured["status"], measured
+        assert measured["status"].startswith("Cellcast: ") and measured["bad"].split("/")[-1] in measured["status"], (
+            measured
+        )
         broken = pictures[f"errors_{name}"].astype(np.int16)
         assert np.ptp(broken.reshape(-1, 3), axis=0).max() <= 2, f"{name}: the volume still shows"
         assert np.ptp(good.reshape(-1, 3), axis=0).max() > 40, "the volume showed before"
-        assert np.abs(pictures[f"errors_{name}_fixed"].astype(np.int16) - good).max() <= 2, f"{name}: not back as before"
+        assert np.abs(pictures[f"errors_{name}_fixed"].astype(np.int16) - good).max() <= 2, (
+            f"{name}: not back as before"
+        )
         assert measured["fixed_status"].startswith("Cellcast | "), measured
 
 
@@ -113,8 +117,10 @@ def test_stopping_ends_the_render_threads(window_run, stop):
 
 # Debian's Blender 5.2.2 package lacks python3-cattrs, which its own bundled Extensions add-on
 # (bl_pkg) imports at start: Blender's traceback, before our add-on is installed.
-DEBIAN_BL_PKG = re.compile(r"Traceback \(most recent call last\):\n(?:  .*\n)*?ModuleNotFoundError: No module named 'cattrs'\n"
-                           r"Exception in module register\(\): /usr/share/blender/scripts/addons_core/bl_pkg/__init__.py\n")
+DEBIAN_BL_PKG = re.compile(
+    r"Traceback \(most recent call last\):\n(?:  .*\n)*?ModuleNotFoundError: No module named 'cattrs'\n"
+    r"Exception in module register\(\): /usr/share/blender/scripts/addons_core/bl_pkg/__init__.py\n"
+)
 
 
 def test_no_traceback_in_blenders_output(window_run):

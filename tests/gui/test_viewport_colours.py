@@ -43,7 +43,7 @@ def test_camera_view_matches_f12(window_run, case):
     f12 = np.asarray(Image.open(out / f"{case}.f12.png").convert("RGB"), dtype=np.float64)
     assert frame[2] - frame[0] == pytest.approx(f12.shape[1], abs=0.01), "the camera frame at 1:1 is F12's size"
     expected, ys, xs = f12_at_screen_pixels(f12, frame)
-    seen = shot[ys[0]:ys[-1] + 1, xs[0]:xs[-1] + 1]
+    seen = shot[ys[0] : ys[-1] + 1, xs[0] : xs[-1] + 1]
     difference = np.abs(seen - expected)[EDGE:-EDGE, EDGE:-EDGE]
     corner = f12[EDGE, EDGE]
     # The background is the World's colour through the view transform, as F12 has it (not the
@@ -64,13 +64,14 @@ def test_composite_preview_shows_the_surfaces(window_run):
     shot = np.asarray(Image.open(out / "surfaces.viewport.png").convert("RGB"), dtype=np.float64)
     f12 = np.asarray(Image.open(out / "surfaces.f12.png").convert("RGB"), dtype=np.float64)
     expected, ys, xs = f12_at_screen_pixels(f12, frame)
-    seen = shot[ys[0]:ys[-1] + 1, xs[0]:xs[-1] + 1]
+    seen = shot[ys[0] : ys[-1] + 1, xs[0] : xs[-1] + 1]
     height, width = expected.shape[:2]
-    neighbours = np.stack([expected[1 + dy:height - 1 + dy, 1 + dx:width - 1 + dx]
-                           for dy in (-1, 0, 1) for dx in (-1, 0, 1)])
+    neighbours = np.stack(
+        [expected[1 + dy : height - 1 + dy, 1 + dx : width - 1 + dx] for dy in (-1, 0, 1) for dx in (-1, 0, 1)]
+    )
     flat = np.zeros((height, width), dtype=bool)
-    flat[1:-1, 1:-1] = (np.ptp(neighbours, axis=0).max(axis=-1) <= 3)
-    flat[:EDGE + 1], flat[-EDGE - 1:], flat[:, :EDGE + 1], flat[:, -EDGE - 1:] = False, False, False, False
+    flat[1:-1, 1:-1] = np.ptp(neighbours, axis=0).max(axis=-1) <= 3
+    flat[: EDGE + 1], flat[-EDGE - 1 :], flat[:, : EDGE + 1], flat[:, -EDGE - 1 :] = False, False, False, False
     difference = np.abs(seen - expected).max(axis=-1)
     # sRGB of the emitted colours through Standard (viewport_window.py's BALL and BACKDROP).
     ball = (np.abs(expected - [231, 179, 63]).max(axis=-1) <= 4) & flat
@@ -81,7 +82,9 @@ def test_composite_preview_shows_the_surfaces(window_run):
     assert volume.sum() > 3000, "the volume shows over the backdrop in F12"
     assert flat.mean() > 0.8, "most of the frame is away from edges"
     assert difference[ball].max() <= 4, f"the ball in front: up to {difference[ball].max():.0f}/255 off F12"
-    assert difference[volume].max() <= 4, f"the volume over the backdrop: up to {difference[volume].max():.0f}/255 off F12"
+    assert difference[volume].max() <= 4, (
+        f"the volume over the backdrop: up to {difference[volume].max():.0f}/255 off F12"
+    )
     assert difference[flat].max() <= 4, f"up to {difference[flat].max():.0f}/255 off F12 away from edges"
 
 
@@ -89,7 +92,7 @@ def inside_frame(out, frames, name):
     """The screenshot `name`'s pixels inside the camera frame, EDGE pixels in from its edge."""
     (left, top, right, bottom), _ = frames[name]
     shot = np.asarray(Image.open(out / f"{name}.png").convert("RGB"), dtype=np.int64)
-    return shot[int(np.ceil(top)) + EDGE:int(bottom) - EDGE, int(np.ceil(left)) + EDGE:int(right) - EDGE]
+    return shot[int(np.ceil(top)) + EDGE : int(bottom) - EDGE, int(np.ceil(left)) + EDGE : int(right) - EDGE]
 
 
 def test_rendered_shading_draws_no_cage(window_run):
@@ -99,7 +102,9 @@ def test_rendered_shading_draws_no_cage(window_run):
     has a background of 106 and no volume pixel darker than it in every channel."""
     out, frames, _ = window_run
     black = lambda pixels: int((pixels.max(axis=-1) < 30).sum())
-    orange = lambda pixels: int(((pixels[..., 0] > 200) & (np.abs(pixels[..., 1] - 150) < 40) & (pixels[..., 2] < 90)).sum())
+    orange = lambda pixels: int(
+        ((pixels[..., 0] > 200) & (np.abs(pixels[..., 1] - 150) < 40) & (pixels[..., 2] < 90)).sum()
+    )
     rendered, selected = inside_frame(out, frames, "cage_rendered"), inside_frame(out, frames, "cage_rendered_selected")
     assert black(rendered) == 0, "no wire over the volume"
     # (A few of the volume's own pixels are orange enough too.)

@@ -28,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).parent))  # window.py and window_checks.py
 import window_checks  # noqa: E402
 from window import ADDON, addon_module, camera_frame, view3d  # noqa: E402
 
-zip_path, out_dir, cases_json, vtu_path = sys.argv[sys.argv.index("--") + 1:]
+zip_path, out_dir, cases_json, vtu_path = sys.argv[sys.argv.index("--") + 1 :]
 OUT = Path(out_dir)
 CASES = json.loads(cases_json)
 # The render's size: the camera frame in the viewport at 1:1 zoom.
@@ -42,9 +42,9 @@ def setup():
     assert ADDON in bpy.context.preferences.addons, "the extension did not enable"
     scene = bpy.context.scene
     for obj in list(scene.objects):
-        if obj.type != 'CAMERA':
+        if obj.type != "CAMERA":
             bpy.data.objects.remove(obj)
-    scene.render.engine = 'CELLCAST'
+    scene.render.engine = "CELLCAST"
     scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = WIDTH, HEIGHT, 100
     # Dither adds up to about 1/255 of noise to F12's PNG; off, so that what is compared is colour.
     scene.render.dither_intensity = 0.0
@@ -57,12 +57,12 @@ def setup():
 def show_camera_view():
     window, area, region = view3d()
     space = area.spaces.active
-    space.shading.type = 'RENDERED'
+    space.shading.type = "RENDERED"
     space.overlay.show_overlays = False
     space.show_gizmo = False
     space.show_region_toolbar = space.show_region_header = space.show_region_ui = False
     rv3d = space.region_3d
-    rv3d.view_perspective = 'CAMERA'
+    rv3d.view_perspective = "CAMERA"
     with bpy.context.temp_override(window=window, area=area, region=region):
         bpy.ops.view3d.zoom_camera_1_to_1()
     rv3d.view_camera_offset = (0.0, 0.0)
@@ -77,7 +77,7 @@ def apply_case(case):
     view.gamma = case.get("gamma", 1.0)
     scene.render.film_transparent = case.get("film_transparent", False)
     world = scene.world
-    background = next(n for n in world.node_tree.nodes if n.type == 'BACKGROUND')
+    background = next(n for n in world.node_tree.nodes if n.type == "BACKGROUND")
     background.inputs["Color"].default_value = (*case.get("world", (0.050876, 0.050876, 0.050876)), 1.0)
     background.inputs["Strength"].default_value = case.get("strength", 1.0)
 
@@ -109,19 +109,19 @@ def composite_preview(frames):
     apply_case(CASES[0])
     scene = bpy.context.scene
     space = view3d()[1].spaces.active
-    space.shading.type = 'RENDERED'
+    space.shading.type = "RENDERED"
     overlays, space.overlay.show_overlays = space.overlay.show_overlays, False
     active = bpy.context.view_layer.objects.active
     to_camera = scene.camera.location.normalized()
     bpy.ops.mesh.primitive_plane_add(size=12.0, location=-1.6 * to_camera)
     backdrop = bpy.context.object
-    backdrop.rotation_euler = to_camera.to_track_quat('Z', 'Y').to_euler()
+    backdrop.rotation_euler = to_camera.to_track_quat("Z", "Y").to_euler()
     backdrop.data.materials.append(emitting("Backdrop", BACKDROP))
     bpy.ops.mesh.primitive_uv_sphere_add(radius=0.35, location=2.0 * to_camera + Vector((0.35, 0.3, 0.25)))
     ball = bpy.context.object
     ball.data.materials.append(emitting("Ball", BALL))
     bpy.ops.object.shade_smooth()
-    bpy.ops.cellcast.composite_surfaces(engine='CYCLES')
+    bpy.ops.cellcast.composite_surfaces(engine="CYCLES")
     started = time.monotonic()
     yield 0.5
     while not preview_final():
@@ -171,13 +171,16 @@ def steps():
     space.overlay.show_overlays = True
     space.overlay.show_cursor = False  # the 3D cursor's black and white ring sits on the volume
     volume = next(o for o in bpy.context.scene.objects if o.cellcast.is_volume)
-    for name, shading, selected in (("rendered", 'RENDERED', False), ("rendered_selected", 'RENDERED', True),
-                                    ("solid", 'SOLID', False)):
+    for name, shading, selected in (
+        ("rendered", "RENDERED", False),
+        ("rendered_selected", "RENDERED", True),
+        ("solid", "SOLID", False),
+    ):
         space.shading.type = shading
         volume.select_set(selected)
         started = time.monotonic()
         yield 0.5
-        while shading == 'RENDERED' and not preview_final():
+        while shading == "RENDERED" and not preview_final():
             assert time.monotonic() - started < 60, f"{name}: the preview never finished"
             yield 0.2
         yield 1.0

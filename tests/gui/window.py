@@ -19,8 +19,8 @@ CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
 def view3d():
     for window in bpy.context.window_manager.windows:
         for area in window.screen.areas:
-            if area.type == 'VIEW_3D':
-                region = next(r for r in area.regions if r.type == 'WINDOW')
+            if area.type == "VIEW_3D":
+                region = next(r for r in area.regions if r.type == "WINDOW")
                 return window, area, region
     raise RuntimeError("no 3D viewport")
 
@@ -45,8 +45,11 @@ def region_box():
 def screenshot(box=None):
     """The screen (or `box` = (left, top, width, height) of it) as a (h, w, 3) uint8 array."""
     left, top, width, height = box or (0, 0, *camera_frame()[1])
-    raw = subprocess.run(["import", "-window", "root", "-crop", f"{width}x{height}+{left}+{top}", "-depth", "8", "rgb:-"],
-                         check=True, capture_output=True).stdout
+    raw = subprocess.run(
+        ["import", "-window", "root", "-crop", f"{width}x{height}+{left}+{top}", "-depth", "8", "rgb:-"],
+        check=True,
+        capture_output=True,
+    ).stdout
     return np.frombuffer(raw, dtype=np.uint8).reshape(height, width, 3)
 
 
@@ -105,5 +108,9 @@ def thread_cpu():
 
 def cpu_by_thread(before, after):
     """[(CPU seconds, name, main thread?)] used between two thread_cpu() by the threads in both, most first."""
-    used = [(cpu - before[t][1], name, t == os.getpid()) for t, (name, cpu) in after.items() if t in before and cpu > before[t][1]]
+    used = [
+        (cpu - before[t][1], name, t == os.getpid())
+        for t, (name, cpu) in after.items()
+        if t in before and cpu > before[t][1]
+    ]
     return sorted(used, reverse=True)

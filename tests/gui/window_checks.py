@@ -16,7 +16,18 @@ from pathlib import Path
 import bpy
 import numpy as np
 
-from window import ADDON, cpu_by_thread, frame_box, process_sample, region_box, save_png, screenshot, status_text, thread_cpu, view3d
+from window import (
+    ADDON,
+    cpu_by_thread,
+    frame_box,
+    process_sample,
+    region_box,
+    save_png,
+    screenshot,
+    status_text,
+    thread_cpu,
+    view3d,
+)
 
 # How long a screenshot stays unchanged, the status naming no step, before the preview counts
 # as finished.
@@ -59,7 +70,7 @@ def until_status(pattern, started):
 
 
 def volume_object():
-    return next(o for o in bpy.context.scene.objects if o.cellcast.is_volume and o.cellcast.source == 'DEMO')
+    return next(o for o in bpy.context.scene.objects if o.cellcast.is_volume and o.cellcast.source == "DEMO")
 
 
 def docs_picture(out):
@@ -90,12 +101,12 @@ def progressive(results, shots):
     smooth_field = settings.field
     settings.field = "radius"
     box = frame_box()
-    space.shading.type = 'RENDERED'
+    space.shading.type = "RENDERED"
     yield from until_stable(box, time.monotonic())
-    space.shading.type = 'SOLID'
+    space.shading.type = "SOLID"
     yield 1.0
     started = time.monotonic()
-    space.shading.type = 'RENDERED'
+    space.shading.type = "RENDERED"
     seen = yield from until_stable(box, started)
     results["progressive"] = [(t, status) for t, status, _ in seen]
     shots["progressive"] = np.stack([shot for _, _, shot in seen])
@@ -110,8 +121,11 @@ def idle(results):
     started = time.monotonic()
     yield 3.0
     cpu1, _ = process_sample()
-    results["idle"] = {"seconds": time.monotonic() - started, "cpu_s": cpu1 - cpu0,
-                       "changed": differs(screenshot(box), before, tolerance=0)}
+    results["idle"] = {
+        "seconds": time.monotonic() - started,
+        "cpu_s": cpu1 - cpu0,
+        "changed": differs(screenshot(box), before, tolerance=0),
+    }
 
 
 def edits(results):
@@ -127,12 +141,14 @@ def edits(results):
         # The middle one of the demo's 32 stops, as a script moves it (the last one moved up
         # to 0.6 changed no pixel of F12's image).
         ramp.elements[16].position = position
+
     edits += [("ramp stop", lambda p=p: move_stop(p)) for p in (0.9, 0.2, 0.9)]
     window, area, region = view3d()
 
     def preset():
         with bpy.context.temp_override(window=window, area=area, region=region, object=obj, active_object=obj):
-            bpy.ops.cellcast.transfer_function_preset(preset='MAGMA')
+            bpy.ops.cellcast.transfer_function_preset(preset="MAGMA")
+
     edits.append(("preset", preset))
     for name, edit in edits:
         before = screenshot(box)
@@ -167,16 +183,19 @@ def errors(results, shots, vtu_path):
     # gui_session.py writes the mesh that fails to build (a cell naming a point that does not
     # exist) beside the good one.
     bad_mesh = str(Path(vtu_path).with_name(BAD_MESH))
-    cases = {"missing_file": ("filepath", good_path.replace(".vtu", "_missing.vtu")), "unknown_field": ("field", "no_such_field"),
-             "mesh_fails_to_build": ("filepath", bad_mesh)}
+    cases = {
+        "missing_file": ("filepath", good_path.replace(".vtu", "_missing.vtu")),
+        "unknown_field": ("field", "no_such_field"),
+        "mesh_fails_to_build": ("filepath", bad_mesh),
+    }
     results["errors"] = {}
-    (_, _, good), = (yield from until_stable(box, time.monotonic()))[-1:]
+    ((_, _, good),) = (yield from until_stable(box, time.monotonic()))[-1:]
     shots["errors_good"] = good
     for name, (prop, bad) in cases.items():
         setattr(obj.cellcast, prop, bad)
-        (_, status, broken), = (yield from until_stable(box, time.monotonic()))[-1:]
+        ((_, status, broken),) = (yield from until_stable(box, time.monotonic()))[-1:]
         setattr(obj.cellcast, prop, good_path if prop == "filepath" else good_field)
-        (_, fixed_status, fixed), = (yield from until_stable(box, time.monotonic()))[-1:]
+        ((_, fixed_status, fixed),) = (yield from until_stable(box, time.monotonic()))[-1:]
         results["errors"][name] = {"bad": bad, "status": status, "fixed_status": fixed_status}
         shots[f"errors_{name}"] = broken
         shots[f"errors_{name}_fixed"] = fixed
@@ -190,17 +209,22 @@ def orbit_zoom(results, out):
     screenshots during the drag (taken by a separate process), and when it is sharp again."""
     window, area, region = view3d()
     rv3d = area.spaces.active.region_3d
-    rv3d.view_perspective = 'PERSP'
+    rv3d.view_perspective = "PERSP"
     box = region_box()
     yield from until_stable(box, time.monotonic())
     left, top, width, height = box
     moves = " ".join("mousemove_relative -- 12 3 sleep 0.04" for _ in range(30))
     zooms = " ".join("click 4 sleep 0.15" for _ in range(4)) + " " + " ".join("click 5 sleep 0.15" for _ in range(2))
-    drag = subprocess.Popen(f"xdotool mousemove {left + width // 2} {top + height // 2} sleep 0.2 mousedown 2 "
-                            f"{moves} mouseup 2 sleep 0.2 {zooms}", shell=True)
+    drag = subprocess.Popen(
+        f"xdotool mousemove {left + width // 2} {top + height // 2} sleep 0.2 mousedown 2 "
+        f"{moves} mouseup 2 sleep 0.2 {zooms}",
+        shell=True,
+    )
     crop = f"{width}x{height}+{left}+{top}"
-    watcher = subprocess.Popen(f"for i in $(seq 10 29); do import -window root -crop {crop} -depth 8 rgb:{out}/drag_$i.rgb; sleep 0.1; done",
-                               shell=True)
+    watcher = subprocess.Popen(
+        f"for i in $(seq 10 29); do import -window root -crop {crop} -depth 8 rgb:{out}/drag_$i.rgb; sleep 0.1; done",
+        shell=True,
+    )
     started, ticks, views = time.monotonic(), [], set()
     distance = rv3d.view_distance
     while drag.poll() is None:
@@ -211,9 +235,15 @@ def orbit_zoom(results, out):
     watcher.wait()
     settled = yield from until_stable(box, released)
     gaps = np.diff(ticks)
-    results["orbit_zoom"] = {"seconds": released - started, "ticks": len(ticks), "max_gap_s": float(gaps.max()),
-                             "views": len(views), "zoomed": rv3d.view_distance != distance,
-                             "sharp_after_s": settled[-1][0], "box": box}
+    results["orbit_zoom"] = {
+        "seconds": released - started,
+        "ticks": len(ticks),
+        "max_gap_s": float(gaps.max()),
+        "views": len(views),
+        "zoomed": rv3d.view_distance != distance,
+        "sharp_after_s": settled[-1][0],
+        "box": box,
+    }
 
 
 def render_busy_at_full_resolution():
@@ -250,16 +280,15 @@ def cancellation(results):
     the engine, close the area, disable the add-on; each time the threads that rendered must
     end and the CPU go idle."""
     scene = bpy.context.scene
-    obj = volume_object()
     results["cancellation"] = {}
 
     def stop_solid():
-        view3d()[1].spaces.active.shading.type = 'SOLID'
+        view3d()[1].spaces.active.shading.type = "SOLID"
 
     def stop_engine():
         # Workbench, not EEVEE: EEVEE's own viewport compiles shaders on Mesa's software
         # OpenGL for many seconds, which would hide whether our threads stopped.
-        scene.render.engine = 'BLENDER_WORKBENCH'
+        scene.render.engine = "BLENDER_WORKBENCH"
 
     def stop_close():
         window, area, region = view3d()
@@ -269,20 +298,25 @@ def cancellation(results):
     def stop_addon():
         bpy.ops.preferences.addon_disable(module=ADDON)
 
-    for name, stop in (("solid", stop_solid), ("engine", stop_engine), ("close_area", stop_close), ("disable_addon", stop_addon)):
-        scene.render.engine = 'CELLCAST'
+    for name, stop in (
+        ("solid", stop_solid),
+        ("engine", stop_engine),
+        ("close_area", stop_close),
+        ("disable_addon", stop_addon),
+    ):
+        scene.render.engine = "CELLCAST"
         try:
             space = view3d()[1].spaces.active
         except RuntimeError:  # the area was closed: the largest area becomes a 3D viewport again
             window = bpy.context.window_manager.windows[0]
-            max(window.screen.areas, key=lambda a: a.width * a.height).type = 'VIEW_3D'
+            max(window.screen.areas, key=lambda a: a.width * a.height).type = "VIEW_3D"
             yield 0.5
             space = view3d()[1].spaces.active
-            space.region_3d.view_perspective = 'CAMERA'
-        space.shading.type = 'SOLID'
+            space.region_3d.view_perspective = "CAMERA"
+        space.shading.type = "SOLID"
         yield 1.0
         _, idle_threads = process_sample()
-        space.shading.type = 'RENDERED'
+        space.shading.type = "RENDERED"
         yield from until_stable(region_box(), time.monotonic(), stable_s=2.0)
         yield from render_busy_at_full_resolution()
         cpu_busy0, rendering = process_sample()
@@ -290,6 +324,10 @@ def cancellation(results):
         cpu_busy1, _ = process_sample()
         samples, before_stop, used = yield from stop_measured(stop)
         render_threads = sorted(set(before_stop) - set(idle_threads))
-        results["cancellation"][name] = {"cpu_by_thread": used[:5], "busy_cpu_per_s": (cpu_busy1 - cpu_busy0) / 0.3, "render_threads": render_threads,
-                                         "thread_names": sorted({before_stop[t] for t in render_threads}),
-                                         "samples": samples}
+        results["cancellation"][name] = {
+            "cpu_by_thread": used[:5],
+            "busy_cpu_per_s": (cpu_busy1 - cpu_busy0) / 0.3,
+            "render_threads": render_threads,
+            "thread_names": sorted({before_stop[t] for t in render_threads}),
+            "samples": samples,
+        }

@@ -33,7 +33,15 @@ from .exodus import exodus_time_steps, read_exodus
 from .formats import reader_of
 from .meshio_reader import read_meshio
 from .off import read_off
-from .paraview_collections import pvd_step_files, pvd_time_steps, read_pvd, read_vtm, read_vtm_blocks, vtm_block_files, vtm_blocks
+from .paraview_collections import (
+    pvd_step_files,
+    pvd_time_steps,
+    read_pvd,
+    read_vtm,
+    read_vtm_blocks,
+    vtm_block_files,
+    vtm_blocks,
+)
 from .piece_folders import Locate, nested, piece_locator
 from .plot3d import grid_candidates, is_solution_name, read_plot3d, solution_candidates
 from .vtk_files import parallel_piece_files, read_vtk_file
@@ -80,7 +88,9 @@ def plot3d_files(path, q_path=None) -> tuple[Path, Path | None]:
         grid = _first_existing(grid_candidates(path))
         if grid is None:
             looked = ", ".join(c.name for c in grid_candidates(path))
-            raise ReaderError(f"{path}: looks like a PLOT3D solution (Q) file, but no grid file found (looked for {looked})")
+            raise ReaderError(
+                f"{path}: looks like a PLOT3D solution (Q) file, but no grid file found (looked for {looked})"
+            )
         return grid, path
     return path, _first_existing(solution_candidates(path))
 
@@ -140,8 +150,16 @@ def files_read(path, step: int | None = None, block: str | None = None, piece_fo
     return _files_located(Path(path), piece_locator(path, piece_folders), step, block)
 
 
-def read_volume(path, tets: bool = False, q_path=None, step: int | None = None, block: str | None = None,
-                base: str | None = None, solution: str | None = None, piece_folders=None) -> VolumeData:
+def read_volume(
+    path,
+    tets: bool = False,
+    q_path=None,
+    step: int | None = None,
+    block: str | None = None,
+    base: str | None = None,
+    solution: str | None = None,
+    piece_folders=None,
+) -> VolumeData:
     """Read any supported volume file into a `VolumeData`.
 
     `tets=True` splits structured (PLOT3D, VTK) grids into 5 tetrahedra per hexahedron, as the
@@ -157,12 +175,28 @@ def read_volume(path, tets: bool = False, q_path=None, step: int | None = None, 
     naming the file. Fields with NaN or infinite values are read (they render transparent)
     and counted in `warnings`.
     """
-    return read_located(path, piece_locator(path, piece_folders), tets=tets, q_path=q_path, step=step, block=block,
-                        base=base, solution=solution)
+    return read_located(
+        path,
+        piece_locator(path, piece_folders),
+        tets=tets,
+        q_path=q_path,
+        step=step,
+        block=block,
+        base=base,
+        solution=solution,
+    )
 
 
-def read_located(path, locate: Locate, tets: bool = False, q_path=None, step: int | None = None,
-                 block: str | None = None, base: str | None = None, solution: str | None = None) -> VolumeData:
+def read_located(
+    path,
+    locate: Locate,
+    tets: bool = False,
+    q_path=None,
+    step: int | None = None,
+    block: str | None = None,
+    base: str | None = None,
+    solution: str | None = None,
+) -> VolumeData:
     """`read_volume`, the pieces the file names read where `locate` finds them (piece_folders.py)."""
     path = Path(path)
     if not path.is_file():

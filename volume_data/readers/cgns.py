@@ -73,22 +73,58 @@ CORRUPT_FILE_ERRORS = (OSError, KeyError, ValueError, TypeError, IndexError, Run
 # ElementType_t (cgnslib.h): code -> (name, vertices per element, VTK type of a volume
 # element or None). Higher-order volume elements list their corners first.
 _ELEMENT_TYPES = {
-    2: ("NODE", 1, None), 3: ("BAR_2", 2, None), 4: ("BAR_3", 3, None), 5: ("TRI_3", 3, None),
-    6: ("TRI_6", 6, None), 7: ("QUAD_4", 4, None), 8: ("QUAD_8", 8, None), 9: ("QUAD_9", 9, None),
-    10: ("TETRA_4", 4, VTK_TETRA), 11: ("TETRA_10", 10, VTK_TETRA), 12: ("PYRA_5", 5, VTK_PYRAMID),
-    13: ("PYRA_14", 14, VTK_PYRAMID), 14: ("PENTA_6", 6, VTK_WEDGE), 15: ("PENTA_15", 15, VTK_WEDGE),
-    16: ("PENTA_18", 18, VTK_WEDGE), 17: ("HEXA_8", 8, VTK_HEXAHEDRON), 18: ("HEXA_20", 20, VTK_HEXAHEDRON),
-    19: ("HEXA_27", 27, VTK_HEXAHEDRON), 21: ("PYRA_13", 13, VTK_PYRAMID), 24: ("BAR_4", 4, None),
-    25: ("TRI_9", 9, None), 26: ("TRI_10", 10, None), 27: ("QUAD_12", 12, None), 28: ("QUAD_16", 16, None),
-    29: ("TETRA_16", 16, VTK_TETRA), 30: ("TETRA_20", 20, VTK_TETRA), 31: ("PYRA_21", 21, VTK_PYRAMID),
-    32: ("PYRA_29", 29, VTK_PYRAMID), 33: ("PYRA_30", 30, VTK_PYRAMID), 34: ("PENTA_24", 24, VTK_WEDGE),
-    35: ("PENTA_38", 38, VTK_WEDGE), 36: ("PENTA_40", 40, VTK_WEDGE), 37: ("HEXA_32", 32, VTK_HEXAHEDRON),
-    38: ("HEXA_56", 56, VTK_HEXAHEDRON), 39: ("HEXA_64", 64, VTK_HEXAHEDRON), 40: ("BAR_5", 5, None),
-    41: ("TRI_12", 12, None), 42: ("TRI_15", 15, None), 43: ("QUAD_P4_16", 16, None), 44: ("QUAD_25", 25, None),
-    45: ("TETRA_22", 22, VTK_TETRA), 46: ("TETRA_34", 34, VTK_TETRA), 47: ("TETRA_35", 35, VTK_TETRA),
-    48: ("PYRA_P4_29", 29, VTK_PYRAMID), 49: ("PYRA_50", 50, VTK_PYRAMID), 50: ("PYRA_55", 55, VTK_PYRAMID),
-    51: ("PENTA_33", 33, VTK_WEDGE), 52: ("PENTA_66", 66, VTK_WEDGE), 53: ("PENTA_75", 75, VTK_WEDGE),
-    54: ("HEXA_44", 44, VTK_HEXAHEDRON), 55: ("HEXA_98", 98, VTK_HEXAHEDRON), 56: ("HEXA_125", 125, VTK_HEXAHEDRON),
+    2: ("NODE", 1, None),
+    3: ("BAR_2", 2, None),
+    4: ("BAR_3", 3, None),
+    5: ("TRI_3", 3, None),
+    6: ("TRI_6", 6, None),
+    7: ("QUAD_4", 4, None),
+    8: ("QUAD_8", 8, None),
+    9: ("QUAD_9", 9, None),
+    10: ("TETRA_4", 4, VTK_TETRA),
+    11: ("TETRA_10", 10, VTK_TETRA),
+    12: ("PYRA_5", 5, VTK_PYRAMID),
+    13: ("PYRA_14", 14, VTK_PYRAMID),
+    14: ("PENTA_6", 6, VTK_WEDGE),
+    15: ("PENTA_15", 15, VTK_WEDGE),
+    16: ("PENTA_18", 18, VTK_WEDGE),
+    17: ("HEXA_8", 8, VTK_HEXAHEDRON),
+    18: ("HEXA_20", 20, VTK_HEXAHEDRON),
+    19: ("HEXA_27", 27, VTK_HEXAHEDRON),
+    21: ("PYRA_13", 13, VTK_PYRAMID),
+    24: ("BAR_4", 4, None),
+    25: ("TRI_9", 9, None),
+    26: ("TRI_10", 10, None),
+    27: ("QUAD_12", 12, None),
+    28: ("QUAD_16", 16, None),
+    29: ("TETRA_16", 16, VTK_TETRA),
+    30: ("TETRA_20", 20, VTK_TETRA),
+    31: ("PYRA_21", 21, VTK_PYRAMID),
+    32: ("PYRA_29", 29, VTK_PYRAMID),
+    33: ("PYRA_30", 30, VTK_PYRAMID),
+    34: ("PENTA_24", 24, VTK_WEDGE),
+    35: ("PENTA_38", 38, VTK_WEDGE),
+    36: ("PENTA_40", 40, VTK_WEDGE),
+    37: ("HEXA_32", 32, VTK_HEXAHEDRON),
+    38: ("HEXA_56", 56, VTK_HEXAHEDRON),
+    39: ("HEXA_64", 64, VTK_HEXAHEDRON),
+    40: ("BAR_5", 5, None),
+    41: ("TRI_12", 12, None),
+    42: ("TRI_15", 15, None),
+    43: ("QUAD_P4_16", 16, None),
+    44: ("QUAD_25", 25, None),
+    45: ("TETRA_22", 22, VTK_TETRA),
+    46: ("TETRA_34", 34, VTK_TETRA),
+    47: ("TETRA_35", 35, VTK_TETRA),
+    48: ("PYRA_P4_29", 29, VTK_PYRAMID),
+    49: ("PYRA_50", 50, VTK_PYRAMID),
+    50: ("PYRA_55", 55, VTK_PYRAMID),
+    51: ("PENTA_33", 33, VTK_WEDGE),
+    52: ("PENTA_66", 66, VTK_WEDGE),
+    53: ("PENTA_75", 75, VTK_WEDGE),
+    54: ("HEXA_44", 44, VTK_HEXAHEDRON),
+    55: ("HEXA_98", 98, VTK_HEXAHEDRON),
+    56: ("HEXA_125", 125, VTK_HEXAHEDRON),
 }
 MIXED, NGON_N, NFACE_N = 20, 22, 23
 PYRA_5, PYRA_13 = 12, 21
@@ -98,8 +134,12 @@ PYRA_5, PYRA_13 = 12, 21
 _RENUMBERED_VERSIONS = range(3000, 3100)
 
 #: CGNS/Exodus corner order -> VTK order, per VTK type (only the wedge differs, see above).
-TO_VTK_ORDER = {VTK_TETRA: [0, 1, 2, 3], VTK_PYRAMID: [0, 1, 2, 3, 4], VTK_WEDGE: [0, 2, 1, 3, 5, 4],
-                VTK_HEXAHEDRON: [0, 1, 2, 3, 4, 5, 6, 7]}
+TO_VTK_ORDER = {
+    VTK_TETRA: [0, 1, 2, 3],
+    VTK_PYRAMID: [0, 1, 2, 3, 4],
+    VTK_WEDGE: [0, 2, 1, 3, 5, 4],
+    VTK_HEXAHEDRON: [0, 1, 2, 3, 4, 5, 6, 7],
+}
 
 
 def as_text(value) -> str:
@@ -146,8 +186,10 @@ def _link_target(link, name: str):
     try:
         return link[" link"]
     except CORRUPT_FILE_ERRORS as exc:
-        raise ReaderError(f"{link.file.filename}: node {name!r} links to {target_path!r} in "
-                          f"{target_file or 'this file'}, which cannot be opened ({exc})") from exc
+        raise ReaderError(
+            f"{link.file.filename}: node {name!r} links to {target_path!r} in "
+            f"{target_file or 'this file'}, which cannot be opened ({exc})"
+        ) from exc
 
 
 def _data(node, where: str) -> np.ndarray:
@@ -219,8 +261,15 @@ def _section_offsets(section, connectivity: np.ndarray, count: int, prefix, wher
     stored = _child_data(section, "ElementStartOffset", where)
     if stored is not None:
         offsets = np.asarray(stored, dtype=np.int64).ravel()
-        if len(offsets) != count + 1 or offsets[0] != 0 or offsets[-1] != len(connectivity) or np.any(np.diff(offsets) < 1):
-            raise ReaderError(f"{where}: ElementStartOffset does not fit {count} elements in {len(connectivity)} entries")
+        if (
+            len(offsets) != count + 1
+            or offsets[0] != 0
+            or offsets[-1] != len(connectivity)
+            or np.any(np.diff(offsets) < 1)
+        ):
+            raise ReaderError(
+                f"{where}: ElementStartOffset does not fit {count} elements in {len(connectivity)} entries"
+            )
         return offsets
     offsets = np.empty(count + 1, dtype=np.int64)
     at = 0
@@ -234,7 +283,9 @@ def _section_offsets(section, connectivity: np.ndarray, count: int, prefix, wher
         at += 1 + length
     offsets[count] = at
     if at != len(connectivity):
-        raise ReaderError(f"{where}: ElementConnectivity has {len(connectivity)} entries, its {count} elements need {at}")
+        raise ReaderError(
+            f"{where}: ElementConnectivity has {len(connectivity)} entries, its {count} elements need {at}"
+        )
     return offsets
 
 
@@ -320,14 +371,17 @@ def _read_section(section, zone_cells: _ZoneCells, where: str, version: int) -> 
     ids = np.arange(start, end + 1)
     connectivity = _connectivity(section, where)
     if code == MIXED:
-        offsets = _section_offsets(section, connectivity, count,
-                                   lambda c, i: _element_size(int(_as_read(c, version)), start + i, where), where)
+        offsets = _section_offsets(
+            section, connectivity, count, lambda c, i: _element_size(int(_as_read(c, version)), start + i, where), where
+        )
         codes = _as_read(connectivity[offsets[:-1]], version)
         for c in np.unique(codes):
             size = _element_size(int(c), start + int(np.argmax(codes == c)), where)
             rows = np.flatnonzero(codes == c)
             if np.any(offsets[rows + 1] - offsets[rows] != size + 1):
-                raise ReaderError(f"{where}: MIXED elements of type {_ELEMENT_TYPES[int(c)][0]} do not have {size} vertices")
+                raise ReaderError(
+                    f"{where}: MIXED elements of type {_ELEMENT_TYPES[int(c)][0]} do not have {size} vertices"
+                )
             vertices = connectivity[offsets[rows][:, None] + 1 + np.arange(size)]
             zone_cells.add(int(c), ids[rows], vertices, where)
         return
@@ -361,14 +415,16 @@ def _outward_faces(face_vertices, face_offsets, face_index, outward) -> tuple[np
 def _distinct_count(values: np.ndarray) -> np.ndarray:
     """Per row, how many distinct values other than _NONE."""
     ordered = np.sort(values, axis=1)
-    return (ordered[:, :1] != _NONE).sum(axis=1) + ((np.diff(ordered, axis=1) != 0) & (ordered[:, 1:] != _NONE)).sum(axis=1)
+    return (ordered[:, :1] != _NONE).sum(axis=1) + ((np.diff(ordered, axis=1) != 0) & (ordered[:, 1:] != _NONE)).sum(
+        axis=1
+    )
 
 
 def _one_of(values: np.ndarray, choices: np.ndarray) -> np.ndarray:
     """Per row, whether each of `values` (M, n) is one of the row's `choices` (M, k)."""
     found = np.zeros(values.shape, dtype=bool)
     for j in range(choices.shape[1]):  # k passes over (M, n): cheaper than an (M, n, k) array
-        found |= values == choices[:, j:j + 1]
+        found |= values == choices[:, j : j + 1]
     return found
 
 
@@ -402,7 +458,7 @@ def _rebuild_kind(vtk_type: int, faces: np.ndarray, sizes: np.ndarray):
     end_off_base = (ends != _NONE) & ~_one_of(ends, base)
     opposite = np.empty_like(base)
     for j in range(k):
-        along = (starts == base[:, j:j + 1]) & end_off_base
+        along = (starts == base[:, j : j + 1]) & end_off_base
         lowest = np.where(along, ends, _NONE).min(axis=1)
         closed &= along.any(axis=1) & (lowest == np.where(along, ends, -1).max(axis=1))
         opposite[:, j] = lowest
@@ -434,7 +490,7 @@ def _read_polyhedra(sections, zone_cells: _ZoneCells, version: int) -> None:
     face_index_of = np.full(max(last_face - first_face + 1, 0), -1, dtype=np.int64)
     face_vertices, face_offsets, count = [], [np.zeros(1, dtype=np.int64)], 0
     for start, end, connectivity, offsets, _where in ngon:
-        face_index_of[start - first_face:end - first_face + 1] = count + np.arange(end - start + 1)
+        face_index_of[start - first_face : end - first_face + 1] = count + np.arange(end - start + 1)
         face_offsets.append(offsets[1:] + sum(len(v) for v in face_vertices))
         face_vertices.append(connectivity - 1)
         count += end - start + 1
@@ -458,7 +514,7 @@ def _read_polyhedra(sections, zone_cells: _ZoneCells, version: int) -> None:
             kinds[(shape[0] == triangles) & (shape[1] == quads) & (n_faces == triangles + quads)] = vtk_type
         if (kinds < 0).any():
             cell = int(np.argmax(kinds < 0))
-            face_sizes = ", ".join(str(n) for n in np.diff(face_offsets)[face_index[offsets[cell]:offsets[cell + 1]]])
+            face_sizes = ", ".join(str(n) for n in np.diff(face_offsets)[face_index[offsets[cell] : offsets[cell + 1]]])
             raise ReaderError(
                 f"{where}: cell {int(ids[cell])} is a polyhedron with {int(n_faces[cell])} faces of {face_sizes} "
                 f"vertices, not a tetrahedron, pyramid, wedge or hexahedron (the only polyhedra rendered)"
@@ -469,8 +525,10 @@ def _read_polyhedra(sections, zone_cells: _ZoneCells, version: int) -> None:
             corners, closed = _rebuild_kind(vtk_type, faces[refs_of], sizes[refs_of])
             if not closed.all():
                 cell = int(ids[cells[np.argmin(closed)]])
-                raise ReaderError(f"{where}: cell {cell} has the faces of a {_POLYHEDRON_NAMES[vtk_type]}, "
-                                  f"but they do not close up into one")
+                raise ReaderError(
+                    f"{where}: cell {cell} has the faces of a {_POLYHEDRON_NAMES[vtk_type]}, "
+                    f"but they do not close up into one"
+                )
             zone_cells.add_rebuilt(vtk_type, ids[cells], corners, where)
 
 
@@ -486,20 +544,33 @@ def _unstructured_zone(zone, name: str, source: str, where: str, version: int) -
     if not zone_cells.blocks:
         found = ", ".join(sorted(zone_cells.skipped)) or "no element sections"
         raise NoVolumeCells(f"{where}: no volume elements (found {found})")
-    warnings = [f"{Path(source).name}: zone {name!r}: {count} {kind} elements reduced to their corner vertices"
-                for kind, count in zone_cells.reduced.items()]
+    warnings = [
+        f"{Path(source).name}: zone {name!r}: {count} {kind} elements reduced to their corner vertices"
+        for kind, count in zone_cells.reduced.items()
+    ]
     if zone_cells.skipped:
-        warnings.append(f"{Path(source).name}: zone {name!r}: non-volume elements skipped: "
-                        f"{', '.join(sorted(zone_cells.skipped))}")
+        warnings.append(
+            f"{Path(source).name}: zone {name!r}: non-volume elements skipped: {', '.join(sorted(zone_cells.skipped))}"
+        )
     cells, cell_types, offsets = cell_layout(zone_cells.blocks)
     element_ids = np.concatenate(zone_cells.element_ids)
     # Cell-centred arrays follow the volume elements in element-number order.
     cell_index = np.argsort(np.argsort(element_ids, kind="stable"), kind="stable")
     if len(element_ids) != n_cells:
-        warnings.append(f"{Path(source).name}: zone {name!r}: {len(element_ids)} volume elements, "
-                        f"the zone's size says {n_cells} cells")
-    volume = VolumeData(points=points, cells=cells, cell_types=cell_types, offsets=offsets,
-                        point_fields={}, cell_fields={}, source=where, warnings=warnings)
+        warnings.append(
+            f"{Path(source).name}: zone {name!r}: {len(element_ids)} volume elements, "
+            f"the zone's size says {n_cells} cells"
+        )
+    volume = VolumeData(
+        points=points,
+        cells=cells,
+        cell_types=cell_types,
+        offsets=offsets,
+        point_fields={},
+        cell_fields={},
+        source=where,
+        warnings=warnings,
+    )
     return volume, cell_index
 
 
@@ -527,8 +598,10 @@ def _without_rind(values: np.ndarray, rind: np.ndarray, shape: tuple[int, int, i
     below, above = rind[0::2][::-1], rind[1::2][::-1]
     padded = tuple(int(n + b + a) for n, b, a in zip(shape, below, above))
     if values.shape != padded:
-        raise ReaderError(f"{where}: field {name!r} has shape {values.shape}; with its rind planes "
-                          f"{rind.tolist()} the grid's {shape} needs {padded}")
+        raise ReaderError(
+            f"{where}: field {name!r} has shape {values.shape}; with its rind planes "
+            f"{rind.tolist()} the grid's {shape} needs {padded}"
+        )
     return values[tuple(slice(int(b), int(b) + n) for n, b in zip(shape, below))]
 
 
@@ -556,8 +629,10 @@ def _zone_fields(solution, volume: VolumeData, cell_index: np.ndarray, grid_shap
             values = _without_rind(values, rind, shape, name, where)
         if values.size != count:
             unread = " (it has Rind planes, read in structured zones only)" if rind is not None and rind.any() else ""
-            raise ReaderError(f"{where}: field {name!r} has {values.size} values, the zone has {count} "
-                              f"{'vertices' if location == 'Vertex' else 'cells'}{unread}")
+            raise ReaderError(
+                f"{where}: field {name!r} has {values.size} values, the zone has {count} "
+                f"{'vertices' if location == 'Vertex' else 'cells'}{unread}"
+            )
         values = values.astype(np.float64).ravel()
         if location == "Vertex":
             point_fields[name] = values
@@ -600,17 +675,26 @@ def _merge(zones: list[tuple[str, VolumeData, dict, dict]], source: str, warning
                 zone_name, volume = zone[0], zone[1]
                 values = zone[index].get(name)
                 if values is None:
-                    warnings.append(f"{Path(source).name}: zone {zone_name!r} has no {kind} field {name!r}; "
-                                    f"NaN there (renders transparent)")
+                    warnings.append(
+                        f"{Path(source).name}: zone {zone_name!r} has no {kind} field {name!r}; "
+                        f"NaN there (renders transparent)"
+                    )
                     values = np.full(volume.n_points if kind == "point" else volume.n_cells, np.nan)
                 parts.append(values if kind == "point" else values[order])
             fields[name] = np.concatenate(parts)
         return fields
 
     cells, cell_types, offsets = cell_layout(blocks)
-    return VolumeData(points=np.concatenate([zone[1].points for zone in zones]), cells=cells,
-                      cell_types=cell_types, offsets=offsets, point_fields=merged("point"),
-                      cell_fields=merged("cell"), source=source, warnings=warnings)
+    return VolumeData(
+        points=np.concatenate([zone[1].points for zone in zones]),
+        cells=cells,
+        cell_types=cell_types,
+        offsets=offsets,
+        point_fields=merged("point"),
+        cell_fields=merged("cell"),
+        source=source,
+        warnings=warnings,
+    )
 
 
 def _check_signature(path: Path) -> None:
@@ -642,8 +726,9 @@ def _opened(path: Path):
     except ReaderError:
         raise
     except CORRUPT_FILE_ERRORS as exc:
-        raise ReaderError(f"{path}: cannot read it as CGNS/HDF5 (truncated or corrupt file?): "
-                          f"{type(exc).__name__}: {exc}") from exc
+        raise ReaderError(
+            f"{path}: cannot read it as CGNS/HDF5 (truncated or corrupt file?): {type(exc).__name__}: {exc}"
+        ) from exc
 
 
 def read_cgns(path, base=None, solution=None, tets: bool = False) -> VolumeData:
@@ -690,14 +775,17 @@ def _read_base(root, path: Path, base_name, solution_name, tets: bool) -> Volume
         raise ReaderError(f"{where_base} has no zones")
     names = _solution_names(zone_nodes)
     if solution_name is not None and solution_name not in names:
-        raise ReaderError(f"{where_base}: no solution {solution_name!r}; available: "
-                          f"{', '.join(map(repr, names)) or 'none'}")
+        raise ReaderError(
+            f"{where_base}: no solution {solution_name!r}; available: {', '.join(map(repr, names)) or 'none'}"
+        )
     chosen = solution_name if solution_name is not None else (names[0] if names else None)
     version = _library_version(root)
     warnings = []
     if len(names) > 1:
-        warnings.append(f"{path.name}: solution {chosen!r} read; the file also has "
-                        f"{', '.join(repr(n) for n in names if n != chosen)} (choose with solution=)")
+        warnings.append(
+            f"{path.name}: solution {chosen!r} read; the file also has "
+            f"{', '.join(repr(n) for n in names if n != chosen)} (choose with solution=)"
+        )
     zones = []
     for zone in zone_nodes:
         name = _node_name(zone)

@@ -25,7 +25,16 @@ from pathlib import Path
 
 import numpy as np
 
-from ..volume import VTK_CELL_SIZES, VTK_HEXAHEDRON, VTK_PYRAMID, VTK_TETRA, VTK_WEDGE, ReaderError, VolumeData, cell_layout
+from ..volume import (
+    VTK_CELL_SIZES,
+    VTK_HEXAHEDRON,
+    VTK_PYRAMID,
+    VTK_TETRA,
+    VTK_WEDGE,
+    ReaderError,
+    VolumeData,
+    cell_layout,
+)
 from .cgns import CORRUPT_FILE_ERRORS, HDF5_SIGNATURE, TO_VTK_ORDER, as_text
 from .hdf5 import import_h5py
 from .netcdf_classic import MAGIC, VERSIONS, NetCDFClassic
@@ -90,7 +99,9 @@ def _opened(path: Path):
     elif head.startswith(HDF5_SIGNATURE):
         kind = _HDF5Variables
     else:
-        raise ReaderError(f"{path}: not an Exodus II file (neither netCDF classic nor netCDF-4/HDF5; starts with {head!r})")
+        raise ReaderError(
+            f"{path}: not an Exodus II file (neither netCDF classic nor netCDF-4/HDF5; starts with {head!r})"
+        )
     try:
         variables = kind(path)
         try:
@@ -100,8 +111,9 @@ def _opened(path: Path):
     except ReaderError:
         raise
     except CORRUPT_FILE_ERRORS as exc:
-        raise ReaderError(f"{path}: cannot read it as Exodus II (truncated or corrupt file?): "
-                          f"{type(exc).__name__}: {exc}") from exc
+        raise ReaderError(
+            f"{path}: cannot read it as Exodus II (truncated or corrupt file?): {type(exc).__name__}: {exc}"
+        ) from exc
 
 
 def _names(variables, name: str) -> list[str]:
@@ -113,7 +125,9 @@ def _names(variables, name: str) -> list[str]:
 
 
 def _time_steps(variables) -> np.ndarray:
-    return np.asarray(variables.read("time_whole"), dtype=np.float64).ravel() if "time_whole" in variables else np.zeros(0)
+    return (
+        np.asarray(variables.read("time_whole"), dtype=np.float64).ravel() if "time_whole" in variables else np.zeros(0)
+    )
 
 
 def exodus_time_steps(path) -> list[float]:
@@ -163,8 +177,10 @@ def _node_values(variables, j: int, step: int, n_nodes: int, name: str, path: Pa
         raise ReaderError(f"{path}: nodal variable {name!r} has no values (vals_nod_var{j + 1} missing)")
     values = np.asarray(values, dtype=np.float64)
     if values.ndim != 2 or values.shape[1] != n_nodes or step >= values.shape[0]:
-        raise ReaderError(f"{path}: nodal variable {name!r} has shape {values.shape}, expected "
-                          f"(time steps > {step}, {n_nodes} nodes) (truncated file?)")
+        raise ReaderError(
+            f"{path}: nodal variable {name!r} has shape {values.shape}, expected "
+            f"(time steps > {step}, {n_nodes} nodes) (truncated file?)"
+        )
     return values[step]
 
 
@@ -187,8 +203,9 @@ def _block_labels(variables, n_blocks: int) -> list[str]:
     """How messages name each element block: by its id (eb_prop1) and name (eb_names)."""
     names = _names(variables, "eb_names")
     ids = np.ravel(variables.read("eb_prop1")).tolist() if "eb_prop1" in variables else list(range(1, n_blocks + 1))
-    return [f"element block {ids[i]}" + (f" ({names[i]!r})" if i < len(names) and names[i] else "")
-            for i in range(n_blocks)]
+    return [
+        f"element block {ids[i]}" + (f" ({names[i]!r})" if i < len(names) and names[i] else "") for i in range(n_blocks)
+    ]
 
 
 def _volume_blocks(variables, labels: list[str], n_points: int, path: Path, warnings: list[str]):
@@ -207,23 +224,31 @@ def _volume_blocks(variables, labels: list[str], n_points: int, path: Path, warn
         conn = np.asarray(variables.read(connect))
         corners = VTK_CELL_SIZES[vtk_type]
         if conn.ndim != 2 or not np.issubdtype(conn.dtype, np.integer) or conn.shape[1] < corners:
-            raise ReaderError(f"{path}: {label} ({elem_type}) has connectivity of shape {conn.shape} "
-                              f"and type {conn.dtype}; {corners} or more integer node numbers per element needed")
+            raise ReaderError(
+                f"{path}: {label} ({elem_type}) has connectivity of shape {conn.shape} "
+                f"and type {conn.dtype}; {corners} or more integer node numbers per element needed"
+            )
         if conn.shape[1] > corners:
-            warnings.append(f"{path.name}: {label}: {len(conn)} {elem_type} elements reduced to their {corners} corners")
+            warnings.append(
+                f"{path.name}: {label}: {len(conn)} {elem_type} elements reduced to their {corners} corners"
+            )
         conn = conn[:, :corners].astype(np.int64) - 1
         bad = (conn < 0) | (conn >= n_points)
         if bad.any():
             row, column = np.unravel_index(int(np.argmax(bad)), bad.shape)
-            raise ReaderError(f"{path}: {label} element {row + 1} refers to node {int(conn[row, column]) + 1}; "
-                              f"the file has nodes 1 to {n_points}")
+            raise ReaderError(
+                f"{path}: {label} element {row + 1} refers to node {int(conn[row, column]) + 1}; "
+                f"the file has nodes 1 to {n_points}"
+            )
         blocks.append((vtk_type, conn[:, TO_VTK_ORDER[vtk_type]]))
         kept.append(i)
     if skipped:
         warnings.append(f"{path.name}: blocks without volume cells skipped: {'; '.join(skipped)}")
     if not blocks:
-        raise ReaderError(f"{path}: no volume element blocks (TETRA, HEX, WEDGE, PYRAMID)"
-                          + (f"; found {'; '.join(skipped)}" if skipped else ""))
+        raise ReaderError(
+            f"{path}: no volume element blocks (TETRA, HEX, WEDGE, PYRAMID)"
+            + (f"; found {'; '.join(skipped)}" if skipped else "")
+        )
     return blocks, kept
 
 
@@ -231,8 +256,11 @@ def _element_fields(variables, blocks, kept, labels, step: int, path: Path, warn
     """{name: values over the kept blocks' elements} of the element variables at `step`; NaN
     on a block the truth table leaves the variable off."""
     names = _names(variables, "name_elem_var")
-    truth = (np.asarray(variables.read("elem_var_tab")).reshape(len(labels), -1) if "elem_var_tab" in variables
-             else np.ones((len(labels), len(names)), dtype=int))
+    truth = (
+        np.asarray(variables.read("elem_var_tab")).reshape(len(labels), -1)
+        if "elem_var_tab" in variables
+        else np.ones((len(labels), len(names)), dtype=int)
+    )
     fields = {}
     for j, name in enumerate(names):
         parts = []
@@ -243,11 +271,15 @@ def _element_fields(variables, blocks, kept, labels, step: int, path: Path, warn
                 parts.append(np.full(len(conn), np.nan))
                 continue
             if values_name not in variables:
-                raise ReaderError(f"{path}: element variable {name!r} has no values on {labels[i]} ({values_name} missing)")
+                raise ReaderError(
+                    f"{path}: element variable {name!r} has no values on {labels[i]} ({values_name} missing)"
+                )
             values = np.asarray(variables.read(values_name), dtype=np.float64)
             if values.ndim != 2 or values.shape[1] != len(conn) or step >= values.shape[0]:
-                raise ReaderError(f"{path}: element variable {name!r} on {labels[i]} has shape {values.shape}, "
-                                  f"expected (time steps > {step}, {len(conn)} elements) (truncated file?)")
+                raise ReaderError(
+                    f"{path}: element variable {name!r} on {labels[i]} has shape {values.shape}, "
+                    f"expected (time steps > {step}, {len(conn)} elements) (truncated file?)"
+                )
             parts.append(values[step])
         fields[name] = np.concatenate(parts)
     return fields
@@ -262,9 +294,19 @@ def _read(variables, path: Path, step: int) -> VolumeData:
     blocks, kept = _volume_blocks(variables, labels, len(points), path, warnings)
     point_fields, cell_fields = {}, {}
     if len(times):  # variables have values at time steps only
-        point_fields = {name: _node_values(variables, j, step, len(points), name, path)
-                        for j, name in enumerate(_names(variables, "name_nod_var"))}
+        point_fields = {
+            name: _node_values(variables, j, step, len(points), name, path)
+            for j, name in enumerate(_names(variables, "name_nod_var"))
+        }
         cell_fields = _element_fields(variables, blocks, kept, labels, step, path, warnings)
     cells, cell_types, offsets = cell_layout(blocks)
-    return VolumeData(points=points, cells=cells, cell_types=cell_types, offsets=offsets,
-                      point_fields=point_fields, cell_fields=cell_fields, source=str(path), warnings=warnings)
+    return VolumeData(
+        points=points,
+        cells=cells,
+        cell_types=cell_types,
+        offsets=offsets,
+        point_fields=point_fields,
+        cell_fields=cell_fields,
+        source=str(path),
+        warnings=warnings,
+    )

@@ -18,7 +18,9 @@ def import_h5py(path: Path, reading: str):
         # A Blender that has the system's HDF5 library loaded (Debian's 4.3.2) makes the bundled
         # h5py's modules bind to it instead of the HDF5 in their wheel: they fail at import
         # ("Not a datatype").
-        raise ReaderError(f"{path}: {reading} needs the Python module h5py, which fails to load in this Blender "
-                          f"({type(exc).__name__}: {exc}); this Blender has another HDF5 library loaded, which the "
-                          f"bundled h5py cannot work with") from exc
+        raise ReaderError(
+            f"{path}: {reading} needs the Python module h5py, which fails to load in this Blender "
+            f"({type(exc).__name__}: {exc}); this Blender has another HDF5 library loaded, which the "
+            f"bundled h5py cannot work with"
+        ) from exc
     return h5py

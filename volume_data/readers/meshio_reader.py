@@ -30,8 +30,18 @@ from pathlib import Path
 import meshio
 import numpy as np
 
-from ..volume import VTK_CELL_SIZES, VTK_HEXAHEDRON, VTK_PYRAMID, VTK_TETRA, VTK_WEDGE, NoVolumeCells, ReaderError, VolumeData, cell_layout, \
-    vector_fields
+from ..volume import (
+    VTK_CELL_SIZES,
+    VTK_HEXAHEDRON,
+    VTK_PYRAMID,
+    VTK_TETRA,
+    VTK_WEDGE,
+    NoVolumeCells,
+    ReaderError,
+    VolumeData,
+    cell_layout,
+    vector_fields,
+)
 from .hdf5 import import_h5py
 
 _VTK_TYPE_OF_MESHIO = {"tetra": VTK_TETRA, "hexahedron": VTK_HEXAHEDRON, "wedge": VTK_WEDGE, "pyramid": VTK_PYRAMID}
@@ -105,7 +115,7 @@ def _check_gmsh_complete(path: Path) -> None:
             if f.read(11) != b"$MeshFormat":
                 return
             with mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as data:
-                tail = data[max(0, len(data) - 256):].rstrip()
+                tail = data[max(0, len(data) - 256) :].rstrip()
                 last = re.search(rb"(?:^|\n)\$End(\w+)$", tail)
                 # The section must have been opened: "$EndElem" is a cut inside "$EndElements".
                 complete = last is not None and data.rfind(b"$" + last.group(1) + b"\n") >= 0
@@ -122,7 +132,9 @@ def _check_su2_count(path: Path, n_volume_cells: int) -> None:
         found = re.search(rb"^\s*NELEM\s*=\s*(\d+)", data, re.MULTILINE)
         declared = int(found.group(1)) if found else 0
     if declared > n_volume_cells:
-        raise ReaderError(f"{path}: SU2 file truncated: NELEM says {declared} elements, the file holds {n_volume_cells}")
+        raise ReaderError(
+            f"{path}: SU2 file truncated: NELEM says {declared} elements, the file holds {n_volume_cells}"
+        )
 
 
 def _check_tetgen_headers(path: Path) -> None:

@@ -88,7 +88,7 @@ class NetCDFClassic:
     def _bytes(self, n: int) -> bytes:
         if self._at + n > len(self._data):
             raise ReaderError(f"{self.path}: netCDF header cut short at byte {len(self._data)} (truncated file?)")
-        chunk = self._data[self._at:self._at + n]
+        chunk = self._data[self._at : self._at + n]
         self._at += n
         return chunk
 

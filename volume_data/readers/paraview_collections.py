@@ -72,6 +72,7 @@ def _number(path: Path, entry: ElementTree.Element, attribute: str, kind, defaul
 
 # --- .pvd ------------------------------------------------------------------------------------
 
+
 def _pvd_entries(path) -> list[tuple[float, int, Path]]:
     """(timestep, part, piece file) of each DataSet of the .pvd, in file order."""
     path = Path(path)
@@ -80,8 +81,9 @@ def _pvd_entries(path) -> list[tuple[float, int, Path]]:
         file = entry.get("file")
         if not file:
             raise ReaderError(f"{path}: DataSet number {len(entries)} names no file")
-        entries.append((_number(path, entry, "timestep", float, 0.0), _number(path, entry, "part", int, 0),
-                        path.parent / file))
+        entries.append(
+            (_number(path, entry, "timestep", float, 0.0), _number(path, entry, "part", int, 0), path.parent / file)
+        )
     if not entries:
         raise ReaderError(f"{path}: the ParaView collection has no DataSet")
     return entries
@@ -107,6 +109,7 @@ def read_pvd(path, step: int = 0, tets: bool = False, locate: Locate | None = No
 
 
 # --- .vtm ------------------------------------------------------------------------------------
+
 
 def _blocks_below(path: Path, element: ElementTree.Element, prefix: str, found: list[Block]) -> None:
     for child in element:
@@ -149,11 +152,18 @@ def read_vtm(path, block: str | None = None, tets: bool = False, locate: Locate 
     if block is not None:
         return _read_pieces(Path(path), vtm_block_files(path, block), tets, locate, f"block {block!r} of {path}")
     blocks = vtm_blocks(path)
-    return _read_pieces(Path(path), [file for b in blocks for file in b.files], tets, locate,
-                        of={file: f"block {b.name!r}" for b in blocks for file in b.files})
+    return _read_pieces(
+        Path(path),
+        [file for b in blocks for file in b.files],
+        tets,
+        locate,
+        of={file: f"block {b.name!r}" for b in blocks for file in b.files},
+    )
 
 
-def read_vtm_blocks(path, tets: bool = False, locate: Locate | None = None) -> tuple[list[tuple[str, VolumeData]], list[str]]:
+def read_vtm_blocks(
+    path, tets: bool = False, locate: Locate | None = None
+) -> tuple[list[tuple[str, VolumeData]], list[str]]:
     """([(block name, its volume)] of each block of the .vtm holding volume cells, notes
     naming the blocks skipped for having none); refused when no block has any."""
     path = Path(path)
@@ -171,8 +181,15 @@ def read_vtm_blocks(path, tets: bool = False, locate: Locate | None = None) -> t
 
 # --- pieces ----------------------------------------------------------------------------------
 
-def _read_pieces(collection: Path, named: list[Path], tets: bool, locate: Locate | None, what: str | None = None,
-                 of: dict | None = None) -> VolumeData:
+
+def _read_pieces(
+    collection: Path,
+    named: list[Path],
+    tets: bool,
+    locate: Locate | None,
+    what: str | None = None,
+    of: dict | None = None,
+) -> VolumeData:
     """The pieces `named` of `collection` (read where `locate` finds them) merged into one
     volume; those without volume cells skipped with a note (naming the piece, and its block
     from `of` {file as named: block}). `what` names the part of the collection they make (a
@@ -196,8 +213,10 @@ def _read_pieces(collection: Path, named: list[Path], tets: bool, locate: Locate
     if not volumes:
         reasons = "; ".join(str(error) for _, _, error in skipped)
         raise NoVolumeCells(f"{what or collection}: no volume cells in any of its pieces ({reasons})")
-    notes = [f"{collection.name}: {(of or {}).get(name, 'piece')} ({file.name}) has no volume cells; skipped"
-             for name, file, _ in skipped]
+    notes = [
+        f"{collection.name}: {(of or {}).get(name, 'piece')} ({file.name}) has no volume cells; skipped"
+        for name, file, _ in skipped
+    ]
     if len(volumes) > 1:
         volume = merge_volumes(volumes, str(collection))
     else:
@@ -228,8 +247,9 @@ def _merged_fields(volumes, kind: str, index_of, count: int, source: str, warnin
                 values[index_of(i)] = piece_fields[name]
         lacking = [Path(v.source).name for v in volumes if name not in getattr(v, f"{kind}_fields")]
         if lacking:
-            warnings.append(f"{source}: {kind} field {name!r} is missing in {', '.join(lacking)}; "
-                            f"NaN there (renders transparent)")
+            warnings.append(
+                f"{source}: {kind} field {name!r} is missing in {', '.join(lacking)}; NaN there (renders transparent)"
+            )
         fields[name] = values
     return fields
 
@@ -262,18 +282,22 @@ def merge_volumes(volumes: list[VolumeData], source: str) -> VolumeData:
     cells = np.concatenate(connectivity).astype(np.int64)
     cell_starts = np.cumsum([0] + [v.n_cells for v in volumes])
 
-    point_fields = _merged_fields(volumes, "point", lambda i: inverse[starts[i]:starts[i + 1]],
-                                  len(unique), source, warnings)
+    point_fields = _merged_fields(
+        volumes, "point", lambda i: inverse[starts[i] : starts[i + 1]], len(unique), source, warnings
+    )
     for name, values in point_fields.items():
         # Shared points of pieces that disagree: one value is kept, and the user is told.
         stacked = np.concatenate([v.point_fields.get(name, np.full(v.n_points, np.nan)) for v in volumes])
         differ = ~np.isclose(stacked, values[inverse], rtol=0.0, atol=0.0, equal_nan=True)
         differ &= ~np.isnan(stacked)
         if differ.any():
-            warnings.append(f"{source}: point field {name!r} differs between pieces at {int(differ.sum()):,} "
-                            f"shared points; the first piece's value is kept")
-    cell_fields = _merged_fields(volumes, "cell", lambda i: slice(cell_starts[i], cell_starts[i + 1]),
-                                 len(cell_types), source, warnings)
+            warnings.append(
+                f"{source}: point field {name!r} differs between pieces at {int(differ.sum()):,} "
+                f"shared points; the first piece's value is kept"
+            )
+    cell_fields = _merged_fields(
+        volumes, "cell", lambda i: slice(cell_starts[i], cell_starts[i + 1]), len(cell_types), source, warnings
+    )
 
     if len(set(cell_types.tolist())) == 1 and cell_types[0] in (VTK_TETRA, VTK_HEXAHEDRON):
         cells, cell_types, offsets = cells.reshape(-1, VTK_CELL_SIZES[int(cell_types[0])]), None, None
@@ -281,5 +305,13 @@ def merge_volumes(volumes: list[VolumeData], source: str) -> VolumeData:
         sizes = np.zeros(256, dtype=np.int64)
         sizes[list(VTK_CELL_SIZES)] = list(VTK_CELL_SIZES.values())
         offsets = np.concatenate([[0], np.cumsum(sizes[cell_types])]).astype(np.int64)
-    return VolumeData(points=unique, cells=cells, cell_types=cell_types, offsets=offsets,
-                      point_fields=point_fields, cell_fields=cell_fields, source=source, warnings=warnings)
+    return VolumeData(
+        points=unique,
+        cells=cells,
+        cell_types=cell_types,
+        offsets=offsets,
+        point_fields=point_fields,
+        cell_fields=cell_fields,
+        source=source,
+        warnings=warnings,
+    )

@@ -111,7 +111,9 @@ def read_plot3d_solution(path, dims) -> tuple[dict[str, np.ndarray], list[str]]:
     fields["velocity_magnitude"] = np.divide(momentum, density, out=np.zeros(n), where=density != 0)
     warnings = []
     if np.any(density == 0):
-        warnings.append(f"{path.name}: velocity_magnitude set to 0 at {int(np.sum(density == 0))} points of zero density")
+        warnings.append(
+            f"{path.name}: velocity_magnitude set to 0 at {int(np.sum(density == 0))} points of zero density"
+        )
     return fields, warnings
 
 

@@ -33,8 +33,17 @@ from pathlib import Path
 import numpy as np
 
 from ..structured import structured_volume
-from ..volume import VTK_CELL_SIZES, VTK_HEXAHEDRON, VTK_PYRAMID, VTK_TETRA, VTK_WEDGE, NoVolumeCells, ReaderError, VolumeData, \
-    vector_fields
+from ..volume import (
+    VTK_CELL_SIZES,
+    VTK_HEXAHEDRON,
+    VTK_PYRAMID,
+    VTK_TETRA,
+    VTK_WEDGE,
+    NoVolumeCells,
+    ReaderError,
+    VolumeData,
+    vector_fields,
+)
 
 PARALLEL_SUFFIXES = (".pvtu", ".pvts", ".pvtr", ".pvti")  # files naming pieces (<Piece Source=...>)
 
@@ -63,9 +72,20 @@ _HIGHER_ORDER = {
 
 # Names of the cells that are dropped, for the warning.
 _OTHER_CELL_NAMES = {
-    1: "vertex", 2: "poly_vertex", 3: "line", 4: "poly_line", 5: "triangle", 6: "triangle_strip", 7: "polygon",
-    8: "pixel", 9: "quad", 21: "quadratic_edge", 22: "quadratic_triangle", 23: "quadratic_quad", 42: "polyhedron",
-}  # fmt: skip
+    1: "vertex",
+    2: "poly_vertex",
+    3: "line",
+    4: "poly_line",
+    5: "triangle",
+    6: "triangle_strip",
+    7: "polygon",
+    8: "pixel",
+    9: "quad",
+    21: "quadratic_edge",
+    22: "quadratic_triangle",
+    23: "quadratic_quad",
+    42: "polyhedron",
+}
 
 # The voxel's corners in hexahedron order: its corners 2 and 3 (and 6 and 7) swap places.
 _VOXEL_AS_HEXAHEDRON = np.array([0, 1, 3, 2, 4, 5, 7, 6])
@@ -127,7 +147,9 @@ def _read_located(path: Path, locate) -> dict:
         return _read_core(path)
     tree, pieces = parsed
     for piece in pieces:
-        piece.set("Source", str(locate(path.parent / piece.get("Source")).resolve()))  # joined to the folder: kept absolute
+        piece.set(
+            "Source", str(locate(path.parent / piece.get("Source")).resolve())
+        )  # joined to the folder: kept absolute
     with tempfile.TemporaryDirectory() as folder:
         copy = Path(folder) / path.name
         tree.write(copy)
@@ -171,7 +193,9 @@ def _volume_cells(data: dict, path: Path, warnings: list[str], duplicate=None):
     kept = kept_as != 0
     if duplicate is not None:
         kept &= ~duplicate
-        warnings.append(f"{path.name}: {int(np.count_nonzero(duplicate))} ghost cells (copies from other pieces) dropped")
+        warnings.append(
+            f"{path.name}: {int(np.count_nonzero(duplicate))} ghost cells (copies from other pieces) dropped"
+        )
     if not kept.any():
         found = _type_names(np.unique(types)) or "no cells"
         raise NoVolumeCells(f"{path}: no volume cells (tetra, hexahedron, wedge, pyramid); found {found}")
@@ -181,7 +205,9 @@ def _volume_cells(data: dict, path: Path, warnings: list[str], duplicate=None):
     wrong = kept & ((sizes < corners) | (linear & (sizes != corners)))
     if wrong.any():
         cell = int(np.argmax(wrong))
-        raise ReaderError(f"{path}: cell {cell} (VTK type {int(types[cell])}) has {int(sizes[cell])} vertices, needs {int(corners[cell])}")
+        raise ReaderError(
+            f"{path}: cell {cell} (VTK type {int(types[cell])}) has {int(sizes[cell])} vertices, needs {int(corners[cell])}"
+        )
     reshaped = kept_as != types
     if kept.all() and not reshaped.any():
         cells, cell_types, new_offsets = connectivity, types, offsets
@@ -192,7 +218,9 @@ def _volume_cells(data: dict, path: Path, warnings: list[str], duplicate=None):
                 warnings.append(f"{path.name}: {count} voxels read as hexahedra")
             else:
                 name, linear_type = _HIGHER_ORDER[int(t)]
-                warnings.append(f"{path.name}: {count} {name} cells reduced to their {VTK_CELL_SIZES[linear_type]} corner vertices")
+                warnings.append(
+                    f"{path.name}: {count} {name} cells reduced to their {VTK_CELL_SIZES[linear_type]} corner vertices"
+                )
         dropped = np.unique(types[kept_as == 0])
         if len(dropped):
             warnings.append(f"{path.name}: non-volume cells dropped: {_type_names(dropped)}")
@@ -222,8 +250,9 @@ def read_vtk_file(path, tets: bool = False, locate=None) -> VolumeData:
     point_fields = _fields(data["point_data"], "point", source, warnings)
     if "dims" in data:  # structured pieces are joined by extent: a ghost layer lies on the cells it copies
         cell_fields = _fields(data["cell_data"], "cell", source, warnings)
-        return structured_volume(data["points"], data["dims"], point_fields, source, tets=tets, warnings=warnings,
-                                 cell_fields=cell_fields)  # fmt: skip
+        return structured_volume(
+            data["points"], data["dims"], point_fields, source, tets=tets, warnings=warnings, cell_fields=cell_fields
+        )
     if len(data["types"]) == 0:
         raise NoVolumeCells(f"{path}: no volume cells (the file has no cells)")
     duplicate = None if ghost is None else (ghost.astype(np.uint8) & _DUPLICATE_CELL) != 0
