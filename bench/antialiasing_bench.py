@@ -21,20 +21,12 @@ import time
 import numpy as np
 
 import cellcast_core as cc
-from bench.scene import oblique_camera, semi_transparent_tf
+from bench.scene import semi_transparent_tf, widened_camera
 from fixtures.data import data_dir
 from volume_data import read_volume
 
 WIDTH, HEIGHT = 480, 270
 SAMPLES = (1, 4, 16)
-
-
-def camera_for(points: np.ndarray) -> cc.Camera:
-    kwargs = oblique_camera(points, HEIGHT)
-    left, right, bottom, top = kwargs["frame"]
-    aspect = WIDTH / HEIGHT
-    kwargs.update(width=WIDTH, frame=(left * aspect, right * aspect, bottom, top))
-    return cc.Camera(**kwargs)
 
 
 def main() -> None:
@@ -46,7 +38,7 @@ def main() -> None:
     volume = read_volume(data_dir() / "paper/bluntfinxyz.bin", tets=True)
     scalars = volume.point_fields["density"]
     mesh = cc.Mesh(volume.points, volume.cells, point_scalars=scalars, flat_cells="keep")
-    camera = camera_for(volume.points)
+    camera = cc.Camera(**widened_camera(volume.points, WIDTH, HEIGHT))
     tf_args = semi_transparent_tf(volume.points, scalars)
     for name, factor in (("semi-transparent", 1.0), ("20 times denser", 20.0)):
         tf = cc.TransferFunction(**dict(tf_args, density=tf_args["density"] * factor))

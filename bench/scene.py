@@ -42,6 +42,16 @@ def oblique_camera(points: np.ndarray, size: int) -> dict:
     return dict(cam_to_world=cam_to_world, projection="perspective", width=size, height=size, frame=(-t, t, -t, t))
 
 
+def widened_camera(points: np.ndarray, width: int, height: int) -> dict:
+    """oblique_camera's keyword arguments for a width x height picture: its frame widened
+    from the square to the picture's aspect, the height's field of view kept."""
+    kwargs = oblique_camera(points, height)
+    left, right, bottom, top = kwargs["frame"]
+    aspect = width / height
+    kwargs.update(width=width, frame=(left * aspect, right * aspect, bottom, top))
+    return kwargs
+
+
 def semi_transparent_tf(points: np.ndarray, scalars: np.ndarray) -> dict:
     """Keyword arguments of `cellcast_core.TransferFunction`: a blue-to-red ramp, alpha rising with the scalar.
 

@@ -18,20 +18,12 @@ import time
 import numpy as np
 
 import cellcast_core as cc
-from bench.scene import oblique_camera, semi_transparent_tf
+from bench.scene import semi_transparent_tf, widened_camera
 from fixtures.data import data_dir
 from volume_data import read_volume
 
 WIDTH, HEIGHT = 1920, 1080
 COUNTS = (10_000, 100_000, 1_000_000)
-
-
-def camera_for(points: np.ndarray) -> cc.Camera:
-    kwargs = oblique_camera(points, HEIGHT)
-    left, right, bottom, top = kwargs["frame"]
-    aspect = WIDTH / HEIGHT
-    kwargs.update(width=WIDTH, frame=(left * aspect, right * aspect, bottom, top))
-    return cc.Camera(**kwargs)
 
 
 def random_triangles(count: int, lo: np.ndarray, hi: np.ndarray, seed: int = 12) -> tuple[np.ndarray, np.ndarray]:
@@ -59,7 +51,7 @@ def main() -> None:
 
     volume = read_volume(data_dir() / "paper/bluntfinxyz.bin", tets=True)
     points = volume.points
-    camera = camera_for(points)
+    camera = cc.Camera(**widened_camera(points, WIDTH, HEIGHT))
     lo, hi = points.min(axis=0), points.max(axis=0)
     print(f"surface_depth at {WIDTH}x{HEIGHT}, {args.threads} threads, median of {args.repeats}")
     for count in COUNTS:
