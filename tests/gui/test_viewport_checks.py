@@ -1,4 +1,4 @@
-"""The README's viewport checks 1-6 (and 8: Debian's 4.3.2 stands in for 4.2 LTS) in a real
+"""The manual's viewport checks 1-6 (docs/MANUAL.md; and 8: Debian's 4.3.2 stands in for 4.2 LTS) in a real
 Blender window, judged from what window_checks.py measured in the session of conftest.py:
 screenshots, the status text, the UI's responsiveness and /proc's threads and CPU time."""
 

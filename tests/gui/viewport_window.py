@@ -188,7 +188,7 @@ def steps():
         frames[f"cage_{name}"] = camera_frame()
     yield from composite_preview(frames)
     (OUT / "frames.json").write_text(json.dumps(frames))
-    # The README's checks 1-6, in the state the cage left (overlays on, Solid shading), with
+    # The manual's checks 1-6, in the state the cage left (overlays on, Solid shading), with
     # the first colour case's colour management (the last one's exposure washes the picture out).
     apply_case(CASES[0])
     results, shots = RESULTS, {}

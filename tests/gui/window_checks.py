@@ -1,5 +1,5 @@
 """(Inside a real Blender window, run by viewport_window.py after the colour cases) The
-README's viewport checks 1-6, in sequence in one session, as measurements for
+manual's viewport checks 1-6 (docs/MANUAL.md), in sequence in one session, as measurements for
 test_viewport_checks.py to judge: screenshots (`import`, from outside Blender's drawing), the
 status text the engine set, the UI's responsiveness (how late a 10 ms bpy.app timer runs) and
 the process's threads and CPU time in /proc.
@@ -91,7 +91,7 @@ def docs_picture(out):
 
 def progressive(results, shots):
     """Check 1: entering Rendered shading shows a coarse image at once, then sharper ones (the
-    large demo loaded once before: loading holds Blender, as the README says)."""
+    large demo loaded once before: loading holds Blender, as the manual says)."""
     space = view3d()[1].spaces.active
     settings = volume_object().cellcast
     settings.demo_resolution = LARGE_DEMO
