@@ -379,7 +379,7 @@ def test_panels_draw_existing_settings(blender, tmp_path):
     drawn = blender.run(panels_draw, cube_path=write_cube(tmp_path / "cube.vtu"))
     assert {"method", "opacity_threshold"} <= set(drawn["CELLCAST_PT_render"])
     assert "film_transparent" not in drawn["CELLCAST_PT_render"], "Transparent is in the Film panel"
-    assert drawn["CELLCAST_PT_film"] == ["film_transparent"]
+    assert drawn["CELLCAST_PT_film"] == ["filter_size", "film_transparent"], "as Cycles' Film panel"
     assert {"use_pass_z", "use_pass_cells", "use_pass_failed"} <= set(drawn["CELLCAST_PT_passes"])
     assert "filepath" in drawn["CELLCAST_PT_volume"]
     assert {"field", "fields", "range_min"} <= set(drawn["CELLCAST_PT_field"])
