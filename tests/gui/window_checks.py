@@ -100,6 +100,13 @@ def progressive(results, shots):
     # 1/255 of the full one).
     smooth_field = settings.field
     settings.field = "radius"
+    # The linear opacity ramp: the cells' edges then show through the whole volume (the
+    # default curve's opaque low end shows a few boundary cells, whose coarse steps barely
+    # differ from the full one).
+    window, area, region = view3d()
+    obj = volume_object()
+    with bpy.context.temp_override(window=window, area=area, region=region, object=obj, active_object=obj):
+        bpy.ops.cellcast.opacity_preset(preset="RAMP", level=1.0)
     box = frame_box()
     space.shading.type = "RENDERED"
     yield from until_stable(box, time.monotonic())
@@ -138,11 +145,12 @@ def edits(results):
     edits = [("density", lambda v=v: setattr(obj.cellcast, "density", v)) for v in (6.0, 9.0, 14.0, 20.0)]
 
     def move_stop(position):
-        # The middle one of the demo's 32 stops, as a script moves it (the last one moved up
-        # to 0.6 changed no pixel of F12's image).
-        ramp.elements[16].position = position
+        # The second of the demo's 32 stops, as a script moves it: at the density the edits
+        # reach the volume is opaque where the field is low, so only the low end's colours
+        # show (the last stop moved up to 0.6 changed no pixel of F12's image).
+        ramp.elements[1].position = position
 
-    edits += [("ramp stop", lambda p=p: move_stop(p)) for p in (0.9, 0.2, 0.9)]
+    edits += [("ramp stop", lambda p=p: move_stop(p)) for p in (0.5, 0.25, 0.5)]
     window, area, region = view3d()
 
     def preset():
