@@ -18,6 +18,7 @@ import numpy as np
 
 from window import (
     ADDON,
+    addon_module,
     cpu_by_thread,
     frame_box,
     process_sample,
@@ -121,8 +122,19 @@ def progressive(results, shots):
     yield from until_stable(box, time.monotonic())
 
 
+def until_previews_idle():
+    """Until every live preview worker has finished (a screen unchanged for STABLE_S may be
+    one held while a large mesh loads, its render still to come)."""
+    started = time.monotonic()
+    while any(worker.busy for worker in list(addon_module("engine.preview_worker")._live)):
+        assert time.monotonic() - started < GIVE_UP_S, "the preview never finished"
+        yield 0.05
+    yield 1.0  # its last image drawn
+
+
 def idle(results):
     """Check 4: left alone, nothing changes on screen and the process uses next to no CPU."""
+    yield from until_previews_idle()
     box = frame_box()
     before, (cpu0, _) = screenshot(box), process_sample()
     started = time.monotonic()
