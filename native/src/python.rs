@@ -387,15 +387,7 @@ impl PyCamera {
         region: Option<(i64, i64, i64, i64)>,
         clip: Option<(f64, f64)>,
     ) -> PyResult<PyCamera> {
-        let m = floats(cam_to_world, "cam_to_world")?;
-        if m.shape() != [4, 4] {
-            return Err(PyValueError::new_err(format!(
-                "cam_to_world must be a 4x4 matrix, got shape {:?}",
-                m.shape()
-            )));
-        }
-        let v = slice(&m)?;
-        let matrix = [0, 1, 2, 3].map(|r| [0, 1, 2, 3].map(|c| v[4 * r + c]));
+        let matrix = matrix4(cam_to_world, "cam_to_world")?;
         let projection = match projection {
             "perspective" => Projection::Perspective,
             "orthographic" => Projection::Orthographic,
@@ -785,28 +777,16 @@ fn volume_entry<'py>(i: usize, item: &Bound<'py, PyAny>) -> PyResult<VolumeEntry
                 describe(&tf)
             ))
         })?;
-    let m = floats(
+    let mesh_to_world = matrix4(
         &item.get_item(2)?,
         &format!("volumes[{i}][2] (mesh_to_world)"),
     )?;
-    if m.shape() != [4, 4] {
-        return Err(PyValueError::new_err(format!(
-            "volumes[{i}][2] (mesh_to_world) must be a 4x4 matrix, got shape {:?}",
-            m.shape()
-        )));
-    }
-    let v = slice(&m)?;
     let clip = if item.len()? == 4 {
         clip_planes(&item.get_item(3)?, i)?
     } else {
         Vec::new()
     };
-    Ok((
-        mesh,
-        tf,
-        [0, 1, 2, 3].map(|r| [0, 1, 2, 3].map(|c| v[4 * r + c])),
-        clip,
-    ))
+    Ok((mesh, tf, mesh_to_world, clip))
 }
 
 /// The cameras in the mesh's space of `Mesh(views=...)`: each entry a Camera (already in
@@ -833,15 +813,7 @@ fn mesh_views(views: &Bound<'_, PyAny>) -> PyResult<Vec<Camera>> {
                     describe(&item)
                 ))
             })?;
-        let m = floats(&item.get_item(1)?, &format!("{name}[1] (mesh_to_world)"))?;
-        if m.shape() != [4, 4] {
-            return Err(PyValueError::new_err(format!(
-                "{name}[1] (mesh_to_world) must be a 4x4 matrix, got shape {:?}",
-                m.shape()
-            )));
-        }
-        let v = slice(&m)?;
-        let m = [0, 1, 2, 3].map(|r| [0, 1, 2, 3].map(|c| v[4 * r + c]));
+        let m = matrix4(&item.get_item(1)?, &format!("{name}[1] (mesh_to_world)"))?;
         cameras.push(
             camera
                 .camera
@@ -870,6 +842,19 @@ fn clip_planes(obj: &Bound<'_, PyAny>, i: usize) -> PyResult<Vec<Plane>> {
         .chunks_exact(4)
         .map(|r| [r[0], r[1], r[2], r[3]])
         .collect())
+}
+
+/// A 4x4 matrix (rows of a nested sequence or array) named `name` in its error.
+fn matrix4(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<[[f64; 4]; 4]> {
+    let m = floats(obj, name)?;
+    if m.shape() != [4, 4] {
+        return Err(PyValueError::new_err(format!(
+            "{name} must be a 4x4 matrix, got shape {:?}",
+            m.shape()
+        )));
+    }
+    let v = slice(&m)?;
+    Ok([0, 1, 2, 3].map(|r| [0, 1, 2, 3].map(|c| v[4 * r + c])))
 }
 
 /// A short description of a Python object for an error message: its type.
