@@ -90,7 +90,7 @@ class SurfaceCache:
     def batch_for(self, surfaces):
         if surfaces is not self.surfaces:
             self.surfaces = surfaces
-            key = (surfaces.key, surfaces.shading.colors.tobytes(), surfaces.shading.normals.tobytes())
+            key = (surfaces.key, surfaces.shading.key)
             if key != self.key:
                 self.key, self.batch = key, None
         if self.batch is None:

@@ -25,9 +25,9 @@ class Shading:
     """How the viewport preview draws the surfaces (engine/viewport_draw.py), per triangle."""
 
     colors: np.ndarray  # (T, 4) float32: material_color of its material
-    normals: (
-        np.ndarray
-    )  # (T, 3, 3) float32 unit world-space normal at each corner (smooth or flat, as Blender shades it)
+    # (T, 3, 3) float32 unit world-space normal at each corner (smooth or flat, as Blender shades it)
+    normals: np.ndarray
+    key: bytes  # a digest of both: equal exactly when the shading did not change
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -136,7 +136,7 @@ def scene_surfaces(depsgraph, shaded=False):
             all_normals.append(_world_normals(normals, matrix))
     if not all_triangles:
         return NO_SURFACES
-    shading = Shading(np.concatenate(all_colors), np.concatenate(all_normals)) if shaded else None
+    shading = _shading(np.concatenate(all_colors), np.concatenate(all_normals)) if shaded else None
     return _surfaces(np.concatenate(all_points), np.concatenate(all_triangles), shading)
 
 
@@ -146,6 +146,12 @@ def _world_normals(normals, matrix):
     world = normals @ np.linalg.inv(matrix[:3, :3]).astype(np.float32)
     lengths = np.linalg.norm(world, axis=-1, keepdims=True)
     return np.divide(world, lengths, out=np.zeros_like(world), where=lengths > 0.0)
+
+
+def _shading(colors, normals):
+    digest = hashlib.blake2b(colors.tobytes(), digest_size=16)
+    digest.update(normals.tobytes())
+    return Shading(colors, normals, digest.digest())
 
 
 def _surfaces(points, triangles, shading=None):
