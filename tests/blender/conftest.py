@@ -13,7 +13,6 @@ import fcntl
 import inspect
 import json
 import os
-import re
 import subprocess
 from pathlib import Path
 
@@ -55,18 +54,6 @@ def pytest_generate_tests(metafunc):
 
 def line_id(line):
     return f"blender{line}"
-
-
-def pytest_terminal_summary(terminalreporter):
-    """One line per Blender line that ran (the ids' [blender5.3], [debian-sid]): its tests' outcomes."""
-    counts = {}
-    for outcome in ("passed", "failed", "error", "skipped", "xfailed", "xpassed"):
-        for report in terminalreporter.stats.get(outcome, []):
-            if found := re.search(r"\[(blender[\d.]+|debian-\w+)", report.nodeid):
-                line = counts.setdefault(found.group(1), {})
-                line[outcome] = line.get(outcome, 0) + 1
-    for line, outcomes in counts.items():
-        terminalreporter.write_line(f"{line}: " + ", ".join(f"{n} {outcome}" for outcome, n in outcomes.items()))
 
 
 def blender_python(line):
