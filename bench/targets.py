@@ -6,6 +6,7 @@ what the measurements say about why.
 from __future__ import annotations
 
 import dataclasses
+import re
 
 from bench.paper_reference import PAPER_RATIOS
 from bench.report_tables import by_dataset, keyed, ratios
@@ -19,7 +20,14 @@ class Verdict:
 
     def markdown(self) -> str:
         mark = {True: "**met**", False: "**missed**", None: "**not measured in this run**"}[self.met]
-        return f"* {self.target}: {mark}. {self.detail}"
+        return f"* {self.target}: {mark}" + "".join(f"\n  * {sentence}" for sentence in _sentences(self.detail))
+
+
+def _sentences(text: str) -> list[str]:
+    """A detail's sentences, one sub-bullet each (a verdict in one 600-character bullet is not
+    read). The details are written here, so a full stop before a space and a capital or a digit
+    ends a sentence ("1.5×" and "e.g." never stand so)."""
+    return [part for part in re.split(r"(?<=\.)\s+(?=[A-Z0-9])", text.strip()) if part]
 
 
 def paper_span(method: str, index: int) -> str:
