@@ -430,18 +430,7 @@ mod tests {
         let (ua, ub) = ([0.1, 0.2, 0.0], [0.6, 0.55, 1.0]);
         let tf = TransferFunction::new(&[[1.0; 4]], (0.0, 1.0), 1.0).unwrap();
         let integrator = Integrator::Average(&tf);
-        let ray = Ray {
-            origin: [0.0; 3],
-            dir: [0.0, 0.0, 1.0],
-            param: [0.0; 3],
-            dir_len2: 1.0,
-            depth_per_t: 1.0,
-            t_min: 0.0,
-            t_max: f64::INFINITY,
-            through: [0.0, 0.0, 1.0],
-            reach: 1.0,
-            sign_bound: 0.0,
-        };
+        let ray = Ray::for_tests([0.0; 3], [0.0, 0.0, 1.0]);
         let cubic = |s: f64| (0.1 + 0.5 * s) * (0.2 + 0.35 * s) * s;
         for tolerance in [1e-2, 1e-3, 1e-4] {
             let mut out = Spans::default();

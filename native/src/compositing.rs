@@ -126,18 +126,7 @@ mod tests {
     fn constant_medium_composites_to_beer_lambert() {
         let tf = TransferFunction::new(&[[1.0, 0.5, 0.25, 2.0]], (0.0, 1.0), 0.5).unwrap();
         let integrator = Integrator::Average(&tf);
-        let ray = Ray {
-            origin: [0.0; 3],
-            dir: [0.0, 0.0, -1.0],
-            param: [0.0; 3],
-            dir_len2: 1.0,
-            depth_per_t: 1.0,
-            t_min: 0.0,
-            t_max: f64::INFINITY,
-            through: [0.0, 0.0, -1.0],
-            reach: 1.0,
-            sign_bound: 0.0,
-        };
+        let ray = Ray::for_tests([0.0; 3], [0.0, 0.0, -1.0]);
         let mut acc = Accumulator::default();
         for i in 0..10 {
             acc.span(

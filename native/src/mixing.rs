@@ -206,18 +206,7 @@ mod tests {
     use super::*;
 
     fn ray() -> Ray {
-        Ray {
-            origin: [0.0; 3],
-            dir: [0.0, 0.0, -1.0],
-            param: [0.0; 3],
-            dir_len2: 1.0,
-            depth_per_t: 1.0,
-            t_min: 0.0,
-            t_max: f64::INFINITY,
-            through: [0.0, 0.0, -1.0],
-            reach: 1.0,
-            sign_bound: 0.0,
-        }
+        Ray::for_tests([0.0; 3], [0.0, 0.0, -1.0])
     }
 
     #[test]

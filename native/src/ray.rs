@@ -31,3 +31,23 @@ pub struct Ray {
 
 /// Relative rounding of an edge value (a few ulps, with a wide margin): see `Ray::sign_bound`.
 pub const PLANE_TOLERANCE: f64 = 1e-14;
+
+#[cfg(test)]
+impl Ray {
+    /// A ray of the unit tests: from `origin` along the unit vector `dir`, seen everywhere
+    /// (no clip range) and with every edge sign taken from floating point (`sign_bound` 0).
+    pub(crate) fn for_tests(origin: Vec3, dir: Vec3) -> Ray {
+        Ray {
+            origin,
+            dir,
+            param: [0.0; 3],
+            dir_len2: 1.0,
+            depth_per_t: 1.0,
+            t_min: 0.0,
+            t_max: f64::INFINITY,
+            through: [origin[0] + dir[0], origin[1] + dir[1], origin[2] + dir[2]],
+            reach: 1.0,
+            sign_bound: 0.0,
+        }
+    }
+}
