@@ -110,17 +110,18 @@ def render_fire_scene(out_dir):
     bpy.ops.wm.read_homefile(use_empty=True)
     scene = bpy.context.scene
     scene.render.engine = "CELLCAST"
-    scene.render.resolution_x, scene.render.resolution_y = WIDTH, 360
+    scene.render.resolution_x, scene.render.resolution_y = 960, 540
     scene.render.film_transparent = False
     scene.world = dark_world()
     bpy.ops.cellcast.import_volume(filepath=FIRE, frame_camera=False)  # placed below
     fire = bpy.context.object
     fire.cellcast.field = "t"
     bpy.ops.cellcast.transfer_function_preset(preset="INFERNO")
-    ramp = fire.cellcast.color_ramp
-    for element in ramp.elements:  # cool air clear, the hot plume dense
-        element.color = (*element.color[:3], min(1.0, max(0.0, element.position - 0.1) * 1.5))
+    bpy.ops.cellcast.opacity_preset(preset="RAMP")  # the room's air at ambient clear, the plume seen
     fire.cellcast.density = 10.0  # optical depth across the room's mean chord (4 V / S) at full opacity
+    fire.cellcast.legend_title, fire.cellcast.legend_units = "Temperature", "K"
+    fire.cellcast.legend_orientation = "VERTICAL"
+    scene.cellcast.samples = 16  # adaptive: the silhouettes and the walls' cuts anti-aliased
     material = bpy.data.materials.new("Plaster")
     if material.node_tree is None:  # 4.x: a new material has no nodes until asked
         material.use_nodes = True
