@@ -37,25 +37,27 @@ def _check_dims(dims, source: str) -> tuple[int, int, int]:
     return ni, nj, nk
 
 
-def _cell_ijk(dims) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(i, j, k) of every cell, raveled in cell order (i fastest)."""
+def _cell_ijk(dims, layers=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(i, j, k) of every cell, raveled in cell order (i fastest); of the cell layers `layers`
+    (k indices) only, if given."""
     ni, nj, nk = dims
-    k, j, i = np.meshgrid(np.arange(nk - 1), np.arange(nj - 1), np.arange(ni - 1), indexing="ij")
+    k, j, i = np.meshgrid(np.arange(nk - 1)[layers or slice(None)], np.arange(nj - 1), np.arange(ni - 1), indexing="ij")
     return i.ravel(), j.ravel(), k.ravel()
 
 
-def structured_hexes(dims, source: str = "structured grid") -> np.ndarray:
-    """(M, 8) int64 VTK-ordered hexahedra of a grid with point dims (ni, nj, nk)."""
+def structured_hexes(dims, source: str = "structured grid", layers=None) -> np.ndarray:
+    """(M, 8) int64 VTK-ordered hexahedra of a grid with point dims (ni, nj, nk); of the cell
+    layers `layers` (a slice of k) only, if given (a grid written a layer at a time)."""
     ni, nj, nk = _check_dims(dims, source)
-    i, j, k = _cell_ijk((ni, nj, nk))
+    i, j, k = _cell_ijk((ni, nj, nk), layers)
     first = (i + ni * (j + nj * k)).astype(np.int64)
     corner_shift = np.array([di + ni * (dj + nj * dk) for di, dj, dk in _HEX_CORNER_OFFSETS], dtype=np.int64)
     return first[:, None] + corner_shift[None, :]
 
 
-def hex_parity(dims) -> np.ndarray:
+def hex_parity(dims, layers=None) -> np.ndarray:
     """(M,) bool, True where i+j+k of the cell is odd (cells in `structured_hexes` order)."""
-    i, j, k = _cell_ijk(tuple(int(d) for d in dims))
+    i, j, k = _cell_ijk(tuple(int(d) for d in dims), layers)
     return (i + j + k) % 2 == 1
 
 
