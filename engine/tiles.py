@@ -13,6 +13,8 @@ import os
 import re
 import sys
 
+from . import tile_images
+
 TILE_OPTION = "--cellcast-tile"
 
 
@@ -69,48 +71,25 @@ def assemble(pattern, frame, tiles, extension):
     """Writes frame `frame` of output `pattern` (as -o takes it, e.g. /out/frame_####) from
     its `tiles` tiles (tile_output's files) with `extension` (".exr", ".png"); returns the
     path written. Raises TileError naming a missing or mismatched tile."""
-    import OpenImageIO as oiio  # bundled with Blender
-
     paths = [frame_path(tile_output(pattern, k), frame) + extension for k in range(tiles)]
     for k, path in enumerate(paths):
         if not os.path.isfile(path):
             raise TileError(f"frame {frame}: tile {k} of {tiles} is missing: {path}")
-    # Read as stored: OpenImageIO would otherwise premultiply a PNG's alpha on reading and
-    # divide it out on writing, which changes pixels of low alpha.
-    config = oiio.ImageSpec()
-    config.attribute("oiio:UnassociatedAlpha", 1)
-    inputs = [oiio.ImageInput.open(path, config) for path in paths]
-    specs, images = [], []
-    subimage = 0
-    while inputs[0].seek_subimage(subimage, 0):
-        spec = oiio.ImageSpec(inputs[0].spec())
-        image = inputs[0].read_image(subimage, 0, 0, spec.nchannels, oiio.FLOAT)
-        for k, tile in enumerate(inputs[1:], 1):
-            if not tile.seek_subimage(subimage, 0) or (
-                tile.spec().width,
-                tile.spec().height,
-                tuple(tile.spec().channelnames),
-            ) != (spec.width, spec.height, tuple(spec.channelnames)):
+    output = frame_path(pattern, frame) + extension
+    try:
+        images = [tile_images.read(path) for path in paths]
+        for k, image in enumerate(images[1:], 1):
+            if type(image) is not type(images[0]) or image.layout != images[0].layout:
                 raise TileError(
                     f"frame {frame}: tile {k} ({paths[k]}) is not a tile of {paths[0]}'s image "
-                    f"(part {subimage}: other size or channels)"
+                    f"(other format, size, channels or compression)"
                 )
-            first, end = tile_rows(k, tiles, spec.height)
-            image[first:end] = tile.read_image(subimage, 0, 0, spec.nchannels, oiio.FLOAT)[first:end]
-        specs.append(spec)
-        images.append(image)
-        subimage += 1
-    for tile in inputs:
-        tile.close()
-    output = frame_path(pattern, frame) + extension
-    out = oiio.ImageOutput.create(output)
-    if out is None or not out.open(output, specs):
-        raise TileError(f"frame {frame}: cannot write {output}: {oiio.geterror()}")
-    for i, (spec, image) in enumerate(zip(specs, images)):
-        if i and not out.open(output, spec, "AppendSubimage"):
-            raise TileError(f"frame {frame}: cannot write part {i} of {output}: {out.geterror()}")
-        out.write_image(image)
-    out.close()
+        height = images[0].height
+        tile_images.write_rows(output, images, [k for k in range(tiles) for _ in range(*tile_rows(k, tiles, height))])
+    except tile_images.ImageFileError as error:
+        raise TileError(f"frame {frame}: {error}") from None
+    except OSError as error:
+        raise TileError(f"frame {frame}: cannot write {output} ({error.strerror})") from None
     return output
 
 

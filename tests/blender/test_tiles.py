@@ -4,11 +4,14 @@ animation as 4 bands of rows by separate Blender processes and assembles them in
 file: every part and channel of the multilayer EXR, and a PNG, equal to the bit to the same
 frames rendered by a single process. A missing tile makes the assembly fail, naming it.
 
-The workers' `blender` is blender_command.py (the bpy module has no command line) in the
-extension's sandbox; every command line is the template's as a farm runs it.
+The workers' `blender` is a real Blender binary, Debian's (4.3.2, whose multilayer EXR is one
+part, and 5.2.2, one part per pass; test_distribution_blender.py's roots), through a wrapper
+that runs it in its root: every command line is the template's as a farm runs it, and the
+assembly runs in a Blender without OpenImageIO's Python module.
 """
 
 import os
+import shlex
 import shutil
 import subprocess
 import sys
@@ -17,14 +20,28 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import DISTRIBUTION_BLENDERS
 from exr_files import read_channels
 from fixtures.volume_files import write_gradient_cube
+from test_distribution_blender import DebianBlender, skip_unless_made
 
 REPO = Path(__file__).resolve().parents[2]
 TEMPLATE = REPO / "farm" / "tiled_render.openjd.yaml"
 OPENJD = Path(sys.executable).parent / "openjd"
 ADDON = "bl_ext.user_default.cellcast"
 FRAMES, TILES = (1, 2, 3), 4
+WIDTH, HEIGHT = 32, 24
+
+
+@pytest.fixture(scope="module", params=DISTRIBUTION_BLENDERS, ids=lambda suite: f"debian-{suite}")
+def debian_blender(request, extension_zip, tmp_path_factory):
+    """Debian's Blender of the suite, the extension installed as test_distribution_blender.py does."""
+    skip_unless_made(request.param)
+    blender = DebianBlender(
+        request.param, tmp_path_factory.mktemp(f"debian-{request.param}-user"), tmp_path_factory.getbasetemp()
+    )
+    blender.extension_command("install-file", "-r", "user_default", "-e", str(extension_zip))
+    return blender
 
 
 def save_moving_volume(cube_path, blend_path, extension):
@@ -33,7 +50,7 @@ def save_moving_volume(cube_path, blend_path, extension):
     import bpy
     from scene_helpers import add_camera, empty_scene, enable_passes, import_volume
 
-    scene = empty_scene(40, 30)
+    scene = empty_scene(WIDTH, HEIGHT)
     add_camera(scene, location=(0.2, -0.1, 5.0), lens=40.0)
     obj = import_volume(cube_path)
     obj.cellcast.density = 2.0
@@ -58,83 +75,77 @@ def save_moving_volume(cube_path, blend_path, extension):
     return {}
 
 
-def worker_blender(blender, folder):
-    """An executable `blender` for the workers: blender_command.py in the sandbox."""
+def worker_blender(debian, folder):
+    """An executable `blender` for the workers: Debian's binary in its root (the repository and
+    pytest's temporary folders bound into it at their paths), the extension's sandbox as its
+    user resources."""
     path = folder / "blender"
-    env = {
-        "BLENDER_USER_RESOURCES": str(blender.user_resources),
-        "PYTHONNOUSERSITE": "1",
-        "PYTHONPATH": os.pathsep.join([str(Path(__file__).parent), str(REPO)]),
-    }
-    exports = " ".join(f"{k}='{v}'" for k, v in env.items())
-    path.write_text(
-        f"#!/bin/sh\nexec env {exports} '{blender.python}' '{Path(__file__).parent / 'blender_command.py'}' \"$@\"\n"
-    )
+    command = debian.chroot("blender", env=[f"BLENDER_USER_RESOURCES={debian.user_resources}"])
+    path.write_text(f'#!/bin/sh\nexec {shlex.join(command)} "$@"\n')
     path.chmod(0o755)
     return str(path)
 
 
-def tiled_job(blender, tmp_path, extension, frames):
-    """(single render folder, tiled output pattern, worker blender) after the single-process
+def run_template(worker, blend, pattern, extension, frames, step_args):
+    """`openjd run` of the template's job over `frames`, the workers' Blender `worker`."""
+    parameters = {
+        "BlendFile": blend,
+        "Output": pattern,
+        "Frames": f"{frames[0]}-{frames[-1]}",
+        "Tiles": TILES,
+        "TileIndices": f"0-{TILES - 1}",
+        "Extension": extension,
+        "Blender": worker,
+    }
+    arguments = [flag for name, value in parameters.items() for flag in ("-p", f"{name}={value}")]
+    return subprocess.run(
+        [str(OPENJD), "run", str(TEMPLATE), "--step", "AssembleFrames", *step_args, *arguments],
+        capture_output=True,
+        text=True,
+    )
+
+
+def tiled_job(debian, tmp_path, extension, frames):
+    """(single render folder, tiled output pattern, the job's runner) after the single-process
     render of `frames` and the template's job over them."""
     if not OPENJD.exists():
         pytest.skip("openjd-cli is not installed (tools/requirements-dev.txt)")
     cube = write_gradient_cube(tmp_path / "cube.vtu", scale=1.0, n=6)
     blend = tmp_path / "scene.blend"
-    blender.run(save_moving_volume, cube_path=cube, blend_path=str(blend), extension=extension)
-    worker = worker_blender(blender, tmp_path)
+    debian.run(save_moving_volume, cube_path=cube, blend_path=str(blend), extension=extension)
+    worker = worker_blender(debian, tmp_path)
     single = subprocess.run(
-        [
-            worker,
-            "-b",
-            str(blend),
-            "--factory-startup",
-            "--addons",
-            ADDON,
-            "-E",
-            "CELLCAST",
-            "-o",
-            str(tmp_path / "single" / "frame_####"),
-            "-a",
-        ],
+        [worker, "-b", str(blend), "--factory-startup", "--addons", ADDON, "-E", "CELLCAST"]
+        + ["-o", str(tmp_path / "single" / "frame_####"), "-a"],
         capture_output=True,
         text=True,
     )
     assert single.returncode == 0, single.stdout[-3000:] + single.stderr[-3000:]
     pattern = str(tmp_path / "tiled" / "frame_####")
-    first, last = frames[0], frames[-1]
-    job = subprocess.run(
-        [
-            str(OPENJD),
-            "run",
-            str(TEMPLATE),
-            "--step",
-            "AssembleFrames",
-            "--run-dependencies",
-            "-p",
-            f"BlendFile={blend}",
-            "-p",
-            f"Output={pattern}",
-            "-p",
-            f"Frames={first}-{last}",
-            "-p",
-            f"Tiles={TILES}",
-            "-p",
-            f"TileIndices=0-{TILES - 1}",
-            "-p",
-            f"Extension={extension}",
-            "-p",
-            f"Blender={worker}",
-        ],
-        capture_output=True,
-        text=True,
-    )
+    job = run_template(worker, blend, pattern, extension, frames, ["--run-dependencies"])
     assert job.returncode == 0, job.stdout[-6000:] + job.stderr[-3000:]
-    return tmp_path / "single", pattern, worker
+    return tmp_path / "single", pattern, lambda frames: run_template(worker, blend, pattern, extension, frames, [])
 
 
-def test_openjd_tiles_assemble_into_the_single_render(blender, tmp_path):
-    single, pattern, worker = tiled_job(blender, tmp_path, ".exr", FRAMES)
+def exr_layout(path):
+    """What a reader of the file sees beside the pixels: each part's name, compression, data
+    window, and its channels' types."""
+    import OpenEXR
+
+    with OpenEXR.File(str(path), separate_channels=True) as exr:
+        return [
+            (
+                part.name(),
+                str(part.header["compression"]),
+                np.asarray(part.header["dataWindow"]).tolist(),
+                {name: str(channel.pixels.dtype) for name, channel in part.channels.items()},
+            )
+            for part in exr.parts
+        ]
+
+
+def test_openjd_tiles_assemble_into_the_single_render(debian_blender, tmp_path):
+    single, pattern, assemble = tiled_job(debian_blender, tmp_path, ".exr", FRAMES)
     tiled = Path(pattern).parent
     for frame in FRAMES:
         whole = read_channels(single / f"frame_{frame:04d}.exr")
@@ -142,48 +153,34 @@ def test_openjd_tiles_assemble_into_the_single_render(blender, tmp_path):
         assert set(assembled) == set(whole) and len(whole) >= 7, sorted(assembled)
         for name in whole:
             assert np.array_equal(assembled[name].view(np.uint32), whole[name].view(np.uint32)), (frame, name)
+        assert exr_layout(tiled / f"frame_{frame:04d}.exr") == exr_layout(single / f"frame_{frame:04d}.exr")
+        # Compressed as Blender compresses it (the blocks of rows from several tiles too).
+        size = os.path.getsize(tiled / f"frame_{frame:04d}.exr")
+        assert size <= 1.1 * os.path.getsize(single / f"frame_{frame:04d}.exr"), size
         assert whole["ViewLayer.Combined.A"].max() > 0.3, "the frame shows the volume"
-        # Each tile drew its band of rows alone (30 rows in 4: 0-7, 7-15, 15-22, 22-30).
-        for k, (top, end) in enumerate([(0, 7), (7, 15), (15, 22), (22, 30)]):
+        # Each tile drew its band of rows alone (24 rows in 4: 0-6, 6-12, 12-18, 18-24).
+        for k in range(TILES):
+            top, end = 6 * k, 6 * k + 6
             alpha = read_channels(tiled / f"frame_{frame:04d}_tile{k}.exr")["ViewLayer.Combined.A"]
-            outside = np.ones(30, dtype=bool)
+            outside = np.ones(HEIGHT, dtype=bool)
             outside[top:end] = False
             assert not alpha[outside].any() and np.array_equal(alpha[top:end], whole["ViewLayer.Combined.A"][top:end])
-    # A missing tile: the assembly fails, naming it, and writes nothing.
+    # A missing tile: the template's assembly task fails, naming it, and writes nothing.
     os.remove(tiled / "frame_0002_tile2.exr")
     os.remove(tiled / "frame_0002.exr")
-    failed = subprocess.run(
-        [
-            worker,
-            "-b",
-            "--factory-startup",
-            "--addons",
-            ADDON,
-            "--python-exit-code",
-            "1",
-            "--python-expr",
-            "from bl_ext.user_default.cellcast.engine import tiles; tiles.main()",
-            "--",
-            pattern,
-            "2",
-            str(TILES),
-            ".exr",
-        ],
-        capture_output=True,
-        text=True,
-    )
+    failed = assemble((2,))
     assert failed.returncode != 0
-    assert f"frame 2: tile 2 of 4 is missing: {tiled / 'frame_0002_tile2.exr'}" in failed.stderr, failed.stderr[-2000:]
+    assert f"frame 2: tile 2 of 4 is missing: {tiled / 'frame_0002_tile2.exr'}" in failed.stdout, failed.stdout[-3000:]
     assert not (tiled / "frame_0002.exr").exists()
 
 
-def test_png_tiles_assemble_into_the_single_render(blender, tmp_path):
+def test_png_tiles_assemble_into_the_single_render(debian_blender, tmp_path):
     from PIL import Image
 
-    single, pattern, _ = tiled_job(blender, tmp_path, ".png", (2,))
+    single, pattern, _ = tiled_job(debian_blender, tmp_path, ".png", (2,))
     whole = np.asarray(Image.open(single / "frame_0002.png"))
     assembled = np.asarray(Image.open(Path(pattern).parent / "frame_0002.png"))
-    assert whole.shape == (30, 40, 4) and assembled.dtype == whole.dtype == np.uint8
+    assert whole.shape == (HEIGHT, WIDTH, 4) and assembled.dtype == whole.dtype == np.uint8
     assert np.array_equal(assembled, whole)
     assert whole[..., 3].max() > 80
     shutil.rmtree(single)
