@@ -37,7 +37,9 @@ parameterDefinitions:
 - name: Blender
   type: STRING
   default: blender
-  description: The Blender command on the workers (the Cellcast extension installed)
+  description: >-
+    The workers' Blender executable, a command on their PATH or a full path (any Blender
+    Cellcast supports, with the extension installed: the tiles and their assembly run in it)
 steps:
 - name: RenderTiles
   parameterSpace:

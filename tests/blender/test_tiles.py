@@ -174,6 +174,8 @@ def test_openjd_tiles_assemble_into_the_single_render(debian_blender, tmp_path):
     assert not (tiled / "frame_0002.exr").exists()
 
 
+# One line: 4.3.2's PNG writer uses all five row filters (5.2.2's four), the EXR test runs on both.
+@pytest.mark.parametrize("debian_blender", ["trixie"], indirect=True, ids=lambda suite: f"debian-{suite}")
 def test_png_tiles_assemble_into_the_single_render(debian_blender, tmp_path):
     from PIL import Image
 
