@@ -41,6 +41,21 @@ def cut_holdout(passes, holdout):
     passes["Holdout"] = cut
 
 
+def through_view_inverse(rgba, inverse):
+    """Premultiplied RGBA whose colours Blender's view transform shows as the Standard view
+    shows those of `rgba` (Exact Colour Maps): each pixel's own colour (unpremultiplied)
+    through `inverse` (volume_object/view_inverse.ViewInverse), premultiplied again; in
+    place; None leaves it. Exact for opaque pixels: a pixel of alpha a over a surface
+    blends a times the colour given, in linear light, with what the view transform then
+    bends (docs/MANUAL.md, Exact Colour Maps)."""
+    if inverse is None:
+        return
+    alpha = rgba[..., 3]
+    shown = alpha > 0.0
+    colour = rgba[shown, :3] / alpha[shown, None]
+    rgba[shown, :3] = inverse.linear(colour) * alpha[shown, None]
+
+
 def over_background(combined, color, holdout=None):
     """Make premultiplied RGBA opaque over a constant colour (film not transparent), except
     where holdout volumes cut it (`holdout`: their opacity per pixel): the background fills

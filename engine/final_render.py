@@ -7,7 +7,7 @@ from ..export import render_options, views
 from ..export.snapshot import blender_volume_objects, snapshot_scene, visible_volume_objects
 from ..legend import bar as legend
 from ..messages import SceneError
-from . import tiles
+from . import compositing, tiles
 from .pipeline import render_snapshot
 
 
@@ -68,6 +68,7 @@ def render(engine, depsgraph):
     # and alone in their pass.
     legends = snapshot.overlays
     rendered.passes["Legend"] = legend.legend_layer(legends, view.width, view.height, view.region)
+    compositing.through_view_inverse(rendered.passes["Legend"], snapshot.colour_inverse)  # the bar as the volume
     if legends:
         legend.over(rendered.passes["Combined"], rendered.passes["Legend"])
     _write_result(engine, depsgraph.view_layer, offset, *view.region_size, rendered.passes)

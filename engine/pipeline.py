@@ -35,7 +35,8 @@ class RenderedView:
 def render_snapshot(snapshot, view, progress=None, render_scene=cellcast_core.render_scene, sampling=None):
     """RenderedView of the snapshot's volumes seen through `view`, cut at its surfaces,
     premultiplied over the snapshot's background (opaque, but where holdout volumes cut it;
-    still premultiplied alone with transparent film): the one place where F12 and the
+    still premultiplied alone with transparent film), the volumes' colours through the
+    view transform's inverse with Exact Colour Maps: the one place where F12 and the
     viewport preview get their film.
 
     progress(fraction) returning False cancels; `render_scene` is the core's (a caller may
@@ -45,6 +46,8 @@ def render_snapshot(snapshot, view, progress=None, render_scene=cellcast_core.re
     started = time.perf_counter()
     options = dict(snapshot.options, **(sampling or {}))
     passes, result, cancelled = _render_volumes(snapshot, view, progress, render_scene, options)
+    # Before the background: the World's colour and the surfaces keep the view transform.
+    compositing.through_view_inverse(passes["Combined"], snapshot.colour_inverse)
     compositing.over_background(passes["Combined"], snapshot.background, passes.get("Holdout"))
     return RenderedView(passes, result, cancelled, time.perf_counter() - started)
 

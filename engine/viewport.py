@@ -56,6 +56,7 @@ class ViewportSession:
                 snapshot = dataclasses.replace(snapshot, background=None)
             started = self.worker.set_snapshot(snapshot)
             self.legends = snapshot.overlays
+            self.legend_cache.inverse = snapshot.colour_inverse
         except SceneError as error:
             self.worker.fail(str(error))
         except Exception as error:  # the core's errors and anything unforeseen

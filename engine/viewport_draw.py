@@ -13,6 +13,7 @@ exactly what F12 writes, at the viewport's size.
 import numpy as np
 
 from ..legend import bar as legend
+from . import compositing
 
 
 class DrawCache:
@@ -44,16 +45,18 @@ class LegendCache:
         self.texture = None
         self.rect = None  # (x, y, width, height) of the texture in the region, from the bottom left
         self.made = 0
+        self.inverse = None  # the snapshot's colour_inverse: the legends' colours through it, as F12's
 
     def texture_for(self, legends, frame):
         """(texture, rect) of the legends laid out as F12 lays them out in an image of the
         frame's size (x, y, width, height: the camera frame in camera view, else the region),
         or (None, None) when none shows."""
-        key = (tuple(legend.layer_key(item) for item in legends), frame)
+        key = (tuple(legend.layer_key(item) for item in legends), frame, self.inverse)
         if key != self.key:
             self.key, self.texture, self.rect = key, None, None
             pixels, self.rect = legend_placement(legends, frame)
             if pixels is not None:
+                compositing.through_view_inverse(pixels, self.inverse)
                 self.texture = _texture(pixels.shape[1], pixels.shape[0], pixels.ravel())
                 self.made += 1
         return self.texture, self.rect

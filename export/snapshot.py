@@ -15,6 +15,7 @@ import numpy as np
 from ..legend.bar import TextLabel, check_format, format_tick, legend_key
 from ..messages import SceneError
 from ..volume_data.field_units import split_units
+from ..volume_object.colour_management import unreached_warning, volume_colour_inverse
 from ..volume_object.frame_reads import frame_time
 from ..volume_object.shared_maps import share_key
 from .clip_planes import clip_planes
@@ -73,6 +74,9 @@ class SceneSnapshot:
     options: dict  # keyword arguments of cellcast_core.render besides mesh, camera, tf, progress
     background: tuple  # scene-linear RGB behind the volumes, or None with transparent film
     key: tuple
+    # volume_object/view_inverse.ViewInverse the volumes' colours go through (Exact Colour
+    # Maps; the legends' too), or None
+    colour_inverse: object = None
 
     @property
     def overlays(self):
@@ -237,6 +241,7 @@ def snapshot_scene(depsgraph, shaded_surfaces=False, cull_view=None):
     scene = depsgraph.scene
     volumes, made = [], []
     visible = visible_volume_objects(depsgraph)
+    inverse = volume_colour_inverse(scene) if visible else None
     placements = {}
     for obj, matrix_world in visible:
         placements.setdefault(obj.original.name_full, []).append(matrix_world)
@@ -259,6 +264,8 @@ def snapshot_scene(depsgraph, shaded_surfaces=False, cull_view=None):
             holdout = obj.original.holdout_get(view_layer=depsgraph.view_layer)
             tf = transfer_function(obj, entry, matrix_world, _coloured(mapping, 0.0) if holdout else mapping)
             legend = None if holdout or entry.uniform else _legend(obj, mapping)
+            if inverse is not None and not holdout:
+                warnings = (*warnings, *_unreached(scene, inverse, obj, mapping))
             volumes.append(
                 VolumeSnapshot(
                     obj.name,
@@ -305,5 +312,14 @@ def snapshot_scene(depsgraph, shaded_surfaces=False, cull_view=None):
         surfaces.key,
         tuple(sorted(options.items())),
         background,
+        inverse,
     )
-    return SceneSnapshot(tuple(volumes), surfaces, options, background, key)
+    return SceneSnapshot(tuple(volumes), surfaces, options, background, key, inverse)
+
+
+def _unreached(scene, inverse, obj, mapping):
+    """[the warning] when the view transform cannot show `obj`'s visible colours (those of
+    its table with some opacity), else ()."""
+    table = mapping[0]
+    found = unreached_warning(scene, inverse, table[table[:, 3] > 0.0, :3], obj.name)
+    return (found,) if found else ()

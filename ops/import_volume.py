@@ -105,11 +105,21 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
         description="Store the file's path relative to the .blend file",
         default=True,
     )
-    faithful_colours: BoolProperty(
+    faithful_colours: EnumProperty(
         name="Faithful Colours",
-        description="Set the scene's view transform to Standard (no look, exposure, gamma or curves), so that "
-        "the picture shows the colour map's colours exactly; Blender's default AgX shifts them",
-        default=True,
+        description="Make the picture show the colour maps' own colours (Blender's default AgX view transform "
+        "shifts them)",
+        items=[
+            (
+                "AUTOMATIC",
+                "Automatic",
+                "Volumes Only when the volume is composited over the scene's surfaces (their view transform "
+                "kept), else Whole Scene (Standard)",
+            ),
+            *colour_management.FAITHFUL_SCOPES,
+            ("NONE", "Off", "Leave the scene's colour management as it is"),
+        ],
+        default="AUTOMATIC",
     )
 
     set_frame_range: BoolProperty(
@@ -295,10 +305,13 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
         framed = framing.frame_volumes(context, objects) if self.frame_camera else None  # a .vtm's blocks together
         if framed:
             self.report({"INFO"}, framed)
-        if self.faithful_colours:
-            colour_management.set_faithful_colours(context.scene)
         if self.composite_surfaces:
             self._composite_if_surfaces_meet(context, objects)
+        scope = self.faithful_colours
+        if scope == "AUTOMATIC":
+            scope = "SCENE" if context.scene.cellcast.surface_scene is None else "VOLUMES"
+        if scope != "NONE":
+            colour_management.set_faithful_colours(context.scene, scope)
         return {"FINISHED"}
 
     def _composite_if_surfaces_meet(self, context, objects):

@@ -138,12 +138,14 @@ class CELLCAST_OT_transfer_function_new(bpy.types.Operator):
 
 
 class CELLCAST_OT_faithful_colours(bpy.types.Operator):
-    """Show the colour maps' colours exactly: the Standard view transform, no look, no exposure, gamma or curves"""
+    """Show the colour maps' colours: through the inverse of the view transform for the volumes alone, or the Standard view transform for the whole scene"""
 
     bl_idname = "cellcast.faithful_colours"
     bl_label = "Faithful Colours"
     bl_options = {"REGISTER", "UNDO"}
 
+    scope: EnumProperty(name="Scope", items=colour_management.FAITHFUL_SCOPES, default="VOLUMES")
+
     def execute(self, context):
-        colour_management.set_faithful_colours(context.scene)
+        colour_management.set_faithful_colours(context.scene, self.scope)
         return {"FINISHED"}

@@ -216,10 +216,12 @@ class CELLCAST_PT_render(EnginePanel, bpy.types.Panel):
         layout.prop(settings, "opacity_threshold")
         alterations = colour_management.colour_map_alterations(context.scene)
         if alterations:
+            layout.prop(settings, "exact_colour_maps")
+        if not colour_management.shows_colour_maps(context.scene):
             column = wrapped_label(
                 layout, context, f"Colours are not the colour map's: {', '.join(alterations)}", "ERROR"
             )
-            column.operator("cellcast.faithful_colours", icon="COLOR")
+            column.operator_enum("cellcast.faithful_colours", "scope")  # a button per scope
         if settings.surface_scene is None:
             layout.operator_menu_enum("cellcast.composite_surfaces", "engine", text="Composite over Surfaces")
         layout.operator("cellcast.pack_render_farm", icon="PACKAGE")

@@ -534,6 +534,14 @@ class CellcastRenderSettings(bpy.types.PropertyGroup):
         "where surfaces cut the volume); elsewhere one ray per pixel. Depth of field samples every pixel",
         default=True,
     )
+    exact_colour_maps: BoolProperty(
+        name="Exact Colour Maps",
+        description="Give the volumes the colours that the scene's view transform (AgX, Filmic, with its look, "
+        "exposure, gamma and curves) shows as the colour map's own, measured through Blender's colour "
+        "management: the surfaces keep the view transform. Exact where the view transform can show the "
+        "colour (AgX cannot show bright saturated ones: the render warns) and for opaque volume pixels",
+        default=False,
+    )
     # Set by the "Composite over Surfaces" operator (ops/surface_composite.py), and what it
     # changed, so that its undo operator restores the scene as it was.
     surface_scene: PointerProperty(
