@@ -32,6 +32,8 @@ SCALE = 2.0**-12  # x = SCALE * sinh(v): linear below about SCALE, logarithmic a
 V_LIMIT = 18.0  # |x| up to SCALE * sinh(18), about 8000: past every view transform's white
 STEP = 0.02  # the finite difference in v
 ITERATIONS = 30
+CONVERGED = 0.02 / 255.0  # a point this close to its target (display units) is done
+GIVE_UP_DAMPING = 1e6  # a point whose steps keep failing (out of the view's reach) is left
 # The coarse grid of colours the solve may start from (in v): 16^3 colours from about -5 to 40.
 _COARSE_RANGE = (-10.0, 12.5)
 _COARSE_POINTS = 16
@@ -142,22 +144,28 @@ def _solve(scene):
         cost = np.sum((shown - target) ** 2, axis=1)
         damping = np.full(len(v), 1e-2)
         for _ in range(ITERATIONS):
-            residual = shown - target
-            jtj = np.einsum("nik,nil->nkl", jacobian, jacobian)
+            # Only the points still moving are measured again: most are done in a few steps.
+            active = np.flatnonzero((cost > CONVERGED**2) & (damping < GIVE_UP_DAMPING))
+            if not len(active):
+                break
+            residual = shown[active] - target[active]
+            jac = jacobian[active]
+            jtj = np.einsum("nik,nil->nkl", jac, jac)
             scale = np.maximum(np.trace(jtj, axis1=1, axis2=2) / 3.0, 1e-8)
-            system = jtj + (damping * scale)[:, None, None] * np.eye(3)
-            step = np.linalg.solve(system, np.einsum("nik,ni->nk", jacobian, residual)[..., None])[..., 0]
-            trial = np.clip(v - step, -V_LIMIT, V_LIMIT)
+            system = jtj + (damping[active] * scale)[:, None, None] * np.eye(3)
+            step = np.linalg.solve(system, np.einsum("nik,ni->nk", jac, residual)[..., None])[..., 0]
+            trial = np.clip(v[active] - step, -V_LIMIT, V_LIMIT)
             trial_shown, trial_jacobian = _shown_and_jacobian(measure, trial)
-            trial_cost = np.sum((trial_shown - target) ** 2, axis=1)
-            better = trial_cost < cost
-            v[better], shown[better], jacobian[better], cost[better] = (
+            trial_cost = np.sum((trial_shown - target[active]) ** 2, axis=1)
+            better = trial_cost < cost[active]
+            kept = active[better]
+            v[kept], shown[kept], jacobian[kept], cost[kept] = (
                 trial[better],
                 trial_shown[better],
                 trial_jacobian[better],
                 trial_cost[better],
             )
-            damping = np.where(better, damping / 3.0, damping * 4.0)
+            damping[active] = np.where(better, damping[active] / 3.0, damping[active] * 4.0)
     shape = (GRID, GRID, GRID)
     return ViewInverse(signed_encode(SCALE * np.sinh(v)).reshape(*shape, 3), np.sqrt(cost).reshape(shape))
 
@@ -175,14 +183,16 @@ def _starts(measure, target):
     coarse_axis = np.linspace(*_COARSE_RANGE, _COARSE_POINTS)
     coarse = np.stack(np.meshgrid(coarse_axis, coarse_axis, coarse_axis, indexing="ij"), axis=-1).reshape(-1, 3)
     coarse_shown = measure(SCALE * np.sinh(coarse))
-    nearest = np.empty_like(target)
-    nearest_cost = np.empty(len(target))
-    for start in range(0, len(target), 256):  # in chunks: a (256, coarse) table of distances
-        chunk = target[start : start + 256]
-        distances = np.sum((chunk[:, None, :] - coarse_shown[None, :, :]) ** 2, axis=2)
-        best = distances.argmin(axis=1)
-        nearest[start : start + 256] = coarse[best]
-        nearest_cost[start : start + 256] = distances[np.arange(len(chunk)), best]
+    # |t - c|^2 = |t|^2 + |c|^2 - 2 t.c: the distances as matrix products, 2048 targets at a time
+    squares = np.sum(coarse_shown**2, axis=1)
+    best = np.concatenate(
+        [
+            (squares[None, :] - 2.0 * (chunk @ coarse_shown.T)).argmin(axis=1)
+            for chunk in np.split(target, range(2048, len(target), 2048))
+        ]
+    )
+    nearest = coarse[best]
+    nearest_cost = np.sum((coarse_shown[best] - target) ** 2, axis=1)
     by_channel_cost = np.sum((measure(SCALE * np.sinh(by_channel)) - target) ** 2, axis=1)
     return np.where((by_channel_cost <= nearest_cost)[:, None], by_channel, nearest)
 
