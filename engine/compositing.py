@@ -42,18 +42,24 @@ def cut_holdout(passes, holdout):
 
 
 def through_view_inverse(rgba, inverse):
-    """Premultiplied RGBA whose colours Blender's view transform shows as the Standard view
-    shows those of `rgba` (Exact Colour Maps): each pixel's own colour (unpremultiplied)
-    through `inverse` (volume_object/view_inverse.ViewInverse), premultiplied again; in
-    place; None leaves it. Exact for opaque pixels: a pixel of alpha a over a surface
-    blends a times the colour given, in linear light, with what the view transform then
-    bends (docs/MANUAL.md, Exact Colour Maps)."""
+    """Premultiplied RGBA whose opaque colours Blender's view transform shows as the
+    Standard view shows those of `rgba` (Exact Colour Maps), in place; None leaves it. Each
+    pixel's own colour c (unpremultiplied) becomes a^2 x + (1 - a^2) c, x = c through
+    `inverse` (volume_object/view_inverse.ViewInverse), a its alpha: exact where opaque. The
+    weight a^2, not 1: a pixel of alpha a over a surface adds a times its colour in linear
+    light, and the view transform then bends the sum, so no colour of its own makes it
+    exact; the inverse's colours for bright entries lie stops above 1 (AgX and Filmic reach
+    white only there), so a thin volume given them over a dark surface came out up to
+    71/255 too bright (Filmic, alpha 0.25, viridis over grey 0.18), 18/255 with the weight
+    (docs/MANUAL.md, Exact Colour Maps)."""
     if inverse is None:
         return
     alpha = rgba[..., 3]
     shown = alpha > 0.0
-    colour = rgba[shown, :3] / alpha[shown, None]
-    rgba[shown, :3] = inverse.linear(colour) * alpha[shown, None]
+    a = alpha[shown, None]
+    colour = rgba[shown, :3] / a
+    weight = a * a
+    rgba[shown, :3] = (weight * inverse.linear(colour) + (1.0 - weight) * colour) * a
 
 
 def over_background(combined, color, holdout=None):

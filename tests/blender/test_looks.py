@@ -108,9 +108,10 @@ def test_without_the_option_the_panel_warns_and_its_button_fixes(blender, tmp_pa
 REACHABLE = (59, 82, 139)
 SURFACE = (0.9, 0.45, 0.2)  # the emitting plane behind the volume, scene linear
 # The volume's pixel against the colour map's 8-bit sRGB colour: 0.5/255 of the PNG's 8-bit
-# rounding, plus the inverse's error, which is its grid's interpolation (measured within
-# 0.6/255 of a direct solve for this colour under AgX and Filmic + a look, within 1/255 for
-# most colours within reach) and the solve's residual (under 0.05/255 within reach): 2/255.
+# rounding, plus the inverse's error at this colour (its grid's interpolation and the solve's
+# residual: measured 0.09/255 under AgX, 0.06/255 under Filmic + Medium High Contrast), plus the
+# opaque cube's own (density 50 over a chord of 2: a transmittance of e^-100), rounded up to
+# whole 8-bit steps with room for other Blender lines' colour management: 2/255.
 EXACT_TOLERANCE = 2
 VOLUME_PIXEL, SURFACE_PIXEL = (16, 24), (2, 2)  # (row, column) of the 48 x 32 PNG
 
