@@ -12,7 +12,7 @@ import weakref
 import bpy
 from bpy_extras import view3d_utils
 
-from ..export.snapshot import picture_background, snapshot_scene
+from ..export.snapshot import colour_key, picture_background, snapshot_scene
 from ..export.views import viewport_view
 from ..messages import SceneError, short_message
 from . import viewport_draw
@@ -38,6 +38,7 @@ class ViewportSession:
         # (surfaces, background) drawn under the image when the rays meet surfaces, else None
         self.underlay = None
         self.status = None  # the status text shown (update_stats has no getter)
+        self.colour_key = None  # the scene's colour_key at the newest snapshot
         _sessions.add(self)
 
     def update_scene(self, engine, depsgraph):
@@ -46,6 +47,7 @@ class ViewportSession:
         started = False
         self.legends = ()
         self.underlay = None
+        self.colour_key = colour_key(depsgraph.scene)
         try:
             snapshot = snapshot_scene(depsgraph, shaded_surfaces=True)
             if not snapshot.surfaces.empty:
@@ -71,7 +73,7 @@ class ViewportSession:
     def draw(self, engine, context, depsgraph):
         """Draw the newest finished image; a changed view (orbit, zoom, resize) starts a new
         request, whose steps the redraw timer asks to draw as they finish."""
-        if not self.worker.has_snapshot:
+        if not self.worker.has_snapshot or colour_key(depsgraph.scene) != self.colour_key:
             self.update_scene(engine, depsgraph)
         region = context.region
         self.worker.set_view(viewport_view(context.region_data, region.width, region.height))

@@ -15,7 +15,7 @@ import numpy as np
 from ..legend.bar import TextLabel, check_format, format_tick, legend_key
 from ..messages import SceneError
 from ..volume_data.field_units import split_units
-from ..volume_object.colour_management import unreached_warning, volume_colour_inverse
+from ..volume_object.colour_management import unreached_warning, volume_colour_inverse, volume_colour_key
 from ..volume_object.frame_reads import frame_time
 from ..volume_object.shared_maps import share_key
 from .clip_planes import clip_planes
@@ -226,6 +226,13 @@ def _shared_ranges(ranges):
             low, high = union.get(key, auto_range)
             union[key] = (min(low, auto_range[0]), max(high, auto_range[1]))
     return union
+
+
+def colour_key(scene):
+    """What of `scene` decides its snapshot's colour_inverse (Exact Colour Maps): the
+    viewport compares it at each draw, since a change of the view settings redraws the
+    viewport without a change of what its depsgraph holds."""
+    return volume_colour_key(scene)
 
 
 def snapshot_scene(depsgraph, shaded_surfaces=False, cull_view=None):

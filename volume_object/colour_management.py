@@ -79,6 +79,11 @@ def volume_colour_inverse(scene):
     return view_inverse.view_inverse(scene)
 
 
+def volume_colour_key(scene):
+    """What decides volume_colour_inverse(scene): equal keys, the same inverse."""
+    return (scene.cellcast.exact_colour_maps, view_inverse.view_key(scene))
+
+
 def unreached_warning(scene, inverse, colours, name):
     """What a render says when the view transform cannot show the (n, 3) scene-linear
     `colours` of object `name`'s colour map within UNREACHED_TOLERANCE, or None."""

@@ -437,9 +437,10 @@ def test_orthographic_viewport_sees_behind_its_view_point(blender, cube):
     assert found["beyond_near"]["max_alpha"] == 0.0
 
 
-def preview_over_world(cube_path, out_path, color, strength):
+def preview_over_world(cube_path, out_path, color, strength, exact_colour_maps):
     """(In Blender) The preview worker's final image of a camera view with the film not
-    transparent, in a World whose Background node is `color` x `strength`, and F12's render."""
+    transparent, in a World whose Background node is `color` x `strength`, and F12's render;
+    with `exact_colour_maps`, under Filmic + Medium High Contrast with Exact Colour Maps."""
     from scene_helpers import (
         addon_module,
         camera_viewport_view,
@@ -453,24 +454,37 @@ def preview_over_world(cube_path, out_path, color, strength):
     scene, camera_object, obj = preview_scene(cube_path, width, height, CAMERAS["perspective"])
     scene.render.film_transparent = False
     world_background(scene, color, strength)
+    if exact_colour_maps:
+        scene.view_settings.view_transform, scene.view_settings.look = "Filmic", "Medium High Contrast"
+        scene.cellcast.exact_colour_maps = True
     exr = write_multilayer_exr(scene, out_path)
     worker = addon_module("engine.preview_worker").PreviewWorker()
-    worker.set_snapshot(scene_snapshot())
+    snapshot = scene_snapshot()
+    worker.set_snapshot(snapshot)
     worker.set_view(camera_viewport_view(camera_object, width, height))
     idle = worker.wait_idle(60)
     image = worker.image()
     worker.close()
-    return {"exr": exr, "idle": idle, "final": image.final, "rgba": image.rgba.tolist()}
+    compensated = snapshot.colour_inverse is not None
+    return {"exr": exr, "idle": idle, "final": image.final, "rgba": image.rgba.tolist(), "compensated": compensated}
 
 
-def test_preview_shows_the_worlds_colour_as_f12_does(blender, cube, tmp_path):
+@pytest.mark.parametrize("exact_colour_maps", [False, True], ids=["view", "exact"])
+def test_preview_shows_the_worlds_colour_as_f12_does(blender, cube, tmp_path, exact_colour_maps):
     """What the viewport draws (opaque: Blender's view transform then applies to it as to F12's
-    image; checked in a real window by tests/gui/test_viewport_colours.py)."""
+    image; checked in a real window by tests/gui/test_viewport_colours.py), with Exact Colour
+    Maps too: the volume's colours through the view transform's inverse as F12's, the World's
+    colour (a surface's, for the view transform) left as it is."""
     color, strength = [0.8, 0.3, 0.05], 1.5
     found = blender.run(
-        preview_over_world, cube_path=cube, out_path=str(tmp_path / "f12"), color=color, strength=strength
+        preview_over_world,
+        cube_path=cube,
+        out_path=str(tmp_path / "f12"),
+        color=color,
+        strength=strength,
+        exact_colour_maps=exact_colour_maps,
     )
-    assert found["idle"] and found["final"]
+    assert found["idle"] and found["final"] and found["compensated"] == exact_colour_maps
     rgba = np.array(found["rgba"])
     channels = read_channels(found["exr"])
     rendered = np.stack([channels[f"ViewLayer.Combined.{c}"] for c in "RGBA"], axis=-1)
