@@ -230,8 +230,8 @@ def _shared_ranges(ranges):
 
 def colour_key(scene):
     """What of `scene` decides its snapshot's colour_inverse (Exact Colour Maps): the
-    viewport compares it at each draw, since a change of the view settings redraws the
-    viewport without a change of what its depsgraph holds."""
+    viewport compares it at each draw, so that a change of the view settings that reaches
+    it as a redraw alone (not a depsgraph update, view_update) still takes a new snapshot."""
     return volume_colour_key(scene)
 
 

@@ -64,14 +64,19 @@ class ViewInverse:
 
 
 def _trilinear(table, rgb):
-    """`table` (GRID, GRID, GRID, k) interpolated at the sRGB encodings of `rgb` (..., 3) clipped to 0..1."""
-    cell = srgb_encode(np.clip(rgb, 0.0, 1.0)) * (GRID - 1)
+    """`table` (GRID, GRID, GRID, k) interpolated at the sRGB encodings of `rgb` (..., 3)
+    clipped to 0..1; in float32, the corners gathered from the flattened table (a 1920 x 1080
+    image in about a second on two busy cores)."""
+    cell = srgb_encode(np.clip(np.asarray(rgb, dtype=np.float32), 0.0, 1.0)) * np.float32(GRID - 1)
     low = np.minimum(cell.astype(np.intp), GRID - 2)
     f = cell - low
-    out = np.zeros((*rgb.shape[:-1], table.shape[-1]), dtype=np.float64)
-    for corner in np.ndindex(2, 2, 2):
-        weight = np.prod([f[..., k] if corner[k] else 1.0 - f[..., k] for k in range(3)], axis=0)
-        out += weight[..., None] * table[tuple(low[..., k] + corner[k] for k in range(3))]
+    flat = table.reshape(-1, table.shape[-1]).astype(np.float32)
+    base = (low[..., 0] * GRID + low[..., 1]) * GRID + low[..., 2]
+    sides = [(1.0 - f[..., k], f[..., k].copy()) for k in range(3)]  # (low, high) weights, contiguous
+    out = np.zeros((*rgb.shape[:-1], table.shape[-1]), dtype=np.float32)
+    for i, j, k in np.ndindex(2, 2, 2):
+        weight = sides[0][i] * sides[1][j] * sides[2][k]
+        out += weight[..., None] * flat[base + ((i * GRID + j) * GRID + k)]
     return out
 
 
