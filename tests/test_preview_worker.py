@@ -48,6 +48,7 @@ class Snapshot:
     options: dict
     background: tuple = None
     surfaces: object = NO_SURFACES
+    colour_inverse: object = None  # Exact Colour Maps off
 
     @property
     def key(self):
