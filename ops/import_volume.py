@@ -312,6 +312,12 @@ class CELLCAST_OT_import_volume(bpy.types.Operator, ImportHelper):
             scope = "SCENE" if context.scene.cellcast.surface_scene is None else "VOLUMES"
         if scope != "NONE":
             colour_management.set_faithful_colours(context.scene, scope)
+        if scope == "VOLUMES" and colour_management.colour_map_alterations(context.scene):
+            self.report(
+                {"INFO"},
+                f"Exact Colour Maps: the surfaces keep the {context.scene.view_settings.view_transform} view "
+                f"transform, the volumes get the colours it shows as the colour map's (Render Properties > Cellcast)",
+            )
         return {"FINISHED"}
 
     def _composite_if_surfaces_meet(self, context, objects):
