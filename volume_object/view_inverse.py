@@ -25,8 +25,10 @@ import tempfile
 
 import numpy as np
 
-# Grid points per axis of the sRGB cube. 17 keeps the interpolation within about 0.5/255 of
-# a direct solve on the colour maps' colours (docs/MANUAL.md, Exact Colour Maps).
+# Grid points per axis of the sRGB cube: with 33, viridis under Filmic + Medium High Contrast
+# is 0.33/255 off on average (6 at most, its brightest yellow); 17 gave 0.74 and inferno's
+# bright end up to 22/255 off, interpolated across the edge of what Filmic can show
+# (docs/MANUAL.md, Exact Colour Maps).
 GRID = 33
 SCALE = 2.0**-12  # x = SCALE * sinh(v): linear below about SCALE, logarithmic above
 V_LIMIT = 18.0  # |x| up to SCALE * sinh(18), about 8000: past every view transform's white
@@ -34,7 +36,7 @@ STEP = 0.02  # the finite difference in v
 ITERATIONS = 30
 CONVERGED = 0.02 / 255.0  # a point this close to its target (display units) is done
 GIVE_UP_DAMPING = 1e6  # a point whose steps keep failing (out of the view's reach) is left
-# The coarse grid of colours the solve may start from (in v): 16^3 colours from about -5 to 40.
+# The coarse grid of colours the solve may start from (in v): 16^3 colours from about -2.7 to 33.
 _COARSE_RANGE = (-10.0, 12.5)
 _COARSE_POINTS = 16
 _MEASURE_WIDTH = 256
@@ -101,7 +103,9 @@ def signed_decode(encoded):
 
 def view_inverse(scene):
     """The ViewInverse of `scene`'s display and view settings, measured on first use and
-    kept for the session (main thread: it adds and removes a scratch scene and images)."""
+    kept for the session. The measure adds and removes a scratch scene and images, best on
+    the main thread (the import, the panel's button, the viewport's draw); a first F12 with
+    new settings measures in its render thread (done in a Blender 5.2.2 window, twice, fine)."""
     key = view_key(scene)
     if key not in _inverses:
         _inverses[key] = _solve(scene)
