@@ -16,12 +16,20 @@ def _modules():
 
 def _handlers():
     """(handler list, function): an older .blend's volume paths moved into file holders on
-    load, sequence holders kept naming a file on disk on save."""
+    load, sequence holders kept naming a file on disk on save, the view transform measured
+    for Exact Colour Maps on the main thread when its settings change or a file opens."""
     import bpy
 
+    from .volume_object.colour_management import measure_on_change
     from .volume_object.volume_files import migrate_on_load, refresh_on_save
 
-    return ((bpy.app.handlers.load_post, migrate_on_load), (bpy.app.handlers.save_pre, refresh_on_save))
+    handlers = bpy.app.handlers
+    return (
+        (handlers.load_post, migrate_on_load),
+        (handlers.save_pre, refresh_on_save),
+        (handlers.load_post, measure_on_change),
+        (handlers.depsgraph_update_post, measure_on_change),
+    )
 
 
 def register():

@@ -15,7 +15,12 @@ import numpy as np
 from ..legend.bar import TextLabel, check_format, format_tick, legend_key
 from ..messages import SceneError
 from ..volume_data.field_units import split_units
-from ..volume_object.colour_management import unreached_warning, volume_colour_inverse, volume_colour_key
+from ..volume_object.colour_management import (
+    unmeasured_warning,
+    unreached_warning,
+    volume_colour_inverse,
+    volume_colour_key,
+)
 from ..volume_object.frame_reads import frame_time
 from ..volume_object.shared_maps import share_key
 from .clip_planes import clip_planes
@@ -273,6 +278,8 @@ def snapshot_scene(depsgraph, shaded_surfaces=False, cull_view=None):
             legend = None if holdout or entry.uniform else _legend(obj, mapping)
             if inverse is not None and not holdout:
                 warnings = (*warnings, *_unreached(scene, inverse, obj, mapping))
+            elif unmeasured := unmeasured_warning(scene):
+                warnings = (*warnings, unmeasured)
             volumes.append(
                 VolumeSnapshot(
                     obj.name,

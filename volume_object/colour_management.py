@@ -11,6 +11,8 @@ Blender 4.x and 5.x start scenes with the AgX view transform, which desaturates 
 colours (viridis' top #fde725 comes out (199, 183, 103)).
 """
 
+import bpy
+
 from . import view_inverse
 
 FAITHFUL_VIEW_TRANSFORM = "Standard"
@@ -71,12 +73,51 @@ def set_faithful_colours(scene, scope):
     view.use_curve_mapping = False
 
 
+def wants_colour_inverse(scene):
+    """Whether the volumes' colours go through the view transform's inverse: Exact Colour
+    Maps on, under a view that changes the colour maps' colours."""
+    return scene.cellcast.exact_colour_maps and bool(colour_map_alterations(scene))
+
+
 def volume_colour_inverse(scene):
     """The view_inverse.ViewInverse the volumes' colours go through (Exact Colour Maps), or
-    None where their colours need none (off, or a view that shows them unchanged)."""
-    if not scene.cellcast.exact_colour_maps or not colour_map_alterations(scene):
+    None where their colours need none (off, or a view that shows them unchanged) or where
+    it is not measured yet off the main thread (unmeasured_warning says so)."""
+    return view_inverse.view_inverse(scene) if wants_colour_inverse(scene) else None
+
+
+def unmeasured_warning(scene):
+    """What a render says when Exact Colour Maps is on but its measure could not be made
+    (a render thread, view settings changed by a script since the last depsgraph update),
+    or None."""
+    if not wants_colour_inverse(scene) or view_inverse.is_measured(scene):
         return None
-    return view_inverse.view_inverse(scene)
+    return (
+        "Exact Colour Maps: the view transform is not measured yet for these view settings (it is "
+        "measured on Blender's main thread when they change); this render shows the view transform's colours, "
+        "render again"
+    )
+
+
+_measuring = False  # the measure's scratch scene sends depsgraph updates of its own
+
+
+@bpy.app.handlers.persistent
+def measure_on_change(scene, _depsgraph=None):
+    """depsgraph_update_post and load_post: measures the view transform on the main thread as
+    soon as Exact Colour Maps needs a measure it lacks (its settings changed, a file opened),
+    so that F12's render thread finds it made (about 3 s, once per view settings and session)."""
+    global _measuring
+    scene = scene if isinstance(scene, bpy.types.Scene) else bpy.context.scene
+    if _measuring or scene is None or not wants_colour_inverse(scene) or view_inverse.is_measured(scene):
+        return
+    if not any(obj.cellcast.is_volume for obj in scene.objects if obj.type == "MESH"):
+        return
+    _measuring = True
+    try:
+        view_inverse.view_inverse(scene)
+    finally:
+        _measuring = False
 
 
 def volume_colour_key(scene):

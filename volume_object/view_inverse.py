@@ -22,6 +22,7 @@ desaturates bright saturated colours) the solve ends at the least-squares neares
 import dataclasses
 import os
 import tempfile
+import threading
 
 import numpy as np
 
@@ -103,13 +104,23 @@ def signed_decode(encoded):
 
 def view_inverse(scene):
     """The ViewInverse of `scene`'s display and view settings, measured on first use and
-    kept for the session. The measure adds and removes a scratch scene and images, best on
-    the main thread (the import, the panel's button, the viewport's draw); a first F12 with
-    new settings measures in its render thread (done in a Blender 5.2.2 window, twice, fine)."""
+    kept for the session; None where it is not measured yet and this is not Blender's main
+    thread. The measure adds and removes a scratch scene and images, which only the main
+    thread may do (a render thread changing bpy.data while the window draws it can crash
+    Blender): F12 in a window renders in a thread of its own and takes the measure made
+    when the settings last changed (colour_management.measure_on_change, the import, the
+    panel's button, the viewport's draw); a background render (blender -b) renders on the
+    main thread and measures there."""
     key = view_key(scene)
     if key not in _inverses:
+        if threading.current_thread() is not threading.main_thread():
+            return None
         _inverses[key] = _solve(scene)
     return _inverses[key]
+
+
+def is_measured(scene):
+    return view_key(scene) in _inverses
 
 
 def view_key(scene):

@@ -154,6 +154,19 @@ def exact_colour_maps(cube_path, out_dir):
         warned = [w for v in scene_snapshot().volumes for w in v.warnings]
         constant_transfer_function(obj, 1.0, 50.0, color=tuple(_linear(c) for c in REACHABLE))
         found[name] = {"exact": renders[True], "plain": renders[False], "reach": reach, "top_warned": warned}
+    # New view settings: a thread that is not Blender's main one (F12's in a window) does not
+    # measure them (that adds and removes a scratch scene), and the render says so; the main
+    # thread's next depsgraph update does.
+    import threading
+
+    scene.view_settings.look = "High Contrast"
+    from_thread = []
+    thread = threading.Thread(target=lambda: from_thread.append(colour_management.volume_colour_inverse(scene)))
+    thread.start()
+    thread.join()
+    found["thread"] = {"inverse": from_thread[0] is not None, "warning": colour_management.unmeasured_warning(scene)}
+    bpy.context.view_layer.update()  # depsgraph_update_post: measure_on_change
+    found["after_update"] = colour_management.unmeasured_warning(scene)
     return found
 
 
@@ -180,3 +193,6 @@ def test_exact_colour_maps_keep_the_surfaces_view_transform(blender, tmp_path):
         # Viridis' top #fde725: AgX shows it at best some 45/255 off (docs/MANUAL.md), Filmic within reach.
         warned = any("view transform cannot show" in w and "Whole Scene" in w for w in case["top_warned"])
         assert warned == (name == "agx"), case["top_warned"]
+    assert not found["thread"]["inverse"], "a thread other than the main one measured the view transform"
+    assert "not measured yet" in found["thread"]["warning"], found["thread"]
+    assert found["after_update"] is None, "the depsgraph update on the main thread measures the new settings"
