@@ -293,3 +293,126 @@ def test_clip_planes_cut_only_their_volume_and_are_checked():
     for planes, words in [([(0, 0, 0, 1.0)], "normal"), ([(np.nan, 0, 1, 0)], "finite"), ([(1, 2, 3)], "shape")]:
         with pytest.raises(ValueError, match=words):
             cc.render_scene([(mesh, constant_tf(), np.eye(4), planes)], camera)
+
+
+# --- shaded cut faces -------------------------------------------------------------------
+
+# A linear field on the block [0, 2]^3 (exact under every cell's interpolation), through a
+# ramp from red at 0 to (0, 0.5, 1) at 1, faint (the volume alone never looks opaque).
+GRADIENT = (0.15, 0.1, 0.12)
+RAMP = [[1.0, 0.0, 0.0, 0.3], [0.0, 0.5, 1.0, 0.3]]
+# Kept: -x - 2 y + 1.5 z <= -1.9 (PLANE's other side): the camera is on the side cut away,
+# so its rays enter the kept part through the plane, which crosses the block obliquely.
+FACING = (-1.0, -2.0, 1.5, 1.9)
+
+
+def linear_field(p):
+    return 0.1 + p @ np.asarray(GRADIENT)
+
+
+def ramp(s):
+    """The ramp's colour at field s (linear between its two entries), by hand."""
+    s = np.asarray(s)[..., None]
+    return (1 - s) * np.asarray(RAMP[0][:3]) + s * np.asarray(RAMP[1][:3])
+
+
+def plane_hits(origins, dirs, plane):
+    """Ray parameter and point of each ray on `plane` (a ray along it: inf)."""
+    n, k = np.asarray(plane[:3]), plane[3]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = -(origins @ n + k) / (dirs @ n)
+    return t, origins + t[..., None] * dirs
+
+
+def cut_face_scene(kind, field="point"):
+    points, cells, _ = meshgen.block(2, kind)
+    if field == "point":
+        mesh = cc.Mesh(points, cells, point_scalars=linear_field(points))
+    else:
+        # Each cell's value is the linear field at its centre's cube (the five or six
+        # tetrahedra of a unit cube share it): the cut face shows the value of its cube.
+        cube = np.floor(points[cells].mean(axis=1)) + 0.5
+        mesh = cc.Mesh(points, cells, cell_scalars=linear_field(cube))
+    return mesh, cc.TransferFunction(RAMP, (0.0, 1.0), 1.0)
+
+
+@pytest.mark.parametrize("method", ["eme", "me", "bunyk", "zsweep", "reference"])
+@pytest.mark.parametrize("kind", ["five", "hexahedra"])
+def test_a_shaded_cut_face_is_the_transfer_function_at_the_field_there(method, kind):
+    if method == "bunyk" and kind == "hexahedra":
+        pytest.skip("Bunyk et al. render tetrahedra only")
+    mesh, tf = cut_face_scene(kind)
+    cam, camera, (origins, dirs) = oblique_view(32)
+    plain = cc.render_scene([(mesh, tf, np.eye(4), [FACING])], camera, method=method)
+    shaded = cc.render_scene([(mesh, tf, np.eye(4), [FACING], True)], camera, method=method)
+    t, p = plane_hits(origins, dirs, FACING)
+    # The cut face: the plane's points inside the block (a hair inside: rays grazing an
+    # edge of the face may go either way), there the ramp at the hand-computed field,
+    # opaque; the Depth pass is the face's depth.
+    face = np.all((p > 1e-3) & (p < 2 - 1e-3), axis=-1) & (t > 0)
+    off = np.any((p < -1e-3) | (p > 2 + 1e-3), axis=-1) | ~(t > 0)
+    assert face.sum() > 100 and off.sum() > 100
+    expected = ramp(linear_field(p[face]))
+    assert np.abs(shaded.rgba[face][:, :3] - expected).max() < 1e-5
+    assert np.all(shaded.rgba[face][:, 3] == 1.0)
+    assert np.all(plain.rgba[face][:, 3] < 0.9)  # the volume alone shows through there
+    if method != "reference":  # colour only
+        depth = t * (dirs @ -cam[:3, 2])
+        assert np.abs(shaded.depth[face] - depth[face]).max() < 1e-5
+    # Rays that do not meet the cut face inside the block are as without shading, to the bit.
+    # (Of those the volume still shows where they enter the kept part through the block.)
+    assert np.array_equal(shaded.rgba[off], plain.rgba[off])
+    assert (plain.rgba[off][:, 3] > 0.05).sum() > 20
+
+
+@pytest.mark.parametrize("method", ["eme", "zsweep", "reference"])
+def test_a_cut_face_of_a_cell_field_shows_its_cells_value(method):
+    mesh, tf = cut_face_scene("five", field="cell")
+    _, camera, (origins, dirs) = oblique_view(32)
+    shaded = cc.render_scene([(mesh, tf, np.eye(4), [FACING], True)], camera, method=method)
+    t, p = plane_hits(origins, dirs, FACING)
+    # Away from the cubes' faces (and from the tetrahedra's inside faces nothing changes:
+    # a unit cube's tetrahedra share its value) the face shows its cube's value.
+    frac = p - np.floor(p)
+    face = np.all((p > 0) & (p < 2) & (frac > 1e-3) & (frac < 1 - 1e-3), axis=-1) & (t > 0)
+    assert face.sum() > 100
+    expected = ramp(linear_field(np.floor(p[face]) + 0.5))
+    assert np.abs(shaded.rgba[face][:, :3] - expected).max() < 1e-5
+    assert len(np.unique(np.round(shaded.rgba[face][:, 0], 4))) == len(np.unique(expected[:, 0].round(4))) > 3
+
+
+@pytest.mark.parametrize("method", ["eme", "me", "bunyk", "reference"])
+def test_a_cut_face_hides_the_volumes_behind_it_and_shows_through_those_in_front(method):
+    from fixtures.constant_medium import EMISSION, TAU
+
+    mesh, tf = cut_face_scene("five")
+    cam, camera, (origins, dirs) = oblique_view(32)
+    forward = -cam[:3, 2]
+    behind = np.eye(4)
+    behind[:3, 3] = 4.0 * forward  # the same block again, beyond the cut one
+    # A constant slab 0.02 thick across the view in front of the block (a unit cube's five
+    # tetrahedra stretched to camera-space depths 1 to 1.02, placed by the camera's matrix):
+    # colour EMISSION, alpha a = 1 - exp(-TAU L), L = 0.02 / cos(ray, view axis), composited
+    # over the face.
+    points, cells, _ = meshgen.block(1, "five")
+    slab = constant_field_mesh(points * (6.0, 6.0, 0.02) + (-3.0, -3.0, -1.02), cells)
+    shaded = cc.render_scene(
+        [(mesh, tf, np.eye(4), [FACING], True), (mesh, tf, behind), (slab, constant_tf(), cam)],
+        camera,
+        method=method,
+    )
+    t, p = plane_hits(origins, dirs, FACING)
+    # Bunyk et al.'s single precision loses some rays in the thin slab (flagged Failed).
+    face = np.all((p > 1e-3) & (p < 2 - 1e-3), axis=-1) & (t > 0) & ~shaded.failed
+    assert face.sum() > 100
+    a = 1 - np.exp(-TAU * 0.02 / (dirs[face] @ forward))
+    expected = a[:, None] * np.asarray(EMISSION[:3]) + (1 - a[:, None]) * ramp(linear_field(p[face]))
+    assert np.abs(shaded.rgba[face][:, :3] - expected).max() < 1e-4
+    assert np.allclose(shaded.rgba[face][:, 3], 1.0)
+
+
+def test_shade_cut_face_is_checked():
+    mesh, tf = cut_face_scene("five")
+    _, camera, _ = oblique_view(8)
+    with pytest.raises(TypeError, match=r"volumes\[0\]\[4\] \(shade_cut_face\)"):
+        cc.render_scene([(mesh, tf, np.eye(4), [FACING], "yes")], camera)

@@ -303,6 +303,7 @@ impl Camera {
                     through: [0.0; 3],
                     reach: 0.0,
                     sign_bound: 0.0,
+                    cut_face: None,
                 })
             }
             Projection::Orthographic => {
@@ -319,6 +320,7 @@ impl Camera {
                     through: [0.0; 3],
                     reach: 0.0,
                     sign_bound: 0.0,
+                    cut_face: None,
                 })
             }
         }

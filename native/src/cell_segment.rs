@@ -441,6 +441,7 @@ mod tests {
             through: [0.0, 0.0, 1.0],
             reach: 1.0,
             sign_bound: 0.0,
+            cut_face: None,
         };
         let cubic = |s: f64| (0.1 + 0.5 * s) * (0.2 + 0.35 * s) * s;
         for tolerance in [1e-2, 1e-3, 1e-4] {

@@ -2,6 +2,7 @@
 //! segment's colour and opacity (from `integration`) composited behind what is already
 //! there, with premultiplied colour.
 
+use crate::clip_planes::cut_face;
 use crate::integration::{Integrator, SegmentColor};
 use crate::ray::Ray;
 
@@ -80,7 +81,8 @@ impl SegmentSink for Accumulator {
 
 impl Accumulator {
     /// Adds the part of the segment from (t0, s0) to (t1, s1) that lies inside the ray's
-    /// clip range, the field linear in between. Returns whether the ray has reached the
+    /// clip range, the field linear in between, or, first along a ray that starts at a
+    /// shaded cut face there, the face (`clip_planes::cut_face`). Returns whether the ray has reached the
     /// end of its range (nothing beyond `t1` can be seen).
     #[inline]
     pub fn span(
@@ -91,7 +93,16 @@ impl Accumulator {
         to: (f64, f64),
     ) -> bool {
         if let Some(((a, sa), (b, sb))) = clipped_segment(ray, from, to) {
+            let first = self.first_t.is_none();
             self.first_t.get_or_insert(a);
+            // An opaque cut face hides everything behind it: the ray is done.
+            if let Some(face) = first
+                .then(|| cut_face(ray, integrator.tf(), (a, sa)))
+                .flatten()
+            {
+                self.add(face);
+                return true;
+            }
             self.add(integrator.segment(sa, sb, b - a));
         }
         to.0 >= ray.t_max
@@ -137,6 +148,7 @@ mod tests {
             through: [0.0, 0.0, -1.0],
             reach: 1.0,
             sign_bound: 0.0,
+            cut_face: None,
         };
         let mut acc = Accumulator::default();
         for i in 0..10 {

@@ -126,6 +126,15 @@ impl<'a> Integrator<'a> {
         }
     }
 
+    /// The transfer function it integrates.
+    pub fn tf(&self) -> &'a TransferFunction {
+        match self {
+            Integrator::Average(tf) | Integrator::Exact(tf) | Integrator::Preintegrated(tf, _) => {
+                tf
+            }
+        }
+    }
+
     pub fn bytes(&self) -> usize {
         match self {
             Integrator::Preintegrated(_, table) => table.bytes(),

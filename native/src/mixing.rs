@@ -14,6 +14,7 @@
 //! the field crosses at most a quarter of a transfer-function entry (at most 256 per
 //! stretch).
 
+use crate::clip_planes::cut_face;
 use crate::compositing::{clipped_segment, Accumulator, SegmentSink};
 use crate::integration::{Integrator, SegmentColor};
 use crate::opacity::opacity;
@@ -50,6 +51,9 @@ pub struct VolumeSegments {
     own: Accumulator,
     /// The first segment `mix` has not passed yet.
     next: usize,
+    /// Where the ray meets the volume's shaded cut face, and its colour: opaque, it ends
+    /// the volume's segments (`clip_planes::cut_face`).
+    cut_face: Option<(f64, [f64; 3])>,
 }
 
 impl VolumeSegments {
@@ -57,11 +61,16 @@ impl VolumeSegments {
         self.segments.clear();
         self.own = Accumulator::default();
         self.next = 0;
+        self.cut_face = None;
     }
 
-    /// Where the last segment ends (-inf when there is none).
+    /// Where the last segment ends, or the cut face that ends them (-inf when there is
+    /// neither).
     pub fn end(&self) -> f64 {
-        self.segments.last().map_or(f64::NEG_INFINITY, |s| s.to.0)
+        match self.cut_face {
+            Some((t, _)) => t,
+            None => self.segments.last().map_or(f64::NEG_INFINITY, |s| s.to.0),
+        }
     }
 }
 
@@ -79,7 +88,22 @@ impl SegmentSink for VolumeSegments {
             t_min: ray.t_min.max(self.end()),
             ..*ray
         };
+        if self.cut_face.is_some() {
+            return true;
+        }
         if let Some((a, b)) = clipped_segment(&seen, from, to) {
+            let face = self
+                .own
+                .first_t
+                .is_none()
+                .then(|| cut_face(ray, integrator.tf(), a))
+                .flatten();
+            if let Some(face) = face {
+                self.own.first_t = Some(a.0);
+                self.own.add(face);
+                self.cut_face = Some((a.0, face.0));
+                return true;
+            }
             let color = integrator.segment(a.1, b.1, b.0 - a.0);
             self.own.first_t.get_or_insert(a.0);
             self.own.add(color);
@@ -105,16 +129,22 @@ pub type Medium<'a> = (&'a TransferFunction, &'a Integrator<'a>);
 /// disables early termination).
 pub fn mix(volumes: &mut [VolumeSegments], media: &[Medium<'_>], threshold: f64) -> Accumulator {
     let mut out = Accumulator::default();
+    // The nearest cut face hides what lies behind it, of every volume.
+    let face = volumes
+        .iter()
+        .filter_map(|v| v.cut_face)
+        .min_by(|a, b| a.0.total_cmp(&b.0));
+    let end = face.map_or(f64::INFINITY, |(t, _)| t);
     let mut t = volumes
         .iter()
         .filter_map(|v| v.segments.first())
         .map(|s| s.from.0)
         .fold(f64::INFINITY, f64::min);
     let mut active: Vec<usize> = Vec::with_capacity(volumes.len());
-    while t < f64::INFINITY {
+    while t < end {
         // The volumes whose current segment covers `t`, and the next break after it.
         active.clear();
-        let mut next = f64::INFINITY;
+        let mut next = end;
         for (v, vol) in volumes.iter_mut().enumerate() {
             while vol.next < vol.segments.len() && vol.segments[vol.next].to.0 <= t {
                 vol.next += 1;
@@ -157,9 +187,13 @@ pub fn mix(volumes: &mut [VolumeSegments], media: &[Medium<'_>], threshold: f64)
             }
         }
         if threshold < 1.0 && out.alpha >= threshold {
-            break;
+            return out;
         }
         t = next;
+    }
+    if let Some((t, rgb)) = face {
+        out.first_t.get_or_insert(t);
+        out.add((rgb, 1.0));
     }
     out
 }
@@ -217,6 +251,7 @@ mod tests {
             through: [0.0, 0.0, -1.0],
             reach: 1.0,
             sign_bound: 0.0,
+            cut_face: None,
         }
     }
 

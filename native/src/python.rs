@@ -728,6 +728,7 @@ fn render(
         tf: &tf.tf,
         mesh_to_world: None,
         clip: &[],
+        shade_cut_face: false,
     };
     let surfaces = stop.as_ref().map_or(Surfaces::None, Surfaces::Depth);
     run_render(
@@ -741,24 +742,26 @@ fn render(
     )
 }
 
-/// One entry of `volumes`: (mesh, transfer function, mesh_to_world as rows, clip planes).
+/// One entry of `volumes`: (mesh, transfer function, mesh_to_world as rows, clip planes,
+/// whether their cut faces are shaded).
 type VolumeEntry<'py> = (
     PyRef<'py, PyMesh>,
     PyRef<'py, PyTransferFunction>,
     [[f64; 4]; 4],
     Vec<Plane>,
+    bool,
 );
 
 fn volume_entry<'py>(i: usize, item: &Bound<'py, PyAny>) -> PyResult<VolumeEntry<'py>> {
     let triple = || {
         PyValueError::new_err(format!(
-            "volumes[{i}] must be a (mesh, transfer_function, mesh_to_world) triple, or with clip_planes a fourth, got {}",
+            "volumes[{i}] must be a (mesh, transfer_function, mesh_to_world) triple, or with clip_planes a fourth (and shade_cut_face a fifth), got {}",
             describe(item)
         ))
     };
     let is_sequence =
         item.is_instance_of::<pyo3::types::PyTuple>() || item.is_instance_of::<PyList>();
-    if !is_sequence || !(3..=4).contains(&item.len()?) {
+    if !is_sequence || !(3..=5).contains(&item.len()?) {
         return Err(triple());
     }
     let mesh = item.get_item(0)?;
@@ -781,12 +784,23 @@ fn volume_entry<'py>(i: usize, item: &Bound<'py, PyAny>) -> PyResult<VolumeEntry
         &item.get_item(2)?,
         &format!("volumes[{i}][2] (mesh_to_world)"),
     )?;
-    let clip = if item.len()? == 4 {
+    let clip = if item.len()? >= 4 {
         clip_planes(&item.get_item(3)?, i)?
     } else {
         Vec::new()
     };
-    Ok((mesh, tf, mesh_to_world, clip))
+    let shade_cut_face = if item.len()? == 5 {
+        let flag = item.get_item(4)?;
+        flag.extract::<bool>().map_err(|_| {
+            PyTypeError::new_err(format!(
+                "volumes[{i}][4] (shade_cut_face) must be True or False, got {}",
+                describe(&flag)
+            ))
+        })?
+    } else {
+        false
+    };
+    Ok((mesh, tf, mesh_to_world, clip, shade_cut_face))
 }
 
 /// The cameras in the mesh's space of `Mesh(views=...)`: each entry a Camera (already in
@@ -912,12 +926,13 @@ fn render_scene(
         .collect::<PyResult<_>>()?;
     let scene: Vec<SceneVolume<'_>> = entries
         .iter()
-        .map(|(mesh, tf, m, clip)| SceneVolume {
+        .map(|(mesh, tf, m, clip, shade_cut_face)| SceneVolume {
             mesh: &mesh.mesh,
             cache: &mesh.cache,
             tf: &tf.tf,
             mesh_to_world: Some(*m),
             clip,
+            shade_cut_face: *shade_cut_face,
         })
         .collect();
     let triangles = surfaces

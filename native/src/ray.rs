@@ -27,6 +27,9 @@ pub struct Ray {
     /// Edge values smaller than this may have the wrong sign in floating point; their
     /// sign is then decided exactly (see `ray_triangle::intersect`).
     pub sign_bound: f64,
+    /// Where the ray's kept part starts at a clip plane whose cut face is shaded
+    /// (`clip_planes::cut_face`): that ray parameter, or None.
+    pub cut_face: Option<f64>,
 }
 
 /// Relative rounding of an edge value (a few ulps, with a wide margin): see `Ray::sign_bound`.

@@ -69,6 +69,8 @@ pub struct SceneVolume<'a> {
     pub mesh_to_world: Option<[[f64; 4]; 4]>,
     /// World-space half-spaces that keep this volume (`clip_planes`; none: all of it).
     pub clip: &'a [Plane],
+    /// Shade the faces `clip` cuts inside the mesh (`clip_planes::cut_face`).
+    pub shade_cut_face: bool,
 }
 
 /// Renders `mesh` seen by `camera` with the chosen method: the scene of one volume, in
@@ -88,6 +90,7 @@ pub fn render(
             tf,
             mesh_to_world: None,
             clip: &[],
+            shade_cut_face: false,
         }],
         camera,
         opts,
@@ -181,6 +184,7 @@ pub fn render_scene(
             interpolation: opts.interpolation,
             stop,
             clip,
+            shade_cut_face: v.shade_cut_face,
             progress,
         })
         .collect();

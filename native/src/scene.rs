@@ -27,12 +27,14 @@ pub struct Scene<'a> {
     pub stop: Option<&'a StopDepth>,
     /// The half-spaces that keep this volume, in the mesh's space (`clip_planes`).
     pub clip: &'a [Plane],
+    /// Whether the faces `clip` cuts are shaded (`clip_planes::cut_face`).
+    pub shade_cut_face: bool,
     pub progress: &'a Progress,
 }
 
 impl Scene<'_> {
     /// The ray of region pixel (row, col), ended at the pixel's opaque surface and kept
-    /// within the volume's clip planes.
+    /// within the volume's clip planes (with its cut face, if they shade it).
     #[inline]
     pub fn region_ray(&self, row: usize, col: usize) -> Ray {
         let ray = self.camera.region_ray(row, col);
@@ -43,7 +45,7 @@ impl Scene<'_> {
         if self.clip.is_empty() {
             ray
         } else {
-            clip(ray, self.clip)
+            clip(ray, self.clip, self.shade_cut_face)
         }
     }
 }

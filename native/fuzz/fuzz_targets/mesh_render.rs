@@ -307,6 +307,7 @@ fn scene(
             tf,
             mesh_to_world: None,
             clip: &[],
+            shade_cut_face: false,
         },
         SceneVolume {
             mesh,
@@ -314,6 +315,7 @@ fn scene(
             tf,
             mesh_to_world: Some(m),
             clip: &[],
+            shade_cut_face: false,
         },
     ];
     for method in Method::ALL {

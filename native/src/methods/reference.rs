@@ -9,10 +9,13 @@
 //! bounding boxes overlap the point (a uniform grid of them) are tested by inverting their
 //! own interpolation (barycentric for tetrahedra, trilinear for hexahedra, the wedge's and
 //! the pyramid's own shape functions) with Newton's method, and the field is interpolated
-//! the cell's own way. Outside every cell the medium is empty.
+//! the cell's own way. Outside every cell the medium is empty. A shaded cut face's field
+//! is located the same way, at the plane's point of the ray.
 
 use crate::cell_interpolation::{field_at, inside, local_coordinates};
+use crate::clip_planes::cut_face;
 use crate::geometry::{add, scale};
+use crate::integration::SegmentColor;
 use crate::mesh::Mesh;
 use crate::output::{region_tiles, render_tiles, Rendered, VolumeRendered};
 use crate::point_location::CellGrid;
@@ -37,6 +40,23 @@ impl Reference<'_> {
     /// field is one per cell (constant in each cell, it jumps at the faces), else 1 (a
     /// point field is continuous inside the volume).
     fn medium(&self, ray: &Ray, t: f64, last: &mut Option<usize>) -> ([f64; 4], usize) {
+        match self.field(ray, t, last) {
+            Some((c, s)) => (
+                self.tf.sample(s),
+                if self.mesh.cell_value(c as u32).is_some() {
+                    c + 1
+                } else {
+                    1
+                },
+            ),
+            None => ([0.0; 4], 0),
+        }
+    }
+
+    /// The cell holding the point at ray parameter `t` (trying `last` first, then
+    /// remembered there) and the field there, interpolated the cell's own way; None
+    /// outside every cell.
+    fn field(&self, ray: &Ray, t: f64, last: &mut Option<usize>) -> Option<(usize, f64)> {
         let p = add(ray.origin, scale(ray.dir, t));
         let try_cell = |c: usize| {
             let u = local_coordinates(self.mesh, c, p)?;
@@ -48,20 +68,19 @@ impl Reference<'_> {
                 .iter()
                 .find_map(|&c| try_cell(c as usize).map(|s| (c as usize, s)))
         });
-        match found {
-            Some((c, s)) => {
-                *last = Some(c);
-                (
-                    self.tf.sample(s),
-                    if self.mesh.cell_value(c as u32).is_some() {
-                        c + 1
-                    } else {
-                        1
-                    },
-                )
-            }
-            None => ([0.0; 4], 0),
+        if let Some((c, _)) = found {
+            *last = Some(c);
         }
+        found
+    }
+
+    /// Where `ray` meets this volume's shaded cut face, and the face's colour: the point
+    /// of the plane located in the mesh on its own (`clip_planes::cut_face`); None where
+    /// it has none or the point lies outside every cell.
+    fn cut_face(&self, ray: &Ray) -> Option<(f64, SegmentColor)> {
+        let t = ray.cut_face?;
+        let (_, s) = self.field(ray, t, &mut None)?;
+        Some((t, cut_face(ray, self.tf, (t, s))?))
     }
 
     /// The ray's parameter range inside the mesh's bounding box and its clip range.
@@ -273,7 +292,18 @@ pub fn render(scenes: &[Scene<'_>]) -> Rendered {
         || (),
         |_, tile, out| {
             for (i, (row, col)) in tile.pixels().enumerate() {
-                let rays: Vec<Ray> = scenes.iter().map(|s| s.region_ray(row, col)).collect();
+                let mut rays: Vec<Ray> = scenes.iter().map(|s| s.region_ray(row, col)).collect();
+                // The nearest cut face ends every volume's ray; it is composited behind.
+                let face = references
+                    .iter()
+                    .zip(&rays)
+                    .filter_map(|(r, ray)| r.cut_face(ray))
+                    .min_by(|a, b| a.0.total_cmp(&b.0));
+                if let Some((t, _)) = face {
+                    for ray in &mut rays {
+                        ray.t_max = ray.t_max.min(t);
+                    }
+                }
                 // The volumes whose boxes the ray meets, by where it enters them.
                 let mut extents: Vec<(f64, f64, usize)> = references
                     .iter()
@@ -317,6 +347,16 @@ pub fn render(scenes: &[Scene<'_>]) -> Rendered {
                             ]
                         }
                     });
+                }
+                if let Some((_, (rgb, _))) = face.filter(|_| !out.failed[i]) {
+                    let front = color.unwrap_or([0.0; 4]);
+                    let t = 1.0 - front[3];
+                    color = Some([
+                        front[0] + t * rgb[0],
+                        front[1] + t * rgb[1],
+                        front[2] + t * rgb[2],
+                        1.0,
+                    ]);
                 }
                 if let Some(c) = color {
                     out.rgba[i] = c.map(|x| x as f32);
