@@ -79,10 +79,10 @@ def _render_volumes(snapshot, view, progress, render_scene, options):
 
 def _core_volume(volume, transfer_function):
     """The snapshot's volume as cellcast_core.render_scene lists it, through `transfer_function`,
-    with its clip planes if it has any."""
+    with its clip planes if it has any (and whether the faces they cut are shaded)."""
     if volume.clip_planes is None:
         return (volume.mesh, transfer_function, volume.object_to_world)
-    return (volume.mesh, transfer_function, volume.object_to_world, volume.clip_planes)
+    return (volume.mesh, transfer_function, volume.object_to_world, volume.clip_planes, volume.shade_cut_face)
 
 
 def _part(progress, start, end):

@@ -60,6 +60,8 @@ class VolumeSnapshot:
     holdout_mask: object = None
     # (K, 4) world planes that cut it (its Clip Empty: export/clip_planes.py), or None.
     clip_planes: np.ndarray = None
+    # Whether the faces they cut are drawn, opaque, in the colour map's colour of the field there.
+    shade_cut_face: bool = False
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -270,6 +272,7 @@ def snapshot_scene(depsgraph, shaded_surfaces=False, cull_view=None):
                     _time_label(obj, scene.frame_current),
                     warnings,
                     clip_planes=_clip_planes(obj, depsgraph),
+                    shade_cut_face=obj.cellcast.clip_shade_cut_face,
                 )
             )
             made.append((obj, entry, matrix_world, mapping, holdout))
@@ -299,6 +302,7 @@ def snapshot_scene(depsgraph, shaded_surfaces=False, cull_view=None):
                 v.transfer_function,
                 v.holdout_mask,
                 None if v.clip_planes is None else tuple(v.clip_planes.ravel()),
+                v.shade_cut_face,
             )
             for v in volumes
         ),

@@ -38,6 +38,7 @@ class Volume:
     transfer_function: object
     holdout_mask: object = None  # no holdout volume
     clip_planes: object = None  # no clip Empty
+    shade_cut_face: bool = False
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

@@ -368,7 +368,11 @@ class CELLCAST_PT_clip(VolumePanel, bpy.types.Panel):
 
     def draw(self, context):
         layout = split_layout(self.layout)
-        layout.prop(context.object.cellcast, "clip_object")
+        settings = context.object.cellcast
+        layout.prop(settings, "clip_object")
+        column = full_width(layout)
+        column.active = settings.clip_object is not None
+        column.prop(settings, "clip_shade_cut_face")
 
 
 class CELLCAST_PT_field(VolumePanel, bpy.types.Panel):

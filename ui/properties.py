@@ -302,6 +302,13 @@ class CellcastVolumeSettings(bpy.types.PropertyGroup):
         poll=lambda _settings, obj: obj.type == "EMPTY",
         update=_tag_object,
     )
+    clip_shade_cut_face: BoolProperty(
+        name="Shade Cut Face",
+        description="Draw the faces the Clip Empty cuts through the volume as an opaque surface coloured by the "
+        "colour map at the field there (as ParaView's Clip filter shows its cut), hiding the volume behind them",
+        default=False,
+        update=_tag_object,
+    )
     # On for every volume: a picture of a field whose colours nobody can read is not a
     # result, and a scientist publishing it needs the legend far more often than not.
     show_legend: BoolProperty(

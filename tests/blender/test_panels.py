@@ -67,7 +67,7 @@ def data_tab_panels(cube_path):
         object=volume, scene=scene, region=None, preferences=bpy.context.preferences, engine=ENGINE
     )
     found["drawn"] = {}
-    for name in VOLUME_PANELS + ("CELLCAST_PT_threads",):
+    for name in VOLUME_PANELS + ("CELLCAST_PT_clip", "CELLCAST_PT_threads"):
         drawn = []
         getattr(bpy.types, name).draw(types.SimpleNamespace(layout=CheckingLayout(bpy, drawn)), context)
         found["drawn"][name] = drawn
@@ -95,6 +95,7 @@ def test_a_volume_s_settings_are_in_its_object_data_tab_without_mesh_panels(blen
     assert "Cell" in drawn["CELLCAST_PT_field"], "the field's association (the cube's is one per cell), spelled out"
     assert drawn["CELLCAST_PT_density"] == ["density_mode", "density"]
     assert "color_ramp" in drawn["CELLCAST_PT_transfer_function"]
+    assert drawn["CELLCAST_PT_clip"] == ["clip_object", "clip_shade_cut_face"]
     assert drawn["CELLCAST_PT_threads"] == ["threads_mode", "threads"], "Blender's own setting, as Cycles shows it"
     # Disabled: Blender's panels have their own polls back (vertex groups its own, UV maps its base's).
     assert found["after_disable"] == {name: name in OWN_POLLS for name in found["after_disable"]}

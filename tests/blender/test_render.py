@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from exr_files import read_channels
-from fixtures.volume_files import write_bad_cells, write_cell_layers, write_cube
+from fixtures.volume_files import write_bad_cells, write_cell_layers, write_cube, write_gradient_cube
 
 OPACITY, DENSITY = 0.8, 0.5
 
@@ -198,6 +198,64 @@ def test_a_clip_empty_cuts_the_volume_exactly(blender, cube, tmp_path):
     assert np.allclose(alpha[17:31, 25:39], 1 - math.exp(-OPACITY * DENSITY * 1.0), atol=2e-3)
     outside = np.ones_like(alpha, bool)
     outside[16:32, 24:40] = False
+    assert np.all(alpha[outside] == 0.0)
+
+
+def shaded_cut(path, out_path):
+    """(In Blender) write_gradient_cube's cube (field (x + 1) / 2) seen from above through a
+    ramp from red at 0 to blue at 1 (alpha 0.2), cut by a Plain Axes Empty at z = 0.5 with
+    Shade Cut Face on, as the Clip panel sets them; all passes on."""
+    import bpy
+    from scene_helpers import (
+        add_camera,
+        empty_scene,
+        enable_passes,
+        import_volume,
+        ramp_alpha_only,
+        write_multilayer_exr,
+    )
+
+    scene = empty_scene(32, 32)
+    add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
+    obj = import_volume(path)
+    settings = obj.cellcast
+    settings.share_colour_map = False
+    ramp = settings.color_ramp
+    ramp_alpha_only(settings)
+    while len(ramp.elements) > 2:
+        ramp.elements.remove(ramp.elements[-1])
+    (low, high) = ramp.elements
+    low.position, low.color = 0.0, (1.0, 0.0, 0.0, 0.2)
+    high.position, high.color = 1.0, (0.0, 0.0, 1.0, 0.2)
+    settings.use_auto_range = False
+    settings.range_min, settings.range_max = 0.0, 1.0
+    empty = bpy.data.objects.new("Clip", None)
+    empty.location = (0.0, 0.0, 0.5)
+    scene.collection.objects.link(empty)
+    settings.clip_object = empty
+    settings.clip_shade_cut_face = True
+    enable_passes(scene)
+    return {"exr": write_multilayer_exr(scene, out_path), "view_layer": scene.view_layers[0].name}
+
+
+def test_shade_cut_face_draws_the_colour_map_at_the_field_on_the_cut(blender, tmp_path):
+    # Issue 31. The Empty keeps z <= 0.5: every ray from above enters the kept part through
+    # the plane, inside the cube over columns and rows 8-23 (8 pixels per unit, x = -2 + (c +
+    # 0.5) / 8 at column c). There the cut face is opaque, in the ramp's colour at the field
+    # s = (x + 1) / 2 of the hit point: (1 - s, 0, s), alpha 1; its Depth is 10 - 0.5 = 9.5.
+    path = write_gradient_cube(tmp_path / "gradient.vtu", 1.0)
+    done = blender.run(shaded_cut, path=path, out_path=str(tmp_path / "cut"))
+    channels = read_channels(done["exr"])
+    layer = done["view_layer"]
+    s = (-2.0 + (np.arange(9, 23) + 0.5) / 8.0 + 1.0) / 2.0
+    inside = (slice(9, 23), slice(9, 23))
+    for channel, expected in zip("RGBA", [1.0 - s, 0.0 * s, s, 1.0 + 0.0 * s]):
+        values = channels[f"{layer}.Combined.{channel}"][inside]
+        assert np.abs(values - expected[None, :]).max() < 1e-4, (channel, values[0], expected)
+    assert np.allclose(channels[f"{layer}.Depth.Z"][inside], 9.5, atol=1e-4)
+    alpha = channels[f"{layer}.Combined.A"]
+    outside = np.ones_like(alpha, bool)
+    outside[8:24, 8:24] = False
     assert np.all(alpha[outside] == 0.0)
 
 
