@@ -324,6 +324,22 @@ def plane_hits(origins, dirs, plane):
     return t, origins + t[..., None] * dirs
 
 
+# A box reaching out of the block on three sides: rays entering it there enter the block
+# through the block's own faces (no cut face), the others through a face of the box inside it.
+CUT_BOX = (np.array([0.5, -0.5, 0.3]), np.array([2.8, 1.5, 1.7]))
+
+
+def box_planes(lo, hi):
+    """The six half-spaces of the box [lo, hi]."""
+    return [tuple(-np.eye(3)[k]) + (lo[k],) for k in range(3)] + [tuple(np.eye(3)[k]) + (-hi[k],) for k in range(3)]
+
+
+def box_hits(origins, dirs, lo, hi):
+    """Where each ray enters the box [lo, hi] (inf where it misses it), and that point."""
+    _, t = kept_chord(origins, dirs, lo, hi, [])
+    return t, origins + np.where(np.isfinite(t), t, 0.0)[..., None] * dirs
+
+
 def cut_face_scene(kind, field="point"):
     points, cells, _ = meshgen.block(2, kind)
     if field == "point":
@@ -338,20 +354,23 @@ def cut_face_scene(kind, field="point"):
 
 @pytest.mark.parametrize("method", ["eme", "me", "bunyk", "zsweep", "reference"])
 @pytest.mark.parametrize("kind", ["five", "hexahedra"])
-def test_a_shaded_cut_face_is_the_transfer_function_at_the_field_there(method, kind):
+@pytest.mark.parametrize("clip", ["plane", "box"])
+def test_a_shaded_cut_face_is_the_transfer_function_at_the_field_there(method, kind, clip):
     if method == "bunyk" and kind == "hexahedra":
         pytest.skip("Bunyk et al. render tetrahedra only")
     mesh, tf = cut_face_scene(kind)
     cam, camera, (origins, dirs) = oblique_view(32)
-    plain = cc.render_scene([(mesh, tf, np.eye(4), [FACING])], camera, method=method)
-    shaded = cc.render_scene([(mesh, tf, np.eye(4), [FACING], True)], camera, method=method)
-    t, p = plane_hits(origins, dirs, FACING)
-    # The cut face: the plane's points inside the block (a hair inside: rays grazing an
-    # edge of the face may go either way), there the ramp at the hand-computed field,
-    # opaque; the Depth pass is the face's depth.
+    planes = [FACING] if clip == "plane" else box_planes(*CUT_BOX)
+    plain = cc.render_scene([(mesh, tf, np.eye(4), planes)], camera, method=method)
+    shaded = cc.render_scene([(mesh, tf, np.eye(4), planes, True)], camera, method=method)
+    t, p = plane_hits(origins, dirs, FACING) if clip == "plane" else box_hits(origins, dirs, *CUT_BOX)
+    # The cut face: where the ray enters the kept part (through the plane, or the box's
+    # faces) inside the block (a hair inside: rays grazing an edge of the face may go
+    # either way), there the ramp at the hand-computed field, opaque; the Depth pass is
+    # the face's depth.
     face = np.all((p > 1e-3) & (p < 2 - 1e-3), axis=-1) & (t > 0)
     off = np.any((p < -1e-3) | (p > 2 + 1e-3), axis=-1) | ~(t > 0)
-    assert face.sum() > 100 and off.sum() > 100
+    assert face.sum() > 40 and off.sum() > 100
     expected = ramp(linear_field(p[face]))
     assert np.abs(shaded.rgba[face][:, :3] - expected).max() < 1e-5
     assert np.all(shaded.rgba[face][:, 3] == 1.0)
