@@ -82,8 +82,8 @@ impl SegmentSink for Accumulator {
 impl Accumulator {
     /// Adds the part of the segment from (t0, s0) to (t1, s1) that lies inside the ray's
     /// clip range, the field linear in between, or, first along a ray that starts at a
-    /// shaded cut face there, the face (`clip_planes::cut_face`). Returns whether the ray has reached the
-    /// end of its range (nothing beyond `t1` can be seen).
+    /// shaded cut face there, the face (`clip_planes::cut_face`). Returns whether the ray
+    /// has reached the end of its range (nothing beyond `t1` can be seen).
     #[inline]
     pub fn span(
         &mut self,

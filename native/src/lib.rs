@@ -15,7 +15,8 @@
 //! - a render: `render` (options, dispatch, statistics) over a `scene` per volume, through
 //!   the tile loop of `output`, watched through `progress`; several volumes along a ray
 //!   are integrated together by `mixing`;
-//! - cuts: `clip_planes` (planes and boxes that cut chosen volumes, per ray an interval);
+//! - cuts: `clip_planes` (planes and boxes that cut chosen volumes, per ray an interval, and
+//!   the faces they cut, shaded where asked);
 //! - several rays per pixel: `sampling` (anti-aliasing under the `pixel_filter`, depth of
 //!   field through a thin lens), each sample a view of the `camera`;
 //! - opaque surfaces: `surface_depth` finds where pixel rays meet triangles, and

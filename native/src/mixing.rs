@@ -82,15 +82,16 @@ impl SegmentSink for VolumeSegments {
         from: (f64, f64),
         to: (f64, f64),
     ) -> bool {
+        // An opaque cut face hides everything behind it.
+        if self.cut_face.is_some() {
+            return true;
+        }
         // What lies behind the last segment's end was taken already (a march restarted
         // behind it, in pieces that overlap): only what lies beyond is kept.
         let seen = Ray {
             t_min: ray.t_min.max(self.end()),
             ..*ray
         };
-        if self.cut_face.is_some() {
-            return true;
-        }
         if let Some((a, b)) = clipped_segment(&seen, from, to) {
             let face = self
                 .own
@@ -281,5 +282,32 @@ mod tests {
             );
         }
         assert!((out.alpha - expected.alpha).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_cut_face_hides_what_lies_behind_it_and_shows_through_what_lies_in_front() {
+        let red = TransferFunction::new(&[[1.0, 0.0, 0.0, 1.0]], (0.0, 1.0), 1.0).unwrap();
+        let blue = TransferFunction::new(&[[0.0, 0.0, 1.0, 1.0]], (0.0, 1.0), 1.0).unwrap();
+        let (ir, ib) = (Integrator::Exact(&red), Integrator::Exact(&blue));
+        let (mut a, mut b) = (VolumeSegments::default(), VolumeSegments::default());
+        a.span(&ir, &ray(), (0.0, 0.5), (2.0, 0.5));
+        // The blue volume's kept part starts at its cut face, t = 0.5, inside its segment:
+        // the face ends it, and the red one, there.
+        let cut = Ray {
+            t_min: 0.5,
+            cut_face: Some(0.5),
+            ..ray()
+        };
+        assert!(b.span(&ib, &cut, (0.2, 0.5), (3.0, 0.5)));
+        assert_eq!(b.end(), 0.5);
+        // Closed form: red alone on [0, 0.5], then the blue face, opaque.
+        let e = -(-0.5f64).exp_m1();
+        let out = mix(&mut [a, b], &[(&red, &ir), (&blue, &ib)], 1.0);
+        let expected = [e, 0.0, 1.0 - e, 1.0];
+        for (k, x) in expected.iter().enumerate() {
+            let got = [out.rgb[0], out.rgb[1], out.rgb[2], out.alpha][k];
+            assert!((got - x).abs() < 1e-12, "{:?} {expected:?}", out.rgb);
+        }
+        assert_eq!(out.first_t, Some(0.0));
     }
 }
