@@ -14,6 +14,7 @@
 //! the field crosses at most a quarter of a transfer-function entry (at most 256 per
 //! stretch).
 
+use crate::clip_planes::cut_face;
 use crate::compositing::{clipped_segment, Accumulator, SegmentSink};
 use crate::integration::{Integrator, SegmentColor};
 use crate::opacity::opacity;
@@ -50,6 +51,9 @@ pub struct VolumeSegments {
     own: Accumulator,
     /// The first segment `mix` has not passed yet.
     next: usize,
+    /// Where the ray meets the volume's shaded cut face, and its colour: opaque, it ends
+    /// the volume's segments (`clip_planes::cut_face`).
+    cut_face: Option<(f64, [f64; 3])>,
 }
 
 impl VolumeSegments {
@@ -57,11 +61,16 @@ impl VolumeSegments {
         self.segments.clear();
         self.own = Accumulator::default();
         self.next = 0;
+        self.cut_face = None;
     }
 
-    /// Where the last segment ends (-inf when there is none).
+    /// Where the last segment ends, or the cut face that ends them (-inf when there is
+    /// neither).
     pub fn end(&self) -> f64 {
-        self.segments.last().map_or(f64::NEG_INFINITY, |s| s.to.0)
+        match self.cut_face {
+            Some((t, _)) => t,
+            None => self.segments.last().map_or(f64::NEG_INFINITY, |s| s.to.0),
+        }
     }
 }
 
@@ -73,6 +82,10 @@ impl SegmentSink for VolumeSegments {
         from: (f64, f64),
         to: (f64, f64),
     ) -> bool {
+        // An opaque cut face hides everything behind it.
+        if self.cut_face.is_some() {
+            return true;
+        }
         // What lies behind the last segment's end was taken already (a march restarted
         // behind it, in pieces that overlap): only what lies beyond is kept.
         let seen = Ray {
@@ -80,6 +93,18 @@ impl SegmentSink for VolumeSegments {
             ..*ray
         };
         if let Some((a, b)) = clipped_segment(&seen, from, to) {
+            let face = self
+                .own
+                .first_t
+                .is_none()
+                .then(|| cut_face(ray, integrator.tf(), a))
+                .flatten();
+            if let Some(face) = face {
+                self.own.first_t = Some(a.0);
+                self.own.add(face);
+                self.cut_face = Some((a.0, face.0));
+                return true;
+            }
             let color = integrator.segment(a.1, b.1, b.0 - a.0);
             self.own.first_t.get_or_insert(a.0);
             self.own.add(color);
@@ -105,16 +130,22 @@ pub type Medium<'a> = (&'a TransferFunction, &'a Integrator<'a>);
 /// disables early termination).
 pub fn mix(volumes: &mut [VolumeSegments], media: &[Medium<'_>], threshold: f64) -> Accumulator {
     let mut out = Accumulator::default();
+    // The nearest cut face hides what lies behind it, of every volume.
+    let face = volumes
+        .iter()
+        .filter_map(|v| v.cut_face)
+        .min_by(|a, b| a.0.total_cmp(&b.0));
+    let end = face.map_or(f64::INFINITY, |(t, _)| t);
     let mut t = volumes
         .iter()
         .filter_map(|v| v.segments.first())
         .map(|s| s.from.0)
         .fold(f64::INFINITY, f64::min);
     let mut active: Vec<usize> = Vec::with_capacity(volumes.len());
-    while t < f64::INFINITY {
+    while t < end {
         // The volumes whose current segment covers `t`, and the next break after it.
         active.clear();
-        let mut next = f64::INFINITY;
+        let mut next = end;
         for (v, vol) in volumes.iter_mut().enumerate() {
             while vol.next < vol.segments.len() && vol.segments[vol.next].to.0 <= t {
                 vol.next += 1;
@@ -157,9 +188,13 @@ pub fn mix(volumes: &mut [VolumeSegments], media: &[Medium<'_>], threshold: f64)
             }
         }
         if threshold < 1.0 && out.alpha >= threshold {
-            break;
+            return out;
         }
         t = next;
+    }
+    if let Some((t, rgb)) = face {
+        out.first_t.get_or_insert(t);
+        out.add((rgb, 1.0));
     }
     out
 }
@@ -235,5 +270,32 @@ mod tests {
             );
         }
         assert!((out.alpha - expected.alpha).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_cut_face_hides_what_lies_behind_it_and_shows_through_what_lies_in_front() {
+        let red = TransferFunction::new(&[[1.0, 0.0, 0.0, 1.0]], (0.0, 1.0), 1.0).unwrap();
+        let blue = TransferFunction::new(&[[0.0, 0.0, 1.0, 1.0]], (0.0, 1.0), 1.0).unwrap();
+        let (ir, ib) = (Integrator::Exact(&red), Integrator::Exact(&blue));
+        let (mut a, mut b) = (VolumeSegments::default(), VolumeSegments::default());
+        a.span(&ir, &ray(), (0.0, 0.5), (2.0, 0.5));
+        // The blue volume's kept part starts at its cut face, t = 0.5, inside its segment:
+        // the face ends it, and the red one, there.
+        let cut = Ray {
+            t_min: 0.5,
+            cut_face: Some(0.5),
+            ..ray()
+        };
+        assert!(b.span(&ib, &cut, (0.2, 0.5), (3.0, 0.5)));
+        assert_eq!(b.end(), 0.5);
+        // Closed form: red alone on [0, 0.5], then the blue face, opaque.
+        let e = -(-0.5f64).exp_m1();
+        let out = mix(&mut [a, b], &[(&red, &ir), (&blue, &ib)], 1.0);
+        let expected = [e, 0.0, 1.0 - e, 1.0];
+        for (k, x) in expected.iter().enumerate() {
+            let got = [out.rgb[0], out.rgb[1], out.rgb[2], out.alpha][k];
+            assert!((got - x).abs() < 1e-12, "{:?} {expected:?}", out.rgb);
+        }
+        assert_eq!(out.first_t, Some(0.0));
     }
 }

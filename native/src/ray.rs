@@ -27,6 +27,9 @@ pub struct Ray {
     /// Edge values smaller than this may have the wrong sign in floating point; their
     /// sign is then decided exactly (see `ray_triangle::intersect`).
     pub sign_bound: f64,
+    /// Where the ray's kept part starts at a clip plane whose cut face is shaded
+    /// (`clip_planes::cut_face`): that ray parameter, or None.
+    pub cut_face: Option<f64>,
 }
 
 /// Relative rounding of an edge value (a few ulps, with a wide margin): see `Ray::sign_bound`.
@@ -48,6 +51,7 @@ impl Ray {
             through: [origin[0] + dir[0], origin[1] + dir[1], origin[2] + dir[2]],
             reach: 1.0,
             sign_bound: 0.0,
+            cut_face: None,
         }
     }
 }
