@@ -42,6 +42,16 @@ pub struct MeshOptions {
     /// The views (cameras in the mesh's space) the mesh is built for: the cells no ray of
     /// theirs can reach are dropped (`view_culling`). Empty: every cell is built.
     pub views: Vec<Camera>,
+    /// The grid a culled read (vtk_files with views) kept these cells of: its cell count and
+    /// bounding box are the mesh's scale, as a mesh built whole for the views keeps them.
+    pub whole: Option<Whole>,
+}
+
+/// What a culled read came from: the file's cells and the bounding box of all its points.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Whole {
+    pub cells: usize,
+    pub bounds: [Vec3; 2],
 }
 
 impl MeshOptions {
@@ -65,6 +75,7 @@ impl Default for MeshOptions {
             flat_cells: FlatCells::Error,
             memory_budget: MeshOptions::default_budget(),
             views: Vec::new(),
+            whole: None,
         }
     }
 }
@@ -158,9 +169,8 @@ impl Mesh {
         }
         let points = read_points(points)?;
         check_cells(&cells, points.len())?;
-        let cells_given = needed.n_cells;
-        let scalars = read_scalars(scalars, points.len(), cells_given)?;
-        let bounds = bounding_box(&points);
+        let scalars = read_scalars(scalars, points.len(), needed.n_cells)?;
+        let (cells_given, bounds) = given(&points, needed.n_cells, options.whole)?;
         // Culled from the input itself: the cells dropped are never converted.
         let (points, mut cells, kept) = match view_culling::cull(&points, &cells, &options.views) {
             Some((kept_points, culled, kept)) => (kept_points, culled, Some(kept)),
@@ -837,7 +847,25 @@ fn rounded(values: &[f64]) -> Storage<f32> {
     Storage::owned(values.par_iter().map(|&v| v as f32).collect())
 }
 
-fn bounding_box(points: &[Vec3]) -> [Vec3; 2] {
+/// The cells given and the bounding box of every point given: the mesh's own, or those of
+/// the grid a culled read kept it of (which must hold it).
+fn given(points: &[Vec3], n_cells: usize, whole: Option<Whole>) -> Result<(usize, [Vec3; 2])> {
+    let bounds = bounding_box(points);
+    let Some(whole) = whole else {
+        return Ok((n_cells, bounds));
+    };
+    let [lo, hi] = whole.bounds;
+    let inside = (0..3).all(|k| lo[k] <= bounds[0][k] && bounds[1][k] <= hi[k]);
+    if whole.cells < n_cells || (!points.is_empty() && !inside) {
+        return Err(InputError::new(format!(
+            "whole ({} cells, bounds {:?}) does not hold the mesh ({n_cells} cells, bounds {bounds:?}): not the grid it was read from",
+            whole.cells, whole.bounds
+        )));
+    }
+    Ok((whole.cells, whole.bounds))
+}
+
+pub(crate) fn bounding_box(points: &[Vec3]) -> [Vec3; 2] {
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
     for p in points {

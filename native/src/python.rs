@@ -7,7 +7,7 @@ use crate::{
     render_sampled, surface_depth as surface_depth_core, watch, Camera, CellInput, CellType,
     FlatCells, InputError, Integration, Interpolation, Lens, Mesh, MeshOptions, Method,
     MethodCache, Plane, PointInput, Progress, Projection, RenderOptions, RenderStats, Sampled,
-    Sampling, ScalarInput, ScalarScale, SceneVolume, StopDepth, Surfaces, TransferFunction,
+    Sampling, ScalarInput, ScalarScale, SceneVolume, StopDepth, Surfaces, TransferFunction, Whole,
 };
 use numpy::prelude::*;
 use numpy::{PyArray1, PyReadonlyArrayDyn};
@@ -187,7 +187,7 @@ struct PyMesh {
 #[pymethods]
 impl PyMesh {
     #[new]
-    #[pyo3(signature = (points, cells, cell_types=None, offsets=None, point_scalars=None, cell_scalars=None, flat_cells="error", memory_budget=None, views=None))]
+    #[pyo3(signature = (points, cells, cell_types=None, offsets=None, point_scalars=None, cell_scalars=None, flat_cells="error", memory_budget=None, views=None, whole=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -200,8 +200,10 @@ impl PyMesh {
         flat_cells: &str,
         memory_budget: Option<u64>,
         views: Option<&Bound<'_, PyAny>>,
+        whole: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<PyMesh> {
         let views = views.map(mesh_views).transpose()?.unwrap_or_default();
+        let whole = whole.map(read_whole).transpose()?;
         let flat = match flat_cells {
             "error" => FlatCells::Error,
             "keep" => FlatCells::Keep,
@@ -319,6 +321,7 @@ impl PyMesh {
             flat_cells: flat,
             memory_budget: memory_budget.unwrap_or_else(MeshOptions::default_budget),
             views,
+            whole,
         };
         let mesh = py
             .detach(|| Mesh::build(point_input, cell_input, scalars, &options))
@@ -824,6 +827,53 @@ fn mesh_views(views: &Bound<'_, PyAny>) -> PyResult<Vec<Camera>> {
     Ok(cameras)
 }
 
+/// Reads a legacy (.vtk) or XML (.vtu, .vts, .vtr, .vti, .pvtu, .pvts, .pvtr, .pvti) VTK
+/// file: a dict with "points" (N, 3) float64; for unstructured grids "connectivity"
+/// int64, "offsets" int64 (M + 1, from 0), "types" uint8 (VTK cell types) and
+/// "cell_size" (the vertex count of every cell when all have the same, else None); for
+/// structured ones "dims" (ni, nj, nk), points and cells i fastest; "point_data" and
+/// "cell_data" {name: float64 array, (N,) or (N, components)}; "notes", what was skipped.
+/// With `views` (as `Mesh`'s), the unstructured cells no view reaches are dropped as they
+/// are read, and the points no kept cell uses: "whole" is then {"cells": M, "bounds":
+/// ((x, y, z), (x, y, z)), "types": uint8 array of every cell's type} of the file, for
+/// `Mesh(whole=...)` (else None).
+/// The file is read with the GIL released; one that cannot be read raises ValueError
+/// naming it and the problem.
+#[pyfunction]
+#[pyo3(signature = (path, views=None))]
+fn read_vtk<'py>(
+    py: Python<'py>,
+    path: std::path::PathBuf,
+    views: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let views = views.map(mesh_views).transpose()?.unwrap_or_default();
+    let data = py
+        .detach(|| crate::read_vtk_culled(&path, &views))
+        .map_err(value_error)?;
+    crate::vtk_files::python::data_dict(py, data)
+}
+
+/// `Mesh(whole=...)`: read_vtk(views=...)["whole"], {"cells": M, "bounds": ((x, y, z), (x, y, z))}.
+fn read_whole(whole: &Bound<'_, PyAny>) -> PyResult<Whole> {
+    let bad = || {
+        PyValueError::new_err(format!(
+            "whole must be read_vtk(views=...)[\"whole\"], {{\"cells\": M, \"bounds\": ((x, y, z), (x, y, z))}}, got {}",
+            describe(whole)
+        ))
+    };
+    let cells = whole.get_item("cells").and_then(|c| c.extract::<usize>());
+    let bounds = whole
+        .get_item("bounds")
+        .and_then(|b| b.extract::<([f64; 3], [f64; 3])>());
+    match (cells, bounds) {
+        (Ok(cells), Ok((lo, hi))) => Ok(Whole {
+            cells,
+            bounds: [lo, hi],
+        }),
+        _ => Err(bad()),
+    }
+}
+
 /// `volumes[i][3]`: (K, 4) world-space planes (a, b, c, d), each keeping a x + b y + c z +
 /// d <= 0 (checked by the core).
 fn clip_planes(obj: &Bound<'_, PyAny>, i: usize) -> PyResult<Vec<Plane>> {
@@ -1117,6 +1167,6 @@ fn cellcast_core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(render, m)?)?;
     m.add_function(wrap_pyfunction!(render_scene, m)?)?;
     m.add_function(wrap_pyfunction!(surface_depth, m)?)?;
-    m.add_function(wrap_pyfunction!(crate::vtk_files::python::read_vtk, m)?)?;
+    m.add_function(wrap_pyfunction!(read_vtk, m)?)?;
     Ok(())
 }

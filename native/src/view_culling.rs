@@ -122,28 +122,46 @@ impl InputCells<'_, '_> {
     }
 }
 
+/// Each point's outcode in each view's frustum: what `may_see` tests a cell with. The
+/// reader (vtk_files) culls with it too, while it reads the cells.
+pub struct Outcodes(Vec<Vec<u8>>);
+
+impl Outcodes {
+    pub fn of(points: &[Vec3], views: &[Camera]) -> Outcodes {
+        Outcodes(
+            views
+                .iter()
+                .map(|camera| {
+                    let frustum = Frustum::of(camera);
+                    points.par_iter().map(|&p| frustum.outcode(p)).collect()
+                })
+                .collect(),
+        )
+    }
+
+    /// Whether a cell of vertices `verts` may be met by a ray of one of the views: in none
+    /// of them do all its vertices lie outside one plane (see the module's comment).
+    pub fn may_see(&self, verts: &[u32]) -> bool {
+        self.0.iter().any(|codes| {
+            verts
+                .iter()
+                .fold(u8::MAX, |all, &v| all & codes[v as usize])
+                == 0
+        })
+    }
+}
+
 /// Whether each cell may be met by a ray of one of `views` (cameras in the mesh's space).
 fn visible_cells(points: &[Vec3], cells: &InputCells<'_, '_>, views: &[Camera]) -> Vec<bool> {
-    let mut keep = vec![false; cells.len()];
-    let mut codes = vec![0u8; points.len()];
-    for camera in views {
-        let frustum = Frustum::of(camera);
-        codes
-            .par_iter_mut()
-            .zip(points.par_iter())
-            .for_each(|(code, &p)| *code = frustum.outcode(p));
-        keep.par_iter_mut().enumerate().for_each(|(c, kept)| {
-            if !*kept {
-                let mut verts = [0u32; 8];
-                let n = cells.vertices(c, &mut verts);
-                *kept = verts[..n]
-                    .iter()
-                    .fold(u8::MAX, |all, &v| all & codes[v as usize])
-                    == 0;
-            }
-        });
-    }
-    keep
+    let codes = Outcodes::of(points, views);
+    (0..cells.len())
+        .into_par_iter()
+        .map(|c| {
+            let mut verts = [0u32; 8];
+            let n = cells.vertices(c, &mut verts);
+            codes.may_see(&verts[..n])
+        })
+        .collect()
 }
 
 /// What a cull kept: the original index of every kept cell and point, in order.

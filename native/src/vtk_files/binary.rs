@@ -105,18 +105,19 @@ impl Payload<'_> {
         }
     }
 
-    /// Writes the array's bytes into `out` (`len()` of them).
-    pub fn fill(&self, out: &mut [u8]) -> Result<(), String> {
+    /// Writes the bytes `range` of the array into `out` (as long as `range`): all of them
+    /// (`0..len()`), or a chunk of a culled read.
+    pub fn fill(&self, range: Range<usize>, out: &mut [u8]) -> Result<(), String> {
         match self {
             Payload::Plain(bytes) => {
-                out.copy_from_slice(bytes);
+                out.copy_from_slice(&bytes[range]);
                 Ok(())
             }
             Payload::Compressed {
                 blocks,
                 data,
                 compressor,
-            } => blocks.inflate(*compressor, |range| data.bytes(range), out),
+            } => blocks.inflate(*compressor, |range| data.bytes(range), range, out),
         }
     }
 }

@@ -120,30 +120,98 @@ impl Blocks {
             .ok_or_else(|| "compressed header sizes overflow".to_string())
     }
 
-    /// Inflates the blocks into `out`, which is `uncompressed_len` long; `block(range)` gives
-    /// the compressed bytes at `range` of the data after the header.
+    /// Inflates the bytes `range` of the array into `out` (as long as `range`): every block
+    /// it touches, in parallel, each straight into its place where the range holds it
+    /// whole, else through a buffer of its own (the two ends of a chunk of a culled read);
+    /// `block(range)` gives the compressed bytes at `range` of the data after the header.
     pub fn inflate<'a>(
         &self,
         compressor: Compressor,
         block: impl Fn(Range<usize>) -> Result<Cow<'a, [u8]>, String> + Sync,
+        range: Range<usize>,
         out: &mut [u8],
     ) -> Result<(), String> {
-        let mut ranges = Vec::with_capacity(self.compressed_sizes.len());
-        let mut start = 0usize;
-        for &size in &self.compressed_sizes {
+        let size = self.block_size.max(1);
+        let len = self.uncompressed_len()?;
+        if range.is_empty() {
+            return Ok(());
+        }
+        let mut jobs = Vec::new();
+        let (mut rest, mut start) = (out, 0usize);
+        for (i, &compressed) in self.compressed_sizes.iter().enumerate() {
             let end = start
-                .checked_add(size)
+                .checked_add(compressed)
                 .ok_or("compressed header sizes overflow")?;
-            ranges.push(start..end);
+            let held = i * size..((i + 1) * size).min(len);
+            let wanted = held.start.max(range.start)..held.end.min(range.end);
+            if !wanted.is_empty() {
+                let (part, tail) = std::mem::take(&mut rest).split_at_mut(wanted.len());
+                rest = tail;
+                jobs.push((i, start..end, held, wanted, part));
+            }
             start = end;
         }
-        out.par_chunks_mut(self.block_size.max(1))
-            .zip(ranges.into_par_iter())
-            .enumerate()
-            .try_for_each(|(i, (out, range))| {
-                compressor
-                    .inflate(&block(range)?, out)
-                    .map_err(|e| format!("block {i}: {e}"))
+        jobs.into_par_iter()
+            .try_for_each(|(i, compressed, held, wanted, part)| {
+                let input = block(compressed)?;
+                let inflated = if wanted == held {
+                    compressor.inflate(&input, part)
+                } else {
+                    let mut whole = vec![0u8; held.len()];
+                    compressor.inflate(&input, &mut whole).map(|()| {
+                        part.copy_from_slice(
+                            &whole[wanted.start - held.start..wanted.end - held.start],
+                        );
+                    })
+                };
+                inflated.map_err(|e| format!("block {i}: {e}"))
             })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Any range of a zlib-compressed array inflates to those bytes of it: whole blocks,
+    /// parts of one, and ranges from inside one block to inside another (a culled read's
+    /// chunks).
+    #[test]
+    fn every_range_inflates_to_its_bytes() {
+        let data: Vec<u8> = (0..10_000u32).map(|i| (i * 7 % 251) as u8).collect();
+        let block_size = 1000;
+        let blocks: Vec<Vec<u8>> = data
+            .chunks(block_size)
+            .map(|block| {
+                let mut z = flate2::Compress::new(flate2::Compression::default(), true);
+                let mut out = Vec::with_capacity(2 * block.len() + 64);
+                z.compress_vec(block, &mut out, flate2::FlushCompress::Finish)
+                    .expect("zlib compresses");
+                out
+            })
+            .collect();
+        let header = Blocks {
+            block_size,
+            last_size: 0,
+            compressed_sizes: blocks.iter().map(Vec::len).collect(),
+        };
+        let stream = blocks.concat();
+        let block = |range: Range<usize>| Ok(Cow::Borrowed(&stream[range]));
+        for range in [
+            0..10_000,
+            0..1000,
+            1000..2000,
+            10..20,
+            999..1001,
+            1500..7250,
+            9999..10_000,
+            5..5,
+        ] {
+            let mut out = vec![0u8; range.len()];
+            header
+                .inflate(Compressor::Zlib, block, range.clone(), &mut out)
+                .expect("inflates");
+            assert_eq!(out, data[range.clone()], "{range:?}");
+        }
     }
 }

@@ -624,6 +624,8 @@ fn finish(kind: &str, mut data: Dataset) -> Result<VtkData, String> {
         point_data: data.point_data,
         cell_data: data.cell_data,
         notes: data.notes,
+        whole: None,
+        whole_types: Vec::new(),
     };
     for field in &out.point_data {
         check_field(field, "point", out.n_points())?;

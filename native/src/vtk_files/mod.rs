@@ -5,12 +5,20 @@
 //! structured grid, and the numeric point and cell arrays as f64. Arrays that cannot be a
 //! field (strings, bits) are skipped with a note; what is wrong with a file is an
 //! `InputError` naming the file and the array or byte offset, never a panic.
+//!
+//! A read for views (`read_vtk_culled`) drops the unstructured cells no view reaches as it
+//! reads them (culling.rs): in XML files a chunk at a time, so that it holds the points,
+//! the kept cells and one chunk (mapped.rs); legacy files are read whole, then culled;
+//! structured grids (their cells are implicit, the file holds no cell arrays) are read
+//! whole, for the mesh's build to cull.
 
 mod binary;
 mod compression;
+mod culling;
 mod data_array;
 mod lattice;
 mod legacy;
+mod mapped;
 mod pieces;
 mod xml;
 
@@ -19,8 +27,10 @@ pub mod python;
 
 use std::path::Path;
 
+use crate::camera::Camera;
 use crate::error::{InputError, Result};
-use crate::mesh::MeshOptions;
+use crate::mesh::{MeshOptions, Whole};
+use mapped::FileBytes;
 
 /// A numeric array per point or per cell: `components` values per item, item after item.
 #[derive(Debug)]
@@ -51,6 +61,13 @@ pub struct VtkData {
     pub cell_data: Vec<Field>,
     /// What was skipped and why, for the reader's warnings.
     pub notes: Vec<String>,
+    /// Of a culled read (`read_vtk_culled`) of unstructured cells, the grid it kept these
+    /// of (`MeshOptions::whole`); None when read whole.
+    pub whole: Option<Whole>,
+    /// Of a culled read, the type of every cell the file holds (one byte a cell), for a
+    /// caller that drops cells of some types before the mesh: the cells it gives of the
+    /// whole file; empty when read whole.
+    pub whole_types: Vec<u8>,
 }
 
 impl VtkData {
@@ -68,19 +85,37 @@ impl VtkData {
 
 /// Reads the legacy or XML VTK file at `path` (told apart by their first bytes).
 pub fn read_vtk(path: &Path) -> Result<VtkData> {
-    let bytes = std::fs::read(path)
+    read_vtk_culled(path, &[])
+}
+
+/// `read_vtk` of the cells `views` (cameras in the mesh's space) may see, by the mesh
+/// build's rule (`Mesh`'s views), with what the file held in `VtkData::whole`: the mesh
+/// built of it for the same views is the one built of the whole file. No views: the
+/// whole file.
+pub fn read_vtk_culled(path: &Path, views: &[Camera]) -> Result<VtkData> {
+    let file = FileBytes::open(path, !views.is_empty())
         .map_err(|e| InputError::new(format!("{}: cannot read it ({e})", path.display())))?;
-    read_vtk_bytes(&bytes, path)
+    read(file.bytes(), path, views, &|| file.release())
 }
 
 /// `read_vtk` of a file's bytes: `path` names the file in errors and is where a parallel
 /// file's pieces are looked for.
 pub fn read_vtk_bytes(bytes: &[u8], path: &Path) -> Result<VtkData> {
+    read(bytes, path, &[], &|| {})
+}
+
+/// A file's `bytes` read for `views`; `release` lets go of the pages read so far.
+fn read(
+    bytes: &[u8],
+    path: &Path,
+    views: &[Camera],
+    release: &(dyn Fn() + Sync),
+) -> Result<VtkData> {
     let start = bytes.trim_ascii_start();
     let read = if start.starts_with(b"# vtk") {
-        legacy::read(bytes)
+        legacy::read(bytes).and_then(|data| culling::cull_read(data, views))
     } else if start.starts_with(b"<") {
-        xml::read(bytes, path)
+        xml::read(bytes, path, views, release)
     } else {
         Err("neither a legacy VTK file (first line \"# vtk DataFile Version ...\") nor a VTK XML file (<VTKFile ...>)".into())
     };

@@ -2,6 +2,26 @@
 //! parallel .pvtu/.pvts/.pvtr/.pvti file).
 
 use super::{check_size, Cells, Field, VtkData};
+use crate::mesh::Whole;
+
+/// The grid culled pieces were kept of: their cells and bounding boxes together (None
+/// when read whole).
+fn merged_whole(pieces: &[VtkData]) -> Option<Whole> {
+    pieces
+        .iter()
+        .map(|p| p.whole)
+        .reduce(|a, b| {
+            let (a, b) = (a?, b?);
+            Some(Whole {
+                cells: a.cells + b.cells,
+                bounds: [
+                    std::array::from_fn(|k| a.bounds[0][k].min(b.bounds[0][k])),
+                    std::array::from_fn(|k| a.bounds[1][k].max(b.bounds[1][k])),
+                ],
+            })
+        })
+        .flatten()
+}
 
 /// The field names every piece has with the same components, in the first piece's order;
 /// a note names the fields some pieces lack.
@@ -60,6 +80,11 @@ pub fn merge_unstructured(mut pieces: Vec<VtkData>) -> VtkData {
         "cell",
         &mut notes,
     );
+    let whole = merged_whole(&pieces);
+    let whole_types: Vec<u8> = pieces
+        .iter_mut()
+        .flat_map(|p| std::mem::take(&mut p.whole_types))
+        .collect();
     let (mut points, mut connectivity, mut offsets, mut types) =
         (Vec::new(), Vec::new(), vec![0i64], Vec::new());
     let mut point_data: Vec<Field> = point_names
@@ -113,6 +138,8 @@ pub fn merge_unstructured(mut pieces: Vec<VtkData>) -> VtkData {
         point_data,
         cell_data,
         notes,
+        whole,
+        whole_types,
     }
 }
 
@@ -283,5 +310,7 @@ pub fn assemble_structured(
         point_data,
         cell_data,
         notes,
+        whole: None,
+        whole_types: Vec::new(),
     })
 }

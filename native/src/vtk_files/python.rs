@@ -1,16 +1,12 @@
-//! `cellcast_core.read_vtk(path) -> dict`: a VTK file's arrays as numpy arrays. The
-//! vectors the reader filled become the arrays' memory (no copy); the file is read with
-//! the GIL released.
-
-use std::path::PathBuf;
+//! The dict of `cellcast_core.read_vtk(path, views=None)` (python.rs): a VTK file's arrays as
+//! numpy arrays. The vectors the reader filled become the arrays' memory (no copy).
 
 use numpy::prelude::*;
 use numpy::PyArray1;
-use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use super::{Cells, Field};
+use super::{Cells, Field, VtkData};
 
 /// {name: (N,) or (N, components) float64 array} of `fields`, in the file's order.
 fn fields_dict<'py>(
@@ -30,18 +26,8 @@ fn fields_dict<'py>(
     Ok(d)
 }
 
-/// Reads a legacy (.vtk) or XML (.vtu, .vts, .vtr, .vti, .pvtu, .pvts, .pvtr, .pvti) VTK
-/// file: a dict with "points" (N, 3) float64; for unstructured grids "connectivity"
-/// int64, "offsets" int64 (M + 1, from 0), "types" uint8 (VTK cell types) and
-/// "cell_size" (the vertex count of every cell when all have the same, else None); for
-/// structured ones "dims" (ni, nj, nk), points and cells i fastest; "point_data" and
-/// "cell_data" {name: float64 array, (N,) or (N, components)}; "notes", what was skipped.
-/// A file that cannot be read raises ValueError naming it and the problem.
-#[pyfunction]
-pub fn read_vtk<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>> {
-    let data = py
-        .detach(|| super::read_vtk(&path))
-        .map_err(|e| PyValueError::new_err(e.0))?;
+/// The dict `cellcast_core.read_vtk` returns of a file's data (python.rs says what it holds).
+pub fn data_dict(py: Python<'_>, data: VtkData) -> PyResult<Bound<'_, PyDict>> {
     let (n_points, n_cells) = (data.n_points(), data.n_cells());
     let d = PyDict::new(py);
     d.set_item(
@@ -69,5 +55,20 @@ pub fn read_vtk<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDi
     d.set_item("point_data", fields_dict(py, data.point_data, n_points)?)?;
     d.set_item("cell_data", fields_dict(py, data.cell_data, n_cells)?)?;
     d.set_item("notes", PyList::new(py, data.notes)?)?;
+    let mut whole_types = data.whole_types;
+    let whole = data
+        .whole
+        .map(|w| -> PyResult<_> {
+            let whole = PyDict::new(py);
+            whole.set_item("cells", w.cells)?;
+            whole.set_item("bounds", (w.bounds[0], w.bounds[1]))?;
+            whole.set_item(
+                "types",
+                PyArray1::from_vec(py, std::mem::take(&mut whole_types)),
+            )?;
+            Ok(whole)
+        })
+        .transpose()?;
+    d.set_item("whole", whole)?;
     Ok(d)
 }

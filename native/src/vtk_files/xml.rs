@@ -9,10 +9,16 @@ use std::path::Path;
 use quick_xml::events::{BytesStart, Event};
 use quick_xml::Reader;
 
-use super::binary::{base64_payload, raw_payload, Encoding, HeaderType};
+use crate::camera::Camera;
+
+use super::binary::{base64_payload, raw_payload, Encoding, HeaderType, Payload};
 use super::compression::Compressor;
-use super::data_array::{decode_into_target, parse_ascii, ByteOrder, ScalarType, Target};
+use super::culling::{extend_kept, CellCull, CHUNK_CELLS};
+use super::data_array::{
+    check_kind, decode_into_target, parse_ascii, parse_word, ByteOrder, ScalarType, Target,
+};
 use super::lattice::{image_points, rectilinear_points};
+use super::mapped::FileBytes;
 use super::pieces::{assemble_structured, extent_dims, merge_unstructured, StructuredPiece};
 use super::{check_field, check_offsets, check_size, Cells, Field, VtkData};
 
@@ -217,6 +223,8 @@ struct File<'a> {
     bytes: &'a [u8],
     encoding: Encoding,
     appended: Option<Appended>,
+    /// Lets go of the file's pages read so far (mapped.rs).
+    release: &'a (dyn Fn() + Sync),
 }
 
 /// The reason an array cannot be a field, for arrays of the types VTK has beside numbers.
@@ -228,9 +236,66 @@ fn not_a_field(ty: &str) -> Option<&'static str> {
     }
 }
 
+/// Where a DataArray's values are: its text, or its binary payload.
+enum Values<'a> {
+    Ascii(&'a str),
+    Binary(Payload<'a>),
+}
+
+/// A DataArray's values found, of type `ty`: a binary array's `n` values (checked against
+/// the count asked for), or an ASCII array's text (counted as it is parsed).
+struct Located<'a> {
+    values: Values<'a>,
+    ty: ScalarType,
+    n: usize,
+    /// "DataArray "name" (at byte ...)", for messages.
+    what: String,
+}
+
+impl Located<'_> {
+    fn context(&self, e: String) -> String {
+        format!("{}: {e}", self.what)
+    }
+}
+
+/// A DataArray's values read `CHUNK_CELLS`-sized pieces at a time (a culled read).
+struct Chunks<'a, T> {
+    located: Located<'a>,
+    order: ByteOrder,
+    words: std::str::SplitAsciiWhitespace<'a>,
+    at: usize,
+    target: std::marker::PhantomData<T>,
+}
+
+impl<T: Target> Chunks<'_, T> {
+    /// The next `count` values (fewer at the end).
+    fn next(&mut self, count: usize) -> Result<Vec<T>, String> {
+        let (at, k) = (self.at, count.min(self.located.n - self.at));
+        let ty = self.located.ty;
+        let values = match &self.located.values {
+            Values::Ascii(_) => self
+                .words
+                .by_ref()
+                .take(k)
+                .enumerate()
+                .map(|(i, word)| parse_word(word, ty, at + i))
+                .collect(),
+            Values::Binary(payload) => decode_into_target(k, ty, self.order, |out| {
+                payload.fill(at * ty.size()..(at + k) * ty.size(), out)
+            }),
+        };
+        self.at += k;
+        values.map_err(|e| self.located.context(e))
+    }
+}
+
 impl File<'_> {
-    /// The values of a DataArray as T: `count` of them when given.
-    fn array<T: Target>(&self, element: &Element, count: Option<usize>) -> Result<Vec<T>, String> {
+    /// Finds the values of a DataArray to be read as T: `count` of them when given.
+    fn locate<T: Target>(
+        &self,
+        element: &Element,
+        count: Option<usize>,
+    ) -> Result<Located<'_>, String> {
         let name = element.attr("Name").unwrap_or("");
         let format = element.attr("format").unwrap_or("ascii");
         let position = match format {
@@ -243,7 +308,8 @@ impl File<'_> {
             }
             _ => element.content.start,
         };
-        let context = |e: String| format!("DataArray {name:?} (at byte {position}): {e}");
+        let what = format!("DataArray {name:?} (at byte {position})");
+        let context = |e: String| format!("{what}: {e}");
         let ty_name = element.required("type").map_err(context)?;
         let ty = ScalarType::from_xml_name(ty_name)
             .ok_or_else(|| context(format!("unknown data type {ty_name:?}")))?;
@@ -251,7 +317,12 @@ impl File<'_> {
             "ascii" => {
                 let text = std::str::from_utf8(element.text(self.bytes))
                     .map_err(|_| context("ASCII data that is not text".into()))?;
-                return parse_ascii(text, ty, count).map_err(context);
+                return Ok(Located {
+                    values: Values::Ascii(text),
+                    ty,
+                    n: count.unwrap_or(0),
+                    what,
+                });
             }
             "binary" => base64_payload(element.text(self.bytes), &self.encoding),
             "appended" => {
@@ -292,11 +363,80 @@ impl File<'_> {
             return Err(context(format!("{n} values, expected {expected}")));
         }
         check_size(n, ty.size().max(std::mem::size_of::<T>()), "the array").map_err(context)?;
-        decode_into_target(n, ty, self.encoding.order, |out| payload.fill(out)).map_err(context)
+        Ok(Located {
+            values: Values::Binary(payload),
+            ty,
+            n,
+            what,
+        })
     }
 
-    /// The points of a <Points> element: N (x, y, z).
-    fn points(&self, piece: &Element, n: usize) -> Result<Vec<f64>, String> {
+    /// The values of a DataArray as T: `count` of them when given.
+    fn array<T: Target>(&self, element: &Element, count: Option<usize>) -> Result<Vec<T>, String> {
+        let located = self.locate::<T>(element, count)?;
+        match &located.values {
+            Values::Ascii(text) => parse_ascii(text, located.ty, count),
+            Values::Binary(payload) => {
+                decode_into_target(located.n, located.ty, self.encoding.order, |out| {
+                    payload.fill(0..out.len(), out)
+                })
+            }
+        }
+        .map_err(|e| located.context(e))
+    }
+
+    /// The values of a DataArray, `count` of them, to be read in chunks; an ASCII array's
+    /// words are counted first.
+    fn chunks<T: Target>(
+        &self,
+        element: &Element,
+        count: Option<usize>,
+    ) -> Result<Chunks<'_, T>, String> {
+        let mut located = self.locate::<T>(element, count)?;
+        let mut words = "".split_ascii_whitespace();
+        if let Values::Ascii(text) = located.values {
+            check_kind::<T>(located.ty).map_err(|e| located.context(e))?;
+            let n = text.split_ascii_whitespace().count();
+            if let Some(expected) = count.filter(|&c| c != n) {
+                return Err(located.context(format!("{n} values, expected {expected}")));
+            }
+            located.n = n;
+            words = text.split_ascii_whitespace();
+        }
+        Ok(Chunks {
+            located,
+            order: self.encoding.order,
+            words,
+            at: 0,
+            target: std::marker::PhantomData,
+        })
+    }
+
+    /// The items of a DataArray of `count` items of `components` values whose `keep` is
+    /// true, read a chunk at a time (the file's pages released after each).
+    fn kept_array<T: Target>(
+        &self,
+        element: &Element,
+        components: usize,
+        keep: &[bool],
+    ) -> Result<Vec<T>, String> {
+        let mut chunks = self.chunks::<T>(element, Some(components * keep.len()))?;
+        let mut kept = Vec::with_capacity(components * keep.iter().filter(|&&k| k).count());
+        for keep in keep.chunks(CHUNK_CELLS) {
+            extend_kept(
+                &mut kept,
+                &chunks.next(components * keep.len())?,
+                components,
+                keep,
+            );
+            (self.release)();
+        }
+        Ok(kept)
+    }
+
+    /// The points of a <Points> element: N (x, y, z); of a culled read (`released`), read a
+    /// chunk at a time too, so that the file's pages and the points are not held together.
+    fn points(&self, piece: &Element, n: usize, released: bool) -> Result<Vec<f64>, String> {
         let array = piece
             .required_child("Points")?
             .required_child("DataArray")?;
@@ -306,16 +446,21 @@ impl File<'_> {
         if components != 3 {
             return Err(format!("the points have {components} components, not 3"));
         }
-        self.array(array, Some(n.checked_mul(3).ok_or("too many points")?))
+        let values = n.checked_mul(3).ok_or("too many points")?;
+        if released {
+            return self.kept_array(array, 3, &vec![true; n]);
+        }
+        self.array(array, Some(values))
     }
 
-    /// The numeric arrays of a PointData or CellData element for `count` items.
+    /// The numeric arrays of a PointData or CellData element for `count` items; of a
+    /// culled read, only the items `keep` says (of as many items: `count` of them kept).
     fn fields(
         &self,
         piece: &Element,
         section: &str,
         kind: &str,
-        count: usize,
+        (count, keep): (usize, Option<&[bool]>),
         notes: &mut Vec<String>,
     ) -> Result<Vec<Field>, String> {
         let mut fields = Vec::new();
@@ -335,12 +480,14 @@ impl File<'_> {
             }
             // The count the field must have, checked before its values are decoded.
             let values = components
-                .checked_mul(count)
+                .checked_mul(keep.map_or(count, <[bool]>::len))
                 .ok_or_else(|| format!("{kind} field {name:?}: too many values"))?;
+            let values = match keep {
+                Some(keep) => self.kept_array(array, components, keep),
+                None => self.array(array, Some(values)),
+            };
             let field = Field {
-                values: self
-                    .array(array, Some(values))
-                    .map_err(|e| format!("{kind} field {name:?}: {e}"))?,
+                values: values.map_err(|e| format!("{kind} field {name:?}: {e}"))?,
                 name,
                 components,
             };
@@ -367,24 +514,22 @@ impl File<'_> {
         }
     }
 
-    fn unstructured_piece(&self, piece: &Element) -> Result<VtkData, String> {
+    /// A piece of an UnstructuredGrid: whole, or culled to `views` (culling.rs).
+    fn unstructured_piece(&self, piece: &Element, views: &[Camera]) -> Result<VtkData, String> {
         let n_points: usize = piece.number("NumberOfPoints")?;
         let n_cells: usize = piece.number("NumberOfCells")?;
         let points = if n_points == 0 {
             Vec::new()
         } else {
-            self.points(piece, n_points)?
+            self.points(piece, n_points, !views.is_empty())?
         };
+        if !views.is_empty() {
+            return self.culled_piece(piece, points, n_cells, views);
+        }
         let (connectivity, offsets, types) = if n_cells == 0 {
             (Vec::new(), vec![0], Vec::new())
         } else {
-            let cells = piece.required_child("Cells")?;
-            let named = |name: &str| {
-                cells
-                    .children_named("DataArray")
-                    .find(|a| a.attr("Name") == Some(name))
-                    .ok_or_else(|| format!("<Cells> has no {name} DataArray"))
-            };
+            let named = |name: &str| cell_array(piece, name);
             let mut offsets: Vec<i64> = self.array(named("offsets")?, Some(n_cells))?;
             offsets.insert(0, 0); // VTK's XML offsets are the cells' ends; the room is there (decode_into_target)
             let connectivity_len = usize::try_from(*offsets.last().expect("n_cells > 0"))
@@ -396,8 +541,8 @@ impl File<'_> {
             (connectivity, offsets, types)
         };
         let mut notes = Vec::new();
-        let point_data = self.fields(piece, "PointData", "point", n_points, &mut notes)?;
-        let cell_data = self.fields(piece, "CellData", "cell", n_cells, &mut notes)?;
+        let point_data = self.fields(piece, "PointData", "point", (n_points, None), &mut notes)?;
+        let cell_data = self.fields(piece, "CellData", "cell", (n_cells, None), &mut notes)?;
         Ok(VtkData {
             points,
             cells: Cells::Unstructured {
@@ -408,6 +553,84 @@ impl File<'_> {
             point_data,
             cell_data,
             notes,
+            whole: None,
+            whole_types: Vec::new(),
+        })
+    }
+
+    /// A piece of an UnstructuredGrid culled to `views` as it is read: its `points` first,
+    /// then its cells a chunk at a time (the file's pages released after each), then the
+    /// kept cells' types and fields and the kept points' fields.
+    fn culled_piece(
+        &self,
+        piece: &Element,
+        mut points: Vec<f64>,
+        n_cells: usize,
+        views: &[Camera],
+    ) -> Result<VtkData, String> {
+        let mut cull = CellCull::new(&points, n_cells, views);
+        if n_cells > 0 {
+            let mut ends = self.chunks::<i64>(cell_array(piece, "offsets")?, Some(n_cells))?;
+            let mut connectivity = self.chunks::<i64>(cell_array(piece, "connectivity")?, None)?;
+            for _ in (0..n_cells).step_by(CHUNK_CELLS) {
+                let ends = ends.next(CHUNK_CELLS)?;
+                let last = *ends.last().expect("a chunk has cells");
+                // A decrease is push's to name.
+                let count = usize::try_from(last - cull.end()).unwrap_or(0);
+                cull.push(&ends, &connectivity.next(count)?)?;
+                (self.release)();
+            }
+            if cull.end() as u64 != connectivity.located.n as u64 {
+                return Err(format!(
+                    "the cell offsets end at {}, the connectivity has {} entries",
+                    cull.end(),
+                    connectivity.located.n
+                ));
+            }
+        }
+        let culled = cull.finish();
+        let whole_types: Vec<u8> = if n_cells == 0 {
+            Vec::new()
+        } else {
+            self.array(cell_array(piece, "types")?, Some(n_cells))?
+        };
+        let mut types = Vec::new();
+        extend_kept(&mut types, &whole_types, 1, &culled.keep);
+        let mut notes = Vec::new();
+        let kept_points = culled.used.iter().filter(|&&u| u).count();
+        let point_data = self.fields(
+            piece,
+            "PointData",
+            "point",
+            (kept_points, Some(&culled.used)),
+            &mut notes,
+        )?;
+        let cell_data = self.fields(
+            piece,
+            "CellData",
+            "cell",
+            (types.len(), Some(&culled.keep)),
+            &mut notes,
+        )?;
+        // The kept points moved down in place: the points are the largest array held whole.
+        let mut next = 0;
+        for (p, _) in culled.used.iter().enumerate().filter(|(_, &u)| u) {
+            points.copy_within(3 * p..3 * p + 3, 3 * next);
+            next += 1;
+        }
+        points.truncate(3 * next);
+        Ok(VtkData {
+            points,
+            cells: Cells::Unstructured {
+                connectivity: culled.connectivity,
+                offsets: culled.offsets,
+                types,
+            },
+            point_data,
+            cell_data,
+            notes,
+            whole: Some(culled.whole),
+            whole_types,
         })
     }
 
@@ -420,7 +643,7 @@ impl File<'_> {
         let n_points = dims.iter().product::<usize>();
         let n_cells = dims.iter().map(|&d| d.saturating_sub(1)).product::<usize>();
         let points = match grid.name.as_str() {
-            "StructuredGrid" => self.points(piece, n_points)?,
+            "StructuredGrid" => self.points(piece, n_points, false)?,
             "RectilinearGrid" => {
                 let arrays: Vec<&Element> = piece
                     .required_child("Coordinates")?
@@ -448,8 +671,8 @@ impl File<'_> {
             }
         };
         let mut notes = Vec::new();
-        let point_data = self.fields(piece, "PointData", "point", n_points, &mut notes)?;
-        let cell_data = self.fields(piece, "CellData", "cell", n_cells, &mut notes)?;
+        let point_data = self.fields(piece, "PointData", "point", (n_points, None), &mut notes)?;
+        let cell_data = self.fields(piece, "CellData", "cell", (n_cells, None), &mut notes)?;
         Ok(StructuredPiece {
             extent,
             data: VtkData {
@@ -458,9 +681,20 @@ impl File<'_> {
                 point_data,
                 cell_data,
                 notes,
+                whole: None,
+                whole_types: Vec::new(),
             },
         })
     }
+}
+
+/// The DataArray `name` of a piece's <Cells>.
+fn cell_array<'e>(piece: &'e Element, name: &str) -> Result<&'e Element, String> {
+    piece
+        .required_child("Cells")?
+        .children_named("DataArray")
+        .find(|a| a.attr("Name") == Some(name))
+        .ok_or_else(|| format!("<Cells> has no {name} DataArray"))
 }
 
 /// The dataset types of VTKFile's `type` (serial and parallel), for messages.
@@ -472,7 +706,10 @@ const SERIAL_TYPES: [&str; 4] = [
 ];
 
 /// A file's element tree and how its arrays are stored.
-fn open(bytes: &[u8]) -> Result<(File<'_>, Element), String> {
+fn open<'a>(
+    bytes: &'a [u8],
+    release: &'a (dyn Fn() + Sync),
+) -> Result<(File<'a>, Element), String> {
     let (root, appended) = parse_tree(bytes)?;
     if root.name != "VTKFile" {
         return Err(format!(
@@ -499,21 +736,28 @@ fn open(bytes: &[u8]) -> Result<(File<'_>, Element), String> {
             bytes,
             encoding,
             appended,
+            release,
         },
         root,
     ))
 }
 
-pub fn read(bytes: &[u8], path: &Path) -> Result<VtkData, String> {
-    let (file, root) = open(bytes)?;
+/// The dataset of a file's `bytes`, its unstructured cells culled to `views` if any.
+pub fn read(
+    bytes: &[u8],
+    path: &Path,
+    views: &[Camera],
+    release: &(dyn Fn() + Sync),
+) -> Result<VtkData, String> {
+    let (file, root) = open(bytes, release)?;
     let kind = root.required("type")?;
     let grid = root.required_child(kind)?;
     let mut data = match kind.strip_prefix('P') {
-        Some(serial) if SERIAL_TYPES.contains(&serial) => read_parallel(grid, serial, path)?,
+        Some(serial) if SERIAL_TYPES.contains(&serial) => read_parallel(grid, serial, path, views)?,
         _ if kind == "UnstructuredGrid" => {
             let pieces: Vec<VtkData> = grid
                 .children_named("Piece")
-                .map(|p| file.unstructured_piece(p))
+                .map(|p| file.unstructured_piece(p, views))
                 .collect::<Result<_, _>>()?;
             if pieces.is_empty() {
                 return Err("<UnstructuredGrid> has no <Piece>".into());
@@ -556,7 +800,12 @@ pub fn read(bytes: &[u8], path: &Path) -> Result<VtkData, String> {
 }
 
 /// A parallel file (PUnstructuredGrid, ...): its piece files, read and joined.
-fn read_parallel(grid: &Element, serial: &str, path: &Path) -> Result<VtkData, String> {
+fn read_parallel(
+    grid: &Element,
+    serial: &str,
+    path: &Path,
+    views: &[Camera],
+) -> Result<VtkData, String> {
     let folder = path.parent().unwrap_or(Path::new("."));
     let sources: Vec<&str> = grid
         .children_named("Piece")
@@ -569,10 +818,11 @@ fn read_parallel(grid: &Element, serial: &str, path: &Path) -> Result<VtkData, S
     let mut structured = Vec::new();
     for source in sources {
         let piece_path = folder.join(source);
-        let bytes = std::fs::read(&piece_path)
+        let bytes = FileBytes::open(&piece_path, !views.is_empty())
             .map_err(|e| format!("cannot read its piece file {} ({e})", piece_path.display()))?;
         let context = |e: String| format!("piece file {}: {e}", piece_path.display());
-        let (file, root) = open(&bytes).map_err(context)?;
+        let release = || bytes.release();
+        let (file, root) = open(bytes.bytes(), &release).map_err(context)?;
         if root.attr("type") != Some(serial) {
             return Err(context(format!(
                 "its type is {:?}, the parallel file's pieces are {serial}",
@@ -582,7 +832,7 @@ fn read_parallel(grid: &Element, serial: &str, path: &Path) -> Result<VtkData, S
         let piece_grid = root.required_child(serial).map_err(context)?;
         for piece in piece_grid.children_named("Piece") {
             if serial == "UnstructuredGrid" {
-                unstructured.push(file.unstructured_piece(piece).map_err(context)?);
+                unstructured.push(file.unstructured_piece(piece, views).map_err(context)?);
             } else {
                 structured.push(file.structured_piece(piece_grid, piece).map_err(context)?);
             }

@@ -1,0 +1,204 @@
+"""The reader's view culling (issue 28): `cellcast_core.read_vtk(path, views=...)` drops, as it
+reads, the cells no view reaches (the build's rule: `Mesh(views=...)`) and the points no kept
+cell uses; the mesh built of it for the views (with `whole=`) is the one built of the whole
+file for them, bit for bit in every render. Files written by VTK's own writers in every form:
+legacy ASCII and binary, XML ascii, inline binary, appended raw and base64, each compressor,
+and parallel pieces."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fixtures import meshgen
+from fixtures.cameras import look_at
+from fixtures.vtk_writers import write_legacy, write_xml
+from tests.test_view_culling import colour_tf, same_images
+
+vtk = pytest.importorskip("vtk", reason="the vtk module writes the files these tests read")
+cc = pytest.importorskip("cellcast_core", reason="cellcast_core (the compiled core) is not installed")
+from vtk.util.numpy_support import numpy_to_vtk  # noqa: E402
+
+
+def block_grid(kind="five", n=6):
+    """An `n`-cube block of warped cells (tetrahedra, or the four kinds of `meshgen.mixed`) as a
+    vtkUnstructuredGrid with point and cell arrays: each item's index ("pid", "cid"), a
+    smooth field, a vector and an integer array."""
+    if kind == "mixed":
+        points, conn, types, offsets, _ = meshgen.mixed()
+    else:
+        points, cells, _ = meshgen.block(n, kind)
+        points = points + 0.03 * np.sin(3.0 * points[:, [1, 2, 0]])
+        types = np.full(len(cells), vtk.VTK_TETRA)
+        conn, offsets = cells.ravel(), np.arange(len(cells) + 1) * 4
+    grid = vtk.vtkUnstructuredGrid()
+    vtk_points = vtk.vtkPoints()
+    vtk_points.SetData(numpy_to_vtk(np.ascontiguousarray(points, dtype=np.float64), deep=True))
+    grid.SetPoints(vtk_points)
+    for c, t in enumerate(types):
+        ids = conn[offsets[c] : offsets[c + 1]]
+        grid.InsertNextCell(int(t), len(ids), [int(i) for i in ids])
+    n, m = len(points), len(types)
+    for data, arrays in (
+        (
+            grid.GetPointData(),
+            {"pid": np.arange(n, dtype=np.float64), "T": meshgen.smooth_field(points), "vel": points[:, ::-1] * 2.0},
+        ),
+        (grid.GetCellData(), {"cid": np.arange(m, dtype=np.int32), "rho": np.linspace(0.0, 1.0, m) ** 2}),
+    ):
+        for name, values in arrays.items():
+            a = numpy_to_vtk(np.ascontiguousarray(values), deep=True)
+            a.SetName(name)
+            data.AddArray(a)
+    return grid
+
+
+def close_up(points):
+    """A perspective camera close above one part of the block: it sees some of the cells."""
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    centre, size = (lo + hi) / 2, float(np.max(hi - lo))
+    eye = centre + np.array([0.2, 0.3, 1.2]) * size
+    target = centre + np.array([0.25, 0.2, 0.0]) * size
+    return cc.Camera(look_at(eye, target), "perspective", 24, 20, (-0.15, 0.15, -0.125, 0.125))
+
+
+def mesh_of(read, views, field, whole=None):
+    """The Mesh of a read_vtk dict for `views`, rendering point field "T" or cell field "rho"."""
+    scalars = (
+        {"point_scalars": read["point_data"]["T"]} if field == "point" else {"cell_scalars": read["cell_data"]["rho"]}
+    )
+    return cc.Mesh(
+        read["points"], read["connectivity"], read["types"], read["offsets"], **scalars, views=views, whole=whole
+    )
+
+
+def assert_culled_read_is_the_whole_read_culled(path):
+    """The culled read holds the cells the build keeps of the whole read, in order, with their
+    points (in order), every array of theirs, and the file's size; its meshes render the view
+    as the whole file's do."""
+    whole = cc.read_vtk(str(path))
+    cam = close_up(whole["points"])
+    culled = cc.read_vtk(str(path), views=[cam])
+    assert whole["whole"] is None
+    n_cells = len(whole["types"])
+    assert culled["whole"]["cells"] == n_cells
+    assert np.array_equal(culled["whole"]["bounds"], [whole["points"].min(axis=0), whole["points"].max(axis=0)])
+    # The cells kept, by the index array the file carries, matched in order to the whole
+    # read's (a parallel writer's pieces may each hold a copy of a cell); their points.
+    cids = whole["cell_data"]["cid"].astype(np.int64)
+    if len(np.unique(cids)) == len(cids):
+        where = np.empty(n_cells, dtype=np.int64)
+        where[cids] = np.arange(n_cells)
+        cells = where[culled["cell_data"]["cid"].astype(np.int64)]
+    else:
+        cells, at = [], 0
+        for cid in culled["cell_data"]["cid"]:
+            at += int(np.argmax(cids[at:] == cid))
+            cells.append(at)
+            at += 1
+        cells = np.array(cells, dtype=np.int64)
+    kept = cc.Mesh(whole["points"], whole["connectivity"], whole["types"], whole["offsets"], views=[cam])
+    assert 0 < len(cells) == kept.info()["cells"] < n_cells, "the view keeps some of the cells, not all"
+    assert np.array_equal(whole["cell_data"]["cid"][cells], culled["cell_data"]["cid"]), "kept cells in order"
+    starts, ends = whole["offsets"][cells], whole["offsets"][cells + 1]
+    vertices = np.concatenate([whole["connectivity"][a:b] for a, b in zip(starts, ends)])
+    points = np.unique(vertices)
+    assert np.array_equal(points[culled["connectivity"]], vertices)
+    assert np.array_equal(np.diff(culled["offsets"]), ends - starts) and culled["offsets"][0] == 0
+    assert np.array_equal(culled["types"], whole["types"][cells])
+    assert np.array_equal(culled["points"], whole["points"][points])
+    for where, ids in (("point_data", points), ("cell_data", cells)):
+        assert culled[where].keys() == whole[where].keys()
+        for name, values in whole[where].items():
+            assert np.array_equal(culled[where][name], values[ids]), (where, name)
+    for field in ("point", "cell"):
+        tf = colour_tf({"T": whole["point_data"]["T"]} if field == "point" else {"rho": whole["cell_data"]["rho"]})
+        a = mesh_of(whole, [cam], field)
+        b = mesh_of(culled, [cam], field, whole=culled["whole"])
+        assert a.info()["cells"] == b.info()["cells"] and b.info()["cells_given"] == n_cells
+        for method in ("eme", "me", "zsweep"):
+            assert same_images(cc.render(a, cam, tf, method=method), cc.render(b, cam, tf, method=method)), (
+                field,
+                method,
+            )
+    return culled
+
+
+XML_FORMS = [
+    ("ascii", "none", False),
+    ("binary", "none", False),
+    ("binary", "zlib", False),
+    ("appended", "none", False),
+    ("appended", "zlib", False),
+    ("appended", "lz4", False),
+    ("appended", "lzma", False),
+    ("appended", "none", True),
+    ("appended", "zlib", True),
+]
+
+
+@pytest.mark.parametrize("mode, compressor, encode", XML_FORMS, ids=["-".join(map(str, f)) for f in XML_FORMS])
+def test_vtu_in_every_form_reads_culled_as_it_builds_culled(tmp_path, mode, compressor, encode):
+    assert_culled_read_is_the_whole_read_culled(
+        write_xml(tmp_path / "block.vtu", block_grid(), mode, compressor, 32, encode)
+    )
+
+
+@pytest.mark.parametrize("mode, encode", [("appended", False), ("binary", False)])
+def test_cells_over_several_chunks_read_culled(tmp_path, mode, encode):
+    """320,000 tetrahedra, more than one chunk of cells (2^18) and many of the writer's
+    compressed blocks (32 KiB each): chunks start and end inside blocks."""
+    path = write_xml(tmp_path / "big.vtu", block_grid(n=40), mode, "zlib", 64, encode)
+    culled = assert_culled_read_is_the_whole_read_culled(path)
+    assert culled["whole"]["cells"] == 320_000
+
+
+def test_mixed_cells_big_endian_read_culled(tmp_path):
+    path = write_xml(tmp_path / "mixed.vtu", block_grid("mixed"), "appended", "zlib", 64, False, big_endian=True)
+    assert_culled_read_is_the_whole_read_culled(path)
+
+
+@pytest.mark.parametrize("binary", [False, True], ids=["ascii", "binary"])
+def test_legacy_file_reads_culled_as_it_builds_culled(tmp_path, binary):
+    assert_culled_read_is_the_whole_read_culled(write_legacy(tmp_path / "block.vtk", block_grid(), binary))
+
+
+def test_parallel_pieces_read_culled_as_they_build_culled(tmp_path):
+    """Each piece file culled as it is read, then joined: the whole file's points and cells
+    kept in the whole file's order, its size the pieces' together."""
+    path = write_xml(tmp_path / "block.pvtu", block_grid(), "appended", "zlib", 64, False, pieces=3)
+    assert len(list(tmp_path.glob("block_*.vtu"))) == 3
+    assert_culled_read_is_the_whole_read_culled(path)
+
+
+def test_structured_grids_are_read_whole_for_the_build_to_cull(tmp_path):
+    """A structured grid's cells are implicit (the file holds no cell arrays): read whole."""
+    grid = vtk.vtkImageData()
+    grid.SetDimensions(5, 4, 3)
+    path = write_xml(tmp_path / "image.vti", grid)
+    points = cc.read_vtk(str(path))["points"]
+    culled = cc.read_vtk(str(path), views=[close_up(points)])
+    assert culled["whole"] is None and culled["dims"] == (5, 4, 3) and np.array_equal(culled["points"], points)
+
+
+def test_culled_read_names_a_vertex_beyond_the_points(tmp_path):
+    path = write_xml(tmp_path / "block.vtu", block_grid(), "ascii", "none", 32, False)
+    text = path.read_text()
+    head, _, tail = text.partition('Name="connectivity"')
+    body, close, rest = tail.partition("</DataArray>")
+    words = body.split(">", 1)
+    numbers = words[1].split()
+    numbers[5] = "99999"
+    path.write_text(head + 'Name="connectivity"' + words[0] + ">" + " ".join(numbers) + close + rest)
+    points = cc.read_vtk(str(path))["points"]
+    with pytest.raises(ValueError, match=r"block\.vtu.*cell 1 has vertex 99999, the grid has \d+ points"):
+        cc.read_vtk(str(path), views=[close_up(points)])
+
+
+def test_a_whole_that_does_not_hold_the_mesh_is_refused(tmp_path):
+    read = cc.read_vtk(str(write_xml(tmp_path / "block.vtu", block_grid())))
+    args = (read["points"], read["connectivity"], read["types"], read["offsets"])
+    with pytest.raises(ValueError, match="does not hold the mesh"):
+        cc.Mesh(*args, whole={"cells": 3, "bounds": ((0, 0, 0), (1, 1, 1))})
+    with pytest.raises(ValueError, match="whole must be read_vtk"):
+        cc.Mesh(*args, whole={"cells": 3})
