@@ -59,6 +59,7 @@ def _core_mesh(obj, volume, views=None):
             **field,
             flat_cells="keep",
             views=views,
+            whole=volume.whole,
         )
     except ValueError as error:
         raise SceneError(f"Object {obj.name!r}: cannot build the volume of {volume.source}: {error}") from None
@@ -75,19 +76,38 @@ def _mesh_key(obj, frame):
     return ("FILE", read, files_key(obj, read), *association)
 
 
+def reads_culled(obj):
+    """Whether a culled render reads the object's file culled too (the core's VTK readers drop
+    the cells out of view as they read: read_vtk_file): only where nothing the render uses
+    needs the whole file: the relative density's mean chord and the automatic range are the
+    whole volume's, and a frame sequence's frames are checked against its first file's mesh."""
+    settings = obj.cellcast
+    return (
+        settings.source == "FILE"
+        and settings.density_mode == "ABSOLUTE"
+        and not (settings.use_auto_range and settings.field)
+        and not is_frame_sequence(obj)
+    )
+
+
 def cached_mesh(obj, frame, culling=None):
     """The object's core mesh for `frame` from the mesh cache, built on a miss: the whole
-    mesh, or with a `views.Culling` the cells its views reach. A whole mesh already built
-    (the viewport's) serves a culled render as it is; a cull that kept every cell is cached
-    as the whole mesh, so a render from another view reuses it."""
+    mesh, or with a `views.Culling` the cells its views reach, its file read culled where
+    `reads_culled`. A whole mesh already built (the viewport's) serves a culled render as it
+    is; a cull of the whole file that kept every cell is cached as the whole mesh, so a render
+    from another view reuses it. A culled read is kept under its views and as read culled:
+    another view, or settings that need the whole file, build their own."""
     key = _mesh_key(obj, frame)
     if culling is None or mesh_cache.peek(key) is not None:
         return mesh_cache.get(key, lambda: _core_mesh(obj, object_volume(obj, frame)))
+    read_views = culling.views if reads_culled(obj) else None
     entry = mesh_cache.get(
-        (key, culling.key), lambda: _core_mesh(obj, object_volume(obj, frame), culling.views), failure_key=key
+        (key, culling.key, read_views is not None),
+        lambda: _core_mesh(obj, object_volume(obj, frame, read_views), culling.views),
+        failure_key=key,
     )
     info = entry.mesh.info()
-    if info["cells"] == info["cells_given"]:
+    if read_views is None and info["cells"] == info["cells_given"]:
         mesh_cache.share(key, entry)
     return entry
 

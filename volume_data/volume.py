@@ -97,6 +97,10 @@ class VolumeData:
     cell_fields: dict[str, np.ndarray]
     source: str
     warnings: list[str] = dataclasses.field(default_factory=list)
+    # Of a read culled to views (read_vtk_file's `views`): {"cells": the volume cells the
+    # whole file gives, "bounds": its points' bounding box}, the scale of the mesh built of
+    # it (`cellcast_core.Mesh(whole=...)`); None when read whole.
+    whole: Optional[dict] = None
 
     def __post_init__(self) -> None:
         # Catch a reader's shape mistakes here, where the file name is still known,

@@ -151,10 +151,11 @@ def frame_read(obj, frame):
     return _frame_read(obj, path, frame_step(obj, frame, steps) if steps else None)
 
 
-def read_frame(obj, read):
-    """The VolumeData `read` (a FrameRead of `obj`) reads; a reader's error names the object."""
+def read_frame(obj, read, views=None):
+    """The VolumeData `read` (a FrameRead of `obj`) reads, culled to `views` (read_volume's);
+    a reader's error names the object."""
     try:
-        return read_volume(**dataclasses.asdict(read))
+        return read_volume(**dataclasses.asdict(read), views=views)
     except ReaderError as error:
         raise SceneError(f"Object {obj.name!r}: {error}") from None
 
@@ -189,11 +190,12 @@ def _check_sequence_frame(obj, frame, read, volume):
         )
 
 
-def read_object_volume(obj, frame):
-    """The VolumeData of the object's file at `frame`; a reader's error names the object, and
-    so does a sequence's frame file that is not of the first file's mesh."""
+def read_object_volume(obj, frame, views=None):
+    """The VolumeData of the object's file at `frame`, culled to `views` (not for a frame
+    sequence: its frames are checked against the first file's whole mesh); a reader's error
+    names the object, and so does a sequence's frame file that is not of the first file's mesh."""
     read = frame_read(obj, frame)
-    volume = read_frame(obj, read)
+    volume = read_frame(obj, read, views)
     _check_sequence_frame(obj, frame, read, volume)
     return volume
 
@@ -220,7 +222,8 @@ def sequence_reads(obj):
     return [_frame_read(obj, path, step) for step in range(len(steps or ()))]
 
 
-def object_volume(obj, frame):
-    """The VolumeData of the object at `frame`: its file's, or the generated demo volume."""
+def object_volume(obj, frame, views=None):
+    """The VolumeData of the object at `frame`: its file's (culled to `views` as it is read,
+    read_object_volume's), or the generated demo volume."""
     settings = obj.cellcast
-    return demo_volume(settings.demo_resolution) if settings.source == "DEMO" else read_object_volume(obj, frame)
+    return demo_volume(settings.demo_resolution) if settings.source == "DEMO" else read_object_volume(obj, frame, views)

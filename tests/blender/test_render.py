@@ -639,10 +639,12 @@ def test_renders_reuse_the_transfer_function(blender, cube):
 
 def culled_close_up(cube_path, out_dir):
     """(In Blender) F12 of a close-up of a quarter of the cube, its status line caught by a
-    render_stats handler; then the same after *Load* built the whole mesh."""
+    render_stats handler, and whether its mesh was read culled; then the same after *Load*
+    built the whole mesh."""
     import bpy
     from scene_helpers import (
         add_camera,
+        addon_module,
         constant_transfer_function,
         empty_scene,
         enable_passes,
@@ -663,6 +665,8 @@ def culled_close_up(cube_path, out_dir):
     bpy.app.handlers.render_stats.append(handler)
     culled = write_multilayer_exr(scene, os.path.join(out_dir, "culled"))
     culled_lines, lines[:] = list(lines), []
+    # A culled build's cache key is (whole mesh's key, views' key, read culled).
+    read_culled = [key[2] for key in addon_module("export.mesh_cache").mesh_cache._entries if len(key) == 3]
     bpy.context.view_layer.objects.active = obj
     bpy.ops.cellcast.load_volume()
     whole = write_multilayer_exr(scene, os.path.join(out_dir, "whole"))
@@ -671,6 +675,7 @@ def culled_close_up(cube_path, out_dir):
         "culled": culled,
         "whole": whole,
         "culled_lines": culled_lines,
+        "read_culled": read_culled,
         "whole_lines": lines,
         "builds": mesh_builds(),
     }
@@ -682,6 +687,8 @@ def test_a_close_up_builds_the_cells_in_view_and_renders_the_same(blender, tmp_p
     cube = write_cube(tmp_path / "cube8.vtu", n=8)
     done = blender.run(culled_close_up, cube_path=cube, out_dir=str(tmp_path))
     assert any("200 of 512 cells in view" in line for line in done["culled_lines"]), done["culled_lines"]
+    # Absolute density and a manual range: nothing needs the whole file, so it was read culled.
+    assert done["read_culled"] == [True]
     assert any("| 512 cells |" in line for line in done["whole_lines"]), done["whole_lines"]
     assert done["builds"] == 2
     culled, whole = read_channels(done["culled"]), read_channels(done["whole"])

@@ -159,6 +159,7 @@ def read_volume(
     base: str | None = None,
     solution: str | None = None,
     piece_folders=None,
+    views=None,
 ) -> VolumeData:
     """Read any supported volume file into a `VolumeData`.
 
@@ -173,7 +174,9 @@ def read_volume(
     reads the pieces of a collection or parallel file from where a packer moved them. Every failure (missing,
     truncated or corrupt file, no volume cells, bad cells or fields) raises `ReaderError`
     naming the file. Fields with NaN or infinite values are read (they render transparent)
-    and counted in `warnings`.
+    and counted in `warnings`. `views` (as `cellcast_core.Mesh`'s) culls the unstructured
+    cells of the VTK files the core reads as they are read (`read_vtk_file`); the other
+    formats are read whole.
     """
     return read_located(
         path,
@@ -184,6 +187,7 @@ def read_volume(
         block=block,
         base=base,
         solution=solution,
+        views=views,
     )
 
 
@@ -196,6 +200,7 @@ def read_located(
     block: str | None = None,
     base: str | None = None,
     solution: str | None = None,
+    views=None,
 ) -> VolumeData:
     """`read_volume`, the pieces the file names read where `locate` finds them (piece_folders.py)."""
     path = Path(path)
@@ -219,7 +224,7 @@ def read_located(
     elif reader == "cgns":
         volume = read_cgns(path, base, solution, tets=tets)
     elif reader == "vtk":
-        volume = read_vtk_file(path, tets=tets, locate=locate)
+        volume = read_vtk_file(path, tets=tets, locate=locate, views=views)
     else:
         if reader == "exodus":
             volume = read_exodus(path, step or 0)

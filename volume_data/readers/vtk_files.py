@@ -107,12 +107,12 @@ _CORNERS = np.zeros(256, dtype=np.uint8)  # uint8 like the types: no 8-byte copy
 _CORNERS[list(VTK_CELL_SIZES)] = list(VTK_CELL_SIZES.values())
 
 
-def _read_core(path: Path) -> dict:
+def _read_core(path: Path, views=None) -> dict:
     # Imported here, not with the module: the other readers work without the compiled core.
     import cellcast_core
 
     try:
-        return cellcast_core.read_vtk(str(path))
+        return cellcast_core.read_vtk(str(path), views=views)
     except ValueError as exc:
         # The core names the file, the array or keyword and where; the user also needs to
         # hear that the file is at fault (a file VTK reads, this reads too), as the other
@@ -140,11 +140,11 @@ def parallel_piece_files(path) -> list[Path]:
     return [path.parent / piece.get("Source") for piece in parsed[1]] if parsed else []
 
 
-def _read_located(path: Path, locate) -> dict:
-    """The core's read of `path`, its pieces (a parallel file's) where `locate` finds them."""
+def _read_located(path: Path, locate, views=None) -> dict:
+    """The core's read of `path` (culled to `views`), its pieces (a parallel file's) where `locate` finds them."""
     parsed = _parallel_pieces(path) if locate else None
     if parsed is None or all(locate(path.parent / p.get("Source")) == path.parent / p.get("Source") for p in parsed[1]):
-        return _read_core(path)
+        return _read_core(path, views)
     tree, pieces = parsed
     for piece in pieces:
         piece.set(
@@ -154,7 +154,7 @@ def _read_located(path: Path, locate) -> dict:
         copy = Path(folder) / path.name
         tree.write(copy)
         try:
-            return _read_core(copy)
+            return _read_core(copy, views)
         except ReaderError as error:
             raise ReaderError(str(error).replace(str(copy), str(path))) from None
 
@@ -238,11 +238,25 @@ def _volume_cells(data: dict, path: Path, warnings: list[str], duplicate=None):
     return cells, cell_types, new_offsets, None if kept.all() else kept
 
 
-def read_vtk_file(path, tets: bool = False, locate=None) -> VolumeData:
+def _whole(whole):
+    """VolumeData.whole of the core's "whole" of a culled read: the cells of its types that
+    are kept as volume cells (`_KEPT_AS`), what the whole file gives the mesh."""
+    if whole is None:
+        return None
+    return {"cells": int(np.count_nonzero(_KEPT_AS[whole["types"]])), "bounds": whole["bounds"]}
+
+
+def read_vtk_file(path, tets: bool = False, locate=None, views=None) -> VolumeData:
     """The volume cells and scalar fields of a VTK file, as a `VolumeData` (a parallel file's
-    pieces where `locate` finds them; None: beside it)."""
+    pieces where `locate` finds them; None: beside it). With `views` (as `cellcast_core.Mesh`'s)
+    the core drops the unstructured cells they cannot see as it reads them, and `whole`
+    gives the mesh the whole file's scale. Read whole again: a file with ghost cells (which
+    of the cells left out were ghosts, not given to the mesh, is not known) and one the views
+    see none of (a VolumeData has cells; the build culls them all)."""
     path = Path(path)
-    data = _read_located(path, locate)
+    data = _read_located(path, locate, views)
+    if data["whole"] is not None and (_GHOST_ARRAY in data["cell_data"] or len(data["types"]) == 0):
+        data = _read_located(path, locate)
     source = str(path)
     warnings = [f"{path.name}: {note}" for note in data["notes"]]
     data["point_data"].pop(_GHOST_ARRAY, None)
@@ -266,4 +280,5 @@ def read_vtk_file(path, tets: bool = False, locate=None) -> VolumeData:
         cell_fields=_fields(data["cell_data"], "cell", source, warnings, keep=kept),
         source=source,
         warnings=warnings,
+        whole=_whole(data["whole"]),
     )
