@@ -1,0 +1,141 @@
+"""The reader's view culling (issue 28): the peak memory and time of reading a 10⁷-cell .vtu
+whole against reading it for a view (`cellcast_core.read_vtk(path, views=...)`).
+
+The generated grid of `--side`³ points (bench/culling_bench.py's: 5 (side - 1)³ tetrahedra,
+10,001,880 at side 127) is written by VTK's XML writer under `--dir` (a temporary folder,
+never the repository), appended raw data, `--compressor` none or zlib (VTK's default).
+Each read runs in a child process of its own; its peak is the child's VmHWM (the high-water
+mark of its resident set, the interpreter and numpy included: the first row is a child that
+reads nothing; Linux), its time the read's wall clock, the file in the page cache. Views: bench/culling_bench.py's orthographic top views and its
+perspective close-up (about a tenth of the grid). Then the mesh of each culled read is built
+and its view rendered (EME, 64x64) against the mesh built of the whole file, bit for bit.
+
+    .venv/bin/python -m bench.read_culling_bench [--side 127] [--compressor none] [--dir /tmp]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import cellcast_core as cc
+from bench.culling_bench import close_up, top_view
+from bench.scene import semi_transparent_tf
+from fixtures.grids import delta_wing_standin
+from fixtures.vtk_writers import write_xml
+
+VIEWS = {"top, 1% of the plan": 0.01, "top, 10% of the plan": 0.1, "perspective close-up": None}
+
+
+def view(name, lo, hi):
+    fraction = VIEWS[name]
+    return close_up(lo, hi) if fraction is None else top_view(lo, hi, fraction)
+
+
+def write_grid(side, compressor, folder):
+    """The grid as a .vtu in `folder` (VTK's writer, appended raw data); its bounds."""
+    from vtk.util.numpy_support import numpy_to_vtk
+    from vtkmodules import vtkCommonCore, vtkCommonDataModel
+
+    volume = delta_wing_standin((side,) * 3)
+    grid = vtkCommonDataModel.vtkUnstructuredGrid()
+    points = vtkCommonCore.vtkPoints()
+    points.SetData(numpy_to_vtk(volume.points, deep=True))
+    grid.SetPoints(points)
+    cells = vtkCommonDataModel.vtkCellArray()
+    n = len(volume.cells)
+    offsets = numpy_to_vtk(np.arange(n + 1, dtype=np.int64) * 4, deep=True)
+    cells.SetData(offsets, numpy_to_vtk(volume.cells.astype(np.int64).ravel(), deep=True))
+    types = numpy_to_vtk(np.full(n, 10, dtype=np.uint8), deep=True)  # VTK_TETRA
+    grid.SetCells(types, cells)
+    field = numpy_to_vtk(volume.point_fields["vorticity"], deep=True)
+    field.SetName("vorticity")
+    grid.GetPointData().AddArray(field)
+    lo, hi = volume.points.min(axis=0), volume.points.max(axis=0)
+    path = write_xml(Path(folder) / f"grid{side}.vtu", grid, "appended", compressor, 64, False)
+    return path, lo, hi
+
+
+def child(path, name, lo, hi):
+    """In a child process: read `path` (for view `name`, or whole: "") and print its peak:
+    VmHWM, the high-water mark of this program's resident set (ru_maxrss would carry the
+    parent's over the exec)."""
+    start = time.perf_counter()
+    read = {}
+    if name is not None:
+        views = [view(name, np.array(lo), np.array(hi))] if name else None
+        read = cc.read_vtk(path, views=views)
+    seconds = time.perf_counter() - start
+    status = Path("/proc/self/status").read_text().split("\n")
+    peak = next(int(line.split()[1]) for line in status if line.startswith("VmHWM:")) * 1024  # kB
+    print(json.dumps({"peak": peak, "s": seconds, "cells": len(read.get("types", ()))}))
+
+
+def measure(path, name, lo, hi):
+    """The child's {"peak", "s", "cells"} of one read."""
+    args = [
+        sys.executable,
+        "-m",
+        "bench.read_culling_bench",
+        "--child",
+        str(path),
+        json.dumps([name, list(lo), list(hi)]),
+    ]
+    return json.loads(subprocess.run(args, check=True, capture_output=True, text=True).stdout)
+
+
+def same_render(path, name, lo, hi):
+    """Whether the view renders the same from the culled read's mesh and the whole file's."""
+    camera = view(name, lo, hi)
+    meshes, tf = [], None
+    for views in (None, [camera]):
+        read = cc.read_vtk(str(path), views=views)
+        field = read["point_data"]["vorticity"]
+        tf = tf or cc.TransferFunction(**semi_transparent_tf(read["points"], field))  # the whole file's range
+        arrays = (read["points"], read["connectivity"], read["types"], read["offsets"])
+        meshes.append(cc.Mesh(*arrays, point_scalars=field, views=[camera], whole=read["whole"]))
+        read = arrays = field = None
+    a, b = (cc.render(m, camera, tf, method="eme") for m in meshes)
+    return all(np.array_equal(x, y) for x, y in [(a.rgba, b.rgba), (a.depth, b.depth), (a.cells, b.cells)])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--side", type=int, default=127)
+    parser.add_argument("--compressor", choices=["none", "zlib"], default="none")
+    parser.add_argument(
+        "--dir", default=tempfile.gettempdir(), help="where the generated .vtu goes (not the repository)"
+    )
+    parser.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.child:
+        name, lo, hi = json.loads(args.child[1])
+        return child(args.child[0], name, lo, hi)
+    with tempfile.TemporaryDirectory(dir=args.dir) as folder:
+        path, lo, hi = write_grid(args.side, args.compressor, folder)
+        size = path.stat().st_size
+        print(f"{path.name}: {size / 2**20:.0f} MiB ({args.compressor})")
+        print("| read | cells | peak MiB | peak ratio | read s | time ratio | images |")
+        print("|---|---:|---:|---:|---:|---:|---|")
+        base = measure(path, None, lo, hi)
+        print(f"| nothing (the interpreter) | | {base['peak'] / 2**20:.0f} | | | | |")
+        whole = measure(path, "", lo, hi)
+        print(f"| whole | {whole['cells']:,} | {whole['peak'] / 2**20:.0f} | 1 | {whole['s']:.2f} | 1 | |")
+        for name in VIEWS:
+            culled = measure(path, name, lo, hi)
+            same = "bit-identical" if same_render(path, name, lo, hi) else "DIFFER"
+            print(
+                f"| {name} | {culled['cells']:,} | {culled['peak'] / 2**20:.0f} | "
+                f"{culled['peak'] / whole['peak']:.3f} | {culled['s']:.2f} | {culled['s'] / whole['s']:.3f} | {same} |"
+            )
+
+
+if __name__ == "__main__":
+    main()
