@@ -14,16 +14,18 @@ from fixtures import meshgen
 from fixtures.cameras import look_at
 from fixtures.vtk_writers import write_legacy, write_xml
 from tests.test_view_culling import colour_tf, same_images
+from volume_data.readers import read_vtk_file
 
 vtk = pytest.importorskip("vtk", reason="the vtk module writes the files these tests read")
 cc = pytest.importorskip("cellcast_core", reason="cellcast_core (the compiled core) is not installed")
 from vtk.util.numpy_support import numpy_to_vtk  # noqa: E402
 
 
-def block_grid(kind="five", n=6):
+def block_grid(kind="five", n=6, triangle=False):
     """An `n`-cube block of warped cells (tetrahedra, or the four kinds of `meshgen.mixed`) as a
     vtkUnstructuredGrid with point and cell arrays: each item's index ("pid", "cid"), a
-    smooth field, a vector and an integer array."""
+    smooth field, a vector and an integer array; with `triangle`, a triangle on the first
+    cell's corner ends the cells (not a volume cell: the data layer drops it)."""
     if kind == "mixed":
         points, conn, types, offsets, _ = meshgen.mixed()
     else:
@@ -31,6 +33,9 @@ def block_grid(kind="five", n=6):
         points = points + 0.03 * np.sin(3.0 * points[:, [1, 2, 0]])
         types = np.full(len(cells), vtk.VTK_TETRA)
         conn, offsets = cells.ravel(), np.arange(len(cells) + 1) * 4
+    if triangle:
+        types = np.append(types, vtk.VTK_TRIANGLE)
+        conn, offsets = np.append(conn, conn[:3]), np.append(offsets, offsets[-1] + 3)
     grid = vtk.vtkUnstructuredGrid()
     vtk_points = vtk.vtkPoints()
     vtk_points.SetData(numpy_to_vtk(np.ascontiguousarray(points, dtype=np.float64), deep=True))
@@ -202,3 +207,42 @@ def test_a_whole_that_does_not_hold_the_mesh_is_refused(tmp_path):
         cc.Mesh(*args, whole={"cells": 3, "bounds": ((0, 0, 0), (1, 1, 1))})
     with pytest.raises(ValueError, match="whole must be read_vtk"):
         cc.Mesh(*args, whole={"cells": 3})
+
+
+def test_a_volume_read_culled_builds_the_whole_files_mesh(tmp_path):
+    """read_vtk_file(views=...): the VolumeData of the kept volume cells, whose `whole` counts
+    the volume cells of the whole file by the data layer's own rule (not its triangle); the
+    mesh of it renders the view as the whole volume's mesh does."""
+    path = write_xml(tmp_path / "block.vtu", block_grid(triangle=True))
+    whole = read_vtk_file(path)
+    cam = close_up(whole.points)
+    culled = read_vtk_file(path, views=[cam])
+    assert whole.whole is None and culled.whole["cells"] == whole.n_cells == 1080
+    assert culled.n_cells < whole.n_cells
+    meshes = [
+        cc.Mesh(
+            v.points, v.cells, v.cell_types, v.offsets, point_scalars=v.point_fields["T"], views=[cam], whole=v.whole
+        )
+        for v in (whole, culled)
+    ]
+    assert meshes[0].info()["cells"] == meshes[1].info()["cells"] == culled.n_cells
+    tf = colour_tf({"T": whole.point_fields["T"]})
+    for method in ("eme", "zsweep"):
+        assert same_images(*(cc.render(m, cam, tf, method=method) for m in meshes)), method
+
+
+def test_a_volume_out_of_view_or_with_ghost_cells_is_read_whole(tmp_path):
+    """A view that sees none of the cells, or a file with ghost cells (which of those left
+    out were ghosts is not known): read whole."""
+    grid = block_grid()
+    path = write_xml(tmp_path / "block.vtu", grid)
+    away = cc.Camera(look_at((50.0, 50.0, 50.0), (100.0, 100.0, 100.0)), "perspective", 8, 8, (-0.1, 0.1, -0.1, 0.1))
+    assert read_vtk_file(path, views=[away]).whole is None
+    ghost = np.zeros(grid.GetNumberOfCells(), dtype=np.uint8)
+    ghost[0] = vtk.vtkDataSetAttributes.DUPLICATECELL
+    a = numpy_to_vtk(ghost, deep=True)
+    a.SetName(vtk.vtkDataSetAttributes.GhostArrayName())
+    grid.GetCellData().AddArray(a)
+    path = write_xml(tmp_path / "ghosts.vtu", grid)
+    volume = read_vtk_file(path, views=[close_up(read_vtk_file(path).points)])
+    assert volume.whole is None and volume.n_cells == 1079
