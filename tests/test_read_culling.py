@@ -196,7 +196,7 @@ def test_culled_read_names_a_vertex_beyond_the_points(tmp_path):
     numbers[5] = "99999"
     path.write_text(head + 'Name="connectivity"' + words[0] + ">" + " ".join(numbers) + close + rest)
     points = cc.read_vtk(str(path))["points"]
-    with pytest.raises(ValueError, match=r"block\.vtu.*cell 1 has vertex 99999, the grid has \d+ points"):
+    with pytest.raises(ValueError, match=r"block\.vtu.*cell 1 refers to vertex 99999, but the file has \d+ points"):
         cc.read_vtk(str(path), views=[close_up(points)])
 
 

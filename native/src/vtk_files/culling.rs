@@ -83,7 +83,7 @@ impl CellCull {
                         .filter(|&v| (v as usize) < self.used.len())
                         .ok_or_else(|| {
                             format!(
-                                "cell {cell} has vertex {v}, the grid has {} points",
+                                "cell {cell} refers to vertex {v}, but the file has {} points",
                                 self.used.len()
                             )
                         })?,
