@@ -5,11 +5,13 @@ before it" (a change to the mesh build alone keeps them bit for bit: --tolerance
 `render` saves, with whichever cellcast_core is imported (PYTHONPATH picks the build), the
 images of the benchmark's view (bench/scene.py) of each dataset, on a linear and on a
 logarithmic scale, under every method that takes the mesh: colour, depth, cell indices
-and failed pixels. `compare` reads two such files: the largest colour and depth
-differences, any pixel whose failure or cell changed, and whether ME and EME are
-bit-identical in the second; exit status 1 if any of that breaks the rule.
+and failed pixels; with `--samples N`, also the adaptive and the uniform render of N
+samples per pixel (issue 31), with each pixel's sample counts. `compare` reads two such
+files: the largest colour and depth differences, any pixel whose failure, cell or
+sample count changed, and whether ME and EME are bit-identical in the second; exit
+status 1 if any of that breaks the rule.
 
-    PYTHONPATH=<build A> python -m bench.compare_cores render /tmp/a.npz [--datasets bluntfin fire] [--size 96]
+    PYTHONPATH=<build A> python -m bench.compare_cores render /tmp/a.npz [--datasets bluntfin fire] [--size 96] [--samples 16]
     PYTHONPATH=<build B> python -m bench.compare_cores render /tmp/b.npz
     python -m bench.compare_cores compare /tmp/a.npz /tmp/b.npz [--tolerance 1e-6]
 """
@@ -30,6 +32,7 @@ from fixtures.data import data_dir
 from fixtures.methods import tetrahedra_only
 
 OUTPUTS = ("rgba", "depth", "cells", "failed")
+SAMPLED_OUTPUTS = (*OUTPUTS, "samples", "failed_samples")
 # A logarithmic scale needs a positive range: the benchmark's, its low end raised to a
 # thousandth of its high end where the data reach zero (the Oxygen Post's speed).
 LOG_FLOOR = 1e-3
@@ -41,8 +44,13 @@ def scales(tf_args: dict) -> dict[str, dict]:
     return {"linear": tf_args, "log": dict(tf_args, scalar_range=(max(lo, LOG_FLOOR * hi), hi), scale="log")}
 
 
-def render(out: Path, names: list[str], size: int) -> None:
+def render(out: Path, names: list[str], size: int, samples: int) -> None:
     images = {}
+
+    def keep(case: str, result, outputs) -> None:
+        for output in outputs:
+            images[f"{case}/{output}"] = np.asarray(getattr(result, output))
+
     for name in names:
         spec = DATASETS[name]
         volume = spec.load(data_dir())
@@ -52,9 +60,13 @@ def render(out: Path, names: list[str], size: int) -> None:
         for scale, tf_args in scales(semi_transparent_tf(volume.points, volume.field(spec.field)[0])).items():
             tf = cellcast_core.TransferFunction(**tf_args)
             for method in methods:
-                result = cellcast_core.render(mesh, camera, tf, method=method)
-                for output in OUTPUTS:
-                    images[f"{name}/{scale}/{method}/{output}"] = np.asarray(getattr(result, output))
+                keep(f"{name}/{scale}/{method}", cellcast_core.render(mesh, camera, tf, method=method), OUTPUTS)
+                for adaptive in (True, False) if samples > 1 else ():
+                    result = cellcast_core.render_scene(
+                        [(mesh, tf, np.eye(4))], camera, method=method, samples=samples, adaptive=adaptive
+                    )
+                    sampling = "adaptive" if adaptive else "uniform"
+                    keep(f"{name}/{scale}/{method}/{sampling}{samples}", result, SAMPLED_OUTPUTS)
         print(f"compare_cores: rendered {name}", flush=True)
     np.savez_compressed(out, **images)
 
@@ -75,11 +87,14 @@ def compare(a: Path, b: Path, tolerance: float) -> int:
         depth = _largest_difference(first[f"{case}/depth"], second[f"{case}/depth"])
         failed = int((first[f"{case}/failed"] != second[f"{case}/failed"]).sum())
         cells = int((first[f"{case}/cells"] != second[f"{case}/cells"]).sum())
-        bad = colour > tolerance or failed > 0
+        counted = [k for k in (f"{case}/samples", f"{case}/failed_samples") if k in first.files]
+        recounted = sum(int((first[k] != second[k]).sum()) for k in counted)
+        bad = colour > tolerance or failed > 0 or recounted > 0
         broken += bad
         print(
             f"{'BROKEN ' if bad else ''}{case}: colour {colour:.2e}, depth {depth:.2e}, "
             f"{failed} pixels failed differently, {cells} pixels with another cell"
+            + (f", {recounted} pixels with other sample counts" if counted else "")
         )
     for key in sorted(k for k in second.files if "/eme/" in k and k.endswith("/rgba")):
         me = key.replace("/eme/", "/me/")
@@ -97,13 +112,14 @@ def main(argv=None) -> int:
     images.add_argument("out", type=Path)
     images.add_argument("--datasets", nargs="+", choices=list(DATASETS), default=[*PAPER_DATASETS, *REAL_DATASETS])
     images.add_argument("--size", type=int, default=128)
+    images.add_argument("--samples", type=int, default=1, help="also render N samples per pixel, adaptive and uniform")
     check = sub.add_parser("compare")
     check.add_argument("a", type=Path)
     check.add_argument("b", type=Path)
     check.add_argument("--tolerance", type=float, default=1e-6)
     args = parser.parse_args(argv)
     if args.command == "render":
-        render(args.out, args.datasets, args.size)
+        render(args.out, args.datasets, args.size, args.samples)
         return 0
     return compare(args.a, args.b, args.tolerance)
 

@@ -114,7 +114,8 @@ def test_filtered_passes_depth_nearest_cells_summed_failed_counted():
     # Cells: every ray cast for the pixel, its centre ray and, refined, its samples'.
     assert np.array_equal(adaptive.cells, centre.cells + np.where(refined, cells, 0))
     assert not adaptive.failed.any() and (adaptive.failed_samples == 0).all()
-    assert adaptive.stats["failed_pixels"] == 0 and adaptive.stats["cell_steps"] >= adaptive.cells.sum()
+    # A sample pass traces its refined pixels only: the statistics count the image's cells.
+    assert adaptive.stats["failed_pixels"] == 0 and adaptive.stats["cell_steps"] == adaptive.cells.sum()
 
 
 def test_a_plane_cut_edge_matches_the_16_sample_reference():

@@ -129,6 +129,26 @@ def test_stop_depth_composes_with_the_clip_range_and_ends_early():
     assert near.stats["cell_steps"] < full.stats["cell_steps"] / 3
 
 
+@pytest.mark.parametrize("method", cc.METHODS)
+def test_a_surface_at_the_eye_hides_its_pixels_untraced(method):
+    # Depth 0: the ray ends where it starts (an adaptive sample pass so ends the pixels it
+    # does not refine). The first tile row (16 pixels) is skipped whole, the left columns
+    # pixel by pixel: empty, and no cell counted, where the volume lies behind them.
+    mesh, _ = constant_mesh("five")
+    cam = look_at((5.3, -4.1, 6.2), (1.5, 1.5, 1.5))
+    camera = cc.Camera(cam, "perspective", 24, 24, (-0.3, 0.3, -0.3, 0.3))
+    full = cc.render(mesh, camera, constant_tf(), method=method, opacity_threshold=1.0)
+    stop = np.full((24, 24), np.inf, np.float32)
+    stop[:16], stop[:, :10] = 0.0, 0.0
+    hidden = stop == 0.0
+    result = cc.render(mesh, camera, constant_tf(), method=method, opacity_threshold=1.0, stop_depth=stop)
+    assert full.rgba[hidden].any() and full.rgba[16:, :10].any()
+    assert not result.rgba[hidden].any() and np.isinf(result.depth[hidden]).all()
+    assert not result.cells[hidden].any() and not result.failed.any()
+    for output in ("rgba", "depth", "cells"):
+        assert np.array_equal(getattr(result, output)[~hidden], getattr(full, output)[~hidden])
+
+
 def test_stop_depth_follows_the_camera_region():
     mesh, _ = constant_mesh("five")
     cam = look_at((5.3, -4.1, 6.2), (1.5, 1.5, 1.5))

@@ -15,6 +15,7 @@ use crate::mesh::Mesh;
 use crate::output::{Tile, TILE};
 use crate::point_location::StartLocator;
 use crate::ray::Ray;
+use crate::scene::Scene;
 use rayon::prelude::*;
 
 /// A point where a ray enters the volume through an external face (or, for a ray that
@@ -129,22 +130,28 @@ impl BoundaryProjection {
             + (self.bin_offsets.len() + self.bins.len()) * 4
     }
 
-    /// Builds the sorted entry lists of every pixel of `tile` into `lists`.
+    /// Builds the sorted entry lists of every pixel of `tile` into `lists`, seen by
+    /// `scene`'s camera; a pixel that sees nothing (`Scene::sees_nothing`) gets none.
     pub fn tile_entries<S: FaceSource>(
         &self,
-        mesh: &Mesh,
-        camera: &Camera,
+        scene: &Scene<'_>,
         faces: &S,
         tile: &Tile,
         lists: &mut TileEntries,
     ) {
+        let mesh = scene.mesh;
         lists.clear();
         let candidates = &self.bins
             [self.bin_offsets[tile.index] as usize..self.bin_offsets[tile.index + 1] as usize];
         for (row, col) in tile.pixels() {
-            let ray = camera.region_ray(row, col);
+            let seen = if scene.sees_nothing(row, col) {
+                &[][..]
+            } else {
+                candidates
+            };
+            let ray = scene.camera.region_ray(row, col);
             let start = lists.entries.len();
-            for &i in candidates {
+            for &i in seen {
                 let p = self.tris[i as usize];
                 let (c, r) = (col as u32, row as u32);
                 if c < p.cols.0 || c > p.cols.1 || r < p.rows.0 || r > p.rows.1 {

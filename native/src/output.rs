@@ -8,6 +8,7 @@ use crate::integration::{Integration, Interpolation};
 use crate::progress::Progress;
 use crate::ray::Ray;
 use crate::scene::Scene;
+use crate::stop_depth::StopDepth;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Pixels per side of a tile.
@@ -103,10 +104,13 @@ impl TileOutput {
 /// chunks run whole by one worker each left one worker 61 % of Combustion's view: 1.57
 /// times faster on 2 threads than on 1.) `render_tile` fills a tile's output, with the
 /// worker's own state made once by `init` (a ray caster's entry lists, reused from tile
-/// to tile). A tile not started when the render is cancelled stays transparent. The
-/// outputs come back in the order of `tiles`.
+/// to tile). A tile not started when the render is cancelled stays transparent. A tile
+/// whose every pixel sees nothing (`StopDepth::sees_nothing`) is left out: its pixels keep
+/// the empty image's values, and the tiles a sample pass does not refine cost nothing.
+/// The outputs come back in the order of `tiles`.
 pub fn render_tiles<S>(
     tiles: &[Tile],
+    stop: Option<&StopDepth>,
     progress: &Progress,
     init: impl Fn() -> S + Sync + Send,
     render_tile: impl Fn(&mut S, &Tile, &mut TileOutput) + Sync + Send,
@@ -121,6 +125,10 @@ pub fn render_tiles<S>(
             let Some(tile) = tiles.get(k) else {
                 return mine;
             };
+            if stop.is_some_and(|s| tile.pixels().all(|(r, c)| s.sees_nothing(r, c))) {
+                progress.tiles_done.fetch_add(1, Ordering::Relaxed);
+                continue;
+            }
             let mut out = TileOutput::empty(*tile);
             if !progress.cancelled() {
                 render_tile(&mut state, tile, &mut out);
@@ -186,7 +194,8 @@ impl Image {
         width * height * (16 + 4 + 4 + 1)
     }
 
-    /// The image the tiles of a `width` x `height` region make together.
+    /// The image the tiles of a `width` x `height` region make together (empty where no
+    /// tile is), copied row by row.
     pub fn from_tiles(width: usize, height: usize, tiles: &[TileOutput]) -> Image {
         let n = width * height;
         let mut image = Image {
@@ -198,12 +207,15 @@ impl Image {
             failed: vec![false; n],
         };
         for t in tiles {
-            for (i, (row, col)) in t.tile.pixels().enumerate() {
-                let p = row * width + col;
-                image.rgba[4 * p..4 * p + 4].copy_from_slice(&t.rgba[i]);
-                image.depth[p] = t.depth[i];
-                image.cells[p] = t.cells[i];
-                image.failed[p] = t.failed[i];
+            let ((c0, c1), (r0, r1)) = (t.tile.cols, t.tile.rows);
+            let n = c1 - c0;
+            for (k, row) in (r0..r1).enumerate() {
+                let (src, dst) = (k * n..(k + 1) * n, row * width + c0..row * width + c1);
+                image.rgba[4 * dst.start..4 * dst.end]
+                    .copy_from_slice(t.rgba[src.clone()].as_flattened());
+                image.depth[dst.clone()].copy_from_slice(&t.depth[src.clone()]);
+                image.cells[dst.clone()].copy_from_slice(&t.cells[src.clone()]);
+                image.failed[dst].copy_from_slice(&t.failed[src]);
             }
         }
         image

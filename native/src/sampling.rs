@@ -12,8 +12,9 @@
 //! opacity off the mean of their neighbours by over `ADAPTIVE_STEP`: silhouettes, bends of
 //! steep gradients; or a surface's edge or a depth step in the stop depth, where surfaces
 //! cut the volume), and those within the filter's reach of them, take the samples; the others keep their centre ray. A sample pass ends the
-//! rays of the pixels it does not refine at depth 0 (their stop depth), so they cost
-//! their entry lists only. With a lens every pixel may blur, so every pixel takes every
+//! rays of the pixels it does not refine at depth 0 (their stop depth), which no method
+//! traces (`StopDepth::sees_nothing`): a pass costs its refined pixels, its tiles with
+//! none are not visited. With a lens every pixel may blur, so every pixel takes every
 //! sample.
 //!
 //! The passes of a pixel with several samples, as Blender's renderers define them:

@@ -31,6 +31,13 @@ pub struct Scene<'a> {
 }
 
 impl Scene<'_> {
+    /// Whether region pixel (row, col) sees nothing: its surface is at the eye
+    /// (`StopDepth::sees_nothing`).
+    #[inline]
+    pub fn sees_nothing(&self, row: usize, col: usize) -> bool {
+        self.stop.is_some_and(|s| s.sees_nothing(row, col))
+    }
+
     /// The ray of region pixel (row, col), ended at the pixel's opaque surface and kept
     /// within the volume's clip planes.
     #[inline]

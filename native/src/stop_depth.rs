@@ -50,6 +50,15 @@ impl StopDepth {
         (self.width, self.height)
     }
 
+    /// Whether the ray of region pixel (row, col) ends at the eye (depth 0): it sees
+    /// nothing, and every method leaves the pixel empty without tracing it, a tile of such
+    /// pixels without visiting it (`output::render_tiles`). A sample pass so ends the
+    /// pixels it does not refine (`sampling`).
+    #[inline]
+    pub fn sees_nothing(&self, row: usize, col: usize) -> bool {
+        self.depth[row * self.width + col] == 0.0
+    }
+
     /// `ray`, the ray of region pixel (row, col), ended at the pixel's surface. An
     /// infinite depth leaves the ray as it is.
     #[inline]

@@ -81,6 +81,7 @@ pub fn cast_rays<S: FaceSource>(
     let tiles = region_tiles(first.camera);
     let outputs = render_tiles(
         &tiles,
+        first.stop,
         first.progress,
         WorkerLists::default,
         |worker, tile, out| {
@@ -96,19 +97,18 @@ pub fn cast_rays<S: FaceSource>(
                 .zip(&mut worker.entries)
                 .zip(&mut out.volumes)
             {
-                v.projection.tile_entries(
-                    v.scene.mesh,
-                    v.scene.camera,
-                    v.tracer.faces,
-                    tile,
-                    lists,
-                );
+                v.projection
+                    .tile_entries(v.scene, v.tracer.faces, tile, lists);
                 counts.list_bytes = lists.bytes();
             }
             out.list_bytes = out.volumes.iter().map(|c| c.list_bytes).sum();
             if let [v] = volumes.as_slice() {
                 let lists = &worker.entries[0];
-                for (i, ray) in tile.rays(v.scene).enumerate() {
+                for (i, (row, col)) in tile.pixels().enumerate() {
+                    if v.scene.sees_nothing(row, col) {
+                        continue;
+                    }
+                    let ray = v.scene.region_ray(row, col);
                     let start = v.locator.as_ref().and_then(|l| start_entry(l, &ray));
                     let mut color = Accumulator::default();
                     let trace = v.tracer.trace(&ray, start, lists.pixel(i), &mut color);
@@ -124,6 +124,9 @@ pub fn cast_rays<S: FaceSource>(
                 return;
             }
             for (i, (row, col)) in tile.pixels().enumerate() {
+                if first.sees_nothing(row, col) {
+                    continue;
+                }
                 // Once one volume alone is opaque, the volumes together are too: the others
                 // need not be traced beyond where it became so.
                 let mut opaque_at = f64::INFINITY;

@@ -269,10 +269,14 @@ pub fn render(scenes: &[Scene<'_>]) -> Rendered {
     let first = &scenes[0];
     let tiles = render_tiles(
         &region_tiles(first.camera),
+        first.stop,
         first.progress,
         || (),
         |_, tile, out| {
             for (i, (row, col)) in tile.pixels().enumerate() {
+                if first.sees_nothing(row, col) {
+                    continue;
+                }
                 let rays: Vec<Ray> = scenes.iter().map(|s| s.region_ray(row, col)).collect();
                 // The volumes whose boxes the ray meets, by where it enters them.
                 let mut extents: Vec<(f64, f64, usize)> = references

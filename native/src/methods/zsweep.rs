@@ -361,6 +361,7 @@ pub fn render(scene: &Scene<'_>) -> Rendered {
     let locator = StartLocator::near(mesh, camera.view_frame().eye);
     let tiles = render_tiles(
         &bands,
+        scene.stop,
         scene.progress,
         || (),
         |_, band, out| sweep.band(scene, &faces, locator.as_ref(), band, out),
@@ -398,7 +399,11 @@ impl Sweep {
         let mut st = BandState {
             lists: vec![VecDeque::new(); n],
             color: vec![Accumulator::default(); n],
-            finished: vec![false; n],
+            // A pixel that sees nothing takes no records: it is finished before the sweep.
+            finished: band
+                .pixels()
+                .map(|(r, c)| scene.sees_nothing(r, c))
+                .collect(),
             steps: vec![0; n],
             live: 0,
             peak: 0,
@@ -407,6 +412,9 @@ impl Sweep {
         // A ray that starts inside the volume gets its start as the first intersection.
         if let Some(l) = locator {
             for (i, ray) in rays.iter().enumerate() {
+                if st.finished[i] {
+                    continue;
+                }
                 if let Some(e) = start_entry(l, ray) {
                     st.lists[i].push_back(Record {
                         t: e.t,
