@@ -40,6 +40,14 @@ def threads_text(results: dict) -> str:
     return "render threads: " + "; ".join(parts)
 
 
+def measured_by(results: dict, section: str, record: bool = False) -> dict:
+    """The machine record of the run that last measured `section` (a rerun's, or the run's);
+    with `record`, that run's whole record (its machine and command)."""
+    reruns = [r for r in results.get("reruns", []) if section in r["sections"]]
+    last = (reruns or [results])[-1]
+    return last if record else last["machine"]
+
+
 def caption(results: dict) -> str:
     m = results["machine"]
     return (
@@ -48,9 +56,9 @@ def caption(results: dict) -> str:
     )
 
 
-def _finish(fig, results: dict, path: Path, right: float = 1.0) -> None:
-    """Caption the figure with the machine, threads and command, and save it."""
-    fig.text(0.01, 0.005, caption(results), fontsize=6.5, ha="left", va="bottom", wrap=True)
+def _finish(fig, results: dict, path: Path, right: float = 1.0, text: str | None = None) -> None:
+    """Caption the figure with the machine, threads and command (or `text`), and save it."""
+    fig.text(0.01, 0.005, text or caption(results), fontsize=6.5, ha="left", va="bottom", wrap=True)
     fig.tight_layout(rect=(0, 0.04, right, 1))
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -262,18 +270,71 @@ def failures(results: dict, path: Path) -> None:
     _finish(fig, results, path)
 
 
+SAMPLING_STYLE = {"adaptive": ("-", "o"), "uniform": ("--", "s")}  # line style, marker
+AA_ERRORS = {"mean": "mean error, all pixels", "edge_mean": "mean error, edge pixels", "largest": "largest error"}
+
+
+def antialiasing(results: dict, path: Path) -> None:
+    """Error against cost of uniform and adaptive sampling: per volume (rows) and error
+    (columns), one line per dataset and sampling, from one ray to the most samples, each
+    point labelled with its samples per pixel (the reference, which has no error, left out)."""
+    aa = results["antialiasing"]
+    rows = [r for r in aa["rows"] if not r["reference"]]
+    volumes = list(dict.fromkeys(r["volume"] for r in rows))
+    datasets = list(dict.fromkeys(r["dataset"] for r in rows))
+    fig, axes = plt.subplots(len(volumes), 3, figsize=(13.5, 3.6 * len(volumes) + 0.6), squeeze=False)
+    for ax_row, volume in zip(axes, volumes):
+        for ax, (key, name) in zip(ax_row, AA_ERRORS.items()):
+            for d, dataset in enumerate(datasets):
+                mine = [r for r in rows if r["volume"] == volume and r["dataset"] == dataset]
+                one = [r for r in mine if r["sampling"] == "one ray"]
+                for sampling, (line, marker) in SAMPLING_STYLE.items():
+                    points = one + [r for r in mine if r["sampling"] == sampling]
+                    xs, ys = [r["relative"] for r in points], [max(r[key], 1e-3) for r in points]
+                    ax.plot(xs, ys, line, marker=marker, color=f"C{d}", markersize=4, linewidth=1)
+                    for r, x, y in zip(points[1:], xs[1:], ys[1:]):
+                        ax.annotate(str(r["samples"]), (x, y), fontsize=6, xytext=(2, 2), textcoords="offset points")
+            ax.set(xscale="log", yscale="log", title=f"{volume}: {name}", xlabel="CPU time × one ray")
+            ax.set_ylabel("|Δ| in 1/255 against the reference" if key == "mean" else "")
+            ax.xaxis.set_major_formatter(PLAIN)
+            ax.xaxis.set_minor_formatter(PLAIN)
+            ax.tick_params(axis="x", which="minor", labelsize=6)
+    handles = [plt.Line2D([], [], color=f"C{d}", label=dataset) for d, dataset in enumerate(datasets)]
+    handles += [
+        plt.Line2D([], [], color="k", linestyle=line, marker=marker, markersize=4, label=sampling)
+        for sampling, (line, marker) in SAMPLING_STYLE.items()
+    ]
+    fig.legend(handles=handles, fontsize=7, loc="center right")
+    fig.suptitle(
+        f"Anti-aliasing at {aa['width']}×{aa['height']}: error against cost, samples per pixel beside each point "
+        f"(reference: uniform {aa['reference']}; an error of 0 drawn at 0.001)",
+        fontsize=11,
+    )
+    run = measured_by(results, "antialiasing", record=True)
+    m = run["machine"]
+    text = (
+        f"{m['cpu']}, {m['cores']} cores, {m['memory_gb']} GiB; EME, {aa['threads']} render thread(s), CPU time; "
+        f"command: {run['command']}"
+    )
+    _finish(fig, results, path, right=0.86, text=text)
+
+
 CHARTS = {
     "time_vs_size": time_vs_size,
     "memory_vs_size": memory_vs_size,
     "time_vs_cells": time_vs_cells,
     "speed_vs_accuracy": speed_vs_accuracy,
     "failures": failures,
+    "antialiasing": antialiasing,
 }
+OPTIONAL = {"antialiasing"}  # charts of parts a run may not have measured (results.json from before them)
 
 
 def draw_all(results: dict, out_dir: Path) -> dict[str, str]:
     files = {}
     for name, draw in CHARTS.items():
+        if name in OPTIONAL and not results.get(name):
+            continue
         path = out_dir / f"bench_{name}.png"
         draw(results, path)
         files[name] = path.name

@@ -22,7 +22,7 @@ from pathlib import Path
 
 from bench import core_targets_report
 from bench import report_tables as tables
-from bench.charts import caption, threads_text
+from bench.charts import caption, measured_by, threads_text
 from bench.paper_reference import PAPER_BAD_PIXELS, PAPER_RATIOS
 from bench.report_tables import LABELS, by_dataset, keyed
 from bench.targets import paper_cases, verdicts
@@ -103,12 +103,6 @@ def differences_list(results: dict) -> str:
     return "\n".join(lines)
 
 
-def measured_by(results: dict, section: str) -> dict:
-    """The machine record of the run that last measured `section` (a rerun's, or the run's)."""
-    reruns = [r["machine"] for r in results.get("reruns", []) if section in r["sections"]]
-    return (reruns or [results["machine"]])[-1]
-
-
 def _grouped(make):
     return lambda results: make(by_dataset(results["cases"]))
 
@@ -139,6 +133,8 @@ TABLES = {
     "core_profile": lambda results: core_targets_report.profile_table(results.get("core_targets")),
     "core_speedup": lambda results: core_targets_report.speedup_line(results.get("core_targets")),
     "density": lambda results: tables.density_tables(results.get("density")),
+    "antialiasing_verdict": lambda results: tables.antialiasing_verdict(results.get("antialiasing")),
+    "antialiasing": lambda results: tables.antialiasing_table(results.get("antialiasing")),
 }
 
 
@@ -304,6 +300,29 @@ def _density_values(density: dict | None) -> dict:
     return dict(density_repeat=(density or {}).get("repeat", 0), density_baseline=commit)
 
 
+def _antialiasing_values(results: dict) -> dict:
+    aa = results.get("antialiasing")
+    if not aa:
+        return dict(antialiasing=False)
+    run = measured_by(results, "antialiasing", record=True)
+    adaptive = [r for r in aa["rows"] if r["sampling"] == "adaptive" and r["samples"] == aa["reference"]]
+    return dict(
+        antialiasing=True,
+        aa_width=aa["width"],
+        aa_height=aa["height"],
+        aa_reference=aa["reference"],
+        aa_repeat=aa["repeat"],
+        aa_datasets=", ".join(dict.fromkeys(r["dataset"] for r in aa["rows"])),
+        aa_command=run["command"],
+        aa_date=run["machine"]["date"][:10],
+        aa_commit=(run["machine"]["git_commit"] or "no commit yet")[:12],
+        aa_adaptive_largest=span((r["largest"] for r in adaptive), "{:.1f}"),
+        aa_adaptive_cost=span((r["relative"] for r in adaptive), "{:.1f}"),
+        aa_adaptive_rays=span((r["rays_per_pixel"] for r in adaptive), "{:.2f}"),
+        aa_refined=span((100 * r["refined"] for r in adaptive), "{:.1f}"),
+    )
+
+
 def values(results: dict) -> dict:
     grouped = paper_cases(results)
     degenerate = results["degenerate"]
@@ -320,6 +339,7 @@ def values(results: dict) -> dict:
         degenerate_pixels_per_cell=degenerate["pixels_per_cell"],
         **_stress_values(results["stress"]),
         **_density_values(results.get("density")),
+        **_antialiasing_values(results),
     )
 
 

@@ -559,3 +559,80 @@ def density_tables(density: dict | None) -> str:
             ),
         ]
     )
+
+
+def _aa_case(rows: list[dict], samples: int, sampling: str) -> dict | None:
+    return next((r for r in rows if r["samples"] == samples and r["sampling"] == sampling), None)
+
+
+def _aa_cases(antialiasing: dict) -> dict[tuple[str, str], list[dict]]:
+    cases = {}
+    for r in antialiasing["rows"]:
+        cases.setdefault((r["dataset"], r["volume"]), []).append(r)
+    return cases
+
+
+def antialiasing_verdict(antialiasing: dict | None) -> str:
+    """Per dataset and volume: the edges one ray leaves, and what adaptive sampling of the
+    reference's samples and uniform 4 samples cost (CPU time relative to one ray) and leave there (mean and largest error)."""
+    if not antialiasing:
+        return table([], [])
+    rows, most = [], antialiasing["reference"]
+    for (dataset, volume), cases in _aa_cases(antialiasing).items():
+        one, adaptive, uniform = (_aa_case(cases, *k) for k in ((1, "one ray"), (most, "adaptive"), (4, "uniform")))
+        if not (one and adaptive and uniform):
+            continue
+        rows.append(
+            [
+                dataset,
+                volume,
+                f"{one['edge_pixels']:,}",
+                f"{one['edge_mean']:.1f} / {one['largest']:.0f}",
+                f"{adaptive['relative']:.2f}",
+                f"{adaptive['rays_per_pixel']:.2f}",
+                f"{adaptive['refined_cells']:.1f} / {adaptive['cells']:.1f}",
+                f"{adaptive['edge_mean']:.2f} / {adaptive['largest']:.1f}",
+                f"{uniform['relative']:.2f}",
+                f"{uniform['edge_mean']:.2f} / {uniform['largest']:.1f}",
+            ]
+        )
+    return table(
+        [
+            "dataset",
+            "volume",
+            "edge pixels",
+            "one ray: edge mean / largest error",
+            f"adaptive {most}: time × one ray",
+            "rays per pixel",
+            "cells per ray: refined / all",
+            "edge mean / largest error",
+            "uniform 4: time × one ray",
+            "edge mean / largest error",
+        ],
+        rows,
+    )
+
+
+def antialiasing_table(antialiasing: dict | None) -> str:
+    """Every sampling of every case: CPU time, relative to one ray, rays and errors."""
+    if not antialiasing:
+        return table([], [])
+    rows = [
+        [
+            r["dataset"],
+            r["volume"],
+            r["samples"],
+            r["sampling"] + (" (the reference)" if r["reference"] else ""),
+            f"{r['cpu_s']:.2f}",
+            f"{r['relative']:.2f}",
+            f"{r['rays_per_pixel']:.2f}",
+            *(["-"] * 3 if r["reference"] else [f"{r['mean']:.3f}", f"{r['edge_mean']:.2f}", f"{r['largest']:.1f}"]),
+        ]
+        for r in antialiasing["rows"]
+    ]
+    header = ["dataset", "volume", "samples", "sampling", "CPU (s)", "× one ray", "rays per pixel"]
+    return table(header + ["mean error", "edge mean error", "largest error"], rows)
+
+
+def antialiasing_tables(antialiasing: dict | None) -> str:
+    return antialiasing_verdict(antialiasing) + "\n\n" + antialiasing_table(antialiasing)

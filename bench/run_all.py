@@ -1,5 +1,6 @@
 """The whole benchmark, one command: time and memory, scaling, degenerate views, the
-VTK mapping check, speed against accuracy and the stress table; then the report.
+VTK mapping check, speed against accuracy, the stress table and anti-aliasing's cost
+against its error; then the report.
 
 Writes the machine-readable results (one JSON) and regenerates docs/BENCHMARKS.md and its
 charts from them. tools/bench.sh sets up the environment (the core, VTK, matplotlib) and
@@ -26,6 +27,7 @@ from pathlib import Path
 
 from bench import (
     accuracy_bench,
+    antialiasing_bench,
     axis_view_bench,
     beer_lambert,
     charts,
@@ -74,6 +76,7 @@ class Plan:
         dict  # keyword arguments of core_targets_bench.run (issue #14's table; {}: its defaults, the full run)
     )
     density_repeat: int  # renders per case of density_bench (issue #32's density, log range and camera)
+    antialiasing: dict  # keyword arguments of antialiasing_bench.run (issue #31: cost against error of sampling)
 
     def methods(self, dataset: str, size: int | None = None) -> list[str]:
         """The methods that run on `dataset` at `size` (None: the scaling run's size)."""
@@ -113,6 +116,8 @@ FULL = Plan(
     beer_lambert_depths=beer_lambert.OPTICAL_DEPTHS,
     core_targets={},
     density_repeat=3,
+    # The Delta Wing stand-in (generated, not the real wing) left out: the run stays near 15 minutes of CPU.
+    antialiasing=dict(datasets=["bluntfin", "combustion", "oxygen", "spx"]),
 )
 QUICK = Plan(
     datasets=("bluntfin", "combustion"),
@@ -137,6 +142,7 @@ QUICK = Plan(
     beer_lambert_depths=(1.0,),
     core_targets=core_targets_bench.QUICK,
     density_repeat=1,
+    antialiasing=dict(datasets=["bluntfin"], width=320, height=180),
 )
 
 
@@ -169,6 +175,7 @@ SECTIONS = {
     "stress": "stress",
     "core_targets": "core_targets",
     "density": "density",
+    "antialiasing": "antialiasing",
 }
 
 
@@ -235,6 +242,7 @@ def run(plan: Plan, args, results_path: Path, only: list[str] | None = None) -> 
         "density": lambda: density_bench.run(
             data=args.data, repeat=plan.density_repeat, baseline_commit=args.baseline_commit
         ),
+        "antialiasing": lambda: antialiasing_bench.run(**plan.antialiasing, data=args.data),
     }
     for name, key in SECTIONS.items():
         if not only or name in only:

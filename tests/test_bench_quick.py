@@ -27,6 +27,7 @@ SECTIONS = [
     "## Targets, and where we stand",
     "## The core's speed and memory: the targets of issue #14",
     "## Render time against density, logarithmic range and camera (issue #32)",
+    "## Anti-aliasing: cost against error (issue #31)",
     "## Where our numbers differ from the paper's, and why",
     "## The run reported here",
     "## Charts",
@@ -91,6 +92,18 @@ def test_results_hold_machine_command_and_every_part(quick_run):
     assert results["beer_lambert"]["rows"]
     density = results["density"]["current"]["rows"]
     assert {r["part"] for r in density} == {"density", "log", "camera"} and all(r["seconds"] > 0 for r in density)
+    aa = results["antialiasing"]["rows"]
+    assert {(r["sampling"], r["samples"]) for r in aa} == {
+        ("one ray", 1),
+        ("uniform", 4),
+        ("adaptive", 4),
+        ("adaptive", 8),
+        ("adaptive", 16),
+        ("uniform", 16),
+    }
+    # Uniform sampling casts its samples at every pixel, adaptive only where it refines.
+    assert all(r["rays_per_pixel"] == r["samples"] for r in aa if r["sampling"] != "adaptive")
+    assert all(1 < r["rays_per_pixel"] < r["samples"] and r["cpu_s"] > 0 for r in aa if r["sampling"] == "adaptive")
 
 
 def _tables(markdown: str):
@@ -147,7 +160,7 @@ def test_charts_are_linked_and_readable(quick_run):
 
     report = (quick_run / "BENCHMARKS.md").read_text()
     linked = re.findall(r"!\[[^\]]*\]\(([^)]+\.png)\)", report)
-    assert len(linked) == 5
+    assert len(linked) == 6
     for name in linked:
         pixels = image.imread(quick_run / name)
         assert pixels.ndim == 3 and pixels.shape[0] > 200 and pixels.shape[1] > 400, name
