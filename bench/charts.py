@@ -290,7 +290,7 @@ def antialiasing(results: dict, path: Path) -> None:
                 one = [r for r in mine if r["sampling"] == "one ray"]
                 for sampling, (line, marker) in SAMPLING_STYLE.items():
                     points = one + [r for r in mine if r["sampling"] == sampling]
-                    xs, ys = [r["relative"] for r in points], [max(r[key], 1e-3) for r in points]
+                    xs, ys = [r["relative"] for r in points], [max(r[key], 1e-4) for r in points]
                     ax.plot(xs, ys, line, marker=marker, color=f"C{d}", markersize=4, linewidth=1)
                     for r, x, y in zip(points[1:], xs[1:], ys[1:]):
                         ax.annotate(str(r["samples"]), (x, y), fontsize=6, xytext=(2, 2), textcoords="offset points")
@@ -307,7 +307,7 @@ def antialiasing(results: dict, path: Path) -> None:
     fig.legend(handles=handles, fontsize=7, loc="center right")
     fig.suptitle(
         f"Anti-aliasing at {aa['width']}×{aa['height']}: error against cost, samples per pixel beside each point "
-        f"(reference: uniform {aa['reference']}; an error of 0 drawn at 0.001)",
+        f"(reference: uniform {aa['reference']}; an error of 0 drawn at 0.0001)",
         fontsize=11,
     )
     run = measured_by(results, "antialiasing", record=True)
