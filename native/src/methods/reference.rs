@@ -288,10 +288,14 @@ pub fn render(scenes: &[Scene<'_>]) -> Rendered {
     let first = &scenes[0];
     let tiles = render_tiles(
         &region_tiles(first.camera),
+        first.stop,
         first.progress,
         || (),
         |_, tile, out| {
             for (i, (row, col)) in tile.pixels().enumerate() {
+                if first.sees_nothing(row, col) {
+                    continue;
+                }
                 let mut rays: Vec<Ray> = scenes.iter().map(|s| s.region_ray(row, col)).collect();
                 // The nearest cut face ends every volume's ray; it is composited behind.
                 let face = references
