@@ -214,6 +214,16 @@ def render_region(path: Path, size, region, threads: int, culled: bool = True) -
     views = [camera] if culled else None
     data = cellcast_core.read_vtk(str(path), views=views)
     read_s = time.perf_counter() - start
+    if culled and len(data["connectivity"]) == 0:  # a band that sees none of the mesh: nothing to build
+        x0, y0, x1, y1 = region
+        empty = dict(kept_cells=0, structures_bytes=0, build_s=0.0, render_s=0.0, failed=0)
+        return dict(
+            image=np.zeros((y1 - y0, x1 - x0, 4), np.float32),
+            region=list(region),
+            read_s=read_s,
+            **empty,
+            peak_rss_mb=peak_rss_mb(),
+        )
     cells = data["connectivity"].reshape(-1, 4)
     # whole: the file's cell count and bounds, so that the tolerances and the typical cell size
     # are the whole mesh's and the band renders as the whole file would (docs/CORE_API.md).
