@@ -181,10 +181,11 @@ const GL_WEIGHTS: [f64; 5] = [
     0.118463442528095,
 ];
 
-/// The pieces of the segment (as fractions of it) between the control points where the
-/// transfer function bends that the field crosses: on each, colour and extinction are linear
-/// (on a logarithmic scale, linear to within `LOG_PIECE_TOLERANCE`).
-fn pieces(tf: &TransferFunction, s0: f64, s1: f64) -> Vec<(f64, f64)> {
+/// The cuts of the segment into its pieces (as fractions of it, in increasing order, 0 and
+/// 1 among them; some may repeat): at the control points where the transfer function bends
+/// that the field crosses. On each piece colour and extinction are linear (on a
+/// logarithmic scale, linear to within `LOG_PIECE_TOLERANCE`).
+fn cuts(tf: &TransferFunction, s0: f64, s1: f64) -> Vec<f64> {
     let (u0, u1) = (tf.position(s0), tf.position(s1));
     let mut cuts: Vec<f64> = vec![0.0, 1.0];
     let kinks = tf.kinks_between(u0.min(u1), u0.max(u1));
@@ -205,10 +206,7 @@ fn pieces(tf: &TransferFunction, s0: f64, s1: f64) -> Vec<(f64, f64)> {
         }
     }
     cuts.sort_by(f64::total_cmp);
-    cuts.windows(2)
-        .filter(|w| w[1] > w[0])
-        .map(|w| (w[0], w[1]))
-        .collect()
+    cuts
 }
 
 /// How far (in colour and table opacity) the transfer function may stray, on a logarithmic
@@ -245,17 +243,24 @@ fn log_cuts(tf: &TransferFunction, s0: f64, s1: f64, fa: f64, fb: f64) -> Vec<f6
         .collect()
 }
 
-/// A piece of a segment (see `pieces`): its share of the segment's length and the transfer
-/// function at its two ends.
+/// A piece of a segment (between two of its `cuts`): its share of the segment's length and
+/// the transfer function at its two ends.
 type Piece = (f64, [f64; 4], [f64; 4]);
 
 /// The pieces of the segment from `s0` to `s1`: what `exact` integrates, worked out once
 /// for all the lengths of a pre-integration table.
 fn sampled_pieces(tf: &TransferFunction, s0: f64, s1: f64) -> Vec<Piece> {
     let at = |f: f64| tf.sample(s0 + (s1 - s0) * f);
-    pieces(tf, s0, s1)
-        .into_iter()
-        .map(|(fa, fb)| (fb - fa, at(fa), at(fb)))
+    let cuts = cuts(tf, s0, s1);
+    // A piece starts where the one before it ended: the transfer function sampled once at
+    // each cut, from the first.
+    let mut start = at(cuts[0]);
+    cuts.windows(2)
+        .filter(|w| w[1] > w[0])
+        .map(|w| {
+            let end = at(w[1]);
+            (w[1] - w[0], std::mem::replace(&mut start, end), end)
+        })
         .collect()
 }
 
@@ -378,7 +383,7 @@ fn series_piece(a: [f64; 4], b: [f64; 4], l: f64) -> SegmentColor {
     series_segments(&[(1.0, a, b)], &[l])[0]
 }
 
-/// The segment cut into `pieces` (`sampled_pieces`) at each of `lengths` (increasing),
+/// The segment cut into its pieces (`sampled_pieces`) at each of `lengths` (increasing),
 /// each piece integrated as `series_piece` is and composited behind the ones before it.
 ///
 /// At nearly all of a table's lengths a piece is a single step (of optical depth at most
@@ -397,11 +402,11 @@ fn series_segments(pieces: &[Piece], lengths: &[f64]) -> Vec<SegmentColor> {
                 .ceil()
                 .clamp(1.0, 65536.0) as usize
         };
-        // The lengths are increasing, and so are their steps: the single steps come first.
-        let single = lengths
-            .iter()
-            .take_while(|&&length| steps_over(a, b, share * length) == 1)
-            .count();
+        // The lengths are increasing, and so are their steps: the single steps come first
+        // (`steps_over` is 1 where the depth over the step is at most 1, without its `ceil`).
+        let single = lengths.partition_point(|&length| {
+            (a[3].max(b[3]) * (share * length)) / SERIES_STEP_DEPTH <= 1.0
+        });
         if single > 0 {
             let longest = lengths[single - 1];
             let h = share * longest;
@@ -562,7 +567,8 @@ fn scaled_weights(
         [1.0; SERIES_TERMS],
     );
     binomial[0] = 1.0;
-    let (mut factorial, mut sign) = (1.0, 1.0);
+    // factorial and sign times (A + B)^n: a product carried along, not a call to powi per term.
+    let (mut factorial, mut sign, mut depth_power) = (1.0, 1.0, 1.0);
     for n in 1..=terms {
         (a_powers[n], b_powers[n]) = (a_powers[n - 1] * big_a, b_powers[n - 1] * big_b);
         for j in (1..=n).rev() {
@@ -572,7 +578,8 @@ fn scaled_weights(
         let moment: f64 = (0..=n)
             .map(|j| binomial[j] * a_powers[n - j] * b_powers[j] * RECIPROCALS[n + j])
             .sum();
-        opacity_series[n] = sign * factorial * (big_a + big_b).powi(n as i32);
+        depth_power *= big_a + big_b;
+        opacity_series[n] = sign * factorial * depth_power;
         w0_series[n] = sign * factorial * moment;
         sign = -sign;
     }
@@ -610,24 +617,20 @@ struct TableIntegral<'a>(&'a TransferFunction);
 const TRANSPARENT: f64 = 1e-12;
 
 impl SegmentIntegral for TableIntegral<'_> {
-    /// The pieces, and the mean colour of the two ends.
-    type Pair = (Vec<Piece>, [f64; 3]);
+    /// The two scalars, and the mean colour of the two ends.
+    type Pair = ((f64, f64), [f64; 3]);
     type Segment = SegmentColor;
 
     fn pair(&self, s0: f64, s1: f64) -> Self::Pair {
         let (m0, m1) = (self.0.sample(s0), self.0.sample(s1));
-        (
-            sampled_pieces(self.0, s0, s1),
-            [0, 1, 2].map(|k| 0.5 * (m0[k] + m1[k])),
-        )
+        ((s0, s1), [0, 1, 2].map(|k| 0.5 * (m0[k] + m1[k])))
     }
 
-    fn mean_extinction(&self, (pieces, _): &Self::Pair) -> f64 {
-        mean_extinction(pieces)
-    }
-
-    fn segments(&self, (pieces, _): &Self::Pair, lengths: &[f64]) -> Vec<SegmentColor> {
-        series_segments(pieces, lengths)
+    /// The pieces cut here, not kept with the pair: a table's pairs all held theirs at
+    /// once (56 MB for Viridis on a log scale), more time in the allocator than in them.
+    fn segments(&self, &((s0, s1), _): &Self::Pair, lengths: &[f64]) -> (f64, Vec<SegmentColor>) {
+        let pieces = sampled_pieces(self.0, s0, s1);
+        (mean_extinction(&pieces), series_segments(&pieces, lengths))
     }
 
     fn then(&self, front: SegmentColor, back: SegmentColor) -> SegmentColor {

@@ -15,11 +15,10 @@ pub trait SegmentIntegral: Sync {
     /// The integral of one segment.
     type Segment: Copy + Send + Sync;
     fn pair(&self, s0: f64, s1: f64) -> Self::Pair;
-    /// The segment's optical depth per unit length, whatever its length.
-    fn mean_extinction(&self, pair: &Self::Pair) -> f64;
-    /// The integrals of segments of `pair` at each of `lengths` (in increasing order): all
-    /// of a pair's lengths at once, so that what they share is worked out once.
-    fn segments(&self, pair: &Self::Pair, lengths: &[f64]) -> Vec<Self::Segment>;
+    /// The segment's optical depth per unit length (whatever its length), and the
+    /// integrals of segments of `pair` at each of `lengths` (in increasing order): all of a
+    /// pair's lengths at once, so that what they share is worked out once.
+    fn segments(&self, pair: &Self::Pair, lengths: &[f64]) -> (f64, Vec<Self::Segment>);
     /// The integral over `front` and then `back`, from theirs.
     fn then(&self, front: Self::Segment, back: Self::Segment) -> Self::Segment;
     /// What the table keeps of a segment of `pair`: its colour per unit opacity.
@@ -90,16 +89,16 @@ impl PreintegrationTable {
         };
         // segments[i][j]: the segment of pair i (from sample i / SAMPLES to i % SAMPLES) at
         // length node j, first at every node not composited from halves (a prefix of them)...
-        let mut segments: Vec<Vec<_>> = pairs
+        let (mean_extinctions, mut segments): (Vec<f64>, Vec<Vec<_>>) = pairs
             .par_iter()
             .enumerate()
             .map(|(i, pair)| {
-                let mut all =
+                let (mean_extinction, mut all) =
                     integral.segments(pair, &lengths[..if halved(i) { 2 } else { LENGTHS }]);
                 all.reserve_exact(LENGTHS - all.len());
-                all
+                (mean_extinction, all)
             })
-            .collect();
+            .unzip();
         // ...then the halved pairs' other nodes (a linear scale's), a length node at a time.
         if scale == ScalarScale::Linear {
             for j in 2..LENGTHS {
@@ -124,7 +123,7 @@ impl PreintegrationTable {
             .par_iter()
             .enumerate()
             .map(|(i, pair)| Node {
-                mean_extinction: integral.mean_extinction(pair) as f32,
+                mean_extinction: mean_extinctions[i] as f32,
                 color_per_opacity: std::array::from_fn(|j| {
                     integral.color_per_opacity(pair, segments[i][j])
                 }),
