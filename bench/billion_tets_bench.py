@@ -48,9 +48,12 @@ FIELD = "vorticity"
 
 
 # zlib blocks of this many bytes (VTK's compressed layout: a header of block counts and sizes,
-# then the blocks): a reader holds one block of an array at a time, and the grid's regular
-# connectivity shrinks several-fold, so a billion tetrahedra fit this machine's disk.
-BLOCK = 1 << 23
+# then the blocks; VTK's writers use 32 KiB): the grid's regular connectivity shrinks
+# several-fold, so a billion tetrahedra fit this machine's disk, and the culling reader,
+# which reads 2^18 cells (4 MiB of connectivity) at a time and inflates a chunk's two end
+# blocks twice, inflates a sixteenth more than the file holds (8 MiB blocks made it two to
+# three times as much).
+BLOCK = 1 << 18
 OFFSET_DIGITS = 20  # the XML's offsets are written once the blocks' sizes are known
 
 

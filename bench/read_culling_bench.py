@@ -92,18 +92,27 @@ def measure(path, name, lo, hi):
 
 
 def same_render(path, name, lo, hi):
-    """Whether the view renders the same from the culled read's mesh and the whole file's."""
+    """(whether the view renders the same from the culled read's mesh as from the whole file's
+    mesh, the culled read's mesh's build time and structures' bytes over the whole file's
+    mesh built for no view: what a close-up costs to build when it is read culled)."""
     camera = view(name, lo, hi)
-    meshes, tf = [], None
+    meshes, tf, costs = [], None, []
     for views in (None, [camera]):
         read = cc.read_vtk(str(path), views=views)
         field = read["point_data"]["vorticity"]
         tf = tf or cc.TransferFunction(**semi_transparent_tf(read["points"], field))  # the whole file's range
         arrays = (read["points"], read["connectivity"], read["types"], read["offsets"])
         meshes.append(cc.Mesh(*arrays, point_scalars=field, views=[camera], whole=read["whole"]))
-        read = arrays = field = None
+        if views is None:  # the whole mesh as a render with no view culling builds it
+            info = cc.Mesh(*arrays, point_scalars=field).info()
+        else:
+            info = meshes[-1].info()
+        costs.append((info["build_s"], sum(info["bytes"].values())))
+        read = arrays = field = info = None
     a, b = (cc.render(m, camera, tf, method="eme") for m in meshes)
-    return all(np.array_equal(x, y) for x, y in [(a.rgba, b.rgba), (a.depth, b.depth), (a.cells, b.cells)])
+    same = all(np.array_equal(x, y) for x, y in [(a.rgba, b.rgba), (a.depth, b.depth), (a.cells, b.cells)])
+    (whole_s, whole_bytes), (culled_s, culled_bytes) = costs
+    return same, culled_s / whole_s, culled_bytes / whole_bytes
 
 
 def main() -> None:
@@ -122,18 +131,21 @@ def main() -> None:
         path, lo, hi = write_grid(args.side, args.compressor, folder)
         size = path.stat().st_size
         print(f"{path.name}: {size / 2**20:.0f} MiB ({args.compressor})")
-        print("| read | cells | peak MiB | peak ratio | read s | time ratio | images |")
-        print("|---|---:|---:|---:|---:|---:|---|")
+        print(
+            "| read | cells | peak MiB | peak ratio | read s | time ratio | build time ratio | bytes ratio | images |"
+        )
+        print("|---|---:|---:|---:|---:|---:|---:|---:|---|")
         base = measure(path, None, lo, hi)
-        print(f"| nothing (the interpreter) | | {base['peak'] / 2**20:.0f} | | | | |")
+        print(f"| nothing (the interpreter) | | {base['peak'] / 2**20:.0f} | | | | | | |")
         whole = measure(path, "", lo, hi)
-        print(f"| whole | {whole['cells']:,} | {whole['peak'] / 2**20:.0f} | 1 | {whole['s']:.2f} | 1 | |")
+        print(f"| whole | {whole['cells']:,} | {whole['peak'] / 2**20:.0f} | 1 | {whole['s']:.2f} | 1 | 1 | 1 | |")
         for name in VIEWS:
             culled = measure(path, name, lo, hi)
-            same = "bit-identical" if same_render(path, name, lo, hi) else "DIFFER"
+            same, build, size = same_render(path, name, lo, hi)
             print(
                 f"| {name} | {culled['cells']:,} | {culled['peak'] / 2**20:.0f} | "
-                f"{culled['peak'] / whole['peak']:.3f} | {culled['s']:.2f} | {culled['s'] / whole['s']:.3f} | {same} |"
+                f"{culled['peak'] / whole['peak']:.3f} | {culled['s']:.2f} | {culled['s'] / whole['s']:.3f} | "
+                f"{build:.3f} | {size:.3f} | {'bit-identical' if same else 'DIFFER'} |"
             )
 
 

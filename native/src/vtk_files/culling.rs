@@ -140,6 +140,9 @@ pub fn extend_kept<T: Copy>(out: &mut Vec<T>, chunk: &[T], components: usize, ke
 /// A dataset read whole (a legacy file) culled to `views` as a chunked read culls: the
 /// same cells, points and fields. Without views, or for a structured grid, as read.
 pub fn cull_read(data: VtkData, views: &[Camera]) -> Result<VtkData, String> {
+    if views.is_empty() {
+        return Ok(data);
+    }
     let VtkData {
         points,
         cells:
@@ -156,21 +159,6 @@ pub fn cull_read(data: VtkData, views: &[Camera]) -> Result<VtkData, String> {
     else {
         return Ok(data);
     };
-    if views.is_empty() {
-        return Ok(VtkData {
-            points,
-            cells: Cells::Unstructured {
-                connectivity,
-                offsets,
-                types,
-            },
-            point_data,
-            cell_data,
-            notes,
-            whole: None,
-            whole_types: Vec::new(),
-        });
-    }
     let mut cull = CellCull::new(&points, types.len(), views);
     cull.push(&offsets[1..], &connectivity)?;
     let culled = cull.finish();
