@@ -39,8 +39,9 @@ def view(name, lo, hi):
     return close_up(lo, hi) if fraction is None else top_view(lo, hi, fraction)
 
 
-def write_grid(side, compressor, folder):
-    """The grid as a .vtu in `folder` (VTK's writer, appended raw data); its bounds."""
+def write_grid(side, compressor, folder, field_type=np.float64):
+    """The grid as a .vtu in `folder` (VTK's writer, appended raw data, the field stored as
+    `field_type`); its bounds."""
     from vtk.util.numpy_support import numpy_to_vtk
     from vtkmodules import vtkCommonCore, vtkCommonDataModel
 
@@ -55,7 +56,7 @@ def write_grid(side, compressor, folder):
     cells.SetData(offsets, numpy_to_vtk(volume.cells.astype(np.int64).ravel(), deep=True))
     types = numpy_to_vtk(np.full(n, 10, dtype=np.uint8), deep=True)  # VTK_TETRA
     grid.SetCells(types, cells)
-    field = numpy_to_vtk(volume.point_fields["vorticity"], deep=True)
+    field = numpy_to_vtk(volume.point_fields["vorticity"].astype(field_type), deep=True)
     field.SetName("vorticity")
     grid.GetPointData().AddArray(field)
     lo, hi = volume.points.min(axis=0), volume.points.max(axis=0)

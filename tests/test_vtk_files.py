@@ -531,3 +531,37 @@ def test_parallel_pieces_a_packer_moved_are_read_where_their_folder_is_now(tmp_p
     assert path.read_bytes() == original
     assert [p.name for p in files_read(path, piece_folders={".": str(moved)})[1:]] == ["grid_0.vts", "grid_1.vts"]
     assert {p.parent for p in files_read(path, piece_folders={".": str(moved)})[1:]} == {moved}
+
+
+# ---------------------------------------------------------------- what the core adopts (issue #27)
+
+
+def test_a_vtu_hands_the_core_uint32_cells_and_float32_scalars_it_adopts_in_place(tmp_path):
+    """A .vtu as VTK's writer makes it (Int64 connectivity, a Float32 field, which the core's
+    reader widens to float64) reaches the mesh as uint32 cells and float32 scalars, read in
+    place (`info()["adopted"]`): no int64 or float64 copy lives beside them while the core
+    builds. The values are the file's, and every pass renders bit for bit as from the
+    int64/float64 arrays the add-on handed the core before (which it converted)."""
+    from bench.culling_bench import top_view
+    from bench.read_culling_bench import write_grid
+    from bench.scene import semi_transparent_tf
+    from fixtures.grids import delta_wing_standin
+
+    path, lo, hi = write_grid(29, "none", tmp_path, np.float32)
+    volume = read_volume(path)
+    field = volume.point_fields["vorticity"]
+    assert volume.n_cells == 5 * 28**3  # 109,760 tetrahedra
+    assert volume.cells.dtype == np.uint32 and field.dtype == np.float32
+    np.testing.assert_array_equal(field, delta_wing_standin((29,) * 3).point_fields["vorticity"].astype(np.float32))
+    adopted = cc.Mesh(volume.points, volume.cells, point_scalars=field, flat_cells="keep")
+    assert {"cells_vec", "scalars"} <= set(adopted.info()["adopted"])
+    wide = cc.Mesh(
+        volume.points.copy(), volume.cells.astype(np.int64), point_scalars=field.astype(np.float64), flat_cells="keep"
+    )
+    assert not {"cells_vec", "scalars"} & set(wide.info()["adopted"])
+    camera, tf = top_view(lo, hi, 1.0), cc.TransferFunction(**semi_transparent_tf(volume.points, field))
+    for method in ("eme", "me"):
+        a, b = cc.render(adopted, camera, tf, method=method), cc.render(wide, camera, tf, method=method)
+        assert (a.rgba[..., 3] > 0.05).mean() > 0.5, method  # the view sees the volume
+        for x, y in [(a.rgba, b.rgba), (a.depth, b.depth), (a.cells, b.cells)]:
+            assert np.array_equal(x, y), method

@@ -56,7 +56,7 @@ def refine_once(volume: VolumeData) -> VolumeData:
     """Every tetrahedron split 1:8 at its edge midpoints; children of cell c are rows 8c..8c+7."""
     if volume.cell_types is not None or volume.cells.shape[1] != 4:
         raise ReaderError(f"{volume.source}: only purely tetrahedral meshes can be refined")
-    points, tets = volume.points, volume.cells
+    points, tets = volume.points, volume.cells.astype(np.int64)  # int64: the edge keys below multiply indices
     n_points = len(points)
 
     edges = np.sort(tets[:, _EDGES], axis=2).reshape(-1, 2)  # (6M, 2), low index first

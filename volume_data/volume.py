@@ -73,12 +73,37 @@ def vector_fields(name, values) -> dict:
     return fields
 
 
+def field_values(values) -> np.ndarray:
+    """1-D `values` of a field as `VolumeData` keeps them: float32 where that loses nothing
+    (a field stored as float32, also one a reader widened: cellcast_core.read_vtk returns
+    every field as float64), which `cellcast_core.Mesh` adopts in place (docs/CORE_API.md);
+    else float64, the values the file holds (the core rounds those to the float32 it stores)."""
+    values = np.asarray(values)
+    if values.dtype != np.float32:
+        values = values.astype(np.float64, copy=False)
+        with np.errstate(over="ignore", invalid="ignore"):
+            narrow = values.astype(np.float32)
+        if np.array_equal(narrow, values, equal_nan=True):
+            values = narrow
+    return np.ascontiguousarray(values)
+
+
+def adoptable_cells(cells, n_points) -> np.ndarray:
+    """(M, 4) or (M, 8) `cells` checked to index `n_points` points, as uint32, what the core
+    adopts in place, where every index fits (int64 otherwise; the core converts those)."""
+    return cells.astype(np.uint32, copy=False) if n_points <= 2**32 else cells
+
+
 @dataclasses.dataclass
 class VolumeData:
     """A volume mesh with its scalar fields, ready for `cellcast_core.Mesh`.
 
     ``point_fields`` arrays have one value per point, ``cell_fields`` one per cell; all are
-    1-D float64 (readers turn a vector field into its magnitude and components, `vector_fields`). ``source`` is the
+    1-D, float32 where that loses nothing (the core adopts those in place: no float64 copy
+    lives while it builds the mesh), else float64 (`field_values`; readers turn a vector field
+    into its magnitude and components, `vector_fields`). Tetrahedra and hexahedra in (M, 4)
+    or (M, 8) are kept as uint32 where the indices fit (`adoptable_cells`), which the core
+    adopts in place too. ``source`` is the
     file (or generator) the mesh came from and is used in error messages. ``warnings``
     collects what a reader had to approximate (higher-order cells reduced to their corners,
     renumbered indices...) so that the UI can show it.
@@ -120,6 +145,8 @@ class VolumeData:
         if flat:
             self._check_flat_layout()
         self._check_vertex_indices()
+        if not flat:
+            self.cells = adoptable_cells(self.cells, self.n_points)
         self._check_points_finite()
         for kind, fields, count in (
             ("point", self.point_fields, len(self.points)),
@@ -131,6 +158,8 @@ class VolumeData:
                         f"{self.source}: {kind} field {name!r} has shape {values.shape}, expected ({count},)"
                         f" (one value per {kind}; truncated or inconsistent file?)"
                     )
+        self.point_fields = {name: field_values(values) for name, values in self.point_fields.items()}
+        self.cell_fields = {name: field_values(values) for name, values in self.cell_fields.items()}
 
     # The checks below repeat ones the core makes, so that a bad file is refused with its
     # name while it is still known (the core's ValueError names only the cell), and before
@@ -155,6 +184,8 @@ class VolumeData:
         if not np.issubdtype(self.cells.dtype, np.integer):
             raise ReaderError(f"{self.source}: cell vertex indices must be integers, got {self.cells.dtype}")
         n = len(self.points)
+        if len(self.cells) and 0 <= self.cells.min() and self.cells.max() < n:
+            return  # the usual file: the masks below (a byte a vertex each) are made only to name a bad index
         bad = (self.cells < 0) | (self.cells >= n)
         if bad.any():
             position = np.unravel_index(int(np.argmax(bad)), bad.shape)
@@ -243,11 +274,15 @@ def cell_layout(blocks) -> tuple[np.ndarray, Optional[np.ndarray], Optional[np.n
 
     `blocks` is a sequence of (VTK type, (M, k) int connectivity); the cells keep the
     blocks' order. All tetrahedra or all hexahedra give the (M, 4) or (M, 8) array (the
-    core's fastest layout), anything else the flat layout with types and offsets.
+    core's fastest layout; uint32 where the indices fit, which it adopts), anything else the flat layout with types and offsets.
     """
     kinds = {vtk_type for vtk_type, conn in blocks if len(conn)}
     if len(kinds) == 1 and kinds <= {VTK_TETRA, VTK_HEXAHEDRON}:
-        return np.concatenate([conn for _, conn in blocks]).astype(np.int64), None, None
+        conns = [np.asarray(conn) for _, conn in blocks if len(conn)]
+        # uint32, what the core adopts, made at once (no int64 copy beside it) where every
+        # index fits; else int64, so that VolumeData names a negative index as the file has it.
+        fits = all(0 <= conn.min() and conn.max() < 2**32 for conn in conns)
+        return np.concatenate(conns, dtype=np.uint32 if fits else np.int64, casting="unsafe"), None, None
     cells = np.concatenate([np.asarray(conn, dtype=np.int64).ravel() for _, conn in blocks])
     cell_types = np.concatenate([np.full(len(conn), vtk_type, dtype=np.uint8) for vtk_type, conn in blocks])
     sizes = np.concatenate([np.full(len(conn), VTK_CELL_SIZES[vtk_type], dtype=np.int64) for vtk_type, conn in blocks])

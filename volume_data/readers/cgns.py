@@ -58,6 +58,7 @@ from ..volume import (
     ReaderError,
     VolumeData,
     cell_layout,
+    field_values,
 )
 from .hdf5 import import_h5py
 
@@ -633,7 +634,7 @@ def _zone_fields(solution, volume: VolumeData, cell_index: np.ndarray, grid_shap
                 f"{where}: field {name!r} has {values.size} values, the zone has {count} "
                 f"{'vertices' if location == 'Vertex' else 'cells'}{unread}"
             )
-        values = values.astype(np.float64).ravel()
+        values = field_values(values.ravel())  # float32 as stored: the core adopts it
         if location == "Vertex":
             point_fields[name] = values
         else:

@@ -40,6 +40,7 @@ from ..volume import (
     ReaderError,
     VolumeData,
     cell_layout,
+    field_values,
     vector_fields,
 )
 from .hdf5 import import_h5py
@@ -202,14 +203,14 @@ def _volume_cell_type(meshio_type: str) -> int | None:
 
 
 def _scalar_fields(data: dict, kind: str, source: str, warnings: list[str]) -> dict[str, np.ndarray]:
-    """1-D float64 fields from meshio arrays: scalars as they are, vectors as their magnitudes and components."""
+    """1-D fields from meshio arrays in `field_values`' types: scalars as they are, vectors as their magnitudes and components."""
     fields = {}
     for name, values in data.items():
         values = np.asarray(values)
         if not np.issubdtype(values.dtype, np.number):
             warnings.append(f"{source}: {kind} field {name!r} is not numeric; skipped")
         elif values.ndim == 1 or (values.ndim == 2 and values.shape[1] == 1):
-            fields[name] = values.reshape(-1).astype(np.float64)
+            fields[name] = field_values(values.reshape(-1))
         elif values.ndim == 2 and values.shape[1] <= 3:
             fields.update(vector_fields(name, values))
         else:
