@@ -78,7 +78,9 @@ def refine_once(volume: VolumeData) -> VolumeData:
         offsets=None,
         point_fields={
             name: np.concatenate([values, 0.5 * (values[ends[:, 0]] + values[ends[:, 1]])])
-            for name, values in volume.point_fields.items()
+            # In float64 (a float32 field's values exactly): the midpoints' means are not rounded
+            # level by level, but once, by the core.
+            for name, values in ((name, values.astype(np.float64)) for name, values in volume.point_fields.items())
         },
         cell_fields={name: np.repeat(values, 8) for name, values in volume.cell_fields.items()},
         source=volume.source,
