@@ -6,12 +6,15 @@ main's volume_data (before) and this tree's (after), against the mesh's structur
 The file is the Delta Wing stand-in of `--side`³ points (5 (side - 1)³ tetrahedra: 10,001,880
 at side 127), written by VTK's XML writer (bench/read_culling_bench.py's: Int64 connectivity,
 Float64 points and field) under `--dir` (never the repository); `--float32-field` stores the
-field as Float32, as large-data writers do. Each path runs in a child process of its own: its
+field as Float32; `--layered` writes bench/billion_tets_bench.py's file instead, a layer at a
+time (10⁸ tetrahedra held whole for VTK's writer take more than this machine's 24 GB): zlib
+blocks, Int32 connectivity, Float32 points and field, as large-data writers store them
+(the core's reader widens them all to int64 and float64). Each path runs in a child process of its own: its
 peak is the child's VmHWM (the interpreter and numpy included; the "nothing" row is a child
 that reads nothing), "build peak" the high-water mark from the end of the read on (reset
 then: bench.measure.reset_peak_rss), while the mesh is built and the VolumeData still alive.
 
-    .venv/bin/python -m bench.input_memory_bench [--side 127] [--float32-field] [--dir /tmp]
+    .venv/bin/python -m bench.input_memory_bench [--side 127] [--float32-field | --layered] [--dir /tmp]
 """
 
 from __future__ import annotations
@@ -86,17 +89,24 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--side", type=int, default=127)
     parser.add_argument("--float32-field", action="store_true")
+    parser.add_argument("--layered", action="store_true", help="bench/billion_tets_bench.py's file instead")
     parser.add_argument("--dir", default=tempfile.gettempdir(), help="where the .vtu goes (not the repository)")
     parser.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
         return child(*args.child)
-    from bench.read_culling_bench import write_grid  # not in a child: it imports this tree's volume_data
+    # Not in a child: these import this tree's volume_data.
+    from bench import billion_tets_bench
+    from bench.read_culling_bench import write_grid
 
     with tempfile.TemporaryDirectory(dir=args.dir) as folder:
         before = main_tree(Path(folder) / "main")
-        path = write_grid(args.side, "none", folder, np.float32 if args.float32_field else np.float64)[0]
-        kind = "Float32" if args.float32_field else "Float64"
+        if args.layered:
+            path = Path(folder) / f"grid{args.side}.vtu"
+            billion_tets_bench.write_grid(path, args.side)
+        else:
+            path = write_grid(args.side, "none", folder, np.float32 if args.float32_field else np.float64)[0]
+        kind = "Float32" if args.float32_field or args.layered else "Float64"
         print(
             f"{path.name}: {5 * (args.side - 1) ** 3:,} tetrahedra, {path.stat().st_size / 2**20:.0f} MiB, field {kind}"
         )
