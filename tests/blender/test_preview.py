@@ -151,7 +151,10 @@ def test_nothing_changed_renders_and_redraws_nothing(blender, cube, tmp_path):
     # view_update sees the ramp edit, view_draw the camera move: a request each, the second
     # superseding the first.
     assert found["moved_submits"] == [True, True]
-    assert found["builds_after_view_and_ramp"] == found["builds_first"] == 1
+    # Two meshes before: F12 read the cube's file culled to its camera (absolute density and a
+    # manual range need nothing of the whole file), a mesh never shared as the whole one (the
+    # read drops the points no kept cell uses), and the preview built the whole mesh.
+    assert found["builds_after_view_and_ramp"] == found["builds_first"] == 2
     assert found["after_move_image"] == [3, True]
     assert found["closed"] is True and found["threads_left"] == 0
 
