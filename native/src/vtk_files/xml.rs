@@ -362,7 +362,6 @@ impl File<'_> {
         if let Some(expected) = count.filter(|&c| c != n) {
             return Err(context(format!("{n} values, expected {expected}")));
         }
-        check_size(n, ty.size().max(std::mem::size_of::<T>()), "the array").map_err(context)?;
         Ok(Located {
             values: Values::Binary(payload),
             ty,
@@ -374,6 +373,13 @@ impl File<'_> {
     /// The values of a DataArray as T: `count` of them when given.
     fn array<T: Target>(&self, element: &Element, count: Option<usize>) -> Result<Vec<T>, String> {
         let located = self.locate::<T>(element, count)?;
+        // Held whole: within the memory budget (a chunked read, `chunks`, holds one chunk).
+        check_size(
+            located.n,
+            located.ty.size().max(std::mem::size_of::<T>()),
+            "the array",
+        )
+        .map_err(|e| located.context(e))?;
         match &located.values {
             Values::Ascii(text) => parse_ascii(text, located.ty, count),
             Values::Binary(payload) => {
