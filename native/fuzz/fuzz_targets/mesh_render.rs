@@ -152,6 +152,7 @@ fn mesh(u: &mut Unstructured<'_>) -> Result<Option<Mesh>> {
         },
         memory_budget: 64 << 20,
         views: Vec::new(),
+        whole: None,
     };
     let all_tets = types.iter().all(|&t| t == 10) && conn.len() % 4 == 0;
     let input = if all_tets && mixed_style == 4 {
