@@ -37,12 +37,16 @@ def render(engine, depsgraph):
     )
     # A farm worker's tile (`-- --cellcast-tile K/N`): its rows of the frame, culled to them,
     # drawn where the whole render draws them in a result of the whole frame's size.
+    # Its rows are whole blocks of the file's (its codec's), so that the assembly copies them.
     offset = (0, 0)
     try:
         tile = tiles.requested_tile()
         if tile is not None:
-            view = tiles.tile_view(view, tile)
+            view = tiles.tile_view(view, tile, tiles.block_rows(scene.render.image_settings))
             offset = (0, view.height - view.region[3])
+    except tiles.EmptyTile as empty:
+        engine.report({"INFO"}, f"Cellcast: {empty}")
+        return  # Blender writes the frame's result as it is: empty
     except tiles.TileError as error:
         raise SceneError(str(error)) from None
     engine.update_stats("", "Cellcast: loading volumes")

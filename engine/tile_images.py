@@ -7,12 +7,10 @@ together, byte for byte, so the result holds the very values of its sources what
 channels' types. Standard library and numpy only: it runs in every Blender, distributions'
 builds included (Debian's has no OpenImageIO).
 
-EXR: a block (the scanlines compressed together) whose rows all come from one file is copied
-as stored; a block of rows from several is decoded (NONE, RLE, ZIPS, ZIP: Blender's lossless
-codecs but PIZ and PXR24), put together and stored again: ZIP and ZIPS compressed, RLE
-uncompressed, which OpenEXR reads as such (a chunk of the uncompressed size is not
-compressed: how OpenEXR itself stores a block that compression would not shrink). PNG:
-every row is unfiltered and written again (the Up filter).
+EXR: every block (the scanlines compressed together: 1, 16, 32 or 256 by codec) is copied as
+stored, so every codec OpenEXR writes scanline files with goes through unchanged, lossy ones
+included; its rows must all come from one file (tiles.tile_rows splits frames so). PNG: every
+row is unfiltered and written again (the Up filter).
 """
 
 import dataclasses
@@ -31,9 +29,11 @@ EXR_MAGIC = b"\x76\x2f\x31\x01"
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 # OpenEXR's version field flags, and its compression codes -> scanlines per block.
 EXR_TILED, EXR_DEEP, EXR_MULTIPART = 0x200, 0x800, 0x1000
-EXR_LINES_PER_BLOCK = {0: 1, 1: 1, 2: 1, 3: 16, 4: 32, 5: 16, 6: 32, 7: 32, 8: 32, 9: 256}
-EXR_CODECS = {0: "NONE", 1: "RLE", 2: "ZIPS", 3: "ZIP", 4: "PIZ", 5: "PXR24", 6: "B44", 7: "B44A", 8: "DWAA", 9: "DWAB"}
-EXR_CHANNEL_BYTES = {0: 4, 1: 2, 2: 4}  # UINT, HALF, FLOAT
+EXR_LINES_PER_BLOCK = {0: 1, 1: 1, 2: 1, 3: 16, 4: 32, 5: 16, 6: 32, 7: 32, 8: 32, 9: 256, 10: 256, 11: 32}
+EXR_CODECS = {
+    **{0: "NONE", 1: "RLE", 2: "ZIPS", 3: "ZIP", 4: "PIZ", 5: "PXR24", 6: "B44", 7: "B44A", 8: "DWAA", 9: "DWAB"},
+    **{10: "HTJ2K256", 11: "HTJ2K32"},
+}
 PNG_CHANNELS = {0: 1, 2: 3, 3: 1, 4: 2, 6: 4}  # by colour type
 
 
@@ -53,7 +53,8 @@ def read(path):
 
 def write_rows(output, images, row_source):
     """Writes `output` as images[0] with each row y (from the top) of every part taken from
-    images[row_source[y]]; the images share one layout (their .layout are equal)."""
+    images[row_source[y]] (`images` a list, or a dict by tile); the images share one layout
+    (their .layout are equal)."""
     data = type(images[0]).spliced(images, np.asarray(row_source))  # first: nothing written on an error
     with open(output, "wb") as f:
         f.write(data)
@@ -70,41 +71,7 @@ class ExrPart:
     ymin: int
     height: int
     lines: int  # scanlines per block
-    row_bytes: int  # one scanline of every channel, uncompressed
     chunks: list  # each block's stored data, by block from the top
-
-    def block_rows(self, block, path):
-        """The uncompressed scanlines (bytes each) of `block`; `path` names the file in errors."""
-        rows = min(self.lines, self.height - block * self.lines)
-        size = rows * self.row_bytes
-        chunk = self.chunks[block]
-        compression = self.layout[3]
-        if len(chunk) == size:  # stored uncompressed (NONE, or what compression would not shrink)
-            raw = chunk
-        elif compression in (2, 3):  # ZIPS, ZIP
-            try:
-                raw = _unpredict(zlib.decompress(chunk))
-            except zlib.error:
-                raise _truncated(path) from None
-        elif compression == 1:  # RLE
-            raw = _unpredict(_rle_decode(chunk))
-        else:
-            raise ImageFileError(
-                f"{path}: tiles compressed with {EXR_CODECS[compression]} cannot be put together here; "
-                f"write them with the ZIP, ZIPS, RLE codec or none (Output Properties > Output > Codec)"
-            )
-        if len(raw) != size:
-            raise ImageFileError(f"{path}: a block of rows from {self.ymin + block * self.lines} does not decode")
-        return [raw[i * self.row_bytes : (i + 1) * self.row_bytes] for i in range(rows)]
-
-    def stored(self, raw):
-        """A block's uncompressed scanlines as the part stores them: ZIP and ZIPS compressed
-        again, other codecs (and what compression would not shrink) uncompressed."""
-        if self.layout[3] in (2, 3):
-            packed = zlib.compress(_predict(raw), 4)  # 4: OpenEXR's own level
-            if len(packed) < len(raw):
-                return packed
-        return raw
 
 
 @dataclasses.dataclass
@@ -120,6 +87,12 @@ class ExrImage:
     @property
     def height(self):
         return self.parts[0].height
+
+    @property
+    def block(self):
+        """The rows of its blocks: where parts differ (a codec per part), the largest, which
+        each part's divides (1, 16, 32 and 256)."""
+        return max(part.lines for part in self.parts)
 
     @classmethod
     def parse(cls, path, data):
@@ -180,11 +153,12 @@ class ExrImage:
             for block in range(len(part.chunks)):
                 top = block * part.lines
                 sources = row_source[top : min(top + part.lines, part.height)]
-                if (sources == sources[0]).all():
-                    chunk = images[sources[0]].parts[number].chunks[block]
-                else:  # rows of several files: decoded, put together, stored again
-                    rows = {k: images[k].parts[number].block_rows(block, images[k].path) for k in set(sources.tolist())}
-                    chunk = part.stored(b"".join(rows[k][i] for i, k in enumerate(sources.tolist())))
+                if not (sources == sources[0]).all():
+                    raise ImageFileError(
+                        f"{first.path}: the block of rows {top} to {top + len(sources)} of part {part.layout[0]!r} "
+                        f"({EXR_CODECS[part.layout[3]]}) would take rows of several tiles"
+                    )
+                chunk = images[sources[0]].parts[number].chunks[block]
                 prefix = struct.pack("<i", number) if multipart else b""
                 blocks.append(prefix + struct.pack("<ii", part.ymin + top, len(chunk)) + chunk)
         offset = 8 + len(headers) + 8 * len(blocks)
@@ -207,8 +181,8 @@ def _exr_part(path, header, attributes):
     (compression,) = value("compression", "<B")
     if "channels" not in attributes:
         raise ImageFileError(f"{path}: the OpenEXR header has no 'channels'")
-    channels = _exr_channels(path, attributes["channels"][1])
-    width, height = xmax - xmin + 1, ymax - ymin + 1
+    channels = _exr_channels(attributes["channels"][1])
+    height = ymax - ymin + 1
     lines = EXR_LINES_PER_BLOCK.get(compression)
     if lines is None:
         raise ImageFileError(f"{path}: an OpenEXR compression unknown here (code {compression})")
@@ -219,63 +193,24 @@ def _exr_part(path, header, attributes):
         ymin=ymin,
         height=height,
         lines=lines,
-        row_bytes=width * sum(EXR_CHANNEL_BYTES[kind] for _, kind in channels),
         chunks=[None] * math.ceil(height / lines),
     )
 
 
-def _exr_channels(path, data):
-    """((name, pixel type), ...) of a `chlist` attribute; every channel one sample a pixel."""
+def _exr_channels(data):
+    """((name, pixel type, x sampling, y sampling), ...) of a `chlist` attribute."""
     channels, pos = [], 0
     while data[pos] != 0:
         name, pos = _cstring(data, pos)
         kind, _linear, x_sampling, y_sampling = struct.unpack_from("<iB3xii", data, pos)
         pos += 16
-        if kind not in EXR_CHANNEL_BYTES or (x_sampling, y_sampling) != (1, 1):
-            raise ImageFileError(f"{path}: channel {name!r} has a pixel type or sampling unknown here")
-        channels.append((name, kind))
+        channels.append((name, kind, x_sampling, y_sampling))
     return tuple(channels)
 
 
 def _cstring(data, pos):
     end = data.index(b"\0", pos)
     return data[pos:end].decode(errors="replace"), end + 1
-
-
-def _predict(data):
-    """OpenEXR's reordering before ZIP and RLE: the even bytes, then the odd ones, each stored
-    as its difference from the one before, offset by 128 (mod 256)."""
-    raw = np.frombuffer(data, np.uint8)
-    reordered = np.concatenate([raw[0::2], raw[1::2]])
-    out = reordered.copy()
-    out[1:] = reordered[1:] - reordered[:-1] + np.uint8(128)  # uint8 wraps: mod 256
-    return out.tobytes()
-
-
-def _unpredict(data):
-    """OpenEXR's ZIP and RLE reordering undone: the byte differences (offset by 128) summed,
-    then the two halves (even bytes, odd bytes) interleaved again."""
-    stored = np.frombuffer(data, np.uint8)
-    summed = np.cumsum(stored + np.uint8(128), dtype=np.uint8) + np.uint8(128)  # uint8 wraps: mod 256
-    out = np.empty_like(summed)
-    half = (len(summed) + 1) // 2
-    out[0::2], out[1::2] = summed[:half], summed[half:]
-    return out.tobytes()
-
-
-def _rle_decode(data):
-    """OpenEXR's run-length code: a signed count byte, then -count literal bytes, or one byte
-    repeated count + 1 times."""
-    out, pos = bytearray(), 0
-    while pos < len(data):
-        count = data[pos] - 256 if data[pos] > 127 else data[pos]
-        if count < 0:
-            out += data[pos + 1 : pos + 1 - count]
-            pos += 1 - count
-        else:
-            out += data[pos + 1 : pos + 2] * (count + 1)
-            pos += 2
-    return bytes(out)
 
 
 @dataclasses.dataclass
@@ -285,6 +220,7 @@ class PngImage:
     idat_at: int  # where the image data stood among them
     layout: tuple  # the chunks giving the rows' bytes their meaning: what tiles of one image share
     rows: np.ndarray  # (height, row bytes) uint8, unfiltered
+    block = 1  # rows are written one by one (filtered again)
 
     @property
     def height(self):

@@ -4,8 +4,13 @@ only its rows are drawn, and assembled into the frame's file by `assemble` (ever
 channel of a multilayer EXR, or a PNG), bit for bit the single render: a tile is the render
 with a region (its own view culling), and every pixel's ray is the same.
 
-`tile_rows` is the split both sides use. The band's pixels land where the full render puts
-them; the rest of a tile's image stays empty (zero).
+`tile_rows` is the split both sides use: its bands are whole blocks of the output's rows
+(an OpenEXR codec compresses 1, 16, 32 or 256 scanlines together, counted from the data
+window's top; a PNG's block is a row), so every block of the frame's file lies in one tile and
+the assembly copies it as stored, lossy codecs included. The band's pixels land where the
+full render puts them; the rest of a tile's image stays empty (zero). With fewer blocks than
+tiles some tiles have no rows: they render nothing (an empty image) and the assembly takes
+nothing from them, so a farm job of N tiles runs whatever the frame's size.
 """
 
 import dataclasses
@@ -16,6 +21,9 @@ import sys
 from . import tile_images
 
 TILE_OPTION = "--cellcast-tile"
+# Blender's EXR codecs (image_settings.exr_codec) -> the OpenEXR compression it writes
+# (tile_images' codes): OpenEXR's names, but HTJ2K (Blender 5.2 and later) writes HTJ2K32.
+BLENDER_EXR_CODECS = {**{name: code for code, name in tile_images.EXR_CODECS.items()}, "HTJ2K": 11}
 
 
 class TileError(Exception):
@@ -36,19 +44,40 @@ def requested_tile(argv=None):
     return int(match[1]), int(match[2])
 
 
-def tile_rows(k, n, height):
-    """(first, end) rows, from the top, of tile k of n of an image `height` rows high."""
-    return k * height // n, (k + 1) * height // n
+class EmptyTile(Exception):
+    """A tile with no rows (the frame has fewer blocks of rows than tiles): nothing to render."""
 
 
-def tile_view(view, tile):
-    """The View of tile (k, n) of `view`: the whole width, the tile's rows, as a region."""
+def tile_rows(k, n, height, block=1):
+    """(first, end) rows, from the top, of tile k of n of an image `height` rows high stored
+    in blocks of `block` rows from the top: of its B blocks, ceil(k B / n) to ceil((k + 1) B / n)
+    (ceil: tile 0 always has some); first == end where B < n leaves tile k none."""
+    blocks = -(-height // block)
+    first, end = (min(-(-(i * blocks) // n) * block, height) for i in (k, k + 1))
+    return first, end
+
+
+def block_rows(image_settings):
+    """The rows each block of the file Blender writes with `image_settings` (a scene's
+    render.image_settings) holds: its EXR codec's scanlines, 1 for other formats."""
+    if image_settings.file_format not in ("OPEN_EXR", "OPEN_EXR_MULTILAYER"):
+        return 1
+    return tile_images.EXR_LINES_PER_BLOCK[BLENDER_EXR_CODECS[image_settings.exr_codec]]
+
+
+def tile_view(view, tile, block):
+    """The View of tile (k, n) of `view` written in blocks of `block` rows: the whole width,
+    the tile's rows, as a region. Raises EmptyTile where it has no rows."""
     k, n = tile
     if view.region is not None:
         raise TileError("Tiles split the whole frame: turn the render border off to render a tile")
-    if n > view.height:
-        raise TileError(f"{n} tiles do not fit in an image {view.height} pixels high")
-    first, end = tile_rows(k, n, view.height)
+    first, end = tile_rows(k, n, view.height, block)
+    if first == end:
+        blocks = -(-view.height // block)
+        raise EmptyTile(
+            f"tile {k} of {n} has no rows: the frame's {view.height} rows are {blocks} blocks of {block} "
+            f"(its codec's), fewer than {n} tiles; it renders empty and the assembly needs none of it"
+        )
     return dataclasses.replace(view, region=(0, first, view.width, end))
 
 
@@ -70,27 +99,33 @@ def tile_output(pattern, k):
 def assemble(pattern, frame, tiles, extension):
     """Writes frame `frame` of output `pattern` (as -o takes it, e.g. /out/frame_####) from
     its `tiles` tiles (tile_output's files) with `extension` (".exr", ".png"); returns the
-    path written. Raises TileError naming a missing or mismatched tile."""
+    path written. The split is tile 0's file's: its blocks of rows (its codec's); tiles
+    without rows are not read. Raises TileError naming a missing or mismatched tile."""
     paths = [frame_path(tile_output(pattern, k), frame) + extension for k in range(tiles)]
-    for k, path in enumerate(paths):
-        if not os.path.isfile(path):
-            raise TileError(f"frame {frame}: tile {k} of {tiles} is missing: {path}")
     output = frame_path(pattern, frame) + extension
     try:
-        images = [tile_images.read(path) for path in paths]
-        for k, image in enumerate(images[1:], 1):
-            if type(image) is not type(images[0]) or image.layout != images[0].layout:
+        first = _tile_image(frame, 0, tiles, paths[0])
+        bands = [tile_rows(k, tiles, first.height, first.block) for k in range(tiles)]
+        used = [k for k, (top, end) in enumerate(bands) if top < end]
+        images = {0: first, **{k: _tile_image(frame, k, tiles, paths[k]) for k in used[1:]}}
+        for k, image in images.items():
+            if type(image) is not type(first) or image.layout != first.layout:
                 raise TileError(
                     f"frame {frame}: tile {k} ({paths[k]}) is not a tile of {paths[0]}'s image "
                     f"(other format, size, channels or compression)"
                 )
-        height = images[0].height
-        tile_images.write_rows(output, images, [k for k in range(tiles) for _ in range(*tile_rows(k, tiles, height))])
+        tile_images.write_rows(output, images, [k for k in used for _ in range(*bands[k])])
     except tile_images.ImageFileError as error:
         raise TileError(f"frame {frame}: {error}") from None
     except OSError as error:
         raise TileError(f"frame {frame}: cannot write {output} ({error.strerror})") from None
     return output
+
+
+def _tile_image(frame, k, tiles, path):
+    if not os.path.isfile(path):
+        raise TileError(f"frame {frame}: tile {k} of {tiles} is missing: {path}")
+    return tile_images.read(path)
 
 
 def main(argv=None):

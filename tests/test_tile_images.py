@@ -1,7 +1,7 @@
 """Putting a frame together from its tiles' files (engine/tile_images.py), against files the
-real libraries write: OpenEXR's (every codec it assembles, half and float channels, one part
-and several) and Pillow's PNG, read back with the same libraries; the Blender side is
-tests/blender/test_tiles.py."""
+real libraries write: OpenEXR's (every scanline codec, lossy ones included, half and float
+channels, one part and several) and Pillow's PNG, read back with the same libraries; the
+Blender side is tests/blender/test_tiles.py and test_tiles_codecs.py."""
 
 import numpy as np
 import OpenEXR
@@ -11,11 +11,16 @@ from PIL import Image
 from engine import tile_images, tiles
 
 HEIGHT, WIDTH = 37, 11  # 37 rows: ZIP's 16-row blocks straddle the bands below
-BANDS = [(0, 5), (5, 20), (20, 21), (21, 37)]
+BANDS = [(0, 5), (5, 20), (20, 21), (21, 37)]  # rows split as PNG's, and OpenEXR's 1-row codecs', may be
+CODECS = [
+    *[OpenEXR.NO_COMPRESSION, OpenEXR.RLE_COMPRESSION, OpenEXR.ZIPS_COMPRESSION, OpenEXR.ZIP_COMPRESSION],
+    *[OpenEXR.PIZ_COMPRESSION, OpenEXR.PXR24_COMPRESSION, OpenEXR.B44_COMPRESSION, OpenEXR.B44A_COMPRESSION],
+    *[OpenEXR.DWAA_COMPRESSION, OpenEXR.DWAB_COMPRESSION, OpenEXR.HTJ2K256_COMPRESSION, OpenEXR.HTJ2K32_COMPRESSION],
+]
 
 
-def row_source():
-    return np.concatenate([np.full(end - top, k) for k, (top, end) in enumerate(BANDS)])
+def row_source(bands=BANDS):
+    return np.concatenate([np.full(end - top, k) for k, (top, end) in enumerate(bands)])
 
 
 def tile_pixels(seed, dtype):
@@ -55,40 +60,47 @@ def read_parts(path):
         ]
 
 
-@pytest.mark.parametrize(
-    "compression",
-    [OpenEXR.NO_COMPRESSION, OpenEXR.RLE_COMPRESSION, OpenEXR.ZIPS_COMPRESSION, OpenEXR.ZIP_COMPRESSION],
-)
-def test_exr_parts_take_each_row_from_its_tile(tmp_path, compression):
+@pytest.mark.parametrize("compression", CODECS, ids=lambda codec: codec.name)
+def test_exr_parts_take_each_block_from_its_tile(tmp_path, compression):
     paths = [tmp_path / f"tile{k}.exr" for k in range(len(BANDS))]
     for k, path in enumerate(paths):
         write_exr(path, k, compression)
     images = [tile_images.read(path) for path in paths]
     assert all(image.layout == images[0].layout for image in images)
-    tile_images.write_rows(tmp_path / "frame.exr", images, row_source())
-    tiles = [read_parts(path) for path in paths]
+    # The split of tiles.py: whole blocks (16 rows for ZIP: 0-16, 16-32, 32-37 and an empty tile 3).
+    bands = [tiles.tile_rows(k, len(BANDS), HEIGHT, images[0].block) for k in range(len(BANDS))]
+    tile_images.write_rows(tmp_path / "frame.exr", images, row_source(bands))
+    tiles_read = [read_parts(path) for path in paths]
     assembled = read_parts(tmp_path / "frame.exr")
-    assert [part[:3] for part in assembled] == [part[:3] for part in tiles[0]], "names, codec, data window"
+    assert [part[:3] for part in assembled] == [part[:3] for part in tiles_read[0]], "names, codec, data window"
     assert [part[3][name].dtype for part in assembled for name in part[3]] == [np.float32] * 4 + [np.float16]
     for number, (_, _, _, channels) in enumerate(assembled):
         for name, pixels in channels.items():
-            for k, (top, end) in enumerate(BANDS):
-                expected = tiles[k][number][3][name][top:end]
+            for k, (top, end) in enumerate(bands):
+                # What the tile's file holds (a lossy codec's values as it decodes them), bit for bit.
+                expected = tiles_read[k][number][3][name][top:end]
                 assert np.array_equal(pixels[top:end].view(np.uint8), expected.view(np.uint8)), (name, k)
+    frame = tile_images.read(tmp_path / "frame.exr")
+    lines = frame.parts[0].lines
+    for number, part in enumerate(frame.parts):
+        owners = [row_source(bands)[block * lines] for block in range(len(part.chunks))]
+        assert part.chunks == [images[k].parts[number].chunks[b] for b, k in enumerate(owners)], "blocks as stored"
     with OpenEXR.File(str(tmp_path / "frame.exr")) as exr:
         assert exr.parts[0].header["RenderTime"] == "0 s", "the first tile's header, as stored"
 
 
-def test_exr_of_a_codec_not_decoded_here_says_which(tmp_path):
+def test_exr_block_of_rows_from_several_tiles_is_refused(tmp_path):
     paths = [tmp_path / f"tile{k}.exr" for k in range(len(BANDS))]
     for k, path in enumerate(paths):
-        # Smooth pixels: PIZ stores noise uncompressed, which is read.
-        write_exr(path, k, OpenEXR.PIZ_COMPRESSION, lambda seed, dtype: np.full((HEIGHT, WIDTH), seed, dtype))
+        write_exr(path, k, OpenEXR.PIZ_COMPRESSION)
     images = [tile_images.read(path) for path in paths]
+    # Rows 0-5 of tile 0 and 5-20 of tile 1 in PIZ's first block (rows 0-32).
     with pytest.raises(
-        tile_images.ImageFileError, match=r"tile0\.exr: tiles compressed with PIZ cannot be put together"
+        tile_images.ImageFileError,
+        match=r"tile0\.exr: the block of rows 0 to 32 of part 'Combined' \(PIZ\) would take rows of several tiles",
     ):
         tile_images.write_rows(tmp_path / "frame.exr", images, row_source())
+    assert not (tmp_path / "frame.exr").exists()
 
 
 @pytest.mark.parametrize("mode,dtype", [("RGBA", np.uint8), ("RGB", np.uint8), ("I;16", np.uint16)])
