@@ -46,7 +46,10 @@ def render(engine, depsgraph):
             offset = (0, view.height - view.region[3])
     except tiles.EmptyTile as empty:
         engine.report({"INFO"}, f"Cellcast: {empty}")
-        return  # Blender writes the frame's result as it is: empty
+        # A result of the frame's size with nothing set: Blender writes it empty (a render
+        # that never begins a result leaves the passes unallocated, and 5.2 crashes writing PIZ).
+        _write_result(engine, depsgraph.view_layer, (0, 0), view.width, view.height, {})
+        return
     except tiles.TileError as error:
         raise SceneError(str(error)) from None
     engine.update_stats("", "Cellcast: loading volumes")
