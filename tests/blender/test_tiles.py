@@ -154,13 +154,14 @@ def test_openjd_tiles_assemble_into_the_single_render(debian_blender, tmp_path):
         for name in whole:
             assert np.array_equal(assembled[name].view(np.uint32), whole[name].view(np.uint32)), (frame, name)
         assert exr_layout(tiled / f"frame_{frame:04d}.exr") == exr_layout(single / f"frame_{frame:04d}.exr")
-        # Compressed as Blender compresses it (the blocks of rows from several tiles too).
+        # Every block as Blender stored it.
         size = os.path.getsize(tiled / f"frame_{frame:04d}.exr")
         assert size <= 1.1 * os.path.getsize(single / f"frame_{frame:04d}.exr"), size
         assert whole["ViewLayer.Combined.A"].max() > 0.3, "the frame shows the volume"
-        # Each tile drew its band of rows alone (24 rows in 4: 0-6, 6-12, 12-18, 18-24).
-        for k in range(TILES):
-            top, end = 6 * k, 6 * k + 6
+        # Each tile drew its band of rows alone: 24 rows in ZIP's (Blender's default) 16-row blocks are
+        # two blocks for 4 tiles: rows 0-16 in tile 0, 16-24 in tile 2 (ceil(2 * 2 / 4) = 1 block before it),
+        # none in tiles 1 and 3, which render empty.
+        for k, (top, end) in enumerate([(0, 16), (16, 16), (16, 24), (24, 24)]):
             alpha = read_channels(tiled / f"frame_{frame:04d}_tile{k}.exr")["ViewLayer.Combined.A"]
             outside = np.ones(HEIGHT, dtype=bool)
             outside[top:end] = False
