@@ -24,7 +24,7 @@ parameterDefinitions:
   type: INT
   default: 4
   minValue: 1
-  description: Bands of rows each frame is split into
+  description: Bands of rows each frame is split into (whole blocks of the output codec's rows)
 - name: TileIndices
   type: STRING
   default: '0-3'
