@@ -1,6 +1,7 @@
 """Farm tiles with every codec Blender offers (issue 28): a 64x45 frame rendered whole and as
 3 tiles (`-- --cellcast-tile K/3`, as a farm worker's command line passes it) for each EXR
-codec of the multilayer and the single-layer format at half and full float, and as a PNG; the
+codec of the multilayer and the single-layer format at half and full float (and a multilayer
+file's passes interleaved in one part, Blender 5.2's option), and as a PNG; the
 tiles assembled by the extension's own assembly are the single render, every block of every
 part as stored (the lossy codecs' too) and every channel's pixels bit for bit.
 
@@ -74,6 +75,12 @@ def render_every_codec(cube_path, out):
                 except TypeError:
                     continue
                 runs.append(dict(run(f"{file_format}-{depth}-{codec}", ".exr"), codec=codec))
+    if hasattr(settings, "use_exr_interleave"):  # 5.2+: a multilayer file's passes in one part
+        settings.media_type, settings.file_format = "MULTI_LAYER_IMAGE", "OPEN_EXR_MULTILAYER"
+        settings.color_depth, settings.use_exr_interleave = "16", True
+        for codec in ("DWAB", "B44"):
+            settings.exr_codec = codec
+            runs.append(dict(run(f"OPEN_EXR_MULTILAYER-16-{codec}-interleaved", ".exr"), codec=codec))
     if bpy.app.version >= (5, 0, 0):
         settings.media_type = "IMAGE"
     settings.file_format, settings.color_mode, settings.color_depth = "PNG", "RGBA", "8"
@@ -111,7 +118,7 @@ def test_every_exr_codec_assembles_into_the_single_render(codec_runs):
     codecs = {run["codec"] for run in runs}
     # Blender's codecs (4.2: no HTJ2K), each at half and full float but B44 and B44A (half only), in both formats.
     assert {"NONE", "RLE", "ZIPS", "ZIP", "PIZ", "PXR24", "B44", "B44A", "DWAA", "DWAB"} <= codecs
-    assert len(runs) == len(FORMATS) * (2 * len(codecs) - 2)
+    assert len([run for run in runs if "interleaved" not in run["name"]]) == len(FORMATS) * (2 * len(codecs) - 2)
     for run in runs:
         single, assembled = tile_images.read(run["single"]), tile_images.read(run["assembled"])
         # The codec chosen (5.x writes data passes, Depth, Cells, Failed, with ZIP where it is lossy), whose
