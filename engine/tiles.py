@@ -59,7 +59,9 @@ def tile_rows(k, n, height, block=1):
 
 def block_rows(image_settings):
     """The rows each block of the file Blender writes with `image_settings` (a scene's
-    render.image_settings) holds: its EXR codec's scanlines, 1 for other formats."""
+    render.image_settings) holds: its EXR codec's scanlines, 1 for other formats. (Under a
+    lossy codec Blender 5.x writes the data passes with ZIP, whose 16 rows divide its 32 or
+    256: the chosen codec's blocks are the file's largest, which the assembly reads.)"""
     if image_settings.file_format not in ("OPEN_EXR", "OPEN_EXR_MULTILAYER"):
         return 1
     return tile_images.EXR_LINES_PER_BLOCK[BLENDER_EXR_CODECS[image_settings.exr_codec]]
