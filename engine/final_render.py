@@ -37,12 +37,19 @@ def render(engine, depsgraph):
     )
     # A farm worker's tile (`-- --cellcast-tile K/N`): its rows of the frame, culled to them,
     # drawn where the whole render draws them in a result of the whole frame's size.
+    # Its rows are whole blocks of the file's (its codec's), so that the assembly copies them.
     offset = (0, 0)
     try:
         tile = tiles.requested_tile()
         if tile is not None:
-            view = tiles.tile_view(view, tile)
+            view = tiles.tile_view(view, tile, tiles.block_rows(scene.render.image_settings))
             offset = (0, view.height - view.region[3])
+    except tiles.EmptyTile as empty:
+        engine.report({"INFO"}, f"Cellcast: {empty}")
+        # A result of the frame's size with nothing set: Blender writes it empty (a render
+        # that never begins a result leaves the passes unallocated, and 5.2 crashes writing PIZ).
+        _write_result(engine, depsgraph.view_layer, (0, 0), view.width, view.height, {})
+        return
     except tiles.TileError as error:
         raise SceneError(str(error)) from None
     engine.update_stats("", "Cellcast: loading volumes")
