@@ -64,7 +64,13 @@ def block_rows(image_settings):
     256: the chosen codec's blocks are the file's largest, which the assembly reads.)"""
     if image_settings.file_format not in ("OPEN_EXR", "OPEN_EXR_MULTILAYER"):
         return 1
-    return tile_images.EXR_LINES_PER_BLOCK[BLENDER_EXR_CODECS[image_settings.exr_codec]]
+    codec = BLENDER_EXR_CODECS.get(image_settings.exr_codec)
+    if codec is None:
+        raise TileError(
+            f"Tiles cannot align to the EXR codec {image_settings.exr_codec!r} (its blocks' rows are not known): "
+            f"choose one of {', '.join(sorted(BLENDER_EXR_CODECS))} in Output Properties > Output"
+        )
+    return tile_images.EXR_LINES_PER_BLOCK[codec]
 
 
 def tile_view(view, tile, block):
