@@ -41,16 +41,121 @@ pub struct PreintegrationTable {
     /// that multiplying by `1 / base` is exact.
     base: f64,
     inverse_base: f64,
-    /// One node per pair of scalar samples (front major): everything a lookup reads at one
-    /// corner lies together.
-    nodes: Vec<Node>,
+    /// One node per pair of scalar samples (front major), a fixed number of them so that
+    /// the index math of `lookup` proves its own bounds (`position` keeps both samples below
+    /// `SAMPLES - 1`, `length_position` the node below `LENGTHS - 1`): no bounds checks.
+    nodes: Box<[Node; SAMPLES * SAMPLES]>,
 }
 
-/// The table at one pair of scalar samples.
-#[derive(Clone, Copy)]
-struct Node {
+/// The table at one pair of scalar samples: an entry per length node, each of 16 bytes
+/// and aligned to them, so that the two entries a lookup reads at a corner (at the length
+/// nodes below and above its length) are 32 bytes together, in one cache line three times
+/// in four, and load as whole vectors.
+type Node = [Entry; LENGTHS];
+
+/// The colour per unit opacity at one length node, and the pair's mean extinction (the
+/// same at every node: it is read beside the colour, not from a line of its own).
+#[derive(Clone, Copy, Default)]
+#[repr(C, align(16))]
+struct Entry {
+    color_per_opacity: [f32; 3],
     mean_extinction: f32,
-    color_per_opacity: [[f32; 3]; LENGTHS],
+}
+
+/// The sums of a lookup over its four corners: the colours per opacity weighed at both
+/// length nodes, the extinction (the same at both) at the nearer one only, by the corner's
+/// weight, and at the other by 0 (x + 0 = x: the plain weighted sum to the bit). On x86-64
+/// the four channels go as two vectors of two (SSE2, always there), as the compiler does
+/// not pair them so on its own; elsewhere one channel at a time, the same operations in
+/// the same order.
+struct CornerSums {
+    #[cfg(target_arch = "x86_64")]
+    lanes: [std::arch::x86_64::__m128d; 2],
+    #[cfg(not(target_arch = "x86_64"))]
+    lanes: [f64; 4],
+}
+
+// SAFETY (every `unsafe` below): the SSE2 intrinsics, unsafe only for want of a
+// `target_feature` on the caller, run on any x86-64 processor (SSE2 is the architecture's
+// baseline) and touch no memory.
+#[cfg(target_arch = "x86_64")]
+impl CornerSums {
+    #[inline]
+    fn new() -> CornerSums {
+        use std::arch::x86_64::*;
+        let zero = unsafe { _mm_setzero_pd() };
+        CornerSums { lanes: [zero; 2] }
+    }
+
+    /// A corner of weight `w`, its entries at the length nodes below (`near`) and above
+    /// (`far`) its length, `f` of the way to the one above.
+    #[inline]
+    fn add(&mut self, near: &Entry, far: &Entry, w: f64, f: f64) {
+        use std::arch::x86_64::*;
+        let (by_near, by_far) = (w * (1.0 - f), w * f);
+        let widen = |e: &Entry| {
+            let [r, g, b] = e.color_per_opacity;
+            unsafe {
+                let all = _mm_set_ps(e.mean_extinction, b, g, r);
+                [_mm_cvtps_pd(all), _mm_cvtps_pd(_mm_movehl_ps(all, all))]
+            }
+        };
+        let (near, far) = (widen(near), widen(far));
+        unsafe {
+            let by_near = [_mm_set1_pd(by_near), _mm_set_pd(w, by_near)];
+            let by_far = [_mm_set1_pd(by_far), _mm_set_pd(0.0, by_far)];
+            for h in 0..2 {
+                let both = _mm_add_pd(
+                    _mm_mul_pd(by_near[h], near[h]),
+                    _mm_mul_pd(by_far[h], far[h]),
+                );
+                self.lanes[h] = _mm_add_pd(self.lanes[h], both);
+            }
+        }
+    }
+
+    /// The colour per opacity's three channels and the extinction.
+    #[inline]
+    fn get(&self) -> [f64; 4] {
+        use std::arch::x86_64::*;
+        let [low, high] = self.lanes;
+        unsafe {
+            [
+                _mm_cvtsd_f64(low),
+                _mm_cvtsd_f64(_mm_unpackhi_pd(low, low)),
+                _mm_cvtsd_f64(high),
+                _mm_cvtsd_f64(_mm_unpackhi_pd(high, high)),
+            ]
+        }
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+impl CornerSums {
+    #[inline]
+    fn new() -> CornerSums {
+        CornerSums { lanes: [0.0; 4] }
+    }
+
+    #[inline]
+    fn add(&mut self, near: &Entry, far: &Entry, w: f64, f: f64) {
+        let (by_near, by_far) = (w * (1.0 - f), w * f);
+        let widen = |e: &Entry| {
+            let [r, g, b] = e.color_per_opacity;
+            [r, g, b, e.mean_extinction].map(f64::from)
+        };
+        let (near, far) = (widen(near), widen(far));
+        let by_near = [by_near, by_near, by_near, w];
+        let by_far = [by_far, by_far, by_far, 0.0];
+        for k in 0..4 {
+            self.lanes[k] += by_near[k] * near[k] + by_far[k] * far[k];
+        }
+    }
+
+    #[inline]
+    fn get(&self) -> [f64; 4] {
+        self.lanes
+    }
 }
 
 /// Scalar samples per axis, and length nodes (two per octave around the cell size).
@@ -119,16 +224,20 @@ impl PreintegrationTable {
                 }
             }
         }
-        let nodes = pairs
+        let nodes: Vec<Node> = pairs
             .par_iter()
             .enumerate()
-            .map(|(i, pair)| Node {
-                mean_extinction: mean_extinctions[i] as f32,
-                color_per_opacity: std::array::from_fn(|j| {
-                    integral.color_per_opacity(pair, segments[i][j])
-                }),
+            .map(|(i, pair)| {
+                std::array::from_fn(|j| Entry {
+                    color_per_opacity: integral.color_per_opacity(pair, segments[i][j]),
+                    mean_extinction: mean_extinctions[i] as f32,
+                })
             })
             .collect();
+        let nodes = nodes
+            .into_boxed_slice()
+            .try_into()
+            .unwrap_or_else(|_| unreachable!("a node per pair of samples"));
         let per_sample = (SAMPLES - 1) as f64 / (mapped.1 - mapped.0);
         PreintegrationTable {
             mapped,
@@ -145,7 +254,7 @@ impl PreintegrationTable {
     }
 
     pub fn bytes(&self) -> usize {
-        self.nodes.len() * std::mem::size_of::<Node>()
+        std::mem::size_of_val(&*self.nodes)
     }
 
     /// Where scalar `s` falls between the table's samples: the lower sample's index and
@@ -154,7 +263,9 @@ impl PreintegrationTable {
     fn position(&self, s: f64) -> (usize, f64) {
         let u = ((self.scale.map(s) - self.mapped.0) * self.per_sample)
             .clamp(0.0, (SAMPLES - 1) as f64);
-        let i = (u as usize).min(SAMPLES - 2);
+        // u is in [0, SAMPLES - 1] (or NaN, which is 0 as any integer): its conversion to
+        // i32 needs no saturation, as one to usize does (two conversions and a fix-up).
+        let i = (u as i32 as usize).min(SAMPLES - 2);
         (i, u - i as f64)
     }
 
@@ -173,28 +284,23 @@ impl PreintegrationTable {
             return None;
         }
         let (j, f) = length_position(length * self.inverse_base);
-        let at = |a: usize, b: usize| &self.nodes[(i0 + a) * SAMPLES + i1 + b];
-        let corners = [at(0, 0), at(0, 1), at(1, 0), at(1, 1)];
         let weights = [
             (1.0 - f0) * (1.0 - f1),
             (1.0 - f0) * f1,
             f0 * (1.0 - f1),
             f0 * f1,
         ];
-        let tau: f64 = corners
-            .iter()
-            .zip(weights)
-            .map(|(n, w)| w * n.mean_extinction as f64)
-            .sum();
-        let opacity = opacity(tau * length);
-        let mut color = [0.0; 3];
-        for (n, w) in corners.iter().zip(weights) {
-            let (near, far) = (w * (1.0 - f), w * f);
-            for (k, c) in color.iter_mut().enumerate() {
-                *c += near * n.color_per_opacity[j][k] as f64
-                    + far * n.color_per_opacity[j + 1][k] as f64;
-            }
+        // Both samples below SAMPLES - 1 and the length node below LENGTHS - 1 (`position`,
+        // `length_position`): every index is in bounds, and the compiler sees it. The sums
+        // before the opacity, so that nothing is kept across its call of libm.
+        let mut sums = CornerSums::new();
+        for (corner, w) in [(0, 0), (0, 1), (1, 0), (1, 1)].into_iter().zip(weights) {
+            let node = &self.nodes[(i0 + corner.0) * SAMPLES + i1 + corner.1];
+            sums.add(&node[j], &node[j + 1], w, f);
         }
+        let [r, g, b, tau] = sums.get();
+        let color = [r, g, b];
+        let opacity = opacity(tau * length);
         Some((color.map(|c| opacity * c), opacity))
     }
 }
@@ -275,6 +381,65 @@ impl PreintegrationCache {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The lookup's sums, two channels to a vector, are the plain ones to the bit: the
+    /// bilinear extinction of the corners and each colour channel weighed at both length
+    /// nodes, corner after corner, as written out here, on a table of a bending transfer
+    /// function at scalars across and beyond its range and lengths across and beyond its nodes.
+    #[test]
+    fn lookup_is_the_plain_weighted_sum() {
+        let table: Vec<[f64; 4]> = (0..7)
+            .map(|i| {
+                [
+                    (i % 3) as f64 / 2.0,
+                    0.3,
+                    (i % 2) as f64,
+                    0.2 + (i % 4) as f64,
+                ]
+            })
+            .collect();
+        let tf = crate::transfer::TransferFunction::new(&table, (1.0, 3.0), 2.0).unwrap();
+        let table = crate::integration::preintegrated(&tf, 0.05);
+        let plain = |s0: f64, s1: f64, length: f64| {
+            let ((i0, f0), (i1, f1)) = (table.position(s0), table.position(s1));
+            let (j, f) = length_position(length * table.inverse_base);
+            let (mut tau, mut color) = (0.0, [0.0; 3]);
+            for (a, b, w) in [
+                (0, 0, (1.0 - f0) * (1.0 - f1)),
+                (0, 1, (1.0 - f0) * f1),
+                (1, 0, f0 * (1.0 - f1)),
+                (1, 1, f0 * f1),
+            ] {
+                let node = &table.nodes[(i0 + a) * SAMPLES + i1 + b];
+                tau += w * node[j].mean_extinction as f64;
+                for (k, c) in color.iter_mut().enumerate() {
+                    *c += w * (1.0 - f) * node[j].color_per_opacity[k] as f64
+                        + w * f * node[j + 1].color_per_opacity[k] as f64;
+                }
+            }
+            let opacity = opacity(tau * length);
+            (color.map(|c| opacity * c), opacity)
+        };
+        let mut checked = 0;
+        for s0 in (0..41).map(|i| 0.8 + i as f64 * 0.06) {
+            for s1 in (0..37).map(|i| 0.7 + i as f64 * 0.071) {
+                for length in [1e-4, 3e-3, 0.011, 0.05, 0.3, 2.9, 40.0] {
+                    let Some((color, opacity)) = table.lookup(s0, s1, length) else {
+                        continue;
+                    };
+                    let (want_color, want_opacity) = plain(s0, s1, length);
+                    assert_eq!(
+                        opacity.to_bits(),
+                        want_opacity.to_bits(),
+                        "{s0} {s1} {length}"
+                    );
+                    assert_eq!(color.map(f64::to_bits), want_color.map(f64::to_bits));
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 10_000, "{checked}");
+    }
 
     /// `length_position` is 2 log2(q) clamped to the nodes, split at its integer part: to
     /// 1e-10 from below the shortest node to beyond the longest, across every half octave.
