@@ -75,16 +75,13 @@ def render(engine, depsgraph):
 
 
 def cull_view(engine, depsgraph, camera_object, view, tile, sampling):
-    """The view the render's meshes are culled to (None: whole meshes). Every frame's own,
-    but where an animation's camera or a volume moves: one whole mesh then serves every
-    frame, where culling to each frame's view would read and build it again each frame. A
-    tile always culls: it is a farm worker's band. (The viewport never culls: each orbit or
-    zoom would rebuild its meshes.) The core culls to the frustum of the pixel-centre rays,
-    one pixel wider: anti-aliasing's samples reach Filter Size pixels past their pixel and a
-    lens (depth of field) starts rays off the pinhole, so such renders build whole meshes
-    (`sampling`: render_options.sampling_options')."""
-    if sampling["samples"] > 1 or "lens" in sampling:
-        return None
+    """The (view, sampling) the render's meshes are culled to (None: whole meshes): the
+    cells no ray of the view's samples reaches are left out (`sampling`:
+    render_options.sampling_options', the samples' spread over Filter Size and the lens
+    included). Every frame's own, but where an animation's camera or a volume moves: one
+    whole mesh then serves every frame, where culling to each frame's view would read and
+    build it again each frame. A tile always culls: it is a farm worker's band. (The
+    viewport never culls: each orbit or zoom would rebuild its meshes.)"""
     if (
         tile is None
         and engine.is_animation
@@ -94,7 +91,7 @@ def cull_view(engine, depsgraph, camera_object, view, tile, sampling):
         )
     ):
         return None
-    return view
+    return view, sampling
 
 
 def _report(engine, snapshot, stats):

@@ -247,9 +247,9 @@ def snapshot_scene(depsgraph, shaded_surfaces=False, cull_view=None):
     surfaces with their Shading when `shaded_surfaces` (the viewport draws them).
 
     Meshes come from the mesh cache: only a changed file, field or frame builds one, and
-    only the meshes of this render stay in it. With `cull_view` (a final render's View) a
-    mesh built here leaves out the cells that view reaches at none of the object's
-    instances (volume_meshes.cached_mesh). Raises SceneError for what the user must fix (a
+    only the meshes of this render stay in it. With `cull_view` (a final render's View and
+    its sampling) a mesh built here leaves out the cells that view's rays reach at none of
+    the object's instances (volume_meshes.cached_mesh). Raises SceneError for what the user must fix (a
     missing file, an unknown field, a zero scale...).
     """
     scene = depsgraph.scene
@@ -263,7 +263,7 @@ def snapshot_scene(depsgraph, shaded_surfaces=False, cull_view=None):
     try:
         found = []
         for obj, matrix_world in visible:
-            culling = None if cull_view is None else Culling.of(cull_view, placements[obj.original.name_full])
+            culling = None if cull_view is None else Culling.of(*cull_view, placements[obj.original.name_full])
             entry = cached_mesh(obj, scene.frame_current, culling)
             object_to_world = np.array(matrix_world, dtype=np.float64)
             if np.linalg.det(object_to_world[:3, :3]) == 0.0:

@@ -197,16 +197,20 @@ def viewport_view(region_3d, width, height):
 class Culling:
     """What a final render builds a volume's mesh for: the cells no ray of the view reaches
     at any of the mesh's placements (its instances) are left out (the core's view culling,
-    Mesh(views=...)). `key` is equal exactly when the views are."""
+    Mesh(views=...)), the rays of every sample and lens point the render's `sampling` casts
+    (render_options.sampling_options) included. `key` is equal exactly when the views are."""
 
-    views: list  # [(cellcast_core.Camera, (4, 4) object to world)]
+    views: list  # [(cellcast_core.Camera, (4, 4) object to world, sampling)]
     key: tuple
 
     @classmethod
-    def of(cls, view, placements):
+    def of(cls, view, sampling, placements):
         camera = view.core_camera()
         placements = [np.asarray(m, dtype=np.float64) for m in placements]
-        return cls([(camera, m) for m in placements], (view.key, tuple(tuple(m.ravel()) for m in placements)))
+        return cls(
+            [(camera, m, sampling) for m in placements],
+            (view.key, repr(sorted(sampling.items())), tuple(tuple(m.ravel()) for m in placements)),
+        )
 
 
 def is_animated(obj):

@@ -79,10 +79,10 @@ def smooth_mesh(kind="five", cell_field=False):
     return arrays, {"point_scalars": meshgen.smooth_field(points)}
 
 
-def colour_tf(field):
+def colour_tf(field, density=1.5):
     values = next(iter(field.values()))
     table = np.array([[1.0, 0.2, 0.1, 0.3], [0.1, 0.9, 0.3, 1.5], [0.2, 0.3, 1.0, 0.6]])
-    return cc.TransferFunction(table, (float(values.min()), float(values.max())), density=1.5)
+    return cc.TransferFunction(table, (float(values.min()), float(values.max())), density=density)
 
 
 def random_view(rng, centre, size):
@@ -167,6 +167,59 @@ def test_a_placed_volume_culls_in_its_own_space():
     assert b.rgba[..., 3].max() > 0.1, "the view sees the volume"
 
 
+# (sampling, whether a cull to the pixel centres would lose a cell its rays cross: Filter
+# Size 1.5's 16 samples lie within the pixel of margin that cull keeps, 32 of size 4 and a
+# lens reach past it).
+SAMPLINGS = [
+    ({"samples": 16}, False),
+    ({"samples": 32, "adaptive": False, "filter_size": 4.0}, True),
+    ({"samples": 16, "lens": {"radius": 0.4, "focus_distance": 5.0}}, True),
+    (
+        {"samples": 12, "adaptive": False, "lens": {"radius": 0.6, "focus_distance": 2.5, "blades": 5, "ratio": 0.5}},
+        True,
+    ),
+]
+
+
+@pytest.mark.parametrize("sampling,tight_differs", SAMPLINGS, ids=["adaptive", "wide-filter", "lens", "polygon-lens"])
+def test_sampled_and_lens_renders_cull_to_every_ray_they_cast(sampling, tight_differs):
+    """A view of several samples per pixel (their rays up to Filter Size pixels off the
+    centre) or through a thin lens (rays from every point of the aperture, aimed through
+    the plane of focus), given as (camera, mesh_to_world, sampling): the mesh culled to it
+    renders that sampling as the whole mesh does, under EME and ZSweep, close-ups and a
+    border region; culled to the pixel centres only, the same close-up renders otherwise
+    (so the test can see a cull too tight: the medium is thin, so rays cross the block)."""
+    arrays, field = smooth_mesh()
+    whole = cc.Mesh(*arrays, **field)
+    tf = colour_tf(field, density=0.05)
+    placed = np.eye(4)
+    views = [
+        # Pixels about a third of a cell wide: a filter's reach crosses cell boundaries.
+        cc.Camera(look_at((2.2, -0.5, 4.5), (2.7, 2.0, 2.5)), "perspective", 8, 6, (-0.3, 0.3, -0.225, 0.225)),
+        cc.Camera(
+            look_at((3.0, 3.0, 9.0), (3.0, 3.0, 0.0)),
+            "perspective",
+            24,
+            24,
+            (-0.1, 0.1, -0.1, 0.1),
+            region=(4, 6, 13, 15),
+        ),
+    ]
+    differs = False
+    for i, cam in enumerate(views):
+        culled = cc.Mesh(*arrays, **field, views=[(cam, placed, sampling)])
+        centre = cc.Mesh(*arrays, **field, views=[cam])
+        assert centre.info()["cells"] <= culled.info()["cells"] < whole.info()["cells"], f"view {i}"
+        for method in ["eme", "zsweep"]:
+            a, b, c = (
+                cc.render_scene([(m, tf, placed)], cam, method=method, **sampling) for m in (whole, culled, centre)
+            )
+            assert same_images(a, b), f"view {i}, {method}: culled render differs"
+            assert np.array_equal(a.samples, b.samples)
+            differs |= not same_images(a, c)
+    assert differs == tight_differs, "a cull to the pixel centres alone rendered the same: the test tests nothing"
+
+
 def test_statistics_say_how_many_cells_were_kept():
     """info() and the render's per-volume statistics give the cells kept and given; a view
     that sees none of the mesh keeps none and renders it as the whole mesh does: empty."""
@@ -192,12 +245,21 @@ def test_statistics_say_how_many_cells_were_kept():
 def test_bad_views_and_culled_errors_name_what_was_given():
     arrays, field = smooth_mesh()
     with pytest.raises(
-        TypeError, match=r"views\[0\] must be a cellcast_core.Camera or a \(Camera, mesh_to_world\) pair, got int"
+        TypeError,
+        match=r"views\[0\] must be a cellcast_core.Camera, a \(Camera, mesh_to_world\) pair or a \(Camera, mesh_to_world, sampling\) triple, got int",
     ):
         cc.Mesh(*arrays, **field, views=[5])
     cam = cc.Camera(np.eye(4), "perspective", 8, 8, (-1, 1, -1, 1))
     with pytest.raises(ValueError, match=r"views\[0\]\[1\] \(mesh_to_world\) must be a 4x4 matrix"):
         cc.Mesh(*arrays, **field, views=[(cam, np.eye(3))])
+    with pytest.raises(
+        ValueError, match=r'views\[0\]\[2\] \(sampling\) has an unknown key "sample" \(samples, filter_size'
+    ):
+        cc.Mesh(*arrays, **field, views=[(cam, np.eye(4), {"sample": 4})])
+    with pytest.raises(ValueError, match=r"views\[0\]\[2\] \(sampling\): samples must be from 1 to 4096, got 0"):
+        cc.Mesh(*arrays, **field, views=[(cam, np.eye(4), {"samples": 0})])
+    with pytest.raises(ValueError, match=r"lens needs \"focus_distance\""):
+        cc.Mesh(*arrays, **field, views=[(cam, np.eye(4), {"samples": 4, "lens": {"radius": 1.0}})])
     # A flat cell the view keeps is named by its index as given, not as renumbered.
     points, cells = arrays[0].copy(), np.asarray(arrays[1]).copy()
     last = len(cells) - 1

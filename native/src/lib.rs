@@ -85,4 +85,5 @@ pub use stop_depth::StopDepth;
 pub use storage::Adopted;
 pub use surface_depth::surface_depth;
 pub use transfer::TransferFunction;
+pub use view_culling::{Reach, View};
 pub use vtk_files::{read_vtk, read_vtk_bytes, read_vtk_culled, Cells, Field, VtkData};

@@ -7,7 +7,6 @@
 //! arrays where these already have the core's layout (`Adopted`, issue #14); anything
 //! else is converted into arrays of the core's own.
 
-use crate::camera::Camera;
 use crate::cell_types::{CellTriangles, CellType, ALL_CELL_TYPES};
 use crate::cells::Cells;
 use crate::error::{InputError, Result};
@@ -16,7 +15,7 @@ use crate::geometry::{cross, dot, norm, orient3d, sub, Vec3};
 use crate::mesh_input::{CellInput, PointInput};
 use crate::storage::{Adopted, Storage};
 use crate::use_set::UseSet;
-use crate::view_culling::{self, kept_values, Kept};
+use crate::view_culling::{self, kept_values, Kept, View};
 use rayon::prelude::*;
 use std::sync::OnceLock;
 use std::time::Instant;
@@ -39,9 +38,9 @@ pub struct MeshOptions {
     /// Bytes the mesh's structures may take; a larger mesh is refused before anything is
     /// allocated, with what it would need.
     pub memory_budget: u64,
-    /// The views (cameras in the mesh's space) the mesh is built for: the cells no ray of
+    /// The views (cameras in the mesh's space, and their sampling) the mesh is built for: the cells no ray of
     /// theirs can reach are dropped (`view_culling`). Empty: every cell is built.
-    pub views: Vec<Camera>,
+    pub views: Vec<View>,
     /// The grid a culled read (vtk_files with views) kept these cells of: its cell count and
     /// bounding box are the mesh's scale, as a mesh built whole for the views keeps them.
     pub whole: Option<Whole>,

@@ -6,8 +6,9 @@
 use crate::{
     render_sampled, surface_depth as surface_depth_core, watch, Camera, CellInput, CellType,
     FlatCells, InputError, Integration, Interpolation, Lens, Mesh, MeshOptions, Method,
-    MethodCache, Plane, PointInput, Progress, Projection, RenderOptions, RenderStats, Sampled,
-    Sampling, ScalarInput, ScalarScale, SceneVolume, StopDepth, Surfaces, TransferFunction, Whole,
+    MethodCache, Plane, PointInput, Progress, Projection, Reach, RenderOptions, RenderStats,
+    Sampled, Sampling, ScalarInput, ScalarScale, SceneVolume, StopDepth, Surfaces,
+    TransferFunction, View, Whole,
 };
 use numpy::prelude::*;
 use numpy::{PyArray1, PyReadonlyArrayDyn};
@@ -806,39 +807,91 @@ fn volume_entry<'py>(i: usize, item: &Bound<'py, PyAny>) -> PyResult<VolumeEntry
     Ok((mesh, tf, mesh_to_world, clip, shade_cut_face))
 }
 
-/// The cameras in the mesh's space of `Mesh(views=...)`: each entry a Camera (already in
-/// the mesh's space) or a (Camera, mesh_to_world) pair, as the mesh will be rendered.
-fn mesh_views(views: &Bound<'_, PyAny>) -> PyResult<Vec<Camera>> {
-    let mut cameras = Vec::new();
+/// The views in the mesh's space of `Mesh(views=...)`: each entry a Camera (already in
+/// the mesh's space), a (Camera, mesh_to_world) pair, as the mesh will be rendered, or a
+/// (Camera, mesh_to_world, sampling) triple for a render of several samples per pixel or
+/// with a lens: `sampling` a dict of render_scene's keywords samples, filter_size,
+/// adaptive and lens.
+fn mesh_views(views: &Bound<'_, PyAny>) -> PyResult<Vec<View>> {
+    let mut out = Vec::new();
     for (i, item) in views.try_iter()?.enumerate() {
         let item = item?;
         let name = format!("views[{i}]");
         if let Ok(camera) = item.extract::<PyRef<'_, PyCamera>>() {
-            cameras.push(camera.camera);
+            out.push(View::centre(camera.camera));
             continue;
         }
-        let is_pair = (item.is_instance_of::<pyo3::types::PyTuple>()
+        let len = (item.is_instance_of::<pyo3::types::PyTuple>()
             || item.is_instance_of::<PyList>())
-            && item.len()? == 2;
-        let camera = is_pair
-            .then(|| item.get_item(0).ok())
-            .flatten()
+        .then(|| item.len().ok())
+        .flatten()
+        .filter(|n| (2..=3).contains(n));
+        let camera = len
+            .and_then(|_| item.get_item(0).ok())
             .and_then(|c| c.extract::<PyRef<'_, PyCamera>>().ok())
             .ok_or_else(|| {
                 PyTypeError::new_err(format!(
-                    "{name} must be a cellcast_core.Camera or a (Camera, mesh_to_world) pair, got {}",
+                    "{name} must be a cellcast_core.Camera, a (Camera, mesh_to_world) pair or a (Camera, mesh_to_world, sampling) triple, got {}",
                     describe(&item)
                 ))
             })?;
         let m = matrix4(&item.get_item(1)?, &format!("{name}[1] (mesh_to_world)"))?;
-        cameras.push(
-            camera
-                .camera
-                .in_mesh_space(m)
-                .map_err(|e| PyValueError::new_err(format!("{name}: {}", e.0)))?,
-        );
+        let reach = match len {
+            Some(3) => view_sampling(&item.get_item(2)?, &format!("{name}[2] (sampling)"))?.reach(),
+            _ => Reach::CENTRE,
+        };
+        let camera = camera
+            .camera
+            .in_mesh_space(m)
+            .map_err(|e| PyValueError::new_err(format!("{name}: {}", e.0)))?;
+        out.push(View { camera, reach });
     }
-    Ok(cameras)
+    Ok(out)
+}
+
+/// A view's sampling from its dict of render_scene's keywords (samples, filter_size,
+/// adaptive, lens; each as render_scene defaults it), checked as render_scene checks it.
+fn view_sampling(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Sampling> {
+    let d = obj.cast::<PyDict>().map_err(|_| {
+        PyTypeError::new_err(format!(
+            "{name} must be a dict of render_scene's samples, filter_size, adaptive and lens, got {}",
+            describe(obj)
+        ))
+    })?;
+    let mut sampling = Sampling::CENTRE;
+    for (key, value) in d.iter() {
+        let key: String = key.extract()?;
+        let wrong = |what: &str| {
+            PyValueError::new_err(format!(
+                "{name}[{key:?}] must be {what}, got {}",
+                describe(&value)
+            ))
+        };
+        match key.as_str() {
+            "samples" => sampling.samples = value.extract().map_err(|_| wrong("a whole number"))?,
+            "filter_size" => {
+                sampling.filter_size = value.extract().map_err(|_| wrong("a number"))?
+            }
+            "adaptive" => {
+                sampling.adaptive = value.extract().map_err(|_| wrong("True or False"))?
+            }
+            "lens" if value.is_none() => sampling.lens = None,
+            "lens" => {
+                sampling.lens = Some(lens_of(
+                    value.cast::<PyDict>().map_err(|_| wrong("a dict"))?,
+                )?)
+            }
+            _ => {
+                return Err(PyValueError::new_err(format!(
+                    "{name} has an unknown key {key:?} (samples, filter_size, adaptive, lens)"
+                )))
+            }
+        }
+    }
+    sampling
+        .check()
+        .map_err(|e| PyValueError::new_err(format!("{name}: {}", e.0)))?;
+    Ok(sampling)
 }
 
 /// Reads a legacy (.vtk) or XML (.vtu, .vts, .vtr, .vti, .pvtu, .pvts, .pvtr, .pvti) VTK

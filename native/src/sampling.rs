@@ -32,6 +32,7 @@ use crate::progress::Progress;
 use crate::render::{render_scene, RenderOptions, SceneVolume};
 use crate::stop_depth::StopDepth;
 use crate::surface_depth::surface_depth;
+use crate::view_culling::Reach;
 use std::f64::consts::PI;
 use std::sync::atomic::Ordering;
 
@@ -83,7 +84,7 @@ impl Sampling {
         lens: None,
     };
 
-    fn check(&self) -> Result<()> {
+    pub(crate) fn check(&self) -> Result<()> {
         if !(1..=MAX_SAMPLES).contains(&self.samples) {
             return Err(InputError::new(format!(
                 "samples must be from 1 to {MAX_SAMPLES}, got {}",
@@ -116,6 +117,22 @@ impl Sampling {
     /// A lens that blurs (radius > 0), if any.
     fn blurring_lens(&self) -> Option<Lens> {
         self.lens.filter(|l| l.radius > 0.0)
+    }
+
+    /// How far this sampling's rays stray from the pixel centres' (view culling's reach):
+    /// a sample's offset is at most the filter's size (`pixel_filter::offset`); a lens
+    /// point lies within radius / ratio in x and radius in y (`aperture_point`). One
+    /// sample is the pixel-centre ray through the lens's centre (`sample_point`).
+    pub fn reach(&self) -> Reach {
+        if self.samples == 1 {
+            return Reach::CENTRE;
+        }
+        Reach {
+            pixels: self.filter_size,
+            lens: self
+                .blurring_lens()
+                .map(|l| ((l.radius / l.ratio, l.radius), l.focus_distance)),
+        }
     }
 }
 

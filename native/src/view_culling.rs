@@ -2,13 +2,21 @@
 //! built for can reach are dropped, so a close-up of a large mesh builds the structures of
 //! the cells in view only.
 //!
-//! A view is a camera (in the mesh's space) with its region: its rays pass through the
-//! centres of the region's pixels, from the camera point (perspective) or the camera plane
-//! (orthographic) on. A cell is dropped when, for every view, all its vertices lie strictly
-//! outside one plane of the view's frustum, widened by `PIXEL_MARGIN` pixels beyond the
-//! region: the cell (convex hull of its vertices) then lies outside every view, and no ray
-//! of theirs meets it or a face it shares with a kept cell (the new external faces a cull
-//! makes are faces of dropped cells). Conservative: a kept cell may still be unseen.
+//! A view is a camera (in the mesh's space) with its region and how far its render's
+//! samples reach (`Reach`, from its `Sampling`): the pixel-centre rays pass through the centres of the region's
+//! pixels, from the camera point (perspective) or the camera plane (orthographic) on;
+//! anti-aliasing's samples move a ray up to Filter Size pixels (`pixel_filter::offset`),
+//! and a thin lens starts it at a lens point p (|p.x| <= radius / ratio, |p.y| <= radius)
+//! aimed at the pixel's point in the plane of focus, depth f (`Camera::sample_view`). At
+//! depth d such a ray's x is p.x (1 - d/f) + x d for a frame point x, so within
+//! radius / ratio (1 + d/f) of the pinhole's: each side plane of the frustum is moved out
+//! by that, a plane no longer through the camera point, and the points behind the lens
+//! plane are outside as no ray goes there. A cell is dropped when, for every view, all
+//! its vertices lie strictly outside one plane of the view's frustum, widened by
+//! `PIXEL_MARGIN` pixels (and the samples' reach) beyond the region: the cell (convex hull
+//! of its vertices) then lies outside every view, and no ray of theirs meets it or a face
+//! it shares with a kept cell (the new external faces a cull makes are faces of dropped
+//! cells). Conservative: a kept cell may still be unseen.
 //!
 //! The clip range culls nothing but what lies behind an orthographic camera's plane: a
 //! march starts at the first external face in front of the camera, before the clip start,
@@ -31,8 +39,44 @@ use crate::storage::Storage;
 use rayon::prelude::*;
 
 /// Pixels the frustum reaches beyond its region on every side: pixel-centre rays lie half a
-/// pixel inside the region's edge; the rest is room for samples spread over a pixel.
+/// pixel inside the region's edge; the rest is room for rounding.
 const PIXEL_MARGIN: f64 = 1.0;
+
+/// A view a mesh is built for: a camera in the mesh's space and how far its render's
+/// rays reach beyond the pixel centres' (see the module's comment).
+#[derive(Clone, Copy, Debug)]
+pub struct View {
+    pub camera: Camera,
+    pub reach: Reach,
+}
+
+/// How far a render's rays stray from its pixel-centre rays (`Sampling::reach`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Reach {
+    /// Pixels a sample's ray is moved at most (the pixel filter's size).
+    pub pixels: f64,
+    /// A lens's most distance from the camera point in camera-space x and y, and its
+    /// focus depth; None for a pinhole.
+    pub lens: Option<((f64, f64), f64)>,
+}
+
+impl Reach {
+    /// The pixel-centre rays only.
+    pub const CENTRE: Reach = Reach {
+        pixels: 0.0,
+        lens: None,
+    };
+}
+
+impl View {
+    /// The view of one ray through each pixel centre.
+    pub fn centre(camera: Camera) -> View {
+        View {
+            camera,
+            reach: Reach::CENTRE,
+        }
+    }
+}
 
 /// Relative slack of a plane test (the rounding of a point mapped into camera space is a
 /// few ulps of its distance from the camera).
@@ -44,18 +88,26 @@ struct Frustum {
     camera: Camera,
     x: (f64, f64),
     y: (f64, f64),
+    /// The lens's reach (x, y) at depth 0 and its focus depth: (0, 0) and inf for a pinhole.
+    lens: (f64, f64),
+    focus: f64,
 }
 
 impl Frustum {
-    fn of(camera: &Camera) -> Frustum {
+    fn of(view: &View) -> Frustum {
+        let camera = view.camera;
         let [l, r, b, t] = camera.frame;
         let [x0, y0, x1, y1] = camera.region.map(f64::from);
         let px = (r - l) / f64::from(camera.width);
         let py = (t - b) / f64::from(camera.height);
+        let margin = PIXEL_MARGIN + view.reach.pixels;
+        let (lens, focus) = view.reach.lens.unwrap_or(((0.0, 0.0), f64::INFINITY));
         Frustum {
-            camera: *camera,
-            x: (l + (x0 - PIXEL_MARGIN) * px, l + (x1 + PIXEL_MARGIN) * px),
-            y: (t - (y1 + PIXEL_MARGIN) * py, t - (y0 - PIXEL_MARGIN) * py),
+            camera,
+            x: (l + (x0 - margin) * px, l + (x1 + margin) * px),
+            y: (t - (y1 + margin) * py, t - (y0 - margin) * py),
+            lens,
+            focus,
         }
     }
 
@@ -65,15 +117,19 @@ impl Frustum {
         let depth = -q[2];
         let slack = ROUNDING * l1(q);
         // Perspective: the planes through the camera point, x = x0 depth...; together
-        // they also hold every point behind it outside.
+        // they also hold every point behind it outside (a pinhole's). A lens moves
+        // them out by its reach at that depth.
+        let lensed = self.lens != (0.0, 0.0);
         let (scale, behind) = match self.camera.projection {
-            Projection::Perspective => (depth, false),
+            Projection::Perspective => (depth, lensed && depth < -slack),
             Projection::Orthographic => (1.0, depth < -slack),
         };
-        u8::from(q[0] < self.x.0 * scale - slack)
-            | u8::from(q[0] > self.x.1 * scale + slack) << 1
-            | u8::from(q[1] < self.y.0 * scale - slack) << 2
-            | u8::from(q[1] > self.y.1 * scale + slack) << 3
+        let spread = 1.0 + depth.max(0.0) / self.focus;
+        let (rx, ry) = (self.lens.0 * spread + slack, self.lens.1 * spread + slack);
+        u8::from(q[0] < self.x.0 * scale - rx)
+            | u8::from(q[0] > self.x.1 * scale + rx) << 1
+            | u8::from(q[1] < self.y.0 * scale - ry) << 2
+            | u8::from(q[1] > self.y.1 * scale + ry) << 3
             | u8::from(behind) << 4
     }
 }
@@ -127,12 +183,12 @@ impl InputCells<'_, '_> {
 pub struct Outcodes(Vec<Vec<u8>>);
 
 impl Outcodes {
-    pub fn of(points: &[Vec3], views: &[Camera]) -> Outcodes {
+    pub fn of(points: &[Vec3], views: &[View]) -> Outcodes {
         Outcodes(
             views
                 .iter()
-                .map(|camera| {
-                    let frustum = Frustum::of(camera);
+                .map(|view| {
+                    let frustum = Frustum::of(view);
                     points.par_iter().map(|&p| frustum.outcode(p)).collect()
                 })
                 .collect(),
@@ -152,7 +208,7 @@ impl Outcodes {
 }
 
 /// Whether each cell may be met by a ray of one of `views` (cameras in the mesh's space).
-fn visible_cells(points: &[Vec3], cells: &InputCells<'_, '_>, views: &[Camera]) -> Vec<bool> {
+fn visible_cells(points: &[Vec3], cells: &InputCells<'_, '_>, views: &[View]) -> Vec<bool> {
     let codes = Outcodes::of(points, views);
     (0..cells.len())
         .into_par_iter()
@@ -181,7 +237,7 @@ pub fn kept_values<T: Copy + Send + Sync + 'static>(ids: &[u32], values: &[T]) -
 pub fn cull(
     points: &[Vec3],
     input: &CellInput<'_>,
-    views: &[Camera],
+    views: &[View],
 ) -> Option<(Storage<Vec3>, Cells, Kept)> {
     if views.is_empty() {
         return None;

@@ -697,8 +697,8 @@ def test_renders_reuse_the_transfer_function(blender, cube):
 
 def culled_close_up(cube_path, out_dir):
     """(In Blender) F12 of a close-up of a quarter of the cube, its status line caught by a
-    render_stats handler, and whether its mesh was read culled; then the same after *Load*
-    built the whole mesh."""
+    render_stats handler, and whether its mesh was read culled, at one sample a pixel and
+    at 16; then the same after *Load* built the whole mesh."""
     import bpy
     from scene_helpers import (
         add_camera,
@@ -725,14 +725,23 @@ def culled_close_up(cube_path, out_dir):
     culled_lines, lines[:] = list(lines), []
     # A culled build's cache key is (whole mesh's key, views' key, read culled).
     read_culled = [key[2] for key in addon_module("export.mesh_cache").mesh_cache._entries if len(key) == 3]
+    scene.cellcast.samples = 16
+    scene.render.filter_size = 8.0
+    sampled = write_multilayer_exr(scene, os.path.join(out_dir, "sampled"))
+    sampled_lines, lines[:] = list(lines), []
     bpy.context.view_layer.objects.active = obj
     bpy.ops.cellcast.load_volume()
+    whole_sampled = write_multilayer_exr(scene, os.path.join(out_dir, "whole_sampled"))
+    scene.cellcast.samples, scene.render.filter_size = 1, 1.5
     whole = write_multilayer_exr(scene, os.path.join(out_dir, "whole"))
     bpy.app.handlers.render_stats.remove(handler)
     return {
         "culled": culled,
         "whole": whole,
+        "sampled": sampled,
+        "whole_sampled": whole_sampled,
         "culled_lines": culled_lines,
+        "sampled_lines": sampled_lines,
         "read_culled": read_culled,
         "whole_lines": lines,
         "builds": mesh_builds(),
@@ -747,10 +756,14 @@ def test_a_close_up_builds_the_cells_in_view_and_renders_the_same(blender, tmp_p
     assert any("200 of 512 cells in view" in line for line in done["culled_lines"]), done["culled_lines"]
     # Absolute density and a manual range: nothing needs the whole file, so it was read culled.
     assert done["read_culled"] == [True]
+    # 16 samples a pixel reach Filter Size (8 pixels) further: [-9/32, 1], the columns over
+    # [-0.5, 1], 6 x 6 of 8 cells = 288 of 512.
+    assert any("288 of 512 cells in view" in line for line in done["sampled_lines"]), done["sampled_lines"]
     assert any("| 512 cells |" in line for line in done["whole_lines"]), done["whole_lines"]
-    assert done["builds"] == 2
-    culled, whole = read_channels(done["culled"]), read_channels(done["whole"])
-    assert set(culled) == set(whole)
-    for name in whole:
-        assert np.array_equal(culled[name].view(np.uint32), whole[name].view(np.uint32)), name
-    assert whole["ViewLayer.Combined.A"].max() > 0.5
+    assert done["builds"] == 3
+    for culled_name, whole_name in [("culled", "whole"), ("sampled", "whole_sampled")]:
+        culled, whole = read_channels(done[culled_name]), read_channels(done[whole_name])
+        assert set(culled) == set(whole)
+        for name in whole:
+            assert np.array_equal(culled[name].view(np.uint32), whole[name].view(np.uint32)), (culled_name, name)
+        assert whole["ViewLayer.Combined.A"].max() > 0.5

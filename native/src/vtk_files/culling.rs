@@ -7,9 +7,8 @@
 //! the same bit for bit, with the file's cell count and bounding box (`Whole`) for the
 //! mesh's tolerances.
 
-use crate::camera::Camera;
 use crate::mesh::{bounding_box, Whole};
-use crate::view_culling::Outcodes;
+use crate::view_culling::{Outcodes, View};
 
 use super::{Cells, Field, VtkData};
 
@@ -43,7 +42,7 @@ pub struct Culled {
 
 impl CellCull {
     /// For the cells of a grid of `points` (x, y, z each) of which there are `n_cells`.
-    pub fn new(points: &[f64], n_cells: usize, views: &[Camera]) -> CellCull {
+    pub fn new(points: &[f64], n_cells: usize, views: &[View]) -> CellCull {
         let (points, _) = points.as_chunks::<3>();
         CellCull {
             codes: Outcodes::of(points, views),
@@ -139,7 +138,7 @@ pub fn extend_kept<T: Copy>(out: &mut Vec<T>, chunk: &[T], components: usize, ke
 
 /// A dataset read whole (a legacy file) culled to `views` as a chunked read culls: the
 /// same cells, points and fields. Without views, or for a structured grid, as read.
-pub fn cull_read(data: VtkData, views: &[Camera]) -> Result<VtkData, String> {
+pub fn cull_read(data: VtkData, views: &[View]) -> Result<VtkData, String> {
     if views.is_empty() {
         return Ok(data);
     }

@@ -27,9 +27,9 @@ pub mod python;
 
 use std::path::Path;
 
-use crate::camera::Camera;
 use crate::error::{InputError, Result};
 use crate::mesh::{MeshOptions, Whole};
+use crate::view_culling::View;
 use mapped::FileBytes;
 
 /// A numeric array per point or per cell: `components` values per item, item after item.
@@ -92,7 +92,7 @@ pub fn read_vtk(path: &Path) -> Result<VtkData> {
 /// build's rule (`Mesh`'s views), with what the file held in `VtkData::whole`: the mesh
 /// built of it for the same views is the one built of the whole file. No views: the
 /// whole file.
-pub fn read_vtk_culled(path: &Path, views: &[Camera]) -> Result<VtkData> {
+pub fn read_vtk_culled(path: &Path, views: &[View]) -> Result<VtkData> {
     let file = FileBytes::open(path, !views.is_empty())
         .map_err(|e| InputError::new(format!("{}: cannot read it ({e})", path.display())))?;
     read(file.bytes(), path, views, &|| file.release())
@@ -105,12 +105,7 @@ pub fn read_vtk_bytes(bytes: &[u8], path: &Path) -> Result<VtkData> {
 }
 
 /// A file's `bytes` read for `views`; `release` lets go of the pages read so far.
-fn read(
-    bytes: &[u8],
-    path: &Path,
-    views: &[Camera],
-    release: &(dyn Fn() + Sync),
-) -> Result<VtkData> {
+fn read(bytes: &[u8], path: &Path, views: &[View], release: &(dyn Fn() + Sync)) -> Result<VtkData> {
     let start = bytes.trim_ascii_start();
     let read = if start.starts_with(b"# vtk") {
         legacy::read(bytes).and_then(|data| culling::cull_read(data, views))

@@ -9,7 +9,7 @@ use std::path::Path;
 use quick_xml::events::{BytesStart, Event};
 use quick_xml::Reader;
 
-use crate::camera::Camera;
+use crate::view_culling::View;
 
 use super::binary::{base64_payload, raw_payload, Encoding, HeaderType, Payload};
 use super::compression::Compressor;
@@ -521,7 +521,7 @@ impl File<'_> {
     }
 
     /// A piece of an UnstructuredGrid: whole, or culled to `views` (culling.rs).
-    fn unstructured_piece(&self, piece: &Element, views: &[Camera]) -> Result<VtkData, String> {
+    fn unstructured_piece(&self, piece: &Element, views: &[View]) -> Result<VtkData, String> {
         let n_points: usize = piece.number("NumberOfPoints")?;
         let n_cells: usize = piece.number("NumberOfCells")?;
         let points = if n_points == 0 {
@@ -572,7 +572,7 @@ impl File<'_> {
         piece: &Element,
         mut points: Vec<f64>,
         n_cells: usize,
-        views: &[Camera],
+        views: &[View],
     ) -> Result<VtkData, String> {
         let mut cull = CellCull::new(&points, n_cells, views);
         if n_cells > 0 {
@@ -752,7 +752,7 @@ fn open<'a>(
 pub fn read(
     bytes: &[u8],
     path: &Path,
-    views: &[Camera],
+    views: &[View],
     release: &(dyn Fn() + Sync),
 ) -> Result<VtkData, String> {
     let (file, root) = open(bytes, release)?;
@@ -810,7 +810,7 @@ fn read_parallel(
     grid: &Element,
     serial: &str,
     path: &Path,
-    views: &[Camera],
+    views: &[View],
 ) -> Result<VtkData, String> {
     let folder = path.parent().unwrap_or(Path::new("."));
     let sources: Vec<&str> = grid
