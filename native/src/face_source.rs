@@ -7,26 +7,27 @@
 use crate::cell_types::CellTriangle;
 use crate::mesh::Mesh;
 use crate::ray::Ray;
-use crate::ray_triangle::{EdgeValue, Hit};
+use crate::ray_triangle::{EdgeValues, Hit};
 
 pub trait FaceSource: Sync {
     /// The ray against `tri`, a triangle of `cell` whose sorted vertices are `sorted`.
     fn hit(&self, ray: &Ray, cell: u32, tri: &CellTriangle, sorted: [u32; 3]) -> Option<Hit>;
 
     /// `hit`, given the ray's values for the triangle's edges (`bc`, `ac`, `ab` of
-    /// `sorted`) that other tests of the march computed (`EdgeValue::UNKNOWN` for the
-    /// others), and keeping in `values` those it computes. The same answer as `hit`. A
-    /// source whose faces each round their own edges (Bunyk et al.) answers `hit` and
-    /// shares nothing.
-    fn hit_sharing(
+    /// `sorted`: those of `values` at `slots`) that other tests of the march computed
+    /// (unknown for the others), and keeping in `values` those it computes. The same
+    /// answer as `hit`. A source whose faces each round their own edges (Bunyk et al.)
+    /// answers `hit` and shares nothing.
+    fn hit_sharing<const N: usize>(
         &self,
         ray: &Ray,
         cell: u32,
         tri: &CellTriangle,
         sorted: [u32; 3],
-        values: &mut [EdgeValue; 3],
+        values: &mut EdgeValues<N>,
+        slots: [usize; 3],
     ) -> Option<Hit> {
-        let _ = values;
+        let _ = (values, slots);
         self.hit(ray, cell, tri, sorted)
     }
 

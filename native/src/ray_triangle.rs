@@ -100,75 +100,113 @@ pub struct Hit {
     pub positive: bool,
 }
 
-/// The value of one edge for one ray, as the triangle test decides with it: unknown, then
-/// the floating-point value, then, once a test needs its sign for sure, the value
-/// `exact_sign` makes of it. It depends on the edge and the ray alone (the edge's end
-/// points in increasing index order), so the triangles of a tetrahedron, and the cell the
-/// ray goes on into across one of them, may share it (`intersect_sharing`) and decide
-/// exactly as if each had computed it.
+/// The values of a few edges for one ray, as the triangle test decides with them: each
+/// unknown, then the floating-point value, then, once a test needs its sign for sure, the
+/// value `exact_sign` makes of it. A value depends on the edge and the ray alone (the
+/// edge's end points in increasing index order), so the triangles of a tetrahedron, and
+/// the cell the ray goes on into across one of them, may share it (`intersect_sharing`)
+/// and decide exactly as if each had computed it. `N` is 3 for a triangle's edges (`bc`,
+/// `ac`, `ab` of its sorted vertices), 6 for a tetrahedron's; a test reads and writes the
+/// three of its triangle in place, through their `slots`.
+///
+/// The states are a byte each, packed after the values, not a byte padded to eight beside
+/// each value: the values of a triangle are carried from cell to cell (32 bytes where
+/// three padded 16-byte values were 48), and a tetrahedron's six are tested in place, not
+/// copied out per face. (Two bits each in one word moved fewer bytes but cost more: a
+/// variable shift and mask per read and write, callgrind.)
 #[derive(Clone, Copy, Debug)]
-pub struct EdgeValue {
-    w: f64,
-    state: EdgeState,
+pub struct EdgeValues<const N: usize> {
+    w: [f64; N],
+    states: [u8; N],
 }
 
-/// One field, not a state and an "exact" flag: a value is copied several times a cell
-/// step (into a triangle's test, back into the tetrahedron's six, on to the next cell),
-/// and one byte less to move is a few instructions less each time.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum EdgeState {
-    Unknown,
-    Rounded,
-    /// `w` went through `exact_sign`, which left it rounded (its sign was sure).
-    Resolved,
-    /// `w` went through `exact_sign`, which made it exact.
-    Exact,
-}
+/// The slots of a triangle's own three edges in its `EdgeValues<3>`.
+pub const OWN_EDGES: [usize; 3] = [0, 1, 2];
 
-impl EdgeValue {
-    pub const UNKNOWN: EdgeValue = EdgeValue {
-        w: 0.0,
-        state: EdgeState::Unknown,
+/// An edge's state (`EdgeValues::states`), in the order a value goes through them.
+const UNKNOWN: u8 = 0;
+const ROUNDED: u8 = 1;
+/// `w` went through `exact_sign`, which left it rounded (its sign was sure).
+const RESOLVED: u8 = 2;
+/// `w` went through `exact_sign`, which made it exact.
+const EXACT: u8 = 3;
+
+impl<const N: usize> EdgeValues<N> {
+    pub const UNKNOWN: EdgeValues<N> = EdgeValues {
+        w: [0.0; N],
+        states: [UNKNOWN; N],
     };
 
-    #[inline]
-    fn of(e: &EdgeParams, ray: &Ray) -> EdgeValue {
-        EdgeValue {
-            w: e[0] + e[1] * ray.param[0] + e[2] * ray.param[1] + e[3] * ray.param[2],
-            state: EdgeState::Rounded,
+    #[inline(always)]
+    fn state(&self, i: usize) -> u8 {
+        self.states[i]
+    }
+
+    #[inline(always)]
+    fn set(&mut self, i: usize, w: f64, state: u8) {
+        self.w[i] = w;
+        self.states[i] = state;
+    }
+
+    #[inline(always)]
+    fn is_known(&self, i: usize) -> bool {
+        self.state(i) != UNKNOWN
+    }
+
+    /// Whether every value is known.
+    #[cfg(test)]
+    pub fn all_known(&self) -> bool {
+        (0..N).all(|i| self.is_known(i))
+    }
+
+    /// The values of the edges at `slots`, as a triangle's three.
+    #[inline(always)]
+    pub fn triangle(&self, slots: [usize; 3]) -> EdgeValues<3> {
+        let mut out = EdgeValues::UNKNOWN;
+        for (k, &i) in slots.iter().enumerate() {
+            out.set(k, self.w[i], self.state(i));
+        }
+        out
+    }
+
+    /// A triangle's three values put at `slots`.
+    #[inline(always)]
+    pub fn put(&mut self, slots: [usize; 3], values: &EdgeValues<3>) {
+        for (k, &i) in slots.iter().enumerate() {
+            self.set(i, values.w[k], values.state(k));
         }
     }
 
-    pub fn is_known(&self) -> bool {
-        self.state != EdgeState::Unknown
+    #[inline(always)]
+    fn compute(&mut self, i: usize, e: &EdgeParams, ray: &Ray) {
+        let w = e[0] + e[1] * ray.param[0] + e[2] * ray.param[1] + e[3] * ray.param[2];
+        self.set(i, w, ROUNDED);
     }
 
+    /// The value at slot `i` with a sure sign, and whether it is exact (computed once).
+    #[inline]
+    fn resolve(&mut self, i: usize, ray: &Ray, p: Vec3, q: Vec3) -> (f64, bool) {
+        if self.state(i) <= ROUNDED {
+            let (w, exact) = exact_sign(self.w[i], ray, p, q);
+            self.set(i, w, if exact { EXACT } else { RESOLVED });
+        }
+        (self.w[i], self.state(i) == EXACT)
+    }
+}
+
+impl EdgeValues<3> {
     /// Whether these values of a triangle's edges (`bc`, `ac`, `ab`), all resolved, put
     /// the ray through the inside of the triangle: weights of one sign, none zero.
-    pub fn through_inside(values: &[EdgeValue; 3]) -> bool {
-        let [a, b, c] = values.map(|v| {
-            if matches!(v.state, EdgeState::Resolved | EdgeState::Exact) {
-                v.w
+    pub fn through_inside(&self) -> bool {
+        let resolved = |i: usize| {
+            if self.state(i) >= RESOLVED {
+                self.w[i]
             } else {
                 0.0
             }
-        });
+        };
+        let (a, b, c) = (resolved(0), resolved(1), resolved(2));
         (a > 0.0 && -b > 0.0 && c > 0.0) || (a < 0.0 && -b < 0.0 && c < 0.0)
-    }
-
-    /// The value with a sure sign, and whether it is exact (computed once).
-    #[inline]
-    fn resolve(&mut self, ray: &Ray, p: Vec3, q: Vec3) -> (f64, bool) {
-        if matches!(self.state, EdgeState::Unknown | EdgeState::Rounded) {
-            let exact;
-            (self.w, exact) = exact_sign(self.w, ray, p, q);
-            self.state = if exact {
-                EdgeState::Exact
-            } else {
-                EdgeState::Resolved
-            };
-        }
-        (self.w, self.state == EdgeState::Exact)
     }
 }
 
@@ -325,7 +363,7 @@ fn rounding_above(ray: &Ray) -> f64 {
 /// crossing by many cell widths, while the plane's normal comes from exact differences of
 /// nearby coordinates. Clamped to the vertices' parameters, which the crossing of a hit
 /// lies between, so that a ray nearly in the plane still gets a point of the triangle.
-#[inline]
+#[inline(always)]
 fn hit_parameter(ray: &Ray, [a, b, c]: [Vec3; 3], w: [f64; 3]) -> f64 {
     let ts = [a, b, c].map(|v| dot(sub(v, ray.origin), ray.dir) / ray.dir_len2);
     let (lo, hi) = (ts[0].min(ts[1]).min(ts[2]), ts[0].max(ts[1]).max(ts[2]));
@@ -348,37 +386,47 @@ pub fn intersect(
     points: &[Vec3],
     tri: [u32; 3],
 ) -> Option<Hit> {
-    let mut values = params.edges.map(|e| EdgeValue::of(&e, ray));
-    decide(ray, points, tri, &mut values)
+    let mut values = EdgeValues::<3>::UNKNOWN;
+    for (i, e) in params.edges.iter().enumerate() {
+        values.compute(i, e, ray);
+    }
+    decide(ray, points, tri, &mut values, OWN_EDGES)
 }
 
-/// `intersect` on the triangle's edge values `values` (`bc`, `ac`, `ab`) where they are
-/// known, those unknown computed from `params(i)`, the parameters of edge `i`; `values`
-/// keeps what the test computed, for the triangles sharing these edges. The same
-/// decisions, bit for bit, as `intersect` on the triangle's parameters.
+/// `intersect` on the triangle's edge values (`bc`, `ac`, `ab`: those of `values` at
+/// `slots`) where they are known, those unknown computed from `params(i)`, the parameters
+/// of edge `i`; `values` keeps what the test computed, for the triangles sharing these
+/// edges. The same decisions, bit for bit, as `intersect` on the triangle's parameters.
 #[inline]
-pub fn intersect_sharing(
+pub fn intersect_sharing<const N: usize>(
     ray: &Ray,
     points: &[Vec3],
     tri: [u32; 3],
-    values: &mut [EdgeValue; 3],
+    values: &mut EdgeValues<N>,
+    slots: [usize; 3],
     mut params: impl FnMut(usize) -> EdgeParams,
 ) -> Option<Hit> {
-    for (i, v) in values.iter_mut().enumerate() {
-        if !v.is_known() {
-            *v = EdgeValue::of(&params(i), ray);
+    for (i, &slot) in slots.iter().enumerate() {
+        if !values.is_known(slot) {
+            values.compute(slot, &params(i), ray);
         }
     }
-    decide(ray, points, tri, values)
+    decide(ray, points, tri, values, slots)
 }
 
-/// `intersect` on the triangle's edge values (`bc`, `ac`, `ab`), resolving in place those
-/// whose sign it needs for sure.
+/// `intersect` on the triangle's edge values (`bc`, `ac`, `ab`: those of `values` at
+/// `slots`), resolving in place those whose sign it needs for sure.
 #[inline]
-fn decide(ray: &Ray, points: &[Vec3], tri: [u32; 3], values: &mut [EdgeValue; 3]) -> Option<Hit> {
+fn decide<const N: usize>(
+    ray: &Ray,
+    points: &[Vec3],
+    tri: [u32; 3],
+    values: &mut EdgeValues<N>,
+    [sa, sb, sc]: [usize; 3],
+) -> Option<Hit> {
     // Weight of a vertex = value of the opposite edge, oriented a -> b -> c.
     let p = |v: u32| points[v as usize];
-    let (ra, rb, rc) = (values[0].w, values[1].w, values[2].w);
+    let (ra, rb, rc) = (values.w[sa], values.w[sb], values.w[sc]);
     // Two values too large for rounding to flip their signs, and of opposite signs (the
     // second edge's taken negated): the ray misses, whatever the exact signs of the
     // others, so they are not computed. This is the common case of a triangle edge-on to
@@ -394,9 +442,9 @@ fn decide(ray: &Ray, points: &[Vec3], tri: [u32; 3], values: &mut [EdgeValue; 3]
         return None;
     }
     let (a, b, c) = (p(tri[0]), p(tri[1]), p(tri[2]));
-    let (wa, exact_a) = values[0].resolve(ray, b, c);
-    let (wb, exact_b) = values[1].resolve(ray, a, c);
-    let (wc, exact_c) = values[2].resolve(ray, a, b);
+    let (wa, exact_a) = values.resolve(sa, ray, b, c);
+    let (wb, exact_b) = values.resolve(sb, ray, a, c);
+    let (wc, exact_c) = values.resolve(sc, ray, a, b);
     let wb = -wb;
     let nonneg = wa >= 0.0 && wb >= 0.0 && wc >= 0.0;
     let nonpos = wa <= 0.0 && wb <= 0.0 && wc <= 0.0;

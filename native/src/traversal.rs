@@ -26,7 +26,7 @@ use crate::mixing::{mix, Medium, VolumeSegments};
 use crate::output::{region_tiles, render_tiles, TileOutput, VolumeCounts};
 use crate::point_location::StartLocator;
 use crate::ray::Ray;
-use crate::ray_triangle::{EdgeValue, Hit, EDGE_ENDS};
+use crate::ray_triangle::{EdgeValues, Hit, OWN_EDGES};
 use crate::scene::Scene;
 
 /// What the march keeps for one volume of the render: its boundary projected and binned,
@@ -201,9 +201,25 @@ struct CellHit {
     hit: Hit,
     tri: CellTriangle,
     sorted: [u32; 3],
-    /// The ray's values for the triangle's edges (`bc`, `ac`, `ab` of `sorted`), for the
-    /// cell across it.
-    edges: [EdgeValue; 3],
+}
+
+/// Where the ray leaves a cell: the last hit of its chord, and the ray's values of the
+/// exit triangle's edges (`bc`, `ac`, `ab` of `hit.sorted`) for the cell across it. The
+/// march keeps one in its `At` and the step writes it there in place: a value of some
+/// 100 bytes, moved out of the step and into the march's state, was most of a step's
+/// data movement (callgrind).
+#[derive(Clone, Copy)]
+struct Exit {
+    hit: CellHit,
+    edges: EdgeValues<3>,
+}
+
+/// The triangle the ray came into a cell through (sorted) and the ray's values of its
+/// edges.
+#[derive(Clone, Copy)]
+struct Entered {
+    sorted: [u32; 3],
+    edges: EdgeValues<3>,
 }
 
 /// Index of the edge between two local vertices of a tetrahedron among its six (the
@@ -322,50 +338,53 @@ impl<S: FaceSource> Tracer<'_, S> {
     }
 
     /// The first and last hits of the ray on the cell's triangles (its chord), skipping the
-    /// triangle with sorted vertices `skip` (the one the ray came in through).
-    fn chord(&self, ray: &Ray, cell: u32, skip: Option<[u32; 3]>) -> Option<(CellHit, CellHit)> {
+    /// triangle with sorted vertices `skip` (the one the ray came in through); the last
+    /// with its edge values.
+    fn chord(&self, ray: &Ray, cell: u32, skip: Option<[u32; 3]>) -> Option<(CellHit, Exit)> {
         let mut first: Option<CellHit> = None;
-        let mut last: Option<CellHit> = None;
+        let mut last: Option<Exit> = None;
         for tri in self.triangles(cell).as_slice() {
             let (sorted, _) = sorted_triangle(tri.verts);
             if Some(sorted) == skip {
                 continue;
             }
-            let mut edges = [EdgeValue::UNKNOWN; 3];
-            if let Some(hit) = self.faces.hit_sharing(ray, cell, tri, sorted, &mut edges) {
+            let mut edges = EdgeValues::UNKNOWN;
+            if let Some(hit) = self
+                .faces
+                .hit_sharing(ray, cell, tri, sorted, &mut edges, OWN_EDGES)
+            {
                 let h = CellHit {
                     hit,
                     tri: *tri,
                     sorted,
-                    edges,
                 };
                 if first.is_none_or(|f| hit.t < f.hit.t) {
                     first = Some(h);
                 }
-                if last.is_none_or(|l| hit.t > l.hit.t) {
-                    last = Some(h);
+                if last.is_none_or(|l| hit.t > l.hit.hit.t) {
+                    last = Some(Exit { hit: h, edges });
                 }
             }
         }
         Some((first?, last?))
     }
 
-    /// Where the ray leaves `cell`, entered through the triangle with sorted vertices and
-    /// edge values `entered` (None for a cell the ray starts in or was carried into by the
-    /// Use_Set scan): the last hit of its chord.
-    fn exit(
-        &self,
-        ray: &Ray,
-        cell: u32,
-        entered: Option<([u32; 3], [EdgeValue; 3])>,
-    ) -> Option<CellHit> {
-        if let Some((entry, carried)) = entered {
-            if let Some((g, entry_local)) = self.tetra_entry(cell, entry) {
-                return self.tetra_exit(ray, cell, g, entry, entry_local, carried);
+    /// Where the ray leaves `cell`, entered through `entered` (None for a cell the ray
+    /// starts in or was carried into by the Use_Set scan): the last hit of its chord,
+    /// written to `out`; false where it has none.
+    fn exit(&self, ray: &Ray, cell: u32, entered: Option<&Entered>, out: &mut Exit) -> bool {
+        if let Some(e) = entered {
+            if let Some((g, entry_local)) = self.tetra_entry(cell, e.sorted) {
+                return self.tetra_exit(ray, cell, g, e, entry_local, out);
             }
         }
-        self.chord(ray, cell, entered.map(|(entry, _)| entry))
-            .map(|(_, last)| last)
+        match self.chord(ray, cell, entered.map(|e| e.sorted)) {
+            Some((_, last)) => {
+                *out = last;
+                true
+            }
+            None => false,
+        }
     }
 
     /// `chord(ray, cell, Some(entry))`'s last hit for a tetrahedron, the step through a
@@ -384,21 +403,28 @@ impl<S: FaceSource> Tracer<'_, S> {
     /// opposite directions (outward), so with the entry's three edges of one sign the
     /// other faces can only be crossed the other way, and with the exit's three edges of
     /// that sign too, a third face gets both signs. The search stops there.
+    ///
+    /// The six values are tested in place (`EdgeValues<6>`), each face reading its three
+    /// through their slots; the exit's three are copied out once, at the end (a hit
+    /// resolved all three, and no later test changes a resolved value).
     fn tetra_exit(
         &self,
         ray: &Ray,
         cell: u32,
         g: [u32; 4],
-        entry: [u32; 3],
+        entered: &Entered,
         entry_local: [usize; 3],
-        carried: [EdgeValue; 3],
-    ) -> Option<CellHit> {
-        let mut values = [EdgeValue::UNKNOWN; 6];
-        for ([a, b], value) in EDGE_ENDS.iter().zip(carried) {
-            values[TETRA_EDGE[entry_local[*a]][entry_local[*b]]] = value;
-        }
-        let entered_inside = EdgeValue::through_inside(&carried);
-        let mut last: Option<CellHit> = None;
+        out: &mut Exit,
+    ) -> bool {
+        let mut values = EdgeValues::<6>::UNKNOWN;
+        let [a, b, c] = entry_local;
+        // The entry's edges `bc`, `ac`, `ab` (`EDGE_ENDS`) among the six.
+        values.put(
+            [TETRA_EDGE[b][c], TETRA_EDGE[a][c], TETRA_EDGE[a][b]],
+            &entered.edges,
+        );
+        let entered_inside = entered.edges.through_inside();
+        let mut exit_slots = None;
         for (f, face) in TETRA_TRIANGLES.iter().enumerate() {
             // The face's local vertices in increasing global index (three compare-swaps).
             let [mut x, mut y, mut z] = *face;
@@ -412,12 +438,11 @@ impl<S: FaceSource> Tracer<'_, S> {
                 std::mem::swap(&mut x, &mut y);
             }
             let sorted = [g[x], g[y], g[z]];
-            if sorted == entry {
+            if sorted == entered.sorted {
                 continue;
             }
             // Edges `bc`, `ac`, `ab` of the sorted triangle (`EDGE_ENDS`).
             let slots = [TETRA_EDGE[y][z], TETRA_EDGE[x][z], TETRA_EDGE[x][y]];
-            let mut edges = [values[slots[0]], values[slots[1]], values[slots[2]]];
             // As `CellTriangles::of` makes it: one triangle a face, in the face's order.
             let tri = CellTriangle {
                 local: f as u8,
@@ -425,34 +450,30 @@ impl<S: FaceSource> Tracer<'_, S> {
                 verts: [g[face[0]], g[face[1]], g[face[2]]],
                 off_diagonal: NOT_SPLIT,
             };
-            let hit = self.faces.hit_sharing(ray, cell, &tri, sorted, &mut edges);
-            values[slots[0]] = edges[0];
-            values[slots[1]] = edges[1];
-            values[slots[2]] = edges[2];
+            let hit = self
+                .faces
+                .hit_sharing(ray, cell, &tri, sorted, &mut values, slots);
             if let Some(hit) = hit {
-                if last.is_none_or(|l| hit.t > l.hit.t) {
-                    last = Some(CellHit {
-                        hit,
-                        tri,
-                        sorted,
-                        edges,
-                    });
+                if exit_slots.is_none() || hit.t > out.hit.hit.t {
+                    out.hit = CellHit { hit, tri, sorted };
+                    exit_slots = Some(slots);
                 }
                 if entered_inside && hit.zeros == 0 {
                     break;
                 }
             }
         }
-        last
+        let Some(slots) = exit_slots else {
+            return false;
+        };
+        out.edges = values.triangle(slots);
+        true
     }
 
     /// Where `tetra_exit` takes the step out of `cell`, entered through the triangle with
     /// sorted vertices `entry`: a tetrahedron, whose four vertices it returns with the
     /// local positions of the entry's. None for another cell, and where `entry` is not a
-    /// face of the cell (a grid that does not conform): `chord` takes those. Apart from
-    /// `tetra_exit` so that the exit it finds is built in the place `exit` returns it
-    /// from, not copied out of an `Option<Option<CellHit>>` (about 40 instructions a cell
-    /// step, callgrind).
+    /// face of the cell (a grid that does not conform): `chord` takes those.
     #[inline]
     fn tetra_entry(&self, cell: u32, entry: [u32; 3]) -> Option<([u32; 4], [usize; 3])> {
         if self.mesh.cells.kind(cell as usize) != CellType::Tetra {
@@ -542,6 +563,7 @@ impl<S: FaceSource> Tracer<'_, S> {
         let Some((a, b)) = self.chord(ray, d, None) else {
             return false;
         };
+        let b = b.hit;
         if a.hit.t > t + tol || b.hit.t < t - tol {
             return false;
         }
@@ -717,29 +739,28 @@ impl<S: FaceSource> Tracer<'_, S> {
             s_in: entry.s,
             entered: (entry.local != NO_TRIANGLE).then(|| {
                 let tri = &self.triangles(entry.cell).tris[entry.local as usize];
-                (sorted_triangle(tri.verts).0, [EdgeValue::UNKNOWN; 3])
+                Entered {
+                    sorted: sorted_triangle(tri.verts).0,
+                    edges: EdgeValues::UNKNOWN,
+                }
             }),
             through_face: entry.through_face,
-            known_exit: None,
+            exit: Exit::UNSET,
+            known_exit: false,
         };
         loop {
             out.cell_steps += 1;
             if u64::from(out.cell_steps) > step_limit {
                 return End::Stop { lost: true };
             }
-            let exit = at
-                .known_exit
-                .take()
-                .or_else(|| self.exit(ray, at.cell, at.entered));
-            let step = match self.crossing(Crossed::Exit(exit.as_ref(), at.t_in)) {
-                Crossing::Inside => {
-                    let h = exit
-                        .as_ref()
-                        .expect("an exit through a face's inside is a hit");
-                    self.plain_step(seen, &mut at, h, color)
-                }
+            let found = std::mem::take(&mut at.known_exit)
+                || self.exit(ray, at.cell, at.entered.as_ref(), &mut at.exit);
+            let exit = found.then_some(&at.exit.hit);
+            let step = match self.crossing(Crossed::Exit(exit, at.t_in)) {
+                Crossing::Inside => self.plain_step(seen, &mut at, color),
                 Crossing::Degenerate => {
                     out.degenerate_events += 1;
+                    let exit = found.then_some(at.exit);
                     self.degenerate_step(ray, seen, &mut at, exit.as_ref(), color)
                 }
                 Crossing::Lost => Step::End(End::Stop { lost: true }),
@@ -776,15 +797,10 @@ impl<S: FaceSource> Tracer<'_, S> {
         }
     }
 
-    /// The step out of `at.cell` through the inside of the exit face `h`: the segment
-    /// composited, then into the cell across the face, or out of the volume.
-    fn plain_step<K: SegmentSink>(
-        &self,
-        seen: &Ray,
-        at: &mut At,
-        h: &CellHit,
-        color: &mut K,
-    ) -> Step {
+    /// The step out of `at.cell` through the inside of its exit face (`at.exit`): the
+    /// segment composited, then into the cell across the face, or out of the volume.
+    fn plain_step<K: SegmentSink>(&self, seen: &Ray, at: &mut At, color: &mut K) -> Step {
+        let h = &at.exit.hit;
         let s_out = self.scalar(at.cell, h);
         if self.composite(color, seen, at.cell, (at.t_in, at.s_in), (h.hit.t, s_out)) {
             return Step::End(End::Stop { lost: false });
@@ -800,13 +816,8 @@ impl<S: FaceSource> Tracer<'_, S> {
         // Out of a flat cell the step may lead back into the cell the ray just left (its
         // faces lie in one plane): no way on from there is then a way out, not a lost ray.
         let through_face = !self.mesh.is_flat(at.cell);
-        at.go(
-            next,
-            h.hit.t,
-            s_out,
-            Some((h.sorted, h.edges)),
-            through_face,
-        );
+        let (t, entered) = (h.hit.t, at.exit.entered());
+        at.go(next, t, s_out, Some(entered), through_face);
         Step::Next
     }
 
@@ -819,24 +830,26 @@ impl<S: FaceSource> Tracer<'_, S> {
         ray: &Ray,
         seen: &Ray,
         at: &mut At,
-        exit: Option<&CellHit>,
+        exit: Option<&Exit>,
         color: &mut K,
     ) -> Step {
-        let ahead = exit.filter(|h| h.hit.t > at.t_in);
+        let ahead = exit.filter(|e| e.hit.hit.t > at.t_in);
         let mut t_here = at.t_in;
-        if let Some(h) = ahead {
+        if let Some(e) = ahead {
+            let h = &e.hit;
             let s_out = self.scalar(at.cell, h);
             if self.composite(color, seen, at.cell, (at.t_in, at.s_in), (h.hit.t, s_out)) {
                 return Step::End(End::Stop { lost: false });
             }
             t_here = h.hit.t;
             if let Some((next, last)) = self.carried_across(ray, at.cell, h) {
-                at.go(next, t_here, s_out, Some((h.sorted, h.edges)), false);
-                at.known_exit = Some(last);
+                at.go(next, t_here, s_out, Some(e.entered()), false);
+                at.exit = last;
+                at.known_exit = true;
                 return Step::Next;
             }
         }
-        let carried = ahead.and_then(|h| self.scan_carrier(ray, at.cell, h));
+        let carried = ahead.and_then(|e| self.scan_carrier(ray, at.cell, &e.hit));
         match carried.or_else(|| self.scan_use_sets(ray, at.cell, t_here)) {
             Some((next, s)) => {
                 at.go(next, t_here, s, None, false);
@@ -859,13 +872,13 @@ impl<S: FaceSource> Tracer<'_, S> {
     /// between the exit point on its face and its own exit): no Use_Set scan. A ray
     /// crossing the edge into a cell the face's neighbour only touches gets a chord ending
     /// at the exit point, and the scan.
-    fn carried_across(&self, ray: &Ray, cell: u32, h: &CellHit) -> Option<(u32, CellHit)> {
+    fn carried_across(&self, ray: &Ray, cell: u32, h: &CellHit) -> Option<(u32, Exit)> {
         let next = self.faces.across(cell, &h.tri);
         if next == cell {
             return None;
         }
         let (_, last) = self.chord(ray, next, Some(h.sorted))?;
-        (last.hit.t > h.hit.t + self.tolerance(h.hit.t)).then_some((next, last))
+        (last.hit.hit.t > h.hit.t + self.tolerance(h.hit.t)).then_some((next, last))
     }
 }
 
@@ -874,26 +887,53 @@ struct At {
     cell: u32,
     t_in: f64,
     s_in: f64,
-    /// The triangle the ray came into `cell` through (sorted) and its edge values; None
-    /// for a cell the ray starts in or was carried into by the Use_Set scan.
-    entered: Option<([u32; 3], [EdgeValue; 3])>,
+    /// The triangle the ray came into `cell` through; None for a cell the ray starts in or
+    /// was carried into by the Use_Set scan.
+    entered: Option<Entered>,
     /// The ray came into `cell` through the inside of a face: it must then find a way
     /// out, and not finding one is a lost traversal.
     through_face: bool,
-    /// The exit of `cell` when the step into it already found it (`carried_across`).
-    known_exit: Option<CellHit>,
+    /// The exit of `cell`, where the step found one (`Tracer::exit` writes it here).
+    exit: Exit,
+    /// The step into `cell` already found its exit (`carried_across`).
+    known_exit: bool,
+}
+
+impl Exit {
+    /// The place of an exit not found yet (no march reads it before `Tracer::exit`
+    /// writes it).
+    const UNSET: Exit = Exit {
+        hit: CellHit {
+            hit: Hit {
+                t: f64::NAN,
+                lambda: [0.0; 3],
+                on_edge: false,
+                zeros: 0,
+                positive: false,
+            },
+            tri: CellTriangle {
+                local: 0,
+                face: 0,
+                verts: [0; 3],
+                off_diagonal: NOT_SPLIT,
+            },
+            sorted: [0; 3],
+        },
+        edges: EdgeValues::UNKNOWN,
+    };
+
+    /// How the cell across this exit is entered.
+    fn entered(&self) -> Entered {
+        Entered {
+            sorted: self.hit.sorted,
+            edges: self.edges,
+        }
+    }
 }
 
 impl At {
     /// Into cell `next` at `t` (field `s`), entered through `entered`.
-    fn go(
-        &mut self,
-        next: u32,
-        t: f64,
-        s: f64,
-        entered: Option<([u32; 3], [EdgeValue; 3])>,
-        through_face: bool,
-    ) {
+    fn go(&mut self, next: u32, t: f64, s: f64, entered: Option<Entered>, through_face: bool) {
         self.cell = next;
         self.t_in = t;
         self.s_in = s;
@@ -1121,15 +1161,21 @@ pub(crate) mod tests {
                 for cell in 0..mesh.cells.len() as u32 {
                     for entry in tracer.triangles(cell).as_slice() {
                         let sorted = sorted_triangle(entry.verts).0;
-                        let mut carried = [EdgeValue::UNKNOWN; 3];
-                        faces.hit_sharing(&ray, cell, entry, sorted, &mut carried);
-                        carried_known += usize::from(carried.iter().all(EdgeValue::is_known));
-                        for edges in [carried, [EdgeValue::UNKNOWN; 3]] {
-                            let want = tracer.chord(&ray, cell, Some(sorted)).map(|(_, last)| last);
+                        let mut carried = EdgeValues::UNKNOWN;
+                        faces.hit_sharing(&ray, cell, entry, sorted, &mut carried, OWN_EDGES);
+                        carried_known += usize::from(carried.all_known());
+                        for edges in [carried, EdgeValues::UNKNOWN] {
+                            let want = tracer
+                                .chord(&ray, cell, Some(sorted))
+                                .map(|(_, last)| last.hit);
                             let (g, entry_local) = tracer
                                 .tetra_entry(cell, sorted)
                                 .expect("the entry is a face of the cell");
-                            let got = tracer.tetra_exit(&ray, cell, g, sorted, entry_local, edges);
+                            let mut exit = Exit::UNSET;
+                            let entered = Entered { sorted, edges };
+                            let got = tracer
+                                .tetra_exit(&ray, cell, g, &entered, entry_local, &mut exit)
+                                .then_some(exit.hit);
                             compared += 1;
                             match (want, got) {
                                 (None, None) => {}

@@ -10,7 +10,7 @@ use crate::mesh::Mesh;
 use crate::output::{Rendered, VolumeRendered};
 use crate::ray::Ray;
 use crate::ray_triangle::{
-    intersect, intersect_sharing, triangle_edge_params, triangle_params, EdgeValue, Hit,
+    intersect, intersect_sharing, triangle_edge_params, triangle_params, EdgeValues, Hit,
 };
 use crate::scene::Scene;
 use crate::traversal::cast_rays;
@@ -36,16 +36,17 @@ impl FaceSource for RecomputedFaces<'_> {
 
     /// Only the parameters of the edges not known yet are computed.
     #[inline]
-    fn hit_sharing(
+    fn hit_sharing<const N: usize>(
         &self,
         ray: &Ray,
         _cell: u32,
         _tri: &CellTriangle,
         sorted: [u32; 3],
-        values: &mut [EdgeValue; 3],
+        values: &mut EdgeValues<N>,
+        slots: [usize; 3],
     ) -> Option<Hit> {
         let points = &self.mesh.points;
-        intersect_sharing(ray, points, sorted, values, |i| {
+        intersect_sharing(ray, points, sorted, values, slots, |i| {
             triangle_edge_params(&self.view, points, sorted, i)
         })
     }

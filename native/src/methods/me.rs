@@ -24,7 +24,7 @@ use crate::mesh::Mesh;
 use crate::output::{Rendered, VolumeRendered};
 use crate::ray::Ray;
 use crate::ray_triangle::{
-    intersect, intersect_sharing, triangle_params, EdgeValue, Hit, TriangleParams,
+    intersect, intersect_sharing, triangle_params, EdgeValues, Hit, TriangleParams,
 };
 use crate::scene::Scene;
 use crate::traversal::cast_rays;
@@ -265,16 +265,17 @@ impl FaceSource for StoredFaces<'_> {
 
     /// The face's record is read (created on its first test) only when one of its edges
     /// is not known yet: a face whose edges the march knows needs no parameters.
-    fn hit_sharing(
+    fn hit_sharing<const N: usize>(
         &self,
         ray: &Ray,
         cell: u32,
         tri: &CellTriangle,
         sorted: [u32; 3],
-        values: &mut [EdgeValue; 3],
+        values: &mut EdgeValues<N>,
+        slots: [usize; 3],
     ) -> Option<Hit> {
         let mut params = None;
-        intersect_sharing(ray, &self.mesh.points, sorted, values, |i| {
+        intersect_sharing(ray, &self.mesh.points, sorted, values, slots, |i| {
             params
                 .get_or_insert_with(|| self.params(cell, tri, sorted))
                 .edges[i]
