@@ -212,6 +212,25 @@ impl EdgeValues<3> {
 
 /// The edge value `w` of the edge from `p` to `q`, made exact where rounding could have
 /// flipped its sign, and whether it now is exact.
+///
+/// The filter: a value above `ray.sign_bound` = 1e-14 |dir|_1 reach^2 in magnitude has
+/// the sign of the exact value for the ray's line (origin, origin + dir). Its error bound
+/// (Higham's gamma_n = n u / (1 - n u), u = 2^-53): the value is computed as
+/// `((p - e) x (q - p)) . dir` (perspective) or `dir . ((p - e) x (q - p)) + (dir x (q -
+/// p)) . o` (orthographic, o the origin's offset, itself rounded once), at most 10
+/// rounded operations on any path (a difference per factor, a cross product, a dot
+/// product, the final sums), so |w - exact| <= gamma_10 times the sum of the magnitudes of
+/// its products. Those sum to at most |dir|_inf |q - p|_1 (|p - e|_1 + |o|_1), with
+/// |p - e|_1 <= the scene radius (`Camera::for_points`), the two together `reach`, and
+/// |q - p|_1 <= 2 reach: the error is below 2 gamma_10 |dir|_1 reach^2 < 2.3e-15 |dir|_1
+/// reach^2, under a fourth of the bound (which its own few roundings, and those of
+/// `reach`, move by a few ulps). Within the bound the exact predicate decides
+/// (`exact_edge_value`); on Blunt Fin's benchmark view (128^2, EME) it never runs: the
+/// filter decides every sign. The exact predicate takes the line through `origin` and
+/// `through` = origin + dir rounded: where that sum is inexact, its line differs from the
+/// filter's by up to u |origin + dir|_inf in direction, which the bound covers only while
+/// |origin + dir|_inf stays below some 40 |dir|_1 (a camera far from the mesh's origin
+/// against a short direction is outside the proof: to be closed in `Camera::clipped`).
 #[inline(always)]
 fn exact_sign(w: f64, ray: &Ray, p: Vec3, q: Vec3) -> (f64, bool) {
     if w.abs() > ray.sign_bound {
@@ -415,8 +434,10 @@ pub fn intersect_sharing<const N: usize>(
 }
 
 /// `intersect` on the triangle's edge values (`bc`, `ac`, `ab`: those of `values` at
-/// `slots`), resolving in place those whose sign it needs for sure.
-#[inline]
+/// `slots`), resolving in place those whose sign it needs for sure. Inlined into each
+/// test: as a call of its own it saved and restored registers every test and the hit's
+/// parameter was not inlined into it (callgrind: 1,615 -> 1,505 instructions a cell step).
+#[inline(always)]
 fn decide<const N: usize>(
     ray: &Ray,
     points: &[Vec3],
