@@ -186,13 +186,20 @@ def vtk_read(path):
     return reader.GetOutput()
 
 
+def stored_as(array) -> type:
+    """The type the core returns a VTK data array's numbers in: float32 where the file stores
+    them so (what the mesh adopts in place, issue 27), else float64."""
+    return np.float32 if array.GetDataType() == vtk.VTK_FLOAT else np.float64
+
+
 def numeric_arrays(attributes):
-    """{name: float64 array} of VTK's numeric arrays (strings and bits are not fields)."""
+    """{name: array in the type the core returns (`stored_as`)} of VTK's numeric arrays
+    (strings and bits are not fields)."""
     found = {}
     for i in range(attributes.GetNumberOfArrays()):
         a = attributes.GetAbstractArray(i)
         if isinstance(a, vtk.vtkDataArray) and not isinstance(a, vtk.vtkBitArray):
-            values = vtk_to_numpy(a).astype(np.float64)
+            values = vtk_to_numpy(a).astype(stored_as(a))
             found[a.GetName()] = (
                 values.reshape(-1) if a.GetNumberOfComponents() == 1 else values.reshape(len(values), -1)
             )
@@ -206,12 +213,15 @@ def assert_reads_as_vtk_does(path):
     n = theirs.GetNumberOfPoints()
     expected_points = np.array([theirs.GetPoint(i) for i in range(n)])
     np.testing.assert_array_equal(ours["points"], expected_points)
+    if theirs.GetPoints() is not None:  # an image's and a rectilinear grid's points are computed: float64
+        assert ours["points"].dtype == stored_as(theirs.GetPoints().GetData())
     if isinstance(theirs, vtk.vtkUnstructuredGrid):
         cells = theirs.GetCells()
         np.testing.assert_array_equal(ours["connectivity"], vtk_to_numpy(cells.GetConnectivityArray()))
         np.testing.assert_array_equal(ours["offsets"], vtk_to_numpy(cells.GetOffsetsArray()))
         np.testing.assert_array_equal(ours["types"], vtk_to_numpy(theirs.GetCellTypes()))
-        assert ours["types"].dtype == np.uint8 and ours["connectivity"].dtype == np.int64
+        # Every index fits uint32: the connectivity comes back so, whatever type the file stores it in.
+        assert ours["types"].dtype == np.uint8 and ours["connectivity"].dtype == np.uint32
     else:
         extent = theirs.GetExtent()
         assert ours["dims"] == tuple(extent[2 * a + 1] - extent[2 * a] + 1 for a in range(3))
@@ -219,7 +229,7 @@ def assert_reads_as_vtk_does(path):
         expected = numeric_arrays(attributes)
         assert list(ours[kind]) == list(expected), kind
         for name, values in expected.items():
-            np.testing.assert_array_equal(ours[kind][name], values, err_msg=f"{kind} {name}")
+            np.testing.assert_array_equal(ours[kind][name], values, err_msg=f"{kind} {name}", strict=True)
     return ours
 
 

@@ -61,6 +61,8 @@ fn slice<'a, T: numpy::Element>(a: &'a PyReadonlyArrayDyn<'_, T>) -> PyResult<&'
 /// build, or a connectivity copied to mirror cells) makes it writeable again.
 struct CallerArray<T> {
     array: Py<PyAny>,
+    /// The array `array` reshapes, if it is a view (`sole_array`): read-only with it.
+    base: Option<Py<PyAny>>,
     data: *const T,
     len: usize,
 }
@@ -85,11 +87,13 @@ impl<T> Drop for CallerArray<T> {
         // mesh a temporary): that exception is kept aside, not lost to these calls.
         Python::attach(|py| {
             let pending = PyErr::take(py);
-            let _ = self
-                .array
-                .bind(py)
-                .getattr("flags")
-                .and_then(|f| f.setattr("writeable", true));
+            // The base first: numpy refuses a writeable view of a read-only base.
+            for array in self.base.iter().chain([&self.array]) {
+                let _ = array
+                    .bind(py)
+                    .getattr("flags")
+                    .and_then(|f| f.setattr("writeable", true));
+            }
             if let Some(e) = pending {
                 e.restore(py);
             }
@@ -108,9 +112,49 @@ impl std::ops::Deref for CallerPoints {
     }
 }
 
+/// Whether a numpy array `obj` holds memory no other array of the caller's writes into:
+/// it owns it, or its base is no numpy array (memory handed to numpy, as `read_vtk` hands
+/// over its vectors: vtk_files/python.rs).
+fn owns_memory(obj: &Bound<'_, PyAny>, ndarray: &Bound<'_, PyAny>) -> PyResult<bool> {
+    Ok(obj
+        .getattr("flags")?
+        .getattr("owndata")?
+        .extract::<bool>()?
+        || !obj.getattr("base")?.is_instance(ndarray)?)
+}
+
+/// Whether `obj` is the one array over its memory (`owns_memory`): Ok(None); or a
+/// reshape of the whole of a writeable array over memory handed to numpy (not numpy's own),
+/// `Ok(Some(that array))`, made read-only with it (VolumeData's (M, 4) tetrahedra of
+/// read_vtk's flat connectivity); Err(()) for any other view (of a caller's own array,
+/// whose other views might write it).
+fn sole_array<'py>(obj: &Bound<'py, PyAny>) -> PyResult<Result<Option<Bound<'py, PyAny>>, ()>> {
+    let ndarray = obj.py().import("numpy")?.getattr("ndarray")?;
+    if owns_memory(obj, &ndarray)? {
+        return Ok(Ok(None));
+    }
+    let base = obj.getattr("base")?;
+    let address = |a: &Bound<'_, PyAny>| -> PyResult<(usize, usize)> {
+        Ok((
+            a.getattr("ctypes")?.getattr("data")?.extract()?,
+            a.getattr("nbytes")?.extract()?,
+        ))
+    };
+    let flags = base.getattr("flags")?;
+    let handed_over = base.is_instance(&ndarray)?
+        && !flags.getattr("owndata")?.extract::<bool>()?
+        && !base.getattr("base")?.is_instance(&ndarray)?;
+    let whole = handed_over
+        && flags.getattr("c_contiguous")?.extract::<bool>()?
+        && flags.getattr("writeable")?.extract::<bool>()?
+        && address(&base)? == address(obj)?;
+    Ok(if whole { Ok(Some(base)) } else { Err(()) })
+}
+
 /// `obj` itself, read in place as `T`s, if it is a numpy array of `dtype` (native byte
-/// order), C-contiguous, aligned, owning its memory (so no other array of the caller's
-/// own writes into it) and of a shape `shape_ok` accepts; `None` to convert it instead.
+/// order), C-contiguous, aligned, the one array over its memory (so no other array of the
+/// caller's own writes into it: `sole_array`) and of a shape `shape_ok` accepts; `None` to
+/// convert it instead.
 fn adopt<T: numpy::Element>(
     obj: &Bound<'_, PyAny>,
     dtype: &str,
@@ -125,11 +169,14 @@ fn adopt<T: numpy::Element>(
         return Ok(None);
     }
     let flags = obj.getattr("flags")?;
-    for flag in ["c_contiguous", "aligned", "owndata", "writeable"] {
+    for flag in ["c_contiguous", "aligned", "writeable"] {
         if !flags.getattr(flag)?.extract::<bool>()? {
             return Ok(None);
         }
     }
+    let Ok(base) = sole_array(obj)? else {
+        return Ok(None);
+    };
     let arr: PyReadonlyArrayDyn<'_, T> = obj.extract()?;
     if !shape_ok(arr.shape()) {
         return Ok(None);
@@ -137,8 +184,12 @@ fn adopt<T: numpy::Element>(
     let (data, len) = (slice(&arr)?.as_ptr(), arr.len());
     drop(arr);
     flags.setattr("writeable", false)?;
+    if let Some(base) = &base {
+        base.getattr("flags")?.setattr("writeable", false)?;
+    }
     Ok(Some(CallerArray {
         array: obj.clone().unbind(),
+        base: base.map(Bound::unbind),
         data,
         len,
     }))
@@ -166,8 +217,10 @@ fn adopt_cells(
         // writeable).
         let a = std::mem::ManuallyDrop::new(a);
         let array = unsafe { std::ptr::read(&a.array) };
+        let base = unsafe { std::ptr::read(&a.base) };
         let a = CallerArray {
             array,
+            base,
             data: a.data as *const u32,
             len: a.len,
         };

@@ -2,8 +2,11 @@
 legacy .vtk (ASCII and binary) and XML .vtu, .vts, .vtr, .vti and their parallel
 .pvtu, .pvts, .pvtr, .pvti files, every encoding, compressor and data type VTK writes.
 
-The core returns the file's arrays once, in the layout `VolumeData` takes, so a large
-file is not copied on the way (the reason this does not go through meshio, issue #16).
+The core returns the file's arrays once, in the layout `VolumeData` takes and in the types
+the core's mesh adopts in place (uint32 vertex indices where they fit, Float32 fields as
+float32), so a large file is not copied on the way (the reason this does not go through
+meshio, issues #16 and #27); Float32 points are widened to the float64 the mesh holds once
+the cell arrays it does not keep are let go.
 The rules are meshio_reader.py's:
 
 * only tetrahedra, hexahedra, wedges and pyramids are kept; other cells (surfaces, lines,
@@ -159,8 +162,14 @@ def _read_located(path: Path, locate, views=None) -> dict:
             raise ReaderError(str(error).replace(str(copy), str(path))) from None
 
 
+def _points(data: dict) -> np.ndarray:
+    """The read's points taken out of `data`, as the float64 the core's mesh adopts (a
+    Float32 file's widened into an array of their own; the float32 ones go with `data`'s)."""
+    return np.asarray(data.pop("points"), dtype=np.float64)
+
+
 def _fields(arrays: dict, kind: str, source: str, warnings: list[str], keep=None) -> dict[str, np.ndarray]:
-    """1-D float64 fields: scalars as they are, vectors as their magnitudes and components (`keep`: the cells kept)."""
+    """1-D fields (float32 or float64, as read): scalars as they are, vectors as their magnitudes and components (`keep`: the cells kept)."""
     fields = {}
     for name, values in arrays.items():
         if keep is not None:
@@ -265,14 +274,15 @@ def read_vtk_file(path, tets: bool = False, locate=None, views=None) -> VolumeDa
     if "dims" in data:  # structured pieces are joined by extent: a ghost layer lies on the cells it copies
         cell_fields = _fields(data["cell_data"], "cell", source, warnings)
         return structured_volume(
-            data["points"], data["dims"], point_fields, source, tets=tets, warnings=warnings, cell_fields=cell_fields
+            _points(data), data["dims"], point_fields, source, tets=tets, warnings=warnings, cell_fields=cell_fields
         )
     if len(data["types"]) == 0:
         raise NoVolumeCells(f"{path}: no volume cells (the file has no cells)")
     duplicate = None if ghost is None else (ghost.astype(np.uint8) & _DUPLICATE_CELL) != 0
     cells, cell_types, offsets, kept = _volume_cells(data, path, warnings, duplicate)
+    del data["connectivity"], data["offsets"], data["types"]  # not held beside the widened points
     return VolumeData(
-        points=data["points"],
+        points=_points(data),
         cells=cells,
         cell_types=cell_types,
         offsets=offsets,

@@ -8,24 +8,28 @@
 //! mesh's tolerances.
 
 use crate::camera::Camera;
+use crate::geometry::Vec3;
 use crate::mesh::{bounding_box, Whole};
 use crate::view_culling::Outcodes;
 
-use super::{Cells, Field, VtkData};
+use super::{Cells, Field, Floats, Indices, VtkData};
 
 /// Cells read at a time (their offsets, types and fields; their connectivity follows).
 pub const CHUNK_CELLS: usize = 1 << 18;
 
+/// Points widened to f64 at a time for their bounding box.
+const BOX_POINTS: usize = 1 << 16;
+
 /// The cells a culled read has kept so far.
-pub struct CellCull {
-    codes: Outcodes,
+pub struct CellCull<'v> {
+    views: &'v [Camera],
     whole: Whole,
     /// Whether each cell read so far was kept.
     keep: Vec<bool>,
     /// Whether a kept cell uses each point.
     used: Vec<bool>,
     /// The kept cells' vertices (the file's point ids until `finish`) and offsets (from 0).
-    connectivity: Vec<i64>,
+    connectivity: Vec<u32>,
     offsets: Vec<i64>,
     /// Where in the file's connectivity the next cell starts.
     end: i64,
@@ -34,50 +38,84 @@ pub struct CellCull {
 /// A culled read's cells: renumbered to the kept points; `keep` and `used` say which of
 /// the file's cells and points were kept, for their fields.
 pub struct Culled {
-    pub connectivity: Vec<i64>,
+    pub connectivity: Vec<u32>,
     pub offsets: Vec<i64>,
     pub keep: Vec<bool>,
     pub used: Vec<bool>,
     pub whole: Whole,
 }
 
-impl CellCull {
+/// The bounding box of `points` (x, y, z each) as the mesh's `bounding_box` finds it of
+/// them widened to f64, widened a piece at a time (never the whole points in f64).
+fn points_box(points: &Floats) -> [Vec3; 2] {
+    let boxes: Vec<[Vec3; 2]> = match points {
+        Floats::F64(v) => return bounding_box(v.as_chunks::<3>().0),
+        Floats::F32(v) => v
+            .chunks(3 * BOX_POINTS)
+            .map(|piece| {
+                let wide: Vec<Vec3> = piece
+                    .as_chunks::<3>()
+                    .0
+                    .iter()
+                    .map(|p| p.map(f64::from))
+                    .collect();
+                bounding_box(&wide)
+            })
+            .collect(),
+    };
+    // The box of every piece's corners is the box of their points.
+    bounding_box(boxes.as_flattened())
+}
+
+/// Point `v` of `points` in f64.
+fn point(points: &Floats, v: usize) -> Vec3 {
+    [0, 1, 2].map(|k| points.get(3 * v + k))
+}
+
+impl<'v> CellCull<'v> {
     /// For the cells of a grid of `points` (x, y, z each) of which there are `n_cells`.
-    pub fn new(points: &[f64], n_cells: usize, views: &[Camera]) -> CellCull {
-        let (points, _) = points.as_chunks::<3>();
+    pub fn new(points: &Floats, n_cells: usize, views: &'v [Camera]) -> CellCull<'v> {
         CellCull {
-            codes: Outcodes::of(points, views),
+            views,
             whole: Whole {
                 cells: n_cells,
-                bounds: bounding_box(points),
+                bounds: points_box(points),
             },
             keep: Vec::with_capacity(n_cells),
-            used: vec![false; points.len()],
+            used: vec![false; points.len() / 3],
             connectivity: Vec::new(),
             offsets: vec![0],
             end: 0,
         }
     }
 
-    /// The next cells: `ends` where each ends in the file's connectivity (VTK XML's
-    /// offsets), `connectivity` their vertices (from where the last chunk's cells ended).
-    pub fn push(&mut self, ends: &[i64], connectivity: &[i64]) -> Result<(), String> {
+    /// The next cells of a grid of `points`: `ends` where each ends in the file's
+    /// connectivity (VTK XML's offsets), `connectivity` their vertices (from where the last
+    /// chunk's cells ended). The cull's outcodes are those of the chunk's corners (each
+    /// vertex of each cell, in order), so that no outcode of every point is held: the
+    /// same codes of the same points as the mesh's cull finds.
+    pub fn push(
+        &mut self,
+        points: &Floats,
+        ends: &[i64],
+        connectivity: &[i64],
+    ) -> Result<(), String> {
         let base = self.end;
-        let mut verts = Vec::with_capacity(8);
-        for &end in ends {
-            let cell = self.keep.len();
-            if end < self.end {
+        let first = self.keep.len();
+        let mut ids = Vec::with_capacity(connectivity.len());
+        let mut start = self.end;
+        for (c, &end) in ends.iter().enumerate() {
+            let cell = first + c;
+            if end < start {
                 return Err(format!(
-                    "cell offsets decrease at cell {cell} ({} then {end})",
-                    self.end
+                    "cell offsets decrease at cell {cell} ({start} then {end})"
                 ));
             }
-            let ids = connectivity
-                .get((self.end - base) as usize..(end - base) as usize)
+            let cell_ids = connectivity
+                .get((start - base) as usize..(end - base) as usize)
                 .ok_or_else(|| format!("the cell offsets end at {end}, past the connectivity"))?;
-            verts.clear();
-            for &v in ids {
-                verts.push(
+            for &v in cell_ids {
+                ids.push(
                     u32::try_from(v)
                         .ok()
                         .filter(|&v| (v as usize) < self.used.len())
@@ -89,12 +127,19 @@ impl CellCull {
                         })?,
                 );
             }
-            let kept = self.codes.may_see(&verts);
+            start = end;
+        }
+        let corners: Vec<Vec3> = ids.iter().map(|&v| point(points, v as usize)).collect();
+        let codes = Outcodes::of(&corners, self.views);
+        let local: Vec<u32> = (0..ids.len() as u32).collect();
+        for &end in ends {
+            let range = (self.end - base) as usize..(end - base) as usize;
+            let kept = codes.may_see(&local[range.clone()]);
             if kept {
-                for &v in &verts {
+                for &v in &ids[range.clone()] {
                     self.used[v as usize] = true;
                 }
-                self.connectivity.extend_from_slice(ids);
+                self.connectivity.extend_from_slice(&ids[range]);
                 self.offsets.push(self.connectivity.len() as i64);
             }
             self.keep.push(kept);
@@ -110,11 +155,11 @@ impl CellCull {
 
     /// The kept cells, their vertices renumbered to the kept points in order.
     pub fn finish(self) -> Culled {
-        let mut renumbered = vec![0i64; self.used.len()];
+        let mut renumbered = vec![0u32; self.used.len()];
         let mut next = 0;
         for (new, &used) in renumbered.iter_mut().zip(&self.used) {
             *new = next;
-            next += i64::from(used);
+            next += u32::from(used);
         }
         let mut connectivity = self.connectivity;
         for v in &mut connectivity {
@@ -127,6 +172,37 @@ impl CellCull {
             used: self.used,
             whole: self.whole,
         }
+    }
+}
+
+/// The points `used` says, moved down in place (in the file's type): the points are the
+/// largest array a culled read holds whole.
+pub fn keep_points(points: &mut Floats, used: &[bool]) {
+    fn kept<T: Copy>(points: &mut Vec<T>, used: &[bool]) {
+        let mut next = 0;
+        for (p, _) in used.iter().enumerate().filter(|(_, &u)| u) {
+            points.copy_within(3 * p..3 * p + 3, 3 * next);
+            next += 1;
+        }
+        points.truncate(3 * next);
+        points.shrink_to_fit();
+    }
+    match points {
+        Floats::F32(v) => kept(v, used),
+        Floats::F64(v) => kept(v, used),
+    }
+}
+
+/// The items of `values` (`components` values each) whose `keep` is true, in their type.
+pub fn kept_floats(values: &Floats, components: usize, keep: &[bool]) -> Floats {
+    fn kept<T: Copy>(values: &[T], components: usize, keep: &[bool]) -> Vec<T> {
+        let mut out = Vec::new();
+        extend_kept(&mut out, values, components, keep);
+        out
+    }
+    match values {
+        Floats::F32(v) => Floats::F32(kept(v, components, keep)),
+        Floats::F64(v) => Floats::F64(kept(v, components, keep)),
     }
 }
 
@@ -144,7 +220,7 @@ pub fn cull_read(data: VtkData, views: &[Camera]) -> Result<VtkData, String> {
         return Ok(data);
     }
     let VtkData {
-        points,
+        mut points,
         cells:
             Cells::Unstructured {
                 connectivity,
@@ -160,28 +236,31 @@ pub fn cull_read(data: VtkData, views: &[Camera]) -> Result<VtkData, String> {
         return Ok(data);
     };
     let mut cull = CellCull::new(&points, types.len(), views);
-    cull.push(&offsets[1..], &connectivity)?;
+    for ends in offsets[1..].chunks(CHUNK_CELLS) {
+        let last = ends.last().map_or(cull.end(), |&e| e.max(cull.end()));
+        let chunk: Vec<i64> = (cull.end()..last)
+            .map(|i| connectivity.get(i as usize))
+            .collect();
+        cull.push(&points, ends, &chunk)?;
+    }
+    drop(connectivity);
     let culled = cull.finish();
-    let kept = |values: &[f64], components: usize, keep: &[bool]| {
-        let mut out = Vec::new();
-        extend_kept(&mut out, values, components, keep);
-        out
-    };
     let kept_fields = |fields: Vec<Field>, keep: &[bool]| -> Vec<Field> {
         fields
             .into_iter()
             .map(|f| Field {
-                values: kept(&f.values, f.components, keep),
+                values: kept_floats(&f.values, f.components, keep),
                 ..f
             })
             .collect()
     };
     let mut kept_types = Vec::new();
     extend_kept(&mut kept_types, &types, 1, &culled.keep);
+    keep_points(&mut points, &culled.used);
     Ok(VtkData {
-        points: kept(&points, 3, &culled.used),
+        points,
         cells: Cells::Unstructured {
-            connectivity: culled.connectivity,
+            connectivity: Indices::U32(culled.connectivity),
             offsets: culled.offsets,
             types: kept_types,
         },

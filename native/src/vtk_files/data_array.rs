@@ -1,11 +1,15 @@
 //! The numbers of a VTK data array: its scalar type and byte order, and their conversion
-//! to the three types the core's mesh inputs use (f64 coordinates and fields, i64 cell
-//! vertex indices and offsets, u8 cell types).
+//! to the types the core's mesh inputs use (f32 or f64 coordinates and fields, u32 or i64
+//! cell vertex indices, i64 offsets, u8 cell types).
 //!
-//! An array whose file type is already the target type (Int64 connectivity, UInt8 cell
-//! types, Float64 fields) is decoded straight into the vector that is returned, so a large
-//! file's arrays exist once in memory (`decode_into_target`); the others go through one
-//! buffer of the file's bytes.
+//! An array whose file type is already the target type (Float32 or Float64 fields, Int32,
+//! UInt32 or Int64 connectivity, UInt8 cell types) is decoded straight into the vector that
+//! is returned, so a large file's arrays exist once in memory (`decode_into_target`); the
+//! others are converted a piece of `CONVERT_PIECE` values at a time.
+
+use std::ops::Range;
+
+use super::{Floats, Indices};
 
 /// A numeric type of VTK's data arrays. `ALL` is the one list of them.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
@@ -103,6 +107,10 @@ impl ByteOrder {
     };
 }
 
+/// Values converted at a time from a file type to another (`decode_into_target`): the
+/// file's bytes of the whole array are never held beside the result.
+const CONVERT_PIECE: usize = 1 << 20;
+
 /// A type the arrays are returned as.
 pub trait Target: Copy + Default + Send + Sync + 'static {
     /// The file type whose bytes are this type's bytes.
@@ -182,10 +190,50 @@ impl Target for u8 {
     }
 }
 
+impl Target for f32 {
+    const SAME: ScalarType = ScalarType::Float32;
+    const KIND: &'static str = "numbers";
+    fn from_i64(v: i64) -> Option<f32> {
+        Some(v as f32)
+    }
+    fn from_u64(v: u64) -> Option<f32> {
+        Some(v as f32)
+    }
+    fn from_f64(v: f64) -> Option<f32> {
+        Some(v as f32)
+    }
+    fn swap_bytes(self) -> f32 {
+        f32::from_bits(self.to_bits().swap_bytes())
+    }
+    fn parse(word: &str, _ty: ScalarType) -> Option<f32> {
+        word.parse().ok()
+    }
+}
+
+impl Target for u32 {
+    const SAME: ScalarType = ScalarType::UInt32;
+    const KIND: &'static str = "integers from 0 to 2^32 - 1";
+    fn from_i64(v: i64) -> Option<u32> {
+        u32::try_from(v).ok()
+    }
+    fn from_u64(v: u64) -> Option<u32> {
+        u32::try_from(v).ok()
+    }
+    fn from_f64(_v: f64) -> Option<u32> {
+        None
+    }
+    fn swap_bytes(self) -> u32 {
+        u32::swap_bytes(self)
+    }
+    fn parse(word: &str, ty: ScalarType) -> Option<u32> {
+        i64::parse(word, ty).and_then(u32::from_i64)
+    }
+}
+
 /// The bytes of a slice of targets, to decode a file's bytes into.
 fn as_bytes_mut<T: Target>(values: &mut [T]) -> &mut [u8] {
-    // SAFETY: T is u8, i64 or f64 (the only `Target`s): plain numbers without padding, for
-    // which every byte pattern is a valid value, and u8 has alignment 1.
+    // SAFETY: T is u8, u32, i64, f32 or f64 (the only `Target`s): plain numbers without
+    // padding, for which every byte pattern is a valid value, and u8 has alignment 1.
     unsafe {
         std::slice::from_raw_parts_mut(
             values.as_mut_ptr().cast::<u8>(),
@@ -194,8 +242,8 @@ fn as_bytes_mut<T: Target>(values: &mut [T]) -> &mut [u8] {
     }
 }
 
-/// `count` values of type `ty` in `order`, as T: `fill` writes the file's bytes of the
-/// values (exactly `count * ty.size()` of them) into the buffer it is given.
+/// `count` values of type `ty` in `order`, as T: `fill(range, out)` writes the file's bytes
+/// `range` of the values (of `count * ty.size()` in all) into `out`.
 ///
 /// The result has room for one more value, so that an offsets array can take its leading
 /// 0 without a second copy (`Vec::insert` then moves the values in place).
@@ -203,21 +251,93 @@ pub fn decode_into_target<T: Target>(
     count: usize,
     ty: ScalarType,
     order: ByteOrder,
-    fill: impl FnOnce(&mut [u8]) -> Result<(), String>,
+    fill: impl Fn(Range<usize>, &mut [u8]) -> Result<(), String>,
 ) -> Result<Vec<T>, String> {
     check_kind::<T>(ty)?;
     if ty == T::SAME {
-        let mut values = Vec::with_capacity(count + 1);
-        values.resize(count, T::default());
-        fill(as_bytes_mut(&mut values))?;
-        if order != ByteOrder::NATIVE {
-            values.iter_mut().for_each(|v| *v = v.swap_bytes());
-        }
-        return Ok(values);
+        return decode_same(count, order, fill);
     }
-    let mut bytes = vec![0u8; count * ty.size()];
-    fill(&mut bytes)?;
-    convert(&bytes, ty, order)
+    let mut values = Vec::with_capacity(count + 1);
+    let mut bytes = Vec::new();
+    for start in (0..count).step_by(CONVERT_PIECE) {
+        let n = CONVERT_PIECE.min(count - start);
+        bytes.resize(n * ty.size(), 0);
+        fill(start * ty.size()..(start + n) * ty.size(), &mut bytes)?;
+        convert_into(&mut values, &bytes, ty, order, start)?;
+    }
+    Ok(values)
+}
+
+/// `count` values whose bytes are T's, decoded straight into the result.
+fn decode_same<T: Target>(
+    count: usize,
+    order: ByteOrder,
+    fill: impl Fn(Range<usize>, &mut [u8]) -> Result<(), String>,
+) -> Result<Vec<T>, String> {
+    let mut values = Vec::with_capacity(count + 1);
+    values.resize(count, T::default());
+    let bytes = as_bytes_mut(&mut values);
+    fill(0..bytes.len(), bytes)?;
+    if order != ByteOrder::NATIVE {
+        values.iter_mut().for_each(|v| *v = v.swap_bytes());
+    }
+    Ok(values)
+}
+
+/// `count` vertex indices of type `ty` (`decode_into_target`'s `fill`): u32 where every one
+/// fits, else i64. An Int32 array is decoded straight into u32, its non-negative values
+/// being the same bits; one with a negative index is decoded again, as i64.
+pub fn decode_indices(
+    count: usize,
+    ty: ScalarType,
+    order: ByteOrder,
+    fill: impl Fn(Range<usize>, &mut [u8]) -> Result<(), String>,
+) -> Result<Indices, String> {
+    check_kind::<i64>(ty)?;
+    let narrow = if ty == ScalarType::Int32 {
+        decode_same::<u32>(count, order, &fill)?
+            .into_iter()
+            .map(|v| (v < 1 << 31).then_some(v))
+            .collect::<Option<Vec<u32>>>()
+    } else {
+        // An index that does not fit is an error here; then read as i64 (which names a
+        // truncated or corrupt array again).
+        decode_into_target::<u32>(count, ty, order, &fill).ok()
+    };
+    match narrow {
+        Some(v) => Ok(Indices::U32(v)),
+        None => decode_into_target::<i64>(count, ty, order, fill).map(Indices::I64),
+    }
+}
+
+/// `count` values of type `ty` (`decode_into_target`'s `fill`), f32 if the file stores
+/// Float32, else f64.
+pub fn decode_floats(
+    count: usize,
+    ty: ScalarType,
+    order: ByteOrder,
+    fill: impl Fn(Range<usize>, &mut [u8]) -> Result<(), String>,
+) -> Result<Floats, String> {
+    Ok(match ty {
+        ScalarType::Float32 => Floats::F32(decode_into_target(count, ty, order, fill)?),
+        _ => Floats::F64(decode_into_target(count, ty, order, fill)?),
+    })
+}
+
+/// An ASCII array's `count` floats (`parse_ascii`), f32 if of type Float32, else f64.
+pub fn parse_floats(text: &str, ty: ScalarType, count: Option<usize>) -> Result<Floats, String> {
+    Ok(match ty {
+        ScalarType::Float32 => Floats::F32(parse_ascii(text, ty, count)?),
+        _ => Floats::F64(parse_ascii(text, ty, count)?),
+    })
+}
+
+/// An ASCII array's `count` vertex indices (`parse_ascii`): u32 where every one fits, else i64.
+pub fn parse_indices(text: &str, ty: ScalarType, count: Option<usize>) -> Result<Indices, String> {
+    match parse_ascii::<u32>(text, ty, count) {
+        Ok(v) => Ok(Indices::U32(v)),
+        Err(_) => parse_ascii::<i64>(text, ty, count).map(Indices::I64),
+    }
 }
 
 /// Floating-point arrays cannot be vertex indices, offsets or cell types.
@@ -232,17 +352,18 @@ pub fn check_kind<T: Target>(ty: ScalarType) -> Result<(), String> {
     Ok(())
 }
 
-/// The values of `bytes` (type `ty`, byte order `order`) as T; an error names the first
-/// value T cannot hold.
-pub fn convert<T: Target>(
+/// The values of `bytes` (type `ty`, byte order `order`) appended to `out` as T; an error
+/// names the first value T cannot hold (counted from `first`).
+fn convert_into<T: Target>(
+    out: &mut Vec<T>,
     bytes: &[u8],
     ty: ScalarType,
     order: ByteOrder,
-) -> Result<Vec<T>, String> {
+    first: usize,
+) -> Result<(), String> {
     macro_rules! each {
         ($src:ty, $widen:ident, $via:ty) => {{
             const N: usize = std::mem::size_of::<$src>();
-            let mut out = Vec::with_capacity(bytes.len() / N + 1);
             for (i, chunk) in bytes.chunks_exact(N).enumerate() {
                 let raw: [u8; N] = chunk.try_into().expect("chunks_exact gives N bytes");
                 let v = match order {
@@ -250,10 +371,14 @@ pub fn convert<T: Target>(
                     ByteOrder::Big => <$src>::from_be_bytes(raw),
                 };
                 out.push(T::$widen(v as $via).ok_or_else(|| {
-                    format!("value {i} ({v}) is not one of the {} it must be", T::KIND)
+                    format!(
+                        "value {} ({v}) is not one of the {} it must be",
+                        first + i,
+                        T::KIND
+                    )
                 })?);
             }
-            Ok(out)
+            Ok(())
         }};
     }
     match ty {

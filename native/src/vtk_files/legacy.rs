@@ -6,9 +6,11 @@
 //! RECTILINEAR_GRID, STRUCTURED_POINTS; attributes SCALARS, VECTORS, NORMALS, TENSORS,
 //! TEXTURE_COORDINATES, FIELD arrays and the rest, with METADATA blocks skipped.
 
-use super::data_array::{check_kind, convert, parse_word, ByteOrder, ScalarType, Target};
+use super::data_array::{
+    check_kind, decode_into_target, parse_word, ByteOrder, ScalarType, Target,
+};
 use super::lattice::{image_points, rectilinear_points};
-use super::{check_field, check_offsets, Cells, Field, VtkData};
+use super::{check_field, check_offsets, Cells, Field, Floats, Indices, VtkData};
 
 /// The datasets read here, as DATASET names them.
 const DATASETS: [&str; 4] = [
@@ -102,7 +104,11 @@ impl<'a> Words<'a> {
                     .ok_or_else(|| context(format!("{count} values is too many")))?,
                 what,
             )?;
-            return convert(bytes, ty, ByteOrder::Big).map_err(context);
+            return decode_into_target(count, ty, ByteOrder::Big, |range, out| {
+                out.copy_from_slice(&bytes[range]);
+                Ok(())
+            })
+            .map_err(context);
         }
         let mut values = Vec::with_capacity(count.min(self.bytes.len()));
         for i in 0..count {
@@ -114,6 +120,14 @@ impl<'a> Words<'a> {
             values.push(parse_word(word, ty, i).map_err(context)?);
         }
         Ok(values)
+    }
+
+    /// `count` numbers of the type word `ty`, f32 if it is float, else f64 (`Floats`).
+    fn floats(&mut self, ty: &str, count: usize, what: &str) -> Result<Floats, String> {
+        Ok(match scalar_type(ty) {
+            Ok(ScalarType::Float32) => Floats::F32(self.values(ty, count, what)?),
+            _ => Floats::F64(self.values(ty, count, what)?),
+        })
     }
 
     /// Steps over `count` values of a type that cannot be a field (bits, strings).
@@ -224,7 +238,7 @@ impl Kind {
 
 #[derive(Default)]
 struct Dataset {
-    points: Option<Vec<f64>>,
+    points: Option<Floats>,
     cells: Option<(Vec<i64>, Vec<i64>)>,
     types: Option<Vec<u8>>,
     dims: Option<[usize; 3]>,
@@ -239,7 +253,7 @@ struct Dataset {
 }
 
 impl Dataset {
-    fn add_field(&mut self, name: &str, components: usize, values: Vec<f64>) {
+    fn add_field(&mut self, name: &str, components: usize, values: Floats) {
         let field = Field {
             name: decode_name(name),
             components,
@@ -322,7 +336,7 @@ fn read_section(words: &mut Words<'_>, data: &mut Dataset, keyword: &str) -> Res
             let n: usize = words.number("the point count")?;
             let ty = words.word("the points' data type")?;
             data.points =
-                Some(words.values(ty, n.checked_mul(3).ok_or("too many points")?, "the points")?);
+                Some(words.floats(ty, n.checked_mul(3).ok_or("too many points")?, "the points")?);
         }
         "cells" => {
             let (a, b): (usize, usize) = (
@@ -463,7 +477,7 @@ fn attribute(
         ));
         return Ok(());
     }
-    let values = words.values(ty, count, &what)?;
+    let values = words.floats(ty, count, &what)?;
     data.add_field(name, components, values);
     Ok(())
 }
@@ -554,9 +568,9 @@ fn finish(kind: &str, mut data: Dataset) -> Result<VtkData, String> {
                     ));
                 }
                 (
-                    data.points.take().unwrap_or_default(),
+                    data.points.take().unwrap_or(Floats::F64(Vec::new())),
                     Cells::Unstructured {
-                        connectivity,
+                        connectivity: Indices::narrowed(connectivity),
                         offsets,
                         types,
                     },
@@ -594,7 +608,10 @@ fn finish(kind: &str, mut data: Dataset) -> Result<VtkData, String> {
                     .collect::<Result<Vec<_>, _>>()?
                     .try_into()
                     .expect("three axes");
-                (rectilinear_points(&x, &y, &z), Cells::Structured { dims })
+                (
+                    Floats::F64(rectilinear_points(&x, &y, &z)),
+                    Cells::Structured { dims },
+                )
             }
             _ => {
                 let dims = structured_dims()?;
@@ -608,12 +625,12 @@ fn finish(kind: &str, mut data: Dataset) -> Result<VtkData, String> {
                 ];
                 let identity = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
                 (
-                    image_points(
+                    Floats::F64(image_points(
                         extent,
                         data.origin.unwrap_or([0.0; 3]),
                         data.spacing.unwrap_or([1.0; 3]),
                         identity,
-                    )?,
+                    )?),
                     Cells::Structured { dims },
                 )
             }

@@ -2,7 +2,9 @@
 //! `.vtk` (legacy.rs) and XML `.vtu`/`.vts`/`.vtr`/`.vti` with their parallel
 //! `.pvtu`/`.pvts`/`.pvtr`/`.pvti` (xml.rs). A file becomes one `VtkData`: points,
 //! unstructured cells (VTK's connectivity, offsets and cell types) or the point dims of a
-//! structured grid, and the numeric point and cell arrays as f64. Arrays that cannot be a
+//! structured grid, and the numeric point and cell arrays, in the file's own types where the
+//! core's mesh takes them so (issue #27): points and fields stored as Float32 stay f32 (the
+//! rest become f64), vertex indices are u32 where every one fits (else i64). Arrays that cannot be a
 //! field (strings, bits) are skipped with a note; what is wrong with a file is an
 //! `InputError` naming the file and the array or byte offset, never a panic.
 //!
@@ -32,19 +34,118 @@ use crate::error::{InputError, Result};
 use crate::mesh::{MeshOptions, Whole};
 use mapped::FileBytes;
 
+/// Numbers as the file stores them where the mesh takes them so: a Float32 array's as f32
+/// (which `Mesh` adopts in place for a field), any other type's as f64.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Floats {
+    F32(Vec<f32>),
+    F64(Vec<f64>),
+}
+
+impl Floats {
+    pub fn len(&self) -> usize {
+        match self {
+            Floats::F32(v) => v.len(),
+            Floats::F64(v) => v.len(),
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Value `i`, widened (exactly) to f64.
+    pub fn get(&self, i: usize) -> f64 {
+        match self {
+            Floats::F32(v) => f64::from(v[i]),
+            Floats::F64(v) => v[i],
+        }
+    }
+
+    /// Every value as f64: borrowed when they are, widened into a copy when f32.
+    pub fn to_f64(&self) -> std::borrow::Cow<'_, [f64]> {
+        match self {
+            Floats::F32(v) => v.iter().map(|&x| f64::from(x)).collect(),
+            Floats::F64(v) => std::borrow::Cow::Borrowed(v),
+        }
+    }
+
+    /// The arrays one after the other: f32 if every one is, else f64.
+    pub fn concat(parts: impl IntoIterator<Item = Floats>) -> Floats {
+        let parts: Vec<Floats> = parts.into_iter().collect();
+        if parts.iter().all(|p| matches!(p, Floats::F32(_))) {
+            return Floats::F32(
+                parts
+                    .into_iter()
+                    .flat_map(|p| match p {
+                        Floats::F32(v) => v,
+                        Floats::F64(_) => unreachable!("all f32"),
+                    })
+                    .collect(),
+            );
+        }
+        Floats::F64(parts.iter().flat_map(|p| p.to_f64().into_owned()).collect())
+    }
+}
+
+/// Vertex indices: u32 where every one fits (what `Mesh` adopts in place), else i64 (a
+/// negative index, or one past 2^32 - 1, for the caller's check to name).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Indices {
+    U32(Vec<u32>),
+    I64(Vec<i64>),
+}
+
+impl Indices {
+    pub fn len(&self) -> usize {
+        match self {
+            Indices::U32(v) => v.len(),
+            Indices::I64(v) => v.len(),
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Index `i`.
+    pub fn get(&self, i: usize) -> i64 {
+        match self {
+            Indices::U32(v) => i64::from(v[i]),
+            Indices::I64(v) => v[i],
+        }
+    }
+
+    /// i64 `indices` as u32 if every one fits.
+    pub fn narrowed(indices: Vec<i64>) -> Indices {
+        match indices.iter().map(|&v| u32::try_from(v)).collect() {
+            Ok(narrow) => Indices::U32(narrow),
+            Err(_) => Indices::I64(indices),
+        }
+    }
+
+    /// The index arrays one after the other, each shifted by its base.
+    pub fn concat(parts: Vec<(Indices, i64)>) -> Indices {
+        let wide = parts
+            .iter()
+            .flat_map(|(p, base)| (0..p.len()).map(move |i| p.get(i) + base));
+        Indices::narrowed(wide.collect())
+    }
+}
+
 /// A numeric array per point or per cell: `components` values per item, item after item.
 #[derive(Debug)]
 pub struct Field {
     pub name: String,
     pub components: usize,
-    pub values: Vec<f64>,
+    pub values: Floats,
 }
 
 #[derive(Debug)]
 pub enum Cells {
     /// VTK's cell arrays; `offsets` has the leading 0 (M + 1 entries).
     Unstructured {
-        connectivity: Vec<i64>,
+        connectivity: Indices,
         offsets: Vec<i64>,
         types: Vec<u8>,
     },
@@ -55,7 +156,7 @@ pub enum Cells {
 #[derive(Debug)]
 pub struct VtkData {
     /// (x, y, z) of each point.
-    pub points: Vec<f64>,
+    pub points: Floats,
     pub cells: Cells,
     pub point_data: Vec<Field>,
     pub cell_data: Vec<Field>,

@@ -1,7 +1,7 @@
 //! One dataset from several pieces (the Pieces of one XML file, or the piece files of a
 //! parallel .pvtu/.pvts/.pvtr/.pvti file).
 
-use super::{check_size, Cells, Field, VtkData};
+use super::{check_size, Cells, Field, Floats, Indices, VtkData};
 use crate::mesh::Whole;
 
 /// The grid culled pieces were kept of: their cells and bounding boxes together (None
@@ -87,56 +87,53 @@ pub fn merge_unstructured(mut pieces: Vec<VtkData>) -> VtkData {
         .collect();
     let (mut points, mut connectivity, mut offsets, mut types) =
         (Vec::new(), Vec::new(), vec![0i64], Vec::new());
-    let mut point_data: Vec<Field> = point_names
-        .iter()
-        .map(|(n, c)| Field {
-            name: n.clone(),
-            components: *c,
-            values: Vec::new(),
-        })
-        .collect();
-    let mut cell_data: Vec<Field> = cell_names
-        .iter()
-        .map(|(n, c)| Field {
-            name: n.clone(),
-            components: *c,
-            values: Vec::new(),
-        })
-        .collect();
+    let (mut point_values, mut cell_values): (Vec<Vec<Floats>>, Vec<Vec<Floats>>) = (
+        point_names.iter().map(|_| Vec::new()).collect(),
+        cell_names.iter().map(|_| Vec::new()).collect(),
+    );
+    let (mut point_base, mut conn_base) = (0i64, 0i64);
     for mut piece in pieces {
-        let point_base = (points.len() / 3) as i64;
-        let conn_base = connectivity.len() as i64;
-        points.extend_from_slice(&piece.points);
+        let n_points = piece.n_points() as i64;
         if let Cells::Unstructured {
             connectivity: c,
             offsets: o,
             types: t,
-        } = &piece.cells
+        } = piece.cells
         {
-            connectivity.extend(c.iter().map(|&v| v + point_base));
             offsets.extend(o[1..].iter().map(|&v| v + conn_base));
-            types.extend_from_slice(t);
+            conn_base += c.len() as i64;
+            connectivity.push((c, point_base));
+            types.extend_from_slice(&t);
         }
-        for field in &mut point_data {
-            field
-                .values
-                .extend(take(&mut piece.point_data, &field.name).values);
+        point_base += n_points;
+        points.push(piece.points);
+        for (values, (name, _)) in point_values.iter_mut().zip(&point_names) {
+            values.push(take(&mut piece.point_data, name).values);
         }
-        for field in &mut cell_data {
-            field
-                .values
-                .extend(take(&mut piece.cell_data, &field.name).values);
+        for (values, (name, _)) in cell_values.iter_mut().zip(&cell_names) {
+            values.push(take(&mut piece.cell_data, name).values);
         }
     }
+    let joined = |names: Vec<(String, usize)>, values: Vec<Vec<Floats>>| -> Vec<Field> {
+        names
+            .into_iter()
+            .zip(values)
+            .map(|((name, components), values)| Field {
+                name,
+                components,
+                values: Floats::concat(values),
+            })
+            .collect()
+    };
     VtkData {
-        points,
+        points: Floats::concat(points),
         cells: Cells::Unstructured {
-            connectivity,
+            connectivity: Indices::concat(connectivity),
             offsets,
             types,
         },
-        point_data,
-        cell_data,
+        point_data: joined(point_names, point_values),
+        cell_data: joined(cell_names, cell_values),
         notes,
         whole,
         whole_types,
@@ -148,7 +145,7 @@ fn copy_header(f: &Field) -> Field {
     Field {
         name: f.name.clone(),
         components: f.components,
-        values: Vec::new(),
+        values: Floats::F64(Vec::new()),
     }
 }
 
@@ -216,6 +213,27 @@ pub fn assemble_structured(
         "cell",
         &mut notes,
     );
+    // What every piece holds as f32 is assembled in f64 and given back as f32 (exactly).
+    fn all_f32<'a>(mut values: impl Iterator<Item = &'a Floats>) -> bool {
+        values.all(|v| matches!(v, Floats::F32(_)))
+    }
+    let points_f32 = all_f32(pieces.iter().map(|p| &p.data.points));
+    let field_f32 = |fields: fn(&VtkData) -> &Vec<Field>, name: &str| {
+        all_f32(
+            pieces
+                .iter()
+                .flat_map(|p| fields(&p.data).iter().filter(|f| f.name == name))
+                .map(|f| &f.values),
+        )
+    };
+    let point_f32: Vec<bool> = point_names
+        .iter()
+        .map(|(n, _)| field_f32(|d| &d.point_data, n))
+        .collect();
+    let cell_f32: Vec<bool> = cell_names
+        .iter()
+        .map(|(n, _)| field_f32(|d| &d.cell_data, n))
+        .collect();
     let n_points = dims.iter().product::<usize>();
     let n_cells = cell_dims.iter().product::<usize>();
     let mut points = vec![f64::NAN; 3 * n_points];
@@ -225,7 +243,7 @@ pub fn assemble_structured(
         .map(|(n, c)| Field {
             name: n.clone(),
             components: *c,
-            values: vec![f64::NAN; c * n_points],
+            values: Floats::F64(vec![f64::NAN; c * n_points]),
         })
         .collect();
     let mut cell_data: Vec<Field> = cell_names
@@ -233,7 +251,7 @@ pub fn assemble_structured(
         .map(|(n, c)| Field {
             name: n.clone(),
             components: *c,
-            values: vec![f64::NAN; c * n_cells],
+            values: Floats::F64(vec![f64::NAN; c * n_cells]),
         })
         .collect();
     for mut piece in pieces {
@@ -266,7 +284,13 @@ pub fn assemble_structured(
                 target[c * g..c * g + c].copy_from_slice(&values[c * q..c * q + c]);
             }
         };
-        copy(&mut points, &piece.data.points, 3, piece_dims, dims);
+        copy(
+            &mut points,
+            &piece.data.points.to_f64(),
+            3,
+            piece_dims,
+            dims,
+        );
         for p in 0..piece.data.n_points() {
             covered[place(piece_dims, dims, p)] = true;
         }
@@ -286,9 +310,12 @@ pub fn assemble_structured(
             ),
         ] {
             for field in fields.iter_mut() {
+                let Floats::F64(target) = &mut field.values else {
+                    unreachable!("made f64 above")
+                };
                 copy(
-                    &mut field.values,
-                    &take(from, &field.name).values,
+                    target,
+                    &take(from, &field.name).values.to_f64(),
                     field.components,
                     local,
                     global,
@@ -304,11 +331,25 @@ pub fn assemble_structured(
         );
         return Err(format!("the pieces do not cover the whole extent {whole:?}: no piece has point ({i}, {j}, {k})"));
     }
+    let narrowed = |values: Floats, f32: bool| match values {
+        Floats::F64(v) if f32 => Floats::F32(v.into_iter().map(|x| x as f32).collect()),
+        other => other,
+    };
+    let narrowed_fields = |fields: Vec<Field>, f32: Vec<bool>| -> Vec<Field> {
+        fields
+            .into_iter()
+            .zip(f32)
+            .map(|(f, f32)| Field {
+                values: narrowed(f.values, f32),
+                ..f
+            })
+            .collect()
+    };
     Ok(VtkData {
-        points,
+        points: narrowed(Floats::F64(points), points_f32),
         cells: Cells::Structured { dims },
-        point_data,
-        cell_data,
+        point_data: narrowed_fields(point_data, point_f32),
+        cell_data: narrowed_fields(cell_data, cell_f32),
         notes,
         whole: None,
         whole_types: Vec::new(),

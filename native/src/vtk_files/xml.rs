@@ -13,14 +13,15 @@ use crate::camera::Camera;
 
 use super::binary::{base64_payload, raw_payload, Encoding, HeaderType, Payload};
 use super::compression::Compressor;
-use super::culling::{extend_kept, CellCull, CHUNK_CELLS};
+use super::culling::{extend_kept, keep_points, CellCull, CHUNK_CELLS};
 use super::data_array::{
-    check_kind, decode_into_target, parse_ascii, parse_word, ByteOrder, ScalarType, Target,
+    check_kind, decode_floats, decode_indices, decode_into_target, parse_ascii, parse_floats,
+    parse_indices, parse_word, ByteOrder, ScalarType, Target,
 };
 use super::lattice::{image_points, rectilinear_points};
 use super::mapped::FileBytes;
 use super::pieces::{assemble_structured, extent_dims, merge_unstructured, StructuredPiece};
-use super::{check_field, check_offsets, check_size, Cells, Field, VtkData};
+use super::{check_field, check_offsets, check_size, Cells, Field, Floats, Indices, VtkData};
 
 struct Element {
     name: String,
@@ -280,8 +281,11 @@ impl<T: Target> Chunks<'_, T> {
                 .enumerate()
                 .map(|(i, word)| parse_word(word, ty, at + i))
                 .collect(),
-            Values::Binary(payload) => decode_into_target(k, ty, self.order, |out| {
-                payload.fill(at * ty.size()..(at + k) * ty.size(), out)
+            Values::Binary(payload) => decode_into_target(k, ty, self.order, |range, out| {
+                payload.fill(
+                    at * ty.size() + range.start..at * ty.size() + range.end,
+                    out,
+                )
             }),
         };
         self.at += k;
@@ -370,21 +374,60 @@ impl File<'_> {
         })
     }
 
-    /// The values of a DataArray as T: `count` of them when given.
-    fn array<T: Target>(&self, element: &Element, count: Option<usize>) -> Result<Vec<T>, String> {
+    /// A DataArray to be read whole as T (`count` values when given), its values found and
+    /// checked against the memory budget (a chunked read, `chunks`, holds one chunk).
+    fn whole<T: Target>(
+        &self,
+        element: &Element,
+        count: Option<usize>,
+    ) -> Result<Located<'_>, String> {
         let located = self.locate::<T>(element, count)?;
-        // Held whole: within the memory budget (a chunked read, `chunks`, holds one chunk).
         check_size(
             located.n,
             located.ty.size().max(std::mem::size_of::<T>()),
             "the array",
         )
         .map_err(|e| located.context(e))?;
+        Ok(located)
+    }
+
+    /// The values of a DataArray as T: `count` of them when given.
+    fn array<T: Target>(&self, element: &Element, count: Option<usize>) -> Result<Vec<T>, String> {
+        let located = self.whole::<T>(element, count)?;
         match &located.values {
             Values::Ascii(text) => parse_ascii(text, located.ty, count),
             Values::Binary(payload) => {
-                decode_into_target(located.n, located.ty, self.encoding.order, |out| {
-                    payload.fill(0..out.len(), out)
+                decode_into_target(located.n, located.ty, self.encoding.order, |range, out| {
+                    payload.fill(range, out)
+                })
+            }
+        }
+        .map_err(|e| located.context(e))
+    }
+
+    /// The numbers of a DataArray (`count` of them when given), as the file stores them
+    /// where the mesh takes them so (`Floats`).
+    fn floats(&self, element: &Element, count: Option<usize>) -> Result<Floats, String> {
+        let located = self.whole::<f64>(element, count)?;
+        match &located.values {
+            Values::Ascii(text) => parse_floats(text, located.ty, count),
+            Values::Binary(payload) => {
+                decode_floats(located.n, located.ty, self.encoding.order, |range, out| {
+                    payload.fill(range, out)
+                })
+            }
+        }
+        .map_err(|e| located.context(e))
+    }
+
+    /// The vertex indices of a DataArray, `count` of them: u32 where they fit (`Indices`).
+    fn indices(&self, element: &Element, count: usize) -> Result<Indices, String> {
+        let located = self.whole::<i64>(element, Some(count))?;
+        match &located.values {
+            Values::Ascii(text) => parse_indices(text, located.ty, Some(count)),
+            Values::Binary(payload) => {
+                decode_indices(located.n, located.ty, self.encoding.order, |range, out| {
+                    payload.fill(range, out)
                 })
             }
         }
@@ -418,6 +461,23 @@ impl File<'_> {
         })
     }
 
+    /// `kept_array` of numbers, in the type the file stores them in (`Floats`).
+    fn kept_floats(
+        &self,
+        element: &Element,
+        components: usize,
+        keep: &[bool],
+    ) -> Result<Floats, String> {
+        Ok(
+            match element.attr("type").and_then(ScalarType::from_xml_name) {
+                Some(ScalarType::Float32) => {
+                    Floats::F32(self.kept_array(element, components, keep)?)
+                }
+                _ => Floats::F64(self.kept_array(element, components, keep)?),
+            },
+        )
+    }
+
     /// The items of a DataArray of `count` items of `components` values whose `keep` is
     /// true, read a chunk at a time (the file's pages released after each).
     fn kept_array<T: Target>(
@@ -440,9 +500,10 @@ impl File<'_> {
         Ok(kept)
     }
 
-    /// The points of a <Points> element: N (x, y, z); of a culled read (`released`), read a
-    /// chunk at a time too, so that the file's pages and the points are not held together.
-    fn points(&self, piece: &Element, n: usize, released: bool) -> Result<Vec<f64>, String> {
+    /// The points of a <Points> element: N (x, y, z), in the file's type (`Floats`); of a
+    /// culled read (`released`), read a chunk at a time too, so that the file's pages and
+    /// the points are not held together.
+    fn points(&self, piece: &Element, n: usize, released: bool) -> Result<Floats, String> {
         let array = piece
             .required_child("Points")?
             .required_child("DataArray")?;
@@ -454,9 +515,9 @@ impl File<'_> {
         }
         let values = n.checked_mul(3).ok_or("too many points")?;
         if released {
-            return self.kept_array(array, 3, &vec![true; n]);
+            return self.kept_floats(array, 3, &vec![true; n]);
         }
-        self.array(array, Some(values))
+        self.floats(array, Some(values))
     }
 
     /// The numeric arrays of a PointData or CellData element for `count` items; of a
@@ -489,8 +550,8 @@ impl File<'_> {
                 .checked_mul(keep.map_or(count, <[bool]>::len))
                 .ok_or_else(|| format!("{kind} field {name:?}: too many values"))?;
             let values = match keep {
-                Some(keep) => self.kept_array(array, components, keep),
-                None => self.array(array, Some(values)),
+                Some(keep) => self.kept_floats(array, components, keep),
+                None => self.floats(array, Some(values)),
             };
             let field = Field {
                 values: values.map_err(|e| format!("{kind} field {name:?}: {e}"))?,
@@ -525,7 +586,7 @@ impl File<'_> {
         let n_points: usize = piece.number("NumberOfPoints")?;
         let n_cells: usize = piece.number("NumberOfCells")?;
         let points = if n_points == 0 {
-            Vec::new()
+            Floats::F64(Vec::new())
         } else {
             self.points(piece, n_points, !views.is_empty())?
         };
@@ -533,7 +594,7 @@ impl File<'_> {
             return self.culled_piece(piece, points, n_cells, views);
         }
         let (connectivity, offsets, types) = if n_cells == 0 {
-            (Vec::new(), vec![0], Vec::new())
+            (Indices::U32(Vec::new()), vec![0], Vec::new())
         } else {
             let named = |name: &str| cell_array(piece, name);
             let mut offsets: Vec<i64> = self.array(named("offsets")?, Some(n_cells))?;
@@ -541,8 +602,7 @@ impl File<'_> {
             let connectivity_len = usize::try_from(*offsets.last().expect("n_cells > 0"))
                 .map_err(|_| "the last cell offset is negative".to_string())?;
             check_offsets(&offsets, connectivity_len)?;
-            let connectivity: Vec<i64> =
-                self.array(named("connectivity")?, Some(connectivity_len))?;
+            let connectivity = self.indices(named("connectivity")?, connectivity_len)?;
             let types: Vec<u8> = self.array(named("types")?, Some(n_cells))?;
             (connectivity, offsets, types)
         };
@@ -570,7 +630,7 @@ impl File<'_> {
     fn culled_piece(
         &self,
         piece: &Element,
-        mut points: Vec<f64>,
+        mut points: Floats,
         n_cells: usize,
         views: &[Camera],
     ) -> Result<VtkData, String> {
@@ -583,7 +643,7 @@ impl File<'_> {
                 let last = *ends.last().expect("a chunk has cells");
                 // A decrease is push's to name.
                 let count = usize::try_from(last - cull.end()).unwrap_or(0);
-                cull.push(&ends, &connectivity.next(count)?)?;
+                cull.push(&points, &ends, &connectivity.next(count)?)?;
                 (self.release)();
             }
             if cull.end() as u64 != connectivity.located.n as u64 {
@@ -618,17 +678,11 @@ impl File<'_> {
             (types.len(), Some(&culled.keep)),
             &mut notes,
         )?;
-        // The kept points moved down in place: the points are the largest array held whole.
-        let mut next = 0;
-        for (p, _) in culled.used.iter().enumerate().filter(|(_, &u)| u) {
-            points.copy_within(3 * p..3 * p + 3, 3 * next);
-            next += 1;
-        }
-        points.truncate(3 * next);
+        keep_points(&mut points, &culled.used);
         Ok(VtkData {
             points,
             cells: Cells::Unstructured {
-                connectivity: culled.connectivity,
+                connectivity: Indices::U32(culled.connectivity),
                 offsets: culled.offsets,
                 types,
             },
@@ -650,7 +704,7 @@ impl File<'_> {
         let n_cells = dims.iter().map(|&d| d.saturating_sub(1)).product::<usize>();
         let points = match grid.name.as_str() {
             "StructuredGrid" => self.points(piece, n_points, false)?,
-            "RectilinearGrid" => {
+            "RectilinearGrid" => Floats::F64({
                 let arrays: Vec<&Element> = piece
                     .required_child("Coordinates")?
                     .children_named("DataArray")
@@ -666,14 +720,14 @@ impl File<'_> {
                     &self.array(y, Some(dims[1]))?,
                     &self.array(z, Some(dims[2]))?,
                 )
-            }
+            }),
             _ => {
                 let origin: [f64; 3] = grid.numbers("Origin")?.unwrap_or([0.0; 3]);
                 let spacing: [f64; 3] = grid.numbers("Spacing")?.unwrap_or([1.0; 3]);
                 let direction: [f64; 9] = grid
                     .numbers("Direction")?
                     .unwrap_or([1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]);
-                image_points(extent, origin, spacing, direction)?
+                Floats::F64(image_points(extent, origin, spacing, direction)?)
             }
         };
         let mut notes = Vec::new();
