@@ -5,7 +5,7 @@
 //! An array whose file type is already the target type (Float32 or Float64 fields, Int32,
 //! UInt32 or Int64 connectivity, UInt8 cell types) is decoded straight into the vector that
 //! is returned, so a large file's arrays exist once in memory (`decode_into_target`); the
-//! others are converted a piece of `CONVERT_PIECE` values at a time.
+//! others are converted a piece of `DECODE_PIECE` values at a time.
 
 use std::ops::Range;
 
@@ -107,9 +107,10 @@ impl ByteOrder {
     };
 }
 
-/// Values converted at a time from a file type to another (`decode_into_target`): the
-/// file's bytes of the whole array are never held beside the result.
-const CONVERT_PIECE: usize = 1 << 20;
+/// Values decoded at a time (`decode_into_target`): `fill` is asked for a piece at a time,
+/// so that the file's bytes of the whole array are never held beside the result (a mapped
+/// file's pages are let go after each: xml.rs), nor, converted, a buffer of them.
+const DECODE_PIECE: usize = 1 << 22;
 
 /// A type the arrays are returned as.
 pub trait Target: Copy + Default + Send + Sync + 'static {
@@ -259,8 +260,8 @@ pub fn decode_into_target<T: Target>(
     }
     let mut values = Vec::with_capacity(count + 1);
     let mut bytes = Vec::new();
-    for start in (0..count).step_by(CONVERT_PIECE) {
-        let n = CONVERT_PIECE.min(count - start);
+    for start in (0..count).step_by(DECODE_PIECE) {
+        let n = DECODE_PIECE.min(count - start);
         bytes.resize(n * ty.size(), 0);
         fill(start * ty.size()..(start + n) * ty.size(), &mut bytes)?;
         convert_into(&mut values, &bytes, ty, order, start)?;
@@ -276,8 +277,10 @@ fn decode_same<T: Target>(
 ) -> Result<Vec<T>, String> {
     let mut values = Vec::with_capacity(count + 1);
     values.resize(count, T::default());
-    let bytes = as_bytes_mut(&mut values);
-    fill(0..bytes.len(), bytes)?;
+    let piece = DECODE_PIECE * std::mem::size_of::<T>();
+    for (k, bytes) in as_bytes_mut(&mut values).chunks_mut(piece).enumerate() {
+        fill(k * piece..k * piece + bytes.len(), bytes)?;
+    }
     if order != ByteOrder::NATIVE {
         values.iter_mut().for_each(|v| *v = v.swap_bytes());
     }

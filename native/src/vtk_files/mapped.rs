@@ -1,8 +1,9 @@
-//! A file's bytes for the readers. A culled read (culling.rs) maps the file into memory
-//! (on unix) and, after each chunk of cells, lets go of the pages it has read
-//! (`release`): they come back from the page cache if read again, so the read holds one
-//! chunk of the file, not the whole of it. Elsewhere, and for whole reads, the file is
-//! read into memory.
+//! A file's bytes for the readers. The file is mapped into memory (on unix) and, after
+//! each array of a whole read or each chunk of cells of a culled one (culling.rs), the
+//! pages read are let go (`release`): they come back from the page cache if read again, so
+//! the read holds one array or chunk of the file, not the whole of it beside the arrays it
+//! returns (issue 27: a 10^8-tetrahedron file's 0.8 GB of zlib blocks were a third of its
+//! mesh's structures). Elsewhere the file is read into memory.
 
 use std::path::Path;
 
@@ -13,10 +14,10 @@ pub struct FileBytes {
 }
 
 impl FileBytes {
-    /// The file at `path`, mapped when `map` (and the platform can).
-    pub fn open(path: &Path, map: bool) -> std::io::Result<FileBytes> {
+    /// The file at `path`, mapped where the platform can.
+    pub fn open(path: &Path) -> std::io::Result<FileBytes> {
         #[cfg(unix)]
-        if map {
+        {
             let file = std::fs::File::open(path)?;
             let len = usize::try_from(file.metadata()?.len()).map_err(std::io::Error::other)?;
             if len > 0 {
@@ -26,7 +27,6 @@ impl FileBytes {
                 });
             }
         }
-        let _ = map;
         Ok(FileBytes {
             #[cfg(unix)]
             mapped: None,
@@ -89,7 +89,7 @@ impl Mapping {
     fn bytes(&self) -> &[u8] {
         // SAFETY: the mapping holds `len` readable bytes while it lives. (A file another
         // program shortens while it is read ends the process with SIGBUS, as any mapped
-        // read does; the whole read, which reads the file into memory, has no such risk.)
+        // read does: the price of not holding the file beside its arrays.)
         unsafe { std::slice::from_raw_parts(self.ptr.cast::<u8>(), self.len) }
     }
 

@@ -194,7 +194,7 @@ pub fn read_vtk(path: &Path) -> Result<VtkData> {
 /// built of it for the same views is the one built of the whole file. No views: the
 /// whole file.
 pub fn read_vtk_culled(path: &Path, views: &[Camera]) -> Result<VtkData> {
-    let file = FileBytes::open(path, !views.is_empty())
+    let file = FileBytes::open(path)
         .map_err(|e| InputError::new(format!("{}: cannot read it ({e})", path.display())))?;
     read(file.bytes(), path, views, &|| file.release())
 }

@@ -374,6 +374,18 @@ impl File<'_> {
         })
     }
 
+    /// `payload.fill`, then the file's pages read let go (a whole array is decoded a piece at a time).
+    fn fill(
+        &self,
+        payload: &Payload<'_>,
+        range: Range<usize>,
+        out: &mut [u8],
+    ) -> Result<(), String> {
+        payload.fill(range, out)?;
+        (self.release)();
+        Ok(())
+    }
+
     /// A DataArray to be read whole as T (`count` values when given), its values found and
     /// checked against the memory budget (a chunked read, `chunks`, holds one chunk).
     fn whole<T: Target>(
@@ -398,7 +410,7 @@ impl File<'_> {
             Values::Ascii(text) => parse_ascii(text, located.ty, count),
             Values::Binary(payload) => {
                 decode_into_target(located.n, located.ty, self.encoding.order, |range, out| {
-                    payload.fill(range, out)
+                    self.fill(payload, range, out)
                 })
             }
         }
@@ -413,7 +425,7 @@ impl File<'_> {
             Values::Ascii(text) => parse_floats(text, located.ty, count),
             Values::Binary(payload) => {
                 decode_floats(located.n, located.ty, self.encoding.order, |range, out| {
-                    payload.fill(range, out)
+                    self.fill(payload, range, out)
                 })
             }
         }
@@ -427,7 +439,7 @@ impl File<'_> {
             Values::Ascii(text) => parse_indices(text, located.ty, Some(count)),
             Values::Binary(payload) => {
                 decode_indices(located.n, located.ty, self.encoding.order, |range, out| {
-                    payload.fill(range, out)
+                    self.fill(payload, range, out)
                 })
             }
         }
@@ -878,7 +890,7 @@ fn read_parallel(
     let mut structured = Vec::new();
     for source in sources {
         let piece_path = folder.join(source);
-        let bytes = FileBytes::open(&piece_path, !views.is_empty())
+        let bytes = FileBytes::open(&piece_path)
             .map_err(|e| format!("cannot read its piece file {} ({e})", piece_path.display()))?;
         let context = |e: String| format!("piece file {}: {e}", piece_path.display());
         let release = || bytes.release();
