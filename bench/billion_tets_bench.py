@@ -227,13 +227,12 @@ def render_region(path: Path, size, region, threads: int, culled: bool = True) -
             **empty,
             peak_rss_mb=peak_rss_mb(),
         )
-    cells = data["connectivity"].reshape(-1, 4)
+    cells = data["connectivity"].reshape(-1, 4)  # uint32: adopted in place
+    points = np.asarray(data.pop("points"), dtype=np.float64)  # Float32 as read: widened once, adopted
     # whole: the file's cell count and bounds, so that the tolerances and the typical cell size
     # are the whole mesh's and the band renders as the whole file would (docs/CORE_API.md).
-    mesh = cellcast_core.Mesh(
-        data["points"], cells, point_scalars=data["point_data"][FIELD], views=views, whole=data["whole"]
-    )
-    del data, cells  # the mesh holds what it needs
+    mesh = cellcast_core.Mesh(points, cells, point_scalars=data["point_data"][FIELD], views=views, whole=data["whole"])
+    del data, cells, points  # the mesh holds what it needs
     result = cellcast_core.render(mesh, camera, transfer_function(written), method="eme", threads=threads)
     info = mesh.info()
     return dict(

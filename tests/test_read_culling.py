@@ -21,11 +21,13 @@ cc = pytest.importorskip("cellcast_core", reason="cellcast_core (the compiled co
 from vtk.util.numpy_support import numpy_to_vtk  # noqa: E402
 
 
-def block_grid(kind="five", n=6, triangle=False):
+def block_grid(kind="five", n=6, triangle=False, float32=False):
     """An `n`-cube block of warped cells (tetrahedra, or the four kinds of `meshgen.mixed`) as a
     vtkUnstructuredGrid with point and cell arrays: each item's index ("pid", "cid"), a
     smooth field, a vector and an integer array; with `triangle`, a triangle on the first
-    cell's corner ends the cells (not a volume cell: the data layer drops it)."""
+    cell's corner ends the cells (not a volume cell: the data layer drops it); with `float32`
+    the points, the smooth field and the vector stored as Float32."""
+    real = np.float32 if float32 else np.float64
     if kind == "mixed":
         points, conn, types, offsets, _ = meshgen.mixed()
     else:
@@ -38,7 +40,7 @@ def block_grid(kind="five", n=6, triangle=False):
         conn, offsets = np.append(conn, conn[:3]), np.append(offsets, offsets[-1] + 3)
     grid = vtk.vtkUnstructuredGrid()
     vtk_points = vtk.vtkPoints()
-    vtk_points.SetData(numpy_to_vtk(np.ascontiguousarray(points, dtype=np.float64), deep=True))
+    vtk_points.SetData(numpy_to_vtk(np.ascontiguousarray(points, dtype=real), deep=True))
     grid.SetPoints(vtk_points)
     for c, t in enumerate(types):
         ids = conn[offsets[c] : offsets[c + 1]]
@@ -47,7 +49,11 @@ def block_grid(kind="five", n=6, triangle=False):
     for data, arrays in (
         (
             grid.GetPointData(),
-            {"pid": np.arange(n, dtype=np.float64), "T": meshgen.smooth_field(points), "vel": points[:, ::-1] * 2.0},
+            {
+                "pid": np.arange(n, dtype=np.float64),
+                "T": meshgen.smooth_field(points).astype(real),
+                "vel": (points[:, ::-1] * 2.0).astype(real),
+            },
         ),
         (grid.GetCellData(), {"cid": np.arange(m, dtype=np.int32), "rho": np.linspace(0.0, 1.0, m) ** 2}),
     ):
@@ -156,6 +162,16 @@ def test_cells_over_several_chunks_read_culled(tmp_path, mode, encode):
     path = write_xml(tmp_path / "big.vtu", block_grid(n=40), mode, "zlib", 64, encode)
     culled = assert_culled_read_is_the_whole_read_culled(path)
     assert culled["whole"]["cells"] == 320_000
+
+
+def test_float32_file_read_culled_in_its_types(tmp_path):
+    """A file of Float32 points and fields over several chunks: the culled read holds and gives
+    them as float32 (not the whole file's points in float64, issue 28), its cells as uint32,
+    equal to the whole read culled; the meshes render alike."""
+    path = write_xml(tmp_path / "f32.vtu", block_grid(n=40, float32=True), "appended", "zlib", 64, False)
+    culled = assert_culled_read_is_the_whole_read_culled(path)
+    assert culled["points"].dtype == culled["point_data"]["T"].dtype == culled["point_data"]["vel"].dtype == np.float32
+    assert culled["point_data"]["pid"].dtype == np.float64 and culled["connectivity"].dtype == np.uint32
 
 
 def test_mixed_cells_big_endian_read_culled(tmp_path):

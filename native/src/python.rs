@@ -895,11 +895,13 @@ fn mesh_views(views: &Bound<'_, PyAny>) -> PyResult<Vec<Camera>> {
 }
 
 /// Reads a legacy (.vtk) or XML (.vtu, .vts, .vtr, .vti, .pvtu, .pvts, .pvtr, .pvti) VTK
-/// file: a dict with "points" (N, 3) float64; for unstructured grids "connectivity"
-/// int64, "offsets" int64 (M + 1, from 0), "types" uint8 (VTK cell types) and
+/// file: a dict with "points" (N, 3) (float32 where the file stores Float32, else
+/// float64); for unstructured grids "connectivity" (uint32 where every index fits, else
+/// int64), "offsets" int64 (M + 1, from 0), "types" uint8 (VTK cell types) and
 /// "cell_size" (the vertex count of every cell when all have the same, else None); for
 /// structured ones "dims" (ni, nj, nk), points and cells i fastest; "point_data" and
-/// "cell_data" {name: float64 array, (N,) or (N, components)}; "notes", what was skipped.
+/// "cell_data" {name: float32 (stored Float32) or float64 array, (N,) or (N, components)};
+/// "notes", what was skipped. Arrays `Mesh` adopts in place (docs/CORE_API.md).
 /// With `views` (as `Mesh`'s), the unstructured cells no view reaches are dropped as they
 /// are read, and the points no kept cell uses: "whole" is then {"cells": M, "bounds":
 /// ((x, y, z), (x, y, z)), "types": uint8 array of every cell's type} of the file, for

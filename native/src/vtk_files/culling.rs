@@ -1,7 +1,10 @@
 //! The reader's view culling (issue #28): the cells of an unstructured grid that no view
 //! reaches are dropped as they are read, a chunk at a time, by the build's own rule
-//! (`view_culling::Outcodes`), so a close-up of a large file holds its points, the kept
-//! cells and one chunk. The points are read first; once every cell is read, the points
+//! (`view_culling::Outcodes`), so a close-up of a large file holds its points (in the
+//! file's type: a Float32 file's in 12 bytes a point, not 24), a byte a point and a cell of
+//! flags, the kept cells and one chunk. The points are read first; each chunk of cells is
+//! culled by the outcodes of its cells' corners (no outcode of every point is held: the
+//! same code of the same point wherever it is found); once every cell is read, the points
 //! no kept cell uses are dropped and the rest renumbered in order: the points and cells
 //! a mesh built whole for the same views keeps (`view_culling::cull`), so its images are
 //! the same bit for bit, with the file's cell count and bounding box (`Whole`) for the
