@@ -20,6 +20,10 @@ use super::{Cells, Field, Floats, Indices, VtkData};
 /// Cells read at a time (their offsets, types and fields; their connectivity follows).
 pub const CHUNK_CELLS: usize = 1 << 18;
 
+/// Cells whose corners are coded at a time (`CellCull::push`): 24 bytes a corner, held for
+/// a few thousand cells, not a chunk.
+const CODED_CELLS: usize = 1 << 13;
+
 /// Points widened to f64 at a time for their bounding box.
 const BOX_POINTS: usize = 1 << 16;
 
@@ -132,21 +136,28 @@ impl<'v> CellCull<'v> {
             }
             start = end;
         }
-        let corners: Vec<Vec3> = ids.iter().map(|&v| point(points, v as usize)).collect();
-        let codes = Outcodes::of(&corners, self.views);
-        let local: Vec<u32> = (0..ids.len() as u32).collect();
-        for &end in ends {
-            let range = (self.end - base) as usize..(end - base) as usize;
-            let kept = codes.may_see(&local[range.clone()]);
-            if kept {
-                for &v in &ids[range.clone()] {
-                    self.used[v as usize] = true;
+        for ends in ends.chunks(CODED_CELLS) {
+            let first = (self.end - base) as usize;
+            let last = (ends[ends.len() - 1] - base) as usize;
+            let corners: Vec<Vec3> = ids[first..last]
+                .iter()
+                .map(|&v| point(points, v as usize))
+                .collect();
+            let codes = Outcodes::of(&corners, self.views);
+            let local: Vec<u32> = (0..corners.len() as u32).collect();
+            for &end in ends {
+                let range = (self.end - base) as usize..(end - base) as usize;
+                let kept = codes.may_see(&local[range.start - first..range.end - first]);
+                if kept {
+                    for &v in &ids[range.clone()] {
+                        self.used[v as usize] = true;
+                    }
+                    self.connectivity.extend_from_slice(&ids[range]);
+                    self.offsets.push(self.connectivity.len() as i64);
                 }
-                self.connectivity.extend_from_slice(&ids[range]);
-                self.offsets.push(self.connectivity.len() as i64);
+                self.keep.push(kept);
+                self.end = end;
             }
-            self.keep.push(kept);
-            self.end = end;
         }
         Ok(())
     }
