@@ -7,10 +7,13 @@ never the repository), appended raw data, `--compressor` none or zlib (VTK's def
 Each read runs in a child process of its own; its peak is the child's VmHWM (the high-water
 mark of its resident set, the interpreter and numpy included: the first row is a child that
 reads nothing; Linux), its time the read's wall clock, the file in the page cache. Views: bench/culling_bench.py's orthographic top views and its
-perspective close-up (about a tenth of the grid). Then the mesh of each culled read is built
-and its view rendered (EME, 64x64) against the mesh built of the whole file, bit for bit.
+perspective close-up (about a tenth of the grid), a top view of the whole plan (every cell kept)
+and one looking away (none kept: the read's bookkeeping against the file's size, issue 28).
+Then the mesh of each culled read that kept cells is built and its view rendered (EME, 64x64)
+against the mesh built of the whole file, bit for bit. `--float32` stores the points and the
+field as Float32 (as large-data writers do), the connectivity as Int32.
 
-    .venv/bin/python -m bench.read_culling_bench [--side 127] [--compressor none] [--dir /tmp]
+    .venv/bin/python -m bench.read_culling_bench [--side 127] [--compressor none] [--float32] [--dir /tmp]
 """
 
 from __future__ import annotations
@@ -31,32 +34,49 @@ from bench.scene import semi_transparent_tf
 from fixtures.grids import delta_wing_standin
 from fixtures.vtk_writers import write_xml
 
-VIEWS = {"top, 1% of the plan": 0.01, "top, 10% of the plan": 0.1, "perspective close-up": None}
+VIEWS = {
+    "top, 1% of the plan": 0.01,
+    "top, 10% of the plan": 0.1,
+    "perspective close-up": "close-up",
+    "top, the whole plan": 1.0,
+    "looking away": "away",
+}
+
+
+def away(lo, hi):
+    """An orthographic camera above the grid looking up, away from it: it sees no cell."""
+    pose = np.diag([1.0, -1.0, -1.0, 1.0])  # the camera's -Z is the mesh's +Z
+    pose[:3, 3] = ((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2] + 1.0)
+    return cc.Camera(pose, "orthographic", 64, 64, (-1.0, 1.0, -1.0, 1.0))
 
 
 def view(name, lo, hi):
     fraction = VIEWS[name]
-    return close_up(lo, hi) if fraction is None else top_view(lo, hi, fraction)
+    if fraction == "close-up":
+        return close_up(lo, hi)
+    return away(lo, hi) if fraction == "away" else top_view(lo, hi, fraction)
 
 
-def write_grid(side, compressor, folder, field_type=np.float64):
+def write_grid(side, compressor, folder, field_type=np.float64, float32=False):
     """The grid as a .vtu in `folder` (VTK's writer, appended raw data, the field stored as
-    `field_type`); its bounds."""
+    `field_type`; with `float32` the points and field as Float32 and the connectivity as
+    Int32); its bounds."""
     from vtk.util.numpy_support import numpy_to_vtk
     from vtkmodules import vtkCommonCore, vtkCommonDataModel
 
     volume = delta_wing_standin((side,) * 3)
     grid = vtkCommonDataModel.vtkUnstructuredGrid()
     points = vtkCommonCore.vtkPoints()
-    points.SetData(numpy_to_vtk(volume.points, deep=True))
+    points.SetData(numpy_to_vtk(volume.points.astype(np.float32 if float32 else np.float64), deep=True))
     grid.SetPoints(points)
     cells = vtkCommonDataModel.vtkCellArray()
     n = len(volume.cells)
-    offsets = numpy_to_vtk(np.arange(n + 1, dtype=np.int64) * 4, deep=True)
-    cells.SetData(offsets, numpy_to_vtk(volume.cells.astype(np.int64).ravel(), deep=True))
+    index = np.int32 if float32 else np.int64
+    offsets = numpy_to_vtk(np.arange(n + 1, dtype=index) * 4, deep=True)
+    cells.SetData(offsets, numpy_to_vtk(volume.cells.astype(index).ravel(), deep=True))
     types = numpy_to_vtk(np.full(n, 10, dtype=np.uint8), deep=True)  # VTK_TETRA
     grid.SetCells(types, cells)
-    field = numpy_to_vtk(volume.point_fields["vorticity"].astype(field_type), deep=True)
+    field = numpy_to_vtk(volume.point_fields["vorticity"].astype(np.float32 if float32 else field_type), deep=True)
     field.SetName("vorticity")
     grid.GetPointData().AddArray(field)
     lo, hi = volume.points.min(axis=0), volume.points.max(axis=0)
@@ -120,6 +140,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--side", type=int, default=127)
     parser.add_argument("--compressor", choices=["none", "zlib"], default="none")
+    parser.add_argument("--float32", action="store_true", help="Float32 points and field, Int32 connectivity")
     parser.add_argument(
         "--dir", default=tempfile.gettempdir(), help="where the generated .vtu goes (not the repository)"
     )
@@ -129,9 +150,10 @@ def main() -> None:
         name, lo, hi = json.loads(args.child[1])
         return child(args.child[0], name, lo, hi)
     with tempfile.TemporaryDirectory(dir=args.dir) as folder:
-        path, lo, hi = write_grid(args.side, args.compressor, folder)
+        path, lo, hi = write_grid(args.side, args.compressor, folder, float32=args.float32)
         size = path.stat().st_size
-        print(f"{path.name}: {size / 2**20:.0f} MiB ({args.compressor})")
+        kinds = "Float32, Int32" if args.float32 else "Float64, Int64"
+        print(f"{path.name}: {size / 2**20:.0f} MiB ({args.compressor}, {kinds})")
         print(
             "| read | cells | peak MiB | peak ratio | read s | time ratio | build time ratio | bytes ratio | images |"
         )
@@ -142,6 +164,12 @@ def main() -> None:
         print(f"| whole | {whole['cells']:,} | {whole['peak'] / 2**20:.0f} | 1 | {whole['s']:.2f} | 1 | 1 | 1 | |")
         for name in VIEWS:
             culled = measure(path, name, lo, hi)
+            if culled["cells"] == 0:  # no mesh to build or render
+                print(
+                    f"| {name} | 0 | {culled['peak'] / 2**20:.0f} | {culled['peak'] / whole['peak']:.3f} | "
+                    f"{culled['s']:.2f} | {culled['s'] / whole['s']:.3f} | | | |"
+                )
+                continue
             same, build, size = same_render(path, name, lo, hi)
             print(
                 f"| {name} | {culled['cells']:,} | {culled['peak'] / 2**20:.0f} | "
