@@ -75,8 +75,8 @@ def vector_fields(name, values) -> dict:
 
 def field_values(values) -> np.ndarray:
     """1-D `values` of a field as `VolumeData` keeps them: float32 where that loses nothing
-    (a field stored as float32, also one a reader widened: cellcast_core.read_vtk returns
-    every field as float64), which `cellcast_core.Mesh` adopts in place (docs/CORE_API.md);
+    (a field stored as float32, as cellcast_core.read_vtk returns a Float32 array, also one
+    a reader widened), which `cellcast_core.Mesh` adopts in place (docs/CORE_API.md);
     else float64, the values the file holds (the core rounds those to the float32 it stores)."""
     values = np.asarray(values)
     if values.dtype != np.float32:
