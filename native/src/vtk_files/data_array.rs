@@ -426,3 +426,50 @@ pub fn parse_ascii<T: Target>(
         _ => Ok(out),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `decode_indices` of `bytes`, each value `ty`, in `order`.
+    fn indices(bytes: Vec<u8>, ty: ScalarType, order: ByteOrder) -> Result<Indices, String> {
+        decode_indices(bytes.len() / ty.size(), ty, order, |range, out| {
+            out.copy_from_slice(&bytes[range]);
+            Ok(())
+        })
+    }
+
+    #[test]
+    fn indices_are_u32_where_every_one_fits_else_i64() {
+        let int32 = |v: &[i32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+        let int64 = |v: &[i64]| v.iter().flat_map(|x| x.to_be_bytes()).collect::<Vec<u8>>();
+        let (little, big) = (ByteOrder::Little, ByteOrder::Big);
+        assert_eq!(
+            indices(int32(&[0, 5, i32::MAX]), ScalarType::Int32, little),
+            Ok(Indices::U32(vec![0, 5, i32::MAX as u32]))
+        );
+        // A negative index stays negative, for the caller's check to name.
+        assert_eq!(
+            indices(int32(&[0, -2]), ScalarType::Int32, little),
+            Ok(Indices::I64(vec![0, -2]))
+        );
+        assert_eq!(
+            indices(int64(&[3, u32::MAX as i64]), ScalarType::Int64, big),
+            Ok(Indices::U32(vec![3, u32::MAX]))
+        );
+        assert_eq!(
+            indices(int64(&[3, 1 << 32]), ScalarType::Int64, big),
+            Ok(Indices::I64(vec![3, 1 << 32]))
+        );
+        // Over several pieces of decoding, converted: every value in its place.
+        let many: Vec<i64> = (0..DECODE_PIECE as i64 + 5).collect();
+        let Ok(Indices::U32(read)) = indices(int64(&many), ScalarType::Int64, big) else {
+            panic!("u32 indices expected");
+        };
+        assert!(read.iter().zip(&many).all(|(&a, &b)| i64::from(a) == b));
+        assert_eq!(read.len(), many.len());
+        // A truncated array is an error, not a fallback that hides it.
+        let short = decode_indices(4, ScalarType::Int32, little, |_, _| Err("truncated".into()));
+        assert_eq!(short, Err("truncated".to_string()));
+    }
+}
