@@ -62,6 +62,8 @@ fn slice<'a, T: numpy::Element>(a: &'a PyReadonlyArrayDyn<'_, T>) -> PyResult<&'
 /// build, or a connectivity copied to mirror cells) makes it writeable again.
 struct CallerArray<T> {
     array: Py<PyAny>,
+    /// The array `array` reshapes, if it is a view (`sole_array`): read-only with it.
+    base: Option<Py<PyAny>>,
     data: *const T,
     len: usize,
 }
@@ -86,11 +88,13 @@ impl<T> Drop for CallerArray<T> {
         // mesh a temporary): that exception is kept aside, not lost to these calls.
         Python::attach(|py| {
             let pending = PyErr::take(py);
-            let _ = self
-                .array
-                .bind(py)
-                .getattr("flags")
-                .and_then(|f| f.setattr("writeable", true));
+            // The base first: numpy refuses a writeable view of a read-only base.
+            for array in self.base.iter().chain([&self.array]) {
+                let _ = array
+                    .bind(py)
+                    .getattr("flags")
+                    .and_then(|f| f.setattr("writeable", true));
+            }
             if let Some(e) = pending {
                 e.restore(py);
             }
@@ -109,9 +113,49 @@ impl std::ops::Deref for CallerPoints {
     }
 }
 
+/// Whether a numpy array `obj` holds memory no other array of the caller's writes into:
+/// it owns it, or its base is no numpy array (memory handed to numpy, as `read_vtk` hands
+/// over its vectors: vtk_files/python.rs).
+fn owns_memory(obj: &Bound<'_, PyAny>, ndarray: &Bound<'_, PyAny>) -> PyResult<bool> {
+    Ok(obj
+        .getattr("flags")?
+        .getattr("owndata")?
+        .extract::<bool>()?
+        || !obj.getattr("base")?.is_instance(ndarray)?)
+}
+
+/// Whether `obj` is the one array over its memory (`owns_memory`): Ok(None); or a
+/// reshape of the whole of a writeable array over memory handed to numpy (not numpy's own),
+/// `Ok(Some(that array))`, made read-only with it (VolumeData's (M, 4) tetrahedra of
+/// read_vtk's flat connectivity); Err(()) for any other view (of a caller's own array,
+/// whose other views might write it).
+fn sole_array<'py>(obj: &Bound<'py, PyAny>) -> PyResult<Result<Option<Bound<'py, PyAny>>, ()>> {
+    let ndarray = obj.py().import("numpy")?.getattr("ndarray")?;
+    if owns_memory(obj, &ndarray)? {
+        return Ok(Ok(None));
+    }
+    let base = obj.getattr("base")?;
+    let address = |a: &Bound<'_, PyAny>| -> PyResult<(usize, usize)> {
+        Ok((
+            a.getattr("ctypes")?.getattr("data")?.extract()?,
+            a.getattr("nbytes")?.extract()?,
+        ))
+    };
+    let flags = base.getattr("flags")?;
+    let handed_over = base.is_instance(&ndarray)?
+        && !flags.getattr("owndata")?.extract::<bool>()?
+        && !base.getattr("base")?.is_instance(&ndarray)?;
+    let whole = handed_over
+        && flags.getattr("c_contiguous")?.extract::<bool>()?
+        && flags.getattr("writeable")?.extract::<bool>()?
+        && address(&base)? == address(obj)?;
+    Ok(if whole { Ok(Some(base)) } else { Err(()) })
+}
+
 /// `obj` itself, read in place as `T`s, if it is a numpy array of `dtype` (native byte
-/// order), C-contiguous, aligned, owning its memory (so no other array of the caller's
-/// own writes into it) and of a shape `shape_ok` accepts; `None` to convert it instead.
+/// order), C-contiguous, aligned, the one array over its memory (so no other array of the
+/// caller's own writes into it: `sole_array`) and of a shape `shape_ok` accepts; `None` to
+/// convert it instead.
 fn adopt<T: numpy::Element>(
     obj: &Bound<'_, PyAny>,
     dtype: &str,
@@ -126,11 +170,14 @@ fn adopt<T: numpy::Element>(
         return Ok(None);
     }
     let flags = obj.getattr("flags")?;
-    for flag in ["c_contiguous", "aligned", "owndata", "writeable"] {
+    for flag in ["c_contiguous", "aligned", "writeable"] {
         if !flags.getattr(flag)?.extract::<bool>()? {
             return Ok(None);
         }
     }
+    let Ok(base) = sole_array(obj)? else {
+        return Ok(None);
+    };
     let arr: PyReadonlyArrayDyn<'_, T> = obj.extract()?;
     if !shape_ok(arr.shape()) {
         return Ok(None);
@@ -138,8 +185,12 @@ fn adopt<T: numpy::Element>(
     let (data, len) = (slice(&arr)?.as_ptr(), arr.len());
     drop(arr);
     flags.setattr("writeable", false)?;
+    if let Some(base) = &base {
+        base.getattr("flags")?.setattr("writeable", false)?;
+    }
     Ok(Some(CallerArray {
         array: obj.clone().unbind(),
+        base: base.map(Bound::unbind),
         data,
         len,
     }))
@@ -167,8 +218,10 @@ fn adopt_cells(
         // writeable).
         let a = std::mem::ManuallyDrop::new(a);
         let array = unsafe { std::ptr::read(&a.array) };
+        let base = unsafe { std::ptr::read(&a.base) };
         let a = CallerArray {
             array,
+            base,
             data: a.data as *const u32,
             len: a.len,
         };
@@ -895,11 +948,13 @@ fn view_sampling(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Sampling> {
 }
 
 /// Reads a legacy (.vtk) or XML (.vtu, .vts, .vtr, .vti, .pvtu, .pvts, .pvtr, .pvti) VTK
-/// file: a dict with "points" (N, 3) float64; for unstructured grids "connectivity"
-/// int64, "offsets" int64 (M + 1, from 0), "types" uint8 (VTK cell types) and
+/// file: a dict with "points" (N, 3) (float32 where the file stores Float32, else
+/// float64); for unstructured grids "connectivity" (uint32 where every index fits, else
+/// int64), "offsets" int64 (M + 1, from 0), "types" uint8 (VTK cell types) and
 /// "cell_size" (the vertex count of every cell when all have the same, else None); for
 /// structured ones "dims" (ni, nj, nk), points and cells i fastest; "point_data" and
-/// "cell_data" {name: float64 array, (N,) or (N, components)}; "notes", what was skipped.
+/// "cell_data" {name: float32 (stored Float32) or float64 array, (N,) or (N, components)};
+/// "notes", what was skipped. Arrays `Mesh` adopts in place (docs/CORE_API.md).
 /// With `views` (as `Mesh`'s), the unstructured cells no view reaches are dropped as they
 /// are read, and the points no kept cell uses: "whole" is then {"cells": M, "bounds":
 /// ((x, y, z), (x, y, z)), "types": uint8 array of every cell's type} of the file, for
