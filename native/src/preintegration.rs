@@ -382,24 +382,41 @@ impl PreintegrationCache {
 mod tests {
     use super::*;
 
+    /// A made-up segment integral whose table bends in every entry: what a lookup sums need
+    /// not be a transfer function's (and integration, which tabulates those, depends on
+    /// this module, not the other way round).
+    struct Bending;
+
+    impl SegmentIntegral for Bending {
+        type Pair = (f64, f64);
+        type Segment = (f64, f64);
+        fn pair(&self, s0: f64, s1: f64) -> (f64, f64) {
+            (s0, s1)
+        }
+        fn segments(&self, &(s0, s1): &(f64, f64), lengths: &[f64]) -> (f64, Vec<(f64, f64)>) {
+            let tau = 0.2 + (1.7 * s0).sin().abs() + 0.3 * s1;
+            (tau, lengths.iter().map(|&l| (l, s0 * l + s1)).collect())
+        }
+        fn then(&self, front: (f64, f64), back: (f64, f64)) -> (f64, f64) {
+            (front.0 + back.0, front.1 + back.1)
+        }
+        fn color_per_opacity(&self, &(s0, s1): &(f64, f64), (l, m): (f64, f64)) -> [f32; 3] {
+            [
+                (s0 * l).sin().abs(),
+                (s1 + m).cos().abs(),
+                (3.0 * l + s1).fract(),
+            ]
+            .map(|c| c as f32)
+        }
+    }
+
     /// The lookup's sums, two channels to a vector, are the plain ones to the bit: the
     /// bilinear extinction of the corners and each colour channel weighed at both length
-    /// nodes, corner after corner, as written out here, on a table of a bending transfer
-    /// function at scalars across and beyond its range and lengths across and beyond its nodes.
+    /// nodes, corner after corner, as written out here, on a bending table at scalars across
+    /// and beyond its range and lengths across and beyond its nodes.
     #[test]
     fn lookup_is_the_plain_weighted_sum() {
-        let table: Vec<[f64; 4]> = (0..7)
-            .map(|i| {
-                [
-                    (i % 3) as f64 / 2.0,
-                    0.3,
-                    (i % 2) as f64,
-                    0.2 + (i % 4) as f64,
-                ]
-            })
-            .collect();
-        let tf = crate::transfer::TransferFunction::new(&table, (1.0, 3.0), 2.0).unwrap();
-        let table = crate::integration::preintegrated(&tf, 0.05);
+        let table = PreintegrationTable::tabulate((1.0, 3.0), ScalarScale::Linear, 0.05, &Bending);
         let plain = |s0: f64, s1: f64, length: f64| {
             let ((i0, f0), (i1, f1)) = (table.position(s0), table.position(s1));
             let (j, f) = length_position(length * table.inverse_base);
