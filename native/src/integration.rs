@@ -549,16 +549,7 @@ fn scaled_weights(
     mut weights: impl FnMut(usize, f64, f64),
 ) {
     let depth = big_a.abs() + big_b.abs();
-    // How many terms at ratio r: the first whose bound (r depth)^n / n! is below the tolerance.
-    let terms_at = |r: f64| {
-        let (mut terms, mut bound) = (1, r * depth);
-        while bound > SERIES_TOLERANCE * r * depth && terms < SERIES_TERMS - 1 {
-            terms += 1;
-            bound *= r * depth * RECIPROCALS[terms - 1];
-        }
-        terms
-    };
-    let terms = terms_at(1.0);
+    let [terms] = terms_at(depth, [1.0]);
     // opacity_series[n], w0_series[n]: the coefficients of r^n.
     let (mut opacity_series, mut w0_series) = ([0.0; SERIES_TERMS], [0.0; SERIES_TERMS]);
     let (mut binomial, mut a_powers, mut b_powers) = (
@@ -583,20 +574,64 @@ fn scaled_weights(
         w0_series[n] = sign * factorial * moment;
         sign = -sign;
     }
-    for (c, chunk) in lengths.chunks(LANES).enumerate() {
-        let r: [f64; LANES] =
-            std::array::from_fn(|i| chunk.get(i).map_or(0.0, |length| length / longest));
-        let (mut opacity, mut w0) = ([0.0; LANES], [0.0; LANES]);
-        for n in (1..=terms_at(r.iter().fold(0.0, |m: f64, &r| m.max(r)))).rev() {
-            for i in 0..LANES {
-                opacity[i] = (opacity[i] + opacity_series[n]) * r[i];
-                w0[i] = (w0[i] + w0_series[n]) * r[i];
+    // The ratios a chunk of lanes at a time, the terms of up to CHUNKS chunks counted at once.
+    for (g, group) in lengths.chunks(LANES * CHUNKS).enumerate() {
+        let ratios: [[f64; LANES]; CHUNKS] = std::array::from_fn(|c| {
+            std::array::from_fn(|i| {
+                group
+                    .get(c * LANES + i)
+                    .map_or(0.0, |length| length / longest)
+            })
+        });
+        let chunk_terms = terms_at(
+            depth,
+            ratios.map(|r| r.iter().fold(0.0, |m: f64, &r| m.max(r))),
+        );
+        for (c, chunk) in group.chunks(LANES).enumerate() {
+            let r = ratios[c];
+            let (mut opacity, mut w0) = ([0.0; LANES], [0.0; LANES]);
+            for n in (1..=chunk_terms[c]).rev() {
+                for i in 0..LANES {
+                    opacity[i] = (opacity[i] + opacity_series[n]) * r[i];
+                    w0[i] = (w0[i] + w0_series[n]) * r[i];
+                }
+            }
+            for i in 0..chunk.len() {
+                weights(
+                    g * LANES * CHUNKS + c * LANES + i,
+                    w0[i],
+                    opacity[i] - w0[i],
+                );
             }
         }
-        for i in 0..chunk.len() {
-            weights(c * LANES + i, w0[i], opacity[i] - w0[i]);
+    }
+}
+
+/// Chunks of `scaled_weights`' ratios whose terms `terms_at` counts side by side: a
+/// table's 24 lengths at once.
+const CHUNKS: usize = 6;
+
+/// How many terms of `scaled_weights`' series each of `ratios` r needs: the first n whose
+/// bound (r depth)^n / n! is below the tolerance of its first, r depth. The lanes side by
+/// side, each with the products and tests it had alone, stopping at its first test failed
+/// (one ratio at a time, each product waiting on the one before, they were 8 % of a new
+/// table's time under `perf`).
+fn terms_at<const N: usize>(depth: f64, ratios: [f64; N]) -> [usize; N] {
+    let (mut terms, mut bound, mut live) = ([1; N], ratios.map(|r| r * depth), [true; N]);
+    for n in 2..SERIES_TERMS {
+        for i in 0..N {
+            let r = ratios[i];
+            live[i] &= bound[i] > SERIES_TOLERANCE * r * depth;
+            if live[i] {
+                terms[i] = n;
+                bound[i] *= r * depth * RECIPROCALS[n - 1];
+            }
+        }
+        if !live.contains(&true) {
+            break;
         }
     }
+    terms
 }
 
 /// The pre-integration table of `tf` around segments of about `typical_length`, kept
