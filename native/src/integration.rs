@@ -552,26 +552,26 @@ fn scaled_weights(
     let [terms] = terms_at(depth, [1.0]);
     // opacity_series[n], w0_series[n]: the coefficients of r^n.
     let (mut opacity_series, mut w0_series) = ([0.0; SERIES_TERMS], [0.0; SERIES_TERMS]);
-    let (mut binomial, mut a_powers, mut b_powers) = (
-        [0.0; SERIES_TERMS],
-        [1.0; SERIES_TERMS],
-        [1.0; SERIES_TERMS],
-    );
-    binomial[0] = 1.0;
+    let (mut a_powers, mut b_powers) = ([1.0; SERIES_TERMS], [1.0; SERIES_TERMS]);
+    for n in 1..=terms {
+        (a_powers[n], b_powers[n]) = (a_powers[n - 1] * big_a, b_powers[n - 1] * big_b);
+    }
+    // The moments' sums, each over j in increasing order from -0.0 (as `Iterator::sum`),
+    // all n at once for each j: the sums side by side, not one chain of additions after
+    // another (the contiguous n go as vectors).
+    let mut moments = [-0.0; SERIES_TERMS];
+    for j in 0..=terms {
+        for n in j.max(1)..=terms {
+            moments[n] += BINOMIAL[j][n] * a_powers[n - j] * b_powers[j] * RECIPROCALS[n + j];
+        }
+    }
     // factorial and sign times (A + B)^n: a product carried along, not a call to powi per term.
     let (mut factorial, mut sign, mut depth_power) = (1.0, 1.0, 1.0);
     for n in 1..=terms {
-        (a_powers[n], b_powers[n]) = (a_powers[n - 1] * big_a, b_powers[n - 1] * big_b);
-        for j in (1..=n).rev() {
-            binomial[j] += binomial[j - 1];
-        }
         factorial *= RECIPROCALS[n - 1];
-        let moment: f64 = (0..=n)
-            .map(|j| binomial[j] * a_powers[n - j] * b_powers[j] * RECIPROCALS[n + j])
-            .sum();
         depth_power *= big_a + big_b;
         opacity_series[n] = sign * factorial * depth_power;
-        w0_series[n] = sign * factorial * moment;
+        w0_series[n] = sign * factorial * moments[n];
         sign = -sign;
     }
     // The ratios a chunk of lanes at a time, the terms of up to CHUNKS chunks counted at once.
@@ -633,6 +633,22 @@ fn terms_at<const N: usize>(depth: f64, ratios: [f64; N]) -> [usize; N] {
     }
     terms
 }
+
+/// BINOMIAL[j][n] = C(n, j), the moments' binomial coefficients (exact: below 2^53).
+const BINOMIAL: [[f64; SERIES_TERMS]; SERIES_TERMS] = {
+    let mut c = [[0.0; SERIES_TERMS]; SERIES_TERMS];
+    let mut n = 0;
+    while n < SERIES_TERMS {
+        c[0][n] = 1.0;
+        let mut j = 1;
+        while j <= n {
+            c[j][n] = c[j - 1][n - 1] + c[j][n - 1];
+            j += 1;
+        }
+        n += 1;
+    }
+    c
+};
 
 /// The pre-integration table of `tf` around segments of about `typical_length`, kept
 /// with `tf` between renders: the exact integral of every segment, stored as its mean
