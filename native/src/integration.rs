@@ -549,106 +549,55 @@ fn scaled_weights(
     mut weights: impl FnMut(usize, f64, f64),
 ) {
     let depth = big_a.abs() + big_b.abs();
-    let [terms] = terms_at(depth, [1.0]);
+    // How many terms at ratio r: the first whose bound (r depth)^n / n! is below the tolerance.
+    let terms_at = |r: f64| {
+        let (mut terms, mut bound) = (1, r * depth);
+        while bound > SERIES_TOLERANCE * r * depth && terms < SERIES_TERMS - 1 {
+            terms += 1;
+            bound *= r * depth * RECIPROCALS[terms - 1];
+        }
+        terms
+    };
+    let terms = terms_at(1.0);
     // opacity_series[n], w0_series[n]: the coefficients of r^n.
     let (mut opacity_series, mut w0_series) = ([0.0; SERIES_TERMS], [0.0; SERIES_TERMS]);
-    let (mut a_powers, mut b_powers) = ([1.0; SERIES_TERMS], [1.0; SERIES_TERMS]);
-    for n in 1..=terms {
-        (a_powers[n], b_powers[n]) = (a_powers[n - 1] * big_a, b_powers[n - 1] * big_b);
-    }
-    // The moments' sums, each over j in increasing order from -0.0 (as `Iterator::sum`),
-    // all n at once for each j: the sums side by side, not one chain of additions after
-    // another (the contiguous n go as vectors).
-    let mut moments = [-0.0; SERIES_TERMS];
-    for j in 0..=terms {
-        for n in j.max(1)..=terms {
-            moments[n] += BINOMIAL[j][n] * a_powers[n - j] * b_powers[j] * RECIPROCALS[n + j];
-        }
-    }
+    let (mut binomial, mut a_powers, mut b_powers) = (
+        [0.0; SERIES_TERMS],
+        [1.0; SERIES_TERMS],
+        [1.0; SERIES_TERMS],
+    );
+    binomial[0] = 1.0;
     // factorial and sign times (A + B)^n: a product carried along, not a call to powi per term.
     let (mut factorial, mut sign, mut depth_power) = (1.0, 1.0, 1.0);
     for n in 1..=terms {
+        (a_powers[n], b_powers[n]) = (a_powers[n - 1] * big_a, b_powers[n - 1] * big_b);
+        for j in (1..=n).rev() {
+            binomial[j] += binomial[j - 1];
+        }
         factorial *= RECIPROCALS[n - 1];
+        let moment: f64 = (0..=n)
+            .map(|j| binomial[j] * a_powers[n - j] * b_powers[j] * RECIPROCALS[n + j])
+            .sum();
         depth_power *= big_a + big_b;
         opacity_series[n] = sign * factorial * depth_power;
-        w0_series[n] = sign * factorial * moments[n];
+        w0_series[n] = sign * factorial * moment;
         sign = -sign;
     }
-    // The ratios a chunk of lanes at a time, the terms of up to CHUNKS chunks counted at once.
-    for (g, group) in lengths.chunks(LANES * CHUNKS).enumerate() {
-        let ratios: [[f64; LANES]; CHUNKS] = std::array::from_fn(|c| {
-            std::array::from_fn(|i| {
-                group
-                    .get(c * LANES + i)
-                    .map_or(0.0, |length| length / longest)
-            })
-        });
-        let chunk_terms = terms_at(
-            depth,
-            ratios.map(|r| r.iter().fold(0.0, |m: f64, &r| m.max(r))),
-        );
-        for (c, chunk) in group.chunks(LANES).enumerate() {
-            let r = ratios[c];
-            let (mut opacity, mut w0) = ([0.0; LANES], [0.0; LANES]);
-            for n in (1..=chunk_terms[c]).rev() {
-                for i in 0..LANES {
-                    opacity[i] = (opacity[i] + opacity_series[n]) * r[i];
-                    w0[i] = (w0[i] + w0_series[n]) * r[i];
-                }
+    for (c, chunk) in lengths.chunks(LANES).enumerate() {
+        let r: [f64; LANES] =
+            std::array::from_fn(|i| chunk.get(i).map_or(0.0, |length| length / longest));
+        let (mut opacity, mut w0) = ([0.0; LANES], [0.0; LANES]);
+        for n in (1..=terms_at(r.iter().fold(0.0, |m: f64, &r| m.max(r)))).rev() {
+            for i in 0..LANES {
+                opacity[i] = (opacity[i] + opacity_series[n]) * r[i];
+                w0[i] = (w0[i] + w0_series[n]) * r[i];
             }
-            for i in 0..chunk.len() {
-                weights(
-                    g * LANES * CHUNKS + c * LANES + i,
-                    w0[i],
-                    opacity[i] - w0[i],
-                );
-            }
+        }
+        for i in 0..chunk.len() {
+            weights(c * LANES + i, w0[i], opacity[i] - w0[i]);
         }
     }
 }
-
-/// Chunks of `scaled_weights`' ratios whose terms `terms_at` counts side by side: a
-/// table's 24 lengths at once.
-const CHUNKS: usize = 6;
-
-/// How many terms of `scaled_weights`' series each of `ratios` r needs: the first n whose
-/// bound (r depth)^n / n! is below the tolerance of its first, r depth. The lanes side by
-/// side, each with the products and tests it had alone, stopping at its first test failed
-/// (one ratio at a time, each product waiting on the one before, they were 8 % of a new
-/// table's time under `perf`).
-fn terms_at<const N: usize>(depth: f64, ratios: [f64; N]) -> [usize; N] {
-    let (mut terms, mut bound, mut live) = ([1; N], ratios.map(|r| r * depth), [true; N]);
-    for n in 2..SERIES_TERMS {
-        for i in 0..N {
-            let r = ratios[i];
-            live[i] &= bound[i] > SERIES_TOLERANCE * r * depth;
-            if live[i] {
-                terms[i] = n;
-                bound[i] *= r * depth * RECIPROCALS[n - 1];
-            }
-        }
-        if !live.contains(&true) {
-            break;
-        }
-    }
-    terms
-}
-
-/// BINOMIAL[j][n] = C(n, j), the moments' binomial coefficients (exact: below 2^53).
-const BINOMIAL: [[f64; SERIES_TERMS]; SERIES_TERMS] = {
-    let mut c = [[0.0; SERIES_TERMS]; SERIES_TERMS];
-    let mut n = 0;
-    while n < SERIES_TERMS {
-        c[0][n] = 1.0;
-        let mut j = 1;
-        while j <= n {
-            c[j][n] = c[j - 1][n - 1] + c[j][n - 1];
-            j += 1;
-        }
-        n += 1;
-    }
-    c
-};
 
 /// The pre-integration table of `tf` around segments of about `typical_length`, kept
 /// with `tf` between renders: the exact integral of every segment, stored as its mean
