@@ -187,8 +187,11 @@ const GL_WEIGHTS: [f64; 5] = [
 /// logarithmic scale, linear to within `LOG_PIECE_TOLERANCE`).
 fn cuts(tf: &TransferFunction, s0: f64, s1: f64) -> Vec<f64> {
     let (u0, u1) = (tf.position(s0), tf.position(s1));
-    let mut cuts: Vec<f64> = vec![0.0, 1.0];
     let kinks = tf.kinks_between(u0.min(u1), u0.max(u1));
+    // Room for a few log cuts a piece too: one allocation, not one and then some more for
+    // each piece (a new table cuts 9,216 pairs).
+    let mut cuts: Vec<f64> = Vec::with_capacity(4 * (kinks.len() + 2));
+    cuts.extend([0.0, 1.0]);
     match tf.scale() {
         ScalarScale::Linear => cuts.extend(kinks.iter().map(|&k| (k as f64 - u0) / (u1 - u0))),
         ScalarScale::Log => {
@@ -198,11 +201,9 @@ fn cuts(tf: &TransferFunction, s0: f64, s1: f64) -> Vec<f64> {
                     .map(|&k| (tf.scalar_at(k as f64) - s0) / (s1 - s0)),
             );
             cuts.sort_by(f64::total_cmp);
-            let bends: Vec<f64> = cuts
-                .windows(2)
-                .flat_map(|w| log_cuts(tf, s0, s1, w[0], w[1]))
-                .collect();
-            cuts.extend(bends);
+            for i in 1..cuts.len() {
+                log_cuts(tf, s0, s1, cuts[i - 1], cuts[i], &mut cuts);
+            }
         }
     }
     cuts.sort_by(f64::total_cmp);
@@ -221,7 +222,8 @@ const LOG_PIECE_TOLERANCE: f64 = 1e-3;
 /// `fa` to `fb` (between two bends of the table) at geometric steps of the field, so few
 /// that the chord of each step errs by at most `LOG_PIECE_TOLERANCE`. On [a, a r] the chord
 /// of ln errs at most (ln r)^2 / 8, times the table's slope dc / d(ln s) on the piece.
-fn log_cuts(tf: &TransferFunction, s0: f64, s1: f64, fa: f64, fb: f64) -> Vec<f64> {
+/// Pushed onto `cuts`.
+fn log_cuts(tf: &TransferFunction, s0: f64, s1: f64, fa: f64, fb: f64, cuts: &mut Vec<f64>) {
     let (lo, hi) = tf.range();
     let at = |f: f64| (s0 + (s1 - s0) * f).clamp(lo, hi);
     let (a, b) = (at(fa), at(fb));
@@ -235,12 +237,10 @@ fn log_cuts(tf: &TransferFunction, s0: f64, s1: f64, fa: f64, fb: f64) -> Vec<f6
         .sqrt()
         .ceil();
     if !(n > 1.0) {
-        return Vec::new();
+        return;
     }
     let n = n.min(4096.0) as usize;
-    (1..n)
-        .map(|j| (a * (b / a).powf(j as f64 / n as f64) - s0) / (s1 - s0))
-        .collect()
+    cuts.extend((1..n).map(|j| (a * (b / a).powf(j as f64 / n as f64) - s0) / (s1 - s0)));
 }
 
 /// A piece of a segment (between two of its `cuts`): its share of the segment's length and
@@ -255,13 +255,12 @@ fn sampled_pieces(tf: &TransferFunction, s0: f64, s1: f64) -> Vec<Piece> {
     // A piece starts where the one before it ended: the transfer function sampled once at
     // each cut, from the first.
     let mut start = at(cuts[0]);
-    cuts.windows(2)
-        .filter(|w| w[1] > w[0])
-        .map(|w| {
-            let end = at(w[1]);
-            (w[1] - w[0], std::mem::replace(&mut start, end), end)
-        })
-        .collect()
+    let mut pieces = Vec::with_capacity(cuts.len() - 1);
+    pieces.extend(cuts.windows(2).filter(|w| w[1] > w[0]).map(|w| {
+        let end = at(w[1]);
+        (w[1] - w[0], std::mem::replace(&mut start, end), end)
+    }));
+    pieces
 }
 
 fn exact(tf: &TransferFunction, s0: f64, s1: f64, length: f64) -> SegmentColor {
