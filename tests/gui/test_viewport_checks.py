@@ -31,9 +31,17 @@ def test_progressive_steps_sharpen(window_run):
     # volume is smooth (upscaled with linear filtering), so "sharper" is "not further".
     nearer = [distance(p, final) for p in pictures[1:]]
     assert all(a >= b for a, b in zip(nearer, nearer[1:])), f"each step sharper: {nearer}"
-    coarse = pictures[next(i for i, (_, s) in enumerate(seen) if s and "(step" in s)].astype(np.int16)
+    first = next(i for i, (_, s) in enumerate(seen) if s and "(step" in s)
+    step, last = map(int, re.search(r"\(step (\d+)/(\d+)\)", seen[first][1]).groups())
+    coarse = pictures[first].astype(np.int16)
     off = int((np.abs(coarse - final).max(axis=-1) > 8).sum())
-    assert off > 100, f"the first step seen is visibly coarser: {off} pixels more than 8/255 off the final image"
+    # Step k of n renders at 2^(k - n) of the resolution: an eighth or a quarter blurs the cells'
+    # edges over many pixels; the half of the last step before the full one (seen first when the
+    # earlier ones came and went between two screenshots) only along them.
+    least = 100 if step < last - 1 else 0
+    assert off > least, (
+        f"step {step}/{last}, the first seen, is visibly coarser: {off} pixels more than 8/255 off the final image"
+    )
 
 
 def test_orbit_and_zoom_stay_responsive(window_run):
