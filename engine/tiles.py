@@ -48,11 +48,16 @@ class EmptyTile(Exception):
     """A tile with no rows (the frame has fewer blocks of rows than tiles): nothing to render."""
 
 
+def block_count(height, block):
+    """The blocks of `block` rows an image `height` rows high is stored in (the last may be short)."""
+    return -(-height // block)
+
+
 def tile_rows(k, n, height, block=1):
     """(first, end) rows, from the top, of tile k of n of an image `height` rows high stored
     in blocks of `block` rows from the top: of its B blocks, ceil(k B / n) to ceil((k + 1) B / n)
     (ceil: tile 0 always has some); first == end where B < n leaves tile k none."""
-    blocks = -(-height // block)
+    blocks = block_count(height, block)
     first, end = (min(-(-(i * blocks) // n) * block, height) for i in (k, k + 1))
     return first, end
 
@@ -81,9 +86,8 @@ def tile_view(view, tile, block):
         raise TileError("Tiles split the whole frame: turn the render border off to render a tile")
     first, end = tile_rows(k, n, view.height, block)
     if first == end:
-        blocks = -(-view.height // block)
         raise EmptyTile(
-            f"tile {k} of {n} has no rows: the frame's {view.height} rows are {blocks} blocks of {block} "
+            f"tile {k} of {n} has no rows: the frame's {view.height} rows are {block_count(view.height, block)} blocks of {block} "
             f"(its codec's), fewer than {n} tiles; it renders empty and the assembly needs none of it"
         )
     return dataclasses.replace(view, region=(0, first, view.width, end))
