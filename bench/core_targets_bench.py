@@ -9,16 +9,21 @@ measured them: side by side in one process, the renderers in interleaved rounds,
 * `build_and_bytes`: mesh build time and structure bytes per tetrahedron of generated
   grids (the scaling datasets), the median of `rounds` builds.
 * `large_mesh`: a process that makes about 10^8 tetrahedra, builds the mesh and renders
-  it once: its peak resident memory against the structures the core reports. The input
-  arrays are the caller's (points float64, cells uint32) and count in the peak, as they
-  would in Blender.
+  it once: its peak resident memory against the structures the core reports, and the time
+  a cell step takes on each thread. The input arrays are the caller's (points float64,
+  cells uint32) and count in the peak, as they would in Blender.
+* `addon_path`: the add-on's own path at about 10^8 tetrahedra (bench/input_memory_bench.py:
+  a .vtu read by `read_volume` into a `VolumeData`, built into a `Mesh` as
+  export/volume_meshes.py builds it), with each core's own volume_data: the path's peak
+  resident memory against the mesh's structures.
 * `new_transfer_function`: the time from a new TransferFunction to the first pixel (the
   pre-integration table is built on the first render with it and kept in the object, see
   docs/CORE_API.md), linear and logarithmic: a tiny render with a new object minus the
   same render with a warm one.
 * `thread_speedup`: EME at 1 and 2 threads, interleaved.
 * `profile`: where EME's time goes, by function (valgrind's callgrind on a core built
-  with symbols): the top entries by instructions executed in the function itself.
+  with symbols): the top entries by instructions executed in the function itself, and the
+  instructions a cell step (the render's over its cell steps).
 
 Each part runs in its own process (measure.run_isolated) so its memory is its own.
 
@@ -41,7 +46,7 @@ from pathlib import Path
 import cellcast_core
 import numpy as np
 
-from bench import vtk_peer
+from bench import billion_tets_bench, input_memory_bench, vtk_peer
 from bench.datasets import DATASETS
 from bench.compare_cores import scales
 from bench.measure import REPO, machine_info, peak_rss_mb, reset_peak_rss, run_isolated
@@ -160,11 +165,18 @@ def large_mesh(side: int, size: int) -> dict:
         build_s=stats["build_s"],
         render_s=stats["render_s"],
         threads=stats["threads"],
+        cell_steps=stats["cell_steps"],
         bytes_total=stats["bytes_total"],
         input_bytes=input_bytes,
         rss_inputs_mb=rss_inputs,
         peak_rss_mb=peak_rss_mb(),
     )
+
+
+def addon_path(tree: str, path: str) -> dict:
+    """The add-on's path over `path` with `tree`'s volume_data and the core this process
+    imports (input_memory_bench's child, which inherits this process's PYTHONPATH)."""
+    return input_memory_bench.measure(tree, path)
 
 
 def colormap_tf(tf_args: dict) -> dict:
@@ -228,7 +240,8 @@ mesh = cellcast_core.Mesh(**volume.core_mesh_args(spec.field), flat_cells="keep"
 tf = cellcast_core.TransferFunction(**tf_args)
 cellcast_core.render(mesh, cellcast_core.Camera(**dict(view, width=4, height=4)), tf, method="eme", threads=1)
 if {render}:
-    cellcast_core.render(mesh, cellcast_core.Camera(**view), tf, method="eme", threads=1)
+    stats = cellcast_core.render(mesh, cellcast_core.Camera(**view), tf, method="eme", threads=1).stats
+    print("cell_steps", stats["cell_steps"])
 """
 _ANNOTATED = re.compile(r"^\s*([\d,]+)\s+\(\s*[\d.]+%\)\s+(.+?):(.+?)(?: \[.*\])?$")
 
@@ -238,10 +251,12 @@ def build_core(out: Path, commit: str | None = None) -> Path:
     they do not change the code), from the working tree or from `commit`: the folder to
     import it from."""
     native = REPO / "native"
-    if commit:
+    if commit:  # its volume_data too, beside the site (`addon_path` reads with it)
         source = out / "source"
         source.mkdir(parents=True, exist_ok=True)
-        archive = subprocess.run(["git", "archive", commit, "native"], cwd=REPO, capture_output=True, check=True).stdout
+        archive = subprocess.run(
+            ["git", "archive", commit, "native", "volume_data"], cwd=REPO, capture_output=True, check=True
+        ).stdout
         subprocess.run(["tar", "-x", "-C", str(source)], input=archive, check=True)
         native = source / "native"
     env = dict(
@@ -277,18 +292,20 @@ def build_core(out: Path, commit: str | None = None) -> Path:
     return out / "site"
 
 
-def _instructions(site: Path, tmp: Path, **script) -> dict[str, int]:
+def _instructions(site: Path, tmp: Path, **script) -> tuple[dict[str, int], int]:
     """Instructions executed per function by PROFILE_SCRIPT under callgrind (a function's
-    own, with what the compiler inlined into it)."""
+    own, with what the compiler inlined into it), and the render's cell steps (0 without it)."""
     path = tmp / "profile.py"
     path.write_text(PROFILE_SCRIPT.format(**script))
     out = tmp / "callgrind.out"
-    subprocess.run(
+    run = subprocess.run(
         ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", sys.executable, str(path)],
         env=dict(os.environ, PYTHONPATH=os.pathsep.join([str(site), str(REPO)])),
         check=True,
         capture_output=True,
+        text=True,
     )
+    steps = re.search(r"^cell_steps (\d+)$", run.stdout, re.MULTILINE)
     text = subprocess.run(
         ["callgrind_annotate", "--inclusive=no", "--threshold=100", "--auto=no", str(out)],
         capture_output=True,
@@ -300,26 +317,32 @@ def _instructions(site: Path, tmp: Path, **script) -> dict[str, int]:
         if (match := _ANNOTATED.match(line)) and "PROGRAM TOTALS" not in line:
             key = _short(match.group(3))
             counts[key] = counts.get(key, 0) + int(match.group(1).replace(",", ""))
-    return counts
+    return counts, int(steps.group(1)) if steps else 0
 
 
-def profile(dataset: str, size: int, data: str, top: int = 12) -> dict:
+def profile(dataset: str, size: int, data: str, top: int = 12, commit: str | None = None) -> dict:
     """Where EME's render (one thread) spends its instructions, by function:
     the same script run twice under callgrind, with and without the size x size render,
     so that the difference is the render alone (callgrind's counts are exact and repeat,
-    so the loading, the mesh build and the table's cancel out)."""
+    so the loading, the mesh build and the table's cancel out). The core is the working
+    tree's, or `commit`'s."""
     if shutil.which("valgrind") is None:
         return dict(error="valgrind is not installed")
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        site = build_core(Path(os.environ.get("CELLCAST_PROFILE_BUILD", tmp)))
+        build = Path(os.environ.get("CELLCAST_PROFILE_BUILD", tmp)) if commit is None else tmp
+        site = build_core(build, commit)
         args = dict(dataset=dataset, size=size, data=data)
-        both, setup = (_instructions(site, tmp, render=flag, **args) for flag in (True, False))
+        (both, steps), (setup, _) = (_instructions(site, tmp, render=flag, **args) for flag in (True, False))
     render = {key: n - setup.get(key, 0) for key, n in both.items() if n > setup.get(key, 0)}
     total = sum(render.values())
     entries = sorted(render.items(), key=lambda kv: -kv[1])[:top]
     return dict(
-        dataset=dataset, size=size, instructions=total, entries=[dict(where=key, share=n / total) for key, n in entries]
+        dataset=dataset,
+        size=size,
+        instructions=total,
+        cell_steps=steps,
+        entries=[dict(where=key, share=n / total) for key, n in entries],
     )
 
 
@@ -336,7 +359,15 @@ def _short(name: str) -> str:
 
 # What --quick (and tools/bench.sh --quick) measures: `run`'s arguments. No 10^8 mesh, and no
 # profile: it builds the core again with symbols and runs it under valgrind.
-QUICK = dict(datasets=("bluntfin",), sizes=(256,), rounds=1, grids=("grid-1e5",), large_side=None, profile_size=0)
+QUICK = dict(
+    datasets=("bluntfin",),
+    sizes=(256,),
+    rounds=1,
+    grids=("grid-1e5",),
+    large_side=None,
+    addon_side=None,
+    profile_size=0,
+)
 
 
 def run(
@@ -346,12 +377,15 @@ def run(
     threads=2,
     grids=("grid-1e6", "grid-1e7"),
     large_side=273,
+    addon_side=273,
     profile_size=256,
     data=None,
     baseline_commit=None,
 ) -> dict:
     """Every measurement above, each in a fresh process. `large_side` None skips the 10^8
-    mesh (273 points a side: 100.6 million tetrahedra), `profile_size` 0 the profile.
+    mesh (273 points a side: 100.6 million tetrahedra), `addon_side` None the add-on's
+    path (the same size, written as a .vtu under the system's temporary folder),
+    `profile_size` 0 the profile.
     `baseline_commit` (the core before a change) is built and measured too, each
     measurement right after the installed core's, so that both see the same machine; its
     results go under "baseline"."""
@@ -387,13 +421,32 @@ def run(
             print(f"core_targets: building the core of {baseline_commit}", flush=True)
             cores["baseline"] = str(build_core(Path(tmp), baseline_commit))
         results = _measure(jobs, cores, dict(rounds=rounds, threads=threads))
+        if addon_side:
+            _measure_addon_path(addon_side, cores, results)
     out = results["now"]
     if profile_size:
-        print("core_targets: profile", flush=True)
-        out["profile"] = run_isolated(profile, dataset=datasets[0], size=profile_size, data=data)
+        for name, commit in (("now", None), ("baseline", baseline_commit)):
+            if name in results:
+                print(f"core_targets: profile ({name})", flush=True)
+                results[name]["profile"] = run_isolated(
+                    profile, dataset=datasets[0], size=profile_size, data=data, commit=commit
+                )
     if baseline_commit:
         out["baseline"] = dict(results["baseline"], label=baseline_commit)
     return out
+
+
+def _measure_addon_path(side: int, cores: dict, results: dict) -> None:
+    """`addon_path` with each core and its own volume_data (the baseline's beside its site,
+    see build_core) over one file of `side`^3 points (bench/billion_tets_bench.py's)."""
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / f"grid{side}.vtu"
+        print(f"core_targets: writing {path.name} for the add-on's path", flush=True)
+        billion_tets_bench.write_grid(path, side)
+        for name, site in cores.items():
+            print(f"core_targets: the add-on's path ({name})", flush=True)
+            tree = REPO if site is None else Path(site).parent / "source"
+            results[name]["addon_path"] = run_isolated(addon_path, core_site=site, tree=str(tree), path=str(path))
 
 
 def _measure(jobs, cores: dict, common: dict) -> dict:

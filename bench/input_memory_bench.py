@@ -53,7 +53,8 @@ def child(tree: str, path: str) -> None:
             volume.offsets,
             point_scalars=volume.point_fields[FIELD],
             flat_cells="keep",
-            whole=volume.whole,
+            # a culled read's whole-file scale: volume_data (and cores) before issue 28 have none
+            **({"whole": volume.whole} if hasattr(volume, "whole") else {}),
         )
         info = mesh.info()
         result.update(

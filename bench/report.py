@@ -131,6 +131,7 @@ TABLES = {
     ),
     "core_large_mesh": lambda results: core_targets_report.large_mesh_line(results.get("core_targets")),
     "core_profile": lambda results: core_targets_report.profile_table(results.get("core_targets")),
+    "core_addon_path": lambda results: core_targets_report.addon_path_line(results.get("core_targets")),
     "core_speedup": lambda results: core_targets_report.speedup_line(results.get("core_targets")),
     "density": lambda results: tables.density_tables(results.get("density")),
     "antialiasing_verdict": lambda results: tables.antialiasing_verdict(results.get("antialiasing")),

@@ -73,7 +73,7 @@ class Plan:
     stress_cases: tuple[str, ...] | None  # None: all of them
     beer_lambert_depths: tuple[float, ...]
     core_targets: (
-        dict  # keyword arguments of core_targets_bench.run (issue #14's table; {}: its defaults, the full run)
+        dict  # keyword arguments of core_targets_bench.run (issues #27 and #14; {}: its defaults, the full run)
     )
     density_repeat: int  # renders per case of density_bench (issue #32's density, log range and camera)
     antialiasing: dict  # keyword arguments of antialiasing_bench.run (issue #31: cost against error of sampling)

@@ -25,7 +25,7 @@ SECTIONS = [
     "## How to run it",
     "## What is measured",
     "## Targets, and where we stand",
-    "## The core's speed and memory: the targets of issue #14",
+    "## The core's speed and memory: the targets of issues #27 and #14",
     "## Render time against density, logarithmic range and camera (issue #32)",
     "## Anti-aliasing: cost against error (issue #31)",
     "## Where our numbers differ from the paper's, and why",
@@ -134,9 +134,9 @@ def test_report_has_every_section_and_well_formed_tables(quick_run):
 
 
 def test_core_targets_are_measured_side_by_side_and_tabulated(quick_run):
-    """Issue #14's table: every renderer timed in the same rounds, bytes and build time per
-    tetrahedron, the new transfer function's time; each row in the report with its target
-    (the quick run leaves out only the 10^8-tetrahedron mesh and the profile)."""
+    """Issues #27's and #14's table: every renderer timed in the same rounds, bytes and build
+    time per tetrahedron, the new transfer function's time; each row in the report with its
+    target (the quick run leaves out only the 10^8-tetrahedron meshes and the profile)."""
     from bench.core_targets_report import ROWS
 
     targets = json.loads((quick_run / "results.json").read_text())["core_targets"]
@@ -150,8 +150,9 @@ def test_core_targets_are_measured_side_by_side_and_tabulated(quick_run):
     section = (quick_run / "BENCHMARKS.md").read_text().split("## The core's speed and memory")[1].split("\n## ")[0]
     (table, *_) = _tables(section)
     assert [row[0] for row in table[2:]] == [row.label for row in ROWS]
-    unmeasured = [row[0] for row in table[2:] if row[2] == "not measured"]
-    assert unmeasured == [ROWS[7].label], unmeasured  # the 10^8 mesh
+    unmeasured = {row[0] for row in table[2:] if row[2] == "not measured"}
+    at_1e8 = {row.label for row in ROWS if "10^8" in row.label and "10^6" not in row.label}
+    assert unmeasured == at_1e8 | {"EME instructions a cell step (the profile's render)"}, unmeasured
     assert "No profile in this run" in section
 
 
