@@ -7,6 +7,8 @@ and parallel pieces."""
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -179,9 +181,120 @@ def test_mixed_cells_big_endian_read_culled(tmp_path):
     assert_culled_read_is_the_whole_read_culled(path)
 
 
+LEGACY_FORMS = [(binary, version) for binary in (False, True) for version in (None, 42)]
+LEGACY_IDS = [f"{'binary' if b else 'ascii'}-{'5.1' if v is None else '4.2'}" for b, v in LEGACY_FORMS]
+
+
+@pytest.mark.parametrize("binary, version", LEGACY_FORMS, ids=LEGACY_IDS)
+def test_legacy_file_reads_culled_as_it_builds_culled(tmp_path, binary, version):
+    """Version 5.1's OFFSETS/CONNECTIVITY and 4.2's classic cell list `n i_1 .. i_n`."""
+    assert_culled_read_is_the_whole_read_culled(write_legacy(tmp_path / "block.vtk", block_grid(), binary, version))
+
+
+@pytest.mark.parametrize("binary, version", [(True, 42), (False, None)], ids=["binary-4.2", "ascii-5.1"])
+def test_legacy_cells_over_several_chunks_read_culled(tmp_path, binary, version):
+    """320,000 tetrahedra, more than one chunk of cells (2^18), and a classic cell list longer
+    than one piece of its values (2^20): chunks and pieces end inside cells."""
+    path = write_legacy(tmp_path / "big.vtk", block_grid(n=40), binary, version)
+    assert assert_culled_read_is_the_whole_read_culled(path)["whole"]["cells"] == 320_000
+
+
 @pytest.mark.parametrize("binary", [False, True], ids=["ascii", "binary"])
-def test_legacy_file_reads_culled_as_it_builds_culled(tmp_path, binary):
-    assert_culled_read_is_the_whole_read_culled(write_legacy(tmp_path / "block.vtk", block_grid(), binary))
+def test_legacy_mixed_cells_read_culled(tmp_path, binary):
+    """The four cell kinds: cells of 4, 5, 6 and 8 vertices in one list."""
+    assert_culled_read_is_the_whole_read_culled(write_legacy(tmp_path / "mixed.vtk", block_grid("mixed"), binary, 42))
+
+
+def reordered(path, order):
+    """The legacy file at `path` with its sections (each from its keyword line to the next
+    section's) put in `order` after the header; VTK's reader reads the keywords in any order."""
+    data = path.read_bytes()
+    starts = {}
+    for keyword in order:
+        marker = b"\n" + keyword.encode() + b" "
+        assert data.count(marker) == 1, keyword
+        starts[keyword] = data.index(marker) + 1
+    bounds = sorted(starts.values()) + [len(data)]
+    sections = {k: data[s : bounds[bounds.index(s) + 1]] for k, s in starts.items()}
+    path.write_bytes(data[: bounds[0]] + b"".join(sections[k] for k in order))
+    return path
+
+
+@pytest.mark.parametrize("binary", [False, True], ids=["ascii", "binary"])
+def test_legacy_sections_in_another_order_read_culled(tmp_path, binary):
+    """CELLS before POINTS, CELL_DATA before POINT_DATA: the whole read is the file's as VTK
+    wrote it, and the culled read is it culled."""
+    path = write_legacy(tmp_path / "block.vtk", block_grid(), binary)
+    written = cc.read_vtk(str(path))
+    reordered(path, ["CELLS", "CELL_TYPES", "POINTS", "CELL_DATA", "POINT_DATA"])
+    reader = vtk.vtkUnstructuredGridReader()
+    reader.SetFileName(str(path))
+    reader.Update()
+    grid = reader.GetOutput()
+    assert grid.GetNumberOfCells() == len(written["types"]) and grid.GetCellData().HasArray("rho")
+    assert grid.GetPointData().HasArray("T")
+    read = cc.read_vtk(str(path))
+    for key in ("points", "connectivity", "offsets", "types"):
+        assert np.array_equal(read[key], written[key]), key
+    for where in ("point_data", "cell_data"):
+        assert read[where].keys() == written[where].keys()
+        assert all(np.array_equal(read[where][k], written[where][k]) for k in read[where]), where
+    assert_culled_read_is_the_whole_read_culled(path)
+
+
+def legacy_ascii_lines(tmp_path, version=42):
+    """An ASCII legacy block file's lines, and the camera the tests below cull it for."""
+    path = write_legacy(tmp_path / "bad.vtk", block_grid(), False, version)
+    return path, path.read_text().split("\n"), close_up(cc.read_vtk(str(path))["points"])
+
+
+def test_legacy_culled_read_names_a_vertex_beyond_the_points(tmp_path):
+    path, lines, cam = legacy_ascii_lines(tmp_path)
+    at = next(i for i, line in enumerate(lines) if line.startswith("CELLS")) + 2  # cell 1's line
+    lines[at] = "4 0 1 99999 3"
+    path.write_text("\n".join(lines))
+    with pytest.raises(ValueError, match=r"bad\.vtk.*cell 1 refers to vertex 99999, but the file has \d+ points"):
+        cc.read_vtk(str(path), views=[cam])
+
+
+def same_error(path, cam):
+    """The whole read's error and the culled read's: the same message, naming the file."""
+    messages = []
+    for views in (None, [cam]):
+        with pytest.raises(ValueError) as error:
+            cc.read_vtk(str(path), views=views)
+        messages.append(str(error.value))
+    assert messages[0] == messages[1] and path.name in messages[0]
+    return messages[0]
+
+
+@pytest.mark.parametrize("version", [42, None], ids=["4.2", "5.1"])
+def test_legacy_culled_read_of_a_truncated_cells_section_names_it(tmp_path, version):
+    """Cut inside CELLS, a cell list that says a cell has more points than it holds, a cell
+    type that is no byte: the culled read gives the whole read's error, naming the file and
+    the cell or value."""
+    path, lines, cam = legacy_ascii_lines(tmp_path, version)
+    cells = next(i for i, line in enumerate(lines) if line.startswith("CELLS"))
+    path.write_text("\n".join(lines[: cells + 40]))
+    assert "truncated" in same_error(path, cam)
+    if version == 42:
+        broken = list(lines)
+        broken[cells + 3] = "9 0 1 2 3"  # cell 2's 9 points run into the cells after it
+        path.write_text("\n".join(broken))
+        assert "CELLS (at byte " in same_error(path, cam) and "the cell list ends at cell 1079 of 1080" in same_error(
+            path, cam
+        )
+        broken = list(lines)
+        broken[cells + 1080] = "9 0 1 2 3"  # the last cell's
+        path.write_text("\n".join(broken))
+        assert "cell 1079 says it has 9 points, the cell list has 4 more entries" in same_error(path, cam)
+    types = next(i for i, line in enumerate(lines) if line.startswith("CELL_TYPES"))
+    broken = list(lines)
+    broken[types + 1] = "300"
+    path.write_text("\n".join(broken))
+    assert re.search(
+        r'the cell types \(at byte \d+\): value 0 \("300"\) is not one of the integers', same_error(path, cam)
+    )
 
 
 def test_parallel_pieces_read_culled_as_they_build_culled(tmp_path):

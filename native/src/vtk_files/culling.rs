@@ -14,7 +14,7 @@ use crate::geometry::Vec3;
 use crate::mesh::{bounding_box, Whole};
 use crate::view_culling::{Outcodes, View};
 
-use super::{Cells, Field, Floats, Indices, VtkData};
+use super::Floats;
 
 /// Cells read at a time (their offsets, types and fields; their connectivity follows).
 pub const CHUNK_CELLS: usize = 1 << 18;
@@ -206,81 +206,9 @@ pub fn keep_points(points: &mut Floats, used: &[bool]) {
     }
 }
 
-/// The items of `values` (`components` values each) whose `keep` is true, in their type.
-pub fn kept_floats(values: &Floats, components: usize, keep: &[bool]) -> Floats {
-    fn kept<T: Copy>(values: &[T], components: usize, keep: &[bool]) -> Vec<T> {
-        let mut out = Vec::new();
-        extend_kept(&mut out, values, components, keep);
-        out
-    }
-    match values {
-        Floats::F32(v) => Floats::F32(kept(v, components, keep)),
-        Floats::F64(v) => Floats::F64(kept(v, components, keep)),
-    }
-}
-
 /// Appends the items of `chunk` (`components` values each) whose `keep` is true.
 pub fn extend_kept<T: Copy>(out: &mut Vec<T>, chunk: &[T], components: usize, keep: &[bool]) {
     for (item, _) in chunk.chunks_exact(components).zip(keep).filter(|(_, &k)| k) {
         out.extend_from_slice(item);
     }
-}
-
-/// A dataset read whole (a legacy file) culled to `views` as a chunked read culls: the
-/// same cells, points and fields. Without views, or for a structured grid, as read.
-pub fn cull_read(data: VtkData, views: &[View]) -> Result<VtkData, String> {
-    if views.is_empty() {
-        return Ok(data);
-    }
-    let VtkData {
-        mut points,
-        cells:
-            Cells::Unstructured {
-                connectivity,
-                offsets,
-                types,
-            },
-        point_data,
-        cell_data,
-        notes,
-        ..
-    } = data
-    else {
-        return Ok(data);
-    };
-    let mut cull = CellCull::new(&points, types.len(), views);
-    for ends in offsets[1..].chunks(CHUNK_CELLS) {
-        let last = ends.last().map_or(cull.end(), |&e| e.max(cull.end()));
-        let chunk: Vec<i64> = (cull.end()..last)
-            .map(|i| connectivity.get(i as usize))
-            .collect();
-        cull.push(&points, ends, &chunk)?;
-    }
-    drop(connectivity);
-    let culled = cull.finish();
-    let kept_fields = |fields: Vec<Field>, keep: &[bool]| -> Vec<Field> {
-        fields
-            .into_iter()
-            .map(|f| Field {
-                values: kept_floats(&f.values, f.components, keep),
-                ..f
-            })
-            .collect()
-    };
-    let mut kept_types = Vec::new();
-    extend_kept(&mut kept_types, &types, 1, &culled.keep);
-    keep_points(&mut points, &culled.used);
-    Ok(VtkData {
-        points,
-        cells: Cells::Unstructured {
-            connectivity: Indices::U32(culled.connectivity),
-            offsets: culled.offsets,
-            types: kept_types,
-        },
-        point_data: kept_fields(point_data, &culled.used),
-        cell_data: kept_fields(cell_data, &culled.keep),
-        notes,
-        whole: Some(culled.whole),
-        whole_types: types,
-    })
 }

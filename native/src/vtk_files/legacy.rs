@@ -5,12 +5,24 @@
 //! `CELLS n size` form or the OFFSETS/CONNECTIVITY form of version 5), STRUCTURED_GRID,
 //! RECTILINEAR_GRID, STRUCTURED_POINTS; attributes SCALARS, VECTORS, NORMALS, TENSORS,
 //! TEXTURE_COORDINATES, FIELD arrays and the rest, with METADATA blocks skipped.
+//!
+//! The sections may come in any order (CELL_DATA before POINT_DATA, CELLS before POINTS),
+//! so a file is read in two passes: the first (`index`) walks its keywords and finds where
+//! each large array's values lie (`Span`: a binary array's bytes are stepped over, an ASCII
+//! one's words counted), the second reads them: whole, or for views (culling.rs) the points
+//! first, then the cells a chunk at a time, each chunk culled, the file's pages let go after
+//! each (mapped.rs), then the kept cells' types and fields and the kept points' fields.
 
+use std::marker::PhantomData;
+
+use crate::view_culling::View;
+
+use super::culling::{extend_kept, keep_points, CellCull, CHUNK_CELLS};
 use super::data_array::{
     check_kind, decode_into_target, parse_word, ByteOrder, ScalarType, Target,
 };
 use super::lattice::{image_points, rectilinear_points};
-use super::{check_field, check_offsets, Cells, Field, Floats, Indices, VtkData};
+use super::{check_offsets, check_values, Cells, Field, Floats, Indices, VtkData};
 
 /// The datasets read here, as DATASET names them.
 const DATASETS: [&str; 4] = [
@@ -24,7 +36,15 @@ struct Words<'a> {
     bytes: &'a [u8],
     pos: usize,
     binary: bool,
+    /// "KEYWORD (at byte k): ", the section being read, for the messages of its spans.
+    context: String,
+    /// Lets go of the file's pages read so far (mapped.rs): after each `RELEASED_WORDS`
+    /// words stepped over or read, and each piece of binary values decoded.
+    release: &'a (dyn Fn() + Sync),
 }
+
+/// ASCII words stepped over or read between two releases of the file's pages.
+const RELEASED_WORDS: usize = 1 << 20;
 
 impl<'a> Words<'a> {
     /// The next word, None at the end of the file.
@@ -90,43 +110,45 @@ impl<'a> Words<'a> {
         Ok(data)
     }
 
-    /// `count` values of the type word `ty`, as T.
-    fn values<T: Target>(&mut self, ty: &str, count: usize, what: &str) -> Result<Vec<T>, String> {
+    /// Where the `count` values of the type word `ty` lie, stepped over (their words
+    /// counted in an ASCII file: a file that ends before them is known here).
+    fn span(&mut self, ty: &str, count: usize, what: &str) -> Result<Span, String> {
         let at = self.pos;
         let context = |e: String| format!("{what} (at byte {at}): {e}");
         let ty = scalar_type(ty).map_err(context)?;
-        check_kind::<T>(ty).map_err(context)?;
+        let named = format!("{}{what} (at byte {at})", self.context);
         if self.binary {
             self.skip_to_line_start();
-            let bytes = self.take(
+            let pos = self.pos;
+            self.take(
                 count
                     .checked_mul(ty.size())
                     .ok_or_else(|| context(format!("{count} values is too many")))?,
                 what,
             )?;
-            return decode_into_target(count, ty, ByteOrder::Big, |range, out| {
-                out.copy_from_slice(&bytes[range]);
-                Ok(())
-            })
-            .map_err(context);
+            return Ok(Span {
+                pos,
+                ty,
+                count,
+                what: named,
+            });
         }
-        let mut values = Vec::with_capacity(count.min(self.bytes.len()));
+        let pos = self.pos;
         for i in 0..count {
-            let word = self.next().ok_or_else(|| {
+            self.next().ok_or_else(|| {
                 context(format!(
                     "the file ends after {i} of its {count} values (truncated?)"
                 ))
             })?;
-            values.push(parse_word(word, ty, i).map_err(context)?);
+            if (i + 1) % RELEASED_WORDS == 0 {
+                (self.release)();
+            }
         }
-        Ok(values)
-    }
-
-    /// `count` numbers of the type word `ty`, f32 if it is float, else f64 (`Floats`).
-    fn floats(&mut self, ty: &str, count: usize, what: &str) -> Result<Floats, String> {
-        Ok(match scalar_type(ty) {
-            Ok(ScalarType::Float32) => Floats::F32(self.values(ty, count, what)?),
-            _ => Floats::F64(self.values(ty, count, what)?),
+        Ok(Span {
+            pos,
+            ty,
+            count,
+            what: named,
         })
     }
 
@@ -163,7 +185,7 @@ impl<'a> Words<'a> {
                 }
             }
             _ => {
-                self.values::<f64>(ty, count, what)?;
+                self.span(ty, count, what)?;
             }
         }
         Ok(())
@@ -189,6 +211,133 @@ impl<'a> Words<'a> {
     fn skip_metadata(&mut self) {
         self.line();
         while self.pos < self.bytes.len() && !self.line().trim_ascii().is_empty() {}
+    }
+}
+
+/// Where an array's values lie in the file (the first pass's finding), to be read whole or
+/// a chunk at a time by the second.
+struct Span {
+    /// The first value's byte (a binary array's), or where its first word is looked for.
+    pos: usize,
+    ty: ScalarType,
+    count: usize,
+    /// "KEYWORD (at byte k): the array (at byte p)", for messages.
+    what: String,
+}
+
+impl Span {
+    fn context(&self, e: String) -> String {
+        format!("{}: {e}", self.what)
+    }
+}
+
+/// A file's bytes for the second pass; `release` lets go of its pages read so far (`Words`).
+struct File<'a> {
+    bytes: &'a [u8],
+    binary: bool,
+    release: &'a (dyn Fn() + Sync),
+}
+
+/// A span's values as T, read in order some at a time.
+struct Values<'a, 's, T> {
+    span: &'s Span,
+    words: Words<'a>,
+    read: usize,
+    target: PhantomData<T>,
+}
+
+impl<T: Target> Values<'_, '_, T> {
+    fn remaining(&self) -> usize {
+        self.span.count - self.read
+    }
+
+    /// The next `k` values (fewer at the end).
+    fn next(&mut self, k: usize) -> Result<Vec<T>, String> {
+        let (at, k) = (self.read, k.min(self.remaining()));
+        let ty = self.span.ty;
+        let values = if self.words.binary {
+            // The first pass found the bytes there.
+            let start = self.span.pos + at * ty.size();
+            let bytes = self.words.bytes;
+            decode_into_target(k, ty, ByteOrder::Big, |range, out| {
+                out.copy_from_slice(&bytes[start + range.start..start + range.end]);
+                (self.words.release)();
+                Ok(())
+            })
+        } else {
+            (at..at + k)
+                .map(|i| {
+                    if (i + 1) % RELEASED_WORDS == 0 {
+                        (self.words.release)();
+                    }
+                    match self.words.next() {
+                        Some(word) => parse_word(word, ty, i),
+                        None => Err(format!("the file ends at value {i} (truncated?)")),
+                    }
+                })
+                .collect()
+        };
+        self.read += k;
+        values.map_err(|e| self.span.context(e))
+    }
+}
+
+impl File<'_> {
+    /// The values of `span` as T, from its first.
+    fn values<'s, T: Target>(&self, span: &'s Span) -> Result<Values<'_, 's, T>, String> {
+        check_kind::<T>(span.ty).map_err(|e| span.context(e))?;
+        Ok(Values {
+            span,
+            words: Words {
+                bytes: self.bytes,
+                pos: span.pos,
+                binary: self.binary,
+                context: String::new(),
+                release: self.release,
+            },
+            read: 0,
+            target: PhantomData,
+        })
+    }
+
+    /// Every value of `span` as T.
+    fn whole<T: Target>(&self, span: &Span) -> Result<Vec<T>, String> {
+        self.values(span)?.next(span.count)
+    }
+
+    /// Every value of `span`, f32 if the file's are float, else f64 (`Floats`).
+    fn floats(&self, span: &Span) -> Result<Floats, String> {
+        Ok(match span.ty {
+            ScalarType::Float32 => Floats::F32(self.whole(span)?),
+            _ => Floats::F64(self.whole(span)?),
+        })
+    }
+
+    /// The items of `span` (`components` values each) whose `keep` is true, a chunk at a
+    /// time, in the type `floats` gives.
+    fn kept_floats(&self, span: &Span, components: usize, keep: &[bool]) -> Result<Floats, String> {
+        fn kept<T: Target>(
+            file: &File<'_>,
+            span: &Span,
+            components: usize,
+            keep: &[bool],
+        ) -> Result<Vec<T>, String> {
+            let mut values = file.values::<T>(span)?;
+            let mut kept = Vec::with_capacity(components * keep.iter().filter(|&&k| k).count());
+            for keep in keep.chunks(CHUNK_CELLS) {
+                extend_kept(
+                    &mut kept,
+                    &values.next(components * keep.len())?,
+                    components,
+                    keep,
+                );
+            }
+            Ok(kept)
+        }
+        Ok(match span.ty {
+            ScalarType::Float32 => Floats::F32(kept(self, span, components, keep)?),
+            _ => Floats::F64(kept(self, span, components, keep)?),
+        })
     }
 }
 
@@ -236,25 +385,42 @@ impl Kind {
     }
 }
 
+/// A field's name and components, and where its values lie.
+struct FieldSpan {
+    name: String,
+    components: usize,
+    values: Span,
+}
+
+/// A CELLS section's arrays.
+enum CellArrays {
+    /// The classic list `[n, i_1 .. i_n]*` of `cells` cells.
+    List { cells: usize, list: Span },
+    /// Version 5's OFFSETS (the leading 0 included) and CONNECTIVITY.
+    Split { offsets: Span, connectivity: Span },
+}
+
+/// What the first pass found of a dataset: its small values, and where its arrays lie.
 #[derive(Default)]
 struct Dataset {
-    points: Option<Floats>,
-    cells: Option<(Vec<i64>, Vec<i64>)>,
-    types: Option<Vec<u8>>,
+    points: Option<Span>,
+    /// The CELLS section's arrays, with its "CELLS (at byte k): " for messages.
+    cells: Option<(CellArrays, String)>,
+    types: Option<Span>,
     dims: Option<[usize; 3]>,
-    coordinates: [Option<Vec<f64>>; 3],
+    coordinates: [Option<Span>; 3],
     origin: Option<[f64; 3]>,
     spacing: Option<[f64; 3]>,
     /// The section POINT_DATA or CELL_DATA opened, with its item count.
     section: Option<(Kind, usize)>,
-    point_data: Vec<Field>,
-    cell_data: Vec<Field>,
+    point_data: Vec<FieldSpan>,
+    cell_data: Vec<FieldSpan>,
     notes: Vec<String>,
 }
 
 impl Dataset {
-    fn add_field(&mut self, name: &str, components: usize, values: Floats) {
-        let field = Field {
+    fn add_field(&mut self, name: &str, components: usize, values: Span) {
+        let field = FieldSpan {
             name: decode_name(name),
             components,
             values,
@@ -279,11 +445,29 @@ fn triple<T: std::str::FromStr>(words: &mut Words<'_>, what: &str) -> Result<[T;
     ])
 }
 
-pub fn read(bytes: &[u8]) -> Result<VtkData, String> {
+/// The dataset of a file's `bytes`, its unstructured cells culled to `views` if any;
+/// `release` lets go of the file's pages read so far.
+pub fn read(bytes: &[u8], views: &[View], release: &(dyn Fn() + Sync)) -> Result<VtkData, String> {
+    let (kind, data, binary) = index(bytes, release)?;
+    let file = File {
+        bytes,
+        binary,
+        release,
+    };
+    if kind == "UNSTRUCTURED_GRID" && !views.is_empty() {
+        return culled(&file, data, views);
+    }
+    finish(&file, &kind, data)
+}
+
+/// The first pass: the dataset's kind, what it holds and where, and whether it is binary.
+fn index(bytes: &[u8], release: &(dyn Fn() + Sync)) -> Result<(String, Dataset, bool), String> {
     let mut words = Words {
         bytes,
         pos: 0,
         binary: false,
+        context: String::new(),
+        release,
     };
     let first = words.line();
     if !first.trim_ascii().starts_with(b"# vtk DataFile") {
@@ -322,10 +506,11 @@ pub fn read(bytes: &[u8]) -> Result<VtkData, String> {
         let at = words.pos;
         words.next().map(|w| (w, at))
     } {
+        words.context = format!("{} (at byte {}): ", keyword.0, keyword.1);
         read_section(&mut words, &mut data, keyword.0)
-            .map_err(|e| format!("{} (at byte {}): {e}", keyword.0, keyword.1))?;
+            .map_err(|e| format!("{}{e}", words.context))?;
     }
-    finish(&kind, data)
+    Ok((kind, data, words.binary))
 }
 
 /// Reads what follows one keyword.
@@ -336,30 +521,35 @@ fn read_section(words: &mut Words<'_>, data: &mut Dataset, keyword: &str) -> Res
             let n: usize = words.number("the point count")?;
             let ty = words.word("the points' data type")?;
             data.points =
-                Some(words.floats(ty, n.checked_mul(3).ok_or("too many points")?, "the points")?);
+                Some(words.span(ty, n.checked_mul(3).ok_or("too many points")?, "the points")?);
         }
         "cells" => {
             let (a, b): (usize, usize) = (
                 words.number("the cell count")?,
                 words.number("the cell list size")?,
             );
-            data.cells = Some(if words.keyword("OFFSETS") {
+            let cells = if words.keyword("OFFSETS") {
                 let ty = words.word("the offsets' data type")?;
-                let offsets: Vec<i64> = words.values(ty, a, "the cell offsets")?;
+                let offsets = words.span(ty, a, "the cell offsets")?;
                 if !words.keyword("CONNECTIVITY") {
                     return Err("OFFSETS is not followed by CONNECTIVITY".into());
                 }
                 let ty = words.word("the connectivity's data type")?;
-                let connectivity = words.values(ty, b, "the connectivity")?;
-                check_offsets(&offsets, connectivity.len())?;
-                (connectivity, offsets)
+                CellArrays::Split {
+                    offsets,
+                    connectivity: words.span(ty, b, "the connectivity")?,
+                }
             } else {
-                split_cell_list(&words.values::<i64>("int", b, "the cell list")?, a)?
-            });
+                CellArrays::List {
+                    cells: a,
+                    list: words.span("int", b, "the cell list")?,
+                }
+            };
+            data.cells = Some((cells, words.context.clone()));
         }
         "cell_types" => {
             let n: usize = words.number("the cell type count")?;
-            data.types = Some(words.values("int", n, "the cell types")?);
+            data.types = Some(words.span("int", n, "the cell types")?);
         }
         "dimensions" => data.dims = Some(triple(words, "a dimension")?),
         "origin" => data.origin = Some(triple(words, "an origin coordinate")?),
@@ -368,7 +558,7 @@ fn read_section(words: &mut Words<'_>, data: &mut Dataset, keyword: &str) -> Res
             let n: usize = words.number("the coordinate count")?;
             let ty = words.word("the coordinates' data type")?;
             data.coordinates[(lower.as_bytes()[0] - b'x') as usize] =
-                Some(words.values(ty, n, keyword)?);
+                Some(words.span(ty, n, keyword)?);
         }
         "point_data" => data.section = Some((Kind::Point, words.number("the point count")?)),
         "cell_data" => data.section = Some((Kind::Cell, words.number("the cell count")?)),
@@ -477,7 +667,7 @@ fn attribute(
         ));
         return Ok(());
     }
-    let values = words.floats(ty, count, &what)?;
+    let values = words.span(ty, count, &what)?;
     data.add_field(name, components, values);
     Ok(())
 }
@@ -516,59 +706,261 @@ fn field_array(words: &mut Words<'_>, data: &mut Dataset) -> Result<(), String> 
     )
 }
 
-/// The classic cell list `[n, i_1 .. i_n]*` of `cells` cells as (connectivity, offsets).
-fn split_cell_list(list: &[i64], cells: usize) -> Result<(Vec<i64>, Vec<i64>), String> {
-    let mut connectivity = Vec::with_capacity(list.len().saturating_sub(cells));
-    let mut offsets = Vec::with_capacity(cells + 1);
-    offsets.push(0);
-    let mut at = 0;
-    for cell in 0..cells {
-        let n = list
-            .get(at)
-            .copied()
-            .ok_or_else(|| format!("the cell list ends at cell {cell} of {cells}"))?;
-        let ids = usize::try_from(n)
-            .ok()
-            .and_then(|n| list.get(at + 1..at + 1 + n));
-        let ids = ids.ok_or_else(|| {
-            format!(
-                "cell {cell} says it has {n} points, the cell list has {} more entries",
-                list.len() - at - 1
-            )
-        })?;
-        connectivity.extend_from_slice(ids);
-        offsets.push(connectivity.len() as i64);
-        at += 1 + ids.len();
+/// List values decoded at a time (more where one cell needs more).
+const LIST_PIECE: usize = 1 << 20;
+
+/// The classic cell list `[n, i_1 .. i_n]*` of `cells` cells, decoded a piece at a time and
+/// given to `batch` `CHUNK_CELLS` cells at a time: where each cell ends in the connectivity
+/// (the list without its counts) and the cells' vertices. `context` names the section.
+fn cell_list(
+    list: &mut Values<'_, '_, i64>,
+    cells: usize,
+    context: &str,
+    mut batch: impl FnMut(&[i64], &[i64]) -> Result<(), String>,
+) -> Result<(), String> {
+    let total = list.span.count;
+    // The list's entries from `at` on are in `buffer`; `used` of them are behind it.
+    let (mut buffer, mut at, mut end) = (Vec::new(), 0, 0i64);
+    let used = |list: &Values<'_, '_, i64>, buffer: &Vec<i64>, at: usize| {
+        total - list.remaining() - (buffer.len() - at)
+    };
+    for first in (0..cells).step_by(CHUNK_CELLS) {
+        let (mut ends, mut connectivity) = (Vec::new(), Vec::new());
+        for cell in first..cells.min(first + CHUNK_CELLS) {
+            fill(list, &mut buffer, &mut at, 1)?;
+            let Some(&n) = buffer.get(at) else {
+                return Err(format!(
+                    "{context}the cell list ends at cell {cell} of {cells}"
+                ));
+            };
+            let more = total - used(list, &buffer, at) - 1;
+            let ids = usize::try_from(n)
+                .ok()
+                .filter(|&n| n <= more)
+                .ok_or_else(|| {
+                    format!("{context}cell {cell} says it has {n} points, the cell list has {more} more entries")
+                })?;
+            fill(list, &mut buffer, &mut at, 1 + ids)?;
+            connectivity.extend_from_slice(&buffer[at + 1..at + 1 + ids]);
+            at += 1 + ids;
+            end += ids as i64;
+            ends.push(end);
+        }
+        batch(&ends, &connectivity)?;
     }
-    if at != list.len() {
+    let used = used(list, &buffer, at);
+    if used != total {
         return Err(format!(
-            "the cell list has {} entries, its {cells} cells use {at}",
-            list.len()
+            "{context}the cell list has {total} entries, its {cells} cells use {used}"
         ));
     }
-    Ok((connectivity, offsets))
+    Ok(())
 }
 
-/// The dataset's VtkData, checked.
-fn finish(kind: &str, mut data: Dataset) -> Result<VtkData, String> {
+/// Makes `buffer` hold `need` entries of the list from `at` on, if the list has them.
+fn fill(
+    list: &mut Values<'_, '_, i64>,
+    buffer: &mut Vec<i64>,
+    at: &mut usize,
+    need: usize,
+) -> Result<(), String> {
+    if buffer.len() - *at < need {
+        buffer.drain(..*at);
+        *at = 0;
+        let more = list.next(LIST_PIECE.max(need - buffer.len()))?;
+        buffer.extend_from_slice(&more);
+    }
+    Ok(())
+}
+
+/// A CELLS section's arrays read whole: (connectivity, offsets with the leading 0).
+fn whole_cells(
+    file: &File<'_>,
+    cells: &CellArrays,
+    context: &str,
+) -> Result<(Vec<i64>, Vec<i64>), String> {
+    match cells {
+        CellArrays::List { cells, list } => {
+            // A cell takes at least one entry: no more room than the list's size.
+            let mut offsets = Vec::with_capacity(cells.min(&list.count) + 1);
+            let mut connectivity = Vec::with_capacity(list.count.saturating_sub(*cells));
+            offsets.push(0);
+            cell_list(&mut file.values(list)?, *cells, context, |ends, ids| {
+                offsets.extend_from_slice(ends);
+                connectivity.extend_from_slice(ids);
+                Ok(())
+            })?;
+            Ok((connectivity, offsets))
+        }
+        CellArrays::Split {
+            offsets,
+            connectivity,
+        } => {
+            let offsets: Vec<i64> = file.whole(offsets)?;
+            let connectivity: Vec<i64> = file.whole(connectivity)?;
+            check_offsets(&offsets, connectivity.len()).map_err(|e| format!("{context}{e}"))?;
+            Ok((connectivity, offsets))
+        }
+    }
+}
+
+/// Checks that CELL_TYPES gives each cell of CELLS its type.
+fn check_types(cells: Option<&CellArrays>, types: Option<&Span>) -> Result<(), String> {
+    // The offsets' count, the leading 0 included (as the file has it in version 5).
+    let entries = match cells {
+        None => 1,
+        Some(CellArrays::List { cells, .. }) => cells.saturating_add(1),
+        Some(CellArrays::Split { offsets, .. }) => offsets.count,
+    };
+    let types = types.map_or(0, |t| t.count);
+    if types.saturating_add(1) != entries {
+        return Err(format!(
+            "CELLS has {} cells, CELL_TYPES {types}",
+            entries as i128 - 1
+        ));
+    }
+    Ok(())
+}
+
+/// The cells of CELLS pushed to `cull` a chunk at a time. `context` names the section.
+fn cull_cells(
+    file: &File<'_>,
+    cells: &CellArrays,
+    context: &str,
+    points: &Floats,
+    cull: &mut CellCull<'_>,
+) -> Result<(), String> {
+    let named = |e: String| format!("{context}{e}");
+    match cells {
+        CellArrays::List { cells, list } => {
+            cell_list(&mut file.values(list)?, *cells, context, |ends, ids| {
+                cull.push(points, ends, ids).map_err(named)
+            })
+        }
+        CellArrays::Split {
+            offsets,
+            connectivity,
+        } => {
+            let mut ends = file.values::<i64>(offsets)?;
+            let mut ids = file.values::<i64>(connectivity)?;
+            if let Some(&first) = ends.next(1)?.first().filter(|&&first| first != 0) {
+                return Err(named(format!("the cell offsets start at {first}, not 0")));
+            }
+            while ends.remaining() > 0 {
+                let ends = ends.next(CHUNK_CELLS)?;
+                let last = *ends.last().expect("a chunk has cells");
+                // A decrease is push's to name.
+                let count = usize::try_from(last.saturating_sub(cull.end())).unwrap_or(0);
+                cull.push(points, &ends, &ids.next(count)?).map_err(named)?;
+            }
+            if cull.end() as u64 != connectivity.count as u64 {
+                return Err(named(format!(
+                    "the cell offsets end at {}, the connectivity has {} entries",
+                    cull.end(),
+                    connectivity.count
+                )));
+            }
+            Ok(())
+        }
+    }
+}
+
+/// The fields of `spans`, `count` items each (checked before they are read): whole, or the
+/// items `keep` says.
+fn fields(
+    file: &File<'_>,
+    spans: Vec<FieldSpan>,
+    kind: &str,
+    count: usize,
+    keep: Option<&[bool]>,
+) -> Result<Vec<Field>, String> {
+    spans
+        .into_iter()
+        .map(|f| {
+            check_values(&f.name, f.components, f.values.count, kind, count)?;
+            let values = match keep {
+                Some(keep) => file.kept_floats(&f.values, f.components, keep)?,
+                None => file.floats(&f.values)?,
+            };
+            Ok(Field {
+                name: f.name,
+                components: f.components,
+                values,
+            })
+        })
+        .collect()
+}
+
+/// An UNSTRUCTURED_GRID read for `views` (culling.rs): the points first, then the cells a
+/// chunk at a time, each culled, then the kept cells' types and fields and the kept points'
+/// fields: the whole read (`finish`) culled as the build culls.
+fn culled(file: &File<'_>, data: Dataset, views: &[View]) -> Result<VtkData, String> {
+    let cells = data.cells.as_ref();
+    check_types(cells.map(|c| &c.0), data.types.as_ref())?;
+    let mut points = match &data.points {
+        Some(span) => file.kept_floats(span, 3, &vec![true; span.count / 3])?,
+        None => Floats::F64(Vec::new()),
+    };
+    let n_cells = data.types.as_ref().map_or(0, |t| t.count);
+    let mut cull = CellCull::new(&points, n_cells, views);
+    if let Some((cells, context)) = cells {
+        cull_cells(file, cells, context, &points, &mut cull)?;
+    }
+    let culled = cull.finish();
+    let whole_types: Vec<u8> = match &data.types {
+        Some(span) => file.whole(span)?,
+        None => Vec::new(),
+    };
+    let mut types = Vec::new();
+    extend_kept(&mut types, &whole_types, 1, &culled.keep);
+    let point_data = fields(
+        file,
+        data.point_data,
+        "point",
+        culled.used.len(),
+        Some(&culled.used),
+    )?;
+    let cell_data = fields(file, data.cell_data, "cell", n_cells, Some(&culled.keep))?;
+    keep_points(&mut points, &culled.used);
+    Ok(VtkData {
+        points,
+        cells: Cells::Unstructured {
+            connectivity: Indices::U32(culled.connectivity),
+            offsets: culled.offsets,
+            types,
+        },
+        point_data,
+        cell_data,
+        notes: data.notes,
+        whole: Some(culled.whole),
+        whole_types,
+    })
+}
+
+/// The dataset's VtkData read whole, checked.
+fn finish(file: &File<'_>, kind: &str, mut data: Dataset) -> Result<VtkData, String> {
     let structured_dims = || {
         data.dims
             .ok_or_else(|| format!("the {kind} has no DIMENSIONS"))
     };
+    let points = |data: &mut Dataset| match data.points.take() {
+        Some(span) => file.floats(&span).map(Some),
+        None => Ok(None),
+    };
     let (points, cells) =
         match kind {
             "UNSTRUCTURED_GRID" => {
-                let (connectivity, offsets) = data.cells.take().unwrap_or((Vec::new(), vec![0]));
-                let types = data.types.take().unwrap_or_default();
-                if types.len() + 1 != offsets.len() {
-                    return Err(format!(
-                        "CELLS has {} cells, CELL_TYPES {}",
-                        offsets.len() - 1,
-                        types.len()
-                    ));
-                }
+                let (connectivity, offsets) = match &data.cells {
+                    Some((cells, context)) => whole_cells(file, cells, context)?,
+                    None => (Vec::new(), vec![0]),
+                };
+                check_types(data.cells.as_ref().map(|c| &c.0), data.types.as_ref())?;
+                let types = match &data.types {
+                    Some(span) => file.whole(span)?,
+                    None => Vec::new(),
+                };
                 (
-                    data.points.take().unwrap_or(Floats::F64(Vec::new())),
+                    points(&mut data)?.unwrap_or(Floats::F64(Vec::new())),
                     Cells::Unstructured {
                         connectivity: Indices::narrowed(connectivity),
                         offsets,
@@ -578,10 +970,7 @@ fn finish(kind: &str, mut data: Dataset) -> Result<VtkData, String> {
             }
             "STRUCTURED_GRID" => {
                 let dims = structured_dims()?;
-                let points = data
-                    .points
-                    .take()
-                    .ok_or("the STRUCTURED_GRID has no POINTS")?;
+                let points = points(&mut data)?.ok_or("the STRUCTURED_GRID has no POINTS")?;
                 if points.len() != 3 * dims.iter().product::<usize>() {
                     return Err(format!(
                         "DIMENSIONS {dims:?} need {} points, POINTS has {}",
@@ -596,10 +985,10 @@ fn finish(kind: &str, mut data: Dataset) -> Result<VtkData, String> {
                 let [x, y, z] = std::mem::take(&mut data.coordinates);
                 let axes = [x, y, z].into_iter().zip(dims).zip("XYZ".chars()).map(
                     |((c, d), axis)| match c {
-                        Some(c) if c.len() == d => Ok(c),
+                        Some(c) if c.count == d => file.whole(&c),
                         Some(c) => Err(format!(
                             "{axis}_COORDINATES has {} values, DIMENSIONS say {d}",
-                            c.len()
+                            c.count
                         )),
                         None => Err(format!("the RECTILINEAR_GRID has no {axis}_COORDINATES")),
                     },
@@ -635,20 +1024,17 @@ fn finish(kind: &str, mut data: Dataset) -> Result<VtkData, String> {
                 )
             }
         };
-    let out = VtkData {
+    let n_cells = match &cells {
+        Cells::Unstructured { types, .. } => types.len(),
+        Cells::Structured { dims } => dims.iter().map(|&d| d.saturating_sub(1)).product(),
+    };
+    Ok(VtkData {
+        point_data: fields(file, data.point_data, "point", points.len() / 3, None)?,
+        cell_data: fields(file, data.cell_data, "cell", n_cells, None)?,
         points,
         cells,
-        point_data: data.point_data,
-        cell_data: data.cell_data,
         notes: data.notes,
         whole: None,
         whole_types: Vec::new(),
-    };
-    for field in &out.point_data {
-        check_field(field, "point", out.n_points())?;
-    }
-    for field in &out.cell_data {
-        check_field(field, "cell", out.n_cells())?;
-    }
-    Ok(out)
+    })
 }

@@ -9,10 +9,10 @@
 //! `InputError` naming the file and the array or byte offset, never a panic.
 //!
 //! A read for views (`read_vtk_culled`) drops the unstructured cells no view reaches as it
-//! reads them (culling.rs): in XML files a chunk at a time, so that it holds the points,
-//! the kept cells and one chunk (mapped.rs); legacy files are read whole, then culled;
-//! structured grids (their cells are implicit, the file holds no cell arrays) are read
-//! whole, for the mesh's build to cull.
+//! reads them (culling.rs), a chunk at a time, in XML and legacy files alike, so that it
+//! holds the points, the kept cells and one chunk (mapped.rs); structured grids (their
+//! cells are implicit, the file holds no cell arrays) are read whole, for the mesh's build
+//! to cull.
 
 mod binary;
 mod compression;
@@ -209,7 +209,7 @@ pub fn read_vtk_bytes(bytes: &[u8], path: &Path) -> Result<VtkData> {
 fn read(bytes: &[u8], path: &Path, views: &[View], release: &(dyn Fn() + Sync)) -> Result<VtkData> {
     let start = bytes.trim_ascii_start();
     let read = if start.starts_with(b"# vtk") {
-        legacy::read(bytes).and_then(|data| culling::cull_read(data, views))
+        legacy::read(bytes, views, release)
     } else if start.starts_with(b"<") {
         xml::read(bytes, path, views, release)
     } else {
@@ -240,13 +240,28 @@ fn check_offsets(offsets: &[i64], connectivity_len: usize) -> std::result::Resul
 
 /// Checks a field's length: one tuple per item.
 fn check_field(field: &Field, kind: &str, count: usize) -> std::result::Result<(), String> {
-    if field.values.len() as u128 != count as u128 * field.components as u128 {
+    check_values(
+        &field.name,
+        field.components,
+        field.values.len(),
+        kind,
+        count,
+    )
+}
+
+/// Checks that the `values` of field `name` (`components` per item) are one tuple for each of
+/// `count` items.
+fn check_values(
+    name: &str,
+    components: usize,
+    values: usize,
+    kind: &str,
+    count: usize,
+) -> std::result::Result<(), String> {
+    if values as u128 != count as u128 * components as u128 {
         return Err(format!(
-            "{kind} field {:?} has {} values, expected {} ({} per {kind} for {count} {kind}s; truncated or inconsistent file?)",
-            field.name,
-            field.values.len(),
-            count as u128 * field.components as u128,
-            field.components
+            "{kind} field {name:?} has {values} values, expected {} ({components} per {kind} for {count} {kind}s; truncated or inconsistent file?)",
+            count as u128 * components as u128,
         ));
     }
     Ok(())
