@@ -11,15 +11,22 @@ perspective close-up (about a tenth of the grid), a top view of the whole plan (
 and one looking away (none kept: the read's bookkeeping against the file's size, issue 28).
 Then the mesh of each culled read that kept cells is built and its view rendered (EME, 64x64)
 against the mesh built of the whole file, bit for bit. `--float32` stores the points and the
-field as Float32 (as large-data writers do), the connectivity as Int32.
+field as Float32 (as large-data writers do), the connectivity as Int32. `--legacy` writes a
+legacy binary .vtk instead (VTK's legacy writer, its 5.1 layout: OFFSETS and CONNECTIVITY).
+`--peaks N` measures only the peaks and times of the whole read and the reads that keep
+nothing, everything and the close-up, each N times (medians; no mesh built), of the file
+`--file` (written there if it is not: a second core, run by another interpreter, can read the
+same file).
 
-    .venv/bin/python -m bench.read_culling_bench [--side 127] [--compressor none] [--float32] [--dir /tmp]
+    .venv/bin/python -m bench.read_culling_bench [--side 127] [--compressor none] [--float32] [--legacy] [--dir /tmp]
+    .venv/bin/python -m bench.read_culling_bench --legacy --peaks 3 --file /tmp/grid127.vtk
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -32,7 +39,7 @@ import cellcast_core as cc
 from bench.culling_bench import close_up, top_view
 from bench.scene import semi_transparent_tf
 from fixtures.grids import delta_wing_standin
-from fixtures.vtk_writers import write_xml
+from fixtures.vtk_writers import write_legacy, write_xml
 
 VIEWS = {
     "top, 1% of the plan": 0.01,
@@ -57,10 +64,11 @@ def view(name, lo, hi):
     return away(lo, hi) if fraction == "away" else top_view(lo, hi, fraction)
 
 
-def write_grid(side, compressor, folder, field_type=np.float64, float32=False):
+def write_grid(side, compressor, folder, field_type=np.float64, float32=False, legacy=False, path=None):
     """The grid as a .vtu in `folder` (VTK's writer, appended raw data, the field stored as
     `field_type`; with `float32` the points and field as Float32 and the connectivity as
-    Int32); its bounds."""
+    Int32), or with `legacy` as a binary legacy .vtk; at `path` when given (not written again
+    if it is there); its bounds."""
     from vtk.util.numpy_support import numpy_to_vtk
     from vtkmodules import vtkCommonCore, vtkCommonDataModel
 
@@ -80,7 +88,12 @@ def write_grid(side, compressor, folder, field_type=np.float64, float32=False):
     field.SetName("vorticity")
     grid.GetPointData().AddArray(field)
     lo, hi = volume.points.min(axis=0), volume.points.max(axis=0)
-    path = write_xml(Path(folder) / f"grid{side}.vtu", grid, "appended", compressor, 64, False)
+    path = Path(path) if path else Path(folder) / f"grid{side}.{'vtk' if legacy else 'vtu'}"
+    if not path.exists():
+        if legacy:
+            write_legacy(path, grid, binary=True)
+        else:
+            write_xml(path, grid, "appended", compressor, 64, False)
     return path, lo, hi
 
 
@@ -136,6 +149,24 @@ def same_render(path, name, lo, hi):
     return same, culled_s / whole_s, culled_bytes / whole_bytes
 
 
+PEAKS = {
+    "whole": "",
+    "keeps nothing": "looking away",
+    "keeps everything": "top, the whole plan",
+    "close-up": "perspective close-up",
+}
+
+
+def peaks(path, lo, hi, repeat):
+    """The median peak (MiB) and read time (s) of `repeat` reads for each case of `PEAKS`."""
+    print("| read | cells | peak MiB | read s |")
+    print("|---|---:|---:|---:|")
+    for case, name in PEAKS.items():
+        runs = [measure(path, name, lo, hi) for _ in range(repeat)]
+        peak = statistics.median(r["peak"] for r in runs) / 2**20
+        print(f"| {case} | {runs[0]['cells']:,} | {peak:.0f} | {statistics.median(r['s'] for r in runs):.2f} |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--side", type=int, default=127)
@@ -144,16 +175,23 @@ def main() -> None:
     parser.add_argument(
         "--dir", default=tempfile.gettempdir(), help="where the generated .vtu goes (not the repository)"
     )
+    parser.add_argument("--legacy", action="store_true", help="a legacy binary .vtk, not a .vtu")
+    parser.add_argument("--peaks", type=int, default=0, help="only the peaks, of so many reads each (medians)")
+    parser.add_argument("--file", help="the generated file's path, kept (read if it is there)")
     parser.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
         name, lo, hi = json.loads(args.child[1])
         return child(args.child[0], name, lo, hi)
     with tempfile.TemporaryDirectory(dir=args.dir) as folder:
-        path, lo, hi = write_grid(args.side, args.compressor, folder, float32=args.float32)
+        path, lo, hi = write_grid(
+            args.side, args.compressor, folder, float32=args.float32, legacy=args.legacy, path=args.file
+        )
         size = path.stat().st_size
         kinds = "Float32, Int32" if args.float32 else "Float64, Int64"
         print(f"{path.name}: {size / 2**20:.0f} MiB ({args.compressor}, {kinds})")
+        if args.peaks:
+            return peaks(path, lo, hi, args.peaks)
         print(
             "| read | cells | peak MiB | peak ratio | read s | time ratio | build time ratio | bytes ratio | images |"
         )
