@@ -37,6 +37,7 @@ use crate::geometry::{l1, Vec3};
 use crate::mesh_input::CellInput;
 use crate::storage::Storage;
 use rayon::prelude::*;
+use std::ops::Range;
 
 /// Pixels the frustum reaches beyond its region on every side: pixel-centre rays lie half a
 /// pixel inside the region's edge; the rest is room for rounding.
@@ -198,13 +199,25 @@ impl Outcodes {
     /// Whether a cell of vertices `verts` may be met by a ray of one of the views: in none
     /// of them do all its vertices lie outside one plane (see the module's comment).
     pub fn may_see(&self, verts: &[u32]) -> bool {
-        self.0.iter().any(|codes| {
-            verts
-                .iter()
-                .fold(u8::MAX, |all, &v| all & codes[v as usize])
-                == 0
-        })
+        self.0
+            .iter()
+            .any(|codes| within(verts.iter().map(|&v| codes[v as usize])))
     }
+
+    /// `may_see` of a cell whose vertices are the points `corners` these codes were made of
+    /// (a reader codes each cell's corners in order: vtk_files/culling.rs), with no list of
+    /// their indices.
+    pub fn may_see_corners(&self, corners: Range<usize>) -> bool {
+        self.0
+            .iter()
+            .any(|codes| within(codes[corners.clone()].iter().copied()))
+    }
+}
+
+/// Whether a cell of vertex outcodes `codes` lies outside no plane of a frustum: not all
+/// its vertices outside the same one.
+fn within(codes: impl Iterator<Item = u8>) -> bool {
+    codes.fold(u8::MAX, |all, c| all & c) == 0
 }
 
 /// Whether each cell may be met by a ray of one of `views` (cameras in the mesh's space).

@@ -143,10 +143,9 @@ impl<'v> CellCull<'v> {
                 .map(|&v| point(points, v as usize))
                 .collect();
             let codes = Outcodes::of(&corners, self.views);
-            let local: Vec<u32> = (0..corners.len() as u32).collect();
             for &end in ends {
                 let range = (self.end - base) as usize..(end - base) as usize;
-                let kept = codes.may_see(&local[range.start - first..range.end - first]);
+                let kept = codes.may_see_corners(range.start - first..range.end - first);
                 if kept {
                     for &v in &ids[range.clone()] {
                         self.used[v as usize] = true;
