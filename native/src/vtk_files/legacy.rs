@@ -60,6 +60,27 @@ impl<'a> Words<'a> {
             .then(|| std::str::from_utf8(&self.bytes[start..self.pos]).unwrap_or("\u{fffd}"))
     }
 
+    /// Steps over `n` words (as `next` would, not read as text); how many there were if
+    /// the file ends first.
+    fn skip_words(&mut self, n: usize) -> usize {
+        let (mut count, mut in_word) = (0, false);
+        if n == 0 {
+            return 0;
+        }
+        for (i, &b) in self.bytes[self.pos..].iter().enumerate() {
+            let word = !b.is_ascii_whitespace();
+            if word && !in_word {
+                count += 1;
+            } else if !word && in_word && count == n {
+                self.pos += i;
+                return n;
+            }
+            in_word = word;
+        }
+        self.pos = self.bytes.len();
+        count
+    }
+
     fn word(&mut self, what: &str) -> Result<&'a str, String> {
         self.next()
             .ok_or_else(|| format!("the file ends where {what} should be (truncated?)"))
@@ -134,15 +155,16 @@ impl<'a> Words<'a> {
             });
         }
         let pos = self.pos;
-        for i in 0..count {
-            self.next().ok_or_else(|| {
-                context(format!(
+        for first in (0..count).step_by(RELEASED_WORDS) {
+            let n = RELEASED_WORDS.min(count - first);
+            let skipped = self.skip_words(n);
+            if skipped < n {
+                let i = first + skipped;
+                return Err(context(format!(
                     "the file ends after {i} of its {count} values (truncated?)"
-                ))
-            })?;
-            if (i + 1) % RELEASED_WORDS == 0 {
-                (self.release)();
+                )));
             }
+            (self.release)();
         }
         Ok(Span {
             pos,
@@ -265,20 +287,28 @@ impl<T: Target> Values<'_, '_, T> {
                 Ok(())
             })
         } else {
-            (at..at + k)
-                .map(|i| {
-                    if (i + 1) % RELEASED_WORDS == 0 {
-                        (self.words.release)();
-                    }
-                    match self.words.next() {
-                        Some(word) => parse_word(word, ty, i),
-                        None => Err(format!("the file ends at value {i} (truncated?)")),
-                    }
-                })
-                .collect()
+            self.words_next(at, k)
         };
         self.read += k;
         values.map_err(|e| self.span.context(e))
+    }
+}
+
+impl<T: Target> Values<'_, '_, T> {
+    /// Values `at..at + k` of an ASCII array, parsed.
+    fn words_next(&mut self, at: usize, k: usize) -> Result<Vec<T>, String> {
+        let mut values = Vec::with_capacity(k);
+        for i in at..at + k {
+            if (i + 1) % RELEASED_WORDS == 0 {
+                (self.words.release)();
+            }
+            let word = self
+                .words
+                .next()
+                .ok_or_else(|| format!("the file ends at value {i} (truncated?)"))?;
+            values.push(parse_word(word, self.span.ty, i)?);
+        }
+        Ok(values)
     }
 }
 
