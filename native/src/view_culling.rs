@@ -304,3 +304,63 @@ pub fn cull(
         },
     ))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A cell's corners coded in order and tested as a range are seen as its vertices are.
+    #[test]
+    fn a_range_of_corners_is_seen_as_the_cells_vertices() {
+        let pose = [
+            [1.0, 0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0, 3.0],
+            [0.0, 0.0, 0.0, 1.0],
+        ];
+        let camera = Camera::new(
+            pose,
+            Projection::Perspective,
+            16,
+            16,
+            [-0.2, 0.2, -0.2, 0.2],
+            None,
+            None,
+        )
+        .unwrap();
+        let views = [View::centre(camera)];
+        // A 5 x 5 x 5 lattice over [-2, 2]^2 x [-1, 1], the view's frustum through part of it.
+        let points: Vec<Vec3> = (0..125)
+            .map(|i| {
+                let (x, y, z) = (i % 5, i / 5 % 5, i / 25);
+                [x as f64 - 2.0, y as f64 - 2.0, z as f64 * 0.5 - 1.0]
+            })
+            .collect();
+        let cells: Vec<[u32; 4]> = (0..100u32)
+            .map(|c| {
+                [
+                    c,
+                    (c * 7 + 3) % 125,
+                    (c * 13 + 5) % 125,
+                    (c * 31 + 11) % 125,
+                ]
+            })
+            .collect();
+        let codes = Outcodes::of(&points, &views);
+        let seen: Vec<bool> = cells.iter().map(|cell| codes.may_see(cell)).collect();
+        assert!(seen.contains(&true) && seen.contains(&false), "{seen:?}");
+        let corners: Vec<Vec3> = cells
+            .iter()
+            .flatten()
+            .map(|&v| points[v as usize])
+            .collect();
+        let corner_codes = Outcodes::of(&corners, &views);
+        for (c, &seen) in seen.iter().enumerate() {
+            assert_eq!(
+                corner_codes.may_see_corners(4 * c..4 * c + 4),
+                seen,
+                "cell {c}"
+            );
+        }
+    }
+}
