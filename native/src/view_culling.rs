@@ -37,6 +37,7 @@ use crate::geometry::{l1, Vec3};
 use crate::mesh_input::CellInput;
 use crate::storage::Storage;
 use rayon::prelude::*;
+use std::ops::Range;
 
 /// Pixels the frustum reaches beyond its region on every side: pixel-centre rays lie half a
 /// pixel inside the region's edge; the rest is room for rounding.
@@ -198,13 +199,25 @@ impl Outcodes {
     /// Whether a cell of vertices `verts` may be met by a ray of one of the views: in none
     /// of them do all its vertices lie outside one plane (see the module's comment).
     pub fn may_see(&self, verts: &[u32]) -> bool {
-        self.0.iter().any(|codes| {
-            verts
-                .iter()
-                .fold(u8::MAX, |all, &v| all & codes[v as usize])
-                == 0
-        })
+        self.0
+            .iter()
+            .any(|codes| within(verts.iter().map(|&v| codes[v as usize])))
     }
+
+    /// `may_see` of a cell whose vertices are the points `corners` these codes were made of
+    /// (a reader codes each cell's corners in order: vtk_files/culling.rs), with no list of
+    /// their indices.
+    pub fn may_see_corners(&self, corners: Range<usize>) -> bool {
+        self.0
+            .iter()
+            .any(|codes| within(codes[corners.clone()].iter().copied()))
+    }
+}
+
+/// Whether a cell of vertex outcodes `codes` lies outside no plane of a frustum: not all
+/// its vertices outside the same one.
+fn within(codes: impl Iterator<Item = u8>) -> bool {
+    codes.fold(u8::MAX, |all, c| all & c) == 0
 }
 
 /// Whether each cell may be met by a ray of one of `views` (cameras in the mesh's space).
@@ -290,4 +303,64 @@ pub fn cull(
             points: kept_points,
         },
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A cell's corners coded in order and tested as a range are seen as its vertices are.
+    #[test]
+    fn a_range_of_corners_is_seen_as_the_cells_vertices() {
+        let pose = [
+            [1.0, 0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0, 3.0],
+            [0.0, 0.0, 0.0, 1.0],
+        ];
+        let camera = Camera::new(
+            pose,
+            Projection::Perspective,
+            16,
+            16,
+            [-0.2, 0.2, -0.2, 0.2],
+            None,
+            None,
+        )
+        .unwrap();
+        let views = [View::centre(camera)];
+        // A 5 x 5 x 5 lattice over [-2, 2]^2 x [-1, 1], the view's frustum through part of it.
+        let points: Vec<Vec3> = (0..125)
+            .map(|i| {
+                let (x, y, z) = (i % 5, i / 5 % 5, i / 25);
+                [x as f64 - 2.0, y as f64 - 2.0, z as f64 * 0.5 - 1.0]
+            })
+            .collect();
+        let cells: Vec<[u32; 4]> = (0..100u32)
+            .map(|c| {
+                [
+                    c,
+                    (c * 7 + 3) % 125,
+                    (c * 13 + 5) % 125,
+                    (c * 31 + 11) % 125,
+                ]
+            })
+            .collect();
+        let codes = Outcodes::of(&points, &views);
+        let seen: Vec<bool> = cells.iter().map(|cell| codes.may_see(cell)).collect();
+        assert!(seen.contains(&true) && seen.contains(&false), "{seen:?}");
+        let corners: Vec<Vec3> = cells
+            .iter()
+            .flatten()
+            .map(|&v| points[v as usize])
+            .collect();
+        let corner_codes = Outcodes::of(&corners, &views);
+        for (c, &seen) in seen.iter().enumerate() {
+            assert_eq!(
+                corner_codes.may_see_corners(4 * c..4 * c + 4),
+                seen,
+                "cell {c}"
+            );
+        }
+    }
 }
