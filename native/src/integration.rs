@@ -219,14 +219,18 @@ const LOG_PIECE_TOLERANCE: f64 = 1e-3;
 
 /// On a logarithmic scale the table goes linearly in ln(s), not along a segment where the
 /// field goes linearly: cuts (fractions of the segment) splitting the piece from fractions
-/// `fa` to `fb` (between two bends of the table) at geometric steps of the field, so few
-/// that the chord of each step errs by at most `LOG_PIECE_TOLERANCE`. On [a, a r] the chord
-/// of ln errs at most (ln r)^2 / 8, times the table's slope dc / d(ln s) on the piece.
-/// Pushed onto `cuts`.
+/// `fa` to `fb` (between two bends of the table) at `log_steps`. Pushed onto `cuts`.
 fn log_cuts(tf: &TransferFunction, s0: f64, s1: f64, fa: f64, fb: f64, cuts: &mut Vec<f64>) {
     let (lo, hi) = tf.range();
     let at = |f: f64| (s0 + (s1 - s0) * f).clamp(lo, hi);
-    let (a, b) = (at(fa), at(fb));
+    cuts.extend(log_steps(tf, at(fa), at(fb)).map(|s| (s - s0) / (s1 - s0)));
+}
+
+/// The scalars splitting the field from `a` to `b` (between two bends of a table on a
+/// logarithmic scale, in its range) at geometric steps, so few that the chord of each step
+/// errs by at most `LOG_PIECE_TOLERANCE`: on [a, a r] the chord of ln errs at most
+/// (ln r)^2 / 8, times the table's slope dc / d(ln s) on the piece.
+fn log_steps(tf: &TransferFunction, a: f64, b: f64) -> impl Iterator<Item = f64> {
     let (ca, cb) = (tf.sample(a), tf.sample(b));
     let density = tf.density().max(f64::MIN_POSITIVE);
     let change = (0..3)
@@ -236,11 +240,9 @@ fn log_cuts(tf: &TransferFunction, s0: f64, s1: f64, fa: f64, fb: f64, cuts: &mu
     let n = ((b / a).ln().abs() * change / (8.0 * LOG_PIECE_TOLERANCE))
         .sqrt()
         .ceil();
-    if !(n > 1.0) {
-        return;
-    }
-    let n = n.min(4096.0) as usize;
-    cuts.extend((1..n).map(|j| (a * (b / a).powf(j as f64 / n as f64) - s0) / (s1 - s0)));
+    // NaN (a and b both 0 or alike) and at most 1: no step inside.
+    let n = if n > 1.0 { n.min(4096.0) as usize } else { 1 };
+    (1..n).map(move |j| a * (b / a).powf(j as f64 / n as f64))
 }
 
 /// A piece of a segment (between two of its `cuts`): its share of the segment's length and
@@ -279,10 +281,10 @@ fn exact(tf: &TransferFunction, s0: f64, s1: f64, length: f64) -> SegmentColor {
 
 /// Mean extinction along the segment: its optical depth is this times its length,
 /// whatever the length.
-fn mean_extinction(pieces: &[Piece]) -> f64 {
+fn mean_extinction(pieces: &[(f64, &PieceSeries)]) -> f64 {
     pieces
         .iter()
-        .map(|(share, a, b)| share * 0.5 * (a[3] + b[3]))
+        .map(|(share, s)| share * 0.5 * (s.a[3] + s.b[3]))
         .sum()
 }
 
@@ -383,19 +385,39 @@ fn series_piece(a: [f64; 4], b: [f64; 4], l: f64) -> SegmentColor {
 }
 
 /// The segment cut into its pieces (`sampled_pieces`) at each of `lengths` (increasing),
-/// each piece integrated as `series_piece` is and composited behind the ones before it.
+/// each piece integrated as `series_piece` is and composited behind the ones before it
+/// (`composed`, each piece's series its own).
+#[cfg(test)]
+fn series_segments(pieces: &[Piece], lengths: &[f64]) -> Vec<SegmentColor> {
+    let series: Vec<_> = pieces
+        .iter()
+        .map(|&(share, a, b)| {
+            (
+                share,
+                PieceSeries::new(a, b, share * lengths[lengths.len() - 1]),
+            )
+        })
+        .collect();
+    let shared: Vec<_> = series.iter().map(|(share, s)| (*share, s)).collect();
+    composed(&shared, lengths)
+}
+
+/// A segment at each of `lengths` (increasing): its pieces (each a share of its length,
+/// with the piece's `PieceSeries`, some of them shared with other segments) each integrated
+/// as `series_piece` is and composited behind the ones before it.
 ///
 /// At nearly all of a table's lengths a piece is a single step (of optical depth at most
 /// `SERIES_STEP_DEPTH`; 95% of a new table's steps on the paper's transfer functions), and
-/// a single step's K at length h is that at its longest single-step length H times
+/// a single step's K at length h is that at the piece's reference length H times
 /// r = h / H: its opacity and w0 are power series in r whose coefficients are worked out
-/// once per piece (`scaled_weights`), then evaluated at every such length, in place of a
+/// once per piece (`PieceSeries`), then evaluated at every such length, in place of a
 /// series summed per length. Its longer lengths are stepped (`StepBatch`). A new table
 /// (bluntfin, one thread, CPU time) on a log scale 54 -> 37 ms, Viridis 36 -> 30 ms (log
 /// 73 -> 49 ms), with `PreintegrationTable::tabulate` keeping a pair's lengths together.
-fn series_segments(pieces: &[Piece], lengths: &[f64]) -> Vec<SegmentColor> {
+fn composed(pieces: &[(f64, &PieceSeries)], lengths: &[f64]) -> Vec<SegmentColor> {
     let mut totals: Vec<SegmentColor> = vec![([0.0; 3], 0.0); lengths.len()];
-    for &(share, a, b) in pieces {
+    for &(share, series) in pieces {
+        let (a, b) = (series.a, series.b);
         let steps_over = |a: [f64; 4], b: [f64; 4], l: f64| {
             ((a[3].max(b[3]) * l) / SERIES_STEP_DEPTH)
                 .ceil()
@@ -406,22 +428,12 @@ fn series_segments(pieces: &[Piece], lengths: &[f64]) -> Vec<SegmentColor> {
         let single = lengths.partition_point(|&length| {
             (a[3].max(b[3]) * (share * length)) / SERIES_STEP_DEPTH <= 1.0
         });
-        if single > 0 {
-            let longest = lengths[single - 1];
-            let h = share * longest;
-            scaled_weights(
-                a[3] * h,
-                0.5 * (b[3] - a[3]) * h,
-                &lengths[..single],
-                longest,
-                |j, w0, w1| {
-                    totals[j] = over(
-                        totals[j],
-                        ([0, 1, 2].map(|k| w0 * a[k] + w1 * b[k]), w0 + w1),
-                    );
-                },
+        series.weights(share, &lengths[..single], |j, w0, w1| {
+            totals[j] = over(
+                totals[j],
+                ([0, 1, 2].map(|k| w0 * a[k] + w1 * b[k]), w0 + w1),
             );
-        }
+        });
         for (&length, total) in lengths[single..].iter().zip(&mut totals[single..]) {
             if opaque(*total) {
                 continue;
@@ -531,69 +543,112 @@ fn transmittance_weights(
     (w0, std::array::from_fn(|i| opacity[i] - w0[i]))
 }
 
-/// (w0, w1) of `series_piece` for K(t) = A t + B t^2 shortened to each of `ratios` of
-/// its length (K then r K): power series in the ratio r, their coefficients worked out
-/// once. The opacity is 1 - e^(-r K(1)) = Σ (-1)^(n+1) r^n K(1)^n / n!, and
-/// w0 = 1 - ∫ e^(-r K) dt = Σ (-1)^(n+1) r^n M_n / n! with the moments
+/// A piece's (w0, w1) of `series_piece` as power series in its length: for
+/// K(t) = A t + B t^2 at the `reference` length, where A and B are those of the longest
+/// single step asked of the piece (its depth there at most `SERIES_STEP_DEPTH`), shortened to
+/// r times it (K then r K). The opacity is 1 - e^(-r K(1)) = Σ (-1)^(n+1) r^n K(1)^n / n!,
+/// and w0 = 1 - ∫ e^(-r K) dt = Σ (-1)^(n+1) r^n M_n / n! with the moments
 /// M_n = ∫ K^n dt = Σ_j C(n, j) A^(n-j) B^j / (n + j + 1) over t in [0, 1]. On a step of
 /// depth at most `SERIES_STEP_DEPTH` the terms fall faster than |A| + |B| to the n over n!:
 /// enough of them to reach `SERIES_TOLERANCE` of the first (the binomial sum cancels at most
-/// 3^n-fold, B >= -A / 2, on terms too small to matter). Both sums by Horner's rule, four
-/// ratios side by side.
-fn scaled_weights(
-    big_a: f64,
-    big_b: f64,
-    lengths: &[f64],
-    longest: f64,
-    mut weights: impl FnMut(usize, f64, f64),
-) {
-    let depth = big_a.abs() + big_b.abs();
-    // How many terms at ratio r: the first whose bound (r depth)^n / n! is below the tolerance.
-    let terms_at = |r: f64| {
-        let (mut terms, mut bound) = (1, r * depth);
-        while bound > SERIES_TOLERANCE * r * depth && terms < SERIES_TERMS - 1 {
-            terms += 1;
-            bound *= r * depth * RECIPROCALS[terms - 1];
-        }
-        terms
-    };
-    let terms = terms_at(1.0);
-    // opacity_series[n], w0_series[n]: the coefficients of r^n.
-    let (mut opacity_series, mut w0_series) = ([0.0; SERIES_TERMS], [0.0; SERIES_TERMS]);
-    let (mut binomial, mut a_powers, mut b_powers) = (
-        [0.0; SERIES_TERMS],
-        [1.0; SERIES_TERMS],
-        [1.0; SERIES_TERMS],
-    );
-    binomial[0] = 1.0;
-    // factorial and sign times (A + B)^n: a product carried along, not a call to powi per term.
-    let (mut factorial, mut sign, mut depth_power) = (1.0, 1.0, 1.0);
-    for n in 1..=terms {
-        (a_powers[n], b_powers[n]) = (a_powers[n - 1] * big_a, b_powers[n - 1] * big_b);
-        for j in (1..=n).rev() {
-            binomial[j] += binomial[j - 1];
-        }
-        factorial *= RECIPROCALS[n - 1];
-        let moment: f64 = (0..=n)
-            .map(|j| binomial[j] * a_powers[n - j] * b_powers[j] * RECIPROCALS[n + j])
-            .sum();
-        depth_power *= big_a + big_b;
-        opacity_series[n] = sign * factorial * depth_power;
-        w0_series[n] = sign * factorial * moment;
-        sign = -sign;
+/// 3^n-fold, B >= -A / 2, on terms too small to matter). The coefficients depend on the
+/// piece's ends alone, not on the segment it is a share of: a piece between two bends of the
+/// transfer function works them out once for every pair of a table that crosses it
+/// (`TableIntegral`).
+struct PieceSeries {
+    /// The transfer function at the piece's two ends (extinction last).
+    a: [f64; 4],
+    b: [f64; 4],
+    reference: f64,
+    /// |A| + |B| at `reference`.
+    depth: f64,
+    terms: usize,
+    /// opacity_series[n], w0_series[n]: the coefficients of r^n.
+    opacity_series: [f64; PIECE_TERMS],
+    w0_series: [f64; PIECE_TERMS],
+}
+
+/// The coefficients a `PieceSeries` keeps, r^0 to r^16: at depth at most
+/// `SERIES_STEP_DEPTH` = 1 the series stops by its 16th term, 1 / 16! = 4.8e-14 being below
+/// `SERIES_TOLERANCE` (`piece_series_fit_their_coefficients`).
+const PIECE_TERMS: usize = 17;
+
+/// How many terms the series of a step of depth |A| + |B| = `depth` takes at ratio r: the
+/// first whose bound (r depth)^n / n! is below the tolerance.
+fn terms_at(depth: f64, r: f64) -> usize {
+    let (mut terms, mut bound) = (1, r * depth);
+    while bound > SERIES_TOLERANCE * r * depth && terms < SERIES_TERMS - 1 {
+        terms += 1;
+        bound *= r * depth * RECIPROCALS[terms - 1];
     }
-    for (c, chunk) in lengths.chunks(LANES).enumerate() {
-        let r: [f64; LANES] =
-            std::array::from_fn(|i| chunk.get(i).map_or(0.0, |length| length / longest));
-        let (mut opacity, mut w0) = ([0.0; LANES], [0.0; LANES]);
-        for n in (1..=terms_at(r.iter().fold(0.0, |m: f64, &r| m.max(r)))).rev() {
-            for i in 0..LANES {
-                opacity[i] = (opacity[i] + opacity_series[n]) * r[i];
-                w0[i] = (w0[i] + w0_series[n]) * r[i];
+    terms
+}
+
+impl PieceSeries {
+    /// The series of the piece from `a` to `b` for single steps up to `longest` (the
+    /// fewer terms the shorter: a piece's own to one segment takes that segment's longest).
+    fn new(a: [f64; 4], b: [f64; 4], longest: f64) -> PieceSeries {
+        let extinction = a[3].max(b[3]);
+        // At most the longest single step (bounded: a denormal extinction's is infinite).
+        let reference = if extinction > 0.0 {
+            (SERIES_STEP_DEPTH / extinction).min(f64::MAX).min(longest)
+        } else {
+            longest.min(f64::MAX)
+        };
+        let (big_a, big_b) = (a[3] * reference, 0.5 * (b[3] - a[3]) * reference);
+        let depth = big_a.abs() + big_b.abs();
+        let terms = terms_at(depth, 1.0).min(PIECE_TERMS - 1);
+        let (mut opacity_series, mut w0_series) = ([0.0; PIECE_TERMS], [0.0; PIECE_TERMS]);
+        let (mut binomial, mut a_powers, mut b_powers) =
+            ([0.0; PIECE_TERMS], [1.0; PIECE_TERMS], [1.0; PIECE_TERMS]);
+        binomial[0] = 1.0;
+        // factorial and sign times (A + B)^n: a product carried along, not a call to powi per term.
+        let (mut factorial, mut sign, mut depth_power) = (1.0, 1.0, 1.0);
+        for n in 1..=terms {
+            (a_powers[n], b_powers[n]) = (a_powers[n - 1] * big_a, b_powers[n - 1] * big_b);
+            for j in (1..=n).rev() {
+                binomial[j] += binomial[j - 1];
             }
+            factorial *= RECIPROCALS[n - 1];
+            let moment: f64 = (0..=n)
+                .map(|j| binomial[j] * a_powers[n - j] * b_powers[j] * RECIPROCALS[n + j])
+                .sum();
+            depth_power *= big_a + big_b;
+            opacity_series[n] = sign * factorial * depth_power;
+            w0_series[n] = sign * factorial * moment;
+            sign = -sign;
         }
-        for i in 0..chunk.len() {
-            weights(c * LANES + i, w0[i], opacity[i] - w0[i]);
+        PieceSeries {
+            a,
+            b,
+            reference,
+            depth,
+            terms,
+            opacity_series,
+            w0_series,
+        }
+    }
+
+    /// (w0, w1) of the piece as `share` of a segment at each of `lengths` (increasing, each
+    /// a single step of the piece: `share` times it at most `reference`), handed to
+    /// `weights` with the length's index. Both sums by Horner's rule, four lengths side by
+    /// side.
+    fn weights(&self, share: f64, lengths: &[f64], mut weights: impl FnMut(usize, f64, f64)) {
+        let per_length = share / self.reference;
+        for (c, chunk) in lengths.chunks(LANES).enumerate() {
+            let r: [f64; LANES] =
+                std::array::from_fn(|i| chunk.get(i).map_or(0.0, |length| length * per_length));
+            let (mut opacity, mut w0) = ([0.0; LANES], [0.0; LANES]);
+            let longest = r.iter().fold(0.0, |m: f64, &r| m.max(r));
+            for n in (1..=terms_at(self.depth, longest).min(self.terms)).rev() {
+                for i in 0..LANES {
+                    opacity[i] = (opacity[i] + self.opacity_series[n]) * r[i];
+                    w0[i] = (w0[i] + self.w0_series[n]) * r[i];
+                }
+            }
+            for i in 0..chunk.len() {
+                weights(c * LANES + i, w0[i], opacity[i] - w0[i]);
+            }
         }
     }
 }
@@ -603,13 +658,146 @@ fn scaled_weights(
 /// extinction and its colour per unit opacity.
 pub fn preintegrated(tf: &TransferFunction, typical_length: f64) -> Arc<PreintegrationTable> {
     tf.preintegration().get_or_build(typical_length, || {
-        PreintegrationTable::tabulate(tf.range(), tf.scale(), typical_length, &TableIntegral(tf))
+        let integral = TableIntegral::new(tf);
+        PreintegrationTable::tabulate(tf.range(), tf.scale(), typical_length, &integral)
     })
 }
 
 /// The exact rule's integral as the table takes it: a pair of scalars is cut into its
-/// pieces once for all the table's lengths, and integrated by `series_piece`.
-struct TableIntegral<'a>(&'a TransferFunction);
+/// pieces once for all the table's lengths, and integrated by `series_piece`. The pieces
+/// between two bends of the transfer function (on a logarithmic scale, its steps there:
+/// `log_steps`) are the same in every pair that crosses them, only a different share of
+/// it: their series are worked out once (`Between`), and a pair cuts only its two ends,
+/// from its scalars to the bends next to them. A piece's series depend on its ends alone
+/// (`PieceSeries`), so the pairs' integrals are `exact`'s still (not to the bit: a shared
+/// piece's ends are the bends' own scalars, where a pair found them as fractions of itself,
+/// and its lengths are scaled from a reference of the piece's, not the pair's).
+struct TableIntegral<'a> {
+    tf: &'a TransferFunction,
+    /// between[m]: the pieces between bends m and m + 1 (`TransferFunction::kinks`).
+    between: Vec<Between>,
+}
+
+/// The pieces between two consecutive bends of a transfer function: the scalars cutting
+/// them (increasing, the bends' first and last), and each piece's series going up the
+/// scalar (`up[i]`: from `scalars[i]` to `scalars[i + 1]`) and down (`down[i]`: the other way).
+struct Between {
+    scalars: Vec<f64>,
+    up: Vec<PieceSeries>,
+    down: Vec<PieceSeries>,
+}
+
+impl Between {
+    fn new(tf: &TransferFunction, a: f64, b: f64) -> Between {
+        let (lo, hi) = tf.range();
+        let mut scalars = vec![a];
+        if tf.scale() == ScalarScale::Log {
+            scalars.extend(log_steps(tf, a.clamp(lo, hi), b.clamp(lo, hi)));
+        }
+        scalars.push(b);
+        // As `sampled_pieces` drops its empty pieces.
+        scalars.dedup();
+        let ends: Vec<_> = scalars.iter().map(|&s| tf.sample(s)).collect();
+        Between {
+            up: ends
+                .windows(2)
+                .map(|e| PieceSeries::new(e[0], e[1], f64::INFINITY))
+                .collect(),
+            down: ends
+                .windows(2)
+                .map(|e| PieceSeries::new(e[1], e[0], f64::INFINITY))
+                .collect(),
+            scalars,
+        }
+    }
+
+    /// The pieces as shares of a segment `width` long in the scalar, in the order a
+    /// segment going up (or down) meets them.
+    fn pieces(&self, width: f64, up: bool) -> impl Iterator<Item = (f64, &PieceSeries)> {
+        let shares = self.scalars.windows(2).map(move |w| (w[1] - w[0]) / width);
+        let (ups, downs) = (shares.clone().zip(&self.up), shares.zip(&self.down));
+        let (ups, downs) = (ups.filter(move |_| up), downs.rev().filter(move |_| !up));
+        ups.chain(downs)
+    }
+}
+
+impl<'a> TableIntegral<'a> {
+    fn new(tf: &'a TransferFunction) -> TableIntegral<'a> {
+        let at = |k: usize| tf.scalar_at(k as f64);
+        let between = tf
+            .kinks()
+            .windows(2)
+            .map(|k| Between::new(tf, at(k[0]), at(k[1])))
+            .collect();
+        TableIntegral { tf, between }
+    }
+
+    /// The pieces of the segment from `s0` to `s1` (as shares of it, with their series) at
+    /// lengths up to `longest`, and the series of the two ends cut here, which they borrow.
+    fn pieces<'s>(
+        &'s self,
+        (s0, s1): (f64, f64),
+        longest: f64,
+        ends: &'s mut Vec<(f64, PieceSeries)>,
+    ) -> Vec<(f64, &'s PieceSeries)> {
+        let tf = self.tf;
+        let (u0, u1) = (tf.position(s0), tf.position(s1));
+        let span = tf.kink_span(u0.min(u1), u0.max(u1));
+        let fraction = |m: usize| (tf.scalar_at(tf.kinks()[m] as f64) - s0) / (s1 - s0);
+        let up = s1 > s0;
+        // The ends: to the first bend the segment meets and from the last (the bends
+        // of `span` increase in the scalar), or the whole segment where it meets none.
+        let (near, far) = match (span.is_empty(), up) {
+            (true, _) => (1.0, 1.0),
+            (false, true) => (fraction(span.start), fraction(span.end - 1)),
+            (false, false) => (fraction(span.end - 1), fraction(span.start)),
+        };
+        end_pieces(tf, (s0, s1), (0.0, near), longest, ends);
+        let front = ends.len();
+        end_pieces(tf, (s0, s1), (far, 1.0), longest, ends);
+        let middle = match span.is_empty() {
+            true => &[],
+            false => &self.between[span.start..span.end - 1],
+        };
+        // In the order the segment meets them: up the scalar or down.
+        let met = (0..middle.len()).map(|i| match up {
+            true => &middle[i],
+            false => &middle[middle.len() - 1 - i],
+        });
+        let width = (s1 - s0).abs();
+        let own = |pieces: &'s [(f64, PieceSeries)]| pieces.iter().map(|(share, s)| (*share, s));
+        let (front, back) = ends.split_at(front);
+        own(front)
+            .chain(met.flat_map(|b| b.pieces(width, up)))
+            .chain(own(back))
+            .collect()
+    }
+}
+
+/// The pieces of the segment from `s0` to `s1` between its fractions `fa` and `fb`, with
+/// their series at lengths of the segment up to `longest`, pushed onto `pieces`: none where
+/// they are one.
+fn end_pieces(
+    tf: &TransferFunction,
+    (s0, s1): (f64, f64),
+    (fa, fb): (f64, f64),
+    longest: f64,
+    pieces: &mut Vec<(f64, PieceSeries)>,
+) {
+    if !(fb > fa) {
+        return;
+    }
+    let mut cuts = vec![fa, fb];
+    if tf.scale() == ScalarScale::Log {
+        log_cuts(tf, s0, s1, fa, fb, &mut cuts);
+        cuts.sort_by(f64::total_cmp);
+    }
+    let at = |f: f64| tf.sample(s0 + (s1 - s0) * f);
+    pieces.extend(cuts.windows(2).filter(|w| w[1] > w[0]).map(|w| {
+        let share = w[1] - w[0];
+        (share, PieceSeries::new(at(w[0]), at(w[1]), share * longest))
+    }));
+}
 
 /// Below this opacity a segment's colour per opacity is taken as the mean colour of its
 /// ends: its colour and opacity are too small to divide.
@@ -621,15 +809,16 @@ impl SegmentIntegral for TableIntegral<'_> {
     type Segment = SegmentColor;
 
     fn pair(&self, s0: f64, s1: f64) -> Self::Pair {
-        let (m0, m1) = (self.0.sample(s0), self.0.sample(s1));
+        let (m0, m1) = (self.tf.sample(s0), self.tf.sample(s1));
         ((s0, s1), [0, 1, 2].map(|k| 0.5 * (m0[k] + m1[k])))
     }
 
     /// The pieces cut here, not kept with the pair: a table's pairs all held theirs at
     /// once (56 MB for Viridis on a log scale), more time in the allocator than in them.
     fn segments(&self, &((s0, s1), _): &Self::Pair, lengths: &[f64]) -> (f64, Vec<SegmentColor>) {
-        let pieces = sampled_pieces(self.0, s0, s1);
-        (mean_extinction(&pieces), series_segments(&pieces, lengths))
+        let mut ends = Vec::with_capacity(8);
+        let pieces = self.pieces((s0, s1), lengths[lengths.len() - 1], &mut ends);
+        (mean_extinction(&pieces), composed(&pieces, lengths))
     }
 
     fn then(&self, front: SegmentColor, back: SegmentColor) -> SegmentColor {
@@ -724,6 +913,18 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// A single step's series (depth at most `SERIES_STEP_DEPTH`, rounding over) stops
+    /// within the coefficients a `PieceSeries` keeps.
+    #[test]
+    fn piece_series_fit_their_coefficients() {
+        let depth = SERIES_STEP_DEPTH * (1.0 + 1e-12);
+        assert!(
+            terms_at(depth, 1.0) < PIECE_TERMS,
+            "{}",
+            terms_at(depth, 1.0)
+        );
     }
 
     /// A table's lengths integrated at once (`series_segments`: the single steps by power

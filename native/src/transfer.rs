@@ -84,9 +84,21 @@ impl TransferFunction {
     /// The control points strictly between table positions `lo` and `hi` where the
     /// function bends, in increasing order.
     pub fn kinks_between(&self, lo: f64, hi: f64) -> &[usize] {
+        &self.kinks[self.kink_span(lo, hi)]
+    }
+
+    /// Where `kinks_between(lo, hi)` lies among all the control points where the function
+    /// bends (`kinks`).
+    pub fn kink_span(&self, lo: f64, hi: f64) -> std::ops::Range<usize> {
         let first = self.kinks.partition_point(|&k| (k as f64) <= lo);
         let end = self.kinks.partition_point(|&k| (k as f64) < hi);
-        &self.kinks[first..end.max(first)]
+        first..end.max(first)
+    }
+
+    /// Every control point where the function bends, both ends among them, in increasing
+    /// order.
+    pub fn kinks(&self) -> &[usize] {
+        &self.kinks
     }
 
     pub fn len(&self) -> usize {
