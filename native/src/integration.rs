@@ -18,7 +18,7 @@
 
 use crate::error::{parse_name, InputError, Result};
 use crate::opacity::opacity;
-use crate::preintegration::{PreintegrationTable, SegmentIntegral};
+use crate::preintegration::{sample_scalars, PreintegrationTable, SegmentIntegral};
 use crate::scalar_scale::ScalarScale;
 use crate::transfer::TransferFunction;
 use std::sync::Arc;
@@ -667,15 +667,21 @@ pub fn preintegrated(tf: &TransferFunction, typical_length: f64) -> Arc<Preinteg
 /// pieces once for all the table's lengths, and integrated by `series_piece`. The pieces
 /// between two bends of the transfer function (on a logarithmic scale, its steps there:
 /// `log_steps`) are the same in every pair that crosses them, only a different share of
-/// it: their series are worked out once (`Between`), and a pair cuts only its two ends,
-/// from its scalars to the bends next to them. A piece's series depend on its ends alone
-/// (`PieceSeries`), so the pairs' integrals are `exact`'s still (not to the bit: a shared
-/// piece's ends are the bends' own scalars, where a pair found them as fractions of itself,
-/// and its lengths are scaled from a reference of the piece's, not the pair's).
+/// it, and so are those from a sample of the table to the bend next to it: their series are
+/// worked out once (`Between`); only a pair that meets no bend is cut on its own. A piece's
+/// series depend on its ends alone (`PieceSeries`), so the pairs' integrals are `exact`'s
+/// still (not to the bit in double precision: a shared piece's ends are the bends' own
+/// scalars, where a pair found them as fractions of itself, and its lengths are scaled from
+/// a reference of the piece's, not the pair's).
 struct TableIntegral<'a> {
     tf: &'a TransferFunction,
     /// between[m]: the pieces between bends m and m + 1 (`TransferFunction::kinks`).
     between: Vec<Between>,
+    /// The table's scalars (`sample_scalars`)...
+    samples: Vec<f64>,
+    /// ...and at each, the pieces from the bend below it up to it and from it up to the
+    /// bend above (empty where there is none: no pair meets one there).
+    sides: Vec<[Between; 2]>,
 }
 
 /// The pieces between two consecutive bends of a transfer function: the scalars cutting
@@ -723,80 +729,81 @@ impl Between {
 
 impl<'a> TableIntegral<'a> {
     fn new(tf: &'a TransferFunction) -> TableIntegral<'a> {
-        let at = |k: usize| tf.scalar_at(k as f64);
-        let between = tf
-            .kinks()
+        let (kinks, at) = (tf.kinks(), |k: usize| tf.scalar_at(k as f64));
+        let between = kinks
             .windows(2)
             .map(|k| Between::new(tf, at(k[0]), at(k[1])))
             .collect();
-        TableIntegral { tf, between }
+        let samples = sample_scalars(tf.range(), tf.scale());
+        // The bends strictly below and above a sample, as `kink_span` takes them.
+        let sides = samples
+            .iter()
+            .map(|&s| {
+                let u = tf.position(s);
+                let (below, above) = (
+                    kinks.partition_point(|&k| (k as f64) < u),
+                    kinks.partition_point(|&k| (k as f64) <= u),
+                );
+                let below = below.checked_sub(1).map_or(s, |m| at(kinks[m]));
+                let above = kinks.get(above).map_or(s, |&k| at(k));
+                [Between::new(tf, below, s), Between::new(tf, s, above)]
+            })
+            .collect();
+        TableIntegral {
+            tf,
+            between,
+            samples,
+            sides,
+        }
     }
 
-    /// The pieces of the segment from `s0` to `s1` (as shares of it, with their series) at
-    /// lengths up to `longest`, and the series of the two ends cut here, which they borrow.
+    /// The index of a sample of the table's.
+    fn sample(&self, s: f64) -> usize {
+        self.samples
+            .binary_search_by(|x| x.total_cmp(&s))
+            .unwrap_or_else(|_| unreachable!("a table's pairs are of its samples"))
+    }
+
+    /// The pieces of the segment from sample `i0` to sample `i1` (as shares of it, with their
+    /// series) at lengths up to `longest`; where it meets no bend, cut here into `own`, which
+    /// they then borrow.
     fn pieces<'s>(
         &'s self,
-        (s0, s1): (f64, f64),
+        (i0, i1): (usize, usize),
         longest: f64,
-        ends: &'s mut Vec<(f64, PieceSeries)>,
+        own: &'s mut Vec<(f64, PieceSeries)>,
     ) -> Vec<(f64, &'s PieceSeries)> {
         let tf = self.tf;
+        let (s0, s1) = (self.samples[i0], self.samples[i1]);
         let (u0, u1) = (tf.position(s0), tf.position(s1));
         let span = tf.kink_span(u0.min(u1), u0.max(u1));
-        let fraction = |m: usize| (tf.scalar_at(tf.kinks()[m] as f64) - s0) / (s1 - s0);
+        if span.is_empty() {
+            own.extend(
+                sampled_pieces(tf, s0, s1)
+                    .into_iter()
+                    .map(|(share, a, b)| (share, PieceSeries::new(a, b, share * longest))),
+            );
+            return own.iter().map(|(share, s)| (*share, s)).collect();
+        }
         let up = s1 > s0;
-        // The ends: to the first bend the segment meets and from the last (the bends
-        // of `span` increase in the scalar), or the whole segment where it meets none.
-        let (near, far) = match (span.is_empty(), up) {
-            (true, _) => (1.0, 1.0),
-            (false, true) => (fraction(span.start), fraction(span.end - 1)),
-            (false, false) => (fraction(span.end - 1), fraction(span.start)),
+        // From `s0` to the first bend it meets, the bends between (`span`, increasing in
+        // the scalar) in the order it meets them, and from the last bend to `s1`.
+        let middle = &self.between[span.start..span.end - 1];
+        let (front, back) = match up {
+            true => (&self.sides[i0][1], &self.sides[i1][0]),
+            false => (&self.sides[i0][0], &self.sides[i1][1]),
         };
-        end_pieces(tf, (s0, s1), (0.0, near), longest, ends);
-        let front = ends.len();
-        end_pieces(tf, (s0, s1), (far, 1.0), longest, ends);
-        let middle = match span.is_empty() {
-            true => &[],
-            false => &self.between[span.start..span.end - 1],
-        };
-        // In the order the segment meets them: up the scalar or down.
         let met = (0..middle.len()).map(|i| match up {
             true => &middle[i],
             false => &middle[middle.len() - 1 - i],
         });
         let width = (s1 - s0).abs();
-        let own = |pieces: &'s [(f64, PieceSeries)]| pieces.iter().map(|(share, s)| (*share, s));
-        let (front, back) = ends.split_at(front);
-        own(front)
-            .chain(met.flat_map(|b| b.pieces(width, up)))
-            .chain(own(back))
+        std::iter::once(front)
+            .chain(met)
+            .chain(std::iter::once(back))
+            .flat_map(|b| b.pieces(width, up))
             .collect()
     }
-}
-
-/// The pieces of the segment from `s0` to `s1` between its fractions `fa` and `fb`, with
-/// their series at lengths of the segment up to `longest`, pushed onto `pieces`: none where
-/// they are one.
-fn end_pieces(
-    tf: &TransferFunction,
-    (s0, s1): (f64, f64),
-    (fa, fb): (f64, f64),
-    longest: f64,
-    pieces: &mut Vec<(f64, PieceSeries)>,
-) {
-    if !(fb > fa) {
-        return;
-    }
-    let mut cuts = vec![fa, fb];
-    if tf.scale() == ScalarScale::Log {
-        log_cuts(tf, s0, s1, fa, fb, &mut cuts);
-        cuts.sort_by(f64::total_cmp);
-    }
-    let at = |f: f64| tf.sample(s0 + (s1 - s0) * f);
-    pieces.extend(cuts.windows(2).filter(|w| w[1] > w[0]).map(|w| {
-        let share = w[1] - w[0];
-        (share, PieceSeries::new(at(w[0]), at(w[1]), share * longest))
-    }));
 }
 
 /// Below this opacity a segment's colour per opacity is taken as the mean colour of its
@@ -804,20 +811,23 @@ fn end_pieces(
 const TRANSPARENT: f64 = 1e-12;
 
 impl SegmentIntegral for TableIntegral<'_> {
-    /// The two scalars, and the mean colour of the two ends.
-    type Pair = ((f64, f64), [f64; 3]);
+    /// The two samples' indices, and the mean colour of the two ends.
+    type Pair = ((usize, usize), [f64; 3]);
     type Segment = SegmentColor;
 
     fn pair(&self, s0: f64, s1: f64) -> Self::Pair {
         let (m0, m1) = (self.tf.sample(s0), self.tf.sample(s1));
-        ((s0, s1), [0, 1, 2].map(|k| 0.5 * (m0[k] + m1[k])))
+        (
+            (self.sample(s0), self.sample(s1)),
+            [0, 1, 2].map(|k| 0.5 * (m0[k] + m1[k])),
+        )
     }
 
     /// The pieces cut here, not kept with the pair: a table's pairs all held theirs at
     /// once (56 MB for Viridis on a log scale), more time in the allocator than in them.
-    fn segments(&self, &((s0, s1), _): &Self::Pair, lengths: &[f64]) -> (f64, Vec<SegmentColor>) {
-        let mut ends = Vec::with_capacity(8);
-        let pieces = self.pieces((s0, s1), lengths[lengths.len() - 1], &mut ends);
+    fn segments(&self, &(samples, _): &Self::Pair, lengths: &[f64]) -> (f64, Vec<SegmentColor>) {
+        let mut own = Vec::new();
+        let pieces = self.pieces(samples, lengths[lengths.len() - 1], &mut own);
         (mean_extinction(&pieces), composed(&pieces, lengths))
     }
 

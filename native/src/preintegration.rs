@@ -182,8 +182,8 @@ impl PreintegrationTable {
     ) -> PreintegrationTable {
         let base = 2f64.powf(typical_length.max(1e-300).log2().round() - 6.0);
         let mapped = (scale.map(range.0), scale.map(range.1));
-        let step = (mapped.1 - mapped.0) / (SAMPLES - 1) as f64;
-        let scalar = |i: usize| scale.unmap(mapped.0 + i as f64 * step);
+        let samples = sample_scalars(range, scale);
+        let scalar = |i: usize| samples[i];
         let pairs: Vec<_> = (0..SAMPLES * SAMPLES)
             .into_par_iter()
             .map(|i| integral.pair(scalar(i / SAMPLES), scalar(i % SAMPLES)))
@@ -303,6 +303,16 @@ impl PreintegrationTable {
         let opacity = opacity(tau * length);
         Some((color.map(|c| opacity * c), opacity))
     }
+}
+
+/// The scalars a table over `range` on `scale` samples (increasing): evenly spaced in the
+/// coordinate `scale` maps them to. A table's pairs are of these (`SegmentIntegral::pair`).
+pub fn sample_scalars(range: (f64, f64), scale: ScalarScale) -> Vec<f64> {
+    let mapped = (scale.map(range.0), scale.map(range.1));
+    let step = (mapped.1 - mapped.0) / (SAMPLES - 1) as f64;
+    (0..SAMPLES)
+        .map(|i| scale.unmap(mapped.0 + i as f64 * step))
+        .collect()
 }
 
 /// The longest length node, over `base`: 2^((LENGTHS - 1) / 2).
