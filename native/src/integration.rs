@@ -823,8 +823,9 @@ impl SegmentIntegral for TableIntegral<'_> {
         )
     }
 
-    /// The pieces cut here, not kept with the pair: a table's pairs all held theirs at
-    /// once (56 MB for Viridis on a log scale), more time in the allocator than in them.
+    /// A pair's own pieces (where it meets no bend) cut here, not kept with the pair: a
+    /// table's pairs all held theirs at once (56 MB for Viridis on a log scale), more time
+    /// in the allocator than in them.
     fn segments(&self, &(samples, _): &Self::Pair, lengths: &[f64]) -> (f64, Vec<SegmentColor>) {
         let mut own = Vec::new();
         let pieces = self.pieces(samples, lengths[lengths.len() - 1], &mut own);
@@ -920,6 +921,53 @@ mod tests {
                         (c1[k] - c[k] * opacity).abs() <= 1e-13,
                         "rising colour {c1:?} at depth {depth}"
                     );
+                }
+            }
+        }
+    }
+
+    /// A table's pairs, their pieces shared (`TableIntegral`), integrate as each pair cut on
+    /// its own does (`sampled_pieces`, `series_segments`), to 1e-13 of the opacity: on both
+    /// scales, a table bending at every entry (a pair crosses many bends, or none, its ends
+    /// on them or between) and one bending twice (most pairs meet no bend), both directions,
+    /// at a table's 24 lengths.
+    #[test]
+    fn shared_pieces_integrate_as_each_pairs_own() {
+        let bending: Vec<[f64; 4]> = (0..64)
+            .map(|i| i as f64 / 63.0)
+            .map(|t| [(7.0 * t).sin().abs(), t * t, 1.0 - t, 0.05 + 0.95 * t])
+            .collect();
+        let tent: Vec<[f64; 4]> = (0..64)
+            .map(|i| i as f64 / 63.0)
+            .map(|t| {
+                [
+                    t,
+                    0.2 + 0.6 * (1.0 - (2.0 * t - 1.0).abs()),
+                    1.0 - t,
+                    0.05 + 0.95 * t,
+                ]
+            })
+            .collect();
+        let lengths: Vec<f64> = (0..24).map(|j| 2f64.powf(-8.0 + j as f64 / 2.0)).collect();
+        for (table, scale) in [&bending, &tent]
+            .into_iter()
+            .flat_map(|t| ScalarScale::ALL.map(|s| (t, s)))
+        {
+            let tf = TransferFunction::with_scale(table, (0.19, 4.98), 0.68, scale).unwrap();
+            let integral = TableIntegral::new(&tf);
+            for (i0, i1) in (0..96)
+                .step_by(5)
+                .flat_map(|i| (0..96).step_by(3).map(move |j| (i, j)))
+            {
+                let (s0, s1) = (integral.samples[i0], integral.samples[i1]);
+                let (_, shared) = integral.segments(&integral.pair(s0, s1), &lengths);
+                let own = series_segments(&sampled_pieces(&tf, s0, s1), &lengths);
+                for (l, ((c0, o0), (c1, o1))) in lengths.iter().zip(own.iter().zip(&shared)) {
+                    let near = |x: f64, y: f64| (x - y).abs() <= 1e-13 * o0.max(1e-300);
+                    assert!(near(*o0, *o1), "{scale:?} {s0} {s1} {l}: opacity {o0} {o1}");
+                    for k in 0..3 {
+                        assert!(near(c0[k], c1[k]), "{scale:?} {s0} {s1} {l}: {c0:?} {c1:?}");
+                    }
                 }
             }
         }
