@@ -4,6 +4,7 @@
 //! `methods::bunyk`); the march of `traversal` and the entry lists are written once
 //! against it.
 
+use crate::camera::ViewFrame;
 use crate::cell_types::CellTriangle;
 use crate::mesh::Mesh;
 use crate::ray::Ray;
@@ -29,6 +30,15 @@ pub trait FaceSource: Sync {
     ) -> Option<Hit> {
         let _ = (values, slots);
         self.hit(ray, cell, tri, sorted)
+    }
+
+    /// The view every edge value follows from, for a source that recomputes its faces'
+    /// edges from the view alone (EME): the tetrahedron step then computes the six edges
+    /// itself and finds its exit face from their signs. None for a source that keeps its
+    /// faces' parameters (ME's `Faces_VEC`, created as rays meet them) or rounds its own
+    /// (Bunyk et al.): their faces are tested one by one.
+    fn view_edges(&self) -> Option<&ViewFrame> {
+        None
     }
 
     /// The cell across the face of `tri`, or `cell` itself when the face is external.

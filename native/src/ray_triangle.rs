@@ -41,8 +41,9 @@ pub struct TriangleParams {
     pub edges: [EdgeParams; 3],
 }
 
+/// The parameters of the edge from `p` to `q` (the smaller vertex index first).
 #[inline(always)]
-fn edge_params(view: &ViewFrame, p: Vec3, q: Vec3) -> EdgeParams {
+pub fn edge_params(view: &ViewFrame, p: Vec3, q: Vec3) -> EdgeParams {
     // (p-e) x (q-e) written (p-e) x (q-p): the same vector, but its rounding error scales
     // with the edge's length times its distance, not with the distance squared, so the
     // edge values of small cells far from the camera keep their precision.
@@ -169,6 +170,16 @@ impl<const N: usize> EdgeValues<N> {
         out
     }
 
+    /// A triangle's three values, each the one at a slot of some values.
+    #[inline(always)]
+    pub fn gather(parts: [(&EdgeValues<N>, usize); 3]) -> EdgeValues<3> {
+        let mut out = EdgeValues::UNKNOWN;
+        for (k, (values, i)) in parts.into_iter().enumerate() {
+            out.set(k, values.w[i], values.state(i));
+        }
+        out
+    }
+
     /// A triangle's three values put at `slots`.
     #[inline(always)]
     pub fn put(&mut self, slots: [usize; 3], values: &EdgeValues<3>) {
@@ -191,6 +202,52 @@ impl<const N: usize> EdgeValues<N> {
             self.set(i, w, if exact { EXACT } else { RESOLVED });
         }
         (self.w[i], self.state(i) == EXACT)
+    }
+
+    /// The value at slot `i`, the edge between the points `ends` (smaller vertex index
+    /// first), with a sure sign (returned): computed from their `params` where unknown, then resolved as a triangle test
+    /// resolves it (the same value, bit for bit, whichever asks first).
+    #[inline(always)]
+    pub fn resolve_edge(
+        &mut self,
+        i: usize,
+        ray: &Ray,
+        ends: impl Fn() -> (Vec3, Vec3),
+        params: impl FnOnce((Vec3, Vec3)) -> EdgeParams,
+    ) -> f64 {
+        if !self.is_known(i) {
+            self.compute(i, &params(ends()), ray);
+        }
+        if self.state(i) <= ROUNDED {
+            let (p, q) = ends();
+            self.resolve(i, ray, p, q);
+        }
+        self.w[i]
+    }
+
+    /// The value at slot `i` (resolved, where a test or `resolve_edge` resolved it).
+    #[inline(always)]
+    pub fn value(&self, i: usize) -> f64 {
+        self.w[i]
+    }
+
+    /// `decide` past its sign test, for a triangle (the points of its sorted vertices
+    /// `tri`, its `bc`, `ac`, `ab` at `slots`) whose resolved values have one sign (zeros either): the crossing
+    /// checked and the hit made, the same as `decide` makes it.
+    #[inline(always)]
+    pub fn hit_past_signs(
+        &self,
+        ray: &Ray,
+        tri: [Vec3; 3],
+        [sa, sb, sc]: [usize; 3],
+    ) -> Option<Hit> {
+        let exact = |i: usize| self.state(i) == EXACT;
+        crossing(
+            ray,
+            tri,
+            [self.w[sa], -self.w[sb], self.w[sc]],
+            [exact(sa), exact(sb), exact(sc)],
+        )
     }
 }
 
@@ -472,6 +529,19 @@ fn decide<const N: usize>(
     if !(nonneg || nonpos) {
         return None;
     }
+    crossing(ray, [a, b, c], [wa, wb, wc], [exact_a, exact_b, exact_c])
+}
+
+/// The hit of a ray on the triangle `[a, b, c]` (sorted vertices) whose weights `w`
+/// (resolved, `exact` where made exact) have one sign, zeros either: none where the ray
+/// lies in its plane.
+#[inline(always)]
+fn crossing(
+    ray: &Ray,
+    [a, b, c]: [Vec3; 3],
+    [wa, wb, wc]: [f64; 3],
+    [exact_a, exact_b, exact_c]: [bool; 3],
+) -> Option<Hit> {
     let sum = wa + wb + wc;
     // The sum is the ray's crossing rate through the triangle's plane: within the rounding
     // of the weights of zero, the ray lies in the plane, where the weights mean nothing.

@@ -12,6 +12,7 @@
 //! volume or several (each marched on its own, their segments mixed by `mixing`); Bunyk
 //! et al. share it through a `FaceSource` that turns the degenerate-case handling off.
 
+use crate::camera::ViewFrame;
 use crate::cell_segment;
 use crate::cell_types::{
     sorted_triangle, CellTriangle, CellTriangles, CellType, NOT_SPLIT, TETRA_TRIANGLES,
@@ -26,7 +27,7 @@ use crate::mixing::{mix, Medium, VolumeSegments};
 use crate::output::{region_tiles, render_tiles, TileOutput, VolumeCounts};
 use crate::point_location::StartLocator;
 use crate::ray::Ray;
-use crate::ray_triangle::{EdgeValues, Hit, OWN_EDGES};
+use crate::ray_triangle::{edge_params, EdgeValues, Hit, EDGE_ENDS, OWN_EDGES};
 use crate::scene::Scene;
 
 /// What the march keeps for one volume of the render: its boundary projected and binned,
@@ -226,6 +227,123 @@ struct Entered {
 /// diagonal is no edge and never asked for).
 const TETRA_EDGE: [[usize; 4]; 4] = [[6, 0, 1, 2], [0, 6, 3, 4], [1, 3, 6, 5], [2, 4, 5, 6]];
 
+/// The face of `TETRA_TRIANGLES` off each local vertex (the one without it).
+const TETRA_FACE_OFF: [usize; 4] = {
+    let mut out = [0; 4];
+    let mut f = 0;
+    while f < 4 {
+        let [x, y, z] = TETRA_TRIANGLES[f];
+        out[6 - x - y - z] = f;
+        f += 1;
+    }
+    out
+};
+
+/// The slots of an entry triangle's edges `bc`, `ac`, `ab` (`EDGE_ENDS`) among its
+/// tetrahedron's six, its sorted vertices at the local positions `entry_local`.
+fn entry_slots([a, b, c]: [usize; 3]) -> [usize; 3] {
+    [TETRA_EDGE[b][c], TETRA_EDGE[a][c], TETRA_EDGE[a][b]]
+}
+
+/// The value of the edge from entry vertex `s[k]` to the apex `d` (`Tracer::
+/// tetra_exit_by_signs`), resolved into `apex`'s slot `k` from the smaller index (the
+/// value from `d` negated where `d` comes first: exact).
+#[inline(always)]
+fn toward_apex(
+    apex: &mut EdgeValues<3>,
+    k: usize,
+    ray: &Ray,
+    view: &ViewFrame,
+    points: &[Vec3],
+    s: [u32; 3],
+    d: u32,
+) -> f64 {
+    let (lo, hi) = if s[k] < d { (s[k], d) } else { (d, s[k]) };
+    let ends = || (points[lo as usize], points[hi as usize]);
+    let w = apex.resolve_edge(k, ray, ends, |(p, q)| edge_params(view, p, q));
+    if s[k] < d {
+        w
+    } else {
+        -w
+    }
+}
+
+/// A face of a tetrahedron as its step tests it.
+struct TetraFace {
+    /// As `CellTriangles::of` makes it: one triangle a face, in the face's order.
+    tri: CellTriangle,
+    sorted: [u32; 3],
+    /// Its edges `bc`, `ac`, `ab` (`EDGE_ENDS`) among the six (`TETRA_EDGE`).
+    slots: [usize; 3],
+}
+
+impl TetraFace {
+    /// Face `f` of `TETRA_TRIANGLES` of the tetrahedron with vertices `g`.
+    #[inline(always)]
+    fn of(g: &[u32; 4], f: usize) -> TetraFace {
+        let face = TETRA_TRIANGLES[f];
+        // The face's local vertices in increasing global index (three compare-swaps).
+        let [mut x, mut y, mut z] = face;
+        if g[x] > g[y] {
+            std::mem::swap(&mut x, &mut y);
+        }
+        if g[y] > g[z] {
+            std::mem::swap(&mut y, &mut z);
+        }
+        if g[x] > g[y] {
+            std::mem::swap(&mut x, &mut y);
+        }
+        TetraFace {
+            tri: CellTriangle {
+                local: f as u8,
+                face: f as u8,
+                verts: face.map(|i| g[i]),
+                off_diagonal: NOT_SPLIT,
+            },
+            sorted: [g[x], g[y], g[z]],
+            slots: [TETRA_EDGE[y][z], TETRA_EDGE[x][z], TETRA_EDGE[x][y]],
+        }
+    }
+}
+
+/// The last hit of a tetrahedron's faces tested in order (the first on ties), as `chord`
+/// keeps it: written into the exit in place, with the slots of its edges.
+#[derive(Default)]
+struct LastHit {
+    slots: Option<[usize; 3]>,
+}
+
+impl LastHit {
+    /// Keeps `hit` of `face` in `out` where it is the last so far; whether it went through
+    /// the face's inside (where the step may stop: `Tracer::tetra_exit`).
+    #[inline(always)]
+    fn keep(&mut self, hit: Option<Hit>, face: &TetraFace, out: &mut Exit) -> bool {
+        let Some(hit) = hit else {
+            return false;
+        };
+        if self.slots.is_none() || hit.t > out.hit.hit.t {
+            out.hit = CellHit {
+                hit,
+                tri: face.tri,
+                sorted: face.sorted,
+            };
+            self.slots = Some(face.slots);
+        }
+        hit.zeros == 0
+    }
+
+    /// The exit's three edge values copied out of the six (a hit resolved all three, and
+    /// no later test changes a resolved value); false where no face was hit.
+    #[inline(always)]
+    fn write_edges(&self, values: &EdgeValues<6>, out: &mut Exit) -> bool {
+        let Some(slots) = self.slots else {
+            return false;
+        };
+        out.edges = values.triangle(slots);
+        true
+    }
+}
+
 /// A short list of cells on the stack, moved to the heap only once it outgrows the
 /// stack's room (the Use_Set scan's lists: a few dozen cells around a vertex).
 struct CellList {
@@ -404,9 +522,9 @@ impl<S: FaceSource> Tracer<'_, S> {
     /// other faces can only be crossed the other way, and with the exit's three edges of
     /// that sign too, a third face gets both signs. The search stops there.
     ///
-    /// The six values are tested in place (`EdgeValues<6>`), each face reading its three
-    /// through their slots; the exit's three are copied out once, at the end (a hit
-    /// resolved all three, and no later test changes a resolved value).
+    /// A source whose edge values follow from the view alone (EME: `view_edges`) has the
+    /// faces found from the six edges' signs (`tetra_exit_by_signs`); the others test face
+    /// by face, each face reading its three values in place through their slots.
     fn tetra_exit(
         &self,
         ray: &Ray,
@@ -416,58 +534,136 @@ impl<S: FaceSource> Tracer<'_, S> {
         entry_local: [usize; 3],
         out: &mut Exit,
     ) -> bool {
+        if let Some(view) = self.faces.view_edges() {
+            return self.tetra_exit_by_signs(ray, view, g, entered, entry_local, out);
+        }
         let mut values = EdgeValues::<6>::UNKNOWN;
-        let [a, b, c] = entry_local;
-        // The entry's edges `bc`, `ac`, `ab` (`EDGE_ENDS`) among the six.
-        values.put(
-            [TETRA_EDGE[b][c], TETRA_EDGE[a][c], TETRA_EDGE[a][b]],
-            &entered.edges,
-        );
+        values.put(entry_slots(entry_local), &entered.edges);
         let entered_inside = entered.edges.through_inside();
-        let mut exit_slots = None;
-        for (f, face) in TETRA_TRIANGLES.iter().enumerate() {
-            // The face's local vertices in increasing global index (three compare-swaps).
-            let [mut x, mut y, mut z] = *face;
-            if g[x] > g[y] {
-                std::mem::swap(&mut x, &mut y);
-            }
-            if g[y] > g[z] {
-                std::mem::swap(&mut y, &mut z);
-            }
-            if g[x] > g[y] {
-                std::mem::swap(&mut x, &mut y);
-            }
-            let sorted = [g[x], g[y], g[z]];
-            if sorted == entered.sorted {
+        let mut exit = LastHit::default();
+        for f in 0..TETRA_TRIANGLES.len() {
+            let face = TetraFace::of(&g, f);
+            if face.sorted == entered.sorted {
                 continue;
             }
-            // Edges `bc`, `ac`, `ab` of the sorted triangle (`EDGE_ENDS`).
-            let slots = [TETRA_EDGE[y][z], TETRA_EDGE[x][z], TETRA_EDGE[x][y]];
-            // As `CellTriangles::of` makes it: one triangle a face, in the face's order.
-            let tri = CellTriangle {
-                local: f as u8,
-                face: f as u8,
-                verts: [g[face[0]], g[face[1]], g[face[2]]],
-                off_diagonal: NOT_SPLIT,
-            };
-            let hit = self
-                .faces
-                .hit_sharing(ray, cell, &tri, sorted, &mut values, slots);
-            if let Some(hit) = hit {
-                if exit_slots.is_none() || hit.t > out.hit.hit.t {
-                    out.hit = CellHit { hit, tri, sorted };
-                    exit_slots = Some(slots);
-                }
-                if entered_inside && hit.zeros == 0 {
-                    break;
-                }
+            let hit =
+                self.faces
+                    .hit_sharing(ray, cell, &face.tri, face.sorted, &mut values, face.slots);
+            if exit.keep(hit, &face, out) && entered_inside {
+                break;
             }
         }
-        let Some(slots) = exit_slots else {
-            return false;
-        };
-        out.edges = values.triangle(slots);
-        true
+        exit.write_edges(&values, out)
+    }
+
+    /// `tetra_exit` from the signs of the six edges (as Marmitt and Slusallek find the exit
+    /// face): a face's weights are the values of its three edges along its cycle, so once
+    /// the entry's three values and the three to the apex (the vertex off the entry face)
+    /// are resolved, which faces pass the triangle test's sign test is a few comparisons,
+    /// and the rest of the test (the crossing, the hit's parameter and weights) runs only
+    /// for those: the exit face alone where the ray leaves through a face's inside. They
+    /// are taken in the face-by-face order, each value the one that test resolves
+    /// (`EdgeValues::resolve_edge`): the same decisions, bit for bit. (A value resolved
+    /// here that the face tests would have left rounded is never read rounded: every
+    /// later decision resolves it first, to this same value.)
+    ///
+    /// The entry's sorted vertices `a < b < c` (global indices) and the apex `d` frame
+    /// the step: the entry's values are `bc`, `ac`, `ab`, the apex's `ad`, `bd`, `cd`
+    /// (each from its smaller index). The side face off entry vertex `k` has the entry's
+    /// edge `k` (`EDGE_ENDS`) and the apex's edges of the other two.
+    fn tetra_exit_by_signs(
+        &self,
+        ray: &Ray,
+        view: &ViewFrame,
+        g: [u32; 4],
+        entered: &Entered,
+        entry_local: [usize; 3],
+        out: &mut Exit,
+    ) -> bool {
+        let points = &self.mesh.points;
+        let s = entered.sorted;
+        let apex_local = 6 - entry_local.iter().sum::<usize>();
+        let d = g[apex_local];
+        let (pe, pd) = (s.map(|v| points[v as usize]), points[d as usize]);
+        let entered_inside = entered.edges.through_inside();
+        let mut entry = entered.edges;
+        let params = |(p, q)| edge_params(view, p, q);
+        for (k, [i, j]) in EDGE_ENDS.into_iter().enumerate() {
+            entry.resolve_edge(k, ray, || (pe[i], pe[j]), params);
+        }
+        // The apex's edges, each from its smaller index; `toward[k]` the value from entry
+        // vertex `k` to the apex (negated where the apex comes first: exact). (The ends
+        // loaded by index: choosing between two loaded points took blends of every word.)
+        // (Called three times over, not looped: the loop kept its slots in memory.)
+        let mut apex = EdgeValues::<3>::UNKNOWN;
+        let toward = [
+            toward_apex(&mut apex, 0, ray, view, points, s, d),
+            toward_apex(&mut apex, 1, ray, view, points, s, d),
+            toward_apex(&mut apex, 2, ray, view, points, s, d),
+        ];
+        // Each side face's weights along its cycle `i -> j -> d` (`[i, j]` = EDGE_ENDS[k]):
+        // the entry's edge from i to j (bc, ca, ab: `ac` negated), then j -> d and d -> i.
+        let along = [entry.value(0), -entry.value(1), entry.value(2)];
+        let mut passing = 0u8;
+        let mut side_of = [0; 4];
+        for (k, [i, j]) in EDGE_ENDS.into_iter().enumerate() {
+            let (i, j) = if k == 1 { (j, i) } else { (i, j) };
+            let w = [along[k], toward[j], -toward[i]];
+            let one_sign = (w[0] >= 0.0 && w[1] >= 0.0 && w[2] >= 0.0)
+                || (w[0] <= 0.0 && w[1] <= 0.0 && w[2] <= 0.0);
+            let f = TETRA_FACE_OFF[entry_local[k]];
+            side_of[f] = k;
+            passing |= u8::from(one_sign) << f;
+        }
+        let mut found = false;
+        while passing != 0 {
+            let f = passing.trailing_zeros() as usize;
+            passing &= passing - 1;
+            let k = side_of[f];
+            let [i, j] = EDGE_ENDS[k];
+            // The face's sorted vertices and their edges bc, ac, ab, by where the apex
+            // comes among its two entry vertices.
+            let (sorted, at, parts) = if d < s[i] {
+                (
+                    [d, s[i], s[j]],
+                    [pd, pe[i], pe[j]],
+                    [(&entry, k), (&apex, j), (&apex, i)],
+                )
+            } else if d < s[j] {
+                (
+                    [s[i], d, s[j]],
+                    [pe[i], pd, pe[j]],
+                    [(&apex, j), (&entry, k), (&apex, i)],
+                )
+            } else {
+                (
+                    [s[i], s[j], d],
+                    [pe[i], pe[j], pd],
+                    [(&apex, j), (&apex, i), (&entry, k)],
+                )
+            };
+            let edges = EdgeValues::gather(parts);
+            let Some(hit) = edges.hit_past_signs(ray, at, OWN_EDGES) else {
+                continue;
+            };
+            if !found || hit.t > out.hit.hit.t {
+                let tri = CellTriangle {
+                    local: f as u8,
+                    face: f as u8,
+                    verts: TETRA_TRIANGLES[f].map(|v| g[v]),
+                    off_diagonal: NOT_SPLIT,
+                };
+                *out = Exit {
+                    hit: CellHit { hit, tri, sorted },
+                    edges,
+                };
+                found = true;
+            }
+            if entered_inside && hit.zeros == 0 {
+                break;
+            }
+        }
+        found
     }
 
     /// Where `tetra_exit` takes the step out of `cell`, entered through the triangle with

@@ -52,6 +52,11 @@ impl FaceSource for RecomputedFaces<'_> {
     }
 
     #[inline]
+    fn view_edges(&self) -> Option<&ViewFrame> {
+        Some(&self.view)
+    }
+
+    #[inline]
     fn across(&self, cell: u32, tri: &CellTriangle) -> u32 {
         neighbor_across(self.mesh, cell, tri)
     }
