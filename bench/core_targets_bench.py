@@ -41,6 +41,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import cellcast_core
@@ -189,10 +190,18 @@ def colormap_tf(tf_args: dict) -> dict:
     return dict(tf_args, table=np.column_stack([*rgb, 0.05 + 0.95 * t]))
 
 
+def _cpu_seconds(render) -> float:
+    """The process's CPU time over `render()`: what one thread's work costs, whatever else the
+    machine runs (wall clock counts the time the thread waits for a core)."""
+    start = time.process_time()
+    render()
+    return time.process_time() - start
+
+
 def new_transfer_function(dataset: str, rounds: int, data: str) -> dict:
-    """Seconds from a new TransferFunction to the first pixel: the median over `rounds` of
-    (a one-pixel render with a new object) - (the same with that object, now warm), for
-    the benchmark's table and the add-on's Viridis, each on a linear and a log scale."""
+    """CPU seconds from a new TransferFunction to the first pixel: the median over `rounds` of
+    (a one-pixel render with a new object) - (the same with that object, now warm), one
+    thread, for the benchmark's table and the add-on's Viridis, each on a linear and a log scale."""
     volume, spec, view, tf_args = _scene(dataset, 64, data)
     mesh = cellcast_core.Mesh(**volume.core_mesh_args(spec.field), flat_cells="keep")
     camera = cellcast_core.Camera(**view, region=(32, 32, 33, 33))
@@ -207,7 +216,7 @@ def new_transfer_function(dataset: str, rounds: int, data: str) -> dict:
         for _ in range(rounds):
             tf = cellcast_core.TransferFunction(**args)
             cold, warm = (
-                cellcast_core.render(mesh, camera, tf, method="eme", threads=1).stats["render_s"] for _ in "cw"
+                _cpu_seconds(lambda: cellcast_core.render(mesh, camera, tf, method="eme", threads=1)) for _ in "cw"
             )
             seconds.append(cold - warm)
         out[label] = statistics.median(seconds)
@@ -403,7 +412,8 @@ def run(
             "transfer_function",
             "new transfer function",
             new_transfer_function,
-            dict(dataset=datasets[0], rounds=rounds, data=data),
+            # a one-pixel render is cheap, and a few milliseconds swing with the machine's load: 9 rounds
+            dict(dataset=datasets[0], rounds=max(rounds, 9), data=data),
         )
     )
     jobs += [
