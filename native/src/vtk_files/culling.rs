@@ -14,7 +14,7 @@ use crate::geometry::Vec3;
 use crate::mesh::{bounding_box, Whole};
 use crate::view_culling::{Outcodes, View};
 
-use super::Floats;
+use super::{Cells, Field, Floats, Indices, VtkData};
 
 /// Cells read at a time (their offsets, types and fields; their connectivity follows).
 pub const CHUNK_CELLS: usize = 1 << 18;
@@ -187,9 +187,40 @@ impl<'v> CellCull<'v> {
     }
 }
 
+impl Culled {
+    /// The culled read's VtkData: the file's `points` (read whole) and its cells' types
+    /// (`whole_types`, one byte a cell) down to the kept ones, beside the kept cells and
+    /// the fields read for them.
+    pub fn into_data(
+        self,
+        mut points: Floats,
+        whole_types: Vec<u8>,
+        point_data: Vec<Field>,
+        cell_data: Vec<Field>,
+        notes: Vec<String>,
+    ) -> VtkData {
+        let mut types = Vec::new();
+        extend_kept(&mut types, &whole_types, 1, &self.keep);
+        keep_points(&mut points, &self.used);
+        VtkData {
+            points,
+            cells: Cells::Unstructured {
+                connectivity: Indices::U32(self.connectivity),
+                offsets: self.offsets,
+                types,
+            },
+            point_data,
+            cell_data,
+            notes,
+            whole: Some(self.whole),
+            whole_types,
+        }
+    }
+}
+
 /// The points `used` says, moved down in place (in the file's type): the points are the
 /// largest array a culled read holds whole.
-pub fn keep_points(points: &mut Floats, used: &[bool]) {
+fn keep_points(points: &mut Floats, used: &[bool]) {
     fn kept<T: Copy>(points: &mut Vec<T>, used: &[bool]) {
         let mut next = 0;
         for (p, _) in used.iter().enumerate().filter(|(_, &u)| u) {

@@ -17,7 +17,7 @@ use std::marker::PhantomData;
 
 use crate::view_culling::View;
 
-use super::culling::{extend_kept, keep_points, CellCull, CHUNK_CELLS};
+use super::culling::{extend_kept, CellCull, CHUNK_CELLS};
 use super::data_array::{
     check_kind, decode_into_target, parse_word, ByteOrder, ScalarType, Target,
 };
@@ -927,7 +927,7 @@ fn fields(
 fn culled(file: &File<'_>, data: Dataset, views: &[View]) -> Result<VtkData, String> {
     let cells = data.cells.as_ref();
     check_types(cells.map(|c| &c.0), data.types.as_ref())?;
-    let mut points = match &data.points {
+    let points = match &data.points {
         Some(span) => file.kept_floats(span, 3, &vec![true; span.count / 3])?,
         None => Floats::F64(Vec::new()),
     };
@@ -941,8 +941,6 @@ fn culled(file: &File<'_>, data: Dataset, views: &[View]) -> Result<VtkData, Str
         Some(span) => file.whole(span)?,
         None => Vec::new(),
     };
-    let mut types = Vec::new();
-    extend_kept(&mut types, &whole_types, 1, &culled.keep);
     let point_data = fields(
         file,
         data.point_data,
@@ -951,20 +949,7 @@ fn culled(file: &File<'_>, data: Dataset, views: &[View]) -> Result<VtkData, Str
         Some(&culled.used),
     )?;
     let cell_data = fields(file, data.cell_data, "cell", n_cells, Some(&culled.keep))?;
-    keep_points(&mut points, &culled.used);
-    Ok(VtkData {
-        points,
-        cells: Cells::Unstructured {
-            connectivity: Indices::U32(culled.connectivity),
-            offsets: culled.offsets,
-            types,
-        },
-        point_data,
-        cell_data,
-        notes: data.notes,
-        whole: Some(culled.whole),
-        whole_types,
-    })
+    Ok(culled.into_data(points, whole_types, point_data, cell_data, data.notes))
 }
 
 /// The dataset's VtkData read whole, checked.

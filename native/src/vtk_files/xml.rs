@@ -13,7 +13,7 @@ use crate::view_culling::View;
 
 use super::binary::{base64_payload, raw_payload, Encoding, HeaderType, Payload};
 use super::compression::Compressor;
-use super::culling::{extend_kept, keep_points, CellCull, CHUNK_CELLS};
+use super::culling::{extend_kept, CellCull, CHUNK_CELLS};
 use super::data_array::{
     check_kind, decode_floats, decode_indices, decode_into_target, parse_ascii, parse_floats,
     parse_indices, parse_word, ByteOrder, ScalarType, Target,
@@ -642,7 +642,7 @@ impl File<'_> {
     fn culled_piece(
         &self,
         piece: &Element,
-        mut points: Floats,
+        points: Floats,
         n_cells: usize,
         views: &[View],
     ) -> Result<VtkData, String> {
@@ -672,10 +672,9 @@ impl File<'_> {
         } else {
             self.array(cell_array(piece, "types")?, Some(n_cells))?
         };
-        let mut types = Vec::new();
-        extend_kept(&mut types, &whole_types, 1, &culled.keep);
         let mut notes = Vec::new();
         let kept_points = culled.used.iter().filter(|&&u| u).count();
+        let kept_cells = culled.keep.iter().filter(|&&k| k).count();
         let point_data = self.fields(
             piece,
             "PointData",
@@ -687,23 +686,10 @@ impl File<'_> {
             piece,
             "CellData",
             "cell",
-            (types.len(), Some(&culled.keep)),
+            (kept_cells, Some(&culled.keep)),
             &mut notes,
         )?;
-        keep_points(&mut points, &culled.used);
-        Ok(VtkData {
-            points,
-            cells: Cells::Unstructured {
-                connectivity: Indices::U32(culled.connectivity),
-                offsets: culled.offsets,
-                types,
-            },
-            point_data,
-            cell_data,
-            notes,
-            whole: Some(culled.whole),
-            whole_types,
-        })
+        Ok(culled.into_data(points, whole_types, point_data, cell_data, notes))
     }
 
     /// A piece of a StructuredGrid, RectilinearGrid or ImageData (`grid`).
