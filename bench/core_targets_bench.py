@@ -329,18 +329,18 @@ def _instructions(site: Path, tmp: Path, **script) -> tuple[dict[str, int], int]
     return counts, int(steps.group(1)) if steps else 0
 
 
-def profile(dataset: str, size: int, data: str, top: int = 12, commit: str | None = None) -> dict:
+def profile(dataset: str, size: int, data: str, top: int = 12, site: str | None = None) -> dict:
     """Where EME's render (one thread) spends its instructions, by function:
     the same script run twice under callgrind, with and without the size x size render,
     so that the difference is the render alone (callgrind's counts are exact and repeat,
-    so the loading, the mesh build and the table's cancel out). The core is the working
-    tree's, or `commit`'s."""
+    so the loading, the mesh build and the table's cancel out). The core is `site`'s (a
+    `build_core` folder: built with line tables, as callgrind needs), or the working tree's
+    built here."""
     if shutil.which("valgrind") is None:
         return dict(error="valgrind is not installed")
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        build = Path(os.environ.get("CELLCAST_PROFILE_BUILD", tmp)) if commit is None else tmp
-        site = build_core(build, commit)
+        site = Path(site) if site else build_core(Path(os.environ.get("CELLCAST_PROFILE_BUILD", tmp)))
         args = dict(dataset=dataset, size=size, data=data)
         (both, steps), (setup, _) = (_instructions(site, tmp, render=flag, **args) for flag in (True, False))
     render = {key: n - setup.get(key, 0) for key, n in both.items() if n > setup.get(key, 0)}
@@ -433,14 +433,13 @@ def run(
         results = _measure(jobs, cores, dict(rounds=rounds, threads=threads))
         if addon_side:
             _measure_addon_path(addon_side, cores, results)
-    out = results["now"]
-    if profile_size:
-        for name, commit in (("now", None), ("baseline", baseline_commit)):
-            if name in results:
+        if profile_size:  # the installed core has no line tables: build_core builds this tree's with them
+            for name, site in cores.items():
                 print(f"core_targets: profile ({name})", flush=True)
                 results[name]["profile"] = run_isolated(
-                    profile, dataset=datasets[0], size=profile_size, data=data, commit=commit
+                    profile, dataset=datasets[0], size=profile_size, data=data, site=site
                 )
+    out = results["now"]
     if baseline_commit:
         out["baseline"] = dict(results["baseline"], label=baseline_commit)
     return out
