@@ -71,11 +71,20 @@ def test_edits_are_followed(window_run):
 
 
 def test_idle_when_nothing_changes(window_run):
-    """Check 4: three seconds alone: the screen unchanged, under 3 % of a core."""
+    """Check 4: four seconds alone in Rendered shading: the screen unchanged, no thread but the
+    main one working, and the process within 1.5 % of a core of Blender's own idle in the same
+    window in Solid shading (measured just after; the failure this replaced: 3.0 % of a core
+    on a loaded CI machine, all of it Blender's event loop)."""
     _, _, checks = window_run
-    idle = checks["idle"]
-    assert not idle["changed"]
-    assert idle["cpu_s"] / idle["seconds"] < 0.03, idle
+    rendered, solid = checks["idle"]["rendered"], checks["idle"]["solid"]
+    assert not rendered["changed"], rendered
+    assert not solid["changed"], solid  # Blender's own drawing (Workbench's anti-aliasing) is over
+    # jemalloc's background thread (Debian's 4.3.2) hands pages freed by the preview's last step
+    # back to the system seconds later: Blender's allocator, not a thread of the add-on.
+    working = {name: cpu for name, cpu in rendered["other_threads_cpu_s"].items() if name != "jemalloc_bg_thd"}
+    assert sum(working.values()) <= 0.02, checks["idle"]
+    assert rendered["cpu_s"] <= solid["cpu_s"] + 0.015 * rendered["seconds"], checks["idle"]
+    assert rendered["cpu_s"] / rendered["seconds"] < 0.10, checks["idle"]
 
 
 def test_errors_shown_and_cleared(window_run):

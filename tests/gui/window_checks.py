@@ -132,19 +132,46 @@ def until_previews_idle():
     yield 1.0  # its last image drawn
 
 
-def idle(results):
-    """Check 4: left alone, nothing changes on screen and the process uses next to no CPU."""
-    yield from until_previews_idle()
+IDLE_S = 4.0
+
+
+def left_alone(measured):
+    """IDLE_S seconds without an event, once the camera frame is still: the process's CPU
+    seconds, those of each thread other than the main one (a preview worker's among them) by
+    name, and whether the camera frame changed."""
     box = frame_box()
-    before, (cpu0, _) = screenshot(box), process_sample()
+    yield from until_stable(box, time.monotonic())
+    before, (cpu0, _), threads0 = screenshot(box), process_sample(), thread_cpu()
     started = time.monotonic()
-    yield 3.0
+    yield IDLE_S
     cpu1, _ = process_sample()
-    results["idle"] = {
-        "seconds": time.monotonic() - started,
-        "cpu_s": cpu1 - cpu0,
-        "changed": differs(screenshot(box), before, tolerance=0),
-    }
+    others = {}
+    for cpu, name, main in cpu_by_thread(threads0, thread_cpu()):
+        if not main:
+            others[name] = others.get(name, 0.0) + cpu
+    measured.update(
+        seconds=time.monotonic() - started,
+        cpu_s=cpu1 - cpu0,
+        other_threads_cpu_s=others,
+        changed=differs(screenshot(box), before, tolerance=0),
+    )
+
+
+def idle(results):
+    """Check 4: left alone, nothing changes on screen and the process uses no more CPU than
+    Blender itself does idle in the same window in Solid shading, where no engine draws (the
+    event loop's own wake-ups cost a few % of a core on a loaded machine, whatever the add-on)."""
+    space = view3d()[1].spaces.active
+    yield from until_previews_idle()
+    rendered, solid = {}, {}
+    yield from left_alone(rendered)
+    space.shading.type = "SOLID"
+    yield from left_alone(solid)
+    results["idle"] = {"rendered": rendered, "solid": solid}
+    space.shading.type = "RENDERED"
+    yield 0.5
+    yield from until_previews_idle()
+    yield from until_stable(frame_box(), time.monotonic())
 
 
 def edits(results):
