@@ -584,6 +584,16 @@ impl FaceNeighbors {
         self.store.neighbor(cells, c, face)
     }
 
+    /// Where cell `c`'s first slot lies in memory, for a prefetch (`Mesh::prefetch_cell`).
+    #[inline]
+    pub fn slots_address(&self, cells: &Cells, c: usize) -> *const u8 {
+        let slot = cells.face_base(c);
+        match &self.store {
+            Store::Coded { codes, .. } => &codes[slot],
+            Store::Plain(neighbors) => (&neighbors[slot] as *const u32).cast(),
+        }
+    }
+
     /// The external faces, in cell order.
     pub fn boundary_faces(&self, cells: &Cells) -> Vec<BoundaryFace> {
         (0..cells.len())

@@ -335,6 +335,23 @@ impl Mesh {
         std::array::from_fn(|i| [0, 1, 2].map(|k| if i >> k & 1 == 0 { lo[k] } else { hi[k] }))
     }
 
+    /// Asks the memory system for what a step in cell `c` reads: its vertex indices, its
+    /// face-neighbour slots, its vertices' points and field values. In a mesh far larger
+    /// than the caches each of these misses, and each address waits on the read before it
+    /// (neighbour, vertices, points): issued as soon as the march knows `c`, before the
+    /// segment of the cell it leaves is composited, they arrive while that work runs.
+    #[inline]
+    pub fn prefetch_cell(&self, c: u32) {
+        let vertices = self.cells.vertices(c as usize);
+        prefetch(self.face_neighbors.slots_address(&self.cells, c as usize));
+        for &v in vertices {
+            prefetch(&self.points[v as usize]);
+            if let Scalars::Point(values) = &self.scalars {
+                prefetch(&values[v as usize]);
+            }
+        }
+    }
+
     /// The value of cell `c` when the field is one per cell (constant inside it).
     #[inline]
     pub fn cell_value(&self, c: u32) -> Option<f64> {
@@ -874,4 +891,18 @@ pub(crate) fn bounding_box(points: &[Vec3]) -> [Vec3; 2] {
         }
     }
     [lo, hi]
+}
+
+/// A hint that the cache line at `address` will be read soon (no effect on what is computed; on
+/// targets without a prefetch instruction, none at all).
+#[inline(always)]
+fn prefetch<T>(address: *const T) {
+    // SAFETY: SSE is part of x86_64 (the intrinsic is unsafe only for want of a
+    // `target_feature` on this function), and a prefetch reads nothing: any address is sound.
+    #[cfg(target_arch = "x86_64")]
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(address.cast())
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = address;
 }

@@ -998,10 +998,13 @@ impl<S: FaceSource> Tracer<'_, S> {
     fn plain_step<K: SegmentSink>(&self, seen: &Ray, at: &mut At, color: &mut K) -> Step {
         let h = &at.exit.hit;
         let s_out = self.scalar(at.cell, h);
+        // The next cell is known before this one's segment is composited: its data are
+        // asked for now and arrive meanwhile (a chain of misses in a mesh past the caches).
+        let next = self.faces.across(at.cell, &h.tri);
+        self.mesh.prefetch_cell(next);
         if self.composite(color, seen, at.cell, (at.t_in, at.s_in), (h.hit.t, s_out)) {
             return Step::End(End::Stop { lost: false });
         }
-        let next = self.faces.across(at.cell, &h.tri);
         if next == at.cell {
             // Left through an external face: on to the next entry point.
             return Step::End(End::NewEntry {
