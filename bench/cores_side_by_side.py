@@ -9,6 +9,7 @@ Each build is a folder holding `cellcast_core/` (the `site` of `core_targets_ben
 or `native/target/release/libcellcast_core.so` copied to `cellcast_core/cellcast_core.abi3.so`):
 
     .venv/bin/python -m bench.cores_side_by_side /tmp/before /tmp/after --datasets combustion bluntfin --size 256 --threads 1 2
+    .venv/bin/python -m bench.cores_side_by_side /tmp/before /tmp/after --datasets cube-40 cube-130 cube-273 --size 128 --threads 1
 """
 
 from __future__ import annotations
@@ -43,14 +44,27 @@ def digest(result) -> str:
     return hashlib.sha1(b"".join(a.tobytes() for a in arrays)).hexdigest()[:12]
 
 
-def measure(cores: dict, dataset: str, size: int, threads: list[int], rounds: int, method: str) -> dict:
-    from bench.core_targets_bench import _scene
+def inputs(dataset: str, size: int) -> tuple[dict, dict, dict]:
+    """(Mesh's arguments, the camera's, the transfer function's) of a benchmark dataset, or
+    of "cube-N": core_targets_bench's sheared cube of N points a side (5 (N-1)^3 tetrahedra:
+    cube-130 about 10^7, cube-273 about 10^8, meshes far past the caches)."""
+    from bench import core_targets_bench
+    from bench.scene import oblique_camera, semi_transparent_tf
     from fixtures.data import data_dir
 
-    volume, spec, view, tf_args = _scene(dataset, size, str(data_dir()))
+    if dataset.startswith("cube-"):
+        points, tets, scalars = core_targets_bench._cube_tets(int(dataset.removeprefix("cube-")))
+        mesh = dict(points=points, cells=tets, point_scalars=scalars)
+        return mesh, oblique_camera(points, size), semi_transparent_tf(points, scalars)
+    volume, spec, view, tf_args = core_targets_bench._scene(dataset, size, str(data_dir()))
+    return volume.core_mesh_args(spec.field), view, tf_args
+
+
+def measure(cores: dict, dataset: str, size: int, threads: list[int], rounds: int, method: str) -> dict:
+    mesh_args, view, tf_args = inputs(dataset, size)
     scenes = {}
     for name, core in cores.items():
-        mesh = core.Mesh(**volume.core_mesh_args(spec.field), flat_cells="keep")
+        mesh = core.Mesh(**mesh_args, flat_cells="keep")
         camera, tf = core.Camera(**view), core.TransferFunction(**tf_args)
         first = core.render(mesh, camera, tf, method=method, threads=threads[-1])  # warm: the table, the structures
         scenes[name] = (core, mesh, camera, tf, digest(first))
@@ -58,8 +72,9 @@ def measure(cores: dict, dataset: str, size: int, threads: list[int], rounds: in
     for _ in range(rounds):
         for t in threads:
             for name, (core, mesh, camera, tf, _) in scenes.items():
-                times[name, t].append(core.render(mesh, camera, tf, method=method, threads=t).stats["render_s"])
-    out = dict(dataset=dataset, size=size, method=method, rounds=rounds)
+                stats = core.render(mesh, camera, tf, method=method, threads=t).stats
+                times[name, t].append(stats["render_s"])
+    out = dict(dataset=dataset, size=size, method=method, rounds=rounds, cell_steps=stats["cell_steps"])
     for name in cores:
         median = {t: statistics.median(times[name, t]) for t in threads}
         out[name] = dict(
@@ -67,6 +82,8 @@ def measure(cores: dict, dataset: str, size: int, threads: list[int], rounds: in
             median_s=median,
             fastest_s={t: min(times[name, t]) for t in threads},
             speedup=median[threads[0]] / median[threads[-1]],
+            # ns a cell step on each thread: the render's time times its threads over its steps
+            ns_a_step={t: median[t] * t / stats["cell_steps"] * 1e9 for t in threads},
         )
     return out
 
@@ -74,7 +91,9 @@ def measure(cores: dict, dataset: str, size: int, threads: list[int], rounds: in
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("cores", nargs="+", type=Path, help="folders holding cellcast_core/, the first the baseline")
-    parser.add_argument("--datasets", nargs="+", default=["combustion", "bluntfin", "oxygen"])
+    parser.add_argument(
+        "--datasets", nargs="+", default=["combustion", "bluntfin", "oxygen"], help="benchmark datasets, or cube-N"
+    )
     parser.add_argument("--size", type=int, default=256)
     parser.add_argument("--threads", nargs="+", type=int, default=[1, 2])
     parser.add_argument("--rounds", type=int, default=5)

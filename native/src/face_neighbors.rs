@@ -585,12 +585,12 @@ impl FaceNeighbors {
     }
 
     /// Where cell `c`'s first slot lies in memory, for a prefetch (`Mesh::prefetch_cell`).
-    #[inline]
+    #[inline(always)]
     pub fn slots_address(&self, cells: &Cells, c: usize) -> *const u8 {
         let slot = cells.face_base(c);
         match &self.store {
-            Store::Coded { codes, .. } => &codes[slot],
-            Store::Plain(neighbors) => (&neighbors[slot] as *const u32).cast(),
+            Store::Coded { codes, .. } => codes.as_ptr().wrapping_add(slot),
+            Store::Plain(neighbors) => neighbors.as_ptr().wrapping_add(slot).cast(),
         }
     }
 

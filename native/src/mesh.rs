@@ -340,14 +340,20 @@ impl Mesh {
     /// than the caches each of these misses, and each address waits on the read before it
     /// (neighbour, vertices, points): issued as soon as the march knows `c`, before the
     /// segment of the cell it leaves is composited, they arrive while that work runs.
-    #[inline]
+    #[inline(always)]
     pub fn prefetch_cell(&self, c: u32) {
-        let vertices = self.cells.vertices(c as usize);
-        prefetch(self.face_neighbors.slots_address(&self.cells, c as usize));
-        for &v in vertices {
-            prefetch(&self.points[v as usize]);
-            if let Scalars::Point(values) = &self.scalars {
-                prefetch(&values[v as usize]);
+        let c = c as usize;
+        prefetch(self.face_neighbors.slots_address(&self.cells, c));
+        // Addresses by pointer arithmetic, not indexing: a hint needs no bounds check.
+        let points = self.points.as_ptr();
+        let values = match &self.scalars {
+            Scalars::Point(values) => Some(values.as_ptr()),
+            _ => None,
+        };
+        for &v in self.cells.vertices(c) {
+            prefetch(points.wrapping_add(v as usize));
+            if let Some(values) = values {
+                prefetch(values.wrapping_add(v as usize));
             }
         }
     }
