@@ -18,7 +18,7 @@
 
 use crate::error::{parse_name, InputError, Result};
 use crate::opacity::opacity;
-use crate::preintegration::{sample_scalars, PreintegrationTable, SegmentIntegral};
+use crate::preintegration::{sample_scalars, PreintegrationTable, SegmentIntegral, LENGTHS};
 use crate::scalar_scale::ScalarScale;
 use crate::transfer::TransferFunction;
 use std::sync::Arc;
@@ -415,7 +415,8 @@ fn series_segments(pieces: &[Piece], lengths: &[f64]) -> Vec<SegmentColor> {
 /// (bluntfin, one thread, CPU time) on a log scale 54 -> 37 ms, Viridis 36 -> 30 ms (log
 /// 73 -> 49 ms), with `PreintegrationTable::tabulate` keeping a pair's lengths together.
 fn composed(pieces: &[(f64, &PieceSeries)], lengths: &[f64]) -> Vec<SegmentColor> {
-    let mut totals: Vec<SegmentColor> = vec![([0.0; 3], 0.0); lengths.len()];
+    assert!(lengths.len() <= LENGTHS, "at most a table's lengths");
+    let mut totals = Composites::default();
     for &(share, series) in pieces {
         let (a, b) = (series.a, series.b);
         let steps_over = |a: [f64; 4], b: [f64; 4], l: f64| {
@@ -428,24 +429,82 @@ fn composed(pieces: &[(f64, &PieceSeries)], lengths: &[f64]) -> Vec<SegmentColor
         let single = lengths.partition_point(|&length| {
             (a[3].max(b[3]) * (share * length)) / SERIES_STEP_DEPTH <= 1.0
         });
-        series.weights(share, &lengths[..single], |j, w0, w1| {
-            totals[j] = over(
-                totals[j],
-                ([0, 1, 2].map(|k| w0 * a[k] + w1 * b[k]), w0 + w1),
-            );
-        });
-        for (&length, total) in lengths[single..].iter().zip(&mut totals[single..]) {
-            if opaque(*total) {
+        series.composite_single_steps(share, &lengths[..single], &mut totals);
+        for (j, &length) in lengths.iter().enumerate().skip(single) {
+            let total = totals.get(j);
+            if opaque(total) {
                 continue;
             }
             let (end, l) = visible_part(a, b, share * length);
             let mut batch = StepBatch::default();
             batch.push_piece(a, end, l, steps_over(a, end, l));
             batch.flush();
-            *total = over(*total, batch.total);
+            totals.set(j, over(total, batch.total));
         }
     }
-    totals
+    (0..lengths.len()).map(|j| totals.get(j)).collect()
+}
+
+/// A segment's composites so far at each of a table's lengths (`composed`), channel by
+/// channel (the three colours, then the opacity): `LANES` lengths side by side are then
+/// whole vectors, composited as `over` does one at a time (the same operations in the
+/// same order, the same bits).
+#[derive(Default)]
+struct Composites {
+    channels: [[f64; LENGTHS]; 4],
+}
+
+const _: () = assert!(
+    LENGTHS.is_multiple_of(LANES),
+    "a table's lengths are whole vectors of lanes"
+);
+
+impl Composites {
+    fn get(&self, j: usize) -> SegmentColor {
+        ([0, 1, 2].map(|k| self.channels[k][j]), self.channels[3][j])
+    }
+
+    fn set(&mut self, j: usize, (color, opacity): SegmentColor) {
+        for (k, c) in color.into_iter().enumerate() {
+            self.channels[k][j] = c;
+        }
+        self.channels[3][j] = opacity;
+    }
+
+    /// `over` at the `n` lengths from `first` (a multiple of `LANES`; `n` at most `LANES`):
+    /// behind each a single step of weights w0 and w1 (opacity - w0, as `series_piece`) on
+    /// the colours `a` and `b` at its ends.
+    fn over_steps(
+        &mut self,
+        (first, n): (usize, usize),
+        (a, b): ([f64; 4], [f64; 4]),
+        w0: [f64; LANES],
+        opacity: [f64; LANES],
+    ) {
+        let w1: [f64; LANES] = std::array::from_fn(|i| opacity[i] - w0[i]);
+        let lanes = first..first + LANES;
+        let t: [f64; LANES] = std::array::from_fn(|i| 1.0 - self.channels[3][first + i]);
+        let composite = |channel: &mut [f64], back: [f64; LANES]| {
+            let new: [f64; LANES] = std::array::from_fn(|i| channel[i] + t[i] * back[i]);
+            // Whole vectors but for the last lengths (a copy of `n` lanes is a call of memcpy).
+            if n == LANES {
+                channel.copy_from_slice(&new);
+            } else {
+                channel[..n]
+                    .iter_mut()
+                    .zip(new)
+                    .for_each(|(c, new)| *c = new);
+            }
+        };
+        for k in 0..3 {
+            let back = std::array::from_fn(|i| w0[i] * a[k] + w1[i] * b[k]);
+            composite(&mut self.channels[k][lanes.clone()], back);
+        }
+        composite(
+            &mut self.channels[3][lanes],
+            std::array::from_fn(|i| w0[i] + w1[i]),
+        );
+    }
 }
 
 /// The steps of one piece of `series_segments` waiting for their series, and the
@@ -584,6 +643,65 @@ fn terms_at(depth: f64, r: f64) -> usize {
     terms
 }
 
+/// `terms_at(depth, r)`, but at most `most` (at most `PIECE_TERMS - 1`), without its loop
+/// (a chain of products, 10% of a new table's instructions when run at every four lengths
+/// of a piece): with x = r depth, the loop goes past its t-th term, t >= 2, where
+/// x^t / t! > `SERIES_TOLERANCE` x, that is where x is above `TERM_BOUNDS[t - 2]`, and the
+/// bounds increase with t, so it takes two terms and one more for each bound below x. Its
+/// products and their rounding (under 1e-14 of them) decide only within a hair of a bound:
+/// there, and for x or r out of the normal numbers, the loop itself.
+#[inline]
+fn terms_up_to(depth: f64, r: f64, most: usize) -> usize {
+    let x = r * depth;
+    // The bounds below x, by halves of the 16 (the last two infinite: at most 14 are).
+    let mut below = 0;
+    for half in [8, 4, 2, 1] {
+        if x > TERM_BOUNDS[below + half - 1] {
+            below += half;
+        }
+    }
+    let near = |bound: f64| (x - bound).abs() <= 1e-12 * bound;
+    let normal = r > 1e-200 && depth > 1e-200 && x < 1e300;
+    if !normal || (below > 0 && near(TERM_BOUNDS[below - 1])) || near(TERM_BOUNDS[below]) {
+        return terms_at(depth, r).min(most);
+    }
+    (2 + below).min(most)
+}
+
+/// Where `terms_at` takes one term more: x^(t - 1) = `SERIES_TOLERANCE` t! at
+/// `TERM_BOUNDS[t - 2]`, for t from 2 to `PIECE_TERMS - 2` (then infinite: `terms_up_to`
+/// needs no more), each the (t - 1)-th root by Newton's method.
+const TERM_BOUNDS: [f64; 16] = {
+    let mut bounds = [f64::INFINITY; 16];
+    let (mut t, mut factorial) = (2, 2.0);
+    while t <= PIECE_TERMS - 2 {
+        bounds[t - 2] = root(SERIES_TOLERANCE * factorial, t - 1);
+        t += 1;
+        factorial *= t as f64;
+    }
+    bounds
+};
+
+/// The n-th root of `v` (in (0, 1]), by Newton's method from 1 (above it, whence the steps
+/// go down to it: y^n is convex), 100 steps: the slowest, the square root of 6e-13, halves
+/// its distance a step down to 1e-6, then doubles its digits.
+const fn root(v: f64, n: usize) -> f64 {
+    const fn power(y: f64, n: usize) -> f64 {
+        let (mut p, mut k) = (1.0, 0);
+        while k < n {
+            p *= y;
+            k += 1;
+        }
+        p
+    }
+    let (mut y, mut step) = (1.0, 0);
+    while step < 100 {
+        y -= (power(y, n) - v) / (n as f64 * power(y, n - 1));
+        step += 1;
+    }
+    y
+}
+
 impl PieceSeries {
     /// The series of the piece from `a` to `b` for single steps up to `longest` (the
     /// fewer terms the shorter: a piece's own to one segment takes that segment's longest).
@@ -629,26 +747,27 @@ impl PieceSeries {
         }
     }
 
-    /// (w0, w1) of the piece as `share` of a segment at each of `lengths` (increasing, each
-    /// a single step of the piece: `share` times it at most `reference`), handed to
-    /// `weights` with the length's index. Both sums by Horner's rule, four lengths side by
-    /// side.
-    fn weights(&self, share: f64, lengths: &[f64], mut weights: impl FnMut(usize, f64, f64)) {
+    /// The piece as `share` of a segment at each of `lengths` (increasing, each a single
+    /// step of the piece: `share` times it at most `reference`), composited behind
+    /// `totals` there: w0 and the opacity by Horner's rule, four lengths side by side.
+    fn composite_single_steps(&self, share: f64, lengths: &[f64], totals: &mut Composites) {
         let per_length = share / self.reference;
         for (c, chunk) in lengths.chunks(LANES).enumerate() {
             let r: [f64; LANES] =
                 std::array::from_fn(|i| chunk.get(i).map_or(0.0, |length| length * per_length));
             let (mut opacity, mut w0) = ([0.0; LANES], [0.0; LANES]);
             let longest = r.iter().fold(0.0, |m: f64, &r| m.max(r));
-            for n in (1..=terms_at(self.depth, longest).min(self.terms)).rev() {
+            let terms = terms_up_to(self.depth, longest, self.terms);
+            let series = self.opacity_series[1..=terms]
+                .iter()
+                .zip(&self.w0_series[1..=terms]);
+            for (&opacity_n, &w0_n) in series.rev() {
                 for i in 0..LANES {
-                    opacity[i] = (opacity[i] + self.opacity_series[n]) * r[i];
-                    w0[i] = (w0[i] + self.w0_series[n]) * r[i];
+                    opacity[i] = (opacity[i] + opacity_n) * r[i];
+                    w0[i] = (w0[i] + w0_n) * r[i];
                 }
             }
-            for i in 0..chunk.len() {
-                weights(c * LANES + i, w0[i], opacity[i] - w0[i]);
-            }
+            totals.over_steps((c * LANES, chunk.len()), (self.a, self.b), w0, opacity);
         }
     }
 }
@@ -983,6 +1102,30 @@ mod tests {
             "{}",
             terms_at(depth, 1.0)
         );
+    }
+
+    /// `terms_up_to` is `terms_at` capped, its bounds in place of the loop: at ratios across
+    /// every bound, at each bound and the roundings either side (the loop's own there), just
+    /// outside the hair it leaves to the loop, and beyond the normal numbers, at several depths.
+    #[test]
+    fn terms_up_to_is_terms_at_capped() {
+        let mut xs: Vec<f64> = (0..4000)
+            .map(|i| 10f64.powf(-16.0 + 16.5 * i as f64 / 4000.0))
+            .collect();
+        for &bound in &TERM_BOUNDS[..PIECE_TERMS - 3] {
+            xs.extend((-40i64..=40).map(|k| f64::from_bits((bound.to_bits() as i64 + k) as u64)));
+            xs.extend([-1e-9, -2e-12, 2e-12, 1e-9].map(|d| bound * (1.0 + d)));
+        }
+        xs.extend([0.0, 1e-310, 1e-250, 1e300, f64::INFINITY, f64::NAN]);
+        for depth in [1.0, 0.37, 1.45, 1e-3] {
+            for &x in &xs {
+                let r = x / depth;
+                for most in 1..PIECE_TERMS {
+                    let want = terms_at(depth, r).min(most);
+                    assert_eq!(terms_up_to(depth, r, most), want, "{depth} {r} {most}");
+                }
+            }
+        }
     }
 
     /// A table's lengths integrated at once (`series_segments`: the single steps by power

@@ -160,7 +160,7 @@ impl CornerSums {
 
 /// Scalar samples per axis, and length nodes (two per octave around the cell size).
 const SAMPLES: usize = 96;
-const LENGTHS: usize = 24;
+pub const LENGTHS: usize = 24;
 
 impl PreintegrationTable {
     /// The table of `integral` around segments of about `typical_length` (lengths from 1/64
