@@ -632,6 +632,24 @@ struct PieceSeries {
 /// `SERIES_TOLERANCE` (`piece_series_fit_their_coefficients`).
 const PIECE_TERMS: usize = 17;
 
+/// The binomial coefficients C(n, j) for n up to `PIECE_TERMS - 1` (`PieceSeries::new`'s
+/// moments), Pascal's triangle worked out at compile time: integers far below 2^53, exact
+/// (a row added up for each term of each piece was 6% of a new table's instructions).
+const BINOMIALS: [[f64; PIECE_TERMS]; PIECE_TERMS] = {
+    let mut rows = [[0.0; PIECE_TERMS]; PIECE_TERMS];
+    let mut n = 0;
+    while n < PIECE_TERMS {
+        rows[n][0] = 1.0;
+        let mut j = 1;
+        while j <= n {
+            rows[n][j] = rows[n - 1][j - 1] + rows[n - 1][j];
+            j += 1;
+        }
+        n += 1;
+    }
+    rows
+};
+
 /// How many terms the series of a step of depth |A| + |B| = `depth` takes at ratio r: the
 /// first whose bound (r depth)^n / n! is below the tolerance.
 fn terms_at(depth: f64, r: f64) -> usize {
@@ -717,16 +735,12 @@ impl PieceSeries {
         let depth = big_a.abs() + big_b.abs();
         let terms = terms_at(depth, 1.0).min(PIECE_TERMS - 1);
         let (mut opacity_series, mut w0_series) = ([0.0; PIECE_TERMS], [0.0; PIECE_TERMS]);
-        let (mut binomial, mut a_powers, mut b_powers) =
-            ([0.0; PIECE_TERMS], [1.0; PIECE_TERMS], [1.0; PIECE_TERMS]);
-        binomial[0] = 1.0;
+        let (mut a_powers, mut b_powers) = ([1.0; PIECE_TERMS], [1.0; PIECE_TERMS]);
         // factorial and sign times (A + B)^n: a product carried along, not a call to powi per term.
         let (mut factorial, mut sign, mut depth_power) = (1.0, 1.0, 1.0);
         for n in 1..=terms {
             (a_powers[n], b_powers[n]) = (a_powers[n - 1] * big_a, b_powers[n - 1] * big_b);
-            for j in (1..=n).rev() {
-                binomial[j] += binomial[j - 1];
-            }
+            let binomial = &BINOMIALS[n];
             factorial *= RECIPROCALS[n - 1];
             let moment: f64 = (0..=n)
                 .map(|j| binomial[j] * a_powers[n - j] * b_powers[j] * RECIPROCALS[n + j])
