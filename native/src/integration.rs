@@ -399,12 +399,15 @@ fn series_segments(pieces: &[Piece], lengths: &[f64]) -> Vec<SegmentColor> {
         })
         .collect();
     let shared: Vec<_> = series.iter().map(|(share, s)| (*share, s)).collect();
-    composed(&shared, lengths)
+    let mut segments = vec![SegmentColor::default(); lengths.len()];
+    composed(&shared, lengths, &mut segments);
+    segments
 }
 
-/// A segment at each of `lengths` (increasing): its pieces (each a share of its length,
-/// with the piece's `PieceSeries`, some of them shared with other segments) each integrated
-/// as `series_piece` is and composited behind the ones before it.
+/// A segment at each of `lengths` (increasing), written to `segments` (as many): its pieces
+/// (each a share of its length, with the piece's `PieceSeries`, some of them shared with
+/// other segments) each integrated as `series_piece` is and composited behind the ones
+/// before it.
 ///
 /// At nearly all of a table's lengths a piece is a single step (of optical depth at most
 /// `SERIES_STEP_DEPTH`; 95% of a new table's steps on the paper's transfer functions), and
@@ -414,7 +417,7 @@ fn series_segments(pieces: &[Piece], lengths: &[f64]) -> Vec<SegmentColor> {
 /// series summed per length. Its longer lengths are stepped (`StepBatch`). A new table
 /// (bluntfin, one thread, CPU time) on a log scale 54 -> 37 ms, Viridis 36 -> 30 ms (log
 /// 73 -> 49 ms), with `PreintegrationTable::tabulate` keeping a pair's lengths together.
-fn composed(pieces: &[(f64, &PieceSeries)], lengths: &[f64]) -> Vec<SegmentColor> {
+fn composed(pieces: &[(f64, &PieceSeries)], lengths: &[f64], segments: &mut [SegmentColor]) {
     assert!(lengths.len() <= LENGTHS, "at most a table's lengths");
     let mut totals = Composites::default();
     for &(share, series) in pieces {
@@ -442,7 +445,9 @@ fn composed(pieces: &[(f64, &PieceSeries)], lengths: &[f64]) -> Vec<SegmentColor
             totals.set(j, over(total, batch.total));
         }
     }
-    (0..lengths.len()).map(|j| totals.get(j)).collect()
+    for (j, segment) in segments.iter_mut().enumerate().take(lengths.len()) {
+        *segment = totals.get(j);
+    }
 }
 
 /// A segment's composites so far at each of a table's lengths (`composed`), channel by
@@ -661,65 +666,6 @@ fn terms_at(depth: f64, r: f64) -> usize {
     terms
 }
 
-/// `terms_at(depth, r)`, but at most `most` (at most `PIECE_TERMS - 1`), without its loop
-/// (a chain of products, 10% of a new table's instructions when run at every four lengths
-/// of a piece): with x = r depth, the loop goes past its t-th term, t >= 2, where
-/// x^t / t! > `SERIES_TOLERANCE` x, that is where x is above `TERM_BOUNDS[t - 2]`, and the
-/// bounds increase with t, so it takes two terms and one more for each bound below x. Its
-/// products and their rounding (under 1e-14 of them) decide only within a hair of a bound:
-/// there, and for x or r out of the normal numbers, the loop itself.
-#[inline]
-fn terms_up_to(depth: f64, r: f64, most: usize) -> usize {
-    let x = r * depth;
-    // The bounds below x, by halves of the 16 (the last two infinite: at most 14 are).
-    let mut below = 0;
-    for half in [8, 4, 2, 1] {
-        if x > TERM_BOUNDS[below + half - 1] {
-            below += half;
-        }
-    }
-    let near = |bound: f64| (x - bound).abs() <= 1e-12 * bound;
-    let normal = r > 1e-200 && depth > 1e-200 && x < 1e300;
-    if !normal || (below > 0 && near(TERM_BOUNDS[below - 1])) || near(TERM_BOUNDS[below]) {
-        return terms_at(depth, r).min(most);
-    }
-    (2 + below).min(most)
-}
-
-/// Where `terms_at` takes one term more: x^(t - 1) = `SERIES_TOLERANCE` t! at
-/// `TERM_BOUNDS[t - 2]`, for t from 2 to `PIECE_TERMS - 2` (then infinite: `terms_up_to`
-/// needs no more), each the (t - 1)-th root by Newton's method.
-const TERM_BOUNDS: [f64; 16] = {
-    let mut bounds = [f64::INFINITY; 16];
-    let (mut t, mut factorial) = (2, 2.0);
-    while t <= PIECE_TERMS - 2 {
-        bounds[t - 2] = root(SERIES_TOLERANCE * factorial, t - 1);
-        t += 1;
-        factorial *= t as f64;
-    }
-    bounds
-};
-
-/// The n-th root of `v` (in (0, 1]), by Newton's method from 1 (above it, whence the steps
-/// go down to it: y^n is convex), 100 steps: the slowest, the square root of 6e-13, halves
-/// its distance a step down to 1e-6, then doubles its digits.
-const fn root(v: f64, n: usize) -> f64 {
-    const fn power(y: f64, n: usize) -> f64 {
-        let (mut p, mut k) = (1.0, 0);
-        while k < n {
-            p *= y;
-            k += 1;
-        }
-        p
-    }
-    let (mut y, mut step) = (1.0, 0);
-    while step < 100 {
-        y -= (power(y, n) - v) / (n as f64 * power(y, n - 1));
-        step += 1;
-    }
-    y
-}
-
 impl PieceSeries {
     /// The series of the piece from `a` to `b` for single steps up to `longest` (the
     /// fewer terms the shorter: a piece's own to one segment takes that segment's longest).
@@ -771,7 +717,7 @@ impl PieceSeries {
                 std::array::from_fn(|i| chunk.get(i).map_or(0.0, |length| length * per_length));
             let (mut opacity, mut w0) = ([0.0; LANES], [0.0; LANES]);
             let longest = r.iter().fold(0.0, |m: f64, &r| m.max(r));
-            let terms = terms_up_to(self.depth, longest, self.terms);
+            let terms = terms_at(self.depth, longest).min(self.terms);
             let series = self.opacity_series[1..=terms]
                 .iter()
                 .zip(&self.w0_series[1..=terms]);
@@ -959,10 +905,16 @@ impl SegmentIntegral for TableIntegral<'_> {
     /// A pair's own pieces (where it meets no bend) cut here, not kept with the pair: a
     /// table's pairs all held theirs at once (56 MB for Viridis on a log scale), more time
     /// in the allocator than in them.
-    fn segments(&self, &(samples, _): &Self::Pair, lengths: &[f64]) -> (f64, Vec<SegmentColor>) {
+    fn segments(
+        &self,
+        &(samples, _): &Self::Pair,
+        lengths: &[f64],
+        segments: &mut [SegmentColor],
+    ) -> f64 {
         let mut own = Vec::new();
         let pieces = self.pieces(samples, lengths[lengths.len() - 1], &mut own);
-        (mean_extinction(&pieces), composed(&pieces, lengths))
+        composed(&pieces, lengths, segments);
+        mean_extinction(&pieces)
     }
 
     fn then(&self, front: SegmentColor, back: SegmentColor) -> SegmentColor {
@@ -1093,7 +1045,8 @@ mod tests {
                 .flat_map(|i| (0..96).step_by(3).map(move |j| (i, j)))
             {
                 let (s0, s1) = (integral.samples[i0], integral.samples[i1]);
-                let (_, shared) = integral.segments(&integral.pair(s0, s1), &lengths);
+                let mut shared = vec![SegmentColor::default(); lengths.len()];
+                integral.segments(&integral.pair(s0, s1), &lengths, &mut shared);
                 let own = series_segments(&sampled_pieces(&tf, s0, s1), &lengths);
                 for (l, ((c0, o0), (c1, o1))) in lengths.iter().zip(own.iter().zip(&shared)) {
                     let near = |x: f64, y: f64| (x - y).abs() <= 1e-13 * o0.max(1e-300);
@@ -1116,30 +1069,6 @@ mod tests {
             "{}",
             terms_at(depth, 1.0)
         );
-    }
-
-    /// `terms_up_to` is `terms_at` capped, its bounds in place of the loop: at ratios across
-    /// every bound, at each bound and the roundings either side (the loop's own there), just
-    /// outside the hair it leaves to the loop, and beyond the normal numbers, at several depths.
-    #[test]
-    fn terms_up_to_is_terms_at_capped() {
-        let mut xs: Vec<f64> = (0..4000)
-            .map(|i| 10f64.powf(-16.0 + 16.5 * i as f64 / 4000.0))
-            .collect();
-        for &bound in &TERM_BOUNDS[..PIECE_TERMS - 3] {
-            xs.extend((-40i64..=40).map(|k| f64::from_bits((bound.to_bits() as i64 + k) as u64)));
-            xs.extend([-1e-9, -2e-12, 2e-12, 1e-9].map(|d| bound * (1.0 + d)));
-        }
-        xs.extend([0.0, 1e-310, 1e-250, 1e300, f64::INFINITY, f64::NAN]);
-        for depth in [1.0, 0.37, 1.45, 1e-3] {
-            for &x in &xs {
-                let r = x / depth;
-                for most in 1..PIECE_TERMS {
-                    let want = terms_at(depth, r).min(most);
-                    assert_eq!(terms_up_to(depth, r, most), want, "{depth} {r} {most}");
-                }
-            }
-        }
     }
 
     /// A table's lengths integrated at once (`series_segments`: the single steps by power

@@ -13,12 +13,13 @@ use std::sync::{Arc, Mutex, PoisonError};
 pub trait SegmentIntegral: Sync {
     type Pair: Send + Sync;
     /// The integral of one segment.
-    type Segment: Copy + Send + Sync;
+    type Segment: Copy + Default + Send + Sync;
     fn pair(&self, s0: f64, s1: f64) -> Self::Pair;
     /// The segment's optical depth per unit length (whatever its length), and the
-    /// integrals of segments of `pair` at each of `lengths` (in increasing order): all of a
-    /// pair's lengths at once, so that what they share is worked out once.
-    fn segments(&self, pair: &Self::Pair, lengths: &[f64]) -> (f64, Vec<Self::Segment>);
+    /// integrals of segments of `pair` at each of `lengths` (in increasing order), written
+    /// to `segments` (as many): all of a pair's lengths at once, so that what they share is
+    /// worked out once.
+    fn segments(&self, pair: &Self::Pair, lengths: &[f64], segments: &mut [Self::Segment]) -> f64;
     /// The integral over `front` and then `back`, from theirs.
     fn then(&self, front: Self::Segment, back: Self::Segment) -> Self::Segment;
     /// What the table keeps of a segment of `pair`: its colour per unit opacity.
@@ -166,14 +167,8 @@ impl PreintegrationTable {
     /// The table of `integral` around segments of about `typical_length` (lengths from 1/64
     /// to 64 times the nearest power of two to it) over the scalar `range` on `scale`: the
     /// pairs in parallel, each integrated at all its lengths at once
-    /// (`SegmentIntegral::segments`), then each length's compositions from halves.
-    ///
-    /// On a linear scale a segment between samples `a` and `b` with `a + b` even is the
-    /// segment from `a` to the sample `(a + b) / 2` halfway, at half the length (two length
-    /// nodes down), then (`SegmentIntegral::then`) the one from there to `b`: the exact integral is
-    /// additive so (the incremental construction of Lum, Wilson and Ma 2004, along the
-    /// length axis), and about half the table costs one composition each. On a
-    /// logarithmic scale the samples are spaced geometrically: the halfway scalar is none.
+    /// (`SegmentIntegral::segments`), on a linear scale then each length's compositions
+    /// from halves (`halved_nodes`).
     pub fn tabulate<I: SegmentIntegral>(
         range: (f64, f64),
         scale: ScalarScale,
@@ -189,51 +184,18 @@ impl PreintegrationTable {
             .map(|i| integral.pair(scalar(i / SAMPLES), scalar(i % SAMPLES)))
             .collect();
         let lengths: [f64; LENGTHS] = std::array::from_fn(|j| base * 2f64.powf(j as f64 / 2.0));
-        let halved = |i: usize| {
-            scale == ScalarScale::Linear && (i / SAMPLES + i % SAMPLES).is_multiple_of(2)
-        };
-        // segments[i][j]: the segment of pair i (from sample i / SAMPLES to i % SAMPLES) at
-        // length node j, first at every node not composited from halves (a prefix of them)...
-        let (mean_extinctions, mut segments): (Vec<f64>, Vec<Vec<_>>) = pairs
-            .par_iter()
-            .enumerate()
-            .map(|(i, pair)| {
-                let (mean_extinction, mut all) =
-                    integral.segments(pair, &lengths[..if halved(i) { 2 } else { LENGTHS }]);
-                all.reserve_exact(LENGTHS - all.len());
-                (mean_extinction, all)
-            })
-            .unzip();
-        // ...then the halved pairs' other nodes (a linear scale's), a length node at a time.
-        if scale == ScalarScale::Linear {
-            for j in 2..LENGTHS {
-                let level: Vec<_> = (0..SAMPLES * SAMPLES)
-                    .into_par_iter()
-                    .filter(|&i| halved(i))
-                    .map(|i| {
-                        let (a, b) = (i / SAMPLES, i % SAMPLES);
-                        let m = (a + b) / 2;
-                        integral.then(
-                            segments[a * SAMPLES + m][j - 2],
-                            segments[m * SAMPLES + b][j - 2],
-                        )
-                    })
-                    .collect();
-                for (i, segment) in (0..SAMPLES * SAMPLES).filter(|&i| halved(i)).zip(level) {
-                    segments[i].push(segment);
-                }
-            }
-        }
-        let nodes: Vec<Node> = pairs
-            .par_iter()
-            .enumerate()
-            .map(|(i, pair)| {
-                std::array::from_fn(|j| Entry {
-                    color_per_opacity: integral.color_per_opacity(pair, segments[i][j]),
-                    mean_extinction: mean_extinctions[i] as f32,
+        let nodes: Vec<Node> = match scale {
+            ScalarScale::Linear => halved_nodes(&pairs, &lengths, integral),
+            // No halves to composite: each pair's segments go into its node at once.
+            ScalarScale::Log => pairs
+                .par_iter()
+                .map(|pair| {
+                    let mut segments = [I::Segment::default(); LENGTHS];
+                    let mean_extinction = integral.segments(pair, &lengths, &mut segments);
+                    node(integral, pair, mean_extinction, &segments)
                 })
-            })
-            .collect();
+                .collect(),
+        };
         let nodes = nodes
             .into_boxed_slice()
             .try_into()
@@ -303,6 +265,71 @@ impl PreintegrationTable {
         let opacity = opacity(tau * length);
         Some((color.map(|c| opacity * c), opacity))
     }
+}
+
+/// The nodes of a table on a linear scale of the pairs `pairs` (front major) at `lengths`.
+///
+/// A segment between samples `a` and `b` with `a + b` even is the segment from `a` to the
+/// sample `(a + b) / 2` halfway, at half the length (two length nodes down), then
+/// (`SegmentIntegral::then`) the one from there to `b`: the exact integral is additive so
+/// (the incremental construction of Lum, Wilson and Ma 2004, along the length axis), and
+/// about half the table costs one composition each. (On a logarithmic scale the samples
+/// are spaced geometrically: the halfway scalar is none.)
+fn halved_nodes<I: SegmentIntegral>(
+    pairs: &[I::Pair],
+    lengths: &[f64; LENGTHS],
+    integral: &I,
+) -> Vec<Node> {
+    let halved = |i: usize| (i / SAMPLES + i % SAMPLES).is_multiple_of(2);
+    // segments[i][j]: the segment of pair i (from sample i / SAMPLES to i % SAMPLES) at
+    // length node j, first at every node not composited from halves (a prefix of them)...
+    let (mean_extinctions, mut segments): (Vec<f64>, Vec<[I::Segment; LENGTHS]>) = pairs
+        .par_iter()
+        .enumerate()
+        .map(|(i, pair)| {
+            let own = if halved(i) { 2 } else { LENGTHS };
+            let mut segments = [I::Segment::default(); LENGTHS];
+            let mean_extinction = integral.segments(pair, &lengths[..own], &mut segments[..own]);
+            (mean_extinction, segments)
+        })
+        .unzip();
+    // ...then the halved pairs' other nodes, a length node at a time.
+    for j in 2..LENGTHS {
+        let level: Vec<_> = (0..SAMPLES * SAMPLES)
+            .into_par_iter()
+            .filter(|&i| halved(i))
+            .map(|i| {
+                let (a, b) = (i / SAMPLES, i % SAMPLES);
+                let m = (a + b) / 2;
+                integral.then(
+                    segments[a * SAMPLES + m][j - 2],
+                    segments[m * SAMPLES + b][j - 2],
+                )
+            })
+            .collect();
+        for (i, segment) in (0..SAMPLES * SAMPLES).filter(|&i| halved(i)).zip(level) {
+            segments[i][j] = segment;
+        }
+    }
+    pairs
+        .par_iter()
+        .zip(&mean_extinctions)
+        .zip(&segments)
+        .map(|((pair, &mean_extinction), segments)| node(integral, pair, mean_extinction, segments))
+        .collect()
+}
+
+/// The node of `pair` from its segments at the table's lengths.
+fn node<I: SegmentIntegral>(
+    integral: &I,
+    pair: &I::Pair,
+    mean_extinction: f64,
+    segments: &[I::Segment; LENGTHS],
+) -> Node {
+    std::array::from_fn(|j| Entry {
+        color_per_opacity: integral.color_per_opacity(pair, segments[j]),
+        mean_extinction: mean_extinction as f32,
+    })
 }
 
 /// The scalars a table over `range` on `scale` samples (increasing): evenly spaced in the
@@ -403,9 +430,11 @@ mod tests {
         fn pair(&self, s0: f64, s1: f64) -> (f64, f64) {
             (s0, s1)
         }
-        fn segments(&self, &(s0, s1): &(f64, f64), lengths: &[f64]) -> (f64, Vec<(f64, f64)>) {
-            let tau = 0.2 + (1.7 * s0).sin().abs() + 0.3 * s1;
-            (tau, lengths.iter().map(|&l| (l, s0 * l + s1)).collect())
+        fn segments(&self, &(s0, s1): &(f64, f64), lengths: &[f64], out: &mut [(f64, f64)]) -> f64 {
+            for (segment, &l) in out.iter_mut().zip(lengths) {
+                *segment = (l, s0 * l + s1);
+            }
+            0.2 + (1.7 * s0).sin().abs() + 0.3 * s1
         }
         fn then(&self, front: (f64, f64), back: (f64, f64)) -> (f64, f64) {
             (front.0 + back.0, front.1 + back.1)
