@@ -283,16 +283,18 @@ fn halved_nodes<I: SegmentIntegral>(
     let halved = |i: usize| (i / SAMPLES + i % SAMPLES).is_multiple_of(2);
     // segments[i][j]: the segment of pair i (from sample i / SAMPLES to i % SAMPLES) at
     // length node j, first at every node not composited from halves (a prefix of them)...
-    let (mean_extinctions, mut segments): (Vec<f64>, Vec<[I::Segment; LENGTHS]>) = pairs
-        .par_iter()
+    // (Filled in place: a pair's 24 segments handed through rayon's unzip by value were
+    // copied a dozen times.)
+    let mut segments = vec![[I::Segment::default(); LENGTHS]; SAMPLES * SAMPLES];
+    let mean_extinctions: Vec<f64> = segments
+        .par_iter_mut()
+        .zip(pairs)
         .enumerate()
-        .map(|(i, pair)| {
+        .map(|(i, (segments, pair))| {
             let own = if halved(i) { 2 } else { LENGTHS };
-            let mut segments = [I::Segment::default(); LENGTHS];
-            let mean_extinction = integral.segments(pair, &lengths[..own], &mut segments[..own]);
-            (mean_extinction, segments)
+            integral.segments(pair, &lengths[..own], &mut segments[..own])
         })
-        .unzip();
+        .collect();
     // ...then the halved pairs' other nodes, a length node at a time.
     for j in 2..LENGTHS {
         let level: Vec<_> = (0..SAMPLES * SAMPLES)
