@@ -1071,6 +1071,42 @@ mod tests {
         );
     }
 
+    /// `Composites::over_steps` is `over` at each of its lengths, to the bit, and leaves the
+    /// lengths past its `n` as they were: composites of several pieces in a row behind
+    /// fronts from transparent to nearly opaque, every count of lanes at every place.
+    #[test]
+    fn composites_over_steps_is_over() {
+        let value = |i: usize, k: usize| ((i * 7 + k * 13) % 17) as f64 / 17.0;
+        let (a, b) = ([0.9, 0.25, 0.1, 2.0], [0.05, 0.6, 0.95, 0.5]);
+        for n in 1..=LANES {
+            let mut totals = Composites::default();
+            let mut plain: Vec<SegmentColor> = (0..LENGTHS)
+                .map(|j| ([0, 1, 2].map(|k| 0.1 * value(j, k)), value(j, 3)))
+                .collect();
+            for (j, &total) in plain.iter().enumerate() {
+                totals.set(j, total);
+            }
+            for piece in 0..3 {
+                for first in (0..LENGTHS).step_by(LANES) {
+                    let w0 = std::array::from_fn(|i| 0.3 * value(first + i, piece));
+                    let opacity =
+                        std::array::from_fn(|i| w0[i] + 0.5 * value(first + i, piece + 1));
+                    totals.over_steps((first, n), (a, b), w0, opacity);
+                    for i in 0..n {
+                        let w1 = opacity[i] - w0[i];
+                        let back = ([0, 1, 2].map(|k| w0[i] * a[k] + w1 * b[k]), w0[i] + w1);
+                        plain[first + i] = over(plain[first + i], back);
+                    }
+                }
+            }
+            for (j, want) in plain.iter().enumerate() {
+                let (color, opacity) = totals.get(j);
+                assert_eq!(opacity.to_bits(), want.1.to_bits(), "{n} {j}");
+                assert_eq!(color.map(f64::to_bits), want.0.map(f64::to_bits), "{n} {j}");
+            }
+        }
+    }
+
     /// A table's lengths integrated at once (`series_segments`: the single steps by power
     /// series in the length, the longer lengths stepped) agree with each length summed on
     /// its own (`series_piece`, its agreement with Gauss–Legendre tested above), across the
