@@ -18,7 +18,7 @@
 
 use crate::error::{parse_name, InputError, Result};
 use crate::opacity::opacity;
-use crate::preintegration::{sample_scalars, PreintegrationTable, SegmentIntegral};
+use crate::preintegration::{sample_scalars, PreintegrationTable, SegmentIntegral, LENGTHS};
 use crate::scalar_scale::ScalarScale;
 use crate::transfer::TransferFunction;
 use std::sync::Arc;
@@ -399,12 +399,15 @@ fn series_segments(pieces: &[Piece], lengths: &[f64]) -> Vec<SegmentColor> {
         })
         .collect();
     let shared: Vec<_> = series.iter().map(|(share, s)| (*share, s)).collect();
-    composed(&shared, lengths)
+    let mut segments = vec![SegmentColor::default(); lengths.len()];
+    composed(&shared, lengths, &mut segments);
+    segments
 }
 
-/// A segment at each of `lengths` (increasing): its pieces (each a share of its length,
-/// with the piece's `PieceSeries`, some of them shared with other segments) each integrated
-/// as `series_piece` is and composited behind the ones before it.
+/// A segment at each of `lengths` (increasing), written to `segments` (as many): its pieces
+/// (each a share of its length, with the piece's `PieceSeries`, some of them shared with
+/// other segments) each integrated as `series_piece` is and composited behind the ones
+/// before it.
 ///
 /// At nearly all of a table's lengths a piece is a single step (of optical depth at most
 /// `SERIES_STEP_DEPTH`; 95% of a new table's steps on the paper's transfer functions), and
@@ -414,8 +417,9 @@ fn series_segments(pieces: &[Piece], lengths: &[f64]) -> Vec<SegmentColor> {
 /// series summed per length. Its longer lengths are stepped (`StepBatch`). A new table
 /// (bluntfin, one thread, CPU time) on a log scale 54 -> 37 ms, Viridis 36 -> 30 ms (log
 /// 73 -> 49 ms), with `PreintegrationTable::tabulate` keeping a pair's lengths together.
-fn composed(pieces: &[(f64, &PieceSeries)], lengths: &[f64]) -> Vec<SegmentColor> {
-    let mut totals: Vec<SegmentColor> = vec![([0.0; 3], 0.0); lengths.len()];
+fn composed(pieces: &[(f64, &PieceSeries)], lengths: &[f64], segments: &mut [SegmentColor]) {
+    assert!(lengths.len() <= LENGTHS, "at most a table's lengths");
+    let mut totals = Composites::default();
     for &(share, series) in pieces {
         let (a, b) = (series.a, series.b);
         let steps_over = |a: [f64; 4], b: [f64; 4], l: f64| {
@@ -428,24 +432,84 @@ fn composed(pieces: &[(f64, &PieceSeries)], lengths: &[f64]) -> Vec<SegmentColor
         let single = lengths.partition_point(|&length| {
             (a[3].max(b[3]) * (share * length)) / SERIES_STEP_DEPTH <= 1.0
         });
-        series.weights(share, &lengths[..single], |j, w0, w1| {
-            totals[j] = over(
-                totals[j],
-                ([0, 1, 2].map(|k| w0 * a[k] + w1 * b[k]), w0 + w1),
-            );
-        });
-        for (&length, total) in lengths[single..].iter().zip(&mut totals[single..]) {
-            if opaque(*total) {
+        series.composite_single_steps(share, &lengths[..single], &mut totals);
+        for (j, &length) in lengths.iter().enumerate().skip(single) {
+            let total = totals.get(j);
+            if opaque(total) {
                 continue;
             }
             let (end, l) = visible_part(a, b, share * length);
             let mut batch = StepBatch::default();
             batch.push_piece(a, end, l, steps_over(a, end, l));
             batch.flush();
-            *total = over(*total, batch.total);
+            totals.set(j, over(total, batch.total));
         }
     }
-    totals
+    for (j, segment) in segments.iter_mut().enumerate().take(lengths.len()) {
+        *segment = totals.get(j);
+    }
+}
+
+/// A segment's composites so far at each of a table's lengths (`composed`), channel by
+/// channel (the three colours, then the opacity): `LANES` lengths side by side are then
+/// whole vectors, composited as `over` does one at a time (the same operations in the
+/// same order, the same bits).
+#[derive(Default)]
+struct Composites {
+    channels: [[f64; LENGTHS]; 4],
+}
+
+const _: () = assert!(
+    LENGTHS.is_multiple_of(LANES),
+    "a table's lengths are whole vectors of lanes"
+);
+
+impl Composites {
+    fn get(&self, j: usize) -> SegmentColor {
+        ([0, 1, 2].map(|k| self.channels[k][j]), self.channels[3][j])
+    }
+
+    fn set(&mut self, j: usize, (color, opacity): SegmentColor) {
+        for (k, c) in color.into_iter().enumerate() {
+            self.channels[k][j] = c;
+        }
+        self.channels[3][j] = opacity;
+    }
+
+    /// `over` at the `n` lengths from `first` (a multiple of `LANES`; `n` at most `LANES`):
+    /// behind each a single step of weights w0 and w1 (opacity - w0, as `series_piece`) on
+    /// the colours `a` and `b` at its ends.
+    fn over_steps(
+        &mut self,
+        (first, n): (usize, usize),
+        (a, b): ([f64; 4], [f64; 4]),
+        w0: [f64; LANES],
+        opacity: [f64; LANES],
+    ) {
+        let w1: [f64; LANES] = std::array::from_fn(|i| opacity[i] - w0[i]);
+        let lanes = first..first + LANES;
+        let t: [f64; LANES] = std::array::from_fn(|i| 1.0 - self.channels[3][first + i]);
+        let composite = |channel: &mut [f64], back: [f64; LANES]| {
+            let new: [f64; LANES] = std::array::from_fn(|i| channel[i] + t[i] * back[i]);
+            // Whole vectors but for the last lengths (a copy of `n` lanes is a call of memcpy).
+            if n == LANES {
+                channel.copy_from_slice(&new);
+            } else {
+                channel[..n]
+                    .iter_mut()
+                    .zip(new)
+                    .for_each(|(c, new)| *c = new);
+            }
+        };
+        for k in 0..3 {
+            let back = std::array::from_fn(|i| w0[i] * a[k] + w1[i] * b[k]);
+            composite(&mut self.channels[k][lanes.clone()], back);
+        }
+        composite(
+            &mut self.channels[3][lanes],
+            std::array::from_fn(|i| w0[i] + w1[i]),
+        );
+    }
 }
 
 /// The steps of one piece of `series_segments` waiting for their series, and the
@@ -573,6 +637,24 @@ struct PieceSeries {
 /// `SERIES_TOLERANCE` (`piece_series_fit_their_coefficients`).
 const PIECE_TERMS: usize = 17;
 
+/// The binomial coefficients C(n, j) for n up to `PIECE_TERMS - 1` (`PieceSeries::new`'s
+/// moments), Pascal's triangle worked out at compile time: integers far below 2^53, exact
+/// (a row added up for each term of each piece was 6% of a new table's instructions).
+const BINOMIALS: [[f64; PIECE_TERMS]; PIECE_TERMS] = {
+    let mut rows = [[0.0; PIECE_TERMS]; PIECE_TERMS];
+    let mut n = 0;
+    while n < PIECE_TERMS {
+        rows[n][0] = 1.0;
+        let mut j = 1;
+        while j <= n {
+            rows[n][j] = rows[n - 1][j - 1] + rows[n - 1][j];
+            j += 1;
+        }
+        n += 1;
+    }
+    rows
+};
+
 /// How many terms the series of a step of depth |A| + |B| = `depth` takes at ratio r: the
 /// first whose bound (r depth)^n / n! is below the tolerance.
 fn terms_at(depth: f64, r: f64) -> usize {
@@ -599,16 +681,12 @@ impl PieceSeries {
         let depth = big_a.abs() + big_b.abs();
         let terms = terms_at(depth, 1.0).min(PIECE_TERMS - 1);
         let (mut opacity_series, mut w0_series) = ([0.0; PIECE_TERMS], [0.0; PIECE_TERMS]);
-        let (mut binomial, mut a_powers, mut b_powers) =
-            ([0.0; PIECE_TERMS], [1.0; PIECE_TERMS], [1.0; PIECE_TERMS]);
-        binomial[0] = 1.0;
+        let (mut a_powers, mut b_powers) = ([1.0; PIECE_TERMS], [1.0; PIECE_TERMS]);
         // factorial and sign times (A + B)^n: a product carried along, not a call to powi per term.
         let (mut factorial, mut sign, mut depth_power) = (1.0, 1.0, 1.0);
         for n in 1..=terms {
             (a_powers[n], b_powers[n]) = (a_powers[n - 1] * big_a, b_powers[n - 1] * big_b);
-            for j in (1..=n).rev() {
-                binomial[j] += binomial[j - 1];
-            }
+            let binomial = &BINOMIALS[n];
             factorial *= RECIPROCALS[n - 1];
             let moment: f64 = (0..=n)
                 .map(|j| binomial[j] * a_powers[n - j] * b_powers[j] * RECIPROCALS[n + j])
@@ -629,26 +707,27 @@ impl PieceSeries {
         }
     }
 
-    /// (w0, w1) of the piece as `share` of a segment at each of `lengths` (increasing, each
-    /// a single step of the piece: `share` times it at most `reference`), handed to
-    /// `weights` with the length's index. Both sums by Horner's rule, four lengths side by
-    /// side.
-    fn weights(&self, share: f64, lengths: &[f64], mut weights: impl FnMut(usize, f64, f64)) {
+    /// The piece as `share` of a segment at each of `lengths` (increasing, each a single
+    /// step of the piece: `share` times it at most `reference`), composited behind
+    /// `totals` there: w0 and the opacity by Horner's rule, four lengths side by side.
+    fn composite_single_steps(&self, share: f64, lengths: &[f64], totals: &mut Composites) {
         let per_length = share / self.reference;
         for (c, chunk) in lengths.chunks(LANES).enumerate() {
             let r: [f64; LANES] =
                 std::array::from_fn(|i| chunk.get(i).map_or(0.0, |length| length * per_length));
             let (mut opacity, mut w0) = ([0.0; LANES], [0.0; LANES]);
             let longest = r.iter().fold(0.0, |m: f64, &r| m.max(r));
-            for n in (1..=terms_at(self.depth, longest).min(self.terms)).rev() {
+            let terms = terms_at(self.depth, longest).min(self.terms);
+            let series = self.opacity_series[1..=terms]
+                .iter()
+                .zip(&self.w0_series[1..=terms]);
+            for (&opacity_n, &w0_n) in series.rev() {
                 for i in 0..LANES {
-                    opacity[i] = (opacity[i] + self.opacity_series[n]) * r[i];
-                    w0[i] = (w0[i] + self.w0_series[n]) * r[i];
+                    opacity[i] = (opacity[i] + opacity_n) * r[i];
+                    w0[i] = (w0[i] + w0_n) * r[i];
                 }
             }
-            for i in 0..chunk.len() {
-                weights(c * LANES + i, w0[i], opacity[i] - w0[i]);
-            }
+            totals.over_steps((c * LANES, chunk.len()), (self.a, self.b), w0, opacity);
         }
     }
 }
@@ -826,10 +905,16 @@ impl SegmentIntegral for TableIntegral<'_> {
     /// A pair's own pieces (where it meets no bend) cut here, not kept with the pair: a
     /// table's pairs all held theirs at once (56 MB for Viridis on a log scale), more time
     /// in the allocator than in them.
-    fn segments(&self, &(samples, _): &Self::Pair, lengths: &[f64]) -> (f64, Vec<SegmentColor>) {
+    fn segments(
+        &self,
+        &(samples, _): &Self::Pair,
+        lengths: &[f64],
+        segments: &mut [SegmentColor],
+    ) -> f64 {
         let mut own = Vec::new();
         let pieces = self.pieces(samples, lengths[lengths.len() - 1], &mut own);
-        (mean_extinction(&pieces), composed(&pieces, lengths))
+        composed(&pieces, lengths, segments);
+        mean_extinction(&pieces)
     }
 
     fn then(&self, front: SegmentColor, back: SegmentColor) -> SegmentColor {
@@ -960,7 +1045,8 @@ mod tests {
                 .flat_map(|i| (0..96).step_by(3).map(move |j| (i, j)))
             {
                 let (s0, s1) = (integral.samples[i0], integral.samples[i1]);
-                let (_, shared) = integral.segments(&integral.pair(s0, s1), &lengths);
+                let mut shared = vec![SegmentColor::default(); lengths.len()];
+                integral.segments(&integral.pair(s0, s1), &lengths, &mut shared);
                 let own = series_segments(&sampled_pieces(&tf, s0, s1), &lengths);
                 for (l, ((c0, o0), (c1, o1))) in lengths.iter().zip(own.iter().zip(&shared)) {
                     let near = |x: f64, y: f64| (x - y).abs() <= 1e-13 * o0.max(1e-300);
@@ -983,6 +1069,42 @@ mod tests {
             "{}",
             terms_at(depth, 1.0)
         );
+    }
+
+    /// `Composites::over_steps` is `over` at each of its lengths, to the bit, and leaves the
+    /// lengths past its `n` as they were: composites of several pieces in a row behind
+    /// fronts from transparent to nearly opaque, every count of lanes at every place.
+    #[test]
+    fn composites_over_steps_is_over() {
+        let value = |i: usize, k: usize| ((i * 7 + k * 13) % 17) as f64 / 17.0;
+        let (a, b) = ([0.9, 0.25, 0.1, 2.0], [0.05, 0.6, 0.95, 0.5]);
+        for n in 1..=LANES {
+            let mut totals = Composites::default();
+            let mut plain: Vec<SegmentColor> = (0..LENGTHS)
+                .map(|j| ([0, 1, 2].map(|k| 0.1 * value(j, k)), value(j, 3)))
+                .collect();
+            for (j, &total) in plain.iter().enumerate() {
+                totals.set(j, total);
+            }
+            for piece in 0..3 {
+                for first in (0..LENGTHS).step_by(LANES) {
+                    let w0 = std::array::from_fn(|i| 0.3 * value(first + i, piece));
+                    let opacity =
+                        std::array::from_fn(|i| w0[i] + 0.5 * value(first + i, piece + 1));
+                    totals.over_steps((first, n), (a, b), w0, opacity);
+                    for i in 0..n {
+                        let w1 = opacity[i] - w0[i];
+                        let back = ([0, 1, 2].map(|k| w0[i] * a[k] + w1 * b[k]), w0[i] + w1);
+                        plain[first + i] = over(plain[first + i], back);
+                    }
+                }
+            }
+            for (j, want) in plain.iter().enumerate() {
+                let (color, opacity) = totals.get(j);
+                assert_eq!(opacity.to_bits(), want.1.to_bits(), "{n} {j}");
+                assert_eq!(color.map(f64::to_bits), want.0.map(f64::to_bits), "{n} {j}");
+            }
+        }
     }
 
     /// A table's lengths integrated at once (`series_segments`: the single steps by power
