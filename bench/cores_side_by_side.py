@@ -67,23 +67,24 @@ def measure(cores: dict, dataset: str, size: int, threads: list[int], rounds: in
         mesh = core.Mesh(**mesh_args, flat_cells="keep")
         camera, tf = core.Camera(**view), core.TransferFunction(**tf_args)
         first = core.render(mesh, camera, tf, method=method, threads=threads[-1])  # warm: the table, the structures
-        scenes[name] = (core, mesh, camera, tf, digest(first))
+        scenes[name] = (core, mesh, camera, tf, digest(first), first.stats["cell_steps"])
     times = {(name, t): [] for name in cores for t in threads}
     for _ in range(rounds):
         for t in threads:
-            for name, (core, mesh, camera, tf, _) in scenes.items():
-                stats = core.render(mesh, camera, tf, method=method, threads=t).stats
-                times[name, t].append(stats["render_s"])
-    out = dict(dataset=dataset, size=size, method=method, rounds=rounds, cell_steps=stats["cell_steps"])
+            for name, (core, mesh, camera, tf, *_) in scenes.items():
+                times[name, t].append(core.render(mesh, camera, tf, method=method, threads=t).stats["render_s"])
+    out = dict(dataset=dataset, size=size, method=method, rounds=rounds)
     for name in cores:
         median = {t: statistics.median(times[name, t]) for t in threads}
+        steps = scenes[name][5]  # the same at any thread count: the image's rays, marched once each
         out[name] = dict(
             image=scenes[name][4],
+            cell_steps=steps,
             median_s=median,
             fastest_s={t: min(times[name, t]) for t in threads},
             speedup=median[threads[0]] / median[threads[-1]],
             # ns a cell step on each thread: the render's time times its threads over its steps
-            ns_a_step={t: median[t] * t / stats["cell_steps"] * 1e9 for t in threads},
+            ns_a_step={t: median[t] * t / steps * 1e9 for t in threads},
         )
     return out
 
