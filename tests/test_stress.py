@@ -21,7 +21,7 @@ from fixtures import stress_meshes as sm
 from fixtures.cameras import axis_view, look_at, pixel_rays
 from fixtures.constant_medium import TAU, ambiguous_pixels, check_alpha, constant_field_mesh, constant_tf
 from fixtures.methods import ROBUST_METHODS, tetrahedra_only
-from fixtures.stress_cases import CASES, COLLAPSED, FOUR
+from fixtures.stress_cases import CASES, COLLAPSED, FOUR, GRADED, aimed_views, hull_answer
 
 
 def renders(case, method):
@@ -103,6 +103,40 @@ def test_cell_fields_every_pixel_is_right_or_marked_failed(name, method):
         wrong = (error >= TOLERANCES[method]) & ~ambiguous & ~result.failed
         silent += [(view, tuple(p), float(error[tuple(p)])) for p in np.argwhere(wrong)]
     assert not silent, f"{len(silent)} wrong pixels not marked failed (view, pixel, error): {silent[:5]}"
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="open core bug: a ray within rounding of the face planes of cells a millionth of the mesh "
+    "thick loses part of its chord unmarked (crossing parameters ill-conditioned there; issue #27's note)",
+)
+@pytest.mark.parametrize("method", ["eme", "me"])
+def test_graded_cells_seen_along_their_faces_are_right_or_marked_failed(method):
+    """The stress suite's "graded cubes" grid (three cells 1e-6 thick between cells 1e3
+    across, on every axis: stress_meshes.graded_axis) under another aimed view than the
+    suite's: orthographic, 3x3 pixels 1.5e-8 apart, aimed at a vertex of the thin cells
+    (stress_cases.aimed_views, seed 5, view 28). Every ray crosses the whole block: the
+    box's chord, alpha 0.9034 for each pixel (the hull's answer). EME and ME give 0.6892
+    down the centre column, none marked failed; ZSweep and the reference give 0.9034. A
+    strict xfail: the day the march is right here (or marks these rays failed), this
+    test says so and the mark goes."""
+    points = sm.rectilinear_points(GRADED, GRADED, GRADED)
+    cells = meshgen.block(len(GRADED) - 1, "five")[1]
+    size = np.ptp(points, axis=0).max()
+    tau = TAU / size * 3
+    cam, projection, width, height, frame = aimed_views(points, cells, 60, seed=5)[28]
+    answer = hull_answer(sm.box_equations(points.min(0), points.max(0)), tau, size)
+    expected, ambiguous = answer(*pixel_rays(cam, projection, width, height, frame), projection)
+    result = cc.render(
+        constant_field_mesh(points, cells),
+        cc.Camera(cam, projection, width, height, frame),
+        constant_tf(tau),
+        method=method,
+        opacity_threshold=1.0,
+    )
+    error = np.abs(result.rgba[..., 3].astype(np.float64) - expected)
+    wrong = (error >= TOLERANCES[method]) & ~ambiguous & ~result.failed
+    assert not wrong.any(), f"{wrong.sum()} wrong pixels not marked failed, alpha {result.rgba[..., 3].tolist()}"
 
 
 def measure(case, method):
