@@ -108,7 +108,7 @@ def test_cell_fields_every_pixel_is_right_or_marked_failed(name, method):
 @pytest.mark.xfail(
     strict=True,
     reason="open core bug: a ray within rounding of the face planes of cells a millionth of the mesh "
-    "thick loses part of its chord unmarked (crossing parameters ill-conditioned there; issue #27's note)",
+    "thick loses part of its chord unmarked (its crossing parameters are ill-conditioned there)",
 )
 @pytest.mark.parametrize("method", ["eme", "me"])
 def test_graded_cells_seen_along_their_faces_are_right_or_marked_failed(method):
