@@ -287,7 +287,12 @@ impl EdgeValues<3> {
 /// `through` = origin + dir rounded: where that sum is inexact, its line differs from the
 /// filter's by up to u |origin + dir|_inf in direction, which the bound covers only while
 /// |origin + dir|_inf stays below some 40 |dir|_1 (a camera far from the mesh's origin
-/// against a short direction is outside the proof: to be closed in `Camera::clipped`).
+/// against a short direction is outside the proof: a mesh in map coordinates, 5,000 km
+/// north, seen from 20 m, has the filter keep signs that the exact line contradicts). To
+/// be closed in `Camera::clipped` (the far point origin + 2^k dir, the orthographic
+/// offsets on the camera's grid) once the march is robust to rays grazing face planes:
+/// moving the exact line by ulps moves which grazing rays of thin cells go wrong
+/// (`test_graded_cells_seen_along_their_faces_are_right_or_marked_failed`).
 #[inline(always)]
 fn exact_sign(w: f64, ray: &Ray, p: Vec3, q: Vec3) -> (f64, bool) {
     if w.abs() > ray.sign_bound {
