@@ -5,7 +5,7 @@ tools/setup_blender.sh); a line whose environment is missing is skipped with a m
 saying how to make it. A test hands `blender.run` one of its module's scenario functions
 (code that runs inside Blender, beside the test that asserts on its result): it runs in a
 new subprocess through session_runner.py, with the extension installed from its zip as a
-user installs it. Which lines run which tests: ENVIRONMENTS and FULL_LINES below; Debian's own
+user installs it. Which lines run which tests: ENVIRONMENTS, FULL_LINES and ONE_FULL_LINE below; Debian's own
 Blender binaries: test_distribution_blender.py.
 """
 
@@ -34,6 +34,9 @@ ENVIRONMENTS = {
     "4.2": (".venv-bpy42", "3.11"),
 }
 FULL_LINES = ["5.2", "5.3"]
+# Where tests marked `one_full_line` run: cases that differ only in the file the add-on's Python
+# reads (the same code on every line), beside a test of the same behaviour that runs on every full line.
+ONE_FULL_LINE = FULL_LINES[0]
 # Distribution builds on their system's Python, run by test_distribution_blender.py in the Debian
 # roots of tools/setup_debian_blender.sh: suite -> (Blender version, Python line).
 DISTRIBUTION_BLENDERS = {"trixie": ("4.3.2", "3.13"), "sid": ("5.2.2", "3.14")}
@@ -45,10 +48,15 @@ TESTED_PYTHON_LINES = sorted(
 
 
 def pytest_generate_tests(metafunc):
-    """Tests taking `blender` run on FULL_LINES, those marked `smoke` on every line; the id
-    names the line (test_x[blender5.3])."""
+    """Tests taking `blender` run on FULL_LINES, those marked `smoke` on every line, those marked
+    `one_full_line` on ONE_FULL_LINE; the id names the line (test_x[blender5.3])."""
     if "blender" in metafunc.fixturenames:
-        lines = list(ENVIRONMENTS) if metafunc.definition.get_closest_marker("smoke") else FULL_LINES
+        if metafunc.definition.get_closest_marker("smoke"):
+            lines = list(ENVIRONMENTS)
+        elif metafunc.definition.get_closest_marker("one_full_line"):
+            lines = [ONE_FULL_LINE]
+        else:
+            lines = FULL_LINES
         metafunc.parametrize("blender", lines, indirect=True, ids=line_id)
 
 

@@ -50,11 +50,11 @@ def volume_extent(exr):
     return spans, edge
 
 
-def assert_fills_the_frame(found):
-    assert found["camera"] and found["moved"]
+def assert_fills_the_frame(found, name="the volume"):
+    assert found["camera"] and found["moved"], name
     spans, cut_off = volume_extent(found["exr"])
-    assert max(spans) >= 0.6, f"the volume spans {spans[0]:.0%} of the width, {spans[1]:.0%} of the height"
-    assert not cut_off, f"the volume touches the frame's edge ({spans[0]:.0%} x {spans[1]:.0%})"
+    assert max(spans) >= 0.6, f"{name} spans {spans[0]:.0%} of the width, {spans[1]:.0%} of the height"
+    assert not cut_off, f"{name} touches the frame's edge ({spans[0]:.0%} x {spans[1]:.0%})"
     return spans
 
 
@@ -82,14 +82,24 @@ def test_a_made_volume_fills_the_startup_cameras_frame(blender, tmp_path, name):
     )
 
 
-@pytest.mark.parametrize(
-    "dataset", ["real/fire_ug.vtu", "paper/bluntfinxyz.bin", "paper/combxyz.bin", "paper/postxyz.bin", "paper/spx.vtk"]
-)
-def test_a_dataset_fills_the_startup_cameras_frame(blender, tmp_path, dataset):
-    path = str(data_file(dataset))
-    assert_fills_the_frame(
-        blender.run(import_and_render, volume_path=path, out_path=str(tmp_path / "f12"), startup=True)
+def import_and_render_each(volume_paths, out_dir):
+    """(In Blender) import_and_render of each file into the startup scene (read afresh for each)."""
+    return [import_and_render(path, f"{out_dir}/f12_{i}", startup=True) for i, path in enumerate(volume_paths)]
+
+
+DATASETS = ["real/fire_ug.vtu", "paper/bluntfinxyz.bin", "paper/combxyz.bin", "paper/postxyz.bin", "paper/spx.vtk"]
+
+
+# What differs from dataset to dataset is the add-on's Python reading a file and framing its
+# bounds, the same on every line (the made volumes above are framed and rendered on every full
+# line): one session on one full line.
+@pytest.mark.one_full_line
+def test_each_dataset_fills_the_startup_cameras_frame(blender, tmp_path):
+    found = blender.run(
+        import_and_render_each, volume_paths=[str(data_file(d)) for d in DATASETS], out_dir=str(tmp_path)
     )
+    for dataset, each in zip(DATASETS, found, strict=True):
+        assert_fills_the_frame(each, dataset)
 
 
 def test_the_option_leaves_the_camera_alone(blender, tmp_path):

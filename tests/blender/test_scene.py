@@ -576,38 +576,57 @@ def volume_in_startup_scene(volume_path, out_path, composite_surfaces):
     return found
 
 
-FIRST_PICTURES = [
-    "real/fire_ug.vtu",
-    "paper/bluntfinxyz.bin",
-    "paper/combxyz.bin",
-    "paper/postxyz.bin",
-    "paper/spx.vtk",
-]
+def volumes_in_startup_scene(volume_paths, out_dir):
+    """(In Blender) volume_in_startup_scene of each file, composited (the startup scene read afresh for each)."""
+    return [volume_in_startup_scene(path, f"{out_dir}/on_{i}", True) for i, path in enumerate(volume_paths)]
 
 
-@pytest.mark.parametrize("dataset", FIRST_PICTURES)
-def test_first_f12_of_a_dataset_in_the_startup_scene_has_no_notch(blender, tmp_path, dataset):
+def assert_no_notch(done, dataset):
     """Where the startup cube lies in front of the volume (the framed camera's view), the cube is
     in the picture, rendered by Cycles: opaque, the Surfaces scene's very pixels, not the World's
     colour; no hole is cut where nothing is drawn. (The volume's share of the frame: test_framing.)"""
-    done = blender.run(
-        volume_in_startup_scene,
-        volume_path=str(data_file(dataset)),
-        out_path=str(tmp_path / "on"),
-        composite_surfaces=True,
-    )
     cut, meets = np.array(done["cut"]), np.array(done["meets"])
     # The cube on a ray through the volume (in front of it, inside or behind it) ends that ray:
     # it must be in the picture, so the surfaces are composited.
-    assert done["surface_scene"] is not None or not meets.any(), f"the cube is on {meets.sum()} rays through the volume"
+    assert done["surface_scene"] is not None or not meets.any(), (
+        f"{dataset}: the cube is on {meets.sum()} rays through the volume"
+    )
     if not cut.any():
         return
-    assert done["surface_scene"] == "Scene Surfaces" and done["samples"] == 32 and done["denoising"]
+    assert done["surface_scene"] == "Scene Surfaces" and done["samples"] == 32 and done["denoising"], dataset
     rgb, alpha = composite_rgb(done["exr"])
     surfaces_rgb, _ = composite_rgb(done["surfaces_exr"])
-    assert np.all(alpha[cut] > 0.999)
-    assert np.abs(rgb[cut] - surfaces_rgb[cut]).max() < 2e-3
-    assert np.abs(rgb[cut] - np.array(done["world"])).max(axis=-1).mean() > 0.05
+    assert np.all(alpha[cut] > 0.999), dataset
+    assert np.abs(rgb[cut] - surfaces_rgb[cut]).max() < 2e-3, dataset
+    assert np.abs(rgb[cut] - np.array(done["world"])).max(axis=-1).mean() > 0.05, dataset
+
+
+def test_first_f12_of_the_fire_in_the_startup_scene_has_no_notch(blender, tmp_path):
+    dataset = "real/fire_ug.vtu"
+    assert_no_notch(
+        blender.run(
+            volume_in_startup_scene,
+            volume_path=str(data_file(dataset)),
+            out_path=str(tmp_path / "on"),
+            composite_surfaces=True,
+        ),
+        dataset,
+    )
+
+
+# The paper's datasets: what differs from the fire is the add-on's Python reading another file,
+# the same on every line (the composite itself is checked on every full line, on the fire above):
+# one session on one full line.
+FIRST_PICTURES = ["paper/bluntfinxyz.bin", "paper/combxyz.bin", "paper/postxyz.bin", "paper/spx.vtk"]
+
+
+@pytest.mark.one_full_line
+def test_first_f12_of_each_dataset_in_the_startup_scene_has_no_notch(blender, tmp_path):
+    found = blender.run(
+        volumes_in_startup_scene, volume_paths=[str(data_file(d)) for d in FIRST_PICTURES], out_dir=str(tmp_path)
+    )
+    for dataset, done in zip(FIRST_PICTURES, found, strict=True):
+        assert_no_notch(done, dataset)
 
 
 def test_without_the_composite_the_fire_is_cut_where_the_cube_is(blender, tmp_path):
