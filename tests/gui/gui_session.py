@@ -17,6 +17,11 @@ REPO = Path(__file__).resolve().parents[2]
 CHROOT = REPO / "tools" / "debian_chroot.sh"
 # {Debian suite: (its Blender, its Python's wheel tag, the X display its Xvfb gets)}
 SUITES = {"trixie": ("4.3.2", "cp313", 93), "sid": ("5.2.2", "cp314", 94)}
+# The suite whose session also runs check 5 (errors: the reason the add-on's Python reports, and
+# the preview it stops drawing, the same code on both versions) and takes docs/viewport_rendered.png
+# (a picture, judged by no test); every other check runs on both (Blender's own drawing, colour
+# management, event loop and threads differ between versions). About 20 s less in the other's session.
+ONE_LINE = "sid"
 SCREEN = (1280, 800)
 CASES = [
     {"name": "standard", "view_transform": "Standard"},
@@ -67,7 +72,7 @@ def run_session(suite, out):
         f"Xvfb :{display} -screen 0 {SCREEN[0]}x{SCREEN[1]}x24 >/dev/null 2>&1 & xvfb=$!; sleep 2; "
         f"timeout {SESSION_TIMEOUT_S - 60} blender -p 0 0 {SCREEN[0]} {SCREEN[1]} --factory-startup "
         f"--python {Path(__file__).parent / 'viewport_window.py'} -- "
-        f"{work / zip_path.name} {out} '{json.dumps(CASES)}' {vtu} > {out / 'blender.log'} 2>&1; "
+        f"{work / zip_path.name} {out} '{json.dumps(CASES)}' {vtu} {int(suite == ONE_LINE)} > {out / 'blender.log'} 2>&1; "
         f"rc=$?; kill $xvfb; exit $rc"
     )
     started = time.monotonic()

@@ -7,6 +7,8 @@ import re
 import numpy as np
 import pytest
 
+from gui_session import ONE_LINE, SUITES
+
 
 def shots(out):
     return np.load(out / "shots.npz")
@@ -87,6 +89,8 @@ def test_idle_when_nothing_changes(window_run):
     assert rendered["cpu_s"] / rendered["seconds"] < 0.10, checks["idle"]
 
 
+# On one Debian Blender: what it checks is the add-on's own Python (gui_session.py's ONE_LINE).
+@pytest.mark.parametrize("window_run", [ONE_LINE], indirect=True, ids=lambda suite: f"blender{SUITES[suite][0]}")
 def test_errors_shown_and_cleared(window_run):
     """Check 5: a missing file, an unknown field and a mesh that fails to build: the status
     says why (naming the file or the field; the bad cell and the point it names), the volume

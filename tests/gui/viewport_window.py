@@ -3,13 +3,13 @@ shading through the camera, for each colour management case: a screenshot of the
 (ImageMagick's `import`, from outside Blender's drawing) and F12's image of the same scene
 at the same resolution, with where the camera frame lies in the screenshot.
 
-Usage: blender -p 0 0 W H --factory-startup --python viewport_window.py -- ZIP OUT_DIR CASES_JSON VTU
+Usage: blender -p 0 0 W H --factory-startup --python viewport_window.py -- ZIP OUT_DIR CASES_JSON VTU ONE_LINE
 Then, with overlays on, Rendered shading with the volume not selected and selected, and Solid
 shading: cage_rendered.png, cage_rendered_selected.png, cage_solid.png.
 Then Composite over Surfaces (Cycles) with emitting surfaces behind and in front of the volume:
 surfaces.viewport.png and surfaces.f12.png.
 Then window_checks.py's checks 1-6 (VTU: a volume file for the error check): checks.json,
-shots.npz, viewport_rendered.png.
+shots.npz; with ONE_LINE 1 (gui_session.py's ONE_LINE) also check 5 and viewport_rendered.png.
 Writes OUT_DIR/<case>.viewport.png, <case>.f12.png, frames.json, then quits; on any error
 OUT_DIR/error.txt and quits.
 """
@@ -28,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).parent))  # window.py and window_checks.py
 import window_checks  # noqa: E402
 from window import ADDON, addon_module, camera_frame, view3d  # noqa: E402
 
-zip_path, out_dir, cases_json, vtu_path = sys.argv[sys.argv.index("--") + 1 :]
+zip_path, out_dir, cases_json, vtu_path, one_line = sys.argv[sys.argv.index("--") + 1 :]
 OUT = Path(out_dir)
 CASES = json.loads(cases_json)
 # The render's size: the camera frame in the viewport at 1:1 zoom.
@@ -194,9 +194,11 @@ def steps():
     results, shots = RESULTS, {}
     yield from window_checks.progressive(results, shots)
     yield from window_checks.idle(results)
-    yield from window_checks.docs_picture(OUT)
+    if one_line == "1":
+        yield from window_checks.docs_picture(OUT)
     yield from window_checks.edits(results)
-    yield from window_checks.errors(results, shots, vtu_path)
+    if one_line == "1":
+        yield from window_checks.errors(results, shots, vtu_path)
     yield from window_checks.orbit_zoom(results, OUT)
     yield from window_checks.cancellation(results)
     (OUT / "checks.json").write_text(json.dumps(results))
