@@ -17,6 +17,7 @@ from fixtures.scene_media import (
     affine,
     aligned_quad,
     ambiguous,
+    box_interval,
     constant_block,
     expected_image,
     plane_depth,
@@ -28,18 +29,15 @@ TOLERANCE = 1e-5
 
 
 def chord_in_front(origins, dirs, boxes, t_stop):
-    """Length of each ray inside the union of unit cubes `boxes`, from 0 to t_stop."""
+    """Length of each ray inside the unit cubes `boxes` (each cube's part added), from 0 to t_stop."""
+    lows = np.asarray(boxes, dtype=np.float64).reshape(-1, 3)
+    t0, t1 = box_interval(origins[..., None, :], dirs[..., None, :], lows, lows + 1.0)
+    t0, t1 = np.maximum(t0, 0.0), np.minimum(t1, t_stop[..., None])
+    inside = np.where(t1 > t0, t1 - t0, 0.0)
     out = np.zeros(origins.shape[:2])
-    for r, c in np.ndindex(*out.shape):
-        for t0, t1, *_ in _intervals(origins[r, c], dirs[r, c], boxes, t_stop[r, c]):
-            out[r, c] += t1 - t0
+    for box in np.moveaxis(inside, -1, 0):  # added box by box, as pixel_intervals lists them
+        out += box
     return out
-
-
-def _intervals(origin, direction, boxes, t_max):
-    from fixtures.scene_media import pixel_intervals
-
-    return pixel_intervals(origin, direction, [Volume(None, boxes, np.eye(4), TAU, (1.0, 0.5, 0.25))], t_max)
 
 
 # --- opaque surfaces in one volume ---------------------------------------------------
