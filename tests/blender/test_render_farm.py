@@ -206,15 +206,21 @@ def test_a_missing_volume_file_at_pack_time_is_an_error(blender, tmp_path):
     blend = project / "scene.blend"
     blender.run(save_two_volumes, folder=str(project), blend_path=str(blend))
     (project / "flow_0002.vtu").unlink()
-    packing = blender.run(pack_with_operator, blend_path=str(blend), directory=str(tmp_path / "job"))
+    packing, into_itself, unsaved = blender.run(
+        pack_errors, blend_path=str(blend), job=str(tmp_path / "job"), project=str(project)
+    )
     assert packing["error"] == (
         f"Error: Object 'flow_0001': volume file {project / 'flow_0002.vtu'} (frame 2) not found\n"
     )
     assert not (tmp_path / "job").exists(), "nothing is written"
-    into_itself = blender.run(pack_with_operator, blend_path=str(blend), directory=str(project))
     assert "another folder than the .blend's own" in into_itself["error"]
-    unsaved = blender.run(pack_unsaved, directory=str(tmp_path / "job"))
     assert unsaved == "Error: Save the .blend first: Pack for Render Farm copies a saved .blend\n"
+
+
+def pack_errors(blend_path, job, project):
+    """(In Blender) The three refusals of Pack for Render Farm in one session (each opens its file
+    afresh): the saved .blend into `job`, into its own folder, and a never saved file."""
+    return [pack_with_operator(blend_path, job), pack_with_operator(blend_path, project), pack_unsaved(job)]
 
 
 def pack_unsaved(directory):
