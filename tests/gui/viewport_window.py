@@ -3,13 +3,15 @@ shading through the camera, for each colour management case: a screenshot of the
 (ImageMagick's `import`, from outside Blender's drawing) and F12's image of the same scene
 at the same resolution, with where the camera frame lies in the screenshot.
 
-Usage: blender -p 0 0 W H --factory-startup --python viewport_window.py -- ZIP OUT_DIR CASES_JSON VTU ONE_LINE
+Usage: blender -p 0 0 W H --factory-startup --python viewport_window.py -- ZIP OUT_DIR CASES_JSON VTU ONE_LINE GO ROBUST
 Then, with overlays on, Rendered shading with the volume not selected and selected, and Solid
 shading: cage_rendered.png, cage_rendered_selected.png, cage_solid.png.
 Then Composite over Surfaces (Cycles) with emitting surfaces behind and in front of the volume:
 surfaces.viewport.png and surfaces.f12.png.
 Then window_checks.py's checks 1-6 (VTU: a volume file for the error check): checks.json,
 shots.npz; with ONE_LINE 1 (gui_session.py's ONE_LINE) also check 5 and viewport_rendered.png.
+GO: a file whose existence check 1 waits for ("-": none); ROBUST: the file written when check 6
+starts (gui_session.Session).
 Writes OUT_DIR/<case>.viewport.png, <case>.f12.png, frames.json, then quits; on any error
 OUT_DIR/error.txt and quits.
 """
@@ -28,7 +30,7 @@ sys.path.insert(0, str(Path(__file__).parent))  # window.py and window_checks.py
 import window_checks  # noqa: E402
 from window import ADDON, addon_module, camera_frame, view3d  # noqa: E402
 
-zip_path, out_dir, cases_json, vtu_path, one_line = sys.argv[sys.argv.index("--") + 1 :]
+zip_path, out_dir, cases_json, vtu_path, one_line, go, robust = sys.argv[sys.argv.index("--") + 1 :]
 OUT = Path(out_dir)
 CASES = json.loads(cases_json)
 # The render's size: the camera frame in the viewport at 1:1 zoom.
@@ -192,6 +194,9 @@ def steps():
     # the first colour case's colour management (the last one's exposure washes the picture out).
     apply_case(CASES[0])
     results, shots = RESULTS, {}
+    # Checks 1-5 measure the UI's timing: not while another session runs beside this one.
+    while go != "-" and not Path(go).exists():
+        yield 0.2
     yield from window_checks.progressive(results, shots)
     yield from window_checks.idle(results)
     if one_line == "1":
@@ -200,6 +205,7 @@ def steps():
     if one_line == "1":
         yield from window_checks.errors(results, shots, vtu_path)
     yield from window_checks.orbit_zoom(results, OUT)
+    Path(robust).touch()  # the next session may start (gui_session.Session)
     yield from window_checks.cancellation(results)
     (OUT / "checks.json").write_text(json.dumps(results))
     np.savez_compressed(OUT / "shots.npz", **shots)
