@@ -73,18 +73,16 @@ MADE = {
 }
 
 
-@pytest.mark.parametrize("name", MADE)
-def test_a_made_volume_fills_the_startup_cameras_frame(blender, tmp_path, name):
-    low, high, cells = MADE[name]
-    path = write_box(tmp_path / f"{name}.vtu", low, high, cells)
-    assert_fills_the_frame(
-        blender.run(import_and_render, volume_path=path, out_path=str(tmp_path / name), startup=True)
-    )
-
-
 def import_and_render_each(volume_paths, out_dir):
     """(In Blender) import_and_render of each file into the startup scene (read afresh for each)."""
     return [import_and_render(path, f"{out_dir}/f12_{i}", startup=True) for i, path in enumerate(volume_paths)]
+
+
+def test_each_made_volume_fills_the_startup_cameras_frame(blender, tmp_path):
+    paths = [str(write_box(tmp_path / f"{name}.vtu", *MADE[name])) for name in MADE]
+    found = blender.run(import_and_render_each, volume_paths=paths, out_dir=str(tmp_path))
+    for name, each in zip(MADE, found, strict=True):
+        assert_fills_the_frame(each, name)
 
 
 DATASETS = ["real/fire_ug.vtu", "paper/bluntfinxyz.bin", "paper/combxyz.bin", "paper/postxyz.bin", "paper/spx.vtk"]
