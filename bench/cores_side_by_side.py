@@ -47,14 +47,17 @@ def digest(result) -> str:
 def inputs(dataset: str, size: int) -> tuple[dict, dict, dict]:
     """(Mesh's arguments, the camera's, the transfer function's) of a benchmark dataset, or
     of "cube-N": core_targets_bench's sheared cube of N points a side (5 (N-1)^3 tetrahedra:
-    cube-130 about 10^7, cube-273 about 10^8, meshes far past the caches)."""
+    cube-130 about 10^7, cube-273 about 10^8, meshes far past the caches), or "cellcube-N":
+    that cube with a field one a cell (each tetrahedron its vertices' mean)."""
     from bench import core_targets_bench
     from bench.scene import oblique_camera, semi_transparent_tf
     from fixtures.data import data_dir
 
-    if dataset.startswith("cube-"):
-        points, tets, scalars = core_targets_bench._cube_tets(int(dataset.removeprefix("cube-")))
-        mesh = dict(points=points, cells=tets, point_scalars=scalars)
+    kind, _, side = dataset.partition("-")
+    if kind in ("cube", "cellcube"):
+        points, tets, scalars = core_targets_bench._cube_tets(int(side))
+        field = dict(point_scalars=scalars) if kind == "cube" else dict(cell_scalars=scalars[tets].mean(axis=1))
+        mesh = dict(points=points, cells=tets, **field)
         return mesh, oblique_camera(points, size), semi_transparent_tf(points, scalars)
     volume, spec, view, tf_args = core_targets_bench._scene(dataset, size, str(data_dir()))
     return volume.core_mesh_args(spec.field), view, tf_args
@@ -93,7 +96,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("cores", nargs="+", type=Path, help="folders holding cellcast_core/, the first the baseline")
     parser.add_argument(
-        "--datasets", nargs="+", default=["combustion", "bluntfin", "oxygen"], help="benchmark datasets, or cube-N"
+        "--datasets", nargs="+", default=["combustion", "bluntfin", "oxygen"], help="benchmark datasets, or cube-N, cellcube-N"
     )
     parser.add_argument("--size", type=int, default=256)
     parser.add_argument("--threads", nargs="+", type=int, default=[1, 2])

@@ -336,7 +336,8 @@ impl Mesh {
     }
 
     /// Asks the memory system for what a step in cell `c` reads: its vertex indices, its
-    /// face-neighbour slots, its vertices' points and field values. In a mesh far larger
+    /// face-neighbour slots, its vertices' points and field values (or its own value, of a
+    /// field one a cell). In a mesh far larger
     /// than the caches each of these misses, and each address waits on the read before it
     /// (neighbour, vertices, points): issued as soon as the march knows `c`, before the
     /// segment of the cell it leaves is composited, they arrive while that work runs.
@@ -348,7 +349,11 @@ impl Mesh {
         let points = self.points.as_ptr();
         let values = match &self.scalars {
             Scalars::Point(values) => Some(values.as_ptr()),
-            _ => None,
+            Scalars::Cell(values) => {
+                prefetch(values.as_ptr().wrapping_add(c));
+                None
+            }
+            Scalars::Constant => None,
         };
         for &v in self.cells.vertices(c) {
             prefetch(points.wrapping_add(v as usize));
