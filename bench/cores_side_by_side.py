@@ -21,6 +21,7 @@ import importlib.util
 import json
 import statistics
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -63,7 +64,21 @@ def inputs(dataset: str, size: int) -> tuple[dict, dict, dict]:
     return volume.core_mesh_args(spec.field), view, tf_args
 
 
-def measure(cores: dict, dataset: str, size: int, threads: list[int], rounds: int, method: str) -> dict:
+def render_time(scene: tuple, method: str, threads: int, cpu_time: bool) -> float:
+    """The render's own time (its `render_s`), or with `cpu_time` the CPU time of the process
+    over the render: the other work of a shared machine stretches the first, not the second
+    (it counts every thread's time, the render's setup included)."""
+    core, mesh, camera, tf = scene
+    if not cpu_time:
+        return core.render(mesh, camera, tf, method=method, threads=threads).stats["render_s"]
+    start = time.process_time()
+    core.render(mesh, camera, tf, method=method, threads=threads)
+    return time.process_time() - start
+
+
+def measure(
+    cores: dict, dataset: str, size: int, threads: list[int], rounds: int, method: str, cpu_time: bool = False
+) -> dict:
     mesh_args, view, tf_args = inputs(dataset, size)
     scenes = {}
     for name, core in cores.items():
@@ -74,9 +89,9 @@ def measure(cores: dict, dataset: str, size: int, threads: list[int], rounds: in
     times = {(name, t): [] for name in cores for t in threads}
     for _ in range(rounds):
         for t in threads:
-            for name, (core, mesh, camera, tf, *_) in scenes.items():
-                times[name, t].append(core.render(mesh, camera, tf, method=method, threads=t).stats["render_s"])
-    out = dict(dataset=dataset, size=size, method=method, rounds=rounds)
+            for name, scene in scenes.items():
+                times[name, t].append(render_time(scene[:4], method, t, cpu_time))
+    out = dict(dataset=dataset, size=size, method=method, rounds=rounds, clock="cpu" if cpu_time else "render_s")
     for name in cores:
         median = {t: statistics.median(times[name, t]) for t in threads}
         steps = scenes[name][5]  # the same at any thread count: the image's rays, marched once each
@@ -86,8 +101,9 @@ def measure(cores: dict, dataset: str, size: int, threads: list[int], rounds: in
             median_s=median,
             fastest_s={t: min(times[name, t]) for t in threads},
             speedup=median[threads[0]] / median[threads[-1]],
-            # ns a cell step on each thread: the render's time times its threads over its steps
-            ns_a_step={t: median[t] * t / steps * 1e9 for t in threads},
+            # ns a cell step on each thread: the render's time times its threads (CPU time: all
+            # of theirs already) over its steps
+            ns_a_step={t: median[t] * (1 if cpu_time else t) / steps * 1e9 for t in threads},
         )
     return out
 
@@ -96,17 +112,24 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("cores", nargs="+", type=Path, help="folders holding cellcast_core/, the first the baseline")
     parser.add_argument(
-        "--datasets", nargs="+", default=["combustion", "bluntfin", "oxygen"], help="benchmark datasets, or cube-N, cellcube-N"
+        "--datasets",
+        nargs="+",
+        default=["combustion", "bluntfin", "oxygen"],
+        help="benchmark datasets, or cube-N, cellcube-N",
     )
     parser.add_argument("--size", type=int, default=256)
     parser.add_argument("--threads", nargs="+", type=int, default=[1, 2])
     parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--method", default="eme")
+    parser.add_argument("--cpu-time", action="store_true", help="time renders by the process's CPU time")
     args = parser.parse_args(argv)
     cores = {str(folder): load_core(folder) for folder in args.cores}
     sys.modules["cellcast_core"] = next(iter(cores.values()))  # what bench's modules import
     for dataset in args.datasets:
-        print(json.dumps(measure(cores, dataset, args.size, args.threads, args.rounds, args.method)), flush=True)
+        print(
+            json.dumps(measure(cores, dataset, args.size, args.threads, args.rounds, args.method, args.cpu_time)),
+            flush=True,
+        )
     return 0
 
 

@@ -24,7 +24,7 @@ use crate::geometry::{add, cross, l1, norm, scale, sub, Vec3};
 use crate::integration::{Integrator, Interpolation};
 use crate::mesh::Mesh;
 use crate::mixing::{mix, Medium, VolumeSegments};
-use crate::output::{region_tiles, render_tiles, TileOutput, VolumeCounts};
+use crate::output::{region_tiles, render_tiles, Tile, TileOutput, VolumeCounts};
 use crate::point_location::StartLocator;
 use crate::ray::Ray;
 use crate::ray_triangle::{edge_params, EdgeValues, Hit, EDGE_ENDS, OWN_EDGES};
@@ -104,24 +104,7 @@ pub fn cast_rays<S: FaceSource>(
             }
             out.list_bytes = out.volumes.iter().map(|c| c.list_bytes).sum();
             if let [v] = volumes.as_slice() {
-                let lists = &worker.entries[0];
-                for (i, (row, col)) in tile.pixels().enumerate() {
-                    if v.scene.sees_nothing(row, col) {
-                        continue;
-                    }
-                    let ray = v.scene.region_ray(row, col);
-                    let start = v.locator.as_ref().and_then(|l| start_entry(l, &ray));
-                    let mut color = Accumulator::default();
-                    let trace = v.tracer.trace(&ray, start, lists.pixel(i), &mut color);
-                    out.rgba[i] = color.rgba();
-                    out.depth[i] = color
-                        .first_t
-                        .map_or(f32::INFINITY, |t| (t * ray.depth_per_t) as f32);
-                    out.cells[i] = trace.cell_steps;
-                    out.failed[i] = trace.failed;
-                    out.degenerate_events += trace.degenerate_events as u64;
-                    out.volumes[0].add(&trace);
-                }
+                v.cast_tile(tile, &worker.entries[0], out);
                 return;
             }
             for (i, (row, col)) in tile.pixels().enumerate() {
@@ -176,6 +159,77 @@ pub fn cast_rays<S: FaceSource>(
         })
         .collect();
     (outputs, bytes)
+}
+
+/// Rays a worker keeps in flight over one volume, each walked a step in turn: while one
+/// step waits on the memory a far larger mesh than the caches makes it miss, the others'
+/// steps run.
+const RAYS_IN_FLIGHT: usize = 3;
+
+/// A pixel's ray in flight: its walk and its colour.
+struct InFlight<'e> {
+    pixel: usize,
+    walk: Walk<'e>,
+    color: Accumulator,
+}
+
+impl<S: FaceSource> CastVolume<'_, S> {
+    /// Every pixel of `tile` this volume alone is seen in, `RAYS_IN_FLIGHT` rays at a time.
+    fn cast_tile(&self, tile: &Tile, lists: &TileEntries, out: &mut TileOutput) {
+        let mut pixels = tile
+            .pixels()
+            .enumerate()
+            .filter(|&(_, (row, col))| !self.scene.sees_nothing(row, col));
+        let mut flight: [Option<InFlight<'_>>; RAYS_IN_FLIGHT] = Default::default();
+        loop {
+            let mut going = false;
+            for slot in &mut flight {
+                if slot.is_none() {
+                    *slot = pixels
+                        .next()
+                        .map(|(i, (row, col))| self.launch(i, row, col, lists));
+                }
+                let Some(ray) = slot else {
+                    continue;
+                };
+                going = true;
+                if !ray.walk.step(&self.tracer, &mut ray.color) {
+                    ray.write(out);
+                    *slot = None;
+                }
+            }
+            if !going {
+                return;
+            }
+        }
+    }
+
+    /// The ray of pixel `i` at (`row`, `col`), before its first step.
+    fn launch<'e>(&self, i: usize, row: usize, col: usize, lists: &'e TileEntries) -> InFlight<'e> {
+        let ray = self.scene.region_ray(row, col);
+        let start = self.locator.as_ref().and_then(|l| start_entry(l, &ray));
+        InFlight {
+            pixel: i,
+            walk: Walk::new(ray, start, lists.pixel(i)),
+            color: Accumulator::default(),
+        }
+    }
+}
+
+impl InFlight<'_> {
+    /// The finished ray's pixel and counts.
+    fn write(&self, out: &mut TileOutput) {
+        let (i, trace) = (self.pixel, &self.walk.trace);
+        out.rgba[i] = self.color.rgba();
+        out.depth[i] = self
+            .color
+            .first_t
+            .map_or(f32::INFINITY, |t| (t * self.walk.ray.depth_per_t) as f32);
+        out.cells[i] = trace.cell_steps;
+        out.failed[i] = trace.failed;
+        out.degenerate_events += trace.degenerate_events as u64;
+        out.volumes[0].add(trace);
+    }
 }
 
 /// What one ray produced in one volume (its colour went to the ray's `SegmentSink`).
@@ -873,7 +927,7 @@ impl<S: FaceSource> Tracer<'_, S> {
     }
 
     /// Marches one ray from where it starts inside the volume, if it does, then from its
-    /// sorted entry points, handing every segment to `color`.
+    /// sorted entry points, handing every segment to `color`: its walk, stepped to its end.
     pub fn trace<K: SegmentSink>(
         &self,
         ray: &Ray,
@@ -881,55 +935,14 @@ impl<S: FaceSource> Tracer<'_, S> {
         entries: &[Entry],
         color: &mut K,
     ) -> PixelTrace {
-        let mut out = PixelTrace::default();
-        // Each cell is visited at most once per segment and segments start at distinct
-        // entries, so this bound is never reached by a correct march: it only guards
-        // against a mesh whose cells overlap in ways no valid grid does.
-        let step_limit = 4 * self.mesh.cells.len() as u64 + 1024;
-        // How far the ray has been marched: where it last left the volume.
-        let mut t_cur = f64::NEG_INFINITY;
-        let mut last = LastStart::default();
-        for entry in start.iter().chain(entries) {
-            if last.passes_over(entry, t_cur, self.tolerance(entry.t)) {
-                continue;
-            }
-            // In a valid grid every entry lies beyond where the ray left the volume last.
-            // Cells that overlap (pieces of a mesh pushed into each other) put entries
-            // behind it: march from them anyway, compositing only what lies beyond, so the
-            // ray sees the union of the pieces, as ZSweep does.
-            let seen = Ray {
-                t_min: ray.t_min.max(t_cur),
-                ..*ray
-            };
-            match self.march(ray, &seen, entry, step_limit, &mut out, color) {
-                End::NewEntry { t, lost } => {
-                    out.failed |= lost;
-                    t_cur = t_cur.max(t);
-                }
-                End::Stop { lost } => {
-                    out.failed |= lost;
-                    break;
-                }
-            }
-        }
-        out
+        let mut walk = Walk::new(*ray, start, entries);
+        while walk.step(self, color) {}
+        walk.trace
     }
 
-    /// Marches the ray from `entry`, step after step, until it leaves the volume (a new
-    /// entry) or stops, compositing what lies in `seen`; counts its steps in `out`.
-    fn march<K: SegmentSink>(
-        &self,
-        ray: &Ray,
-        seen: &Ray,
-        entry: &Entry,
-        step_limit: u64,
-        out: &mut PixelTrace,
-        color: &mut K,
-    ) -> End {
-        if self.crossing(Crossed::Entry(entry)) == Crossing::Lost {
-            return End::Stop { lost: true };
-        }
-        let mut at = At {
+    /// Where a march from `entry` stands before its first step.
+    fn enter(&self, entry: &Entry) -> At {
+        At {
             cell: entry.cell,
             t_in: entry.t,
             s_in: entry.s,
@@ -943,27 +956,37 @@ impl<S: FaceSource> Tracer<'_, S> {
             through_face: entry.through_face,
             exit: Exit::UNSET,
             known_exit: false,
-        };
-        loop {
-            out.cell_steps += 1;
-            if u64::from(out.cell_steps) > step_limit {
-                return End::Stop { lost: true };
+        }
+    }
+
+    /// One step of the march standing at `at`: out of its cell, compositing what lies in
+    /// `seen`, into the next cell or to the march's end; counted in `out`.
+    fn step<K: SegmentSink>(
+        &self,
+        ray: &Ray,
+        seen: &Ray,
+        at: &mut At,
+        out: &mut PixelTrace,
+        color: &mut K,
+    ) -> Step {
+        out.cell_steps += 1;
+        // Each cell is visited at most once per segment and segments start at distinct
+        // entries, so this bound is never reached by a correct march: it only guards
+        // against a mesh whose cells overlap in ways no valid grid does.
+        if u64::from(out.cell_steps) > 4 * self.mesh.cells.len() as u64 + 1024 {
+            return Step::End(End::Stop { lost: true });
+        }
+        let found = std::mem::take(&mut at.known_exit)
+            || self.exit(ray, at.cell, at.entered.as_ref(), &mut at.exit);
+        let exit = found.then_some(&at.exit.hit);
+        match self.crossing(Crossed::Exit(exit, at.t_in)) {
+            Crossing::Inside => self.plain_step(seen, at, color),
+            Crossing::Degenerate => {
+                out.degenerate_events += 1;
+                let exit = found.then_some(at.exit);
+                self.degenerate_step(ray, seen, at, exit.as_ref(), color)
             }
-            let found = std::mem::take(&mut at.known_exit)
-                || self.exit(ray, at.cell, at.entered.as_ref(), &mut at.exit);
-            let exit = found.then_some(&at.exit.hit);
-            let step = match self.crossing(Crossed::Exit(exit, at.t_in)) {
-                Crossing::Inside => self.plain_step(seen, &mut at, color),
-                Crossing::Degenerate => {
-                    out.degenerate_events += 1;
-                    let exit = found.then_some(at.exit);
-                    self.degenerate_step(ray, seen, &mut at, exit.as_ref(), color)
-                }
-                Crossing::Lost => Step::End(End::Stop { lost: true }),
-            };
-            if let Step::End(end) = step {
-                return end;
-            }
+            Crossing::Lost => Step::End(End::Stop { lost: true }),
         }
     }
 
@@ -1096,6 +1119,107 @@ struct At {
     exit: Exit,
     /// The step into `cell` already found its exit (`carried_across`).
     known_exit: bool,
+}
+
+/// One ray's march through one volume, resumable a cell step at a time: where it stands
+/// among its entry points (the start inside the volume first, then the pixel's sorted
+/// entries), how far it has been marched, and the march from the current entry while one
+/// runs. `Tracer::trace` steps one walk to its end; `cast_rays` keeps several in flight.
+struct Walk<'e> {
+    ray: Ray,
+    /// The ray as the current march composites it: from where the ray last left the
+    /// volume on.
+    seen: Ray,
+    start: Option<Entry>,
+    entries: &'e [Entry],
+    /// How far the ray has been marched: where it last left the volume.
+    t_cur: f64,
+    last: LastStart,
+    /// Where the march from the current entry stands; None between marches.
+    at: Option<At>,
+    trace: PixelTrace,
+}
+
+impl<'e> Walk<'e> {
+    fn new(ray: Ray, start: Option<Entry>, entries: &'e [Entry]) -> Walk<'e> {
+        Walk {
+            ray,
+            seen: ray,
+            start,
+            entries,
+            t_cur: f64::NEG_INFINITY,
+            last: LastStart::default(),
+            at: None,
+            trace: PixelTrace::default(),
+        }
+    }
+
+    /// One cell step of the ray, a march begun first at its next entry point where none
+    /// runs, handing its segment to `color`; false once the ray is done.
+    fn step<S: FaceSource, K: SegmentSink>(
+        &mut self,
+        tracer: &Tracer<'_, S>,
+        color: &mut K,
+    ) -> bool {
+        if self.at.is_none() && !self.begin(tracer) {
+            return false;
+        }
+        let Some(at) = &mut self.at else {
+            return false;
+        };
+        match tracer.step(&self.ray, &self.seen, at, &mut self.trace, color) {
+            Step::Next => true,
+            Step::End(End::NewEntry { t, lost }) => {
+                self.trace.failed |= lost;
+                self.t_cur = self.t_cur.max(t);
+                self.at = None;
+                true
+            }
+            Step::End(End::Stop { lost }) => {
+                self.trace.failed |= lost;
+                self.stop();
+                false
+            }
+        }
+    }
+
+    /// Begins the march from the next entry not passed over (`LastStart`); false where
+    /// none is left, or the ray is lost at it.
+    fn begin<S: FaceSource>(&mut self, tracer: &Tracer<'_, S>) -> bool {
+        while let Some(entry) = self.start.take().or_else(|| self.next_entry()) {
+            if self
+                .last
+                .passes_over(&entry, self.t_cur, tracer.tolerance(entry.t))
+            {
+                continue;
+            }
+            if tracer.crossing(Crossed::Entry(&entry)) == Crossing::Lost {
+                self.trace.failed = true;
+                self.stop();
+                return false;
+            }
+            // In a valid grid every entry lies beyond where the ray left the volume last.
+            // Cells that overlap (pieces of a mesh pushed into each other) put entries
+            // behind it: march from them anyway, compositing only what lies beyond, so the
+            // ray sees the union of the pieces, as ZSweep does.
+            self.seen.t_min = self.ray.t_min.max(self.t_cur);
+            self.at = Some(tracer.enter(&entry));
+            return true;
+        }
+        false
+    }
+
+    fn next_entry(&mut self) -> Option<Entry> {
+        let (entry, rest) = self.entries.split_first()?;
+        self.entries = rest;
+        Some(*entry)
+    }
+
+    /// The ray is done: no entry is marched from any more.
+    fn stop(&mut self) {
+        self.at = None;
+        self.entries = &[];
+    }
 }
 
 impl Exit {
