@@ -337,25 +337,40 @@ impl Mesh {
 
     /// Asks the memory system for what a step in cell `c` reads: its vertex indices, its
     /// face-neighbour slots, its vertices' points and field values (or its own value, of a
-    /// field one a cell). In a mesh far larger
-    /// than the caches each of these misses, and each address waits on the read before it
-    /// (neighbour, vertices, points): issued as soon as the march knows `c`, before the
-    /// segment of the cell it leaves is composited, they arrive while that work runs.
+    /// field one a cell). In a mesh far larger than the caches each of these misses, and
+    /// each address waits on the read before it (neighbour, vertices, points): issued as
+    /// soon as the march knows `c`, before the segment of the cell it leaves is composited,
+    /// they arrive while that work runs.
     #[inline(always)]
     pub fn prefetch_cell(&self, c: u32) {
+        self.prefetch_cell_own(c);
+        self.prefetch_cell_points(c);
+    }
+
+    /// The part of `prefetch_cell` whose addresses need no read of the mesh: `c`'s vertex
+    /// indices, its face-neighbour slots, its value of a field one a cell.
+    #[inline(always)]
+    pub fn prefetch_cell_own(&self, c: u32) {
         let c = c as usize;
         prefetch(self.face_neighbors.slots_address(&self.cells, c));
+        prefetch(self.cells.vertices(c).as_ptr());
+        if let Scalars::Cell(values) = &self.scalars {
+            prefetch(values.as_ptr().wrapping_add(c));
+        }
+    }
+
+    /// The rest of `prefetch_cell`: the points and field values of `c`'s vertices, whose
+    /// addresses are read from its vertex indices (a miss of its own where they are not
+    /// in the caches yet).
+    #[inline(always)]
+    pub fn prefetch_cell_points(&self, c: u32) {
         // Addresses by pointer arithmetic, not indexing: a hint needs no bounds check.
         let points = self.points.as_ptr();
         let values = match &self.scalars {
             Scalars::Point(values) => Some(values.as_ptr()),
-            Scalars::Cell(values) => {
-                prefetch(values.as_ptr().wrapping_add(c));
-                None
-            }
-            Scalars::Constant => None,
+            _ => None,
         };
-        for &v in self.cells.vertices(c) {
+        for &v in self.cells.vertices(c as usize) {
             prefetch(points.wrapping_add(v as usize));
             if let Some(values) = values {
                 prefetch(values.wrapping_add(v as usize));

@@ -181,9 +181,25 @@ impl<S: FaceSource> CastVolume<'_, S> {
             .enumerate()
             .filter(|&(_, (row, col))| !self.scene.sees_nothing(row, col));
         let mut flight: [Option<InFlight<'_>>; RAYS_IN_FLIGHT] = Default::default();
+        let ahead = if RAYS_IN_FLIGHT > 1 {
+            Ahead::Own
+        } else {
+            Ahead::Whole
+        };
         loop {
             let mut going = false;
-            for slot in &mut flight {
+            for j in 0..RAYS_IN_FLIGHT {
+                // The points of the cell the ray after this one steps in next: its vertex
+                // indices, asked for a step before, have arrived meanwhile.
+                if RAYS_IN_FLIGHT > 1 {
+                    if let Some(at) = flight[(j + 1) % RAYS_IN_FLIGHT]
+                        .as_ref()
+                        .and_then(|r| r.walk.at.as_ref())
+                    {
+                        self.tracer.mesh.prefetch_cell_points(at.cell);
+                    }
+                }
+                let slot = &mut flight[j];
                 if slot.is_none() {
                     *slot = pixels
                         .next()
@@ -193,7 +209,7 @@ impl<S: FaceSource> CastVolume<'_, S> {
                     continue;
                 };
                 going = true;
-                if !ray.walk.step(&self.tracer, &mut ray.color) {
+                if !ray.walk.step(&self.tracer, ahead, &mut ray.color) {
                     ray.write(out);
                     *slot = None;
                 }
@@ -936,7 +952,7 @@ impl<S: FaceSource> Tracer<'_, S> {
         color: &mut K,
     ) -> PixelTrace {
         let mut walk = Walk::new(*ray, start, entries);
-        while walk.step(self, color) {}
+        while walk.step(self, Ahead::Whole, color) {}
         walk.trace
     }
 
@@ -966,6 +982,7 @@ impl<S: FaceSource> Tracer<'_, S> {
         ray: &Ray,
         seen: &Ray,
         at: &mut At,
+        ahead: Ahead,
         out: &mut PixelTrace,
         color: &mut K,
     ) -> Step {
@@ -980,7 +997,7 @@ impl<S: FaceSource> Tracer<'_, S> {
             || self.exit(ray, at.cell, at.entered.as_ref(), &mut at.exit);
         let exit = found.then_some(&at.exit.hit);
         match self.crossing(Crossed::Exit(exit, at.t_in)) {
-            Crossing::Inside => self.plain_step(seen, at, color),
+            Crossing::Inside => self.plain_step(seen, at, ahead, color),
             Crossing::Degenerate => {
                 out.degenerate_events += 1;
                 let exit = found.then_some(at.exit);
@@ -1018,13 +1035,22 @@ impl<S: FaceSource> Tracer<'_, S> {
 
     /// The step out of `at.cell` through the inside of its exit face (`at.exit`): the
     /// segment composited, then into the cell across the face, or out of the volume.
-    fn plain_step<K: SegmentSink>(&self, seen: &Ray, at: &mut At, color: &mut K) -> Step {
+    fn plain_step<K: SegmentSink>(
+        &self,
+        seen: &Ray,
+        at: &mut At,
+        ahead: Ahead,
+        color: &mut K,
+    ) -> Step {
         let h = &at.exit.hit;
         let s_out = self.scalar(at.cell, h);
         // The next cell is known before this one's segment is composited: its data are
         // asked for now and arrive meanwhile (a chain of misses in a mesh past the caches).
         let next = self.faces.across(at.cell, &h.tri);
-        self.mesh.prefetch_cell(next);
+        match ahead {
+            Ahead::Whole => self.mesh.prefetch_cell(next),
+            Ahead::Own => self.mesh.prefetch_cell_own(next),
+        }
         if self.composite(color, seen, at.cell, (at.t_in, at.s_in), (h.hit.t, s_out)) {
             return Step::End(End::Stop { lost: false });
         }
@@ -1159,6 +1185,7 @@ impl<'e> Walk<'e> {
     fn step<S: FaceSource, K: SegmentSink>(
         &mut self,
         tracer: &Tracer<'_, S>,
+        ahead: Ahead,
         color: &mut K,
     ) -> bool {
         if self.at.is_none() && !self.begin(tracer) {
@@ -1167,7 +1194,7 @@ impl<'e> Walk<'e> {
         let Some(at) = &mut self.at else {
             return false;
         };
-        match tracer.step(&self.ray, &self.seen, at, &mut self.trace, color) {
+        match tracer.step(&self.ray, &self.seen, at, ahead, &mut self.trace, color) {
             Step::Next => true,
             Step::End(End::NewEntry { t, lost }) => {
                 self.trace.failed |= lost;
@@ -1263,6 +1290,16 @@ impl At {
         self.entered = entered;
         self.through_face = through_face;
     }
+}
+
+/// What of the next cell's data a plain step asks for once it knows the cell: all of it
+/// (`Mesh::prefetch_cell`), or, for a ray in flight with others, only what needs no read
+/// (`Mesh::prefetch_cell_own`): the rest is asked for by the loop once the other rays'
+/// steps have given the cell's vertex indices time to arrive (`CastVolume::cast_tile`).
+#[derive(Clone, Copy)]
+enum Ahead {
+    Whole,
+    Own,
 }
 
 /// What a step of the march did: into the next cell (the march's `At` moved there), or
