@@ -162,9 +162,10 @@ pub fn cast_rays<S: FaceSource>(
 }
 
 /// Rays a worker keeps in flight over one volume, each walked a step in turn: while one
-/// step waits on the memory a far larger mesh than the caches makes it miss, the others'
-/// steps run.
-const RAYS_IN_FLIGHT: usize = 3;
+/// step waits on the memory a mesh far larger than the caches makes it miss, the others'
+/// steps run. Four measured fastest of 2, 3, 4 and 6 (docs/BENCHMARKS.md, "Several rays in
+/// flight"), on meshes in the caches too, where the walks cost nothing: no rule by size.
+const RAYS_IN_FLIGHT: usize = 4;
 
 /// A pixel's ray in flight: its walk and its colour.
 struct InFlight<'e> {
@@ -174,30 +175,22 @@ struct InFlight<'e> {
 }
 
 impl<S: FaceSource> CastVolume<'_, S> {
-    /// Every pixel of `tile` this volume alone is seen in, `RAYS_IN_FLIGHT` rays at a time.
+    /// Every pixel of `tile` this volume alone is seen in, `RAYS_IN_FLIGHT` rays at a time,
+    /// the next cell's data asked for in two halves (`Ahead::Own`): its vertex indices
+    /// when a ray's step finds the cell, their points just before the step of the ray
+    /// before it, a step ahead of its own.
     fn cast_tile(&self, tile: &Tile, lists: &TileEntries, out: &mut TileOutput) {
         let mut pixels = tile
             .pixels()
             .enumerate()
             .filter(|&(_, (row, col))| !self.scene.sees_nothing(row, col));
         let mut flight: [Option<InFlight<'_>>; RAYS_IN_FLIGHT] = Default::default();
-        let ahead = if RAYS_IN_FLIGHT > 1 {
-            Ahead::Own
-        } else {
-            Ahead::Whole
-        };
         loop {
             let mut going = false;
             for j in 0..RAYS_IN_FLIGHT {
-                // The points of the cell the ray after this one steps in next: its vertex
-                // indices, asked for a step before, have arrived meanwhile.
-                if RAYS_IN_FLIGHT > 1 {
-                    if let Some(at) = flight[(j + 1) % RAYS_IN_FLIGHT]
-                        .as_ref()
-                        .and_then(|r| r.walk.at.as_ref())
-                    {
-                        self.tracer.mesh.prefetch_cell_points(at.cell);
-                    }
+                let after = flight[(j + 1) % RAYS_IN_FLIGHT].as_ref();
+                if let Some(at) = after.and_then(|r| r.walk.at.as_ref()) {
+                    self.tracer.mesh.prefetch_cell_points(at.cell);
                 }
                 let slot = &mut flight[j];
                 if slot.is_none() {
@@ -209,7 +202,7 @@ impl<S: FaceSource> CastVolume<'_, S> {
                     continue;
                 };
                 going = true;
-                if !ray.walk.step(&self.tracer, ahead, &mut ray.color) {
+                if !ray.walk.step(&self.tracer, Ahead::Own, &mut ray.color) {
                     ray.write(out);
                     *slot = None;
                 }
@@ -1188,8 +1181,8 @@ impl<'e> Walk<'e> {
         ahead: Ahead,
         color: &mut K,
     ) -> bool {
-        if self.at.is_none() && !self.begin(tracer) {
-            return false;
+        if self.at.is_none() {
+            self.begin(tracer);
         }
         let Some(at) = &mut self.at else {
             return false;
@@ -1210,9 +1203,9 @@ impl<'e> Walk<'e> {
         }
     }
 
-    /// Begins the march from the next entry not passed over (`LastStart`); false where
-    /// none is left, or the ray is lost at it.
-    fn begin<S: FaceSource>(&mut self, tracer: &Tracer<'_, S>) -> bool {
+    /// Begins the march from the next entry not passed over (`LastStart`), where one is
+    /// left and the ray is not lost at it.
+    fn begin<S: FaceSource>(&mut self, tracer: &Tracer<'_, S>) {
         while let Some(entry) = self.start.take().or_else(|| self.next_entry()) {
             if self
                 .last
@@ -1223,7 +1216,7 @@ impl<'e> Walk<'e> {
             if tracer.crossing(Crossed::Entry(&entry)) == Crossing::Lost {
                 self.trace.failed = true;
                 self.stop();
-                return false;
+                return;
             }
             // In a valid grid every entry lies beyond where the ray left the volume last.
             // Cells that overlap (pieces of a mesh pushed into each other) put entries
@@ -1231,9 +1224,8 @@ impl<'e> Walk<'e> {
             // ray sees the union of the pieces, as ZSweep does.
             self.seen.t_min = self.ray.t_min.max(self.t_cur);
             self.at = Some(tracer.enter(&entry));
-            return true;
+            return;
         }
-        false
     }
 
     fn next_entry(&mut self) -> Option<Entry> {
@@ -1293,9 +1285,10 @@ impl At {
 }
 
 /// What of the next cell's data a plain step asks for once it knows the cell: all of it
-/// (`Mesh::prefetch_cell`), or, for a ray in flight with others, only what needs no read
-/// (`Mesh::prefetch_cell_own`): the rest is asked for by the loop once the other rays'
-/// steps have given the cell's vertex indices time to arrive (`CastVolume::cast_tile`).
+/// (`Mesh::prefetch_cell`: the points wait there on the vertex indices, both read in one
+/// step), or, for a ray in flight with others, only what needs no read of the mesh
+/// (`Mesh::prefetch_cell_own`): the loop asks for the points once the other rays' steps
+/// have given the vertex indices time to arrive (`CastVolume::cast_tile`).
 #[derive(Clone, Copy)]
 enum Ahead {
     Whole,
