@@ -163,9 +163,15 @@ pub fn cast_rays<S: FaceSource>(
 
 /// Rays a worker keeps in flight over one volume, each walked a step in turn: while one
 /// step waits on the memory a mesh far larger than the caches makes it miss, the others'
-/// steps run. Four measured fastest of 2, 3, 4 and 6 (docs/BENCHMARKS.md, "Several rays in
-/// flight"), on meshes in the caches too, where the walks cost nothing: no rule by size.
-const RAYS_IN_FLIGHT: usize = 4;
+/// steps run. Six, the points asked for `POINTS_AHEAD` rays ahead, measured fastest of 2,
+/// 3, 4 and 6 rays a step or two ahead at 10⁷ and 10⁸ tetrahedra (docs/BENCHMARKS.md,
+/// "Several rays in flight"), and no slower on meshes in the caches: no rule by size.
+const RAYS_IN_FLIGHT: usize = 6;
+
+/// How many rays' steps before a ray's own its points are asked for (`cast_tile`): the
+/// vertex indices they are read from have the other rays' steps before that to arrive
+/// (three), the points these two.
+const POINTS_AHEAD: usize = 2;
 
 /// A pixel's ray in flight: its walk and its colour.
 struct InFlight<'e> {
@@ -177,8 +183,8 @@ struct InFlight<'e> {
 impl<S: FaceSource> CastVolume<'_, S> {
     /// Every pixel of `tile` this volume alone is seen in, `RAYS_IN_FLIGHT` rays at a time,
     /// the next cell's data asked for in two halves (`Ahead::Own`): its vertex indices
-    /// when a ray's step finds the cell, their points just before the step of the ray
-    /// before it, a step ahead of its own.
+    /// when a ray's step finds the cell, their points `POINTS_AHEAD` steps before the
+    /// ray's own.
     fn cast_tile(&self, tile: &Tile, lists: &TileEntries, out: &mut TileOutput) {
         let mut pixels = tile
             .pixels()
@@ -188,7 +194,7 @@ impl<S: FaceSource> CastVolume<'_, S> {
         loop {
             let mut going = false;
             for j in 0..RAYS_IN_FLIGHT {
-                let after = flight[(j + 1) % RAYS_IN_FLIGHT].as_ref();
+                let after = flight[(j + POINTS_AHEAD) % RAYS_IN_FLIGHT].as_ref();
                 if let Some(at) = after.and_then(|r| r.walk.at.as_ref()) {
                     self.tracer.mesh.prefetch_cell_points(at.cell);
                 }
