@@ -1380,6 +1380,7 @@ pub(crate) mod tests {
     use crate::integration::Integration;
     use crate::mesh::{MeshOptions, ScalarInput};
     use crate::mesh_input::CellInput;
+    use crate::progress::Progress;
     use crate::transfer::TransferFunction;
 
     /// A 2 x 2 x 2 lattice of cubes, six tetrahedra each around its main diagonal: a ray
@@ -1554,6 +1555,82 @@ pub(crate) mod tests {
         assert!(
             compared > 100_000 && at_edges > 1_000 && carried_known > 10_000,
             "{compared} compared, {at_edges} at edges, {carried_known} carried"
+        );
+    }
+    /// For every camera of `cameras(mesh)`, every pixel `cast_rays` renders over the one
+    /// volume, its rays in flight `RAYS_IN_FLIGHT` at a time, is what `Tracer::trace` gives
+    /// its ray alone, bit for bit: colour, depth, cell steps, failure (rays through
+    /// vertices and edges, semi-transparent colours that differ from pixel to pixel, rays
+    /// stopped once opaque). `faces` makes the face source of a camera.
+    pub(crate) fn assert_rays_in_flight_are_each_ray_alone<S: FaceSource>(
+        mesh: &Mesh,
+        faces: impl Fn(&Camera) -> S,
+    ) {
+        let table = [[1.0, 0.2, 0.1, 0.2], [0.1, 0.4, 1.0, 0.9]];
+        let tf = TransferFunction::new(&table, (0.0, 26.0), 1.0).unwrap();
+        let integrator = Integrator::new(Integration::Average, &tf, 1.0);
+        let progress = Progress::default();
+        let (mut pixels, mut degenerate, mut seen) = (0, 0, 0);
+        for camera in cameras(mesh) {
+            let faces = faces(&camera);
+            let scene = Scene {
+                mesh,
+                camera: &camera,
+                tf: &tf,
+                integrator: &integrator,
+                opacity_threshold: 0.6,
+                interpolation: Interpolation::Faces,
+                stop: None,
+                clip: &[],
+                shade_cut_face: false,
+                progress: &progress,
+            };
+            let (tiles, _) = cast_rays(std::slice::from_ref(&scene), std::slice::from_ref(&faces));
+            let tracer = Tracer {
+                mesh,
+                integrator: &integrator,
+                faces: &faces,
+                opacity_threshold: scene.opacity_threshold,
+                interpolation: scene.interpolation,
+                field_tolerance: cell_segment::field_tolerance(&tf),
+            };
+            let projection = BoundaryProjection::build(mesh, &camera);
+            let locator = StartLocator::near(mesh, camera.view_frame().eye);
+            let mut lists = TileEntries::default();
+            for out in &tiles {
+                projection.tile_entries(&scene, &faces, &out.tile, &mut lists);
+                for (i, (row, col)) in out.tile.pixels().enumerate() {
+                    let ray = scene.region_ray(row, col);
+                    let start = locator.as_ref().and_then(|l| start_entry(l, &ray));
+                    let mut color = Accumulator::default();
+                    let trace = tracer.trace(&ray, start, lists.pixel(i), &mut color);
+                    let depth = color
+                        .first_t
+                        .map_or(f32::INFINITY, |t| (t * ray.depth_per_t) as f32);
+                    assert_eq!(
+                        out.rgba[i].map(f32::to_bits),
+                        color.rgba().map(f32::to_bits),
+                        "pixel ({row}, {col})"
+                    );
+                    assert_eq!(
+                        out.depth[i].to_bits(),
+                        depth.to_bits(),
+                        "pixel ({row}, {col})"
+                    );
+                    assert_eq!(
+                        (out.cells[i], out.failed[i]),
+                        (trace.cell_steps, trace.failed),
+                        "pixel ({row}, {col})"
+                    );
+                    pixels += 1;
+                    degenerate += usize::from(trace.degenerate_events > 0);
+                    seen += usize::from(color.alpha > 0.0);
+                }
+            }
+        }
+        assert!(
+            pixels == 6 * 17 * 17 && degenerate > 50 && seen > 100,
+            "{pixels} pixels, {degenerate} with degenerate events, {seen} seeing the volume"
         );
     }
 }

@@ -91,12 +91,24 @@ pub fn render(scenes: &[Scene<'_>]) -> Rendered {
 #[cfg(test)]
 mod tests {
     use super::RecomputedFaces;
-    use crate::traversal::tests::{assert_tetra_step_is_the_chord, lattice_tetrahedra};
+    use crate::traversal::tests::{
+        assert_rays_in_flight_are_each_ray_alone, assert_tetra_step_is_the_chord,
+        lattice_tetrahedra,
+    };
 
     #[test]
     fn the_tetrahedron_step_decides_as_the_chord_through_vertices_and_edges() {
         let mesh = lattice_tetrahedra();
         assert_tetra_step_is_the_chord(&mesh, |camera| RecomputedFaces {
+            mesh: &mesh,
+            view: camera.view_frame(),
+        });
+    }
+
+    #[test]
+    fn rays_in_flight_render_each_pixel_as_its_ray_alone() {
+        let mesh = lattice_tetrahedra();
+        assert_rays_in_flight_are_each_ray_alone(&mesh, |camera| RecomputedFaces {
             mesh: &mesh,
             view: camera.view_frame(),
         });
