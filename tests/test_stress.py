@@ -105,21 +105,15 @@ def test_cell_fields_every_pixel_is_right_or_marked_failed(name, method):
     assert not silent, f"{len(silent)} wrong pixels not marked failed (view, pixel, error): {silent[:5]}"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="open core bug: a ray within rounding of the face planes of cells a millionth of the mesh "
-    "thick loses part of its chord unmarked (its crossing parameters are ill-conditioned there)",
-)
-@pytest.mark.parametrize("method", ["eme", "me"])
-def test_graded_cells_seen_along_their_faces_are_right_or_marked_failed(method):
+def graded_cells_seen_along_their_faces(method):
     """The stress suite's "graded cubes" grid (three cells 1e-6 thick between cells 1e3
     across, on every axis: stress_meshes.graded_axis) under another aimed view than the
     suite's: orthographic, 3x3 pixels 1.5e-8 apart, aimed at a vertex of the thin cells
-    (stress_cases.aimed_views, seed 5, view 28). Every ray crosses the whole block: the
-    box's chord, alpha 0.9034 for each pixel (the hull's answer). EME and ME give 0.6892
-    down the centre column, none marked failed; ZSweep and the reference give 0.9034. A
-    strict xfail: the day the march is right here (or marks these rays failed), this
-    test says so and the mark goes."""
+    (stress_cases.aimed_views, seed 5, view 28). Its centre column runs within 1e-5 rad
+    of the thin cells' face planes, where their crossing parameters are ill-conditioned:
+    an exit lands 2.7e-6 behind the entry (the march's tolerance is 9.5e-7). Every ray
+    crosses the whole block: the box's chord, alpha 0.9034 for each pixel (the hull's
+    answer). (result, expected alpha, ambiguous)."""
     points = sm.rectilinear_points(GRADED, GRADED, GRADED)
     cells = meshgen.block(len(GRADED) - 1, "five")[1]
     size = np.ptp(points, axis=0).max()
@@ -134,9 +128,36 @@ def test_graded_cells_seen_along_their_faces_are_right_or_marked_failed(method):
         method=method,
         opacity_threshold=1.0,
     )
+    return result, expected, ambiguous
+
+
+@pytest.mark.parametrize("method", ["eme", "me"])
+def test_graded_cells_seen_along_their_faces_are_right_or_marked_failed(method):
+    """There EME and ME lost the centre column's rays after a third of their chord and
+    said nothing (alpha 0.6892 against 0.9034): a step that finds no cell to go on into
+    ended the march as if the ray had left the volume. It has left only where it meets
+    an outer face; elsewhere the ray is now counted failed. ZSweep and the reference
+    are right there."""
+    result, expected, ambiguous = graded_cells_seen_along_their_faces(method)
     error = np.abs(result.rgba[..., 3].astype(np.float64) - expected)
     wrong = (error >= TOLERANCES[method]) & ~ambiguous & ~result.failed
     assert not wrong.any(), f"{wrong.sum()} wrong pixels not marked failed, alpha {result.rgba[..., 3].tolist()}"
+    assert result.failed[:, 1].all() and not result.failed[:, [0, 2]].any(), result.failed.tolist()
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="open core bug: a ray within rounding of the face planes of cells a millionth of the mesh "
+    "thick is lost there (its crossing parameters are ill-conditioned), counted failed",
+)
+@pytest.mark.parametrize("method", ["eme", "me"])
+def test_graded_cells_seen_along_their_faces_lose_no_ray(method):
+    """The same view: EME and ME should carry these rays through, as they do every
+    other ray of the suite. A strict xfail: the day they do, this test says so and the
+    mark goes."""
+    result, expected, ambiguous = graded_cells_seen_along_their_faces(method)
+    assert not result.failed.any(), f"{result.failed.sum()} failed pixels"
+    check_alpha(result, expected, ambiguous)
 
 
 def measure(case, method):

@@ -1055,12 +1055,55 @@ impl<S: FaceSource> Tracer<'_, S> {
                 Step::Next
             }
             // No cell goes on from here: the ray leaves the volume, unless it came in
-            // through a face and found no way out.
+            // through a face and found no way out, or it is not where the volume ends.
             None => Step::End(End::NewEntry {
                 t: t_here,
-                lost: exit.is_none() && at.through_face,
+                lost: (exit.is_none() && at.through_face)
+                    || exit.is_some_and(|e| self.lost_inside(ray, at, &e.hit)),
             }),
         }
+    }
+
+    /// Whether a step that found `exit` but no cell to go on into has lost the ray inside
+    /// the volume (rather than seen it leave): the exit lies behind where the ray came in
+    /// by more than the tolerance (which made the step degenerate, `crossing`), through a
+    /// face with a cell across, neither cell flat (a flat cell's steps may lead back,
+    /// `plain_step`), and the ray meets no outer face near there (`at_boundary`). A ray
+    /// within rounding of the face planes of cells a millionth of the mesh thick does
+    /// this: their crossing parameters are that ill-conditioned.
+    fn lost_inside(&self, ray: &Ray, at: &At, exit: &CellHit) -> bool {
+        let t = at.t_in;
+        let across = self.faces.across(at.cell, &exit.tri);
+        exit.hit.t < t - self.tolerance(t)
+            && across != at.cell
+            && !self.mesh.is_flat(at.cell)
+            && !self.mesh.is_flat(across)
+            && !self.at_boundary(ray, exit, t)
+    }
+
+    /// Whether the ray meets an outer face of the volume near `t`, among the cells of the
+    /// Use_Sets of the vertices of `exit`'s triangle: within 1e4 tolerances (1e-6 of the
+    /// ray's parameter and the mesh's size), wide because crossings near an exit this far
+    /// off are ill-conditioned, narrow against the cells a lost ray is inside of.
+    fn at_boundary(&self, ray: &Ray, exit: &CellHit, t: f64) -> bool {
+        let tol = 1e4 * self.tolerance(t);
+        let use_set = self.mesh.use_set();
+        exit.tri
+            .verts
+            .iter()
+            .flat_map(|&v| use_set.of(v))
+            .any(|&d| {
+                self.triangles(d).as_slice().iter().any(|tri| {
+                    if self.faces.across(d, tri) != d {
+                        return false;
+                    }
+                    let (sorted, _) = sorted_triangle(tri.verts);
+                    let mut edges = EdgeValues::<3>::UNKNOWN;
+                    self.faces
+                        .hit_sharing(ray, d, tri, sorted, &mut edges, OWN_EDGES)
+                        .is_some_and(|h| (h.t - t).abs() <= tol)
+                })
+            })
     }
 
     /// The cell across the exit face `h` of `cell` and the last hit of its chord, where
