@@ -49,6 +49,12 @@ pub trait FaceSource: Sync {
     fn handles_degeneracies(&self) -> bool {
         true
     }
+
+    /// Whether a worker keeps several rays in flight over this source, each stepped in
+    /// turn (`traversal`'s `RAYS_IN_FLIGHT`), or marches one ray at a time.
+    fn interleaves_rays(&self) -> bool {
+        true
+    }
 }
 
 /// The face-neighbour array of section 3.1, shared by ME and EME.

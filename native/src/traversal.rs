@@ -181,21 +181,29 @@ struct InFlight<'e> {
 }
 
 impl<S: FaceSource> CastVolume<'_, S> {
-    /// Every pixel of `tile` this volume alone is seen in, `RAYS_IN_FLIGHT` rays at a time,
-    /// the next cell's data asked for in two halves (`Ahead::Own`): its vertex indices
-    /// when a ray's step finds the cell, their points `POINTS_AHEAD` steps before the
-    /// ray's own.
+    /// Every pixel of `tile` this volume alone is seen in, `RAYS_IN_FLIGHT` rays at a time
+    /// (one for a source that does not interleave them), the next cell's data asked for in
+    /// two halves (`Ahead::Own`): its vertex indices when a ray's step finds the cell,
+    /// their points `POINTS_AHEAD` steps before the ray's own.
     fn cast_tile(&self, tile: &Tile, lists: &TileEntries, out: &mut TileOutput) {
         let mut pixels = tile
             .pixels()
             .enumerate()
             .filter(|&(_, (row, col))| !self.scene.sees_nothing(row, col));
         let mut flight: [Option<InFlight<'_>>; RAYS_IN_FLIGHT] = Default::default();
+        // A source that marches one ray at a time (`FaceSource::interleaves_rays`) has no
+        // other rays' steps to hide the wait of the points: its step asks for all of the
+        // next cell at once.
+        let (rays, ahead) = if self.tracer.faces.interleaves_rays() {
+            (RAYS_IN_FLIGHT, Ahead::Own)
+        } else {
+            (1, Ahead::Whole)
+        };
         loop {
             let mut going = false;
-            for j in 0..RAYS_IN_FLIGHT {
-                let after = flight[(j + POINTS_AHEAD) % RAYS_IN_FLIGHT].as_ref();
-                if let Some(at) = after.and_then(|r| r.walk.at.as_ref()) {
+            for j in 0..rays {
+                let after = flight[(j + POINTS_AHEAD) % rays].as_ref();
+                if let Some(at) = after.filter(|_| rays > 1).and_then(|r| r.walk.at.as_ref()) {
                     self.tracer.mesh.prefetch_cell_points(at.cell);
                 }
                 let slot = &mut flight[j];
@@ -208,7 +216,7 @@ impl<S: FaceSource> CastVolume<'_, S> {
                     continue;
                 };
                 going = true;
-                if !ray.walk.step(&self.tracer, Ahead::Own, &mut ray.color) {
+                if !ray.walk.step(&self.tracer, ahead, &mut ray.color) {
                     ray.write(out);
                     *slot = None;
                 }

@@ -286,6 +286,13 @@ impl FaceSource for StoredFaces<'_> {
     fn across(&self, cell: u32, tri: &CellTriangle) -> u32 {
         neighbor_across(self.mesh, cell, tri)
     }
+
+    /// One ray at a time: a step reads the records of the faces its ray met last, which
+    /// five other rays' steps between would push out of the caches (six in flight made a
+    /// step 13-25 % slower on Blunt Fin and Oxygen Post at 256², one thread, CPU time).
+    fn interleaves_rays(&self) -> bool {
+        false
+    }
 }
 
 impl StoredFaces<'_> {
