@@ -24,6 +24,7 @@
 
 use crate::cell_types::CellType;
 use crate::cells::Cells;
+use crate::huge_pages;
 use rayon::prelude::*;
 use std::collections::HashMap;
 use std::ops::Range;
@@ -111,6 +112,14 @@ impl Store {
                 code => (c as u32).wrapping_add(deltas[code as usize]),
             },
             Store::Plain(neighbors) => neighbors[slot],
+        }
+    }
+
+    /// The slots in 2 MB pages: every step reads its cell's.
+    fn advise_huge_pages(&self) {
+        match self {
+            Store::Coded { codes, .. } => huge_pages::advise(codes),
+            Store::Plain(neighbors) => huge_pages::advise(neighbors),
         }
     }
 }
@@ -571,6 +580,7 @@ impl FaceNeighbors {
             sink = sink.into_plain(cells);
         }
         let store = sink.settle(cells, &ranked);
+        store.advise_huge_pages();
         FaceNeighbors {
             store,
             non_manifold: non_manifold.into_inner(),

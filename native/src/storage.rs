@@ -7,6 +7,8 @@
 
 use std::ops::Deref;
 
+use crate::huge_pages;
+
 /// A caller's array, kept alive and read-only by whatever holds it.
 pub type Adopted<T> = Box<dyn Deref<Target = [T]> + Send + Sync>;
 
@@ -32,6 +34,7 @@ unsafe impl<T: Send + Sync> Sync for Storage<T> {}
 
 impl<T: Clone + 'static> Storage<T> {
     pub fn owned(v: Vec<T>) -> Storage<T> {
+        huge_pages::advise(&v);
         Storage {
             data: v.as_ptr(),
             len: v.len(),
