@@ -9,15 +9,17 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use super::{Cells, Field, Floats, Indices, VtkData};
+use crate::huge_pages;
 
 /// `values` as an (n, components) array, (n,) for one component: the vector's memory, not
 /// a copy, and no view of another array (`Mesh` adopts only an array that is the one
-/// numpy array over its memory).
+/// numpy array over its memory), in 2 MB pages as the core's own arrays are.
 fn array<'py, T: Element>(
     py: Python<'py>,
     values: Vec<T>,
     components: usize,
 ) -> PyResult<Bound<'py, PyAny>> {
+    huge_pages::advise(&values);
     if components == 1 {
         return Ok(PyArray1::from_vec(py, values).into_any());
     }
