@@ -58,11 +58,35 @@ mkdir -p wheels/.resolved
 exec 9>wheels/.build.lock
 flock 9
 
+# Built wheels are kept outside the clone too, under a key of everything that goes into them
+# (native/'s files, the Rust, maturin and zig versions): a fresh clone of the same sources on
+# this machine copies them instead of building them again (about 5 minutes for all five).
+WHEEL_CACHE=${CELLCAST_WHEEL_CACHE:-${XDG_CACHE_HOME:-$HOME/.cache}/cellcast/wheels}
+source_key() {
+    {
+        find native -path native/target -prune -o -path native/fuzz -prune -o -type f -print |
+            LC_ALL=C sort | xargs sha256sum
+        rustc -V
+        maturin --version
+        python -m ziglang version
+    } | sha256sum | cut -c1-24
+}
+
 installed_targets=$(rustup target list --installed)
+key=
 for platform in "${platforms[@]}"; do
     target=${TARGET[$platform]} tag=${TAG[$platform]}
     wheel=$(ls wheels/cellcast_core-*-cp311-abi3-"$tag".whl 2>/dev/null | head -n 1 || true)
     if [ -n "$wheel" ] && [ -z "$(find native -path native/target -prune -o -path native/fuzz -prune -o -newer "$wheel" -type f -print | head -n 1)" ]; then
+        continue
+    fi
+    [ -n "$key" ] || key=$(source_key)
+    cached=$WHEEL_CACHE/$key/$platform
+    if ls "$cached"/cellcast_core-*-cp311-abi3-"$tag".whl >/dev/null 2>&1; then
+        rm -f wheels/cellcast_core-*-"$tag".whl
+        cp "$cached"/*.whl wheels/
+        touch wheels/cellcast_core-*-cp311-abi3-"$tag".whl  # newer than native/: up to date
+        echo "build_wheels: the cellcast_core wheel for $platform from $cached"
         continue
     fi
     if ! grep -qx "$target" <<<"$installed_targets"; then
@@ -81,6 +105,11 @@ for platform in "${platforms[@]}"; do
     maturin build "${args[@]}"
     ls wheels/cellcast_core-*-cp311-abi3-"$tag".whl >/dev/null
     echo "build_wheels: $platform built in $((SECONDS - start)) s"
+    # Into the cache by a rename, so that a build stopped half way leaves nothing there.
+    mkdir -p "$WHEEL_CACHE/$key"
+    partial=$(mktemp -d "$WHEEL_CACHE/$key/.partial.XXXXXX")
+    cp wheels/cellcast_core-*-cp311-abi3-"$tag".whl "$partial"/
+    rm -rf "$cached" && mv "$partial" "$cached"
 done
 
 # Third-party wheels: what pip picks for each platform and Python line. The pure Python ones
