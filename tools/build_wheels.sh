@@ -110,6 +110,8 @@ for platform in "${platforms[@]}"; do
     partial=$(mktemp -d "$WHEEL_CACHE/$key/.partial.XXXXXX")
     cp wheels/cellcast_core-*-cp311-abi3-"$tag".whl "$partial"/
     rm -rf "$cached" && mv "$partial" "$cached"
+    # The ten newest sources' wheels are kept (about 15 MB each).
+    ls -1dt "$WHEEL_CACHE"/*/ | tail -n +11 | xargs -r rm -rf
 done
 
 # Third-party wheels: what pip picks for each platform and Python line. The pure Python ones
