@@ -132,31 +132,15 @@ def graded_cells_seen_along_their_faces(method):
 
 
 @pytest.mark.parametrize("method", ["eme", "me"])
-def test_graded_cells_seen_along_their_faces_are_right_or_marked_failed(method):
-    """There EME and ME lost the centre column's rays after a third of their chord and
-    said nothing (alpha 0.6892 against 0.9034): a step that finds no cell to go on into
-    ended the march as if the ray had left the volume. It has left only where it meets
-    an outer face; elsewhere the ray is now counted failed. ZSweep and the reference
-    are right there."""
-    result, expected, ambiguous = graded_cells_seen_along_their_faces(method)
-    error = np.abs(result.rgba[..., 3].astype(np.float64) - expected)
-    wrong = (error >= TOLERANCES[method]) & ~ambiguous & ~result.failed
-    assert not wrong.any(), f"{wrong.sum()} wrong pixels not marked failed, alpha {result.rgba[..., 3].tolist()}"
-    assert result.failed[:, 1].all() and not result.failed[:, [0, 2]].any(), result.failed.tolist()
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="open core bug: a ray within rounding of the face planes of cells a millionth of the mesh "
-    "thick is lost there (its crossing parameters are ill-conditioned), counted failed",
-)
-@pytest.mark.parametrize("method", ["eme", "me"])
 def test_graded_cells_seen_along_their_faces_lose_no_ray(method):
-    """The same view: EME and ME should carry these rays through, as they do every
-    other ray of the suite. A strict xfail: the day they do, this test says so and the
-    mark goes."""
+    """There EME and ME once lost the centre column's rays after a third of their chord
+    and said nothing (alpha 0.6892 against 0.9034): the exit out of a thin cell lay
+    behind its entry, so the step was degenerate, its scans found no cell, and the march
+    ended as if the ray had left the volume. The exit's face is the ray's way out (its
+    signs are exact; only its parameter is ill-conditioned): the ray goes on across it,
+    and every pixel is right."""
     result, expected, ambiguous = graded_cells_seen_along_their_faces(method)
-    assert not result.failed.any(), f"{result.failed.sum()} failed pixels"
+    assert not result.failed.any(), f"{result.failed.sum()} failed pixels: {result.failed.tolist()}"
     check_alpha(result, expected, ambiguous)
 
 

@@ -1104,6 +1104,31 @@ impl<S: FaceSource> Tracer<'_, S> {
                 return Step::Next;
             }
         }
+        // An exit through the inside of a face that lies behind the entry: the face is the
+        // ray's way out (its signs are exact), its parameter is not. A ray within rounding
+        // of the face planes of cells a millionth of the mesh thick gets crossings that
+        // ill-conditioned (an exit 2.7e-6 behind, the tolerance 9.5e-7). The cell across
+        // carries the ray on from where it came in, the segment here of no length.
+        // An exit through the inside of a face of a tetrahedron that lies behind the entry:
+        // the face is the ray's way out (its signs are exact; a tetrahedron is convex, so
+        // the ray has one), its parameter is not. A ray within rounding of the face planes
+        // of cells a millionth of the mesh thick gets crossings that ill-conditioned
+        // (exits 2.7e-6 behind, the tolerance 9.5e-7), cell after cell. It goes on into
+        // the tetrahedron across from where it came in, the segment here of no length (its
+        // true length is about the thin cell's width over the ray's slope to it). Not so
+        // out of other cells: their faces split into triangles need not be convex
+        // together (a ray may leave and come back), and there the scans decide.
+        if let Some(e) = exit.filter(|e| ahead.is_none() && !e.hit.hit.on_edge) {
+            let next = self.faces.across(at.cell, &e.hit.tri);
+            let tetrahedron = |c: u32| {
+                self.mesh.cells.kind(c as usize) == CellType::Tetra && !self.mesh.is_flat(c)
+            };
+            if next != at.cell && tetrahedron(at.cell) && tetrahedron(next) {
+                let s_out = self.scalar(at.cell, &e.hit);
+                at.go(next, t_here, s_out, Some(e.entered()), true);
+                return Step::Next;
+            }
+        }
         let carried = ahead.and_then(|e| self.scan_carrier(ray, at.cell, &e.hit));
         match carried.or_else(|| self.scan_use_sets(ray, at.cell, t_here)) {
             Some((next, s)) => {
