@@ -327,13 +327,15 @@ CHARTS = {
     "failures": failures,
     "antialiasing": antialiasing,
 }
-OPTIONAL = {"antialiasing"}  # charts of parts a run may not have measured (results.json from before them)
+# Charts of parts a run may not have measured: results.json from before them, or a run
+# without the paper datasets (`rows` empty: every dataset's file absent, named in `skipped`).
+OPTIONAL = {"antialiasing"}
 
 
 def draw_all(results: dict, out_dir: Path) -> dict[str, str]:
     files = {}
     for name, draw in CHARTS.items():
-        if name in OPTIONAL and not results.get(name):
+        if name in OPTIONAL and not results.get(name, {}).get("rows"):
             continue
         path = out_dir / f"bench_{name}.png"
         draw(results, path)

@@ -303,7 +303,7 @@ def _density_values(density: dict | None) -> dict:
 
 def _antialiasing_values(results: dict) -> dict:
     aa = results.get("antialiasing")
-    if not aa:
+    if not (aa and aa["rows"]):  # not measured, or without the paper datasets' files
         return dict(antialiasing=False)
     run = measured_by(results, "antialiasing", record=True)
     adaptive = [r for r in aa["rows"] if r["sampling"] == "adaptive" and r["samples"] == aa["reference"]]

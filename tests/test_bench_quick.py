@@ -18,7 +18,9 @@ NEEDS = "tools/test.sh installs it (pip install -r tools/requirements-bench.txt 
 pytest.importorskip("vtk", reason=f"the benchmark's VTK peers need the vtk package: {NEEDS}")
 pytest.importorskip("matplotlib", reason="the benchmark's charts need matplotlib (tools/requirements-dev.txt)")
 from bench import vtk_peer  # noqa: E402  (after the skips: it needs the benchmark's packages)
+from bench.datasets import PAPER_DATASETS  # noqa: E402
 from bench.renderers import ALL_METHODS  # noqa: E402
+from fixtures.data import data_file  # noqa: E402
 
 SECTIONS = [
     "# Benchmarks",
@@ -58,6 +60,14 @@ CASE_FIELDS = {
 METHODS = set(ALL_METHODS)
 
 
+def needs_blunt_fin():
+    """Skips the calling test, saying where it looked, without the Blunt Fin's files: the
+    quick run measures its density, side-by-side and anti-aliasing parts on it (without
+    them it runs the other parts on generated stand-ins, and says so in the report)."""
+    for relative in PAPER_DATASETS["bluntfin"].files:
+        data_file(relative)
+
+
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory):
     if vtk_peer.offscreen_window() is None:
@@ -90,6 +100,7 @@ def test_results_hold_machine_command_and_every_part(quick_run):
     assert {s["method"] for s in results["degenerate"]["summary"]} == METHODS
     assert set(results["stress"]["methods"]) == METHODS and results["stress"]["table"]
     assert results["beer_lambert"]["rows"]
+    needs_blunt_fin()
     density = results["density"]["current"]["rows"]
     assert {r["part"] for r in density} == {"density", "log", "camera"} and all(r["seconds"] > 0 for r in density)
     aa = results["antialiasing"]["rows"]
@@ -139,6 +150,7 @@ def test_core_targets_are_measured_side_by_side_and_tabulated(quick_run):
     target (the quick run leaves out only the 10^8-tetrahedron meshes and the profile)."""
     from bench.core_targets_report import ROWS
 
+    needs_blunt_fin()
     targets = json.loads((quick_run / "results.json").read_text())["core_targets"]
     (case,) = targets["side_by_side"]
     assert set(case["render_s"]) == {"eme", "me", "bunyk", "vtk-raycast"} and min(case["render_s"].values()) > 0
@@ -159,6 +171,7 @@ def test_core_targets_are_measured_side_by_side_and_tabulated(quick_run):
 def test_charts_are_linked_and_readable(quick_run):
     from matplotlib import image
 
+    needs_blunt_fin()  # the anti-aliasing chart's
     report = (quick_run / "BENCHMARKS.md").read_text()
     linked = re.findall(r"!\[[^\]]*\]\(([^)]+\.png)\)", report)
     assert len(linked) == 6
