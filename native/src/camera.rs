@@ -7,7 +7,7 @@
 //! scale.
 
 use crate::error::{InputError, Result};
-use crate::geometry::{add, dot, l1, sub, Vec3};
+use crate::geometry::{add, dot, l1, scale, sub, Vec3};
 use crate::ray::{Ray, PLANE_TOLERANCE};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -72,6 +72,33 @@ fn invert3(m: [[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
             (m[0][0] * m[1][1] - m[0][1] * m[1][0]) * inv,
         ],
     ])
+}
+
+/// `v` moved by a rounding onto the grid of doubles around `base`, so that `base + v` is
+/// exact: `(base + v) - base`, rounded twice, which is exactly the rounded sum's
+/// difference from `base` in every coordinate where `|base| >= |v|` (Dekker's Fast2Sum).
+/// An orthographic ray's origin is the camera's plus such an offset: the line its edge
+/// values are made for (the camera's point and the offset apart, `ray_triangle::edge_params`)
+/// is then the line through the rounded origin, which the exact predicate decides with.
+fn on_grid_of(base: Vec3, v: Vec3) -> Vec3 {
+    sub(add(base, v), base)
+}
+
+/// A power of two `S >= 1` with `S |dir|_1` at least about `|origin|_1`: the ray's second
+/// point for the exact predicate is `origin + S dir`, rounded (`Ray::through`). Rounded,
+/// `origin + dir` is off the line by `u |origin|` in each coordinate (u = 2^-53): for a
+/// mesh placed in a map's coordinates (5,000 km north) and a unit direction, a direction
+/// 5e-10 off, whose edge values differ from the filter's by far more than its bound. Far
+/// out, the rounding is under `u |origin + S dir|`, a direction off by under `3u |dir|_1`
+/// (L1) however far the mesh is from the origin, which the filter's bound covers
+/// (`ray_triangle::exact_sign`); a power of two keeps `S dir` exact.
+fn far_scale(origin: Vec3, dir: Vec3) -> f64 {
+    let ratio = l1(origin) / l1(dir);
+    if ratio > 1.0 {
+        2f64.powi(ratio.log2().ceil().min(1000.0) as i32)
+    } else {
+        1.0
+    }
 }
 
 fn mul(m: &[[f64; 3]; 3], v: Vec3) -> Vec3 {
@@ -301,13 +328,14 @@ impl Camera {
                     t_min: 0.0,
                     t_max: 0.0,
                     through: [0.0; 3],
+                    through_scale: 1.0,
                     reach: 0.0,
                     sign_bound: 0.0,
                     cut_face: None,
                 })
             }
             Projection::Orthographic => {
-                let offset = self.mesh_dir([x, y, 0.0]);
+                let offset = on_grid_of(self.translation, self.mesh_dir([x, y, 0.0]));
                 let dir = self.mesh_dir([0.0, 0.0, -1.0]);
                 self.clipped(Ray {
                     origin: add(self.translation, offset),
@@ -318,6 +346,7 @@ impl Camera {
                     t_min: 0.0,
                     t_max: 0.0,
                     through: [0.0; 3],
+                    through_scale: 1.0,
                     reach: 0.0,
                     sign_bound: 0.0,
                     cut_face: None,
@@ -354,10 +383,12 @@ impl Camera {
         // |dir| reach^2 bound their rounding error, whatever the edge.
         let offset = l1(sub(ray.origin, self.translation));
         let reach = self.scene_radius + offset;
+        let through_scale = far_scale(ray.origin, ray.dir);
         Ray {
             t_min: self.clip.0 / ray.depth_per_t,
             t_max: self.clip.1 / ray.depth_per_t,
-            through: add(ray.origin, ray.dir),
+            through: add(ray.origin, scale(ray.dir, through_scale)),
+            through_scale,
             reach,
             sign_bound: PLANE_TOLERANCE * l1(ray.dir) * reach * reach,
             ..ray

@@ -18,9 +18,13 @@ pub struct Ray {
     /// The ray parameters between which the volume is seen (the clip range).
     pub t_min: f64,
     pub t_max: f64,
-    /// A second point of the ray, `origin + dir` rounded: the ray is the exact line
-    /// through `origin` and `through` for the exact edge tests of `ray_triangle::intersect`.
+    /// A second point of the ray, `origin + through_scale dir` rounded: the ray is the
+    /// exact line through `origin` and `through` for the exact edge tests of
+    /// `ray_triangle::intersect` (far along the ray, so that the rounding of `through`
+    /// turns that line by a few ulps of `dir` at most: `Camera::clipped`).
     pub through: Vec3,
+    /// A power of two: the exact predicate's values, divided by it, are edge values of `dir`'s length.
+    pub through_scale: f64,
     /// Largest distance (L1) from the camera to a mesh point, plus the ray origin's offset
     /// from the camera: the scale of the vectors edge values are made of.
     pub reach: f64,
@@ -49,6 +53,7 @@ impl Ray {
             t_min: 0.0,
             t_max: f64::INFINITY,
             through: [origin[0] + dir[0], origin[1] + dir[1], origin[2] + dir[2]],
+            through_scale: 1.0,
             reach: 1.0,
             sign_bound: 0.0,
             cut_face: None,

@@ -283,16 +283,17 @@ impl EdgeValues<3> {
 /// reach^2, under a fourth of the bound (which its own few roundings, and those of
 /// `reach`, move by a few ulps). Within the bound the exact predicate decides
 /// (`exact_edge_value`); on Blunt Fin's benchmark view (128^2, EME) it never runs: the
-/// filter decides every sign. The exact predicate takes the line through `origin` and
-/// `through` = origin + dir rounded: where that sum is inexact, its line differs from the
-/// filter's by up to u |origin + dir|_inf in direction, which the bound covers only while
-/// |origin + dir|_inf stays below some 40 |dir|_1 (a camera far from the mesh's origin
-/// against a short direction is outside the proof: a mesh in map coordinates, 5,000 km
-/// north, seen from 20 m, has the filter keep signs that the exact line contradicts). To
-/// be closed in `Camera::clipped` (the far point origin + 2^k dir, the orthographic
-/// offsets on the camera's grid) once the march is robust to rays grazing face planes:
-/// moving the exact line by ulps moves which grazing rays of thin cells go wrong
-/// (`test_graded_cells_seen_along_their_faces_are_right_or_marked_failed`).
+/// filter decides every sign.
+///
+/// The exact predicate decides for the line through `origin` and `through` (= origin + S
+/// dir rounded, S a power of two, `Camera::clipped`), whose direction is within 3u |dir|_1
+/// (L1) of dir's: the value of that line differs from the filter's line's by at most
+/// |p - o|_inf |q - p|_1 3u |dir|_1 <= 6u |dir|_1 reach^2 = 6.7e-16 |dir|_1 reach^2. An
+/// orthographic ray's rounded origin is on the grid of the camera's point (`on_grid_of`),
+/// so its line is the filter's, but for offset coordinates larger than the camera's, off
+/// by 3u of the offset at most: as much again. Both fit in what the bound leaves above the
+/// filter's own error (7.7e-15 |dir|_1 reach^2): a sign the filter keeps is the exact
+/// line's, wherever the mesh lies (`far_from_the_origin_the_filter_decides_as_the_exact_line`).
 #[inline(always)]
 fn exact_sign(w: f64, ray: &Ray, p: Vec3, q: Vec3) -> (f64, bool) {
     if w.abs() > ray.sign_bound {
@@ -306,11 +307,12 @@ fn exact_sign(w: f64, ray: &Ray, p: Vec3, q: Vec3) -> (f64, bool) {
 #[cold]
 #[inline(never)]
 fn exact_edge_value(ray: &Ray, p: Vec3, q: Vec3) -> (f64, bool) {
-    // det[p - o, q - o, through - o]: the edge value of the exact line (o, through).
-    if let Some(exact) = orient3d_without_rounding(p, q, ray.through, ray.origin) {
-        return (exact, true);
-    }
-    (remembered_orient3d(p, q, ray.through, ray.origin), true)
+    // det[p - o, q - o, through - o]: S times the edge value of the exact line (o,
+    // through), S = `through_scale`; divided by that power of two exactly (short of the
+    // subnormal range), it is a value of `dir`'s length, as the filter's values are.
+    let exact = orient3d_without_rounding(p, q, ray.through, ray.origin)
+        .unwrap_or_else(|| remembered_orient3d(p, q, ray.through, ray.origin));
+    (exact / ray.through_scale, true)
 }
 
 /// `robust::orient3d(a, b, c, d)`, remembered per thread for the last few quadruples
@@ -578,8 +580,9 @@ fn crossing(
 
 #[cfg(test)]
 mod tests {
-    use super::orient3d_without_rounding;
-    use crate::geometry::Vec3;
+    use super::{edge_params, exact_edge_value, orient3d_without_rounding, EdgeValues};
+    use crate::camera::{Camera, Projection};
+    use crate::geometry::{add, cross, scale, sub, Vec3};
 
     fn robust(a: Vec3, b: Vec3, c: Vec3, d: Vec3) -> f64 {
         let p = |v: Vec3| robust::Coord3D {
@@ -649,5 +652,77 @@ mod tests {
             answered > 50_000 && zeros > 3_000,
             "{answered} answered, {zeros} zeros"
         );
+    }
+
+    /// Every sign the filter decides is the exact line's, for a mesh far from its
+    /// coordinates' origin (a site in UTM coordinates: 500 km east, 5,000 km north), seen
+    /// from close by, in both projections. Each edge passes a ray at a distance swept from
+    /// 1e-13 to 1e-5 (its end points rounded to the site's 1e-9 m grid), so that many edge
+    /// values fall just above the filter's bound; the exact predicate's sign, for the line
+    /// `ray_triangle` decides exactly with, must agree with every one the filter keeps.
+    #[test]
+    fn far_from_the_origin_the_filter_decides_as_the_exact_line() {
+        let site = [500_000.25, 5_000_000.75, 100.5];
+        let mut rng = Rng(0x2545_f491_4f6c_dd1d);
+        let (mut kept, mut checked) = (0, 0);
+        for projection in [Projection::Perspective, Projection::Orthographic] {
+            // Looking west from 20 m east of the site's centre, tilted a little: the
+            // northing, the largest coordinate, runs across the rays.
+            let cam_to_world = [
+                [0.0, 0.1, 0.995, site[0] + 20.0],
+                [1.0, 0.0, 0.0, site[1]],
+                [0.0, 0.995, -0.1, site[2]],
+                [0.0, 0.0, 0.0, 1.0],
+            ];
+            let frame = match projection {
+                Projection::Perspective => [-0.47, 0.47, -0.47, 0.47],
+                Projection::Orthographic => [-9.7, 9.7, -9.7, 9.7],
+            };
+            let corners: Vec<Vec3> = [[-10.0, -10.0, -10.0], [10.0, 10.0, 10.0]]
+                .iter()
+                .map(|&c| add(site, c))
+                .collect();
+            let camera = Camera::new(cam_to_world, projection, 16, 16, frame, None, None)
+                .unwrap()
+                .for_points(&corners);
+            let view = camera.view_frame();
+            for row in 0..16 {
+                for col in 0..16 {
+                    let ray = camera.ray(row, col);
+                    // Two directions across the ray, and a point on it 20 m on.
+                    let side = cross(ray.dir, [0.3, 0.5, 0.7]);
+                    let up = cross(ray.dir, side);
+                    let on = add(ray.origin, scale(ray.dir, 20.0));
+                    for k in 0..32 {
+                        let miss = 1e-13
+                            * 10f64.powf(8.0 * rng.next())
+                            * if k % 2 == 0 { 1.0 } else { -1.0 };
+                        let centre = add(on, scale(side, miss));
+                        let half = scale(up, 0.5 + rng.next());
+                        let (p, q) = (sub(centre, half), add(centre, half));
+                        let mut values = EdgeValues::<1>::UNKNOWN;
+                        let decided = values.resolve_edge(
+                            0,
+                            &ray,
+                            || (p, q),
+                            |(p, q)| edge_params(&view, p, q),
+                        );
+                        let (exact, _) = exact_edge_value(&ray, p, q);
+                        checked += 1;
+                        if decided.abs() > ray.sign_bound {
+                            kept += 1;
+                        }
+                        assert_eq!(
+                            (decided > 0.0, decided < 0.0),
+                            (exact > 0.0, exact < 0.0),
+                            "{projection:?} pixel ({row}, {col}): the filter kept {decided:e} (bound {:e}), the exact line gives {exact:e}",
+                            ray.sign_bound
+                        );
+                    }
+                }
+            }
+        }
+        // Most values are the filter's own: the sweep reaches well past the bound.
+        assert!(kept > checked / 2, "{kept} of {checked} kept by the filter");
     }
 }
