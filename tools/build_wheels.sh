@@ -72,6 +72,18 @@ source_key() {
     } | sha256sum | cut -c1-24
 }
 
+# Into the cache by a rename, so that a build stopped half way leaves nothing there; the
+# ten newest sources' wheels are kept (about 15 MB each). A cache that cannot be written
+# (a read-only home) costs only the next build.
+keep_in_cache() {  # tag cached-dir
+    local partial
+    mkdir -p "$WHEEL_CACHE/$key" 2>/dev/null &&
+        partial=$(mktemp -d "$WHEEL_CACHE/$key/.partial.XXXXXX" 2>/dev/null) &&
+        cp wheels/cellcast_core-*-cp311-abi3-"$1".whl "$partial"/ &&
+        rm -rf "$2" && mv "$partial" "$2" || return 1
+    ls -1dt "$WHEEL_CACHE"/*/ | tail -n +11 | xargs -r rm -rf
+}
+
 installed_targets=$(rustup target list --installed)
 key=
 for platform in "${platforms[@]}"; do
@@ -105,13 +117,7 @@ for platform in "${platforms[@]}"; do
     maturin build "${args[@]}"
     ls wheels/cellcast_core-*-cp311-abi3-"$tag".whl >/dev/null
     echo "build_wheels: $platform built in $((SECONDS - start)) s"
-    # Into the cache by a rename, so that a build stopped half way leaves nothing there.
-    mkdir -p "$WHEEL_CACHE/$key"
-    partial=$(mktemp -d "$WHEEL_CACHE/$key/.partial.XXXXXX")
-    cp wheels/cellcast_core-*-cp311-abi3-"$tag".whl "$partial"/
-    rm -rf "$cached" && mv "$partial" "$cached"
-    # The ten newest sources' wheels are kept (about 15 MB each).
-    ls -1dt "$WHEEL_CACHE"/*/ | tail -n +11 | xargs -r rm -rf
+    keep_in_cache "$tag" "$cached" || echo "build_wheels: could not keep the wheel in $WHEEL_CACHE (built again next time)"
 done
 
 # Third-party wheels: what pip picks for each platform and Python line. The pure Python ones
