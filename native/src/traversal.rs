@@ -1104,11 +1104,6 @@ impl<S: FaceSource> Tracer<'_, S> {
                 return Step::Next;
             }
         }
-        // An exit through the inside of a face that lies behind the entry: the face is the
-        // ray's way out (its signs are exact), its parameter is not. A ray within rounding
-        // of the face planes of cells a millionth of the mesh thick gets crossings that
-        // ill-conditioned (an exit 2.7e-6 behind, the tolerance 9.5e-7). The cell across
-        // carries the ray on from where it came in, the segment here of no length.
         // An exit through the inside of a face of a tetrahedron that lies behind the entry:
         // the face is the ray's way out (its signs are exact; a tetrahedron is convex, so
         // the ray has one), its parameter is not. A ray within rounding of the face planes
