@@ -62,10 +62,14 @@ flock 9
 # (native/'s files, the Rust, maturin and zig versions): a fresh clone of the same sources on
 # this machine copies them instead of building them again (about 5 minutes for all five).
 WHEEL_CACHE=${CELLCAST_WHEEL_CACHE:-${XDG_CACHE_HOME:-$HOME/.cache}/cellcast/wheels}
+# The files a wheel is built of: native/ without its build outputs and the fuzz targets.
+# Extra find tests (-newer FILE) narrow them.
+native_sources() {
+    find native -path native/target -prune -o -path native/fuzz -prune -o -type f "$@" -print
+}
 source_key() {
     {
-        find native -path native/target -prune -o -path native/fuzz -prune -o -type f -print |
-            LC_ALL=C sort | xargs sha256sum
+        native_sources | LC_ALL=C sort | xargs sha256sum
         rustc -V
         maturin --version
         python -m ziglang version
@@ -89,7 +93,7 @@ key=
 for platform in "${platforms[@]}"; do
     target=${TARGET[$platform]} tag=${TAG[$platform]}
     wheel=$(ls wheels/cellcast_core-*-cp311-abi3-"$tag".whl 2>/dev/null | head -n 1 || true)
-    if [ -n "$wheel" ] && [ -z "$(find native -path native/target -prune -o -path native/fuzz -prune -o -newer "$wheel" -type f -print | head -n 1)" ]; then
+    if [ -n "$wheel" ] && [ -z "$(native_sources -newer "$wheel" | head -n 1)" ]; then
         continue
     fi
     [ -n "$key" ] || key=$(source_key)
