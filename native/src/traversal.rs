@@ -1110,10 +1110,15 @@ impl<S: FaceSource> Tracer<'_, S> {
         // of cells a millionth of the mesh thick gets crossings that ill-conditioned
         // (exits 2.7e-6 behind, the tolerance 9.5e-7), cell after cell. It goes on into
         // the tetrahedron across from where it came in, the segment here of no length (its
-        // true length is about the thin cell's width over the ray's slope to it). Not so
-        // out of other cells: their faces split into triangles need not be convex
-        // together (a ray may leave and come back), and there the scans decide.
-        if let Some(e) = exit.filter(|e| ahead.is_none() && !e.hit.hit.on_edge) {
+        // true length is about the thin cell's width over the ray's slope to it). Only
+        // within `grazing_tolerance`: an exit farther behind is a fold of the mesh (cells
+        // overlapping), not rounding, and the scans decide. Not so out of other cells
+        // either: their faces split into triangles need not be convex together (a ray
+        // may leave and come back).
+        let grazed = |e: &&Exit| {
+            !e.hit.hit.on_edge && e.hit.hit.t >= t_here - self.grazing_tolerance(t_here)
+        };
+        if let Some(e) = exit.filter(|e| ahead.is_none() && grazed(e)) {
             let next = self.faces.across(at.cell, &e.hit.tri);
             let tetrahedron = |c: u32| {
                 self.mesh.cells.kind(c as usize) == CellType::Tetra && !self.mesh.is_flat(c)
@@ -1157,12 +1162,20 @@ impl<S: FaceSource> Tracer<'_, S> {
             && !self.at_boundary(ray, exit, t)
     }
 
+    /// How far off the crossings of a ray grazing the face planes of cells a millionth of
+    /// the mesh thick may lie: 1e4 tolerances (1e-6 of the ray's parameter and the mesh's
+    /// size), wide against their ill-conditioning (an exit 2.7e-6 behind where the
+    /// tolerance is 9.5e-7), narrow against the cells of the mesh.
+    fn grazing_tolerance(&self, t: f64) -> f64 {
+        1e4 * self.tolerance(t)
+    }
+
     /// Whether the ray meets an outer face of the volume near `t`, among the cells of the
-    /// Use_Sets of the vertices of `exit`'s triangle: within 1e4 tolerances (1e-6 of the
-    /// ray's parameter and the mesh's size), wide because crossings near an exit this far
-    /// off are ill-conditioned, narrow against the cells a lost ray is inside of.
+    /// Use_Sets of the vertices of `exit`'s triangle: within `grazing_tolerance`, wide
+    /// because crossings near an exit this far off are ill-conditioned, narrow against
+    /// the cells a lost ray is inside of.
     fn at_boundary(&self, ray: &Ray, exit: &CellHit, t: f64) -> bool {
-        let tol = 1e4 * self.tolerance(t);
+        let tol = self.grazing_tolerance(t);
         let use_set = self.mesh.use_set();
         exit.tri
             .verts
