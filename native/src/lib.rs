@@ -6,8 +6,9 @@
 //!
 //! The modules are private; what callers use is re-exported below. Where to look:
 //! - the grid: `mesh` (built from the caller's `mesh_input`, only the cells some view reaches
-//!   (`view_culling`), with `cell_types`, `cells`, `use_set`, `face_neighbors`; its large
-//!   arrays, in `storage`, are asked into 2 MB pages by `huge_pages`);
+//!   (`view_culling`), with `cell_types`, `cells`, `use_set`, `face_neighbors`, and the cells
+//!   where it `folds` over itself; its large arrays, in `storage`, are asked into 2 MB pages
+//!   by `huge_pages`);
 //! - the view: `camera` makes each `ray`; `ray_triangle` is the exact test every method uses;
 //! - the medium: `transfer` (the transfer function, on a `scalar_scale`), `integration` and `preintegration`
 //!   (a segment's colour), `compositing` (front to back along a ray);
@@ -38,6 +39,7 @@ mod entry_lists;
 mod error;
 mod face_neighbors;
 mod face_source;
+mod folds;
 mod geometry;
 mod huge_pages;
 mod integration;

@@ -11,6 +11,7 @@ use crate::cell_types::{CellTriangles, CellType, ALL_CELL_TYPES};
 use crate::cells::Cells;
 use crate::error::{InputError, Result};
 use crate::face_neighbors::{BoundaryFace, FaceNeighbors, Facing};
+use crate::folds;
 use crate::geometry::{cross, dot, norm, orient3d, sub, Vec3};
 use crate::mesh_input::{CellInput, PointInput};
 use crate::storage::{Adopted, Storage};
@@ -117,9 +118,13 @@ pub struct Mesh {
     pub boundary_faces: Vec<BoundaryFace>,
     /// Cells given with negative orientation, mirrored on input.
     pub inverted_cells: usize,
+    /// Tetrahedra that fold over a neighbour (`folds`): rays through them are marked failed.
+    pub folded_cells: usize,
+    /// Which cells fold, a bit a cell as `flat_bits`.
+    folded_bits: Vec<u64>,
     /// Cells of zero volume kept (see `FlatCells`).
     pub flat_cells: usize,
-    /// Which cells are flat, a bit a cell (`flat_bit`), empty when none is: the march asks
+    /// Which cells are flat, a bit a cell (`cell_bit`), empty when none is: the march asks
     /// `is_flat` on every step, so the answer is one load, not a search of their indices.
     flat_bits: Vec<u64>,
     /// Scalars that were NaN or infinite; they render as transparent.
@@ -186,12 +191,16 @@ impl Mesh {
             )?;
         }
         let (scalars, nonfinite_scalars) = kept_scalars(scalars, kept.as_ref());
-        let (inverted_cells, flat_ids) =
+        let (inverted_ids, flat_ids) =
             orient_cells(&points, &mut cells, options.flat_cells, kept.as_ref())?;
         let flat_cells = flat_ids.len();
-        let flat_bits = flat_bit_set(&flat_ids, cells.len());
+        let flat_bits = cell_bits(&flat_ids, cells.len());
         let face_neighbors = FaceNeighbors::build(&cells, points.len());
         needed.check(face_neighbors.bytes() as u64, options.memory_budget)?;
+        let folded = folds::folded_cells(&points, &cells, &face_neighbors, &inverted_ids, |c| {
+            cell_bit(&flat_bits, c)
+        });
+        let folded_bits = cell_bits(&folded, cells.len());
         let mut boundary_faces = face_neighbors.boundary_faces(&cells);
         orient_flat_boundary(
             &points,
@@ -208,7 +217,9 @@ impl Mesh {
             use_set: OnceLock::new(),
             face_neighbors,
             boundary_faces,
-            inverted_cells,
+            inverted_cells: inverted_ids.len(),
+            folded_cells: folded.len(),
+            folded_bits,
             flat_cells,
             flat_bits,
             nonfinite_scalars,
@@ -230,7 +241,13 @@ impl Mesh {
     /// Whether cell `c` has zero volume (kept with `FlatCells::Keep`).
     #[inline]
     pub fn is_flat(&self, c: u32) -> bool {
-        flat_bit(&self.flat_bits, c)
+        cell_bit(&self.flat_bits, c)
+    }
+
+    /// Whether cell `c` folds over a neighbour (`folds`).
+    #[inline]
+    pub fn is_folded(&self, c: u32) -> bool {
+        cell_bit(&self.folded_bits, c)
     }
 
     /// Number of distinct faces, a face shared by two cells counted once (Table 1).
@@ -303,7 +320,10 @@ impl Mesh {
                 self.points.len() * std::mem::size_of::<Vec3>(),
             ),
             // The flat cells' bits are a property of the cells, kept beside them.
-            ("cells_vec", self.cells.bytes() + self.flat_bits.len() * 8),
+            (
+                "cells_vec",
+                self.cells.bytes() + (self.flat_bits.len() + self.folded_bits.len()) * 8,
+            ),
             ("scalars", self.scalars.bytes()),
             (
                 "boundary_faces",
@@ -710,7 +730,8 @@ fn orientation(points: &[Vec3], cells: &Cells, c: usize) -> Orientation {
     }
 }
 
-/// Mirrors inverted cells so every cell's faces point out; lists (or refuses) flat ones.
+/// Mirrors inverted cells so every cell's faces point out, and lists them; lists (or
+/// refuses) flat ones.
 /// An adopted connectivity is copied on the first mirrored cell (`Cells::vertices_mut`)
 /// rather than keeping the fix-up beside it: every step of every method reads a cell's
 /// vertices, and a second place to look would cost each of them a branch, while a mesh
@@ -722,14 +743,14 @@ fn orient_cells(
     cells: &mut Cells,
     flat: FlatCells,
     kept: Option<&Kept>,
-) -> Result<(usize, Vec<u32>)> {
+) -> Result<(Vec<u32>, Vec<u32>)> {
     let shared: &Cells = cells;
     let odd: Vec<(u32, Orientation)> = (0..shared.len())
         .into_par_iter()
         .map(|c| (c as u32, orientation(points, shared, c)))
         .filter(|&(_, o)| o != Orientation::Positive)
         .collect();
-    let mut inverted = 0;
+    let mut inverted = Vec::new();
     let mut flat_ids = Vec::new();
     for (c, o) in odd {
         let c = c as usize;
@@ -754,28 +775,28 @@ fn orient_cells(
         } else {
             let mirrored: Vec<u32> = kind.mirror().iter().map(|&i| verts[i]).collect();
             cells.vertices_mut(c).copy_from_slice(&mirrored);
-            inverted += 1;
+            inverted.push(c as u32);
         }
     }
     Ok((inverted, flat_ids))
 }
 
-/// A bit for each of `n_cells` cells, set for `flat_ids`; no words at all when there are
-/// none, so a mesh without flat cells pays nothing.
-fn flat_bit_set(flat_ids: &[u32], n_cells: usize) -> Vec<u64> {
-    if flat_ids.is_empty() {
+/// A bit for each of `n_cells` cells, set for `ids`; no words at all when there are none,
+/// so a mesh without such cells pays nothing.
+fn cell_bits(ids: &[u32], n_cells: usize) -> Vec<u64> {
+    if ids.is_empty() {
         return Vec::new();
     }
     let mut bits = vec![0u64; n_cells.div_ceil(64)];
-    for &c in flat_ids {
+    for &c in ids {
         bits[c as usize / 64] |= 1 << (c % 64);
     }
     bits
 }
 
-/// Whether cell `c`'s bit is set in `flat_bit_set`'s words (none set when there are none).
+/// Whether cell `c`'s bit is set in `cell_bits`'s words (none set when there are none).
 #[inline]
-fn flat_bit(bits: &[u64], c: u32) -> bool {
+fn cell_bit(bits: &[u64], c: u32) -> bool {
     bits.get(c as usize / 64)
         .is_some_and(|w| w >> (c % 64) & 1 != 0)
 }
@@ -795,7 +816,7 @@ fn orient_flat_boundary(
     if flat_bits.is_empty() {
         return;
     }
-    let is_flat = |c: u32| flat_bit(flat_bits, c);
+    let is_flat = |c: u32| cell_bit(flat_bits, c);
     for b in boundary.iter_mut().filter(|b| is_flat(b.cell)) {
         let c = b.cell as usize;
         let tris = CellTriangles::of(cells.kind(c), cells.vertices(c));

@@ -402,6 +402,7 @@ impl PyMesh {
         }
         d.set_item("cells_by_type", by_type)?;
         d.set_item("inverted_cells", m.inverted_cells)?;
+        d.set_item("folded_cells", m.folded_cells)?;
         d.set_item("flat_cells", m.flat_cells)?;
         d.set_item("nonfinite_scalars", m.nonfinite_scalars)?;
         d.set_item("non_manifold_faces", m.face_neighbors.non_manifold)?;

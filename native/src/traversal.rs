@@ -260,7 +260,8 @@ impl InFlight<'_> {
 pub struct PixelTrace {
     pub cell_steps: u32,
     pub degenerate_events: u32,
-    /// The traversal was lost before the ray left the volume.
+    /// The traversal was lost before the ray left the volume, or the ray went through
+    /// cells that fold over each other (`folds`), where no picture of it is right.
     pub failed: bool,
 }
 
@@ -1000,6 +1001,7 @@ impl<S: FaceSource> Tracer<'_, S> {
         if u64::from(out.cell_steps) > 4 * self.mesh.cells.len() as u64 + 1024 {
             return Step::End(End::Stop { lost: true });
         }
+        out.failed |= self.mesh.is_folded(at.cell);
         let found = std::mem::take(&mut at.known_exit)
             || self.exit(ray, at.cell, at.entered.as_ref(), &mut at.exit);
         let exit = found.then_some(&at.exit.hit);
