@@ -102,8 +102,9 @@ def cull_view(engine, depsgraph, camera_object, view, tile, sampling):
 
 
 def _report(engine, snapshot, stats):
-    """The render's statistics in Blender's status line, the volumes' warnings, and a warning
-    per volume whose field has NaN or infinite values."""
+    """The render's statistics in Blender's status line, the volumes' warnings, a warning per
+    volume whose field has NaN or infinite values or whose mesh folds over itself, and one
+    for the pixels marked failed."""
     cells = given = 0
     for volume in snapshot.volumes:
         for warning in volume.warnings:
@@ -115,6 +116,10 @@ def _report(engine, snapshot, stats):
             # Not an error: the core renders them transparent, but the image may not be what
             # the user expects (a solver's NaN, a blanked region).
             engine.report({"WARNING"}, nonfinite_warning(volume, info["nonfinite_scalars"]))
+        if info["folded_cells"]:
+            engine.report({"WARNING"}, folded_warning(volume, info["folded_cells"]))
+    if stats["failed_pixels"]:
+        engine.report({"WARNING"}, failed_warning(stats["failed_pixels"]))
     used_mb = stats["bytes_total"] / 2**20
     names = ", ".join(v.name for v in snapshot.volumes)
     # With view culling, the cells built of those the files hold.
@@ -143,6 +148,22 @@ def nonfinite_warning(volume, count):
     """What a render says about a volume whose field has `count` NaN or infinite values."""
     return (
         f"Object {volume.name!r}: field {volume.field!r} has {count:,} NaN or infinite values; they render transparent"
+    )
+
+
+def folded_warning(volume, count):
+    """What a render says about a volume whose mesh has `count` cells folded over a neighbour."""
+    return (
+        f"Object {volume.name!r}: {count:,} cells of its mesh fold over their neighbours (cells that "
+        f"overlap, turned over); the pixels whose rays cross them are marked failed"
+    )
+
+
+def failed_warning(count):
+    """What a render says about its `count` pixels marked failed: a wrong pixel is never silent."""
+    return (
+        f"{count:,} pixels could not be traced right and are marked failed "
+        f"(the Failed Traversal pass, View Layer Properties > Passes, shows where)"
     )
 
 

@@ -418,7 +418,7 @@ class CellcastViewLayerSettings(bpy.types.PropertyGroup):
     )
     use_pass_failed: BoolProperty(
         name="Failed",
-        description="1 where a ray lost its way before leaving the volume",
+        description="1 where a ray lost its way before leaving the volume, or crossed cells that fold over each other",
         default=False,
         update=_passes_changed,
     )

@@ -64,6 +64,9 @@ def _memory_rows(obj, frame):
     if info["inverted_cells"]:
         cells = "every cell" if info["inverted_cells"] == info["cells"] else f"{info['inverted_cells']:,} cells"
         rows.append(("", f"{cells} ordered the other way round from VTK's convention: mirrored on load", "INFO"))
+    if info["folded_cells"]:  # a fault: cells that overlap, no picture of them is right
+        text = f"{info['folded_cells']:,} cells fold over their neighbours: rays through them are marked failed"
+        rows.append(("", text, "ERROR"))
     return rows
 
 

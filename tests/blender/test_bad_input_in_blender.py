@@ -4,7 +4,8 @@ Imports of corrupt, truncated, wrongly typed, missing files, of files with a bad
 bad cells, fail with an ERROR report and leave every data-block as it was; renders of a
 saved scene whose volume file went bad fail with the message (as a batch render, with a
 non-zero exit); the .blend on disk is unchanged and reopens the same; Blender never
-crashes. NaN scalars import and render, with warnings, transparent where they are NaN.
+crashes. NaN scalars import and render, with warnings, transparent where they are NaN. A
+mesh that folds over itself renders with warnings, its rays through the fold marked failed.
 
 (Named apart from tests/test_bad_input.py, the readers' matrix: pytest cannot collect two
 test modules of the same name from folders without __init__.py.)
@@ -20,6 +21,7 @@ from exr_files import read_channels
 from fixtures.volume_files import (
     write_bad_cells,
     write_cube,
+    write_folded_tets,
     write_garbage,
     write_half_nan_cube,
     write_png,
@@ -220,6 +222,67 @@ def test_bad_files_fail_cleanly_and_nan_renders_with_a_warning(blender, tmp_path
     alpha = read_channels(nan_render["exr"])["ViewLayer.Combined.A"]
     assert np.allclose(alpha[9:23, 9:15], 1.0 - math.exp(-0.5 * 2.0), atol=2e-3)
     assert np.all(alpha[:, 16:] == 0.0)
+
+
+def folded_render(path, exr_path):
+    """(In Blender) `path` imported and rendered to a multilayer EXR with the Failed pass, under
+    an orthographic camera looking down -z over [-2, 2]^2 (32 x 32 pixels); what the
+    render printed and what the Volume Data panel lists once the volume is loaded."""
+    import bpy
+    from scene_helpers import (
+        add_camera,
+        addon_module,
+        constant_transfer_function,
+        empty_scene,
+        import_volume,
+        printed_by,
+        write_multilayer_exr,
+    )
+
+    scene = empty_scene(32, 32)
+    add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
+    obj = import_volume(path)
+    constant_transfer_function(obj, 1.0, 0.5)
+    scene.view_layers[0].cellcast.use_pass_failed = True
+    error, printed = printed_by(lambda: write_multilayer_exr(scene, exr_path))
+    bpy.ops.cellcast.load_volume()  # the panel's memory rows are the loaded mesh's
+    summary = addon_module("ui.volume_summary").volume_summary(obj, scene.frame_current)
+    return {"error": error, "printed": printed, "exr": exr_path + ".exr", "object": obj.name, "summary": summary}
+
+
+def test_a_folded_mesh_renders_with_its_fold_marked_failed_and_said(blender, tmp_path):
+    """A mesh deformed past validity (fixtures' write_folded_tets: the cells around one moved
+    point turned over, overlapping the cells above) renders, says that its cells fold and that
+    pixels are marked failed, and the Failed pass marks them: only over the folded cells
+    (x in [0, 1], y in [-0.5, 0.5]: columns 16..23, rows 12..19 of the 32 x 32 view of
+    [-2, 2]^2), and most of that square (every ray there crosses the folded layer, but a ray
+    may pass between the cells that turned over)."""
+    import cellcast_core as cc  # this process's core, not Blender's: read here, not in Blender
+
+    path = write_folded_tets(tmp_path / "folded.vtu")
+    folded_cells = cc.Mesh(*_tets_of(path)).info()["folded_cells"]
+    assert folded_cells > 0
+    found = blender.run(folded_render, path=path, exr_path=str(tmp_path / "folded"))
+    assert found["error"] is None, found["error"]
+    assert (
+        f"Warning: Object {found['object']!r}: {folded_cells:,} cells of its mesh fold over their neighbours"
+    ) in found["printed"], found["printed"]
+    assert re.search(r"Warning: \d+ pixels could not be traced right and are marked failed", found["printed"])
+    failed = read_channels(found["exr"])["ViewLayer.Failed.X"]
+    rows, cols = np.nonzero(failed)
+    assert set(rows) <= set(range(12, 20)) and set(cols) <= set(range(16, 24)), (sorted(set(rows)), sorted(set(cols)))
+    assert failed[12:20, 16:24].mean() > 0.5
+    assert [f"{folded_cells:,} cells fold over their neighbours: rays through them are marked failed", "ERROR"] in [
+        list(row[1:]) for row in found["summary"]
+    ], found["summary"]
+
+
+def _tets_of(path):
+    """(points, cells) of a tetrahedral file, read with meshio."""
+    import meshio
+
+    mesh = meshio.read(path)
+    return mesh.points, mesh.cells_dict["tetra"].astype(np.uint32)
 
 
 def batch_render_sequence(sequence_pattern, blend_path):
