@@ -3,7 +3,7 @@
 //! cell to cell sees one of them, a point location (the reference) either. A solver's mesh
 //! deformed past validity (a finite-element mesh under large strain, a moving mesh whose
 //! cells collapsed and turned over) does this where its cells turned over, and a writer
-//! that keeps one orientation (VTK's, every solver's) then gives exactly those cells
+//! that keeps one orientation (VTK's, as solvers' writers do) then gives exactly those cells
 //! inverted (`Mesh::inverted_cells`, mirrored on load).
 //!
 //! The rule: the faces of the tetrahedra given in the orientation fewer cells have (those
@@ -11,12 +11,12 @@
 //! positive) are tested against their neighbours, exactly (Shewchuk's adaptive orient3d,
 //! the `robust` crate): a fold is a face whose two tetrahedra have their vertices off it
 //! strictly on one side. Both cells are listed, and a ray through either is marked failed
-//! (`traversal`). A mesh whose cells all come in one orientation costs nothing here.
+//! (`traversal`: only a mesh with folds has its march ask). A mesh whose cells all come in
+//! one orientation costs nothing here.
 //!
-//! Not found by this rule: a fold between two cells given in the orientation they have (a
-//! writer that orients its cells at random may leave one), and folds between other cell
-//! types. The march marks every ray that crosses such a fold's face into a tetrahedron, as
-//! it then finds the way out behind it (`Tracer::degenerate_step`).
+//! Not found by this rule: a fold between two cells both given in the orientation most
+//! cells have (a writer that orients its cells at random may leave one), and folds between
+//! other cell types.
 
 use crate::cell_types::{CellType, TETRA_TRIANGLES};
 use crate::cells::Cells;

@@ -122,6 +122,7 @@ pub struct Mesh {
     pub folded_cells: usize,
     /// Which cells fold, a bit a cell as `flat_bits`.
     folded_bits: Vec<u64>,
+
     /// Cells of zero volume kept (see `FlatCells`).
     pub flat_cells: usize,
     /// Which cells are flat, a bit a cell (`cell_bit`), empty when none is: the march asks
@@ -201,6 +202,7 @@ impl Mesh {
             cell_bit(&flat_bits, c)
         });
         let folded_bits = cell_bits(&folded, cells.len());
+
         let mut boundary_faces = face_neighbors.boundary_faces(&cells);
         orient_flat_boundary(
             &points,

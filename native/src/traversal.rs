@@ -32,11 +32,11 @@ use crate::scene::Scene;
 
 /// What the march keeps for one volume of the render: its boundary projected and binned,
 /// the locator of rays that start inside it, and its tracer.
-struct CastVolume<'a, S: FaceSource> {
+struct CastVolume<'a, S: FaceSource, const FOLDS: bool> {
     scene: &'a Scene<'a>,
     projection: BoundaryProjection,
     locator: Option<StartLocator<'a>>,
-    tracer: Tracer<'a, S>,
+    tracer: Tracer<'a, S, FOLDS>,
 }
 
 /// What each worker keeps from tile to tile: every volume's entry lists, and, when there
@@ -59,7 +59,20 @@ pub fn cast_rays<S: FaceSource>(
     scenes: &[Scene<'_>],
     faces: &[S],
 ) -> (Vec<TileOutput>, Vec<(&'static str, usize)>) {
-    let volumes: Vec<CastVolume<'_, S>> = scenes
+    if scenes.iter().any(|s| s.mesh.folded_cells > 0) {
+        cast::<S, true>(scenes, faces)
+    } else {
+        cast::<S, false>(scenes, faces)
+    }
+}
+
+/// `cast_rays`, its march asking of every cell whether it folds where `FOLDS` (some volume
+/// has cells that do: `Tracer`).
+fn cast<S: FaceSource, const FOLDS: bool>(
+    scenes: &[Scene<'_>],
+    faces: &[S],
+) -> (Vec<TileOutput>, Vec<(&'static str, usize)>) {
+    let volumes: Vec<CastVolume<'_, S, FOLDS>> = scenes
         .iter()
         .zip(faces)
         .map(|(scene, faces)| CastVolume {
@@ -180,7 +193,7 @@ struct InFlight<'e> {
     color: Accumulator,
 }
 
-impl<S: FaceSource> CastVolume<'_, S> {
+impl<S: FaceSource, const FOLDS: bool> CastVolume<'_, S, FOLDS> {
     /// Every pixel of `tile` this volume alone is seen in, `RAYS_IN_FLIGHT` rays at a time
     /// (one for a source that does not interleave them), the next cell's data asked for in
     /// two halves (`Ahead::Own`): its vertex indices when a ray's step finds the cell,
@@ -511,7 +524,11 @@ impl ScanPoint {
     }
 }
 
-pub struct Tracer<'a, S: FaceSource> {
+/// The march through one volume. `FOLDS`: whether its mesh has cells that fold over a
+/// neighbour (`folds`), each of whose rays is then marked failed: only such a mesh's march
+/// asks of every cell it steps through whether it folds (the question cost about 30
+/// instructions a step, callgrind, where no cell folds).
+pub struct Tracer<'a, S: FaceSource, const FOLDS: bool> {
     pub mesh: &'a Mesh,
     pub integrator: &'a Integrator<'a>,
     pub faces: &'a S,
@@ -523,7 +540,7 @@ pub struct Tracer<'a, S: FaceSource> {
     pub field_tolerance: cell_segment::FieldTolerance,
 }
 
-impl<S: FaceSource> Tracer<'_, S> {
+impl<S: FaceSource, const FOLDS: bool> Tracer<'_, S, FOLDS> {
     fn triangles(&self, cell: u32) -> CellTriangles {
         let cells = &self.mesh.cells;
         CellTriangles::of(cells.kind(cell as usize), cells.vertices(cell as usize))
@@ -1001,7 +1018,10 @@ impl<S: FaceSource> Tracer<'_, S> {
         if u64::from(out.cell_steps) > 4 * self.mesh.cells.len() as u64 + 1024 {
             return Step::End(End::Stop { lost: true });
         }
-        out.failed |= self.mesh.is_folded(at.cell);
+        // A ray through a cell that folds over a neighbour is marked failed (`folds`).
+        if FOLDS && self.mesh.is_folded(at.cell) {
+            out.failed = true;
+        }
         let found = std::mem::take(&mut at.known_exit)
             || self.exit(ray, at.cell, at.entered.as_ref(), &mut at.exit);
         let exit = found.then_some(&at.exit.hit);
@@ -1267,9 +1287,9 @@ impl<'e> Walk<'e> {
 
     /// One cell step of the ray, a march begun first at its next entry point where none
     /// runs, handing its segment to `color`; false once the ray is done.
-    fn step<S: FaceSource, K: SegmentSink>(
+    fn step<S: FaceSource, K: SegmentSink, const FOLDS: bool>(
         &mut self,
-        tracer: &Tracer<'_, S>,
+        tracer: &Tracer<'_, S, FOLDS>,
         ahead: Ahead,
         color: &mut K,
     ) -> bool {
@@ -1297,7 +1317,7 @@ impl<'e> Walk<'e> {
 
     /// Begins the march from the next entry not passed over (`LastStart`), where one is
     /// left and the ray is not lost at it.
-    fn begin<S: FaceSource>(&mut self, tracer: &Tracer<'_, S>) {
+    fn begin<S: FaceSource, const FOLDS: bool>(&mut self, tracer: &Tracer<'_, S, FOLDS>) {
         while let Some(entry) = self.start.take().or_else(|| self.next_entry()) {
             if self
                 .last
@@ -1594,7 +1614,7 @@ pub(crate) mod tests {
         let (mut compared, mut at_edges, mut carried_known) = (0, 0, 0);
         for camera in cameras(mesh) {
             let faces = faces(&camera);
-            let tracer = Tracer {
+            let tracer: Tracer<'_, _, false> = Tracer {
                 mesh,
                 integrator: &integrator,
                 faces: &faces,
@@ -1672,7 +1692,7 @@ pub(crate) mod tests {
                 progress: &progress,
             };
             let (tiles, _) = cast_rays(std::slice::from_ref(&scene), std::slice::from_ref(&faces));
-            let tracer = Tracer {
+            let tracer: Tracer<'_, _, false> = Tracer {
                 mesh,
                 integrator: &integrator,
                 faces: &faces,
