@@ -24,42 +24,36 @@ use crate::face_neighbors::FaceNeighbors;
 use crate::geometry::Vec3;
 use rayon::prelude::*;
 
-/// The tetrahedra of the orientation fewer cells were given in (`inverted`: the cells given
-/// inverted, now mirrored, in increasing order; or the others) and their neighbours that
-/// fold over each other, each once, in increasing order; flat cells (`is_flat`) have no
-/// side and fold with none.
+/// The tetrahedra of the orientation fewer cells were given in (`inverted`: how many cells
+/// were given inverted, now mirrored, and which) and their neighbours that fold over each
+/// other, each once, in increasing order; flat cells (`is_flat`) have no side and fold with
+/// none. Cells all given in one orientation have none to test.
 pub fn folded_cells(
     points: &[Vec3],
     cells: &Cells,
     neighbors: &FaceNeighbors,
-    inverted: &[u32],
+    (inverted, is_inverted): (usize, impl Fn(u32) -> bool + Sync),
     is_flat: impl Fn(u32) -> bool + Sync,
 ) -> Vec<u32> {
+    if inverted == 0 || inverted == cells.len() {
+        return Vec::new();
+    }
+    let fewer = inverted * 2 <= cells.len();
     let tetrahedron = |c: u32| cells.kind(c as usize) == CellType::Tetra && !is_flat(c);
-    let folds_of = |c: u32| {
-        let g = cells.vertices(c as usize);
-        let corners = |f: usize| TETRA_TRIANGLES[f].map(|i| g[i]);
-        (0..TETRA_TRIANGLES.len())
-            .map(move |f| (neighbors.across(cells, c as usize, f), corners(f)))
-            .filter(move |&(n, verts)| {
-                n != c && tetrahedron(n) && folds(points, g, cells.vertices(n as usize), verts)
-            })
-            .flat_map(move |(n, _)| [c, n])
-    };
-    let mut folded: Vec<u32> = if inverted.len() * 2 <= cells.len() {
-        inverted
-            .par_iter()
-            .filter(|&&c| tetrahedron(c))
-            .flat_map_iter(|&c| folds_of(c))
-            .collect()
-    } else {
-        let given_inverted = |c: u32| inverted.binary_search(&c).is_ok();
-        (0..cells.len() as u32)
-            .into_par_iter()
-            .filter(|&c| tetrahedron(c) && !given_inverted(c))
-            .flat_map_iter(folds_of)
-            .collect()
-    };
+    let mut folded: Vec<u32> = (0..cells.len() as u32)
+        .into_par_iter()
+        .filter(|&c| is_inverted(c) == fewer && tetrahedron(c))
+        .flat_map_iter(|c| {
+            let g = cells.vertices(c as usize);
+            let corners = |f: usize| TETRA_TRIANGLES[f].map(|i| g[i]);
+            (0..TETRA_TRIANGLES.len())
+                .map(move |f| (neighbors.across(cells, c as usize, f), corners(f)))
+                .filter(move |&(n, verts)| {
+                    n != c && tetrahedron(n) && folds(points, g, cells.vertices(n as usize), verts)
+                })
+                .flat_map(move |(n, _)| [c, n])
+        })
+        .collect();
     folded.par_sort_unstable();
     folded.dedup();
     folded
@@ -98,7 +92,7 @@ mod tests {
 
     /// Two tetrahedra on the face (0, 1, 2) of the plane z = 0: one apex above, the other
     /// below (a valid pair), then above too, at another height (the second overlaps the
-    /// first: a fold). Only a cell listed as given inverted is tested.
+    /// first: a fold). Nothing is tested where every cell came in one orientation.
     #[test]
     fn a_face_whose_two_tetrahedra_lie_on_one_side_is_a_fold() {
         let pair = |below: f64| {
@@ -116,14 +110,16 @@ mod tests {
             let neighbors = FaceNeighbors::build(&cells, points.len());
             (points, cells, neighbors)
         };
+        let second = (1, |c: u32| c == 1);
         let (points, cells, neighbors) = pair(-1.0);
-        assert!(folded_cells(&points, &cells, &neighbors, &[1], |_| false).is_empty());
+        assert!(folded_cells(&points, &cells, &neighbors, second, |_| false).is_empty());
         let (points, cells, neighbors) = pair(0.5);
         assert_eq!(
-            folded_cells(&points, &cells, &neighbors, &[1], |_| false),
+            folded_cells(&points, &cells, &neighbors, second, |_| false),
             [0, 1]
         );
-        assert!(folded_cells(&points, &cells, &neighbors, &[], |_| false).is_empty());
-        assert!(folded_cells(&points, &cells, &neighbors, &[1], |c| c == 0).is_empty());
+        let none = (0, |_: u32| false);
+        assert!(folded_cells(&points, &cells, &neighbors, none, |_| false).is_empty());
+        assert!(folded_cells(&points, &cells, &neighbors, second, |c| c == 0).is_empty());
     }
 }

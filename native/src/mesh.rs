@@ -122,7 +122,6 @@ pub struct Mesh {
     pub folded_cells: usize,
     /// Which cells fold, a bit a cell as `flat_bits`.
     folded_bits: Vec<u64>,
-
     /// Cells of zero volume kept (see `FlatCells`).
     pub flat_cells: usize,
     /// Which cells are flat, a bit a cell (`cell_bit`), empty when none is: the march asks
@@ -192,17 +191,21 @@ impl Mesh {
             )?;
         }
         let (scalars, nonfinite_scalars) = kept_scalars(scalars, kept.as_ref());
-        let (inverted_ids, flat_ids) =
+        let (inverted_cells, inverted_bits, flat_ids) =
             orient_cells(&points, &mut cells, options.flat_cells, kept.as_ref())?;
         let flat_cells = flat_ids.len();
         let flat_bits = cell_bits(&flat_ids, cells.len());
         let face_neighbors = FaceNeighbors::build(&cells, points.len());
         needed.check(face_neighbors.bytes() as u64, options.memory_budget)?;
-        let folded = folds::folded_cells(&points, &cells, &face_neighbors, &inverted_ids, |c| {
-            cell_bit(&flat_bits, c)
-        });
+        let folded = folds::folded_cells(
+            &points,
+            &cells,
+            &face_neighbors,
+            (inverted_cells, |c| cell_bit(&inverted_bits, c)),
+            |c| cell_bit(&flat_bits, c),
+        );
+        drop(inverted_bits);
         let folded_bits = cell_bits(&folded, cells.len());
-
         let mut boundary_faces = face_neighbors.boundary_faces(&cells);
         orient_flat_boundary(
             &points,
@@ -219,7 +222,7 @@ impl Mesh {
             use_set: OnceLock::new(),
             face_neighbors,
             boundary_faces,
-            inverted_cells: inverted_ids.len(),
+            inverted_cells,
             folded_cells: folded.len(),
             folded_bits,
             flat_cells,
@@ -321,7 +324,7 @@ impl Mesh {
                 "points_vec",
                 self.points.len() * std::mem::size_of::<Vec3>(),
             ),
-            // The flat cells' bits are a property of the cells, kept beside them.
+            // The flat and folded cells' bits are a property of the cells, kept beside them.
             (
                 "cells_vec",
                 self.cells.bytes() + (self.flat_bits.len() + self.folded_bits.len()) * 8,
@@ -732,8 +735,8 @@ fn orientation(points: &[Vec3], cells: &Cells, c: usize) -> Orientation {
     }
 }
 
-/// Mirrors inverted cells so every cell's faces point out, and lists them; lists (or
-/// refuses) flat ones.
+/// Mirrors inverted cells so every cell's faces point out, and counts them and sets their
+/// bits (as `cell_bits`); lists (or refuses) flat ones.
 /// An adopted connectivity is copied on the first mirrored cell (`Cells::vertices_mut`)
 /// rather than keeping the fix-up beside it: every step of every method reads a cell's
 /// vertices, and a second place to look would cost each of them a branch, while a mesh
@@ -745,14 +748,14 @@ fn orient_cells(
     cells: &mut Cells,
     flat: FlatCells,
     kept: Option<&Kept>,
-) -> Result<(Vec<u32>, Vec<u32>)> {
+) -> Result<(usize, Vec<u64>, Vec<u32>)> {
     let shared: &Cells = cells;
     let odd: Vec<(u32, Orientation)> = (0..shared.len())
         .into_par_iter()
         .map(|c| (c as u32, orientation(points, shared, c)))
         .filter(|&(_, o)| o != Orientation::Positive)
         .collect();
-    let mut inverted = Vec::new();
+    let (mut inverted, mut inverted_bits) = (0, Vec::new());
     let mut flat_ids = Vec::new();
     for (c, o) in odd {
         let c = c as usize;
@@ -777,10 +780,14 @@ fn orient_cells(
         } else {
             let mirrored: Vec<u32> = kind.mirror().iter().map(|&i| verts[i]).collect();
             cells.vertices_mut(c).copy_from_slice(&mirrored);
-            inverted.push(c as u32);
+            inverted += 1;
+            if inverted_bits.is_empty() {
+                inverted_bits = vec![0u64; cells.len().div_ceil(64)];
+            }
+            inverted_bits[c / 64] |= 1 << (c % 64);
         }
     }
-    Ok((inverted, flat_ids))
+    Ok((inverted, inverted_bits, flat_ids))
 }
 
 /// A bit for each of `n_cells` cells, set for `ids`; no words at all when there are none,
