@@ -109,6 +109,18 @@ def _replace_file(path, content_path, mtime_ns):
     os.utime(path, ns=(mtime_ns, mtime_ns))
 
 
+def _seen_from_above(path):
+    """(In Blender) (scene, object): a 32 x 32 scene whose orthographic camera at z = 10 looks
+    down -z over [-2, 2]^2, and `path` imported into it with a constant transfer function."""
+    from scene_helpers import add_camera, constant_transfer_function, empty_scene, import_volume
+
+    scene = empty_scene(32, 32)
+    add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
+    obj = import_volume(path)
+    constant_transfer_function(obj, 1.0, 0.5)
+    return scene, obj
+
+
 def bad_input(volume_path, imports, renders, nan_path, blend_path, exr_path):
     """(In Blender) Bad files in a saved scene that renders `volume_path` (a good file):
     - `imports` {case: path}: each import must fail with an ERROR report and no new data;
@@ -122,16 +134,12 @@ def bad_input(volume_path, imports, renders, nan_path, blend_path, exr_path):
         add_camera,
         constant_transfer_function,
         empty_scene,
-        import_volume,
         printed_by,
         render_error,
         write_multilayer_exr,
     )
 
-    scene = empty_scene(32, 32)
-    add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
-    obj = import_volume(volume_path)
-    constant_transfer_function(obj, 1.0, 0.5)
+    scene, obj = _seen_from_above(volume_path)
     bpy.ops.wm.save_as_mainfile(filepath=blend_path)
     saved = {
         "digest": _file_digest(blend_path),
@@ -229,20 +237,9 @@ def folded_render(path, exr_path):
     an orthographic camera looking down -z over [-2, 2]^2 (32 x 32 pixels); what the
     render printed and what the Volume Data panel lists once the volume is loaded."""
     import bpy
-    from scene_helpers import (
-        add_camera,
-        addon_module,
-        constant_transfer_function,
-        empty_scene,
-        import_volume,
-        printed_by,
-        write_multilayer_exr,
-    )
+    from scene_helpers import addon_module, printed_by, write_multilayer_exr
 
-    scene = empty_scene(32, 32)
-    add_camera(scene, location=(0.0, 0.0, 10.0), ortho_scale=4.0)
-    obj = import_volume(path)
-    constant_transfer_function(obj, 1.0, 0.5)
+    scene, obj = _seen_from_above(path)
     scene.view_layers[0].cellcast.use_pass_failed = True
     error, printed = printed_by(lambda: write_multilayer_exr(scene, exr_path))
     bpy.ops.cellcast.load_volume()  # the panel's memory rows are the loaded mesh's
