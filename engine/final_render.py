@@ -1,6 +1,7 @@
 """Final renders (F12, Render Animation, `blender -b ... -f/-a`): the scene camera's view of
 the snapshot, written into Blender's render result as passes."""
 
+import cellcast_core
 import numpy as np
 
 from ..export import render_options, views
@@ -117,7 +118,7 @@ def _report(engine, snapshot, stats):
             # the user expects (a solver's NaN, a blanked region).
             engine.report({"WARNING"}, nonfinite_warning(volume, info["nonfinite_scalars"]))
         if info["folded_cells"]:
-            engine.report({"WARNING"}, folded_warning(volume, info["folded_cells"]))
+            engine.report({"WARNING"}, folded_warning(volume, info["folded_cells"], stats["method"]))
     if stats["failed_pixels"]:
         engine.report({"WARNING"}, failed_warning(stats["failed_pixels"]))
     used_mb = stats["bytes_total"] / 2**20
@@ -151,11 +152,19 @@ def nonfinite_warning(volume, count):
     )
 
 
-def folded_warning(volume, count):
-    """What a render says about a volume whose mesh has `count` cells folded over a neighbour."""
+def folded_warning(volume, count, method):
+    """What a render by `method` says about a volume whose mesh has `count` cells folded over a
+    neighbour: where it marks their pixels, or that it does not."""
+    capabilities = cellcast_core.METHOD_CAPABILITIES
+    markers = ", ".join(name.upper() for name, can in capabilities.items() if can["marks_folds"])
+    marked = (
+        "the pixels whose rays cross them are marked failed"
+        if capabilities[method]["marks_folds"]
+        else f"{method.upper()} does not mark the pixels whose rays cross them ({markers} mark them failed)"
+    )
     return (
-        f"Object {volume.name!r}: {count:,} cells of its mesh fold over their neighbours (cells that "
-        f"overlap, turned over); the pixels whose rays cross them are marked failed"
+        f"Object {volume.name!r}: {count:,} cells of its mesh fold over their neighbours "
+        f"(cells that overlap, turned over); {marked}"
     )
 
 

@@ -8,6 +8,7 @@ import pytest
 import cellcast_core as cc
 from fixtures import meshgen
 from fixtures import stress_meshes as sm
+from fixtures.methods import methods_that
 from fixtures.stress_cases import CASES
 from fixtures.volume_files import grid_hexes, grid_points, hex_to_tets
 
@@ -41,18 +42,19 @@ def views(n, projection):
         yield cc.Camera(cam, projection, 40, 40, frame)
 
 
+@pytest.mark.parametrize("method", methods_that(lambda c: c["marks_folds"] and c["robust"]))
 @pytest.mark.parametrize("projection", ["perspective", "orthographic"])
-def test_every_pixel_through_a_fold_is_marked_failed(projection):
+def test_every_pixel_through_a_fold_is_marked_failed(projection, method):
     """A cell field (each cell its own value, as a finite-volume solver writes) tells which of
     two overlapping cells a ray is given: off the reference's pick by up to 0.03 before the
-    folds were found, unmarked. Now every pixel that differs from the reference (by more than
+    folds were found, unmarked (the robust methods that mark folds: EME, ME). Now every pixel that differs from the reference (by more than
     the integration's 1e-3) is marked failed, and the rays that cross no fold are not."""
     points, cells = squeezed_block()
     values = points[cells].mean(axis=1)[:, 1].astype(np.float32) / 6
     mesh = cc.Mesh(points, cells, cell_scalars=values)
     assert mesh.info()["folded_cells"] > 0
     for camera in views(6, projection):
-        ours = cc.render(mesh, camera, RAMP, method="eme", opacity_threshold=1.0)
+        ours = cc.render(mesh, camera, RAMP, method=method, opacity_threshold=1.0)
         reference = cc.render(mesh, camera, RAMP, method="reference", opacity_threshold=1.0)
         off = np.abs(ours.rgba - reference.rgba).max(axis=-1) > 1e-3
         assert not (off & ~ours.failed & ~reference.failed).any()

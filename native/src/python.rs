@@ -1254,6 +1254,7 @@ fn method_capabilities(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
         let c = method.capabilities();
         let d = PyDict::new(py);
         d.set_item("robust", c.robust)?;
+        d.set_item("marks_folds", c.marks_folds)?;
         d.set_item(
             "cell_types",
             c.cell_types.iter().map(|t| t.name()).collect::<Vec<_>>(),

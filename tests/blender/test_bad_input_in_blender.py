@@ -235,16 +235,26 @@ def test_bad_files_fail_cleanly_and_nan_renders_with_a_warning(blender, tmp_path
 def folded_render(path, exr_path):
     """(In Blender) `path` imported and rendered to a multilayer EXR with the Failed pass, under
     an orthographic camera looking down -z over [-2, 2]^2 (32 x 32 pixels); what the
-    render printed and what the Volume Data panel lists once the volume is loaded."""
+    render printed, what a ZSweep render printed, and what the Volume Data panel lists once
+    the volume is loaded."""
     import bpy
     from scene_helpers import addon_module, printed_by, write_multilayer_exr
 
     scene, obj = _seen_from_above(path)
     scene.view_layers[0].cellcast.use_pass_failed = True
     error, printed = printed_by(lambda: write_multilayer_exr(scene, exr_path))
+    scene.cellcast.method = "ZSWEEP"  # a method whose sweep does not mark them
+    _, zsweep_printed = printed_by(lambda: write_multilayer_exr(scene, exr_path + "_zsweep"))
     bpy.ops.cellcast.load_volume()  # the panel's memory rows are the loaded mesh's
     summary = addon_module("ui.volume_summary").volume_summary(obj, scene.frame_current)
-    return {"error": error, "printed": printed, "exr": exr_path + ".exr", "object": obj.name, "summary": summary}
+    return {
+        "error": error,
+        "printed": printed,
+        "zsweep_printed": zsweep_printed,
+        "exr": exr_path + ".exr",
+        "object": obj.name,
+        "summary": summary,
+    }
 
 
 def test_a_folded_mesh_renders_with_its_fold_marked_failed_and_said(blender, tmp_path):
@@ -265,6 +275,9 @@ def test_a_folded_mesh_renders_with_its_fold_marked_failed_and_said(blender, tmp
         f"Warning: Object {found['object']!r}: {folded_cells:,} cells of its mesh fold over their neighbours"
     ) in found["printed"], found["printed"]
     assert re.search(r"Warning: \d+ pixels could not be traced right and are marked failed", found["printed"])
+    # ZSweep's sweep sees the overlap unmarked, and says so.
+    marking = r"ZSWEEP does not mark the pixels whose rays cross them \(([A-Z]+(, )?)+ mark them failed\)"
+    assert re.search(marking, found["zsweep_printed"]) and "EME" in found["zsweep_printed"], found["zsweep_printed"]
     failed = read_channels(found["exr"])["ViewLayer.Failed.X"]
     rows, cols = np.nonzero(failed)
     assert set(rows) <= set(range(12, 20)) and set(cols) <= set(range(16, 24)), (sorted(set(rows)), sorted(set(cols)))

@@ -65,6 +65,7 @@ impl Method {
         match self {
             Method::Eme | Method::Me => Capabilities {
                 robust: true,
+                marks_folds: true,
                 cell_types: &ALL_CELL_TYPES,
                 interpolations: BOTH,
                 several_volumes: true,
@@ -73,6 +74,7 @@ impl Method {
             },
             Method::Bunyk => Capabilities {
                 robust: false,
+                marks_folds: true,
                 cell_types: &[CellType::Tetra],
                 interpolations: &[Interpolation::Faces],
                 several_volumes: true,
@@ -81,6 +83,7 @@ impl Method {
             },
             Method::Zsweep => Capabilities {
                 robust: true,
+                marks_folds: false,
                 cell_types: &ALL_CELL_TYPES,
                 interpolations: &[Interpolation::Faces],
                 several_volumes: false,
@@ -89,6 +92,7 @@ impl Method {
             },
             Method::Reference => Capabilities {
                 robust: false,
+                marks_folds: false,
                 cell_types: &ALL_CELL_TYPES,
                 interpolations: &[Interpolation::Cell],
                 several_volumes: true,
@@ -136,6 +140,10 @@ pub struct Capabilities {
     /// stepping loses some (measured, not required); the reference steps through the
     /// cells and may miss one a ray crosses for less than its step.
     pub robust: bool,
+    /// Marks failed the rays through cells that fold over a neighbour (`folds`): the ray
+    /// casters, whose march steps through each cell; ZSweep's sweep and the reference's
+    /// point location see the overlap unmarked.
+    pub marks_folds: bool,
     /// The cell types it renders (Bunyk et al.: tetrahedra only, as the original).
     pub cell_types: &'static [CellType],
     /// The interpolations it takes: the baselines interpolate between faces only, the
