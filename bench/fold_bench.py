@@ -18,7 +18,7 @@ import statistics
 import cellcast_core
 import numpy as np
 
-from fixtures import meshgen
+from fixtures import meshgen, stress_meshes
 
 SHARES = {"one orientation": 0.0, "a tenth inverted": 0.1, "half inverted": 0.5}
 
@@ -26,14 +26,7 @@ SHARES = {"one orientation": 0.0, "a tenth inverted": 0.1, "half inverted": 0.5}
 def meshes(side: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     points, cells, _ = meshgen.block(side, "six")
     cells = cells.astype(np.uint32)
-    rng = np.random.default_rng(0)
-    given = {}
-    for name, share in SHARES.items():
-        flipped = cells.copy()
-        swap = rng.random(len(cells)) < share
-        flipped[swap] = flipped[swap][:, [0, 2, 1, 3]]
-        given[name] = flipped
-    return points, given
+    return points, {name: stress_meshes.invert_some(cells, share, seed=0)[0] for name, share in SHARES.items()}
 
 
 def main() -> None:

@@ -10,7 +10,8 @@ from fixtures import meshgen
 from fixtures import stress_meshes as sm
 from fixtures.methods import methods_that
 from fixtures.stress_cases import CASES
-from fixtures.volume_files import grid_hexes, grid_points, hex_to_tets
+from fixtures.cameras import look_at
+from fixtures.volume_files import folded_tets, grid_points
 
 RAMP = cc.TransferFunction(np.array([[0.1, 0.2, 0.9, 0.0], [1.0, 0.5, 0.1, 2.0]]), (0.0, 1.0))
 
@@ -34,10 +35,7 @@ def views(n, projection):
     for _ in range(3):
         d = rng.normal(size=3)
         d /= np.linalg.norm(d)
-        right = np.cross(-d, [0.0, 0.0, 1.0])
-        right /= np.linalg.norm(right)
-        cam = np.eye(4)
-        cam[:3, 0], cam[:3, 1], cam[:3, 2], cam[:3, 3] = right, np.cross(right, -d), d, n / 2 + 15 * d
+        cam = look_at(n / 2 + 15 * d, [n / 2] * 3)
         frame = (-0.25, 0.25, -0.25, 0.25) if projection == "perspective" else (-5.0, 5.0, -5.0, 5.0)
         yield cc.Camera(cam, projection, 40, 40, frame)
 
@@ -88,15 +86,13 @@ def test_a_valid_mesh_has_no_fold_whatever_its_cells_orientation(name, points, c
 
 
 def test_the_cells_around_a_point_moved_past_the_layer_above_fold():
-    """fixtures' write_folded_tets, in arrays: the cube of 4^3 hexahedra, six tetrahedra each,
-    with the point (0.5, 0, 0) moved up to z = 0.75, past the layer above (z = 0.5). Some of
-    the tetrahedra around the point turn over (given inverted: the cells are written in
-    VTK's orientation), and they and the neighbours they overlap fold; none before the move."""
-    points, hexes = grid_points(4), grid_hexes(4)
-    tets = hex_to_tets(hexes).astype(np.uint32)
-    moved = int(np.argmin(np.linalg.norm(points - [0.5, 0.0, 0.0], axis=1)))
-    assert cc.Mesh(points, tets).info()["folded_cells"] == 0
-    points[moved] = [0.5, 0.0, 0.75]
+    """fixtures' folded_tets: the cube of 4^3 hexahedra, six tetrahedra each, with the point
+    (0.5, 0, 0) moved up to z = 0.75, past the layer above (z = 0.5). Some of the tetrahedra
+    around the point turn over (given inverted: the cells are written in VTK's orientation),
+    and they and the neighbours they overlap fold; none before the move."""
+    points, tets = folded_tets()
+    tets = tets.astype(np.uint32)
+    assert cc.Mesh(grid_points(4), tets).info()["folded_cells"] == 0
     info = cc.Mesh(points, tets).info()
     assert info["inverted_cells"] > 0 and info["folded_cells"] > info["inverted_cells"]
     # Every cell that folds lies in the 2 x 2 x 2 hexahedra around the moved point.

@@ -20,6 +20,7 @@ import numpy as np
 from exr_files import read_channels
 from fixtures.volume_files import (
     write_bad_cells,
+    folded_tets,
     write_cube,
     write_folded_tets,
     write_garbage,
@@ -267,7 +268,8 @@ def test_a_folded_mesh_renders_with_its_fold_marked_failed_and_said(blender, tmp
     import cellcast_core as cc  # this process's core, not Blender's: read here, not in Blender
 
     path = write_folded_tets(tmp_path / "folded.vtu")
-    folded_cells = cc.Mesh(*_tets_of(path)).info()["folded_cells"]
+    points, tets = folded_tets()
+    folded_cells = cc.Mesh(points, tets.astype(np.uint32)).info()["folded_cells"]
     assert folded_cells > 0
     found = blender.run(folded_render, path=path, exr_path=str(tmp_path / "folded"))
     assert found["error"] is None, found["error"]
@@ -285,14 +287,6 @@ def test_a_folded_mesh_renders_with_its_fold_marked_failed_and_said(blender, tmp
     assert [f"{folded_cells:,} cells fold over their neighbours: rays through them are marked failed", "ERROR"] in [
         list(row[1:]) for row in found["summary"]
     ], found["summary"]
-
-
-def _tets_of(path):
-    """(points, cells) of a tetrahedral file, read with meshio."""
-    import meshio
-
-    mesh = meshio.read(path)
-    return mesh.points, mesh.cells_dict["tetra"].astype(np.uint32)
 
 
 def batch_render_sequence(sequence_pattern, blend_path):
